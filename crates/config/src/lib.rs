@@ -1,0 +1,93 @@
+//! One TOML file describes a whole scenario. Every section and field has a default (the
+//! paper's set-up), unknown keys and wrong types are refused by the parser, and
+//! [`Scenario::validate`] refuses out-of-range values with the key, the value and what is
+//! allowed. Units are in the field names.
+#![deny(missing_docs)]
+
+mod schema;
+mod validate;
+
+pub use schema::*;
+
+use std::path::{Path, PathBuf};
+
+/// Why a scenario was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read config {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// Not valid TOML, an unknown key or a wrong type (the parser names the key and line).
+    #[error("{origin}: {message}")]
+    Parse {
+        /// The file or other origin of the text.
+        origin: String,
+        /// The parser's message.
+        message: String,
+    },
+    /// A value out of its allowed range.
+    #[error("{origin}: {key} = {value}: {allowed}")]
+    Invalid {
+        /// The file or other origin of the text.
+        origin: String,
+        /// Dotted key, e.g. `plant.modes`.
+        key: String,
+        /// The offending value as written.
+        value: String,
+        /// What is allowed.
+        allowed: String,
+    },
+}
+
+impl Scenario {
+    /// Parse and validate a scenario from TOML text; `origin` names it in messages.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let s: Scenario = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            origin: origin.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        s.validate().map_err(|v| ConfigError::Invalid {
+            origin: origin.to_string(),
+            key: v.key,
+            value: v.value,
+            allowed: v.allowed,
+        })?;
+        Ok(s)
+    }
+
+    /// Read, parse and validate a scenario file.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// The scenario as TOML (every field, defaults included): what a run folder keeps.
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("a scenario always serialises")
+    }
+}
+
+/// `config/default.toml`, built in so that `flexhil` works from any directory.
+pub const DEFAULT_TOML: &str = include_str!("../../../config/default.toml");
+
+/// Where the default scenario lives relative to the repository root.
+pub const DEFAULT_PATH: &str = "config/default.toml";
+
+impl Scenario {
+    /// `path` if given; otherwise `./config/default.toml` if present, else the built-in copy.
+    pub fn load_or_default(path: Option<&Path>) -> Result<Self, ConfigError> {
+        match path {
+            Some(p) => Self::load(p),
+            None if Path::new(DEFAULT_PATH).is_file() => Self::load(Path::new(DEFAULT_PATH)),
+            None => Self::from_toml_str(DEFAULT_TOML, "config/default.toml (built in)"),
+        }
+    }
+}

@@ -1,0 +1,412 @@
+//! The scenario schema. Defaults are the paper's set-up (Table I, `X + Y = 1`, rigid contact,
+//! the `paper` force model); `config/default.toml` spells every one of them out.
+
+use flexhil_control::{open_loop, pd_hold::PdHold, AnyController};
+use flexhil_plant::contact::{ContactModel, ForceModel, Surface};
+use flexhil_plant::sensors::{ChannelSpec, SensorSpec};
+use flexhil_plant::{ArmParams, BeamParams, PlantSpec};
+use serde::{Deserialize, Serialize};
+
+/// A whole scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scenario {
+    /// Bodies of the arm.
+    pub plant: PlantSection,
+    /// The surface and how it reacts.
+    pub contact: ContactSection,
+    /// Sensor imperfections.
+    pub sensors: SensorsSection,
+    /// Initial state.
+    pub initial: InitialSection,
+    /// The controller.
+    pub controller: ControllerSection,
+    /// Control period and integrator.
+    pub timing: TimingSection,
+    /// Run length.
+    pub run: RunSection,
+}
+
+/// `[plant]`: the arm's bodies (paper Table I, plus the spec's `M2`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantSection {
+    /// Number of assumed modes of link 2, 1–4.
+    pub modes: usize,
+    /// Link-1 length `L1`, m.
+    pub l1_m: f64,
+    /// Inertia of link 1 and rotor 1 about joint 1, kg·m².
+    pub j1_kg_m2: f64,
+    /// Mass of motor 2, kg.
+    pub mh_kg: f64,
+    /// Rotor inertia of motor 2, kg·m².
+    pub jh_kg_m2: f64,
+    /// Link-2 length `L2`, m.
+    pub l2_m: f64,
+    /// Link-2 mass per length `ρ`, kg/m.
+    pub rho_kg_per_m: f64,
+    /// Link-2 flexural rigidity `EI`, N·m².
+    pub ei_n_m2: f64,
+    /// Tip mass `M2`, kg.
+    pub m2_kg: f64,
+    /// Viscous friction of joints 1 and 2, N·m·s/rad.
+    pub joint_friction_n_m_s_per_rad: [f64; 2],
+    /// Modal damping ratio `ζ` of every mode.
+    pub modal_damping_ratio: f64,
+    /// Torque limits of motors 1 and 2, N·m.
+    pub torque_limit_n_m: [f64; 2],
+}
+
+impl Default for PlantSection {
+    fn default() -> Self {
+        let p = ArmParams::paper();
+        PlantSection {
+            modes: p.modes,
+            l1_m: p.l1_m,
+            j1_kg_m2: p.j1_kg_m2,
+            mh_kg: p.mh_kg,
+            jh_kg_m2: p.jh_kg_m2,
+            l2_m: p.beam.l2_m,
+            rho_kg_per_m: p.beam.rho_kg_per_m,
+            ei_n_m2: p.beam.ei_n_m2,
+            m2_kg: p.beam.m2_kg,
+            joint_friction_n_m_s_per_rad: p.joint_friction_n_m_s_per_rad,
+            modal_damping_ratio: p.modal_damping_ratio,
+            torque_limit_n_m: p.torque_limit_n_m,
+        }
+    }
+}
+
+/// Contact model names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ContactKind {
+    /// Bilateral ideal constraint.
+    Rigid,
+    /// Unilateral spring–damper wall.
+    Compliant,
+    /// Free motion.
+    None,
+}
+
+/// Force model names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ForceModelKind {
+    /// Deflected tip on the surface, force through the tip Jacobian.
+    Physical,
+    /// Undeformed tip on the surface, force on the joints (the paper's eqs. (6), (11)).
+    Paper,
+}
+
+/// `[contact]`: the surface `a·X + b·Y = c` and its reaction.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ContactSection {
+    /// `rigid`, `compliant` or `none`.
+    pub model: ContactKind,
+    /// `paper` or `physical`.
+    pub force_model: ForceModelKind,
+    /// Normal x component `a` (normalised with `b` on load).
+    pub a: f64,
+    /// Normal y component `b`.
+    pub b: f64,
+    /// Right-hand side `c`, m (scaled with `a`, `b`).
+    pub c_m: f64,
+    /// Wall stiffness of the `compliant` model, N/m.
+    pub stiffness_n_per_m: f64,
+    /// Wall damping of the `compliant` model, N·s/m.
+    pub damping_n_s_per_m: f64,
+}
+
+impl Default for ContactSection {
+    fn default() -> Self {
+        ContactSection {
+            model: ContactKind::Rigid,
+            force_model: ForceModelKind::Paper,
+            a: 1.0,
+            b: 1.0,
+            c_m: 1.0,
+            stiffness_n_per_m: 2.0e4,
+            damping_n_s_per_m: 50.0,
+        }
+    }
+}
+
+/// Imperfections of one kind of sensor channel (unit: the channel's).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct ChannelSection {
+    /// Standard deviation of white Gaussian noise.
+    pub noise_std: f64,
+    /// Constant bias.
+    pub bias: f64,
+    /// Quantisation step, 0 for none.
+    pub quantum: f64,
+}
+
+/// `[sensors]`: noise, bias and quantisation, off by default.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorsSection {
+    /// Seed of the noise stream.
+    pub seed: u64,
+    /// Joint angles, rad.
+    pub angle_rad: ChannelSection,
+    /// Joint velocities, rad/s.
+    pub velocity_rad_per_s: ChannelSection,
+    /// Tip deflection, m.
+    pub deflection_m: ChannelSection,
+    /// Tip force, N.
+    pub force_n: ChannelSection,
+}
+
+impl Default for SensorsSection {
+    fn default() -> Self {
+        SensorsSection {
+            seed: 1,
+            angle_rad: ChannelSection::default(),
+            velocity_rad_per_s: ChannelSection::default(),
+            deflection_m: ChannelSection::default(),
+            force_n: ChannelSection::default(),
+        }
+    }
+}
+
+/// How the initial state is given.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InitialKind {
+    /// On the surface: `θ2 = Ψ(θ1)`, in static equilibrium under `static_force_n`.
+    OnSurface,
+    /// Free: the full state as given.
+    Free,
+}
+
+/// `[initial]`: the initial state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitialSection {
+    /// `on_surface` or `free`.
+    pub kind: InitialKind,
+    /// `on_surface`: joint-1 angle, rad.
+    pub theta1_rad: f64,
+    /// `on_surface`: joint-1 velocity, rad/s (`θ̇2` follows from the constraint).
+    pub dtheta1_rad_per_s: f64,
+    /// `on_surface`: the pressing force the initial pose is in static equilibrium under, N.
+    pub static_force_n: f64,
+    /// `free`: joint angles, rad.
+    pub theta_rad: [f64; 2],
+    /// `free`: joint velocities, rad/s.
+    pub dtheta_rad_per_s: [f64; 2],
+    /// `free`: modal coordinates, m (one per mode).
+    pub q_m: Vec<f64>,
+    /// `free`: modal velocities, m/s (one per mode).
+    pub dq_m_per_s: Vec<f64>,
+}
+
+impl Default for InitialSection {
+    fn default() -> Self {
+        InitialSection {
+            kind: InitialKind::OnSurface,
+            theta1_rad: 0.4,
+            dtheta1_rad_per_s: 0.0,
+            static_force_n: 0.0,
+            theta_rad: [0.4, 1.0],
+            dtheta_rad_per_s: [0.0; 2],
+            q_m: vec![0.0; 2],
+            dq_m_per_s: vec![0.0; 2],
+        }
+    }
+}
+
+/// Controller names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControllerKind {
+    /// Piecewise-constant torque schedule.
+    OpenLoop,
+    /// Joint PD to a fixed pose.
+    PdHold,
+}
+
+/// One entry of an open-loop schedule.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScheduleEntry {
+    /// Start time, s.
+    pub t_s: f64,
+    /// Torques from then on, N·m.
+    pub tau_n_m: [f64; 2],
+}
+
+/// `[controller.open_loop]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct OpenLoopSection {
+    /// Entries in increasing time (at most 64).
+    pub schedule: Vec<ScheduleEntry>,
+}
+
+/// `[controller.pd_hold]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PdHoldSection {
+    /// Target pose, rad; absent: the initial pose.
+    pub theta_rad: Option<[f64; 2]>,
+    /// Proportional gains, N·m/rad.
+    pub kp_n_m_per_rad: [f64; 2],
+    /// Derivative gains, N·m·s/rad.
+    pub kd_n_m_s_per_rad: [f64; 2],
+}
+
+impl Default for PdHoldSection {
+    fn default() -> Self {
+        PdHoldSection {
+            theta_rad: None,
+            kp_n_m_per_rad: [50.0, 50.0],
+            kd_n_m_s_per_rad: [5.0, 5.0],
+        }
+    }
+}
+
+/// `[controller]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerSection {
+    /// Which controller runs.
+    pub kind: ControllerKind,
+    /// Settings of `open-loop`.
+    pub open_loop: OpenLoopSection,
+    /// Settings of `pd-hold`.
+    pub pd_hold: PdHoldSection,
+}
+
+impl Default for ControllerSection {
+    fn default() -> Self {
+        ControllerSection {
+            kind: ControllerKind::PdHold,
+            open_loop: OpenLoopSection::default(),
+            pd_hold: PdHoldSection::default(),
+        }
+    }
+}
+
+/// `[timing]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TimingSection {
+    /// Control period, s (1 ms: the paper's rig and the HIL tick).
+    pub control_period_s: f64,
+    /// Largest RK4 substep of the plant, s (see `docs/performance.md` for why 1 ms suffices).
+    pub max_step_s: f64,
+}
+
+impl Default for TimingSection {
+    fn default() -> Self {
+        TimingSection {
+            control_period_s: 1e-3,
+            max_step_s: 1e-3,
+        }
+    }
+}
+
+/// `[run]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunSection {
+    /// Run length, s.
+    pub duration_s: f64,
+}
+
+impl Default for RunSection {
+    fn default() -> Self {
+        RunSection { duration_s: 10.0 }
+    }
+}
+
+impl Scenario {
+    /// The plant the scenario describes (validated values assumed).
+    pub fn plant_spec(&self) -> PlantSpec {
+        let p = &self.plant;
+        let c = &self.contact;
+        let ch = |s: &ChannelSection| ChannelSpec {
+            noise_std: s.noise_std,
+            bias: s.bias,
+            quantum: s.quantum,
+        };
+        PlantSpec {
+            arm: ArmParams {
+                l1_m: p.l1_m,
+                j1_kg_m2: p.j1_kg_m2,
+                mh_kg: p.mh_kg,
+                jh_kg_m2: p.jh_kg_m2,
+                beam: BeamParams {
+                    l2_m: p.l2_m,
+                    rho_kg_per_m: p.rho_kg_per_m,
+                    ei_n_m2: p.ei_n_m2,
+                    m2_kg: p.m2_kg,
+                },
+                modes: p.modes,
+                joint_friction_n_m_s_per_rad: p.joint_friction_n_m_s_per_rad,
+                modal_damping_ratio: p.modal_damping_ratio,
+                torque_limit_n_m: p.torque_limit_n_m,
+            },
+            surface: self.surface(),
+            contact: match c.model {
+                ContactKind::Rigid => ContactModel::Rigid,
+                ContactKind::None => ContactModel::None,
+                ContactKind::Compliant => ContactModel::Compliant {
+                    stiffness_n_per_m: c.stiffness_n_per_m,
+                    damping_n_s_per_m: c.damping_n_s_per_m,
+                },
+            },
+            force_model: match c.force_model {
+                ForceModelKind::Paper => ForceModel::Paper,
+                ForceModelKind::Physical => ForceModel::Physical,
+            },
+            max_step_s: self.timing.max_step_s,
+            sensors: SensorSpec {
+                seed: self.sensors.seed,
+                angle: ch(&self.sensors.angle_rad),
+                velocity: ch(&self.sensors.velocity_rad_per_s),
+                deflection: ch(&self.sensors.deflection_m),
+                force: ch(&self.sensors.force_n),
+            },
+        }
+    }
+
+    /// The surface, normalised (a validated scenario always has one).
+    pub fn surface(&self) -> Surface {
+        Surface::new(self.contact.a, self.contact.b, self.contact.c_m).unwrap_or(Surface::paper())
+    }
+
+    /// The controller the scenario describes; `initial_pose_rad` and `hold_torque_n_m` are the
+    /// placed plant's pose and static torque (the defaults of `pd-hold`).
+    pub fn controller(
+        &self,
+        initial_pose_rad: [f64; 2],
+        hold_torque_n_m: [f64; 2],
+    ) -> AnyController {
+        let c = &self.controller;
+        match c.kind {
+            ControllerKind::OpenLoop => {
+                let entries: Vec<(f64, [f64; 2])> = c
+                    .open_loop
+                    .schedule
+                    .iter()
+                    .map(|e| (e.t_s, e.tau_n_m))
+                    .collect();
+                AnyController::OpenLoop(
+                    open_loop::OpenLoop::new(&entries).expect("validated schedule"),
+                )
+            }
+            ControllerKind::PdHold => AnyController::PdHold(PdHold {
+                theta_rad: c.pd_hold.theta_rad.unwrap_or(initial_pose_rad),
+                kp_n_m_per_rad: c.pd_hold.kp_n_m_per_rad,
+                kd_n_m_s_per_rad: c.pd_hold.kd_n_m_s_per_rad,
+                feedforward_n_m: hold_torque_n_m,
+            }),
+        }
+    }
+}

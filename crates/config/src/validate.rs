@@ -1,0 +1,241 @@
+//! Range checks: the first value out of range is reported with its key and what is allowed.
+
+use crate::schema::*;
+use flexhil_control::open_loop::MAX_ENTRIES;
+use flexhil_plant::contact::{ContactGeometry, ForceModel, Surface};
+
+/// A value out of range.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Violation {
+    /// Dotted key.
+    pub key: String,
+    /// The value as written.
+    pub value: String,
+    /// What is allowed.
+    pub allowed: String,
+}
+
+type Check = Result<(), Violation>;
+
+fn bad(key: &str, value: impl std::fmt::Debug, allowed: &str) -> Violation {
+    Violation {
+        key: key.to_string(),
+        value: format!("{value:?}"),
+        allowed: allowed.to_string(),
+    }
+}
+
+fn positive(key: &str, v: f64) -> Check {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(bad(key, v, "allowed: a finite number > 0"))
+    }
+}
+
+fn non_negative(key: &str, v: f64) -> Check {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(bad(key, v, "allowed: a finite number >= 0"))
+    }
+}
+
+fn finite(key: &str, v: f64) -> Check {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(bad(key, v, "allowed: a finite number"))
+    }
+}
+
+fn range(key: &str, v: f64, lo: f64, hi: f64) -> Check {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(bad(key, v, &format!("allowed: {lo} to {hi}")))
+    }
+}
+
+fn each(key: &str, v: &[f64], f: fn(&str, f64) -> Check) -> Check {
+    for x in v {
+        f(key, *x).map_err(|mut e| {
+            e.value = format!("{v:?}");
+            e
+        })?;
+    }
+    Ok(())
+}
+
+impl Scenario {
+    /// Check every value against its allowed range.
+    pub fn validate(&self) -> Result<(), Violation> {
+        let p = &self.plant;
+        if !(1..=4).contains(&p.modes) {
+            return Err(bad("plant.modes", p.modes, "allowed: 1 to 4"));
+        }
+        positive("plant.l1_m", p.l1_m)?;
+        positive("plant.l2_m", p.l2_m)?;
+        positive("plant.rho_kg_per_m", p.rho_kg_per_m)?;
+        positive("plant.ei_n_m2", p.ei_n_m2)?;
+        non_negative("plant.j1_kg_m2", p.j1_kg_m2)?;
+        non_negative("plant.mh_kg", p.mh_kg)?;
+        non_negative("plant.jh_kg_m2", p.jh_kg_m2)?;
+        non_negative("plant.m2_kg", p.m2_kg)?;
+        each(
+            "plant.joint_friction_n_m_s_per_rad",
+            &p.joint_friction_n_m_s_per_rad,
+            non_negative,
+        )?;
+        range("plant.modal_damping_ratio", p.modal_damping_ratio, 0.0, 1.0)?;
+        each("plant.torque_limit_n_m", &p.torque_limit_n_m, positive)?;
+
+        let c = &self.contact;
+        finite("contact.a", c.a)?;
+        finite("contact.b", c.b)?;
+        finite("contact.c_m", c.c_m)?;
+        if Surface::new(c.a, c.b, c.c_m).is_none() {
+            return Err(bad(
+                "contact.a, contact.b",
+                (c.a, c.b),
+                "allowed: a nonzero normal (a, b)",
+            ));
+        }
+        if c.model == ContactKind::Compliant {
+            positive("contact.stiffness_n_per_m", c.stiffness_n_per_m)?;
+            non_negative("contact.damping_n_s_per_m", c.damping_n_s_per_m)?;
+        }
+
+        let s = &self.sensors;
+        for (name, ch) in [
+            ("angle_rad", &s.angle_rad),
+            ("velocity_rad_per_s", &s.velocity_rad_per_s),
+            ("deflection_m", &s.deflection_m),
+            ("force_n", &s.force_n),
+        ] {
+            non_negative(&format!("sensors.{name}.noise_std"), ch.noise_std)?;
+            finite(&format!("sensors.{name}.bias"), ch.bias)?;
+            non_negative(&format!("sensors.{name}.quantum"), ch.quantum)?;
+        }
+
+        let t = &self.timing;
+        range("timing.control_period_s", t.control_period_s, 1e-5, 0.1)?;
+        range("timing.max_step_s", t.max_step_s, 1e-7, 0.01)?;
+        positive("run.duration_s", self.run.duration_s)?;
+
+        self.validate_initial()?;
+        self.validate_controller()
+    }
+
+    fn validate_initial(&self) -> Check {
+        let i = &self.initial;
+        match i.kind {
+            InitialKind::OnSurface => {
+                finite("initial.theta1_rad", i.theta1_rad)?;
+                finite("initial.dtheta1_rad_per_s", i.dtheta1_rad_per_s)?;
+                non_negative("initial.static_force_n", i.static_force_n)?;
+                if self.contact.model == ContactKind::None {
+                    return Err(bad(
+                        "initial.kind",
+                        "on_surface",
+                        "allowed with contact.model = \"none\": \"free\"",
+                    ));
+                }
+                let g = ContactGeometry {
+                    l1_m: self.plant.l1_m,
+                    l2_m: self.plant.l2_m,
+                    surface: self.surface(),
+                    force_model: ForceModel::Paper,
+                };
+                if g.psi(i.theta1_rad).is_none() {
+                    return Err(bad(
+                        "initial.theta1_rad",
+                        i.theta1_rad,
+                        &format!("the surface is out of the arm's reach there; {}", reach(&g)),
+                    ));
+                }
+            }
+            InitialKind::Free => {
+                each("initial.theta_rad", &i.theta_rad, finite)?;
+                each("initial.dtheta_rad_per_s", &i.dtheta_rad_per_s, finite)?;
+                each("initial.q_m", &i.q_m, finite)?;
+                each("initial.dq_m_per_s", &i.dq_m_per_s, finite)?;
+                let n = self.plant.modes;
+                if i.q_m.len() != n {
+                    return Err(bad(
+                        "initial.q_m",
+                        &i.q_m,
+                        &format!("allowed: {n} entries (plant.modes)"),
+                    ));
+                }
+                if i.dq_m_per_s.len() != n {
+                    return Err(bad(
+                        "initial.dq_m_per_s",
+                        &i.dq_m_per_s,
+                        &format!("allowed: {n} entries (plant.modes)"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_controller(&self) -> Check {
+        let c = &self.controller;
+        match c.kind {
+            ControllerKind::OpenLoop => {
+                let s = &c.open_loop.schedule;
+                if s.len() > MAX_ENTRIES {
+                    return Err(bad(
+                        "controller.open_loop.schedule",
+                        format!("{} entries", s.len()),
+                        &format!("allowed: at most {MAX_ENTRIES} entries"),
+                    ));
+                }
+                for (k, e) in s.iter().enumerate() {
+                    finite(&format!("controller.open_loop.schedule[{k}].t_s"), e.t_s)?;
+                    each(
+                        &format!("controller.open_loop.schedule[{k}].tau_n_m"),
+                        &e.tau_n_m,
+                        finite,
+                    )?;
+                    if k > 0 && e.t_s < s[k - 1].t_s {
+                        return Err(bad(
+                            &format!("controller.open_loop.schedule[{k}].t_s"),
+                            e.t_s,
+                            "allowed: start times in increasing order",
+                        ));
+                    }
+                }
+            }
+            ControllerKind::PdHold => {
+                let p = &c.pd_hold;
+                if let Some(th) = p.theta_rad {
+                    each("controller.pd_hold.theta_rad", &th, finite)?;
+                }
+                each(
+                    "controller.pd_hold.kp_n_m_per_rad",
+                    &p.kp_n_m_per_rad,
+                    non_negative,
+                )?;
+                each(
+                    "controller.pd_hold.kd_n_m_s_per_rad",
+                    &p.kd_n_m_s_per_rad,
+                    non_negative,
+                )?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// "reachable for θ1 in [lo, hi] rad" by a scan of `Ψ`'s domain.
+pub(crate) fn reach(g: &ContactGeometry) -> String {
+    let n = 20_000;
+    let xs = (0..=n).map(|k| -std::f64::consts::PI + std::f64::consts::TAU * k as f64 / n as f64);
+    let ok: Vec<f64> = xs.filter(|&x| g.psi(x).is_some()).collect();
+    match (ok.first(), ok.last()) {
+        (Some(lo), Some(hi)) => format!("allowed: theta1 in about [{lo:.3}, {hi:.3}] rad"),
+        _ => "the surface is out of reach for every theta1".to_string(),
+    }
+}

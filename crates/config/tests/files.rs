@@ -1,0 +1,43 @@
+//! The shipped scenario files parse, validate and say what the docs say they say.
+
+use flexhil_config::{ContactKind, ForceModelKind, Scenario, DEFAULT_TOML};
+use std::path::Path;
+
+fn root() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+}
+
+#[test]
+fn default_toml_is_the_built_in_default() {
+    let s = Scenario::from_toml_str(DEFAULT_TOML, "default.toml").unwrap();
+    assert_eq!(
+        s,
+        Scenario::default(),
+        "config/default.toml and the code defaults disagree"
+    );
+    assert_eq!(s.contact.model, ContactKind::Rigid);
+    assert_eq!(s.contact.force_model, ForceModelKind::Paper);
+}
+
+#[test]
+fn physical_toml_differs_only_in_the_force_model() {
+    let s = Scenario::load(&root().join("config/physical.toml")).unwrap();
+    let mut d = Scenario::default();
+    d.contact.force_model = ForceModelKind::Physical;
+    assert_eq!(s, d);
+}
+
+#[test]
+fn a_scenario_round_trips_through_toml() {
+    let s = Scenario::default();
+    let back = Scenario::from_toml_str(&s.to_toml(), "round trip").unwrap();
+    assert_eq!(s, back);
+}
+
+#[test]
+fn an_empty_file_is_the_default() {
+    assert_eq!(
+        Scenario::from_toml_str("", "empty").unwrap(),
+        Scenario::default()
+    );
+}

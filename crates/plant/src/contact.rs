@@ -1,0 +1,188 @@
+//! The surface `Ω = a·X + b·Y − c = 0`, which point of the arm it holds, and the contact force.
+//!
+//! Conventions of `plant-model.md`, "Contact with the surface": `(a, b)` is a unit normal, the
+//! base is on `Ω < 0`, the surface pushes the tip with `F = −f_n·(a, b)`, `f_n > 0` pressing.
+//! The generalised contact force is `−f_n·∇_zΩ` for both force models; they differ only in which
+//! point `Ω` is evaluated at.
+
+use nalgebra::SVector;
+
+use crate::Trig;
+
+/// A straight surface `a·X + b·Y = c` with `(a, b)` normalised to a unit vector.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Surface {
+    /// x component of the unit normal.
+    pub a: f64,
+    /// y component of the unit normal.
+    pub b: f64,
+    /// Distance of the line from the origin along the normal, m.
+    pub c_m: f64,
+}
+
+impl Surface {
+    /// The line `a·X + b·Y = c`, rescaled so that `(a, b)` is a unit vector. `None` when
+    /// `(a, b)` is zero or not finite.
+    pub fn new(a: f64, b: f64, c: f64) -> Option<Self> {
+        let n = a.hypot(b);
+        (n > 0.0 && n.is_finite() && c.is_finite()).then(|| Surface {
+            a: a / n,
+            b: b / n,
+            c_m: c / n,
+        })
+    }
+
+    /// The paper's `X + Y = 1`.
+    pub fn paper() -> Self {
+        Surface::new(1.0, 1.0, 1.0).expect("valid")
+    }
+}
+
+/// Which point the surface holds and where its force acts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ForceModel {
+    /// The deflected tip `p_E` on the surface; the force acts through the tip Jacobian on every
+    /// coordinate, so pressing also bends link 2.
+    Physical,
+    /// The undeformed tip `p_E0 = p2 + L2·e_a` on the surface, the force on the joints only
+    /// (the paper's eqs. (6) and (11)).
+    Paper,
+}
+
+/// How the surface reacts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ContactModel {
+    /// Free motion.
+    None,
+    /// Bilateral ideal constraint, Lagrange multiplier at acceleration level plus projection.
+    Rigid,
+    /// Unilateral spring–damper wall: `f_n = max(0, k·Ω + d·Ω̇)` while `Ω > 0`.
+    Compliant {
+        /// Wall stiffness, N/m.
+        stiffness_n_per_m: f64,
+        /// Wall damping, N·s/m.
+        damping_n_s_per_m: f64,
+    },
+}
+
+/// Planar kinematics of the held point: `Ω`, its gradient and its velocity-product term.
+#[derive(Debug, Clone, Copy)]
+pub struct ContactGeometry {
+    /// Link-1 length, m.
+    pub l1_m: f64,
+    /// Link-2 length, m.
+    pub l2_m: f64,
+    /// The surface.
+    pub surface: Surface,
+    /// Which point is held.
+    pub force_model: ForceModel,
+}
+
+/// `Ω`, `∇_zΩ` and `J̇·ż` at one state.
+#[derive(Debug, Clone, Copy)]
+pub struct ConstraintEval<const N: usize> {
+    /// Signed distance of the held point beyond the surface, m (`> 0`: penetrating).
+    pub omega_m: f64,
+    /// `∂Ω/∂z`.
+    pub grad: SVector<f64, N>,
+    /// `d/dt(∇Ω)·ż`: the part of `Ω̈` not proportional to `z̈`, m/s².
+    pub grad_dot_zd: f64,
+}
+
+impl ContactGeometry {
+    /// Tip position `p_E = p2 + L2·e_a + w_E·e_n`, m.
+    pub fn tip_position_m<const N: usize>(&self, z: &SVector<f64, N>) -> [f64; 2] {
+        let w = z.rows(2, N - 2).sum();
+        let (s1, c1) = z[0].sin_cos();
+        let (sp, cp) = (z[0] + z[1]).sin_cos();
+        [
+            self.l1_m * c1 + self.l2_m * cp - w * sp,
+            self.l1_m * s1 + self.l2_m * sp + w * cp,
+        ]
+    }
+
+    /// Evaluate the constraint of the held point at `(z, ż)`.
+    #[inline]
+    pub fn eval<const N: usize>(
+        &self,
+        z: &SVector<f64, N>,
+        zd: &SVector<f64, N>,
+    ) -> ConstraintEval<N> {
+        self.eval_trig(z, zd, &Trig::of(z.as_slice()))
+    }
+
+    /// [`Self::eval`] with the state's sines and cosines already known.
+    #[inline]
+    pub fn eval_trig<const N: usize>(
+        &self,
+        z: &SVector<f64, N>,
+        zd: &SVector<f64, N>,
+        t: &Trig,
+    ) -> ConstraintEval<N> {
+        let Surface { a, b, c_m } = self.surface;
+        let (l1, l2) = (self.l1_m, self.l2_m);
+        let (s1, c1, sp, cp) = (t.s1, t.c1, t.sp, t.cp);
+        let (t1d, phid) = (zd[0], zd[0] + zd[1]);
+        // n·e1, n·e1⊥, n·e_a, n·e_n
+        let n_e1 = a * c1 + b * s1;
+        let n_e1p = -a * s1 + b * c1;
+        let n_ea = a * cp + b * sp;
+        let n_en = -a * sp + b * cp;
+        let mut grad = SVector::<f64, N>::zeros();
+        let (omega_m, grad_dot_zd) = match self.force_model {
+            ForceModel::Paper => {
+                grad[0] = l1 * n_e1p + l2 * n_en;
+                grad[1] = l2 * n_en;
+                let om = l1 * n_e1 + l2 * n_ea - c_m;
+                (om, -l1 * t1d * t1d * n_e1 - l2 * phid * phid * n_ea)
+            }
+            ForceModel::Physical => {
+                let w = z.rows(2, N - 2).sum();
+                let wd = zd.rows(2, N - 2).sum();
+                grad[0] = l1 * n_e1p + l2 * n_en - w * n_ea;
+                grad[1] = l2 * n_en - w * n_ea;
+                for k in 2..N {
+                    grad[k] = n_en; // ψ_i(L2) = 1
+                }
+                let om = l1 * n_e1 + l2 * n_ea + w * n_en - c_m;
+                let acc = -l1 * t1d * t1d * n_e1
+                    - (l2 * phid + 2.0 * wd) * phid * n_ea
+                    - w * phid * phid * n_en;
+                (om, acc)
+            }
+        };
+        ConstraintEval {
+            omega_m,
+            grad,
+            grad_dot_zd,
+        }
+    }
+
+    /// `Ψ(θ1)`: the `θ2` that puts the undeformed tip on the surface, on the branch of the
+    /// paper's closed form (elbow away from the surface). `None` where the surface is out of
+    /// reach.
+    pub fn psi(&self, theta1_rad: f64) -> Option<f64> {
+        let Surface { a, b, c_m } = self.surface;
+        let (s1, c1) = theta1_rad.sin_cos();
+        let s = (c_m - self.l1_m * (a * c1 + b * s1)) / self.l2_m;
+        (s.abs() <= 1.0).then(|| std::f64::consts::PI - s.asin() - a.atan2(b) - theta1_rad)
+    }
+
+    /// `ξ = dΨ/dθ1 = −b1/b2` (the paper's eq. (15)), with `b_i = ∂Ω/∂θ_i` of the undeformed tip.
+    pub fn xi(&self, theta1_rad: f64, theta2_rad: f64) -> f64 {
+        let [b1, b2] = self.joint_gradient(theta1_rad, theta2_rad);
+        -b1 / b2
+    }
+
+    /// `[b1, b2] = ∂Ω/∂θ` of the undeformed tip (the paper's `b1`, `b2` of eq. (17)).
+    pub fn joint_gradient(&self, theta1_rad: f64, theta2_rad: f64) -> [f64; 2] {
+        let Surface { a, b, .. } = self.surface;
+        let (s1, c1) = theta1_rad.sin_cos();
+        let (sp, cp) = (theta1_rad + theta2_rad).sin_cos();
+        let n_en = -a * sp + b * cp;
+        [
+            self.l1_m * (-a * s1 + b * c1) + self.l2_m * n_en,
+            self.l2_m * n_en,
+        ]
+    }
+}

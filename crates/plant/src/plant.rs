@@ -1,0 +1,454 @@
+//! The arm's equations of motion with contact, advanced by fixed RK4 substeps.
+
+use nalgebra::{SMatrix, SVector};
+
+use crate::contact::{ConstraintEval, ContactGeometry, ContactModel, ForceModel};
+use crate::integrator::{rk4_step, substeps};
+use crate::mass_matrix::Inertia;
+use crate::modes::BeamModes;
+use crate::{PlantError, PlantSpec, Trig, Truth};
+use flexhil_signals::status;
+
+/// The arm with `N − 2` flexible modes: constants, contact and the true state.
+#[derive(Debug, Clone)]
+pub struct Plant<const N: usize> {
+    inertia: Inertia<N>,
+    /// Modal stiffness `K_ii` (zero at the joints): diagonal, as the modes are orthogonal.
+    stiffness: SVector<f64, N>,
+    /// Joint friction and modal damping, diagonal.
+    damping: SVector<f64, N>,
+    geometry: ContactGeometry,
+    contact: ContactModel,
+    torque_limit_n_m: [f64; 2],
+    max_step_s: f64,
+    t_s: f64,
+    z: SVector<f64, N>,
+    zd: SVector<f64, N>,
+    /// Saturated torque applied over the last interval.
+    tau_n_m: [f64; 2],
+    /// Contact force at the current state under `tau_n_m`.
+    f_n: f64,
+    /// The decomposition at the current state, reused as the next step's first stage.
+    cached: Option<Affine<N>>,
+}
+
+/// The state-dependent part of the accelerations at one state: `z̈ = a0 + u·τ − y·f_n`.
+#[derive(Debug, Clone, Copy)]
+struct Affine<const N: usize> {
+    /// Sines and cosines of the state's angles.
+    trig: Trig,
+    /// `M⁻¹·(−h − K·z − D·ż)`.
+    a0: SVector<f64, N>,
+    /// `M⁻¹·e_1`, `M⁻¹·e_2`: the response to `τ1`, `τ2`.
+    u: [SVector<f64, N>; 2],
+    /// `M⁻¹·∇Ω` (zero without contact).
+    y: SVector<f64, N>,
+    /// `∇Ω` (rigid only).
+    grad: SVector<f64, N>,
+    /// `∇Ω·M⁻¹·∇Ω` (rigid only).
+    jy: f64,
+    /// `J̇·ż` (rigid only).
+    jd: f64,
+    /// The compliant wall's force.
+    f_wall: f64,
+    rigid: bool,
+}
+
+impl<const N: usize> Affine<N> {
+    /// Accelerations and contact force under `tau`.
+    #[inline]
+    fn at(&self, tau: [f64; 2]) -> (SVector<f64, N>, f64) {
+        let zf = self.a0 + self.u[0] * tau[0] + self.u[1] * tau[1];
+        let f_n = if self.rigid {
+            (self.grad.dot(&zf) + self.jd) / self.jy
+        } else {
+            self.f_wall
+        };
+        (zf - self.y * f_n, f_n)
+    }
+}
+
+impl<const N: usize> Plant<N> {
+    /// A plant at rest at `z = 0` (call a placement method before running).
+    pub fn new(spec: &PlantSpec, modes: &BeamModes) -> Self {
+        let inertia = Inertia::new(&spec.arm, modes);
+        let mut stiffness = SVector::<f64, N>::zeros();
+        let mut damping = SVector::<f64, N>::zeros();
+        damping[0] = spec.arm.joint_friction_n_m_s_per_rad[0];
+        damping[1] = spec.arm.joint_friction_n_m_s_per_rad[1];
+        for i in 0..N - 2 {
+            stiffness[2 + i] = modes.stiffness_n_per_m[i][i];
+            damping[2 + i] =
+                2.0 * spec.arm.modal_damping_ratio * modes.omega_rad_per_s[i] * modes.mass_kg[i][i];
+        }
+        Plant {
+            inertia,
+            stiffness,
+            damping,
+            geometry: spec.geometry(),
+            contact: spec.contact,
+            torque_limit_n_m: spec.arm.torque_limit_n_m,
+            max_step_s: spec.max_step_s,
+            t_s: 0.0,
+            z: SVector::zeros(),
+            zd: SVector::zeros(),
+            tau_n_m: [0.0; 2],
+            f_n: 0.0,
+            cached: None,
+        }
+    }
+
+    /// Equations of motion (`docs/dynamics.md`): `M·z̈ = Q − h − K·z − D·ż − f_n·∇Ω`, with
+    /// `f_n` the Lagrange multiplier of `Ω̈ = 0` (rigid) or the wall law (compliant).
+    ///
+    /// `z̈` is affine in the torque, so the state-dependent part is computed once here and
+    /// [`Affine::at`] finishes it for any `τ`: the decomposition made at the end of one tick
+    /// (for the force the sensors report) is the first RK4 stage of the next.
+    /// `z̈` under `tau` at one state: the inner RK4 stages, two triangular solves (rigid).
+    #[inline]
+    fn accel(
+        &self,
+        z: &SVector<f64, N>,
+        zd: &SVector<f64, N>,
+        tau: [f64; 2],
+        base: &(Trig, [f64; 2]),
+    ) -> SVector<f64, N> {
+        let trig = base.0.near(base.1, z.as_slice());
+        let Some(chol) = self.inertia.factor(z, &trig) else {
+            return SVector::from_element(f64::NAN);
+        };
+        let mut q = self.generalised_force(z, zd, &trig);
+        q[0] += tau[0];
+        q[1] += tau[1];
+        let zdd_free = chol.solve(&q);
+        let f_n = match self.contact {
+            ContactModel::None => return zdd_free,
+            ContactModel::Rigid => {
+                let c = self.geometry.eval_trig(z, zd, &trig);
+                let y = chol.solve(&c.grad);
+                return zdd_free - y * ((c.grad.dot(&zdd_free) + c.grad_dot_zd) / c.grad.dot(&y));
+            }
+            ContactModel::Compliant { .. } => self.wall_force(z, zd, &trig),
+        };
+        if f_n == 0.0 {
+            return zdd_free;
+        }
+        let grad = self.geometry.eval_trig(z, zd, &trig).grad;
+        zdd_free - chol.solve(&grad) * f_n
+    }
+
+    /// `−h − K·z − D·ż` (stiffness and damping are diagonal: the modes are orthogonal).
+    #[inline]
+    fn generalised_force(
+        &self,
+        z: &SVector<f64, N>,
+        zd: &SVector<f64, N>,
+        t: &Trig,
+    ) -> SVector<f64, N> {
+        -self.inertia.velocity_terms_trig(z, zd, t)
+            - self.stiffness.component_mul(z)
+            - self.damping.component_mul(zd)
+    }
+
+    /// The compliant wall's `f_n = max(0, k·Ω + d·Ω̇)` while penetrating, else 0.
+    #[inline]
+    fn wall_force(&self, z: &SVector<f64, N>, zd: &SVector<f64, N>, t: &Trig) -> f64 {
+        let ContactModel::Compliant {
+            stiffness_n_per_m,
+            damping_n_s_per_m,
+        } = self.contact
+        else {
+            return 0.0;
+        };
+        let c = self.geometry.eval_trig(z, zd, t);
+        if c.omega_m > 0.0 {
+            (stiffness_n_per_m * c.omega_m + damping_n_s_per_m * c.grad.dot(zd)).max(0.0)
+        } else {
+            0.0
+        }
+    }
+
+    #[inline]
+    fn decompose(&self, z: &SVector<f64, N>, zd: &SVector<f64, N>) -> Option<Affine<N>> {
+        let trig = Trig::of(z.as_slice());
+        let chol = self.inertia.factor(z, &trig)?;
+        let q = self.generalised_force(z, zd, &trig);
+        let mut e = SVector::<f64, N>::zeros();
+        e[0] = 1.0;
+        let u0 = chol.solve(&e);
+        e[0] = 0.0;
+        e[1] = 1.0;
+        let u1 = chol.solve(&e);
+        let mut out = Affine {
+            trig,
+            a0: chol.solve(&q),
+            u: [u0, u1],
+            y: SVector::zeros(),
+            grad: SVector::zeros(),
+            jy: 1.0,
+            jd: 0.0,
+            f_wall: 0.0,
+            rigid: false,
+        };
+        match self.contact {
+            ContactModel::None => {}
+            ContactModel::Rigid => {
+                let c = self.geometry.eval_trig(z, zd, &trig);
+                out.y = chol.solve(&c.grad);
+                out.jy = c.grad.dot(&out.y);
+                out.jd = c.grad_dot_zd;
+                out.grad = c.grad;
+                out.rigid = true;
+            }
+            ContactModel::Compliant { .. } => {
+                out.f_wall = self.wall_force(z, zd, &trig);
+                if out.f_wall > 0.0 {
+                    out.y = chol.solve(&self.geometry.eval_trig(z, zd, &trig).grad);
+                }
+            }
+        }
+        Some(out)
+    }
+
+    /// Put `(z, ż)` back on the rigid constraint: positions by Newton steps along `M⁻¹∇Ω`,
+    /// velocities by the `M`-orthogonal projection (the smallest kinetic-energy change).
+    ///
+    /// One factorisation of `M` serves every Newton step and the velocity projection: any SPD
+    /// metric makes the projections exact, `M` at the step's end just makes them the
+    /// kinetic-energy-optimal ones to within the step's drift.
+    fn project(&mut self, base: &(Trig, [f64; 2])) -> Option<()> {
+        let trig = base.0.near(base.1, self.z.as_slice());
+        let chol = self.inertia.factor(&self.z, &trig)?;
+        let mut c: ConstraintEval<N> = self.geometry.eval_trig(&self.z, &self.zd, &trig);
+        // One Newton step leaves O(Ω²) ≈ 1e-24 m after an RK4 step's drift; iterate only after
+        // a large violation (a state set by hand).
+        for k in 0..6 {
+            if c.omega_m.abs() < 1e-14 {
+                break;
+            }
+            let y = chol.solve(&c.grad);
+            self.z -= y * (c.omega_m / c.grad.dot(&y));
+            if k == 0 && c.omega_m.abs() < 1e-10 {
+                break;
+            }
+            c = self.geometry.eval(&self.z, &self.zd);
+        }
+        let y = chol.solve(&c.grad);
+        self.zd -= y * (c.grad.dot(&self.zd) / c.grad.dot(&y));
+        Some(())
+    }
+
+    /// Saturate a commanded torque; NaN or infinite components become 0. Returns status bits.
+    pub fn saturate(&self, tau_n_m: [f64; 2]) -> ([f64; 2], u32) {
+        let mut flags = 0;
+        let mut out = [0.0; 2];
+        for i in 0..2 {
+            let lim = self.torque_limit_n_m[i];
+            out[i] = if !tau_n_m[i].is_finite() {
+                flags |= status::NON_FINITE_TORQUE;
+                0.0
+            } else if tau_n_m[i].abs() > lim {
+                flags |= status::TORQUE_SATURATED;
+                tau_n_m[i].clamp(-lim, lim)
+            } else {
+                tau_n_m[i]
+            };
+        }
+        (out, flags)
+    }
+
+    /// Advance the true state by `dt_s` under the constant (saturated) torque `tau_n_m`, in
+    /// equal RK4 substeps of at most the configured maximum step. No allocation; never panics.
+    /// Returns status bits ([`flexhil_signals::status`]).
+    pub fn advance(&mut self, dt_s: f64, tau_n_m: [f64; 2]) -> u32 {
+        let (tau, mut flags) = self.saturate(tau_n_m);
+        self.tau_n_m = tau;
+        if !(dt_s > 0.0 && dt_s.is_finite()) {
+            return flags;
+        }
+        let n = substeps(dt_s, self.max_step_s);
+        let h = dt_s / n as f64;
+        let (z0, zd0, t0) = (self.z, self.zd, self.t_s);
+        let mut ok = true;
+        for _ in 0..n {
+            // Sines and cosines of every stage follow from the step's start by a series in
+            // the small angle change (see `Trig::near`): two libm calls per step, not ten.
+            let (k1, base) = match self.cached.take() {
+                Some(a) => (a.at(tau).0, (a.trig, [self.z[0], self.z[1]])),
+                None => {
+                    let base = (Trig::of(self.z.as_slice()), [self.z[0], self.z[1]]);
+                    (self.accel(&self.z, &self.zd, tau, &base), base)
+                }
+            };
+            let (z, zd) = rk4_step(
+                |z, zd| self.accel(z, zd, tau, &base),
+                &self.z,
+                &self.zd,
+                k1,
+                h,
+            );
+            self.z = z;
+            self.zd = zd;
+            if self.contact == ContactModel::Rigid && self.project(&base).is_none() {
+                ok = false;
+            }
+            if !ok || !self.z.iter().chain(self.zd.iter()).all(|x| x.is_finite()) {
+                ok = false;
+                break;
+            }
+        }
+        self.t_s = t0 + dt_s;
+        match self.decompose(&self.z, &self.zd) {
+            Some(a) if ok && a.at(tau).1.is_finite() => {
+                self.f_n = a.at(tau).1;
+                self.cached = Some(a);
+            }
+            _ => {
+                // Hold the last good state: the emulator must never feed NaN downstream.
+                self.z = z0;
+                self.zd = zd0;
+                self.refresh_force();
+                flags |= status::NUMERICAL_FAULT;
+            }
+        }
+        if self.f_n < 0.0 {
+            flags |= status::CONTACT_PULLING;
+        }
+        flags
+    }
+
+    /// Set the full state; `z` and `zd` must have `N` entries. Resets time to `t_s`.
+    pub fn set_state(&mut self, t_s: f64, z: &[f64], zd: &[f64]) {
+        self.t_s = t_s;
+        self.z = SVector::from_column_slice(z);
+        self.zd = SVector::from_column_slice(zd);
+        self.refresh_force();
+    }
+
+    fn refresh_force(&mut self) {
+        self.cached = self.decompose(&self.z, &self.zd);
+        self.f_n = self.cached.map(|a| a.at(self.tau_n_m).1).unwrap_or(0.0);
+    }
+
+    /// Place the arm on the surface: `θ1` given, `θ̇1` given with `θ̇2` and `q̇ = 0` consistent
+    /// with the constraint, and `θ2`, `q` in static equilibrium under a pressing force
+    /// `f_static_n` (for the `paper` model the force does not reach the beam, so `q = 0`).
+    /// Returns the joint torques that hold that equilibrium, N·m.
+    pub fn place_on_surface(
+        &mut self,
+        theta1_rad: f64,
+        dtheta1_rad_per_s: f64,
+        f_static_n: f64,
+    ) -> Result<[f64; 2], PlantError> {
+        let theta2 = self
+            .geometry
+            .psi(theta1_rad)
+            .ok_or(PlantError::Unreachable { theta1_rad })?;
+        let mut z = SVector::<f64, N>::zeros();
+        z[0] = theta1_rad;
+        z[1] = theta2;
+        // Target Ω: 0 for a rigid surface, the static penetration f/k for a compliant wall.
+        let target = match self.contact {
+            ContactModel::Compliant {
+                stiffness_n_per_m, ..
+            } => f_static_n / stiffness_n_per_m,
+            _ => 0.0,
+        };
+        let zero = SVector::<f64, N>::zeros();
+        for _ in 0..100 {
+            if self.geometry.force_model == ForceModel::Physical && f_static_n != 0.0 {
+                // K·q = −f·∂Ω/∂q: the modal rows of the static balance.
+                let c = self.geometry.eval(&z, &zero);
+                for k in 2..N {
+                    z[k] = -f_static_n * c.grad[k] / self.stiffness[k];
+                }
+            }
+            let c = self.geometry.eval(&z, &zero);
+            let step = (c.omega_m - target) / c.grad[1];
+            z[1] -= step;
+            if step.abs() < 1e-15 && (c.omega_m - target).abs() < 1e-14 {
+                break;
+            }
+        }
+        let c = self.geometry.eval(&z, &zero);
+        if (c.omega_m - target).abs() > 1e-12 || !z.iter().all(|x| x.is_finite()) {
+            return Err(PlantError::NoEquilibrium);
+        }
+        let mut zd = SVector::<f64, N>::zeros();
+        zd[0] = dtheta1_rad_per_s;
+        zd[1] = -c.grad[0] * dtheta1_rad_per_s / c.grad[1];
+        self.set_state(0.0, z.as_slice(), zd.as_slice());
+        Ok([f_static_n * c.grad[0], f_static_n * c.grad[1]])
+    }
+
+    /// Generalised coordinates `z`.
+    pub fn z(&self) -> &[f64] {
+        self.z.as_slice()
+    }
+
+    /// Generalised velocities `ż`.
+    pub fn zd(&self) -> &[f64] {
+        self.zd.as_slice()
+    }
+
+    /// Kinetic plus elastic energy `T + V`, J.
+    pub fn energy_j(&self) -> f64 {
+        self.inertia.kinetic_energy_j(&self.z, &self.zd)
+            + 0.5 * self.z.dot(&self.stiffness.component_mul(&self.z))
+    }
+
+    /// The mass matrix at the current state.
+    pub fn mass_matrix(&self) -> SMatrix<f64, N, N> {
+        self.inertia.mass_matrix(&self.z)
+    }
+
+    /// The mass matrix at an arbitrary `z` (N entries).
+    pub fn mass_matrix_at(&self, z: &[f64]) -> SMatrix<f64, N, N> {
+        self.inertia.mass_matrix(&SVector::from_column_slice(z))
+    }
+
+    /// The ground truth at the current state.
+    pub fn truth(&self) -> Truth {
+        let n = N - 2;
+        let mut q = [0.0; 4];
+        let mut dq = [0.0; 4];
+        q[..n].copy_from_slice(&self.z.as_slice()[2..]);
+        dq[..n].copy_from_slice(&self.zd.as_slice()[2..]);
+        let w = q.iter().sum::<f64>();
+        let t = match &self.cached {
+            Some(a) => a.trig,
+            None => Trig::of(self.z.as_slice()),
+        };
+        let (l1, l2) = (self.geometry.l1_m, self.geometry.l2_m);
+        let tip = [
+            l1 * t.c1 + l2 * t.cp - w * t.sp,
+            l1 * t.s1 + l2 * t.sp + w * t.cp,
+        ];
+        let s = self.geometry.surface;
+        let n_ea = s.a * t.cp + s.b * t.sp;
+        let n_en = -s.a * t.sp + s.b * t.cp;
+        let omega = self.geometry.eval_trig(&self.z, &self.zd, &t).omega_m;
+        let energy = 0.5
+            * self
+                .zd
+                .dot(&(self.inertia.mass_matrix_trig(&self.z, &t) * self.zd))
+            + 0.5 * self.z.dot(&self.stiffness.component_mul(&self.z));
+        Truth {
+            t_s: self.t_s,
+            n_modes: n,
+            theta_rad: [self.z[0], self.z[1]],
+            dtheta_rad_per_s: [self.zd[0], self.zd[1]],
+            q_m: q,
+            dq_m_per_s: dq,
+            tip_deflection_m: w,
+            tip_xy_m: tip,
+            contact_force_n: self.f_n,
+            // F = −f_n·(a, b); axial along −e_a, transverse along e_n.
+            tip_force_axial_n: self.f_n * n_ea,
+            tip_force_transverse_n: -self.f_n * n_en,
+            constraint_m: omega,
+            applied_torque_n_m: self.tau_n_m,
+            energy_j: energy,
+        }
+    }
+}

@@ -1,0 +1,64 @@
+//! The integrator's measured convergence order, and the error at the default step.
+mod common;
+
+use common::*;
+use flexhil_plant::contact::{ContactModel, ForceModel};
+use flexhil_plant::modes::BeamModes;
+use flexhil_plant::Plant;
+
+/// Final `z` after `t_end` s of the given scenario with steps of `h` s.
+fn run(contact: ContactModel, fm: ForceModel, h: f64, t_end: f64) -> Vec<f64> {
+    let mut s = spec(2, contact, fm);
+    s.max_step_s = h;
+    let m = BeamModes::new(&s.arm.beam, 2).unwrap();
+    let mut p = Plant::<4>::new(&s, &m);
+    if contact == ContactModel::None {
+        p.set_state(0.0, &[0.4, 1.0, 0.01, -0.0005], &[0.8, -1.5, 0.05, 0.02]);
+    } else {
+        p.place_on_surface(0.4, 0.3, 0.0).unwrap();
+    }
+    let ticks = (t_end / 1e-3).round() as usize;
+    for k in 0..ticks {
+        // a smooth torque schedule, sampled once per 1 ms tick as a controller would
+        let t = k as f64 * 1e-3;
+        p.advance(1e-3, [0.5 * (3.0 * t).sin(), 0.3 * (5.0 * t).cos()]);
+    }
+    p.z().to_vec()
+}
+
+fn err(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+fn order(contact: ContactModel, fm: ForceModel) -> (f64, f64) {
+    let reference = run(contact, fm, 1e-3 / 64.0, 1.0);
+    let e1 = err(&run(contact, fm, 1e-3, 1.0), &reference);
+    let e2 = err(&run(contact, fm, 0.5e-3, 1.0), &reference);
+    let e4 = err(&run(contact, fm, 0.25e-3, 1.0), &reference);
+    let p1 = (e1 / e2).log2();
+    let p2 = (e2 / e4).log2();
+    eprintln!("{contact:?}/{fm:?}: errors {e1:e} {e2:e} {e4:e}; orders {p1:.2} {p2:.2}");
+    (0.5 * (p1 + p2), e1)
+}
+
+#[test]
+fn rk4_is_fourth_order_in_free_motion() {
+    let (p, e1) = order(ContactModel::None, ForceModel::Physical);
+    assert!((3.5..4.6).contains(&p), "measured order {p}");
+    // why a 1 ms step is the default: after 1 s of brisk free motion the largest
+    // coordinate error is far below anything a sensor of the rig resolves
+    assert!(e1 < 2e-5, "error at 1 ms: {e1:e}");
+}
+
+#[test]
+fn rk4_with_projection_is_fourth_order_on_the_rigid_surface() {
+    for fm in [ForceModel::Paper, ForceModel::Physical] {
+        let (p, e1) = order(ContactModel::Rigid, fm);
+        // at least fourth order (the projection keeps the constrained error even smaller)
+        assert!(p > 3.3, "{fm:?}: measured order {p}");
+        assert!(e1 < 1e-8, "{fm:?}: error at 1 ms: {e1:e}");
+    }
+}

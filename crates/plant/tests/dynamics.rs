@@ -1,0 +1,251 @@
+//! Mass matrix, kinetic energy, conservation laws and contact.
+mod common;
+
+use common::*;
+use flexhil_plant::contact::{ContactModel, ForceModel};
+use flexhil_plant::modes::BeamModes;
+use flexhil_plant::{AnyPlant, Plant};
+use proptest::prelude::*;
+
+fn plant4(
+    contact: ContactModel,
+    fm: ForceModel,
+) -> (Plant<4>, BeamModes, flexhil_plant::PlantSpec) {
+    let s = spec(2, contact, fm);
+    let m = BeamModes::new(&s.arm.beam, 2).unwrap();
+    (Plant::<4>::new(&s, &m), m, s)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn mass_matrix_is_spd_and_gives_the_kinetic_energy(
+        th in prop::array::uniform2(-3.0f64..3.0),
+        q in prop::array::uniform4(-0.1f64..0.1),
+        thd in prop::array::uniform2(-5.0f64..5.0),
+        qd in prop::array::uniform4(-1.0f64..1.0),
+    ) {
+        let s = spec(4, ContactModel::None, ForceModel::Physical);
+        let m = BeamModes::new(&s.arm.beam, 4).unwrap();
+        let p = Plant::<6>::new(&s, &m);
+        let z = [th[0], th[1], q[0], q[1], q[2], q[3]];
+        let zd = [thd[0], thd[1], qd[0], qd[1], qd[2], qd[3]];
+        let mm = p.mass_matrix_at(&z);
+        prop_assert!((mm - mm.transpose()).abs().max() < 1e-14);
+        let eig = mm.symmetric_eigenvalues();
+        prop_assert!(eig.min() > 0.0, "eigenvalues {eig}");
+        let v = nalgebra::SVector::<f64, 6>::from_column_slice(&zd);
+        let t_m = 0.5 * v.dot(&(mm * v));
+        let t_d = kinetic_energy_direct(&s.arm, &m, &z, &zd);
+        prop_assert!(((t_m - t_d) / t_d).abs() < 1e-10, "{t_m} vs {t_d}");
+    }
+}
+
+/// `h = Ṁż − ½∂(żᵀMż)/∂z` against central differences of `M`.
+#[test]
+fn velocity_terms_match_finite_differences_of_the_mass_matrix() {
+    use flexhil_plant::mass_matrix::Inertia;
+    use nalgebra::SVector;
+    let s = spec(3, ContactModel::None, ForceModel::Physical);
+    let m = BeamModes::new(&s.arm.beam, 3).unwrap();
+    let inertia = Inertia::<5>::new(&s.arm, &m);
+    let z = SVector::<f64, 5>::from([0.3, 1.1, 0.02, -0.004, 0.001]);
+    let zd = SVector::<f64, 5>::from([0.7, -1.3, 0.3, 0.2, -0.1]);
+    let eps = 1e-6;
+    let mut mdot = nalgebra::SMatrix::<f64, 5, 5>::zeros();
+    let mut grad = SVector::<f64, 5>::zeros();
+    for k in 0..5 {
+        let mut zp = z;
+        let mut zm = z;
+        zp[k] += eps;
+        zm[k] -= eps;
+        let dm = (inertia.mass_matrix(&zp) - inertia.mass_matrix(&zm)) / (2.0 * eps);
+        mdot += dm * zd[k];
+        grad[k] = 0.5 * zd.dot(&(dm * zd));
+    }
+    let h_fd = mdot * zd - grad;
+    let h = inertia.velocity_terms(&z, &zd);
+    assert!(
+        (h - h_fd).abs().max() < 1e-7 * h.abs().max(),
+        "{h} vs {h_fd}"
+    );
+}
+
+fn free_state(p: &mut Plant<4>) {
+    p.set_state(0.0, &[0.4, 1.0, 0.01, -0.0005], &[0.8, -1.5, 0.05, 0.02]);
+}
+
+#[test]
+fn energy_is_conserved_in_free_motion() {
+    let (mut p, _, _) = plant4(ContactModel::None, ForceModel::Physical);
+    free_state(&mut p);
+    let e0 = p.energy_j();
+    let mut worst: f64 = 0.0;
+    for _ in 0..4000 {
+        p.advance(0.5e-3, [0.0, 0.0]);
+        worst = worst.max(((p.energy_j() - e0) / e0).abs());
+    }
+    assert!(worst < 1e-6, "relative energy drift {worst:e}");
+}
+
+#[test]
+fn angular_momentum_about_joint_one_is_conserved_under_a_joint_two_pulse() {
+    let (mut p, m, s) = plant4(ContactModel::None, ForceModel::Physical);
+    free_state(&mut p);
+    let l = |p: &Plant<4>| angular_momentum_direct(&s.arm, &m, p.z(), p.zd());
+    let l0 = l(&p);
+    let mut worst: f64 = 0.0;
+    for k in 0..2000 {
+        let tau2 = if (200..400).contains(&k) { 2.0 } else { 0.0 };
+        p.advance(1e-3, [0.0, tau2]);
+        worst = worst.max(((l(&p) - l0) / l0).abs());
+    }
+    // the pulse really moved the arm
+    assert!(p.zd()[1].abs() > 0.1);
+    assert!(worst < 1e-6, "relative momentum drift {worst:e}");
+}
+
+fn rigid_energy_test(fm: ForceModel) {
+    let (mut p, _, _) = plant4(ContactModel::Rigid, fm);
+    p.place_on_surface(0.4, 0.6, 0.0).unwrap();
+    // excite the beam too
+    let mut zd = p.zd().to_vec();
+    zd[2] = 0.05;
+    let z = p.z().to_vec();
+    p.set_state(0.0, &z, &zd);
+    // velocities back on the constraint
+    p.advance(1e-9, [0.0, 0.0]);
+    let e0 = p.energy_j();
+    let (mut worst_e, mut worst_omega): (f64, f64) = (0.0, 0.0);
+    let mut fmax: f64 = 0.0;
+    for _ in 0..2000 {
+        p.advance(1e-3, [0.0, 0.0]);
+        let t = p.truth();
+        worst_e = worst_e.max(((p.energy_j() - e0) / e0).abs());
+        worst_omega = worst_omega.max(t.constraint_m.abs());
+        fmax = fmax.max(t.contact_force_n.abs());
+    }
+    assert!(fmax > 0.01, "the constraint did work: max |f_n| = {fmax}");
+    assert!(worst_e < 1e-6, "{fm:?}: relative energy drift {worst_e:e}");
+    assert!(worst_omega < 1e-9, "{fm:?}: |Ω| = {worst_omega:e}");
+}
+
+#[test]
+fn rigid_contact_conserves_energy_paper_model() {
+    rigid_energy_test(ForceModel::Paper);
+}
+
+#[test]
+fn rigid_contact_conserves_energy_physical_model() {
+    rigid_energy_test(ForceModel::Physical);
+}
+
+#[test]
+fn rigid_static_equilibrium_needs_the_returned_torques() {
+    for fm in [ForceModel::Paper, ForceModel::Physical] {
+        let (mut p, _, _) = plant4(ContactModel::Rigid, fm);
+        let tau = p.place_on_surface(0.4, 0.0, 10.0).unwrap();
+        for _ in 0..500 {
+            p.advance(1e-3, tau);
+        }
+        let t = p.truth();
+        assert!(
+            (t.contact_force_n - 10.0).abs() < 1e-6,
+            "{fm:?}: f_n = {}",
+            t.contact_force_n
+        );
+        assert!(t.dtheta_rad_per_s[0].abs() < 1e-9 && t.dq_m_per_s[0].abs() < 1e-9);
+        if fm == ForceModel::Physical {
+            // the spec: about 0.09 m of deflection at θ1 = 0.4 under 10 N
+            assert!(
+                (t.tip_deflection_m.abs() - 0.09).abs() < 0.01,
+                "w_E = {}",
+                t.tip_deflection_m
+            );
+        } else {
+            assert!(t.tip_deflection_m.abs() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn compliant_wall_stops_a_pushing_tip_and_lets_a_pulled_tip_lift_off() {
+    let mut s = spec(
+        2,
+        ContactModel::Compliant {
+            stiffness_n_per_m: 2e4,
+            damping_n_s_per_m: 50.0,
+        },
+        ForceModel::Paper,
+    );
+    s.arm.joint_friction_n_m_s_per_rad = [0.5, 0.5];
+    s.arm.modal_damping_ratio = 0.1;
+    let (mut arm, _) = AnyPlant::new(&s).unwrap();
+    arm.place_on_surface(0.4, 0.0, 0.0).unwrap();
+    // the torque that presses 5 N at this pose
+    let g = s
+        .geometry()
+        .joint_gradient(0.4, s.geometry().psi(0.4).unwrap());
+    let push = [5.0 * g[0], 5.0 * g[1]];
+    // A wall holds the normal direction only: a PD on θ1 holds the tangential one.
+    let hold = |t: &flexhil_plant::Truth, base: [f64; 2]| {
+        [
+            base[0] + 20.0 * (0.4 - t.theta_rad[0]) - 2.0 * t.dtheta_rad_per_s[0],
+            base[1],
+        ]
+    };
+    for _ in 0..3000 {
+        let t = arm.truth();
+        arm.advance(1e-3, hold(&t, push));
+    }
+    let t = arm.truth();
+    assert!(
+        t.dtheta_rad_per_s[0].abs() < 1e-3,
+        "tip stopped: {:?}",
+        t.dtheta_rad_per_s
+    );
+    assert!(
+        (t.contact_force_n - 5.0).abs() < 0.05,
+        "f_n = {}",
+        t.contact_force_n
+    );
+    assert!(
+        t.constraint_m > 0.0 && t.constraint_m < 1e-3,
+        "penetration {}",
+        t.constraint_m
+    );
+    let pull = [-push[0], -push[1]];
+    let mut lifted = false;
+    for _ in 0..500 {
+        let t = arm.truth();
+        arm.advance(1e-3, hold(&t, pull));
+        let t = arm.truth();
+        if t.constraint_m < -1e-3 {
+            lifted = true;
+            assert_eq!(t.contact_force_n, 0.0);
+        }
+    }
+    assert!(lifted, "tip left the wall");
+    // push again: the tip strikes the wall again and is stopped
+    let mut struck = false;
+    for _ in 0..3000 {
+        let t = arm.truth();
+        arm.advance(1e-3, hold(&t, push));
+        struck |= arm.truth().contact_force_n > 0.0;
+    }
+    assert!(struck);
+    let t = arm.truth();
+    assert!((t.contact_force_n - 5.0).abs() < 0.1, "{t:?}");
+}
+
+#[test]
+fn non_finite_torque_is_replaced_and_flagged() {
+    let (mut p, _, _) = plant4(ContactModel::Rigid, ForceModel::Paper);
+    p.place_on_surface(0.4, 0.0, 0.0).unwrap();
+    let flags = p.advance(1e-3, [f64::NAN, f64::INFINITY]);
+    assert_ne!(flags & flexhil_signals::status::NON_FINITE_TORQUE, 0);
+    assert!(p.z().iter().all(|x| x.is_finite()));
+    let flags = p.advance(1e-3, [1e9, 0.0]);
+    assert_ne!(flags & flexhil_signals::status::TORQUE_SATURATED, 0);
+}

@@ -1,0 +1,49 @@
+//! The hardware interface of the two-link arm, in SI units.
+//!
+//! The controller sees the arm only through [`Measurement`] and drives it only through
+//! [`TorqueCommand`]: whether the other side is the offline plant, the HIL emulator or a real
+//! motor driver is invisible to it (the ros2_control split of hardware from controller).
+#![deny(missing_docs)]
+
+/// What a real motor driver reports at one sampling instant (`../shared/spec/plant-model.md`,
+/// "Sensors"). Never contains ground truth that a real rig could not measure.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Measurement {
+    /// Sampling time, seconds since the start of the run.
+    pub t_s: f64,
+    /// Joint angles `θ1, θ2`, rad.
+    pub theta_rad: [f64; 2],
+    /// Joint velocities `θ̇1, θ̇2`, rad/s.
+    pub dtheta_rad_per_s: [f64; 2],
+    /// Tip deflection `w_E` of link 2 from its strain gauges, m.
+    pub tip_deflection_m: f64,
+    /// Tip force along `−e_a` (the paper's axial force `Q`, eq. (47)), N.
+    pub tip_force_axial_n: f64,
+    /// Tip force along `e_n` (transverse to the undeformed link 2), N.
+    pub tip_force_transverse_n: f64,
+    /// Status bits of the driver, see [`status`].
+    pub status: u32,
+}
+
+/// Status bits carried by a [`Measurement`].
+pub mod status {
+    /// The last torque command held NaN or infinity and was replaced by zero.
+    pub const NON_FINITE_TORQUE: u32 = 1 << 0;
+    /// The last torque command exceeded the limit and was saturated.
+    pub const TORQUE_SATURATED: u32 = 1 << 1;
+    /// The emulated contact pulled on the tip (`f_n < 0`): unphysical for a real surface.
+    pub const CONTACT_PULLING: u32 = 1 << 2;
+    /// The plant's mass matrix could not be factorised: the state is held.
+    pub const NUMERICAL_FAULT: u32 = 1 << 3;
+    /// Commands were late for longer than allowed: the safe action is applied.
+    pub const SAFE_ACTION: u32 = 1 << 4;
+    /// The command used this tick is a held (stale) one.
+    pub const COMMAND_HELD: u32 = 1 << 5;
+}
+
+/// Joint torques commanded to the drivers, N·m.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TorqueCommand {
+    /// `τ1` (joint 1 against the base) and `τ2` (joint 2, link 1 against link 2's shaft), N·m.
+    pub tau_n_m: [f64; 2],
+}

@@ -1,0 +1,163 @@
+//! The offline simulator: plant and controller in lockstep at the control period, in one
+//! process, deterministic and as fast as the machine allows.
+//!
+//! Tick `k` at `t_k = k·T`: the sensors are read (the force as it was at the end of the last
+//! interval, before the new torque), the controller computes `τ_k`, the row `(t_k, state, τ_k)`
+//! is recorded, and the plant advances by `T` under `τ_k`. A row's torque is the one applied
+//! from its time until the next row's.
+#![deny(missing_docs)]
+
+mod trace;
+
+pub use trace::CsvTrace;
+
+use flexhil_config::{InitialKind, Scenario};
+use flexhil_control::{AnyController, Controller};
+use flexhil_plant::{Arm, PlantError, Truth};
+use flexhil_signals::Measurement;
+use std::time::{Duration, Instant};
+
+/// Why a simulation could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// The plant could not be built or placed.
+    #[error("plant: {0}")]
+    Plant(#[from] PlantError),
+}
+
+/// One control tick.
+#[derive(Debug, Clone, Copy)]
+pub struct Row {
+    /// The ground truth at the tick.
+    pub truth: Truth,
+    /// What the controller saw.
+    pub measurement: Measurement,
+    /// The torque commanded for the coming interval, N·m (before saturation).
+    pub tau_n_m: [f64; 2],
+}
+
+/// The plant, its controller and the clock.
+pub struct Simulation {
+    /// The emulated arm.
+    pub arm: Arm,
+    /// The controller.
+    pub controller: AnyController,
+    period_s: f64,
+    ticks: u64,
+}
+
+/// Figures of a finished run.
+#[derive(Debug, Clone, Copy)]
+pub struct Summary {
+    /// Simulated time, s.
+    pub duration_s: f64,
+    /// Control ticks.
+    pub ticks: u64,
+    /// Wall-clock time, s.
+    pub wall_s: f64,
+    /// Largest `|Ω|` of the held point, m.
+    pub max_abs_constraint_m: f64,
+    /// Smallest and largest `f_n`, N.
+    pub contact_force_range_n: [f64; 2],
+    /// Largest `|w_E|`, m.
+    pub max_abs_tip_deflection_m: f64,
+    /// Energy at the end, J.
+    pub final_energy_j: f64,
+}
+
+impl Summary {
+    /// Simulated seconds per wall second.
+    pub fn real_time_factor(&self) -> f64 {
+        self.duration_s / self.wall_s.max(1e-12)
+    }
+}
+
+impl std::fmt::Display for Summary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "duration        {:.3} s simulated", self.duration_s)?;
+        writeln!(f, "ticks           {}", self.ticks)?;
+        writeln!(f, "wall time       {:.3} s", self.wall_s)?;
+        writeln!(f, "real-time x     {:.0}", self.real_time_factor())?;
+        writeln!(f, "max |Omega|     {:.3e} m", self.max_abs_constraint_m)?;
+        writeln!(
+            f,
+            "f_n range       [{:.4}, {:.4}] N",
+            self.contact_force_range_n[0], self.contact_force_range_n[1]
+        )?;
+        writeln!(f, "max |w_E|       {:.4e} m", self.max_abs_tip_deflection_m)?;
+        write!(f, "final energy    {:.6e} J", self.final_energy_j)
+    }
+}
+
+impl Simulation {
+    /// Build and place the plant and its controller as the scenario says.
+    pub fn new(s: &Scenario) -> Result<Self, SimError> {
+        let mut arm = Arm::new(&s.plant_spec())?;
+        let i = &s.initial;
+        let hold = match i.kind {
+            InitialKind::OnSurface => {
+                arm.plant
+                    .place_on_surface(i.theta1_rad, i.dtheta1_rad_per_s, i.static_force_n)?
+            }
+            InitialKind::Free => {
+                arm.plant
+                    .set_state(i.theta_rad, i.dtheta_rad_per_s, &i.q_m, &i.dq_m_per_s)?;
+                [0.0; 2]
+            }
+        };
+        let pose = arm.truth().theta_rad;
+        Ok(Simulation {
+            controller: s.controller(pose, hold),
+            arm,
+            period_s: s.timing.control_period_s,
+            ticks: 0,
+        })
+    }
+
+    /// One control tick; returns its row. No allocation.
+    #[inline]
+    pub fn tick(&mut self) -> Row {
+        let truth = self.arm.truth();
+        let measurement = self.arm.measure_truth(&truth);
+        let cmd = self.controller.step(&measurement);
+        self.arm.step(self.period_s, cmd.tau_n_m);
+        self.ticks += 1;
+        Row {
+            truth,
+            measurement,
+            tau_n_m: cmd.tau_n_m,
+        }
+    }
+
+    /// Run for `duration_s` (rounded to whole ticks), handing every row to `on_row`.
+    pub fn run(&mut self, duration_s: f64, mut on_row: impl FnMut(&Row)) -> Summary {
+        let n = (duration_s / self.period_s).round().max(0.0) as u64;
+        let start = Instant::now();
+        let mut max_om: f64 = 0.0;
+        let mut f_rng = [f64::INFINITY, f64::NEG_INFINITY];
+        let mut max_w: f64 = 0.0;
+        for _ in 0..n {
+            let r = self.tick();
+            max_om = max_om.max(r.truth.constraint_m.abs());
+            f_rng[0] = f_rng[0].min(r.truth.contact_force_n);
+            f_rng[1] = f_rng[1].max(r.truth.contact_force_n);
+            max_w = max_w.max(r.truth.tip_deflection_m.abs());
+            on_row(&r);
+        }
+        let wall = start.elapsed().max(Duration::from_nanos(1));
+        Summary {
+            duration_s: n as f64 * self.period_s,
+            ticks: n,
+            wall_s: wall.as_secs_f64(),
+            max_abs_constraint_m: max_om,
+            contact_force_range_n: f_rng,
+            max_abs_tip_deflection_m: max_w,
+            final_energy_j: self.arm.plant.energy_j(),
+        }
+    }
+
+    /// Control period, s.
+    pub fn period_s(&self) -> f64 {
+        self.period_s
+    }
+}

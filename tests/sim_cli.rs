@@ -1,0 +1,153 @@
+//! `flexhil sim` end to end: the default scenario, the CSV trace, determinism, bad input.
+mod common;
+
+use common::*;
+
+fn read_csv(p: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut r = csv::Reader::from_path(p).unwrap();
+    let header = r.headers().unwrap().iter().map(String::from).collect();
+    let rows = r
+        .records()
+        .map(|rec| {
+            rec.unwrap()
+                .iter()
+                .map(|x| x.parse::<f64>().unwrap())
+                .collect()
+        })
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn default_sim_writes_one_row_per_tick_with_the_required_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("run.csv");
+    let out = flexhil(&["sim", "--duration", "0.5", "--csv", csv.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    for word in ["duration", "ticks", "wall time", "real-time"] {
+        assert!(stdout.contains(word), "summary lacks {word}: {stdout}");
+    }
+    let (h, rows) = read_csv(&csv);
+    for c in [
+        "t",
+        "theta1",
+        "theta2",
+        "dtheta1",
+        "dtheta2",
+        "q1",
+        "q2",
+        "dq1",
+        "dq2",
+        "tau1",
+        "tau2",
+        "tip_x",
+        "tip_y",
+        "tip_deflection",
+        "contact_force",
+    ] {
+        assert!(h.iter().any(|x| x == c), "missing column {c} in {h:?}");
+    }
+    assert_eq!(rows.len(), 500);
+    let t = h.iter().position(|x| x == "t").unwrap();
+    assert_eq!(rows[0][t], 0.0);
+    assert!((rows[499][t] - 0.499).abs() < 1e-12);
+    // the paper's pose on X + Y = 1: theta2 = Psi(0.4) ≈ 1.0875
+    let th2 = h.iter().position(|x| x == "theta2").unwrap();
+    assert!((rows[0][th2] - 1.0875).abs() < 1e-3);
+    // tip on the surface
+    let (x, y) = (
+        h.iter().position(|c| c == "tip_x").unwrap(),
+        h.iter().position(|c| c == "tip_y").unwrap(),
+    );
+    for r in &rows {
+        assert!((r[x] + r[y] - 1.0).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn sim_is_deterministic() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("a.csv");
+    let b = dir.path().join("b.csv");
+    let cfg = root().join("tests/data/open_loop_noisy.toml");
+    for p in [&a, &b] {
+        let out = flexhil(&[
+            "sim",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--csv",
+            p.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let (ta, tb) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    assert!(ta.len() > 1000);
+    assert_eq!(ta, tb, "two runs of the same scenario differ");
+}
+
+fn refused(toml: &str, needles: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("bad.toml");
+    std::fs::write(&p, toml).unwrap();
+    let out = flexhil(&["sim", "--config", p.to_str().unwrap(), "--duration", "0.01"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "exit code for {toml:?}: {err}");
+    for n in needles {
+        assert!(err.contains(n), "message for {toml:?} lacks {n:?}: {err}");
+    }
+}
+
+#[test]
+fn each_class_of_bad_configuration_is_refused_with_exit_code_2() {
+    refused("[plant]\nmodes = 5\n", &["plant.modes", "5", "1 to 4"]);
+    refused("[plant]\nmodes = 0\n", &["plant.modes", "1 to 4"]);
+    refused("[plant]\nl2_m = 0.0\n", &["plant.l2_m", "> 0"]);
+    refused("[plant]\nm2_kg = -0.2\n", &["plant.m2_kg", ">= 0"]);
+    refused("[plant]\nmass = 1.0\n", &["unknown field", "mass"]);
+    refused("[plant]\nl1_m = \"long\"\n", &["l1_m", "invalid type"]);
+    refused("[contact]\nmodel = \"sticky\"\n", &["sticky", "rigid"]);
+    refused(
+        "[contact]\nc_m = 5.0\n",
+        &["initial.theta1_rad", "out of the arm's reach"],
+    );
+    refused(
+        "[initial]\ntheta1_rad = 2.5\n",
+        &["initial.theta1_rad", "theta1 in about"],
+    );
+    refused(
+        "[contact]\na = 0.0\nb = 0.0\n",
+        &["contact.a", "nonzero normal"],
+    );
+    refused(
+        "[timing]\ncontrol_period_s = 0.0\n",
+        &["timing.control_period_s", "allowed"],
+    );
+    refused(
+        "[initial]\nkind = \"free\"\nq_m = [0.0]\n",
+        &["initial.q_m", "2 entries"],
+    );
+    refused(
+        "[controller]\nkind = \"open-loop\"\n[controller.open_loop]\nschedule = [{ t_s = 1.0, tau_n_m = [0.0, 0.0] }, { t_s = 0.5, tau_n_m = [0.0, 0.0] }]\n",
+        &["schedule[1].t_s", "increasing"],
+    );
+    refused("this is not toml", &["bad.toml"]);
+}
+
+#[test]
+fn missing_file_and_bad_duration_are_clear_errors() {
+    let out = flexhil(&["sim", "--config", "/nonexistent/x.toml"]);
+    assert_ne!(out.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/x.toml"));
+    let out = flexhil(&["sim", "--duration", "-1"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--duration"));
+}
