@@ -229,13 +229,10 @@ impl Scenario {
     }
 }
 
-/// "reachable for θ1 in [lo, hi] rad" by a scan of `Ψ`'s domain.
+/// "allowed: theta1 in about [lo, hi] rad".
 pub(crate) fn reach(g: &ContactGeometry) -> String {
-    let n = 20_000;
-    let xs = (0..=n).map(|k| -std::f64::consts::PI + std::f64::consts::TAU * k as f64 / n as f64);
-    let ok: Vec<f64> = xs.filter(|&x| g.psi(x).is_some()).collect();
-    match (ok.first(), ok.last()) {
-        (Some(lo), Some(hi)) => format!("allowed: theta1 in about [{lo:.3}, {hi:.3}] rad"),
-        _ => "the surface is out of reach for every theta1".to_string(),
+    match g.task().reach_rad() {
+        Some([lo, hi]) => format!("allowed: theta1 in about [{lo:.3}, {hi:.3}] rad"),
+        None => "the surface is out of reach for every theta1".to_string(),
     }
 }

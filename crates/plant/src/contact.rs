@@ -9,34 +9,7 @@ use nalgebra::SVector;
 
 use crate::Trig;
 
-/// A straight surface `a·X + b·Y = c` with `(a, b)` normalised to a unit vector.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Surface {
-    /// x component of the unit normal.
-    pub a: f64,
-    /// y component of the unit normal.
-    pub b: f64,
-    /// Distance of the line from the origin along the normal, m.
-    pub c_m: f64,
-}
-
-impl Surface {
-    /// The line `a·X + b·Y = c`, rescaled so that `(a, b)` is a unit vector. `None` when
-    /// `(a, b)` is zero or not finite.
-    pub fn new(a: f64, b: f64, c: f64) -> Option<Self> {
-        let n = a.hypot(b);
-        (n > 0.0 && n.is_finite() && c.is_finite()).then(|| Surface {
-            a: a / n,
-            b: b / n,
-            c_m: c / n,
-        })
-    }
-
-    /// The paper's `X + Y = 1`.
-    pub fn paper() -> Self {
-        Surface::new(1.0, 1.0, 1.0).expect("valid")
-    }
-}
+pub use flexhil_kinematics::{Surface, TaskGeometry};
 
 /// Which point the surface holds and where its force acts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -158,31 +131,22 @@ impl ContactGeometry {
         }
     }
 
-    /// `Ψ(θ1)`: the `θ2` that puts the undeformed tip on the surface, on the branch of the
-    /// paper's closed form (elbow away from the surface). `None` where the surface is out of
-    /// reach.
+    /// The task geometry (lengths and surface) this contact acts on.
+    pub fn task(&self) -> TaskGeometry {
+        TaskGeometry {
+            l1_m: self.l1_m,
+            l2_m: self.l2_m,
+            surface: self.surface,
+        }
+    }
+
+    /// `Ψ(θ1)` of the undeformed tip; `None` where the surface is out of reach.
     pub fn psi(&self, theta1_rad: f64) -> Option<f64> {
-        let Surface { a, b, c_m } = self.surface;
-        let (s1, c1) = theta1_rad.sin_cos();
-        let s = (c_m - self.l1_m * (a * c1 + b * s1)) / self.l2_m;
-        (s.abs() <= 1.0).then(|| std::f64::consts::PI - s.asin() - a.atan2(b) - theta1_rad)
+        self.task().psi(theta1_rad, 0.0)
     }
 
-    /// `ξ = dΨ/dθ1 = −b1/b2` (the paper's eq. (15)), with `b_i = ∂Ω/∂θ_i` of the undeformed tip.
-    pub fn xi(&self, theta1_rad: f64, theta2_rad: f64) -> f64 {
-        let [b1, b2] = self.joint_gradient(theta1_rad, theta2_rad);
-        -b1 / b2
-    }
-
-    /// `[b1, b2] = ∂Ω/∂θ` of the undeformed tip (the paper's `b1`, `b2` of eq. (17)).
+    /// `[b1, b2] = ∂Ω/∂θ` of the undeformed tip.
     pub fn joint_gradient(&self, theta1_rad: f64, theta2_rad: f64) -> [f64; 2] {
-        let Surface { a, b, .. } = self.surface;
-        let (s1, c1) = theta1_rad.sin_cos();
-        let (sp, cp) = (theta1_rad + theta2_rad).sin_cos();
-        let n_en = -a * sp + b * cp;
-        [
-            self.l1_m * (-a * s1 + b * c1) + self.l2_m * n_en,
-            self.l2_m * n_en,
-        ]
+        self.task().gradient([theta1_rad, theta2_rad], 0.0)
     }
 }
