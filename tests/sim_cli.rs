@@ -59,13 +59,13 @@ fn default_sim_writes_one_row_per_tick_with_the_required_columns() {
     // the paper's pose on X + Y = 1: theta2 = Psi(0.4) ≈ 1.0875
     let th2 = h.iter().position(|x| x == "theta2").unwrap();
     assert!((rows[0][th2] - 1.0875).abs() < 1e-3);
-    // tip on the surface
-    let (x, y) = (
-        h.iter().position(|c| c == "tip_x").unwrap(),
-        h.iter().position(|c| c == "tip_y").unwrap(),
-    );
+    // the paper model holds the undeformed tip on X + Y = 1: the deflected tip is off the
+    // surface by at most the deflection
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    let (x, y, w) = (col("tip_x"), col("tip_y"), col("tip_deflection"));
     for r in &rows {
-        assert!((r[x] + r[y] - 1.0).abs() < 1e-9);
+        let off = (r[x] + r[y] - 1.0).abs() / 2f64.sqrt();
+        assert!(off <= r[w].abs() + 1e-9, "{off} vs {}", r[w]);
     }
 }
 

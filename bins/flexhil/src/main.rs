@@ -10,7 +10,9 @@
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use flexhil_config::{ConfigError, Scenario};
-use flexhil_sim::{CsvTrace, Simulation};
+use flexhil_control::rnn::Weights;
+use flexhil_control::AnyController;
+use flexhil_sim::{CsvTrace, Metrics, Simulation};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -38,6 +40,12 @@ enum Command {
         /// Write one CSV row per control tick here.
         #[arg(long)]
         csv: Option<PathBuf>,
+        /// Start the RNN controller from weights saved by --save-weights.
+        #[arg(long)]
+        load_weights: Option<PathBuf>,
+        /// Save the RNN controller's weights (JSON) at the end of the run.
+        #[arg(long)]
+        save_weights: Option<PathBuf>,
     },
     /// Measure the offline simulator's speed (simulated s per wall s).
     Bench {
@@ -71,10 +79,45 @@ fn duration(d: Option<f64>, s: &Scenario) -> Result<f64, ExitCode> {
     }
 }
 
+/// Weight files: `[joint 1, joint 2]` as JSON.
+fn load_weights(sim: &mut Simulation, path: &std::path::Path) -> anyhow::Result<()> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let w: [Weights; 2] = serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{}: not a weights file of `flexhil sim --save-weights`",
+            path.display()
+        )
+    })?;
+    let AnyController::Hybrid(law) = &mut sim.controller else {
+        anyhow::bail!("--load-weights needs controller.kind = \"rnn\"");
+    };
+    if !law
+        .set_weights(&w)
+        .with_context(|| format!("loading {}", path.display()))?
+    {
+        anyhow::bail!("--load-weights needs controller.kind = \"rnn\"");
+    }
+    Ok(())
+}
+
+fn save_weights(sim: &Simulation, path: &std::path::Path) -> anyhow::Result<()> {
+    let AnyController::Hybrid(law) = &sim.controller else {
+        anyhow::bail!("--save-weights needs controller.kind = \"rnn\"");
+    };
+    let w = law
+        .weights()
+        .context("--save-weights needs controller.kind = \"rnn\"")?;
+    std::fs::write(path, serde_json::to_string_pretty(&w)?)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
 fn sim(
     config: Option<PathBuf>,
     dur: Option<f64>,
     csv: Option<PathBuf>,
+    weights_in: Option<PathBuf>,
+    weights_out: Option<PathBuf>,
 ) -> anyhow::Result<ExitCode> {
     let s = match load(config.as_deref()) {
         Ok(s) => s,
@@ -85,7 +128,11 @@ fn sim(
         Err(code) => return Ok(code),
     };
     let mut sim = Simulation::new(&s).context("building the simulation")?;
+    if let Some(p) = &weights_in {
+        load_weights(&mut sim, p)?;
+    }
     let n_modes = s.plant.modes;
+    let mut metrics = Metrics::new(&s);
     let summary = match csv {
         Some(path) => {
             let file = std::fs::File::create(&path)
@@ -93,6 +140,7 @@ fn sim(
             let mut trace = CsvTrace::new(std::io::BufWriter::new(file), n_modes)?;
             let mut err = None;
             let summary = sim.run(d, |r| {
+                metrics.add(r);
                 if err.is_none() {
                     err = trace.write(r).err();
                 }
@@ -103,9 +151,15 @@ fn sim(
             trace.flush()?;
             summary
         }
-        None => sim.run(d, |_| {}),
+        None => sim.run(d, |r| metrics.add(r)),
     };
     println!("{summary}");
+    if d > metrics.from_s {
+        println!("{}", metrics.figures());
+    }
+    if let Some(p) = &weights_out {
+        save_weights(&sim, p)?;
+    }
     Ok(ExitCode::SUCCESS)
 }
 
@@ -138,7 +192,9 @@ fn main() -> anyhow::Result<ExitCode> {
             config,
             duration,
             csv,
-        } => sim(config, duration, csv),
+            load_weights,
+            save_weights,
+        } => sim(config, duration, csv, load_weights, save_weights),
         Command::Bench {
             config,
             duration,

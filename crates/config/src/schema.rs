@@ -1,7 +1,10 @@
 //! The scenario schema. Defaults are the paper's set-up (Table I, `X + Y = 1`, rigid contact,
 //! the `paper` force model); `config/default.toml` spells every one of them out.
 
+use flexhil_control::hybrid::{HybridGains, HybridLaw, Networks, Reference};
+use flexhil_control::rnn::{DiagonalRnn, LearningRates};
 use flexhil_control::{open_loop, pd_hold::PdHold, AnyController};
+use flexhil_kinematics::TaskGeometry;
 use flexhil_plant::contact::{ContactModel, ForceModel, Surface};
 use flexhil_plant::sensors::{ChannelSpec, SensorSpec};
 use flexhil_plant::{ArmParams, BeamParams, PlantSpec};
@@ -19,6 +22,8 @@ pub struct Scenario {
     pub sensors: SensorsSection,
     /// Initial state.
     pub initial: InitialSection,
+    /// Desired motion and force.
+    pub reference: ReferenceSection,
     /// The controller.
     pub controller: ControllerSection,
     /// Control period and integrator.
@@ -193,6 +198,9 @@ pub struct InitialSection {
     pub theta1_rad: f64,
     /// `on_surface`: joint-1 velocity, rad/s (`θ̇2` follows from the constraint).
     pub dtheta1_rad_per_s: f64,
+    /// `on_surface`: start at the reference's velocity `ν̇1d(0)` instead of
+    /// `dtheta1_rad_per_s` (no jolt into a moving reference: the first mode stays quiet).
+    pub match_reference_velocity: bool,
     /// `on_surface`: the pressing force the initial pose is in static equilibrium under, N.
     pub static_force_n: f64,
     /// `free`: joint angles, rad.
@@ -211,6 +219,7 @@ impl Default for InitialSection {
             kind: InitialKind::OnSurface,
             theta1_rad: 0.4,
             dtheta1_rad_per_s: 0.0,
+            match_reference_velocity: true,
             static_force_n: 0.0,
             theta_rad: [0.4, 1.0],
             dtheta_rad_per_s: [0.0; 2],
@@ -220,10 +229,139 @@ impl Default for InitialSection {
     }
 }
 
+/// `[reference]`: `ν1d(t) = offset + amplitude·sin(2π·f·t)`, `ν2d = 0`, `f_d` with a ramp.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReferenceSection {
+    /// Offset, rad.
+    pub offset_rad: f64,
+    /// Amplitude, rad.
+    pub amplitude_rad: f64,
+    /// Frequency, Hz (the paper's 0.04π rad/s is 0.02 Hz).
+    pub frequency_hz: f64,
+    /// Desired contact force `f_d`, N (> 0: pressing).
+    pub force_n: f64,
+    /// Smooth ramp of `f_d` from `force_initial_n`, s (0: a step at t = 0).
+    pub force_ramp_s: f64,
+    /// Start of the ramp, N.
+    pub force_initial_n: f64,
+}
+
+impl Default for ReferenceSection {
+    fn default() -> Self {
+        ReferenceSection {
+            offset_rad: 0.4,
+            amplitude_rad: 0.3,
+            frequency_hz: 0.02,
+            force_n: 10.0,
+            force_ramp_s: 0.0,
+            force_initial_n: 0.0,
+        }
+    }
+}
+
+impl ReferenceSection {
+    /// As the controller's type.
+    pub fn reference(&self) -> Reference {
+        Reference {
+            offset_rad: self.offset_rad,
+            amplitude_rad: self.amplitude_rad,
+            frequency_hz: self.frequency_hz,
+            force_n: self.force_n,
+            force_ramp_s: self.force_ramp_s,
+            force_initial_n: self.force_initial_n,
+        }
+    }
+}
+
+/// `[controller.hybrid]`: gains of the composite law, shared by `rnn` and `pid`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HybridSection {
+    /// `kp1`, N·m/rad.
+    pub kp_n_m_per_rad: f64,
+    /// `kd1`, N·m·s/rad.
+    pub kd_n_m_s_per_rad: f64,
+    /// Position integral gain, `pid` only, N·m/(rad·s).
+    pub ki_n_m_per_rad_s: f64,
+    /// Force feedback gain, N/N (0 to 0.9).
+    pub force_gain: f64,
+    /// Force integral gain, 1/s.
+    pub force_integral_per_s: f64,
+    /// Anti-windup bound of the force integral, N.
+    pub force_integral_limit_n: f64,
+    /// Tip-deflection-rate feedback on joint 1, N·m·s/m.
+    pub deflection_rate_gain_n_m_s_per_m: f64,
+    /// Time constant of the filtered derivatives, s.
+    pub derivative_filter_s: f64,
+    /// Include the measured tip deflection in the constraint geometry (eq. (46)).
+    pub deflection_in_geometry: bool,
+    /// Torque limits of the controller, N·m.
+    pub torque_limit_n_m: [f64; 2],
+}
+
+impl Default for HybridSection {
+    fn default() -> Self {
+        HybridSection {
+            kp_n_m_per_rad: 100.0,
+            kd_n_m_s_per_rad: 20.0,
+            ki_n_m_per_rad_s: 200.0,
+            force_gain: 0.0,
+            force_integral_per_s: 20.0,
+            force_integral_limit_n: 5.0,
+            deflection_rate_gain_n_m_s_per_m: 10.0,
+            derivative_filter_s: 0.005,
+            deflection_in_geometry: false,
+            torque_limit_n_m: [20.0, 20.0],
+        }
+    }
+}
+
+/// `[controller.rnn]`: the networks and their learning.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RnnSection {
+    /// Hidden units per network, 1 to 32.
+    pub hidden_units: usize,
+    /// Seed of the weight initialisation.
+    pub seed: u64,
+    /// Input weights start uniform in ±this.
+    pub init_scale: f64,
+    /// Fraction of each learning-rate bound used, (0, 1).
+    pub learning_rate_fraction: f64,
+    /// Cap on the input and feedback layers' rates.
+    pub learning_rate_cap: f64,
+    /// No learning (the weights stay as loaded or initialised).
+    pub frozen: bool,
+    /// Multipliers of [position, velocity, acceleration] at the network input.
+    pub input_scale: [f64; 3],
+    /// Feed the desired motion rather than the measured one.
+    pub desired_inputs: bool,
+}
+
+impl Default for RnnSection {
+    fn default() -> Self {
+        RnnSection {
+            hidden_units: 10,
+            seed: 1,
+            init_scale: 0.5,
+            learning_rate_fraction: 0.1,
+            learning_rate_cap: 0.02,
+            frozen: false,
+            input_scale: [1.0, 10.0, 100.0],
+            desired_inputs: false,
+        }
+    }
+}
+
 /// Controller names.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ControllerKind {
+    /// The paper's law with a diagonal RNN per joint.
+    Rnn,
+    /// The same law without networks, PID position feedback.
+    Pid,
     /// Piecewise-constant torque schedule.
     OpenLoop,
     /// Joint PD to a fixed pose.
@@ -276,6 +414,10 @@ impl Default for PdHoldSection {
 pub struct ControllerSection {
     /// Which controller runs.
     pub kind: ControllerKind,
+    /// Gains of `rnn` and `pid`.
+    pub hybrid: HybridSection,
+    /// Networks of `rnn`.
+    pub rnn: RnnSection,
     /// Settings of `open-loop`.
     pub open_loop: OpenLoopSection,
     /// Settings of `pd-hold`.
@@ -285,7 +427,9 @@ pub struct ControllerSection {
 impl Default for ControllerSection {
     fn default() -> Self {
         ControllerSection {
-            kind: ControllerKind::PdHold,
+            kind: ControllerKind::Rnn,
+            hybrid: HybridSection::default(),
+            rnn: RnnSection::default(),
             open_loop: OpenLoopSection::default(),
             pd_hold: PdHoldSection::default(),
         }
@@ -376,6 +520,24 @@ impl Scenario {
         }
     }
 
+    /// The task geometry the controller is configured with.
+    pub fn task(&self) -> TaskGeometry {
+        TaskGeometry {
+            l1_m: self.plant.l1_m,
+            l2_m: self.plant.l2_m,
+            surface: self.surface(),
+        }
+    }
+
+    /// `θ̇1` at the start: the reference's velocity if `initial.match_reference_velocity`.
+    pub fn initial_dtheta1_rad_per_s(&self) -> f64 {
+        if self.initial.match_reference_velocity {
+            self.reference.reference().motion(0.0)[1]
+        } else {
+            self.initial.dtheta1_rad_per_s
+        }
+    }
+
     /// The surface, normalised (a validated scenario always has one).
     pub fn surface(&self) -> Surface {
         Surface::new(self.contact.a, self.contact.b, self.contact.c_m).unwrap_or(Surface::paper())
@@ -390,6 +552,43 @@ impl Scenario {
     ) -> AnyController {
         let c = &self.controller;
         match c.kind {
+            ControllerKind::Rnn | ControllerKind::Pid => {
+                let h = &c.hybrid;
+                let r = &c.rnn;
+                let pid = c.kind == ControllerKind::Pid;
+                let gains = HybridGains {
+                    kp_n_m_per_rad: h.kp_n_m_per_rad,
+                    kd_n_m_s_per_rad: h.kd_n_m_s_per_rad,
+                    ki_n_m_per_rad_s: if pid { h.ki_n_m_per_rad_s } else { 0.0 },
+                    force_gain: h.force_gain,
+                    force_integral_per_s: h.force_integral_per_s,
+                    force_integral_limit_n: h.force_integral_limit_n,
+                    deflection_rate_gain_n_m_s_per_m: h.deflection_rate_gain_n_m_s_per_m,
+                    derivative_filter_s: h.derivative_filter_s,
+                    deflection_in_geometry: h.deflection_in_geometry,
+                    torque_limit_n_m: h.torque_limit_n_m,
+                };
+                let networks = (!pid).then(|| Networks {
+                    nets: [
+                        DiagonalRnn::new(r.hidden_units, r.seed, r.init_scale),
+                        DiagonalRnn::new(r.hidden_units, r.seed.wrapping_add(1), r.init_scale),
+                    ],
+                    rates: LearningRates {
+                        fraction: r.learning_rate_fraction,
+                        cap: r.learning_rate_cap,
+                        frozen: r.frozen,
+                    },
+                    input_scale: r.input_scale,
+                    desired_inputs: r.desired_inputs,
+                });
+                AnyController::Hybrid(HybridLaw::new(
+                    self.task(),
+                    self.reference.reference(),
+                    gains,
+                    networks,
+                    self.timing.control_period_s,
+                ))
+            }
             ControllerKind::OpenLoop => {
                 let entries: Vec<(f64, [f64; 2])> = c
                     .open_loop

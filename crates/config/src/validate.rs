@@ -133,6 +133,7 @@ impl Scenario {
             InitialKind::OnSurface => {
                 finite("initial.theta1_rad", i.theta1_rad)?;
                 finite("initial.dtheta1_rad_per_s", i.dtheta1_rad_per_s)?;
+                finite("initial.static_force_n", i.static_force_n)?;
                 non_negative("initial.static_force_n", i.static_force_n)?;
                 if self.contact.model == ContactKind::None {
                     return Err(bad(
@@ -182,7 +183,78 @@ impl Scenario {
 
     fn validate_controller(&self) -> Check {
         let c = &self.controller;
+        let r = &self.reference;
+        finite("reference.offset_rad", r.offset_rad)?;
+        finite("reference.amplitude_rad", r.amplitude_rad)?;
+        non_negative("reference.frequency_hz", r.frequency_hz)?;
+        non_negative("reference.force_n", r.force_n)?;
+        non_negative("reference.force_ramp_s", r.force_ramp_s)?;
+        non_negative("reference.force_initial_n", r.force_initial_n)?;
+        let task = self.task();
+        for th1 in [
+            r.offset_rad - r.amplitude_rad.abs(),
+            r.offset_rad + r.amplitude_rad.abs(),
+        ] {
+            if task.psi(th1, 0.0).is_none() {
+                let allowed = match task.reach_rad() {
+                    Some([lo, hi]) => format!(
+                        "the trajectory leaves the arm's reach at theta1 = {th1:.3} rad; allowed: offset ± amplitude within [{lo:.3}, {hi:.3}] rad"
+                    ),
+                    None => "the surface is out of reach everywhere".to_string(),
+                };
+                return Err(bad(
+                    "reference.offset_rad, reference.amplitude_rad",
+                    (r.offset_rad, r.amplitude_rad),
+                    &allowed,
+                ));
+            }
+        }
+        let h = &c.hybrid;
+        non_negative("controller.hybrid.kp_n_m_per_rad", h.kp_n_m_per_rad)?;
+        non_negative("controller.hybrid.kd_n_m_s_per_rad", h.kd_n_m_s_per_rad)?;
+        non_negative("controller.hybrid.ki_n_m_per_rad_s", h.ki_n_m_per_rad_s)?;
+        range("controller.hybrid.force_gain", h.force_gain, 0.0, 0.9)?;
+        non_negative(
+            "controller.hybrid.force_integral_per_s",
+            h.force_integral_per_s,
+        )?;
+        non_negative(
+            "controller.hybrid.force_integral_limit_n",
+            h.force_integral_limit_n,
+        )?;
+        non_negative(
+            "controller.hybrid.deflection_rate_gain_n_m_s_per_m",
+            h.deflection_rate_gain_n_m_s_per_m,
+        )?;
+        non_negative(
+            "controller.hybrid.derivative_filter_s",
+            h.derivative_filter_s,
+        )?;
+        each(
+            "controller.hybrid.torque_limit_n_m",
+            &h.torque_limit_n_m,
+            positive,
+        )?;
+        let n = &c.rnn;
+        if !(1..=flexhil_control::rnn::MAX_HIDDEN).contains(&n.hidden_units) {
+            return Err(bad(
+                "controller.rnn.hidden_units",
+                n.hidden_units,
+                "allowed: 1 to 32",
+            ));
+        }
+        non_negative("controller.rnn.init_scale", n.init_scale)?;
+        if !(n.learning_rate_fraction > 0.0 && n.learning_rate_fraction < 1.0) {
+            return Err(bad(
+                "controller.rnn.learning_rate_fraction",
+                n.learning_rate_fraction,
+                "allowed: a fraction of the Theorem-1 bound, 0 < f < 1",
+            ));
+        }
+        non_negative("controller.rnn.learning_rate_cap", n.learning_rate_cap)?;
+        each("controller.rnn.input_scale", &n.input_scale, finite)?;
         match c.kind {
+            ControllerKind::Rnn | ControllerKind::Pid => {}
             ControllerKind::OpenLoop => {
                 let s = &c.open_loop.schedule;
                 if s.len() > MAX_ENTRIES {

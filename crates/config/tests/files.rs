@@ -20,10 +20,16 @@ fn default_toml_is_the_built_in_default() {
 }
 
 #[test]
-fn physical_toml_differs_only_in_the_force_model() {
+fn physical_toml_differs_only_in_the_force_model_and_its_force_loop() {
     let s = Scenario::load(&root().join("config/physical.toml")).unwrap();
     let mut d = Scenario::default();
     d.contact.force_model = ForceModelKind::Physical;
+    d.reference.force_ramp_s = 4.0;
+    d.reference.force_initial_n = 1.0;
+    d.initial.static_force_n = 1.0;
+    d.controller.hybrid.force_integral_per_s = 0.0;
+    d.controller.hybrid.deflection_rate_gain_n_m_s_per_m = 0.0;
+    d.controller.hybrid.deflection_in_geometry = true;
     assert_eq!(s, d);
 }
 

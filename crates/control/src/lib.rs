@@ -1,12 +1,16 @@
 //! Controllers of the two-link arm. Each is a pure, allocation-free `step` from a
 //! [`Measurement`] to a [`TorqueCommand`]; none knows whether the arm is emulated or real.
 //!
+//! - [`hybrid`]: the paper's composite position/force law, with a diagonal RNN per joint
+//!   ([`rnn`], the learning rule) or as the PID baseline.
 //! - [`open_loop`]: a piecewise-constant torque schedule.
 //! - [`pd_hold`]: joint PD to a fixed pose.
 #![deny(missing_docs)]
 
+pub mod hybrid;
 pub mod open_loop;
 pub mod pd_hold;
+pub mod rnn;
 
 pub use flexhil_signals::{Measurement, TorqueCommand};
 
@@ -15,6 +19,38 @@ pub trait Controller {
     /// The torque to apply from `m.t_s` until the next sample. Must not allocate, lock, log or
     /// panic, and must return finite torques for any input.
     fn step(&mut self, m: &Measurement) -> TorqueCommand;
+
+    /// What the last step computed (zeros for controllers without internals).
+    fn telemetry(&self) -> Telemetry {
+        Telemetry::default()
+    }
+}
+
+/// The controller's internals at one step, for recording and reports.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Telemetry {
+    /// Time of the step, s.
+    pub t_s: f64,
+    /// Joint errors `[ν1d − θ1, Ψ(ν1d) − θ2]`, rad.
+    pub e_rad: [f64; 2],
+    /// Joint-1 rate error, rad/s (joint 2: 0).
+    pub de_rad_per_s: [f64; 2],
+    /// `ν1d`, rad.
+    pub nu1d_rad: f64,
+    /// `f_d`, N.
+    pub force_desired_n: f64,
+    /// `f_n` estimated from the tip force sensor, N.
+    pub force_estimate_n: f64,
+    /// `f_d − f_n`, N.
+    pub force_error_n: f64,
+    /// `N1`, `N2`, N·m.
+    pub network_output_n_m: [f64; 2],
+    /// `ε1`, `ε2`: the feedback torques the networks learn from, N·m.
+    pub learning_error_n_m: [f64; 2],
+    /// `[α1, α2, α3]` used by each network.
+    pub learning_rate: [[f64; 3]; 2],
+    /// `ξ = dΨ/dν1`.
+    pub xi: f64,
 }
 
 /// Every controller kind, for static dispatch on the real-time path. Variants stay inline
@@ -26,6 +62,8 @@ pub enum AnyController {
     OpenLoop(open_loop::OpenLoop),
     /// See [`pd_hold::PdHold`].
     PdHold(pd_hold::PdHold),
+    /// See [`hybrid::HybridLaw`] (`rnn` and `pid`).
+    Hybrid(hybrid::HybridLaw),
 }
 
 impl Controller for AnyController {
@@ -34,8 +72,16 @@ impl Controller for AnyController {
         let cmd = match self {
             AnyController::OpenLoop(c) => c.step(m),
             AnyController::PdHold(c) => c.step(m),
+            AnyController::Hybrid(c) => c.step(m),
         };
         finite(cmd)
+    }
+
+    fn telemetry(&self) -> Telemetry {
+        match self {
+            AnyController::Hybrid(c) => c.telemetry(),
+            _ => Telemetry::default(),
+        }
     }
 }
 

@@ -377,8 +377,11 @@ impl<const N: usize> Plant<N> {
         let mut zd = SVector::<f64, N>::zeros();
         zd[0] = dtheta1_rad_per_s;
         zd[1] = -c.grad[0] * dtheta1_rad_per_s / c.grad[1];
+        // the torque that held the equilibrium before t = 0: the force reads f_static_n
+        let hold = [f_static_n * c.grad[0], f_static_n * c.grad[1]];
+        self.tau_n_m = hold;
         self.set_state(0.0, z.as_slice(), zd.as_slice());
-        Ok([f_static_n * c.grad[0], f_static_n * c.grad[1]])
+        Ok(hold)
     }
 
     /// Generalised coordinates `z`.

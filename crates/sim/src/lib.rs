@@ -7,12 +7,14 @@
 //! from its time until the next row's.
 #![deny(missing_docs)]
 
+mod report;
 mod trace;
 
+pub use report::{Figures, Metrics};
 pub use trace::CsvTrace;
 
 use flexhil_config::{InitialKind, Scenario};
-use flexhil_control::{AnyController, Controller};
+use flexhil_control::{AnyController, Controller, Telemetry};
 use flexhil_plant::{Arm, PlantError, Truth};
 use flexhil_signals::Measurement;
 use std::time::{Duration, Instant};
@@ -34,6 +36,8 @@ pub struct Row {
     pub measurement: Measurement,
     /// The torque commanded for the coming interval, N·m (before saturation).
     pub tau_n_m: [f64; 2],
+    /// The controller's internals at this tick.
+    pub telemetry: Telemetry,
 }
 
 /// The plant, its controller and the clock.
@@ -95,10 +99,11 @@ impl Simulation {
         let mut arm = Arm::new(&s.plant_spec())?;
         let i = &s.initial;
         let hold = match i.kind {
-            InitialKind::OnSurface => {
-                arm.plant
-                    .place_on_surface(i.theta1_rad, i.dtheta1_rad_per_s, i.static_force_n)?
-            }
+            InitialKind::OnSurface => arm.plant.place_on_surface(
+                i.theta1_rad,
+                s.initial_dtheta1_rad_per_s(),
+                i.static_force_n,
+            )?,
             InitialKind::Free => {
                 arm.plant
                     .set_state(i.theta_rad, i.dtheta_rad_per_s, &i.q_m, &i.dq_m_per_s)?;
@@ -126,6 +131,7 @@ impl Simulation {
             truth,
             measurement,
             tau_n_m: cmd.tau_n_m,
+            telemetry: self.controller.telemetry(),
         }
     }
 

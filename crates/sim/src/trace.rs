@@ -33,6 +33,11 @@ impl<W: Write> CsvTrace<W> {
                 "energy",
                 "meas_tip_force_axial",
                 "meas_tip_force_transverse",
+                "e1",
+                "e2",
+                "force_error_est",
+                "nn1",
+                "nn2",
                 "status",
             ]
             .iter()
@@ -77,6 +82,11 @@ impl<W: Write> CsvTrace<W> {
             t.energy_j,
             r.measurement.tip_force_axial_n,
             r.measurement.tip_force_transverse_n,
+            r.telemetry.e_rad[0],
+            r.telemetry.e_rad[1],
+            r.telemetry.force_error_n,
+            r.telemetry.network_output_n_m[0],
+            r.telemetry.network_output_n_m[1],
         ] {
             self.num(x)?;
         }

@@ -1,0 +1,332 @@
+//! The composite hybrid position/force law (the paper's eq. (53), made dimensionally
+//! consistent; derivation in `docs/control.md`), with a diagonal RNN per joint (`rnn`) or
+//! without networks and with PID position feedback (`pid`, the paper's baseline).
+//!
+//! With `u = T_rᵀ·τ = [τ1 + ξ·τ2, τ2]`, the reduced model (15)–(17) reads
+//! `m*11·ν̈1 + c*1 = u1` along the surface and `f_n·b2 = u2 − m*21·ν̈1 − c*2` across it
+//! (`T_rᵀ·[b1, b2] = [0, b2]`: the force drops out of the motion row). So
+//!
+//! ```text
+//! u1 = kp1·e1 + kd1·ė1 (+ ki1·∫e1, pid) + N1
+//! u2 = b2·(f_d + kf·e_f + kif·∫e_f) + N2
+//! τ  = T_r⁻ᵀ·u = [u1 − ξ·u2, u2]
+//! ```
+//!
+//! N1 learns from `ε1 = kp1·e1 + kd1·ė1` (feedback-error learning, eqs. (26)–(29)); N2 learns
+//! from the force row's feedback torque `ε2 = b2·(kf·e_f + kif·∫e_f)`, the part of `m*21·ν̈1 +
+//! c*2` the feed-forward `b2·f_d` does not supply.
+
+use flexhil_kinematics::TaskGeometry;
+
+use crate::rnn::{DiagonalRnn, LearningRates, Weights, WeightsError, INPUTS};
+use crate::{Measurement, Telemetry, TorqueCommand};
+
+/// `ν1d(t) = offset + amplitude·sin(2π·f·t)`, `ν2d = 0`, and the desired force.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reference {
+    /// Offset, rad (paper: 0.4).
+    pub offset_rad: f64,
+    /// Amplitude, rad (paper: 0.3).
+    pub amplitude_rad: f64,
+    /// Frequency, Hz (paper: 0.04π rad/s = 0.02 Hz).
+    pub frequency_hz: f64,
+    /// Desired contact force `f_d`, N (paper: 10).
+    pub force_n: f64,
+    /// Duration of a smooth (C¹) ramp of `f_d` from `force_initial_n`, s; 0 for a step.
+    pub force_ramp_s: f64,
+    /// Where the ramp starts, N (a small preload keeps the contact pressing from t = 0).
+    pub force_initial_n: f64,
+}
+
+impl Reference {
+    /// `(ν1d, ν̇1d, ν̈1d)` at `t_s`.
+    #[inline]
+    pub fn motion(&self, t_s: f64) -> [f64; 3] {
+        let w = std::f64::consts::TAU * self.frequency_hz;
+        let (s, c) = (w * t_s).sin_cos();
+        [
+            self.offset_rad + self.amplitude_rad * s,
+            self.amplitude_rad * w * c,
+            -self.amplitude_rad * w * w * s,
+        ]
+    }
+
+    /// `f_d(t)`, N: `f0 + (f_d − f0)·(3r² − 2r³)` with `r = t/ramp` during the ramp.
+    #[inline]
+    pub fn force(&self, t_s: f64) -> f64 {
+        if self.force_ramp_s > 0.0 && t_s < self.force_ramp_s {
+            let r = (t_s / self.force_ramp_s).max(0.0);
+            self.force_initial_n + (self.force_n - self.force_initial_n) * r * r * (3.0 - 2.0 * r)
+        } else {
+            self.force_n
+        }
+    }
+}
+
+/// Gains and options of the law.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HybridGains {
+    /// `kp1`, N·m/rad.
+    pub kp_n_m_per_rad: f64,
+    /// `kd1`, N·m·s/rad.
+    pub kd_n_m_s_per_rad: f64,
+    /// `ki1` of the position PID (`pid` only), N·m/(rad·s).
+    pub ki_n_m_per_rad_s: f64,
+    /// Force feedback gain `kf` (N of feedback per N of error; `|kf| < 1` for the one-tick loop).
+    pub force_gain: f64,
+    /// Force integral gain `kif`, 1/s.
+    pub force_integral_per_s: f64,
+    /// Bound on `|kif·∫e_f|`, N (anti-windup).
+    pub force_integral_limit_n: f64,
+    /// Tip-deflection-rate feedback on joint 1, N·m·s/m (0: off).
+    pub deflection_rate_gain_n_m_s_per_m: f64,
+    /// Time constant of the first-order filtered derivatives (acceleration, deflection rate), s.
+    pub derivative_filter_s: f64,
+    /// Whether the controller's geometry includes the measured tip deflection (the paper's
+    /// eq. (46) `b(θ1, θ2, w_E)`; eq. (11) omits it).
+    pub deflection_in_geometry: bool,
+    /// Torque limits the controller saturates to, N·m.
+    pub torque_limit_n_m: [f64; 2],
+}
+
+/// The network part of the `rnn` law.
+#[derive(Debug, Clone)]
+pub struct Networks {
+    /// One network per joint.
+    pub nets: [DiagonalRnn; 2],
+    /// Learning-rate settings.
+    pub rates: LearningRates,
+    /// Multipliers applied to `[position, velocity, acceleration]` before the network.
+    pub input_scale: [f64; INPUTS],
+    /// Feed the networks the desired motion instead of the measured (option of the paper's
+    /// scheme; joint 2's desired motion is `Ψ(ν1d)`).
+    pub desired_inputs: bool,
+}
+
+/// The composite law; `networks: None` with `ki1 > 0` is the PID baseline.
+#[derive(Debug, Clone)]
+pub struct HybridLaw {
+    geometry: TaskGeometry,
+    reference: Reference,
+    gains: HybridGains,
+    networks: Option<Networks>,
+    period_s: f64,
+    // filter and integrator state
+    started: bool,
+    t_prev_s: f64,
+    v_prev: [f64; 2],
+    accel: [f64; 2],
+    w_prev_m: f64,
+    w_rate_m_per_s: f64,
+    int_e1: f64,
+    int_ef: f64,
+    telemetry: Telemetry,
+}
+
+impl HybridLaw {
+    /// A law for the task `geometry` at the nominal control period `period_s`.
+    pub fn new(
+        geometry: TaskGeometry,
+        reference: Reference,
+        gains: HybridGains,
+        networks: Option<Networks>,
+        period_s: f64,
+    ) -> Self {
+        HybridLaw {
+            geometry,
+            reference,
+            gains,
+            networks,
+            period_s,
+            started: false,
+            t_prev_s: 0.0,
+            v_prev: [0.0; 2],
+            accel: [0.0; 2],
+            w_prev_m: 0.0,
+            w_rate_m_per_s: 0.0,
+            int_e1: 0.0,
+            int_ef: 0.0,
+            telemetry: Telemetry::default(),
+        }
+    }
+
+    /// Forget filters, integrators and the networks' recurrent state (weights are kept).
+    pub fn reset(&mut self) {
+        self.started = false;
+        self.accel = [0.0; 2];
+        self.w_rate_m_per_s = 0.0;
+        self.int_e1 = 0.0;
+        self.int_ef = 0.0;
+        if let Some(n) = &mut self.networks {
+            for net in &mut n.nets {
+                net.reset_state();
+            }
+        }
+    }
+
+    /// The networks, if this is the `rnn` law.
+    pub fn networks(&self) -> Option<&Networks> {
+        self.networks.as_ref()
+    }
+
+    /// Mutable networks (to load weights).
+    pub fn networks_mut(&mut self) -> Option<&mut Networks> {
+        self.networks.as_mut()
+    }
+
+    /// Both networks' weights (`rnn` only), to save so a restarted controller resumes.
+    pub fn weights(&self) -> Option<[Weights; 2]> {
+        self.networks
+            .as_ref()
+            .map(|n| [n.nets[0].weights(), n.nets[1].weights()])
+    }
+
+    /// Restore both networks' weights; `Ok(false)` for a law without networks.
+    pub fn set_weights(&mut self, w: &[Weights; 2]) -> Result<bool, WeightsError> {
+        let Some(n) = &mut self.networks else {
+            return Ok(false);
+        };
+        n.nets[0].set_weights(&w[0])?;
+        n.nets[1].set_weights(&w[1])?;
+        Ok(true)
+    }
+
+    /// What the last step computed.
+    pub fn telemetry(&self) -> Telemetry {
+        self.telemetry
+    }
+
+    /// One control step. No allocation; finite, saturated torques for any input.
+    #[inline]
+    pub fn step(&mut self, m: &Measurement) -> TorqueCommand {
+        let g = &self.gains;
+        let t = if m.t_s.is_finite() {
+            m.t_s
+        } else {
+            self.t_prev_s + self.period_s
+        };
+        let dt = if self.started && t > self.t_prev_s {
+            t - self.t_prev_s
+        } else {
+            self.period_s
+        };
+        let th = finite2(m.theta_rad);
+        let thd = finite2(m.dtheta_rad_per_s);
+        let w = if m.tip_deflection_m.is_finite() {
+            m.tip_deflection_m
+        } else {
+            0.0
+        };
+        // first-order filtered derivatives (the paper's acceleration estimate)
+        let a = dt / (g.derivative_filter_s + dt);
+        if self.started {
+            for i in 0..2 {
+                let raw = (thd[i] - self.v_prev[i]) / dt;
+                self.accel[i] += a * (raw - self.accel[i]);
+            }
+            self.w_rate_m_per_s += a * ((w - self.w_prev_m) / dt - self.w_rate_m_per_s);
+        }
+        self.started = true;
+        self.t_prev_s = t;
+        self.v_prev = thd;
+        self.w_prev_m = w;
+
+        // reduced-order geometry from measured signals (eqs. (11)–(17))
+        let wg = if g.deflection_in_geometry { w } else { 0.0 };
+        let [b1, b2] = self.geometry.gradient(th, wg);
+        let b2 = if b2.abs() > 1e-6 {
+            b2
+        } else {
+            1e-6f64.copysign(b2)
+        };
+        let xi = -b1 / b2;
+        let f_n = self.geometry.contact_force_n(
+            th[0] + th[1],
+            finite(m.tip_force_axial_n),
+            finite(m.tip_force_transverse_n),
+        );
+
+        // motion row
+        let [nu1d, dnu1d, ddnu1d] = self.reference.motion(t);
+        let e1 = nu1d - th[0];
+        let de1 = dnu1d - thd[0];
+        let eps1 = g.kp_n_m_per_rad * e1 + g.kd_n_m_s_per_rad * de1;
+        self.int_e1 += e1 * dt;
+        let mut u1 = eps1 + g.ki_n_m_per_rad_s * self.int_e1
+            - g.deflection_rate_gain_n_m_s_per_m * self.w_rate_m_per_s;
+
+        // force row
+        let f_d = self.reference.force(t);
+        let e_f = f_d - f_n;
+        let lim = g.force_integral_limit_n;
+        self.int_ef = (self.int_ef + g.force_integral_per_s * e_f * dt).clamp(-lim, lim);
+        let eps2 = b2 * (g.force_gain * e_f + self.int_ef);
+        let mut u2 = b2 * f_d + eps2;
+
+        // networks: N1 on the motion row, N2 on the force row
+        let mut n_out = [0.0; 2];
+        let mut alpha = [[0.0; 3]; 2];
+        if let Some(n) = &mut self.networks {
+            let th2d = self.geometry.psi(nu1d, wg).unwrap_or(th[1]);
+            let xs = if n.desired_inputs {
+                [[nu1d, dnu1d, ddnu1d], [th2d, 0.0, 0.0]]
+            } else {
+                [
+                    [th[0], thd[0], self.accel[0]],
+                    [th[1], thd[1], self.accel[1]],
+                ]
+            };
+            for i in 0..2 {
+                let x = [
+                    xs[i][0] * n.input_scale[0],
+                    xs[i][1] * n.input_scale[1],
+                    xs[i][2] * n.input_scale[2],
+                ];
+                n_out[i] = n.nets[i].forward(x);
+                alpha[i] = n.nets[i].learn(if i == 0 { eps1 } else { eps2 }, &n.rates);
+            }
+            u1 += n_out[0];
+            u2 += n_out[1];
+        }
+
+        // τ = T_r⁻ᵀ·u
+        let mut tau = [u1 - xi * u2, u2];
+        for i in 0..2 {
+            let l = g.torque_limit_n_m[i];
+            tau[i] = if tau[i].is_finite() {
+                tau[i].clamp(-l, l)
+            } else {
+                0.0
+            };
+        }
+        let th2d = self.geometry.psi(nu1d, wg).unwrap_or(f64::NAN);
+        self.telemetry = Telemetry {
+            t_s: t,
+            e_rad: [e1, th2d - th[1]],
+            de_rad_per_s: [de1, 0.0],
+            nu1d_rad: nu1d,
+            force_desired_n: f_d,
+            force_estimate_n: f_n,
+            force_error_n: e_f,
+            network_output_n_m: n_out,
+            learning_error_n_m: [eps1, eps2],
+            learning_rate: alpha,
+            xi,
+        };
+        TorqueCommand { tau_n_m: tau }
+    }
+}
+
+#[inline]
+fn finite(x: f64) -> f64 {
+    if x.is_finite() {
+        x
+    } else {
+        0.0
+    }
+}
+
+#[inline]
+fn finite2(x: [f64; 2]) -> [f64; 2] {
+    [finite(x[0]), finite(x[1])]
+}

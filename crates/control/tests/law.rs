@@ -1,0 +1,117 @@
+//! The composite law returns finite, saturated torques whatever it is fed.
+
+use flexhil_control::hybrid::{HybridGains, HybridLaw, Networks, Reference};
+use flexhil_control::rnn::{DiagonalRnn, LearningRates};
+use flexhil_control::Measurement;
+use flexhil_kinematics::{Surface, TaskGeometry};
+use proptest::prelude::*;
+
+pub fn law(rnn: bool) -> HybridLaw {
+    let geometry = TaskGeometry {
+        l1_m: 0.45,
+        l2_m: 0.38,
+        surface: Surface::paper(),
+    };
+    let reference = Reference {
+        offset_rad: 0.4,
+        amplitude_rad: 0.3,
+        frequency_hz: 0.02,
+        force_n: 10.0,
+        force_ramp_s: 0.0,
+        force_initial_n: 0.0,
+    };
+    let gains = HybridGains {
+        kp_n_m_per_rad: 100.0,
+        kd_n_m_s_per_rad: 20.0,
+        ki_n_m_per_rad_s: if rnn { 0.0 } else { 200.0 },
+        force_gain: 0.2,
+        force_integral_per_s: 20.0,
+        force_integral_limit_n: 5.0,
+        deflection_rate_gain_n_m_s_per_m: 10.0,
+        derivative_filter_s: 0.005,
+        deflection_in_geometry: true,
+        torque_limit_n_m: [20.0, 20.0],
+    };
+    let nets = rnn.then(|| Networks {
+        nets: [DiagonalRnn::new(10, 1, 0.5), DiagonalRnn::new(10, 2, 0.5)],
+        rates: LearningRates {
+            fraction: 0.1,
+            cap: 0.02,
+            frozen: false,
+        },
+        input_scale: [1.0, 10.0, 100.0],
+        desired_inputs: false,
+    });
+    HybridLaw::new(geometry, reference, gains, nets, 1e-3)
+}
+
+fn wild() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        -1e3f64..1e3,
+        -1e300f64..1e300,
+        Just(0.0),
+        Just(f64::NAN),
+        Just(f64::INFINITY),
+        Just(f64::NEG_INFINITY),
+        Just(f64::MIN_POSITIVE),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+    #[test]
+    fn torques_are_finite_and_saturated_for_any_input(
+        seq in prop::collection::vec(prop::array::uniform8(wild()), 1..20),
+        rnn in any::<bool>(),
+    ) {
+        let mut c = law(rnn);
+        for (k, v) in seq.iter().enumerate() {
+            let m = Measurement {
+                t_s: if k % 3 == 0 { v[0] } else { k as f64 * 1e-3 },
+                theta_rad: [v[1], v[2]],
+                dtheta_rad_per_s: [v[3], v[4]],
+                tip_deflection_m: v[5],
+                tip_force_axial_n: v[6],
+                tip_force_transverse_n: v[7],
+                status: 0,
+            };
+            let tau = c.step(&m).tau_n_m;
+            for t in tau {
+                prop_assert!(t.is_finite() && t.abs() <= 20.0, "{tau:?} from {m:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn the_force_row_feeds_forward_the_static_torque() {
+    // at rest on the reference, pressing exactly f_d: τ = f_d·∇_θΩ (+ small PD/damping terms)
+    let mut c = law(false);
+    let g = TaskGeometry {
+        l1_m: 0.45,
+        l2_m: 0.38,
+        surface: Surface::paper(),
+    };
+    let th1 = 0.4;
+    let th2 = g.psi(th1, 0.0).unwrap();
+    let w = 0.3 * std::f64::consts::TAU * 0.02;
+    let (n_ea, n_en) = g.normal_components(th1 + th2);
+    let xi = g.xi([th1, th2], 0.0);
+    let m = Measurement {
+        t_s: 0.0,
+        theta_rad: [th1, th2],
+        dtheta_rad_per_s: [w, xi * w],
+        tip_deflection_m: 0.0,
+        tip_force_axial_n: 10.0 * n_ea,
+        tip_force_transverse_n: -10.0 * n_en,
+        status: 0,
+    };
+    let tau = c.step(&m).tau_n_m;
+    let grad = g.gradient([th1, th2], 0.0);
+    assert!(
+        (tau[0] - 10.0 * grad[0]).abs() < 1e-9,
+        "{tau:?} vs {grad:?}"
+    );
+    assert!((tau[1] - 10.0 * grad[1]).abs() < 1e-9);
+    assert!((c.telemetry().force_estimate_n - 10.0).abs() < 1e-12);
+}

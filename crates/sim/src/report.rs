@@ -1,0 +1,138 @@
+//! The paper's figures of merit, from the ground truth of a run: joint errors, force error band,
+//! overshoot, rise time, tip deflection.
+
+use crate::Row;
+use flexhil_config::{ForceModelKind, Scenario};
+use flexhil_control::hybrid::Reference;
+use flexhil_kinematics::TaskGeometry;
+
+/// Accumulates [`Figures`] row by row.
+#[derive(Debug, Clone)]
+pub struct Metrics {
+    reference: Reference,
+    task: TaskGeometry,
+    deflected: bool,
+    /// Figures are taken from this time on, s (the transient is excluded).
+    pub from_s: f64,
+    figures: Figures,
+    t10_s: Option<f64>,
+    started_low: Option<bool>,
+}
+
+/// Figures of merit of a run (errors from the ground truth, not the sensors).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Figures {
+    /// Time from which the windowed figures are taken, s.
+    pub from_s: f64,
+    /// max `|ν1d − θ1|`, rad.
+    pub max_abs_e1_rad: f64,
+    /// max `|Ψ(ν1d) − θ2|`, rad.
+    pub max_abs_e2_rad: f64,
+    /// `[min, max]` of `f_d − f_n`, N.
+    pub force_error_band_n: [f64; 2],
+    /// max `|w_E|`, m.
+    pub max_abs_tip_deflection_m: f64,
+    /// max `|w_E|` over the whole run, m.
+    pub max_abs_tip_deflection_all_m: f64,
+    /// max `(f_n − f_d)⁺` over the whole run, N.
+    pub force_overshoot_n: f64,
+    /// 10 % → 90 % rise time of `f_n` from a start below 10 % of `f_d`, s.
+    pub force_rise_time_s: Option<f64>,
+    /// min `f_n` over the whole run after the first command (> 0: the contact was held), N.
+    pub min_contact_force_n: f64,
+}
+
+impl Metrics {
+    /// Figures for the scenario, windowed from `max(1 s, force ramp end)`.
+    pub fn new(s: &Scenario) -> Self {
+        let from_s = 1.0f64.max(s.reference.force_ramp_s);
+        Metrics {
+            reference: s.reference.reference(),
+            task: s.task(),
+            deflected: s.contact.force_model == ForceModelKind::Physical,
+            from_s,
+            figures: Figures {
+                from_s,
+                force_error_band_n: [f64::INFINITY, f64::NEG_INFINITY],
+                min_contact_force_n: f64::INFINITY,
+                ..Figures::default()
+            },
+            t10_s: None,
+            started_low: None,
+        }
+    }
+
+    /// Take one row into account.
+    pub fn add(&mut self, r: &Row) {
+        let t = &r.truth;
+        let f = &mut self.figures;
+        let f_d = self.reference.force(t.t_s);
+        let f_n = t.contact_force_n;
+        let target = self.reference.force_n;
+        f.max_abs_tip_deflection_all_m =
+            f.max_abs_tip_deflection_all_m.max(t.tip_deflection_m.abs());
+        f.force_overshoot_n = f.force_overshoot_n.max(f_n - f_d);
+        if t.t_s > 0.0 {
+            // the t = 0 row is the state before the first command
+            f.min_contact_force_n = f.min_contact_force_n.min(f_n);
+        }
+        let low = *self.started_low.get_or_insert(f_n < 0.1 * target);
+        if low && target > 0.0 {
+            if self.t10_s.is_none() && f_n >= 0.1 * target {
+                self.t10_s = Some(t.t_s);
+            }
+            if let (Some(t10), None) = (self.t10_s, f.force_rise_time_s) {
+                if f_n >= 0.9 * target {
+                    f.force_rise_time_s = Some(t.t_s - t10);
+                }
+            }
+        }
+        if t.t_s < self.from_s {
+            return;
+        }
+        let [nu1d, _, _] = self.reference.motion(t.t_s);
+        let w = if self.deflected {
+            t.tip_deflection_m
+        } else {
+            0.0
+        };
+        let th2d = self.task.psi(nu1d, w).unwrap_or(f64::NAN);
+        f.max_abs_e1_rad = f.max_abs_e1_rad.max((nu1d - t.theta_rad[0]).abs());
+        f.max_abs_e2_rad = f.max_abs_e2_rad.max((th2d - t.theta_rad[1]).abs());
+        let ef = f_d - f_n;
+        f.force_error_band_n = [
+            f.force_error_band_n[0].min(ef),
+            f.force_error_band_n[1].max(ef),
+        ];
+        f.max_abs_tip_deflection_m = f.max_abs_tip_deflection_m.max(t.tip_deflection_m.abs());
+    }
+
+    /// The figures so far.
+    pub fn figures(&self) -> Figures {
+        self.figures
+    }
+}
+
+impl std::fmt::Display for Figures {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "figures from t = {:.1} s (ground truth):", self.from_s)?;
+        writeln!(f, "  max |e1|          {:.3e} rad", self.max_abs_e1_rad)?;
+        writeln!(f, "  max |e2|          {:.3e} rad", self.max_abs_e2_rad)?;
+        writeln!(
+            f,
+            "  force error       [{:+.4}, {:+.4}] N",
+            self.force_error_band_n[0], self.force_error_band_n[1]
+        )?;
+        writeln!(
+            f,
+            "  max |w_E|         {:.3e} m (whole run {:.3e} m)",
+            self.max_abs_tip_deflection_m, self.max_abs_tip_deflection_all_m
+        )?;
+        writeln!(f, "  force overshoot   {:.4} N", self.force_overshoot_n)?;
+        match self.force_rise_time_s {
+            Some(r) => writeln!(f, "  force rise time   {:.4} s", r)?,
+            None => writeln!(f, "  force rise time   n/a (started pressing)")?,
+        }
+        write!(f, "  min f_n           {:.4} N", self.min_contact_force_n)
+    }
+}

@@ -1,0 +1,84 @@
+//! The per-tick paths do no heap allocation: asserted with a counting global allocator.
+
+use flexhil_config::{ControllerKind, ForceModelKind, Scenario};
+use flexhil_control::Controller;
+use flexhil_sim::Simulation;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static A: Counting = Counting;
+
+fn allocations_during(f: impl FnOnce()) -> usize {
+    let before = ALLOCS.with(|c| c.get());
+    f();
+    ALLOCS.with(|c| c.get()) - before
+}
+
+#[test]
+fn plant_and_controller_ticks_do_not_allocate() {
+    for kind in [
+        ControllerKind::Rnn,
+        ControllerKind::Pid,
+        ControllerKind::PdHold,
+    ] {
+        for fm in [ForceModelKind::Paper, ForceModelKind::Physical] {
+            let mut s = Scenario::default();
+            s.controller.kind = kind;
+            s.contact.force_model = fm;
+            s.sensors.force_n.noise_std = 0.01; // the noisy sensor path too
+            s.plant.modes = 4;
+            let mut sim = Simulation::new(&s).unwrap();
+            sim.tick(); // first tick outside: nothing lazy may hide in it either
+            let n = allocations_during(|| {
+                for _ in 0..2000 {
+                    std::hint::black_box(sim.tick());
+                }
+            });
+            assert_eq!(n, 0, "{kind:?}/{fm:?}: {n} allocations in 2000 ticks");
+        }
+    }
+}
+
+#[test]
+fn the_counter_sees_allocations() {
+    let n = allocations_during(|| {
+        std::hint::black_box(vec![1u8; 10]);
+    });
+    assert!(n >= 1);
+}
+
+#[test]
+fn a_controller_step_alone_does_not_allocate() {
+    let s = Scenario::default();
+    let mut sim = Simulation::new(&s).unwrap();
+    let m = sim.arm.measure();
+    let c = &mut sim.controller;
+    c.step(&m);
+    let n = allocations_during(|| {
+        for _ in 0..1000 {
+            std::hint::black_box(c.step(&m));
+        }
+    });
+    assert_eq!(n, 0);
+}
