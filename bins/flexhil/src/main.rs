@@ -9,10 +9,10 @@
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
-use flexhil_config::{ConfigError, Scenario};
+use flexhil_config::{ConfigError, ControllerKind, Scenario};
 use flexhil_control::rnn::Weights;
 use flexhil_control::AnyController;
-use flexhil_sim::{CsvTrace, Metrics, Simulation};
+use flexhil_sim::{CsvTrace, Figures, Metrics, Simulation};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -46,6 +46,16 @@ enum Command {
         /// Save the RNN controller's weights (JSON) at the end of the run.
         #[arg(long)]
         save_weights: Option<PathBuf>,
+    },
+    /// Run each scenario with the `pid` and the `rnn` law and print the paper's figures as a
+    /// Markdown table.
+    Compare {
+        /// Scenario files.
+        #[arg(required = true)]
+        configs: Vec<PathBuf>,
+        /// Simulated duration of each run, s.
+        #[arg(long, default_value_t = 60.0)]
+        duration: f64,
     },
     /// Measure the offline simulator's speed (simulated s per wall s).
     Bench {
@@ -186,6 +196,29 @@ fn bench(config: Option<PathBuf>, dur: f64, repeat: usize) -> anyhow::Result<Exi
     Ok(ExitCode::SUCCESS)
 }
 
+fn compare(configs: Vec<PathBuf>, dur: f64) -> anyhow::Result<ExitCode> {
+    println!("{}", Figures::table_header());
+    for path in configs {
+        let base = match load(Some(&path)) {
+            Ok(s) => s,
+            Err(code) => return Ok(code),
+        };
+        for kind in [ControllerKind::Pid, ControllerKind::Rnn] {
+            let mut s = base.clone();
+            s.controller.kind = kind;
+            let mut sim = Simulation::new(&s).context("building the simulation")?;
+            let mut metrics = Metrics::new(&s);
+            sim.run(dur, |r| metrics.add(r));
+            let name = path.file_stem().unwrap_or_default().to_string_lossy();
+            println!(
+                "{}",
+                metrics.figures().table_row(&format!("{name} / {kind:?}"))
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 fn main() -> anyhow::Result<ExitCode> {
     match Cli::parse().command {
         Command::Sim {
@@ -195,6 +228,7 @@ fn main() -> anyhow::Result<ExitCode> {
             load_weights,
             save_weights,
         } => sim(config, duration, csv, load_weights, save_weights),
+        Command::Compare { configs, duration } => compare(configs, duration),
         Command::Bench {
             config,
             duration,

@@ -309,7 +309,7 @@ impl Default for HybridSection {
             force_gain: 0.0,
             force_integral_per_s: 20.0,
             force_integral_limit_n: 5.0,
-            deflection_rate_gain_n_m_s_per_m: 10.0,
+            deflection_rate_gain_n_m_s_per_m: 0.0,
             derivative_filter_s: 0.005,
             deflection_in_geometry: false,
             torque_limit_n_m: [20.0, 20.0],
@@ -342,7 +342,7 @@ pub struct RnnSection {
 impl Default for RnnSection {
     fn default() -> Self {
         RnnSection {
-            hidden_units: 10,
+            hidden_units: 5,
             seed: 1,
             init_scale: 0.5,
             learning_rate_fraction: 0.1,

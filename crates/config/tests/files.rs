@@ -28,7 +28,6 @@ fn physical_toml_differs_only_in_the_force_model_and_its_force_loop() {
     d.reference.force_initial_n = 1.0;
     d.initial.static_force_n = 1.0;
     d.controller.hybrid.force_integral_per_s = 0.0;
-    d.controller.hybrid.deflection_rate_gain_n_m_s_per_m = 0.0;
     d.controller.hybrid.deflection_in_geometry = true;
     assert_eq!(s, d);
 }

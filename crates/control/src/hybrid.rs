@@ -111,6 +111,8 @@ pub struct HybridLaw {
     gains: HybridGains,
     networks: Option<Networks>,
     period_s: f64,
+    /// The surface's `α` (constant).
+    alpha_rad: f64,
     // filter and integrator state
     started: bool,
     t_prev_s: f64,
@@ -133,6 +135,7 @@ impl HybridLaw {
         period_s: f64,
     ) -> Self {
         HybridLaw {
+            alpha_rad: geometry.alpha_rad(),
             geometry,
             reference,
             gains,
@@ -233,18 +236,16 @@ impl HybridLaw {
 
         // reduced-order geometry from measured signals (eqs. (11)–(17))
         let wg = if g.deflection_in_geometry { w } else { 0.0 };
-        let [b1, b2] = self.geometry.gradient(th, wg);
-        let b2 = if b2.abs() > 1e-6 {
-            b2
+        let local = self.geometry.local(th, wg);
+        let b2 = if local.b2.abs() > 1e-6 {
+            local.b2
         } else {
-            1e-6f64.copysign(b2)
+            1e-6f64.copysign(local.b2)
         };
-        let xi = -b1 / b2;
-        let f_n = self.geometry.contact_force_n(
-            th[0] + th[1],
-            finite(m.tip_force_axial_n),
-            finite(m.tip_force_transverse_n),
-        );
+        let xi = -local.b1 / b2;
+        // f_n = Q·(n·e_a) − F_t·(n·e_n), as TaskGeometry::contact_force_n
+        let f_n = finite(m.tip_force_axial_n) * local.n_ea
+            - finite(m.tip_force_transverse_n) * local.n_en;
 
         // motion row
         let [nu1d, dnu1d, ddnu1d] = self.reference.motion(t);
@@ -266,10 +267,13 @@ impl HybridLaw {
         // networks: N1 on the motion row, N2 on the force row
         let mut n_out = [0.0; 2];
         let mut alpha = [[0.0; 3]; 2];
+        let th2d = self
+            .geometry
+            .psi_with(nu1d, wg, self.alpha_rad)
+            .unwrap_or(f64::NAN);
         if let Some(n) = &mut self.networks {
-            let th2d = self.geometry.psi(nu1d, wg).unwrap_or(th[1]);
             let xs = if n.desired_inputs {
-                [[nu1d, dnu1d, ddnu1d], [th2d, 0.0, 0.0]]
+                [[nu1d, dnu1d, ddnu1d], [finite(th2d), 0.0, 0.0]]
             } else {
                 [
                     [th[0], thd[0], self.accel[0]],
@@ -299,7 +303,6 @@ impl HybridLaw {
                 0.0
             };
         }
-        let th2d = self.geometry.psi(nu1d, wg).unwrap_or(f64::NAN);
         self.telemetry = Telemetry {
             t_s: t,
             e_rad: [e1, th2d - th[1]],

@@ -35,6 +35,19 @@ impl Surface {
     }
 }
 
+/// The constraint's local quantities at one pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Local {
+    /// `∂Ω/∂θ1`, m.
+    pub b1: f64,
+    /// `∂Ω/∂θ2`, m.
+    pub b2: f64,
+    /// `n·e_a`.
+    pub n_ea: f64,
+    /// `n·e_n`.
+    pub n_en: f64,
+}
+
 /// Link lengths and the surface.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TaskGeometry {
@@ -54,21 +67,48 @@ impl TaskGeometry {
     /// With `α = atan2(a, b)`: `n·e_a = sin(φ + α)`, `n·e_n = cos(φ + α)`, so
     /// `L2·n·e_a + w·n·e_n = R·sin(φ + α + γ)` with `R = √(L2² + w²)`, `γ = atan2(w, L2)`.
     pub fn psi(&self, theta1_rad: f64, w_m: f64) -> Option<f64> {
+        self.psi_with(theta1_rad, w_m, self.alpha_rad())
+    }
+
+    /// `α = atan2(a, b)`: the angle with `n·e_a = sin(φ + α)`, constant for a surface.
+    pub fn alpha_rad(&self) -> f64 {
+        self.surface.a.atan2(self.surface.b)
+    }
+
+    /// [`Self::psi`] with `α` ([`Self::alpha_rad`]) computed once by the caller.
+    #[inline]
+    pub fn psi_with(&self, theta1_rad: f64, w_m: f64, alpha_rad: f64) -> Option<f64> {
         let Surface { a, b, c_m } = self.surface;
         let (s1, c1) = theta1_rad.sin_cos();
-        let r = self.l2_m.hypot(w_m);
+        let (r, gamma) = if w_m == 0.0 {
+            (self.l2_m, 0.0)
+        } else {
+            (self.l2_m.hypot(w_m), w_m.atan2(self.l2_m))
+        };
         let s = (c_m - self.l1_m * (a * c1 + b * s1)) / r;
-        (s.abs() <= 1.0).then(|| PI - s.asin() - w_m.atan2(self.l2_m) - a.atan2(b) - theta1_rad)
+        (s.abs() <= 1.0).then(|| PI - s.asin() - gamma - alpha_rad - theta1_rad)
     }
 
     /// `[b1, b2] = ∂Ω/∂θ` of the tip deflected by `w_m` (the paper's `b1`, `b2`, eq. (17);
     /// `w_m = 0` for the undeformed tip).
     pub fn gradient(&self, theta_rad: [f64; 2], w_m: f64) -> [f64; 2] {
+        let l = self.local(theta_rad, w_m);
+        [l.b1, l.b2]
+    }
+
+    /// `b1`, `b2` and `n·e_a`, `n·e_n` at one pose, from two `sin_cos` calls.
+    #[inline]
+    pub fn local(&self, theta_rad: [f64; 2], w_m: f64) -> Local {
         let Surface { a, b, .. } = self.surface;
         let (s1, c1) = theta_rad[0].sin_cos();
         let (n_ea, n_en) = self.normal_components(theta_rad[0] + theta_rad[1]);
         let g2 = self.l2_m * n_en - w_m * n_ea;
-        [self.l1_m * (-a * s1 + b * c1) + g2, g2]
+        Local {
+            b1: self.l1_m * (-a * s1 + b * c1) + g2,
+            b2: g2,
+            n_ea,
+            n_en,
+        }
     }
 
     /// `ξ = dΨ/dθ1 = −b1/b2` (the paper's eq. (15)).

@@ -113,6 +113,32 @@ impl Metrics {
     }
 }
 
+impl Figures {
+    /// Header of [`Figures::table_row`].
+    pub fn table_header() -> String {
+        "| case | max abs e1 (rad) | max abs e2 (rad) | force error band (N) | force overshoot (N) | rise time (s) | max abs w_E (m) | min f_n (N) |\n|---|---|---|---|---|---|---|---|".to_string()
+    }
+
+    /// One Markdown table row of the figures.
+    pub fn table_row(&self, case: &str) -> String {
+        let rise = match self.force_rise_time_s {
+            Some(r) if r < 1e-3 => "< 1 tick".to_string(),
+            Some(r) => format!("{r:.3}"),
+            None => "n/a".to_string(),
+        };
+        format!(
+            "| {case} | {:.2e} | {:.2e} | [{:+.3}, {:+.3}] | {:.3} | {rise} | {:.2e} | {:.3} |",
+            self.max_abs_e1_rad,
+            self.max_abs_e2_rad,
+            self.force_error_band_n[0],
+            self.force_error_band_n[1],
+            self.force_overshoot_n,
+            self.max_abs_tip_deflection_m,
+            self.min_contact_force_n
+        )
+    }
+}
+
 impl std::fmt::Display for Figures {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(f, "figures from t = {:.1} s (ground truth):", self.from_s)?;
