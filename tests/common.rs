@@ -33,3 +33,60 @@ pub fn flexhil(args: &[&str]) -> Output {
         .output()
         .expect("flexhil runs")
 }
+
+/// A domain name unique to this test process and `tag`.
+pub fn domain(tag: &str) -> String {
+    format!("t{}{}", std::process::id(), tag)
+}
+
+/// Read a JSON report of a run folder.
+pub fn report(dir: &Path, name: &str) -> serde_json::Value {
+    let p = dir.join(name);
+    serde_json::from_str(
+        &std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display())),
+    )
+    .unwrap()
+}
+
+/// A named counter of a timing report.
+pub fn counter(r: &serde_json::Value, name: &str) -> u64 {
+    r["counters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c[0] == name)
+        .map(|c| c[1].as_u64().unwrap())
+        .unwrap_or_else(|| panic!("no counter {name} in {r}"))
+}
+
+/// The files of a domain still in /dev/shm.
+pub fn shm_files(domain: &str) -> Vec<String> {
+    let prefix = format!("flexhil_{domain}_");
+    std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n.starts_with(&prefix))
+        .collect()
+}
+
+/// Processes whose command line mentions `needle`.
+pub fn processes_with(needle: &str) -> Vec<u32> {
+    let me = std::process::id();
+    std::fs::read_dir("/proc")
+        .unwrap()
+        .flatten()
+        .filter_map(|e| e.file_name().to_string_lossy().parse::<u32>().ok())
+        .filter(|&pid| pid != me)
+        .filter(|pid| {
+            std::fs::read(format!("/proc/{pid}/cmdline"))
+                .map(|c| String::from_utf8_lossy(&c).contains(needle))
+                .unwrap_or(false)
+        })
+        .collect()
+}
+
+/// Run `flexhil run` and return its output.
+pub fn flexhil_run(args: &[&str]) -> Output {
+    flexhil(&[&["run"], args].concat())
+}

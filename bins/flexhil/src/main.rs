@@ -12,9 +12,12 @@ use clap::{Parser, Subcommand};
 use flexhil_config::{ConfigError, ControllerKind, Scenario};
 use flexhil_control::rnn::Weights;
 use flexhil_control::AnyController;
+use flexhil_launcher::RunOptions;
 use flexhil_sim::{CsvTrace, Figures, Metrics, Simulation};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 #[derive(Parser)]
 #[command(
@@ -29,6 +32,25 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Launch the HIL process set (plant-emulator, controller, recorder) over iceoryx2 on the
+    /// control tick, supervise it, stop it, summarise it.
+    Run {
+        /// Scenario file (default: config/default.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Run length, s (default: the scenario's run.duration_s).
+        #[arg(long, allow_hyphen_values = true)]
+        duration: Option<f64>,
+        /// Run folder (default: runs/<domain>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Domain (default: a fresh one per run).
+        #[arg(long)]
+        domain: Option<String>,
+        /// Start the processes without their real-time options.
+        #[arg(long)]
+        no_rt: bool,
+    },
     /// Run plant and controller offline in one process, as fast as possible.
     Sim {
         /// Scenario file (default: config/default.toml).
@@ -219,8 +241,58 @@ fn compare(configs: Vec<PathBuf>, dur: f64) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+fn run(
+    config: Option<PathBuf>,
+    duration: Option<f64>,
+    out: Option<PathBuf>,
+    domain: Option<String>,
+    no_rt: bool,
+) -> anyhow::Result<ExitCode> {
+    if let Some(d) = duration {
+        if !(d.is_finite() && d > 0.0) {
+            eprintln!("error: --duration {d}: allowed: a finite number of seconds > 0");
+            return Ok(ExitCode::from(2));
+        }
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let s2 = stop.clone();
+    ctrlc::set_handler(move || s2.store(true, Ordering::Relaxed)).context("installing Ctrl-C")?;
+    let exe = std::env::current_exe().context("locating flexhil")?;
+    let opts = RunOptions {
+        config,
+        duration_s: duration,
+        out,
+        domain,
+        no_rt,
+        bin_dir: exe.parent().map(PathBuf::from).unwrap_or_default(),
+        status_line: true,
+        stop,
+    };
+    match flexhil_launcher::run(&opts) {
+        Ok(o) => {
+            println!("{o}");
+            Ok(if o.success() && o.leftover_files.is_empty() {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            })
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            Ok(ExitCode::from(e.exit_code()))
+        }
+    }
+}
+
 fn main() -> anyhow::Result<ExitCode> {
     match Cli::parse().command {
+        Command::Run {
+            config,
+            duration,
+            out,
+            domain,
+            no_rt,
+        } => run(config, duration, out, domain, no_rt),
         Command::Sim {
             config,
             duration,

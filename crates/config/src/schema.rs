@@ -30,6 +30,51 @@ pub struct Scenario {
     pub timing: TimingSection,
     /// Run length.
     pub run: RunSection,
+    /// The HIL process set: deadlines, watchdog, real-time options.
+    pub hil: HilSection,
+}
+
+/// `[hil]`: the process set of `flexhil run`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HilSection {
+    /// What the plant does with late commands.
+    pub deadline: flexhil_deadline::DeadlinePolicy,
+    /// The controller's watchdog: a silent plant is reported after this long, ms.
+    pub watchdog_ms: u64,
+    /// The recorder flushes its file at least this often, ms.
+    pub recorder_flush_ms: u64,
+    /// Real-time options of the plant emulator.
+    pub plant_rt: flexhil_rt::RtOptions,
+    /// Real-time options of the controller.
+    pub controller_rt: flexhil_rt::RtOptions,
+    /// Real-time options of the recorder (not in the real-time path).
+    pub recorder_rt: flexhil_rt::RtOptions,
+}
+
+impl Default for HilSection {
+    fn default() -> Self {
+        HilSection {
+            deadline: flexhil_deadline::DeadlinePolicy::default(),
+            watchdog_ms: 50,
+            recorder_flush_ms: 200,
+            plant_rt: flexhil_rt::RtOptions {
+                fifo_priority: Some(80),
+                mlockall: true,
+                cpu: None,
+                dma_latency_zero: true,
+                strict: false,
+            },
+            controller_rt: flexhil_rt::RtOptions {
+                fifo_priority: Some(70),
+                mlockall: true,
+                cpu: None,
+                dma_latency_zero: false,
+                strict: false,
+            },
+            recorder_rt: flexhil_rt::RtOptions::default(),
+        }
+    }
 }
 
 /// `[plant]`: the arm's bodies (paper Table I, plus the spec's `M2`).

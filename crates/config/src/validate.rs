@@ -123,6 +123,32 @@ impl Scenario {
         range("timing.max_step_s", t.max_step_s, 1e-7, 0.01)?;
         positive("run.duration_s", self.run.duration_s)?;
 
+        let h = &self.hil;
+        if !(1..=10_000).contains(&h.watchdog_ms) {
+            return Err(bad("hil.watchdog_ms", h.watchdog_ms, "allowed: 1 to 10000"));
+        }
+        if !(10..=10_000).contains(&h.recorder_flush_ms) {
+            return Err(bad(
+                "hil.recorder_flush_ms",
+                h.recorder_flush_ms,
+                "allowed: 10 to 10000",
+            ));
+        }
+        for (name, o) in [
+            ("plant_rt", &h.plant_rt),
+            ("controller_rt", &h.controller_rt),
+            ("recorder_rt", &h.recorder_rt),
+        ] {
+            if let Some(p) = o.fifo_priority {
+                if !(1..=99).contains(&p) {
+                    return Err(bad(
+                        &format!("hil.{name}.fifo_priority"),
+                        p,
+                        "allowed: 1 to 99",
+                    ));
+                }
+            }
+        }
         self.validate_initial()?;
         self.validate_controller()
     }

@@ -20,7 +20,7 @@ pub struct Metrics {
 }
 
 /// Figures of merit of a run (errors from the ground truth, not the sensors).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Figures {
     /// Time from which the windowed figures are taken, s.
     pub from_s: f64,

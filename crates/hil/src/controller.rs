@@ -1,0 +1,220 @@
+//! The controller process: wakes on the plant's doorbell event through a wait set, answers the
+//! newest sensor sample with a torque command, publishes its telemetry. The same
+//! [`flexhil_control::AnyController`] as the offline simulator; nothing here knows whether the
+//! other side is the emulator or a real driver.
+//!
+//! The listener is attached as a *deadline*: when no sample arrives for `hil.watchdog_ms`, the
+//! wait set reports a missed deadline and the watchdog publishes `PlantSilent`.
+
+use crate::ports::{self, Events};
+use crate::{ipc_err, write_json, HilError, ProcessArgs};
+use flexhil_control::{AnyController, Controller, Telemetry};
+use flexhil_signals::Measurement;
+use flexhil_timing::{Series, TimingReport};
+use flexhil_wire::{
+    service, EventKind, SensorSample, Source, TelemetrySample, TorqueCommandSample, WIRE_VERSION,
+};
+use iceoryx2::prelude::*;
+use std::sync::atomic::Ordering;
+use std::time::Duration;
+
+/// The measurement a sensor sample carries.
+#[inline]
+pub fn measurement(s: &SensorSample) -> Measurement {
+    Measurement {
+        t_s: s.t_s,
+        theta_rad: s.theta_rad,
+        dtheta_rad_per_s: s.dtheta_rad_per_s,
+        tip_deflection_m: s.tip_deflection_m,
+        tip_force_axial_n: s.tip_force_axial_n,
+        tip_force_transverse_n: s.tip_force_transverse_n,
+        status: s.status,
+    }
+}
+
+/// The telemetry sample of a step.
+#[inline]
+pub fn telemetry_sample(
+    t: &Telemetry,
+    seq: u64,
+    answers: u64,
+    t_mono_ns: u64,
+    compute_ns: u64,
+) -> TelemetrySample {
+    let a = t.learning_rate;
+    TelemetrySample {
+        version: WIRE_VERSION,
+        reserved: 0,
+        seq,
+        answers_seq: answers,
+        t_mono_ns,
+        compute_ns,
+        e_rad: t.e_rad,
+        nu1d_rad: t.nu1d_rad,
+        force_desired_n: t.force_desired_n,
+        force_estimate_n: t.force_estimate_n,
+        network_output_n_m: t.network_output_n_m,
+        learning_error_n_m: t.learning_error_n_m,
+        learning_rate: [a[0][0], a[0][1], a[0][2], a[1][0], a[1][1], a[1][2]],
+    }
+}
+
+/// One controller step on a sample: the command and the telemetry. No allocation.
+#[inline]
+pub fn answer(
+    c: &mut AnyController,
+    s: &SensorSample,
+    seq: u64,
+    t_recv_ns: u64,
+) -> (TorqueCommandSample, TelemetrySample) {
+    let cmd = c.step(&measurement(s));
+    let t_send = flexhil_rt::now_ns();
+    let command = TorqueCommandSample {
+        version: WIRE_VERSION,
+        status: 0,
+        seq,
+        answers_seq: s.seq,
+        t_recv_ns,
+        t_send_ns: t_send,
+        tau_n_m: cmd.tau_n_m,
+    };
+    let tel = telemetry_sample(&c.telemetry(), seq, s.seq, t_send, t_send - t_recv_ns);
+    (command, tel)
+}
+
+/// Run the controller until `args.stop`; returns its timing report (also written to
+/// `<out>/timing-controller.json`).
+pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingReport, HilError> {
+    let s = &args.scenario;
+    let node = ports::node(&args.domain, "controller")?;
+    let sensor_sub = ports::subscriber::<SensorSample>(&node, service::SENSOR, 16)?;
+    let command_pub = ports::publisher::<TorqueCommandSample>(&node, service::COMMAND)?;
+    let telemetry_pub = ports::publisher::<TelemetrySample>(&node, service::TELEMETRY)?;
+    let listener = ports::event_service(&node, service::SENSOR_READY)?
+        .listener_builder()
+        .create()
+        .map_err(ipc_err("creating the sensor-ready listener"))?;
+    let mut events = Events::new(&node, Source::Controller)?;
+    let waitset = ports::waitset()?;
+    let watchdog = Duration::from_millis(s.hil.watchdog_ms);
+    let guard = waitset
+        .attach_deadline(&listener, watchdog)
+        .map_err(ipc_err("attaching the watchdog deadline"))?;
+
+    let mut wake = Series::new("wake_after_sample_ns");
+    let mut compute = Series::new("compute_ns");
+    let mut s2c = Series::new("sensor_to_command_ns");
+    let (mut steps, mut silent, mut skipped_samples, mut mismatches) = (0u64, 0u64, 0u64, 0u64);
+    let mut last_seq: Option<u64> = None;
+    let mut result: Result<(), HilError> = Ok(());
+    events.emit(EventKind::Ready, 0, 0.0);
+    let t_end = args
+        .duration_s
+        .map(|d| std::time::Instant::now() + Duration::from_secs_f64(d));
+    while !args.stop.load(Ordering::Relaxed) && t_end.is_none_or(|e| std::time::Instant::now() < e)
+    {
+        let r = waitset.wait_and_process_once(|id| {
+            if id.has_event_from(&guard) {
+                let _ = listener.try_wait(|_| {});
+                let t_recv = flexhil_rt::now_ns();
+                // answer the newest sample only: older ones are already late
+                let mut newest: Option<SensorSample> = None;
+                while let Ok(Some(x)) = sensor_sub.receive() {
+                    if x.version != WIRE_VERSION {
+                        mismatches += 1;
+                        events.emit(EventKind::VersionMismatch, 0, x.version as f64);
+                        continue;
+                    }
+                    if newest.is_some() {
+                        skipped_samples += 1;
+                    }
+                    newest = Some(*x);
+                }
+                if let Some(sample) = newest {
+                    wake.record(t_recv.saturating_sub(sample.t_mono_ns));
+                    let (cmd, tel) = answer(&mut controller, &sample, steps, t_recv);
+                    if let Err(e) = ports::send(&command_pub, cmd) {
+                        result = Err(e);
+                        return CallbackProgression::Stop;
+                    }
+                    let _ = ports::send(&telemetry_pub, tel);
+                    compute.record(tel.compute_ns);
+                    s2c.record(cmd.t_send_ns.saturating_sub(sample.t_mono_ns));
+                    last_seq = Some(sample.seq);
+                    steps += 1;
+                }
+            } else if id.has_missed_deadline(&guard) {
+                silent += 1;
+                events.emit(EventKind::PlantSilent, 0, watchdog.as_millis() as f64);
+            }
+            CallbackProgression::Continue
+        });
+        r.map_err(ipc_err("waiting on the wait set"))?;
+        if result.is_err() {
+            break;
+        }
+    }
+    result?;
+    events.emit(EventKind::Stopping, 0, 0.0);
+    let mut report = TimingReport::new("controller", &[&wake, &compute, &s2c]);
+    report.ticks = steps;
+    report.counters = vec![
+        ("watchdog_fired".into(), silent),
+        ("samples_superseded".into(), skipped_samples),
+        ("version_mismatches".into(), mismatches),
+        ("last_answered_seq".into(), last_seq.unwrap_or(0)),
+    ];
+    write_json(&args.out, "timing-controller.json", &report)?;
+    if let Some(law) = match &controller {
+        AnyController::Hybrid(l) => Some(l),
+        _ => None,
+    } {
+        if let Some(w) = law.weights() {
+            write_json(&args.out, "weights.json", &w)?;
+        }
+    }
+    Ok(report)
+}
+
+/// Why the controller could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum BuildError {
+    /// The weights file could not be read or parsed.
+    #[error("{path}: {message}")]
+    Weights {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What was wrong.
+        message: String,
+    },
+}
+
+/// The scenario's controller, optionally resuming saved RNN weights.
+pub fn build(
+    s: &flexhil_config::Scenario,
+    weights: Option<&std::path::Path>,
+) -> Result<AnyController, BuildError> {
+    let (arm, hold) = flexhil_sim::build_arm(s).map_err(|e| BuildError::Weights {
+        path: "<scenario>".into(),
+        message: e.to_string(),
+    })?;
+    let mut c = s.controller(arm.truth().theta_rad, hold);
+    if let Some(p) = weights {
+        let err = |message: String| BuildError::Weights {
+            path: p.to_path_buf(),
+            message,
+        };
+        let text = std::fs::read_to_string(p).map_err(|e| err(e.to_string()))?;
+        let w: [flexhil_control::rnn::Weights; 2] =
+            serde_json::from_str(&text).map_err(|e| err(format!("not a weights file: {e}")))?;
+        match &mut c {
+            AnyController::Hybrid(law) => {
+                if !law.set_weights(&w).map_err(|e| err(e.to_string()))? {
+                    return Err(err("weights need controller.kind = \"rnn\"".into()));
+                }
+            }
+            _ => return Err(err("weights need controller.kind = \"rnn\"".into())),
+        }
+    }
+    Ok(c)
+}

@@ -1,0 +1,93 @@
+//! The processes of a HIL run, as library loops the thin binaries in `bins/` call:
+//! [`plant::run`] (the clock master: a drive on a cyclic bus), [`controller::run`] and
+//! [`recorder::run`]. [`ports`] opens every service with one set of QoS settings.
+//! Timing model and fault policy: `docs/architecture.md`.
+#![deny(missing_docs)]
+
+pub mod cli;
+pub mod controller;
+pub mod plant;
+pub mod ports;
+pub mod recorder;
+
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+/// What every process gets from its command line.
+#[derive(Debug, Clone)]
+pub struct ProcessArgs {
+    /// The run's domain (iceoryx2 prefix `flexhil_<domain>_`).
+    pub domain: String,
+    /// The scenario.
+    pub scenario: flexhil_config::Scenario,
+    /// Where the process writes its reports (timing JSON, the recording).
+    pub out: Option<PathBuf>,
+    /// Stop after this long (s); `None`: until `stop` is set.
+    pub duration_s: Option<f64>,
+    /// Set by the Ctrl-C handler: finish the tick, clean up, return.
+    pub stop: Arc<AtomicBool>,
+}
+
+/// Errors of the HIL loops: one variant per failing operation, each naming it.
+#[derive(Debug, thiserror::Error)]
+pub enum HilError {
+    /// The domain name is not allowed.
+    #[error(transparent)]
+    Domain(#[from] flexhil_wire::DomainError),
+    /// iceoryx2 refused an operation.
+    #[error("{what}: {source}")]
+    Ipc {
+        /// What was being done, e.g. `opening service flexhil/sensor`.
+        what: String,
+        /// iceoryx2's error.
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// The scenario's plant could not be built.
+    #[error("building the plant: {0}")]
+    Sim(#[from] flexhil_sim::SimError),
+    /// A peer speaks another sample version.
+    #[error("a peer on {service} speaks wire version {got}, this process speaks {want}: rebuild both from one revision")]
+    VersionMismatch {
+        /// The service.
+        service: &'static str,
+        /// The peer's version.
+        got: u32,
+        /// Ours.
+        want: u32,
+    },
+    /// Writing a report or the recording failed.
+    #[error("writing {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The recording failed.
+    #[error("recording: {0}")]
+    Recording(#[from] flexhil_recording::RecordingError),
+}
+
+/// Wrap an iceoryx2 error with what was being done.
+pub(crate) fn ipc_err<E: std::error::Error + Send + Sync + 'static>(
+    what: impl Into<String>,
+) -> impl FnOnce(E) -> HilError {
+    let what = what.into();
+    move |e| HilError::Ipc {
+        what,
+        source: Box::new(e),
+    }
+}
+
+/// Write a report as pretty JSON into `out` (if given).
+pub(crate) fn write_json<T: serde::Serialize>(
+    out: &Option<PathBuf>,
+    name: &str,
+    v: &T,
+) -> Result<(), HilError> {
+    let Some(dir) = out else { return Ok(()) };
+    let path = dir.join(name);
+    let text = serde_json::to_string_pretty(v).expect("reports serialise");
+    std::fs::write(&path, text).map_err(|source| HilError::Io { path, source })
+}

@@ -1,0 +1,219 @@
+//! The recorder: subscribes to every channel with deep buffers (it is never in the real-time
+//! path: it polls every 10 ms), counts lost samples (sequence gaps), writes `run.mcap`, and at
+//! the end `recorder.json` (counts, gaps) and `figures.json` (the paper's figures from the
+//! ground truth, as `flexhil sim` computes them).
+
+use crate::ports::{self, Events, MAX_BUFFER};
+use crate::{write_json, HilError, ProcessArgs};
+use flexhil_plant::Truth;
+use flexhil_recording::{Channel, Recording};
+use flexhil_sim::{Figures, Metrics, Row};
+use flexhil_wire::{
+    service, EventKind, EventSample, GroundTruthSample, SensorSample, Source, TelemetrySample,
+    TorqueCommandSample,
+};
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+/// Counts of one stream.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct StreamCount {
+    /// The topic.
+    pub topic: String,
+    /// Samples recorded.
+    pub received: u64,
+    /// Samples missing between the first and last sequence number seen.
+    pub gaps: u64,
+    /// First sequence number seen.
+    pub first_seq: Option<u64>,
+    /// Last sequence number seen.
+    pub last_seq: Option<u64>,
+}
+
+impl StreamCount {
+    fn see(&mut self, seq: u64) {
+        if let Some(last) = self.last_seq {
+            if seq > last + 1 {
+                self.gaps += seq - last - 1;
+            }
+        } else {
+            self.first_seq = Some(seq);
+        }
+        self.last_seq = Some(seq);
+        self.received += 1;
+    }
+}
+
+/// The recorder's report (`recorder.json`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct RecorderReport {
+    /// One entry per stream.
+    pub streams: Vec<StreamCount>,
+    /// Lost samples over all streams (0 in a normal run).
+    pub total_gaps: u64,
+    /// Flushes of the file.
+    pub flushes: u64,
+}
+
+impl RecorderReport {
+    /// The stream of that topic.
+    pub fn stream(&self, topic: &str) -> Option<&StreamCount> {
+        self.streams.iter().find(|s| s.topic == topic)
+    }
+}
+
+fn truth(t: &GroundTruthSample) -> Truth {
+    Truth {
+        t_s: t.t_s,
+        n_modes: t.n_modes as usize,
+        theta_rad: t.theta_rad,
+        dtheta_rad_per_s: t.dtheta_rad_per_s,
+        q_m: t.q_m,
+        dq_m_per_s: t.dq_m_per_s,
+        tip_deflection_m: t.tip_deflection_m,
+        tip_xy_m: t.tip_xy_m,
+        contact_force_n: t.contact_force_n,
+        tip_force_axial_n: 0.0,
+        tip_force_transverse_n: 0.0,
+        constraint_m: t.constraint_m,
+        applied_torque_n_m: t.applied_torque_n_m,
+        energy_j: t.energy_j,
+    }
+}
+
+struct Stream<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> {
+    sub: Subscriber<ipc::Service, T, ()>,
+    ch: Channel,
+    count: StreamCount,
+}
+
+impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
+    fn drain(
+        &mut self,
+        rec: &mut Recording,
+        key: impl Fn(&T) -> (u64, u64),
+        mut also: impl FnMut(&T),
+    ) -> Result<(), HilError> {
+        while let Ok(Some(s)) = self.sub.receive() {
+            let (seq, t_ns) = key(&s);
+            self.count.see(seq);
+            rec.write(self.ch, t_ns, &*s)?;
+            also(&s);
+        }
+        Ok(())
+    }
+}
+
+fn stream<T>(
+    node: &Node<ipc::Service>,
+    rec: &mut Recording,
+    topic: &str,
+    schema: &str,
+) -> Result<Stream<T>, HilError>
+where
+    T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + flexhil_recording::JsonSchema + 'static,
+{
+    Ok(Stream {
+        sub: ports::subscriber::<T>(node, topic, MAX_BUFFER)?,
+        ch: rec.channel::<T>(topic, schema)?,
+        count: StreamCount {
+            topic: topic.to_string(),
+            ..StreamCount::default()
+        },
+    })
+}
+
+/// Record until `args.stop`; writes `<out>/run.mcap`, `recorder.json`, `figures.json`.
+pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| std::path::PathBuf::from("."));
+    let path = out.join("run.mcap");
+    let mut rec = Recording::create(&path)?;
+    let node = ports::node(&args.domain, "recorder")?;
+    let mut sensor =
+        stream::<SensorSample>(&node, &mut rec, service::SENSOR, "flexhil.SensorSample.v1")?;
+    let mut command = stream::<TorqueCommandSample>(
+        &node,
+        &mut rec,
+        service::COMMAND,
+        "flexhil.TorqueCommand.v1",
+    )?;
+    let mut telemetry = stream::<TelemetrySample>(
+        &node,
+        &mut rec,
+        service::TELEMETRY,
+        "flexhil.ControllerTelemetry.v1",
+    )?;
+    let mut truth_s = stream::<GroundTruthSample>(
+        &node,
+        &mut rec,
+        service::TRUTH,
+        "flexhil.EmulatorGroundTruth.v1",
+    )?;
+    let mut event_s = stream::<EventSample>(&node, &mut rec, service::EVENTS, "flexhil.Event.v1")?;
+    let mut events = Events::new(&node, Source::Recorder)?;
+    let mut metrics = Metrics::new(&args.scenario);
+    let flush_every = Duration::from_millis(args.scenario.hil.recorder_flush_ms);
+    let mut last_flush = Instant::now();
+    let mut flushes = 0;
+    events.emit(EventKind::Ready, 0, 0.0);
+    let t_end = args
+        .duration_s
+        .map(|d| Instant::now() + Duration::from_secs_f64(d));
+    loop {
+        let stopping =
+            args.stop.load(Ordering::Relaxed) || t_end.is_some_and(|e| Instant::now() >= e);
+        sensor.drain(&mut rec, |s| (s.seq, s.t_mono_ns), |_| {})?;
+        command.drain(&mut rec, |s| (s.seq, s.t_send_ns), |_| {})?;
+        telemetry.drain(&mut rec, |s| (s.seq, s.t_mono_ns), |_| {})?;
+        truth_s.drain(
+            &mut rec,
+            |s| (s.seq, s.t_mono_ns),
+            |t| {
+                metrics.add(&Row {
+                    truth: truth(t),
+                    measurement: Default::default(),
+                    tau_n_m: t.applied_torque_n_m,
+                    telemetry: Default::default(),
+                })
+            },
+        )?;
+        // events come from several publishers: no single sequence to check
+        while let Ok(Some(e)) = event_s.sub.receive() {
+            event_s.count.received += 1;
+            rec.write(event_s.ch, e.t_mono_ns, &*e)?;
+        }
+        if last_flush.elapsed() >= flush_every {
+            rec.flush()?;
+            flushes += 1;
+            last_flush = Instant::now();
+        }
+        if stopping {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    events.emit(EventKind::Stopping, 0, 0.0);
+    rec.finish()?;
+    let streams = vec![
+        sensor.count,
+        command.count,
+        telemetry.count,
+        truth_s.count,
+        event_s.count,
+    ];
+    let report = RecorderReport {
+        total_gaps: streams.iter().map(|s| s.gaps).sum(),
+        streams,
+        flushes,
+    };
+    let figures = metrics.figures();
+    write_json(&args.out, "recorder.json", &report)?;
+    write_json(&args.out, "figures.json", &figures)?;
+    Ok((report, figures))
+}

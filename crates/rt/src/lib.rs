@@ -1,0 +1,173 @@
+//! Real-time set-up that degrades gracefully: every setting the OS refuses becomes a warning
+//! (or, in strict mode, an error naming it), never a silent no-op. And the clock of the rig:
+//! `CLOCK_MONOTONIC` and absolute-deadline sleeps (`clock_nanosleep` with `TIMER_ABSTIME`).
+#![deny(missing_docs)]
+
+use serde::{Deserialize, Serialize};
+use std::fs::File;
+use std::io::Write;
+
+/// Real-time options of one process.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RtOptions {
+    /// SCHED_FIFO priority 1–99; absent: the default scheduler.
+    pub fifo_priority: Option<i32>,
+    /// Lock all current and future pages in memory.
+    pub mlockall: bool,
+    /// Pin the process to this CPU.
+    pub cpu: Option<usize>,
+    /// Hold `/dev/cpu_dma_latency` at 0 µs for the process's life (as cyclictest does).
+    pub dma_latency_zero: bool,
+    /// Fail instead of warning when a setting is refused.
+    pub strict: bool,
+}
+
+/// A setting the OS refused.
+#[derive(Debug, thiserror::Error)]
+#[error("{setting} refused: {source}")]
+pub struct RtRefused {
+    /// What was asked, e.g. `SCHED_FIFO priority 80`.
+    pub setting: String,
+    /// The OS's answer.
+    pub source: std::io::Error,
+}
+
+/// What [`apply`] achieved; keep it alive for the process's life (it holds the DMA-latency file).
+#[derive(Debug, Default)]
+pub struct RtGuard {
+    _dma: Option<File>,
+    /// Settings refused (as warnings).
+    pub refused: Vec<RtRefused>,
+}
+
+fn check(rc: i32, setting: String) -> Result<(), RtRefused> {
+    if rc == 0 {
+        Ok(())
+    } else {
+        Err(RtRefused {
+            setting,
+            source: std::io::Error::last_os_error(),
+        })
+    }
+}
+
+/// Apply the options to the calling process. Refusals are collected in the guard (and printed
+/// as warnings to stderr) unless `strict`, where the first one is returned.
+pub fn apply(o: &RtOptions) -> Result<RtGuard, RtRefused> {
+    let mut g = RtGuard::default();
+    let note = |r: Result<(), RtRefused>, g: &mut RtGuard| -> Result<(), RtRefused> {
+        match r {
+            Ok(()) => Ok(()),
+            Err(e) if o.strict => Err(e),
+            Err(e) => {
+                eprintln!("warning: {e} (continuing without it; use strict mode to fail)");
+                g.refused.push(e);
+                Ok(())
+            }
+        }
+    };
+    if o.mlockall {
+        // SAFETY: plain syscall with constant flags.
+        let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
+        note(check(rc, "mlockall".into()), &mut g)?;
+    }
+    if let Some(cpu) = o.cpu {
+        // SAFETY: cpu_set_t is plain data; CPU_SET writes inside it.
+        let rc = unsafe {
+            let mut set: libc::cpu_set_t = std::mem::zeroed();
+            libc::CPU_SET(cpu, &mut set);
+            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
+        };
+        note(check(rc, format!("pinning to CPU {cpu}")), &mut g)?;
+    }
+    if let Some(p) = o.fifo_priority {
+        let param = libc::sched_param { sched_priority: p };
+        // SAFETY: valid pointer to a local sched_param.
+        let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
+        note(check(rc, format!("SCHED_FIFO priority {p}")), &mut g)?;
+    }
+    if o.dma_latency_zero {
+        let r = File::options()
+            .write(true)
+            .open("/dev/cpu_dma_latency")
+            .and_then(|mut f| f.write_all(&0i32.to_ne_bytes()).map(|_| f));
+        match r {
+            Ok(f) => g._dma = Some(f),
+            Err(source) => note(
+                Err(RtRefused {
+                    setting: "/dev/cpu_dma_latency = 0".into(),
+                    source,
+                }),
+                &mut g,
+            )?,
+        }
+    }
+    Ok(g)
+}
+
+/// `CLOCK_MONOTONIC` now, ns.
+#[inline]
+pub fn now_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: valid pointer to a local timespec.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+/// Sleep until `CLOCK_MONOTONIC` reaches `deadline_ns` (absolute: no drift, no accumulation of
+/// wake-up lateness). Returns at once if the deadline has passed; retries on EINTR.
+#[inline]
+pub fn sleep_until_ns(deadline_ns: u64) {
+    let ts = libc::timespec {
+        tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,
+        tv_nsec: (deadline_ns % 1_000_000_000) as libc::c_long,
+    };
+    loop {
+        // SAFETY: valid pointer; a null remainder is allowed with TIMER_ABSTIME.
+        let rc = unsafe {
+            libc::clock_nanosleep(
+                libc::CLOCK_MONOTONIC,
+                libc::TIMER_ABSTIME,
+                &ts,
+                std::ptr::null_mut(),
+            )
+        };
+        if rc != libc::EINTR {
+            return;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn absolute_sleep_reaches_its_deadline() {
+        let t0 = now_ns();
+        sleep_until_ns(t0 + 2_000_000);
+        let t1 = now_ns();
+        assert!(t1 >= t0 + 2_000_000);
+        // a past deadline returns at once
+        sleep_until_ns(t0);
+        assert!(now_ns() - t1 < 50_000_000);
+    }
+
+    #[test]
+    fn refused_settings_warn_unless_strict() {
+        // CPU 1023 does not exist on this machine: refused either way
+        let o = RtOptions {
+            cpu: Some(1023),
+            ..RtOptions::default()
+        };
+        let g = apply(&o).unwrap();
+        assert_eq!(g.refused.len(), 1);
+        assert!(g.refused[0].setting.contains("CPU 1023"));
+        let strict = RtOptions { strict: true, ..o };
+        assert!(apply(&strict).is_err());
+    }
+}

@@ -1,0 +1,133 @@
+//! Per-tick timing of one process, in nanoseconds, into preallocated histograms
+//! (`hdrhistogram`, 1 ns to 10 s, 3 significant digits): recording never allocates.
+#![deny(missing_docs)]
+
+use hdrhistogram::Histogram;
+use serde::{Deserialize, Serialize};
+
+/// One named histogram.
+pub struct Series {
+    name: &'static str,
+    h: Histogram<u64>,
+}
+
+impl Series {
+    /// A histogram of values from 1 ns to 10 s.
+    pub fn new(name: &'static str) -> Self {
+        Series {
+            name,
+            h: Histogram::new_with_bounds(1, 10_000_000_000, 3).expect("valid bounds"),
+        }
+    }
+
+    /// Record one value, ns (clamped into the range; never allocates).
+    #[inline]
+    pub fn record(&mut self, ns: u64) {
+        let _ = self.h.record(ns.clamp(1, 10_000_000_000));
+    }
+
+    /// Percentile summary.
+    pub fn summary(&self) -> SeriesSummary {
+        let q = |p: f64| self.h.value_at_quantile(p);
+        SeriesSummary {
+            name: self.name.to_string(),
+            count: self.h.len(),
+            p50_ns: q(0.5),
+            p99_ns: q(0.99),
+            p999_ns: q(0.999),
+            max_ns: self.h.max(),
+            mean_ns: self.h.mean(),
+            histogram: self
+                .h
+                .iter_recorded()
+                .map(|v| {
+                    (
+                        self.h.highest_equivalent(v.value_iterated_to()),
+                        v.count_at_value(),
+                    )
+                })
+                .collect(),
+        }
+    }
+}
+
+/// Percentiles of one series.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SeriesSummary {
+    /// What was measured, e.g. `wake_lateness_ns`.
+    pub name: String,
+    /// Values recorded.
+    pub count: u64,
+    /// Median, ns.
+    pub p50_ns: u64,
+    /// 99th percentile, ns.
+    pub p99_ns: u64,
+    /// 99.9th percentile, ns.
+    pub p999_ns: u64,
+    /// Largest, ns.
+    pub max_ns: u64,
+    /// Mean, ns.
+    pub mean_ns: f64,
+    /// The histogram: `(upper bound of the bucket, ns; count)` for every non-empty bucket.
+    pub histogram: Vec<(u64, u64)>,
+}
+
+/// The timing report of one process, written to `<run>/timing-<process>.json` at exit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct TimingReport {
+    /// `plant-emulator`, `controller` or `recorder`.
+    pub process: String,
+    /// Ticks handled.
+    pub ticks: u64,
+    /// Deadline misses (see the process's docs for what counts).
+    pub deadline_misses: u64,
+    /// Ticks skipped because the process woke more than a period late.
+    pub skipped_ticks: u64,
+    /// Other counters by name.
+    pub counters: Vec<(String, u64)>,
+    /// The histograms.
+    pub series: Vec<SeriesSummary>,
+}
+
+impl TimingReport {
+    /// A report from series and counters.
+    pub fn new(process: &str, series: &[&Series]) -> Self {
+        TimingReport {
+            process: process.to_string(),
+            series: series.iter().map(|s| s.summary()).collect(),
+            ..TimingReport::default()
+        }
+    }
+
+    /// The series of that name.
+    pub fn series(&self, name: &str) -> Option<&SeriesSummary> {
+        self.series.iter().find(|s| s.name == name)
+    }
+
+    /// A named counter (0 if absent).
+    pub fn counter(&self, name: &str) -> u64 {
+        self.counters
+            .iter()
+            .find(|c| c.0 == name)
+            .map(|c| c.1)
+            .unwrap_or(0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_of_known_values() {
+        let mut s = Series::new("x");
+        for v in 1..=1000u64 {
+            s.record(v * 1000);
+        }
+        let m = s.summary();
+        assert_eq!(m.count, 1000);
+        assert!((m.p50_ns as f64 - 500_000.0).abs() < 1000.0, "{m:?}");
+        assert!((m.p99_ns as f64 - 990_000.0).abs() < 2000.0, "{m:?}");
+        assert!((m.max_ns as f64 - 1_000_000.0).abs() < 1000.0, "{m:?}");
+    }
+}

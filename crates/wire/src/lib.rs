@@ -1,0 +1,332 @@
+//! The wire contract between the flexhil processes, and the contract a real motor-driver
+//! process implements to take the plant emulator's place (`docs/architecture.md`).
+//!
+//! Every sample is `#[repr(C)]`, fixed-size, plain numbers only, with an explicit versioned
+//! iceoryx2 `type_name` (a peer built against another [`WIRE_VERSION`] fails to open the
+//! service with `IncompatibleTypes`), a version field, a sequence number and
+//! `CLOCK_MONOTONIC` timestamps. All services of one run live under one iceoryx2 prefix, the
+//! run's *domain* ([`domain_config`]), so two runs never see each other.
+#![deny(missing_docs)]
+
+use iceoryx2::prelude::*;
+use schemars::JsonSchema;
+use serde::Serialize;
+
+/// Version of every sample layout below; part of each `type_name`.
+pub const WIRE_VERSION: u32 = 1;
+
+/// Service names (under the run's domain prefix).
+pub mod service {
+    /// Sensor samples, plant (or driver) → controller, recorder.
+    pub const SENSOR: &str = "flexhil/sensor";
+    /// Event: a sensor sample was published.
+    pub const SENSOR_READY: &str = "flexhil/sensor/ready";
+    /// Torque commands, controller → plant (or driver), recorder.
+    pub const COMMAND: &str = "flexhil/command";
+    /// Controller telemetry → recorder.
+    pub const TELEMETRY: &str = "flexhil/telemetry";
+    /// Emulator ground truth → recorder (a real driver publishes none).
+    pub const TRUTH: &str = "flexhil/truth";
+    /// Lifecycle and fault events of every process.
+    pub const EVENTS: &str = "flexhil/events";
+}
+
+/// Bits of [`SensorSample::status`] (the driver's status word); the values of
+/// `flexhil_signals::status`.
+pub mod status {
+    /// The applied torque command held NaN or infinity and was replaced by zero.
+    pub const NON_FINITE_TORQUE: u32 = 1 << 0;
+    /// The applied torque was saturated.
+    pub const TORQUE_SATURATED: u32 = 1 << 1;
+    /// The emulated contact pulled on the tip.
+    pub const CONTACT_PULLING: u32 = 1 << 2;
+    /// The emulator's numerics failed; the state is held.
+    pub const NUMERICAL_FAULT: u32 = 1 << 3;
+    /// Commands were late too long: the safe action is applied.
+    pub const SAFE_ACTION: u32 = 1 << 4;
+    /// The last command was late; it is being held.
+    pub const COMMAND_HELD: u32 = 1 << 5;
+}
+
+/// What a motor driver reports each tick (the plant emulator is one such driver).
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("flexhil.SensorSample.v1")]
+pub struct SensorSample {
+    /// [`WIRE_VERSION`].
+    pub version: u32,
+    /// Status bits, see [`status`].
+    pub status: u32,
+    /// Sample number, from 0, +1 per published sample: a gap is a lost sample.
+    pub seq: u64,
+    /// Tick number `k` of the clock (`t0 + k·T`): skipped ticks leave gaps here, not in `seq`.
+    pub tick: u64,
+    /// CLOCK_MONOTONIC when the state was sampled, ns.
+    pub t_mono_ns: u64,
+    /// Time since the run's first tick, s.
+    pub t_s: f64,
+    /// Joint angles, rad.
+    pub theta_rad: [f64; 2],
+    /// Joint velocities, rad/s.
+    pub dtheta_rad_per_s: [f64; 2],
+    /// Tip deflection of link 2, m.
+    pub tip_deflection_m: f64,
+    /// Tip force along `−e_a` (axial, the paper's `Q`), N.
+    pub tip_force_axial_n: f64,
+    /// Tip force along `e_n` (transverse), N.
+    pub tip_force_transverse_n: f64,
+}
+
+/// The controller's answer to one sensor sample.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("flexhil.TorqueCommand.v1")]
+pub struct TorqueCommandSample {
+    /// [`WIRE_VERSION`].
+    pub version: u32,
+    /// Nonzero: the controller's own fault bits (see [`EventKind`]).
+    pub status: u32,
+    /// The command's own sequence number.
+    pub seq: u64,
+    /// `seq` of the sensor sample this command answers.
+    pub answers_seq: u64,
+    /// CLOCK_MONOTONIC when the controller received that sample, ns.
+    pub t_recv_ns: u64,
+    /// CLOCK_MONOTONIC when this command was sent, ns.
+    pub t_send_ns: u64,
+    /// Joint torques, N·m.
+    pub tau_n_m: [f64; 2],
+}
+
+/// The controller's internals at one step.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("flexhil.ControllerTelemetry.v1")]
+pub struct TelemetrySample {
+    /// [`WIRE_VERSION`].
+    pub version: u32,
+    /// Reserved, 0.
+    pub reserved: u32,
+    /// Same as the command's `seq`.
+    pub seq: u64,
+    /// `seq` of the sensor sample answered.
+    pub answers_seq: u64,
+    /// CLOCK_MONOTONIC at the end of the step, ns.
+    pub t_mono_ns: u64,
+    /// Compute time of the step, ns.
+    pub compute_ns: u64,
+    /// Joint errors `[ν1d − θ1, Ψ(ν1d) − θ2]`, rad.
+    pub e_rad: [f64; 2],
+    /// `ν1d`, rad.
+    pub nu1d_rad: f64,
+    /// `f_d`, N.
+    pub force_desired_n: f64,
+    /// `f_n` estimated from the tip force sensor, N.
+    pub force_estimate_n: f64,
+    /// `N1`, `N2`, N·m.
+    pub network_output_n_m: [f64; 2],
+    /// `ε1`, `ε2`, N·m.
+    pub learning_error_n_m: [f64; 2],
+    /// `[α1, α2, α3]` of joint 1's network, then joint 2's.
+    pub learning_rate: [f64; 6],
+}
+
+/// The emulator's ground truth (emulator only: `EMULATED_GROUND_TRUTH` marks it).
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("flexhil.EmulatorGroundTruth.v1")]
+pub struct GroundTruthSample {
+    /// [`WIRE_VERSION`].
+    pub version: u32,
+    /// Always [`GroundTruthSample::EMULATED_GROUND_TRUTH`].
+    pub marker: u32,
+    /// Same as the sensor sample's `seq`.
+    pub seq: u64,
+    /// Same as the sensor sample's `t_mono_ns`.
+    pub t_mono_ns: u64,
+    /// Number of valid modal entries.
+    pub n_modes: u32,
+    /// Status bits of the tick.
+    pub status: u32,
+    /// Time since the run's first tick, s.
+    pub t_s: f64,
+    /// `θ1, θ2`, rad.
+    pub theta_rad: [f64; 2],
+    /// `θ̇1, θ̇2`, rad/s.
+    pub dtheta_rad_per_s: [f64; 2],
+    /// Modal coordinates, m.
+    pub q_m: [f64; 4],
+    /// Modal rates, m/s.
+    pub dq_m_per_s: [f64; 4],
+    /// `w_E`, m.
+    pub tip_deflection_m: f64,
+    /// Tip position, m.
+    pub tip_xy_m: [f64; 2],
+    /// `f_n` (> 0 pressing), N.
+    pub contact_force_n: f64,
+    /// `Ω`, m.
+    pub constraint_m: f64,
+    /// `T + V`, J.
+    pub energy_j: f64,
+    /// Torque applied over the interval that ended at this tick, N·m.
+    pub applied_torque_n_m: [f64; 2],
+    /// Real time that interval lasted, s.
+    pub dt_s: f64,
+}
+
+impl GroundTruthSample {
+    /// The marker value: "this is emulated ground truth, not a measurement".
+    pub const EMULATED_GROUND_TRUTH: u32 = 0x4754_4d45; // "EMTG"
+}
+
+/// Which process an [`EventSample`] comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum Source {
+    /// The plant emulator (or a real driver).
+    Plant = 1,
+    /// The controller.
+    Controller = 2,
+    /// The recorder.
+    Recorder = 3,
+    /// The launcher.
+    Launcher = 4,
+}
+
+/// What an [`EventSample`] reports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum EventKind {
+    /// The process is set up and running its loop.
+    Ready = 1,
+    /// The process is stopping (`value`: its exit code).
+    Stopping = 2,
+    /// A command was late (`value`: ticks of lateness).
+    DeadlineMiss = 3,
+    /// The safe action was engaged (`value`: ticks since the last good command).
+    SafeAction = 4,
+    /// Commands are on time again.
+    Recovered = 5,
+    /// The plant is silent: the controller's watchdog fired (`value`: ms silent).
+    PlantSilent = 6,
+    /// A sample with another wire version arrived (`value`: its version).
+    VersionMismatch = 7,
+    /// A real-time setting was refused by the OS (`code`: errno).
+    RtRefused = 8,
+    /// Ticks were skipped because the emulator woke late (`value`: ticks skipped).
+    TicksSkipped = 9,
+}
+
+/// A lifecycle or fault event.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("flexhil.Event.v1")]
+pub struct EventSample {
+    /// [`WIRE_VERSION`].
+    pub version: u32,
+    /// [`Source`] as `u32`.
+    pub source: u32,
+    /// [`EventKind`] as `u32`.
+    pub kind: u32,
+    /// Kind-specific code (an errno, a bit mask).
+    pub code: u32,
+    /// The publisher's own event counter.
+    pub seq: u64,
+    /// CLOCK_MONOTONIC, ns.
+    pub t_mono_ns: u64,
+    /// Kind-specific value.
+    pub value: f64,
+}
+
+/// Why a domain name was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DomainError {
+    /// Only ASCII letters, digits, `-` and `_`, 1 to 32 characters.
+    #[error("domain {0:?}: allowed are 1 to 32 ASCII letters, digits, '-' and '_'")]
+    Invalid(String),
+}
+
+/// The iceoryx2 prefix of a domain: `flexhil_<domain>_`.
+pub fn domain_prefix(domain: &str) -> Result<String, DomainError> {
+    let ok = !domain.is_empty()
+        && domain.len() <= 32
+        && domain
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_');
+    if ok {
+        Ok(format!("flexhil_{domain}_"))
+    } else {
+        Err(DomainError::Invalid(domain.to_string()))
+    }
+}
+
+/// The iceoryx2 configuration of a domain: the default with the domain's prefix.
+pub fn domain_config(domain: &str) -> Result<Config, DomainError> {
+    let prefix = domain_prefix(domain)?;
+    let mut c = Config::default();
+    c.global.prefix =
+        FileName::new(prefix.as_bytes()).map_err(|_| DomainError::Invalid(domain.to_string()))?;
+    Ok(c)
+}
+
+/// Remove every file of a domain from `/dev/shm` (what iceoryx2 leaves behind when a domain is
+/// finished, or when a process was killed). Returns how many were removed.
+pub fn remove_domain_files(domain: &str) -> std::io::Result<usize> {
+    let prefix = domain_prefix(domain).map_err(std::io::Error::other)?;
+    let mut n = 0;
+    for dir in ["/dev/shm", "/tmp/iceoryx2"] {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            if e.file_name().to_string_lossy().starts_with(&prefix) {
+                let p = e.path();
+                let r = if p.is_dir() {
+                    std::fs::remove_dir_all(&p)
+                } else {
+                    std::fs::remove_file(&p)
+                };
+                if r.is_ok() {
+                    n += 1;
+                }
+            }
+        }
+    }
+    Ok(n)
+}
+
+/// Files of a domain still in `/dev/shm` (for tests and the launcher's final check).
+pub fn domain_files(domain: &str) -> Vec<std::path::PathBuf> {
+    let Ok(prefix) = domain_prefix(domain) else {
+        return Vec::new();
+    };
+    std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.flatten()
+                .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+                .map(|e| e.path())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn layouts_are_fixed() {
+        // the C header of the contract will state these sizes
+        assert_eq!(std::mem::size_of::<SensorSample>(), 96);
+        assert_eq!(std::mem::size_of::<TorqueCommandSample>(), 56);
+        assert_eq!(std::mem::align_of::<SensorSample>(), 8);
+    }
+
+    #[test]
+    fn domains_are_checked() {
+        assert_eq!(domain_prefix("run42").unwrap(), "flexhil_run42_");
+        assert!(domain_prefix("").is_err());
+        assert!(domain_prefix("a/b").is_err());
+        assert!(domain_config("t-1_x").is_ok());
+    }
+}

@@ -1,0 +1,48 @@
+//! Two HIL runs at once, each in its own domain, do not see each other.
+mod common;
+
+use common::*;
+
+#[test]
+fn two_runs_in_parallel_do_not_interfere() {
+    let dir = tempfile::tempdir().unwrap();
+    let runs: Vec<_> = ["p1", "p2"]
+        .iter()
+        .map(|tag| {
+            let out = dir.path().join(tag);
+            let d = domain(tag);
+            let o2 = out.clone();
+            let d2 = d.clone();
+            let h = std::thread::spawn(move || {
+                flexhil_run(&[
+                    "--duration",
+                    "2",
+                    "--no-rt",
+                    "--domain",
+                    &d2,
+                    "--out",
+                    o2.to_str().unwrap(),
+                ])
+            });
+            (d, out, h)
+        })
+        .collect();
+    for (d, out, h) in runs {
+        let o = h.join().unwrap();
+        assert!(
+            o.status.success(),
+            "{}\n{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let plant = report(&out, "timing-plant-emulator.json");
+        let rec = report(&out, "recorder.json");
+        let published = counter(&plant, "samples_published");
+        let recorded = rec["streams"][0]["received"].as_u64().unwrap();
+        // each recorder saw exactly its own plant's samples, not the other run's
+        assert_eq!(recorded, published, "{d}");
+        assert!(published > 1000 && published <= 2010, "{d}: {published}");
+        assert_eq!(rec["total_gaps"], 0);
+        assert!(shm_files(&d).is_empty());
+    }
+}

@@ -1,0 +1,128 @@
+//! `flexhil run` end to end: the real binaries, a 3 s run on the default config.
+mod common;
+
+use common::*;
+
+#[test]
+fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let d = domain("a");
+    let o = flexhil_run(&[
+        "--duration",
+        "3",
+        "--domain",
+        &d,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stdout}\n{stderr}");
+    for word in [
+        "max |e1|",
+        "deadline misses",
+        "p99.9",
+        "wake_lateness_ns",
+        "sensor_to_command_ns",
+    ] {
+        assert!(stdout.contains(word), "summary lacks {word}: {stdout}");
+    }
+
+    let plant = report(&out, "timing-plant-emulator.json");
+    let ctl = report(&out, "timing-controller.json");
+    let rec = report(&out, "recorder.json");
+    let published = counter(&plant, "samples_published");
+    let skipped = plant["skipped_ticks"].as_u64().unwrap();
+    let misses = plant["deadline_misses"].as_u64().unwrap();
+    let answered = ctl["ticks"].as_u64().unwrap();
+    eprintln!("published {published}, skipped {skipped}, misses {misses}, answered {answered}");
+    // this VM stalls for milliseconds now and then: skipped ticks are counted
+    assert!(
+        published >= 2900,
+        "{published} samples in 3 s ({skipped} ticks skipped)"
+    );
+    // the plant ticks until it is stopped, a little after the 3 s
+    assert!(published + skipped >= 2990 && published + skipped <= 3200);
+    // every sample answered or counted as a miss (the last one may be cut by the stop)
+    assert!(
+        answered + misses >= published - 1 && answered <= published,
+        "{answered} + {misses} vs {published}"
+    );
+
+    // the recorder lost nothing and its file holds every sample
+    assert_eq!(rec["total_gaps"], 0, "{rec}");
+    let counts = flexhil_recording::count_messages(&out.join("run.mcap")).unwrap();
+    assert_eq!(counts["flexhil/sensor"], published, "{counts:?}");
+    assert_eq!(counts["flexhil/truth"], published);
+    assert_eq!(counts["flexhil/command"], answered);
+    assert_eq!(counts["flexhil/telemetry"], answered);
+    assert!(
+        counts["flexhil/events"] >= 6,
+        "Ready and Stopping of each: {counts:?}"
+    );
+    let sensor = flexhil_recording::messages(&out.join("run.mcap"), "flexhil/sensor").unwrap();
+    assert_eq!(sensor[0]["version"], 1);
+    assert_eq!(
+        sensor.last().unwrap()["seq"].as_u64().unwrap(),
+        published - 1
+    );
+
+    // tracking close to the offline simulator's for the same config
+    let fig = report(&out, "figures.json");
+    let csv = dir.path().join("sim.csv");
+    let sim = flexhil(&[
+        "sim",
+        "--duration",
+        "3",
+        "--config",
+        out.join("config.toml").to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(sim.status.success());
+    let text = String::from_utf8_lossy(&sim.stdout);
+    let sim_e1: f64 = text
+        .lines()
+        .find(|l| l.contains("max |e1|"))
+        .and_then(|l| l.split_whitespace().nth(2))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let hil_e1 = fig["max_abs_e1_rad"].as_f64().unwrap();
+    eprintln!("max |e1|: HIL {hil_e1:e}, offline {sim_e1:e}");
+    assert!(
+        hil_e1 < 1e-4 && (hil_e1 - sim_e1).abs() < 2e-5,
+        "HIL {hil_e1} vs offline {sim_e1}"
+    );
+    let band = &fig["force_error_band_n"];
+    assert!(
+        band[0].as_f64().unwrap() > -0.2 && band[1].as_f64().unwrap() < 0.2,
+        "{fig}"
+    );
+
+    // the run folder holds the config used and the histograms; no shared memory is left
+    assert!(out.join("config.toml").is_file());
+    assert!(plant["series"][0]["histogram"].as_array().unwrap().len() > 3);
+    assert!(shm_files(&d).is_empty(), "{:?}", shm_files(&d));
+    assert!(processes_with(&d).is_empty());
+}
+
+#[test]
+fn a_bad_config_is_refused_before_anything_starts() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "[plant]\nmodes = 7\n").unwrap();
+    let d = domain("bad");
+    let o = flexhil_run(&[
+        "--config",
+        bad.to_str().unwrap(),
+        "--domain",
+        &d,
+        "--out",
+        dir.path().join("r").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("plant.modes"));
+    assert!(processes_with(&d).is_empty());
+}
