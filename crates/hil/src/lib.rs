@@ -69,17 +69,16 @@ pub enum HilError {
     Recording(#[from] flexhil_recording::RecordingError),
 }
 
-/// Wrap an iceoryx2 error with what was being done.
-pub(crate) fn ipc_err<E: std::error::Error + Send + Sync + 'static>(
-    what: impl Into<String>,
+/// Wrap an iceoryx2 error with what was being done. Lazy: nothing is allocated unless the
+/// error happens (the publish path calls it every tick).
+pub(crate) fn ipc_err<E: std::error::Error + Send + Sync + 'static, W: Into<String>>(
+    what: W,
 ) -> impl FnOnce(E) -> HilError {
-    let what = what.into();
     move |e| HilError::Ipc {
-        what,
+        what: what.into(),
         source: Box::new(e),
     }
 }
-
 /// Write a report as pretty JSON into `out` (if given).
 pub(crate) fn write_json<T: serde::Serialize>(
     out: &Option<PathBuf>,
