@@ -179,6 +179,9 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
 /// Why the controller could not be built.
 #[derive(Debug, thiserror::Error)]
 pub enum BuildError {
+    /// The scenario's initial state (the controller's default pose) could not be made.
+    #[error("building the initial state: {0}")]
+    Plant(#[from] flexhil_sim::SimError),
     /// The weights file could not be read or parsed.
     #[error("{path}: {message}")]
     Weights {
@@ -194,10 +197,7 @@ pub fn build(
     s: &flexhil_config::Scenario,
     weights: Option<&std::path::Path>,
 ) -> Result<AnyController, BuildError> {
-    let (arm, hold) = flexhil_sim::build_arm(s).map_err(|e| BuildError::Weights {
-        path: "<scenario>".into(),
-        message: e.to_string(),
-    })?;
+    let (arm, hold) = flexhil_sim::build_arm(s)?;
     let mut c = s.controller(arm.truth().theta_rad, hold);
     if let Some(p) = weights {
         let err = |message: String| BuildError::Weights {
