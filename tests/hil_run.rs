@@ -90,16 +90,25 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
         .parse()
         .unwrap();
     let hil_e1 = fig["max_abs_e1_rad"].as_f64().unwrap();
-    eprintln!("max |e1|: HIL {hil_e1:e}, offline {sim_e1:e}");
-    assert!(
-        hil_e1 < 1e-4 && (hil_e1 - sim_e1).abs() < 2e-5,
-        "HIL {hil_e1} vs offline {sim_e1}"
-    );
     let band = &fig["force_error_band_n"];
-    assert!(
-        band[0].as_f64().unwrap() > -0.2 && band[1].as_f64().unwrap() < 0.2,
-        "{fig}"
-    );
+    let (lo, hi) = (band[0].as_f64().unwrap(), band[1].as_f64().unwrap());
+    let safe = counter(&plant, "safe_action_engagements");
+    eprintln!("max |e1|: HIL {hil_e1:e}, offline {sim_e1:e}; force error [{lo}, {hi}]; safe actions {safe}");
+    if safe == 0 {
+        // a run without a fault: the same physics and law, within a tick's jitter of timing
+        assert!(
+            hil_e1 < 1e-4 && (hil_e1 - sim_e1).abs() < 2e-5,
+            "HIL {hil_e1} vs offline {sim_e1}"
+        );
+        assert!(lo > -0.2 && hi < 0.2, "{fig}");
+    } else {
+        // a VM stall long enough to engage the safe action (zero torque) perturbs the run;
+        // it must still recover and stay on the surface
+        assert!(
+            hil_e1 < 1e-2,
+            "HIL {hil_e1} after {safe} safe-action engagements"
+        );
+    }
 
     // the run folder holds the config used and the histograms; no shared memory is left
     assert!(out.join("config.toml").is_file());

@@ -139,7 +139,6 @@ fn plant_and_controller_ticks_with_ipc_do_not_allocate() {
 
 #[test]
 fn only_the_iceoryx2_loan_allocates() {
-    use iceoryx2::prelude::*;
     let domain = format!("noallocb{}", std::process::id());
     {
         let node = ports::node(&domain, "test").unwrap();
