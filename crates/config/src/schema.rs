@@ -294,13 +294,14 @@ pub struct ReferenceSection {
 
 impl Default for ReferenceSection {
     fn default() -> Self {
+        let r = Reference::paper();
         ReferenceSection {
-            offset_rad: 0.4,
-            amplitude_rad: 0.3,
-            frequency_hz: 0.02,
-            force_n: 10.0,
-            force_ramp_s: 0.0,
-            force_initial_n: 0.0,
+            offset_rad: r.offset_rad,
+            amplitude_rad: r.amplitude_rad,
+            frequency_hz: r.frequency_hz,
+            force_n: r.force_n,
+            force_ramp_s: r.force_ramp_s,
+            force_initial_n: r.force_initial_n,
         }
     }
 }
@@ -347,17 +348,18 @@ pub struct HybridSection {
 
 impl Default for HybridSection {
     fn default() -> Self {
+        let g = HybridGains::paper(true);
         HybridSection {
-            kp_n_m_per_rad: 100.0,
-            kd_n_m_s_per_rad: 20.0,
-            ki_n_m_per_rad_s: 200.0,
-            force_gain: 0.0,
-            force_integral_per_s: 20.0,
-            force_integral_limit_n: 5.0,
-            deflection_rate_gain_n_m_s_per_m: 0.0,
-            derivative_filter_s: 0.005,
-            deflection_in_geometry: false,
-            torque_limit_n_m: [20.0, 20.0],
+            kp_n_m_per_rad: g.kp_n_m_per_rad,
+            kd_n_m_s_per_rad: g.kd_n_m_s_per_rad,
+            ki_n_m_per_rad_s: g.ki_n_m_per_rad_s,
+            force_gain: g.force_gain,
+            force_integral_per_s: g.force_integral_per_s,
+            force_integral_limit_n: g.force_integral_limit_n,
+            deflection_rate_gain_n_m_s_per_m: g.deflection_rate_gain_n_m_s_per_m,
+            derivative_filter_s: g.derivative_filter_s,
+            deflection_in_geometry: g.deflection_in_geometry,
+            torque_limit_n_m: g.torque_limit_n_m,
         }
     }
 }

@@ -2,7 +2,7 @@
 //! Run: `cargo bench -p flexhil-control`.
 use criterion::{criterion_group, criterion_main, Criterion};
 use flexhil_control::hybrid::{HybridGains, HybridLaw, Networks, Reference};
-use flexhil_control::rnn::{DiagonalRnn, LearningRates};
+use flexhil_control::rnn::LearningRates;
 use flexhil_control::Measurement;
 use flexhil_kinematics::{Surface, TaskGeometry};
 use std::hint::black_box;
@@ -13,37 +13,19 @@ fn law(rnn: bool) -> HybridLaw {
         l2_m: 0.38,
         surface: Surface::paper(),
     };
-    let reference = Reference {
-        offset_rad: 0.4,
-        amplitude_rad: 0.3,
-        frequency_hz: 0.02,
-        force_n: 10.0,
-        force_ramp_s: 0.0,
-        force_initial_n: 0.0,
+    let rates = LearningRates {
+        fraction: 0.1,
+        cap: 0.02,
+        frozen: false,
     };
-    let gains = HybridGains {
-        kp_n_m_per_rad: 100.0,
-        kd_n_m_s_per_rad: 20.0,
-        ki_n_m_per_rad_s: if rnn { 0.0 } else { 200.0 },
-        force_gain: 0.0,
-        force_integral_per_s: 20.0,
-        force_integral_limit_n: 5.0,
-        deflection_rate_gain_n_m_s_per_m: 10.0,
-        derivative_filter_s: 0.005,
-        deflection_in_geometry: false,
-        torque_limit_n_m: [20.0, 20.0],
-    };
-    let nets = rnn.then(|| Networks {
-        nets: [DiagonalRnn::new(5, 1, 0.5), DiagonalRnn::new(5, 2, 0.5)],
-        rates: LearningRates {
-            fraction: 0.1,
-            cap: 0.02,
-            frozen: false,
-        },
-        input_scale: [1.0, 10.0, 100.0],
-        desired_inputs: false,
-    });
-    HybridLaw::new(geometry, reference, gains, nets, 1e-3)
+    let nets = rnn.then(|| Networks::new(5, 1, 0.5, rates));
+    HybridLaw::new(
+        geometry,
+        Reference::paper(),
+        HybridGains::paper(!rnn),
+        nets,
+        1e-3,
+    )
 }
 
 fn bench(c: &mut Criterion) {

@@ -39,6 +39,18 @@ pub struct Reference {
 }
 
 impl Reference {
+    /// The paper's: `0.4 + 0.3·sin(0.04π·t)` rad, `f_d = 10 N` as a step.
+    pub fn paper() -> Self {
+        Reference {
+            offset_rad: 0.4,
+            amplitude_rad: 0.3,
+            frequency_hz: 0.02,
+            force_n: 10.0,
+            force_ramp_s: 0.0,
+            force_initial_n: 0.0,
+        }
+    }
+
     /// `(ν1d, ν̇1d, ν̈1d)` at `t_s`.
     #[inline]
     pub fn motion(&self, t_s: f64) -> [f64; 3] {
@@ -89,6 +101,25 @@ pub struct HybridGains {
     pub torque_limit_n_m: [f64; 2],
 }
 
+impl HybridGains {
+    /// The defaults of `config/default.toml` (`kp1 = 100`, `kd1 = 20`, the force row as
+    /// feed-forward plus integral); `pid` adds the position integral `ki1 = 200`.
+    pub fn paper(pid: bool) -> Self {
+        HybridGains {
+            kp_n_m_per_rad: 100.0,
+            kd_n_m_s_per_rad: 20.0,
+            ki_n_m_per_rad_s: if pid { 200.0 } else { 0.0 },
+            force_gain: 0.0,
+            force_integral_per_s: 20.0,
+            force_integral_limit_n: 5.0,
+            deflection_rate_gain_n_m_s_per_m: 0.0,
+            derivative_filter_s: 0.005,
+            deflection_in_geometry: false,
+            torque_limit_n_m: [20.0, 20.0],
+        }
+    }
+}
+
 /// The network part of the `rnn` law.
 #[derive(Debug, Clone)]
 pub struct Networks {
@@ -101,6 +132,22 @@ pub struct Networks {
     /// Feed the networks the desired motion instead of the measured (option of the paper's
     /// scheme; joint 2's desired motion is `Ψ(ν1d)`).
     pub desired_inputs: bool,
+}
+
+impl Networks {
+    /// Two networks of `h` units (seeds `seed`, `seed + 1`) with the default input scaling
+    /// `[1, 10, 100]` and measured inputs.
+    pub fn new(h: usize, seed: u64, init_scale: f64, rates: LearningRates) -> Self {
+        Networks {
+            nets: [
+                DiagonalRnn::new(h, seed, init_scale),
+                DiagonalRnn::new(h, seed.wrapping_add(1), init_scale),
+            ],
+            rates,
+            input_scale: [1.0, 10.0, 100.0],
+            desired_inputs: false,
+        }
+    }
 }
 
 /// The composite law; `networks: None` with `ki1 > 0` is the PID baseline.

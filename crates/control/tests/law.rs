@@ -1,48 +1,35 @@
 //! The composite law returns finite, saturated torques whatever it is fed.
 
 use flexhil_control::hybrid::{HybridGains, HybridLaw, Networks, Reference};
-use flexhil_control::rnn::{DiagonalRnn, LearningRates};
+use flexhil_control::rnn::LearningRates;
 use flexhil_control::Measurement;
 use flexhil_kinematics::{Surface, TaskGeometry};
 use proptest::prelude::*;
 
-pub fn law(rnn: bool) -> HybridLaw {
+/// The test's gains: the defaults with force feedback, deflection damping and the deflection
+/// in the geometry switched on, to exercise every path.
+fn law_gains(rnn: bool) -> HybridGains {
+    HybridGains {
+        force_gain: 0.2,
+        deflection_rate_gain_n_m_s_per_m: 10.0,
+        deflection_in_geometry: true,
+        ..HybridGains::paper(!rnn)
+    }
+}
+
+fn law(rnn: bool) -> HybridLaw {
     let geometry = TaskGeometry {
         l1_m: 0.45,
         l2_m: 0.38,
         surface: Surface::paper(),
     };
-    let reference = Reference {
-        offset_rad: 0.4,
-        amplitude_rad: 0.3,
-        frequency_hz: 0.02,
-        force_n: 10.0,
-        force_ramp_s: 0.0,
-        force_initial_n: 0.0,
+    let rates = LearningRates {
+        fraction: 0.1,
+        cap: 0.02,
+        frozen: false,
     };
-    let gains = HybridGains {
-        kp_n_m_per_rad: 100.0,
-        kd_n_m_s_per_rad: 20.0,
-        ki_n_m_per_rad_s: if rnn { 0.0 } else { 200.0 },
-        force_gain: 0.2,
-        force_integral_per_s: 20.0,
-        force_integral_limit_n: 5.0,
-        deflection_rate_gain_n_m_s_per_m: 10.0,
-        derivative_filter_s: 0.005,
-        deflection_in_geometry: true,
-        torque_limit_n_m: [20.0, 20.0],
-    };
-    let nets = rnn.then(|| Networks {
-        nets: [DiagonalRnn::new(10, 1, 0.5), DiagonalRnn::new(10, 2, 0.5)],
-        rates: LearningRates {
-            fraction: 0.1,
-            cap: 0.02,
-            frozen: false,
-        },
-        input_scale: [1.0, 10.0, 100.0],
-        desired_inputs: false,
-    });
-    HybridLaw::new(geometry, reference, gains, nets, 1e-3)
+    let nets = rnn.then(|| Networks::new(10, 1, 0.5, rates));
+    HybridLaw::new(geometry, Reference::paper(), law_gains(rnn), nets, 1e-3)
 }
 
 fn wild() -> impl Strategy<Value = f64> {
