@@ -10,8 +10,9 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 use std::fmt::Debug;
 
-/// The deepest buffer any subscriber may ask for (the recorder's).
-pub const MAX_BUFFER: usize = 8192;
+/// The deepest buffer any subscriber may ask for (the recorder's: 1 s of samples at 1 kHz,
+/// a hundred of its 10 ms polls).
+pub const MAX_BUFFER: usize = 1024;
 
 /// A node of the domain, named for the process, with signal handling disabled.
 pub fn node(domain: &str, name: &str) -> Result<Node<ipc::Service>, HilError> {
