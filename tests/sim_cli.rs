@@ -151,3 +151,56 @@ fn missing_file_and_bad_duration_are_clear_errors() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--duration"));
 }
+
+#[test]
+fn saved_weights_restore_the_network_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
+    // learn for 2 s and save
+    let o = flexhil(&["sim", "--duration", "2", "--save-weights", &p("a.json")]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // a frozen controller that loads them and saves again writes the same weights
+    let frozen = dir.path().join("frozen.toml");
+    std::fs::write(&frozen, "[controller.rnn]\nfrozen = true\n").unwrap();
+    let o = flexhil(&[
+        "sim",
+        "--config",
+        frozen.to_str().unwrap(),
+        "--duration",
+        "0.5",
+        "--load-weights",
+        &p("a.json"),
+        "--save-weights",
+        &p("b.json"),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let a: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p("a.json")).unwrap()).unwrap();
+    let b: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p("b.json")).unwrap()).unwrap();
+    assert_eq!(a, b);
+    // they are learned weights: the output layer moved away from its zero start
+    let w3 = a[0]["w3"].as_array().unwrap();
+    assert!(
+        w3.iter().any(|w| w.as_f64().unwrap().abs() > 1e-6),
+        "{w3:?}"
+    );
+    // weights of another size are refused, naming the file
+    let other = dir.path().join("h7.toml");
+    std::fs::write(&other, "[controller.rnn]\nhidden_units = 7\n").unwrap();
+    let o = flexhil(&[
+        "sim",
+        "--config",
+        other.to_str().unwrap(),
+        "--duration",
+        "0.1",
+        "--load-weights",
+        &p("a.json"),
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("a.json") && err.contains("hidden units"),
+        "{err}"
+    );
+}

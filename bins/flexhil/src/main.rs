@@ -10,8 +10,6 @@
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use flexhil_config::{ConfigError, ControllerKind, Scenario};
-use flexhil_control::rnn::Weights;
-use flexhil_control::AnyController;
 use flexhil_launcher::RunOptions;
 use flexhil_sim::{CsvTrace, Figures, Metrics, Simulation};
 use std::path::PathBuf;
@@ -111,39 +109,6 @@ fn duration(d: Option<f64>, s: &Scenario) -> Result<f64, ExitCode> {
     }
 }
 
-/// Weight files: `[joint 1, joint 2]` as JSON.
-fn load_weights(sim: &mut Simulation, path: &std::path::Path) -> anyhow::Result<()> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let w: [Weights; 2] = serde_json::from_str(&text).with_context(|| {
-        format!(
-            "{}: not a weights file of `flexhil sim --save-weights`",
-            path.display()
-        )
-    })?;
-    let AnyController::Hybrid(law) = &mut sim.controller else {
-        anyhow::bail!("--load-weights needs controller.kind = \"rnn\"");
-    };
-    if !law
-        .set_weights(&w)
-        .with_context(|| format!("loading {}", path.display()))?
-    {
-        anyhow::bail!("--load-weights needs controller.kind = \"rnn\"");
-    }
-    Ok(())
-}
-
-fn save_weights(sim: &Simulation, path: &std::path::Path) -> anyhow::Result<()> {
-    let AnyController::Hybrid(law) = &sim.controller else {
-        anyhow::bail!("--save-weights needs controller.kind = \"rnn\"");
-    };
-    let w = law
-        .weights()
-        .context("--save-weights needs controller.kind = \"rnn\"")?;
-    std::fs::write(path, serde_json::to_string_pretty(&w)?)
-        .with_context(|| format!("writing {}", path.display()))
-}
-
 fn sim(
     config: Option<PathBuf>,
     dur: Option<f64>,
@@ -161,7 +126,7 @@ fn sim(
     };
     let mut sim = Simulation::new(&s).context("building the simulation")?;
     if let Some(p) = &weights_in {
-        load_weights(&mut sim, p)?;
+        flexhil_sim::weights::load(&mut sim.controller, p)?;
     }
     let n_modes = s.plant.modes;
     let mut metrics = Metrics::new(&s);
@@ -190,7 +155,7 @@ fn sim(
         println!("{}", metrics.figures());
     }
     if let Some(p) = &weights_out {
-        save_weights(&sim, p)?;
+        flexhil_sim::weights::save(&sim.controller, p)?;
     }
     Ok(ExitCode::SUCCESS)
 }

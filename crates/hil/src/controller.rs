@@ -165,13 +165,12 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
         ("last_answered_seq".into(), last_seq.unwrap_or(0)),
     ];
     write_json(&args.out, "timing-controller.json", &report)?;
-    if let Some(law) = match &controller {
-        AnyController::Hybrid(l) => Some(l),
-        _ => None,
-    } {
-        if let Some(w) = law.weights() {
-            write_json(&args.out, "weights.json", &w)?;
-        }
+    if let (Some(dir), AnyController::Hybrid(_)) = (&args.out, &controller) {
+        let path = dir.join("weights.json");
+        flexhil_sim::weights::save(&controller, &path).map_err(|e| HilError::Io {
+            path,
+            source: std::io::Error::other(e.to_string()),
+        })?;
     }
     Ok(report)
 }
@@ -182,14 +181,9 @@ pub enum BuildError {
     /// The scenario's initial state (the controller's default pose) could not be made.
     #[error("building the initial state: {0}")]
     Plant(#[from] flexhil_sim::SimError),
-    /// The weights file could not be read or parsed.
-    #[error("{path}: {message}")]
-    Weights {
-        /// The file.
-        path: std::path::PathBuf,
-        /// What was wrong.
-        message: String,
-    },
+    /// The weights file could not be used.
+    #[error(transparent)]
+    Weights(#[from] flexhil_sim::weights::WeightsFileError),
 }
 
 /// The scenario's controller, optionally resuming saved RNN weights.
@@ -200,21 +194,7 @@ pub fn build(
     let (arm, hold) = flexhil_sim::build_arm(s)?;
     let mut c = s.controller(arm.truth().theta_rad, hold);
     if let Some(p) = weights {
-        let err = |message: String| BuildError::Weights {
-            path: p.to_path_buf(),
-            message,
-        };
-        let text = std::fs::read_to_string(p).map_err(|e| err(e.to_string()))?;
-        let w: [flexhil_control::rnn::Weights; 2] =
-            serde_json::from_str(&text).map_err(|e| err(format!("not a weights file: {e}")))?;
-        match &mut c {
-            AnyController::Hybrid(law) => {
-                if !law.set_weights(&w).map_err(|e| err(e.to_string()))? {
-                    return Err(err("weights need controller.kind = \"rnn\"".into()));
-                }
-            }
-            _ => return Err(err("weights need controller.kind = \"rnn\"".into())),
-        }
+        flexhil_sim::weights::load(&mut c, p)?;
     }
     Ok(c)
 }

@@ -9,6 +9,7 @@
 
 mod report;
 mod trace;
+pub mod weights;
 
 pub use report::{Figures, Metrics};
 pub use trace::CsvTrace;

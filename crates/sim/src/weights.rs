@@ -1,0 +1,75 @@
+//! Weight files of the RNN law: `[joint 1, joint 2]` as JSON, so that a restarted controller
+//! (offline or in the HIL set) resumes as it left.
+
+use flexhil_control::rnn::{Weights, WeightsError};
+use flexhil_control::AnyController;
+use std::path::{Path, PathBuf};
+
+/// Why a weights file could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum WeightsFileError {
+    /// Reading or writing the file failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The file is not a weights file.
+    #[error("{path}: not a weights file of `flexhil sim --save-weights`: {source}")]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message.
+        source: serde_json::Error,
+    },
+    /// The weights do not fit the configured networks.
+    #[error("{path}: {source}")]
+    Mismatch {
+        /// The file.
+        path: PathBuf,
+        /// What does not fit.
+        source: WeightsError,
+    },
+    /// The controller has no networks.
+    #[error("weights need controller.kind = \"rnn\"")]
+    NotRnn,
+}
+
+/// Load saved weights into the controller's networks.
+pub fn load(c: &mut AnyController, path: &Path) -> Result<(), WeightsFileError> {
+    let text = std::fs::read_to_string(path).map_err(|source| WeightsFileError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let w: [Weights; 2] =
+        serde_json::from_str(&text).map_err(|source| WeightsFileError::Format {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    let AnyController::Hybrid(law) = c else {
+        return Err(WeightsFileError::NotRnn);
+    };
+    match law.set_weights(&w) {
+        Ok(true) => Ok(()),
+        Ok(false) => Err(WeightsFileError::NotRnn),
+        Err(source) => Err(WeightsFileError::Mismatch {
+            path: path.to_path_buf(),
+            source,
+        }),
+    }
+}
+
+/// Save the controller's weights.
+pub fn save(c: &AnyController, path: &Path) -> Result<(), WeightsFileError> {
+    let AnyController::Hybrid(law) = c else {
+        return Err(WeightsFileError::NotRnn);
+    };
+    let w = law.weights().ok_or(WeightsFileError::NotRnn)?;
+    let text = serde_json::to_string_pretty(&w).expect("weights serialise");
+    std::fs::write(path, text).map_err(|source| WeightsFileError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
