@@ -31,22 +31,9 @@ pub mod service {
     pub const EVENTS: &str = "flexhil/events";
 }
 
-/// Bits of [`SensorSample::status`] (the driver's status word); the values of
-/// `flexhil_signals::status`.
-pub mod status {
-    /// The applied torque command held NaN or infinity and was replaced by zero.
-    pub const NON_FINITE_TORQUE: u32 = 1 << 0;
-    /// The applied torque was saturated.
-    pub const TORQUE_SATURATED: u32 = 1 << 1;
-    /// The emulated contact pulled on the tip.
-    pub const CONTACT_PULLING: u32 = 1 << 2;
-    /// The emulator's numerics failed; the state is held.
-    pub const NUMERICAL_FAULT: u32 = 1 << 3;
-    /// Commands were late too long: the safe action is applied.
-    pub const SAFE_ACTION: u32 = 1 << 4;
-    /// The last command was late; it is being held.
-    pub const COMMAND_HELD: u32 = 1 << 5;
-}
+/// Bits of [`SensorSample::status`] (the driver's status word): the hardware interface's own
+/// bits, one definition for the in-process and the wire form.
+pub use flexhil_signals::status;
 
 /// What a motor driver reports each tick (the plant emulator is one such driver).
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, JsonSchema)]
