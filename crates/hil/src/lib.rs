@@ -46,16 +46,6 @@ pub enum HilError {
     /// The scenario's plant could not be built.
     #[error("building the plant: {0}")]
     Sim(#[from] flexhil_sim::SimError),
-    /// A peer speaks another sample version.
-    #[error("a peer on {service} speaks wire version {got}, this process speaks {want}: rebuild both from one revision")]
-    VersionMismatch {
-        /// The service.
-        service: &'static str,
-        /// The peer's version.
-        got: u32,
-        /// Ours.
-        want: u32,
-    },
     /// Writing a report or the recording failed.
     #[error("writing {path}: {source}")]
     Io {

@@ -99,7 +99,7 @@ impl PlantTick {
         seq: u64,
         tick: u64,
         t_mono_ns: u64,
-    ) -> (SensorSample, GroundTruthSample, bool) {
+    ) -> (SensorSample, GroundTruthSample) {
         let newest = newest
             .filter(|c| c.version == WIRE_VERSION)
             .map(|c| (c.answers_seq, c.tau_n_m));
@@ -116,7 +116,7 @@ impl PlantTick {
         let m = self.arm.measure_truth(&truth);
         let s = sensor_sample(&m, seq, tick, t_mono_ns, extra);
         let t = truth_sample(&truth, seq, t_mono_ns, s.status, dt_s);
-        (s, t, d.on_time)
+        (s, t)
     }
 }
 
@@ -188,7 +188,7 @@ pub fn run(args: &ProcessArgs) -> Result<TimingReport, HilError> {
         let t_start = flexhil_rt::now_ns();
         let dt_s = prev_wake.map_or(0.0, |p| (wake - p) as f64 * 1e-9);
         let misses_before = tick.gate.misses();
-        let (sample, truth, _on_time) = tick.step(newest.as_ref(), expected, dt_s, ticks, k, wake);
+        let (sample, truth) = tick.step(newest.as_ref(), expected, dt_s, ticks, k, wake);
         if tick.gate.misses() > misses_before {
             events.emit(EventKind::DeadlineMiss, 0, 1.0);
         }

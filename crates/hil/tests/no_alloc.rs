@@ -51,7 +51,7 @@ fn plant_and_controller_ticks_with_ipc_do_not_allocate() {
             }
             mark(0, per);
             let t = flexhil_rt::now_ns();
-            let (sample, truth, _) = plant.step(newest.as_ref(), expected, 1e-3, k, k, t);
+            let (sample, truth) = plant.step(newest.as_ref(), expected, 1e-3, k, k, t);
             mark(1, per);
             ports::send(&sensor_pub, sample).unwrap();
             ports::send(&truth_pub, truth).unwrap();

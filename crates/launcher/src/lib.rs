@@ -234,7 +234,7 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
         source,
     })?;
 
-    let result = supervise(o, &scenario, &domain, &cfg_path, &out, duration);
+    let result = supervise(o, &domain, &cfg_path, &out, duration);
     // whatever happened: no shared memory left behind
     let _ = flexhil_wire::remove_domain_files(&domain);
     let mut outcome = result?;
@@ -244,7 +244,6 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
 
 fn supervise(
     o: &RunOptions,
-    scenario: &Scenario,
     domain: &str,
     cfg: &Path,
     out: &Path,
@@ -359,7 +358,6 @@ fn supervise(
         .iter()
         .filter_map(|n| read_json::<TimingReport>(&out.join(format!("timing-{n}.json"))))
         .collect();
-    let _ = scenario;
     Ok(RunOutcome {
         domain: domain.to_string(),
         out: out.to_path_buf(),

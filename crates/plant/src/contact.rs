@@ -63,17 +63,6 @@ pub struct ConstraintEval<const N: usize> {
 }
 
 impl ContactGeometry {
-    /// Tip position `p_E = p2 + L2·e_a + w_E·e_n`, m.
-    pub fn tip_position_m<const N: usize>(&self, z: &SVector<f64, N>) -> [f64; 2] {
-        let w = z.rows(2, N - 2).sum();
-        let (s1, c1) = z[0].sin_cos();
-        let (sp, cp) = (z[0] + z[1]).sin_cos();
-        [
-            self.l1_m * c1 + self.l2_m * cp - w * sp,
-            self.l1_m * s1 + self.l2_m * sp + w * cp,
-        ]
-    }
-
     /// Evaluate the constraint of the held point at `(z, ż)`.
     #[inline]
     pub fn eval<const N: usize>(

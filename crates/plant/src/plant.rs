@@ -400,11 +400,6 @@ impl<const N: usize> Plant<N> {
             + 0.5 * self.z.dot(&self.stiffness.component_mul(&self.z))
     }
 
-    /// The mass matrix at the current state.
-    pub fn mass_matrix(&self) -> SMatrix<f64, N, N> {
-        self.inertia.mass_matrix(&self.z)
-    }
-
     /// The mass matrix at an arbitrary `z` (N entries).
     pub fn mass_matrix_at(&self, z: &[f64]) -> SMatrix<f64, N, N> {
         self.inertia.mass_matrix(&SVector::from_column_slice(z))

@@ -170,9 +170,4 @@ impl Simulation {
             final_energy_j: self.arm.plant.energy_j(),
         }
     }
-
-    /// Control period, s.
-    pub fn period_s(&self) -> f64 {
-        self.period_s
-    }
 }

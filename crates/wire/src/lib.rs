@@ -71,7 +71,7 @@ pub struct SensorSample {
 pub struct TorqueCommandSample {
     /// [`WIRE_VERSION`].
     pub version: u32,
-    /// Nonzero: the controller's own fault bits (see [`EventKind`]).
+    /// Reserved for the controller's fault bits; none are defined yet, always 0.
     pub status: u32,
     /// The command's own sequence number.
     pub seq: u64,
