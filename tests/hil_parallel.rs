@@ -41,7 +41,8 @@ fn two_runs_in_parallel_do_not_interfere() {
         let recorded = rec["streams"][0]["received"].as_u64().unwrap();
         // each recorder saw exactly its own plant's samples, not the other run's
         assert_eq!(recorded, published, "{d}");
-        assert!(published > 1000 && published <= 2010, "{d}: {published}");
+        // the plant ticks until the launcher stops it, a little after the 2 s: a generous bound
+        assert!(published > 1000 && published <= 2300, "{d}: {published}");
         assert_eq!(rec["total_gaps"], 0);
         assert!(shm_files(&d).is_empty());
     }
