@@ -35,7 +35,7 @@ fn two_runs_in_parallel_do_not_interfere() {
             String::from_utf8_lossy(&o.stdout),
             String::from_utf8_lossy(&o.stderr)
         );
-        let plant = report(&out, "timing-plant-emulator.json");
+        let plant = report(&out, "timing-driver.json");
         let rec = report(&out, "recorder.json");
         let published = counter(&plant, "samples_published");
         let recorded = rec["streams"][0]["received"].as_u64().unwrap();

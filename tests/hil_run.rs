@@ -29,7 +29,7 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
         assert!(stdout.contains(word), "summary lacks {word}: {stdout}");
     }
 
-    let plant = report(&out, "timing-plant-emulator.json");
+    let plant = report(&out, "timing-driver.json");
     let ctl = report(&out, "timing-controller.json");
     let rec = report(&out, "recorder.json");
     let published = counter(&plant, "samples_published");
@@ -62,7 +62,7 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
         "Ready and Stopping of each: {counts:?}"
     );
     let sensor = flexhil_recording::messages(&out.join("run.mcap"), "flexhil/sensor").unwrap();
-    assert_eq!(sensor[0]["version"], 1);
+    assert_eq!(sensor[0]["version"], 2);
     assert_eq!(
         sensor.last().unwrap()["seq"].as_u64().unwrap(),
         published - 1

@@ -60,7 +60,7 @@ fn sigint_stops_the_set_and_leaves_no_process_and_no_shared_memory() {
     );
     assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
     // the children shut down cleanly and wrote their reports
-    let plant = report(&out, "timing-plant-emulator.json");
+    let plant = report(&out, "timing-driver.json");
     assert!(counter(&plant, "samples_published") > 500);
     assert_eq!(report(&out, "recorder.json")["total_gaps"], 0);
 }

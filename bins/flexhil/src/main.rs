@@ -48,6 +48,12 @@ enum Command {
         /// Start the processes without their real-time options.
         #[arg(long)]
         no_rt: bool,
+        /// Driver command in the emulator's place, split on whitespace (e.g.
+        /// `--driver "python3 drivers/python/flexhil_driver.py"`); the launcher appends
+        /// `--domain D --config F --out DIR --duration S [--no-rt]`. Default: the scenario's
+        /// `hil.driver`, else `plant-emulator`.
+        #[arg(long)]
+        driver: Option<String>,
     },
     /// Run plant and controller offline in one process, as fast as possible.
     Sim {
@@ -212,7 +218,14 @@ fn run(
     out: Option<PathBuf>,
     domain: Option<String>,
     no_rt: bool,
+    driver: Option<String>,
 ) -> anyhow::Result<ExitCode> {
+    let driver: Option<Vec<String>> =
+        driver.map(|d| d.split_whitespace().map(String::from).collect());
+    if driver.as_ref().is_some_and(|d| d.is_empty()) {
+        eprintln!("error: --driver \"\": allowed: a program and its arguments");
+        return Ok(ExitCode::from(2));
+    }
     if let Some(d) = duration {
         if !(d.is_finite() && d > 0.0) {
             eprintln!("error: --duration {d}: allowed: a finite number of seconds > 0");
@@ -229,6 +242,7 @@ fn run(
         out,
         domain,
         no_rt,
+        driver,
         bin_dir: exe.parent().map(PathBuf::from).unwrap_or_default(),
         status_line: true,
         stop,
@@ -257,7 +271,8 @@ fn main() -> anyhow::Result<ExitCode> {
             out,
             domain,
             no_rt,
-        } => run(config, duration, out, domain, no_rt),
+            driver,
+        } => run(config, duration, out, domain, no_rt, driver),
         Command::Sim {
             config,
             duration,

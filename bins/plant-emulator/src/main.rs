@@ -1,9 +1,12 @@
-//! `plant-emulator --domain D [--config F] [--out DIR]`: the emulated arm and its motor
-//! drivers, the clock master of a HIL run. Needs nothing but the domain; runs until SIGINT.
-//! A real motor-driver process takes its place by speaking the same samples.
+//! `plant-emulator --domain D [--config F] [--out DIR] [--duration S] [--no-rt]`: the emulated
+//! arm behind the hardware interface, on the generic driver host: the clock master of a HIL
+//! run. A real motor-driver process takes its place by speaking the same samples
+//! (`docs/driver-contract.md`).
 
 use clap::Parser;
-use flexhil_hil::cli::{prepare, ProcessCli, Role};
+use flexhil_config::Scenario;
+use flexhil_driver::cli::{prepare, DriverCli};
+use flexhil_emulator::EmulatedArm;
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -14,19 +17,34 @@ use std::process::ExitCode;
 )]
 struct Cli {
     #[command(flatten)]
-    process: ProcessCli,
+    driver: DriverCli,
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let (args, _rt) = match prepare(&cli.process, Role::Plant) {
+    // the whole scenario, validated: the emulator needs the arm's parameters
+    let scenario = match Scenario::load_or_default(cli.driver.config.as_deref()) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("plant-emulator: error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let (options, _rt) = match prepare(&cli.driver) {
         Ok(x) => x,
         Err(e) => {
             eprintln!("plant-emulator: error: {e}");
             return e.exit_code();
         }
     };
-    match flexhil_hil::plant::run(&args) {
+    let mut arm = match EmulatedArm::from_scenario(&scenario) {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("plant-emulator: error: building the arm: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    match flexhil_driver::run_driver(&options, &mut arm) {
         Ok(r) => {
             eprintln!(
                 "plant-emulator: {} ticks, {} deadline misses, {} skipped",

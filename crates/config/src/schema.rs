@@ -38,6 +38,12 @@ pub struct Scenario {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct HilSection {
+    /// The driver process in the emulator's place: the program and its own arguments (the
+    /// launcher appends `--domain D --config F --out DIR --duration S [--no-rt]`, see
+    /// `docs/driver-contract.md`); empty: `plant-emulator`.
+    pub driver: Vec<String>,
+    /// Consecutive on-time commands before the driver enables torque (the run's t = 0).
+    pub activation_ticks: u32,
     /// What the plant does with late commands.
     pub deadline: flexhil_deadline::DeadlinePolicy,
     /// The controller's watchdog: a silent plant is reported after this long, ms.
@@ -55,6 +61,8 @@ pub struct HilSection {
 impl Default for HilSection {
     fn default() -> Self {
         HilSection {
+            driver: Vec::new(),
+            activation_ticks: 20,
             deadline: flexhil_deadline::DeadlinePolicy::default(),
             watchdog_ms: 50,
             recorder_flush_ms: 200,
@@ -574,6 +582,27 @@ impl Scenario {
             l2_m: self.plant.l2_m,
             surface: self.surface(),
         }
+    }
+
+    /// The scenario's arm, placed in its initial state; also returns the joint torques that
+    /// hold the initial static equilibrium (zero for a free start). The one factory of the
+    /// arm: the offline simulator and the plant emulator both build it here.
+    pub fn build_arm(&self) -> Result<(flexhil_plant::Arm, [f64; 2]), flexhil_plant::PlantError> {
+        let mut arm = flexhil_plant::Arm::new(&self.plant_spec())?;
+        let i = &self.initial;
+        let hold = match i.kind {
+            InitialKind::OnSurface => arm.plant.place_on_surface(
+                i.theta1_rad,
+                self.initial_dtheta1_rad_per_s(),
+                i.static_force_n,
+            )?,
+            InitialKind::Free => {
+                arm.plant
+                    .set_state(i.theta_rad, i.dtheta_rad_per_s, &i.q_m, &i.dq_m_per_s)?;
+                [0.0; 2]
+            }
+        };
+        Ok((arm, hold))
     }
 
     /// `θ̇1` at the start: the reference's velocity if `initial.match_reference_velocity`.

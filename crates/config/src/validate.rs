@@ -124,6 +124,27 @@ impl Scenario {
         positive("run.duration_s", self.run.duration_s)?;
 
         let h = &self.hil;
+        if !(1..=100_000).contains(&h.activation_ticks) {
+            return Err(bad(
+                "hil.activation_ticks",
+                h.activation_ticks,
+                "allowed: 1 to 100000",
+            ));
+        }
+        if h.deadline.hold_ticks > 100_000 {
+            return Err(bad(
+                "hil.deadline.hold_ticks",
+                h.deadline.hold_ticks,
+                "allowed: 0 to 100000",
+            ));
+        }
+        if h.driver.first().is_some_and(|p| p.trim().is_empty()) {
+            return Err(bad(
+                "hil.driver",
+                format!("{:?}", h.driver),
+                "allowed: [] (plant-emulator) or [\"program\", \"arg\", ...]",
+            ));
+        }
         if !(1..=10_000).contains(&h.watchdog_ms) {
             return Err(bad("hil.watchdog_ms", h.watchdog_ms, "allowed: 1 to 10000"));
         }

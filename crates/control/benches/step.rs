@@ -44,6 +44,7 @@ fn bench(c: &mut Criterion) {
                     tip_force_axial_n: 7.6,
                     tip_force_transverse_n: 6.4,
                     status: 0,
+                    ..Default::default()
                 };
                 black_box(l.step(black_box(&m)))
             })

@@ -299,7 +299,12 @@ impl HybridLaw {
         let e1 = nu1d - th[0];
         let de1 = dnu1d - thd[0];
         let eps1 = g.kp_n_m_per_rad * e1 + g.kd_n_m_s_per_rad * de1;
-        self.int_e1 += e1 * dt;
+        // bumpless transfer: integrate and learn only from intervals our own command drove
+        // (an inactive drive, a held command or the safe action say nothing of the law)
+        let applied = m.command.applied();
+        if applied {
+            self.int_e1 += e1 * dt;
+        }
         let mut u1 = eps1 + g.ki_n_m_per_rad_s * self.int_e1
             - g.deflection_rate_gain_n_m_s_per_m * self.w_rate_m_per_s;
 
@@ -307,7 +312,9 @@ impl HybridLaw {
         let f_d = self.reference.force(t);
         let e_f = f_d - f_n;
         let lim = g.force_integral_limit_n;
-        self.int_ef = (self.int_ef + g.force_integral_per_s * e_f * dt).clamp(-lim, lim);
+        if applied {
+            self.int_ef = (self.int_ef + g.force_integral_per_s * e_f * dt).clamp(-lim, lim);
+        }
         let eps2 = b2 * (g.force_gain * e_f + self.int_ef);
         let mut u2 = b2 * f_d + eps2;
 
@@ -334,7 +341,11 @@ impl HybridLaw {
                     xs[i][2] * n.input_scale[2],
                 ];
                 n_out[i] = n.nets[i].forward(x);
-                alpha[i] = n.nets[i].learn(if i == 0 { eps1 } else { eps2 }, &n.rates);
+                alpha[i] = if applied {
+                    n.nets[i].learn(if i == 0 { eps1 } else { eps2 }, &n.rates)
+                } else {
+                    n.nets[i].rates(&n.rates)
+                };
             }
             u1 += n_out[0];
             u2 += n_out[1];

@@ -61,6 +61,7 @@ proptest! {
                 tip_force_axial_n: v[6],
                 tip_force_transverse_n: v[7],
                 status: 0,
+                ..Default::default()
             };
             let tau = c.step(&m).tau_n_m;
             for t in tau {
@@ -92,6 +93,7 @@ fn the_force_row_feeds_forward_the_static_torque() {
         tip_force_axial_n: 10.0 * n_ea,
         tip_force_transverse_n: -10.0 * n_en,
         status: 0,
+        ..Default::default()
     };
     let tau = c.step(&m).tau_n_m;
     let grad = g.gradient([th1, th2], 0.0);

@@ -73,30 +73,16 @@ impl CommandGate {
         }
     }
 
-    /// Decide tick `k+1`: `newest` is the newest command received since the last tick, with
-    /// the `seq` of the sensor sample it answers; `expected_seq` is the `seq` of the sample
-    /// published at tick `k` (`None` before the first sample: nothing is expected yet).
+    /// Decide tick `k+1` of an active drive: `on_time` is the torque of the valid command that
+    /// answers sample `k` (the caller has already refused commands for other samples and
+    /// non-finite ones), `None` when there is none.
     #[inline]
-    pub fn decide(
-        &mut self,
-        newest: Option<(u64, [f64; 2])>,
-        expected_seq: Option<u64>,
-    ) -> Decision {
-        if let (Some((answers, tau)), Some(expected)) = (newest, expected_seq) {
-            if answers == expected {
-                self.last_good = tau;
-                self.late_ticks = 0;
-                return Decision {
-                    tau_n_m: tau,
-                    on_time: true,
-                    held: false,
-                    safe: false,
-                };
-            }
-        }
-        if expected_seq.is_none() {
+    pub fn decide(&mut self, on_time: Option<[f64; 2]>) -> Decision {
+        if let Some(tau) = on_time {
+            self.last_good = tau;
+            self.late_ticks = 0;
             return Decision {
-                tau_n_m: self.last_good,
+                tau_n_m: tau,
                 on_time: true,
                 held: false,
                 safe: false,
@@ -112,7 +98,7 @@ impl CommandGate {
                 safe: false,
             };
         }
-        if self.late_ticks == self.policy.hold_ticks + 1 {
+        if self.late_ticks == self.policy.hold_ticks.saturating_add(1) {
             self.safe_engagements += 1;
         }
         let tau = match self.policy.safe_action {
@@ -145,23 +131,35 @@ mod tests {
     #[test]
     fn on_time_commands_pass_late_ones_are_held_then_made_safe() {
         let mut g = CommandGate::new(DeadlinePolicy::default());
-        let d = g.decide(None, None);
-        assert!(d.on_time && d.tau_n_m == [0.0; 2]);
-        let d = g.decide(Some((0, [1.0, 2.0])), Some(0));
+        let d = g.decide(Some([1.0, 2.0]));
         assert!(d.on_time && d.tau_n_m == [1.0, 2.0]);
-        // a stale command (answers 0, sample 1 expected) and then nothing: held 3 ticks
-        for (k, newest) in [(1, Some((0, [9.0, 9.0]))), (2, None), (3, None)] {
-            let d = g.decide(newest, Some(k));
+        // nothing on time: held 3 ticks, then the safe action
+        for k in 1..=3 {
+            let d = g.decide(None);
             assert!(
                 d.held && !d.safe && d.tau_n_m == [1.0, 2.0],
                 "tick {k}: {d:?}"
             );
         }
-        let d = g.decide(None, Some(4));
+        let d = g.decide(None);
         assert!(d.safe && d.tau_n_m == [0.0; 2]);
         assert_eq!(g.safe_engagements(), 1);
-        let d = g.decide(Some((5, [3.0, 3.0])), Some(5));
+        let d = g.decide(None);
+        assert!(d.safe);
+        assert_eq!(g.safe_engagements(), 1, "one engagement per episode");
+        let d = g.decide(Some([3.0, 3.0]));
         assert!(d.on_time && !d.safe && d.tau_n_m == [3.0, 3.0]);
-        assert_eq!(g.misses(), 4);
+        assert_eq!(g.misses(), 5);
+    }
+
+    #[test]
+    fn hold_last_keeps_the_last_good_command() {
+        let mut g = CommandGate::new(DeadlinePolicy {
+            hold_ticks: 0,
+            safe_action: SafeAction::HoldLast,
+        });
+        g.decide(Some([4.0, -4.0]));
+        let d = g.decide(None);
+        assert!(d.safe && d.tau_n_m == [4.0, -4.0]);
     }
 }

@@ -18,20 +18,6 @@ use iceoryx2::prelude::*;
 use std::sync::atomic::Ordering;
 use std::time::Duration;
 
-/// The measurement a sensor sample carries.
-#[inline]
-pub fn measurement(s: &SensorSample) -> Measurement {
-    Measurement {
-        t_s: s.t_s,
-        theta_rad: s.theta_rad,
-        dtheta_rad_per_s: s.dtheta_rad_per_s,
-        tip_deflection_m: s.tip_deflection_m,
-        tip_force_axial_n: s.tip_force_axial_n,
-        tip_force_transverse_n: s.tip_force_transverse_n,
-        status: s.status,
-    }
-}
-
 /// The telemetry sample of a step.
 #[inline]
 pub fn telemetry_sample(
@@ -67,7 +53,7 @@ pub fn answer(
     seq: u64,
     t_recv_ns: u64,
 ) -> (TorqueCommandSample, TelemetrySample) {
-    let cmd = c.step(&measurement(s));
+    let cmd = c.step(&Measurement::from(s));
     let t_send = flexhil_rt::now_ns();
     let command = TorqueCommandSample {
         version: WIRE_VERSION,
@@ -78,7 +64,13 @@ pub fn answer(
         t_send_ns: t_send,
         tau_n_m: cmd.tau_n_m,
     };
-    let tel = telemetry_sample(&c.telemetry(), seq, s.seq, t_send, t_send - t_recv_ns);
+    let tel = telemetry_sample(
+        &c.telemetry(),
+        seq,
+        s.seq,
+        t_send,
+        t_send.saturating_sub(t_recv_ns),
+    );
     (command, tel)
 }
 
@@ -90,10 +82,7 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
     let sensor_sub = ports::subscriber::<SensorSample>(&node, service::SENSOR, 16)?;
     let command_pub = ports::publisher::<TorqueCommandSample>(&node, service::COMMAND)?;
     let telemetry_pub = ports::publisher::<TelemetrySample>(&node, service::TELEMETRY)?;
-    let listener = ports::event_service(&node, service::SENSOR_READY)?
-        .listener_builder()
-        .create()
-        .map_err(ipc_err("creating the sensor-ready listener"))?;
+    let listener = ports::listener(&node, service::SENSOR_READY)?;
     let mut events = Events::new(&node, Source::Controller)?;
     let waitset = ports::waitset()?;
     let watchdog = Duration::from_millis(s.hil.watchdog_ms);
@@ -134,7 +123,7 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
                     wake.record(t_recv.saturating_sub(sample.t_mono_ns));
                     let (cmd, tel) = answer(&mut controller, &sample, steps, t_recv);
                     if let Err(e) = ports::send(&command_pub, cmd) {
-                        result = Err(e);
+                        result = Err(e.into());
                         return CallbackProgression::Stop;
                     }
                     let _ = ports::send(&telemetry_pub, tel);
@@ -165,7 +154,8 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
         ("last_answered_seq".into(), last_seq.unwrap_or(0)),
     ];
     write_json(&args.out, "timing-controller.json", &report)?;
-    if let (Some(dir), AnyController::Hybrid(_)) = (&args.out, &controller) {
+    let has_networks = matches!(&controller, AnyController::Hybrid(h) if h.networks().is_some());
+    if let (Some(dir), true) = (&args.out, has_networks) {
         let path = dir.join("weights.json");
         flexhil_sim::weights::save(&controller, &path).map_err(|e| HilError::Io {
             path,
@@ -180,7 +170,7 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
 pub enum BuildError {
     /// The scenario's initial state (the controller's default pose) could not be made.
     #[error("building the initial state: {0}")]
-    Plant(#[from] flexhil_sim::SimError),
+    Plant(#[from] flexhil_plant::PlantError),
     /// The weights file could not be used.
     #[error(transparent)]
     Weights(#[from] flexhil_sim::weights::WeightsFileError),
@@ -191,7 +181,7 @@ pub fn build(
     s: &flexhil_config::Scenario,
     weights: Option<&std::path::Path>,
 ) -> Result<AnyController, BuildError> {
-    let (arm, hold) = flexhil_sim::build_arm(s)?;
+    let (arm, hold) = s.build_arm()?;
     let mut c = s.controller(arm.truth().theta_rad, hold);
     if let Some(p) = weights {
         flexhil_sim::weights::load(&mut c, p)?;

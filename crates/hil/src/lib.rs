@@ -1,14 +1,14 @@
-//! The processes of a HIL run, as library loops the thin binaries in `bins/` call:
-//! [`plant::run`] (the clock master: a drive on a cyclic bus), [`controller::run`] and
-//! [`recorder::run`]. [`ports`] opens every service with one set of QoS settings.
+//! The controller's and the recorder's processes, as library loops the thin binaries in
+//! `bins/` call: [`controller::run`] and [`recorder::run`]. The driver side (the clock master)
+//! is `crates/driver`'s host; every port is opened by [`flexhil_wire::ports`].
 //! Timing model and fault policy: `docs/architecture.md`.
 #![deny(missing_docs)]
 
 pub mod cli;
 pub mod controller;
-pub mod plant;
-pub mod ports;
 pub mod recorder;
+
+pub use flexhil_wire::ports;
 
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
@@ -35,6 +35,9 @@ pub enum HilError {
     /// The domain name is not allowed.
     #[error(transparent)]
     Domain(#[from] flexhil_wire::DomainError),
+    /// A port of the contract could not be opened or used.
+    #[error(transparent)]
+    Port(#[from] flexhil_wire::ports::PortError),
     /// iceoryx2 refused an operation.
     #[error("{what}: {source}")]
     Ipc {
@@ -45,7 +48,7 @@ pub enum HilError {
     },
     /// The scenario's plant could not be built.
     #[error("building the plant: {0}")]
-    Sim(#[from] flexhil_sim::SimError),
+    Plant(#[from] flexhil_plant::PlantError),
     /// Writing a report or the recording failed.
     #[error("writing {path}: {source}")]
     Io {

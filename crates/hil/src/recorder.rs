@@ -3,7 +3,7 @@
 //! the end `recorder.json` (counts, gaps) and `figures.json` (the paper's figures from the
 //! ground truth, as `flexhil sim` computes them).
 
-use crate::ports::{self, Events, MAX_BUFFER};
+use crate::ports::{self, qos::MAX_BUFFER, Events};
 use crate::{write_json, HilError, ProcessArgs};
 use flexhil_plant::Truth;
 use flexhil_recording::{Channel, Recording};
@@ -110,12 +110,13 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
 fn stream<T>(
     node: &Node<ipc::Service>,
     rec: &mut Recording,
-    topic: &str,
-    schema: &str,
+    topic: &'static str,
 ) -> Result<Stream<T>, HilError>
 where
     T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + flexhil_recording::JsonSchema + 'static,
 {
+    // SAFETY: `type_name` returns the literal of the sample's `type_name` attribute.
+    let schema = unsafe { <T as ZeroCopySend>::type_name() };
     Ok(Stream {
         sub: ports::subscriber::<T>(node, topic, MAX_BUFFER)?,
         ch: rec.channel::<T>(topic, schema)?,
@@ -135,27 +136,11 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     let path = out.join("run.mcap");
     let mut rec = Recording::create(&path)?;
     let node = ports::node(&args.domain, "recorder")?;
-    let mut sensor =
-        stream::<SensorSample>(&node, &mut rec, service::SENSOR, "flexhil.SensorSample.v1")?;
-    let mut command = stream::<TorqueCommandSample>(
-        &node,
-        &mut rec,
-        service::COMMAND,
-        "flexhil.TorqueCommand.v1",
-    )?;
-    let mut telemetry = stream::<TelemetrySample>(
-        &node,
-        &mut rec,
-        service::TELEMETRY,
-        "flexhil.ControllerTelemetry.v1",
-    )?;
-    let mut truth_s = stream::<GroundTruthSample>(
-        &node,
-        &mut rec,
-        service::TRUTH,
-        "flexhil.EmulatorGroundTruth.v1",
-    )?;
-    let mut event_s = stream::<EventSample>(&node, &mut rec, service::EVENTS, "flexhil.Event.v1")?;
+    let mut sensor = stream::<SensorSample>(&node, &mut rec, service::SENSOR)?;
+    let mut command = stream::<TorqueCommandSample>(&node, &mut rec, service::COMMAND)?;
+    let mut telemetry = stream::<TelemetrySample>(&node, &mut rec, service::TELEMETRY)?;
+    let mut truth_s = stream::<GroundTruthSample>(&node, &mut rec, service::TRUTH)?;
+    let mut event_s = stream::<EventSample>(&node, &mut rec, service::EVENTS)?;
     let mut events = Events::new(&node, Source::Recorder)?;
     let mut metrics = Metrics::new(&args.scenario);
     let flush_every = Duration::from_millis(args.scenario.hil.recorder_flush_ms);

@@ -4,109 +4,91 @@
 //! shared state per loaned sample; the test pins that count exactly, so anything new fails it.
 
 use flexhil_config::Scenario;
-use flexhil_deadline::CommandGate;
+use flexhil_driver::{DriveState, DriverOptions, Host, HostPorts};
+use flexhil_emulator::EmulatedArm;
 use flexhil_hil::controller::answer;
-use flexhil_hil::plant::PlantTick;
 use flexhil_hil::ports;
-use flexhil_wire::{service, GroundTruthSample, SensorSample, TorqueCommandSample};
+use flexhil_wire::{service, SensorSample, TorqueCommandSample};
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 #[global_allocator]
 static A: flexhil_testkit::Counting = flexhil_testkit::Counting;
 
 use flexhil_testkit::allocations as allocs;
 
 #[test]
-fn plant_and_controller_ticks_with_ipc_do_not_allocate() {
+fn driver_host_and_controller_cycles_with_ipc_do_not_allocate() {
     let domain = format!("noalloc{}", std::process::id());
     let s = Scenario::default();
-    let (arm, hold) = flexhil_sim::build_arm(&s).unwrap();
+    let (arm, hold) = s.build_arm().unwrap();
     let mut controller = s.controller(arm.truth().theta_rad, hold);
-    let mut plant = PlantTick {
-        arm,
-        gate: CommandGate::new(s.hil.deadline),
+    let mut drive = EmulatedArm::new(arm);
+    let period_ns = 1_000_000;
+    let o = DriverOptions {
+        domain: domain.clone(),
+        period_ns,
+        policy: s.hil.deadline,
+        activation_ticks: s.hil.activation_ticks,
+        duration_s: None,
+        out: None,
+        stop: Arc::new(AtomicBool::new(false)),
     };
     {
+        let mut host = Host::new(&o);
+        let mut hp = HostPorts::open(&domain, "plant-emulator", true).unwrap();
         let node = ports::node(&domain, "test").unwrap();
-        let sensor_pub = ports::publisher::<SensorSample>(&node, service::SENSOR).unwrap();
-        let truth_pub = ports::publisher::<GroundTruthSample>(&node, service::TRUTH).unwrap();
         let sensor_sub = ports::subscriber::<SensorSample>(&node, service::SENSOR, 16).unwrap();
         let command_pub = ports::publisher::<TorqueCommandSample>(&node, service::COMMAND).unwrap();
-        let command_sub =
-            ports::subscriber::<TorqueCommandSample>(&node, service::COMMAND, 16).unwrap();
-        let ev = ports::event_service(&node, service::SENSOR_READY).unwrap();
-        let notifier = ev.notifier_builder().create().unwrap();
-        let listener = ev.listener_builder().create().unwrap();
+        let listener = ports::listener(&node, service::SENSOR_READY).unwrap();
 
-        let mut per = [0usize; 8];
-        let mut tick = |k: u64, expected: Option<u64>, per: &mut [usize; 8]| {
+        let mut per = [0usize; 4];
+        let t0 = flexhil_rt::now_ns();
+        let mut last = SensorSample::default();
+        let mut cycle = |k: u64, per: &mut [usize; 4], last: &mut SensorSample| {
             let mut a0 = allocs();
-            let mut mark = |i: usize, per: &mut [usize; 8]| {
+            let mut mark = |i: usize, per: &mut [usize; 4]| {
                 let a = allocs();
                 per[i] += a - a0;
                 a0 = a;
             };
-            // plant: newest command, policy, physics, samples, doorbell
-            let mut newest = None;
-            while let Ok(Some(c)) = command_sub.receive() {
-                newest = Some(*c);
-            }
+            // driver: the host's whole cycle (command, lifecycle, physics, samples, doorbell)
+            let wake = t0 + k * period_ns;
+            drive.set_wake_ns(wake);
+            *last = host.cycle(&mut drive, &mut hp, wake, wake).unwrap();
             mark(0, per);
-            let t = flexhil_rt::now_ns();
-            let (sample, truth) = plant.step(newest.as_ref(), expected, 1e-3, k, k, t);
-            mark(1, per);
-            ports::send(&sensor_pub, sample).unwrap();
-            ports::send(&truth_pub, truth).unwrap();
-            mark(2, per);
-            notifier.notify().unwrap();
-            mark(3, per);
-            // controller: doorbell, newest sample, step, command
+            // controller: doorbell, newest sample, step
             listener.try_wait(|_| {}).unwrap();
-            mark(4, per);
             let mut got = None;
             while let Ok(Some(x)) = sensor_sub.receive() {
                 got = Some(*x);
             }
-            mark(5, per);
-            let (cmd, _tel) = answer(&mut controller, &got.unwrap(), k, t);
-            mark(6, per);
+            let (cmd, _tel) = answer(&mut controller, &got.unwrap(), k, wake);
+            mark(1, per);
             ports::send(&command_pub, cmd).unwrap();
-            mark(7, per);
+            mark(2, per);
         };
-        // warm-up outside the count: first-use set-up of the ports is not the per-tick path
-        for k in 0..10 {
-            tick(k, k.checked_sub(1), &mut per);
+        // warm-up outside the count: first use of the ports, and the activation
+        for k in 0..40 {
+            cycle(k, &mut per, &mut last);
         }
-        per = [0; 8];
+        assert_eq!(last.drive_state, DriveState::Active as u32, "{last:?}");
+        per = [0; 4];
         let before = allocs();
-        for k in 10..2010 {
-            tick(k, Some(k - 1), &mut per);
+        for k in 40..2040 {
+            cycle(k, &mut per, &mut last);
         }
         let n = allocs() - before;
         eprintln!("allocations per stage: {per:?}");
-        // our code: none at all (receive, policy, physics, control step, notify, try_wait)
-        for (i, stage) in [
-            "receive commands",
-            "plant step",
-            "",
-            "notify",
-            "try_wait",
-            "receive samples",
-            "controller step",
-            "",
-        ]
-        .iter()
-        .enumerate()
-        {
-            if !stage.is_empty() {
-                assert_eq!(per[i], 0, "{stage}: {} allocations in 2000 ticks", per[i]);
-            }
-        }
+        // our code: none (receive, lifecycle, deadline gate, physics, control step, notify);
         // iceoryx2 0.10's loan_uninit() boxes one small shared state per loaned sample
         // (port/details/chunk_mut_shared_state.rs, ArcThreadSafetyPolicy::new): exactly one per
-        // published sample, reused from the allocator's thread cache; nothing more may appear
-        assert_eq!(per[2], 2 * 2000, "sensor + truth publish");
-        assert_eq!(per[7], 2000, "command publish");
+        // published sample; nothing more may appear
+        assert_eq!(per[0], 2 * 2000, "driver cycle: sensor + truth loans only");
+        assert_eq!(per[1], 0, "controller: try_wait, receive, step");
+        assert_eq!(per[2], 2000, "command publish");
         assert_eq!(n, 3 * 2000);
-        assert_eq!(plant.gate.misses(), 0, "every command answered in time");
+        let r = host.report("plant-emulator");
+        assert_eq!(r.deadline_misses, 0, "every command answered in time");
     }
     flexhil_wire::remove_domain_files(&domain).unwrap();
     assert!(flexhil_wire::domain_files(&domain).is_empty());

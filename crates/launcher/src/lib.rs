@@ -1,7 +1,8 @@
 //! `flexhil run`: one command for the whole process set.
 //!
 //! 1. load the scenario and make the run folder (`config.toml`, the children's logs, reports);
-//! 2. start `recorder`, `controller`, `plant-emulator` in that order, each in its own process
+//! 2. start `recorder`, `controller` and the driver (`plant-emulator`, or the scenario's or
+//!    `--driver` command) in that order, each in its own process
 //!    group with `PR_SET_PDEATHSIG` (they stop if the launcher dies), waiting for each one's
 //!    `Ready` event before the next (the plant, the clock, comes last);
 //! 3. supervise: a live status line, a failed child ends the run;
@@ -34,6 +35,9 @@ pub struct RunOptions {
     pub domain: Option<String>,
     /// Start the children with `--no-rt`.
     pub no_rt: bool,
+    /// The driver command in the emulator's place (`None`: the scenario's `hil.driver`, and
+    /// when that is empty `plant-emulator`).
+    pub driver: Option<Vec<String>>,
     /// Where the sibling binaries are.
     pub bin_dir: PathBuf,
     /// Show the live status line.
@@ -74,7 +78,7 @@ pub enum LaunchError {
     },
     /// iceoryx2 refused.
     #[error(transparent)]
-    Hil(#[from] flexhil_hil::HilError),
+    Port(#[from] flexhil_wire::ports::PortError),
     /// A file of the run folder.
     #[error("{path}: {source}")]
     Io {
@@ -95,12 +99,35 @@ impl LaunchError {
     }
 }
 
-/// The processes, in start order.
+/// The processes, in start order: the driver, the clock, comes last.
 const CHILDREN: [(&str, Source); 3] = [
     ("recorder", Source::Recorder),
     ("controller", Source::Controller),
-    ("plant-emulator", Source::Plant),
+    ("driver", Source::Plant),
 ];
+
+/// The program and leading arguments of a child: the sibling binary, or for the driver the
+/// configured command.
+fn command_of(
+    o: &RunOptions,
+    name: &'static str,
+    driver: &[String],
+) -> Result<(PathBuf, Vec<String>), LaunchError> {
+    if name == "driver" && !driver.is_empty() {
+        let p = PathBuf::from(&driver[0]);
+        return Ok((p, driver[1..].to_vec()));
+    }
+    let bin = if name == "driver" {
+        "plant-emulator"
+    } else {
+        name
+    };
+    let exe = o.bin_dir.join(bin);
+    if !exe.is_file() {
+        return Err(LaunchError::MissingBinary(exe));
+    }
+    Ok((exe, Vec::new()))
+}
 
 /// How one child ended.
 #[derive(Debug, Clone)]
@@ -153,23 +180,23 @@ fn fresh_domain() -> String {
     format!("run{}x{:x}", std::process::id(), nanos & 0xffffff)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn spawn(
     o: &RunOptions,
     name: &'static str,
+    driver: &[String],
     domain: &str,
     config: &Path,
     out: &Path,
     limit_s: f64,
 ) -> Result<Child, LaunchError> {
-    let exe = o.bin_dir.join(name);
-    if !exe.is_file() {
-        return Err(LaunchError::MissingBinary(exe));
-    }
+    let (exe, lead) = command_of(o, name, driver)?;
     let log = out.join(format!("{name}.log"));
     let err =
         std::fs::File::create(&log).map_err(|source| LaunchError::Io { path: log, source })?;
     let mut cmd = Command::new(&exe);
-    cmd.args(["--domain", domain, "--config"])
+    cmd.args(&lead)
+        .args(["--domain", domain, "--config"])
         .arg(config)
         .arg("--out")
         .arg(out)
@@ -234,7 +261,11 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
         source,
     })?;
 
-    let result = supervise(o, &domain, &cfg_path, &out, duration);
+    let driver = o
+        .driver
+        .clone()
+        .unwrap_or_else(|| scenario.hil.driver.clone());
+    let result = supervise(o, &driver, &domain, &cfg_path, &out, duration);
     // whatever happened: no shared memory left behind
     let _ = flexhil_wire::remove_domain_files(&domain);
     let mut outcome = result?;
@@ -244,22 +275,23 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
 
 fn supervise(
     o: &RunOptions,
+    driver: &[String],
     domain: &str,
     cfg: &Path,
     out: &Path,
     duration: f64,
 ) -> Result<RunOutcome, LaunchError> {
-    let node = flexhil_hil::ports::node(domain, "launcher")?;
-    let events = flexhil_hil::ports::subscriber::<EventSample>(&node, service::EVENTS, 4096)?;
-    let sensor = flexhil_hil::ports::subscriber::<SensorSample>(&node, service::SENSOR, 64)?;
+    let node = flexhil_wire::ports::node(domain, "launcher")?;
+    let events = flexhil_wire::ports::subscriber::<EventSample>(&node, service::EVENTS, 4096)?;
+    let sensor = flexhil_wire::ports::subscriber::<SensorSample>(&node, service::SENSOR, 64)?;
     let telemetry =
-        flexhil_hil::ports::subscriber::<TelemetrySample>(&node, service::TELEMETRY, 64)?;
+        flexhil_wire::ports::subscriber::<TelemetrySample>(&node, service::TELEMETRY, 64)?;
     let limit = duration + 30.0;
     let mut children: Vec<(&'static str, Child)> = Vec::new();
     let mut misses = 0u64;
     let mut ready_error = None;
     for (name, source) in CHILDREN {
-        match spawn(o, name, domain, cfg, out, limit) {
+        match spawn(o, name, driver, domain, cfg, out, limit) {
             Ok(c) => children.push((name, c)),
             Err(e) => {
                 ready_error = Some(e);
@@ -354,7 +386,7 @@ fn supervise(
     if let Some(e) = ready_error {
         return Err(e);
     }
-    let timing = ["plant-emulator", "controller"]
+    let timing = ["driver", "controller"]
         .iter()
         .filter_map(|n| read_json::<TimingReport>(&out.join(format!("timing-{n}.json"))))
         .collect();

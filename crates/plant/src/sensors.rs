@@ -81,6 +81,7 @@ impl Sensors {
                 tip_force_axial_n: t.tip_force_axial_n,
                 tip_force_transverse_n: t.tip_force_transverse_n,
                 status,
+                ..Measurement::default()
             };
         }
         let r = &mut self.rng;
@@ -98,6 +99,7 @@ impl Sensors {
             tip_force_axial_n: s.force.apply(t.tip_force_axial_n, r),
             tip_force_transverse_n: s.force.apply(t.tip_force_transverse_n, r),
             status,
+            ..Measurement::default()
         }
     }
 }

@@ -23,6 +23,70 @@ pub struct Measurement {
     pub tip_force_transverse_n: f64,
     /// Status bits of the driver, see [`status`].
     pub status: u32,
+    /// The driver's lifecycle state when it sampled.
+    pub drive_state: DriveState,
+    /// What became of the last torque command (the one for the interval that ended here).
+    pub command: CommandOutcome,
+}
+
+/// The lifecycle state of a motor driver (ros2_control's inactive/active, CiA 402's
+/// "switched on" / "operation enabled" / "fault").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[repr(u32)]
+pub enum DriveState {
+    /// Publishing samples, torque off, the arm held (brakes): waiting for on-time commands.
+    Inactive = 1,
+    /// Torque enabled: commands are applied (or held, or replaced by the safe action).
+    #[default]
+    Active = 2,
+    /// A fault stopped the drive (torque off, arm held); it does not re-activate by itself.
+    Fault = 3,
+}
+
+impl DriveState {
+    /// The state of a wire code, `None` for an unknown code.
+    pub fn from_code(c: u32) -> Option<Self> {
+        match c {
+            1 => Some(DriveState::Inactive),
+            2 => Some(DriveState::Active),
+            3 => Some(DriveState::Fault),
+            _ => None,
+        }
+    }
+}
+
+/// What the driver did with the last command: the controller learns and integrates only from
+/// intervals its own command drove (bumpless transfer).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[repr(u32)]
+pub enum CommandOutcome {
+    /// No command drove the interval: the drive was inactive (or in fault).
+    NotApplied = 0,
+    /// The command answering the previous sample was applied (saturated if flagged so).
+    #[default]
+    Applied = 1,
+    /// No valid command was on time: the last good one was held.
+    Held = 2,
+    /// Commands were missing for longer than the hold: the safe action was applied.
+    SafeAction = 3,
+}
+
+impl CommandOutcome {
+    /// The outcome of a wire code, `None` for an unknown code.
+    pub fn from_code(c: u32) -> Option<Self> {
+        match c {
+            0 => Some(CommandOutcome::NotApplied),
+            1 => Some(CommandOutcome::Applied),
+            2 => Some(CommandOutcome::Held),
+            3 => Some(CommandOutcome::SafeAction),
+            _ => None,
+        }
+    }
+
+    /// The controller's own command drove the interval.
+    pub fn applied(self) -> bool {
+        self == CommandOutcome::Applied
+    }
 }
 
 /// Status bits carried by a [`Measurement`].
@@ -39,6 +103,11 @@ pub mod status {
     pub const SAFE_ACTION: u32 = 1 << 4;
     /// The command used this tick is a held (stale) one.
     pub const COMMAND_HELD: u32 = 1 << 5;
+    /// A command that answered the expected sample held NaN or infinity: it was refused (a
+    /// miss), never applied.
+    pub const COMMAND_REFUSED: u32 = 1 << 6;
+    /// Every bit defined above (a driver sets no other).
+    pub const ALL: u32 = (1 << 7) - 1;
 }
 
 /// Joint torques commanded to the drivers, N·m.

@@ -14,7 +14,7 @@ pub mod weights;
 pub use report::{Figures, Metrics};
 pub use trace::CsvTrace;
 
-use flexhil_config::{InitialKind, Scenario};
+use flexhil_config::Scenario;
 use flexhil_control::{AnyController, Controller, Telemetry};
 use flexhil_plant::{Arm, PlantError, Truth};
 use flexhil_signals::Measurement;
@@ -26,27 +26,6 @@ pub enum SimError {
     /// The plant could not be built or placed.
     #[error("plant: {0}")]
     Plant(#[from] PlantError),
-}
-
-/// The scenario's plant, placed in its initial state; also returns the joint torques that hold
-/// the initial static equilibrium (zero for a free start). Shared by the offline simulator and
-/// the HIL plant emulator.
-pub fn build_arm(s: &Scenario) -> Result<(Arm, [f64; 2]), SimError> {
-    let mut arm = Arm::new(&s.plant_spec())?;
-    let i = &s.initial;
-    let hold = match i.kind {
-        InitialKind::OnSurface => arm.plant.place_on_surface(
-            i.theta1_rad,
-            s.initial_dtheta1_rad_per_s(),
-            i.static_force_n,
-        )?,
-        InitialKind::Free => {
-            arm.plant
-                .set_state(i.theta_rad, i.dtheta_rad_per_s, &i.q_m, &i.dq_m_per_s)?;
-            [0.0; 2]
-        }
-    };
-    Ok((arm, hold))
 }
 
 /// One control tick.
@@ -118,7 +97,7 @@ impl std::fmt::Display for Summary {
 impl Simulation {
     /// Build and place the plant and its controller as the scenario says.
     pub fn new(s: &Scenario) -> Result<Self, SimError> {
-        let (arm, hold) = build_arm(s)?;
+        let (arm, hold) = s.build_arm()?;
         let pose = arm.truth().theta_rad;
         Ok(Simulation {
             controller: s.controller(pose, hold),

@@ -13,7 +13,12 @@ use schemars::JsonSchema;
 use serde::Serialize;
 
 /// Version of every sample layout below; part of each `type_name`.
-pub const WIRE_VERSION: u32 = 1;
+pub const WIRE_VERSION: u32 = 2;
+
+pub mod convert;
+pub mod ports;
+
+pub use flexhil_signals::{CommandOutcome, DriveState};
 
 /// Service names (under the run's domain prefix).
 pub mod service {
@@ -38,19 +43,24 @@ pub use flexhil_signals::status;
 /// What a motor driver reports each tick (the plant emulator is one such driver).
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
-#[type_name("flexhil.SensorSample.v1")]
+#[type_name("flexhil.SensorSample.v2")]
 pub struct SensorSample {
     /// [`WIRE_VERSION`].
     pub version: u32,
     /// Status bits, see [`status`].
     pub status: u32,
+    /// The driver's lifecycle state, a [`DriveState`] code (1 inactive, 2 active, 3 fault).
+    pub drive_state: u32,
+    /// What became of the command for the interval that ended at this sample, a
+    /// [`CommandOutcome`] code (0 not applied, 1 applied, 2 held, 3 safe action).
+    pub command: u32,
     /// Sample number, from 0, +1 per published sample: a gap is a lost sample.
     pub seq: u64,
     /// Tick number `k` of the clock (`t0 + k·T`): skipped ticks leave gaps here, not in `seq`.
     pub tick: u64,
     /// CLOCK_MONOTONIC when the state was sampled, ns.
     pub t_mono_ns: u64,
-    /// Time since the run's first tick, s.
+    /// Time since activation, s (0 while the drive has never been active).
     pub t_s: f64,
     /// Joint angles, rad.
     pub theta_rad: [f64; 2],
@@ -67,7 +77,7 @@ pub struct SensorSample {
 /// The controller's answer to one sensor sample.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
-#[type_name("flexhil.TorqueCommand.v1")]
+#[type_name("flexhil.TorqueCommand.v2")]
 pub struct TorqueCommandSample {
     /// [`WIRE_VERSION`].
     pub version: u32,
@@ -88,7 +98,7 @@ pub struct TorqueCommandSample {
 /// The controller's internals at one step.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
-#[type_name("flexhil.ControllerTelemetry.v1")]
+#[type_name("flexhil.ControllerTelemetry.v2")]
 pub struct TelemetrySample {
     /// [`WIRE_VERSION`].
     pub version: u32,
@@ -121,7 +131,7 @@ pub struct TelemetrySample {
 /// The emulator's ground truth (emulator only: `EMULATED_GROUND_TRUTH` marks it).
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
-#[type_name("flexhil.EmulatorGroundTruth.v1")]
+#[type_name("flexhil.EmulatorGroundTruth.v2")]
 pub struct GroundTruthSample {
     /// [`WIRE_VERSION`].
     pub version: u32,
@@ -202,12 +212,41 @@ pub enum EventKind {
     RtRefused = 8,
     /// Ticks were skipped because the emulator woke late (`value`: ticks skipped).
     TicksSkipped = 9,
+    /// The drive enabled torque (`value`: the consecutive on-time commands that activated it).
+    Activated = 10,
+    /// The drive disabled torque and holds the arm (`code`: the [`DriveState`] it went to).
+    Deactivated = 11,
+    /// A command answering the expected sample held NaN or infinity and was refused.
+    CommandRefused = 12,
+}
+
+impl EventKind {
+    /// The kind of a wire code, `None` for an unknown code.
+    pub fn from_code(c: u32) -> Option<Self> {
+        use EventKind::*;
+        [
+            Ready,
+            Stopping,
+            DeadlineMiss,
+            SafeAction,
+            Recovered,
+            PlantSilent,
+            VersionMismatch,
+            RtRefused,
+            TicksSkipped,
+            Activated,
+            Deactivated,
+            CommandRefused,
+        ]
+        .into_iter()
+        .find(|k| *k as u32 == c)
+    }
 }
 
 /// A lifecycle or fault event.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
-#[type_name("flexhil.Event.v1")]
+#[type_name("flexhil.Event.v2")]
 pub struct EventSample {
     /// [`WIRE_VERSION`].
     pub version: u32,
@@ -303,10 +342,41 @@ mod tests {
 
     #[test]
     fn layouts_are_fixed() {
-        // the C header of the contract will state these sizes
-        assert_eq!(std::mem::size_of::<SensorSample>(), 96);
+        // include/flexhil_wire.h states these sizes (checked field by field in tests/c_header.rs)
+        assert_eq!(std::mem::size_of::<SensorSample>(), 104);
         assert_eq!(std::mem::size_of::<TorqueCommandSample>(), 56);
         assert_eq!(std::mem::align_of::<SensorSample>(), 8);
+    }
+
+    #[test]
+    fn every_type_name_carries_the_wire_version() {
+        // SAFETY: `type_name` only returns the literal of the derive's attribute.
+        let names = unsafe {
+            [
+                <SensorSample as ZeroCopySend>::type_name(),
+                <TorqueCommandSample as ZeroCopySend>::type_name(),
+                <TelemetrySample as ZeroCopySend>::type_name(),
+                <GroundTruthSample as ZeroCopySend>::type_name(),
+                <EventSample as ZeroCopySend>::type_name(),
+            ]
+        };
+        for n in names {
+            assert!(
+                n.starts_with("flexhil.") && n.ends_with(&format!(".v{WIRE_VERSION}")),
+                "{n} does not end in .v{WIRE_VERSION}"
+            );
+        }
+    }
+
+    #[test]
+    fn event_kinds_round_trip() {
+        for c in 0..20 {
+            if let Some(k) = EventKind::from_code(c) {
+                assert_eq!(k as u32, c);
+            }
+        }
+        assert_eq!(EventKind::from_code(10), Some(EventKind::Activated));
+        assert_eq!(EventKind::from_code(99), None);
     }
 
     #[test]

@@ -1,0 +1,246 @@
+//! The command line `flexhil run` gives a driver process, and its start-up (settings, Ctrl-C,
+//! real-time options).
+//!
+//! `--domain D --config F --out DIR --duration S [--no-rt]` (`docs/driver-contract.md`). The
+//! driver reads only what it needs from the scenario file: `timing.control_period_s`,
+//! `[hil] activation_ticks`, `[hil.deadline]` and `[hil.plant_rt]`; the other keys belong to
+//! the other processes and are ignored here (the launcher has validated the whole file).
+
+use crate::host::DriverOptions;
+use flexhil_deadline::DeadlinePolicy;
+use flexhil_rt::RtOptions;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+/// The arguments of a driver process.
+#[derive(Debug, Clone, clap::Args)]
+pub struct DriverCli {
+    /// The run's domain: every service lives under the iceoryx2 prefix `flexhil_<domain>_`.
+    #[arg(long)]
+    pub domain: String,
+    /// Scenario file (default: config/default.toml if present, else the built-in defaults).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Folder for the timing report.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Stop by itself after this long, s (default: run until SIGINT/SIGTERM).
+    #[arg(long, allow_hyphen_values = true)]
+    pub duration: Option<f64>,
+    /// Ignore the scenario's real-time options.
+    #[arg(long)]
+    pub no_rt: bool,
+    /// Override the SCHED_FIFO priority (1 to 99).
+    #[arg(long)]
+    pub rt_priority: Option<i32>,
+    /// Fail when a real-time setting is refused, instead of warning.
+    #[arg(long)]
+    pub strict_rt: bool,
+}
+
+/// What a driver takes from the scenario file.
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[serde(default)]
+pub struct DriverSettings {
+    /// `[timing]`.
+    pub timing: TimingView,
+    /// `[hil]`.
+    pub hil: HilView,
+}
+
+/// `[timing]` as a driver sees it.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default)]
+pub struct TimingView {
+    /// The cycle period, s.
+    pub control_period_s: f64,
+}
+
+impl Default for TimingView {
+    fn default() -> Self {
+        TimingView {
+            control_period_s: 1e-3,
+        }
+    }
+}
+
+/// `[hil]` as a driver sees it.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default)]
+pub struct HilView {
+    /// Consecutive on-time commands before the drive activates.
+    pub activation_ticks: u32,
+    /// The deadline policy.
+    pub deadline: DeadlinePolicy,
+    /// The driver's real-time options.
+    pub plant_rt: RtOptions,
+}
+
+impl Default for HilView {
+    fn default() -> Self {
+        HilView {
+            activation_ticks: DEFAULT_ACTIVATION_TICKS,
+            deadline: DeadlinePolicy::default(),
+            plant_rt: RtOptions::default(),
+        }
+    }
+}
+
+/// Consecutive on-time commands before a drive activates, by default (20 ms at 1 kHz).
+pub const DEFAULT_ACTIVATION_TICKS: u32 = 20;
+
+/// Why a driver could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum StartError {
+    /// The scenario file could not be read.
+    #[error("reading {path}: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The scenario file is not valid TOML of the expected shape.
+    #[error("{path}: {message}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message (key and line).
+        message: String,
+    },
+    /// A value is out of range.
+    #[error("{key} = {value}: allowed: {allowed}")]
+    Range {
+        /// The key or flag.
+        key: &'static str,
+        /// The value given.
+        value: String,
+        /// What is allowed.
+        allowed: &'static str,
+    },
+    /// The domain name was refused.
+    #[error(transparent)]
+    Domain(#[from] flexhil_wire::DomainError),
+    /// A real-time setting was refused in strict mode.
+    #[error(transparent)]
+    Rt(#[from] flexhil_rt::RtRefused),
+    /// The Ctrl-C handler could not be installed.
+    #[error("installing the Ctrl-C handler: {0}")]
+    Signal(#[from] ctrlc::Error),
+}
+
+impl StartError {
+    /// 2 for bad input, 1 otherwise.
+    pub fn exit_code(&self) -> ExitCode {
+        match self {
+            StartError::Rt(_) | StartError::Signal(_) => ExitCode::from(1),
+            _ => ExitCode::from(2),
+        }
+    }
+}
+
+impl DriverSettings {
+    /// The settings of a scenario file (`None`: `config/default.toml` if present, else the
+    /// defaults), range-checked.
+    pub fn load(path: Option<&Path>) -> Result<Self, StartError> {
+        let path = match path {
+            Some(p) => Some(p.to_path_buf()),
+            None => Some(PathBuf::from("config/default.toml")).filter(|p| p.is_file()),
+        };
+        let s: DriverSettings = match &path {
+            None => DriverSettings::default(),
+            Some(p) => {
+                let text = std::fs::read_to_string(p).map_err(|source| StartError::Read {
+                    path: p.clone(),
+                    source,
+                })?;
+                toml::from_str(&text).map_err(|e| StartError::Parse {
+                    path: p.clone(),
+                    message: e.to_string(),
+                })?
+            }
+        };
+        let period = s.timing.control_period_s;
+        if !(period.is_finite() && (1e-5..=1.0).contains(&period)) {
+            return Err(StartError::Range {
+                key: "timing.control_period_s",
+                value: period.to_string(),
+                allowed: "10 µs to 1 s",
+            });
+        }
+        if !(1..=100_000).contains(&s.hil.activation_ticks) {
+            return Err(StartError::Range {
+                key: "hil.activation_ticks",
+                value: s.hil.activation_ticks.to_string(),
+                allowed: "1 to 100000",
+            });
+        }
+        if s.hil.deadline.hold_ticks > 100_000 {
+            return Err(StartError::Range {
+                key: "hil.deadline.hold_ticks",
+                value: s.hil.deadline.hold_ticks.to_string(),
+                allowed: "0 to 100000",
+            });
+        }
+        Ok(s)
+    }
+}
+
+/// The longest run a driver accepts, s (a year).
+pub const MAX_DURATION_S: f64 = 3.2e7;
+
+/// Read the settings, install the Ctrl-C/SIGTERM handler, apply the real-time options. Keep
+/// the returned guard alive for the process's life.
+pub fn prepare(cli: &DriverCli) -> Result<(DriverOptions, flexhil_rt::RtGuard), StartError> {
+    flexhil_wire::domain_prefix(&cli.domain)?;
+    if let Some(d) = cli.duration {
+        if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION_S) {
+            return Err(StartError::Range {
+                key: "--duration",
+                value: d.to_string(),
+                allowed: "a number of seconds > 0 and at most 3.2e7",
+            });
+        }
+    }
+    let s = DriverSettings::load(cli.config.as_deref())?;
+    if let Some(dir) = &cli.out {
+        std::fs::create_dir_all(dir).map_err(|source| StartError::Read {
+            path: dir.clone(),
+            source,
+        })?;
+    }
+    let mut rt = s.hil.plant_rt.clone();
+    if let Some(p) = cli.rt_priority {
+        if !(1..=99).contains(&p) {
+            return Err(StartError::Range {
+                key: "--rt-priority",
+                value: p.to_string(),
+                allowed: "1 to 99",
+            });
+        }
+        rt.fifo_priority = Some(p);
+    }
+    rt.strict |= cli.strict_rt;
+    if cli.no_rt {
+        rt = RtOptions::default();
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let s2 = stop.clone();
+    ctrlc::set_handler(move || s2.store(true, Ordering::Relaxed))?;
+    let guard = flexhil_rt::apply(&rt)?;
+    Ok((
+        DriverOptions {
+            domain: cli.domain.clone(),
+            period_ns: (s.timing.control_period_s * 1e9).round() as u64,
+            policy: s.hil.deadline,
+            activation_ticks: s.hil.activation_ticks,
+            duration_s: cli.duration,
+            out: cli.out.clone(),
+            stop,
+        },
+        guard,
+    ))
+}

@@ -1,0 +1,366 @@
+//! The generic driver host: puts any [`Drive`] on the wire as the clock master of a run.
+//!
+//! Cycle `k` (period `T`, absolute deadlines `t0 + k·T` on CLOCK_MONOTONIC):
+//! 1. [`Drive::wait_next_cycle`]; a wake more than a period late skips the missed cycles
+//!    (counted, `TicksSkipped`), never bursts them;
+//! 2. take every command received since the last cycle and keep the one that answers the
+//!    sample published last (others are stale or foreign: counted, ignored); a non-finite one
+//!    is refused (flagged, evented) and counts as missing;
+//! 3. the [`Lifecycle`] plans the cycle: inactive (hold), activating, or active through the
+//!    deadline gate (applied, held, safe action);
+//! 4. write (or hold), read, and publish the sensor sample (and the emulator's ground truth),
+//!    then ring the doorbell.
+//!
+//! The per-cycle path does no heap allocation, takes no lock, logs nothing and cannot panic on
+//! bad data.
+
+use crate::lifecycle::Lifecycle;
+use crate::Drive;
+use flexhil_deadline::DeadlinePolicy;
+use flexhil_signals::{status, CommandOutcome, DriveState};
+use flexhil_timing::{Series, TimingReport};
+use flexhil_wire::ports::{self, Events, PortError};
+use flexhil_wire::{
+    service, EventKind, GroundTruthSample, SensorSample, Source, TorqueCommandSample, WIRE_VERSION,
+};
+use iceoryx2::node::Node;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+/// What the host needs to run a drive.
+#[derive(Debug, Clone)]
+pub struct DriverOptions {
+    /// The run's domain (iceoryx2 prefix `flexhil_<domain>_`).
+    pub domain: String,
+    /// The cycle period, ns.
+    pub period_ns: u64,
+    /// What to do with late commands once active.
+    pub policy: DeadlinePolicy,
+    /// Consecutive on-time commands before the drive activates.
+    pub activation_ticks: u32,
+    /// Stop after this long, s (`None`: until `stop`).
+    pub duration_s: Option<f64>,
+    /// Where the timing report goes (`timing-driver.json`).
+    pub out: Option<PathBuf>,
+    /// Set by the Ctrl-C handler: finish the cycle, stop the drive, return.
+    pub stop: Arc<AtomicBool>,
+}
+
+/// Why the host stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum HostError {
+    /// A port of the contract.
+    #[error(transparent)]
+    Port(#[from] PortError),
+    /// The drive failed to configure.
+    #[error("configuring the drive: {0}")]
+    Configure(#[source] Box<dyn std::error::Error + Send + Sync>),
+    /// The drive refused to activate.
+    #[error("activating the drive: {0}")]
+    Activate(#[source] Box<dyn std::error::Error + Send + Sync>),
+    /// The timing report could not be written.
+    #[error("writing {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+}
+
+/// The per-cycle timing series and counters of a run.
+struct Stats {
+    lateness: Series,
+    compute: Series,
+    cycle: Series,
+    cmd_age: Series,
+    skipped: u64,
+    version_mismatches: u64,
+    ignored: u64,
+    refused: u64,
+}
+
+type Ipc = iceoryx2::prelude::ipc::Service;
+
+/// The driver's ports of the contract.
+pub struct HostPorts {
+    sensor: Publisher<Ipc, SensorSample, ()>,
+    truth: Option<Publisher<Ipc, GroundTruthSample, ()>>,
+    command: Subscriber<Ipc, TorqueCommandSample, ()>,
+    doorbell: Notifier<Ipc>,
+    events: Events,
+    _node: Node<Ipc>,
+}
+
+impl HostPorts {
+    /// Open the driver's ports in `domain` as node `name` (with the ground-truth publisher if
+    /// `truth`).
+    pub fn open(domain: &str, name: &str, truth: bool) -> Result<Self, PortError> {
+        let node = ports::node(domain, name)?;
+        Ok(HostPorts {
+            sensor: ports::publisher::<SensorSample>(&node, service::SENSOR)?,
+            truth: if truth {
+                Some(ports::publisher::<GroundTruthSample>(
+                    &node,
+                    service::TRUTH,
+                )?)
+            } else {
+                None
+            },
+            command: ports::subscriber::<TorqueCommandSample>(&node, service::COMMAND, 16)?,
+            doorbell: ports::notifier(&node, service::SENSOR_READY)?,
+            events: Events::new(&node, Source::Plant)?,
+            _node: node,
+        })
+    }
+
+    /// Publish a lifecycle event.
+    pub fn emit(&mut self, kind: EventKind, code: u32, value: f64) {
+        self.events.emit(kind, code, value);
+    }
+}
+
+/// The host's state across cycles: lifecycle, counters, histograms. Everything a cycle needs
+/// is preallocated here.
+pub struct Host {
+    life: Lifecycle,
+    st: Stats,
+    period_ns: u64,
+    activation_ticks: u32,
+    k: u64,
+    seq: u64,
+    prev_wake: Option<u64>,
+    /// `seq` of the sample published last: the one a valid command answers.
+    expected: Option<u64>,
+    /// t = 0 of the run: the last inactive sample, from which the first command acts.
+    t_zero_ns: Option<u64>,
+    activated_seq: Option<u64>,
+}
+
+impl Host {
+    /// A host before its first cycle.
+    pub fn new(o: &DriverOptions) -> Self {
+        Host {
+            life: Lifecycle::new(o.policy, o.activation_ticks),
+            st: Stats {
+                lateness: Series::new("wake_lateness_ns"),
+                compute: Series::new("compute_ns"),
+                cycle: Series::new("cycle_time_delta_ns"),
+                cmd_age: Series::new("command_age_at_use_ns"),
+                skipped: 0,
+                version_mismatches: 0,
+                ignored: 0,
+                refused: 0,
+            },
+            period_ns: o.period_ns.max(1),
+            activation_ticks: o.activation_ticks,
+            k: 0,
+            seq: 0,
+            prev_wake: None,
+            expected: None,
+            t_zero_ns: None,
+            activated_seq: None,
+        }
+    }
+
+    /// The cycle number `k` the next wake is due at (`t0 + k·T`).
+    pub fn next_cycle(&self) -> u64 {
+        self.k
+    }
+
+    /// One cycle after the wake at `wake_ns` for the deadline `deadline_ns`: command, plan,
+    /// write or hold, read, publish. Returns the published sample. No heap allocation.
+    #[inline]
+    pub fn cycle<D: Drive>(
+        &mut self,
+        drive: &mut D,
+        p: &mut HostPorts,
+        deadline_ns: u64,
+        wake: u64,
+    ) -> Result<SensorSample, HostError> {
+        let (st, period) = (&mut self.st, self.period_ns);
+        let late = wake.saturating_sub(deadline_ns);
+        st.lateness.record(late);
+        if late >= period {
+            // skip, never burst: this wake serves the latest cycle that is due
+            let skip = late / period;
+            self.k += skip;
+            st.skipped += skip;
+            p.events.emit(EventKind::TicksSkipped, 0, skip as f64);
+        }
+        if let Some(prev) = self.prev_wake {
+            st.cycle.record(wake.saturating_sub(prev).abs_diff(period));
+        }
+        let t_start = flexhil_rt::now_ns();
+        let (on_time, refused) = take_command(&p.command, self.expected, wake, st, &mut p.events);
+        let plan = self.life.tick(on_time);
+        if plan.activated {
+            self.t_zero_ns = self.prev_wake.or(Some(wake));
+            self.activated_seq = Some(self.seq);
+            if let Err(e) = drive.activate() {
+                self.life.fault();
+                drive.safe_stop();
+                p.events
+                    .emit(EventKind::Deactivated, DriveState::Fault as u32, 0.0);
+                return Err(HostError::Activate(Box::new(e)));
+            }
+            p.events
+                .emit(EventKind::Activated, 0, self.activation_ticks as f64);
+        }
+        match plan.state {
+            DriveState::Active => drive.write(plan.tau_n_m, plan.outcome),
+            DriveState::Inactive | DriveState::Fault => drive.hold(),
+        }
+        let mut m = drive.read();
+        m.t_s = self
+            .t_zero_ns
+            .map_or(0.0, |z| wake.saturating_sub(z) as f64 * 1e-9);
+        m.drive_state = plan.state;
+        m.command = plan.outcome;
+        match plan.outcome {
+            CommandOutcome::Held => m.status |= status::COMMAND_HELD,
+            CommandOutcome::SafeAction => m.status |= status::SAFE_ACTION,
+            _ => {}
+        }
+        if refused {
+            m.status |= status::COMMAND_REFUSED;
+        }
+        if m.status & status::NUMERICAL_FAULT != 0 && plan.state != DriveState::Fault {
+            self.life.fault();
+            drive.safe_stop();
+            m.drive_state = DriveState::Fault;
+            p.events
+                .emit(EventKind::Deactivated, DriveState::Fault as u32, 0.0);
+        }
+        if plan.miss {
+            p.events.emit(EventKind::DeadlineMiss, 0, 1.0);
+        }
+        if plan.safe_engaged {
+            p.events.emit(EventKind::SafeAction, 0, 0.0);
+        }
+        if plan.recovered {
+            p.events.emit(EventKind::Recovered, 0, 0.0);
+        }
+        let sample = SensorSample::from_measurement(&m, self.seq, self.k, wake);
+        ports::send(&p.sensor, sample)?;
+        if let (Some(tp), Some(mut t)) = (&p.truth, drive.ground_truth()) {
+            t.seq = self.seq;
+            t.t_mono_ns = wake;
+            t.status = sample.status;
+            t.t_s = m.t_s;
+            let _ = ports::send(tp, t);
+        }
+        let _ = p.doorbell.notify();
+        self.st
+            .compute
+            .record(flexhil_rt::now_ns().saturating_sub(t_start));
+        self.prev_wake = Some(wake);
+        self.expected = Some(self.seq);
+        self.seq += 1;
+        self.k += 1;
+        Ok(sample)
+    }
+
+    /// The timing report of the cycles so far.
+    pub fn report(&self, name: &str) -> TimingReport {
+        let st = &self.st;
+        let mut report =
+            TimingReport::new(name, &[&st.lateness, &st.compute, &st.cycle, &st.cmd_age]);
+        report.ticks = self.seq;
+        report.deadline_misses = self.life.misses();
+        report.skipped_ticks = st.skipped;
+        report.counters = vec![
+            (
+                "safe_action_engagements".into(),
+                self.life.safe_engagements(),
+            ),
+            ("version_mismatches".into(), st.version_mismatches),
+            ("commands_ignored".into(), st.ignored),
+            ("commands_refused".into(), st.refused),
+            ("samples_published".into(), self.seq),
+            ("last_tick".into(), self.k.saturating_sub(1)),
+        ];
+        if let Some(a) = self.activated_seq {
+            // the seq of the first active sample
+            report.counters.push(("activated_at_seq".into(), a));
+        }
+        report
+    }
+}
+
+/// Run `drive` until `o.stop` or the duration; returns the timing report (also written to
+/// `<out>/timing-driver.json`).
+pub fn run_driver<D: Drive>(o: &DriverOptions, drive: &mut D) -> Result<TimingReport, HostError> {
+    let mut ports = HostPorts::open(&o.domain, drive.name(), D::PUBLISHES_GROUND_TRUTH)?;
+    drive
+        .configure()
+        .map_err(|e| HostError::Configure(Box::new(e)))?;
+    let mut host = Host::new(o);
+    let period = o.period_ns.max(1);
+    ports.emit(EventKind::Ready, 0, 0.0);
+    let t0 = flexhil_rt::now_ns() + period;
+    let end_ns = o
+        .duration_s
+        .map(|d| t0.saturating_add((d * 1e9).min(u64::MAX as f64 / 2.0) as u64));
+    let mut result = Ok(());
+    while !o.stop.load(Ordering::Relaxed) {
+        let deadline = t0.saturating_add(host.next_cycle().saturating_mul(period));
+        if end_ns.is_some_and(|e| deadline >= e) {
+            break;
+        }
+        let wake = drive.wait_next_cycle(deadline);
+        if let Err(e) = host.cycle(drive, &mut ports, deadline, wake) {
+            result = Err(e);
+            break;
+        }
+    }
+    drive.deactivate();
+    ports.emit(EventKind::Stopping, 0, 0.0);
+    let report = host.report(drive.name());
+    if let Some(dir) = &o.out {
+        let path = dir.join("timing-driver.json");
+        let text = serde_json::to_string_pretty(&report).expect("reports serialise");
+        std::fs::write(&path, text).map_err(|source| HostError::Io { path, source })?;
+    }
+    result.map(|_| report)
+}
+
+/// The valid command that answers `expected`, from everything received since the last cycle;
+/// and whether one such command was refused as non-finite.
+#[inline]
+fn take_command(
+    sub: &Subscriber<Ipc, TorqueCommandSample, ()>,
+    expected: Option<u64>,
+    wake: u64,
+    st: &mut Stats,
+    events: &mut Events,
+) -> (Option<[f64; 2]>, bool) {
+    let mut found: Option<TorqueCommandSample> = None;
+    while let Ok(Some(c)) = sub.receive() {
+        if c.version != WIRE_VERSION {
+            st.version_mismatches += 1;
+            events.emit(EventKind::VersionMismatch, 0, c.version as f64);
+            continue;
+        }
+        if expected == Some(c.answers_seq) && found.is_none() {
+            found = Some(*c);
+        } else {
+            st.ignored += 1;
+        }
+    }
+    let Some(c) = found else {
+        return (None, false);
+    };
+    st.cmd_age.record(wake.saturating_sub(c.t_send_ns));
+    if c.tau_n_m.iter().all(|t| t.is_finite()) {
+        (Some(c.tau_n_m), false)
+    } else {
+        st.refused += 1;
+        events.emit(EventKind::CommandRefused, 0, c.answers_seq as f64);
+        (None, true)
+    }
+}

@@ -1,0 +1,86 @@
+//! The hardware side of the rig: the [`Drive`] trait a motor driver implements, the drive
+//! [`lifecycle`], and the generic driver [`host`] ([`run_driver`]) that owns everything that is
+//! not hardware — the cycle clock, the deadline gate, the lifecycle, the timing histograms, the
+//! events, the IPC and the command line (the ros2_control split of hardware from controller).
+//!
+//! The plant emulator (`crates/emulator`) is one `Drive`; a real drive (EtherCAT, CAN, a
+//! vendor SDK) is another, and nothing in the host knows which it drives. A Rust driver depends
+//! on this crate and [`flexhil_wire`] alone; drivers in other languages follow
+//! `docs/driver-contract.md` and the C header `crates/wire/include/flexhil_wire.h`.
+#![deny(missing_docs)]
+
+pub mod cli;
+pub mod host;
+pub mod lifecycle;
+
+pub use flexhil_signals::{status, CommandOutcome, DriveState, Measurement};
+pub use flexhil_wire::GroundTruthSample;
+pub use host::{run_driver, DriverOptions, Host, HostError, HostPorts};
+
+/// One motor drive (or a set of them on one bus) of the two-link arm, as the host sees it.
+///
+/// The host calls, once: [`configure`](Drive::configure); then every cycle:
+/// [`wait_next_cycle`](Drive::wait_next_cycle), then either [`write`](Drive::write) (active)
+/// or [`hold`](Drive::hold) (inactive, fault), then [`read`](Drive::read); on the first cycle
+/// with on-time commands enough, [`activate`](Drive::activate) just before its `write`; on a
+/// fault [`safe_stop`](Drive::safe_stop); at the end [`deactivate`](Drive::deactivate).
+///
+/// `wait_next_cycle`, `write`, `hold` and `read` are the real-time path: they must not
+/// allocate, lock, log or panic.
+pub trait Drive {
+    /// The drive's own error (bus down, drive refused to enable, …).
+    type Error: std::error::Error + Send + Sync + 'static;
+
+    /// Whether the drive publishes emulated ground truth ([`Drive::ground_truth`]); a real
+    /// drive has none.
+    const PUBLISHES_GROUND_TRUTH: bool = false;
+
+    /// The process's name: its iceoryx2 node name and the name of its timing report.
+    fn name(&self) -> &'static str;
+
+    /// Bring the hardware up with torque off and the brakes holding the arm.
+    fn configure(&mut self) -> Result<(), Self::Error> {
+        Ok(())
+    }
+
+    /// Wait for the next cycle, due at `deadline_ns` on CLOCK_MONOTONIC, and return the
+    /// CLOCK_MONOTONIC time of the wake-up. The default sleeps with `clock_nanosleep` on the
+    /// absolute deadline; a bus driver returns when its bus cycle comes (its clock is the
+    /// bus's, the deadline a hint).
+    #[inline]
+    fn wait_next_cycle(&mut self, deadline_ns: u64) -> u64 {
+        flexhil_rt::sleep_until_ns(deadline_ns);
+        flexhil_rt::now_ns()
+    }
+
+    /// Enable torque (release the brakes). Called once, when the controller's commands have
+    /// been on time for the configured number of consecutive cycles.
+    fn activate(&mut self) -> Result<(), Self::Error>;
+
+    /// Apply `tau_n_m` (already chosen by the deadline policy: `outcome` says whether it is the
+    /// controller's command, a held one or the safe action) for the cycle that starts now.
+    /// Saturate at the drive's limits and say so in the next [`Measurement`]'s status.
+    fn write(&mut self, tau_n_m: [f64; 2], outcome: CommandOutcome);
+
+    /// A cycle without torque: the brakes hold the arm (inactive, fault).
+    fn hold(&mut self);
+
+    /// What the drive measures now. The host fills `t_s`, `drive_state` and `command` and
+    /// adds its own status bits; the drive sets its own (saturation, numerical fault, …).
+    fn read(&mut self) -> Measurement;
+
+    /// Stop now: torque off, brakes on (a fault, or the end of a run).
+    fn safe_stop(&mut self);
+
+    /// Torque off at the end of the run.
+    fn deactivate(&mut self) {
+        self.safe_stop();
+    }
+
+    /// Emulated ground truth of the state just read (emulators only); the host fills `seq`,
+    /// `t_mono_ns`, `status` and `t_s`.
+    #[inline]
+    fn ground_truth(&self) -> Option<GroundTruthSample> {
+        None
+    }
+}

@@ -1,0 +1,185 @@
+//! The drive's lifecycle, cycle by cycle: pure logic, no clock, no IPC, no allocation.
+//!
+//! ```text
+//!   Inactive ──(activation_ticks consecutive on-time commands)──▶ Active
+//!      │                                                           │
+//!      └──────────────── numerical or drive fault ─────────────────┴──▶ Fault (stays)
+//! ```
+//!
+//! While inactive the drive publishes samples with torque off and the arm held, and no
+//! command is applied ([`CommandOutcome::NotApplied`]); a late or missing command there is no
+//! deadline miss, it only restarts the count. Once active, each cycle's command goes through
+//! the deadline gate ([`flexhil_deadline`]): applied when on time, else held, then the safe
+//! action. The cycle that activates applies the command that activated it.
+
+use flexhil_deadline::{CommandGate, DeadlinePolicy};
+use flexhil_signals::{CommandOutcome, DriveState};
+
+/// What to do this cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plan {
+    /// The state during the cycle.
+    pub state: DriveState,
+    /// What becomes of the command.
+    pub outcome: CommandOutcome,
+    /// The torque to write (meaningful when `state` is active), N·m.
+    pub tau_n_m: [f64; 2],
+    /// This cycle activates the drive.
+    pub activated: bool,
+    /// A deadline miss (active only).
+    pub miss: bool,
+    /// The safe action engages this cycle.
+    pub safe_engaged: bool,
+    /// Commands are on time again after the safe action.
+    pub recovered: bool,
+}
+
+/// The lifecycle's state across cycles.
+#[derive(Debug, Clone)]
+pub struct Lifecycle {
+    state: DriveState,
+    gate: CommandGate,
+    activation_ticks: u32,
+    consecutive_on_time: u32,
+    safe: bool,
+}
+
+impl Lifecycle {
+    /// Inactive, waiting for `activation_ticks` (at least 1) consecutive on-time commands.
+    pub fn new(policy: DeadlinePolicy, activation_ticks: u32) -> Self {
+        Lifecycle {
+            state: DriveState::Inactive,
+            gate: CommandGate::new(policy),
+            activation_ticks: activation_ticks.max(1),
+            consecutive_on_time: 0,
+            safe: false,
+        }
+    }
+
+    /// The current state.
+    pub fn state(&self) -> DriveState {
+        self.state
+    }
+
+    /// Plan one cycle: `on_time` is the torque of the valid command answering the last
+    /// published sample, if one arrived in time.
+    #[inline]
+    pub fn tick(&mut self, on_time: Option<[f64; 2]>) -> Plan {
+        let mut p = Plan {
+            state: self.state,
+            outcome: CommandOutcome::NotApplied,
+            tau_n_m: [0.0; 2],
+            activated: false,
+            miss: false,
+            safe_engaged: false,
+            recovered: false,
+        };
+        match self.state {
+            DriveState::Fault => p,
+            DriveState::Inactive => {
+                self.consecutive_on_time = match on_time {
+                    Some(_) => self.consecutive_on_time.saturating_add(1),
+                    None => 0,
+                };
+                if self.consecutive_on_time >= self.activation_ticks {
+                    self.state = DriveState::Active;
+                    let d = self.gate.decide(on_time);
+                    p.state = DriveState::Active;
+                    p.outcome = CommandOutcome::Applied;
+                    p.tau_n_m = d.tau_n_m;
+                    p.activated = true;
+                }
+                p
+            }
+            DriveState::Active => {
+                let d = self.gate.decide(on_time);
+                p.tau_n_m = d.tau_n_m;
+                p.miss = !d.on_time;
+                p.outcome = if d.on_time {
+                    CommandOutcome::Applied
+                } else if d.held {
+                    CommandOutcome::Held
+                } else {
+                    CommandOutcome::SafeAction
+                };
+                p.safe_engaged = d.safe && !self.safe;
+                p.recovered = self.safe && !d.safe;
+                self.safe = d.safe;
+                p
+            }
+        }
+    }
+
+    /// A fault: torque off for good (the host calls the drive's safe stop).
+    pub fn fault(&mut self) {
+        self.state = DriveState::Fault;
+    }
+
+    /// Deadline misses while active.
+    pub fn misses(&self) -> u64 {
+        self.gate.misses()
+    }
+
+    /// Safe-action engagements.
+    pub fn safe_engagements(&self) -> u64 {
+        self.gate.safe_engagements()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lc() -> Lifecycle {
+        Lifecycle::new(DeadlinePolicy::default(), 3)
+    }
+
+    #[test]
+    fn activates_only_after_consecutive_on_time_commands() {
+        let mut l = lc();
+        let c = Some([1.0, 2.0]);
+        for on in [c, c, None, c, c] {
+            let p = l.tick(on);
+            assert_eq!(p.state, DriveState::Inactive);
+            assert_eq!(p.outcome, CommandOutcome::NotApplied);
+            assert!(!p.miss, "an inactive drive has no deadlines");
+        }
+        let p = l.tick(c);
+        assert!(p.activated && p.state == DriveState::Active);
+        assert_eq!(p.outcome, CommandOutcome::Applied);
+        assert_eq!(p.tau_n_m, [1.0, 2.0], "the activating command is applied");
+        assert_eq!(l.misses(), 0);
+    }
+
+    #[test]
+    fn an_active_drive_holds_then_makes_safe_then_recovers() {
+        let mut l = lc();
+        for _ in 0..3 {
+            l.tick(Some([1.0, 1.0]));
+        }
+        let outcomes: Vec<_> = (0..5).map(|_| l.tick(None)).collect();
+        assert!(outcomes[..3]
+            .iter()
+            .all(|p| p.outcome == CommandOutcome::Held && p.tau_n_m == [1.0, 1.0] && p.miss));
+        assert_eq!(outcomes[3].outcome, CommandOutcome::SafeAction);
+        assert!(outcomes[3].safe_engaged && !outcomes[4].safe_engaged);
+        assert_eq!(outcomes[3].tau_n_m, [0.0; 2]);
+        let p = l.tick(Some([2.0, 2.0]));
+        assert!(p.recovered && p.outcome == CommandOutcome::Applied);
+        assert_eq!((l.misses(), l.safe_engagements()), (5, 1));
+    }
+
+    #[test]
+    fn a_fault_is_final() {
+        let mut l = lc();
+        for _ in 0..3 {
+            l.tick(Some([1.0, 1.0]));
+        }
+        l.fault();
+        for _ in 0..10 {
+            let p = l.tick(Some([1.0, 1.0]));
+            assert_eq!(p.state, DriveState::Fault);
+            assert_eq!(p.outcome, CommandOutcome::NotApplied);
+        }
+    }
+}

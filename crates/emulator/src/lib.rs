@@ -1,0 +1,127 @@
+//! The emulated arm as a [`Drive`]: the plant model (`crates/plant`) behind the same hardware
+//! interface a real motor driver implements. This adapter is the only place where the rig
+//! knows it is emulated (copper-rs's rule: simulator code sits in an adapter).
+//!
+//! Emulation of a cycle: the drive's clock is `clock_nanosleep` on the host's absolute
+//! deadlines; [`Drive::write`] integrates the arm over the wall-clock time that really passed
+//! since the previous cycle under the chosen torque (the offline simulator's zero-order hold:
+//! the command answering sample `k−1` acts over `[t_{k−1}, t_k]`), and [`Drive::hold`]
+//! freezes the state as brakes would (the arm stays at its initial pose until activation).
+#![deny(missing_docs)]
+
+use flexhil_driver::{CommandOutcome, Drive, GroundTruthSample, Measurement};
+use flexhil_plant::{Arm, PlantError, Truth};
+use flexhil_wire::WIRE_VERSION;
+
+/// The emulated arm and its drives.
+pub struct EmulatedArm {
+    arm: Arm,
+    prev_wake_ns: Option<u64>,
+    wake_ns: u64,
+    /// Length of the interval integrated by the last cycle, s (0 when held).
+    last_dt_s: f64,
+    truth: Truth,
+}
+
+impl EmulatedArm {
+    /// The scenario's arm in its initial state.
+    pub fn from_scenario(s: &flexhil_config::Scenario) -> Result<Self, PlantError> {
+        let (arm, _) = s.build_arm()?;
+        Ok(Self::new(arm))
+    }
+
+    /// An emulator of `arm`.
+    pub fn new(arm: Arm) -> Self {
+        let truth = arm.truth();
+        EmulatedArm {
+            arm,
+            prev_wake_ns: None,
+            wake_ns: 0,
+            last_dt_s: 0.0,
+            truth,
+        }
+    }
+
+    /// The arm (for tests and reports).
+    pub fn arm(&self) -> &Arm {
+        &self.arm
+    }
+
+    /// Mark a cycle at `wake_ns` without sleeping (tests drive the clock themselves).
+    pub fn set_wake_ns(&mut self, wake_ns: u64) {
+        self.prev_wake_ns = Some(self.wake_ns).filter(|_| self.wake_ns != 0);
+        self.wake_ns = wake_ns;
+    }
+
+    fn dt_s(&self) -> f64 {
+        self.prev_wake_ns
+            .map_or(0.0, |p| self.wake_ns.saturating_sub(p) as f64 * 1e-9)
+    }
+}
+
+impl Drive for EmulatedArm {
+    // building the arm is where the emulator can fail; at run time it cannot
+    type Error = std::convert::Infallible;
+    const PUBLISHES_GROUND_TRUTH: bool = true;
+
+    fn name(&self) -> &'static str {
+        "plant-emulator"
+    }
+
+    #[inline]
+    fn wait_next_cycle(&mut self, deadline_ns: u64) -> u64 {
+        flexhil_rt::sleep_until_ns(deadline_ns);
+        let now = flexhil_rt::now_ns();
+        self.set_wake_ns(now);
+        now
+    }
+
+    fn activate(&mut self) -> Result<(), Self::Error> {
+        Ok(())
+    }
+
+    #[inline]
+    fn write(&mut self, tau_n_m: [f64; 2], _outcome: CommandOutcome) {
+        self.last_dt_s = self.dt_s();
+        self.arm.step(self.last_dt_s, tau_n_m);
+    }
+
+    #[inline]
+    fn hold(&mut self) {
+        // brakes: the state is frozen, time passes without physics
+        self.last_dt_s = 0.0;
+    }
+
+    #[inline]
+    fn read(&mut self) -> Measurement {
+        self.truth = self.arm.truth();
+        self.arm.measure_truth(&self.truth)
+    }
+
+    fn safe_stop(&mut self) {}
+
+    #[inline]
+    fn ground_truth(&self) -> Option<GroundTruthSample> {
+        let t = &self.truth;
+        Some(GroundTruthSample {
+            version: WIRE_VERSION,
+            marker: GroundTruthSample::EMULATED_GROUND_TRUTH,
+            seq: 0,
+            t_mono_ns: 0,
+            n_modes: t.n_modes as u32,
+            status: 0,
+            t_s: t.t_s,
+            theta_rad: t.theta_rad,
+            dtheta_rad_per_s: t.dtheta_rad_per_s,
+            q_m: t.q_m,
+            dq_m_per_s: t.dq_m_per_s,
+            tip_deflection_m: t.tip_deflection_m,
+            tip_xy_m: t.tip_xy_m,
+            contact_force_n: t.contact_force_n,
+            constraint_m: t.constraint_m,
+            energy_j: t.energy_j,
+            applied_torque_n_m: t.applied_torque_n_m,
+            dt_s: self.last_dt_s,
+        })
+    }
+}

@@ -1,0 +1,286 @@
+//! Opening the contract's services exactly as the contract requires: one set of QoS settings
+//! for every process (any may come first), every node and wait set built with iceoryx2's
+//! signal handling disabled (the processes own SIGINT/SIGTERM through `ctrlc`), and samples
+//! written in place (`loan_uninit().write_payload(..)`).
+//!
+//! A Rust driver needs nothing else than this module and the sample types: `docs/driver-contract.md`
+//! states the same settings for drivers in other languages.
+
+use crate::{domain_config, DomainError, EventKind, EventSample, Source, WIRE_VERSION};
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+use std::fmt::Debug;
+
+/// The quality of service of every publish–subscribe service of the contract.
+pub mod qos {
+    /// The deepest buffer any subscriber may ask for (the recorder's: 1 s of samples at
+    /// 1 kHz, a hundred of its 10 ms polls).
+    pub const MAX_BUFFER: usize = 1024;
+    /// History delivered to a late subscriber: none (a late sample is a stale sample).
+    pub const HISTORY: usize = 0;
+    /// Subscribers per service.
+    pub const MAX_SUBSCRIBERS: usize = 8;
+    /// Publishers per service.
+    pub const MAX_PUBLISHERS: usize = 4;
+    /// Nodes per service.
+    pub const MAX_NODES: usize = 16;
+    /// A full subscriber buffer overwrites its oldest sample (the publisher never blocks).
+    pub const SAFE_OVERFLOW: bool = true;
+    /// Samples a publisher may hold loaned at once.
+    pub const MAX_LOANED: usize = 2;
+    /// Listeners per event service.
+    pub const MAX_LISTENERS: usize = 4;
+    /// Notifiers per event service.
+    pub const MAX_NOTIFIERS: usize = 4;
+}
+
+/// Why a port of the contract could not be opened or used: one variant per operation, each
+/// naming the service (or node) and carrying iceoryx2's own error.
+#[derive(Debug, thiserror::Error)]
+pub enum PortError {
+    /// The domain name is not allowed.
+    #[error(transparent)]
+    Domain(#[from] DomainError),
+    /// A node or service name was refused by iceoryx2.
+    #[error("the name {0:?} is not a valid iceoryx2 name")]
+    Name(String),
+    /// The node could not be created.
+    #[error("creating node {name} in domain {domain}: {source}")]
+    Node {
+        /// The node's name.
+        name: String,
+        /// The domain.
+        domain: String,
+        /// iceoryx2's error.
+        source: iceoryx2::node::NodeCreationFailure,
+    },
+    /// The wait set could not be created.
+    #[error("creating the wait set: {0}")]
+    WaitSet(#[from] iceoryx2::waitset::WaitSetCreateError),
+    /// A publish–subscribe service could not be opened (`IncompatibleTypes`: a peer speaks
+    /// another wire version or layout).
+    #[error("opening service {service}: {source}")]
+    Service {
+        /// The service.
+        service: &'static str,
+        /// iceoryx2's error.
+        source: iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError,
+    },
+    /// An event service could not be opened.
+    #[error("opening event service {service}: {source}")]
+    EventService {
+        /// The service.
+        service: &'static str,
+        /// iceoryx2's error.
+        source: iceoryx2::service::builder::event::EventOpenOrCreateError,
+    },
+    /// A publisher could not be created.
+    #[error("creating a publisher on {service}: {source}")]
+    Publisher {
+        /// The service.
+        service: &'static str,
+        /// iceoryx2's error.
+        source: iceoryx2::port::publisher::PublisherCreateError,
+    },
+    /// A subscriber could not be created.
+    #[error("creating a subscriber on {service}: {source}")]
+    Subscriber {
+        /// The service.
+        service: &'static str,
+        /// iceoryx2's error.
+        source: iceoryx2::port::subscriber::SubscriberCreateError,
+    },
+    /// A notifier could not be created.
+    #[error("creating a notifier on {service}: {source}")]
+    Notifier {
+        /// The service.
+        service: &'static str,
+        /// iceoryx2's error.
+        source: iceoryx2::port::notifier::NotifierCreateError,
+    },
+    /// A listener could not be created.
+    #[error("creating a listener on {service}: {source}")]
+    Listener {
+        /// The service.
+        service: &'static str,
+        /// iceoryx2's error.
+        source: iceoryx2::port::listener::ListenerCreateError,
+    },
+    /// No sample could be loaned.
+    #[error("loaning a sample: {0}")]
+    Loan(#[from] iceoryx2::port::LoanError),
+    /// A sample could not be sent.
+    #[error("sending a sample: {0}")]
+    Send(#[from] iceoryx2::port::SendError),
+}
+
+/// A node of the domain, named for the process, with signal handling disabled.
+pub fn node(domain: &str, name: &str) -> Result<Node<ipc::Service>, PortError> {
+    let config = domain_config(domain)?;
+    let node_name = NodeName::new(name).map_err(|_| PortError::Name(name.to_string()))?;
+    NodeBuilder::new()
+        .config(&config)
+        .name(&node_name)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|source| PortError::Node {
+            name: name.to_string(),
+            domain: domain.to_string(),
+            source,
+        })
+}
+
+/// A wait set with signal handling disabled.
+pub fn waitset() -> Result<WaitSet<ipc::Service>, PortError> {
+    Ok(WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()?)
+}
+
+fn service_name(name: &'static str) -> Result<ServiceName, PortError> {
+    ServiceName::new(name).map_err(|_| PortError::Name(name.to_string()))
+}
+
+/// Open (or create) the publish–subscribe service `name` for `T` with the contract's QoS.
+pub fn service<T: Debug + ZeroCopySend + Copy + 'static>(
+    node: &Node<ipc::Service>,
+    name: &'static str,
+) -> Result<PortFactory<ipc::Service, T, ()>, PortError> {
+    node.service_builder(&service_name(name)?)
+        .publish_subscribe::<T>()
+        .subscriber_max_buffer_size(qos::MAX_BUFFER)
+        .history_size(qos::HISTORY)
+        .max_subscribers(qos::MAX_SUBSCRIBERS)
+        .max_publishers(qos::MAX_PUBLISHERS)
+        .max_nodes(qos::MAX_NODES)
+        .enable_safe_overflow(qos::SAFE_OVERFLOW)
+        .open_or_create()
+        .map_err(|source| PortError::Service {
+            service: name,
+            source,
+        })
+}
+
+/// A publisher on `name`.
+pub fn publisher<T: Debug + ZeroCopySend + Copy + 'static>(
+    node: &Node<ipc::Service>,
+    name: &'static str,
+) -> Result<Publisher<ipc::Service, T, ()>, PortError> {
+    service::<T>(node, name)?
+        .publisher_builder()
+        .max_loaned_samples(qos::MAX_LOANED)
+        .create()
+        .map_err(|source| PortError::Publisher {
+            service: name,
+            source,
+        })
+}
+
+/// A subscriber on `name` holding up to `buffer` unread samples (older ones are overwritten).
+pub fn subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
+    node: &Node<ipc::Service>,
+    name: &'static str,
+    buffer: usize,
+) -> Result<Subscriber<ipc::Service, T, ()>, PortError> {
+    service::<T>(node, name)?
+        .subscriber_builder()
+        .buffer_size(buffer.clamp(1, qos::MAX_BUFFER))
+        .create()
+        .map_err(|source| PortError::Subscriber {
+            service: name,
+            source,
+        })
+}
+
+/// The event service `name` (the "a sample is ready" doorbell).
+pub fn event_service(
+    node: &Node<ipc::Service>,
+    name: &'static str,
+) -> Result<EventFactory<ipc::Service>, PortError> {
+    node.service_builder(&service_name(name)?)
+        .event()
+        .max_nodes(qos::MAX_NODES)
+        .max_listeners(qos::MAX_LISTENERS)
+        .max_notifiers(qos::MAX_NOTIFIERS)
+        .open_or_create()
+        .map_err(|source| PortError::EventService {
+            service: name,
+            source,
+        })
+}
+
+/// A notifier on the event service `name`.
+pub fn notifier(
+    node: &Node<ipc::Service>,
+    name: &'static str,
+) -> Result<iceoryx2::port::notifier::Notifier<ipc::Service>, PortError> {
+    event_service(node, name)?
+        .notifier_builder()
+        .create()
+        .map_err(|source| PortError::Notifier {
+            service: name,
+            source,
+        })
+}
+
+/// A listener on the event service `name`.
+pub fn listener(
+    node: &Node<ipc::Service>,
+    name: &'static str,
+) -> Result<iceoryx2::port::listener::Listener<ipc::Service>, PortError> {
+    event_service(node, name)?
+        .listener_builder()
+        .create()
+        .map_err(|source| PortError::Listener {
+            service: name,
+            source,
+        })
+}
+
+/// Publish `value` in place (`loan_uninit().write_payload(..)`): no heap allocation of ours.
+#[inline]
+pub fn send<T: Debug + ZeroCopySend + Copy + 'static>(
+    p: &Publisher<ipc::Service, T, ()>,
+    value: T,
+) -> Result<(), PortError> {
+    let s = p.loan_uninit()?;
+    s.write_payload(value).send()?;
+    Ok(())
+}
+
+/// Lifecycle and fault events of one process.
+pub struct Events {
+    publisher: Publisher<ipc::Service, EventSample, ()>,
+    source: Source,
+    seq: u64,
+}
+
+impl Events {
+    /// Events published by `source`.
+    pub fn new(node: &Node<ipc::Service>, source: Source) -> Result<Self, PortError> {
+        Ok(Events {
+            publisher: publisher(node, crate::service::EVENTS)?,
+            source,
+            seq: 0,
+        })
+    }
+
+    /// Publish one event (best effort: a full or absent audience is not an error).
+    #[inline]
+    pub fn emit(&mut self, kind: EventKind, code: u32, value: f64) {
+        self.seq += 1;
+        let e = EventSample {
+            version: WIRE_VERSION,
+            source: self.source as u32,
+            kind: kind as u32,
+            code,
+            seq: self.seq,
+            t_mono_ns: flexhil_rt::now_ns(),
+            value,
+        };
+        let _ = send(&self.publisher, e);
+    }
+}
