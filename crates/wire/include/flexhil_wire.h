@@ -1,0 +1,156 @@
+/*
+ * flexhil_wire.h: the samples of the flexhil wire contract, version 2, for drivers written
+ * in C, C++ or any language with a C FFI (Python ctypes: drivers/python/flexhil_wire.py
+ * reads this file).
+ *
+ * The contract in full (services, QoS, timing, lifecycle, faults): docs/driver-contract.md.
+ * The Rust definitions (crates/wire/src/lib.rs) are the source; crates/wire/tests/c_header.rs
+ * checks every size, alignment and field offset below against them.
+ *
+ * All samples: plain C structs, natural alignment, no padding holes (every field is at an
+ * offset that is a multiple of its size), little-endian as the machine. Timestamps are
+ * CLOCK_MONOTONIC ns. SI units, named in the fields.
+ */
+#ifndef FLEXHIL_WIRE_H
+#define FLEXHIL_WIRE_H
+
+#include <stdint.h>
+
+#define FLEXHIL_WIRE_VERSION 2u
+
+/* iceoryx2 type names (the service's payload type must carry exactly this name). */
+#define FLEXHIL_SENSOR_SAMPLE_TYPE_NAME "flexhil.SensorSample.v2"
+#define FLEXHIL_TORQUE_COMMAND_TYPE_NAME "flexhil.TorqueCommand.v2"
+#define FLEXHIL_TELEMETRY_TYPE_NAME "flexhil.ControllerTelemetry.v2"
+#define FLEXHIL_GROUND_TRUTH_TYPE_NAME "flexhil.EmulatorGroundTruth.v2"
+#define FLEXHIL_EVENT_TYPE_NAME "flexhil.Event.v2"
+
+/* Service names, under the domain's iceoryx2 prefix "flexhil_<domain>_". */
+#define FLEXHIL_SERVICE_SENSOR "flexhil/sensor"
+#define FLEXHIL_SERVICE_SENSOR_READY "flexhil/sensor/ready"
+#define FLEXHIL_SERVICE_COMMAND "flexhil/command"
+#define FLEXHIL_SERVICE_TELEMETRY "flexhil/telemetry"
+#define FLEXHIL_SERVICE_TRUTH "flexhil/truth"
+#define FLEXHIL_SERVICE_EVENTS "flexhil/events"
+
+/* SensorSample.status bits. */
+#define FLEXHIL_STATUS_NON_FINITE_TORQUE (1u << 0)
+#define FLEXHIL_STATUS_TORQUE_SATURATED (1u << 1)
+#define FLEXHIL_STATUS_CONTACT_PULLING (1u << 2)
+#define FLEXHIL_STATUS_NUMERICAL_FAULT (1u << 3)
+#define FLEXHIL_STATUS_SAFE_ACTION (1u << 4)
+#define FLEXHIL_STATUS_COMMAND_HELD (1u << 5)
+#define FLEXHIL_STATUS_COMMAND_REFUSED (1u << 6)
+
+/* SensorSample.drive_state */
+#define FLEXHIL_DRIVE_INACTIVE 1u
+#define FLEXHIL_DRIVE_ACTIVE 2u
+#define FLEXHIL_DRIVE_FAULT 3u
+
+/* SensorSample.command: what became of the command for the interval that ended here. */
+#define FLEXHIL_COMMAND_NOT_APPLIED 0u
+#define FLEXHIL_COMMAND_APPLIED 1u
+#define FLEXHIL_COMMAND_HELD 2u
+#define FLEXHIL_COMMAND_SAFE_ACTION 3u
+
+/* EventSample.source */
+#define FLEXHIL_SOURCE_PLANT 1u
+#define FLEXHIL_SOURCE_CONTROLLER 2u
+#define FLEXHIL_SOURCE_RECORDER 3u
+#define FLEXHIL_SOURCE_LAUNCHER 4u
+
+/* EventSample.kind */
+#define FLEXHIL_EVENT_READY 1u
+#define FLEXHIL_EVENT_STOPPING 2u
+#define FLEXHIL_EVENT_DEADLINE_MISS 3u
+#define FLEXHIL_EVENT_SAFE_ACTION 4u
+#define FLEXHIL_EVENT_RECOVERED 5u
+#define FLEXHIL_EVENT_PLANT_SILENT 6u
+#define FLEXHIL_EVENT_VERSION_MISMATCH 7u
+#define FLEXHIL_EVENT_RT_REFUSED 8u
+#define FLEXHIL_EVENT_TICKS_SKIPPED 9u
+#define FLEXHIL_EVENT_ACTIVATED 10u
+#define FLEXHIL_EVENT_DEACTIVATED 11u
+#define FLEXHIL_EVENT_COMMAND_REFUSED 12u
+
+#define FLEXHIL_GROUND_TRUTH_MARKER 0x47544d45u /* "EMTG" */
+
+/* flexhil/sensor: driver -> controller, recorder; one per cycle. 104 bytes. */
+typedef struct {
+    uint32_t version;               /* FLEXHIL_WIRE_VERSION */
+    uint32_t status;                /* FLEXHIL_STATUS_* bits */
+    uint32_t drive_state;           /* FLEXHIL_DRIVE_* */
+    uint32_t command;               /* FLEXHIL_COMMAND_* */
+    uint64_t seq;                   /* +1 per published sample, from 0: a gap is a lost sample */
+    uint64_t tick;                  /* cycle number k (t0 + k*T): skipped cycles leave gaps */
+    uint64_t t_mono_ns;             /* CLOCK_MONOTONIC when sampled */
+    double t_s;                     /* time since activation, s (0 before) */
+    double theta_rad[2];            /* joint angles */
+    double dtheta_rad_per_s[2];     /* joint velocities */
+    double tip_deflection_m;        /* w_E of link 2 */
+    double tip_force_axial_n;       /* tip force along -e_a (the paper's Q) */
+    double tip_force_transverse_n;  /* tip force along e_n */
+} flexhil_sensor_sample_t;
+
+/* flexhil/command: controller -> driver, recorder; one per sensor sample. 56 bytes. */
+typedef struct {
+    uint32_t version;               /* FLEXHIL_WIRE_VERSION */
+    uint32_t status;                /* reserved, 0 */
+    uint64_t seq;                   /* the command's own sequence number */
+    uint64_t answers_seq;           /* seq of the sensor sample this answers */
+    uint64_t t_recv_ns;             /* CLOCK_MONOTONIC when that sample was received */
+    uint64_t t_send_ns;             /* CLOCK_MONOTONIC when this was sent */
+    double tau_n_m[2];              /* joint torques tau1, tau2 */
+} flexhil_torque_command_t;
+
+/* flexhil/telemetry: controller -> recorder. */
+typedef struct {
+    uint32_t version;
+    uint32_t reserved;
+    uint64_t seq;
+    uint64_t answers_seq;
+    uint64_t t_mono_ns;
+    uint64_t compute_ns;
+    double e_rad[2];
+    double nu1d_rad;
+    double force_desired_n;
+    double force_estimate_n;
+    double network_output_n_m[2];
+    double learning_error_n_m[2];
+    double learning_rate[6];
+} flexhil_telemetry_t;
+
+/* flexhil/truth: emulator only (a real driver publishes none). */
+typedef struct {
+    uint32_t version;
+    uint32_t marker;                /* FLEXHIL_GROUND_TRUTH_MARKER */
+    uint64_t seq;
+    uint64_t t_mono_ns;
+    uint32_t n_modes;
+    uint32_t status;
+    double t_s;
+    double theta_rad[2];
+    double dtheta_rad_per_s[2];
+    double q_m[4];
+    double dq_m_per_s[4];
+    double tip_deflection_m;
+    double tip_xy_m[2];
+    double contact_force_n;
+    double constraint_m;
+    double energy_j;
+    double applied_torque_n_m[2];
+    double dt_s;
+} flexhil_ground_truth_t;
+
+/* flexhil/events: every process. */
+typedef struct {
+    uint32_t version;
+    uint32_t source;                /* FLEXHIL_SOURCE_* */
+    uint32_t kind;                  /* FLEXHIL_EVENT_* */
+    uint32_t code;
+    uint64_t seq;
+    uint64_t t_mono_ns;
+    double value;
+} flexhil_event_t;
+
+#endif /* FLEXHIL_WIRE_H */
