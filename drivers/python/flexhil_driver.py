@@ -1,0 +1,336 @@
+#!/usr/bin/env python3
+"""A flexhil motor driver in Python: a rigid two-link arm pressing on a compliant wall.
+
+Proof that `docs/driver-contract.md` and the C header suffice to write a driver without reading
+Rust: `flexhil run --driver "python3 drivers/python/flexhil_driver.py"` runs it in the
+emulator's place against the real controller and recorder. It needs the official iceoryx2
+binding (`pip install iceoryx2==0.10.0`, the version of the Rust crate).
+
+What it implements of the contract: the services and QoS, one sensor sample per cycle with
+`seq` +1, the doorbell, the lifecycle (inactive with the arm held until `activation_ticks`
+consecutive on-time commands, then active), the deadline policy (a command counts only if it
+answers the last sample and is finite; else hold `hold_ticks` cycles, then the safe action),
+the outcome and status bits in every sample, and the Ready/Activated/.../Stopping events.
+
+The arm is the paper's two links made rigid (link 2 a uniform rod with the tip mass, no
+flexible modes: w_E = 0) and the surface a unilateral spring-damper wall, integrated with
+semi-implicit Euler in substeps. It is a mock of a real drive, not the emulator's physics.
+
+`--fault skip-seq` and `--fault ignore-withheld` break it on purpose, for the conformance
+checker's tests (`flexhil check-driver`).
+"""
+
+import argparse
+import ctypes
+import math
+import signal
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import flexhil_wire as w  # noqa: E402
+import iceoryx2 as iox2  # noqa: E402
+
+C = w.CONST
+
+
+def parse_args():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--domain", required=True)
+    p.add_argument("--config")
+    p.add_argument("--out")
+    p.add_argument("--duration", type=float)
+    p.add_argument("--no-rt", action="store_true")
+    p.add_argument("--fault", choices=["none", "skip-seq", "ignore-withheld"], default="none")
+    a = p.parse_args()
+    if a.duration is not None and not (a.duration > 0 and math.isfinite(a.duration)):
+        p.error(f"--duration {a.duration}: allowed: a number of seconds > 0")
+    return a
+
+
+def settings(path):
+    """What a driver reads of the scenario file (the launcher validated all of it)."""
+    s = {}
+    if path:
+        with open(path, "rb") as f:
+            s = tomllib.load(f)
+    hil = s.get("hil", {})
+    dl = hil.get("deadline", {})
+    plant = s.get("plant", {})
+    contact = s.get("contact", {})
+    init = s.get("initial", {})
+    return dict(
+        period_s=s.get("timing", {}).get("control_period_s", 1e-3),
+        activation_ticks=max(1, hil.get("activation_ticks", 20)),
+        hold_ticks=dl.get("hold_ticks", 3),
+        safe_zero=dl.get("safe_action", "zero-torque") == "zero-torque",
+        l1=plant.get("l1_m", 0.45),
+        l2=plant.get("l2_m", 0.38),
+        j1=plant.get("j1_kg_m2", 0.3),
+        mh=plant.get("mh_kg", 0.2),
+        jh=plant.get("jh_kg_m2", 0.05),
+        rho=plant.get("rho_kg_per_m", 0.17),
+        m2=plant.get("m2_kg", 0.2),
+        tau_max=plant.get("torque_limit_n_m", [20.0, 20.0]),
+        a=contact.get("a", 1 / math.sqrt(2)),
+        b=contact.get("b", 1 / math.sqrt(2)),
+        c=contact.get("c_m", 1 / math.sqrt(2)),
+        theta1=init.get("theta1_rad", 0.4),
+    )
+
+
+class RigidArm:
+    """Two rigid links on a compliant wall: the drive's 'hardware'."""
+
+    K_N_PER_M = 1.0e5  # wall stiffness: 0.1 mm at 10 N
+    D_N_S_PER_M = 1500.0  # wall damping, about critical: the paper law assumes a rigid surface
+    SUBSTEPS = 10
+
+    def __init__(self, s):
+        self.s = s
+        n = math.hypot(s["a"], s["b"])
+        self.a, self.b, self.c = s["a"] / n, s["b"] / n, s["c"] / n
+        rod = s["rho"] * s["l2"]
+        self.m2 = rod + s["m2"]
+        self.lc2 = (rod * s["l2"] / 2 + s["m2"] * s["l2"]) / self.m2
+        self.i2 = rod * s["l2"] ** 2 / 3 + s["m2"] * s["l2"] ** 2 + s["jh"]
+        # on the wall at theta1: the branch of the spec's closed form for Psi
+        t1 = s["theta1"]
+        l1, l2 = s["l1"], s["l2"]
+        arg = (self.c - l1 * (self.a * math.cos(t1) + self.b * math.sin(t1))) / l2
+        phi = math.pi - math.asin(max(-1.0, min(1.0, arg))) - math.atan2(self.a, self.b)
+        self.th = [t1, phi - t1]
+        self.dth = [0.0, 0.0]
+        self.f_n = 0.0
+        self.saturated = False
+
+    def tip(self, th):
+        l1, l2 = self.s["l1"], self.s["l2"]
+        phi = th[0] + th[1]
+        return (l1 * math.cos(th[0]) + l2 * math.cos(phi), l1 * math.sin(th[0]) + l2 * math.sin(phi))
+
+    def step(self, tau, dt):
+        lim = self.s["tau_max"]
+        sat = [max(-lim[i], min(lim[i], tau[i])) for i in range(2)]
+        self.saturated = sat != list(tau)
+        h = dt / self.SUBSTEPS
+        l1, l2 = self.s["l1"], self.s["l2"]
+        for _ in range(self.SUBSTEPS):
+            t1, t2 = self.th
+            d1, d2 = self.dth
+            phi = t1 + t2
+            c2, s2 = math.cos(t2), math.sin(t2)
+            m11 = self.s["j1"] + (self.s["mh"] + self.m2) * l1**2 + self.i2 + 2 * self.m2 * l1 * self.lc2 * c2
+            m12 = self.i2 + self.m2 * l1 * self.lc2 * c2
+            m22 = self.i2
+            hc = self.m2 * l1 * self.lc2 * s2
+            c_1 = -hc * (2 * d1 * d2 + d2 * d2)
+            c_2 = hc * d1 * d1
+            # wall: penetration of the tip along the normal, force pushing back
+            jx = (-l1 * math.sin(t1) - l2 * math.sin(phi), -l2 * math.sin(phi))
+            jy = (l1 * math.cos(t1) + l2 * math.cos(phi), l2 * math.cos(phi))
+            x, y = self.tip(self.th)
+            pen = self.a * x + self.b * y - self.c
+            dpen = self.a * (jx[0] * d1 + jx[1] * d2) + self.b * (jy[0] * d1 + jy[1] * d2)
+            f = max(0.0, self.K_N_PER_M * pen + self.D_N_S_PER_M * dpen) if pen > 0 else 0.0
+            self.f_n = f
+            fx, fy = -f * self.a, -f * self.b
+            q1 = sat[0] - c_1 + jx[0] * fx + jy[0] * fy
+            q2 = sat[1] - c_2 + jx[1] * fx + jy[1] * fy
+            det = m11 * m22 - m12 * m12
+            a1 = (m22 * q1 - m12 * q2) / det
+            a2 = (m11 * q2 - m12 * q1) / det
+            self.dth = [d1 + h * a1, d2 + h * a2]
+            self.th = [t1 + h * self.dth[0], t2 + h * self.dth[1]]
+
+    def tip_force(self):
+        """(axial along -e_a, transverse along e_n) of the wall's force on the tip, N."""
+        phi = self.th[0] + self.th[1]
+        fx, fy = -self.f_n * self.a, -self.f_n * self.b
+        ea, en = (math.cos(phi), math.sin(phi)), (-math.sin(phi), math.cos(phi))
+        return -(fx * ea[0] + fy * ea[1]), fx * en[0] + fy * en[1]
+
+
+def pubsub(node, name, t):
+    q = w.QOS
+    return (
+        node.service_builder(iox2.ServiceName.new(name))
+        .publish_subscribe(t)
+        .subscriber_max_buffer_size(q["max_buffer"])
+        .history_size(q["history"])
+        .max_subscribers(q["max_subscribers"])
+        .max_publishers(q["max_publishers"])
+        .max_nodes(q["max_nodes"])
+        .enable_safe_overflow(True)
+        .open_or_create()
+    )
+
+
+class Events:
+    def __init__(self, node):
+        self.pub = pubsub(node, C["FLEXHIL_SERVICE_EVENTS"], w.EventSample).publisher_builder().create()
+        self.seq = 0
+
+    def emit(self, kind, code=0, value=0.0):
+        self.seq += 1
+        e = w.EventSample(
+            version=w.WIRE_VERSION,
+            source=C["FLEXHIL_SOURCE_PLANT"],
+            kind=C["FLEXHIL_EVENT_" + kind],
+            code=code,
+            seq=self.seq,
+            t_mono_ns=time.monotonic_ns(),
+            value=value,
+        )
+        self.pub.loan_uninit().write_payload(e).send()
+
+
+def main():
+    args = parse_args()
+    s = settings(args.config)
+    stop = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.append(1))
+
+    config = iox2.config.global_config()
+    config.global_cfg.prefix = iox2.FileName.new(f"flexhil_{args.domain}_")
+    node = (
+        iox2.NodeBuilder.new()
+        .name(iox2.NodeName.new("python-driver"))
+        .config(config)
+        .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
+        .create(iox2.ServiceType.Ipc)
+    )
+    sensor_pub = (
+        pubsub(node, C["FLEXHIL_SERVICE_SENSOR"], w.SensorSample)
+        .publisher_builder()
+        .max_loaned_samples(2)
+        .create()
+    )
+    command_sub = (
+        pubsub(node, C["FLEXHIL_SERVICE_COMMAND"], w.TorqueCommand)
+        .subscriber_builder()
+        .buffer_size(16)
+        .create()
+    )
+    q = w.QOS
+    doorbell = (
+        node.service_builder(iox2.ServiceName.new(C["FLEXHIL_SERVICE_SENSOR_READY"]))
+        .event()
+        .max_nodes(q["max_nodes"])
+        .max_listeners(q["max_listeners"])
+        .max_notifiers(q["max_notifiers"])
+        .open_or_create()
+        .notifier_builder()
+        .create()
+    )
+    events = Events(node)
+    arm = RigidArm(s)
+
+    period_ns = round(s["period_s"] * 1e9)
+    state, outcome = C["FLEXHIL_DRIVE_INACTIVE"], C["FLEXHIL_COMMAND_NOT_APPLIED"]
+    consecutive, late, last_good, safe = 0, 0, [0.0, 0.0], False
+    seq, expected, t_zero = 0, None, None
+    prev_wake = None
+    events.emit("READY")
+    t0 = time.monotonic_ns() + period_ns
+    end = t0 + int(args.duration * 1e9) if args.duration else None
+    k = 0
+    misses = 0
+    while not stop:
+        deadline = t0 + k * period_ns
+        if end is not None and deadline >= end:
+            break
+        now = time.monotonic_ns()
+        if deadline > now:
+            time.sleep((deadline - now) * 1e-9)
+        wake = time.monotonic_ns()
+        if wake - deadline >= period_ns:
+            skip = (wake - deadline) // period_ns
+            k += skip
+            events.emit("TICKS_SKIPPED", value=float(skip))
+        # the command answering the last sample, finite; others are stale or foreign
+        on_time, refused = None, False
+        while True:
+            smp = command_sub.receive()
+            if smp is None:
+                break
+            cmd = smp.payload().contents
+            if cmd.version != w.WIRE_VERSION:
+                events.emit("VERSION_MISMATCH", value=float(cmd.version))
+                continue
+            if expected is not None and cmd.answers_seq == expected and on_time is None and not refused:
+                tau = [cmd.tau_n_m[0], cmd.tau_n_m[1]]
+                if all(math.isfinite(t) for t in tau):
+                    on_time = tau
+                else:
+                    refused = True
+                    events.emit("COMMAND_REFUSED", value=float(cmd.answers_seq))
+        if args.fault == "ignore-withheld" and on_time is None and state == C["FLEXHIL_DRIVE_ACTIVE"]:
+            on_time = last_good  # broken on purpose: a missing command passes as applied
+        status = 0
+        if state == C["FLEXHIL_DRIVE_INACTIVE"]:
+            consecutive = consecutive + 1 if on_time is not None else 0
+            outcome = C["FLEXHIL_COMMAND_NOT_APPLIED"]
+            if consecutive >= s["activation_ticks"]:
+                state = C["FLEXHIL_DRIVE_ACTIVE"]
+                t_zero = prev_wake if prev_wake is not None else wake
+                events.emit("ACTIVATED", value=float(s["activation_ticks"]))
+        dt = (wake - prev_wake) * 1e-9 if prev_wake is not None else 0.0
+        if state == C["FLEXHIL_DRIVE_ACTIVE"]:
+            if on_time is not None:
+                tau, outcome, late = on_time, C["FLEXHIL_COMMAND_APPLIED"], 0
+                last_good = on_time
+                if safe:
+                    events.emit("RECOVERED")
+                safe = False
+            else:
+                late += 1
+                misses += 1
+                events.emit("DEADLINE_MISS", value=1.0)
+                if late <= s["hold_ticks"]:
+                    tau, outcome = last_good, C["FLEXHIL_COMMAND_HELD"]
+                    status |= C["FLEXHIL_STATUS_COMMAND_HELD"]
+                else:
+                    tau = [0.0, 0.0] if s["safe_zero"] else last_good
+                    outcome = C["FLEXHIL_COMMAND_SAFE_ACTION"]
+                    status |= C["FLEXHIL_STATUS_SAFE_ACTION"]
+                    if not safe:
+                        events.emit("SAFE_ACTION")
+                    safe = True
+            arm.step(tau, dt)
+            if arm.saturated:
+                status |= C["FLEXHIL_STATUS_TORQUE_SATURATED"]
+        if refused:
+            status |= C["FLEXHIL_STATUS_COMMAND_REFUSED"]
+        q_ax, q_tr = arm.tip_force()
+        sample = w.SensorSample(
+            version=w.WIRE_VERSION,
+            status=status,
+            drive_state=state,
+            command=outcome,
+            seq=seq,
+            tick=k,
+            t_mono_ns=wake,
+            t_s=(wake - t_zero) * 1e-9 if t_zero is not None else 0.0,
+            theta_rad=(ctypes.c_double * 2)(*arm.th),
+            dtheta_rad_per_s=(ctypes.c_double * 2)(*arm.dth),
+            tip_deflection_m=0.0,
+            tip_force_axial_n=q_ax,
+            tip_force_transverse_n=q_tr,
+        )
+        sensor_pub.loan_uninit().write_payload(sample).send()
+        doorbell.notify()
+        expected = seq
+        seq += 2 if (args.fault == "skip-seq" and seq % 100 == 99) else 1
+        prev_wake = wake
+        k += 1
+    events.emit("STOPPING")
+    print(f"python-driver: {seq} samples, {misses} deadline misses", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
