@@ -55,6 +55,23 @@ enum Command {
         #[arg(long)]
         driver: Option<String>,
     },
+    /// Check, one by one, that the driver running in a domain honours the wire contract
+    /// (`docs/driver-contract.md`); `--probe` also plays the controller to test activation,
+    /// withheld, NaN and out-of-range commands (only with no other controller in the loop).
+    CheckDriver {
+        /// The driver's domain.
+        #[arg(long)]
+        domain: String,
+        /// How long to watch, s (the probe takes at least the time its sequence needs).
+        #[arg(long, default_value_t = 3.0, allow_hyphen_values = true)]
+        seconds: f64,
+        /// Play the controller and exercise the active clauses of the contract.
+        #[arg(long)]
+        probe: bool,
+        /// The scenario file the driver was started with (period, hold, activation).
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
     /// Run plant and controller offline in one process, as fast as possible.
     Sim {
         /// Scenario file (default: config/default.toml).
@@ -263,6 +280,49 @@ fn run(
     }
 }
 
+fn check_driver(
+    domain: String,
+    seconds: f64,
+    probe: bool,
+    config: Option<PathBuf>,
+) -> anyhow::Result<ExitCode> {
+    if !(seconds.is_finite() && seconds > 0.0 && seconds <= 3600.0) {
+        eprintln!("error: --seconds {seconds}: allowed: more than 0 and at most 3600");
+        return Ok(ExitCode::from(2));
+    }
+    if let Err(e) = flexhil_wire::domain_prefix(&domain) {
+        eprintln!("error: {e}");
+        return Ok(ExitCode::from(2));
+    }
+    let settings = match flexhil_driver::cli::DriverSettings::load(config.as_deref()) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    let o = flexhil_conformance::CheckOptions {
+        domain,
+        settings,
+        seconds,
+        probe,
+    };
+    match flexhil_conformance::check(&o) {
+        Ok(r) => {
+            println!("{r}");
+            Ok(if r.passed() {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            })
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            Ok(ExitCode::from(1))
+        }
+    }
+}
+
 fn main() -> anyhow::Result<ExitCode> {
     match Cli::parse().command {
         Command::Run {
@@ -273,6 +333,12 @@ fn main() -> anyhow::Result<ExitCode> {
             no_rt,
             driver,
         } => run(config, duration, out, domain, no_rt, driver),
+        Command::CheckDriver {
+            domain,
+            seconds,
+            probe,
+            config,
+        } => check_driver(domain, seconds, probe, config),
         Command::Sim {
             config,
             duration,
