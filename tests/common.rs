@@ -90,3 +90,35 @@ pub fn processes_with(needle: &str) -> Vec<u32> {
 pub fn flexhil_run(args: &[&str]) -> Output {
     flexhil(&[&["run"], args].concat())
 }
+
+/// A Python with the official iceoryx2 binding: `FLEXHIL_PYTHON` (set by `.ci/run` to its
+/// venv), else `python3`. `None` (the test says it skipped) when there is none outside CI; in
+/// CI (`CI` set) its absence is a failure, so a green CI always ran the Python driver.
+pub fn python() -> Option<String> {
+    let p = std::env::var("FLEXHIL_PYTHON").unwrap_or_else(|_| "python3".into());
+    let ok = Command::new(&p)
+        .args(["-c", "import iceoryx2, mcap"])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    if ok {
+        Some(p)
+    } else if std::env::var_os("CI").is_some() {
+        panic!("{p} has no iceoryx2/mcap Python package: .ci/run installs them into a venv and sets FLEXHIL_PYTHON");
+    } else {
+        eprintln!("SKIPPED: no Python with the iceoryx2 binding (pip install iceoryx2==0.10.0 mcap; FLEXHIL_PYTHON=...)");
+        None
+    }
+}
+
+/// `target/<profile>/examples/<name>`.
+pub fn example(name: &str) -> PathBuf {
+    let p = bin("flexhil").parent().unwrap().join("examples").join(name);
+    assert!(p.is_file(), "{} not built", p.display());
+    p
+}
+
+/// The Python driver's script.
+pub fn python_driver() -> PathBuf {
+    root().join("drivers/python/flexhil_driver.py")
+}

@@ -41,6 +41,20 @@ pub struct DriverCli {
     pub strict_rt: bool,
 }
 
+#[derive(clap::Parser)]
+#[command(about = "A flexhil motor driver (docs/driver-contract.md)")]
+struct ParseDriverCli {
+    #[command(flatten)]
+    driver: DriverCli,
+}
+
+impl DriverCli {
+    /// The driver's arguments from the process's command line (exits with usage on error).
+    pub fn from_args() -> Self {
+        <ParseDriverCli as clap::Parser>::parse().driver
+    }
+}
+
 /// What a driver takes from the scenario file.
 #[derive(Debug, Clone, PartialEq, Deserialize, Default)]
 #[serde(default)]

@@ -13,6 +13,11 @@ pub mod cli;
 pub mod host;
 pub mod lifecycle;
 
+/// The rig's clock: CLOCK_MONOTONIC and absolute-deadline sleeps.
+pub mod clock {
+    pub use flexhil_rt::{now_ns, sleep_until_ns};
+}
+
 pub use flexhil_signals::{status, CommandOutcome, DriveState, Measurement};
 pub use flexhil_wire::GroundTruthSample;
 pub use host::{run_driver, DriverOptions, Host, HostError, HostPorts};

@@ -1,0 +1,203 @@
+//! The driver side through the real binaries: `flexhil check-driver` passes the emulator, the
+//! Rust example driver and the Python driver, and fails deliberately broken drivers on the
+//! named checks; `flexhil run --driver` closes the loop through a Python driver and the Rust
+//! example with the real controller and recorder.
+mod common;
+
+use common::*;
+use std::process::{Child, Command, Stdio};
+
+/// A driver started alone in domain `d` for `secs`.
+fn start(program: &str, args: &[&str], d: &str, secs: &str) -> Child {
+    Command::new(program)
+        .args(args)
+        .args(["--domain", d, "--duration", secs, "--no-rt"])
+        .current_dir(root())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// `check-driver --probe` on domain `d`: (exit code, table).
+fn check(d: &str) -> (i32, String) {
+    let o = flexhil(&["check-driver", "--domain", d, "--probe"]);
+    (
+        o.status.code().unwrap(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+    )
+}
+
+fn line<'a>(table: &'a str, check: &str) -> &'a str {
+    table
+        .lines()
+        .find(|l| l.contains(check))
+        .unwrap_or_else(|| panic!("no {check} in\n{table}"))
+}
+
+fn finish(mut c: Child, d: &str) {
+    let _ = c.kill();
+    let _ = c.wait();
+    flexhil_wire::remove_domain_files(d).unwrap();
+}
+
+fn assert_all_pass(code: i32, table: &str) {
+    eprintln!("{table}");
+    assert_eq!(code, 0, "{table}");
+    assert_eq!(table.matches("PASS").count(), 15, "{table}");
+    assert!(!table.contains("FAIL"));
+}
+
+#[test]
+fn the_emulator_passes_check_driver() {
+    let d = domain("ckemu");
+    let c = start(bin("plant-emulator").to_str().unwrap(), &[], &d, "10");
+    let (code, table) = check(&d);
+    finish(c, &d);
+    assert_all_pass(code, &table);
+}
+
+#[test]
+fn the_rust_example_driver_passes_check_driver_and_closes_the_loop() {
+    let exe = example("mock_drive");
+    let d = domain("ckmock");
+    let c = start(exe.to_str().unwrap(), &[], &d, "10");
+    let (code, table) = check(&d);
+    finish(c, &d);
+    assert_all_pass(code, &table);
+
+    let dir = tempfile::tempdir().unwrap();
+    let d = domain("runmock");
+    let o = flexhil_run(&[
+        "--duration",
+        "2",
+        "--no-rt",
+        "--domain",
+        &d,
+        "--out",
+        dir.path().to_str().unwrap(),
+        "--driver",
+        exe.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+    let t = report(dir.path(), "timing-driver.json");
+    assert_eq!(t["process"], "mock-drive");
+    assert!(counter(&t, "activated_at_seq") >= 20);
+}
+
+#[test]
+fn check_driver_without_a_driver_says_so() {
+    let o = flexhil(&[
+        "check-driver",
+        "--domain",
+        &domain("nobody"),
+        "--seconds",
+        "1",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is a driver running there?"));
+    let o = flexhil(&["check-driver", "--domain", "a/b"]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn the_python_driver_passes_and_broken_ones_fail_the_named_checks() {
+    let Some(py) = python() else { return };
+    let script = python_driver();
+    let script = script.to_str().unwrap();
+    let d = domain("ckpy");
+    let c = start(&py, &[script], &d, "10");
+    let (code, table) = check(&d);
+    finish(c, &d);
+    assert_all_pass(code, &table);
+
+    let d = domain("ckpyseq");
+    let c = start(&py, &[script, "--fault", "skip-seq"], &d, "10");
+    let (code, table) = check(&d);
+    finish(c, &d);
+    eprintln!("{table}");
+    assert_eq!(code, 1);
+    assert!(
+        line(&table, "seq continuity").starts_with("FAIL"),
+        "{table}"
+    );
+    assert!(line(&table, "tick rate").starts_with("PASS"), "{table}");
+
+    let d = domain("ckpywh");
+    let c = start(&py, &[script, "--fault", "ignore-withheld"], &d, "10");
+    let (code, table) = check(&d);
+    finish(c, &d);
+    eprintln!("{table}");
+    assert_eq!(code, 1);
+    assert!(
+        line(&table, "withheld command").starts_with("FAIL"),
+        "{table}"
+    );
+    assert!(
+        line(&table, "non-finite command").starts_with("FAIL"),
+        "{table}"
+    );
+    assert!(
+        line(&table, "seq continuity").starts_with("PASS"),
+        "{table}"
+    );
+}
+
+#[test]
+fn flexhil_run_closes_the_loop_through_the_python_driver() {
+    let Some(py) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let d = domain("runpy");
+    let cmd = format!("{py} {}", python_driver().display());
+    let o = flexhil_run(&[
+        "--duration",
+        "4",
+        "--domain",
+        &d,
+        "--out",
+        out.to_str().unwrap(),
+        "--driver",
+        &cmd,
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let rec = report(&out, "recorder.json");
+    assert_eq!(rec["total_gaps"], 0, "{rec}");
+    let mcap = out.join("run.mcap");
+    let sensor = flexhil_recording::messages(&mcap, "flexhil/sensor").unwrap();
+    let tel = flexhil_recording::messages(&mcap, "flexhil/telemetry").unwrap();
+    assert!(sensor.len() >= 3000, "{} samples in 4 s", sensor.len());
+    assert_eq!(sensor[0]["drive_state"], 1, "inactive first");
+    let active = sensor.iter().filter(|s| s["drive_state"] == 2).count();
+    let applied = sensor.iter().filter(|s| s["command"] == 1).count();
+    eprintln!(
+        "{} samples, {active} active, {applied} applied",
+        sensor.len()
+    );
+    assert!(
+        applied as f64 > 0.95 * active as f64,
+        "{applied} of {active}"
+    );
+    // the paper's law presses the rigid arm on the Python driver's wall with f_d = 10 N
+    let last: Vec<f64> = tel[tel.len() - 500..]
+        .iter()
+        .map(|t| t["force_estimate_n"].as_f64().unwrap())
+        .collect();
+    let (lo, hi) = last
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &f| {
+            (a.min(f), b.max(f))
+        });
+    eprintln!("force over the last 0.5 s: [{lo:.3}, {hi:.3}] N");
+    assert!(lo > 9.0 && hi < 11.0, "[{lo}, {hi}] N");
+    // a real driver publishes no ground truth
+    let counts = flexhil_recording::count_messages(&mcap).unwrap();
+    assert_eq!(counts.get("flexhil/truth").copied().unwrap_or(0), 0);
+    assert!(shm_files(&d).is_empty());
+    assert!(processes_with(&d).is_empty());
+}
