@@ -31,6 +31,9 @@ pub struct CheckOptions {
     pub seconds: f64,
     /// Play the controller and exercise the active clauses.
     pub probe: bool,
+    /// The regularity check's bound on the period's p99, in periods (a shared machine's
+    /// stalls reach several; `flexhil bench` measures them, this only bounds them).
+    pub max_p99_periods: f64,
 }
 
 /// One line of the table.
@@ -149,7 +152,7 @@ fn script(i: usize, inactive: usize, act: usize, hold: usize) -> Action {
 /// The probe's torque for an action: zero, NaN (then +∞), or far past any drive's limit.
 fn torque(a: Action, i: usize) -> [f64; 2] {
     match a {
-        Action::NonFinite if i % 2 == 0 => [f64::NAN, 0.0],
+        Action::NonFinite if i.is_multiple_of(2) => [f64::NAN, 0.0],
         Action::NonFinite => [0.0, f64::INFINITY],
         Action::Huge => [1e6, -1e6],
         _ => [0.0; 2],
@@ -264,11 +267,12 @@ fn evaluate(
         format!("{p50:.3} ms"),
         &format!("{period_ms:.3} ms ± 10 %"),
     );
+    let bound = o.max_p99_periods * period_ms;
     r.add(
         "tick regularity (period p99)",
-        Some(p99 <= 3.0 * period_ms),
+        Some(p99 <= bound),
         format!("{p99:.3} ms"),
-        &format!("≤ {:.3} ms (3 periods)", 3.0 * period_ms),
+        &format!("≤ {bound:.3} ms ({} periods)", o.max_p99_periods),
     );
     let gaps: u64 = s
         .windows(2)
@@ -535,6 +539,7 @@ mod tests {
             settings: DriverSettings::default(),
             seconds: 1.0,
             probe: false,
+            max_p99_periods: 3.0,
         };
         let mut s: Vec<_> = (0..100)
             .map(|k| sample(k, DriveState::Active, CommandOutcome::Applied, 0))

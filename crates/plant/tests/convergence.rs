@@ -1,7 +1,6 @@
 //! The integrator's measured convergence order, and the error at the default step.
-mod common;
 
-use common::*;
+use crate::common::*;
 use flexhil_plant::contact::{ContactModel, ForceModel};
 use flexhil_plant::modes::BeamModes;
 use flexhil_plant::Plant;

@@ -1,7 +1,6 @@
 //! Mass matrix, kinetic energy, conservation laws and contact.
-mod common;
 
-use common::*;
+use crate::common::*;
 use flexhil_plant::contact::{ContactModel, ForceModel};
 use flexhil_plant::modes::BeamModes;
 use flexhil_plant::{AnyPlant, Plant};

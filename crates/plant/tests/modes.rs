@@ -1,5 +1,4 @@
 //! Modal roots, frequencies, orthogonality and the static tip deflection.
-mod common;
 
 use flexhil_plant::modes::{modal_roots, BeamModes};
 use flexhil_plant::ArmParams;

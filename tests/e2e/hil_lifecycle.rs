@@ -1,9 +1,8 @@
 //! The drive's lifecycle through the real binaries: samples while inactive at the initial
 //! pose, activation on on-time commands (the run's t = 0), and bumpless recovery after
 //! controller stalls of 20 ms and 200 ms (SIGSTOP/SIGCONT), measured from the MCAP.
-mod common;
 
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -52,7 +51,7 @@ fn the_drive_activates_at_the_initial_pose_and_recovers_from_stalls_without_over
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let d = domain("life");
-    let mut run = Command::new(bin("flexhil"))
+    let run = Command::new(bin("flexhil"))
         .args(["run", "--duration", "6", "--domain", &d, "--out"])
         .arg(&out)
         .current_dir(root())

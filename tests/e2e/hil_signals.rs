@@ -1,7 +1,6 @@
 //! Ctrl-C (SIGINT to `flexhil run`) stops every process cleanly and leaves nothing behind.
-mod common;
 
-use common::*;
+use crate::common::*;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 

@@ -1,7 +1,6 @@
 //! Two HIL runs at once, each in its own domain, do not see each other.
-mod common;
 
-use common::*;
+use crate::common::*;
 
 #[test]
 fn two_runs_in_parallel_do_not_interfere() {

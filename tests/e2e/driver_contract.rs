@@ -2,9 +2,8 @@
 //! Rust example driver and the Python driver, and fails deliberately broken drivers on the
 //! named checks; `flexhil run --driver` closes the loop through a Python driver and the Rust
 //! example with the real controller and recorder.
-mod common;
 
-use common::*;
+use crate::common::*;
 use std::process::{Child, Command, Stdio};
 
 /// A driver started alone in domain `d` for `secs`.

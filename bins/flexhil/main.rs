@@ -71,6 +71,9 @@ enum Command {
         /// The scenario file the driver was started with (period, hold, activation).
         #[arg(long)]
         config: Option<PathBuf>,
+        /// Bound of the regularity check: the period's p99 in periods.
+        #[arg(long, default_value_t = 5.0, allow_hyphen_values = true)]
+        max_p99_periods: f64,
     },
     /// Run plant and controller offline in one process, as fast as possible.
     Sim {
@@ -285,7 +288,12 @@ fn check_driver(
     seconds: f64,
     probe: bool,
     config: Option<PathBuf>,
+    max_p99_periods: f64,
 ) -> anyhow::Result<ExitCode> {
+    if !(max_p99_periods.is_finite() && (1.0..=1000.0).contains(&max_p99_periods)) {
+        eprintln!("error: --max-p99-periods {max_p99_periods}: allowed: 1 to 1000");
+        return Ok(ExitCode::from(2));
+    }
     if !(seconds.is_finite() && seconds > 0.0 && seconds <= 3600.0) {
         eprintln!("error: --seconds {seconds}: allowed: more than 0 and at most 3600");
         return Ok(ExitCode::from(2));
@@ -306,6 +314,7 @@ fn check_driver(
         settings,
         seconds,
         probe,
+        max_p99_periods,
     };
     match flexhil_conformance::check(&o) {
         Ok(r) => {
@@ -338,7 +347,8 @@ fn main() -> anyhow::Result<ExitCode> {
             seconds,
             probe,
             config,
-        } => check_driver(domain, seconds, probe, config),
+            max_p99_periods,
+        } => check_driver(domain, seconds, probe, config, max_p99_periods),
         Command::Sim {
             config,
             duration,

@@ -1,7 +1,6 @@
 //! `flexhil sim` end to end: the default scenario, the CSV trace, determinism, bad input.
-mod common;
 
-use common::*;
+use crate::common::*;
 
 fn read_csv(p: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {
     let mut r = csv::Reader::from_path(p).unwrap();

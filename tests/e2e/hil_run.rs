@@ -1,7 +1,6 @@
 //! `flexhil run` end to end: the real binaries, a 3 s run on the default config.
-mod common;
 
-use common::*;
+use crate::common::*;
 
 #[test]
 fn a_three_second_run_answers_every_sample_and_records_all_of_them() {

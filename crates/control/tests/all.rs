@@ -1,0 +1,3 @@
+//! The crate's integration tests, in one test binary.
+mod law;
+mod rnn;

@@ -1,0 +1,5 @@
+//! The crate's integration tests, in one test binary.
+mod common;
+mod convergence;
+mod dynamics;
+mod modes;

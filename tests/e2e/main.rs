@@ -1,0 +1,12 @@
+//! End-to-end tests of the real binaries, in one test binary (one link, not one per file).
+//! `cargo test` builds the four binaries of this package for them; each test runs in its own
+//! iceoryx2 domain and cleans its shared memory, so they run in parallel.
+
+mod cli;
+mod common;
+mod driver_contract;
+mod hil_lifecycle;
+mod hil_parallel;
+mod hil_run;
+mod hil_signals;
+mod sim_cli;
