@@ -1,5 +1,5 @@
 //! The seed paper's two-link arm — link 1 rigid, link 2 a flexible beam with a tip mass —
-//! sliding its tip on a surface, as fixed by `../shared/spec/plant-model.md`.
+//! sliding its tip on a surface, as fixed by `docs/plant-model.md`.
 //!
 //! Where to look: mode shapes in [`modes`], the mass matrix and Coriolis terms in
 //! [`mass_matrix`], the surface and contact force in [`contact`], the RK4 stepper in

@@ -5,7 +5,7 @@
 //! motor driver is invisible to it (the ros2_control split of hardware from controller).
 #![deny(missing_docs)]
 
-/// What a real motor driver reports at one sampling instant (`../shared/spec/plant-model.md`,
+/// What a real motor driver reports at one sampling instant (`docs/plant-model.md`,
 /// "Sensors"). Never contains ground truth that a real rig could not measure.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Measurement {
