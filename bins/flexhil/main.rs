@@ -152,7 +152,7 @@ fn sim(
     };
     let mut sim = Simulation::new(&s).context("building the simulation")?;
     if let Some(p) = &weights_in {
-        flexhil_sim::weights::load(&mut sim.controller, p)?;
+        flexhil_control::weights::load(&mut sim.controller, p)?;
     }
     let n_modes = s.plant.modes;
     let mut metrics = Metrics::new(&s);
@@ -163,7 +163,7 @@ fn sim(
             let mut trace = CsvTrace::new(std::io::BufWriter::new(file), n_modes)?;
             let mut err = None;
             let summary = sim.run(d, |r| {
-                metrics.add(r);
+                metrics.add(&r.truth);
                 if err.is_none() {
                     err = trace.write(r).err();
                 }
@@ -174,14 +174,14 @@ fn sim(
             trace.flush()?;
             summary
         }
-        None => sim.run(d, |r| metrics.add(r)),
+        None => sim.run(d, |r| metrics.add(&r.truth)),
     };
     println!("{summary}");
     if d > metrics.from_s {
         println!("{}", metrics.figures());
     }
     if let Some(p) = &weights_out {
-        flexhil_sim::weights::save(&sim.controller, p)?;
+        flexhil_control::weights::save(&sim.controller, p)?;
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -221,7 +221,7 @@ fn compare(configs: Vec<PathBuf>, dur: f64) -> anyhow::Result<ExitCode> {
             s.controller.kind = kind;
             let mut sim = Simulation::new(&s).context("building the simulation")?;
             let mut metrics = Metrics::new(&s);
-            sim.run(dur, |r| metrics.add(r));
+            sim.run(dur, |r| metrics.add(&r.truth));
             let name = path.file_stem().unwrap_or_default().to_string_lossy();
             println!(
                 "{}",

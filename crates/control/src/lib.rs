@@ -11,6 +11,7 @@ pub mod hybrid;
 pub mod open_loop;
 pub mod pd_hold;
 pub mod rnn;
+pub mod weights;
 
 pub use flexhil_signals::{Measurement, TorqueCommand};
 

@@ -157,7 +157,7 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
     let has_networks = matches!(&controller, AnyController::Hybrid(h) if h.networks().is_some());
     if let (Some(dir), true) = (&args.out, has_networks) {
         let path = dir.join("weights.json");
-        flexhil_sim::weights::save(&controller, &path).map_err(|e| HilError::Io {
+        flexhil_control::weights::save(&controller, &path).map_err(|e| HilError::Io {
             path,
             source: std::io::Error::other(e.to_string()),
         })?;
@@ -173,7 +173,7 @@ pub enum BuildError {
     Plant(#[from] flexhil_plant::PlantError),
     /// The weights file could not be used.
     #[error(transparent)]
-    Weights(#[from] flexhil_sim::weights::WeightsFileError),
+    Weights(#[from] flexhil_control::weights::WeightsFileError),
 }
 
 /// The scenario's controller, optionally resuming saved RNN weights.
@@ -184,7 +184,7 @@ pub fn build(
     let (arm, hold) = s.build_arm()?;
     let mut c = s.controller(arm.truth().theta_rad, hold);
     if let Some(p) = weights {
-        flexhil_sim::weights::load(&mut c, p)?;
+        flexhil_control::weights::load(&mut c, p)?;
     }
     Ok(c)
 }

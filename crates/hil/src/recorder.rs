@@ -5,9 +5,9 @@
 
 use crate::ports::{self, qos::MAX_BUFFER, Events};
 use crate::{write_json, HilError, ProcessArgs};
+use flexhil_figures::{Figures, Metrics};
 use flexhil_plant::Truth;
 use flexhil_recording::{Channel, Recording};
-use flexhil_sim::{Figures, Metrics, Row};
 use flexhil_wire::{
     service, EventKind, EventSample, GroundTruthSample, SensorSample, Source, TelemetrySample,
     TorqueCommandSample,
@@ -159,14 +159,7 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
         truth_s.drain(
             &mut rec,
             |s| (s.seq, s.t_mono_ns),
-            |t| {
-                metrics.add(&Row {
-                    truth: truth(t),
-                    measurement: Default::default(),
-                    tau_n_m: t.applied_torque_n_m,
-                    telemetry: Default::default(),
-                })
-            },
+            |t| metrics.add(&truth(t)),
         )?;
         // events come from several publishers: no single sequence to check
         while let Ok(Some(e)) = event_s.sub.receive() {

@@ -11,8 +11,8 @@
 #![deny(missing_docs)]
 
 use flexhil_config::Scenario;
+use flexhil_figures::Figures;
 use flexhil_hil::recorder::RecorderReport;
-use flexhil_sim::Figures;
 use flexhil_timing::TimingReport;
 use flexhil_wire::{service, EventKind, EventSample, SensorSample, Source, TelemetrySample};
 use std::os::unix::process::CommandExt;

@@ -7,11 +7,9 @@
 //! from its time until the next row's.
 #![deny(missing_docs)]
 
-mod report;
 mod trace;
-pub mod weights;
 
-pub use report::{Figures, Metrics};
+pub use flexhil_figures::{Figures, Metrics};
 pub use trace::CsvTrace;
 
 use flexhil_config::Scenario;

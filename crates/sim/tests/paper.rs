@@ -11,7 +11,7 @@ fn root() -> std::path::PathBuf {
 fn run(s: &Scenario, seconds: f64) -> Figures {
     let mut sim = Simulation::new(s).unwrap();
     let mut m = Metrics::new(s);
-    sim.run(seconds, |r| m.add(r));
+    sim.run(seconds, |r| m.add(&r.truth));
     m.figures()
 }
 

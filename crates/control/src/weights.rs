@@ -1,8 +1,8 @@
 //! Weight files of the RNN law: `[joint 1, joint 2]` as JSON, so that a restarted controller
 //! (offline or in the HIL set) resumes as it left.
 
-use flexhil_control::rnn::{Weights, WeightsError};
-use flexhil_control::AnyController;
+use crate::rnn::{Weights, WeightsError};
+use crate::AnyController;
 use std::path::{Path, PathBuf};
 
 /// Why a weights file could not be used.

@@ -1,10 +1,11 @@
-//! The paper's figures of merit, from the ground truth of a run: joint errors, force error band,
-//! overshoot, rise time, tip deflection.
+//! The paper's figures of merit, from the ground truth of a run (offline or HIL): joint errors,
+//! force error band, overshoot, rise time, tip deflection.
+#![deny(missing_docs)]
 
-use crate::Row;
 use flexhil_config::{ForceModelKind, Scenario};
 use flexhil_control::hybrid::Reference;
 use flexhil_kinematics::TaskGeometry;
+use flexhil_plant::Truth;
 
 /// Accumulates [`Figures`] row by row.
 #[derive(Debug, Clone)]
@@ -62,9 +63,8 @@ impl Metrics {
         }
     }
 
-    /// Take one row into account.
-    pub fn add(&mut self, r: &Row) {
-        let t = &r.truth;
+    /// Take one tick's ground truth into account.
+    pub fn add(&mut self, t: &Truth) {
         let f = &mut self.figures;
         let f_d = self.reference.force(t.t_s);
         let f_n = t.contact_force_n;
