@@ -23,7 +23,7 @@ pub struct Scenario {
     /// Initial state.
     pub initial: InitialSection,
     /// Desired motion and force.
-    pub reference: ReferenceSection,
+    pub reference: Reference,
     /// The controller.
     pub controller: ControllerSection,
     /// Control period and integrator.
@@ -191,18 +191,6 @@ impl Default for ContactSection {
     }
 }
 
-/// Imperfections of one kind of sensor channel (unit: the channel's).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
-#[serde(deny_unknown_fields, default)]
-pub struct ChannelSection {
-    /// Standard deviation of white Gaussian noise.
-    pub noise_std: f64,
-    /// Constant bias.
-    pub bias: f64,
-    /// Quantisation step, 0 for none.
-    pub quantum: f64,
-}
-
 /// `[sensors]`: noise, bias and quantisation, off by default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -210,23 +198,23 @@ pub struct SensorsSection {
     /// Seed of the noise stream.
     pub seed: u64,
     /// Joint angles, rad.
-    pub angle_rad: ChannelSection,
+    pub angle_rad: ChannelSpec,
     /// Joint velocities, rad/s.
-    pub velocity_rad_per_s: ChannelSection,
+    pub velocity_rad_per_s: ChannelSpec,
     /// Tip deflection, m.
-    pub deflection_m: ChannelSection,
+    pub deflection_m: ChannelSpec,
     /// Tip force, N.
-    pub force_n: ChannelSection,
+    pub force_n: ChannelSpec,
 }
 
 impl Default for SensorsSection {
     fn default() -> Self {
         SensorsSection {
             seed: 1,
-            angle_rad: ChannelSection::default(),
-            velocity_rad_per_s: ChannelSection::default(),
-            deflection_m: ChannelSection::default(),
-            force_n: ChannelSection::default(),
+            angle_rad: ChannelSpec::default(),
+            velocity_rad_per_s: ChannelSpec::default(),
+            deflection_m: ChannelSpec::default(),
+            force_n: ChannelSpec::default(),
         }
     }
 }
@@ -278,96 +266,6 @@ impl Default for InitialSection {
             dtheta_rad_per_s: [0.0; 2],
             q_m: vec![0.0; 2],
             dq_m_per_s: vec![0.0; 2],
-        }
-    }
-}
-
-/// `[reference]`: `ν1d(t) = offset + amplitude·sin(2π·f·t)`, `ν2d = 0`, `f_d` with a ramp.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ReferenceSection {
-    /// Offset, rad.
-    pub offset_rad: f64,
-    /// Amplitude, rad.
-    pub amplitude_rad: f64,
-    /// Frequency, Hz (the paper's 0.04π rad/s is 0.02 Hz).
-    pub frequency_hz: f64,
-    /// Desired contact force `f_d`, N (> 0: pressing).
-    pub force_n: f64,
-    /// Smooth ramp of `f_d` from `force_initial_n`, s (0: a step at t = 0).
-    pub force_ramp_s: f64,
-    /// Start of the ramp, N.
-    pub force_initial_n: f64,
-}
-
-impl Default for ReferenceSection {
-    fn default() -> Self {
-        let r = Reference::paper();
-        ReferenceSection {
-            offset_rad: r.offset_rad,
-            amplitude_rad: r.amplitude_rad,
-            frequency_hz: r.frequency_hz,
-            force_n: r.force_n,
-            force_ramp_s: r.force_ramp_s,
-            force_initial_n: r.force_initial_n,
-        }
-    }
-}
-
-impl ReferenceSection {
-    /// As the controller's type.
-    pub fn reference(&self) -> Reference {
-        Reference {
-            offset_rad: self.offset_rad,
-            amplitude_rad: self.amplitude_rad,
-            frequency_hz: self.frequency_hz,
-            force_n: self.force_n,
-            force_ramp_s: self.force_ramp_s,
-            force_initial_n: self.force_initial_n,
-        }
-    }
-}
-
-/// `[controller.hybrid]`: gains of the composite law, shared by `rnn` and `pid`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct HybridSection {
-    /// `kp1`, N·m/rad.
-    pub kp_n_m_per_rad: f64,
-    /// `kd1`, N·m·s/rad.
-    pub kd_n_m_s_per_rad: f64,
-    /// Position integral gain, `pid` only, N·m/(rad·s).
-    pub ki_n_m_per_rad_s: f64,
-    /// Force feedback gain, N/N (0 to 0.9).
-    pub force_gain: f64,
-    /// Force integral gain, 1/s.
-    pub force_integral_per_s: f64,
-    /// Anti-windup bound of the force integral, N.
-    pub force_integral_limit_n: f64,
-    /// Tip-deflection-rate feedback on joint 1, N·m·s/m.
-    pub deflection_rate_gain_n_m_s_per_m: f64,
-    /// Time constant of the filtered derivatives, s.
-    pub derivative_filter_s: f64,
-    /// Include the measured tip deflection in the constraint geometry (eq. (46)).
-    pub deflection_in_geometry: bool,
-    /// Torque limits of the controller, N·m.
-    pub torque_limit_n_m: [f64; 2],
-}
-
-impl Default for HybridSection {
-    fn default() -> Self {
-        let g = HybridGains::paper(true);
-        HybridSection {
-            kp_n_m_per_rad: g.kp_n_m_per_rad,
-            kd_n_m_s_per_rad: g.kd_n_m_s_per_rad,
-            ki_n_m_per_rad_s: g.ki_n_m_per_rad_s,
-            force_gain: g.force_gain,
-            force_integral_per_s: g.force_integral_per_s,
-            force_integral_limit_n: g.force_integral_limit_n,
-            deflection_rate_gain_n_m_s_per_m: g.deflection_rate_gain_n_m_s_per_m,
-            derivative_filter_s: g.derivative_filter_s,
-            deflection_in_geometry: g.deflection_in_geometry,
-            torque_limit_n_m: g.torque_limit_n_m,
         }
     }
 }
@@ -470,7 +368,7 @@ pub struct ControllerSection {
     /// Which controller runs.
     pub kind: ControllerKind,
     /// Gains of `rnn` and `pid`.
-    pub hybrid: HybridSection,
+    pub hybrid: HybridGains,
     /// Networks of `rnn`.
     pub rnn: RnnSection,
     /// Settings of `open-loop`.
@@ -483,7 +381,7 @@ impl Default for ControllerSection {
     fn default() -> Self {
         ControllerSection {
             kind: ControllerKind::Rnn,
-            hybrid: HybridSection::default(),
+            hybrid: HybridGains::default(),
             rnn: RnnSection::default(),
             open_loop: OpenLoopSection::default(),
             pd_hold: PdHoldSection::default(),
@@ -529,11 +427,6 @@ impl Scenario {
     pub fn plant_spec(&self) -> PlantSpec {
         let p = &self.plant;
         let c = &self.contact;
-        let ch = |s: &ChannelSection| ChannelSpec {
-            noise_std: s.noise_std,
-            bias: s.bias,
-            quantum: s.quantum,
-        };
         PlantSpec {
             arm: ArmParams {
                 l1_m: p.l1_m,
@@ -567,10 +460,10 @@ impl Scenario {
             max_step_s: self.timing.max_step_s,
             sensors: SensorSpec {
                 seed: self.sensors.seed,
-                angle: ch(&self.sensors.angle_rad),
-                velocity: ch(&self.sensors.velocity_rad_per_s),
-                deflection: ch(&self.sensors.deflection_m),
-                force: ch(&self.sensors.force_n),
+                angle: self.sensors.angle_rad,
+                velocity: self.sensors.velocity_rad_per_s,
+                deflection: self.sensors.deflection_m,
+                force: self.sensors.force_n,
             },
         }
     }
@@ -608,7 +501,7 @@ impl Scenario {
     /// `θ̇1` at the start: the reference's velocity if `initial.match_reference_velocity`.
     pub fn initial_dtheta1_rad_per_s(&self) -> f64 {
         if self.initial.match_reference_velocity {
-            self.reference.reference().motion(0.0)[1]
+            self.reference.motion(0.0)[1]
         } else {
             self.initial.dtheta1_rad_per_s
         }
@@ -632,17 +525,10 @@ impl Scenario {
                 let h = &c.hybrid;
                 let r = &c.rnn;
                 let pid = c.kind == ControllerKind::Pid;
+                // the position integral belongs to the pid baseline only
                 let gains = HybridGains {
-                    kp_n_m_per_rad: h.kp_n_m_per_rad,
-                    kd_n_m_s_per_rad: h.kd_n_m_s_per_rad,
                     ki_n_m_per_rad_s: if pid { h.ki_n_m_per_rad_s } else { 0.0 },
-                    force_gain: h.force_gain,
-                    force_integral_per_s: h.force_integral_per_s,
-                    force_integral_limit_n: h.force_integral_limit_n,
-                    deflection_rate_gain_n_m_s_per_m: h.deflection_rate_gain_n_m_s_per_m,
-                    derivative_filter_s: h.derivative_filter_s,
-                    deflection_in_geometry: h.deflection_in_geometry,
-                    torque_limit_n_m: h.torque_limit_n_m,
+                    ..*h
                 };
                 let networks = (!pid).then(|| Networks {
                     nets: [
@@ -659,7 +545,7 @@ impl Scenario {
                 });
                 AnyController::Hybrid(HybridLaw::new(
                     self.task(),
-                    self.reference.reference(),
+                    self.reference,
                     gains,
                     networks,
                     self.timing.control_period_s,

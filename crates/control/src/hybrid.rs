@@ -17,12 +17,15 @@
 //! c*2` the feed-forward `b2·f_d` does not supply.
 
 use flexhil_kinematics::TaskGeometry;
+use serde::{Deserialize, Serialize};
 
 use crate::rnn::{DiagonalRnn, LearningRates, Weights, WeightsError, INPUTS};
 use crate::{Measurement, Telemetry, TorqueCommand};
 
-/// `ν1d(t) = offset + amplitude·sin(2π·f·t)`, `ν2d = 0`, and the desired force.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// `ν1d(t) = offset + amplitude·sin(2π·f·t)`, `ν2d = 0`, and the desired force: also the
+/// scenario's `[reference]` section, key for key (defaults: [`Reference::paper`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct Reference {
     /// Offset, rad (paper: 0.4).
     pub offset_rad: f64,
@@ -36,6 +39,12 @@ pub struct Reference {
     pub force_ramp_s: f64,
     /// Where the ramp starts, N (a small preload keeps the contact pressing from t = 0).
     pub force_initial_n: f64,
+}
+
+impl Default for Reference {
+    fn default() -> Self {
+        Reference::paper()
+    }
 }
 
 impl Reference {
@@ -75,8 +84,10 @@ impl Reference {
     }
 }
 
-/// Gains and options of the law.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Gains and options of the law: also the scenario's `[controller.hybrid]` section, key for
+/// key (defaults: [`HybridGains::paper`]`(true)`; the `rnn` law ignores `ki_n_m_per_rad_s`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct HybridGains {
     /// `kp1`, N·m/rad.
     pub kp_n_m_per_rad: f64,
@@ -99,6 +110,12 @@ pub struct HybridGains {
     pub deflection_in_geometry: bool,
     /// Torque limits the controller saturates to, N·m.
     pub torque_limit_n_m: [f64; 2],
+}
+
+impl Default for HybridGains {
+    fn default() -> Self {
+        HybridGains::paper(true)
+    }
 }
 
 impl HybridGains {

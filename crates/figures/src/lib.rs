@@ -48,7 +48,7 @@ impl Metrics {
     pub fn new(s: &Scenario) -> Self {
         let from_s = 1.0f64.max(s.reference.force_ramp_s);
         Metrics {
-            reference: s.reference.reference(),
+            reference: s.reference,
             task: s.task(),
             deflected: s.contact.force_model == ForceModelKind::Physical,
             from_s,

@@ -8,8 +8,9 @@ use rand_distr::{Distribution, StandardNormal};
 
 use crate::Truth;
 
-/// Imperfections of one kind of channel.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+/// Imperfections of one kind of channel: also a `[sensors.*]` table of the scenario, key for key.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct ChannelSpec {
     /// Standard deviation of additive white Gaussian noise, in the channel's unit.
     pub noise_std: f64,
