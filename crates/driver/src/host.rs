@@ -195,8 +195,9 @@ impl Host {
         if let Some(prev) = self.prev_wake {
             st.cycle.record(wake.saturating_sub(prev).abs_diff(period));
         }
-        let t_start = flexhil_rt::now_ns();
         let (on_time, refused) = take_command(&p.command, self.expected, wake, st, &mut p.events);
+        // compute_ns: lifecycle, drive write/read and publish (the command receive excluded)
+        let t_start = flexhil_rt::now_ns();
         let plan = self.life.tick(on_time);
         if plan.activated {
             self.t_zero_ns = self.prev_wake.or(Some(wake));
