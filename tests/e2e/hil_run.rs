@@ -43,10 +43,16 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
     );
     // the plant ticks until it is stopped, a little after the 3 s
     assert!(published + skipped >= 2990 && published + skipped <= 3200);
-    // every sample answered or counted as a miss (the last one may be cut by the stop)
+    // every sample after activation answered or counted as a miss (the last one may be cut by
+    // the stop); before it an unanswered sample only delays the activation
+    let activated = counter(&plant, "activated_at_seq");
     assert!(
-        answered + misses >= published - 1 && answered <= published,
-        "{answered} + {misses} vs {published}"
+        (20..200).contains(&activated),
+        "activated at sample {activated}"
+    );
+    assert!(
+        answered + misses + activated >= published - 1 && answered <= published,
+        "{answered} + {misses} vs {published}, activated at {activated}"
     );
 
     // the recorder lost nothing and its file holds every sample
@@ -133,4 +139,35 @@ fn a_bad_config_is_refused_before_anything_starts() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("plant.modes"));
     assert!(processes_with(&d).is_empty());
+}
+
+#[test]
+fn a_hil_run_with_the_pid_law_exits_cleanly_and_saves_no_weights() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("pid.toml");
+    std::fs::write(&cfg, "[controller]\nkind = \"pid\"\n").unwrap();
+    let out = dir.path().join("run");
+    let d = domain("pid");
+    let o = flexhil_run(&[
+        "--config",
+        cfg.to_str().unwrap(),
+        "--duration",
+        "1.5",
+        "--no-rt",
+        "--domain",
+        &d,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        o.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        std::fs::read_to_string(out.join("controller.log")).unwrap_or_default()
+    );
+    assert!(
+        !out.join("weights.json").exists(),
+        "the pid law has no networks"
+    );
+    assert!(shm_files(&d).is_empty());
 }

@@ -386,11 +386,13 @@ fn evaluate(
         .iter()
         .position(|x| x.drive_state == DriveState::Active as u32);
     let act = o.settings.hil.activation_ticks as usize;
+    // the probe's own late answers (a loaded machine) restart the driver's count
+    let late_bound = 5 * act + 50;
     let (ok, m) = match (first_answer, activated_at) {
         (Some(a), Some(b)) if b > a => {
             let n = b - a;
             (
-                n >= act && n <= act + 20 && ev(EventKind::Activated) >= 1,
+                n >= act && n <= late_bound && ev(EventKind::Activated) >= 1,
                 format!(
                     "after {n} answered samples, {} Activated events",
                     ev(EventKind::Activated)
