@@ -405,10 +405,7 @@ fn evaluate(
         "activates on on-time commands",
         Some(ok),
         m,
-        &format!(
-            "after {act} (≤ {} with misses) on-time commands, evented",
-            act + 20
-        ),
+        &format!("after {act} on-time commands (≤ {late_bound} answers), evented"),
     );
     let hold = o.settings.hil.deadline.hold_ticks as usize;
     let withheld = outcome_after(&|a| a == Action::Withheld);
