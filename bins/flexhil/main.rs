@@ -124,13 +124,22 @@ fn load(path: Option<&std::path::Path>) -> Result<Scenario, ExitCode> {
     })
 }
 
+/// The longest duration any command accepts, s (a year: past it a run is a mistake).
+const MAX_DURATION_S: f64 = flexhil_driver::cli::MAX_DURATION_S;
+
+/// `--duration d`, or exit code 2 naming what is allowed.
+fn checked_duration(d: f64) -> Result<f64, ExitCode> {
+    if d.is_finite() && d > 0.0 && d <= MAX_DURATION_S {
+        Ok(d)
+    } else {
+        eprintln!("error: --duration {d}: allowed: a number of seconds > 0 and at most {MAX_DURATION_S:e}");
+        Err(ExitCode::from(2))
+    }
+}
+
 fn duration(d: Option<f64>, s: &Scenario) -> Result<f64, ExitCode> {
     match d {
-        Some(d) if !(d.is_finite() && d > 0.0) => {
-            eprintln!("error: --duration {d}: allowed: a finite number of seconds > 0");
-            Err(ExitCode::from(2))
-        }
-        Some(d) => Ok(d),
+        Some(d) => checked_duration(d),
         None => Ok(s.run.duration_s),
     }
 }
@@ -187,6 +196,13 @@ fn sim(
 }
 
 fn bench(config: Option<PathBuf>, dur: f64, repeat: usize) -> anyhow::Result<ExitCode> {
+    if let Err(code) = checked_duration(dur) {
+        return Ok(code);
+    }
+    if !(1..=1000).contains(&repeat) {
+        eprintln!("error: --repeat {repeat}: allowed: 1 to 1000");
+        return Ok(ExitCode::from(2));
+    }
     let s = match load(config.as_deref()) {
         Ok(s) => s,
         Err(code) => return Ok(code),
@@ -210,6 +226,9 @@ fn bench(config: Option<PathBuf>, dur: f64, repeat: usize) -> anyhow::Result<Exi
 }
 
 fn compare(configs: Vec<PathBuf>, dur: f64) -> anyhow::Result<ExitCode> {
+    if let Err(code) = checked_duration(dur) {
+        return Ok(code);
+    }
     println!("{}", Figures::table_header());
     for path in configs {
         let base = match load(Some(&path)) {
@@ -246,11 +265,8 @@ fn run(
         eprintln!("error: --driver \"\": allowed: a program and its arguments");
         return Ok(ExitCode::from(2));
     }
-    if let Some(d) = duration {
-        if !(d.is_finite() && d > 0.0) {
-            eprintln!("error: --duration {d}: allowed: a finite number of seconds > 0");
-            return Ok(ExitCode::from(2));
-        }
+    if let Some(Err(code)) = duration.map(checked_duration) {
+        return Ok(code);
     }
     let stop = Arc::new(AtomicBool::new(false));
     let s2 = stop.clone();

@@ -31,3 +31,64 @@ fn the_processes_refuse_a_bad_domain() {
         );
     }
 }
+
+/// `flexhil args…` exits 2 and its stderr names `needle`.
+fn refused(args: &[&str], needle: &str) {
+    let o = flexhil(args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    assert!(err.contains(needle), "{args:?}: {err}");
+}
+
+#[test]
+fn numbers_that_passed_validation_and_crashed_a_process_are_refused() {
+    refused(
+        &["compare", "config/default.toml", "--duration", "nan"],
+        "--duration",
+    );
+    refused(&["bench", "--duration", "0"], "--duration");
+    refused(&["bench", "--repeat", "0"], "--repeat");
+    refused(&["sim", "--duration", "1e15"], "--duration");
+    refused(
+        &["run", "--duration", "1e30", "--domain", &domain("dur")],
+        "--duration",
+    );
+    refused(
+        &[
+            "run",
+            "--duration",
+            "1",
+            "--out",
+            "/proc/flexhil-no/run",
+            "--domain",
+            &domain("out"),
+        ],
+        "--out",
+    );
+    let dir = tempfile::tempdir().unwrap();
+    for (toml, key) in [
+        ("[hil.plant_rt]\ncpu = 5000\n", "hil.plant_rt.cpu"),
+        (
+            "[hil.deadline]\nhold_ticks = 4294967295\n",
+            "hil.deadline.hold_ticks",
+        ),
+        ("[hil]\nactivation_ticks = 0\n", "hil.activation_ticks"),
+    ] {
+        let f = dir.path().join("bad.toml");
+        std::fs::write(&f, toml).unwrap();
+        refused(&["sim", "--config", f.to_str().unwrap()], key);
+    }
+    for name in ["controller", "recorder", "plant-emulator"] {
+        let o = Command::new(bin(name))
+            .args(["--domain", &domain("dur1"), "--duration", "1e30", "--no-rt"])
+            .current_dir(root())
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{name}");
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("--duration"),
+            "{name}"
+        );
+    }
+    assert!(shm_files(&domain("dur1")).is_empty());
+}

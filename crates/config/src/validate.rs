@@ -160,6 +160,15 @@ impl Scenario {
             ("controller_rt", &h.controller_rt),
             ("recorder_rt", &h.recorder_rt),
         ] {
+            if let Some(c) = o.cpu {
+                if c >= flexhil_rt::MAX_CPUS {
+                    return Err(bad(
+                        &format!("hil.{name}.cpu"),
+                        c,
+                        "allowed: 0 to 1023 (a CPU number of this machine)",
+                    ));
+                }
+            }
             if let Some(p) = o.fifo_priority {
                 if !(1..=99).contains(&p) {
                     return Err(bad(

@@ -34,6 +34,9 @@ pub struct ProcessCli {
     pub strict_rt: bool,
 }
 
+/// The longest run a process accepts, s (a year).
+pub const MAX_DURATION_S: f64 = 3.2e7;
+
 /// Which process is starting (selects its real-time options).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Role {
@@ -85,9 +88,9 @@ pub fn prepare(
 ) -> Result<(ProcessArgs, flexhil_rt::RtGuard), StartError> {
     flexhil_wire::domain_prefix(&cli.domain)?;
     if let Some(d) = cli.duration {
-        if !(d.is_finite() && d > 0.0) {
+        if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION_S) {
             return Err(StartError::Usage(format!(
-                "--duration {d}: allowed: a finite number of seconds > 0"
+                "--duration {d}: allowed: a number of seconds > 0 and at most {MAX_DURATION_S:e}"
             )));
         }
     }

@@ -79,6 +79,14 @@ pub enum LaunchError {
     /// iceoryx2 refused.
     #[error(transparent)]
     Port(#[from] flexhil_wire::ports::PortError),
+    /// The run folder cannot be made (exit code 2).
+    #[error("--out {path}: cannot make the run folder: {source}")]
+    OutDir {
+        /// The folder.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
     /// A file of the run folder.
     #[error("{path}: {source}")]
     Io {
@@ -93,7 +101,7 @@ impl LaunchError {
     /// 2 for bad input, 1 otherwise.
     pub fn exit_code(&self) -> u8 {
         match self {
-            LaunchError::Config(_) | LaunchError::Domain(_) => 2,
+            LaunchError::Config(_) | LaunchError::Domain(_) | LaunchError::OutDir { .. } => 2,
             _ => 1,
         }
     }
@@ -251,7 +259,7 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(&domain));
-    std::fs::create_dir_all(&out).map_err(|source| LaunchError::Io {
+    std::fs::create_dir_all(&out).map_err(|source| LaunchError::OutDir {
         path: out.clone(),
         source,
     })?;

@@ -23,6 +23,9 @@ pub struct RtOptions {
     pub strict: bool,
 }
 
+/// CPUs a pinning may name: `CPU_SETSIZE` (a larger number would write past the CPU set).
+pub const MAX_CPUS: usize = libc::CPU_SETSIZE as usize;
+
 /// A setting the OS refused.
 #[derive(Debug, thiserror::Error)]
 #[error("{setting} refused: {source}")]
@@ -72,8 +75,17 @@ pub fn apply(o: &RtOptions) -> Result<RtGuard, RtRefused> {
         let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
         note(check(rc, "mlockall".into()), &mut g)?;
     }
-    if let Some(cpu) = o.cpu {
-        // SAFETY: cpu_set_t is plain data; CPU_SET writes inside it.
+    if let Some(cpu) = o.cpu.filter(|&c| c >= MAX_CPUS) {
+        note(
+            Err(RtRefused {
+                setting: format!("pinning to CPU {cpu}"),
+                source: std::io::Error::from_raw_os_error(libc::EINVAL),
+            }),
+            &mut g,
+        )?;
+    }
+    if let Some(cpu) = o.cpu.filter(|&c| c < MAX_CPUS) {
+        // SAFETY: cpu_set_t is plain data; CPU_SET writes inside it (cpu < CPU_SETSIZE).
         let rc = unsafe {
             let mut set: libc::cpu_set_t = std::mem::zeroed();
             libc::CPU_SET(cpu, &mut set);
