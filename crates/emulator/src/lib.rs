@@ -102,26 +102,88 @@ impl Drive for EmulatedArm {
 
     #[inline]
     fn ground_truth(&self) -> Option<GroundTruthSample> {
-        let t = &self.truth;
-        Some(GroundTruthSample {
-            version: WIRE_VERSION,
-            marker: GroundTruthSample::EMULATED_GROUND_TRUTH,
-            seq: 0,
-            t_mono_ns: 0,
-            n_modes: t.n_modes as u32,
-            status: 0,
-            t_s: t.t_s,
-            theta_rad: t.theta_rad,
-            dtheta_rad_per_s: t.dtheta_rad_per_s,
-            q_m: t.q_m,
-            dq_m_per_s: t.dq_m_per_s,
-            tip_deflection_m: t.tip_deflection_m,
-            tip_xy_m: t.tip_xy_m,
-            contact_force_n: t.contact_force_n,
-            constraint_m: t.constraint_m,
-            energy_j: t.energy_j,
-            applied_torque_n_m: t.applied_torque_n_m,
-            dt_s: self.last_dt_s,
-        })
+        Some(ground_truth_sample(&self.truth, self.last_dt_s))
+    }
+}
+
+/// The wire sample of the emulator's ground truth (`seq`, `t_mono_ns`, `status` left 0 for the
+/// host to fill); `dt_s` is the interval the last cycle integrated.
+#[inline]
+pub fn ground_truth_sample(t: &Truth, dt_s: f64) -> GroundTruthSample {
+    GroundTruthSample {
+        version: WIRE_VERSION,
+        marker: GroundTruthSample::EMULATED_GROUND_TRUTH,
+        seq: 0,
+        t_mono_ns: 0,
+        n_modes: t.n_modes as u32,
+        status: 0,
+        t_s: t.t_s,
+        theta_rad: t.theta_rad,
+        dtheta_rad_per_s: t.dtheta_rad_per_s,
+        q_m: t.q_m,
+        dq_m_per_s: t.dq_m_per_s,
+        tip_deflection_m: t.tip_deflection_m,
+        tip_xy_m: t.tip_xy_m,
+        contact_force_n: t.contact_force_n,
+        constraint_m: t.constraint_m,
+        energy_j: t.energy_j,
+        applied_torque_n_m: t.applied_torque_n_m,
+        dt_s,
+    }
+}
+
+/// The ground truth a recorded sample carries (the tip force is not on the wire: 0).
+pub fn truth_of(s: &GroundTruthSample) -> Truth {
+    Truth {
+        t_s: s.t_s,
+        n_modes: s.n_modes as usize,
+        theta_rad: s.theta_rad,
+        dtheta_rad_per_s: s.dtheta_rad_per_s,
+        q_m: s.q_m,
+        dq_m_per_s: s.dq_m_per_s,
+        tip_deflection_m: s.tip_deflection_m,
+        tip_xy_m: s.tip_xy_m,
+        contact_force_n: s.contact_force_n,
+        tip_force_axial_n: 0.0,
+        tip_force_transverse_n: 0.0,
+        constraint_m: s.constraint_m,
+        applied_torque_n_m: s.applied_torque_n_m,
+        energy_j: s.energy_j,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ground_truth_survives_the_wire() {
+        let (mut arm, _) = flexhil_config::Scenario::default().build_arm().unwrap();
+        arm.step(0.01, [0.5, -0.2]);
+        let t = arm.truth();
+        let back = truth_of(&ground_truth_sample(&t, 0.01));
+        assert_eq!(
+            back,
+            Truth {
+                tip_force_axial_n: 0.0,
+                tip_force_transverse_n: 0.0,
+                ..t
+            }
+        );
+    }
+
+    #[test]
+    fn held_cycles_freeze_the_arm_and_written_ones_move_it() {
+        let mut e = EmulatedArm::from_scenario(&flexhil_config::Scenario::default()).unwrap();
+        let m0 = e.read();
+        for k in 1..=10 {
+            e.set_wake_ns(k * 1_000_000);
+            e.hold();
+            assert_eq!(e.read().theta_rad, m0.theta_rad, "brakes hold the arm");
+        }
+        e.set_wake_ns(11_000_000);
+        e.write([1.0, 1.0], CommandOutcome::Applied);
+        assert_ne!(e.read().theta_rad, m0.theta_rad);
+        assert!((e.ground_truth().unwrap().dt_s - 1e-3).abs() < 1e-12);
     }
 }

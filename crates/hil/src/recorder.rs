@@ -6,7 +6,6 @@
 use crate::ports::{self, qos::MAX_BUFFER, Events};
 use crate::{write_json, HilError, ProcessArgs};
 use flexhil_figures::{Figures, Metrics};
-use flexhil_plant::Truth;
 use flexhil_recording::{Channel, Recording};
 use flexhil_wire::{
     service, EventKind, EventSample, GroundTruthSample, SensorSample, Source, TelemetrySample,
@@ -62,25 +61,6 @@ impl RecorderReport {
     /// The stream of that topic.
     pub fn stream(&self, topic: &str) -> Option<&StreamCount> {
         self.streams.iter().find(|s| s.topic == topic)
-    }
-}
-
-fn truth(t: &GroundTruthSample) -> Truth {
-    Truth {
-        t_s: t.t_s,
-        n_modes: t.n_modes as usize,
-        theta_rad: t.theta_rad,
-        dtheta_rad_per_s: t.dtheta_rad_per_s,
-        q_m: t.q_m,
-        dq_m_per_s: t.dq_m_per_s,
-        tip_deflection_m: t.tip_deflection_m,
-        tip_xy_m: t.tip_xy_m,
-        contact_force_n: t.contact_force_n,
-        tip_force_axial_n: 0.0,
-        tip_force_transverse_n: 0.0,
-        constraint_m: t.constraint_m,
-        applied_torque_n_m: t.applied_torque_n_m,
-        energy_j: t.energy_j,
     }
 }
 
@@ -159,7 +139,7 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
         truth_s.drain(
             &mut rec,
             |s| (s.seq, s.t_mono_ns),
-            |t| metrics.add(&truth(t)),
+            |t| metrics.add(&flexhil_emulator::truth_of(t)),
         )?;
         // events come from several publishers: no single sequence to check
         while let Ok(Some(e)) = event_s.sub.receive() {
