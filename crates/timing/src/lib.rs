@@ -72,7 +72,7 @@ pub struct SeriesSummary {
     pub histogram: Vec<(u64, u64)>,
 }
 
-/// The timing report of one process, written to `<run>/timing-<process>.json` at exit.
+/// The timing report of one process, written to `<run>/timing-driver.json` or `timing-controller.json` at exit.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct TimingReport {
     /// `plant-emulator`, `controller` or `recorder`.
