@@ -200,3 +200,36 @@ fn flexhil_run_closes_the_loop_through_the_python_driver() {
     assert!(shm_files(&d).is_empty());
     assert!(processes_with(&d).is_empty());
 }
+
+#[test]
+fn a_second_commander_is_ignored_once_the_drive_is_bound_to_its_controller() {
+    // check-driver's probe (NaN, ∞, 1e6 N·m, zero torque) publishes beside the real controller
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let d = domain("rogue");
+    let run = Command::new(bin("flexhil"))
+        .args(["run", "--duration", "4", "--no-rt", "--domain", &d, "--out"])
+        .arg(&out)
+        .current_dir(root())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1000));
+    let (code, table) = check(&d);
+    eprintln!("{table}");
+    assert_eq!(code, 1, "the probe cannot drive a bound drive: {table}");
+    let o = run.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+    let t = report(&out, "timing-driver.json");
+    let foreign = counter(&t, "commands_foreign");
+    eprintln!("foreign commands ignored: {foreign}");
+    assert!(foreign > 100, "{foreign}");
+    assert_eq!(counter(&t, "commands_refused"), 0, "the probe's NaN never reached the gate");
+    let sensor = flexhil_recording::messages(&out.join("run.mcap"), "flexhil/sensor").unwrap();
+    let flagged = sensor
+        .iter()
+        .filter(|s| s["status"].as_u64().unwrap() & ((1 << 1) | (1 << 6)) != 0)
+        .count();
+    assert_eq!(flagged, 0, "no saturated or refused command was applied");
+}

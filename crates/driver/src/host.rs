@@ -4,8 +4,9 @@
 //! 1. [`Drive::wait_next_cycle`]; a wake more than a period late skips the missed cycles
 //!    (counted, `TicksSkipped`), never bursts them;
 //! 2. take every command received since the last cycle and keep the one that answers the
-//!    sample published last (others are stale or foreign: counted, ignored); a non-finite one
-//!    is refused (flagged, evented) and counts as missing;
+//!    sample published last (others are stale: counted, ignored); from activation on only the
+//!    publisher whose command activated the drive is heard (others: counted, ignored); a
+//!    non-finite command is refused (flagged, evented) and counts as missing;
 //! 3. the [`Lifecycle`] plans the cycle: inactive (hold), activating, or active through the
 //!    deadline gate (applied, held, safe action);
 //! 4. write (or hold), read, and publish the sensor sample (and the emulator's ground truth),
@@ -81,6 +82,7 @@ struct Stats {
     skipped: u64,
     version_mismatches: u64,
     ignored: u64,
+    foreign: u64,
     refused: u64,
 }
 
@@ -139,6 +141,8 @@ pub struct Host {
     /// t = 0 of the run: the last inactive sample, from which the first command acts.
     t_zero_ns: Option<u64>,
     activated_seq: Option<u64>,
+    /// The publisher the drive is bound to from activation on.
+    bound: Option<u128>,
 }
 
 impl Host {
@@ -154,6 +158,7 @@ impl Host {
                 skipped: 0,
                 version_mismatches: 0,
                 ignored: 0,
+                foreign: 0,
                 refused: 0,
             },
             period_ns: o.period_ns.max(1),
@@ -164,6 +169,7 @@ impl Host {
             expected: None,
             t_zero_ns: None,
             activated_seq: None,
+            bound: None,
         }
     }
 
@@ -195,11 +201,21 @@ impl Host {
         if let Some(prev) = self.prev_wake {
             st.cycle.record(wake.saturating_sub(prev).abs_diff(period));
         }
-        let (on_time, refused) = take_command(&p.command, self.expected, wake, st, &mut p.events);
+        let taken = take_command(
+            &p.command,
+            self.expected,
+            self.bound,
+            wake,
+            st,
+            &mut p.events,
+        );
+        let refused = taken.refused;
         // compute_ns: lifecycle, drive write/read and publish (the command receive excluded)
         let t_start = flexhil_rt::now_ns();
-        let plan = self.life.tick(on_time);
+        let plan = self.life.tick(taken.on_time);
         if plan.activated {
+            // bound to the controller whose commands activated the drive
+            self.bound = taken.origin;
             self.t_zero_ns = self.prev_wake.or(Some(wake));
             self.activated_seq = Some(self.seq);
             if let Err(e) = drive.activate() {
@@ -281,6 +297,7 @@ impl Host {
             ),
             ("version_mismatches".into(), st.version_mismatches),
             ("commands_ignored".into(), st.ignored),
+            ("commands_foreign".into(), st.foreign),
             ("commands_refused".into(), st.refused),
             ("samples_published".into(), self.seq),
             ("last_tick".into(), self.k.saturating_sub(1)),
@@ -330,38 +347,60 @@ pub fn run_driver<D: Drive>(o: &DriverOptions, drive: &mut D) -> Result<TimingRe
     result.map(|_| report)
 }
 
-/// The valid command that answers `expected`, from everything received since the last cycle;
-/// and whether one such command was refused as non-finite.
+/// What the cycle's command selection found.
+struct Taken {
+    /// The torque of the valid command that answers the last sample.
+    on_time: Option<[f64; 2]>,
+    /// Such a command was refused as non-finite.
+    refused: bool,
+    /// The publisher of the command that answered (valid or not).
+    origin: Option<u128>,
+}
+
+/// The valid command that answers `expected`, from everything received since the last cycle.
+/// Once the drive is bound to a controller (`bound`: its publisher), every other publisher's
+/// command is ignored and counted: a second controller or a rogue process cannot drive the arm.
 #[inline]
 fn take_command(
     sub: &Subscriber<Ipc, TorqueCommandSample, ()>,
     expected: Option<u64>,
+    bound: Option<u128>,
     wake: u64,
     st: &mut Stats,
     events: &mut Events,
-) -> (Option<[f64; 2]>, bool) {
-    let mut found: Option<TorqueCommandSample> = None;
+) -> Taken {
+    let mut found: Option<(TorqueCommandSample, u128)> = None;
     while let Ok(Some(c)) = sub.receive() {
         if c.version != WIRE_VERSION {
             st.version_mismatches += 1;
             events.emit(EventKind::VersionMismatch, 0, c.version as f64);
             continue;
         }
-        if expected == Some(c.answers_seq) && found.is_none() {
-            found = Some(*c);
+        let origin = c.origin().value();
+        if bound.is_some_and(|b| b != origin) {
+            st.foreign += 1;
+        } else if expected == Some(c.answers_seq) && found.is_none() {
+            found = Some((*c, origin));
         } else {
             st.ignored += 1;
         }
     }
-    let Some(c) = found else {
-        return (None, false);
+    let Some((c, origin)) = found else {
+        return Taken {
+            on_time: None,
+            refused: false,
+            origin: None,
+        };
     };
     st.cmd_age.record(wake.saturating_sub(c.t_send_ns));
-    if c.tau_n_m.iter().all(|t| t.is_finite()) {
-        (Some(c.tau_n_m), false)
-    } else {
+    let finite = c.tau_n_m.iter().all(|t| t.is_finite());
+    if !finite {
         st.refused += 1;
         events.emit(EventKind::CommandRefused, 0, c.answers_seq as f64);
-        (None, true)
+    }
+    Taken {
+        on_time: finite.then_some(c.tau_n_m),
+        refused: !finite,
+        origin: Some(origin),
     }
 }
