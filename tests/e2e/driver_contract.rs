@@ -225,7 +225,11 @@ fn a_second_commander_is_ignored_once_the_drive_is_bound_to_its_controller() {
     let foreign = counter(&t, "commands_foreign");
     eprintln!("foreign commands ignored: {foreign}");
     assert!(foreign > 100, "{foreign}");
-    assert_eq!(counter(&t, "commands_refused"), 0, "the probe's NaN never reached the gate");
+    assert_eq!(
+        counter(&t, "commands_refused"),
+        0,
+        "the probe's NaN never reached the gate"
+    );
     let sensor = flexhil_recording::messages(&out.join("run.mcap"), "flexhil/sensor").unwrap();
     let flagged = sensor
         .iter()
