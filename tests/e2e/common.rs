@@ -122,3 +122,17 @@ pub fn example(name: &str) -> PathBuf {
 pub fn python_driver() -> PathBuf {
     root().join("drivers/python/flexhil_driver.py")
 }
+
+/// `flexhil run ARGS --domain D --out OUT` started in the background (stdout, stderr piped).
+pub fn spawn_run(args: &[&str], d: &str, out: &Path) -> std::process::Child {
+    Command::new(bin("flexhil"))
+        .arg("run")
+        .args(args)
+        .args(["--domain", d, "--out"])
+        .arg(out)
+        .current_dir(root())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("flexhil run starts")
+}

@@ -4,7 +4,6 @@
 
 use crate::common::*;
 use serde_json::Value;
-use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 fn f(v: &Value, k: &str) -> f64 {
@@ -51,14 +50,7 @@ fn the_drive_activates_at_the_initial_pose_and_recovers_from_stalls_without_over
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let d = domain("life");
-    let run = Command::new(bin("flexhil"))
-        .args(["run", "--duration", "6", "--domain", &d, "--out"])
-        .arg(&out)
-        .current_dir(root())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let run = spawn_run(&["--duration", "6"], &d, &out);
     let pid = controller_pid(&d);
     std::thread::sleep(Duration::from_millis(2000));
     stall(pid, 20);

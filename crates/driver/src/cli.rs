@@ -204,7 +204,7 @@ impl DriverSettings {
 }
 
 /// The longest run a driver accepts, s (a year).
-pub const MAX_DURATION_S: f64 = 3.2e7;
+pub const MAX_DURATION_S: f64 = flexhil_rt::MAX_RUN_S;
 
 /// Read the settings, install the Ctrl-C/SIGTERM handler, apply the real-time options. Keep
 /// the returned guard alive for the process's life.
@@ -226,21 +226,16 @@ pub fn prepare(cli: &DriverCli) -> Result<(DriverOptions, flexhil_rt::RtGuard), 
             source,
         })?;
     }
-    let mut rt = s.hil.plant_rt.clone();
-    if let Some(p) = cli.rt_priority {
-        if !(1..=99).contains(&p) {
-            return Err(StartError::Range {
-                key: "--rt-priority",
-                value: p.to_string(),
-                allowed: "1 to 99",
-            });
-        }
-        rt.fifo_priority = Some(p);
-    }
-    rt.strict |= cli.strict_rt;
-    if cli.no_rt {
-        rt = RtOptions::default();
-    }
+    let rt = s
+        .hil
+        .plant_rt
+        .clone()
+        .with_overrides(cli.rt_priority, cli.strict_rt, cli.no_rt)
+        .map_err(|e| StartError::Range {
+            key: "--rt-priority",
+            value: e.0.to_string(),
+            allowed: "1 to 99",
+        })?;
     let stop = Arc::new(AtomicBool::new(false));
     let s2 = stop.clone();
     ctrlc::set_handler(move || s2.store(true, Ordering::Relaxed))?;

@@ -42,11 +42,6 @@ impl EmulatedArm {
         }
     }
 
-    /// The arm (for tests and reports).
-    pub fn arm(&self) -> &Arm {
-        &self.arm
-    }
-
     /// Mark a cycle at `wake_ns` without sleeping (tests drive the clock themselves).
     pub fn set_wake_ns(&mut self, wake_ns: u64) {
         self.prev_wake_ns = Some(self.wake_ns).filter(|_| self.wake_ns != 0);

@@ -34,14 +34,11 @@ pub struct ProcessCli {
     pub strict_rt: bool,
 }
 
-/// The longest run a process accepts, s (a year).
-pub const MAX_DURATION_S: f64 = 3.2e7;
+use flexhil_rt::MAX_RUN_S as MAX_DURATION_S;
 
 /// Which process is starting (selects its real-time options).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Role {
-    /// `plant-emulator`.
-    Plant,
     /// `controller`.
     Controller,
     /// `recorder`.
@@ -102,23 +99,12 @@ pub fn prepare(
         std::fs::create_dir_all(dir)
             .map_err(|e| StartError::Usage(format!("--out {}: {e}", dir.display())))?;
     }
-    let mut rt = match role {
-        Role::Plant => scenario.hil.plant_rt.clone(),
+    let rt = match role {
         Role::Controller => scenario.hil.controller_rt.clone(),
         Role::Recorder => scenario.hil.recorder_rt.clone(),
-    };
-    if let Some(p) = cli.rt_priority {
-        if !(1..=99).contains(&p) {
-            return Err(StartError::Usage(format!(
-                "--rt-priority {p}: allowed: 1 to 99"
-            )));
-        }
-        rt.fifo_priority = Some(p);
     }
-    rt.strict |= cli.strict_rt;
-    if cli.no_rt {
-        rt = flexhil_rt::RtOptions::default();
-    }
+    .with_overrides(cli.rt_priority, cli.strict_rt, cli.no_rt)
+    .map_err(|e| StartError::Usage(e.to_string()))?;
     let guard = flexhil_rt::apply(&rt)?;
     Ok((
         ProcessArgs {

@@ -26,6 +26,34 @@ pub struct RtOptions {
 /// CPUs a pinning may name: `CPU_SETSIZE` (a larger number would write past the CPU set).
 pub const MAX_CPUS: usize = libc::CPU_SETSIZE as usize;
 
+/// The longest run any process accepts, s (a year: past it a duration is a mistake).
+pub const MAX_RUN_S: f64 = 3.2e7;
+
+/// `--rt-priority` outside 1–99.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("--rt-priority {0}: allowed: 1 to 99")]
+pub struct BadPriority(pub i32);
+
+impl RtOptions {
+    /// These options with the command line's overrides, as every process takes them:
+    /// `--rt-priority P` (1 to 99), `--strict-rt`, and `--no-rt` (none of the options at all).
+    pub fn with_overrides(
+        mut self,
+        priority: Option<i32>,
+        strict: bool,
+        no_rt: bool,
+    ) -> Result<Self, BadPriority> {
+        if let Some(p) = priority {
+            if !(1..=99).contains(&p) {
+                return Err(BadPriority(p));
+            }
+            self.fifo_priority = Some(p);
+        }
+        self.strict |= strict;
+        Ok(if no_rt { RtOptions::default() } else { self })
+    }
+}
+
 /// A setting the OS refused.
 #[derive(Debug, thiserror::Error)]
 #[error("{setting} refused: {source}")]
