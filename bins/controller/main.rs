@@ -38,7 +38,10 @@ fn main() -> ExitCode {
                 return ExitCode::from(2);
             }
         };
-    match flexhil_hil::controller::run(&args, controller) {
+    let result = flexhil_hil::controller::run(&args, controller);
+    // the last process of a domain to leave removes what is left of it
+    let _ = flexhil_wire::domain::clean(&args.domain);
+    match result {
         Ok(r) => {
             eprintln!("controller: {} steps", r.ticks);
             ExitCode::SUCCESS

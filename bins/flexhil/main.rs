@@ -5,7 +5,9 @@
 //! - `flexhil bench [--config FILE] [--duration S] [--repeat N]`: simulated seconds per wall
 //!   second of the offline simulator, single-threaded.
 //!
-//! Exit codes: 0 success, 2 bad configuration or usage, 1 any other failure.
+//! Exit codes: 0 success, 1 a failure (a process of the run failed), 2 bad input (configuration,
+//! usage, a domain in use, a used run folder), 3 (`run`) completed with safety events or lost
+//! samples (safe actions, watchdog firings, refused or foreign commands, a truncated recording).
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
@@ -102,6 +104,22 @@ enum Command {
         /// Simulated duration of each run, s.
         #[arg(long, default_value_t = 60.0)]
         duration: f64,
+    },
+    /// Read a recording that was cut short (the recorder killed) and write every message it
+    /// still holds into a complete one; says how much was readable.
+    Recover {
+        /// The recording (`RUN_DIR/run.mcap`).
+        mcap: PathBuf,
+        /// Where to write (default: beside it, `.recovered.mcap`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Remove what dead processes left in a domain (shared memory, sockets, tags), and once no
+    /// process of it is alive, every file of it. Refuses nothing alive.
+    Clean {
+        /// The domain.
+        #[arg(long)]
+        domain: String,
     },
     /// Measure the offline simulator's speed (simulated s per wall s).
     Bench {
@@ -286,11 +304,7 @@ fn run(
     match flexhil_launcher::run(&opts) {
         Ok(o) => {
             println!("{o}");
-            Ok(if o.success() && o.leftover_files.is_empty() {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(1)
-            })
+            Ok(ExitCode::from(o.exit_code()))
         }
         Err(e) => {
             eprintln!("error: {e}");
@@ -348,6 +362,70 @@ fn check_driver(
     }
 }
 
+fn recover(mcap: PathBuf, out: Option<PathBuf>) -> anyhow::Result<ExitCode> {
+    let out = out.unwrap_or_else(|| mcap.with_extension("recovered.mcap"));
+    if out == mcap {
+        eprintln!("error: --out {}: must differ from the input", out.display());
+        return Ok(ExitCode::from(2));
+    }
+    let seen = match flexhil_recording::inspect(&mcap) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {}: {e}", mcap.display());
+            return Ok(ExitCode::from(2));
+        }
+    };
+    if seen.complete {
+        println!(
+            "{}: complete ({} messages); nothing to recover",
+            mcap.display(),
+            seen.total()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    let got = flexhil_recording::recover(&mcap, &out)
+        .with_context(|| format!("writing {}", out.display()))?;
+    println!(
+        "{}: cut short ({}); {} messages recovered into {}",
+        mcap.display(),
+        got.stopped_by.as_deref().unwrap_or("no footer"),
+        got.total(),
+        out.display()
+    );
+    for (topic, n) in &got.messages {
+        println!("  {topic:<20} {n}");
+    }
+    if let Some(t) = got.last_log_time_ns {
+        println!("  last message at CLOCK_MONOTONIC {:.3} s", t as f64 * 1e-9);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn clean(domain: String) -> anyhow::Result<ExitCode> {
+    match flexhil_wire::domain::clean(&domain) {
+        Ok(c) if c.live.is_empty() => {
+            println!(
+                "domain {domain}: {} dead nodes and {} files removed; nothing of it is left",
+                c.dead_nodes, c.files
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Ok(c) => {
+            let live: Vec<String> = c.live.iter().map(|n| n.to_string()).collect();
+            eprintln!(
+                "domain {domain} is in use by {}: {} dead nodes removed, its files left alone",
+                live.join(", "),
+                c.dead_nodes
+            );
+            Ok(ExitCode::from(1))
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            Ok(ExitCode::from(2))
+        }
+    }
+}
+
 fn main() -> anyhow::Result<ExitCode> {
     match Cli::parse().command {
         Command::Run {
@@ -373,6 +451,8 @@ fn main() -> anyhow::Result<ExitCode> {
             save_weights,
         } => sim(config, duration, csv, load_weights, save_weights),
         Command::Compare { configs, duration } => compare(configs, duration),
+        Command::Recover { mcap, out } => recover(mcap, out),
+        Command::Clean { domain } => clean(domain),
         Command::Bench {
             config,
             duration,

@@ -25,7 +25,10 @@ fn main() -> ExitCode {
             return e.exit_code();
         }
     };
-    match flexhil_hil::recorder::run(&args) {
+    let result = flexhil_hil::recorder::run(&args);
+    // the last process of a domain to leave removes what is left of it
+    let _ = flexhil_wire::domain::clean(&args.domain);
+    match result {
         Ok((r, _)) => {
             eprintln!("recorder: {} samples lost", r.total_gaps);
             ExitCode::SUCCESS

@@ -328,6 +328,7 @@ def main():
         prev_wake = wake
         k += 1
     events.emit("STOPPING")
+    doorbell.notify()  # the controller wakes, reads Stopping: the silence after it is no fault
     print(f"python-driver: {seq} samples, {misses} deadline misses", file=sys.stderr)
     return 0
 

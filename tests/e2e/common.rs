@@ -59,14 +59,11 @@ pub fn counter(r: &serde_json::Value, name: &str) -> u64 {
         .unwrap_or_else(|| panic!("no counter {name} in {r}"))
 }
 
-/// The files of a domain still in /dev/shm.
+/// The files of a domain still anywhere (shared memory, sockets, service and node tags).
 pub fn shm_files(domain: &str) -> Vec<String> {
-    let prefix = format!("flexhil_{domain}_");
-    std::fs::read_dir("/dev/shm")
-        .unwrap()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().to_string())
-        .filter(|n| n.starts_with(&prefix))
+    flexhil_wire::domain::files(domain)
+        .into_iter()
+        .map(|p| p.display().to_string())
         .collect()
 }
 
@@ -135,4 +132,26 @@ pub fn spawn_run(args: &[&str], d: &str, out: &Path) -> std::process::Child {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("flexhil run starts")
+}
+
+/// `flexhil run` completed: exit 0, or exit 3 with the faults listed at the top of its summary
+/// (a 2-vCPU VM stalls for milliseconds now and then, and a long stall engages the safe
+/// action); never 1 (a process failed) or 2. Returns the exit code.
+pub fn assert_completed(o: &Output) -> i32 {
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let code = o.status.code().unwrap_or(-1);
+    match code {
+        0 => assert!(
+            stdout.contains("result: clean (exit code 0)") && !stdout.contains("faults:"),
+            "{stdout}\n{stderr}"
+        ),
+        3 => assert!(
+            stdout.contains("result: completed with faults (exit code 3)")
+                && stdout.contains("faults:\n  - "),
+            "{stdout}\n{stderr}"
+        ),
+        _ => panic!("exit code {code}:\n{stdout}\n{stderr}"),
+    }
+    code
 }

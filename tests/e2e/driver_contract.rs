@@ -78,7 +78,7 @@ fn the_rust_example_driver_passes_check_driver_and_closes_the_loop() {
         "--driver",
         exe.to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+    assert_completed(&o);
     let t = report(dir.path(), "timing-driver.json");
     assert_eq!(t["process"], "mock-drive");
     assert!(counter(&t, "activated_at_seq") >= 20);
@@ -159,12 +159,7 @@ fn flexhil_run_closes_the_loop_through_the_python_driver() {
         "--driver",
         &cmd,
     ]);
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        o.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert_completed(&o);
     let rec = report(&out, "recorder.json");
     assert_eq!(rec["total_gaps"], 0, "{rec}");
     let mcap = out.join("run.mcap");
@@ -213,7 +208,13 @@ fn a_second_commander_is_ignored_once_the_drive_is_bound_to_its_controller() {
     eprintln!("{table}");
     assert_eq!(code, 1, "the probe cannot drive a bound drive: {table}");
     let o = run.wait_with_output().unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+    // contained, and said: the foreign commands are a fault of the run (exit 3)
+    assert_eq!(assert_completed(&o), 3);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("commands from a second publisher, ignored"),
+        "{stdout}"
+    );
     let t = report(&out, "timing-driver.json");
     let foreign = counter(&t, "commands_foreign");
     eprintln!("foreign commands ignored: {foreign}");

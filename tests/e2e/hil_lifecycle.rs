@@ -58,11 +58,9 @@ fn the_drive_activates_at_the_initial_pose_and_recovers_from_stalls_without_over
     stall(pid, 200);
     let o = run.wait_with_output().unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        o.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    // the 200 ms stall engages the safe action: a fault of the run, said at the top (exit 3)
+    assert_eq!(assert_completed(&o), 3, "{stdout}");
+    assert!(stdout.contains("safe-action engagements"), "{stdout}");
 
     let mcap = out.join("run.mcap");
     let sensor = flexhil_recording::messages(&mcap, "flexhil/sensor").unwrap();

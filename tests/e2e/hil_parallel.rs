@@ -28,12 +28,7 @@ fn two_runs_in_parallel_do_not_interfere() {
         .collect();
     for (d, out, h) in runs {
         let o = h.join().unwrap();
-        assert!(
-            o.status.success(),
-            "{}\n{}",
-            String::from_utf8_lossy(&o.stdout),
-            String::from_utf8_lossy(&o.stderr)
-        );
+        assert_completed(&o);
         let plant = report(&out, "timing-driver.json");
         let rec = report(&out, "recorder.json");
         let published = counter(&plant, "samples_published");

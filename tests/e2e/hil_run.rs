@@ -16,8 +16,7 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
         out.to_str().unwrap(),
     ]);
     let stdout = String::from_utf8_lossy(&o.stdout);
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{stdout}\n{stderr}");
+    assert_completed(&o);
     for word in [
         "max |e1|",
         "deadline misses",
@@ -159,12 +158,7 @@ fn a_hil_run_with_the_pid_law_exits_cleanly_and_saves_no_weights() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert!(
-        o.status.success(),
-        "{}\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        std::fs::read_to_string(out.join("controller.log")).unwrap_or_default()
-    );
+    assert_completed(&o);
     assert!(
         !out.join("weights.json").exists(),
         "the pid law has no networks"

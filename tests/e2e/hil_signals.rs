@@ -48,10 +48,11 @@ fn sigint_stops_the_set_and_leaves_no_process_and_no_shared_memory() {
     let o = child.wait_with_output().unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(
-        status.success(),
+        matches!(status.code(), Some(0 | 3)),
         "{stdout}\n{}",
         String::from_utf8_lossy(&o.stderr)
     );
+    assert!(stdout.contains("stopped early by Ctrl-C"), "{stdout}");
     assert!(
         processes_with(&d).is_empty(),
         "left: {:?}",

@@ -5,6 +5,7 @@
 mod cli;
 mod common;
 mod driver_contract;
+mod faults;
 mod hil_lifecycle;
 mod hil_parallel;
 mod hil_run;

@@ -124,6 +124,13 @@ impl HostPorts {
     pub fn emit(&mut self, kind: EventKind, code: u32, value: f64) {
         self.events.emit(kind, code, value);
     }
+
+    /// Announce the end: `Stopping`, then one ring of the sensor doorbell so that the
+    /// controller wakes, reads it, and does not take the silence that follows for a fault.
+    pub fn announce_stop(&mut self) {
+        self.events.emit(EventKind::Stopping, 0, 0.0);
+        let _ = self.doorbell.notify();
+    }
 }
 
 /// The host's state across cycles: lifecycle, counters, histograms. Everything a cycle needs
@@ -337,13 +344,17 @@ pub fn run_driver<D: Drive>(o: &DriverOptions, drive: &mut D) -> Result<TimingRe
         }
     }
     drive.deactivate();
-    ports.emit(EventKind::Stopping, 0, 0.0);
+    ports.announce_stop();
     let report = host.report(drive.name());
     if let Some(dir) = &o.out {
         let path = dir.join("timing-driver.json");
         let text = serde_json::to_string_pretty(&report).expect("reports serialise");
         std::fs::write(&path, text).map_err(|source| HostError::Io { path, source })?;
     }
+    // the last process of a domain to leave removes what is left of it (a killed launcher's
+    // node, the `global_mgmt` counter); with a live peer it touches nothing
+    drop(ports);
+    let _ = flexhil_wire::domain::clean(&o.domain);
     result.map(|_| report)
 }
 

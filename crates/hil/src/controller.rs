@@ -12,7 +12,8 @@ use flexhil_control::{AnyController, Controller, Telemetry};
 use flexhil_signals::Measurement;
 use flexhil_timing::{Series, TimingReport};
 use flexhil_wire::{
-    service, EventKind, SensorSample, Source, TelemetrySample, TorqueCommandSample, WIRE_VERSION,
+    service, EventKind, EventSample, SensorSample, Source, TelemetrySample, TorqueCommandSample,
+    WIRE_VERSION,
 };
 use iceoryx2::prelude::*;
 use std::sync::atomic::Ordering;
@@ -84,6 +85,9 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
     let telemetry_pub = ports::publisher::<TelemetrySample>(&node, service::TELEMETRY)?;
     let listener = ports::listener(&node, service::SENSOR_READY)?;
     let mut events = Events::new(&node, Source::Controller)?;
+    // silence before the driver's first sample or after it said it stops is no fault
+    let peer_events = ports::subscriber::<EventSample>(&node, service::EVENTS, 64)?;
+    let mut driver_live = false;
     let waitset = ports::waitset()?;
     let watchdog = Duration::from_millis(s.hil.watchdog_ms);
     let guard = waitset
@@ -120,6 +124,7 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
                     newest = Some(*x);
                 }
                 if let Some(sample) = newest {
+                    driver_live = true;
                     wake.record(t_recv.saturating_sub(sample.t_mono_ns));
                     let (cmd, tel) = answer(&mut controller, &sample, steps, t_recv);
                     if let Err(e) = ports::send(&command_pub, cmd) {
@@ -132,7 +137,14 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
                     last_seq = Some(sample.seq);
                     steps += 1;
                 }
-            } else if id.has_missed_deadline(&guard) {
+                // after the command went out: a driver's samples vanish with it, so its
+                // `Stopping` is read while it is still there
+                while let Ok(Some(e)) = peer_events.receive() {
+                    if e.source == Source::Plant as u32 && e.kind == EventKind::Stopping as u32 {
+                        driver_live = false;
+                    }
+                }
+            } else if id.has_missed_deadline(&guard) && driver_live {
                 silent += 1;
                 events.emit(EventKind::PlantSilent, 0, watchdog.as_millis() as f64);
             }

@@ -11,6 +11,7 @@ use flexhil_wire::{
     service, EventKind, EventSample, GroundTruthSample, SensorSample, Source, TelemetrySample,
     TorqueCommandSample,
 };
+use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -30,15 +31,34 @@ pub struct StreamCount {
     pub first_seq: Option<u64>,
     /// Last sequence number seen.
     pub last_seq: Option<u64>,
+    /// Publishers seen on the stream (each numbers its own samples; more than one on the
+    /// sensor or command stream means a second driver or controller was in the domain).
+    #[serde(default)]
+    pub publishers: u64,
+}
+
+/// The last sequence number of each publisher of a stream: gaps are counted per publisher,
+/// so a second publisher's numbering is not mistaken for lost samples.
+#[derive(Default)]
+struct PerPublisher {
+    last: Vec<(UniquePublisherId, u64)>,
 }
 
 impl StreamCount {
-    fn see(&mut self, seq: u64) {
-        if let Some(last) = self.last_seq {
-            if seq > last + 1 {
-                self.gaps += seq - last - 1;
+    fn see(&mut self, from: UniquePublisherId, seq: u64, per: &mut PerPublisher) {
+        match per.last.iter_mut().find(|(p, _)| *p == from) {
+            Some((_, last)) => {
+                if seq > *last + 1 {
+                    self.gaps += seq - *last - 1;
+                }
+                *last = seq;
             }
-        } else {
+            None => {
+                per.last.push((from, seq));
+                self.publishers += 1;
+            }
+        }
+        if self.first_seq.is_none() {
             self.first_seq = Some(seq);
         }
         self.last_seq = Some(seq);
@@ -68,6 +88,7 @@ struct Stream<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> {
     sub: Subscriber<ipc::Service, T, ()>,
     ch: Channel,
     count: StreamCount,
+    per: PerPublisher,
 }
 
 impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
@@ -79,7 +100,8 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
     ) -> Result<(), HilError> {
         while let Ok(Some(s)) = self.sub.receive() {
             let (seq, t_ns) = key(&s);
-            self.count.see(seq);
+            self.count
+                .see(s.header().publisher_id(), seq, &mut self.per);
             rec.write(self.ch, t_ns, &*s)?;
             also(&s);
         }
@@ -104,6 +126,7 @@ where
             topic: topic.to_string(),
             ..StreamCount::default()
         },
+        per: PerPublisher::default(),
     })
 }
 

@@ -66,16 +66,32 @@ pub enum LaunchError {
         /// The cause.
         source: std::io::Error,
     },
-    /// A child did not report ready in time.
-    #[error("{name} did not report ready within {seconds} s (see {log})")]
+    /// A child did not report ready: it exited first, or the timeout passed.
+    #[error("{name} did not report ready {how} (last line of {log}: {last_line:?})")]
     NotReady {
         /// The process.
         name: &'static str,
-        /// The timeout.
-        seconds: u64,
+        /// `within 15 s`, or `: it exited with exit status: 2`.
+        how: String,
         /// Its log file.
         log: String,
+        /// The log's last line.
+        last_line: String,
     },
+    /// The domain has live processes: another run uses it (exit code 2, nothing touched).
+    #[error(
+        "domain {domain} is in use by {}: pick another --domain, or stop that run first",
+        nodes.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", ")
+    )]
+    DomainInUse {
+        /// The domain.
+        domain: String,
+        /// Its live nodes.
+        nodes: Vec<flexhil_wire::domain::LiveNode>,
+    },
+    /// The run folder holds an earlier run (exit code 2).
+    #[error("{0}: holds an earlier run (config.toml exists): pass another --out or remove it")]
+    RunFolderUsed(PathBuf),
     /// iceoryx2 refused.
     #[error(transparent)]
     Port(#[from] flexhil_wire::ports::PortError),
@@ -101,7 +117,11 @@ impl LaunchError {
     /// 2 for bad input, 1 otherwise.
     pub fn exit_code(&self) -> u8 {
         match self {
-            LaunchError::Config(_) | LaunchError::Domain(_) | LaunchError::OutDir { .. } => 2,
+            LaunchError::Config(_)
+            | LaunchError::Domain(_)
+            | LaunchError::OutDir { .. }
+            | LaunchError::DomainInUse { .. }
+            | LaunchError::RunFolderUsed(_) => 2,
             _ => 1,
         }
     }
@@ -169,14 +189,135 @@ pub struct RunOutcome {
     pub leftover_files: Vec<PathBuf>,
     /// The run was interrupted by Ctrl-C.
     pub interrupted: bool,
+    /// Events of the run, counted by the launcher as they arrived.
+    pub events: EventCounts,
+    /// Warnings the children wrote to their logs (a refused real-time setting, …).
+    pub warnings: Vec<String>,
+    /// The recording, read back after the run (`None`: no file).
+    pub recording: Option<flexhil_recording::Integrity>,
+    /// Where a truncated recording's readable part was saved.
+    pub recovered: Option<PathBuf>,
+}
+
+/// Events of a run, by kind.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct EventCounts {
+    /// `SafeAction` events.
+    pub safe_actions: u64,
+    /// `PlantSilent` events (the controller's watchdog).
+    pub plant_silent: u64,
+    /// `CommandRefused` events (non-finite commands).
+    pub commands_refused: u64,
+    /// `VersionMismatch` events.
+    pub version_mismatches: u64,
+    /// `DeadlineMiss` events.
+    pub deadline_misses: u64,
+}
+
+impl EventCounts {
+    fn see(&mut self, e: &EventSample) {
+        match EventKind::from_code(e.kind) {
+            Some(EventKind::SafeAction) => self.safe_actions += 1,
+            Some(EventKind::PlantSilent) => self.plant_silent += 1,
+            Some(EventKind::CommandRefused) => self.commands_refused += 1,
+            Some(EventKind::VersionMismatch) => self.version_mismatches += 1,
+            Some(EventKind::DeadlineMiss) => self.deadline_misses += 1,
+            _ => {}
+        }
+    }
+}
+
+/// The faults of a finished run, from every report it left (the larger of a report's count
+/// and the launcher's own count of the events, since a killed process writes no report).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Faults {
+    /// Safe-action engagements of the drive.
+    pub safe_actions: u64,
+    /// Watchdog firings of the controller (the plant fell silent).
+    pub watchdog: u64,
+    /// Commands refused by the drive (NaN, ±Inf).
+    pub commands_refused: u64,
+    /// Commands from a publisher other than the bound controller.
+    pub commands_foreign: u64,
+    /// Samples of another wire version dropped.
+    pub version_mismatches: u64,
+    /// Samples the recorder lost (gaps, and sensor samples published but not in the file).
+    pub lost_samples: u64,
+    /// Deadline misses (a command late; held, not a fault by itself).
+    pub deadline_misses: u64,
+    /// Ticks skipped by a late driver.
+    pub skipped_ticks: u64,
+}
+
+impl Faults {
+    /// Safety events or lost data: the run completed but its result needs a look (exit 3).
+    pub fn any(&self) -> bool {
+        self.safe_actions
+            + self.watchdog
+            + self.commands_refused
+            + self.commands_foreign
+            + self.version_mismatches
+            + self.lost_samples
+            > 0
+    }
 }
 
 impl RunOutcome {
-    /// Every child exited cleanly by itself after being asked to stop.
+    /// Every child exited cleanly by itself after being asked to stop (a dead recorder is
+    /// lost data, not a failed loop: see [`RunOutcome::faults`]).
     pub fn success(&self) -> bool {
-        self.children
-            .iter()
-            .all(|c| !c.killed && !c.died_early && c.status.is_some_and(|s| s.success()))
+        self.children.iter().all(|c| {
+            (c.name == "recorder" && c.died_early)
+                || (!c.killed && !c.died_early && c.status.is_some_and(|s| s.success()))
+        })
+    }
+
+    /// The faults of the run.
+    pub fn faults(&self) -> Faults {
+        // the controller's report, and the driver's (whatever the driver calls itself)
+        let t = |p: &str| {
+            self.timing
+                .iter()
+                .find(|r| (r.process == "controller") == (p == "controller"))
+        };
+        let c = |p: &str, n: &str| t(p).map(|r| r.counter(n)).unwrap_or(0);
+        let sensor_published = c("driver", "samples_published");
+        let mut lost = self.recorder.as_ref().map(|r| r.total_gaps).unwrap_or(0);
+        let recorded_sensor = match (&self.recorder, &self.recording) {
+            (Some(r), _) => r.stream(service::SENSOR).map(|s| s.received),
+            (None, Some(i)) => i.messages.get(service::SENSOR).copied(),
+            (None, None) => Some(0),
+        };
+        if let Some(n) = recorded_sensor {
+            lost = lost.max(sensor_published.saturating_sub(n));
+        }
+        Faults {
+            safe_actions: c("driver", "safe_action_engagements").max(self.events.safe_actions),
+            watchdog: c("controller", "watchdog_fired").max(self.events.plant_silent),
+            commands_refused: c("driver", "commands_refused").max(self.events.commands_refused),
+            commands_foreign: c("driver", "commands_foreign"),
+            version_mismatches: (c("driver", "version_mismatches")
+                + c("controller", "version_mismatches"))
+            .max(self.events.version_mismatches),
+            lost_samples: lost,
+            deadline_misses: t("driver")
+                .map(|r| r.deadline_misses)
+                .unwrap_or(0)
+                .max(self.events.deadline_misses),
+            skipped_ticks: t("driver").map(|r| r.skipped_ticks).unwrap_or(0),
+        }
+    }
+
+    /// The run's exit code: 0 clean, 1 a process failed (or shared memory was left),
+    /// 3 completed with safety events or lost samples.
+    pub fn exit_code(&self) -> u8 {
+        if !self.success() || !self.leftover_files.is_empty() {
+            1
+        } else if self.faults().any() || self.recovered.is_some() {
+            3
+        } else {
+            0
+        }
     }
 }
 
@@ -259,6 +400,10 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(&domain));
+    if out.join("config.toml").exists() {
+        return Err(LaunchError::RunFolderUsed(out));
+    }
+    let node = claim_domain(&domain)?;
     std::fs::create_dir_all(&out).map_err(|source| LaunchError::OutDir {
         path: out.clone(),
         source,
@@ -273,30 +418,83 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
         .driver
         .clone()
         .unwrap_or_else(|| scenario.hil.driver.clone());
-    let result = supervise(o, &driver, &domain, &cfg_path, &out, duration);
-    // whatever happened: no shared memory left behind
-    let _ = flexhil_wire::remove_domain_files(&domain);
+    let watchdog = Duration::from_millis(scenario.hil.watchdog_ms);
+    let result = supervise(
+        o, node, &driver, &domain, &cfg_path, &out, duration, watchdog,
+    );
+    // whatever happened: what dead nodes left, and once none is alive the domain's own files
+    let _ = flexhil_wire::domain::clean(&domain);
     let mut outcome = result?;
-    outcome.leftover_files = flexhil_wire::domain_files(&domain);
+    outcome.leftover_files = flexhil_wire::domain::files(&domain);
     Ok(outcome)
 }
 
+/// Refuse a domain with live processes (before anything of the run is created); remove what
+/// dead ones left; then hold the domain with the launcher's own node and look again, so that
+/// of two launchers starting together on one domain neither proceeds unseen.
+fn claim_domain(
+    domain: &str,
+) -> Result<iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>, LaunchError> {
+    let in_use = |nodes: Vec<flexhil_wire::domain::LiveNode>| LaunchError::DomainInUse {
+        domain: domain.to_string(),
+        nodes,
+    };
+    let live = flexhil_wire::domain::live_nodes(domain)?;
+    if !live.is_empty() {
+        return Err(in_use(live));
+    }
+    flexhil_wire::domain::clean(domain)?;
+    let node = flexhil_wire::ports::node(domain, "launcher")?;
+    let live = flexhil_wire::domain::live_nodes(domain)?;
+    if !live.is_empty() {
+        return Err(in_use(live));
+    }
+    Ok(node)
+}
+
+/// The last non-empty line of a log.
+fn last_line(log: &Path) -> String {
+    std::fs::read_to_string(log)
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .rev()
+                .find(|l| !l.trim().is_empty())
+                .map(String::from)
+        })
+        .unwrap_or_default()
+}
+
+/// The warnings in a child's log, prefixed with its name.
+fn warnings_of(name: &str, log: &Path) -> Vec<String> {
+    std::fs::read_to_string(log)
+        .map(|t| {
+            t.lines()
+                .filter(|l| l.contains("warning"))
+                .map(|l| format!("{name}: {}", l.trim()))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+#[allow(clippy::too_many_arguments)]
 fn supervise(
     o: &RunOptions,
+    node: iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
     driver: &[String],
     domain: &str,
     cfg: &Path,
     out: &Path,
     duration: f64,
+    watchdog: Duration,
 ) -> Result<RunOutcome, LaunchError> {
-    let node = flexhil_wire::ports::node(domain, "launcher")?;
     let events = flexhil_wire::ports::subscriber::<EventSample>(&node, service::EVENTS, 4096)?;
     let sensor = flexhil_wire::ports::subscriber::<SensorSample>(&node, service::SENSOR, 64)?;
     let telemetry =
         flexhil_wire::ports::subscriber::<TelemetrySample>(&node, service::TELEMETRY, 64)?;
     let limit = duration + 30.0;
     let mut children: Vec<(&'static str, Child)> = Vec::new();
-    let mut misses = 0u64;
+    let mut counts = EventCounts::default();
     let mut ready_error = None;
     for (name, source) in CHILDREN {
         match spawn(o, name, driver, domain, cfg, out, limit) {
@@ -310,6 +508,7 @@ fn supervise(
         let mut ready = false;
         while t.elapsed() < Duration::from_secs(15) && !o.stop.load(Ordering::Relaxed) {
             while let Ok(Some(e)) = events.receive() {
+                counts.see(&e);
                 if e.source == source as u32 && e.kind == EventKind::Ready as u32 {
                     ready = true;
                 }
@@ -323,14 +522,31 @@ fn supervise(
             }
             std::thread::sleep(Duration::from_millis(5));
         }
-        if !ready {
+        if !ready && !o.stop.load(Ordering::Relaxed) {
+            let log = out.join(format!("{name}.log"));
+            let exited = children
+                .last_mut()
+                .and_then(|c| c.1.try_wait().ok().flatten());
+            // give a dying child the moment it needs to finish its log
+            std::thread::sleep(Duration::from_millis(50));
             ready_error = Some(LaunchError::NotReady {
                 name,
-                seconds: 15,
-                log: out.join(format!("{name}.log")).display().to_string(),
+                how: match exited {
+                    Some(s) => format!("(it exited first, {s})"),
+                    None => "within 15 s".to_string(),
+                },
+                last_line: last_line(&log),
+                log: log.display().to_string(),
             });
             break;
         }
+    }
+    let mut warnings = Vec::new();
+    for (name, _) in &children {
+        warnings.extend(warnings_of(name, &out.join(format!("{name}.log"))));
+    }
+    for w in &warnings {
+        eprintln!("warning: {w}");
     }
 
     let bar = if o.status_line && ready_error.is_none() {
@@ -342,6 +558,7 @@ fn supervise(
     };
     let t0 = Instant::now();
     let mut died_early: Vec<&'static str> = Vec::new();
+    let mut recorder_lost = false;
     let (mut ticks, mut e1, mut force) = (0u64, 0.0f64, 0.0f64);
     while ready_error.is_none()
         && !o.stop.load(Ordering::Relaxed)
@@ -349,9 +566,7 @@ fn supervise(
     {
         std::thread::sleep(Duration::from_millis(50));
         while let Ok(Some(e)) = events.receive() {
-            if e.kind == EventKind::DeadlineMiss as u32 {
-                misses += 1;
-            }
+            counts.see(&e);
         }
         while let Ok(Some(s)) = sensor.receive() {
             ticks = s.seq + 1;
@@ -361,17 +576,39 @@ fn supervise(
             force = t.force_estimate_n;
         }
         for (name, c) in children.iter_mut() {
-            if c.try_wait().ok().flatten().is_some() {
+            if !died_early.contains(name) && c.try_wait().ok().flatten().is_some() {
                 died_early.push(name);
             }
         }
-        if !died_early.is_empty() {
+        // the recorder is not in the loop: without it the run goes on, its data lost
+        if died_early == ["recorder"] && !recorder_lost {
+            recorder_lost = true;
+            let msg = format!(
+                "warning: the recorder died at {:.1} s: the run goes on unrecorded",
+                t0.elapsed().as_secs_f64()
+            );
+            match &bar {
+                Some(b) => b.println(&msg),
+                None => eprintln!("{msg}"),
+            }
+        } else if died_early.iter().any(|n| *n != "recorder") {
+            // let the survivors react as they would without a launcher (the drive's safe
+            // action, the controller's watchdog) before they are stopped
+            let t = Instant::now();
+            while t.elapsed() < watchdog + Duration::from_millis(100) {
+                while let Ok(Some(e)) = events.receive() {
+                    counts.see(&e);
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
             break;
         }
         if let Some(b) = &bar {
             b.set_message(format!(
-                "{:6.1} s / {duration:.0} s   ticks {ticks:>7}   misses {misses:>4}   f_n {force:7.3} N   e1 {e1:+.2e} rad",
-                t0.elapsed().as_secs_f64()
+                "{:6.1} s / {duration:.0} s   ticks {ticks:>7}   misses {:>4}   safe {:>3}   f_n {force:7.3} N   e1 {e1:+.2e} rad",
+                t0.elapsed().as_secs_f64(),
+                counts.deadline_misses,
+                counts.safe_actions
             ));
         }
     }
@@ -390,9 +627,31 @@ fn supervise(
             died_early: died_early.contains(&name),
         });
     }
+    while let Ok(Some(e)) = events.receive() {
+        counts.see(&e);
+    }
     drop((events, sensor, telemetry, node));
     if let Some(e) = ready_error {
         return Err(e);
+    }
+    for e in &ends {
+        warnings.extend(
+            warnings_of(e.name, &out.join(format!("{}.log", e.name)))
+                .into_iter()
+                .filter(|w| !warnings.contains(w))
+                .collect::<Vec<_>>(),
+        );
+    }
+    // a recording the recorder did not finish: save what is readable
+    let mcap = out.join("run.mcap");
+    let mut recording = flexhil_recording::inspect(&mcap).ok();
+    let mut recovered = None;
+    if recording.as_ref().is_some_and(|i| !i.complete) {
+        let fixed = out.join("run.recovered.mcap");
+        if let Ok(i) = flexhil_recording::recover(&mcap, &fixed) {
+            recording = Some(i);
+            recovered = Some(fixed);
+        }
     }
     let timing = ["driver", "controller"]
         .iter()
@@ -407,12 +666,83 @@ fn supervise(
         figures: read_json(&out.join("figures.json")),
         leftover_files: Vec::new(),
         interrupted,
+        events: counts,
+        warnings,
+        recording,
+        recovered,
     })
 }
 
 impl std::fmt::Display for RunOutcome {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(f, "run {} in {}", self.domain, self.out.display())?;
+        let faults = self.faults();
+        let code = self.exit_code();
+        let verdict = match code {
+            0 => "clean",
+            1 => "a process failed",
+            _ => "completed with faults",
+        };
+        let early = if self.interrupted {
+            ", stopped early by Ctrl-C"
+        } else {
+            ""
+        };
+        writeln!(f, "result: {verdict} (exit code {code}){early}")?;
+        let mut fault_lines = Vec::new();
+        for c in self.children.iter().filter(|c| c.died_early || c.killed) {
+            fault_lines.push(format!("{} ended before it was asked to stop", c.name));
+        }
+        for (n, what) in [
+            (
+                faults.safe_actions,
+                "safe-action engagements (torque off, brakes)",
+            ),
+            (
+                faults.watchdog,
+                "controller watchdog firings (the driver fell silent)",
+            ),
+            (
+                faults.commands_refused,
+                "commands refused (NaN or infinite torque)",
+            ),
+            (
+                faults.commands_foreign,
+                "commands from a second publisher, ignored",
+            ),
+            (
+                faults.version_mismatches,
+                "samples of another wire version, dropped",
+            ),
+            (faults.lost_samples, "samples lost by the recorder"),
+        ] {
+            if n > 0 {
+                fault_lines.push(format!("{n} {what}"));
+            }
+        }
+        if let Some(p) = &self.recovered {
+            let i = self.recording.as_ref();
+            fault_lines.push(format!(
+                "the recording was cut short; its {} readable messages are in {} (ends at {})",
+                i.map(|i| i.total()).unwrap_or(0),
+                p.display(),
+                i.and_then(|i| i.stopped_by.clone()).unwrap_or_default()
+            ));
+        }
+        if !fault_lines.is_empty() {
+            writeln!(f, "faults:")?;
+            for l in &fault_lines {
+                writeln!(f, "  - {l}")?;
+            }
+        }
+        for w in &self.warnings {
+            writeln!(f, "warning: {w}")?;
+        }
+        writeln!(
+            f,
+            "deadline misses {} (held, not faults by themselves), skipped ticks {}",
+            faults.deadline_misses, faults.skipped_ticks
+        )?;
         for c in &self.children {
             let how = match (&c.status, c.killed, c.died_early) {
                 (_, true, _) => "killed after the stop timeout".to_string(),

@@ -125,6 +125,94 @@ pub fn messages(path: &Path, topic: &str) -> Result<Vec<serde_json::Value>, Reco
     Ok(out)
 }
 
+/// What reading a recording from its start found.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Integrity {
+    /// The file ends with its summary and footer (the recorder finished it).
+    pub complete: bool,
+    /// Messages readable from the start, per topic.
+    pub messages: BTreeMap<String, u64>,
+    /// The log time of the last readable message, ns.
+    pub last_log_time_ns: Option<u64>,
+    /// The file's size, bytes.
+    pub bytes: u64,
+    /// Why reading stopped before the end (a truncated file: the chunk being written when
+    /// the recorder died).
+    pub stopped_by: Option<String>,
+}
+
+impl Integrity {
+    /// Messages readable, every topic.
+    pub fn total(&self) -> u64 {
+        self.messages.values().sum()
+    }
+}
+
+/// Read every message that can be read from the start of a recording, complete or not; with
+/// `out`, write them into a new, complete recording there. A recording cut short (the
+/// recorder killed) keeps every chunk it had flushed.
+fn salvage(path: &Path, out: Option<&Path>) -> Result<Integrity, RecordingError> {
+    let bytes = std::fs::read(path)?;
+    let complete = mcap::read::footer(&bytes).is_ok()
+        && mcap::read::Summary::read(&bytes).is_ok_and(|s| s.is_some());
+    let mut w = match out {
+        Some(p) => Some(
+            mcap::WriteOptions::new()
+                .compression(Some(mcap::Compression::Zstd))
+                .chunk_size(Some(256 * 1024))
+                .profile("")
+                .library("flexhil recover")
+                .create(BufWriter::new(File::create(p)?))?,
+        ),
+        None => None,
+    };
+    let mut integrity = Integrity {
+        complete,
+        bytes: bytes.len() as u64,
+        ..Integrity::default()
+    };
+    let stream =
+        mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into());
+    match stream {
+        Err(e) => integrity.stopped_by = Some(e.to_string()),
+        Ok(stream) => {
+            for m in stream {
+                match m {
+                    Ok(m) => {
+                        *integrity
+                            .messages
+                            .entry(m.channel.topic.clone())
+                            .or_insert(0) += 1;
+                        integrity.last_log_time_ns = Some(m.log_time);
+                        if let Some(w) = &mut w {
+                            w.write(&m)?;
+                        }
+                    }
+                    Err(e) => {
+                        integrity.stopped_by = Some(e.to_string());
+                        break;
+                    }
+                }
+            }
+        }
+    }
+    if let Some(mut w) = w {
+        w.finish()?;
+    }
+    Ok(integrity)
+}
+
+/// Check a recording: complete or not, and what of it is readable.
+pub fn inspect(path: &Path) -> Result<Integrity, RecordingError> {
+    salvage(path, None)
+}
+
+/// Write every readable message of `path` (complete or cut short) into a new, complete
+/// recording `out`; returns what was read.
+pub fn recover(path: &Path, out: &Path) -> Result<Integrity, RecordingError> {
+    salvage(path, Some(out))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -161,6 +249,72 @@ mod tests {
         let m = messages(&p, "/s").unwrap();
         assert_eq!(m[999]["seq"], 999);
         assert_eq!(m[3]["x"][0], 3.0);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_recording_cut_short_keeps_every_flushed_chunk() {
+        let dir = std::env::temp_dir().join(format!("flexhil-cut-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("t.mcap");
+        let mut r = Recording::create(&p).unwrap();
+        let ch = r.channel::<S>("/s", "S").unwrap();
+        for i in 0..3000 {
+            r.write(
+                ch,
+                1000 + i,
+                &S {
+                    seq: i,
+                    x: [0.0; 2],
+                },
+            )
+            .unwrap();
+            if i == 999 || i == 1999 {
+                r.flush().unwrap();
+            }
+        }
+        r.finish().unwrap();
+        let whole = inspect(&p).unwrap();
+        assert!(whole.complete && whole.stopped_by.is_none());
+        assert_eq!(whole.total(), 3000);
+        // cut inside the last chunk, as a SIGKILL mid-write leaves it
+        let bytes = std::fs::read(&p).unwrap();
+        let cut = dir.join("cut.mcap");
+        let flushed = {
+            let mut w = Recording::create(&cut).unwrap();
+            let ch = w.channel::<S>("/s", "S").unwrap();
+            for i in 0..2000 {
+                w.write(
+                    ch,
+                    1000 + i,
+                    &S {
+                        seq: i,
+                        x: [0.0; 2],
+                    },
+                )
+                .unwrap();
+                if i == 999 {
+                    w.flush().unwrap();
+                }
+            }
+            w.flush().unwrap();
+            std::fs::metadata(&cut).unwrap().len() as usize
+        };
+        std::fs::write(&cut, &bytes[..flushed + 100]).unwrap();
+        // the reader every tool uses refuses it
+        assert!(count_messages(&cut).is_err());
+        let seen = inspect(&cut).unwrap();
+        assert!(!seen.complete);
+        assert!(seen.stopped_by.is_some());
+        assert_eq!(seen.total(), 2000);
+        let fixed = dir.join("fixed.mcap");
+        let rec = recover(&cut, &fixed).unwrap();
+        assert_eq!(rec.total(), 2000);
+        assert_eq!(rec.last_log_time_ns, Some(1000 + 1999));
+        let m = messages(&fixed, "/s").unwrap();
+        assert_eq!(m.len(), 2000);
+        assert_eq!(m[1999]["seq"], 1999);
+        assert!(inspect(&fixed).unwrap().complete);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

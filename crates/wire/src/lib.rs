@@ -16,8 +16,10 @@ use serde::Serialize;
 pub const WIRE_VERSION: u32 = 2;
 
 pub mod convert;
+pub mod domain;
 pub mod ports;
 
+pub use domain::{domain_config, domain_files, domain_prefix, remove_domain_files, DomainError};
 pub use flexhil_signals::{CommandOutcome, DriveState};
 
 /// Service names (under the run's domain prefix).
@@ -264,78 +266,6 @@ pub struct EventSample {
     pub value: f64,
 }
 
-/// Why a domain name was refused.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum DomainError {
-    /// Only ASCII letters, digits, `-` and `_`, 1 to 32 characters.
-    #[error("domain {0:?}: allowed are 1 to 32 ASCII letters, digits, '-' and '_'")]
-    Invalid(String),
-}
-
-/// The iceoryx2 prefix of a domain: `flexhil_<domain>_`.
-pub fn domain_prefix(domain: &str) -> Result<String, DomainError> {
-    let ok = !domain.is_empty()
-        && domain.len() <= 32
-        && domain
-            .bytes()
-            .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_');
-    if ok {
-        Ok(format!("flexhil_{domain}_"))
-    } else {
-        Err(DomainError::Invalid(domain.to_string()))
-    }
-}
-
-/// The iceoryx2 configuration of a domain: the default with the domain's prefix.
-pub fn domain_config(domain: &str) -> Result<Config, DomainError> {
-    let prefix = domain_prefix(domain)?;
-    let mut c = Config::default();
-    c.global.prefix =
-        FileName::new(prefix.as_bytes()).map_err(|_| DomainError::Invalid(domain.to_string()))?;
-    Ok(c)
-}
-
-/// Remove every file of a domain from `/dev/shm` (what iceoryx2 leaves behind when a domain is
-/// finished, or when a process was killed). Returns how many were removed.
-pub fn remove_domain_files(domain: &str) -> std::io::Result<usize> {
-    let prefix = domain_prefix(domain).map_err(std::io::Error::other)?;
-    let mut n = 0;
-    for dir in ["/dev/shm", "/tmp/iceoryx2"] {
-        let Ok(entries) = std::fs::read_dir(dir) else {
-            continue;
-        };
-        for e in entries.flatten() {
-            if e.file_name().to_string_lossy().starts_with(&prefix) {
-                let p = e.path();
-                let r = if p.is_dir() {
-                    std::fs::remove_dir_all(&p)
-                } else {
-                    std::fs::remove_file(&p)
-                };
-                if r.is_ok() {
-                    n += 1;
-                }
-            }
-        }
-    }
-    Ok(n)
-}
-
-/// Files of a domain still in `/dev/shm` (for tests and the launcher's final check).
-pub fn domain_files(domain: &str) -> Vec<std::path::PathBuf> {
-    let Ok(prefix) = domain_prefix(domain) else {
-        return Vec::new();
-    };
-    std::fs::read_dir("/dev/shm")
-        .map(|d| {
-            d.flatten()
-                .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
-                .map(|e| e.path())
-                .collect()
-        })
-        .unwrap_or_default()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -377,13 +307,5 @@ mod tests {
         }
         assert_eq!(EventKind::from_code(10), Some(EventKind::Activated));
         assert_eq!(EventKind::from_code(99), None);
-    }
-
-    #[test]
-    fn domains_are_checked() {
-        assert_eq!(domain_prefix("run42").unwrap(), "flexhil_run42_");
-        assert!(domain_prefix("").is_err());
-        assert!(domain_prefix("a/b").is_err());
-        assert!(domain_config("t-1_x").is_ok());
     }
 }

@@ -62,7 +62,7 @@ pub enum PortError {
     WaitSet(#[from] iceoryx2::waitset::WaitSetCreateError),
     /// A publish–subscribe service could not be opened (`IncompatibleTypes`: a peer speaks
     /// another wire version or layout).
-    #[error("opening service {service}: {source}")]
+    #[error("opening service {service}: {source:?}{}", service_hint(source))]
     Service {
         /// The service.
         service: &'static str,
@@ -117,11 +117,52 @@ pub enum PortError {
     Send(#[from] iceoryx2::port::SendError),
 }
 
-/// A node of the domain, named for the process, with signal handling disabled.
+/// What a failure to open a service most likely means, for the message.
+fn service_hint(
+    e: &iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError,
+) -> &'static str {
+    use iceoryx2::service::builder::publish_subscribe::{
+        PublishSubscribeCreateError as C, PublishSubscribeOpenError as O,
+        PublishSubscribeOpenOrCreateError as E,
+    };
+    match e {
+        E::PublishSubscribeOpenError(O::IncompatibleTypes) => {
+            ": a peer speaks another wire version or sample layout"
+        }
+        E::PublishSubscribeOpenError(O::IncompatibleAttributes)
+        | E::PublishSubscribeOpenError(O::IncompatibleOverflowBehavior)
+        | E::PublishSubscribeOpenError(O::DoesNotSupportRequestedMinBufferSize)
+        | E::PublishSubscribeOpenError(O::DoesNotSupportRequestedAmountOfPublishers)
+        | E::PublishSubscribeOpenError(O::DoesNotSupportRequestedAmountOfSubscribers) => {
+            ": a peer opened it with other QoS settings (see docs/driver-contract.md)"
+        }
+        E::PublishSubscribeOpenError(O::HangsInCreation)
+        | E::PublishSubscribeCreateError(C::HangsInCreation)
+        | E::PublishSubscribeOpenError(O::ServiceInCorruptedState)
+        | E::PublishSubscribeCreateError(C::ServiceInCorruptedState) => {
+            ": the domain's shared memory is stale or was removed under a live run \
+             (`flexhil clean --domain D` once no process of it is alive)"
+        }
+        E::PublishSubscribeOpenError(O::ExceedsMaxNumberOfNodes)
+        | E::PublishSubscribeOpenError(O::DoesNotSupportRequestedAmountOfNodes) => {
+            ": too many processes in this domain (is another run using it?)"
+        }
+        E::PublishSubscribeOpenError(O::InsufficientPermissions)
+        | E::PublishSubscribeCreateError(C::InsufficientPermissions) => {
+            ": the domain belongs to another user"
+        }
+        _ => "",
+    }
+}
+
+/// A node of the domain, named for the process, with signal handling disabled. Refuses a
+/// domain whose shared memory belongs to another user, and leaves the domain's files
+/// owner-only (`crate::domain::secure`).
 pub fn node(domain: &str, name: &str) -> Result<Node<ipc::Service>, PortError> {
     let config = domain_config(domain)?;
     let node_name = NodeName::new(name).map_err(|_| PortError::Name(name.to_string()))?;
-    NodeBuilder::new()
+    crate::domain::check_owner(domain)?;
+    let node = NodeBuilder::new()
         .config(&config)
         .name(&node_name)
         .signal_handling_mode(SignalHandlingMode::Disabled)
@@ -130,7 +171,9 @@ pub fn node(domain: &str, name: &str) -> Result<Node<ipc::Service>, PortError> {
             name: name.to_string(),
             domain: domain.to_string(),
             source,
-        })
+        })?;
+    crate::domain::secure(domain);
+    Ok(node)
 }
 
 /// A wait set with signal handling disabled.

@@ -1,0 +1,333 @@
+//! A domain: the iceoryx2 prefix `flexhil_<domain>_` under which one run's services, nodes and
+//! shared memory live, and the rules that keep runs from harming each other.
+//!
+//! - A domain with a live node is in use: [`live_nodes`] names its processes, and the launcher
+//!   refuses to start a run there.
+//! - Clean-up ([`clean`]) asks iceoryx2 which nodes are dead and removes only their resources;
+//!   the domain's remaining files (the `global_mgmt` counter, sockets, tags) are removed only
+//!   when no node of the domain is alive any more.
+//! - A domain file owned by another user (planted first to block or spy on the domain) is
+//!   refused ([`check_owner`]), and the node-id counter iceoryx2 creates world-writable is made
+//!   owner-only ([`secure`]).
+
+use iceoryx2::node::{NodeListFailure, NodeState, NodeView};
+use iceoryx2::prelude::*;
+use std::os::unix::fs::{MetadataExt, PermissionsExt};
+use std::path::{Path, PathBuf};
+
+/// Why a domain name was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DomainError {
+    /// Only ASCII letters, digits, `-` and `_`, 1 to 32 characters.
+    #[error("domain {0:?}: allowed are 1 to 32 ASCII letters, digits, '-' and '_'")]
+    Invalid(String),
+    /// A file of the domain belongs to another user.
+    #[error(
+        "domain {domain}: {path} belongs to uid {owner_uid}, not to you (uid {own_uid}): \
+         another user holds this domain; pick another --domain"
+    )]
+    NotOwned {
+        /// The domain.
+        domain: String,
+        /// The file.
+        path: PathBuf,
+        /// Its owner.
+        owner_uid: u32,
+        /// The caller's effective uid.
+        own_uid: u32,
+    },
+    /// iceoryx2 could not list the domain's nodes.
+    #[error("domain {domain}: listing its nodes: {source:?}")]
+    List {
+        /// The domain.
+        domain: String,
+        /// iceoryx2's error.
+        source: NodeListFailure,
+    },
+}
+
+/// The iceoryx2 prefix of a domain: `flexhil_<domain>_`.
+pub fn domain_prefix(domain: &str) -> Result<String, DomainError> {
+    let ok = !domain.is_empty()
+        && domain.len() <= 32
+        && domain
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_');
+    if ok {
+        Ok(format!("flexhil_{domain}_"))
+    } else {
+        Err(DomainError::Invalid(domain.to_string()))
+    }
+}
+
+/// The iceoryx2 configuration of a domain: the default with the domain's prefix.
+pub fn domain_config(domain: &str) -> Result<Config, DomainError> {
+    let prefix = domain_prefix(domain)?;
+    let mut c = Config::default();
+    c.global.prefix =
+        FileName::new(prefix.as_bytes()).map_err(|_| DomainError::Invalid(domain.to_string()))?;
+    Ok(c)
+}
+
+/// A live node of a domain.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LiveNode {
+    /// Its process.
+    pub pid: i32,
+    /// The node's name (`plant`, `controller`, … for flexhil's processes).
+    pub name: String,
+    /// The process's executable.
+    pub executable: String,
+}
+
+impl std::fmt::Display for LiveNode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "pid {} ({}, node {:?})",
+            self.pid, self.executable, self.name
+        )
+    }
+}
+
+/// What [`clean`] did.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Cleanup {
+    /// Dead nodes whose resources iceoryx2 removed.
+    pub dead_nodes: usize,
+    /// Files removed once no node was alive.
+    pub files: usize,
+    /// Nodes still alive: their files were left alone.
+    pub live: Vec<LiveNode>,
+}
+
+fn each_node(domain: &str, mut f: impl FnMut(NodeState<ipc::Service>)) -> Result<(), DomainError> {
+    let config = domain_config(domain)?;
+    Node::<ipc::Service>::list(&config, |state| {
+        f(state);
+        CallbackProgression::Continue
+    })
+    .map_err(|source| DomainError::List {
+        domain: domain.to_string(),
+        source,
+    })
+}
+
+fn live_of(view: &impl NodeView) -> LiveNode {
+    match view.details() {
+        Some(d) => LiveNode {
+            pid: d.process_id().value(),
+            name: d.name().as_str().to_string(),
+            executable: d.executable().to_string(),
+        },
+        None => LiveNode {
+            pid: 0,
+            name: String::new(),
+            executable: "?".into(),
+        },
+    }
+}
+
+/// The domain's live nodes other than this process's own.
+pub fn live_nodes(domain: &str) -> Result<Vec<LiveNode>, DomainError> {
+    let me = std::process::id() as i32;
+    let mut live = Vec::new();
+    each_node(domain, |s| {
+        if let NodeState::Alive(v) = s {
+            let n = live_of(&v);
+            if n.pid != me {
+                live.push(n);
+            }
+        }
+    })?;
+    Ok(live)
+}
+
+/// Remove what dead nodes of the domain left (iceoryx2 tells them apart from live ones), then,
+/// if no node is alive (this process's own nodes count: drop them first), every remaining file
+/// of the domain.
+pub fn clean(domain: &str) -> Result<Cleanup, DomainError> {
+    let prefix = domain_prefix(domain)?;
+    let mut out = Cleanup::default();
+    let mut dead = Vec::new();
+    each_node(domain, |s| match s {
+        NodeState::Alive(v) => out.live.push(live_of(&v)),
+        NodeState::Dead(v) => dead.push(v),
+        NodeState::Inaccessible(_) | NodeState::Undefined(_) => {}
+    })?;
+    for v in dead {
+        if v.try_remove_stale_resources().is_ok() {
+            out.dead_nodes += 1;
+        }
+    }
+    if out.live.is_empty() {
+        for p in files_with_prefix(&prefix) {
+            if std::fs::remove_file(&p).is_ok() {
+                out.files += 1;
+            }
+        }
+        remove_empty_node_dirs();
+    }
+    Ok(out)
+}
+
+/// Every file of a domain: shared memory, sockets, service and node tags.
+pub fn files(domain: &str) -> Vec<PathBuf> {
+    match domain_prefix(domain) {
+        Ok(p) => files_with_prefix(&p),
+        Err(_) => Vec::new(),
+    }
+}
+
+/// iceoryx2's root folder (sockets, `services/`, `nodes/<id>/`).
+fn root_dir() -> PathBuf {
+    PathBuf::from(Config::default().global.root_path().to_string())
+}
+
+fn matching(dir: &Path, prefix: &str, out: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let is_file = e.file_type().is_ok_and(|t| !t.is_dir());
+        if is_file && e.file_name().to_string_lossy().starts_with(prefix) {
+            out.push(e.path());
+        }
+    }
+}
+
+fn files_with_prefix(prefix: &str) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let root = root_dir();
+    matching(Path::new("/dev/shm"), prefix, &mut out);
+    matching(&root, prefix, &mut out);
+    matching(&root.join("services"), prefix, &mut out);
+    if let Ok(nodes) = std::fs::read_dir(root.join("nodes")) {
+        for n in nodes.flatten() {
+            matching(&n.path(), prefix, &mut out);
+        }
+    }
+    out
+}
+
+/// A node folder left empty once its domain's files are gone.
+fn remove_empty_node_dirs() {
+    if let Ok(nodes) = std::fs::read_dir(root_dir().join("nodes")) {
+        for n in nodes.flatten() {
+            // fails, harmlessly, for every folder that still holds files
+            let _ = std::fs::remove_dir(n.path());
+        }
+    }
+}
+
+/// Refuse a domain whose shared memory another user created.
+pub fn check_owner(domain: &str) -> Result<(), DomainError> {
+    let prefix = domain_prefix(domain)?;
+    // SAFETY: geteuid has no preconditions.
+    let own_uid = unsafe { libc::geteuid() };
+    let mut shm = Vec::new();
+    matching(Path::new("/dev/shm"), &prefix, &mut shm);
+    for path in shm {
+        if let Ok(m) = std::fs::metadata(&path) {
+            if m.uid() != own_uid {
+                return Err(DomainError::NotOwned {
+                    domain: domain.to_string(),
+                    path,
+                    owner_uid: m.uid(),
+                    own_uid,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Make the domain's files that others could write (iceoryx2 creates its node-id counter
+/// `…global_mgmt` with mode 0666) owner-only: every process of a domain runs as one user.
+pub fn secure(domain: &str) {
+    let Ok(prefix) = domain_prefix(domain) else {
+        return;
+    };
+    // SAFETY: geteuid has no preconditions.
+    let own_uid = unsafe { libc::geteuid() };
+    let mut shm = Vec::new();
+    matching(Path::new("/dev/shm"), &prefix, &mut shm);
+    for path in shm {
+        if let Ok(m) = std::fs::metadata(&path) {
+            let mode = m.permissions().mode();
+            if m.uid() == own_uid && mode & 0o077 != 0 {
+                let _ =
+                    std::fs::set_permissions(&path, std::fs::Permissions::from_mode(mode & 0o700));
+            }
+        }
+    }
+}
+
+/// Remove every file of a domain, alive or not (tests that own the whole domain, after they
+/// have reaped every process of it). Returns how many were removed.
+pub fn remove_domain_files(domain: &str) -> std::io::Result<usize> {
+    let n = clean(domain).map_err(std::io::Error::other)?;
+    let mut removed = n.files;
+    if !n.live.is_empty() {
+        for p in files(domain) {
+            if std::fs::remove_file(&p).is_ok() {
+                removed += 1;
+            }
+        }
+    }
+    Ok(removed)
+}
+
+/// Files of a domain still in `/dev/shm` (the launcher's final check).
+pub fn domain_files(domain: &str) -> Vec<PathBuf> {
+    let Ok(prefix) = domain_prefix(domain) else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    matching(Path::new("/dev/shm"), &prefix, &mut out);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_live_node_is_seen_and_its_files_survive_clean_up() {
+        let d = format!("dt{}a", std::process::id());
+        let node = crate::ports::node(&d, "holder").unwrap();
+        // our own node is not "another" live node
+        assert!(live_nodes(&d).unwrap().is_empty());
+        // but it is alive: clean-up leaves its files
+        let c = clean(&d).unwrap();
+        assert_eq!(c.live.len(), 1, "{c:?}");
+        assert_eq!(c.live[0].name, "holder");
+        assert_eq!(c.files, 0);
+        assert!(!domain_files(&d).is_empty());
+        drop(node);
+        let c = clean(&d).unwrap();
+        assert!(c.live.is_empty());
+        assert!(files(&d).is_empty(), "{:?}", files(&d));
+    }
+
+    #[test]
+    fn the_node_counter_is_owner_only() {
+        let d = format!("dt{}b", std::process::id());
+        let node = crate::ports::node(&d, "holder").unwrap();
+        for p in domain_files(&d) {
+            let mode = std::fs::metadata(&p).unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode & 0o077, 0, "{} has mode {mode:o}", p.display());
+        }
+        check_owner(&d).unwrap();
+        drop(node);
+        clean(&d).unwrap();
+    }
+
+    #[test]
+    fn domains_are_checked() {
+        assert_eq!(domain_prefix("run42").unwrap(), "flexhil_run42_");
+        assert!(domain_prefix("").is_err());
+        assert!(domain_prefix("a/b").is_err());
+        assert!(domain_config("t-1_x").is_ok());
+    }
+}

@@ -1,0 +1,305 @@
+//! The fault suite: each fault injected into the real processes of a run, and what must hold
+//! afterwards (`docs/reliability.md` keeps the table of fault × expected × measured).
+
+use crate::common::*;
+use serde_json::Value;
+use std::os::unix::fs::PermissionsExt;
+use std::time::{Duration, Instant};
+
+/// The pid of the child `name` (`recorder`, `controller`, `plant-emulator`) of domain `d`.
+fn child_pid(d: &str, name: &str) -> i32 {
+    let t = Instant::now();
+    loop {
+        let found = processes_with(d).into_iter().find(|p| {
+            std::fs::read(format!("/proc/{p}/cmdline"))
+                .map(|c| {
+                    let argv0 = c.split(|b| *b == 0).next().unwrap_or_default();
+                    argv0.ends_with(format!("/{name}").as_bytes())
+                })
+                .unwrap_or(false)
+        });
+        if let Some(p) = found {
+            return p as i32;
+        }
+        assert!(t.elapsed() < Duration::from_secs(20), "no {name} of {d}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Wait until the run's four processes are up and the drive is active.
+fn wait_running(d: &str, out: &std::path::Path) {
+    let t = Instant::now();
+    while (processes_with(d).len() < 4 || !out.join("driver.log").exists())
+        && t.elapsed() < Duration::from_secs(20)
+    {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(800));
+}
+
+fn kill(pid: i32, sig: i32) {
+    // SAFETY: signalling a process of the run under test.
+    unsafe { libc::kill(pid, sig) };
+}
+
+fn u(v: &Value, k: &str) -> u64 {
+    v[k].as_u64().unwrap_or_else(|| panic!("{k} in {v}"))
+}
+
+#[test]
+fn a_second_run_on_a_live_domain_is_refused_at_once_and_the_first_is_unharmed() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out_a, out_b) = (dir.path().join("a"), dir.path().join("b"));
+    let d = domain("busy");
+    let a = spawn_run(&["--duration", "4", "--no-rt"], &d, &out_a);
+    wait_running(&d, &out_a);
+    // what a run creates is its owner's alone
+    for f in flexhil_wire::domain::files(&d) {
+        let mode = std::fs::metadata(&f).unwrap().permissions().mode();
+        assert_eq!(
+            mode & 0o077,
+            0,
+            "{} is mode {:o}",
+            f.display(),
+            mode & 0o777
+        );
+    }
+    let t = Instant::now();
+    let b = flexhil_run(&[
+        "--duration",
+        "2",
+        "--no-rt",
+        "--domain",
+        &d,
+        "--out",
+        out_b.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&b.stderr);
+    assert_eq!(b.status.code(), Some(2), "{err}");
+    assert!(
+        t.elapsed() < Duration::from_secs(3),
+        "refused only after {:?}",
+        t.elapsed()
+    );
+    assert!(err.contains(&format!("domain {d} is in use by")), "{err}");
+    for who in ["controller", "recorder", "plant-emulator"] {
+        assert!(err.contains(who), "{who} not named: {err}");
+    }
+    assert!(!out_b.exists(), "the refused run created its folder");
+    // the first run did not notice
+    let o = a.wait_with_output().unwrap();
+    assert_completed(&o);
+    let rec = report(&out_a, "recorder.json");
+    assert_eq!(rec["total_gaps"], 0, "{rec}");
+    let plant = report(&out_a, "timing-driver.json");
+    assert_eq!(
+        counter(&plant, "samples_published"),
+        rec["streams"][0]["received"].as_u64().unwrap()
+    );
+    assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
+}
+
+#[test]
+fn a_killed_recorder_costs_the_loop_nothing_and_its_recording_is_recovered() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let d = domain("recdie");
+    let run = spawn_run(&["--duration", "4", "--no-rt"], &d, &out);
+    wait_running(&d, &out);
+    std::thread::sleep(Duration::from_millis(700));
+    kill(child_pid(&d, "recorder"), libc::SIGKILL);
+    let o = run.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    // the loop ran to the end; the lost recording is a fault of the run: exit 3
+    assert_eq!(assert_completed(&o), 3, "{stdout}");
+    assert!(
+        stdout.contains("recorder ended before it was asked to stop"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("samples lost by the recorder"), "{stdout}");
+    assert!(stdout.contains("the recording was cut short"), "{stdout}");
+    let plant = report(&out, "timing-driver.json");
+    let ticks = counter(&plant, "samples_published");
+    assert!(ticks > 3000, "the drive stopped early: {ticks} ticks");
+    // generous: misses come from the VM's stalls, not from the dead recorder
+    assert!(
+        u(&plant, "deadline_misses") * 50 < ticks,
+        "{} misses in {ticks} ticks",
+        u(&plant, "deadline_misses")
+    );
+    // every flushed chunk survives, in a file every MCAP reader opens
+    let fixed = out.join("run.recovered.mcap");
+    let counts = flexhil_recording::count_messages(&fixed).unwrap();
+    let sensor = counts["flexhil/sensor"];
+    assert!(
+        sensor > 500 && sensor < ticks,
+        "{sensor} of {ticks} recovered"
+    );
+    if let Some(py) = python() {
+        let script = format!(
+            "from mcap.reader import make_reader\n\
+             r = make_reader(open({:?}, 'rb'))\n\
+             print(sum(1 for _ in r.iter_messages(topics=['flexhil/sensor'])))",
+            fixed.display()
+        );
+        let p = std::process::Command::new(py)
+            .args(["-c", &script])
+            .output()
+            .unwrap();
+        assert!(p.status.success(), "{}", String::from_utf8_lossy(&p.stderr));
+        assert_eq!(
+            String::from_utf8_lossy(&p.stdout).trim(),
+            sensor.to_string()
+        );
+    }
+    // and `flexhil recover` says the same of the original
+    let again = dir.path().join("again.mcap");
+    let r = flexhil(&[
+        "recover",
+        out.join("run.mcap").to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert!(r.status.success(), "{text}");
+    assert!(text.contains("cut short"), "{text}");
+    assert_eq!(
+        flexhil_recording::count_messages(&again).unwrap()["flexhil/sensor"],
+        sensor
+    );
+    assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
+}
+
+#[test]
+fn a_killed_controller_engages_the_safe_action_within_the_hold_and_the_run_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let d = domain("ctldie");
+    let run = spawn_run(&["--duration", "4", "--no-rt"], &d, &out);
+    wait_running(&d, &out);
+    kill(child_pid(&d, "controller"), libc::SIGKILL);
+    let o = run.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "{stdout}");
+    assert!(
+        stdout.contains("result: a process failed (exit code 1)"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("controller ended before it was asked to stop"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("safe-action engagements"), "{stdout}");
+    // from the recording: the last applied command, then held ticks, then the safe action,
+    // flagged in the status bits, within hold_ticks (5) of the last command
+    let sensor = flexhil_recording::messages(&out.join("run.mcap"), "flexhil/sensor").unwrap();
+    let safe_bit = 1u64 << 4; // status::SAFE_ACTION
+    let last_applied = sensor
+        .iter()
+        .rposition(|s| u(s, "command") == 1)
+        .expect("commands were applied");
+    let first_safe = sensor[last_applied..]
+        .iter()
+        .position(|s| u(s, "command") == 3 && u(s, "status") & safe_bit != 0)
+        .expect("the safe action engaged and was flagged");
+    let dt_ms = (u(&sensor[last_applied + first_safe], "t_mono_ns")
+        - u(&sensor[last_applied], "t_mono_ns")) as f64
+        * 1e-6;
+    assert!(
+        first_safe <= 7 && dt_ms <= 12.0,
+        "safe action {first_safe} ticks, {dt_ms:.1} ms after the last command"
+    );
+    assert!(sensor[last_applied + first_safe..]
+        .iter()
+        .all(|s| u(s, "status") & safe_bit != 0));
+    assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
+}
+
+#[test]
+fn a_killed_plant_fires_the_watchdog_and_the_run_names_the_dead_process() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let d = domain("plantdie");
+    let run = spawn_run(&["--duration", "4", "--no-rt"], &d, &out);
+    wait_running(&d, &out);
+    kill(child_pid(&d, "plant-emulator"), libc::SIGKILL);
+    let o = run.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "{stdout}");
+    assert!(
+        stdout.contains("driver ended before it was asked to stop"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("controller watchdog firings"), "{stdout}");
+    let ctl = report(&out, "timing-controller.json");
+    assert!(counter(&ctl, "watchdog_fired") >= 1, "{ctl}");
+    assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
+}
+
+#[test]
+fn a_killed_launcher_leaves_no_process_and_no_file_and_the_domain_is_reusable() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let d = domain("lnchdie");
+    let mut run = spawn_run(&["--duration", "30", "--no-rt"], &d, &out);
+    wait_running(&d, &out);
+    kill(run.id() as i32, libc::SIGKILL);
+    let _ = run.wait();
+    let t = Instant::now();
+    while !(processes_with(&d).is_empty() && shm_files(&d).is_empty()) {
+        assert!(
+            t.elapsed() < Duration::from_secs(15),
+            "left: {:?} {:?}",
+            processes_with(&d),
+            shm_files(&d)
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let again = dir.path().join("again");
+    let o = flexhil_run(&[
+        "--duration",
+        "1",
+        "--no-rt",
+        "--domain",
+        &d,
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    assert_completed(&o);
+    assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
+}
+
+#[test]
+fn a_run_folder_that_holds_a_run_is_not_overwritten() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("config.toml"), "# an earlier run\n").unwrap();
+    let d = domain("reuse");
+    let o = flexhil_run(&[
+        "--duration",
+        "1",
+        "--domain",
+        &d,
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("holds an earlier run"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("config.toml")).unwrap(),
+        "# an earlier run\n"
+    );
+    assert!(shm_files(&d).is_empty());
+}
+
+#[test]
+fn a_standalone_driver_leaves_nothing_behind() {
+    let d = domain("alone");
+    let o = std::process::Command::new(bin("plant-emulator"))
+        .args(["--domain", &d, "--duration", "0.3", "--no-rt"])
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
+}
