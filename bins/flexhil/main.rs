@@ -204,6 +204,14 @@ fn sim(
         None => sim.run(d, |r| metrics.add(&r.truth)),
     };
     println!("{summary}");
+    if let Some(t) = summary.numerical_fault_at_s {
+        eprintln!(
+            "error: the plant's state went non-finite at t = {t:.4} s (NUMERICAL_FAULT; it held its \
+             last good state from then on): the run's figures are not to be trusted; try a \
+             smaller timing.max_step_s"
+        );
+        return Ok(ExitCode::from(1));
+    }
     if d > metrics.from_s {
         println!("{}", metrics.figures());
     }

@@ -317,8 +317,9 @@ impl HybridLaw {
         let de1 = dnu1d - thd[0];
         let eps1 = g.kp_n_m_per_rad * e1 + g.kd_n_m_s_per_rad * de1;
         // bumpless transfer: integrate and learn only from intervals our own command drove
-        // (an inactive drive, a held command or the safe action say nothing of the law)
-        let applied = m.command.applied();
+        // (an inactive drive, a held command or the safe action say nothing of the law), and
+        // never from an implausible sample (a faulty sensor must not poison the networks)
+        let applied = m.command.applied() && m.plausible();
         if applied {
             self.int_e1 += e1 * dt;
         }

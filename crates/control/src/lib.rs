@@ -13,7 +13,7 @@ pub mod pd_hold;
 pub mod rnn;
 pub mod weights;
 
-pub use flexhil_signals::{Measurement, TorqueCommand};
+pub use flexhil_signals::{CommandOutcome, Measurement, TorqueCommand};
 
 /// A controller of the arm.
 pub trait Controller {

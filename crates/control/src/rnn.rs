@@ -38,6 +38,34 @@ pub enum WeightsError {
     /// A weight is NaN or infinite.
     #[error("saved weights contain a non-finite value")]
     NonFinite,
+    /// A weight is beyond [`MAX_ABS_WEIGHT`]: the network diverged (or learned from a faulty
+    /// sensor); such weights are neither saved nor loaded.
+    #[error(
+        "a weight is {value:e}, beyond the bound of ±{MAX_ABS_WEIGHT:e}: the network diverged"
+    )]
+    OutOfBound {
+        /// The offending weight.
+        value: f64,
+    },
+}
+
+/// The largest magnitude of any saved or loaded weight. The paper's networks settle at weights
+/// of order 1–100 (output weights in N·m); beyond 1e6 a network has diverged.
+pub const MAX_ABS_WEIGHT: f64 = 1.0e6;
+
+impl Weights {
+    /// Finite and within [`MAX_ABS_WEIGHT`].
+    pub fn check(&self) -> Result<(), WeightsError> {
+        for &x in self.w1.iter().flatten().chain(&self.w2).chain(&self.w3) {
+            if !x.is_finite() {
+                return Err(WeightsError::NonFinite);
+            }
+            if x.abs() > MAX_ABS_WEIGHT {
+                return Err(WeightsError::OutOfBound { value: x });
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Learning-rate settings of Theorem 1 and eqs. (44)–(45).
@@ -236,15 +264,7 @@ impl DiagonalRnn {
                 return Err(WeightsError::Size { got, want: self.h });
             }
         }
-        let finite =
-            w.w1.iter()
-                .flatten()
-                .chain(&w.w2)
-                .chain(&w.w3)
-                .all(|x| x.is_finite());
-        if !finite {
-            return Err(WeightsError::NonFinite);
-        }
+        w.check()?;
         self.w1[..self.h].copy_from_slice(&w.w1);
         self.w2[..self.h].copy_from_slice(&w.w2);
         self.w3[..self.h].copy_from_slice(&w.w3);

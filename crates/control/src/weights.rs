@@ -67,6 +67,12 @@ pub fn save(c: &AnyController, path: &Path) -> Result<(), WeightsFileError> {
         return Err(WeightsFileError::NotRnn);
     };
     let w = law.weights().ok_or(WeightsFileError::NotRnn)?;
+    for net in &w {
+        net.check().map_err(|source| WeightsFileError::Mismatch {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    }
     let text = serde_json::to_string_pretty(&w).expect("weights serialise");
     std::fs::write(path, text).map_err(|source| WeightsFileError::Io {
         path: path.to_path_buf(),

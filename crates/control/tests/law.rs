@@ -104,3 +104,47 @@ fn the_force_row_feeds_forward_the_static_torque() {
     assert!((tau[1] - 10.0 * grad[1]).abs() < 1e-9);
     assert!((c.telemetry().force_estimate_n - 10.0).abs() < 1e-12);
 }
+
+/// The attack: samples of 1e200 after a normal start. The networks' weights must not
+/// move (nothing is learned from an implausible sample), and weights beyond the bound are
+/// refused when saved or loaded.
+#[test]
+fn implausible_samples_are_not_learned_from_and_diverged_weights_are_neither_saved_nor_loaded() {
+    use flexhil_control::rnn::{WeightsError, MAX_ABS_WEIGHT};
+    let mut c = law(true);
+    let normal = |k: usize| Measurement {
+        t_s: k as f64 * 1e-3,
+        theta_rad: [0.6, 1.08],
+        command: flexhil_control::CommandOutcome::Applied,
+        ..Default::default()
+    };
+    for k in 0..200 {
+        c.step(&normal(k));
+    }
+    let before = c.weights().unwrap();
+    for k in 200..400 {
+        let mut m = normal(k);
+        m.theta_rad = [1e200, -1e200];
+        m.dtheta_rad_per_s = [1e200, 1e200];
+        m.tip_force_axial_n = 1e200;
+        assert!(!m.plausible());
+        let tau = c.step(&m).tau_n_m;
+        assert!(tau.iter().all(|t| t.is_finite() && t.abs() <= 20.0));
+    }
+    assert_eq!(c.weights().unwrap(), before, "learned from 1e200 samples");
+    // learning resumes on plausible samples
+    for k in 400..600 {
+        c.step(&normal(k));
+    }
+    assert_ne!(c.weights().unwrap(), before);
+
+    let mut w = c.weights().unwrap();
+    w[0].w3[0] = 1e205;
+    assert_eq!(w[0].check(), Err(WeightsError::OutOfBound { value: 1e205 }));
+    assert_eq!(
+        c.set_weights(&w),
+        Err(WeightsError::OutOfBound { value: 1e205 })
+    );
+    w[0].w3[0] = MAX_ABS_WEIGHT;
+    assert_eq!(c.set_weights(&w), Ok(true));
+}

@@ -212,6 +212,9 @@ pub struct EventCounts {
     pub version_mismatches: u64,
     /// `DeadlineMiss` events.
     pub deadline_misses: u64,
+    /// `Deactivated` events into the fault state (the drive's own fault, e.g. a numerical
+    /// fault of the emulator).
+    pub drive_faults: u64,
 }
 
 impl EventCounts {
@@ -222,6 +225,9 @@ impl EventCounts {
             Some(EventKind::CommandRefused) => self.commands_refused += 1,
             Some(EventKind::VersionMismatch) => self.version_mismatches += 1,
             Some(EventKind::DeadlineMiss) => self.deadline_misses += 1,
+            Some(EventKind::Deactivated) if e.code == flexhil_wire::DriveState::Fault as u32 => {
+                self.drive_faults += 1
+            }
             _ => {}
         }
     }
@@ -247,6 +253,8 @@ pub struct Faults {
     pub deadline_misses: u64,
     /// Ticks skipped by a late driver.
     pub skipped_ticks: u64,
+    /// The drive went to its fault state (torque off).
+    pub drive_faults: u64,
 }
 
 impl Faults {
@@ -258,6 +266,7 @@ impl Faults {
             + self.commands_foreign
             + self.version_mismatches
             + self.lost_samples
+            + self.drive_faults
             > 0
     }
 }
@@ -305,6 +314,7 @@ impl RunOutcome {
                 .unwrap_or(0)
                 .max(self.events.deadline_misses),
             skipped_ticks: t("driver").map(|r| r.skipped_ticks).unwrap_or(0),
+            drive_faults: self.events.drive_faults,
         }
     }
 
@@ -715,6 +725,10 @@ impl std::fmt::Display for RunOutcome {
                 "samples of another wire version, dropped",
             ),
             (faults.lost_samples, "samples lost by the recorder"),
+            (
+                faults.drive_faults,
+                "drive faults (torque off; see driver.log)",
+            ),
         ] {
             if n > 0 {
                 fault_lines.push(format!("{n} {what}"));

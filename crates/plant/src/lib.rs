@@ -270,6 +270,27 @@ impl AnyPlant {
         Ok((p, modes))
     }
 
+    /// See [`Plant::set_time_s`].
+    pub fn set_time_s(&mut self, t_s: f64) {
+        dispatch!(self, p => p.set_time_s(t_s))
+    }
+
+    /// See [`Plant::applied_torque_n_m`].
+    #[inline]
+    pub fn applied_torque_n_m(&self) -> [f64; 2] {
+        dispatch!(self, p => p.applied_torque_n_m())
+    }
+
+    /// See [`Plant::highest_frequency_rad_per_s`].
+    pub fn highest_frequency_rad_per_s(&self) -> f64 {
+        dispatch!(self, p => p.highest_frequency_rad_per_s())
+    }
+
+    /// See [`Plant::substep_bound_s`].
+    pub fn substep_bound_s(&self) -> f64 {
+        dispatch!(self, p => p.substep_bound_s())
+    }
+
     /// See [`Plant::advance`].
     #[inline]
     pub fn advance(&mut self, dt_s: f64, tau_n_m: [f64; 2]) -> u32 {

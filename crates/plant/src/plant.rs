@@ -9,6 +9,9 @@ use crate::modes::BeamModes;
 use crate::{PlantError, PlantSpec, Trig, Truth};
 use flexhil_signals::status;
 
+/// The largest `ω·h` of an RK4 substep (see [`Plant::new`]).
+pub const MAX_OMEGA_H: f64 = 1.0;
+
 /// The arm with `N − 2` flexible modes: constants, contact and the true state.
 #[derive(Debug, Clone)]
 pub struct Plant<const N: usize> {
@@ -20,6 +23,8 @@ pub struct Plant<const N: usize> {
     geometry: ContactGeometry,
     contact: ContactModel,
     torque_limit_n_m: [f64; 2],
+    /// The RK4 substep bound: the configured maximum, or less for a stiff beam
+    /// ([`Plant::highest_frequency_rad_per_s`]).
     max_step_s: f64,
     t_s: f64,
     z: SVector<f64, N>,
@@ -81,7 +86,7 @@ impl<const N: usize> Plant<N> {
             damping[2 + i] =
                 2.0 * spec.arm.modal_damping_ratio * modes.omega_rad_per_s[i] * modes.mass_kg[i][i];
         }
-        Plant {
+        let mut p = Plant {
             inertia,
             stiffness,
             damping,
@@ -95,7 +100,56 @@ impl<const N: usize> Plant<N> {
             tau_n_m: [0.0; 2],
             f_n: 0.0,
             cached: None,
+        };
+        // RK4 is stable for ω·h < 2√2 on an undamped mode; ω·h ≤ 1 keeps the highest mode's
+        // phase error per step below 1/120 rad and the convergence test's 4th order intact.
+        let omega = p.highest_frequency_rad_per_s();
+        if omega.is_finite() && omega > 0.0 {
+            p.max_step_s = p.max_step_s.min(MAX_OMEGA_H / omega);
         }
+        p
+    }
+
+    /// The RK4 substep bound in use, s: the configured `timing.max_step_s`, or `1/ω_max` if
+    /// the beam is stiffer than that step can follow.
+    pub fn substep_bound_s(&self) -> f64 {
+        self.max_step_s
+    }
+
+    /// The arm's highest natural frequency without contact, rad/s: `√λ_max(M⁻¹·K)` by power
+    /// iteration, the largest over link-2 angles of 0, ±π/2 and π (the coupling of the beam
+    /// to the joints, through `M`, raises it above the clamped beam's `ω_n`). Zero for a
+    /// rigid arm.
+    pub fn highest_frequency_rad_per_s(&self) -> f64 {
+        if N <= 2 {
+            return 0.0;
+        }
+        let mut best = 0.0f64;
+        for th2 in [
+            0.0,
+            std::f64::consts::FRAC_PI_2,
+            -std::f64::consts::FRAC_PI_2,
+            std::f64::consts::PI,
+        ] {
+            let mut z = SVector::<f64, N>::zeros();
+            z[1] = th2;
+            let Some(f) = self.inertia.factor(&z, &Trig::of(z.as_slice())) else {
+                continue;
+            };
+            let mut x = SVector::<f64, N>::from_element(1.0);
+            let mut lambda = 0.0;
+            for _ in 0..500 {
+                let y = f.solve(&self.stiffness.component_mul(&x));
+                let n = y.norm();
+                if !(n.is_finite() && n > 0.0) {
+                    break;
+                }
+                lambda = n / x.norm();
+                x = y / n;
+            }
+            best = best.max(lambda.sqrt());
+        }
+        best
     }
 
     /// Equations of motion (`docs/dynamics.md`): `M·z̈ = Q − h − K·z − D·ż − f_n·∇Ω`, with
@@ -318,6 +372,18 @@ impl<const N: usize> Plant<N> {
     }
 
     /// Set the full state; `z` and `zd` must have `N` entries. Resets time to `t_s`.
+    /// Set the clock only (the offline simulator keeps `t = k·T` exactly instead of a sum of
+    /// steps, whose rounding drifts by a tick within seconds).
+    pub fn set_time_s(&mut self, t_s: f64) {
+        self.t_s = t_s;
+    }
+
+    /// The torque applied over the last interval (after saturation), N·m.
+    pub fn applied_torque_n_m(&self) -> [f64; 2] {
+        self.tau_n_m
+    }
+
+    /// Set the state; see [`AnyPlant::set_state`].
     pub fn set_state(&mut self, t_s: f64, z: &[f64], zd: &[f64]) {
         self.t_s = t_s;
         self.z = SVector::from_column_slice(z);

@@ -248,3 +248,75 @@ fn non_finite_torque_is_replaced_and_flagged() {
     let flags = p.advance(1e-3, [1e9, 0.0]);
     assert_ne!(flags & flexhil_signals::status::TORQUE_SATURATED, 0);
 }
+
+/// `√λ_max(M⁻¹K)` by an independent route: the symmetric form `L⁻¹·K·L⁻ᵀ` with `M = L·Lᵀ`,
+/// solved by nalgebra's symmetric eigen decomposition.
+fn omega_max_reference(p: &Plant<6>, th2: f64, k: &[f64]) -> f64 {
+    let mut z = nalgebra::SVector::<f64, 6>::zeros();
+    z[1] = th2;
+    let mm = p.mass_matrix_at(z.as_slice());
+    let m = nalgebra::DMatrix::from_fn(6, 6, |i, j| mm[(i, j)]);
+    let l = m.cholesky().unwrap().l();
+    let linv = l.try_inverse().unwrap();
+    let kd = nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(k));
+    let a = &linv * kd * linv.transpose();
+    let a = (&a + a.transpose()) * 0.5;
+    a.symmetric_eigenvalues().max().sqrt()
+}
+
+#[test]
+fn the_highest_frequency_matches_an_independent_eigen_solve_and_sets_the_substep() {
+    let mut s = spec(4, ContactModel::None, ForceModel::Physical);
+    s.arm.beam.ei_n_m2 = 5.0;
+    s.max_step_s = 1e-3;
+    let m = BeamModes::new(&s.arm.beam, 4).unwrap();
+    let p = Plant::<6>::new(&s, &m);
+    let mut k = vec![0.0, 0.0];
+    for i in 0..4 {
+        k.push(m.stiffness_n_per_m[i][i]);
+    }
+    let reference = [
+        0.0,
+        std::f64::consts::FRAC_PI_2,
+        -std::f64::consts::FRAC_PI_2,
+        std::f64::consts::PI,
+    ]
+    .iter()
+    .map(|&th2| omega_max_reference(&p, th2, &k))
+    .fold(0.0, f64::max);
+    let w = p.highest_frequency_rad_per_s();
+    assert!((w / reference - 1.0).abs() < 1e-6, "{w} vs {reference}");
+    // the coupled arm is stiffer than the clamped beam's highest mode
+    assert!(w >= m.omega_rad_per_s[3]);
+    // the step at the default 1 ms would be unstable (ω·h > 2√2): the bound follows ω
+    assert!(w * 1e-3 > 2.83, "ω_max = {w}");
+    assert!((p.substep_bound_s() - 1.0 / w).abs() < 1e-15);
+}
+
+#[test]
+fn a_stiff_beam_stays_bounded_without_a_numerical_fault() {
+    // the case: modes = 4, EI = 5 N·m², free motion, the default 1 ms step
+    let mut s = spec(4, ContactModel::None, ForceModel::Physical);
+    s.arm.beam.ei_n_m2 = 5.0;
+    s.max_step_s = 1e-3;
+    let m = BeamModes::new(&s.arm.beam, 4).unwrap();
+    let mut p = Plant::<6>::new(&s, &m);
+    let e0 = p.truth().energy_j;
+    let mut flags = 0;
+    for k in 0..2000 {
+        let tau = if k < 100 { [0.5, -0.3] } else { [0.0; 2] };
+        flags |= p.advance(1e-3, tau);
+    }
+    let t = p.truth();
+    assert_eq!(flags & flexhil_signals::status::NUMERICAL_FAULT, 0);
+    assert!(
+        t.tip_deflection_m.abs() < 0.05,
+        "|w_E| = {}",
+        t.tip_deflection_m
+    );
+    assert!(
+        t.energy_j.is_finite() && t.energy_j < e0 + 10.0,
+        "{}",
+        t.energy_j
+    );
+}

@@ -29,6 +29,37 @@ pub struct Measurement {
     pub command: CommandOutcome,
 }
 
+/// The largest readings a real arm of this kind can give; a sample beyond them is a sensor or
+/// driver fault, and the controller neither learns nor integrates from it (it still answers,
+/// its torque saturated). Angles may wind up, hence the generous angle bound.
+pub mod plausible {
+    /// `|θ|`, rad.
+    pub const ANGLE_RAD: f64 = 1.0e3;
+    /// `|θ̇|`, rad/s.
+    pub const RATE_RAD_PER_S: f64 = 1.0e3;
+    /// `|w_E|`, m.
+    pub const DEFLECTION_M: f64 = 10.0;
+    /// Tip force components, N.
+    pub const FORCE_N: f64 = 1.0e6;
+}
+
+impl Measurement {
+    /// Every reading finite and within [`plausible`].
+    pub fn plausible(&self) -> bool {
+        let within = |x: f64, b: f64| x.is_finite() && x.abs() <= b;
+        self.theta_rad
+            .iter()
+            .all(|&x| within(x, plausible::ANGLE_RAD))
+            && self
+                .dtheta_rad_per_s
+                .iter()
+                .all(|&x| within(x, plausible::RATE_RAD_PER_S))
+            && within(self.tip_deflection_m, plausible::DEFLECTION_M)
+            && within(self.tip_force_axial_n, plausible::FORCE_N)
+            && within(self.tip_force_transverse_n, plausible::FORCE_N)
+    }
+}
+
 /// The lifecycle state of a motor driver (ros2_control's inactive/active, CiA 402's
 /// "switched on" / "operation enabled" / "fault").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -35,6 +35,8 @@ pub struct Row {
     pub measurement: Measurement,
     /// The torque commanded for the coming interval, N·m (before saturation).
     pub tau_n_m: [f64; 2],
+    /// The torque the plant applied over the coming interval, N·m (after saturation).
+    pub applied_tau_n_m: [f64; 2],
     /// The controller's internals at this tick.
     pub telemetry: Telemetry,
 }
@@ -66,6 +68,9 @@ pub struct Summary {
     pub max_abs_tip_deflection_m: f64,
     /// Energy at the end, J.
     pub final_energy_j: f64,
+    /// When the plant's state first went non-finite (it then holds its last good state and
+    /// flags `NUMERICAL_FAULT`): the run is not to be trusted.
+    pub numerical_fault_at_s: Option<f64>,
 }
 
 impl Summary {
@@ -113,10 +118,13 @@ impl Simulation {
         let cmd = self.controller.step(&measurement);
         self.arm.step(self.period_s, cmd.tau_n_m);
         self.ticks += 1;
+        // t = k·T, not a running sum
+        self.arm.plant.set_time_s(self.ticks as f64 * self.period_s);
         Row {
             truth,
             measurement,
             tau_n_m: cmd.tau_n_m,
+            applied_tau_n_m: self.arm.plant.applied_torque_n_m(),
             telemetry: self.controller.telemetry(),
         }
     }
@@ -128,8 +136,14 @@ impl Simulation {
         let mut max_om: f64 = 0.0;
         let mut f_rng = [f64::INFINITY, f64::NEG_INFINITY];
         let mut max_w: f64 = 0.0;
+        let mut fault_at = None;
         for _ in 0..n {
             let r = self.tick();
+            if fault_at.is_none()
+                && self.arm.status() & flexhil_signals::status::NUMERICAL_FAULT != 0
+            {
+                fault_at = Some(r.truth.t_s);
+            }
             max_om = max_om.max(r.truth.constraint_m.abs());
             f_rng[0] = f_rng[0].min(r.truth.contact_force_n);
             f_rng[1] = f_rng[1].max(r.truth.contact_force_n);
@@ -145,6 +159,7 @@ impl Simulation {
             contact_force_range_n: f_rng,
             max_abs_tip_deflection_m: max_w,
             final_energy_j: self.arm.plant.energy_j(),
+            numerical_fault_at_s: fault_at,
         }
     }
 }

@@ -25,6 +25,8 @@ impl<W: Write> CsvTrace<W> {
             [
                 "tau1",
                 "tau2",
+                "tau1_cmd",
+                "tau2_cmd",
                 "tip_x",
                 "tip_y",
                 "tip_deflection",
@@ -72,6 +74,8 @@ impl<W: Write> CsvTrace<W> {
             self.num(*x)?;
         }
         for x in [
+            r.applied_tau_n_m[0],
+            r.applied_tau_n_m[1],
             r.tau_n_m[0],
             r.tau_n_m[1],
             t.tip_xy_m[0],

@@ -1,3 +1,4 @@
 //! The crate's integration tests, in one test binary.
+mod clock;
 mod no_alloc;
 mod paper;
