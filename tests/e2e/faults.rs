@@ -303,3 +303,62 @@ fn a_standalone_driver_leaves_nothing_behind() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
 }
+
+#[test]
+fn a_killed_controller_is_restarted_from_its_checkpoint_and_the_drive_takes_it_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("restart.toml");
+    let text = std::fs::read_to_string(root().join("config/default.toml"))
+        .unwrap()
+        .replace("\ncontroller = false", "\ncontroller = true")
+        .replace("checkpoint_ms = 1000", "checkpoint_ms = 200");
+    std::fs::write(&cfg, text).unwrap();
+    let out = dir.path().join("run");
+    let d = domain("restart");
+    let run = spawn_run(
+        &[
+            "--config",
+            cfg.to_str().unwrap(),
+            "--duration",
+            "5",
+            "--no-rt",
+        ],
+        &d,
+        &out,
+    );
+    wait_running(&d, &out);
+    std::thread::sleep(Duration::from_millis(700));
+    assert!(
+        out.join("weights.checkpoint.json").exists(),
+        "no checkpoint yet"
+    );
+    kill(child_pid(&d, "controller"), libc::SIGKILL);
+    let o = run.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    // recovered, and said: the outage is a fault of the run
+    assert_eq!(assert_completed(&o), 3, "{stdout}");
+    let line = stdout
+        .lines()
+        .find(|l| l.contains("was restarted from its weights checkpoint"))
+        .unwrap_or_else(|| panic!("no restart in {stdout}"));
+    let back_ms: f64 = line
+        .split("back in closed loop ")
+        .nth(1)
+        .and_then(|r| r.split(" ms").next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{line}"));
+    // the target is 100 ms (docs/reliability.md has the figures); generous under test load
+    assert!(back_ms < 1000.0, "{line}");
+    assert!(
+        !stdout.contains("commands from a second publisher"),
+        "{stdout}"
+    );
+    let t = report(&out, "timing-driver.json");
+    assert_eq!(counter(&t, "controller_takeovers"), 1, "{t}");
+    // closed loop again at the end: the last samples carry applied commands
+    let sensor = flexhil_recording::messages(&out.join("run.mcap"), "flexhil/sensor").unwrap();
+    let tail = &sensor[sensor.len() - 200..];
+    let applied = tail.iter().filter(|s| u(s, "command") == 1).count();
+    assert!(applied > 150, "{applied} of the last 200 applied");
+    assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
+}

@@ -56,6 +56,30 @@ pub struct HilSection {
     pub controller_rt: flexhil_rt::RtOptions,
     /// Real-time options of the recorder (not in the real-time path).
     pub recorder_rt: flexhil_rt::RtOptions,
+    /// What the launcher does when the controller dies.
+    pub restart: RestartSection,
+}
+
+/// `[hil.restart]`: the controller's restart policy (off by default).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RestartSection {
+    /// Restart a controller that died, from its last weights checkpoint.
+    pub controller: bool,
+    /// Restarts per run at most.
+    pub max_restarts: u32,
+    /// The controller checkpoints its weights this often, ms (0: never).
+    pub checkpoint_ms: u64,
+}
+
+impl Default for RestartSection {
+    fn default() -> Self {
+        RestartSection {
+            controller: false,
+            max_restarts: 3,
+            checkpoint_ms: 1000,
+        }
+    }
 }
 
 impl Default for HilSection {
@@ -81,6 +105,7 @@ impl Default for HilSection {
                 strict: false,
             },
             recorder_rt: flexhil_rt::RtOptions::default(),
+            restart: RestartSection::default(),
         }
     }
 }

@@ -145,6 +145,20 @@ impl Scenario {
                 "allowed: [] (plant-emulator) or [\"program\", \"arg\", ...]",
             ));
         }
+        if h.restart.max_restarts > 100 {
+            return Err(bad(
+                "hil.restart.max_restarts",
+                h.restart.max_restarts,
+                "allowed: 0 to 100",
+            ));
+        }
+        if h.restart.checkpoint_ms != 0 && !(10..=3_600_000).contains(&h.restart.checkpoint_ms) {
+            return Err(bad(
+                "hil.restart.checkpoint_ms",
+                h.restart.checkpoint_ms,
+                "allowed: 0 (never) or 10 to 3600000",
+            ));
+        }
         if !(1..=10_000).contains(&h.watchdog_ms) {
             return Err(bad("hil.watchdog_ms", h.watchdog_ms, "allowed: 1 to 10000"));
         }

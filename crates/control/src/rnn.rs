@@ -257,6 +257,17 @@ impl DiagonalRnn {
         }
     }
 
+    /// Every weight in the order of [`Weights`] (`w1` row by row, `w2`, `w3`), without
+    /// allocating: for a checkpoint taken from the real-time loop.
+    #[inline]
+    pub fn for_each_weight(&self, mut f: impl FnMut(f64)) {
+        for row in &self.w1[..self.h] {
+            row.iter().for_each(|x| f(*x));
+        }
+        self.w2[..self.h].iter().for_each(|x| f(*x));
+        self.w3[..self.h].iter().for_each(|x| f(*x));
+    }
+
     /// Restore saved weights (the recurrent state is reset).
     pub fn set_weights(&mut self, w: &Weights) -> Result<(), WeightsError> {
         for got in [w.w1.len(), w.w2.len(), w.w3.len()] {

@@ -67,15 +67,26 @@ pub fn save(c: &AnyController, path: &Path) -> Result<(), WeightsFileError> {
         return Err(WeightsFileError::NotRnn);
     };
     let w = law.weights().ok_or(WeightsFileError::NotRnn)?;
-    for net in &w {
+    save_weights(&w, path)
+}
+
+/// Save both networks' weights atomically (a temporary file renamed over `path`: a reader,
+/// or a crash, sees the old file or the new one, never half of one). Weights beyond
+/// [`crate::rnn::MAX_ABS_WEIGHT`] are refused.
+pub fn save_weights(w: &[Weights; 2], path: &Path) -> Result<(), WeightsFileError> {
+    for net in w {
         net.check().map_err(|source| WeightsFileError::Mismatch {
             path: path.to_path_buf(),
             source,
         })?;
     }
-    let text = serde_json::to_string_pretty(&w).expect("weights serialise");
-    std::fs::write(path, text).map_err(|source| WeightsFileError::Io {
+    let text = serde_json::to_string_pretty(w).expect("weights serialise");
+    let io = |source| WeightsFileError::Io {
         path: path.to_path_buf(),
         source,
-    })
+    };
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    std::fs::write(&tmp, text).map_err(io)?;
+    std::fs::rename(&tmp, path).map_err(io)
 }

@@ -150,6 +150,11 @@ pub struct Host {
     activated_seq: Option<u64>,
     /// The publisher the drive is bound to from activation on.
     bound: Option<u128>,
+    /// While the safe action holds (the bound controller silent): the other publisher whose
+    /// on-time commands may take over, and how many in a row it has answered.
+    candidate: Option<(u128, u32)>,
+    /// Take-overs by a new controller (a restarted one).
+    rebinds: u64,
 }
 
 impl Host {
@@ -177,6 +182,8 @@ impl Host {
             t_zero_ns: None,
             activated_seq: None,
             bound: None,
+            candidate: None,
+            rebinds: 0,
         }
     }
 
@@ -212,14 +219,42 @@ impl Host {
             &p.command,
             self.expected,
             self.bound,
+            self.life.in_safe_action(),
             wake,
             st,
             &mut p.events,
         );
         let refused = taken.refused;
+        // a controller that died leaves the drive in the safe action; a new one (restarted
+        // by the launcher) takes over after `activation_ticks` on-time answers in a row,
+        // exactly as it would activate an inactive drive; the old one, back first, recovers
+        let mut on_time = taken.on_time;
+        let mut rebound = false;
+        if self.life.in_safe_action() {
+            self.candidate = match (taken.foreign_on_time, self.candidate) {
+                (Some((_, o)), Some((c, n))) if o == c => Some((c, n.saturating_add(1))),
+                (Some((_, o)), _) => Some((o, 1)),
+                (None, _) => None,
+            };
+            if let (Some((tau, o)), Some((_, n))) = (taken.foreign_on_time, self.candidate) {
+                if n >= self.activation_ticks && on_time.is_none() {
+                    self.bound = Some(o);
+                    self.candidate = None;
+                    self.rebinds += 1;
+                    on_time = Some(tau);
+                    rebound = true;
+                }
+            }
+        } else {
+            self.candidate = None;
+        }
         // compute_ns: lifecycle, drive write/read and publish (the command receive excluded)
         let t_start = flexhil_rt::now_ns();
-        let plan = self.life.tick(taken.on_time);
+        let plan = self.life.tick(on_time);
+        if rebound {
+            p.events
+                .emit(EventKind::Activated, 1, self.activation_ticks as f64);
+        }
         if plan.activated {
             // bound to the controller whose commands activated the drive
             self.bound = taken.origin;
@@ -306,6 +341,7 @@ impl Host {
             ("commands_ignored".into(), st.ignored),
             ("commands_foreign".into(), st.foreign),
             ("commands_refused".into(), st.refused),
+            ("controller_takeovers".into(), self.rebinds),
             ("samples_published".into(), self.seq),
             ("last_tick".into(), self.k.saturating_sub(1)),
         ];
@@ -366,6 +402,8 @@ struct Taken {
     refused: bool,
     /// The publisher of the command that answered (valid or not).
     origin: Option<u128>,
+    /// The first valid command of another publisher that answers the last sample.
+    foreign_on_time: Option<([f64; 2], u128)>,
 }
 
 /// The valid command that answers `expected`, from everything received since the last cycle.
@@ -376,11 +414,13 @@ fn take_command(
     sub: &Subscriber<Ipc, TorqueCommandSample, ()>,
     expected: Option<u64>,
     bound: Option<u128>,
+    takeover_open: bool,
     wake: u64,
     st: &mut Stats,
     events: &mut Events,
 ) -> Taken {
     let mut found: Option<(TorqueCommandSample, u128)> = None;
+    let mut foreign_on_time = None;
     while let Ok(Some(c)) = sub.receive() {
         if c.version != WIRE_VERSION {
             st.version_mismatches += 1;
@@ -389,7 +429,15 @@ fn take_command(
         }
         let origin = c.origin().value();
         if bound.is_some_and(|b| b != origin) {
-            st.foreign += 1;
+            let valid = c.tau_n_m.iter().all(|t| t.is_finite());
+            if expected == Some(c.answers_seq) && valid && foreign_on_time.is_none() {
+                foreign_on_time = Some((c.tau_n_m, origin));
+            }
+            // while the bound controller is silent, an on-time stranger is a candidate to
+            // take over (a restarted controller), not a rogue
+            if !takeover_open {
+                st.foreign += 1;
+            }
         } else if expected == Some(c.answers_seq) && found.is_none() {
             found = Some((*c, origin));
         } else {
@@ -401,6 +449,7 @@ fn take_command(
             on_time: None,
             refused: false,
             origin: None,
+            foreign_on_time,
         };
     };
     st.cmd_age.record(wake.saturating_sub(c.t_send_ns));
@@ -413,5 +462,6 @@ fn take_command(
         on_time: finite.then_some(c.tau_n_m),
         refused: !finite,
         origin: Some(origin),
+        foreign_on_time,
     }
 }

@@ -110,6 +110,11 @@ impl Lifecycle {
         }
     }
 
+    /// Active with the safe action engaged (the bound controller silent past the hold).
+    pub fn in_safe_action(&self) -> bool {
+        self.state == DriveState::Active && self.safe
+    }
+
     /// A fault: torque off for good (the host calls the drive's safe stop).
     pub fn fault(&mut self) {
         self.state = DriveState::Fault;

@@ -16,7 +16,8 @@ use flexhil_wire::{
     WIRE_VERSION,
 };
 use iceoryx2::prelude::*;
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Duration;
 
 /// The telemetry sample of a step.
@@ -94,6 +95,26 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
         .attach_deadline(&listener, watchdog)
         .map_err(ipc_err("attaching the watchdog deadline"))?;
 
+    // weights checkpoints: copied out of the loop lock-free, written by a background thread
+    let checkpoint_ticks = (s.hil.restart.checkpoint_ms as f64 * 1e-3 / s.timing.control_period_s)
+        .round()
+        .max(1.0) as u64;
+    let mailbox = Arc::new(crate::checkpoint::Mailbox::default());
+    let writer_stop = Arc::new(AtomicBool::new(false));
+    let writer = match (&args.out, &controller) {
+        (Some(dir), AnyController::Hybrid(h))
+            if h.networks().is_some() && s.hil.restart.checkpoint_ms > 0 =>
+        {
+            Some(crate::checkpoint::spawn_writer(
+                mailbox.clone(),
+                dir.clone(),
+                Duration::from_millis(s.hil.restart.checkpoint_ms),
+                writer_stop.clone(),
+            ))
+        }
+        _ => None,
+    };
+
     let mut wake = Series::new("wake_after_sample_ns");
     let mut compute = Series::new("compute_ns");
     let mut s2c = Series::new("sensor_to_command_ns");
@@ -136,6 +157,13 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
                     s2c.record(cmd.t_send_ns.saturating_sub(sample.t_mono_ns));
                     last_seq = Some(sample.seq);
                     steps += 1;
+                    if writer.is_some() && steps % checkpoint_ticks == 0 {
+                        if let AnyController::Hybrid(h) = &controller {
+                            if let Some(n) = h.networks() {
+                                mailbox.put(n);
+                            }
+                        }
+                    }
                 }
                 // after the command went out: a driver's samples vanish with it, so its
                 // `Stopping` is read while it is still there
@@ -155,6 +183,13 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
             break;
         }
     }
+    if let AnyController::Hybrid(h) = &controller {
+        if let (Some(n), true) = (h.networks(), writer.is_some()) {
+            mailbox.put(n);
+        }
+    }
+    writer_stop.store(true, Ordering::Relaxed);
+    let checkpoints = writer.map(|w| w.join().unwrap_or(0)).unwrap_or(0);
     result?;
     events.emit(EventKind::Stopping, 0, 0.0);
     let mut report = TimingReport::new("controller", &[&wake, &compute, &s2c]);
@@ -164,6 +199,7 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
         ("samples_superseded".into(), skipped_samples),
         ("version_mismatches".into(), mismatches),
         ("last_answered_seq".into(), last_seq.unwrap_or(0)),
+        ("weights_checkpoints".into(), checkpoints),
     ];
     write_json(&args.out, "timing-controller.json", &report)?;
     let has_networks = matches!(&controller, AnyController::Hybrid(h) if h.networks().is_some());

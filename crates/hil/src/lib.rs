@@ -4,6 +4,7 @@
 //! Timing model and fault policy: `docs/architecture.md`.
 #![deny(missing_docs)]
 
+pub mod checkpoint;
 pub mod cli;
 pub mod controller;
 pub mod recorder;

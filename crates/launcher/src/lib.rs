@@ -189,6 +189,8 @@ pub struct RunOutcome {
     pub leftover_files: Vec<PathBuf>,
     /// The run was interrupted by Ctrl-C.
     pub interrupted: bool,
+    /// Restarts of the controller (`[hil.restart]`).
+    pub restarts: Vec<Restart>,
     /// Events of the run, counted by the launcher as they arrived.
     pub events: EventCounts,
     /// Warnings the children wrote to their logs (a refused real-time setting, …).
@@ -215,6 +217,10 @@ pub struct EventCounts {
     /// `Deactivated` events into the fault state (the drive's own fault, e.g. a numerical
     /// fault of the emulator).
     pub drive_faults: u64,
+    /// CLOCK_MONOTONIC of every controller `Ready`, ns.
+    pub controller_ready_ns: Vec<u64>,
+    /// CLOCK_MONOTONIC of every take-over by a new controller (`Activated`, code 1), ns.
+    pub takeover_ns: Vec<u64>,
 }
 
 impl EventCounts {
@@ -228,6 +234,10 @@ impl EventCounts {
             Some(EventKind::Deactivated) if e.code == flexhil_wire::DriveState::Fault as u32 => {
                 self.drive_faults += 1
             }
+            Some(EventKind::Ready) if e.source == Source::Controller as u32 => {
+                self.controller_ready_ns.push(e.t_mono_ns)
+            }
+            Some(EventKind::Activated) if e.code == 1 => self.takeover_ns.push(e.t_mono_ns),
             _ => {}
         }
     }
@@ -255,6 +265,8 @@ pub struct Faults {
     pub skipped_ticks: u64,
     /// The drive went to its fault state (torque off).
     pub drive_faults: u64,
+    /// Controller restarts.
+    pub controller_restarts: u64,
 }
 
 impl Faults {
@@ -267,6 +279,7 @@ impl Faults {
             + self.version_mismatches
             + self.lost_samples
             + self.drive_faults
+            + self.controller_restarts
             > 0
     }
 }
@@ -315,6 +328,7 @@ impl RunOutcome {
                 .max(self.events.deadline_misses),
             skipped_ticks: t("driver").map(|r| r.skipped_ticks).unwrap_or(0),
             drive_faults: self.events.drive_faults,
+            controller_restarts: self.restarts.len() as u64,
         }
     }
 
@@ -348,13 +362,21 @@ fn spawn(
     config: &Path,
     out: &Path,
     limit_s: f64,
+    restart: Option<&[String]>,
 ) -> Result<Child, LaunchError> {
     let (exe, lead) = command_of(o, name, driver)?;
     let log = out.join(format!("{name}.log"));
-    let err =
-        std::fs::File::create(&log).map_err(|source| LaunchError::Io { path: log, source })?;
+    // a restarted process appends to its predecessor's log
+    let err = std::fs::OpenOptions::new()
+        .create(true)
+        .append(restart.is_some())
+        .write(true)
+        .truncate(restart.is_none())
+        .open(&log)
+        .map_err(|source| LaunchError::Io { path: log, source })?;
     let mut cmd = Command::new(&exe);
     cmd.args(&lead)
+        .args(restart.unwrap_or_default())
         .args(["--domain", domain, "--config"])
         .arg(config)
         .arg("--out")
@@ -428,9 +450,12 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
         .driver
         .clone()
         .unwrap_or_else(|| scenario.hil.driver.clone());
-    let watchdog = Duration::from_millis(scenario.hil.watchdog_ms);
+    let policy = Policy {
+        watchdog: Duration::from_millis(scenario.hil.watchdog_ms),
+        restart: scenario.hil.restart.clone(),
+    };
     let result = supervise(
-        o, node, &driver, &domain, &cfg_path, &out, duration, watchdog,
+        o, node, &driver, &domain, &cfg_path, &out, duration, &policy,
     );
     // whatever happened: what dead nodes left, and once none is alive the domain's own files
     let _ = flexhil_wire::domain::clean(&domain);
@@ -460,6 +485,29 @@ fn claim_domain(
         return Err(in_use(live));
     }
     Ok(node)
+}
+
+/// What the supervisor does about faults.
+struct Policy {
+    /// The controller's watchdog period.
+    watchdog: Duration,
+    /// `[hil.restart]`.
+    restart: flexhil_config::RestartSection,
+}
+
+/// One restart of the controller.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Restart {
+    /// When the launcher saw it dead, s since the run's start.
+    pub died_at_s: f64,
+    /// It resumed from the weights checkpoint (else from the scenario's initial weights).
+    pub from_checkpoint: bool,
+    /// From its start to its `Ready`, ms.
+    pub ready_ms: Option<f64>,
+    /// From its start to the drive's take-over (`Activated`, code 1): back in closed loop, ms.
+    pub back_in_loop_ms: Option<f64>,
+    /// CLOCK_MONOTONIC at its start, ns.
+    pub started_ns: u64,
 }
 
 /// The last non-empty line of a log.
@@ -496,8 +544,10 @@ fn supervise(
     cfg: &Path,
     out: &Path,
     duration: f64,
-    watchdog: Duration,
+    policy: &Policy,
 ) -> Result<RunOutcome, LaunchError> {
+    let watchdog = policy.watchdog;
+    let mut restarts: Vec<Restart> = Vec::new();
     let events = flexhil_wire::ports::subscriber::<EventSample>(&node, service::EVENTS, 4096)?;
     let sensor = flexhil_wire::ports::subscriber::<SensorSample>(&node, service::SENSOR, 64)?;
     let telemetry =
@@ -507,7 +557,7 @@ fn supervise(
     let mut counts = EventCounts::default();
     let mut ready_error = None;
     for (name, source) in CHILDREN {
-        match spawn(o, name, driver, domain, cfg, out, limit) {
+        match spawn(o, name, driver, domain, cfg, out, limit, None) {
             Ok(c) => children.push((name, c)),
             Err(e) => {
                 ready_error = Some(e);
@@ -590,6 +640,56 @@ fn supervise(
                 died_early.push(name);
             }
         }
+        // a dead controller, with the restart policy on: start a new one from the checkpoint
+        if died_early.contains(&"controller")
+            && policy.restart.controller
+            && restarts.len() < policy.restart.max_restarts as usize
+        {
+            let ckpt = out.join(flexhil_hil::checkpoint::FILE);
+            let extra: Vec<String> = if ckpt.exists() {
+                vec!["--load-weights".into(), ckpt.display().to_string()]
+            } else {
+                Vec::new()
+            };
+            let started_ns = flexhil_rt::now_ns();
+            if let Ok(c) = spawn(
+                o,
+                "controller",
+                driver,
+                domain,
+                cfg,
+                out,
+                limit,
+                Some(&extra),
+            ) {
+                if let Some(slot) = children.iter_mut().find(|c| c.0 == "controller") {
+                    slot.1 = c;
+                }
+                died_early.retain(|n| *n != "controller");
+                restarts.push(Restart {
+                    died_at_s: t0.elapsed().as_secs_f64(),
+                    from_checkpoint: !extra.is_empty(),
+                    ready_ms: None,
+                    back_in_loop_ms: None,
+                    started_ns,
+                });
+                let msg = format!(
+                    "warning: the controller died at {:.1} s: restarted ({} of {}){}",
+                    t0.elapsed().as_secs_f64(),
+                    restarts.len(),
+                    policy.restart.max_restarts,
+                    if extra.is_empty() {
+                        ""
+                    } else {
+                        " from its weights checkpoint"
+                    }
+                );
+                match &bar {
+                    Some(b) => b.println(&msg),
+                    None => eprintln!("{msg}"),
+                }
+            }
+        }
         // the recorder is not in the loop: without it the run goes on, its data lost
         if died_early == ["recorder"] && !recorder_lost {
             recorder_lost = true;
@@ -644,6 +744,15 @@ fn supervise(
     if let Some(e) = ready_error {
         return Err(e);
     }
+    for r in &mut restarts {
+        let after = |ts: &[u64]| {
+            ts.iter()
+                .find(|&&t| t > r.started_ns)
+                .map(|t| (t - r.started_ns) as f64 * 1e-6)
+        };
+        r.ready_ms = after(&counts.controller_ready_ns);
+        r.back_in_loop_ms = after(&counts.takeover_ns);
+    }
     for e in &ends {
         warnings.extend(
             warnings_of(e.name, &out.join(format!("{}.log", e.name)))
@@ -676,6 +785,7 @@ fn supervise(
         figures: read_json(&out.join("figures.json")),
         leftover_files: Vec::new(),
         interrupted,
+        restarts,
         events: counts,
         warnings,
         recording,
@@ -733,6 +843,16 @@ impl std::fmt::Display for RunOutcome {
             if n > 0 {
                 fault_lines.push(format!("{n} {what}"));
             }
+        }
+        for r in &self.restarts {
+            let ms = |x: Option<f64>| x.map_or("never".to_string(), |v| format!("{v:.0} ms"));
+            fault_lines.push(format!(
+                "the controller died at {:.1} s and was restarted{}: ready after {}, back in closed loop {} after its start",
+                r.died_at_s,
+                if r.from_checkpoint { " from its weights checkpoint" } else { "" },
+                ms(r.ready_ms),
+                ms(r.back_in_loop_ms)
+            ));
         }
         if let Some(p) = &self.recovered {
             let i = self.recording.as_ref();
