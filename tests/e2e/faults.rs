@@ -362,3 +362,37 @@ fn a_killed_controller_is_restarted_from_its_checkpoint_and_the_drive_takes_it_b
     assert!(applied > 150, "{applied} of the last 200 applied");
     assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
 }
+
+#[test]
+fn a_driver_that_exits_at_once_is_named_with_its_exit_status_and_last_log_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let script = dir.path().join("bad-driver.sh");
+    std::fs::write(
+        &script,
+        "#!/bin/sh\necho 'bad-driver: no bus found' >&2\nexit 7\n",
+    )
+    .unwrap();
+    std::fs::set_permissions(&script, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let d = domain("noready");
+    let o = flexhil_run(&[
+        "--duration",
+        "2",
+        "--no-rt",
+        "--domain",
+        &d,
+        "--out",
+        out.to_str().unwrap(),
+        "--driver",
+        script.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("driver did not report ready (it exited first, exit status: 7)"),
+        "{err}"
+    );
+    assert!(err.contains("bad-driver: no bus found"), "{err}");
+    assert!(processes_with(&d).is_empty());
+    assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
+}
