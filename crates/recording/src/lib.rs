@@ -1,9 +1,15 @@
 //! The run's recording: one MCAP file, one channel per stream, every message a JSON object
 //! whose schema (JSON Schema, from the sample type) is stored in the file, log time = the
 //! sample's own CLOCK_MONOTONIC timestamp. Chunked and zstd-compressed; [`Recording::flush`]
-//! closes the current chunk so that a reader (or a crash) sees everything up to it.
+//! closes the current chunk so that a reader (or a crash) sees everything up to it, and
+//! [`recover`] saves every such chunk of a file whose writer was killed. NaN and ±infinity are
+//! written as the strings `"NaN"`, `"Infinity"`, `"-Infinity"` (JSON has no such numbers, and
+//! serde_json would write all three as `null`); every `number` of the schemas says so.
 #![deny(missing_docs)]
 
+mod nonfinite;
+
+pub use nonfinite::{allow_non_finite, Finite, NON_FINITE};
 pub use schemars::JsonSchema;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -59,7 +65,9 @@ impl Recording {
         topic: &str,
         schema_name: &str,
     ) -> Result<Channel, RecordingError> {
-        let schema = serde_json::to_vec(&schemars::schema_for!(T))?;
+        let mut schema = serde_json::to_value(schemars::schema_for!(T))?;
+        allow_non_finite(&mut schema);
+        let schema = serde_json::to_vec(&schema)?;
         let sid = self.w.add_schema(schema_name, "jsonschema", &schema)?;
         let cid = self.w.add_channel(sid, topic, "json", &BTreeMap::new())?;
         Ok(Channel(cid))
@@ -73,7 +81,7 @@ impl Recording {
         v: &T,
     ) -> Result<(), RecordingError> {
         self.buf.clear();
-        serde_json::to_writer(&mut self.buf, v)?;
+        serde_json::to_writer(&mut self.buf, &Finite(v))?;
         let seq = self.seq.entry(ch.0).or_insert(0);
         *seq = seq.wrapping_add(1);
         self.w.write_to_known_channel(
@@ -249,6 +257,47 @@ mod tests {
         let m = messages(&p, "/s").unwrap();
         assert_eq!(m[999]["seq"], 999);
         assert_eq!(m[3]["x"][0], 3.0);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn nan_and_infinities_stay_apart_and_the_schema_says_how() {
+        let dir = std::env::temp_dir().join(format!("flexhil-nan-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("t.mcap");
+        let mut r = Recording::create(&p).unwrap();
+        let ch = r.channel::<S>("/s", "S").unwrap();
+        r.write(
+            ch,
+            1,
+            &S {
+                seq: 0,
+                x: [f64::NAN, f64::INFINITY],
+            },
+        )
+        .unwrap();
+        r.write(
+            ch,
+            2,
+            &S {
+                seq: 1,
+                x: [f64::NEG_INFINITY, 1.5],
+            },
+        )
+        .unwrap();
+        r.finish().unwrap();
+        let m = messages(&p, "/s").unwrap();
+        assert_eq!(m[0]["x"], serde_json::json!(["NaN", "Infinity"]));
+        assert_eq!(m[1]["x"], serde_json::json!(["-Infinity", 1.5]));
+        assert_eq!(m[1]["seq"], 1);
+        let bytes = std::fs::read(&p).unwrap();
+        let summary = mcap::read::Summary::read(&bytes).unwrap().unwrap();
+        let schema = summary.schemas.values().next().unwrap();
+        let text = String::from_utf8_lossy(&schema.data);
+        assert!(
+            text.contains("\"-Infinity\"") && text.contains("anyOf"),
+            "{text}"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
