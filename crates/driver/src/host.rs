@@ -465,3 +465,89 @@ fn take_command(
         foreign_on_time,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stats() -> Stats {
+        Stats {
+            lateness: Series::new("a"),
+            compute: Series::new("b"),
+            cycle: Series::new("c"),
+            cmd_age: Series::new("d"),
+            skipped: 0,
+            version_mismatches: 0,
+            ignored: 0,
+            foreign: 0,
+            refused: 0,
+        }
+    }
+
+    fn cmd(answers_seq: u64, tau_n_m: [f64; 2]) -> TorqueCommandSample {
+        TorqueCommandSample {
+            version: WIRE_VERSION,
+            answers_seq,
+            tau_n_m,
+            ..Default::default()
+        }
+    }
+
+    /// The rogue cases, in process: stale, future and duplicate answers, a second
+    /// publisher's on-time, forged and NaN commands, a NaN from the bound controller.
+    #[test]
+    fn the_command_answering_the_expected_sample_is_taken_whatever_else_arrives() {
+        let d = format!("ht{}", std::process::id());
+        let node = ports::node(&d, "test").unwrap();
+        let sub = ports::subscriber::<TorqueCommandSample>(&node, service::COMMAND, 16).unwrap();
+        let good = ports::publisher::<TorqueCommandSample>(&node, service::COMMAND).unwrap();
+        let rogue = ports::publisher::<TorqueCommandSample>(&node, service::COMMAND).unwrap();
+        let mut events = Events::new(&node, Source::Plant).unwrap();
+        let mut st = stats();
+
+        // unbound: the answer to 7, then a stale, a future and a duplicate answer after it
+        for c in [
+            cmd(7, [1.0, 2.0]),
+            cmd(5, [0.0; 2]),
+            cmd(9, [0.0; 2]),
+            cmd(7, [3.0, 4.0]),
+        ] {
+            ports::send(&good, c).unwrap();
+        }
+        let t = take_command(&sub, Some(7), None, false, 0, &mut st, &mut events);
+        assert_eq!(t.on_time, Some([1.0, 2.0]));
+        assert_eq!(st.ignored, 3);
+        let bound = t.origin.unwrap();
+
+        // bound: a second publisher's on-time, forged (huge) and NaN commands are ignored
+        ports::send(&rogue, cmd(8, [9.0, 9.0])).unwrap();
+        ports::send(&rogue, cmd(8, [1e6, -1e6])).unwrap();
+        ports::send(&rogue, cmd(8, [f64::NAN, 0.0])).unwrap();
+        ports::send(&good, cmd(8, [5.0, 6.0])).unwrap();
+        let t = take_command(&sub, Some(8), Some(bound), false, 0, &mut st, &mut events);
+        assert_eq!(t.on_time, Some([5.0, 6.0]));
+        assert_eq!(t.origin, Some(bound));
+        assert_eq!(st.foreign, 3);
+        assert!(t.foreign_on_time.is_some_and(|(tau, _)| tau == [9.0, 9.0]));
+
+        // the bound controller's own NaN and infinity: refused, not applied
+        ports::send(&good, cmd(9, [f64::NAN, 0.0])).unwrap();
+        let t = take_command(&sub, Some(9), Some(bound), false, 0, &mut st, &mut events);
+        assert_eq!((t.on_time, t.refused), (None, true));
+        ports::send(&good, cmd(10, [0.0, f64::INFINITY])).unwrap();
+        let t = take_command(&sub, Some(10), Some(bound), false, 0, &mut st, &mut events);
+        assert_eq!((t.on_time, t.refused), (None, true));
+        assert_eq!(st.refused, 2);
+
+        // while the safe action holds, an on-time stranger is a candidate, not counted foreign
+        ports::send(&rogue, cmd(11, [1.0, 1.0])).unwrap();
+        let t = take_command(&sub, Some(11), Some(bound), true, 0, &mut st, &mut events);
+        assert_eq!(t.on_time, None);
+        assert!(t.foreign_on_time.is_some());
+        assert_eq!(st.foreign, 3);
+
+        drop((sub, good, rogue, events, node));
+        flexhil_wire::domain::clean(&d).unwrap();
+        assert!(flexhil_wire::domain::files(&d).is_empty());
+    }
+}
