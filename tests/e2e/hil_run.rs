@@ -21,8 +21,9 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
         "max |e1|",
         "deadline misses",
         "p99.9",
-        "wake_lateness_ns",
-        "sensor_to_command_ns",
+        "wake_lateness ",
+        "sensor_to_command ",
+        "over budget",
     ] {
         assert!(stdout.contains(word), "summary lacks {word}: {stdout}");
     }

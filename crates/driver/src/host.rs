@@ -163,7 +163,7 @@ impl Host {
         Host {
             life: Lifecycle::new(o.policy, o.activation_ticks),
             st: Stats {
-                lateness: Series::new("wake_lateness_ns"),
+                lateness: Series::with_budget("wake_lateness_ns", o.period_ns.max(1)),
                 compute: Series::new("compute_ns"),
                 cycle: Series::new("cycle_time_delta_ns"),
                 cmd_age: Series::new("command_age_at_use_ns"),

@@ -117,7 +117,9 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
 
     let mut wake = Series::new("wake_after_sample_ns");
     let mut compute = Series::new("compute_ns");
-    let mut s2c = Series::new("sensor_to_command_ns");
+    // a command later than a period after its sample misses the drive's deadline
+    let period_ns = (s.timing.control_period_s * 1e9) as u64;
+    let mut s2c = Series::with_budget("sensor_to_command_ns", period_ns);
     let (mut steps, mut silent, mut skipped_samples, mut mismatches) = (0u64, 0u64, 0u64, 0u64);
     let mut last_seq: Option<u64> = None;
     let mut result: Result<(), HilError> = Ok(());

@@ -191,6 +191,8 @@ pub struct RunOutcome {
     pub interrupted: bool,
     /// Restarts of the controller (`[hil.restart]`).
     pub restarts: Vec<Restart>,
+    /// The control period, s.
+    pub period_s: f64,
     /// Events of the run, counted by the launcher as they arrived.
     pub events: EventCounts,
     /// Warnings the children wrote to their logs (a refused real-time setting, …).
@@ -451,6 +453,7 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
         .clone()
         .unwrap_or_else(|| scenario.hil.driver.clone());
     let policy = Policy {
+        period_s: scenario.timing.control_period_s,
         watchdog: Duration::from_millis(scenario.hil.watchdog_ms),
         restart: scenario.hil.restart.clone(),
     };
@@ -489,6 +492,8 @@ fn claim_domain(
 
 /// What the supervisor does about faults.
 struct Policy {
+    /// The control period, s.
+    period_s: f64,
     /// The controller's watchdog period.
     watchdog: Duration,
     /// `[hil.restart]`.
@@ -553,6 +558,9 @@ fn supervise(
     let telemetry =
         flexhil_wire::ports::subscriber::<TelemetrySample>(&node, service::TELEMETRY, 64)?;
     let limit = duration + 30.0;
+    if o.status_line {
+        eprintln!("run {domain}: {duration} s, folder {}", out.display());
+    }
     let mut children: Vec<(&'static str, Child)> = Vec::new();
     let mut counts = EventCounts::default();
     let mut ready_error = None;
@@ -786,6 +794,7 @@ fn supervise(
         leftover_files: Vec::new(),
         interrupted,
         restarts,
+        period_s: policy.period_s,
         events: counts,
         warnings,
         recording,
@@ -895,22 +904,35 @@ impl std::fmt::Display for RunOutcome {
                 "{}: {} ticks, {} deadline misses, {} skipped ticks",
                 t.process, t.ticks, t.deadline_misses, t.skipped_ticks
             )?;
+            // one unit per table: every column in µs
             writeln!(
                 f,
-                "  {:<24} {:>9} {:>9} {:>9} {:>9}  (µs)",
-                "", "p50", "p99", "p99.9", "max"
+                "  {:<22} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>8}   over budget",
+                "µs", "min", "mean", "sd", "p50", "p99", "p99.9", "max"
             )?;
             for s in &t.series {
-                let us = |ns: u64| ns as f64 / 1e3;
-                writeln!(
-                    f,
-                    "  {:<24} {:>9.1} {:>9.1} {:>9.1} {:>9.1}",
-                    s.name,
-                    us(s.p50_ns),
-                    us(s.p99_ns),
-                    us(s.p999_ns),
-                    us(s.max_ns)
-                )?;
+                let us = |ns: f64| ns / 1e3;
+                let over = match s.budget_ns {
+                    Some(b) => format!(
+                        "{} > {:.0} µs, worst at {:.3} s",
+                        s.over_budget,
+                        us(b as f64),
+                        s.worst_index as f64 * self.period_s
+                    ),
+                    None => String::new(),
+                };
+                let line = format!(
+                    "  {:<22} {:>7.1} {:>7.1} {:>7.1} {:>7.1} {:>7.1} {:>7.1} {:>8.1}   {over}",
+                    s.name.trim_end_matches("_ns"),
+                    us(s.min_ns as f64),
+                    us(s.mean_ns),
+                    us(s.stddev_ns),
+                    us(s.p50_ns as f64),
+                    us(s.p99_ns as f64),
+                    us(s.p999_ns as f64),
+                    us(s.max_ns as f64),
+                );
+                writeln!(f, "{}", line.trim_end())?;
             }
         }
         if let Some(r) = &self.recorder {

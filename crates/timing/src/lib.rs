@@ -9,6 +9,11 @@ use serde::{Deserialize, Serialize};
 pub struct Series {
     name: &'static str,
     h: Histogram<u64>,
+    budget_ns: Option<u64>,
+    over: u64,
+    n: u64,
+    worst_ns: u64,
+    worst_index: u64,
 }
 
 impl Series {
@@ -17,6 +22,19 @@ impl Series {
         Series {
             name,
             h: Histogram::new_with_bounds(1, 10_000_000_000, 3).expect("valid bounds"),
+            budget_ns: None,
+            over: 0,
+            n: 0,
+            worst_ns: 0,
+            worst_index: 0,
+        }
+    }
+
+    /// A histogram that also counts the values over `budget_ns` (e.g. the period).
+    pub fn with_budget(name: &'static str, budget_ns: u64) -> Self {
+        Series {
+            budget_ns: Some(budget_ns),
+            ..Series::new(name)
         }
     }
 
@@ -24,6 +42,14 @@ impl Series {
     #[inline]
     pub fn record(&mut self, ns: u64) {
         let _ = self.h.record(ns.clamp(1, 10_000_000_000));
+        if self.budget_ns.is_some_and(|b| ns > b) {
+            self.over += 1;
+        }
+        if ns > self.worst_ns || self.n == 0 {
+            self.worst_ns = ns;
+            self.worst_index = self.n;
+        }
+        self.n += 1;
     }
 
     /// Percentile summary.
@@ -37,6 +63,11 @@ impl Series {
             p999_ns: q(0.999),
             max_ns: self.h.max(),
             mean_ns: self.h.mean(),
+            min_ns: self.h.min(),
+            stddev_ns: self.h.stdev(),
+            budget_ns: self.budget_ns,
+            over_budget: self.over,
+            worst_index: self.worst_index,
             histogram: self
                 .h
                 .iter_recorded()
@@ -68,6 +99,22 @@ pub struct SeriesSummary {
     pub max_ns: u64,
     /// Mean, ns.
     pub mean_ns: f64,
+    /// Smallest, ns.
+    #[serde(default)]
+    pub min_ns: u64,
+    /// Standard deviation, ns.
+    #[serde(default)]
+    pub stddev_ns: f64,
+    /// The budget values are counted against (the period, for lateness and latency), ns.
+    #[serde(default)]
+    pub budget_ns: Option<u64>,
+    /// Values over the budget.
+    #[serde(default)]
+    pub over_budget: u64,
+    /// Which value (0-based, in recording order: the tick for a once-per-tick series) was the
+    /// largest.
+    #[serde(default)]
+    pub worst_index: u64,
     /// The histogram: `(upper bound of the bucket, ns; count)` for every non-empty bucket.
     pub histogram: Vec<(u64, u64)>,
 }
@@ -129,5 +176,26 @@ mod tests {
         assert!((m.p50_ns as f64 - 500_000.0).abs() < 1000.0, "{m:?}");
         assert!((m.p99_ns as f64 - 990_000.0).abs() < 2000.0, "{m:?}");
         assert!((m.max_ns as f64 - 1_000_000.0).abs() < 1000.0, "{m:?}");
+        assert!((m.min_ns as f64 - 1000.0).abs() < 2.0, "{m:?}");
+        // uniform on 1..1000 µs: sd = 1000/√12 µs
+        assert!((m.stddev_ns / 288_675.0 - 1.0).abs() < 0.01, "{m:?}");
+        assert_eq!(m.worst_index, 999);
+    }
+
+    #[test]
+    fn values_over_the_budget_are_counted_and_the_worst_is_located() {
+        let mut s = Series::with_budget("lateness_ns", 1_000_000);
+        for (i, v) in [10, 2_000_000, 500, 5_000_000, 999_999, 1_000_001]
+            .iter()
+            .enumerate()
+        {
+            s.record(*v);
+            assert_eq!(s.summary().count, i as u64 + 1);
+        }
+        let m = s.summary();
+        assert_eq!(
+            (m.over_budget, m.worst_index, m.budget_ns),
+            (3, 3, Some(1_000_000))
+        );
     }
 }
