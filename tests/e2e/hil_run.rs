@@ -73,6 +73,39 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
         published - 1
     );
 
+    // the recording explains itself: who, where, on what, with which scenario, dated
+    let mcap = out.join("run.mcap");
+    let meta = flexhil_recording::metadata(&mcap).unwrap();
+    let fx = &meta["flexhil"];
+    assert_eq!(fx["domain"], d);
+    assert!(!fx["kernel"].is_empty() && !fx["cpus"].is_empty(), "{fx:?}");
+    assert!(fx["clocks"].contains("CLOCK_REALTIME"), "{fx:?}");
+    assert_eq!(meta["scenario"]["control_period_s"], "0.001");
+    let att = flexhil_recording::attachments(&mcap).unwrap();
+    let (_, media, toml) = att.iter().find(|a| a.0 == "config.toml").unwrap();
+    assert_eq!(media, "application/toml");
+    assert_eq!(
+        String::from_utf8_lossy(toml),
+        std::fs::read_to_string(out.join("config.toml")).unwrap()
+    );
+    let now_ns = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64;
+    let log_times = flexhil_recording::log_times(&mcap, "flexhil/sensor").unwrap();
+    let first = log_times[0];
+    assert!(
+        first < now_ns && now_ns - first < 600_000_000_000,
+        "log_time {first} is not the wall clock (now {now_ns})"
+    );
+    // and the monotonic stamp stays inside the message, at the same offset for every sample
+    let offset = first - sensor[0]["t_mono_ns"].as_u64().unwrap();
+    let last = log_times.len() - 1;
+    assert_eq!(
+        log_times[last] - sensor[last]["t_mono_ns"].as_u64().unwrap(),
+        offset
+    );
+
     // tracking close to the offline simulator's for the same config
     let fig = report(&out, "figures.json");
     let csv = dir.path().join("sim.csv");

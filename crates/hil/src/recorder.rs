@@ -95,6 +95,7 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
     fn drain(
         &mut self,
         rec: &mut Recording,
+        wall_offset_ns: u64,
         key: impl Fn(&T) -> (u64, u64),
         mut also: impl FnMut(&T),
     ) -> Result<(), HilError> {
@@ -102,7 +103,7 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
             let (seq, t_ns) = key(&s);
             self.count
                 .see(s.header().publisher_id(), seq, &mut self.per);
-            rec.write(self.ch, t_ns, &*s)?;
+            rec.write(self.ch, t_ns.saturating_add(wall_offset_ns), &*s)?;
             also(&s);
         }
         Ok(())
@@ -130,6 +131,85 @@ where
     })
 }
 
+/// CLOCK_REALTIME − CLOCK_MONOTONIC, ns.
+fn wall_clock_offset_ns() -> u64 {
+    let wall = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0);
+    wall.saturating_sub(flexhil_rt::now_ns())
+}
+
+fn first_line(path: &str, key: &str) -> String {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| key.is_empty() || l.starts_with(key))
+                .map(|l| l.split(':').next_back().unwrap_or(l).trim().to_string())
+        })
+        .unwrap_or_default()
+}
+
+/// The recording says what it is: the flexhil version and revision, the domain, the machine
+/// and its real-time settings, the clocks; and it carries the scenario as run.
+fn describe(rec: &mut Recording, args: &ProcessArgs, wall_offset: u64) -> Result<(), HilError> {
+    let git = std::process::Command::new("git")
+        .args(["rev-parse", "--short", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into());
+    let h = &args.scenario.hil;
+    rec.metadata(
+        "flexhil",
+        &[
+            ("version", env!("CARGO_PKG_VERSION").to_string()),
+            ("git_revision", git),
+            ("domain", args.domain.clone()),
+            ("host", first_line("/proc/sys/kernel/hostname", "")),
+            ("kernel", first_line("/proc/sys/kernel/osrelease", "")),
+            ("cpu", first_line("/proc/cpuinfo", "model name")),
+            (
+                "cpus",
+                std::thread::available_parallelism()
+                    .map(|n| n.get().to_string())
+                    .unwrap_or_default(),
+            ),
+            ("driver_rt", format!("{:?}", h.plant_rt)),
+            ("controller_rt", format!("{:?}", h.controller_rt)),
+            (
+                "clocks",
+                "log_time: CLOCK_REALTIME ns; every message's own t_mono_ns / t_send_ns: CLOCK_MONOTONIC ns"
+                    .into(),
+            ),
+            ("realtime_minus_monotonic_ns", wall_offset.to_string()),
+        ],
+    )?;
+    let s = &args.scenario;
+    rec.metadata(
+        "scenario",
+        &[
+            ("control_period_s", s.timing.control_period_s.to_string()),
+            ("controller", format!("{:?}", s.controller.kind)),
+            ("contact", format!("{:?}", s.contact.model)),
+            ("force_model", format!("{:?}", s.contact.force_model)),
+            ("modes", s.plant.modes.to_string()),
+            ("activation_ticks", h.activation_ticks.to_string()),
+            ("deadline", format!("{:?}", h.deadline)),
+        ],
+    )?;
+    let toml = s.to_toml();
+    rec.attach(
+        "config.toml",
+        "application/toml",
+        flexhil_rt::now_ns().saturating_add(wall_offset),
+        toml.as_bytes(),
+    )?;
+    Ok(())
+}
+
 /// Record until `args.stop`; writes `<out>/run.mcap`, `recorder.json`, `figures.json`.
 pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     let out = args
@@ -145,6 +225,10 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     let mut truth_s = stream::<GroundTruthSample>(&node, &mut rec, service::TRUTH)?;
     let mut event_s = stream::<EventSample>(&node, &mut rec, service::EVENTS)?;
     let mut events = Events::new(&node, Source::Recorder)?;
+    // log_time on the wall clock (Foxglove, PlotJuggler show dates); each message keeps its
+    // CLOCK_MONOTONIC stamp inside
+    let wall_offset = wall_clock_offset_ns();
+    describe(&mut rec, args, wall_offset)?;
     let mut metrics = Metrics::new(&args.scenario);
     let flush_every = Duration::from_millis(args.scenario.hil.recorder_flush_ms);
     let mut last_flush = Instant::now();
@@ -156,18 +240,19 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     loop {
         let stopping =
             args.stop.load(Ordering::Relaxed) || t_end.is_some_and(|e| Instant::now() >= e);
-        sensor.drain(&mut rec, |s| (s.seq, s.t_mono_ns), |_| {})?;
-        command.drain(&mut rec, |s| (s.seq, s.t_send_ns), |_| {})?;
-        telemetry.drain(&mut rec, |s| (s.seq, s.t_mono_ns), |_| {})?;
+        sensor.drain(&mut rec, wall_offset, |s| (s.seq, s.t_mono_ns), |_| {})?;
+        command.drain(&mut rec, wall_offset, |s| (s.seq, s.t_send_ns), |_| {})?;
+        telemetry.drain(&mut rec, wall_offset, |s| (s.seq, s.t_mono_ns), |_| {})?;
         truth_s.drain(
             &mut rec,
+            wall_offset,
             |s| (s.seq, s.t_mono_ns),
             |t| metrics.add(&flexhil_emulator::truth_of(t)),
         )?;
         // events come from several publishers: no single sequence to check
         while let Ok(Some(e)) = event_s.sub.receive() {
             event_s.count.received += 1;
-            rec.write(event_s.ch, e.t_mono_ns, &*e)?;
+            rec.write(event_s.ch, e.t_mono_ns.saturating_add(wall_offset), &*e)?;
         }
         if last_flush.elapsed() >= flush_every {
             rec.flush()?;

@@ -96,6 +96,36 @@ impl Recording {
         Ok(())
     }
 
+    /// A metadata record `name` with string pairs (the scenario, the machine, …).
+    pub fn metadata(&mut self, name: &str, pairs: &[(&str, String)]) -> Result<(), RecordingError> {
+        self.w.write_metadata(&mcap::records::Metadata {
+            name: name.to_string(),
+            metadata: pairs
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.clone()))
+                .collect(),
+        })?;
+        Ok(())
+    }
+
+    /// A file attached to the recording (e.g. the scenario as run), at time `t_ns`.
+    pub fn attach(
+        &mut self,
+        name: &str,
+        media_type: &str,
+        t_ns: u64,
+        data: &[u8],
+    ) -> Result<(), RecordingError> {
+        self.w.attach(&mcap::Attachment {
+            log_time: t_ns,
+            create_time: t_ns,
+            name: name.to_string(),
+            media_type: media_type.to_string(),
+            data: std::borrow::Cow::Borrowed(data),
+        })?;
+        Ok(())
+    }
+
     /// Close the current chunk and flush it to the file.
     pub fn flush(&mut self) -> Result<(), RecordingError> {
         self.w.flush()?;
@@ -118,6 +148,45 @@ pub fn count_messages(path: &Path) -> Result<BTreeMap<String, u64>, RecordingErr
         *counts.entry(m.channel.topic.clone()).or_insert(0) += 1;
     }
     Ok(counts)
+}
+
+/// The metadata records of a complete recording, by name.
+pub fn metadata(path: &Path) -> Result<BTreeMap<String, BTreeMap<String, String>>, RecordingError> {
+    let bytes = std::fs::read(path)?;
+    let mut out = BTreeMap::new();
+    if let Some(s) = mcap::read::Summary::read(&bytes)? {
+        for idx in &s.metadata_indexes {
+            let m = mcap::read::metadata(&bytes, idx)?;
+            out.insert(m.name, m.metadata);
+        }
+    }
+    Ok(out)
+}
+
+/// The attachments of a complete recording: `(name, media type, bytes)`.
+pub fn attachments(path: &Path) -> Result<Vec<(String, String, Vec<u8>)>, RecordingError> {
+    let bytes = std::fs::read(path)?;
+    let mut out = Vec::new();
+    if let Some(s) = mcap::read::Summary::read(&bytes)? {
+        for idx in &s.attachment_indexes {
+            let a = mcap::read::attachment(&bytes, idx)?;
+            out.push((a.name, a.media_type, a.data.into_owned()));
+        }
+    }
+    Ok(out)
+}
+
+/// The log times of `topic`'s messages, ns.
+pub fn log_times(path: &Path, topic: &str) -> Result<Vec<u64>, RecordingError> {
+    let bytes = std::fs::read(path)?;
+    let mut out = Vec::new();
+    for m in mcap::MessageStream::new(&bytes)? {
+        let m = m?;
+        if m.channel.topic == topic {
+            out.push(m.log_time);
+        }
+    }
+    Ok(out)
 }
 
 /// Every message of `topic` decoded as JSON (for tests and checks).
