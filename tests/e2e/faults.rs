@@ -396,3 +396,36 @@ fn a_driver_that_exits_at_once_is_named_with_its_exit_status_and_last_log_line()
     assert!(processes_with(&d).is_empty());
     assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
 }
+
+#[test]
+fn a_refused_real_time_setting_reaches_the_terminal() {
+    // root keeps SCHED_FIFO unless CAP_SYS_NICE is dropped from the bounding set
+    let setpriv = std::path::Path::new("/usr/bin/setpriv");
+    // SAFETY: geteuid has no preconditions.
+    if !setpriv.exists() || unsafe { libc::geteuid() } != 0 {
+        eprintln!("SKIPPED: needs root and setpriv (util-linux) to have SCHED_FIFO refused");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let d = domain("rtref");
+    let o = std::process::Command::new(setpriv)
+        .args(["--bounding-set", "-sys_nice", "--inh-caps", "-sys_nice"])
+        .arg(bin("flexhil"))
+        .args(["run", "--duration", "1", "--domain", &d, "--out"])
+        .arg(&out)
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{stdout}\n{stderr}");
+    for who in ["driver", "controller"] {
+        let line = format!("warning: {who}: SCHED_FIFO priority");
+        assert!(stderr.contains(&line), "at start: {stderr}");
+        assert!(stdout.contains(&line), "in the summary: {stdout}");
+    }
+    assert!(shm_files(&d).is_empty());
+}

@@ -534,7 +534,11 @@ fn warnings_of(name: &str, log: &Path) -> Vec<String> {
         .map(|t| {
             t.lines()
                 .filter(|l| l.contains("warning"))
-                .map(|l| format!("{name}: {}", l.trim()))
+                .map(|l| {
+                    let l = l.trim();
+                    let l = l.strip_prefix(&format!("{name}: ")).unwrap_or(l);
+                    format!("{name}: {}", l.strip_prefix("warning: ").unwrap_or(l))
+                })
                 .collect()
         })
         .unwrap_or_default()

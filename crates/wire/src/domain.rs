@@ -324,6 +324,24 @@ mod tests {
     }
 
     #[test]
+    fn a_domain_file_of_another_user_is_refused_naming_its_owner() {
+        // SAFETY: geteuid has no preconditions.
+        if unsafe { libc::geteuid() } != 0 {
+            eprintln!("SKIPPED: needs root to plant a file owned by another user");
+            return;
+        }
+        let d = format!("dt{}c", std::process::id());
+        let planted = PathBuf::from(format!("/dev/shm/flexhil_{d}_planted"));
+        std::fs::write(&planted, b"x").unwrap();
+        std::os::unix::fs::chown(&planted, Some(65534), Some(65534)).unwrap();
+        let e = crate::ports::node(&d, "victim").unwrap_err().to_string();
+        assert!(e.contains("belongs to uid 65534"), "{e}");
+        assert!(e.contains("pick another --domain"), "{e}");
+        std::fs::remove_file(&planted).unwrap();
+        assert!(files(&d).is_empty());
+    }
+
+    #[test]
     fn domains_are_checked() {
         assert_eq!(domain_prefix("run42").unwrap(), "flexhil_run42_");
         assert!(domain_prefix("").is_err());
