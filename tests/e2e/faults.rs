@@ -42,6 +42,29 @@ fn kill(pid: i32, sig: i32) {
     unsafe { libc::kill(pid, sig) };
 }
 
+/// A 4 s run (`--no-rt`) in which `victim` is SIGKILLed `after_ms` once the drive is active;
+/// returns the run's temporary folder (keep it alive), run folder, domain and output.
+fn killed_in_a_run(
+    tag: &str,
+    victim: &str,
+    after_ms: u64,
+) -> (
+    tempfile::TempDir,
+    std::path::PathBuf,
+    String,
+    std::process::Output,
+) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let d = domain(tag);
+    let run = spawn_run(&["--duration", "4", "--no-rt"], &d, &out);
+    wait_running(&d, &out);
+    std::thread::sleep(Duration::from_millis(after_ms));
+    kill(child_pid(&d, victim), libc::SIGKILL);
+    let o = run.wait_with_output().unwrap();
+    (dir, out, d, o)
+}
+
 fn u(v: &Value, k: &str) -> u64 {
     v[k].as_u64().unwrap_or_else(|| panic!("{k} in {v}"))
 }
@@ -101,14 +124,7 @@ fn a_second_run_on_a_live_domain_is_refused_at_once_and_the_first_is_unharmed() 
 
 #[test]
 fn a_killed_recorder_costs_the_loop_nothing_and_its_recording_is_recovered() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("run");
-    let d = domain("recdie");
-    let run = spawn_run(&["--duration", "4", "--no-rt"], &d, &out);
-    wait_running(&d, &out);
-    std::thread::sleep(Duration::from_millis(700));
-    kill(child_pid(&d, "recorder"), libc::SIGKILL);
-    let o = run.wait_with_output().unwrap();
+    let (dir, out, d, o) = killed_in_a_run("recdie", "recorder", 700);
     let stdout = String::from_utf8_lossy(&o.stdout);
     // the loop ran to the end; the lost recording is a fault of the run: exit 3
     assert_eq!(assert_completed(&o), 3, "{stdout}");
@@ -172,13 +188,7 @@ fn a_killed_recorder_costs_the_loop_nothing_and_its_recording_is_recovered() {
 
 #[test]
 fn a_killed_controller_engages_the_safe_action_within_the_hold_and_the_run_says_so() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("run");
-    let d = domain("ctldie");
-    let run = spawn_run(&["--duration", "4", "--no-rt"], &d, &out);
-    wait_running(&d, &out);
-    kill(child_pid(&d, "controller"), libc::SIGKILL);
-    let o = run.wait_with_output().unwrap();
+    let (_dir, out, d, o) = killed_in_a_run("ctldie", "controller", 0);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(1), "{stdout}");
     assert!(
@@ -217,13 +227,7 @@ fn a_killed_controller_engages_the_safe_action_within_the_hold_and_the_run_says_
 
 #[test]
 fn a_killed_plant_fires_the_watchdog_and_the_run_names_the_dead_process() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("run");
-    let d = domain("plantdie");
-    let run = spawn_run(&["--duration", "4", "--no-rt"], &d, &out);
-    wait_running(&d, &out);
-    kill(child_pid(&d, "plant-emulator"), libc::SIGKILL);
-    let o = run.wait_with_output().unwrap();
+    let (_dir, out, d, o) = killed_in_a_run("plantdie", "plant-emulator", 0);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(1), "{stdout}");
     assert!(

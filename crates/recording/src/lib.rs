@@ -139,14 +139,25 @@ impl Recording {
     }
 }
 
+/// Hand every message of a complete recording to `f`, in file order.
+fn each_message(
+    path: &Path,
+    mut f: impl FnMut(&mcap::Message) -> Result<(), RecordingError>,
+) -> Result<(), RecordingError> {
+    let bytes = std::fs::read(path)?;
+    for m in mcap::MessageStream::new(&bytes)? {
+        f(&m?)?;
+    }
+    Ok(())
+}
+
 /// Messages per topic in a recording (for tests and checks).
 pub fn count_messages(path: &Path) -> Result<BTreeMap<String, u64>, RecordingError> {
-    let bytes = std::fs::read(path)?;
     let mut counts = BTreeMap::new();
-    for m in mcap::MessageStream::new(&bytes)? {
-        let m = m?;
+    each_message(path, |m| {
         *counts.entry(m.channel.topic.clone()).or_insert(0) += 1;
-    }
+        Ok(())
+    })?;
     Ok(counts)
 }
 
@@ -178,27 +189,25 @@ pub fn attachments(path: &Path) -> Result<Vec<(String, String, Vec<u8>)>, Record
 
 /// The log times of `topic`'s messages, ns.
 pub fn log_times(path: &Path, topic: &str) -> Result<Vec<u64>, RecordingError> {
-    let bytes = std::fs::read(path)?;
     let mut out = Vec::new();
-    for m in mcap::MessageStream::new(&bytes)? {
-        let m = m?;
+    each_message(path, |m| {
         if m.channel.topic == topic {
             out.push(m.log_time);
         }
-    }
+        Ok(())
+    })?;
     Ok(out)
 }
 
 /// Every message of `topic` decoded as JSON (for tests and checks).
 pub fn messages(path: &Path, topic: &str) -> Result<Vec<serde_json::Value>, RecordingError> {
-    let bytes = std::fs::read(path)?;
     let mut out = Vec::new();
-    for m in mcap::MessageStream::new(&bytes)? {
-        let m = m?;
+    each_message(path, |m| {
         if m.channel.topic == topic {
             out.push(serde_json::from_slice(&m.data)?);
         }
-    }
+        Ok(())
+    })?;
     Ok(out)
 }
 
