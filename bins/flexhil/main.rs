@@ -4,6 +4,7 @@
 //!   lockstep, offline, deterministic.
 //! - `flexhil bench [--config FILE] [--duration S] [--repeat N]`: simulated seconds per wall
 //!   second of the offline simulator, single-threaded.
+//! - `flexhil sim --out DIR`, `flexhil export DIR --csv OUT`: run folders and their CSV.
 //!
 //! Exit codes: 0 success, 1 a failure (a process of the run failed), 2 bad input (configuration,
 //! usage, a domain in use, a used run folder), 3 (`run`) completed with safety events or lost
@@ -86,8 +87,12 @@ enum Command {
         #[arg(long, allow_hyphen_values = true)]
         duration: Option<f64>,
         /// Write one CSV row per control tick here.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "out")]
         csv: Option<PathBuf>,
+        /// Write a run folder here, the shape `flexhil run` writes (config.toml, run.mcap,
+        /// figures.json, weights): for `flexhil report`, `export`, `replay`.
+        #[arg(long)]
+        out: Option<PathBuf>,
         /// Start the RNN controller from weights saved by --save-weights.
         #[arg(long)]
         load_weights: Option<PathBuf>,
@@ -104,6 +109,31 @@ enum Command {
         /// Simulated duration of each run, s.
         #[arg(long, default_value_t = 60.0)]
         duration: f64,
+    },
+    /// Turn a run folder (HIL or offline) into report.md with the paper's panels and, for a HIL
+    /// run, the timing pictures (PNG and SVG).
+    Report {
+        /// The run folder (of `flexhil run` or `flexhil sim --out`).
+        run_dir: PathBuf,
+        /// Where to write (default: the run folder).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Feed a run's recorded sensor samples to its controller offline, from the run's initial
+    /// weights, and check that it reproduces the recorded commands bit for bit (exit 0), or
+    /// name the first divergence: tick, field, both values (exit 1).
+    Replay {
+        /// The run folder (of `flexhil run` or `flexhil sim --out`).
+        run_dir: PathBuf,
+    },
+    /// Write a run's recorded channels as CSV files: one per channel, and `ticks.csv` with the
+    /// columns of `flexhil sim --csv`.
+    Export {
+        /// The run folder (of `flexhil run` or `flexhil sim --out`).
+        run_dir: PathBuf,
+        /// The folder to write the CSV files into.
+        #[arg(long)]
+        csv: PathBuf,
     },
     /// Read a recording that was cut short (the recorder killed) and write every message it
     /// still holds into a complete one; says how much was readable.
@@ -162,10 +192,25 @@ fn duration(d: Option<f64>, s: &Scenario) -> Result<f64, ExitCode> {
     }
 }
 
+/// A progress bar on stderr (hidden when stderr is no terminal) counting `total` ticks.
+fn progress_bar(total: u64, what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(total);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{msg} [{bar:30}] {pos}/{len} ticks, {elapsed} elapsed, {eta} left",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    bar.set_message(what.to_string());
+    bar
+}
+
 fn sim(
     config: Option<PathBuf>,
     dur: Option<f64>,
     csv: Option<PathBuf>,
+    out: Option<PathBuf>,
     weights_in: Option<PathBuf>,
     weights_out: Option<PathBuf>,
 ) -> anyhow::Result<ExitCode> {
@@ -177,6 +222,33 @@ fn sim(
         Ok(d) => d,
         Err(code) => return Ok(code),
     };
+    if let Some(dir) = out {
+        let total = (d / s.timing.control_period_s).round() as u64;
+        let bar = progress_bar(total, "sim");
+        let r = flexhil_runfolder::write_offline(&s, d, &dir, weights_in.as_deref(), |k, _| {
+            bar.set_position(k)
+        });
+        bar.finish_and_clear();
+        let r = match r {
+            Ok(r) => r,
+            Err(e @ flexhil_runfolder::RunFolderError::Used { .. }) => {
+                eprintln!("error: {e}");
+                return Ok(ExitCode::from(2));
+            }
+            Err(e) => return Err(e.into()),
+        };
+        println!("{}", r.summary);
+        println!("{}", r.figures);
+        println!("run folder {}", dir.display());
+        if let Some(p) = &weights_out {
+            std::fs::copy(dir.join(flexhil_runfolder::files::WEIGHTS), p)
+                .with_context(|| format!("writing {}", p.display()))?;
+        }
+        return Ok(match r.summary.numerical_fault_at_s {
+            Some(_) => ExitCode::from(1),
+            None => ExitCode::SUCCESS,
+        });
+    }
     let mut sim = Simulation::new(&s).context("building the simulation")?;
     if let Some(p) = &weights_in {
         flexhil_control::weights::load(&mut sim.controller, p)?;
@@ -370,6 +442,65 @@ fn check_driver(
     }
 }
 
+fn report(run_dir: PathBuf, out: Option<PathBuf>) -> anyhow::Result<ExitCode> {
+    let spinner = indicatif::ProgressBar::new_spinner().with_message("reading the run, drawing");
+    spinner.enable_steady_tick(std::time::Duration::from_millis(120));
+    let r = flexhil_report::report(&run_dir, out.as_deref());
+    spinner.finish_and_clear();
+    match r {
+        Ok(r) => {
+            println!("{}", r.markdown.display());
+            for f in &r.figures {
+                println!("{}", f.display());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(e @ flexhil_report::ReportError::Run(_)) => {
+            eprintln!("error: {e}");
+            Ok(ExitCode::from(2))
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
+fn replay(run_dir: PathBuf) -> anyhow::Result<ExitCode> {
+    let run = match flexhil_runfolder::Run::open(&run_dir) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    match flexhil_replay::replay(&run) {
+        Ok(r) => {
+            println!("{r}");
+            Ok(if r.matches() {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            })
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            Ok(ExitCode::from(2))
+        }
+    }
+}
+
+fn export(run_dir: PathBuf, csv: PathBuf) -> anyhow::Result<ExitCode> {
+    let run = match flexhil_runfolder::Run::open(&run_dir) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    for f in flexhil_runfolder::export::export_csv(&run, &csv)? {
+        println!("{}", f.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 fn recover(mcap: PathBuf, out: Option<PathBuf>) -> anyhow::Result<ExitCode> {
     let out = out.unwrap_or_else(|| mcap.with_extension("recovered.mcap"));
     if out == mcap {
@@ -455,9 +586,13 @@ fn main() -> anyhow::Result<ExitCode> {
             config,
             duration,
             csv,
+            out,
             load_weights,
             save_weights,
-        } => sim(config, duration, csv, load_weights, save_weights),
+        } => sim(config, duration, csv, out, load_weights, save_weights),
+        Command::Export { run_dir, csv } => export(run_dir, csv),
+        Command::Report { run_dir, out } => report(run_dir, out),
+        Command::Replay { run_dir } => replay(run_dir),
         Command::Compare { configs, duration } => compare(configs, duration),
         Command::Recover { mcap, out } => recover(mcap, out),
         Command::Clean { domain } => clean(domain),

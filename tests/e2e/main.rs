@@ -10,4 +10,5 @@ mod hil_lifecycle;
 mod hil_parallel;
 mod hil_run;
 mod hil_signals;
+mod reports;
 mod sim_cli;

@@ -20,6 +20,19 @@ pub struct Metrics {
     started_low: Option<bool>,
 }
 
+/// One tick's tracking, from the ground truth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tracking {
+    /// `ν1d − θ1`, rad.
+    pub e1_rad: f64,
+    /// `Ψ(ν1d) − θ2`, rad.
+    pub e2_rad: f64,
+    /// `f_d`, N.
+    pub force_desired_n: f64,
+    /// `f_n`, N.
+    pub force_n: f64,
+}
+
 /// Figures of merit of a run (errors from the ground truth, not the sensors).
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Figures {
@@ -107,6 +120,24 @@ impl Metrics {
         f.max_abs_tip_deflection_m = f.max_abs_tip_deflection_m.max(t.tip_deflection_m.abs());
     }
 
+    /// The tracking errors of one tick (the paper's panels), from the ground truth.
+    pub fn tracking(&self, t: &Truth) -> Tracking {
+        let [nu1d, _, _] = self.reference.motion(t.t_s);
+        let w = if self.deflected {
+            t.tip_deflection_m
+        } else {
+            0.0
+        };
+        let th2d = self.task.psi(nu1d, w).unwrap_or(f64::NAN);
+        let f_d = self.reference.force(t.t_s);
+        Tracking {
+            e1_rad: nu1d - t.theta_rad[0],
+            e2_rad: th2d - t.theta_rad[1],
+            force_desired_n: f_d,
+            force_n: t.contact_force_n,
+        }
+    }
+
     /// The figures so far.
     pub fn figures(&self) -> Figures {
         self.figures
@@ -156,6 +187,9 @@ impl std::fmt::Display for Figures {
         )?;
         writeln!(f, "  force overshoot   {:.4} N", self.force_overshoot_n)?;
         match self.force_rise_time_s {
+            Some(r) if r < 1e-3 => {
+                writeln!(f, "  force rise time   < 1 ms (within the first tick)")?
+            }
             Some(r) => writeln!(f, "  force rise time   {:.4} s", r)?,
             None => writeln!(f, "  force rise time   n/a (started pressing)")?,
         }

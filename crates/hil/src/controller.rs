@@ -115,6 +115,17 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
         _ => None,
     };
 
+    // the weights the run starts from: `flexhil replay` starts there (a restarted controller
+    // keeps the first one's)
+    if let (Some(dir), AnyController::Hybrid(h)) = (&args.out, &controller) {
+        let path = dir.join("weights.initial.json");
+        if h.networks().is_some() && !path.exists() {
+            flexhil_control::weights::save(&controller, &path).map_err(|e| HilError::Io {
+                path,
+                source: std::io::Error::other(e.to_string()),
+            })?;
+        }
+    }
     let mut wake = Series::new("wake_after_sample_ns");
     let mut compute = Series::new("compute_ns");
     // a command later than a period after its sample misses the drive's deadline

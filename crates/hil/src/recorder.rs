@@ -110,6 +110,16 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
     }
 }
 
+/// A channel of `T` on `topic`, its schema annotated with what its codes and bits mean.
+pub fn channel<T: flexhil_recording::JsonSchema + ZeroCopySend>(
+    rec: &mut Recording,
+    topic: &str,
+) -> Result<Channel, HilError> {
+    // SAFETY: `type_name` returns the literal of the sample's `type_name` attribute.
+    let schema = unsafe { <T as ZeroCopySend>::type_name() };
+    Ok(rec.channel_with_notes::<T>(topic, schema, &flexhil_wire::meaning::field_notes(schema))?)
+}
+
 fn stream<T>(
     node: &Node<ipc::Service>,
     rec: &mut Recording,
@@ -122,7 +132,11 @@ where
     let schema = unsafe { <T as ZeroCopySend>::type_name() };
     Ok(Stream {
         sub: ports::subscriber::<T>(node, topic, MAX_BUFFER)?,
-        ch: rec.channel::<T>(topic, schema)?,
+        ch: rec.channel_with_notes::<T>(
+            topic,
+            schema,
+            &flexhil_wire::meaning::field_notes(schema),
+        )?,
         count: StreamCount {
             topic: topic.to_string(),
             ..StreamCount::default()
@@ -132,7 +146,7 @@ where
 }
 
 /// CLOCK_REALTIME − CLOCK_MONOTONIC, ns.
-fn wall_clock_offset_ns() -> u64 {
+pub fn wall_clock_offset_ns() -> u64 {
     let wall = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_nanos() as u64)
@@ -151,9 +165,16 @@ fn first_line(path: &str, key: &str) -> String {
         .unwrap_or_default()
 }
 
-/// The recording says what it is: the flexhil version and revision, the domain, the machine
-/// and its real-time settings, the clocks; and it carries the scenario as run.
-fn describe(rec: &mut Recording, args: &ProcessArgs, wall_offset: u64) -> Result<(), HilError> {
+/// The recording says what it is: the flexhil version and revision, the run's mode (`hil` or
+/// `offline`), the domain, the machine and its real-time settings, the clocks; and it carries
+/// the scenario as run.
+pub fn describe(
+    rec: &mut Recording,
+    scenario: &flexhil_config::Scenario,
+    domain: &str,
+    mode: &str,
+    wall_offset: u64,
+) -> Result<(), HilError> {
     let git = std::process::Command::new("git")
         .args(["rev-parse", "--short", "HEAD"])
         .output()
@@ -161,13 +182,14 @@ fn describe(rec: &mut Recording, args: &ProcessArgs, wall_offset: u64) -> Result
         .filter(|o| o.status.success())
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
         .unwrap_or_else(|| "unknown".into());
-    let h = &args.scenario.hil;
+    let h = &scenario.hil;
     rec.metadata(
         "flexhil",
         &[
             ("version", env!("CARGO_PKG_VERSION").to_string()),
             ("git_revision", git),
-            ("domain", args.domain.clone()),
+            ("mode", mode.to_string()),
+            ("domain", domain.to_string()),
             ("host", first_line("/proc/sys/kernel/hostname", "")),
             ("kernel", first_line("/proc/sys/kernel/osrelease", "")),
             ("cpu", first_line("/proc/cpuinfo", "model name")),
@@ -187,7 +209,7 @@ fn describe(rec: &mut Recording, args: &ProcessArgs, wall_offset: u64) -> Result
             ("realtime_minus_monotonic_ns", wall_offset.to_string()),
         ],
     )?;
-    let s = &args.scenario;
+    let s = scenario;
     rec.metadata(
         "scenario",
         &[
@@ -228,7 +250,7 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     // log_time on the wall clock (Foxglove, PlotJuggler show dates); each message keeps its
     // CLOCK_MONOTONIC stamp inside
     let wall_offset = wall_clock_offset_ns();
-    describe(&mut rec, args, wall_offset)?;
+    describe(&mut rec, &args.scenario, &args.domain, "hil", wall_offset)?;
     let mut metrics = Metrics::new(&args.scenario);
     let flush_every = Duration::from_millis(args.scenario.hil.recorder_flush_ms);
     let mut last_flush = Instant::now();

@@ -7,7 +7,10 @@
 //! serde_json would write all three as `null`); every `number` of the schemas says so.
 #![deny(missing_docs)]
 
+mod decode;
 mod nonfinite;
+
+pub use decode::decode;
 
 pub use nonfinite::{allow_non_finite, Finite, NON_FINITE};
 pub use schemars::JsonSchema;
@@ -65,7 +68,28 @@ impl Recording {
         topic: &str,
         schema_name: &str,
     ) -> Result<Channel, RecordingError> {
+        self.channel_with_notes::<T>(topic, schema_name, &[])
+    }
+
+    /// [`Recording::channel`], with the descriptions of some fields replaced by `notes`
+    /// (`(field, text)`: what a code or a bit means, which the Rust docs only link to).
+    pub fn channel_with_notes<T: JsonSchema>(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        notes: &[(&str, String)],
+    ) -> Result<Channel, RecordingError> {
         let mut schema = serde_json::to_value(schemars::schema_for!(T))?;
+        if let Some(props) = schema
+            .get_mut("properties")
+            .and_then(serde_json::Value::as_object_mut)
+        {
+            for (field, text) in notes {
+                if let Some(p) = props.get_mut(*field).and_then(|p| p.as_object_mut()) {
+                    p.insert("description".into(), text.clone().into());
+                }
+            }
+        }
         allow_non_finite(&mut schema);
         let schema = serde_json::to_vec(&schema)?;
         let sid = self.w.add_schema(schema_name, "jsonschema", &schema)?;
@@ -209,6 +233,82 @@ pub fn messages(path: &Path, topic: &str) -> Result<Vec<serde_json::Value>, Reco
         Ok(())
     })?;
     Ok(out)
+}
+
+/// Every message of `topic` decoded into its sample type, with its log time (ns).
+pub fn read<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    topic: &str,
+) -> Result<Vec<(u64, T)>, RecordingError> {
+    let mut out = Vec::new();
+    each_message(path, |m| {
+        if m.channel.topic == topic {
+            let v: serde_json::Value = serde_json::from_slice(&m.data)?;
+            out.push((m.log_time, decode(&v)?));
+        }
+        Ok(())
+    })?;
+    Ok(out)
+}
+
+/// The schemas of a complete recording by topic: `(schema name, JSON Schema)`.
+pub fn schemas(
+    path: &Path,
+) -> Result<BTreeMap<String, (String, serde_json::Value)>, RecordingError> {
+    let bytes = std::fs::read(path)?;
+    let mut out = BTreeMap::new();
+    if let Some(s) = mcap::read::Summary::read(&bytes)? {
+        for c in s.channels.values() {
+            if let Some(sc) = &c.schema {
+                out.insert(
+                    c.topic.clone(),
+                    (sc.name.clone(), serde_json::from_slice(&sc.data)?),
+                );
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Copy a complete recording to `out`, every message passed through `edit(topic, index in
+/// its topic, message)` first; metadata and attachments are kept. For tests and tools that
+/// need a recording altered on purpose (a tampered command for `flexhil replay`).
+pub fn rewrite(
+    path: &Path,
+    out: &Path,
+    mut edit: impl FnMut(&str, u64, &mut serde_json::Value),
+) -> Result<u64, RecordingError> {
+    let bytes = std::fs::read(path)?;
+    let mut w = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .profile("")
+        .library("flexhil rewrite")
+        .create(BufWriter::new(File::create(out)?))?;
+    let mut index: BTreeMap<String, u64> = BTreeMap::new();
+    let mut n = 0;
+    for m in mcap::MessageStream::new(&bytes)? {
+        let m = m?;
+        let i = index.entry(m.channel.topic.clone()).or_insert(0);
+        let mut v: serde_json::Value = serde_json::from_slice(&m.data)?;
+        edit(&m.channel.topic, *i, &mut v);
+        *i += 1;
+        let data = serde_json::to_vec(&v)?;
+        w.write(&mcap::Message {
+            data: std::borrow::Cow::Owned(data),
+            ..m
+        })?;
+        n += 1;
+    }
+    if let Some(s) = mcap::read::Summary::read(&bytes)? {
+        for idx in &s.metadata_indexes {
+            w.write_metadata(&mcap::read::metadata(&bytes, idx)?)?;
+        }
+        for idx in &s.attachment_indexes {
+            w.attach(&mcap::read::attachment(&bytes, idx)?)?;
+        }
+    }
+    w.finish()?;
+    Ok(n)
 }
 
 /// What reading a recording from its start found.

@@ -75,6 +75,25 @@ pub enum DriveState {
 }
 
 impl DriveState {
+    /// Every state: code, name, meaning.
+    pub const NAMES: [(u32, &str, &str); 3] = [
+        (
+            1,
+            "Inactive",
+            "publishing samples, torque off, the arm held: waiting for on-time commands",
+        ),
+        (
+            2,
+            "Active",
+            "torque enabled: commands are applied (or held, or replaced by the safe action)",
+        ),
+        (
+            3,
+            "Fault",
+            "a fault stopped the drive (torque off, arm held)",
+        ),
+    ];
+
     /// The state of a wire code, `None` for an unknown code.
     pub fn from_code(c: u32) -> Option<Self> {
         match c {
@@ -103,6 +122,30 @@ pub enum CommandOutcome {
 }
 
 impl CommandOutcome {
+    /// Every outcome: code, name, meaning.
+    pub const NAMES: [(u32, &str, &str); 4] = [
+        (
+            0,
+            "NotApplied",
+            "no command drove the interval (the drive was inactive or in fault)",
+        ),
+        (
+            1,
+            "Applied",
+            "the command answering the previous sample was applied",
+        ),
+        (
+            2,
+            "Held",
+            "no valid command was on time: the last good one was held",
+        ),
+        (
+            3,
+            "SafeAction",
+            "commands were missing for longer than the hold: the safe action was applied",
+        ),
+    ];
+
     /// The outcome of a wire code, `None` for an unknown code.
     pub fn from_code(c: u32) -> Option<Self> {
         match c {
@@ -139,6 +182,66 @@ pub mod status {
     pub const COMMAND_REFUSED: u32 = 1 << 6;
     /// Every bit defined above (a driver sets no other).
     pub const ALL: u32 = (1 << 7) - 1;
+
+    /// Every bit with its name and meaning, in bit order (for schemas and reports; a test
+    /// keeps it in step with the constants above).
+    pub const NAMES: [(u32, &str, &str); 7] = [
+        (
+            NON_FINITE_TORQUE,
+            "NON_FINITE_TORQUE",
+            "the last command held NaN or infinity and was replaced by zero",
+        ),
+        (
+            TORQUE_SATURATED,
+            "TORQUE_SATURATED",
+            "the last command exceeded the torque limit and was saturated",
+        ),
+        (
+            CONTACT_PULLING,
+            "CONTACT_PULLING",
+            "the emulated contact pulled on the tip (f_n < 0)",
+        ),
+        (
+            NUMERICAL_FAULT,
+            "NUMERICAL_FAULT",
+            "the plant's state went non-finite: it holds its last good state",
+        ),
+        (
+            SAFE_ACTION,
+            "SAFE_ACTION",
+            "commands were late for longer than allowed: the safe action is applied",
+        ),
+        (
+            COMMAND_HELD,
+            "COMMAND_HELD",
+            "the command used this tick is a held (stale) one",
+        ),
+        (
+            COMMAND_REFUSED,
+            "COMMAND_REFUSED",
+            "a command answering the expected sample held NaN or infinity and was refused",
+        ),
+    ];
+
+    /// The names of the bits set in `word`, e.g. `"SAFE_ACTION|COMMAND_HELD"` (`""` for 0).
+    pub fn names(word: u32) -> String {
+        let mut out = String::new();
+        for (bit, name, _) in NAMES {
+            if word & bit != 0 {
+                if !out.is_empty() {
+                    out.push('|');
+                }
+                out.push_str(name);
+            }
+        }
+        if word & !ALL != 0 {
+            if !out.is_empty() {
+                out.push('|');
+            }
+            out.push_str(&format!("UNKNOWN(0x{:x})", word & !ALL));
+        }
+        out
+    }
 }
 
 /// Joint torques commanded to the drivers, N·m.

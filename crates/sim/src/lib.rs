@@ -52,7 +52,7 @@ pub struct Simulation {
 }
 
 /// Figures of a finished run.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub struct Summary {
     /// Simulated time, s.
     pub duration_s: f64,

@@ -10,13 +10,14 @@
 
 use iceoryx2::prelude::*;
 use schemars::JsonSchema;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Version of every sample layout below; part of each `type_name`.
 pub const WIRE_VERSION: u32 = 2;
 
 pub mod convert;
 pub mod domain;
+pub mod meaning;
 pub mod ports;
 
 pub use domain::{domain_config, domain_files, domain_prefix, remove_domain_files, DomainError};
@@ -43,7 +44,9 @@ pub mod service {
 pub use flexhil_signals::status;
 
 /// What a motor driver reports each tick (the plant emulator is one such driver).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[repr(C)]
 #[type_name("flexhil.SensorSample.v2")]
 pub struct SensorSample {
@@ -77,7 +80,9 @@ pub struct SensorSample {
 }
 
 /// The controller's answer to one sensor sample.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[repr(C)]
 #[type_name("flexhil.TorqueCommand.v2")]
 pub struct TorqueCommandSample {
@@ -98,7 +103,9 @@ pub struct TorqueCommandSample {
 }
 
 /// The controller's internals at one step.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[repr(C)]
 #[type_name("flexhil.ControllerTelemetry.v2")]
 pub struct TelemetrySample {
@@ -131,7 +138,9 @@ pub struct TelemetrySample {
 }
 
 /// The emulator's ground truth (emulator only: `EMULATED_GROUND_TRUTH` marks it).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[repr(C)]
 #[type_name("flexhil.EmulatorGroundTruth.v2")]
 pub struct GroundTruthSample {
@@ -222,7 +231,33 @@ pub enum EventKind {
     CommandRefused = 12,
 }
 
+impl Source {
+    /// Every source: code, name, meaning.
+    pub const NAMES: [(u32, &str, &str); 4] = [
+        (1, "Plant", "the plant emulator or a real driver"),
+        (2, "Controller", "the controller"),
+        (3, "Recorder", "the recorder"),
+        (4, "Launcher", "the launcher"),
+    ];
+}
+
 impl EventKind {
+    /// Every kind: code, name, meaning (with what `code` and `value` carry).
+    pub const NAMES: [(u32, &str, &str); 12] = [
+        (1, "Ready", "the process is set up and running its loop"),
+        (2, "Stopping", "the process is stopping; value: its exit code"),
+        (3, "DeadlineMiss", "a command was late; value: ticks of lateness"),
+        (4, "SafeAction", "the safe action was engaged; value: ticks since the last good command"),
+        (5, "Recovered", "commands are on time again"),
+        (6, "PlantSilent", "the controller's watchdog fired; value: ms silent"),
+        (7, "VersionMismatch", "a sample with another wire version arrived; value: its version"),
+        (8, "RtRefused", "a real-time setting was refused by the OS; code: errno"),
+        (9, "TicksSkipped", "ticks were skipped because the driver woke late; value: ticks skipped"),
+        (10, "Activated", "the drive enabled torque; value: the on-time commands that activated it; code 1: a new controller took over"),
+        (11, "Deactivated", "the drive disabled torque and holds the arm; code: the drive state it went to"),
+        (12, "CommandRefused", "a command answering the expected sample held NaN or infinity and was refused"),
+    ];
+
     /// The kind of a wire code, `None` for an unknown code.
     pub fn from_code(c: u32) -> Option<Self> {
         use EventKind::*;
@@ -246,7 +281,9 @@ impl EventKind {
 }
 
 /// A lifecycle or fault event.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[repr(C)]
 #[type_name("flexhil.Event.v2")]
 pub struct EventSample {

@@ -1,0 +1,135 @@
+//! A run folder, HIL or offline. `flexhil run` writes one through its processes (the recorder
+//! writes `run.mcap`, the driver and the controller their timing, the controller its weights);
+//! `flexhil sim --out DIR` writes the same shape from the offline simulator
+//! ([`write_offline`]), so that `flexhil report`, `flexhil export` and `flexhil replay` take
+//! either. [`Run::open`] reads one back as typed samples.
+//!
+//! | file | HIL | offline | what |
+//! |---|---|---|---|
+//! | `config.toml` | yes | yes | the scenario as run |
+//! | `run.mcap` | yes | yes | every sample (sensor, command, telemetry, truth; HIL: events) |
+//! | `figures.json` | yes | yes | the paper's figures of merit from the ground truth |
+//! | `weights.initial.json`, `weights.json` | RNN law | RNN law | weights at start and end |
+//! | `timing-driver.json`, `timing-controller.json` | yes | – | per-tick timing histograms |
+//! | `sim.json` | – | yes | the offline run's summary |
+#![deny(missing_docs)]
+
+pub mod export;
+mod offline;
+mod read;
+
+pub use offline::{write_offline, OfflineRun};
+pub use read::{Mode, Run};
+
+use std::path::PathBuf;
+
+/// The files of a run folder.
+pub mod files {
+    /// The scenario as run.
+    pub const CONFIG: &str = "config.toml";
+    /// The recording.
+    pub const RECORDING: &str = "run.mcap";
+    /// What `flexhil recover` (or the launcher, after a dead recorder) saved of a cut recording.
+    pub const RECOVERED: &str = "run.recovered.mcap";
+    /// The paper's figures of merit.
+    pub const FIGURES: &str = "figures.json";
+    /// The RNN weights the run started from.
+    pub const WEIGHTS_INITIAL: &str = "weights.initial.json";
+    /// The RNN weights at the end.
+    pub const WEIGHTS: &str = "weights.json";
+    /// The driver's timing (HIL).
+    pub const TIMING_DRIVER: &str = "timing-driver.json";
+    /// The controller's timing (HIL).
+    pub const TIMING_CONTROLLER: &str = "timing-controller.json";
+    /// The offline run's summary.
+    pub const SIM_SUMMARY: &str = "sim.json";
+}
+
+/// Why a run folder could not be written or read.
+#[derive(Debug, thiserror::Error)]
+pub enum RunFolderError {
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The folder holds no run.
+    #[error(
+        "{dir}: not a run folder ({missing} is missing): a folder written by `flexhil run` or \
+         `flexhil sim --out` holds config.toml and run.mcap"
+    )]
+    NotARun {
+        /// The folder.
+        dir: PathBuf,
+        /// The missing file.
+        missing: &'static str,
+    },
+    /// The folder already holds a run.
+    #[error("{dir}: holds an earlier run (config.toml exists): pass another --out or remove it")]
+    Used {
+        /// The folder.
+        dir: PathBuf,
+    },
+    /// The run's scenario does not load.
+    #[error(transparent)]
+    Config(#[from] flexhil_config::ConfigError),
+    /// The recording could not be read or written.
+    #[error("{path}: {source}")]
+    Recording {
+        /// The recording.
+        path: PathBuf,
+        /// The cause.
+        source: flexhil_recording::RecordingError,
+    },
+    /// A JSON report of the folder does not parse.
+    #[error("{path}: {source}")]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: serde_json::Error,
+    },
+    /// The offline simulation could not be built.
+    #[error(transparent)]
+    Sim(#[from] flexhil_sim::SimError),
+    /// A weights file could not be used.
+    #[error(transparent)]
+    Weights(#[from] flexhil_control::weights::WeightsFileError),
+    /// A CSV file could not be written.
+    #[error("{path}: {source}")]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: csv::Error,
+    },
+}
+
+fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> RunFolderError + '_ {
+    move |source| RunFolderError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn rec_err(
+    path: &std::path::Path,
+) -> impl FnOnce(flexhil_recording::RecordingError) -> RunFolderError + '_ {
+    move |source| RunFolderError::Recording {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn write_json<T: serde::Serialize>(path: &std::path::Path, v: &T) -> Result<(), RunFolderError> {
+    let text = serde_json::to_string_pretty(&flexhil_recording::Finite(v)).map_err(|source| {
+        RunFolderError::Json {
+            path: path.to_path_buf(),
+            source,
+        }
+    })?;
+    std::fs::write(path, text).map_err(io(path))
+}

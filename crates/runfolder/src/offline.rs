@@ -1,0 +1,138 @@
+//! `flexhil sim --out DIR`: the offline simulator writing a run folder of the HIL shape. Its
+//! recording carries the same channels and samples as the HIL recorder's, stamped with the
+//! simulated time (`t_mono_ns = k·T`, `log_time` = the wall clock at the start + `k·T`), so
+//! one reader serves both.
+
+use crate::{files, io, rec_err, write_json, RunFolderError};
+use flexhil_config::Scenario;
+use flexhil_control::AnyController;
+use flexhil_figures::{Figures, Metrics};
+use flexhil_recording::Recording;
+use flexhil_sim::{Row, Simulation, Summary};
+use flexhil_wire::{
+    service, GroundTruthSample, SensorSample, TelemetrySample, TorqueCommandSample, WIRE_VERSION,
+};
+use std::path::Path;
+
+/// What an offline run into a folder gave.
+#[derive(Debug, Clone, Copy)]
+pub struct OfflineRun {
+    /// The simulator's summary (also `sim.json`).
+    pub summary: Summary,
+    /// The figures of merit (also `figures.json`).
+    pub figures: Figures,
+}
+
+/// The four samples of one offline tick, as the HIL processes would have published them.
+fn samples(
+    r: &Row,
+    k: u64,
+    t_ns: u64,
+    period_s: f64,
+) -> (
+    SensorSample,
+    TorqueCommandSample,
+    TelemetrySample,
+    GroundTruthSample,
+) {
+    let sensor = SensorSample::from_measurement(&r.measurement, k, k, t_ns);
+    let command = TorqueCommandSample {
+        version: WIRE_VERSION,
+        status: 0,
+        seq: k,
+        answers_seq: k,
+        t_recv_ns: t_ns,
+        t_send_ns: t_ns,
+        tau_n_m: r.tau_n_m,
+    };
+    let telemetry = flexhil_hil::controller::telemetry_sample(&r.telemetry, k, k, t_ns, 0);
+    let truth = GroundTruthSample {
+        seq: k,
+        t_mono_ns: t_ns,
+        status: r.measurement.status,
+        ..flexhil_emulator::ground_truth_sample(&r.truth, period_s)
+    };
+    (sensor, command, telemetry, truth)
+}
+
+/// Run the scenario offline for `duration_s` into the new folder `dir` (refused if it holds a
+/// run), starting the RNN law from `weights` if given; `progress(done, total)` is called every
+/// 1 000 ticks.
+pub fn write_offline(
+    s: &Scenario,
+    duration_s: f64,
+    dir: &Path,
+    weights: Option<&Path>,
+    mut progress: impl FnMut(u64, u64),
+) -> Result<OfflineRun, RunFolderError> {
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let config = dir.join(files::CONFIG);
+    if config.exists() {
+        return Err(RunFolderError::Used {
+            dir: dir.to_path_buf(),
+        });
+    }
+    std::fs::write(&config, s.to_toml()).map_err(io(&config))?;
+    let mut sim = Simulation::new(s)?;
+    if let Some(p) = weights {
+        flexhil_control::weights::load(&mut sim.controller, p)?;
+    }
+    let rnn = matches!(&sim.controller, AnyController::Hybrid(h) if h.networks().is_some());
+    if rnn {
+        flexhil_control::weights::save(&sim.controller, &dir.join(files::WEIGHTS_INITIAL))?;
+    }
+    let path = dir.join(files::RECORDING);
+    let mut rec = Recording::create(&path).map_err(rec_err(&path))?;
+    // log_time on the wall clock from the start, as the HIL recorder's
+    let offset = flexhil_hil::recorder::wall_clock_offset_ns();
+    let wall0 = flexhil_rt::now_ns().saturating_add(offset);
+    let hil_err = |e: flexhil_hil::HilError| RunFolderError::Io {
+        path: path.clone(),
+        source: std::io::Error::other(e.to_string()),
+    };
+    flexhil_hil::recorder::describe(&mut rec, s, "offline", "offline", offset).map_err(hil_err)?;
+    let ch_sensor = flexhil_hil::recorder::channel::<SensorSample>(&mut rec, service::SENSOR)
+        .map_err(hil_err)?;
+    let ch_command =
+        flexhil_hil::recorder::channel::<TorqueCommandSample>(&mut rec, service::COMMAND)
+            .map_err(hil_err)?;
+    let ch_tel = flexhil_hil::recorder::channel::<TelemetrySample>(&mut rec, service::TELEMETRY)
+        .map_err(hil_err)?;
+    let ch_truth = flexhil_hil::recorder::channel::<GroundTruthSample>(&mut rec, service::TRUTH)
+        .map_err(hil_err)?;
+    let period_s = s.timing.control_period_s;
+    let total = (duration_s / period_s).round().max(0.0) as u64;
+    let mut metrics = Metrics::new(s);
+    let mut k = 0u64;
+    let mut failed = None;
+    let summary = sim.run(duration_s, |r| {
+        metrics.add(&r.truth);
+        let t_ns = (r.truth.t_s * 1e9).round() as u64;
+        let (a, b, c, d) = samples(r, k, t_ns, period_s);
+        let log = wall0.saturating_add(t_ns);
+        if failed.is_none() {
+            failed = rec
+                .write(ch_sensor, log, &a)
+                .and_then(|_| rec.write(ch_command, log, &b))
+                .and_then(|_| rec.write(ch_tel, log, &c))
+                .and_then(|_| rec.write(ch_truth, log, &d))
+                .err();
+        }
+        k += 1;
+        if k.is_multiple_of(1000) {
+            progress(k, total);
+        }
+    });
+    if let Some(e) = failed {
+        return Err(rec_err(&path)(e));
+    }
+    rec.finish().map_err(rec_err(&path))?;
+    progress(total, total);
+    let figures = metrics.figures();
+    write_json(&dir.join(files::FIGURES), &figures)?;
+    write_json(&dir.join(files::SIM_SUMMARY), &summary)?;
+    if rnn {
+        flexhil_control::weights::save(&sim.controller, &dir.join(files::WEIGHTS))?;
+    }
+    Ok(OfflineRun { summary, figures })
+}

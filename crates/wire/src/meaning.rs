@@ -1,0 +1,97 @@
+//! What the codes and bits of the samples mean, as text for the recording's JSON Schemas
+//! (Foxglove, PlotJuggler and a Python reader show the schema, not the Rust docs).
+
+use crate::{status, CommandOutcome, DriveState, EventKind, Source};
+
+fn codes(rows: &[(u32, &str, &str)]) -> String {
+    rows.iter()
+        .map(|(c, n, m)| format!("{c} = {n} ({m})"))
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// The status word's bits.
+pub fn status_bits() -> String {
+    let bits = status::NAMES
+        .iter()
+        .map(|(b, n, m)| format!("bit {} (value {b}) {n}: {m}", b.trailing_zeros()))
+        .collect::<Vec<_>>()
+        .join("; ");
+    format!("Status bits, OR-ed: {bits}. No other bit is set.")
+}
+
+/// The descriptions to put on the fields of the sample whose iceoryx2 type name is
+/// `type_name`: `(field, description)`; empty for a sample without codes.
+pub fn field_notes(type_name: &str) -> Vec<(&'static str, String)> {
+    let base = type_name.split(".v").next().unwrap_or(type_name);
+    match base {
+        "flexhil.SensorSample" => vec![
+            ("status", status_bits()),
+            (
+                "drive_state",
+                format!(
+                    "The driver's lifecycle state: {}.",
+                    codes(&DriveState::NAMES)
+                ),
+            ),
+            (
+                "command",
+                format!(
+                    "What became of the command for the interval that ended at this sample: {}.",
+                    codes(&CommandOutcome::NAMES)
+                ),
+            ),
+        ],
+        "flexhil.EmulatorGroundTruth" => vec![("status", status_bits())],
+        "flexhil.TorqueCommand" => vec![(
+            "status",
+            "Reserved for the controller's fault bits; none are defined, always 0.".to_string(),
+        )],
+        "flexhil.Event" => vec![
+            (
+                "source",
+                format!(
+                    "The process that sent the event: {}.",
+                    codes(&Source::NAMES)
+                ),
+            ),
+            (
+                "kind",
+                format!("What the event reports: {}.", codes(&EventKind::NAMES)),
+            ),
+        ],
+        _ => Vec::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_bit_state_outcome_and_event_is_named_once_in_step_with_its_code() {
+        let mut all = 0;
+        for (i, (b, _, _)) in status::NAMES.iter().enumerate() {
+            assert_eq!(*b, 1 << i);
+            all |= b;
+        }
+        assert_eq!(all, status::ALL);
+        for (c, n, _) in DriveState::NAMES {
+            assert_eq!(format!("{:?}", DriveState::from_code(c).unwrap()), n);
+        }
+        for (c, n, _) in CommandOutcome::NAMES {
+            assert_eq!(format!("{:?}", CommandOutcome::from_code(c).unwrap()), n);
+        }
+        for (c, n, _) in EventKind::NAMES {
+            assert_eq!(format!("{:?}", EventKind::from_code(c).unwrap()), n);
+        }
+        assert_eq!(EventKind::NAMES.len(), 12);
+        assert_eq!(
+            status::names(status::SAFE_ACTION | status::COMMAND_HELD),
+            "SAFE_ACTION|COMMAND_HELD"
+        );
+        assert_eq!(status::names(1 << 9), "UNKNOWN(0x200)");
+        let s = status_bits();
+        assert!(s.contains("bit 4 (value 16) SAFE_ACTION"), "{s}");
+    }
+}
