@@ -119,6 +119,20 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Run the paper's simulation study (section VI, Figs. 4-9) offline with both laws and
+    /// both force models, and write reproduction.md: each figure the paper states beside ours,
+    /// and the panels of every case.
+    Reproduce {
+        /// Where to write (the committed copy is docs/reproduction).
+        #[arg(long, default_value = "reproduction")]
+        out: PathBuf,
+        /// The folder of the scenario files (default.toml, physical.toml, cases/).
+        #[arg(long, default_value = "config")]
+        config_dir: PathBuf,
+        /// Simulated seconds per run.
+        #[arg(long, default_value_t = 60.0)]
+        duration: f64,
+    },
     /// Feed a run's recorded sensor samples to its controller offline, from the run's initial
     /// weights, and check that it reproduces the recorded commands bit for bit (exit 0), or
     /// name the first divergence: tick, field, both values (exit 1).
@@ -463,6 +477,33 @@ fn report(run_dir: PathBuf, out: Option<PathBuf>) -> anyhow::Result<ExitCode> {
     }
 }
 
+fn reproduce(out: PathBuf, config_dir: PathBuf, dur: f64) -> anyhow::Result<ExitCode> {
+    if let Err(code) = checked_duration(dur) {
+        return Ok(code);
+    }
+    let n = flexhil_reproduction::CASES.len() as u64 * 4;
+    let bar = indicatif::ProgressBar::new(n).with_message("reproduce");
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} runs, {elapsed}")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    let study = flexhil_reproduction::run(&config_dir, dur, |k, _| bar.set_position(k as u64));
+    bar.finish_and_clear();
+    let study = match study {
+        Ok(s) => s,
+        Err(e @ flexhil_reproduction::ReproduceError::Config(_)) => {
+            eprintln!("error: {e}");
+            return Ok(ExitCode::from(2));
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let files = flexhil_reproduction::write(&study, &out)?;
+    println!("{}", flexhil_reproduction::table(&study));
+    println!("{} files in {}", files.len(), out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
 fn replay(run_dir: PathBuf) -> anyhow::Result<ExitCode> {
     let run = match flexhil_runfolder::Run::open(&run_dir) {
         Ok(r) => r,
@@ -593,6 +634,11 @@ fn main() -> anyhow::Result<ExitCode> {
         Command::Export { run_dir, csv } => export(run_dir, csv),
         Command::Report { run_dir, out } => report(run_dir, out),
         Command::Replay { run_dir } => replay(run_dir),
+        Command::Reproduce {
+            out,
+            config_dir,
+            duration,
+        } => reproduce(out, config_dir, duration),
         Command::Compare { configs, duration } => compare(configs, duration),
         Command::Recover { mcap, out } => recover(mcap, out),
         Command::Clean { domain } => clean(domain),

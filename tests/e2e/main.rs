@@ -11,4 +11,5 @@ mod hil_parallel;
 mod hil_run;
 mod hil_signals;
 mod reports;
+mod reproduction;
 mod sim_cli;

@@ -6,7 +6,7 @@
 //! episodes are shaded on every panel.
 #![deny(missing_docs)]
 
-mod plot;
+pub mod plot;
 pub mod series;
 
 use flexhil_figures::Figures;
@@ -239,13 +239,16 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
     } else {
         figure_rows(&mut md, &figures, offline.as_ref().map(|o| &o.1));
         let stem = "panels";
-        let off = offline.as_ref().map(|o| &o.0);
+        let main = (&trace, "this run");
+        let off = offline
+            .as_ref()
+            .map(|o| (&o.0, "offline simulator, same scenario"));
         plot::both(
             out,
             stem,
             size::PANELS,
-            |a| plot::panels(a, &title, &trace, off, &episodes),
-            |a| plot::panels(a, &title, &trace, off, &episodes),
+            |a| plot::panels(a, &title, main, off, &episodes),
+            |a| plot::panels(a, &title, main, off, &episodes),
         )
         .map_err(plot_err(stem))?;
         written.extend([out.join("panels.png"), out.join("panels.svg")]);

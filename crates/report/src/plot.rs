@@ -29,6 +29,22 @@ fn fonts() {
     });
 }
 
+/// Draw `f` into `<stem>.png` of `size` pixels.
+pub fn png(
+    dir: &Path,
+    stem: &str,
+    size: (u32, u32),
+    f: impl Fn(&DrawingArea<BitMapBackend, Shift>) -> Result<(), String>,
+) -> Result<(), String> {
+    fonts();
+    let png = dir.join(format!("{stem}.png"));
+    let root = BitMapBackend::new(&png, size).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    f(&root)?;
+    root.present()
+        .map_err(|e| format!("{}: {e}", png.display()))
+}
+
 /// Draw `f` into `<stem>.png` and `<stem>.svg` of `size` pixels.
 pub fn both(
     dir: &Path,
@@ -102,14 +118,17 @@ struct Panel<'a> {
 }
 
 /// The paper's four panels (joint-1 error, joint-2 error, contact force with its reference,
-/// tip deflection) against time; a HIL run's with the offline simulator's beside it.
+/// tip deflection) against time: `run` labelled `label`, and `other` (a HIL run's offline
+/// twin, or the PID baseline of the paper's Fig. 4) in grey beside it.
 pub fn panels<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
-    run: &Trace,
-    offline: Option<&Trace>,
+    (run, label): (&Trace, &str),
+    other: Option<(&Trace, &str)>,
     episodes: &[Episode],
 ) -> Result<(), String> {
+    let offline = other.map(|o| o.0);
+    let other_label = other.map(|o| o.1).unwrap_or("");
     let root = root
         .titled(title, ("sans-serif", 24).into_font().style(FontStyle::Bold))
         .map_err(|e| e.to_string())?;
@@ -165,6 +184,7 @@ pub fn panels<DB: DrawingBackend>(
             .x_desc("t (s)")
             .y_desc(p.y_desc)
             .y_label_formatter(&|v| format!("{v:.2e}"))
+            .light_line_style(TRANSPARENT)
             .label_style(("sans-serif", 13))
             .draw()
             .map_err(|e| e.to_string())?;
@@ -176,7 +196,7 @@ pub fn panels<DB: DrawingBackend>(
                     OFFLINE.stroke_width(2),
                 ))
                 .map_err(|e| e.to_string())?
-                .label("offline simulator, same scenario")
+                .label(other_label)
                 .legend(|(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], OFFLINE.stroke_width(2))
                 });
@@ -187,7 +207,7 @@ pub fn panels<DB: DrawingBackend>(
                 RUN.stroke_width(2),
             ))
             .map_err(|e| e.to_string())?
-            .label("this run")
+            .label(label)
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RUN.stroke_width(2)));
         if let Some(r) = p.reference {
             chart

@@ -25,7 +25,8 @@ pub struct Trace {
 }
 
 impl Trace {
-    fn push(&mut self, m: &Metrics, t: &flexhil_plant::Truth) {
+    /// Append one tick's ground truth, its errors taken by `m` (which the caller feeds too).
+    pub fn push(&mut self, m: &Metrics, t: &flexhil_plant::Truth) {
         let k = m.tracking(t);
         self.t_s.push(t.t_s);
         self.e1_rad.push(k.e1_rad);
