@@ -319,12 +319,16 @@ fn bench(config: Option<PathBuf>, dur: f64, repeat: usize) -> anyhow::Result<Exi
         Ok(s) => s,
         Err(code) => return Ok(code),
     };
+    let bar = indicatif::ProgressBar::new(repeat as u64).with_message("bench");
     let mut factors: Vec<f64> = (0..repeat.max(1))
         .map(|_| {
             let mut sim = Simulation::new(&s)?;
-            Ok(sim.run(dur, |_| {}).real_time_factor())
+            let f = sim.run(dur, |_| {}).real_time_factor();
+            bar.inc(1);
+            Ok(f)
         })
         .collect::<anyhow::Result<_>>()?;
+    bar.finish_and_clear();
     factors.sort_by(f64::total_cmp);
     println!(
         "offline simulator, {} s simulated x {} runs, single thread: real-time factor best {:.0}, median {:.0}, worst {:.0}",
@@ -342,6 +346,7 @@ fn compare(configs: Vec<PathBuf>, dur: f64) -> anyhow::Result<ExitCode> {
         return Ok(code);
     }
     println!("{}", Figures::table_header());
+    let bar = indicatif::ProgressBar::new(configs.len() as u64 * 2).with_message("compare");
     for path in configs {
         let base = match load(Some(&path)) {
             Ok(s) => s,
@@ -353,13 +358,13 @@ fn compare(configs: Vec<PathBuf>, dur: f64) -> anyhow::Result<ExitCode> {
             let mut sim = Simulation::new(&s).context("building the simulation")?;
             let mut metrics = Metrics::new(&s);
             sim.run(dur, |r| metrics.add(&r.truth));
+            bar.inc(1);
             let name = path.file_stem().unwrap_or_default().to_string_lossy();
-            println!(
-                "{}",
-                metrics.figures().table_row(&format!("{name} / {kind:?}"))
-            );
+            let row = metrics.figures().table_row(&format!("{name} / {kind:?}"));
+            bar.suspend(|| println!("{row}"));
         }
     }
+    bar.finish_and_clear();
     Ok(ExitCode::SUCCESS)
 }
 
