@@ -57,6 +57,9 @@ enum Command {
         /// `hil.driver`, else `plant-emulator`.
         #[arg(long)]
         driver: Option<String>,
+        /// Do not start the recorder (no run.mcap): the loop timed without it.
+        #[arg(long)]
+        no_record: bool,
     },
     /// Check, one by one, that the driver running in a domain honours the wire contract
     /// (`docs/driver-contract.md`); `--probe` also plays the controller to test activation,
@@ -165,8 +168,12 @@ enum Command {
         #[arg(long)]
         domain: String,
     },
-    /// Measure the offline simulator's speed (simulated s per wall s).
+    /// Measure the offline simulator's speed (simulated s per wall s); `bench jitter`: the
+    /// loop's timing beside the machine's timer and the bare loop.
+    #[command(args_conflicts_with_subcommands = true)]
     Bench {
+        #[command(subcommand)]
+        what: Option<BenchWhat>,
         /// Scenario file (default: config/default.toml).
         #[arg(long)]
         config: Option<PathBuf>,
@@ -176,6 +183,32 @@ enum Command {
         /// Repetitions; best and median are reported.
         #[arg(long, default_value_t = 5)]
         repeat: usize,
+    },
+}
+
+#[derive(Subcommand)]
+enum BenchWhat {
+    /// Alternating, in one invocation: cyclictest, the bare two-process loop and the rig
+    /// (recording on, then off) at each rate; tables, ratios against the targets, histograms.
+    Jitter {
+        /// Tick rate, Hz (repeat for several: `--rate 1000 --rate 10000`).
+        #[arg(long = "rate", default_values_t = [1000.0])]
+        rates: Vec<f64>,
+        /// Length of each measurement, s.
+        #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
+        seconds: f64,
+        /// Rounds of the alternation.
+        #[arg(long, default_value_t = 3)]
+        rounds: usize,
+        /// Output folder (default: runs/bench-jitter-<pid>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Base scenario (default: config/default.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Without the real-time options (cyclictest then on the default scheduler too).
+        #[arg(long)]
+        no_rt: bool,
     },
 }
 
@@ -341,6 +374,71 @@ fn bench(config: Option<PathBuf>, dur: f64, repeat: usize) -> anyhow::Result<Exi
     Ok(ExitCode::SUCCESS)
 }
 
+fn jitter(
+    rates: Vec<f64>,
+    seconds: f64,
+    rounds: usize,
+    out: Option<PathBuf>,
+    config: Option<PathBuf>,
+    no_rt: bool,
+) -> anyhow::Result<ExitCode> {
+    if !(seconds.is_finite() && (0.5..=3600.0).contains(&seconds)) {
+        eprintln!("error: --seconds {seconds}: allowed: 0.5 to 3600");
+        return Ok(ExitCode::from(2));
+    }
+    if !(1..=100).contains(&rounds) {
+        eprintln!("error: --rounds {rounds}: allowed: 1 to 100");
+        return Ok(ExitCode::from(2));
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let s2 = stop.clone();
+    ctrlc::set_handler(move || s2.store(true, Ordering::Relaxed)).context("installing Ctrl-C")?;
+    let exe = std::env::current_exe().context("locating flexhil")?;
+    let o = flexhil_jitter::JitterOptions {
+        rates_hz: rates,
+        seconds,
+        rounds,
+        out: out
+            .unwrap_or_else(|| PathBuf::from(format!("runs/bench-jitter-{}", std::process::id()))),
+        no_rt,
+        config,
+        bin_dir: exe.parent().map(PathBuf::from).unwrap_or_default(),
+        stop,
+    };
+    if flexhil_jitter::cyclictest::find().is_none() {
+        eprintln!("warning: {}", flexhil_jitter::cyclictest::INSTALL);
+    }
+    let bar = indicatif::ProgressBar::new(1);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{msg} [{bar:30}] {pos}/{len}, {elapsed} elapsed, {eta} left",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    let r = flexhil_jitter::run(&o, |done, total, what| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        bar.set_message(what.to_string());
+    });
+    bar.finish_and_clear();
+    let j = match r {
+        Ok(j) => j,
+        Err(
+            e @ (flexhil_jitter::JitterError::Config(_) | flexhil_jitter::JitterError::Rate(_)),
+        ) => {
+            eprintln!("error: {e}");
+            return Ok(ExitCode::from(2));
+        }
+        Err(e) => return Err(e.into()),
+    };
+    println!("{}", j.markdown());
+    for f in j.write(&o.out)? {
+        println!("{}", f.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 fn compare(configs: Vec<PathBuf>, dur: f64) -> anyhow::Result<ExitCode> {
     if let Err(code) = checked_duration(dur) {
         return Ok(code);
@@ -375,6 +473,7 @@ fn run(
     domain: Option<String>,
     no_rt: bool,
     driver: Option<String>,
+    no_record: bool,
 ) -> anyhow::Result<ExitCode> {
     let driver: Option<Vec<String>> =
         driver.map(|d| d.split_whitespace().map(String::from).collect());
@@ -398,6 +497,7 @@ fn run(
         driver,
         bin_dir: exe.parent().map(PathBuf::from).unwrap_or_default(),
         status_line: true,
+        record: !no_record,
         stop,
     };
     match flexhil_launcher::run(&opts) {
@@ -620,7 +720,8 @@ fn main() -> anyhow::Result<ExitCode> {
             domain,
             no_rt,
             driver,
-        } => run(config, duration, out, domain, no_rt, driver),
+            no_record,
+        } => run(config, duration, out, domain, no_rt, driver, no_record),
         Command::CheckDriver {
             domain,
             seconds,
@@ -648,6 +749,19 @@ fn main() -> anyhow::Result<ExitCode> {
         Command::Recover { mcap, out } => recover(mcap, out),
         Command::Clean { domain } => clean(domain),
         Command::Bench {
+            what:
+                Some(BenchWhat::Jitter {
+                    rates,
+                    seconds,
+                    rounds,
+                    out,
+                    config,
+                    no_rt,
+                }),
+            ..
+        } => jitter(rates, seconds, rounds, out, config, no_rt),
+        Command::Bench {
+            what: None,
             config,
             duration,
             repeat,

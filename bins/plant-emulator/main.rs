@@ -18,6 +18,10 @@ use std::process::ExitCode;
 struct Cli {
     #[command(flatten)]
     driver: DriverCli,
+    /// No arm, no physics: the host around a drive that reads zeros (the architecture's
+    /// floor, for `flexhil bench jitter`).
+    #[arg(long)]
+    bare: bool,
 }
 
 fn main() -> ExitCode {
@@ -37,6 +41,15 @@ fn main() -> ExitCode {
             return e.exit_code();
         }
     };
+    if cli.bare {
+        return match flexhil_driver::run_driver(&options, &mut flexhil_driver::null::NullDrive) {
+            Ok(_) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("plant-emulator: error: {e}");
+                ExitCode::from(1)
+            }
+        };
+    }
     let mut arm = match EmulatedArm::from_scenario(&scenario) {
         Ok(a) => a,
         Err(e) => {

@@ -12,6 +12,7 @@
 pub mod cli;
 pub mod host;
 pub mod lifecycle;
+pub mod null;
 
 /// The rig's clock: CLOCK_MONOTONIC and absolute-deadline sleeps.
 pub mod clock {

@@ -42,6 +42,8 @@ pub struct RunOptions {
     pub bin_dir: PathBuf,
     /// Show the live status line.
     pub status_line: bool,
+    /// Start the recorder (`false`: no `run.mcap`, for timing the loop without it).
+    pub record: bool,
     /// Set by Ctrl-C.
     pub stop: Arc<AtomicBool>,
 }
@@ -201,6 +203,8 @@ pub struct RunOutcome {
     pub recording: Option<flexhil_recording::Integrity>,
     /// Where a truncated recording's readable part was saved.
     pub recovered: Option<PathBuf>,
+    /// The run was recorded (`RunOptions::record`).
+    pub recorded: bool,
 }
 
 /// Events of a run, by kind.
@@ -310,7 +314,8 @@ impl RunOutcome {
         let recorded_sensor = match (&self.recorder, &self.recording) {
             (Some(r), _) => r.stream(service::SENSOR).map(|s| s.received),
             (None, Some(i)) => i.messages.get(service::SENSOR).copied(),
-            (None, None) => Some(0),
+            (None, None) if self.recorded => Some(0),
+            (None, None) => None,
         };
         if let Some(n) = recorded_sensor {
             lost = lost.max(sensor_published.saturating_sub(n));
@@ -569,6 +574,9 @@ fn supervise(
     let mut counts = EventCounts::default();
     let mut ready_error = None;
     for (name, source) in CHILDREN {
+        if name == "recorder" && !o.record {
+            continue;
+        }
         match spawn(o, name, driver, domain, cfg, out, limit, None) {
             Ok(c) => children.push((name, c)),
             Err(e) => {
@@ -795,6 +803,7 @@ fn supervise(
         timing,
         recorder: read_json(&out.join("recorder.json")),
         figures: read_json(&out.join("figures.json")),
+        recorded: o.record,
         leftover_files: Vec::new(),
         interrupted,
         restarts,

@@ -337,6 +337,94 @@ pub fn histogram<DB: DrawingBackend>(
     Ok(())
 }
 
+/// Several histograms (`(ns, count)` buckets) overlaid as step lines on log axes, the period
+/// as a red line: how far one distribution sits from another.
+pub fn overlay<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    series: &[(&str, Vec<(u64, u64)>)],
+    period_us: f64,
+) -> Result<(), String> {
+    let per_decade = 10.0;
+    let colours = [BLACK, RUN, HELD, RGBColor(44, 160, 44), OFFLINE];
+    let rebinned: Vec<std::collections::BTreeMap<i64, u64>> = series
+        .iter()
+        .map(|(_, h)| {
+            let mut bins = std::collections::BTreeMap::new();
+            for &(ns, n) in h {
+                let us = ns.max(1) as f64 * 1e-3;
+                *bins
+                    .entry((us.log10() * per_decade).floor() as i64)
+                    .or_insert(0) += n;
+            }
+            bins
+        })
+        .collect();
+    let keys = rebinned.iter().flat_map(|b| b.keys().copied());
+    let (lo, hi) = keys.fold((i64::MAX, i64::MIN), |(a, b), k| (a.min(k), b.max(k)));
+    let (lo, hi) = if lo > hi { (0, 30) } else { (lo, hi + 1) };
+    let x0 = 10f64.powf(lo as f64 / per_decade);
+    let x1 = 10f64.powf(hi as f64 / per_decade).max(period_us * 1.5);
+    let top = rebinned
+        .iter()
+        .flat_map(|b| b.values().copied())
+        .max()
+        .unwrap_or(1) as f64
+        * 3.0;
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d((x0 * 0.8..x1).log_scale(), (0.8..top).log_scale())
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc("µs (log)")
+        .y_desc("ticks (log)")
+        .light_line_style(TRANSPARENT)
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for (i, ((name, _), bins)) in series.iter().zip(&rebinned).enumerate() {
+        if bins.is_empty() {
+            continue;
+        }
+        let c = colours[i % colours.len()];
+        let mut pts = Vec::new();
+        for (k, n) in bins {
+            let a = 10f64.powf(*k as f64 / per_decade);
+            let b = 10f64.powf((*k + 1) as f64 / per_decade);
+            pts.push((a, 0.8));
+            pts.push((a, *n as f64));
+            pts.push((b, *n as f64));
+            pts.push((b, 0.8));
+        }
+        chart
+            .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+            .map_err(|e| e.to_string())?
+            .label(name.to_string())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+    }
+    chart
+        .draw_series(LineSeries::new(
+            vec![(period_us, 0.8), (period_us, top)],
+            SAFE.stroke_width(3),
+        ))
+        .map_err(|e| e.to_string())?
+        .label(format!("period {period_us:.0} µs"))
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], SAFE.stroke_width(3)));
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 13))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
 /// The driver's wake-up lateness and the controller's sensor → command latency, side by side.
 pub fn histograms<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,

@@ -1,0 +1,34 @@
+//! A drive with no hardware and no physics: zero readings, torques ignored. On the host it
+//! is the floor of the architecture (the clock, the services, the deadline gate, the
+//! lifecycle and nothing else), which `flexhil bench jitter` measures the rig against.
+
+use crate::{CommandOutcome, Drive, Measurement};
+
+/// See the module docs.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct NullDrive;
+
+impl Drive for NullDrive {
+    type Error = std::convert::Infallible;
+
+    fn name(&self) -> &'static str {
+        "bare-driver"
+    }
+
+    fn activate(&mut self) -> Result<(), Self::Error> {
+        Ok(())
+    }
+
+    #[inline]
+    fn write(&mut self, _tau_n_m: [f64; 2], _outcome: CommandOutcome) {}
+
+    #[inline]
+    fn hold(&mut self) {}
+
+    #[inline]
+    fn read(&mut self) -> Measurement {
+        Measurement::default()
+    }
+
+    fn safe_stop(&mut self) {}
+}

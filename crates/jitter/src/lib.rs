@@ -1,0 +1,688 @@
+//! `flexhil bench jitter`: in one invocation, alternating A B C D A B C D …, the machine's
+//! timer (cyclictest, same interval, priority and length), the architecture's floor (a bare
+//! loop: the same two processes, services, QoS and priorities, a drive with no physics and
+//! an open-loop controller whose step is a table lookup, no recorder) and the rig
+//! (`flexhil run`, recording on, then off); per rate one table, then the ratios per round and
+//! their medians against the targets, the machine and its settings. Histograms
+//! (`jitter.json`) and a picture per rate go to the output folder.
+#![deny(missing_docs)]
+
+pub mod cyclictest;
+
+use flexhil_config::{ControllerKind, Scenario, ScheduleEntry};
+use flexhil_timing::{SeriesSummary, TimingReport};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+/// What to measure.
+#[derive(Debug, Clone)]
+pub struct JitterOptions {
+    /// Tick rates, Hz (e.g. 1000, 10000).
+    pub rates_hz: Vec<f64>,
+    /// Length of each measurement, s.
+    pub seconds: f64,
+    /// Rounds of A B C D.
+    pub rounds: usize,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Without SCHED_FIFO, mlockall, DMA latency.
+    pub no_rt: bool,
+    /// The base scenario (`None`: the default).
+    pub config: Option<PathBuf>,
+    /// Where `flexhil` and `plant-emulator` are.
+    pub bin_dir: PathBuf,
+    /// Ctrl-C.
+    pub stop: Arc<AtomicBool>,
+}
+
+/// Why the benchmark could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum JitterError {
+    /// The base scenario does not load.
+    #[error(transparent)]
+    Config(#[from] flexhil_config::ConfigError),
+    /// A rate is not allowed.
+    #[error("--rate {0}: allowed: 10 to 20000 Hz")]
+    Rate(f64),
+    /// A file could not be written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A measurement failed (the command and why).
+    #[error("{0}")]
+    Run(String),
+}
+
+/// What was measured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Subject {
+    /// cyclictest.
+    Cyclictest,
+    /// The bare two-process loop.
+    Bare,
+    /// The rig, recording on.
+    Rig,
+    /// The rig, recording off.
+    RigNoRecord,
+}
+
+impl Subject {
+    fn name(self) -> &'static str {
+        match self {
+            Subject::Cyclictest => "cyclictest",
+            Subject::Bare => "bare loop",
+            Subject::Rig => "rig",
+            Subject::RigNoRecord => "rig, no recorder",
+        }
+    }
+}
+
+/// One measurement.
+#[derive(Debug, Clone, Serialize)]
+pub struct Measurement {
+    /// What.
+    pub subject: Subject,
+    /// Round, from 1.
+    pub round: usize,
+    /// Wake-up lateness (cyclictest: its latency; loop and rig: the driver's), budget the period.
+    pub wake: SeriesSummary,
+    /// Sensor sample → command (loop and rig).
+    pub sensor_to_command: Option<SeriesSummary>,
+    /// The driver's deadline misses (loop and rig).
+    pub misses: Option<u64>,
+    /// Ticks.
+    pub ticks: u64,
+    /// The controller's compute per step (loop and rig).
+    pub controller_compute: Option<SeriesSummary>,
+    /// The driver's compute per tick: the plant step for the rig (loop and rig).
+    pub driver_compute: Option<SeriesSummary>,
+}
+
+/// Everything of one rate.
+#[derive(Debug, Clone, Serialize)]
+pub struct RateResult {
+    /// Hz.
+    pub rate_hz: f64,
+    /// ns.
+    pub period_ns: u64,
+    /// In the order measured.
+    pub measurements: Vec<Measurement>,
+}
+
+/// The benchmark's result.
+#[derive(Debug, Clone, Serialize)]
+pub struct Jitter {
+    /// Per rate.
+    pub rates: Vec<RateResult>,
+    /// The machine and the settings used.
+    pub machine: Vec<(String, String)>,
+    /// Notes (cyclictest missing, a failed run).
+    pub notes: Vec<String>,
+}
+
+fn read_line(path: &str, key: &str) -> String {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| key.is_empty() || l.starts_with(key))
+                .map(|l| l.split(':').next_back().unwrap_or(l).trim().to_string())
+        })
+        .unwrap_or_default()
+}
+
+/// The scenario at `rate_hz`: the period, and the watchdog scaled with it (deadline and hold
+/// are in ticks already).
+fn at_rate(base: &Scenario, rate_hz: f64) -> Scenario {
+    let mut s = base.clone();
+    let period = 1.0 / rate_hz;
+    let scale = period / base.timing.control_period_s;
+    s.timing.control_period_s = period;
+    s.timing.max_step_s = s.timing.max_step_s.min(period);
+    s.hil.watchdog_ms = ((base.hil.watchdog_ms as f64 * scale).round() as u64).max(1);
+    s
+}
+
+fn bare(s: &Scenario) -> Scenario {
+    let mut b = s.clone();
+    b.controller.kind = ControllerKind::OpenLoop;
+    b.controller.open_loop.schedule = vec![ScheduleEntry {
+        t_s: 0.0,
+        tau_n_m: [0.0, 0.0],
+    }];
+    b
+}
+
+fn write(path: &Path, text: &str) -> Result<(), JitterError> {
+    std::fs::write(path, text).map_err(|source| JitterError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+fn read_timing(path: &Path) -> Option<TimingReport> {
+    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
+}
+
+/// One `flexhil run` of `config` into `dir`.
+fn run_rig(
+    o: &JitterOptions,
+    config: &Path,
+    dir: &Path,
+    record: bool,
+    bare_driver: bool,
+    tag: &str,
+) -> Result<(TimingReport, TimingReport), JitterError> {
+    let mut cmd = Command::new(o.bin_dir.join("flexhil"));
+    cmd.arg("run")
+        .arg("--config")
+        .arg(config)
+        .arg("--out")
+        .arg(dir);
+    cmd.args([
+        "--duration",
+        &o.seconds.to_string(),
+        "--domain",
+        &format!("jit{}{tag}", std::process::id()),
+    ]);
+    if o.no_rt {
+        cmd.arg("--no-rt");
+    }
+    if !record {
+        cmd.arg("--no-record");
+    }
+    if bare_driver {
+        cmd.arg("--driver").arg(format!(
+            "{} --bare",
+            o.bin_dir.join("plant-emulator").display()
+        ));
+    }
+    let out = cmd
+        .output()
+        .map_err(|e| JitterError::Run(format!("flexhil run: {e}")))?;
+    let _ = std::fs::write(
+        dir.join("run.log"),
+        [&out.stdout[..], &out.stderr[..]].concat(),
+    );
+    if !matches!(out.status.code(), Some(0) | Some(3)) {
+        return Err(JitterError::Run(format!(
+            "flexhil run for {} exited with {}: see {}",
+            dir.display(),
+            out.status,
+            dir.join("run.log").display()
+        )));
+    }
+    let d = read_timing(&dir.join("timing-driver.json"));
+    let c = read_timing(&dir.join("timing-controller.json"));
+    match (d, c) {
+        (Some(d), Some(c)) => Ok((d, c)),
+        _ => Err(JitterError::Run(format!(
+            "{}: no timing reports",
+            dir.display()
+        ))),
+    }
+}
+
+fn from_reports(subject: Subject, round: usize, d: TimingReport, c: TimingReport) -> Measurement {
+    Measurement {
+        subject,
+        round,
+        wake: d.series("wake_lateness_ns").cloned().unwrap_or_else(empty),
+        sensor_to_command: c.series("sensor_to_command_ns").cloned(),
+        misses: Some(d.deadline_misses),
+        ticks: d.ticks,
+        controller_compute: c.series("compute_ns").cloned(),
+        driver_compute: d.series("compute_ns").cloned(),
+    }
+}
+
+fn empty() -> SeriesSummary {
+    flexhil_timing::Series::new("empty").summary()
+}
+
+/// Run the benchmark; `progress(done, total, what)` before each measurement.
+pub fn run(
+    o: &JitterOptions,
+    mut progress: impl FnMut(usize, usize, &str),
+) -> Result<Jitter, JitterError> {
+    for &r in &o.rates_hz {
+        if !(r.is_finite() && (10.0..=20_000.0).contains(&r)) {
+            return Err(JitterError::Rate(r));
+        }
+    }
+    let base = Scenario::load_or_default(o.config.as_deref())?;
+    std::fs::create_dir_all(&o.out).map_err(|source| JitterError::Io {
+        path: o.out.clone(),
+        source,
+    })?;
+    let ct = cyclictest::find();
+    let mut notes = Vec::new();
+    if ct.is_none() {
+        notes.push(cyclictest::INSTALL.to_string());
+    }
+    let prio = base.hil.plant_rt.fifo_priority;
+    let per_round = if ct.is_some() { 4 } else { 3 };
+    let total = o.rates_hz.len() * o.rounds * per_round;
+    let mut done = 0;
+    let mut rates = Vec::new();
+    for &rate in &o.rates_hz {
+        let period_ns = (1e9 / rate).round() as u64;
+        let dir = o.out.join(format!("rate-{rate}"));
+        std::fs::create_dir_all(&dir).map_err(|source| JitterError::Io {
+            path: dir.clone(),
+            source,
+        })?;
+        let rig = at_rate(&base, rate);
+        let rig_cfg = dir.join("rig.toml");
+        write(&rig_cfg, &rig.to_toml())?;
+        let bare_cfg = dir.join("bare.toml");
+        write(&bare_cfg, &bare(&rig).to_toml())?;
+        let mut ms = Vec::new();
+        for round in 1..=o.rounds {
+            if o.stop.load(Ordering::Relaxed) {
+                break;
+            }
+            let rd = dir.join(format!("round-{round}"));
+            if let Some(exe) = &ct {
+                progress(
+                    done,
+                    total,
+                    &format!("{rate} Hz, round {round}: cyclictest"),
+                );
+                std::fs::create_dir_all(&rd).map_err(|source| JitterError::Io {
+                    path: rd.clone(),
+                    source,
+                })?;
+                let p = if o.no_rt { None } else { prio };
+                match cyclictest::run(exe, period_ns, o.seconds, p, &rd.join("cyclictest.log")) {
+                    Ok(m) => ms.push(Measurement {
+                        subject: Subject::Cyclictest,
+                        round,
+                        ticks: m.wake.count,
+                        wake: m.wake,
+                        sensor_to_command: None,
+                        misses: None,
+                        controller_compute: None,
+                        driver_compute: None,
+                    }),
+                    Err(e) => notes.push(e),
+                }
+                done += 1;
+            }
+            for (subject, cfg, record, bare_driver, tag) in [
+                (Subject::Bare, &bare_cfg, false, true, "bare"),
+                (Subject::Rig, &rig_cfg, true, false, "rig"),
+                (Subject::RigNoRecord, &rig_cfg, false, false, "norec"),
+            ] {
+                if o.stop.load(Ordering::Relaxed) {
+                    break;
+                }
+                progress(
+                    done,
+                    total,
+                    &format!("{rate} Hz, round {round}: {}", subject.name()),
+                );
+                let sd = rd.join(tag);
+                match run_rig(
+                    o,
+                    cfg,
+                    &sd,
+                    record,
+                    bare_driver,
+                    &format!("{}{round}{tag}", rate as u64),
+                ) {
+                    Ok((d, c)) => ms.push(from_reports(subject, round, d, c)),
+                    Err(e) => notes.push(e.to_string()),
+                }
+                done += 1;
+            }
+        }
+        rates.push(RateResult {
+            rate_hz: rate,
+            period_ns,
+            measurements: ms,
+        });
+    }
+    let machine = vec![
+        ("host".into(), read_line("/proc/sys/kernel/hostname", "")),
+        ("kernel".into(), read_line("/proc/sys/kernel/osrelease", "")),
+        ("cpu".into(), read_line("/proc/cpuinfo", "model name")),
+        (
+            "cpus".into(),
+            std::thread::available_parallelism()
+                .map(|n| n.get().to_string())
+                .unwrap_or_default(),
+        ),
+        (
+            "driver real time".into(),
+            if o.no_rt {
+                "off (--no-rt)".into()
+            } else {
+                format!("{:?}", base.hil.plant_rt)
+            },
+        ),
+        (
+            "controller real time".into(),
+            if o.no_rt {
+                "off (--no-rt)".into()
+            } else {
+                format!("{:?}", base.hil.controller_rt)
+            },
+        ),
+        (
+            "cyclictest".into(),
+            match (&ct, o.no_rt) {
+                (None, _) => "not installed".into(),
+                (Some(_), true) => {
+                    "-m -q, default scheduler (cyclictest sets /dev/cpu_dma_latency to 0)".into()
+                }
+                (Some(_), false) => format!(
+                    "-m -q -p{}, /dev/cpu_dma_latency 0 (its default)",
+                    prio.unwrap_or(0)
+                ),
+            },
+        ),
+        (
+            "length".into(),
+            format!(
+                "{} s per measurement, {} rounds, alternating",
+                o.seconds, o.rounds
+            ),
+        ),
+    ];
+    Ok(Jitter {
+        rates,
+        machine,
+        notes,
+    })
+}
+
+fn us(ns: u64) -> String {
+    format!("{:.1}", ns as f64 * 1e-3)
+}
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    v.retain(|x| x.is_finite());
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    Some(if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    })
+}
+
+fn ratio(a: f64, b: f64) -> f64 {
+    if b == 0.0 && a == 0.0 {
+        1.0
+    } else {
+        a / b
+    }
+}
+
+impl Jitter {
+    /// The tables, ratios and targets as Markdown.
+    pub fn markdown(&self) -> String {
+        let mut t = String::new();
+        let _ = writeln!(t, "Machine and settings:\n");
+        for (k, v) in &self.machine {
+            let _ = writeln!(t, "- {k}: {v}");
+        }
+        for n in &self.notes {
+            let _ = writeln!(t, "- note: {n}");
+        }
+        for r in &self.rates {
+            let p = r.period_ns;
+            let _ = writeln!(t, "\n### {} Hz (period {} µs)\n", r.rate_hz, us(p));
+            let _ = writeln!(t, "| round | measured | ticks | wake p50 | p99 | p99.9 | max | late > period | s→c p50 | s→c p99 | s→c p99.9 | s→c max | misses | controller compute p99 | driver compute p99 |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+            for m in &r.measurements {
+                let o = |x: &Option<SeriesSummary>, f: fn(&SeriesSummary) -> u64| {
+                    x.as_ref().map(|s| us(f(s))).unwrap_or_else(|| "–".into())
+                };
+                let _ =
+                    writeln!(
+                    t,
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                    m.round,
+                    m.subject.name(),
+                    m.ticks,
+                    us(m.wake.p50_ns),
+                    us(m.wake.p99_ns),
+                    us(m.wake.p999_ns),
+                    us(m.wake.max_ns),
+                    m.wake.over_budget,
+                    o(&m.sensor_to_command, |s| s.p50_ns),
+                    o(&m.sensor_to_command, |s| s.p99_ns),
+                    o(&m.sensor_to_command, |s| s.p999_ns),
+                    o(&m.sensor_to_command, |s| s.max_ns),
+                    m.misses.map(|x| x.to_string()).unwrap_or_else(|| "–".into()),
+                    o(&m.controller_compute, |s| s.p99_ns),
+                    o(&m.driver_compute, |s| s.p99_ns),
+                );
+            }
+            // ratios per round
+            let get = |s: Subject, round: usize| {
+                r.measurements
+                    .iter()
+                    .find(|m| m.subject == s && m.round == round)
+            };
+            let rounds: Vec<usize> = {
+                let mut v: Vec<usize> = r.measurements.iter().map(|m| m.round).collect();
+                v.dedup();
+                v
+            };
+            type Ratio = (
+                &'static str,
+                fn(&Measurement, &Measurement) -> f64,
+                Subject,
+                Subject,
+                f64,
+            );
+            let defs: [Ratio; 7] = [
+                (
+                    "rig / cyclictest: wake p99 (target ≤ 1.1)",
+                    |a, b| ratio(a.wake.p99_ns as f64, b.wake.p99_ns as f64),
+                    Subject::Rig,
+                    Subject::Cyclictest,
+                    1.1,
+                ),
+                (
+                    "rig / cyclictest: late > period (target ≤ 1)",
+                    |a, b| ratio(a.wake.over_budget as f64, b.wake.over_budget as f64),
+                    Subject::Rig,
+                    Subject::Cyclictest,
+                    1.0,
+                ),
+                (
+                    "rig misses / cyclictest late > period (10 kHz target ≤ 1.5)",
+                    |a, b| ratio(a.misses.unwrap_or(0) as f64, b.wake.over_budget as f64),
+                    Subject::Rig,
+                    Subject::Cyclictest,
+                    1.5,
+                ),
+                (
+                    "rig / bare: s→c p50 (target ≤ 1.1)",
+                    |a, b| ratio(s2c(a, |s| s.p50_ns), s2c(b, |s| s.p50_ns)),
+                    Subject::Rig,
+                    Subject::Bare,
+                    1.1,
+                ),
+                (
+                    "rig / bare: s→c p99 (target ≤ 1.2)",
+                    |a, b| ratio(s2c(a, |s| s.p99_ns), s2c(b, |s| s.p99_ns)),
+                    Subject::Rig,
+                    Subject::Bare,
+                    1.2,
+                ),
+                (
+                    "rig / bare: misses (target ≤ 1)",
+                    |a, b| ratio(a.misses.unwrap_or(0) as f64, b.misses.unwrap_or(0) as f64),
+                    Subject::Rig,
+                    Subject::Bare,
+                    1.0,
+                ),
+                (
+                    "rig recording on / off: s→c p99 (within the rounds' spread)",
+                    |a, b| ratio(s2c(a, |s| s.p99_ns), s2c(b, |s| s.p99_ns)),
+                    Subject::Rig,
+                    Subject::RigNoRecord,
+                    f64::NAN,
+                ),
+            ];
+            let _ = writeln!(
+                t,
+                "\n| ratio | {} | median | target |\n|---|{}---|---|",
+                rounds
+                    .iter()
+                    .map(|k| format!("round {k}"))
+                    .collect::<Vec<_>>()
+                    .join(" | "),
+                "---|".repeat(rounds.len())
+            );
+            for (name, f, a, b, target) in defs {
+                let vals: Vec<f64> = rounds
+                    .iter()
+                    .map(|&k| match (get(a, k), get(b, k)) {
+                        (Some(x), Some(y)) => f(x, y),
+                        _ => f64::NAN,
+                    })
+                    .collect();
+                let med = median(vals.clone());
+                let verdict = match (med, target.is_nan()) {
+                    (None, _) => "not measured".to_string(),
+                    (Some(_), true) => "see the spread".to_string(),
+                    (Some(m), false) if m <= target => "met".to_string(),
+                    (Some(_), false) => "missed".to_string(),
+                };
+                let _ = writeln!(
+                    t,
+                    "| {name} | {} | {} | {verdict} |",
+                    vals.iter()
+                        .map(|v| if v.is_finite() {
+                            format!("{v:.2}")
+                        } else {
+                            "–".into()
+                        })
+                        .collect::<Vec<_>>()
+                        .join(" | "),
+                    med.map(|m| format!("{m:.2}")).unwrap_or_else(|| "–".into())
+                );
+            }
+            let p99 = |s: Subject, f: fn(&Measurement) -> Option<&SeriesSummary>| {
+                median(
+                    r.measurements
+                        .iter()
+                        .filter(|m| m.subject == s)
+                        .filter_map(|m| f(m).map(|x| x.p99_ns as f64 * 1e-3))
+                        .collect(),
+                )
+            };
+            let cc = p99(Subject::Rig, |m| m.controller_compute.as_ref());
+            let dc = p99(Subject::Rig, |m| m.driver_compute.as_ref());
+            let _ = writeln!(
+                t,
+                "\nRig compute, median of the rounds' p99: controller step {} µs (target ≤ 5), driver cycle with the plant step {} µs (target ≤ 20).",
+                cc.map(|x| format!("{x:.1}")).unwrap_or_else(|| "–".into()),
+                dc.map(|x| format!("{x:.1}")).unwrap_or_else(|| "–".into())
+            );
+        }
+        t
+    }
+
+    /// Write `jitter.md`, `jitter.json` and a picture per rate (PNG and SVG) into `out`.
+    pub fn write(&self, out: &Path) -> Result<Vec<PathBuf>, JitterError> {
+        let mut files = Vec::new();
+        let md = out.join("jitter.md");
+        write(
+            &md,
+            &format!("# flexhil bench jitter\n\n{}", self.markdown()),
+        )?;
+        files.push(md);
+        let js = out.join("jitter.json");
+        write(
+            &js,
+            &serde_json::to_string_pretty(self).expect("serialises"),
+        )?;
+        files.push(js);
+        for r in &self.rates {
+            let stem = format!("jitter-{}hz", r.rate_hz);
+            let merged =
+                |s: Subject, f: fn(&Measurement) -> Option<&SeriesSummary>| -> Vec<(u64, u64)> {
+                    let mut all: std::collections::BTreeMap<u64, u64> = Default::default();
+                    for m in r.measurements.iter().filter(|m| m.subject == s) {
+                        if let Some(x) = f(m) {
+                            for &(v, n) in &x.histogram {
+                                *all.entry(v).or_insert(0) += n;
+                            }
+                        }
+                    }
+                    all.into_iter().collect()
+                };
+            let wake = [
+                Subject::Cyclictest,
+                Subject::Bare,
+                Subject::Rig,
+                Subject::RigNoRecord,
+            ]
+            .map(|s| (s.name(), merged(s, |m| Some(&m.wake))));
+            let s2c = [Subject::Bare, Subject::Rig, Subject::RigNoRecord]
+                .map(|s| (s.name(), merged(s, |m| m.sensor_to_command.as_ref())));
+            let period_us = r.period_ns as f64 * 1e-3;
+            let title = format!("{} Hz: all rounds merged", r.rate_hz);
+            flexhil_report::plot::both(
+                out,
+                &stem,
+                (1400, 560),
+                |a| draw(a, &title, &wake, &s2c, period_us),
+                |a| draw(a, &title, &wake, &s2c, period_us),
+            )
+            .map_err(|e| JitterError::Run(format!("drawing {stem}: {e}")))?;
+            files.push(out.join(format!("{stem}.png")));
+            files.push(out.join(format!("{stem}.svg")));
+        }
+        Ok(files)
+    }
+}
+
+fn s2c(m: &Measurement, f: fn(&SeriesSummary) -> u64) -> f64 {
+    m.sensor_to_command
+        .as_ref()
+        .map(|s| f(s) as f64)
+        .unwrap_or(f64::NAN)
+}
+
+fn draw<DB: plotters::prelude::DrawingBackend>(
+    root: &plotters::drawing::DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    wake: &[(&str, Vec<(u64, u64)>)],
+    s2c: &[(&str, Vec<(u64, u64)>)],
+    period_us: f64,
+) -> Result<(), String> {
+    let root = root
+        .titled(title, ("sans-serif", 22))
+        .map_err(|e| e.to_string())?;
+    let halves = root.split_evenly((1, 2));
+    flexhil_report::plot::overlay(
+        &halves[0],
+        "Wake-up lateness (cyclictest: its latency)",
+        wake,
+        period_us,
+    )?;
+    flexhil_report::plot::overlay(
+        &halves[1],
+        "Sensor sample → command latency",
+        s2c,
+        period_us,
+    )
+}
