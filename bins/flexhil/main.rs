@@ -136,6 +136,33 @@ enum Command {
         #[arg(long, default_value_t = 60.0)]
         duration: f64,
     },
+    /// Run a grid of scenario overrides offline, in parallel, one run folder per point, and
+    /// its summary table; `--index I` runs point I alone (an array job's task).
+    Sweep {
+        /// The sweep spec (TOML: duration_s, base, [[axis]] key / values; docs/sweeps.md).
+        spec: PathBuf,
+        /// Output folder (default: runs/sweep-<spec name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Run only this point (0-based; `--count` says how many there are).
+        #[arg(long)]
+        index: Option<usize>,
+        /// Worker threads (default: every core).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Print the number of points and each point's overrides, run nothing.
+        #[arg(long)]
+        count: bool,
+    },
+    /// Merge the point folders of sweeps run in parts (array jobs, several machines) into one
+    /// folder and write its summary; says which points are missing.
+    Collect {
+        /// The merged folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Folders holding point-NNNN/ folders (default: --out itself).
+        sources: Vec<PathBuf>,
+    },
     /// Feed a run's recorded sensor samples to its controller offline, from the run's initial
     /// weights, and check that it reproduces the recorded commands bit for bit (exit 0), or
     /// name the first divergence: tick, field, both values (exit 1).
@@ -609,6 +636,138 @@ fn reproduce(out: PathBuf, config_dir: PathBuf, dur: f64) -> anyhow::Result<Exit
     Ok(ExitCode::SUCCESS)
 }
 
+fn sweep(
+    spec: PathBuf,
+    out: Option<PathBuf>,
+    index: Option<usize>,
+    jobs: Option<usize>,
+    count: bool,
+) -> anyhow::Result<ExitCode> {
+    let sw = match flexhil_sweep::Sweep::load(&spec) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    if count {
+        println!("{} points", sw.count());
+        for i in 0..sw.count() {
+            let o: Vec<String> = sw
+                .overrides(i)
+                .iter()
+                .map(|(k, v)| format!("{k} = {v}"))
+                .collect();
+            println!("{i:4}  {}", o.join(", "));
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
+    let out = out.unwrap_or_else(|| {
+        PathBuf::from(format!(
+            "runs/sweep-{}",
+            spec.file_stem().unwrap_or_default().to_string_lossy()
+        ))
+    });
+    let bad = |e: &flexhil_sweep::SweepError| {
+        matches!(
+            e,
+            flexhil_sweep::SweepError::Index { .. }
+                | flexhil_sweep::SweepError::Point { .. }
+                | flexhil_sweep::SweepError::Spec { .. }
+        )
+    };
+    if let Some(i) = index {
+        let r = sw.write_spec(&out).and_then(|_| sw.run_point(i, &out));
+        return match r {
+            Ok(p) => {
+                println!(
+                    "point {i} of {}: {}",
+                    p.count,
+                    out.join(flexhil_sweep::point_dir(i)).display()
+                );
+                Ok(ExitCode::SUCCESS)
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                Ok(ExitCode::from(if bad(&e) { 2 } else { 1 }))
+            }
+        };
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let s2 = stop.clone();
+    ctrlc::set_handler(move || s2.store(true, Ordering::Relaxed)).context("installing Ctrl-C")?;
+    let jobs = jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let bar = indicatif::ProgressBar::new(sw.count() as u64).with_message("sweep");
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{msg} [{bar:30}] {pos}/{len} points, {elapsed} elapsed, {eta} left",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    let t0 = std::time::Instant::now();
+    let r = sw.run_all(&out, jobs, &stop, |done, _| bar.set_position(done as u64));
+    bar.finish_and_clear();
+    match r {
+        Ok(c) => {
+            print!(
+                "{}",
+                std::fs::read_to_string(&c.markdown).unwrap_or_default()
+            );
+            println!(
+                "\n{} points on {jobs} threads in {:.1} s: {}, {}",
+                c.points.len(),
+                t0.elapsed().as_secs_f64(),
+                c.csv.display(),
+                c.markdown.display()
+            );
+            Ok(if c.missing.is_empty() {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            })
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            Ok(ExitCode::from(if bad(&e) { 2 } else { 1 }))
+        }
+    }
+}
+
+fn collect(out: PathBuf, sources: Vec<PathBuf>) -> anyhow::Result<ExitCode> {
+    let sources = if sources.is_empty() {
+        vec![out.clone()]
+    } else {
+        sources
+    };
+    match flexhil_sweep::collect(&out, &sources) {
+        Ok(c) => {
+            print!(
+                "{}",
+                std::fs::read_to_string(&c.markdown).unwrap_or_default()
+            );
+            if c.missing.is_empty() {
+                println!("\n{} points: {}", c.points.len(), c.csv.display());
+                Ok(ExitCode::SUCCESS)
+            } else {
+                eprintln!(
+                    "error: points missing: {:?} (run them with --index, then collect again)",
+                    c.missing
+                );
+                Ok(ExitCode::from(1))
+            }
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            Ok(ExitCode::from(2))
+        }
+    }
+}
+
 fn replay(run_dir: PathBuf) -> anyhow::Result<ExitCode> {
     let run = match flexhil_runfolder::Run::open(&run_dir) {
         Ok(r) => r,
@@ -740,6 +899,14 @@ fn main() -> anyhow::Result<ExitCode> {
         Command::Export { run_dir, csv } => export(run_dir, csv),
         Command::Report { run_dir, out } => report(run_dir, out),
         Command::Replay { run_dir } => replay(run_dir),
+        Command::Sweep {
+            spec,
+            out,
+            index,
+            jobs,
+            count,
+        } => sweep(spec, out, index, jobs, count),
+        Command::Collect { out, sources } => collect(out, sources),
         Command::Reproduce {
             out,
             config_dir,

@@ -14,3 +14,4 @@ mod hil_signals;
 mod reports;
 mod reproduction;
 mod sim_cli;
+mod sweep;
