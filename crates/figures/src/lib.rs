@@ -103,15 +103,10 @@ impl Metrics {
         if t.t_s < self.from_s {
             return;
         }
-        let [nu1d, _, _] = self.reference.motion(t.t_s);
-        let w = if self.deflected {
-            t.tip_deflection_m
-        } else {
-            0.0
-        };
-        let th2d = self.task.psi(nu1d, w).unwrap_or(f64::NAN);
-        f.max_abs_e1_rad = f.max_abs_e1_rad.max((nu1d - t.theta_rad[0]).abs());
-        f.max_abs_e2_rad = f.max_abs_e2_rad.max((th2d - t.theta_rad[1]).abs());
+        let k = self.tracking(t);
+        let f = &mut self.figures;
+        f.max_abs_e1_rad = f.max_abs_e1_rad.max(k.e1_rad.abs());
+        f.max_abs_e2_rad = f.max_abs_e2_rad.max(k.e2_rad.abs());
         let ef = f_d - f_n;
         f.force_error_band_n = [
             f.force_error_band_n[0].min(ef),

@@ -154,17 +154,6 @@ pub fn wall_clock_offset_ns() -> u64 {
     wall.saturating_sub(flexhil_rt::now_ns())
 }
 
-fn first_line(path: &str, key: &str) -> String {
-    std::fs::read_to_string(path)
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| key.is_empty() || l.starts_with(key))
-                .map(|l| l.split(':').next_back().unwrap_or(l).trim().to_string())
-        })
-        .unwrap_or_default()
-}
-
 /// The recording says what it is: the flexhil version and revision, the run's mode (`hil` or
 /// `offline`), the domain, the machine and its real-time settings, the clocks; and it carries
 /// the scenario as run.
@@ -190,9 +179,9 @@ pub fn describe(
             ("git_revision", git),
             ("mode", mode.to_string()),
             ("domain", domain.to_string()),
-            ("host", first_line("/proc/sys/kernel/hostname", "")),
-            ("kernel", first_line("/proc/sys/kernel/osrelease", "")),
-            ("cpu", first_line("/proc/cpuinfo", "model name")),
+            ("host", flexhil_rt::proc_value("/proc/sys/kernel/hostname", "")),
+            ("kernel", flexhil_rt::proc_value("/proc/sys/kernel/osrelease", "")),
+            ("cpu", flexhil_rt::proc_value("/proc/cpuinfo", "model name")),
             (
                 "cpus",
                 std::thread::available_parallelism()

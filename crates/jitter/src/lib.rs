@@ -128,17 +128,6 @@ pub struct Jitter {
     pub notes: Vec<String>,
 }
 
-fn read_line(path: &str, key: &str) -> String {
-    std::fs::read_to_string(path)
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| key.is_empty() || l.starts_with(key))
-                .map(|l| l.split(':').next_back().unwrap_or(l).trim().to_string())
-        })
-        .unwrap_or_default()
-}
-
 /// The scenario at `rate_hz`: the period, and the watchdog scaled with it (deadline and hold
 /// are in ticks already).
 fn at_rate(base: &Scenario, rate_hz: f64) -> Scenario {
@@ -352,9 +341,18 @@ pub fn run(
         });
     }
     let machine = vec![
-        ("host".into(), read_line("/proc/sys/kernel/hostname", "")),
-        ("kernel".into(), read_line("/proc/sys/kernel/osrelease", "")),
-        ("cpu".into(), read_line("/proc/cpuinfo", "model name")),
+        (
+            "host".into(),
+            flexhil_rt::proc_value("/proc/sys/kernel/hostname", ""),
+        ),
+        (
+            "kernel".into(),
+            flexhil_rt::proc_value("/proc/sys/kernel/osrelease", ""),
+        ),
+        (
+            "cpu".into(),
+            flexhil_rt::proc_value("/proc/cpuinfo", "model name"),
+        ),
         (
             "cpus".into(),
             std::thread::available_parallelism()

@@ -182,6 +182,20 @@ pub fn sleep_until_ns(deadline_ns: u64) {
     }
 }
 
+/// The value of the first line of a `/proc` (or any text) file that starts with `key`, after
+/// its last `:` (`""`: the first line whole); `""` when the file or the line is missing. For
+/// describing the machine (`/proc/cpuinfo`'s `model name`, the kernel release) in reports.
+pub fn proc_value(path: &str, key: &str) -> String {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| key.is_empty() || l.starts_with(key))
+                .map(|l| l.split(':').next_back().unwrap_or(l).trim().to_string())
+        })
+        .unwrap_or_default()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
