@@ -1,6 +1,7 @@
 //! The run's recording: one MCAP file, one channel per stream, every message a JSON object
-//! whose schema (JSON Schema, from the sample type) is stored in the file, log time = the
-//! sample's own CLOCK_MONOTONIC timestamp. Chunked and zstd-compressed; [`Recording::flush`]
+//! whose schema (JSON Schema, from the sample type) is stored in the file; the log time is the
+//! writer's choice (the recorder: the wall clock; each sample keeps its CLOCK_MONOTONIC stamp
+//! inside). Chunked and zstd-compressed; [`Recording::flush`]
 //! closes the current chunk so that a reader (or a crash) sees everything up to it, and
 //! [`recover`] saves every such chunk of a file whose writer was killed. NaN and ±infinity are
 //! written as the strings `"NaN"`, `"Infinity"`, `"-Infinity"` (JSON has no such numbers, and

@@ -141,7 +141,7 @@ pub fn along(run: &Run) -> Along {
             .map(|s| {
                 s.t_mono_ns as f64
                     - s0.t_mono_ns as f64
-                    - (s.tick - s0.tick.min(s.tick)) as f64 * period_ns
+                    - s.tick.saturating_sub(s0.tick) as f64 * period_ns
             })
             .collect();
         let floor = raw.iter().copied().fold(f64::INFINITY, f64::min);
