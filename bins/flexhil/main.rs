@@ -195,8 +195,9 @@ enum Command {
         #[arg(long)]
         domain: String,
     },
-    /// Measure the offline simulator's speed (simulated s per wall s); `bench jitter`: the
-    /// loop's timing beside the machine's timer and the bare loop.
+    /// Measure the offline simulator's speed (simulated s per wall s) beside the same scenario
+    /// with a trivial controller (pd-hold); `bench jitter`: the loop's timing beside the
+    /// machine's timer and the bare loop.
     #[command(args_conflicts_with_subcommands = true)]
     Bench {
         #[command(subcommand)]
@@ -207,7 +208,8 @@ enum Command {
         /// Simulated seconds per repetition.
         #[arg(long, default_value_t = 60.0)]
         duration: f64,
-        /// Repetitions; best and median are reported.
+        /// Repetitions of each (the scenario, then the same with pd-hold, alternating); best,
+        /// median and the per-round ratio are reported.
         #[arg(long, default_value_t = 5)]
         repeat: usize,
     },
@@ -379,25 +381,15 @@ fn bench(config: Option<PathBuf>, dur: f64, repeat: usize) -> anyhow::Result<Exi
         Ok(s) => s,
         Err(code) => return Ok(code),
     };
-    let bar = indicatif::ProgressBar::new(repeat as u64).with_message("bench");
-    let mut factors: Vec<f64> = (0..repeat.max(1))
-        .map(|_| {
-            let mut sim = Simulation::new(&s)?;
-            let f = sim.run(dur, |_| {}).real_time_factor();
-            bar.inc(1);
-            Ok(f)
-        })
-        .collect::<anyhow::Result<_>>()?;
+    let runs = if s.controller.kind == ControllerKind::PdHold {
+        1
+    } else {
+        2
+    };
+    let bar = indicatif::ProgressBar::new((runs * repeat) as u64).with_message("bench");
+    let report = flexhil_sim::speed::measure(&s, dur, repeat, || bar.inc(1))?;
     bar.finish_and_clear();
-    factors.sort_by(f64::total_cmp);
-    println!(
-        "offline simulator, {} s simulated x {} runs, single thread: real-time factor best {:.0}, median {:.0}, worst {:.0}",
-        dur,
-        factors.len(),
-        factors[factors.len() - 1],
-        factors[factors.len() / 2],
-        factors[0]
-    );
+    println!("{report}");
     Ok(ExitCode::SUCCESS)
 }
 

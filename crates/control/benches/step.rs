@@ -2,7 +2,7 @@
 //! Run: `cargo bench -p flexhil-control`.
 use criterion::{criterion_group, criterion_main, Criterion};
 use flexhil_control::hybrid::{HybridGains, HybridLaw, Networks, Reference};
-use flexhil_control::rnn::LearningRates;
+use flexhil_control::rnn::{DiagonalRnn, LearningRates};
 use flexhil_control::Measurement;
 use flexhil_kinematics::{Surface, TaskGeometry};
 use std::hint::black_box;
@@ -52,5 +52,25 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench);
+/// The network part alone: one joint's `forward` + `learn` (the law runs two per step).
+fn network(c: &mut Criterion) {
+    let rates = LearningRates {
+        fraction: 0.1,
+        cap: 0.02,
+        frozen: false,
+    };
+    let mut net = DiagonalRnn::new(5, 1, 0.5);
+    let mut k = 0u64;
+    c.bench_function("rnn_forward_learn_h5", |b| {
+        b.iter(|| {
+            k += 1;
+            let t = k as f64 * 1e-3;
+            let x = [0.4 + 1e-4 * t, 0.377, 0.01 * (k % 7) as f64];
+            let o = net.forward(black_box(x));
+            black_box(net.learn(black_box(1e-3 - 1e-4 * o), &rates))
+        })
+    });
+}
+
+criterion_group!(benches, bench, network);
 criterion_main!(benches);

@@ -95,6 +95,8 @@ pub struct DiagonalRnn {
     /// Inputs of the last `forward`.
     x: [f64; INPUTS],
     out: f64,
+    /// `[1/(h+3), 1/h, 2/h]`, the constant factors of [`Self::rate_bounds`].
+    bound_constants: [f64; 3],
 }
 
 fn sigmoid(v: f64) -> f64 {
@@ -118,6 +120,10 @@ impl DiagonalRnn {
             beta: [[0.0; INPUTS]; MAX_HIDDEN],
             x: [0.0; INPUTS],
             out: 0.0,
+            bound_constants: {
+                let h = h as f64;
+                [1.0 / (h + 3.0), 1.0 / h, 2.0 / h]
+            },
         };
         for j in 0..h {
             for m in 0..INPUTS {
@@ -199,12 +205,13 @@ impl DiagonalRnn {
     /// `w¹` (the chain rule runs through `w³`): `(1/h)/w³max²`, `(1/(h+3))/(w³max·x_max)²`.
     /// The latter two are infinite while `w³ = 0`.
     pub fn rate_bounds(&self) -> [f64; 3] {
-        let h = self.h as f64;
         let w3max = self.w3[..self.h].iter().fold(0.0f64, |a, w| a.max(w.abs()));
         let xmax = self.x.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-        let b3 = 2.0 / h;
-        let b2 = 1.0 / h / (w3max * w3max);
-        let b1 = 1.0 / (h + 3.0) / (w3max * xmax).powi(2);
+        // `1/h / w3max²` evaluates `1/h` first: the constant is the same bits, and the step's
+        // critical path keeps one division per bound instead of two (issue 10)
+        let [inv_h3, inv_h, b3] = self.bound_constants;
+        let b2 = inv_h / (w3max * w3max);
+        let b1 = inv_h3 / (w3max * xmax).powi(2);
         [b1, b2, b3]
     }
 

@@ -2,3 +2,5 @@
 mod clock;
 mod no_alloc;
 mod paper;
+mod pinned;
+mod speed;
