@@ -73,6 +73,14 @@ fn numbers_that_passed_validation_and_crashed_a_process_are_refused() {
             "hil.deadline.hold_ticks",
         ),
         ("[hil]\nactivation_ticks = 0\n", "hil.activation_ticks"),
+        (
+            "[hil.controller_wait]\nspin_window_us = 0\n",
+            "hil.controller_wait.spin_window_us",
+        ),
+        (
+            "[hil.controller_wait]\nmode = \"busy\"\n",
+            "expected `event` or `spin`",
+        ),
     ] {
         let f = dir.path().join("bad.toml");
         std::fs::write(&f, toml).unwrap();

@@ -199,3 +199,53 @@ fn a_hil_run_with_the_pid_law_exits_cleanly_and_saves_no_weights() {
     );
     assert!(shm_files(&d).is_empty());
 }
+
+#[test]
+fn a_spinning_controller_answers_within_microseconds_and_stops_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("spin.toml");
+    std::fs::write(
+        &cfg,
+        "[hil.controller_wait]\nmode = \"spin\"\nspin_window_us = 100\n",
+    )
+    .unwrap();
+    let out = dir.path().join("run");
+    let d = domain("spin");
+    let o = flexhil_run(&[
+        "--config",
+        cfg.to_str().unwrap(),
+        "--duration",
+        "2",
+        "--domain",
+        &d,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_completed(&o);
+    let plant = report(&out, "timing-driver.json");
+    let ctl = report(&out, "timing-controller.json");
+    let published = counter(&plant, "samples_published");
+    let misses = plant["deadline_misses"].as_u64().unwrap();
+    let answered = ctl["ticks"].as_u64().unwrap();
+    let activated = counter(&plant, "activated_at_seq");
+    eprintln!("published {published}, misses {misses}, answered {answered}");
+    // every sample after activation answered or counted as a miss, as with the doorbell
+    assert!(published >= 1900, "{published}");
+    assert!(
+        answered + misses + activated >= published - 1 && answered <= published,
+        "{answered} + {misses} vs {published}, activated at {activated}"
+    );
+    // polling hands the sample over without an event wake-up: sensor → command p50 is the
+    // two steps' compute and a publish, far inside the 1 ms budget (generous bound)
+    let s2c = ctl["series"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["name"] == "sensor_to_command_ns")
+        .unwrap();
+    let p50 = s2c["p50_ns"].as_u64().unwrap();
+    assert!(p50 < 500_000, "sensor → command p50 {p50} ns");
+    assert_eq!(counter(&ctl, "watchdog_fired"), 0, "{ctl}");
+    assert!(shm_files(&d).is_empty(), "{:?}", shm_files(&d));
+    assert!(processes_with(&d).is_empty());
+}

@@ -56,8 +56,42 @@ pub struct HilSection {
     pub controller_rt: flexhil_rt::RtOptions,
     /// Real-time options of the recorder (not in the real-time path).
     pub recorder_rt: flexhil_rt::RtOptions,
+    /// How the controller waits for the next sensor sample.
+    pub controller_wait: ControllerWait,
     /// What the launcher does when the controller dies.
     pub restart: RestartSection,
+}
+
+/// `[hil.controller_wait]`: how the controller waits for a sensor sample.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerWait {
+    /// `event` or `spin`.
+    pub mode: WaitMode,
+    /// `spin`: start polling this long before the next sample is due, µs (at least the
+    /// period: poll all the time).
+    pub spin_window_us: u64,
+}
+
+impl Default for ControllerWait {
+    fn default() -> Self {
+        ControllerWait {
+            mode: WaitMode::Event,
+            spin_window_us: 50,
+        }
+    }
+}
+
+/// How the controller waits for a sensor sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WaitMode {
+    /// Sleep on the driver's doorbell event (no CPU while waiting; the wake-up costs an
+    /// event hand-over, ~10–20 µs on a VM).
+    Event,
+    /// Sleep until `spin_window_us` before the next sample is due (the last one's stamp plus
+    /// a period), then poll the subscriber: a sub-µs hand-over for that much CPU per tick.
+    Spin,
 }
 
 /// `[hil.restart]`: the controller's restart policy (off by default).
@@ -105,6 +139,7 @@ impl Default for HilSection {
                 strict: false,
             },
             recorder_rt: flexhil_rt::RtOptions::default(),
+            controller_wait: ControllerWait::default(),
             restart: RestartSection::default(),
         }
     }

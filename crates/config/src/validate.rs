@@ -159,6 +159,13 @@ impl Scenario {
                 "allowed: 0 (never) or 10 to 3600000",
             ));
         }
+        if !(1..=1_000_000).contains(&h.controller_wait.spin_window_us) {
+            return Err(bad(
+                "hil.controller_wait.spin_window_us",
+                h.controller_wait.spin_window_us,
+                "allowed: 1 to 1000000",
+            ));
+        }
         if !(1..=10_000).contains(&h.watchdog_ms) {
             return Err(bad("hil.watchdog_ms", h.watchdog_ms, "allowed: 1 to 10000"));
         }

@@ -77,6 +77,9 @@ pub enum HostError {
 struct Stats {
     lateness: Series,
     compute: Series,
+    /// The drive's own share of `compute`: `write`/`hold` and `read` (the emulator's plant
+    /// step and sensors; a hardware drive's bus exchange).
+    drive: Series,
     cycle: Series,
     cmd_age: Series,
     skipped: u64,
@@ -165,6 +168,7 @@ impl Host {
             st: Stats {
                 lateness: Series::with_budget("wake_lateness_ns", o.period_ns.max(1)),
                 compute: Series::new("compute_ns"),
+                drive: Series::new("drive_ns"),
                 cycle: Series::new("cycle_time_delta_ns"),
                 cmd_age: Series::new("command_age_at_use_ns"),
                 skipped: 0,
@@ -270,11 +274,15 @@ impl Host {
             p.events
                 .emit(EventKind::Activated, 0, self.activation_ticks as f64);
         }
+        let t_drive = flexhil_rt::now_ns();
         match plan.state {
             DriveState::Active => drive.write(plan.tau_n_m, plan.outcome),
             DriveState::Inactive | DriveState::Fault => drive.hold(),
         }
         let mut m = drive.read();
+        self.st
+            .drive
+            .record(flexhil_rt::now_ns().saturating_sub(t_drive));
         m.t_s = self
             .t_zero_ns
             .map_or(0.0, |z| wake.saturating_sub(z) as f64 * 1e-9);
@@ -306,6 +314,9 @@ impl Host {
         }
         let sample = SensorSample::from_measurement(&m, self.seq, self.k, wake);
         ports::send(&p.sensor, sample)?;
+        // the controller is woken before the ground truth goes out: that is for the recorder,
+        // and the controller's reaction should not wait for it (issue 10)
+        let _ = p.doorbell.notify();
         if let (Some(tp), Some(mut t)) = (&p.truth, drive.ground_truth()) {
             t.seq = self.seq;
             t.t_mono_ns = wake;
@@ -313,7 +324,6 @@ impl Host {
             t.t_s = m.t_s;
             let _ = ports::send(tp, t);
         }
-        let _ = p.doorbell.notify();
         self.st
             .compute
             .record(flexhil_rt::now_ns().saturating_sub(t_start));
@@ -327,8 +337,10 @@ impl Host {
     /// The timing report of the cycles so far.
     pub fn report(&self, name: &str) -> TimingReport {
         let st = &self.st;
-        let mut report =
-            TimingReport::new(name, &[&st.lateness, &st.compute, &st.cycle, &st.cmd_age]);
+        let mut report = TimingReport::new(
+            name,
+            &[&st.lateness, &st.compute, &st.drive, &st.cycle, &st.cmd_age],
+        );
         report.ticks = self.seq;
         report.deadline_misses = self.life.misses();
         report.skipped_ticks = st.skipped;
@@ -474,6 +486,7 @@ mod tests {
         Stats {
             lateness: Series::new("a"),
             compute: Series::new("b"),
+            drive: Series::new("b2"),
             cycle: Series::new("c"),
             cmd_age: Series::new("d"),
             skipped: 0,

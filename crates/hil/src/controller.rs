@@ -8,6 +8,7 @@
 
 use crate::ports::{self, Events};
 use crate::{ipc_err, write_json, HilError, ProcessArgs};
+use flexhil_config::WaitMode;
 use flexhil_control::{AnyController, Controller, Telemetry};
 use flexhil_signals::Measurement;
 use flexhil_timing::{Series, TimingReport};
@@ -15,6 +16,8 @@ use flexhil_wire::{
     service, EventKind, EventSample, SensorSample, Source, TelemetrySample, TorqueCommandSample,
     WIRE_VERSION,
 };
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -126,76 +129,110 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
             })?;
         }
     }
-    let mut wake = Series::new("wake_after_sample_ns");
-    let mut compute = Series::new("compute_ns");
     // a command later than a period after its sample misses the drive's deadline
     let period_ns = (s.timing.control_period_s * 1e9) as u64;
-    let mut s2c = Series::with_budget("sensor_to_command_ns", period_ns);
-    let (mut steps, mut silent, mut skipped_samples, mut mismatches) = (0u64, 0u64, 0u64, 0u64);
-    let mut last_seq: Option<u64> = None;
+    let mut a = Answerer {
+        controller: &mut controller,
+        command_pub: &command_pub,
+        telemetry_pub: &telemetry_pub,
+        wake: Series::new("wake_after_sample_ns"),
+        compute: Series::new("compute_ns"),
+        s2c: Series::with_budget("sensor_to_command_ns", period_ns),
+        steps: 0,
+        skipped_samples: 0,
+        mismatches: 0,
+        last_seq: None,
+        mailbox: &mailbox,
+        checkpoint_ticks: writer.is_some().then_some(checkpoint_ticks),
+    };
+    let mut silent = 0u64;
     let mut result: Result<(), HilError> = Ok(());
     events.emit(EventKind::Ready, 0, 0.0);
     let t_end = args
         .duration_s
         .map(|d| std::time::Instant::now() + Duration::from_secs_f64(d));
-    while !args.stop.load(Ordering::Relaxed) && t_end.is_none_or(|e| std::time::Instant::now() < e)
-    {
-        let r = waitset.wait_and_process_once(|id| {
-            if id.has_event_from(&guard) {
-                let _ = listener.try_wait(|_| {});
-                let t_recv = flexhil_rt::now_ns();
-                // answer the newest sample only: older ones are already late
-                let mut newest: Option<SensorSample> = None;
-                while let Ok(Some(x)) = sensor_sub.receive() {
-                    if x.version != WIRE_VERSION {
-                        mismatches += 1;
-                        events.emit(EventKind::VersionMismatch, 0, x.version as f64);
-                        continue;
-                    }
-                    if newest.is_some() {
-                        skipped_samples += 1;
-                    }
-                    newest = Some(*x);
+    let running = || {
+        !args.stop.load(Ordering::Relaxed) && t_end.is_none_or(|e| std::time::Instant::now() < e)
+    };
+    let wait = s.hil.controller_wait;
+    if wait.mode == WaitMode::Spin {
+        // poll from `window` before the next sample is due; the watchdog by the clock
+        let window_ns = wait.spin_window_us.saturating_mul(1000);
+        let watchdog_ns = watchdog.as_nanos() as u64;
+        let mut last_heard = flexhil_rt::now_ns();
+        while running() {
+            match a.answer_newest(&sensor_sub, &mut events) {
+                Err(e) => {
+                    result = Err(e);
+                    break;
                 }
-                if let Some(sample) = newest {
-                    driver_live = true;
-                    wake.record(t_recv.saturating_sub(sample.t_mono_ns));
-                    let (cmd, tel) = answer(&mut controller, &sample, steps, t_recv);
-                    if let Err(e) = ports::send(&command_pub, cmd) {
-                        result = Err(e.into());
-                        return CallbackProgression::Stop;
-                    }
-                    let _ = ports::send(&telemetry_pub, tel);
-                    compute.record(tel.compute_ns);
-                    s2c.record(cmd.t_send_ns.saturating_sub(sample.t_mono_ns));
-                    last_seq = Some(sample.seq);
-                    steps += 1;
-                    if writer.is_some() && steps % checkpoint_ticks == 0 {
-                        if let AnyController::Hybrid(h) = &controller {
-                            if let Some(n) = h.networks() {
-                                mailbox.put(n);
-                            }
-                        }
+                Ok(Some(stamp_ns)) => {
+                    // the doorbell's events are not waited on: consumed once a tick (a
+                    // syscall; the polling itself reads shared memory only)
+                    let _ = listener.try_wait(|_| {});
+                    driver_live = !driver_stopping(&peer_events);
+                    last_heard = flexhil_rt::now_ns();
+                    let due = stamp_ns.saturating_add(period_ns);
+                    if window_ns < period_ns {
+                        flexhil_rt::sleep_until_ns(due.saturating_sub(window_ns));
                     }
                 }
-                // after the command went out: a driver's samples vanish with it, so its
-                // `Stopping` is read while it is still there
-                while let Ok(Some(e)) = peer_events.receive() {
-                    if e.source == Source::Plant as u32 && e.kind == EventKind::Stopping as u32 {
+                Ok(None) => {
+                    if driver_stopping(&peer_events) {
                         driver_live = false;
                     }
+                    let now = flexhil_rt::now_ns();
+                    if now.saturating_sub(last_heard) >= watchdog_ns {
+                        if driver_live {
+                            silent += 1;
+                            events.emit(EventKind::PlantSilent, 0, watchdog.as_millis() as f64);
+                        }
+                        last_heard = now;
+                    }
+                    std::hint::spin_loop();
                 }
-            } else if id.has_missed_deadline(&guard) && driver_live {
-                silent += 1;
-                events.emit(EventKind::PlantSilent, 0, watchdog.as_millis() as f64);
             }
-            CallbackProgression::Continue
-        });
-        r.map_err(ipc_err("waiting on the wait set"))?;
-        if result.is_err() {
-            break;
+        }
+    } else {
+        while running() {
+            let r = waitset.wait_and_process_once(|id| {
+                if id.has_event_from(&guard) {
+                    let _ = listener.try_wait(|_| {});
+                    match a.answer_newest(&sensor_sub, &mut events) {
+                        Err(e) => {
+                            result = Err(e);
+                            return CallbackProgression::Stop;
+                        }
+                        Ok(Some(_)) => driver_live = true,
+                        Ok(None) => {}
+                    }
+                    // after the command went out: a driver's samples vanish with it, so its
+                    // `Stopping` is read while it is still there
+                    if driver_stopping(&peer_events) {
+                        driver_live = false;
+                    }
+                } else if id.has_missed_deadline(&guard) && driver_live {
+                    silent += 1;
+                    events.emit(EventKind::PlantSilent, 0, watchdog.as_millis() as f64);
+                }
+                CallbackProgression::Continue
+            });
+            r.map_err(ipc_err("waiting on the wait set"))?;
+            if result.is_err() {
+                break;
+            }
         }
     }
+    let Answerer {
+        wake,
+        compute,
+        s2c,
+        steps,
+        skipped_samples,
+        mismatches,
+        last_seq,
+        ..
+    } = a;
     if let AnyController::Hybrid(h) = &controller {
         if let (Some(n), true) = (h.networks(), writer.is_some()) {
             mailbox.put(n);
@@ -224,6 +261,79 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
         })?;
     }
     Ok(report)
+}
+
+/// Whether the driver said it stops (its `Stopping` event): silence after it is no fault.
+fn driver_stopping(peer_events: &Subscriber<ipc::Service, EventSample, ()>) -> bool {
+    let mut stopping = false;
+    while let Ok(Some(e)) = peer_events.receive() {
+        stopping |= e.source == Source::Plant as u32 && e.kind == EventKind::Stopping as u32;
+    }
+    stopping
+}
+
+/// The controller's side of a tick, whichever way it waited: drain the sensor subscriber,
+/// answer the newest sample, publish command and telemetry, keep the timing.
+struct Answerer<'a> {
+    controller: &'a mut AnyController,
+    command_pub: &'a Publisher<ipc::Service, TorqueCommandSample, ()>,
+    telemetry_pub: &'a Publisher<ipc::Service, TelemetrySample, ()>,
+    wake: Series,
+    compute: Series,
+    s2c: Series,
+    steps: u64,
+    skipped_samples: u64,
+    mismatches: u64,
+    last_seq: Option<u64>,
+    mailbox: &'a crate::checkpoint::Mailbox,
+    /// Checkpoint the weights every this many steps (`None`: no checkpoint writer).
+    checkpoint_ticks: Option<u64>,
+}
+
+impl Answerer<'_> {
+    /// Answer the newest sample waiting (older ones are already late); its stamp, or `None`
+    /// if none was waiting. No allocation.
+    #[inline]
+    fn answer_newest(
+        &mut self,
+        sensor_sub: &Subscriber<ipc::Service, SensorSample, ()>,
+        events: &mut Events,
+    ) -> Result<Option<u64>, HilError> {
+        let t_recv = flexhil_rt::now_ns();
+        let mut newest: Option<SensorSample> = None;
+        while let Ok(Some(x)) = sensor_sub.receive() {
+            if x.version != WIRE_VERSION {
+                self.mismatches += 1;
+                events.emit(EventKind::VersionMismatch, 0, x.version as f64);
+                continue;
+            }
+            if newest.is_some() {
+                self.skipped_samples += 1;
+            }
+            newest = Some(*x);
+        }
+        let Some(sample) = newest else {
+            return Ok(None);
+        };
+        self.wake.record(t_recv.saturating_sub(sample.t_mono_ns));
+        let (cmd, tel) = answer(self.controller, &sample, self.steps, t_recv);
+        ports::send(self.command_pub, cmd)?;
+        let _ = ports::send(self.telemetry_pub, tel);
+        self.compute.record(tel.compute_ns);
+        self.s2c
+            .record(cmd.t_send_ns.saturating_sub(sample.t_mono_ns));
+        self.last_seq = Some(sample.seq);
+        self.steps += 1;
+        if let (Some(every), AnyController::Hybrid(h)) = (self.checkpoint_ticks, &*self.controller)
+        {
+            if self.steps.is_multiple_of(every) {
+                if let Some(n) = h.networks() {
+                    self.mailbox.put(n);
+                }
+            }
+        }
+        Ok(Some(sample.t_mono_ns))
+    }
 }
 
 /// Why the controller could not be built.

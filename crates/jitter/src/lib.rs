@@ -102,8 +102,11 @@ pub struct Measurement {
     pub ticks: u64,
     /// The controller's compute per step (loop and rig).
     pub controller_compute: Option<SeriesSummary>,
-    /// The driver's compute per tick: the plant step for the rig (loop and rig).
+    /// The driver's compute per tick: lifecycle, the drive, publishing (loop and rig).
     pub driver_compute: Option<SeriesSummary>,
+    /// The drive's own part of it (`drive_ns`): for the rig the plant step (physics and
+    /// sensors), for the bare loop the null drive (loop and rig).
+    pub plant_step: Option<SeriesSummary>,
 }
 
 /// Everything of one rate.
@@ -230,6 +233,7 @@ fn from_reports(subject: Subject, round: usize, d: TimingReport, c: TimingReport
         ticks: d.ticks,
         controller_compute: c.series("compute_ns").cloned(),
         driver_compute: d.series("compute_ns").cloned(),
+        plant_step: d.series("drive_ns").cloned(),
     }
 }
 
@@ -301,6 +305,7 @@ pub fn run(
                         misses: None,
                         controller_compute: None,
                         driver_compute: None,
+                        plant_step: None,
                     }),
                     Err(e) => notes.push(e),
                 }
@@ -443,7 +448,7 @@ impl Jitter {
         for r in &self.rates {
             let p = r.period_ns;
             let _ = writeln!(t, "\n### {} Hz (period {} µs)\n", r.rate_hz, us(p));
-            let _ = writeln!(t, "| round | measured | ticks | wake p50 | p99 | p99.9 | max | late > period | s→c p50 | s→c p99 | s→c p99.9 | s→c max | misses | controller compute p99 | driver compute p99 |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+            let _ = writeln!(t, "| round | measured | ticks | wake p50 | p99 | p99.9 | max | late > period | s→c p50 | s→c p99 | s→c p99.9 | s→c max | misses | controller compute p99 | driver compute p99 | plant step p99 |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
             for m in &r.measurements {
                 let o = |x: &Option<SeriesSummary>, f: fn(&SeriesSummary) -> u64| {
                     x.as_ref().map(|s| us(f(s))).unwrap_or_else(|| "–".into())
@@ -451,7 +456,7 @@ impl Jitter {
                 let _ =
                     writeln!(
                     t,
-                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                     m.round,
                     m.subject.name(),
                     m.ticks,
@@ -467,6 +472,7 @@ impl Jitter {
                     m.misses.map(|x| x.to_string()).unwrap_or_else(|| "–".into()),
                     o(&m.controller_compute, |s| s.p99_ns),
                     o(&m.driver_compute, |s| s.p99_ns),
+                    o(&m.plant_step, |s| s.p99_ns),
                 );
             }
             // ratios per round
@@ -588,11 +594,14 @@ impl Jitter {
             };
             let cc = p99(Subject::Rig, |m| m.controller_compute.as_ref());
             let dc = p99(Subject::Rig, |m| m.driver_compute.as_ref());
+            let ps = p99(Subject::Rig, |m| m.plant_step.as_ref());
+            let f = |x: Option<f64>| x.map(|x| format!("{x:.1}")).unwrap_or_else(|| "–".into());
             let _ = writeln!(
                 t,
-                "\nRig compute, median of the rounds' p99: controller step {} µs (target ≤ 5), driver cycle with the plant step {} µs (target ≤ 20).",
-                cc.map(|x| format!("{x:.1}")).unwrap_or_else(|| "–".into()),
-                dc.map(|x| format!("{x:.1}")).unwrap_or_else(|| "–".into())
+                "\nRig compute, median of the rounds' p99: controller step {} µs (target ≤ 5), plant step {} µs (target ≤ 20), the driver's whole cycle (lifecycle, plant step, publishing) {} µs.",
+                f(cc),
+                f(ps),
+                f(dc)
             );
         }
         t
