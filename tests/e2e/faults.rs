@@ -54,10 +54,31 @@ fn killed_in_a_run(
     String,
     std::process::Output,
 ) {
+    killed_in_a_run_with(tag, victim, after_ms, None)
+}
+
+/// [`killed_in_a_run`] with the scenario `toml` (written to the run's temporary folder).
+fn killed_in_a_run_with(
+    tag: &str,
+    victim: &str,
+    after_ms: u64,
+    toml: Option<&str>,
+) -> (
+    tempfile::TempDir,
+    std::path::PathBuf,
+    String,
+    std::process::Output,
+) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let d = domain(tag);
-    let run = spawn_run(&["--duration", "4", "--no-rt"], &d, &out);
+    let cfg = dir.path().join("scenario.toml");
+    let mut args = vec!["--duration", "4", "--no-rt"];
+    if let Some(t) = toml {
+        std::fs::write(&cfg, t).unwrap();
+        args.extend(["--config", cfg.to_str().unwrap()]);
+    }
+    let run = spawn_run(&args, &d, &out);
     wait_running(&d, &out);
     std::thread::sleep(Duration::from_millis(after_ms));
     kill(child_pid(&d, victim), libc::SIGKILL);
@@ -238,6 +259,27 @@ fn a_killed_plant_fires_the_watchdog_and_the_run_names_the_dead_process() {
     let ctl = report(&out, "timing-controller.json");
     assert!(counter(&ctl, "watchdog_fired") >= 1, "{ctl}");
     assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
+}
+
+#[test]
+fn a_killed_plant_fires_a_spinning_controllers_watchdog_too() {
+    // the polling controller keeps its watchdog on the clock, not on the wait set
+    let (_dir, out, d, o) = killed_in_a_run_with(
+        "plantdiespin",
+        "plant-emulator",
+        0,
+        Some("[hil.controller_wait]\nmode = \"spin\"\n"),
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "{stdout}");
+    assert!(
+        stdout.contains("driver ended before it was asked to stop"),
+        "{stdout}"
+    );
+    let ctl = report(&out, "timing-controller.json");
+    assert!(counter(&ctl, "watchdog_fired") >= 1, "{ctl}");
+    assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
+    assert!(processes_with(&d).is_empty());
 }
 
 #[test]
