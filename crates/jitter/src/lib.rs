@@ -381,6 +381,18 @@ pub fn run(
             },
         ),
         (
+            "controller wait".into(),
+            match base.hil.controller_wait.mode {
+                flexhil_config::WaitMode::Event => {
+                    "event (the doorbell, through a wait set)".into()
+                }
+                flexhil_config::WaitMode::Spin => format!(
+                    "spin (polls from {} µs before each sample is due)",
+                    base.hil.controller_wait.spin_window_us
+                ),
+            },
+        ),
+        (
             "cyclictest".into(),
             match (&ct, o.no_rt) {
                 (None, _) => "not installed".into(),
