@@ -16,6 +16,7 @@
 //! from the force row's feedback torque `ε2 = b2·(kf·e_f + kif·∫e_f)`, the part of `m*21·ν̈1 +
 //! c*2` the feed-forward `b2·f_d` does not supply.
 
+use flexhil_kinematics::near::{NearAsin, NearSinCos};
 use flexhil_kinematics::TaskGeometry;
 use serde::{Deserialize, Serialize};
 
@@ -63,8 +64,19 @@ impl Reference {
     /// `(ν1d, ν̇1d, ν̈1d)` at `t_s`.
     #[inline]
     pub fn motion(&self, t_s: f64) -> [f64; 3] {
+        self.motion_from(self.phase_rad(t_s).sin_cos())
+    }
+
+    /// The sinusoid's phase `2π·f·t`, rad.
+    #[inline]
+    pub fn phase_rad(&self, t_s: f64) -> f64 {
+        std::f64::consts::TAU * self.frequency_hz * t_s
+    }
+
+    /// [`Self::motion`] from the sine and cosine of [`Self::phase_rad`].
+    #[inline]
+    pub fn motion_from(&self, (s, c): (f64, f64)) -> [f64; 3] {
         let w = std::f64::consts::TAU * self.frequency_hz;
-        let (s, c) = (w * t_s).sin_cos();
         [
             self.offset_rad + self.amplitude_rad * s,
             self.amplitude_rad * w * c,
@@ -186,6 +198,10 @@ pub struct HybridLaw {
     w_rate_m_per_s: f64,
     int_e1: f64,
     int_ef: f64,
+    /// The step's trigonometry, carried from tick to tick (`flexhil_kinematics::near`): the
+    /// reference's phase, `θ1`, `φ = θ1 + θ2`, `ν1d`, and `Ψ(ν1d)`'s arcsine.
+    trig: [NearSinCos; 4],
+    asin_psi: NearAsin,
     telemetry: Telemetry,
 }
 
@@ -213,6 +229,8 @@ impl HybridLaw {
             w_rate_m_per_s: 0.0,
             int_e1: 0.0,
             int_ef: 0.0,
+            trig: [NearSinCos::new(); 4],
+            asin_psi: NearAsin::new(),
             telemetry: Telemetry::default(),
         }
     }
@@ -224,6 +242,8 @@ impl HybridLaw {
         self.w_rate_m_per_s = 0.0;
         self.int_e1 = 0.0;
         self.int_ef = 0.0;
+        self.trig = [NearSinCos::new(); 4];
+        self.asin_psi = NearAsin::new();
         if let Some(n) = &mut self.networks {
             for net in &mut n.nets {
                 net.reset_state();
@@ -300,7 +320,10 @@ impl HybridLaw {
 
         // reduced-order geometry from measured signals (eqs. (11)–(17))
         let wg = if g.deflection_in_geometry { w } else { 0.0 };
-        let local = self.geometry.local(th, wg);
+        let [t_ref, t_th1, t_phi, t_nu1d] = &mut self.trig;
+        let local = self
+            .geometry
+            .local_from(t_th1.at(th[0]), t_phi.at(th[0] + th[1]), wg);
         let b2 = if local.b2.abs() > 1e-6 {
             local.b2
         } else {
@@ -312,7 +335,9 @@ impl HybridLaw {
             - finite(m.tip_force_transverse_n) * local.n_en;
 
         // motion row
-        let [nu1d, dnu1d, ddnu1d] = self.reference.motion(t);
+        let [nu1d, dnu1d, ddnu1d] = self
+            .reference
+            .motion_from(t_ref.at(self.reference.phase_rad(t)));
         let e1 = nu1d - th[0];
         let de1 = dnu1d - thd[0];
         let eps1 = g.kp_n_m_per_rad * e1 + g.kd_n_m_s_per_rad * de1;
@@ -339,9 +364,12 @@ impl HybridLaw {
         // networks: N1 on the motion row, N2 on the force row
         let mut n_out = [0.0; 2];
         let mut alpha = [[0.0; 3]; 2];
+        let asin_psi = &mut self.asin_psi;
         let th2d = self
             .geometry
-            .psi_with(nu1d, wg, self.alpha_rad)
+            .psi_from(nu1d, t_nu1d.at(nu1d), wg, self.alpha_rad, |s| {
+                asin_psi.at(s)
+            })
             .unwrap_or(f64::NAN);
         if let Some(n) = &mut self.networks {
             let xs = if n.desired_inputs {

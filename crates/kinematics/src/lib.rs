@@ -4,6 +4,8 @@
 //! anything about the other through it.
 #![deny(missing_docs)]
 
+pub mod near;
+
 use std::f64::consts::PI;
 
 /// A straight surface `a·X + b·Y = c` with `(a, b)` a unit normal pointing away from the base.
@@ -78,15 +80,28 @@ impl TaskGeometry {
     /// [`Self::psi`] with `α` ([`Self::alpha_rad`]) computed once by the caller.
     #[inline]
     pub fn psi_with(&self, theta1_rad: f64, w_m: f64, alpha_rad: f64) -> Option<f64> {
+        self.psi_from(theta1_rad, theta1_rad.sin_cos(), w_m, alpha_rad, f64::asin)
+    }
+
+    /// [`Self::psi_with`] from `(sin θ1, cos θ1)` given and the arcsine `asin` to use (a
+    /// tracker of [`near`] on the real-time path).
+    #[inline]
+    pub fn psi_from(
+        &self,
+        theta1_rad: f64,
+        (s1, c1): (f64, f64),
+        w_m: f64,
+        alpha_rad: f64,
+        asin: impl FnOnce(f64) -> f64,
+    ) -> Option<f64> {
         let Surface { a, b, c_m } = self.surface;
-        let (s1, c1) = theta1_rad.sin_cos();
         let (r, gamma) = if w_m == 0.0 {
             (self.l2_m, 0.0)
         } else {
             (self.l2_m.hypot(w_m), w_m.atan2(self.l2_m))
         };
         let s = (c_m - self.l1_m * (a * c1 + b * s1)) / r;
-        (s.abs() <= 1.0).then(|| PI - s.asin() - gamma - alpha_rad - theta1_rad)
+        (s.abs() <= 1.0).then(|| PI - asin(s) - gamma - alpha_rad - theta1_rad)
     }
 
     /// `[b1, b2] = ∂Ω/∂θ` of the tip deflected by `w_m` (the paper's `b1`, `b2`, eq. (17);
@@ -99,9 +114,18 @@ impl TaskGeometry {
     /// `b1`, `b2` and `n·e_a`, `n·e_n` at one pose, from two `sin_cos` calls.
     #[inline]
     pub fn local(&self, theta_rad: [f64; 2], w_m: f64) -> Local {
+        self.local_from(
+            theta_rad[0].sin_cos(),
+            (theta_rad[0] + theta_rad[1]).sin_cos(),
+            w_m,
+        )
+    }
+
+    /// [`Self::local`] from `(sin θ1, cos θ1)` and `(sin φ, cos φ)`, `φ = θ1 + θ2`, given.
+    #[inline]
+    pub fn local_from(&self, (s1, c1): (f64, f64), (sp, cp): (f64, f64), w_m: f64) -> Local {
         let Surface { a, b, .. } = self.surface;
-        let (s1, c1) = theta_rad[0].sin_cos();
-        let (n_ea, n_en) = self.normal_components(theta_rad[0] + theta_rad[1]);
+        let (n_ea, n_en) = self.normal_from((sp, cp));
         let g2 = self.l2_m * n_en - w_m * n_ea;
         Local {
             b1: self.l1_m * (-a * s1 + b * c1) + g2,
@@ -119,7 +143,12 @@ impl TaskGeometry {
 
     /// `(n·e_a, n·e_n)` for link 2 at absolute angle `φ`.
     pub fn normal_components(&self, phi_rad: f64) -> (f64, f64) {
-        let (sp, cp) = phi_rad.sin_cos();
+        self.normal_from(phi_rad.sin_cos())
+    }
+
+    /// [`Self::normal_components`] from `(sin φ, cos φ)`.
+    #[inline]
+    fn normal_from(&self, (sp, cp): (f64, f64)) -> (f64, f64) {
         let Surface { a, b, .. } = self.surface;
         (a * cp + b * sp, -a * sp + b * cp)
     }

@@ -64,13 +64,7 @@ impl Trig {
         if !(d1.abs() <= 1e-2 && d2.abs() <= 1e-2) {
             return Trig::of(z);
         }
-        let sc = |d: f64| {
-            let d2 = d * d;
-            (
-                d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0)),
-                1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0)),
-            )
-        };
+        let sc = flexhil_kinematics::near::small_angle_sin_cos;
         let (sd1, cd1) = sc(d1);
         let (sd2, cd2) = sc(d2);
         let s1 = self.s1 * cd1 + self.c1 * sd1;
