@@ -863,7 +863,22 @@ fn clean(domain: String) -> anyhow::Result<ExitCode> {
 }
 
 fn main() -> anyhow::Result<ExitCode> {
-    match Cli::parse().command {
+    let command = Cli::parse().command;
+    // the commands that start processes keep Rust's ignored SIGPIPE (a closed pipe must not
+    // kill a supervisor); the others end quietly when their reader goes away
+    let supervises = matches!(
+        command,
+        Command::Run { .. }
+            | Command::CheckDriver { .. }
+            | Command::Bench {
+                what: Some(BenchWhat::Jitter { .. }),
+                ..
+            }
+    );
+    if !supervises {
+        flexhil_rt::default_sigpipe();
+    }
+    match command {
         Command::Run {
             config,
             duration,

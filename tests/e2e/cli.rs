@@ -100,3 +100,26 @@ fn numbers_that_passed_validation_and_crashed_a_process_are_refused() {
     }
     assert!(shm_files(&domain("dur1")).is_empty());
 }
+
+#[test]
+fn a_printing_command_ends_quietly_when_its_reader_goes_away() {
+    // `flexhil bench | head -1`: the reader closes; no panic message, ended by SIGPIPE
+    let mut child = Command::new(bin("flexhil"))
+        .args(["bench", "--duration", "0.5", "--repeat", "2"])
+        .current_dir(root())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(
+        o.status.signal(),
+        Some(libc::SIGPIPE),
+        "{:?} {err}",
+        o.status
+    );
+}

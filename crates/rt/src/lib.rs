@@ -146,6 +146,15 @@ pub fn apply(o: &RtOptions) -> Result<RtGuard, RtRefused> {
     Ok(g)
 }
 
+/// Give `SIGPIPE` back its default action (end the process quietly), which Rust's runtime
+/// ignores: a command that only prints (`flexhil bench | head -1`) then stops when its reader
+/// goes away instead of panicking in `println!`. Not for a process that supervises children:
+/// a closed terminal pipe must not kill it while they run.
+pub fn default_sigpipe() {
+    // SAFETY: setting a signal's disposition to its default has no preconditions.
+    unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
+}
+
 /// `CLOCK_MONOTONIC` now, ns.
 #[inline]
 pub fn now_ns() -> u64 {
