@@ -172,9 +172,10 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
                     let _ = listener.try_wait(|_| {});
                     driver_live = !driver_stopping(&peer_events);
                     last_heard = flexhil_rt::now_ns();
-                    let due = stamp_ns.saturating_add(period_ns);
                     if window_ns < period_ns {
-                        flexhil_rt::sleep_until_ns(due.saturating_sub(window_ns));
+                        flexhil_rt::sleep_until_ns(spin_from_ns(
+                            stamp_ns, last_heard, period_ns, window_ns,
+                        ));
                     }
                 }
                 Ok(None) => {
@@ -261,6 +262,16 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
         })?;
     }
     Ok(report)
+}
+
+/// When a spinning controller starts polling again after answering the sample stamped
+/// `stamp_ns` at `now_ns`: `window_ns` before the next one is due, but never later than a period
+/// from now — a driver's stamp from another clock (or garbage) must not put the controller to
+/// sleep beyond its watchdog and its stop flag.
+pub fn spin_from_ns(stamp_ns: u64, now_ns: u64, period_ns: u64, window_ns: u64) -> u64 {
+    let due = stamp_ns.saturating_add(period_ns);
+    due.saturating_sub(window_ns)
+        .min(now_ns.saturating_add(period_ns))
 }
 
 /// Whether the driver said it stops (its `Stopping` event): silence after it is no fault.
