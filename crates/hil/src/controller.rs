@@ -1,10 +1,12 @@
-//! The controller process: wakes on the plant's doorbell event through a wait set, answers the
-//! newest sensor sample with a torque command, publishes its telemetry. The same
-//! [`flexhil_control::AnyController`] as the offline simulator; nothing here knows whether the
-//! other side is the emulator or a real driver.
+//! The controller process: answers the newest sensor sample with a torque command and
+//! publishes its telemetry. The same [`flexhil_control::AnyController`] as the offline
+//! simulator; nothing here knows whether the other side is the emulator or a real driver.
 //!
-//! The listener is attached as a *deadline*: when no sample arrives for `hil.watchdog_ms`, the
-//! wait set reports a missed deadline and the watchdog publishes `PlantSilent`.
+//! How it waits (`[hil.controller_wait]`): by default it wakes on the plant's doorbell event
+//! through a wait set, the listener attached as a *deadline* — when no sample arrives for
+//! `hil.watchdog_ms`, the wait set reports a missed deadline and the watchdog publishes
+//! `PlantSilent`. With `mode = "spin"` it sleeps until [`spin_from_ns`] and then polls the
+//! subscriber; its watchdog then runs on the clock.
 
 use crate::ports::{self, Events};
 use crate::{ipc_err, write_json, HilError, ProcessArgs};

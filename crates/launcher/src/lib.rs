@@ -924,26 +924,19 @@ impl std::fmt::Display for RunOutcome {
                 "µs", "min", "mean", "sd", "p50", "p99", "p99.9", "max"
             )?;
             for s in &t.series {
-                let us = |ns: f64| ns / 1e3;
                 let over = match s.budget_ns {
                     Some(b) => format!(
                         "{} > {:.0} µs, worst at {:.3} s",
                         s.over_budget,
-                        us(b as f64),
+                        b as f64 * 1e-3,
                         s.worst_index as f64 * self.period_s
                     ),
                     None => String::new(),
                 };
+                let [min, mean, sd, p50, p99, p999, max] = s.row_us();
                 let line = format!(
-                    "  {:<22} {:>7.1} {:>7.1} {:>7.1} {:>7.1} {:>7.1} {:>7.1} {:>8.1}   {over}",
+                    "  {:<22} {min:>7.1} {mean:>7.1} {sd:>7.1} {p50:>7.1} {p99:>7.1} {p999:>7.1} {max:>8.1}   {over}",
                     s.name.trim_end_matches("_ns"),
-                    us(s.min_ns as f64),
-                    us(s.mean_ns),
-                    us(s.stddev_ns),
-                    us(s.p50_ns as f64),
-                    us(s.p99_ns as f64),
-                    us(s.p999_ns as f64),
-                    us(s.max_ns as f64),
                 );
                 writeln!(f, "{}", line.trim_end())?;
             }

@@ -141,22 +141,16 @@ fn timing_table(out: &mut String, r: &flexhil_timing::TimingReport) {
         r.process, r.ticks, r.deadline_misses, r.skipped_ticks
     );
     for s in &r.series {
-        let us = |ns: f64| format!("{:.1}", ns * 1e-3);
         let over = match s.budget_ns {
             Some(b) => format!("{} > {:.0}", s.over_budget, b as f64 * 1e-3),
             None => "".into(),
         };
+        let cells: Vec<String> = s.row_us().iter().map(|v| format!("{v:.1}")).collect();
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {over} |",
+            "| {} | {} | {over} |",
             s.name.trim_end_matches("_ns"),
-            us(s.min_ns as f64),
-            us(s.mean_ns),
-            us(s.stddev_ns),
-            us(s.p50_ns as f64),
-            us(s.p99_ns as f64),
-            us(s.p999_ns as f64),
-            us(s.max_ns as f64)
+            cells.join(" | ")
         );
     }
 }

@@ -4,7 +4,7 @@
 use crate::series::{decimate, Along, Episode, Trace};
 use flexhil_signals::CommandOutcome;
 use flexhil_timing::SeriesSummary;
-use plotters::coord::Shift;
+use plotters::coord::{CoordTranslate, Shift};
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
@@ -86,6 +86,32 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// The series' legend, boxed, in the corner `pos`: the same on every picture.
+fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    pos: SeriesLabelPosition,
+) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 13))
+        .position(pos)
+        .draw()
+        .map_err(|e| e.to_string())
+}
+
+/// An episode's band from `y.0` to `y.1`: orange while the command was held, red under the
+/// safe action.
+fn episode_band(e: &Episode, y: (f64, f64)) -> Rectangle<(f64, f64)> {
+    let c = if e.outcome == CommandOutcome::SafeAction {
+        SAFE
+    } else {
+        HELD
+    };
+    Rectangle::new([(e.from_s, y.0), (e.to_s, y.1)], c.mix(0.25).filled())
+}
+
 fn shade<DB: DrawingBackend>(
     chart: &mut ChartContext<
         '_,
@@ -96,14 +122,7 @@ fn shade<DB: DrawingBackend>(
     y: (f64, f64),
 ) -> Result<(), String> {
     chart
-        .draw_series(episodes.iter().map(|e| {
-            let c = if e.outcome == CommandOutcome::SafeAction {
-                SAFE
-            } else {
-                HELD
-            };
-            Rectangle::new([(e.from_s, y.0), (e.to_s, y.1)], c.mix(0.25).filled())
-        }))
+        .draw_series(episodes.iter().map(|e| episode_band(e, y)))
         .map_err(|e| e.to_string())?;
     Ok(())
 }
@@ -232,14 +251,7 @@ pub fn panels<DB: DrawingBackend>(
                     Rectangle::new([(x, y - 5), (x + 20, y + 5)], HELD.mix(0.4).filled())
                 });
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 13))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(|e| e.to_string())?;
+        legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     }
     Ok(())
 }
@@ -326,14 +338,7 @@ pub fn histogram<DB: DrawingBackend>(
             .label(format!("budget (period) {b:.0} µs: {} over", s.over_budget))
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], SAFE.stroke_width(3)));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 13))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(|e| e.to_string())?;
+    legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     Ok(())
 }
 
@@ -414,14 +419,7 @@ pub fn overlay<DB: DrawingBackend>(
         .map_err(|e| e.to_string())?
         .label(format!("period {period_us:.0} µs"))
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], SAFE.stroke_width(3)));
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 13))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(|e| e.to_string())?;
+    legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     Ok(())
 }
 
@@ -479,14 +477,7 @@ pub fn along<DB: DrawingBackend>(
             .draw()
             .map_err(|e| e.to_string())?;
         chart
-            .draw_series(episodes.iter().map(|e| {
-                let c = if e.outcome == CommandOutcome::SafeAction {
-                    SAFE
-                } else {
-                    HELD
-                };
-                Rectangle::new([(e.from_s, 1.0), (e.to_s, hi)], c.mix(0.25).filled())
-            }))
+            .draw_series(episodes.iter().map(|e| episode_band(e, (1.0, hi))))
             .map_err(|e| e.to_string())?;
         let pts: Vec<(f64, f64)> = decimate(x, y, MAX_POINTS)
             .into_iter()
@@ -526,14 +517,7 @@ pub fn along<DB: DrawingBackend>(
                 a.skipped.iter().map(|s| s.1).sum::<f64>()
             ))
             .legend(|(x, y)| TriangleMarker::new((x + 10, y), 7, BLACK.filled()));
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 13))
-            .position(SeriesLabelPosition::UpperLeft)
-            .draw()
-            .map_err(|e| e.to_string())?;
+        legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
     }
     Ok(())
 }

@@ -119,6 +119,23 @@ pub struct SeriesSummary {
     pub histogram: Vec<(u64, u64)>,
 }
 
+impl SeriesSummary {
+    /// `[min, mean, sd, p50, p99, p99.9, max]` in µs: the columns of every timing table
+    /// (`flexhil run`'s summary, `flexhil report`).
+    pub fn row_us(&self) -> [f64; 7] {
+        [
+            self.min_ns as f64,
+            self.mean_ns,
+            self.stddev_ns,
+            self.p50_ns as f64,
+            self.p99_ns as f64,
+            self.p999_ns as f64,
+            self.max_ns as f64,
+        ]
+        .map(|ns| ns * 1e-3)
+    }
+}
+
 /// The timing report of one process, written to `<run>/timing-driver.json` or `timing-controller.json` at exit.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct TimingReport {
