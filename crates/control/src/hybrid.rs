@@ -304,14 +304,16 @@ impl HybridLaw {
         } else {
             0.0
         };
-        // first-order filtered derivatives (the paper's acceleration estimate)
-        let a = dt / (g.derivative_filter_s + dt);
+        // first-order filtered derivatives (the paper's acceleration estimate):
+        // y += a·(Δx/dt − y) with a = dt/(T_f + dt), written y += (Δx − dt·y)/(T_f + dt) so
+        // that the one division depends on the clock only, not on the measurement
+        let inv_span = 1.0 / (g.derivative_filter_s + dt);
         if self.started {
             for i in 0..2 {
-                let raw = (thd[i] - self.v_prev[i]) / dt;
-                self.accel[i] += a * (raw - self.accel[i]);
+                let dv = thd[i] - self.v_prev[i];
+                self.accel[i] += (dv - dt * self.accel[i]) * inv_span;
             }
-            self.w_rate_m_per_s += a * ((w - self.w_prev_m) / dt - self.w_rate_m_per_s);
+            self.w_rate_m_per_s += (w - self.w_prev_m - dt * self.w_rate_m_per_s) * inv_span;
         }
         self.started = true;
         self.t_prev_s = t;

@@ -2,7 +2,9 @@
 //! learning rule: dynamic backpropagation on `E = ½·ε²` (eqs. (33)–(36)) with the learning
 //! rates of Theorem 1 and eqs. (44)–(45), corrected (`docs/control.md`).
 //!
-//! Fixed capacity ([`MAX_HIDDEN`] units): `forward` and `learn` never allocate.
+//! Fixed capacity ([`MAX_HIDDEN`] units): `forward` and `learn` never allocate. The per-unit
+//! arithmetic runs [`LANES`] units at a time on the widest [`Kernel`] the CPU has; every kernel
+//! gives the same bits, so results do not depend on the machine (`docs/performance.md`).
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -79,19 +81,67 @@ pub struct LearningRates {
     pub frozen: bool,
 }
 
+/// Which instructions run the networks' per-unit arithmetic. Every kernel does the same IEEE
+/// operations on every unit in the same order (no fused multiply-add, no reassociation), so
+/// they give the same bits: the choice is speed only, and results do not depend on the machine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kernel {
+    /// The target's baseline instructions (SSE2 on x86-64).
+    Portable,
+    /// 256-bit AVX2 lanes (x86-64 with AVX2, detected at run time).
+    Avx2,
+}
+
+impl Kernel {
+    /// The fastest kernel this CPU runs.
+    pub fn detect() -> Kernel {
+        if Kernel::Avx2.available() {
+            Kernel::Avx2
+        } else {
+            Kernel::Portable
+        }
+    }
+
+    /// Whether this CPU can run the kernel.
+    pub fn available(self) -> bool {
+        match self {
+            Kernel::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(not(target_arch = "x86_64"))]
+            Kernel::Avx2 => false,
+        }
+    }
+}
+
+/// Units are processed in groups of this many (one AVX2 register of `f64`); the arrays are
+/// padded to a whole group with silent units (all weights zero, kept zero).
+pub const LANES: usize = 4;
+
 /// A diagonal RNN: `h` sigmoid hidden units, each with one self-feedback weight.
+///
+/// Stored unit-major per quantity (`w1[m][j]`, not `w1[j][m]`) so that one instruction
+/// updates [`LANES`] units at once.
 #[derive(Debug, Clone)]
 pub struct DiagonalRnn {
     h: usize,
-    w1: [[f64; INPUTS]; MAX_HIDDEN],
+    /// `h` rounded up to a whole number of [`LANES`].
+    padded: usize,
+    kernel: Kernel,
+    /// `w¹_mj`: input `m` to hidden unit `j`.
+    w1: [[f64; MAX_HIDDEN]; INPUTS],
+    /// `w²_j`: self-feedback of hidden unit `j`.
     w2: [f64; MAX_HIDDEN],
+    /// `w³_j`: hidden unit `j` to the output.
     w3: [f64; MAX_HIDDEN],
     /// `H_j(k)` (after `forward`), `H_j(k−1)` before it.
     hidden: [f64; MAX_HIDDEN],
     /// `δ_j(k) = ∂H_j(k)/∂w²_j`.
     delta: [f64; MAX_HIDDEN],
     /// `β_mj(k) = ∂H_j(k)/∂w¹_mj`.
-    beta: [[f64; INPUTS]; MAX_HIDDEN],
+    beta: [[f64; MAX_HIDDEN]; INPUTS],
+    /// `w³_j·H_j(k)`, summed in unit order into `O(k)`.
+    terms: [f64; MAX_HIDDEN],
     /// Inputs of the last `forward`.
     x: [f64; INPUTS],
     out: f64,
@@ -99,25 +149,62 @@ pub struct DiagonalRnn {
     bound_constants: [f64; 3],
 }
 
+#[inline(always)]
 fn sigmoid(v: f64) -> f64 {
-    1.0 / (1.0 + (-v).exp())
+    1.0 / (1.0 + exp(-v))
+}
+
+/// `eˣ` within 1 ulp, branch-free so that a loop of it vectorises: fdlibm's `e_exp.c`
+/// (Cody–Waite reduction `x = k·ln2 + r`, `|r| ≤ ln2/2`, and its degree-5 rational
+/// approximation), with `k` rounded by the 1.5·2⁵² shift and `2ᵏ` built from its bits.
+/// `x` is clamped to ±708 (`e⁷⁰⁸` is finite, `e⁻⁷⁰⁸` normal): a sigmoid is 0 or 1 to double
+/// precision far inside that. NaN stays NaN.
+#[inline(always)]
+pub fn exp(x: f64) -> f64 {
+    // fdlibm's constants, by their bits: ln 2 split so that k·LN2_HI is exact
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+    const INV_LN2: f64 = std::f64::consts::LOG2_E;
+    const P1: f64 = f64::from_bits(0x3fc5_5555_5555_553e);
+    const P2: f64 = f64::from_bits(0xbf66_c16c_16be_bd93);
+    const P3: f64 = f64::from_bits(0x3f11_566a_af25_de2c);
+    const P4: f64 = f64::from_bits(0xbebb_bd41_c5d2_6bf1);
+    const P5: f64 = f64::from_bits(0x3e66_3769_72be_a4d0);
+    // adding 1.5·2⁵² leaves the integer nearest to its addend in the low bits
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    let x = x.clamp(-708.0, 708.0);
+    let shifted = x * INV_LN2 + SHIFT;
+    let k = shifted - SHIFT;
+    let k_bits = shifted.to_bits().wrapping_sub(SHIFT.to_bits());
+    let hi = x - k * LN2_HI;
+    let lo = k * LN2_LO;
+    let r = hi - lo;
+    let rr = r * r;
+    let c = r - rr * (P1 + rr * (P2 + rr * (P3 + rr * (P4 + rr * P5))));
+    let y = 1.0 - ((lo - (r * c) / (2.0 - c)) - hi);
+    // 2ᵏ, k in [−1022, 1022]: the biased exponent k + 1023 is in [1, 2045]
+    y * f64::from_bits(k_bits.wrapping_add(1023) << 52)
 }
 
 impl DiagonalRnn {
     /// A network of `h` units (1 to [`MAX_HIDDEN`], clamped) with `w¹` uniform in
     /// `±init_scale`, `w²` uniform in `±0.5` (so `|w²| < 1`, Theorem 1's condition) and
-    /// `w³ = 0`: the network starts silent and the law starts as its PD part.
+    /// `w³ = 0`: the network starts silent and the law starts as its PD part. It runs on
+    /// [`Kernel::detect`]'s kernel.
     pub fn new(h: usize, seed: u64, init_scale: f64) -> Self {
         let h = h.clamp(1, MAX_HIDDEN);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut n = DiagonalRnn {
             h,
-            w1: [[0.0; INPUTS]; MAX_HIDDEN],
+            padded: h.div_ceil(LANES) * LANES,
+            kernel: Kernel::detect(),
+            w1: [[0.0; MAX_HIDDEN]; INPUTS],
             w2: [0.0; MAX_HIDDEN],
             w3: [0.0; MAX_HIDDEN],
             hidden: [0.0; MAX_HIDDEN],
             delta: [0.0; MAX_HIDDEN],
-            beta: [[0.0; INPUTS]; MAX_HIDDEN],
+            beta: [[0.0; MAX_HIDDEN]; INPUTS],
+            terms: [0.0; MAX_HIDDEN],
             x: [0.0; INPUTS],
             out: 0.0,
             bound_constants: {
@@ -125,9 +212,10 @@ impl DiagonalRnn {
                 [1.0 / (h + 3.0), 1.0 / h, 2.0 / h]
             },
         };
+        // unit by unit, as the seeds have always been drawn
         for j in 0..h {
             for m in 0..INPUTS {
-                n.w1[j][m] = rng.gen_range(-init_scale..=init_scale);
+                n.w1[m][j] = rng.gen_range(-init_scale..=init_scale);
             }
             n.w2[j] = rng.gen_range(-0.5..=0.5);
         }
@@ -140,6 +228,20 @@ impl DiagonalRnn {
         self.h
     }
 
+    /// The kernel in use.
+    pub fn kernel(&self) -> Kernel {
+        self.kernel
+    }
+
+    /// Run on `kernel`; refused (`false`, nothing changed) if this CPU cannot run it.
+    pub fn set_kernel(&mut self, kernel: Kernel) -> bool {
+        let ok = kernel.available();
+        if ok {
+            self.kernel = kernel;
+        }
+        ok
+    }
+
     /// Forget the recurrent state and the sensitivities (weights are kept): `H(−1) = σ(0)`,
     /// `δ = β = 0`.
     pub fn reset_state(&mut self) {
@@ -148,7 +250,7 @@ impl DiagonalRnn {
             self.hidden[j] = 0.5;
         }
         self.delta = [0.0; MAX_HIDDEN];
-        self.beta = [[0.0; INPUTS]; MAX_HIDDEN];
+        self.beta = [[0.0; MAX_HIDDEN]; INPUTS];
         self.x = [0.0; INPUTS];
         self.out = 0.0;
     }
@@ -156,24 +258,43 @@ impl DiagonalRnn {
     /// One step of eqs. (30)–(32) and of the sensitivity recursions: returns `O(k)`.
     #[inline]
     pub fn forward(&mut self, x: [f64; INPUTS]) -> f64 {
-        let mut out = 0.0;
-        for j in 0..self.h {
+        match self.kernel {
+            // SAFETY: `kernel` is `Avx2` only if the CPU has AVX2 (`set_kernel`, `detect`)
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2 => unsafe { self.forward_avx2(x) },
+            _ => self.forward_units(x),
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn forward_avx2(&mut self, x: [f64; INPUTS]) -> f64 {
+        self.forward_units(x)
+    }
+
+    #[inline(always)]
+    fn forward_units(&mut self, x: [f64; INPUTS]) -> f64 {
+        let n = self.padded.min(MAX_HIDDEN);
+        for j in 0..n {
             let h_prev = self.hidden[j];
             let w2 = self.w2[j];
             // eq. (31)
-            let mut net = w2 * h_prev;
-            for m in 0..INPUTS {
-                net += self.w1[j][m] * x[m];
-            }
+            let net =
+                w2 * h_prev + self.w1[0][j] * x[0] + self.w1[1][j] * x[1] + self.w1[2][j] * x[2];
             let hj = sigmoid(net);
             let dsig = hj * (1.0 - hj);
             // dynamic backpropagation: exact for fixed weights
             self.delta[j] = dsig * (h_prev + w2 * self.delta[j]);
             for m in 0..INPUTS {
-                self.beta[j][m] = dsig * (x[m] + w2 * self.beta[j][m]);
+                self.beta[m][j] = dsig * (x[m] + w2 * self.beta[m][j]);
             }
             self.hidden[j] = hj;
-            out += self.w3[j] * hj; // eq. (32)
+            self.terms[j] = self.w3[j] * hj;
+        }
+        // eq. (32), summed in unit order (the same bits on every kernel)
+        let mut out = 0.0;
+        for t in &self.terms[..self.h.min(MAX_HIDDEN)] {
+            out += t;
         }
         self.x = x;
         self.out = out;
@@ -197,7 +318,7 @@ impl DiagonalRnn {
 
     /// `∂O(k)/∂w¹_mj = w³_j·β_mj(k)` (eq. (35)).
     pub fn grad_w1(&self, j: usize, m: usize) -> f64 {
-        self.w3[j] * self.beta[j][m]
+        self.w3[j] * self.beta[m][j]
     }
 
     /// Upper bounds `[α1, α2, α3]` on the learning rates at this step: Theorem 1's `2/h` for
@@ -237,28 +358,53 @@ impl DiagonalRnn {
         if !eps.is_finite() || cfg.frozen {
             return alpha;
         }
-        for j in 0..self.h {
-            // all gradients at the current weights, then the update
-            let g3 = self.grad_w3(j);
-            let g2 = self.grad_w2(j);
-            let mut g1 = [0.0; INPUTS];
-            for (m, g) in g1.iter_mut().enumerate() {
-                *g = self.grad_w1(j, m);
-            }
-            self.w3[j] += alpha[2] * eps * g3;
-            // keep the recurrence contracting (Theorem 1's |w²| < 1)
-            self.w2[j] = (self.w2[j] + alpha[1] * eps * g2).clamp(-0.99, 0.99);
-            for m in 0..INPUTS {
-                self.w1[j][m] += alpha[0] * eps * g1[m];
-            }
+        let steps = [alpha[0] * eps, alpha[1] * eps, alpha[2] * eps];
+        match self.kernel {
+            // SAFETY: as in `forward`
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2 => unsafe { self.learn_avx2(steps) },
+            _ => self.learn_units(steps),
         }
         alpha
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn learn_avx2(&mut self, steps: [f64; 3]) {
+        self.learn_units(steps)
+    }
+
+    /// `steps[l] = α_l·ε`.
+    #[inline(always)]
+    fn learn_units(&mut self, [s1, s2, s3]: [f64; 3]) {
+        let n = self.padded.min(MAX_HIDDEN);
+        for j in 0..n {
+            // all gradients at the current weights (eqs. (34), (35), (43)), then the update
+            let w3 = self.w3[j];
+            let g2 = w3 * self.delta[j];
+            self.w3[j] = w3 + s3 * self.hidden[j];
+            // keep the recurrence contracting (Theorem 1's |w²| < 1)
+            self.w2[j] = (self.w2[j] + s2 * g2).clamp(-0.99, 0.99);
+            for m in 0..INPUTS {
+                self.w1[m][j] += s1 * (w3 * self.beta[m][j]);
+            }
+        }
+        // the padding units stay silent
+        for j in self.h..n {
+            self.w3[j] = 0.0;
+            self.w2[j] = 0.0;
+            for m in 0..INPUTS {
+                self.w1[m][j] = 0.0;
+            }
+        }
     }
 
     /// A copy of the weights (allocates: not for the real-time path).
     pub fn weights(&self) -> Weights {
         Weights {
-            w1: self.w1[..self.h].to_vec(),
+            w1: (0..self.h)
+                .map(|j| [self.w1[0][j], self.w1[1][j], self.w1[2][j]])
+                .collect(),
             w2: self.w2[..self.h].to_vec(),
             w3: self.w3[..self.h].to_vec(),
         }
@@ -268,8 +414,8 @@ impl DiagonalRnn {
     /// allocating: for a checkpoint taken from the real-time loop.
     #[inline]
     pub fn for_each_weight(&self, mut f: impl FnMut(f64)) {
-        for row in &self.w1[..self.h] {
-            row.iter().for_each(|x| f(*x));
+        for j in 0..self.h {
+            (0..INPUTS).for_each(|m| f(self.w1[m][j]));
         }
         self.w2[..self.h].iter().for_each(|x| f(*x));
         self.w3[..self.h].iter().for_each(|x| f(*x));
@@ -283,7 +429,11 @@ impl DiagonalRnn {
             }
         }
         w.check()?;
-        self.w1[..self.h].copy_from_slice(&w.w1);
+        for (j, row) in w.w1.iter().enumerate() {
+            for m in 0..INPUTS {
+                self.w1[m][j] = row[m];
+            }
+        }
         self.w2[..self.h].copy_from_slice(&w.w2);
         self.w3[..self.h].copy_from_slice(&w.w3);
         self.reset_state();
@@ -293,7 +443,7 @@ impl DiagonalRnn {
     /// Mutable access to one weight, for finite-difference tests: `layer` 1, 2 or 3.
     pub fn weight_mut(&mut self, layer: u8, j: usize, m: usize) -> &mut f64 {
         match layer {
-            1 => &mut self.w1[j][m],
+            1 => &mut self.w1[m][j],
             2 => &mut self.w2[j],
             _ => &mut self.w3[j],
         }

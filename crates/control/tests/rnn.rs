@@ -1,6 +1,6 @@
 //! The learning rule: exact sensitivities (finite differences), rate bounds, reset, weights.
 
-use flexhil_control::rnn::{DiagonalRnn, LearningRates, Weights, WeightsError};
+use flexhil_control::rnn::{exp, DiagonalRnn, Kernel, LearningRates, Weights, WeightsError};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -179,4 +179,89 @@ fn weights_round_trip_and_bad_weights_are_refused() {
     nan.w3[0] = f64::NAN;
     assert_eq!(b.set_weights(&nan), Err(WeightsError::NonFinite));
     let _: Weights = w;
+}
+
+/// Every kernel does the same IEEE operations unit by unit: the same outputs and weights, bit
+/// for bit, over a long learning run, for unit counts that fill lane groups and that do not
+/// (the padding units must stay silent).
+#[test]
+fn every_kernel_gives_the_same_bits() {
+    let cfg = LearningRates {
+        fraction: 0.3,
+        cap: 0.05,
+        frozen: false,
+    };
+    let fast = Kernel::detect();
+    if fast == Kernel::Portable {
+        eprintln!("this CPU runs the portable kernel only: nothing to compare it with");
+    }
+    for h in [1, 3, 4, 5, 8, 13, 32] {
+        let mut a = DiagonalRnn::new(h, 11, 0.7);
+        let mut b = a.clone();
+        assert!(a.set_kernel(Kernel::Portable));
+        assert!(b.set_kernel(fast));
+        let mut r = ChaCha8Rng::seed_from_u64(h as u64);
+        for x in inputs(3000, 5) {
+            let (oa, ob) = (a.forward(x), b.forward(x));
+            assert_eq!(oa.to_bits(), ob.to_bits(), "h = {h}: outputs {oa} vs {ob}");
+            let eps = r.gen_range(-5.0..5.0);
+            assert_eq!(a.learn(eps, &cfg), b.learn(eps, &cfg));
+        }
+        let (mut wa, mut wb) = (Vec::new(), Vec::new());
+        a.for_each_weight(|w| wa.push(w.to_bits()));
+        b.for_each_weight(|w| wb.push(w.to_bits()));
+        assert_eq!(wa, wb, "h = {h}: weights differ between kernels");
+        assert_eq!(wa.len(), 5 * h);
+        assert!(
+            a.weights().w3.iter().all(|w| w.abs() > 0.0),
+            "h = {h}: every unit learned"
+        );
+    }
+}
+
+#[test]
+fn a_kernel_the_cpu_lacks_is_refused() {
+    let mut n = DiagonalRnn::new(5, 1, 0.5);
+    assert_eq!(n.kernel(), Kernel::detect());
+    assert_eq!(n.set_kernel(Kernel::Avx2), Kernel::Avx2.available());
+    assert!(n.set_kernel(Kernel::Portable));
+    assert_eq!(n.kernel(), Kernel::Portable);
+}
+
+fn ulps(a: f64, b: f64) -> u64 {
+    (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs()
+}
+
+/// The sigmoid's `exp` against libm: within 1 ulp wherever `eˣ` is a normal number, and
+/// exact at 0; clamped to `e^±708` beyond; NaN stays NaN.
+#[test]
+fn the_networks_exp_is_within_an_ulp_of_libm() {
+    let mut r = ChaCha8Rng::seed_from_u64(1);
+    let mut worst = 0;
+    for i in 0..200_000 {
+        // dense near 0 (where the sigmoid works), and across the whole range
+        let x: f64 = if i % 2 == 0 {
+            r.gen_range(-40.0..40.0)
+        } else {
+            r.gen_range(-708.0..708.0)
+        };
+        worst = worst.max(ulps(exp(x), x.exp()));
+    }
+    for x in [
+        1e-300,
+        -1e-300,
+        1e-17,
+        -1e-17,
+        0.5 * std::f64::consts::LN_2,
+        -0.34657359,
+    ] {
+        worst = worst.max(ulps(exp(x), x.exp()));
+    }
+    assert!(worst <= 1, "worst error {worst} ulp");
+    assert_eq!(exp(0.0), 1.0);
+    assert_eq!(exp(1000.0), exp(708.0));
+    assert!(exp(708.0).is_finite());
+    assert_eq!(exp(-1000.0), exp(-708.0));
+    assert!(exp(-708.0) > 0.0 && exp(-708.0).is_normal());
+    assert!(exp(f64::NAN).is_nan());
 }

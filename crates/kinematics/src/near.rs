@@ -13,12 +13,18 @@ pub const REANCHOR: u32 = 64;
 const MAX_STEP_RAD: f64 = 1e-2;
 
 /// `(sin δ, cos δ)` from their series to `δ⁶`: truncation below 2e-18 for `|δ| ≤ 0.01` rad.
+/// The coefficients are multiplied, not divided: a division by a constant is a real `divsd`
+/// (10–20 cycles, unpipelined), and the plant calls this twice per RK4 stage (issue 10).
 #[inline]
 pub fn small_angle_sin_cos(d: f64) -> (f64, f64) {
+    const S3: f64 = 1.0 / 6.0;
+    const S5: f64 = 1.0 / 120.0;
+    const C4: f64 = 1.0 / 24.0;
+    const C6: f64 = 1.0 / 720.0;
     let d2 = d * d;
     (
-        d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0)),
-        1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0)),
+        d * (1.0 - d2 * (S3 - d2 * S5)),
+        1.0 - d2 * (0.5 - d2 * (C4 - d2 * C6)),
     )
 }
 
