@@ -47,11 +47,18 @@ pub struct Recording {
 pub struct Channel(u16);
 
 impl Recording {
-    /// Create the file (chunks of 256 KiB, zstd).
+    /// Create the file (chunks of 256 KiB, zstd level 1, compressed on the calling thread).
     pub fn create(path: &Path) -> Result<Self, RecordingError> {
         let f = BufWriter::new(File::create(path)?);
         let w = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
+            // mcap's default is a zstd worker thread per physical core: on a small machine
+            // they compete with the real-time loop for its cores, and every chunk hands work
+            // to them and back (issue 10: the recorder was measurable at 10 kHz)
+            .compression_threads(0)
+            // zstd's level 1 ("fast"): about half level 3's time on these JSON messages, for
+            // a slightly larger file
+            .compression_level(1)
             .chunk_size(Some(256 * 1024))
             .profile("")
             .library("flexhil")
