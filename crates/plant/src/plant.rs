@@ -35,6 +35,10 @@ pub struct Plant<const N: usize> {
     f_n: f64,
     /// The decomposition at the current state, reused as the next step's first stage.
     cached: Option<Affine<N>>,
+    /// Steps since `cached`'s sines and cosines were last taken from libm: they are carried
+    /// from step to step like the RK4 stages' and re-anchored every
+    /// [`flexhil_kinematics::near::REANCHOR`] steps, so their rounding stays at ~1e-15.
+    trig_age: u32,
 }
 
 /// The state-dependent part of the accelerations at one state: `z̈ = a0 + u·τ − y·f_n`.
@@ -100,6 +104,7 @@ impl<const N: usize> Plant<N> {
             tau_n_m: [0.0; 2],
             f_n: 0.0,
             cached: None,
+            trig_age: 0,
         };
         // RK4 is stable for ω·h < 2√2 on an undamped mode; ω·h ≤ 1 keeps the highest mode's
         // phase error per step below 1/120 rad and the convergence test's 4th order intact.
@@ -223,8 +228,12 @@ impl<const N: usize> Plant<N> {
     }
 
     #[inline]
-    fn decompose(&self, z: &SVector<f64, N>, zd: &SVector<f64, N>) -> Option<Affine<N>> {
-        let trig = Trig::of(z.as_slice());
+    fn decompose(
+        &self,
+        z: &SVector<f64, N>,
+        zd: &SVector<f64, N>,
+        trig: Trig,
+    ) -> Option<Affine<N>> {
         let chol = self.inertia.factor(z, &trig)?;
         let q = self.generalised_force(z, zd, &trig);
         let mut e = SVector::<f64, N>::zeros();
@@ -324,9 +333,11 @@ impl<const N: usize> Plant<N> {
         let h = dt_s / n as f64;
         let (z0, zd0, t0) = (self.z, self.zd, self.t_s);
         let mut ok = true;
+        let mut last_base = None;
         for _ in 0..n {
             // Sines and cosines of every stage follow from the step's start by a series in
-            // the small angle change (see `Trig::near`): two libm calls per step, not ten.
+            // the small angle change (see `Trig::near`): no libm call in a step, but the
+            // two of the end state's every REANCHOR steps (not ten a step).
             let (k1, base) = match self.cached.take() {
                 Some(a) => (a.at(tau).0, (a.trig, [self.z[0], self.z[1]])),
                 None => {
@@ -346,13 +357,26 @@ impl<const N: usize> Plant<N> {
             if self.contact == ContactModel::Rigid && self.project(&base).is_none() {
                 ok = false;
             }
+            last_base = Some(base);
             if !ok || !self.z.iter().chain(self.zd.iter()).all(|x| x.is_finite()) {
                 ok = false;
                 break;
             }
         }
         self.t_s = t0 + dt_s;
-        match self.decompose(&self.z, &self.zd) {
+        // the end state's sines and cosines carried from the last substep's start, as its
+        // stages' are; from libm every REANCHOR steps
+        let trig = match last_base {
+            Some((t, at)) if self.trig_age < flexhil_kinematics::near::REANCHOR => {
+                self.trig_age += 1;
+                t.near(at, self.z.as_slice())
+            }
+            _ => {
+                self.trig_age = 0;
+                Trig::of(self.z.as_slice())
+            }
+        };
+        match self.decompose(&self.z, &self.zd, trig) {
             Some(a) if ok && a.at(tau).1.is_finite() => {
                 self.f_n = a.at(tau).1;
                 self.cached = Some(a);
@@ -392,7 +416,8 @@ impl<const N: usize> Plant<N> {
     }
 
     fn refresh_force(&mut self) {
-        self.cached = self.decompose(&self.z, &self.zd);
+        self.cached = self.decompose(&self.z, &self.zd, Trig::of(self.z.as_slice()));
+        self.trig_age = 0;
         self.f_n = self.cached.map(|a| a.at(self.tau_n_m).1).unwrap_or(0.0);
     }
 

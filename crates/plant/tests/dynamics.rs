@@ -320,3 +320,31 @@ fn a_stiff_beam_stays_bounded_without_a_numerical_fault() {
         t.energy_j
     );
 }
+
+/// The end-of-step sines and cosines are carried from step to step (re-anchored on libm every
+/// `REANCHOR` steps): the tip position they give stays at rounding level of libm's over a long
+/// free motion, with substeps (`max_step_s` 0.125 ms) and without.
+#[test]
+fn carried_trigonometry_stays_at_rounding_level() {
+    for dt_s in [1e-3, 1.25e-4] {
+        let (mut p, _, s) = plant4(ContactModel::None, ForceModel::Physical);
+        free_state(&mut p);
+        let (l1, l2) = (s.arm.l1_m, s.arm.beam.l2_m);
+        let mut worst: f64 = 0.0;
+        for _ in 0..(20.0 / dt_s) as usize {
+            p.advance(dt_s, [0.0, 0.0]);
+            let t = p.truth();
+            let (s1, c1) = t.theta_rad[0].sin_cos();
+            let (sp, cp) = (t.theta_rad[0] + t.theta_rad[1]).sin_cos();
+            let w = t.tip_deflection_m;
+            let tip = [l1 * c1 + l2 * cp - w * sp, l1 * s1 + l2 * sp + w * cp];
+            worst = worst.max(
+                (tip[0] - t.tip_xy_m[0])
+                    .abs()
+                    .max((tip[1] - t.tip_xy_m[1]).abs()),
+            );
+        }
+        assert!(worst < 1e-14, "dt {dt_s}: tip {worst:e} m from libm's");
+        assert!(worst > 0.0, "dt {dt_s}: the carried values were never used");
+    }
+}
