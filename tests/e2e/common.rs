@@ -59,6 +59,16 @@ pub fn counter(r: &serde_json::Value, name: &str) -> u64 {
         .unwrap_or_else(|| panic!("no counter {name} in {r}"))
 }
 
+/// The element of the JSON array `list` whose `key` is `value` (a timing series by name, a
+/// recorder stream by topic).
+pub fn entry<'a>(list: &'a serde_json::Value, key: &str, value: &str) -> &'a serde_json::Value {
+    list.as_array()
+        .unwrap_or_else(|| panic!("not an array: {list}"))
+        .iter()
+        .find(|e| e[key] == value)
+        .unwrap_or_else(|| panic!("no {key} = {value} in {list}"))
+}
+
 /// The files of a domain still anywhere (shared memory, sockets, service and node tags).
 pub fn shm_files(domain: &str) -> Vec<String> {
     flexhil_wire::domain::files(domain)

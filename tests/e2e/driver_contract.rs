@@ -218,12 +218,7 @@ fn a_second_commander_is_ignored_once_the_drive_is_bound_to_its_controller() {
     // two publishers on the command stream, each numbering its own: no "lost" samples
     let rec = report(&out, "recorder.json");
     assert_eq!(rec["total_gaps"], 0, "{rec}");
-    let commands = rec["streams"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|s| s["topic"] == "flexhil/command")
-        .unwrap();
+    let commands = entry(&rec["streams"], "topic", "flexhil/command");
     assert_eq!(commands["publishers"], 2, "{commands}");
     let t = report(&out, "timing-driver.json");
     let foreign = counter(&t, "commands_foreign");

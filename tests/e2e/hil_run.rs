@@ -237,12 +237,7 @@ fn a_spinning_controller_answers_within_microseconds_and_stops_cleanly() {
     );
     // polling hands the sample over without an event wake-up: sensor → command p50 is the
     // two steps' compute and a publish, far inside the 1 ms budget (generous bound)
-    let s2c = ctl["series"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|s| s["name"] == "sensor_to_command_ns")
-        .unwrap();
+    let s2c = entry(&ctl["series"], "name", "sensor_to_command_ns");
     let p50 = s2c["p50_ns"].as_u64().unwrap();
     assert!(p50 < 500_000, "sensor → command p50 {p50} ns");
     assert_eq!(counter(&ctl, "watchdog_fired"), 0, "{ctl}");

@@ -125,8 +125,6 @@ pub const LANES: usize = 4;
 #[derive(Debug, Clone)]
 pub struct DiagonalRnn {
     h: usize,
-    /// `h` rounded up to a whole number of [`LANES`].
-    padded: usize,
     kernel: Kernel,
     /// `w¹_mj`: input `m` to hidden unit `j`.
     w1: [[f64; MAX_HIDDEN]; INPUTS],
@@ -196,7 +194,6 @@ impl DiagonalRnn {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut n = DiagonalRnn {
             h,
-            padded: h.div_ceil(LANES) * LANES,
             kernel: Kernel::detect(),
             w1: [[0.0; MAX_HIDDEN]; INPUTS],
             w2: [0.0; MAX_HIDDEN],
@@ -226,6 +223,12 @@ impl DiagonalRnn {
     /// Hidden units.
     pub fn hidden_units(&self) -> usize {
         self.h
+    }
+
+    /// `h` rounded up to a whole number of [`LANES`] (at most [`MAX_HIDDEN`]).
+    #[inline(always)]
+    fn padded(&self) -> usize {
+        (self.h.div_ceil(LANES) * LANES).min(MAX_HIDDEN)
     }
 
     /// The kernel in use.
@@ -274,7 +277,7 @@ impl DiagonalRnn {
 
     #[inline(always)]
     fn forward_units(&mut self, x: [f64; INPUTS]) -> f64 {
-        let n = self.padded.min(MAX_HIDDEN);
+        let n = self.padded();
         for j in 0..n {
             let h_prev = self.hidden[j];
             let w2 = self.w2[j];
@@ -377,7 +380,7 @@ impl DiagonalRnn {
     /// `steps[l] = α_l·ε`.
     #[inline(always)]
     fn learn_units(&mut self, [s1, s2, s3]: [f64; 3]) {
-        let n = self.padded.min(MAX_HIDDEN);
+        let n = self.padded();
         for j in 0..n {
             // all gradients at the current weights (eqs. (34), (35), (43)), then the update
             let w3 = self.w3[j];

@@ -28,6 +28,14 @@ pub fn small_angle_sin_cos(d: f64) -> (f64, f64) {
     )
 }
 
+/// `(sin(x + δ), cos(x + δ))` from `(sin x, cos x)` by angle addition with
+/// [`small_angle_sin_cos`]`(δ)`: for `|δ| ≤ 0.01` rad.
+#[inline]
+pub fn rotate((s, c): (f64, f64), d: f64) -> (f64, f64) {
+    let (sd, cd) = small_angle_sin_cos(d);
+    (s * cd + c * sd, c * cd - s * sd)
+}
+
 /// `sin x`, `cos x` of an `x` that moves little between calls: the last values rotated by
 /// `δ = x − x_last` (angle addition with [`small_angle_sin_cos`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -70,11 +78,11 @@ impl NearSinCos {
                 age: 0,
             };
         } else {
-            let (sd, cd) = small_angle_sin_cos(d);
+            let (sin, cos) = rotate((self.sin, self.cos), d);
             *self = NearSinCos {
                 x,
-                sin: self.sin * cd + self.cos * sd,
-                cos: self.cos * cd - self.sin * sd,
+                sin,
+                cos,
                 age: self.age + 1,
             };
         }

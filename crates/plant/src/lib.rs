@@ -64,13 +64,9 @@ impl Trig {
         if !(d1.abs() <= 1e-2 && d2.abs() <= 1e-2) {
             return Trig::of(z);
         }
-        let sc = flexhil_kinematics::near::small_angle_sin_cos;
-        let (sd1, cd1) = sc(d1);
-        let (sd2, cd2) = sc(d2);
-        let s1 = self.s1 * cd1 + self.c1 * sd1;
-        let c1 = self.c1 * cd1 - self.s1 * sd1;
-        let s2 = self.s2 * cd2 + self.c2 * sd2;
-        let c2 = self.c2 * cd2 - self.s2 * sd2;
+        let rotate = flexhil_kinematics::near::rotate;
+        let (s1, c1) = rotate((self.s1, self.c1), d1);
+        let (s2, c2) = rotate((self.s2, self.c2), d2);
         Trig {
             s1,
             c1,
