@@ -113,6 +113,13 @@ impl CommandGate {
         }
     }
 
+    /// As new for a new activation (after a fault reset): zero torque until the next command,
+    /// no miss pending; the counters are kept.
+    pub fn reset(&mut self) {
+        self.last_good = [0.0; 2];
+        self.late_ticks = 0;
+    }
+
     /// Deadline misses so far.
     pub fn misses(&self) -> u64 {
         self.misses

@@ -11,7 +11,7 @@
 //! What a real driver replaces is listed in `crates/driver/examples/README.md`.
 
 use flexhil_driver::cli::{prepare, DriverCli};
-use flexhil_driver::{clock, status, CommandOutcome, Drive, Measurement};
+use flexhil_driver::{clock, status, CommandOutcome, Drive, Fault, Measurement};
 use std::process::ExitCode;
 
 /// The "hardware": two joints, each a rotor of inertia `J` (no arm, no surface): a loopback.
@@ -47,7 +47,8 @@ impl Drive for MockDrive {
     }
 
     // a real drive: write the target torque into the output PDO
-    fn write(&mut self, tau_n_m: [f64; 2], _outcome: CommandOutcome) {
+    // (a real drive: its fault bits, e.g. overcurrent, come back as `Err(Fault)`)
+    fn write(&mut self, tau_n_m: [f64; 2], _outcome: CommandOutcome) -> Result<(), Fault> {
         let dt = self
             .last_ns
             .map_or(0.0, |t| (self.now_ns - t) as f64 * 1e-9);
@@ -58,6 +59,7 @@ impl Drive for MockDrive {
             self.dtheta_rad_per_s[i] += tau / J_KG_M2 * dt;
             self.theta_rad[i] += self.dtheta_rad_per_s[i] * dt;
         }
+        Ok(())
     }
 
     // a real drive: torque off, brakes engaged
@@ -66,8 +68,8 @@ impl Drive for MockDrive {
     }
 
     // a real drive: encoders, strain gauges and the force sensor from the input PDO
-    fn read(&mut self) -> Measurement {
-        Measurement {
+    fn read(&mut self) -> Result<Measurement, Fault> {
+        Ok(Measurement {
             theta_rad: self.theta_rad,
             dtheta_rad_per_s: self.dtheta_rad_per_s,
             status: if self.saturated {
@@ -76,7 +78,7 @@ impl Drive for MockDrive {
                 0
             },
             ..Measurement::default()
-        }
+        })
     }
 
     // a real drive: quick stop

@@ -39,6 +39,10 @@ pub struct DriverCli {
     /// Fail when a real-time setting is refused, instead of warning.
     #[arg(long)]
     pub strict_rt: bool,
+    /// A test bench: honour `InjectFault` requests (`flexhil fault inject`, the fault probes
+    /// of `flexhil check-driver`) by faulting the drive as its hardware would.
+    #[arg(long)]
+    pub test_faults: bool,
 }
 
 #[derive(clap::Parser)]
@@ -63,6 +67,77 @@ pub struct DriverSettings {
     pub timing: TimingView,
     /// `[hil]`.
     pub hil: HilView,
+    /// `[plant]`: the drive's torque limit.
+    pub plant: PlantView,
+    /// `[initial]`: where an emulating drive starts.
+    pub initial: InitialView,
+    /// `[contact]`: the surface an emulating drive presses on.
+    pub contact: ContactView,
+}
+
+/// `[plant]` as a driver sees it.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default)]
+pub struct PlantView {
+    /// Saturate each joint's torque at this, N·m (a real drive: at this or its own lower
+    /// limit), and flag `TORQUE_SATURATED`.
+    pub torque_limit_n_m: [f64; 2],
+}
+
+impl Default for PlantView {
+    fn default() -> Self {
+        PlantView {
+            torque_limit_n_m: [20.0, 20.0],
+        }
+    }
+}
+
+/// `[initial]` as a driver sees it.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default)]
+pub struct InitialView {
+    /// Joint 1's initial angle, rad (the arm starts on the surface there).
+    pub theta1_rad: f64,
+}
+
+impl Default for InitialView {
+    fn default() -> Self {
+        InitialView { theta1_rad: 0.4 }
+    }
+}
+
+/// `[contact]` as a driver sees it: the surface `a·X + b·Y = c`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default)]
+pub struct ContactView {
+    /// `a`.
+    pub a: f64,
+    /// `b`.
+    pub b: f64,
+    /// `c`, m.
+    pub c_m: f64,
+}
+
+impl Default for ContactView {
+    fn default() -> Self {
+        ContactView {
+            a: 1.0,
+            b: 1.0,
+            c_m: 1.0,
+        }
+    }
+}
+
+impl ContactView {
+    /// `(a, b, c)` scaled so that `a² + b² = 1` (`c` then the distance from the origin, m).
+    pub fn normalised(&self) -> [f64; 3] {
+        let n = self.a.hypot(self.b);
+        if n > 0.0 && n.is_finite() {
+            [self.a / n, self.b / n, self.c_m / n]
+        } else {
+            [1.0, 0.0, self.c_m]
+        }
+    }
 }
 
 /// `[timing]` as a driver sees it.
@@ -91,6 +166,8 @@ pub struct HilView {
     pub deadline: DeadlinePolicy,
     /// The driver's real-time options.
     pub plant_rt: RtOptions,
+    /// The controller's (`flexhil check-driver` plays the controller at its priority).
+    pub controller_rt: RtOptions,
 }
 
 impl Default for HilView {
@@ -99,6 +176,12 @@ impl Default for HilView {
             activation_ticks: DEFAULT_ACTIVATION_TICKS,
             deadline: DeadlinePolicy::default(),
             plant_rt: RtOptions::default(),
+            // the scenario's default: SCHED_FIFO 70, mlockall
+            controller_rt: RtOptions {
+                fifo_priority: Some(70),
+                mlockall: true,
+                ..RtOptions::default()
+            },
         }
     }
 }
@@ -249,6 +332,7 @@ pub fn prepare(cli: &DriverCli) -> Result<(DriverOptions, flexhil_rt::RtGuard), 
             duration_s: cli.duration,
             out: cli.out.clone(),
             stop,
+            test_faults: cli.test_faults,
         },
         guard,
     ))

@@ -7,10 +7,13 @@
 //!    sample published last (others are stale: counted, ignored); from activation on only the
 //!    publisher whose command activated the drive is heard (others: counted, ignored); a
 //!    non-finite command is refused (flagged, evented) and counts as missing;
-//! 3. the [`Lifecycle`] plans the cycle: inactive (hold), activating, or active through the
+//! 3. a reset request (`ResetRequest` on `flexhil/events`) clears a fault (the drive goes
+//!    inactive); with `--test-faults`, an `InjectFault` request makes the drive fault;
+//! 4. the [`Lifecycle`] plans the cycle: inactive (hold), activating, or active through the
 //!    deadline gate (applied, held, safe action);
-//! 4. write (or hold), read, and publish the sensor sample (and the emulator's ground truth),
-//!    then ring the doorbell.
+//! 5. write (or hold), read; a fault from either takes the torque off at once (`safe_stop`) and
+//!    this very cycle's sample says so (fault state, fault code, `command` not applied);
+//! 6. publish the sensor sample (and the emulator's ground truth), then ring the doorbell.
 //!
 //! The per-cycle path does no heap allocation, takes no lock, logs nothing and cannot panic on
 //! bad data.
@@ -18,11 +21,12 @@
 use crate::lifecycle::Lifecycle;
 use crate::Drive;
 use flexhil_deadline::DeadlinePolicy;
-use flexhil_signals::{status, CommandOutcome, DriveState};
+use flexhil_signals::{status, CommandOutcome, DriveState, Fault, FaultCode, Measurement};
 use flexhil_timing::{Series, TimingReport};
 use flexhil_wire::ports::{self, Events, PortError};
 use flexhil_wire::{
-    service, EventKind, GroundTruthSample, SensorSample, Source, TorqueCommandSample, WIRE_VERSION,
+    service, EventKind, EventSample, GroundTruthSample, SensorSample, Source, TorqueCommandSample,
+    WIRE_VERSION,
 };
 use iceoryx2::node::Node;
 use iceoryx2::port::notifier::Notifier;
@@ -49,6 +53,8 @@ pub struct DriverOptions {
     pub out: Option<PathBuf>,
     /// Set by the Ctrl-C handler: finish the cycle, stop the drive, return.
     pub stop: Arc<AtomicBool>,
+    /// Honour `InjectFault` requests (a test bench: `--test-faults`).
+    pub test_faults: bool,
 }
 
 /// Why the host stopped with an error.
@@ -98,6 +104,8 @@ pub struct HostPorts {
     command: Subscriber<Ipc, TorqueCommandSample, ()>,
     doorbell: Notifier<Ipc>,
     events: Events,
+    /// `flexhil/events`, read for the requests to the driver (reset, inject).
+    requests: Subscriber<Ipc, EventSample, ()>,
     _node: Node<Ipc>,
 }
 
@@ -119,6 +127,7 @@ impl HostPorts {
             command: ports::subscriber::<TorqueCommandSample>(&node, service::COMMAND, 16)?,
             doorbell: ports::notifier(&node, service::SENSOR_READY)?,
             events: Events::new(&node, Source::Plant)?,
+            requests: ports::subscriber::<EventSample>(&node, service::EVENTS, 64)?,
             _node: node,
         })
     }
@@ -158,6 +167,12 @@ pub struct Host {
     candidate: Option<(u128, u32)>,
     /// Take-overs by a new controller (a restarted one).
     rebinds: u64,
+    /// The last good measurement: what a sample carries when `read` fails.
+    last_m: Measurement,
+    test_faults: bool,
+    faults: u64,
+    resets: u64,
+    last_fault: Option<Fault>,
 }
 
 impl Host {
@@ -188,6 +203,11 @@ impl Host {
             bound: None,
             candidate: None,
             rebinds: 0,
+            last_m: Measurement::default(),
+            test_faults: o.test_faults,
+            faults: 0,
+            resets: 0,
+            last_fault: None,
         }
     }
 
@@ -252,8 +272,10 @@ impl Host {
         } else {
             self.candidate = None;
         }
-        // compute_ns: lifecycle, drive write/read and publish (the command receive excluded)
+        // compute_ns: requests, lifecycle, drive write/read and publish (the command receive
+        // excluded)
         let t_start = flexhil_rt::now_ns();
+        let host_fault = self.requests(drive, p);
         let plan = self.life.tick(on_time);
         if rebound {
             p.events
@@ -262,27 +284,48 @@ impl Host {
         if plan.activated {
             // bound to the controller whose commands activated the drive
             self.bound = taken.origin;
-            self.t_zero_ns = self.prev_wake.or(Some(wake));
-            self.activated_seq = Some(self.seq);
+            if self.t_zero_ns.is_none() {
+                self.t_zero_ns = self.prev_wake.or(Some(wake));
+                self.activated_seq = Some(self.seq);
+            }
             if let Err(e) = drive.activate() {
-                self.life.fault();
+                self.life.fault(Fault::new(FaultCode::Other));
                 drive.safe_stop();
                 p.events
                     .emit(EventKind::Deactivated, DriveState::Fault as u32, 0.0);
                 return Err(HostError::Activate(Box::new(e)));
             }
+            let code = if self.life.activations() > 1 { 2 } else { 0 };
             p.events
-                .emit(EventKind::Activated, 0, self.activation_ticks as f64);
+                .emit(EventKind::Activated, code, self.activation_ticks as f64);
         }
         let t_drive = flexhil_rt::now_ns();
-        match plan.state {
-            DriveState::Active => drive.write(plan.tau_n_m, plan.outcome),
-            DriveState::Inactive | DriveState::Fault => drive.hold(),
-        }
-        let mut m = drive.read();
+        let wrote = match (plan.state, host_fault) {
+            (_, Some(f)) => {
+                drive.hold();
+                Err(f)
+            }
+            (DriveState::Active, None) => drive.write(plan.tau_n_m, plan.outcome),
+            (DriveState::Inactive | DriveState::Fault, None) => {
+                drive.hold();
+                Ok(())
+            }
+        };
+        let read = drive.read();
         self.st
             .drive
             .record(flexhil_rt::now_ns().saturating_sub(t_drive));
+        let mut m = match read {
+            Ok(m) => {
+                self.last_m = m;
+                m
+            }
+            // no reading: the last good one, with none of its flags
+            Err(_) => Measurement {
+                status: 0,
+                ..self.last_m
+            },
+        };
         m.t_s = self
             .t_zero_ns
             .map_or(0.0, |z| wake.saturating_sub(z) as f64 * 1e-9);
@@ -296,12 +339,25 @@ impl Host {
         if refused {
             m.status |= status::COMMAND_REFUSED;
         }
-        if m.status & status::NUMERICAL_FAULT != 0 && plan.state != DriveState::Fault {
-            self.life.fault();
-            drive.safe_stop();
+        let numerical =
+            (m.status & status::NUMERICAL_FAULT != 0).then_some(Fault::new(FaultCode::Numerical));
+        if let Some(f) = wrote.err().or(read.err()).or(numerical) {
+            if self.life.state() != DriveState::Fault {
+                self.life.fault(f);
+                drive.safe_stop();
+                self.faults += 1;
+                self.last_fault = Some(f);
+                p.events
+                    .emit(EventKind::Deactivated, DriveState::Fault as u32, 0.0);
+                p.events
+                    .emit(EventKind::DriveFault, f.code as u32, f.detail as f64);
+            }
+        }
+        if self.life.state() == DriveState::Fault {
+            // the fault cycle too: the torque is off, no command drives the arm
             m.drive_state = DriveState::Fault;
-            p.events
-                .emit(EventKind::Deactivated, DriveState::Fault as u32, 0.0);
+            m.command = CommandOutcome::NotApplied;
+            m.status &= !(status::COMMAND_HELD | status::SAFE_ACTION);
         }
         if plan.miss {
             p.events.emit(EventKind::DeadlineMiss, 0, 1.0);
@@ -312,7 +368,11 @@ impl Host {
         if plan.recovered {
             p.events.emit(EventKind::Recovered, 0, 0.0);
         }
-        let sample = SensorSample::from_measurement(&m, self.seq, self.k, wake);
+        let mut sample = SensorSample::from_measurement(&m, self.seq, self.k, wake);
+        if let Some(f) = self.life.current_fault() {
+            sample.fault_code = f.code as u32;
+            sample.fault_detail = f.detail;
+        }
         ports::send(&p.sensor, sample)?;
         // the controller is woken before the ground truth goes out: that is for the recorder,
         // and the controller's reaction should not wait for it (issue 10)
@@ -332,6 +392,49 @@ impl Host {
         self.seq += 1;
         self.k += 1;
         Ok(sample)
+    }
+
+    /// The requests to the driver since the last cycle: a reset request clears a fault now
+    /// (the drive's `reset_fault`, then inactive); an `InjectFault` (with `--test-faults`) is
+    /// handed to the drive, or returned for the host to fault with when the drive cannot.
+    #[inline]
+    fn requests<D: Drive>(&mut self, drive: &mut D, p: &mut HostPorts) -> Option<Fault> {
+        let mut reset = false;
+        let mut inject = None;
+        while let Ok(Some(e)) = p.requests.receive() {
+            if e.version != WIRE_VERSION {
+                continue;
+            }
+            match EventKind::from_code(e.kind) {
+                Some(EventKind::ResetRequest) => reset = true,
+                Some(EventKind::InjectFault) if self.test_faults => {
+                    inject = FaultCode::from_code(e.code)
+                        .filter(|c| *c != FaultCode::None)
+                        .map(|c| Fault {
+                            code: c,
+                            detail: e.value as u32,
+                        })
+                }
+                _ => {}
+            }
+        }
+        if let (true, Some(f)) = (reset, self.life.current_fault()) {
+            match drive.reset_fault() {
+                Ok(()) => {
+                    self.life.reset();
+                    self.resets += 1;
+                    p.events.emit(EventKind::FaultReset, f.code as u32, 0.0);
+                }
+                // the fault persists: still in fault, said again
+                Err(still) => p.events.emit(
+                    EventKind::DriveFault,
+                    still.code as u32,
+                    still.detail as f64,
+                ),
+            }
+        }
+        let f = inject.filter(|_| self.life.state() != DriveState::Fault)?;
+        (!drive.inject_fault(f)).then_some(f)
     }
 
     /// The timing report of the cycles so far.
@@ -354,6 +457,13 @@ impl Host {
             ("commands_foreign".into(), st.foreign),
             ("commands_refused".into(), st.refused),
             ("controller_takeovers".into(), self.rebinds),
+            ("activations".into(), self.life.activations()),
+            ("drive_faults".into(), self.faults),
+            ("fault_resets".into(), self.resets),
+            (
+                "last_fault_code".into(),
+                self.last_fault.map_or(0, |f| f.code as u64),
+            ),
             ("samples_published".into(), self.seq),
             ("last_tick".into(), self.k.saturating_sub(1)),
         ];

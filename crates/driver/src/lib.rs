@@ -19,7 +19,7 @@ pub mod clock {
     pub use flexhil_rt::{now_ns, sleep_until_ns};
 }
 
-pub use flexhil_signals::{status, CommandOutcome, DriveState, Measurement};
+pub use flexhil_signals::{status, CommandOutcome, DriveState, Fault, FaultCode, Measurement};
 pub use flexhil_wire::GroundTruthSample;
 pub use host::{run_driver, DriverOptions, Host, HostError, HostPorts};
 
@@ -27,9 +27,14 @@ pub use host::{run_driver, DriverOptions, Host, HostError, HostPorts};
 ///
 /// The host calls, once: [`configure`](Drive::configure); then every cycle:
 /// [`wait_next_cycle`](Drive::wait_next_cycle), then either [`write`](Drive::write) (active)
-/// or [`hold`](Drive::hold) (inactive, fault), then [`read`](Drive::read); on the first cycle
-/// with on-time commands enough, [`activate`](Drive::activate) just before its `write`; on a
-/// fault [`safe_stop`](Drive::safe_stop); at the end [`deactivate`](Drive::deactivate).
+/// or [`hold`](Drive::hold) (inactive, fault), then [`read`](Drive::read); on each cycle that
+/// activates the drive (the first, and the first after a fault reset), [`activate`](Drive::activate)
+/// just before its `write`; on a fault [`safe_stop`](Drive::safe_stop); on a reset request
+/// while in fault [`reset_fault`](Drive::reset_fault); at the end [`deactivate`](Drive::deactivate).
+///
+/// A fault is `write` or `read` returning `Err(Fault)`: the host takes the torque off at once
+/// (`safe_stop`), publishes the fault state with its code on that very cycle's sample (with
+/// `command` = not applied), and holds the arm until a reset request and a new activation.
 ///
 /// `wait_next_cycle`, `write`, `hold` and `read` are the real-time path: they must not
 /// allocate, lock, log or panic.
@@ -59,24 +64,43 @@ pub trait Drive {
         flexhil_rt::now_ns()
     }
 
-    /// Enable torque (release the brakes). Called once, when the controller's commands have
-    /// been on time for the configured number of consecutive cycles.
+    /// Enable torque (release the brakes; CiA 402 "switch on" and "enable operation"). Called
+    /// when the controller's commands have been on time for the configured number of
+    /// consecutive cycles: once, and again after each fault reset.
     fn activate(&mut self) -> Result<(), Self::Error>;
 
     /// Apply `tau_n_m` (already chosen by the deadline policy: `outcome` says whether it is the
     /// controller's command, a held one or the safe action) for the cycle that starts now.
     /// Saturate at the drive's limits and say so in the next [`Measurement`]'s status.
-    fn write(&mut self, tau_n_m: [f64; 2], outcome: CommandOutcome);
+    /// `Err`: the drive faulted and did not take the torque (overcurrent, bus lost, …).
+    fn write(&mut self, tau_n_m: [f64; 2], outcome: CommandOutcome) -> Result<(), Fault>;
 
     /// A cycle without torque: the brakes hold the arm (inactive, fault).
     fn hold(&mut self);
 
     /// What the drive measures now. The host fills `t_s`, `drive_state` and `command` and
     /// adds its own status bits; the drive sets its own (saturation, numerical fault, …).
-    fn read(&mut self) -> Measurement;
+    /// `Err`: the drive faulted (encoder, over-temperature, …); the host publishes the last
+    /// good measurement with the fault state.
+    fn read(&mut self) -> Result<Measurement, Fault>;
 
     /// Stop now: torque off, brakes on (a fault, or the end of a run).
     fn safe_stop(&mut self);
+
+    /// Clear the fault (CiA 402 "fault reset"), called on a reset request while in fault.
+    /// `Err` with the fault that persists: the drive stays in fault. The host then waits for
+    /// a new activation before it calls [`write`](Drive::write) again.
+    fn reset_fault(&mut self) -> Result<(), Fault> {
+        Ok(())
+    }
+
+    /// A test bench's request (a driver started with `--test-faults`): make the hardware
+    /// fault with `fault` at its next `write` or `read`. `false` (the default): the drive
+    /// cannot, and the host faults as if it had.
+    fn inject_fault(&mut self, fault: Fault) -> bool {
+        let _ = fault;
+        false
+    }
 
     /// Torque off at the end of the run.
     fn deactivate(&mut self) {

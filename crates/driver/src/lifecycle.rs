@@ -2,9 +2,16 @@
 //!
 //! ```text
 //!   Inactive ──(activation_ticks consecutive on-time commands)──▶ Active
-//!      │                                                           │
-//!      └──────────────── numerical or drive fault ─────────────────┴──▶ Fault (stays)
+//!      ▲  │                                                        │
+//!      │  └──────────── a fault of the drive (read, write) ────────┴──▶ Fault (stays)
+//!      └───────────────────── an explicit reset request ◀──────────────────┘
 //! ```
+//!
+//! A fault takes the torque off at once and is left only by a reset request (never by itself);
+//! the drive is then inactive and needs a new activation (`activation_ticks` on-time commands)
+//! to take torque again. CiA 402: inactive is "switch on disabled", "ready to switch on" and
+//! "switched on"; active is "operation enabled"; fault is "fault reaction active" (the fault
+//! cycle) and "fault" (`docs/driver-contract.md`).
 //!
 //! While inactive the drive publishes samples with torque off and the arm held, and no
 //! command is applied ([`CommandOutcome::NotApplied`]); a late or missing command there is no
@@ -13,7 +20,7 @@
 //! action. The cycle that activates applies the command that activated it.
 
 use flexhil_deadline::{CommandGate, DeadlinePolicy};
-use flexhil_signals::{CommandOutcome, DriveState};
+use flexhil_signals::{CommandOutcome, DriveState, Fault};
 
 /// What to do this cycle.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -42,6 +49,8 @@ pub struct Lifecycle {
     activation_ticks: u32,
     consecutive_on_time: u32,
     safe: bool,
+    fault: Option<Fault>,
+    activations: u64,
 }
 
 impl Lifecycle {
@@ -53,6 +62,8 @@ impl Lifecycle {
             activation_ticks: activation_ticks.max(1),
             consecutive_on_time: 0,
             safe: false,
+            fault: None,
+            activations: 0,
         }
     }
 
@@ -83,6 +94,7 @@ impl Lifecycle {
                 };
                 if self.consecutive_on_time >= self.activation_ticks {
                     self.state = DriveState::Active;
+                    self.activations += 1;
                     let d = self.gate.decide(on_time);
                     p.state = DriveState::Active;
                     p.outcome = CommandOutcome::Applied;
@@ -115,9 +127,39 @@ impl Lifecycle {
         self.state == DriveState::Active && self.safe
     }
 
-    /// A fault: torque off for good (the host calls the drive's safe stop).
-    pub fn fault(&mut self) {
+    /// A fault: torque off until a reset (the host calls the drive's safe stop). A second
+    /// fault while in fault keeps the first one's code.
+    pub fn fault(&mut self, f: Fault) {
+        if self.state != DriveState::Fault {
+            self.fault = Some(f);
+        }
         self.state = DriveState::Fault;
+        self.safe = false;
+    }
+
+    /// The fault the drive is in, if it is.
+    pub fn current_fault(&self) -> Option<Fault> {
+        self.fault.filter(|_| self.state == DriveState::Fault)
+    }
+
+    /// Leave the fault after an explicit reset: inactive, the activation count from zero, the
+    /// deadline gate as new (zero torque until the next command). `false` (nothing done)
+    /// when not in fault.
+    pub fn reset(&mut self) -> bool {
+        if self.state != DriveState::Fault {
+            return false;
+        }
+        self.state = DriveState::Inactive;
+        self.fault = None;
+        self.consecutive_on_time = 0;
+        self.safe = false;
+        self.gate.reset();
+        true
+    }
+
+    /// Activations so far (the first, and one per re-activation after a reset).
+    pub fn activations(&self) -> u64 {
+        self.activations
     }
 
     /// Deadline misses while active.
@@ -175,16 +217,37 @@ mod tests {
     }
 
     #[test]
-    fn a_fault_is_final() {
+    fn a_fault_stays_until_a_reset_and_then_needs_a_new_activation() {
+        use flexhil_signals::FaultCode;
         let mut l = lc();
         for _ in 0..3 {
             l.tick(Some([1.0, 1.0]));
         }
-        l.fault();
+        assert!(!l.reset(), "a reset without a fault does nothing");
+        assert_eq!(l.state(), DriveState::Active);
+        l.fault(Fault::new(FaultCode::Encoder));
+        l.fault(Fault::new(FaultCode::BusLost));
+        assert_eq!(l.current_fault(), Some(Fault::new(FaultCode::Encoder)));
         for _ in 0..10 {
             let p = l.tick(Some([1.0, 1.0]));
-            assert_eq!(p.state, DriveState::Fault);
+            assert_eq!(p.state, DriveState::Fault, "never leaves by itself");
             assert_eq!(p.outcome, CommandOutcome::NotApplied);
         }
+        assert!(l.reset());
+        assert_eq!((l.state(), l.current_fault()), (DriveState::Inactive, None));
+        // a new activation: activation_ticks (3) on-time commands again
+        for _ in 0..2 {
+            let p = l.tick(Some([2.0, 2.0]));
+            assert_eq!(
+                (p.state, p.outcome),
+                (DriveState::Inactive, CommandOutcome::NotApplied)
+            );
+        }
+        let p = l.tick(Some([2.0, 2.0]));
+        assert!(p.activated && p.outcome == CommandOutcome::Applied);
+        assert_eq!(l.activations(), 2);
+        // the gate starts anew: a miss holds the new command, not the one before the fault
+        let p = l.tick(None);
+        assert_eq!((p.outcome, p.tau_n_m), (CommandOutcome::Held, [2.0, 2.0]));
     }
 }

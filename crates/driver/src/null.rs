@@ -2,7 +2,7 @@
 //! is the floor of the architecture (the clock, the services, the deadline gate, the
 //! lifecycle and nothing else), which `flexhil bench jitter` measures the rig against.
 
-use crate::{CommandOutcome, Drive, Measurement};
+use crate::{CommandOutcome, Drive, Fault, Measurement};
 
 /// See the module docs.
 #[derive(Debug, Default, Clone, Copy)]
@@ -20,14 +20,16 @@ impl Drive for NullDrive {
     }
 
     #[inline]
-    fn write(&mut self, _tau_n_m: [f64; 2], _outcome: CommandOutcome) {}
+    fn write(&mut self, _tau_n_m: [f64; 2], _outcome: CommandOutcome) -> Result<(), Fault> {
+        Ok(())
+    }
 
     #[inline]
     fn hold(&mut self) {}
 
     #[inline]
-    fn read(&mut self) -> Measurement {
-        Measurement::default()
+    fn read(&mut self) -> Result<Measurement, Fault> {
+        Ok(Measurement::default())
     }
 
     fn safe_stop(&mut self) {}

@@ -9,7 +9,7 @@
 //! freezes the state as brakes would (the arm stays at its initial pose until activation).
 #![deny(missing_docs)]
 
-use flexhil_driver::{CommandOutcome, Drive, GroundTruthSample, Measurement};
+use flexhil_driver::{CommandOutcome, Drive, Fault, GroundTruthSample, Measurement};
 use flexhil_plant::{Arm, PlantError, Truth};
 use flexhil_wire::WIRE_VERSION;
 
@@ -20,6 +20,10 @@ pub struct EmulatedArm {
     wake_ns: u64,
     /// Length of the interval integrated by the last cycle, s (0 when held).
     last_dt_s: f64,
+    /// The last cycle held the arm (torque off).
+    held: bool,
+    /// A fault injected by a test bench (`--test-faults`), until reset.
+    injected: Option<Fault>,
     truth: Truth,
 }
 
@@ -38,6 +42,8 @@ impl EmulatedArm {
             prev_wake_ns: None,
             wake_ns: 0,
             last_dt_s: 0.0,
+            held: true,
+            injected: None,
             truth,
         }
     }
@@ -76,28 +82,57 @@ impl Drive for EmulatedArm {
     }
 
     #[inline]
-    fn write(&mut self, tau_n_m: [f64; 2], _outcome: CommandOutcome) {
+    fn write(&mut self, tau_n_m: [f64; 2], _outcome: CommandOutcome) -> Result<(), Fault> {
+        // an injected fault trips the drive before the torque acts: the interval is held
+        if let Some(f) = self.injected {
+            self.hold();
+            return Err(f);
+        }
+        self.held = false;
         self.last_dt_s = self.dt_s();
         self.arm.step(self.last_dt_s, tau_n_m);
+        Ok(())
     }
 
     #[inline]
     fn hold(&mut self) {
         // brakes: the state is frozen, time passes without physics
         self.last_dt_s = 0.0;
+        self.held = true;
     }
 
     #[inline]
-    fn read(&mut self) -> Measurement {
+    fn read(&mut self) -> Result<Measurement, Fault> {
         self.truth = self.arm.truth();
-        self.arm.measure_truth(&self.truth)
+        let m = self.arm.measure_truth(&self.truth);
+        match self.injected {
+            // the encoder is gone: no reading (the host publishes the last good one)
+            Some(f) if f.code == flexhil_driver::FaultCode::Encoder => Err(f),
+            _ => Ok(m),
+        }
     }
 
     fn safe_stop(&mut self) {}
 
+    /// The emulated fault clears (its cause is gone once injected).
+    fn reset_fault(&mut self) -> Result<(), Fault> {
+        self.injected = None;
+        Ok(())
+    }
+
+    fn inject_fault(&mut self, fault: Fault) -> bool {
+        self.injected = Some(fault);
+        true
+    }
+
     #[inline]
     fn ground_truth(&self) -> Option<GroundTruthSample> {
-        Some(ground_truth_sample(&self.truth, self.last_dt_s))
+        let mut g = ground_truth_sample(&self.truth, self.last_dt_s);
+        if self.held {
+            // torque off: nothing acted over the interval
+            g.applied_torque_n_m = [0.0; 2];
+        }
+        Some(g)
     }
 }
 
@@ -170,15 +205,44 @@ mod tests {
     #[test]
     fn held_cycles_freeze_the_arm_and_written_ones_move_it() {
         let mut e = EmulatedArm::from_scenario(&flexhil_config::Scenario::default()).unwrap();
-        let m0 = e.read();
+        let m0 = e.read().unwrap();
         for k in 1..=10 {
             e.set_wake_ns(k * 1_000_000);
             e.hold();
-            assert_eq!(e.read().theta_rad, m0.theta_rad, "brakes hold the arm");
+            assert_eq!(
+                e.read().unwrap().theta_rad,
+                m0.theta_rad,
+                "brakes hold the arm"
+            );
         }
         e.set_wake_ns(11_000_000);
-        e.write([1.0, 1.0], CommandOutcome::Applied);
-        assert_ne!(e.read().theta_rad, m0.theta_rad);
+        e.write([1.0, 1.0], CommandOutcome::Applied).unwrap();
+        assert_ne!(e.read().unwrap().theta_rad, m0.theta_rad);
         assert!((e.ground_truth().unwrap().dt_s - 1e-3).abs() < 1e-12);
+        assert_eq!(e.ground_truth().unwrap().applied_torque_n_m, [1.0, 1.0]);
+    }
+
+    #[test]
+    fn an_injected_encoder_fault_stops_the_torque_until_reset() {
+        use flexhil_driver::FaultCode;
+        let mut e = EmulatedArm::from_scenario(&flexhil_config::Scenario::default()).unwrap();
+        e.set_wake_ns(1_000_000);
+        e.write([1.0, 1.0], CommandOutcome::Applied).unwrap();
+        let before = e.read().unwrap();
+        let f = Fault::new(FaultCode::Encoder);
+        assert!(e.inject_fault(f));
+        e.set_wake_ns(2_000_000);
+        assert_eq!(e.write([1.0, 1.0], CommandOutcome::Applied), Err(f));
+        assert_eq!(e.read(), Err(f), "no encoder, no reading");
+        let g = e.ground_truth().unwrap();
+        assert_eq!(
+            g.applied_torque_n_m, [0.0; 2],
+            "torque off on the fault cycle"
+        );
+        assert_eq!(g.theta_rad, before.theta_rad, "the arm held");
+        e.reset_fault().unwrap();
+        e.set_wake_ns(3_000_000);
+        e.write([1.0, 1.0], CommandOutcome::Applied).unwrap();
+        assert!(e.read().is_ok());
     }
 }

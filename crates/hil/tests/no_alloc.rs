@@ -32,6 +32,7 @@ fn driver_host_and_controller_cycles_with_ipc_do_not_allocate() {
         duration_s: None,
         out: None,
         stop: Arc::new(AtomicBool::new(false)),
+        test_faults: false,
     };
     {
         let mut host = Host::new(&o);

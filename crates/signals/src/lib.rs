@@ -163,6 +163,142 @@ impl CommandOutcome {
     }
 }
 
+/// Why a drive faulted: the `fault_code` of a sensor sample (0 while there is no fault). A
+/// fault takes the torque off at once; the drive stays in [`DriveState::Fault`] until an
+/// explicit reset, and only a new activation gives it torque again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[repr(u32)]
+pub enum FaultCode {
+    /// No fault.
+    #[default]
+    None = 0,
+    /// A phase current beyond the drive's limit (CiA 402 error code 0x2310).
+    Overcurrent = 1,
+    /// DC-link overvoltage (0x3210).
+    Overvoltage = 2,
+    /// DC-link undervoltage (0x3220).
+    Undervoltage = 3,
+    /// Drive or motor over-temperature (0x4310).
+    OverTemperature = 4,
+    /// The position encoder failed or lost counts (0x7305).
+    Encoder = 5,
+    /// The position left its following-error window (0x8611).
+    FollowingError = 6,
+    /// The fieldbus stopped answering (EtherCAT working counter, CAN heartbeat: 0x8130).
+    BusLost = 7,
+    /// The safe-torque-off input opened (0x5441).
+    SafeTorqueOff = 8,
+    /// The emulated arm's state went non-finite (emulator only; status bit `NUMERICAL_FAULT`).
+    Numerical = 9,
+    /// Another fault of the drive: its own error code is in the sample's `fault_detail`.
+    Other = 10,
+}
+
+impl FaultCode {
+    /// Every fault code: code, name, meaning.
+    pub const NAMES: [(u32, &str, &str); 11] = [
+        (0, "None", "no fault"),
+        (1, "Overcurrent", "a phase current beyond the drive's limit"),
+        (2, "Overvoltage", "DC-link overvoltage"),
+        (3, "Undervoltage", "DC-link undervoltage"),
+        (4, "OverTemperature", "drive or motor over-temperature"),
+        (5, "Encoder", "the position encoder failed"),
+        (
+            6,
+            "FollowingError",
+            "the position left its following-error window",
+        ),
+        (7, "BusLost", "the fieldbus stopped answering"),
+        (8, "SafeTorqueOff", "the safe-torque-off input opened"),
+        (9, "Numerical", "the emulated arm's state went non-finite"),
+        (
+            10,
+            "Other",
+            "another fault of the drive (its own code in fault_detail)",
+        ),
+    ];
+
+    /// The fault of a wire code, `None` for an unknown code.
+    pub fn from_code(c: u32) -> Option<Self> {
+        use FaultCode::*;
+        [
+            None,
+            Overcurrent,
+            Overvoltage,
+            Undervoltage,
+            OverTemperature,
+            Encoder,
+            FollowingError,
+            BusLost,
+            SafeTorqueOff,
+            Numerical,
+            Other,
+        ]
+        .into_iter()
+        .find(|f| *f as u32 == c)
+    }
+
+    /// The fault's name in plain words ("encoder", "over-temperature", …).
+    pub fn words(self) -> &'static str {
+        match self {
+            FaultCode::None => "no fault",
+            FaultCode::Overcurrent => "overcurrent",
+            FaultCode::Overvoltage => "overvoltage",
+            FaultCode::Undervoltage => "undervoltage",
+            FaultCode::OverTemperature => "over-temperature",
+            FaultCode::Encoder => "encoder fault",
+            FaultCode::FollowingError => "following error",
+            FaultCode::BusLost => "bus lost",
+            FaultCode::SafeTorqueOff => "safe torque off",
+            FaultCode::Numerical => "numerical fault of the emulated arm",
+            FaultCode::Other => "drive fault",
+        }
+    }
+
+    /// The name accepted on command lines (`encoder`, `over-temperature`, …).
+    pub fn from_words(s: &str) -> Option<Self> {
+        let s = s.trim().to_ascii_lowercase().replace('_', "-");
+        Self::NAMES
+            .iter()
+            .filter_map(|(c, _, _)| Self::from_code(*c))
+            .find(|f| {
+                f.words() == s
+                    || f.words().split(' ').next() == Some(s.as_str())
+                    || format!("{f:?}").to_ascii_lowercase() == s.replace('-', "")
+            })
+    }
+}
+
+/// A fault a drive reports from its `write` or `read` (`flexhil_driver::Drive`): its
+/// [`FaultCode`] and the drive's own error code (CiA 402 object 0x603F, a vendor code; 0 if
+/// none).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Fault {
+    /// Why.
+    pub code: FaultCode,
+    /// The drive's own error code (0: none).
+    pub detail: u32,
+}
+
+impl Fault {
+    /// A fault with no detail.
+    pub const fn new(code: FaultCode) -> Self {
+        Fault { code, detail: 0 }
+    }
+}
+
+impl std::fmt::Display for Fault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} (fault code {})", self.code.words(), self.code as u32)?;
+        if self.detail != 0 {
+            write!(f, ", the drive's error code 0x{:04X}", self.detail)?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for Fault {}
+
 /// Status bits carried by a [`Measurement`].
 pub mod status {
     /// The last torque command held NaN or infinity and was replaced by zero.

@@ -1,7 +1,8 @@
 /*
- * flexhil_wire.h: the samples of the flexhil wire contract, version 2, for drivers written
+ * flexhil_wire.h: the samples of the flexhil wire contract, version 3, for drivers written
  * in C, C++ or any language with a C FFI (Python ctypes: drivers/python/flexhil_wire.py
- * reads this file).
+ * reads this file). A C or C++ driver on the driver-host library includes flexhil_driver.h,
+ * which includes this file.
  *
  * The contract in full (services, QoS, timing, lifecycle, faults): docs/driver-contract.md.
  * The Rust definitions (crates/wire/src/lib.rs) are the source; crates/wire/tests/c_header.rs
@@ -16,14 +17,14 @@
 
 #include <stdint.h>
 
-#define FLEXHIL_WIRE_VERSION 2u
+#define FLEXHIL_WIRE_VERSION 3u
 
 /* iceoryx2 type names (the service's payload type must carry exactly this name). */
-#define FLEXHIL_SENSOR_SAMPLE_TYPE_NAME "flexhil.SensorSample.v2"
-#define FLEXHIL_TORQUE_COMMAND_TYPE_NAME "flexhil.TorqueCommand.v2"
-#define FLEXHIL_TELEMETRY_TYPE_NAME "flexhil.ControllerTelemetry.v2"
-#define FLEXHIL_GROUND_TRUTH_TYPE_NAME "flexhil.EmulatorGroundTruth.v2"
-#define FLEXHIL_EVENT_TYPE_NAME "flexhil.Event.v2"
+#define FLEXHIL_SENSOR_SAMPLE_TYPE_NAME "flexhil.SensorSample.v3"
+#define FLEXHIL_TORQUE_COMMAND_TYPE_NAME "flexhil.TorqueCommand.v3"
+#define FLEXHIL_TELEMETRY_TYPE_NAME "flexhil.ControllerTelemetry.v3"
+#define FLEXHIL_GROUND_TRUTH_TYPE_NAME "flexhil.EmulatorGroundTruth.v3"
+#define FLEXHIL_EVENT_TYPE_NAME "flexhil.Event.v3"
 
 /* Service names, under the domain's iceoryx2 prefix "flexhil_<domain>_". */
 #define FLEXHIL_SERVICE_SENSOR "flexhil/sensor"
@@ -42,16 +43,33 @@
 #define FLEXHIL_STATUS_COMMAND_HELD (1u << 5)
 #define FLEXHIL_STATUS_COMMAND_REFUSED (1u << 6)
 
-/* SensorSample.drive_state */
+/* SensorSample.drive_state (CiA 402: inactive = switch on disabled / ready to switch on /
+ * switched on; active = operation enabled; fault = fault reaction active and fault). */
 #define FLEXHIL_DRIVE_INACTIVE 1u
 #define FLEXHIL_DRIVE_ACTIVE 2u
 #define FLEXHIL_DRIVE_FAULT 3u
 
-/* SensorSample.command: what became of the command for the interval that ended here. */
+/* SensorSample.command: what this cycle did with the command answering the previous sample.
+ * APPLIED only when that command is the torque the drive took; NOT_APPLIED while inactive and
+ * in fault, the fault cycle included. */
 #define FLEXHIL_COMMAND_NOT_APPLIED 0u
 #define FLEXHIL_COMMAND_APPLIED 1u
 #define FLEXHIL_COMMAND_HELD 2u
 #define FLEXHIL_COMMAND_SAFE_ACTION 3u
+
+/* SensorSample.fault_code (0 unless drive_state is FLEXHIL_DRIVE_FAULT); fault_detail holds
+ * the drive's own error code (CiA 402 object 0x603F). */
+#define FLEXHIL_FAULT_NONE 0u
+#define FLEXHIL_FAULT_OVERCURRENT 1u        /* CiA 402 0x2310 */
+#define FLEXHIL_FAULT_OVERVOLTAGE 2u        /* 0x3210 */
+#define FLEXHIL_FAULT_UNDERVOLTAGE 3u       /* 0x3220 */
+#define FLEXHIL_FAULT_OVER_TEMPERATURE 4u   /* 0x4310 */
+#define FLEXHIL_FAULT_ENCODER 5u            /* 0x7305 */
+#define FLEXHIL_FAULT_FOLLOWING_ERROR 6u    /* 0x8611 */
+#define FLEXHIL_FAULT_BUS_LOST 7u           /* 0x8130 */
+#define FLEXHIL_FAULT_SAFE_TORQUE_OFF 8u    /* 0x5441 */
+#define FLEXHIL_FAULT_NUMERICAL 9u          /* the emulated arm went non-finite */
+#define FLEXHIL_FAULT_OTHER 10u             /* see fault_detail */
 
 /* EventSample.source */
 #define FLEXHIL_SOURCE_PLANT 1u
@@ -72,19 +90,26 @@
 #define FLEXHIL_EVENT_ACTIVATED 10u
 #define FLEXHIL_EVENT_DEACTIVATED 11u
 #define FLEXHIL_EVENT_COMMAND_REFUSED 12u
+#define FLEXHIL_EVENT_DRIVE_FAULT 13u       /* code: fault code, value: the drive's error code */
+#define FLEXHIL_EVENT_RESET_REQUEST 14u     /* to the driver: reset the fault; code: 0 or the fault code */
+#define FLEXHIL_EVENT_FAULT_RESET 15u       /* the drive left the fault (inactive); code: the fault code */
+#define FLEXHIL_EVENT_INJECT_FAULT 16u      /* to a driver with --test-faults: fault now; code: fault code */
 
 #define FLEXHIL_GROUND_TRUTH_MARKER 0x47544d45u /* "EMTG" */
 
-/* flexhil/sensor: driver -> controller, recorder; one per cycle. 104 bytes. */
+/* flexhil/sensor: driver -> controller, recorder; one per cycle. 112 bytes. */
 typedef struct {
     uint32_t version;               /* FLEXHIL_WIRE_VERSION */
     uint32_t status;                /* FLEXHIL_STATUS_* bits */
     uint32_t drive_state;           /* FLEXHIL_DRIVE_* */
-    uint32_t command;               /* FLEXHIL_COMMAND_* */
+    uint32_t command;               /* FLEXHIL_COMMAND_*: this cycle's use of the last answer */
+    uint32_t fault_code;            /* FLEXHIL_FAULT_* (0 unless in fault) */
+    uint32_t fault_detail;          /* the drive's own error code (CiA 402 0x603F), 0 if none */
     uint64_t seq;                   /* +1 per published sample, from 0: a gap is a lost sample */
     uint64_t tick;                  /* cycle number k (t0 + k*T): skipped cycles leave gaps */
-    uint64_t t_mono_ns;             /* CLOCK_MONOTONIC when sampled */
-    double t_s;                     /* time since activation, s (0 before) */
+    uint64_t t_mono_ns;             /* CLOCK_MONOTONIC of the cycle's wake (sampled then,
+                                       before the commands were taken) */
+    double t_s;                     /* time since the first activation, s (0 before) */
     double theta_rad[2];            /* joint angles */
     double dtheta_rad_per_s[2];     /* joint velocities */
     double tip_deflection_m;        /* w_E of link 2 */

@@ -5,10 +5,13 @@ use crate::{SensorSample, WIRE_VERSION};
 use flexhil_signals::{CommandOutcome, DriveState, Measurement};
 
 /// The measurement a sensor sample carries (unknown state or outcome codes read as
-/// [`DriveState::Fault`] and [`CommandOutcome::NotApplied`]: never as "applied").
+/// [`DriveState::Fault`] and [`CommandOutcome::NotApplied`]: never as "applied"; nor does any
+/// sample of a drive in fault, whatever its `command` says, so a controller never integrates
+/// or learns from a faulted interval).
 impl From<&SensorSample> for Measurement {
     #[inline]
     fn from(s: &SensorSample) -> Self {
+        let drive_state = DriveState::from_code(s.drive_state).unwrap_or(DriveState::Fault);
         Measurement {
             t_s: s.t_s,
             theta_rad: s.theta_rad,
@@ -17,14 +20,20 @@ impl From<&SensorSample> for Measurement {
             tip_force_axial_n: s.tip_force_axial_n,
             tip_force_transverse_n: s.tip_force_transverse_n,
             status: s.status,
-            drive_state: DriveState::from_code(s.drive_state).unwrap_or(DriveState::Fault),
-            command: CommandOutcome::from_code(s.command).unwrap_or(CommandOutcome::NotApplied),
+            drive_state,
+            command: match drive_state {
+                DriveState::Active => {
+                    CommandOutcome::from_code(s.command).unwrap_or(CommandOutcome::NotApplied)
+                }
+                DriveState::Inactive | DriveState::Fault => CommandOutcome::NotApplied,
+            },
         }
     }
 }
 
 impl SensorSample {
-    /// The sensor sample of a measurement, with the driver's counters and clock.
+    /// The sensor sample of a measurement, with the driver's counters and clock (no fault:
+    /// the host sets `fault_code` and `fault_detail`).
     #[inline]
     pub fn from_measurement(m: &Measurement, seq: u64, tick: u64, t_mono_ns: u64) -> Self {
         SensorSample {
@@ -32,6 +41,8 @@ impl SensorSample {
             status: m.status,
             drive_state: m.drive_state as u32,
             command: m.command as u32,
+            fault_code: 0,
+            fault_detail: 0,
             seq,
             tick,
             t_mono_ns,
@@ -76,5 +87,17 @@ mod tests {
         let m2 = Measurement::from(&bad);
         assert_eq!(m2.drive_state, DriveState::Fault);
         assert!(!m2.command.applied());
+        // a faulted or inactive drive's sample never reads as applied, whatever it claims
+        for state in [DriveState::Fault, DriveState::Inactive] {
+            let lying = SensorSample {
+                drive_state: state as u32,
+                command: CommandOutcome::Applied as u32,
+                ..s
+            };
+            assert_eq!(
+                Measurement::from(&lying).command,
+                CommandOutcome::NotApplied
+            );
+        }
     }
 }

@@ -12,8 +12,30 @@ use iceoryx2::prelude::*;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
+/// The wire version as a literal, the one place it is written: [`WIRE_VERSION`] and every
+/// sample's iceoryx2 `type_name` (`flexhil.<Name>.v3`) are made from it. The C header states
+/// the same number; `tests/c_header.rs` checks it.
+macro_rules! wire_version {
+    () => {
+        3
+    };
+}
+
 /// Version of every sample layout below; part of each `type_name`.
-pub const WIRE_VERSION: u32 = 2;
+pub const WIRE_VERSION: u32 = wire_version!();
+
+/// `unsafe impl ZeroCopySend` with the type name `flexhil.<name>.v<WIRE_VERSION>`.
+macro_rules! wire_type {
+    ($t:ty, $name:literal) => {
+        // SAFETY: `$t` is `#[repr(C)]`, plain numbers only (no pointers, no padding holes: the
+        // C header test checks every offset), so it is valid in any process that maps it.
+        unsafe impl ZeroCopySend for $t {
+            unsafe fn type_name() -> &'static str {
+                concat!("flexhil.", $name, ".v", wire_version!())
+            }
+        }
+    };
+}
 
 pub mod convert;
 pub mod domain;
@@ -21,7 +43,7 @@ pub mod meaning;
 pub mod ports;
 
 pub use domain::{domain_config, domain_files, domain_prefix, remove_domain_files, DomainError};
-pub use flexhil_signals::{CommandOutcome, DriveState};
+pub use flexhil_signals::{CommandOutcome, DriveState, Fault, FaultCode};
 
 /// Service names (under the run's domain prefix).
 pub mod service {
@@ -44,11 +66,8 @@ pub mod service {
 pub use flexhil_signals::status;
 
 /// What a motor driver reports each tick (the plant emulator is one such driver).
-#[derive(
-    Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 #[repr(C)]
-#[type_name("flexhil.SensorSample.v2")]
 pub struct SensorSample {
     /// [`WIRE_VERSION`].
     pub version: u32,
@@ -56,16 +75,25 @@ pub struct SensorSample {
     pub status: u32,
     /// The driver's lifecycle state, a [`DriveState`] code (1 inactive, 2 active, 3 fault).
     pub drive_state: u32,
-    /// What became of the command for the interval that ended at this sample, a
-    /// [`CommandOutcome`] code (0 not applied, 1 applied, 2 held, 3 safe action).
+    /// What this cycle did with the command answering the previous sample, a
+    /// [`CommandOutcome`] code (0 not applied, 1 applied, 2 held, 3 safe action): 1 only when
+    /// that command is the torque the drive took; 0 while inactive and in fault, the fault
+    /// cycle included (`docs/driver-contract.md`, "Which interval").
     pub command: u32,
+    /// Why the drive is in fault, a [`FaultCode`] (0 unless `drive_state` is 3).
+    pub fault_code: u32,
+    /// The drive's own error code for the fault (CiA 402 object 0x603F, a vendor code; 0 if
+    /// none or no fault).
+    pub fault_detail: u32,
     /// Sample number, from 0, +1 per published sample: a gap is a lost sample.
     pub seq: u64,
     /// Tick number `k` of the clock (`t0 + k·T`): skipped ticks leave gaps here, not in `seq`.
     pub tick: u64,
-    /// CLOCK_MONOTONIC when the state was sampled, ns.
+    /// CLOCK_MONOTONIC of the cycle's wake-up, when the state was sampled and before the
+    /// commands were taken, ns: a command sent before it was there in time.
     pub t_mono_ns: u64,
-    /// Time since activation, s (0 while the drive has never been active).
+    /// Time since the first activation, s (0 while the drive has never been active; it runs
+    /// on through a fault and a re-activation).
     pub t_s: f64,
     /// Joint angles, rad.
     pub theta_rad: [f64; 2],
@@ -80,11 +108,8 @@ pub struct SensorSample {
 }
 
 /// The controller's answer to one sensor sample.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 #[repr(C)]
-#[type_name("flexhil.TorqueCommand.v2")]
 pub struct TorqueCommandSample {
     /// [`WIRE_VERSION`].
     pub version: u32,
@@ -103,11 +128,8 @@ pub struct TorqueCommandSample {
 }
 
 /// The controller's internals at one step.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 #[repr(C)]
-#[type_name("flexhil.ControllerTelemetry.v2")]
 pub struct TelemetrySample {
     /// [`WIRE_VERSION`].
     pub version: u32,
@@ -138,11 +160,8 @@ pub struct TelemetrySample {
 }
 
 /// The emulator's ground truth (emulator only: `EMULATED_GROUND_TRUTH` marks it).
-#[derive(
-    Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 #[repr(C)]
-#[type_name("flexhil.EmulatorGroundTruth.v2")]
 pub struct GroundTruthSample {
     /// [`WIRE_VERSION`].
     pub version: u32,
@@ -181,6 +200,12 @@ pub struct GroundTruthSample {
     /// Real time that interval lasted, s.
     pub dt_s: f64,
 }
+
+wire_type!(SensorSample, "SensorSample");
+wire_type!(TorqueCommandSample, "TorqueCommand");
+wire_type!(TelemetrySample, "ControllerTelemetry");
+wire_type!(GroundTruthSample, "EmulatorGroundTruth");
+wire_type!(EventSample, "Event");
 
 impl GroundTruthSample {
     /// The marker value: "this is emulated ground truth, not a measurement".
@@ -223,12 +248,24 @@ pub enum EventKind {
     RtRefused = 8,
     /// Ticks were skipped because the emulator woke late (`value`: ticks skipped).
     TicksSkipped = 9,
-    /// The drive enabled torque (`value`: the consecutive on-time commands that activated it).
+    /// The drive enabled torque (`value`: `activation_ticks`; `code`: 0 the first activation,
+    /// 1 a new controller took over, 2 a re-activation after a fault reset).
     Activated = 10,
     /// The drive disabled torque and holds the arm (`code`: the [`DriveState`] it went to).
     Deactivated = 11,
     /// A command answering the expected sample held NaN or infinity and was refused.
     CommandRefused = 12,
+    /// The drive faulted and took the torque off (`code`: the [`FaultCode`], `value`: the
+    /// drive's own error code).
+    DriveFault = 13,
+    /// A request to the driver: reset the fault (`code`: the [`FaultCode`] acknowledged, 0 any).
+    ResetRequest = 14,
+    /// The drive left the fault after a reset request: inactive, it activates again on on-time
+    /// commands (`code`: the [`FaultCode`] cleared).
+    FaultReset = 15,
+    /// A request to a driver started with `--test-faults`: fault now as if the hardware had
+    /// (`code`: the [`FaultCode`]; test benches and `flexhil check-driver` only).
+    InjectFault = 16,
 }
 
 impl Source {
@@ -243,8 +280,8 @@ impl Source {
 
 impl EventKind {
     /// Every kind: code, name, meaning (with what `code` and `value` carry).
-    pub const NAMES: [(u32, &str, &str); 12] = [
-        (1, "Ready", "the process is set up and running its loop"),
+    pub const NAMES: [(u32, &str, &str); 16] = [
+        (1, "Ready", "the process is set up and about to run its loop"),
         (2, "Stopping", "the process is stopping; value: its exit code"),
         (3, "DeadlineMiss", "a command was late; value: ticks of lateness"),
         (4, "SafeAction", "the safe action was engaged; value: ticks since the last good command"),
@@ -253,9 +290,13 @@ impl EventKind {
         (7, "VersionMismatch", "a sample with another wire version arrived; value: its version"),
         (8, "RtRefused", "a real-time setting was refused by the OS; code: errno"),
         (9, "TicksSkipped", "ticks were skipped because the driver woke late; value: ticks skipped"),
-        (10, "Activated", "the drive enabled torque; value: the on-time commands that activated it; code 1: a new controller took over"),
-        (11, "Deactivated", "the drive disabled torque and holds the arm; code: the drive state it went to"),
-        (12, "CommandRefused", "a command answering the expected sample held NaN or infinity and was refused"),
+        (10, "Activated", "the drive enabled torque; value: activation_ticks; code 0 the first activation, 1 a new controller took over, 2 a re-activation after a fault reset"),
+        (11, "Deactivated", "the drive disabled torque and holds the arm; code: the drive state it went to (3: a fault)"),
+        (12, "CommandRefused", "a command answering the expected sample held NaN or infinity and was refused; value: the seq it answered"),
+        (13, "DriveFault", "the drive faulted and took the torque off; code: the fault code; value: the drive's own error code"),
+        (14, "ResetRequest", "a request to the driver to reset its fault; code: the fault code acknowledged (0: any)"),
+        (15, "FaultReset", "the drive left the fault after a reset request (inactive now); code: the fault code cleared"),
+        (16, "InjectFault", "a test bench's request to a driver started with --test-faults: fault now; code: the fault code"),
     ];
 
     /// The kind of a wire code, `None` for an unknown code.
@@ -274,6 +315,10 @@ impl EventKind {
             Activated,
             Deactivated,
             CommandRefused,
+            DriveFault,
+            ResetRequest,
+            FaultReset,
+            InjectFault,
         ]
         .into_iter()
         .find(|k| *k as u32 == c)
@@ -281,11 +326,8 @@ impl EventKind {
 }
 
 /// A lifecycle or fault event.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 #[repr(C)]
-#[type_name("flexhil.Event.v2")]
 pub struct EventSample {
     /// [`WIRE_VERSION`].
     pub version: u32,
@@ -310,7 +352,7 @@ mod tests {
     #[test]
     fn layouts_are_fixed() {
         // include/flexhil_wire.h states these sizes (checked field by field in tests/c_header.rs)
-        assert_eq!(std::mem::size_of::<SensorSample>(), 104);
+        assert_eq!(std::mem::size_of::<SensorSample>(), 112);
         assert_eq!(std::mem::size_of::<TorqueCommandSample>(), 56);
         assert_eq!(std::mem::align_of::<SensorSample>(), 8);
     }

@@ -1,7 +1,7 @@
 //! What the codes and bits of the samples mean, as text for the recording's JSON Schemas
 //! (Foxglove, PlotJuggler and a Python reader show the schema, not the Rust docs).
 
-use crate::{status, CommandOutcome, DriveState, EventKind, Source};
+use crate::{status, CommandOutcome, DriveState, EventKind, FaultCode, Source};
 
 fn codes(rows: &[(u32, &str, &str)]) -> String {
     rows.iter()
@@ -37,9 +37,25 @@ pub fn field_notes(type_name: &str) -> Vec<(&'static str, String)> {
             (
                 "command",
                 format!(
-                    "What became of the command for the interval that ended at this sample: {}.",
+                    "What this cycle did with the command answering the previous sample (1 only \
+                     when that command is the torque the drive took; 0 while inactive and in \
+                     fault, the fault cycle included): {}.",
                     codes(&CommandOutcome::NAMES)
                 ),
+            ),
+            (
+                "fault_code",
+                format!(
+                    "Why the drive is in fault (0 unless drive_state is 3; it stays until a \
+                     reset request): {}.",
+                    codes(&FaultCode::NAMES)
+                ),
+            ),
+            (
+                "fault_detail",
+                "The drive's own error code for the fault (CiA 402 object 0x603F or a vendor \
+                 code; 0 if none)."
+                    .to_string(),
             ),
         ],
         "flexhil.EmulatorGroundTruth" => vec![("status", status_bits())],
@@ -58,6 +74,16 @@ pub fn field_notes(type_name: &str) -> Vec<(&'static str, String)> {
             (
                 "kind",
                 format!("What the event reports: {}.", codes(&EventKind::NAMES)),
+            ),
+            (
+                "code",
+                "Kind-specific code, as the kind's description says (0 where it says nothing)."
+                    .to_string(),
+            ),
+            (
+                "value",
+                "Kind-specific value, as the kind's description says (0 where it says nothing)."
+                    .to_string(),
             ),
         ],
         _ => Vec::new(),
@@ -85,7 +111,10 @@ mod tests {
         for (c, n, _) in EventKind::NAMES {
             assert_eq!(format!("{:?}", EventKind::from_code(c).unwrap()), n);
         }
-        assert_eq!(EventKind::NAMES.len(), 12);
+        assert_eq!(EventKind::NAMES.len(), 16);
+        for (c, n, _) in FaultCode::NAMES {
+            assert_eq!(format!("{:?}", FaultCode::from_code(c).unwrap()), n);
+        }
         assert_eq!(
             status::names(status::SAFE_ACTION | status::COMMAND_HELD),
             "SAFE_ACTION|COMMAND_HELD"

@@ -38,6 +38,8 @@ fn expected() -> Vec<(String, u64)> {
             status,
             drive_state,
             command,
+            fault_code,
+            fault_detail,
             seq,
             tick,
             t_mono_ns,
@@ -164,19 +166,28 @@ fn expected() -> Vec<(String, u64)> {
         ),
     ];
     v.extend(consts.iter().map(|(c, x)| (c.to_string(), *x)));
-    for k in 1..=12u32 {
-        let kind = EventKind::from_code(k).expect("every code 1..=12 is a kind");
-        let name = format!("{kind:?}");
-        let mut c = String::from("FLEXHIL_EVENT_");
-        for (i, ch) in name.chars().enumerate() {
-            if ch.is_uppercase() && i > 0 {
-                c.push('_');
-            }
-            c.push(ch.to_ascii_uppercase());
-        }
-        v.push((c, k as u64));
+    for (k, name, _) in EventKind::NAMES {
+        assert!(EventKind::from_code(k).is_some());
+        v.push((screaming("FLEXHIL_EVENT_", name), k as u64));
+    }
+    // every fault code, by its name: FLEXHIL_FAULT_OVER_TEMPERATURE = FaultCode::OverTemperature
+    for (k, name, _) in FaultCode::NAMES {
+        assert!(FaultCode::from_code(k).is_some());
+        v.push((screaming("FLEXHIL_FAULT_", name), k as u64));
     }
     v
+}
+
+/// `DriveFault` → `FLEXHIL_EVENT_DRIVE_FAULT`.
+fn screaming(prefix: &str, name: &str) -> String {
+    let mut c = String::from(prefix);
+    for (i, ch) in name.chars().enumerate() {
+        if ch.is_uppercase() && i > 0 {
+            c.push('_');
+        }
+        c.push(ch.to_ascii_uppercase());
+    }
+    c
 }
 
 #[test]
