@@ -81,6 +81,17 @@ enum Command {
         #[arg(long, default_value_t = 5.0, allow_hyphen_values = true)]
         max_p99_periods: f64,
     },
+    /// Ask the driver of a domain to reset its fault (`reset`), or, if it was started with
+    /// `--test-faults`, to fault now (`inject CODE`: encoder, overcurrent, bus-lost, …).
+    Fault {
+        /// The driver's domain.
+        #[arg(long)]
+        domain: String,
+        /// `reset`, or `inject`.
+        action: String,
+        /// The fault to inject (`inject` only).
+        fault: Option<String>,
+    },
     /// Run plant and controller offline in one process, as fast as possible.
     Sim {
         /// Scenario file (default: config/default.toml).
@@ -862,6 +873,65 @@ fn clean(domain: String) -> anyhow::Result<ExitCode> {
     }
 }
 
+fn drive_fault(domain: String, action: String, code: Option<String>) -> anyhow::Result<ExitCode> {
+    use flexhil_driver::request::{self, Answer};
+    if let Err(e) = flexhil_wire::domain_prefix(&domain) {
+        eprintln!("error: {e}");
+        return Ok(ExitCode::from(2));
+    }
+    let wait = std::time::Duration::from_secs(1);
+    let answer = match (action.as_str(), code.as_deref()) {
+        ("reset", None) => request::reset(&domain, wait)?,
+        ("inject", Some(c)) => match flexhil_driver::FaultCode::from_words(c) {
+            Some(f) if f != flexhil_driver::FaultCode::None => {
+                request::inject(&domain, flexhil_driver::Fault::new(f), wait)?
+            }
+            _ => {
+                eprintln!(
+                    "error: fault {c:?}: allowed: overcurrent, overvoltage, undervoltage, \
+                     over-temperature, encoder, following, bus, safe, numerical, other"
+                );
+                return Ok(ExitCode::from(2));
+            }
+        },
+        _ => {
+            eprintln!("error: allowed: `flexhil fault --domain D reset` or `flexhil fault --domain D inject FAULT`");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    match answer {
+        Answer::Reset(c) => {
+            println!(
+                "the drive left the fault ({}): inactive, it activates again once the \
+                 controller's commands are on time",
+                c.words()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Answer::Faulted(f) if action == "inject" => {
+            println!(
+                "the drive faulted: {f}; torque off until `flexhil fault --domain {domain} reset`"
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Answer::Faulted(f) => {
+            println!("the fault persists: {f}");
+            Ok(ExitCode::from(1))
+        }
+        Answer::Silent => {
+            eprintln!(
+                "no answer from a driver in domain {domain} within 1 s: {}",
+                if action == "reset" {
+                    "no driver, or it is not in fault"
+                } else {
+                    "no driver, it is already in fault, or it was not started with --test-faults"
+                }
+            );
+            Ok(ExitCode::from(1))
+        }
+    }
+}
+
 fn main() -> anyhow::Result<ExitCode> {
     let command = Cli::parse().command;
     // the commands that start processes keep Rust's ignored SIGPIPE (a closed pipe must not
@@ -922,6 +992,11 @@ fn main() -> anyhow::Result<ExitCode> {
         Command::Compare { configs, duration } => compare(configs, duration),
         Command::Recover { mcap, out } => recover(mcap, out),
         Command::Clean { domain } => clean(domain),
+        Command::Fault {
+            domain,
+            action,
+            fault,
+        } => drive_fault(domain, action, fault),
         Command::Bench {
             what:
                 Some(BenchWhat::Jitter {

@@ -67,7 +67,7 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
         "Ready and Stopping of each: {counts:?}"
     );
     let sensor = flexhil_recording::messages(&out.join("run.mcap"), "flexhil/sensor").unwrap();
-    assert_eq!(sensor[0]["version"], 2);
+    assert_eq!(sensor[0]["version"], 3);
     assert_eq!(
         sensor.last().unwrap()["seq"].as_u64().unwrap(),
         published - 1

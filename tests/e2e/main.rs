@@ -5,6 +5,7 @@
 mod bench_jitter;
 mod cli;
 mod common;
+mod drive_faults;
 mod driver_contract;
 mod faults;
 mod hil_lifecycle;

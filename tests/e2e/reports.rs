@@ -172,7 +172,7 @@ fn a_hil_run_is_reported_checked_by_python_and_replayed_bit_for_bit_and_a_tamper
         }
         assert_eq!(
             v["schemas"]["flexhil/sensor"]["name"],
-            "flexhil.SensorSample.v2"
+            "flexhil.SensorSample.v3"
         );
         assert_eq!(v["metadata"]["flexhil"]["mode"], "hil");
         assert_eq!(v["metadata"]["flexhil"]["domain"], d.as_str());

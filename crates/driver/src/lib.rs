@@ -13,6 +13,7 @@ pub mod cli;
 pub mod host;
 pub mod lifecycle;
 pub mod null;
+pub mod request;
 
 /// The rig's clock: CLOCK_MONOTONIC and absolute-deadline sleeps.
 pub mod clock {

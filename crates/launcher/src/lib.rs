@@ -227,6 +227,33 @@ pub struct EventCounts {
     pub controller_ready_ns: Vec<u64>,
     /// CLOCK_MONOTONIC of every take-over by a new controller (`Activated`, code 1), ns.
     pub takeover_ns: Vec<u64>,
+    /// CLOCK_MONOTONIC of the driver's `Ready`, ns (the origin of the fault log's times).
+    pub driver_ready_ns: Option<u64>,
+    /// The drive's faults, resets and re-activations, in order.
+    pub fault_log: Vec<FaultNote>,
+    /// Ticks the driver skipped, from its samples: the growth of `tick` beyond that of `seq`
+    /// between the first and the last sample the launcher saw (whatever the driver reports).
+    pub skipped_from_ticks: u64,
+}
+
+/// One step of a drive's fault episode, as the launcher heard it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FaultNote {
+    /// CLOCK_MONOTONIC, ns.
+    pub t_ns: u64,
+    /// What happened.
+    pub what: FaultStep,
+}
+
+/// See [`FaultNote`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FaultStep {
+    /// The drive faulted (torque off).
+    Fault(flexhil_wire::Fault),
+    /// A reset request cleared it (the drive inactive).
+    Reset,
+    /// The drive activated again after the reset.
+    Reactivated,
 }
 
 impl EventCounts {
@@ -244,8 +271,58 @@ impl EventCounts {
                 self.controller_ready_ns.push(e.t_mono_ns)
             }
             Some(EventKind::Activated) if e.code == 1 => self.takeover_ns.push(e.t_mono_ns),
+            Some(EventKind::Ready) if e.source == Source::Plant as u32 => {
+                self.driver_ready_ns.get_or_insert(e.t_mono_ns);
+            }
+            Some(EventKind::DriveFault) if e.source == Source::Plant as u32 => {
+                let code = flexhil_wire::FaultCode::from_code(e.code);
+                self.note(
+                    e.t_mono_ns,
+                    FaultStep::Fault(flexhil_wire::Fault {
+                        code: code.unwrap_or(flexhil_wire::FaultCode::Other),
+                        detail: e.value as u32,
+                    }),
+                )
+            }
+            Some(EventKind::FaultReset) => self.note(e.t_mono_ns, FaultStep::Reset),
+            Some(EventKind::Activated) if e.code == 2 => {
+                self.note(e.t_mono_ns, FaultStep::Reactivated)
+            }
             _ => {}
         }
+    }
+
+    fn note(&mut self, t_ns: u64, what: FaultStep) {
+        self.fault_log.push(FaultNote { t_ns, what });
+    }
+
+    /// The fault log in plain words, one line per fault episode.
+    pub fn fault_lines(&self) -> Vec<String> {
+        let t0 = self.driver_ready_ns.unwrap_or(0);
+        let at = |t: u64| format!("{:.3} s", t.saturating_sub(t0) as f64 * 1e-9);
+        let mut lines: Vec<String> = Vec::new();
+        for n in &self.fault_log {
+            match n.what {
+                FaultStep::Fault(f) => {
+                    lines.push(format!("drive fault at {}: {f}; torque off", at(n.t_ns)))
+                }
+                FaultStep::Reset => match lines.last_mut() {
+                    Some(l) => l.push_str(&format!("; reset at {}", at(n.t_ns))),
+                    None => lines.push(format!("fault reset at {}", at(n.t_ns))),
+                },
+                FaultStep::Reactivated => {
+                    if let Some(l) = lines.last_mut() {
+                        l.push_str(&format!(", active again at {}", at(n.t_ns)));
+                    }
+                }
+            }
+        }
+        if let (Some(l), Some(FaultStep::Fault(_))) =
+            (lines.last_mut(), self.fault_log.last().map(|n| n.what))
+        {
+            l.push_str(" until the end of the run (never reset)");
+        }
+        lines
     }
 }
 
@@ -333,7 +410,11 @@ impl RunOutcome {
                 .map(|r| r.deadline_misses)
                 .unwrap_or(0)
                 .max(self.events.deadline_misses),
-            skipped_ticks: t("driver").map(|r| r.skipped_ticks).unwrap_or(0),
+            // a driver's own count, or what its samples' ticks say (a driver that reports none)
+            skipped_ticks: t("driver")
+                .map(|r| r.skipped_ticks)
+                .unwrap_or(0)
+                .max(self.events.skipped_from_ticks),
             drive_faults: self.events.drive_faults,
             controller_restarts: self.restarts.len() as u64,
         }
@@ -640,6 +721,7 @@ fn supervise(
     let mut died_early: Vec<&'static str> = Vec::new();
     let mut recorder_lost = false;
     let (mut ticks, mut e1, mut force) = (0u64, 0.0f64, 0.0f64);
+    let (mut first_sample, mut last_sample) = (None::<(u64, u64)>, None::<(u64, u64)>);
     while ready_error.is_none()
         && !o.stop.load(Ordering::Relaxed)
         && t0.elapsed().as_secs_f64() < duration
@@ -650,6 +732,8 @@ fn supervise(
         }
         while let Ok(Some(s)) = sensor.receive() {
             ticks = s.seq + 1;
+            first_sample.get_or_insert((s.seq, s.tick));
+            last_sample = Some((s.seq, s.tick));
         }
         while let Ok(Some(t)) = telemetry.receive() {
             e1 = t.e_rad[0];
@@ -761,6 +845,9 @@ fn supervise(
         counts.see(&e);
     }
     drop((events, sensor, telemetry, node));
+    if let (Some((s0, k0)), Some((s1, k1))) = (first_sample, last_sample) {
+        counts.skipped_from_ticks = k1.saturating_sub(k0).saturating_sub(s1.saturating_sub(s0));
+    }
     if let Some(e) = ready_error {
         return Err(e);
     }
@@ -866,6 +953,7 @@ impl std::fmt::Display for RunOutcome {
                 fault_lines.push(format!("{n} {what}"));
             }
         }
+        fault_lines.extend(self.events.fault_lines());
         for r in &self.restarts {
             let ms = |x: Option<f64>| x.map_or("never".to_string(), |v| format!("{v:.0} ms"));
             fault_lines.push(format!(
