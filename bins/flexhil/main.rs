@@ -80,6 +80,9 @@ enum Command {
         /// Bound of the regularity check: the period's p99 in periods.
         #[arg(long, default_value_t = 5.0, allow_hyphen_values = true)]
         max_p99_periods: f64,
+        /// Play the controller without the scenario's controller real-time options.
+        #[arg(long)]
+        no_rt: bool,
     },
     /// Ask the driver of a domain to reset its fault (`reset`), or, if it was started with
     /// `--test-faults`, to fault now (`inject CODE`: encoder, overcurrent, bus-lost, …).
@@ -548,6 +551,7 @@ fn check_driver(
     probe: bool,
     config: Option<PathBuf>,
     max_p99_periods: f64,
+    no_rt: bool,
 ) -> anyhow::Result<ExitCode> {
     if !(max_p99_periods.is_finite() && (1.0..=1000.0).contains(&max_p99_periods)) {
         eprintln!("error: --max-p99-periods {max_p99_periods}: allowed: 1 to 1000");
@@ -574,15 +578,13 @@ fn check_driver(
         seconds,
         probe,
         max_p99_periods,
+        no_rt,
+        delay_probes_ns: 0,
     };
     match flexhil_conformance::check(&o) {
         Ok(r) => {
             println!("{r}");
-            Ok(if r.passed() {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(1)
-            })
+            Ok(ExitCode::from(r.exit_code()))
         }
         Err(e) => {
             eprintln!("error: {e}");
@@ -964,7 +966,8 @@ fn main() -> anyhow::Result<ExitCode> {
             probe,
             config,
             max_p99_periods,
-        } => check_driver(domain, seconds, probe, config, max_p99_periods),
+            no_rt,
+        } => check_driver(domain, seconds, probe, config, max_p99_periods, no_rt),
         Command::Sim {
             config,
             duration,

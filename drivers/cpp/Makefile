@@ -1,0 +1,15 @@
+# The C++ example driver against the driver-host library (static: no LD_LIBRARY_PATH needed).
+ROOT := $(abspath $(dir $(lastword $(MAKEFILE_LIST)))/../..)
+LIB := $(ROOT)/target/release/libflexhil_driver_c.a
+CXXFLAGS ?= -O2 -std=c++17 -Wall -Wextra -Werror
+INC := -I$(ROOT)/crates/wire/include -I$(ROOT)/crates/driver-c/include -I$(ROOT)/drivers/c
+
+flexhil_cpp_drive: flexhil_cpp_drive.cpp flexhil_drive.hpp $(LIB)
+	$(CXX) $(CXXFLAGS) $(INC) -o $@ $< $(LIB) -lpthread -ldl -lm -lrt
+
+$(LIB):
+	cd $(ROOT) && cargo build --release -p flexhil-driver-c
+
+clean:
+	rm -f flexhil_cpp_drive
+.PHONY: clean
