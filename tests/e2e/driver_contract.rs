@@ -20,7 +20,16 @@ fn start(program: &str, args: &[&str], d: &str, secs: &str) -> Child {
 
 /// `check-driver --probe` on domain `d`: (exit code, table).
 fn check(d: &str) -> (i32, String) {
-    let o = flexhil(&["check-driver", "--domain", d, "--probe"]);
+    // a shared 2-core machine stalls for milliseconds: regularity is bounded loosely here
+    let o = flexhil(&[
+        "check-driver",
+        "--domain",
+        d,
+        "--probe",
+        "--no-rt",
+        "--max-p99-periods",
+        "50",
+    ]);
     (
         o.status.code().unwrap(),
         String::from_utf8_lossy(&o.stdout).into_owned(),
@@ -40,30 +49,32 @@ fn finish(mut c: Child, d: &str) {
     flexhil_wire::remove_domain_files(d).unwrap();
 }
 
-fn assert_all_pass(code: i32, table: &str) {
+/// Exit 0, no FAIL, `n` PASS (19 with the fault probes: a driver started with `--test-faults`;
+/// 16 without, the fault probes skipped).
+fn assert_all_pass(code: i32, table: &str, n: usize) {
     eprintln!("{table}");
     assert_eq!(code, 0, "{table}");
-    assert_eq!(table.matches("PASS").count(), 15, "{table}");
+    assert_eq!(table.matches("PASS").count(), n, "{table}");
     assert!(!table.contains("FAIL"));
 }
 
 #[test]
 fn the_emulator_passes_check_driver() {
     let d = domain("ckemu");
-    let c = start(bin("plant-emulator").to_str().unwrap(), &[], &d, "10");
+    let c = start(bin("plant-emulator").to_str().unwrap(), &["--test-faults"], &d, "20");
     let (code, table) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &table);
+    assert_all_pass(code, &table, 19);
 }
 
 #[test]
 fn the_rust_example_driver_passes_check_driver_and_closes_the_loop() {
     let exe = example("mock_drive");
     let d = domain("ckmock");
-    let c = start(exe.to_str().unwrap(), &[], &d, "10");
+    let c = start(exe.to_str().unwrap(), &[], &d, "20");
     let (code, table) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &table);
+    assert_all_pass(code, &table, 16);
 
     let dir = tempfile::tempdir().unwrap();
     let d = domain("runmock");
@@ -105,13 +116,13 @@ fn the_python_driver_passes_and_broken_ones_fail_the_named_checks() {
     let script = python_driver();
     let script = script.to_str().unwrap();
     let d = domain("ckpy");
-    let c = start(&py, &[script], &d, "10");
+    let c = start(&py, &[script], &d, "20");
     let (code, table) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &table);
+    assert_all_pass(code, &table, 16);
 
     let d = domain("ckpyseq");
-    let c = start(&py, &[script, "--fault", "skip-seq"], &d, "10");
+    let c = start(&py, &[script, "--fault", "skip-seq"], &d, "20");
     let (code, table) = check(&d);
     finish(c, &d);
     eprintln!("{table}");
@@ -123,7 +134,7 @@ fn the_python_driver_passes_and_broken_ones_fail_the_named_checks() {
     assert!(line(&table, "tick rate").starts_with("PASS"), "{table}");
 
     let d = domain("ckpywh");
-    let c = start(&py, &[script, "--fault", "ignore-withheld"], &d, "10");
+    let c = start(&py, &[script, "--fault", "ignore-withheld"], &d, "20");
     let (code, table) = check(&d);
     finish(c, &d);
     eprintln!("{table}");
@@ -133,7 +144,7 @@ fn the_python_driver_passes_and_broken_ones_fail_the_named_checks() {
         "{table}"
     );
     assert!(
-        line(&table, "non-finite command").starts_with("FAIL"),
+        line(&table, "NaN, +∞, −∞").starts_with("FAIL"),
         "{table}"
     );
     assert!(

@@ -3,6 +3,7 @@
 //! iceoryx2 domain and cleans its shared memory, so they run in parallel.
 
 mod bench_jitter;
+mod c_drivers;
 mod cli;
 mod common;
 mod drive_faults;
