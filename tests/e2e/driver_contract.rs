@@ -61,7 +61,12 @@ fn assert_all_pass(code: i32, table: &str, n: usize) {
 #[test]
 fn the_emulator_passes_check_driver() {
     let d = domain("ckemu");
-    let c = start(bin("plant-emulator").to_str().unwrap(), &["--test-faults"], &d, "20");
+    let c = start(
+        bin("plant-emulator").to_str().unwrap(),
+        &["--test-faults"],
+        &d,
+        "20",
+    );
     let (code, table) = check(&d);
     finish(c, &d);
     assert_all_pass(code, &table, 19);
@@ -143,10 +148,7 @@ fn the_python_driver_passes_and_broken_ones_fail_the_named_checks() {
         line(&table, "withheld command").starts_with("FAIL"),
         "{table}"
     );
-    assert!(
-        line(&table, "NaN, +∞, −∞").starts_with("FAIL"),
-        "{table}"
-    );
+    assert!(line(&table, "NaN, +∞, −∞").starts_with("FAIL"), "{table}");
     assert!(
         line(&table, "seq continuity").starts_with("PASS"),
         "{table}"

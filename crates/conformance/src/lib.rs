@@ -272,6 +272,8 @@ struct Script {
     /// The probe under way and its tries: (probe, sample index it answered).
     tries: Vec<(Probe, usize)>,
     probe: usize,
+    /// The try sent and not yet judged.
+    pending: Option<(Probe, usize)>,
     next_probe_at: usize,
     /// Where the fault probes start (after the last command probe), if reached.
     fault_at: Option<usize>,
@@ -290,6 +292,7 @@ impl Script {
             recover_until,
             tries: Vec::new(),
             probe: 0,
+            pending: None,
             next_probe_at: recover_until,
             fault_at: None,
         }
@@ -310,8 +313,9 @@ impl Script {
             return Action::Answered;
         }
         // the probe under way: judged once its next sample is in
-        if let Some(&(p, j)) = self.tries.last() {
-            if j + 1 <= i && self.probe < PROBES.len() && PROBES[self.probe] == p {
+        if let Some((p, j)) = self.pending {
+            if j < i {
+                self.pending = None;
                 let tries = self.tries.iter().filter(|(q, _)| *q == p).count();
                 if t.timing(j) == Some(Timing::OnTime) || tries >= MAX_TRIES {
                     self.probe += 1;
@@ -323,14 +327,10 @@ impl Script {
             self.fault_at.get_or_insert(i + PROBE_SPACING);
             return Action::Answered;
         }
-        let waiting = self
-            .tries
-            .last()
-            .is_some_and(|&(p, j)| PROBES[self.probe] == p && j >= i.saturating_sub(1));
-        if i >= self.next_probe_at && !waiting {
+        if self.pending.is_none() && i >= self.next_probe_at {
             let p = PROBES[self.probe];
             self.tries.push((p, i));
-            self.next_probe_at = usize::MAX;
+            self.pending = Some((p, i));
             return Action::Probe(p);
         }
         Action::Answered
@@ -940,14 +940,11 @@ fn fault_probes(o: &CheckOptions, t: &Trace, r: &mut Report) {
     r.add(
         names[0],
         verdict(idle_ok),
-        format!(
-            "{}",
-            if idle_ok {
-                "still active"
-            } else {
-                "left the active state"
-            }
-        ),
+        if idle_ok {
+            "still active".to_string()
+        } else {
+            "left the active state".to_string()
+        },
         "a reset request while active changes nothing",
     );
     // the request is read at the next cycle (or the one under way): the fault by inject + 2
