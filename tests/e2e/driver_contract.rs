@@ -249,3 +249,17 @@ fn a_second_commander_is_ignored_once_the_drive_is_bound_to_its_controller() {
         .count();
     assert_eq!(flagged, 0, "no saturated or refused command was applied");
 }
+
+#[test]
+fn the_cia402_example_drive_passes_check_driver_with_its_fault_path() {
+    let exe = example("cia402_drive");
+    let d = domain("ckcia");
+    let c = start(exe.to_str().unwrap(), &["--test-faults"], &d, "20");
+    let (code, table) = check(&d);
+    finish(c, &d);
+    assert_all_pass(code, &table, 19);
+    assert!(
+        line(&table, "injected fault").contains("fault code 5"),
+        "{table}"
+    );
+}

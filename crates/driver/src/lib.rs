@@ -9,6 +9,7 @@
 //! `docs/driver-contract.md` and the C header `crates/wire/include/flexhil_wire.h`.
 #![deny(missing_docs)]
 
+pub mod cia402;
 pub mod cli;
 pub mod host;
 pub mod lifecycle;
