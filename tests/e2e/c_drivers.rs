@@ -127,3 +127,42 @@ fn the_cpp_driver_passes_check_driver_and_closes_the_loop() {
     );
     probe_and_run(&exe, "cpp", "cpp-drive");
 }
+
+#[test]
+fn the_contracts_minimal_driver_builds_and_passes_check_driver() {
+    // the C block of docs/driver-contract.md, as written there
+    let doc = std::fs::read_to_string(root().join("docs/driver-contract.md")).unwrap();
+    let code = doc
+        .split("```c\n")
+        .nth(1)
+        .and_then(|s| s.split("```").next())
+        .expect("a C block in the contract");
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path().join("min.c");
+    std::fs::write(&src, code).unwrap();
+    let exe = dir.path().join("min");
+    build("cc", "-std=c11", src.to_str().unwrap(), &exe);
+    let d = domain("ckmin");
+    let mut c = Command::new(&exe)
+        .args(["--domain", &d, "--duration", "30", "--no-rt"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let o = flexhil(&[
+        "check-driver",
+        "--domain",
+        &d,
+        "--probe",
+        "--no-rt",
+        "--max-p99-periods",
+        "50",
+    ]);
+    let table = String::from_utf8_lossy(&o.stdout).into_owned();
+    let _ = c.kill();
+    let _ = c.wait();
+    flexhil_wire::remove_domain_files(&d).unwrap();
+    eprintln!("{table}");
+    assert_eq!(o.status.code(), Some(0), "{table}");
+    assert_eq!(table.matches("PASS").count(), 16, "{table}");
+}
