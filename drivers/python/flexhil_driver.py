@@ -10,7 +10,9 @@ What it implements of the contract: the services and QoS, one sensor sample per 
 `seq` +1, the doorbell, the lifecycle (inactive with the arm held until `activation_ticks`
 consecutive on-time commands, then active), the deadline policy (a command counts only if it
 answers the last sample and is finite; else hold `hold_ticks` cycles, then the safe action),
-the outcome and status bits in every sample, and the Ready/Activated/.../Stopping events.
+the outcome and status bits in every sample, the fault path (a fault takes the torque off at
+once and stays until a `ResetRequest`, then a new activation; with `--test-faults` an
+`InjectFault` request faults it), and the Ready/Activated/.../Stopping events.
 
 The arm is the paper's two links made rigid (link 2 a uniform rod with the tip mass, no
 flexible modes: w_E = 0) and the surface a unilateral spring-damper wall, integrated with
@@ -43,6 +45,7 @@ def parse_args():
     p.add_argument("--out")
     p.add_argument("--duration", type=float)
     p.add_argument("--no-rt", action="store_true")
+    p.add_argument("--test-faults", action="store_true", help="honour InjectFault requests")
     p.add_argument("--fault", choices=["none", "skip-seq", "ignore-withheld"], default="none")
     a = p.parse_args()
     if a.duration is not None and not (a.duration > 0 and math.isfinite(a.duration)):
@@ -227,7 +230,16 @@ def main():
         .create()
     )
     events = Events(node)
+    # requests to the driver (ResetRequest, InjectFault) come on the events service
+    requests = (
+        pubsub(node, C["FLEXHIL_SERVICE_EVENTS"], w.EventSample)
+        .subscriber_builder()
+        .buffer_size(64)
+        .create()
+    )
     arm = RigidArm(s)
+    fault = 0  # FLEXHIL_FAULT_* while in fault
+    activations = 0
 
     period_ns = round(s["period_s"] * 1e9)
     state, outcome = C["FLEXHIL_DRIVE_INACTIVE"], C["FLEXHIL_COMMAND_NOT_APPLIED"]
@@ -268,16 +280,41 @@ def main():
                 else:
                     refused = True
                     events.emit("COMMAND_REFUSED", value=float(cmd.answers_seq))
+        # requests: a reset leaves the fault (inactive, a new activation needed); an injected
+        # fault (test benches) takes the torque off now
+        reset, inject = False, 0
+        while True:
+            req = requests.receive()
+            if req is None:
+                break
+            e = req.payload().contents
+            if e.version != w.WIRE_VERSION:
+                continue
+            if e.kind == C["FLEXHIL_EVENT_RESET_REQUEST"]:
+                reset = True
+            elif e.kind == C["FLEXHIL_EVENT_INJECT_FAULT"] and args.test_faults:
+                inject = e.code
+        if reset and state == C["FLEXHIL_DRIVE_FAULT"]:
+            events.emit("FAULT_RESET", code=fault)
+            state, fault, consecutive, late, last_good, safe = C["FLEXHIL_DRIVE_INACTIVE"], 0, 0, 0, [0.0, 0.0], False
+        if inject and state != C["FLEXHIL_DRIVE_FAULT"]:
+            state, fault = C["FLEXHIL_DRIVE_FAULT"], inject
+            arm.dth = [0.0, 0.0]  # torque off, brakes on
+            events.emit("DEACTIVATED", code=C["FLEXHIL_DRIVE_FAULT"])
+            events.emit("DRIVE_FAULT", code=fault)
         if args.fault == "ignore-withheld" and on_time is None and state == C["FLEXHIL_DRIVE_ACTIVE"]:
             on_time = last_good  # broken on purpose: a missing command passes as applied
         status = 0
+        if state != C["FLEXHIL_DRIVE_ACTIVE"]:
+            outcome = C["FLEXHIL_COMMAND_NOT_APPLIED"]
         if state == C["FLEXHIL_DRIVE_INACTIVE"]:
             consecutive = consecutive + 1 if on_time is not None else 0
-            outcome = C["FLEXHIL_COMMAND_NOT_APPLIED"]
             if consecutive >= s["activation_ticks"]:
                 state = C["FLEXHIL_DRIVE_ACTIVE"]
-                t_zero = prev_wake if prev_wake is not None else wake
-                events.emit("ACTIVATED", value=float(s["activation_ticks"]))
+                if t_zero is None:
+                    t_zero = prev_wake if prev_wake is not None else wake
+                activations += 1
+                events.emit("ACTIVATED", code=0 if activations == 1 else 2, value=float(s["activation_ticks"]))
         dt = (wake - prev_wake) * 1e-9 if prev_wake is not None else 0.0
         if state == C["FLEXHIL_DRIVE_ACTIVE"]:
             if on_time is not None:
@@ -311,6 +348,8 @@ def main():
             status=status,
             drive_state=state,
             command=outcome,
+            fault_code=fault,
+            fault_detail=0,
             seq=seq,
             tick=k,
             t_mono_ns=wake,

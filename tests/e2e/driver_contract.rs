@@ -121,10 +121,10 @@ fn the_python_driver_passes_and_broken_ones_fail_the_named_checks() {
     let script = python_driver();
     let script = script.to_str().unwrap();
     let d = domain("ckpy");
-    let c = start(&py, &[script], &d, "20");
+    let c = start(&py, &[script, "--test-faults"], &d, "20");
     let (code, table) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &table, 16);
+    assert_all_pass(code, &table, 19);
 
     let d = domain("ckpyseq");
     let c = start(&py, &[script, "--fault", "skip-seq"], &d, "20");
