@@ -299,33 +299,7 @@ impl Host {
             p.events
                 .emit(EventKind::Activated, code, self.activation_ticks as f64);
         }
-        let t_drive = flexhil_rt::now_ns();
-        let wrote = match (plan.state, host_fault) {
-            (_, Some(f)) => {
-                drive.hold();
-                Err(f)
-            }
-            (DriveState::Active, None) => drive.write(plan.tau_n_m, plan.outcome),
-            (DriveState::Inactive | DriveState::Fault, None) => {
-                drive.hold();
-                Ok(())
-            }
-        };
-        let read = drive.read();
-        self.st
-            .drive
-            .record(flexhil_rt::now_ns().saturating_sub(t_drive));
-        let mut m = match read {
-            Ok(m) => {
-                self.last_m = m;
-                m
-            }
-            // no reading: the last good one, with none of its flags
-            Err(_) => Measurement {
-                status: 0,
-                ..self.last_m
-            },
-        };
+        let (mut m, fault) = self.write_and_read(drive, &plan, host_fault);
         m.t_s = self
             .t_zero_ns
             .map_or(0.0, |z| wake.saturating_sub(z) as f64 * 1e-9);
@@ -339,26 +313,7 @@ impl Host {
         if refused {
             m.status |= status::COMMAND_REFUSED;
         }
-        let numerical =
-            (m.status & status::NUMERICAL_FAULT != 0).then_some(Fault::new(FaultCode::Numerical));
-        if let Some(f) = wrote.err().or(read.err()).or(numerical) {
-            if self.life.state() != DriveState::Fault {
-                self.life.fault(f);
-                drive.safe_stop();
-                self.faults += 1;
-                self.last_fault = Some(f);
-                p.events
-                    .emit(EventKind::Deactivated, DriveState::Fault as u32, 0.0);
-                p.events
-                    .emit(EventKind::DriveFault, f.code as u32, f.detail as f64);
-            }
-        }
-        if self.life.state() == DriveState::Fault {
-            // the fault cycle too: the torque is off, no command drives the arm
-            m.drive_state = DriveState::Fault;
-            m.command = CommandOutcome::NotApplied;
-            m.status &= !(status::COMMAND_HELD | status::SAFE_ACTION);
-        }
+        self.fault_cycle(drive, p, &mut m, fault);
         if plan.miss {
             p.events.emit(EventKind::DeadlineMiss, 0, 1.0);
         }
@@ -392,6 +347,78 @@ impl Host {
         self.seq += 1;
         self.k += 1;
         Ok(sample)
+    }
+
+    /// The drive's part of the cycle: write the planned torque (or hold), read. Returns the
+    /// measurement (the last good one when `read` fails) and the fault the drive reported,
+    /// if any (or the one a test bench injected when the drive cannot).
+    #[inline]
+    fn write_and_read<D: Drive>(
+        &mut self,
+        drive: &mut D,
+        plan: &crate::lifecycle::Plan,
+        injected: Option<Fault>,
+    ) -> (Measurement, Option<Fault>) {
+        let t_drive = flexhil_rt::now_ns();
+        let wrote = match (plan.state, injected) {
+            (_, Some(f)) => {
+                drive.hold();
+                Err(f)
+            }
+            (DriveState::Active, None) => drive.write(plan.tau_n_m, plan.outcome),
+            (DriveState::Inactive | DriveState::Fault, None) => {
+                drive.hold();
+                Ok(())
+            }
+        };
+        let read = drive.read();
+        self.st
+            .drive
+            .record(flexhil_rt::now_ns().saturating_sub(t_drive));
+        let m = match read {
+            Ok(m) => {
+                self.last_m = m;
+                m
+            }
+            // no reading: the last good one, with none of its flags
+            Err(_) => Measurement {
+                status: 0,
+                ..self.last_m
+            },
+        };
+        (m, wrote.err().or(read.err()))
+    }
+
+    /// A fault (the drive's, or the emulator's numerical one) takes the torque off now and is
+    /// evented; in fault, the cycle's sample says so: no command drives the arm, the fault
+    /// cycle included.
+    #[inline]
+    fn fault_cycle<D: Drive>(
+        &mut self,
+        drive: &mut D,
+        p: &mut HostPorts,
+        m: &mut Measurement,
+        fault: Option<Fault>,
+    ) {
+        let numerical =
+            (m.status & status::NUMERICAL_FAULT != 0).then_some(Fault::new(FaultCode::Numerical));
+        if let Some(f) = fault.or(numerical) {
+            if self.life.state() != DriveState::Fault {
+                self.life.fault(f);
+                drive.safe_stop();
+                self.faults += 1;
+                self.last_fault = Some(f);
+                p.events
+                    .emit(EventKind::Deactivated, DriveState::Fault as u32, 0.0);
+                p.events
+                    .emit(EventKind::DriveFault, f.code as u32, f.detail as f64);
+            }
+        }
+        if self.life.state() == DriveState::Fault {
+            m.drive_state = DriveState::Fault;
+            m.command = CommandOutcome::NotApplied;
+            m.status &= !(status::COMMAND_HELD | status::SAFE_ACTION);
+        }
     }
 
     /// The requests to the driver since the last cycle: a reset request clears a fault now
@@ -591,6 +618,7 @@ fn take_command(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use flexhil_deadline::DeadlinePolicy;
 
     fn stats() -> Stats {
         Stats {
@@ -672,5 +700,134 @@ mod tests {
         drop((sub, good, rogue, events, node));
         flexhil_wire::domain::clean(&d).unwrap();
         assert!(flexhil_wire::domain::files(&d).is_empty());
+    }
+
+    /// A drive whose `read` fails with an encoder fault from cycle `fail_at` until reset.
+    struct Faulty {
+        cycle: u64,
+        fail_at: u64,
+        failed: bool,
+        written: Vec<[f64; 2]>,
+        safe_stops: u32,
+    }
+
+    impl Drive for Faulty {
+        type Error = std::convert::Infallible;
+        fn name(&self) -> &'static str {
+            "faulty"
+        }
+        fn activate(&mut self) -> Result<(), Self::Error> {
+            Ok(())
+        }
+        fn write(&mut self, tau: [f64; 2], _: CommandOutcome) -> Result<(), Fault> {
+            self.written.push(tau);
+            Ok(())
+        }
+        fn hold(&mut self) {}
+        fn read(&mut self) -> Result<Measurement, Fault> {
+            self.cycle += 1;
+            if self.cycle == self.fail_at {
+                self.failed = true;
+            }
+            if self.failed {
+                return Err(Fault {
+                    code: FaultCode::Encoder,
+                    detail: 0x7305,
+                });
+            }
+            Ok(Measurement {
+                theta_rad: [self.cycle as f64, 0.0],
+                ..Measurement::default()
+            })
+        }
+        fn safe_stop(&mut self) {
+            self.safe_stops += 1;
+        }
+        fn reset_fault(&mut self) -> Result<(), Fault> {
+            self.failed = false;
+            Ok(())
+        }
+    }
+
+    /// The fault path in process: the fault cycle's sample already says fault (command not
+    /// applied, the code, the last good reading), the drive is stopped once, nothing is
+    /// written while in fault whatever commands come, a reset request makes it inactive, and
+    /// only `activation_ticks` on-time commands make it active again.
+    #[test]
+    fn a_read_fault_stops_the_drive_on_its_cycle_until_a_reset_and_a_new_activation() {
+        let d = format!("hf{}", std::process::id());
+        let o = DriverOptions {
+            domain: d.clone(),
+            period_ns: 1_000_000,
+            policy: DeadlinePolicy::default(),
+            activation_ticks: 3,
+            duration_s: None,
+            out: None,
+            stop: Arc::new(AtomicBool::new(false)),
+            test_faults: false,
+        };
+        let mut host = Host::new(&o);
+        let mut p = HostPorts::open(&d, "faulty", false).unwrap();
+        let node = ports::node(&d, "test").unwrap();
+        let commands = ports::publisher::<TorqueCommandSample>(&node, service::COMMAND).unwrap();
+        let mut operator = Events::new(&node, Source::Launcher).unwrap();
+        let mut drive = Faulty {
+            cycle: 0,
+            fail_at: 10,
+            failed: false,
+            written: Vec::new(),
+            safe_stops: 0,
+        };
+        let mut samples = Vec::new();
+        let mut step = |host: &mut Host, p: &mut HostPorts, drive: &mut Faulty, k: u64| {
+            let s = host.cycle(drive, p, k * 1_000_000, k * 1_000_000).unwrap();
+            // the controller answers every sample at once with 1 N·m
+            ports::send(&commands, cmd(s.seq, [1.0, 1.0])).unwrap();
+            s
+        };
+        for k in 0..20 {
+            samples.push(step(&mut host, &mut p, &mut drive, k));
+        }
+        let states: Vec<u32> = samples.iter().map(|s| s.drive_state).collect();
+        assert_eq!(&states[..3], &[1, 1, 1]);
+        assert_eq!(&states[3..9], &[2; 6]);
+        let f = samples[9];
+        assert_eq!(
+            (f.drive_state, f.command, f.fault_code, f.fault_detail),
+            (3, 0, FaultCode::Encoder as u32, 0x7305),
+            "the fault cycle's sample"
+        );
+        assert_eq!(f.theta_rad[0], 9.0, "the last good reading");
+        assert!(samples[9..]
+            .iter()
+            .all(|s| s.drive_state == 3 && s.command == 0));
+        assert_eq!(drive.written.len(), 7, "nothing written while in fault");
+        assert_eq!(drive.safe_stops, 1);
+        operator.emit(EventKind::ResetRequest, 0, 0.0);
+        for k in 20..26 {
+            samples.push(step(&mut host, &mut p, &mut drive, k));
+        }
+        let after: Vec<(u32, u32, u32)> = samples[20..]
+            .iter()
+            .map(|s| (s.drive_state, s.command, s.fault_code))
+            .collect();
+        // reset at cycle 20 (its command is the first of three), active at the third
+        assert_eq!(
+            after,
+            [
+                (1, 0, 0),
+                (1, 0, 0),
+                (2, 1, 0),
+                (2, 1, 0),
+                (2, 1, 0),
+                (2, 1, 0)
+            ]
+        );
+        let r = host.report("faulty");
+        assert_eq!(r.counter("drive_faults"), 1);
+        assert_eq!(r.counter("fault_resets"), 1);
+        assert_eq!(r.counter("activations"), 2);
+        drop((p, commands, operator, node));
+        flexhil_wire::domain::clean(&d).unwrap();
     }
 }
