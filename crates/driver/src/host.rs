@@ -779,7 +779,7 @@ mod tests {
             safe_stops: 0,
         };
         let mut samples = Vec::new();
-        let mut step = |host: &mut Host, p: &mut HostPorts, drive: &mut Faulty, k: u64| {
+        let step = |host: &mut Host, p: &mut HostPorts, drive: &mut Faulty, k: u64| {
             let s = host.cycle(drive, p, k * 1_000_000, k * 1_000_000).unwrap();
             // the controller answers every sample at once with 1 N·m
             ports::send(&commands, cmd(s.seq, [1.0, 1.0])).unwrap();
