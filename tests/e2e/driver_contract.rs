@@ -179,6 +179,23 @@ fn flexhil_run_closes_the_loop_through_the_python_driver() {
     let sensor = flexhil_recording::messages(&mcap, "flexhil/sensor").unwrap();
     let tel = flexhil_recording::messages(&mcap, "flexhil/telemetry").unwrap();
     assert!(sensor.len() >= 3000, "{} samples in 4 s", sensor.len());
+    // the Python driver writes no report: the launcher counts its skipped ticks from the
+    // samples' tick gaps (at most those of the whole recording, none if it has none)
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let said: u64 = stdout
+        .split("skipped ticks ")
+        .nth(1)
+        .and_then(|t| t.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("skipped ticks in {stdout}"));
+    let (a, b) = (&sensor[0], &sensor[sensor.len() - 1]);
+    let u = |v: &serde_json::Value, k: &str| v[k].as_u64().unwrap();
+    let gaps = (u(b, "tick") - u(a, "tick")) - (u(b, "seq") - u(a, "seq"));
+    eprintln!("skipped ticks: {said} in the summary, {gaps} in the recording");
+    assert!(
+        said <= gaps && (gaps == 0) == (said == 0),
+        "{said} vs {gaps}"
+    );
     assert_eq!(sensor[0]["drive_state"], 1, "inactive first");
     let active = sensor.iter().filter(|s| s["drive_state"] == 2).count();
     let applied = sensor.iter().filter(|s| s["command"] == 1).count();
