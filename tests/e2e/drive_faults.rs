@@ -81,6 +81,12 @@ fn an_injected_encoder_fault_takes_the_torque_off_and_only_a_reset_and_a_new_act
         .filter(|s| u(s, "t_mono_ns") > request_ns)
         .count();
     assert!(after <= 1, "{after} active samples after the request");
+    eprintln!(
+        "request → fault sample: {:.0} µs, {after} active samples between; seq {} (tick {})",
+        (u(f, "t_mono_ns") as f64 - request_ns as f64) * 1e-3,
+        u(f, "seq"),
+        u(f, "tick")
+    );
     // torque off within one tick: the interval ending at the fault sample had none
     let seq = u(f, "seq");
     let at = |q: u64| truth.iter().find(|t| u(t, "seq") == q).unwrap();
