@@ -4,12 +4,13 @@ LIB := $(ROOT)/target/release/libflexhil_driver_c.a
 CXXFLAGS ?= -O2 -std=c++17 -Wall -Wextra -Werror
 INC := -I$(ROOT)/crates/wire/include -I$(ROOT)/crates/driver-c/include -I$(ROOT)/drivers/c
 
-flexhil_cpp_drive: flexhil_cpp_drive.cpp flexhil_drive.hpp $(LIB)
+flexhil_cpp_drive: flexhil_cpp_drive.cpp flexhil_drive.hpp lib
 	$(CXX) $(CXXFLAGS) $(INC) -o $@ $< $(LIB) -lpthread -ldl -lm -lrt
 
-$(LIB):
+# the library, rebuilt by cargo when its sources changed (a no-op otherwise)
+lib:
 	cd $(ROOT) && cargo build --release -p flexhil-driver-c
 
 clean:
 	rm -f flexhil_cpp_drive
-.PHONY: clean
+.PHONY: clean lib
