@@ -356,7 +356,9 @@ pub fn check(o: &CheckOptions) -> Result<Report, CheckError> {
                 &node,
                 service::COMMAND,
             )?),
-            Some(ports::Events::new(&node, Source::Launcher)?),
+            // the fault probes' requests; a domain with every event publisher slot taken gets
+            // none (the fault probes say so)
+            ports::Events::new(&node, Source::Launcher).ok(),
         )
     } else {
         (None, None)
@@ -523,7 +525,7 @@ fn evaluate(o: &CheckOptions, t: &Trace, script: &Script) -> Report {
     }
     lifecycle_probes(o, t, &mut r);
     command_probes(t, script, &mut r);
-    fault_probes(o, t, &mut r);
+    fault_probes(o, t, script, &mut r);
     r
 }
 
@@ -910,7 +912,7 @@ fn outcome_words(x: &SensorSample) -> String {
     )
 }
 
-fn fault_probes(o: &CheckOptions, t: &Trace, r: &mut Report) {
+fn fault_probes(o: &CheckOptions, t: &Trace, script: &Script, r: &mut Report) {
     let s = &t.s;
     let at = |k: EventKind, n: usize| {
         t.requests
@@ -924,13 +926,16 @@ fn fault_probes(o: &CheckOptions, t: &Trace, r: &mut Report) {
         at(EventKind::ResetRequest, 0),
         at(EventKind::InjectFault, 0),
     ) else {
+        let (v, m) = if script.fault_at.is_some() {
+            (
+                Verdict::Skip,
+                "no requests: every flexhil/events publisher slot is taken",
+            )
+        } else {
+            (Verdict::Inconclusive, "not reached")
+        };
         for n in names {
-            r.add(
-                n,
-                Verdict::Inconclusive,
-                "not reached".into(),
-                "the probe sequence ran out of time",
-            );
+            r.add(n, v, m.into(), "the fault probes");
         }
         return;
     };

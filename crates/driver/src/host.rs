@@ -104,8 +104,9 @@ pub struct HostPorts {
     command: Subscriber<Ipc, TorqueCommandSample, ()>,
     doorbell: Notifier<Ipc>,
     events: Events,
-    /// `flexhil/events`, read for the requests to the driver (reset, inject).
-    requests: Subscriber<Ipc, EventSample, ()>,
+    /// `flexhil/events`, read for the requests to the driver (reset, inject); `None` when the
+    /// service had no subscriber slot left (warned at start: no reset is then possible).
+    requests: Option<Subscriber<Ipc, EventSample, ()>>,
     _node: Node<Ipc>,
 }
 
@@ -127,7 +128,16 @@ impl HostPorts {
             command: ports::subscriber::<TorqueCommandSample>(&node, service::COMMAND, 16)?,
             doorbell: ports::notifier(&node, service::SENSOR_READY)?,
             events: Events::new(&node, Source::Plant)?,
-            requests: ports::subscriber::<EventSample>(&node, service::EVENTS, 64)?,
+            requests: match ports::subscriber::<EventSample>(&node, service::EVENTS, 64) {
+                Ok(r) => Some(r),
+                Err(e) => {
+                    eprintln!(
+                        "warning: the driver cannot hear reset requests ({e}): a fault will \
+                         last until the driver is restarted"
+                    );
+                    None
+                }
+            },
             _node: node,
         })
     }
@@ -428,7 +438,10 @@ impl Host {
     fn requests<D: Drive>(&mut self, drive: &mut D, p: &mut HostPorts) -> Option<Fault> {
         let mut reset = false;
         let mut inject = None;
-        while let Ok(Some(e)) = p.requests.receive() {
+        let Some(requests) = &p.requests else {
+            return None;
+        };
+        while let Ok(Some(e)) = requests.receive() {
             if e.version != WIRE_VERSION {
                 continue;
             }
