@@ -63,7 +63,7 @@ fn probe_and_run(exe: &Path, tag: &str, name: &str) {
     flexhil_wire::remove_domain_files(&d).unwrap();
     eprintln!("{table}");
     assert_eq!(o.status.code(), Some(0), "{table}");
-    assert_eq!(table.matches("PASS").count(), 19, "{table}");
+    assert_eq!(table.matches("PASS").count(), 20, "{table}");
 
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
@@ -164,5 +164,5 @@ fn the_contracts_minimal_driver_builds_and_passes_check_driver() {
     flexhil_wire::remove_domain_files(&d).unwrap();
     eprintln!("{table}");
     assert_eq!(o.status.code(), Some(0), "{table}");
-    assert_eq!(table.matches("PASS").count(), 16, "{table}");
+    assert_eq!(table.matches("PASS").count(), 17, "{table}");
 }

@@ -49,8 +49,8 @@ fn finish(mut c: Child, d: &str) {
     flexhil_wire::remove_domain_files(d).unwrap();
 }
 
-/// Exit 0, no FAIL, `n` PASS (19 with the fault probes: a driver started with `--test-faults`;
-/// 16 without, the fault probes skipped).
+/// Exit 0, no FAIL, `n` PASS (20 with the fault probes: a driver started with `--test-faults`;
+/// 17 without, the fault probes skipped).
 fn assert_all_pass(code: i32, table: &str, n: usize) {
     eprintln!("{table}");
     assert_eq!(code, 0, "{table}");
@@ -69,7 +69,7 @@ fn the_emulator_passes_check_driver() {
     );
     let (code, table) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &table, 19);
+    assert_all_pass(code, &table, 20);
 }
 
 #[test]
@@ -79,7 +79,7 @@ fn the_rust_example_driver_passes_check_driver_and_closes_the_loop() {
     let c = start(exe.to_str().unwrap(), &[], &d, "20");
     let (code, table) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &table, 16);
+    assert_all_pass(code, &table, 17);
 
     let dir = tempfile::tempdir().unwrap();
     let d = domain("runmock");
@@ -124,7 +124,7 @@ fn the_python_driver_passes_and_broken_ones_fail_the_named_checks() {
     let c = start(&py, &[script, "--test-faults"], &d, "20");
     let (code, table) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &table, 19);
+    assert_all_pass(code, &table, 20);
 
     let d = domain("ckpyseq");
     let c = start(&py, &[script, "--fault", "skip-seq"], &d, "20");
@@ -274,7 +274,7 @@ fn the_cia402_example_drive_passes_check_driver_with_its_fault_path() {
     let c = start(exe.to_str().unwrap(), &["--test-faults"], &d, "20");
     let (code, table) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &table, 19);
+    assert_all_pass(code, &table, 20);
     assert!(
         line(&table, "injected fault").contains("fault code 5"),
         "{table}"

@@ -246,6 +246,8 @@ struct Trace {
     evs: Vec<EventSample>,
     /// Sample index at which each request was sent: (kind, index).
     requests: Vec<(EventKind, usize)>,
+    /// The driver fell silent for 2 s after this many samples, before the probe's end.
+    silent_after: Option<usize>,
 }
 
 impl Trace {
@@ -382,8 +384,11 @@ pub fn check(o: &CheckOptions) -> Result<Report, CheckError> {
     let mut script = Script::new(act, hold);
     // the command probes at the latest after their tries, then the fault probes
     let probe_samples = script.recover_until + PROBES.len() * MAX_TRIES * (PROBE_SPACING + 2);
+    // the probe ends when its sequence is done; this only bounds a driver far slower than
+    // its period (three times the sequence's samples)
     let seconds = if o.probe {
-        o.seconds.max(600.0)
+        let n = (probe_samples + FAULT_END + act + 100) as f64;
+        o.seconds.max(3.0 * n * period_s + 5.0)
     } else {
         o.seconds
     };
@@ -401,6 +406,7 @@ pub fn check(o: &CheckOptions) -> Result<Report, CheckError> {
         sent_ns: Vec::with_capacity(cap),
         evs: Vec::new(),
         requests: Vec::new(),
+        silent_after: None,
     };
     let t_start = Instant::now();
     let first_wait = Duration::from_secs(5);
@@ -414,6 +420,14 @@ pub fn check(o: &CheckOptions) -> Result<Report, CheckError> {
             });
         }
         if !t.s.is_empty() && elapsed.as_secs_f64() > seconds {
+            break;
+        }
+        // a driver gone silent (it stopped or died): judge what was seen
+        if t.recv_ns
+            .last()
+            .is_some_and(|&r| flexhil_rt::now_ns().saturating_sub(r) > 2_000_000_000)
+        {
+            t.silent_after = Some(t.s.len());
             break;
         }
         let _ = listener.timed_wait(|_| {}, Duration::from_millis(5));
@@ -498,7 +512,8 @@ fn pct(v: &mut [f64], p: f64) -> f64 {
     v[((v.len() - 1) as f64 * p).round() as usize]
 }
 
-const PROBE_CHECKS: [&str; 10] = [
+const PROBE_CHECKS: [&str; 11] = [
+    "publishes through the whole probe",
     "stays inactive without commands",
     "activates on on-time commands",
     "withheld command: held, then safe action",
@@ -523,6 +538,19 @@ fn evaluate(o: &CheckOptions, t: &Trace, script: &Script) -> Report {
         }
         return r;
     }
+    let (v, m) = match t.silent_after {
+        None => (Verdict::Pass, format!("{} samples", t.s.len())),
+        Some(n) => (
+            Verdict::Fail,
+            format!("silent after sample {n}: stopped or died"),
+        ),
+    };
+    r.add(
+        PROBE_CHECKS[0],
+        v,
+        m,
+        "a sample every cycle until the probe ends (start it for longer)",
+    );
     lifecycle_probes(o, t, &mut r);
     command_probes(t, script, &mut r);
     fault_probes(o, t, script, &mut r);
@@ -921,7 +949,7 @@ fn fault_probes(o: &CheckOptions, t: &Trace, script: &Script, r: &mut Report) {
             .nth(n)
             .map(|(_, i)| *i)
     };
-    let names = &PROBE_CHECKS[6..];
+    let names = &PROBE_CHECKS[7..];
     let (Some(idle), Some(inject)) = (
         at(EventKind::ResetRequest, 0),
         at(EventKind::InjectFault, 0),
@@ -1123,6 +1151,7 @@ mod tests {
             sent_ns: vec![None; s.len()],
             evs: Vec::new(),
             requests: Vec::new(),
+            silent_after: None,
         };
         let script = Script::new(20, 3);
         assert!(evaluate(&o, &trace(&s), &script).passed());

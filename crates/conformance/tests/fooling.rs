@@ -7,6 +7,8 @@
 //! - it applies out-of-range torque as such, unflagged, and held the first such command as if
 //!   it were late (the old check passed when its one huge probe was late).
 //!
+//! - it dies on a NaN command (its probe never answered: no judgement without the next sample).
+//!
 //! Each defect now fails its named check while the correct double passes every check; and a
 //! checker whose probes are late says "inconclusive", never PASS nor FAIL.
 
@@ -24,6 +26,7 @@ enum Defect {
     AppliesNan,
     RunsAway,
     HugeUnflaggedFirstHeld,
+    DiesOnNan,
 }
 
 const PERIOD_NS: u64 = 1_000_000;
@@ -61,6 +64,9 @@ fn driver(domain: String, defect: Defect, stop: Arc<AtomicBool>) {
             Defect::AppliesNan => t.iter().all(|x| !x.is_infinite()),
             _ => t.iter().all(|x| x.is_finite()),
         };
+        if defect == Defect::DiesOnNan && found.is_some_and(|t| t.iter().any(|x| x.is_nan())) {
+            return; // crashed: no sample, no Stopping
+        }
         let refused = found.is_some_and(|t| !valid(t));
         if refused {
             events.emit(EventKind::CommandRefused, 0, 0.0);
@@ -265,4 +271,11 @@ fn a_late_checker_is_inconclusive_not_a_failure() {
         assert_eq!(verdict(&r, name), Verdict::Pass, "{name}\n{r}");
     }
     assert_eq!(r.exit_code(), 3, "{r}");
+}
+
+#[test]
+fn a_driver_that_dies_on_nan_fails() {
+    let r = run("dies", Defect::DiesOnNan, 0);
+    assert_eq!(verdict(&r, "publishes through"), Verdict::Fail, "{r}");
+    assert_eq!(r.exit_code(), 1);
 }
