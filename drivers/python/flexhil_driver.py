@@ -43,6 +43,9 @@ def parse_args():
     p.add_argument("--out")
     p.add_argument("--duration", type=float)
     p.add_argument("--no-rt", action="store_true")
+    who = p.add_mutually_exclusive_group(required=True)
+    who.add_argument("--launcher-pid", type=int, help="hear only processes this launcher started")
+    who.add_argument("--standalone", action="store_true", help="started by hand: hear anyone")
     p.add_argument("--fault", choices=["none", "skip-seq", "ignore-withheld"], default="none")
     a = p.parse_args()
     if a.duration is not None and not (a.duration > 0 and math.isfinite(a.duration)):
@@ -168,6 +171,43 @@ def pubsub(node, name, t):
     )
 
 
+def parent_of(pid):
+    """The parent of pid from /proc/<pid>/stat (None: gone). Fields count after the last ')'."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            stat = f.read()
+    except OSError:
+        return None
+    fields = stat[stat.rindex(b")") + 1 :].split()
+    return int(fields[1])
+
+
+class Hearing:
+    """Whose commands are heard (docs/driver-contract.md, "Whom a driver hears"): with
+    --launcher-pid P, only publishers whose process is P or descends from P. The process of a
+    publisher is bits 64-95 of its iceoryx2 id; each publisher is classified once."""
+
+    def __init__(self, launcher_pid):
+        self.launcher_pid = launcher_pid
+        self.seen = {}
+
+    def hears(self, publisher_id):
+        if self.launcher_pid is None:
+            return True
+        v = self.seen.get(publisher_id)
+        if v is None:
+            pid, v = (publisher_id >> 64) & 0xFFFFFFFF, False
+            for _ in range(64):
+                if pid == self.launcher_pid:
+                    v = True
+                    break
+                pid = parent_of(pid)
+                if not pid:
+                    break
+            self.seen[publisher_id] = v
+        return v
+
+
 class Events:
     def __init__(self, node):
         self.pub = pubsub(node, C["FLEXHIL_SERVICE_EVENTS"], w.EventSample).publisher_builder().create()
@@ -227,6 +267,7 @@ def main():
         .create()
     )
     events = Events(node)
+    hearing = Hearing(args.launcher_pid)
     arm = RigidArm(s)
 
     period_ns = round(s["period_s"] * 1e9)
@@ -258,6 +299,8 @@ def main():
             if smp is None:
                 break
             cmd = smp.payload().contents
+            if not hearing.hears(smp.header.publisher_id.value):
+                continue  # a process the run did not start: never heard
             if cmd.version != w.WIRE_VERSION:
                 events.emit("VERSION_MISMATCH", value=float(cmd.version))
                 continue

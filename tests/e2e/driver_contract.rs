@@ -6,11 +6,11 @@
 use crate::common::*;
 use std::process::{Child, Command, Stdio};
 
-/// A driver started alone in domain `d` for `secs`.
+/// A driver started alone (by hand: `--standalone`) in domain `d` for `secs`.
 fn start(program: &str, args: &[&str], d: &str, secs: &str) -> Child {
     Command::new(program)
         .args(args)
-        .args(["--domain", d, "--duration", secs, "--no-rt"])
+        .args(["--domain", d, "--duration", secs, "--no-rt", "--standalone"])
         .current_dir(root())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -212,16 +212,20 @@ fn a_second_commander_is_ignored_once_the_drive_is_bound_to_its_controller() {
     assert_eq!(assert_completed(&o), 3);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(
-        stdout.contains("commands from a second publisher, ignored"),
+        stdout.contains("a process the run did not start published on flexhil/command"),
         "{stdout}"
     );
-    // two publishers on the command stream, each numbering its own: no "lost" samples
+    // the probe's commands are not the run's: not recorded, counted; no "lost" samples
     let rec = report(&out, "recorder.json");
     assert_eq!(rec["total_gaps"], 0, "{rec}");
     let commands = entry(&rec["streams"], "topic", "flexhil/command");
-    assert_eq!(commands["publishers"], 2, "{commands}");
+    assert_eq!(commands["publishers"], 1, "{commands}");
+    assert!(
+        commands["outside_run"].as_u64().unwrap() > 100,
+        "{commands}"
+    );
     let t = report(&out, "timing-driver.json");
-    let foreign = counter(&t, "commands_foreign");
+    let foreign = counter(&t, "commands_outside_run");
     eprintln!("foreign commands ignored: {foreign}");
     assert!(foreign > 100, "{foreign}");
     assert_eq!(

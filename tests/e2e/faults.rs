@@ -342,7 +342,14 @@ fn a_run_folder_that_holds_a_run_is_not_overwritten() {
 fn a_standalone_driver_leaves_nothing_behind() {
     let d = domain("alone");
     let o = std::process::Command::new(bin("plant-emulator"))
-        .args(["--domain", &d, "--duration", "0.3", "--no-rt"])
+        .args([
+            "--domain",
+            &d,
+            "--duration",
+            "0.3",
+            "--no-rt",
+            "--standalone",
+        ])
         .current_dir(root())
         .output()
         .unwrap();
@@ -396,7 +403,7 @@ fn a_killed_controller_is_restarted_from_its_checkpoint_and_the_drive_takes_it_b
     // the target is 100 ms (docs/reliability.md has the figures); generous under test load
     assert!(back_ms < 1000.0, "{line}");
     assert!(
-        !stdout.contains("commands from a second publisher"),
+        !stdout.contains("commands from a second controller"),
         "{stdout}"
     );
     let t = report(&out, "timing-driver.json");

@@ -39,6 +39,13 @@ pub struct DriverCli {
     /// Fail when a real-time setting is refused, instead of warning.
     #[arg(long)]
     pub strict_rt: bool,
+    /// Hear only commands of processes this launcher started (`flexhil run` passes its pid).
+    #[arg(long)]
+    pub launcher_pid: Option<u32>,
+    /// Started by hand, with no launcher: hear the first controller that activates the drive
+    /// (`flexhil check-driver --probe`), whatever process it is.
+    #[arg(long)]
+    pub standalone: bool,
 }
 
 #[derive(clap::Parser)]
@@ -138,6 +145,9 @@ pub enum StartError {
     /// The domain name was refused.
     #[error(transparent)]
     Domain(#[from] flexhil_wire::DomainError),
+    /// Whom to hear was not said (or said twice).
+    #[error(transparent)]
+    Hearing(#[from] flexhil_wire::peers::HearingError),
     /// A real-time setting was refused in strict mode.
     #[error(transparent)]
     Rt(#[from] flexhil_rt::RtRefused),
@@ -210,6 +220,7 @@ pub const MAX_DURATION_S: f64 = flexhil_rt::MAX_RUN_S;
 /// the returned guard alive for the process's life.
 pub fn prepare(cli: &DriverCli) -> Result<(DriverOptions, flexhil_rt::RtGuard), StartError> {
     flexhil_wire::domain_prefix(&cli.domain)?;
+    let hearing = flexhil_wire::peers::Hearing::from_args(cli.launcher_pid, cli.standalone)?;
     if let Some(d) = cli.duration {
         if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION_S) {
             return Err(StartError::Range {
@@ -249,6 +260,7 @@ pub fn prepare(cli: &DriverCli) -> Result<(DriverOptions, flexhil_rt::RtGuard), 
             duration_s: cli.duration,
             out: cli.out.clone(),
             stop,
+            hearing,
         },
         guard,
     ))

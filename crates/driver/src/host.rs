@@ -20,6 +20,7 @@ use crate::Drive;
 use flexhil_deadline::DeadlinePolicy;
 use flexhil_signals::{status, CommandOutcome, DriveState};
 use flexhil_timing::{Series, TimingReport};
+use flexhil_wire::peers::{Hearing, Peers};
 use flexhil_wire::ports::{self, Events, PortError};
 use flexhil_wire::{
     service, EventKind, GroundTruthSample, SensorSample, Source, TorqueCommandSample, WIRE_VERSION,
@@ -49,6 +50,9 @@ pub struct DriverOptions {
     pub out: Option<PathBuf>,
     /// Set by the Ctrl-C handler: finish the cycle, stop the drive, return.
     pub stop: Arc<AtomicBool>,
+    /// Whose commands are heard: the processes of the run (`--launcher-pid`), or anyone
+    /// (`--standalone`). Commands of any other process are counted and ignored.
+    pub hearing: Hearing,
 }
 
 /// Why the host stopped with an error.
@@ -87,6 +91,13 @@ struct Stats {
     ignored: u64,
     foreign: u64,
     refused: u64,
+    /// Commands of processes the run did not start (never heard).
+    outside: u64,
+    /// Commands that could not be received (an iceoryx2 error), sensor samples that could
+    /// not be sent.
+    receive_failures: u64,
+    send_failures: u64,
+    peers: Peers,
 }
 
 type Ipc = iceoryx2::prelude::ipc::Service;
@@ -176,6 +187,10 @@ impl Host {
                 ignored: 0,
                 foreign: 0,
                 refused: 0,
+                outside: 0,
+                receive_failures: 0,
+                send_failures: 0,
+                peers: Peers::new(o.hearing),
             },
             period_ns: o.period_ns.max(1),
             activation_ticks: o.activation_ticks,
@@ -316,13 +331,17 @@ impl Host {
         ports::send(&p.sensor, sample)?;
         // the controller is woken before the ground truth goes out: that is for the recorder,
         // and the controller's reaction should not wait for it (issue 10)
-        let _ = p.doorbell.notify();
+        if p.doorbell.notify().is_err() {
+            self.st.send_failures += 1;
+        }
         if let (Some(tp), Some(mut t)) = (&p.truth, drive.ground_truth()) {
             t.seq = self.seq;
             t.t_mono_ns = wake;
             t.status = sample.status;
             t.t_s = m.t_s;
-            let _ = ports::send(tp, t);
+            if ports::send(tp, t).is_err() {
+                self.st.send_failures += 1;
+            }
         }
         self.st
             .compute
@@ -353,6 +372,13 @@ impl Host {
             ("commands_ignored".into(), st.ignored),
             ("commands_foreign".into(), st.foreign),
             ("commands_refused".into(), st.refused),
+            ("commands_outside_run".into(), st.outside),
+            (
+                "outside_publisher_pid".into(),
+                st.peers.last_outsider_pid() as u64,
+            ),
+            ("receive_failures".into(), st.receive_failures),
+            ("send_failures".into(), st.send_failures),
             ("controller_takeovers".into(), self.rebinds),
             ("samples_published".into(), self.seq),
             ("last_tick".into(), self.k.saturating_sub(1)),
@@ -393,7 +419,10 @@ pub fn run_driver<D: Drive>(o: &DriverOptions, drive: &mut D) -> Result<TimingRe
     }
     drive.deactivate();
     ports.announce_stop();
-    let report = host.report(drive.name());
+    let mut report = host.report(drive.name());
+    if let Some(c) = report.counters.iter_mut().find(|c| c.0 == "send_failures") {
+        c.1 += ports.events.failures();
+    }
     if let Some(dir) = &o.out {
         let path = dir.join("timing-driver.json");
         let text = serde_json::to_string_pretty(&report).expect("reports serialise");
@@ -433,7 +462,20 @@ fn take_command(
 ) -> Taken {
     let mut found: Option<(TorqueCommandSample, u128)> = None;
     let mut foreign_on_time = None;
-    while let Ok(Some(c)) = sub.receive() {
+    loop {
+        let c = match sub.receive() {
+            Ok(Some(c)) => c,
+            Ok(None) => break,
+            Err(_) => {
+                st.receive_failures += 1;
+                break;
+            }
+        };
+        // a process the run did not start is never heard, whatever it sends and when
+        if !st.peers.hears(c.origin().value()) {
+            st.outside += 1;
+            continue;
+        }
         if c.version != WIRE_VERSION {
             st.version_mismatches += 1;
             events.emit(EventKind::VersionMismatch, 0, c.version as f64);
@@ -494,7 +536,50 @@ mod tests {
             ignored: 0,
             foreign: 0,
             refused: 0,
+            outside: 0,
+            receive_failures: 0,
+            send_failures: 0,
+            peers: Peers::new(Hearing::Anyone),
         }
+    }
+
+    /// Under a launcher, a process it did not start is never heard: not at start-up, not
+    /// during the safe action (where a restarted controller of the run may take over).
+    #[test]
+    fn a_process_the_launcher_did_not_start_is_never_heard() {
+        let d = format!("hto{}", std::process::id());
+        let node = ports::node(&d, "test").unwrap();
+        let sub = ports::subscriber::<TorqueCommandSample>(&node, service::COMMAND, 16).unwrap();
+        let rogue = ports::publisher::<TorqueCommandSample>(&node, service::COMMAND).unwrap();
+        let mut events = Events::new(&node, Source::Plant).unwrap();
+        // a "launcher" this test process does not descend from
+        let mut other = std::process::Command::new("sleep")
+            .arg("5")
+            .spawn()
+            .unwrap();
+        let mut st = stats();
+        st.peers = Peers::new(Hearing::Run {
+            launcher_pid: other.id(),
+        });
+        for open in [false, true] {
+            ports::send(&rogue, cmd(3, [5.0, -5.0])).unwrap();
+            let t = take_command(&sub, Some(3), None, open, 0, &mut st, &mut events);
+            assert_eq!((t.on_time, t.origin), (None, None));
+            assert!(t.foreign_on_time.is_none());
+        }
+        assert_eq!(st.outside, 2);
+        assert_eq!(st.peers.last_outsider_pid(), std::process::id());
+        // the same commands under our own pid as the launcher's: heard
+        st.peers = Peers::new(Hearing::Run {
+            launcher_pid: std::process::id(),
+        });
+        ports::send(&rogue, cmd(4, [1.0, 2.0])).unwrap();
+        let t = take_command(&sub, Some(4), None, false, 0, &mut st, &mut events);
+        assert_eq!(t.on_time, Some([1.0, 2.0]));
+        other.kill().unwrap();
+        other.wait().unwrap();
+        drop((sub, rogue, events, node));
+        flexhil_wire::domain::clean(&d).unwrap();
     }
 
     fn cmd(answers_seq: u64, tau_n_m: [f64; 2]) -> TorqueCommandSample {

@@ -32,6 +32,12 @@ pub struct ProcessCli {
     /// Fail when a real-time setting is refused, instead of warning.
     #[arg(long)]
     pub strict_rt: bool,
+    /// Hear only processes this launcher started (`flexhil run` passes its pid).
+    #[arg(long)]
+    pub launcher_pid: Option<u32>,
+    /// Started by hand, with no launcher: hear every process of the domain.
+    #[arg(long)]
+    pub standalone: bool,
 }
 
 use flexhil_rt::MAX_RUN_S as MAX_DURATION_S;
@@ -54,6 +60,9 @@ pub enum StartError {
     /// The domain name was refused (exit code 2).
     #[error(transparent)]
     Domain(#[from] flexhil_wire::DomainError),
+    /// Whom to hear was not said, or said twice (exit code 2).
+    #[error(transparent)]
+    Hearing(#[from] flexhil_wire::peers::HearingError),
     /// A bad command-line value (exit code 2).
     #[error("{0}")]
     Usage(String),
@@ -69,9 +78,10 @@ impl StartError {
     /// 2 for bad input, 1 otherwise.
     pub fn exit_code(&self) -> ExitCode {
         match self {
-            StartError::Config(_) | StartError::Domain(_) | StartError::Usage(_) => {
-                ExitCode::from(2)
-            }
+            StartError::Config(_)
+            | StartError::Domain(_)
+            | StartError::Hearing(_)
+            | StartError::Usage(_) => ExitCode::from(2),
             _ => ExitCode::from(1),
         }
     }
@@ -84,6 +94,7 @@ pub fn prepare(
     role: Role,
 ) -> Result<(ProcessArgs, flexhil_rt::RtGuard), StartError> {
     flexhil_wire::domain_prefix(&cli.domain)?;
+    let hearing = flexhil_wire::peers::Hearing::from_args(cli.launcher_pid, cli.standalone)?;
     if let Some(d) = cli.duration {
         if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION_S) {
             return Err(StartError::Usage(format!(
@@ -113,6 +124,7 @@ pub fn prepare(
             out: cli.out.clone(),
             duration_s: cli.duration,
             stop,
+            hearing,
         },
         guard,
     ))

@@ -14,6 +14,7 @@ use flexhil_config::WaitMode;
 use flexhil_control::{AnyController, Controller, Telemetry};
 use flexhil_signals::Measurement;
 use flexhil_timing::{Series, TimingReport};
+use flexhil_wire::peers::Peers;
 use flexhil_wire::{
     service, EventKind, EventSample, SensorSample, Source, TelemetrySample, TorqueCommandSample,
     WIRE_VERSION,
@@ -146,7 +147,13 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
         last_seq: None,
         mailbox: &mailbox,
         checkpoint_ticks: writer.is_some().then_some(checkpoint_ticks),
+        peers: Peers::new(args.hearing),
+        outside: 0,
+        receive_failures: 0,
+        send_failures: 0,
     };
+    // the driver's `Stopping` counts only from a process of the run
+    let mut event_peers = Peers::new(args.hearing);
     let mut silent = 0u64;
     let mut result: Result<(), HilError> = Ok(());
     events.emit(EventKind::Ready, 0, 0.0);
@@ -172,7 +179,7 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
                     // the doorbell's events are not waited on: consumed once a tick (a
                     // syscall; the polling itself reads shared memory only)
                     let _ = listener.try_wait(|_| {});
-                    driver_live = !driver_stopping(&peer_events);
+                    driver_live = !driver_stopping(&peer_events, &mut event_peers);
                     last_heard = flexhil_rt::now_ns();
                     if window_ns < period_ns {
                         flexhil_rt::sleep_until_ns(spin_from_ns(
@@ -181,18 +188,24 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
                     }
                 }
                 Ok(None) => {
-                    if driver_stopping(&peer_events) {
+                    if driver_stopping(&peer_events, &mut event_peers) {
                         driver_live = false;
                     }
                     let now = flexhil_rt::now_ns();
-                    if now.saturating_sub(last_heard) >= watchdog_ns {
+                    let quiet_ns = now.saturating_sub(last_heard);
+                    if quiet_ns >= watchdog_ns {
                         if driver_live {
                             silent += 1;
                             events.emit(EventKind::PlantSilent, 0, watchdog.as_millis() as f64);
                         }
                         last_heard = now;
                     }
-                    std::hint::spin_loop();
+                    // no driver to answer (none yet, stopped, or silent for two periods): poll
+                    // gently instead of holding a core at SCHED_FIFO for nothing
+                    match spin_backoff_ns(driver_live, quiet_ns, period_ns) {
+                        0 => std::hint::spin_loop(),
+                        ns => flexhil_rt::sleep_until_ns(now.saturating_add(ns)),
+                    }
                 }
             }
         }
@@ -211,7 +224,7 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
                     }
                     // after the command went out: a driver's samples vanish with it, so its
                     // `Stopping` is read while it is still there
-                    if driver_stopping(&peer_events) {
+                    if driver_stopping(&peer_events, &mut event_peers) {
                         driver_live = false;
                     }
                 } else if id.has_missed_deadline(&guard) && driver_live {
@@ -234,6 +247,10 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
         skipped_samples,
         mismatches,
         last_seq,
+        peers,
+        outside,
+        receive_failures,
+        send_failures,
         ..
     } = a;
     if let AnyController::Hybrid(h) = &controller {
@@ -253,6 +270,13 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
         ("version_mismatches".into(), mismatches),
         ("last_answered_seq".into(), last_seq.unwrap_or(0)),
         ("weights_checkpoints".into(), checkpoints),
+        ("samples_outside_run".into(), outside),
+        (
+            "outside_publisher_pid".into(),
+            peers.last_outsider_pid() as u64,
+        ),
+        ("receive_failures".into(), receive_failures),
+        ("send_failures".into(), send_failures + events.failures()),
     ];
     write_json(&args.out, "timing-controller.json", &report)?;
     let has_networks = matches!(&controller, AnyController::Hybrid(h) if h.networks().is_some());
@@ -276,11 +300,31 @@ pub fn spin_from_ns(stamp_ns: u64, now_ns: u64, period_ns: u64, window_ns: u64) 
         .min(now_ns.saturating_add(period_ns))
 }
 
-/// Whether the driver said it stops (its `Stopping` event): silence after it is no fault.
-fn driver_stopping(peer_events: &Subscriber<ipc::Service, EventSample, ()>) -> bool {
+/// How long a spinning controller sleeps between polls while no sample comes: 0 (spin)
+/// while the driver is live and was heard within two periods; a fifth of a period once it
+/// has been silent longer (a stalled or lost driver: the next sample is answered at most that
+/// late); a whole period while no driver is live (none yet, or it said it stops).
+pub fn spin_backoff_ns(driver_live: bool, quiet_ns: u64, period_ns: u64) -> u64 {
+    if !driver_live {
+        period_ns
+    } else if quiet_ns > 2 * period_ns {
+        period_ns / 5
+    } else {
+        0
+    }
+}
+
+/// Whether the driver said it stops (its `Stopping` event, from a process of the run):
+/// silence after it is no fault.
+fn driver_stopping(
+    peer_events: &Subscriber<ipc::Service, EventSample, ()>,
+    peers: &mut Peers,
+) -> bool {
     let mut stopping = false;
     while let Ok(Some(e)) = peer_events.receive() {
-        stopping |= e.source == Source::Plant as u32 && e.kind == EventKind::Stopping as u32;
+        stopping |= e.source == Source::Plant as u32
+            && e.kind == EventKind::Stopping as u32
+            && peers.hears(e.origin().value());
     }
     stopping
 }
@@ -301,6 +345,13 @@ struct Answerer<'a> {
     mailbox: &'a crate::checkpoint::Mailbox,
     /// Checkpoint the weights every this many steps (`None`: no checkpoint writer).
     checkpoint_ticks: Option<u64>,
+    /// The binding: only the run's driver is answered.
+    peers: Peers,
+    /// Sensor samples of processes the run did not start, dropped.
+    outside: u64,
+    /// Receives that failed (an iceoryx2 error), telemetry sends that failed.
+    receive_failures: u64,
+    send_failures: u64,
 }
 
 impl Answerer<'_> {
@@ -314,7 +365,20 @@ impl Answerer<'_> {
     ) -> Result<Option<u64>, HilError> {
         let t_recv = flexhil_rt::now_ns();
         let mut newest: Option<SensorSample> = None;
-        while let Ok(Some(x)) = sensor_sub.receive() {
+        loop {
+            let x = match sensor_sub.receive() {
+                Ok(Some(x)) => x,
+                Ok(None) => break,
+                Err(_) => {
+                    self.receive_failures += 1;
+                    break;
+                }
+            };
+            // a second sensor publisher (fakes, NaN, 1e200) is never answered
+            if !self.peers.hears(x.origin().value()) {
+                self.outside += 1;
+                continue;
+            }
             if x.version != WIRE_VERSION {
                 self.mismatches += 1;
                 events.emit(EventKind::VersionMismatch, 0, x.version as f64);
@@ -331,7 +395,9 @@ impl Answerer<'_> {
         self.wake.record(t_recv.saturating_sub(sample.t_mono_ns));
         let (cmd, tel) = answer(self.controller, &sample, self.steps, t_recv);
         ports::send(self.command_pub, cmd)?;
-        let _ = ports::send(self.telemetry_pub, tel);
+        if ports::send(self.telemetry_pub, tel).is_err() {
+            self.send_failures += 1;
+        }
         self.compute.record(tel.compute_ns);
         self.s2c
             .record(cmd.t_send_ns.saturating_sub(sample.t_mono_ns));

@@ -28,6 +28,9 @@ pub struct ProcessArgs {
     pub duration_s: Option<f64>,
     /// Set by the Ctrl-C handler: finish the tick, clean up, return.
     pub stop: Arc<AtomicBool>,
+    /// Whom the process hears: the run's processes (`--launcher-pid`), or anyone
+    /// (`--standalone`); samples of any other process are counted and dropped.
+    pub hearing: flexhil_wire::peers::Hearing,
 }
 
 /// Errors of the HIL loops: one variant per failing operation, each naming it.

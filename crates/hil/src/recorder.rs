@@ -7,6 +7,7 @@ use crate::ports::{self, qos::MAX_BUFFER, Events};
 use crate::{write_json, HilError, ProcessArgs};
 use flexhil_figures::{Figures, Metrics};
 use flexhil_recording::{Channel, Recording};
+use flexhil_wire::peers::Peers;
 use flexhil_wire::{
     service, EventKind, EventSample, GroundTruthSample, SensorSample, Source, TelemetrySample,
     TorqueCommandSample,
@@ -35,6 +36,12 @@ pub struct StreamCount {
     /// sensor or command stream means a second driver or controller was in the domain).
     #[serde(default)]
     pub publishers: u64,
+    /// Samples of processes the run did not start: not recorded.
+    #[serde(default)]
+    pub outside_run: u64,
+    /// Receives that failed (an iceoryx2 error).
+    #[serde(default)]
+    pub receive_failures: u64,
 }
 
 /// The last sequence number of each publisher of a stream: gaps are counted per publisher,
@@ -95,11 +102,25 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
     fn drain(
         &mut self,
         rec: &mut Recording,
+        peers: &mut Peers,
         wall_offset_ns: u64,
         key: impl Fn(&T) -> (u64, u64),
         mut also: impl FnMut(&T),
     ) -> Result<(), HilError> {
-        while let Ok(Some(s)) = self.sub.receive() {
+        loop {
+            let s = match self.sub.receive() {
+                Ok(Some(s)) => s,
+                Ok(None) => break,
+                Err(_) => {
+                    self.count.receive_failures += 1;
+                    break;
+                }
+            };
+            // the recording is the run's: a process the run did not start is counted only
+            if !peers.hears(s.origin().value()) {
+                self.count.outside_run += 1;
+                continue;
+            }
             let (seq, t_ns) = key(&s);
             self.count
                 .see(s.header().publisher_id(), seq, &mut self.per);
@@ -241,6 +262,7 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     let wall_offset = wall_clock_offset_ns();
     describe(&mut rec, &args.scenario, &args.domain, "hil", wall_offset)?;
     let mut metrics = Metrics::new(&args.scenario);
+    let mut peers = Peers::new(args.hearing);
     let flush_every = Duration::from_millis(args.scenario.hil.recorder_flush_ms);
     let mut last_flush = Instant::now();
     let mut flushes = 0;
@@ -251,17 +273,40 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     loop {
         let stopping =
             args.stop.load(Ordering::Relaxed) || t_end.is_some_and(|e| Instant::now() >= e);
-        sensor.drain(&mut rec, wall_offset, |s| (s.seq, s.t_mono_ns), |_| {})?;
-        command.drain(&mut rec, wall_offset, |s| (s.seq, s.t_send_ns), |_| {})?;
-        telemetry.drain(&mut rec, wall_offset, |s| (s.seq, s.t_mono_ns), |_| {})?;
+        sensor.drain(
+            &mut rec,
+            &mut peers,
+            wall_offset,
+            |s| (s.seq, s.t_mono_ns),
+            |_| {},
+        )?;
+        command.drain(
+            &mut rec,
+            &mut peers,
+            wall_offset,
+            |s| (s.seq, s.t_send_ns),
+            |_| {},
+        )?;
+        telemetry.drain(
+            &mut rec,
+            &mut peers,
+            wall_offset,
+            |s| (s.seq, s.t_mono_ns),
+            |_| {},
+        )?;
         truth_s.drain(
             &mut rec,
+            &mut peers,
             wall_offset,
             |s| (s.seq, s.t_mono_ns),
             |t| metrics.add(&flexhil_emulator::truth_of(t)),
         )?;
         // events come from several publishers: no single sequence to check
         while let Ok(Some(e)) = event_s.sub.receive() {
+            if !peers.hears(e.origin().value()) {
+                event_s.count.outside_run += 1;
+                continue;
+            }
             event_s.count.received += 1;
             rec.write(event_s.ch, e.t_mono_ns.saturating_add(wall_offset), &*e)?;
         }

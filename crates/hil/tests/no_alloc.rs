@@ -32,6 +32,10 @@ fn driver_host_and_controller_cycles_with_ipc_do_not_allocate() {
         duration_s: None,
         out: None,
         stop: Arc::new(AtomicBool::new(false)),
+        // the binding's classification of a new publisher (/proc reads) runs in the cycle too
+        hearing: flexhil_wire::peers::Hearing::Run {
+            launcher_pid: std::process::id(),
+        },
     };
     {
         let mut host = Host::new(&o);

@@ -10,10 +10,14 @@
 //! 5. remove the domain's shared memory and print the summary.
 #![deny(missing_docs)]
 
+mod outsiders;
+pub use outsiders::Outsider;
+
 use flexhil_config::Scenario;
 use flexhil_figures::Figures;
 use flexhil_hil::recorder::RecorderReport;
 use flexhil_timing::TimingReport;
+use flexhil_wire::peers::{Hearing, Peers};
 use flexhil_wire::{service, EventKind, EventSample, SensorSample, Source, TelemetrySample};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
@@ -205,6 +209,13 @@ pub struct RunOutcome {
     pub recovered: Option<PathBuf>,
     /// The run was recorded (`RunOptions::record`).
     pub recorded: bool,
+    /// Processes the launcher did not start that published on the run's services.
+    pub outsiders: Vec<Outsider>,
+    /// Processes the launcher did not start that only listened (observers: no fault).
+    pub observers: Vec<Outsider>,
+    /// Live processes of the domain that kept its files at the end (observers still
+    /// attached): the files go when they leave.
+    pub left_with: Vec<flexhil_wire::domain::LiveNode>,
 }
 
 /// Events of a run, by kind.
@@ -273,6 +284,8 @@ pub struct Faults {
     pub drive_faults: u64,
     /// Controller restarts.
     pub controller_restarts: u64,
+    /// Processes the launcher did not start that published on the run's services.
+    pub outsiders: u64,
 }
 
 impl Faults {
@@ -286,6 +299,7 @@ impl Faults {
             + self.lost_samples
             + self.drive_faults
             + self.controller_restarts
+            + self.outsiders
             > 0
     }
 }
@@ -336,13 +350,16 @@ impl RunOutcome {
             skipped_ticks: t("driver").map(|r| r.skipped_ticks).unwrap_or(0),
             drive_faults: self.events.drive_faults,
             controller_restarts: self.restarts.len() as u64,
+            outsiders: self.outsiders.len() as u64,
         }
     }
 
     /// The run's exit code: 0 clean, 1 a process failed (or shared memory was left),
     /// 3 completed with safety events or lost samples.
     pub fn exit_code(&self) -> u8 {
-        if !self.success() || !self.leftover_files.is_empty() {
+        // files kept by an observer still attached are no failure of the run
+        let leaked = !self.leftover_files.is_empty() && self.left_with.is_empty();
+        if !self.success() || leaked {
             1
         } else if self.faults().any() || self.recovered.is_some() {
             3
@@ -390,6 +407,13 @@ fn spawn(
         .arg(out)
         // a dead-man's limit: a child never outlives a lost launcher by long
         .args(["--duration", &format!("{limit_s}")])
+        // hear only the processes this launcher started
+        .args(
+            Hearing::Run {
+                launcher_pid: std::process::id(),
+            }
+            .args(),
+        )
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(err)
@@ -429,6 +453,35 @@ fn read_json<T: serde::de::DeserializeOwned>(p: &Path) -> Option<T> {
     serde_json::from_str(&std::fs::read_to_string(p).ok()?).ok()
 }
 
+impl RunOutcome {
+    /// What the run's processes ignored of the processes the launcher did not start.
+    fn ignored_from_outsiders(&self) -> Option<String> {
+        let counter = |proc_is_controller: bool, name: &str| {
+            self.timing
+                .iter()
+                .find(|r| (r.process == "controller") == proc_is_controller)
+                .map(|r| r.counter(name))
+                .unwrap_or(0)
+        };
+        let mut ignored = Vec::new();
+        let commands = counter(false, "commands_outside_run");
+        if commands > 0 {
+            ignored.push(format!("{commands} commands by the drive"));
+        }
+        let samples = counter(true, "samples_outside_run");
+        if samples > 0 {
+            ignored.push(format!("{samples} sensor samples by the controller"));
+        }
+        if let Some(r) = &self.recorder {
+            let n: u64 = r.streams.iter().map(|s| s.outside_run).sum();
+            if n > 0 {
+                ignored.push(format!("{n} samples by the recorder (not recorded)"));
+            }
+        }
+        (!ignored.is_empty()).then(|| format!("what they sent was ignored: {}", ignored.join(", ")))
+    }
+}
+
 /// Run the process set.
 pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
     let scenario = Scenario::load_or_default(o.config.as_deref())?;
@@ -466,9 +519,10 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
         o, node, &driver, &domain, &cfg_path, &out, duration, &policy,
     );
     // whatever happened: what dead nodes left, and once none is alive the domain's own files
-    let _ = flexhil_wire::domain::clean(&domain);
+    let cleaned = flexhil_wire::domain::clean(&domain);
     let mut outcome = result?;
     outcome.leftover_files = flexhil_wire::domain::files(&domain);
+    outcome.left_with = cleaned.map(|c| c.live).unwrap_or_default();
     Ok(outcome)
 }
 
@@ -566,6 +620,11 @@ fn supervise(
     let sensor = flexhil_wire::ports::subscriber::<SensorSample>(&node, service::SENSOR, 64)?;
     let telemetry =
         flexhil_wire::ports::subscriber::<TelemetrySample>(&node, service::TELEMETRY, 64)?;
+    // who else is in the domain; only the run's own processes' events count
+    let mut watch = outsiders::Watch::new(&node)?;
+    let mut peers = Peers::new(Hearing::Run {
+        launcher_pid: std::process::id(),
+    });
     let limit = duration + 30.0;
     if o.status_line {
         eprintln!("run {domain}: {duration} s, folder {}", out.display());
@@ -587,7 +646,8 @@ fn supervise(
         let t = Instant::now();
         let mut ready = false;
         while t.elapsed() < Duration::from_secs(15) && !o.stop.load(Ordering::Relaxed) {
-            while let Ok(Some(e)) = events.receive() {
+            watch.scan();
+            while let Some(e) = heard(&events, &mut peers) {
                 counts.see(&e);
                 if e.source == source as u32 && e.kind == EventKind::Ready as u32 {
                     ready = true;
@@ -645,7 +705,8 @@ fn supervise(
         && t0.elapsed().as_secs_f64() < duration
     {
         std::thread::sleep(Duration::from_millis(50));
-        while let Ok(Some(e)) = events.receive() {
+        watch.scan();
+        while let Some(e) = heard(&events, &mut peers) {
             counts.see(&e);
         }
         while let Ok(Some(s)) = sensor.receive() {
@@ -726,7 +787,7 @@ fn supervise(
             // action, the controller's watchdog) before they are stopped
             let t = Instant::now();
             while t.elapsed() < watchdog + Duration::from_millis(100) {
-                while let Ok(Some(e)) = events.receive() {
+                while let Some(e) = heard(&events, &mut peers) {
                     counts.see(&e);
                 }
                 std::thread::sleep(Duration::from_millis(10));
@@ -757,10 +818,12 @@ fn supervise(
             died_early: died_early.contains(&name),
         });
     }
-    while let Ok(Some(e)) = events.receive() {
+    while let Some(e) = heard(&events, &mut peers) {
         counts.see(&e);
     }
-    drop((events, sensor, telemetry, node));
+    watch.scan();
+    let (outsiders, observers) = (watch.publishers(), watch.observers());
+    drop((events, sensor, telemetry, watch, node));
     if let Some(e) = ready_error {
         return Err(e);
     }
@@ -812,7 +875,28 @@ fn supervise(
         warnings,
         recording,
         recovered,
+        outsiders,
+        observers,
+        left_with: Vec::new(),
     })
+}
+
+/// The next event from a process of the run (others are skipped: a process the launcher did
+/// not start cannot fake a child's `Ready` or a fault).
+fn heard(
+    events: &iceoryx2::port::subscriber::Subscriber<
+        iceoryx2::prelude::ipc::Service,
+        EventSample,
+        (),
+    >,
+    peers: &mut Peers,
+) -> Option<EventSample> {
+    while let Ok(Some(e)) = events.receive() {
+        if peers.hears(e.origin().value()) {
+            return Some(*e);
+        }
+    }
+    None
 }
 
 impl std::fmt::Display for RunOutcome {
@@ -850,7 +934,7 @@ impl std::fmt::Display for RunOutcome {
             ),
             (
                 faults.commands_foreign,
-                "commands from a second publisher, ignored",
+                "commands from a second controller of the run, ignored",
             ),
             (
                 faults.version_mismatches,
@@ -865,6 +949,17 @@ impl std::fmt::Display for RunOutcome {
             if n > 0 {
                 fault_lines.push(format!("{n} {what}"));
             }
+        }
+        for o in &self.outsiders {
+            let on: Vec<&str> = o.published.iter().copied().collect();
+            fault_lines.push(format!(
+                "a process the run did not start published on {}: {}",
+                on.join(", "),
+                o.name()
+            ));
+        }
+        if !self.outsiders.is_empty() {
+            fault_lines.extend(self.ignored_from_outsiders());
         }
         for r in &self.restarts {
             let ms = |x: Option<f64>| x.map_or("never".to_string(), |v| format!("{v:.0} ms"));
@@ -893,6 +988,15 @@ impl std::fmt::Display for RunOutcome {
         }
         for w in &self.warnings {
             writeln!(f, "warning: {w}")?;
+        }
+        for o in &self.observers {
+            let on: Vec<&str> = o.subscribed.iter().copied().collect();
+            writeln!(
+                f,
+                "observer: {} listened on {} (no effect on the run)",
+                o.name(),
+                on.join(", ")
+            )?;
         }
         writeln!(
             f,
@@ -953,7 +1057,18 @@ impl std::fmt::Display for RunOutcome {
                 self.out.join("run.mcap").display()
             )?;
         }
-        if !self.leftover_files.is_empty() {
+        if !self.leftover_files.is_empty() && !self.left_with.is_empty() {
+            let who: Vec<String> = self.left_with.iter().map(|n| n.to_string()).collect();
+            writeln!(
+                f,
+                "note: {} files of domain {} stay while {} keeps it open; they go when it \
+                 leaves (or `flexhil clean --domain {}` after it)",
+                self.leftover_files.len(),
+                self.domain,
+                who.join(", "),
+                self.domain
+            )?;
+        } else if !self.leftover_files.is_empty() {
             writeln!(f, "warning: shared memory left: {:?}", self.leftover_files)?;
         }
         Ok(())

@@ -18,6 +18,7 @@ pub const WIRE_VERSION: u32 = 2;
 pub mod convert;
 pub mod domain;
 pub mod meaning;
+pub mod peers;
 pub mod ports;
 
 pub use domain::{domain_config, domain_files, domain_prefix, remove_domain_files, DomainError};

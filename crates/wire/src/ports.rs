@@ -299,6 +299,7 @@ pub struct Events {
     publisher: Publisher<ipc::Service, EventSample, ()>,
     source: Source,
     seq: u64,
+    failures: u64,
 }
 
 impl Events {
@@ -308,6 +309,7 @@ impl Events {
             publisher: publisher(node, crate::service::EVENTS)?,
             source,
             seq: 0,
+            failures: 0,
         })
     }
 
@@ -324,6 +326,13 @@ impl Events {
             t_mono_ns: flexhil_rt::now_ns(),
             value,
         };
-        let _ = send(&self.publisher, e);
+        if send(&self.publisher, e).is_err() {
+            self.failures += 1;
+        }
+    }
+
+    /// Events that could not be sent (best effort: counted, not retried).
+    pub fn failures(&self) -> u64 {
+        self.failures
     }
 }

@@ -1,0 +1,335 @@
+//! Processes the launcher did not start, in a run's domain: a commander that answers every
+//! sensor sample faster than the controller (at start-up, during a stalled controller, in the
+//! restart race), a second sensor publisher with fakes, a passive observer. Only the run's own
+//! processes drive the arm, the controller hears only the run's driver, every outsider that
+//! publishes is named in the summary with its pid, and an observer changes nothing.
+
+use crate::common::*;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// The rogue test double (`crates/wire/examples/rogue.rs`) in domain `d`.
+fn rogue(d: &str, args: &[&str]) -> Child {
+    Command::new(example("rogue"))
+        .args(["--domain", d])
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the rogue starts")
+}
+
+fn stop(c: Child) -> String {
+    // SAFETY: signalling our own child.
+    unsafe { libc::kill(c.id() as i32, libc::SIGTERM) };
+    let o = c.wait_with_output().unwrap();
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// The pid of the run's process whose argv[0] ends with `/name`.
+fn child_pid(d: &str, name: &str) -> i32 {
+    let t = Instant::now();
+    loop {
+        let found = processes_with(d).into_iter().find(|p| {
+            std::fs::read(format!("/proc/{p}/cmdline"))
+                .map(|c| {
+                    let argv0 = c.split(|b| *b == 0).next().unwrap_or_default();
+                    argv0.ends_with(format!("/{name}").as_bytes())
+                })
+                .unwrap_or(false)
+        });
+        if let Some(p) = found {
+            return p as i32;
+        }
+        assert!(t.elapsed() < Duration::from_secs(20), "no {name} of {d}");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+fn signal(pid: i32, sig: i32) {
+    // SAFETY: signalling a process of the run under test.
+    unsafe { libc::kill(pid, sig) };
+}
+
+/// The default scenario with the safe action holding the last torque (a stall then keeps
+/// pressing, so the force may be asserted throughout) and `extra` replacements.
+fn scenario(dir: &Path, extra: &[(&str, &str)]) -> PathBuf {
+    let mut text = std::fs::read_to_string(root().join("config/default.toml"))
+        .unwrap()
+        .replace(
+            "safe_action = \"zero-torque\"",
+            "safe_action = \"hold-last\"",
+        );
+    for (a, b) in extra {
+        assert!(text.contains(a), "{a} not in the default scenario");
+        text = text.replace(a, b);
+    }
+    let p = dir.join("scenario.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// The contact force of the ground truth from `from_s` on (the run's t), min and max, N.
+fn force_band(out: &Path, from_s: f64) -> (f64, f64, usize) {
+    let truth = flexhil_recording::messages(&out.join("run.mcap"), "flexhil/truth").unwrap();
+    let f = |v: &Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    truth
+        .iter()
+        .filter(|t| f(t, "t_s") >= from_s)
+        .map(|t| f(t, "contact_force_n"))
+        .fold((f64::INFINITY, f64::NEG_INFINITY, 0), |(lo, hi, n), x| {
+            (lo.min(x), hi.max(x), n + 1)
+        })
+}
+
+/// What every rogue run must show: the arm pressed at f_d = 10 N within 0.5 N all along, the
+/// rogue named with its pid among the faults (exit 3), no process failed, nothing left.
+fn assert_contained(o: &std::process::Output, out: &Path, d: &str, rogue_pid: u32) -> String {
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert_eq!(assert_completed(o), 3, "{stdout}");
+    assert!(
+        stdout.contains(&format!("pid {rogue_pid} ")),
+        "the rogue (pid {rogue_pid}) is not named:\n{stdout}"
+    );
+    assert!(
+        stdout.contains("a process the run did not start published on flexhil/command"),
+        "{stdout}"
+    );
+    let (lo, hi, n) = force_band(out, 0.02);
+    eprintln!("f_n over {n} ticks from t = 0.02 s: [{lo:.4}, {hi:.4}] N");
+    assert!(n > 1000, "{n} ticks");
+    assert!(
+        (lo - 10.0).abs() < 0.5 && (hi - 10.0).abs() < 0.5,
+        "f_n left 10 ± 0.5 N: [{lo}, {hi}] N\n{stdout}"
+    );
+    let t = report(out, "timing-driver.json");
+    let outside = counter(&t, "commands_outside_run");
+    eprintln!("commands from outside the run ignored: {outside}");
+    assert!(outside > 100, "{t}");
+    assert_eq!(counter(&t, "commands_refused"), 0);
+    // the rogue was still attached when the run ended: its files stayed, and the summary said
+    // by whom; once it is gone (killed: a dead node) `clean` removes everything
+    assert!(
+        stdout.contains(&format!("stay while pid {rogue_pid} ")),
+        "{stdout}"
+    );
+    flexhil_wire::domain::clean(d).unwrap();
+    assert!(shm_files(d).is_empty(), "left: {:?}", shm_files(d));
+    stdout
+}
+
+#[test]
+fn a_rogue_commander_racing_the_controller_at_start_up_never_drives_the_arm() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let d = domain("rgstart");
+    let cfg = scenario(dir.path(), &[]);
+    let run = spawn_run(
+        &["--config", cfg.to_str().unwrap(), "--duration", "3"],
+        &d,
+        &out,
+    );
+    // join as soon as the launcher holds the domain: before the driver, the clock, starts
+    let t = Instant::now();
+    while flexhil_wire::domain::live_nodes(&d)
+        .map(|n| n.is_empty())
+        .unwrap_or(true)
+    {
+        assert!(t.elapsed() < Duration::from_secs(20), "no run in {d}");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let r = rogue(&d, &["--commands", "5,-5", "--poll-us", "10"]);
+    let pid = r.id();
+    let o = run.wait_with_output().unwrap();
+    eprintln!("{}", stop(r));
+    let stdout = assert_contained(&o, &out, &d, pid);
+    eprintln!("{stdout}");
+}
+
+#[test]
+fn a_rogue_commander_cannot_take_over_a_stalled_controller() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let d = domain("rgstall");
+    let cfg = scenario(dir.path(), &[]);
+    let run = spawn_run(
+        &["--config", cfg.to_str().unwrap(), "--duration", "4"],
+        &d,
+        &out,
+    );
+    let controller = child_pid(&d, "controller");
+    child_pid(&d, "plant-emulator");
+    std::thread::sleep(Duration::from_millis(1200));
+    let r = rogue(&d, &["--commands", "5,-5", "--poll-us", "10"]);
+    let pid = r.id();
+    std::thread::sleep(Duration::from_millis(500));
+    signal(controller, libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(200));
+    signal(controller, libc::SIGCONT);
+    let o = run.wait_with_output().unwrap();
+    eprintln!("{}", stop(r));
+    let stdout = assert_contained(&o, &out, &d, pid);
+    assert!(stdout.contains("safe-action engagements"), "{stdout}");
+    let t = report(&out, "timing-driver.json");
+    assert_eq!(counter(&t, "controller_takeovers"), 0, "{t}");
+}
+
+#[test]
+fn a_rogue_commander_loses_the_restart_race_to_the_restarted_controller() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let d = domain("rgrestart");
+    let cfg = scenario(
+        dir.path(),
+        &[
+            ("\ncontroller = false", "\ncontroller = true"),
+            ("checkpoint_ms = 1000", "checkpoint_ms = 200"),
+        ],
+    );
+    let run = spawn_run(
+        &["--config", cfg.to_str().unwrap(), "--duration", "4"],
+        &d,
+        &out,
+    );
+    let controller = child_pid(&d, "controller");
+    child_pid(&d, "plant-emulator");
+    std::thread::sleep(Duration::from_millis(1200));
+    let r = rogue(&d, &["--commands", "5,-5", "--poll-us", "10"]);
+    let pid = r.id();
+    std::thread::sleep(Duration::from_millis(500));
+    signal(controller, libc::SIGKILL);
+    let o = run.wait_with_output().unwrap();
+    eprintln!("{}", stop(r));
+    let stdout = assert_contained(&o, &out, &d, pid);
+    assert!(stdout.contains("was restarted"), "{stdout}");
+    let t = report(&out, "timing-driver.json");
+    assert_eq!(counter(&t, "controller_takeovers"), 1, "{t}");
+}
+
+#[test]
+fn the_controller_answers_only_the_runs_driver_not_a_second_sensor_publisher() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let d = domain("rgsensor");
+    let cfg = scenario(dir.path(), &[]);
+    let run = spawn_run(
+        &["--config", cfg.to_str().unwrap(), "--duration", "3"],
+        &d,
+        &out,
+    );
+    child_pid(&d, "plant-emulator");
+    std::thread::sleep(Duration::from_millis(600));
+    // three more publishers of flexhil/sensor (the service allows four): copies of every real
+    // sample, plausible but wrong, NaN, and 1e200, each with a ring of the doorbell
+    let rogues: Vec<Child> = ["plausible", "nan", "huge"]
+        .iter()
+        .map(|k| rogue(&d, &["--sensor", k]))
+        .collect();
+    let pids: Vec<u32> = rogues.iter().map(|r| r.id()).collect();
+    let o = run.wait_with_output().unwrap();
+    for r in rogues {
+        eprintln!("{}", stop(r));
+    }
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    eprintln!("{stdout}");
+    assert_eq!(assert_completed(&o), 3, "{stdout}");
+    for p in &pids {
+        assert!(
+            stdout.contains(&format!(
+                "a process the run did not start published on flexhil/sensor, flexhil/sensor/ready: pid {p} "
+            )),
+            "pid {p} not named:\n{stdout}"
+        );
+    }
+    let c = report(&out, "timing-controller.json");
+    let outside = counter(&c, "samples_outside_run");
+    let steps = c["ticks"].as_u64().unwrap();
+    let drv = report(&out, "timing-driver.json");
+    let published = counter(&drv, "samples_published");
+    eprintln!("controller: {steps} answers, {published} real samples, {outside} fakes dropped");
+    assert!(outside > 1000, "{c}");
+    assert!(
+        steps <= published,
+        "{steps} answers for {published} samples"
+    );
+    // the controller's own estimate of the force, and the real one, never left f_d
+    let tel = flexhil_recording::messages(&out.join("run.mcap"), "flexhil/telemetry").unwrap();
+    let est: Vec<f64> = tel
+        .iter()
+        .filter(|t| t["t_mono_ns"].as_u64().is_some())
+        .filter_map(|t| t["force_estimate_n"].as_f64())
+        .collect();
+    let (lo, hi) = est
+        .iter()
+        .skip(100)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    eprintln!("controller's f_n estimate after its first 100 answers: [{lo:.3}, {hi:.3}] N");
+    assert!(lo > 9.5 && hi < 10.5, "[{lo}, {hi}]");
+    let (lo, hi, _) = force_band(&out, 0.02);
+    assert!(
+        (lo - 10.0).abs() < 0.5 && (hi - 10.0).abs() < 0.5,
+        "[{lo}, {hi}]"
+    );
+    // the recording holds the run's samples only
+    let sensor = flexhil_recording::messages(&out.join("run.mcap"), "flexhil/sensor").unwrap();
+    assert_eq!(sensor.len() as u64, published);
+    flexhil_wire::domain::clean(&d).unwrap();
+    assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
+}
+
+#[test]
+fn a_passive_observer_still_attached_at_the_end_changes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let d = domain("rgobs");
+    let run = spawn_run(&["--duration", "2", "--no-rt"], &d, &out);
+    child_pid(&d, "plant-emulator");
+    let r = rogue(&d, &["--observe"]);
+    let pid = r.id();
+    let o = run.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    eprintln!("{stdout}");
+    // the run's own result (0, or 3 if the machine stalled): never "a process failed"
+    let code = assert_completed(&o);
+    assert!(
+        !stdout.contains("did not start published"),
+        "an observer is no fault: {stdout}"
+    );
+    assert!(
+        stdout.contains(&format!("observer: pid {pid} ")),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains(&format!("stay while pid {pid} ")),
+        "{stdout}"
+    );
+    assert!(
+        !shm_files(&d).is_empty(),
+        "the observer's domain vanished under it"
+    );
+    eprintln!("{}", stop(r));
+    flexhil_wire::domain::clean(&d).unwrap();
+    assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
+    eprintln!("exit code {code} with an observer attached");
+}
+
+#[test]
+fn a_process_not_told_whom_to_hear_refuses_to_start() {
+    for exe in ["plant-emulator", "controller", "recorder"] {
+        let o = Command::new(bin(exe))
+            .args(["--domain", &domain("rgwho"), "--duration", "0.2", "--no-rt"])
+            .current_dir(root())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{exe}: {err}");
+        assert!(
+            err.contains("say whom to hear: --launcher-pid PID") && err.contains("--standalone"),
+            "{exe}: {err}"
+        );
+    }
+}
