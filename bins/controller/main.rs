@@ -26,7 +26,7 @@ fn main() -> ExitCode {
     let (args, _rt) = match prepare(&cli.process, Role::Controller) {
         Ok(x) => x,
         Err(e) => {
-            eprintln!("controller: error: {e}");
+            flexhil_rt::errln!("controller: error: {e}");
             return e.exit_code();
         }
     };
@@ -34,7 +34,7 @@ fn main() -> ExitCode {
         match flexhil_hil::controller::build(&args.scenario, cli.load_weights.as_deref()) {
             Ok(c) => c,
             Err(e) => {
-                eprintln!("controller: error: {e}");
+                flexhil_rt::errln!("controller: error: {e}");
                 return ExitCode::from(2);
             }
         };
@@ -43,11 +43,11 @@ fn main() -> ExitCode {
     let _ = flexhil_wire::domain::clean(&args.domain);
     match result {
         Ok(r) => {
-            eprintln!("controller: {} steps", r.ticks);
+            flexhil_rt::errln!("controller: {} steps", r.ticks);
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("controller: error: {e}");
+            flexhil_rt::errln!("controller: error: {e}");
             ExitCode::from(1)
         }
     }

@@ -402,11 +402,11 @@ fn jitter(
     no_rt: bool,
 ) -> anyhow::Result<ExitCode> {
     if !(seconds.is_finite() && (0.5..=3600.0).contains(&seconds)) {
-        eprintln!("error: --seconds {seconds}: allowed: 0.5 to 3600");
+        flexhil_rt::errln!("error: --seconds {seconds}: allowed: 0.5 to 3600");
         return Ok(ExitCode::from(2));
     }
     if !(1..=100).contains(&rounds) {
-        eprintln!("error: --rounds {rounds}: allowed: 1 to 100");
+        flexhil_rt::errln!("error: --rounds {rounds}: allowed: 1 to 100");
         return Ok(ExitCode::from(2));
     }
     let stop = Arc::new(AtomicBool::new(false));
@@ -425,7 +425,7 @@ fn jitter(
         stop,
     };
     if flexhil_jitter::cyclictest::find().is_none() {
-        eprintln!("warning: {}", flexhil_jitter::cyclictest::INSTALL);
+        flexhil_rt::errln!("warning: {}", flexhil_jitter::cyclictest::INSTALL);
     }
     let bar = indicatif::ProgressBar::new(1);
     bar.set_style(
@@ -446,14 +446,14 @@ fn jitter(
         Err(
             e @ (flexhil_jitter::JitterError::Config(_) | flexhil_jitter::JitterError::Rate(_)),
         ) => {
-            eprintln!("error: {e}");
+            flexhil_rt::errln!("error: {e}");
             return Ok(ExitCode::from(2));
         }
         Err(e) => return Err(e.into()),
     };
-    println!("{}", j.markdown());
+    flexhil_rt::outln!("{}", j.markdown());
     for f in j.write(&o.out)? {
-        println!("{}", f.display());
+        flexhil_rt::outln!("{}", f.display());
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -497,7 +497,7 @@ fn run(
     let driver: Option<Vec<String>> =
         driver.map(|d| d.split_whitespace().map(String::from).collect());
     if driver.as_ref().is_some_and(|d| d.is_empty()) {
-        eprintln!("error: --driver \"\": allowed: a program and its arguments");
+        flexhil_rt::errln!("error: --driver \"\": allowed: a program and its arguments");
         return Ok(ExitCode::from(2));
     }
     if let Some(Err(code)) = duration.map(checked_duration) {
@@ -521,11 +521,11 @@ fn run(
     };
     match flexhil_launcher::run(&opts) {
         Ok(o) => {
-            println!("{o}");
+            flexhil_rt::outln!("{o}");
             Ok(ExitCode::from(o.exit_code()))
         }
         Err(e) => {
-            eprintln!("error: {e}");
+            flexhil_rt::errln!("error: {e}");
             Ok(ExitCode::from(e.exit_code()))
         }
     }
@@ -539,21 +539,21 @@ fn check_driver(
     max_p99_periods: f64,
 ) -> anyhow::Result<ExitCode> {
     if !(max_p99_periods.is_finite() && (1.0..=1000.0).contains(&max_p99_periods)) {
-        eprintln!("error: --max-p99-periods {max_p99_periods}: allowed: 1 to 1000");
+        flexhil_rt::errln!("error: --max-p99-periods {max_p99_periods}: allowed: 1 to 1000");
         return Ok(ExitCode::from(2));
     }
     if !(seconds.is_finite() && seconds > 0.0 && seconds <= 3600.0) {
-        eprintln!("error: --seconds {seconds}: allowed: more than 0 and at most 3600");
+        flexhil_rt::errln!("error: --seconds {seconds}: allowed: more than 0 and at most 3600");
         return Ok(ExitCode::from(2));
     }
     if let Err(e) = flexhil_wire::domain_prefix(&domain) {
-        eprintln!("error: {e}");
+        flexhil_rt::errln!("error: {e}");
         return Ok(ExitCode::from(2));
     }
     let settings = match flexhil_driver::cli::DriverSettings::load(config.as_deref()) {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("error: {e}");
+            flexhil_rt::errln!("error: {e}");
             return Ok(ExitCode::from(2));
         }
     };
@@ -566,7 +566,7 @@ fn check_driver(
     };
     match flexhil_conformance::check(&o) {
         Ok(r) => {
-            println!("{r}");
+            flexhil_rt::outln!("{r}");
             Ok(if r.passed() {
                 ExitCode::SUCCESS
             } else {
@@ -574,7 +574,7 @@ fn check_driver(
             })
         }
         Err(e) => {
-            eprintln!("error: {e}");
+            flexhil_rt::errln!("error: {e}");
             Ok(ExitCode::from(1))
         }
     }

@@ -30,14 +30,14 @@ fn main() -> ExitCode {
     let scenario = match Scenario::load_or_default(cli.driver.config.as_deref()) {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("plant-emulator: error: {e}");
+            flexhil_rt::errln!("plant-emulator: error: {e}");
             return ExitCode::from(2);
         }
     };
     let (options, _rt) = match prepare(&cli.driver) {
         Ok(x) => x,
         Err(e) => {
-            eprintln!("plant-emulator: error: {e}");
+            flexhil_rt::errln!("plant-emulator: error: {e}");
             return e.exit_code();
         }
     };
@@ -45,7 +45,7 @@ fn main() -> ExitCode {
         return match flexhil_driver::run_driver(&options, &mut flexhil_driver::null::NullDrive) {
             Ok(_) => ExitCode::SUCCESS,
             Err(e) => {
-                eprintln!("plant-emulator: error: {e}");
+                flexhil_rt::errln!("plant-emulator: error: {e}");
                 ExitCode::from(1)
             }
         };
@@ -53,20 +53,20 @@ fn main() -> ExitCode {
     let mut arm = match EmulatedArm::from_scenario(&scenario) {
         Ok(a) => a,
         Err(e) => {
-            eprintln!("plant-emulator: error: building the arm: {e}");
+            flexhil_rt::errln!("plant-emulator: error: building the arm: {e}");
             return ExitCode::from(2);
         }
     };
     match flexhil_driver::run_driver(&options, &mut arm) {
         Ok(r) => {
-            eprintln!(
+            flexhil_rt::errln!(
                 "plant-emulator: {} ticks, {} deadline misses, {} skipped",
                 r.ticks, r.deadline_misses, r.skipped_ticks
             );
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("plant-emulator: error: {e}");
+            flexhil_rt::errln!("plant-emulator: error: {e}");
             ExitCode::from(1)
         }
     }

@@ -21,7 +21,7 @@ fn main() -> ExitCode {
     let (args, _rt) = match prepare(&cli.process, Role::Recorder) {
         Ok(x) => x,
         Err(e) => {
-            eprintln!("recorder: error: {e}");
+            flexhil_rt::errln!("recorder: error: {e}");
             return e.exit_code();
         }
     };
@@ -30,11 +30,11 @@ fn main() -> ExitCode {
     let _ = flexhil_wire::domain::clean(&args.domain);
     match result {
         Ok((r, _)) => {
-            eprintln!("recorder: {} samples lost", r.total_gaps);
+            flexhil_rt::errln!("recorder: {} samples lost", r.total_gaps);
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("recorder: error: {e}");
+            flexhil_rt::errln!("recorder: error: {e}");
             ExitCode::from(1)
         }
     }

@@ -6,6 +6,7 @@ mod bench_jitter;
 mod cli;
 mod common;
 mod driver_contract;
+mod hardening;
 mod faults;
 mod hil_lifecycle;
 mod hil_parallel;

@@ -232,7 +232,7 @@ pub fn prepare(cli: &DriverCli) -> Result<(DriverOptions, flexhil_rt::RtGuard), 
     }
     let s = DriverSettings::load(cli.config.as_deref())?;
     if let Some(dir) = &cli.out {
-        std::fs::create_dir_all(dir).map_err(|source| StartError::Read {
+        flexhil_rt::make_private_dir(dir).map_err(|source| StartError::Read {
             path: dir.clone(),
             source,
         })?;

@@ -107,7 +107,7 @@ pub fn prepare(
     let s2 = stop.clone();
     ctrlc::set_handler(move || s2.store(true, Ordering::Relaxed))?;
     if let Some(dir) = &cli.out {
-        std::fs::create_dir_all(dir)
+        flexhil_rt::make_private_dir(dir)
             .map_err(|e| StartError::Usage(format!("--out {}: {e}", dir.display())))?;
     }
     let rt = match role {

@@ -495,11 +495,22 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
     if out.join("config.toml").exists() {
         return Err(LaunchError::RunFolderUsed(out));
     }
-    let node = claim_domain(&domain)?;
-    std::fs::create_dir_all(&out).map_err(|source| LaunchError::OutDir {
+    // the folder first (a bad --out creates nothing, not even the domain's files), owner-only
+    let created = flexhil_rt::make_private_dir(&out).map_err(|source| LaunchError::OutDir {
         path: out.clone(),
         source,
     })?;
+    let node = match claim_domain(&domain) {
+        Ok(n) => n,
+        Err(e) => {
+            // a refused run leaves nothing: the folder it made, what its own node left
+            if let Some(top) = created {
+                let _ = std::fs::remove_dir_all(top);
+            }
+            let _ = flexhil_wire::domain::clean(&domain);
+            return Err(e);
+        }
+    };
     let cfg_path = out.join("config.toml");
     std::fs::write(&cfg_path, scenario.to_toml()).map_err(|source| LaunchError::Io {
         path: cfg_path.clone(),
@@ -536,6 +547,8 @@ fn claim_domain(
         domain: domain.to_string(),
         nodes,
     };
+    // another user's shared memory or iceoryx2 folder: refused before anything is touched
+    flexhil_wire::domain::check_owner(domain)?;
     let live = flexhil_wire::domain::live_nodes(domain)?;
     if !live.is_empty() {
         return Err(in_use(live));
@@ -627,7 +640,7 @@ fn supervise(
     });
     let limit = duration + 30.0;
     if o.status_line {
-        eprintln!("run {domain}: {duration} s, folder {}", out.display());
+        flexhil_rt::errln!("run {domain}: {duration} s, folder {}", out.display());
     }
     let mut children: Vec<(&'static str, Child)> = Vec::new();
     let mut counts = EventCounts::default();
@@ -686,7 +699,7 @@ fn supervise(
         warnings.extend(warnings_of(name, &out.join(format!("{name}.log"))));
     }
     for w in &warnings {
-        eprintln!("warning: {w}");
+        flexhil_rt::errln!("warning: {w}");
     }
 
     let bar = if o.status_line && ready_error.is_none() {
@@ -767,7 +780,7 @@ fn supervise(
                 );
                 match &bar {
                     Some(b) => b.println(&msg),
-                    None => eprintln!("{msg}"),
+                    None => flexhil_rt::errln!("{msg}"),
                 }
             }
         }
@@ -780,7 +793,7 @@ fn supervise(
             );
             match &bar {
                 Some(b) => b.println(&msg),
-                None => eprintln!("{msg}"),
+                None => flexhil_rt::errln!("{msg}"),
             }
         } else if died_early.iter().any(|n| *n != "recorder") {
             // let the survivors react as they would without a launcher (the drive's safe

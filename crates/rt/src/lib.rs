@@ -92,7 +92,7 @@ pub fn apply(o: &RtOptions) -> Result<RtGuard, RtRefused> {
             Ok(()) => Ok(()),
             Err(e) if o.strict => Err(e),
             Err(e) => {
-                eprintln!("warning: {e} (continuing without it; use strict mode to fail)");
+                crate::errln!("warning: {e} (continuing without it; use strict mode to fail)");
                 g.refused.push(e);
                 Ok(())
             }
@@ -144,6 +144,55 @@ pub fn apply(o: &RtOptions) -> Result<RtGuard, RtRefused> {
         }
     }
     Ok(g)
+}
+
+/// Files and folders this process creates from now on are its owner's alone (umask 077; the
+/// children it starts inherit it): a run folder, its logs, reports and recording.
+pub fn owner_only() {
+    // SAFETY: umask has no preconditions.
+    unsafe { libc::umask(0o077) };
+}
+
+/// Make the folder `dir` and its missing parents, owner-only (0700); returns the topmost
+/// folder it created (`None`: `dir` existed, and keeps its mode), which a caller that fails
+/// later removes to leave nothing behind.
+pub fn make_private_dir(dir: &std::path::Path) -> std::io::Result<Option<std::path::PathBuf>> {
+    use std::os::unix::fs::DirBuilderExt;
+    owner_only();
+    let mut top = None;
+    let mut p = dir;
+    while !p.as_os_str().is_empty() && std::fs::symlink_metadata(p).is_err() {
+        top = Some(p.to_path_buf());
+        match p.parent() {
+            Some(q) => p = q,
+            None => break,
+        }
+    }
+    std::fs::DirBuilder::new()
+        .recursive(true)
+        .mode(0o700)
+        .create(dir)?;
+    Ok(top)
+}
+
+/// `println!` that never panics: a closed pipe or a full disk loses the line, not the
+/// process (a supervisor's summary, a child's log in the run folder).
+#[macro_export]
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        use ::std::io::Write as _;
+        let _ = writeln!(::std::io::stdout(), $($t)*);
+    }};
+}
+
+/// `eprintln!` that never panics: a child's stderr is its log file in the run folder, and a
+/// full disk must not turn a failed log line into a crash.
+#[macro_export]
+macro_rules! errln {
+    ($($t:tt)*) => {{
+        use ::std::io::Write as _;
+        let _ = writeln!(::std::io::stderr(), $($t)*);
+    }};
 }
 
 /// Give `SIGPIPE` back its default action (end the process quietly), which Rust's runtime

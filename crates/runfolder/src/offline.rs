@@ -65,7 +65,8 @@ pub fn write_offline(
     weights: Option<&Path>,
     mut progress: impl FnMut(u64, u64),
 ) -> Result<OfflineRun, RunFolderError> {
-    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    // owner-only, as a HIL run folder
+    flexhil_rt::make_private_dir(dir).map_err(io(dir))?;
     let config = dir.join(files::CONFIG);
     if config.exists() {
         return Err(RunFolderError::Used {

@@ -36,6 +36,20 @@ pub enum DomainError {
         /// The caller's effective uid.
         own_uid: u32,
     },
+    /// iceoryx2's root folder (its services, nodes, sockets) belongs to another user, who
+    /// could watch and remove a run's files unseen.
+    #[error(
+        "{path} belongs to uid {owner_uid}, not to you (uid {own_uid}): iceoryx2's folder of \
+         services and nodes must be yours; remove it (as its owner or root) and run again"
+    )]
+    RootNotOwned {
+        /// The folder.
+        path: PathBuf,
+        /// Its owner.
+        owner_uid: u32,
+        /// The caller's effective uid.
+        own_uid: u32,
+    },
     /// iceoryx2 could not list the domain's nodes.
     #[error("domain {domain}: listing its nodes: {source:?}")]
     List {
@@ -181,7 +195,28 @@ pub fn files(domain: &str) -> Vec<PathBuf> {
 
 /// iceoryx2's root folder (sockets, `services/`, `nodes/<id>/`).
 fn root_dir() -> PathBuf {
+    // without the trailing slash, for messages
     PathBuf::from(Config::default().global.root_path().to_string())
+        .components()
+        .collect()
+}
+
+/// Whether the file `name` is one of the domain whose prefix is `prefix`, exactly: the prefix
+/// of domain `a` (`flexhil_a_`) is also the start of every file of a domain `a_b`, so what
+/// follows it must be an iceoryx2 name: a 40-digit hex hash (`<hash>.service`,
+/// `<hash>_<id>.data`, …), or a number or `node` followed by a dot (`<id>.port_tag`,
+/// `<id>.event`, `node.details`, `<id>.node_monitor`). A domain's own name cannot start like
+/// that after another's prefix (it is at most 32 characters, and `x_<digits>.` or `x_node.`
+/// would need the `x` part to be empty).
+pub fn of_domain(name: &str, prefix: &str) -> bool {
+    let Some(rest) = name.strip_prefix(prefix) else {
+        return false;
+    };
+    let end = rest.find(['_', '.']).unwrap_or(rest.len());
+    let (seg, next) = (&rest[..end], rest[end..].chars().next());
+    let hash = seg.len() == 40 && seg.bytes().all(|b| b.is_ascii_hexdigit());
+    let id = !seg.is_empty() && seg.bytes().all(|b| b.is_ascii_digit()) && next == Some('.');
+    hash || id || (seg == "node" && next == Some('.'))
 }
 
 fn matching(dir: &Path, prefix: &str, out: &mut Vec<PathBuf>) {
@@ -190,7 +225,7 @@ fn matching(dir: &Path, prefix: &str, out: &mut Vec<PathBuf>) {
     };
     for e in entries.flatten() {
         let is_file = e.file_type().is_ok_and(|t| !t.is_dir());
-        if is_file && e.file_name().to_string_lossy().starts_with(prefix) {
+        if is_file && of_domain(&e.file_name().to_string_lossy(), prefix) {
             out.push(e.path());
         }
     }
@@ -202,6 +237,8 @@ fn files_with_prefix(prefix: &str) -> Vec<PathBuf> {
     matching(Path::new("/dev/shm"), prefix, &mut out);
     matching(&root, prefix, &mut out);
     matching(&root.join("services"), prefix, &mut out);
+    // the node monitors lie in nodes/ itself, the details and tags in nodes/<id>/
+    matching(&root.join("nodes"), prefix, &mut out);
     if let Ok(nodes) = std::fs::read_dir(root.join("nodes")) {
         for n in nodes.flatten() {
             matching(&n.path(), prefix, &mut out);
@@ -220,9 +257,30 @@ fn remove_empty_node_dirs() {
     }
 }
 
-/// Refuse a domain whose shared memory another user created.
+/// Refuse an iceoryx2 root folder (or its `services/`, `nodes/`) that another user made:
+/// whoever owns it can read and remove every run's service and node files.
+pub fn check_root(root: &Path) -> Result<(), DomainError> {
+    // SAFETY: geteuid has no preconditions.
+    let own_uid = unsafe { libc::geteuid() };
+    for path in [root.to_path_buf(), root.join("services"), root.join("nodes")] {
+        if let Ok(m) = std::fs::symlink_metadata(&path) {
+            if m.uid() != own_uid {
+                return Err(DomainError::RootNotOwned {
+                    path,
+                    owner_uid: m.uid(),
+                    own_uid,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Refuse a domain whose shared memory another user created, or whose iceoryx2 root folder
+/// belongs to another user.
 pub fn check_owner(domain: &str) -> Result<(), DomainError> {
     let prefix = domain_prefix(domain)?;
+    check_root(&root_dir())?;
     // SAFETY: geteuid has no preconditions.
     let own_uid = unsafe { libc::geteuid() };
     let mut shm = Vec::new();
@@ -339,6 +397,22 @@ mod tests {
         assert!(e.contains("pick another --domain"), "{e}");
         std::fs::remove_file(&planted).unwrap();
         assert!(files(&d).is_empty());
+    }
+
+    #[test]
+    fn a_root_folder_of_another_user_is_refused_naming_its_owner() {
+        // SAFETY: geteuid has no preconditions.
+        if unsafe { libc::geteuid() } != 0 {
+            eprintln!("SKIPPED: needs root to make a folder owned by another user");
+            return;
+        }
+        let root = std::env::temp_dir().join(format!("flexhil-root-{}", std::process::id()));
+        std::fs::create_dir_all(root.join("services")).unwrap();
+        check_root(&root).unwrap();
+        std::os::unix::fs::chown(root.join("services"), Some(65534), Some(65534)).unwrap();
+        let e = check_root(&root).unwrap_err().to_string();
+        assert!(e.contains("services belongs to uid 65534"), "{e}");
+        std::fs::remove_dir_all(&root).unwrap();
     }
 
     #[test]

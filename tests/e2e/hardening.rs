@@ -1,0 +1,157 @@
+//! An unlucky user's runs: domain names that are prefixes of each other, run folders and the
+//! files in them, a closed pipe, absurd durations, a failing child's reason, a missing
+//! driver program, a spinning controller with no driver, a full disk.
+
+use crate::common::*;
+use std::os::unix::fs::PermissionsExt;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn stdout(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn a_domain_beside_a_live_domain_it_prefixes_is_cleaned_and_run_without_touching_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = domain("pfx");
+    let a_b = format!("{a}_b");
+    let live = spawn_run(&["--duration", "4", "--no-rt"], &a_b, &dir.path().join("ab"));
+    let t = Instant::now();
+    while shm_files(&a_b).len() < 20 && t.elapsed() < Duration::from_secs(20) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let before = shm_files(&a_b);
+    assert!(before.len() >= 20, "{before:?}");
+    // `clean` of the shorter name, and a whole run in it, beside the live one
+    let c = flexhil(&["clean", "--domain", &a]);
+    assert_eq!(c.status.code(), Some(0), "{}", stderr(&c));
+    assert!(stdout(&c).contains("0 files removed"), "{}", stdout(&c));
+    let r = flexhil_run(&[
+        "--duration",
+        "1",
+        "--no-rt",
+        "--domain",
+        &a,
+        "--out",
+        dir.path().join("a").to_str().unwrap(),
+    ]);
+    assert_completed(&r);
+    let after = shm_files(&a_b);
+    let gone: Vec<_> = before.iter().filter(|f| !after.contains(f)).collect();
+    assert!(gone.is_empty(), "files of the live {a_b} removed: {gone:?}");
+    let o = live.wait_with_output().unwrap();
+    assert_completed(&o);
+    assert!(shm_files(&a).is_empty() && shm_files(&a_b).is_empty());
+}
+
+#[test]
+fn a_run_piped_into_a_closed_reader_exits_with_the_runs_code() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = Command::new(bin("flexhil"))
+        .args(["run", "--duration", "1", "--no-rt", "--domain", &domain("pipe")])
+        .arg("--out")
+        .arg(dir.path().join("run"))
+        .current_dir(root())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // `flexhil run … | true`: the reader is gone before the summary is written
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    let err = stderr(&o);
+    assert!(!err.contains("panicked"), "{err}");
+    let code = o.status.code();
+    assert!(
+        matches!(code, Some(0) | Some(3)),
+        "the run's code, not a panic's: {code:?}\n{err}"
+    );
+}
+
+#[test]
+fn run_folders_and_their_files_are_the_owners_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let o = flexhil_run(&[
+        "--duration",
+        "1",
+        "--no-rt",
+        "--domain",
+        &domain("perm"),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_completed(&o);
+    let sim = dir.path().join("sim");
+    let s = flexhil(&["sim", "--duration", "0.2", "--out", sim.to_str().unwrap()]);
+    assert!(s.status.success(), "{}", stderr(&s));
+    for folder in [&out, &sim] {
+        let mode = std::fs::metadata(folder).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode, 0o700, "{} is mode {mode:o}", folder.display());
+        let mut n = 0;
+        for e in std::fs::read_dir(folder).unwrap().flatten() {
+            let mode = e.metadata().unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode & 0o077, 0, "{} is mode {mode:o}", e.path().display());
+            n += 1;
+        }
+        assert!(n >= 4, "{n} files in {}", folder.display());
+    }
+}
+
+#[test]
+fn a_bad_out_is_refused_and_leaves_nothing_behind() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "not a folder").unwrap();
+    let d = domain("badout");
+    let o = flexhil_run(&[
+        "--duration",
+        "1",
+        "--no-rt",
+        "--domain",
+        &d,
+        "--out",
+        file.join("run").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("cannot make the run folder"), "{}", stderr(&o));
+    assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
+}
+
+#[test]
+fn an_iceoryx2_root_folder_made_by_another_user_is_refused() {
+    // SAFETY: geteuid has no preconditions.
+    if unsafe { libc::geteuid() } != 0 {
+        eprintln!("SKIPPED: needs root (a private mount namespace, a folder of another user)");
+        return;
+    }
+    // in a private mount namespace with its own /tmp: the machine's iceoryx2 folder is not
+    // touched; another user (nobody, 65534) made /tmp/iceoryx2 first
+    let d = domain("root");
+    let script = format!(
+        "mount -t tmpfs none /tmp && mkdir -m 0755 /tmp/iceoryx2 && chown 65534:65534 /tmp/iceoryx2 \
+         && exec {} run --duration 1 --no-rt --domain {d} --out /tmp/run",
+        bin("flexhil").display()
+    );
+    let o = Command::new("unshare")
+        .args(["--mount", "--propagation", "private", "sh", "-c", &script])
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let err = stderr(&o);
+    if err.contains("unshare failed") || err.contains("Operation not permitted") {
+        eprintln!("SKIPPED: no private mount namespace here: {err}");
+        return;
+    }
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("/tmp/iceoryx2 belongs to uid 65534, not to you"),
+        "{err}"
+    );
+    assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
+}
