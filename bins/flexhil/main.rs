@@ -506,6 +506,7 @@ fn run(
     let stop = Arc::new(AtomicBool::new(false));
     let s2 = stop.clone();
     ctrlc::set_handler(move || s2.store(true, Ordering::Relaxed)).context("installing Ctrl-C")?;
+    flexhil_launcher::note_stop_signals(stop.clone());
     let exe = std::env::current_exe().context("locating flexhil")?;
     let opts = RunOptions {
         config,

@@ -61,7 +61,9 @@ fn main() -> ExitCode {
         Ok(r) => {
             flexhil_rt::errln!(
                 "plant-emulator: {} ticks, {} deadline misses, {} skipped",
-                r.ticks, r.deadline_misses, r.skipped_ticks
+                r.ticks,
+                r.deadline_misses,
+                r.skipped_ticks
             );
             ExitCode::SUCCESS
         }

@@ -19,7 +19,11 @@ fn a_domain_beside_a_live_domain_it_prefixes_is_cleaned_and_run_without_touching
     let dir = tempfile::tempdir().unwrap();
     let a = domain("pfx");
     let a_b = format!("{a}_b");
-    let live = spawn_run(&["--duration", "4", "--no-rt"], &a_b, &dir.path().join("ab"));
+    let live = spawn_run(
+        &["--duration", "4", "--no-rt"],
+        &a_b,
+        &dir.path().join("ab"),
+    );
     let t = Instant::now();
     while shm_files(&a_b).len() < 20 && t.elapsed() < Duration::from_secs(20) {
         std::thread::sleep(Duration::from_millis(50));
@@ -53,7 +57,14 @@ fn a_domain_beside_a_live_domain_it_prefixes_is_cleaned_and_run_without_touching
 fn a_run_piped_into_a_closed_reader_exits_with_the_runs_code() {
     let dir = tempfile::tempdir().unwrap();
     let mut child = Command::new(bin("flexhil"))
-        .args(["run", "--duration", "1", "--no-rt", "--domain", &domain("pipe")])
+        .args([
+            "run",
+            "--duration",
+            "1",
+            "--no-rt",
+            "--domain",
+            &domain("pipe"),
+        ])
         .arg("--out")
         .arg(dir.path().join("run"))
         .current_dir(root())
@@ -119,7 +130,11 @@ fn a_bad_out_is_refused_and_leaves_nothing_behind() {
         file.join("run").to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("cannot make the run folder"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("cannot make the run folder"),
+        "{}",
+        stderr(&o)
+    );
     assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
 }
 
@@ -154,4 +169,168 @@ fn an_iceoryx2_root_folder_made_by_another_user_is_refused() {
         "{err}"
     );
     assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
+}
+
+/// The default scenario with `from` replaced by `to`, written into `dir`.
+fn scenario_with(dir: &std::path::Path, from: &str, to: &str) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(root().join("config/default.toml")).unwrap();
+    assert!(text.contains(from), "{from}");
+    let p = dir.join("scenario.toml");
+    std::fs::write(&p, text.replace(from, to)).unwrap();
+    p
+}
+
+#[test]
+fn an_absurd_scenario_duration_is_refused_by_sim_and_run_like_the_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(root().join("config/default.toml")).unwrap();
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("duration_s"))
+        .expect("run.duration_s in the default scenario");
+    let cfg = scenario_with(dir.path(), line, "duration_s = 1e20");
+    let t = Instant::now();
+    for cmd in ["sim", "run"] {
+        let o = flexhil(&[cmd, "--config", cfg.to_str().unwrap()]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{cmd}: {err}");
+        assert!(
+            err.contains("run.duration_s") && err.contains("32000000"),
+            "{cmd}: {err}"
+        );
+    }
+    assert!(t.elapsed() < Duration::from_secs(10), "{:?}", t.elapsed());
+}
+
+#[test]
+fn a_child_that_fails_as_it_stops_gets_its_reason_in_the_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = scenario_with(
+        dir.path(),
+        "kd_n_m_s_per_rad = 20.0",
+        "kd_n_m_s_per_rad = 1e20",
+    );
+    let o = flexhil_run(&[
+        "--config",
+        cfg.to_str().unwrap(),
+        "--duration",
+        "1",
+        "--no-rt",
+        "--domain",
+        &domain("reason"),
+        "--out",
+        dir.path().join("run").to_str().unwrap(),
+    ]);
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(1), "{out}");
+    let line = out
+        .lines()
+        .find(|l| l.contains("controller failed as it stopped (exit status: 1)"))
+        .unwrap_or_else(|| panic!("no reason for the controller's failure:\n{out}"));
+    assert!(
+        line.contains("weights.json") && line.contains("beyond the bound"),
+        "{line}"
+    );
+}
+
+#[test]
+fn sigterm_and_sighup_are_named_for_what_they_are() {
+    for (sig, words) in [
+        (libc::SIGTERM, "stopped early by SIGTERM"),
+        (libc::SIGHUP, "stopped early by SIGHUP"),
+        (libc::SIGINT, "stopped early by Ctrl-C"),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let d = domain(&format!("sig{sig}"));
+        let run = spawn_run(
+            &["--duration", "20", "--no-rt"],
+            &d,
+            &dir.path().join("run"),
+        );
+        let t = Instant::now();
+        while !dir.path().join("run/driver.log").exists() && t.elapsed() < Duration::from_secs(20) {
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        std::thread::sleep(Duration::from_millis(700));
+        // SAFETY: signalling our own child.
+        unsafe { libc::kill(run.id() as i32, sig) };
+        let o = run.wait_with_output().unwrap();
+        let out = stdout(&o);
+        assert!(out.contains(words), "{sig}: {out}\n{}", stderr(&o));
+        assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
+    }
+}
+
+#[test]
+fn a_missing_driver_program_is_bad_input_and_starts_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = scenario_with(
+        dir.path(),
+        "driver = []",
+        "driver = [\"/nonexistent/motor-driver\", \"--bus\", \"can0\"]",
+    );
+    let d = domain("nodrv");
+    let out = dir.path().join("run");
+    let o = flexhil_run(&[
+        "--config",
+        cfg.to_str().unwrap(),
+        "--duration",
+        "1",
+        "--domain",
+        &d,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("hil.driver = \"/nonexistent/motor-driver\": not found"),
+        "{err}"
+    );
+    assert!(!out.exists(), "a refused run made its folder");
+    assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
+    let o = flexhil_run(&["--driver", "no-such-driver-program", "--duration", "1"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--driver = \"no-such-driver-program\": not found"));
+}
+
+/// CPU seconds (user + system) `pid` has used.
+fn cpu_s(pid: u32) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap();
+    let f: Vec<&str> = stat[stat.rfind(')').unwrap() + 2..].split(' ').collect();
+    let ticks: f64 = f[11].parse::<f64>().unwrap() + f[12].parse::<f64>().unwrap();
+    // SAFETY: sysconf has no preconditions.
+    ticks / unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64
+}
+
+#[test]
+fn a_spinning_controller_with_no_driver_backs_off() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = scenario_with(dir.path(), "mode = \"event\"", "mode = \"spin\"");
+    let d = domain("spinidle");
+    let mut c = Command::new(bin("controller"))
+        .args(["--domain", &d, "--standalone", "--no-rt", "--duration", "3"])
+        .arg("--config")
+        .arg(&cfg)
+        .current_dir(root())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    let (c0, t0) = (cpu_s(c.id()), Instant::now());
+    std::thread::sleep(Duration::from_millis(1500));
+    let share = (cpu_s(c.id()) - c0) / t0.elapsed().as_secs_f64();
+    // SAFETY: signalling our own child.
+    unsafe { libc::kill(c.id() as i32, libc::SIGINT) };
+    assert!(c.wait().unwrap().success());
+    flexhil_wire::domain::clean(&d).unwrap();
+    eprintln!(
+        "a spinning controller without a driver used {:.1} % of a core",
+        share * 100.0
+    );
+    assert!(
+        share < 0.2,
+        "{:.0} % of a core with nothing to answer",
+        share * 100.0
+    );
 }

@@ -122,6 +122,13 @@ impl Scenario {
         range("timing.control_period_s", t.control_period_s, 1e-5, 0.1)?;
         range("timing.max_step_s", t.max_step_s, 1e-7, 0.01)?;
         positive("run.duration_s", self.run.duration_s)?;
+        // bounded as `--duration` is: past a year a duration is a mistake (1e20 s never ends)
+        range(
+            "run.duration_s",
+            self.run.duration_s,
+            0.0,
+            flexhil_rt::MAX_RUN_S,
+        )?;
 
         let h = &self.hil;
         if !(1..=100_000).contains(&h.activation_ticks) {

@@ -64,6 +64,18 @@ pub enum LaunchError {
     /// A sibling binary is missing.
     #[error("{0} not found beside flexhil: build the whole workspace (`cargo build --release`)")]
     MissingBinary(PathBuf),
+    /// The driver program cannot be started (exit code 2, nothing started).
+    #[error(
+        "{key} = {program:?}: {why}; allowed: a program on PATH or a path to an executable file"
+    )]
+    DriverProgram {
+        /// `--driver` or `hil.driver`.
+        key: &'static str,
+        /// The program.
+        program: String,
+        /// `not found`, `not executable`.
+        why: &'static str,
+    },
     /// A child could not be started.
     #[error("starting {name}: {source}")]
     Spawn {
@@ -126,6 +138,7 @@ impl LaunchError {
             LaunchError::Config(_)
             | LaunchError::Domain(_)
             | LaunchError::OutDir { .. }
+            | LaunchError::DriverProgram { .. }
             | LaunchError::DomainInUse { .. }
             | LaunchError::RunFolderUsed(_) => 2,
             _ => 1,
@@ -139,6 +152,35 @@ const CHILDREN: [(&str, Source); 3] = [
     ("controller", Source::Controller),
     ("driver", Source::Plant),
 ];
+
+/// Refuse a driver program that cannot be started: not found (on `PATH`, for a bare name),
+/// or not an executable file.
+fn check_program(key: &'static str, program: &str) -> Result<(), LaunchError> {
+    use std::os::unix::fs::PermissionsExt;
+    let candidates: Vec<PathBuf> = if program.contains('/') {
+        vec![PathBuf::from(program)]
+    } else {
+        std::env::var_os("PATH")
+            .map(|p| std::env::split_paths(&p).map(|d| d.join(program)).collect())
+            .unwrap_or_default()
+    };
+    let err = |why| LaunchError::DriverProgram {
+        key,
+        program: program.to_string(),
+        why,
+    };
+    let found = candidates
+        .iter()
+        .find(|p| p.is_file())
+        .ok_or(err("not found"))?;
+    let mode = std::fs::metadata(found)
+        .map(|m| m.permissions().mode())
+        .unwrap_or(0);
+    if mode & 0o111 == 0 {
+        return Err(err("not executable"));
+    }
+    Ok(())
+}
 
 /// The program and leading arguments of a child: the sibling binary, or for the driver the
 /// configured command.
@@ -174,6 +216,8 @@ pub struct ChildEnd {
     pub killed: bool,
     /// It ended before it was asked to.
     pub died_early: bool,
+    /// Why it failed, from its log (when it failed).
+    pub reason: Option<String>,
 }
 
 /// What a finished run produced.
@@ -193,8 +237,10 @@ pub struct RunOutcome {
     pub figures: Option<Figures>,
     /// Shared-memory files of the domain left after clean-up (should be empty).
     pub leftover_files: Vec<PathBuf>,
-    /// The run was interrupted by Ctrl-C.
+    /// The run was interrupted by Ctrl-C, SIGTERM or SIGHUP.
     pub interrupted: bool,
+    /// Which signal stopped it (`SIGTERM`, `SIGHUP`; 0: Ctrl-C, or none).
+    pub stop_signal: i32,
     /// Restarts of the controller (`[hil.restart]`).
     pub restarts: Vec<Restart>,
     /// The control period, s.
@@ -286,6 +332,10 @@ pub struct Faults {
     pub controller_restarts: u64,
     /// Processes the launcher did not start that published on the run's services.
     pub outsiders: u64,
+    /// iceoryx2 sends that failed (events, telemetry, ground truth, doorbell rings: lost).
+    pub send_failures: u64,
+    /// iceoryx2 receives that failed.
+    pub receive_failures: u64,
 }
 
 impl Faults {
@@ -300,6 +350,8 @@ impl Faults {
             + self.drive_faults
             + self.controller_restarts
             + self.outsiders
+            + self.send_failures
+            + self.receive_failures
             > 0
     }
 }
@@ -351,6 +403,13 @@ impl RunOutcome {
             drive_faults: self.events.drive_faults,
             controller_restarts: self.restarts.len() as u64,
             outsiders: self.outsiders.len() as u64,
+            send_failures: c("driver", "send_failures") + c("controller", "send_failures"),
+            receive_failures: c("driver", "receive_failures")
+                + c("controller", "receive_failures")
+                + self
+                    .recorder
+                    .as_ref()
+                    .map_or(0, |r| r.streams.iter().map(|s| s.receive_failures).sum()),
         }
     }
 
@@ -482,6 +541,34 @@ impl RunOutcome {
     }
 }
 
+/// The signal that asked the launcher to stop, when not Ctrl-C (set by [`note_stop_signals`]).
+static STOP_SIGNAL: std::sync::atomic::AtomicI32 = std::sync::atomic::AtomicI32::new(0);
+/// The run's stop flag, for the signal handler.
+static STOP_FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
+
+extern "C" fn on_stop_signal(sig: libc::c_int) {
+    // async-signal-safe: two atomic stores
+    STOP_SIGNAL.store(sig, Ordering::Relaxed);
+    if let Some(s) = STOP_FLAG.get() {
+        s.store(true, Ordering::Relaxed);
+    }
+}
+
+/// SIGTERM and SIGHUP stop the run like Ctrl-C, and the summary names them: call after the
+/// Ctrl-C handler is installed (`ctrlc` then keeps SIGINT).
+pub fn note_stop_signals(stop: Arc<AtomicBool>) {
+    let _ = STOP_FLAG.set(stop);
+    for sig in [libc::SIGTERM, libc::SIGHUP] {
+        // SAFETY: installing a handler that only stores to atomics.
+        unsafe {
+            let mut a: libc::sigaction = std::mem::zeroed();
+            a.sa_sigaction = on_stop_signal as extern "C" fn(libc::c_int) as *const () as usize;
+            libc::sigemptyset(&mut a.sa_mask);
+            libc::sigaction(sig, &a, std::ptr::null_mut());
+        }
+    }
+}
+
 /// Run the process set.
 pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
     let scenario = Scenario::load_or_default(o.config.as_deref())?;
@@ -494,6 +581,18 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
         .unwrap_or_else(|| PathBuf::from("runs").join(&domain));
     if out.join("config.toml").exists() {
         return Err(LaunchError::RunFolderUsed(out));
+    }
+    let driver = o
+        .driver
+        .clone()
+        .unwrap_or_else(|| scenario.hil.driver.clone());
+    if let Some(program) = driver.first() {
+        let key = if o.driver.is_some() {
+            "--driver"
+        } else {
+            "hil.driver"
+        };
+        check_program(key, program)?;
     }
     // the folder first (a bad --out creates nothing, not even the domain's files), owner-only
     let created = flexhil_rt::make_private_dir(&out).map_err(|source| LaunchError::OutDir {
@@ -517,10 +616,6 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
         source,
     })?;
 
-    let driver = o
-        .driver
-        .clone()
-        .unwrap_or_else(|| scenario.hil.driver.clone());
     let policy = Policy {
         period_s: scenario.timing.control_period_s,
         watchdog: Duration::from_millis(scenario.hil.watchdog_ms),
@@ -585,6 +680,40 @@ pub struct Restart {
     pub back_in_loop_ms: Option<f64>,
     /// CLOCK_MONOTONIC at its start, ns.
     pub started_ns: u64,
+}
+
+/// Why a failed child failed: the last line of its log that says `error` (else its last
+/// line), at most 300 characters; `None` for an empty log (then the run folder's file system
+/// being full is said, when it is).
+fn reason_of(log: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(log).unwrap_or_default();
+    let line = text
+        .lines()
+        .rev()
+        .find(|l| l.contains("error"))
+        .or_else(|| text.lines().rev().find(|l| !l.trim().is_empty()))
+        .map(|l| l.trim().chars().take(300).collect::<String>());
+    match line {
+        Some(l) => Some(l),
+        None if log.parent().is_some_and(disk_full) => Some(format!(
+            "its log {} is empty: the run folder's file system is full",
+            log.display()
+        )),
+        None => None,
+    }
+}
+
+/// The file system holding `dir` has no space left for an unprivileged writer.
+fn disk_full(dir: &Path) -> bool {
+    use std::os::unix::ffi::OsStrExt;
+    let Ok(c) = std::ffi::CString::new(dir.as_os_str().as_bytes()) else {
+        return false;
+    };
+    // SAFETY: a NUL-terminated path and a zeroed statvfs to fill.
+    unsafe {
+        let mut st: libc::statvfs = std::mem::zeroed();
+        libc::statvfs(c.as_ptr(), &mut st) == 0 && st.f_bavail == 0
+    }
 }
 
 /// The last non-empty line of a log.
@@ -829,7 +958,14 @@ fn supervise(
             status,
             killed,
             died_early: died_early.contains(&name),
+            reason: None,
         });
+    }
+    // a child that failed says why in its log: its last error line goes into the summary
+    for e in &mut ends {
+        if e.killed || e.died_early || !e.status.is_some_and(|s| s.success()) {
+            e.reason = reason_of(&out.join(format!("{}.log", e.name)));
+        }
     }
     while let Some(e) = heard(&events, &mut peers) {
         counts.see(&e);
@@ -882,6 +1018,7 @@ fn supervise(
         recorded: o.record,
         leftover_files: Vec::new(),
         interrupted,
+        stop_signal: STOP_SIGNAL.load(Ordering::Relaxed),
         restarts,
         period_s: policy.period_s,
         events: counts,
@@ -922,15 +1059,25 @@ impl std::fmt::Display for RunOutcome {
             1 => "a process failed",
             _ => "completed with faults",
         };
-        let early = if self.interrupted {
-            ", stopped early by Ctrl-C"
-        } else {
-            ""
+        let early = match (self.interrupted, self.stop_signal) {
+            (false, _) => "",
+            (true, libc::SIGTERM) => ", stopped early by SIGTERM (a request to terminate)",
+            (true, libc::SIGHUP) => ", stopped early by SIGHUP (its terminal went away)",
+            (true, _) => ", stopped early by Ctrl-C",
         };
         writeln!(f, "result: {verdict} (exit code {code}){early}")?;
         let mut fault_lines = Vec::new();
-        for c in self.children.iter().filter(|c| c.died_early || c.killed) {
-            fault_lines.push(format!("{} ended before it was asked to stop", c.name));
+        for c in &self.children {
+            let why = c
+                .reason
+                .as_deref()
+                .map(|r| format!(": {r}"))
+                .unwrap_or_default();
+            if c.died_early || c.killed {
+                fault_lines.push(format!("{} ended before it was asked to stop{why}", c.name));
+            } else if let Some(s) = c.status.filter(|s| !s.success()) {
+                fault_lines.push(format!("{} failed as it stopped ({s}){why}", c.name));
+            }
         }
         for (n, what) in [
             (
@@ -954,6 +1101,11 @@ impl std::fmt::Display for RunOutcome {
                 "samples of another wire version, dropped",
             ),
             (faults.lost_samples, "samples lost by the recorder"),
+            (
+                faults.send_failures,
+                "iceoryx2 sends failed (events, telemetry, ground truth or doorbell rings lost)",
+            ),
+            (faults.receive_failures, "iceoryx2 receives failed"),
             (
                 faults.drive_faults,
                 "drive faults (torque off; see driver.log)",
@@ -1085,5 +1237,64 @@ impl std::fmt::Display for RunOutcome {
             writeln!(f, "warning: shared memory left: {:?}", self.leftover_files)?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn outcome(timing: Vec<TimingReport>) -> RunOutcome {
+        RunOutcome {
+            domain: "d".into(),
+            out: PathBuf::from("/tmp/x"),
+            children: Vec::new(),
+            timing,
+            recorder: None,
+            figures: None,
+            leftover_files: Vec::new(),
+            interrupted: false,
+            stop_signal: 0,
+            restarts: Vec::new(),
+            period_s: 1e-3,
+            events: EventCounts::default(),
+            warnings: Vec::new(),
+            recording: None,
+            recovered: None,
+            recorded: false,
+            outsiders: Vec::new(),
+            observers: Vec::new(),
+            left_with: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn failed_sends_and_receives_are_faults_of_the_run_and_said() {
+        assert_eq!(outcome(Vec::new()).exit_code(), 0);
+        let mut c = TimingReport::new("controller", &[]);
+        c.counters = vec![("send_failures".into(), 4), ("receive_failures".into(), 2)];
+        let mut d = TimingReport::new("plant-emulator", &[]);
+        d.counters = vec![("send_failures".into(), 1)];
+        let o = outcome(vec![d, c]);
+        let f = o.faults();
+        assert_eq!((f.send_failures, f.receive_failures), (5, 2));
+        assert_eq!(o.exit_code(), 3);
+        let text = o.to_string();
+        assert!(text.contains("  - 5 iceoryx2 sends failed"), "{text}");
+        assert!(text.contains("  - 2 iceoryx2 receives failed"), "{text}");
+    }
+
+    #[test]
+    fn files_kept_by_an_observer_are_no_failure_but_a_leak_is() {
+        let mut o = outcome(Vec::new());
+        o.leftover_files = vec![PathBuf::from("/dev/shm/flexhil_d_x")];
+        assert_eq!(o.exit_code(), 1, "a leak");
+        o.left_with = vec![flexhil_wire::domain::LiveNode {
+            pid: 42,
+            name: "watcher".into(),
+            executable: "python3".into(),
+        }];
+        assert_eq!(o.exit_code(), 0);
+        assert!(o.to_string().contains("stay while pid 42 (python3"), "{o}");
     }
 }

@@ -262,7 +262,11 @@ fn remove_empty_node_dirs() {
 pub fn check_root(root: &Path) -> Result<(), DomainError> {
     // SAFETY: geteuid has no preconditions.
     let own_uid = unsafe { libc::geteuid() };
-    for path in [root.to_path_buf(), root.join("services"), root.join("nodes")] {
+    for path in [
+        root.to_path_buf(),
+        root.join("services"),
+        root.join("nodes"),
+    ] {
         if let Ok(m) = std::fs::symlink_metadata(&path) {
             if m.uid() != own_uid {
                 return Err(DomainError::RootNotOwned {
