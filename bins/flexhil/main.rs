@@ -581,7 +581,24 @@ fn check_driver(
     }
 }
 
+/// Say what is wrong with a run's recording (its readable part is used).
+fn warn_damage(path: &std::path::Path, damage: &Option<String>) {
+    if let Some(d) = damage {
+        eprintln!(
+            "warning: {}: {d}; its readable messages are used (`flexhil recover` writes them into a complete file)",
+            path.display()
+        );
+    }
+}
+
 fn report(run_dir: PathBuf, out: Option<PathBuf>) -> anyhow::Result<ExitCode> {
+    match flexhil_runfolder::recording_of(&run_dir) {
+        Ok((path, damage)) => warn_damage(&path, &damage),
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(ExitCode::from(2));
+        }
+    }
     let spinner = indicatif::ProgressBar::new_spinner().with_message("reading the run, drawing");
     spinner.enable_steady_tick(std::time::Duration::from_millis(120));
     let r = flexhil_report::report(&run_dir, out.as_deref());
@@ -769,6 +786,7 @@ fn replay(run_dir: PathBuf) -> anyhow::Result<ExitCode> {
             return Ok(ExitCode::from(2));
         }
     };
+    warn_damage(&run.recording, &run.damage);
     match flexhil_replay::replay(&run) {
         Ok(r) => {
             println!("{r}");
@@ -793,6 +811,7 @@ fn export(run_dir: PathBuf, csv: PathBuf) -> anyhow::Result<ExitCode> {
             return Ok(ExitCode::from(2));
         }
     };
+    warn_damage(&run.recording, &run.damage);
     for f in flexhil_runfolder::export::export_csv(&run, &csv)? {
         println!("{}", f.display());
     }
@@ -820,12 +839,47 @@ fn recover(mcap: PathBuf, out: Option<PathBuf>) -> anyhow::Result<ExitCode> {
         );
         return Ok(ExitCode::SUCCESS);
     }
-    let got = flexhil_recording::recover(&mcap, &out)
-        .with_context(|| format!("writing {}", out.display()))?;
+    let got = match flexhil_recording::recover(&mcap, &out) {
+        Ok(g) => g,
+        Err(e) => {
+            let dir = out.parent().filter(|p| !p.as_os_str().is_empty());
+            let full = flexhil_rt::free_bytes(dir.unwrap_or(std::path::Path::new("."))) == Some(0);
+            eprintln!(
+                "error: writing {}: {e}{} (nothing was left there)",
+                out.display(),
+                if full {
+                    ": its file system is full"
+                } else {
+                    ""
+                }
+            );
+            return Ok(ExitCode::from(1));
+        }
+    };
+    if got.total() == 0 {
+        let _ = std::fs::remove_file(&out);
+        eprintln!(
+            "error: {}: nothing is readable ({}); nothing written",
+            mcap.display(),
+            got.stopped_by.as_deref().unwrap_or("no message")
+        );
+        return Ok(ExitCode::from(1));
+    }
+    let mut what = Vec::new();
+    if !got.corrupt_chunks.is_empty() {
+        what.push(format!(
+            "{} corrupt chunks skipped: {}",
+            got.corrupt_chunks.len(),
+            got.corrupt_chunks.join("; ")
+        ));
+    }
+    if let Some(s) = &got.stopped_by {
+        what.push(format!("cut short: {s}"));
+    }
     println!(
-        "{}: cut short ({}); {} messages recovered into {}",
+        "{}: damaged ({}); {} messages recovered into {}",
         mcap.display(),
-        got.stopped_by.as_deref().unwrap_or("no footer"),
+        what.join("; "),
         got.total(),
         out.display()
     );

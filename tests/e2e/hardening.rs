@@ -334,3 +334,88 @@ fn a_spinning_controller_with_no_driver_backs_off() {
         share * 100.0
     );
 }
+
+#[test]
+fn a_full_disk_loses_no_report_and_no_process_panics() {
+    // SAFETY: geteuid has no preconditions.
+    if unsafe { libc::geteuid() } != 0 {
+        eprintln!("SKIPPED: needs root (a private mount namespace with a 3 MiB tmpfs)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let mnt = dir.path().join("small");
+    std::fs::create_dir(&mnt).unwrap();
+    let run = mnt.join("run");
+    let f = bin("flexhil");
+    let d = domain("full");
+    // an 8 s run whose recording fills a 3 MiB file system; then, on the full disk, a cut
+    // recording whose recovery cannot be written, and the readers after it
+    let script = format!(
+        "set -u; mount -t tmpfs -o size=3m none {mnt} || exit 99
+         {f} run --duration 8 --no-rt --domain {d} --out {run}; echo RUN_EXIT=$?
+         for r in timing-driver.json timing-controller.json weights.json recorder.json figures.json; do
+           test -s {run}/$r && echo HAVE=$r; done
+         find {run} -size 0 -printf 'EMPTY=%f\\n'
+         grep -l panicked {run}/*.log | sed 's/^/PANIC=/'
+         dd if=/dev/zero of={mnt}/filler bs=64k 2>/dev/null
+         truncate -s -3000 {run}/run.mcap
+         {f} recover {run}/run.mcap; echo RECOVER_EXIT=$?
+         test -e {run}/run.recovered.mcap && echo RECOVERED_FILE
+         {f} export {run} --csv {dir}/csv; echo EXPORT_EXIT=$?",
+        mnt = mnt.display(),
+        f = f.display(),
+        run = run.display(),
+        dir = dir.path().display(),
+    );
+    let o = Command::new("unshare")
+        .args(["--mount", "--propagation", "private", "sh", "-c", &script])
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let (out, err) = (stdout(&o), stderr(&o));
+    if o.status.code() == Some(99) || err.contains("unshare failed") {
+        eprintln!("SKIPPED: no private mount namespace here: {err}");
+        return;
+    }
+    eprintln!("{out}\n{err}");
+    assert!(
+        out.contains("RUN_EXIT=3"),
+        "completed with faults, not failed:\n{out}"
+    );
+    assert!(
+        !out.contains("PANIC=") && !err.contains("panicked"),
+        "{out}\n{err}"
+    );
+    for r in [
+        "timing-driver.json",
+        "timing-controller.json",
+        "weights.json",
+        "recorder.json",
+        "figures.json",
+    ] {
+        assert!(out.contains(&format!("HAVE={r}")), "{r} lost:\n{out}");
+    }
+    assert!(!out.contains("EMPTY="), "a 0-byte file was left:\n{out}");
+    assert!(
+        out.contains("recording stopped early: the run folder's file system had"),
+        "{out}"
+    );
+    assert!(out.contains("samples lost by the recorder"), "{out}");
+    // the recovery could not be written: it says so and leaves nothing
+    assert!(out.contains("RECOVER_EXIT=1"), "{out}");
+    assert!(!out.contains("RECOVERED_FILE"), "{out}");
+    assert!(
+        err.contains("its file system is full (nothing was left there)"),
+        "{err}"
+    );
+    // and the readers use what is readable of run.mcap, saying so
+    assert!(out.contains("EXPORT_EXIT=0"), "{out}\n{err}");
+    assert!(err.contains("run.mcap: cut short"), "{err}");
+    let ticks = std::fs::read_to_string(dir.path().join("csv/ticks.csv")).unwrap();
+    assert!(
+        ticks.lines().count() > 3000,
+        "{} rows",
+        ticks.lines().count()
+    );
+    assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
+}

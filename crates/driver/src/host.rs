@@ -426,7 +426,8 @@ pub fn run_driver<D: Drive>(o: &DriverOptions, drive: &mut D) -> Result<TimingRe
     if let Some(dir) = &o.out {
         let path = dir.join("timing-driver.json");
         let text = serde_json::to_string_pretty(&report).expect("reports serialise");
-        std::fs::write(&path, text).map_err(|source| HostError::Io { path, source })?;
+        flexhil_rt::write_atomic(&path, text.as_bytes())
+            .map_err(|source| HostError::Io { path, source })?;
     }
     // the last process of a domain to leave removes what is left of it (a killed launcher's
     // node, the `global_mgmt` counter); with a live peer it touches nothing

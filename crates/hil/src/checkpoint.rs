@@ -102,6 +102,9 @@ pub fn spawn_writer(
                     // a diverged network is not checkpointed (save_weights refuses it)
                     if flexhil_control::weights::save_weights(&w, &path).is_ok() {
                         written += 1;
+                    } else {
+                        // a full disk: no half-written temporary left behind
+                        let _ = std::fs::remove_file(dir.join(format!("{FILE}.tmp")));
                     }
                 }
                 last_seq = seq;

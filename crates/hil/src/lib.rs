@@ -85,5 +85,6 @@ pub(crate) fn write_json<T: serde::Serialize>(
     let Some(dir) = out else { return Ok(()) };
     let path = dir.join(name);
     let text = serde_json::to_string_pretty(v).expect("reports serialise");
-    std::fs::write(&path, text).map_err(|source| HilError::Io { path, source })
+    // whole or not at all: a full disk leaves no truncated report for a reader to trip on
+    flexhil_rt::write_atomic(&path, text.as_bytes()).map_err(|source| HilError::Io { path, source })
 }

@@ -42,6 +42,9 @@ pub struct StreamCount {
     /// Receives that failed (an iceoryx2 error).
     #[serde(default)]
     pub receive_failures: u64,
+    /// Samples received after the recording stopped (the disk nearly full): not recorded.
+    #[serde(default)]
+    pub not_recorded: u64,
 }
 
 /// The last sequence number of each publisher of a stream: gaps are counted per publisher,
@@ -82,7 +85,16 @@ pub struct RecorderReport {
     pub total_gaps: u64,
     /// Flushes of the file.
     pub flushes: u64,
+    /// Why the recording stopped before the run did (the run folder's file system nearly
+    /// full: the file was finished, and the rest of the run was counted, not recorded).
+    #[serde(default)]
+    pub stopped_recording: Option<String>,
 }
+
+/// Room kept free on the run folder's file system for the reports every process writes at
+/// the end (timing reports of ~0.3 MB, weights, the recorder's own report): below it the
+/// recorder finishes its file and records no more.
+pub const RESERVE_BYTES: u64 = 1 << 20;
 
 impl RecorderReport {
     /// The stream of that topic.
@@ -101,7 +113,7 @@ struct Stream<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> {
 impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
     fn drain(
         &mut self,
-        rec: &mut Recording,
+        rec: &mut Option<Recording>,
         peers: &mut Peers,
         wall_offset_ns: u64,
         key: impl Fn(&T) -> (u64, u64),
@@ -122,10 +134,14 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
                 continue;
             }
             let (seq, t_ns) = key(&s);
+            also(&s);
+            let Some(rec) = rec.as_mut() else {
+                self.count.not_recorded += 1;
+                continue;
+            };
             self.count
                 .see(s.header().publisher_id(), seq, &mut self.per);
             rec.write(self.ch, t_ns.saturating_add(wall_offset_ns), &*s)?;
-            also(&s);
         }
         Ok(())
     }
@@ -266,6 +282,9 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     let flush_every = Duration::from_millis(args.scenario.hil.recorder_flush_ms);
     let mut last_flush = Instant::now();
     let mut flushes = 0;
+    let mut rec = Some(rec);
+    let mut stopped_recording = None;
+    let t_start = Instant::now();
     events.emit(EventKind::Ready, 0, 0.0);
     let t_end = args
         .duration_s
@@ -307,12 +326,36 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
                 event_s.count.outside_run += 1;
                 continue;
             }
-            event_s.count.received += 1;
-            rec.write(event_s.ch, e.t_mono_ns.saturating_add(wall_offset), &*e)?;
+            match rec.as_mut() {
+                Some(r) => {
+                    event_s.count.received += 1;
+                    r.write(event_s.ch, e.t_mono_ns.saturating_add(wall_offset), &*e)?;
+                }
+                None => event_s.count.not_recorded += 1,
+            }
         }
         if last_flush.elapsed() >= flush_every {
-            rec.flush()?;
-            flushes += 1;
+            // a nearly full disk: finish the file while it can be finished, keep the room the
+            // reports need, and count the rest of the run instead of recording it
+            let free = flexhil_rt::free_bytes(&out);
+            match rec.take() {
+                Some(r) if free.is_some_and(|f| f < RESERVE_BYTES) => {
+                    r.finish()?;
+                    stopped_recording = Some(format!(
+                        "the run folder's file system had {} KiB left at {:.1} s (below the {} KiB \
+                         kept for the reports): the recording was finished there",
+                        free.unwrap_or(0) / 1024,
+                        t_start.elapsed().as_secs_f64(),
+                        RESERVE_BYTES / 1024
+                    ));
+                }
+                Some(mut r) => {
+                    r.flush()?;
+                    flushes += 1;
+                    rec = Some(r);
+                }
+                None => {}
+            }
             last_flush = Instant::now();
         }
         if stopping {
@@ -321,7 +364,9 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
         std::thread::sleep(Duration::from_millis(10));
     }
     events.emit(EventKind::Stopping, 0, 0.0);
-    rec.finish()?;
+    if let Some(r) = rec {
+        r.finish()?;
+    }
     let streams = vec![
         sensor.count,
         command.count,
@@ -333,6 +378,7 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
         total_gaps: streams.iter().map(|s| s.gaps).sum(),
         streams,
         flushes,
+        stopped_recording,
     };
     let figures = metrics.figures();
     write_json(&args.out, "recorder.json", &report)?;

@@ -262,6 +262,13 @@ pub struct RunOutcome {
     /// Live processes of the domain that kept its files at the end (observers still
     /// attached): the files go when they leave.
     pub left_with: Vec<flexhil_wire::domain::LiveNode>,
+    /// Why saving a cut recording's readable part failed (a full disk: readers then use the
+    /// readable part of `run.mcap` itself).
+    pub recovery_failed: Option<String>,
+    /// Reports the run's processes should have written and did not (or not whole).
+    pub missing_reports: Vec<&'static str>,
+    /// The run folder's file system was full at the end.
+    pub disk_full: bool,
 }
 
 /// Events of a run, by kind.
@@ -420,7 +427,15 @@ impl RunOutcome {
         let leaked = !self.leftover_files.is_empty() && self.left_with.is_empty();
         if !self.success() || leaked {
             1
-        } else if self.faults().any() || self.recovered.is_some() {
+        } else if self.faults().any()
+            || self.recovered.is_some()
+            || self.recovery_failed.is_some()
+            || !self.missing_reports.is_empty()
+            || self
+                .recorder
+                .as_ref()
+                .is_some_and(|r| r.stopped_recording.is_some())
+        {
             3
         } else {
             0
@@ -620,6 +635,18 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
         period_s: scenario.timing.control_period_s,
         watchdog: Duration::from_millis(scenario.hil.watchdog_ms),
         restart: scenario.hil.restart.clone(),
+        expected_reports: [
+            ("timing-controller.json", true),
+            ("timing-driver.json", driver.is_empty()),
+            (
+                "weights.json",
+                scenario.controller.kind == flexhil_config::ControllerKind::Rnn,
+            ),
+            ("recorder.json", o.record),
+        ]
+        .into_iter()
+        .filter_map(|(f, expected)| expected.then_some(f))
+        .collect(),
     };
     let result = supervise(
         o, node, &driver, &domain, &cfg_path, &out, duration, &policy,
@@ -665,6 +692,8 @@ struct Policy {
     watchdog: Duration,
     /// `[hil.restart]`.
     restart: flexhil_config::RestartSection,
+    /// The reports the run's processes write at the end (a missing one is said).
+    expected_reports: Vec<&'static str>,
 }
 
 /// One restart of the controller.
@@ -705,15 +734,7 @@ fn reason_of(log: &Path) -> Option<String> {
 
 /// The file system holding `dir` has no space left for an unprivileged writer.
 fn disk_full(dir: &Path) -> bool {
-    use std::os::unix::ffi::OsStrExt;
-    let Ok(c) = std::ffi::CString::new(dir.as_os_str().as_bytes()) else {
-        return false;
-    };
-    // SAFETY: a NUL-terminated path and a zeroed statvfs to fill.
-    unsafe {
-        let mut st: libc::statvfs = std::mem::zeroed();
-        libc::statvfs(c.as_ptr(), &mut st) == 0 && st.f_bavail == 0
-    }
+    flexhil_rt::free_bytes(dir) == Some(0)
 }
 
 /// The last non-empty line of a log.
@@ -997,13 +1018,24 @@ fn supervise(
     let mcap = out.join("run.mcap");
     let mut recording = flexhil_recording::inspect(&mcap).ok();
     let mut recovered = None;
+    let mut recovery_failed = None;
     if recording.as_ref().is_some_and(|i| !i.complete) {
         let fixed = out.join("run.recovered.mcap");
-        if let Ok(i) = flexhil_recording::recover(&mcap, &fixed) {
-            recording = Some(i);
-            recovered = Some(fixed);
+        match flexhil_recording::recover(&mcap, &fixed) {
+            Ok(i) => {
+                recording = Some(i);
+                recovered = Some(fixed);
+            }
+            Err(e) => recovery_failed = Some(e.to_string()),
         }
     }
+    let missing_reports: Vec<&'static str> = policy
+        .expected_reports
+        .iter()
+        .copied()
+        .filter(|f| read_json::<serde_json::Value>(&out.join(f)).is_none())
+        .collect();
+    let disk_full = disk_full(out);
     let timing = ["driver", "controller"]
         .iter()
         .filter_map(|n| read_json::<TimingReport>(&out.join(format!("timing-{n}.json"))))
@@ -1028,6 +1060,9 @@ fn supervise(
         outsiders,
         observers,
         left_with: Vec::new(),
+        recovery_failed,
+        missing_reports,
+        disk_full,
     })
 }
 
@@ -1143,6 +1178,30 @@ impl std::fmt::Display for RunOutcome {
                 i.map(|i| i.total()).unwrap_or(0),
                 p.display(),
                 i.and_then(|i| i.stopped_by.clone()).unwrap_or_default()
+            ));
+        }
+        if let Some(why) = self
+            .recorder
+            .as_ref()
+            .and_then(|r| r.stopped_recording.as_ref())
+        {
+            fault_lines.push(format!("recording stopped early: {why}"));
+        }
+        if let Some(e) = &self.recovery_failed {
+            fault_lines.push(format!(
+                "the recording was cut short and saving its readable part failed ({e}); \
+                 report, replay and export read what is readable of run.mcap"
+            ));
+        }
+        if !self.missing_reports.is_empty() {
+            fault_lines.push(format!(
+                "reports missing or incomplete: {}{}",
+                self.missing_reports.join(", "),
+                if self.disk_full {
+                    " (the run folder's file system is full)"
+                } else {
+                    " (see the processes' logs)"
+                }
             ));
         }
         if !fault_lines.is_empty() {
@@ -1265,6 +1324,9 @@ mod tests {
             outsiders: Vec::new(),
             observers: Vec::new(),
             left_with: Vec::new(),
+            recovery_failed: None,
+            missing_reports: Vec::new(),
+            disk_full: false,
         }
     }
 

@@ -10,6 +10,7 @@
 
 mod decode;
 mod nonfinite;
+pub mod scan;
 
 pub use decode::decode;
 
@@ -33,6 +34,9 @@ pub enum RecordingError {
     /// A message could not be encoded.
     #[error("json: {0}")]
     Json(#[from] serde_json::Error),
+    /// The recording is damaged (a strict reader: `flexhil recover` saves what is readable).
+    #[error("{0}: `flexhil recover` saves what is readable")]
+    Damaged(String),
 }
 
 /// An open recording.
@@ -171,16 +175,45 @@ impl Recording {
     }
 }
 
-/// Hand every message of a complete recording to `f`, in file order.
+/// Hand every message of a complete, undamaged recording to `f`, in file order; a damaged
+/// one (cut short, a corrupt chunk) is an error saying what is wrong, never an abort.
 fn each_message(
     path: &Path,
     mut f: impl FnMut(&mcap::Message) -> Result<(), RecordingError>,
 ) -> Result<(), RecordingError> {
     let bytes = std::fs::read(path)?;
-    for m in mcap::MessageStream::new(&bytes)? {
-        f(&m?)?;
+    let seen = scan::scan(&bytes, |m| f(&m))?;
+    match seen.damage() {
+        None => Ok(()),
+        Some(d) => Err(RecordingError::Damaged(d)),
     }
-    Ok(())
+}
+
+/// Every readable message of `topic` decoded into its sample type, with its log time (ns),
+/// from a recording that may be damaged; and what the scan found (corrupt chunks skipped, a
+/// cut end).
+pub fn read_readable<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    topic: &str,
+) -> Result<(Vec<(u64, T)>, scan::Scanned), RecordingError> {
+    let bytes = std::fs::read(path)?;
+    let mut out = Vec::new();
+    let seen = scan::scan(&bytes, |m| {
+        if m.channel.topic == topic {
+            let v: serde_json::Value = serde_json::from_slice(&m.data)?;
+            out.push((m.log_time, decode(&v)?));
+        }
+        Ok(())
+    })?;
+    Ok((out, seen))
+}
+
+/// An index entry of the summary that points inside the file (a damaged summary must not
+/// slice out of bounds).
+fn in_file(bytes: &[u8], offset: u64, length: u64) -> bool {
+    offset
+        .checked_add(length)
+        .is_some_and(|end| end <= bytes.len() as u64)
 }
 
 /// Messages per topic in a recording (for tests and checks).
@@ -197,11 +230,18 @@ pub fn count_messages(path: &Path) -> Result<BTreeMap<String, u64>, RecordingErr
 pub fn metadata(path: &Path) -> Result<BTreeMap<String, BTreeMap<String, String>>, RecordingError> {
     let bytes = std::fs::read(path)?;
     let mut out = BTreeMap::new();
-    if let Some(s) = mcap::read::Summary::read(&bytes)? {
-        for idx in &s.metadata_indexes {
-            let m = mcap::read::metadata(&bytes, idx)?;
-            out.insert(m.name, m.metadata);
+    match mcap::read::Summary::read(&bytes) {
+        Ok(Some(s)) => {
+            for idx in &s.metadata_indexes {
+                if !in_file(&bytes, idx.offset, idx.length) {
+                    return Err(RecordingError::Mcap(mcap::McapError::BadIndex));
+                }
+                let m = mcap::read::metadata(&bytes, idx)?;
+                out.insert(m.name, m.metadata);
+            }
         }
+        // no summary to point at them (a cut file): the records themselves, read in order
+        _ => out = scan::scan(&bytes, |_| Ok(()))?.metadata,
     }
     Ok(out)
 }
@@ -212,6 +252,9 @@ pub fn attachments(path: &Path) -> Result<Vec<(String, String, Vec<u8>)>, Record
     let mut out = Vec::new();
     if let Some(s) = mcap::read::Summary::read(&bytes)? {
         for idx in &s.attachment_indexes {
+            if !in_file(&bytes, idx.offset, idx.length) {
+                return Err(RecordingError::Mcap(mcap::McapError::BadIndex));
+            }
             let a = mcap::read::attachment(&bytes, idx)?;
             out.push((a.name, a.media_type, a.data.into_owned()));
         }
@@ -294,25 +337,30 @@ pub fn rewrite(
         .create(BufWriter::new(File::create(out)?))?;
     let mut index: BTreeMap<String, u64> = BTreeMap::new();
     let mut n = 0;
-    for m in mcap::MessageStream::new(&bytes)? {
-        let m = m?;
+    each_message(path, |m| {
         let i = index.entry(m.channel.topic.clone()).or_insert(0);
         let mut v: serde_json::Value = serde_json::from_slice(&m.data)?;
         edit(&m.channel.topic, *i, &mut v);
         *i += 1;
         let data = serde_json::to_vec(&v)?;
         w.write(&mcap::Message {
+            channel: m.channel.clone(),
             data: std::borrow::Cow::Owned(data),
-            ..m
+            ..*m
         })?;
         n += 1;
-    }
+        Ok(())
+    })?;
     if let Some(s) = mcap::read::Summary::read(&bytes)? {
         for idx in &s.metadata_indexes {
-            w.write_metadata(&mcap::read::metadata(&bytes, idx)?)?;
+            if in_file(&bytes, idx.offset, idx.length) {
+                w.write_metadata(&mcap::read::metadata(&bytes, idx)?)?;
+            }
         }
         for idx in &s.attachment_indexes {
-            w.attach(&mcap::read::attachment(&bytes, idx)?)?;
+            if in_file(&bytes, idx.offset, idx.length) {
+                w.attach(&mcap::read::attachment(&bytes, idx)?)?;
+            }
         }
     }
     w.finish()?;
@@ -333,6 +381,8 @@ pub struct Integrity {
     /// Why reading stopped before the end (a truncated file: the chunk being written when
     /// the recorder died).
     pub stopped_by: Option<String>,
+    /// Chunks that could not be read (bit flips, a bad length or CRC), skipped, with why.
+    pub corrupt_chunks: Vec<String>,
 }
 
 impl Integrity {
@@ -342,14 +392,18 @@ impl Integrity {
     }
 }
 
-/// Read every message that can be read from the start of a recording, complete or not; with
-/// `out`, write them into a new, complete recording there. A recording cut short (the
-/// recorder killed) keeps every chunk it had flushed.
+/// Read every message that can be read of a recording, complete, cut short or with corrupt
+/// chunks (skipped); with `out`, write them into a new, complete recording there (written
+/// beside it and renamed into place once finished: a failed recovery leaves no file).
+/// A recording cut short (the recorder killed) keeps every chunk it had flushed.
 fn salvage(path: &Path, out: Option<&Path>) -> Result<Integrity, RecordingError> {
     let bytes = std::fs::read(path)?;
-    let complete = mcap::read::footer(&bytes).is_ok()
-        && mcap::read::Summary::read(&bytes).is_ok_and(|s| s.is_some());
-    let mut w = match out {
+    let tmp = out.map(|p| {
+        let mut name = p.file_name().unwrap_or_default().to_os_string();
+        name.push(".partial");
+        p.with_file_name(name)
+    });
+    let mut w = match &tmp {
         Some(p) => Some(
             mcap::WriteOptions::new()
                 .compression(Some(mcap::Compression::Zstd))
@@ -361,38 +415,48 @@ fn salvage(path: &Path, out: Option<&Path>) -> Result<Integrity, RecordingError>
         None => None,
     };
     let mut integrity = Integrity {
-        complete,
         bytes: bytes.len() as u64,
         ..Integrity::default()
     };
-    let stream =
-        mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into());
-    match stream {
-        Err(e) => integrity.stopped_by = Some(e.to_string()),
-        Ok(stream) => {
-            for m in stream {
-                match m {
-                    Ok(m) => {
-                        *integrity
-                            .messages
-                            .entry(m.channel.topic.clone())
-                            .or_insert(0) += 1;
-                        integrity.last_log_time_ns = Some(m.log_time);
-                        if let Some(w) = &mut w {
-                            w.write(&m)?;
-                        }
-                    }
-                    Err(e) => {
-                        integrity.stopped_by = Some(e.to_string());
-                        break;
-                    }
-                }
+    let scanned = scan::scan(&bytes, |m| {
+        *integrity
+            .messages
+            .entry(m.channel.topic.clone())
+            .or_insert(0) += 1;
+        integrity.last_log_time_ns = Some(m.log_time);
+        if let Some(w) = &mut w {
+            w.write(&m)?;
+        }
+        Ok(())
+    });
+    let finished = scanned.and_then(|s| {
+        if let Some(w) = &mut w {
+            w.finish()?;
+        }
+        Ok(s)
+    });
+    drop(w);
+    let scanned = match finished {
+        Ok(s) => s,
+        Err(e) => {
+            if let Some(t) = &tmp {
+                let _ = std::fs::remove_file(t);
             }
+            return Err(e);
+        }
+    };
+    if let (Some(t), Some(o)) = (&tmp, out) {
+        if let Err(e) = std::fs::rename(t, o) {
+            let _ = std::fs::remove_file(t);
+            return Err(e.into());
         }
     }
-    if let Some(mut w) = w {
-        w.finish()?;
-    }
+    integrity.complete = scanned.intact();
+    integrity.stopped_by = scanned
+        .stopped_by
+        .clone()
+        .or_else(|| (!scanned.footer).then(|| "no footer: the file was cut short".into()));
+    integrity.corrupt_chunks = scanned.corrupt_chunks;
     Ok(integrity)
 }
 

@@ -175,6 +175,31 @@ pub fn make_private_dir(dir: &std::path::Path) -> std::io::Result<Option<std::pa
     Ok(top)
 }
 
+/// Bytes an unprivileged writer may still write on the file system holding `dir` (`None`:
+/// it cannot be asked).
+pub fn free_bytes(dir: &std::path::Path) -> Option<u64> {
+    use std::os::unix::ffi::OsStrExt;
+    let c = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
+    // SAFETY: a NUL-terminated path and a zeroed statvfs to fill.
+    unsafe {
+        let mut st: libc::statvfs = std::mem::zeroed();
+        (libc::statvfs(c.as_ptr(), &mut st) == 0).then(|| st.f_bavail as u64 * st.f_frsize as u64)
+    }
+}
+
+/// Write `bytes` to `path` whole or not at all: into `path.tmp`, then renamed over it (a full
+/// disk leaves the previous file, or none, never a truncated one).
+pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()> {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".tmp");
+    let tmp = path.with_file_name(name);
+    let r = std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, path));
+    if r.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    r
+}
+
 /// `println!` that never panics: a closed pipe or a full disk loses the line, not the
 /// process (a supervisor's summary, a child's log in the run folder).
 #[macro_export]

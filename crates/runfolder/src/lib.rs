@@ -19,7 +19,7 @@ mod offline;
 mod read;
 
 pub use offline::{write_offline, OfflineRun};
-pub use read::{Mode, Run};
+pub use read::{recording_of, Mode, Run};
 
 use std::path::PathBuf;
 

@@ -48,6 +48,9 @@ pub struct Run {
     pub driver_timing: Option<TimingReport>,
     /// `timing-controller.json`, if there.
     pub controller_timing: Option<TimingReport>,
+    /// What is wrong with the recording read, if anything (cut short, corrupt chunks
+    /// skipped): its readable messages were read.
+    pub damage: Option<String>,
 }
 
 fn json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Option<T>, RunFolderError> {
@@ -67,11 +70,56 @@ fn samples<T: serde::de::DeserializeOwned>(
     path: &Path,
     topic: &str,
 ) -> Result<Vec<T>, RunFolderError> {
-    Ok(flexhil_recording::read::<T>(path, topic)
+    Ok(flexhil_recording::read_readable::<T>(path, topic)
         .map_err(rec_err(path))?
+        .0
         .into_iter()
         .map(|(_, s)| s)
         .collect())
+}
+
+/// The recording of a run folder to read, and what is wrong with it: `run.recovered.mcap`
+/// when it is there and intact (the launcher's or `flexhil recover`'s copy of a cut
+/// recording), else `run.mcap`, whose readable part is read even when it is damaged.
+pub fn recording_of(dir: &Path) -> Result<(PathBuf, Option<String>), RunFolderError> {
+    let recovered = dir.join(files::RECOVERED);
+    if recovered.is_file()
+        && flexhil_recording::inspect(&recovered).is_ok_and(|i| i.complete && i.total() > 0)
+    {
+        return Ok((recovered, None));
+    }
+    let path = dir.join(files::RECORDING);
+    if !path.is_file() {
+        return Err(RunFolderError::NotARun {
+            dir: dir.to_path_buf(),
+            missing: files::RECORDING,
+        });
+    }
+    let seen = flexhil_recording::inspect(&path).map_err(rec_err(&path))?;
+    if seen.complete {
+        return Ok((path, None));
+    }
+    let mut what = Vec::new();
+    if !seen.corrupt_chunks.is_empty() {
+        what.push(format!(
+            "{} corrupt chunks skipped ({})",
+            seen.corrupt_chunks.len(),
+            seen.corrupt_chunks[0]
+        ));
+    }
+    if let Some(s) = &seen.stopped_by {
+        what.push(format!("cut short: {s}"));
+    }
+    if seen.messages.get(service::SENSOR).copied().unwrap_or(0) == 0 {
+        return Err(RunFolderError::Recording {
+            path,
+            source: flexhil_recording::RecordingError::Damaged(format!(
+                "no sensor sample is readable ({})",
+                what.join("; ")
+            )),
+        });
+    }
+    Ok((path, Some(what.join("; "))))
 }
 
 impl Run {
@@ -85,15 +133,7 @@ impl Run {
             });
         }
         let scenario = Scenario::load(&config)?;
-        let recording = [files::RECORDING, files::RECOVERED]
-            .iter()
-            .map(|f| dir.join(f))
-            .rev()
-            .find(|p| p.exists())
-            .ok_or(RunFolderError::NotARun {
-                dir: dir.to_path_buf(),
-                missing: files::RECORDING,
-            })?;
+        let (recording, damage) = recording_of(dir)?;
         let metadata = flexhil_recording::metadata(&recording).map_err(rec_err(&recording))?;
         let mode = match metadata.get("flexhil").and_then(|m| m.get("mode")) {
             Some(m) if m == "offline" => Mode::Offline,
@@ -113,6 +153,7 @@ impl Run {
             scenario,
             recording,
             metadata,
+            damage,
         })
     }
 
