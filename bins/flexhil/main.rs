@@ -7,8 +7,9 @@
 //! - `flexhil sim --out DIR`, `flexhil export DIR --csv OUT`: run folders and their CSV.
 //!
 //! Exit codes: 0 success, 1 a failure (a process of the run failed), 2 bad input (configuration,
-//! usage, a domain in use, a used run folder), 3 (`run`) completed with safety events or lost
-//! samples (safe actions, watchdog firings, refused or foreign commands, a truncated recording).
+//! usage, a domain in use, a used run folder), 3 (`run`, `sim`) completed with faults (safe
+//! actions, watchdog firings, refused or outside commands, a truncated recording; `sim`: a
+//! numerical fault of the plant).
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
@@ -320,8 +321,9 @@ fn sim(
             std::fs::copy(dir.join(flexhil_runfolder::files::WEIGHTS), p)
                 .with_context(|| format!("writing {}", p.display()))?;
         }
+        // a numerical fault is a fault of a completed run, as in `flexhil run`: exit 3
         return Ok(match r.summary.numerical_fault_at_s {
-            Some(_) => ExitCode::from(1),
+            Some(_) => ExitCode::from(3),
             None => ExitCode::SUCCESS,
         });
     }
@@ -358,7 +360,7 @@ fn sim(
              last good state from then on): the run's figures are not to be trusted; try a \
              smaller timing.max_step_s"
         );
-        return Ok(ExitCode::from(1));
+        return Ok(ExitCode::from(3));
     }
     if d > metrics.from_s {
         println!("{}", metrics.figures());

@@ -203,8 +203,9 @@ fn an_absurd_scenario_duration_is_refused_by_sim_and_run_like_the_flag() {
 }
 
 #[test]
-fn a_child_that_fails_as_it_stops_gets_its_reason_in_the_summary() {
+fn a_diverged_network_is_a_named_fault_and_a_failing_child_gets_its_reason() {
     let dir = tempfile::tempdir().unwrap();
+    // kd = 1e20: the networks diverge, their weights are (rightly) not saved; the run says so
     let cfg = scenario_with(
         dir.path(),
         "kd_n_m_s_per_rad = 20.0",
@@ -222,13 +223,33 @@ fn a_child_that_fails_as_it_stops_gets_its_reason_in_the_summary() {
         dir.path().join("run").to_str().unwrap(),
     ]);
     let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(3), "{out}");
+    assert!(out.contains("reports missing or incomplete: weights.json"), "{out}");
+    assert!(
+        out.contains("warning: controller: weights.json not saved:")
+            && out.contains("beyond the bound"),
+        "{out}"
+    );
+    // a child that fails as it stops (its report cannot be written): its last error line
+    let out_dir = dir.path().join("run2");
+    std::fs::create_dir_all(out_dir.join("timing-controller.json")).unwrap();
+    let o = flexhil_run(&[
+        "--duration",
+        "1",
+        "--no-rt",
+        "--domain",
+        &domain("reason2"),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    let out = stdout(&o);
     assert_eq!(o.status.code(), Some(1), "{out}");
     let line = out
         .lines()
         .find(|l| l.contains("controller failed as it stopped (exit status: 1)"))
         .unwrap_or_else(|| panic!("no reason for the controller's failure:\n{out}"));
     assert!(
-        line.contains("weights.json") && line.contains("beyond the bound"),
+        line.contains("controller: error: writing") && line.contains("timing-controller.json"),
         "{line}"
     );
 }

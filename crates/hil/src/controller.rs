@@ -282,10 +282,20 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
     let has_networks = matches!(&controller, AnyController::Hybrid(h) if h.networks().is_some());
     if let (Some(dir), true) = (&args.out, has_networks) {
         let path = dir.join("weights.json");
-        flexhil_control::weights::save(&controller, &path).map_err(|e| HilError::Io {
-            path,
-            source: std::io::Error::other(e.to_string()),
-        })?;
+        match flexhil_control::weights::save(&controller, &path) {
+            Ok(()) => {}
+            // diverged (or non-finite) weights are refused on purpose: a result of the run,
+            // said, not a failure of the process
+            Err(flexhil_control::weights::WeightsFileError::Mismatch { source, .. }) => {
+                flexhil_rt::errln!("controller: warning: weights.json not saved: {source}");
+            }
+            Err(e) => {
+                return Err(HilError::Io {
+                    path,
+                    source: std::io::Error::other(e.to_string()),
+                })
+            }
+        }
     }
     Ok(report)
 }
