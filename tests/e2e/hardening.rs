@@ -224,7 +224,10 @@ fn a_diverged_network_is_a_named_fault_and_a_failing_child_gets_its_reason() {
     ]);
     let out = stdout(&o);
     assert_eq!(o.status.code(), Some(3), "{out}");
-    assert!(out.contains("reports missing or incomplete: weights.json"), "{out}");
+    assert!(
+        out.contains("reports missing or incomplete: weights.json"),
+        "{out}"
+    );
     assert!(
         out.contains("warning: controller: weights.json not saved:")
             && out.contains("beyond the bound"),

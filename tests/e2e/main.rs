@@ -7,6 +7,7 @@ mod cli;
 mod common;
 mod driver_contract;
 mod faults;
+mod fuzz;
 mod hardening;
 mod hil_lifecycle;
 mod hil_parallel;
