@@ -307,7 +307,7 @@ fn damaged_run_folders_through_report_replay_export_and_recover_never_abort() {
             .unwrap()
             .flatten()
             .map(|e| e.path())
-            .filter(|p| !p.extension().is_some_and(|e| e == "log"))
+            .filter(|p| p.extension().is_none_or(|e| e != "log"))
             .collect();
         let target = if rng.below(3) != 0 {
             run.join("run.mcap")
