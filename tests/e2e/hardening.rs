@@ -443,3 +443,60 @@ fn a_full_disk_loses_no_report_and_no_process_panics() {
     );
     assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
 }
+
+#[test]
+fn a_stiff_beam_is_integrated_accurately_not_only_stably() {
+    // the default arm with 4 modes and EI = 5 N·m² (ω_max = 3.9e3 rad/s), free motion from a
+    // perturbed state, open-loop torque pulses; the configured 1 ms step against a converged
+    // 10 µs one over 2 s (stability alone, ω·h = 1, was 7e-5 rad and 3e-4 rad off)
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = |h: &str| {
+        let p = dir.path().join(format!("stiff{h}.toml"));
+        std::fs::write(
+            &p,
+            format!(
+                "[plant]\nmodes = 4\nei_n_m2 = 5.0\n[contact]\nmodel = \"none\"\n\
+                 [initial]\nkind = \"free\"\ntheta_rad = [0.4, 1.0]\ndtheta_rad_per_s = [0.3, -0.5]\n\
+                 q_m = [0.0005, -0.0001, 0.00002, -0.000005]\ndq_m_per_s = [0.0, 0.0, 0.0, 0.0]\n\
+                 [controller]\nkind = \"open-loop\"\n[controller.open_loop]\nschedule = [\
+                 {{ t_s = 0.0, tau_n_m = [0.2, -0.1] }}, {{ t_s = 0.1, tau_n_m = [0.0, 0.0] }}, \
+                 {{ t_s = 0.5, tau_n_m = [-0.3, 0.2] }}, {{ t_s = 0.6, tau_n_m = [0.0, 0.0] }}, \
+                 {{ t_s = 1.2, tau_n_m = [0.1, 0.1] }}, {{ t_s = 1.25, tau_n_m = [0.0, 0.0] }}]\n\
+                 [timing]\nmax_step_s = {h}\n[run]\nduration_s = 2.0\n"
+            ),
+        )
+        .unwrap();
+        let csv = dir.path().join(format!("stiff{h}.csv"));
+        let o = flexhil(&[
+            "sim",
+            "--config",
+            p.to_str().unwrap(),
+            "--csv",
+            csv.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let mut r = csv::Reader::from_path(&csv).unwrap();
+        let h = r.headers().unwrap().clone();
+        let col = |n: &str| h.iter().position(|x| x == n).unwrap();
+        let (a, b) = (col("theta1"), col("theta2"));
+        r.records()
+            .map(|x| {
+                let x = x.unwrap();
+                [x[a].parse::<f64>().unwrap(), x[b].parse::<f64>().unwrap()]
+            })
+            .collect::<Vec<_>>()
+    };
+    let (coarse, fine) = (scenario("1e-3"), scenario("1e-5"));
+    assert_eq!(coarse.len(), 2000);
+    let mut err = [0.0f64; 2];
+    for (c, f) in coarse.iter().zip(&fine) {
+        for j in 0..2 {
+            err[j] = err[j].max((c[j] - f[j]).abs());
+        }
+    }
+    eprintln!(
+        "stiff beam, 1 ms configured vs 10 µs: θ1 {:.2e} rad, θ2 {:.2e} rad",
+        err[0], err[1]
+    );
+    assert!(err[0] < 1e-6 && err[1] < 2e-6, "{err:?}");
+}

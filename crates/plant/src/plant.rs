@@ -9,8 +9,49 @@ use crate::modes::BeamModes;
 use crate::{PlantError, PlantSpec, Trig, Truth};
 use flexhil_signals::status;
 
-/// The largest `ω·h` of an RK4 substep (see [`Plant::new`]).
-pub const MAX_OMEGA_H: f64 = 1.0;
+/// How fast RK4 may let the phase of the arm's highest mode drift, rad per simulated second:
+/// the substep is chosen so that the discrete oscillation of `ẍ = −ω_max²·x` is off by less
+/// than a radian over a run of the paper's length (60 s). Stability alone (`ω·h < 2√2`)
+/// allowed `ω·h = 1`, a 0.56 % frequency error: a stiff 4-mode beam (ω_max = 3.9e3 rad/s)
+/// drifted 22 rad/s and was 1e-4 rad off a converged solution over 2 s. The default arm
+/// (ω_max = 270 rad/s, `ω·h = 0.27` at 1 ms: 0.012 rad/s) is within it already, so it keeps
+/// one substep per tick.
+pub const PHASE_DRIFT_TOLERANCE_RAD_PER_S: f64 = 1.0 / 60.0;
+
+/// The relative frequency error of one RK4 step of `ẍ = −ω²·x` at `θ = ω·h`: `1 − arg R(iθ)/θ`
+/// with `R(z) = 1 + z + z²/2 + z³/6 + z⁴/24` the method's amplification factor.
+pub fn rk4_frequency_error(omega_h: f64) -> f64 {
+    let t = omega_h;
+    let (re, im) = (1.0 - t * t / 2.0 + t.powi(4) / 24.0, t - t.powi(3) / 6.0);
+    1.0 - im.atan2(re) / t
+}
+
+/// The largest `ω·h` (at most 1) whose RK4 relative frequency error is within `tolerance`
+/// (bisection; the error grows monotonically with `ω·h` below the stability limit).
+pub fn max_omega_h(tolerance: f64) -> f64 {
+    if rk4_frequency_error(1.0) <= tolerance {
+        return 1.0;
+    }
+    let (mut lo, mut hi) = (1e-6, 1.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if rk4_frequency_error(mid) <= tolerance {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+/// The largest substep, s, at which RK4 follows a mode of `omega_rad_per_s` within
+/// [`PHASE_DRIFT_TOLERANCE_RAD_PER_S`] (`∞` for a rigid arm).
+pub fn accurate_step_s(omega_rad_per_s: f64) -> f64 {
+    if !(omega_rad_per_s.is_finite() && omega_rad_per_s > 0.0) {
+        return f64::INFINITY;
+    }
+    max_omega_h(PHASE_DRIFT_TOLERANCE_RAD_PER_S / omega_rad_per_s) / omega_rad_per_s
+}
 
 /// The arm with `N − 2` flexible modes: constants, contact and the true state.
 #[derive(Debug, Clone)]
@@ -106,17 +147,16 @@ impl<const N: usize> Plant<N> {
             cached: None,
             trig_age: 0,
         };
-        // RK4 is stable for ω·h < 2√2 on an undamped mode; ω·h ≤ 1 keeps the highest mode's
-        // phase error per step below 1/120 rad and the convergence test's 4th order intact.
+        // RK4 is stable for ω·h < 2√2 on an undamped mode, but accurate only well below it:
+        // the step keeps the highest mode's phase drift within PHASE_DRIFT_TOLERANCE
         let omega = p.highest_frequency_rad_per_s();
-        if omega.is_finite() && omega > 0.0 {
-            p.max_step_s = p.max_step_s.min(MAX_OMEGA_H / omega);
-        }
+        p.max_step_s = p.max_step_s.min(accurate_step_s(omega));
         p
     }
 
-    /// The RK4 substep bound in use, s: the configured `timing.max_step_s`, or `1/ω_max` if
-    /// the beam is stiffer than that step can follow.
+    /// The RK4 substep bound in use, s: the configured `timing.max_step_s`, or
+    /// [`accurate_step_s`] of `ω_max` if the beam is stiffer than that step follows
+    /// accurately.
     pub fn substep_bound_s(&self) -> f64 {
         self.max_step_s
     }

@@ -61,3 +61,54 @@ fn rk4_with_projection_is_fourth_order_on_the_rigid_surface() {
         assert!(e1 < 1e-8, "{fm:?}: error at 1 ms: {e1:e}");
     }
 }
+
+#[test]
+fn the_substep_bound_keeps_the_highest_modes_phase_drift_within_its_tolerance() {
+    use flexhil_plant::plant::{
+        accurate_step_s, rk4_frequency_error, PHASE_DRIFT_TOLERANCE_RAD_PER_S,
+    };
+    let tol = PHASE_DRIFT_TOLERANCE_RAD_PER_S;
+    // the default arm (ω_max ≈ 270 rad/s) keeps its 1 ms step: one substep per tick
+    assert!(accurate_step_s(270.0) > 1e-3, "{}", accurate_step_s(270.0));
+    let mut s = spec(2, ContactModel::Rigid, ForceModel::Paper);
+    s.max_step_s = 1e-3;
+    let m = BeamModes::new(&s.arm.beam, 2).unwrap();
+    let p = Plant::<4>::new(&s, &m);
+    let w = p.highest_frequency_rad_per_s();
+    eprintln!(
+        "default arm: ω_max = {w:.1} rad/s, ω·h = {:.3} at 1 ms",
+        w * 1e-3
+    );
+    assert_eq!(p.substep_bound_s(), 1e-3, "ω_max = {w}");
+    assert!(270.0 * rk4_frequency_error(0.27) < tol);
+    // what stability alone allowed on the stiff beam: ω·h = 1, 22 rad/s of drift
+    assert!(3.9e3 * rk4_frequency_error(1.0) > 20.0);
+    // measured, not only by the formula: ẍ = −ω²x with RK4 at the bound for ω = 3.9e3 rad/s
+    // over 2 s, its zero crossings against the true ones
+    let omega = 3.9e3;
+    let h = accurate_step_s(omega);
+    eprintln!(
+        "ω = {omega} rad/s: substep {h:.3e} s (ω·h = {:.3})",
+        omega * h
+    );
+    let (mut x, mut v) = (
+        nalgebra::SVector::<f64, 1>::new(1.0),
+        nalgebra::SVector::<f64, 1>::new(0.0),
+    );
+    let (mut t, mut last) = (0.0, 0.0);
+    let mut crossings = 0u32;
+    while t < 2.0 {
+        let a = x * (-omega * omega);
+        let (xn, vn) =
+            flexhil_plant::integrator::rk4_step(|z, _| z * (-omega * omega), &x, &v, a, h);
+        if (x[0] > 0.0) != (xn[0] > 0.0) {
+            last = t + h * x[0] / (x[0] - xn[0]);
+            crossings += 1;
+        }
+        (x, v, t) = (xn, vn, t + h);
+    }
+    // the true k-th zero crossing of cos(ωt) is at (k − ½)·π/ω
+    let drift = (last * omega - (crossings as f64 - 0.5) * std::f64::consts::PI).abs() / last;
+    eprintln!("phase drift {drift:.4} rad/s measured (tolerance {tol:.4})");
+    assert!(drift <= tol * 1.02, "{drift}");
+}

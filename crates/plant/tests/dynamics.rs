@@ -290,7 +290,7 @@ fn the_highest_frequency_matches_an_independent_eigen_solve_and_sets_the_substep
     assert!(w >= m.omega_rad_per_s[3]);
     // the step at the default 1 ms would be unstable (ω·h > 2√2): the bound follows ω
     assert!(w * 1e-3 > 2.83, "ω_max = {w}");
-    assert!((p.substep_bound_s() - 1.0 / w).abs() < 1e-15);
+    assert!((p.substep_bound_s() - flexhil_plant::plant::accurate_step_s(w)).abs() < 1e-15);
 }
 
 #[test]
