@@ -54,7 +54,7 @@ enum Command {
         no_rt: bool,
         /// Driver command in the emulator's place, split on whitespace (e.g.
         /// `--driver "python3 drivers/python/flexhil_driver.py"`); the launcher appends
-        /// `--domain D --config F --out DIR --duration S [--no-rt]`. Default: the scenario's
+        /// `--domain D --config F --out DIR --duration S --launcher-pid P [--no-rt]`. Default: the scenario's
         /// `hil.driver`, else `plant-emulator`.
         #[arg(long)]
         driver: Option<String>,
