@@ -844,17 +844,15 @@ fn recover(mcap: PathBuf, out: Option<PathBuf>) -> anyhow::Result<ExitCode> {
     let got = match flexhil_recording::recover(&mcap, &out) {
         Ok(g) => g,
         Err(e) => {
-            let dir = out.parent().filter(|p| !p.as_os_str().is_empty());
-            let full = flexhil_rt::free_bytes(dir.unwrap_or(std::path::Path::new("."))) == Some(0);
-            eprintln!(
-                "error: writing {}: {e}{} (nothing was left there)",
-                out.display(),
-                if full {
-                    ": its file system is full"
-                } else {
-                    ""
+            match e {
+                flexhil_recording::RecordingError::Full(_) => {
+                    eprintln!("error: {e} (nothing was left there)")
                 }
-            );
+                e => eprintln!(
+                    "error: writing {}: {e} (nothing was left there)",
+                    out.display()
+                ),
+            }
             return Ok(ExitCode::from(1));
         }
     };

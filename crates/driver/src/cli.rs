@@ -220,7 +220,6 @@ pub const MAX_DURATION_S: f64 = flexhil_rt::MAX_RUN_S;
 /// the returned guard alive for the process's life.
 pub fn prepare(cli: &DriverCli) -> Result<(DriverOptions, flexhil_rt::RtGuard), StartError> {
     flexhil_wire::domain_prefix(&cli.domain)?;
-    let hearing = flexhil_wire::peers::Hearing::from_args(cli.launcher_pid, cli.standalone)?;
     if let Some(d) = cli.duration {
         if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION_S) {
             return Err(StartError::Range {
@@ -230,6 +229,7 @@ pub fn prepare(cli: &DriverCli) -> Result<(DriverOptions, flexhil_rt::RtGuard), 
             });
         }
     }
+    let hearing = flexhil_wire::peers::Hearing::from_args(cli.launcher_pid, cli.standalone)?;
     let s = DriverSettings::load(cli.config.as_deref())?;
     if let Some(dir) = &cli.out {
         flexhil_rt::make_private_dir(dir).map_err(|source| StartError::Read {

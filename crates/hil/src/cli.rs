@@ -94,7 +94,6 @@ pub fn prepare(
     role: Role,
 ) -> Result<(ProcessArgs, flexhil_rt::RtGuard), StartError> {
     flexhil_wire::domain_prefix(&cli.domain)?;
-    let hearing = flexhil_wire::peers::Hearing::from_args(cli.launcher_pid, cli.standalone)?;
     if let Some(d) = cli.duration {
         if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION_S) {
             return Err(StartError::Usage(format!(
@@ -102,6 +101,7 @@ pub fn prepare(
             )));
         }
     }
+    let hearing = flexhil_wire::peers::Hearing::from_args(cli.launcher_pid, cli.standalone)?;
     let scenario = Scenario::load_or_default(cli.config.as_deref())?;
     let stop = Arc::new(AtomicBool::new(false));
     let s2 = stop.clone();

@@ -34,6 +34,9 @@ pub enum RecordingError {
     /// A message could not be encoded.
     #[error("json: {0}")]
     Json(#[from] serde_json::Error),
+    /// The file system of the file being written is full.
+    #[error("{0}: its file system is full")]
+    Full(std::path::PathBuf),
     /// The recording is damaged (a strict reader: `flexhil recover` saves what is readable).
     #[error("{0}: `flexhil recover` saves what is readable")]
     Damaged(String),
@@ -206,6 +209,17 @@ pub fn read_readable<T: serde::de::DeserializeOwned>(
         Ok(())
     })?;
     Ok((out, seen))
+}
+
+/// Bytes an unprivileged writer may still write on the file system holding `dir`.
+fn free_bytes(dir: &Path) -> Option<u64> {
+    use std::os::unix::ffi::OsStrExt;
+    let c = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
+    // SAFETY: a NUL-terminated path and a zeroed statvfs to fill.
+    unsafe {
+        let mut st: libc::statvfs = std::mem::zeroed();
+        (libc::statvfs(c.as_ptr(), &mut st) == 0).then(|| st.f_bavail as u64 * st.f_frsize as u64)
+    }
 }
 
 /// An index entry of the summary that points inside the file (a damaged summary must not
@@ -439,10 +453,25 @@ fn salvage(path: &Path, out: Option<&Path>) -> Result<Integrity, RecordingError>
     let scanned = match finished {
         Ok(s) => s,
         Err(e) => {
+            // a full disk said as such (the writer's own error hides it), before the partial
+            // file is removed and frees its space
+            let full = out
+                .and_then(|o| o.parent())
+                .map(|d| {
+                    if d.as_os_str().is_empty() {
+                        Path::new(".")
+                    } else {
+                        d
+                    }
+                })
+                .is_some_and(|d| free_bytes(d) == Some(0));
             if let Some(t) = &tmp {
                 let _ = std::fs::remove_file(t);
             }
-            return Err(e);
+            return Err(match (full, out) {
+                (true, Some(o)) => RecordingError::Full(o.to_path_buf()),
+                _ => e,
+            });
         }
     };
     if let (Some(t), Some(o)) = (&tmp, out) {
