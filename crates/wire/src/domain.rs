@@ -220,12 +220,22 @@ pub fn of_domain(name: &str, prefix: &str) -> bool {
 }
 
 fn matching(dir: &Path, prefix: &str, out: &mut Vec<PathBuf>) {
+    matching_if(dir, out, |name| of_domain(name, prefix));
+}
+
+/// Every file that merely starts with the prefix: for refusing (another user's file, planted
+/// under any name, refuses the domain), never for removing.
+fn starting_with(dir: &Path, prefix: &str, out: &mut Vec<PathBuf>) {
+    matching_if(dir, out, |name| name.starts_with(prefix));
+}
+
+fn matching_if(dir: &Path, out: &mut Vec<PathBuf>, keep: impl Fn(&str) -> bool) {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
     };
     for e in entries.flatten() {
         let is_file = e.file_type().is_ok_and(|t| !t.is_dir());
-        if is_file && of_domain(&e.file_name().to_string_lossy(), prefix) {
+        if is_file && keep(&e.file_name().to_string_lossy()) {
             out.push(e.path());
         }
     }
@@ -288,7 +298,7 @@ pub fn check_owner(domain: &str) -> Result<(), DomainError> {
     // SAFETY: geteuid has no preconditions.
     let own_uid = unsafe { libc::geteuid() };
     let mut shm = Vec::new();
-    matching(Path::new("/dev/shm"), &prefix, &mut shm);
+    starting_with(Path::new("/dev/shm"), &prefix, &mut shm);
     for path in shm {
         if let Ok(m) = std::fs::metadata(&path) {
             if m.uid() != own_uid {
