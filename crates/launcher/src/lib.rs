@@ -1285,11 +1285,21 @@ impl std::fmt::Display for RunOutcome {
             let who: Vec<String> = self.left_with.iter().map(|n| n.to_string()).collect();
             writeln!(
                 f,
-                "note: {} files of domain {} stay while {} keeps it open; they go when it \
-                 leaves (or `flexhil clean --domain {}` after it)",
+                "note: {} files of domain {} stay while {} {}; they go when {} (or \
+                 `flexhil clean --domain {}` after)",
                 self.leftover_files.len(),
                 self.domain,
                 who.join(", "),
+                if who.len() == 1 {
+                    "keeps it open"
+                } else {
+                    "keep it open"
+                },
+                if who.len() == 1 {
+                    "it leaves"
+                } else {
+                    "they leave"
+                },
                 self.domain
             )?;
         } else if !self.leftover_files.is_empty() {
