@@ -6,7 +6,7 @@
  *
  *   make -C drivers/c            (builds the library with cargo, then this driver)
  *   target/release/flexhil run --driver drivers/c/flexhil_c_drive
- *   drivers/c/flexhil_c_drive --domain bench --test-faults &
+ *   drivers/c/flexhil_c_drive --domain bench --standalone --test-faults &
  *   target/release/flexhil check-driver --domain bench --probe
  */
 #include <stdio.h>

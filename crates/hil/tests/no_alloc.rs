@@ -33,6 +33,10 @@ fn driver_host_and_controller_cycles_with_ipc_do_not_allocate() {
         out: None,
         stop: Arc::new(AtomicBool::new(false)),
         test_faults: false,
+        // the binding's classification of a new publisher (/proc reads) runs in the cycle too
+        hearing: flexhil_wire::peers::Hearing::Run {
+            launcher_pid: std::process::id(),
+        },
     };
     {
         let mut host = Host::new(&o);
