@@ -59,12 +59,7 @@ fn main() -> ExitCode {
     };
     match flexhil_driver::run_driver(&options, &mut arm) {
         Ok(r) => {
-            flexhil_rt::errln!(
-                "plant-emulator: {} ticks, {} deadline misses, {} skipped",
-                r.ticks,
-                r.deadline_misses,
-                r.skipped_ticks
-            );
+            flexhil_rt::errln!("{}", flexhil_driver::host::end_line(&r, options.period_ns));
             ExitCode::SUCCESS
         }
         Err(e) => {

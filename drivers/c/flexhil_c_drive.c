@@ -8,8 +8,15 @@
  *   target/release/flexhil run --driver drivers/c/flexhil_c_drive
  *   drivers/c/flexhil_c_drive --domain bench --standalone --test-faults &
  *   target/release/flexhil check-driver --domain bench --probe
+ *
+ * When the torque acts (docs/driver-contract.md): by default the mock integrates its arm at
+ * write, over the period that just ended, under the torque it is given (the emulator's
+ * zero-order hold: the sample shows it at once). FLEXHIL_C_DRIVE_TIMING=drive in its
+ * environment makes it a real drive's: the torque acts from this cycle to the next, so its
+ * effect shows one sample later.
  */
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "flexhil_driver.h"
@@ -20,26 +27,33 @@ typedef struct {
     double limit_n_m[2];
     uint64_t last_write_ns;     /* when the torque now acting was written (0: none) */
     uint32_t status;            /* the drive's own bits for the next read */
-    flexhil_fault_t pending;    /* a test bench's injected fault, at the next write or read */
+    flexhil_fault_t pending;    /* a test bench's injected fault, latched until reset_fault */
+    int drive_timing;           /* 1: the torque acts from this cycle to the next */
+    double acting_n_m[2];       /* drive timing: the torque acting since the last write */
 } drive_t;
 
 static int configure(void *user, const flexhil_settings_t *s) {
     drive_t *d = user;
-    rigid_arm_init(&d->arm, s->surface, s->initial_theta1_rad);
+    /* the arm the controller assumes, where it expects it: the tip on the wall */
+    rigid_arm_init(&d->arm, s->link_length_m, s->surface, s->initial_theta_rad);
     d->limit_n_m[0] = s->torque_limit_n_m[0];
     d->limit_n_m[1] = s->torque_limit_n_m[1];
+    const char *timing = getenv("FLEXHIL_C_DRIVE_TIMING");
+    d->drive_timing = timing && strcmp(timing, "drive") == 0;
     return 0;
 }
 
-/* a real drive: CiA 402 shutdown, switch on, enable operation; release the brakes */
+/* a real drive: CiA 402 shutdown, switch on, enable operation */
 static int activate(void *user) {
     drive_t *d = user;
     d->last_write_ns = 0;
+    d->acting_n_m[0] = d->acting_n_m[1] = 0;
     return 0;
 }
 
-/* a real drive: the target torque into the output PDO. Here the mock integrates the arm under
- * it over the interval since the last cycle (the emulator's zero-order hold). */
+/* a real drive: the target torque into the output PDO. Here the mock integrates the arm over
+ * the interval since the last cycle: under this torque (the emulator's zero-order hold), or,
+ * with the drive timing, under the one written last cycle, this one acting from now on. */
 static int write_torque(void *user, const double tau_n_m[2], uint32_t outcome, flexhil_fault_t *fault) {
     drive_t *d = user;
     (void)outcome;
@@ -56,16 +70,23 @@ static int write_torque(void *user, const double tau_n_m[2], uint32_t outcome, f
         if (tau[i] != t) d->status |= FLEXHIL_STATUS_TORQUE_SATURATED;
     }
     double dt = d->last_write_ns ? (double)(now - d->last_write_ns) * 1e-9 : 0.0;
-    rigid_arm_step(&d->arm, tau, dt > 0.01 ? 0.01 : dt);
+    if (dt > 0.01) dt = 0.01;
+    if (d->drive_timing) {
+        rigid_arm_step(&d->arm, d->acting_n_m, dt);
+        memcpy(d->acting_n_m, tau, sizeof tau);
+    } else {
+        rigid_arm_step(&d->arm, tau, dt);
+    }
     d->last_write_ns = now;
     return 0;
 }
 
-/* a real drive: torque off, brakes on */
+/* a real drive: torque off (the axes' holding brakes on, if they have any) */
 static void hold(void *user) {
     drive_t *d = user;
     d->arm.dth[0] = d->arm.dth[1] = 0;
     d->last_write_ns = 0;
+    d->acting_n_m[0] = d->acting_n_m[1] = 0;
     d->status = 0;
 }
 
@@ -84,7 +105,7 @@ static int read_measurement(void *user, flexhil_measurement_t *m, flexhil_fault_
     return 0;
 }
 
-/* a real drive: quick stop, brakes on */
+/* a real drive: quick stop, torque off */
 static void safe_stop(void *user) { hold(user); }
 
 /* a real drive: CiA 402 fault reset (controlword bit 7); refused while the cause persists */
@@ -95,9 +116,13 @@ static int reset_fault(void *user, flexhil_fault_t *still) {
     return 0;
 }
 
+/* a test bench's request: latched as the hardware's fault, with the drive's own error code
+ * when the request carries none (CiA 402 0x603F) */
 static int inject_fault(void *user, const flexhil_fault_t *f) {
     drive_t *d = user;
     d->pending = *f;
+    if (d->pending.detail == 0)
+        d->pending.detail = f->code == FLEXHIL_FAULT_ENCODER ? 0x7305 : 0xFF00;
     return 1;
 }
 

@@ -9,10 +9,6 @@
 
 #include <math.h>
 
-#ifndef M_PI
-#define M_PI 3.14159265358979323846
-#endif
-
 typedef struct {
     double l1, l2, j1, mh, jh, m2, lc2, i2;  /* lengths m, inertias kg m^2, masses kg */
     double a, b, c;                          /* the wall a x + b y = c, a^2 + b^2 = 1 */
@@ -24,20 +20,21 @@ typedef struct {
 #define RIGID_ARM_D_N_S_PER_M 1500.0
 #define RIGID_ARM_SUBSTEPS 10
 
-/* The default scenario's arm, on the wall `surface` (normalised a, b, c) at joint 1 = theta1. */
-static inline void rigid_arm_init(rigid_arm_t *r, const double surface[3], double theta1) {
+/* The arm of link lengths `link_length_m` (the scenario's, as the controller assumes them),
+ * its mass properties the default scenario's, on the wall `surface` (normalised a, b, c; the
+ * solid side a x + b y > c), at rest in the pose `theta_rad` (the library's
+ * initial_theta_rad: the tip on the wall). */
+static inline void rigid_arm_init(rigid_arm_t *r, const double link_length_m[2],
+                                  const double surface[3], const double theta_rad[2]) {
     const double rho = 0.17, m_tip = 0.2;
-    r->l1 = 0.45; r->l2 = 0.38; r->j1 = 0.3; r->mh = 0.2; r->jh = 0.05;
+    r->l1 = link_length_m[0]; r->l2 = link_length_m[1];
+    r->j1 = 0.3; r->mh = 0.2; r->jh = 0.05;
     double rod = rho * r->l2;
     r->m2 = rod + m_tip;
     r->lc2 = (rod * r->l2 / 2 + m_tip * r->l2) / r->m2;
     r->i2 = rod * r->l2 * r->l2 / 3 + m_tip * r->l2 * r->l2 + r->jh;
     r->a = surface[0]; r->b = surface[1]; r->c = surface[2];
-    /* on the wall at theta1: the branch of the closed form for Psi */
-    double arg = (r->c - r->l1 * (r->a * cos(theta1) + r->b * sin(theta1))) / r->l2;
-    arg = arg < -1 ? -1 : (arg > 1 ? 1 : arg);
-    double phi = M_PI - asin(arg) - atan2(r->a, r->b);
-    r->th[0] = theta1; r->th[1] = phi - theta1;
+    r->th[0] = theta_rad[0]; r->th[1] = theta_rad[1];
     r->dth[0] = r->dth[1] = 0;
     r->f_n = 0;
 }

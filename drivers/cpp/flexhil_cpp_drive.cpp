@@ -41,7 +41,8 @@ public:
     const char *name() const override { return "cpp-drive"; }
 
     bool configure(const flexhil::Settings &s) override {
-        rigid_arm_init(&arm_, s.surface, s.initial_theta1_rad);
+        // the arm the controller assumes, where it expects it: the tip on the wall
+        rigid_arm_init(&arm_, s.link_length_m, s.surface, s.initial_theta_rad);
         for (int i = 0; i < 2; i++) axes_[i].limit_n_m = s.torque_limit_n_m[i];
         return true;
     }
@@ -105,8 +106,11 @@ public:
         return true;
     }
 
+    // a test bench's request: latched as the hardware's fault, with the drive's own error
+    // code when the request carries none
     bool inject_fault(const flexhil::Fault &f) override {
         pending_ = f;
+        if (pending_.detail == 0) pending_.detail = f.code == FLEXHIL_FAULT_ENCODER ? 0x7305 : 0xFF00;
         return true;
     }
 

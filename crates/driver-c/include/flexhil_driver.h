@@ -10,7 +10,8 @@
  * status bits and outcome of every sample, timing-driver.json, the real-time set-up and
  * SIGINT/SIGTERM. The contract: docs/driver-contract.md (with a minimal complete driver).
  *
- * Build: cargo build --release -p flexhil-driver-c, then
+ * Build: cargo build --release -p flexhil-driver-c (or the README's cargo build --release,
+ * which builds every crate; --bins alone does not build the library), then
  *   cc -I crates/wire/include -I crates/driver-c/include my_drive.c \
  *      target/release/libflexhil_driver_c.a -lpthread -ldl -lm -lrt -o my_drive
  * (or -Ltarget/release -lflexhil_driver_c for the shared library).
@@ -21,6 +22,20 @@
  * Threads: every callback runs on the thread that called flexhil_run_driver, one at a time.
  * wait_next_cycle, write, hold and read are the real-time path: no blocking past the cycle,
  * no allocation, no logging there.
+ *
+ * Order: configure once (the ports are open, no sample yet); then every cycle
+ *   1. wait_next_cycle(deadline_ns)
+ *   2. reset_fault (a reset request while in fault), inject_fault (an injection request with
+ *      --test-faults, not in fault)
+ *   3. activate (the cycle that activates: the first, and the first after each fault reset)
+ *   4. write (active: the command, a held one or the safe action) or hold (inactive, fault)
+ *   5. read (every cycle, in every state; in fault its error is ignored)
+ *   6. safe_stop (a new fault this cycle: write or read failed, or an injection the drive
+ *      cannot do), then the library publishes the sample;
+ * and deactivate at the end (SIGINT, SIGTERM, --duration).
+ *
+ * Where the process names itself (its stderr lines, its iceoryx2 node, timing-driver.json,
+ * the run's summary) it uses ops->name.
  */
 #ifndef FLEXHIL_DRIVER_H
 #define FLEXHIL_DRIVER_H
@@ -34,7 +49,7 @@ extern "C" {
 #endif
 
 /* flexhil_drive_ops_t.abi_version must hold this. */
-#define FLEXHIL_DRIVER_ABI_VERSION 1u
+#define FLEXHIL_DRIVER_ABI_VERSION 2u
 
 /* flexhil_settings_t.safe_action */
 #define FLEXHIL_SAFE_ACTION_ZERO_TORQUE 0u
@@ -68,8 +83,22 @@ typedef struct {
     uint32_t safe_action;           /* FLEXHIL_SAFE_ACTION_* (the library's) */
     uint32_t test_faults;           /* 1: started with --test-faults */
     double torque_limit_n_m[2];     /* plant.torque_limit_n_m: saturate at it and flag it */
-    double initial_theta1_rad;      /* initial.theta1_rad: an emulating drive starts there */
-    double surface[3];              /* [contact] a, b, c (m), normalised: a^2 + b^2 = 1 */
+    double initial_theta1_rad;      /* initial_theta_rad[0] */
+    /* [contact] a, b, c (m), normalised: a^2 + b^2 = 1. The surface a X + b Y = c; the solid
+     * is the side a X + b Y > c: a tip there penetrates by a X + b Y - c and is pushed back
+     * with F = -f_n (a, b), f_n > 0; the arm's base is on the other side. */
+    double surface[3];
+    /* plant.l1_m, plant.l2_m: the arm the controller assumes (joint 1 to joint 2, joint 2 to
+     * the tip), m. */
+    double link_length_m[2];
+    /* The pose the controller expects at the start, rad: {theta1, Psi(theta1)}, the
+     * undeformed tip on the surface with the elbow away from it (initial.kind =
+     * "on_surface", the default), or initial.theta_rad ("free"). An emulating drive starts
+     * its arm there; a real drive reports where its arm is. */
+    double initial_theta_rad[2];
+    /* 0: the controller's model is an arm in a horizontal plane, without gravity (an arm in a
+     * vertical plane needs its drive to compensate gravity). */
+    double gravity_m_per_s2;
 } flexhil_settings_t;
 
 /*
@@ -82,36 +111,50 @@ typedef struct {
     const char *name;               /* the iceoryx2 node name and the timing report's, e.g. "c-drive" */
     void *user;                     /* handed back to every callback */
 
-    /* Bring the hardware up: torque off, brakes on. NULL: nothing to do. Nonzero: exit 1. */
+    /* Bring the hardware up: torque off (brakes on, if any). NULL: nothing to do. Nonzero:
+     * exit 1, nothing left in the domain. */
     int (*configure)(void *user, const flexhil_settings_t *settings);
     /* Enable torque (CiA 402 switch on, enable operation). Called at the first activation and
      * again after each fault reset. Nonzero: the run ends (exit 1). */
     int (*activate)(void *user);
     /* Apply tau_n_m for the cycle that starts now; `outcome` is FLEXHIL_COMMAND_APPLIED, _HELD
-     * or _SAFE_ACTION (the library chose the torque). Saturate at the limit and set
-     * FLEXHIL_STATUS_TORQUE_SATURATED in the next read. Nonzero: the drive faulted and did not
-     * take the torque: fill *fault (a zero code reads as FLEXHIL_FAULT_OTHER). */
+     * or _SAFE_ACTION (the library chose the torque: the safe action is zero torque or the
+     * last command, per hil.deadline.safe_action, and still a write: it never brakes).
+     * Saturate at the limit and set FLEXHIL_STATUS_TORQUE_SATURATED in the next read.
+     * A real drive's torque acts from now to the next cycle (its effect shows from the next
+     * sample); an emulating drive integrates its arm here over the last period under tau_n_m
+     * (the emulator's and flexhil sim's zero-order hold: this cycle's sample shows it), or
+     * emulates a real drive's timing: docs/driver-contract.md, "When the torque acts".
+     * Nonzero: the drive faulted and did not take the torque: fill *fault (a zero code reads
+     * as FLEXHIL_FAULT_OTHER with the return value as detail). */
     int (*write)(void *user, const double tau_n_m[2], uint32_t outcome, flexhil_fault_t *fault);
-    /* Fill *m with what the drive measures now. Nonzero: a fault, as for write (the library
-     * publishes the last good measurement with the fault state). */
+    /* Fill *m with what the drive measures now; called every cycle, in every state, after
+     * write or hold. Nonzero: a fault, as for write (the library publishes the last good
+     * measurement with the fault state; in fault, the error is ignored). */
     int (*read)(void *user, flexhil_measurement_t *m, flexhil_fault_t *fault);
-    /* A cycle without torque: the brakes hold the arm (inactive, fault). */
+    /* A cycle without torque (inactive, fault): torque off; holding brakes, if the axes have
+     * any, hold the arm (an emulating drive freezes its arm). */
     void (*hold)(void *user);
-    /* Torque off, brakes on, now (a fault, the end of the run). */
+    /* Torque off now, brakes on if any (a fault, the end of the run). */
     void (*safe_stop)(void *user);
     /* Torque off at the end of the run, close the bus. NULL: safe_stop. */
     void (*deactivate)(void *user);
     /* Wait for the cycle due at deadline_ns (CLOCK_MONOTONIC) and return the wake's
      * CLOCK_MONOTONIC time: a bus driver returns on its bus cycle (EtherCAT SYNC0, CAN SYNC).
-     * NULL: the library sleeps to the deadline. */
+     * NULL: the library sleeps to the deadline. deadline_ns is always t0 + k T for the cycle
+     * k due next: after a wake a period or more late the library skips the missed cycles
+     * (tick jumps, TicksSkipped), so the next deadline_ns is that many periods further on. */
     uint64_t (*wait_next_cycle)(void *user, uint64_t deadline_ns);
     /* Clear the fault on a reset request (CiA 402 fault reset). 0: cleared (the drive is
      * inactive and activates again on on-time commands); nonzero: it persists, fill *still.
      * NULL: always cleared. */
     int (*reset_fault)(void *user, flexhil_fault_t *still);
-    /* A test bench's request (--test-faults): fault with *fault at the next write or read as
-     * the hardware would. Return 1 if it will, 0 if it cannot (the library then faults as if
-     * it had). NULL: cannot. */
+    /* A test bench's request (--test-faults): fault with *fault at the next write or read
+     * (this cycle's) as the hardware would, and latch it until reset_fault clears it. A zero
+     * fault->detail (what flexhil fault inject and check-driver send): report the drive's own
+     * error code for that fault, if it has one (the sample's fault_detail is what write or
+     * read put in *fault). Return 1 if it will, 0 if it cannot (the library then faults with
+     * *fault as it came). NULL: cannot. */
     int (*inject_fault)(void *user, const flexhil_fault_t *fault);
 } flexhil_drive_ops_t;
 

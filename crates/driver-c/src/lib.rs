@@ -23,7 +23,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// The version of the callback table's layout: [`flexhil_drive_ops_t::abi_version`] must
 /// carry it (`FLEXHIL_DRIVER_ABI_VERSION` in the header).
-pub const ABI_VERSION: u32 = 1;
+pub const ABI_VERSION: u32 = 2;
 
 /// What a driver measures at one cycle (`flexhil_measurement_t`), SI units. The library
 /// fills the sample's time, state, outcome and its own status bits.
@@ -81,10 +81,22 @@ pub struct flexhil_settings_t {
     pub test_faults: u32,
     /// Saturate each joint's torque at this, N·m (`plant.torque_limit_n_m`), and flag it.
     pub torque_limit_n_m: [f64; 2],
-    /// Joint 1's initial angle, rad (`initial.theta1_rad`: an emulating drive starts there).
+    /// Joint 1's initial angle, rad (`initial.theta1_rad`): `initial_theta_rad[0]`.
     pub initial_theta1_rad: f64,
-    /// The surface `a·X + b·Y = c` (`[contact]`), normalised: `a² + b² = 1`, `c` in m.
+    /// The surface `a·X + b·Y = c` (`[contact]`), normalised: `a² + b² = 1`, `c` in m. The
+    /// solid is the side `a·X + b·Y > c`: a tip there penetrates by `a·X + b·Y − c` and is
+    /// pushed back with `F = −f_n·(a, b)`; the base is on the other side.
     pub surface: [f64; 3],
+    /// The arm's link lengths `L1`, `L2`, m (`plant.l1_m`, `plant.l2_m`): the controller's
+    /// geometry (joint 1 to joint 2, joint 2 to the tip).
+    pub link_length_m: [f64; 2],
+    /// The pose the controller expects at the start, rad: `[θ1, Ψ(θ1)]`, the undeformed tip on
+    /// the surface with the elbow away from it (`initial.kind = "on_surface"`), or
+    /// `initial.theta_rad` (`"free"`). An emulating drive starts its arm there.
+    pub initial_theta_rad: [f64; 2],
+    /// Gravity in the arm's plane, m/s²: 0, the controller's model is an arm moving in a
+    /// horizontal plane. An arm in a vertical plane needs its drive to compensate gravity.
+    pub gravity_m_per_s2: f64,
 }
 
 /// `int configure(void *user, const flexhil_settings_t *settings)`.
@@ -119,22 +131,25 @@ pub struct flexhil_drive_ops_t {
     pub name: *const c_char,
     /// Handed back to every callback.
     pub user: *mut c_void,
-    /// Bring the hardware up, torque off, brakes on; 0 ok. NULL: nothing to do.
+    /// Bring the hardware up, torque off (brakes on, if any); 0 ok, else exit 1 with nothing
+    /// left in the domain. Called once, before the first cycle. NULL: nothing to do.
     pub configure: Option<ConfigureFn>,
     /// Enable torque (CiA 402 switch on, enable operation); 0 ok, else the run ends. Called
     /// at the first activation and again after each fault reset.
     pub activate: Option<UserFn>,
-    /// Apply `tau_n_m` for the cycle that starts now (`outcome`: `FLEXHIL_COMMAND_*`),
-    /// saturating at the limit (then set `FLEXHIL_STATUS_TORQUE_SATURATED` in the next read);
-    /// 0 ok, else a fault: fill `*fault` (a zero code reads as `FLEXHIL_FAULT_OTHER` with the
-    /// return value as detail).
+    /// Apply `tau_n_m` for the cycle that starts now (`outcome`: `FLEXHIL_COMMAND_APPLIED`,
+    /// `_HELD` or `_SAFE_ACTION`: the library chose the torque; the safe action is zero
+    /// torque or the last command, never the brakes), saturating at the limit (then set
+    /// `FLEXHIL_STATUS_TORQUE_SATURATED` in the next read); 0 ok, else a fault: fill `*fault`
+    /// (a zero code reads as `FLEXHIL_FAULT_OTHER` with the return value as detail).
     pub write: Option<WriteFn>,
-    /// Fill `*m` with what the drive measures now; 0 ok, else a fault as for `write` (the
-    /// library publishes the last good measurement).
+    /// Fill `*m` with what the drive measures now, every cycle in every state (after `write`
+    /// or `hold`); 0 ok, else a fault as for `write` (the library publishes the last good
+    /// measurement; in fault the error is ignored).
     pub read: Option<ReadFn>,
-    /// A cycle without torque: brakes hold the arm (inactive, fault).
+    /// A cycle without torque (inactive, fault): torque off, holding brakes on if any.
     pub hold: Option<VoidFn>,
-    /// Torque off, brakes on, now (a fault; the end of the run).
+    /// Torque off now, brakes on if any (a fault; the end of the run).
     pub safe_stop: Option<VoidFn>,
     /// Torque off at the end of the run, close the bus. NULL: `safe_stop`.
     pub deactivate: Option<VoidFn>,
@@ -146,8 +161,9 @@ pub struct flexhil_drive_ops_t {
     /// fault persists (fill `*still`). NULL: always cleared.
     pub reset_fault: Option<ResetFn>,
     /// A test bench's request (`--test-faults`): make the hardware fault with `*fault` at its
-    /// next write or read; 1 if it will, 0 if it cannot (the library then faults as if it
-    /// had). NULL: cannot.
+    /// next write or read (this cycle's) and latch it until `reset_fault`; a zero `detail`:
+    /// report the drive's own error code, if any. 1 if it will, 0 if it cannot (the library
+    /// then faults with `*fault` as if it had). NULL: cannot.
     pub inject_fault: Option<InjectFn>,
 }
 
@@ -377,6 +393,12 @@ fn run(prog: &str, args: &[String], ops: flexhil_drive_ops_t) -> c_int {
             return if e.use_stderr() { 2 } else { 0 };
         }
     };
+    // SAFETY: checked non-NULL; NUL-terminated by the caller's promise.
+    let name = unsafe { CStr::from_ptr(ops.name) }
+        .to_string_lossy()
+        .into_owned();
+    // from here on the process is named as the run's summary and timing report name it
+    let prog = name.as_str();
     let (options, _rt) = match prepare(&cli) {
         Ok(x) => x,
         Err(e) => {
@@ -390,6 +412,8 @@ fn run(prog: &str, args: &[String], ops: flexhil_drive_ops_t) -> c_int {
     };
     // prepare() has read and range-checked the same file
     let s = DriverSettings::load(cli.config.as_deref()).unwrap_or_default();
+    // load() refused a pose out of the arm's reach
+    let pose = s.initial_pose_rad().unwrap_or([s.initial.theta1_rad, 0.0]);
     let cstr = |t: &str| CString::new(t).unwrap_or_default();
     let domain = cstr(&cli.domain);
     let config = cli.config.as_ref().map(|p| cstr(&p.to_string_lossy()));
@@ -407,25 +431,21 @@ fn run(prog: &str, args: &[String], ops: flexhil_drive_ops_t) -> c_int {
         },
         test_faults: options.test_faults as u32,
         torque_limit_n_m: s.plant.torque_limit_n_m,
-        initial_theta1_rad: s.initial.theta1_rad,
+        initial_theta1_rad: pose[0],
         surface: s.contact.normalised(),
+        link_length_m: [s.plant.l1_m, s.plant.l2_m],
+        initial_theta_rad: pose,
+        gravity_m_per_s2: flexhil_driver::cli::GRAVITY_M_PER_S2,
     };
-    // SAFETY: checked non-NULL; NUL-terminated by the caller's promise.
-    let name = unsafe { CStr::from_ptr(ops.name) }
-        .to_string_lossy()
-        .into_owned();
     let mut drive = CDrive {
         ops,
         // the node's name for the process's life (one driver per process)
-        name: Box::leak(name.into_boxed_str()),
+        name: Box::leak(name.clone().into_boxed_str()),
         settings,
     };
     match flexhil_driver::run_driver(&options, &mut drive) {
         Ok(r) => {
-            eprintln!(
-                "{prog}: {} cycles, {} deadline misses, {} skipped",
-                r.ticks, r.deadline_misses, r.skipped_ticks
-            );
+            eprintln!("{}", flexhil_driver::host::end_line(&r, options.period_ns));
             0
         }
         Err(e) => {

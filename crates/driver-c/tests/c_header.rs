@@ -52,7 +52,10 @@ fn expected() -> Vec<(String, u64)> {
             test_faults,
             torque_limit_n_m,
             initial_theta1_rad,
-            surface
+            surface,
+            link_length_m,
+            initial_theta_rad,
+            gravity_m_per_s2
         ]
     ));
     v.extend(layout!(
@@ -116,6 +119,17 @@ static int ok(void *u) { (void)u; return 0; }
 static void nothing(void *u) { (void)u; }
 static int wr(void *u, const double t[2], uint32_t o, flexhil_fault_t *f) { (void)u; (void)t; (void)o; (void)f; return 0; }
 static int rd(void *u, flexhil_measurement_t *m, flexhil_fault_t *f) { (void)u; (void)m; (void)f; return 0; }
+/* prints what it was given, then fails: the run ends before its first cycle */
+static int print_and_fail(void *u, const flexhil_settings_t *s) {
+    (void)u;
+    printf("l1\t%.6f\nl2\t%.6f\ntheta1\t%.6f\ntheta2\t%.6f\ngravity\t%.6f\n",
+           s->link_length_m[0], s->link_length_m[1], s->initial_theta_rad[0],
+           s->initial_theta_rad[1], s->gravity_m_per_s2);
+    printf("theta1_old\t%.6f\nsurface\t%.6f %.6f %.6f\nperiod\t%llu\n", s->initial_theta1_rad,
+           s->surface[0], s->surface[1], s->surface[2], (unsigned long long)s->period_ns);
+    fflush(stdout);
+    return 7;
+}
 int main(int argc, char **argv) {
     flexhil_drive_ops_t ops;
     memset(&ops, 0, sizeof ops);
@@ -129,6 +143,7 @@ LAYOUT        printf("now\t%d\n", flexhil_now_ns() > 0);
     if (argc > 1 && strcmp(argv[1], "null") == 0) return flexhil_run_driver(argc - 1, argv + 1, NULL);
     if (argc > 1 && strcmp(argv[1], "abi") == 0) { ops.abi_version = 99; }
     if (argc > 1 && strcmp(argv[1], "missing") == 0) { ops.read = NULL; }
+    if (argc > 1 && strcmp(argv[1], "settings") == 0) { ops.configure = print_and_fail; }
     return flexhil_run_driver(argc - 1, argv + 1, &ops);
 }
 "#;
@@ -200,5 +215,84 @@ fn the_driver_header_matches_the_rust_abi_and_the_library_links_and_refuses_bad_
         assert_eq!(o.status.code(), Some(2), "{arg:?}: {err}");
         assert!(err.contains(says), "{arg:?}: {err}");
     }
+    settings_reach_configure_and_a_failed_configure_leaves_nothing(&exe, &dir);
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The arm's geometry reaches `configure` (the default scenario's and another's, whose θ2 is
+/// the controller's `Ψ(θ1)`); a `configure` that fails ends the process with exit 1, the
+/// message naming the driver by its table's name, and leaves nothing in its domain; without
+/// `--config` a line on stderr says which scenario was used.
+fn settings_reach_configure_and_a_failed_configure_leaves_nothing(exe: &Path, dir: &Path) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let other = dir.join("other.toml");
+    std::fs::write(
+        &other,
+        "[plant]\nl1_m = 0.5\nl2_m = 0.5\n[initial]\ntheta1_rad = 0.3\n",
+    )
+    .unwrap();
+    let d = format!("hdr{}", std::process::id());
+    let cases = [
+        (Some(root.join("config/default.toml")), 0.45, 0.38, 0.4),
+        (Some(other), 0.5, 0.5, 0.3),
+        (None, 0.45, 0.38, 0.4),
+    ];
+    for (config, l1, l2, th1) in cases {
+        let mut cmd = std::process::Command::new(exe);
+        cmd.args(["settings", "--domain", &d, "--standalone", "--no-rt"])
+            // a working directory without config/default.toml
+            .current_dir(dir);
+        if let Some(c) = &config {
+            cmd.arg("--config").arg(c);
+        }
+        let o = cmd.output().unwrap();
+        let (out, err) = (
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr),
+        );
+        let got: BTreeMap<&str, &str> = out.lines().filter_map(|l| l.split_once('\t')).collect();
+        let num = |k: &str| -> f64 { got[k].parse().unwrap() };
+        let task = flexhil_kinematics::TaskGeometry {
+            l1_m: l1,
+            l2_m: l2,
+            surface: flexhil_kinematics::Surface::paper(),
+        };
+        let th2 = task.psi(th1, 0.0).unwrap();
+        eprintln!("{config:?}: {out}{err}");
+        assert_eq!((num("l1"), num("l2")), (l1, l2), "{out}");
+        assert!((num("theta1") - th1).abs() < 1e-6, "{out}");
+        assert!((num("theta2") - th2).abs() < 1e-6, "{out}: Ψ = {th2}");
+        assert_eq!(num("theta1_old"), num("theta1"));
+        assert_eq!(num("gravity"), 0.0);
+        assert_eq!(got["period"], "1000000");
+        // the tip at the start is on the surface
+        let phi = th1 + th2;
+        let (x, y) = (
+            l1 * th1.cos() + l2 * phi.cos(),
+            l1 * th1.sin() + l2 * phi.sin(),
+        );
+        let sfc: Vec<f64> = got["surface"]
+            .split(' ')
+            .map(|v| v.parse().unwrap())
+            .collect();
+        assert!((sfc[0] * x + sfc[1] * y - sfc[2]).abs() < 1e-5, "{out}");
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(
+            err.contains("header-test: error: configuring the drive: the drive's configure callback returned 7"),
+            "{err}"
+        );
+        assert!(
+            flexhil_wire::domain::files(&d).is_empty(),
+            "left behind: {:?}",
+            flexhil_wire::domain::files(&d)
+        );
+        match config {
+            Some(_) => assert!(!err.contains("--config"), "{err}"),
+            None => assert!(
+                err.contains("warning: no --config given and no config/default.toml in")
+                    && err.contains("the built-in defaults"),
+                "{err}"
+            ),
+        }
+    }
 }

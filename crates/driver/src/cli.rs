@@ -3,11 +3,14 @@
 //!
 //! `--domain D --config F --out DIR --duration S [--no-rt]` (`docs/driver-contract.md`). The
 //! driver reads only what it needs from the scenario file: `timing.control_period_s`,
-//! `[hil] activation_ticks`, `[hil.deadline]` and `[hil.plant_rt]`; the other keys belong to
-//! the other processes and are ignored here (the launcher has validated the whole file).
+//! `[hil] activation_ticks`, `[hil.deadline]`, `[hil.plant_rt]`, and the arm the controller
+//! assumes (`plant.torque_limit_n_m`, `plant.l1_m`, `plant.l2_m`, `[initial]`, `[contact]`'s
+//! surface); the other keys belong to the other processes and are ignored here (the launcher
+//! has validated the whole file).
 
 use crate::host::DriverOptions;
 use flexhil_deadline::DeadlinePolicy;
+use flexhil_kinematics::{Surface, TaskGeometry};
 use flexhil_rt::RtOptions;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -21,7 +24,8 @@ pub struct DriverCli {
     /// The run's domain: every service lives under the iceoryx2 prefix `flexhil_<domain>_`.
     #[arg(long)]
     pub domain: String,
-    /// Scenario file (default: config/default.toml if present, else the built-in defaults).
+    /// Scenario file (default: config/default.toml of the working directory if there is one,
+    /// else the built-in defaults, the same values; a line on stderr says which was used).
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Folder for the timing report.
@@ -82,38 +86,71 @@ pub struct DriverSettings {
     pub contact: ContactView,
 }
 
-/// `[plant]` as a driver sees it.
+/// `[plant]` as a driver sees it: the torque limit and the arm's geometry the controller
+/// assumes.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(default)]
 pub struct PlantView {
     /// Saturate each joint's torque at this, N·m (a real drive: at this or its own lower
     /// limit), and flag `TORQUE_SATURATED`.
     pub torque_limit_n_m: [f64; 2],
+    /// Link 1's length `L1`, m (joint 1 to joint 2).
+    pub l1_m: f64,
+    /// Link 2's length `L2`, m (joint 2 to the tip).
+    pub l2_m: f64,
 }
 
 impl Default for PlantView {
     fn default() -> Self {
         PlantView {
             torque_limit_n_m: [20.0, 20.0],
+            l1_m: 0.45,
+            l2_m: 0.38,
         }
     }
+}
+
+/// How the arm starts (`initial.kind`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum InitialKind {
+    /// The undeformed tip on the surface: `θ2 = Ψ(θ1)` (`docs/plant-model.md`).
+    #[default]
+    OnSurface,
+    /// The pose `initial.theta_rad`.
+    Free,
 }
 
 /// `[initial]` as a driver sees it.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(default)]
 pub struct InitialView {
-    /// Joint 1's initial angle, rad (the arm starts on the surface there).
+    /// `on_surface` (default) or `free`.
+    pub kind: InitialKind,
+    /// Joint 1's initial angle, rad (`on_surface`: the arm starts on the surface there).
     pub theta1_rad: f64,
+    /// `free`: the initial joint angles, rad.
+    pub theta_rad: [f64; 2],
 }
 
 impl Default for InitialView {
     fn default() -> Self {
-        InitialView { theta1_rad: 0.4 }
+        InitialView {
+            kind: InitialKind::OnSurface,
+            theta1_rad: 0.4,
+            theta_rad: [0.4, 1.0],
+        }
     }
 }
 
-/// `[contact]` as a driver sees it: the surface `a·X + b·Y = c`.
+/// The gravity the controller's model has in the arm's plane, m/s²: none, the arm moves in a
+/// horizontal plane (`docs/plant-model.md`). A rig whose arm moves in a vertical plane must
+/// compensate gravity in its drive.
+pub const GRAVITY_M_PER_S2: f64 = 0.0;
+
+/// `[contact]` as a driver sees it: the surface `a·X + b·Y = c`. The solid is the side
+/// `a·X + b·Y > c` (a tip there penetrates by `a·X + b·Y − c` and the surface pushes it back
+/// with `F = −f_n·(a, b)`, `f_n > 0`); the arm's base is on the other side.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(default)]
 pub struct ContactView {
@@ -255,7 +292,7 @@ impl DriverSettings {
     pub fn load(path: Option<&Path>) -> Result<Self, StartError> {
         let path = match path {
             Some(p) => Some(p.to_path_buf()),
-            None => Some(PathBuf::from("config/default.toml")).filter(|p| p.is_file()),
+            None => Some(PathBuf::from(DEFAULT_CONFIG)).filter(|p| p.is_file()),
         };
         let s: DriverSettings = match &path {
             None => DriverSettings::default(),
@@ -285,6 +322,24 @@ impl DriverSettings {
                 allowed: "1 to 100000",
             });
         }
+        for (key, v) in [("plant.l1_m", s.plant.l1_m), ("plant.l2_m", s.plant.l2_m)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(StartError::Range {
+                    key,
+                    value: v.to_string(),
+                    allowed: "a length > 0, m",
+                });
+            }
+        }
+        if s.initial_pose_rad()
+            .is_none_or(|p| !p.iter().all(|x| x.is_finite()))
+        {
+            return Err(StartError::Range {
+                key: "initial.theta1_rad",
+                value: s.initial.theta1_rad.to_string(),
+                allowed: "a joint-1 angle where the arm reaches the surface (plant.l1_m, plant.l2_m, [contact])",
+            });
+        }
         if s.hil.deadline.hold_ticks > 100_000 {
             return Err(StartError::Range {
                 key: "hil.deadline.hold_ticks",
@@ -295,6 +350,56 @@ impl DriverSettings {
         Ok(s)
     }
 }
+
+impl DriverSettings {
+    /// The task geometry the controller assumes: link lengths and the surface, normalised.
+    pub fn task(&self) -> TaskGeometry {
+        let [a, b, c_m] = self.contact.normalised();
+        TaskGeometry {
+            l1_m: self.plant.l1_m,
+            l2_m: self.plant.l2_m,
+            surface: Surface { a, b, c_m },
+        }
+    }
+
+    /// The pose the controller expects the arm in when the run starts, rad: `[θ1, Ψ(θ1)]`
+    /// (the undeformed tip on the surface, elbow away from it: the branch of
+    /// `docs/plant-model.md`) for `initial.kind = "on_surface"`, else `initial.theta_rad`.
+    /// `None` where the surface is out of the arm's reach at `θ1` (refused by [`Self::load`]).
+    pub fn initial_pose_rad(&self) -> Option<[f64; 2]> {
+        match self.initial.kind {
+            InitialKind::Free => Some(self.initial.theta_rad),
+            InitialKind::OnSurface => {
+                let th1 = self.initial.theta1_rad;
+                self.task().psi(th1, 0.0).map(|th2| [th1, th2])
+            }
+        }
+    }
+}
+
+/// Which scenario a process without `--config` uses, said in a line for its stderr:
+/// `config/default.toml` of the working directory if there is one, else the built-in
+/// defaults. `None` when a file was given.
+pub fn config_note(path: Option<&Path>) -> Option<String> {
+    if path.is_some() {
+        return None;
+    }
+    let cwd = std::env::current_dir()
+        .map(|d| d.display().to_string())
+        .unwrap_or_else(|_| "the working directory".into());
+    Some(if Path::new(DEFAULT_CONFIG).is_file() {
+        format!("note: no --config given: the scenario is {cwd}/{DEFAULT_CONFIG}")
+    } else {
+        format!(
+            "warning: no --config given and no {DEFAULT_CONFIG} in {cwd}: the built-in \
+             defaults (the values of the repository's {DEFAULT_CONFIG}); pass --config FILE \
+             to use another scenario"
+        )
+    })
+}
+
+/// The scenario a process uses without `--config`, if the working directory has it.
+pub const DEFAULT_CONFIG: &str = "config/default.toml";
 
 /// The longest run a driver accepts, s (a year).
 pub const MAX_DURATION_S: f64 = flexhil_rt::MAX_RUN_S;
@@ -314,6 +419,9 @@ pub fn prepare(cli: &DriverCli) -> Result<(DriverOptions, flexhil_rt::RtGuard), 
     }
     let hearing = flexhil_wire::peers::Hearing::from_args(cli.launcher_pid, cli.standalone)?;
     let s = DriverSettings::load(cli.config.as_deref())?;
+    if let Some(note) = config_note(cli.config.as_deref()) {
+        eprintln!("{note}");
+    }
     if let Some(dir) = &cli.out {
         flexhil_rt::make_private_dir(dir).map_err(|source| StartError::Read {
             path: dir.clone(),

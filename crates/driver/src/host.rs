@@ -194,7 +194,26 @@ pub struct Host {
     faults: u64,
     resets: u64,
     last_fault: Option<Fault>,
+    /// The first [`MAX_EPISODES`] faults, for the driver's log at the end (preallocated).
+    episodes: Vec<Episode>,
+    /// Cycles in the safe action (each also a deadline miss): a drive left without a
+    /// controller counts one every cycle.
+    safe_cycles: u64,
 }
+
+/// One fault, its reset and the activation after it (samples by `seq`).
+#[derive(Debug, Clone, Copy)]
+struct Episode {
+    seq: u64,
+    tick: u64,
+    t_s: f64,
+    fault: Fault,
+    reset_seq: Option<u64>,
+    active_seq: Option<u64>,
+}
+
+/// Faults kept for the driver's log (the counters count them all).
+const MAX_EPISODES: usize = 16;
 
 impl Host {
     /// A host before its first cycle.
@@ -233,6 +252,8 @@ impl Host {
             faults: 0,
             resets: 0,
             last_fault: None,
+            episodes: Vec::with_capacity(MAX_EPISODES),
+            safe_cycles: 0,
         }
     }
 
@@ -323,6 +344,9 @@ impl Host {
             let code = if self.life.activations() > 1 { 2 } else { 0 };
             p.events
                 .emit(EventKind::Activated, code, self.activation_ticks as f64);
+            if let Some(e) = self.episodes.last_mut().filter(|e| e.active_seq.is_none()) {
+                e.active_seq = Some(self.seq);
+            }
         }
         let (mut m, fault) = self.write_and_read(drive, &plan, host_fault);
         m.t_s = self
@@ -332,7 +356,10 @@ impl Host {
         m.command = plan.outcome;
         match plan.outcome {
             CommandOutcome::Held => m.status |= status::COMMAND_HELD,
-            CommandOutcome::SafeAction => m.status |= status::SAFE_ACTION,
+            CommandOutcome::SafeAction => {
+                m.status |= status::SAFE_ACTION;
+                self.safe_cycles += 1;
+            }
             _ => {}
         }
         if refused {
@@ -437,6 +464,16 @@ impl Host {
                 drive.safe_stop();
                 self.faults += 1;
                 self.last_fault = Some(f);
+                if self.episodes.len() < MAX_EPISODES {
+                    self.episodes.push(Episode {
+                        seq: self.seq,
+                        tick: self.k,
+                        t_s: m.t_s,
+                        fault: f,
+                        reset_seq: None,
+                        active_seq: None,
+                    });
+                }
                 p.events
                     .emit(EventKind::Deactivated, DriveState::Fault as u32, 0.0);
                 p.events
@@ -482,6 +519,9 @@ impl Host {
                 Ok(()) => {
                     self.life.reset();
                     self.resets += 1;
+                    if let Some(e) = self.episodes.last_mut().filter(|e| e.reset_seq.is_none()) {
+                        e.reset_seq = Some(self.seq);
+                    }
                     p.events.emit(EventKind::FaultReset, f.code as u32, 0.0);
                 }
                 // the fault persists: still in fault, said again
@@ -494,6 +534,38 @@ impl Host {
         }
         let f = inject.filter(|_| self.life.state() != DriveState::Fault)?;
         (!drive.inject_fault(f)).then_some(f)
+    }
+
+    /// The driver's account of its faults, one line each, for its log (`driver.log` under
+    /// the launcher): where each happened, what it was, its reset and the activation after.
+    pub fn fault_lines(&self, name: &str) -> Vec<String> {
+        let mut lines: Vec<String> = self
+            .episodes
+            .iter()
+            .map(|e| {
+                let mut l = format!(
+                    "{name}: drive fault on sample {} (cycle {}, t = {:.3} s): {}; torque off",
+                    e.seq, e.tick, e.t_s, e.fault
+                );
+                match (e.reset_seq, e.active_seq) {
+                    (Some(r), Some(a)) => l.push_str(&format!(
+                        "; reset on sample {r}, active again on sample {a}"
+                    )),
+                    (Some(r), None) => l.push_str(&format!(
+                        "; reset on sample {r}, not active again by the end"
+                    )),
+                    (None, _) => l.push_str("; still in fault at the end (no reset request)"),
+                }
+                l
+            })
+            .collect();
+        if self.faults > self.episodes.len() as u64 {
+            lines.push(format!(
+                "{name}: {} more drive faults (the first {MAX_EPISODES} are listed)",
+                self.faults - self.episodes.len() as u64
+            ));
+        }
+        lines
     }
 
     /// The timing report of the cycles so far.
@@ -511,6 +583,7 @@ impl Host {
                 "safe_action_engagements".into(),
                 self.life.safe_engagements(),
             ),
+            ("safe_action_cycles".into(), self.safe_cycles),
             ("version_mismatches".into(), st.version_mismatches),
             ("commands_ignored".into(), st.ignored),
             ("commands_foreign".into(), st.foreign),
@@ -545,9 +618,12 @@ impl Host {
 /// `<out>/timing-driver.json`).
 pub fn run_driver<D: Drive>(o: &DriverOptions, drive: &mut D) -> Result<TimingReport, HostError> {
     let mut ports = HostPorts::open(&o.domain, drive.name(), D::PUBLISHES_GROUND_TRUTH)?;
-    drive
-        .configure()
-        .map_err(|e| HostError::Configure(Box::new(e)))?;
+    if let Err(e) = drive.configure() {
+        // nothing of a driver that never ran stays in its domain
+        drop(ports);
+        let _ = flexhil_wire::domain::clean(&o.domain);
+        return Err(HostError::Configure(Box::new(e)));
+    }
     let mut host = Host::new(o);
     let period = o.period_ns.max(1);
     ports.emit(EventKind::Ready, 0, 0.0);
@@ -569,6 +645,9 @@ pub fn run_driver<D: Drive>(o: &DriverOptions, drive: &mut D) -> Result<TimingRe
     }
     drive.deactivate();
     ports.announce_stop();
+    for line in host.fault_lines(drive.name()) {
+        eprintln!("{line}");
+    }
     let mut report = host.report(drive.name());
     if let Some(c) = report.counters.iter_mut().find(|c| c.0 == "send_failures") {
         c.1 += ports.events.failures();
@@ -584,6 +663,25 @@ pub fn run_driver<D: Drive>(o: &DriverOptions, drive: &mut D) -> Result<TimingRe
     drop(ports);
     let _ = flexhil_wire::domain::clean(&o.domain);
     result.map(|_| report)
+}
+
+/// A driver's last line on stderr: its cycles, misses and skipped cycles, and how many of the
+/// misses were cycles of the safe action (a drive left without a controller misses every
+/// cycle, as the contract counts them), for a period of `period_ns`.
+pub fn end_line(report: &TimingReport, period_ns: u64) -> String {
+    let safe = report.counter("safe_action_cycles");
+    let why = if safe > 0 {
+        format!(
+            " ({safe} of them cycles of the safe action: no on-time command for {:.1} s in all)",
+            safe as f64 * period_ns as f64 * 1e-9
+        )
+    } else {
+        String::new()
+    };
+    format!(
+        "{}: {} cycles, {} deadline misses{why}, {} skipped",
+        report.process, report.ticks, report.deadline_misses, report.skipped_ticks
+    )
 }
 
 /// What the cycle's command selection found.

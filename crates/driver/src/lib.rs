@@ -27,12 +27,21 @@ pub use host::{run_driver, DriverOptions, Host, HostError, HostPorts};
 
 /// One motor drive (or a set of them on one bus) of the two-link arm, as the host sees it.
 ///
-/// The host calls, once: [`configure`](Drive::configure); then every cycle:
-/// [`wait_next_cycle`](Drive::wait_next_cycle), then either [`write`](Drive::write) (active)
-/// or [`hold`](Drive::hold) (inactive, fault), then [`read`](Drive::read); on each cycle that
-/// activates the drive (the first, and the first after a fault reset), [`activate`](Drive::activate)
-/// just before its `write`; on a fault [`safe_stop`](Drive::safe_stop); on a reset request
-/// while in fault [`reset_fault`](Drive::reset_fault); at the end [`deactivate`](Drive::deactivate).
+/// The host calls, once: [`configure`](Drive::configure) (the ports are open, no sample yet).
+/// Then, every cycle, in this order:
+/// 1. [`wait_next_cycle`](Drive::wait_next_cycle) with the cycle's deadline;
+/// 2. on a reset request while in fault, [`reset_fault`](Drive::reset_fault); on an injection
+///    request (`--test-faults`, not in fault), [`inject_fault`](Drive::inject_fault);
+/// 3. on a cycle that activates the drive (the first, and the first after each fault reset),
+///    [`activate`](Drive::activate);
+/// 4. active: [`write`](Drive::write) (the command, a held one or the safe action); inactive
+///    or in fault: [`hold`](Drive::hold);
+/// 5. [`read`](Drive::read), in every state (in fault too: its error is then ignored and the
+///    last good measurement published);
+/// 6. on a new fault (`write` or `read` failed, an injection the drive cannot do, the
+///    emulator's numerical fault): [`safe_stop`](Drive::safe_stop), on that very cycle;
+///
+/// and at the end [`deactivate`](Drive::deactivate).
 ///
 /// A fault is `write` or `read` returning `Err(Fault)`: the host takes the torque off at once
 /// (`safe_stop`), publishes the fault state with its code on that very cycle's sample (with
@@ -51,7 +60,7 @@ pub trait Drive {
     /// The process's name: its iceoryx2 node name and the name of its timing report.
     fn name(&self) -> &'static str;
 
-    /// Bring the hardware up with torque off and the brakes holding the arm.
+    /// Bring the hardware up with torque off (and the holding brakes on, if the axes have any).
     fn configure(&mut self) -> Result<(), Self::Error> {
         Ok(())
     }
@@ -59,25 +68,34 @@ pub trait Drive {
     /// Wait for the next cycle, due at `deadline_ns` on CLOCK_MONOTONIC, and return the
     /// CLOCK_MONOTONIC time of the wake-up. The default sleeps with `clock_nanosleep` on the
     /// absolute deadline; a bus driver returns when its bus cycle comes (its clock is the
-    /// bus's, the deadline a hint).
+    /// bus's, the deadline a hint). `deadline_ns` is always `t0 + k·T` for the cycle `k` due
+    /// next: after a wake a period or more late, the host skips the missed cycles (`tick`
+    /// jumps, `TicksSkipped`), so the next `deadline_ns` is that many periods further on.
     #[inline]
     fn wait_next_cycle(&mut self, deadline_ns: u64) -> u64 {
         flexhil_rt::sleep_until_ns(deadline_ns);
         flexhil_rt::now_ns()
     }
 
-    /// Enable torque (release the brakes; CiA 402 "switch on" and "enable operation"). Called
+    /// Enable torque (CiA 402 "switch on" and "enable operation"; release any brakes). Called
     /// when the controller's commands have been on time for the configured number of
     /// consecutive cycles: once, and again after each fault reset.
     fn activate(&mut self) -> Result<(), Self::Error>;
 
     /// Apply `tau_n_m` (already chosen by the deadline policy: `outcome` says whether it is the
-    /// controller's command, a held one or the safe action) for the cycle that starts now.
+    /// controller's command, a held one or the safe action — zero torque or the last command,
+    /// still a write: the safe action never brakes) for the cycle that starts now.
     /// Saturate at the drive's limits and say so in the next [`Measurement`]'s status.
     /// `Err`: the drive faulted and did not take the torque (overcurrent, bus lost, …).
+    ///
+    /// A real drive's torque acts from now until the next cycle, so its effect shows from the
+    /// next sample; an emulating drive integrates its arm here over the last period under this
+    /// torque (the emulator's zero-order hold, as `flexhil sim`: the effect shows in this
+    /// cycle's sample), or emulates the real drive's timing (`docs/driver-contract.md`).
     fn write(&mut self, tau_n_m: [f64; 2], outcome: CommandOutcome) -> Result<(), Fault>;
 
-    /// A cycle without torque: the brakes hold the arm (inactive, fault).
+    /// A cycle without torque (inactive, fault): torque off; holding brakes, if the axes have
+    /// any, hold the arm (the emulator freezes its state).
     fn hold(&mut self);
 
     /// What the drive measures now. The host fills `t_s`, `drive_state` and `command` and
@@ -86,7 +104,7 @@ pub trait Drive {
     /// good measurement with the fault state.
     fn read(&mut self) -> Result<Measurement, Fault>;
 
-    /// Stop now: torque off, brakes on (a fault, or the end of a run).
+    /// Stop now: torque off, brakes on if any (a fault, or the end of a run).
     fn safe_stop(&mut self);
 
     /// Clear the fault (CiA 402 "fault reset"), called on a reset request while in fault.
@@ -97,8 +115,11 @@ pub trait Drive {
     }
 
     /// A test bench's request (a driver started with `--test-faults`): make the hardware
-    /// fault with `fault` at its next `write` or `read`. `false` (the default): the drive
-    /// cannot, and the host faults as if it had.
+    /// fault with `fault` at its next `write` or `read` — this cycle's — and latch it, as
+    /// hardware latches a fault, until [`reset_fault`](Drive::reset_fault) clears it. A
+    /// `fault.detail` of 0 (what `flexhil fault inject` and the checker send): report the
+    /// drive's own error code for that fault, if it has one. `false` (the default): the drive
+    /// cannot, and the host faults as if it had, with `fault` as it came.
     fn inject_fault(&mut self, fault: Fault) -> bool {
         let _ = fault;
         false
