@@ -64,18 +64,24 @@ enum Command {
     },
     /// Check, one by one, that the driver running in a domain honours the wire contract
     /// (`docs/driver-contract.md`); `--probe` also plays the controller to test activation,
-    /// withheld, NaN and out-of-range commands (only with no other controller in the loop).
+    /// withheld, NaN and out-of-range commands and the fault path (a freshly started driver,
+    /// with no other controller in the loop). The driver's first second (its start-up) is
+    /// not judged: the checker waits for it to pass.
     CheckDriver {
         /// The driver's domain.
         #[arg(long)]
         domain: String,
-        /// How long to watch, s (the probe takes at least the time its sequence needs).
-        #[arg(long, default_value_t = 3.0, allow_hyphen_values = true)]
-        seconds: f64,
+        /// How long to watch, s (default 3). With --probe: the probe's sequence takes about
+        /// 1.1 s at 1 kHz; a longer S goes on answering with zero torque (the drive active)
+        /// until S s have passed, and every check covers it all.
+        #[arg(long, allow_hyphen_values = true)]
+        seconds: Option<f64>,
         /// Play the controller and exercise the active clauses of the contract.
         #[arg(long)]
         probe: bool,
-        /// The scenario file the driver was started with (period, hold, activation).
+        /// The scenario file the driver was started with (period, hold, activation; default:
+        /// config/default.toml of the working directory if there is one, else the built-in
+        /// defaults, said on stderr).
         #[arg(long)]
         config: Option<PathBuf>,
         /// Bound of the regularity check: the period's p99 in periods.
@@ -550,7 +556,7 @@ fn run(
 
 fn check_driver(
     domain: String,
-    seconds: f64,
+    seconds: Option<f64>,
     probe: bool,
     config: Option<PathBuf>,
     max_p99_periods: f64,
@@ -560,10 +566,12 @@ fn check_driver(
         flexhil_rt::errln!("error: --max-p99-periods {max_p99_periods}: allowed: 1 to 1000");
         return Ok(ExitCode::from(2));
     }
-    if !(seconds.is_finite() && seconds > 0.0 && seconds <= 3600.0) {
+    if let Some(seconds) = seconds.filter(|s| !(s.is_finite() && *s > 0.0 && *s <= 3600.0)) {
         flexhil_rt::errln!("error: --seconds {seconds}: allowed: more than 0 and at most 3600");
         return Ok(ExitCode::from(2));
     }
+    // the probe: its sequence, or longer if asked; a watch: 3 s by default
+    let seconds = seconds.unwrap_or(if probe { 0.0 } else { 3.0 });
     if let Err(e) = flexhil_wire::domain_prefix(&domain) {
         flexhil_rt::errln!("error: {e}");
         return Ok(ExitCode::from(2));
@@ -575,6 +583,9 @@ fn check_driver(
             return Ok(ExitCode::from(2));
         }
     };
+    if let Some(note) = flexhil_driver::cli::config_note(config.as_deref()) {
+        flexhil_rt::errln!("{note}");
+    }
     let o = flexhil_conformance::CheckOptions {
         domain,
         settings,

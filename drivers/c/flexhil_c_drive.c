@@ -40,6 +40,8 @@ static int configure(void *user, const flexhil_settings_t *s) {
     d->limit_n_m[1] = s->torque_limit_n_m[1];
     const char *timing = getenv("FLEXHIL_C_DRIVE_TIMING");
     d->drive_timing = timing && strcmp(timing, "drive") == 0;
+    if (d->drive_timing)  /* configure is no real-time path: a line for driver.log */
+        fprintf(stderr, "c-drive: a real drive's timing: each torque acts from its cycle to the next\n");
     return 0;
 }
 

@@ -66,21 +66,37 @@ fn probe_and_run(exe: &Path, tag: &str, name: &str) {
     assert_eq!(o.status.code(), Some(0), "{table}");
     assert_eq!(table.matches("PASS").count(), 20, "{table}");
 
+    close_the_loop(exe, tag, name, &[]);
+}
+
+/// `flexhil run --driver exe` for 4 s (with `env` set for the driver): the controller holds
+/// 10 N on the driver's wall, the arm where the controller's geometry expects it (`e2` small:
+/// the driver started it at the pose of the settings), no figures of merit without ground
+/// truth.
+fn close_the_loop(exe: &Path, tag: &str, name: &str, env: &[(&str, &str)]) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let d = domain(&format!("run{tag}"));
-    let o = flexhil_run(&[
-        "--duration",
-        "4",
-        "--domain",
-        &d,
-        "--out",
-        out.to_str().unwrap(),
-        "--driver",
-        exe.to_str().unwrap(),
-    ]);
-    eprintln!("{}", String::from_utf8_lossy(&o.stdout));
+    let o = Command::new(bin("flexhil"))
+        .args(["run", "--duration", "4", "--domain", &d, "--out"])
+        .arg(&out)
+        .arg("--driver")
+        .arg(exe)
+        .envs(env.iter().copied())
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    eprintln!("{stdout}");
     assert_completed(&o);
+    assert!(
+        !out.join("figures.json").exists(),
+        "no ground truth, no figures of zeros"
+    );
+    assert!(
+        stdout.contains("figures of merit: none (the driver published no ground truth"),
+        "{stdout}"
+    );
     let t = report(&out, "timing-driver.json");
     assert_eq!(t["process"], name);
     assert!(counter(&t, "activated_at_seq") >= 20);
@@ -105,6 +121,17 @@ fn probe_and_run(exe: &Path, tag: &str, name: &str) {
         });
     eprintln!("{name}: force over the last 0.5 s: [{lo:.3}, {hi:.3}] N");
     assert!(lo > 9.0 && hi < 11.0, "[{lo}, {hi}] N");
+    // θ2 where the controller's Ψ puts it (a driver with its own geometry was 0.36 rad off)
+    let e2 = tel[tel.len() - 2000..]
+        .iter()
+        .map(|t| t["e_rad"][1].as_f64().unwrap().abs())
+        .fold(0.0, f64::max);
+    eprintln!("{name}: max |e2| over the last 2 s: {e2:.2e} rad");
+    assert!(e2 < 0.02, "max |e2| {e2} rad");
+    if let Some((_, timing)) = env.iter().find(|(k, _)| *k == "FLEXHIL_C_DRIVE_TIMING") {
+        let log = std::fs::read_to_string(out.join("driver.log")).unwrap();
+        assert!(log.contains("a real drive's timing"), "{timing}: {log}");
+    }
     assert!(shm_files(&d).is_empty());
 }
 
@@ -114,6 +141,22 @@ fn the_c_driver_passes_check_driver_and_closes_the_loop() {
     let exe = dir.path().join("flexhil_c_drive");
     build("cc", "-std=c11", "drivers/c/flexhil_c_drive.c", &exe);
     probe_and_run(&exe, "c", "c-drive");
+}
+
+/// The C mock with a real drive's timing (`FLEXHIL_C_DRIVE_TIMING=drive`: the torque acts from
+/// its cycle to the next, its effect one sample later than the emulator's): the example wall
+/// (1e5 N/m, 1500 N·s/m) is inside the stable range with it too.
+#[test]
+fn the_c_driver_with_a_real_drives_timing_holds_the_force_too() {
+    let dir = tempfile::tempdir().unwrap();
+    let exe = dir.path().join("flexhil_c_drive");
+    build("cc", "-std=c11", "drivers/c/flexhil_c_drive.c", &exe);
+    close_the_loop(
+        &exe,
+        "cdt",
+        "c-drive",
+        &[("FLEXHIL_C_DRIVE_TIMING", "drive")],
+    );
 }
 
 #[test]

@@ -132,6 +132,20 @@ fn an_injected_encoder_fault_takes_the_torque_off_and_only_a_reset_and_a_new_act
     assert!(events
         .iter()
         .any(|e| u(e, "kind") == 10 && u(e, "code") == 2));
+    // "see driver.log": the driver's own account of the fault is there
+    let log = std::fs::read_to_string(out.join("driver.log")).unwrap();
+    let said = log
+        .lines()
+        .find(|l| l.contains("drive fault on sample"))
+        .unwrap_or_else(|| panic!("driver.log:\n{log}"));
+    eprintln!("driver.log: {said}");
+    assert!(
+        said.contains(&format!("drive fault on sample {seq} "))
+            && said.contains("encoder fault (fault code 5)")
+            && said.contains("reset on sample")
+            && said.contains("active again on sample"),
+        "{said}"
+    );
     let t = report(&out, "timing-driver.json");
     assert_eq!(counter(&t, "drive_faults"), 1);
     assert_eq!(counter(&t, "fault_resets"), 1);

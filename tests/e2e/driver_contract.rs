@@ -101,18 +101,79 @@ fn the_rust_example_driver_passes_check_driver_and_closes_the_loop() {
 }
 
 #[test]
-fn check_driver_without_a_driver_says_so() {
+fn check_driver_without_a_driver_says_so_and_leaves_nothing() {
+    let d = domain("nobody");
+    // run where there is no config/default.toml: the checker says what it used
+    let dir = tempfile::tempdir().unwrap();
+    let o = Command::new(bin("flexhil"))
+        .args(["check-driver", "--domain", &d, "--seconds", "1"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(err.contains("is a driver running there?"), "{err}");
+    assert!(
+        err.contains("warning: no --config given and no config/default.toml in")
+            && err.contains("the built-in defaults"),
+        "{err}"
+    );
+    assert!(shm_files(&d).is_empty(), "{:?}", shm_files(&d));
+    let o = flexhil(&["check-driver", "--domain", "a/b"]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+/// A driver probed twice: the first probe (`--seconds 3`: longer than its sequence, answered
+/// all along) leaves the drive active, in the safe action once it stops answering; the second
+/// says so and to restart the driver, its start-up checks inconclusive (exit 3, no FAIL), and
+/// the rest judged after its answers took the drive over. The first probe, started with the
+/// driver, did not judge the driver's first second.
+#[test]
+fn a_second_probe_of_a_driver_left_active_says_restart_it_not_fail() {
+    let d = domain("cktwice");
+    let c = start(
+        bin("plant-emulator").to_str().unwrap(),
+        &["--test-faults"],
+        &d,
+        "30",
+    );
     let o = flexhil(&[
         "check-driver",
         "--domain",
-        &domain("nobody"),
+        &d,
+        "--probe",
+        "--no-rt",
+        "--max-p99-periods",
+        "50",
         "--seconds",
-        "1",
+        "3",
     ]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("is a driver running there?"));
-    let o = flexhil(&["check-driver", "--domain", "a/b"]);
-    assert_eq!(o.status.code(), Some(2));
+    let (code, first) = (
+        o.status.code().unwrap(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+    );
+    let (code2, second) = check(&d);
+    finish(c, &d);
+    assert_all_pass(code, &first, 20);
+    assert!(first.contains("note: the driver's first 1 s"), "{first}");
+    let span: f64 = line(&first, "publishes through the whole probe")
+        .split(" over ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("{first}"));
+    assert!(span >= 2.95, "--seconds 3: a probe of {span} s\n{first}");
+    eprintln!("{second}");
+    assert_eq!(code2, 3, "{second}");
+    assert!(!second.contains("FAIL"), "{second}");
+    assert!(
+        second.contains("restart the driver"),
+        "the second probe says why: {second}"
+    );
+    for c in ["stays inactive without commands", "activates on on-time"] {
+        assert!(line(&second, c).starts_with("inconclusive"), "{second}");
+    }
+    assert_eq!(second.matches("PASS").count(), 18, "{second}");
 }
 
 #[test]
@@ -236,7 +297,13 @@ fn a_second_commander_is_ignored_once_the_drive_is_bound_to_its_controller() {
     std::thread::sleep(std::time::Duration::from_millis(1000));
     let (code, table) = check(&d);
     eprintln!("{table}");
-    assert_eq!(code, 1, "the probe cannot drive a bound drive: {table}");
+    // the probe cannot drive a bound drive, and says it was not alone in the loop
+    assert_eq!(code, 3, "{table}");
+    assert!(
+        table.contains("note: another controller drives this drive"),
+        "{table}"
+    );
+    assert!(!table.contains("FAIL"), "{table}");
     let o = run.wait_with_output().unwrap();
     // contained, and said: the foreign commands are a fault of the run (exit 3)
     assert_eq!(assert_completed(&o), 3);

@@ -86,6 +86,8 @@ pub struct Report {
     pub samples: usize,
     /// The real-time setting the checker could not have, if any.
     pub rt_warning: Option<String>,
+    /// What the reader should know to read the table (printed before it, `note: …`).
+    pub notes: Vec<String>,
 }
 
 impl Report {
@@ -139,6 +141,9 @@ impl fmt::Display for Report {
                 f,
                 "warning: the checker runs without {w}: its answers may be late"
             )?;
+        }
+        for n in &self.notes {
+            writeln!(f, "note: {n}")?;
         }
         writeln!(
             f,
@@ -346,8 +351,56 @@ const INJECT: usize = 60;
 const RESET: usize = 260;
 const FAULT_END: usize = 460;
 
-/// Watch (and with `probe`, exercise) the driver of `o.domain`.
+/// The driver's first second is not judged: a driver started at the same moment as the
+/// checker (`driver & flexhil check-driver …`) is still setting up (page faults, its services,
+/// the checker's own start on the same cores), and its skipped ticks there say nothing of its
+/// cycles. The checker waits until the driver's `tick · T` has passed this, s.
+pub const SETTLE_S: f64 = 1.0;
+
+/// How the drive stood when the probe began (the samples before its first answer).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Start {
+    /// Inactive, no fault: a freshly started driver.
+    Fresh,
+    /// Active in the safe action (held or safe): an earlier probe or controller activated it
+    /// and went away.
+    LeftActive,
+    /// Active and applying commands: another controller is in the loop.
+    Driven,
+    /// In fault.
+    InFault(u32),
+}
+
+fn start_of(before: &[SensorSample]) -> Start {
+    if let Some(x) = before
+        .iter()
+        .find(|x| x.drive_state == DriveState::Fault as u32)
+    {
+        Start::InFault(x.fault_code)
+    } else if before
+        .iter()
+        .any(|x| x.command == CommandOutcome::Applied as u32)
+    {
+        Start::Driven
+    } else if before
+        .iter()
+        .any(|x| x.drive_state != DriveState::Inactive as u32)
+    {
+        Start::LeftActive
+    } else {
+        Start::Fresh
+    }
+}
+
+/// Watch (and with `probe`, exercise) the driver of `o.domain`. The checker leaves nothing in
+/// the domain (with no other process there, it removes what is left of it).
 pub fn check(o: &CheckOptions) -> Result<Report, CheckError> {
+    let r = check_in_domain(o);
+    let _ = flexhil_wire::domain::clean(&o.domain);
+    r
+}
+
+fn check_in_domain(o: &CheckOptions) -> Result<Report, CheckError> {
     let node = ports::node(&o.domain, "check-driver")?;
     let sensor = ports::subscriber::<SensorSample>(&node, service::SENSOR, ports::qos::MAX_BUFFER)?;
     let events = ports::subscriber::<EventSample>(&node, service::EVENTS, ports::qos::MAX_BUFFER)?;
@@ -384,18 +437,20 @@ pub fn check(o: &CheckOptions) -> Result<Report, CheckError> {
     let mut script = Script::new(act, hold);
     // the command probes at the latest after their tries, then the fault probes
     let probe_samples = script.recover_until + PROBES.len() * MAX_TRIES * (PROBE_SPACING + 2);
-    // the probe ends when its sequence is done; this only bounds a driver far slower than
-    // its period (three times the sequence's samples)
-    let seconds = if o.probe {
+    let sequence_end = |f0: usize| f0 + FAULT_END + act + 100;
+    // the probe ends when its sequence is done and `o.seconds` have passed; this only bounds
+    // a driver far slower than its period (three times the sequence's samples)
+    let bound_s = if o.probe {
         let n = (probe_samples + FAULT_END + act + 100) as f64;
         o.seconds.max(3.0 * n * period_s + 5.0)
     } else {
         o.seconds
     };
     let watch_samples = (o.seconds / period_s) as usize;
+    let settle_ticks = (SETTLE_S / period_s).ceil() as u64;
 
     let cap = if o.probe {
-        probe_samples + FAULT_END + act + 200
+        probe_samples + FAULT_END + act + 200 + (o.seconds / period_s) as usize
     } else {
         watch_samples + 64
     };
@@ -411,41 +466,58 @@ pub fn check(o: &CheckOptions) -> Result<Report, CheckError> {
     let t_start = Instant::now();
     let first_wait = Duration::from_secs(5);
     let mut cmd_seq = 0u64;
+    // the driver's first second is drained unjudged; the probe starts after it
+    let (mut settled_at, mut unjudged, mut last_raw_ns) = (None::<Instant>, 0usize, None::<u64>);
+    let mut first_raw = None::<Instant>;
+    let mut start = None::<Start>;
     'outer: loop {
-        let elapsed = t_start.elapsed();
-        if t.s.is_empty() && elapsed > first_wait {
+        if last_raw_ns.is_none() && t_start.elapsed() > first_wait {
             return Err(CheckError::Silent {
                 domain: o.domain.clone(),
                 seconds: first_wait.as_secs_f64(),
             });
         }
-        if !t.s.is_empty() && elapsed.as_secs_f64() > seconds {
+        let judged_s = settled_at.map_or(0.0, |s| s.elapsed().as_secs_f64());
+        if settled_at.is_some() && judged_s > bound_s {
             break;
         }
         // a driver gone silent (it stopped or died): judge what was seen
-        if t.recv_ns
-            .last()
-            .is_some_and(|&r| flexhil_rt::now_ns().saturating_sub(r) > 2_000_000_000)
-        {
+        if last_raw_ns.is_some_and(|r| flexhil_rt::now_ns().saturating_sub(r) > 2_000_000_000) {
             t.silent_after = Some(t.s.len());
             break;
         }
         let _ = listener.timed_wait(|_| {}, Duration::from_millis(5));
         while let Ok(Some(x)) = sensor.receive() {
             let x = *x;
+            last_raw_ns = Some(flexhil_rt::now_ns());
+            let first = *first_raw.get_or_insert_with(Instant::now);
+            if settled_at.is_none() {
+                // by its ticks, or by the checker's clock (a driver whose tick is wrong)
+                if x.tick < settle_ticks && first.elapsed().as_secs_f64() < SETTLE_S {
+                    unjudged += 1;
+                    continue;
+                }
+                settled_at = Some(Instant::now());
+            }
             t.s.push(x);
             t.recv_ns.push(flexhil_rt::now_ns());
             t.sent_ns.push(None);
             let i = t.s.len() - 1;
+            if o.probe && i == script.inactive {
+                start = Some(start_of(&t.s[..i]));
+            }
             let a = if o.probe {
                 script.action(i, &t)
             } else {
                 Action::Ignored
             };
             t.actions.push(a);
-            if let (Some(k), Some(r)) = (
+            // the fault requests only to a drive no other controller drives
+            let may_request = matches!(start, Some(Start::Fresh | Start::LeftActive));
+            if let (Some(k), Some(r), true) = (
                 script.fault_at.and_then(|f0| i.checked_sub(f0)),
                 requests.as_mut(),
+                may_request,
             ) {
                 let kind = match k {
                     RESET_IDLE => Some((EventKind::ResetRequest, 0)),
@@ -457,9 +529,12 @@ pub fn check(o: &CheckOptions) -> Result<Report, CheckError> {
                     r.emit(kind, code, 0.0);
                     t.requests.push((kind, i));
                 }
-                if k >= FAULT_END + act + 100 {
-                    break 'outer;
-                }
+            }
+            // the sequence done and, if asked for, the probe's --seconds: the end
+            if script.fault_at.is_some_and(|f0| i >= sequence_end(f0))
+                && settled_at.is_some_and(|s| s.elapsed().as_secs_f64() >= o.seconds)
+            {
+                break 'outer;
             }
             let tau = match a {
                 Action::Answered => Some([0.0; 2]),
@@ -501,6 +576,11 @@ pub fn check(o: &CheckOptions) -> Result<Report, CheckError> {
     drop((command, requests));
     let mut r = evaluate(o, &t, &script);
     r.rt_warning = rt_warning;
+    if unjudged > 0 {
+        r.notes.push(format!(
+            "the driver's first {SETTLE_S:.0} s (its start-up: {unjudged} samples) was not judged"
+        ));
+    }
     Ok(r)
 }
 
@@ -538,8 +618,15 @@ fn evaluate(o: &CheckOptions, t: &Trace, script: &Script) -> Report {
         }
         return r;
     }
+    let span_s = match (t.s.first(), t.s.last()) {
+        (Some(a), Some(b)) => b.t_mono_ns.saturating_sub(a.t_mono_ns) as f64 * 1e-9,
+        _ => 0.0,
+    };
     let (v, m) = match t.silent_after {
-        None => (Verdict::Pass, format!("{} samples", t.s.len())),
+        None => (
+            Verdict::Pass,
+            format!("{} samples over {span_s:.2} s", t.s.len()),
+        ),
         Some(n) => (
             Verdict::Fail,
             format!("silent after sample {n}: stopped or died"),
@@ -549,11 +636,89 @@ fn evaluate(o: &CheckOptions, t: &Trace, script: &Script) -> Report {
         PROBE_CHECKS[0],
         v,
         m,
-        "a sample every cycle until the probe ends (start it for longer)",
+        "a sample every cycle to the probe's end (a driver's --duration must outlast it)",
     );
-    lifecycle_probes(o, t, &mut r);
-    command_probes(t, script, &mut r);
-    fault_probes(o, t, script, &mut r);
+    let before = &t.s[..script.inactive.min(t.s.len())];
+    let restart = "a freshly started driver: restart it, then probe it";
+    match start_of(before) {
+        Start::Fresh => {
+            start_probes(o, t, &mut r);
+            withhold_probes(o, t, &mut r);
+            command_probes(t, script, &mut r);
+            fault_probes(o, t, script, &mut r);
+        }
+        Start::LeftActive => {
+            r.notes.push(
+                "the drive was already active when the probe began (in the safe action: an \
+                 earlier probe or controller activated it and stopped answering); a drive \
+                 stays active until it is restarted: restart the driver for its start-up checks"
+                    .into(),
+            );
+            for name in &PROBE_CHECKS[1..3] {
+                r.add(
+                    name,
+                    Verdict::Inconclusive,
+                    "active at the start, in the safe action".into(),
+                    restart,
+                );
+            }
+            // the probe's on-time answers take the drive over (`Activated`, code 1)
+            let answered = &t.s[script
+                .activate_until
+                .saturating_sub(50)
+                .max(script.inactive)
+                ..script.activate_until.min(t.s.len())];
+            if answered
+                .iter()
+                .any(|x| x.command == CommandOutcome::Applied as u32)
+            {
+                withhold_probes(o, t, &mut r);
+                command_probes(t, script, &mut r);
+                fault_probes(o, t, script, &mut r);
+            } else {
+                for name in &PROBE_CHECKS[3..] {
+                    r.add(
+                        name,
+                        Verdict::Inconclusive,
+                        "the drive never took the probe's commands".into(),
+                        restart,
+                    );
+                }
+            }
+        }
+        Start::Driven => {
+            r.notes.push(
+                "another controller drives this drive (its commands were applied before the \
+                 probe sent any): the probe needs the driver alone, with no controller in the \
+                 loop; no fault requests were sent"
+                    .into(),
+            );
+            for name in &PROBE_CHECKS[1..] {
+                r.add(
+                    name,
+                    Verdict::Inconclusive,
+                    "another controller drives it".into(),
+                    "the driver alone: stop its controller, restart the driver",
+                );
+            }
+        }
+        Start::InFault(code) => {
+            r.notes.push(format!(
+                "the drive was in fault (fault code {code}) when the probe began; no fault \
+                 requests were sent: restart the driver (or reset it: flexhil fault --domain \
+                 {} reset), then probe it",
+                o.domain
+            ));
+            for name in &PROBE_CHECKS[1..] {
+                r.add(
+                    name,
+                    Verdict::Inconclusive,
+                    format!("in fault at the start (code {code})"),
+                    restart,
+                );
+            }
+        }
+    }
     r
 }
 
@@ -649,41 +814,15 @@ fn ev(t: &Trace, k: EventKind) -> usize {
         .count()
 }
 
-fn lifecycle_probes(o: &CheckOptions, t: &Trace, r: &mut Report) {
-    let s = &t.s;
-    let before: Vec<_> = s
-        .iter()
-        .zip(&t.actions)
-        .take_while(|(_, a)| **a == Action::Ignored)
-        .map(|(x, _)| x)
-        .collect();
-    let stayed = before
-        .iter()
-        .all(|x| x.drive_state == DriveState::Inactive as u32 && x.command == 0);
-    r.add(
-        "stays inactive without commands",
-        verdict(stayed && !before.is_empty()),
-        format!(
-            "{} samples, {} inactive",
-            before.len(),
-            before
-                .iter()
-                .filter(|x| x.drive_state == DriveState::Inactive as u32)
-                .count()
-        ),
-        "inactive, nothing applied, until commands come",
-    );
-    // activation: after `act` consecutive answers none of which was late for sure, and no
-    // later than the first `act` consecutive answers proven on time
-    let act = o.settings.hil.activation_ticks as usize;
-    let first_answer = t.actions.iter().position(|a| *a == Action::Answered);
-    let activated_at = s
-        .iter()
-        .position(|x| x.drive_state == DriveState::Active as u32);
-    let (mut run_ok, mut run_on, mut must_by) = (0usize, 0usize, None);
-    let mut earliest = None;
-    for i in first_answer.unwrap_or(usize::MAX)..s.len().saturating_sub(1) {
-        if t.actions[i] != Action::Answered {
+/// Where an activation by `act` answers in a row, from the answer to sample `from` on, may
+/// come: `(earliest, must_by)` by sample index. `earliest`: after `act` answers in a row none
+/// of which was late for sure; `must_by`: once `act` in a row were proven on time. The
+/// answers stop counting at the first sample not answered.
+fn activation_window(t: &Trace, from: usize, act: usize) -> (Option<usize>, Option<usize>) {
+    let (mut run_ok, mut run_on) = (0usize, 0usize);
+    let (mut earliest, mut must_by) = (None, None);
+    for i in from..t.s.len().saturating_sub(1) {
+        if t.sent_ns[i].is_none() {
             break;
         }
         match t.timing(i) {
@@ -707,6 +846,52 @@ fn lifecycle_probes(o: &CheckOptions, t: &Trace, r: &mut Report) {
             must_by = Some(i + 1);
         }
     }
+    (earliest, must_by)
+}
+
+/// What an activation at sample `a`, counted from the answer to sample `from`, took.
+fn answers_words(a: usize, from: usize, act: usize) -> String {
+    let sent = a.saturating_sub(from);
+    if sent == act {
+        format!("the {act}th on-time answer")
+    } else {
+        format!("the {act}th on-time answer in a row ({sent} sent: late ones restarted the count)")
+    }
+}
+
+/// The start-up clauses: inactive without commands, active after exactly `activation_ticks`
+/// on-time commands.
+fn start_probes(o: &CheckOptions, t: &Trace, r: &mut Report) {
+    let s = &t.s;
+    let before: Vec<_> = s
+        .iter()
+        .zip(&t.actions)
+        .take_while(|(_, a)| **a == Action::Ignored)
+        .map(|(x, _)| x)
+        .collect();
+    let stayed = before
+        .iter()
+        .all(|x| x.drive_state == DriveState::Inactive as u32 && x.command == 0);
+    r.add(
+        "stays inactive without commands",
+        verdict(stayed && !before.is_empty()),
+        format!(
+            "{} samples, {} inactive",
+            before.len(),
+            before
+                .iter()
+                .filter(|x| x.drive_state == DriveState::Inactive as u32)
+                .count()
+        ),
+        "inactive, nothing applied, until commands come",
+    );
+    let act = o.settings.hil.activation_ticks as usize;
+    let first_answer = t.actions.iter().position(|a| *a == Action::Answered);
+    let activated_at = s
+        .iter()
+        .position(|x| x.drive_state == DriveState::Active as u32);
+    let from = first_answer.unwrap_or(usize::MAX);
+    let (earliest, must_by) = activation_window(t, from, act);
     let (v, m) = match (activated_at, earliest, must_by) {
         (Some(a), Some(e), _) if a < e => (
             Verdict::Fail,
@@ -721,10 +906,7 @@ fn lifecycle_probes(o: &CheckOptions, t: &Trace, r: &mut Report) {
         }
         (Some(a), _, _) => (
             Verdict::Pass,
-            format!(
-                "at sample {a}, after {} answers",
-                a - first_answer.unwrap_or(0)
-            ),
+            format!("at sample {a}: {}", answers_words(a, from, act)),
         ),
         (None, _, Some(b)) => (
             Verdict::Fail,
@@ -739,8 +921,14 @@ fn lifecycle_probes(o: &CheckOptions, t: &Trace, r: &mut Report) {
         "activates on on-time commands",
         v,
         m,
-        &format!("after exactly {act} on-time commands, evented"),
+        &format!("on the {act}th on-time command in a row, evented"),
     );
+}
+
+/// The deadline clauses: a withheld command is held, then the safe action; the next on-time
+/// one recovers.
+fn withhold_probes(o: &CheckOptions, t: &Trace, r: &mut Report) {
+    let s = &t.s;
     let hold = o.settings.hil.deadline.hold_ticks as usize;
     let first_w = t.actions.iter().position(|a| *a == Action::Withheld);
     let withheld: Vec<(usize, &SensorSample)> = (1..s.len())
@@ -1052,33 +1240,59 @@ fn fault_probes(o: &CheckOptions, t: &Trace, script: &Script, r: &mut Report) {
         "fault, command 0, the code, until a reset request",
     );
     let act = o.settings.hil.activation_ticks as usize;
-    let after = &s[reset.min(s.len())..];
-    let cleared = after
+    let reset = reset.min(s.len());
+    let cleared = s[reset..]
         .iter()
         .take(4)
-        .position(|x| x.drive_state == DriveState::Inactive as u32);
+        .position(|x| x.drive_state == DriveState::Inactive as u32)
+        .map(|c| reset + c);
     let reactivated = cleared.and_then(|c| {
-        after[c..]
+        s[c..]
             .iter()
             .position(|x| x.drive_state == DriveState::Active as u32)
+            .map(|n| c + n)
     });
+    // the reset's cycle takes its command (the answer to the sample before it) as the first
+    // of the new activation's
     let (v, m) = match (cleared, reactivated) {
         (None, _) => (
             Verdict::Fail,
             "not inactive within 3 cycles of the reset".to_string(),
         ),
         (Some(_), None) => (Verdict::Fail, "inactive, never active again".to_string()),
-        (Some(_), Some(n)) => (
-            verdict(n + 1 >= act && ev(t, EventKind::FaultReset) >= 1),
-            format!("inactive, then active after {n} samples"),
-        ),
+        (Some(c), Some(a)) => {
+            let from = c - 1;
+            let (earliest, must_by) = activation_window(t, from, act);
+            let early = earliest.is_some_and(|e| a < e) || a < from + act;
+            let late = must_by.is_some_and(|b| a > b);
+            let evented = ev(t, EventKind::FaultReset) >= 1;
+            (
+                verdict(!early && !late && evented),
+                format!(
+                    "inactive on the reset's cycle, active {} later: {}{}",
+                    a - c,
+                    if early {
+                        format!("before {act} on-time answers")
+                    } else if late {
+                        format!(
+                            "although {act} on-time answers had come by {}",
+                            must_by.unwrap_or(a)
+                        )
+                    } else {
+                        answers_words(a, from, act)
+                    },
+                    if evented { "" } else { "; no FaultReset event" }
+                ),
+            )
+        }
     };
     r.add(
         names[3],
         v,
         m,
         &format!(
-            "inactive (code 0), FaultReset evented, active again after {act} on-time commands"
+            "inactive (code 0) on the reset's cycle, FaultReset evented; active on the {act}th \
+             on-time command in a row, the reset cycle's the 1st"
         ),
     );
 }

@@ -258,7 +258,9 @@ pub fn describe(
     Ok(())
 }
 
-/// Record until `args.stop`; writes `<out>/run.mcap`, `recorder.json`, `figures.json`.
+/// Record until `args.stop`; writes `<out>/run.mcap`, `recorder.json`, and `figures.json`
+/// when the driver published ground truth (the figures of merit come from it: a real drive
+/// publishes none, and its run has no such file rather than figures of zeros).
 pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     let out = args
         .out
@@ -368,6 +370,7 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     if let Some(r) = rec {
         r.finish()?;
     }
+    let had_truth = truth_s.count.received > 0;
     let streams = vec![
         sensor.count,
         command.count,
@@ -383,6 +386,8 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     };
     let figures = metrics.figures();
     write_json(&args.out, "recorder.json", &report)?;
-    write_json(&args.out, "figures.json", &figures)?;
+    if had_truth {
+        write_json(&args.out, "figures.json", &figures)?;
+    }
     Ok((report, figures))
 }

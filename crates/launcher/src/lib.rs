@@ -947,7 +947,7 @@ fn supervise(
     let t0 = Instant::now();
     let mut died_early: Vec<&'static str> = Vec::new();
     let mut recorder_lost = false;
-    let (mut ticks, mut e1, mut force) = (0u64, 0.0f64, 0.0f64);
+    let (mut ticks, mut e1, mut e2, mut force) = (0u64, 0.0f64, 0.0f64, 0.0f64);
     let (mut first_sample, mut last_sample) = (None::<(u64, u64)>, None::<(u64, u64)>);
     while ready_error.is_none()
         && !o.stop.load(Ordering::Relaxed)
@@ -965,6 +965,7 @@ fn supervise(
         }
         while let Ok(Some(t)) = telemetry.receive() {
             e1 = t.e_rad[0];
+            e2 = t.e_rad[1];
             force = t.force_estimate_n;
         }
         for (name, c) in children.iter_mut() {
@@ -1047,7 +1048,7 @@ fn supervise(
         }
         if let Some(b) = &bar {
             b.set_message(format!(
-                "{:6.1} s / {duration:.0} s   ticks {ticks:>7}   misses {:>4}   safe {:>3}   f_n {force:7.3} N   e1 {e1:+.2e} rad",
+                "{:6.1} s / {duration:.0} s   ticks {ticks:>7}   misses {:>4}   safe {:>3}   f_n {force:7.3} N   e1 {e1:+.2e} rad   e2 {e2:+.2e} rad",
                 t0.elapsed().as_secs_f64(),
                 counts.deadline_misses,
                 counts.safe_actions
@@ -1222,7 +1223,7 @@ impl std::fmt::Display for RunOutcome {
         for (n, what) in [
             (
                 faults.safe_actions,
-                "safe-action engagements (torque off, brakes)",
+                "safe-action engagements (commands late past the hold: zero torque or the last command, per hil.deadline.safe_action)",
             ),
             (
                 faults.watchdog,
@@ -1345,8 +1346,21 @@ impl std::fmt::Display for RunOutcome {
             };
             writeln!(f, "  {:<15} {how}", c.name)?;
         }
-        if let Some(fig) = &self.figures {
-            writeln!(f, "{fig}")?;
+        match &self.figures {
+            Some(fig) => writeln!(f, "{fig}")?,
+            // the recorder writes none without ground truth (a real drive)
+            None if self.recorder.as_ref().is_some_and(|r| {
+                r.streams
+                    .iter()
+                    .any(|s| s.topic == flexhil_wire::service::TRUTH && s.received == 0)
+            }) =>
+            {
+                writeln!(
+                f,
+                    "figures of merit: none (the driver published no ground truth, as a real drive does not); its sensor samples are in run.mcap (flexhil report)"
+                )?
+            }
+            None => {}
         }
         for t in &self.timing {
             writeln!(
