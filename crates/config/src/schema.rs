@@ -32,6 +32,50 @@ pub struct Scenario {
     pub run: RunSection,
     /// The HIL process set: deadlines, watchdog, real-time options.
     pub hil: HilSection,
+    /// The shadow plant: the model run beside the drive, its residuals and their bound.
+    pub shadow: ShadowSection,
+}
+
+/// `[shadow]`: the emulator's plant run beside the drive (`flexhil run --shadow`), fed the
+/// torque the drive applied and re-anchored on its measurement every horizon.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ShadowSection {
+    /// Run the shadow plant (`flexhil run --shadow` sets it).
+    pub enabled: bool,
+    /// Re-anchor the model on the measurement this often, s: each residual is the model's
+    /// error over at most one horizon, not its drift since the start.
+    pub horizon_s: f64,
+    /// The drive measures the tip deflection (false: a drive without strain gauges; its
+    /// deflection is neither compared nor anchored).
+    pub deflection_measured: bool,
+    /// The "model valid" bounds of |residual|: one exceeded is a fault of the run (exit 3).
+    pub valid: ShadowBounds,
+}
+
+impl Default for ShadowSection {
+    fn default() -> Self {
+        ShadowSection {
+            enabled: false,
+            horizon_s: 0.1,
+            deflection_measured: true,
+            valid: ShadowBounds::default(),
+        }
+    }
+}
+
+/// `[shadow.valid]`: the largest |measured − predicted| the model is trusted with; 0: no bound.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct ShadowBounds {
+    /// Joint angles, rad.
+    pub theta_rad: f64,
+    /// Joint velocities, rad/s.
+    pub dtheta_rad_per_s: f64,
+    /// Tip deflection, m.
+    pub tip_deflection_m: f64,
+    /// Tip force components, N.
+    pub tip_force_n: f64,
 }
 
 /// `[hil]`: the process set of `flexhil run`.

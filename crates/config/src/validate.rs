@@ -200,6 +200,19 @@ impl Scenario {
                 }
             }
         }
+        let sh = &self.shadow;
+        let period = self.timing.control_period_s;
+        if !(sh.horizon_s.is_finite() && sh.horizon_s >= period && sh.horizon_s <= 3600.0) {
+            return Err(bad(
+                "shadow.horizon_s",
+                sh.horizon_s,
+                &format!("allowed: one control period ({period} s) to 3600 s"),
+            ));
+        }
+        non_negative("shadow.valid.theta_rad", sh.valid.theta_rad)?;
+        non_negative("shadow.valid.dtheta_rad_per_s", sh.valid.dtheta_rad_per_s)?;
+        non_negative("shadow.valid.tip_deflection_m", sh.valid.tip_deflection_m)?;
+        non_negative("shadow.valid.tip_force_n", sh.valid.tip_force_n)?;
         self.validate_initial()?;
         self.validate_controller()
     }

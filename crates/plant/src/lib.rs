@@ -322,6 +322,11 @@ impl AnyPlant {
         Ok(())
     }
 
+    /// See [`Plant::anchor`].
+    pub fn anchor(&mut self, theta_rad: [f64; 2], dtheta_rad_per_s: [f64; 2], w_e_m: Option<f64>) {
+        dispatch!(self, p => p.anchor(theta_rad, dtheta_rad_per_s, w_e_m))
+    }
+
     /// Number of flexible modes.
     pub fn n_modes(&self) -> usize {
         dispatch!(self, p => p.z().len() - 2)

@@ -415,6 +415,32 @@ impl<const N: usize> Plant<N> {
         self.refresh_force();
     }
 
+    /// Move the measured coordinates to measured values and keep the rest of the state:
+    /// `θ`, `θ̇`, and with `w_e_m` the tip deflection `w_E = Σ q_i` (the correction goes to the
+    /// first mode, which carries nearly all of a quasi-static deflection; the modal velocities
+    /// are not measured and stay). A state already there is left untouched, with its carried
+    /// trigonometry: a model anchored on its own measurements runs on bit for bit. A state off
+    /// a rigid surface is put back on it by the next step's projection.
+    pub fn anchor(&mut self, theta_rad: [f64; 2], dtheta_rad_per_s: [f64; 2], w_e_m: Option<f64>) {
+        let (mut z, mut zd) = (self.z, self.zd);
+        z[0] = theta_rad[0];
+        z[1] = theta_rad[1];
+        zd[0] = dtheta_rad_per_s[0];
+        zd[1] = dtheta_rad_per_s[1];
+        if let Some(w) = w_e_m {
+            let sum: f64 = z.iter().skip(2).sum();
+            if N > 2 && sum != w {
+                z[2] += w - sum;
+            }
+        }
+        if z == self.z && zd == self.zd {
+            return;
+        }
+        self.z = z;
+        self.zd = zd;
+        self.refresh_force();
+    }
+
     fn refresh_force(&mut self) {
         self.cached = self.decompose(&self.z, &self.zd, Trig::of(self.z.as_slice()));
         self.trig_age = 0;

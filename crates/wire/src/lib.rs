@@ -37,6 +37,8 @@ pub mod service {
     pub const TRUTH: &str = "flexhil/truth";
     /// Lifecycle and fault events of every process.
     pub const EVENTS: &str = "flexhil/events";
+    /// The shadow plant's prediction of each sensor sample and its residual → recorder, monitor.
+    pub const SHADOW: &str = "flexhil/shadow";
 }
 
 /// Bits of [`SensorSample::status`] (the driver's status word): the hardware interface's own
@@ -199,6 +201,10 @@ pub enum Source {
     Recorder = 3,
     /// The launcher.
     Launcher = 4,
+    /// The shadow plant.
+    Shadow = 5,
+    /// The live-view monitor.
+    Monitor = 6,
 }
 
 /// What an [`EventSample`] reports.
@@ -233,11 +239,13 @@ pub enum EventKind {
 
 impl Source {
     /// Every source: code, name, meaning.
-    pub const NAMES: [(u32, &str, &str); 4] = [
+    pub const NAMES: [(u32, &str, &str); 6] = [
         (1, "Plant", "the plant emulator or a real driver"),
         (2, "Controller", "the controller"),
         (3, "Recorder", "the recorder"),
         (4, "Launcher", "the launcher"),
+        (5, "Shadow", "the shadow plant"),
+        (6, "Monitor", "the live-view monitor"),
     ];
 }
 
@@ -303,6 +311,100 @@ pub struct EventSample {
     pub value: f64,
 }
 
+/// The shadow plant's prediction of one sensor sample: the emulator's model beside the drive,
+/// fed the torque the drive reports it applied, re-anchored on the measurement every horizon
+/// (`docs/architecture.md`, "The shadow plant"). Residuals are measured − predicted.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
+#[repr(C)]
+#[type_name("flexhil.ShadowSample.v2")]
+pub struct ShadowSample {
+    /// [`WIRE_VERSION`].
+    pub version: u32,
+    /// Bits of [`ShadowSample::status`]: [`shadow_status`].
+    pub status: u32,
+    /// The shadow's own sample number, from 0.
+    pub seq: u64,
+    /// `seq` of the sensor sample this one predicts.
+    pub predicts_seq: u64,
+    /// That sensor sample's CLOCK_MONOTONIC stamp, ns.
+    pub t_mono_ns: u64,
+    /// That sensor sample's time since activation, s.
+    pub t_s: f64,
+    /// Ticks predicted since the last anchor on a measurement (1 on the first after it).
+    pub horizon_step: u32,
+    /// The horizon's number, from 0 (one per anchor).
+    pub horizon: u32,
+    /// The torque fed to the model over the interval that ended at the sample, N·m.
+    pub applied_torque_n_m: [f64; 2],
+    /// Predicted joint angles, rad.
+    pub predicted_theta_rad: [f64; 2],
+    /// Predicted joint velocities, rad/s.
+    pub predicted_dtheta_rad_per_s: [f64; 2],
+    /// Predicted tip deflection, m.
+    pub predicted_tip_deflection_m: f64,
+    /// Predicted tip force along `−e_a`, N.
+    pub predicted_tip_force_axial_n: f64,
+    /// Predicted tip force along `e_n`, N.
+    pub predicted_tip_force_transverse_n: f64,
+    /// Joint angle residuals, rad.
+    pub residual_theta_rad: [f64; 2],
+    /// Joint velocity residuals, rad/s.
+    pub residual_dtheta_rad_per_s: [f64; 2],
+    /// Tip deflection residual, m (0 when the drive does not measure it: see `status`).
+    pub residual_tip_deflection_m: f64,
+    /// Axial tip force residual, N.
+    pub residual_tip_force_axial_n: f64,
+    /// Transverse tip force residual, N.
+    pub residual_tip_force_transverse_n: f64,
+}
+
+/// Bits of [`ShadowSample::status`].
+pub mod shadow_status {
+    /// The model was re-anchored on this sample's measurement after predicting it: the next
+    /// sample starts a new horizon.
+    pub const ANCHORED: u32 = 1 << 0;
+    /// A sample or the command it answers was lost before this one: the horizon restarted
+    /// from the last measurement seen (this sample is the first of a new horizon).
+    pub const RESTARTED: u32 = 1 << 1;
+    /// The drive does not measure the tip deflection: its residual is not computed.
+    pub const DEFLECTION_UNMEASURED: u32 = 1 << 2;
+    /// A residual exceeds the scenario's "model valid" bound.
+    pub const OUT_OF_BOUND: u32 = 1 << 3;
+    /// The model's state went non-finite: it held its last good state.
+    pub const NUMERICAL_FAULT: u32 = 1 << 4;
+
+    /// Every bit with its name and meaning, in bit order.
+    pub const NAMES: [(u32, &str, &str); 5] = [
+        (
+            ANCHORED,
+            "ANCHORED",
+            "the model was re-anchored on this sample's measurement after predicting it",
+        ),
+        (
+            RESTARTED,
+            "RESTARTED",
+            "a sample or a command was lost before this one: the horizon restarted",
+        ),
+        (
+            DEFLECTION_UNMEASURED,
+            "DEFLECTION_UNMEASURED",
+            "the drive does not measure the tip deflection: no residual",
+        ),
+        (
+            OUT_OF_BOUND,
+            "OUT_OF_BOUND",
+            "a residual exceeds the scenario's model-valid bound",
+        ),
+        (
+            NUMERICAL_FAULT,
+            "NUMERICAL_FAULT",
+            "the model's state went non-finite: it held its last good state",
+        ),
+    ];
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -325,6 +427,7 @@ mod tests {
                 <TelemetrySample as ZeroCopySend>::type_name(),
                 <GroundTruthSample as ZeroCopySend>::type_name(),
                 <EventSample as ZeroCopySend>::type_name(),
+                <ShadowSample as ZeroCopySend>::type_name(),
             ]
         };
         for n in names {

@@ -43,6 +43,17 @@ pub fn field_notes(type_name: &str) -> Vec<(&'static str, String)> {
             ),
         ],
         "flexhil.EmulatorGroundTruth" => vec![("status", status_bits())],
+        "flexhil.ShadowSample" => vec![(
+            "status",
+            format!(
+                "Status bits, OR-ed: {}.",
+                crate::shadow_status::NAMES
+                    .iter()
+                    .map(|(b, n, m)| format!("bit {} (value {b}) {n}: {m}", b.trailing_zeros()))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            ),
+        )],
         "flexhil.TorqueCommand" => vec![(
             "status",
             "Reserved for the controller's fault bits; none are defined, always 0.".to_string(),

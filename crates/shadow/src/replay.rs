@@ -1,0 +1,47 @@
+//! The shadow over a recording: the same predictor fed the recorded sensor samples and the
+//! commands that answered them (for `flexhil identify`, and the report of a run recorded
+//! without the shadow).
+
+use crate::{Shadow, ShadowOptions};
+use flexhil_config::Scenario;
+use flexhil_plant::PlantError;
+use flexhil_wire::{SensorSample, ShadowSample, TorqueCommandSample};
+use std::collections::HashMap;
+
+/// The torque of the first command that answered each sensor sample, by the sample's `seq`.
+pub fn answers(commands: &[TorqueCommandSample]) -> HashMap<u64, [f64; 2]> {
+    let mut m = HashMap::with_capacity(commands.len());
+    for c in commands {
+        m.entry(c.answers_seq).or_insert(c.tau_n_m);
+    }
+    m
+}
+
+/// Predict every sample of `sensor` (in recording order) with the scenario's model: `answers`
+/// from [`answers`]. Returns the shadow (its statistics) and the predictions.
+pub fn replay(
+    s: &Scenario,
+    sensor: &[SensorSample],
+    answers: &HashMap<u64, [f64; 2]>,
+) -> Result<(Shadow, Vec<ShadowSample>), PlantError> {
+    replay_with(s, ShadowOptions::of(s), sensor, answers)
+}
+
+/// [`replay`] with other options (a different horizon).
+pub fn replay_with(
+    s: &Scenario,
+    opts: ShadowOptions,
+    sensor: &[SensorSample],
+    answers: &HashMap<u64, [f64; 2]>,
+) -> Result<(Shadow, Vec<ShadowSample>), PlantError> {
+    let (arm, _) = s.build_arm()?;
+    let mut sh = Shadow::with_plant(arm.plant, opts);
+    let mut out = Vec::with_capacity(sensor.len());
+    for x in sensor {
+        let a = x.seq.checked_sub(1).and_then(|k| answers.get(&k).copied());
+        if let Some(p) = sh.observe(x, a) {
+            out.push(p);
+        }
+    }
+    Ok((sh, out))
+}

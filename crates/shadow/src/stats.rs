@@ -1,0 +1,253 @@
+//! Residual statistics per field (RMS, largest and when), and the "model valid" bound.
+
+use crate::{Field, ShadowOptions};
+use flexhil_wire::{SensorSample, ShadowSample};
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Acc {
+    n: u64,
+    sum_sq: f64,
+    max_abs: f64,
+    max_at_s: f64,
+    over: u64,
+    first_over_at_s: Option<f64>,
+}
+
+/// The running statistics of every prediction of a shadow.
+#[derive(Debug, Clone)]
+pub struct ResidualStats {
+    opts: ShadowOptions,
+    acc: [Acc; 7],
+    /// Predictions made.
+    pub predicted: u64,
+    /// Horizons restarted after a lost sample or command.
+    pub restarts: u64,
+    /// Predictions whose model state went non-finite.
+    pub numerical_faults: u64,
+    horizons: u32,
+}
+
+impl ResidualStats {
+    /// Empty statistics.
+    pub fn new(opts: ShadowOptions) -> Self {
+        ResidualStats {
+            opts,
+            acc: [Acc::default(); 7],
+            predicted: 0,
+            restarts: 0,
+            numerical_faults: 0,
+            horizons: 0,
+        }
+    }
+
+    /// Add the prediction `x` of `s`; true if a residual exceeds its bound.
+    pub fn add(&mut self, x: &ShadowSample, _s: &SensorSample) -> bool {
+        self.predicted += 1;
+        self.horizons = self.horizons.max(x.horizon + 1);
+        if x.status & flexhil_wire::shadow_status::NUMERICAL_FAULT != 0 {
+            self.numerical_faults += 1;
+        }
+        let mut out = false;
+        for (f, a) in Field::ALL.iter().zip(self.acc.iter_mut()) {
+            if *f == Field::TipDeflection && !self.opts.deflection_measured {
+                continue;
+            }
+            let r = f.residual(x);
+            if !r.is_finite() {
+                continue;
+            }
+            a.n += 1;
+            a.sum_sq += r * r;
+            if r.abs() > a.max_abs || a.n == 1 {
+                a.max_abs = r.abs();
+                a.max_at_s = x.t_s;
+            }
+            let b = f.bound(&self.opts.bounds);
+            if b > 0.0 && r.abs() > b {
+                a.over += 1;
+                a.first_over_at_s.get_or_insert(x.t_s);
+                out = true;
+            }
+        }
+        out
+    }
+
+    /// The summary (`shadow.json`).
+    pub fn summary(&self, horizon_s: f64) -> ShadowSummary {
+        ShadowSummary {
+            horizon_s,
+            predicted: self.predicted,
+            horizons: self.horizons as u64,
+            restarts: self.restarts,
+            numerical_faults: self.numerical_faults,
+            deflection_measured: self.opts.deflection_measured,
+            fields: Field::ALL
+                .iter()
+                .zip(&self.acc)
+                .filter(|(f, _)| **f != Field::TipDeflection || self.opts.deflection_measured)
+                .map(|(f, a)| FieldSummary {
+                    field: f.key().to_string(),
+                    label: f.label().to_string(),
+                    unit: f.unit().to_string(),
+                    samples: a.n,
+                    rms: if a.n > 0 {
+                        (a.sum_sq / a.n as f64).sqrt()
+                    } else {
+                        0.0
+                    },
+                    max_abs: a.max_abs,
+                    max_at_s: a.max_at_s,
+                    bound: f.bound(&self.opts.bounds),
+                    over_bound: a.over,
+                    first_over_at_s: a.first_over_at_s,
+                })
+                .collect(),
+        }
+    }
+}
+
+/// The residual of one field over a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FieldSummary {
+    /// Its key (`theta1_rad`).
+    pub field: String,
+    /// Its name for people.
+    pub label: String,
+    /// Its unit.
+    pub unit: String,
+    /// Residuals counted.
+    pub samples: u64,
+    /// Root mean square of measured − predicted.
+    pub rms: f64,
+    /// Largest |measured − predicted|.
+    pub max_abs: f64,
+    /// When it was largest, s since activation.
+    pub max_at_s: f64,
+    /// The "model valid" bound (0: none).
+    pub bound: f64,
+    /// Samples beyond the bound.
+    pub over_bound: u64,
+    /// The first of them, s since activation.
+    pub first_over_at_s: Option<f64>,
+}
+
+/// The shadow's summary of a run (`shadow.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShadowSummary {
+    /// The horizon, s.
+    pub horizon_s: f64,
+    /// Samples predicted.
+    pub predicted: u64,
+    /// Horizons (anchors on the measurement).
+    pub horizons: u64,
+    /// Horizons restarted after a lost sample or command.
+    pub restarts: u64,
+    /// Predictions whose model state went non-finite.
+    pub numerical_faults: u64,
+    /// The tip deflection was compared.
+    pub deflection_measured: bool,
+    /// Per field.
+    pub fields: Vec<FieldSummary>,
+}
+
+impl ShadowSummary {
+    /// The fields whose residual exceeded their bound.
+    pub fn out_of_bound(&self) -> Vec<&FieldSummary> {
+        self.fields.iter().filter(|f| f.over_bound > 0).collect()
+    }
+
+    /// The field of that key.
+    pub fn field(&self, key: &str) -> Option<&FieldSummary> {
+        self.fields.iter().find(|f| f.field == key)
+    }
+
+    /// One sentence per field out of its bound, for a run's list of faults.
+    pub fn faults(&self) -> Vec<String> {
+        let mut v: Vec<String> = self
+            .out_of_bound()
+            .iter()
+            .map(|f| {
+                format!(
+                    "the model left its valid bound: {} residual up to {} {} (bound {} {}), {} samples over, the first at t = {:.3} s",
+                    f.label,
+                    sig(f.max_abs),
+                    f.unit,
+                    sig(f.bound),
+                    f.unit,
+                    f.over_bound,
+                    f.first_over_at_s.unwrap_or(0.0)
+                )
+            })
+            .collect();
+        if self.numerical_faults > 0 {
+            v.push(format!(
+                "the shadow model's state went non-finite in {} predictions",
+                self.numerical_faults
+            ));
+        }
+        v
+    }
+}
+
+/// A number in 4 significant digits, exactly 0 as `0`.
+pub fn sig(x: f64) -> String {
+    if x == 0.0 {
+        "0".into()
+    } else if (1e-3..1e4).contains(&x.abs()) {
+        let digits = 3 - x.abs().log10().floor() as i32;
+        format!("{:.*}", digits.max(0) as usize, x)
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
+impl std::fmt::Display for ShadowSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "shadow model: {} samples predicted in {} horizons of {} s ({} restarted after a lost sample or command){}",
+            self.predicted,
+            self.horizons,
+            self.horizon_s,
+            self.restarts,
+            if self.deflection_measured {
+                ""
+            } else {
+                "; tip deflection not measured"
+            }
+        )?;
+        writeln!(
+            f,
+            "  {:<24} {:>6} {:>11} {:>11} {:>9} {:>10}",
+            "residual (meas − model)", "unit", "rms", "max", "max at", "bound"
+        )?;
+        for x in &self.fields {
+            let bound = if x.bound > 0.0 {
+                format!(
+                    "{}{}",
+                    sig(x.bound),
+                    if x.over_bound > 0 { " !" } else { "" }
+                )
+            } else {
+                "–".into()
+            };
+            let at = if x.max_abs > 0.0 {
+                format!("{:.3} s", x.max_at_s)
+            } else {
+                "–".into()
+            };
+            writeln!(
+                f,
+                "  {:<24} {:>6} {:>11} {:>11} {:>9} {:>10}",
+                x.label,
+                x.unit,
+                sig(x.rms),
+                sig(x.max_abs),
+                at,
+                bound
+            )?;
+        }
+        Ok(())
+    }
+}
