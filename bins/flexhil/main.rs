@@ -60,6 +60,11 @@ enum Command {
         /// Do not start the recorder (no run.mcap): the loop timed without it.
         #[arg(long)]
         no_record: bool,
+        /// Run the emulator's model beside the drive (the scenario's `shadow.enabled`): it
+        /// predicts every sample from the torque the drive applied, re-anchored every
+        /// `shadow.horizon_s`; residuals recorded in `flexhil/shadow` and summarised.
+        #[arg(long)]
+        shadow: bool,
     },
     /// Check, one by one, that the driver running in a domain honours the wire contract
     /// (`docs/driver-contract.md`); `--probe` also plays the controller to test activation,
@@ -485,6 +490,7 @@ fn compare(configs: Vec<PathBuf>, dur: f64) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn run(
     config: Option<PathBuf>,
     duration: Option<f64>,
@@ -493,6 +499,7 @@ fn run(
     no_rt: bool,
     driver: Option<String>,
     no_record: bool,
+    shadow: bool,
 ) -> anyhow::Result<ExitCode> {
     let driver: Option<Vec<String>> =
         driver.map(|d| d.split_whitespace().map(String::from).collect());
@@ -517,6 +524,9 @@ fn run(
         bin_dir: exe.parent().map(PathBuf::from).unwrap_or_default(),
         status_line: true,
         record: !no_record,
+        shadow,
+        live: None,
+        live_wait_s: None,
         stop,
     };
     match flexhil_launcher::run(&opts) {
@@ -887,7 +897,10 @@ fn main() -> anyhow::Result<ExitCode> {
             no_rt,
             driver,
             no_record,
-        } => run(config, duration, out, domain, no_rt, driver, no_record),
+            shadow,
+        } => run(
+            config, duration, out, domain, no_rt, driver, no_record, shadow,
+        ),
         Command::CheckDriver {
             domain,
             seconds,

@@ -22,12 +22,22 @@ struct Cli {
     /// floor, for `flexhil bench jitter`).
     #[arg(long)]
     bare: bool,
+    /// Emulate an arm that differs from the scenario: `KEY=VALUE` (repeatable, e.g.
+    /// `--set plant.m2_kg=0.27`). Only this process sees it: the run's scenario, the
+    /// controller and the shadow keep the file's values (hardware the model does not match).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    settings: Vec<String>,
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     // the whole scenario, validated: the emulator needs the arm's parameters
-    let scenario = match Scenario::load_or_default(cli.driver.config.as_deref()) {
+    let scenario = match Scenario::load_or_default(cli.driver.config.as_deref()).and_then(|s| {
+        match cli.settings.is_empty() {
+            true => Ok(s),
+            false => s.with_settings(&cli.settings, "--set"),
+        }
+    }) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("plant-emulator: error: {e}");

@@ -91,3 +91,38 @@ impl Scenario {
         }
     }
 }
+
+impl Scenario {
+    /// This scenario with `KEY=VALUE` settings applied (`plant.m2_kg=0.27`: a dotted key and a
+    /// TOML value), validated; `origin` names them in messages.
+    pub fn with_settings(&self, settings: &[String], origin: &str) -> Result<Self, ConfigError> {
+        let mut table: toml::Table =
+            toml::from_str(&self.to_toml()).expect("a scenario's TOML parses");
+        for kv in settings {
+            let bad = |message: String| ConfigError::Parse {
+                origin: format!("{origin} {kv}"),
+                message,
+            };
+            let (key, value) = kv
+                .split_once('=')
+                .ok_or_else(|| bad("allowed: KEY=VALUE, e.g. plant.m2_kg=0.27".into()))?;
+            let value: toml::Value = toml::from_str::<toml::Table>(&format!("v = {value}"))
+                .map_err(|e| bad(format!("the value is not TOML: {e}")))?
+                .remove("v")
+                .expect("the key just written");
+            let parts: Vec<&str> = key.trim().split('.').collect();
+            let mut t = &mut table;
+            for p in &parts[..parts.len() - 1] {
+                t = t
+                    .get_mut(*p)
+                    .and_then(toml::Value::as_table_mut)
+                    .ok_or_else(|| bad(format!("{p} is not a section of the scenario")))?;
+            }
+            t.insert(parts[parts.len() - 1].to_string(), value);
+        }
+        Self::from_toml_str(
+            &toml::to_string(&table).expect("a table serialises"),
+            origin,
+        )
+    }
+}

@@ -8,8 +8,8 @@ use crate::{write_json, HilError, ProcessArgs};
 use flexhil_figures::{Figures, Metrics};
 use flexhil_recording::{Channel, Recording};
 use flexhil_wire::{
-    service, EventKind, EventSample, GroundTruthSample, SensorSample, Source, TelemetrySample,
-    TorqueCommandSample,
+    service, EventKind, EventSample, GroundTruthSample, SensorSample, ShadowSample, Source,
+    TelemetrySample, TorqueCommandSample,
 };
 use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::port::subscriber::Subscriber;
@@ -235,6 +235,11 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     let mut telemetry = stream::<TelemetrySample>(&node, &mut rec, service::TELEMETRY)?;
     let mut truth_s = stream::<GroundTruthSample>(&node, &mut rec, service::TRUTH)?;
     let mut event_s = stream::<EventSample>(&node, &mut rec, service::EVENTS)?;
+    // the shadow plant's predictions, when the run has one
+    let mut shadow_s = match args.scenario.shadow.enabled {
+        true => Some(stream::<ShadowSample>(&node, &mut rec, service::SHADOW)?),
+        false => None,
+    };
     let mut events = Events::new(&node, Source::Recorder)?;
     // log_time on the wall clock (Foxglove, PlotJuggler show dates); each message keeps its
     // CLOCK_MONOTONIC stamp inside
@@ -260,6 +265,9 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
             |s| (s.seq, s.t_mono_ns),
             |t| metrics.add(&flexhil_emulator::truth_of(t)),
         )?;
+        if let Some(sh) = &mut shadow_s {
+            sh.drain(&mut rec, wall_offset, |s| (s.seq, s.t_mono_ns), |_| {})?;
+        }
         // events come from several publishers: no single sequence to check
         while let Ok(Some(e)) = event_s.sub.receive() {
             event_s.count.received += 1;
@@ -277,13 +285,14 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     }
     events.emit(EventKind::Stopping, 0, 0.0);
     rec.finish()?;
-    let streams = vec![
+    let mut streams = vec![
         sensor.count,
         command.count,
         telemetry.count,
         truth_s.count,
         event_s.count,
     ];
+    streams.extend(shadow_s.map(|s| s.count));
     let report = RecorderReport {
         total_gaps: streams.iter().map(|s| s.gaps).sum(),
         streams,

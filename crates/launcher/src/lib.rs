@@ -44,6 +44,14 @@ pub struct RunOptions {
     pub status_line: bool,
     /// Start the recorder (`false`: no `run.mcap`, for timing the loop without it).
     pub record: bool,
+    /// Run the shadow plant beside the drive (`flexhil run --shadow`; also the scenario's
+    /// `shadow.enabled`).
+    pub shadow: bool,
+    /// Serve the live view on this `ADDR:PORT` (`flexhil run --live`).
+    pub live: Option<String>,
+    /// With the live view: wait up to this long for a viewer to subscribe before the loop
+    /// starts (`--live-wait S`), so that it sees the run from its first sample.
+    pub live_wait_s: Option<f64>,
     /// Set by Ctrl-C.
     pub stop: Arc<AtomicBool>,
 }
@@ -129,9 +137,12 @@ impl LaunchError {
     }
 }
 
-/// The processes, in start order: the driver, the clock, comes last.
-const CHILDREN: [(&str, Source); 3] = [
+/// The processes, in start order: the driver, the clock, comes last. The shadow and the
+/// monitor run only when asked for; like the recorder they are outside the loop.
+const CHILDREN: [(&str, Source); 5] = [
     ("recorder", Source::Recorder),
+    ("shadow", Source::Shadow),
+    ("monitor", Source::Monitor),
     ("controller", Source::Controller),
     ("driver", Source::Plant),
 ];
@@ -156,7 +167,36 @@ fn command_of(
     if !exe.is_file() {
         return Err(LaunchError::MissingBinary(exe));
     }
-    Ok((exe, Vec::new()))
+    let mut lead = Vec::new();
+    if name == "monitor" {
+        lead.push("--listen".to_string());
+        lead.push(o.live.clone().unwrap_or_else(|| DEFAULT_LIVE.to_string()));
+        if let Some(w) = o.live_wait_s {
+            lead.push("--wait-viewer".to_string());
+            lead.push(w.to_string());
+        }
+    }
+    Ok((exe, lead))
+}
+
+/// Where the live view listens unless told otherwise.
+pub const DEFAULT_LIVE: &str = "127.0.0.1:8765";
+
+/// The live view's URL: the address asked for, with the port the monitor reported (its
+/// `Ready` event's value: the port it bound, which differs when port 0 was asked for).
+fn live_address(asked: Option<&str>, port: f64) -> String {
+    let asked = asked.unwrap_or(DEFAULT_LIVE);
+    let host = asked.rsplit_once(':').map_or(asked, |(h, _)| h);
+    if port >= 1.0 && port <= u16::MAX as f64 {
+        format!("ws://{host}:{}", port as u16)
+    } else {
+        format!("ws://{asked}")
+    }
+}
+
+/// Processes outside the loop: their death loses data or a view, never the loop.
+fn outside_loop(name: &str) -> bool {
+    matches!(name, "recorder" | "shadow" | "monitor")
 }
 
 /// How one child ended.
@@ -205,6 +245,10 @@ pub struct RunOutcome {
     pub recovered: Option<PathBuf>,
     /// The run was recorded (`RunOptions::record`).
     pub recorded: bool,
+    /// The shadow plant's residuals (`shadow.json`), if it ran.
+    pub shadow: Option<flexhil_shadow::ShadowSummary>,
+    /// The live view's address, as the monitor reported it (`ws://ADDR:PORT`).
+    pub live_url: Option<String>,
 }
 
 /// Events of a run, by kind.
@@ -273,6 +317,10 @@ pub struct Faults {
     pub drive_faults: u64,
     /// Controller restarts.
     pub controller_restarts: u64,
+    /// Fields whose shadow residual left the scenario's "model valid" bound.
+    pub model_invalid: u64,
+    /// Processes outside the loop (shadow, monitor) that ended before they were asked to.
+    pub observers_lost: u64,
 }
 
 impl Faults {
@@ -286,6 +334,8 @@ impl Faults {
             + self.lost_samples
             + self.drive_faults
             + self.controller_restarts
+            + self.model_invalid
+            + self.observers_lost
             > 0
     }
 }
@@ -295,7 +345,7 @@ impl RunOutcome {
     /// lost data, not a failed loop: see [`RunOutcome::faults`]).
     pub fn success(&self) -> bool {
         self.children.iter().all(|c| {
-            (c.name == "recorder" && c.died_early)
+            (outside_loop(c.name) && c.died_early)
                 || (!c.killed && !c.died_early && c.status.is_some_and(|s| s.success()))
         })
     }
@@ -336,6 +386,14 @@ impl RunOutcome {
             skipped_ticks: t("driver").map(|r| r.skipped_ticks).unwrap_or(0),
             drive_faults: self.events.drive_faults,
             controller_restarts: self.restarts.len() as u64,
+            model_invalid: self.shadow.as_ref().map_or(0, |s| {
+                (s.out_of_bound().len() + usize::from(s.numerical_faults > 0)) as u64
+            }),
+            observers_lost: self
+                .children
+                .iter()
+                .filter(|c| matches!(c.name, "shadow" | "monitor") && c.died_early)
+                .count() as u64,
         }
     }
 
@@ -448,6 +506,10 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
         source,
     })?;
     let cfg_path = out.join("config.toml");
+    // --shadow is the scenario's key: every process of the run (and the run folder) sees it
+    let mut scenario = scenario;
+    scenario.shadow.enabled |= o.shadow;
+    let shadow_on = scenario.shadow.enabled;
     std::fs::write(&cfg_path, scenario.to_toml()).map_err(|source| LaunchError::Io {
         path: cfg_path.clone(),
         source,
@@ -458,6 +520,7 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
         .clone()
         .unwrap_or_else(|| scenario.hil.driver.clone());
     let policy = Policy {
+        shadow: shadow_on,
         period_s: scenario.timing.control_period_s,
         watchdog: Duration::from_millis(scenario.hil.watchdog_ms),
         restart: scenario.hil.restart.clone(),
@@ -497,6 +560,8 @@ fn claim_domain(
 
 /// What the supervisor does about faults.
 struct Policy {
+    /// The shadow plant runs.
+    shadow: bool,
     /// The control period, s.
     period_s: f64,
     /// The controller's watchdog period.
@@ -573,8 +638,12 @@ fn supervise(
     let mut children: Vec<(&'static str, Child)> = Vec::new();
     let mut counts = EventCounts::default();
     let mut ready_error = None;
+    let mut live_url = None;
     for (name, source) in CHILDREN {
-        if name == "recorder" && !o.record {
+        if (name == "recorder" && !o.record)
+            || (name == "shadow" && !policy.shadow)
+            || (name == "monitor" && o.live.is_none())
+        {
             continue;
         }
         match spawn(o, name, driver, domain, cfg, out, limit, None) {
@@ -586,11 +655,25 @@ fn supervise(
         }
         let t = Instant::now();
         let mut ready = false;
-        while t.elapsed() < Duration::from_secs(15) && !o.stop.load(Ordering::Relaxed) {
+        // a monitor told to wait for a viewer reports ready once one has subscribed
+        let wait = Duration::from_secs(15)
+            + match name {
+                "monitor" => Duration::from_secs_f64(o.live_wait_s.unwrap_or(0.0)),
+                _ => Duration::ZERO,
+            };
+        while t.elapsed() < wait && !o.stop.load(Ordering::Relaxed) {
             while let Ok(Some(e)) = events.receive() {
                 counts.see(&e);
                 if e.source == source as u32 && e.kind == EventKind::Ready as u32 {
                     ready = true;
+                    if source == Source::Monitor {
+                        let url = live_address(o.live.as_deref(), e.value);
+                        // printed at start: the user opens it in Foxglove while the run goes
+                        println!(
+                            "live view: {url} (Foxglove: Open connection, Foxglove WebSocket)"
+                        );
+                        live_url = Some(url);
+                    }
                 }
             }
             if ready
@@ -639,6 +722,7 @@ fn supervise(
     let t0 = Instant::now();
     let mut died_early: Vec<&'static str> = Vec::new();
     let mut recorder_lost = false;
+    let mut observers_lost: Vec<&'static str> = Vec::new();
     let (mut ticks, mut e1, mut force) = (0u64, 0.0f64, 0.0f64);
     while ready_error.is_none()
         && !o.stop.load(Ordering::Relaxed)
@@ -710,8 +794,22 @@ fn supervise(
                 }
             }
         }
+        // the shadow and the monitor are outside the loop too: the run goes on without them
+        for n in ["shadow", "monitor"] {
+            if died_early.contains(&n) && !observers_lost.contains(&n) {
+                observers_lost.push(n);
+                let msg = format!(
+                    "warning: the {n} died at {:.1} s: the run goes on without it",
+                    t0.elapsed().as_secs_f64()
+                );
+                match &bar {
+                    Some(b) => b.println(&msg),
+                    None => eprintln!("{msg}"),
+                }
+            }
+        }
         // the recorder is not in the loop: without it the run goes on, its data lost
-        if died_early == ["recorder"] && !recorder_lost {
+        if died_early.contains(&"recorder") && !recorder_lost {
             recorder_lost = true;
             let msg = format!(
                 "warning: the recorder died at {:.1} s: the run goes on unrecorded",
@@ -721,7 +819,8 @@ fn supervise(
                 Some(b) => b.println(&msg),
                 None => eprintln!("{msg}"),
             }
-        } else if died_early.iter().any(|n| *n != "recorder") {
+        }
+        if died_early.iter().any(|n| !outside_loop(n)) {
             // let the survivors react as they would without a launcher (the drive's safe
             // action, the controller's watchdog) before they are stopped
             let t = Instant::now();
@@ -802,6 +901,8 @@ fn supervise(
         children: ends,
         timing,
         recorder: read_json(&out.join("recorder.json")),
+        shadow: read_json(&out.join("shadow.json")),
+        live_url,
         figures: read_json(&out.join("figures.json")),
         recorded: o.record,
         leftover_files: Vec::new(),
@@ -875,6 +976,9 @@ impl std::fmt::Display for RunOutcome {
                 ms(r.ready_ms),
                 ms(r.back_in_loop_ms)
             ));
+        }
+        if let Some(s) = &self.shadow {
+            fault_lines.extend(s.faults());
         }
         if let Some(p) = &self.recovered {
             let i = self.recording.as_ref();
@@ -952,6 +1056,12 @@ impl std::fmt::Display for RunOutcome {
                 r.total_gaps,
                 self.out.join("run.mcap").display()
             )?;
+        }
+        if let Some(s) = &self.shadow {
+            write!(f, "{s}")?;
+        }
+        if let Some(u) = &self.live_url {
+            writeln!(f, "live view was served on {u}")?;
         }
         if !self.leftover_files.is_empty() {
             writeln!(f, "warning: shared memory left: {:?}", self.leftover_files)?;

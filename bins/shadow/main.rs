@@ -1,0 +1,46 @@
+//! `shadow --domain D [--config F] --out DIR`: the emulator's model beside the drive. It
+//! predicts every sensor sample from the torque the drive applied, publishes
+//! `flexhil/shadow` (prediction and residual per field) and writes `DIR/shadow.json`. It is
+//! outside the loop (the recorder's non-real-time options): the loop never waits for it.
+
+use clap::Parser;
+use flexhil_hil::cli::{prepare, ProcessCli, Role};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "shadow",
+    version,
+    about = "The model beside the drive: predictions and residuals of a HIL run"
+)]
+struct Cli {
+    #[command(flatten)]
+    process: ProcessCli,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let (args, _rt) = match prepare(&cli.process, Role::Recorder) {
+        Ok(x) => x,
+        Err(e) => {
+            eprintln!("shadow: error: {e}");
+            return e.exit_code();
+        }
+    };
+    let result = flexhil_shadow::process::run(&args);
+    // the last process of a domain to leave removes what is left of it
+    let _ = flexhil_wire::domain::clean(&args.domain);
+    match result {
+        Ok(s) => {
+            eprintln!(
+                "shadow: {} samples predicted, {} restarts",
+                s.predicted, s.restarts
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("shadow: error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
