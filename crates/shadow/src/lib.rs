@@ -25,7 +25,7 @@ use flexhil_deadline::SafeAction;
 use flexhil_plant::{AnyPlant, PlantError, Truth};
 use flexhil_signals::{status, CommandOutcome, DriveState, Measurement};
 use flexhil_wire::{shadow_status, SensorSample, ShadowSample, WIRE_VERSION};
-pub use stats::{FieldSummary, ResidualStats, ShadowSummary};
+pub use stats::{FieldSummary, ResidualStats, ShadowSummary, Signature};
 
 /// One compared quantity of a sensor sample.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -184,6 +184,8 @@ pub struct Shadow {
     seq: u64,
     /// The next prediction starts a new horizon after a lost sample or command.
     restart: bool,
+    /// The measurement the current horizon started from.
+    horizon_start: Option<SensorSample>,
     /// Residual statistics of every prediction so far.
     pub stats: ResidualStats,
 }
@@ -206,6 +208,7 @@ impl Shadow {
             horizon: 0,
             seq: 0,
             restart: false,
+            horizon_start: None,
             stats: ResidualStats::new(opts),
         }
     }
@@ -289,6 +292,9 @@ impl Shadow {
             self.horizon += 1;
             self.step = 0;
         }
+        if self.step == 0 {
+            self.horizon_start = Some(prev);
+        }
         self.step += 1;
         x.horizon_step = self.step;
         x.horizon = self.horizon;
@@ -296,6 +302,9 @@ impl Shadow {
             x.status |= shadow_status::OUT_OF_BOUND;
         }
         if self.step >= self.opts.horizon_ticks {
+            if let Some(h) = self.horizon_start {
+                self.stats.horizon_end(&h, s, &x);
+            }
             self.anchor(s);
             x.status |= shadow_status::ANCHORED;
             self.step = 0;

@@ -14,6 +14,37 @@ struct Acc {
     first_over_at_s: Option<f64>,
 }
 
+/// Pearson's correlation of two series, summed as they come.
+#[derive(Debug, Clone, Copy, Default)]
+struct Corr {
+    n: f64,
+    sx: f64,
+    sy: f64,
+    sxx: f64,
+    syy: f64,
+    sxy: f64,
+}
+
+impl Corr {
+    fn add(&mut self, x: f64, y: f64) {
+        if x.is_finite() && y.is_finite() {
+            self.n += 1.0;
+            self.sx += x;
+            self.sy += y;
+            self.sxx += x * x;
+            self.syy += y * y;
+            self.sxy += x * y;
+        }
+    }
+
+    fn value(&self) -> Option<f64> {
+        let vx = self.n * self.sxx - self.sx * self.sx;
+        let vy = self.n * self.syy - self.sy * self.sy;
+        let r = (self.n * self.sxy - self.sx * self.sy) / (vx * vy).sqrt();
+        (self.n >= 3.0 && r.is_finite()).then_some(r)
+    }
+}
+
 /// The running statistics of every prediction of a shadow.
 #[derive(Debug, Clone)]
 pub struct ResidualStats {
@@ -26,6 +57,9 @@ pub struct ResidualStats {
     /// Predictions whose model state went non-finite.
     pub numerical_faults: u64,
     horizons: u32,
+    /// Per joint: the rate residual at a full horizon's end against the horizon's angle
+    /// change, and against its rate change.
+    signature: [[Corr; 2]; 2],
 }
 
 impl ResidualStats {
@@ -38,6 +72,7 @@ impl ResidualStats {
             restarts: 0,
             numerical_faults: 0,
             horizons: 0,
+            signature: [[Corr::default(); 2]; 2],
         }
     }
 
@@ -73,6 +108,15 @@ impl ResidualStats {
         out
     }
 
+    /// A full horizon ended at `end` (started from `start`) with the prediction `x`.
+    pub fn horizon_end(&mut self, start: &SensorSample, end: &SensorSample, x: &ShadowSample) {
+        for j in 0..2 {
+            let r = x.residual_dtheta_rad_per_s[j];
+            self.signature[j][0].add(end.theta_rad[j] - start.theta_rad[j], r);
+            self.signature[j][1].add(end.dtheta_rad_per_s[j] - start.dtheta_rad_per_s[j], r);
+        }
+    }
+
     /// The summary (`shadow.json`).
     pub fn summary(&self, horizon_s: f64) -> ShadowSummary {
         ShadowSummary {
@@ -101,6 +145,14 @@ impl ResidualStats {
                     bound: f.bound(&self.opts.bounds),
                     over_bound: a.over,
                     first_over_at_s: a.first_over_at_s,
+                })
+                .collect(),
+            signature: (0..2)
+                .map(|j| Signature {
+                    joint: j as u32 + 1,
+                    horizons: self.signature[j][0].n as u64,
+                    with_angle_change: self.signature[j][0].value(),
+                    with_rate_change: self.signature[j][1].value(),
                 })
                 .collect(),
         }
@@ -132,6 +184,35 @@ pub struct FieldSummary {
     pub first_over_at_s: Option<f64>,
 }
 
+/// Where a joint's residual comes from: its rate residual at the end of each full horizon
+/// correlated with what the joint did over that horizon. A viscous friction the model lacks
+/// takes rate in proportion to the angle travelled (against the motion: close to −1 with the
+/// angle change); a wrong inertia in proportion to the rate gained (with the rate change).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Signature {
+    /// 1 or 2.
+    pub joint: u32,
+    /// Full horizons counted.
+    pub horizons: u64,
+    /// Correlation with the horizon's angle change (friction-like when close to ±1).
+    pub with_angle_change: Option<f64>,
+    /// Correlation with the horizon's rate change (inertia-like when close to ±1).
+    pub with_rate_change: Option<f64>,
+}
+
+impl Signature {
+    /// `friction-like`, `inertia-like` or `mixed`: the larger correlation, if above 0.8.
+    pub fn reading(&self) -> &'static str {
+        let a = self.with_angle_change.map_or(0.0, f64::abs);
+        let r = self.with_rate_change.map_or(0.0, f64::abs);
+        match (a >= 0.8, r >= 0.8) {
+            _ if a.max(r) < 0.8 => "no single cause",
+            (true, _) if a > r => "friction-like (follows the angle travelled)",
+            _ => "inertia-like (follows the rate gained)",
+        }
+    }
+}
+
 /// The shadow's summary of a run (`shadow.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ShadowSummary {
@@ -149,6 +230,8 @@ pub struct ShadowSummary {
     pub deflection_measured: bool,
     /// Per field.
     pub fields: Vec<FieldSummary>,
+    /// Per joint: what its residual follows.
+    pub signature: Vec<Signature>,
 }
 
 impl ShadowSummary {
@@ -246,6 +329,19 @@ impl std::fmt::Display for ShadowSummary {
                 sig(x.max_abs),
                 at,
                 bound
+            )?;
+        }
+        let moving = self.fields.iter().any(|x| x.max_abs > 0.0);
+        for g in self.signature.iter().filter(|_| moving) {
+            let c = |x: Option<f64>| x.map_or("–".into(), |v| format!("{v:+.2}"));
+            writeln!(
+                f,
+                "  joint {} rate residual at {} horizon ends: correlation {} with the angle travelled, {} with the rate gained: {}",
+                g.joint,
+                g.horizons,
+                c(g.with_angle_change),
+                c(g.with_rate_change),
+                g.reading()
             )?;
         }
         Ok(())

@@ -144,6 +144,11 @@ fn joint_friction_shows_in_that_joints_rate() {
     println!("{summary}");
     let f = |k: &str| summary.field(k).unwrap().clone();
     assert!(f("dtheta1_rad_per_s").rms > 0.0);
+    // where: joint 1's rate residual follows the angle it travelled, against the motion
+    let g = &summary.signature[0];
+    assert!(g.with_angle_change.unwrap() < -0.95, "{g:?}");
+    assert!(g.with_rate_change.unwrap().abs() < 0.5, "{g:?}");
+    assert!(g.reading().starts_with("friction-like"), "{g:?}");
 }
 
 #[test]

@@ -1,0 +1,197 @@
+//! `flexhil run --shadow`: the model beside the drive, through the real processes. The
+//! emulator with the run's own scenario is predicted exactly (every residual 0, bit for bit,
+//! and the same as the offline replay of the recording); the emulator made to differ
+//! (`plant-emulator --set`) shows the difference and where it comes from; the Python driver's
+//! own physics (rigid links on a compliant wall) leaves a nonzero residual within a bound.
+
+use crate::common::*;
+use flexhil_shadow::{Field, ShadowSummary};
+use flexhil_wire::{service, SensorSample, ShadowSample, TorqueCommandSample};
+use std::path::Path;
+
+/// A scenario file in `dir`: the default with `settings` (KEY=VALUE).
+pub fn scenario(dir: &Path, name: &str, settings: &[&str]) -> String {
+    let s: Vec<String> = settings.iter().map(|x| x.to_string()).collect();
+    let sc = flexhil_config::Scenario::default()
+        .with_settings(&s, "test")
+        .unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, sc.to_toml()).unwrap();
+    p.display().to_string()
+}
+
+/// The paper's sweep at 0.5 Hz: a mass shows only in accelerations.
+const LIVELY: [&str; 2] = ["reference.frequency_hz=0.5", "reference.amplitude_rad=0.2"];
+
+fn shadow_run(
+    tag: &str,
+    config: &str,
+    driver: Option<&str>,
+) -> (std::process::Output, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap();
+    let d = domain(tag);
+    let out = dir.path().join("run");
+    let mut args = vec![
+        "--duration",
+        "3",
+        "--no-rt",
+        "--shadow",
+        "--config",
+        config,
+        "--domain",
+        &d,
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    if let Some(dr) = driver {
+        args.extend(["--driver", dr]);
+    }
+    let o = flexhil_run(&args);
+    eprintln!("{}", String::from_utf8_lossy(&o.stdout));
+    assert!(shm_files(&d).is_empty(), "{:?}", shm_files(&d));
+    (o, dir)
+}
+
+fn summary(run: &Path) -> ShadowSummary {
+    serde_json::from_str(&std::fs::read_to_string(run.join("shadow.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn the_emulator_as_the_hardware_is_predicted_exactly() {
+    let cfg_dir = tempfile::tempdir().unwrap();
+    let cfg = scenario(cfg_dir.path(), "same.toml", &[]);
+    let (o, dir) = shadow_run("shsame", &cfg, None);
+    assert_completed(&o);
+    let run = dir.path().join("run");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("shadow model:"), "{stdout}");
+    let s = summary(&run);
+    assert!(s.predicted > 2500, "{s:?}");
+    for f in &s.fields {
+        assert_eq!((f.rms, f.max_abs), (0.0, 0.0), "{f:?}");
+    }
+    // every recorded prediction, field by field, is the measurement bit for bit
+    let mcap = run.join("run.mcap");
+    let shadow: Vec<ShadowSample> = flexhil_recording::read(&mcap, service::SHADOW)
+        .unwrap()
+        .into_iter()
+        .map(|(_, x)| x)
+        .collect();
+    assert_eq!(shadow.len() as u64, s.predicted);
+    for x in &shadow {
+        for f in Field::ALL {
+            assert_eq!(f.residual(x), 0.0, "{f:?} at {}", x.predicts_seq);
+        }
+    }
+    let schemas = flexhil_recording::schemas(&mcap).unwrap();
+    let (name, schema) = &schemas[service::SHADOW];
+    assert_eq!(name, "flexhil.ShadowSample.v2");
+    assert!(
+        schema["properties"]["residual_theta_rad"].is_object(),
+        "{schema}"
+    );
+    // the live shadow is the offline replay of the recording (what identify minimises)
+    let sensor: Vec<SensorSample> = flexhil_recording::read(&mcap, service::SENSOR)
+        .unwrap()
+        .into_iter()
+        .map(|(_, x)| x)
+        .collect();
+    let cmds: Vec<TorqueCommandSample> = flexhil_recording::read(&mcap, service::COMMAND)
+        .unwrap()
+        .into_iter()
+        .map(|(_, x)| x)
+        .collect();
+    let sc = flexhil_config::Scenario::load(&run.join("config.toml")).unwrap();
+    assert!(sc.shadow.enabled, "--shadow is in the run's scenario");
+    let (_, again) =
+        flexhil_shadow::replay::replay(&sc, &sensor, &flexhil_shadow::replay::answers(&cmds))
+            .unwrap();
+    assert_eq!(again.len(), shadow.len());
+    for (a, b) in again.iter().zip(&shadow) {
+        assert_eq!(
+            (
+                a.predicts_seq,
+                a.predicted_theta_rad,
+                a.predicted_tip_force_axial_n
+            ),
+            (
+                b.predicts_seq,
+                b.predicted_theta_rad,
+                b.predicted_tip_force_axial_n
+            )
+        );
+    }
+}
+
+#[test]
+fn a_heavier_tip_mass_or_a_joint_friction_in_the_hardware_shows_and_where() {
+    let cfg_dir = tempfile::tempdir().unwrap();
+    // a bound on the tip force the heavier tip exceeds: a named fault, exit 3
+    let mut settings = LIVELY.to_vec();
+    settings.push("shadow.valid.tip_force_n=0.05");
+    let cfg = scenario(cfg_dir.path(), "lively.toml", &settings);
+    let emu = bin("plant-emulator").display().to_string();
+    let (o, dir) = shadow_run(
+        "shmass",
+        &cfg,
+        Some(&format!("{emu} --set plant.m2_kg=0.27")),
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(3), "{stdout}");
+    assert!(
+        stdout.contains("the model left its valid bound: tip force"),
+        "{stdout}"
+    );
+    let s = summary(&dir.path().join("run"));
+    for f in &s.fields {
+        assert!(f.rms > 0.0, "{f:?}");
+    }
+    let j1 = &s.signature[0];
+    assert!(j1.with_rate_change.unwrap() < -0.8, "{j1:?}");
+    assert!(j1.reading().starts_with("inertia-like"), "{j1:?}");
+
+    let cfg = scenario(cfg_dir.path(), "lively-free.toml", &LIVELY);
+    let (o, dir) = shadow_run(
+        "shfric",
+        &cfg,
+        Some(&format!(
+            "{emu} --set plant.joint_friction_n_m_s_per_rad=[0.5,0.0]"
+        )),
+    );
+    assert_completed(&o);
+    let s = summary(&dir.path().join("run"));
+    assert!(s.field("dtheta1_rad_per_s").unwrap().rms > 0.0);
+    let j1 = &s.signature[0];
+    assert!(j1.with_angle_change.unwrap() < -0.95, "{j1:?}");
+    assert!(j1.reading().starts_with("friction-like"), "{j1:?}");
+}
+
+#[test]
+fn the_python_drivers_own_physics_leaves_a_nonzero_bounded_residual() {
+    let Some(py) = python() else { return };
+    let cfg_dir = tempfile::tempdir().unwrap();
+    // its links are rigid: it reports w_E = 0, which the shadow compares as a measurement
+    let cfg = scenario(
+        cfg_dir.path(),
+        "py.toml",
+        &[
+            "shadow.valid.theta_rad=0.01",
+            "shadow.valid.dtheta_rad_per_s=1.0",
+            "shadow.valid.tip_force_n=20.0",
+            "shadow.valid.tip_deflection_m=0.01",
+        ],
+    );
+    let driver = format!("{py} {}", python_driver().display());
+    let (o, dir) = shadow_run("shpy", &cfg, Some(&driver));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(!stdout.contains("valid bound"), "{stdout}");
+    assert_completed(&o);
+    let s = summary(&dir.path().join("run"));
+    assert!(s.predicted > 2000, "{s:?}");
+    for f in &s.fields {
+        if f.field != "tip_deflection_m" {
+            assert!(f.rms > 0.0, "{f:?}");
+        }
+        assert_eq!(f.over_bound, 0, "{f:?}");
+    }
+}
