@@ -175,6 +175,25 @@ enum Command {
         /// The run folder (of `flexhil run` or `flexhil sim --out`).
         run_dir: PathBuf,
     },
+    /// Estimate plant parameters from a run's recording: the shadow plant replayed over the
+    /// recorded samples and commands, its residual over every horizon minimised
+    /// (Levenberg–Marquardt); prints the estimates with their uncertainty and the residual
+    /// before and after, and writes the scenario with the estimates.
+    Identify {
+        /// The run folder (of `flexhil run`; a real drive's or the emulator's).
+        run_dir: PathBuf,
+        /// A parameter to estimate (repeat for several): m2_kg, j1_kg_m2, mh_kg, jh_kg_m2,
+        /// rho_kg_per_m, ei_n_m2, joint_friction (both joints), joint_friction_1,
+        /// joint_friction_2, modal_damping_ratio, stiffness_n_per_m, damping_n_s_per_m.
+        #[arg(long = "param", value_name = "NAME", required = true)]
+        params: Vec<String>,
+        /// The horizon, s (default: the run's shadow.horizon_s).
+        #[arg(long, allow_hyphen_values = true)]
+        horizon: Option<f64>,
+        /// Where to write the scenario with the estimates (default: RUN_DIR/identified.toml).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Write a run's recorded channels as CSV files: one per channel, and `ticks.csv` with the
     /// columns of `flexhil sim --csv`.
     Export {
@@ -794,6 +813,30 @@ fn replay(run_dir: PathBuf) -> anyhow::Result<ExitCode> {
     }
 }
 
+fn identify(
+    run_dir: PathBuf,
+    params: Vec<String>,
+    horizon: Option<f64>,
+    out: Option<PathBuf>,
+) -> anyhow::Result<ExitCode> {
+    let o = flexhil_identify::IdentifyOptions {
+        run_dir,
+        params,
+        horizon_s: horizon,
+        out,
+    };
+    match flexhil_identify::identify(&o) {
+        Ok(r) => {
+            println!("{r}");
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            Ok(ExitCode::from(e.exit_code()))
+        }
+    }
+}
+
 fn export(run_dir: PathBuf, csv: PathBuf) -> anyhow::Result<ExitCode> {
     let run = match flexhil_runfolder::Run::open(&run_dir) {
         Ok(r) => r,
@@ -917,6 +960,12 @@ fn main() -> anyhow::Result<ExitCode> {
             save_weights,
         } => sim(config, duration, csv, out, load_weights, save_weights),
         Command::Export { run_dir, csv } => export(run_dir, csv),
+        Command::Identify {
+            run_dir,
+            params,
+            horizon,
+            out,
+        } => identify(run_dir, params, horizon, out),
         Command::Report { run_dir, out } => report(run_dir, out),
         Command::Replay { run_dir } => replay(run_dir),
         Command::Sweep {

@@ -11,6 +11,7 @@ mod hil_lifecycle;
 mod hil_parallel;
 mod hil_run;
 mod hil_signals;
+mod identify;
 mod reports;
 mod reproduction;
 mod shadow;
