@@ -65,6 +65,14 @@ enum Command {
         /// `shadow.horizon_s`; residuals recorded in `flexhil/shadow` and summarised.
         #[arg(long)]
         shadow: bool,
+        /// Serve the run live to Foxglove over its WebSocket protocol on ADDR:PORT (default
+        /// 127.0.0.1:8765; 0.0.0.0:PORT for another host), printed at start.
+        #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1, default_missing_value = flexhil_launcher::DEFAULT_LIVE)]
+        live: Option<String>,
+        /// With --live: wait up to this long for a viewer to subscribe before the loop
+        /// starts, so that it sees the run from its first sample, s.
+        #[arg(long, value_name = "S", requires = "live")]
+        live_wait: Option<f64>,
     },
     /// Check, one by one, that the driver running in a domain honours the wire contract
     /// (`docs/driver-contract.md`); `--probe` also plays the controller to test activation,
@@ -519,7 +527,13 @@ fn run(
     driver: Option<String>,
     no_record: bool,
     shadow: bool,
+    live: Option<String>,
+    live_wait: Option<f64>,
 ) -> anyhow::Result<ExitCode> {
+    if let Some(w) = live_wait.filter(|w| !(w.is_finite() && (0.0..=3600.0).contains(w))) {
+        eprintln!("error: --live-wait {w}: allowed: 0 to 3600 s");
+        return Ok(ExitCode::from(2));
+    }
     let driver: Option<Vec<String>> =
         driver.map(|d| d.split_whitespace().map(String::from).collect());
     if driver.as_ref().is_some_and(|d| d.is_empty()) {
@@ -544,8 +558,8 @@ fn run(
         status_line: true,
         record: !no_record,
         shadow,
-        live: None,
-        live_wait_s: None,
+        live,
+        live_wait_s: live_wait,
         stop,
     };
     match flexhil_launcher::run(&opts) {
@@ -941,8 +955,10 @@ fn main() -> anyhow::Result<ExitCode> {
             driver,
             no_record,
             shadow,
+            live,
+            live_wait,
         } => run(
-            config, duration, out, domain, no_rt, driver, no_record, shadow,
+            config, duration, out, domain, no_rt, driver, no_record, shadow, live, live_wait,
         ),
         Command::CheckDriver {
             domain,

@@ -105,6 +105,24 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
         log_times[last] - sensor[last]["t_mono_ns"].as_u64().unwrap(),
         offset
     );
+    // publish_time is set too (PlotJuggler reads it): the publisher's stamp, on every channel
+    for topic in [
+        "flexhil/sensor",
+        "flexhil/command",
+        "flexhil/telemetry",
+        "flexhil/truth",
+    ] {
+        assert_eq!(
+            flexhil_recording::publish_times(&mcap, topic).unwrap(),
+            flexhil_recording::log_times(&mcap, topic).unwrap(),
+            "{topic}"
+        );
+    }
+    let publish = flexhil_recording::publish_times(&mcap, "flexhil/sensor").unwrap();
+    assert_eq!(
+        publish[last] - sensor[last]["t_mono_ns"].as_u64().unwrap(),
+        offset
+    );
 
     // tracking close to the offline simulator's for the same config
     let fig = report(&out, "figures.json");

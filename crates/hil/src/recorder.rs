@@ -103,7 +103,10 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
             let (seq, t_ns) = key(&s);
             self.count
                 .see(s.header().publisher_id(), seq, &mut self.per);
-            rec.write(self.ch, t_ns.saturating_add(wall_offset_ns), &*s)?;
+            // log_time and publish_time both the publisher's stamp on the wall clock, not the
+            // recorder's 10 ms poll: a viewer's timeline shows the samples 1 ms apart
+            let t = t_ns.saturating_add(wall_offset_ns);
+            rec.write_stamped(self.ch, t, t, &*s)?;
             also(&s);
         }
         Ok(())
@@ -192,7 +195,7 @@ pub fn describe(
             ("controller_rt", format!("{:?}", h.controller_rt)),
             (
                 "clocks",
-                "log_time: CLOCK_REALTIME ns; every message's own t_mono_ns / t_send_ns: CLOCK_MONOTONIC ns"
+                "log_time and publish_time: the message's own stamp (t_mono_ns, a command's t_send_ns) on CLOCK_REALTIME, ns (PlotJuggler reads publish_time, Foxglove log_time); inside every message its stamps on CLOCK_MONOTONIC, ns"
                     .into(),
             ),
             ("realtime_minus_monotonic_ns", wall_offset.to_string()),
@@ -271,7 +274,8 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
         // events come from several publishers: no single sequence to check
         while let Ok(Some(e)) = event_s.sub.receive() {
             event_s.count.received += 1;
-            rec.write(event_s.ch, e.t_mono_ns.saturating_add(wall_offset), &*e)?;
+            let t = e.t_mono_ns.saturating_add(wall_offset);
+            rec.write_stamped(event_s.ch, t, t, &*e)?;
         }
         if last_flush.elapsed() >= flush_every {
             rec.flush()?;

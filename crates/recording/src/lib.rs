@@ -87,41 +87,41 @@ impl Recording {
         schema_name: &str,
         notes: &[(&str, String)],
     ) -> Result<Channel, RecordingError> {
-        let mut schema = serde_json::to_value(schemars::schema_for!(T))?;
-        if let Some(props) = schema
-            .get_mut("properties")
-            .and_then(serde_json::Value::as_object_mut)
-        {
-            for (field, text) in notes {
-                if let Some(p) = props.get_mut(*field).and_then(|p| p.as_object_mut()) {
-                    p.insert("description".into(), text.clone().into());
-                }
-            }
-        }
-        allow_non_finite(&mut schema);
-        let schema = serde_json::to_vec(&schema)?;
+        let schema = json_schema::<T>(notes)?;
         let sid = self.w.add_schema(schema_name, "jsonschema", &schema)?;
         let cid = self.w.add_channel(sid, topic, "json", &BTreeMap::new())?;
         Ok(Channel(cid))
     }
 
-    /// Write one message with log time `t_ns`.
+    /// Write one message with log time and publish time `t_ns`.
     pub fn write<T: Serialize>(
         &mut self,
         ch: Channel,
         t_ns: u64,
         v: &T,
     ) -> Result<(), RecordingError> {
+        self.write_stamped(ch, t_ns, t_ns, v)
+    }
+
+    /// Write one message with its log time (when it was recorded) and its publish time (when
+    /// its publisher stamped it), ns.
+    pub fn write_stamped<T: Serialize>(
+        &mut self,
+        ch: Channel,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+        v: &T,
+    ) -> Result<(), RecordingError> {
         self.buf.clear();
-        serde_json::to_writer(&mut self.buf, &Finite(v))?;
+        to_json(v, &mut self.buf)?;
         let seq = self.seq.entry(ch.0).or_insert(0);
         *seq = seq.wrapping_add(1);
         self.w.write_to_known_channel(
             &mcap::records::MessageHeader {
                 channel_id: ch.0,
                 sequence: *seq,
-                log_time: t_ns,
-                publish_time: t_ns,
+                log_time: log_time_ns,
+                publish_time: publish_time_ns,
             },
             &self.buf,
         )?;
@@ -169,6 +169,43 @@ impl Recording {
         self.w.finish()?;
         Ok(())
     }
+}
+
+/// The JSON Schema of `T` as every message of its channel is written (non-finite numbers as
+/// strings), the descriptions of some fields replaced by `notes`: the recording's schema, and
+/// the live view's.
+pub fn json_schema<T: JsonSchema>(notes: &[(&str, String)]) -> Result<Vec<u8>, RecordingError> {
+    let mut schema = serde_json::to_value(schemars::schema_for!(T))?;
+    if let Some(props) = schema
+        .get_mut("properties")
+        .and_then(serde_json::Value::as_object_mut)
+    {
+        for (field, text) in notes {
+            if let Some(p) = props.get_mut(*field).and_then(|p| p.as_object_mut()) {
+                p.insert("description".into(), text.clone().into());
+            }
+        }
+    }
+    allow_non_finite(&mut schema);
+    Ok(serde_json::to_vec(&schema)?)
+}
+
+/// A message as the recording writes it (JSON, non-finite numbers as strings), into `buf`.
+pub fn to_json<T: Serialize>(v: &T, buf: &mut Vec<u8>) -> Result<(), RecordingError> {
+    serde_json::to_writer(buf, &Finite(v))?;
+    Ok(())
+}
+
+/// The publish times of `topic`'s messages, ns.
+pub fn publish_times(path: &Path, topic: &str) -> Result<Vec<u64>, RecordingError> {
+    let mut out = Vec::new();
+    each_message(path, |m| {
+        if m.channel.topic == topic {
+            out.push(m.publish_time);
+        }
+        Ok(())
+    })?;
+    Ok(out)
 }
 
 /// Hand every message of a complete recording to `f`, in file order.

@@ -23,8 +23,9 @@ pub mod qos {
     pub const HISTORY: usize = 0;
     /// Subscribers per service.
     pub const MAX_SUBSCRIBERS: usize = 8;
-    /// Publishers per service.
-    pub const MAX_PUBLISHERS: usize = 4;
+    /// Publishers per service (the events service has one per process: driver, controller,
+    /// recorder, shadow, monitor, and a restarted controller's beside its dead predecessor's).
+    pub const MAX_PUBLISHERS: usize = 8;
     /// Nodes per service.
     pub const MAX_NODES: usize = 16;
     /// A full subscriber buffer overwrites its oldest sample (the publisher never blocks).

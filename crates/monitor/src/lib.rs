@@ -1,0 +1,287 @@
+//! The live view: the `monitor` process subscribes to every channel of a run like the
+//! recorder (deep buffers, a poll every 10 ms; it is outside the loop and nothing waits for
+//! it) and serves them over the Foxglove WebSocket protocol (the `foxglove` crate's server),
+//! each channel with the recording's JSON schema and the recording's JSON messages, stamped
+//! with the sample's own time on the wall clock.
+//!
+//! A viewer that lags drops messages for itself only: the server keeps a bounded queue per
+//! client and drops its oldest messages when it fills; the monitor's loop never blocks on a
+//! client, and the loop's processes never see the viewer (they do not link this crate).
+#![deny(missing_docs)]
+
+use flexhil_hil::ProcessArgs;
+use flexhil_wire::ports::{self, qos::MAX_BUFFER, Events, PortError};
+use flexhil_wire::{
+    service, EventKind, EventSample, GroundTruthSample, SensorSample, ShadowSample, Source,
+    TelemetrySample, TorqueCommandSample,
+};
+use foxglove::websocket::{ChannelView, Client, ServerListener};
+use foxglove::{Context, PartialMetadata, RawChannel, Schema};
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use serde::Serialize;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// The report file of a run folder.
+pub const FILE: &str = "monitor.json";
+
+/// How often the monitor takes what arrived.
+pub const POLL: Duration = Duration::from_millis(10);
+
+/// Messages queued per viewer before its oldest are dropped (about 2 s of a 1 kHz run's
+/// channels).
+pub const BACKLOG: usize = 16 * 1024;
+
+/// How the monitor serves.
+#[derive(Debug, Clone)]
+pub struct MonitorOptions {
+    /// `ADDR:PORT` to listen on (port 0: any free one).
+    pub listen: String,
+    /// Report ready only once a viewer subscribed to every channel, or after this long, s.
+    pub wait_viewer_s: Option<f64>,
+}
+
+/// Why the monitor could not serve.
+#[derive(Debug, thiserror::Error)]
+pub enum MonitorError {
+    /// `--listen` is not `ADDR:PORT`.
+    #[error("--listen {0}: allowed: ADDR:PORT, e.g. 127.0.0.1:8765 or 0.0.0.0:8765")]
+    Listen(String),
+    /// A port of the contract.
+    #[error(transparent)]
+    Port(#[from] PortError),
+    /// The WebSocket server refused (the port in use, a bad address).
+    #[error("the live view's server on {addr}: {source}")]
+    Server {
+        /// The address.
+        addr: String,
+        /// The SDK's error.
+        source: foxglove::FoxgloveError,
+    },
+    /// A schema or a message could not be encoded.
+    #[error("encoding: {0}")]
+    Encode(#[from] flexhil_recording::RecordingError),
+    /// The report could not be written.
+    #[error("writing {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+}
+
+impl MonitorError {
+    /// 2 for bad input, 1 otherwise.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            MonitorError::Listen(_) => 2,
+            _ => 1,
+        }
+    }
+}
+
+/// What the monitor served (`monitor.json`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, serde::Deserialize)]
+pub struct MonitorReport {
+    /// The address it listened on, with the port bound.
+    pub listen: String,
+    /// Per channel: its topic and the samples taken from the run (each served to every
+    /// subscribed viewer).
+    pub channels: Vec<(String, u64)>,
+    /// Viewers connected at once, at most.
+    pub viewers_max: u64,
+}
+
+/// Counts the viewers' subscriptions (for `--wait-viewer`) and connections.
+#[derive(Default)]
+struct Viewers {
+    subscriptions: AtomicUsize,
+    connected: AtomicUsize,
+}
+
+impl ServerListener for Viewers {
+    fn on_subscribe(&self, _client: Client, _channel: ChannelView) {
+        self.subscriptions.fetch_add(1, Ordering::Relaxed);
+    }
+    fn on_unsubscribe(&self, _client: Client, _channel: ChannelView) {
+        let _ = self
+            .subscriptions
+            .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |n| n.checked_sub(1));
+    }
+    fn on_client_connect(&self) {
+        self.connected.fetch_add(1, Ordering::Relaxed);
+    }
+    fn on_client_disconnect(&self) {
+        let _ = self
+            .connected
+            .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |n| n.checked_sub(1));
+    }
+}
+
+/// One channel of the run, served.
+struct Served<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> {
+    sub: Subscriber<ipc::Service, T, ()>,
+    ch: Arc<RawChannel>,
+    taken: u64,
+    stamp: fn(&T) -> u64,
+}
+
+impl<
+        T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + flexhil_recording::JsonSchema + 'static,
+    > Served<T>
+{
+    fn open(
+        node: &Node<ipc::Service>,
+        ctx: &Arc<Context>,
+        topic: &'static str,
+        stamp: fn(&T) -> u64,
+    ) -> Result<Self, MonitorError> {
+        // SAFETY: `type_name` returns the literal of the sample's `type_name` attribute.
+        let name = unsafe { <T as ZeroCopySend>::type_name() };
+        let schema =
+            flexhil_recording::json_schema::<T>(&flexhil_wire::meaning::field_notes(name))?;
+        let ch = ctx
+            .channel_builder(topic)
+            .message_encoding("json")
+            .schema(Schema::new(name, "jsonschema", schema))
+            .build_raw()
+            .map_err(|source| MonitorError::Server {
+                addr: topic.to_string(),
+                source,
+            })?;
+        Ok(Served {
+            sub: ports::subscriber::<T>(node, topic, MAX_BUFFER)?,
+            ch,
+            taken: 0,
+            stamp,
+        })
+    }
+
+    /// Serve what arrived; samples nobody watches are taken and not encoded.
+    fn serve(&mut self, buf: &mut Vec<u8>, wall_offset_ns: u64) -> Result<(), MonitorError> {
+        while let Ok(Some(s)) = self.sub.receive() {
+            self.taken += 1;
+            if !self.ch.has_sinks() {
+                continue;
+            }
+            buf.clear();
+            flexhil_recording::to_json(&*s, buf)?;
+            let t = (self.stamp)(&s).saturating_add(wall_offset_ns);
+            self.ch
+                .log_with_meta(buf, PartialMetadata { log_time: Some(t) });
+        }
+        Ok(())
+    }
+}
+
+fn host_port(listen: &str) -> Result<(String, u16), MonitorError> {
+    let bad = || MonitorError::Listen(listen.to_string());
+    let (h, p) = listen.rsplit_once(':').ok_or_else(bad)?;
+    let port = p.parse::<u16>().map_err(|_| bad())?;
+    let host = h.trim_start_matches('[').trim_end_matches(']');
+    if host.is_empty() {
+        return Err(bad());
+    }
+    Ok((host.to_string(), port))
+}
+
+/// Serve until `args.stop` (or the duration); writes `<out>/monitor.json`.
+pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, MonitorError> {
+    let (host, port) = host_port(&o.listen)?;
+    let node = ports::node(&args.domain, "monitor")?;
+    let ctx = Context::new();
+    let mut sensor = Served::<SensorSample>::open(&node, &ctx, service::SENSOR, |s| s.t_mono_ns)?;
+    let mut command =
+        Served::<TorqueCommandSample>::open(&node, &ctx, service::COMMAND, |s| s.t_send_ns)?;
+    let mut telemetry =
+        Served::<TelemetrySample>::open(&node, &ctx, service::TELEMETRY, |s| s.t_mono_ns)?;
+    let mut truth =
+        Served::<GroundTruthSample>::open(&node, &ctx, service::TRUTH, |s| s.t_mono_ns)?;
+    let mut events = Served::<EventSample>::open(&node, &ctx, service::EVENTS, |s| s.t_mono_ns)?;
+    let mut shadow = match args.scenario.shadow.enabled {
+        true => Some(Served::<ShadowSample>::open(
+            &node,
+            &ctx,
+            service::SHADOW,
+            |s| s.t_mono_ns,
+        )?),
+        false => None,
+    };
+    let channels = 5 + usize::from(shadow.is_some());
+    let viewers = Arc::new(Viewers::default());
+    let server = ctx
+        .websocket_server()
+        .name("flexhil")
+        .bind(host.clone(), port)
+        .message_backlog_size(BACKLOG)
+        .listener(viewers.clone())
+        .start_blocking()
+        .map_err(|source| MonitorError::Server {
+            addr: o.listen.clone(),
+            source,
+        })?;
+    let bound = server.port();
+    let mut own = Events::new(&node, Source::Monitor)?;
+    if let Some(w) = o.wait_viewer_s {
+        let until = Instant::now() + Duration::from_secs_f64(w.clamp(0.0, 3600.0));
+        while viewers.subscriptions.load(Ordering::Relaxed) < channels
+            && Instant::now() < until
+            && !args.stop.load(Ordering::Relaxed)
+        {
+            std::thread::sleep(POLL);
+        }
+    }
+    // the launcher prints the address with this port
+    own.emit(EventKind::Ready, 0, bound as f64);
+    let wall = flexhil_hil::recorder::wall_clock_offset_ns();
+    let t_end = args
+        .duration_s
+        .map(|d| Instant::now() + Duration::from_secs_f64(d));
+    let mut buf = Vec::with_capacity(1024);
+    let mut viewers_max = 0;
+    loop {
+        let stopping =
+            args.stop.load(Ordering::Relaxed) || t_end.is_some_and(|e| Instant::now() >= e);
+        sensor.serve(&mut buf, wall)?;
+        command.serve(&mut buf, wall)?;
+        telemetry.serve(&mut buf, wall)?;
+        truth.serve(&mut buf, wall)?;
+        events.serve(&mut buf, wall)?;
+        if let Some(s) = &mut shadow {
+            s.serve(&mut buf, wall)?;
+        }
+        viewers_max = viewers_max.max(viewers.connected.load(Ordering::Relaxed) as u64);
+        if stopping {
+            break;
+        }
+        std::thread::sleep(POLL);
+    }
+    own.emit(EventKind::Stopping, 0, 0.0);
+    // let the queued messages go out before the server closes
+    std::thread::sleep(Duration::from_millis(200));
+    let mut report = MonitorReport {
+        listen: format!("{host}:{bound}"),
+        channels: vec![
+            (service::SENSOR.into(), sensor.taken),
+            (service::COMMAND.into(), command.taken),
+            (service::TELEMETRY.into(), telemetry.taken),
+            (service::TRUTH.into(), truth.taken),
+            (service::EVENTS.into(), events.taken),
+        ],
+        viewers_max,
+    };
+    if let Some(s) = &shadow {
+        report.channels.push((service::SHADOW.into(), s.taken));
+    }
+    let _ = server.stop();
+    if let Some(dir) = &args.out {
+        let path = dir.join(FILE);
+        let text = serde_json::to_string_pretty(&report).expect("reports serialise");
+        std::fs::write(&path, text).map_err(|source| MonitorError::Io { path, source })?;
+    }
+    Ok(report)
+}
