@@ -270,7 +270,20 @@ enum BenchWhat {
         /// Without the real-time options (cyclictest then on the default scheduler too).
         #[arg(long)]
         no_rt: bool,
+        /// Also measure the rig with this beside it, in the same alternation: `shadow` (the
+        /// shadow plant), `viewer` (the live view with a viewer subscribed to every channel).
+        #[arg(long = "with", value_name = "WHAT")]
+        with: Vec<BenchBeside>,
     },
+}
+
+/// What `bench jitter --with` puts beside the rig.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum BenchBeside {
+    /// The shadow plant (`flexhil run --shadow`).
+    Shadow,
+    /// The live view with a subscribed viewer (`flexhil run --live`).
+    Viewer,
 }
 
 fn load(path: Option<&std::path::Path>) -> Result<Scenario, ExitCode> {
@@ -425,6 +438,7 @@ fn bench(config: Option<PathBuf>, dur: f64, repeat: usize) -> anyhow::Result<Exi
     Ok(ExitCode::SUCCESS)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn jitter(
     rates: Vec<f64>,
     seconds: f64,
@@ -432,6 +446,7 @@ fn jitter(
     out: Option<PathBuf>,
     config: Option<PathBuf>,
     no_rt: bool,
+    with: Vec<BenchBeside>,
 ) -> anyhow::Result<ExitCode> {
     if !(seconds.is_finite() && (0.5..=3600.0).contains(&seconds)) {
         eprintln!("error: --seconds {seconds}: allowed: 0.5 to 3600");
@@ -455,6 +470,8 @@ fn jitter(
         config,
         bin_dir: exe.parent().map(PathBuf::from).unwrap_or_default(),
         stop,
+        with_shadow: with.contains(&BenchBeside::Shadow),
+        with_viewer: with.contains(&BenchBeside::Viewer),
     };
     if flexhil_jitter::cyclictest::find().is_none() {
         eprintln!("warning: {}", flexhil_jitter::cyclictest::INSTALL);
@@ -1009,9 +1026,10 @@ fn main() -> anyhow::Result<ExitCode> {
                     out,
                     config,
                     no_rt,
+                    with,
                 }),
             ..
-        } => jitter(rates, seconds, rounds, out, config, no_rt),
+        } => jitter(rates, seconds, rounds, out, config, no_rt, with),
         Command::Bench {
             what: None,
             config,

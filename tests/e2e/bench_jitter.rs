@@ -16,6 +16,10 @@ fn bench_jitter_runs_every_subject_and_writes_its_tables_and_pictures() {
         "1",
         "--out",
         out.to_str().unwrap(),
+        "--with",
+        "shadow",
+        "--with",
+        "viewer",
     ]);
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
@@ -27,6 +31,11 @@ fn bench_jitter_runs_every_subject_and_writes_its_tables_and_pictures() {
         "| 1 | bare loop |",
         "| 1 | rig |",
         "| 1 | rig, no recorder |",
+        "| 1 | rig + shadow |",
+        "| 1 | rig + viewer |",
+        "rig + shadow / rig: s→c p99",
+        "rig + viewer / rig: s→c p99",
+        "the viewer received",
         "rig / bare: s→c p99",
     ] {
         assert!(text.contains(row), "no {row} in\n{text}");
@@ -51,7 +60,7 @@ fn bench_jitter_runs_every_subject_and_writes_its_tables_and_pictures() {
     let j: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("jitter.json")).unwrap()).unwrap();
     let ms = j["rates"][0]["measurements"].as_array().unwrap();
-    assert_eq!(ms.len(), if with_cyclictest { 4 } else { 3 });
+    assert_eq!(ms.len(), if with_cyclictest { 6 } else { 5 });
     for m in ms {
         assert!(m["ticks"].as_u64().unwrap() > 2000, "{m}");
     }

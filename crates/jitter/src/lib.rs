@@ -8,6 +8,7 @@
 #![deny(missing_docs)]
 
 pub mod cyclictest;
+pub mod viewer;
 
 use flexhil_config::{ControllerKind, Scenario, ScheduleEntry};
 use flexhil_timing::{SeriesSummary, TimingReport};
@@ -37,6 +38,11 @@ pub struct JitterOptions {
     pub bin_dir: PathBuf,
     /// Ctrl-C.
     pub stop: Arc<AtomicBool>,
+    /// Also the rig with the shadow plant beside the drive (`--with shadow`).
+    pub with_shadow: bool,
+    /// Also the rig with the live view and a viewer subscribed to every channel (`--with
+    /// viewer`).
+    pub with_viewer: bool,
 }
 
 /// Why the benchmark could not run.
@@ -72,6 +78,10 @@ pub enum Subject {
     Rig,
     /// The rig, recording off.
     RigNoRecord,
+    /// The rig, recording on, with the shadow plant.
+    RigShadow,
+    /// The rig, recording on, with the live view and a subscribed viewer.
+    RigViewer,
 }
 
 impl Subject {
@@ -81,6 +91,8 @@ impl Subject {
             Subject::Bare => "bare loop",
             Subject::Rig => "rig",
             Subject::RigNoRecord => "rig, no recorder",
+            Subject::RigShadow => "rig + shadow",
+            Subject::RigViewer => "rig + viewer",
         }
     }
 }
@@ -107,6 +119,9 @@ pub struct Measurement {
     /// The drive's own part of it (`drive_ns`): for the rig the plant step (physics and
     /// sensors), for the bare loop the null drive (loop and rig).
     pub plant_step: Option<SeriesSummary>,
+    /// With the viewer: the sensor samples it received of those published.
+    #[serde(default)]
+    pub viewer_sensor: Option<(u64, u64)>,
 }
 
 /// Everything of one rate.
@@ -165,6 +180,14 @@ fn read_timing(path: &Path) -> Option<TimingReport> {
 }
 
 /// One `flexhil run` of `config` into `dir`.
+/// What runs beside the rig.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Beside {
+    Nothing,
+    Shadow,
+    Viewer,
+}
+
 fn run_rig(
     o: &JitterOptions,
     config: &Path,
@@ -172,7 +195,8 @@ fn run_rig(
     record: bool,
     bare_driver: bool,
     tag: &str,
-) -> Result<(TimingReport, TimingReport), JitterError> {
+    beside: Beside,
+) -> Result<(TimingReport, TimingReport, Option<(u64, u64)>), JitterError> {
     let mut cmd = Command::new(o.bin_dir.join("flexhil"));
     cmd.arg("run")
         .arg("--config")
@@ -197,9 +221,26 @@ fn run_rig(
             o.bin_dir.join("plant-emulator").display()
         ));
     }
+    let mut watcher = None;
+    match beside {
+        Beside::Nothing => {}
+        Beside::Shadow => {
+            cmd.arg("--shadow");
+        }
+        Beside::Viewer => {
+            let port = free_port()?;
+            cmd.args(["--live", &format!("127.0.0.1:{port}"), "--live-wait", "15"]);
+            watcher = Some(viewer::Viewer::spawn(
+                &format!("ws://127.0.0.1:{port}"),
+                false,
+                std::time::Duration::from_secs(20),
+            ));
+        }
+    }
     let out = cmd
         .output()
         .map_err(|e| JitterError::Run(format!("flexhil run: {e}")))?;
+    let seen = watcher.map(|w| w.finish());
     let _ = std::fs::write(
         dir.join("run.log"),
         [&out.stdout[..], &out.stderr[..]].concat(),
@@ -214,13 +255,28 @@ fn run_rig(
     }
     let d = read_timing(&dir.join("timing-driver.json"));
     let c = read_timing(&dir.join("timing-controller.json"));
+    let viewer_sensor = match (&seen, &d) {
+        (Some(v), Some(d)) => Some((
+            v.messages.get("flexhil/sensor").copied().unwrap_or(0),
+            d.ticks,
+        )),
+        _ => None,
+    };
     match (d, c) {
-        (Some(d), Some(c)) => Ok((d, c)),
+        (Some(d), Some(c)) => Ok((d, c, viewer_sensor)),
         _ => Err(JitterError::Run(format!(
             "{}: no timing reports",
             dir.display()
         ))),
     }
+}
+
+/// A TCP port free on the loopback now.
+fn free_port() -> Result<u16, JitterError> {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .map_err(|e| JitterError::Run(format!("no free port for the live view: {e}")))
 }
 
 fn from_reports(subject: Subject, round: usize, d: TimingReport, c: TimingReport) -> Measurement {
@@ -234,6 +290,7 @@ fn from_reports(subject: Subject, round: usize, d: TimingReport, c: TimingReport
         controller_compute: c.series("compute_ns").cloned(),
         driver_compute: d.series("compute_ns").cloned(),
         plant_step: d.series("drive_ns").cloned(),
+        viewer_sensor: None,
     }
 }
 
@@ -262,7 +319,8 @@ pub fn run(
         notes.push(cyclictest::INSTALL.to_string());
     }
     let prio = base.hil.plant_rt.fifo_priority;
-    let per_round = if ct.is_some() { 4 } else { 3 };
+    let per_round =
+        usize::from(ct.is_some()) + 3 + usize::from(o.with_shadow) + usize::from(o.with_viewer);
     let total = o.rates_hz.len() * o.rounds * per_round;
     let mut done = 0;
     let mut rates = Vec::new();
@@ -306,16 +364,52 @@ pub fn run(
                         controller_compute: None,
                         driver_compute: None,
                         plant_step: None,
+                        viewer_sensor: None,
                     }),
                     Err(e) => notes.push(e),
                 }
                 done += 1;
             }
-            for (subject, cfg, record, bare_driver, tag) in [
-                (Subject::Bare, &bare_cfg, false, true, "bare"),
-                (Subject::Rig, &rig_cfg, true, false, "rig"),
-                (Subject::RigNoRecord, &rig_cfg, false, false, "norec"),
-            ] {
+            let mut subjects = vec![
+                (
+                    Subject::Bare,
+                    &bare_cfg,
+                    false,
+                    true,
+                    "bare",
+                    Beside::Nothing,
+                ),
+                (Subject::Rig, &rig_cfg, true, false, "rig", Beside::Nothing),
+                (
+                    Subject::RigNoRecord,
+                    &rig_cfg,
+                    false,
+                    false,
+                    "norec",
+                    Beside::Nothing,
+                ),
+            ];
+            if o.with_shadow {
+                subjects.push((
+                    Subject::RigShadow,
+                    &rig_cfg,
+                    true,
+                    false,
+                    "shadow",
+                    Beside::Shadow,
+                ));
+            }
+            if o.with_viewer {
+                subjects.push((
+                    Subject::RigViewer,
+                    &rig_cfg,
+                    true,
+                    false,
+                    "viewer",
+                    Beside::Viewer,
+                ));
+            }
+            for (subject, cfg, record, bare_driver, tag, beside) in subjects {
                 if o.stop.load(Ordering::Relaxed) {
                     break;
                 }
@@ -332,8 +426,12 @@ pub fn run(
                     record,
                     bare_driver,
                     &format!("{}{round}{tag}", rate as u64),
+                    beside,
                 ) {
-                    Ok((d, c)) => ms.push(from_reports(subject, round, d, c)),
+                    Ok((d, c, v)) => ms.push(Measurement {
+                        viewer_sensor: v,
+                        ..from_reports(subject, round, d, c)
+                    }),
                     Err(e) => notes.push(e.to_string()),
                 }
                 done += 1;
@@ -487,6 +585,15 @@ impl Jitter {
                     o(&m.plant_step, |s| s.p99_ns),
                 );
             }
+            for m in &r.measurements {
+                if let Some((got, published)) = m.viewer_sensor {
+                    let _ = writeln!(
+                        t,
+                        "\nRound {}: the viewer received {got} of the {published} sensor samples published.",
+                        m.round
+                    );
+                }
+            }
             // ratios per round
             let get = |s: Subject, round: usize| {
                 r.measurements
@@ -505,7 +612,7 @@ impl Jitter {
                 Subject,
                 f64,
             );
-            let defs: [Ratio; 7] = [
+            let defs: [Ratio; 13] = [
                 (
                     "rig / cyclictest: wake p99 (target ≤ 1.1)",
                     |a, b| ratio(a.wake.p99_ns as f64, b.wake.p99_ns as f64),
@@ -555,6 +662,48 @@ impl Jitter {
                     Subject::RigNoRecord,
                     f64::NAN,
                 ),
+                (
+                    "rig + shadow / rig: wake p99 (within the rounds' spread)",
+                    |a, b| ratio(a.wake.p99_ns as f64, b.wake.p99_ns as f64),
+                    Subject::RigShadow,
+                    Subject::Rig,
+                    f64::NAN,
+                ),
+                (
+                    "rig + shadow / rig: s→c p99 (within the rounds' spread)",
+                    |a, b| ratio(s2c(a, |s| s.p99_ns), s2c(b, |s| s.p99_ns)),
+                    Subject::RigShadow,
+                    Subject::Rig,
+                    f64::NAN,
+                ),
+                (
+                    "rig + shadow / rig: misses (within the rounds' spread)",
+                    |a, b| ratio(a.misses.unwrap_or(0) as f64, b.misses.unwrap_or(0) as f64),
+                    Subject::RigShadow,
+                    Subject::Rig,
+                    f64::NAN,
+                ),
+                (
+                    "rig + viewer / rig: wake p99 (within the rounds' spread)",
+                    |a, b| ratio(a.wake.p99_ns as f64, b.wake.p99_ns as f64),
+                    Subject::RigViewer,
+                    Subject::Rig,
+                    f64::NAN,
+                ),
+                (
+                    "rig + viewer / rig: s→c p99 (within the rounds' spread)",
+                    |a, b| ratio(s2c(a, |s| s.p99_ns), s2c(b, |s| s.p99_ns)),
+                    Subject::RigViewer,
+                    Subject::Rig,
+                    f64::NAN,
+                ),
+                (
+                    "rig + viewer / rig: misses (within the rounds' spread)",
+                    |a, b| ratio(a.misses.unwrap_or(0) as f64, b.misses.unwrap_or(0) as f64),
+                    Subject::RigViewer,
+                    Subject::Rig,
+                    f64::NAN,
+                ),
             ];
             let _ = writeln!(
                 t,
@@ -567,6 +716,9 @@ impl Jitter {
                 "---|".repeat(rounds.len())
             );
             for (name, f, a, b, target) in defs {
+                if !r.measurements.iter().any(|m| m.subject == a) {
+                    continue;
+                }
                 let vals: Vec<f64> = rounds
                     .iter()
                     .map(|&k| match (get(a, k), get(b, k)) {
@@ -648,15 +800,30 @@ impl Jitter {
                     }
                     all.into_iter().collect()
                 };
-            let wake = [
+            let present = |s: &Subject| r.measurements.iter().any(|m| m.subject == *s);
+            let wake: Vec<_> = [
                 Subject::Cyclictest,
                 Subject::Bare,
                 Subject::Rig,
                 Subject::RigNoRecord,
+                Subject::RigShadow,
+                Subject::RigViewer,
             ]
-            .map(|s| (s.name(), merged(s, |m| Some(&m.wake))));
-            let s2c = [Subject::Bare, Subject::Rig, Subject::RigNoRecord]
-                .map(|s| (s.name(), merged(s, |m| m.sensor_to_command.as_ref())));
+            .iter()
+            .filter(|s| present(s))
+            .map(|s| (s.name(), merged(*s, |m| Some(&m.wake))))
+            .collect();
+            let s2c: Vec<_> = [
+                Subject::Bare,
+                Subject::Rig,
+                Subject::RigNoRecord,
+                Subject::RigShadow,
+                Subject::RigViewer,
+            ]
+            .iter()
+            .filter(|s| present(s))
+            .map(|s| (s.name(), merged(*s, |m| m.sensor_to_command.as_ref())))
+            .collect();
             let period_us = r.period_ns as f64 * 1e-3;
             let title = format!("{} Hz: all rounds merged", r.rate_hz);
             flexhil_report::plot::both(
