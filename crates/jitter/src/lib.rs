@@ -180,6 +180,10 @@ fn read_timing(path: &Path) -> Option<TimingReport> {
 }
 
 /// One `flexhil run` of `config` into `dir`.
+/// The driver's and the controller's timing of a run, and with a viewer the sensor samples it
+/// received of those published.
+type RigRun = (TimingReport, TimingReport, Option<(u64, u64)>);
+
 /// What runs beside the rig.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Beside {
@@ -196,7 +200,7 @@ fn run_rig(
     bare_driver: bool,
     tag: &str,
     beside: Beside,
-) -> Result<(TimingReport, TimingReport, Option<(u64, u64)>), JitterError> {
+) -> Result<RigRun, JitterError> {
     let mut cmd = Command::new(o.bin_dir.join("flexhil"));
     cmd.arg("run")
         .arg("--config")
