@@ -12,6 +12,7 @@ mod hil_parallel;
 mod hil_run;
 mod hil_signals;
 mod identify;
+mod live;
 mod reports;
 mod reproduction;
 mod shadow;
