@@ -149,6 +149,21 @@ fn a_heavier_tip_mass_or_a_joint_friction_in_the_hardware_shows_and_where() {
     let j1 = &s.signature[0];
     assert!(j1.with_rate_change.unwrap() < -0.8, "{j1:?}");
     assert!(j1.reading().starts_with("inertia-like"), "{j1:?}");
+    // the report draws measured against predicted and the residuals, with the bound
+    let run = dir.path().join("run");
+    let o = flexhil(&["report", run.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(run.join("report.md")).unwrap();
+    assert!(md.contains("## The model beside the drive"), "{md}");
+    assert!(md.contains("the shadow plant of the run"), "{md}");
+    assert!(
+        md.contains("**Fault:** the model left its valid bound: tip force"),
+        "{md}"
+    );
+    assert!(md.contains("inertia-like"), "{md}");
+    for f in ["shadow.png", "shadow.svg"] {
+        assert!(run.join(f).is_file(), "{f}");
+    }
 
     let cfg = scenario(cfg_dir.path(), "lively-free.toml", &LIVELY);
     let (o, dir) = shadow_run(

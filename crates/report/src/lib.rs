@@ -8,6 +8,7 @@
 
 pub mod plot;
 pub mod series;
+pub mod shadow;
 
 use flexhil_figures::Figures;
 use flexhil_runfolder::{Mode, Run};
@@ -330,6 +331,12 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
             a.misses_s.len(),
             a.skipped.iter().map(|s| s.1).sum::<f64>()
         );
+    }
+    // the model beside the drive: recorded by the shadow, or replayed from the recording
+    if run.mode == Mode::Hil {
+        if let Some(sh) = shadow::of(&run) {
+            written.extend(shadow::section(&mut md, &run, &sh, out).map_err(plot_err("shadow"))?);
+        }
     }
     let markdown = out.join("report.md");
     std::fs::write(&markdown, md).map_err(|source| ReportError::Io {

@@ -10,7 +10,7 @@ use std::path::Path;
 use std::sync::Once;
 
 /// Points drawn per line at most.
-const MAX_POINTS: usize = 4000;
+pub(crate) const MAX_POINTS: usize = 4000;
 const HELD: RGBColor = RGBColor(255, 165, 0);
 const SAFE: RGBColor = RGBColor(220, 20, 60);
 const OFFLINE: RGBColor = RGBColor(120, 120, 120);

@@ -231,6 +231,7 @@ pub struct ShadowSummary {
     /// Per field.
     pub fields: Vec<FieldSummary>,
     /// Per joint: what its residual follows.
+    #[serde(default)]
     pub signature: Vec<Signature>,
 }
 

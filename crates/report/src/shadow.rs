@@ -1,0 +1,245 @@
+//! The shadow plant's panels: per field, the drive's measurement against the model's
+//! prediction, and the residual (measured − predicted) with its bound, along the run. From the
+//! recorded `flexhil/shadow` channel; a run recorded without the shadow is replayed through it
+//! (the same predictor, `flexhil_shadow::replay`).
+
+use crate::plot::{both, MAX_POINTS};
+use crate::series::decimate;
+use flexhil_runfolder::Run;
+use flexhil_shadow::{Field, ShadowSummary};
+use flexhil_wire::{service, SensorSample, ShadowSample};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The panels' size, pixels.
+pub const SIZE: (u32, u32) = (1500, 2100);
+
+const MEASURED: RGBColor = RGBColor(31, 119, 180);
+const MODEL: RGBColor = RGBColor(255, 127, 14);
+const RESIDUAL: RGBColor = RGBColor(44, 160, 44);
+
+/// The shadow of a run: its predictions and their summary; `replayed` when the run was
+/// recorded without the shadow.
+pub struct Shadowed {
+    /// The predictions, in order.
+    pub predictions: Vec<ShadowSample>,
+    /// Their summary (`shadow.json`, or the replay's).
+    pub summary: ShadowSummary,
+    /// Made by replaying the recording, not recorded live.
+    pub replayed: bool,
+}
+
+/// The run's shadow: recorded, or replayed (`None`: nothing to predict, e.g. an offline run).
+pub fn of(run: &Run) -> Option<Shadowed> {
+    let recorded: Vec<ShadowSample> = flexhil_recording::read(&run.recording, service::SHADOW)
+        .ok()?
+        .into_iter()
+        .map(|(_, x)| x)
+        .collect();
+    let file = run.dir.join(flexhil_shadow::process::FILE);
+    let summary: Option<ShadowSummary> = std::fs::read_to_string(file)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
+    if let (false, Some(summary)) = (recorded.is_empty(), summary) {
+        return Some(Shadowed {
+            predictions: recorded,
+            summary,
+            replayed: false,
+        });
+    }
+    let answers = flexhil_shadow::replay::answers(&run.command);
+    let (sh, predictions) =
+        flexhil_shadow::replay::replay(&run.scenario, &run.sensor, &answers).ok()?;
+    if predictions.is_empty() {
+        return None;
+    }
+    Some(Shadowed {
+        summary: sh.summary(run.scenario.shadow.horizon_s),
+        predictions,
+        replayed: true,
+    })
+}
+
+/// Draw the panels into `out` and write their section of the report into `md`; returns the
+/// files written.
+pub fn section(
+    md: &mut String,
+    run: &Run,
+    sh: &Shadowed,
+    out: &Path,
+) -> Result<Vec<PathBuf>, String> {
+    let _ = writeln!(md, "\n## The model beside the drive\n");
+    let how = if sh.replayed {
+        "replayed from the recording (the run had no shadow): the scenario's model fed each recorded torque"
+    } else {
+        "the shadow plant of the run (`flexhil run --shadow`): the scenario's model fed each torque the drive applied"
+    };
+    let _ = writeln!(
+        md,
+        "{how}, re-anchored on the measurement every {} s; residual = measured − predicted.\n\n| field | unit | rms | max | max at (s) | bound | samples over |\n|---|---|---|---|---|---|---|",
+        sh.summary.horizon_s
+    );
+    let sig = flexhil_shadow::stats::sig;
+    for f in &sh.summary.fields {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {:.3} | {} | {} |",
+            f.label,
+            f.unit,
+            sig(f.rms),
+            sig(f.max_abs),
+            f.max_at_s,
+            if f.bound > 0.0 {
+                sig(f.bound)
+            } else {
+                "–".into()
+            },
+            f.over_bound
+        );
+    }
+    for g in &sh.summary.signature {
+        let c = |x: Option<f64>| x.map_or("–".into(), |v| format!("{v:+.2}"));
+        let _ = writeln!(
+            md,
+            "\nJoint {}: the rate residual at {} horizon ends correlates {} with the angle travelled and {} with the rate gained: {}.",
+            g.joint,
+            g.horizons,
+            c(g.with_angle_change),
+            c(g.with_rate_change),
+            g.reading()
+        );
+    }
+    for l in sh.summary.faults() {
+        let _ = writeln!(md, "\n**Fault:** {l}.");
+    }
+    let by_seq: HashMap<u64, &SensorSample> = run.sensor.iter().map(|s| (s.seq, s)).collect();
+    let title = "Measured against the model, and the residual";
+    let stem = "shadow";
+    both(
+        out,
+        stem,
+        SIZE,
+        |a| draw(a, title, sh, &by_seq, run),
+        |a| draw(a, title, sh, &by_seq, run),
+    )?;
+    let _ = writeln!(
+        md,
+        "\n![measured against the model](shadow.png)\n\n[SVG](shadow.svg). Left: measured (blue) and predicted (orange); right: the residual (green), its bound dashed red."
+    );
+    Ok(vec![out.join("shadow.png"), out.join("shadow.svg")])
+}
+
+fn lim(v: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for x in v.filter(|x| x.is_finite()) {
+        lo = lo.min(x);
+        hi = hi.max(x);
+    }
+    if !lo.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.08)
+        .max(hi.abs().max(lo.abs()) * 1e-6)
+        .max(1e-15);
+    (lo - pad, hi + pad)
+}
+
+fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    sh: &Shadowed,
+    by_seq: &HashMap<u64, &SensorSample>,
+    run: &Run,
+) -> Result<(), String> {
+    let root = root
+        .titled(title, ("sans-serif", 24).into_font().style(FontStyle::Bold))
+        .map_err(|e| e.to_string())?;
+    let fields: Vec<Field> = Field::ALL
+        .into_iter()
+        .filter(|f| *f != Field::TipDeflection || sh.summary.deflection_measured)
+        .collect();
+    let rows = root.split_evenly((fields.len(), 2));
+    let t: Vec<f64> = sh.predictions.iter().map(|x| x.t_s).collect();
+    let t_end = t.last().copied().unwrap_or(1.0).max(1e-3);
+    for (i, f) in fields.iter().enumerate() {
+        let measured: Vec<f64> = sh
+            .predictions
+            .iter()
+            .map(|x| {
+                by_seq
+                    .get(&x.predicts_seq)
+                    .map_or(f64::NAN, |s| f.measured(s))
+            })
+            .collect();
+        let predicted: Vec<f64> = sh.predictions.iter().map(|x| f.predicted(x)).collect();
+        let residual: Vec<f64> = sh.predictions.iter().map(|x| f.residual(x)).collect();
+        let unit = f.unit();
+        let y = lim(measured.iter().chain(&predicted).copied());
+        let mut c = ChartBuilder::on(&rows[2 * i])
+            .caption(format!("{} ({unit})", f.label()), ("sans-serif", 16))
+            .margin(6)
+            .x_label_area_size(28)
+            .y_label_area_size(80)
+            .build_cartesian_2d(0.0..t_end, y.0..y.1)
+            .map_err(|e| e.to_string())?;
+        c.configure_mesh()
+            .x_desc("t (s)")
+            .y_label_formatter(&|v| format!("{v:.2e}"))
+            .light_line_style(TRANSPARENT)
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        c.draw_series(LineSeries::new(
+            decimate(&t, &measured, MAX_POINTS),
+            MEASURED.stroke_width(2),
+        ))
+        .map_err(|e| e.to_string())?;
+        c.draw_series(LineSeries::new(
+            decimate(&t, &predicted, MAX_POINTS),
+            MODEL.stroke_width(1),
+        ))
+        .map_err(|e| e.to_string())?;
+        let bound = f.bound(&run.scenario.shadow.valid);
+        let mut ry = lim(residual.iter().copied());
+        if bound > 0.0 {
+            ry = (ry.0.min(-bound * 1.1), ry.1.max(bound * 1.1));
+        }
+        let mut c = ChartBuilder::on(&rows[2 * i + 1])
+            .caption(
+                format!("{} residual ({unit})", f.label()),
+                ("sans-serif", 16),
+            )
+            .margin(6)
+            .x_label_area_size(28)
+            .y_label_area_size(80)
+            .build_cartesian_2d(0.0..t_end, ry.0..ry.1)
+            .map_err(|e| e.to_string())?;
+        c.configure_mesh()
+            .x_desc("t (s)")
+            .y_label_formatter(&|v| format!("{v:.2e}"))
+            .light_line_style(TRANSPARENT)
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        c.draw_series(LineSeries::new(
+            decimate(&t, &residual, MAX_POINTS),
+            RESIDUAL.stroke_width(1),
+        ))
+        .map_err(|e| e.to_string())?;
+        if bound > 0.0 {
+            for b in [bound, -bound] {
+                c.draw_series(DashedLineSeries::new(
+                    [(0.0, b), (t_end, b)],
+                    8,
+                    6,
+                    RED.stroke_width(2),
+                ))
+                .map_err(|e| e.to_string())?;
+            }
+        }
+    }
+    Ok(())
+}
