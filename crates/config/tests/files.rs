@@ -46,3 +46,38 @@ fn an_empty_file_is_the_default() {
         Scenario::default()
     );
 }
+
+#[test]
+fn settings_apply_dotted_keys_and_bad_ones_are_named() {
+    let s = Scenario::default();
+    let t = s
+        .with_settings(
+            &[
+                "plant.m2_kg=0.27".into(),
+                "plant.joint_friction_n_m_s_per_rad=[0.5, 0.0]".into(),
+                "shadow.valid.tip_force_n=2".into(),
+            ],
+            "--set",
+        )
+        .unwrap();
+    assert_eq!(t.plant.m2_kg, 0.27);
+    assert_eq!(t.plant.joint_friction_n_m_s_per_rad, [0.5, 0.0]);
+    assert_eq!(t.shadow.valid.tip_force_n, 2.0);
+    let e = s
+        .with_settings(&["plant.m2_kg".into()], "--set")
+        .unwrap_err();
+    assert!(e.to_string().contains("KEY=VALUE"), "{e}");
+    let e = s
+        .with_settings(&["plant.m2_kg=-1".into()], "--set")
+        .unwrap_err();
+    assert!(e.to_string().contains("plant.m2_kg"), "{e}");
+    let e = s
+        .with_settings(&["plant.mass=1".into()], "--set")
+        .unwrap_err();
+    assert!(e.to_string().contains("mass"), "{e}");
+    // the shadow's horizon is at least one control period
+    let e = s
+        .with_settings(&["shadow.horizon_s=0.0001".into()], "--set")
+        .unwrap_err();
+    assert!(e.to_string().contains("shadow.horizon_s"), "{e}");
+}
