@@ -205,6 +205,15 @@ pub fn proc_value(path: &str, key: &str) -> String {
         .unwrap_or_default()
 }
 
+/// Lower the calling thread, and the threads it starts after, to nice 10: for a process beside
+/// the loop (the shadow plant, the live view) that must yield to the loop's processes when they
+/// run without real-time priority and to the recorder, without starving under a busy machine
+/// as `SCHED_IDLE` would. Returns whether the kernel agreed.
+pub fn background_priority() -> bool {
+    // SAFETY: setpriority on the calling thread (who = 0) only changes its own nice value.
+    unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, 10) == 0 }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
