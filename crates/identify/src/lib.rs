@@ -364,7 +364,7 @@ impl std::fmt::Display for Identified {
         )?;
         writeln!(
             f,
-            "  {:<40} {:>11} {:>11} {:>13} {:>9}",
+            "  {:<50} {:>11} {:>11} {:>13} {:>9}",
             "parameter", "start", "estimate", "± std. error", "change"
         )?;
         for e in &self.estimates {
@@ -375,7 +375,7 @@ impl std::fmt::Display for Identified {
             };
             writeln!(
                 f,
-                "  {:<40} {:>11} {:>11} {:>13} {:>9}",
+                "  {:<50} {:>11} {:>11} {:>13} {:>9}",
                 format!("{} ({})", e.key, e.unit),
                 sig(e.start),
                 sig(e.estimate),
