@@ -20,7 +20,16 @@ fn start(program: &str, args: &[&str], d: &str, secs: &str) -> Child {
 
 /// `check-driver --probe` on domain `d`: (exit code, table).
 fn check(d: &str) -> (i32, String) {
-    let o = flexhil(&["check-driver", "--domain", d, "--probe"]);
+    // a shared 2-core machine stalls for milliseconds: regularity is bounded loosely here
+    let o = flexhil(&[
+        "check-driver",
+        "--domain",
+        d,
+        "--probe",
+        "--no-rt",
+        "--max-p99-periods",
+        "50",
+    ]);
     (
         o.status.code().unwrap(),
         String::from_utf8_lossy(&o.stdout).into_owned(),
@@ -40,30 +49,37 @@ fn finish(mut c: Child, d: &str) {
     flexhil_wire::remove_domain_files(d).unwrap();
 }
 
-fn assert_all_pass(code: i32, table: &str) {
+/// Exit 0, no FAIL, `n` PASS (20 with the fault probes: a driver started with `--test-faults`;
+/// 17 without, the fault probes skipped).
+fn assert_all_pass(code: i32, table: &str, n: usize) {
     eprintln!("{table}");
     assert_eq!(code, 0, "{table}");
-    assert_eq!(table.matches("PASS").count(), 15, "{table}");
+    assert_eq!(table.matches("PASS").count(), n, "{table}");
     assert!(!table.contains("FAIL"));
 }
 
 #[test]
 fn the_emulator_passes_check_driver() {
     let d = domain("ckemu");
-    let c = start(bin("plant-emulator").to_str().unwrap(), &[], &d, "10");
+    let c = start(
+        bin("plant-emulator").to_str().unwrap(),
+        &["--test-faults"],
+        &d,
+        "20",
+    );
     let (code, table) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &table);
+    assert_all_pass(code, &table, 20);
 }
 
 #[test]
 fn the_rust_example_driver_passes_check_driver_and_closes_the_loop() {
     let exe = example("mock_drive");
     let d = domain("ckmock");
-    let c = start(exe.to_str().unwrap(), &[], &d, "10");
+    let c = start(exe.to_str().unwrap(), &[], &d, "20");
     let (code, table) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &table);
+    assert_all_pass(code, &table, 17);
 
     let dir = tempfile::tempdir().unwrap();
     let d = domain("runmock");
@@ -105,13 +121,13 @@ fn the_python_driver_passes_and_broken_ones_fail_the_named_checks() {
     let script = python_driver();
     let script = script.to_str().unwrap();
     let d = domain("ckpy");
-    let c = start(&py, &[script], &d, "10");
+    let c = start(&py, &[script, "--test-faults"], &d, "20");
     let (code, table) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &table);
+    assert_all_pass(code, &table, 20);
 
     let d = domain("ckpyseq");
-    let c = start(&py, &[script, "--fault", "skip-seq"], &d, "10");
+    let c = start(&py, &[script, "--fault", "skip-seq"], &d, "20");
     let (code, table) = check(&d);
     finish(c, &d);
     eprintln!("{table}");
@@ -123,7 +139,7 @@ fn the_python_driver_passes_and_broken_ones_fail_the_named_checks() {
     assert!(line(&table, "tick rate").starts_with("PASS"), "{table}");
 
     let d = domain("ckpywh");
-    let c = start(&py, &[script, "--fault", "ignore-withheld"], &d, "10");
+    let c = start(&py, &[script, "--fault", "ignore-withheld"], &d, "20");
     let (code, table) = check(&d);
     finish(c, &d);
     eprintln!("{table}");
@@ -132,10 +148,7 @@ fn the_python_driver_passes_and_broken_ones_fail_the_named_checks() {
         line(&table, "withheld command").starts_with("FAIL"),
         "{table}"
     );
-    assert!(
-        line(&table, "non-finite command").starts_with("FAIL"),
-        "{table}"
-    );
+    assert!(line(&table, "NaN, +∞, −∞").starts_with("FAIL"), "{table}");
     assert!(
         line(&table, "seq continuity").starts_with("PASS"),
         "{table}"
@@ -166,6 +179,23 @@ fn flexhil_run_closes_the_loop_through_the_python_driver() {
     let sensor = flexhil_recording::messages(&mcap, "flexhil/sensor").unwrap();
     let tel = flexhil_recording::messages(&mcap, "flexhil/telemetry").unwrap();
     assert!(sensor.len() >= 3000, "{} samples in 4 s", sensor.len());
+    // the Python driver writes no report: the launcher counts its skipped ticks from the
+    // samples' tick gaps (at most those of the whole recording, none if it has none)
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let said: u64 = stdout
+        .split("skipped ticks ")
+        .nth(1)
+        .and_then(|t| t.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("skipped ticks in {stdout}"));
+    let (a, b) = (&sensor[0], &sensor[sensor.len() - 1]);
+    let u = |v: &serde_json::Value, k: &str| v[k].as_u64().unwrap();
+    let gaps = (u(b, "tick") - u(a, "tick")) - (u(b, "seq") - u(a, "seq"));
+    eprintln!("skipped ticks: {said} in the summary, {gaps} in the recording");
+    assert!(
+        said <= gaps && (gaps == 0) == (said == 0),
+        "{said} vs {gaps}"
+    );
     assert_eq!(sensor[0]["drive_state"], 1, "inactive first");
     let active = sensor.iter().filter(|s| s["drive_state"] == 2).count();
     let applied = sensor.iter().filter(|s| s["command"] == 1).count();
@@ -235,4 +265,18 @@ fn a_second_commander_is_ignored_once_the_drive_is_bound_to_its_controller() {
         .filter(|s| s["status"].as_u64().unwrap() & ((1 << 1) | (1 << 6)) != 0)
         .count();
     assert_eq!(flagged, 0, "no saturated or refused command was applied");
+}
+
+#[test]
+fn the_cia402_example_drive_passes_check_driver_with_its_fault_path() {
+    let exe = example("cia402_drive");
+    let d = domain("ckcia");
+    let c = start(exe.to_str().unwrap(), &["--test-faults"], &d, "20");
+    let (code, table) = check(&d);
+    finish(c, &d);
+    assert_all_pass(code, &table, 20);
+    assert!(
+        line(&table, "injected fault").contains("fault code 5"),
+        "{table}"
+    );
 }

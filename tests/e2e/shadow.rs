@@ -85,7 +85,10 @@ fn the_emulator_as_the_hardware_is_predicted_exactly() {
     }
     let schemas = flexhil_recording::schemas(&mcap).unwrap();
     let (name, schema) = &schemas[service::SHADOW];
-    assert_eq!(name, "flexhil.ShadowSample.v2");
+    assert_eq!(
+        *name,
+        format!("flexhil.ShadowSample.v{}", flexhil_wire::WIRE_VERSION)
+    );
     assert!(
         schema["properties"]["residual_theta_rad"].is_object(),
         "{schema}"

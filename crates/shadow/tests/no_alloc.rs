@@ -22,11 +22,11 @@ fn observing_a_sample_does_not_allocate() {
         let tau = [0.1 * (k as f64 * 0.01).sin(), 0.05];
         let active = k >= 20;
         if active {
-            drive.write(tau, CommandOutcome::Applied);
+            drive.write(tau, CommandOutcome::Applied).unwrap();
         } else {
             drive.hold();
         }
-        let mut m = drive.read();
+        let mut m = drive.read().unwrap();
         m.drive_state = if active {
             DriveState::Active
         } else {

@@ -37,10 +37,10 @@ fn emulate(hardware: &Scenario, ticks: u64) -> (Vec<SensorSample>, Vec<TorqueCom
             t_zero = sensor.last().map(|s: &SensorSample| s.t_mono_ns);
         }
         match plan.state {
-            DriveState::Active => drive.write(plan.tau_n_m, plan.outcome),
+            DriveState::Active => drive.write(plan.tau_n_m, plan.outcome).unwrap(),
             _ => drive.hold(),
         }
-        let mut m = drive.read();
+        let mut m = drive.read().unwrap();
         m.t_s = t_zero.map_or(0.0, |z| (wake - z) as f64 * 1e-9);
         m.drive_state = plan.state;
         m.command = plan.outcome;
