@@ -186,6 +186,9 @@ pub struct Shadow {
     restart: bool,
     /// The measurement the current horizon started from.
     horizon_start: Option<SensorSample>,
+    /// Every interval of the current horizon so far was driven by the controller's command
+    /// (outcome *applied*): only such horizons enter the residual's signature.
+    horizon_applied: bool,
     /// Residual statistics of every prediction so far.
     pub stats: ResidualStats,
 }
@@ -209,6 +212,7 @@ impl Shadow {
             seq: 0,
             restart: false,
             horizon_start: None,
+            horizon_applied: true,
             stats: ResidualStats::new(opts),
         }
     }
@@ -294,7 +298,9 @@ impl Shadow {
         }
         if self.step == 0 {
             self.horizon_start = Some(prev);
+            self.horizon_applied = true;
         }
+        self.horizon_applied &= s.command == CommandOutcome::Applied as u32;
         self.step += 1;
         x.horizon_step = self.step;
         x.horizon = self.horizon;
@@ -302,7 +308,7 @@ impl Shadow {
             x.status |= shadow_status::OUT_OF_BOUND;
         }
         if self.step >= self.opts.horizon_ticks {
-            if let Some(h) = self.horizon_start {
+            if let (Some(h), true) = (self.horizon_start, self.horizon_applied) {
                 self.stats.horizon_end(&h, s, &x);
             }
             self.anchor(s);

@@ -185,6 +185,7 @@ pub struct FieldSummary {
 }
 
 /// Where a joint's residual comes from: its rate residual at the end of each full horizon
+/// that the controller's commands drove throughout (no held command, no safe action),
 /// correlated with what the joint did over that horizon. A viscous friction the model lacks
 /// takes rate in proportion to the angle travelled (against the motion: close to −1 with the
 /// angle change); a wrong inertia in proportion to the rate gained (with the rate change).
@@ -192,7 +193,7 @@ pub struct FieldSummary {
 pub struct Signature {
     /// 1 or 2.
     pub joint: u32,
-    /// Full horizons counted.
+    /// Full horizons counted (those the controller's commands drove throughout).
     pub horizons: u64,
     /// Correlation with the horizon's angle change (friction-like when close to ±1).
     pub with_angle_change: Option<f64>,
