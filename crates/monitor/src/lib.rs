@@ -192,9 +192,6 @@ fn host_port(listen: &str) -> Result<(String, u16), MonitorError> {
 /// Serve until `args.stop` (or the duration); writes `<out>/monitor.json`.
 pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, MonitorError> {
     let (host, port) = host_port(&o.listen)?;
-    // beside the loop at a lower priority (nice 10), its server's threads too (started
-    // below): it yields to the loop and to the recorder
-    flexhil_rt::background_priority();
     let node = ports::node(&args.domain, "monitor")?;
     let ctx = Context::new();
     let mut sensor = Served::<SensorSample>::open(&node, &ctx, service::SENSOR, |s| s.t_mono_ns)?;

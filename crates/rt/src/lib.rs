@@ -92,7 +92,7 @@ pub fn apply(o: &RtOptions) -> Result<RtGuard, RtRefused> {
             Ok(()) => Ok(()),
             Err(e) if o.strict => Err(e),
             Err(e) => {
-                eprintln!("warning: {e} (continuing without it; use strict mode to fail)");
+                crate::errln!("warning: {e} (continuing without it; use strict mode to fail)");
                 g.refused.push(e);
                 Ok(())
             }
@@ -144,6 +144,80 @@ pub fn apply(o: &RtOptions) -> Result<RtGuard, RtRefused> {
         }
     }
     Ok(g)
+}
+
+/// Files and folders this process creates from now on are its owner's alone (umask 077; the
+/// children it starts inherit it): a run folder, its logs, reports and recording.
+pub fn owner_only() {
+    // SAFETY: umask has no preconditions.
+    unsafe { libc::umask(0o077) };
+}
+
+/// Make the folder `dir` and its missing parents, owner-only (0700); returns the topmost
+/// folder it created (`None`: `dir` existed, and keeps its mode), which a caller that fails
+/// later removes to leave nothing behind.
+pub fn make_private_dir(dir: &std::path::Path) -> std::io::Result<Option<std::path::PathBuf>> {
+    use std::os::unix::fs::DirBuilderExt;
+    owner_only();
+    let mut top = None;
+    let mut p = dir;
+    while !p.as_os_str().is_empty() && std::fs::symlink_metadata(p).is_err() {
+        top = Some(p.to_path_buf());
+        match p.parent() {
+            Some(q) => p = q,
+            None => break,
+        }
+    }
+    std::fs::DirBuilder::new()
+        .recursive(true)
+        .mode(0o700)
+        .create(dir)?;
+    Ok(top)
+}
+
+/// Bytes an unprivileged writer may still write on the file system holding `dir` (`None`:
+/// it cannot be asked).
+pub fn free_bytes(dir: &std::path::Path) -> Option<u64> {
+    use std::os::unix::ffi::OsStrExt;
+    let c = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
+    // SAFETY: a NUL-terminated path and a zeroed statvfs to fill.
+    unsafe {
+        let mut st: libc::statvfs = std::mem::zeroed();
+        (libc::statvfs(c.as_ptr(), &mut st) == 0).then(|| st.f_bavail as u64 * st.f_frsize as u64)
+    }
+}
+
+/// Write `bytes` to `path` whole or not at all: into `path.tmp`, then renamed over it (a full
+/// disk leaves the previous file, or none, never a truncated one).
+pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()> {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".tmp");
+    let tmp = path.with_file_name(name);
+    let r = std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, path));
+    if r.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    r
+}
+
+/// `println!` that never panics: a closed pipe or a full disk loses the line, not the
+/// process (a supervisor's summary, a child's log in the run folder).
+#[macro_export]
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        use ::std::io::Write as _;
+        let _ = writeln!(::std::io::stdout(), $($t)*);
+    }};
+}
+
+/// `eprintln!` that never panics: a child's stderr is its log file in the run folder, and a
+/// full disk must not turn a failed log line into a crash.
+#[macro_export]
+macro_rules! errln {
+    ($($t:tt)*) => {{
+        use ::std::io::Write as _;
+        let _ = writeln!(::std::io::stderr(), $($t)*);
+    }};
 }
 
 /// Give `SIGPIPE` back its default action (end the process quietly), which Rust's runtime
@@ -203,15 +277,6 @@ pub fn proc_value(path: &str, key: &str) -> String {
                 .map(|l| l.split(':').next_back().unwrap_or(l).trim().to_string())
         })
         .unwrap_or_default()
-}
-
-/// Lower the calling thread, and the threads it starts after, to nice 10: for a process beside
-/// the loop (the shadow plant, the live view) that must yield to the loop's processes when they
-/// run without real-time priority and to the recorder, without starving under a busy machine
-/// as `SCHED_IDLE` would. Returns whether the kernel agreed.
-pub fn background_priority() -> bool {
-    // SAFETY: setpriority on the calling thread (who = 0) only changes its own nice value.
-    unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, 10) == 0 }
 }
 
 #[cfg(test)]

@@ -40,9 +40,6 @@ pub enum ShadowError {
 
 /// Predict until `args.stop` (or the duration); returns the summary (also `<out>/shadow.json`).
 pub fn run(args: &ProcessArgs) -> Result<ShadowSummary, ShadowError> {
-    // beside the loop at a lower priority (nice 10): it yields to the loop and the recorder (a
-    // sample overwritten before it is taken restarts a horizon, never delays the loop)
-    flexhil_rt::background_priority();
     let mut shadow = Shadow::new(&args.scenario)?;
     let node = ports::node(&args.domain, "shadow")?;
     let sensor = ports::subscriber::<SensorSample>(&node, service::SENSOR, MAX_BUFFER)?;
