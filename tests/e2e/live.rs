@@ -82,7 +82,8 @@ fn the_protocols_own_client_receives_every_channel_and_each_message_fits_its_sch
     eprintln!("{got:#}");
     assert_eq!(got["reason"], "server closed", "{got}");
     let rec = report(&out, "recorder.json");
-    // events published before the monitor subscribed never reach it: count those after
+    // events published before the monitor subscribed, or after it stopped serving (the
+    // processes stopped after it), never reach it: count those in between
     let mcap = out.join("run.mcap");
     let events: Vec<flexhil_wire::EventSample> = flexhil_recording::read(&mcap, "flexhil/events")
         .unwrap()
@@ -94,9 +95,14 @@ fn the_protocols_own_client_receives_every_channel_and_each_message_fits_its_sch
         .find(|e| e.source == flexhil_wire::Source::Monitor as u32 && e.kind == 1)
         .expect("the monitor's Ready")
         .t_mono_ns;
+    let monitor_stopping = events
+        .iter()
+        .find(|e| e.source == flexhil_wire::Source::Monitor as u32 && e.kind == 2)
+        .expect("the monitor's Stopping")
+        .t_mono_ns;
     let events_after = events
         .iter()
-        .filter(|e| e.t_mono_ns > monitor_ready)
+        .filter(|e| e.t_mono_ns >= monitor_ready && e.t_mono_ns < monitor_stopping)
         .count() as u64;
     for topic in [
         "flexhil/sensor",
