@@ -61,6 +61,19 @@ enum Command {
         /// Do not start the recorder (no run.mcap): the loop timed without it.
         #[arg(long)]
         no_record: bool,
+        /// Run the emulator's model beside the drive (the scenario's `shadow.enabled`): it
+        /// predicts every sample from the torque the drive applied, re-anchored every
+        /// `shadow.horizon_s`; residuals recorded in `flexhil/shadow` and summarised.
+        #[arg(long)]
+        shadow: bool,
+        /// Serve the run live to Foxglove over its WebSocket protocol on ADDR:PORT (default
+        /// 127.0.0.1:8765; 0.0.0.0:PORT for another host), printed at start.
+        #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1, default_missing_value = flexhil_launcher::DEFAULT_LIVE)]
+        live: Option<String>,
+        /// With --live: wait up to this long for a viewer to subscribe before the loop
+        /// starts, so that it sees the run from its first sample, s.
+        #[arg(long, value_name = "S", requires = "live")]
+        live_wait: Option<f64>,
     },
     /// Check, one by one, that the driver running in a domain honours the wire contract
     /// (`docs/driver-contract.md`); `--probe` also plays the controller to test activation,
@@ -185,6 +198,25 @@ enum Command {
         /// The run folder (of `flexhil run` or `flexhil sim --out`).
         run_dir: PathBuf,
     },
+    /// Estimate plant parameters from a run's recording: the shadow plant replayed over the
+    /// recorded samples and commands, its residual over every horizon minimised
+    /// (Levenberg–Marquardt); prints the estimates with their uncertainty and the residual
+    /// before and after, and writes the scenario with the estimates.
+    Identify {
+        /// The run folder (of `flexhil run`; a real drive's or the emulator's).
+        run_dir: PathBuf,
+        /// A parameter to estimate (repeat for several): m2_kg, j1_kg_m2, mh_kg, jh_kg_m2,
+        /// rho_kg_per_m, ei_n_m2, joint_friction (both joints), joint_friction_1,
+        /// joint_friction_2, modal_damping_ratio, stiffness_n_per_m, damping_n_s_per_m.
+        #[arg(long = "param", value_name = "NAME", required = true)]
+        params: Vec<String>,
+        /// The horizon, s (default: the run's shadow.horizon_s).
+        #[arg(long, allow_hyphen_values = true)]
+        horizon: Option<f64>,
+        /// Where to write the scenario with the estimates (default: RUN_DIR/identified.toml).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Write a run's recorded channels as CSV files: one per channel, and `ticks.csv` with the
     /// columns of `flexhil sim --csv`.
     Export {
@@ -253,7 +285,20 @@ enum BenchWhat {
         /// Without the real-time options (cyclictest then on the default scheduler too).
         #[arg(long)]
         no_rt: bool,
+        /// Also measure the rig with this beside it, in the same alternation: `shadow` (the
+        /// shadow plant), `viewer` (the live view with a viewer subscribed to every channel).
+        #[arg(long = "with", value_name = "WHAT")]
+        with: Vec<BenchBeside>,
     },
+}
+
+/// What `bench jitter --with` puts beside the rig.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum BenchBeside {
+    /// The shadow plant (`flexhil run --shadow`).
+    Shadow,
+    /// The live view with a subscribed viewer (`flexhil run --live`).
+    Viewer,
 }
 
 fn load(path: Option<&std::path::Path>) -> Result<Scenario, ExitCode> {
@@ -409,6 +454,7 @@ fn bench(config: Option<PathBuf>, dur: f64, repeat: usize) -> anyhow::Result<Exi
     Ok(ExitCode::SUCCESS)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn jitter(
     rates: Vec<f64>,
     seconds: f64,
@@ -416,6 +462,7 @@ fn jitter(
     out: Option<PathBuf>,
     config: Option<PathBuf>,
     no_rt: bool,
+    with: Vec<BenchBeside>,
 ) -> anyhow::Result<ExitCode> {
     if !(seconds.is_finite() && (0.5..=3600.0).contains(&seconds)) {
         flexhil_rt::errln!("error: --seconds {seconds}: allowed: 0.5 to 3600");
@@ -439,6 +486,8 @@ fn jitter(
         config,
         bin_dir: exe.parent().map(PathBuf::from).unwrap_or_default(),
         stop,
+        with_shadow: with.contains(&BenchBeside::Shadow),
+        with_viewer: with.contains(&BenchBeside::Viewer),
     };
     if flexhil_jitter::cyclictest::find().is_none() {
         flexhil_rt::errln!("warning: {}", flexhil_jitter::cyclictest::INSTALL);
@@ -501,6 +550,7 @@ fn compare(configs: Vec<PathBuf>, dur: f64) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn run(
     config: Option<PathBuf>,
     duration: Option<f64>,
@@ -509,7 +559,14 @@ fn run(
     no_rt: bool,
     driver: Option<String>,
     no_record: bool,
+    shadow: bool,
+    live: Option<String>,
+    live_wait: Option<f64>,
 ) -> anyhow::Result<ExitCode> {
+    if let Some(w) = live_wait.filter(|w| !(w.is_finite() && (0.0..=3600.0).contains(w))) {
+        eprintln!("error: --live-wait {w}: allowed: 0 to 3600 s");
+        return Ok(ExitCode::from(2));
+    }
     let driver: Option<Vec<String>> =
         driver.map(|d| d.split_whitespace().map(String::from).collect());
     if driver.as_ref().is_some_and(|d| d.is_empty()) {
@@ -534,6 +591,9 @@ fn run(
         bin_dir: exe.parent().map(PathBuf::from).unwrap_or_default(),
         status_line: true,
         record: !no_record,
+        shadow,
+        live,
+        live_wait_s: live_wait,
         stop,
     };
     match flexhil_launcher::run(&opts) {
@@ -818,6 +878,30 @@ fn replay(run_dir: PathBuf) -> anyhow::Result<ExitCode> {
     }
 }
 
+fn identify(
+    run_dir: PathBuf,
+    params: Vec<String>,
+    horizon: Option<f64>,
+    out: Option<PathBuf>,
+) -> anyhow::Result<ExitCode> {
+    let o = flexhil_identify::IdentifyOptions {
+        run_dir,
+        params,
+        horizon_s: horizon,
+        out,
+    };
+    match flexhil_identify::identify(&o) {
+        Ok(r) => {
+            println!("{r}");
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            Ok(ExitCode::from(e.exit_code()))
+        }
+    }
+}
+
 fn export(run_dir: PathBuf, csv: PathBuf) -> anyhow::Result<ExitCode> {
     let run = match flexhil_runfolder::Run::open(&run_dir) {
         Ok(r) => r,
@@ -1014,7 +1098,12 @@ fn main() -> anyhow::Result<ExitCode> {
             no_rt,
             driver,
             no_record,
-        } => run(config, duration, out, domain, no_rt, driver, no_record),
+            shadow,
+            live,
+            live_wait,
+        } => run(
+            config, duration, out, domain, no_rt, driver, no_record, shadow, live, live_wait,
+        ),
         Command::CheckDriver {
             domain,
             seconds,
@@ -1032,6 +1121,12 @@ fn main() -> anyhow::Result<ExitCode> {
             save_weights,
         } => sim(config, duration, csv, out, load_weights, save_weights),
         Command::Export { run_dir, csv } => export(run_dir, csv),
+        Command::Identify {
+            run_dir,
+            params,
+            horizon,
+            out,
+        } => identify(run_dir, params, horizon, out),
         Command::Report { run_dir, out } => report(run_dir, out),
         Command::Replay { run_dir } => replay(run_dir),
         Command::Sweep {
@@ -1064,9 +1159,10 @@ fn main() -> anyhow::Result<ExitCode> {
                     out,
                     config,
                     no_rt,
+                    with,
                 }),
             ..
-        } => jitter(rates, seconds, rounds, out, config, no_rt),
+        } => jitter(rates, seconds, rounds, out, config, no_rt, with),
         Command::Bench {
             what: None,
             config,
