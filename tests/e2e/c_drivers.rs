@@ -185,6 +185,34 @@ fn the_contracts_minimal_driver_builds_and_passes_check_driver() {
     let src = dir.path().join("min.c");
     std::fs::write(&src, code).unwrap();
     let exe = dir.path().join("min");
+    // its build line as the contract gives it, run from the repository's root (only min.c,
+    // min and the library's folder are this test's: cargo test keeps the library in deps/)
+    let line = doc
+        .split("then `cc ")
+        .nth(1)
+        .and_then(|s| s.split('`').next())
+        .expect("the contract's cc line");
+    let words: Vec<&str> = line.split_whitespace().collect();
+    assert!(
+        words.contains(&"min.c") && words.contains(&"target/release/libflexhil_driver_c.a"),
+        "{line}"
+    );
+    let o = Command::new("cc")
+        .args(words.iter().map(|w| match *w {
+            "min.c" => src.clone().into_os_string(),
+            "min" => exe.clone().into_os_string(),
+            "target/release/libflexhil_driver_c.a" => lib().into_os_string(),
+            w => w.into(),
+        }))
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "cc {line}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // and it builds clean with the examples' warnings as errors
     build("cc", "-std=c11", src.to_str().unwrap(), &exe);
     let d = domain("ckmin");
     let mut c = Command::new(&exe)

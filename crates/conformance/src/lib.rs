@@ -663,11 +663,8 @@ fn evaluate(o: &CheckOptions, t: &Trace, script: &Script) -> Report {
                 );
             }
             // the probe's on-time answers take the drive over (`Activated`, code 1)
-            let answered = &t.s[script
-                .activate_until
-                .saturating_sub(50)
-                .max(script.inactive)
-                ..script.activate_until.min(t.s.len())];
+            let end = script.activate_until.min(t.s.len());
+            let answered = &t.s[end.saturating_sub(50).max(script.inactive).min(end)..end];
             if answered
                 .iter()
                 .any(|x| x.command == CommandOutcome::Applied as u32)

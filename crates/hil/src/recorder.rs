@@ -1,7 +1,8 @@
 //! The recorder: subscribes to every channel with deep buffers (it is never in the real-time
 //! path: it polls every 10 ms), counts lost samples (sequence gaps), writes `run.mcap`, and at
 //! the end `recorder.json` (counts, gaps) and `figures.json` (the paper's figures from the
-//! ground truth, as `flexhil sim` computes them).
+//! ground truth, as `flexhil sim` computes them; none for a driver that publishes no ground
+//! truth, as a real drive does not).
 
 use crate::ports::{self, qos::MAX_BUFFER, Events};
 use crate::{write_json, HilError, ProcessArgs};
@@ -9,8 +10,8 @@ use flexhil_figures::{Figures, Metrics};
 use flexhil_recording::{Channel, Recording};
 use flexhil_wire::peers::Peers;
 use flexhil_wire::{
-    service, EventKind, EventSample, GroundTruthSample, SensorSample, Source, TelemetrySample,
-    TorqueCommandSample,
+    service, EventKind, EventSample, GroundTruthSample, SensorSample, ShadowSample, Source,
+    TelemetrySample, TorqueCommandSample,
 };
 use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::port::subscriber::Subscriber;
@@ -141,7 +142,10 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
             };
             self.count
                 .see(s.header().publisher_id(), seq, &mut self.per);
-            rec.write(self.ch, t_ns.saturating_add(wall_offset_ns), &*s)?;
+            // log_time and publish_time both the publisher's stamp on the wall clock, not the
+            // recorder's 10 ms poll: a viewer's timeline shows the samples 1 ms apart
+            let t = t_ns.saturating_add(wall_offset_ns);
+            rec.write_stamped(self.ch, t, t, &*s)?;
         }
         Ok(())
     }
@@ -229,7 +233,7 @@ pub fn describe(
             ("controller_rt", format!("{:?}", h.controller_rt)),
             (
                 "clocks",
-                "log_time: CLOCK_REALTIME ns; every message's own t_mono_ns / t_send_ns: CLOCK_MONOTONIC ns"
+                "log_time and publish_time: the message's own stamp (t_mono_ns, a command's t_send_ns) on CLOCK_REALTIME, ns (PlotJuggler reads publish_time, Foxglove log_time); inside every message its stamps on CLOCK_MONOTONIC, ns"
                     .into(),
             ),
             ("realtime_minus_monotonic_ns", wall_offset.to_string()),
@@ -261,7 +265,7 @@ pub fn describe(
 /// Record until `args.stop`; writes `<out>/run.mcap`, `recorder.json`, and `figures.json`
 /// when the driver published ground truth (the figures of merit come from it: a real drive
 /// publishes none, and its run has no such file rather than figures of zeros).
-pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
+pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), HilError> {
     let out = args
         .out
         .clone()
@@ -274,6 +278,11 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     let mut telemetry = stream::<TelemetrySample>(&node, &mut rec, service::TELEMETRY)?;
     let mut truth_s = stream::<GroundTruthSample>(&node, &mut rec, service::TRUTH)?;
     let mut event_s = stream::<EventSample>(&node, &mut rec, service::EVENTS)?;
+    // the shadow plant's predictions, when the run has one
+    let mut shadow_s = match args.scenario.shadow.enabled {
+        true => Some(stream::<ShadowSample>(&node, &mut rec, service::SHADOW)?),
+        false => None,
+    };
     let mut events = Events::new(&node, Source::Recorder)?;
     // log_time on the wall clock (Foxglove, PlotJuggler show dates); each message keeps its
     // CLOCK_MONOTONIC stamp inside
@@ -322,6 +331,15 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
             |s| (s.seq, s.t_mono_ns),
             |t| metrics.add(&flexhil_emulator::truth_of(t)),
         )?;
+        if let Some(sh) = &mut shadow_s {
+            sh.drain(
+                &mut rec,
+                &mut peers,
+                wall_offset,
+                |s| (s.seq, s.t_mono_ns),
+                |_| {},
+            )?;
+        }
         // events come from several publishers: no single sequence to check
         while let Ok(Some(e)) = event_s.sub.receive() {
             // an operator's request (`flexhil fault`) is part of the run's story, whoever sent it
@@ -332,7 +350,8 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
             match rec.as_mut() {
                 Some(r) => {
                     event_s.count.received += 1;
-                    r.write(event_s.ch, e.t_mono_ns.saturating_add(wall_offset), &*e)?;
+                    let t = e.t_mono_ns.saturating_add(wall_offset);
+                    r.write_stamped(event_s.ch, t, t, &*e)?;
                 }
                 None => event_s.count.not_recorded += 1,
             }
@@ -371,23 +390,25 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
         r.finish()?;
     }
     let had_truth = truth_s.count.received > 0;
-    let streams = vec![
+    let mut streams = vec![
         sensor.count,
         command.count,
         telemetry.count,
         truth_s.count,
         event_s.count,
     ];
+    streams.extend(shadow_s.map(|s| s.count));
     let report = RecorderReport {
         total_gaps: streams.iter().map(|s| s.gaps).sum(),
         streams,
         flushes,
         stopped_recording,
     };
-    let figures = metrics.figures();
     write_json(&args.out, "recorder.json", &report)?;
-    if had_truth {
-        write_json(&args.out, "figures.json", &figures)?;
+    // no ground truth, no figures: not a file of zeros
+    let figures = had_truth.then(|| metrics.figures());
+    if let Some(f) = &figures {
+        write_json(&args.out, "figures.json", f)?;
     }
     Ok((report, figures))
 }

@@ -48,6 +48,14 @@ pub struct RunOptions {
     pub status_line: bool,
     /// Start the recorder (`false`: no `run.mcap`, for timing the loop without it).
     pub record: bool,
+    /// Run the shadow plant beside the drive (`flexhil run --shadow`; also the scenario's
+    /// `shadow.enabled`).
+    pub shadow: bool,
+    /// Serve the live view on this `ADDR:PORT` (`flexhil run --live`).
+    pub live: Option<String>,
+    /// With the live view: wait up to this long for a viewer to subscribe before the loop
+    /// starts (`--live-wait S`), so that it sees the run from its first sample.
+    pub live_wait_s: Option<f64>,
     /// Set by Ctrl-C.
     pub stop: Arc<AtomicBool>,
 }
@@ -79,22 +87,20 @@ pub enum LaunchError {
     /// A child could not be started.
     #[error("starting {name}: {source}")]
     Spawn {
-        /// The process.
-        name: &'static str,
+        /// The process, named by what it is (`driver (flexhil_c_drive)`).
+        name: String,
         /// The cause.
         source: std::io::Error,
     },
     /// A child did not report ready: it exited first, or the timeout passed.
-    #[error("{name} did not report ready {how} (last line of {log}: {last_line:?})")]
+    #[error("{name} did not report ready {how} ({said})")]
     NotReady {
-        /// The process.
-        name: &'static str,
-        /// `within 15 s`, or `: it exited with exit status: 2`.
+        /// The process, named by what it is (`driver (flexhil_c_drive)`).
+        name: String,
+        /// `within 15 s`, or `(it exited first, exit status: 2)`.
         how: String,
-        /// Its log file.
-        log: String,
-        /// The log's last line.
-        last_line: String,
+        /// What its log says: `last line of LOG: "…"`, or that it is empty.
+        said: String,
     },
     /// The domain has live processes: another run uses it (exit code 2, nothing touched).
     #[error(
@@ -146,9 +152,12 @@ impl LaunchError {
     }
 }
 
-/// The processes, in start order: the driver, the clock, comes last.
-const CHILDREN: [(&str, Source); 3] = [
+/// The processes, in start order: the driver, the clock, comes last. The shadow and the
+/// monitor run only when asked for; like the recorder they are outside the loop.
+const CHILDREN: [(&str, Source); 5] = [
     ("recorder", Source::Recorder),
+    ("shadow", Source::Shadow),
+    ("monitor", Source::Monitor),
     ("controller", Source::Controller),
     ("driver", Source::Plant),
 ];
@@ -202,7 +211,36 @@ fn command_of(
     if !exe.is_file() {
         return Err(LaunchError::MissingBinary(exe));
     }
-    Ok((exe, Vec::new()))
+    let mut lead = Vec::new();
+    if name == "monitor" {
+        lead.push("--listen".to_string());
+        lead.push(o.live.clone().unwrap_or_else(|| DEFAULT_LIVE.to_string()));
+        if let Some(w) = o.live_wait_s {
+            lead.push("--wait-viewer".to_string());
+            lead.push(w.to_string());
+        }
+    }
+    Ok((exe, lead))
+}
+
+/// Where the live view listens unless told otherwise.
+pub const DEFAULT_LIVE: &str = "127.0.0.1:8765";
+
+/// The live view's URL: the address asked for, with the port the monitor reported (its
+/// `Ready` event's value: the port it bound, which differs when port 0 was asked for).
+fn live_address(asked: Option<&str>, port: f64) -> String {
+    let asked = asked.unwrap_or(DEFAULT_LIVE);
+    let host = asked.rsplit_once(':').map_or(asked, |(h, _)| h);
+    if port >= 1.0 && port <= u16::MAX as f64 {
+        format!("ws://{host}:{}", port as u16)
+    } else {
+        format!("ws://{asked}")
+    }
+}
+
+/// Processes outside the loop: their death loses data or a view, never the loop.
+fn outside_loop(name: &str) -> bool {
+    matches!(name, "recorder" | "shadow" | "monitor")
 }
 
 /// How one child ended.
@@ -210,6 +248,8 @@ fn command_of(
 pub struct ChildEnd {
     /// The process.
     pub name: &'static str,
+    /// The process named by what it is (`driver (flexhil_c_drive)`), for messages.
+    pub what: String,
     /// Its exit status (`None`: could not be reaped).
     pub status: Option<ExitStatus>,
     /// It had to be killed.
@@ -272,6 +312,13 @@ pub struct RunOutcome {
     pub missing_reports: Vec<&'static str>,
     /// The run folder's file system was full at the end.
     pub disk_full: bool,
+    /// The driver's log says something of a fault (a line naming one): the summary points
+    /// to it only then.
+    pub driver_told_faults: bool,
+    /// The shadow plant's residuals (`shadow.json`), if it ran.
+    pub shadow: Option<flexhil_shadow::ShadowSummary>,
+    /// The live view's address, as the monitor reported it (`ws://ADDR:PORT`).
+    pub live_url: Option<String>,
 }
 
 /// Events of a run, by kind.
@@ -423,6 +470,10 @@ pub struct Faults {
     pub send_failures: u64,
     /// iceoryx2 receives that failed.
     pub receive_failures: u64,
+    /// Fields whose shadow residual left the scenario's "model valid" bound.
+    pub model_invalid: u64,
+    /// Processes outside the loop (shadow, monitor) that ended before they were asked to.
+    pub observers_lost: u64,
 }
 
 impl Faults {
@@ -439,6 +490,8 @@ impl Faults {
             + self.outsiders
             + self.send_failures
             + self.receive_failures
+            + self.model_invalid
+            + self.observers_lost
             > 0
     }
 }
@@ -448,7 +501,7 @@ impl RunOutcome {
     /// lost data, not a failed loop: see [`RunOutcome::faults`]).
     pub fn success(&self) -> bool {
         self.children.iter().all(|c| {
-            (c.name == "recorder" && c.died_early)
+            (outside_loop(c.name) && c.died_early)
                 || (!c.killed && !c.died_early && c.status.is_some_and(|s| s.success()))
         })
     }
@@ -501,6 +554,14 @@ impl RunOutcome {
                     .recorder
                     .as_ref()
                     .map_or(0, |r| r.streams.iter().map(|s| s.receive_failures).sum()),
+            model_invalid: self.shadow.as_ref().map_or(0, |s| {
+                (s.out_of_bound().len() + usize::from(s.numerical_faults > 0)) as u64
+            }),
+            observers_lost: self
+                .children
+                .iter()
+                .filter(|c| matches!(c.name, "shadow" | "monitor") && c.died_early)
+                .count() as u64,
         }
     }
 
@@ -587,7 +648,10 @@ fn spawn(
         });
     }
     cmd.spawn()
-        .map_err(|source| LaunchError::Spawn { name, source })
+        .map_err(|source| LaunchError::Spawn {
+            name: what_is(name, driver),
+            source,
+        })
 }
 
 fn stop_child(c: &mut Child, timeout: Duration) -> (Option<ExitStatus>, bool) {
@@ -710,12 +774,17 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
         }
     };
     let cfg_path = out.join("config.toml");
+    // --shadow is the scenario's key: every process of the run (and the run folder) sees it
+    let mut scenario = scenario;
+    scenario.shadow.enabled |= o.shadow;
+    let shadow_on = scenario.shadow.enabled;
     std::fs::write(&cfg_path, scenario.to_toml()).map_err(|source| LaunchError::Io {
         path: cfg_path.clone(),
         source,
     })?;
 
     let policy = Policy {
+        shadow: shadow_on,
         period_s: scenario.timing.control_period_s,
         watchdog: Duration::from_millis(scenario.hil.watchdog_ms),
         restart: scenario.hil.restart.clone(),
@@ -770,6 +839,8 @@ fn claim_domain(
 
 /// What the supervisor does about faults.
 struct Policy {
+    /// The shadow plant runs.
+    shadow: bool,
     /// The control period, s.
     period_s: f64,
     /// The controller's watchdog period.
@@ -821,17 +892,28 @@ fn disk_full(dir: &Path) -> bool {
     flexhil_rt::free_bytes(dir) == Some(0)
 }
 
-/// The last non-empty line of a log.
-fn last_line(log: &Path) -> String {
-    std::fs::read_to_string(log)
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .rev()
-                .find(|l| !l.trim().is_empty())
-                .map(String::from)
-        })
-        .unwrap_or_default()
+/// What a log says, for a message: its last non-empty line, or that it is empty.
+fn log_said(log: &Path) -> String {
+    let last = std::fs::read_to_string(log).ok().and_then(|t| {
+        t.lines()
+            .rev()
+            .find(|l| !l.trim().is_empty())
+            .map(String::from)
+    });
+    match last {
+        Some(l) => format!("last line of {}: {l:?}", log.display()),
+        None => format!("its log {} is empty: it wrote nothing", log.display()),
+    }
+}
+
+/// A child named by what it is: the driver with its program (the emulator's or the user's
+/// command), the others by name.
+fn what_is(name: &str, driver: &[String]) -> String {
+    match (name, driver.first()) {
+        ("driver", Some(_)) => format!("driver ({})", driver.join(" ")),
+        ("driver", None) => "driver (plant-emulator)".to_string(),
+        _ => name.to_string(),
+    }
 }
 
 /// The warnings in a child's log, prefixed with its name.
@@ -880,8 +962,12 @@ fn supervise(
     let mut children: Vec<(&'static str, Child)> = Vec::new();
     let mut counts = EventCounts::default();
     let mut ready_error = None;
+    let mut live_url = None;
     for (name, source) in CHILDREN {
-        if name == "recorder" && !o.record {
+        if (name == "recorder" && !o.record)
+            || (name == "shadow" && !policy.shadow)
+            || (name == "monitor" && o.live.is_none())
+        {
             continue;
         }
         match spawn(o, name, driver, domain, cfg, out, limit, None) {
@@ -893,12 +979,26 @@ fn supervise(
         }
         let t = Instant::now();
         let mut ready = false;
-        while t.elapsed() < Duration::from_secs(15) && !o.stop.load(Ordering::Relaxed) {
+        // a monitor told to wait for a viewer reports ready once one has subscribed
+        let wait = Duration::from_secs(15)
+            + match name {
+                "monitor" => Duration::from_secs_f64(o.live_wait_s.unwrap_or(0.0)),
+                _ => Duration::ZERO,
+            };
+        while t.elapsed() < wait && !o.stop.load(Ordering::Relaxed) {
             watch.scan();
             while let Some(e) = heard(&events, &mut peers, &mut requesters) {
                 counts.see(&e);
                 if e.source == source as u32 && e.kind == EventKind::Ready as u32 {
                     ready = true;
+                    if source == Source::Monitor {
+                        let url = live_address(o.live.as_deref(), e.value);
+                        // printed at start: the user opens it in Foxglove while the run goes
+                        println!(
+                            "live view: {url} (Foxglove: Open connection, Foxglove WebSocket)"
+                        );
+                        live_url = Some(url);
+                    }
                 }
             }
             if ready
@@ -918,13 +1018,12 @@ fn supervise(
             // give a dying child the moment it needs to finish its log
             std::thread::sleep(Duration::from_millis(50));
             ready_error = Some(LaunchError::NotReady {
-                name,
+                name: what_is(name, driver),
                 how: match exited {
                     Some(s) => format!("(it exited first, {s})"),
                     None => "within 15 s".to_string(),
                 },
-                last_line: last_line(&log),
-                log: log.display().to_string(),
+                said: log_said(&log),
             });
             break;
         }
@@ -947,6 +1046,7 @@ fn supervise(
     let t0 = Instant::now();
     let mut died_early: Vec<&'static str> = Vec::new();
     let mut recorder_lost = false;
+    let mut observers_lost: Vec<&'static str> = Vec::new();
     let (mut ticks, mut e1, mut e2, mut force) = (0u64, 0.0f64, 0.0f64, 0.0f64);
     let (mut first_sample, mut last_sample) = (None::<(u64, u64)>, None::<(u64, u64)>);
     while ready_error.is_none()
@@ -1023,8 +1123,22 @@ fn supervise(
                 }
             }
         }
+        // the shadow and the monitor are outside the loop too: the run goes on without them
+        for n in ["shadow", "monitor"] {
+            if died_early.contains(&n) && !observers_lost.contains(&n) {
+                observers_lost.push(n);
+                let msg = format!(
+                    "warning: the {n} died at {:.1} s: the run goes on without it",
+                    t0.elapsed().as_secs_f64()
+                );
+                match &bar {
+                    Some(b) => b.println(&msg),
+                    None => eprintln!("{msg}"),
+                }
+            }
+        }
         // the recorder is not in the loop: without it the run goes on, its data lost
-        if died_early == ["recorder"] && !recorder_lost {
+        if died_early.contains(&"recorder") && !recorder_lost {
             recorder_lost = true;
             let msg = format!(
                 "warning: the recorder died at {:.1} s: the run goes on unrecorded",
@@ -1034,7 +1148,8 @@ fn supervise(
                 Some(b) => b.println(&msg),
                 None => flexhil_rt::errln!("{msg}"),
             }
-        } else if died_early.iter().any(|n| *n != "recorder") {
+        }
+        if died_early.iter().any(|n| !outside_loop(n)) {
             // let the survivors react as they would without a launcher (the drive's safe
             // action, the controller's watchdog) before they are stopped
             let t = Instant::now();
@@ -1065,6 +1180,7 @@ fn supervise(
         let (status, killed) = stop_child(&mut c, Duration::from_secs(5));
         ends.push(ChildEnd {
             name,
+            what: what_is(name, driver),
             status,
             killed,
             died_early: died_early.contains(&name),
@@ -1143,6 +1259,8 @@ fn supervise(
         children: ends,
         timing,
         recorder: read_json(&out.join("recorder.json")),
+        shadow: read_json(&out.join("shadow.json")),
+        live_url,
         figures: read_json(&out.join("figures.json")),
         recorded: o.record,
         leftover_files: Vec::new(),
@@ -1161,7 +1279,14 @@ fn supervise(
         recovery_failed,
         missing_reports,
         disk_full,
+        driver_told_faults: told_faults(&out.join("driver.log")),
     })
+}
+
+/// A log with a line naming a fault.
+fn told_faults(log: &Path) -> bool {
+    std::fs::read_to_string(log)
+        .is_ok_and(|t| t.lines().any(|l| l.to_ascii_lowercase().contains("fault")))
 }
 
 /// The next event from a process of the run (others are skipped: a process the launcher did
@@ -1215,9 +1340,9 @@ impl std::fmt::Display for RunOutcome {
                 .map(|r| format!(": {r}"))
                 .unwrap_or_default();
             if c.died_early || c.killed {
-                fault_lines.push(format!("{} ended before it was asked to stop{why}", c.name));
+                fault_lines.push(format!("{} ended before it was asked to stop{why}", c.what));
             } else if let Some(s) = c.status.filter(|s| !s.success()) {
-                fault_lines.push(format!("{} failed as it stopped ({s}){why}", c.name));
+                fault_lines.push(format!("{} failed as it stopped ({s}){why}", c.what));
             }
         }
         for (n, what) in [
@@ -1249,7 +1374,11 @@ impl std::fmt::Display for RunOutcome {
             (faults.receive_failures, "iceoryx2 receives failed"),
             (
                 faults.drive_faults,
-                "drive faults (torque off; see driver.log)",
+                if self.driver_told_faults {
+                    "drive faults (torque off; the driver's account is in driver.log)"
+                } else {
+                    "drive faults (torque off; driver.log says nothing of them: their codes are below and in run.mcap's events)"
+                },
             ),
         ] {
             if n > 0 {
@@ -1277,6 +1406,9 @@ impl std::fmt::Display for RunOutcome {
                 ms(r.ready_ms),
                 ms(r.back_in_loop_ms)
             ));
+        }
+        if let Some(s) = &self.shadow {
+            fault_lines.extend(s.faults());
         }
         if let Some(p) = &self.recovered {
             let i = self.recording.as_ref();
@@ -1344,7 +1476,7 @@ impl std::fmt::Display for RunOutcome {
                 (Some(s), _, _) => format!("{s}"),
                 (None, _, _) => "not reaped".to_string(),
             };
-            writeln!(f, "  {:<15} {how}", c.name)?;
+            writeln!(f, "  {:<15} {how}", c.what)?;
         }
         match &self.figures {
             Some(fig) => writeln!(f, "{fig}")?,
@@ -1404,6 +1536,12 @@ impl std::fmt::Display for RunOutcome {
                 self.out.join("run.mcap").display()
             )?;
         }
+        if let Some(s) = &self.shadow {
+            write!(f, "{s}")?;
+        }
+        if let Some(u) = &self.live_url {
+            writeln!(f, "live view was served on {u}")?;
+        }
         if !self.leftover_files.is_empty() && !self.left_with.is_empty() {
             let who: Vec<String> = self.left_with.iter().map(|n| n.to_string()).collect();
             writeln!(
@@ -1461,6 +1599,9 @@ mod tests {
             recovery_failed: None,
             missing_reports: Vec::new(),
             disk_full: false,
+            driver_told_faults: false,
+            shadow: None,
+            live_url: None,
         }
     }
 
@@ -1478,6 +1619,42 @@ mod tests {
         let text = o.to_string();
         assert!(text.contains("  - 5 iceoryx2 sends failed"), "{text}");
         assert!(text.contains("  - 2 iceoryx2 receives failed"), "{text}");
+    }
+
+    #[test]
+    fn a_drive_fault_points_to_driver_log_only_when_the_driver_wrote_of_it() {
+        let mut o = outcome(Vec::new());
+        o.events.drive_faults = 1;
+        let text = o.to_string();
+        assert!(
+            text.contains("1 drive faults (torque off; driver.log says nothing of them"),
+            "{text}"
+        );
+        assert!(!text.contains("in driver.log"), "{text}");
+        o.driver_told_faults = true;
+        let text = o.to_string();
+        assert!(
+            text.contains("1 drive faults (torque off; the driver's account is in driver.log)"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn a_run_without_ground_truth_says_it_has_no_figures_rather_than_zeros() {
+        let mut o = outcome(Vec::new());
+        o.recorder = Some(RecorderReport {
+            streams: vec![flexhil_hil::recorder::StreamCount {
+                topic: service::TRUTH.into(),
+                ..Default::default()
+            }],
+            ..Default::default()
+        });
+        let text = o.to_string();
+        assert!(
+            text.contains("figures of merit: none (the driver published no ground truth"),
+            "{text}"
+        );
+        assert!(!text.contains("max |e1|"), "{text}");
     }
 
     #[test]
