@@ -986,11 +986,14 @@ fn withhold_probes(o: &CheckOptions, t: &Trace, r: &mut Report) {
             match k {
                 Some(0) | Some(_) if !on || k == Some(0) => (
                     verdict(ev(t, EventKind::Recovered) >= 1),
-                    format!("applied {} samples after", k.unwrap() + 1),
+                    match k.unwrap() {
+                        0 => "applied on the next sample".to_string(),
+                        k => format!("applied {} samples later", k + 1),
+                    },
                 ),
                 Some(k) => (
                     Verdict::Fail,
-                    format!("an on-time command applied only {} samples after", k + 1),
+                    format!("an on-time command applied only {} samples later", k + 1),
                 ),
                 None => (Verdict::Fail, "not applied within 10 samples".into()),
             }

@@ -647,11 +647,10 @@ fn spawn(
             Ok(())
         });
     }
-    cmd.spawn()
-        .map_err(|source| LaunchError::Spawn {
-            name: what_is(name, driver),
-            source,
-        })
+    cmd.spawn().map_err(|source| LaunchError::Spawn {
+        name: what_is(name, driver),
+        source,
+    })
 }
 
 fn stop_child(c: &mut Child, timeout: Duration) -> (Option<ExitStatus>, bool) {
