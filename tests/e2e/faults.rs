@@ -252,7 +252,7 @@ fn a_killed_plant_fires_the_watchdog_and_the_run_names_the_dead_process() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(1), "{stdout}");
     assert!(
-        stdout.contains("driver ended before it was asked to stop"),
+        stdout.contains("driver (plant-emulator) ended before it was asked to stop"),
         "{stdout}"
     );
     assert!(stdout.contains("controller watchdog firings"), "{stdout}");
@@ -273,7 +273,7 @@ fn a_killed_plant_fires_a_spinning_controllers_watchdog_too() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(1), "{stdout}");
     assert!(
-        stdout.contains("driver ended before it was asked to stop"),
+        stdout.contains("driver (plant-emulator) ended before it was asked to stop"),
         "{stdout}"
     );
     let ctl = report(&out, "timing-controller.json");
@@ -441,12 +441,44 @@ fn a_driver_that_exits_at_once_is_named_with_its_exit_status_and_last_log_line()
     ]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
+    // named by what it is: the driver and its program
     assert!(
-        err.contains("driver did not report ready (it exited first, exit status: 7)"),
+        err.contains(&format!(
+            "driver ({}) did not report ready (it exited first, exit status: 7)",
+            script.display()
+        )),
         "{err}"
     );
     assert!(err.contains("bad-driver: no bus found"), "{err}");
     assert!(processes_with(&d).is_empty());
+    assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
+
+    // one that says nothing: the message says its log is empty, not an empty "last line"
+    let quiet = dir.path().join("quiet-driver.sh");
+    std::fs::write(&quiet, "#!/bin/sh\nexit 7\n").unwrap();
+    std::fs::set_permissions(&quiet, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let out = dir.path().join("run2");
+    let o = flexhil_run(&[
+        "--duration",
+        "2",
+        "--no-rt",
+        "--domain",
+        &d,
+        "--out",
+        out.to_str().unwrap(),
+        "--driver",
+        quiet.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains(&format!(
+            "(its log {} is empty: it wrote nothing)",
+            out.join("driver.log").display()
+        )),
+        "{err}"
+    );
+    assert!(!err.contains("last line of"), "{err}");
     assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
 }
 

@@ -1,7 +1,8 @@
 //! The recorder: subscribes to every channel with deep buffers (it is never in the real-time
 //! path: it polls every 10 ms), counts lost samples (sequence gaps), writes `run.mcap`, and at
 //! the end `recorder.json` (counts, gaps) and `figures.json` (the paper's figures from the
-//! ground truth, as `flexhil sim` computes them).
+//! ground truth, as `flexhil sim` computes them; none for a driver that publishes no ground
+//! truth, as a real drive does not).
 
 use crate::ports::{self, qos::MAX_BUFFER, Events};
 use crate::{write_json, HilError, ProcessArgs};
@@ -261,8 +262,10 @@ pub fn describe(
     Ok(())
 }
 
-/// Record until `args.stop`; writes `<out>/run.mcap`, `recorder.json`, `figures.json`.
-pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
+/// Record until `args.stop`; writes `<out>/run.mcap`, `recorder.json`, and `figures.json`
+/// when the driver published ground truth (the figures of merit come from it: a real drive
+/// publishes none, and its run has no such file rather than figures of zeros).
+pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), HilError> {
     let out = args
         .out
         .clone()
@@ -386,6 +389,7 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     if let Some(r) = rec {
         r.finish()?;
     }
+    let had_truth = truth_s.count.received > 0;
     let mut streams = vec![
         sensor.count,
         command.count,
@@ -400,8 +404,11 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
         flushes,
         stopped_recording,
     };
-    let figures = metrics.figures();
     write_json(&args.out, "recorder.json", &report)?;
-    write_json(&args.out, "figures.json", &figures)?;
+    // no ground truth, no figures: not a file of zeros
+    let figures = had_truth.then(|| metrics.figures());
+    if let Some(f) = &figures {
+        write_json(&args.out, "figures.json", f)?;
+    }
     Ok((report, figures))
 }

@@ -87,22 +87,20 @@ pub enum LaunchError {
     /// A child could not be started.
     #[error("starting {name}: {source}")]
     Spawn {
-        /// The process.
-        name: &'static str,
+        /// The process, named by what it is (`driver (flexhil_c_drive)`).
+        name: String,
         /// The cause.
         source: std::io::Error,
     },
     /// A child did not report ready: it exited first, or the timeout passed.
-    #[error("{name} did not report ready {how} (last line of {log}: {last_line:?})")]
+    #[error("{name} did not report ready {how} ({said})")]
     NotReady {
-        /// The process.
-        name: &'static str,
-        /// `within 15 s`, or `: it exited with exit status: 2`.
+        /// The process, named by what it is (`driver (flexhil_c_drive)`).
+        name: String,
+        /// `within 15 s`, or `(it exited first, exit status: 2)`.
         how: String,
-        /// Its log file.
-        log: String,
-        /// The log's last line.
-        last_line: String,
+        /// What its log says: `last line of LOG: "…"`, or that it is empty.
+        said: String,
     },
     /// The domain has live processes: another run uses it (exit code 2, nothing touched).
     #[error(
@@ -250,6 +248,8 @@ fn outside_loop(name: &str) -> bool {
 pub struct ChildEnd {
     /// The process.
     pub name: &'static str,
+    /// The process named by what it is (`driver (flexhil_c_drive)`), for messages.
+    pub what: String,
     /// Its exit status (`None`: could not be reaped).
     pub status: Option<ExitStatus>,
     /// It had to be killed.
@@ -312,6 +312,9 @@ pub struct RunOutcome {
     pub missing_reports: Vec<&'static str>,
     /// The run folder's file system was full at the end.
     pub disk_full: bool,
+    /// The driver's log says something of a fault (a line naming one): the summary points
+    /// to it only then.
+    pub driver_told_faults: bool,
     /// The shadow plant's residuals (`shadow.json`), if it ran.
     pub shadow: Option<flexhil_shadow::ShadowSummary>,
     /// The live view's address, as the monitor reported it (`ws://ADDR:PORT`).
@@ -644,8 +647,10 @@ fn spawn(
             Ok(())
         });
     }
-    cmd.spawn()
-        .map_err(|source| LaunchError::Spawn { name, source })
+    cmd.spawn().map_err(|source| LaunchError::Spawn {
+        name: what_is(name, driver),
+        source,
+    })
 }
 
 fn stop_child(c: &mut Child, timeout: Duration) -> (Option<ExitStatus>, bool) {
@@ -886,17 +891,28 @@ fn disk_full(dir: &Path) -> bool {
     flexhil_rt::free_bytes(dir) == Some(0)
 }
 
-/// The last non-empty line of a log.
-fn last_line(log: &Path) -> String {
-    std::fs::read_to_string(log)
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .rev()
-                .find(|l| !l.trim().is_empty())
-                .map(String::from)
-        })
-        .unwrap_or_default()
+/// What a log says, for a message: its last non-empty line, or that it is empty.
+fn log_said(log: &Path) -> String {
+    let last = std::fs::read_to_string(log).ok().and_then(|t| {
+        t.lines()
+            .rev()
+            .find(|l| !l.trim().is_empty())
+            .map(String::from)
+    });
+    match last {
+        Some(l) => format!("last line of {}: {l:?}", log.display()),
+        None => format!("its log {} is empty: it wrote nothing", log.display()),
+    }
+}
+
+/// A child named by what it is: the driver with its program (the emulator's or the user's
+/// command), the others by name.
+fn what_is(name: &str, driver: &[String]) -> String {
+    match (name, driver.first()) {
+        ("driver", Some(_)) => format!("driver ({})", driver.join(" ")),
+        ("driver", None) => "driver (plant-emulator)".to_string(),
+        _ => name.to_string(),
+    }
 }
 
 /// The warnings in a child's log, prefixed with its name.
@@ -1001,13 +1017,12 @@ fn supervise(
             // give a dying child the moment it needs to finish its log
             std::thread::sleep(Duration::from_millis(50));
             ready_error = Some(LaunchError::NotReady {
-                name,
+                name: what_is(name, driver),
                 how: match exited {
                     Some(s) => format!("(it exited first, {s})"),
                     None => "within 15 s".to_string(),
                 },
-                last_line: last_line(&log),
-                log: log.display().to_string(),
+                said: log_said(&log),
             });
             break;
         }
@@ -1031,7 +1046,7 @@ fn supervise(
     let mut died_early: Vec<&'static str> = Vec::new();
     let mut recorder_lost = false;
     let mut observers_lost: Vec<&'static str> = Vec::new();
-    let (mut ticks, mut e1, mut force) = (0u64, 0.0f64, 0.0f64);
+    let (mut ticks, mut e1, mut e2, mut force) = (0u64, 0.0f64, 0.0f64, 0.0f64);
     let (mut first_sample, mut last_sample) = (None::<(u64, u64)>, None::<(u64, u64)>);
     while ready_error.is_none()
         && !o.stop.load(Ordering::Relaxed)
@@ -1049,6 +1064,7 @@ fn supervise(
         }
         while let Ok(Some(t)) = telemetry.receive() {
             e1 = t.e_rad[0];
+            e2 = t.e_rad[1];
             force = t.force_estimate_n;
         }
         for (name, c) in children.iter_mut() {
@@ -1146,7 +1162,7 @@ fn supervise(
         }
         if let Some(b) = &bar {
             b.set_message(format!(
-                "{:6.1} s / {duration:.0} s   ticks {ticks:>7}   misses {:>4}   safe {:>3}   f_n {force:7.3} N   e1 {e1:+.2e} rad",
+                "{:6.1} s / {duration:.0} s   ticks {ticks:>7}   misses {:>4}   safe {:>3}   f_n {force:7.3} N   e1 {e1:+.2e} rad   e2 {e2:+.2e} rad",
                 t0.elapsed().as_secs_f64(),
                 counts.deadline_misses,
                 counts.safe_actions
@@ -1163,6 +1179,7 @@ fn supervise(
         let (status, killed) = stop_child(&mut c, Duration::from_secs(5));
         ends.push(ChildEnd {
             name,
+            what: what_is(name, driver),
             status,
             killed,
             died_early: died_early.contains(&name),
@@ -1261,7 +1278,14 @@ fn supervise(
         recovery_failed,
         missing_reports,
         disk_full,
+        driver_told_faults: told_faults(&out.join("driver.log")),
     })
+}
+
+/// A log with a line naming a fault.
+fn told_faults(log: &Path) -> bool {
+    std::fs::read_to_string(log)
+        .is_ok_and(|t| t.lines().any(|l| l.to_ascii_lowercase().contains("fault")))
 }
 
 /// The next event from a process of the run (others are skipped: a process the launcher did
@@ -1315,15 +1339,15 @@ impl std::fmt::Display for RunOutcome {
                 .map(|r| format!(": {r}"))
                 .unwrap_or_default();
             if c.died_early || c.killed {
-                fault_lines.push(format!("{} ended before it was asked to stop{why}", c.name));
+                fault_lines.push(format!("{} ended before it was asked to stop{why}", c.what));
             } else if let Some(s) = c.status.filter(|s| !s.success()) {
-                fault_lines.push(format!("{} failed as it stopped ({s}){why}", c.name));
+                fault_lines.push(format!("{} failed as it stopped ({s}){why}", c.what));
             }
         }
         for (n, what) in [
             (
                 faults.safe_actions,
-                "safe-action engagements (torque off, brakes)",
+                "safe-action engagements (commands late past the hold: zero torque or the last command, per hil.deadline.safe_action)",
             ),
             (
                 faults.watchdog,
@@ -1349,7 +1373,11 @@ impl std::fmt::Display for RunOutcome {
             (faults.receive_failures, "iceoryx2 receives failed"),
             (
                 faults.drive_faults,
-                "drive faults (torque off; see driver.log)",
+                if self.driver_told_faults {
+                    "drive faults (torque off; the driver's account is in driver.log)"
+                } else {
+                    "drive faults (torque off; driver.log says nothing of them: their codes are below and in run.mcap's events)"
+                },
             ),
         ] {
             if n > 0 {
@@ -1447,10 +1475,23 @@ impl std::fmt::Display for RunOutcome {
                 (Some(s), _, _) => format!("{s}"),
                 (None, _, _) => "not reaped".to_string(),
             };
-            writeln!(f, "  {:<15} {how}", c.name)?;
+            writeln!(f, "  {:<15} {how}", c.what)?;
         }
-        if let Some(fig) = &self.figures {
-            writeln!(f, "{fig}")?;
+        match &self.figures {
+            Some(fig) => writeln!(f, "{fig}")?,
+            // the recorder writes none without ground truth (a real drive)
+            None if self.recorder.as_ref().is_some_and(|r| {
+                r.streams
+                    .iter()
+                    .any(|s| s.topic == flexhil_wire::service::TRUTH && s.received == 0)
+            }) =>
+            {
+                writeln!(
+                f,
+                    "figures of merit: none (the driver published no ground truth, as a real drive does not); its sensor samples are in run.mcap (flexhil report)"
+                )?
+            }
+            None => {}
         }
         for t in &self.timing {
             writeln!(
@@ -1557,6 +1598,7 @@ mod tests {
             recovery_failed: None,
             missing_reports: Vec::new(),
             disk_full: false,
+            driver_told_faults: false,
             shadow: None,
             live_url: None,
         }
@@ -1576,6 +1618,42 @@ mod tests {
         let text = o.to_string();
         assert!(text.contains("  - 5 iceoryx2 sends failed"), "{text}");
         assert!(text.contains("  - 2 iceoryx2 receives failed"), "{text}");
+    }
+
+    #[test]
+    fn a_drive_fault_points_to_driver_log_only_when_the_driver_wrote_of_it() {
+        let mut o = outcome(Vec::new());
+        o.events.drive_faults = 1;
+        let text = o.to_string();
+        assert!(
+            text.contains("1 drive faults (torque off; driver.log says nothing of them"),
+            "{text}"
+        );
+        assert!(!text.contains("in driver.log"), "{text}");
+        o.driver_told_faults = true;
+        let text = o.to_string();
+        assert!(
+            text.contains("1 drive faults (torque off; the driver's account is in driver.log)"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn a_run_without_ground_truth_says_it_has_no_figures_rather_than_zeros() {
+        let mut o = outcome(Vec::new());
+        o.recorder = Some(RecorderReport {
+            streams: vec![flexhil_hil::recorder::StreamCount {
+                topic: service::TRUTH.into(),
+                ..Default::default()
+            }],
+            ..Default::default()
+        });
+        let text = o.to_string();
+        assert!(
+            text.contains("figures of merit: none (the driver published no ground truth"),
+            "{text}"
+        );
+        assert!(!text.contains("max |e1|"), "{text}");
     }
 
     #[test]
