@@ -480,5 +480,24 @@ fn a_refused_real_time_setting_reaches_the_terminal() {
         assert!(stderr.contains(&line), "at start: {stderr}");
         assert!(stdout.contains(&line), "in the summary: {stdout}");
     }
+    // as the README and docs/reliability.md say: after a line naming the run and its folder
+    // (the launch line goes to the terminal's stderr), the summary starts with `result:`
+    let lines: Vec<&str> = stdout.lines().collect();
+    assert!(lines[0].starts_with(&format!("run {d} in ")), "{stdout}");
+    assert!(lines[1].starts_with("result: "), "{stdout}");
+    // and the run's record says it too: an `RtRefused` event with the errno (EPERM) from the
+    // driver and the controller, before their `Ready`
+    let events = flexhil_recording::messages(&out.join("run.mcap"), "flexhil/events").unwrap();
+    let u = |e: &serde_json::Value, k: &str| e[k].as_u64().unwrap();
+    for source in [1, 2] {
+        let at = |kind: u64| {
+            events
+                .iter()
+                .position(|e| u(e, "source") == source && u(e, "kind") == kind)
+        };
+        let refused = at(8).unwrap_or_else(|| panic!("no RtRefused from source {source}"));
+        assert_eq!(u(&events[refused], "code"), libc::EPERM as u64);
+        assert!(at(1).is_some_and(|ready| refused < ready), "before Ready");
+    }
     assert!(shm_files(&d).is_empty());
 }

@@ -100,6 +100,24 @@ fn the_drive_activates_at_the_initial_pose_and_recovers_from_stalls_without_over
         events.iter().any(|e| u(e, "kind") == 10),
         "an Activated event"
     );
+    // the 200 ms stall is a safe action: its events carry what the contract's table says
+    // (`DeadlineMiss` 1, `SafeAction` 0)
+    let value_of = |kind: u64| -> Vec<f64> {
+        events
+            .iter()
+            .filter(|e| u(e, "kind") == kind)
+            .map(|e| f(e, "value"))
+            .collect()
+    };
+    let (misses, safe) = (value_of(3), value_of(4));
+    assert!(
+        !misses.is_empty() && misses.iter().all(|&v| v == 1.0),
+        "{misses:?}"
+    );
+    assert!(
+        !safe.is_empty() && safe.iter().all(|&v| v == 0.0),
+        "{safe:?}"
+    );
 
     // the contact force at the first active tick against the offline simulator's
     let csv = dir.path().join("sim.csv");

@@ -6,6 +6,7 @@ mod bench_jitter;
 mod c_drivers;
 mod cli;
 mod common;
+mod docs;
 mod drive_faults;
 mod driver_contract;
 mod faults;

@@ -332,7 +332,7 @@ impl DiagonalRnn {
         let w3max = self.w3[..self.h].iter().fold(0.0f64, |a, w| a.max(w.abs()));
         let xmax = self.x.iter().fold(0.0f64, |a, x| a.max(x.abs()));
         // `1/h / w3max²` evaluates `1/h` first: the constant is the same bits, and the step's
-        // critical path keeps one division per bound instead of two (issue 10)
+        // critical path keeps one division per bound instead of two
         let [inv_h3, inv_h, b3] = self.bound_constants;
         let b2 = inv_h / (w3max * w3max);
         let b1 = inv_h3 / (w3max * xmax).powi(2);

@@ -1,4 +1,4 @@
-//! A motor driver in ~60 lines: mock hardware behind the [`Drive`] trait, on the generic host.
+//! A motor driver in 85 lines of code: mock hardware behind the [`Drive`] trait, on the generic host.
 //!
 //! Needs: nothing but this workspace (`cargo build --release --examples`). Run it in the
 //! emulator's place with the real controller and recorder:

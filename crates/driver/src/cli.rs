@@ -345,6 +345,7 @@ pub fn prepare(cli: &DriverCli) -> Result<(DriverOptions, flexhil_rt::RtGuard), 
             stop,
             test_faults: cli.test_faults,
             hearing,
+            rt_refused_errno: guard.refused_errno(),
         },
         guard,
     ))

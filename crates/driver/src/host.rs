@@ -59,6 +59,9 @@ pub struct DriverOptions {
     /// Whose commands are heard: the processes of the run (`--launcher-pid`), or anyone
     /// (`--standalone`). Commands of any other process are counted and ignored.
     pub hearing: Hearing,
+    /// The error number of each real-time setting the OS refused at start: each is told as an
+    /// `RtRefused` event before `Ready`.
+    pub rt_refused_errno: Vec<u32>,
 }
 
 /// Why the host stopped with an error.
@@ -355,7 +358,7 @@ impl Host {
         }
         ports::send(&p.sensor, sample)?;
         // the controller is woken before the ground truth goes out: that is for the recorder,
-        // and the controller's reaction should not wait for it (issue 10)
+        // and the controller's reaction should not wait for it
         if p.doorbell.notify().is_err() {
             self.st.send_failures += 1;
         }
@@ -550,6 +553,9 @@ pub fn run_driver<D: Drive>(o: &DriverOptions, drive: &mut D) -> Result<TimingRe
         .map_err(|e| HostError::Configure(Box::new(e)))?;
     let mut host = Host::new(o);
     let period = o.period_ns.max(1);
+    for &errno in &o.rt_refused_errno {
+        ports.emit(EventKind::RtRefused, errno, 0.0);
+    }
     ports.emit(EventKind::Ready, 0, 0.0);
     let t0 = flexhil_rt::now_ns() + period;
     let end_ns = o
@@ -865,6 +871,7 @@ mod tests {
             stop: Arc::new(AtomicBool::new(false)),
             test_faults: false,
             hearing: Hearing::Anyone,
+            rt_refused_errno: Vec::new(),
         };
         let mut host = Host::new(&o);
         let mut p = HostPorts::open(&d, "faulty", false).unwrap();

@@ -125,6 +125,7 @@ pub fn prepare(
             duration_s: cli.duration,
             stop,
             hearing,
+            rt_refused_errno: guard.refused_errno(),
         },
         guard,
     ))

@@ -156,6 +156,9 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
     let mut event_peers = Peers::new(args.hearing);
     let mut silent = 0u64;
     let mut result: Result<(), HilError> = Ok(());
+    for &errno in &args.rt_refused_errno {
+        events.emit(EventKind::RtRefused, errno, 0.0);
+    }
     events.emit(EventKind::Ready, 0, 0.0);
     let t_end = args
         .duration_s

@@ -31,6 +31,9 @@ pub struct ProcessArgs {
     /// Whom the process hears: the run's processes (`--launcher-pid`), or anyone
     /// (`--standalone`); samples of any other process are counted and dropped.
     pub hearing: flexhil_wire::peers::Hearing,
+    /// The error number of each real-time setting the OS refused at start: each is told as an
+    /// `RtRefused` event before `Ready`.
+    pub rt_refused_errno: Vec<u32>,
 }
 
 /// Errors of the HIL loops: one variant per failing operation, each naming it.

@@ -293,6 +293,9 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     let mut rec = Some(rec);
     let mut stopped_recording = None;
     let t_start = Instant::now();
+    for &errno in &args.rt_refused_errno {
+        events.emit(EventKind::RtRefused, errno, 0.0);
+    }
     events.emit(EventKind::Ready, 0, 0.0);
     let t_end = args
         .duration_s

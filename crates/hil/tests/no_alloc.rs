@@ -37,6 +37,7 @@ fn driver_host_and_controller_cycles_with_ipc_do_not_allocate() {
         hearing: flexhil_wire::peers::Hearing::Run {
             launcher_pid: std::process::id(),
         },
+        rt_refused_errno: Vec::new(),
     };
     {
         let mut host = Host::new(&o);

@@ -1,7 +1,7 @@
 //! Sines, cosines and arcsines of quantities that move little from one control tick to the
 //! next (joint angles, the reference, `Ψ`'s argument): the last tick's values carried forward
-//! by the increment instead of a libm call each tick (issue 10: four `sin_cos` and an `asin`
-//! were a fifth of the RNN law's step). Each tracker falls back to the exact function when the
+//! by the increment instead of a libm call each tick (four `sin_cos` and an `asin` were a fifth
+//! of the RNN law's step). Each tracker falls back to the exact function when the
 //! increment is large, the argument is not finite, or every [`REANCHOR`] calls, so its error
 //! against libm stays at rounding level (tested: `tests/near.rs`).
 
@@ -14,7 +14,7 @@ const MAX_STEP_RAD: f64 = 1e-2;
 
 /// `(sin δ, cos δ)` from their series to `δ⁶`: truncation below 2e-18 for `|δ| ≤ 0.01` rad.
 /// The coefficients are multiplied, not divided: a division by a constant is a real `divsd`
-/// (10–20 cycles, unpipelined), and the plant calls this twice per RK4 stage (issue 10).
+/// (10–20 cycles, unpipelined), and the plant calls this twice per RK4 stage.
 #[inline]
 pub fn small_angle_sin_cos(d: f64) -> (f64, f64) {
     const S3: f64 = 1.0 / 6.0;

@@ -46,19 +46,25 @@ fn order(contact: ContactModel, fm: ForceModel) -> (f64, f64) {
 #[test]
 fn rk4_is_fourth_order_in_free_motion() {
     let (p, e1) = order(ContactModel::None, ForceModel::Physical);
-    assert!((3.5..4.6).contains(&p), "measured order {p}");
+    // docs/dynamics.md: orders 3.93–3.97 (mean 3.95), 4.9e-6 at 1 ms
+    assert!((3.9..4.0).contains(&p), "measured order {p}");
     // why a 1 ms step is the default: after 1 s of brisk free motion the largest
     // coordinate error is far below anything a sensor of the rig resolves
-    assert!(e1 < 2e-5, "error at 1 ms: {e1:e}");
+    assert!(e1 < 5.5e-6, "error at 1 ms: {e1:e}");
 }
 
 #[test]
 fn rk4_with_projection_is_fourth_order_on_the_rigid_surface() {
     for fm in [ForceModel::Paper, ForceModel::Physical] {
         let (p, e1) = order(ContactModel::Rigid, fm);
-        // at least fourth order (the projection keeps the constrained error even smaller)
-        assert!(p > 3.3, "{fm:?}: measured order {p}");
-        assert!(e1 < 1e-8, "{fm:?}: error at 1 ms: {e1:e}");
+        // docs/dynamics.md: orders 3.60–3.85 (paper), 5.3–5.9 (physical); 1.1e-10 and
+        // 4.4e-10 at 1 ms
+        let (low, max_e1) = match fm {
+            ForceModel::Paper => (3.6, 1.3e-10),
+            ForceModel::Physical => (5.5, 5e-10),
+        };
+        assert!(p > low, "{fm:?}: measured order {p}");
+        assert!(e1 < max_e1, "{fm:?}: error at 1 ms: {e1:e}");
     }
 }
 

@@ -61,7 +61,7 @@ impl Recording {
             .compression(Some(mcap::Compression::Zstd))
             // mcap's default is a zstd worker thread per physical core: on a small machine
             // they compete with the real-time loop for its cores, and every chunk hands work
-            // to them and back (issue 10: the recorder was measurable at 10 kHz)
+            // to them and back (the recorder was measurable at 10 kHz)
             .compression_threads(0)
             // zstd's level 1 ("fast"): about half level 3's time on these JSON messages, for
             // a slightly larger file

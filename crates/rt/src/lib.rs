@@ -72,6 +72,20 @@ pub struct RtGuard {
     pub refused: Vec<RtRefused>,
 }
 
+impl RtRefused {
+    /// The OS's error number (what an `RtRefused` event carries as its code), 0 if none.
+    pub fn errno(&self) -> u32 {
+        self.source.raw_os_error().unwrap_or(0).max(0) as u32
+    }
+}
+
+impl RtGuard {
+    /// The error number of each refused setting, in the order they were asked.
+    pub fn refused_errno(&self) -> Vec<u32> {
+        self.refused.iter().map(RtRefused::errno).collect()
+    }
+}
+
 fn check(rc: i32, setting: String) -> Result<(), RtRefused> {
     if rc == 0 {
         Ok(())

@@ -49,7 +49,12 @@ pub fn run(args: &ProcessArgs) -> Result<ShadowSummary, ShadowError> {
     // sensor samples waiting for their answer, and answers waiting for their sample
     let mut pending: Vec<SensorSample> = Vec::with_capacity(MAX_BUFFER);
     let mut answers: HashMap<u64, [f64; 2]> = HashMap::with_capacity(4 * MAX_BUFFER);
-    let mut version_mismatches = 0u64;
+    // the first other wire version met, told once at the end (`VersionMismatch`: its value is
+    // the peer's version, as the contract says)
+    let mut other_version: Option<u32> = None;
+    for &errno in &args.rt_refused_errno {
+        events.emit(EventKind::RtRefused, errno, 0.0);
+    }
     events.emit(EventKind::Ready, 0, 0.0);
     let t_end = args
         .duration_s
@@ -63,14 +68,14 @@ pub fn run(args: &ProcessArgs) -> Result<ShadowSummary, ShadowError> {
             if s.version == WIRE_VERSION {
                 pending.push(*s);
             } else {
-                version_mismatches += 1;
+                other_version.get_or_insert(s.version);
             }
         }
         while let Ok(Some(c)) = command.receive() {
             if c.version == WIRE_VERSION {
                 answers.entry(c.answers_seq).or_insert(c.tau_n_m);
             } else {
-                version_mismatches += 1;
+                other_version.get_or_insert(c.version);
             }
         }
         for s in pending.drain(..) {
@@ -89,8 +94,8 @@ pub fn run(args: &ProcessArgs) -> Result<ShadowSummary, ShadowError> {
         }
         std::thread::sleep(POLL);
     }
-    if version_mismatches > 0 {
-        events.emit(EventKind::VersionMismatch, 0, version_mismatches as f64);
+    if let Some(v) = other_version {
+        events.emit(EventKind::VersionMismatch, 0, f64::from(v));
     }
     events.emit(EventKind::Stopping, 0, 0.0);
     let summary = shadow.summary(args.scenario.shadow.horizon_s);

@@ -107,8 +107,8 @@ typedef struct {
     uint32_t fault_detail;          /* the drive's own error code (CiA 402 0x603F), 0 if none */
     uint64_t seq;                   /* +1 per published sample, from 0: a gap is a lost sample */
     uint64_t tick;                  /* cycle number k (t0 + k*T): skipped cycles leave gaps */
-    uint64_t t_mono_ns;             /* CLOCK_MONOTONIC of the cycle's wake (sampled then,
-                                       before the commands were taken) */
+    uint64_t t_mono_ns;             /* CLOCK_MONOTONIC of the cycle's wake, stamped before
+                                       the commands are taken and before the drive's read */
     double t_s;                     /* time since the first activation, s (0 before) */
     double theta_rad[2];            /* joint angles */
     double dtheta_rad_per_s[2];     /* joint velocities */

@@ -92,8 +92,9 @@ pub struct SensorSample {
     pub seq: u64,
     /// Tick number `k` of the clock (`t0 + k·T`): skipped ticks leave gaps here, not in `seq`.
     pub tick: u64,
-    /// CLOCK_MONOTONIC of the cycle's wake-up, when the state was sampled and before the
-    /// commands were taken, ns: a command sent before it was there in time.
+    /// CLOCK_MONOTONIC of the cycle's wake-up, ns: stamped before the commands are taken and
+    /// before the drive's `read` (which follows within the cycle's compute), so it is the
+    /// instant commands are judged by (one sent before it was on time), not the reading's own.
     pub t_mono_ns: u64,
     /// Time since the first activation, s (0 while the drive has never been active; it runs
     /// on through a fault and a re-activation).
@@ -291,9 +292,9 @@ impl EventKind {
     /// Every kind: code, name, meaning (with what `code` and `value` carry).
     pub const NAMES: [(u32, &str, &str); 16] = [
         (1, "Ready", "the process is set up and about to run its loop"),
-        (2, "Stopping", "the process is stopping; value: its exit code"),
-        (3, "DeadlineMiss", "a command was late; value: ticks of lateness"),
-        (4, "SafeAction", "the safe action was engaged; value: ticks since the last good command"),
+        (2, "Stopping", "the process is leaving its loop"),
+        (3, "DeadlineMiss", "the command for this cycle was late or missing (held or safe action); value: 1, one miss"),
+        (4, "SafeAction", "the safe action was engaged (torque off, brakes)"),
         (5, "Recovered", "commands are on time again"),
         (6, "PlantSilent", "the controller's watchdog fired; value: ms silent"),
         (7, "VersionMismatch", "a sample with another wire version arrived; value: its version"),
