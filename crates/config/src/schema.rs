@@ -2,12 +2,12 @@
 //! the `paper` force model); `config/default.toml` spells every one of them out.
 
 use flexhil_control::hybrid::{HybridGains, HybridLaw, Networks, Reference};
-use flexhil_control::rnn::{DiagonalRnn, LearningRates};
+use flexhil_control::rnn::{DiagonalRnn, LearningRates, Robustness};
 use flexhil_control::{open_loop, pd_hold::PdHold, AnyController};
 use flexhil_kinematics::TaskGeometry;
 use flexhil_plant::contact::{ContactModel, ForceModel, Surface};
 use flexhil_plant::sensors::{ChannelSpec, SensorSpec};
-use flexhil_plant::{ArmParams, BeamParams, PlantSpec};
+use flexhil_plant::{ArmParams, BeamParams, ModelLimits, PlantSpec};
 use serde::{Deserialize, Serialize};
 
 /// A whole scenario.
@@ -30,8 +30,31 @@ pub struct Scenario {
     pub timing: TimingSection,
     /// Run length.
     pub run: RunSection,
+    /// Bounds on the tracking errors: beyond them a run is a fault, not figures of merit.
+    pub limits: LimitsSection,
     /// The HIL process set: deadlines, watchdog, real-time options.
     pub hil: HilSection,
+}
+
+/// `[limits]`: the verdict of a run (offline and HIL). A run whose force or joint error goes
+/// beyond these after the settling window (from 1 s, or the end of the force ramp) has
+/// diverged: its summary names the fault and its time instead of presenting figures of merit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LimitsSection {
+    /// Largest `|f_d − f_n|`, N.
+    pub force_error_n: f64,
+    /// Largest `|e1|`, `|e2|`, rad.
+    pub joint_error_rad: f64,
+}
+
+impl Default for LimitsSection {
+    fn default() -> Self {
+        LimitsSection {
+            force_error_n: 5.0,
+            joint_error_rad: 0.05,
+        }
+    }
 }
 
 /// `[hil]`: the process set of `flexhil run`.
@@ -173,6 +196,9 @@ pub struct PlantSection {
     pub modal_damping_ratio: f64,
     /// Torque limits of motors 1 and 2, N·m.
     pub torque_limit_n_m: [f64; 2],
+    /// The beam model's range: a tip deflection beyond this fraction of `L2` is a numerical
+    /// fault (the assumed modes are a small-deflection model).
+    pub max_tip_deflection_ratio: f64,
 }
 
 impl Default for PlantSection {
@@ -191,6 +217,7 @@ impl Default for PlantSection {
             joint_friction_n_m_s_per_rad: p.joint_friction_n_m_s_per_rad,
             modal_damping_ratio: p.modal_damping_ratio,
             torque_limit_n_m: p.torque_limit_n_m,
+            max_tip_deflection_ratio: 0.5,
         }
     }
 }
@@ -235,6 +262,10 @@ pub struct ContactSection {
     pub stiffness_n_per_m: f64,
     /// Wall damping of the `compliant` model, N·s/m.
     pub damping_n_s_per_m: f64,
+    /// `rigid`: a held point farther than this from the surface is a numerical fault, m.
+    pub max_constraint_drift_m: f64,
+    /// `compliant`: a penetration deeper than this is a numerical fault, m.
+    pub max_penetration_m: f64,
 }
 
 impl Default for ContactSection {
@@ -247,6 +278,8 @@ impl Default for ContactSection {
             c_m: 1.0,
             stiffness_n_per_m: 2.0e4,
             damping_n_s_per_m: 50.0,
+            max_constraint_drift_m: 1e-6,
+            max_penetration_m: 0.05,
         }
     }
 }
@@ -265,6 +298,21 @@ pub struct SensorsSection {
     pub deflection_m: ChannelSpec,
     /// Tip force, N.
     pub force_n: ChannelSpec,
+    /// Where the joint velocities come from.
+    pub velocity_source: VelocitySource,
+    /// `angle-difference`: the window of the difference quotient, samples (1 to 64).
+    pub velocity_window_ticks: usize,
+}
+
+/// Where a drive's joint velocities come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum VelocitySource {
+    /// A velocity sensor (or the drive's own estimate), through `velocity_rad_per_s`.
+    Sensor,
+    /// The difference quotient of the reported (quantised) angles over
+    /// `velocity_window_ticks` samples, then `velocity_rad_per_s` on top.
+    AngleDifference,
 }
 
 impl Default for SensorsSection {
@@ -275,6 +323,8 @@ impl Default for SensorsSection {
             velocity_rad_per_s: ChannelSpec::default(),
             deflection_m: ChannelSpec::default(),
             force_n: ChannelSpec::default(),
+            velocity_source: VelocitySource::Sensor,
+            velocity_window_ticks: 1,
         }
     }
 }
@@ -350,6 +400,15 @@ pub struct RnnSection {
     pub input_scale: [f64; 3],
     /// Feed the desired motion rather than the measured one.
     pub desired_inputs: bool,
+    /// e-modification gain, 1/(N·m).
+    pub leakage_per_n_m: f64,
+    /// Bounds on each network's incremental gain from [position, velocity, acceleration]:
+    /// N·m/rad, N·m·s/rad, N·m·s²/rad.
+    pub max_gain: [f64; 3],
+    /// Bound on each network's output, N·m.
+    pub max_output_n_m: f64,
+    /// No learning while the learning error is within this, N·m.
+    pub dead_zone_n_m: f64,
 }
 
 impl Default for RnnSection {
@@ -363,6 +422,10 @@ impl Default for RnnSection {
             frozen: false,
             input_scale: [1.0, 10.0, 100.0],
             desired_inputs: false,
+            leakage_per_n_m: 0.0,
+            max_gain: [1e300; 3],
+            max_output_n_m: 1e300,
+            dead_zone_n_m: 0.0,
         }
     }
 }
@@ -457,6 +520,9 @@ pub struct TimingSection {
     pub control_period_s: f64,
     /// Largest RK4 substep of the plant, s (see `docs/performance.md` for why 1 ms suffices).
     pub max_step_s: f64,
+    /// Extra loop delay: the emulated drive applies each command this many ticks late
+    /// (0 to 16).
+    pub command_delay_ticks: usize,
 }
 
 impl Default for TimingSection {
@@ -464,6 +530,7 @@ impl Default for TimingSection {
         TimingSection {
             control_period_s: 1e-3,
             max_step_s: 1e-3,
+            command_delay_ticks: 0,
         }
     }
 }
@@ -524,6 +591,13 @@ impl Scenario {
                 velocity: self.sensors.velocity_rad_per_s,
                 deflection: self.sensors.deflection_m,
                 force: self.sensors.force_n,
+                velocity_window: (self.sensors.velocity_source == VelocitySource::AngleDifference)
+                    .then_some(self.sensors.velocity_window_ticks),
+            },
+            limits: ModelLimits {
+                max_tip_deflection_m: p.max_tip_deflection_ratio * p.l2_m,
+                max_constraint_drift_m: c.max_constraint_drift_m,
+                max_penetration_m: c.max_penetration_m,
             },
         }
     }
@@ -555,6 +629,7 @@ impl Scenario {
                 [0.0; 2]
             }
         };
+        arm.set_command_delay(self.timing.command_delay_ticks, hold);
         Ok((arm, hold))
     }
 
@@ -590,11 +665,25 @@ impl Scenario {
                     ki_n_m_per_rad_s: if pid { h.ki_n_m_per_rad_s } else { 0.0 },
                     ..*h
                 };
+                let robust = Robustness {
+                    leakage_per_n_m: r.leakage_per_n_m,
+                    max_gain: std::array::from_fn(|m| {
+                        if r.input_scale[m] == 0.0 {
+                            f64::INFINITY
+                        } else {
+                            r.max_gain[m] / r.input_scale[m].abs()
+                        }
+                    }),
+                    max_output_n_m: r.max_output_n_m,
+                    dead_zone_n_m: r.dead_zone_n_m,
+                };
+                let net = |seed: u64| {
+                    let mut n = DiagonalRnn::new(r.hidden_units, seed, r.init_scale);
+                    n.set_robustness(robust);
+                    n
+                };
                 let networks = (!pid).then(|| Networks {
-                    nets: [
-                        DiagonalRnn::new(r.hidden_units, r.seed, r.init_scale),
-                        DiagonalRnn::new(r.hidden_units, r.seed.wrapping_add(1), r.init_scale),
-                    ],
+                    nets: [net(r.seed), net(r.seed.wrapping_add(1))],
                     rates: LearningRates {
                         fraction: r.learning_rate_fraction,
                         cap: r.learning_rate_cap,

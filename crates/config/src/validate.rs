@@ -89,6 +89,7 @@ impl Scenario {
         )?;
         range("plant.modal_damping_ratio", p.modal_damping_ratio, 0.0, 1.0)?;
         each("plant.torque_limit_n_m", &p.torque_limit_n_m, positive)?;
+        positive("plant.max_tip_deflection_ratio", p.max_tip_deflection_ratio)?;
 
         let c = &self.contact;
         finite("contact.a", c.a)?;
@@ -105,6 +106,8 @@ impl Scenario {
             positive("contact.stiffness_n_per_m", c.stiffness_n_per_m)?;
             non_negative("contact.damping_n_s_per_m", c.damping_n_s_per_m)?;
         }
+        positive("contact.max_constraint_drift_m", c.max_constraint_drift_m)?;
+        positive("contact.max_penetration_m", c.max_penetration_m)?;
 
         let s = &self.sensors;
         for (name, ch) in [
@@ -117,11 +120,27 @@ impl Scenario {
             finite(&format!("sensors.{name}.bias"), ch.bias)?;
             non_negative(&format!("sensors.{name}.quantum"), ch.quantum)?;
         }
+        if !(1..=flexhil_plant::sensors::MAX_VELOCITY_WINDOW).contains(&s.velocity_window_ticks) {
+            return Err(bad(
+                "sensors.velocity_window_ticks",
+                s.velocity_window_ticks,
+                "allowed: 1 to 64 samples",
+            ));
+        }
 
         let t = &self.timing;
         range("timing.control_period_s", t.control_period_s, 1e-5, 0.1)?;
         range("timing.max_step_s", t.max_step_s, 1e-7, 0.01)?;
+        if t.command_delay_ticks > flexhil_plant::MAX_COMMAND_DELAY_TICKS {
+            return Err(bad(
+                "timing.command_delay_ticks",
+                t.command_delay_ticks,
+                "allowed: 0 to 16 ticks",
+            ));
+        }
         positive("run.duration_s", self.run.duration_s)?;
+        positive("limits.force_error_n", self.limits.force_error_n)?;
+        positive("limits.joint_error_rad", self.limits.joint_error_rad)?;
 
         let h = &self.hil;
         if !(1..=100_000).contains(&h.activation_ticks) {
@@ -304,6 +323,10 @@ impl Scenario {
             h.deflection_rate_gain_n_m_s_per_m,
         )?;
         non_negative(
+            "controller.hybrid.normal_damping_n_s_per_m",
+            h.normal_damping_n_s_per_m,
+        )?;
+        non_negative(
             "controller.hybrid.derivative_filter_s",
             h.derivative_filter_s,
         )?;
@@ -330,8 +353,12 @@ impl Scenario {
         }
         non_negative("controller.rnn.learning_rate_cap", n.learning_rate_cap)?;
         each("controller.rnn.input_scale", &n.input_scale, finite)?;
+        non_negative("controller.rnn.leakage_per_n_m", n.leakage_per_n_m)?;
+        each("controller.rnn.max_gain", &n.max_gain, positive)?;
+        positive("controller.rnn.max_output_n_m", n.max_output_n_m)?;
+        non_negative("controller.rnn.dead_zone_n_m", n.dead_zone_n_m)?;
         match c.kind {
-            ControllerKind::Rnn | ControllerKind::Pid => {}
+            ControllerKind::Rnn | ControllerKind::Pid => self.validate_force_loop()?,
             ControllerKind::OpenLoop => {
                 let s = &c.open_loop.schedule;
                 if s.len() > MAX_ENTRIES {
@@ -373,6 +400,34 @@ impl Scenario {
                     non_negative,
                 )?;
             }
+        }
+        Ok(())
+    }
+}
+
+impl Scenario {
+    /// Force feedback from the tip's sensor with the `physical` force model is refused: the
+    /// sensor then sits at the far end of the flexible link (non-collocated), and every force
+    /// gain tried destabilised the constrained mode (`docs/control.md`).
+    fn validate_force_loop(&self) -> Check {
+        let h = &self.controller.hybrid;
+        if self.contact.force_model != ForceModelKind::Physical || h.noncollocated_force_feedback {
+            return Ok(());
+        }
+        let allowed = "unsupported with contact.force_model = \"physical\": the tip's force \
+            sensor is at the far end of the flexible link (non-collocated) and force feedback \
+            from it destabilises the constrained mode; allowed: 0 (the feed-forward b2·f_d of \
+            config/physical.toml), or controller.hybrid.noncollocated_force_feedback = true \
+            to try it anyway";
+        if h.force_integral_per_s != 0.0 {
+            return Err(bad(
+                "controller.hybrid.force_integral_per_s",
+                h.force_integral_per_s,
+                allowed,
+            ));
+        }
+        if h.force_gain != 0.0 {
+            return Err(bad("controller.hybrid.force_gain", h.force_gain, allowed));
         }
         Ok(())
     }

@@ -115,11 +115,17 @@ pub struct HybridGains {
     pub force_integral_limit_n: f64,
     /// Tip-deflection-rate feedback on joint 1, N·m·s/m (0: off).
     pub deflection_rate_gain_n_m_s_per_m: f64,
+    /// Damping of the measured normal velocity `Ω̇ = b1·θ̇1 + b2·θ̇2` in the force row, N·s/m
+    /// (zero on a rigid surface; damps a compliant wall's contact mode).
+    pub normal_damping_n_s_per_m: f64,
     /// Time constant of the first-order filtered derivatives (acceleration, deflection rate), s.
     pub derivative_filter_s: f64,
     /// Whether the controller's geometry includes the measured tip deflection (the paper's
     /// eq. (46) `b(θ1, θ2, w_E)`; eq. (11) omits it).
     pub deflection_in_geometry: bool,
+    /// Allow force feedback (`force_gain`, `force_integral_per_s`) with the `physical` force
+    /// model, whose force sensor is non-collocated (refused otherwise: it destabilises).
+    pub noncollocated_force_feedback: bool,
     /// Torque limits the controller saturates to, N·m.
     pub torque_limit_n_m: [f64; 2],
 }
@@ -142,8 +148,10 @@ impl HybridGains {
             force_integral_per_s: 20.0,
             force_integral_limit_n: 5.0,
             deflection_rate_gain_n_m_s_per_m: 0.0,
+            normal_damping_n_s_per_m: 0.0,
             derivative_filter_s: 0.005,
             deflection_in_geometry: false,
+            noncollocated_force_feedback: false,
             torque_limit_n_m: [20.0, 20.0],
         }
     }
@@ -361,7 +369,8 @@ impl HybridLaw {
             self.int_ef = (self.int_ef + g.force_integral_per_s * e_f * dt).clamp(-lim, lim);
         }
         let eps2 = b2 * (g.force_gain * e_f + self.int_ef);
-        let mut u2 = b2 * f_d + eps2;
+        let normal_rate = local.b1 * thd[0] + local.b2 * thd[1];
+        let mut u2 = b2 * (f_d - g.normal_damping_n_s_per_m * normal_rate) + eps2;
 
         // networks: N1 on the motion row, N2 on the force row
         let mut n_out = [0.0; 2];

@@ -81,6 +81,40 @@ pub struct LearningRates {
     pub frozen: bool,
 }
 
+/// The robust modifications of the learning rule (`docs/control.md`, "Keeping the learning
+/// bounded"), in the network's own units (its inputs as scaled, its output in N·m).
+/// [`Robustness::OFF`] is the paper's rule.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Robustness {
+    /// e-modification: each step also moves `w³` toward 0 and `w¹`, `w²` toward their
+    /// initial values by `α·σ_e·|ε|` of the difference, 1/(N·m).
+    pub leakage_per_n_m: f64,
+    /// Bound on the network's incremental gain from each input,
+    /// `Σ_j |w³_j|·|w¹_mj|/(4 − |w²_j|)` (output per unit of input): `w¹`'s row `m` is scaled
+    /// back onto it after each step.
+    pub max_gain: [f64; INPUTS],
+    /// Bound on `Σ_j |w³_j|`, hence on `|O|`, N·m: `w³` is scaled back onto it.
+    pub max_output_n_m: f64,
+    /// No learning while `|ε|` is at most this, N·m.
+    pub dead_zone_n_m: f64,
+}
+
+impl Robustness {
+    /// The paper's rule: no leakage, no bounds, no dead zone.
+    pub const OFF: Robustness = Robustness {
+        leakage_per_n_m: 0.0,
+        max_gain: [f64::INFINITY; INPUTS],
+        max_output_n_m: f64::INFINITY,
+        dead_zone_n_m: 0.0,
+    };
+}
+
+impl Default for Robustness {
+    fn default() -> Self {
+        Robustness::OFF
+    }
+}
+
 /// Which instructions run the networks' per-unit arithmetic. Every kernel does the same IEEE
 /// operations on every unit in the same order (no fused multiply-add, no reassociation), so
 /// they give the same bits: the choice is speed only, and results do not depend on the machine.
@@ -145,6 +179,11 @@ pub struct DiagonalRnn {
     out: f64,
     /// `[1/(h+3), 1/h, 2/h]`, the constant factors of [`Self::rate_bounds`].
     bound_constants: [f64; 3],
+    /// The robust modifications of the rule.
+    robust: Robustness,
+    /// The weights `w¹`, `w²` the network started from (the e-modification's anchor).
+    w1_init: [[f64; MAX_HIDDEN]; INPUTS],
+    w2_init: [f64; MAX_HIDDEN],
 }
 
 #[inline(always)]
@@ -208,6 +247,9 @@ impl DiagonalRnn {
                 let h = h as f64;
                 [1.0 / (h + 3.0), 1.0 / h, 2.0 / h]
             },
+            robust: Robustness::OFF,
+            w1_init: [[0.0; MAX_HIDDEN]; INPUTS],
+            w2_init: [0.0; MAX_HIDDEN],
         };
         // unit by unit, as the seeds have always been drawn
         for j in 0..h {
@@ -216,8 +258,35 @@ impl DiagonalRnn {
             }
             n.w2[j] = rng.gen_range(-0.5..=0.5);
         }
+        n.w1_init = n.w1;
+        n.w2_init = n.w2;
         n.reset_state();
         n
+    }
+
+    /// Use the robust modifications `r` of the learning rule ([`Robustness::OFF`]: the paper's).
+    pub fn set_robustness(&mut self, r: Robustness) {
+        self.robust = r;
+    }
+
+    /// The robust modifications in use.
+    pub fn robustness(&self) -> Robustness {
+        self.robust
+    }
+
+    /// The network's bound on its incremental gain from each input,
+    /// `Σ_j |w³_j|·|w¹_mj|/(4 − |w²_j|)`: a change `Δx_m` held for any time moves the output
+    /// by at most this times `|Δx_m|` (σ' ≤ 1/4, and the recurrence amplifies by at most
+    /// `1/(1 − |w²|/4)`).
+    pub fn input_gains(&self) -> [f64; INPUTS] {
+        let mut g = [0.0; INPUTS];
+        for j in 0..self.h {
+            let r = self.w3[j].abs() / (4.0 - self.w2[j].abs());
+            for (m, gm) in g.iter_mut().enumerate() {
+                *gm += r * self.w1[m][j].abs();
+            }
+        }
+        g
     }
 
     /// Hidden units.
@@ -358,38 +427,66 @@ impl DiagonalRnn {
     #[inline]
     pub fn learn(&mut self, eps: f64, cfg: &LearningRates) -> [f64; 3] {
         let alpha = self.rates(cfg);
-        if !eps.is_finite() || cfg.frozen {
+        if !eps.is_finite() || cfg.frozen || eps.abs() <= self.robust.dead_zone_n_m {
             return alpha;
         }
         let steps = [alpha[0] * eps, alpha[1] * eps, alpha[2] * eps];
+        let leak = self.robust.leakage_per_n_m * eps.abs();
+        let leaks = [alpha[0] * leak, alpha[1] * leak, alpha[2] * leak];
         match self.kernel {
             // SAFETY: as in `forward`
             #[cfg(target_arch = "x86_64")]
-            Kernel::Avx2 => unsafe { self.learn_avx2(steps) },
-            _ => self.learn_units(steps),
+            Kernel::Avx2 => unsafe { self.learn_avx2(steps, leaks) },
+            _ => self.learn_units(steps, leaks),
         }
+        self.project();
         alpha
+    }
+
+    /// Scale `w¹`'s rows and `w³` back onto the bounds of [`Robustness`] (nothing changes
+    /// while the weights are inside them).
+    #[inline]
+    fn project(&mut self) {
+        let r = self.robust;
+        let g = self.input_gains();
+        for (m, &gm) in g.iter().enumerate() {
+            if gm > r.max_gain[m] {
+                let k = r.max_gain[m] / gm;
+                for w in &mut self.w1[m][..self.h] {
+                    *w *= k;
+                }
+            }
+        }
+        let s: f64 = self.w3[..self.h].iter().map(|w| w.abs()).sum();
+        if s > r.max_output_n_m {
+            let k = r.max_output_n_m / s;
+            for w in &mut self.w3[..self.h] {
+                *w *= k;
+            }
+        }
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn learn_avx2(&mut self, steps: [f64; 3]) {
-        self.learn_units(steps)
+    fn learn_avx2(&mut self, steps: [f64; 3], leaks: [f64; 3]) {
+        self.learn_units(steps, leaks)
     }
 
-    /// `steps[l] = α_l·ε`.
+    /// `steps[l] = α_l·ε`, `leaks[l] = α_l·σ_e·|ε|`.
     #[inline(always)]
-    fn learn_units(&mut self, [s1, s2, s3]: [f64; 3]) {
+    fn learn_units(&mut self, [s1, s2, s3]: [f64; 3], [l1, l2, l3]: [f64; 3]) {
         let n = self.padded();
         for j in 0..n {
             // all gradients at the current weights (eqs. (34), (35), (43)), then the update
             let w3 = self.w3[j];
             let g2 = w3 * self.delta[j];
-            self.w3[j] = w3 + s3 * self.hidden[j];
+            self.w3[j] = w3 + s3 * self.hidden[j] - l3 * w3;
             // keep the recurrence contracting (Theorem 1's |w²| < 1)
-            self.w2[j] = (self.w2[j] + s2 * g2).clamp(-0.99, 0.99);
+            let w2 = self.w2[j];
+            self.w2[j] = (w2 + s2 * g2 - l2 * (w2 - self.w2_init[j])).clamp(-0.99, 0.99);
             for m in 0..INPUTS {
-                self.w1[m][j] += s1 * (w3 * self.beta[m][j]);
+                let w1 = self.w1[m][j];
+                self.w1[m][j] = w1 + s1 * (w3 * self.beta[m][j]) - l1 * (w1 - self.w1_init[m][j]);
             }
         }
         // the padding units stay silent

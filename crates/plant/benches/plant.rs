@@ -14,6 +14,7 @@ fn spec(contact: ContactModel, force_model: ForceModel) -> PlantSpec {
         force_model,
         max_step_s: 1e-3,
         sensors: SensorSpec::default(),
+        limits: flexhil_plant::ModelLimits::NONE,
     }
 }
 

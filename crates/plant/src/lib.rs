@@ -19,7 +19,7 @@ pub mod sensors;
 use contact::{ContactGeometry, ContactModel, ForceModel, Surface};
 use flexhil_signals::Measurement;
 use modes::BeamModes;
-pub use plant::Plant;
+pub use plant::{ModelLimits, Plant, PlantFault};
 use sensors::{SensorSpec, Sensors};
 
 /// Sines and cosines of `θ1`, `θ2` and `φ = θ1 + θ2`, computed once per evaluation.
@@ -152,6 +152,8 @@ pub struct PlantSpec {
     pub max_step_s: f64,
     /// Sensor imperfections.
     pub sensors: SensorSpec,
+    /// Where the model holds: beyond these the plant flags a numerical fault.
+    pub limits: ModelLimits,
 }
 
 impl PlantSpec {
@@ -281,6 +283,12 @@ impl AnyPlant {
         dispatch!(self, p => p.substep_bound_s())
     }
 
+    /// See [`Plant::fault`].
+    #[inline]
+    pub fn fault(&self) -> Option<(f64, PlantFault)> {
+        dispatch!(self, p => p.fault())
+    }
+
     /// See [`Plant::advance`].
     #[inline]
     pub fn advance(&mut self, dt_s: f64, tau_n_m: [f64; 2]) -> u32 {
@@ -333,6 +341,9 @@ impl AnyPlant {
     }
 }
 
+/// The longest transport delay of commands an [`Arm`] emulates, control ticks.
+pub const MAX_COMMAND_DELAY_TICKS: usize = 16;
+
 /// The emulated arm as a driver sees it: the plant, its sensors and the status it reports.
 #[derive(Debug, Clone)]
 pub struct Arm {
@@ -342,6 +353,10 @@ pub struct Arm {
     pub modes: BeamModes,
     sensors: Sensors,
     status: u32,
+    /// Commands in transit (a delay line of `delay_ticks` entries), N·m.
+    in_transit: [[f64; 2]; MAX_COMMAND_DELAY_TICKS],
+    delay_ticks: usize,
+    next: usize,
 }
 
 impl Arm {
@@ -353,13 +368,32 @@ impl Arm {
             modes,
             sensors: Sensors::new(spec.sensors),
             status: 0,
+            in_transit: [[0.0; 2]; MAX_COMMAND_DELAY_TICKS],
+            delay_ticks: 0,
+            next: 0,
         })
     }
 
-    /// Apply `tau_n_m` for `dt_s`; see [`Plant::advance`].
+    /// Apply each command `ticks` steps after it was given (a drive or bus that is that many
+    /// cycles late, at most [`MAX_COMMAND_DELAY_TICKS`]); until then `initial_n_m` acts.
+    pub fn set_command_delay(&mut self, ticks: usize, initial_n_m: [f64; 2]) {
+        self.delay_ticks = ticks.min(MAX_COMMAND_DELAY_TICKS);
+        self.in_transit = [initial_n_m; MAX_COMMAND_DELAY_TICKS];
+        self.next = 0;
+    }
+
+    /// Apply `tau_n_m` (or, with a command delay, the command given that many steps ago) for
+    /// `dt_s`; see [`Plant::advance`].
     #[inline]
     pub fn step(&mut self, dt_s: f64, tau_n_m: [f64; 2]) {
-        self.status = self.plant.advance(dt_s, tau_n_m);
+        let tau = if self.delay_ticks == 0 {
+            tau_n_m
+        } else {
+            let k = self.next;
+            self.next = if k + 1 == self.delay_ticks { 0 } else { k + 1 };
+            std::mem::replace(&mut self.in_transit[k], tau_n_m)
+        };
+        self.status = self.plant.advance(dt_s, tau);
     }
 
     /// What the sensors report now.

@@ -12,6 +12,88 @@ use flexhil_signals::status;
 /// The largest `ω·h` of an RK4 substep (see [`Plant::new`]).
 pub const MAX_OMEGA_H: f64 = 1.0;
 
+/// Where the model stops describing a real arm (`docs/plant-model.md`, "Where the model
+/// holds"): a state beyond any of these is flagged as a numerical fault.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModelLimits {
+    /// Largest `|w_E|`, m: the assumed-modes beam is a small-deflection model.
+    pub max_tip_deflection_m: f64,
+    /// Largest `|Ω|` of the held point on a rigid surface, m (the projection keeps it below
+    /// 1e-13 m: beyond this the constraint is lost).
+    pub max_constraint_drift_m: f64,
+    /// Deepest penetration `Ω` into a compliant wall, m.
+    pub max_penetration_m: f64,
+}
+
+impl ModelLimits {
+    /// No limits (tests of the equations themselves).
+    pub const NONE: ModelLimits = ModelLimits {
+        max_tip_deflection_m: f64::INFINITY,
+        max_constraint_drift_m: f64::INFINITY,
+        max_penetration_m: f64::INFINITY,
+    };
+}
+
+impl Default for ModelLimits {
+    fn default() -> Self {
+        ModelLimits::NONE
+    }
+}
+
+/// Why the plant flagged a numerical fault.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PlantFault {
+    /// The state went non-finite (or the mass matrix singular): the last good state is held.
+    NonFinite,
+    /// `|w_E|` beyond [`ModelLimits::max_tip_deflection_m`].
+    TipDeflection {
+        /// `w_E`, m.
+        value_m: f64,
+        /// The limit, m.
+        limit_m: f64,
+    },
+    /// `|Ω|` beyond [`ModelLimits::max_constraint_drift_m`] on a rigid surface.
+    ConstraintDrift {
+        /// `Ω`, m.
+        value_m: f64,
+        /// The limit, m.
+        limit_m: f64,
+    },
+    /// Penetration beyond [`ModelLimits::max_penetration_m`] into a compliant wall.
+    Penetration {
+        /// `Ω`, m.
+        value_m: f64,
+        /// The limit, m.
+        limit_m: f64,
+    },
+}
+
+impl std::fmt::Display for PlantFault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            PlantFault::NonFinite => write!(
+                f,
+                "the plant's state went non-finite (it held its last good state)"
+            ),
+            PlantFault::TipDeflection { value_m, limit_m } => write!(
+                f,
+                "the tip deflection reached {value_m:.3e} m, beyond the beam model's \
+                 small-deflection range of {limit_m:.3e} m"
+            ),
+            PlantFault::ConstraintDrift { value_m, limit_m } => write!(
+                f,
+                "the tip left the rigid surface by {value_m:.3e} m (constraint drift beyond \
+                 {limit_m:.1e} m)"
+            ),
+            PlantFault::Penetration { value_m, limit_m } => write!(
+                f,
+                "the tip penetrated the wall by {value_m:.3e} m, beyond the wall model's \
+                 {limit_m:.3e} m"
+            ),
+        }
+    }
+}
+
 /// The arm with `N − 2` flexible modes: constants, contact and the true state.
 #[derive(Debug, Clone)]
 pub struct Plant<const N: usize> {
@@ -39,6 +121,9 @@ pub struct Plant<const N: usize> {
     /// from step to step like the RK4 stages' and re-anchored every
     /// [`flexhil_kinematics::near::REANCHOR`] steps, so their rounding stays at ~1e-15.
     trig_age: u32,
+    limits: ModelLimits,
+    /// The first numerical fault and its time, s.
+    fault: Option<(f64, PlantFault)>,
 }
 
 /// The state-dependent part of the accelerations at one state: `z̈ = a0 + u·τ − y·f_n`.
@@ -60,6 +145,8 @@ struct Affine<const N: usize> {
     jd: f64,
     /// The compliant wall's force.
     f_wall: f64,
+    /// `Ω` of the held point (0 without contact).
+    omega_m: f64,
     rigid: bool,
 }
 
@@ -105,6 +192,8 @@ impl<const N: usize> Plant<N> {
             f_n: 0.0,
             cached: None,
             trig_age: 0,
+            limits: spec.limits,
+            fault: None,
         };
         // RK4 is stable for ω·h < 2√2 on an undamped mode; ω·h ≤ 1 keeps the highest mode's
         // phase error per step below 1/120 rad and the convergence test's 4th order intact.
@@ -180,20 +269,19 @@ impl<const N: usize> Plant<N> {
         q[0] += tau[0];
         q[1] += tau[1];
         let zdd_free = chol.solve(&q);
-        let f_n = match self.contact {
-            ContactModel::None => return zdd_free,
-            ContactModel::Rigid => {
-                let c = self.geometry.eval_trig(z, zd, &trig);
-                let y = chol.solve(&c.grad);
-                return zdd_free - y * ((c.grad.dot(&zdd_free) + c.grad_dot_zd) / c.grad.dot(&y));
-            }
-            ContactModel::Compliant { .. } => self.wall_force(z, zd, &trig),
-        };
+        if self.contact == ContactModel::None {
+            return zdd_free;
+        }
+        let c = self.geometry.eval_trig(z, zd, &trig);
+        if self.contact == ContactModel::Rigid {
+            let y = chol.solve(&c.grad);
+            return zdd_free - y * ((c.grad.dot(&zdd_free) + c.grad_dot_zd) / c.grad.dot(&y));
+        }
+        let f_n = self.wall_force_of(&c, zd);
         if f_n == 0.0 {
             return zdd_free;
         }
-        let grad = self.geometry.eval_trig(z, zd, &trig).grad;
-        zdd_free - chol.solve(&grad) * f_n
+        zdd_free - chol.solve(&c.grad) * f_n
     }
 
     /// `−h − K·z − D·ż` (stiffness and damping are diagonal: the modes are orthogonal).
@@ -209,9 +297,10 @@ impl<const N: usize> Plant<N> {
             - self.damping.component_mul(zd)
     }
 
-    /// The compliant wall's `f_n = max(0, k·Ω + d·Ω̇)` while penetrating, else 0.
+    /// The compliant wall's `f_n = max(0, k·Ω + d·Ω̇)` while penetrating, else 0, at an
+    /// evaluated constraint.
     #[inline]
-    fn wall_force(&self, z: &SVector<f64, N>, zd: &SVector<f64, N>, t: &Trig) -> f64 {
+    fn wall_force_of(&self, c: &ConstraintEval<N>, zd: &SVector<f64, N>) -> f64 {
         let ContactModel::Compliant {
             stiffness_n_per_m,
             damping_n_s_per_m,
@@ -219,7 +308,6 @@ impl<const N: usize> Plant<N> {
         else {
             return 0.0;
         };
-        let c = self.geometry.eval_trig(z, zd, t);
         if c.omega_m > 0.0 {
             (stiffness_n_per_m * c.omega_m + damping_n_s_per_m * c.grad.dot(zd)).max(0.0)
         } else {
@@ -251,6 +339,7 @@ impl<const N: usize> Plant<N> {
             jy: 1.0,
             jd: 0.0,
             f_wall: 0.0,
+            omega_m: 0.0,
             rigid: false,
         };
         match self.contact {
@@ -261,12 +350,15 @@ impl<const N: usize> Plant<N> {
                 out.jy = c.grad.dot(&out.y);
                 out.jd = c.grad_dot_zd;
                 out.grad = c.grad;
+                out.omega_m = c.omega_m;
                 out.rigid = true;
             }
             ContactModel::Compliant { .. } => {
-                out.f_wall = self.wall_force(z, zd, &trig);
+                let c = self.geometry.eval_trig(z, zd, &trig);
+                out.f_wall = self.wall_force_of(&c, zd);
+                out.omega_m = c.omega_m;
                 if out.f_wall > 0.0 {
-                    out.y = chol.solve(&self.geometry.eval_trig(z, zd, &trig).grad);
+                    out.y = chol.solve(&c.grad);
                 }
             }
         }
@@ -380,6 +472,10 @@ impl<const N: usize> Plant<N> {
             Some(a) if ok && a.at(tau).1.is_finite() => {
                 self.f_n = a.at(tau).1;
                 self.cached = Some(a);
+                if let Some(f) = self.out_of_range(a.omega_m) {
+                    flags |= status::NUMERICAL_FAULT;
+                    self.fault.get_or_insert((self.t_s, f));
+                }
             }
             _ => {
                 // Hold the last good state: the emulator must never feed NaN downstream.
@@ -387,12 +483,47 @@ impl<const N: usize> Plant<N> {
                 self.zd = zd0;
                 self.refresh_force();
                 flags |= status::NUMERICAL_FAULT;
+                self.fault.get_or_insert((self.t_s, PlantFault::NonFinite));
             }
         }
         if self.f_n < 0.0 {
             flags |= status::CONTACT_PULLING;
         }
         flags
+    }
+
+    /// The state's first excursion beyond [`ModelLimits`], if any (`omega_m`: `Ω` now).
+    #[inline]
+    fn out_of_range(&self, omega_m: f64) -> Option<PlantFault> {
+        let l = &self.limits;
+        let w = self.z.rows(2, N - 2).sum();
+        if w.abs() > l.max_tip_deflection_m {
+            return Some(PlantFault::TipDeflection {
+                value_m: w,
+                limit_m: l.max_tip_deflection_m,
+            });
+        }
+        match self.contact {
+            ContactModel::Rigid if omega_m.abs() > l.max_constraint_drift_m => {
+                Some(PlantFault::ConstraintDrift {
+                    value_m: omega_m,
+                    limit_m: l.max_constraint_drift_m,
+                })
+            }
+            ContactModel::Compliant { .. } if omega_m > l.max_penetration_m => {
+                Some(PlantFault::Penetration {
+                    value_m: omega_m,
+                    limit_m: l.max_penetration_m,
+                })
+            }
+            _ => None,
+        }
+    }
+
+    /// The first numerical fault of the run and its time, s (`None`: the state stayed finite
+    /// and within [`ModelLimits`]).
+    pub fn fault(&self) -> Option<(f64, PlantFault)> {
+        self.fault
     }
 
     /// Set the full state; `z` and `zd` must have `N` entries. Resets time to `t_s`.

@@ -19,6 +19,7 @@ pub fn spec(modes: usize, contact: ContactModel, force_model: ForceModel) -> Pla
         force_model,
         max_step_s: 1.25e-4,
         sensors: SensorSpec::default(),
+        limits: flexhil_plant::ModelLimits::NONE,
     }
 }
 
