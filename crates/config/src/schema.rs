@@ -1,7 +1,7 @@
 //! The scenario schema. Defaults are the paper's set-up (Table I, `X + Y = 1`, rigid contact,
 //! the `paper` force model); `config/default.toml` spells every one of them out.
 
-use flexhil_control::hybrid::{HybridGains, HybridLaw, Networks, Reference};
+use flexhil_control::hybrid::{HybridGains, HybridLaw, Networks, Normalisation, Reference};
 use flexhil_control::rnn::{DiagonalRnn, LearningRates, Robustness};
 use flexhil_control::{open_loop, pd_hold::PdHold, AnyController};
 use flexhil_kinematics::TaskGeometry;
@@ -400,15 +400,20 @@ pub struct RnnSection {
     pub input_scale: [f64; 3],
     /// Feed the desired motion rather than the measured one.
     pub desired_inputs: bool,
-    /// e-modification gain, 1/(N·m).
-    pub leakage_per_n_m: f64,
-    /// Bounds on each network's incremental gain from [position, velocity, acceleration]:
-    /// N·m/rad, N·m·s/rad, N·m·s²/rad.
-    pub max_gain: [f64; 3],
+    /// Bounds on each network's incremental gain (N1, N2) from its [position, velocity,
+    /// acceleration] inputs: N·m/rad, N·m·s/rad, N·m·s²/rad (`docs/control.md`).
+    pub max_gain: [[f64; 3]; 2],
     /// Bound on each network's output, N·m.
     pub max_output_n_m: f64,
-    /// No learning while the learning error is within this, N·m.
-    pub dead_zone_n_m: f64,
+    /// Dynamic normalisation of the learning rates: for each network, the RMS of its learning
+    /// error's fast part at which its rates are halved, N·m.
+    pub normalising_torque_n_m: [f64; 2],
+    /// The high-pass that takes the learning errors' fast part, time constant, s.
+    pub normalising_highpass_s: f64,
+    /// The averaging time of the fast part's power, s.
+    pub normalising_window_s: f64,
+    /// The smallest factor each network's rates are divided down to.
+    pub normalising_floor: [f64; 2],
 }
 
 impl Default for RnnSection {
@@ -422,10 +427,12 @@ impl Default for RnnSection {
             frozen: false,
             input_scale: [1.0, 10.0, 100.0],
             desired_inputs: false,
-            leakage_per_n_m: 0.0,
-            max_gain: [1e300; 3],
-            max_output_n_m: 1e300,
-            dead_zone_n_m: 0.0,
+            max_gain: [[1.0, 0.01, 0.003], [1.0, 0.01, 0.001]],
+            max_output_n_m: 2.0,
+            normalising_torque_n_m: [3e-3, 1e-2],
+            normalising_highpass_s: 0.2,
+            normalising_window_s: 0.1,
+            normalising_floor: [0.04, 0.0],
         }
     }
 }
@@ -665,25 +672,24 @@ impl Scenario {
                     ki_n_m_per_rad_s: if pid { h.ki_n_m_per_rad_s } else { 0.0 },
                     ..*h
                 };
-                let robust = Robustness {
-                    leakage_per_n_m: r.leakage_per_n_m,
+                let robust = |i: usize| Robustness {
                     max_gain: std::array::from_fn(|m| {
                         if r.input_scale[m] == 0.0 {
                             f64::INFINITY
                         } else {
-                            r.max_gain[m] / r.input_scale[m].abs()
+                            r.max_gain[i][m] / r.input_scale[m].abs()
                         }
                     }),
                     max_output_n_m: r.max_output_n_m,
-                    dead_zone_n_m: r.dead_zone_n_m,
                 };
-                let net = |seed: u64| {
+                let net = |i: usize| {
+                    let seed = r.seed.wrapping_add(i as u64);
                     let mut n = DiagonalRnn::new(r.hidden_units, seed, r.init_scale);
-                    n.set_robustness(robust);
+                    n.set_robustness(robust(i));
                     n
                 };
                 let networks = (!pid).then(|| Networks {
-                    nets: [net(r.seed), net(r.seed.wrapping_add(1))],
+                    nets: [net(0), net(1)],
                     rates: LearningRates {
                         fraction: r.learning_rate_fraction,
                         cap: r.learning_rate_cap,
@@ -691,6 +697,12 @@ impl Scenario {
                     },
                     input_scale: r.input_scale,
                     desired_inputs: r.desired_inputs,
+                    normalisation: Normalisation {
+                        torque_n_m: r.normalising_torque_n_m,
+                        highpass_s: r.normalising_highpass_s,
+                        window_s: r.normalising_window_s,
+                        floor: r.normalising_floor,
+                    },
                 });
                 AnyController::Hybrid(HybridLaw::new(
                     self.task(),

@@ -353,10 +353,25 @@ impl Scenario {
         }
         non_negative("controller.rnn.learning_rate_cap", n.learning_rate_cap)?;
         each("controller.rnn.input_scale", &n.input_scale, finite)?;
-        non_negative("controller.rnn.leakage_per_n_m", n.leakage_per_n_m)?;
-        each("controller.rnn.max_gain", &n.max_gain, positive)?;
+        each("controller.rnn.max_gain", &n.max_gain[0], positive)?;
+        each("controller.rnn.max_gain", &n.max_gain[1], positive)?;
         positive("controller.rnn.max_output_n_m", n.max_output_n_m)?;
-        non_negative("controller.rnn.dead_zone_n_m", n.dead_zone_n_m)?;
+        each(
+            "controller.rnn.normalising_torque_n_m",
+            &n.normalising_torque_n_m,
+            positive,
+        )?;
+        positive(
+            "controller.rnn.normalising_highpass_s",
+            n.normalising_highpass_s,
+        )?;
+        positive(
+            "controller.rnn.normalising_window_s",
+            n.normalising_window_s,
+        )?;
+        for f in n.normalising_floor {
+            range("controller.rnn.normalising_floor", f, 0.0, 1.0)?;
+        }
         match c.kind {
             ControllerKind::Rnn | ControllerKind::Pid => self.validate_force_loop()?,
             ControllerKind::OpenLoop => {

@@ -29,6 +29,7 @@ fn physical_toml_differs_only_in_the_force_model_and_its_force_loop() {
     d.initial.static_force_n = 1.0;
     d.controller.hybrid.force_integral_per_s = 0.0;
     d.controller.hybrid.deflection_in_geometry = true;
+    d.controller.hybrid.normal_damping_n_s_per_m = 0.0;
     assert_eq!(s, d);
 }
 

@@ -148,13 +148,42 @@ impl HybridGains {
             force_integral_per_s: 20.0,
             force_integral_limit_n: 5.0,
             deflection_rate_gain_n_m_s_per_m: 0.0,
-            normal_damping_n_s_per_m: 0.0,
+            normal_damping_n_s_per_m: 50.0,
             derivative_filter_s: 0.005,
             deflection_in_geometry: false,
             noncollocated_force_feedback: false,
             torque_limit_n_m: [20.0, 20.0],
         }
     }
+}
+
+/// The dynamic normalisation of the learning rates (`docs/control.md`, "Keeping the learning
+/// bounded"): every rate is divided by `m² = 1 + P/τ0²`, where `P` is the running power of
+/// the learning errors' fast part (what a high-pass of time constant `highpass_s` lets
+/// through, averaged over `window_s`). Noise, a ringing mode or a loop near its margin all
+/// show there; the slow, repeatable part of the feedback torque, which the networks are
+/// there to learn, does not.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Normalisation {
+    /// `τ0` of each network: its learning error's fast RMS at which its rates are halved,
+    /// N·m (infinite: off).
+    pub torque_n_m: [f64; 2],
+    /// Time constant of the high-pass that takes the fast part, s.
+    pub highpass_s: f64,
+    /// Averaging time of its power, s.
+    pub window_s: f64,
+    /// The smallest factor each network's rates are divided down to.
+    pub floor: [f64; 2],
+}
+
+impl Normalisation {
+    /// No normalisation (the paper's rates).
+    pub const OFF: Normalisation = Normalisation {
+        torque_n_m: [f64::INFINITY; 2],
+        highpass_s: 0.2,
+        window_s: 1.0,
+        floor: [0.0; 2],
+    };
 }
 
 /// The network part of the `rnn` law.
@@ -169,6 +198,8 @@ pub struct Networks {
     /// Feed the networks the desired motion instead of the measured (option of the paper's
     /// scheme; joint 2's desired motion is `Ψ(ν1d)`).
     pub desired_inputs: bool,
+    /// The dynamic normalisation of the learning rates.
+    pub normalisation: Normalisation,
 }
 
 impl Networks {
@@ -183,6 +214,7 @@ impl Networks {
             rates,
             input_scale: [1.0, 10.0, 100.0],
             desired_inputs: false,
+            normalisation: Normalisation::OFF,
         }
     }
 }
@@ -206,6 +238,10 @@ pub struct HybridLaw {
     w_rate_m_per_s: f64,
     int_e1: f64,
     int_ef: f64,
+    /// The learning errors' slow parts (low-passed), N·m.
+    eps_slow: [f64; 2],
+    /// Running power of their fast parts, N²·m².
+    eps_fast_power: [f64; 2],
     /// The step's trigonometry, carried from tick to tick (`flexhil_kinematics::near`): the
     /// reference's phase, `θ1`, `φ = θ1 + θ2`, `ν1d`, and `Ψ(ν1d)`'s arcsine.
     trig: [NearSinCos; 4],
@@ -237,6 +273,8 @@ impl HybridLaw {
             w_rate_m_per_s: 0.0,
             int_e1: 0.0,
             int_ef: 0.0,
+            eps_slow: [0.0; 2],
+            eps_fast_power: [0.0; 2],
             trig: [NearSinCos::new(); 4],
             asin_psi: NearAsin::new(),
             telemetry: Telemetry::default(),
@@ -250,6 +288,8 @@ impl HybridLaw {
         self.w_rate_m_per_s = 0.0;
         self.int_e1 = 0.0;
         self.int_ef = 0.0;
+        self.eps_slow = [0.0; 2];
+        self.eps_fast_power = [0.0; 2];
         self.trig = [NearSinCos::new(); 4];
         self.asin_psi = NearAsin::new();
         if let Some(n) = &mut self.networks {
@@ -391,6 +431,18 @@ impl HybridLaw {
                     [th[1], thd[1], self.accel[1]],
                 ]
             };
+            let eps = [eps1, eps2];
+            let scale = if applied {
+                normalised_rate(
+                    &n.normalisation,
+                    eps,
+                    dt,
+                    &mut self.eps_slow,
+                    &mut self.eps_fast_power,
+                )
+            } else {
+                [1.0; 2]
+            };
             for i in 0..2 {
                 let x = [
                     xs[i][0] * n.input_scale[0],
@@ -399,7 +451,7 @@ impl HybridLaw {
                 ];
                 n_out[i] = n.nets[i].forward(x);
                 alpha[i] = if applied {
-                    n.nets[i].learn(if i == 0 { eps1 } else { eps2 }, &n.rates)
+                    n.nets[i].learn_scaled(eps[i], &n.rates, scale[i])
                 } else {
                     n.nets[i].rates(&n.rates)
                 };
@@ -433,6 +485,33 @@ impl HybridLaw {
         };
         TorqueCommand { tau_n_m: tau }
     }
+}
+
+/// Each network's `1/m²` of [`Normalisation`] after this step's learning errors `eps`
+/// (updating the slow parts and the fast parts' powers).
+#[inline]
+fn normalised_rate(
+    c: &Normalisation,
+    eps: [f64; 2],
+    dt: f64,
+    slow: &mut [f64; 2],
+    power: &mut [f64; 2],
+) -> [f64; 2] {
+    let k_hp = dt / (c.highpass_s + dt);
+    let k_w = dt / (c.window_s + dt);
+    let mut out = [1.0; 2];
+    for i in 0..2 {
+        let t0 = c.torque_n_m[i];
+        if t0 == f64::INFINITY {
+            continue;
+        }
+        let e = finite(eps[i]);
+        slow[i] += (e - slow[i]) * k_hp;
+        let f = e - slow[i];
+        power[i] += (f * f - power[i]) * k_w;
+        out[i] = (1.0 / (1.0 + power[i] / (t0 * t0))).max(c.floor[i]);
+    }
+    out
 }
 
 #[inline]

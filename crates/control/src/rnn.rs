@@ -81,31 +81,24 @@ pub struct LearningRates {
     pub frozen: bool,
 }
 
-/// The robust modifications of the learning rule (`docs/control.md`, "Keeping the learning
-/// bounded"), in the network's own units (its inputs as scaled, its output in N·m).
-/// [`Robustness::OFF`] is the paper's rule.
+/// The bounds the learning keeps the weights within (`docs/control.md`, "Keeping the learning
+/// bounded"), in the network's own units (its inputs as scaled, its output in N·m): after
+/// each step the weights are scaled back onto them. [`Robustness::OFF`] is the paper's rule.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Robustness {
-    /// e-modification: each step also moves `w³` toward 0 and `w¹`, `w²` toward their
-    /// initial values by `α·σ_e·|ε|` of the difference, 1/(N·m).
-    pub leakage_per_n_m: f64,
     /// Bound on the network's incremental gain from each input,
-    /// `Σ_j |w³_j|·|w¹_mj|/(4 − |w²_j|)` (output per unit of input): `w¹`'s row `m` is scaled
-    /// back onto it after each step.
+    /// `Σ_j |w³_j|·|w¹_mj|/(4 − |w²_j|)` (output per unit of input): `w¹`'s row `m` is
+    /// scaled back onto it.
     pub max_gain: [f64; INPUTS],
     /// Bound on `Σ_j |w³_j|`, hence on `|O|`, N·m: `w³` is scaled back onto it.
     pub max_output_n_m: f64,
-    /// No learning while `|ε|` is at most this, N·m.
-    pub dead_zone_n_m: f64,
 }
 
 impl Robustness {
-    /// The paper's rule: no leakage, no bounds, no dead zone.
+    /// The paper's rule: no bounds.
     pub const OFF: Robustness = Robustness {
-        leakage_per_n_m: 0.0,
         max_gain: [f64::INFINITY; INPUTS],
         max_output_n_m: f64::INFINITY,
-        dead_zone_n_m: 0.0,
     };
 }
 
@@ -179,11 +172,8 @@ pub struct DiagonalRnn {
     out: f64,
     /// `[1/(h+3), 1/h, 2/h]`, the constant factors of [`Self::rate_bounds`].
     bound_constants: [f64; 3],
-    /// The robust modifications of the rule.
+    /// The bounds of the weights.
     robust: Robustness,
-    /// The weights `w¹`, `w²` the network started from (the e-modification's anchor).
-    w1_init: [[f64; MAX_HIDDEN]; INPUTS],
-    w2_init: [f64; MAX_HIDDEN],
 }
 
 #[inline(always)]
@@ -248,8 +238,6 @@ impl DiagonalRnn {
                 [1.0 / (h + 3.0), 1.0 / h, 2.0 / h]
             },
             robust: Robustness::OFF,
-            w1_init: [[0.0; MAX_HIDDEN]; INPUTS],
-            w2_init: [0.0; MAX_HIDDEN],
         };
         // unit by unit, as the seeds have always been drawn
         for j in 0..h {
@@ -258,18 +246,16 @@ impl DiagonalRnn {
             }
             n.w2[j] = rng.gen_range(-0.5..=0.5);
         }
-        n.w1_init = n.w1;
-        n.w2_init = n.w2;
         n.reset_state();
         n
     }
 
-    /// Use the robust modifications `r` of the learning rule ([`Robustness::OFF`]: the paper's).
+    /// Keep the weights within `r` ([`Robustness::OFF`]: the paper's rule).
     pub fn set_robustness(&mut self, r: Robustness) {
         self.robust = r;
     }
 
-    /// The robust modifications in use.
+    /// The bounds in use.
     pub fn robustness(&self) -> Robustness {
         self.robust
     }
@@ -426,18 +412,24 @@ impl DiagonalRnn {
     /// A non-finite `ε` is ignored.
     #[inline]
     pub fn learn(&mut self, eps: f64, cfg: &LearningRates) -> [f64; 3] {
-        let alpha = self.rates(cfg);
-        if !eps.is_finite() || cfg.frozen || eps.abs() <= self.robust.dead_zone_n_m {
+        self.learn_scaled(eps, cfg, 1.0)
+    }
+
+    /// [`Self::learn`] with every rate multiplied by `scale` (in (0, 1]: the law's dynamic
+    /// normalisation, `docs/control.md`). Returns the rates used.
+    #[inline]
+    pub fn learn_scaled(&mut self, eps: f64, cfg: &LearningRates, scale: f64) -> [f64; 3] {
+        let [a1, a2, a3] = self.rates(cfg);
+        let alpha = [a1 * scale, a2 * scale, a3 * scale];
+        if !eps.is_finite() || cfg.frozen {
             return alpha;
         }
         let steps = [alpha[0] * eps, alpha[1] * eps, alpha[2] * eps];
-        let leak = self.robust.leakage_per_n_m * eps.abs();
-        let leaks = [alpha[0] * leak, alpha[1] * leak, alpha[2] * leak];
         match self.kernel {
             // SAFETY: as in `forward`
             #[cfg(target_arch = "x86_64")]
-            Kernel::Avx2 => unsafe { self.learn_avx2(steps, leaks) },
-            _ => self.learn_units(steps, leaks),
+            Kernel::Avx2 => unsafe { self.learn_avx2(steps) },
+            _ => self.learn_units(steps),
         }
         self.project();
         alpha
@@ -468,25 +460,23 @@ impl DiagonalRnn {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn learn_avx2(&mut self, steps: [f64; 3], leaks: [f64; 3]) {
-        self.learn_units(steps, leaks)
+    fn learn_avx2(&mut self, steps: [f64; 3]) {
+        self.learn_units(steps)
     }
 
-    /// `steps[l] = α_l·ε`, `leaks[l] = α_l·σ_e·|ε|`.
+    /// `steps[l] = α_l·ε`.
     #[inline(always)]
-    fn learn_units(&mut self, [s1, s2, s3]: [f64; 3], [l1, l2, l3]: [f64; 3]) {
+    fn learn_units(&mut self, [s1, s2, s3]: [f64; 3]) {
         let n = self.padded();
         for j in 0..n {
             // all gradients at the current weights (eqs. (34), (35), (43)), then the update
             let w3 = self.w3[j];
             let g2 = w3 * self.delta[j];
-            self.w3[j] = w3 + s3 * self.hidden[j] - l3 * w3;
+            self.w3[j] = w3 + s3 * self.hidden[j];
             // keep the recurrence contracting (Theorem 1's |w²| < 1)
-            let w2 = self.w2[j];
-            self.w2[j] = (w2 + s2 * g2 - l2 * (w2 - self.w2_init[j])).clamp(-0.99, 0.99);
+            self.w2[j] = (self.w2[j] + s2 * g2).clamp(-0.99, 0.99);
             for m in 0..INPUTS {
-                let w1 = self.w1[m][j];
-                self.w1[m][j] = w1 + s1 * (w3 * self.beta[m][j]) - l1 * (w1 - self.w1_init[m][j]);
+                self.w1[m][j] += s1 * (w3 * self.beta[m][j]);
             }
         }
         // the padding units stay silent

@@ -39,8 +39,8 @@ fn main() {
             let g0 = gains(&w[0], scale);
             let g1 = gains(&w[1], scale);
             println!(
-                "t {:6.3} fn {:9.3} e1 {:+.2e} N [{:+.2e} {:+.2e}] max [{:.1e} {:.1e}] eps [{:+.1e} {:+.1e}] G1 p{:.2e} v{:.2e} a{:.2e} l1 {:.2e} | G2 p{:.2e} v{:.2e} a{:.2e} l1 {:.2e} wE {:.1e}",
-                r.truth.t_s, r.truth.contact_force_n, r.telemetry.e_rad[0],
+                "a3 [{:.1e} {:.1e}] t {:6.3} fn {:9.3} e1 {:+.2e} N [{:+.2e} {:+.2e}] max [{:.1e} {:.1e}] eps [{:+.1e} {:+.1e}] G1 p{:.2e} v{:.2e} a{:.2e} l1 {:.2e} | G2 p{:.2e} v{:.2e} a{:.2e} l1 {:.2e} wE {:.1e}",
+                r.telemetry.learning_rate[0][2], r.telemetry.learning_rate[1][2], r.truth.t_s, r.truth.contact_force_n, r.telemetry.e_rad[0],
                 r.telemetry.network_output_n_m[0], r.telemetry.network_output_n_m[1], max_n[0], max_n[1],
                 r.telemetry.learning_error_n_m[0], r.telemetry.learning_error_n_m[1],
                 g0[0], g0[1], g0[2], g0[3], g1[0], g1[1], g1[2], g1[3], r.truth.tip_deflection_m
