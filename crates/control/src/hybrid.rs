@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::rnn::{DiagonalRnn, LearningRates, Weights, WeightsError, INPUTS};
 use crate::{Measurement, Telemetry, TorqueCommand};
+use flexhil_signals::plausible;
 
 /// `ν1d(t) = offset + amplitude·sin(2π·f·t)`, `ν2d = 0`, and the desired force: also the
 /// scenario's `[reference]` section, key for key (defaults: [`Reference::paper`]).
@@ -242,6 +243,8 @@ pub struct HybridLaw {
     eps_slow: [f64; 2],
     /// Running power of their fast parts, N²·m².
     eps_fast_power: [f64; 2],
+    /// The last plausible sample's readings (what the law uses in place of an implausible one).
+    last_good: Reading,
     /// The step's trigonometry, carried from tick to tick (`flexhil_kinematics::near`): the
     /// reference's phase, `θ1`, `φ = θ1 + θ2`, `ν1d`, and `Ψ(ν1d)`'s arcsine.
     trig: [NearSinCos; 4],
@@ -275,6 +278,7 @@ impl HybridLaw {
             int_ef: 0.0,
             eps_slow: [0.0; 2],
             eps_fast_power: [0.0; 2],
+            last_good: Reading::default(),
             trig: [NearSinCos::new(); 4],
             asin_psi: NearAsin::new(),
             telemetry: Telemetry::default(),
@@ -340,23 +344,40 @@ impl HybridLaw {
         } else {
             self.t_prev_s + self.period_s
         };
+        // a clock that jumps (a driver restarted, a garbage stamp) must not wind the filters
+        // and integrators up: no interval counts for more than MAX_DT_PERIODS periods
         let dt = if self.started && t > self.t_prev_s {
-            t - self.t_prev_s
+            (t - self.t_prev_s).min(MAX_DT_PERIODS * self.period_s)
         } else {
             self.period_s
         };
-        let th = finite2(m.theta_rad);
-        let thd = finite2(m.dtheta_rad_per_s);
-        let w = if m.tip_deflection_m.is_finite() {
-            m.tip_deflection_m
-        } else {
-            0.0
-        };
+        // A sample outside `signals::plausible` (a sensor or driver fault: a 1e306 m
+        // deflection, a 1e300 rad/s rate) is replaced by the last plausible one: the filters,
+        // integrators and the networks' recurrent state see only plausible samples, and the
+        // law recovers at the next good one (the torque meanwhile is the last good sample's).
+        let plausible = m.plausible();
+        if plausible || !self.started {
+            self.last_good = Reading {
+                theta_rad: within2(m.theta_rad, plausible::ANGLE_RAD),
+                dtheta_rad_per_s: within2(m.dtheta_rad_per_s, plausible::RATE_RAD_PER_S),
+                tip_deflection_m: within(m.tip_deflection_m, plausible::DEFLECTION_M),
+                tip_force_n: [
+                    within(m.tip_force_axial_n, plausible::FORCE_N),
+                    within(m.tip_force_transverse_n, plausible::FORCE_N),
+                ],
+            };
+        }
+        let Reading {
+            theta_rad: th,
+            dtheta_rad_per_s: thd,
+            tip_deflection_m: w,
+            tip_force_n,
+        } = self.last_good;
         // first-order filtered derivatives (the paper's acceleration estimate):
         // y += a·(Δx/dt − y) with a = dt/(T_f + dt), written y += (Δx − dt·y)/(T_f + dt) so
         // that the one division depends on the clock only, not on the measurement
         let inv_span = 1.0 / (g.derivative_filter_s + dt);
-        if self.started {
+        if self.started && plausible {
             for i in 0..2 {
                 let dv = thd[i] - self.v_prev[i];
                 self.accel[i] += (dv - dt * self.accel[i]) * inv_span;
@@ -381,8 +402,7 @@ impl HybridLaw {
         };
         let xi = -local.b1 / b2;
         // f_n = Q·(n·e_a) − F_t·(n·e_n), as TaskGeometry::contact_force_n
-        let f_n = finite(m.tip_force_axial_n) * local.n_ea
-            - finite(m.tip_force_transverse_n) * local.n_en;
+        let f_n = tip_force_n[0] * local.n_ea - tip_force_n[1] * local.n_en;
 
         // motion row
         let [nu1d, dnu1d, ddnu1d] = self
@@ -394,7 +414,7 @@ impl HybridLaw {
         // bumpless transfer: integrate and learn only from intervals our own command drove
         // (an inactive drive, a held command or the safe action say nothing of the law), and
         // never from an implausible sample (a faulty sensor must not poison the networks)
-        let applied = m.command.applied() && m.plausible();
+        let applied = m.command.applied() && plausible;
         if applied {
             self.int_e1 += e1 * dt;
         }
@@ -514,6 +534,30 @@ fn normalised_rate(
     out
 }
 
+/// Intervals longer than this many control periods count as this long (filters, integrators).
+const MAX_DT_PERIODS: f64 = 10.0;
+
+/// The readings of one sample the law uses.
+#[derive(Debug, Clone, Copy, Default)]
+struct Reading {
+    theta_rad: [f64; 2],
+    dtheta_rad_per_s: [f64; 2],
+    tip_deflection_m: f64,
+    /// Axial, transverse, N.
+    tip_force_n: [f64; 2],
+}
+
+/// `x` if finite, clamped to `±bound`; 0 for NaN.
+#[inline]
+fn within(x: f64, bound: f64) -> f64 {
+    finite(x.clamp(-bound, bound))
+}
+
+#[inline]
+fn within2(x: [f64; 2], bound: f64) -> [f64; 2] {
+    [within(x[0], bound), within(x[1], bound)]
+}
+
 #[inline]
 fn finite(x: f64) -> f64 {
     if x.is_finite() {
@@ -521,9 +565,4 @@ fn finite(x: f64) -> f64 {
     } else {
         0.0
     }
-}
-
-#[inline]
-fn finite2(x: [f64; 2]) -> [f64; 2] {
-    [finite(x[0]), finite(x[1])]
 }
