@@ -6,9 +6,11 @@
 //!   second of the offline simulator, single-threaded.
 //! - `flexhil sim --out DIR`, `flexhil export DIR --csv OUT`: run folders and their CSV.
 //!
-//! Exit codes: 0 success, 1 a failure (a process of the run failed), 2 bad input (configuration,
-//! usage, a domain in use, a used run folder), 3 (`run`) completed with safety events or lost
-//! samples (safe actions, watchdog firings, refused or foreign commands, a truncated recording).
+//! Exit codes: 0 success, 1 a failure (a process of the run failed; `sim`: the plant's state went
+//! non-finite or left its model's range), 2 bad input (configuration, usage, a domain in use, a
+//! used run folder), 3 completed with faults: (`run`) safety events or lost samples (safe
+//! actions, watchdog firings, refused or foreign commands, a drive fault, a truncated
+//! recording), (`run`, `sim`) the run diverged beyond its `[limits]`.
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
@@ -320,10 +322,7 @@ fn sim(
             std::fs::copy(dir.join(flexhil_runfolder::files::WEIGHTS), p)
                 .with_context(|| format!("writing {}", p.display()))?;
         }
-        return Ok(match r.summary.numerical_fault_at_s {
-            Some(_) => ExitCode::from(1),
-            None => ExitCode::SUCCESS,
-        });
+        return Ok(verdict(&r.summary, &r.figures));
     }
     let mut sim = Simulation::new(&s).context("building the simulation")?;
     if let Some(p) = &weights_in {
@@ -352,21 +351,39 @@ fn sim(
         None => sim.run(d, |r| metrics.add(&r.truth)),
     };
     println!("{summary}");
+    let figures = metrics.figures();
+    if d > metrics.from_s && summary.numerical_fault_at_s.is_none() {
+        println!("{figures}");
+    }
+    let code = verdict(&summary, &figures);
+    if code == ExitCode::SUCCESS {
+        if let Some(p) = &weights_out {
+            flexhil_control::weights::save(&sim.controller, p)?;
+        }
+    }
+    Ok(code)
+}
+
+/// A run's exit code, with the reason on stderr: 1 if the plant's state went non-finite or
+/// left its model's range, 3 if the run went beyond its `[limits]`, else 0.
+fn verdict(summary: &flexhil_sim::Summary, figures: &Figures) -> ExitCode {
     if let Some(t) = summary.numerical_fault_at_s {
+        let why = summary
+            .numerical_fault
+            .as_deref()
+            .unwrap_or("the plant's state went non-finite");
         eprintln!(
-            "error: the plant's state went non-finite at t = {t:.4} s (NUMERICAL_FAULT; it held its \
-             last good state from then on): the run's figures are not to be trusted; try a \
-             smaller timing.max_step_s"
+            "error: numerical fault at t = {t:.4} s: {why}. The run stopped there; its figures \
+             are not figures of merit (the law diverged, or the plant needs a smaller \
+             timing.max_step_s)"
         );
-        return Ok(ExitCode::from(1));
+        return ExitCode::from(1);
     }
-    if d > metrics.from_s {
-        println!("{}", metrics.figures());
+    if let Some(x) = &figures.limit_exceeded {
+        eprintln!("error: the run diverged: {x}");
+        return ExitCode::from(3);
     }
-    if let Some(p) = &weights_out {
-        flexhil_control::weights::save(&sim.controller, p)?;
-    }
-    Ok(ExitCode::SUCCESS)
+    ExitCode::SUCCESS
 }
 
 fn bench(config: Option<PathBuf>, dur: f64, repeat: usize) -> anyhow::Result<ExitCode> {

@@ -63,6 +63,12 @@ fn main() -> ExitCode {
                 "plant-emulator: {} ticks, {} deadline misses, {} skipped",
                 r.ticks, r.deadline_misses, r.skipped_ticks
             );
+            if let Some((t, why)) = arm.fault() {
+                eprintln!(
+                    "plant-emulator: numerical fault at t = {t:.4} s (plant time): {why}; the \
+                     drive faulted there (torque off, the arm held)"
+                );
+            }
             ExitCode::SUCCESS
         }
         Err(e) => {

@@ -48,6 +48,12 @@ impl EmulatedArm {
         self.wake_ns = wake_ns;
     }
 
+    /// The plant's first numerical fault (its state non-finite, or out of its model's range),
+    /// with its time, s: the drive faulted there (torque off, the arm held).
+    pub fn fault(&self) -> Option<(f64, flexhil_plant::PlantFault)> {
+        self.arm.plant.fault()
+    }
+
     fn dt_s(&self) -> f64 {
         self.prev_wake_ns
             .map_or(0.0, |p| self.wake_ns.saturating_sub(p) as f64 * 1e-9)

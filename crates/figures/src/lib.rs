@@ -18,6 +18,8 @@ pub struct Metrics {
     figures: Figures,
     t10_s: Option<f64>,
     started_low: Option<bool>,
+    /// `[limits]`: largest force error, N, and joint error, rad.
+    limits: [f64; 2],
 }
 
 /// One tick's tracking, from the ground truth.
@@ -54,6 +56,51 @@ pub struct Figures {
     pub force_rise_time_s: Option<f64>,
     /// min `f_n` over the whole run after the first command (> 0: the contact was held), N.
     pub min_contact_force_n: f64,
+    /// The first excursion beyond the scenario's `[limits]` after `from_s`: the run diverged,
+    /// and the figures above are not figures of merit.
+    #[serde(default)]
+    pub limit_exceeded: Option<LimitExceeded>,
+}
+
+/// Which bound of `[limits]` a run went beyond.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Limit {
+    /// `|f_d − f_n|` beyond `limits.force_error_n`.
+    ForceError,
+    /// `|e1|` beyond `limits.joint_error_rad`.
+    Joint1Error,
+    /// `|e2|` beyond `limits.joint_error_rad`.
+    Joint2Error,
+}
+
+/// The first excursion of a run beyond its `[limits]`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LimitExceeded {
+    /// Which bound.
+    pub limit: Limit,
+    /// When, s.
+    pub t_s: f64,
+    /// The error then (N or rad).
+    pub value: f64,
+    /// The bound (N or rad).
+    pub bound: f64,
+}
+
+impl std::fmt::Display for LimitExceeded {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (what, unit, key) = match self.limit {
+            Limit::ForceError => ("the force error f_d - f_n", "N", "limits.force_error_n"),
+            Limit::Joint1Error => ("the joint-1 error e1", "rad", "limits.joint_error_rad"),
+            Limit::Joint2Error => ("the joint-2 error e2", "rad", "limits.joint_error_rad"),
+        };
+        write!(
+            f,
+            "{what} reached {:+.4e} {unit} at t = {:.3} s, beyond its bound of {:.4e} {unit} \
+             ({key})",
+            self.value, self.t_s, self.bound
+        )
+    }
 }
 
 impl Metrics {
@@ -73,6 +120,7 @@ impl Metrics {
             },
             t10_s: None,
             started_low: None,
+            limits: [s.limits.force_error_n, s.limits.joint_error_rad],
         }
     }
 
@@ -113,6 +161,24 @@ impl Metrics {
             f.force_error_band_n[1].max(ef),
         ];
         f.max_abs_tip_deflection_m = f.max_abs_tip_deflection_m.max(t.tip_deflection_m.abs());
+        if f.limit_exceeded.is_none() {
+            let [fb, jb] = self.limits;
+            // NaN is beyond every bound
+            let beyond = |x: f64, b: f64| !(x.abs() <= b);
+            f.limit_exceeded = [
+                (Limit::ForceError, ef, fb),
+                (Limit::Joint1Error, k.e1_rad, jb),
+                (Limit::Joint2Error, k.e2_rad, jb),
+            ]
+            .into_iter()
+            .find(|&(_, x, b)| beyond(x, b))
+            .map(|(limit, value, bound)| LimitExceeded {
+                limit,
+                t_s: t.t_s,
+                value,
+                bound,
+            });
+        }
     }
 
     /// The tracking errors of one tick (the paper's panels), from the ground truth.
@@ -167,7 +233,17 @@ impl Figures {
 
 impl std::fmt::Display for Figures {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        writeln!(f, "figures from t = {:.1} s (ground truth):", self.from_s)?;
+        if let Some(x) = &self.limit_exceeded {
+            writeln!(f, "verdict: DIVERGED: {x}")?;
+            writeln!(
+                f,
+                "what the run reached (not figures of merit), from t = {:.1} s (ground truth):",
+                self.from_s
+            )?;
+        } else {
+            writeln!(f, "verdict: within limits")?;
+            writeln!(f, "figures from t = {:.1} s (ground truth):", self.from_s)?;
+        }
         writeln!(f, "  max |e1|          {:.3e} rad", self.max_abs_e1_rad)?;
         writeln!(f, "  max |e2|          {:.3e} rad", self.max_abs_e2_rad)?;
         writeln!(

@@ -339,12 +339,18 @@ impl RunOutcome {
         }
     }
 
+    /// The first excursion beyond the scenario's `[limits]` (from the recorder's figures):
+    /// the run diverged.
+    pub fn diverged(&self) -> Option<flexhil_figures::LimitExceeded> {
+        self.figures.as_ref().and_then(|f| f.limit_exceeded)
+    }
+
     /// The run's exit code: 0 clean, 1 a process failed (or shared memory was left),
-    /// 3 completed with safety events or lost samples.
+    /// 3 completed with safety events, lost samples or beyond its `[limits]`.
     pub fn exit_code(&self) -> u8 {
         if !self.success() || !self.leftover_files.is_empty() {
             1
-        } else if self.faults().any() || self.recovered.is_some() {
+        } else if self.faults().any() || self.recovered.is_some() || self.diverged().is_some() {
             3
         } else {
             0
@@ -832,6 +838,9 @@ impl std::fmt::Display for RunOutcome {
         };
         writeln!(f, "result: {verdict} (exit code {code}){early}")?;
         let mut fault_lines = Vec::new();
+        if let Some(x) = self.diverged() {
+            fault_lines.push(format!("the run diverged: {x}"));
+        }
         for c in self.children.iter().filter(|c| c.died_early || c.killed) {
             fault_lines.push(format!("{} ended before it was asked to stop", c.name));
         }

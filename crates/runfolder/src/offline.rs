@@ -15,7 +15,7 @@ use flexhil_wire::{
 use std::path::Path;
 
 /// What an offline run into a folder gave.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct OfflineRun {
     /// The simulator's summary (also `sim.json`).
     pub summary: Summary,

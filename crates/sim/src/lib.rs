@@ -10,7 +10,7 @@
 pub mod speed;
 mod trace;
 
-pub use flexhil_figures::{Figures, Metrics};
+pub use flexhil_figures::{Figures, Limit, LimitExceeded, Metrics};
 pub use trace::CsvTrace;
 
 use flexhil_config::Scenario;
@@ -53,7 +53,7 @@ pub struct Simulation {
 }
 
 /// Figures of a finished run.
-#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Summary {
     /// Simulated time, s.
     pub duration_s: f64,
@@ -69,9 +69,13 @@ pub struct Summary {
     pub max_abs_tip_deflection_m: f64,
     /// Energy at the end, J.
     pub final_energy_j: f64,
-    /// When the plant's state first went non-finite (it then holds its last good state and
-    /// flags `NUMERICAL_FAULT`): the run is not to be trusted.
+    /// When the plant first flagged `NUMERICAL_FAULT` (its state went non-finite, or left the
+    /// model's range: tip deflection, constraint drift, wall penetration): the run stopped
+    /// there and is not to be trusted.
     pub numerical_fault_at_s: Option<f64>,
+    /// Why, in words.
+    #[serde(default)]
+    pub numerical_fault: Option<String>,
 }
 
 impl Summary {
@@ -94,7 +98,15 @@ impl std::fmt::Display for Summary {
             self.contact_force_range_n[0], self.contact_force_range_n[1]
         )?;
         writeln!(f, "max |w_E|       {:.4e} m", self.max_abs_tip_deflection_m)?;
-        write!(f, "final energy    {:.6e} J", self.final_energy_j)
+        write!(f, "final energy    {:.6e} J", self.final_energy_j)?;
+        if let Some(t) = self.numerical_fault_at_s {
+            let why = self.numerical_fault.as_deref().unwrap_or("numerical fault");
+            write!(
+                f,
+                "\nNUMERICAL FAULT at t = {t:.4} s: {why}; the run stopped there"
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -138,29 +150,34 @@ impl Simulation {
         let mut f_rng = [f64::INFINITY, f64::NEG_INFINITY];
         let mut max_w: f64 = 0.0;
         let mut fault_at = None;
+        let mut ticks = 0;
         for _ in 0..n {
             let r = self.tick();
-            if fault_at.is_none()
-                && self.arm.status() & flexhil_signals::status::NUMERICAL_FAULT != 0
-            {
-                fault_at = Some(r.truth.t_s);
-            }
+            ticks += 1;
             max_om = max_om.max(r.truth.constraint_m.abs());
             f_rng[0] = f_rng[0].min(r.truth.contact_force_n);
             f_rng[1] = f_rng[1].max(r.truth.contact_force_n);
             max_w = max_w.max(r.truth.tip_deflection_m.abs());
             on_row(&r);
+            if self.arm.status() & flexhil_signals::status::NUMERICAL_FAULT != 0 {
+                // the model no longer describes the arm: nothing after this is physics
+                fault_at = Some(self.arm.plant.fault().map_or(r.truth.t_s, |f| f.0));
+                break;
+            }
         }
         let wall = start.elapsed().max(Duration::from_nanos(1));
         Summary {
-            duration_s: n as f64 * self.period_s,
-            ticks: n,
+            duration_s: ticks as f64 * self.period_s,
+            ticks,
             wall_s: wall.as_secs_f64(),
             max_abs_constraint_m: max_om,
             contact_force_range_n: f_rng,
             max_abs_tip_deflection_m: max_w,
             final_energy_j: self.arm.plant.energy_j(),
             numerical_fault_at_s: fault_at,
+            numerical_fault: fault_at
+                .and(self.arm.plant.fault())
+                .map(|(_, f)| f.to_string()),
         }
     }
 }
