@@ -138,6 +138,23 @@ enum Command {
         #[arg(long, default_value_t = 60.0)]
         duration: f64,
     },
+    /// The robustness map: both laws under sensor noise, on rigid and compliant surfaces, with
+    /// and without loop delay (the sweep config/sweeps/robustness.toml), as robustness.md (a
+    /// table) and robustness.png; exits 3 if a cell fails (rnn diverged or beyond 2x pid).
+    Robustness {
+        /// The map's sweep spec (its last axis: controller.kind = rnn, pid).
+        #[arg(long, default_value = "config/sweeps/robustness.toml")]
+        spec: PathBuf,
+        /// Where to write (the committed copy is docs/robustness).
+        #[arg(long, default_value = "robustness")]
+        out: PathBuf,
+        /// Worker threads (default: every core).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Only the map's corner cells (each axis's extremes).
+        #[arg(long)]
+        corners: bool,
+    },
     /// Run a grid of scenario overrides offline, in parallel, one run folder per point, and
     /// its summary table; `--index I` runs point I alone (an array job's task).
     Sweep {
@@ -645,6 +662,76 @@ fn reproduce(out: PathBuf, config_dir: PathBuf, dur: f64) -> anyhow::Result<Exit
     Ok(ExitCode::SUCCESS)
 }
 
+fn robustness(
+    spec: PathBuf,
+    out: PathBuf,
+    jobs: Option<usize>,
+    corners: bool,
+) -> anyhow::Result<ExitCode> {
+    let bad = |e: &dyn std::fmt::Display| {
+        eprintln!("error: {e}");
+        Ok(ExitCode::from(2))
+    };
+    let select: Box<dyn Fn(&[String]) -> bool + Sync> = if corners {
+        match flexhil_robustness::corners(&spec) {
+            Ok(f) => Box::new(f),
+            Err(e) => return bad(&e),
+        }
+    } else {
+        Box::new(|_: &[String]| true)
+    };
+    let jobs = jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let work = tempfile::Builder::new()
+        .prefix("flexhil-robustness-")
+        .tempdir()
+        .context("making a folder for the map's runs")?;
+    let bar = indicatif::ProgressBar::new(0).with_message("robustness");
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} runs, {elapsed}")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    let map = flexhil_robustness::run(&spec, work.path(), jobs, &*select, &|k, n| {
+        bar.set_length(n as u64);
+        bar.set_position(k as u64)
+    });
+    bar.finish_and_clear();
+    let map = match map {
+        Ok(m) => m,
+        Err(
+            e @ (flexhil_robustness::MapError::Shape(_)
+            | flexhil_robustness::MapError::Sweep(
+                flexhil_sweep::SweepError::Spec { .. }
+                | flexhil_sweep::SweepError::Point { .. }
+                | flexhil_sweep::SweepError::Io { .. },
+            )),
+        ) => return bad(&e),
+        Err(e) => return Err(e.into()),
+    };
+    let mut command = format!("flexhil robustness --out {}", out.display());
+    if corners {
+        command.push_str(" --corners");
+    }
+    map.write(&out, &command)?;
+    print!("{}", map.table());
+    let failing = map.failing();
+    println!(
+        "{} cells, {} failing; {}",
+        map.cells.len(),
+        failing.len(),
+        out.join("robustness.md").display()
+    );
+    Ok(if failing.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(3)
+    })
+}
+
 fn sweep(
     spec: PathBuf,
     out: Option<PathBuf>,
@@ -937,6 +1024,12 @@ fn main() -> anyhow::Result<ExitCode> {
             duration,
         } => reproduce(out, config_dir, duration),
         Command::Compare { configs, duration } => compare(configs, duration),
+        Command::Robustness {
+            spec,
+            out,
+            jobs,
+            corners,
+        } => robustness(spec, out, jobs, corners),
         Command::Recover { mcap, out } => recover(mcap, out),
         Command::Clean { domain } => clean(domain),
         Command::Bench {

@@ -13,5 +13,6 @@ mod hil_run;
 mod hil_signals;
 mod reports;
 mod reproduction;
+mod robustness;
 mod sim_cli;
 mod sweep;

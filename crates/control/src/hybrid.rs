@@ -114,11 +114,17 @@ pub struct HybridGains {
     pub force_integral_per_s: f64,
     /// Bound on `|kif·∫e_f|`, N (anti-windup).
     pub force_integral_limit_n: f64,
+    /// Time constant of the first-order low-pass of the force error before its integral, s
+    /// (a stiff wall's lightly damped contact mode then sees no integral action).
+    pub force_error_filter_s: f64,
     /// Tip-deflection-rate feedback on joint 1, N·m·s/m (0: off).
     pub deflection_rate_gain_n_m_s_per_m: f64,
     /// Damping of the measured normal velocity `Ω̇ = b1·θ̇1 + b2·θ̇2` in the force row, N·s/m
     /// (zero on a rigid surface; damps a compliant wall's contact mode).
     pub normal_damping_n_s_per_m: f64,
+    /// Time constant of the first-order low-pass of that normal velocity, s (a stiff wall's
+    /// fast contact mode, where the loop's delay turns damping around, is left alone).
+    pub normal_damping_filter_s: f64,
     /// Time constant of the first-order filtered derivatives (acceleration, deflection rate), s.
     pub derivative_filter_s: f64,
     /// Whether the controller's geometry includes the measured tip deflection (the paper's
@@ -148,8 +154,10 @@ impl HybridGains {
             force_gain: 0.0,
             force_integral_per_s: 20.0,
             force_integral_limit_n: 5.0,
+            force_error_filter_s: 0.0,
             deflection_rate_gain_n_m_s_per_m: 0.0,
             normal_damping_n_s_per_m: 50.0,
+            normal_damping_filter_s: 0.0,
             derivative_filter_s: 0.005,
             deflection_in_geometry: false,
             noncollocated_force_feedback: false,
@@ -237,6 +245,10 @@ pub struct HybridLaw {
     accel: [f64; 2],
     w_prev_m: f64,
     w_rate_m_per_s: f64,
+    /// The low-passed normal velocity of the held point, m/s.
+    normal_rate_m_per_s: f64,
+    /// The low-passed force error, N.
+    ef_slow_n: f64,
     int_e1: f64,
     int_ef: f64,
     /// The learning errors' slow parts (low-passed), N·m.
@@ -274,6 +286,8 @@ impl HybridLaw {
             accel: [0.0; 2],
             w_prev_m: 0.0,
             w_rate_m_per_s: 0.0,
+            normal_rate_m_per_s: 0.0,
+            ef_slow_n: 0.0,
             int_e1: 0.0,
             int_ef: 0.0,
             eps_slow: [0.0; 2],
@@ -290,6 +304,8 @@ impl HybridLaw {
         self.started = false;
         self.accel = [0.0; 2];
         self.w_rate_m_per_s = 0.0;
+        self.normal_rate_m_per_s = 0.0;
+        self.ef_slow_n = 0.0;
         self.int_e1 = 0.0;
         self.int_ef = 0.0;
         self.eps_slow = [0.0; 2];
@@ -426,11 +442,21 @@ impl HybridLaw {
         let e_f = f_d - f_n;
         let lim = g.force_integral_limit_n;
         if applied {
-            self.int_ef = (self.int_ef + g.force_integral_per_s * e_f * dt).clamp(-lim, lim);
+            let ef = if g.force_error_filter_s > 0.0 {
+                self.ef_slow_n += (e_f - self.ef_slow_n) * dt / (g.force_error_filter_s + dt);
+                self.ef_slow_n
+            } else {
+                e_f
+            };
+            self.int_ef = (self.int_ef + g.force_integral_per_s * ef * dt).clamp(-lim, lim);
         }
         let eps2 = b2 * (g.force_gain * e_f + self.int_ef);
         let normal_rate = local.b1 * thd[0] + local.b2 * thd[1];
-        let mut u2 = b2 * (f_d - g.normal_damping_n_s_per_m * normal_rate) + eps2;
+        if plausible {
+            self.normal_rate_m_per_s += (normal_rate - self.normal_rate_m_per_s) * dt
+                / (g.normal_damping_filter_s + dt);
+        }
+        let mut u2 = b2 * (f_d - g.normal_damping_n_s_per_m * self.normal_rate_m_per_s) + eps2;
 
         // networks: N1 on the motion row, N2 on the force row
         let mut n_out = [0.0; 2];

@@ -62,9 +62,10 @@ pub struct Figures {
     pub limit_exceeded: Option<LimitExceeded>,
 }
 
-/// Which bound of `[limits]` a run went beyond.
+/// Which bound of `[limits]` a run went beyond (in files: `force-error`, `joint-1-error`,
+/// `joint-2-error`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[serde(into = "String", try_from = "String")]
 pub enum Limit {
     /// `|f_d − f_n|` beyond `limits.force_error_n`.
     ForceError,
@@ -72,6 +73,35 @@ pub enum Limit {
     Joint1Error,
     /// `|e2|` beyond `limits.joint_error_rad`.
     Joint2Error,
+}
+
+impl Limit {
+    const NAMES: [(Limit, &'static str); 3] = [
+        (Limit::ForceError, "force-error"),
+        (Limit::Joint1Error, "joint-1-error"),
+        (Limit::Joint2Error, "joint-2-error"),
+    ];
+}
+
+impl From<Limit> for String {
+    fn from(l: Limit) -> String {
+        Limit::NAMES
+            .iter()
+            .find(|n| n.0 == l)
+            .map_or("", |n| n.1)
+            .to_string()
+    }
+}
+
+impl TryFrom<String> for Limit {
+    type Error = String;
+    fn try_from(s: String) -> Result<Limit, String> {
+        Limit::NAMES
+            .iter()
+            .find(|n| n.1 == s)
+            .map(|n| n.0)
+            .ok_or_else(|| format!("{s}: allowed: force-error, joint-1-error, joint-2-error"))
+    }
 }
 
 /// The first excursion of a run beyond its `[limits]`.

@@ -38,11 +38,34 @@ pub struct Spec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Axis {
-    /// A dotted scenario key (`controller.rnn.learning_rate_fraction`), or `file`: scenario
-    /// files (relative to the spec) in place of the base.
+    /// A dotted scenario key (`controller.rnn.learning_rate_fraction`), `file`: scenario
+    /// files (relative to the spec) in place of the base, or `set`: each value a table of
+    /// dotted keys set together (`{ "contact.model" = "compliant", "contact.stiffness_n_per_m"
+    /// = 2e3 }`).
     pub key: String,
-    /// The values, as TOML values (numbers, strings, booleans, arrays).
+    /// The values, as TOML values (numbers, strings, booleans, arrays; tables for `set`).
     pub values: Vec<toml::Value>,
+    /// Names of the values in the summary (default: the values themselves).
+    #[serde(default)]
+    pub names: Vec<String>,
+    /// What the axis varies, for tables (default: its key).
+    #[serde(default)]
+    pub title: Option<String>,
+}
+
+/// Set the dotted `key` of `table` to `value`, making the tables on the way.
+fn set_dotted(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), String> {
+    let mut t = table;
+    let parts: Vec<&str> = key.split('.').collect();
+    for p in &parts[..parts.len() - 1] {
+        t = t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(Default::default()))
+            .as_table_mut()
+            .ok_or_else(|| format!("axis {key}: {p} is not a table"))?;
+    }
+    t.insert(parts[parts.len() - 1].to_string(), value);
+    Ok(())
 }
 
 /// Why a sweep could not run.
@@ -168,6 +191,19 @@ impl Sweep {
             if a.values.is_empty() {
                 return Err(bad(format!("axis {}: no values", a.key)));
             }
+            if !a.names.is_empty() && a.names.len() != a.values.len() {
+                return Err(bad(format!(
+                    "axis {}: {} names for {} values",
+                    a.key,
+                    a.names.len(),
+                    a.values.len()
+                )));
+            }
+            if a.key == "set" && a.values.iter().any(|v| !v.is_table()) {
+                return Err(bad(
+                    "axis set: every value must be a table of dotted keys".into(),
+                ));
+            }
         }
         Ok(Sweep {
             spec,
@@ -196,7 +232,13 @@ impl Sweep {
         self.coords(i)
             .iter()
             .zip(&self.spec.axes)
-            .map(|(&c, a)| (a.key.clone(), value_text(&a.values[c])))
+            .map(|(&c, a)| {
+                let v = match a.names.get(c) {
+                    Some(n) => n.clone(),
+                    None => value_text(&a.values[c]),
+                };
+                (a.key.clone(), v)
+            })
             .collect()
     }
 
@@ -232,23 +274,20 @@ impl Sweep {
             path: file.clone().unwrap_or_default(),
             message: e.to_string(),
         })?;
+        let spec_err = |message: String| SweepError::Spec {
+            path: self.dir.join("(spec)"),
+            message,
+        };
         for (&c, a) in coords.iter().zip(&self.spec.axes) {
-            if a.key == "file" {
-                continue;
+            match (a.key.as_str(), &a.values[c]) {
+                ("file", _) => {}
+                ("set", toml::Value::Table(keys)) => {
+                    for (k, v) in keys {
+                        set_dotted(&mut table, k, v.clone()).map_err(spec_err)?;
+                    }
+                }
+                (key, v) => set_dotted(&mut table, key, v.clone()).map_err(spec_err)?,
             }
-            let mut t = &mut table;
-            let parts: Vec<&str> = a.key.split('.').collect();
-            for p in &parts[..parts.len() - 1] {
-                t = t
-                    .entry(p.to_string())
-                    .or_insert_with(|| toml::Value::Table(Default::default()))
-                    .as_table_mut()
-                    .ok_or_else(|| SweepError::Spec {
-                        path: self.dir.join("(spec)"),
-                        message: format!("axis {}: {p} is not a table", a.key),
-                    })?;
-            }
-            t.insert(parts[parts.len() - 1].to_string(), a.values[c].clone());
         }
         let merged = toml::to_string(&table).expect("a table serialises");
         Scenario::from_toml_str(&merged, &format!("sweep point {i}")).map_err(point_err)

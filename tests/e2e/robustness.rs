@@ -1,0 +1,172 @@
+//! The robustness map and the verdict: the committed map's corner cells are what
+//! `flexhil robustness --corners` gives now, and in each of them the paper's law holds where its
+//! PID baseline does (bounded, within 2x); a deliberately unstable gain is a named fault with
+//! its exit code, offline and in HIL.
+
+use crate::common::*;
+
+fn rows(md: &str) -> Vec<String> {
+    let a = md.find("<!-- table -->").expect("the table's start marker");
+    let b = md.find("<!-- /table -->").expect("the table's end marker");
+    md[a..b]
+        .lines()
+        .filter(|l| l.starts_with("| default") || l.starts_with("| physical"))
+        .map(str::to_string)
+        .collect()
+}
+
+#[test]
+fn the_maps_corner_cells_hold_and_are_the_committed_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = flexhil(&[
+        "robustness",
+        "--corners",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "a corner cell fails:\n{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let now = rows(&std::fs::read_to_string(dir.path().join("robustness.md")).unwrap());
+    let committed = rows(
+        &std::fs::read_to_string(root().join("docs/robustness/robustness.md")).unwrap(),
+    );
+    // both scenarios × {ideal, drive} sensors × {rigid, the 4 corners of the walls} × delay 0, 1
+    assert_eq!(now.len(), 40, "{now:#?}");
+    for r in &now {
+        assert!(
+            committed.contains(r),
+            "docs/robustness/ is stale: run `flexhil robustness --out docs/robustness` and \
+             commit it; this corner differs:\n{r}"
+        );
+        let verdict = r.rsplit('|').nth(1).unwrap().trim();
+        assert!(
+            verdict.starts_with("holds") || verdict == "both diverge",
+            "{r}"
+        );
+    }
+    let png = std::fs::read(dir.path().join("robustness.png")).unwrap();
+    assert!(png.starts_with(b"\x89PNG") && png.len() > 5_000);
+}
+
+/// A scenario file in `dir`: config/default.toml with `edit` applied to its text.
+fn scenario(dir: &std::path::Path, edit: &[(&str, &str)]) -> std::path::PathBuf {
+    let mut text = std::fs::read_to_string(root().join("config/default.toml")).unwrap();
+    for (from, to) in edit {
+        assert!(text.contains(from), "{from}");
+        text = text.replacen(from, to, 1);
+    }
+    let p = dir.join("scenario.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const UNSTABLE: (&str, &str) = (
+    "kp_n_m_per_rad = 100.0 ",
+    "kp_n_m_per_rad = 1.0e5 ",
+);
+
+#[test]
+fn an_unstable_gain_offline_is_a_named_divergence_and_exit_3() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = scenario(dir.path(), &[UNSTABLE]);
+    for law in ["rnn", "pid"] {
+        let text = std::fs::read_to_string(&cfg).unwrap().replacen(
+            "kind = \"rnn\" ",
+            &format!("kind = \"{law}\" "),
+            1,
+        );
+        std::fs::write(&cfg, text).unwrap();
+        let o = flexhil(&["sim", "--config", cfg.to_str().unwrap(), "--duration", "5"]);
+        let (out, err) = (
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr),
+        );
+        assert_eq!(o.status.code(), Some(3), "{law}: {out}\n{err}");
+        assert!(
+            err.contains("error: the run diverged: the ")
+                && err.contains(" reached ")
+                && err.contains("beyond its bound of")
+                && err.contains("(limits."),
+            "{law}: {err}"
+        );
+        assert!(out.contains("verdict: DIVERGED"), "{law}: {out}");
+        assert!(!out.contains("verdict: within limits"), "{law}: {out}");
+    }
+}
+
+#[test]
+fn a_state_beyond_the_models_range_stops_the_run_as_a_numerical_fault() {
+    // the issue's trap: the physical force model with the paper set-up's force integral (now
+    // refused at load), tried anyway and without the normal damping: the beam bends past the
+    // small-deflection range
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = scenario(
+        dir.path(),
+        &[
+            ("force_model = \"paper\" ", "force_model = \"physical\" "),
+            ("kind = \"rnn\" ", "kind = \"pid\" "),
+            ("normal_damping_n_s_per_m = 50.0 ", "normal_damping_n_s_per_m = 0.0 "),
+        ],
+    );
+    let o = flexhil(&["sim", "--config", cfg.to_str().unwrap(), "--duration", "60"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("controller.hybrid.force_integral_per_s = 20.0: unsupported with contact.force_model = \"physical\""),
+        "{err}"
+    );
+    let text = std::fs::read_to_string(&cfg).unwrap().replacen(
+        "deflection_in_geometry = false",
+        "deflection_in_geometry = false\nnoncollocated_force_feedback = true",
+        1,
+    );
+    std::fs::write(&cfg, text).unwrap();
+    let o = flexhil(&["sim", "--config", cfg.to_str().unwrap(), "--duration", "60"]);
+    let (out, err) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert_eq!(o.status.code(), Some(1), "{out}\n{err}");
+    assert!(
+        err.contains("error: numerical fault at t = ")
+            && err.contains("the tip deflection reached")
+            && err.contains("small-deflection range"),
+        "{err}"
+    );
+    assert!(out.contains("NUMERICAL FAULT at t = "), "{out}");
+    assert!(!out.contains("figures from"), "a diverged run's figures: {out}");
+}
+
+#[test]
+fn an_unstable_gain_in_hil_is_a_named_fault_and_exit_3() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = scenario(dir.path(), &[UNSTABLE]);
+    let out = dir.path().join("run");
+    let d = domain("unstable");
+    let o = flexhil_run(&[
+        "--config",
+        cfg.to_str().unwrap(),
+        "--duration",
+        "3",
+        "--no-rt",
+        "--domain",
+        &d,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(3), "{stdout}");
+    assert!(
+        stdout.contains("result: completed with faults (exit code 3)")
+            && stdout.contains("  - the run diverged: the ")
+            && stdout.contains("(limits."),
+        "{stdout}"
+    );
+    assert!(stdout.contains("verdict: DIVERGED"), "{stdout}");
+    assert!(shm_files(&d).is_empty());
+}
