@@ -32,9 +32,8 @@ fn the_maps_corner_cells_hold_and_are_the_committed_ones() {
         String::from_utf8_lossy(&o.stderr)
     );
     let now = rows(&std::fs::read_to_string(dir.path().join("robustness.md")).unwrap());
-    let committed = rows(
-        &std::fs::read_to_string(root().join("docs/robustness/robustness.md")).unwrap(),
-    );
+    let committed =
+        rows(&std::fs::read_to_string(root().join("docs/robustness/robustness.md")).unwrap());
     // both scenarios × {ideal, drive} sensors × {rigid, the 4 corners of the walls} × delay 0, 1
     assert_eq!(now.len(), 40, "{now:#?}");
     for r in &now {
@@ -65,10 +64,7 @@ fn scenario(dir: &std::path::Path, edit: &[(&str, &str)]) -> std::path::PathBuf 
     p
 }
 
-const UNSTABLE: (&str, &str) = (
-    "kp_n_m_per_rad = 100.0 ",
-    "kp_n_m_per_rad = 1.0e5 ",
-);
+const UNSTABLE: (&str, &str) = ("kp_n_m_per_rad = 100.0 ", "kp_n_m_per_rad = 1.0e5 ");
 
 #[test]
 fn an_unstable_gain_offline_is_a_named_divergence_and_exit_3() {
@@ -110,7 +106,10 @@ fn a_state_beyond_the_models_range_stops_the_run_as_a_numerical_fault() {
         &[
             ("force_model = \"paper\" ", "force_model = \"physical\" "),
             ("kind = \"rnn\" ", "kind = \"pid\" "),
-            ("normal_damping_n_s_per_m = 50.0 ", "normal_damping_n_s_per_m = 0.0 "),
+            (
+                "normal_damping_n_s_per_m = 50.0 ",
+                "normal_damping_n_s_per_m = 0.0 ",
+            ),
         ],
     );
     let o = flexhil(&["sim", "--config", cfg.to_str().unwrap(), "--duration", "60"]);
@@ -139,7 +138,10 @@ fn a_state_beyond_the_models_range_stops_the_run_as_a_numerical_fault() {
         "{err}"
     );
     assert!(out.contains("NUMERICAL FAULT at t = "), "{out}");
-    assert!(!out.contains("figures from"), "a diverged run's figures: {out}");
+    assert!(
+        !out.contains("figures from"),
+        "a diverged run's figures: {out}"
+    );
 }
 
 #[test]

@@ -453,8 +453,8 @@ impl HybridLaw {
         let eps2 = b2 * (g.force_gain * e_f + self.int_ef);
         let normal_rate = local.b1 * thd[0] + local.b2 * thd[1];
         if plausible {
-            self.normal_rate_m_per_s += (normal_rate - self.normal_rate_m_per_s) * dt
-                / (g.normal_damping_filter_s + dt);
+            self.normal_rate_m_per_s +=
+                (normal_rate - self.normal_rate_m_per_s) * dt / (g.normal_damping_filter_s + dt);
         }
         let mut u2 = b2 * (f_d - g.normal_damping_n_s_per_m * self.normal_rate_m_per_s) + eps2;
 

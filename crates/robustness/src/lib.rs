@@ -151,11 +151,18 @@ pub fn corners(spec: &Path) -> Result<impl Fn(&[String]) -> bool + Sync, MapErro
             }
             let walls: Vec<(f64, f64)> = names.iter().filter_map(|n| wall(n)).collect();
             if walls.is_empty() {
-                return [names.first(), names.last()].into_iter().flatten().cloned().collect();
+                return [names.first(), names.last()]
+                    .into_iter()
+                    .flatten()
+                    .cloned()
+                    .collect();
             }
             let ext = |f: fn(&(f64, f64)) -> f64| {
                 let v: Vec<f64> = walls.iter().map(f).collect();
-                [v.iter().cloned().fold(f64::INFINITY, f64::min), v.iter().cloned().fold(f64::NEG_INFINITY, f64::max)]
+                [
+                    v.iter().cloned().fold(f64::INFINITY, f64::min),
+                    v.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+                ]
             };
             let (ks, ds) = (ext(|w| w.0), ext(|w| w.1));
             names
@@ -177,7 +184,12 @@ fn wall(name: &str) -> Option<(f64, f64)> {
 fn points(sweep: &Sweep, select: &dyn Fn(&[String]) -> bool) -> Result<Vec<usize>, MapError> {
     let last = sweep.spec.axes.last();
     let laws: Vec<String> = last
-        .map(|a| a.values.iter().map(|v| v.as_str().unwrap_or("").to_string()).collect())
+        .map(|a| {
+            a.values
+                .iter()
+                .map(|v| v.as_str().unwrap_or("").to_string())
+                .collect()
+        })
         .unwrap_or_default();
     if last.map(|a| a.key.as_str()) != Some("controller.kind") || laws != ["rnn", "pid"] {
         return Err(MapError::Shape(
@@ -319,7 +331,10 @@ impl Map {
             .map(Cell::worst_ratio)
             .fold(0.0f64, f64::max);
         let mut md = String::new();
-        let _ = writeln!(md, "# Robustness map: the paper's law beside its PID baseline\n");
+        let _ = writeln!(
+            md,
+            "# Robustness map: the paper's law beside its PID baseline\n"
+        );
         let _ = writeln!(
             md,
             "Regenerate: `{command}` (the sweep `config/sweeps/robustness.toml`, 60 s per run, \

@@ -201,7 +201,7 @@ impl Sweep {
             }
             if a.key == "set" && a.values.iter().any(|v| !v.is_table()) {
                 return Err(bad(
-                    "axis set: every value must be a table of dotted keys".into(),
+                    "axis set: every value must be a table of dotted keys".into()
                 ));
             }
         }
