@@ -3,3 +3,4 @@ mod common;
 mod convergence;
 mod dynamics;
 mod modes;
+mod sensors;
