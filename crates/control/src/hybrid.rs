@@ -255,6 +255,8 @@ pub struct HybridLaw {
     eps_slow: [f64; 2],
     /// Running power of their fast parts, N²·m².
     eps_fast_power: [f64; 2],
+    /// The normalisation's filter gains at the nominal period, `[high-pass, window]`.
+    normalising_gains: [f64; 2],
     /// The last plausible sample's readings (what the law uses in place of an implausible one).
     last_good: Reading,
     /// The step's trigonometry, carried from tick to tick (`flexhil_kinematics::near`): the
@@ -273,6 +275,13 @@ impl HybridLaw {
         networks: Option<Networks>,
         period_s: f64,
     ) -> Self {
+        let normalising_gains = networks.as_ref().map_or([0.0; 2], |n| {
+            let c = n.normalisation;
+            [
+                period_s / (c.highpass_s + period_s),
+                period_s / (c.window_s + period_s),
+            ]
+        });
         HybridLaw {
             alpha_rad: geometry.alpha_rad(),
             geometry,
@@ -292,6 +301,7 @@ impl HybridLaw {
             int_ef: 0.0,
             eps_slow: [0.0; 2],
             eps_fast_power: [0.0; 2],
+            normalising_gains,
             last_good: Reading::default(),
             trig: [NearSinCos::new(); 4],
             asin_psi: NearAsin::new(),
@@ -372,7 +382,14 @@ impl HybridLaw {
         // integrators and the networks' recurrent state see only plausible samples, and the
         // law recovers at the next good one (the torque meanwhile is the last good sample's).
         let plausible = m.plausible();
-        if plausible || !self.started {
+        if plausible {
+            self.last_good = Reading {
+                theta_rad: m.theta_rad,
+                dtheta_rad_per_s: m.dtheta_rad_per_s,
+                tip_deflection_m: m.tip_deflection_m,
+                tip_force_n: [m.tip_force_axial_n, m.tip_force_transverse_n],
+            };
+        } else if !self.started {
             self.last_good = Reading {
                 theta_rad: within2(m.theta_rad, plausible::ANGLE_RAD),
                 dtheta_rad_per_s: within2(m.dtheta_rad_per_s, plausible::RATE_RAD_PER_S),
@@ -452,7 +469,9 @@ impl HybridLaw {
         }
         let eps2 = b2 * (g.force_gain * e_f + self.int_ef);
         let normal_rate = local.b1 * thd[0] + local.b2 * thd[1];
-        if plausible {
+        if g.normal_damping_filter_s == 0.0 {
+            self.normal_rate_m_per_s = normal_rate;
+        } else if plausible {
             self.normal_rate_m_per_s +=
                 (normal_rate - self.normal_rate_m_per_s) * dt / (g.normal_damping_filter_s + dt);
         }
@@ -481,8 +500,8 @@ impl HybridLaw {
             let scale = if applied {
                 normalised_rate(
                     &n.normalisation,
+                    self.normalising_gains,
                     eps,
-                    dt,
                     &mut self.eps_slow,
                     &mut self.eps_fast_power,
                 )
@@ -534,17 +553,16 @@ impl HybridLaw {
 }
 
 /// Each network's `1/m²` of [`Normalisation`] after this step's learning errors `eps`
-/// (updating the slow parts and the fast parts' powers).
+/// (updating the slow parts and the fast parts' powers). The filters are averages: they run at
+/// the nominal period's gains `k` (`[high-pass, window]`), whatever the tick's jitter.
 #[inline]
 fn normalised_rate(
     c: &Normalisation,
+    k: [f64; 2],
     eps: [f64; 2],
-    dt: f64,
     slow: &mut [f64; 2],
     power: &mut [f64; 2],
 ) -> [f64; 2] {
-    let k_hp = dt / (c.highpass_s + dt);
-    let k_w = dt / (c.window_s + dt);
     let mut out = [1.0; 2];
     for i in 0..2 {
         let t0 = c.torque_n_m[i];
@@ -552,9 +570,9 @@ fn normalised_rate(
             continue;
         }
         let e = finite(eps[i]);
-        slow[i] += (e - slow[i]) * k_hp;
+        slow[i] += (e - slow[i]) * k[0];
         let f = e - slow[i];
-        power[i] += (f * f - power[i]) * k_w;
+        power[i] += (f * f - power[i]) * k[1];
         out[i] = (1.0 / (1.0 + power[i] / (t0 * t0))).max(c.floor[i]);
     }
     out

@@ -174,6 +174,11 @@ pub struct DiagonalRnn {
     bound_constants: [f64; 3],
     /// The bounds of the weights.
     robust: Robustness,
+    /// `|w³_j|/(4 − |w²_j|)` after the last update: each unit's share of [`Self::input_gains`]
+    /// per unit of `|w¹_mj|`, computed in the update's lanes.
+    gain_weight: [f64; MAX_HIDDEN],
+    /// Per lane, the sums of [`Self::input_gains`] and `Σ|w³|` after the last update.
+    gain_sums: [[f64; LANES]; INPUTS + 1],
 }
 
 #[inline(always)]
@@ -238,6 +243,8 @@ impl DiagonalRnn {
                 [1.0 / (h + 3.0), 1.0 / h, 2.0 / h]
             },
             robust: Robustness::OFF,
+            gain_weight: [0.0; MAX_HIDDEN],
+            gain_sums: [[0.0; LANES]; INPUTS + 1],
         };
         // unit by unit, as the seeds have always been drawn
         for j in 0..h {
@@ -440,7 +447,16 @@ impl DiagonalRnn {
     #[inline]
     fn project(&mut self) {
         let r = self.robust;
-        let g = self.input_gains();
+        if r == Robustness::OFF {
+            return;
+        }
+        // Self::input_gains from the update's lanes (`gain_sums`: per input and lane, the
+        // lanes added in a fixed order so that every kernel gives the same bits)
+        let mut g = [0.0; INPUTS];
+        for (m, gm) in g.iter_mut().enumerate() {
+            let l = &self.gain_sums[m];
+            *gm = ((l[0] + l[1]) + l[2]) + l[3];
+        }
         for (m, &gm) in g.iter().enumerate() {
             if gm > r.max_gain[m] {
                 let k = r.max_gain[m] / gm;
@@ -449,7 +465,8 @@ impl DiagonalRnn {
                 }
             }
         }
-        let s: f64 = self.w3[..self.h].iter().map(|w| w.abs()).sum();
+        let l = &self.gain_sums[INPUTS];
+        let s = ((l[0] + l[1]) + l[2]) + l[3];
         if s > r.max_output_n_m {
             let k = r.max_output_n_m / s;
             for w in &mut self.w3[..self.h] {
@@ -474,11 +491,26 @@ impl DiagonalRnn {
             let g2 = w3 * self.delta[j];
             self.w3[j] = w3 + s3 * self.hidden[j];
             // keep the recurrence contracting (Theorem 1's |w²| < 1)
-            self.w2[j] = (self.w2[j] + s2 * g2).clamp(-0.99, 0.99);
+            let w2 = (self.w2[j] + s2 * g2).clamp(-0.99, 0.99);
+            self.w2[j] = w2;
             for m in 0..INPUTS {
                 self.w1[m][j] += s1 * (w3 * self.beta[m][j]);
             }
+            self.gain_weight[j] = self.w3[j].abs() / (4.0 - w2.abs());
         }
+        // per lane: Σ_j |w³_j|/(4 − |w²_j|)·|w¹_mj| for each input m, and Σ_j |w³_j| (the
+        // padding units add zeros)
+        let mut sums = [[0.0; LANES]; INPUTS + 1];
+        for c in (0..n).step_by(LANES) {
+            for lane in 0..LANES {
+                let j = c + lane;
+                for m in 0..INPUTS {
+                    sums[m][lane] += self.gain_weight[j] * self.w1[m][j].abs();
+                }
+                sums[INPUTS][lane] += self.w3[j].abs();
+            }
+        }
+        self.gain_sums = sums;
         // the padding units stay silent
         for j in self.h..n {
             self.w3[j] = 0.0;
