@@ -7,10 +7,13 @@
 //!    sample published last (others are stale: counted, ignored); from activation on only the
 //!    publisher whose command activated the drive is heard (others: counted, ignored); a
 //!    non-finite command is refused (flagged, evented) and counts as missing;
-//! 3. the [`Lifecycle`] plans the cycle: inactive (hold), activating, or active through the
+//! 3. a reset request (`ResetRequest` on `flexhil/events`) clears a fault (the drive goes
+//!    inactive); with `--test-faults`, an `InjectFault` request makes the drive fault;
+//! 4. the [`Lifecycle`] plans the cycle: inactive (hold), activating, or active through the
 //!    deadline gate (applied, held, safe action);
-//! 4. write (or hold), read, and publish the sensor sample (and the emulator's ground truth),
-//!    then ring the doorbell.
+//! 5. write (or hold), read; a fault from either takes the torque off at once (`safe_stop`) and
+//!    this very cycle's sample says so (fault state, fault code, `command` not applied);
+//! 6. publish the sensor sample (and the emulator's ground truth), then ring the doorbell.
 //!
 //! The per-cycle path does no heap allocation, takes no lock, logs nothing and cannot panic on
 //! bad data.
@@ -18,11 +21,12 @@
 use crate::lifecycle::Lifecycle;
 use crate::Drive;
 use flexhil_deadline::DeadlinePolicy;
-use flexhil_signals::{status, CommandOutcome, DriveState};
+use flexhil_signals::{status, CommandOutcome, DriveState, Fault, FaultCode, Measurement};
 use flexhil_timing::{Series, TimingReport};
 use flexhil_wire::ports::{self, Events, PortError};
 use flexhil_wire::{
-    service, EventKind, GroundTruthSample, SensorSample, Source, TorqueCommandSample, WIRE_VERSION,
+    service, EventKind, EventSample, GroundTruthSample, SensorSample, Source, TorqueCommandSample,
+    WIRE_VERSION,
 };
 use iceoryx2::node::Node;
 use iceoryx2::port::notifier::Notifier;
@@ -49,6 +53,8 @@ pub struct DriverOptions {
     pub out: Option<PathBuf>,
     /// Set by the Ctrl-C handler: finish the cycle, stop the drive, return.
     pub stop: Arc<AtomicBool>,
+    /// Honour `InjectFault` requests (a test bench: `--test-faults`).
+    pub test_faults: bool,
 }
 
 /// Why the host stopped with an error.
@@ -98,6 +104,9 @@ pub struct HostPorts {
     command: Subscriber<Ipc, TorqueCommandSample, ()>,
     doorbell: Notifier<Ipc>,
     events: Events,
+    /// `flexhil/events`, read for the requests to the driver (reset, inject); `None` when the
+    /// service had no subscriber slot left (warned at start: no reset is then possible).
+    requests: Option<Subscriber<Ipc, EventSample, ()>>,
     _node: Node<Ipc>,
 }
 
@@ -119,6 +128,16 @@ impl HostPorts {
             command: ports::subscriber::<TorqueCommandSample>(&node, service::COMMAND, 16)?,
             doorbell: ports::notifier(&node, service::SENSOR_READY)?,
             events: Events::new(&node, Source::Plant)?,
+            requests: match ports::subscriber::<EventSample>(&node, service::EVENTS, 64) {
+                Ok(r) => Some(r),
+                Err(e) => {
+                    eprintln!(
+                        "warning: the driver cannot hear reset requests ({e}): a fault will \
+                         last until the driver is restarted"
+                    );
+                    None
+                }
+            },
             _node: node,
         })
     }
@@ -158,6 +177,12 @@ pub struct Host {
     candidate: Option<(u128, u32)>,
     /// Take-overs by a new controller (a restarted one).
     rebinds: u64,
+    /// The last good measurement: what a sample carries when `read` fails.
+    last_m: Measurement,
+    test_faults: bool,
+    faults: u64,
+    resets: u64,
+    last_fault: Option<Fault>,
 }
 
 impl Host {
@@ -188,6 +213,11 @@ impl Host {
             bound: None,
             candidate: None,
             rebinds: 0,
+            last_m: Measurement::default(),
+            test_faults: o.test_faults,
+            faults: 0,
+            resets: 0,
+            last_fault: None,
         }
     }
 
@@ -252,8 +282,10 @@ impl Host {
         } else {
             self.candidate = None;
         }
-        // compute_ns: lifecycle, drive write/read and publish (the command receive excluded)
+        // compute_ns: requests, lifecycle, drive write/read and publish (the command receive
+        // excluded)
         let t_start = flexhil_rt::now_ns();
+        let host_fault = self.requests(drive, p);
         let plan = self.life.tick(on_time);
         if rebound {
             p.events
@@ -262,27 +294,22 @@ impl Host {
         if plan.activated {
             // bound to the controller whose commands activated the drive
             self.bound = taken.origin;
-            self.t_zero_ns = self.prev_wake.or(Some(wake));
-            self.activated_seq = Some(self.seq);
+            if self.t_zero_ns.is_none() {
+                self.t_zero_ns = self.prev_wake.or(Some(wake));
+                self.activated_seq = Some(self.seq);
+            }
             if let Err(e) = drive.activate() {
-                self.life.fault();
+                self.life.fault(Fault::new(FaultCode::Other));
                 drive.safe_stop();
                 p.events
                     .emit(EventKind::Deactivated, DriveState::Fault as u32, 0.0);
                 return Err(HostError::Activate(Box::new(e)));
             }
+            let code = if self.life.activations() > 1 { 2 } else { 0 };
             p.events
-                .emit(EventKind::Activated, 0, self.activation_ticks as f64);
+                .emit(EventKind::Activated, code, self.activation_ticks as f64);
         }
-        let t_drive = flexhil_rt::now_ns();
-        match plan.state {
-            DriveState::Active => drive.write(plan.tau_n_m, plan.outcome),
-            DriveState::Inactive | DriveState::Fault => drive.hold(),
-        }
-        let mut m = drive.read();
-        self.st
-            .drive
-            .record(flexhil_rt::now_ns().saturating_sub(t_drive));
+        let (mut m, fault) = self.write_and_read(drive, &plan, host_fault);
         m.t_s = self
             .t_zero_ns
             .map_or(0.0, |z| wake.saturating_sub(z) as f64 * 1e-9);
@@ -296,13 +323,7 @@ impl Host {
         if refused {
             m.status |= status::COMMAND_REFUSED;
         }
-        if m.status & status::NUMERICAL_FAULT != 0 && plan.state != DriveState::Fault {
-            self.life.fault();
-            drive.safe_stop();
-            m.drive_state = DriveState::Fault;
-            p.events
-                .emit(EventKind::Deactivated, DriveState::Fault as u32, 0.0);
-        }
+        self.fault_cycle(drive, p, &mut m, fault);
         if plan.miss {
             p.events.emit(EventKind::DeadlineMiss, 0, 1.0);
         }
@@ -312,7 +333,11 @@ impl Host {
         if plan.recovered {
             p.events.emit(EventKind::Recovered, 0, 0.0);
         }
-        let sample = SensorSample::from_measurement(&m, self.seq, self.k, wake);
+        let mut sample = SensorSample::from_measurement(&m, self.seq, self.k, wake);
+        if let Some(f) = self.life.current_fault() {
+            sample.fault_code = f.code as u32;
+            sample.fault_detail = f.detail;
+        }
         ports::send(&p.sensor, sample)?;
         // the controller is woken before the ground truth goes out: that is for the recorder,
         // and the controller's reaction should not wait for it (issue 10)
@@ -332,6 +357,124 @@ impl Host {
         self.seq += 1;
         self.k += 1;
         Ok(sample)
+    }
+
+    /// The drive's part of the cycle: write the planned torque (or hold), read. Returns the
+    /// measurement (the last good one when `read` fails) and the fault the drive reported,
+    /// if any (or the one a test bench injected when the drive cannot).
+    #[inline]
+    fn write_and_read<D: Drive>(
+        &mut self,
+        drive: &mut D,
+        plan: &crate::lifecycle::Plan,
+        injected: Option<Fault>,
+    ) -> (Measurement, Option<Fault>) {
+        let t_drive = flexhil_rt::now_ns();
+        let wrote = match (plan.state, injected) {
+            (_, Some(f)) => {
+                drive.hold();
+                Err(f)
+            }
+            (DriveState::Active, None) => drive.write(plan.tau_n_m, plan.outcome),
+            (DriveState::Inactive | DriveState::Fault, None) => {
+                drive.hold();
+                Ok(())
+            }
+        };
+        let read = drive.read();
+        self.st
+            .drive
+            .record(flexhil_rt::now_ns().saturating_sub(t_drive));
+        let m = match read {
+            Ok(m) => {
+                self.last_m = m;
+                m
+            }
+            // no reading: the last good one, with none of its flags
+            Err(_) => Measurement {
+                status: 0,
+                ..self.last_m
+            },
+        };
+        (m, wrote.err().or(read.err()))
+    }
+
+    /// A fault (the drive's, or the emulator's numerical one) takes the torque off now and is
+    /// evented; in fault, the cycle's sample says so: no command drives the arm, the fault
+    /// cycle included.
+    #[inline]
+    fn fault_cycle<D: Drive>(
+        &mut self,
+        drive: &mut D,
+        p: &mut HostPorts,
+        m: &mut Measurement,
+        fault: Option<Fault>,
+    ) {
+        let numerical =
+            (m.status & status::NUMERICAL_FAULT != 0).then_some(Fault::new(FaultCode::Numerical));
+        if let Some(f) = fault.or(numerical) {
+            if self.life.state() != DriveState::Fault {
+                self.life.fault(f);
+                drive.safe_stop();
+                self.faults += 1;
+                self.last_fault = Some(f);
+                p.events
+                    .emit(EventKind::Deactivated, DriveState::Fault as u32, 0.0);
+                p.events
+                    .emit(EventKind::DriveFault, f.code as u32, f.detail as f64);
+            }
+        }
+        if self.life.state() == DriveState::Fault {
+            m.drive_state = DriveState::Fault;
+            m.command = CommandOutcome::NotApplied;
+            m.status &= !(status::COMMAND_HELD | status::SAFE_ACTION);
+        }
+    }
+
+    /// The requests to the driver since the last cycle: a reset request clears a fault now
+    /// (the drive's `reset_fault`, then inactive); an `InjectFault` (with `--test-faults`) is
+    /// handed to the drive, or returned for the host to fault with when the drive cannot.
+    #[inline]
+    fn requests<D: Drive>(&mut self, drive: &mut D, p: &mut HostPorts) -> Option<Fault> {
+        let mut reset = false;
+        let mut inject = None;
+        let Some(requests) = &p.requests else {
+            return None;
+        };
+        while let Ok(Some(e)) = requests.receive() {
+            if e.version != WIRE_VERSION {
+                continue;
+            }
+            match EventKind::from_code(e.kind) {
+                Some(EventKind::ResetRequest) => reset = true,
+                Some(EventKind::InjectFault) if self.test_faults => {
+                    inject = FaultCode::from_code(e.code)
+                        .filter(|c| *c != FaultCode::None)
+                        .map(|c| Fault {
+                            code: c,
+                            detail: e.value as u32,
+                        })
+                }
+                _ => {}
+            }
+        }
+        if let (true, Some(f)) = (reset, self.life.current_fault()) {
+            match drive.reset_fault() {
+                Ok(()) => {
+                    self.life.reset();
+                    self.resets += 1;
+                    p.events.emit(EventKind::FaultReset, f.code as u32, 0.0);
+                }
+                // the fault persists: still in fault, said again
+                Err(still) => p.events.emit(
+                    EventKind::DriveFault,
+                    still.code as u32,
+                    still.detail as f64,
+                ),
+            }
+        }
+        let f = inject.filter(|_| self.life.state() != DriveState::Fault)?;
+        (!drive.inject_fault(f)).then_some(f)
     }
 
     /// The timing report of the cycles so far.
@@ -354,6 +497,13 @@ impl Host {
             ("commands_foreign".into(), st.foreign),
             ("commands_refused".into(), st.refused),
             ("controller_takeovers".into(), self.rebinds),
+            ("activations".into(), self.life.activations()),
+            ("drive_faults".into(), self.faults),
+            ("fault_resets".into(), self.resets),
+            (
+                "last_fault_code".into(),
+                self.last_fault.map_or(0, |f| f.code as u64),
+            ),
             ("samples_published".into(), self.seq),
             ("last_tick".into(), self.k.saturating_sub(1)),
         ];
@@ -481,6 +631,7 @@ fn take_command(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use flexhil_deadline::DeadlinePolicy;
 
     fn stats() -> Stats {
         Stats {
@@ -562,5 +713,134 @@ mod tests {
         drop((sub, good, rogue, events, node));
         flexhil_wire::domain::clean(&d).unwrap();
         assert!(flexhil_wire::domain::files(&d).is_empty());
+    }
+
+    /// A drive whose `read` fails with an encoder fault from cycle `fail_at` until reset.
+    struct Faulty {
+        cycle: u64,
+        fail_at: u64,
+        failed: bool,
+        written: Vec<[f64; 2]>,
+        safe_stops: u32,
+    }
+
+    impl Drive for Faulty {
+        type Error = std::convert::Infallible;
+        fn name(&self) -> &'static str {
+            "faulty"
+        }
+        fn activate(&mut self) -> Result<(), Self::Error> {
+            Ok(())
+        }
+        fn write(&mut self, tau: [f64; 2], _: CommandOutcome) -> Result<(), Fault> {
+            self.written.push(tau);
+            Ok(())
+        }
+        fn hold(&mut self) {}
+        fn read(&mut self) -> Result<Measurement, Fault> {
+            self.cycle += 1;
+            if self.cycle == self.fail_at {
+                self.failed = true;
+            }
+            if self.failed {
+                return Err(Fault {
+                    code: FaultCode::Encoder,
+                    detail: 0x7305,
+                });
+            }
+            Ok(Measurement {
+                theta_rad: [self.cycle as f64, 0.0],
+                ..Measurement::default()
+            })
+        }
+        fn safe_stop(&mut self) {
+            self.safe_stops += 1;
+        }
+        fn reset_fault(&mut self) -> Result<(), Fault> {
+            self.failed = false;
+            Ok(())
+        }
+    }
+
+    /// The fault path in process: the fault cycle's sample already says fault (command not
+    /// applied, the code, the last good reading), the drive is stopped once, nothing is
+    /// written while in fault whatever commands come, a reset request makes it inactive, and
+    /// only `activation_ticks` on-time commands make it active again.
+    #[test]
+    fn a_read_fault_stops_the_drive_on_its_cycle_until_a_reset_and_a_new_activation() {
+        let d = format!("hf{}", std::process::id());
+        let o = DriverOptions {
+            domain: d.clone(),
+            period_ns: 1_000_000,
+            policy: DeadlinePolicy::default(),
+            activation_ticks: 3,
+            duration_s: None,
+            out: None,
+            stop: Arc::new(AtomicBool::new(false)),
+            test_faults: false,
+        };
+        let mut host = Host::new(&o);
+        let mut p = HostPorts::open(&d, "faulty", false).unwrap();
+        let node = ports::node(&d, "test").unwrap();
+        let commands = ports::publisher::<TorqueCommandSample>(&node, service::COMMAND).unwrap();
+        let mut operator = Events::new(&node, Source::Launcher).unwrap();
+        let mut drive = Faulty {
+            cycle: 0,
+            fail_at: 10,
+            failed: false,
+            written: Vec::new(),
+            safe_stops: 0,
+        };
+        let mut samples = Vec::new();
+        let step = |host: &mut Host, p: &mut HostPorts, drive: &mut Faulty, k: u64| {
+            let s = host.cycle(drive, p, k * 1_000_000, k * 1_000_000).unwrap();
+            // the controller answers every sample at once with 1 N·m
+            ports::send(&commands, cmd(s.seq, [1.0, 1.0])).unwrap();
+            s
+        };
+        for k in 0..20 {
+            samples.push(step(&mut host, &mut p, &mut drive, k));
+        }
+        let states: Vec<u32> = samples.iter().map(|s| s.drive_state).collect();
+        assert_eq!(&states[..3], &[1, 1, 1]);
+        assert_eq!(&states[3..9], &[2; 6]);
+        let f = samples[9];
+        assert_eq!(
+            (f.drive_state, f.command, f.fault_code, f.fault_detail),
+            (3, 0, FaultCode::Encoder as u32, 0x7305),
+            "the fault cycle's sample"
+        );
+        assert_eq!(f.theta_rad[0], 9.0, "the last good reading");
+        assert!(samples[9..]
+            .iter()
+            .all(|s| s.drive_state == 3 && s.command == 0));
+        assert_eq!(drive.written.len(), 7, "nothing written while in fault");
+        assert_eq!(drive.safe_stops, 1);
+        operator.emit(EventKind::ResetRequest, 0, 0.0);
+        for k in 20..26 {
+            samples.push(step(&mut host, &mut p, &mut drive, k));
+        }
+        let after: Vec<(u32, u32, u32)> = samples[20..]
+            .iter()
+            .map(|s| (s.drive_state, s.command, s.fault_code))
+            .collect();
+        // reset at cycle 20 (its command is the first of three), active at the third
+        assert_eq!(
+            after,
+            [
+                (1, 0, 0),
+                (1, 0, 0),
+                (2, 1, 0),
+                (2, 1, 0),
+                (2, 1, 0),
+                (2, 1, 0)
+            ]
+        );
+        let r = host.report("faulty");
+        assert_eq!(r.counter("drive_faults"), 1);
+        assert_eq!(r.counter("fault_resets"), 1);
+        assert_eq!(r.counter("activations"), 2);
+        drop((p, commands, operator, node));
+        flexhil_wire::domain::clean(&d).unwrap();
     }
 }
