@@ -685,7 +685,7 @@ fn robustness(
         eprintln!("error: {e}");
         Ok(ExitCode::from(2))
     };
-    let select: Box<dyn Fn(&[String]) -> bool + Sync> = if corners {
+    let select: Box<flexhil_robustness::Select> = if corners {
         match flexhil_robustness::corners(&spec) {
             Ok(f) => Box::new(f),
             Err(e) => return bad(&e),

@@ -194,7 +194,7 @@ impl Metrics {
         if f.limit_exceeded.is_none() {
             let [fb, jb] = self.limits;
             // NaN is beyond every bound
-            let beyond = |x: f64, b: f64| !(x.abs() <= b);
+            let beyond = |x: f64, b: f64| x.is_nan() || x.abs() > b;
             f.limit_exceeded = [
                 (Limit::ForceError, ef, fb),
                 (Limit::Joint1Error, k.e1_rad, jb),

@@ -13,6 +13,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
+/// Which cells to run, by their conditions' names.
+pub type Select = dyn Fn(&[String]) -> bool + Sync;
+
 /// The largest ratio of a `rnn` figure to the `pid` baseline's that a cell may show.
 pub const MAX_RATIO: f64 = 2.0;
 
@@ -211,7 +214,7 @@ pub fn run(
     spec: &Path,
     work: &Path,
     jobs: usize,
-    select: &(dyn Fn(&[String]) -> bool + Sync),
+    select: &Select,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Map, MapError> {
     let sweep = Sweep::load(spec)?;
