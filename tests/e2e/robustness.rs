@@ -172,3 +172,70 @@ fn an_unstable_gain_in_hil_is_a_named_fault_and_exit_3() {
     assert!(stdout.contains("verdict: DIVERGED"), "{stdout}");
     assert!(shm_files(&d).is_empty());
 }
+
+/// The C example driver (a rigid arm on a 1e5 N/m wall, `drivers/c`), built into `dir`.
+fn c_driver(dir: &std::path::Path) -> std::path::PathBuf {
+    let r = root();
+    let lib = bin("flexhil")
+        .parent()
+        .unwrap()
+        .join("deps/libflexhil_driver_c.a");
+    let exe = dir.join("flexhil_c_drive");
+    let o = std::process::Command::new("cc")
+        .args(["-O2", "-std=c11"])
+        .arg(format!("-I{}", r.join("crates/wire/include").display()))
+        .arg(format!("-I{}", r.join("crates/driver-c/include").display()))
+        .arg(format!("-I{}", r.join("drivers/c").display()))
+        .arg("-o")
+        .arg(&exe)
+        .arg(r.join("drivers/c/flexhil_c_drive.c"))
+        .arg(lib)
+        .args(["-lpthread", "-ldl", "-lm", "-lrt"])
+        .output()
+        .expect("cc (.ci/run installs gcc)");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    exe
+}
+
+#[test]
+fn a_real_drive_without_ground_truth_gets_its_verdict_from_its_sensors() {
+    let dir = tempfile::tempdir().unwrap();
+    let exe = c_driver(dir.path());
+    let run = |cfg: &std::path::Path, tag: &str| {
+        let out = dir.path().join(format!("run-{tag}"));
+        let d = domain(&format!("cverdict{tag}"));
+        let o = flexhil_run(&[
+            "--config",
+            cfg.to_str().unwrap(),
+            "--duration",
+            "3",
+            "--no-rt",
+            "--domain",
+            &d,
+            "--out",
+            out.to_str().unwrap(),
+            "--driver",
+            exe.to_str().unwrap(),
+        ]);
+        assert!(shm_files(&d).is_empty());
+        o
+    };
+    // the default scenario holds on the driver's wall: within limits, from its sensors
+    let o = run(&root().join("config/default.toml"), "ok");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_completed(&o);
+    assert!(
+        stdout.contains("verdict: within limits")
+            && stdout.contains("figures from t = 1.0 s (the driver's sensors)"),
+        "{stdout}"
+    );
+    // an unstable gain: the run diverged, said at the top, exit 3
+    let cfg = scenario(dir.path(), &[UNSTABLE]);
+    let o = run(&cfg, "bad");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(3), "{stdout}");
+    assert!(
+        stdout.contains("  - the run diverged: the ") && stdout.contains("(the driver's sensors)"),
+        "{stdout}"
+    );
+}

@@ -60,6 +60,10 @@ pub struct Figures {
     /// and the figures above are not figures of merit.
     #[serde(default)]
     pub limit_exceeded: Option<LimitExceeded>,
+    /// From the driver's sensor samples (a real drive publishes no ground truth), not from the
+    /// ground truth.
+    #[serde(default)]
+    pub measured: bool,
 }
 
 /// Which bound of `[limits]` a run went beyond (in files: `force-error`, `joint-1-error`,
@@ -211,6 +215,31 @@ impl Metrics {
         }
     }
 
+    /// Take one sensor sample into account, for a run without ground truth (a real drive):
+    /// the contact force from the tip force sensor, the rest as measured.
+    pub fn add_measured(
+        &mut self,
+        t_s: f64,
+        theta_rad: [f64; 2],
+        tip_deflection_m: f64,
+        tip_force_axial_n: f64,
+        tip_force_transverse_n: f64,
+    ) {
+        self.figures.measured = true;
+        let t = Truth {
+            t_s,
+            theta_rad,
+            tip_deflection_m,
+            contact_force_n: self.task.contact_force_n(
+                theta_rad[0] + theta_rad[1],
+                tip_force_axial_n,
+                tip_force_transverse_n,
+            ),
+            ..Truth::default()
+        };
+        self.add(&t);
+    }
+
     /// The tracking errors of one tick (the paper's panels), from the ground truth.
     pub fn tracking(&self, t: &Truth) -> Tracking {
         let [nu1d, _, _] = self.reference.motion(t.t_s);
@@ -263,16 +292,21 @@ impl Figures {
 
 impl std::fmt::Display for Figures {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let source = if self.measured {
+            "the driver's sensors"
+        } else {
+            "ground truth"
+        };
         if let Some(x) = &self.limit_exceeded {
             writeln!(f, "verdict: DIVERGED: {x}")?;
             writeln!(
                 f,
-                "what the run reached (not figures of merit), from t = {:.1} s (ground truth):",
+                "what the run reached (not figures of merit), from t = {:.1} s ({source}):",
                 self.from_s
             )?;
         } else {
             writeln!(f, "verdict: within limits")?;
-            writeln!(f, "figures from t = {:.1} s (ground truth):", self.from_s)?;
+            writeln!(f, "figures from t = {:.1} s ({source}):", self.from_s)?;
         }
         writeln!(f, "  max |e1|          {:.3e} rad", self.max_abs_e1_rad)?;
         writeln!(f, "  max |e2|          {:.3e} rad", self.max_abs_e2_rad)?;

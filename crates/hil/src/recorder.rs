@@ -241,6 +241,8 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     let wall_offset = wall_clock_offset_ns();
     describe(&mut rec, &args.scenario, &args.domain, "hil", wall_offset)?;
     let mut metrics = Metrics::new(&args.scenario);
+    // a real drive publishes no ground truth: its verdict comes from its sensor samples
+    let mut measured = Metrics::new(&args.scenario);
     let flush_every = Duration::from_millis(args.scenario.hil.recorder_flush_ms);
     let mut last_flush = Instant::now();
     let mut flushes = 0;
@@ -251,7 +253,22 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     loop {
         let stopping =
             args.stop.load(Ordering::Relaxed) || t_end.is_some_and(|e| Instant::now() >= e);
-        sensor.drain(&mut rec, wall_offset, |s| (s.seq, s.t_mono_ns), |_| {})?;
+        sensor.drain(
+            &mut rec,
+            wall_offset,
+            |s| (s.seq, s.t_mono_ns),
+            |s| {
+                if s.drive_state == flexhil_wire::DriveState::Active as u32 {
+                    measured.add_measured(
+                        s.t_s,
+                        s.theta_rad,
+                        s.tip_deflection_m,
+                        s.tip_force_axial_n,
+                        s.tip_force_transverse_n,
+                    )
+                }
+            },
+        )?;
         command.drain(&mut rec, wall_offset, |s| (s.seq, s.t_send_ns), |_| {})?;
         telemetry.drain(&mut rec, wall_offset, |s| (s.seq, s.t_mono_ns), |_| {})?;
         truth_s.drain(
@@ -277,6 +294,11 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     }
     events.emit(EventKind::Stopping, 0, 0.0);
     rec.finish()?;
+    let figures = if truth_s.count.received > 0 {
+        metrics.figures()
+    } else {
+        measured.figures()
+    };
     let streams = vec![
         sensor.count,
         command.count,
@@ -289,7 +311,6 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
         streams,
         flushes,
     };
-    let figures = metrics.figures();
     write_json(&args.out, "recorder.json", &report)?;
     write_json(&args.out, "figures.json", &figures)?;
     Ok((report, figures))

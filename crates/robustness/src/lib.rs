@@ -284,17 +284,27 @@ impl Map {
         self.cells
             .iter()
             .map(|c| {
+                // a diverged run's figures are not figures of merit (and not reproducible
+                // digit for digit: the growth amplifies rounding)
                 let law = |o: &Outcome| {
                     let [f, e1, e2] = o.figures_of_merit();
-                    format!("{} | {f:.2e} | {e1:.2e} | {e2:.2e}", o.verdict())
+                    if o.bounded() {
+                        format!("{} | {f:.2e} | {e1:.2e} | {e2:.2e}", o.verdict())
+                    } else {
+                        format!("{} | — | — | —", o.verdict())
+                    }
                 };
-                let judged = c.judged();
+                let ratio = if c.rnn.bounded() && c.pid.bounded() {
+                    format!("{:.2}", c.worst_ratio())
+                } else {
+                    "—".to_string()
+                };
                 format!(
-                    "| {} | {} | {} | {:.2} | {judged} |",
+                    "| {} | {} | {} | {ratio} | {} |",
                     c.conditions.join(" | "),
                     law(&c.rnn),
                     law(&c.pid),
-                    c.worst_ratio()
+                    c.judged()
                 )
             })
             .collect()
@@ -356,7 +366,10 @@ impl Map {
              (`limits.force_error_n`, `limits.joint_error_rad`); its figures are the largest force \
              error and joint errors after 1 s (the physical scenario: after its 4 s force ramp). \
              *worst rnn/pid* is the largest ratio of `rnn`'s three figures to `pid`'s; a cell \
-             *holds* when `rnn` is bounded and that ratio is at most {MAX_RATIO}.\n"
+             *holds* when `rnn` is bounded and that ratio is at most {MAX_RATIO}. Where `pid` \
+             diverges too, the cell says *both diverge*: the law's shared structure failed there, \
+             not its learning (`docs/control.md`, \"Where both laws diverge\"). A diverged run's \
+             figures are not figures of merit and are not shown.\n"
         );
         let _ = writeln!(
             md,
