@@ -2,6 +2,7 @@
 mod bad_sample;
 mod clock;
 mod no_alloc;
+mod noise_seeds;
 mod paper;
 mod pinned;
 mod speed;
