@@ -522,10 +522,21 @@ fn compare(configs: Vec<PathBuf>, dur: f64) -> anyhow::Result<ExitCode> {
             s.controller.kind = kind;
             let mut sim = Simulation::new(&s).context("building the simulation")?;
             let mut metrics = Metrics::new(&s);
-            sim.run(dur, |r| metrics.add(&r.truth));
+            let summary = sim.run(dur, |r| metrics.add(&r.truth));
             bar.inc(1);
             let name = path.file_stem().unwrap_or_default().to_string_lossy();
-            let row = metrics.figures().table_row(&format!("{name} / {kind:?}"));
+            // a diverged run's row says so in its name
+            let verdict = match (
+                summary.numerical_fault_at_s,
+                metrics.figures().limit_exceeded,
+            ) {
+                (Some(t), _) => format!(" (NUMERICAL FAULT at {t:.2} s)"),
+                (None, Some(x)) => format!(" (DIVERGED at {:.2} s)", x.t_s),
+                (None, None) => String::new(),
+            };
+            let row = metrics
+                .figures()
+                .table_row(&format!("{name} / {kind:?}{verdict}"));
             bar.suspend(|| println!("{row}"));
         }
     }

@@ -515,6 +515,7 @@ pub fn collect(out: &Path, sources: &[PathBuf]) -> Result<Collected, SweepError>
         "max_abs_tip_deflection_all_m",
         "min_contact_force_n",
         "numerical_fault",
+        "limit_exceeded_at_s",
     ];
     let row = |p: &PointResult| -> Vec<String> {
         let f = &p.figures;
@@ -535,6 +536,11 @@ pub fn collect(out: &Path, sources: &[PathBuf]) -> Result<Collected, SweepError>
             .map(|x| format!("{x:e}")),
         );
         r.push(p.numerical_fault.to_string());
+        // beyond the scenario's [limits]: the figures are not figures of merit
+        r.push(
+            f.limit_exceeded
+                .map_or(String::new(), |x| format!("{:.3}", x.t_s)),
+        );
         r
     };
     let mut header = vec!["index".to_string()];
