@@ -6,11 +6,11 @@
 //!   second of the offline simulator, single-threaded.
 //! - `flexhil sim --out DIR`, `flexhil export DIR --csv OUT`: run folders and their CSV.
 //!
-//! Exit codes: 0 success, 1 a failure (a process of the run failed; `sim`: the plant's state went
-//! non-finite or left its model's range), 2 bad input (configuration, usage, a domain in use, a
-//! used run folder), 3 completed with faults: (`run`) safety events or lost samples (safe
-//! actions, watchdog firings, refused or foreign commands, a drive fault, a truncated
-//! recording), (`run`, `sim`) the run diverged beyond its `[limits]`.
+//! Exit codes: 0 success, 1 a failure (a process of the run failed), 2 bad input (configuration,
+//! usage, a domain in use, a used run folder), 3 completed with faults: (`run`) safety events or
+//! lost samples (safe actions, watchdog firings, refused or outside commands, a drive fault, a
+//! truncated recording), (`run`, `sim`) the run diverged beyond its `[limits]`, (`sim`) a
+//! numerical fault of the plant (its state non-finite or out of its model's range).
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
@@ -55,7 +55,7 @@ enum Command {
         no_rt: bool,
         /// Driver command in the emulator's place, split on whitespace (e.g.
         /// `--driver "python3 drivers/python/flexhil_driver.py"`); the launcher appends
-        /// `--domain D --config F --out DIR --duration S [--no-rt]`. Default: the scenario's
+        /// `--domain D --config F --out DIR --duration S --launcher-pid P [--no-rt]`. Default: the scenario's
         /// `hil.driver`, else `plant-emulator`.
         #[arg(long)]
         driver: Option<String>,
@@ -395,8 +395,9 @@ fn sim(
     Ok(code)
 }
 
-/// A run's exit code, with the reason on stderr: 1 if the plant's state went non-finite or
-/// left its model's range, 3 if the run went beyond its `[limits]`, else 0.
+/// A run's exit code, with the reason on stderr: 3 if the plant's state went non-finite or
+/// left its model's range (a fault of a completed run, as in `flexhil run`), or if the run went
+/// beyond its `[limits]`; else 0.
 fn verdict(summary: &flexhil_sim::Summary, figures: &Figures) -> ExitCode {
     if let Some(t) = summary.numerical_fault_at_s {
         let why = summary
@@ -408,7 +409,7 @@ fn verdict(summary: &flexhil_sim::Summary, figures: &Figures) -> ExitCode {
              are not figures of merit (the law diverged, or the plant needs a smaller \
              timing.max_step_s)"
         );
-        return ExitCode::from(1);
+        return ExitCode::from(3);
     }
     if let Some(x) = &figures.limit_exceeded {
         eprintln!("error: the run diverged: {x}");
@@ -450,11 +451,11 @@ fn jitter(
     no_rt: bool,
 ) -> anyhow::Result<ExitCode> {
     if !(seconds.is_finite() && (0.5..=3600.0).contains(&seconds)) {
-        eprintln!("error: --seconds {seconds}: allowed: 0.5 to 3600");
+        flexhil_rt::errln!("error: --seconds {seconds}: allowed: 0.5 to 3600");
         return Ok(ExitCode::from(2));
     }
     if !(1..=100).contains(&rounds) {
-        eprintln!("error: --rounds {rounds}: allowed: 1 to 100");
+        flexhil_rt::errln!("error: --rounds {rounds}: allowed: 1 to 100");
         return Ok(ExitCode::from(2));
     }
     let stop = Arc::new(AtomicBool::new(false));
@@ -473,7 +474,7 @@ fn jitter(
         stop,
     };
     if flexhil_jitter::cyclictest::find().is_none() {
-        eprintln!("warning: {}", flexhil_jitter::cyclictest::INSTALL);
+        flexhil_rt::errln!("warning: {}", flexhil_jitter::cyclictest::INSTALL);
     }
     let bar = indicatif::ProgressBar::new(1);
     bar.set_style(
@@ -494,14 +495,14 @@ fn jitter(
         Err(
             e @ (flexhil_jitter::JitterError::Config(_) | flexhil_jitter::JitterError::Rate(_)),
         ) => {
-            eprintln!("error: {e}");
+            flexhil_rt::errln!("error: {e}");
             return Ok(ExitCode::from(2));
         }
         Err(e) => return Err(e.into()),
     };
-    println!("{}", j.markdown());
+    flexhil_rt::outln!("{}", j.markdown());
     for f in j.write(&o.out)? {
-        println!("{}", f.display());
+        flexhil_rt::outln!("{}", f.display());
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -556,7 +557,7 @@ fn run(
     let driver: Option<Vec<String>> =
         driver.map(|d| d.split_whitespace().map(String::from).collect());
     if driver.as_ref().is_some_and(|d| d.is_empty()) {
-        eprintln!("error: --driver \"\": allowed: a program and its arguments");
+        flexhil_rt::errln!("error: --driver \"\": allowed: a program and its arguments");
         return Ok(ExitCode::from(2));
     }
     if let Some(Err(code)) = duration.map(checked_duration) {
@@ -565,6 +566,7 @@ fn run(
     let stop = Arc::new(AtomicBool::new(false));
     let s2 = stop.clone();
     ctrlc::set_handler(move || s2.store(true, Ordering::Relaxed)).context("installing Ctrl-C")?;
+    flexhil_launcher::note_stop_signals(stop.clone());
     let exe = std::env::current_exe().context("locating flexhil")?;
     let opts = RunOptions {
         config,
@@ -580,11 +582,11 @@ fn run(
     };
     match flexhil_launcher::run(&opts) {
         Ok(o) => {
-            println!("{o}");
+            flexhil_rt::outln!("{o}");
             Ok(ExitCode::from(o.exit_code()))
         }
         Err(e) => {
-            eprintln!("error: {e}");
+            flexhil_rt::errln!("error: {e}");
             Ok(ExitCode::from(e.exit_code()))
         }
     }
@@ -599,21 +601,21 @@ fn check_driver(
     no_rt: bool,
 ) -> anyhow::Result<ExitCode> {
     if !(max_p99_periods.is_finite() && (1.0..=1000.0).contains(&max_p99_periods)) {
-        eprintln!("error: --max-p99-periods {max_p99_periods}: allowed: 1 to 1000");
+        flexhil_rt::errln!("error: --max-p99-periods {max_p99_periods}: allowed: 1 to 1000");
         return Ok(ExitCode::from(2));
     }
     if !(seconds.is_finite() && seconds > 0.0 && seconds <= 3600.0) {
-        eprintln!("error: --seconds {seconds}: allowed: more than 0 and at most 3600");
+        flexhil_rt::errln!("error: --seconds {seconds}: allowed: more than 0 and at most 3600");
         return Ok(ExitCode::from(2));
     }
     if let Err(e) = flexhil_wire::domain_prefix(&domain) {
-        eprintln!("error: {e}");
+        flexhil_rt::errln!("error: {e}");
         return Ok(ExitCode::from(2));
     }
     let settings = match flexhil_driver::cli::DriverSettings::load(config.as_deref()) {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("error: {e}");
+            flexhil_rt::errln!("error: {e}");
             return Ok(ExitCode::from(2));
         }
     };
@@ -628,17 +630,34 @@ fn check_driver(
     };
     match flexhil_conformance::check(&o) {
         Ok(r) => {
-            println!("{r}");
+            flexhil_rt::outln!("{r}");
             Ok(ExitCode::from(r.exit_code()))
         }
         Err(e) => {
-            eprintln!("error: {e}");
+            flexhil_rt::errln!("error: {e}");
             Ok(ExitCode::from(1))
         }
     }
 }
 
+/// Say what is wrong with a run's recording (its readable part is used).
+fn warn_damage(path: &std::path::Path, damage: &Option<String>) {
+    if let Some(d) = damage {
+        eprintln!(
+            "warning: {}: {d}; its readable messages are used (`flexhil recover` writes them into a complete file)",
+            path.display()
+        );
+    }
+}
+
 fn report(run_dir: PathBuf, out: Option<PathBuf>) -> anyhow::Result<ExitCode> {
+    match flexhil_runfolder::recording_of(&run_dir) {
+        Ok((path, damage)) => warn_damage(&path, &damage),
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(ExitCode::from(2));
+        }
+    }
     let spinner = indicatif::ProgressBar::new_spinner().with_message("reading the run, drawing");
     spinner.enable_steady_tick(std::time::Duration::from_millis(120));
     let r = flexhil_report::report(&run_dir, out.as_deref());
@@ -896,6 +915,7 @@ fn replay(run_dir: PathBuf) -> anyhow::Result<ExitCode> {
             return Ok(ExitCode::from(2));
         }
     };
+    warn_damage(&run.recording, &run.damage);
     match flexhil_replay::replay(&run) {
         Ok(r) => {
             println!("{r}");
@@ -920,6 +940,7 @@ fn export(run_dir: PathBuf, csv: PathBuf) -> anyhow::Result<ExitCode> {
             return Ok(ExitCode::from(2));
         }
     };
+    warn_damage(&run.recording, &run.damage);
     for f in flexhil_runfolder::export::export_csv(&run, &csv)? {
         println!("{}", f.display());
     }
@@ -947,12 +968,45 @@ fn recover(mcap: PathBuf, out: Option<PathBuf>) -> anyhow::Result<ExitCode> {
         );
         return Ok(ExitCode::SUCCESS);
     }
-    let got = flexhil_recording::recover(&mcap, &out)
-        .with_context(|| format!("writing {}", out.display()))?;
+    let got = match flexhil_recording::recover(&mcap, &out) {
+        Ok(g) => g,
+        Err(e) => {
+            match e {
+                flexhil_recording::RecordingError::Full(_) => {
+                    eprintln!("error: {e} (nothing was left there)")
+                }
+                e => eprintln!(
+                    "error: writing {}: {e} (nothing was left there)",
+                    out.display()
+                ),
+            }
+            return Ok(ExitCode::from(1));
+        }
+    };
+    if got.total() == 0 {
+        let _ = std::fs::remove_file(&out);
+        eprintln!(
+            "error: {}: nothing is readable ({}); nothing written",
+            mcap.display(),
+            got.stopped_by.as_deref().unwrap_or("no message")
+        );
+        return Ok(ExitCode::from(1));
+    }
+    let mut what = Vec::new();
+    if !got.corrupt_chunks.is_empty() {
+        what.push(format!(
+            "{} corrupt chunks skipped: {}",
+            got.corrupt_chunks.len(),
+            got.corrupt_chunks.join("; ")
+        ));
+    }
+    if let Some(s) = &got.stopped_by {
+        what.push(format!("cut short: {s}"));
+    }
     println!(
-        "{}: cut short ({}); {} messages recovered into {}",
+        "{}: damaged ({}); {} messages recovered into {}",
         mcap.display(),
-        got.stopped_by.as_deref().unwrap_or("no footer"),
+        what.join("; "),
         got.total(),
         out.display()
     );

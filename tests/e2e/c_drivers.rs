@@ -41,6 +41,7 @@ fn probe_and_run(exe: &Path, tag: &str, name: &str) {
             "--duration",
             "40",
             "--no-rt",
+            "--standalone",
             "--test-faults",
         ])
         .stdout(Stdio::null())
@@ -144,7 +145,14 @@ fn the_contracts_minimal_driver_builds_and_passes_check_driver() {
     build("cc", "-std=c11", src.to_str().unwrap(), &exe);
     let d = domain("ckmin");
     let mut c = Command::new(&exe)
-        .args(["--domain", &d, "--duration", "30", "--no-rt"])
+        .args([
+            "--domain",
+            &d,
+            "--duration",
+            "30",
+            "--no-rt",
+            "--standalone",
+        ])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()

@@ -55,6 +55,11 @@ fn an_injected_encoder_fault_takes_the_torque_off_and_only_a_reset_and_a_new_act
             && line.contains("active again at"),
         "{line}"
     );
+    // `flexhil fault`, run by hand, is an operator: named, not a process that took the drive
+    assert!(
+        stdout.contains("operator: pid") && !stdout.contains("a process the run did not start"),
+        "{stdout}"
+    );
 
     let mcap = out.join("run.mcap");
     let sensor = flexhil_recording::messages(&mcap, "flexhil/sensor").unwrap();

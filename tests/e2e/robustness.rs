@@ -130,7 +130,7 @@ fn a_state_beyond_the_models_range_stops_the_run_as_a_numerical_fault() {
         String::from_utf8_lossy(&o.stdout),
         String::from_utf8_lossy(&o.stderr),
     );
-    assert_eq!(o.status.code(), Some(1), "{out}\n{err}");
+    assert_eq!(o.status.code(), Some(3), "{out}\n{err}");
     assert!(
         err.contains("error: numerical fault at t = ")
             && err.contains("the tip deflection reached")

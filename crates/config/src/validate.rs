@@ -139,6 +139,13 @@ impl Scenario {
             ));
         }
         positive("run.duration_s", self.run.duration_s)?;
+        // bounded as `--duration` is: past a year a duration is a mistake (1e20 s never ends)
+        range(
+            "run.duration_s",
+            self.run.duration_s,
+            0.0,
+            flexhil_rt::MAX_RUN_S,
+        )?;
         positive("limits.force_error_n", self.limits.force_error_n)?;
         positive("limits.joint_error_rad", self.limits.joint_error_rad)?;
 

@@ -28,6 +28,9 @@ pub struct ProcessArgs {
     pub duration_s: Option<f64>,
     /// Set by the Ctrl-C handler: finish the tick, clean up, return.
     pub stop: Arc<AtomicBool>,
+    /// Whom the process hears: the run's processes (`--launcher-pid`), or anyone
+    /// (`--standalone`); samples of any other process are counted and dropped.
+    pub hearing: flexhil_wire::peers::Hearing,
 }
 
 /// Errors of the HIL loops: one variant per failing operation, each naming it.
@@ -82,5 +85,6 @@ pub(crate) fn write_json<T: serde::Serialize>(
     let Some(dir) = out else { return Ok(()) };
     let path = dir.join(name);
     let text = serde_json::to_string_pretty(v).expect("reports serialise");
-    std::fs::write(&path, text).map_err(|source| HilError::Io { path, source })
+    // whole or not at all: a full disk leaves no truncated report for a reader to trip on
+    flexhil_rt::write_atomic(&path, text.as_bytes()).map_err(|source| HilError::Io { path, source })
 }

@@ -10,10 +10,14 @@
 //! 5. remove the domain's shared memory and print the summary.
 #![deny(missing_docs)]
 
+mod outsiders;
+pub use outsiders::Outsider;
+
 use flexhil_config::Scenario;
 use flexhil_figures::Figures;
 use flexhil_hil::recorder::RecorderReport;
 use flexhil_timing::TimingReport;
+use flexhil_wire::peers::{Hearing, Peers};
 use flexhil_wire::{service, EventKind, EventSample, SensorSample, Source, TelemetrySample};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
@@ -60,6 +64,18 @@ pub enum LaunchError {
     /// A sibling binary is missing.
     #[error("{0} not found beside flexhil: build the whole workspace (`cargo build --release`)")]
     MissingBinary(PathBuf),
+    /// The driver program cannot be started (exit code 2, nothing started).
+    #[error(
+        "{key} = {program:?}: {why}; allowed: a program on PATH or a path to an executable file"
+    )]
+    DriverProgram {
+        /// `--driver` or `hil.driver`.
+        key: &'static str,
+        /// The program.
+        program: String,
+        /// `not found`, `not executable`.
+        why: &'static str,
+    },
     /// A child could not be started.
     #[error("starting {name}: {source}")]
     Spawn {
@@ -122,6 +138,7 @@ impl LaunchError {
             LaunchError::Config(_)
             | LaunchError::Domain(_)
             | LaunchError::OutDir { .. }
+            | LaunchError::DriverProgram { .. }
             | LaunchError::DomainInUse { .. }
             | LaunchError::RunFolderUsed(_) => 2,
             _ => 1,
@@ -135,6 +152,35 @@ const CHILDREN: [(&str, Source); 3] = [
     ("controller", Source::Controller),
     ("driver", Source::Plant),
 ];
+
+/// Refuse a driver program that cannot be started: not found (on `PATH`, for a bare name),
+/// or not an executable file.
+fn check_program(key: &'static str, program: &str) -> Result<(), LaunchError> {
+    use std::os::unix::fs::PermissionsExt;
+    let candidates: Vec<PathBuf> = if program.contains('/') {
+        vec![PathBuf::from(program)]
+    } else {
+        std::env::var_os("PATH")
+            .map(|p| std::env::split_paths(&p).map(|d| d.join(program)).collect())
+            .unwrap_or_default()
+    };
+    let err = |why| LaunchError::DriverProgram {
+        key,
+        program: program.to_string(),
+        why,
+    };
+    let found = candidates
+        .iter()
+        .find(|p| p.is_file())
+        .ok_or(err("not found"))?;
+    let mode = std::fs::metadata(found)
+        .map(|m| m.permissions().mode())
+        .unwrap_or(0);
+    if mode & 0o111 == 0 {
+        return Err(err("not executable"));
+    }
+    Ok(())
+}
 
 /// The program and leading arguments of a child: the sibling binary, or for the driver the
 /// configured command.
@@ -170,6 +216,8 @@ pub struct ChildEnd {
     pub killed: bool,
     /// It ended before it was asked to.
     pub died_early: bool,
+    /// Why it failed, from its log (when it failed).
+    pub reason: Option<String>,
 }
 
 /// What a finished run produced.
@@ -189,8 +237,10 @@ pub struct RunOutcome {
     pub figures: Option<Figures>,
     /// Shared-memory files of the domain left after clean-up (should be empty).
     pub leftover_files: Vec<PathBuf>,
-    /// The run was interrupted by Ctrl-C.
+    /// The run was interrupted by Ctrl-C, SIGTERM or SIGHUP.
     pub interrupted: bool,
+    /// Which signal stopped it (`SIGTERM`, `SIGHUP`; 0: Ctrl-C, or none).
+    pub stop_signal: i32,
     /// Restarts of the controller (`[hil.restart]`).
     pub restarts: Vec<Restart>,
     /// The control period, s.
@@ -205,6 +255,23 @@ pub struct RunOutcome {
     pub recovered: Option<PathBuf>,
     /// The run was recorded (`RunOptions::record`).
     pub recorded: bool,
+    /// Processes the launcher did not start that published on the run's services.
+    pub outsiders: Vec<Outsider>,
+    /// Processes the launcher did not start that only sent operator requests to the driver
+    /// (`flexhil fault`: reset, inject; no fault).
+    pub operators: Vec<Outsider>,
+    /// Processes the launcher did not start that only listened (observers: no fault).
+    pub observers: Vec<Outsider>,
+    /// Live processes of the domain that kept its files at the end (observers still
+    /// attached): the files go when they leave.
+    pub left_with: Vec<flexhil_wire::domain::LiveNode>,
+    /// Why saving a cut recording's readable part failed (a full disk: readers then use the
+    /// readable part of `run.mcap` itself).
+    pub recovery_failed: Option<String>,
+    /// Reports the run's processes should have written and did not (or not whole).
+    pub missing_reports: Vec<&'static str>,
+    /// The run folder's file system was full at the end.
+    pub disk_full: bool,
 }
 
 /// Events of a run, by kind.
@@ -350,6 +417,12 @@ pub struct Faults {
     pub drive_faults: u64,
     /// Controller restarts.
     pub controller_restarts: u64,
+    /// Processes the launcher did not start that published on the run's services.
+    pub outsiders: u64,
+    /// iceoryx2 sends that failed (events, telemetry, ground truth, doorbell rings: lost).
+    pub send_failures: u64,
+    /// iceoryx2 receives that failed.
+    pub receive_failures: u64,
 }
 
 impl Faults {
@@ -363,6 +436,9 @@ impl Faults {
             + self.lost_samples
             + self.drive_faults
             + self.controller_restarts
+            + self.outsiders
+            + self.send_failures
+            + self.receive_failures
             > 0
     }
 }
@@ -417,6 +493,14 @@ impl RunOutcome {
                 .max(self.events.skipped_from_ticks),
             drive_faults: self.events.drive_faults,
             controller_restarts: self.restarts.len() as u64,
+            outsiders: self.outsiders.len() as u64,
+            send_failures: c("driver", "send_failures") + c("controller", "send_failures"),
+            receive_failures: c("driver", "receive_failures")
+                + c("controller", "receive_failures")
+                + self
+                    .recorder
+                    .as_ref()
+                    .map_or(0, |r| r.streams.iter().map(|s| s.receive_failures).sum()),
         }
     }
 
@@ -429,9 +513,20 @@ impl RunOutcome {
     /// The run's exit code: 0 clean, 1 a process failed (or shared memory was left),
     /// 3 completed with safety events, lost samples or beyond its `[limits]`.
     pub fn exit_code(&self) -> u8 {
-        if !self.success() || !self.leftover_files.is_empty() {
+        // files kept by an observer still attached are no failure of the run
+        let leaked = !self.leftover_files.is_empty() && self.left_with.is_empty();
+        if !self.success() || leaked {
             1
-        } else if self.faults().any() || self.recovered.is_some() || self.diverged().is_some() {
+        } else if self.faults().any()
+            || self.recovered.is_some()
+            || self.recovery_failed.is_some()
+            || !self.missing_reports.is_empty()
+            || self
+                .recorder
+                .as_ref()
+                .is_some_and(|r| r.stopped_recording.is_some())
+            || self.diverged().is_some()
+        {
             3
         } else {
             0
@@ -477,6 +572,13 @@ fn spawn(
         .arg(out)
         // a dead-man's limit: a child never outlives a lost launcher by long
         .args(["--duration", &format!("{limit_s}")])
+        // hear only the processes this launcher started
+        .args(
+            Hearing::Run {
+                launcher_pid: std::process::id(),
+            }
+            .args(),
+        )
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(err)
@@ -516,6 +618,63 @@ fn read_json<T: serde::de::DeserializeOwned>(p: &Path) -> Option<T> {
     serde_json::from_str(&std::fs::read_to_string(p).ok()?).ok()
 }
 
+impl RunOutcome {
+    /// What the run's processes ignored of the processes the launcher did not start.
+    fn ignored_from_outsiders(&self) -> Option<String> {
+        let counter = |proc_is_controller: bool, name: &str| {
+            self.timing
+                .iter()
+                .find(|r| (r.process == "controller") == proc_is_controller)
+                .map(|r| r.counter(name))
+                .unwrap_or(0)
+        };
+        let mut ignored = Vec::new();
+        let commands = counter(false, "commands_outside_run");
+        if commands > 0 {
+            ignored.push(format!("{commands} commands by the drive"));
+        }
+        let samples = counter(true, "samples_outside_run");
+        if samples > 0 {
+            ignored.push(format!("{samples} sensor samples by the controller"));
+        }
+        if let Some(r) = &self.recorder {
+            let n: u64 = r.streams.iter().map(|s| s.outside_run).sum();
+            if n > 0 {
+                ignored.push(format!("{n} samples by the recorder (not recorded)"));
+            }
+        }
+        (!ignored.is_empty()).then(|| format!("what they sent was ignored: {}", ignored.join(", ")))
+    }
+}
+
+/// The signal that asked the launcher to stop, when not Ctrl-C (set by [`note_stop_signals`]).
+static STOP_SIGNAL: std::sync::atomic::AtomicI32 = std::sync::atomic::AtomicI32::new(0);
+/// The run's stop flag, for the signal handler.
+static STOP_FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
+
+extern "C" fn on_stop_signal(sig: libc::c_int) {
+    // async-signal-safe: two atomic stores
+    STOP_SIGNAL.store(sig, Ordering::Relaxed);
+    if let Some(s) = STOP_FLAG.get() {
+        s.store(true, Ordering::Relaxed);
+    }
+}
+
+/// SIGTERM and SIGHUP stop the run like Ctrl-C, and the summary names them: call after the
+/// Ctrl-C handler is installed (`ctrlc` then keeps SIGINT).
+pub fn note_stop_signals(stop: Arc<AtomicBool>) {
+    let _ = STOP_FLAG.set(stop);
+    for sig in [libc::SIGTERM, libc::SIGHUP] {
+        // SAFETY: installing a handler that only stores to atomics.
+        unsafe {
+            let mut a: libc::sigaction = std::mem::zeroed();
+            a.sa_sigaction = on_stop_signal as extern "C" fn(libc::c_int) as *const () as usize;
+            libc::sigemptyset(&mut a.sa_mask);
+            libc::sigaction(sig, &a, std::ptr::null_mut());
+        }
+    }
+}
+
 /// Run the process set.
 pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
     let scenario = Scenario::load_or_default(o.config.as_deref())?;
@@ -529,33 +688,65 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
     if out.join("config.toml").exists() {
         return Err(LaunchError::RunFolderUsed(out));
     }
-    let node = claim_domain(&domain)?;
-    std::fs::create_dir_all(&out).map_err(|source| LaunchError::OutDir {
+    let driver = o
+        .driver
+        .clone()
+        .unwrap_or_else(|| scenario.hil.driver.clone());
+    if let Some(program) = driver.first() {
+        let key = if o.driver.is_some() {
+            "--driver"
+        } else {
+            "hil.driver"
+        };
+        check_program(key, program)?;
+    }
+    // the folder first (a bad --out creates nothing, not even the domain's files), owner-only
+    let created = flexhil_rt::make_private_dir(&out).map_err(|source| LaunchError::OutDir {
         path: out.clone(),
         source,
     })?;
+    let node = match claim_domain(&domain) {
+        Ok(n) => n,
+        Err(e) => {
+            // a refused run leaves nothing: the folder it made, what its own node left
+            if let Some(top) = created {
+                let _ = std::fs::remove_dir_all(top);
+            }
+            let _ = flexhil_wire::domain::clean(&domain);
+            return Err(e);
+        }
+    };
     let cfg_path = out.join("config.toml");
     std::fs::write(&cfg_path, scenario.to_toml()).map_err(|source| LaunchError::Io {
         path: cfg_path.clone(),
         source,
     })?;
 
-    let driver = o
-        .driver
-        .clone()
-        .unwrap_or_else(|| scenario.hil.driver.clone());
     let policy = Policy {
         period_s: scenario.timing.control_period_s,
         watchdog: Duration::from_millis(scenario.hil.watchdog_ms),
         restart: scenario.hil.restart.clone(),
+        expected_reports: [
+            ("timing-controller.json", true),
+            ("timing-driver.json", driver.is_empty()),
+            (
+                "weights.json",
+                scenario.controller.kind == flexhil_config::ControllerKind::Rnn,
+            ),
+            ("recorder.json", o.record),
+        ]
+        .into_iter()
+        .filter_map(|(f, expected)| expected.then_some(f))
+        .collect(),
     };
     let result = supervise(
         o, node, &driver, &domain, &cfg_path, &out, duration, &policy,
     );
     // whatever happened: what dead nodes left, and once none is alive the domain's own files
-    let _ = flexhil_wire::domain::clean(&domain);
+    let cleaned = flexhil_wire::domain::clean(&domain);
     let mut outcome = result?;
     outcome.leftover_files = flexhil_wire::domain::files(&domain);
+    outcome.left_with = cleaned.map(|c| c.live).unwrap_or_default();
     Ok(outcome)
 }
 
@@ -569,6 +760,8 @@ fn claim_domain(
         domain: domain.to_string(),
         nodes,
     };
+    // another user's shared memory or iceoryx2 folder: refused before anything is touched
+    flexhil_wire::domain::check_owner(domain)?;
     let live = flexhil_wire::domain::live_nodes(domain)?;
     if !live.is_empty() {
         return Err(in_use(live));
@@ -590,6 +783,8 @@ struct Policy {
     watchdog: Duration,
     /// `[hil.restart]`.
     restart: flexhil_config::RestartSection,
+    /// The reports the run's processes write at the end (a missing one is said).
+    expected_reports: Vec<&'static str>,
 }
 
 /// One restart of the controller.
@@ -605,6 +800,32 @@ pub struct Restart {
     pub back_in_loop_ms: Option<f64>,
     /// CLOCK_MONOTONIC at its start, ns.
     pub started_ns: u64,
+}
+
+/// Why a failed child failed: the last line of its log that says `error` (else its last
+/// line), at most 300 characters; `None` for an empty log (then the run folder's file system
+/// being full is said, when it is).
+fn reason_of(log: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(log).unwrap_or_default();
+    let line = text
+        .lines()
+        .rev()
+        .find(|l| l.contains("error"))
+        .or_else(|| text.lines().rev().find(|l| !l.trim().is_empty()))
+        .map(|l| l.trim().chars().take(300).collect::<String>());
+    match line {
+        Some(l) => Some(l),
+        None if log.parent().is_some_and(disk_full) => Some(format!(
+            "its log {} is empty: the run folder's file system is full",
+            log.display()
+        )),
+        None => None,
+    }
+}
+
+/// The file system holding `dir` has no space left for an unprivileged writer.
+fn disk_full(dir: &Path) -> bool {
+    flexhil_rt::free_bytes(dir) == Some(0)
 }
 
 /// The last non-empty line of a log.
@@ -653,9 +874,15 @@ fn supervise(
     let sensor = flexhil_wire::ports::subscriber::<SensorSample>(&node, service::SENSOR, 64)?;
     let telemetry =
         flexhil_wire::ports::subscriber::<TelemetrySample>(&node, service::TELEMETRY, 64)?;
+    // who else is in the domain; only the run's own processes' events count
+    let mut watch = outsiders::Watch::new(&node)?;
+    let mut requesters: Vec<u32> = Vec::new();
+    let mut peers = Peers::new(Hearing::Run {
+        launcher_pid: std::process::id(),
+    });
     let limit = duration + 30.0;
     if o.status_line {
-        eprintln!("run {domain}: {duration} s, folder {}", out.display());
+        flexhil_rt::errln!("run {domain}: {duration} s, folder {}", out.display());
     }
     let mut children: Vec<(&'static str, Child)> = Vec::new();
     let mut counts = EventCounts::default();
@@ -674,7 +901,8 @@ fn supervise(
         let t = Instant::now();
         let mut ready = false;
         while t.elapsed() < Duration::from_secs(15) && !o.stop.load(Ordering::Relaxed) {
-            while let Ok(Some(e)) = events.receive() {
+            watch.scan();
+            while let Some(e) = heard(&events, &mut peers, &mut requesters) {
                 counts.see(&e);
                 if e.source == source as u32 && e.kind == EventKind::Ready as u32 {
                     ready = true;
@@ -713,7 +941,7 @@ fn supervise(
         warnings.extend(warnings_of(name, &out.join(format!("{name}.log"))));
     }
     for w in &warnings {
-        eprintln!("warning: {w}");
+        flexhil_rt::errln!("warning: {w}");
     }
 
     let bar = if o.status_line && ready_error.is_none() {
@@ -733,7 +961,8 @@ fn supervise(
         && t0.elapsed().as_secs_f64() < duration
     {
         std::thread::sleep(Duration::from_millis(50));
-        while let Ok(Some(e)) = events.receive() {
+        watch.scan();
+        while let Some(e) = heard(&events, &mut peers, &mut requesters) {
             counts.see(&e);
         }
         while let Ok(Some(s)) = sensor.receive() {
@@ -796,7 +1025,7 @@ fn supervise(
                 );
                 match &bar {
                     Some(b) => b.println(&msg),
-                    None => eprintln!("{msg}"),
+                    None => flexhil_rt::errln!("{msg}"),
                 }
             }
         }
@@ -809,14 +1038,14 @@ fn supervise(
             );
             match &bar {
                 Some(b) => b.println(&msg),
-                None => eprintln!("{msg}"),
+                None => flexhil_rt::errln!("{msg}"),
             }
         } else if died_early.iter().any(|n| *n != "recorder") {
             // let the survivors react as they would without a launcher (the drive's safe
             // action, the controller's watchdog) before they are stopped
             let t = Instant::now();
             while t.elapsed() < watchdog + Duration::from_millis(100) {
-                while let Ok(Some(e)) = events.receive() {
+                while let Some(e) = heard(&events, &mut peers, &mut requesters) {
                     counts.see(&e);
                 }
                 std::thread::sleep(Duration::from_millis(10));
@@ -845,12 +1074,26 @@ fn supervise(
             status,
             killed,
             died_early: died_early.contains(&name),
+            reason: None,
         });
     }
-    while let Ok(Some(e)) = events.receive() {
+    // a child that failed says why in its log: its last error line goes into the summary
+    for e in &mut ends {
+        if e.killed || e.died_early || !e.status.is_some_and(|s| s.success()) {
+            e.reason = reason_of(&out.join(format!("{}.log", e.name)));
+        }
+    }
+    while let Some(e) = heard(&events, &mut peers, &mut requesters) {
         counts.see(&e);
     }
-    drop((events, sensor, telemetry, node));
+    watch.scan();
+    let (outsiders, observers) = (watch.publishers(), watch.observers());
+    // an outsider that only sent operator requests on the events service is an operator
+    let (operators, outsiders): (Vec<Outsider>, Vec<Outsider>) =
+        outsiders.into_iter().partition(|o| {
+            requesters.contains(&o.pid) && o.published.iter().all(|s| *s == service::EVENTS)
+        });
+    drop((events, sensor, telemetry, watch, node));
     if let (Some((s0, k0)), Some((s1, k1))) = (first_sample, last_sample) {
         counts.skipped_from_ticks = k1.saturating_sub(k0).saturating_sub(s1.saturating_sub(s0));
     }
@@ -878,13 +1121,24 @@ fn supervise(
     let mcap = out.join("run.mcap");
     let mut recording = flexhil_recording::inspect(&mcap).ok();
     let mut recovered = None;
+    let mut recovery_failed = None;
     if recording.as_ref().is_some_and(|i| !i.complete) {
         let fixed = out.join("run.recovered.mcap");
-        if let Ok(i) = flexhil_recording::recover(&mcap, &fixed) {
-            recording = Some(i);
-            recovered = Some(fixed);
+        match flexhil_recording::recover(&mcap, &fixed) {
+            Ok(i) => {
+                recording = Some(i);
+                recovered = Some(fixed);
+            }
+            Err(e) => recovery_failed = Some(e.to_string()),
         }
     }
+    let missing_reports: Vec<&'static str> = policy
+        .expected_reports
+        .iter()
+        .copied()
+        .filter(|f| read_json::<serde_json::Value>(&out.join(f)).is_none())
+        .collect();
+    let disk_full = disk_full(out);
     let timing = ["driver", "controller"]
         .iter()
         .filter_map(|n| read_json::<TimingReport>(&out.join(format!("timing-{n}.json"))))
@@ -899,13 +1153,47 @@ fn supervise(
         recorded: o.record,
         leftover_files: Vec::new(),
         interrupted,
+        stop_signal: STOP_SIGNAL.load(Ordering::Relaxed),
         restarts,
         period_s: policy.period_s,
         events: counts,
         warnings,
         recording,
         recovered,
+        outsiders,
+        operators,
+        observers,
+        left_with: Vec::new(),
+        recovery_failed,
+        missing_reports,
+        disk_full,
     })
+}
+
+/// The next event from a process of the run (others are skipped: a process the launcher did
+/// not start cannot fake a child's `Ready` or a fault).
+fn heard(
+    events: &iceoryx2::port::subscriber::Subscriber<
+        iceoryx2::prelude::ipc::Service,
+        EventSample,
+        (),
+    >,
+    peers: &mut Peers,
+    requesters: &mut Vec<u32>,
+) -> Option<EventSample> {
+    while let Ok(Some(e)) = events.receive() {
+        if peers.hears(e.origin().value()) {
+            return Some(*e);
+        }
+        if e.is_request() {
+            let pid = flexhil_wire::peers::pid_of(e.origin().value());
+            if !requesters.contains(&pid) {
+                requesters.push(pid);
+            }
+            return Some(*e);
+        }
+    }
+    None
 }
 
 impl std::fmt::Display for RunOutcome {
@@ -918,18 +1206,28 @@ impl std::fmt::Display for RunOutcome {
             1 => "a process failed",
             _ => "completed with faults",
         };
-        let early = if self.interrupted {
-            ", stopped early by Ctrl-C"
-        } else {
-            ""
+        let early = match (self.interrupted, self.stop_signal) {
+            (false, _) => "",
+            (true, libc::SIGTERM) => ", stopped early by SIGTERM (a request to terminate)",
+            (true, libc::SIGHUP) => ", stopped early by SIGHUP (its terminal went away)",
+            (true, _) => ", stopped early by Ctrl-C",
         };
         writeln!(f, "result: {verdict} (exit code {code}){early}")?;
         let mut fault_lines = Vec::new();
         if let Some(x) = self.diverged() {
             fault_lines.push(format!("the run diverged: {x}"));
         }
-        for c in self.children.iter().filter(|c| c.died_early || c.killed) {
-            fault_lines.push(format!("{} ended before it was asked to stop", c.name));
+        for c in &self.children {
+            let why = c
+                .reason
+                .as_deref()
+                .map(|r| format!(": {r}"))
+                .unwrap_or_default();
+            if c.died_early || c.killed {
+                fault_lines.push(format!("{} ended before it was asked to stop{why}", c.name));
+            } else if let Some(s) = c.status.filter(|s| !s.success()) {
+                fault_lines.push(format!("{} failed as it stopped ({s}){why}", c.name));
+            }
         }
         for (n, what) in [
             (
@@ -946,13 +1244,18 @@ impl std::fmt::Display for RunOutcome {
             ),
             (
                 faults.commands_foreign,
-                "commands from a second publisher, ignored",
+                "commands from a second controller of the run, ignored",
             ),
             (
                 faults.version_mismatches,
                 "samples of another wire version, dropped",
             ),
             (faults.lost_samples, "samples lost by the recorder"),
+            (
+                faults.send_failures,
+                "iceoryx2 sends failed (events, telemetry, ground truth or doorbell rings lost)",
+            ),
+            (faults.receive_failures, "iceoryx2 receives failed"),
             (
                 faults.drive_faults,
                 "drive faults (torque off; see driver.log)",
@@ -963,6 +1266,17 @@ impl std::fmt::Display for RunOutcome {
             }
         }
         fault_lines.extend(self.events.fault_lines());
+        for o in &self.outsiders {
+            let on: Vec<&str> = o.published.iter().copied().collect();
+            fault_lines.push(format!(
+                "a process the run did not start published on {}: {}",
+                on.join(", "),
+                o.name()
+            ));
+        }
+        if !self.outsiders.is_empty() {
+            fault_lines.extend(self.ignored_from_outsiders());
+        }
         for r in &self.restarts {
             let ms = |x: Option<f64>| x.map_or("never".to_string(), |v| format!("{v:.0} ms"));
             fault_lines.push(format!(
@@ -982,6 +1296,30 @@ impl std::fmt::Display for RunOutcome {
                 i.and_then(|i| i.stopped_by.clone()).unwrap_or_default()
             ));
         }
+        if let Some(why) = self
+            .recorder
+            .as_ref()
+            .and_then(|r| r.stopped_recording.as_ref())
+        {
+            fault_lines.push(format!("recording stopped early: {why}"));
+        }
+        if let Some(e) = &self.recovery_failed {
+            fault_lines.push(format!(
+                "the recording was cut short and saving its readable part failed ({e}); \
+                 report, replay and export read what is readable of run.mcap"
+            ));
+        }
+        if !self.missing_reports.is_empty() {
+            fault_lines.push(format!(
+                "reports missing or incomplete: {}{}",
+                self.missing_reports.join(", "),
+                if self.disk_full {
+                    " (the run folder's file system is full)"
+                } else {
+                    " (see the processes' logs)"
+                }
+            ));
+        }
         if !fault_lines.is_empty() {
             writeln!(f, "faults:")?;
             for l in &fault_lines {
@@ -990,6 +1328,18 @@ impl std::fmt::Display for RunOutcome {
         }
         for w in &self.warnings {
             writeln!(f, "warning: {w}")?;
+        }
+        for o in &self.operators {
+            writeln!(f, "operator: {} sent requests to the driver", o.name())?;
+        }
+        for o in &self.observers {
+            let on: Vec<&str> = o.subscribed.iter().copied().collect();
+            writeln!(
+                f,
+                "observer: {} listened on {} (no effect on the run)",
+                o.name(),
+                on.join(", ")
+            )?;
         }
         writeln!(
             f,
@@ -1050,9 +1400,93 @@ impl std::fmt::Display for RunOutcome {
                 self.out.join("run.mcap").display()
             )?;
         }
-        if !self.leftover_files.is_empty() {
+        if !self.leftover_files.is_empty() && !self.left_with.is_empty() {
+            let who: Vec<String> = self.left_with.iter().map(|n| n.to_string()).collect();
+            writeln!(
+                f,
+                "note: {} files of domain {} stay while {} {}; they go when {} (or \
+                 `flexhil clean --domain {}` after)",
+                self.leftover_files.len(),
+                self.domain,
+                who.join(", "),
+                if who.len() == 1 {
+                    "keeps it open"
+                } else {
+                    "keep it open"
+                },
+                if who.len() == 1 {
+                    "it leaves"
+                } else {
+                    "they leave"
+                },
+                self.domain
+            )?;
+        } else if !self.leftover_files.is_empty() {
             writeln!(f, "warning: shared memory left: {:?}", self.leftover_files)?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn outcome(timing: Vec<TimingReport>) -> RunOutcome {
+        RunOutcome {
+            domain: "d".into(),
+            out: PathBuf::from("/tmp/x"),
+            children: Vec::new(),
+            timing,
+            recorder: None,
+            figures: None,
+            leftover_files: Vec::new(),
+            interrupted: false,
+            stop_signal: 0,
+            restarts: Vec::new(),
+            period_s: 1e-3,
+            events: EventCounts::default(),
+            warnings: Vec::new(),
+            recording: None,
+            recovered: None,
+            recorded: false,
+            outsiders: Vec::new(),
+            operators: Vec::new(),
+            observers: Vec::new(),
+            left_with: Vec::new(),
+            recovery_failed: None,
+            missing_reports: Vec::new(),
+            disk_full: false,
+        }
+    }
+
+    #[test]
+    fn failed_sends_and_receives_are_faults_of_the_run_and_said() {
+        assert_eq!(outcome(Vec::new()).exit_code(), 0);
+        let mut c = TimingReport::new("controller", &[]);
+        c.counters = vec![("send_failures".into(), 4), ("receive_failures".into(), 2)];
+        let mut d = TimingReport::new("plant-emulator", &[]);
+        d.counters = vec![("send_failures".into(), 1)];
+        let o = outcome(vec![d, c]);
+        let f = o.faults();
+        assert_eq!((f.send_failures, f.receive_failures), (5, 2));
+        assert_eq!(o.exit_code(), 3);
+        let text = o.to_string();
+        assert!(text.contains("  - 5 iceoryx2 sends failed"), "{text}");
+        assert!(text.contains("  - 2 iceoryx2 receives failed"), "{text}");
+    }
+
+    #[test]
+    fn files_kept_by_an_observer_are_no_failure_but_a_leak_is() {
+        let mut o = outcome(Vec::new());
+        o.leftover_files = vec![PathBuf::from("/dev/shm/flexhil_d_x")];
+        assert_eq!(o.exit_code(), 1, "a leak");
+        o.left_with = vec![flexhil_wire::domain::LiveNode {
+            pid: 42,
+            name: "watcher".into(),
+            executable: "python3".into(),
+        }];
+        assert_eq!(o.exit_code(), 0);
+        assert!(o.to_string().contains("stay while pid 42 (python3"), "{o}");
     }
 }
