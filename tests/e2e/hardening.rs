@@ -211,6 +211,15 @@ fn a_diverged_network_is_a_named_fault_and_a_failing_child_gets_its_reason() {
         "kd_n_m_s_per_rad = 20.0",
         "kd_n_m_s_per_rad = 1e20",
     );
+    // with the paper's learning rule: the bounds of the default law keep its weights finite
+    let text = std::fs::read_to_string(&cfg)
+        .unwrap()
+        .replace(
+            "max_gain = [[1.0, 0.01, 0.003], [1.0, 0.01, 0.001]]",
+            "max_gain = [[1e300, 1e300, 1e300], [1e300, 1e300, 1e300]]",
+        )
+        .replace("max_output_n_m = 2.0 ", "max_output_n_m = 1e300 ");
+    std::fs::write(&cfg, text).unwrap();
     let o = flexhil_run(&[
         "--config",
         cfg.to_str().unwrap(),

@@ -2,7 +2,7 @@
 //! force error band, overshoot, rise time, tip deflection.
 #![deny(missing_docs)]
 
-use flexhil_config::{ForceModelKind, Scenario};
+use flexhil_config::{ContactKind, ControllerKind, ForceModelKind, Scenario};
 use flexhil_control::hybrid::Reference;
 use flexhil_kinematics::TaskGeometry;
 use flexhil_plant::Truth;
@@ -154,7 +154,19 @@ impl Metrics {
             },
             t10_s: None,
             started_low: None,
-            limits: [s.limits.force_error_n, s.limits.joint_error_rad],
+            // the limits judge the composite law's tracking: not an open-loop schedule or a
+            // pose hold, and no force without a surface
+            limits: match s.controller.kind {
+                ControllerKind::Rnn | ControllerKind::Pid => [
+                    if s.contact.model == ContactKind::None {
+                        f64::INFINITY
+                    } else {
+                        s.limits.force_error_n
+                    },
+                    s.limits.joint_error_rad,
+                ],
+                ControllerKind::OpenLoop | ControllerKind::PdHold => [f64::INFINITY; 2],
+            },
         }
     }
 
