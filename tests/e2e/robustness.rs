@@ -1,7 +1,8 @@
 //! The robustness map and the verdict: the committed map's corner cells are what
 //! `flexhil robustness --corners` gives now, and in each of them the paper's law holds where its
 //! PID baseline does (bounded, within 2x); a deliberately unstable gain is a named fault with
-//! its exit code, offline and in HIL.
+//! its exit code, offline and in HIL; a state beyond the plant model's range is a numerical fault
+//! offline and the emulated drive's safe action in HIL.
 
 use crate::common::*;
 
@@ -95,23 +96,34 @@ fn an_unstable_gain_offline_is_a_named_divergence_and_exit_3() {
     }
 }
 
+/// The physical force model with the paper set-up's force integral (refused at load), the
+/// PID law and no normal damping: the beam bends past its small-deflection range within 0.5 s.
+const BEYOND_THE_MODEL: [(&str, &str); 3] = [
+    ("force_model = \"paper\" ", "force_model = \"physical\" "),
+    ("kind = \"rnn\" ", "kind = \"pid\" "),
+    (
+        "normal_damping_n_s_per_m = 50.0 ",
+        "normal_damping_n_s_per_m = 0.0 ",
+    ),
+];
+
+/// `cfg` with the force feedback on the non-collocated sensor allowed anyway.
+fn allow_noncollocated_force_feedback(cfg: &std::path::Path) {
+    let text = std::fs::read_to_string(cfg).unwrap().replacen(
+        "deflection_in_geometry = false",
+        "deflection_in_geometry = false\nnoncollocated_force_feedback = true",
+        1,
+    );
+    std::fs::write(cfg, text).unwrap();
+}
+
 #[test]
 fn a_state_beyond_the_models_range_stops_the_run_as_a_numerical_fault() {
     // the trap: the physical force model with the paper set-up's force integral (now
     // refused at load), tried anyway and without the normal damping: the beam bends past the
     // small-deflection range
     let dir = tempfile::tempdir().unwrap();
-    let cfg = scenario(
-        dir.path(),
-        &[
-            ("force_model = \"paper\" ", "force_model = \"physical\" "),
-            ("kind = \"rnn\" ", "kind = \"pid\" "),
-            (
-                "normal_damping_n_s_per_m = 50.0 ",
-                "normal_damping_n_s_per_m = 0.0 ",
-            ),
-        ],
-    );
+    let cfg = scenario(dir.path(), &BEYOND_THE_MODEL);
     let o = flexhil(&["sim", "--config", cfg.to_str().unwrap(), "--duration", "60"]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
@@ -119,12 +131,7 @@ fn a_state_beyond_the_models_range_stops_the_run_as_a_numerical_fault() {
         err.contains("controller.hybrid.force_integral_per_s = 20.0: unsupported with contact.force_model = \"physical\""),
         "{err}"
     );
-    let text = std::fs::read_to_string(&cfg).unwrap().replacen(
-        "deflection_in_geometry = false",
-        "deflection_in_geometry = false\nnoncollocated_force_feedback = true",
-        1,
-    );
-    std::fs::write(&cfg, text).unwrap();
+    allow_noncollocated_force_feedback(&cfg);
     let o = flexhil(&["sim", "--config", cfg.to_str().unwrap(), "--duration", "60"]);
     let (out, err) = (
         String::from_utf8_lossy(&o.stdout),
@@ -142,6 +149,45 @@ fn a_state_beyond_the_models_range_stops_the_run_as_a_numerical_fault() {
         !out.contains("figures from"),
         "a diverged run's figures: {out}"
     );
+}
+
+#[test]
+fn a_state_beyond_the_models_range_in_hil_is_the_drives_safe_action() {
+    // the same arm through `flexhil run`: the emulated drive faults where its model stops
+    // holding (torque off, the arm held), its log says why, the run is exit 3 and diverged
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = scenario(dir.path(), &BEYOND_THE_MODEL);
+    allow_noncollocated_force_feedback(&cfg);
+    let out = dir.path().join("run");
+    let d = domain("beyond");
+    let o = flexhil_run(&[
+        "--config",
+        cfg.to_str().unwrap(),
+        "--duration",
+        "2",
+        "--no-rt",
+        "--domain",
+        &d,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(3), "{stdout}");
+    assert!(
+        stdout.contains("numerical fault of the emulated arm")
+            && stdout.contains("torque off until the end of the run"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("verdict: DIVERGED"), "{stdout}");
+    assert!(!stdout.contains("verdict: within limits"), "{stdout}");
+    let log = std::fs::read_to_string(out.join("driver.log")).unwrap();
+    assert!(
+        log.contains("plant-emulator: numerical fault at t = ")
+            && log.contains("small-deflection range")
+            && log.contains("torque off"),
+        "{log}"
+    );
+    assert!(shm_files(&d).is_empty());
 }
 
 #[test]
