@@ -138,7 +138,8 @@ pub fn draw(map: &Map, out: &Path) -> Result<(), String> {
                 .map_err(e)?;
             root.draw(&Text::new(what, (x + 24, y + 2), font.clone()))
                 .map_err(e)?;
-            x += 180;
+            // each label as long as its words (about 7 px a character at this size)
+            x += 44 + 7 * what.len() as i32;
         }
         Ok(())
     })
