@@ -7,9 +7,10 @@
 //! - `flexhil sim --out DIR`, `flexhil export DIR --csv OUT`: run folders and their CSV.
 //!
 //! Exit codes: 0 success, 1 a failure (a process of the run failed), 2 bad input (configuration,
-//! usage, a domain in use, a used run folder), 3 (`run`, `sim`) completed with faults (safe
-//! actions, watchdog firings, refused or outside commands, a truncated recording; `sim`: a
-//! numerical fault of the plant).
+//! usage, a domain in use, a used run folder), 3 completed with faults: (`run`) safety events or
+//! lost samples (safe actions, watchdog firings, refused or outside commands, a drive fault, a
+//! truncated recording), (`run`, `sim`) the run diverged beyond its `[limits]`, (`sim`) a
+//! numerical fault of the plant (its state non-finite or out of its model's range).
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
@@ -169,6 +170,23 @@ enum Command {
         /// Simulated seconds per run.
         #[arg(long, default_value_t = 60.0)]
         duration: f64,
+    },
+    /// The robustness map: both laws under sensor noise, on rigid and compliant surfaces, with
+    /// and without loop delay (the sweep config/sweeps/robustness.toml), as robustness.md (a
+    /// table) and robustness.png; exits 3 if a cell fails (rnn diverged or beyond 2x pid).
+    Robustness {
+        /// The map's sweep spec (its last axis: controller.kind = rnn, pid).
+        #[arg(long, default_value = "config/sweeps/robustness.toml")]
+        spec: PathBuf,
+        /// Where to write (the committed copy is docs/robustness).
+        #[arg(long, default_value = "robustness")]
+        out: PathBuf,
+        /// Worker threads (default: every core).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Only the map's corner cells (each axis's extremes).
+        #[arg(long)]
+        corners: bool,
     },
     /// Run a grid of scenario overrides offline, in parallel, one run folder per point, and
     /// its summary table; `--index I` runs point I alone (an array job's task).
@@ -386,11 +404,7 @@ fn sim(
             std::fs::copy(dir.join(flexhil_runfolder::files::WEIGHTS), p)
                 .with_context(|| format!("writing {}", p.display()))?;
         }
-        // a numerical fault is a fault of a completed run, as in `flexhil run`: exit 3
-        return Ok(match r.summary.numerical_fault_at_s {
-            Some(_) => ExitCode::from(3),
-            None => ExitCode::SUCCESS,
-        });
+        return Ok(verdict(&r.summary, &r.figures));
     }
     let mut sim = Simulation::new(&s).context("building the simulation")?;
     if let Some(p) = &weights_in {
@@ -419,21 +433,40 @@ fn sim(
         None => sim.run(d, |r| metrics.add(&r.truth)),
     };
     println!("{summary}");
+    let figures = metrics.figures();
+    if d > metrics.from_s && summary.numerical_fault_at_s.is_none() {
+        println!("{figures}");
+    }
+    let code = verdict(&summary, &figures);
+    if code == ExitCode::SUCCESS {
+        if let Some(p) = &weights_out {
+            flexhil_control::weights::save(&sim.controller, p)?;
+        }
+    }
+    Ok(code)
+}
+
+/// A run's exit code, with the reason on stderr: 3 if the plant's state went non-finite or
+/// left its model's range (a fault of a completed run, as in `flexhil run`), or if the run went
+/// beyond its `[limits]`; else 0.
+fn verdict(summary: &flexhil_sim::Summary, figures: &Figures) -> ExitCode {
     if let Some(t) = summary.numerical_fault_at_s {
+        let why = summary
+            .numerical_fault
+            .as_deref()
+            .unwrap_or("the plant's state went non-finite");
         eprintln!(
-            "error: the plant's state went non-finite at t = {t:.4} s (NUMERICAL_FAULT; it held its \
-             last good state from then on): the run's figures are not to be trusted; try a \
-             smaller timing.max_step_s"
+            "error: numerical fault at t = {t:.4} s: {why}. The run stopped there; its figures \
+             are not figures of merit (the law diverged, or the plant needs a smaller \
+             timing.max_step_s)"
         );
-        return Ok(ExitCode::from(3));
+        return ExitCode::from(3);
     }
-    if d > metrics.from_s {
-        println!("{}", metrics.figures());
+    if let Some(x) = &figures.limit_exceeded {
+        eprintln!("error: the run diverged: {x}");
+        return ExitCode::from(3);
     }
-    if let Some(p) = &weights_out {
-        flexhil_control::weights::save(&sim.controller, p)?;
-    }
-    Ok(ExitCode::SUCCESS)
+    ExitCode::SUCCESS
 }
 
 fn bench(config: Option<PathBuf>, dur: f64, repeat: usize) -> anyhow::Result<ExitCode> {
@@ -545,10 +578,21 @@ fn compare(configs: Vec<PathBuf>, dur: f64) -> anyhow::Result<ExitCode> {
             s.controller.kind = kind;
             let mut sim = Simulation::new(&s).context("building the simulation")?;
             let mut metrics = Metrics::new(&s);
-            sim.run(dur, |r| metrics.add(&r.truth));
+            let summary = sim.run(dur, |r| metrics.add(&r.truth));
             bar.inc(1);
             let name = path.file_stem().unwrap_or_default().to_string_lossy();
-            let row = metrics.figures().table_row(&format!("{name} / {kind:?}"));
+            // a diverged run's row says so in its name
+            let verdict = match (
+                summary.numerical_fault_at_s,
+                metrics.figures().limit_exceeded,
+            ) {
+                (Some(t), _) => format!(" (NUMERICAL FAULT at {t:.2} s)"),
+                (None, Some(x)) => format!(" (DIVERGED at {:.2} s)", x.t_s),
+                (None, None) => String::new(),
+            };
+            let row = metrics
+                .figures()
+                .table_row(&format!("{name} / {kind:?}{verdict}"));
             bar.suspend(|| println!("{row}"));
         }
     }
@@ -730,6 +774,76 @@ fn reproduce(out: PathBuf, config_dir: PathBuf, dur: f64) -> anyhow::Result<Exit
     println!("{}", flexhil_reproduction::table(&study));
     println!("{} files in {}", files.len(), out.display());
     Ok(ExitCode::SUCCESS)
+}
+
+fn robustness(
+    spec: PathBuf,
+    out: PathBuf,
+    jobs: Option<usize>,
+    corners: bool,
+) -> anyhow::Result<ExitCode> {
+    let bad = |e: &dyn std::fmt::Display| {
+        eprintln!("error: {e}");
+        Ok(ExitCode::from(2))
+    };
+    let select: Box<flexhil_robustness::Select> = if corners {
+        match flexhil_robustness::corners(&spec) {
+            Ok(f) => Box::new(f),
+            Err(e) => return bad(&e),
+        }
+    } else {
+        Box::new(|_: &[String]| true)
+    };
+    let jobs = jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let work = tempfile::Builder::new()
+        .prefix("flexhil-robustness-")
+        .tempdir()
+        .context("making a folder for the map's runs")?;
+    let bar = indicatif::ProgressBar::new(0).with_message("robustness");
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} runs, {elapsed}")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    let map = flexhil_robustness::run(&spec, work.path(), jobs, &*select, &|k, n| {
+        bar.set_length(n as u64);
+        bar.set_position(k as u64)
+    });
+    bar.finish_and_clear();
+    let map = match map {
+        Ok(m) => m,
+        Err(
+            e @ (flexhil_robustness::MapError::Shape(_)
+            | flexhil_robustness::MapError::Sweep(
+                flexhil_sweep::SweepError::Spec { .. }
+                | flexhil_sweep::SweepError::Point { .. }
+                | flexhil_sweep::SweepError::Io { .. },
+            )),
+        ) => return bad(&e),
+        Err(e) => return Err(e.into()),
+    };
+    let mut command = format!("flexhil robustness --out {}", out.display());
+    if corners {
+        command.push_str(" --corners");
+    }
+    map.write(&out, &command)?;
+    print!("{}", map.table());
+    let failing = map.failing();
+    println!(
+        "{} cells, {} failing; {}",
+        map.cells.len(),
+        failing.len(),
+        out.join("robustness.md").display()
+    );
+    Ok(if failing.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(3)
+    })
 }
 
 fn sweep(
@@ -1154,6 +1268,12 @@ fn main() -> anyhow::Result<ExitCode> {
             duration,
         } => reproduce(out, config_dir, duration),
         Command::Compare { configs, duration } => compare(configs, duration),
+        Command::Robustness {
+            spec,
+            out,
+            jobs,
+            corners,
+        } => robustness(spec, out, jobs, corners),
         Command::Recover { mcap, out } => recover(mcap, out),
         Command::Clean { domain } => clean(domain),
         Command::Fault {

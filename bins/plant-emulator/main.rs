@@ -70,6 +70,12 @@ fn main() -> ExitCode {
     match flexhil_driver::run_driver(&options, &mut arm) {
         Ok(r) => {
             flexhil_rt::errln!("{}", flexhil_driver::host::end_line(&r, options.period_ns));
+            if let Some((t, why)) = arm.fault() {
+                eprintln!(
+                    "plant-emulator: numerical fault at t = {t:.4} s (plant time): {why}; the \
+                     drive faulted there (torque off, the arm held)"
+                );
+            }
             ExitCode::SUCCESS
         }
         Err(e) => {

@@ -89,14 +89,16 @@ fn close_the_loop(exe: &Path, tag: &str, name: &str, env: &[(&str, &str)]) {
     let stdout = String::from_utf8_lossy(&o.stdout);
     eprintln!("{stdout}");
     assert_completed(&o);
+    // no ground truth: the figures (and the verdict) are the driver's sensors', said so
+    let fig = report(&out, "figures.json");
+    assert_eq!(fig["measured"], true, "{fig}");
+    let band = &fig["force_error_band_n"];
     assert!(
-        !out.join("figures.json").exists(),
-        "no ground truth, no figures of zeros"
+        (0..2).all(|i| band[i].as_f64().unwrap().abs() < 0.5),
+        "the force held, as its sensor says: {fig}"
     );
-    assert!(
-        stdout.contains("figures of merit: none (the driver published no ground truth"),
-        "{stdout}"
-    );
+    assert!(stdout.contains("the driver's sensors"), "{stdout}");
+    assert!(stdout.contains("verdict: within limits"), "{stdout}");
     let t = report(&out, "timing-driver.json");
     assert_eq!(t["process"], name);
     assert!(counter(&t, "activated_at_seq") >= 20);

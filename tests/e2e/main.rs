@@ -20,6 +20,7 @@ mod identify;
 mod live;
 mod reports;
 mod reproduction;
+mod robustness;
 mod rogues;
 mod shadow;
 mod sim_cli;

@@ -1,13 +1,13 @@
 //! The scenario schema. Defaults are the paper's set-up (Table I, `X + Y = 1`, rigid contact,
 //! the `paper` force model); `config/default.toml` spells every one of them out.
 
-use flexhil_control::hybrid::{HybridGains, HybridLaw, Networks, Reference};
-use flexhil_control::rnn::{DiagonalRnn, LearningRates};
+use flexhil_control::hybrid::{HybridGains, HybridLaw, Networks, Normalisation, Reference};
+use flexhil_control::rnn::{DiagonalRnn, LearningRates, Robustness};
 use flexhil_control::{open_loop, pd_hold::PdHold, AnyController};
 use flexhil_kinematics::TaskGeometry;
 use flexhil_plant::contact::{ContactModel, ForceModel, Surface};
 use flexhil_plant::sensors::{ChannelSpec, SensorSpec};
-use flexhil_plant::{ArmParams, BeamParams, PlantSpec};
+use flexhil_plant::{ArmParams, BeamParams, ModelLimits, PlantSpec};
 use serde::{Deserialize, Serialize};
 
 /// A whole scenario.
@@ -30,6 +30,8 @@ pub struct Scenario {
     pub timing: TimingSection,
     /// Run length.
     pub run: RunSection,
+    /// Bounds on the tracking errors: beyond them a run is a fault, not figures of merit.
+    pub limits: LimitsSection,
     /// The HIL process set: deadlines, watchdog, real-time options.
     pub hil: HilSection,
     /// The shadow plant: the model run beside the drive, its residuals and their bound.
@@ -76,6 +78,27 @@ pub struct ShadowBounds {
     pub tip_deflection_m: f64,
     /// Tip force components, N.
     pub tip_force_n: f64,
+}
+
+/// `[limits]`: the verdict of a run (offline and HIL). A run whose force or joint error goes
+/// beyond these after the settling window (from 1 s, or the end of the force ramp) has
+/// diverged: its summary names the fault and its time instead of presenting figures of merit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LimitsSection {
+    /// Largest `|f_d − f_n|`, N.
+    pub force_error_n: f64,
+    /// Largest `|e1|`, `|e2|`, rad.
+    pub joint_error_rad: f64,
+}
+
+impl Default for LimitsSection {
+    fn default() -> Self {
+        LimitsSection {
+            force_error_n: 5.0,
+            joint_error_rad: 0.05,
+        }
+    }
 }
 
 /// `[hil]`: the process set of `flexhil run`.
@@ -217,6 +240,9 @@ pub struct PlantSection {
     pub modal_damping_ratio: f64,
     /// Torque limits of motors 1 and 2, N·m.
     pub torque_limit_n_m: [f64; 2],
+    /// The beam model's range: a tip deflection beyond this fraction of `L2` is a numerical
+    /// fault (the assumed modes are a small-deflection model).
+    pub max_tip_deflection_ratio: f64,
 }
 
 impl Default for PlantSection {
@@ -235,6 +261,7 @@ impl Default for PlantSection {
             joint_friction_n_m_s_per_rad: p.joint_friction_n_m_s_per_rad,
             modal_damping_ratio: p.modal_damping_ratio,
             torque_limit_n_m: p.torque_limit_n_m,
+            max_tip_deflection_ratio: 0.5,
         }
     }
 }
@@ -279,6 +306,10 @@ pub struct ContactSection {
     pub stiffness_n_per_m: f64,
     /// Wall damping of the `compliant` model, N·s/m.
     pub damping_n_s_per_m: f64,
+    /// `rigid`: a held point farther than this from the surface is a numerical fault, m.
+    pub max_constraint_drift_m: f64,
+    /// `compliant`: a penetration deeper than this is a numerical fault, m.
+    pub max_penetration_m: f64,
 }
 
 impl Default for ContactSection {
@@ -291,6 +322,8 @@ impl Default for ContactSection {
             c_m: 1.0,
             stiffness_n_per_m: 2.0e4,
             damping_n_s_per_m: 50.0,
+            max_constraint_drift_m: 1e-6,
+            max_penetration_m: 0.05,
         }
     }
 }
@@ -309,6 +342,21 @@ pub struct SensorsSection {
     pub deflection_m: ChannelSpec,
     /// Tip force, N.
     pub force_n: ChannelSpec,
+    /// Where the joint velocities come from.
+    pub velocity_source: VelocitySource,
+    /// `angle-difference`: the window of the difference quotient, samples (1 to 64).
+    pub velocity_window_ticks: usize,
+}
+
+/// Where a drive's joint velocities come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum VelocitySource {
+    /// A velocity sensor (or the drive's own estimate), through `velocity_rad_per_s`.
+    Sensor,
+    /// The difference quotient of the reported (quantised) angles over
+    /// `velocity_window_ticks` samples, then `velocity_rad_per_s` on top.
+    AngleDifference,
 }
 
 impl Default for SensorsSection {
@@ -319,6 +367,8 @@ impl Default for SensorsSection {
             velocity_rad_per_s: ChannelSpec::default(),
             deflection_m: ChannelSpec::default(),
             force_n: ChannelSpec::default(),
+            velocity_source: VelocitySource::Sensor,
+            velocity_window_ticks: 1,
         }
     }
 }
@@ -394,6 +444,20 @@ pub struct RnnSection {
     pub input_scale: [f64; 3],
     /// Feed the desired motion rather than the measured one.
     pub desired_inputs: bool,
+    /// Bounds on each network's incremental gain (N1, N2) from its [position, velocity,
+    /// acceleration] inputs: N·m/rad, N·m·s/rad, N·m·s²/rad (`docs/control.md`).
+    pub max_gain: [[f64; 3]; 2],
+    /// Bound on each network's output, N·m.
+    pub max_output_n_m: f64,
+    /// Dynamic normalisation of the learning rates: for each network, the RMS of its learning
+    /// error's fast part at which its rates are halved, N·m.
+    pub normalising_torque_n_m: [f64; 2],
+    /// The high-pass that takes the learning errors' fast part, time constant, s.
+    pub normalising_highpass_s: f64,
+    /// The averaging time of the fast part's power, s.
+    pub normalising_window_s: f64,
+    /// The smallest factor each network's rates are divided down to.
+    pub normalising_floor: [f64; 2],
 }
 
 impl Default for RnnSection {
@@ -407,6 +471,12 @@ impl Default for RnnSection {
             frozen: false,
             input_scale: [1.0, 10.0, 100.0],
             desired_inputs: false,
+            max_gain: [[1.0, 0.01, 0.003], [1.0, 0.01, 0.001]],
+            max_output_n_m: 2.0,
+            normalising_torque_n_m: [3e-3, 1e-2],
+            normalising_highpass_s: 0.2,
+            normalising_window_s: 0.1,
+            normalising_floor: [0.04, 0.0],
         }
     }
 }
@@ -501,6 +571,9 @@ pub struct TimingSection {
     pub control_period_s: f64,
     /// Largest RK4 substep of the plant, s (see `docs/performance.md` for why 1 ms suffices).
     pub max_step_s: f64,
+    /// Extra loop delay: the emulated drive applies each command this many ticks late
+    /// (0 to 16).
+    pub command_delay_ticks: usize,
 }
 
 impl Default for TimingSection {
@@ -508,6 +581,7 @@ impl Default for TimingSection {
         TimingSection {
             control_period_s: 1e-3,
             max_step_s: 1e-3,
+            command_delay_ticks: 0,
         }
     }
 }
@@ -568,6 +642,13 @@ impl Scenario {
                 velocity: self.sensors.velocity_rad_per_s,
                 deflection: self.sensors.deflection_m,
                 force: self.sensors.force_n,
+                velocity_window: (self.sensors.velocity_source == VelocitySource::AngleDifference)
+                    .then_some(self.sensors.velocity_window_ticks),
+            },
+            limits: ModelLimits {
+                max_tip_deflection_m: p.max_tip_deflection_ratio * p.l2_m,
+                max_constraint_drift_m: c.max_constraint_drift_m,
+                max_penetration_m: c.max_penetration_m,
             },
         }
     }
@@ -599,6 +680,7 @@ impl Scenario {
                 [0.0; 2]
             }
         };
+        arm.set_command_delay(self.timing.command_delay_ticks, hold);
         Ok((arm, hold))
     }
 
@@ -634,11 +716,24 @@ impl Scenario {
                     ki_n_m_per_rad_s: if pid { h.ki_n_m_per_rad_s } else { 0.0 },
                     ..*h
                 };
+                let robust = |i: usize| Robustness {
+                    max_gain: std::array::from_fn(|m| {
+                        if r.input_scale[m] == 0.0 {
+                            f64::INFINITY
+                        } else {
+                            r.max_gain[i][m] / r.input_scale[m].abs()
+                        }
+                    }),
+                    max_output_n_m: r.max_output_n_m,
+                };
+                let net = |i: usize| {
+                    let seed = r.seed.wrapping_add(i as u64);
+                    let mut n = DiagonalRnn::new(r.hidden_units, seed, r.init_scale);
+                    n.set_robustness(robust(i));
+                    n
+                };
                 let networks = (!pid).then(|| Networks {
-                    nets: [
-                        DiagonalRnn::new(r.hidden_units, r.seed, r.init_scale),
-                        DiagonalRnn::new(r.hidden_units, r.seed.wrapping_add(1), r.init_scale),
-                    ],
+                    nets: [net(0), net(1)],
                     rates: LearningRates {
                         fraction: r.learning_rate_fraction,
                         cap: r.learning_rate_cap,
@@ -646,6 +741,12 @@ impl Scenario {
                     },
                     input_scale: r.input_scale,
                     desired_inputs: r.desired_inputs,
+                    normalisation: Normalisation {
+                        torque_n_m: r.normalising_torque_n_m,
+                        highpass_s: r.normalising_highpass_s,
+                        window_s: r.normalising_window_s,
+                        floor: r.normalising_floor,
+                    },
                 });
                 AnyController::Hybrid(HybridLaw::new(
                     self.task(),

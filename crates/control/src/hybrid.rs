@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::rnn::{DiagonalRnn, LearningRates, Weights, WeightsError, INPUTS};
 use crate::{Measurement, Telemetry, TorqueCommand};
+use flexhil_signals::plausible;
 
 /// `ν1d(t) = offset + amplitude·sin(2π·f·t)`, `ν2d = 0`, and the desired force: also the
 /// scenario's `[reference]` section, key for key (defaults: [`Reference::paper`]).
@@ -113,13 +114,25 @@ pub struct HybridGains {
     pub force_integral_per_s: f64,
     /// Bound on `|kif·∫e_f|`, N (anti-windup).
     pub force_integral_limit_n: f64,
+    /// Time constant of the first-order low-pass of the force error before its integral, s
+    /// (a stiff wall's lightly damped contact mode then sees no integral action).
+    pub force_error_filter_s: f64,
     /// Tip-deflection-rate feedback on joint 1, N·m·s/m (0: off).
     pub deflection_rate_gain_n_m_s_per_m: f64,
+    /// Damping of the measured normal velocity `Ω̇ = b1·θ̇1 + b2·θ̇2` in the force row, N·s/m
+    /// (zero on a rigid surface; damps a compliant wall's contact mode).
+    pub normal_damping_n_s_per_m: f64,
+    /// Time constant of the first-order low-pass of that normal velocity, s (a stiff wall's
+    /// fast contact mode, where the loop's delay turns damping around, is left alone).
+    pub normal_damping_filter_s: f64,
     /// Time constant of the first-order filtered derivatives (acceleration, deflection rate), s.
     pub derivative_filter_s: f64,
     /// Whether the controller's geometry includes the measured tip deflection (the paper's
     /// eq. (46) `b(θ1, θ2, w_E)`; eq. (11) omits it).
     pub deflection_in_geometry: bool,
+    /// Allow force feedback (`force_gain`, `force_integral_per_s`) with the `physical` force
+    /// model, whose force sensor is non-collocated (refused otherwise: it destabilises).
+    pub noncollocated_force_feedback: bool,
     /// Torque limits the controller saturates to, N·m.
     pub torque_limit_n_m: [f64; 2],
 }
@@ -141,12 +154,45 @@ impl HybridGains {
             force_gain: 0.0,
             force_integral_per_s: 20.0,
             force_integral_limit_n: 5.0,
+            force_error_filter_s: 0.0,
             deflection_rate_gain_n_m_s_per_m: 0.0,
+            normal_damping_n_s_per_m: 50.0,
+            normal_damping_filter_s: 0.0,
             derivative_filter_s: 0.005,
             deflection_in_geometry: false,
+            noncollocated_force_feedback: false,
             torque_limit_n_m: [20.0, 20.0],
         }
     }
+}
+
+/// The dynamic normalisation of the learning rates (`docs/control.md`, "Keeping the learning
+/// bounded"): every rate is divided by `m² = 1 + P/τ0²`, where `P` is the running power of
+/// the learning errors' fast part (what a high-pass of time constant `highpass_s` lets
+/// through, averaged over `window_s`). Noise, a ringing mode or a loop near its margin all
+/// show there; the slow, repeatable part of the feedback torque, which the networks are
+/// there to learn, does not.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Normalisation {
+    /// `τ0` of each network: its learning error's fast RMS at which its rates are halved,
+    /// N·m (infinite: off).
+    pub torque_n_m: [f64; 2],
+    /// Time constant of the high-pass that takes the fast part, s.
+    pub highpass_s: f64,
+    /// Averaging time of its power, s.
+    pub window_s: f64,
+    /// The smallest factor each network's rates are divided down to.
+    pub floor: [f64; 2],
+}
+
+impl Normalisation {
+    /// No normalisation (the paper's rates).
+    pub const OFF: Normalisation = Normalisation {
+        torque_n_m: [f64::INFINITY; 2],
+        highpass_s: 0.2,
+        window_s: 1.0,
+        floor: [0.0; 2],
+    };
 }
 
 /// The network part of the `rnn` law.
@@ -161,6 +207,8 @@ pub struct Networks {
     /// Feed the networks the desired motion instead of the measured (option of the paper's
     /// scheme; joint 2's desired motion is `Ψ(ν1d)`).
     pub desired_inputs: bool,
+    /// The dynamic normalisation of the learning rates.
+    pub normalisation: Normalisation,
 }
 
 impl Networks {
@@ -175,6 +223,7 @@ impl Networks {
             rates,
             input_scale: [1.0, 10.0, 100.0],
             desired_inputs: false,
+            normalisation: Normalisation::OFF,
         }
     }
 }
@@ -196,8 +245,20 @@ pub struct HybridLaw {
     accel: [f64; 2],
     w_prev_m: f64,
     w_rate_m_per_s: f64,
+    /// The low-passed normal velocity of the held point, m/s.
+    normal_rate_m_per_s: f64,
+    /// The low-passed force error, N.
+    ef_slow_n: f64,
     int_e1: f64,
     int_ef: f64,
+    /// The learning errors' slow parts (low-passed), N·m.
+    eps_slow: [f64; 2],
+    /// Running power of their fast parts, N²·m².
+    eps_fast_power: [f64; 2],
+    /// The normalisation's filter gains at the nominal period, `[high-pass, window]`.
+    normalising_gains: [f64; 2],
+    /// The last plausible sample's readings (what the law uses in place of an implausible one).
+    last_good: Reading,
     /// The step's trigonometry, carried from tick to tick (`flexhil_kinematics::near`): the
     /// reference's phase, `θ1`, `φ = θ1 + θ2`, `ν1d`, and `Ψ(ν1d)`'s arcsine.
     trig: [NearSinCos; 4],
@@ -214,6 +275,13 @@ impl HybridLaw {
         networks: Option<Networks>,
         period_s: f64,
     ) -> Self {
+        let normalising_gains = networks.as_ref().map_or([0.0; 2], |n| {
+            let c = n.normalisation;
+            [
+                period_s / (c.highpass_s + period_s),
+                period_s / (c.window_s + period_s),
+            ]
+        });
         HybridLaw {
             alpha_rad: geometry.alpha_rad(),
             geometry,
@@ -227,8 +295,14 @@ impl HybridLaw {
             accel: [0.0; 2],
             w_prev_m: 0.0,
             w_rate_m_per_s: 0.0,
+            normal_rate_m_per_s: 0.0,
+            ef_slow_n: 0.0,
             int_e1: 0.0,
             int_ef: 0.0,
+            eps_slow: [0.0; 2],
+            eps_fast_power: [0.0; 2],
+            normalising_gains,
+            last_good: Reading::default(),
             trig: [NearSinCos::new(); 4],
             asin_psi: NearAsin::new(),
             telemetry: Telemetry::default(),
@@ -240,8 +314,12 @@ impl HybridLaw {
         self.started = false;
         self.accel = [0.0; 2];
         self.w_rate_m_per_s = 0.0;
+        self.normal_rate_m_per_s = 0.0;
+        self.ef_slow_n = 0.0;
         self.int_e1 = 0.0;
         self.int_ef = 0.0;
+        self.eps_slow = [0.0; 2];
+        self.eps_fast_power = [0.0; 2];
         self.trig = [NearSinCos::new(); 4];
         self.asin_psi = NearAsin::new();
         if let Some(n) = &mut self.networks {
@@ -292,23 +370,47 @@ impl HybridLaw {
         } else {
             self.t_prev_s + self.period_s
         };
+        // a clock that jumps (a driver restarted, a garbage stamp) must not wind the filters
+        // and integrators up: no interval counts for more than MAX_DT_PERIODS periods
         let dt = if self.started && t > self.t_prev_s {
-            t - self.t_prev_s
+            (t - self.t_prev_s).min(MAX_DT_PERIODS * self.period_s)
         } else {
             self.period_s
         };
-        let th = finite2(m.theta_rad);
-        let thd = finite2(m.dtheta_rad_per_s);
-        let w = if m.tip_deflection_m.is_finite() {
-            m.tip_deflection_m
-        } else {
-            0.0
-        };
+        // A sample outside `signals::plausible` (a sensor or driver fault: a 1e306 m
+        // deflection, a 1e300 rad/s rate) is replaced by the last plausible one: the filters,
+        // integrators and the networks' recurrent state see only plausible samples, and the
+        // law recovers at the next good one (the torque meanwhile is the last good sample's).
+        let plausible = m.plausible();
+        if plausible {
+            self.last_good = Reading {
+                theta_rad: m.theta_rad,
+                dtheta_rad_per_s: m.dtheta_rad_per_s,
+                tip_deflection_m: m.tip_deflection_m,
+                tip_force_n: [m.tip_force_axial_n, m.tip_force_transverse_n],
+            };
+        } else if !self.started {
+            self.last_good = Reading {
+                theta_rad: within2(m.theta_rad, plausible::ANGLE_RAD),
+                dtheta_rad_per_s: within2(m.dtheta_rad_per_s, plausible::RATE_RAD_PER_S),
+                tip_deflection_m: within(m.tip_deflection_m, plausible::DEFLECTION_M),
+                tip_force_n: [
+                    within(m.tip_force_axial_n, plausible::FORCE_N),
+                    within(m.tip_force_transverse_n, plausible::FORCE_N),
+                ],
+            };
+        }
+        let Reading {
+            theta_rad: th,
+            dtheta_rad_per_s: thd,
+            tip_deflection_m: w,
+            tip_force_n,
+        } = self.last_good;
         // first-order filtered derivatives (the paper's acceleration estimate):
         // y += a·(Δx/dt − y) with a = dt/(T_f + dt), written y += (Δx − dt·y)/(T_f + dt) so
         // that the one division depends on the clock only, not on the measurement
         let inv_span = 1.0 / (g.derivative_filter_s + dt);
-        if self.started {
+        if self.started && plausible {
             for i in 0..2 {
                 let dv = thd[i] - self.v_prev[i];
                 self.accel[i] += (dv - dt * self.accel[i]) * inv_span;
@@ -333,8 +435,7 @@ impl HybridLaw {
         };
         let xi = -local.b1 / b2;
         // f_n = Q·(n·e_a) − F_t·(n·e_n), as TaskGeometry::contact_force_n
-        let f_n = finite(m.tip_force_axial_n) * local.n_ea
-            - finite(m.tip_force_transverse_n) * local.n_en;
+        let f_n = tip_force_n[0] * local.n_ea - tip_force_n[1] * local.n_en;
 
         // motion row
         let [nu1d, dnu1d, ddnu1d] = self
@@ -346,7 +447,7 @@ impl HybridLaw {
         // bumpless transfer: integrate and learn only from intervals our own command drove
         // (an inactive drive, a held command or the safe action say nothing of the law), and
         // never from an implausible sample (a faulty sensor must not poison the networks)
-        let applied = m.command.applied() && m.plausible();
+        let applied = m.command.applied() && plausible;
         if applied {
             self.int_e1 += e1 * dt;
         }
@@ -358,10 +459,23 @@ impl HybridLaw {
         let e_f = f_d - f_n;
         let lim = g.force_integral_limit_n;
         if applied {
-            self.int_ef = (self.int_ef + g.force_integral_per_s * e_f * dt).clamp(-lim, lim);
+            let ef = if g.force_error_filter_s > 0.0 {
+                self.ef_slow_n += (e_f - self.ef_slow_n) * dt / (g.force_error_filter_s + dt);
+                self.ef_slow_n
+            } else {
+                e_f
+            };
+            self.int_ef = (self.int_ef + g.force_integral_per_s * ef * dt).clamp(-lim, lim);
         }
         let eps2 = b2 * (g.force_gain * e_f + self.int_ef);
-        let mut u2 = b2 * f_d + eps2;
+        let normal_rate = local.b1 * thd[0] + local.b2 * thd[1];
+        if g.normal_damping_filter_s == 0.0 {
+            self.normal_rate_m_per_s = normal_rate;
+        } else if plausible {
+            self.normal_rate_m_per_s +=
+                (normal_rate - self.normal_rate_m_per_s) * dt / (g.normal_damping_filter_s + dt);
+        }
+        let mut u2 = b2 * (f_d - g.normal_damping_n_s_per_m * self.normal_rate_m_per_s) + eps2;
 
         // networks: N1 on the motion row, N2 on the force row
         let mut n_out = [0.0; 2];
@@ -382,6 +496,18 @@ impl HybridLaw {
                     [th[1], thd[1], self.accel[1]],
                 ]
             };
+            let eps = [eps1, eps2];
+            let scale = if applied {
+                normalised_rate(
+                    &n.normalisation,
+                    self.normalising_gains,
+                    eps,
+                    &mut self.eps_slow,
+                    &mut self.eps_fast_power,
+                )
+            } else {
+                [1.0; 2]
+            };
             for i in 0..2 {
                 let x = [
                     xs[i][0] * n.input_scale[0],
@@ -390,7 +516,7 @@ impl HybridLaw {
                 ];
                 n_out[i] = n.nets[i].forward(x);
                 alpha[i] = if applied {
-                    n.nets[i].learn(if i == 0 { eps1 } else { eps2 }, &n.rates)
+                    n.nets[i].learn_scaled(eps[i], &n.rates, scale[i])
                 } else {
                     n.nets[i].rates(&n.rates)
                 };
@@ -426,6 +552,56 @@ impl HybridLaw {
     }
 }
 
+/// Each network's `1/m²` of [`Normalisation`] after this step's learning errors `eps`
+/// (updating the slow parts and the fast parts' powers). The filters are averages: they run at
+/// the nominal period's gains `k` (`[high-pass, window]`), whatever the tick's jitter.
+#[inline]
+fn normalised_rate(
+    c: &Normalisation,
+    k: [f64; 2],
+    eps: [f64; 2],
+    slow: &mut [f64; 2],
+    power: &mut [f64; 2],
+) -> [f64; 2] {
+    let mut out = [1.0; 2];
+    for i in 0..2 {
+        let t0 = c.torque_n_m[i];
+        if t0 == f64::INFINITY {
+            continue;
+        }
+        let e = finite(eps[i]);
+        slow[i] += (e - slow[i]) * k[0];
+        let f = e - slow[i];
+        power[i] += (f * f - power[i]) * k[1];
+        out[i] = (1.0 / (1.0 + power[i] / (t0 * t0))).max(c.floor[i]);
+    }
+    out
+}
+
+/// Intervals longer than this many control periods count as this long (filters, integrators).
+const MAX_DT_PERIODS: f64 = 10.0;
+
+/// The readings of one sample the law uses.
+#[derive(Debug, Clone, Copy, Default)]
+struct Reading {
+    theta_rad: [f64; 2],
+    dtheta_rad_per_s: [f64; 2],
+    tip_deflection_m: f64,
+    /// Axial, transverse, N.
+    tip_force_n: [f64; 2],
+}
+
+/// `x` if finite, clamped to `±bound`; 0 for NaN.
+#[inline]
+fn within(x: f64, bound: f64) -> f64 {
+    finite(x.clamp(-bound, bound))
+}
+
+#[inline]
+fn within2(x: [f64; 2], bound: f64) -> [f64; 2] {
+    [within(x[0], bound), within(x[1], bound)]
+}
+
 #[inline]
 fn finite(x: f64) -> f64 {
     if x.is_finite() {
@@ -433,9 +609,4 @@ fn finite(x: f64) -> f64 {
     } else {
         0.0
     }
-}
-
-#[inline]
-fn finite2(x: [f64; 2]) -> [f64; 2] {
-    [finite(x[0]), finite(x[1])]
 }

@@ -81,6 +81,33 @@ pub struct LearningRates {
     pub frozen: bool,
 }
 
+/// The bounds the learning keeps the weights within (`docs/control.md`, "Keeping the learning
+/// bounded"), in the network's own units (its inputs as scaled, its output in N·m): after
+/// each step the weights are scaled back onto them. [`Robustness::OFF`] is the paper's rule.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Robustness {
+    /// Bound on the network's incremental gain from each input,
+    /// `Σ_j |w³_j|·|w¹_mj|/(4 − |w²_j|)` (output per unit of input): `w¹`'s row `m` is
+    /// scaled back onto it.
+    pub max_gain: [f64; INPUTS],
+    /// Bound on `Σ_j |w³_j|`, hence on `|O|`, N·m: `w³` is scaled back onto it.
+    pub max_output_n_m: f64,
+}
+
+impl Robustness {
+    /// The paper's rule: no bounds.
+    pub const OFF: Robustness = Robustness {
+        max_gain: [f64::INFINITY; INPUTS],
+        max_output_n_m: f64::INFINITY,
+    };
+}
+
+impl Default for Robustness {
+    fn default() -> Self {
+        Robustness::OFF
+    }
+}
+
 /// Which instructions run the networks' per-unit arithmetic. Every kernel does the same IEEE
 /// operations on every unit in the same order (no fused multiply-add, no reassociation), so
 /// they give the same bits: the choice is speed only, and results do not depend on the machine.
@@ -145,6 +172,13 @@ pub struct DiagonalRnn {
     out: f64,
     /// `[1/(h+3), 1/h, 2/h]`, the constant factors of [`Self::rate_bounds`].
     bound_constants: [f64; 3],
+    /// The bounds of the weights.
+    robust: Robustness,
+    /// `|w³_j|/(4 − |w²_j|)` after the last update: each unit's share of [`Self::input_gains`]
+    /// per unit of `|w¹_mj|`, computed in the update's lanes.
+    gain_weight: [f64; MAX_HIDDEN],
+    /// Per lane, the sums of [`Self::input_gains`] and `Σ|w³|` after the last update.
+    gain_sums: [[f64; LANES]; INPUTS + 1],
 }
 
 #[inline(always)]
@@ -208,6 +242,9 @@ impl DiagonalRnn {
                 let h = h as f64;
                 [1.0 / (h + 3.0), 1.0 / h, 2.0 / h]
             },
+            robust: Robustness::OFF,
+            gain_weight: [0.0; MAX_HIDDEN],
+            gain_sums: [[0.0; LANES]; INPUTS + 1],
         };
         // unit by unit, as the seeds have always been drawn
         for j in 0..h {
@@ -218,6 +255,31 @@ impl DiagonalRnn {
         }
         n.reset_state();
         n
+    }
+
+    /// Keep the weights within `r` ([`Robustness::OFF`]: the paper's rule).
+    pub fn set_robustness(&mut self, r: Robustness) {
+        self.robust = r;
+    }
+
+    /// The bounds in use.
+    pub fn robustness(&self) -> Robustness {
+        self.robust
+    }
+
+    /// The network's bound on its incremental gain from each input,
+    /// `Σ_j |w³_j|·|w¹_mj|/(4 − |w²_j|)`: a change `Δx_m` held for any time moves the output
+    /// by at most this times `|Δx_m|` (σ' ≤ 1/4, and the recurrence amplifies by at most
+    /// `1/(1 − |w²|/4)`).
+    pub fn input_gains(&self) -> [f64; INPUTS] {
+        let mut g = [0.0; INPUTS];
+        for j in 0..self.h {
+            let r = self.w3[j].abs() / (4.0 - self.w2[j].abs());
+            for (m, gm) in g.iter_mut().enumerate() {
+                *gm += r * self.w1[m][j].abs();
+            }
+        }
+        g
     }
 
     /// Hidden units.
@@ -357,7 +419,15 @@ impl DiagonalRnn {
     /// A non-finite `ε` is ignored.
     #[inline]
     pub fn learn(&mut self, eps: f64, cfg: &LearningRates) -> [f64; 3] {
-        let alpha = self.rates(cfg);
+        self.learn_scaled(eps, cfg, 1.0)
+    }
+
+    /// [`Self::learn`] with every rate multiplied by `scale` (in (0, 1]: the law's dynamic
+    /// normalisation, `docs/control.md`). Returns the rates used.
+    #[inline]
+    pub fn learn_scaled(&mut self, eps: f64, cfg: &LearningRates, scale: f64) -> [f64; 3] {
+        let [a1, a2, a3] = self.rates(cfg);
+        let alpha = [a1 * scale, a2 * scale, a3 * scale];
         if !eps.is_finite() || cfg.frozen {
             return alpha;
         }
@@ -368,7 +438,41 @@ impl DiagonalRnn {
             Kernel::Avx2 => unsafe { self.learn_avx2(steps) },
             _ => self.learn_units(steps),
         }
+        self.project();
         alpha
+    }
+
+    /// Scale `w¹`'s rows and `w³` back onto the bounds of [`Robustness`] (nothing changes
+    /// while the weights are inside them).
+    #[inline]
+    fn project(&mut self) {
+        let r = self.robust;
+        if r == Robustness::OFF {
+            return;
+        }
+        // Self::input_gains from the update's lanes (`gain_sums`: per input and lane, the
+        // lanes added in a fixed order so that every kernel gives the same bits)
+        let mut g = [0.0; INPUTS];
+        for (m, gm) in g.iter_mut().enumerate() {
+            let l = &self.gain_sums[m];
+            *gm = ((l[0] + l[1]) + l[2]) + l[3];
+        }
+        for (m, &gm) in g.iter().enumerate() {
+            if gm > r.max_gain[m] {
+                let k = r.max_gain[m] / gm;
+                for w in &mut self.w1[m][..self.h] {
+                    *w *= k;
+                }
+            }
+        }
+        let l = &self.gain_sums[INPUTS];
+        let s = ((l[0] + l[1]) + l[2]) + l[3];
+        if s > r.max_output_n_m {
+            let k = r.max_output_n_m / s;
+            for w in &mut self.w3[..self.h] {
+                *w *= k;
+            }
+        }
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -387,11 +491,26 @@ impl DiagonalRnn {
             let g2 = w3 * self.delta[j];
             self.w3[j] = w3 + s3 * self.hidden[j];
             // keep the recurrence contracting (Theorem 1's |w²| < 1)
-            self.w2[j] = (self.w2[j] + s2 * g2).clamp(-0.99, 0.99);
+            let w2 = (self.w2[j] + s2 * g2).clamp(-0.99, 0.99);
+            self.w2[j] = w2;
             for m in 0..INPUTS {
                 self.w1[m][j] += s1 * (w3 * self.beta[m][j]);
             }
+            self.gain_weight[j] = self.w3[j].abs() / (4.0 - w2.abs());
         }
+        // per lane: Σ_j |w³_j|/(4 − |w²_j|)·|w¹_mj| for each input m, and Σ_j |w³_j| (the
+        // padding units add zeros)
+        let mut sums = [[0.0; LANES]; INPUTS + 1];
+        for c in (0..n).step_by(LANES) {
+            for lane in 0..LANES {
+                let j = c + lane;
+                for m in 0..INPUTS {
+                    sums[m][lane] += self.gain_weight[j] * self.w1[m][j].abs();
+                }
+                sums[INPUTS][lane] += self.w3[j].abs();
+            }
+        }
+        self.gain_sums = sums;
         // the padding units stay silent
         for j in self.h..n {
             self.w3[j] = 0.0;

@@ -262,9 +262,9 @@ pub fn describe(
     Ok(())
 }
 
-/// Record until `args.stop`; writes `<out>/run.mcap`, `recorder.json`, and `figures.json`
-/// when the driver published ground truth (the figures of merit come from it: a real drive
-/// publishes none, and its run has no such file rather than figures of zeros).
+/// Record until `args.stop`; writes `<out>/run.mcap`, `recorder.json`, and `figures.json`:
+/// from the ground truth when the driver published it, else from its sensor samples (a real
+/// drive publishes none; the file says `measured`, and holds what the sensors gave, not zeros).
 pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), HilError> {
     let out = args
         .out
@@ -290,6 +290,8 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), HilE
     describe(&mut rec, &args.scenario, &args.domain, "hil", wall_offset)?;
     let mut metrics = Metrics::new(&args.scenario);
     let mut peers = Peers::new(args.hearing);
+    // a real drive publishes no ground truth: its verdict comes from its sensor samples
+    let mut measured = Metrics::new(&args.scenario);
     let flush_every = Duration::from_millis(args.scenario.hil.recorder_flush_ms);
     let mut last_flush = Instant::now();
     let mut flushes = 0;
@@ -311,7 +313,17 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), HilE
             &mut peers,
             wall_offset,
             |s| (s.seq, s.t_mono_ns),
-            |_| {},
+            |s| {
+                if s.drive_state == flexhil_wire::DriveState::Active as u32 {
+                    measured.add_measured(
+                        s.t_s,
+                        s.theta_rad,
+                        s.tip_deflection_m,
+                        s.tip_force_axial_n,
+                        s.tip_force_transverse_n,
+                    )
+                }
+            },
         )?;
         command.drain(
             &mut rec,
@@ -392,7 +404,12 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), HilE
     if let Some(r) = rec {
         r.finish()?;
     }
-    let had_truth = truth_s.count.received > 0;
+    // a real drive publishes no ground truth: its figures (and the verdict) are the sensors'
+    let figures = if truth_s.count.received > 0 {
+        metrics.figures()
+    } else {
+        measured.figures()
+    };
     let mut streams = vec![
         sensor.count,
         command.count,
@@ -408,10 +425,6 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), HilE
         stopped_recording,
     };
     write_json(&args.out, "recorder.json", &report)?;
-    // no ground truth, no figures: not a file of zeros
-    let figures = had_truth.then(|| metrics.figures());
-    if let Some(f) = &figures {
-        write_json(&args.out, "figures.json", f)?;
-    }
-    Ok((report, figures))
+    write_json(&args.out, "figures.json", &figures)?;
+    Ok((report, Some(figures)))
 }

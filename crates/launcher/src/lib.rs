@@ -565,8 +565,14 @@ impl RunOutcome {
         }
     }
 
+    /// The first excursion beyond the scenario's `[limits]` (from the recorder's figures):
+    /// the run diverged.
+    pub fn diverged(&self) -> Option<flexhil_figures::LimitExceeded> {
+        self.figures.as_ref().and_then(|f| f.limit_exceeded)
+    }
+
     /// The run's exit code: 0 clean, 1 a process failed (or shared memory was left),
-    /// 3 completed with safety events or lost samples.
+    /// 3 completed with safety events, lost samples or beyond its `[limits]`.
     pub fn exit_code(&self) -> u8 {
         // files kept by an observer still attached are no failure of the run
         let leaked = !self.leftover_files.is_empty() && self.left_with.is_empty();
@@ -580,6 +586,7 @@ impl RunOutcome {
                 .recorder
                 .as_ref()
                 .is_some_and(|r| r.stopped_recording.is_some())
+            || self.diverged().is_some()
         {
             3
         } else {
@@ -1332,6 +1339,9 @@ impl std::fmt::Display for RunOutcome {
         };
         writeln!(f, "result: {verdict} (exit code {code}){early}")?;
         let mut fault_lines = Vec::new();
+        if let Some(x) = self.diverged() {
+            fault_lines.push(format!("the run diverged: {x}"));
+        }
         for c in &self.children {
             let why = c
                 .reason
