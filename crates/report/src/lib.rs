@@ -1,9 +1,13 @@
 //! `flexhil report RUN_DIR`: a run folder (HIL or offline) turned into `report.md` beside
-//! its figures, each as PNG and SVG: the paper's four panels (a HIL run's with the offline
-//! simulator's run of the same scenario beside it), and for a HIL run the timing histograms
-//! (wake-up lateness, sensor → command latency; log axes, p50/p99/p99.9/max, the budget) and
-//! the timing along the run (misses and skipped ticks marked). Held-command and safe-action
-//! episodes are shaded on every panel.
+//! its figures, each as PNG and SVG: the control panels — the paper's four (joint errors,
+//! contact force and its reference, tip deflection), the force error scaled after the start,
+//! the torque of each joint (commanded, applied, the limit) — drawn from the ground truth of
+//! an emulated drive and from the sensor samples and the controller's telemetry (a real
+//! drive's run has only these), a HIL run's beside the offline simulator's run of the same
+//! scenario; for a HIL run the timing histograms (wake-up lateness, sensor → command latency;
+//! log axes, p50/p99/p99.9/max, the budget) and the timing along the run (misses, skipped
+//! ticks and unanswered samples marked). Held-command and safe-action episodes are shaded on
+//! every panel.
 #![deny(missing_docs)]
 
 pub mod plot;
@@ -16,8 +20,8 @@ use std::path::{Path, PathBuf};
 
 /// Figure sizes, pixels (the SVGs have the same).
 pub mod size {
-    /// The paper's four panels.
-    pub const PANELS: (u32, u32) = (1200, 1500);
+    /// The control panels (the paper's four, the force error, the torques).
+    pub const PANELS: (u32, u32) = (1600, 1800);
     /// The two timing histograms side by side.
     pub const HISTOGRAMS: (u32, u32) = (1400, 520);
     /// Timing along the run.
@@ -67,70 +71,85 @@ fn plot_err(stem: &str) -> impl FnOnce(String) -> ReportError + '_ {
     }
 }
 
-fn figure_rows(out: &mut String, run: &Figures, offline: Option<&Figures>) {
-    let rows: [(&str, f64, Option<f64>); 7] = [
+/// A figure of merit as text: three significant digits, plain below 1e4 and from 1e-2,
+/// else with an exponent; `0` for zero, `–` for none.
+pub fn num(x: f64) -> String {
+    if !x.is_finite() {
+        "–".into()
+    } else if x == 0.0 {
+        "0".into()
+    } else if (1e-2..1e4).contains(&x.abs()) {
+        let d = (2 - x.abs().log10().floor() as i32).clamp(0, 4) as usize;
+        format!("{x:.d$}")
+    } else {
+        format!("{x:.2e}")
+    }
+}
+
+/// A time in seconds without trailing zeros: `1`, `0.5`, `4.25`.
+pub fn secs(t: f64) -> String {
+    let s = format!("{t:.3}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
+/// One row of the figures table: its name, its window, and the value of each column.
+type FigureRow = (&'static str, String, fn(&Figures) -> f64);
+
+fn figure_rows(out: &mut String, columns: &[(&str, &Figures)], ratio: Option<(usize, usize)>) {
+    let from = columns.first().map(|c| c.1.from_s).unwrap_or(1.0);
+    let window = format!("from t = {} s", secs(from));
+    let rows: [FigureRow; 8] = [
+        ("max abs e1 (rad)", window.clone(), |f| f.max_abs_e1_rad),
+        ("max abs e2 (rad)", window.clone(), |f| f.max_abs_e2_rad),
+        ("force error f_d − f_n, min (N)", window.clone(), |f| {
+            f.force_error_band_n[0]
+        }),
+        ("force error f_d − f_n, max (N)", window.clone(), |f| {
+            f.force_error_band_n[1]
+        }),
+        ("max abs w_E (m)", window.clone(), |f| {
+            f.max_abs_tip_deflection_m
+        }),
+        ("max abs w_E (m)", "whole run".into(), |f| {
+            f.max_abs_tip_deflection_all_m
+        }),
         (
-            "max abs e1 (rad)",
-            run.max_abs_e1_rad,
-            offline.map(|o| o.max_abs_e1_rad),
-        ),
-        (
-            "max abs e2 (rad)",
-            run.max_abs_e2_rad,
-            offline.map(|o| o.max_abs_e2_rad),
-        ),
-        (
-            "force error, min (N)",
-            run.force_error_band_n[0],
-            offline.map(|o| o.force_error_band_n[0]),
-        ),
-        (
-            "force error, max (N)",
-            run.force_error_band_n[1],
-            offline.map(|o| o.force_error_band_n[1]),
-        ),
-        (
-            "force overshoot (N)",
-            run.force_overshoot_n,
-            offline.map(|o| o.force_overshoot_n),
-        ),
-        (
-            "max abs w_E, whole run (m)",
-            run.max_abs_tip_deflection_all_m,
-            offline.map(|o| o.max_abs_tip_deflection_all_m),
+            "force overshoot max(f_n − f_d) (N)",
+            "whole run".into(),
+            |f| f.force_overshoot_n,
         ),
         (
             "min f_n (N)",
-            run.min_contact_force_n,
-            offline.map(|o| o.min_contact_force_n),
+            "whole run, after the first command".into(),
+            |f| f.min_contact_force_n,
         ),
     ];
-    match offline {
-        Some(_) => {
-            let _ = writeln!(out, "| figure (from t = {:.1} s) | this run | offline simulator | ratio |\n|---|---|---|---|", run.from_s);
-        }
-        None => {
-            let _ = writeln!(
-                out,
-                "| figure (from t = {:.1} s) | this run |\n|---|---|",
-                run.from_s
-            );
-        }
+    let mut head = String::from("| figure | over |");
+    let mut rule = String::from("|---|---|");
+    for (name, _) in columns {
+        head.push_str(&format!(" {name} |"));
+        rule.push_str("---|");
     }
-    for (name, a, b) in rows {
-        match b {
-            Some(b) => {
-                let ratio = if b != 0.0 {
-                    format!("{:.2}", a / b)
-                } else {
-                    "–".into()
-                };
-                let _ = writeln!(out, "| {name} | {a:.3e} | {b:.3e} | {ratio} |");
-            }
-            None => {
-                let _ = writeln!(out, "| {name} | {a:.3e} |");
-            }
+    if let Some((a, b)) = ratio {
+        head.push_str(&format!(" {} / {} |", columns[a].0, columns[b].0));
+        rule.push_str("---|");
+    }
+    let _ = writeln!(out, "{head}\n{rule}");
+    for (name, over, get) in rows {
+        let mut line = format!("| {name} | {over} |");
+        for (_, f) in columns {
+            line.push_str(&format!(" {} |", num(get(f))));
         }
+        if let Some((a, b)) = ratio {
+            let (x, y) = (get(columns[a].1), get(columns[b].1));
+            let r = if x.is_finite() && y.is_finite() && y != 0.0 {
+                num(x / y)
+            } else {
+                "–".into()
+            };
+            line.push_str(&format!(" {r} |"));
+        }
+        let _ = writeln!(out, "{line}");
     }
 }
 
@@ -155,6 +174,57 @@ fn timing_table(out: &mut String, r: &flexhil_timing::TimingReport) {
     }
 }
 
+/// The scenario in plain words: `the RNN law (the paper's), rigid contact, the paper's force
+/// model`.
+pub fn scenario_words(s: &flexhil_config::Scenario) -> String {
+    use flexhil_config::{ContactKind, ControllerKind, ForceModelKind};
+    let law = match s.controller.kind {
+        ControllerKind::Rnn => "the RNN law (the paper's)",
+        ControllerKind::Pid => "the PID law (the paper's baseline)",
+        ControllerKind::OpenLoop => "open-loop torques",
+        ControllerKind::PdHold => "a PD hold",
+    };
+    let contact = match s.contact.model {
+        ContactKind::Rigid => "rigid contact",
+        ContactKind::Compliant => "a compliant wall",
+        ContactKind::None => "no contact",
+    };
+    let model = match s.contact.force_model {
+        ForceModelKind::Paper => "the paper's force model",
+        ForceModelKind::Physical => "the physical force model",
+    };
+    format!("{law}, {contact}, {model}")
+}
+
+/// The real-time settings of a run's processes (`realtime.json`, written by `flexhil run`).
+pub const REALTIME: &str = "realtime.json";
+
+fn realtime_lines(md: &mut String, run: &Run) {
+    let path = run.dir.join(REALTIME);
+    let status: Option<Vec<flexhil_rt::RtStatus>> = std::fs::read_to_string(&path)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
+    match status {
+        Some(v) => {
+            for st in v {
+                let _ = writeln!(md, "- real time, {st}");
+            }
+        }
+        None => {
+            if let Some(m) = run.metadata.get("flexhil") {
+                for (k, who) in [("driver_rt", "driver"), ("controller_rt", "controller")] {
+                    if let Some(v) = m.get(k) {
+                        let _ = writeln!(
+                            md,
+                            "- real time, {who}: asked for {v} (whether granted: not recorded)"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// Write the report of the run in `dir` into `out` (default: `dir`).
 pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
     let run = Run::open(dir)?;
@@ -163,39 +233,46 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
         path: out.to_path_buf(),
         source,
     })?;
+    let has_truth = !run.truth.is_empty();
     let (trace, figures) = series::recorded(&run);
+    let measured = series::measured(&run);
     let offline = match run.mode {
-        Mode::Hil if !run.truth.is_empty() => Some(series::offline(&run, run.truth.len())?),
+        Mode::Hil if has_truth => Some(series::offline(&run, trace.t_s.len())?),
         _ => None,
     };
     let episodes = series::episodes(&run);
+    let along = series::along(&run);
     let s = &run.scenario;
+    let from_s = flexhil_figures::Metrics::new(s).from_s;
     let mode = match run.mode {
         Mode::Hil => "HIL (`flexhil run`)",
         Mode::Offline => "offline (`flexhil sim --out`)",
     };
     let title = format!(
-        "{} run, {:?} law, {:?} contact, {:?} force model",
+        "{} run: {}",
         if run.mode == Mode::Hil {
             "HIL"
         } else {
             "Offline"
         },
-        s.controller.kind,
-        s.contact.model,
-        s.contact.force_model
+        scenario_words(s)
     );
     let mut written = Vec::new();
     let mut md = String::new();
     let _ = writeln!(md, "# Run report: {}\n", dir.display());
+    let driver = match (run.mode, has_truth) {
+        (Mode::Offline, _) => "the offline simulator (plant and controller in one process)",
+        (Mode::Hil, true) => "emulated (`plant-emulator`: the ground truth is recorded)",
+        (Mode::Hil, false) => {
+            "a driver without ground truth (a real drive, or an emulation of its own): the panels come from its sensor samples and the controller's telemetry"
+        }
+    };
     let _ = writeln!(
         md,
-        "- mode: {mode}\n- scenario: {:?} law, {:?} contact, {:?} force model, {} modes, period {} ms\n- recorded: {} sensor samples, {} commands, {} ground-truth samples, {} events ({})",
-        s.controller.kind,
-        s.contact.model,
-        s.contact.force_model,
+        "- mode: {mode}\n- driver: {driver}\n- scenario: {}, {} beam modes, period {} ms\n- recorded: {} sensor samples, {} commands, {} ground-truth samples, {} events ({})",
+        scenario_words(s),
         s.plant.modes,
-        s.timing.control_period_s * 1e3,
+        secs(s.timing.control_period_s * 1e3),
         run.sensor.len(),
         run.command.len(),
         run.truth.len(),
@@ -206,7 +283,7 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
         let g = |k: &str| m.get(k).cloned().unwrap_or_default();
         let _ = writeln!(
             md,
-            "- flexhil {} ({}), host {}, kernel {}, {} × {}",
+            "- flexhil {} (revision {}), host {}, kernel {}, {} × {}",
             g("version"),
             g("git_revision"),
             g("host"),
@@ -214,42 +291,76 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
             g("cpus"),
             g("cpu")
         );
-        if run.mode == Mode::Hil {
-            let _ = writeln!(
-                md,
-                "- real time: driver {}, controller {}",
-                g("driver_rt"),
-                g("controller_rt")
-            );
-        }
+    }
+    if run.mode == Mode::Hil {
+        realtime_lines(&mut md, &run);
     }
 
-    let _ = writeln!(md, "\n## Figures of merit (ground truth)\n");
-    if run.truth.is_empty() {
+    let _ = writeln!(md, "\n## Control\n");
+    let measured_figures = measured.figures(from_s);
+    let mut columns: Vec<(&str, &Figures)> = Vec::new();
+    if has_truth {
+        columns.push(("ground truth", &figures));
+    }
+    if !measured.t_s.is_empty() {
+        columns.push(("measured", &measured_figures));
+    }
+    if let Some(o) = &offline {
+        columns.push(("offline simulator", &o.1));
+    }
+    let ratio = offline.as_ref().map(|_| (0, columns.len() - 1));
+    if columns.is_empty() {
         let _ = writeln!(
             md,
-            "The driver published no ground truth (a real drive): no panels."
+            "Nothing to draw: the recording holds neither ground truth nor telemetry."
         );
     } else {
-        figure_rows(&mut md, &figures, offline.as_ref().map(|o| &o.1));
+        let _ = writeln!(
+            md,
+            "Figures of merit ({}measured: the sensor samples as the controller saw them, its errors and its force estimate):\n",
+            if has_truth {
+                "ground truth: the emulated arm's state; "
+            } else {
+                ""
+            }
+        );
+        figure_rows(&mut md, &columns, ratio);
         let stem = "panels";
-        let main = (&trace, "this run");
-        let off = offline
-            .as_ref()
-            .map(|o| (&o.0, "offline simulator, same scenario"));
+        let truth_label = "the arm: ground truth (emulated); torque: applied";
+        let c = plot::Control {
+            truth: has_truth.then_some((&trace, truth_label)),
+            measured: (!measured.t_s.is_empty()).then_some(&measured),
+            other: offline
+                .as_ref()
+                .map(|o| (&o.0, "offline simulator, same scenario")),
+            from_s,
+            torque_limit_n_m: s.plant.torque_limit_n_m,
+        };
         plot::both(
             out,
             stem,
             size::PANELS,
-            |a| plot::panels(a, &title, main, off, &episodes),
-            |a| plot::panels(a, &title, main, off, &episodes),
+            |a| plot::control(a, &title, &c, &episodes),
+            |a| plot::control(a, &title, &c, &episodes),
         )
         .map_err(plot_err(stem))?;
         written.extend([out.join("panels.png"), out.join("panels.svg")]);
+        let mut legend = Vec::new();
+        if has_truth {
+            legend.push("blue: the emulated arm's ground truth (torque: what it received)");
+        } else {
+            legend.push("blue: the torque the drive applied, rebuilt from the outcome code of each sensor sample");
+        }
+        legend.push("purple: what the sensors reported as the controller saw it (its errors, its force estimate; torque: what it commanded)");
+        if offline.is_some() {
+            legend.push("grey: the offline simulator on the same scenario (the cost of real timing is the gap)");
+        }
+        legend.push("black dashed: the force reference; red dashed: the torque limit; shaded: commands held (orange) and the safe action (red)");
         let _ = writeln!(
             md,
-            "\n![the paper's four panels](panels.png)\n\n[SVG](panels.svg). Blue: this run; {}black dashed: the force reference; shaded: commands held (orange) and the safe action (red).",
-            if offline.is_some() { "grey: the offline simulator on the same scenario (the cost of real timing is the gap); " } else { "" }
+            "\n![the control panels](panels.png)\n\n[SVG](panels.svg). {}. The force error is scaled to its values from t = {} s on.",
+            legend.join("; "),
+            secs(from_s)
         );
     }
     if !episodes.is_empty() {
@@ -265,10 +376,14 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
             .sum();
         let _ = writeln!(md, "\n{} episodes: {held} ticks held, {safe} ticks of safe action.\n\n| from (s) | to (s) | what | ticks |\n|---|---|---|---|", episodes.len());
         for e in episodes.iter().take(30) {
+            let what = match e.outcome {
+                flexhil_signals::CommandOutcome::SafeAction => "safe action",
+                _ => "command held",
+            };
             let _ = writeln!(
                 md,
-                "| {:.3} | {:.3} | {:?} | {} |",
-                e.from_s, e.to_s, e.outcome, e.ticks
+                "| {:.3} | {:.3} | {what} | {} |",
+                e.from_s, e.to_s, e.ticks
             );
         }
         if episodes.len() > 30 {
@@ -278,11 +393,20 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
 
     if run.mode == Mode::Hil {
         let _ = writeln!(md, "\n## Timing\n");
+        let counts = series::counts(&run, &along);
+        let _ = writeln!(
+            md,
+            "{} deadline misses, {} skipped ticks, {} active samples no command answered.",
+            counts.deadline_misses, counts.skipped_ticks, counts.unanswered
+        );
         for r in [&run.driver_timing, &run.controller_timing]
             .into_iter()
             .flatten()
         {
             timing_table(&mut md, r);
+        }
+        if run.driver_timing.is_none() {
+            let _ = writeln!(md, "\nThe driver wrote no timing report (`timing-driver.json`): its wake-up lateness is not known; the lateness of its samples against its own schedule is drawn below.");
         }
         let wake = run
             .driver_timing
@@ -308,7 +432,6 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
             ]);
             let _ = writeln!(md, "\n![timing histograms](timing-histograms.png)\n\n[SVG](timing-histograms.svg). Log axes; dashed: p50, p99, p99.9, max; red: the period, the budget.");
         }
-        let a = series::along(&run);
         let stem = "timing-along-run";
         let period_us = run.period_s() * 1e6;
         let t = "Timing along the run";
@@ -316,8 +439,8 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
             out,
             stem,
             size::ALONG,
-            |x| plot::along(x, t, &a, period_us, &episodes),
-            |x| plot::along(x, t, &a, period_us, &episodes),
+            |x| plot::along(x, t, &along, period_us, &episodes),
+            |x| plot::along(x, t, &along, period_us, &episodes),
         )
         .map_err(plot_err(stem))?;
         written.extend([
@@ -326,9 +449,10 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
         ]);
         let _ = writeln!(
             md,
-            "\n![timing along the run](timing-along-run.png)\n\n[SVG](timing-along-run.svg). {} deadline misses (×), {} skipped ticks (▲).",
-            a.misses_s.len(),
-            a.skipped.iter().map(|s| s.1).sum::<f64>()
+            "\n![timing along the run](timing-along-run.png)\n\n[SVG](timing-along-run.svg). Deadline misses (×): {}; skipped ticks (▲): {}; samples no command answered (purple ticks at the foot): {}.",
+            along.misses_s.len(),
+            along.skipped_ticks(),
+            along.unanswered_s.len()
         );
     }
     let markdown = out.join("report.md");

@@ -1,20 +1,64 @@
 //! The pictures, drawn once per backend (PNG and SVG) by the same code. Text is set in the
 //! embedded DejaVu Sans, so a machine without fonts draws the same figures.
+//!
+//! Every series has one colour for what it is ([`colour`]), the same in every panel and every
+//! picture; legends sit in a strip above the data, never on it; axes are scaled to an SI
+//! prefix (µrad, mm, mN) so that tick labels are plain numbers.
 
-use crate::series::{decimate, Along, Episode, Trace};
+use crate::series::{decimate, Along, Episode, Measured, Trace};
 use flexhil_signals::CommandOutcome;
 use flexhil_timing::SeriesSummary;
-use plotters::coord::{CoordTranslate, Shift};
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
 
 /// Points drawn per line at most.
 const MAX_POINTS: usize = 4000;
-const HELD: RGBColor = RGBColor(255, 165, 0);
-const SAFE: RGBColor = RGBColor(220, 20, 60);
-const OFFLINE: RGBColor = RGBColor(120, 120, 120);
-const RUN: RGBColor = RGBColor(31, 119, 180);
+
+/// One colour per kind of series, in every picture.
+pub mod colour {
+    use plotters::style::RGBColor;
+    /// The arm: this run's ground truth, the torque the arm received (blue).
+    pub const ARM: RGBColor = RGBColor(31, 119, 180);
+    /// The controller's side: what the sensors reported as it saw them, what it commanded
+    /// (purple).
+    pub const CONTROLLER: RGBColor = RGBColor(148, 103, 189);
+    /// The offline simulator on the same scenario, or a baseline law (grey).
+    pub const OTHER: RGBColor = RGBColor(127, 127, 127);
+    /// A reference (black, dashed).
+    pub const REFERENCE: RGBColor = RGBColor(0, 0, 0);
+    /// A limit or a budget (red).
+    pub const LIMIT: RGBColor = RGBColor(214, 39, 40);
+    /// Shading of held commands (orange).
+    pub const HELD: RGBColor = RGBColor(255, 165, 0);
+    /// Shading of the safe action (crimson).
+    pub const SAFE: RGBColor = RGBColor(220, 20, 60);
+
+    /// The colour of a named series of the timing pictures: the same name, the same colour
+    /// in every panel (`flexhil bench jitter`'s subjects first, then a fixed palette).
+    pub fn of(name: &str) -> RGBColor {
+        match name {
+            "cyclictest" => RGBColor(0, 0, 0),
+            "bare loop" => RGBColor(44, 160, 44),
+            "rig" => ARM,
+            "rig, no recorder" => RGBColor(255, 127, 14),
+            _ => {
+                const PALETTE: [RGBColor; 5] = [
+                    RGBColor(140, 86, 75),
+                    RGBColor(227, 119, 194),
+                    RGBColor(188, 189, 34),
+                    RGBColor(23, 190, 207),
+                    CONTROLLER,
+                ];
+                let h = name
+                    .bytes()
+                    .fold(0u32, |h, b| h.wrapping_mul(31).wrapping_add(b as u32));
+                PALETTE[h as usize % PALETTE.len()]
+            }
+        }
+    }
+}
 
 fn fonts() {
     static ONCE: Once = Once::new();
@@ -53,15 +97,7 @@ pub fn both(
     f: impl Fn(&DrawingArea<BitMapBackend, Shift>) -> Result<(), String>,
     g: impl Fn(&DrawingArea<SVGBackend, Shift>) -> Result<(), String>,
 ) -> Result<(), String> {
-    fonts();
-    let png = dir.join(format!("{stem}.png"));
-    {
-        let root = BitMapBackend::new(&png, size).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
-        f(&root)?;
-        root.present()
-            .map_err(|e| format!("{}: {e}", png.display()))?;
-    }
+    png(dir, stem, size, f)?;
     let svg = dir.join(format!("{stem}.svg"));
     let root = SVGBackend::new(&svg, size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
@@ -71,189 +107,693 @@ pub fn both(
     Ok(())
 }
 
-fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for v in vals.filter(|v| v.is_finite()) {
-        lo = lo.min(v);
-        hi = hi.max(v);
+fn err(e: impl std::fmt::Display) -> String {
+    e.to_string()
+}
+
+/// How a line is stroked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stroke {
+    /// Solid.
+    Solid,
+    /// Long dashes (a reference, a limit).
+    Dashed,
+    /// Short dashes (drawn over a solid line it may equal).
+    Dotted,
+}
+
+/// One legend entry: what it looks like and what it says.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Key {
+    /// A line.
+    Line(RGBColor, Stroke, String),
+    /// A shaded band.
+    Band(RGBColor, String),
+    /// A cross marker.
+    Cross(RGBColor, String),
+    /// A triangle marker.
+    Triangle(RGBColor, String),
+    /// A short vertical tick at the foot of the panel.
+    Tick(RGBColor, String),
+}
+
+impl Key {
+    fn text(&self) -> &str {
+        match self {
+            Key::Line(_, _, t)
+            | Key::Band(_, t)
+            | Key::Cross(_, t)
+            | Key::Triangle(_, t)
+            | Key::Tick(_, t) => t,
+        }
     }
-    if !lo.is_finite() {
+}
+
+const KEY_FONT: u32 = 14;
+const KEY_ROW_PX: u32 = 20;
+
+fn key_widths<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, keys: &[Key]) -> Vec<u32> {
+    let font: TextStyle = ("sans-serif", KEY_FONT).into_font().into();
+    keys.iter()
+        .map(|k| {
+            let w = area
+                .estimate_text_size(k.text(), &font)
+                .map(|s| s.0)
+                .unwrap_or(k.text().chars().count() as u32 * 8);
+            34 + w + 22
+        })
+        .collect()
+}
+
+/// Rows of a legend strip of `keys` on `area`'s width.
+fn key_rows<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, keys: &[Key]) -> Vec<Vec<usize>> {
+    let width = area.dim_in_pixel().0.saturating_sub(20).max(100);
+    let mut rows: Vec<Vec<usize>> = Vec::new();
+    let mut x = 0;
+    for (i, w) in key_widths(area, keys).into_iter().enumerate() {
+        if rows.is_empty() || (x + w > width && x > 0) {
+            rows.push(Vec::new());
+            x = 0;
+        }
+        rows.last_mut().expect("a row").push(i);
+        x += w;
+    }
+    rows
+}
+
+/// Split `area` into a legend strip of `keys` on top (drawn) and the rest for the data.
+pub fn with_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    keys: &[Key],
+) -> Result<DrawingArea<DB, Shift>, String> {
+    if keys.is_empty() {
+        return Ok(area.clone());
+    }
+    let rows = key_rows(area, keys);
+    let h = rows.len() as u32 * KEY_ROW_PX + 8;
+    let (strip, rest) = area.split_vertically(h);
+    let widths = key_widths(area, keys);
+    let font = ("sans-serif", KEY_FONT).into_font().color(&BLACK);
+    for (r, row) in rows.iter().enumerate() {
+        let total: u32 = row.iter().map(|&i| widths[i]).sum();
+        let mut x = (strip.dim_in_pixel().0.saturating_sub(total) / 2) as i32;
+        let y = (r as u32 * KEY_ROW_PX + KEY_ROW_PX / 2 + 4) as i32;
+        for &i in row {
+            let k = &keys[i];
+            let (a, b) = ((x + 4, y), (x + 30, y));
+            match k {
+                Key::Line(c, s, _) => {
+                    let style = c.stroke_width(if *s == Stroke::Solid { 3 } else { 2 });
+                    match s {
+                        Stroke::Solid => strip.draw(&PathElement::new(vec![a, b], style)),
+                        Stroke::Dashed | Stroke::Dotted => {
+                            let (on, off) = if *s == Stroke::Dashed { (8, 4) } else { (4, 3) };
+                            let mut x0 = a.0;
+                            let mut res = Ok(());
+                            while x0 < b.0 && res.is_ok() {
+                                res = strip.draw(&PathElement::new(
+                                    vec![(x0, y), ((x0 + on).min(b.0), y)],
+                                    style,
+                                ));
+                                x0 += on + off;
+                            }
+                            res
+                        }
+                    }
+                }
+                Key::Band(c, _) => strip.draw(&Rectangle::new(
+                    [(a.0, y - 7), (b.0, y + 7)],
+                    c.mix(0.35).filled(),
+                )),
+                Key::Cross(c, _) => strip.draw(&Cross::new((x + 17, y), 6, c.stroke_width(2))),
+                Key::Triangle(c, _) => strip.draw(&TriangleMarker::new((x + 17, y), 7, c.filled())),
+                Key::Tick(c, _) => strip.draw(&PathElement::new(
+                    vec![(x + 17, y - 7), (x + 17, y + 7)],
+                    c.stroke_width(2),
+                )),
+            }
+            .map_err(err)?;
+            strip
+                .draw(&Text::new(
+                    k.text().to_string(),
+                    (x + 36, y - 8),
+                    font.clone(),
+                ))
+                .map_err(err)?;
+            x += widths[i] as i32;
+        }
+    }
+    Ok(rest)
+}
+
+/// A quantity's unit, scaled to an SI prefix for its axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Unit {
+    /// Radians.
+    Rad,
+    /// Newtons.
+    Newton,
+    /// Metres.
+    Metre,
+    /// Newton metres.
+    NewtonMetre,
+}
+
+impl Unit {
+    fn symbol(self) -> &'static str {
+        match self {
+            Unit::Rad => "rad",
+            Unit::Newton => "N",
+            Unit::Metre => "m",
+            Unit::NewtonMetre => "N·m",
+        }
+    }
+}
+
+/// The factor to multiply values by and the axis unit for values up to `max_abs`: the
+/// largest SI prefix (n … k) that keeps them at 1 or more (`1e-5 m` → `×1e6`, `µm`).
+pub fn scaled(unit: Unit, max_abs: f64) -> (f64, String) {
+    const PREFIXES: [(f64, &str); 5] =
+        [(1e3, "k"), (1.0, ""), (1e-3, "m"), (1e-6, "µ"), (1e-9, "n")];
+    let (p, name) = PREFIXES
+        .iter()
+        .find(|(p, _)| max_abs >= *p * 0.999_999)
+        .copied()
+        .unwrap_or(PREFIXES[PREFIXES.len() - 1]);
+    // no kilo-radians: an angle that large is a fault, shown as it is
+    let base = (unit == Unit::Rad && p > 1.0) || max_abs == 0.0 || !max_abs.is_finite();
+    let (p, name) = if base { (1.0, "") } else { (p, name) };
+    (1.0 / p, format!("{name}{}", unit.symbol()))
+}
+
+/// A tick label for `v` on an axis spanning `span`: as many decimals as the tick step needs,
+/// a plain `0` at zero (never `-0` or `-6.62e-24`).
+pub fn tick_label(v: f64, span: f64) -> String {
+    let step = (span / 10.0).abs().max(f64::MIN_POSITIVE);
+    let decimals = (-step.log10().floor()).clamp(0.0, 6.0) as usize;
+    let v = if v.abs() < step * 1e-3 { 0.0 } else { v };
+    let s = format!("{v:.decimals$}");
+    if s.trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
+        s.trim_start_matches('-').to_string()
+    } else {
+        s
+    }
+}
+
+/// One line of a panel, in SI units.
+#[derive(Debug, Clone)]
+pub struct Line {
+    /// Its colour.
+    pub colour: RGBColor,
+    /// Its stroke.
+    pub stroke: Stroke,
+    /// Its legend text.
+    pub label: String,
+    /// `(t, value)`, at most [`MAX_POINTS`] (min and max of each bucket kept).
+    pub points: Vec<(f64, f64)>,
+}
+
+impl Line {
+    /// A line of `y` against `t`.
+    pub fn new(colour: RGBColor, stroke: Stroke, label: &str, t: &[f64], y: &[f64]) -> Line {
+        Line {
+            colour,
+            stroke,
+            label: label.to_string(),
+            points: decimate(t, y, MAX_POINTS),
+        }
+    }
+
+    /// A constant from `t0` to `t1`.
+    pub fn constant(colour: RGBColor, stroke: Stroke, label: &str, v: f64, t: (f64, f64)) -> Line {
+        Line {
+            colour,
+            stroke,
+            label: label.to_string(),
+            points: vec![(t.0, v), (t.1, v)],
+        }
+    }
+
+    fn key(&self) -> Key {
+        Key::Line(self.colour, self.stroke, self.label.clone())
+    }
+}
+
+/// One panel: a quantity against time.
+#[derive(Debug, Clone)]
+pub struct Panel {
+    /// Its caption.
+    pub title: String,
+    /// The quantity's symbol on the y axis (`e1`, `f_n`).
+    pub symbol: String,
+    /// Its unit.
+    pub unit: Unit,
+    /// Its lines, drawn in order (the last on top).
+    pub lines: Vec<Line>,
+    /// Scale the y axis to the values from this time on (what came before is clipped at the
+    /// panel's edge: a start-up step that would flatten the rest).
+    pub focus_from_s: Option<f64>,
+}
+
+fn y_range(p: &Panel) -> (f64, f64) {
+    let from = p.focus_from_s.unwrap_or(f64::NEG_INFINITY);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for l in &p.lines {
+        for &(t, v) in &l.points {
+            if t >= from && v.is_finite() {
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+        }
+    }
+    if !lo.is_finite() || (lo == 0.0 && hi == 0.0) {
         return (-1.0, 1.0);
     }
     let pad = ((hi - lo) * 0.08)
-        .max(hi.abs().max(lo.abs()) * 1e-6)
+        .max(hi.abs().max(lo.abs()) * 1e-3)
         .max(1e-12);
     (lo - pad, hi + pad)
 }
 
-/// The series' legend, boxed, in the corner `pos`: the same on every picture.
-fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
-    chart: &mut ChartContext<'a, DB, CT>,
-    pos: SeriesLabelPosition,
+/// Draw one panel with the episodes shaded; its keys go to the figure's legend.
+pub fn panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    p: &Panel,
+    t_end: f64,
+    episodes: &[Episode],
 ) -> Result<(), String> {
+    let (lo, hi) = y_range(p);
+    let (k, unit) = scaled(p.unit, lo.abs().max(hi.abs()));
+    let (lo_k, hi_k) = (lo * k, hi * k);
+    let clipped = p.lines.iter().any(|l| {
+        l.points
+            .iter()
+            .any(|&(_, v)| v.is_finite() && (v < lo || v > hi))
+    });
+    let all_zero = p
+        .lines
+        .iter()
+        .all(|l| l.points.iter().all(|&(_, v)| v == 0.0));
+    let caption = match (p.focus_from_s, clipped) {
+        _ if all_zero => format!("{}: 0 throughout", p.title),
+        (Some(from), true) => format!(
+            "{} (scaled from t = {} s; before it: off the scale)",
+            p.title,
+            crate::secs(from)
+        ),
+        _ => p.title.clone(),
+    };
+    let span = hi_k - lo_k;
+    let t_span = t_end;
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 17))
+        .margin(8)
+        .margin_right(20)
+        .x_label_area_size(38)
+        .y_label_area_size(78)
+        .build_cartesian_2d(0.0..t_end, lo_k..hi_k)
+        .map_err(err)?;
     chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 13))
-        .position(pos)
+        .configure_mesh()
+        .x_desc("t (s)")
+        .y_desc(format!("{} ({unit})", p.symbol))
+        .x_label_formatter(&|v| tick_label(*v, t_span))
+        .y_label_formatter(&|v| tick_label(*v, span))
+        .light_line_style(TRANSPARENT)
+        .bold_line_style(BLACK.mix(0.12))
+        .label_style(("sans-serif", 13))
         .draw()
-        .map_err(|e| e.to_string())
+        .map_err(err)?;
+    chart
+        .draw_series(episodes.iter().map(|e| episode_band(e, (lo_k, hi_k))))
+        .map_err(err)?;
+    for l in &p.lines {
+        let pts: Vec<(f64, f64)> = l
+            .points
+            .iter()
+            .filter(|(_, v)| v.is_finite())
+            .map(|&(t, v)| (t, (v * k).clamp(lo_k, hi_k)))
+            .collect();
+        match l.stroke {
+            Stroke::Solid => chart
+                .draw_series(LineSeries::new(pts, l.colour.stroke_width(2)))
+                .map(|_| ()),
+            Stroke::Dashed => chart
+                .draw_series(DashedLineSeries::new(pts, 8, 5, l.colour.stroke_width(2)))
+                .map(|_| ()),
+            Stroke::Dotted => chart
+                .draw_series(DashedLineSeries::new(pts, 4, 4, l.colour.stroke_width(2)))
+                .map(|_| ()),
+        }
+        .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// The keys of the lines of `panels`, each label once, in order of appearance; the episode
+/// shading's if there are episodes.
+pub fn keys_of(panels: &[Panel], episodes: &[Episode]) -> Vec<Key> {
+    let mut keys: Vec<Key> = Vec::new();
+    for p in panels {
+        for l in &p.lines {
+            let k = l.key();
+            if !keys.iter().any(|o| o.text() == k.text()) {
+                keys.push(k);
+            }
+        }
+    }
+    // one order in every figure: the other run, the arm, the controller, references, limits
+    let rank = |k: &Key| match k {
+        Key::Line(c, _, _) if *c == colour::OTHER => 0,
+        Key::Line(c, _, _) if *c == colour::ARM => 1,
+        Key::Line(c, _, _) if *c == colour::CONTROLLER => 2,
+        Key::Line(c, _, _) if *c == colour::REFERENCE => 3,
+        _ => 4,
+    };
+    keys.sort_by_key(rank);
+    keys.extend(episode_keys(episodes));
+    keys
+}
+
+fn episode_keys(episodes: &[Episode]) -> Vec<Key> {
+    let mut keys = Vec::new();
+    if episodes.iter().any(|e| e.outcome == CommandOutcome::Held) {
+        keys.push(Key::Band(colour::HELD, "command held".into()));
+    }
+    if episodes
+        .iter()
+        .any(|e| e.outcome == CommandOutcome::SafeAction)
+    {
+        keys.push(Key::Band(colour::SAFE, "safe action".into()));
+    }
+    keys
+}
+
+/// A figure: a bold title, one legend for all its panels, the panels in rows (a row of one
+/// panel spans the width).
+pub fn figure<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    rows: &[Vec<Panel>],
+    episodes: &[Episode],
+) -> Result<(), String> {
+    let root = root
+        .titled(title, ("sans-serif", 24).into_font().style(FontStyle::Bold))
+        .map_err(err)?;
+    let all: Vec<Panel> = rows.iter().flatten().cloned().collect();
+    let body = with_legend(&root, &keys_of(&all, episodes))?;
+    let t_end = all
+        .iter()
+        .flat_map(|p| p.lines.iter().flat_map(|l| l.points.last().map(|p| p.0)))
+        .fold(1e-3, f64::max);
+    let areas = body.split_evenly((rows.len().max(1), 1));
+    for (area, row) in areas.iter().zip(rows) {
+        let cells = area.split_evenly((1, row.len().max(1)));
+        for (cell, p) in cells.iter().zip(row) {
+            panel(cell, p, t_end, episodes)?;
+        }
+    }
+    Ok(())
 }
 
 /// An episode's band from `y.0` to `y.1`: orange while the command was held, red under the
 /// safe action.
 fn episode_band(e: &Episode, y: (f64, f64)) -> Rectangle<(f64, f64)> {
     let c = if e.outcome == CommandOutcome::SafeAction {
-        SAFE
+        colour::SAFE
     } else {
-        HELD
+        colour::HELD
     };
     Rectangle::new([(e.from_s, y.0), (e.to_s, y.1)], c.mix(0.25).filled())
 }
 
-fn shade<DB: DrawingBackend>(
-    chart: &mut ChartContext<
-        '_,
-        DB,
-        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
-    >,
+/// What the control figure shows of a run: its ground truth, its measurements, an offline
+/// twin; any may be absent.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Control<'a> {
+    /// The run's ground truth (an emulated drive), and its legend text.
+    pub truth: Option<(&'a Trace, &'a str)>,
+    /// The run's measurements and commands.
+    pub measured: Option<&'a Measured>,
+    /// Another run of the same scenario (the offline simulator, a baseline law) and its text.
+    pub other: Option<(&'a Trace, &'a str)>,
+    /// The figures' window start, s (the force error is scaled from it).
+    pub from_s: f64,
+    /// The drive's torque limits, N·m.
+    pub torque_limit_n_m: [f64; 2],
+}
+
+/// Labels of the measured series.
+pub const MEASURED: &str = "measured: the sensors as the controller saw them; torque: commanded";
+/// Label of the applied torque rebuilt from a real drive's outcome codes.
+pub const APPLIED: &str = "the arm: torque applied (from the drive's outcome codes)";
+
+/// The control panels of a run: the paper's four (joint errors, contact force with its
+/// reference, tip deflection), the force error scaled after the start, and the torque of
+/// each joint (commanded, applied, the limit).
+pub fn control_rows(c: &Control) -> Vec<Vec<Panel>> {
+    type Pick = fn(&Trace) -> Vec<f64>;
+    type PickM = fn(&Measured) -> (&[f64], Vec<f64>);
+    let lines = |pick: Pick, pick_m: Option<PickM>| {
+        let mut v = Vec::new();
+        if let Some((o, label)) = c.other {
+            v.push(Line::new(
+                colour::OTHER,
+                Stroke::Solid,
+                label,
+                &o.t_s,
+                &pick(o),
+            ));
+        }
+        if let Some((t, label)) = c.truth {
+            v.push(Line::new(
+                colour::ARM,
+                Stroke::Solid,
+                label,
+                &t.t_s,
+                &pick(t),
+            ));
+        }
+        if let (Some(m), Some(f)) = (c.measured, pick_m) {
+            let (t, y) = f(m);
+            // dotted over the truth it may equal: both stay visible
+            let stroke = if c.truth.is_some() {
+                Stroke::Dotted
+            } else {
+                Stroke::Solid
+            };
+            v.push(Line::new(colour::CONTROLLER, stroke, MEASURED, t, &y));
+        }
+        v
+    };
+    let t_end = [
+        c.truth.and_then(|t| t.0.t_s.last().copied()),
+        c.measured.and_then(|m| m.t_s.last().copied()),
+        c.other.and_then(|o| o.0.t_s.last().copied()),
+    ]
+    .into_iter()
+    .flatten()
+    .fold(1e-3, f64::max);
+    let e1 = Panel {
+        title: "Joint 1 error  e1 = ν1d − θ1".into(),
+        symbol: "e1".into(),
+        unit: Unit::Rad,
+        lines: lines(|t| t.e1_rad.clone(), Some(|m| (&m.t_s, m.e1_rad.clone()))),
+        focus_from_s: None,
+    };
+    let e2 = Panel {
+        title: "Joint 2 error  e2 = Ψ(ν1d) − θ2".into(),
+        symbol: "e2".into(),
+        unit: Unit::Rad,
+        lines: lines(|t| t.e2_rad.clone(), Some(|m| (&m.t_s, m.e2_rad.clone()))),
+        focus_from_s: None,
+    };
+    let mut force = lines(|t| t.f_n.clone(), Some(|m| (&m.t_s, m.f_n.clone())));
+    let f_d = c
+        .truth
+        .map(|t| (t.0.t_s.clone(), t.0.f_d.clone()))
+        .or(c.measured.map(|m| (m.t_s.clone(), m.f_d.clone())))
+        .or(c.other.map(|o| (o.0.t_s.clone(), o.0.f_d.clone())));
+    if let Some((t, y)) = f_d {
+        force.push(Line::new(
+            colour::REFERENCE,
+            Stroke::Dashed,
+            "reference f_d",
+            &t,
+            &y,
+        ));
+    }
+    let f_n = Panel {
+        title: "Contact force  f_n and its reference f_d".into(),
+        symbol: "f_n".into(),
+        unit: Unit::Newton,
+        lines: force,
+        focus_from_s: None,
+    };
+    let f_err = Panel {
+        title: "Force error  f_d − f_n".into(),
+        symbol: "f_d − f_n".into(),
+        unit: Unit::Newton,
+        lines: lines(|t| t.force_error_n(), Some(|m| (&m.t_s, m.force_error_n()))),
+        focus_from_s: Some(c.from_s),
+    };
+    let w = Panel {
+        title: "Tip deflection  w_E".into(),
+        symbol: "w_E".into(),
+        unit: Unit::Metre,
+        lines: lines(|t| t.w_e_m.clone(), Some(|m| (&m.w_t_s, m.w_e_m.clone()))),
+        focus_from_s: None,
+    };
+    let torque = |j: usize| {
+        let mut v = Vec::new();
+        if let Some((o, label)) = c.other {
+            v.push(Line::new(
+                colour::OTHER,
+                Stroke::Solid,
+                label,
+                &o.t_s,
+                &o.tau_applied_n_m[j],
+            ));
+        }
+        match (c.truth, c.measured) {
+            (Some((t, label)), _) => v.push(Line::new(
+                colour::ARM,
+                Stroke::Solid,
+                label,
+                &t.t_s,
+                &t.tau_applied_n_m[j],
+            )),
+            (None, Some(m)) => v.push(Line::new(
+                colour::ARM,
+                Stroke::Solid,
+                APPLIED,
+                &m.applied_t_s,
+                &m.tau_applied_n_m[j],
+            )),
+            _ => {}
+        }
+        if let Some(m) = c.measured {
+            v.push(Line::new(
+                colour::CONTROLLER,
+                Stroke::Dotted,
+                MEASURED,
+                &m.cmd_t_s,
+                &m.tau_cmd_n_m[j],
+            ));
+        }
+        let lim = c.torque_limit_n_m[j];
+        // the limit only when the torque comes near it: otherwise it flattens the panel
+        let peak = v
+            .iter()
+            .flat_map(|l| l.points.iter().map(|p| p.1.abs()))
+            .filter(|x| x.is_finite())
+            .fold(0.0, f64::max);
+        if peak > 0.5 * lim {
+            for s in [1.0, -1.0] {
+                v.push(Line::constant(
+                    colour::LIMIT,
+                    Stroke::Dashed,
+                    "torque limit",
+                    s * lim,
+                    (0.0, t_end),
+                ));
+            }
+        }
+        Panel {
+            title: format!(
+                "Joint {} torque  τ{}  (limit ±{} N·m{})",
+                j + 1,
+                j + 1,
+                tick_label(lim, lim),
+                if peak > 0.5 * lim {
+                    ""
+                } else {
+                    ", off the scale"
+                }
+            ),
+            symbol: format!("τ{}", j + 1),
+            unit: Unit::NewtonMetre,
+            lines: v,
+            focus_from_s: None,
+        }
+    };
+    vec![
+        vec![e1, e2],
+        vec![f_n, f_err],
+        vec![w],
+        vec![torque(0), torque(1)],
+    ]
+}
+
+/// The control figure of [`control_rows`].
+pub fn control<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    c: &Control,
     episodes: &[Episode],
-    y: (f64, f64),
 ) -> Result<(), String> {
-    chart
-        .draw_series(episodes.iter().map(|e| episode_band(e, y)))
-        .map_err(|e| e.to_string())?;
-    Ok(())
+    figure(root, title, &control_rows(c), episodes)
 }
 
-/// What one panel shows.
-struct Panel<'a> {
-    title: &'a str,
-    y_desc: &'a str,
-    run: &'a [f64],
-    offline: Option<&'a [f64]>,
-    reference: Option<&'a [f64]>,
-}
-
-/// The paper's four panels (joint-1 error, joint-2 error, contact force with its reference,
-/// tip deflection) against time: `run` labelled `label`, and `other` (a HIL run's offline
-/// twin, or the PID baseline of the paper's Fig. 4) in grey beside it.
+/// The paper's panels of `run` (blue, labelled) beside `other` (grey: a HIL run's offline
+/// twin, or the PID baseline of the paper's Fig. 4), with the torques each applied.
 pub fn panels<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
-    (run, label): (&Trace, &str),
+    run: (&Trace, &str),
     other: Option<(&Trace, &str)>,
-    episodes: &[Episode],
+    from_s: f64,
+    torque_limit_n_m: [f64; 2],
 ) -> Result<(), String> {
-    let offline = other.map(|o| o.0);
-    let other_label = other.map(|o| o.1).unwrap_or("");
-    let root = root
-        .titled(title, ("sans-serif", 24).into_font().style(FontStyle::Bold))
-        .map_err(|e| e.to_string())?;
-    let areas = root.split_evenly((4, 1));
-    let panels = [
-        Panel {
-            title: "Joint 1 error  e1 = ν1d − θ1",
-            y_desc: "e1 (rad)",
-            run: &run.e1_rad,
-            offline: offline.map(|o| &o.e1_rad[..]),
-            reference: None,
-        },
-        Panel {
-            title: "Joint 2 error  e2 = Ψ(ν1d) − θ2",
-            y_desc: "e2 (rad)",
-            run: &run.e2_rad,
-            offline: offline.map(|o| &o.e2_rad[..]),
-            reference: None,
-        },
-        Panel {
-            title: "Contact force  f_n and its reference f_d (dashed)",
-            y_desc: "force (N)",
-            run: &run.f_n,
-            offline: offline.map(|o| &o.f_n[..]),
-            reference: Some(&run.f_d),
-        },
-        Panel {
-            title: "Tip deflection  w_E",
-            y_desc: "w_E (m)",
-            run: &run.w_e_m,
-            offline: offline.map(|o| &o.w_e_m[..]),
-            reference: None,
-        },
-    ];
-    let t_end = run.t_s.last().copied().unwrap_or(1.0).max(1e-3);
-    for (area, p) in areas.iter().zip(&panels) {
-        let y = range(
-            p.run
-                .iter()
-                .chain(p.offline.unwrap_or(&[]))
-                .chain(p.reference.unwrap_or(&[]))
-                .copied(),
-        );
-        let mut chart = ChartBuilder::on(area)
-            .caption(p.title, ("sans-serif", 18))
-            .margin(8)
-            .x_label_area_size(36)
-            .y_label_area_size(90)
-            .build_cartesian_2d(0.0..t_end, y.0..y.1)
-            .map_err(|e| e.to_string())?;
-        chart
-            .configure_mesh()
-            .x_desc("t (s)")
-            .y_desc(p.y_desc)
-            .y_label_formatter(&|v| format!("{v:.2e}"))
-            .light_line_style(TRANSPARENT)
-            .label_style(("sans-serif", 13))
-            .draw()
-            .map_err(|e| e.to_string())?;
-        shade(&mut chart, episodes, y)?;
-        if let (Some(o), Some(ot)) = (p.offline, offline) {
-            chart
-                .draw_series(LineSeries::new(
-                    decimate(&ot.t_s, o, MAX_POINTS),
-                    OFFLINE.stroke_width(2),
-                ))
-                .map_err(|e| e.to_string())?
-                .label(other_label)
-                .legend(|(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], OFFLINE.stroke_width(2))
-                });
-        }
-        chart
-            .draw_series(LineSeries::new(
-                decimate(&run.t_s, p.run, MAX_POINTS),
-                RUN.stroke_width(2),
-            ))
-            .map_err(|e| e.to_string())?
-            .label(label)
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RUN.stroke_width(2)));
-        if let Some(r) = p.reference {
-            chart
-                .draw_series(DashedLineSeries::new(
-                    decimate(&run.t_s, r, MAX_POINTS),
-                    8,
-                    6,
-                    BLACK.stroke_width(2),
-                ))
-                .map_err(|e| e.to_string())?
-                .label("reference f_d")
-                .legend(|(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2))
-                });
-        }
-        if !episodes.is_empty() {
-            chart
-                .draw_series(std::iter::empty::<Rectangle<(f64, f64)>>())
-                .map_err(|e| e.to_string())?
-                .label("command held (orange) / safe action (red)")
-                .legend(|(x, y)| {
-                    Rectangle::new([(x, y - 5), (x + 20, y + 5)], HELD.mix(0.4).filled())
-                });
-        }
-        legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+    let c = Control {
+        truth: Some(run),
+        measured: None,
+        other,
+        from_s,
+        torque_limit_n_m,
+    };
+    control(root, title, &c, &[])
+}
+
+fn rebin(h: &[(u64, u64)], per_decade: f64) -> std::collections::BTreeMap<i64, u64> {
+    let mut bins = std::collections::BTreeMap::new();
+    for &(ns, n) in h {
+        let us = ns.max(1) as f64 * 1e-3;
+        *bins
+            .entry((us.log10() * per_decade).floor() as i64)
+            .or_insert(0) += n;
     }
-    Ok(())
+    bins
+}
+
+/// The outline of a histogram on log axes: across adjacent bins from level to level, down to
+/// the floor only where bins are missing (no fill: other outlines stay visible through it).
+fn outline(
+    bins: &std::collections::BTreeMap<i64, u64>,
+    per_decade: f64,
+    floor: f64,
+) -> Vec<(f64, f64)> {
+    let edge = |k: i64| 10f64.powf(k as f64 / per_decade);
+    let mut pts = Vec::new();
+    let mut prev: Option<i64> = None;
+    for (&k, &n) in bins {
+        if prev != Some(k - 1) {
+            if let Some(p) = prev {
+                pts.push((edge(p + 1), floor));
+            }
+            pts.push((edge(k), floor));
+        }
+        pts.push((edge(k), n as f64));
+        pts.push((edge(k + 1), n as f64));
+        prev = Some(k);
+    }
+    if let Some(p) = prev {
+        pts.push((edge(p + 1), floor));
+    }
+    pts
 }
 
 /// A histogram of one timing series on log axes, its percentiles marked and the budget
@@ -263,15 +803,8 @@ pub fn histogram<DB: DrawingBackend>(
     title: &str,
     s: &SeriesSummary,
 ) -> Result<(), String> {
-    // rebin hdrhistogram's buckets into 10 per decade
     let per_decade = 10.0;
-    let mut bins: std::collections::BTreeMap<i64, u64> = Default::default();
-    for &(ns, count) in &s.histogram {
-        let us = (ns.max(1) as f64) * 1e-3;
-        *bins
-            .entry((us.log10() * per_decade).floor() as i64)
-            .or_insert(0) += count;
-    }
+    let bins = rebin(&s.histogram, per_decade);
     let lo_us = bins
         .keys()
         .next()
@@ -285,8 +818,31 @@ pub fn histogram<DB: DrawingBackend>(
         .unwrap_or(10.0)
         .max(budget_us.unwrap_or(0.0) * 1.5);
     let max_count = bins.values().copied().max().unwrap_or(1) as f64;
-    let mut chart = ChartBuilder::on(area)
-        .caption(title, ("sans-serif", 18))
+    let marks = [
+        ("p50", s.p50_ns, RGBColor(44, 160, 44)),
+        ("p99", s.p99_ns, RGBColor(148, 103, 189)),
+        ("p99.9", s.p999_ns, RGBColor(140, 86, 75)),
+        ("max", s.max_ns, BLACK),
+    ];
+    let mut keys = vec![Key::Band(colour::ARM, "ticks per bin".into())];
+    for (name, ns, c) in marks {
+        keys.push(Key::Line(
+            c,
+            Stroke::Dashed,
+            format!("{name} {:.1} µs", ns.max(1) as f64 * 1e-3),
+        ));
+    }
+    if let Some(b) = budget_us {
+        keys.push(Key::Line(
+            colour::LIMIT,
+            Stroke::Solid,
+            format!("budget (the period) {b:.0} µs: {} over", s.over_budget),
+        ));
+    }
+    let (cap, rest) = area.split_vertically(28);
+    cap.titled(title, ("sans-serif", 18)).map_err(err)?;
+    let body = with_legend(&rest, &keys)?;
+    let mut chart = ChartBuilder::on(&body)
         .margin(10)
         .x_label_area_size(40)
         .y_label_area_size(70)
@@ -294,28 +850,26 @@ pub fn histogram<DB: DrawingBackend>(
             (lo_us * 0.8..hi_us).log_scale(),
             (0.8..max_count * 3.0).log_scale(),
         )
-        .map_err(|e| e.to_string())?;
+        .map_err(err)?;
     chart
         .configure_mesh()
         .x_desc("µs (log)")
         .y_desc("ticks (log)")
+        .x_label_formatter(&|v| log_label(*v))
+        .y_label_formatter(&|v| log_label(*v))
+        .light_line_style(TRANSPARENT)
+        .bold_line_style(BLACK.mix(0.12))
         .label_style(("sans-serif", 13))
         .draw()
-        .map_err(|e| e.to_string())?;
+        .map_err(err)?;
     chart
         .draw_series(bins.iter().map(|(k, c)| {
             let a = 10f64.powf(*k as f64 / per_decade);
             let b = 10f64.powf((*k + 1) as f64 / per_decade);
-            Rectangle::new([(a, 0.8), (b, *c as f64)], RUN.mix(0.7).filled())
+            Rectangle::new([(a, 0.8), (b, *c as f64)], colour::ARM.mix(0.55).filled())
         }))
-        .map_err(|e| e.to_string())?;
-    let marks = [
-        ("p50", s.p50_ns, RGBColor(44, 160, 44)),
-        ("p99", s.p99_ns, RGBColor(148, 103, 189)),
-        ("p99.9", s.p999_ns, RGBColor(140, 86, 75)),
-        ("max", s.max_ns, BLACK),
-    ];
-    for (name, ns, c) in marks {
+        .map_err(err)?;
+    for (_, ns, c) in marks {
         let x = (ns.max(1) as f64) * 1e-3;
         chart
             .draw_series(DashedLineSeries::new(
@@ -324,26 +878,42 @@ pub fn histogram<DB: DrawingBackend>(
                 4,
                 c.stroke_width(2),
             ))
-            .map_err(|e| e.to_string())?
-            .label(format!("{name} {x:.1} µs"))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            .map_err(err)?;
     }
     if let Some(b) = budget_us {
         chart
             .draw_series(LineSeries::new(
                 vec![(b, 0.8), (b, max_count * 3.0)],
-                SAFE.stroke_width(3),
+                colour::LIMIT.stroke_width(3),
             ))
-            .map_err(|e| e.to_string())?
-            .label(format!("budget (period) {b:.0} µs: {} over", s.over_budget))
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], SAFE.stroke_width(3)));
+            .map_err(err)?;
     }
-    legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     Ok(())
 }
 
-/// Several histograms (`(ns, count)` buckets) overlaid as step lines on log axes, the period
-/// as a red line: how far one distribution sits from another.
+/// A label on a log axis: `1`, `10`, `1000`, `0.5` (no `1000.0`, no exponent below 1e6).
+pub fn log_label(v: f64) -> String {
+    // 1, 2 and 5 of each decade only: plotters offers every integer multiple on short ranges
+    let mantissa = v / 10f64.powf(v.log10().floor());
+    if ![1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .any(|m| (mantissa - m).abs() < 1e-6)
+    {
+        return String::new();
+    }
+    if v >= 1e6 {
+        format!("{v:.0e}")
+    } else if v >= 1.0 {
+        format!("{}", v.round() as u64)
+    } else {
+        let s = format!("{v:.3}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    }
+}
+
+/// Several histograms (`(ns, count)` buckets) overlaid as outlines on log axes, the period as
+/// a red line: how far one distribution sits from another. Each series has the colour of its
+/// name ([`colour::of`]) in every panel.
 pub fn overlay<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     title: &str,
@@ -351,20 +921,7 @@ pub fn overlay<DB: DrawingBackend>(
     period_us: f64,
 ) -> Result<(), String> {
     let per_decade = 10.0;
-    let colours = [BLACK, RUN, HELD, RGBColor(44, 160, 44), OFFLINE];
-    let rebinned: Vec<std::collections::BTreeMap<i64, u64>> = series
-        .iter()
-        .map(|(_, h)| {
-            let mut bins = std::collections::BTreeMap::new();
-            for &(ns, n) in h {
-                let us = ns.max(1) as f64 * 1e-3;
-                *bins
-                    .entry((us.log10() * per_decade).floor() as i64)
-                    .or_insert(0) += n;
-            }
-            bins
-        })
-        .collect();
+    let rebinned: Vec<_> = series.iter().map(|(_, h)| rebin(h, per_decade)).collect();
     let keys = rebinned.iter().flat_map(|b| b.keys().copied());
     let (lo, hi) = keys.fold((i64::MAX, i64::MIN), |(a, b), k| (a.min(k), b.max(k)));
     let (lo, hi) = if lo > hi { (0, 30) } else { (lo, hi + 1) };
@@ -376,50 +933,54 @@ pub fn overlay<DB: DrawingBackend>(
         .max()
         .unwrap_or(1) as f64
         * 3.0;
-    let mut chart = ChartBuilder::on(area)
-        .caption(title, ("sans-serif", 18))
+    let mut legend: Vec<Key> = series
+        .iter()
+        .zip(&rebinned)
+        .filter(|(_, b)| !b.is_empty())
+        .map(|((name, _), _)| Key::Line(colour::of(name), Stroke::Solid, name.to_string()))
+        .collect();
+    legend.push(Key::Line(
+        colour::LIMIT,
+        Stroke::Solid,
+        format!("period {period_us:.0} µs"),
+    ));
+    let (cap, rest) = area.split_vertically(28);
+    cap.titled(title, ("sans-serif", 18)).map_err(err)?;
+    let body = with_legend(&rest, &legend)?;
+    let mut chart = ChartBuilder::on(&body)
         .margin(10)
         .x_label_area_size(40)
         .y_label_area_size(70)
         .build_cartesian_2d((x0 * 0.8..x1).log_scale(), (0.8..top).log_scale())
-        .map_err(|e| e.to_string())?;
+        .map_err(err)?;
     chart
         .configure_mesh()
         .x_desc("µs (log)")
         .y_desc("ticks (log)")
+        .x_label_formatter(&|v| log_label(*v))
+        .y_label_formatter(&|v| log_label(*v))
         .light_line_style(TRANSPARENT)
+        .bold_line_style(BLACK.mix(0.12))
         .label_style(("sans-serif", 13))
         .draw()
-        .map_err(|e| e.to_string())?;
-    for (i, ((name, _), bins)) in series.iter().zip(&rebinned).enumerate() {
+        .map_err(err)?;
+    for ((name, _), bins) in series.iter().zip(&rebinned) {
         if bins.is_empty() {
             continue;
         }
-        let c = colours[i % colours.len()];
-        let mut pts = Vec::new();
-        for (k, n) in bins {
-            let a = 10f64.powf(*k as f64 / per_decade);
-            let b = 10f64.powf((*k + 1) as f64 / per_decade);
-            pts.push((a, 0.8));
-            pts.push((a, *n as f64));
-            pts.push((b, *n as f64));
-            pts.push((b, 0.8));
-        }
         chart
-            .draw_series(LineSeries::new(pts, c.stroke_width(2)))
-            .map_err(|e| e.to_string())?
-            .label(name.to_string())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            .draw_series(LineSeries::new(
+                outline(bins, per_decade, 0.8),
+                colour::of(name).stroke_width(2),
+            ))
+            .map_err(err)?;
     }
     chart
         .draw_series(LineSeries::new(
             vec![(period_us, 0.8), (period_us, top)],
-            SAFE.stroke_width(3),
+            colour::LIMIT.stroke_width(3),
         ))
-        .map_err(|e| e.to_string())?
-        .label(format!("period {period_us:.0} µs"))
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], SAFE.stroke_width(3)));
-    legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+        .map_err(err)?;
     Ok(())
 }
 
@@ -435,7 +996,8 @@ pub fn histograms<DB: DrawingBackend>(
 }
 
 /// Timing along the run: each sample's lateness and each command's latency (log), the
-/// budget, the deadline misses and skipped ticks as marks, the episodes shaded.
+/// budget, the deadline misses, skipped ticks and unanswered samples as marks, the episodes
+/// shaded.
 pub fn along<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
@@ -445,9 +1007,32 @@ pub fn along<DB: DrawingBackend>(
 ) -> Result<(), String> {
     let root = root
         .titled(title, ("sans-serif", 24).into_font().style(FontStyle::Bold))
-        .map_err(|e| e.to_string())?;
+        .map_err(err)?;
+    let mut keys = vec![
+        Key::Line(
+            colour::ARM,
+            Stroke::Solid,
+            "per tick (min and max of each pixel's ticks)".into(),
+        ),
+        Key::Line(
+            colour::LIMIT,
+            Stroke::Solid,
+            format!("budget (the period) {period_us:.0} µs"),
+        ),
+        Key::Cross(
+            colour::LIMIT,
+            format!("deadline misses ({})", a.misses_s.len()),
+        ),
+        Key::Triangle(BLACK, format!("skipped ticks ({})", a.skipped_ticks())),
+        Key::Tick(
+            colour::CONTROLLER,
+            format!("samples no command answered ({})", a.unanswered_s.len()),
+        ),
+    ];
+    keys.extend(episode_keys(episodes));
+    let body = with_legend(&root, &keys)?;
     let t_end = a.sample_t_s.last().copied().unwrap_or(1.0).max(1e-3);
-    let rows = root.split_evenly((2, 1));
+    let rows = body.split_evenly((2, 1));
     let lines: [(&str, &[f64], &[f64]); 2] = [
         (
             "Sample lateness against the driver's schedule",
@@ -461,63 +1046,65 @@ pub fn along<DB: DrawingBackend>(
         ),
     ];
     for (area, (caption, x, y)) in rows.iter().zip(lines) {
-        let hi = y.iter().copied().fold(period_us * 2.0, f64::max) * 1.5;
+        let hi = y.iter().copied().fold(period_us * 2.0, f64::max) * 2.0;
         let mut chart = ChartBuilder::on(area)
             .caption(caption, ("sans-serif", 18))
             .margin(8)
+            .margin_right(20)
             .x_label_area_size(36)
             .y_label_area_size(70)
             .build_cartesian_2d(0.0..t_end, (1.0..hi).log_scale())
-            .map_err(|e| e.to_string())?;
+            .map_err(err)?;
         chart
             .configure_mesh()
             .x_desc("t (s)")
             .y_desc("µs (log)")
+            .x_label_formatter(&|v| tick_label(*v, t_end))
+            .y_label_formatter(&|v| log_label(*v))
+            .light_line_style(TRANSPARENT)
+            .bold_line_style(BLACK.mix(0.12))
             .label_style(("sans-serif", 13))
             .draw()
-            .map_err(|e| e.to_string())?;
+            .map_err(err)?;
         chart
             .draw_series(episodes.iter().map(|e| episode_band(e, (1.0, hi))))
-            .map_err(|e| e.to_string())?;
+            .map_err(err)?;
         let pts: Vec<(f64, f64)> = decimate(x, y, MAX_POINTS)
             .into_iter()
             .map(|(t, v)| (t, v.max(1.0)))
             .collect();
         chart
-            .draw_series(LineSeries::new(pts, RUN.stroke_width(1)))
-            .map_err(|e| e.to_string())?
-            .label("per tick (min and max of each pixel's ticks)")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RUN.stroke_width(2)));
+            .draw_series(LineSeries::new(pts, colour::ARM.stroke_width(1)))
+            .map_err(err)?;
         chart
             .draw_series(LineSeries::new(
                 vec![(0.0, period_us), (t_end, period_us)],
-                SAFE.stroke_width(2),
+                colour::LIMIT.stroke_width(2),
             ))
-            .map_err(|e| e.to_string())?
-            .label(format!("budget (period) {period_us:.0} µs"))
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], SAFE.stroke_width(2)));
+            .map_err(err)?;
+        // the marks above the data (the top decade is kept free for them)
         chart
             .draw_series(
                 a.misses_s
                     .iter()
-                    .map(|t| Cross::new((*t, hi / 1.6), 6, SAFE.stroke_width(2))),
+                    .map(|t| Cross::new((*t, hi / 1.5), 6, colour::LIMIT.stroke_width(2))),
             )
-            .map_err(|e| e.to_string())?
-            .label(format!("deadline misses ({})", a.misses_s.len()))
-            .legend(|(x, y)| Cross::new((x + 10, y), 6, SAFE.stroke_width(2)));
+            .map_err(err)?;
         chart
             .draw_series(
                 a.skipped
                     .iter()
-                    .map(|(t, _)| TriangleMarker::new((*t, hi / 2.6), 7, BLACK.filled())),
+                    .map(|(t, _)| TriangleMarker::new((*t, hi / 1.2), 7, BLACK.filled())),
             )
-            .map_err(|e| e.to_string())?
-            .label(format!(
-                "skipped ticks ({})",
-                a.skipped.iter().map(|s| s.1).sum::<f64>()
-            ))
-            .legend(|(x, y)| TriangleMarker::new((x + 10, y), 7, BLACK.filled()));
-        legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
+            .map_err(err)?;
+        chart
+            .draw_series(a.unanswered_s.iter().map(|t| {
+                PathElement::new(
+                    vec![(*t, 1.0), (*t, 1.6)],
+                    colour::CONTROLLER.stroke_width(2),
+                )
+            }))
+            .map_err(err)?;
     }
     Ok(())
 }

@@ -1,13 +1,14 @@
 //! The time series a report draws, taken from a run folder (and, for a HIL run, from the
 //! offline simulator's run of the same scenario).
 
+use flexhil_control::Controller as _;
 use flexhil_figures::{Figures, Metrics};
 use flexhil_runfolder::Run;
-use flexhil_signals::CommandOutcome;
-use flexhil_wire::{EventKind, Source};
+use flexhil_signals::{CommandOutcome, DriveState};
+use flexhil_wire::{EventKind, GroundTruthSample, SensorSample, Source};
 use std::collections::HashMap;
 
-/// The paper's four panels against time.
+/// The paper's four panels against time, and the torque the arm received.
 #[derive(Debug, Clone, Default)]
 pub struct Trace {
     /// Time, s.
@@ -22,6 +23,9 @@ pub struct Trace {
     pub f_d: Vec<f64>,
     /// `w_E`, m.
     pub w_e_m: Vec<f64>,
+    /// The torque applied over the interval that ended at this row's time, joints 1 and 2,
+    /// N·m (what the plant received: after saturation, the hold or the safe action).
+    pub tau_applied_n_m: [Vec<f64>; 2],
 }
 
 impl Trace {
@@ -34,14 +38,33 @@ impl Trace {
         self.f_n.push(k.force_n);
         self.f_d.push(k.force_desired_n);
         self.w_e_m.push(t.tip_deflection_m);
+        for j in 0..2 {
+            self.tau_applied_n_m[j].push(t.applied_torque_n_m[j]);
+        }
     }
+
+    /// `f_d − f_n`, N.
+    pub fn force_error_n(&self) -> Vec<f64> {
+        self.f_d.iter().zip(&self.f_n).map(|(d, n)| d - n).collect()
+    }
+}
+
+/// The ground truth from the run's `t = 0` on: a HIL run's drive publishes the arm held at
+/// its pose while inactive, every such sample at `t = 0`; the last of them is the run's start.
+pub fn active_truth(run: &Run) -> &[GroundTruthSample] {
+    let first_after = run
+        .truth
+        .iter()
+        .position(|g| g.t_s > 0.0)
+        .unwrap_or(run.truth.len());
+    &run.truth[first_after.saturating_sub(1)..]
 }
 
 /// The run's ground truth as panels, with its figures.
 pub fn recorded(run: &Run) -> (Trace, Figures) {
     let mut m = Metrics::new(&run.scenario);
     let mut tr = Trace::default();
-    for g in &run.truth {
+    for g in active_truth(run) {
         let t = flexhil_emulator::truth_of(g);
         m.add(&t);
         tr.push(&m, &t);
@@ -49,16 +72,189 @@ pub fn recorded(run: &Run) -> (Trace, Figures) {
     (tr, m.figures())
 }
 
-/// The offline simulator's run of the same scenario over `ticks` ticks.
+/// The offline simulator's run of the same scenario over `ticks` ticks. A HIL run's twin
+/// starts as the HIL run starts: the controller first answers the `hil.activation_ticks`
+/// samples of the arm held at its pose by an inactive drive (its filters settle on them; it
+/// neither integrates nor learns from them), and the last of these answers is the first
+/// torque applied, at `t = 0`. Without this the first commands differ (the offline law would
+/// integrate its first, undriven interval), and with them every start-up figure.
 pub fn offline(run: &Run, ticks: usize) -> Result<(Trace, Figures), flexhil_sim::SimError> {
     let mut sim = flexhil_sim::Simulation::new(&run.scenario)?;
     let mut m = Metrics::new(&run.scenario);
     let mut tr = Trace::default();
-    sim.run(ticks as f64 * run.period_s(), |r| {
-        m.add(&r.truth);
-        tr.push(&m, &r.truth);
-    });
+    if run.mode != flexhil_runfolder::Mode::Hil {
+        sim.run(ticks as f64 * run.period_s(), |r| {
+            m.add(&r.truth);
+            tr.push(&m, &r.truth);
+        });
+        return Ok((tr, m.figures()));
+    }
+    let period = run.period_s();
+    let mut tau = [0.0; 2];
+    for _ in 0..run.scenario.hil.activation_ticks.max(1) {
+        let mut s = sim.arm.measure();
+        s.t_s = 0.0;
+        s.drive_state = DriveState::Inactive;
+        s.command = CommandOutcome::NotApplied;
+        tau = sim.controller.step(&s).tau_n_m;
+    }
+    for k in 0..ticks {
+        let truth = sim.arm.truth();
+        m.add(&truth);
+        tr.push(&m, &truth);
+        sim.arm.step(period, tau);
+        sim.arm.plant.set_time_s((k + 1) as f64 * period);
+        let s = sim.arm.measure();
+        tau = sim.controller.step(&s).tau_n_m;
+    }
     Ok((tr, m.figures()))
+}
+
+/// What the drive reported and the controller saw and sent, against the run's time: the
+/// panels of a run without ground truth (a real drive), and beside the truth when there is one.
+#[derive(Debug, Clone, Default)]
+pub struct Measured {
+    /// Time of the sample each row answers, s.
+    pub t_s: Vec<f64>,
+    /// The controller's `e1 = ν1d − θ1` from the measured angle, rad.
+    pub e1_rad: Vec<f64>,
+    /// The controller's `e2 = Ψ(ν1d) − θ2`, rad.
+    pub e2_rad: Vec<f64>,
+    /// `f_n` as the controller estimated it from the tip force sensor, N.
+    pub f_n: Vec<f64>,
+    /// `f_d`, N.
+    pub f_d: Vec<f64>,
+    /// The network outputs `N1`, `N2`, N·m (0 for the PID law).
+    pub nn_n_m: [Vec<f64>; 2],
+    /// Time of each measured tip deflection, s.
+    pub w_t_s: Vec<f64>,
+    /// `w_E` from the drive's strain gauges, m (a rigid or unmeasured link reports 0).
+    pub w_e_m: Vec<f64>,
+    /// Time of each command's sample, s.
+    pub cmd_t_s: Vec<f64>,
+    /// The torque commanded, N·m (before the drive's saturation).
+    pub tau_cmd_n_m: [Vec<f64>; 2],
+    /// Time each reconstructed interval ended (a sensor sample's time), s.
+    pub applied_t_s: Vec<f64>,
+    /// The torque the drive's outcome codes say it applied over the interval that ended at
+    /// `applied_t_s`, N·m: the command answering the previous sample (saturated at the
+    /// scenario's limit) when applied, the last one applied when held, the safe action's.
+    pub tau_applied_n_m: [Vec<f64>; 2],
+}
+
+impl Measured {
+    /// `f_d − f_n` as the controller saw it, N.
+    pub fn force_error_n(&self) -> Vec<f64> {
+        self.f_d.iter().zip(&self.f_n).map(|(d, n)| d - n).collect()
+    }
+
+    /// The figures of merit as the controller saw them (the same windows as
+    /// [`Metrics`]: errors and the force band from `from_s` on, the rest over the whole run).
+    pub fn figures(&self, from_s: f64) -> Figures {
+        let mut f = Figures {
+            from_s,
+            force_error_band_n: [f64::INFINITY, f64::NEG_INFINITY],
+            min_contact_force_n: f64::INFINITY,
+            ..Figures::default()
+        };
+        for i in 0..self.t_s.len() {
+            let t = self.t_s[i];
+            let ef = self.f_d[i] - self.f_n[i];
+            f.force_overshoot_n = f.force_overshoot_n.max(-ef);
+            if t > 0.0 {
+                f.min_contact_force_n = f.min_contact_force_n.min(self.f_n[i]);
+            }
+            if t >= from_s {
+                f.max_abs_e1_rad = f.max_abs_e1_rad.max(self.e1_rad[i].abs());
+                f.max_abs_e2_rad = f.max_abs_e2_rad.max(self.e2_rad[i].abs());
+                f.force_error_band_n = [
+                    f.force_error_band_n[0].min(ef),
+                    f.force_error_band_n[1].max(ef),
+                ];
+            }
+        }
+        for (t, w) in self.w_t_s.iter().zip(&self.w_e_m) {
+            f.max_abs_tip_deflection_all_m = f.max_abs_tip_deflection_all_m.max(w.abs());
+            if *t >= from_s {
+                f.max_abs_tip_deflection_m = f.max_abs_tip_deflection_m.max(w.abs());
+            }
+        }
+        f
+    }
+}
+
+/// The measured series of a run: the active sensor samples, the controller's telemetry and
+/// commands by the sample they answer, and the applied torque rebuilt from the outcome codes.
+pub fn measured(run: &Run) -> Measured {
+    let mut m = Measured::default();
+    let active = |s: &&SensorSample| s.drive_state == DriveState::Active as u32 || s.t_s > 0.0;
+    let by_seq: HashMap<u64, &SensorSample> = run.sensor.iter().map(|s| (s.seq, s)).collect();
+    // the run's start: the last inactive sample before the first active one
+    let start_seq = run
+        .sensor
+        .iter()
+        .find(|s| active(s))
+        .map(|s| s.seq.saturating_sub(1))
+        .unwrap_or(u64::MAX);
+    for t in &run.telemetry {
+        let Some(s) = by_seq.get(&t.answers_seq).filter(|s| s.seq >= start_seq) else {
+            continue;
+        };
+        m.t_s.push(s.t_s);
+        m.e1_rad.push(t.e_rad[0]);
+        m.e2_rad.push(t.e_rad[1]);
+        m.f_n.push(t.force_estimate_n);
+        m.f_d.push(t.force_desired_n);
+        for j in 0..2 {
+            m.nn_n_m[j].push(t.network_output_n_m[j]);
+        }
+    }
+    let mut cmd_of: HashMap<u64, [f64; 2]> = HashMap::new();
+    for c in &run.command {
+        if let Some(s) = by_seq.get(&c.answers_seq).filter(|s| s.seq >= start_seq) {
+            m.cmd_t_s.push(s.t_s);
+            for j in 0..2 {
+                m.tau_cmd_n_m[j].push(c.tau_n_m[j]);
+            }
+            cmd_of.entry(c.answers_seq).or_insert(c.tau_n_m);
+        }
+    }
+    let limit = run.scenario.plant.torque_limit_n_m;
+    let safe_zero =
+        run.scenario.hil.deadline.safe_action == flexhil_deadline::SafeAction::ZeroTorque;
+    let mut last = [0.0; 2];
+    let mut prev_seq = None;
+    for s in run.sensor.iter().filter(|s| s.seq >= start_seq) {
+        if s.seq > start_seq || s.t_s > 0.0 {
+            m.w_t_s.push(s.t_s);
+            m.w_e_m.push(s.tip_deflection_m);
+        }
+        let outcome = CommandOutcome::from_code(s.command).unwrap_or(CommandOutcome::NotApplied);
+        let tau = match outcome {
+            CommandOutcome::NotApplied => [0.0; 2],
+            CommandOutcome::Applied => match prev_seq.and_then(|p| cmd_of.get(&p)) {
+                Some(c) => {
+                    let c: [f64; 2] = *c;
+                    [0, 1].map(|j| c[j].clamp(-limit[j], limit[j]))
+                }
+                None => last,
+            },
+            CommandOutcome::Held => last,
+            CommandOutcome::SafeAction if safe_zero => [0.0; 2],
+            CommandOutcome::SafeAction => last,
+        };
+        if outcome != CommandOutcome::SafeAction || !safe_zero {
+            last = tau;
+        }
+        if s.seq > start_seq {
+            m.applied_t_s.push(s.t_s);
+            for j in 0..2 {
+                m.tau_applied_n_m[j].push(tau[j]);
+            }
+        }
+        prev_seq = Some(s.seq);
+    }
+    m
 }
 
 /// A stretch of ticks in which the drive held the last command or applied the safe action.
@@ -116,7 +312,16 @@ pub struct Along {
     /// Times of the driver's deadline misses, s.
     pub misses_s: Vec<f64>,
     /// Times and counts of skipped ticks, s.
-    pub skipped: Vec<(f64, f64)>,
+    pub skipped: Vec<(f64, u64)>,
+    /// Times of the active sensor samples no command answered, s.
+    pub unanswered_s: Vec<f64>,
+}
+
+impl Along {
+    /// Ticks skipped over the run.
+    pub fn skipped_ticks(&self) -> u64 {
+        self.skipped.iter().map(|s| s.1).sum()
+    }
 }
 
 /// Latency and lateness per tick, misses and skipped ticks.
@@ -124,6 +329,14 @@ pub fn along(run: &Run) -> Along {
     let mut a = Along::default();
     let by_seq: HashMap<u64, &flexhil_wire::SensorSample> =
         run.sensor.iter().map(|s| (s.seq, s)).collect();
+    let answered: std::collections::HashSet<u64> =
+        run.command.iter().map(|c| c.answers_seq).collect();
+    a.unanswered_s = run
+        .sensor
+        .iter()
+        .filter(|s| s.drive_state == DriveState::Active as u32 && !answered.contains(&s.seq))
+        .map(|s| s.t_s)
+        .collect();
     for c in &run.command {
         if let Some(s) = by_seq.get(&c.answers_seq) {
             a.t_s.push(s.t_s);
@@ -157,10 +370,19 @@ pub fn along(run: &Run) -> Along {
         if e.kind == EventKind::DeadlineMiss as u32 {
             a.misses_s.push(run.time_s(e.t_mono_ns));
         } else if e.kind == EventKind::TicksSkipped as u32 {
-            a.skipped.push((run.time_s(e.t_mono_ns), e.value));
+            a.skipped.push((run.time_s(e.t_mono_ns), skipped_ticks(e)));
         }
     }
     a
+}
+
+/// The ticks a `TicksSkipped` event reports (its value; a driver's garbage counts as none).
+pub fn skipped_ticks(e: &flexhil_wire::EventSample) -> u64 {
+    if e.value.is_finite() && e.value >= 0.0 {
+        e.value.round() as u64
+    } else {
+        0
+    }
 }
 
 /// At most about `n` points of `(x, y)` that keep every bucket's minimum and maximum (the
@@ -190,4 +412,33 @@ pub fn decimate(x: &[f64], y: &[f64], n: usize) -> Vec<(f64, f64)> {
         }
     }
     out
+}
+
+/// The timing counts of a HIL run, as `flexhil run`'s summary gives them: for each, the larger
+/// of the driver's own report (`timing-driver.json`) and the count of its events in the
+/// recording (a driver that writes no report still sends its events).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Counts {
+    /// Deadline misses (a command late: held, then the safe action).
+    pub deadline_misses: u64,
+    /// Ticks the driver skipped (it woke more than a period late).
+    pub skipped_ticks: u64,
+    /// Active sensor samples no command answered.
+    pub unanswered: u64,
+}
+
+/// The run's [`Counts`].
+pub fn counts(run: &Run, along: &Along) -> Counts {
+    let report = run.driver_timing.as_ref();
+    Counts {
+        deadline_misses: report
+            .map(|r| r.deadline_misses)
+            .unwrap_or(0)
+            .max(along.misses_s.len() as u64),
+        skipped_ticks: report
+            .map(|r| r.skipped_ticks)
+            .unwrap_or(0)
+            .max(along.skipped_ticks()),
+        unanswered: along.unanswered_s.len() as u64,
+    }
 }

@@ -59,7 +59,7 @@ pub const CASES: [Case; 5] = [
 ];
 
 /// Size of each case's panels, pixels (PNG only: the copy under `docs/` is committed).
-pub const PANELS: (u32, u32) = (900, 1100);
+pub const PANELS: (u32, u32) = (1400, 1500);
 
 /// The two force models, in the order of [`Case::files`].
 pub const MODELS: [&str; 2] = ["paper", "physical"];
@@ -100,6 +100,8 @@ pub struct Outcome {
     pub trace: Trace,
     /// The reference's amplitude, rad.
     pub amplitude_rad: f64,
+    /// The drive's torque limits, N·m.
+    pub torque_limit_n_m: [f64; 2],
 }
 
 /// Every run: `[case][model][law]`, law 0 = PID, 1 = RNN.
@@ -122,6 +124,7 @@ fn simulate(s: &Scenario, duration_s: f64) -> Result<Outcome, ReproduceError> {
         figures: m.figures(),
         trace,
         amplitude_rad: s.reference.amplitude_rad,
+        torque_limit_n_m: s.plant.torque_limit_n_m,
     })
 }
 
@@ -318,8 +321,10 @@ pub fn write(s: &Study, out: &Path) -> Result<Vec<PathBuf>, ReproduceError> {
             let title = format!("{} ({}), {model} force model", case.name, case.figures);
             let rnn = (&s.runs[c][m][RNN].trace, "RNN law");
             let pid = Some((&s.runs[c][m][PID].trace, "PID law"));
+            let from_s = s.runs[c][m][RNN].figures.from_s;
+            let limit = s.runs[c][m][RNN].torque_limit_n_m;
             flexhil_report::plot::png(out, &stem, PANELS, |a| {
-                flexhil_report::plot::panels(a, &title, rnn, pid, &[])
+                flexhil_report::plot::panels(a, &title, rnn, pid, from_s, limit)
             })
             .map_err(|message| ReproduceError::Plot {
                 file: stem.clone(),

@@ -54,6 +54,137 @@ impl RtOptions {
     }
 }
 
+impl RtOptions {
+    /// The settings these options ask for, each named as a refusal names it
+    /// (`SCHED_FIFO priority 80`, `mlockall`, `pinning to CPU 1`, `/dev/cpu_dma_latency = 0`).
+    pub fn settings(&self) -> Vec<String> {
+        let mut v = Vec::new();
+        if self.mlockall {
+            v.push(MLOCKALL.to_string());
+        }
+        if let Some(cpu) = self.cpu {
+            v.push(pinning(cpu));
+        }
+        if let Some(p) = self.fifo_priority {
+            v.push(fifo(p));
+        }
+        if self.dma_latency_zero {
+            v.push(DMA_LATENCY.to_string());
+        }
+        v
+    }
+
+    /// The settings in plain words: `SCHED_FIFO priority 80, mlockall, /dev/cpu_dma_latency = 0`,
+    /// or `none (the default scheduler)`.
+    pub fn describe(&self) -> String {
+        let v = self.settings();
+        if v.is_empty() {
+            "none (the default scheduler)".to_string()
+        } else {
+            v.join(", ")
+        }
+    }
+}
+
+const MLOCKALL: &str = "mlockall";
+const DMA_LATENCY: &str = "/dev/cpu_dma_latency = 0";
+fn pinning(cpu: usize) -> String {
+    format!("pinning to CPU {cpu}")
+}
+fn fifo(p: i32) -> String {
+    format!("SCHED_FIFO priority {p}")
+}
+
+/// Whether one real-time setting was granted.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RtSetting {
+    /// The setting, as [`RtOptions::settings`] names it.
+    pub setting: String,
+    /// The OS granted it.
+    pub granted: bool,
+    /// Why not, as the OS said it.
+    pub reason: Option<String>,
+}
+
+/// What one process of a run asked for and got.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RtStatus {
+    /// The process (`driver`, `controller`, `recorder`).
+    pub process: String,
+    /// `false`: the process does not say what it got (a driver of its own making).
+    pub known: bool,
+    /// Each setting asked for.
+    pub settings: Vec<RtSetting>,
+}
+
+impl RtStatus {
+    /// The status of a process that applied `o` with [`apply`] and wrote its warnings to
+    /// `log` (a refused setting is the line `warning: <setting> refused: <reason> (…)`).
+    pub fn from_log(process: &str, o: &RtOptions, log: &str) -> RtStatus {
+        let settings = o
+            .settings()
+            .into_iter()
+            .map(|setting| {
+                let needle = format!("{setting} refused: ");
+                let reason = log.lines().find_map(|l| {
+                    l.find(&needle).map(|at| {
+                        let r = &l[at + needle.len()..];
+                        r.split(" (continuing")
+                            .next()
+                            .unwrap_or(r)
+                            .trim()
+                            .to_string()
+                    })
+                });
+                RtSetting {
+                    granted: reason.is_none(),
+                    setting,
+                    reason,
+                }
+            })
+            .collect();
+        RtStatus {
+            process: process.to_string(),
+            known: true,
+            settings,
+        }
+    }
+
+    /// A process that does not report what it got.
+    pub fn unknown(process: &str) -> RtStatus {
+        RtStatus {
+            process: process.to_string(),
+            known: false,
+            settings: Vec::new(),
+        }
+    }
+}
+
+impl std::fmt::Display for RtStatus {
+    /// `controller: SCHED_FIFO priority 70 granted, mlockall refused (Operation not permitted)`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: ", self.process)?;
+        if !self.known {
+            return write!(
+                f,
+                "not known (the driver does not report its real-time settings)"
+            );
+        }
+        if self.settings.is_empty() {
+            return write!(f, "none asked (the default scheduler)");
+        }
+        let parts: Vec<String> = self
+            .settings
+            .iter()
+            .map(|s| match &s.reason {
+                None => format!("{} granted", s.setting),
+                Some(r) => format!("{} refused ({r})", s.setting),
+            })
+            .collect();
+        write!(f, "{}", parts.join(", "))
+    }
+}
+
 /// A setting the OS refused.
 #[derive(Debug, thiserror::Error)]
 #[error("{setting} refused: {source}")]
@@ -101,12 +232,12 @@ pub fn apply(o: &RtOptions) -> Result<RtGuard, RtRefused> {
     if o.mlockall {
         // SAFETY: plain syscall with constant flags.
         let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
-        note(check(rc, "mlockall".into()), &mut g)?;
+        note(check(rc, MLOCKALL.into()), &mut g)?;
     }
     if let Some(cpu) = o.cpu.filter(|&c| c >= MAX_CPUS) {
         note(
             Err(RtRefused {
-                setting: format!("pinning to CPU {cpu}"),
+                setting: pinning(cpu),
                 source: std::io::Error::from_raw_os_error(libc::EINVAL),
             }),
             &mut g,
@@ -119,13 +250,13 @@ pub fn apply(o: &RtOptions) -> Result<RtGuard, RtRefused> {
             libc::CPU_SET(cpu, &mut set);
             libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
         };
-        note(check(rc, format!("pinning to CPU {cpu}")), &mut g)?;
+        note(check(rc, pinning(cpu)), &mut g)?;
     }
     if let Some(p) = o.fifo_priority {
         let param = libc::sched_param { sched_priority: p };
         // SAFETY: valid pointer to a local sched_param.
         let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
-        note(check(rc, format!("SCHED_FIFO priority {p}")), &mut g)?;
+        note(check(rc, fifo(p)), &mut g)?;
     }
     if o.dma_latency_zero {
         let r = File::options()
@@ -136,7 +267,7 @@ pub fn apply(o: &RtOptions) -> Result<RtGuard, RtRefused> {
             Ok(f) => g._dma = Some(f),
             Err(source) => note(
                 Err(RtRefused {
-                    setting: "/dev/cpu_dma_latency = 0".into(),
+                    setting: DMA_LATENCY.into(),
                     source,
                 }),
                 &mut g,
@@ -232,5 +363,50 @@ mod tests {
         assert!(g.refused[0].setting.contains("CPU 1023"));
         let strict = RtOptions { strict: true, ..o };
         assert!(apply(&strict).is_err());
+    }
+
+    #[test]
+    fn a_refusal_in_the_log_names_the_setting_it_refused_and_the_rest_were_granted() {
+        let o = RtOptions {
+            fifo_priority: Some(80),
+            mlockall: true,
+            cpu: Some(1023),
+            dma_latency_zero: true,
+            strict: false,
+        };
+        // the warning exactly as apply prints it
+        let g = apply(&RtOptions {
+            cpu: Some(1023),
+            ..RtOptions::default()
+        })
+        .unwrap();
+        let log = format!(
+            "plant-emulator: starting\nwarning: {} (continuing without it; use strict mode to fail)\n",
+            g.refused[0]
+        );
+        let st = RtStatus::from_log("driver", &o, &log);
+        assert_eq!(st.settings.len(), 4);
+        let by = |n: &str| st.settings.iter().find(|s| s.setting.contains(n)).unwrap();
+        assert!(!by("CPU 1023").granted);
+        assert_eq!(
+            by("CPU 1023").reason.as_deref(),
+            Some("Invalid argument (os error 22)")
+        );
+        assert!(by("SCHED_FIFO").granted && by("mlockall").granted && by("dma").granted);
+        let text = st.to_string();
+        assert_eq!(
+            text,
+            "driver: mlockall granted, pinning to CPU 1023 refused (Invalid argument (os error 22)), \
+             SCHED_FIFO priority 80 granted, /dev/cpu_dma_latency = 0 granted"
+        );
+        assert!(!text.contains("Some(") && !text.contains("RtOptions"));
+        assert_eq!(
+            RtStatus::from_log("recorder", &RtOptions::default(), "").to_string(),
+            "recorder: none asked (the default scheduler)"
+        );
+        assert_eq!(
+            RtOptions::default().describe(),
+            "none (the default scheduler)"
+        );
     }
 }
