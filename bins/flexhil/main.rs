@@ -42,7 +42,7 @@ enum Command {
         /// Run length, s (default: the scenario's run.duration_s).
         #[arg(long, allow_hyphen_values = true)]
         duration: Option<f64>,
-        /// Run folder (default: runs/<domain>).
+        /// Run folder (default: a new folder under runs/ named by the date and time).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Domain (default: a fresh one per run).
@@ -804,6 +804,20 @@ fn recover(mcap: PathBuf, out: Option<PathBuf>) -> anyhow::Result<ExitCode> {
         eprintln!("error: --out {}: must differ from the input", out.display());
         return Ok(ExitCode::from(2));
     }
+    match flexhil_recording::is_mcap(&mcap) {
+        Ok(true) => {}
+        Ok(false) => {
+            eprintln!(
+                "error: {}: not an MCAP recording (it does not start with MCAP's magic bytes)",
+                mcap.display()
+            );
+            return Ok(ExitCode::from(2));
+        }
+        Err(e) => {
+            eprintln!("error: {}: {e}", mcap.display());
+            return Ok(ExitCode::from(2));
+        }
+    }
     let seen = match flexhil_recording::inspect(&mcap) {
         Ok(s) => s,
         Err(e) => {
@@ -822,9 +836,11 @@ fn recover(mcap: PathBuf, out: Option<PathBuf>) -> anyhow::Result<ExitCode> {
     let got = flexhil_recording::recover(&mcap, &out)
         .with_context(|| format!("writing {}", out.display()))?;
     println!(
-        "{}: cut short ({}); {} messages recovered into {}",
+        "{}: cut short (reading stopped: {}); {} messages recovered into {}",
         mcap.display(),
-        got.stopped_by.as_deref().unwrap_or("no footer"),
+        got.stopped_by
+            .as_deref()
+            .unwrap_or("the file has no summary"),
         got.total(),
         out.display()
     );
@@ -832,7 +848,29 @@ fn recover(mcap: PathBuf, out: Option<PathBuf>) -> anyhow::Result<ExitCode> {
         println!("  {topic:<20} {n}");
     }
     if let Some(t) = got.last_log_time_ns {
-        println!("  last message at CLOCK_MONOTONIC {:.3} s", t as f64 * 1e-9);
+        println!(
+            "  the last message was logged at {}",
+            flexhil_runfolder::naming::utc_label(t)
+        );
+    }
+    let kept = |v: &[String]| {
+        if v.is_empty() {
+            "none".to_string()
+        } else {
+            v.join(", ")
+        }
+    };
+    println!(
+        "  kept: metadata {}; attachments {}",
+        kept(&got.metadata),
+        kept(&got.attachments)
+    );
+    if got.total() == 0 {
+        eprintln!(
+            "error: {}: no message could be read from it",
+            mcap.display()
+        );
+        return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -113,6 +113,7 @@ pub fn prepare(
             out: cli.out.clone(),
             duration_s: cli.duration,
             stop,
+            no_rt: cli.no_rt,
         },
         guard,
     ))

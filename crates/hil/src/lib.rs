@@ -28,6 +28,9 @@ pub struct ProcessArgs {
     pub duration_s: Option<f64>,
     /// Set by the Ctrl-C handler: finish the tick, clean up, return.
     pub stop: Arc<AtomicBool>,
+    /// Started with `--no-rt`: the scenario's real-time options were not asked for (the
+    /// launcher starts every process of a run so, or none).
+    pub no_rt: bool,
 }
 
 /// Errors of the HIL loops: one variant per failing operation, each naming it.

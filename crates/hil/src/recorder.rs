@@ -128,11 +128,24 @@ fn stream<T>(
 where
     T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + flexhil_recording::JsonSchema + 'static,
 {
+    stream_recorded_as::<T, T>(node, rec, topic)
+}
+
+/// A stream of `T` recorded as `R` (`T` with more fields: the events with their names).
+fn stream_recorded_as<T, R>(
+    node: &Node<ipc::Service>,
+    rec: &mut Recording,
+    topic: &'static str,
+) -> Result<Stream<T>, HilError>
+where
+    T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static,
+    R: flexhil_recording::JsonSchema,
+{
     // SAFETY: `type_name` returns the literal of the sample's `type_name` attribute.
     let schema = unsafe { <T as ZeroCopySend>::type_name() };
     Ok(Stream {
         sub: ports::subscriber::<T>(node, topic, MAX_BUFFER)?,
-        ch: rec.channel_with_notes::<T>(
+        ch: rec.channel_with_notes::<R>(
             topic,
             schema,
             &flexhil_wire::meaning::field_notes(schema),
@@ -154,15 +167,25 @@ pub fn wall_clock_offset_ns() -> u64 {
     wall.saturating_sub(flexhil_rt::now_ns())
 }
 
-/// The recording says what it is: the flexhil version and revision, the run's mode (`hil` or
-/// `offline`), the domain, the machine and its real-time settings, the clocks; and it carries
-/// the scenario as run.
+/// A value as the scenario file spells it (`rnn`, `rigid`, `zero-torque`).
+fn spelled<T: Serialize + std::fmt::Debug>(v: &T) -> String {
+    match serde_json::to_value(v) {
+        Ok(serde_json::Value::String(s)) => s,
+        _ => format!("{v:?}"),
+    }
+}
+
+/// The recording says what it is, in plain words: the flexhil version and revision, the run's
+/// mode (`hil` or `offline`), the domain, the machine, the real-time settings each process
+/// asked for (`no_rt`: none; what was granted is the run folder's `realtime.json`), the
+/// clocks; and it carries the scenario as run.
 pub fn describe(
     rec: &mut Recording,
     scenario: &flexhil_config::Scenario,
     domain: &str,
     mode: &str,
     wall_offset: u64,
+    no_rt: bool,
 ) -> Result<(), HilError> {
     let git = std::process::Command::new("git")
         .args(["rev-parse", "--short", "HEAD"])
@@ -172,43 +195,69 @@ pub fn describe(
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
         .unwrap_or_else(|| "unknown".into());
     let h = &scenario.hil;
-    rec.metadata(
-        "flexhil",
-        &[
-            ("version", env!("CARGO_PKG_VERSION").to_string()),
-            ("git_revision", git),
-            ("mode", mode.to_string()),
-            ("domain", domain.to_string()),
-            ("host", flexhil_rt::proc_value("/proc/sys/kernel/hostname", "")),
-            ("kernel", flexhil_rt::proc_value("/proc/sys/kernel/osrelease", "")),
-            ("cpu", flexhil_rt::proc_value("/proc/cpuinfo", "model name")),
-            (
-                "cpus",
-                std::thread::available_parallelism()
-                    .map(|n| n.get().to_string())
-                    .unwrap_or_default(),
-            ),
-            ("driver_rt", format!("{:?}", h.plant_rt)),
-            ("controller_rt", format!("{:?}", h.controller_rt)),
-            (
-                "clocks",
-                "log_time: CLOCK_REALTIME ns; every message's own t_mono_ns / t_send_ns: CLOCK_MONOTONIC ns"
-                    .into(),
-            ),
-            ("realtime_minus_monotonic_ns", wall_offset.to_string()),
-        ],
-    )?;
+    let asked = |o: &flexhil_rt::RtOptions| {
+        if no_rt {
+            "none (started with --no-rt)".to_string()
+        } else {
+            format!(
+                "{} (asked for; what was granted: realtime.json in the run folder)",
+                o.describe()
+            )
+        }
+    };
+    let mut pairs = vec![
+        ("version", env!("CARGO_PKG_VERSION").to_string()),
+        ("git_revision", git),
+        ("mode", mode.to_string()),
+        ("domain", domain.to_string()),
+        (
+            "host",
+            flexhil_rt::proc_value("/proc/sys/kernel/hostname", ""),
+        ),
+        (
+            "kernel",
+            flexhil_rt::proc_value("/proc/sys/kernel/osrelease", ""),
+        ),
+        ("cpu", flexhil_rt::proc_value("/proc/cpuinfo", "model name")),
+        (
+            "cpus",
+            std::thread::available_parallelism()
+                .map(|n| n.get().to_string())
+                .unwrap_or_default(),
+        ),
+    ];
+    if mode == "hil" {
+        pairs.push(("driver_rt", asked(&h.plant_rt)));
+        pairs.push(("controller_rt", asked(&h.controller_rt)));
+    }
+    pairs.extend([
+        (
+            "clocks",
+            "log_time: CLOCK_REALTIME ns; every message's own t_mono_ns / t_send_ns: CLOCK_MONOTONIC ns"
+                .to_string(),
+        ),
+        ("realtime_minus_monotonic_ns", wall_offset.to_string()),
+    ]);
+    rec.metadata("flexhil", &pairs)?;
     let s = scenario;
+    let d = &h.deadline;
     rec.metadata(
         "scenario",
         &[
             ("control_period_s", s.timing.control_period_s.to_string()),
-            ("controller", format!("{:?}", s.controller.kind)),
-            ("contact", format!("{:?}", s.contact.model)),
-            ("force_model", format!("{:?}", s.contact.force_model)),
+            ("controller", spelled(&s.controller.kind)),
+            ("contact", spelled(&s.contact.model)),
+            ("force_model", spelled(&s.contact.force_model)),
             ("modes", s.plant.modes.to_string()),
             ("activation_ticks", h.activation_ticks.to_string()),
-            ("deadline", format!("{:?}", h.deadline)),
+            (
+                "deadline",
+                format!(
+                    "a late command: the last good one held {} ticks, then {}",
+                    d.hold_ticks,
+                    spelled(&d.safe_action)
+                ),
+            ),
         ],
     )?;
     let toml = s.to_toml();
@@ -219,6 +268,36 @@ pub fn describe(
         toml.as_bytes(),
     )?;
     Ok(())
+}
+
+/// An event as the recording holds it: the sample, and the names of its source and kind, so
+/// that a viewer (Foxglove, PlotJuggler) shows `SafeAction`, not `4`.
+#[derive(Serialize, schemars::JsonSchema)]
+pub struct RecordedEvent {
+    /// The sample.
+    #[serde(flatten)]
+    pub event: EventSample,
+    /// The name of `source` (`Plant`, `Controller`, …).
+    pub source_name: &'static str,
+    /// The name of `kind` (`Ready`, `SafeAction`, …).
+    pub kind_name: &'static str,
+}
+
+impl RecordedEvent {
+    /// The event with its names (`Unknown` for a code no process of this version sends).
+    pub fn of(event: EventSample) -> Self {
+        let name = |rows: &[(u32, &'static str, &'static str)], c: u32| {
+            rows.iter()
+                .find(|r| r.0 == c)
+                .map(|r| r.1)
+                .unwrap_or("Unknown")
+        };
+        RecordedEvent {
+            source_name: name(&Source::NAMES, event.source),
+            kind_name: name(&EventKind::NAMES, event.kind),
+            event,
+        }
+    }
 }
 
 /// Record until `args.stop`; writes `<out>/run.mcap`, `recorder.json`, `figures.json`.
@@ -234,12 +313,20 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     let mut command = stream::<TorqueCommandSample>(&node, &mut rec, service::COMMAND)?;
     let mut telemetry = stream::<TelemetrySample>(&node, &mut rec, service::TELEMETRY)?;
     let mut truth_s = stream::<GroundTruthSample>(&node, &mut rec, service::TRUTH)?;
-    let mut event_s = stream::<EventSample>(&node, &mut rec, service::EVENTS)?;
+    let mut event_s =
+        stream_recorded_as::<EventSample, RecordedEvent>(&node, &mut rec, service::EVENTS)?;
     let mut events = Events::new(&node, Source::Recorder)?;
     // log_time on the wall clock (Foxglove, PlotJuggler show dates); each message keeps its
     // CLOCK_MONOTONIC stamp inside
     let wall_offset = wall_clock_offset_ns();
-    describe(&mut rec, &args.scenario, &args.domain, "hil", wall_offset)?;
+    describe(
+        &mut rec,
+        &args.scenario,
+        &args.domain,
+        "hil",
+        wall_offset,
+        args.no_rt,
+    )?;
     let mut metrics = Metrics::new(&args.scenario);
     let flush_every = Duration::from_millis(args.scenario.hil.recorder_flush_ms);
     let mut last_flush = Instant::now();
@@ -263,7 +350,8 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
         // events come from several publishers: no single sequence to check
         while let Ok(Some(e)) = event_s.sub.receive() {
             event_s.count.received += 1;
-            rec.write(event_s.ch, e.t_mono_ns.saturating_add(wall_offset), &*e)?;
+            let named = RecordedEvent::of(*e);
+            rec.write(event_s.ch, e.t_mono_ns.saturating_add(wall_offset), &named)?;
         }
         if last_flush.elapsed() >= flush_every {
             rec.flush()?;
@@ -291,6 +379,12 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     };
     let figures = metrics.figures();
     write_json(&args.out, "recorder.json", &report)?;
-    write_json(&args.out, "figures.json", &figures)?;
+    // from the ground truth only: a driver without one (a real drive) has no such figures
+    if report
+        .stream(service::TRUTH)
+        .is_some_and(|s| s.received > 0)
+    {
+        write_json(&args.out, "figures.json", &figures)?;
+    }
     Ok((report, figures))
 }

@@ -29,7 +29,7 @@ pub struct RunOptions {
     pub config: Option<PathBuf>,
     /// Run length, s (`None`: the scenario's).
     pub duration_s: Option<f64>,
-    /// Run folder (`None`: `runs/<domain>`).
+    /// Run folder (`None`: a new folder under `runs/` named by the date and time).
     pub out: Option<PathBuf>,
     /// Domain (`None`: a fresh one from the pid and the clock).
     pub domain: Option<String>,
@@ -57,6 +57,11 @@ pub enum LaunchError {
     /// Bad domain (exit code 2).
     #[error(transparent)]
     Domain(#[from] flexhil_wire::DomainError),
+    /// The driver command's program is neither a file nor on the PATH (exit code 2).
+    #[error(
+        "--driver: the program `{0}` was not found (neither a file nor a command on the PATH)"
+    )]
+    DriverNotFound(String),
     /// A sibling binary is missing.
     #[error("{0} not found beside flexhil: build the whole workspace (`cargo build --release`)")]
     MissingBinary(PathBuf),
@@ -123,6 +128,7 @@ impl LaunchError {
             | LaunchError::Domain(_)
             | LaunchError::OutDir { .. }
             | LaunchError::DomainInUse { .. }
+            | LaunchError::DriverNotFound(_)
             | LaunchError::RunFolderUsed(_) => 2,
             _ => 1,
         }
@@ -157,6 +163,23 @@ fn command_of(
         return Err(LaunchError::MissingBinary(exe));
     }
     Ok((exe, Vec::new()))
+}
+
+/// Where `program` is: itself if it names a path (it has a `/`), else the first executable of
+/// that name on the `PATH`.
+fn find_program(program: &str) -> Option<PathBuf> {
+    use std::os::unix::fs::PermissionsExt;
+    let executable = |p: &Path| {
+        p.metadata()
+            .is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
+    };
+    if program.contains('/') {
+        let p = PathBuf::from(program);
+        return executable(&p).then_some(p);
+    }
+    std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default())
+        .map(|d| d.join(program))
+        .find(|p| executable(p))
 }
 
 /// How one child ended.
@@ -205,6 +228,8 @@ pub struct RunOutcome {
     pub recovered: Option<PathBuf>,
     /// The run was recorded (`RunOptions::record`).
     pub recorded: bool,
+    /// What each process asked of the OS's real-time settings and got (`realtime.json`).
+    pub realtime: Vec<flexhil_rt::RtStatus>,
 }
 
 /// Events of a run, by kind.
@@ -220,6 +245,8 @@ pub struct EventCounts {
     pub version_mismatches: u64,
     /// `DeadlineMiss` events.
     pub deadline_misses: u64,
+    /// Ticks skipped, from the driver's `TicksSkipped` events (their values summed).
+    pub skipped_ticks: u64,
     /// `Deactivated` events into the fault state (the drive's own fault, e.g. a numerical
     /// fault of the emulator).
     pub drive_faults: u64,
@@ -237,6 +264,9 @@ impl EventCounts {
             Some(EventKind::CommandRefused) => self.commands_refused += 1,
             Some(EventKind::VersionMismatch) => self.version_mismatches += 1,
             Some(EventKind::DeadlineMiss) => self.deadline_misses += 1,
+            Some(EventKind::TicksSkipped) if e.value.is_finite() && e.value >= 0.0 => {
+                self.skipped_ticks += e.value.round() as u64
+            }
             Some(EventKind::Deactivated) if e.code == flexhil_wire::DriveState::Fault as u32 => {
                 self.drive_faults += 1
             }
@@ -333,7 +363,11 @@ impl RunOutcome {
                 .map(|r| r.deadline_misses)
                 .unwrap_or(0)
                 .max(self.events.deadline_misses),
-            skipped_ticks: t("driver").map(|r| r.skipped_ticks).unwrap_or(0),
+            // a driver that writes no timing report still sends its events
+            skipped_ticks: t("driver")
+                .map(|r| r.skipped_ticks)
+                .unwrap_or(0)
+                .max(self.events.skipped_ticks),
             drive_faults: self.events.drive_faults,
             controller_restarts: self.restarts.len() as u64,
         }
@@ -435,16 +469,28 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
     let duration = o.duration_s.unwrap_or(scenario.run.duration_s);
     let domain = o.domain.clone().unwrap_or_else(fresh_domain);
     flexhil_wire::domain_prefix(&domain)?;
-    let out = o
-        .out
+    let driver = o
+        .driver
         .clone()
-        .unwrap_or_else(|| PathBuf::from("runs").join(&domain));
-    if out.join("config.toml").exists() {
-        return Err(LaunchError::RunFolderUsed(out));
+        .unwrap_or_else(|| scenario.hil.driver.clone());
+    if let Some(program) = driver.first() {
+        if find_program(program).is_none() {
+            return Err(LaunchError::DriverNotFound(program.clone()));
+        }
+    }
+    if let Some(out) = &o.out {
+        if out.join("config.toml").exists() {
+            return Err(LaunchError::RunFolderUsed(out.clone()));
+        }
     }
     let node = claim_domain(&domain)?;
-    std::fs::create_dir_all(&out).map_err(|source| LaunchError::OutDir {
-        path: out.clone(),
+    // by default a new folder named by the date and time: runs never collide
+    let out = match &o.out {
+        Some(out) => std::fs::create_dir_all(out).map(|_| out.clone()),
+        None => flexhil_runfolder::naming::new_dated_dir(Path::new("runs")),
+    }
+    .map_err(|source| LaunchError::OutDir {
+        path: o.out.clone().unwrap_or_else(|| PathBuf::from("runs")),
         source,
     })?;
     let cfg_path = out.join("config.toml");
@@ -453,20 +499,43 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
         source,
     })?;
 
-    let driver = o
-        .driver
-        .clone()
-        .unwrap_or_else(|| scenario.hil.driver.clone());
+    let rt = |r: &flexhil_rt::RtOptions| {
+        if o.no_rt {
+            flexhil_rt::RtOptions::default()
+        } else {
+            r.clone()
+        }
+    };
     let policy = Policy {
         period_s: scenario.timing.control_period_s,
         watchdog: Duration::from_millis(scenario.hil.watchdog_ms),
         restart: scenario.hil.restart.clone(),
+        rt: vec![
+            (
+                "driver",
+                driver.is_empty().then(|| rt(&scenario.hil.plant_rt)),
+            ),
+            ("controller", Some(rt(&scenario.hil.controller_rt))),
+            ("recorder", Some(rt(&scenario.hil.recorder_rt))),
+        ],
     };
     let result = supervise(
         o, node, &driver, &domain, &cfg_path, &out, duration, &policy,
     );
     // whatever happened: what dead nodes left, and once none is alive the domain's own files
     let _ = flexhil_wire::domain::clean(&domain);
+    if result.is_err() {
+        // the loop never ran: nothing here is a run (the logs stay, for the error's reason);
+        // the folder can be used again
+        for f in [
+            "config.toml",
+            "figures.json",
+            "recorder.json",
+            "realtime.json",
+        ] {
+            let _ = std::fs::remove_file(out.join(f));
+        }
+    }
     let mut outcome = result?;
     outcome.leftover_files = flexhil_wire::domain::files(&domain);
     Ok(outcome)
@@ -503,6 +572,9 @@ struct Policy {
     watchdog: Duration,
     /// `[hil.restart]`.
     restart: flexhil_config::RestartSection,
+    /// The real-time options each child was started with (`None`: a driver of its own
+    /// making, which reads them or not).
+    rt: Vec<(&'static str, Option<flexhil_rt::RtOptions>)>,
 }
 
 /// One restart of the controller.
@@ -781,6 +853,34 @@ fn supervise(
                 .collect::<Vec<_>>(),
         );
     }
+    // what each process asked for and got, from its log's warnings
+    let realtime: Vec<flexhil_rt::RtStatus> = ends
+        .iter()
+        .map(|e| {
+            match policy
+                .rt
+                .iter()
+                .find(|(n, _)| *n == e.name)
+                .and_then(|r| r.1.as_ref())
+            {
+                Some(opts) => {
+                    let log = std::fs::read_to_string(out.join(format!("{}.log", e.name)))
+                        .unwrap_or_default();
+                    flexhil_rt::RtStatus::from_log(e.name, opts, &log)
+                }
+                None => flexhil_rt::RtStatus::unknown(e.name),
+            }
+        })
+        .collect();
+    let rt_path = out.join("realtime.json");
+    std::fs::write(
+        &rt_path,
+        serde_json::to_string_pretty(&realtime).expect("statuses serialise"),
+    )
+    .map_err(|source| LaunchError::Io {
+        path: rt_path,
+        source,
+    })?;
     // a recording the recorder did not finish: save what is readable
     let mcap = out.join("run.mcap");
     let mut recording = flexhil_recording::inspect(&mcap).ok();
@@ -812,6 +912,7 @@ fn supervise(
         warnings,
         recording,
         recovered,
+        realtime,
     })
 }
 
@@ -878,11 +979,14 @@ impl std::fmt::Display for RunOutcome {
         }
         if let Some(p) = &self.recovered {
             let i = self.recording.as_ref();
+            let last = i
+                .and_then(|i| i.last_log_time_ns)
+                .map(|t| format!(", the last of {}", flexhil_runfolder::naming::utc_label(t)))
+                .unwrap_or_default();
             fault_lines.push(format!(
-                "the recording was cut short; its {} readable messages are in {} (ends at {})",
+                "the recording was cut short; its {} readable messages{last} are in {}",
                 i.map(|i| i.total()).unwrap_or(0),
                 p.display(),
-                i.and_then(|i| i.stopped_by.clone()).unwrap_or_default()
             ));
         }
         if !fault_lines.is_empty() {
@@ -893,6 +997,9 @@ impl std::fmt::Display for RunOutcome {
         }
         for w in &self.warnings {
             writeln!(f, "warning: {w}")?;
+        }
+        for r in &self.realtime {
+            writeln!(f, "real time, {r}")?;
         }
         writeln!(
             f,

@@ -333,6 +333,10 @@ pub struct Integrity {
     /// Why reading stopped before the end (a truncated file: the chunk being written when
     /// the recorder died).
     pub stopped_by: Option<String>,
+    /// The metadata records readable (by name; kept by [`recover`]).
+    pub metadata: Vec<String>,
+    /// The attachments readable (by name; kept by [`recover`]).
+    pub attachments: Vec<String>,
 }
 
 impl Integrity {
@@ -340,6 +344,51 @@ impl Integrity {
     pub fn total(&self) -> u64 {
         self.messages.values().sum()
     }
+}
+
+/// The metadata records and attachments readable from the start of a recording, complete or
+/// cut short (the recorder writes both before its first message).
+fn loose_records(bytes: &[u8]) -> (Vec<mcap::records::Metadata>, Vec<mcap::Attachment<'static>>) {
+    let (mut meta, mut att) = (Vec::new(), Vec::new());
+    let Ok(reader) = mcap::read::LinearReader::new_with_options(
+        bytes,
+        mcap::read::Options::IgnoreEndMagic.into(),
+    ) else {
+        return (meta, att);
+    };
+    for r in reader {
+        match r {
+            Ok(mcap::records::Record::Metadata(m)) => meta.push(m),
+            Ok(mcap::records::Record::Attachment { header, data, .. }) => {
+                att.push(mcap::Attachment {
+                    log_time: header.log_time,
+                    create_time: header.create_time,
+                    name: header.name,
+                    media_type: header.media_type,
+                    data: std::borrow::Cow::Owned(data.into_owned()),
+                })
+            }
+            // the summary repeats what the data section held
+            Ok(mcap::records::Record::DataEnd(_)) | Err(_) => break,
+            Ok(_) => {}
+        }
+    }
+    (meta, att)
+}
+
+/// The file starts with MCAP's magic bytes.
+pub fn is_mcap(path: &Path) -> Result<bool, RecordingError> {
+    use std::io::Read;
+    let mut head = [0u8; 8];
+    let mut f = File::open(path)?;
+    let mut n = 0;
+    while n < head.len() {
+        match f.read(&mut head[n..])? {
+            0 => break,
+            k => n += k,
+        }
+    }
+    Ok(n == head.len() && head[..] == mcap::MAGIC[..])
 }
 
 /// Read every message that can be read from the start of a recording, complete or not; with
@@ -390,7 +439,17 @@ fn salvage(path: &Path, out: Option<&Path>) -> Result<Integrity, RecordingError>
             }
         }
     }
+    let (meta, att) = loose_records(&bytes);
+    integrity.metadata = meta.iter().map(|m| m.name.clone()).collect();
+    integrity.attachments = att.iter().map(|a| a.name.clone()).collect();
     if let Some(mut w) = w {
+        // what the recording says it is: its metadata and the scenario attached
+        for m in &meta {
+            w.write_metadata(m)?;
+        }
+        for a in &att {
+            w.attach(a)?;
+        }
         w.finish()?;
     }
     Ok(integrity)
@@ -401,8 +460,8 @@ pub fn inspect(path: &Path) -> Result<Integrity, RecordingError> {
     salvage(path, None)
 }
 
-/// Write every readable message of `path` (complete or cut short) into a new, complete
-/// recording `out`; returns what was read.
+/// Write every readable message of `path` (complete or cut short), its metadata and its
+/// attachments into a new, complete recording `out`; returns what was read.
 pub fn recover(path: &Path, out: &Path) -> Result<Integrity, RecordingError> {
     salvage(path, Some(out))
 }
@@ -550,6 +609,65 @@ mod tests {
         assert_eq!(m.len(), 2000);
         assert_eq!(m[1999]["seq"], 1999);
         assert!(inspect(&fixed).unwrap().complete);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn recover_keeps_the_metadata_and_the_attachments_of_a_cut_recording() {
+        let dir = std::env::temp_dir().join(format!("flexhil-meta-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("t.mcap");
+        let mut r = Recording::create(&p).unwrap();
+        let ch = r.channel::<S>("/s", "S").unwrap();
+        r.metadata(
+            "flexhil",
+            &[("mode", "hil".into()), ("domain", "d1".into())],
+        )
+        .unwrap();
+        r.attach(
+            "config.toml",
+            "application/toml",
+            5,
+            b"[run]\nduration_s = 2.0\n",
+        )
+        .unwrap();
+        for i in 0..1500 {
+            r.write(
+                ch,
+                1000 + i,
+                &S {
+                    seq: i,
+                    x: [0.0; 2],
+                },
+            )
+            .unwrap();
+            if i == 999 {
+                r.flush().unwrap();
+            }
+        }
+        r.flush().unwrap();
+        let flushed = std::fs::metadata(&p).unwrap().len() as usize;
+        drop(r);
+        let bytes = std::fs::read(&p).unwrap();
+        let cut = dir.join("cut.mcap");
+        std::fs::write(&cut, &bytes[..flushed.min(bytes.len()) - 10]).unwrap();
+        assert!(metadata(&cut).is_err(), "a cut file has no summary");
+        let fixed = dir.join("fixed.mcap");
+        let got = recover(&cut, &fixed).unwrap();
+        assert_eq!(got.metadata, vec!["flexhil".to_string()]);
+        assert_eq!(got.attachments, vec!["config.toml".to_string()]);
+        let m = metadata(&fixed).unwrap();
+        assert_eq!(m["flexhil"]["mode"], "hil");
+        assert_eq!(m["flexhil"]["domain"], "d1");
+        let a = attachments(&fixed).unwrap();
+        assert_eq!(a.len(), 1);
+        assert_eq!(a[0].0, "config.toml");
+        assert_eq!(a[0].2, b"[run]\nduration_s = 2.0\n");
+        assert!(got.total() >= 1000, "{}", got.total());
+        assert!(is_mcap(&fixed).unwrap() && is_mcap(&cut).unwrap());
+        let text = dir.join("not.mcap");
+        std::fs::write(&text, "hello, not a recording").unwrap();
+        assert!(!is_mcap(&text).unwrap());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

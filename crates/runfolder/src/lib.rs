@@ -15,6 +15,7 @@
 #![deny(missing_docs)]
 
 pub mod export;
+pub mod naming;
 mod offline;
 mod read;
 
@@ -72,6 +73,16 @@ pub enum RunFolderError {
     Used {
         /// The folder.
         dir: PathBuf,
+    },
+    /// The recording was cut short (its recorder did not finish it).
+    #[error(
+        "{path}: the recording was cut short (its recorder did not finish it): \
+         `flexhil recover {path}` saves what it holds as run.recovered.mcap, which this command \
+         then reads"
+    )]
+    Truncated {
+        /// The recording.
+        path: PathBuf,
     },
     /// The run's scenario does not load.
     #[error(transparent)]

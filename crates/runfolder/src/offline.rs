@@ -90,7 +90,8 @@ pub fn write_offline(
         path: path.clone(),
         source: std::io::Error::other(e.to_string()),
     };
-    flexhil_hil::recorder::describe(&mut rec, s, "offline", "offline", offset).map_err(hil_err)?;
+    flexhil_hil::recorder::describe(&mut rec, s, "offline", "offline", offset, true)
+        .map_err(hil_err)?;
     let ch_sensor = flexhil_hil::recorder::channel::<SensorSample>(&mut rec, service::SENSOR)
         .map_err(hil_err)?;
     let ch_command =

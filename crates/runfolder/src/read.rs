@@ -94,7 +94,15 @@ impl Run {
                 dir: dir.to_path_buf(),
                 missing: files::RECORDING,
             })?;
-        let metadata = flexhil_recording::metadata(&recording).map_err(rec_err(&recording))?;
+        let metadata = flexhil_recording::metadata(&recording).map_err(|e| {
+            // a file its recorder did not finish: say how to save what it holds
+            match flexhil_recording::inspect(&recording) {
+                Ok(i) if !i.complete && i.total() > 0 => RunFolderError::Truncated {
+                    path: recording.clone(),
+                },
+                _ => rec_err(&recording)(e),
+            }
+        })?;
         let mode = match metadata.get("flexhil").and_then(|m| m.get("mode")) {
             Some(m) if m == "offline" => Mode::Offline,
             _ => Mode::Hil,

@@ -165,3 +165,36 @@ fn exported_ticks_have_the_simulators_columns_and_values() {
     let cmd_h = std::fs::read_to_string(out.join("command.csv")).unwrap();
     assert!(cmd_h.starts_with("seq,answers_seq,t,t_recv_ns,t_send_ns,tau1_cmd,tau2_cmd,status"));
 }
+
+#[test]
+fn utc_labels_are_civil_dates() {
+    assert_eq!(
+        flexhil_runfolder::naming::utc_label(0),
+        "1970-01-01 00:00:00.000 UTC"
+    );
+    // 2024-02-29 12:34:56.789 UTC, a leap day
+    assert_eq!(
+        flexhil_runfolder::naming::utc_label(1_709_210_096_789_000_000),
+        "2024-02-29 12:34:56.789 UTC"
+    );
+    assert_eq!(
+        flexhil_runfolder::naming::utc_label(951_782_400_000_000_000),
+        "2000-02-29 00:00:00.000 UTC"
+    );
+}
+
+#[test]
+fn dated_folders_never_collide() {
+    let d = tempfile::tempdir().unwrap();
+    let a = flexhil_runfolder::naming::new_dated_dir(d.path()).unwrap();
+    let b = flexhil_runfolder::naming::new_dated_dir(d.path()).unwrap();
+    let c = flexhil_runfolder::naming::new_dated_dir(d.path()).unwrap();
+    assert!(a != b && b != c && a != c);
+    let name = a.file_name().unwrap().to_string_lossy().to_string();
+    // YYYY-MM-DD_HH-MM-SS
+    assert_eq!(name.len(), 19, "{name}");
+    assert_eq!(&name[4..5], "-");
+    assert_eq!(&name[10..11], "_");
+    assert!(name[..4].parse::<u32>().unwrap() >= 2024);
+    assert!(b.is_dir() && c.is_dir());
+}
