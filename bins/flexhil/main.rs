@@ -477,7 +477,9 @@ fn compare(configs: Vec<PathBuf>, dur: f64) -> anyhow::Result<ExitCode> {
             sim.run(dur, |r| metrics.add(&r.truth));
             bar.inc(1);
             let name = path.file_stem().unwrap_or_default().to_string_lossy();
-            let row = metrics.figures().table_row(&format!("{name} / {kind:?}"));
+            let row = metrics
+                .figures()
+                .table_row(&format!("{name} / {}", kind.name()));
             bar.suspend(|| println!("{row}"));
         }
     }

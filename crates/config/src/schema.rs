@@ -381,6 +381,18 @@ pub enum ControllerKind {
     PdHold,
 }
 
+impl ControllerKind {
+    /// The name as a scenario file spells it (`rnn`, `pid`, `open-loop`, `pd-hold`).
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerKind::Rnn => "rnn",
+            ControllerKind::Pid => "pid",
+            ControllerKind::OpenLoop => "open-loop",
+            ControllerKind::PdHold => "pd-hold",
+        }
+    }
+}
+
 /// One entry of an open-loop schedule.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -139,6 +139,25 @@ impl Metrics {
     }
 }
 
+/// Three significant digits whatever the size: `0.0170`, `-7.50e-5`, `10.0`; `0` for zero.
+fn sig(x: f64, sign: bool) -> String {
+    let s = if !x.is_finite() {
+        return "–".into();
+    } else if x == 0.0 {
+        "0".to_string()
+    } else if (1e-2..1e4).contains(&x.abs()) {
+        let d = (2 - x.abs().log10().floor() as i32).clamp(0, 4) as usize;
+        format!("{x:.d$}")
+    } else {
+        format!("{x:.2e}")
+    };
+    if sign && !s.starts_with('-') {
+        format!("+{s}")
+    } else {
+        s
+    }
+}
+
 impl Figures {
     /// Header of [`Figures::table_row`].
     pub fn table_header() -> String {
@@ -153,14 +172,14 @@ impl Figures {
             None => "n/a".to_string(),
         };
         format!(
-            "| {case} | {:.2e} | {:.2e} | [{:+.3}, {:+.3}] | {:.3} | {rise} | {:.2e} | {:.3} |",
+            "| {case} | {:.2e} | {:.2e} | [{}, {}] | {} | {rise} | {:.2e} | {} |",
             self.max_abs_e1_rad,
             self.max_abs_e2_rad,
-            self.force_error_band_n[0],
-            self.force_error_band_n[1],
-            self.force_overshoot_n,
+            sig(self.force_error_band_n[0], true),
+            sig(self.force_error_band_n[1], true),
+            sig(self.force_overshoot_n, false),
             self.max_abs_tip_deflection_m,
-            self.min_contact_force_n
+            sig(self.min_contact_force_n, false)
         )
     }
 }
@@ -172,15 +191,20 @@ impl std::fmt::Display for Figures {
         writeln!(f, "  max |e2|          {:.3e} rad", self.max_abs_e2_rad)?;
         writeln!(
             f,
-            "  force error       [{:+.4}, {:+.4}] N",
-            self.force_error_band_n[0], self.force_error_band_n[1]
+            "  force error       [{}, {}] N",
+            sig(self.force_error_band_n[0], true),
+            sig(self.force_error_band_n[1], true)
         )?;
         writeln!(
             f,
             "  max |w_E|         {:.3e} m (whole run {:.3e} m)",
             self.max_abs_tip_deflection_m, self.max_abs_tip_deflection_all_m
         )?;
-        writeln!(f, "  force overshoot   {:.4} N", self.force_overshoot_n)?;
+        writeln!(
+            f,
+            "  force overshoot   {} N (whole run)",
+            sig(self.force_overshoot_n, false)
+        )?;
         match self.force_rise_time_s {
             Some(r) if r < 1e-3 => {
                 writeln!(f, "  force rise time   < 1 ms (within the first tick)")?
@@ -188,6 +212,10 @@ impl std::fmt::Display for Figures {
             Some(r) => writeln!(f, "  force rise time   {:.4} s", r)?,
             None => writeln!(f, "  force rise time   n/a (started pressing)")?,
         }
-        write!(f, "  min f_n           {:.4} N", self.min_contact_force_n)
+        write!(
+            f,
+            "  min f_n           {} N (whole run)",
+            sig(self.min_contact_force_n, false)
+        )
     }
 }

@@ -5,7 +5,7 @@
 use crate::{SimError, Simulation};
 use flexhil_config::{ControllerKind, Scenario};
 
-/// Issue 10's targets for the default scenario.
+/// The speed the offline simulator aims at on the default scenario.
 pub mod targets {
     /// Real-time factor of the scenario over the trivial controller's, at least.
     pub const RATIO_TO_TRIVIAL: f64 = 0.85;
@@ -116,7 +116,7 @@ impl std::fmt::Display for SpeedReport {
         )?;
         line(
             f,
-            &format!("  scenario ({:?})", self.controller),
+            &format!("  scenario ({})", self.controller.name()),
             &self.scenario,
         )?;
         if let Some(t) = &self.trivial {
@@ -125,25 +125,25 @@ impl std::fmt::Display for SpeedReport {
             let m = self.median_ratio().unwrap_or(f64::NAN);
             writeln!(
                 f,
-                "  ratio per round {}; median {m:.2} (issue 10 target ≥ {}: {})",
+                "  ratio per round {}; median {m:.2} (the aim: ≥ {}; {})",
                 r.join(", "),
                 targets::RATIO_TO_TRIVIAL,
                 if m >= targets::RATIO_TO_TRIVIAL {
                     "met"
                 } else {
-                    "missed"
+                    "not met on this machine"
                 }
             )?;
         }
         let m = self.scenario.median();
         write!(
             f,
-            "  median {m:.0}x real time (issue 10 target ≥ {}: {})",
+            "  median {m:.0}x real time (the aim: ≥ {}x; {})",
             targets::REAL_TIME_FACTOR,
             if m >= targets::REAL_TIME_FACTOR {
                 "met"
             } else {
-                "missed"
+                "not met on this machine"
             }
         )
     }
