@@ -129,9 +129,10 @@ enum Command {
         /// Where to write (the committed copy is docs/reproduction).
         #[arg(long, default_value = "reproduction")]
         out: PathBuf,
-        /// The folder of the scenario files (default.toml, physical.toml, cases/).
-        #[arg(long, default_value = "config")]
-        config_dir: PathBuf,
+        /// The folder of the scenario files (default.toml, physical.toml, cases/); default: the
+        /// copies built into this binary (the command works from any folder).
+        #[arg(long)]
+        config_dir: Option<PathBuf>,
         /// Simulated seconds per run.
         #[arg(long, default_value_t = 60.0)]
         duration: f64,
@@ -603,7 +604,7 @@ fn report(run_dir: PathBuf, out: Option<PathBuf>) -> anyhow::Result<ExitCode> {
     }
 }
 
-fn reproduce(out: PathBuf, config_dir: PathBuf, dur: f64) -> anyhow::Result<ExitCode> {
+fn reproduce(out: PathBuf, config_dir: Option<PathBuf>, dur: f64) -> anyhow::Result<ExitCode> {
     if let Err(code) = checked_duration(dur) {
         return Ok(code);
     }
@@ -614,7 +615,9 @@ fn reproduce(out: PathBuf, config_dir: PathBuf, dur: f64) -> anyhow::Result<Exit
             .expect("a valid template")
             .progress_chars("=> "),
     );
-    let study = flexhil_reproduction::run(&config_dir, dur, |k, _| bar.set_position(k as u64));
+    let study = flexhil_reproduction::run(config_dir.as_deref(), dur, |k, _| {
+        bar.set_position(k as u64)
+    });
     bar.finish_and_clear();
     let study = match study {
         Ok(s) => s,

@@ -11,10 +11,16 @@ fn table(md: &str) -> &str {
 
 #[test]
 fn the_committed_reproduction_is_what_the_command_gives_now() {
+    // from a folder with no config/ in it: the scenarios are built in
     let dir = tempfile::tempdir().unwrap();
-    let o = flexhil(&["reproduce", "--out", dir.path().to_str().unwrap()]);
+    let o = std::process::Command::new(bin("flexhil"))
+        .args(["reproduce", "--out", "here"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let now = std::fs::read_to_string(dir.path().join("reproduction.md")).unwrap();
+    let dir = dir.path().join("here");
+    let now = std::fs::read_to_string(dir.join("reproduction.md")).unwrap();
     let committed =
         std::fs::read_to_string(root().join("docs/reproduction/reproduction.md")).unwrap();
     assert_eq!(
@@ -24,15 +30,45 @@ fn the_committed_reproduction_is_what_the_command_gives_now() {
     );
     assert_eq!(now, committed, "reproduction.md differs outside the table");
     // the panels of every case and force model, and every row of the paper's text
-    for case in ["baseline", "tip_mass", "inertia", "fast", "initial_error"] {
+    for case in [
+        "baseline",
+        "tip_mass",
+        "inertia",
+        "fast",
+        "initial_error",
+        "at_rest",
+    ] {
         for model in ["paper", "physical"] {
-            let png = std::fs::read(dir.path().join(format!("{case}_{model}.png"))).unwrap();
+            let png = std::fs::read(dir.join(format!("{case}_{model}.png"))).unwrap();
             assert!(
                 png.starts_with(b"\x89PNG") && png.len() > 10_000,
                 "{case}_{model}.png"
             );
         }
     }
+    // the verdict comes first; each reason is stated once, and every key a row cites is listed
+    let verdict = now.find("## Verdict").expect("a verdict");
+    assert!(
+        verdict < now.find("## The cases").unwrap(),
+        "the verdict up front"
+    );
+    let t = table(&now);
+    for k in 'A'..='Z' {
+        let listed = t.matches(&format!("- **[{k}]**")).count();
+        let cited = t.matches(&format!("| [{k}] |")).count();
+        assert!(listed <= 1, "reason {k} listed {listed} times");
+        assert_eq!(
+            listed == 1,
+            cited > 0,
+            "reason {k}: listed {listed}, cited {cited}"
+        );
+    }
+    // units in our columns: a row of radians says rad in both of ours
+    let e1 = t
+        .lines()
+        .find(|l| l.contains("RNN: joint-1 error within ± |"))
+        .unwrap();
+    assert_eq!(e1.matches(" rad |").count(), 3, "{e1}");
     let rows = table(&now)
         .lines()
         .filter(|l| l.starts_with("| Fig"))

@@ -60,7 +60,8 @@ pub mod colour {
     }
 }
 
-fn fonts() {
+/// Register the embedded fonts (once; every drawing function calls it).
+pub fn fonts() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // the bytes are a valid font: a failure here is a broken build of the dejavu crate
@@ -430,6 +431,9 @@ pub fn panel<DB: DrawingBackend>(
     chart
         .draw_series(episodes.iter().map(|e| episode_band(e, (lo_k, hi_k))))
         .map_err(err)?;
+    // one pixel of the plotting area in the axis' units
+    let px = (hi_k - lo_k) / chart.plotting_area().dim_in_pixel().1.max(1) as f64;
+    let width = chart.plotting_area().dim_in_pixel().0 as usize;
     for l in &p.lines {
         let pts: Vec<(f64, f64)> = l
             .points
@@ -437,18 +441,30 @@ pub fn panel<DB: DrawingBackend>(
             .filter(|(_, v)| v.is_finite())
             .map(|&(t, v)| (t, (v * k).clamp(lo_k, hi_k)))
             .collect();
-        match l.stroke {
-            Stroke::Solid => chart
-                .draw_series(LineSeries::new(pts, l.colour.stroke_width(2)))
-                .map(|_| ()),
-            Stroke::Dashed => chart
-                .draw_series(DashedLineSeries::new(pts, 8, 5, l.colour.stroke_width(2)))
-                .map(|_| ()),
-            Stroke::Dotted => chart
-                .draw_series(DashedLineSeries::new(pts, 4, 4, l.colour.stroke_width(2)))
-                .map(|_| ()),
+        // plotters joins the segments of a wide line with unbounded inner miters: a dense,
+        // zig-zagging line (a bucket's min and max, then the next's) grows spikes across the
+        // picture. Dense lines are drawn one pixel wide, twice, a pixel apart.
+        let dense = pts.len() > width / 2;
+        let (w, copies) = if dense { (1, 2) } else { (2, 1) };
+        for c in 0..copies {
+            let shifted: Vec<(f64, f64)> = pts
+                .iter()
+                .map(|&(t, v)| (t, (v + c as f64 * px).min(hi_k)))
+                .collect();
+            let style = l.colour.stroke_width(w);
+            match l.stroke {
+                Stroke::Solid => chart
+                    .draw_series(LineSeries::new(shifted, style))
+                    .map(|_| ()),
+                Stroke::Dashed => chart
+                    .draw_series(DashedLineSeries::new(shifted, 8, 5, style))
+                    .map(|_| ()),
+                Stroke::Dotted => chart
+                    .draw_series(DashedLineSeries::new(shifted, 4, 4, style))
+                    .map(|_| ()),
+            }
+            .map_err(err)?;
         }
-        .map_err(err)?;
     }
     Ok(())
 }
@@ -500,6 +516,7 @@ pub fn figure<DB: DrawingBackend>(
     rows: &[Vec<Panel>],
     episodes: &[Episode],
 ) -> Result<(), String> {
+    fonts();
     let root = root
         .titled(title, ("sans-serif", 24).into_font().style(FontStyle::Bold))
         .map_err(err)?;

@@ -1,8 +1,11 @@
 //! `flexhil reproduce`: the paper's simulation study (section VI) offline. Each of its cases
-//! (Figs. 4–9) runs with the `pid` and the `rnn` law, on the paper's force model and on the
-//! physical one; every figure the paper states in its text is set beside ours with the ratio
-//! and, where they differ by more than a factor of two, the reason (`docs/control.md`).
-//! `reproduction.md` holds the table and the panels of every case (RNN in blue, PID in grey).
+//! (Figs. 4–9, and the baseline started at rest as the paper's figures evidently are) runs
+//! with the `pid` and the `rnn` law, on the paper's force model and on the physical one; every
+//! figure the paper states in its text is set beside ours with the ratio and, where they
+//! differ by more than a factor of two, the reason (`docs/control.md`), each reason stated
+//! once. `reproduction.md` opens with the verdict, then the table and the panels of every
+//! case (RNN in blue, PID in grey). The scenarios are built in (the files under `config/`
+//! as this binary was built), so the command works from any folder.
 #![deny(missing_docs)]
 
 use flexhil_config::{ControllerKind, Scenario};
@@ -25,7 +28,7 @@ pub struct Case {
 }
 
 /// The cases, in the paper's order.
-pub const CASES: [Case; 5] = [
+pub const CASES: [Case; 6] = [
     Case {
         name: "baseline",
         figures: "Figs. 4, 5",
@@ -56,10 +59,80 @@ pub const CASES: [Case; 5] = [
         what: "a 0.02 rad initial error of joint 1 (θ1(0) = 0.42 rad)",
         files: ["cases/paper_initial_error.toml", "cases/physical_initial_error.toml"],
     },
+    Case {
+        name: "at_rest",
+        figures: "Figs. 4, 5, start-up",
+        what: "the baseline started as the paper's figures evidently are: at rest (θ̇(0) = 0) at ν1d(0) = 0.4 rad while the reference already moves at 0.038 rad/s, the force stepping to 10 N; its figures over the whole run, start-up included (the other cases start on the reference at its velocity)",
+        files: ["cases/paper_at_rest.toml", "cases/physical_at_rest.toml"],
+    },
 ];
 
+/// The scenario files of [`CASES`] as they were when this binary was built.
+pub const BUILT_IN: [(&str, &str); 12] = [
+    ("default.toml", include_str!("../../../config/default.toml")),
+    (
+        "physical.toml",
+        include_str!("../../../config/physical.toml"),
+    ),
+    (
+        "cases/paper_tip_mass.toml",
+        include_str!("../../../config/cases/paper_tip_mass.toml"),
+    ),
+    (
+        "cases/physical_tip_mass.toml",
+        include_str!("../../../config/cases/physical_tip_mass.toml"),
+    ),
+    (
+        "cases/paper_inertia.toml",
+        include_str!("../../../config/cases/paper_inertia.toml"),
+    ),
+    (
+        "cases/physical_inertia.toml",
+        include_str!("../../../config/cases/physical_inertia.toml"),
+    ),
+    (
+        "cases/paper_fast.toml",
+        include_str!("../../../config/cases/paper_fast.toml"),
+    ),
+    (
+        "cases/physical_fast.toml",
+        include_str!("../../../config/cases/physical_fast.toml"),
+    ),
+    (
+        "cases/paper_initial_error.toml",
+        include_str!("../../../config/cases/paper_initial_error.toml"),
+    ),
+    (
+        "cases/physical_initial_error.toml",
+        include_str!("../../../config/cases/physical_initial_error.toml"),
+    ),
+    (
+        "cases/paper_at_rest.toml",
+        include_str!("../../../config/cases/paper_at_rest.toml"),
+    ),
+    (
+        "cases/physical_at_rest.toml",
+        include_str!("../../../config/cases/physical_at_rest.toml"),
+    ),
+];
+
+/// A case's scenario: from `config_dir` if given, else the copy built in.
+fn scenario(config_dir: Option<&Path>, file: &str) -> Result<Scenario, ReproduceError> {
+    Ok(match config_dir {
+        Some(dir) => Scenario::load(&dir.join(file))?,
+        None => {
+            let text = BUILT_IN
+                .iter()
+                .find(|(f, _)| *f == file)
+                .map(|(_, t)| *t)
+                .expect("every case's file is built in");
+            Scenario::from_toml_str(text, &format!("config/{file} (built in)"))?
+        }
+    })
+}
+
 /// Size of each case's panels, pixels (PNG only: the copy under `docs/` is committed).
-pub const PANELS: (u32, u32) = (1400, 1500);
+pub const PANELS: (u32, u32) = (1200, 1300);
 
 /// The two force models, in the order of [`Case::files`].
 pub const MODELS: [&str; 2] = ["paper", "physical"];
@@ -102,6 +175,40 @@ pub struct Outcome {
     pub amplitude_rad: f64,
     /// The drive's torque limits, N·m.
     pub torque_limit_n_m: [f64; 2],
+    /// The figures over the whole run, start-up included.
+    pub whole: Whole,
+}
+
+/// Figures over the whole run, start-up included (the first row, the state before the first
+/// command, excepted).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Whole {
+    /// max `|e1|`, rad.
+    pub max_abs_e1_rad: f64,
+    /// max `|e2|`, rad.
+    pub max_abs_e2_rad: f64,
+    /// max `|f_d − f_n|`, N.
+    pub max_abs_force_error_n: f64,
+    /// max `|w_E|` over the run's last 5 s, m (how much of a start-up ringing is left).
+    pub late_max_abs_w_m: f64,
+}
+
+impl Whole {
+    fn of(t: &Trace) -> Whole {
+        let mut w = Whole::default();
+        for i in 1..t.t_s.len() {
+            w.max_abs_e1_rad = w.max_abs_e1_rad.max(t.e1_rad[i].abs());
+            w.max_abs_e2_rad = w.max_abs_e2_rad.max(t.e2_rad[i].abs());
+            w.max_abs_force_error_n = w.max_abs_force_error_n.max((t.f_d[i] - t.f_n[i]).abs());
+        }
+        let end = t.t_s.last().copied().unwrap_or(0.0);
+        for (ti, wi) in t.t_s.iter().zip(&t.w_e_m) {
+            if *ti >= end - 5.0 {
+                w.late_max_abs_w_m = w.late_max_abs_w_m.max(wi.abs());
+            }
+        }
+        w
+    }
 }
 
 /// Every run: `[case][model][law]`, law 0 = PID, 1 = RNN.
@@ -122,16 +229,17 @@ fn simulate(s: &Scenario, duration_s: f64) -> Result<Outcome, ReproduceError> {
     });
     Ok(Outcome {
         figures: m.figures(),
+        whole: Whole::of(&trace),
         trace,
         amplitude_rad: s.reference.amplitude_rad,
         torque_limit_n_m: s.plant.torque_limit_n_m,
     })
 }
 
-/// Run every case of [`CASES`] from the scenario files under `config_dir` for `duration_s`;
-/// `progress(done, total)` after each run.
+/// Run every case of [`CASES`] for `duration_s`, from the scenario files under `config_dir`
+/// (`None`: the copies built in); `progress(done, total)` after each run.
 pub fn run(
-    config_dir: &Path,
+    config_dir: Option<&Path>,
     duration_s: f64,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<Study, ReproduceError> {
@@ -141,7 +249,7 @@ pub fn run(
     for case in &CASES {
         let mut by_model = Vec::new();
         for file in case.files {
-            let base = Scenario::load(&config_dir.join(file))?;
+            let base = scenario(config_dir, file)?;
             let mut laws = Vec::new();
             for kind in [ControllerKind::Pid, ControllerKind::Rnn] {
                 let mut s = base.clone();
@@ -162,6 +270,13 @@ pub fn run(
 /// Which of ours a row compares.
 type Ours = fn(&Study, usize) -> f64;
 
+/// Why ours and the paper's differ: a headline for the verdict, the reason in full (with
+/// figures of the study) for the list under the table.
+struct Reason {
+    headline: &'static str,
+    text: fn(&Study) -> String,
+}
+
 /// One figure the paper states.
 struct Row {
     figure: &'static str,
@@ -169,7 +284,7 @@ struct Row {
     paper: f64,
     unit: &'static str,
     ours: Ours,
-    why: &'static str,
+    why: &'static Reason,
 }
 
 const BASE: usize = 0;
@@ -177,8 +292,10 @@ const TIP: usize = 1;
 const INERTIA: usize = 2;
 const FAST: usize = 3;
 const INITIAL: usize = 4;
+const AT_REST: usize = 5;
 const PID: usize = 0;
 const RNN: usize = 1;
+const PAPER_MODEL: usize = 0;
 
 fn f(s: &Study, case: usize, model: usize, law: usize) -> &Figures {
     &s.runs[case][model][law].figures
@@ -186,50 +303,361 @@ fn f(s: &Study, case: usize, model: usize, law: usize) -> &Figures {
 fn pct(s: &Study, case: usize, model: usize, x: f64) -> f64 {
     100.0 * x / s.runs[case][model][RNN].amplitude_rad
 }
+fn whole(s: &Study, case: usize, model: usize, law: usize) -> &Whole {
+    &s.runs[case][model][law].whole
+}
 fn band(x: &Figures) -> f64 {
     x.force_error_band_n[0]
         .abs()
         .max(x.force_error_band_n[1].abs())
 }
 
-const WHY_ERRORS: &str = "the reference is slow (ν̈1d ≤ 4.7e-3 rad/s²): PD with kp1 = 100 alone leaves 3e-5 rad and the RNN less; the paper's errors are reachable by any law with kp1 ≥ 30 (docs/control.md, Results)";
-const WHY_PID_TRANSIENT: &str = "the run starts on the reference at its velocity (no jolt) and the figures are taken from t = 1 s: there is no 0.02 rad start-up transient to see";
-const WHY_DEFLECTION: &str = "paper model: the beam is driven only by the joints' accelerations, ~1e-5 m once the start is smooth; the paper's 0.5 mm is start-up ringing. Physical model: the static bend of the 10 N itself, 0.10 m (docs/control.md)";
-const WHY_RATIO: &str = "both laws deflect alike: the deflection is the slow reference's forcing, which no law changes; the paper's one third is start-up ringing (docs/control.md)";
-const WHY_OVERSHOOT: &str = "paper model: the force follows τ2 within one tick, the overshoot is the first tick's residual; physical model: the 4 s ramp sets the rise (docs/control.md)";
-const WHY_FORCE: &str = "the force loop closes within a tick on the rigid contact: the error band is far inside the paper's";
-const WHY_INITIAL: &str = "paper model: the jolt of the 0.02 rad error rings the undamped first mode (3 mm), against a smooth baseline of 2e-5 m with no ringing at all; physical model: the static bend of the 10 N (0.10 m) dominates both";
-const WHY_INITIAL_DEFLECTION: &str = "paper model: the jolt of the 0.02 rad error rings the undamped first mode at 3 mm (the paper: 1.5 mm); physical model: the static bend of the 10 N itself, 0.10 m";
-const WHY_UNCHANGED: &str = "paper model: the tip mass is the beam's inertial load under the same joint accelerations, so its small (2e-5 m) deflection doubles with it; physical model: the static bend of the force, unchanged";
+macro_rules! reason {
+    ($name:ident, $headline:expr, $text:expr) => {
+        const $name: Reason = Reason {
+            headline: $headline,
+            text: |_| $text.to_string(),
+        };
+    };
+}
+
+reason!(WHY_ERRORS, "our joint errors are far smaller: the paper's slow reference is tracked closely by any law with kp1 ≥ 30", "the reference is slow (ν̈1d ≤ 4.7e-3 rad/s²): PD with kp1 = 100 alone leaves 3e-5 rad and the RNN less; the paper's errors are reachable by any law with kp1 ≥ 30 (docs/control.md, Results)");
+reason!(WHY_PID_TRANSIENT, "the shipped cases start on the reference at its velocity, so their figures hold no start-up transient (the at-rest case has one)", "the run starts on the reference at its velocity (no jolt) and the figures are taken from t = 1 s: there is no 0.02 rad start-up transient to see; the at-rest case below has one");
+reason!(WHY_DEFLECTION, "from a smooth start the tip deflection is the slow reference's inertial forcing, ~1e-5 m on the paper's force model (both laws alike, twice that with a doubled tip mass); the physical model adds the static bend of the 10 N (0.10 m)", "paper model: the beam is driven only by the joints' accelerations, ~1e-5 m once the start is smooth: no law changes it (both deflect alike), a tip of twice the mass deflects twice as far, and the paper's 0.5 mm and its one third are start-up ringing (the at-rest case). Physical model: the static bend of the 10 N itself, 0.10 m (docs/control.md)");
+reason!(WHY_OVERSHOOT, "the force overshoot is the first tick's residual (paper model) or set by the 4 s ramp (physical model)", "paper model: the force follows τ2 within one tick, the overshoot is the first tick's residual; physical model: the 4 s ramp sets the rise (docs/control.md)");
+reason!(WHY_FORCE, "the force loop closes within a tick on the rigid contact: the force error is far inside the paper's band", "the force loop closes within a tick on the rigid contact: the error band is far inside the paper's");
+reason!(WHY_INITIAL, "a 0.02 rad start error jolts the arm: the error decays over seconds and the undamped first mode rings to 3 mm, against a smooth baseline with no ringing at all", "paper model: the jolt of the 0.02 rad error decays over seconds (unaffected on the paper's scale of 1e-4 rad, not on ours, against a baseline of 3e-7 rad) and rings the undamped first mode at 3 mm (the paper: 1.5 mm), against a smooth baseline of 2e-5 m with no ringing at all; physical model: the static bend of the 10 N (0.10 m) dominates both");
+reason!(
+    WHY_AMPLITUDE,
+    "the paper's percentages are of another amplitude than its reference's",
+    "the paper's amplitude for this percentage is not the 0.3 rad of its reference"
+);
+const WHY_AT_REST_ERRORS: Reason = Reason {
+    headline: "started at rest, the law takes up the start-up velocity error within a few hundredths of a second: a smaller peak error than the paper's PID amplitude, a larger one than its RNN bound",
+    text: |s| {
+        let w = |law| whole(s, AT_REST, PAPER_MODEL, law).max_abs_e1_rad;
+        format!(
+            "the arm at rest on a reference already moving at 0.038 rad/s: the PD part of the law (kp1 = 100, kd1 = 20) takes the velocity error up at once, peaking at {} rad (PID) and {} rad (RNN, whose networks start from zero output); the paper's 0.02 rad PID amplitude would need softer gains or a larger start error than it states",
+            num(w(PID)),
+            num(w(RNN))
+        )
+    },
+};
+const WHY_AT_REST_DEFLECTION: Reason = Reason {
+    headline: "started at rest, both laws ring the first mode to about a millimetre: the PID law lets it decay, the RNN law does not",
+    text: |s| {
+        let late = |law: usize| s.runs[AT_REST][PAPER_MODEL][law].whole.late_max_abs_w_m;
+        let all = |law| f(s, AT_REST, PAPER_MODEL, law).max_abs_tip_deflection_all_m;
+        format!(
+            "paper model: the start-up jolt rings the undamped first mode under both laws ({} m PID, {} m RNN); over the last 5 s of the run it is down to {} m under PID and still {} m under RNN: our RNN law does not damp the mode the paper says it reduces to a third (a deflection-rate gain does: docs/control.md). Physical model: the static bend of the 10 N, 0.10 m",
+            num(all(PID)),
+            num(all(RNN)),
+            num(late(PID)),
+            num(late(RNN))
+        )
+    },
+};
+const WHY_AT_REST_FORCE: Reason = Reason {
+    headline:
+        "the force step on an arm at rest leaves a residual of half a newton in the first ticks",
+    text: |s| {
+        format!(
+            "the force steps to 10 N on an arm at rest: the first ticks' residual is {} N (RNN); after 1 s the band is within ±{} N",
+            num(whole(s, AT_REST, PAPER_MODEL, RNN).max_abs_force_error_n),
+            num(band(f(s, AT_REST, PAPER_MODEL, RNN)))
+        )
+    },
+};
 
 fn rows() -> Vec<Row> {
     vec![
-        Row { figure: "Fig. 4", what: "PID: joint-1 error amplitude", paper: 0.02, unit: "rad", ours: |s, m| f(s, BASE, m, PID).max_abs_e1_rad, why: WHY_PID_TRANSIENT },
-        Row { figure: "Fig. 4", what: "PID: force error within ±", paper: 0.2, unit: "N", ours: |s, m| band(f(s, BASE, m, PID)), why: WHY_FORCE },
-        Row { figure: "Fig. 4", what: "PID: max tip deflection", paper: 1.5e-3, unit: "m", ours: |s, m| f(s, BASE, m, PID).max_abs_tip_deflection_all_m, why: WHY_DEFLECTION },
-        Row { figure: "Fig. 5", what: "RNN: joint-1 error within ±", paper: 1e-4, unit: "rad", ours: |s, m| f(s, BASE, m, RNN).max_abs_e1_rad, why: WHY_ERRORS },
-        Row { figure: "Fig. 5", what: "RNN: joint-2 error within ±", paper: 6e-4, unit: "rad", ours: |s, m| f(s, BASE, m, RNN).max_abs_e2_rad, why: WHY_ERRORS },
-        Row { figure: "Fig. 5", what: "RNN: force error within ±", paper: 0.2, unit: "N", ours: |s, m| band(f(s, BASE, m, RNN)), why: WHY_FORCE },
-        Row { figure: "Fig. 5", what: "RNN: force overshoot", paper: 0.4, unit: "N", ours: |s, m| f(s, BASE, m, RNN).force_overshoot_n, why: WHY_OVERSHOOT },
-        Row { figure: "Fig. 5", what: "RNN: max tip deflection", paper: 5e-4, unit: "m", ours: |s, m| f(s, BASE, m, RNN).max_abs_tip_deflection_all_m, why: WHY_DEFLECTION },
-        Row { figure: "Figs. 4, 5", what: "RNN deflection / PID deflection (\"one third\")", paper: 1.0 / 3.0, unit: "", ours: |s, m| f(s, BASE, m, RNN).max_abs_tip_deflection_all_m / f(s, BASE, m, PID).max_abs_tip_deflection_all_m, why: WHY_RATIO },
-        Row { figure: "Fig. 6", what: "tip mass: max joint-1 error", paper: 1.5e-3, unit: "rad", ours: |s, m| f(s, TIP, m, RNN).max_abs_e1_rad, why: WHY_ERRORS },
-        Row { figure: "Fig. 6", what: "tip mass: max joint-1 error, % of the amplitude", paper: 0.5, unit: "%", ours: |s, m| pct(s, TIP, m, f(s, TIP, m, RNN).max_abs_e1_rad), why: WHY_ERRORS },
-        Row { figure: "Fig. 6", what: "tip mass: max joint-2 error", paper: 1.5e-3, unit: "rad", ours: |s, m| f(s, TIP, m, RNN).max_abs_e2_rad, why: WHY_ERRORS },
-        Row { figure: "Fig. 6", what: "tip mass: deflection / baseline's (\"nearly unchanged\")", paper: 1.0, unit: "", ours: |s, m| f(s, TIP, m, RNN).max_abs_tip_deflection_all_m / f(s, BASE, m, RNN).max_abs_tip_deflection_all_m, why: WHY_UNCHANGED },
-        Row { figure: "Fig. 7", what: "J1: max joint-1 error", paper: 1.5e-3, unit: "rad", ours: |s, m| f(s, INERTIA, m, RNN).max_abs_e1_rad, why: WHY_ERRORS },
-        Row { figure: "Fig. 7", what: "J1: max joint-1 error, % of the amplitude", paper: 0.5, unit: "%", ours: |s, m| pct(s, INERTIA, m, f(s, INERTIA, m, RNN).max_abs_e1_rad), why: WHY_ERRORS },
-        Row { figure: "Fig. 7", what: "J1: max joint-2 error", paper: 1.5e-3, unit: "rad", ours: |s, m| f(s, INERTIA, m, RNN).max_abs_e2_rad, why: WHY_ERRORS },
-        Row { figure: "Fig. 7", what: "J1: deflection / baseline's (\"nearly unchanged\")", paper: 1.0, unit: "", ours: |s, m| f(s, INERTIA, m, RNN).max_abs_tip_deflection_all_m / f(s, BASE, m, RNN).max_abs_tip_deflection_all_m, why: WHY_UNCHANGED },
-        Row { figure: "Fig. 8", what: "doubled velocity: max joint-1 error", paper: 2e-3, unit: "rad", ours: |s, m| f(s, FAST, m, RNN).max_abs_e1_rad, why: WHY_ERRORS },
-        Row { figure: "Fig. 8", what: "doubled velocity: max joint-1 error, % of the amplitude", paper: 0.45, unit: "%", ours: |s, m| pct(s, FAST, m, f(s, FAST, m, RNN).max_abs_e1_rad), why: WHY_ERRORS },
-        Row { figure: "Fig. 8", what: "doubled velocity: max joint-2 error", paper: 3.8e-3, unit: "rad", ours: |s, m| f(s, FAST, m, RNN).max_abs_e2_rad, why: WHY_ERRORS },
-        Row { figure: "Fig. 8", what: "doubled velocity: max joint-2 error, % of the amplitude", paper: 0.85, unit: "%", ours: |s, m| pct(s, FAST, m, f(s, FAST, m, RNN).max_abs_e2_rad), why: WHY_ERRORS },
-        Row { figure: "Fig. 8", what: "doubled velocity: max tip deflection", paper: 1.5e-3, unit: "m", ours: |s, m| f(s, FAST, m, RNN).max_abs_tip_deflection_all_m, why: WHY_DEFLECTION },
-        Row { figure: "Fig. 9", what: "initial error, % of the amplitude (an input)", paper: 5.7, unit: "%", ours: |s, m| pct(s, INITIAL, m, 0.02), why: "the paper's amplitude for this percentage is not the 0.3 rad of its reference" },
-        Row { figure: "Fig. 9", what: "initial error: max joint-1 error / baseline's (\"almost not affected\")", paper: 1.0, unit: "", ours: |s, m| f(s, INITIAL, m, RNN).max_abs_e1_rad / f(s, BASE, m, RNN).max_abs_e1_rad, why: "the error decays over seconds from 0.02 rad, against a baseline of 3e-7 rad: unaffected in the paper's scale (1e-4 rad), not in ours" },
-        Row { figure: "Fig. 9", what: "initial error: max tip deflection", paper: 1.5e-3, unit: "m", ours: |s, m| f(s, INITIAL, m, RNN).max_abs_tip_deflection_all_m, why: WHY_INITIAL_DEFLECTION },
-        Row { figure: "Fig. 9", what: "initial error: deflection / baseline's (\"tripled\")", paper: 3.0, unit: "", ours: |s, m| f(s, INITIAL, m, RNN).max_abs_tip_deflection_all_m / f(s, BASE, m, RNN).max_abs_tip_deflection_all_m, why: WHY_INITIAL },
+        Row {
+            figure: "Fig. 4",
+            what: "PID: joint-1 error amplitude",
+            paper: 0.02,
+            unit: "rad",
+            ours: |s, m| f(s, BASE, m, PID).max_abs_e1_rad,
+            why: &WHY_PID_TRANSIENT,
+        },
+        Row {
+            figure: "Fig. 4",
+            what: "PID: force error within ±",
+            paper: 0.2,
+            unit: "N",
+            ours: |s, m| band(f(s, BASE, m, PID)),
+            why: &WHY_FORCE,
+        },
+        Row {
+            figure: "Fig. 4",
+            what: "PID: max tip deflection",
+            paper: 1.5e-3,
+            unit: "m",
+            ours: |s, m| f(s, BASE, m, PID).max_abs_tip_deflection_all_m,
+            why: &WHY_DEFLECTION,
+        },
+        Row {
+            figure: "Fig. 5",
+            what: "RNN: joint-1 error within ±",
+            paper: 1e-4,
+            unit: "rad",
+            ours: |s, m| f(s, BASE, m, RNN).max_abs_e1_rad,
+            why: &WHY_ERRORS,
+        },
+        Row {
+            figure: "Fig. 5",
+            what: "RNN: joint-2 error within ±",
+            paper: 6e-4,
+            unit: "rad",
+            ours: |s, m| f(s, BASE, m, RNN).max_abs_e2_rad,
+            why: &WHY_ERRORS,
+        },
+        Row {
+            figure: "Fig. 5",
+            what: "RNN: force error within ±",
+            paper: 0.2,
+            unit: "N",
+            ours: |s, m| band(f(s, BASE, m, RNN)),
+            why: &WHY_FORCE,
+        },
+        Row {
+            figure: "Fig. 5",
+            what: "RNN: force overshoot",
+            paper: 0.4,
+            unit: "N",
+            ours: |s, m| f(s, BASE, m, RNN).force_overshoot_n,
+            why: &WHY_OVERSHOOT,
+        },
+        Row {
+            figure: "Fig. 5",
+            what: "RNN: max tip deflection",
+            paper: 5e-4,
+            unit: "m",
+            ours: |s, m| f(s, BASE, m, RNN).max_abs_tip_deflection_all_m,
+            why: &WHY_DEFLECTION,
+        },
+        Row {
+            figure: "Figs. 4, 5",
+            what: "RNN deflection / PID deflection (\"one third\")",
+            paper: 1.0 / 3.0,
+            unit: "",
+            ours: |s, m| {
+                f(s, BASE, m, RNN).max_abs_tip_deflection_all_m
+                    / f(s, BASE, m, PID).max_abs_tip_deflection_all_m
+            },
+            why: &WHY_DEFLECTION,
+        },
+        Row {
+            figure: "Fig. 6",
+            what: "tip mass: max joint-1 error",
+            paper: 1.5e-3,
+            unit: "rad",
+            ours: |s, m| f(s, TIP, m, RNN).max_abs_e1_rad,
+            why: &WHY_ERRORS,
+        },
+        Row {
+            figure: "Fig. 6",
+            what: "tip mass: max joint-1 error, % of the amplitude",
+            paper: 0.5,
+            unit: "%",
+            ours: |s, m| pct(s, TIP, m, f(s, TIP, m, RNN).max_abs_e1_rad),
+            why: &WHY_ERRORS,
+        },
+        Row {
+            figure: "Fig. 6",
+            what: "tip mass: max joint-2 error",
+            paper: 1.5e-3,
+            unit: "rad",
+            ours: |s, m| f(s, TIP, m, RNN).max_abs_e2_rad,
+            why: &WHY_ERRORS,
+        },
+        Row {
+            figure: "Fig. 6",
+            what: "tip mass: deflection / baseline's (\"nearly unchanged\")",
+            paper: 1.0,
+            unit: "",
+            ours: |s, m| {
+                f(s, TIP, m, RNN).max_abs_tip_deflection_all_m
+                    / f(s, BASE, m, RNN).max_abs_tip_deflection_all_m
+            },
+            why: &WHY_DEFLECTION,
+        },
+        Row {
+            figure: "Fig. 7",
+            what: "J1: max joint-1 error",
+            paper: 1.5e-3,
+            unit: "rad",
+            ours: |s, m| f(s, INERTIA, m, RNN).max_abs_e1_rad,
+            why: &WHY_ERRORS,
+        },
+        Row {
+            figure: "Fig. 7",
+            what: "J1: max joint-1 error, % of the amplitude",
+            paper: 0.5,
+            unit: "%",
+            ours: |s, m| pct(s, INERTIA, m, f(s, INERTIA, m, RNN).max_abs_e1_rad),
+            why: &WHY_ERRORS,
+        },
+        Row {
+            figure: "Fig. 7",
+            what: "J1: max joint-2 error",
+            paper: 1.5e-3,
+            unit: "rad",
+            ours: |s, m| f(s, INERTIA, m, RNN).max_abs_e2_rad,
+            why: &WHY_ERRORS,
+        },
+        Row {
+            figure: "Fig. 7",
+            what: "J1: deflection / baseline's (\"nearly unchanged\")",
+            paper: 1.0,
+            unit: "",
+            ours: |s, m| {
+                f(s, INERTIA, m, RNN).max_abs_tip_deflection_all_m
+                    / f(s, BASE, m, RNN).max_abs_tip_deflection_all_m
+            },
+            why: &WHY_DEFLECTION,
+        },
+        Row {
+            figure: "Fig. 8",
+            what: "doubled velocity: max joint-1 error",
+            paper: 2e-3,
+            unit: "rad",
+            ours: |s, m| f(s, FAST, m, RNN).max_abs_e1_rad,
+            why: &WHY_ERRORS,
+        },
+        Row {
+            figure: "Fig. 8",
+            what: "doubled velocity: max joint-1 error, % of the amplitude",
+            paper: 0.45,
+            unit: "%",
+            ours: |s, m| pct(s, FAST, m, f(s, FAST, m, RNN).max_abs_e1_rad),
+            why: &WHY_ERRORS,
+        },
+        Row {
+            figure: "Fig. 8",
+            what: "doubled velocity: max joint-2 error",
+            paper: 3.8e-3,
+            unit: "rad",
+            ours: |s, m| f(s, FAST, m, RNN).max_abs_e2_rad,
+            why: &WHY_ERRORS,
+        },
+        Row {
+            figure: "Fig. 8",
+            what: "doubled velocity: max joint-2 error, % of the amplitude",
+            paper: 0.85,
+            unit: "%",
+            ours: |s, m| pct(s, FAST, m, f(s, FAST, m, RNN).max_abs_e2_rad),
+            why: &WHY_ERRORS,
+        },
+        Row {
+            figure: "Fig. 8",
+            what: "doubled velocity: max tip deflection",
+            paper: 1.5e-3,
+            unit: "m",
+            ours: |s, m| f(s, FAST, m, RNN).max_abs_tip_deflection_all_m,
+            why: &WHY_DEFLECTION,
+        },
+        Row {
+            figure: "Fig. 9",
+            what: "initial error, % of the amplitude (an input)",
+            paper: 5.7,
+            unit: "%",
+            ours: |s, m| pct(s, INITIAL, m, 0.02),
+            why: &WHY_AMPLITUDE,
+        },
+        Row {
+            figure: "Fig. 9",
+            what: "initial error: max joint-1 error / baseline's (\"almost not affected\")",
+            paper: 1.0,
+            unit: "",
+            ours: |s, m| f(s, INITIAL, m, RNN).max_abs_e1_rad / f(s, BASE, m, RNN).max_abs_e1_rad,
+            why: &WHY_INITIAL,
+        },
+        Row {
+            figure: "Fig. 9",
+            what: "initial error: max tip deflection",
+            paper: 1.5e-3,
+            unit: "m",
+            ours: |s, m| f(s, INITIAL, m, RNN).max_abs_tip_deflection_all_m,
+            why: &WHY_INITIAL,
+        },
+        Row {
+            figure: "Fig. 9",
+            what: "initial error: deflection / baseline's (\"tripled\")",
+            paper: 3.0,
+            unit: "",
+            ours: |s, m| {
+                f(s, INITIAL, m, RNN).max_abs_tip_deflection_all_m
+                    / f(s, BASE, m, RNN).max_abs_tip_deflection_all_m
+            },
+            why: &WHY_INITIAL,
+        },
+        Row {
+            figure: "Fig. 4, at rest",
+            what: "PID: joint-1 error amplitude, start-up included",
+            paper: 0.02,
+            unit: "rad",
+            ours: |s, m| whole(s, AT_REST, m, PID).max_abs_e1_rad,
+            why: &WHY_AT_REST_ERRORS,
+        },
+        Row {
+            figure: "Fig. 4, at rest",
+            what: "PID: max tip deflection",
+            paper: 1.5e-3,
+            unit: "m",
+            ours: |s, m| f(s, AT_REST, m, PID).max_abs_tip_deflection_all_m,
+            why: &WHY_AT_REST_DEFLECTION,
+        },
+        Row {
+            figure: "Fig. 5, at rest",
+            what: "RNN: joint-1 error within ±, start-up included",
+            paper: 1e-4,
+            unit: "rad",
+            ours: |s, m| whole(s, AT_REST, m, RNN).max_abs_e1_rad,
+            why: &WHY_AT_REST_ERRORS,
+        },
+        Row {
+            figure: "Fig. 5, at rest",
+            what: "RNN: joint-2 error within ±, start-up included",
+            paper: 6e-4,
+            unit: "rad",
+            ours: |s, m| whole(s, AT_REST, m, RNN).max_abs_e2_rad,
+            why: &WHY_AT_REST_ERRORS,
+        },
+        Row {
+            figure: "Fig. 5, at rest",
+            what: "RNN: force error within ±, start-up included",
+            paper: 0.2,
+            unit: "N",
+            ours: |s, m| whole(s, AT_REST, m, RNN).max_abs_force_error_n,
+            why: &WHY_AT_REST_FORCE,
+        },
+        Row {
+            figure: "Fig. 5, at rest",
+            what: "RNN: force overshoot",
+            paper: 0.4,
+            unit: "N",
+            ours: |s, m| f(s, AT_REST, m, RNN).force_overshoot_n,
+            why: &WHY_AT_REST_FORCE,
+        },
+        Row {
+            figure: "Fig. 5, at rest",
+            what: "RNN: max tip deflection",
+            paper: 5e-4,
+            unit: "m",
+            ours: |s, m| f(s, AT_REST, m, RNN).max_abs_tip_deflection_all_m,
+            why: &WHY_AT_REST_DEFLECTION,
+        },
+        Row {
+            figure: "Figs. 4, 5, at rest",
+            what: "RNN deflection / PID deflection (\"one third\")",
+            paper: 1.0 / 3.0,
+            unit: "",
+            ours: |s, m| {
+                f(s, AT_REST, m, RNN).max_abs_tip_deflection_all_m
+                    / f(s, AT_REST, m, PID).max_abs_tip_deflection_all_m
+            },
+            why: &WHY_AT_REST_DEFLECTION,
+        },
     ]
 }
 
@@ -243,34 +671,112 @@ fn num(x: f64) -> String {
     }
 }
 
-fn cell(ours: f64, paper: f64) -> (String, String, bool) {
+fn agrees(ours: f64, paper: f64) -> bool {
     let ratio = ours / paper;
-    let agrees = ratio.is_finite() && (0.5..=2.0).contains(&ratio);
-    (num(ours), num(ratio), agrees)
+    ratio.is_finite() && (0.5..=2.0).contains(&ratio)
 }
 
-/// The comparison table (Markdown), between the markers `<!-- table -->`.
-pub fn table(s: &Study) -> String {
-    let mut t = String::from("<!-- table -->\n| Fig. | the paper states | paper | ours, paper force model | ratio | ours, physical force model | ratio | where they differ (ratio outside ½–2), why |\n|---|---|---|---|---|---|---|---|\n");
+/// The reasons of the rows that differ, each once, in the order of the table, keyed A, B, …
+fn reasons(s: &Study) -> Vec<(char, &'static Reason)> {
+    let mut out: Vec<(char, &'static Reason)> = Vec::new();
     for r in rows() {
-        let (a, ra, oka) = cell((r.ours)(s, 0), r.paper);
-        let (b, rb, okb) = cell((r.ours)(s, 1), r.paper);
-        let why = if oka && okb { "agrees" } else { r.why };
+        let differs = (0..2).any(|m| !agrees((r.ours)(s, m), r.paper));
+        if differs && !out.iter().any(|(_, x)| std::ptr::eq(*x, r.why)) {
+            out.push(((b'A' + out.len() as u8) as char, r.why));
+        }
+    }
+    out
+}
+
+/// The comparison table (Markdown), between the markers `<!-- table -->`, each row's reason
+/// by its key; the reasons follow the table, each once.
+pub fn table(s: &Study) -> String {
+    let keys = reasons(s);
+    let mut t = String::from("<!-- table -->\n| Fig. | the paper states | paper | ours, paper force model | ratio | ours, physical force model | ratio | why they differ (ratio outside ½–2) |\n|---|---|---|---|---|---|---|---|\n");
+    for r in rows() {
         let unit = if r.unit.is_empty() {
             String::new()
         } else {
             format!(" {}", r.unit)
         };
+        let mut cells = Vec::new();
+        let mut ok = true;
+        for m in 0..2 {
+            let ours = (r.ours)(s, m);
+            ok &= agrees(ours, r.paper);
+            cells.push(format!("{}{unit} | {}", num(ours), num(ours / r.paper)));
+        }
+        let why = if ok {
+            "agrees".to_string()
+        } else {
+            let k = keys
+                .iter()
+                .find(|(_, x)| std::ptr::eq(*x, r.why))
+                .map(|(k, _)| *k)
+                .unwrap_or('?');
+            format!("[{k}]")
+        };
         let _ = writeln!(
             t,
-            "| {} | {} | {}{unit} | {a} | {ra} | {b} | {rb} | {why} |",
+            "| {} | {} | {}{unit} | {} | {} | {why} |",
             r.figure,
             r.what,
-            num(r.paper)
+            num(r.paper),
+            cells[0],
+            cells[1]
         );
+    }
+    t.push('\n');
+    for (k, r) in &keys {
+        let _ = writeln!(t, "- **[{k}]** {}.", (r.text)(s));
     }
     t.push_str("<!-- /table -->\n");
     t
+}
+
+/// The verdict, in a few lines: how many of the paper's figures ours reproduce, which hold and
+/// which do not, and why (each reason once, by the key of the table's list).
+pub fn verdict(s: &Study) -> String {
+    let all = rows();
+    let n = all.len();
+    let holds = |m: usize| {
+        all.iter()
+            .filter(|r| agrees((r.ours)(s, m), r.paper))
+            .count()
+    };
+    let mut v = format!(
+        "Of the {n} figures the paper states, {} agree with ours within a factor of two on the paper's force model, {} on the physical one.\n\n",
+        holds(0),
+        holds(1)
+    );
+    let held: Vec<String> = all
+        .iter()
+        .filter(|r| agrees((r.ours)(s, PAPER_MODEL), r.paper))
+        .map(|r| format!("{} {}", r.figure, r.what))
+        .collect();
+    let _ = writeln!(
+        v,
+        "- **Holds** on the paper's force model: {}.",
+        if held.is_empty() {
+            "none".to_string()
+        } else {
+            held.join("; ")
+        }
+    );
+    let _ = writeln!(v, "- **Does not hold**, and why:");
+    for (k, r) in reasons(s) {
+        let count = all
+            .iter()
+            .filter(|x| std::ptr::eq(x.why, r) && (0..2).any(|m| !agrees((x.ours)(s, m), x.paper)))
+            .count();
+        let _ = writeln!(
+            v,
+            "  - [{k}] {} ({count} figure{}).",
+            r.headline,
+            if count == 1 { "" } else { "s" }
+        );
+    }
+    v
 }
 
 /// Write `reproduction.md` and the panels of every case (PNG and SVG) into `out`.
@@ -283,9 +789,10 @@ pub fn write(s: &Study, out: &Path) -> Result<Vec<PathBuf>, ReproduceError> {
     let mut md = String::new();
     let _ = writeln!(
         md,
-        "# The paper's simulation study, reproduced\n\nGenerated by `flexhil reproduce --out docs/reproduction` (do not edit: `tests/e2e/reproduction.rs` checks that this table is what the command gives now). Every case runs {} s offline (`flexhil sim`'s lockstep at the 1 ms period) with the `pid` and the `rnn` law, on the paper's force model (the undeformed tip held, the force on the joints) and on the physical one (the deflected tip held, the force bends link 2; `docs/plant-model.md`). Errors are the ground truth's from t = 1 s (after the force ramp in the physical model); deflections over the whole run.\n",
+        "# The paper's simulation study, reproduced\n\nGenerated by `flexhil reproduce --out docs/reproduction` (do not edit: `tests/e2e/reproduction.rs` checks that this table is what the command gives now). Every case runs {} s offline (`flexhil sim`'s lockstep at the 1 ms period) with the `pid` and the `rnn` law, on the paper's force model (the undeformed tip held, the force on the joints) and on the physical one (the deflected tip held, the force bends link 2; `docs/plant-model.md`). Errors are the ground truth's from t = 1 s (from the end of the force ramp in the physical model), except in the at-rest case, whose rows say \"start-up included\"; deflections and the force overshoot are over the whole run. Each \"ours\" is in the unit of the paper's figure beside it.\n",
         s.duration_s
     );
+    let _ = writeln!(md, "## Verdict\n\n{}", verdict(s));
     let _ = writeln!(
         md,
         "## The cases\n\n| case | the paper's figures | what changes |\n|---|---|---|"
@@ -313,7 +820,7 @@ pub fn write(s: &Study, out: &Path) -> Result<Vec<PathBuf>, ReproduceError> {
             }
         }
     }
-    let _ = writeln!(md, "\n## Panels\n\nBlue: the RNN law (the paper's Fig. 5 and on); grey: the PID law (Fig. 4); black dashed: the force reference.\n");
+    let _ = writeln!(md, "\n## Panels\n\nEach case: the paper's four panels (joint errors, contact force, tip deflection), the force error scaled from t = 1 s on, and the torque each joint received. Blue: the RNN law (the paper's Fig. 5 and on); grey: the PID law (Fig. 4); black dashed: the force reference.\n");
     let mut written = vec![];
     for (c, case) in CASES.iter().enumerate() {
         for (m, model) in MODELS.iter().enumerate() {
