@@ -2,9 +2,10 @@
 """A flexhil motor driver in Python: a rigid two-link arm pressing on a compliant wall.
 
 Proof that `docs/driver-contract.md` and the C header suffice to write a driver without reading
-Rust: `flexhil run --driver "python3 drivers/python/flexhil_driver.py"` runs it in the
-emulator's place against the real controller and recorder. It needs the official iceoryx2
-binding (`pip install iceoryx2==0.10.0`, the version of the Rust crate).
+Rust: `flexhil run --driver "target/py-venv/bin/python drivers/python/flexhil_driver.py"` runs
+it in the emulator's place against the real controller and recorder. It needs the official
+iceoryx2 binding (`pip install iceoryx2==0.10.0`, the version of the Rust crate), which
+`scripts/py-venv` installs into target/py-venv.
 
 What it implements of the contract: the services and QoS, one sensor sample per cycle with
 `seq` +1, the doorbell, the lifecycle (inactive with the arm held until `activation_ticks`
@@ -31,7 +32,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import flexhil_wire as w  # noqa: E402
-import iceoryx2 as iox2  # noqa: E402
+
+try:
+    import iceoryx2 as iox2  # noqa: E402
+except ModuleNotFoundError:
+    sys.exit(
+        f"error: {sys.executable} has no iceoryx2 Python binding: run scripts/py-venv (it makes "
+        "target/py-venv with iceoryx2==0.10.0) and start the driver with target/py-venv/bin/python"
+    )
 
 C = w.CONST
 

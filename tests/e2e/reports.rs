@@ -77,7 +77,7 @@ fn an_offline_run_folder_is_reported_exported_and_replayed() {
     let md = std::fs::read_to_string(run.join("report.md")).unwrap();
     assert!(
         md.contains("offline (`flexhil sim --out`)")
-            && md.contains("![the paper's four panels](panels.png)"),
+            && md.contains("![the control panels](panels.png)"),
         "{md}"
     );
     let csv = dir.path().join("csv");
@@ -239,4 +239,384 @@ fn a_hil_run_is_reported_checked_by_python_and_replayed_bit_for_bit_and_a_tamper
     );
     assert!(text.contains(&format!("replayed {was:e}")), "{text}");
     assert!(text.contains("700 commands before it matched"), "{text}");
+}
+
+/// The words of a Rust `Debug` print, an issue number or a negative zero: never in what a user
+/// reads.
+fn plain_words(what: &str, text: &str) {
+    for bad in [
+        "Rnn",
+        "Pid ",
+        "Rigid",
+        "Paper force",
+        "RtOptions",
+        "Some(",
+        "None",
+        "-0 ",
+        "(-0",
+        "issue",
+    ] {
+        assert!(!text.contains(bad), "{what} says {bad:?}:\n{text}");
+    }
+}
+
+/// The series a layout file names: Foxglove's `topic.field[i]`, PlotJuggler's `topic/field[i]`.
+fn layout_paths() -> Vec<(String, String)> {
+    let fox: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("docs/layouts/flexhil.foxglove.json")).unwrap(),
+    )
+    .unwrap();
+    let mut out = Vec::new();
+    for (_, panel) in fox["configById"].as_object().unwrap() {
+        for p in panel["paths"].as_array().into_iter().flatten() {
+            let v = p["value"].as_str().unwrap();
+            let (topic, field) = v.split_once('.').unwrap();
+            out.push((topic.to_string(), field.to_string()));
+        }
+        if let Some(t) = panel["topicPath"].as_str() {
+            out.push((t.to_string(), String::new()));
+        }
+    }
+    let pj = std::fs::read_to_string(root().join("docs/layouts/flexhil.plotjuggler.xml")).unwrap();
+    for part in pj.split("<curve name=\"").skip(1) {
+        let name = &part[..part.find('"').unwrap()];
+        let (topic, field) = name.rsplit_once('/').unwrap();
+        out.push((topic.to_string(), field.to_string()));
+    }
+    out
+}
+
+/// `field` or `field[i]` of a recorded message is a number.
+fn has_number(msg: &serde_json::Value, field: &str) -> bool {
+    let (name, index) = match field.split_once('[') {
+        Some((n, i)) => (n, Some(i.trim_end_matches(']').parse::<usize>().unwrap())),
+        None => (field, None),
+    };
+    let v = &msg[name];
+    let v = match index {
+        Some(i) => &v[i],
+        None => v,
+    };
+    v.is_number()
+}
+
+#[test]
+fn an_emulated_run_reads_right_its_layouts_resolve_and_a_cut_recording_is_recovered_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("hil");
+    let d = domain("plain");
+    let o = flexhil_run(&[
+        "--duration",
+        "2",
+        "--domain",
+        &d,
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert_completed(&o);
+    let summary = String::from_utf8_lossy(&o.stdout).to_string();
+    plain_words("the summary", &summary);
+    // each real-time setting granted or refused, in words, in the summary and realtime.json
+    for p in ["driver", "controller", "recorder"] {
+        assert!(summary.contains(&format!("real time, {p}: ")), "{summary}");
+    }
+    assert!(summary.contains("SCHED_FIFO priority 80 "), "{summary}");
+    let rt = report(&run, "realtime.json");
+    assert_eq!(rt[0]["process"], "driver");
+    assert!(rt[0]["settings"][0]["granted"].is_boolean(), "{rt}");
+    let o = flexhil(&["report", run.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(run.join("report.md")).unwrap();
+    plain_words("report.md", &md);
+    assert!(
+        md.contains("the RNN law (the paper's), rigid contact, the paper's force model"),
+        "{md}"
+    );
+    assert!(
+        md.contains("| ground truth | measured | offline simulator |"),
+        "{md}"
+    );
+    assert!(
+        md.contains("| force overshoot max(f_n − f_d) (N) | whole run |"),
+        "{md}"
+    );
+    // the offline twin starts as the HIL run does: their overshoots compare (not 0.00)
+    let overshoot = md
+        .lines()
+        .find(|l| l.starts_with("| force overshoot"))
+        .unwrap();
+    let ratio: f64 = overshoot
+        .trim_end_matches(" |")
+        .rsplit("| ")
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap_or_else(|_| panic!("{overshoot}"));
+    assert!(
+        (0.2..5.0).contains(&ratio),
+        "HIL/offline overshoot {ratio}: {overshoot}"
+    );
+    // the summary's skipped ticks are the report's
+    let skipped = |text: &str, before: &str| -> u64 {
+        let at = text
+            .find(before)
+            .unwrap_or_else(|| panic!("no {before:?} in {text}"));
+        let t = text[..at].trim_end();
+        t[t.rfind(' ').map_or(0, |i| i + 1)..].parse().unwrap()
+    };
+    let counts = md.lines().find(|l| l.contains("skipped ticks, ")).unwrap();
+    let in_summary: u64 = summary
+        .lines()
+        .find(|l| l.starts_with("deadline misses"))
+        .and_then(|l| l.split_whitespace().next_back())
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert_eq!(
+        skipped(counts, " skipped ticks"),
+        in_summary,
+        "{counts}\n{summary}"
+    );
+
+    // the recording explains itself: names inside the events, each command's latency
+    let mcap = run.join("run.mcap");
+    let events = flexhil_recording::messages(&mcap, "flexhil/events").unwrap();
+    assert!(
+        events.iter().any(|e| e["kind_name"] == "Activated"),
+        "{events:?}"
+    );
+    assert!(events.iter().all(|e| e["source_name"].is_string()));
+    let meta = flexhil_recording::metadata(&mcap).unwrap();
+    plain_words("the metadata", &format!("{meta:?}"));
+    assert_eq!(meta["scenario"]["controller"], "rnn");
+    // every series of both layouts is in this recording
+    let mut by_topic = std::collections::BTreeMap::new();
+    for (topic, field) in layout_paths() {
+        let msgs = by_topic
+            .entry(topic.clone())
+            .or_insert_with(|| flexhil_recording::messages(&mcap, &topic).unwrap_or_default());
+        assert!(!msgs.is_empty(), "layout topic {topic} is not recorded");
+        if !field.is_empty() {
+            assert!(
+                msgs.iter().take(200).any(|m| has_number(m, &field)),
+                "layout series {topic} {field} is not in the recording: {:?}",
+                msgs.first()
+            );
+        }
+    }
+    assert!(by_topic.contains_key("flexhil/command") && by_topic.contains_key("flexhil/truth"));
+
+    // cut the recording as a killed recorder leaves it: report and replay point at recover
+    let cut = dir.path().join("cut");
+    std::fs::create_dir(&cut).unwrap();
+    std::fs::copy(run.join("config.toml"), cut.join("config.toml")).unwrap();
+    let bytes = std::fs::read(&mcap).unwrap();
+    std::fs::write(cut.join("run.mcap"), &bytes[..bytes.len() * 2 / 3]).unwrap();
+    for cmd in ["report", "replay"] {
+        let o = flexhil(&[cmd, cut.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{cmd}: {err}");
+        assert!(
+            err.contains("flexhil recover") && !err.contains("magic"),
+            "{cmd}: {err}"
+        );
+    }
+    let o = flexhil(&["recover", cut.join("run.mcap").to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(!text.contains("CLOCK_MONOTONIC"), "{text}");
+    assert!(
+        text.contains(" UTC") && text.contains("attachments config.toml"),
+        "{text}"
+    );
+    // the metadata and the scenario attached survive
+    let fixed = cut.join("run.recovered.mcap");
+    assert_eq!(flexhil_recording::metadata(&fixed).unwrap(), meta);
+    let att = flexhil_recording::attachments(&fixed).unwrap();
+    assert_eq!(att, flexhil_recording::attachments(&mcap).unwrap());
+    // and the folder reports, as HIL
+    let o = flexhil(&["report", cut.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(std::fs::read_to_string(cut.join("report.md"))
+        .unwrap()
+        .contains("HIL (`flexhil run`)"));
+    // a file that is no recording: refused, named
+    let junk = dir.path().join("junk.mcap");
+    std::fs::write(&junk, "not a recording").unwrap();
+    let o = flexhil(&["recover", junk.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not an MCAP recording"));
+}
+
+#[test]
+fn a_python_driver_run_gets_its_control_report_from_the_sensors_and_counts_that_agree() {
+    let Some(py) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("py");
+    let d = domain("pyrep");
+    let cmd = format!("{py} {}", python_driver().display());
+    let o = flexhil_run(&[
+        "--duration",
+        "3",
+        "--domain",
+        &d,
+        "--out",
+        run.to_str().unwrap(),
+        "--driver",
+        &cmd,
+    ]);
+    assert_completed(&o);
+    let summary = String::from_utf8_lossy(&o.stdout).to_string();
+    plain_words("the summary", &summary);
+    assert!(
+        summary.contains("real time, driver: not known"),
+        "{summary}"
+    );
+    // no ground truth: no figures of merit made of zeros
+    assert!(
+        !run.join("figures.json").exists(),
+        "figures.json without ground truth"
+    );
+    let o = flexhil(&["report", run.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    figures_ok(
+        &run,
+        &[
+            ("panels", flexhil_report::size::PANELS),
+            ("timing-along-run", flexhil_report::size::ALONG),
+        ],
+    );
+    let md = std::fs::read_to_string(run.join("report.md")).unwrap();
+    plain_words("report.md", &md);
+    assert!(md.contains("a driver without ground truth"), "{md}");
+    assert!(md.contains("| figure | over | measured |"), "{md}");
+    // the measured figures are the controller's: a tracked reference, a held contact
+    let row = |name: &str| -> f64 {
+        let l = md.lines().find(|l| l.starts_with(name)).unwrap();
+        l.trim_end_matches(" |")
+            .rsplit("| ")
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    assert!(row("| max abs e1 (rad)") < 1e-2, "{md}");
+    assert!(row("| min f_n (N)") > 1.0, "{md}");
+    // the torque panels: the SVG names commanded and applied
+    let svg = std::fs::read_to_string(run.join("panels.svg")).unwrap();
+    assert!(svg.contains("torque applied (from the drive") && svg.contains("commanded"));
+    assert!(svg.contains("Joint 1 torque") && svg.contains("Joint 2 torque"));
+    // counts agree: the summary's skipped ticks and misses are the report's
+    let last_number = |l: &str, after: &str| -> u64 {
+        let at = l.find(after).unwrap();
+        l[at + after.len()..]
+            .split(|c: char| !c.is_ascii_digit())
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let s = summary
+        .lines()
+        .find(|l| l.starts_with("deadline misses "))
+        .unwrap();
+    let r = md.lines().find(|l| l.contains(" skipped ticks, ")).unwrap();
+    let first = |l: &str| -> u64 { l.split_whitespace().next().unwrap().parse().unwrap() };
+    assert_eq!(last_number(s, "deadline misses "), first(r), "{s}\n{r}");
+    assert_eq!(
+        last_number(s, "skipped ticks "),
+        last_number(r, "deadline misses, "),
+        "{s}\n{r}"
+    );
+}
+
+#[test]
+fn run_folders_are_named_by_date_a_failed_start_leaves_the_folder_reusable_and_a_missing_driver_is_named(
+) {
+    let dir = tempfile::tempdir().unwrap();
+    // a missing driver program: named, nothing started, exit 2
+    let o = flexhil(&[
+        "run",
+        "--duration",
+        "1",
+        "--driver",
+        "no-such-driver-xyz --x",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("`no-such-driver-xyz`") && err.contains("PATH"),
+        "{err}"
+    );
+    // a driver that dies at once: the run fails, the folder can be used again
+    let out = dir.path().join("again");
+    let d = domain("failed");
+    let o = flexhil_run(&[
+        "--duration",
+        "1",
+        "--domain",
+        &d,
+        "--out",
+        out.to_str().unwrap(),
+        "--driver",
+        "false",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(!out.join("config.toml").exists() && !out.join("figures.json").exists());
+    let o = flexhil_run(&[
+        "--duration",
+        "1",
+        "--domain",
+        &d,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_completed(&o);
+    // by default: runs/<date and time>, under the working folder
+    let o = std::process::Command::new(bin("flexhil"))
+        .args(["run", "--duration", "1", "--domain", &domain("dated")])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert_completed(&o);
+    let made: Vec<String> = std::fs::read_dir(dir.path().join("runs"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .collect();
+    assert_eq!(made.len(), 1, "{made:?}");
+    let name = &made[0];
+    assert!(
+        name.len() == 19 && name.as_bytes()[10] == b'_' && name.starts_with("20"),
+        "{name}"
+    );
+    assert!(String::from_utf8_lossy(&o.stdout).contains(&format!("runs/{name}")));
+}
+
+#[test]
+fn compare_and_bench_print_small_figures_legibly_and_speak_to_their_user() {
+    let o = flexhil(&["compare", "config/default.toml", "--duration", "2"]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{text}");
+    assert!(
+        !text.contains("[-0.000") && !text.contains("+0.000]"),
+        "{text}"
+    );
+    assert!(
+        text.contains("| default / rnn |") && text.contains("e-5, +"),
+        "{text}"
+    );
+    let o = flexhil(&["bench", "--duration", "0.2", "--repeat", "1"]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{text}");
+    plain_words("bench", &text);
+    assert!(text.contains("scenario (rnn)"), "{text}");
 }

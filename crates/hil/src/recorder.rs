@@ -97,17 +97,79 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
         rec: &mut Recording,
         wall_offset_ns: u64,
         key: impl Fn(&T) -> (u64, u64),
+        also: impl FnMut(&T),
+    ) -> Result<(), HilError> {
+        self.drain_as(rec, wall_offset_ns, key, also, |s| *s)
+    }
+
+    /// [`Stream::drain`], each sample written as `wrap` makes it.
+    fn drain_as<R: Serialize>(
+        &mut self,
+        rec: &mut Recording,
+        wall_offset_ns: u64,
+        key: impl Fn(&T) -> (u64, u64),
         mut also: impl FnMut(&T),
+        mut wrap: impl FnMut(&T) -> R,
     ) -> Result<(), HilError> {
         while let Ok(Some(s)) = self.sub.receive() {
             let (seq, t_ns) = key(&s);
             self.count
                 .see(s.header().publisher_id(), seq, &mut self.per);
-            rec.write(self.ch, t_ns.saturating_add(wall_offset_ns), &*s)?;
+            rec.write(self.ch, t_ns.saturating_add(wall_offset_ns), &wrap(&s))?;
             also(&s);
         }
         Ok(())
     }
+}
+
+/// A command as the recording holds it: the sample, and how long after its sensor sample it
+/// was sent (a viewer cannot subtract one message's stamp from another's).
+#[derive(Serialize, schemars::JsonSchema)]
+pub struct RecordedCommand {
+    /// The sample.
+    #[serde(flatten)]
+    pub command: TorqueCommandSample,
+    /// `t_send_ns` − the answered sensor sample's `t_mono_ns`, ns (absent: that sample was
+    /// not seen).
+    pub sensor_to_command_ns: Option<u64>,
+}
+
+/// The stamps of the last sensor samples by `seq`, to time the commands that answer them.
+pub struct SampleStamps(Vec<(u64, u64)>);
+
+impl Default for SampleStamps {
+    fn default() -> Self {
+        SampleStamps(vec![(u64::MAX, 0); 4096])
+    }
+}
+
+impl SampleStamps {
+    /// Note a sensor sample.
+    pub fn see(&mut self, s: &SensorSample) {
+        let n = self.0.len();
+        self.0[(s.seq % n as u64) as usize] = (s.seq, s.t_mono_ns);
+    }
+
+    /// The command with its latency.
+    pub fn command(&self, c: &TorqueCommandSample) -> RecordedCommand {
+        let n = self.0.len();
+        let (seq, t) = self.0[(c.answers_seq % n as u64) as usize];
+        RecordedCommand {
+            command: *c,
+            sensor_to_command_ns: (seq == c.answers_seq).then(|| c.t_send_ns.saturating_sub(t)),
+        }
+    }
+}
+
+/// A channel of `T` recorded as `R` (`T` with more fields), its schema annotated with what
+/// the codes and bits of `T` mean.
+pub fn channel_recorded_as<T: ZeroCopySend, R: flexhil_recording::JsonSchema>(
+    rec: &mut Recording,
+    topic: &str,
+) -> Result<Channel, HilError> {
+    // SAFETY: `type_name` returns the literal of the sample's `type_name` attribute.
+    let schema = unsafe { <T as ZeroCopySend>::type_name() };
+    Ok(rec.channel_with_notes::<R>(topic, schema, &flexhil_wire::meaning::field_notes(schema))?)
 }
 
 /// A channel of `T` on `topic`, its schema annotated with what its codes and bits mean.
@@ -310,7 +372,12 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     let mut rec = Recording::create(&path)?;
     let node = ports::node(&args.domain, "recorder")?;
     let mut sensor = stream::<SensorSample>(&node, &mut rec, service::SENSOR)?;
-    let mut command = stream::<TorqueCommandSample>(&node, &mut rec, service::COMMAND)?;
+    let mut command = stream_recorded_as::<TorqueCommandSample, RecordedCommand>(
+        &node,
+        &mut rec,
+        service::COMMAND,
+    )?;
+    let mut stamps = SampleStamps::default();
     let mut telemetry = stream::<TelemetrySample>(&node, &mut rec, service::TELEMETRY)?;
     let mut truth_s = stream::<GroundTruthSample>(&node, &mut rec, service::TRUTH)?;
     let mut event_s =
@@ -338,8 +405,19 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
     loop {
         let stopping =
             args.stop.load(Ordering::Relaxed) || t_end.is_some_and(|e| Instant::now() >= e);
-        sensor.drain(&mut rec, wall_offset, |s| (s.seq, s.t_mono_ns), |_| {})?;
-        command.drain(&mut rec, wall_offset, |s| (s.seq, s.t_send_ns), |_| {})?;
+        sensor.drain(
+            &mut rec,
+            wall_offset,
+            |s| (s.seq, s.t_mono_ns),
+            |s| stamps.see(s),
+        )?;
+        command.drain_as(
+            &mut rec,
+            wall_offset,
+            |s| (s.seq, s.t_send_ns),
+            |_| {},
+            |c| stamps.command(c),
+        )?;
         telemetry.drain(&mut rec, wall_offset, |s| (s.seq, s.t_mono_ns), |_| {})?;
         truth_s.drain(
             &mut rec,

@@ -94,9 +94,11 @@ pub fn write_offline(
         .map_err(hil_err)?;
     let ch_sensor = flexhil_hil::recorder::channel::<SensorSample>(&mut rec, service::SENSOR)
         .map_err(hil_err)?;
-    let ch_command =
-        flexhil_hil::recorder::channel::<TorqueCommandSample>(&mut rec, service::COMMAND)
-            .map_err(hil_err)?;
+    let ch_command = flexhil_hil::recorder::channel_recorded_as::<
+        TorqueCommandSample,
+        flexhil_hil::recorder::RecordedCommand,
+    >(&mut rec, service::COMMAND)
+    .map_err(hil_err)?;
     let ch_tel = flexhil_hil::recorder::channel::<TelemetrySample>(&mut rec, service::TELEMETRY)
         .map_err(hil_err)?;
     let ch_truth = flexhil_hil::recorder::channel::<GroundTruthSample>(&mut rec, service::TRUTH)
@@ -114,7 +116,13 @@ pub fn write_offline(
         if failed.is_none() {
             failed = rec
                 .write(ch_sensor, log, &a)
-                .and_then(|_| rec.write(ch_command, log, &b))
+                .and_then(|_| {
+                    let c = flexhil_hil::recorder::RecordedCommand {
+                        command: b,
+                        sensor_to_command_ns: Some(0),
+                    };
+                    rec.write(ch_command, log, &c)
+                })
                 .and_then(|_| rec.write(ch_tel, log, &c))
                 .and_then(|_| rec.write(ch_truth, log, &d))
                 .err();
