@@ -347,9 +347,9 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
         written.extend([out.join("panels.png"), out.join("panels.svg")]);
         let mut legend = Vec::new();
         if has_truth {
-            legend.push("blue: the emulated arm's ground truth (torque: what it received)");
+            legend.push("Blue: the emulated arm's ground truth (torque: what it received)");
         } else {
-            legend.push("blue: the torque the drive applied, rebuilt from the outcome code of each sensor sample");
+            legend.push("Blue: the torque the drive applied, rebuilt from the outcome code of each sensor sample");
         }
         legend.push("purple: what the sensors reported as the controller saw it (its errors, its force estimate; torque: what it commanded)");
         if offline.is_some() {
@@ -358,7 +358,7 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
         legend.push("black dashed: the force reference; red dashed: the torque limit; shaded: commands held (orange) and the safe action (red)");
         let _ = writeln!(
             md,
-            "\n![the control panels](panels.png)\n\n[SVG](panels.svg). {}. The force error is scaled to its values from t = {} s on.",
+            "\n![the control panels](panels.png)\n\n[SVG](panels.svg). {}. The force error is scaled to its values from t = {} s on, outside the episodes.",
             legend.join("; "),
             secs(from_s)
         );

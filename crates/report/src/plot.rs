@@ -291,7 +291,8 @@ pub fn scaled(unit: Unit, max_abs: f64) -> (f64, String) {
 /// a plain `0` at zero (never `-0` or `-6.62e-24`).
 pub fn tick_label(v: f64, span: f64) -> String {
     let step = (span / 10.0).abs().max(f64::MIN_POSITIVE);
-    let decimals = (-step.log10().floor()).clamp(0.0, 6.0) as usize;
+    // a span a hair short of a decade (9.98 s) ticks like the decade
+    let decimals = (-(step * 1.05).log10().floor()).clamp(0.0, 6.0) as usize;
     let v = if v.abs() < step * 1e-3 { 0.0 } else { v };
     let s = format!("{v:.decimals$}");
     if s.trim_start_matches('-')
@@ -357,14 +358,20 @@ pub struct Panel {
     /// Scale the y axis to the values from this time on (what came before is clipped at the
     /// panel's edge: a start-up step that would flatten the rest).
     pub focus_from_s: Option<f64>,
+    /// With `focus_from_s`: intervals whose values do not set the scale either (held commands
+    /// and the safe action, shaded, and their aftermath), s.
+    pub exclude_s: Vec<(f64, f64)>,
 }
 
 fn y_range(p: &Panel) -> (f64, f64) {
     let from = p.focus_from_s.unwrap_or(f64::NEG_INFINITY);
+    let excluded = |t: f64| {
+        p.focus_from_s.is_some() && p.exclude_s.iter().any(|&(a, b)| (a..=b).contains(&t))
+    };
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for l in &p.lines {
         for &(t, v) in &l.points {
-            if t >= from && v.is_finite() {
+            if t >= from && v.is_finite() && !excluded(t) {
                 lo = lo.min(v);
                 hi = hi.max(v);
             }
@@ -401,9 +408,14 @@ pub fn panel<DB: DrawingBackend>(
     let caption = match (p.focus_from_s, clipped) {
         _ if all_zero => format!("{}: 0 throughout", p.title),
         (Some(from), true) => format!(
-            "{} (scaled from t = {} s; before it: off the scale)",
+            "{} (scaled from t = {} s{}; the rest off the scale)",
             p.title,
-            crate::secs(from)
+            crate::secs(from),
+            if p.exclude_s.is_empty() {
+                ""
+            } else {
+                ", outside the shaded episodes"
+            }
         ),
         _ => p.title.clone(),
     };
@@ -571,7 +583,7 @@ pub const APPLIED: &str = "the arm: torque applied (from the drive's outcome cod
 /// The control panels of a run: the paper's four (joint errors, contact force with its
 /// reference, tip deflection), the force error scaled after the start, and the torque of
 /// each joint (commanded, applied, the limit).
-pub fn control_rows(c: &Control) -> Vec<Vec<Panel>> {
+pub fn control_rows(c: &Control, episodes: &[Episode]) -> Vec<Vec<Panel>> {
     type Pick = fn(&Trace) -> Vec<f64>;
     type PickM = fn(&Measured) -> (&[f64], Vec<f64>);
     let lines = |pick: Pick, pick_m: Option<PickM>| {
@@ -620,6 +632,7 @@ pub fn control_rows(c: &Control) -> Vec<Vec<Panel>> {
         unit: Unit::Rad,
         lines: lines(|t| t.e1_rad.clone(), Some(|m| (&m.t_s, m.e1_rad.clone()))),
         focus_from_s: None,
+        exclude_s: Vec::new(),
     };
     let e2 = Panel {
         title: "Joint 2 error  e2 = Ψ(ν1d) − θ2".into(),
@@ -627,6 +640,7 @@ pub fn control_rows(c: &Control) -> Vec<Vec<Panel>> {
         unit: Unit::Rad,
         lines: lines(|t| t.e2_rad.clone(), Some(|m| (&m.t_s, m.e2_rad.clone()))),
         focus_from_s: None,
+        exclude_s: Vec::new(),
     };
     let mut force = lines(|t| t.f_n.clone(), Some(|m| (&m.t_s, m.f_n.clone())));
     let f_d = c
@@ -649,6 +663,7 @@ pub fn control_rows(c: &Control) -> Vec<Vec<Panel>> {
         unit: Unit::Newton,
         lines: force,
         focus_from_s: None,
+        exclude_s: Vec::new(),
     };
     let f_err = Panel {
         title: "Force error  f_d − f_n".into(),
@@ -656,6 +671,8 @@ pub fn control_rows(c: &Control) -> Vec<Vec<Panel>> {
         unit: Unit::Newton,
         lines: lines(|t| t.force_error_n(), Some(|m| (&m.t_s, m.force_error_n()))),
         focus_from_s: Some(c.from_s),
+        // an episode and the 50 ms after it: the loop not closed, then settling
+        exclude_s: episodes.iter().map(|e| (e.from_s, e.to_s + 0.05)).collect(),
     };
     let w = Panel {
         title: "Tip deflection  w_E".into(),
@@ -663,6 +680,7 @@ pub fn control_rows(c: &Control) -> Vec<Vec<Panel>> {
         unit: Unit::Metre,
         lines: lines(|t| t.w_e_m.clone(), Some(|m| (&m.w_t_s, m.w_e_m.clone()))),
         focus_from_s: None,
+        exclude_s: Vec::new(),
     };
     let torque = |j: usize| {
         let mut v = Vec::new();
@@ -735,6 +753,7 @@ pub fn control_rows(c: &Control) -> Vec<Vec<Panel>> {
             unit: Unit::NewtonMetre,
             lines: v,
             focus_from_s: None,
+            exclude_s: Vec::new(),
         }
     };
     vec![
@@ -752,7 +771,7 @@ pub fn control<DB: DrawingBackend>(
     c: &Control,
     episodes: &[Episode],
 ) -> Result<(), String> {
-    figure(root, title, &control_rows(c), episodes)
+    figure(root, title, &control_rows(c, episodes), episodes)
 }
 
 /// The paper's panels of `run` (blue, labelled) beside `other` (grey: a HIL run's offline

@@ -37,6 +37,7 @@ fn a_dense_line_stays_inside_its_panel() {
         unit: Unit::Newton,
         lines: vec![spiky()],
         focus_from_s: Some(1.0),
+        exclude_s: Vec::new(),
     };
     let empty = Panel {
         lines: vec![Line::constant(
@@ -155,7 +156,7 @@ fn every_series_has_one_colour_in_every_panel() {
             torque_limit_n_m: [1.5; 2],
         },
     ] {
-        let rows = plot::control_rows(&c);
+        let rows = plot::control_rows(&c, &[]);
         let panels: Vec<&Panel> = rows.iter().flatten().collect();
         assert_eq!(
             panels.len(),
