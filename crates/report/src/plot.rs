@@ -365,9 +365,8 @@ pub struct Panel {
 
 fn y_range(p: &Panel) -> (f64, f64) {
     let from = p.focus_from_s.unwrap_or(f64::NEG_INFINITY);
-    let excluded = |t: f64| {
-        p.focus_from_s.is_some() && p.exclude_s.iter().any(|&(a, b)| (a..=b).contains(&t))
-    };
+    let excluded =
+        |t: f64| p.focus_from_s.is_some() && p.exclude_s.iter().any(|&(a, b)| (a..=b).contains(&t));
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for l in &p.lines {
         for &(t, v) in &l.points {

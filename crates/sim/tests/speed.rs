@@ -18,7 +18,9 @@ fn the_scenario_is_measured_beside_the_same_with_pd_hold() {
     assert!(r.scenario.worst() <= r.scenario.median() && r.scenario.median() <= r.scenario.best());
     let text = r.to_string();
     assert!(
-        text.contains("same with pd-hold") && text.contains("target ≥ 0.85"),
+        text.contains("same with pd-hold")
+            && text.contains("the aim: ≥ 0.85")
+            && !text.contains("issue"),
         "{text}"
     );
 }
