@@ -3,8 +3,10 @@
 //! iceoryx2 domain and cleans its shared memory, so they run in parallel.
 
 mod bench_jitter;
+mod c_drivers;
 mod cli;
 mod common;
+mod drive_faults;
 mod driver_contract;
 mod faults;
 mod hil_lifecycle;
