@@ -340,22 +340,22 @@ fn an_emulated_run_reads_right_its_layouts_resolve_and_a_cut_recording_is_recove
         md.contains("| force overshoot max(f_n − f_d) (N) | whole run |"),
         "{md}"
     );
-    // the offline twin starts as the HIL run does: their overshoots compare (not 0.00)
+    // the offline twin starts as the HIL run does: its overshoot is not the 0.26 N of a start
+    // the HIL run never had, and the ratio is no 0.00 (a loaded machine's stalls may raise the
+    // HIL run's own overshoot, never lower it below the undisturbed twin's by much)
     let overshoot = md
         .lines()
         .find(|l| l.starts_with("| force overshoot"))
         .unwrap();
-    let ratio: f64 = overshoot
+    let cells: Vec<f64> = overshoot
         .trim_end_matches(" |")
         .rsplit("| ")
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap_or_else(|_| panic!("{overshoot}"));
-    assert!(
-        (0.2..5.0).contains(&ratio),
-        "HIL/offline overshoot {ratio}: {overshoot}"
-    );
+        .take(2)
+        .map(|c| c.trim().parse().unwrap_or_else(|_| panic!("{overshoot}")))
+        .collect();
+    let (ratio, offline) = (cells[0], cells[1]);
+    assert!(offline < 0.01, "the offline twin's start: {overshoot}");
+    assert!(ratio > 0.2, "HIL/offline overshoot {ratio}: {overshoot}");
     // the summary's skipped ticks are the report's
     let skipped = |text: &str, before: &str| -> u64 {
         let at = text
