@@ -494,18 +494,39 @@ fn a_python_driver_run_gets_its_control_report_from_the_sensors_and_counts_that_
     plain_words("report.md", &md);
     assert!(md.contains("a driver without ground truth"), "{md}");
     assert!(md.contains("| figure | over | measured |"), "{md}");
-    // the measured figures are the controller's: a tracked reference, a held contact
+    // the measured figures are the controller's own, from the recording: its largest |e1|
+    // from t = 1 s, its smallest force estimate after the first command
     let row = |name: &str| -> f64 {
         let l = md.lines().find(|l| l.starts_with(name)).unwrap();
         l.trim_end_matches(" |")
             .rsplit("| ")
             .next()
             .unwrap()
+            .trim()
             .parse()
             .unwrap()
     };
-    assert!(row("| max abs e1 (rad)") < 1e-2, "{md}");
-    assert!(row("| min f_n (N)") > 1.0, "{md}");
+    let mcap = run.join("run.mcap");
+    let sensor = flexhil_recording::messages(&mcap, "flexhil/sensor").unwrap();
+    let t_of: std::collections::HashMap<u64, f64> = sensor
+        .iter()
+        .map(|s| (s["seq"].as_u64().unwrap(), s["t_s"].as_f64().unwrap()))
+        .collect();
+    let (mut e1, mut f_min) = (0.0f64, f64::INFINITY);
+    for t in flexhil_recording::messages(&mcap, "flexhil/telemetry").unwrap() {
+        let Some(&ts) = t_of.get(&t["answers_seq"].as_u64().unwrap()) else {
+            continue;
+        };
+        if ts >= 1.0 {
+            e1 = e1.max(t["e_rad"][0].as_f64().unwrap().abs());
+        }
+        if ts > 0.0 {
+            f_min = f_min.min(t["force_estimate_n"].as_f64().unwrap());
+        }
+    }
+    let close = |a: f64, b: f64| (a - b).abs() <= 0.006 * b.abs().max(1e-12);
+    assert!(close(row("| max abs e1 (rad)"), e1), "{e1}: {md}");
+    assert!(close(row("| min f_n (N)"), f_min), "{f_min}: {md}");
     // the torque panels: the SVG names commanded and applied
     let svg = std::fs::read_to_string(run.join("panels.svg")).unwrap();
     assert!(svg.contains("torque applied (from the drive") && svg.contains("commanded"));

@@ -245,8 +245,6 @@ pub struct EventCounts {
     pub version_mismatches: u64,
     /// `DeadlineMiss` events.
     pub deadline_misses: u64,
-    /// Ticks skipped, from the driver's `TicksSkipped` events (their values summed).
-    pub skipped_ticks: u64,
     /// `Deactivated` events into the fault state (the drive's own fault, e.g. a numerical
     /// fault of the emulator).
     pub drive_faults: u64,
@@ -291,9 +289,6 @@ impl EventCounts {
             Some(EventKind::CommandRefused) => self.commands_refused += 1,
             Some(EventKind::VersionMismatch) => self.version_mismatches += 1,
             Some(EventKind::DeadlineMiss) => self.deadline_misses += 1,
-            Some(EventKind::TicksSkipped) if e.value.is_finite() && e.value >= 0.0 => {
-                self.skipped_ticks += e.value.round() as u64
-            }
             Some(EventKind::Deactivated) if e.code == flexhil_wire::DriveState::Fault as u32 => {
                 self.drive_faults += 1
             }
@@ -440,12 +435,10 @@ impl RunOutcome {
                 .map(|r| r.deadline_misses)
                 .unwrap_or(0)
                 .max(self.events.deadline_misses),
-            // a driver's own count, or what its events and its samples' ticks say (a driver
-            // that writes no timing report)
+            // a driver's own count, or what its samples' ticks say (a driver that reports none)
             skipped_ticks: t("driver")
                 .map(|r| r.skipped_ticks)
                 .unwrap_or(0)
-                .max(self.events.skipped_ticks)
                 .max(self.events.skipped_from_ticks),
             drive_faults: self.events.drive_faults,
             controller_restarts: self.restarts.len() as u64,
@@ -976,6 +969,15 @@ fn supervise(
             recording = Some(i);
             recovered = Some(fixed);
         }
+    }
+    // the recording holds every sample: its ticks say what the launcher's own look missed
+    // (`flexhil report` counts from the same samples)
+    let readable = recovered.clone().unwrap_or(mcap);
+    if let Ok(Some((a, b))) =
+        flexhil_recording::first_and_last::<SensorSample>(&readable, service::SENSOR)
+    {
+        let gaps = (b.tick.saturating_sub(a.tick)).saturating_sub(b.seq.saturating_sub(a.seq));
+        counts.skipped_from_ticks = counts.skipped_from_ticks.max(gaps);
     }
     let timing = ["driver", "controller"]
         .iter()

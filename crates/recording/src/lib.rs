@@ -259,6 +259,33 @@ pub fn read<T: serde::de::DeserializeOwned>(
     Ok(out)
 }
 
+/// The first and the last message of `topic` decoded into its sample type (`None`: no such
+/// message); only those two are decoded, whatever the length of the recording.
+pub fn first_and_last<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    topic: &str,
+) -> Result<Option<(T, T)>, RecordingError> {
+    let bytes = std::fs::read(path)?;
+    let (mut first, mut last): (Option<Vec<u8>>, Option<Vec<u8>>) = (None, None);
+    for m in mcap::MessageStream::new(&bytes)? {
+        let m = m?;
+        if m.channel.topic == topic {
+            if first.is_none() {
+                first = Some(m.data.to_vec());
+            }
+            last = Some(m.data.into_owned());
+        }
+    }
+    let parse = |b: &[u8]| -> Result<T, RecordingError> {
+        let v: serde_json::Value = serde_json::from_slice(b)?;
+        Ok(decode(&v)?)
+    };
+    match (first, last) {
+        (Some(a), Some(b)) => Ok(Some((parse(&a)?, parse(&b)?))),
+        _ => Ok(None),
+    }
+}
+
 /// The schemas of a complete recording by topic: `(schema name, JSON Schema)`.
 pub fn schemas(
     path: &Path,

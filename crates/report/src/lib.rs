@@ -449,8 +449,9 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
         ]);
         let _ = writeln!(
             md,
-            "\n![timing along the run](timing-along-run.png)\n\n[SVG](timing-along-run.svg). Deadline misses (×): {}; skipped ticks (▲): {}; samples no command answered (purple ticks at the foot): {}.",
+            "\n![timing along the run](timing-along-run.png)\n\n[SVG](timing-along-run.svg). Deadline misses (×): {}; skips (▲, the driver's events): {} of {} ticks; samples no command answered (purple ticks at the foot): {}.",
             along.misses_s.len(),
+            along.skipped.len(),
             along.skipped_ticks(),
             along.unanswered_s.len()
         );

@@ -414,10 +414,10 @@ pub fn decimate(x: &[f64], y: &[f64], n: usize) -> Vec<(f64, f64)> {
     out
 }
 
-/// The timing counts of a HIL run, as `flexhil run`'s summary gives them: for each, the largest
-/// of the driver's own report (`timing-driver.json`), the count of its events in the recording
-/// and, for skipped ticks, the growth of the samples' `tick` beyond their `seq` (a driver that
-/// writes no report still sends its events and its samples).
+/// The timing counts of a HIL run, as `flexhil run`'s summary gives them: for each, the larger
+/// of the driver's own report (`timing-driver.json`) and what the recording says — the count of
+/// its deadline-miss events, the growth of the samples' `tick` beyond their `seq` (a driver
+/// that writes no report still sends its events and its samples).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Counts {
     /// Deadline misses (a command late: held, then the safe action).
@@ -449,7 +449,6 @@ pub fn counts(run: &Run, along: &Along) -> Counts {
         skipped_ticks: report
             .map(|r| r.skipped_ticks)
             .unwrap_or(0)
-            .max(along.skipped_ticks())
             .max(skipped_from_ticks(run)),
         unanswered: along.unanswered_s.len() as u64,
     }
