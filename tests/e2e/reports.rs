@@ -406,7 +406,8 @@ fn an_emulated_run_reads_right_its_layouts_resolve_and_a_cut_recording_is_recove
     }
     assert!(by_topic.contains_key("flexhil/command") && by_topic.contains_key("flexhil/truth"));
 
-    // cut the recording as a killed recorder leaves it: report and replay point at recover
+    // cut the recording as a killed recorder leaves it: report and replay read what is
+    // readable, say so, and point at recover
     let cut = dir.path().join("cut");
     std::fs::create_dir(&cut).unwrap();
     std::fs::copy(run.join("config.toml"), cut.join("config.toml")).unwrap();
@@ -415,12 +416,16 @@ fn an_emulated_run_reads_right_its_layouts_resolve_and_a_cut_recording_is_recove
     for cmd in ["report", "replay"] {
         let o = flexhil(&[cmd, cut.to_str().unwrap()]);
         let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{cmd}: {err}");
         assert!(
             err.contains("flexhil recover") && !err.contains("magic"),
             "{cmd}: {err}"
         );
     }
+    let damaged = std::fs::read_to_string(cut.join("report.md")).unwrap();
+    assert!(
+        damaged.contains("the recording is damaged") && damaged.contains("`flexhil recover "),
+        "{damaged}"
+    );
     let o = flexhil(&["recover", cut.join("run.mcap").to_str().unwrap()]);
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
@@ -570,7 +575,7 @@ fn run_folders_are_named_by_date_a_failed_start_leaves_the_folder_reusable_and_a
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("`no-such-driver-xyz`") && err.contains("PATH"),
+        err.contains("\"no-such-driver-xyz\"") && err.contains("not found"),
         "{err}"
     );
     // a driver that dies at once: the run fails, the folder can be used again

@@ -4,7 +4,7 @@
  * A driver in C or C++ implements the hardware callbacks below and calls flexhil_run_driver()
  * with its argc/argv; the library does the rest, exactly as for the Rust drivers: the launch
  * arguments flexhil run passes (--domain D --config F --out DIR --duration S [--no-rt]
- * [--rt-priority P] [--strict-rt] [--test-faults]), the cycle clock (absolute-deadline sleeps,
+ * [--rt-priority P] [--strict-rt] [--test-faults] --launcher-pid P, or --standalone by hand), the cycle clock (absolute-deadline sleeps,
  * skipped cycles), the command selection and binding, the lifecycle (inactive, active, fault)
  * and the deadline policy (held, then the safe action), the fault path, the events, the
  * status bits and outcome of every sample, timing-driver.json, the real-time set-up and

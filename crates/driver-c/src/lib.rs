@@ -328,7 +328,7 @@ unsafe fn args(argc: c_int, argv: *const *const c_char) -> Vec<String> {
 
 /// Run the driver whose callbacks are `ops` with the process's arguments (`--domain D
 /// --config F --out DIR --duration S [--no-rt] [--rt-priority P] [--strict-rt]
-/// [--test-faults]`, as `flexhil run` passes them) until SIGINT, SIGTERM or the duration.
+/// [--test-faults] --launcher-pid P`, as `flexhil run` passes them, or `--standalone` by hand) until SIGINT, SIGTERM or the duration.
 /// Returns the process's exit code: 0 a clean stop, 1 a failure at run time (a port, a
 /// callback's error), 2 bad arguments, a bad scenario or a bad callback table. Call it once
 /// per process (it installs the SIGINT/SIGTERM handler).

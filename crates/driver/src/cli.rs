@@ -43,6 +43,13 @@ pub struct DriverCli {
     /// of `flexhil check-driver`) by faulting the drive as its hardware would.
     #[arg(long)]
     pub test_faults: bool,
+    /// Hear only commands of processes this launcher started (`flexhil run` passes its pid).
+    #[arg(long)]
+    pub launcher_pid: Option<u32>,
+    /// Started by hand, with no launcher: hear the first controller that activates the drive
+    /// (`flexhil check-driver --probe`), whatever process it is.
+    #[arg(long)]
+    pub standalone: bool,
 }
 
 #[derive(clap::Parser)]
@@ -221,6 +228,9 @@ pub enum StartError {
     /// The domain name was refused.
     #[error(transparent)]
     Domain(#[from] flexhil_wire::DomainError),
+    /// Whom to hear was not said (or said twice).
+    #[error(transparent)]
+    Hearing(#[from] flexhil_wire::peers::HearingError),
     /// A real-time setting was refused in strict mode.
     #[error(transparent)]
     Rt(#[from] flexhil_rt::RtRefused),
@@ -302,9 +312,10 @@ pub fn prepare(cli: &DriverCli) -> Result<(DriverOptions, flexhil_rt::RtGuard), 
             });
         }
     }
+    let hearing = flexhil_wire::peers::Hearing::from_args(cli.launcher_pid, cli.standalone)?;
     let s = DriverSettings::load(cli.config.as_deref())?;
     if let Some(dir) = &cli.out {
-        std::fs::create_dir_all(dir).map_err(|source| StartError::Read {
+        flexhil_rt::make_private_dir(dir).map_err(|source| StartError::Read {
             path: dir.clone(),
             source,
         })?;
@@ -333,6 +344,7 @@ pub fn prepare(cli: &DriverCli) -> Result<(DriverOptions, flexhil_rt::RtGuard), 
             out: cli.out.clone(),
             stop,
             test_faults: cli.test_faults,
+            hearing,
         },
         guard,
     ))

@@ -7,6 +7,7 @@ use crate::ports::{self, qos::MAX_BUFFER, Events};
 use crate::{write_json, HilError, ProcessArgs};
 use flexhil_figures::{Figures, Metrics};
 use flexhil_recording::{Channel, Recording};
+use flexhil_wire::peers::Peers;
 use flexhil_wire::{
     service, EventKind, EventSample, GroundTruthSample, SensorSample, Source, TelemetrySample,
     TorqueCommandSample,
@@ -35,6 +36,15 @@ pub struct StreamCount {
     /// sensor or command stream means a second driver or controller was in the domain).
     #[serde(default)]
     pub publishers: u64,
+    /// Samples of processes the run did not start: not recorded.
+    #[serde(default)]
+    pub outside_run: u64,
+    /// Receives that failed (an iceoryx2 error).
+    #[serde(default)]
+    pub receive_failures: u64,
+    /// Samples received after the recording stopped (the disk nearly full): not recorded.
+    #[serde(default)]
+    pub not_recorded: u64,
 }
 
 /// The last sequence number of each publisher of a stream: gaps are counted per publisher,
@@ -75,7 +85,16 @@ pub struct RecorderReport {
     pub total_gaps: u64,
     /// Flushes of the file.
     pub flushes: u64,
+    /// Why the recording stopped before the run did (the run folder's file system nearly
+    /// full: the file was finished, and the rest of the run was counted, not recorded).
+    #[serde(default)]
+    pub stopped_recording: Option<String>,
 }
+
+/// Room kept free on the run folder's file system for the reports every process writes at
+/// the end (timing reports of ~0.3 MB, weights, the recorder's own report): below it the
+/// recorder finishes its file and records no more.
+pub const RESERVE_BYTES: u64 = 1 << 20;
 
 impl RecorderReport {
     /// The stream of that topic.
@@ -94,29 +113,48 @@ struct Stream<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> {
 impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
     fn drain(
         &mut self,
-        rec: &mut Recording,
+        rec: &mut Option<Recording>,
+        peers: &mut Peers,
         wall_offset_ns: u64,
         key: impl Fn(&T) -> (u64, u64),
         also: impl FnMut(&T),
     ) -> Result<(), HilError> {
-        self.drain_as(rec, wall_offset_ns, key, also, |s| *s)
+        self.drain_as(rec, peers, wall_offset_ns, key, also, |s| *s)
     }
 
     /// [`Stream::drain`], each sample written as `wrap` makes it.
     fn drain_as<R: Serialize>(
         &mut self,
-        rec: &mut Recording,
+        rec: &mut Option<Recording>,
+        peers: &mut Peers,
         wall_offset_ns: u64,
         key: impl Fn(&T) -> (u64, u64),
         mut also: impl FnMut(&T),
         mut wrap: impl FnMut(&T) -> R,
     ) -> Result<(), HilError> {
-        while let Ok(Some(s)) = self.sub.receive() {
+        loop {
+            let s = match self.sub.receive() {
+                Ok(Some(s)) => s,
+                Ok(None) => break,
+                Err(_) => {
+                    self.count.receive_failures += 1;
+                    break;
+                }
+            };
+            // the recording is the run's: a process the run did not start is counted only
+            if !peers.hears(s.origin().value()) {
+                self.count.outside_run += 1;
+                continue;
+            }
             let (seq, t_ns) = key(&s);
+            also(&s);
+            let Some(rec) = rec.as_mut() else {
+                self.count.not_recorded += 1;
+                continue;
+            };
             self.count
                 .see(s.header().publisher_id(), seq, &mut self.per);
             rec.write(self.ch, t_ns.saturating_add(wall_offset_ns), &wrap(&s))?;
-            also(&s);
         }
         Ok(())
     }
@@ -395,9 +433,13 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
         args.no_rt,
     )?;
     let mut metrics = Metrics::new(&args.scenario);
+    let mut peers = Peers::new(args.hearing);
     let flush_every = Duration::from_millis(args.scenario.hil.recorder_flush_ms);
     let mut last_flush = Instant::now();
     let mut flushes = 0;
+    let mut rec = Some(rec);
+    let mut stopped_recording = None;
+    let t_start = Instant::now();
     events.emit(EventKind::Ready, 0, 0.0);
     let t_end = args
         .duration_s
@@ -407,33 +449,71 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
             args.stop.load(Ordering::Relaxed) || t_end.is_some_and(|e| Instant::now() >= e);
         sensor.drain(
             &mut rec,
+            &mut peers,
             wall_offset,
             |s| (s.seq, s.t_mono_ns),
             |s| stamps.see(s),
         )?;
         command.drain_as(
             &mut rec,
+            &mut peers,
             wall_offset,
             |s| (s.seq, s.t_send_ns),
             |_| {},
             |c| stamps.command(c),
         )?;
-        telemetry.drain(&mut rec, wall_offset, |s| (s.seq, s.t_mono_ns), |_| {})?;
+        telemetry.drain(
+            &mut rec,
+            &mut peers,
+            wall_offset,
+            |s| (s.seq, s.t_mono_ns),
+            |_| {},
+        )?;
         truth_s.drain(
             &mut rec,
+            &mut peers,
             wall_offset,
             |s| (s.seq, s.t_mono_ns),
             |t| metrics.add(&flexhil_emulator::truth_of(t)),
         )?;
         // events come from several publishers: no single sequence to check
         while let Ok(Some(e)) = event_s.sub.receive() {
-            event_s.count.received += 1;
-            let named = RecordedEvent::of(*e);
-            rec.write(event_s.ch, e.t_mono_ns.saturating_add(wall_offset), &named)?;
+            // an operator's request (`flexhil fault`) is part of the run's story, whoever sent it
+            if !peers.hears(e.origin().value()) && !e.is_request() {
+                event_s.count.outside_run += 1;
+                continue;
+            }
+            match rec.as_mut() {
+                Some(r) => {
+                    event_s.count.received += 1;
+                    let named = RecordedEvent::of(*e);
+                    r.write(event_s.ch, e.t_mono_ns.saturating_add(wall_offset), &named)?;
+                }
+                None => event_s.count.not_recorded += 1,
+            }
         }
         if last_flush.elapsed() >= flush_every {
-            rec.flush()?;
-            flushes += 1;
+            // a nearly full disk: finish the file while it can be finished, keep the room the
+            // reports need, and count the rest of the run instead of recording it
+            let free = flexhil_rt::free_bytes(&out);
+            match rec.take() {
+                Some(r) if free.is_some_and(|f| f < RESERVE_BYTES) => {
+                    r.finish()?;
+                    stopped_recording = Some(format!(
+                        "the run folder's file system had {} KiB left at {:.1} s (below the {} KiB \
+                         kept for the reports): the recording was finished there",
+                        free.unwrap_or(0) / 1024,
+                        t_start.elapsed().as_secs_f64(),
+                        RESERVE_BYTES / 1024
+                    ));
+                }
+                Some(mut r) => {
+                    r.flush()?;
+                    flushes += 1;
+                    rec = Some(r);
+                }
+                None => {}
+            }
             last_flush = Instant::now();
         }
         if stopping {
@@ -442,7 +522,9 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
         std::thread::sleep(Duration::from_millis(10));
     }
     events.emit(EventKind::Stopping, 0, 0.0);
-    rec.finish()?;
+    if let Some(r) = rec {
+        r.finish()?;
+    }
     let streams = vec![
         sensor.count,
         command.count,
@@ -454,6 +536,7 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Figures), HilError> {
         total_gaps: streams.iter().map(|s| s.gaps).sum(),
         streams,
         flushes,
+        stopped_recording,
     };
     let figures = metrics.figures();
     write_json(&args.out, "recorder.json", &report)?;

@@ -295,6 +295,13 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
     if run.mode == Mode::Hil {
         realtime_lines(&mut md, &run);
     }
+    if let Some(d) = &run.damage {
+        let _ = writeln!(
+            md,
+            "- the recording is damaged ({d}): this report is of its readable part; `flexhil recover {}` writes that into a complete file",
+            run.recording.display()
+        );
+    }
 
     let _ = writeln!(md, "\n## Control\n");
     let measured_figures = measured.figures(from_s);

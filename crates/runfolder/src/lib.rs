@@ -20,7 +20,7 @@ mod offline;
 mod read;
 
 pub use offline::{write_offline, OfflineRun};
-pub use read::{Mode, Run};
+pub use read::{recording_of, Mode, Run};
 
 use std::path::PathBuf;
 
@@ -73,16 +73,6 @@ pub enum RunFolderError {
     Used {
         /// The folder.
         dir: PathBuf,
-    },
-    /// The recording was cut short (its recorder did not finish it).
-    #[error(
-        "{path}: the recording was cut short (its recorder did not finish it): \
-         `flexhil recover {path}` saves what it holds as run.recovered.mcap, which this command \
-         then reads"
-    )]
-    Truncated {
-        /// The recording.
-        path: PathBuf,
     },
     /// The run's scenario does not load.
     #[error(transparent)]

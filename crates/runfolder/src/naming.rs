@@ -48,10 +48,11 @@ pub fn utc_label(unix_ns: u64) -> String {
     )
 }
 
-/// Make a new folder under `parent` named by the local date and time now (with `-2`, `-3` …
-/// when that name is taken) and return it.
+/// Make a new folder, owner-only, under `parent` (made, owner-only, if missing) named by the
+/// local date and time now (with `-2`, `-3` … when that name is taken) and return it.
 pub fn new_dated_dir(parent: &Path) -> std::io::Result<PathBuf> {
-    std::fs::create_dir_all(parent)?;
+    use std::os::unix::fs::DirBuilderExt;
+    flexhil_rt::make_private_dir(parent)?;
     let now = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_secs() as i64)
@@ -64,7 +65,7 @@ pub fn new_dated_dir(parent: &Path) -> std::io::Result<PathBuf> {
             format!("{stem}-{n}")
         };
         let dir = parent.join(name);
-        match std::fs::create_dir(&dir) {
+        match std::fs::DirBuilder::new().mode(0o700).create(&dir) {
             Ok(()) => return Ok(dir),
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
             Err(e) => return Err(e),

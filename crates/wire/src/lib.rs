@@ -40,6 +40,7 @@ macro_rules! wire_type {
 pub mod convert;
 pub mod domain;
 pub mod meaning;
+pub mod peers;
 pub mod ports;
 
 pub use domain::{domain_config, domain_files, domain_prefix, remove_domain_files, DomainError};
@@ -343,6 +344,17 @@ pub struct EventSample {
     pub t_mono_ns: u64,
     /// Kind-specific value.
     pub value: f64,
+}
+
+impl EventSample {
+    /// An operator's request to the driver (`ResetRequest`, `InjectFault`: `flexhil fault`,
+    /// the checker's fault probes). Requests are heard from any process of the user: a reset
+    /// only makes a faulted drive inactive (a new activation by the run's own controller is
+    /// needed for torque), and an injection is honoured only by a test bench
+    /// (`--test-faults`); the launcher names who sent them.
+    pub fn is_request(&self) -> bool {
+        self.kind == EventKind::ResetRequest as u32 || self.kind == EventKind::InjectFault as u32
+    }
 }
 
 #[cfg(test)]
