@@ -14,7 +14,7 @@ use std::path::Path;
 use std::sync::Once;
 
 /// Points drawn per line at most.
-const MAX_POINTS: usize = 4000;
+pub(crate) const MAX_POINTS: usize = 4000;
 
 /// One colour per kind of series, in every picture.
 pub mod colour {
@@ -258,6 +258,8 @@ pub enum Unit {
     Metre,
     /// Newton metres.
     NewtonMetre,
+    /// Radians per second.
+    RadPerSecond,
 }
 
 impl Unit {
@@ -267,6 +269,7 @@ impl Unit {
             Unit::Newton => "N",
             Unit::Metre => "m",
             Unit::NewtonMetre => "N·m",
+            Unit::RadPerSecond => "rad/s",
         }
     }
 }
@@ -282,7 +285,9 @@ pub fn scaled(unit: Unit, max_abs: f64) -> (f64, String) {
         .copied()
         .unwrap_or(PREFIXES[PREFIXES.len() - 1]);
     // no kilo-radians: an angle that large is a fault, shown as it is
-    let base = (unit == Unit::Rad && p > 1.0) || max_abs == 0.0 || !max_abs.is_finite();
+    let base = (matches!(unit, Unit::Rad | Unit::RadPerSecond) && p > 1.0)
+        || max_abs == 0.0
+        || !max_abs.is_finite();
     let (p, name) = if base { (1.0, "") } else { (p, name) };
     (1.0 / p, format!("{name}{}", unit.symbol()))
 }
