@@ -808,7 +808,13 @@ mod tests {
         let bytes = std::fs::read(&p).unwrap();
         let cut = dir.join("cut.mcap");
         std::fs::write(&cut, &bytes[..flushed.min(bytes.len()) - 10]).unwrap();
-        assert!(metadata(&cut).is_err(), "a cut file has no summary");
+        let cut_bytes = std::fs::read(&cut).unwrap();
+        assert!(
+            !matches!(mcap::read::Summary::read(&cut_bytes), Ok(Some(_))),
+            "a cut file has no summary"
+        );
+        // its metadata is read from the records themselves
+        assert_eq!(metadata(&cut).unwrap()["flexhil"]["domain"], "d1");
         let fixed = dir.join("fixed.mcap");
         let got = recover(&cut, &fixed).unwrap();
         assert_eq!(got.metadata, vec!["flexhil".to_string()]);
