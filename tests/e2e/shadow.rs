@@ -168,6 +168,29 @@ fn a_heavier_tip_mass_or_a_joint_friction_in_the_hardware_shows_and_where() {
     for f in ["shadow.png", "shadow.svg"] {
         assert!(run.join(f).is_file(), "{f}");
     }
+    // its axes read as the control panels' do: plain tick labels (no 1.00e1, no -6.62e-24),
+    // the measurement in the controller's colour, the model in the offline simulator's
+    let svg = std::fs::read_to_string(run.join("shadow.svg")).unwrap();
+    let texts: Vec<&str> = svg
+        .split("</text>")
+        .filter_map(|t| t.rsplit_once('>').map(|(_, x)| x.trim()))
+        .collect();
+    let numbers: Vec<&&str> = texts
+        .iter()
+        .filter(|t| !t.is_empty() && t.parse::<f64>().is_ok())
+        .collect();
+    assert!(numbers.len() > 50, "{texts:?}");
+    for n in &numbers {
+        assert!(
+            !n.contains('e') && !n.contains('E') && **n != "-0",
+            "tick label {n}"
+        );
+    }
+    use flexhil_report::plot::colour;
+    for c in [colour::CONTROLLER, colour::OTHER] {
+        let hex = format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2);
+        assert!(svg.contains(&format!("stroke=\"{hex}\"")), "{hex}");
+    }
 
     let cfg = scenario(cfg_dir.path(), "lively-free.toml", &LIVELY);
     let (o, dir) = shadow_run(

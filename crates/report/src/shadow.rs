@@ -143,9 +143,11 @@ fn lim(v: impl Iterator<Item = f64>) -> (f64, f64) {
     if !lo.is_finite() {
         return (-1.0, 1.0);
     }
+    // a residual that is exactly zero (the emulator as the hardware) gets a ±1 n-unit axis,
+    // not one of 1e-15 whose ticks no prefix can name
     let pad = ((hi - lo) * 0.08)
         .max(hi.abs().max(lo.abs()) * 1e-6)
-        .max(1e-15);
+        .max(1e-9);
     (lo - pad, hi + pad)
 }
 
