@@ -217,14 +217,16 @@ fn draw<DB: DrawingBackend>(
             .label_style(("sans-serif", 12))
             .draw()
             .map_err(|e| e.to_string())?;
-        c.draw_series(LineSeries::new(
-            decimate(&t, &measured, MAX_POINTS),
-            MEASURED.stroke_width(2),
-        ))
-        .map_err(|e| e.to_string())?;
+        // one pixel wide: plotters' miters grow spikes out of a wide, dense, zig-zagging line
+        // across the next panel (`plot::panel` says the same)
         c.draw_series(LineSeries::new(
             decimate(&t, &predicted, MAX_POINTS),
             MODEL.stroke_width(1),
+        ))
+        .map_err(|e| e.to_string())?;
+        c.draw_series(LineSeries::new(
+            decimate(&t, &measured, MAX_POINTS),
+            MEASURED.stroke_width(1),
         ))
         .map_err(|e| e.to_string())?;
         let bound = f.bound(&run.scenario.shadow.valid);
