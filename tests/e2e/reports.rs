@@ -378,6 +378,18 @@ fn an_emulated_run_reads_right_its_layouts_resolve_and_a_cut_recording_is_recove
         "{counts}\n{summary}"
     );
 
+    // unanswered samples are drawn on the timeline, as many as the report counts
+    let unanswered = counts
+        .split(" skipped ticks, ")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .unwrap();
+    let along = std::fs::read_to_string(run.join("timing-along-run.svg")).unwrap();
+    assert!(
+        along.contains(&format!("samples no command answered ({unanswered})")),
+        "{counts}"
+    );
+
     // the recording explains itself: names inside the events, each command's latency
     let mcap = run.join("run.mcap");
     let events = flexhil_recording::messages(&mcap, "flexhil/events").unwrap();
