@@ -44,7 +44,7 @@ enum Command {
         /// Run length, s (default: the scenario's run.duration_s).
         #[arg(long, allow_hyphen_values = true)]
         duration: Option<f64>,
-        /// Run folder (default: runs/<domain>).
+        /// Run folder (default: a new folder under runs/ named by the date and time).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Domain (default: a fresh one per run).
@@ -164,9 +164,10 @@ enum Command {
         /// Where to write (the committed copy is docs/reproduction).
         #[arg(long, default_value = "reproduction")]
         out: PathBuf,
-        /// The folder of the scenario files (default.toml, physical.toml, cases/).
-        #[arg(long, default_value = "config")]
-        config_dir: PathBuf,
+        /// The folder of the scenario files (default.toml, physical.toml, cases/); default: the
+        /// copies built into this binary (the command works from any folder).
+        #[arg(long)]
+        config_dir: Option<PathBuf>,
         /// Simulated seconds per run.
         #[arg(long, default_value_t = 60.0)]
         duration: f64,
@@ -592,7 +593,7 @@ fn compare(configs: Vec<PathBuf>, dur: f64) -> anyhow::Result<ExitCode> {
             };
             let row = metrics
                 .figures()
-                .table_row(&format!("{name} / {kind:?}{verdict}"));
+                .table_row(&format!("{name} / {}{verdict}", kind.name()));
             bar.suspend(|| println!("{row}"));
         }
     }
@@ -749,7 +750,7 @@ fn report(run_dir: PathBuf, out: Option<PathBuf>) -> anyhow::Result<ExitCode> {
     }
 }
 
-fn reproduce(out: PathBuf, config_dir: PathBuf, dur: f64) -> anyhow::Result<ExitCode> {
+fn reproduce(out: PathBuf, config_dir: Option<PathBuf>, dur: f64) -> anyhow::Result<ExitCode> {
     if let Err(code) = checked_duration(dur) {
         return Ok(code);
     }
@@ -760,7 +761,9 @@ fn reproduce(out: PathBuf, config_dir: PathBuf, dur: f64) -> anyhow::Result<Exit
             .expect("a valid template")
             .progress_chars("=> "),
     );
-    let study = flexhil_reproduction::run(&config_dir, dur, |k, _| bar.set_position(k as u64));
+    let study = flexhil_reproduction::run(config_dir.as_deref(), dur, |k, _| {
+        bar.set_position(k as u64)
+    });
     bar.finish_and_clear();
     let study = match study {
         Ok(s) => s,
@@ -1048,6 +1051,20 @@ fn recover(mcap: PathBuf, out: Option<PathBuf>) -> anyhow::Result<ExitCode> {
         eprintln!("error: --out {}: must differ from the input", out.display());
         return Ok(ExitCode::from(2));
     }
+    match flexhil_recording::is_mcap(&mcap) {
+        Ok(true) => {}
+        Ok(false) => {
+            eprintln!(
+                "error: {}: not an MCAP recording (it does not start with MCAP's magic bytes)",
+                mcap.display()
+            );
+            return Ok(ExitCode::from(2));
+        }
+        Err(e) => {
+            eprintln!("error: {}: {e}", mcap.display());
+            return Ok(ExitCode::from(2));
+        }
+    }
     let seen = match flexhil_recording::inspect(&mcap) {
         Ok(s) => s,
         Err(e) => {
@@ -1101,7 +1118,11 @@ fn recover(mcap: PathBuf, out: Option<PathBuf>) -> anyhow::Result<ExitCode> {
     println!(
         "{}: damaged ({}); {} messages recovered into {}",
         mcap.display(),
-        what.join("; "),
+        if what.is_empty() {
+            "the file has no summary".to_string()
+        } else {
+            what.join("; ")
+        },
         got.total(),
         out.display()
     );
@@ -1109,8 +1130,23 @@ fn recover(mcap: PathBuf, out: Option<PathBuf>) -> anyhow::Result<ExitCode> {
         println!("  {topic:<20} {n}");
     }
     if let Some(t) = got.last_log_time_ns {
-        println!("  last message at CLOCK_MONOTONIC {:.3} s", t as f64 * 1e-9);
+        println!(
+            "  the last message was logged at {}",
+            flexhil_runfolder::naming::utc_label(t)
+        );
     }
+    let kept = |v: &[String]| {
+        if v.is_empty() {
+            "none".to_string()
+        } else {
+            v.join(", ")
+        }
+    };
+    println!(
+        "  kept: metadata {}; attachments {}",
+        kept(&got.metadata),
+        kept(&got.attachments)
+    );
     Ok(ExitCode::SUCCESS)
 }
 

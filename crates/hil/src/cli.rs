@@ -124,6 +124,7 @@ pub fn prepare(
             out: cli.out.clone(),
             duration_s: cli.duration,
             stop,
+            no_rt: cli.no_rt,
             hearing,
             rt_refused_errno: guard.refused_errno(),
         },

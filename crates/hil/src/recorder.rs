@@ -118,7 +118,20 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
         peers: &mut Peers,
         wall_offset_ns: u64,
         key: impl Fn(&T) -> (u64, u64),
+        also: impl FnMut(&T),
+    ) -> Result<(), HilError> {
+        self.drain_as(rec, peers, wall_offset_ns, key, also, |s| *s)
+    }
+
+    /// [`Stream::drain`], each sample written as `wrap` makes it.
+    fn drain_as<R: Serialize>(
+        &mut self,
+        rec: &mut Option<Recording>,
+        peers: &mut Peers,
+        wall_offset_ns: u64,
+        key: impl Fn(&T) -> (u64, u64),
         mut also: impl FnMut(&T),
+        mut wrap: impl FnMut(&T) -> R,
     ) -> Result<(), HilError> {
         loop {
             let s = match self.sub.receive() {
@@ -145,10 +158,60 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
             // log_time and publish_time both the publisher's stamp on the wall clock, not the
             // recorder's 10 ms poll: a viewer's timeline shows the samples 1 ms apart
             let t = t_ns.saturating_add(wall_offset_ns);
-            rec.write_stamped(self.ch, t, t, &*s)?;
+            rec.write_stamped(self.ch, t, t, &wrap(&s))?;
         }
         Ok(())
     }
+}
+
+/// A command as the recording holds it: the sample, and how long after its sensor sample it
+/// was sent (a viewer cannot subtract one message's stamp from another's).
+#[derive(Serialize, schemars::JsonSchema)]
+pub struct RecordedCommand {
+    /// The sample.
+    #[serde(flatten)]
+    pub command: TorqueCommandSample,
+    /// `t_send_ns` − the answered sensor sample's `t_mono_ns`, ns (absent: that sample was
+    /// not seen).
+    pub sensor_to_command_ns: Option<u64>,
+}
+
+/// The stamps of the last sensor samples by `seq`, to time the commands that answer them.
+pub struct SampleStamps(Vec<(u64, u64)>);
+
+impl Default for SampleStamps {
+    fn default() -> Self {
+        SampleStamps(vec![(u64::MAX, 0); 4096])
+    }
+}
+
+impl SampleStamps {
+    /// Note a sensor sample.
+    pub fn see(&mut self, s: &SensorSample) {
+        let n = self.0.len();
+        self.0[(s.seq % n as u64) as usize] = (s.seq, s.t_mono_ns);
+    }
+
+    /// The command with its latency.
+    pub fn command(&self, c: &TorqueCommandSample) -> RecordedCommand {
+        let n = self.0.len();
+        let (seq, t) = self.0[(c.answers_seq % n as u64) as usize];
+        RecordedCommand {
+            command: *c,
+            sensor_to_command_ns: (seq == c.answers_seq).then(|| c.t_send_ns.saturating_sub(t)),
+        }
+    }
+}
+
+/// A channel of `T` recorded as `R` (`T` with more fields), its schema annotated with what
+/// the codes and bits of `T` mean.
+pub fn channel_recorded_as<T: ZeroCopySend, R: flexhil_recording::JsonSchema>(
+    rec: &mut Recording,
+    topic: &str,
+) -> Result<Channel, HilError> {
+    // SAFETY: `type_name` returns the literal of the sample's `type_name` attribute.
+    let schema = unsafe { <T as ZeroCopySend>::type_name() };
+    Ok(rec.channel_with_notes::<R>(topic, schema, &flexhil_wire::meaning::field_notes(schema))?)
 }
 
 /// A channel of `T` on `topic`, its schema annotated with what its codes and bits mean.
@@ -169,11 +232,24 @@ fn stream<T>(
 where
     T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + flexhil_recording::JsonSchema + 'static,
 {
+    stream_recorded_as::<T, T>(node, rec, topic)
+}
+
+/// A stream of `T` recorded as `R` (`T` with more fields: the events with their names).
+fn stream_recorded_as<T, R>(
+    node: &Node<ipc::Service>,
+    rec: &mut Recording,
+    topic: &'static str,
+) -> Result<Stream<T>, HilError>
+where
+    T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static,
+    R: flexhil_recording::JsonSchema,
+{
     // SAFETY: `type_name` returns the literal of the sample's `type_name` attribute.
     let schema = unsafe { <T as ZeroCopySend>::type_name() };
     Ok(Stream {
         sub: ports::subscriber::<T>(node, topic, MAX_BUFFER)?,
-        ch: rec.channel_with_notes::<T>(
+        ch: rec.channel_with_notes::<R>(
             topic,
             schema,
             &flexhil_wire::meaning::field_notes(schema),
@@ -195,15 +271,25 @@ pub fn wall_clock_offset_ns() -> u64 {
     wall.saturating_sub(flexhil_rt::now_ns())
 }
 
-/// The recording says what it is: the flexhil version and revision, the run's mode (`hil` or
-/// `offline`), the domain, the machine and its real-time settings, the clocks; and it carries
-/// the scenario as run.
+/// A value as the scenario file spells it (`rnn`, `rigid`, `zero-torque`).
+fn spelled<T: Serialize + std::fmt::Debug>(v: &T) -> String {
+    match serde_json::to_value(v) {
+        Ok(serde_json::Value::String(s)) => s,
+        _ => format!("{v:?}"),
+    }
+}
+
+/// The recording says what it is, in plain words: the flexhil version and revision, the run's
+/// mode (`hil` or `offline`), the domain, the machine, the real-time settings each process
+/// asked for (`no_rt`: none; what was granted is the run folder's `realtime.json`), the
+/// clocks; and it carries the scenario as run.
 pub fn describe(
     rec: &mut Recording,
     scenario: &flexhil_config::Scenario,
     domain: &str,
     mode: &str,
     wall_offset: u64,
+    no_rt: bool,
 ) -> Result<(), HilError> {
     let git = std::process::Command::new("git")
         .args(["rev-parse", "--short", "HEAD"])
@@ -213,43 +299,69 @@ pub fn describe(
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
         .unwrap_or_else(|| "unknown".into());
     let h = &scenario.hil;
-    rec.metadata(
-        "flexhil",
-        &[
-            ("version", env!("CARGO_PKG_VERSION").to_string()),
-            ("git_revision", git),
-            ("mode", mode.to_string()),
-            ("domain", domain.to_string()),
-            ("host", flexhil_rt::proc_value("/proc/sys/kernel/hostname", "")),
-            ("kernel", flexhil_rt::proc_value("/proc/sys/kernel/osrelease", "")),
-            ("cpu", flexhil_rt::proc_value("/proc/cpuinfo", "model name")),
-            (
-                "cpus",
-                std::thread::available_parallelism()
-                    .map(|n| n.get().to_string())
-                    .unwrap_or_default(),
-            ),
-            ("driver_rt", format!("{:?}", h.plant_rt)),
-            ("controller_rt", format!("{:?}", h.controller_rt)),
-            (
-                "clocks",
-                "log_time and publish_time: the message's own stamp (t_mono_ns, a command's t_send_ns) on CLOCK_REALTIME, ns (PlotJuggler reads publish_time, Foxglove log_time); inside every message its stamps on CLOCK_MONOTONIC, ns"
-                    .into(),
-            ),
-            ("realtime_minus_monotonic_ns", wall_offset.to_string()),
-        ],
-    )?;
+    let asked = |o: &flexhil_rt::RtOptions| {
+        if no_rt {
+            "none (started with --no-rt)".to_string()
+        } else {
+            format!(
+                "{} (asked for; what was granted: realtime.json in the run folder)",
+                o.describe()
+            )
+        }
+    };
+    let mut pairs = vec![
+        ("version", env!("CARGO_PKG_VERSION").to_string()),
+        ("git_revision", git),
+        ("mode", mode.to_string()),
+        ("domain", domain.to_string()),
+        (
+            "host",
+            flexhil_rt::proc_value("/proc/sys/kernel/hostname", ""),
+        ),
+        (
+            "kernel",
+            flexhil_rt::proc_value("/proc/sys/kernel/osrelease", ""),
+        ),
+        ("cpu", flexhil_rt::proc_value("/proc/cpuinfo", "model name")),
+        (
+            "cpus",
+            std::thread::available_parallelism()
+                .map(|n| n.get().to_string())
+                .unwrap_or_default(),
+        ),
+    ];
+    if mode == "hil" {
+        pairs.push(("driver_rt", asked(&h.plant_rt)));
+        pairs.push(("controller_rt", asked(&h.controller_rt)));
+    }
+    pairs.extend([
+        (
+            "clocks",
+            "log_time and publish_time: the message's own stamp (t_mono_ns, a command's t_send_ns) on CLOCK_REALTIME, ns (PlotJuggler reads publish_time, Foxglove log_time); inside every message its stamps on CLOCK_MONOTONIC, ns"
+                .to_string(),
+        ),
+        ("realtime_minus_monotonic_ns", wall_offset.to_string()),
+    ]);
+    rec.metadata("flexhil", &pairs)?;
     let s = scenario;
+    let d = &h.deadline;
     rec.metadata(
         "scenario",
         &[
             ("control_period_s", s.timing.control_period_s.to_string()),
-            ("controller", format!("{:?}", s.controller.kind)),
-            ("contact", format!("{:?}", s.contact.model)),
-            ("force_model", format!("{:?}", s.contact.force_model)),
+            ("controller", spelled(&s.controller.kind)),
+            ("contact", spelled(&s.contact.model)),
+            ("force_model", spelled(&s.contact.force_model)),
             ("modes", s.plant.modes.to_string()),
             ("activation_ticks", h.activation_ticks.to_string()),
-            ("deadline", format!("{:?}", h.deadline)),
+            (
+                "deadline",
+                format!(
+                    "a late command: the last good one held {} ticks, then {}",
+                    d.hold_ticks,
+                    spelled(&d.safe_action)
+                ),
+            ),
         ],
     )?;
     let toml = s.to_toml();
@@ -260,6 +372,36 @@ pub fn describe(
         toml.as_bytes(),
     )?;
     Ok(())
+}
+
+/// An event as the recording holds it: the sample, and the names of its source and kind, so
+/// that a viewer (Foxglove, PlotJuggler) shows `SafeAction`, not `4`.
+#[derive(Serialize, schemars::JsonSchema)]
+pub struct RecordedEvent {
+    /// The sample.
+    #[serde(flatten)]
+    pub event: EventSample,
+    /// The name of `source` (`Plant`, `Controller`, …).
+    pub source_name: &'static str,
+    /// The name of `kind` (`Ready`, `SafeAction`, …).
+    pub kind_name: &'static str,
+}
+
+impl RecordedEvent {
+    /// The event with its names (`Unknown` for a code no process of this version sends).
+    pub fn of(event: EventSample) -> Self {
+        let name = |rows: &[(u32, &'static str, &'static str)], c: u32| {
+            rows.iter()
+                .find(|r| r.0 == c)
+                .map(|r| r.1)
+                .unwrap_or("Unknown")
+        };
+        RecordedEvent {
+            source_name: name(&Source::NAMES, event.source),
+            kind_name: name(&EventKind::NAMES, event.kind),
+            event,
+        }
+    }
 }
 
 /// Record until `args.stop`; writes `<out>/run.mcap`, `recorder.json`, and `figures.json`:
@@ -274,10 +416,16 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), HilE
     let mut rec = Recording::create(&path)?;
     let node = ports::node(&args.domain, "recorder")?;
     let mut sensor = stream::<SensorSample>(&node, &mut rec, service::SENSOR)?;
-    let mut command = stream::<TorqueCommandSample>(&node, &mut rec, service::COMMAND)?;
+    let mut command = stream_recorded_as::<TorqueCommandSample, RecordedCommand>(
+        &node,
+        &mut rec,
+        service::COMMAND,
+    )?;
+    let mut stamps = SampleStamps::default();
     let mut telemetry = stream::<TelemetrySample>(&node, &mut rec, service::TELEMETRY)?;
     let mut truth_s = stream::<GroundTruthSample>(&node, &mut rec, service::TRUTH)?;
-    let mut event_s = stream::<EventSample>(&node, &mut rec, service::EVENTS)?;
+    let mut event_s =
+        stream_recorded_as::<EventSample, RecordedEvent>(&node, &mut rec, service::EVENTS)?;
     // the shadow plant's predictions, when the run has one
     let mut shadow_s = match args.scenario.shadow.enabled {
         true => Some(stream::<ShadowSample>(&node, &mut rec, service::SHADOW)?),
@@ -287,7 +435,14 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), HilE
     // log_time on the wall clock (Foxglove, PlotJuggler show dates); each message keeps its
     // CLOCK_MONOTONIC stamp inside
     let wall_offset = wall_clock_offset_ns();
-    describe(&mut rec, &args.scenario, &args.domain, "hil", wall_offset)?;
+    describe(
+        &mut rec,
+        &args.scenario,
+        &args.domain,
+        "hil",
+        wall_offset,
+        args.no_rt,
+    )?;
     let mut metrics = Metrics::new(&args.scenario);
     let mut peers = Peers::new(args.hearing);
     // a real drive publishes no ground truth: its verdict comes from its sensor samples
@@ -314,6 +469,7 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), HilE
             wall_offset,
             |s| (s.seq, s.t_mono_ns),
             |s| {
+                stamps.see(s);
                 if s.drive_state == flexhil_wire::DriveState::Active as u32 {
                     measured.add_measured(
                         s.t_s,
@@ -325,12 +481,13 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), HilE
                 }
             },
         )?;
-        command.drain(
+        command.drain_as(
             &mut rec,
             &mut peers,
             wall_offset,
             |s| (s.seq, s.t_send_ns),
             |_| {},
+            |c| stamps.command(c),
         )?;
         telemetry.drain(
             &mut rec,
@@ -366,7 +523,7 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), HilE
                 Some(r) => {
                     event_s.count.received += 1;
                     let t = e.t_mono_ns.saturating_add(wall_offset);
-                    r.write_stamped(event_s.ch, t, t, &*e)?;
+                    r.write_stamped(event_s.ch, t, t, &RecordedEvent::of(*e))?;
                 }
                 None => event_s.count.not_recorded += 1,
             }

@@ -33,7 +33,7 @@ pub struct RunOptions {
     pub config: Option<PathBuf>,
     /// Run length, s (`None`: the scenario's).
     pub duration_s: Option<f64>,
-    /// Run folder (`None`: `runs/<domain>`).
+    /// Run folder (`None`: a new folder under `runs/` named by the date and time).
     pub out: Option<PathBuf>,
     /// Domain (`None`: a fresh one from the pid and the clock).
     pub domain: Option<String>,
@@ -69,6 +69,11 @@ pub enum LaunchError {
     /// Bad domain (exit code 2).
     #[error(transparent)]
     Domain(#[from] flexhil_wire::DomainError),
+    /// The driver command's program is neither a file nor on the PATH (exit code 2).
+    #[error(
+        "--driver: the program `{0}` was not found (neither a file nor a command on the PATH)"
+    )]
+    DriverNotFound(String),
     /// A sibling binary is missing.
     #[error("{0} not found beside flexhil: build the whole workspace (`cargo build --release`)")]
     MissingBinary(PathBuf),
@@ -295,6 +300,8 @@ pub struct RunOutcome {
     pub recovered: Option<PathBuf>,
     /// The run was recorded (`RunOptions::record`).
     pub recorded: bool,
+    /// What each process asked of the OS's real-time settings and got (`realtime.json`).
+    pub realtime: Vec<flexhil_rt::RtStatus>,
     /// Processes the launcher did not start that published on the run's services.
     pub outsiders: Vec<Outsider>,
     /// Processes the launcher did not start that only sent operator requests to the driver
@@ -744,12 +751,10 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
     let duration = o.duration_s.unwrap_or(scenario.run.duration_s);
     let domain = o.domain.clone().unwrap_or_else(fresh_domain);
     flexhil_wire::domain_prefix(&domain)?;
-    let out = o
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("runs").join(&domain));
-    if out.join("config.toml").exists() {
-        return Err(LaunchError::RunFolderUsed(out));
+    if let Some(out) = &o.out {
+        if out.join("config.toml").exists() {
+            return Err(LaunchError::RunFolderUsed(out.clone()));
+        }
     }
     let driver = o
         .driver
@@ -763,9 +768,15 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
         };
         check_program(key, program)?;
     }
-    // the folder first (a bad --out creates nothing, not even the domain's files), owner-only
-    let created = flexhil_rt::make_private_dir(&out).map_err(|source| LaunchError::OutDir {
-        path: out.clone(),
+    // by default a new folder named by the date and time (runs never collide); the folder
+    // first (a bad --out creates nothing, not even the domain's files), owner-only
+    let made = match &o.out {
+        Some(out) => flexhil_rt::make_private_dir(out).map(|c| (out.clone(), c)),
+        None => flexhil_runfolder::naming::new_dated_dir(Path::new("runs"))
+            .map(|d| (d.clone(), Some(d))),
+    };
+    let (out, created) = made.map_err(|source| LaunchError::OutDir {
+        path: o.out.clone().unwrap_or_else(|| PathBuf::from("runs")),
         source,
     })?;
     let node = match claim_domain(&domain) {
@@ -789,11 +800,29 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
         source,
     })?;
 
+    let rt = |r: &flexhil_rt::RtOptions| {
+        if o.no_rt {
+            flexhil_rt::RtOptions::default()
+        } else {
+            r.clone()
+        }
+    };
     let policy = Policy {
         shadow: shadow_on,
         period_s: scenario.timing.control_period_s,
         watchdog: Duration::from_millis(scenario.hil.watchdog_ms),
         restart: scenario.hil.restart.clone(),
+        rt: vec![
+            (
+                "driver",
+                driver.is_empty().then(|| rt(&scenario.hil.plant_rt)),
+            ),
+            ("controller", Some(rt(&scenario.hil.controller_rt))),
+            ("recorder", Some(rt(&scenario.hil.recorder_rt))),
+            // the model and the live view run on the default scheduler, asking for nothing
+            ("shadow", Some(flexhil_rt::RtOptions::default())),
+            ("monitor", Some(flexhil_rt::RtOptions::default())),
+        ],
         expected_reports: [
             ("timing-controller.json", true),
             ("timing-driver.json", driver.is_empty()),
@@ -812,6 +841,18 @@ pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
     );
     // whatever happened: what dead nodes left, and once none is alive the domain's own files
     let cleaned = flexhil_wire::domain::clean(&domain);
+    if result.is_err() {
+        // the loop never ran: nothing here is a run (the logs stay, for the error's reason);
+        // the folder can be used again
+        for f in [
+            "config.toml",
+            "figures.json",
+            "recorder.json",
+            "realtime.json",
+        ] {
+            let _ = std::fs::remove_file(out.join(f));
+        }
+    }
     let mut outcome = result?;
     outcome.leftover_files = flexhil_wire::domain::files(&domain);
     outcome.left_with = cleaned.map(|c| c.live).unwrap_or_default();
@@ -853,6 +894,9 @@ struct Policy {
     watchdog: Duration,
     /// `[hil.restart]`.
     restart: flexhil_config::RestartSection,
+    /// The real-time options each child was started with (`None`: a driver of its own
+    /// making, which reads them or not).
+    rt: Vec<(&'static str, Option<flexhil_rt::RtOptions>)>,
     /// The reports the run's processes write at the end (a missing one is said).
     expected_reports: Vec<&'static str>,
 }
@@ -1233,6 +1277,34 @@ fn supervise(
                 .collect::<Vec<_>>(),
         );
     }
+    // what each process asked for and got, from its log's warnings
+    let realtime: Vec<flexhil_rt::RtStatus> = ends
+        .iter()
+        .map(|e| {
+            match policy
+                .rt
+                .iter()
+                .find(|(n, _)| *n == e.name)
+                .and_then(|r| r.1.as_ref())
+            {
+                Some(opts) => {
+                    let log = std::fs::read_to_string(out.join(format!("{}.log", e.name)))
+                        .unwrap_or_default();
+                    flexhil_rt::RtStatus::from_log(e.name, opts, &log)
+                }
+                None => flexhil_rt::RtStatus::unknown(e.name),
+            }
+        })
+        .collect();
+    let rt_path = out.join("realtime.json");
+    std::fs::write(
+        &rt_path,
+        serde_json::to_string_pretty(&realtime).expect("statuses serialise"),
+    )
+    .map_err(|source| LaunchError::Io {
+        path: rt_path,
+        source,
+    })?;
     // a recording the recorder did not finish: save what is readable
     let mcap = out.join("run.mcap");
     let mut recording = flexhil_recording::inspect(&mcap).ok();
@@ -1255,6 +1327,15 @@ fn supervise(
         .filter(|f| read_json::<serde_json::Value>(&out.join(f)).is_none())
         .collect();
     let disk_full = disk_full(out);
+    // the recording holds every sample: its ticks say what the launcher's own look missed
+    // (`flexhil report` counts from the same samples)
+    let readable = recovered.clone().unwrap_or_else(|| mcap.clone());
+    if let Ok(Some((a, b))) =
+        flexhil_recording::first_and_last::<SensorSample>(&readable, service::SENSOR)
+    {
+        let gaps = (b.tick.saturating_sub(a.tick)).saturating_sub(b.seq.saturating_sub(a.seq));
+        counts.skipped_from_ticks = counts.skipped_from_ticks.max(gaps);
+    }
     let timing = ["driver", "controller"]
         .iter()
         .filter_map(|n| read_json::<TimingReport>(&out.join(format!("timing-{n}.json"))))
@@ -1278,6 +1359,7 @@ fn supervise(
         warnings,
         recording,
         recovered,
+        realtime,
         outsiders,
         operators,
         observers,
@@ -1421,11 +1503,14 @@ impl std::fmt::Display for RunOutcome {
         }
         if let Some(p) = &self.recovered {
             let i = self.recording.as_ref();
+            let last = i
+                .and_then(|i| i.last_log_time_ns)
+                .map(|t| format!(", the last of {}", flexhil_runfolder::naming::utc_label(t)))
+                .unwrap_or_default();
             fault_lines.push(format!(
-                "the recording was cut short; its {} readable messages are in {} (ends at {})",
+                "the recording was cut short; its {} readable messages{last} are in {}",
                 i.map(|i| i.total()).unwrap_or(0),
                 p.display(),
-                i.and_then(|i| i.stopped_by.clone()).unwrap_or_default()
             ));
         }
         if let Some(why) = self
@@ -1460,6 +1545,9 @@ impl std::fmt::Display for RunOutcome {
         }
         for w in &self.warnings {
             writeln!(f, "warning: {w}")?;
+        }
+        for r in &self.realtime {
+            writeln!(f, "real time, {r}")?;
         }
         for o in &self.operators {
             writeln!(f, "operator: {} sent requests to the driver", o.name())?;
@@ -1609,6 +1697,7 @@ mod tests {
             missing_reports: Vec::new(),
             disk_full: false,
             driver_told_faults: false,
+            realtime: Vec::new(),
             shadow: None,
             live_url: None,
         }

@@ -9,6 +9,7 @@
 //! client, and the loop's processes never see the viewer (they do not link this crate).
 #![deny(missing_docs)]
 
+use flexhil_hil::recorder::{RecordedCommand, RecordedEvent, SampleStamps};
 use flexhil_hil::ProcessArgs;
 use flexhil_wire::ports::{self, qos::MAX_BUFFER, Events, PortError};
 use flexhil_wire::{
@@ -140,10 +141,21 @@ impl<
         topic: &'static str,
         stamp: fn(&T) -> u64,
     ) -> Result<Self, MonitorError> {
+        Self::open_as::<T>(node, ctx, topic, stamp)
+    }
+
+    /// [`Served::open`] for samples served as `R` (the recording's form of `T`: an event with
+    /// its names, a command with its latency).
+    fn open_as<R: flexhil_recording::JsonSchema>(
+        node: &Node<ipc::Service>,
+        ctx: &Arc<Context>,
+        topic: &'static str,
+        stamp: fn(&T) -> u64,
+    ) -> Result<Self, MonitorError> {
         // SAFETY: `type_name` returns the literal of the sample's `type_name` attribute.
         let name = unsafe { <T as ZeroCopySend>::type_name() };
         let schema =
-            flexhil_recording::json_schema::<T>(&flexhil_wire::meaning::field_notes(name))?;
+            flexhil_recording::json_schema::<R>(&flexhil_wire::meaning::field_notes(name))?;
         let ch = ctx
             .channel_builder(topic)
             .message_encoding("json")
@@ -163,13 +175,25 @@ impl<
 
     /// Serve what arrived; samples nobody watches are taken and not encoded.
     fn serve(&mut self, buf: &mut Vec<u8>, wall_offset_ns: u64) -> Result<(), MonitorError> {
+        self.serve_as(buf, wall_offset_ns, |s| *s)
+    }
+
+    /// [`Served::serve`], each sample encoded as `wrap` makes it (seen by `wrap` even when
+    /// nobody watches).
+    fn serve_as<R: Serialize>(
+        &mut self,
+        buf: &mut Vec<u8>,
+        wall_offset_ns: u64,
+        mut wrap: impl FnMut(&T) -> R,
+    ) -> Result<(), MonitorError> {
         while let Ok(Some(s)) = self.sub.receive() {
             self.taken += 1;
+            let v = wrap(&s);
             if !self.ch.has_sinks() {
                 continue;
             }
             buf.clear();
-            flexhil_recording::to_json(&*s, buf)?;
+            flexhil_recording::to_json(&v, buf)?;
             let t = (self.stamp)(&s).saturating_add(wall_offset_ns);
             self.ch
                 .log_with_meta(buf, PartialMetadata { log_time: Some(t) });
@@ -195,13 +219,21 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
     let node = ports::node(&args.domain, "monitor")?;
     let ctx = Context::new();
     let mut sensor = Served::<SensorSample>::open(&node, &ctx, service::SENSOR, |s| s.t_mono_ns)?;
-    let mut command =
-        Served::<TorqueCommandSample>::open(&node, &ctx, service::COMMAND, |s| s.t_send_ns)?;
+    let mut command = Served::<TorqueCommandSample>::open_as::<RecordedCommand>(
+        &node,
+        &ctx,
+        service::COMMAND,
+        |s| s.t_send_ns,
+    )?;
+    let mut stamps = SampleStamps::default();
     let mut telemetry =
         Served::<TelemetrySample>::open(&node, &ctx, service::TELEMETRY, |s| s.t_mono_ns)?;
     let mut truth =
         Served::<GroundTruthSample>::open(&node, &ctx, service::TRUTH, |s| s.t_mono_ns)?;
-    let mut events = Served::<EventSample>::open(&node, &ctx, service::EVENTS, |s| s.t_mono_ns)?;
+    let mut events =
+        Served::<EventSample>::open_as::<RecordedEvent>(&node, &ctx, service::EVENTS, |s| {
+            s.t_mono_ns
+        })?;
     let mut shadow = match args.scenario.shadow.enabled {
         true => Some(Served::<ShadowSample>::open(
             &node,
@@ -246,11 +278,16 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
     loop {
         let stopping =
             args.stop.load(Ordering::Relaxed) || t_end.is_some_and(|e| Instant::now() >= e);
-        sensor.serve(&mut buf, wall)?;
-        command.serve(&mut buf, wall)?;
+        // served as recorded: a command with its sensor -> command latency, an event with
+        // the names of its kind and source
+        sensor.serve_as(&mut buf, wall, |s| {
+            stamps.see(s);
+            *s
+        })?;
+        command.serve_as(&mut buf, wall, |c| stamps.command(c))?;
         telemetry.serve(&mut buf, wall)?;
         truth.serve(&mut buf, wall)?;
-        events.serve(&mut buf, wall)?;
+        events.serve_as(&mut buf, wall, |e| RecordedEvent::of(*e))?;
         if let Some(s) = &mut shadow {
             s.serve(&mut buf, wall)?;
         }

@@ -3,7 +3,7 @@
 //! recorded `flexhil/shadow` channel; a run recorded without the shadow is replayed through it
 //! (the same predictor, `flexhil_shadow::replay`).
 
-use crate::plot::{both, MAX_POINTS};
+use crate::plot::{both, colour, scaled, tick_label, Unit, MAX_POINTS};
 use crate::series::decimate;
 use flexhil_runfolder::Run;
 use flexhil_shadow::{Field, ShadowSummary};
@@ -17,8 +17,10 @@ use std::path::{Path, PathBuf};
 /// The panels' size, pixels.
 pub const SIZE: (u32, u32) = (1500, 2100);
 
-const MEASURED: RGBColor = RGBColor(31, 119, 180);
-const MODEL: RGBColor = RGBColor(255, 127, 14);
+// the colours of the control panels: the sensors as measured are the controller's side, a
+// model of the arm is the offline simulator's grey; the residual is a kind of its own
+const MEASURED: RGBColor = colour::CONTROLLER;
+const MODEL: RGBColor = colour::OTHER;
 const RESIDUAL: RGBColor = RGBColor(44, 160, 44);
 
 /// The shadow of a run: its predictions and their summary; `replayed` when the run was
@@ -127,7 +129,7 @@ pub fn section(
     )?;
     let _ = writeln!(
         md,
-        "\n![measured against the model](shadow.png)\n\n[SVG](shadow.svg). Left: measured (blue) and predicted (orange); right: the residual (green), its bound dashed red."
+        "\n![measured against the model](shadow.png)\n\n[SVG](shadow.svg). Left: measured (purple, as in the control panels) and predicted by the model (grey); right: the residual (green), its bound dashed red. Axes in SI units with a prefix where the values are small."
     );
     Ok(vec![out.join("shadow.png"), out.join("shadow.svg")])
 }
@@ -141,10 +143,32 @@ fn lim(v: impl Iterator<Item = f64>) -> (f64, f64) {
     if !lo.is_finite() {
         return (-1.0, 1.0);
     }
+    // a residual that is exactly zero (the emulator as the hardware) gets a ±1 n-unit axis,
+    // not one of 1e-15 whose ticks no prefix can name
     let pad = ((hi - lo) * 0.08)
         .max(hi.abs().max(lo.abs()) * 1e-6)
-        .max(1e-15);
+        .max(1e-9);
     (lo - pad, hi + pad)
+}
+
+/// The axis unit of a field.
+fn unit_of(f: Field) -> Unit {
+    match f.unit() {
+        "rad" => Unit::Rad,
+        "rad/s" => Unit::RadPerSecond,
+        "m" => Unit::Metre,
+        _ => Unit::Newton,
+    }
+}
+
+/// A y range `(lo, hi)` scaled to its SI prefix: the factor, the range scaled, the unit.
+fn prefixed(f: Field, y: (f64, f64)) -> (f64, (f64, f64), String) {
+    let (k, unit) = scaled(unit_of(f), y.0.abs().max(y.1.abs()));
+    (k, (y.0 * k, y.1 * k), unit)
+}
+
+fn scale(v: &[f64], k: f64) -> Vec<f64> {
+    v.iter().map(|x| x * k).collect()
 }
 
 fn draw<DB: DrawingBackend>(
@@ -176,8 +200,9 @@ fn draw<DB: DrawingBackend>(
             .collect();
         let predicted: Vec<f64> = sh.predictions.iter().map(|x| f.predicted(x)).collect();
         let residual: Vec<f64> = sh.predictions.iter().map(|x| f.residual(x)).collect();
-        let unit = f.unit();
-        let y = lim(measured.iter().chain(&predicted).copied());
+        let (k, y, unit) = prefixed(*f, lim(measured.iter().chain(&predicted).copied()));
+        let (measured, predicted) = (scale(&measured, k), scale(&predicted, k));
+        let span = y.1 - y.0;
         let mut c = ChartBuilder::on(&rows[2 * i])
             .caption(format!("{} ({unit})", f.label()), ("sans-serif", 16))
             .margin(6)
@@ -187,19 +212,21 @@ fn draw<DB: DrawingBackend>(
             .map_err(|e| e.to_string())?;
         c.configure_mesh()
             .x_desc("t (s)")
-            .y_label_formatter(&|v| format!("{v:.2e}"))
+            .y_label_formatter(&|v| tick_label(*v, span))
             .light_line_style(TRANSPARENT)
             .label_style(("sans-serif", 12))
             .draw()
             .map_err(|e| e.to_string())?;
-        c.draw_series(LineSeries::new(
-            decimate(&t, &measured, MAX_POINTS),
-            MEASURED.stroke_width(2),
-        ))
-        .map_err(|e| e.to_string())?;
+        // one pixel wide: plotters' miters grow spikes out of a wide, dense, zig-zagging line
+        // across the next panel (`plot::panel` says the same)
         c.draw_series(LineSeries::new(
             decimate(&t, &predicted, MAX_POINTS),
             MODEL.stroke_width(1),
+        ))
+        .map_err(|e| e.to_string())?;
+        c.draw_series(LineSeries::new(
+            decimate(&t, &measured, MAX_POINTS),
+            MEASURED.stroke_width(1),
         ))
         .map_err(|e| e.to_string())?;
         let bound = f.bound(&run.scenario.shadow.valid);
@@ -207,6 +234,9 @@ fn draw<DB: DrawingBackend>(
         if bound > 0.0 {
             ry = (ry.0.min(-bound * 1.1), ry.1.max(bound * 1.1));
         }
+        let (k, ry, unit) = prefixed(*f, ry);
+        let (residual, bound) = (scale(&residual, k), bound * k);
+        let span = ry.1 - ry.0;
         let mut c = ChartBuilder::on(&rows[2 * i + 1])
             .caption(
                 format!("{} residual ({unit})", f.label()),
@@ -219,7 +249,7 @@ fn draw<DB: DrawingBackend>(
             .map_err(|e| e.to_string())?;
         c.configure_mesh()
             .x_desc("t (s)")
-            .y_label_formatter(&|v| format!("{v:.2e}"))
+            .y_label_formatter(&|v| tick_label(*v, span))
             .light_line_style(TRANSPARENT)
             .label_style(("sans-serif", 12))
             .draw()
@@ -235,7 +265,7 @@ fn draw<DB: DrawingBackend>(
                     [(0.0, b), (t_end, b)],
                     8,
                     6,
-                    RED.stroke_width(2),
+                    colour::LIMIT.stroke_width(2),
                 ))
                 .map_err(|e| e.to_string())?;
             }

@@ -15,6 +15,7 @@
 #![deny(missing_docs)]
 
 pub mod export;
+pub mod naming;
 mod offline;
 mod read;
 

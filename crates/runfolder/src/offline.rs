@@ -91,12 +91,15 @@ pub fn write_offline(
         path: path.clone(),
         source: std::io::Error::other(e.to_string()),
     };
-    flexhil_hil::recorder::describe(&mut rec, s, "offline", "offline", offset).map_err(hil_err)?;
+    flexhil_hil::recorder::describe(&mut rec, s, "offline", "offline", offset, true)
+        .map_err(hil_err)?;
     let ch_sensor = flexhil_hil::recorder::channel::<SensorSample>(&mut rec, service::SENSOR)
         .map_err(hil_err)?;
-    let ch_command =
-        flexhil_hil::recorder::channel::<TorqueCommandSample>(&mut rec, service::COMMAND)
-            .map_err(hil_err)?;
+    let ch_command = flexhil_hil::recorder::channel_recorded_as::<
+        TorqueCommandSample,
+        flexhil_hil::recorder::RecordedCommand,
+    >(&mut rec, service::COMMAND)
+    .map_err(hil_err)?;
     let ch_tel = flexhil_hil::recorder::channel::<TelemetrySample>(&mut rec, service::TELEMETRY)
         .map_err(hil_err)?;
     let ch_truth = flexhil_hil::recorder::channel::<GroundTruthSample>(&mut rec, service::TRUTH)
@@ -114,7 +117,13 @@ pub fn write_offline(
         if failed.is_none() {
             failed = rec
                 .write(ch_sensor, log, &a)
-                .and_then(|_| rec.write(ch_command, log, &b))
+                .and_then(|_| {
+                    let c = flexhil_hil::recorder::RecordedCommand {
+                        command: b,
+                        sensor_to_command_ns: Some(0),
+                    };
+                    rec.write(ch_command, log, &c)
+                })
                 .and_then(|_| rec.write(ch_tel, log, &c))
                 .and_then(|_| rec.write(ch_truth, log, &d))
                 .err();
