@@ -8,7 +8,7 @@
 //! |---|---|---|---|
 //! | `config.toml` | yes | yes | the scenario as run |
 //! | `run.mcap` | yes | yes | every sample (sensor, command, telemetry, truth; HIL: events) |
-//! | `figures.json` | with ground truth | yes | the paper's figures of merit from the ground truth (a real drive publishes none: no file) |
+//! | `figures.json` | yes | yes | the paper's figures of merit and the verdict, from the ground truth, or from the sensor samples when the driver published none (a real drive: `"measured": true`) |
 //! | `weights.initial.json`, `weights.json` | RNN law | RNN law | weights at start and end |
 //! | `timing-driver.json`, `timing-controller.json` | yes | – | per-tick timing histograms |
 //! | `sim.json` | – | yes | the offline run's summary |
