@@ -361,12 +361,62 @@ impl HybridLaw {
         self.telemetry
     }
 
-    /// One control step. No allocation; finite, saturated torques for any input.
+    /// One control step: the paper's eq. (53), `τ = T_r⁻ᵀ·[u1, u2]`, made dimensionally
+    /// consistent (module doc, `docs/control.md`). The steps, in the order the paper builds
+    /// the law: the sample and its filtered derivatives, the reduced-order geometry (eqs.
+    /// (11)–(17), (46)–(51)), the motion row, the force row, the networks (eqs. (26)–(36)), the
+    /// torque. No allocation; finite, saturated torques for any input.
     #[inline]
     pub fn step(&mut self, m: &Measurement) -> TorqueCommand {
-        let g = &self.gains;
-        let t = if m.t_s.is_finite() {
-            m.t_s
+        let (t, dt) = self.clock(m.t_s);
+        let plausible = m.plausible();
+        let r = self.accept(m, plausible);
+        self.differentiate(&r, t, dt, plausible);
+        let wg = if self.gains.deflection_in_geometry {
+            r.tip_deflection_m
+        } else {
+            0.0
+        };
+        let c = self.contact(r.theta_rad, r.tip_force_n, wg);
+        // bumpless transfer: integrate and learn only from intervals our own command drove
+        // (an inactive drive, a held command or the safe action say nothing of the law), and
+        // never from an implausible sample (a faulty sensor must not poison the networks)
+        let applied = m.command.applied() && plausible;
+        let mo = self.motion_row(t, dt, &r, applied);
+        let fo = self.force_row(t, dt, &c, r.dtheta_rad_per_s, plausible, applied);
+        let th2d = self.desired_theta2(mo.nu1d, wg);
+        let (mut u1, mut u2) = (mo.u1, fo.u2);
+        let mut n_out = [0.0; 2];
+        let mut alpha = [[0.0; 3]; 2];
+        if let Some(n) = self.networks_terms(&r, &mo, th2d, [mo.eps1, fo.eps2], applied) {
+            (n_out, alpha) = n;
+            u1 += n_out[0];
+            u2 += n_out[1];
+        }
+        let tau = saturated([u1 - c.xi * u2, u2], self.gains.torque_limit_n_m);
+        self.telemetry = Telemetry {
+            t_s: t,
+            e_rad: [mo.e1, th2d - r.theta_rad[1]],
+            de_rad_per_s: [mo.de1, 0.0],
+            nu1d_rad: mo.nu1d,
+            force_desired_n: fo.f_d,
+            force_estimate_n: c.f_n,
+            force_error_n: fo.e_f,
+            network_output_n_m: n_out,
+            learning_error_n_m: [mo.eps1, fo.eps2],
+            learning_rate: alpha,
+            xi: c.xi,
+        };
+        TorqueCommand { tau_n_m: tau }
+    }
+
+    /// The step's time `t` and interval `dt`, s (a non-finite stamp counts as one period on).
+    /// No equation of the paper: its law runs at a fixed period; a real drive's clock jitters,
+    /// jumps and fails, and the filters and integrators below integrate over `dt`.
+    #[inline(always)]
+    fn clock(&self, t_s: f64) -> (f64, f64) {
+        let t = if t_s.is_finite() {
+            t_s
         } else {
             self.t_prev_s + self.period_s
         };
@@ -377,11 +427,17 @@ impl HybridLaw {
         } else {
             self.period_s
         };
+        (t, dt)
+    }
+
+    /// The readings the law uses: the measured `θ`, `θ̇`, `w_E` and tip forces of eqs. (46)–(49)
+    /// if the sample is plausible, else the last plausible sample's.
+    #[inline(always)]
+    fn accept(&mut self, m: &Measurement, plausible: bool) -> Reading {
         // A sample outside `signals::plausible` (a sensor or driver fault: a 1e306 m
         // deflection, a 1e300 rad/s rate) is replaced by the last plausible one: the filters,
         // integrators and the networks' recurrent state see only plausible samples, and the
         // law recovers at the next good one (the torque meanwhile is the last good sample's).
-        let plausible = m.plausible();
         if plausible {
             self.last_good = Reading {
                 theta_rad: m.theta_rad,
@@ -400,16 +456,18 @@ impl HybridLaw {
                 ],
             };
         }
-        let Reading {
-            theta_rad: th,
-            dtheta_rad_per_s: thd,
-            tip_deflection_m: w,
-            tip_force_n,
-        } = self.last_good;
-        // first-order filtered derivatives (the paper's acceleration estimate):
+        self.last_good
+    }
+
+    /// The first-order filtered derivatives: the joint accelerations, the RNN's third input
+    /// `x3` of eq. (30) ("differentiating the velocity using a first-order filter", Sec. IV-A),
+    /// and the tip deflection rate `ẇ_E`; then the sample becomes the previous one.
+    #[inline(always)]
+    fn differentiate(&mut self, r: &Reading, t: f64, dt: f64, plausible: bool) {
+        let (thd, w) = (r.dtheta_rad_per_s, r.tip_deflection_m);
         // y += a·(Δx/dt − y) with a = dt/(T_f + dt), written y += (Δx − dt·y)/(T_f + dt) so
         // that the one division depends on the clock only, not on the measurement
-        let inv_span = 1.0 / (g.derivative_filter_s + dt);
+        let inv_span = 1.0 / (self.gains.derivative_filter_s + dt);
         if self.started && plausible {
             for i in 0..2 {
                 let dv = thd[i] - self.v_prev[i];
@@ -421,10 +479,15 @@ impl HybridLaw {
         self.t_prev_s = t;
         self.v_prev = thd;
         self.w_prev_m = w;
+    }
 
-        // reduced-order geometry from measured signals (eqs. (11)–(17))
-        let wg = if g.deflection_in_geometry { w } else { 0.0 };
-        let [t_ref, t_th1, t_phi, t_nu1d] = &mut self.trig;
+    /// The reduced-order geometry at the measured `θ` (and `w_E` if `wg` carries it): `b1`,
+    /// `b2` of eqs. (16)–(17), `ξ = −b1/b2` (the `T_r` of eq. (14) that makes the contact
+    /// force drop out of the motion row), and the normal force `f_n` from the tip-force sensor
+    /// (eqs. (46)–(51)).
+    #[inline(always)]
+    fn contact(&mut self, th: [f64; 2], tip_force_n: [f64; 2], wg: f64) -> Contact {
+        let [_, t_th1, t_phi, _] = &mut self.trig;
         let local = self
             .geometry
             .local_from(t_th1.at(th[0]), t_phi.at(th[0] + th[1]), wg);
@@ -433,30 +496,60 @@ impl HybridLaw {
         } else {
             1e-6f64.copysign(local.b2)
         };
-        let xi = -local.b1 / b2;
-        // f_n = Q·(n·e_a) − F_t·(n·e_n), as TaskGeometry::contact_force_n
-        let f_n = tip_force_n[0] * local.n_ea - tip_force_n[1] * local.n_en;
+        Contact {
+            b1: local.b1,
+            b2_raw: local.b2,
+            b2,
+            xi: -local.b1 / b2,
+            // f_n = Q·(n·e_a) − F_t·(n·e_n), as TaskGeometry::contact_force_n
+            f_n: tip_force_n[0] * local.n_ea - tip_force_n[1] * local.n_en,
+        }
+    }
 
-        // motion row
+    /// The motion row of eq. (53): `u1 = kp1·e1 + kd1·ė1 (+ ki1·∫e1) − k_w·ẇ_E`, with
+    /// `e1 = ν1d − θ1` and the learning error `ε1 = kp1·e1 + kd1·ė1` of eqs. (26)–(28).
+    #[inline(always)]
+    fn motion_row(&mut self, t: f64, dt: f64, r: &Reading, applied: bool) -> MotionRow {
+        let g = &self.gains;
+        let (th, thd) = (r.theta_rad, r.dtheta_rad_per_s);
         let [nu1d, dnu1d, ddnu1d] = self
             .reference
-            .motion_from(t_ref.at(self.reference.phase_rad(t)));
+            .motion_from(self.trig[0].at(self.reference.phase_rad(t)));
         let e1 = nu1d - th[0];
         let de1 = dnu1d - thd[0];
         let eps1 = g.kp_n_m_per_rad * e1 + g.kd_n_m_s_per_rad * de1;
-        // bumpless transfer: integrate and learn only from intervals our own command drove
-        // (an inactive drive, a held command or the safe action say nothing of the law), and
-        // never from an implausible sample (a faulty sensor must not poison the networks)
-        let applied = m.command.applied() && plausible;
         if applied {
             self.int_e1 += e1 * dt;
         }
-        let mut u1 = eps1 + g.ki_n_m_per_rad_s * self.int_e1
+        let u1 = eps1 + g.ki_n_m_per_rad_s * self.int_e1
             - g.deflection_rate_gain_n_m_s_per_m * self.w_rate_m_per_s;
+        MotionRow {
+            nu1d,
+            dnu1d,
+            ddnu1d,
+            e1,
+            de1,
+            eps1,
+            u1,
+        }
+    }
 
-        // force row
+    /// The force row of eq. (53), in N·m rather than the printed bare `e_λ` (eq. (52)):
+    /// `u2 = b2·(f_d − c_n·Ω̇ + kf·e_f + kif·∫e_f)`, where `b2·f_d` is the static torque of
+    /// eq. (17) and `ε2 = b2·(kf·e_f + kif·∫e_f)` is N2's learning error.
+    #[inline(always)]
+    fn force_row(
+        &mut self,
+        t: f64,
+        dt: f64,
+        c: &Contact,
+        thd: [f64; 2],
+        plausible: bool,
+        applied: bool,
+    ) -> ForceRow {
+        let g = &self.gains;
         let f_d = self.reference.force(t);
-        let e_f = f_d - f_n;
+        let e_f = f_d - c.f_n;
         let lim = g.force_integral_limit_n;
         if applied {
             let ef = if g.force_error_filter_s > 0.0 {
@@ -467,89 +560,142 @@ impl HybridLaw {
             };
             self.int_ef = (self.int_ef + g.force_integral_per_s * ef * dt).clamp(-lim, lim);
         }
-        let eps2 = b2 * (g.force_gain * e_f + self.int_ef);
-        let normal_rate = local.b1 * thd[0] + local.b2 * thd[1];
+        let eps2 = c.b2 * (g.force_gain * e_f + self.int_ef);
+        let normal_rate = c.b1 * thd[0] + c.b2_raw * thd[1];
         if g.normal_damping_filter_s == 0.0 {
             self.normal_rate_m_per_s = normal_rate;
         } else if plausible {
             self.normal_rate_m_per_s +=
                 (normal_rate - self.normal_rate_m_per_s) * dt / (g.normal_damping_filter_s + dt);
         }
-        let mut u2 = b2 * (f_d - g.normal_damping_n_s_per_m * self.normal_rate_m_per_s) + eps2;
+        let u2 = c.b2 * (f_d - g.normal_damping_n_s_per_m * self.normal_rate_m_per_s) + eps2;
+        ForceRow { f_d, e_f, eps2, u2 }
+    }
 
-        // networks: N1 on the motion row, N2 on the force row
-        let mut n_out = [0.0; 2];
-        let mut alpha = [[0.0; 3]; 2];
+    /// Joint 2's desired angle `Ψ(ν1d)` of eqs. (11)–(13) (NaN where the surface is out of
+    /// reach).
+    #[inline(always)]
+    fn desired_theta2(&mut self, nu1d: f64, wg: f64) -> f64 {
         let asin_psi = &mut self.asin_psi;
-        let th2d = self
-            .geometry
-            .psi_from(nu1d, t_nu1d.at(nu1d), wg, self.alpha_rad, |s| {
+        self.geometry
+            .psi_from(nu1d, self.trig[3].at(nu1d), wg, self.alpha_rad, |s| {
                 asin_psi.at(s)
             })
-            .unwrap_or(f64::NAN);
-        if let Some(n) = &mut self.networks {
-            let xs = if n.desired_inputs {
-                [[nu1d, dnu1d, ddnu1d], [finite(th2d), 0.0, 0.0]]
-            } else {
-                [
-                    [th[0], thd[0], self.accel[0]],
-                    [th[1], thd[1], self.accel[1]],
-                ]
-            };
-            let eps = [eps1, eps2];
-            let scale = if applied {
-                normalised_rate(
-                    &n.normalisation,
-                    self.normalising_gains,
-                    eps,
-                    &mut self.eps_slow,
-                    &mut self.eps_fast_power,
-                )
-            } else {
-                [1.0; 2]
-            };
-            for i in 0..2 {
-                let x = [
-                    xs[i][0] * n.input_scale[0],
-                    xs[i][1] * n.input_scale[1],
-                    xs[i][2] * n.input_scale[2],
-                ];
-                n_out[i] = n.nets[i].forward(x);
-                alpha[i] = if applied {
-                    n.nets[i].learn_scaled(eps[i], &n.rates, scale[i])
-                } else {
-                    n.nets[i].rates(&n.rates)
-                };
-            }
-            u1 += n_out[0];
-            u2 += n_out[1];
-        }
-
-        // τ = T_r⁻ᵀ·u
-        let mut tau = [u1 - xi * u2, u2];
-        for i in 0..2 {
-            let l = g.torque_limit_n_m[i];
-            tau[i] = if tau[i].is_finite() {
-                tau[i].clamp(-l, l)
-            } else {
-                0.0
-            };
-        }
-        self.telemetry = Telemetry {
-            t_s: t,
-            e_rad: [e1, th2d - th[1]],
-            de_rad_per_s: [de1, 0.0],
-            nu1d_rad: nu1d,
-            force_desired_n: f_d,
-            force_estimate_n: f_n,
-            force_error_n: e_f,
-            network_output_n_m: n_out,
-            learning_error_n_m: [eps1, eps2],
-            learning_rate: alpha,
-            xi,
-        };
-        TorqueCommand { tau_n_m: tau }
+            .unwrap_or(f64::NAN)
     }
+
+    /// The networks' terms (`rnn` only): N1 on the motion row, N2 on the force row, their
+    /// outputs by eqs. (30)–(32), then, on an applied interval, one feedback-error learning
+    /// step each on `E_i = ε_i²/2` (eqs. (29), (33)–(36)). Returns the outputs, N·m, and the
+    /// learning rates used.
+    #[inline(always)]
+    fn networks_terms(
+        &mut self,
+        r: &Reading,
+        mo: &MotionRow,
+        th2d: f64,
+        eps: [f64; 2],
+        applied: bool,
+    ) -> Option<([f64; 2], [[f64; 3]; 2])> {
+        let n = self.networks.as_mut()?;
+        let (th, thd) = (r.theta_rad, r.dtheta_rad_per_s);
+        let xs = if n.desired_inputs {
+            [[mo.nu1d, mo.dnu1d, mo.ddnu1d], [finite(th2d), 0.0, 0.0]]
+        } else {
+            [
+                [th[0], thd[0], self.accel[0]],
+                [th[1], thd[1], self.accel[1]],
+            ]
+        };
+        let scale = if applied {
+            normalised_rate(
+                &n.normalisation,
+                self.normalising_gains,
+                eps,
+                &mut self.eps_slow,
+                &mut self.eps_fast_power,
+            )
+        } else {
+            [1.0; 2]
+        };
+        let mut n_out = [0.0; 2];
+        let mut alpha = [[0.0; 3]; 2];
+        for i in 0..2 {
+            let x = [
+                xs[i][0] * n.input_scale[0],
+                xs[i][1] * n.input_scale[1],
+                xs[i][2] * n.input_scale[2],
+            ];
+            n_out[i] = n.nets[i].forward(x);
+            alpha[i] = if applied {
+                n.nets[i].learn_scaled(eps[i], &n.rates, scale[i])
+            } else {
+                n.nets[i].rates(&n.rates)
+            };
+        }
+        Some((n_out, alpha))
+    }
+}
+
+/// `τ = T_r⁻ᵀ·u` of eq. (53), given as `tau`, saturated to `±limit`; 0 for a non-finite torque.
+#[inline(always)]
+fn saturated(mut tau: [f64; 2], limit_n_m: [f64; 2]) -> [f64; 2] {
+    for i in 0..2 {
+        let l = limit_n_m[i];
+        tau[i] = if tau[i].is_finite() {
+            tau[i].clamp(-l, l)
+        } else {
+            0.0
+        };
+    }
+    tau
+}
+
+/// The step's reduced-order geometry (eqs. (14)–(17), (46)–(51)).
+#[derive(Debug, Clone, Copy)]
+struct Contact {
+    /// `b1 = ∂Ω/∂θ1`, m.
+    b1: f64,
+    /// `b2 = ∂Ω/∂θ2` as computed, m.
+    b2_raw: f64,
+    /// `b2` kept at least 1e-6 m from zero (it divides), m.
+    b2: f64,
+    /// `ξ = −b1/b2`.
+    xi: f64,
+    /// The normal contact force, N.
+    f_n: f64,
+}
+
+/// The motion row's signals (eq. (53), first row).
+#[derive(Debug, Clone, Copy)]
+struct MotionRow {
+    /// `ν1d`, rad.
+    nu1d: f64,
+    /// `ν̇1d`, rad/s.
+    dnu1d: f64,
+    /// `ν̈1d`, rad/s².
+    ddnu1d: f64,
+    /// `e1 = ν1d − θ1`, rad.
+    e1: f64,
+    /// `ė1`, rad/s.
+    de1: f64,
+    /// N1's learning error `ε1`, N·m.
+    eps1: f64,
+    /// `u1` before the network, N·m.
+    u1: f64,
+}
+
+/// The force row's signals (eq. (53), second row).
+#[derive(Debug, Clone, Copy)]
+struct ForceRow {
+    /// `f_d`, N.
+    f_d: f64,
+    /// `e_f = f_d − f_n`, N.
+    e_f: f64,
+    /// N2's learning error `ε2`, N·m.
+    eps2: f64,
+    /// `u2` before the network, N·m.
+    u2: f64,
 }
 
 /// Each network's `1/m²` of [`Normalisation`] after this step's learning errors `eps`
