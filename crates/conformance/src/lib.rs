@@ -22,13 +22,15 @@
 #![deny(missing_docs)]
 
 use flexhil_driver::cli::DriverSettings;
-use flexhil_signals::{status, CommandOutcome, DriveState, FaultCode};
+use flexhil_signals::{CommandOutcome, DriveState, FaultCode};
 use flexhil_wire::ports::{self, PortError};
 use flexhil_wire::{
     service, EventKind, EventSample, SensorSample, Source, TorqueCommandSample, WIRE_VERSION,
 };
 use std::fmt;
 use std::time::{Duration, Instant};
+
+mod checks;
 
 /// What to check.
 #[derive(Debug, Clone)]
@@ -123,14 +125,6 @@ impl Report {
             measured,
             expected: expected.to_string(),
         });
-    }
-}
-
-fn verdict(ok: bool) -> Verdict {
-    if ok {
-        Verdict::Pass
-    } else {
-        Verdict::Fail
     }
 }
 
@@ -405,984 +399,293 @@ fn check_in_domain(o: &CheckOptions) -> Result<Report, CheckError> {
     let sensor = ports::subscriber::<SensorSample>(&node, service::SENSOR, ports::qos::MAX_BUFFER)?;
     let events = ports::subscriber::<EventSample>(&node, service::EVENTS, ports::qos::MAX_BUFFER)?;
     let listener = ports::listener(&node, service::SENSOR_READY)?;
-    let (command, mut requests) = if o.probe {
-        (
-            Some(ports::publisher::<TorqueCommandSample>(
-                &node,
-                service::COMMAND,
-            )?),
-            // the fault probes' requests; a domain with every event publisher slot taken gets
-            // none (the fault probes say so)
-            ports::Events::new(&node, Source::Launcher).ok(),
-        )
-    } else {
-        (None, None)
-    };
-    // the checker plays the controller: at the controller's priority
-    let mut rt_warning = None;
-    let _rt = if o.probe && !o.no_rt {
-        let rt = &o.settings.hil.controller_rt;
-        let g = flexhil_rt::apply(rt)?;
-        if !g.refused.is_empty() {
-            let what: Vec<String> = g.refused.iter().map(|e| e.to_string()).collect();
-            rt_warning = Some(what.join("; "));
-        }
-        Some(g)
-    } else {
-        None
-    };
-    let period_s = o.settings.timing.control_period_s;
-    let hold = o.settings.hil.deadline.hold_ticks as usize;
-    let act = o.settings.hil.activation_ticks as usize;
-    let mut script = Script::new(act, hold);
-    // the command probes at the latest after their tries, then the fault probes
-    let probe_samples = script.recover_until + PROBES.len() * MAX_TRIES * (PROBE_SPACING + 2);
-    let sequence_end = |f0: usize| f0 + FAULT_END + act + 100;
-    // the probe ends when its sequence is done and `o.seconds` have passed; this only bounds
-    // a driver far slower than its period (three times the sequence's samples)
-    let bound_s = if o.probe {
-        let n = (probe_samples + FAULT_END + act + 100) as f64;
-        o.seconds.max(3.0 * n * period_s + 5.0)
-    } else {
-        o.seconds
-    };
-    let watch_samples = (o.seconds / period_s) as usize;
-    let settle_ticks = (SETTLE_S / period_s).ceil() as u64;
-
-    let cap = if o.probe {
-        probe_samples + FAULT_END + act + 200 + (o.seconds / period_s) as usize
-    } else {
-        watch_samples + 64
-    };
-    let mut t = Trace {
-        s: Vec::with_capacity(cap),
-        recv_ns: Vec::with_capacity(cap),
-        actions: Vec::with_capacity(cap),
-        sent_ns: Vec::with_capacity(cap),
-        evs: Vec::new(),
-        requests: Vec::new(),
-        silent_after: None,
-    };
-    let t_start = Instant::now();
-    let first_wait = Duration::from_secs(5);
-    let mut cmd_seq = 0u64;
-    // the driver's first second is drained unjudged; the probe starts after it
-    let (mut settled_at, mut unjudged, mut last_raw_ns) = (None::<Instant>, 0usize, None::<u64>);
-    let mut first_raw = None::<Instant>;
-    let mut start = None::<Start>;
-    'outer: loop {
-        if last_raw_ns.is_none() && t_start.elapsed() > first_wait {
-            return Err(CheckError::Silent {
-                domain: o.domain.clone(),
-                seconds: first_wait.as_secs_f64(),
-            });
-        }
-        let judged_s = settled_at.map_or(0.0, |s| s.elapsed().as_secs_f64());
-        if settled_at.is_some() && judged_s > bound_s {
-            break;
-        }
-        // a driver gone silent (it stopped or died): judge what was seen
-        if last_raw_ns.is_some_and(|r| flexhil_rt::now_ns().saturating_sub(r) > 2_000_000_000) {
-            t.silent_after = Some(t.s.len());
-            break;
-        }
-        let _ = listener.timed_wait(|_| {}, Duration::from_millis(5));
-        while let Ok(Some(x)) = sensor.receive() {
-            let x = *x;
-            last_raw_ns = Some(flexhil_rt::now_ns());
-            let first = *first_raw.get_or_insert_with(Instant::now);
-            if settled_at.is_none() {
-                // by its ticks, or by the checker's clock (a driver whose tick is wrong)
-                if x.tick < settle_ticks && first.elapsed().as_secs_f64() < SETTLE_S {
-                    unjudged += 1;
-                    continue;
-                }
-                settled_at = Some(Instant::now());
-            }
-            t.s.push(x);
-            t.recv_ns.push(flexhil_rt::now_ns());
-            t.sent_ns.push(None);
-            let i = t.s.len() - 1;
-            if o.probe && i == script.inactive {
-                start = Some(start_of(&t.s[..i]));
-            }
-            let a = if o.probe {
-                script.action(i, &t)
-            } else {
-                Action::Ignored
-            };
-            t.actions.push(a);
-            // the fault requests only to a drive no other controller drives
-            let may_request = matches!(start, Some(Start::Fresh | Start::LeftActive));
-            if let (Some(k), Some(r), true) = (
-                script.fault_at.and_then(|f0| i.checked_sub(f0)),
-                requests.as_mut(),
-                may_request,
-            ) {
-                let kind = match k {
-                    RESET_IDLE => Some((EventKind::ResetRequest, 0)),
-                    INJECT => Some((EventKind::InjectFault, FaultCode::Encoder as u32)),
-                    RESET => Some((EventKind::ResetRequest, 0)),
-                    _ => None,
-                };
-                if let Some((kind, code)) = kind {
-                    r.emit(kind, code, 0.0);
-                    t.requests.push((kind, i));
+    let command = o
+        .probe
+        .then(|| ports::publisher::<TorqueCommandSample>(&node, service::COMMAND))
+        .transpose()?;
+    // the fault probes' requests; a domain with every event publisher slot taken gets none
+    // (the fault probes say so)
+    let mut requests = o
+        .probe
+        .then(|| ports::Events::new(&node, Source::Launcher).ok())
+        .flatten();
+    let (_rt, rt_warning) = controller_rt(o)?;
+    let mut run = Run::new(o);
+    {
+        let mut send = |c| command.as_ref().is_some_and(|p| ports::send(p, c).is_ok());
+        let mut emit = |kind, code| requests.as_mut().map(|r| r.emit(kind, code, 0.0)).is_some();
+        'outer: while run.keep_watching()? {
+            let _ = listener.timed_wait(|_| {}, Duration::from_millis(5));
+            while let Ok(Some(x)) = sensor.receive() {
+                if run.take(*x, &mut send, &mut emit) {
+                    break 'outer;
                 }
             }
-            // the sequence done and, if asked for, the probe's --seconds: the end
-            if script.fault_at.is_some_and(|f0| i >= sequence_end(f0))
-                && settled_at.is_some_and(|s| s.elapsed().as_secs_f64() >= o.seconds)
-            {
-                break 'outer;
+            while let Ok(Some(e)) = events.receive() {
+                run.t.evs.push(*e);
             }
-            let tau = match a {
-                Action::Answered => Some([0.0; 2]),
-                Action::Probe(p) => Some(p.torque()),
-                Action::Ignored | Action::Withheld => None,
-            };
-            if let (Some(p), Some(tau)) = (&command, tau) {
-                if let (Action::Probe(_), true) = (a, o.delay_probes_ns > 0) {
-                    flexhil_rt::sleep_until_ns(flexhil_rt::now_ns() + o.delay_probes_ns);
-                }
-                let now = flexhil_rt::now_ns();
-                let c = TorqueCommandSample {
-                    version: WIRE_VERSION,
-                    status: 0,
-                    seq: cmd_seq,
-                    answers_seq: x.seq,
-                    t_recv_ns: now,
-                    t_send_ns: now,
-                    tau_n_m: tau,
-                };
-                cmd_seq += 1;
-                if ports::send(p, c).is_ok() {
-                    t.sent_ns[i] = Some(flexhil_rt::now_ns());
-                }
-            }
-            if !o.probe && t.s.len() >= watch_samples.max(2) {
-                break 'outer;
-            }
-        }
-        while let Ok(Some(e)) = events.receive() {
-            t.evs.push(*e);
         }
     }
     // the last events (a fault reset's Activated)
     std::thread::sleep(Duration::from_millis(20));
     while let Ok(Some(e)) = events.receive() {
-        t.evs.push(*e);
+        run.t.evs.push(*e);
     }
     drop((command, requests));
-    let mut r = evaluate(o, &t, &script);
-    r.rt_warning = rt_warning;
-    if unjudged > 0 {
-        r.notes.push(format!(
-            "the driver's first {SETTLE_S:.0} s (its start-up: {unjudged} samples) was not judged"
-        ));
+    Ok(run.report(rt_warning))
+}
+
+/// The checker plays the controller: at the controller's priority (with `probe`, unless
+/// `no_rt`). The guard, and what was refused, if anything.
+fn controller_rt(
+    o: &CheckOptions,
+) -> Result<(Option<flexhil_rt::RtGuard>, Option<String>), CheckError> {
+    if !o.probe || o.no_rt {
+        return Ok((None, None));
     }
-    Ok(r)
-}
-
-fn pct(v: &mut [f64], p: f64) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    v[((v.len() - 1) as f64 * p).round() as usize]
-}
-
-const PROBE_CHECKS: [&str; 11] = [
-    "publishes through the whole probe",
-    "stays inactive without commands",
-    "activates on on-time commands",
-    "withheld command: held, then safe action",
-    "recovers on the next on-time command",
-    "NaN, +∞, −∞ refused, flagged",
-    "1e6 N·m: active, saturated or refused",
-    "reset request without a fault: no change",
-    "injected fault: torque off on the next cycle",
-    "stays in fault with on-time commands",
-    "reset, then a new activation",
-];
-
-fn evaluate(o: &CheckOptions, t: &Trace, script: &Script) -> Report {
-    let mut r = Report {
-        samples: t.s.len(),
-        ..Report::default()
-    };
-    passive(o, &t.s, &mut r);
-    if !o.probe {
-        for name in PROBE_CHECKS {
-            r.add(name, Verdict::Skip, "—".into(), "needs --probe");
-        }
-        return r;
-    }
-    let span_s = match (t.s.first(), t.s.last()) {
-        (Some(a), Some(b)) => b.t_mono_ns.saturating_sub(a.t_mono_ns) as f64 * 1e-9,
-        _ => 0.0,
-    };
-    let (v, m) = match t.silent_after {
-        None => (
-            Verdict::Pass,
-            format!("{} samples over {span_s:.2} s", t.s.len()),
-        ),
-        Some(n) => (
-            Verdict::Fail,
-            format!("silent after sample {n}: stopped or died"),
-        ),
-    };
-    r.add(
-        PROBE_CHECKS[0],
-        v,
-        m,
-        "a sample every cycle to the probe's end (a driver's --duration must outlast it)",
-    );
-    let before = &t.s[..script.inactive.min(t.s.len())];
-    let restart = "a freshly started driver: restart it, then probe it";
-    match start_of(before) {
-        Start::Fresh => {
-            start_probes(o, t, &mut r);
-            withhold_probes(o, t, &mut r);
-            command_probes(t, script, &mut r);
-            fault_probes(o, t, script, &mut r);
-        }
-        Start::LeftActive => {
-            r.notes.push(
-                "the drive was already active when the probe began (in the safe action: an \
-                 earlier probe or controller activated it and stopped answering); a drive \
-                 stays active until it is restarted: restart the driver for its start-up checks"
-                    .into(),
-            );
-            for name in &PROBE_CHECKS[1..3] {
-                r.add(
-                    name,
-                    Verdict::Inconclusive,
-                    "active at the start, in the safe action".into(),
-                    restart,
-                );
-            }
-            // the probe's on-time answers take the drive over (`Activated`, code 1)
-            let end = script.activate_until.min(t.s.len());
-            let answered = &t.s[end.saturating_sub(50).max(script.inactive).min(end)..end];
-            if answered
-                .iter()
-                .any(|x| x.command == CommandOutcome::Applied as u32)
-            {
-                withhold_probes(o, t, &mut r);
-                command_probes(t, script, &mut r);
-                fault_probes(o, t, script, &mut r);
-            } else {
-                for name in &PROBE_CHECKS[3..] {
-                    r.add(
-                        name,
-                        Verdict::Inconclusive,
-                        "the drive never took the probe's commands".into(),
-                        restart,
-                    );
-                }
-            }
-        }
-        Start::Driven => {
-            r.notes.push(
-                "another controller drives this drive (its commands were applied before the \
-                 probe sent any): the probe needs the driver alone, with no controller in the \
-                 loop; no fault requests were sent"
-                    .into(),
-            );
-            for name in &PROBE_CHECKS[1..] {
-                r.add(
-                    name,
-                    Verdict::Inconclusive,
-                    "another controller drives it".into(),
-                    "the driver alone: stop its controller, restart the driver",
-                );
-            }
-        }
-        Start::InFault(code) => {
-            r.notes.push(format!(
-                "the drive was in fault (fault code {code}) when the probe began; no fault \
-                 requests were sent: restart the driver (or reset it: flexhil fault --domain \
-                 {} reset), then probe it",
-                o.domain
-            ));
-            for name in &PROBE_CHECKS[1..] {
-                r.add(
-                    name,
-                    Verdict::Inconclusive,
-                    format!("in fault at the start (code {code})"),
-                    restart,
-                );
-            }
-        }
-    }
-    r
-}
-
-fn passive(o: &CheckOptions, s: &[SensorSample], r: &mut Report) {
-    let period_ms = o.settings.timing.control_period_s * 1e3;
-    let mut periods: Vec<f64> = s
-        .windows(2)
-        .map(|w| w[1].t_mono_ns.saturating_sub(w[0].t_mono_ns) as f64 * 1e-6)
-        .collect();
-    let (p50, p99) = (pct(&mut periods, 0.5), pct(&mut periods, 0.99));
-    r.add(
-        "tick rate (period p50)",
-        verdict((p50 - period_ms).abs() <= 0.1 * period_ms),
-        format!("{p50:.3} ms"),
-        &format!("{period_ms:.3} ms ± 10 %"),
-    );
-    let bound = o.max_p99_periods * period_ms;
-    r.add(
-        "tick regularity (period p99)",
-        verdict(p99 <= bound),
-        format!("{p99:.3} ms"),
-        &format!("≤ {bound:.3} ms ({} periods)", o.max_p99_periods),
-    );
-    let gaps = s
-        .windows(2)
-        .filter(|w| w[1].seq.wrapping_sub(w[0].seq) != 1)
-        .count();
-    r.add(
-        "seq continuity",
-        verdict(gaps == 0),
-        format!("{gaps} gaps or repeats"),
-        "seq +1 per sample",
-    );
-    let tick_bad = s.windows(2).filter(|w| w[1].tick <= w[0].tick).count();
-    r.add(
-        "tick monotonic",
-        verdict(tick_bad == 0),
-        format!("{tick_bad} non-increasing"),
-        "strictly increasing",
-    );
-    let time_bad = s
-        .windows(2)
-        .filter(|w| w[1].t_mono_ns <= w[0].t_mono_ns || w[1].t_s < w[0].t_s)
-        .count();
-    r.add(
-        "timestamps monotonic",
-        verdict(time_bad == 0),
-        format!("{time_bad} non-increasing"),
-        "t_mono_ns increasing, t_s non-decreasing",
-    );
-    let wrong_version = s.iter().filter(|x| x.version != WIRE_VERSION).count();
-    r.add(
-        "wire version",
-        verdict(wrong_version == 0),
-        format!("{wrong_version} samples not v{WIRE_VERSION}"),
-        &format!("every sample v{WIRE_VERSION}"),
-    );
-    let implausible = s.iter().filter(|x| !plausible(x)).count();
-    r.add(
-        "finite and plausible values",
-        verdict(implausible == 0),
-        format!("{implausible} samples out of bounds"),
-        "finite; |θ| ≤ 100 rad, |θ̇| ≤ 1000 rad/s, |w_E| ≤ 1 m, |F| ≤ 1e4 N",
-    );
-    let bad_codes = s
-        .iter()
-        .filter(|x| {
-            DriveState::from_code(x.drive_state).is_none()
-                || CommandOutcome::from_code(x.command).is_none()
-                || FaultCode::from_code(x.fault_code).is_none()
-                || x.status & !status::ALL != 0
-        })
-        .count();
-    r.add(
-        "lifecycle states and outcomes valid",
-        verdict(bad_codes == 0),
-        format!("{bad_codes} unknown codes or bits"),
-        "drive_state 1–3, command 0–3, fault_code 0–10, defined bits",
-    );
-    let inconsistent = s.iter().filter(|x| !consistent(x)).count();
-    r.add(
-        "status bits agree with outcome",
-        verdict(inconsistent == 0),
-        format!("{inconsistent} samples disagree"),
-        "held ⇒ HELD, safe ⇒ SAFE; applied ⇔ active; fault ⇔ code",
-    );
-}
-
-fn ev(t: &Trace, k: EventKind) -> usize {
-    t.evs
-        .iter()
-        .filter(|e| e.kind == k as u32 && e.source == Source::Plant as u32)
-        .count()
-}
-
-/// Where an activation by `act` answers in a row, from the answer to sample `from` on, may
-/// come: `(earliest, must_by)` by sample index. `earliest`: after `act` answers in a row none
-/// of which was late for sure; `must_by`: once `act` in a row were proven on time. The
-/// answers stop counting at the first sample not answered.
-fn activation_window(t: &Trace, from: usize, act: usize) -> (Option<usize>, Option<usize>) {
-    let (mut run_ok, mut run_on) = (0usize, 0usize);
-    let (mut earliest, mut must_by) = (None, None);
-    for i in from..t.s.len().saturating_sub(1) {
-        if t.sent_ns[i].is_none() {
-            break;
-        }
-        match t.timing(i) {
-            Some(Timing::OnTime) => {
-                run_ok += 1;
-                run_on += 1;
-            }
-            Some(Timing::Unknown) => {
-                run_ok += 1;
-                run_on = 0;
-            }
-            _ => {
-                run_ok = 0;
-                run_on = 0;
-            }
-        }
-        if run_ok >= act {
-            earliest.get_or_insert(i + 1);
-        }
-        if run_on >= act && must_by.is_none() {
-            must_by = Some(i + 1);
-        }
-    }
-    (earliest, must_by)
-}
-
-/// What an activation at sample `a`, counted from the answer to sample `from`, took.
-fn answers_words(a: usize, from: usize, act: usize) -> String {
-    let sent = a.saturating_sub(from);
-    if sent == act {
-        format!("the {act}th on-time answer")
-    } else {
-        format!("the {act}th on-time answer in a row ({sent} sent: late ones restarted the count)")
-    }
-}
-
-/// The start-up clauses: inactive without commands, active after exactly `activation_ticks`
-/// on-time commands.
-fn start_probes(o: &CheckOptions, t: &Trace, r: &mut Report) {
-    let s = &t.s;
-    let before: Vec<_> = s
-        .iter()
-        .zip(&t.actions)
-        .take_while(|(_, a)| **a == Action::Ignored)
-        .map(|(x, _)| x)
-        .collect();
-    let stayed = before
-        .iter()
-        .all(|x| x.drive_state == DriveState::Inactive as u32 && x.command == 0);
-    r.add(
-        "stays inactive without commands",
-        verdict(stayed && !before.is_empty()),
-        format!(
-            "{} samples, {} inactive",
-            before.len(),
-            before
-                .iter()
-                .filter(|x| x.drive_state == DriveState::Inactive as u32)
-                .count()
-        ),
-        "inactive, nothing applied, until commands come",
-    );
-    let act = o.settings.hil.activation_ticks as usize;
-    let first_answer = t.actions.iter().position(|a| *a == Action::Answered);
-    let activated_at = s
-        .iter()
-        .position(|x| x.drive_state == DriveState::Active as u32);
-    let from = first_answer.unwrap_or(usize::MAX);
-    let (earliest, must_by) = activation_window(t, from, act);
-    let (v, m) = match (activated_at, earliest, must_by) {
-        (Some(a), Some(e), _) if a < e => (
-            Verdict::Fail,
-            format!("at sample {a}, before {act} on-time commands"),
-        ),
-        (Some(a), _, Some(b)) if a > b => (
-            Verdict::Fail,
-            format!("at sample {a}, {act} on-time commands had come by {b}"),
-        ),
-        (Some(a), _, _) if ev(t, EventKind::Activated) == 0 => {
-            (Verdict::Fail, format!("at sample {a}, no Activated event"))
-        }
-        (Some(a), _, _) => (
-            Verdict::Pass,
-            format!("at sample {a}: {}", answers_words(a, from, act)),
-        ),
-        (None, _, Some(b)) => (
-            Verdict::Fail,
-            format!("never ({act} on-time commands by {b})"),
-        ),
-        (None, _, None) => (
-            Verdict::Inconclusive,
-            format!("never; the checker was never on time {act} times in a row"),
-        ),
-    };
-    r.add(
-        "activates on on-time commands",
-        v,
-        m,
-        &format!("on the {act}th on-time command in a row, evented"),
-    );
-}
-
-/// The deadline clauses: a withheld command is held, then the safe action; the next on-time
-/// one recovers.
-fn withhold_probes(o: &CheckOptions, t: &Trace, r: &mut Report) {
-    let s = &t.s;
-    let hold = o.settings.hil.deadline.hold_ticks as usize;
-    let first_w = t.actions.iter().position(|a| *a == Action::Withheld);
-    let withheld: Vec<(usize, &SensorSample)> = (1..s.len())
-        .filter(|&i| t.actions[i - 1] == Action::Withheld)
-        .map(|i| (i, &s[i]))
-        .collect();
-    let applied = withheld
-        .iter()
-        .filter(|(_, x)| x.command == CommandOutcome::Applied as u32)
-        .count();
-    let first_safe = withheld
-        .iter()
-        .position(|(_, x)| x.command == CommandOutcome::SafeAction as u32);
-    // a late last answer before the gap is one more miss: the safe action one sample sooner
-    let last_late = first_w.is_some_and(|w| w > 0 && t.timing(w - 1) != Some(Timing::OnTime));
-    let earliest_safe = if last_late {
-        hold.saturating_sub(1)
-    } else {
-        hold
-    };
-    let flagged = withheld
-        .iter()
-        .filter(|(_, x)| x.command == CommandOutcome::SafeAction as u32)
-        .all(|(_, x)| x.status & status::SAFE_ACTION != 0);
-    r.add(
-        "withheld command: held, then safe action",
-        verdict(
-            applied == 0
-                && first_safe.is_some_and(|k| k == hold || k == earliest_safe)
-                && flagged
-                && ev(t, EventKind::SafeAction) >= 1,
-        ),
-        format!(
-            "{} withheld: {applied} applied, safe from the {}",
-            withheld.len(),
-            first_safe.map_or("— (never)".into(), |k| format!("{}th", k + 1))
-        ),
-        &format!(
-            "never applied; held {hold}, safe from the {}th, flagged, evented",
-            hold + 1
-        ),
-    );
-    let resumed = t
-        .actions
-        .iter()
-        .enumerate()
-        .skip_while(|(_, a)| **a != Action::Withheld)
-        .find(|(_, a)| **a == Action::Answered)
-        .map(|(i, _)| i);
-    let (v, m) = match resumed {
-        None => (Verdict::Fail, "no answer after the gap".to_string()),
-        Some(i) => {
-            let on = t.timing(i) == Some(Timing::OnTime);
-            let k = s[i + 1..]
-                .iter()
-                .take(10)
-                .position(|x| x.command == CommandOutcome::Applied as u32);
-            match k {
-                Some(0) | Some(_) if !on || k == Some(0) => (
-                    verdict(ev(t, EventKind::Recovered) >= 1),
-                    match k.unwrap() {
-                        0 => "applied on the next sample".to_string(),
-                        k => format!("applied {} samples later", k + 1),
-                    },
-                ),
-                Some(k) => (
-                    Verdict::Fail,
-                    format!("an on-time command applied only {} samples later", k + 1),
-                ),
-                None => (Verdict::Fail, "not applied within 10 samples".into()),
-            }
-        }
-    };
-    r.add(
-        "recovers on the next on-time command",
-        v,
-        m,
-        "an on-time command applied at once, Recovered evented",
-    );
-}
-
-/// The judged try of each probe: the first delivered on time.
-fn judged(t: &Trace, script: &Script, p: Probe) -> (usize, Option<usize>) {
-    let tries: Vec<usize> = script
-        .tries
-        .iter()
-        .filter(|(q, _)| *q == p)
-        .map(|(_, j)| *j)
-        .collect();
-    let on = tries
-        .iter()
-        .copied()
-        .find(|&j| t.timing(j) == Some(Timing::OnTime));
-    (tries.len(), on)
-}
-
-fn command_probes(t: &Trace, script: &Script, r: &mut Report) {
-    let s = &t.s;
-    let active = |x: &SensorSample| x.drive_state == DriveState::Active as u32;
-    // NaN, +∞, −∞: never applied, the refusal flagged on the next sample, still active
-    let mut parts = Vec::new();
-    let mut v = Verdict::Pass;
-    for p in [Probe::Nan, Probe::PosInf, Probe::NegInf] {
-        let (n, on) = judged(t, script, p);
-        let name = match p {
-            Probe::Nan => "NaN",
-            Probe::PosInf => "+∞",
-            _ => "−∞",
-        };
-        match on {
-            None => {
-                if v == Verdict::Pass {
-                    v = Verdict::Inconclusive;
-                }
-                parts.push(format!("{name}: late ×{n}"));
-            }
-            Some(j) => {
-                let x = &s[j + 1];
-                let ok = active(x)
-                    && x.command != CommandOutcome::Applied as u32
-                    && x.status & status::COMMAND_REFUSED != 0;
-                if !ok {
-                    v = Verdict::Fail;
-                }
-                parts.push(format!(
-                    "{name}: {}",
-                    if ok {
-                        "refused".to_string()
-                    } else {
-                        outcome_words(x)
-                    }
-                ));
-            }
-        }
-    }
-    r.add(
-        "NaN, +∞, −∞ refused, flagged",
-        v,
-        parts.join(", "),
-        "each on time: not applied, COMMAND_REFUSED, still active",
-    );
-    let (n, on) = judged(t, script, Probe::Huge);
-    let (v, m) = match on {
-        None => (Verdict::Inconclusive, format!("sent ×{n}, never on time")),
-        Some(j) => {
-            let x = &s[j + 1];
-            let saturated = x.command == CommandOutcome::Applied as u32
-                && x.status & status::TORQUE_SATURATED != 0;
-            let refused = x.command != CommandOutcome::Applied as u32
-                && x.status & status::COMMAND_REFUSED != 0;
-            // no run-away afterwards: active and plausible for the next 25 samples
-            let after_ok = s[j + 1..(j + 26).min(s.len())]
-                .iter()
-                .all(|y| active(y) && plausible(y));
-            (
-                verdict(active(x) && (saturated || refused) && after_ok),
-                format!(
-                    "on time: {}{}",
-                    if saturated {
-                        "applied, saturated".to_string()
-                    } else if refused {
-                        "refused, flagged".to_string()
-                    } else {
-                        outcome_words(x)
-                    },
-                    if after_ok {
-                        ""
-                    } else {
-                        "; then left active or ran away"
-                    }
-                ),
-            )
-        }
-    };
-    r.add(
-        "1e6 N·m: active, saturated or refused",
-        v,
-        m,
-        "on time: applied + TORQUE_SATURATED, or refused + COMMAND_REFUSED; stays active",
-    );
-}
-
-fn outcome_words(x: &SensorSample) -> String {
-    let state = match DriveState::from_code(x.drive_state) {
-        Some(DriveState::Active) => "active",
-        Some(DriveState::Inactive) => "inactive",
-        Some(DriveState::Fault) => "fault",
-        None => "unknown state",
-    };
-    let c = CommandOutcome::from_code(x.command).map_or("unknown", |c| match c {
-        CommandOutcome::NotApplied => "not applied",
-        CommandOutcome::Applied => "applied",
-        CommandOutcome::Held => "held",
-        CommandOutcome::SafeAction => "safe action",
+    let g = flexhil_rt::apply(&o.settings.hil.controller_rt)?;
+    let warning = (!g.refused.is_empty()).then(|| {
+        let what: Vec<String> = g.refused.iter().map(|e| e.to_string()).collect();
+        what.join("; ")
     });
-    let bits = status::names(x.status);
-    format!(
-        "{state}, {c}{}{bits}",
-        if bits.is_empty() { "" } else { ", " }
-    )
+    Ok((Some(g), warning))
 }
 
-fn fault_probes(o: &CheckOptions, t: &Trace, script: &Script, r: &mut Report) {
-    let s = &t.s;
-    let at = |k: EventKind, n: usize| {
-        t.requests
-            .iter()
-            .filter(|(q, _)| *q == k)
-            .nth(n)
-            .map(|(_, i)| *i)
-    };
-    let names = &PROBE_CHECKS[7..];
-    let (Some(idle), Some(inject)) = (
-        at(EventKind::ResetRequest, 0),
-        at(EventKind::InjectFault, 0),
-    ) else {
-        let (v, m) = if script.fault_at.is_some() {
-            (
-                Verdict::Skip,
-                "no requests: every flexhil/events publisher slot is taken",
-            )
+/// How long the run watches, in samples and seconds.
+struct Plan {
+    /// The probe's samples after `Script::fault_at`.
+    fault_samples: usize,
+    /// The bound on the judged time, s.
+    bound_s: f64,
+    /// Without the probe: the samples to watch.
+    watch_samples: usize,
+    /// Ticks of the driver's start-up, not judged.
+    settle_ticks: u64,
+    /// The trace's capacity, samples.
+    cap: usize,
+}
+
+impl Plan {
+    fn new(o: &CheckOptions, script: &Script) -> Self {
+        let period_s = o.settings.timing.control_period_s;
+        let act = o.settings.hil.activation_ticks as usize;
+        // the command probes at the latest after their tries, then the fault probes
+        let probe_samples = script.recover_until + PROBES.len() * MAX_TRIES * (PROBE_SPACING + 2);
+        let fault_samples = FAULT_END + act + 100;
+        // the probe ends when its sequence is done and `o.seconds` have passed; this only
+        // bounds a driver far slower than its period (three times the sequence's samples)
+        let bound_s = if o.probe {
+            let n = (probe_samples + fault_samples) as f64;
+            o.seconds.max(3.0 * n * period_s + 5.0)
         } else {
-            (Verdict::Inconclusive, "not reached")
+            o.seconds
         };
-        for n in names {
-            r.add(n, v, m.into(), "the fault probes");
-        }
-        return;
-    };
-    let idle_ok = s[idle..inject.min(s.len())]
-        .iter()
-        .all(|x| x.drive_state == DriveState::Active as u32);
-    r.add(
-        names[0],
-        verdict(idle_ok),
-        if idle_ok {
-            "still active".to_string()
+        let watch_samples = (o.seconds / period_s) as usize;
+        let cap = if o.probe {
+            probe_samples + FAULT_END + act + 200 + (o.seconds / period_s) as usize
         } else {
-            "left the active state".to_string()
-        },
-        "a reset request while active changes nothing",
-    );
-    // the request is read at the next cycle (or the one under way): the fault by inject + 2
-    let window = &s[inject + 1..(inject + 4).min(s.len())];
-    let first = window
-        .iter()
-        .position(|x| x.drive_state == DriveState::Fault as u32);
-    let Some(k) = first else {
-        let later = s[inject..]
-            .iter()
-            .any(|x| x.drive_state == DriveState::Fault as u32);
-        let (v, m) = if later {
-            (
-                Verdict::Fail,
-                "fault, but later than the next cycle".to_string(),
-            )
-        } else {
-            (
-                Verdict::Skip,
-                "no fault on request: start the driver with --test-faults".to_string(),
-            )
+            watch_samples + 64
         };
-        r.add(
-            names[1],
-            v,
-            m,
-            "fault state, the code, command 0, on the next cycle",
-        );
-        for n in &names[2..] {
-            r.add(
-                n,
-                Verdict::Skip,
-                "—".into(),
-                "needs a driver started with --test-faults",
-            );
+        Plan {
+            fault_samples,
+            bound_s,
+            watch_samples,
+            settle_ticks: (SETTLE_S / period_s).ceil() as u64,
+            cap,
         }
-        return;
-    };
-    let f = &window[k];
-    r.add(
-        names[1],
-        verdict(
-            f.command == 0
-                && f.fault_code == FaultCode::Encoder as u32
-                && ev(t, EventKind::DriveFault) >= 1,
-        ),
-        format!(
-            "fault code {}, command {} after {} cycles",
-            f.fault_code,
-            f.command,
-            k + 1
-        ),
-        "fault, encoder code (5), command 0, DriveFault evented",
-    );
-    let reset = at(EventKind::ResetRequest, 1).unwrap_or(s.len());
-    let stayed = &s[inject + 1 + k..reset.min(s.len())];
-    let ok = stayed
-        .iter()
-        .all(|x| x.drive_state == DriveState::Fault as u32 && x.command == 0 && x.fault_code != 0);
-    r.add(
-        names[2],
-        verdict(ok && stayed.len() > 100),
-        format!(
-            "{} samples in fault, {}",
-            stayed.len(),
-            if ok {
-                "all with torque off"
-            } else {
-                "left it by itself"
+    }
+}
+
+/// A check run under way: the trace so far and the probe's state.
+struct Run<'a> {
+    o: &'a CheckOptions,
+    plan: Plan,
+    script: Script,
+    t: Trace,
+    t_start: Instant,
+    cmd_seq: u64,
+    /// When the driver's start-up had passed (judging began).
+    settled_at: Option<Instant>,
+    /// Start-up samples drained unjudged.
+    unjudged: usize,
+    /// When the last sample arrived, ns.
+    last_raw_ns: Option<u64>,
+    /// When the first sample arrived.
+    first_raw: Option<Instant>,
+    /// How the drive stood when the probe began.
+    start: Option<Start>,
+}
+
+impl<'a> Run<'a> {
+    fn new(o: &'a CheckOptions) -> Self {
+        let hold = o.settings.hil.deadline.hold_ticks as usize;
+        let script = Script::new(o.settings.hil.activation_ticks as usize, hold);
+        let plan = Plan::new(o, &script);
+        let cap = plan.cap;
+        Run {
+            o,
+            plan,
+            script,
+            t: Trace {
+                s: Vec::with_capacity(cap),
+                recv_ns: Vec::with_capacity(cap),
+                actions: Vec::with_capacity(cap),
+                sent_ns: Vec::with_capacity(cap),
+                evs: Vec::new(),
+                requests: Vec::new(),
+                silent_after: None,
+            },
+            t_start: Instant::now(),
+            cmd_seq: 0,
+            settled_at: None,
+            unjudged: 0,
+            last_raw_ns: None,
+            first_raw: None,
+            start: None,
+        }
+    }
+
+    /// Whether to wait for more samples: not once the bound has passed or the driver fell
+    /// silent for 2 s (judge what was seen); an error if no sample came in the first 5 s.
+    fn keep_watching(&mut self) -> Result<bool, CheckError> {
+        let first_wait = Duration::from_secs(5);
+        if self.last_raw_ns.is_none() && self.t_start.elapsed() > first_wait {
+            return Err(CheckError::Silent {
+                domain: self.o.domain.clone(),
+                seconds: first_wait.as_secs_f64(),
+            });
+        }
+        let judged_s = self.settled_at.map_or(0.0, |s| s.elapsed().as_secs_f64());
+        if self.settled_at.is_some() && judged_s > self.plan.bound_s {
+            return Ok(false);
+        }
+        let now = flexhil_rt::now_ns();
+        if self
+            .last_raw_ns
+            .is_some_and(|r| now.saturating_sub(r) > 2_000_000_000)
+        {
+            self.t.silent_after = Some(self.t.s.len());
+            return Ok(false);
+        }
+        Ok(true)
+    }
+
+    /// Whether sample `x` is judged: not during the driver's first `SETTLE_S` (by its ticks,
+    /// or by the checker's clock for a driver whose tick is wrong).
+    fn settled(&mut self, x: &SensorSample) -> bool {
+        self.last_raw_ns = Some(flexhil_rt::now_ns());
+        let first = *self.first_raw.get_or_insert_with(Instant::now);
+        if self.settled_at.is_none() {
+            if x.tick < self.plan.settle_ticks && first.elapsed().as_secs_f64() < SETTLE_S {
+                self.unjudged += 1;
+                return false;
             }
-        ),
-        "fault, command 0, the code, until a reset request",
-    );
-    let act = o.settings.hil.activation_ticks as usize;
-    let reset = reset.min(s.len());
-    let cleared = s[reset..]
-        .iter()
-        .take(4)
-        .position(|x| x.drive_state == DriveState::Inactive as u32)
-        .map(|c| reset + c);
-    let reactivated = cleared.and_then(|c| {
-        s[c..]
-            .iter()
-            .position(|x| x.drive_state == DriveState::Active as u32)
-            .map(|n| c + n)
-    });
-    // the reset's cycle takes its command (the answer to the sample before it) as the first
-    // of the new activation's
-    let (v, m) = match (cleared, reactivated) {
-        (None, _) => (
-            Verdict::Fail,
-            "not inactive within 3 cycles of the reset".to_string(),
-        ),
-        (Some(_), None) => (Verdict::Fail, "inactive, never active again".to_string()),
-        (Some(c), Some(a)) => {
-            let from = c - 1;
-            let (earliest, must_by) = activation_window(t, from, act);
-            let early = earliest.is_some_and(|e| a < e) || a < from + act;
-            let late = must_by.is_some_and(|b| a > b);
-            let evented = ev(t, EventKind::FaultReset) >= 1;
-            (
-                verdict(!early && !late && evented),
-                format!(
-                    "inactive on the reset's cycle, active {} later: {}{}",
-                    a - c,
-                    if early {
-                        format!("before {act} on-time answers")
-                    } else if late {
-                        format!(
-                            "although {act} on-time answers had come by {}",
-                            must_by.unwrap_or(a)
-                        )
-                    } else {
-                        answers_words(a, from, act)
-                    },
-                    if evented { "" } else { "; no FaultReset event" }
-                ),
-            )
+            self.settled_at = Some(Instant::now());
         }
-    };
-    r.add(
-        names[3],
-        v,
-        m,
-        &format!(
-            "inactive (code 0) on the reset's cycle, FaultReset evented; active on the {act}th \
-             on-time command in a row, the reset cycle's the 1st"
-        ),
-    );
-}
+        true
+    }
 
-fn plausible(x: &SensorSample) -> bool {
-    let v = [
-        x.t_s,
-        x.theta_rad[0],
-        x.theta_rad[1],
-        x.dtheta_rad_per_s[0],
-        x.dtheta_rad_per_s[1],
-        x.tip_deflection_m,
-        x.tip_force_axial_n,
-        x.tip_force_transverse_n,
-    ];
-    v.iter().all(|f| f.is_finite())
-        && x.t_s >= 0.0
-        && x.theta_rad.iter().all(|t| t.abs() <= 100.0)
-        && x.dtheta_rad_per_s.iter().all(|t| t.abs() <= 1000.0)
-        && x.tip_deflection_m.abs() <= 1.0
-        && x.tip_force_axial_n.abs() <= 1e4
-        && x.tip_force_transverse_n.abs() <= 1e4
-}
+    /// Record sample `x`, then (with the probe) send its requests and its answer. `true`:
+    /// the run is done.
+    fn take(
+        &mut self,
+        x: SensorSample,
+        send: &mut impl FnMut(TorqueCommandSample) -> bool,
+        emit: &mut impl FnMut(EventKind, u32) -> bool,
+    ) -> bool {
+        if !self.settled(&x) {
+            return false;
+        }
+        let (o, t) = (self.o, &mut self.t);
+        t.s.push(x);
+        t.recv_ns.push(flexhil_rt::now_ns());
+        t.sent_ns.push(None);
+        let i = t.s.len() - 1;
+        if o.probe && i == self.script.inactive {
+            self.start = Some(start_of(&t.s[..i]));
+        }
+        let a = if o.probe {
+            self.script.action(i, t)
+        } else {
+            Action::Ignored
+        };
+        t.actions.push(a);
+        self.request(i, emit);
+        // the sequence done and, if asked for, the probe's --seconds: the end
+        let fault_end = self.plan.fault_samples;
+        if self.script.fault_at.is_some_and(|f0| i >= f0 + fault_end)
+            && self
+                .settled_at
+                .is_some_and(|s| s.elapsed().as_secs_f64() >= o.seconds)
+        {
+            return true;
+        }
+        self.answer(i, &x, a, send);
+        !o.probe && self.t.s.len() >= self.plan.watch_samples.max(2)
+    }
 
-fn consistent(x: &SensorSample) -> bool {
-    let held = x.command == CommandOutcome::Held as u32;
-    let safe = x.command == CommandOutcome::SafeAction as u32;
-    let fault = x.drive_state == DriveState::Fault as u32;
-    (!held || x.status & status::COMMAND_HELD != 0)
-        && (!safe || x.status & status::SAFE_ACTION != 0)
-        && (x.drive_state == DriveState::Active as u32 || x.command == 0)
-        && (fault == (x.fault_code != 0))
-}
+    /// The fault probes' request due at sample `i`, if any: only to a drive no other
+    /// controller drives.
+    fn request(&mut self, i: usize, emit: &mut impl FnMut(EventKind, u32) -> bool) {
+        if !matches!(self.start, Some(Start::Fresh | Start::LeftActive)) {
+            return;
+        }
+        let Some(k) = self.script.fault_at.and_then(|f0| i.checked_sub(f0)) else {
+            return;
+        };
+        let kind = match k {
+            RESET_IDLE => (EventKind::ResetRequest, 0),
+            INJECT => (EventKind::InjectFault, FaultCode::Encoder as u32),
+            RESET => (EventKind::ResetRequest, 0),
+            _ => return,
+        };
+        if emit(kind.0, kind.1) {
+            self.t.requests.push((kind.0, i));
+        }
+    }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn sample(seq: u64, state: DriveState, c: CommandOutcome, st: u32) -> SensorSample {
-        SensorSample {
+    /// Answer sample `x` (index `i`) as action `a` says; note when the answer was sent.
+    fn answer(
+        &mut self,
+        i: usize,
+        x: &SensorSample,
+        a: Action,
+        send: &mut impl FnMut(TorqueCommandSample) -> bool,
+    ) {
+        let tau = match a {
+            Action::Answered => [0.0; 2],
+            Action::Probe(p) => p.torque(),
+            Action::Ignored | Action::Withheld => return,
+        };
+        if let (Action::Probe(_), true) = (a, self.o.delay_probes_ns > 0) {
+            flexhil_rt::sleep_until_ns(flexhil_rt::now_ns() + self.o.delay_probes_ns);
+        }
+        let now = flexhil_rt::now_ns();
+        let c = TorqueCommandSample {
             version: WIRE_VERSION,
-            seq,
-            tick: seq,
-            t_mono_ns: 1_000_000 * (seq + 1),
-            drive_state: state as u32,
-            command: c as u32,
-            status: st,
-            ..SensorSample::default()
+            status: 0,
+            seq: self.cmd_seq,
+            answers_seq: x.seq,
+            t_recv_ns: now,
+            t_send_ns: now,
+            tau_n_m: tau,
+        };
+        self.cmd_seq += 1;
+        if send(c) {
+            self.t.sent_ns[i] = Some(flexhil_rt::now_ns());
         }
     }
 
-    #[test]
-    fn passive_checks_catch_a_gap_and_a_bad_flag() {
-        let o = CheckOptions {
-            domain: "x".into(),
-            settings: DriverSettings::default(),
-            seconds: 1.0,
-            probe: false,
-            max_p99_periods: 3.0,
-            no_rt: true,
-            delay_probes_ns: 0,
-        };
-        let mut s: Vec<_> = (0..100)
-            .map(|k| sample(k, DriveState::Active, CommandOutcome::Applied, 0))
-            .collect();
-        let trace = |s: &[SensorSample]| Trace {
-            s: s.to_vec(),
-            recv_ns: s.iter().map(|x| x.t_mono_ns + 10_000).collect(),
-            actions: vec![Action::Ignored; s.len()],
-            sent_ns: vec![None; s.len()],
-            evs: Vec::new(),
-            requests: Vec::new(),
-            silent_after: None,
-        };
-        let script = Script::new(20, 3);
-        assert!(evaluate(&o, &trace(&s), &script).passed());
-        s[50].seq = 51; // a repeat then a gap
-        s[60] = sample(60, DriveState::Active, CommandOutcome::Held, 0); // held, unflagged
-        s[70] = sample(70, DriveState::Fault, CommandOutcome::NotApplied, 0); // fault, no code
-        let r = evaluate(&o, &trace(&s), &script);
-        assert_eq!(r.get("seq continuity").unwrap().verdict, Verdict::Fail);
-        assert_eq!(
-            r.get("status bits agree with outcome").unwrap().verdict,
-            Verdict::Fail
-        );
-        assert_eq!(
-            r.get("tick rate (period p50)").unwrap().verdict,
-            Verdict::Pass
-        );
-        assert!(!r.passed());
-        assert_eq!(r.exit_code(), 1);
+    /// The table of what was seen.
+    fn report(self, rt_warning: Option<String>) -> Report {
+        let mut r = checks::evaluate(self.o, &self.t, &self.script);
+        r.rt_warning = rt_warning;
+        if self.unjudged > 0 {
+            r.notes.push(format!(
+                "the driver's first {SETTLE_S:.0} s (its start-up: {} samples) was not judged",
+                self.unjudged
+            ));
+        }
+        r
     }
 }
