@@ -145,13 +145,17 @@ fn an_iceoryx2_root_folder_made_by_another_user_is_refused() {
         eprintln!("SKIPPED: needs root (a private mount namespace, a folder of another user)");
         return;
     }
-    // in a private mount namespace with its own /tmp: the machine's iceoryx2 folder is not
-    // touched; another user (nobody, 65534) made /tmp/iceoryx2 first
+    // in a private mount namespace, an empty folder of another user (nobody, 65534) mounted
+    // over /tmp/iceoryx2: the machine's own iceoryx2 folder is not touched, and nothing else
+    // of /tmp is hidden (the repository, and so the binary, may live under /tmp)
+    std::fs::create_dir_all("/tmp/iceoryx2").unwrap();
+    let dir = tempfile::tempdir().unwrap();
     let d = domain("root");
     let script = format!(
-        "mount -t tmpfs none /tmp && mkdir -m 0755 /tmp/iceoryx2 && chown 65534:65534 /tmp/iceoryx2 \
-         && exec {} run --duration 1 --no-rt --domain {d} --out /tmp/run",
-        bin("flexhil").display()
+        "mount -t tmpfs -o mode=0755,uid=65534,gid=65534 none /tmp/iceoryx2 \
+         && exec {} run --duration 1 --no-rt --domain {d} --out {}",
+        bin("flexhil").display(),
+        dir.path().join("run").display()
     );
     let o = Command::new("unshare")
         .args(["--mount", "--propagation", "private", "sh", "-c", &script])
