@@ -14,6 +14,35 @@ fn lib() -> PathBuf {
     p
 }
 
+/// Start `exe` by hand in `d` (`--standalone --no-rt` and `extra`), run `check-driver --probe`
+/// on it, stop it, clean its domain; the table must pass `passes` checks and exit 0.
+fn assert_probe_passes(exe: &Path, d: &str, extra: &[&str], passes: usize) {
+    let mut c = Command::new(exe)
+        .args(["--domain", d, "--no-rt", "--standalone"])
+        .args(extra)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // a shared 2-core machine stalls for milliseconds: regularity is bounded loosely here
+    let o = flexhil(&[
+        "check-driver",
+        "--domain",
+        d,
+        "--probe",
+        "--no-rt",
+        "--max-p99-periods",
+        "50",
+    ]);
+    let table = String::from_utf8_lossy(&o.stdout).into_owned();
+    let _ = c.kill();
+    let _ = c.wait();
+    flexhil_wire::remove_domain_files(d).unwrap();
+    eprintln!("{table}");
+    assert_eq!(o.status.code(), Some(0), "{table}");
+    assert_eq!(table.matches("PASS").count(), passes, "{table}");
+}
+
 /// Compile `src` with `compiler` into `out`.
 fn build(compiler: &str, std: &str, src: &str, out: &Path) {
     let r = root();
@@ -34,37 +63,7 @@ fn build(compiler: &str, std: &str, src: &str, out: &Path) {
 
 fn probe_and_run(exe: &Path, tag: &str, name: &str) {
     let d = domain(&format!("ck{tag}"));
-    let mut c = Command::new(exe)
-        .args([
-            "--domain",
-            &d,
-            "--duration",
-            "40",
-            "--no-rt",
-            "--standalone",
-            "--test-faults",
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    // a shared 2-core machine stalls for milliseconds: regularity is bounded loosely here
-    let o = flexhil(&[
-        "check-driver",
-        "--domain",
-        &d,
-        "--probe",
-        "--no-rt",
-        "--max-p99-periods",
-        "50",
-    ]);
-    let table = String::from_utf8_lossy(&o.stdout).into_owned();
-    let _ = c.kill();
-    let _ = c.wait();
-    flexhil_wire::remove_domain_files(&d).unwrap();
-    eprintln!("{table}");
-    assert_eq!(o.status.code(), Some(0), "{table}");
-    assert_eq!(table.matches("PASS").count(), 20, "{table}");
+    assert_probe_passes(exe, &d, &["--duration", "40", "--test-faults"], 20);
 
     close_the_loop(exe, tag, name, &[]);
 }
@@ -217,33 +216,5 @@ fn the_contracts_minimal_driver_builds_and_passes_check_driver() {
     // and it builds clean with the examples' warnings as errors
     build("cc", "-std=c11", src.to_str().unwrap(), &exe);
     let d = domain("ckmin");
-    let mut c = Command::new(&exe)
-        .args([
-            "--domain",
-            &d,
-            "--duration",
-            "30",
-            "--no-rt",
-            "--standalone",
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let o = flexhil(&[
-        "check-driver",
-        "--domain",
-        &d,
-        "--probe",
-        "--no-rt",
-        "--max-p99-periods",
-        "50",
-    ]);
-    let table = String::from_utf8_lossy(&o.stdout).into_owned();
-    let _ = c.kill();
-    let _ = c.wait();
-    flexhil_wire::remove_domain_files(&d).unwrap();
-    eprintln!("{table}");
-    assert_eq!(o.status.code(), Some(0), "{table}");
-    assert_eq!(table.matches("PASS").count(), 17, "{table}");
+    assert_probe_passes(&exe, &d, &["--duration", "30"], 17);
 }
