@@ -1,13 +1,11 @@
 //! The scenario schema. Defaults are the paper's set-up (Table I, `X + Y = 1`, rigid contact,
 //! the `paper` force model); `config/default.toml` spells every one of them out.
 
-use flexhil_control::hybrid::{HybridGains, HybridLaw, Networks, Normalisation, Reference};
-use flexhil_control::rnn::{DiagonalRnn, LearningRates, Robustness};
-use flexhil_control::{open_loop, pd_hold::PdHold, AnyController};
+use flexhil_control::hybrid::{HybridGains, Reference};
 use flexhil_kinematics::TaskGeometry;
-use flexhil_plant::contact::{ContactModel, ForceModel, Surface};
-use flexhil_plant::sensors::{ChannelSpec, SensorSpec};
-use flexhil_plant::{ArmParams, BeamParams, ModelLimits, PlantSpec};
+use flexhil_plant::contact::Surface;
+use flexhil_plant::sensors::ChannelSpec;
+use flexhil_plant::ArmParams;
 use serde::{Deserialize, Serialize};
 
 /// A whole scenario.
@@ -613,58 +611,6 @@ impl Default for RunSection {
 }
 
 impl Scenario {
-    /// The plant the scenario describes (validated values assumed).
-    pub fn plant_spec(&self) -> PlantSpec {
-        let p = &self.plant;
-        let c = &self.contact;
-        PlantSpec {
-            arm: ArmParams {
-                l1_m: p.l1_m,
-                j1_kg_m2: p.j1_kg_m2,
-                mh_kg: p.mh_kg,
-                jh_kg_m2: p.jh_kg_m2,
-                beam: BeamParams {
-                    l2_m: p.l2_m,
-                    rho_kg_per_m: p.rho_kg_per_m,
-                    ei_n_m2: p.ei_n_m2,
-                    m2_kg: p.m2_kg,
-                },
-                modes: p.modes,
-                joint_friction_n_m_s_per_rad: p.joint_friction_n_m_s_per_rad,
-                modal_damping_ratio: p.modal_damping_ratio,
-                torque_limit_n_m: p.torque_limit_n_m,
-            },
-            surface: self.surface(),
-            contact: match c.model {
-                ContactKind::Rigid => ContactModel::Rigid,
-                ContactKind::None => ContactModel::None,
-                ContactKind::Compliant => ContactModel::Compliant {
-                    stiffness_n_per_m: c.stiffness_n_per_m,
-                    damping_n_s_per_m: c.damping_n_s_per_m,
-                },
-            },
-            force_model: match c.force_model {
-                ForceModelKind::Paper => ForceModel::Paper,
-                ForceModelKind::Physical => ForceModel::Physical,
-            },
-            max_step_s: self.timing.max_step_s,
-            sensors: SensorSpec {
-                seed: self.sensors.seed,
-                angle: self.sensors.angle_rad,
-                velocity: self.sensors.velocity_rad_per_s,
-                deflection: self.sensors.deflection_m,
-                force: self.sensors.force_n,
-                velocity_window: (self.sensors.velocity_source == VelocitySource::AngleDifference)
-                    .then_some(self.sensors.velocity_window_ticks),
-            },
-            limits: ModelLimits {
-                max_tip_deflection_m: p.max_tip_deflection_ratio * p.l2_m,
-                max_constraint_drift_m: c.max_constraint_drift_m,
-                max_penetration_m: c.max_penetration_m,
-            },
-        }
-    }
-
     /// The task geometry the controller is configured with.
     pub fn task(&self) -> TaskGeometry {
         TaskGeometry {
@@ -672,28 +618,6 @@ impl Scenario {
             l2_m: self.plant.l2_m,
             surface: self.surface(),
         }
-    }
-
-    /// The scenario's arm, placed in its initial state; also returns the joint torques that
-    /// hold the initial static equilibrium (zero for a free start). The one factory of the
-    /// arm: the offline simulator and the plant emulator both build it here.
-    pub fn build_arm(&self) -> Result<(flexhil_plant::Arm, [f64; 2]), flexhil_plant::PlantError> {
-        let mut arm = flexhil_plant::Arm::new(&self.plant_spec())?;
-        let i = &self.initial;
-        let hold = match i.kind {
-            InitialKind::OnSurface => arm.plant.place_on_surface(
-                i.theta1_rad,
-                self.initial_dtheta1_rad_per_s(),
-                i.static_force_n,
-            )?,
-            InitialKind::Free => {
-                arm.plant
-                    .set_state(i.theta_rad, i.dtheta_rad_per_s, &i.q_m, &i.dq_m_per_s)?;
-                [0.0; 2]
-            }
-        };
-        arm.set_command_delay(self.timing.command_delay_ticks, hold);
-        Ok((arm, hold))
     }
 
     /// `θ̇1` at the start: the reference's velocity if `initial.match_reference_velocity`.
@@ -708,83 +632,5 @@ impl Scenario {
     /// The surface, normalised (a validated scenario always has one).
     pub fn surface(&self) -> Surface {
         Surface::new(self.contact.a, self.contact.b, self.contact.c_m).unwrap_or(Surface::paper())
-    }
-
-    /// The controller the scenario describes; `initial_pose_rad` and `hold_torque_n_m` are the
-    /// placed plant's pose and static torque (the defaults of `pd-hold`).
-    pub fn controller(
-        &self,
-        initial_pose_rad: [f64; 2],
-        hold_torque_n_m: [f64; 2],
-    ) -> AnyController {
-        let c = &self.controller;
-        match c.kind {
-            ControllerKind::Rnn | ControllerKind::Pid => {
-                let h = &c.hybrid;
-                let r = &c.rnn;
-                let pid = c.kind == ControllerKind::Pid;
-                // the position integral belongs to the pid baseline only
-                let gains = HybridGains {
-                    ki_n_m_per_rad_s: if pid { h.ki_n_m_per_rad_s } else { 0.0 },
-                    ..*h
-                };
-                let robust = |i: usize| Robustness {
-                    max_gain: std::array::from_fn(|m| {
-                        if r.input_scale[m] == 0.0 {
-                            f64::INFINITY
-                        } else {
-                            r.max_gain[i][m] / r.input_scale[m].abs()
-                        }
-                    }),
-                    max_output_n_m: r.max_output_n_m,
-                };
-                let net = |i: usize| {
-                    let seed = r.seed.wrapping_add(i as u64);
-                    let mut n = DiagonalRnn::new(r.hidden_units, seed, r.init_scale);
-                    n.set_robustness(robust(i));
-                    n
-                };
-                let networks = (!pid).then(|| Networks {
-                    nets: [net(0), net(1)],
-                    rates: LearningRates {
-                        fraction: r.learning_rate_fraction,
-                        cap: r.learning_rate_cap,
-                        frozen: r.frozen,
-                    },
-                    input_scale: r.input_scale,
-                    desired_inputs: r.desired_inputs,
-                    normalisation: Normalisation {
-                        torque_n_m: r.normalising_torque_n_m,
-                        highpass_s: r.normalising_highpass_s,
-                        window_s: r.normalising_window_s,
-                        floor: r.normalising_floor,
-                    },
-                });
-                AnyController::Hybrid(HybridLaw::new(
-                    self.task(),
-                    self.reference,
-                    gains,
-                    networks,
-                    self.timing.control_period_s,
-                ))
-            }
-            ControllerKind::OpenLoop => {
-                let entries: Vec<(f64, [f64; 2])> = c
-                    .open_loop
-                    .schedule
-                    .iter()
-                    .map(|e| (e.t_s, e.tau_n_m))
-                    .collect();
-                AnyController::OpenLoop(
-                    open_loop::OpenLoop::new(&entries).expect("validated schedule"),
-                )
-            }
-            ControllerKind::PdHold => AnyController::PdHold(PdHold {
-                theta_rad: c.pd_hold.theta_rad.unwrap_or(initial_pose_rad),
-                kp_n_m_per_rad: c.pd_hold.kp_n_m_per_rad,
-                kd_n_m_s_per_rad: c.pd_hold.kd_n_m_s_per_rad,
-                feedforward_n_m: hold_torque_n_m,
-            }),
-        }
     }
 }

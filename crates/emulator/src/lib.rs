@@ -30,7 +30,7 @@ pub struct EmulatedArm {
 impl EmulatedArm {
     /// The scenario's arm in its initial state.
     pub fn from_scenario(s: &flexhil_config::Scenario) -> Result<Self, PlantError> {
-        let (arm, _) = s.build_arm()?;
+        let (arm, _) = flexhil_assembly::build_arm(s)?;
         Ok(Self::new(arm))
     }
 
@@ -194,7 +194,7 @@ mod tests {
 
     #[test]
     fn ground_truth_survives_the_wire() {
-        let (mut arm, _) = flexhil_config::Scenario::default().build_arm().unwrap();
+        let (mut arm, _) = flexhil_assembly::build_arm(&flexhil_config::Scenario::default()).unwrap();
         arm.step(0.01, [0.5, -0.2]);
         let t = arm.truth();
         let back = truth_of(&ground_truth_sample(&t, 0.01));

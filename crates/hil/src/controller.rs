@@ -428,26 +428,6 @@ impl Answerer<'_> {
     }
 }
 
-/// Why the controller could not be built.
-#[derive(Debug, thiserror::Error)]
-pub enum BuildError {
-    /// The scenario's initial state (the controller's default pose) could not be made.
-    #[error("building the initial state: {0}")]
-    Plant(#[from] flexhil_plant::PlantError),
-    /// The weights file could not be used.
-    #[error(transparent)]
-    Weights(#[from] flexhil_control::weights::WeightsFileError),
-}
-
-/// The scenario's controller, optionally resuming saved RNN weights.
-pub fn build(
-    s: &flexhil_config::Scenario,
-    weights: Option<&std::path::Path>,
-) -> Result<AnyController, BuildError> {
-    let (arm, hold) = s.build_arm()?;
-    let mut c = s.controller(arm.truth().theta_rad, hold);
-    if let Some(p) = weights {
-        flexhil_control::weights::load(&mut c, p)?;
-    }
-    Ok(c)
-}
+/// The controller process's controller (`bins/controller` builds it here): see
+/// [`flexhil_assembly::process_controller`].
+pub use flexhil_assembly::{process_controller as build, BuildError};

@@ -17,8 +17,8 @@ fn weights(c: &AnyController) -> String {
 #[test]
 fn no_learning_from_a_faulted_drive_even_if_its_sample_says_applied() {
     let s = Scenario::default();
-    let (arm, hold) = s.build_arm().unwrap();
-    let mut c = s.controller(arm.truth().theta_rad, hold);
+    let (arm, hold) = flexhil_assembly::build_arm(&s).unwrap();
+    let mut c = flexhil_assembly::controller(&s, Some(arm.truth().theta_rad), hold);
     let theta = arm.truth().theta_rad;
     let mut seq = 0u64;
     let mut feed = |c: &mut AnyController, state: DriveState, fault: FaultCode, n: u64| {

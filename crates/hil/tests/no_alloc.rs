@@ -20,8 +20,8 @@ use flexhil_testkit::allocations as allocs;
 fn driver_host_and_controller_cycles_with_ipc_do_not_allocate() {
     let domain = format!("noalloc{}", std::process::id());
     let s = Scenario::default();
-    let (arm, hold) = s.build_arm().unwrap();
-    let mut controller = s.controller(arm.truth().theta_rad, hold);
+    let (arm, hold) = flexhil_assembly::build_arm(&s).unwrap();
+    let mut controller = flexhil_assembly::controller(&s, Some(arm.truth().theta_rad), hold);
     let mut drive = EmulatedArm::new(arm);
     let period_ns = 1_000_000;
     let o = DriverOptions {

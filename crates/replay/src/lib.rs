@@ -16,7 +16,7 @@ use std::collections::HashMap;
 pub enum ReplayError {
     /// The run's controller could not be rebuilt.
     #[error("rebuilding the run's controller: {0}")]
-    Build(#[from] flexhil_hil::controller::BuildError),
+    Build(#[from] flexhil_assembly::BuildError),
     /// The recording holds no command to compare.
     #[error("the recording holds no torque command: nothing to replay")]
     NoCommands,
@@ -121,7 +121,7 @@ pub fn controller(run: &Run) -> Result<(AnyController, String), ReplayError> {
         (None, "none (not the RNN law)".to_string())
     };
     Ok((
-        flexhil_hil::controller::build(&run.scenario, weights)?,
+        flexhil_assembly::process_controller(&run.scenario, weights)?,
         what,
     ))
 }

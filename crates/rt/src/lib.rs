@@ -424,6 +424,23 @@ pub fn proc_value(path: &str, key: &str) -> String {
         .unwrap_or_default()
 }
 
+/// The machine a run or a measurement was made on, in the reports' words: `host`, `kernel`
+/// (release), `cpu` (model name) and `cpus` (available to the process). The one description
+/// of the machine: the recording's metadata and the jitter report both write it.
+pub fn machine() -> [(&'static str, String); 4] {
+    [
+        ("host", proc_value("/proc/sys/kernel/hostname", "")),
+        ("kernel", proc_value("/proc/sys/kernel/osrelease", "")),
+        ("cpu", proc_value("/proc/cpuinfo", "model name")),
+        (
+            "cpus",
+            std::thread::available_parallelism()
+                .map(|n| n.get().to_string())
+                .unwrap_or_default(),
+        ),
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -196,7 +196,7 @@ pub struct Shadow {
 impl Shadow {
     /// The scenario's model in its initial state (the drive's held pose until it activates).
     pub fn new(s: &Scenario) -> Result<Self, PlantError> {
-        let (arm, _) = s.build_arm()?;
+        let (arm, _) = flexhil_assembly::build_arm(s)?;
         Ok(Self::with_plant(arm.plant, ShadowOptions::of(s)))
     }
 

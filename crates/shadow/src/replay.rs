@@ -34,7 +34,7 @@ pub fn replay_with(
     sensor: &[SensorSample],
     answers: &HashMap<u64, [f64; 2]>,
 ) -> Result<(Shadow, Vec<ShadowSample>), PlantError> {
-    let (arm, _) = s.build_arm()?;
+    let (arm, _) = flexhil_assembly::build_arm(s)?;
     let mut sh = Shadow::with_plant(arm.plant, opts);
     let mut out = Vec::with_capacity(sensor.len());
     for x in sensor {

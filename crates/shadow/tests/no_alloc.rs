@@ -13,7 +13,7 @@ static A: flexhil_testkit::Counting = flexhil_testkit::Counting;
 #[test]
 fn observing_a_sample_does_not_allocate() {
     let s = Scenario::default();
-    let (arm, _) = s.build_arm().unwrap();
+    let (arm, _) = flexhil_assembly::build_arm(&s).unwrap();
     let mut drive = EmulatedArm::new(arm);
     let mut samples = Vec::with_capacity(3000);
     for k in 0..3000u64 {

@@ -113,10 +113,10 @@ impl std::fmt::Display for Summary {
 impl Simulation {
     /// Build and place the plant and its controller as the scenario says.
     pub fn new(s: &Scenario) -> Result<Self, SimError> {
-        let (arm, hold) = s.build_arm()?;
+        let (arm, hold) = flexhil_assembly::build_arm(s)?;
         let pose = arm.truth().theta_rad;
         Ok(Simulation {
-            controller: s.controller(pose, hold),
+            controller: flexhil_assembly::controller(s, Some(pose), hold),
             arm,
             period_s: s.timing.control_period_s,
             ticks: 0,
