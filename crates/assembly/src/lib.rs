@@ -7,8 +7,8 @@
 //! first sensor sample ([`process_controller`]), as it would from a real drive.
 #![deny(missing_docs)]
 
-use flexhil_config::{ContactKind, ControllerKind, ForceModelKind, InitialKind, Scenario};
 use flexhil_config::VelocitySource;
+use flexhil_config::{ContactKind, ControllerKind, ForceModelKind, InitialKind, Scenario};
 use flexhil_control::hybrid::{HybridGains, HybridLaw, Networks, Normalisation};
 use flexhil_control::rnn::{DiagonalRnn, LearningRates, Robustness};
 use flexhil_control::{open_loop::OpenLoop, pd_hold::PdHold, AnyController};
@@ -73,9 +73,11 @@ pub fn plant_spec(s: &Scenario) -> PlantSpec {
 fn place(s: &Scenario, plant: &mut AnyPlant) -> Result<[f64; 2], PlantError> {
     let i = &s.initial;
     match i.kind {
-        InitialKind::OnSurface => {
-            plant.place_on_surface(i.theta1_rad, s.initial_dtheta1_rad_per_s(), i.static_force_n)
-        }
+        InitialKind::OnSurface => plant.place_on_surface(
+            i.theta1_rad,
+            s.initial_dtheta1_rad_per_s(),
+            i.static_force_n,
+        ),
         InitialKind::Free => {
             plant.set_state(i.theta_rad, i.dtheta_rad_per_s, &i.q_m, &i.dq_m_per_s)?;
             Ok([0.0; 2])

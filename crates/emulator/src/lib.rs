@@ -168,36 +168,18 @@ pub fn ground_truth_sample(t: &Truth, dt_s: f64) -> GroundTruthSample {
     }
 }
 
-/// The ground truth a recorded sample carries (the tip force is not on the wire: 0).
-pub fn truth_of(s: &GroundTruthSample) -> Truth {
-    Truth {
-        t_s: s.t_s,
-        n_modes: s.n_modes as usize,
-        theta_rad: s.theta_rad,
-        dtheta_rad_per_s: s.dtheta_rad_per_s,
-        q_m: s.q_m,
-        dq_m_per_s: s.dq_m_per_s,
-        tip_deflection_m: s.tip_deflection_m,
-        tip_xy_m: s.tip_xy_m,
-        contact_force_n: s.contact_force_n,
-        tip_force_axial_n: 0.0,
-        tip_force_transverse_n: 0.0,
-        constraint_m: s.constraint_m,
-        applied_torque_n_m: s.applied_torque_n_m,
-        energy_j: s.energy_j,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn ground_truth_survives_the_wire() {
-        let (mut arm, _) = flexhil_assembly::build_arm(&flexhil_config::Scenario::default()).unwrap();
+        let (mut arm, _) =
+            flexhil_assembly::build_arm(&flexhil_config::Scenario::default()).unwrap();
         arm.step(0.01, [0.5, -0.2]);
         let t = arm.truth();
-        let back = truth_of(&ground_truth_sample(&t, 0.01));
+        // what the recorder and every reader of a recording take it back as
+        let back = flexhil_recording::channels::truth_of(&ground_truth_sample(&t, 0.01));
         assert_eq!(
             back,
             Truth {

@@ -11,7 +11,8 @@
 use crate::ports::{self, Events};
 use crate::{ipc_err, write_json, HilError, ProcessArgs};
 use flexhil_config::WaitMode;
-use flexhil_control::{AnyController, Controller, Telemetry};
+use flexhil_control::{AnyController, Controller};
+use flexhil_recording::channels::telemetry_sample;
 use flexhil_signals::Measurement;
 use flexhil_timing::{Series, TimingReport};
 use flexhil_wire::peers::Peers;
@@ -25,33 +26,6 @@ use iceoryx2::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
-
-/// The telemetry sample of a step.
-#[inline]
-pub fn telemetry_sample(
-    t: &Telemetry,
-    seq: u64,
-    answers: u64,
-    t_mono_ns: u64,
-    compute_ns: u64,
-) -> TelemetrySample {
-    let a = t.learning_rate;
-    TelemetrySample {
-        version: WIRE_VERSION,
-        reserved: 0,
-        seq,
-        answers_seq: answers,
-        t_mono_ns,
-        compute_ns,
-        e_rad: t.e_rad,
-        nu1d_rad: t.nu1d_rad,
-        force_desired_n: t.force_desired_n,
-        force_estimate_n: t.force_estimate_n,
-        network_output_n_m: t.network_output_n_m,
-        learning_error_n_m: t.learning_error_n_m,
-        learning_rate: [a[0][0], a[0][1], a[0][2], a[1][0], a[1][1], a[1][2]],
-    }
-}
 
 /// One controller step on a sample: the command and the telemetry. No allocation.
 #[inline]

@@ -7,6 +7,8 @@
 use crate::ports::{self, qos::MAX_BUFFER, Events};
 use crate::{write_json, HilError, ProcessArgs};
 use flexhil_figures::{Figures, Metrics};
+use flexhil_recording::about::{describe, wall_clock_offset_ns};
+use flexhil_recording::channels::{truth_of, RecordedCommand, RecordedEvent, SampleStamps};
 use flexhil_recording::{Channel, Recording};
 use flexhil_wire::peers::Peers;
 use flexhil_wire::{
@@ -164,66 +166,6 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
     }
 }
 
-/// A command as the recording holds it: the sample, and how long after its sensor sample it
-/// was sent (a viewer cannot subtract one message's stamp from another's).
-#[derive(Serialize, schemars::JsonSchema)]
-pub struct RecordedCommand {
-    /// The sample.
-    #[serde(flatten)]
-    pub command: TorqueCommandSample,
-    /// `t_send_ns` − the answered sensor sample's `t_mono_ns`, ns (absent: that sample was
-    /// not seen).
-    pub sensor_to_command_ns: Option<u64>,
-}
-
-/// The stamps of the last sensor samples by `seq`, to time the commands that answer them.
-pub struct SampleStamps(Vec<(u64, u64)>);
-
-impl Default for SampleStamps {
-    fn default() -> Self {
-        SampleStamps(vec![(u64::MAX, 0); 4096])
-    }
-}
-
-impl SampleStamps {
-    /// Note a sensor sample.
-    pub fn see(&mut self, s: &SensorSample) {
-        let n = self.0.len();
-        self.0[(s.seq % n as u64) as usize] = (s.seq, s.t_mono_ns);
-    }
-
-    /// The command with its latency.
-    pub fn command(&self, c: &TorqueCommandSample) -> RecordedCommand {
-        let n = self.0.len();
-        let (seq, t) = self.0[(c.answers_seq % n as u64) as usize];
-        RecordedCommand {
-            command: *c,
-            sensor_to_command_ns: (seq == c.answers_seq).then(|| c.t_send_ns.saturating_sub(t)),
-        }
-    }
-}
-
-/// A channel of `T` recorded as `R` (`T` with more fields), its schema annotated with what
-/// the codes and bits of `T` mean.
-pub fn channel_recorded_as<T: ZeroCopySend, R: flexhil_recording::JsonSchema>(
-    rec: &mut Recording,
-    topic: &str,
-) -> Result<Channel, HilError> {
-    // SAFETY: `type_name` returns the literal of the sample's `type_name` attribute.
-    let schema = unsafe { <T as ZeroCopySend>::type_name() };
-    Ok(rec.channel_with_notes::<R>(topic, schema, &flexhil_wire::meaning::field_notes(schema))?)
-}
-
-/// A channel of `T` on `topic`, its schema annotated with what its codes and bits mean.
-pub fn channel<T: flexhil_recording::JsonSchema + ZeroCopySend>(
-    rec: &mut Recording,
-    topic: &str,
-) -> Result<Channel, HilError> {
-    // SAFETY: `type_name` returns the literal of the sample's `type_name` attribute.
-    let schema = unsafe { <T as ZeroCopySend>::type_name() };
-    Ok(rec.channel_with_notes::<T>(topic, schema, &flexhil_wire::meaning::field_notes(schema))?)
-}
-
 fn stream<T>(
     node: &Node<ipc::Service>,
     rec: &mut Recording,
@@ -262,211 +204,135 @@ where
     })
 }
 
-/// CLOCK_REALTIME − CLOCK_MONOTONIC, ns.
-pub fn wall_clock_offset_ns() -> u64 {
-    let wall = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos() as u64)
-        .unwrap_or(0);
-    wall.saturating_sub(flexhil_rt::now_ns())
+/// The recorder's subscriptions, one per channel of the run.
+struct Streams {
+    sensor: Stream<SensorSample>,
+    command: Stream<TorqueCommandSample>,
+    telemetry: Stream<TelemetrySample>,
+    truth: Stream<GroundTruthSample>,
+    events: Stream<EventSample>,
+    /// The shadow plant's predictions, when the run has one.
+    shadow: Option<Stream<ShadowSample>>,
 }
 
-/// A value as the scenario file spells it (`rnn`, `rigid`, `zero-torque`).
-fn spelled<T: Serialize + std::fmt::Debug>(v: &T) -> String {
-    match serde_json::to_value(v) {
-        Ok(serde_json::Value::String(s)) => s,
-        _ => format!("{v:?}"),
+impl Streams {
+    /// Subscribe to every channel of the run, each with its channel in `rec`.
+    fn open(
+        node: &Node<ipc::Service>,
+        rec: &mut Recording,
+        s: &flexhil_config::Scenario,
+    ) -> Result<Self, HilError> {
+        Ok(Streams {
+            sensor: stream::<SensorSample>(node, rec, service::SENSOR)?,
+            command: stream_recorded_as::<TorqueCommandSample, RecordedCommand>(
+                node,
+                rec,
+                service::COMMAND,
+            )?,
+            telemetry: stream::<TelemetrySample>(node, rec, service::TELEMETRY)?,
+            truth: stream::<GroundTruthSample>(node, rec, service::TRUTH)?,
+            events: stream_recorded_as::<EventSample, RecordedEvent>(node, rec, service::EVENTS)?,
+            shadow: match s.shadow.enabled {
+                true => Some(stream::<ShadowSample>(node, rec, service::SHADOW)?),
+                false => None,
+            },
+        })
+    }
+
+    /// The counts of every stream, in the report's order.
+    fn counts(self) -> Vec<StreamCount> {
+        let mut streams = vec![
+            self.sensor.count,
+            self.command.count,
+            self.telemetry.count,
+            self.truth.count,
+            self.events.count,
+        ];
+        streams.extend(self.shadow.map(|s| s.count));
+        streams
     }
 }
 
-/// The recording says what it is, in plain words: the flexhil version and revision, the run's
-/// mode (`hil` or `offline`), the domain, the machine, the real-time settings each process
-/// asked for (`no_rt`: none; what was granted is the run folder's `realtime.json`), the
-/// clocks; and it carries the scenario as run.
-pub fn describe(
-    rec: &mut Recording,
-    scenario: &flexhil_config::Scenario,
-    domain: &str,
-    mode: &str,
+/// Everything the recorder keeps while it records.
+struct Recorder {
+    /// `None` once the recording stopped (the disk nearly full): the rest is only counted.
+    rec: Option<Recording>,
+    streams: Streams,
+    /// The run folder (its file system's free room is watched).
+    out: std::path::PathBuf,
+    stamps: SampleStamps,
+    peers: Peers,
+    /// CLOCK_REALTIME − CLOCK_MONOTONIC: each message's log time on the wall clock.
     wall_offset: u64,
-    no_rt: bool,
-) -> Result<(), HilError> {
-    let git = std::process::Command::new("git")
-        .args(["rev-parse", "--short", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into());
-    let h = &scenario.hil;
-    let asked = |o: &flexhil_rt::RtOptions| {
-        if no_rt {
-            "none (started with --no-rt)".to_string()
-        } else {
-            format!(
-                "{} (asked for; what was granted: realtime.json in the run folder)",
-                o.describe()
-            )
-        }
-    };
-    let mut pairs = vec![
-        ("version", env!("CARGO_PKG_VERSION").to_string()),
-        ("git_revision", git),
-        ("mode", mode.to_string()),
-        ("domain", domain.to_string()),
-        (
-            "host",
-            flexhil_rt::proc_value("/proc/sys/kernel/hostname", ""),
-        ),
-        (
-            "kernel",
-            flexhil_rt::proc_value("/proc/sys/kernel/osrelease", ""),
-        ),
-        ("cpu", flexhil_rt::proc_value("/proc/cpuinfo", "model name")),
-        (
-            "cpus",
-            std::thread::available_parallelism()
-                .map(|n| n.get().to_string())
-                .unwrap_or_default(),
-        ),
-    ];
-    if mode == "hil" {
-        pairs.push(("driver_rt", asked(&h.plant_rt)));
-        pairs.push(("controller_rt", asked(&h.controller_rt)));
-    }
-    pairs.extend([
-        (
-            "clocks",
-            "log_time and publish_time: the message's own stamp (t_mono_ns, a command's t_send_ns) on CLOCK_REALTIME, ns (PlotJuggler reads publish_time, Foxglove log_time); inside every message its stamps on CLOCK_MONOTONIC, ns"
-                .to_string(),
-        ),
-        ("realtime_minus_monotonic_ns", wall_offset.to_string()),
-    ]);
-    rec.metadata("flexhil", &pairs)?;
-    let s = scenario;
-    let d = &h.deadline;
-    rec.metadata(
-        "scenario",
-        &[
-            ("control_period_s", s.timing.control_period_s.to_string()),
-            ("controller", spelled(&s.controller.kind)),
-            ("contact", spelled(&s.contact.model)),
-            ("force_model", spelled(&s.contact.force_model)),
-            ("modes", s.plant.modes.to_string()),
-            ("activation_ticks", h.activation_ticks.to_string()),
-            (
-                "deadline",
-                format!(
-                    "a late command: the last good one held {} ticks, then {}",
-                    d.hold_ticks,
-                    spelled(&d.safe_action)
-                ),
-            ),
-        ],
-    )?;
-    let toml = s.to_toml();
-    rec.attach(
-        "config.toml",
-        "application/toml",
-        flexhil_rt::now_ns().saturating_add(wall_offset),
-        toml.as_bytes(),
-    )?;
-    Ok(())
+    /// The figures from the ground truth the driver published.
+    metrics: Metrics,
+    /// The figures from the sensor samples (a real drive publishes no ground truth).
+    measured: Metrics,
+    flush_every: Duration,
+    last_flush: Instant,
+    flushes: u64,
+    stopped_recording: Option<String>,
+    t_start: Instant,
 }
 
-/// An event as the recording holds it: the sample, and the names of its source and kind, so
-/// that a viewer (Foxglove, PlotJuggler) shows `SafeAction`, not `4`.
-#[derive(Serialize, schemars::JsonSchema)]
-pub struct RecordedEvent {
-    /// The sample.
-    #[serde(flatten)]
-    pub event: EventSample,
-    /// The name of `source` (`Plant`, `Controller`, …).
-    pub source_name: &'static str,
-    /// The name of `kind` (`Ready`, `SafeAction`, …).
-    pub kind_name: &'static str,
-}
-
-impl RecordedEvent {
-    /// The event with its names (`Unknown` for a code no process of this version sends).
-    pub fn of(event: EventSample) -> Self {
-        let name = |rows: &[(u32, &'static str, &'static str)], c: u32| {
-            rows.iter()
-                .find(|r| r.0 == c)
-                .map(|r| r.1)
-                .unwrap_or("Unknown")
-        };
-        RecordedEvent {
-            source_name: name(&Source::NAMES, event.source),
-            kind_name: name(&EventKind::NAMES, event.kind),
-            event,
-        }
-    }
-}
-
-/// Record until `args.stop`; writes `<out>/run.mcap`, `recorder.json`, and `figures.json`:
-/// from the ground truth when the driver published it, else from its sensor samples (a real
-/// drive publishes none; the file says `measured`, and holds what the sensors gave, not zeros).
-pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), HilError> {
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| std::path::PathBuf::from("."));
-    let path = out.join("run.mcap");
-    let mut rec = Recording::create(&path)?;
-    let node = ports::node(&args.domain, "recorder")?;
-    let mut sensor = stream::<SensorSample>(&node, &mut rec, service::SENSOR)?;
-    let mut command = stream_recorded_as::<TorqueCommandSample, RecordedCommand>(
-        &node,
-        &mut rec,
-        service::COMMAND,
-    )?;
-    let mut stamps = SampleStamps::default();
-    let mut telemetry = stream::<TelemetrySample>(&node, &mut rec, service::TELEMETRY)?;
-    let mut truth_s = stream::<GroundTruthSample>(&node, &mut rec, service::TRUTH)?;
-    let mut event_s =
-        stream_recorded_as::<EventSample, RecordedEvent>(&node, &mut rec, service::EVENTS)?;
-    // the shadow plant's predictions, when the run has one
-    let mut shadow_s = match args.scenario.shadow.enabled {
-        true => Some(stream::<ShadowSample>(&node, &mut rec, service::SHADOW)?),
-        false => None,
-    };
-    let mut events = Events::new(&node, Source::Recorder)?;
-    // log_time on the wall clock (Foxglove, PlotJuggler show dates); each message keeps its
-    // CLOCK_MONOTONIC stamp inside
-    let wall_offset = wall_clock_offset_ns();
-    describe(
-        &mut rec,
-        &args.scenario,
-        &args.domain,
-        "hil",
-        wall_offset,
-        args.no_rt,
-    )?;
-    let mut metrics = Metrics::new(&args.scenario);
-    let mut peers = Peers::new(args.hearing);
-    // a real drive publishes no ground truth: its verdict comes from its sensor samples
-    let mut measured = Metrics::new(&args.scenario);
-    let flush_every = Duration::from_millis(args.scenario.hil.recorder_flush_ms);
-    let mut last_flush = Instant::now();
-    let mut flushes = 0;
-    let mut rec = Some(rec);
-    let mut stopped_recording = None;
-    let t_start = Instant::now();
-    for &errno in &args.rt_refused_errno {
-        events.emit(EventKind::RtRefused, errno, 0.0);
-    }
-    events.emit(EventKind::Ready, 0, 0.0);
-    let t_end = args
-        .duration_s
-        .map(|d| Instant::now() + Duration::from_secs_f64(d));
-    loop {
-        let stopping =
-            args.stop.load(Ordering::Relaxed) || t_end.is_some_and(|e| Instant::now() >= e);
-        sensor.drain(
+impl Recorder {
+    /// Create `<out>/run.mcap`, subscribe to every channel, and describe the run in the file.
+    fn open(args: &ProcessArgs, node: &Node<ipc::Service>) -> Result<Self, HilError> {
+        let out = args
+            .out
+            .clone()
+            .unwrap_or_else(|| std::path::PathBuf::from("."));
+        let mut rec = Recording::create(&out.join("run.mcap"))?;
+        let streams = Streams::open(node, &mut rec, &args.scenario)?;
+        // log_time on the wall clock (Foxglove, PlotJuggler show dates); each message keeps
+        // its CLOCK_MONOTONIC stamp inside
+        let wall_offset = wall_clock_offset_ns();
+        describe(
             &mut rec,
-            &mut peers,
+            &args.scenario,
+            &args.domain,
+            "hil",
             wall_offset,
+            args.no_rt,
+        )?;
+        Ok(Recorder {
+            rec: Some(rec),
+            streams,
+            out,
+            stamps: SampleStamps::default(),
+            peers: Peers::new(args.hearing),
+            wall_offset,
+            metrics: Metrics::new(&args.scenario),
+            measured: Metrics::new(&args.scenario),
+            flush_every: Duration::from_millis(args.scenario.hil.recorder_flush_ms),
+            last_flush: Instant::now(),
+            flushes: 0,
+            stopped_recording: None,
+            t_start: Instant::now(),
+        })
+    }
+
+    /// One poll: record what every stream holds, then flush the file if it is time.
+    fn poll(&mut self) -> Result<(), HilError> {
+        self.drain_samples()?;
+        self.drain_events()?;
+        if self.last_flush.elapsed() >= self.flush_every {
+            self.flush_or_stop()?;
+            self.last_flush = Instant::now();
+        }
+        Ok(())
+    }
+
+    /// Record the sampled streams; the sensor samples time the commands and feed the
+    /// measured figures, the ground truth the true ones.
+    fn drain_samples(&mut self) -> Result<(), HilError> {
+        let (rec, peers, wall) = (&mut self.rec, &mut self.peers, self.wall_offset);
+        let (stamps, measured) = (&mut self.stamps, &mut self.measured);
+        let st = &mut self.streams;
+        st.sensor.drain(
+            rec,
+            peers,
+            wall,
             |s| (s.seq, s.t_mono_ns),
             |s| {
                 stamps.see(s);
@@ -481,106 +347,124 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), HilE
                 }
             },
         )?;
-        command.drain_as(
-            &mut rec,
-            &mut peers,
-            wall_offset,
+        let stamps = &self.stamps;
+        st.command.drain_as(
+            rec,
+            peers,
+            wall,
             |s| (s.seq, s.t_send_ns),
             |_| {},
             |c| stamps.command(c),
         )?;
-        telemetry.drain(
-            &mut rec,
-            &mut peers,
-            wall_offset,
+        st.telemetry
+            .drain(rec, peers, wall, |s| (s.seq, s.t_mono_ns), |_| {})?;
+        let metrics = &mut self.metrics;
+        st.truth.drain(
+            rec,
+            peers,
+            wall,
             |s| (s.seq, s.t_mono_ns),
-            |_| {},
+            |t| metrics.add(&truth_of(t)),
         )?;
-        truth_s.drain(
-            &mut rec,
-            &mut peers,
-            wall_offset,
-            |s| (s.seq, s.t_mono_ns),
-            |t| metrics.add(&flexhil_emulator::truth_of(t)),
-        )?;
-        if let Some(sh) = &mut shadow_s {
-            sh.drain(
-                &mut rec,
-                &mut peers,
-                wall_offset,
-                |s| (s.seq, s.t_mono_ns),
-                |_| {},
-            )?;
+        if let Some(sh) = &mut st.shadow {
+            sh.drain(rec, peers, wall, |s| (s.seq, s.t_mono_ns), |_| {})?;
         }
-        // events come from several publishers: no single sequence to check
-        while let Ok(Some(e)) = event_s.sub.receive() {
-            // an operator's request (`flexhil fault`) is part of the run's story, whoever sent it
-            if !peers.hears(e.origin().value()) && !e.is_request() {
-                event_s.count.outside_run += 1;
+        Ok(())
+    }
+
+    /// Record the events: they come from several publishers (no single sequence to check),
+    /// and an operator's request (`flexhil fault`) is part of the run's story, whoever sent it.
+    fn drain_events(&mut self) -> Result<(), HilError> {
+        let ev = &mut self.streams.events;
+        while let Ok(Some(e)) = ev.sub.receive() {
+            if !self.peers.hears(e.origin().value()) && !e.is_request() {
+                ev.count.outside_run += 1;
                 continue;
             }
-            match rec.as_mut() {
+            match self.rec.as_mut() {
                 Some(r) => {
-                    event_s.count.received += 1;
-                    let t = e.t_mono_ns.saturating_add(wall_offset);
-                    r.write_stamped(event_s.ch, t, t, &RecordedEvent::of(*e))?;
+                    ev.count.received += 1;
+                    let t = e.t_mono_ns.saturating_add(self.wall_offset);
+                    r.write_stamped(ev.ch, t, t, &RecordedEvent::of(*e))?;
                 }
-                None => event_s.count.not_recorded += 1,
+                None => ev.count.not_recorded += 1,
             }
         }
-        if last_flush.elapsed() >= flush_every {
-            // a nearly full disk: finish the file while it can be finished, keep the room the
-            // reports need, and count the rest of the run instead of recording it
-            let free = flexhil_rt::free_bytes(&out);
-            match rec.take() {
-                Some(r) if free.is_some_and(|f| f < RESERVE_BYTES) => {
-                    r.finish()?;
-                    stopped_recording = Some(format!(
-                        "the run folder's file system had {} KiB left at {:.1} s (below the {} KiB \
-                         kept for the reports): the recording was finished there",
-                        free.unwrap_or(0) / 1024,
-                        t_start.elapsed().as_secs_f64(),
-                        RESERVE_BYTES / 1024
-                    ));
-                }
-                Some(mut r) => {
-                    r.flush()?;
-                    flushes += 1;
-                    rec = Some(r);
-                }
-                None => {}
+        Ok(())
+    }
+
+    /// Flush the file; on a nearly full disk, finish it while it can be finished, keep the
+    /// room the reports need, and count the rest of the run instead of recording it.
+    fn flush_or_stop(&mut self) -> Result<(), HilError> {
+        let free = flexhil_rt::free_bytes(&self.out);
+        match self.rec.take() {
+            Some(r) if free.is_some_and(|f| f < RESERVE_BYTES) => {
+                r.finish()?;
+                self.stopped_recording = Some(format!(
+                    "the run folder's file system had {} KiB left at {:.1} s (below the {} KiB \
+                     kept for the reports): the recording was finished there",
+                    free.unwrap_or(0) / 1024,
+                    self.t_start.elapsed().as_secs_f64(),
+                    RESERVE_BYTES / 1024
+                ));
             }
-            last_flush = Instant::now();
+            Some(mut r) => {
+                r.flush()?;
+                self.flushes += 1;
+                self.rec = Some(r);
+            }
+            None => {}
         }
+        Ok(())
+    }
+
+    /// Finish the file; the report and the figures: from the ground truth when the driver
+    /// published it, else (a real drive) from its sensor samples.
+    fn finish(self) -> Result<(RecorderReport, Figures), HilError> {
+        if let Some(r) = self.rec {
+            r.finish()?;
+        }
+        let figures = if self.streams.truth.count.received > 0 {
+            self.metrics.figures()
+        } else {
+            self.measured.figures()
+        };
+        let streams = self.streams.counts();
+        let report = RecorderReport {
+            total_gaps: streams.iter().map(|s| s.gaps).sum(),
+            streams,
+            flushes: self.flushes,
+            stopped_recording: self.stopped_recording,
+        };
+        Ok((report, figures))
+    }
+}
+
+/// Record until `args.stop`; writes `<out>/run.mcap`, `recorder.json`, and `figures.json`:
+/// from the ground truth when the driver published it, else from its sensor samples (a real
+/// drive publishes none; the file says `measured`, and holds what the sensors gave, not zeros).
+pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), HilError> {
+    let node = ports::node(&args.domain, "recorder")?;
+    let mut recorder = Recorder::open(args, &node)?;
+    let mut events = Events::new(&node, Source::Recorder)?;
+    for &errno in &args.rt_refused_errno {
+        events.emit(EventKind::RtRefused, errno, 0.0);
+    }
+    events.emit(EventKind::Ready, 0, 0.0);
+    let t_end = args
+        .duration_s
+        .map(|d| Instant::now() + Duration::from_secs_f64(d));
+    loop {
+        let stopping =
+            args.stop.load(Ordering::Relaxed) || t_end.is_some_and(|e| Instant::now() >= e);
+        recorder.poll()?;
         if stopping {
             break;
         }
         std::thread::sleep(Duration::from_millis(10));
     }
     events.emit(EventKind::Stopping, 0, 0.0);
-    if let Some(r) = rec {
-        r.finish()?;
-    }
-    // a real drive publishes no ground truth: its figures (and the verdict) are the sensors'
-    let figures = if truth_s.count.received > 0 {
-        metrics.figures()
-    } else {
-        measured.figures()
-    };
-    let mut streams = vec![
-        sensor.count,
-        command.count,
-        telemetry.count,
-        truth_s.count,
-        event_s.count,
-    ];
-    streams.extend(shadow_s.map(|s| s.count));
-    let report = RecorderReport {
-        total_gaps: streams.iter().map(|s| s.gaps).sum(),
-        streams,
-        flushes,
-        stopped_recording,
-    };
+    let (report, figures) = recorder.finish()?;
     write_json(&args.out, "recorder.json", &report)?;
     write_json(&args.out, "figures.json", &figures)?;
     Ok((report, Some(figures)))

@@ -9,8 +9,8 @@
 //! client, and the loop's processes never see the viewer (they do not link this crate).
 #![deny(missing_docs)]
 
-use flexhil_hil::recorder::{RecordedCommand, RecordedEvent, SampleStamps};
 use flexhil_hil::ProcessArgs;
+use flexhil_recording::channels::{RecordedCommand, RecordedEvent, SampleStamps};
 use flexhil_wire::ports::{self, qos::MAX_BUFFER, Events, PortError};
 use flexhil_wire::{
     service, EventKind, EventSample, GroundTruthSample, SensorSample, ShadowSample, Source,
@@ -269,7 +269,7 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
     }
     // the launcher prints the address with this port
     own.emit(EventKind::Ready, 0, bound as f64);
-    let wall = flexhil_hil::recorder::wall_clock_offset_ns();
+    let wall = flexhil_recording::about::wall_clock_offset_ns();
     let t_end = args
         .duration_s
         .map(|d| Instant::now() + Duration::from_secs_f64(d));

@@ -6,8 +6,12 @@
 //! [`recover`] saves every such chunk of a file whose writer was killed. NaN and ±infinity are
 //! written as the strings `"NaN"`, `"Infinity"`, `"-Infinity"` (JSON has no such numbers, and
 //! serde_json would write all three as `null`); every `number` of the schemas says so.
+//! [`channels`]: what each channel of a run holds; [`about`]: what the recording says of
+//! itself (version, machine, clocks, the scenario).
 #![deny(missing_docs)]
 
+pub mod about;
+pub mod channels;
 mod decode;
 mod nonfinite;
 pub mod scan;

@@ -7,6 +7,7 @@ use crate::{files, io, rec_err, write_json, RunFolderError};
 use flexhil_config::Scenario;
 use flexhil_control::AnyController;
 use flexhil_figures::{Figures, Metrics};
+use flexhil_recording::channels::{self, RecordedCommand};
 use flexhil_recording::Recording;
 use flexhil_sim::{Row, Simulation, Summary};
 use flexhil_wire::{
@@ -45,7 +46,7 @@ fn samples(
         t_send_ns: t_ns,
         tau_n_m: r.tau_n_m,
     };
-    let telemetry = flexhil_hil::controller::telemetry_sample(&r.telemetry, k, k, t_ns, 0);
+    let telemetry = flexhil_recording::channels::telemetry_sample(&r.telemetry, k, k, t_ns, 0);
     let truth = GroundTruthSample {
         seq: k,
         t_mono_ns: t_ns,
@@ -85,25 +86,21 @@ pub fn write_offline(
     let path = dir.join(files::RECORDING);
     let mut rec = Recording::create(&path).map_err(rec_err(&path))?;
     // log_time on the wall clock from the start, as the HIL recorder's
-    let offset = flexhil_hil::recorder::wall_clock_offset_ns();
+    let offset = flexhil_recording::about::wall_clock_offset_ns();
     let wall0 = flexhil_rt::now_ns().saturating_add(offset);
-    let hil_err = |e: flexhil_hil::HilError| RunFolderError::Io {
-        path: path.clone(),
-        source: std::io::Error::other(e.to_string()),
-    };
-    flexhil_hil::recorder::describe(&mut rec, s, "offline", "offline", offset, true)
-        .map_err(hil_err)?;
-    let ch_sensor = flexhil_hil::recorder::channel::<SensorSample>(&mut rec, service::SENSOR)
-        .map_err(hil_err)?;
-    let ch_command = flexhil_hil::recorder::channel_recorded_as::<
-        TorqueCommandSample,
-        flexhil_hil::recorder::RecordedCommand,
-    >(&mut rec, service::COMMAND)
-    .map_err(hil_err)?;
-    let ch_tel = flexhil_hil::recorder::channel::<TelemetrySample>(&mut rec, service::TELEMETRY)
-        .map_err(hil_err)?;
-    let ch_truth = flexhil_hil::recorder::channel::<GroundTruthSample>(&mut rec, service::TRUTH)
-        .map_err(hil_err)?;
+    flexhil_recording::about::describe(&mut rec, s, "offline", "offline", offset, true)
+        .map_err(rec_err(&path))?;
+    let ch_sensor =
+        channels::channel::<SensorSample>(&mut rec, service::SENSOR).map_err(rec_err(&path))?;
+    let ch_command = channels::channel_recorded_as::<TorqueCommandSample, RecordedCommand>(
+        &mut rec,
+        service::COMMAND,
+    )
+    .map_err(rec_err(&path))?;
+    let ch_tel = channels::channel::<TelemetrySample>(&mut rec, service::TELEMETRY)
+        .map_err(rec_err(&path))?;
+    let ch_truth =
+        channels::channel::<GroundTruthSample>(&mut rec, service::TRUTH).map_err(rec_err(&path))?;
     let period_s = s.timing.control_period_s;
     let total = (duration_s / period_s).round().max(0.0) as u64;
     let mut metrics = Metrics::new(s);
@@ -118,7 +115,7 @@ pub fn write_offline(
             failed = rec
                 .write(ch_sensor, log, &a)
                 .and_then(|_| {
-                    let c = flexhil_hil::recorder::RecordedCommand {
+                    let c = RecordedCommand {
                         command: b,
                         sensor_to_command_ns: Some(0),
                     };

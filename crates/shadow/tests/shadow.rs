@@ -13,9 +13,9 @@ use flexhil_wire::{shadow_status, SensorSample, ShadowSample, TorqueCommandSampl
 /// `ticks` cycles of the emulator built from `hardware`, driven by `hardware`'s controller;
 /// every 997th command is withheld for 5 cycles (held, then the safe action).
 fn emulate(hardware: &Scenario, ticks: u64) -> (Vec<SensorSample>, Vec<TorqueCommandSample>) {
-    let (arm, hold) = flexhil_assembly::build_arm(&hardware).unwrap();
+    let (arm, hold) = flexhil_assembly::build_arm(hardware).unwrap();
     let pose = arm.truth().theta_rad;
-    let mut controller = flexhil_assembly::controller(&hardware, Some(pose), hold);
+    let mut controller = flexhil_assembly::controller(hardware, Some(pose), hold);
     let mut drive = EmulatedArm::new(arm);
     let mut life = Lifecycle::new(hardware.hil.deadline, hardware.hil.activation_ticks);
     let (mut sensor, mut command) = (Vec::new(), Vec::new());
