@@ -20,6 +20,7 @@ use flexhil_wire::{
     service, EventKind, EventSample, SensorSample, Source, TelemetrySample, TorqueCommandSample,
     WIRE_VERSION,
 };
+use iceoryx2::port::listener::Listener;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
@@ -56,224 +57,285 @@ pub fn answer(
     (command, tel)
 }
 
-/// Run the controller until `args.stop`; returns its timing report (also written to
-/// `<out>/timing-controller.json`).
-pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingReport, HilError> {
-    let s = &args.scenario;
-    let node = ports::node(&args.domain, "controller")?;
-    let sensor_sub = ports::subscriber::<SensorSample>(&node, service::SENSOR, 16)?;
-    let command_pub = ports::publisher::<TorqueCommandSample>(&node, service::COMMAND)?;
-    let telemetry_pub = ports::publisher::<TelemetrySample>(&node, service::TELEMETRY)?;
-    let listener = ports::listener(&node, service::SENSOR_READY)?;
-    let mut events = Events::new(&node, Source::Controller)?;
-    // silence before the driver's first sample or after it said it stops is no fault
-    let peer_events = ports::subscriber::<EventSample>(&node, service::EVENTS, 64)?;
-    let mut driver_live = false;
-    let waitset = ports::waitset()?;
-    let watchdog = Duration::from_millis(s.hil.watchdog_ms);
-    let guard = waitset
-        .attach_deadline(&listener, watchdog)
-        .map_err(ipc_err("attaching the watchdog deadline"))?;
+/// The ports a tick uses: the sensor samples in; commands, telemetry and events out.
+struct TickPorts {
+    sensor: Subscriber<ipc::Service, SensorSample, ()>,
+    command: Publisher<ipc::Service, TorqueCommandSample, ()>,
+    telemetry: Publisher<ipc::Service, TelemetrySample, ()>,
+    events: Events,
+}
 
-    // weights checkpoints: copied out of the loop lock-free, written by a background thread
-    let checkpoint_ticks = (s.hil.restart.checkpoint_ms as f64 * 1e-3 / s.timing.control_period_s)
-        .round()
-        .max(1.0) as u64;
-    let mailbox = Arc::new(crate::checkpoint::Mailbox::default());
-    let writer_stop = Arc::new(AtomicBool::new(false));
-    let writer = match (&args.out, &controller) {
-        (Some(dir), AnyController::Hybrid(h))
-            if h.networks().is_some() && s.hil.restart.checkpoint_ms > 0 =>
-        {
-            Some(crate::checkpoint::spawn_writer(
-                mailbox.clone(),
-                dir.clone(),
-                Duration::from_millis(s.hil.restart.checkpoint_ms),
-                writer_stop.clone(),
-            ))
+/// The controller process's ports: what a tick uses, the driver's doorbell, and the other
+/// processes' events.
+struct Ports {
+    tick: TickPorts,
+    /// The driver's doorbell: rung with every sensor sample.
+    listener: Listener<ipc::Service>,
+    /// Silence before the driver's first sample or after it said it stops is no fault.
+    peer_events: Subscriber<ipc::Service, EventSample, ()>,
+    /// Kept last: the ports above live on it.
+    _node: Node<ipc::Service>,
+}
+
+impl Ports {
+    /// Open every port of the controller in `args.domain`.
+    fn open(args: &ProcessArgs) -> Result<Self, HilError> {
+        let node = ports::node(&args.domain, "controller")?;
+        Ok(Ports {
+            tick: TickPorts {
+                sensor: ports::subscriber::<SensorSample>(&node, service::SENSOR, 16)?,
+                command: ports::publisher::<TorqueCommandSample>(&node, service::COMMAND)?,
+                telemetry: ports::publisher::<TelemetrySample>(&node, service::TELEMETRY)?,
+                events: Events::new(&node, Source::Controller)?,
+            },
+            listener: ports::listener(&node, service::SENSOR_READY)?,
+            peer_events: ports::subscriber::<EventSample>(&node, service::EVENTS, 64)?,
+            _node: node,
+        })
+    }
+}
+
+/// The weights checkpoints of the RNN law: copied out of the loop lock-free into a mailbox,
+/// written by a background thread every `hil.restart.checkpoint_ms` (none without networks,
+/// an output folder or a period).
+struct Checkpoints {
+    mailbox: Arc<crate::checkpoint::Mailbox>,
+    stop: Arc<AtomicBool>,
+    writer: Option<std::thread::JoinHandle<u64>>,
+    /// Checkpoint every this many steps.
+    every_ticks: u64,
+}
+
+impl Checkpoints {
+    /// Start the writer if the run keeps checkpoints of `controller`'s networks.
+    fn start(args: &ProcessArgs, controller: &AnyController) -> Self {
+        let r = &args.scenario.hil.restart;
+        let period_s = args.scenario.timing.control_period_s;
+        let mailbox = Arc::new(crate::checkpoint::Mailbox::default());
+        let stop = Arc::new(AtomicBool::new(false));
+        let writer = match (&args.out, controller) {
+            (Some(dir), AnyController::Hybrid(h))
+                if h.networks().is_some() && r.checkpoint_ms > 0 =>
+            {
+                Some(crate::checkpoint::spawn_writer(
+                    mailbox.clone(),
+                    dir.clone(),
+                    Duration::from_millis(r.checkpoint_ms),
+                    stop.clone(),
+                ))
+            }
+            _ => None,
+        };
+        Checkpoints {
+            mailbox,
+            stop,
+            writer,
+            every_ticks: (r.checkpoint_ms as f64 * 1e-3 / period_s).round().max(1.0) as u64,
         }
-        _ => None,
-    };
+    }
 
-    // the weights the run starts from: `flexhil replay` starts there (a restarted controller
-    // keeps the first one's)
-    if let (Some(dir), AnyController::Hybrid(h)) = (&args.out, &controller) {
+    /// Hand the final weights to the writer, stop it; the checkpoints it wrote.
+    fn finish(self, controller: &AnyController) -> u64 {
+        if let AnyController::Hybrid(h) = controller {
+            if let (Some(n), true) = (h.networks(), self.writer.is_some()) {
+                self.mailbox.put(n);
+            }
+        }
+        self.stop.store(true, Ordering::Relaxed);
+        self.writer.map(|w| w.join().unwrap_or(0)).unwrap_or(0)
+    }
+}
+
+/// Save the weights the run starts from (`weights.initial.json`: `flexhil replay` starts
+/// there; a restarted controller keeps the first one's).
+fn save_initial_weights(args: &ProcessArgs, controller: &AnyController) -> Result<(), HilError> {
+    if let (Some(dir), AnyController::Hybrid(h)) = (&args.out, controller) {
         let path = dir.join("weights.initial.json");
         if h.networks().is_some() && !path.exists() {
-            flexhil_control::weights::save(&controller, &path).map_err(|e| HilError::Io {
+            flexhil_control::weights::save(controller, &path).map_err(|e| HilError::Io {
                 path,
                 source: std::io::Error::other(e.to_string()),
             })?;
         }
     }
-    // a command later than a period after its sample misses the drive's deadline
-    let period_ns = (s.timing.control_period_s * 1e9) as u64;
-    let mut a = Answerer {
-        controller: &mut controller,
-        command_pub: &command_pub,
-        telemetry_pub: &telemetry_pub,
-        wake: Series::new("wake_after_sample_ns"),
-        compute: Series::new("compute_ns"),
-        s2c: Series::with_budget("sensor_to_command_ns", period_ns),
-        steps: 0,
-        skipped_samples: 0,
-        mismatches: 0,
-        last_seq: None,
-        mailbox: &mailbox,
-        checkpoint_ticks: writer.is_some().then_some(checkpoint_ticks),
-        peers: Peers::new(args.hearing),
-        outside: 0,
-        receive_failures: 0,
-        send_failures: 0,
+    Ok(())
+}
+
+/// Save the weights the run ended with (`weights.json`). Diverged (or non-finite) weights
+/// are refused on purpose: a result of the run, said, not a failure of the process.
+fn save_final_weights(args: &ProcessArgs, controller: &AnyController) -> Result<(), HilError> {
+    let has_networks = matches!(controller, AnyController::Hybrid(h) if h.networks().is_some());
+    let (Some(dir), true) = (&args.out, has_networks) else {
+        return Ok(());
     };
-    // the driver's `Stopping` counts only from a process of the run
-    let mut event_peers = Peers::new(args.hearing);
-    let mut silent = 0u64;
-    let mut result: Result<(), HilError> = Ok(());
-    for &errno in &args.rt_refused_errno {
-        events.emit(EventKind::RtRefused, errno, 0.0);
+    let path = dir.join("weights.json");
+    match flexhil_control::weights::save(controller, &path) {
+        Ok(()) => Ok(()),
+        Err(flexhil_control::weights::WeightsFileError::Mismatch { source, .. }) => {
+            flexhil_rt::errln!("controller: warning: weights.json not saved: {source}");
+            Ok(())
+        }
+        Err(e) => Err(HilError::Io {
+            path,
+            source: std::io::Error::other(e.to_string()),
+        }),
     }
-    events.emit(EventKind::Ready, 0, 0.0);
+}
+
+/// The watchdog: whether a driver is live (its samples come and it has not said it stops),
+/// and how often it fell silent for `hil.watchdog_ms` while live (`PlantSilent` each time).
+struct Watchdog {
+    timeout: Duration,
+    driver_live: bool,
+    silent: u64,
+    /// The driver's `Stopping` counts only from a process of the run.
+    peers: Peers,
+}
+
+impl Watchdog {
+    /// The driver fell silent: told as `PlantSilent` (only while it is live).
+    fn fired(&mut self, events: &mut Events) {
+        if self.driver_live {
+            self.silent += 1;
+            events.emit(EventKind::PlantSilent, 0, self.timeout.as_millis() as f64);
+        }
+    }
+}
+
+/// Answer every sample as its doorbell rings, through a wait set; the listener is attached
+/// as a deadline, so a silent driver fires the watchdog.
+fn event_loop(
+    a: &mut Answerer,
+    p: &mut Ports,
+    w: &mut Watchdog,
+    running: impl Fn() -> bool,
+) -> Result<(), HilError> {
+    let waitset = ports::waitset()?;
+    let guard = waitset
+        .attach_deadline(&p.listener, w.timeout)
+        .map_err(ipc_err("attaching the watchdog deadline"))?;
+    let mut result = Ok(());
+    while running() {
+        let r = waitset.wait_and_process_once(|id| {
+            if id.has_event_from(&guard) {
+                let _ = p.listener.try_wait(|_| {});
+                match a.answer_newest(&mut p.tick) {
+                    Err(e) => {
+                        result = Err(e);
+                        return CallbackProgression::Stop;
+                    }
+                    Ok(Some(_)) => w.driver_live = true,
+                    Ok(None) => {}
+                }
+                // after the command went out: a driver's samples vanish with it, so its
+                // `Stopping` is read while it is still there
+                if driver_stopping(&p.peer_events, &mut w.peers) {
+                    w.driver_live = false;
+                }
+            } else if id.has_missed_deadline(&guard) {
+                w.fired(&mut p.tick.events);
+            }
+            CallbackProgression::Continue
+        });
+        r.map_err(ipc_err("waiting on the wait set"))?;
+        if result.is_err() {
+            break;
+        }
+    }
+    result
+}
+
+/// Poll the subscriber from `spin_window_us` before each sample is due; the watchdog by the
+/// clock; gentle polling while no driver answers.
+fn spin_loop(
+    a: &mut Answerer,
+    p: &mut Ports,
+    w: &mut Watchdog,
+    running: impl Fn() -> bool,
+    s: &flexhil_config::Scenario,
+) -> Result<(), HilError> {
+    let period_ns = period_ns(s);
+    let window_ns = s.hil.controller_wait.spin_window_us.saturating_mul(1000);
+    let watchdog_ns = w.timeout.as_nanos() as u64;
+    let mut last_heard = flexhil_rt::now_ns();
+    while running() {
+        if let Some(stamp_ns) = a.answer_newest(&mut p.tick)? {
+            // the doorbell's events are not waited on: consumed once a tick (a syscall; the
+            // polling itself reads shared memory only)
+            let _ = p.listener.try_wait(|_| {});
+            w.driver_live = !driver_stopping(&p.peer_events, &mut w.peers);
+            last_heard = flexhil_rt::now_ns();
+            if window_ns < period_ns {
+                flexhil_rt::sleep_until_ns(spin_from_ns(
+                    stamp_ns, last_heard, period_ns, window_ns,
+                ));
+            }
+            continue;
+        }
+        if driver_stopping(&p.peer_events, &mut w.peers) {
+            w.driver_live = false;
+        }
+        let now = flexhil_rt::now_ns();
+        let quiet_ns = now.saturating_sub(last_heard);
+        if quiet_ns >= watchdog_ns {
+            w.fired(&mut p.tick.events);
+            last_heard = now;
+        }
+        // no driver to answer (none yet, stopped, or silent for two periods): poll gently
+        // instead of holding a core at SCHED_FIFO for nothing
+        match spin_backoff_ns(w.driver_live, quiet_ns, period_ns) {
+            0 => std::hint::spin_loop(),
+            ns => flexhil_rt::sleep_until_ns(now.saturating_add(ns)),
+        }
+    }
+    Ok(())
+}
+
+/// The control period, ns: a command later than a period after its sample misses the
+/// drive's deadline.
+fn period_ns(s: &flexhil_config::Scenario) -> u64 {
+    (s.timing.control_period_s * 1e9) as u64
+}
+
+/// Run the controller until `args.stop`; returns its timing report (also written to
+/// `<out>/timing-controller.json`).
+pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingReport, HilError> {
+    let s = &args.scenario;
+    let mut p = Ports::open(args)?;
+    let checkpoints = Checkpoints::start(args, &controller);
+    save_initial_weights(args, &controller)?;
+    let mut w = Watchdog {
+        timeout: Duration::from_millis(s.hil.watchdog_ms),
+        driver_live: false,
+        silent: 0,
+        peers: Peers::new(args.hearing),
+    };
+    let every = checkpoints
+        .writer
+        .is_some()
+        .then_some(checkpoints.every_ticks);
+    let mut a = Answerer::new(&mut controller, args, &checkpoints.mailbox, every);
+    for &errno in &args.rt_refused_errno {
+        p.tick.events.emit(EventKind::RtRefused, errno, 0.0);
+    }
+    p.tick.events.emit(EventKind::Ready, 0, 0.0);
     let t_end = args
         .duration_s
         .map(|d| std::time::Instant::now() + Duration::from_secs_f64(d));
     let running = || {
         !args.stop.load(Ordering::Relaxed) && t_end.is_none_or(|e| std::time::Instant::now() < e)
     };
-    let wait = s.hil.controller_wait;
-    if wait.mode == WaitMode::Spin {
-        // poll from `window` before the next sample is due; the watchdog by the clock
-        let window_ns = wait.spin_window_us.saturating_mul(1000);
-        let watchdog_ns = watchdog.as_nanos() as u64;
-        let mut last_heard = flexhil_rt::now_ns();
-        while running() {
-            match a.answer_newest(&sensor_sub, &mut events) {
-                Err(e) => {
-                    result = Err(e);
-                    break;
-                }
-                Ok(Some(stamp_ns)) => {
-                    // the doorbell's events are not waited on: consumed once a tick (a
-                    // syscall; the polling itself reads shared memory only)
-                    let _ = listener.try_wait(|_| {});
-                    driver_live = !driver_stopping(&peer_events, &mut event_peers);
-                    last_heard = flexhil_rt::now_ns();
-                    if window_ns < period_ns {
-                        flexhil_rt::sleep_until_ns(spin_from_ns(
-                            stamp_ns, last_heard, period_ns, window_ns,
-                        ));
-                    }
-                }
-                Ok(None) => {
-                    if driver_stopping(&peer_events, &mut event_peers) {
-                        driver_live = false;
-                    }
-                    let now = flexhil_rt::now_ns();
-                    let quiet_ns = now.saturating_sub(last_heard);
-                    if quiet_ns >= watchdog_ns {
-                        if driver_live {
-                            silent += 1;
-                            events.emit(EventKind::PlantSilent, 0, watchdog.as_millis() as f64);
-                        }
-                        last_heard = now;
-                    }
-                    // no driver to answer (none yet, stopped, or silent for two periods): poll
-                    // gently instead of holding a core at SCHED_FIFO for nothing
-                    match spin_backoff_ns(driver_live, quiet_ns, period_ns) {
-                        0 => std::hint::spin_loop(),
-                        ns => flexhil_rt::sleep_until_ns(now.saturating_add(ns)),
-                    }
-                }
-            }
-        }
-    } else {
-        while running() {
-            let r = waitset.wait_and_process_once(|id| {
-                if id.has_event_from(&guard) {
-                    let _ = listener.try_wait(|_| {});
-                    match a.answer_newest(&sensor_sub, &mut events) {
-                        Err(e) => {
-                            result = Err(e);
-                            return CallbackProgression::Stop;
-                        }
-                        Ok(Some(_)) => driver_live = true,
-                        Ok(None) => {}
-                    }
-                    // after the command went out: a driver's samples vanish with it, so its
-                    // `Stopping` is read while it is still there
-                    if driver_stopping(&peer_events, &mut event_peers) {
-                        driver_live = false;
-                    }
-                } else if id.has_missed_deadline(&guard) && driver_live {
-                    silent += 1;
-                    events.emit(EventKind::PlantSilent, 0, watchdog.as_millis() as f64);
-                }
-                CallbackProgression::Continue
-            });
-            r.map_err(ipc_err("waiting on the wait set"))?;
-            if result.is_err() {
-                break;
-            }
-        }
-    }
-    let Answerer {
-        wake,
-        compute,
-        s2c,
-        steps,
-        skipped_samples,
-        mismatches,
-        last_seq,
-        peers,
-        outside,
-        receive_failures,
-        send_failures,
-        ..
-    } = a;
-    if let AnyController::Hybrid(h) = &controller {
-        if let (Some(n), true) = (h.networks(), writer.is_some()) {
-            mailbox.put(n);
-        }
-    }
-    writer_stop.store(true, Ordering::Relaxed);
-    let checkpoints = writer.map(|w| w.join().unwrap_or(0)).unwrap_or(0);
+    let result = match s.hil.controller_wait.mode {
+        WaitMode::Spin => spin_loop(&mut a, &mut p, &mut w, running, s),
+        WaitMode::Event => event_loop(&mut a, &mut p, &mut w, running),
+    };
+    let counts = a.counts();
+    let checkpoints = checkpoints.finish(&controller);
     result?;
-    events.emit(EventKind::Stopping, 0, 0.0);
-    let mut report = TimingReport::new("controller", &[&wake, &compute, &s2c]);
-    report.ticks = steps;
-    report.counters = vec![
-        ("watchdog_fired".into(), silent),
-        ("samples_superseded".into(), skipped_samples),
-        ("version_mismatches".into(), mismatches),
-        ("last_answered_seq".into(), last_seq.unwrap_or(0)),
-        ("weights_checkpoints".into(), checkpoints),
-        ("samples_outside_run".into(), outside),
-        (
-            "outside_publisher_pid".into(),
-            peers.last_outsider_pid() as u64,
-        ),
-        ("receive_failures".into(), receive_failures),
-        ("send_failures".into(), send_failures + events.failures()),
-    ];
+    p.tick.events.emit(EventKind::Stopping, 0, 0.0);
+    let report = counts.report(&w, checkpoints, p.tick.events.failures());
     write_json(&args.out, "timing-controller.json", &report)?;
-    let has_networks = matches!(&controller, AnyController::Hybrid(h) if h.networks().is_some());
-    if let (Some(dir), true) = (&args.out, has_networks) {
-        let path = dir.join("weights.json");
-        match flexhil_control::weights::save(&controller, &path) {
-            Ok(()) => {}
-            // diverged (or non-finite) weights are refused on purpose: a result of the run,
-            // said, not a failure of the process
-            Err(flexhil_control::weights::WeightsFileError::Mismatch { source, .. }) => {
-                flexhil_rt::errln!("controller: warning: weights.json not saved: {source}");
-            }
-            Err(e) => {
-                return Err(HilError::Io {
-                    path,
-                    source: std::io::Error::other(e.to_string()),
-                })
-            }
-        }
-    }
+    save_final_weights(args, &controller)?;
     Ok(report)
 }
 
@@ -316,12 +378,8 @@ fn driver_stopping(
     stopping
 }
 
-/// The controller's side of a tick, whichever way it waited: drain the sensor subscriber,
-/// answer the newest sample, publish command and telemetry, keep the timing.
-struct Answerer<'a> {
-    controller: &'a mut AnyController,
-    command_pub: &'a Publisher<ipc::Service, TorqueCommandSample, ()>,
-    telemetry_pub: &'a Publisher<ipc::Service, TelemetrySample, ()>,
+/// What the controller counts and times over a run: its timing report's series and counters.
+struct Counts {
     wake: Series,
     compute: Series,
     s2c: Series,
@@ -329,76 +387,154 @@ struct Answerer<'a> {
     skipped_samples: u64,
     mismatches: u64,
     last_seq: Option<u64>,
-    mailbox: &'a crate::checkpoint::Mailbox,
-    /// Checkpoint the weights every this many steps (`None`: no checkpoint writer).
-    checkpoint_ticks: Option<u64>,
-    /// The binding: only the run's driver is answered.
-    peers: Peers,
     /// Sensor samples of processes the run did not start, dropped.
     outside: u64,
+    /// The pid of the last such process.
+    outside_pid: u32,
     /// Receives that failed (an iceoryx2 error), telemetry sends that failed.
     receive_failures: u64,
     send_failures: u64,
 }
 
-impl Answerer<'_> {
+impl Counts {
+    /// The timing report (`timing-controller.json`); `event_failures`: the events that could
+    /// not be sent.
+    fn report(self, w: &Watchdog, checkpoints: u64, event_failures: u64) -> TimingReport {
+        let mut report = TimingReport::new("controller", &[&self.wake, &self.compute, &self.s2c]);
+        report.ticks = self.steps;
+        report.counters = vec![
+            ("watchdog_fired".into(), w.silent),
+            ("samples_superseded".into(), self.skipped_samples),
+            ("version_mismatches".into(), self.mismatches),
+            ("last_answered_seq".into(), self.last_seq.unwrap_or(0)),
+            ("weights_checkpoints".into(), checkpoints),
+            ("samples_outside_run".into(), self.outside),
+            ("outside_publisher_pid".into(), self.outside_pid as u64),
+            ("receive_failures".into(), self.receive_failures),
+            ("send_failures".into(), self.send_failures + event_failures),
+        ];
+        report
+    }
+}
+
+/// The controller's side of a tick, whichever way it waited: drain the sensor subscriber,
+/// answer the newest sample, publish command and telemetry, keep the timing.
+struct Answerer<'a> {
+    controller: &'a mut AnyController,
+    counts: Counts,
+    mailbox: &'a crate::checkpoint::Mailbox,
+    /// Checkpoint the weights every this many steps (`None`: no checkpoint writer).
+    checkpoint_ticks: Option<u64>,
+    /// The binding: only the run's driver is answered.
+    peers: Peers,
+}
+
+impl<'a> Answerer<'a> {
+    /// An answerer of `controller`'s, its series empty.
+    fn new(
+        controller: &'a mut AnyController,
+        args: &ProcessArgs,
+        mailbox: &'a crate::checkpoint::Mailbox,
+        checkpoint_ticks: Option<u64>,
+    ) -> Self {
+        Answerer {
+            controller,
+            counts: Counts {
+                wake: Series::new("wake_after_sample_ns"),
+                compute: Series::new("compute_ns"),
+                s2c: Series::with_budget("sensor_to_command_ns", period_ns(&args.scenario)),
+                steps: 0,
+                skipped_samples: 0,
+                mismatches: 0,
+                last_seq: None,
+                outside: 0,
+                outside_pid: 0,
+                receive_failures: 0,
+                send_failures: 0,
+            },
+            mailbox,
+            checkpoint_ticks,
+            peers: Peers::new(args.hearing),
+        }
+    }
+
+    /// What was counted (the answerer's hold on the controller ends here).
+    fn counts(self) -> Counts {
+        Counts {
+            outside_pid: self.peers.last_outsider_pid(),
+            ..self.counts
+        }
+    }
+
     /// Answer the newest sample waiting (older ones are already late); its stamp, or `None`
     /// if none was waiting. No allocation.
     #[inline]
-    fn answer_newest(
-        &mut self,
-        sensor_sub: &Subscriber<ipc::Service, SensorSample, ()>,
-        events: &mut Events,
-    ) -> Result<Option<u64>, HilError> {
+    fn answer_newest(&mut self, p: &mut TickPorts) -> Result<Option<u64>, HilError> {
         let t_recv = flexhil_rt::now_ns();
+        let Some(sample) = self.newest(p) else {
+            return Ok(None);
+        };
+        let c = &mut self.counts;
+        c.wake.record(t_recv.saturating_sub(sample.t_mono_ns));
+        let (cmd, tel) = answer(self.controller, &sample, c.steps, t_recv);
+        ports::send(&p.command, cmd)?;
+        if ports::send(&p.telemetry, tel).is_err() {
+            c.send_failures += 1;
+        }
+        c.compute.record(tel.compute_ns);
+        c.s2c.record(cmd.t_send_ns.saturating_sub(sample.t_mono_ns));
+        c.last_seq = Some(sample.seq);
+        c.steps += 1;
+        self.checkpoint();
+        Ok(Some(sample.t_mono_ns))
+    }
+
+    /// Drain the sensor subscriber: the newest sample of the run's driver in this wire
+    /// version; the others counted (superseded, outside the run, another version).
+    #[inline]
+    fn newest(&mut self, p: &mut TickPorts) -> Option<SensorSample> {
+        let c = &mut self.counts;
         let mut newest: Option<SensorSample> = None;
         loop {
-            let x = match sensor_sub.receive() {
+            let x = match p.sensor.receive() {
                 Ok(Some(x)) => x,
                 Ok(None) => break,
                 Err(_) => {
-                    self.receive_failures += 1;
+                    c.receive_failures += 1;
                     break;
                 }
             };
             // a second sensor publisher (fakes, NaN, 1e200) is never answered
             if !self.peers.hears(x.origin().value()) {
-                self.outside += 1;
+                c.outside += 1;
                 continue;
             }
             if x.version != WIRE_VERSION {
-                self.mismatches += 1;
-                events.emit(EventKind::VersionMismatch, 0, x.version as f64);
+                c.mismatches += 1;
+                p.events
+                    .emit(EventKind::VersionMismatch, 0, x.version as f64);
                 continue;
             }
             if newest.is_some() {
-                self.skipped_samples += 1;
+                c.skipped_samples += 1;
             }
             newest = Some(*x);
         }
-        let Some(sample) = newest else {
-            return Ok(None);
-        };
-        self.wake.record(t_recv.saturating_sub(sample.t_mono_ns));
-        let (cmd, tel) = answer(self.controller, &sample, self.steps, t_recv);
-        ports::send(self.command_pub, cmd)?;
-        if ports::send(self.telemetry_pub, tel).is_err() {
-            self.send_failures += 1;
-        }
-        self.compute.record(tel.compute_ns);
-        self.s2c
-            .record(cmd.t_send_ns.saturating_sub(sample.t_mono_ns));
-        self.last_seq = Some(sample.seq);
-        self.steps += 1;
+        newest
+    }
+
+    /// Every `checkpoint_ticks` steps: copy the weights into the checkpoint mailbox
+    /// (lock-free, no allocation).
+    #[inline]
+    fn checkpoint(&mut self) {
         if let (Some(every), AnyController::Hybrid(h)) = (self.checkpoint_ticks, &*self.controller)
         {
-            if self.steps.is_multiple_of(every) {
+            if self.counts.steps.is_multiple_of(every) {
                 if let Some(n) = h.networks() {
                     self.mailbox.put(n);
                 }
             }
         }
-        Ok(Some(sample.t_mono_ns))
     }
 }
 
