@@ -447,25 +447,11 @@ pub fn run(
             measurements: ms,
         });
     }
-    let machine = vec![
-        (
-            "host".into(),
-            flexhil_rt::proc_value("/proc/sys/kernel/hostname", ""),
-        ),
-        (
-            "kernel".into(),
-            flexhil_rt::proc_value("/proc/sys/kernel/osrelease", ""),
-        ),
-        (
-            "cpu".into(),
-            flexhil_rt::proc_value("/proc/cpuinfo", "model name"),
-        ),
-        (
-            "cpus".into(),
-            std::thread::available_parallelism()
-                .map(|n| n.get().to_string())
-                .unwrap_or_default(),
-        ),
+    let mut machine: Vec<(String, String)> = flexhil_rt::machine()
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+    machine.extend([
         (
             "driver real time".into(),
             if o.no_rt {
@@ -514,7 +500,7 @@ pub fn run(
                 o.seconds, o.rounds
             ),
         ),
-    ];
+    ]);
     Ok(Jitter {
         rates,
         machine,

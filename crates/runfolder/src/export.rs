@@ -6,7 +6,7 @@
 use crate::{io, Run, RunFolderError};
 use flexhil_control::Telemetry;
 use flexhil_signals::Measurement;
-use flexhil_sim::{CsvTrace, Row};
+use flexhil_sim::{columns, CsvTrace, Row};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -43,42 +43,44 @@ impl Table {
     }
 }
 
-fn names(list: &[&str]) -> Vec<String> {
-    list.iter().map(|s| s.to_string()).collect()
-}
-
 macro_rules! fields {
     ($($x:expr),* $(,)?) => { Vec::from([$($x.to_string()),*]) };
 }
 
-/// Write the run's channels as CSV files into `out` (created); returns the files written.
+/// Write the run's channels as CSV files into `out` (created); returns the files written:
+/// one per channel the run has, and `ticks.csv` when it has a ground truth.
 pub fn export_csv(run: &Run, out: &Path) -> Result<Vec<PathBuf>, RunFolderError> {
     std::fs::create_dir_all(out).map_err(io(out))?;
-    let n = run.scenario.plant.modes;
     let t_of_seq: HashMap<u64, f64> = run.sensor.iter().map(|s| (s.seq, s.t_s)).collect();
+    // a command's or a telemetry sample's time: the time of the sensor sample it answers
     let t_of = |seq: u64| t_of_seq.get(&seq).copied().unwrap_or(f64::NAN);
-    let mut written = Vec::new();
+    let mut written = vec![
+        sensor_csv(run, out)?,
+        command_csv(run, out, &t_of)?,
+        telemetry_csv(run, out, &t_of)?,
+    ];
+    if !run.truth.is_empty() {
+        written.push(truth_csv(run, out)?);
+    }
+    if !run.events.is_empty() {
+        written.push(events_csv(run, out)?);
+    }
+    if !run.truth.is_empty() {
+        written.push(ticks(run, out)?);
+    }
+    Ok(written)
+}
 
-    let mut t = Table::new(
-        out,
-        "sensor.csv",
-        &names(&[
-            "seq",
-            "tick",
-            "t_mono_ns",
-            "t",
-            "theta1",
-            "theta2",
-            "dtheta1",
-            "dtheta2",
-            "tip_deflection",
-            "meas_tip_force_axial",
-            "meas_tip_force_transverse",
-            "status",
-            "drive_state",
-            "command",
-        ]),
-    )?;
+/// `sensor.csv`: every sensor sample as the drive published it.
+fn sensor_csv(run: &Run, out: &Path) -> Result<PathBuf, RunFolderError> {
+    let header = columns::strings(&[
+        &["seq", "tick", "t_mono_ns", columns::T],
+        &columns::JOINTS,
+        &[columns::TIP_DEFLECTION],
+        &columns::MEASURED_TIP_FORCE,
+        &[columns::STATUS, "drive_state", "command"],
+    ]);
+    let mut t = Table::new(out, "sensor.csv", &header)?;
     for s in &run.sensor {
         t.row(&fields![
             s.seq,
@@ -97,22 +99,21 @@ pub fn export_csv(run: &Run, out: &Path) -> Result<Vec<PathBuf>, RunFolderError>
             s.command
         ])?;
     }
-    written.push(t.finish()?);
+    t.finish()
+}
 
-    let mut t = Table::new(
-        out,
-        "command.csv",
-        &names(&[
-            "seq",
-            "answers_seq",
-            "t",
-            "t_recv_ns",
-            "t_send_ns",
-            "tau1_cmd",
-            "tau2_cmd",
-            "status",
-        ]),
-    )?;
+/// `command.csv`: every command, at the time of the sample it answers.
+fn command_csv(
+    run: &Run,
+    out: &Path,
+    t_of: &dyn Fn(u64) -> f64,
+) -> Result<PathBuf, RunFolderError> {
+    let header = columns::strings(&[
+        &["seq", "answers_seq", columns::T, "t_recv_ns", "t_send_ns"],
+        &columns::TORQUE_COMMANDED,
+        &[columns::STATUS],
+    ]);
+    let mut t = Table::new(out, "command.csv", &header)?;
     for c in &run.command {
         t.row(&fields![
             c.seq,
@@ -125,35 +126,31 @@ pub fn export_csv(run: &Run, out: &Path) -> Result<Vec<PathBuf>, RunFolderError>
             c.status
         ])?;
     }
-    written.push(t.finish()?);
+    t.finish()
+}
 
-    let mut t = Table::new(
-        out,
-        "telemetry.csv",
-        &names(&[
-            "seq",
-            "answers_seq",
-            "t",
-            "t_mono_ns",
-            "compute_ns",
-            "e1",
-            "e2",
+/// `telemetry.csv`: the controller's internals at every step.
+fn telemetry_csv(
+    run: &Run,
+    out: &Path,
+    t_of: &dyn Fn(u64) -> f64,
+) -> Result<PathBuf, RunFolderError> {
+    let header = columns::strings(&[
+        &["seq", "answers_seq", columns::T, "t_mono_ns", "compute_ns"],
+        &columns::JOINT_ERRORS,
+        &[
             "nu1d",
             "force_desired",
             "force_estimate",
-            "force_error_est",
-            "nn1",
-            "nn2",
-            "eps1",
-            "eps2",
-            "alpha1_1",
-            "alpha1_2",
-            "alpha1_3",
-            "alpha2_1",
-            "alpha2_2",
-            "alpha2_3",
-        ]),
-    )?;
+            columns::FORCE_ERROR,
+        ],
+        &columns::NETWORKS,
+        &["eps1", "eps2"],
+        &[
+            "alpha1_1", "alpha1_2", "alpha1_3", "alpha2_1", "alpha2_2", "alpha2_3",
+        ],
+    ]);
+    let mut t = Table::new(out, "telemetry.csv", &header)?;
     for x in &run.telemetry {
         let a = x.learning_rate;
         t.row(&fields![
@@ -180,106 +177,87 @@ pub fn export_csv(run: &Run, out: &Path) -> Result<Vec<PathBuf>, RunFolderError>
             a[5]
         ])?;
     }
-    written.push(t.finish()?);
+    t.finish()
+}
 
-    if !run.truth.is_empty() {
-        let mut h = names(&[
-            "seq",
-            "t_mono_ns",
-            "t",
-            "theta1",
-            "theta2",
-            "dtheta1",
-            "dtheta2",
+/// `truth.csv`: the ground truth the driver published, its modal state included.
+fn truth_csv(run: &Run, out: &Path) -> Result<PathBuf, RunFolderError> {
+    let n = run.scenario.plant.modes;
+    let mut header = columns::strings(&[&["seq", "t_mono_ns", columns::T], &columns::JOINTS]);
+    header.extend(columns::modal(n));
+    header.extend(columns::strings(&[
+        &columns::TORQUE_LAST,
+        &columns::TIP_XY,
+        &[columns::TIP_DEFLECTION],
+        &columns::CONTACT,
+        &["dt", columns::STATUS],
+    ]));
+    let mut t = Table::new(out, "truth.csv", &header)?;
+    for g in &run.truth {
+        let mut f = fields![
+            g.seq,
+            g.t_mono_ns,
+            g.t_s,
+            g.theta_rad[0],
+            g.theta_rad[1],
+            g.dtheta_rad_per_s[0],
+            g.dtheta_rad_per_s[1]
+        ];
+        f.extend(
+            g.q_m[..n]
+                .iter()
+                .chain(&g.dq_m_per_s[..n])
+                .map(|x| x.to_string()),
+        );
+        f.extend(fields![
+            g.applied_torque_n_m[0],
+            g.applied_torque_n_m[1],
+            g.tip_xy_m[0],
+            g.tip_xy_m[1],
+            g.tip_deflection_m,
+            g.contact_force_n,
+            g.constraint_m,
+            g.energy_j,
+            g.dt_s,
+            g.status
         ]);
-        h.extend((1..=n).map(|i| format!("q{i}")));
-        h.extend((1..=n).map(|i| format!("dq{i}")));
-        h.extend(names(&[
-            "tau1_last",
-            "tau2_last",
-            "tip_x",
-            "tip_y",
-            "tip_deflection",
-            "contact_force",
-            "constraint",
-            "energy",
-            "dt",
-            "status",
-        ]));
-        let mut t = Table::new(out, "truth.csv", &h)?;
-        for g in &run.truth {
-            let mut f = fields![
-                g.seq,
-                g.t_mono_ns,
-                g.t_s,
-                g.theta_rad[0],
-                g.theta_rad[1],
-                g.dtheta_rad_per_s[0],
-                g.dtheta_rad_per_s[1]
-            ];
-            f.extend(
-                g.q_m[..n]
-                    .iter()
-                    .chain(&g.dq_m_per_s[..n])
-                    .map(|x| x.to_string()),
-            );
-            f.extend(fields![
-                g.applied_torque_n_m[0],
-                g.applied_torque_n_m[1],
-                g.tip_xy_m[0],
-                g.tip_xy_m[1],
-                g.tip_deflection_m,
-                g.contact_force_n,
-                g.constraint_m,
-                g.energy_j,
-                g.dt_s,
-                g.status
-            ]);
-            t.row(&f)?;
-        }
-        written.push(t.finish()?);
+        t.row(&f)?;
     }
+    t.finish()
+}
 
-    if !run.events.is_empty() {
-        let mut t = Table::new(
-            out,
-            "events.csv",
-            &names(&[
-                "t",
-                "t_mono_ns",
-                "source",
-                "source_name",
-                "kind",
-                "kind_name",
-                "code",
-                "value",
-            ]),
-        )?;
-        for e in &run.events {
-            let name = |rows: &[(u32, &str, &str)], c: u32| {
-                rows.iter()
-                    .find(|r| r.0 == c)
-                    .map(|r| r.1.to_string())
-                    .unwrap_or_else(|| format!("unknown({c})"))
-            };
-            t.row(&fields![
-                run.time_s(e.t_mono_ns),
-                e.t_mono_ns,
-                e.source,
-                name(&flexhil_wire::Source::NAMES, e.source),
-                e.kind,
-                name(&flexhil_wire::EventKind::NAMES, e.kind),
-                e.code,
-                e.value
-            ])?;
-        }
-        written.push(t.finish()?);
+/// `events.csv`: every event with the names of its source and kind.
+fn events_csv(run: &Run, out: &Path) -> Result<PathBuf, RunFolderError> {
+    let header = columns::strings(&[&[
+        columns::T,
+        "t_mono_ns",
+        "source",
+        "source_name",
+        "kind",
+        "kind_name",
+        "code",
+        "value",
+    ]]);
+    let name = |rows: &[(u32, &str, &str)], c: u32| {
+        rows.iter()
+            .find(|r| r.0 == c)
+            .map(|r| r.1.to_string())
+            .unwrap_or_else(|| format!("unknown({c})"))
+    };
+    let mut t = Table::new(out, "events.csv", &header)?;
+    for e in &run.events {
+        t.row(&fields![
+            run.time_s(e.t_mono_ns),
+            e.t_mono_ns,
+            e.source,
+            name(&flexhil_wire::Source::NAMES, e.source),
+            e.kind,
+            name(&flexhil_wire::EventKind::NAMES, e.kind),
+            e.code,
+            e.value
+        ])?;
     }
-
-    if !run.truth.is_empty() {
-        written.push(ticks(run, out)?);
-    }
-    Ok(written)
+    t.finish()
 }
 
 /// `ticks.csv`: the rows `flexhil sim --csv` writes, joined from the channels by sample number.

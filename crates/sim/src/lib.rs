@@ -7,6 +7,7 @@
 //! from its time until the next row's.
 #![deny(missing_docs)]
 
+pub mod columns;
 pub mod speed;
 mod trace;
 

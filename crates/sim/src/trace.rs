@@ -15,36 +15,7 @@ impl<W: Write> CsvTrace<W> {
     /// A trace for a plant of `n_modes` modes; writes the header at once.
     pub fn new(w: W, n_modes: usize) -> csv::Result<Self> {
         let mut out = csv::Writer::from_writer(w);
-        let mut h: Vec<String> = ["t", "theta1", "theta2", "dtheta1", "dtheta2"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
-        h.extend((1..=n_modes).map(|i| format!("q{i}")));
-        h.extend((1..=n_modes).map(|i| format!("dq{i}")));
-        h.extend(
-            [
-                "tau1",
-                "tau2",
-                "tau1_cmd",
-                "tau2_cmd",
-                "tip_x",
-                "tip_y",
-                "tip_deflection",
-                "contact_force",
-                "constraint",
-                "energy",
-                "meas_tip_force_axial",
-                "meas_tip_force_transverse",
-                "e1",
-                "e2",
-                "force_error_est",
-                "nn1",
-                "nn2",
-                "status",
-            ]
-            .iter()
-            .map(|s| s.to_string()),
-        );
+        let h = crate::columns::trace(n_modes);
         out.write_record(&h)?;
         Ok(CsvTrace {
             out,
