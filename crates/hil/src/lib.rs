@@ -56,9 +56,6 @@ pub enum HilError {
         /// iceoryx2's error.
         source: Box<dyn std::error::Error + Send + Sync>,
     },
-    /// The scenario's plant could not be built.
-    #[error("building the plant: {0}")]
-    Plant(#[from] flexhil_plant::PlantError),
     /// Writing a report or the recording failed.
     #[error("writing {path}: {source}")]
     Io {
