@@ -527,7 +527,8 @@ pub struct OpenLoopSection {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PdHoldSection {
-    /// Target pose, rad; absent: the initial pose.
+    /// Target pose, rad; absent: where the arm starts (offline: the initial state; in a HIL
+    /// run: the drive's first sensor sample, the controller building no arm).
     pub theta_rad: Option<[f64; 2]>,
     /// Proportional gains, N·m/rad.
     pub kp_n_m_per_rad: [f64; 2],

@@ -1,3 +1,4 @@
 //! The crate's integration tests, in one test binary.
 mod law;
+mod pd_hold;
 mod rnn;

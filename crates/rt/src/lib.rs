@@ -446,6 +446,15 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_machine_is_named_by_host_kernel_cpu_and_cpu_count() {
+        let m = machine();
+        let keys: Vec<&str> = m.iter().map(|(k, _)| *k).collect();
+        assert_eq!(keys, ["host", "kernel", "cpu", "cpus"]);
+        assert!(m[3].1.parse::<usize>().is_ok_and(|n| n >= 1), "{m:?}");
+        assert!(!m[1].1.is_empty(), "the kernel release is read: {m:?}");
+    }
+
+    #[test]
     fn absolute_sleep_reaches_its_deadline() {
         let t0 = now_ns();
         sleep_until_ns(t0 + 2_000_000);
