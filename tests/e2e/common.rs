@@ -130,6 +130,13 @@ pub fn python_driver() -> PathBuf {
     root().join("drivers/python/flexhil_driver.py")
 }
 
+/// `flexhil run ARGS --domain D --out OUT` to its end: its output.
+pub fn run_in(args: &[&str], d: &str, out: &Path) -> Output {
+    spawn_run(args, d, out)
+        .wait_with_output()
+        .expect("flexhil run ends")
+}
+
 /// `flexhil run ARGS --domain D --out OUT` started in the background (stdout, stderr piped).
 pub fn spawn_run(args: &[&str], d: &str, out: &Path) -> std::process::Child {
     Command::new(bin("flexhil"))
@@ -138,6 +145,7 @@ pub fn spawn_run(args: &[&str], d: &str, out: &Path) -> std::process::Child {
         .args(["--domain", d, "--out"])
         .arg(out)
         .current_dir(root())
+        .stdin(std::process::Stdio::null())
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -164,4 +172,62 @@ pub fn assert_completed(o: &Output) -> i32 {
         _ => panic!("exit code {code}:\n{stdout}\n{stderr}"),
     }
     code
+}
+
+/// The pid of the run's process (of domain `d`) whose argv[0] ends with `/name`
+/// (`recorder`, `controller`, `plant-emulator`); waits up to 20 s for it.
+pub fn child_pid(d: &str, name: &str) -> i32 {
+    let t = std::time::Instant::now();
+    loop {
+        let found = processes_with(d).into_iter().find(|p| {
+            std::fs::read(format!("/proc/{p}/cmdline"))
+                .map(|c| {
+                    let argv0 = c.split(|b| *b == 0).next().unwrap_or_default();
+                    argv0.ends_with(format!("/{name}").as_bytes())
+                })
+                .unwrap_or(false)
+        });
+        if let Some(p) = found {
+            return p as i32;
+        }
+        assert!(
+            t.elapsed() < std::time::Duration::from_secs(20),
+            "no {name} of {d}"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+}
+
+/// Send `sig` to `pid`, a process of the run under test.
+pub fn signal(pid: i32, sig: i32) {
+    // SAFETY: kill(2) with a pid and a signal number; no memory is shared.
+    unsafe { libc::kill(pid, sig) };
+}
+
+/// A real driver's run of the paper's law on its own wall (`f_d` = 10 N): the drive applied
+/// more than 95 % of its active cycles' commands and the force held within ±1 N over the last
+/// 0.5 s. `sensor` and `telemetry` are the recording's messages; `who` names the driver.
+pub fn assert_pressed_on_the_wall(
+    sensor: &[serde_json::Value],
+    telemetry: &[serde_json::Value],
+    who: &str,
+) {
+    let active = sensor.iter().filter(|s| s["drive_state"] == 2).count();
+    let applied = sensor.iter().filter(|s| s["command"] == 1).count();
+    eprintln!(
+        "{who}: {} samples, {active} active, {applied} applied",
+        sensor.len()
+    );
+    assert!(
+        applied as f64 > 0.95 * active as f64,
+        "{who}: {applied} of {active}"
+    );
+    let (lo, hi) = telemetry[telemetry.len() - 500..]
+        .iter()
+        .map(|t| t["force_estimate_n"].as_f64().unwrap())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), f| {
+            (a.min(f), b.max(f))
+        });
+    eprintln!("{who}: force over the last 0.5 s: [{lo:.3}, {hi:.3}] N");
+    assert!(lo > 9.0 && hi < 11.0, "{who}: [{lo}, {hi}] N");
 }

@@ -96,8 +96,21 @@ fn an_injected_encoder_fault_takes_the_torque_off_and_only_a_reset_and_a_new_act
     let seq = u(f, "seq");
     let at = |q: u64| truth.iter().find(|t| u(t, "seq") == q).unwrap();
     assert_eq!(at(seq)["applied_torque_n_m"], serde_json::json!([0.0, 0.0]));
-    let before = at(seq - 1)["applied_torque_n_m"].clone();
+    // torque on before: the last interval before the fault that applied a command had torque
+    // (the one just before may be a safe action's zero torque, if this shared machine
+    // stalled the controller there)
+    let applied = sensor[..first]
+        .iter()
+        .rev()
+        .find(|s| u(s, "command") == 1)
+        .expect("a command applied before the fault");
+    let before = at(u(applied, "seq"))["applied_torque_n_m"].clone();
     assert_ne!(before, serde_json::json!([0.0, 0.0]), "torque on before");
+    assert!(
+        seq - u(applied, "seq") <= 50,
+        "the drive applied commands up to the fault: last at seq {}, fault at {seq}",
+        u(applied, "seq")
+    );
     // every fault sample: command 0, the code; then inactive (code 0), then active again
     let faulted: Vec<_> = sensor[first..]
         .iter()

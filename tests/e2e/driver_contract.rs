@@ -223,16 +223,7 @@ fn flexhil_run_closes_the_loop_through_the_python_driver() {
     let out = dir.path().join("run");
     let d = domain("runpy");
     let cmd = format!("{py} {}", python_driver().display());
-    let o = flexhil_run(&[
-        "--duration",
-        "4",
-        "--domain",
-        &d,
-        "--out",
-        out.to_str().unwrap(),
-        "--driver",
-        &cmd,
-    ]);
+    let o = run_in(&["--duration", "4", "--driver", &cmd], &d, &out);
     assert_completed(&o);
     let rec = report(&out, "recorder.json");
     assert_eq!(rec["total_gaps"], 0, "{rec}");
@@ -258,28 +249,8 @@ fn flexhil_run_closes_the_loop_through_the_python_driver() {
         "{said} vs {gaps}"
     );
     assert_eq!(sensor[0]["drive_state"], 1, "inactive first");
-    let active = sensor.iter().filter(|s| s["drive_state"] == 2).count();
-    let applied = sensor.iter().filter(|s| s["command"] == 1).count();
-    eprintln!(
-        "{} samples, {active} active, {applied} applied",
-        sensor.len()
-    );
-    assert!(
-        applied as f64 > 0.95 * active as f64,
-        "{applied} of {active}"
-    );
     // the paper's law presses the rigid arm on the Python driver's wall with f_d = 10 N
-    let last: Vec<f64> = tel[tel.len() - 500..]
-        .iter()
-        .map(|t| t["force_estimate_n"].as_f64().unwrap())
-        .collect();
-    let (lo, hi) = last
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &f| {
-            (a.min(f), b.max(f))
-        });
-    eprintln!("force over the last 0.5 s: [{lo:.3}, {hi:.3}] N");
-    assert!(lo > 9.0 && hi < 11.0, "[{lo}, {hi}] N");
+    assert_pressed_on_the_wall(&sensor, &tel, "the Python driver");
     // a real driver publishes no ground truth
     let counts = flexhil_recording::count_messages(&mcap).unwrap();
     assert_eq!(counts.get("flexhil/truth").copied().unwrap_or(0), 0);

@@ -6,26 +6,6 @@ use serde_json::Value;
 use std::os::unix::fs::PermissionsExt;
 use std::time::{Duration, Instant};
 
-/// The pid of the child `name` (`recorder`, `controller`, `plant-emulator`) of domain `d`.
-fn child_pid(d: &str, name: &str) -> i32 {
-    let t = Instant::now();
-    loop {
-        let found = processes_with(d).into_iter().find(|p| {
-            std::fs::read(format!("/proc/{p}/cmdline"))
-                .map(|c| {
-                    let argv0 = c.split(|b| *b == 0).next().unwrap_or_default();
-                    argv0.ends_with(format!("/{name}").as_bytes())
-                })
-                .unwrap_or(false)
-        });
-        if let Some(p) = found {
-            return p as i32;
-        }
-        assert!(t.elapsed() < Duration::from_secs(20), "no {name} of {d}");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
 /// Wait until the run's four processes are up and the drive is active.
 fn wait_running(d: &str, out: &std::path::Path) {
     let t = Instant::now();
@@ -35,11 +15,6 @@ fn wait_running(d: &str, out: &std::path::Path) {
         std::thread::sleep(Duration::from_millis(50));
     }
     std::thread::sleep(Duration::from_millis(800));
-}
-
-fn kill(pid: i32, sig: i32) {
-    // SAFETY: signalling a process of the run under test.
-    unsafe { libc::kill(pid, sig) };
 }
 
 /// A 4 s run (`--no-rt`) in which `victim` is SIGKILLed `after_ms` once the drive is active;
@@ -81,7 +56,7 @@ fn killed_in_a_run_with(
     let run = spawn_run(&args, &d, &out);
     wait_running(&d, &out);
     std::thread::sleep(Duration::from_millis(after_ms));
-    kill(child_pid(&d, victim), libc::SIGKILL);
+    signal(child_pid(&d, victim), libc::SIGKILL);
     let o = run.wait_with_output().unwrap();
     (dir, out, d, o)
 }
@@ -109,15 +84,7 @@ fn a_second_run_on_a_live_domain_is_refused_at_once_and_the_first_is_unharmed() 
         );
     }
     let t = Instant::now();
-    let b = flexhil_run(&[
-        "--duration",
-        "2",
-        "--no-rt",
-        "--domain",
-        &d,
-        "--out",
-        out_b.to_str().unwrap(),
-    ]);
+    let b = run_in(&["--duration", "2", "--no-rt"], &d, &out_b);
     let err = String::from_utf8_lossy(&b.stderr);
     assert_eq!(b.status.code(), Some(2), "{err}");
     assert!(
@@ -289,7 +256,7 @@ fn a_killed_launcher_leaves_no_process_and_no_file_and_the_domain_is_reusable() 
     let d = domain("lnchdie");
     let mut run = spawn_run(&["--duration", "30", "--no-rt"], &d, &out);
     wait_running(&d, &out);
-    kill(run.id() as i32, libc::SIGKILL);
+    signal(run.id() as i32, libc::SIGKILL);
     let _ = run.wait();
     let t = Instant::now();
     while !(processes_with(&d).is_empty() && shm_files(&d).is_empty()) {
@@ -302,15 +269,7 @@ fn a_killed_launcher_leaves_no_process_and_no_file_and_the_domain_is_reusable() 
         std::thread::sleep(Duration::from_millis(50));
     }
     let again = dir.path().join("again");
-    let o = flexhil_run(&[
-        "--duration",
-        "1",
-        "--no-rt",
-        "--domain",
-        &d,
-        "--out",
-        again.to_str().unwrap(),
-    ]);
+    let o = run_in(&["--duration", "1", "--no-rt"], &d, &again);
     assert_completed(&o);
     assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
 }
@@ -385,7 +344,7 @@ fn a_killed_controller_is_restarted_from_its_checkpoint_and_the_drive_takes_it_b
         out.join("weights.checkpoint.json").exists(),
         "no checkpoint yet"
     );
-    kill(child_pid(&d, "controller"), libc::SIGKILL);
+    signal(child_pid(&d, "controller"), libc::SIGKILL);
     let o = run.wait_with_output().unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
     // recovered, and said: the outage is a fault of the run
@@ -428,17 +387,17 @@ fn a_driver_that_exits_at_once_is_named_with_its_exit_status_and_last_log_line()
     .unwrap();
     std::fs::set_permissions(&script, std::fs::Permissions::from_mode(0o755)).unwrap();
     let d = domain("noready");
-    let o = flexhil_run(&[
-        "--duration",
-        "2",
-        "--no-rt",
-        "--domain",
+    let o = run_in(
+        &[
+            "--duration",
+            "2",
+            "--no-rt",
+            "--driver",
+            script.to_str().unwrap(),
+        ],
         &d,
-        "--out",
-        out.to_str().unwrap(),
-        "--driver",
-        script.to_str().unwrap(),
-    ]);
+        &out,
+    );
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
     // named by what it is: the driver and its program
@@ -458,17 +417,17 @@ fn a_driver_that_exits_at_once_is_named_with_its_exit_status_and_last_log_line()
     std::fs::write(&quiet, "#!/bin/sh\nexit 7\n").unwrap();
     std::fs::set_permissions(&quiet, std::fs::Permissions::from_mode(0o755)).unwrap();
     let out = dir.path().join("run2");
-    let o = flexhil_run(&[
-        "--duration",
-        "2",
-        "--no-rt",
-        "--domain",
+    let o = run_in(
+        &[
+            "--duration",
+            "2",
+            "--no-rt",
+            "--driver",
+            quiet.to_str().unwrap(),
+        ],
         &d,
-        "--out",
-        out.to_str().unwrap(),
-        "--driver",
-        quiet.to_str().unwrap(),
-    ]);
+        &out,
+    );
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(

@@ -289,8 +289,7 @@ fn sigterm_and_sighup_are_named_for_what_they_are() {
             std::thread::sleep(Duration::from_millis(50));
         }
         std::thread::sleep(Duration::from_millis(700));
-        // SAFETY: signalling our own child.
-        unsafe { libc::kill(run.id() as i32, sig) };
+        signal(run.id() as i32, sig);
         let o = run.wait_with_output().unwrap();
         let out = stdout(&o);
         assert!(out.contains(words), "{sig}: {out}\n{}", stderr(&o));
@@ -308,16 +307,11 @@ fn a_missing_driver_program_is_bad_input_and_starts_nothing() {
     );
     let d = domain("nodrv");
     let out = dir.path().join("run");
-    let o = flexhil_run(&[
-        "--config",
-        cfg.to_str().unwrap(),
-        "--duration",
-        "1",
-        "--domain",
+    let o = run_in(
+        &["--config", cfg.to_str().unwrap(), "--duration", "1"],
         &d,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+        &out,
+    );
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
@@ -357,8 +351,7 @@ fn a_spinning_controller_with_no_driver_backs_off() {
     let (c0, t0) = (cpu_s(c.id()), Instant::now());
     std::thread::sleep(Duration::from_millis(1500));
     let share = (cpu_s(c.id()) - c0) / t0.elapsed().as_secs_f64();
-    // SAFETY: signalling our own child.
-    unsafe { libc::kill(c.id() as i32, libc::SIGINT) };
+    signal(c.id() as i32, libc::SIGINT);
     assert!(c.wait().unwrap().success());
     flexhil_wire::domain::clean(&d).unwrap();
     eprintln!(

@@ -39,10 +39,9 @@ fn controller_pid(d: &str) -> i32 {
 }
 
 fn stall(pid: i32, ms: u64) {
-    // SAFETY: signalling a child process of the run under test.
-    unsafe { libc::kill(pid, libc::SIGSTOP) };
+    signal(pid, libc::SIGSTOP);
     std::thread::sleep(Duration::from_millis(ms));
-    unsafe { libc::kill(pid, libc::SIGCONT) };
+    signal(pid, libc::SIGCONT);
 }
 
 #[test]

@@ -12,17 +12,7 @@ fn two_runs_in_parallel_do_not_interfere() {
             let d = domain(tag);
             let o2 = out.clone();
             let d2 = d.clone();
-            let h = std::thread::spawn(move || {
-                flexhil_run(&[
-                    "--duration",
-                    "2",
-                    "--no-rt",
-                    "--domain",
-                    &d2,
-                    "--out",
-                    o2.to_str().unwrap(),
-                ])
-            });
+            let h = std::thread::spawn(move || run_in(&["--duration", "2", "--no-rt"], &d2, &o2));
             (d, out, h)
         })
         .collect();

@@ -7,14 +7,7 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let d = domain("a");
-    let o = flexhil_run(&[
-        "--duration",
-        "3",
-        "--domain",
-        &d,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = run_in(&["--duration", "3"], &d, &out);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert_completed(&o);
     for word in [
@@ -199,17 +192,17 @@ fn a_hil_run_with_the_pid_law_exits_cleanly_and_saves_no_weights() {
     std::fs::write(&cfg, "[controller]\nkind = \"pid\"\n").unwrap();
     let out = dir.path().join("run");
     let d = domain("pid");
-    let o = flexhil_run(&[
-        "--config",
-        cfg.to_str().unwrap(),
-        "--duration",
-        "1.5",
-        "--no-rt",
-        "--domain",
+    let o = run_in(
+        &[
+            "--config",
+            cfg.to_str().unwrap(),
+            "--duration",
+            "1.5",
+            "--no-rt",
+        ],
         &d,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+        &out,
+    );
     assert_completed(&o);
     assert!(
         !out.join("weights.json").exists(),
@@ -229,16 +222,11 @@ fn a_spinning_controller_answers_within_microseconds_and_stops_cleanly() {
     .unwrap();
     let out = dir.path().join("run");
     let d = domain("spin");
-    let o = flexhil_run(&[
-        "--config",
-        cfg.to_str().unwrap(),
-        "--duration",
-        "2",
-        "--domain",
+    let o = run_in(
+        &["--config", cfg.to_str().unwrap(), "--duration", "2"],
         &d,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+        &out,
+    );
     assert_completed(&o);
     let plant = report(&out, "timing-driver.json");
     let ctl = report(&out, "timing-controller.json");

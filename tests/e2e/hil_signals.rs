@@ -33,7 +33,7 @@ fn sigint_stops_the_set_and_leaves_no_process_and_no_shared_memory() {
     std::thread::sleep(Duration::from_millis(1500));
     // the launcher and its three children
     assert_eq!(processes_with(&d).len(), 4, "{:?}", processes_with(&d));
-    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    signal(child.id() as i32, libc::SIGINT);
     let t = Instant::now();
     let status = loop {
         if let Some(s) = child.try_wait().unwrap() {

@@ -11,19 +11,19 @@ fn identify_tip_mass(tag: &str, settings: &[&str]) -> (f64, String) {
     let run = dir.path().join("run");
     let d = domain(tag);
     let emu = format!("{} --set plant.m2_kg=0.27", bin("plant-emulator").display());
-    let o = flexhil_run(&[
-        "--duration",
-        "10",
-        "--no-rt",
-        "--config",
-        &cfg,
-        "--domain",
+    let o = run_in(
+        &[
+            "--duration",
+            "10",
+            "--no-rt",
+            "--config",
+            &cfg,
+            "--driver",
+            &emu,
+        ],
         &d,
-        "--out",
-        run.to_str().unwrap(),
-        "--driver",
-        &emu,
-    ]);
+        &run,
+    );
     assert_completed(&o);
     let out = dir.path().join("identified.toml");
     let o = flexhil(&[

@@ -143,19 +143,19 @@ fn a_viewer_that_stops_reading_costs_the_loop_and_the_recorder_nothing() {
         flexhil_jitter::viewer::Viewer::spawn(&url, true, std::time::Duration::from_secs(30));
     let reading =
         flexhil_jitter::viewer::Viewer::spawn(&url, false, std::time::Duration::from_secs(30));
-    let o = flexhil_run(&[
-        "--duration",
-        "4",
-        "--no-rt",
-        "--live",
-        &format!("127.0.0.1:{port}"),
-        "--live-wait",
-        "30",
-        "--domain",
+    let o = run_in(
+        &[
+            "--duration",
+            "4",
+            "--no-rt",
+            "--live",
+            &format!("127.0.0.1:{port}"),
+            "--live-wait",
+            "30",
+        ],
         &d,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+        &out,
+    );
     let (stalled, reading) = (stalled.finish(), reading.finish());
     assert_completed(&o);
     let stdout = String::from_utf8_lossy(&o.stdout);

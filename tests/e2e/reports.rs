@@ -125,14 +125,7 @@ fn a_hil_run_is_reported_checked_by_python_and_replayed_bit_for_bit_and_a_tamper
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("hil");
     let d = domain("report");
-    let o = flexhil_run(&[
-        "--duration",
-        "2",
-        "--domain",
-        &d,
-        "--out",
-        run.to_str().unwrap(),
-    ]);
+    let o = run_in(&["--duration", "2"], &d, &run);
     assert_completed(&o);
 
     let o = flexhil(&["report", run.to_str().unwrap()]);
@@ -305,14 +298,7 @@ fn an_emulated_run_reads_right_its_layouts_resolve_and_a_cut_recording_is_recove
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("hil");
     let d = domain("plain");
-    let o = flexhil_run(&[
-        "--duration",
-        "2",
-        "--domain",
-        &d,
-        "--out",
-        run.to_str().unwrap(),
-    ]);
+    let o = run_in(&["--duration", "2"], &d, &run);
     assert_completed(&o);
     let summary = String::from_utf8_lossy(&o.stdout).to_string();
     plain_words("the summary", &summary);
@@ -476,16 +462,7 @@ fn a_python_driver_run_gets_its_control_report_from_the_sensors_and_counts_that_
     let run = dir.path().join("py");
     let d = domain("pyrep");
     let cmd = format!("{py} {}", python_driver().display());
-    let o = flexhil_run(&[
-        "--duration",
-        "3",
-        "--domain",
-        &d,
-        "--out",
-        run.to_str().unwrap(),
-        "--driver",
-        &cmd,
-    ]);
+    let o = run_in(&["--duration", "3", "--driver", &cmd], &d, &run);
     assert_completed(&o);
     let summary = String::from_utf8_lossy(&o.stdout).to_string();
     plain_words("the summary", &summary);
@@ -592,16 +569,7 @@ fn run_folders_are_named_by_date_a_failed_start_leaves_the_folder_reusable_and_a
     // a driver that dies at once: the run fails, the folder can be used again
     let out = dir.path().join("again");
     let d = domain("failed");
-    let o = flexhil_run(&[
-        "--duration",
-        "1",
-        "--domain",
-        &d,
-        "--out",
-        out.to_str().unwrap(),
-        "--driver",
-        "false",
-    ]);
+    let o = run_in(&["--duration", "1", "--driver", "false"], &d, &out);
     assert_eq!(
         o.status.code(),
         Some(1),
@@ -609,14 +577,7 @@ fn run_folders_are_named_by_date_a_failed_start_leaves_the_folder_reusable_and_a
         String::from_utf8_lossy(&o.stderr)
     );
     assert!(!out.join("config.toml").exists() && !out.join("figures.json").exists());
-    let o = flexhil_run(&[
-        "--duration",
-        "1",
-        "--domain",
-        &d,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = run_in(&["--duration", "1"], &d, &out);
     assert_completed(&o);
     // by default: runs/<date and time>, under the working folder
     let o = std::process::Command::new(bin("flexhil"))

@@ -160,17 +160,17 @@ fn a_state_beyond_the_models_range_in_hil_is_the_drives_safe_action() {
     allow_noncollocated_force_feedback(&cfg);
     let out = dir.path().join("run");
     let d = domain("beyond");
-    let o = flexhil_run(&[
-        "--config",
-        cfg.to_str().unwrap(),
-        "--duration",
-        "2",
-        "--no-rt",
-        "--domain",
+    let o = run_in(
+        &[
+            "--config",
+            cfg.to_str().unwrap(),
+            "--duration",
+            "2",
+            "--no-rt",
+        ],
         &d,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+        &out,
+    );
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(3), "{stdout}");
     assert!(
@@ -196,17 +196,17 @@ fn an_unstable_gain_in_hil_is_a_named_fault_and_exit_3() {
     let cfg = scenario(dir.path(), &[UNSTABLE]);
     let out = dir.path().join("run");
     let d = domain("unstable");
-    let o = flexhil_run(&[
-        "--config",
-        cfg.to_str().unwrap(),
-        "--duration",
-        "3",
-        "--no-rt",
-        "--domain",
+    let o = run_in(
+        &[
+            "--config",
+            cfg.to_str().unwrap(),
+            "--duration",
+            "3",
+            "--no-rt",
+        ],
         &d,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+        &out,
+    );
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(3), "{stdout}");
     assert!(
@@ -250,19 +250,19 @@ fn a_real_drive_without_ground_truth_gets_its_verdict_from_its_sensors() {
     let run = |cfg: &std::path::Path, tag: &str| {
         let out = dir.path().join(format!("run-{tag}"));
         let d = domain(&format!("cverdict{tag}"));
-        let o = flexhil_run(&[
-            "--config",
-            cfg.to_str().unwrap(),
-            "--duration",
-            "3",
-            "--no-rt",
-            "--domain",
+        let o = run_in(
+            &[
+                "--config",
+                cfg.to_str().unwrap(),
+                "--duration",
+                "3",
+                "--no-rt",
+                "--driver",
+                exe.to_str().unwrap(),
+            ],
             &d,
-            "--out",
-            out.to_str().unwrap(),
-            "--driver",
-            exe.to_str().unwrap(),
-        ]);
+            &out,
+        );
         assert!(shm_files(&d).is_empty());
         o
     };

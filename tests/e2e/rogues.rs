@@ -22,35 +22,9 @@ fn rogue(d: &str, args: &[&str]) -> Child {
 }
 
 fn stop(c: Child) -> String {
-    // SAFETY: signalling our own child.
-    unsafe { libc::kill(c.id() as i32, libc::SIGTERM) };
+    signal(c.id() as i32, libc::SIGTERM);
     let o = c.wait_with_output().unwrap();
     String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// The pid of the run's process whose argv[0] ends with `/name`.
-fn child_pid(d: &str, name: &str) -> i32 {
-    let t = Instant::now();
-    loop {
-        let found = processes_with(d).into_iter().find(|p| {
-            std::fs::read(format!("/proc/{p}/cmdline"))
-                .map(|c| {
-                    let argv0 = c.split(|b| *b == 0).next().unwrap_or_default();
-                    argv0.ends_with(format!("/{name}").as_bytes())
-                })
-                .unwrap_or(false)
-        });
-        if let Some(p) = found {
-            return p as i32;
-        }
-        assert!(t.elapsed() < Duration::from_secs(20), "no {name} of {d}");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-}
-
-fn signal(pid: i32, sig: i32) {
-    // SAFETY: signalling a process of the run under test.
-    unsafe { libc::kill(pid, sig) };
 }
 
 /// The default scenario with the safe action holding the last torque (a stall then keeps

@@ -1,4 +1,6 @@
-//! The composite law returns finite, saturated torques whatever it is fed.
+//! The composite law returns finite, saturated torques whatever it is fed, and what it is fed
+//! cannot poison it: its internal state stays finite and an implausible sample teaches the
+//! networks nothing (the torque's saturation alone would hide a poisoned state).
 
 use flexhil_control::hybrid::{HybridGains, HybridLaw, Networks, Reference};
 use flexhil_control::rnn::LearningRates;
@@ -44,10 +46,36 @@ fn wild() -> impl Strategy<Value = f64> {
     ]
 }
 
+/// Every figure the law computed on its way to the torque, before the saturation.
+fn internal(c: &HybridLaw) -> Vec<f64> {
+    let t = c.telemetry();
+    let mut v = vec![
+        t.t_s,
+        t.nu1d_rad,
+        t.force_desired_n,
+        t.force_estimate_n,
+        t.force_error_n,
+        t.xi,
+    ];
+    v.extend(t.e_rad);
+    v.extend(t.de_rad_per_s);
+    v.extend(t.network_output_n_m);
+    v.extend(t.learning_error_n_m);
+    v.extend(t.learning_rate.iter().flatten());
+    if let Some(w) = c.weights() {
+        for n in w {
+            v.extend(n.w1.iter().flatten());
+            v.extend(n.w2);
+            v.extend(n.w3);
+        }
+    }
+    v
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(300))]
     #[test]
-    fn torques_are_finite_and_saturated_for_any_input(
+    fn torques_are_finite_and_saturated_and_the_state_unpoisoned_for_any_input(
         seq in prop::collection::vec(prop::array::uniform8(wild()), 1..20),
         rnn in any::<bool>(),
     ) {
@@ -63,9 +91,18 @@ proptest! {
                 status: 0,
                 ..Default::default()
             };
+            let before = c.weights();
             let tau = c.step(&m).tau_n_m;
             for t in tau {
                 prop_assert!(t.is_finite() && t.abs() <= 20.0, "{tau:?} from {m:?}");
+            }
+            let state = internal(&c);
+            prop_assert!(
+                state.iter().all(|x| x.is_finite()),
+                "a non-finite figure inside the law after {m:?}: {state:?}"
+            );
+            if !m.plausible() {
+                prop_assert_eq!(before, c.weights(), "learned from {:?}", m);
             }
         }
     }

@@ -91,6 +91,11 @@ fn the_printed_w2_gradient_is_wrong() {
     assert!((printed - fd).abs() > 0.1 * fd.abs(), "{printed} vs {fd}");
 }
 
+/// Theorem 1's bounds computed here from the weights and the input, not by the network's own
+/// `rate_bounds`: `α3 < 2/h`, `α2 < (1/h)/w³max²`, `α1 < (1/(h+3))/(w³max·x_max)²` (eqs.
+/// (44)–(45) through `w³`). The rates the network uses are the configured fraction of these,
+/// `α1`, `α2` capped; a network that computed its bounds wrongly (or from other weights than
+/// the ones it steps from) fails here.
 #[test]
 fn learning_rates_never_exceed_their_bounds() {
     let cfg = LearningRates {
@@ -98,30 +103,51 @@ fn learning_rates_never_exceed_their_bounds() {
         cap: 0.05,
         frozen: false,
     };
-    let mut n = DiagonalRnn::new(10, 1, 0.5);
+    let h = 10;
+    let mut n = DiagonalRnn::new(h, 1, 0.5);
     let mut r = ChaCha8Rng::seed_from_u64(2);
+    let (mut capped, mut uncapped) = (0, 0);
     for x in inputs(5000, 7) {
         n.forward(x);
-        let bounds = n.rate_bounds();
-        let eps = r.gen_range(-5.0..5.0);
-        let used = n.learn(eps, &cfg);
+        let w3max = n.weights().w3.iter().fold(0.0f64, |a, w| a.max(w.abs()));
+        let xmax = x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let theorem = [
+            (1.0 / (h as f64 + 3.0)) / (w3max * xmax).powi(2),
+            (1.0 / h as f64) / (w3max * w3max),
+            2.0 / h as f64,
+        ];
+        let used = n.learn(r.gen_range(-5.0..5.0), &cfg);
         for k in 0..3 {
+            let expected = if k < 2 {
+                (cfg.fraction * theorem[k]).min(cfg.cap)
+            } else {
+                cfg.fraction * theorem[k]
+            };
             assert!(
-                used[k] >= 0.0 && used[k] < bounds[k],
-                "alpha{} = {} >= {}",
+                used[k] >= 0.0 && used[k] < theorem[k],
+                "alpha{} = {} >= Theorem 1's {}",
                 k + 1,
                 used[k],
-                bounds[k]
+                theorem[k]
             );
-            assert!(used[k] <= cfg.fraction * bounds[k] + 1e-15);
+            assert!(
+                (used[k] - expected).abs() <= 1e-12 * expected,
+                "alpha{} = {} but the fraction of the bound, capped, is {expected}",
+                k + 1,
+                used[k]
+            );
         }
-        assert!(used[0] <= cfg.cap && used[1] <= cfg.cap);
-        assert_eq!(
-            used[2],
-            cfg.fraction * 2.0 / 10.0,
-            "Theorem 1: alpha3 = f·2/h"
-        );
+        if cfg.fraction * theorem[1] > cfg.cap {
+            capped += 1;
+        } else {
+            uncapped += 1;
+        }
     }
+    // both regimes were exercised: the cap while w³ is small, the bound once it has grown
+    assert!(
+        capped > 0 && uncapped > 0,
+        "{capped} capped, {uncapped} not"
+    );
     // it did learn: output weights moved away from zero
     assert!(n.weights().w3.iter().any(|w| w.abs() > 1e-3));
 }
