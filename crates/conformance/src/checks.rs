@@ -5,7 +5,7 @@
 use super::{
     start_of, Action, Check, CheckOptions, Probe, Report, Script, Start, Timing, Trace, Verdict,
 };
-use flexhil_signals::{status, CommandOutcome, DriveState, FaultCode};
+use flexhil_signals::{plausible, status, CommandOutcome, DriveState, FaultCode, Measurement};
 use flexhil_wire::{EventKind, SensorSample, Source, WIRE_VERSION};
 
 #[cfg(test)]
@@ -266,12 +266,23 @@ fn wire_version(s: &[SensorSample]) -> Check {
 }
 
 fn finite_and_plausible(s: &[SensorSample]) -> Check {
-    let implausible = s.iter().filter(|x| !plausible(x)).count();
+    let implausible = s.iter().filter(|x| !sample_plausible(x)).count();
     line(
         "finite and plausible values",
         verdict(implausible == 0),
         format!("{implausible} samples out of bounds"),
-        "finite; |θ| ≤ 100 rad, |θ̇| ≤ 1000 rad/s, |w_E| ≤ 1 m, |F| ≤ 1e4 N",
+        &plausible_expected(),
+    )
+}
+
+/// What the plausibility row expects, in words, from the bounds themselves.
+fn plausible_expected() -> String {
+    format!(
+        "t_s finite, ≥ 0; readings finite, |θ| ≤ {} rad, |θ̇| ≤ {} rad/s, |w_E| ≤ {} m, |F| ≤ {:e} N",
+        plausible::ANGLE_RAD,
+        plausible::RATE_RAD_PER_S,
+        plausible::DEFLECTION_M,
+        plausible::FORCE_N
     )
 }
 
@@ -303,24 +314,10 @@ fn status_agrees(s: &[SensorSample]) -> Check {
     )
 }
 
-fn plausible(x: &SensorSample) -> bool {
-    let v = [
-        x.t_s,
-        x.theta_rad[0],
-        x.theta_rad[1],
-        x.dtheta_rad_per_s[0],
-        x.dtheta_rad_per_s[1],
-        x.tip_deflection_m,
-        x.tip_force_axial_n,
-        x.tip_force_transverse_n,
-    ];
-    v.iter().all(|f| f.is_finite())
-        && x.t_s >= 0.0
-        && x.theta_rad.iter().all(|t| t.abs() <= 100.0)
-        && x.dtheta_rad_per_s.iter().all(|t| t.abs() <= 1000.0)
-        && x.tip_deflection_m.abs() <= 1.0
-        && x.tip_force_axial_n.abs() <= 1e4
-        && x.tip_force_transverse_n.abs() <= 1e4
+/// A sample whose run time is finite and not negative and whose readings are plausible by
+/// the one definition the controller uses too ([`Measurement::plausible`]).
+fn sample_plausible(x: &SensorSample) -> bool {
+    x.t_s.is_finite() && x.t_s >= 0.0 && Measurement::from(x).plausible()
 }
 
 fn consistent(x: &SensorSample) -> bool {
@@ -632,7 +629,7 @@ fn huge_torque(t: &Trace, script: &Script) -> Check {
             let refused = !applied && x.status & status::COMMAND_REFUSED != 0;
             let after_ok = s[j + 1..(j + 26).min(s.len())]
                 .iter()
-                .all(|y| active(y) && plausible(y));
+                .all(|y| active(y) && sample_plausible(y));
             let words = if saturated {
                 "applied, saturated".to_string()
             } else if refused {

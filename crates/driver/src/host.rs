@@ -266,7 +266,8 @@ impl Host {
     }
 
     /// One cycle after the wake at `wake_ns` for the deadline `deadline_ns`: command, plan,
-    /// write or hold, read, publish. Returns the published sample. No heap allocation.
+    /// write or hold, read, publish (the module doc's steps 1–6). Returns the published
+    /// sample. No heap allocation.
     #[inline]
     pub fn cycle<D: Drive>(
         &mut self,
@@ -275,6 +276,54 @@ impl Host {
         deadline_ns: u64,
         wake: u64,
     ) -> Result<SensorSample, HostError> {
+        self.time_wake(p, deadline_ns, wake);
+        let taken = take_command(
+            &p.command,
+            self.expected,
+            self.bound,
+            self.life.in_safe_action(),
+            wake,
+            &mut self.st,
+            &mut p.events,
+        );
+        let (on_time, rebound) = self.take_over(&taken);
+        // compute_ns: requests, lifecycle, drive write/read and publish (the command receive
+        // excluded)
+        let t_start = flexhil_rt::now_ns();
+        let host_fault = self.requests(drive, p);
+        let plan = self.life.tick(on_time);
+        if rebound {
+            p.events
+                .emit(EventKind::Activated, 1, self.activation_ticks as f64);
+        }
+        if plan.activated {
+            self.activate(drive, p, taken.origin, wake)?;
+        }
+        let m = self.measure(drive, p, &plan, host_fault, taken.refused, wake);
+        if plan.miss {
+            p.events.emit(EventKind::DeadlineMiss, 0, 1.0);
+        }
+        if plan.safe_engaged {
+            p.events.emit(EventKind::SafeAction, 0, 0.0);
+        }
+        if plan.recovered {
+            p.events.emit(EventKind::Recovered, 0, 0.0);
+        }
+        let sample = self.publish(drive, p, &m, wake)?;
+        self.st
+            .compute
+            .record(flexhil_rt::now_ns().saturating_sub(t_start));
+        self.prev_wake = Some(wake);
+        self.expected = Some(self.seq);
+        self.seq += 1;
+        self.k += 1;
+        Ok(sample)
+    }
+
+    /// The wake's timing: its lateness, the cycle-time jitter since the last wake; a wake a
+    /// period late or more skips the missed cycles (counted and evented), never bursts them.
+    #[inline]
+    fn time_wake(&mut self, p: &mut HostPorts, deadline_ns: u64, wake: u64) {
         let (st, period) = (&mut self.st, self.period_ns);
         let late = wake.saturating_sub(deadline_ns);
         st.lateness.record(late);
@@ -288,70 +337,79 @@ impl Host {
         if let Some(prev) = self.prev_wake {
             st.cycle.record(wake.saturating_sub(prev).abs_diff(period));
         }
-        let taken = take_command(
-            &p.command,
-            self.expected,
-            self.bound,
-            self.life.in_safe_action(),
-            wake,
-            st,
-            &mut p.events,
-        );
-        let refused = taken.refused;
-        // a controller that died leaves the drive in the safe action; a new one (restarted
-        // by the launcher) takes over after `activation_ticks` on-time answers in a row,
-        // exactly as it would activate an inactive drive; the old one, back first, recovers
-        let mut on_time = taken.on_time;
-        let mut rebound = false;
-        if self.life.in_safe_action() {
-            self.candidate = match (taken.foreign_on_time, self.candidate) {
-                (Some((_, o)), Some((c, n))) if o == c => Some((c, n.saturating_add(1))),
-                (Some((_, o)), _) => Some((o, 1)),
-                (None, _) => None,
-            };
-            if let (Some((tau, o)), Some((_, n))) = (taken.foreign_on_time, self.candidate) {
-                if n >= self.activation_ticks && on_time.is_none() {
-                    self.bound = Some(o);
-                    self.candidate = None;
-                    self.rebinds += 1;
-                    on_time = Some(tau);
-                    rebound = true;
-                }
-            }
-        } else {
+    }
+
+    /// The torque this cycle acts on, and whether a new controller took the drive over. A
+    /// controller that died leaves the drive in the safe action; a new one (restarted by the
+    /// launcher) takes over after `activation_ticks` on-time answers in a row, exactly as it
+    /// would activate an inactive drive; the old one, back first, recovers.
+    #[inline]
+    fn take_over(&mut self, taken: &Taken) -> (Option<[f64; 2]>, bool) {
+        if !self.life.in_safe_action() {
             self.candidate = None;
+            return (taken.on_time, false);
         }
-        // compute_ns: requests, lifecycle, drive write/read and publish (the command receive
-        // excluded)
-        let t_start = flexhil_rt::now_ns();
-        let host_fault = self.requests(drive, p);
-        let plan = self.life.tick(on_time);
-        if rebound {
+        self.candidate = match (taken.foreign_on_time, self.candidate) {
+            (Some((_, o)), Some((c, n))) if o == c => Some((c, n.saturating_add(1))),
+            (Some((_, o)), _) => Some((o, 1)),
+            (None, _) => None,
+        };
+        if let (Some((tau, o)), Some((_, n))) = (taken.foreign_on_time, self.candidate) {
+            if n >= self.activation_ticks && taken.on_time.is_none() {
+                self.bound = Some(o);
+                self.candidate = None;
+                self.rebinds += 1;
+                return (Some(tau), true);
+            }
+        }
+        (taken.on_time, false)
+    }
+
+    /// The lifecycle activated the drive: bind it to the controller whose commands did
+    /// (`origin`), fix t = 0 at the first activation, and activate the drive (a refusal is a
+    /// fault, torque off, and the end of the run).
+    #[inline]
+    fn activate<D: Drive>(
+        &mut self,
+        drive: &mut D,
+        p: &mut HostPorts,
+        origin: Option<u128>,
+        wake: u64,
+    ) -> Result<(), HostError> {
+        self.bound = origin;
+        if self.t_zero_ns.is_none() {
+            self.t_zero_ns = self.prev_wake.or(Some(wake));
+            self.activated_seq = Some(self.seq);
+        }
+        if let Err(e) = drive.activate() {
+            self.life.fault(Fault::new(FaultCode::Other));
+            drive.safe_stop();
             p.events
-                .emit(EventKind::Activated, 1, self.activation_ticks as f64);
+                .emit(EventKind::Deactivated, DriveState::Fault as u32, 0.0);
+            return Err(HostError::Activate(Box::new(e)));
         }
-        if plan.activated {
-            // bound to the controller whose commands activated the drive
-            self.bound = taken.origin;
-            if self.t_zero_ns.is_none() {
-                self.t_zero_ns = self.prev_wake.or(Some(wake));
-                self.activated_seq = Some(self.seq);
-            }
-            if let Err(e) = drive.activate() {
-                self.life.fault(Fault::new(FaultCode::Other));
-                drive.safe_stop();
-                p.events
-                    .emit(EventKind::Deactivated, DriveState::Fault as u32, 0.0);
-                return Err(HostError::Activate(Box::new(e)));
-            }
-            let code = if self.life.activations() > 1 { 2 } else { 0 };
-            p.events
-                .emit(EventKind::Activated, code, self.activation_ticks as f64);
-            if let Some(e) = self.episodes.last_mut().filter(|e| e.active_seq.is_none()) {
-                e.active_seq = Some(self.seq);
-            }
+        let code = if self.life.activations() > 1 { 2 } else { 0 };
+        p.events
+            .emit(EventKind::Activated, code, self.activation_ticks as f64);
+        if let Some(e) = self.episodes.last_mut().filter(|e| e.active_seq.is_none()) {
+            e.active_seq = Some(self.seq);
         }
-        let (mut m, fault) = self.write_and_read(drive, &plan, host_fault);
+        Ok(())
+    }
+
+    /// Write (or hold) and read, then stamp the measurement with the run's time, the planned
+    /// state and outcome and their status bits; a fault takes the torque off now.
+    #[inline]
+    fn measure<D: Drive>(
+        &mut self,
+        drive: &mut D,
+        p: &mut HostPorts,
+        plan: &crate::lifecycle::Plan,
+        host_fault: Option<Fault>,
+        refused: bool,
+        wake: u64,
+    ) -> Measurement {
+        let (mut m, fault) = self.write_and_read(drive, plan, host_fault);
         m.t_s = self
             .t_zero_ns
             .map_or(0.0, |z| wake.saturating_sub(z) as f64 * 1e-9);
@@ -369,23 +427,26 @@ impl Host {
             m.status |= status::COMMAND_REFUSED;
         }
         self.fault_cycle(drive, p, &mut m, fault);
-        if plan.miss {
-            p.events.emit(EventKind::DeadlineMiss, 0, 1.0);
-        }
-        if plan.safe_engaged {
-            p.events.emit(EventKind::SafeAction, 0, 0.0);
-        }
-        if plan.recovered {
-            p.events.emit(EventKind::Recovered, 0, 0.0);
-        }
-        let mut sample = SensorSample::from_measurement(&m, self.seq, self.k, wake);
+        m
+    }
+
+    /// Publish the cycle's sensor sample (with the current fault), ring the doorbell, then
+    /// send the emulator's ground truth. The controller is woken before the ground truth goes
+    /// out: that is for the recorder, and the controller's reaction should not wait for it.
+    #[inline]
+    fn publish<D: Drive>(
+        &mut self,
+        drive: &mut D,
+        p: &mut HostPorts,
+        m: &Measurement,
+        wake: u64,
+    ) -> Result<SensorSample, HostError> {
+        let mut sample = SensorSample::from_measurement(m, self.seq, self.k, wake);
         if let Some(f) = self.life.current_fault() {
             sample.fault_code = f.code as u32;
             sample.fault_detail = f.detail;
         }
         ports::send(&p.sensor, sample)?;
-        // the controller is woken before the ground truth goes out: that is for the recorder,
-        // and the controller's reaction should not wait for it
         if p.doorbell.notify().is_err() {
             self.st.send_failures += 1;
         }
@@ -398,13 +459,6 @@ impl Host {
                 self.st.send_failures += 1;
             }
         }
-        self.st
-            .compute
-            .record(flexhil_rt::now_ns().saturating_sub(t_start));
-        self.prev_wake = Some(wake);
-        self.expected = Some(self.seq);
-        self.seq += 1;
-        self.k += 1;
         Ok(sample)
     }
 

@@ -31,7 +31,9 @@ pub struct Measurement {
 
 /// The largest readings a real arm of this kind can give; a sample beyond them is a sensor or
 /// driver fault, and the controller neither learns nor integrates from it (it still answers,
-/// its torque saturated). Angles may wind up, hence the generous angle bound.
+/// its torque saturated). Angles may wind up, hence the generous angle bound. The one
+/// definition of "plausible" ([`Measurement::plausible`]): the controller's law and
+/// `flexhil check-driver` both use it (`docs/driver-contract.md`, "Plausible samples").
 pub mod plausible {
     /// `|θ|`, rad.
     pub const ANGLE_RAD: f64 = 1.0e3;
@@ -44,7 +46,10 @@ pub mod plausible {
 }
 
 impl Measurement {
-    /// Every reading finite and within [`plausible`].
+    /// Every reading finite and within [`plausible`], the bounds included: `|θ|`, `|θ̇|`,
+    /// `|w_E|` and both tip force components. The time stamp is not a reading: the
+    /// controller's clock bridges a bad one, and `check-driver` checks it apart.
+    #[inline]
     pub fn plausible(&self) -> bool {
         let within = |x: f64, b: f64| x.is_finite() && x.abs() <= b;
         self.theta_rad
@@ -385,4 +390,81 @@ pub mod status {
 pub struct TorqueCommand {
     /// `τ1` (joint 1 against the base) and `τ2` (joint 2, link 1 against link 2's shaft), N·m.
     pub tau_n_m: [f64; 2],
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each reading of a measurement, settable by index.
+    fn with(i: usize, x: f64) -> Measurement {
+        let mut m = Measurement::default();
+        match i {
+            0 => m.theta_rad[0] = x,
+            1 => m.theta_rad[1] = x,
+            2 => m.dtheta_rad_per_s[0] = x,
+            3 => m.dtheta_rad_per_s[1] = x,
+            4 => m.tip_deflection_m = x,
+            5 => m.tip_force_axial_n = x,
+            _ => m.tip_force_transverse_n = x,
+        }
+        m
+    }
+
+    const BOUNDS: [f64; 7] = [
+        plausible::ANGLE_RAD,
+        plausible::ANGLE_RAD,
+        plausible::RATE_RAD_PER_S,
+        plausible::RATE_RAD_PER_S,
+        plausible::DEFLECTION_M,
+        plausible::FORCE_N,
+        plausible::FORCE_N,
+    ];
+
+    #[test]
+    fn a_reading_on_its_bound_is_plausible_and_the_next_number_beyond_is_not() {
+        assert!(Measurement::default().plausible());
+        for (i, b) in BOUNDS.into_iter().enumerate() {
+            for sign in [1.0, -1.0] {
+                assert!(with(i, sign * b).plausible(), "reading {i} at {}", sign * b);
+                let beyond = sign * f64::from_bits(b.to_bits() + 1);
+                assert!(!with(i, beyond).plausible(), "reading {i} at {beyond}");
+            }
+        }
+    }
+
+    /// `docs/driver-contract.md` states the bounds these constants are.
+    #[test]
+    fn the_driver_contract_states_these_bounds() {
+        let doc = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../docs/driver-contract.md"
+        ))
+        .expect("docs/driver-contract.md");
+        for said in [
+            format!("\\|θ\\| ≤ {} rad", plausible::ANGLE_RAD),
+            format!("\\|θ̇\\| ≤ {} rad/s", plausible::RATE_RAD_PER_S),
+            format!("\\|w_E\\| ≤ {} m", plausible::DEFLECTION_M),
+            format!("\\|F\\| ≤ {:e} N", plausible::FORCE_N),
+        ] {
+            assert!(
+                doc.contains(&said),
+                "docs/driver-contract.md lacks {said:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_non_finite_reading_is_implausible_and_the_time_stamp_is_not_a_reading() {
+        for i in 0..BOUNDS.len() {
+            for x in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                assert!(!with(i, x).plausible(), "reading {i} = {x}");
+            }
+        }
+        let m = Measurement {
+            t_s: f64::NAN,
+            ..Measurement::default()
+        };
+        assert!(m.plausible());
+    }
 }

@@ -148,11 +148,24 @@ fn monotonic_version_and_value_checks() {
     );
     let mut bad = s.clone();
     bad[5].theta_rad[1] = f64::NAN;
-    bad[6].tip_force_axial_n = 2e4;
+    bad[6].tip_force_axial_n = 2e6;
+    bad[7].t_s = -1e-3;
     let c = finite_and_plausible(&bad);
     assert_eq!(
         (c.verdict, c.measured.as_str()),
-        (Verdict::Fail, "2 samples out of bounds")
+        (Verdict::Fail, "3 samples out of bounds")
+    );
+    // on the bounds of `signals::plausible`, the controller's own: plausible here too
+    let mut edge = s.clone();
+    edge[1].theta_rad[0] = -flexhil_signals::plausible::ANGLE_RAD;
+    edge[2].dtheta_rad_per_s[1] = flexhil_signals::plausible::RATE_RAD_PER_S;
+    edge[3].tip_deflection_m = flexhil_signals::plausible::DEFLECTION_M;
+    edge[4].tip_force_transverse_n = -flexhil_signals::plausible::FORCE_N;
+    assert_eq!(finite_and_plausible(&edge).verdict, Verdict::Pass);
+    assert!(edge.iter().all(|x| Measurement::from(x).plausible()));
+    assert_eq!(
+        finite_and_plausible(&edge).expected,
+        "t_s finite, ≥ 0; readings finite, |θ| ≤ 1000 rad, |θ̇| ≤ 1000 rad/s, |w_E| ≤ 10 m, |F| ≤ 1e6 N"
     );
     let mut bad = s.clone();
     bad[7].drive_state = 9;
