@@ -8,6 +8,13 @@
 //! 3. supervise: a live status line, a failed child ends the run;
 //! 4. stop in the reverse order with SIGINT (SIGKILL after a timeout), reap every child;
 //! 5. remove the domain's shared memory and print the summary.
+//!
+//! The modules, in that order: `plan` (step 1: the options checked, the folder, the domain
+//! claimed; the `Run` every later step reads), `spawn` (a child's command line,
+//! its start and stop), `supervise` (steps 2–4), `events` (what the launcher hears while the
+//! run goes), `outsiders` (processes it did not start), `logs` (what the children's logs
+//! say), `outcome` ([`RunOutcome`]: faults, exit code), `summary` (its printing),
+//! `stop_signals` (SIGTERM and SIGHUP).
 #![deny(missing_docs)]
 
 mod events;
@@ -163,8 +170,8 @@ impl LaunchError {
     }
 }
 
-/// Run the process set: check and prepare ([`plan`]), start and supervise the children
-/// ([`supervise`]), then clean the domain up.
+/// Run the process set: check the options and prepare the run folder and the domain, start
+/// and supervise the children, then clean the domain up.
 pub fn run(o: &RunOptions) -> Result<RunOutcome, LaunchError> {
     let (run, node) = plan::prepare(o)?;
     let result = supervise::supervise(&run, node);
