@@ -411,13 +411,13 @@ fn run(prog: &str, args: &[String], ops: flexhil_drive_ops_t) -> c_int {
         }
     };
     // prepare() has read and range-checked the same file
-    let s = DriverSettings::load(cli.config.as_deref()).unwrap_or_default();
+    let s = DriverSettings::load(cli.process.config.as_deref()).unwrap_or_default();
     // load() refused a pose out of the arm's reach
     let pose = s.initial_pose_rad().unwrap_or([s.initial.theta1_rad, 0.0]);
     let cstr = |t: &str| CString::new(t).unwrap_or_default();
-    let domain = cstr(&cli.domain);
-    let config = cli.config.as_ref().map(|p| cstr(&p.to_string_lossy()));
-    let out = cli.out.as_ref().map(|p| cstr(&p.to_string_lossy()));
+    let domain = cstr(&cli.process.domain);
+    let config = cli.process.config.as_ref().map(|p| cstr(&p.to_string_lossy()));
+    let out = cli.process.out.as_ref().map(|p| cstr(&p.to_string_lossy()));
     let settings = flexhil_settings_t {
         domain: domain.as_ptr(),
         config_path: config.as_ref().map_or(std::ptr::null(), |c| c.as_ptr()),

@@ -23,7 +23,7 @@ fn main() -> ExitCode {
             return e.exit_code();
         }
     };
-    let s = DriverSettings::load(cli.config.as_deref()).unwrap_or_default();
+    let s = DriverSettings::load(cli.process.config.as_deref()).unwrap_or_default();
     let mut drive = Cia402Drive::new([s.initial.theta1_rad, 1.0], s.plant.torque_limit_n_m);
     match flexhil_driver::run_driver(&options, &mut drive) {
         Ok(r) => {

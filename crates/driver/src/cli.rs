@@ -18,9 +18,12 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-/// The arguments of a driver process.
+/// The flags every process of a run takes, a driver and the rig's own processes alike
+/// (`controller`, `recorder`, `shadow`, `monitor` flatten it with `#[command(flatten)]`):
+/// `--domain D [--config F] [--out DIR] [--duration S] [--no-rt] [--rt-priority P]
+/// [--strict-rt] [--launcher-pid P | --standalone]`.
 #[derive(Debug, Clone, clap::Args)]
-pub struct DriverCli {
+pub struct ProcessCli {
     /// The run's domain: every service lives under the iceoryx2 prefix `flexhil_<domain>_`.
     #[arg(long)]
     pub domain: String,
@@ -28,13 +31,13 @@ pub struct DriverCli {
     /// else the built-in defaults, the same values; a line on stderr says which was used).
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Folder for the timing report.
+    /// Folder for the process's reports (timing, and the recorder's recording).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Stop by itself after this long, s (default: run until SIGINT/SIGTERM).
     #[arg(long, allow_hyphen_values = true)]
     pub duration: Option<f64>,
-    /// Ignore the scenario's real-time options.
+    /// Ignore the scenario's real-time options (no SCHED_FIFO, mlockall, pinning, DMA latency).
     #[arg(long)]
     pub no_rt: bool,
     /// Override the SCHED_FIFO priority (1 to 99).
@@ -43,17 +46,25 @@ pub struct DriverCli {
     /// Fail when a real-time setting is refused, instead of warning.
     #[arg(long)]
     pub strict_rt: bool,
+    /// Hear only processes this launcher started (`flexhil run` passes its pid).
+    #[arg(long)]
+    pub launcher_pid: Option<u32>,
+    /// Started by hand, with no launcher: hear every process of the domain (a driver: the
+    /// first controller that activates it, as `flexhil check-driver --probe`).
+    #[arg(long)]
+    pub standalone: bool,
+}
+
+/// The arguments of a driver process: the flags of every process and the driver's own.
+#[derive(Debug, Clone, clap::Args)]
+pub struct DriverCli {
+    /// The flags every process takes.
+    #[command(flatten)]
+    pub process: ProcessCli,
     /// A test bench: honour `InjectFault` requests (`flexhil fault inject`, the fault probes
     /// of `flexhil check-driver`) by faulting the drive as its hardware would.
     #[arg(long)]
     pub test_faults: bool,
-    /// Hear only commands of processes this launcher started (`flexhil run` passes its pid).
-    #[arg(long)]
-    pub launcher_pid: Option<u32>,
-    /// Started by hand, with no launcher: hear the first controller that activates the drive
-    /// (`flexhil check-driver --probe`), whatever process it is.
-    #[arg(long)]
-    pub standalone: bool,
 }
 
 #[derive(clap::Parser)]
@@ -67,6 +78,58 @@ impl DriverCli {
     /// The driver's arguments from the process's command line (exits with usage on error).
     pub fn from_args() -> Self {
         <ParseDriverCli as clap::Parser>::parse().driver
+    }
+}
+
+/// What every process has once [`ProcessCli::start`] has set it up.
+pub struct Started {
+    /// Whom the process hears.
+    pub hearing: flexhil_wire::peers::Hearing,
+    /// Set by the Ctrl-C/SIGTERM handler.
+    pub stop: Arc<AtomicBool>,
+    /// The real-time options applied; keep it alive for the process's life.
+    pub guard: flexhil_rt::RtGuard,
+}
+
+impl ProcessCli {
+    /// The flags' own checks: the domain's name, `--duration`, whom to hear.
+    pub fn check(&self) -> Result<flexhil_wire::peers::Hearing, StartError> {
+        flexhil_wire::domain_prefix(&self.domain)?;
+        if let Some(d) = self.duration {
+            flexhil_rt::check_run_s("--duration", d)?;
+        }
+        Ok(flexhil_wire::peers::Hearing::from_args(
+            self.launcher_pid,
+            self.standalone,
+        )?)
+    }
+
+    /// The start-up every process shares once its scenario is read: `--out` made
+    /// (owner-only), the Ctrl-C/SIGTERM handler installed, the real-time options `rt` (the
+    /// scenario's for this process, with `--rt-priority`, `--strict-rt`, `--no-rt` applied).
+    pub fn start(
+        &self,
+        hearing: flexhil_wire::peers::Hearing,
+        rt: &RtOptions,
+    ) -> Result<Started, StartError> {
+        if let Some(dir) = &self.out {
+            flexhil_rt::make_private_dir(dir).map_err(|source| StartError::Out {
+                path: dir.clone(),
+                source,
+            })?;
+        }
+        let rt = rt
+            .clone()
+            .with_overrides(self.rt_priority, self.strict_rt, self.no_rt)?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let s2 = stop.clone();
+        ctrlc::set_handler(move || s2.store(true, Ordering::Relaxed))?;
+        let guard = flexhil_rt::apply(&rt)?;
+        Ok(Started {
+            hearing,
+            stop,
+            guard,
+        })
     }
 }
 
@@ -233,7 +296,7 @@ impl Default for HilView {
 /// Consecutive on-time commands before a drive activates, by default (20 ms at 1 kHz).
 pub const DEFAULT_ACTIVATION_TICKS: u32 = 20;
 
-/// Why a driver could not start.
+/// Why a process of a run (a driver, the controller, the recorder, …) could not start.
 #[derive(Debug, thiserror::Error)]
 pub enum StartError {
     /// The scenario file could not be read.
@@ -262,6 +325,26 @@ pub enum StartError {
         /// What is allowed.
         allowed: &'static str,
     },
+    /// The control period is out of the rig's range.
+    #[error(transparent)]
+    Period(#[from] flexhil_rt::limits::BadPeriod),
+    /// `--duration` is not a run length.
+    #[error(transparent)]
+    Duration(#[from] flexhil_rt::BadRunLength),
+    /// `--rt-priority` is not a SCHED_FIFO priority.
+    #[error(transparent)]
+    Priority(#[from] flexhil_rt::BadPriority),
+    /// The whole scenario was refused (the rig's processes read all of it, validated).
+    #[error(transparent)]
+    Scenario(Box<dyn std::error::Error + Send + Sync>),
+    /// The `--out` folder could not be made.
+    #[error("--out {path}: {source}")]
+    Out {
+        /// The folder.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
     /// The domain name was refused.
     #[error(transparent)]
     Domain(#[from] flexhil_wire::DomainError),
@@ -277,10 +360,13 @@ pub enum StartError {
 }
 
 impl StartError {
-    /// 2 for bad input, 1 otherwise.
+    /// 2 for bad input, 1 otherwise (a refused real-time setting, the signal handler, the
+    /// `--out` folder).
     pub fn exit_code(&self) -> ExitCode {
         match self {
-            StartError::Rt(_) | StartError::Signal(_) => ExitCode::from(1),
+            StartError::Rt(_) | StartError::Signal(_) | StartError::Out { .. } => {
+                ExitCode::from(1)
+            }
             _ => ExitCode::from(2),
         }
     }
@@ -307,14 +393,7 @@ impl DriverSettings {
                 })?
             }
         };
-        let period = s.timing.control_period_s;
-        if !(period.is_finite() && (1e-5..=1.0).contains(&period)) {
-            return Err(StartError::Range {
-                key: "timing.control_period_s",
-                value: period.to_string(),
-                allowed: "10 µs to 1 s",
-            });
-        }
+        flexhil_rt::limits::check_period_s(s.timing.control_period_s)?;
         if !(1..=100_000).contains(&s.hil.activation_ticks) {
             return Err(StartError::Range {
                 key: "hil.activation_ticks",
@@ -407,54 +486,26 @@ pub const MAX_DURATION_S: f64 = flexhil_rt::MAX_RUN_S;
 /// Read the settings, install the Ctrl-C/SIGTERM handler, apply the real-time options. Keep
 /// the returned guard alive for the process's life.
 pub fn prepare(cli: &DriverCli) -> Result<(DriverOptions, flexhil_rt::RtGuard), StartError> {
-    flexhil_wire::domain_prefix(&cli.domain)?;
-    if let Some(d) = cli.duration {
-        if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION_S) {
-            return Err(StartError::Range {
-                key: "--duration",
-                value: d.to_string(),
-                allowed: "a number of seconds > 0 and at most 3.2e7",
-            });
-        }
-    }
-    let hearing = flexhil_wire::peers::Hearing::from_args(cli.launcher_pid, cli.standalone)?;
-    let s = DriverSettings::load(cli.config.as_deref())?;
-    if let Some(note) = config_note(cli.config.as_deref()) {
+    let p = &cli.process;
+    let hearing = p.check()?;
+    let s = DriverSettings::load(p.config.as_deref())?;
+    if let Some(note) = config_note(p.config.as_deref()) {
         eprintln!("{note}");
     }
-    if let Some(dir) = &cli.out {
-        flexhil_rt::make_private_dir(dir).map_err(|source| StartError::Read {
-            path: dir.clone(),
-            source,
-        })?;
-    }
-    let rt = s
-        .hil
-        .plant_rt
-        .clone()
-        .with_overrides(cli.rt_priority, cli.strict_rt, cli.no_rt)
-        .map_err(|e| StartError::Range {
-            key: "--rt-priority",
-            value: e.0.to_string(),
-            allowed: "1 to 99",
-        })?;
-    let stop = Arc::new(AtomicBool::new(false));
-    let s2 = stop.clone();
-    ctrlc::set_handler(move || s2.store(true, Ordering::Relaxed))?;
-    let guard = flexhil_rt::apply(&rt)?;
+    let started = p.start(hearing, &s.hil.plant_rt)?;
     Ok((
         DriverOptions {
-            domain: cli.domain.clone(),
-            period_ns: (s.timing.control_period_s * 1e9).round() as u64,
+            domain: p.domain.clone(),
+            period_ns: flexhil_rt::period_ns(s.timing.control_period_s),
             policy: s.hil.deadline,
             activation_ticks: s.hil.activation_ticks,
-            duration_s: cli.duration,
-            out: cli.out.clone(),
-            stop,
+            duration_s: p.duration,
+            out: p.out.clone(),
+            stop: started.stop,
             test_faults: cli.test_faults,
-            hearing,
-            rt_refused_errno: guard.refused_errno(),
+            hearing: started.hearing,
+            rt_refused_errno: started.guard.refused_errno(),
         },
-        guard,
+        started.guard,
     ))
 }

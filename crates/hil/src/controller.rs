@@ -133,7 +133,7 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
         }
     }
     // a command later than a period after its sample misses the drive's deadline
-    let period_ns = (s.timing.control_period_s * 1e9) as u64;
+    let period_ns = flexhil_rt::period_ns(s.timing.control_period_s);
     let mut a = Answerer {
         controller: &mut controller,
         command_pub: &command_pub,

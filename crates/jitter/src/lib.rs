@@ -329,7 +329,7 @@ pub fn run(
     let mut done = 0;
     let mut rates = Vec::new();
     for &rate in &o.rates_hz {
-        let period_ns = (1e9 / rate).round() as u64;
+        let period_ns = flexhil_rt::period_ns(1.0 / rate);
         let dir = o.out.join(format!("rate-{rate}"));
         std::fs::create_dir_all(&dir).map_err(|source| JitterError::Io {
             path: dir.clone(),

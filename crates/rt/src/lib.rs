@@ -26,8 +26,8 @@ pub struct RtOptions {
 /// CPUs a pinning may name: `CPU_SETSIZE` (a larger number would write past the CPU set).
 pub const MAX_CPUS: usize = libc::CPU_SETSIZE as usize;
 
-/// The longest run any process accepts, s (a year: past it a duration is a mistake).
-pub const MAX_RUN_S: f64 = 3.2e7;
+pub mod limits;
+pub use limits::{check_run_s, period_ns, BadRunLength, CONTROL_PERIOD_S, MAX_RUN_S};
 
 /// `--rt-priority` outside 1–99.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
