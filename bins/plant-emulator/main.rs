@@ -4,9 +4,8 @@
 //! (`docs/driver-contract.md`).
 
 use clap::Parser;
-use flexhil_config::Scenario;
-use flexhil_driver::cli::{prepare, DriverCli};
-use flexhil_emulator::EmulatedArm;
+use flexhil_driver::cli::DriverCli;
+use flexhil_emulator::process::EmulatorRequest;
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -31,56 +30,21 @@ struct Cli {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    // the whole scenario, validated: the emulator needs the arm's parameters
-    let scenario = match Scenario::load_or_default(cli.driver.config.as_deref()).and_then(|s| {
-        match cli.settings.is_empty() {
-            true => Ok(s),
-            false => s.with_settings(&cli.settings, "--set"),
-        }
-    }) {
-        Ok(s) => s,
-        Err(e) => {
-            flexhil_rt::errln!("plant-emulator: error: {e}");
-            return ExitCode::from(2);
-        }
+    let request = EmulatorRequest {
+        driver: cli.driver,
+        bare: cli.bare,
+        settings: cli.settings,
     };
-    let (options, _rt) = match prepare(&cli.driver) {
-        Ok(x) => x,
-        Err(e) => {
-            flexhil_rt::errln!("plant-emulator: error: {e}");
-            return e.exit_code();
-        }
-    };
-    if cli.bare {
-        return match flexhil_driver::run_driver(&options, &mut flexhil_driver::null::NullDrive) {
-            Ok(_) => ExitCode::SUCCESS,
-            Err(e) => {
-                flexhil_rt::errln!("plant-emulator: error: {e}");
-                ExitCode::from(1)
-            }
-        };
-    }
-    let mut arm = match EmulatedArm::from_scenario(&scenario) {
-        Ok(a) => a,
-        Err(e) => {
-            flexhil_rt::errln!("plant-emulator: error: building the arm: {e}");
-            return ExitCode::from(2);
-        }
-    };
-    match flexhil_driver::run_driver(&options, &mut arm) {
-        Ok(r) => {
-            flexhil_rt::errln!("{}", flexhil_driver::host::end_line(&r, options.period_ns));
-            if let Some((t, why)) = arm.fault() {
-                eprintln!(
-                    "plant-emulator: numerical fault at t = {t:.4} s (plant time): {why}; the \
-                     drive faulted there (torque off, the arm held)"
-                );
+    match flexhil_emulator::process::run(&request) {
+        Ok(end) => {
+            if end.line.is_some() || end.fault.is_some() {
+                flexhil_rt::errln!("{end}");
             }
             ExitCode::SUCCESS
         }
         Err(e) => {
             flexhil_rt::errln!("plant-emulator: error: {e}");
-            ExitCode::from(1)
+            e.exit_code()
         }
     }
 }

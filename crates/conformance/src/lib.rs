@@ -31,6 +31,7 @@ use std::fmt;
 use std::time::{Duration, Instant};
 
 mod checks;
+pub mod flags;
 
 /// What to check.
 #[derive(Debug, Clone)]

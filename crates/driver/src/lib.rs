@@ -11,6 +11,7 @@
 
 pub mod cia402;
 pub mod cli;
+pub mod fault_command;
 pub mod host;
 pub mod lifecycle;
 pub mod null;

@@ -9,6 +9,8 @@
 //! freezes the state as brakes would (the arm stays at its initial pose until activation).
 #![deny(missing_docs)]
 
+pub mod process;
+
 use flexhil_driver::{CommandOutcome, Drive, Fault, GroundTruthSample, Measurement};
 use flexhil_plant::{Arm, PlantError, Truth};
 use flexhil_wire::WIRE_VERSION;

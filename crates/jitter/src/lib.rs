@@ -7,6 +7,7 @@
 //! (`jitter.json`) and a picture per rate go to the output folder.
 #![deny(missing_docs)]
 
+pub mod bench;
 pub mod cyclictest;
 pub mod viewer;
 

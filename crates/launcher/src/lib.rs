@@ -10,7 +10,9 @@
 //! 5. remove the domain's shared memory and print the summary.
 #![deny(missing_docs)]
 
+pub mod driver_command;
 mod outsiders;
+pub mod request;
 pub use outsiders::Outsider;
 
 use flexhil_config::Scenario;

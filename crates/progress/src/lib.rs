@@ -25,11 +25,15 @@ pub fn bar(total: u64, what: &str, unit: &str) -> ProgressBar {
     bar
 }
 
-/// A spinner labelled `what`, for a step whose length is unknown.
+/// A spinner labelled `what`, for a step whose length is unknown; it turns once [`spin`]
+/// starts it (after what the step prints first).
 pub fn spinner(what: &str) -> ProgressBar {
-    let s = ProgressBar::new_spinner().with_message(what.to_string());
+    ProgressBar::new_spinner().with_message(what.to_string())
+}
+
+/// Start a [`spinner`] turning.
+pub fn spin(s: &ProgressBar) {
     s.enable_steady_tick(std::time::Duration::from_millis(120));
-    s
 }
 
 #[cfg(test)]

@@ -6,6 +6,8 @@
 //! reported with its tick, field and both values.
 #![deny(missing_docs)]
 
+pub mod command;
+
 use flexhil_control::{AnyController, Controller};
 use flexhil_runfolder::{files, Run};
 use flexhil_signals::Measurement;

@@ -10,6 +10,7 @@
 //! every panel.
 #![deny(missing_docs)]
 
+pub mod command;
 pub mod plot;
 pub mod series;
 pub mod shadow;

@@ -8,6 +8,8 @@
 //! as this binary was built), so the command works from any folder.
 #![deny(missing_docs)]
 
+pub mod command;
+
 use flexhil_config::{ControllerKind, Scenario};
 use flexhil_figures::{Figures, Metrics};
 use flexhil_report::series::Trace;

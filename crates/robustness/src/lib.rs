@@ -388,4 +388,5 @@ impl Map {
     }
 }
 
+pub mod command;
 mod picture;

@@ -16,8 +16,11 @@
 
 pub mod export;
 pub mod naming;
+pub mod opened;
 mod offline;
 mod read;
+pub mod recover;
+pub mod sim_command;
 
 pub use offline::{write_offline, OfflineRun};
 pub use read::{recording_of, Mode, Run};

@@ -7,6 +7,8 @@
 //! from its time until the next row's.
 #![deny(missing_docs)]
 
+pub mod compare;
+pub mod offline;
 pub mod speed;
 mod trace;
 

@@ -48,6 +48,43 @@ pub struct SpeedReport {
     pub ratios: Vec<f64>,
 }
 
+/// The repetitions `flexhil bench --repeat` allows.
+pub const REPEAT: std::ops::RangeInclusive<usize> = 1..=1000;
+
+/// Why a speed measurement could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum SpeedError {
+    /// `--duration` is not a run length (exit code 2).
+    #[error(transparent)]
+    Duration(#[from] flexhil_rt::BadRunLength),
+    /// `--repeat` out of [`REPEAT`] (exit code 2).
+    #[error("--repeat {0}: allowed: {start} to {end}", start = REPEAT.start(), end = REPEAT.end())]
+    Repeat(usize),
+    /// A simulation could not be built (exit code 1).
+    #[error(transparent)]
+    Sim(#[from] SimError),
+}
+
+impl SpeedError {
+    /// 2 for bad input, 1 otherwise.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            SpeedError::Duration(_) | SpeedError::Repeat(_) => 2,
+            SpeedError::Sim(_) => 1,
+        }
+    }
+}
+
+/// How many runs [`measure`] makes: `repeat` of the scenario, and as many of its trivial
+/// variant unless the scenario's controller is trivial already (for a progress bar).
+pub fn runs(s: &Scenario, repeat: usize) -> usize {
+    if s.controller.kind == ControllerKind::PdHold {
+        repeat
+    } else {
+        2 * repeat
+    }
+}
+
 /// Run the scenario (and the trivial-controller variant) `repeat` times each, alternating;
 /// `progress` is called after each run.
 pub fn measure(
@@ -55,7 +92,11 @@ pub fn measure(
     duration_s: f64,
     repeat: usize,
     mut progress: impl FnMut(),
-) -> Result<SpeedReport, SimError> {
+) -> Result<SpeedReport, SpeedError> {
+    flexhil_rt::check_run_s("--duration", duration_s)?;
+    if !REPEAT.contains(&repeat) {
+        return Err(SpeedError::Repeat(repeat));
+    }
     let trivial = (s.controller.kind != ControllerKind::PdHold).then(|| {
         let mut t = s.clone();
         t.controller.kind = ControllerKind::PdHold;

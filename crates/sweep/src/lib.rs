@@ -8,6 +8,8 @@
 //! bit for bit. `docs/sweeps.md` has the spec format and a Slurm example.
 #![deny(missing_docs)]
 
+pub mod command;
+
 use flexhil_config::Scenario;
 use flexhil_figures::{Figures, Metrics};
 use serde::{Deserialize, Serialize};

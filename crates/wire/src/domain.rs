@@ -14,6 +14,7 @@ use iceoryx2::node::{NodeListFailure, NodeState, NodeView};
 use iceoryx2::prelude::*;
 use std::os::unix::fs::{MetadataExt, PermissionsExt};
 use std::path::{Path, PathBuf};
+use std::fmt;
 
 /// Why a domain name was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -107,12 +108,41 @@ impl std::fmt::Display for LiveNode {
 /// What [`clean`] did.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Cleanup {
+    /// The domain cleaned.
+    pub domain: String,
     /// Dead nodes whose resources iceoryx2 removed.
     pub dead_nodes: usize,
     /// Files removed once no node was alive.
     pub files: usize,
     /// Nodes still alive: their files were left alone.
     pub live: Vec<LiveNode>,
+}
+
+impl Cleanup {
+    /// 0 when nothing of the domain is left, 1 when a live process kept its files.
+    pub fn exit_code(&self) -> u8 {
+        u8::from(!self.live.is_empty())
+    }
+}
+
+impl fmt::Display for Cleanup {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.live.is_empty() {
+            return write!(
+                f,
+                "domain {}: {} dead nodes and {} files removed; nothing of it is left",
+                self.domain, self.dead_nodes, self.files
+            );
+        }
+        let live: Vec<String> = self.live.iter().map(|n| n.to_string()).collect();
+        write!(
+            f,
+            "domain {} is in use by {}: {} dead nodes removed, its files left alone",
+            self.domain,
+            live.join(", "),
+            self.dead_nodes
+        )
+    }
 }
 
 fn each_node(domain: &str, mut f: impl FnMut(NodeState<ipc::Service>)) -> Result<(), DomainError> {
@@ -162,7 +192,10 @@ pub fn live_nodes(domain: &str) -> Result<Vec<LiveNode>, DomainError> {
 /// of the domain.
 pub fn clean(domain: &str) -> Result<Cleanup, DomainError> {
     let prefix = domain_prefix(domain)?;
-    let mut out = Cleanup::default();
+    let mut out = Cleanup {
+        domain: domain.to_string(),
+        ..Cleanup::default()
+    };
     let mut dead = Vec::new();
     each_node(domain, |s| match s {
         NodeState::Alive(v) => out.live.push(live_of(&v)),

@@ -1,0 +1,138 @@
+//! `flexhil fault --domain D reset | inject FAULT`: the request sent to the domain's driver
+//! ([`crate::request`]) and its answer in plain words.
+
+use crate::request::{self, Answer, RequestError};
+use flexhil_signals::{Fault, FaultCode};
+use std::time::Duration;
+
+/// How long the driver has to answer.
+pub const WAIT: Duration = Duration::from_secs(1);
+
+/// What to ask the driver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FaultAction {
+    /// Leave its fault.
+    Reset,
+    /// Fault now with this code.
+    Inject(FaultCode),
+}
+
+/// Why no request was sent.
+#[derive(Debug, thiserror::Error)]
+pub enum FaultCommandError {
+    /// The domain name was refused (exit code 2).
+    #[error(transparent)]
+    Domain(#[from] flexhil_wire::DomainError),
+    /// An unknown fault name (exit code 2).
+    #[error(
+        "fault {0:?}: allowed: overcurrent, overvoltage, undervoltage, over-temperature, \
+         encoder, following, bus, safe, numerical, other"
+    )]
+    UnknownFault(String),
+    /// Neither `reset` nor `inject FAULT` (exit code 2).
+    #[error(
+        "allowed: `flexhil fault --domain D reset` or `flexhil fault --domain D inject FAULT`"
+    )]
+    Usage,
+    /// The request could not be sent (exit code 1).
+    #[error(transparent)]
+    Request(#[from] RequestError),
+}
+
+impl FaultCommandError {
+    /// 2 for bad input, 1 when the request could not be sent.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            FaultCommandError::Request(_) => 1,
+            _ => 2,
+        }
+    }
+}
+
+impl FaultAction {
+    /// The action of `flexhil fault ACTION [FAULT]`.
+    pub fn parse(action: &str, fault: Option<&str>) -> Result<Self, FaultCommandError> {
+        match (action, fault) {
+            ("reset", None) => Ok(FaultAction::Reset),
+            ("inject", Some(c)) => match FaultCode::from_words(c) {
+                Some(f) if f != FaultCode::None => Ok(FaultAction::Inject(f)),
+                _ => Err(FaultCommandError::UnknownFault(c.to_string())),
+            },
+            _ => Err(FaultCommandError::Usage),
+        }
+    }
+}
+
+/// The driver's answer to one action.
+#[derive(Debug, Clone)]
+pub struct FaultOutcome {
+    /// The domain asked.
+    pub domain: String,
+    /// What was asked.
+    pub action: FaultAction,
+    /// What the driver answered.
+    pub answer: Answer,
+}
+
+impl FaultOutcome {
+    /// The driver answered (the command prints the outcome on stdout, a silence on stderr).
+    pub fn heard(&self) -> bool {
+        !matches!(self.answer, Answer::Silent)
+    }
+
+    /// 0 when the driver did what was asked, 1 when it did not (a fault that persists, or
+    /// no answer).
+    pub fn exit_code(&self) -> u8 {
+        match (self.answer, self.action) {
+            (Answer::Reset(_), _) | (Answer::Faulted(_), FaultAction::Inject(_)) => 0,
+            _ => 1,
+        }
+    }
+}
+
+impl std::fmt::Display for FaultOutcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let domain = &self.domain;
+        match (self.answer, self.action) {
+            (Answer::Reset(c), _) => write!(
+                f,
+                "the drive left the fault ({}): inactive, it activates again once the \
+                 controller's commands are on time",
+                c.words()
+            ),
+            (Answer::Faulted(x), FaultAction::Inject(_)) => write!(
+                f,
+                "the drive faulted: {x}; torque off until `flexhil fault --domain {domain} reset`"
+            ),
+            (Answer::Faulted(x), FaultAction::Reset) => write!(f, "the fault persists: {x}"),
+            (Answer::Silent, action) => write!(
+                f,
+                "no answer from a driver in domain {domain} within 1 s: {}",
+                match action {
+                    FaultAction::Reset => "no driver, or it is not in fault",
+                    FaultAction::Inject(_) =>
+                        "no driver, it is already in fault, or it was not started with --test-faults",
+                }
+            ),
+        }
+    }
+}
+
+/// `flexhil fault --domain D ACTION [FAULT]`: the request sent, the driver's answer.
+pub fn fault(
+    domain: &str,
+    action: &str,
+    fault: Option<&str>,
+) -> Result<FaultOutcome, FaultCommandError> {
+    flexhil_wire::domain_prefix(domain)?;
+    let action = FaultAction::parse(action, fault)?;
+    let answer = match action {
+        FaultAction::Reset => request::reset(domain, WAIT)?,
+        FaultAction::Inject(c) => request::inject(domain, Fault::new(c), WAIT)?,
+    };
+    Ok(FaultOutcome {
+        domain: domain.to_string(),
+        action,
+        answer,
+    })
+}

@@ -1,0 +1,95 @@
+//! The `plant-emulator` process: the scenario read (with the emulator's own `--set`
+//! departures), the driver host started around the emulated arm (or, `--bare`, around a drive
+//! that reads zeros), its end said.
+
+use crate::EmulatedArm;
+use flexhil_config::{ConfigError, Scenario};
+use flexhil_driver::cli::{prepare, DriverCli, StartError};
+use flexhil_driver::host::HostError;
+
+/// What to start.
+#[derive(Debug, Clone)]
+pub struct EmulatorRequest {
+    /// The driver's flags.
+    pub driver: DriverCli,
+    /// No arm, no physics: the host around [`flexhil_driver::null::NullDrive`].
+    pub bare: bool,
+    /// `KEY=VALUE` departures of the emulated arm from the scenario (`--set`).
+    pub settings: Vec<String>,
+}
+
+/// Why the emulator did not run to its end.
+#[derive(Debug, thiserror::Error)]
+pub enum EmulatorError {
+    /// The scenario or a `--set` was refused (exit code 2).
+    #[error(transparent)]
+    Scenario(#[from] ConfigError),
+    /// The process could not start (its exit code).
+    #[error(transparent)]
+    Start(#[from] StartError),
+    /// The arm could not be built (exit code 2).
+    #[error("building the arm: {0}")]
+    Arm(#[from] flexhil_plant::PlantError),
+    /// The host failed (exit code 1).
+    #[error(transparent)]
+    Host(#[from] HostError),
+}
+
+impl EmulatorError {
+    /// 2 for bad input, 1 when the host failed; a start error's own code.
+    pub fn exit_code(&self) -> std::process::ExitCode {
+        match self {
+            EmulatorError::Start(e) => e.exit_code(),
+            EmulatorError::Host(_) => std::process::ExitCode::from(1),
+            _ => std::process::ExitCode::from(2),
+        }
+    }
+}
+
+/// How the emulator ended.
+#[derive(Debug, Clone)]
+pub struct EmulatorEnd {
+    /// The host's end line (cycles, misses), `None` for a bare host.
+    pub line: Option<String>,
+    /// The plant's numerical fault, if it had one: when (plant time, s) and what.
+    pub fault: Option<(f64, String)>,
+}
+
+impl std::fmt::Display for EmulatorEnd {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if let Some(l) = &self.line {
+            write!(f, "{l}")?;
+        }
+        if let Some((t, why)) = &self.fault {
+            write!(
+                f,
+                "\nplant-emulator: numerical fault at t = {t:.4} s (plant time): {why}; the \
+                 drive faulted there (torque off, the arm held)"
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// Start the emulator as `r` says and run it until its duration or a stop signal.
+pub fn run(r: &EmulatorRequest) -> Result<EmulatorEnd, EmulatorError> {
+    // the whole scenario, validated: the emulator needs the arm's parameters
+    let mut scenario = Scenario::load_or_default(r.driver.process.config.as_deref())?;
+    if !r.settings.is_empty() {
+        scenario = scenario.with_settings(&r.settings, "--set")?;
+    }
+    let (options, _rt) = prepare(&r.driver)?;
+    if r.bare {
+        flexhil_driver::run_driver(&options, &mut flexhil_driver::null::NullDrive)?;
+        return Ok(EmulatorEnd {
+            line: None,
+            fault: None,
+        });
+    }
+    let mut arm = EmulatedArm::from_scenario(&scenario)?;
+    let report = flexhil_driver::run_driver(&options, &mut arm)?;
+    Ok(EmulatorEnd {
+        line: Some(flexhil_driver::host::end_line(&report, options.period_ns)),
+        fault: arm.fault().map(|(t, why)| (t, why.to_string())),
+    })
+}

@@ -1,0 +1,80 @@
+//! `flexhil bench jitter`: the options this crate owns checked with what is allowed, the
+//! benchmark run, its tables and files written.
+
+use crate::{run, Jitter, JitterError, JitterOptions};
+use std::path::PathBuf;
+
+/// The length of one measurement `--seconds` allows, s.
+pub const SECONDS: std::ops::RangeInclusive<f64> = 0.5..=3600.0;
+
+/// The rounds of the alternation `--rounds` allows.
+pub const ROUNDS: std::ops::RangeInclusive<usize> = 1..=100;
+
+/// Why `bench jitter` gave no tables.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// `--seconds` out of [`SECONDS`] (exit code 2).
+    #[error("--seconds {0}: allowed: {lo} to {hi}", lo = SECONDS.start(), hi = SECONDS.end())]
+    Seconds(f64),
+    /// `--rounds` out of [`ROUNDS`] (exit code 2).
+    #[error("--rounds {0}: allowed: {lo} to {hi}", lo = ROUNDS.start(), hi = ROUNDS.end())]
+    Rounds(usize),
+    /// The benchmark failed, or its scenario or a rate was refused.
+    #[error(transparent)]
+    Run(#[from] JitterError),
+}
+
+impl BenchError {
+    /// 2 for bad input (an option, the scenario, a rate), 1 otherwise.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            BenchError::Run(JitterError::Io { .. } | JitterError::Run(_)) => 1,
+            _ => 2,
+        }
+    }
+}
+
+/// The benchmark's result and the files it wrote.
+#[derive(Debug, Clone)]
+pub struct Benched {
+    /// The measurements.
+    pub jitter: Jitter,
+    /// The files written into the output folder.
+    pub files: Vec<PathBuf>,
+}
+
+impl std::fmt::Display for Benched {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.jitter.markdown())?;
+        for p in &self.files {
+            write!(f, "\n{}", p.display())?;
+        }
+        Ok(())
+    }
+}
+
+/// The options checked, the benchmark run (`progress(done, total, what)` before each
+/// measurement; a warning on stderr when cyclictest is missing), its files written into
+/// `o.out`.
+pub fn bench(
+    o: &JitterOptions,
+    progress: impl FnMut(usize, usize, &str),
+) -> Result<Benched, BenchError> {
+    if !(o.seconds.is_finite() && SECONDS.contains(&o.seconds)) {
+        return Err(BenchError::Seconds(o.seconds));
+    }
+    if !ROUNDS.contains(&o.rounds) {
+        return Err(BenchError::Rounds(o.rounds));
+    }
+    if crate::cyclictest::find().is_none() {
+        flexhil_rt::errln!("warning: {}", crate::cyclictest::INSTALL);
+    }
+    let jitter = run(o, progress)?;
+    let files = jitter.write(&o.out)?;
+    Ok(Benched { jitter, files })
+}
+
+/// The default output folder: `runs/bench-jitter-<pid>`.
+pub fn default_out() -> PathBuf {
+    PathBuf::from(format!("runs/bench-jitter-{}", std::process::id()))
+}

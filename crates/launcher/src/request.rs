@@ -1,0 +1,96 @@
+//! The flags of `flexhil run` as the user typed them, checked into [`RunOptions`]: each flag
+//! this crate owns is refused here with what is allowed, before anything starts.
+
+use crate::RunOptions;
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+/// The longest `--live-wait`, s (an hour: a viewer that has not come by then will not).
+pub const MAX_LIVE_WAIT_S: f64 = 3600.0;
+
+/// `flexhil run`'s flags (the meaning of each: `flexhil run --help`).
+#[derive(Debug, Clone, Default)]
+pub struct RunFlags {
+    /// `--config`.
+    pub config: Option<PathBuf>,
+    /// `--duration`, s.
+    pub duration_s: Option<f64>,
+    /// `--out`.
+    pub out: Option<PathBuf>,
+    /// `--domain`.
+    pub domain: Option<String>,
+    /// `--no-rt`.
+    pub no_rt: bool,
+    /// `--driver`, as typed.
+    pub driver: Option<String>,
+    /// `--no-record`.
+    pub no_record: bool,
+    /// `--shadow`.
+    pub shadow: bool,
+    /// `--live [ADDR:PORT]`.
+    pub live: Option<String>,
+    /// `--live-wait`, s.
+    pub live_wait_s: Option<f64>,
+}
+
+/// A flag of `flexhil run` refused before the run starts (exit code 2).
+#[derive(Debug, thiserror::Error)]
+pub enum RunFlagError {
+    /// `--live-wait` out of range.
+    #[error("--live-wait {0}: allowed: 0 to {MAX_LIVE_WAIT_S} s")]
+    LiveWait(f64),
+    /// `--driver` without a program.
+    #[error(transparent)]
+    Driver(#[from] crate::driver_command::EmptyDriverCommand),
+    /// `--duration` not a run length.
+    #[error(transparent)]
+    Duration(#[from] flexhil_rt::BadRunLength),
+}
+
+impl RunFlagError {
+    /// 2: bad input.
+    pub fn exit_code(&self) -> u8 {
+        2
+    }
+}
+
+impl RunFlags {
+    /// The run's options: the flags checked, the processes found in `bin_dir`, the status
+    /// line on, `stop` set by the caller's Ctrl-C handler.
+    pub fn into_options(
+        self,
+        bin_dir: PathBuf,
+        stop: Arc<AtomicBool>,
+    ) -> Result<RunOptions, RunFlagError> {
+        if let Some(w) = self
+            .live_wait_s
+            .filter(|w| !(w.is_finite() && (0.0..=MAX_LIVE_WAIT_S).contains(w)))
+        {
+            return Err(RunFlagError::LiveWait(w));
+        }
+        let driver = self
+            .driver
+            .as_deref()
+            .map(crate::driver_command::split)
+            .transpose()?;
+        if let Some(d) = self.duration_s {
+            flexhil_rt::check_run_s("--duration", d)?;
+        }
+        Ok(RunOptions {
+            config: self.config,
+            duration_s: self.duration_s,
+            out: self.out,
+            domain: self.domain,
+            no_rt: self.no_rt,
+            driver,
+            bin_dir,
+            status_line: true,
+            record: !self.no_record,
+            shadow: self.shadow,
+            live: self.live,
+            live_wait_s: self.live_wait_s,
+            stop,
+        })
+    }
+}

@@ -1,0 +1,106 @@
+//! `flexhil robustness`: the map's cells run (all, or its corners) in a scratch folder, the
+//! map written (`robustness.md`, `robustness.png`), the table and the count of failing cells
+//! said, exit code 3 when a cell fails.
+
+use crate::{corners, run, Map, MapError, Select};
+use flexhil_sweep::SweepError;
+use std::path::PathBuf;
+
+/// `flexhil robustness`'s flags.
+#[derive(Debug, Clone)]
+pub struct MapRequest {
+    /// `--spec`.
+    pub spec: PathBuf,
+    /// `--out`.
+    pub out: PathBuf,
+    /// `--jobs` (default: every core).
+    pub jobs: Option<usize>,
+    /// `--corners`: only each axis's extremes.
+    pub corners: bool,
+}
+
+/// Why no map was written.
+#[derive(Debug, thiserror::Error)]
+pub enum MapCommandError {
+    /// The map failed or its spec was refused.
+    #[error(transparent)]
+    Map(#[from] MapError),
+    /// The scratch folder of the runs could not be made (exit code 1).
+    #[error("making a folder for the map's runs: {0}")]
+    Work(std::io::Error),
+}
+
+impl MapCommandError {
+    /// 2 when the spec, a point or a folder of it was refused, else 1.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            MapCommandError::Map(
+                MapError::Shape(_)
+                | MapError::Sweep(
+                    SweepError::Spec { .. } | SweepError::Point { .. } | SweepError::Io { .. },
+                ),
+            ) => 2,
+            _ => 1,
+        }
+    }
+}
+
+/// The map written and where.
+#[derive(Debug, Clone)]
+pub struct Mapped {
+    /// The map.
+    pub map: Map,
+    /// Its folder.
+    pub out: PathBuf,
+}
+
+impl Mapped {
+    /// 3 when a cell fails, else 0.
+    pub fn exit_code(&self) -> u8 {
+        if self.map.failing().is_empty() {
+            0
+        } else {
+            3
+        }
+    }
+}
+
+impl std::fmt::Display for Mapped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}{} cells, {} failing; {}",
+            self.map.table(),
+            self.map.cells.len(),
+            self.map.failing().len(),
+            self.out.join("robustness.md").display()
+        )
+    }
+}
+
+/// Run the map as `r` says (`progress(done, total)` after each cell) and write it.
+pub fn robustness(
+    r: &MapRequest,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Mapped, MapCommandError> {
+    let select: Box<Select> = if r.corners {
+        Box::new(corners(&r.spec)?)
+    } else {
+        Box::new(|_: &[String]| true)
+    };
+    let jobs = flexhil_sweep::command::jobs_or_cores(r.jobs);
+    let work = tempfile::Builder::new()
+        .prefix("flexhil-robustness-")
+        .tempdir()
+        .map_err(MapCommandError::Work)?;
+    let map = run(&r.spec, work.path(), jobs, &*select, progress)?;
+    let mut command = format!("flexhil robustness --out {}", r.out.display());
+    if r.corners {
+        command.push_str(" --corners");
+    }
+    map.write(&r.out, &command)?;
+    Ok(Mapped {
+        map,
+        out: r.out.clone(),
+    })
+}
