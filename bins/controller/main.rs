@@ -3,7 +3,7 @@
 //! Runs until SIGINT; `--load-weights` resumes a saved network.
 
 use clap::Parser;
-use flexhil_hil::cli::{prepare, ProcessCli, Role};
+use flexhil_hil::cli::ProcessCli;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -23,32 +23,14 @@ struct Cli {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let (args, _rt) = match prepare(&cli.process, Role::Controller) {
-        Ok(x) => x,
-        Err(e) => {
-            flexhil_rt::errln!("controller: error: {e}");
-            return e.exit_code();
-        }
-    };
-    let controller =
-        match flexhil_hil::controller::build(&args.scenario, cli.load_weights.as_deref()) {
-            Ok(c) => c,
-            Err(e) => {
-                flexhil_rt::errln!("controller: error: {e}");
-                return ExitCode::from(2);
-            }
-        };
-    let result = flexhil_hil::controller::run(&args, controller);
-    // the last process of a domain to leave removes what is left of it
-    let _ = flexhil_wire::domain::clean(&args.domain);
-    match result {
-        Ok(r) => {
-            flexhil_rt::errln!("controller: {} steps", r.ticks);
+    match flexhil_hil::process::controller(&cli.process, cli.load_weights.as_deref()) {
+        Ok(ticks) => {
+            flexhil_rt::errln!("controller: {ticks} steps");
             ExitCode::SUCCESS
         }
         Err(e) => {
             flexhil_rt::errln!("controller: error: {e}");
-            ExitCode::from(1)
+            e.exit_code()
         }
     }
 }

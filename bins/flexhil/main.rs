@@ -395,7 +395,6 @@ enum BenchBeside {
     Viewer,
 }
 
-
 /// A command's result: its outcome on stdout with the code `ok` gives it, or its error on
 /// stderr with the error's exit code.
 fn finish<T: Display, E: Display>(

@@ -4,7 +4,7 @@
 //! loop: a slow viewer drops messages for itself, never for the loop or the recorder.
 
 use clap::Parser;
-use flexhil_hil::cli::{prepare, ProcessCli, Role};
+use flexhil_hil::cli::{ProcessCli, Role};
 use flexhil_monitor::MonitorOptions;
 use std::process::ExitCode;
 
@@ -28,32 +28,18 @@ struct Cli {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let (args, _rt) = match prepare(&cli.process, Role::Recorder) {
-        Ok(x) => x,
-        Err(e) => {
-            eprintln!("monitor: error: {e}");
-            return e.exit_code();
-        }
-    };
     let o = MonitorOptions {
         listen: cli.listen,
         wait_viewer_s: cli.wait_viewer,
     };
-    let result = flexhil_monitor::run(&args, &o);
-    // the last process of a domain to leave removes what is left of it
-    let _ = flexhil_wire::domain::clean(&args.domain);
-    match result {
-        Ok(r) => {
-            let n: u64 = r.channels.iter().map(|c| c.1).sum();
-            eprintln!(
-                "monitor: {n} samples served on {}, {} viewers at most",
-                r.listen, r.viewers_max
-            );
-            ExitCode::SUCCESS
-        }
+    match flexhil_hil::process::run(&cli.process, Role::Recorder, |a| {
+        flexhil_monitor::run(a, &o)
+    }) {
+        Ok(r) => eprintln!("{r}"),
         Err(e) => {
             eprintln!("monitor: error: {e}");
-            ExitCode::from(e.exit_code())
+            return e.exit_code();
         }
     }
+    ExitCode::SUCCESS
 }

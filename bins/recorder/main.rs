@@ -2,7 +2,7 @@
 //! `DIR/run.mcap` (Foxglove, PlotJuggler), counts lost samples, writes the run's figures.
 
 use clap::Parser;
-use flexhil_hil::cli::{prepare, ProcessCli, Role};
+use flexhil_hil::cli::{ProcessCli, Role};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -18,24 +18,14 @@ struct Cli {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let (args, _rt) = match prepare(&cli.process, Role::Recorder) {
-        Ok(x) => x,
-        Err(e) => {
-            flexhil_rt::errln!("recorder: error: {e}");
-            return e.exit_code();
-        }
-    };
-    let result = flexhil_hil::recorder::run(&args);
-    // the last process of a domain to leave removes what is left of it
-    let _ = flexhil_wire::domain::clean(&args.domain);
-    match result {
+    match flexhil_hil::process::run(&cli.process, Role::Recorder, flexhil_hil::recorder::run) {
         Ok((r, _)) => {
             flexhil_rt::errln!("recorder: {} samples lost", r.total_gaps);
             ExitCode::SUCCESS
         }
         Err(e) => {
             flexhil_rt::errln!("recorder: error: {e}");
-            ExitCode::from(1)
+            e.exit_code()
         }
     }
 }

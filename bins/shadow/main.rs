@@ -4,7 +4,7 @@
 //! outside the loop (the recorder's non-real-time options): the loop never waits for it.
 
 use clap::Parser;
-use flexhil_hil::cli::{prepare, ProcessCli, Role};
+use flexhil_hil::cli::{ProcessCli, Role};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -20,17 +20,7 @@ struct Cli {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let (args, _rt) = match prepare(&cli.process, Role::Recorder) {
-        Ok(x) => x,
-        Err(e) => {
-            eprintln!("shadow: error: {e}");
-            return e.exit_code();
-        }
-    };
-    let result = flexhil_shadow::process::run(&args);
-    // the last process of a domain to leave removes what is left of it
-    let _ = flexhil_wire::domain::clean(&args.domain);
-    match result {
+    match flexhil_hil::process::run(&cli.process, Role::Recorder, flexhil_shadow::process::run) {
         Ok(s) => {
             eprintln!(
                 "shadow: {} samples predicted, {} restarts",
@@ -40,7 +30,7 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             eprintln!("shadow: error: {e}");
-            ExitCode::from(1)
+            e.exit_code()
         }
     }
 }

@@ -130,7 +130,12 @@ impl Scenario {
 
         let t = &self.timing;
         let period = &flexhil_rt::CONTROL_PERIOD_S;
-        range("timing.control_period_s", t.control_period_s, *period.start(), *period.end())?;
+        range(
+            "timing.control_period_s",
+            t.control_period_s,
+            *period.start(),
+            *period.end(),
+        )?;
         range("timing.max_step_s", t.max_step_s, 1e-7, 0.01)?;
         if t.command_delay_ticks > flexhil_plant::MAX_COMMAND_DELAY_TICKS {
             return Err(bad(

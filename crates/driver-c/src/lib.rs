@@ -416,7 +416,11 @@ fn run(prog: &str, args: &[String], ops: flexhil_drive_ops_t) -> c_int {
     let pose = s.initial_pose_rad().unwrap_or([s.initial.theta1_rad, 0.0]);
     let cstr = |t: &str| CString::new(t).unwrap_or_default();
     let domain = cstr(&cli.process.domain);
-    let config = cli.process.config.as_ref().map(|p| cstr(&p.to_string_lossy()));
+    let config = cli
+        .process
+        .config
+        .as_ref()
+        .map(|p| cstr(&p.to_string_lossy()));
     let out = cli.process.out.as_ref().map(|p| cstr(&p.to_string_lossy()));
     let settings = flexhil_settings_t {
         domain: domain.as_ptr(),

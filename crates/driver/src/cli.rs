@@ -364,9 +364,7 @@ impl StartError {
     /// `--out` folder).
     pub fn exit_code(&self) -> ExitCode {
         match self {
-            StartError::Rt(_) | StartError::Signal(_) | StartError::Out { .. } => {
-                ExitCode::from(1)
-            }
+            StartError::Rt(_) | StartError::Signal(_) | StartError::Out { .. } => ExitCode::from(1),
             _ => ExitCode::from(2),
         }
     }

@@ -7,6 +7,7 @@
 pub mod checkpoint;
 pub mod cli;
 pub mod controller;
+pub mod process;
 pub mod recorder;
 
 pub use flexhil_wire::ports;

@@ -85,6 +85,24 @@ impl MonitorError {
     }
 }
 
+impl std::fmt::Display for MonitorReport {
+    /// The process's last line: samples served, where, the most viewers at once.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let n: u64 = self.channels.iter().map(|c| c.1).sum();
+        write!(
+            f,
+            "monitor: {n} samples served on {}, {} viewers at most",
+            self.listen, self.viewers_max
+        )
+    }
+}
+
+impl flexhil_hil::process::ExitCoded for MonitorError {
+    fn exit_code(&self) -> u8 {
+        MonitorError::exit_code(self)
+    }
+}
+
 /// What the monitor served (`monitor.json`).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct MonitorReport {

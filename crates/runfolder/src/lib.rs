@@ -16,8 +16,8 @@
 
 pub mod export;
 pub mod naming;
-pub mod opened;
 mod offline;
+pub mod opened;
 mod read;
 pub mod recover;
 pub mod sim_command;

@@ -104,10 +104,7 @@ impl SimOutcome {
 
 /// Run `flexhil sim` as `r` says; `progress(done, total)` (ticks) as the run folder is
 /// written.
-pub fn sim(
-    r: &SimRequest,
-    progress: impl FnMut(u64, u64),
-) -> Result<SimOutcome, SimCommandError> {
+pub fn sim(r: &SimRequest, progress: impl FnMut(u64, u64)) -> Result<SimOutcome, SimCommandError> {
     let s = Scenario::load_or_default(r.config.as_deref())?;
     let duration_s = match r.duration_s {
         Some(d) => flexhil_rt::check_run_s("--duration", d)?,

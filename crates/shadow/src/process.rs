@@ -106,3 +106,10 @@ pub fn run(args: &ProcessArgs) -> Result<ShadowSummary, ShadowError> {
     }
     Ok(summary)
 }
+
+impl flexhil_hil::process::ExitCoded for ShadowError {
+    /// 1: the shadow's loop failed (its flags and scenario are checked at start).
+    fn exit_code(&self) -> u8 {
+        1
+    }
+}

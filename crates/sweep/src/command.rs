@@ -229,6 +229,10 @@ impl CollectError {
 /// `flexhil collect --out OUT SOURCES…` (no sources: `OUT` itself).
 pub fn collect_into(out: &Path, sources: &[PathBuf]) -> Result<CollectOutcome, CollectError> {
     let own = [out.to_path_buf()];
-    let sources = if sources.is_empty() { &own[..] } else { sources };
+    let sources = if sources.is_empty() {
+        &own[..]
+    } else {
+        sources
+    };
     Ok(collect(out, sources).map(CollectOutcome)?)
 }

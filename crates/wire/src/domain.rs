@@ -12,9 +12,9 @@
 
 use iceoryx2::node::{NodeListFailure, NodeState, NodeView};
 use iceoryx2::prelude::*;
+use std::fmt;
 use std::os::unix::fs::{MetadataExt, PermissionsExt};
 use std::path::{Path, PathBuf};
-use std::fmt;
 
 /// Why a domain name was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

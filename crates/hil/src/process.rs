@@ -1,0 +1,89 @@
+//! A process of the rig's set from start to end: the flags and scenario ([`crate::cli`]), its
+//! loop, and what is left of the domain removed when it leaves (the last process of a domain
+//! to go cleans it). The `controller`, `recorder`, `shadow` and `monitor` binaries are this
+//! and a line of output.
+
+use crate::cli::{prepare, ProcessCli, Role, StartError};
+use crate::controller::BuildError;
+use crate::{HilError, ProcessArgs};
+use std::process::ExitCode;
+
+/// Why a process of the set ended in error.
+#[derive(Debug, thiserror::Error)]
+pub enum ProcessError<E: std::error::Error + 'static> {
+    /// It could not start (the start error's exit code).
+    #[error(transparent)]
+    Start(#[from] StartError),
+    /// Its loop failed.
+    #[error(transparent)]
+    Run(E),
+}
+
+/// An error of a process's loop with the exit code it ends the process with.
+pub trait ExitCoded: std::error::Error {
+    /// The process's exit code.
+    fn exit_code(&self) -> u8;
+}
+
+impl<E: ExitCoded + 'static> ProcessError<E> {
+    /// The start error's code, or the loop's.
+    pub fn exit_code(&self) -> ExitCode {
+        match self {
+            ProcessError::Start(e) => e.exit_code(),
+            ProcessError::Run(e) => ExitCode::from(e.exit_code()),
+        }
+    }
+}
+
+impl ExitCoded for HilError {
+    /// 1: the loop failed.
+    fn exit_code(&self) -> u8 {
+        1
+    }
+}
+
+/// Start the process as `cli` says with the real-time options of `role`, run `body`, then
+/// remove what is left of the domain if it was the last of it.
+pub fn run<T, E: std::error::Error + 'static>(
+    cli: &ProcessCli,
+    role: Role,
+    body: impl FnOnce(&ProcessArgs) -> Result<T, E>,
+) -> Result<T, ProcessError<E>> {
+    let (args, _rt) = prepare(cli, role)?;
+    let result = body(&args);
+    // the last process of a domain to leave removes what is left of it
+    let _ = flexhil_wire::domain::clean(&args.domain);
+    result.map_err(ProcessError::Run)
+}
+
+/// Why the controller process failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ControllerError {
+    /// The controller could not be built (exit code 2: its scenario or weights).
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    /// Its loop failed (exit code 1).
+    #[error(transparent)]
+    Run(#[from] HilError),
+}
+
+impl ExitCoded for ControllerError {
+    fn exit_code(&self) -> u8 {
+        match self {
+            ControllerError::Build(_) => 2,
+            ControllerError::Run(_) => 1,
+        }
+    }
+}
+
+/// The `controller` process: the scenario's law (from `weights` if given) answering every
+/// sensor sample of the domain; its steps.
+pub fn controller(
+    cli: &ProcessCli,
+    weights: Option<&std::path::Path>,
+) -> Result<u64, ProcessError<ControllerError>> {
+    run(cli, Role::Controller, |args| {
+        let c = crate::controller::build(&args.scenario, weights)?;
+        Ok(crate::controller::run(args, c)?.ticks)
+    })
+}
