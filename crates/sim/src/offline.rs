@@ -171,7 +171,7 @@ pub fn verdict(summary: &Summary, figures: &Figures) -> Result<(), RunFault> {
         return Err(RunFault::Numerical { t_s, why });
     }
     match &figures.limit_exceeded {
-        Some(x) => Err(RunFault::Diverged(x.clone())),
+        Some(x) => Err(RunFault::Diverged(*x)),
         None => Ok(()),
     }
 }
