@@ -101,3 +101,47 @@ impl CheckFlags {
 pub fn check_driver(flags: CheckFlags) -> Result<Report, CheckDriverError> {
     Ok(check(&flags.options()?)?)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn flags() -> CheckFlags {
+        CheckFlags {
+            domain: "d".into(),
+            seconds: None,
+            probe: false,
+            config: None,
+            max_p99_periods: 5.0,
+            no_rt: true,
+        }
+    }
+
+    #[test]
+    fn bad_flags_are_refused_before_the_domain_is_touched() {
+        for f in [
+            CheckFlags {
+                max_p99_periods: 0.5,
+                ..flags()
+            },
+            CheckFlags {
+                seconds: Some(0.0),
+                ..flags()
+            },
+            CheckFlags {
+                seconds: Some(MAX_SECONDS * 2.0),
+                ..flags()
+            },
+            CheckFlags {
+                domain: "no/slashes".into(),
+                ..flags()
+            },
+        ] {
+            let e = f.options().unwrap_err();
+            assert_eq!(e.exit_code(), 2, "{e}");
+        }
+        assert!(CheckDriverError::Seconds(0.0)
+            .to_string()
+            .contains("allowed: more than 0 and at most 3600"));
+    }
+}

@@ -136,3 +136,39 @@ pub fn fault(
         answer,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn actions_are_parsed_and_a_bad_one_names_what_is_allowed() {
+        assert_eq!(
+            FaultAction::parse("reset", None).unwrap(),
+            FaultAction::Reset
+        );
+        assert_eq!(
+            FaultAction::parse("inject", Some("encoder")).unwrap(),
+            FaultAction::Inject(FaultCode::from_words("encoder").unwrap())
+        );
+        let e = FaultAction::parse("inject", Some("gremlins")).unwrap_err();
+        assert!(e.to_string().contains("allowed: overcurrent"), "{e}");
+        assert_eq!(e.exit_code(), 2);
+        for (a, f) in [("reset", Some("encoder")), ("inject", None), ("kick", None)] {
+            let e = FaultAction::parse(a, f).unwrap_err();
+            assert!(matches!(e, FaultCommandError::Usage), "{a} {f:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn a_silence_is_not_heard_and_fails() {
+        let o = FaultOutcome {
+            domain: "d".into(),
+            action: FaultAction::Reset,
+            answer: Answer::Silent,
+        };
+        assert!(!o.heard());
+        assert_eq!(o.exit_code(), 1);
+        assert!(o.to_string().contains("no driver, or it is not in fault"));
+    }
+}

@@ -78,3 +78,36 @@ pub fn bench(
 pub fn default_out() -> PathBuf {
     PathBuf::from(format!("runs/bench-jitter-{}", std::process::id()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::AtomicBool;
+    use std::sync::Arc;
+
+    #[test]
+    fn seconds_and_rounds_out_of_range_are_refused_before_anything_runs() {
+        let o = JitterOptions {
+            rates_hz: vec![1000.0],
+            seconds: 0.1,
+            rounds: 3,
+            out: PathBuf::from("/nonexistent/never-written"),
+            no_rt: true,
+            config: None,
+            bin_dir: PathBuf::new(),
+            stop: Arc::new(AtomicBool::new(false)),
+            with_shadow: false,
+            with_viewer: false,
+        };
+        let e = bench(&o, |_, _, _| panic!("nothing runs")).unwrap_err();
+        assert_eq!(e.to_string(), "--seconds 0.1: allowed: 0.5 to 3600");
+        assert_eq!(e.exit_code(), 2);
+        let o = JitterOptions {
+            seconds: 1.0,
+            rounds: 0,
+            ..o
+        };
+        let e = bench(&o, |_, _, _| panic!("nothing runs")).unwrap_err();
+        assert_eq!(e.to_string(), "--rounds 0: allowed: 1 to 100");
+    }
+}

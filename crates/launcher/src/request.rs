@@ -94,3 +94,43 @@ impl RunFlags {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn options(f: RunFlags) -> Result<RunOptions, RunFlagError> {
+        f.into_options(PathBuf::new(), Arc::new(AtomicBool::new(false)))
+    }
+
+    #[test]
+    fn each_flag_the_launcher_owns_is_refused_with_what_is_allowed() {
+        let bad = [
+            RunFlags {
+                live_wait_s: Some(-1.0),
+                ..RunFlags::default()
+            },
+            RunFlags {
+                driver: Some("  ".into()),
+                ..RunFlags::default()
+            },
+            RunFlags {
+                duration_s: Some(f64::NAN),
+                ..RunFlags::default()
+            },
+        ];
+        for f in bad {
+            let e = options(f).unwrap_err();
+            assert!(e.to_string().contains("allowed"), "{e}");
+            assert_eq!(e.exit_code(), 2);
+        }
+        let o = options(RunFlags {
+            driver: Some("python3 drive.py".into()),
+            live_wait_s: Some(5.0),
+            ..RunFlags::default()
+        })
+        .unwrap();
+        assert_eq!(o.driver.unwrap(), ["python3", "drive.py"]);
+        assert!(o.record && o.status_line);
+    }
+}

@@ -33,3 +33,14 @@ fn a_trivial_scenario_is_measured_alone() {
     assert!(r.trivial.is_none() && r.ratios.is_empty(), "{r:?}");
     assert!(!r.to_string().contains("ratio"));
 }
+
+#[test]
+fn repeat_and_duration_out_of_range_are_refused_with_what_is_allowed() {
+    let s = Scenario::default();
+    let e = measure(&s, 1.0, 0, || panic!("nothing runs")).unwrap_err();
+    assert_eq!(e.to_string(), "--repeat 0: allowed: 1 to 1000");
+    assert_eq!(e.exit_code(), 2);
+    let e = measure(&s, -1.0, 3, || panic!("nothing runs")).unwrap_err();
+    assert!(e.to_string().starts_with("--duration -1: allowed"), "{e}");
+    assert_eq!(flexhil_sim::speed::runs(&s, 3), 6);
+}
