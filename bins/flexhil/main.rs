@@ -494,13 +494,11 @@ fn sim(a: SimArgs) -> ExitCode {
 }
 
 fn bench(a: BenchArgs) -> ExitCode {
-    let s = match flexhil_config::Scenario::load_or_default(a.config.as_deref()) {
-        Ok(s) => s,
-        Err(e) => return fail(&e, 2),
-    };
-    let runs = flexhil_sim::speed::runs(&s, a.repeat) as u64;
-    let bar = flexhil_progress::bar(runs, "bench", "runs");
-    let r = flexhil_sim::speed::measure(&s, a.duration, a.repeat, || bar.inc(1));
+    let bar = flexhil_progress::bar(0, "bench", "runs");
+    let r = flexhil_sim::speed::bench(a.config.as_deref(), a.duration, a.repeat, |k, n| {
+        bar.set_length(n as u64);
+        bar.set_position(k as u64)
+    });
     bar.finish_and_clear();
     finish(r, |_| 0, |e| e.exit_code())
 }
@@ -619,13 +617,12 @@ fn identify(a: IdentifyArgs) -> ExitCode {
 
 fn clean(a: CleanArgs) -> ExitCode {
     match flexhil_wire::domain::clean(&a.domain) {
-        Ok(c) if c.exit_code() == 0 => finish(Ok::<_, String>(c), |c| c.exit_code(), |_| 1),
-        Ok(c) => {
-            // in use: said on stderr, its files left alone
+        // in use: said on stderr, its files left alone
+        Ok(c) if c.exit_code() != 0 => {
             errln!("{c}");
             ExitCode::from(c.exit_code())
         }
-        Err(e) => fail(&e, 2),
+        r => finish(r, |c| c.exit_code(), |e| e.exit_code()),
     }
 }
 

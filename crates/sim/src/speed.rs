@@ -60,6 +60,9 @@ pub enum SpeedError {
     /// `--repeat` out of [`REPEAT`] (exit code 2).
     #[error("--repeat {0}: allowed: {start} to {end}", start = REPEAT.start(), end = REPEAT.end())]
     Repeat(usize),
+    /// The scenario was refused (exit code 2).
+    #[error(transparent)]
+    Config(#[from] flexhil_config::ConfigError),
     /// A simulation could not be built (exit code 1).
     #[error(transparent)]
     Sim(#[from] SimError),
@@ -69,7 +72,7 @@ impl SpeedError {
     /// 2 for bad input, 1 otherwise.
     pub fn exit_code(&self) -> u8 {
         match self {
-            SpeedError::Duration(_) | SpeedError::Repeat(_) => 2,
+            SpeedError::Duration(_) | SpeedError::Repeat(_) | SpeedError::Config(_) => 2,
             SpeedError::Sim(_) => 1,
         }
     }
@@ -83,6 +86,23 @@ pub fn runs(s: &Scenario, repeat: usize) -> usize {
     } else {
         2 * repeat
     }
+}
+
+/// `flexhil bench`: the scenario file `config` (default: `config/default.toml`) measured as
+/// [`measure`] does; `progress(done, total)` after each run.
+pub fn bench(
+    config: Option<&std::path::Path>,
+    duration_s: f64,
+    repeat: usize,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<SpeedReport, SpeedError> {
+    let s = Scenario::load_or_default(config)?;
+    let total = runs(&s, repeat);
+    let mut done = 0;
+    measure(&s, duration_s, repeat, || {
+        done += 1;
+        progress(done, total)
+    })
 }
 
 /// Run the scenario (and the trivial-controller variant) `repeat` times each, alternating;

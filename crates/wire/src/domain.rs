@@ -118,6 +118,13 @@ pub struct Cleanup {
     pub live: Vec<LiveNode>,
 }
 
+impl DomainError {
+    /// 2: the domain given is refused (bad input).
+    pub fn exit_code(&self) -> u8 {
+        2
+    }
+}
+
 impl Cleanup {
     /// 0 when nothing of the domain is left, 1 when a live process kept its files.
     pub fn exit_code(&self) -> u8 {
