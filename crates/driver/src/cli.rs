@@ -360,11 +360,11 @@ pub enum StartError {
 }
 
 impl StartError {
-    /// 2 for bad input, 1 otherwise (a refused real-time setting, the signal handler, the
-    /// `--out` folder).
+    /// 2 for bad input (a flag, the scenario, the `--out` folder), 1 otherwise (a refused
+    /// real-time setting, the signal handler).
     pub fn exit_code(&self) -> ExitCode {
         match self {
-            StartError::Rt(_) | StartError::Signal(_) | StartError::Out { .. } => ExitCode::from(1),
+            StartError::Rt(_) | StartError::Signal(_) => ExitCode::from(1),
             _ => ExitCode::from(2),
         }
     }
