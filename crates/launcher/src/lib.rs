@@ -14,14 +14,17 @@
 //! its start and stop), `supervise` (steps 2–4), `events` (what the launcher hears while the
 //! run goes), `outsiders` (processes it did not start), `logs` (what the children's logs
 //! say), `outcome` ([`RunOutcome`]: faults, exit code), `summary` (its printing),
-//! `stop_signals` (SIGTERM and SIGHUP).
+//! `stop_signals` (SIGTERM and SIGHUP); `request` (`flexhil run`'s options checked into
+//! [`RunOptions`]) and `driver_command` (a `--driver` command line split into its words).
 #![deny(missing_docs)]
 
+pub mod driver_command;
 mod events;
 mod logs;
 mod outcome;
 mod outsiders;
 mod plan;
+pub mod request;
 mod spawn;
 mod stop_signals;
 mod summary;

@@ -17,7 +17,10 @@
 pub mod export;
 pub mod naming;
 mod offline;
+pub mod opened;
 mod read;
+pub mod recover;
+pub mod sim_command;
 
 pub use offline::{write_offline, OfflineRun};
 pub use read::{recording_of, Mode, Run};
