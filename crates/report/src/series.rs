@@ -80,15 +80,12 @@ pub fn recorded(run: &Run) -> (Trace, Figures) {
 /// integrate its first, undriven interval), and with them every start-up figure.
 pub fn offline(run: &Run, ticks: usize) -> Result<(Trace, Figures), flexhil_sim::SimError> {
     let mut sim = flexhil_sim::Simulation::new(&run.scenario)?;
-    let mut m = Metrics::new(&run.scenario);
     let mut tr = Trace::default();
     if run.mode != flexhil_runfolder::Mode::Hil {
-        sim.run(ticks as f64 * run.period_s(), |r| {
-            m.add(&r.truth);
-            tr.push(&m, &r.truth);
-        });
-        return Ok((tr, m.figures()));
+        let done = sim.run_measured(ticks as f64 * run.period_s(), |r, m| tr.push(m, &r.truth));
+        return Ok((tr, done.figures));
     }
+    let mut m = Metrics::new(&run.scenario);
     let period = run.period_s();
     let mut tau = [0.0; 2];
     for _ in 0..run.scenario.hil.activation_ticks.max(1) {

@@ -9,7 +9,7 @@
 #![deny(missing_docs)]
 
 use flexhil_config::{ControllerKind, Scenario};
-use flexhil_figures::{Figures, Metrics};
+use flexhil_figures::Figures;
 use flexhil_report::series::Trace;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -220,15 +220,11 @@ pub struct Study {
 }
 
 fn simulate(s: &Scenario, duration_s: f64) -> Result<Outcome, ReproduceError> {
-    let mut sim = flexhil_sim::Simulation::new(s)?;
-    let mut m = Metrics::new(s);
     let mut trace = Trace::default();
-    sim.run(duration_s, |r| {
-        m.add(&r.truth);
-        trace.push(&m, &r.truth);
-    });
+    let run =
+        flexhil_sim::Simulation::new(s)?.run_measured(duration_s, |r, m| trace.push(m, &r.truth));
     Ok(Outcome {
-        figures: m.figures(),
+        figures: run.figures,
         whole: Whole::of(&trace),
         trace,
         amplitude_rad: s.reference.amplitude_rad,

@@ -6,7 +6,7 @@
 use crate::{files, io, rec_err, write_json, RunFolderError};
 use flexhil_config::Scenario;
 use flexhil_control::AnyController;
-use flexhil_figures::{Figures, Metrics};
+use flexhil_figures::Figures;
 use flexhil_recording::Recording;
 use flexhil_sim::{Row, Simulation, Summary};
 use flexhil_wire::{
@@ -106,11 +106,9 @@ pub fn write_offline(
         .map_err(hil_err)?;
     let period_s = s.timing.control_period_s;
     let total = (duration_s / period_s).round().max(0.0) as u64;
-    let mut metrics = Metrics::new(s);
     let mut k = 0u64;
     let mut failed = None;
-    let summary = sim.run(duration_s, |r| {
-        metrics.add(&r.truth);
+    let run = sim.run_measured(duration_s, |r, _| {
         let t_ns = (r.truth.t_s * 1e9).round() as u64;
         let (a, b, c, d) = samples(r, k, t_ns, period_s);
         let log = wall0.saturating_add(t_ns);
@@ -138,7 +136,7 @@ pub fn write_offline(
     }
     rec.finish().map_err(rec_err(&path))?;
     progress(total, total);
-    let figures = metrics.figures();
+    let flexhil_sim::Measured { summary, figures } = run;
     write_json(&dir.join(files::FIGURES), &figures)?;
     write_json(&dir.join(files::SIM_SUMMARY), &summary)?;
     if rnn {

@@ -50,6 +50,25 @@ pub struct Simulation {
     pub controller: AnyController,
     period_s: f64,
     ticks: u64,
+    /// The scenario's figures of merit before the first row, copied for each measured run.
+    metrics: Metrics,
+}
+
+/// A finished offline run: what the simulator saw and the figures of merit of its ground truth.
+#[derive(Debug, Clone)]
+pub struct Measured {
+    /// The simulator's summary.
+    pub summary: Summary,
+    /// The figures of merit, taken from `figures.from_s` on.
+    pub figures: Figures,
+}
+
+/// The offline loop every offline caller shares: build the scenario's plant and controller, run
+/// it for `duration_s` and collect its figures of merit. Callers that need the simulation
+/// itself (to load weights first, to see every row) use [`Simulation::new`] and
+/// [`Simulation::run_measured`].
+pub fn measure(s: &Scenario, duration_s: f64) -> Result<Measured, SimError> {
+    Ok(Simulation::new(s)?.run_measured(duration_s, |_, _| {}))
 }
 
 /// Figures of a finished run.
@@ -120,6 +139,7 @@ impl Simulation {
             arm,
             period_s: s.timing.control_period_s,
             ticks: 0,
+            metrics: Metrics::new(s),
         })
     }
 
@@ -139,6 +159,24 @@ impl Simulation {
             tau_n_m: cmd.tau_n_m,
             applied_tau_n_m: self.arm.plant.applied_torque_n_m(),
             telemetry: self.controller.telemetry(),
+        }
+    }
+
+    /// Run for `duration_s` as [`Simulation::run`] does, the figures of merit accumulated from
+    /// each row's ground truth; `on_row` sees the row and the figures so far.
+    pub fn run_measured(
+        &mut self,
+        duration_s: f64,
+        mut on_row: impl FnMut(&Row, &Metrics),
+    ) -> Measured {
+        let mut metrics = self.metrics.clone();
+        let summary = self.run(duration_s, |r| {
+            metrics.add(&r.truth);
+            on_row(r, &metrics);
+        });
+        Measured {
+            summary,
+            figures: metrics.figures(),
         }
     }
 

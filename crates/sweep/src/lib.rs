@@ -9,7 +9,7 @@
 #![deny(missing_docs)]
 
 use flexhil_config::Scenario;
-use flexhil_figures::{Figures, Metrics};
+use flexhil_figures::Figures;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -319,12 +319,11 @@ impl Sweep {
             }
             std::fs::write(&cfg, s.to_toml())
                 .map_err(|e| err(format!("{}: {e}", cfg.display())))?;
-            let mut sim = flexhil_sim::Simulation::new(&s).map_err(|e| err(e.to_string()))?;
-            let mut m = Metrics::new(&s);
-            let summary = sim.run(self.spec.duration_s, |r| m.add(&r.truth));
-            write_json(&dir.join("figures.json"), &m.figures()).map_err(err)?;
-            write_json(&dir.join("sim.json"), &summary).map_err(err)?;
-            (m.figures(), summary.numerical_fault_at_s.is_some())
+            let run =
+                flexhil_sim::measure(&s, self.spec.duration_s).map_err(|e| err(e.to_string()))?;
+            write_json(&dir.join("figures.json"), &run.figures).map_err(err)?;
+            write_json(&dir.join("sim.json"), &run.summary).map_err(err)?;
+            (run.figures, run.summary.numerical_fault_at_s.is_some())
         };
         let p = PointResult {
             index: i,
