@@ -4,6 +4,7 @@
 //! allowed. Units are in the field names.
 #![deny(missing_docs)]
 
+pub mod limits;
 mod schema;
 mod validate;
 

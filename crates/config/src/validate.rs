@@ -1,7 +1,7 @@
 //! Range checks: the first value out of range is reported with its key and what is allowed.
 
+use crate::limits::limit;
 use crate::schema::*;
-use flexhil_control::open_loop::MAX_ENTRIES;
 use flexhil_plant::contact::{ContactGeometry, ForceModel, Surface};
 
 /// A value out of range.
@@ -15,86 +15,80 @@ pub struct Violation {
     pub allowed: String,
 }
 
+impl Violation {
+    /// `key = value` refused, with what is allowed.
+    pub(crate) fn new(key: &str, value: impl std::fmt::Debug, allowed: String) -> Violation {
+        Violation {
+            key: key.to_string(),
+            value: format!("{value:?}"),
+            allowed,
+        }
+    }
+}
+
 type Check = Result<(), Violation>;
 
 fn bad(key: &str, value: impl std::fmt::Debug, allowed: &str) -> Violation {
-    Violation {
-        key: key.to_string(),
-        value: format!("{value:?}"),
-        allowed: allowed.to_string(),
-    }
+    Violation::new(key, value, allowed.to_string())
 }
 
-fn positive(key: &str, v: f64) -> Check {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(bad(key, v, "allowed: a finite number > 0"))
-    }
+/// The number `v` of `key` against its row of the table of limits.
+fn number(key: &str, v: f64) -> Check {
+    limit(key).check(v)
 }
 
-fn non_negative(key: &str, v: f64) -> Check {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(bad(key, v, "allowed: a finite number >= 0"))
-    }
+/// Each number of the list `key` against its row.
+fn each(key: &str, v: &[f64]) -> Check {
+    limit(key).check_each(key, v)
 }
 
-fn finite(key: &str, v: f64) -> Check {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(bad(key, v, "allowed: a finite number"))
-    }
-}
-
-fn range(key: &str, v: f64, lo: f64, hi: f64) -> Check {
-    if v.is_finite() && (lo..=hi).contains(&v) {
-        Ok(())
-    } else {
-        Err(bad(key, v, &format!("allowed: {lo} to {hi}")))
-    }
-}
-
-fn each(key: &str, v: &[f64], f: fn(&str, f64) -> Check) -> Check {
-    for x in v {
-        f(key, *x).map_err(|mut e| {
-            e.value = format!("{v:?}");
-            e
-        })?;
-    }
-    Ok(())
+/// The whole number `n` of `key` against its row.
+fn count<N: TryInto<u64> + Copy + std::fmt::Debug>(key: &str, n: N) -> Check {
+    limit(key).check_count(key, n)
 }
 
 impl Scenario {
-    /// Check every value against its allowed range.
+    /// Check every value against its allowed range (the table of limits, [`crate::limits`]),
+    /// and the values that must agree with one another; the first refused is reported.
     pub fn validate(&self) -> Result<(), Violation> {
+        self.validate_plant()?;
+        self.validate_contact()?;
+        self.validate_sensors()?;
+        self.validate_timing()?;
+        self.validate_hil()?;
+        self.validate_shadow()?;
+        self.validate_initial()?;
+        self.validate_controller()
+    }
+
+    /// `[plant]`: the arm's dimensions, masses, friction and limits.
+    fn validate_plant(&self) -> Check {
         let p = &self.plant;
-        if !(1..=4).contains(&p.modes) {
-            return Err(bad("plant.modes", p.modes, "allowed: 1 to 4"));
-        }
-        positive("plant.l1_m", p.l1_m)?;
-        positive("plant.l2_m", p.l2_m)?;
-        positive("plant.rho_kg_per_m", p.rho_kg_per_m)?;
-        positive("plant.ei_n_m2", p.ei_n_m2)?;
-        non_negative("plant.j1_kg_m2", p.j1_kg_m2)?;
-        non_negative("plant.mh_kg", p.mh_kg)?;
-        non_negative("plant.jh_kg_m2", p.jh_kg_m2)?;
-        non_negative("plant.m2_kg", p.m2_kg)?;
+        count("plant.modes", p.modes)?;
+        number("plant.l1_m", p.l1_m)?;
+        number("plant.l2_m", p.l2_m)?;
+        number("plant.rho_kg_per_m", p.rho_kg_per_m)?;
+        number("plant.ei_n_m2", p.ei_n_m2)?;
+        number("plant.j1_kg_m2", p.j1_kg_m2)?;
+        number("plant.mh_kg", p.mh_kg)?;
+        number("plant.jh_kg_m2", p.jh_kg_m2)?;
+        number("plant.m2_kg", p.m2_kg)?;
         each(
             "plant.joint_friction_n_m_s_per_rad",
             &p.joint_friction_n_m_s_per_rad,
-            non_negative,
         )?;
-        range("plant.modal_damping_ratio", p.modal_damping_ratio, 0.0, 1.0)?;
-        each("plant.torque_limit_n_m", &p.torque_limit_n_m, positive)?;
-        positive("plant.max_tip_deflection_ratio", p.max_tip_deflection_ratio)?;
+        number("plant.modal_damping_ratio", p.modal_damping_ratio)?;
+        each("plant.torque_limit_n_m", &p.torque_limit_n_m)?;
+        number("plant.max_tip_deflection_ratio", p.max_tip_deflection_ratio)
+    }
 
+    /// `[contact]`: a surface with a normal, the compliant wall's stiffness where it is one,
+    /// and how far the model may be left.
+    fn validate_contact(&self) -> Check {
         let c = &self.contact;
-        finite("contact.a", c.a)?;
-        finite("contact.b", c.b)?;
-        finite("contact.c_m", c.c_m)?;
+        number("contact.a", c.a)?;
+        number("contact.b", c.b)?;
+        number("contact.c_m", c.c_m)?;
         if Surface::new(c.a, c.b, c.c_m).is_none() {
             return Err(bad(
                 "contact.a, contact.b",
@@ -103,12 +97,15 @@ impl Scenario {
             ));
         }
         if c.model == ContactKind::Compliant {
-            positive("contact.stiffness_n_per_m", c.stiffness_n_per_m)?;
-            non_negative("contact.damping_n_s_per_m", c.damping_n_s_per_m)?;
+            number("contact.stiffness_n_per_m", c.stiffness_n_per_m)?;
+            number("contact.damping_n_s_per_m", c.damping_n_s_per_m)?;
         }
-        positive("contact.max_constraint_drift_m", c.max_constraint_drift_m)?;
-        positive("contact.max_penetration_m", c.max_penetration_m)?;
+        number("contact.max_constraint_drift_m", c.max_constraint_drift_m)?;
+        number("contact.max_penetration_m", c.max_penetration_m)
+    }
 
+    /// `[sensors]`: each channel's noise, bias and quantum, the velocity filter's window.
+    fn validate_sensors(&self) -> Check {
         let s = &self.sensors;
         for (name, ch) in [
             ("angle_rad", &s.angle_rad),
@@ -116,54 +113,32 @@ impl Scenario {
             ("deflection_m", &s.deflection_m),
             ("force_n", &s.force_n),
         ] {
-            non_negative(&format!("sensors.{name}.noise_std"), ch.noise_std)?;
-            finite(&format!("sensors.{name}.bias"), ch.bias)?;
-            non_negative(&format!("sensors.{name}.quantum"), ch.quantum)?;
+            let key = |field: &str| format!("sensors.{name}.{field}");
+            limit("sensors.*.noise_std").check_as(&key("noise_std"), ch.noise_std)?;
+            limit("sensors.*.bias").check_as(&key("bias"), ch.bias)?;
+            limit("sensors.*.quantum").check_as(&key("quantum"), ch.quantum)?;
         }
-        if !(1..=flexhil_plant::sensors::MAX_VELOCITY_WINDOW).contains(&s.velocity_window_ticks) {
-            return Err(bad(
-                "sensors.velocity_window_ticks",
-                s.velocity_window_ticks,
-                "allowed: 1 to 64 samples",
-            ));
-        }
+        count("sensors.velocity_window_ticks", s.velocity_window_ticks)
+    }
 
+    /// `[timing]`, `[run]` and `[limits]`: the period, the integrator's step, the command's
+    /// delay, the run's length and the divergence bounds.
+    fn validate_timing(&self) -> Check {
         let t = &self.timing;
-        range("timing.control_period_s", t.control_period_s, 1e-5, 0.1)?;
-        range("timing.max_step_s", t.max_step_s, 1e-7, 0.01)?;
-        if t.command_delay_ticks > flexhil_plant::MAX_COMMAND_DELAY_TICKS {
-            return Err(bad(
-                "timing.command_delay_ticks",
-                t.command_delay_ticks,
-                "allowed: 0 to 16 ticks",
-            ));
-        }
-        positive("run.duration_s", self.run.duration_s)?;
-        // bounded as `--duration` is: past a year a duration is a mistake (1e20 s never ends)
-        range(
-            "run.duration_s",
-            self.run.duration_s,
-            0.0,
-            flexhil_rt::MAX_RUN_S,
-        )?;
-        positive("limits.force_error_n", self.limits.force_error_n)?;
-        positive("limits.joint_error_rad", self.limits.joint_error_rad)?;
+        number("timing.control_period_s", t.control_period_s)?;
+        number("timing.max_step_s", t.max_step_s)?;
+        count("timing.command_delay_ticks", t.command_delay_ticks)?;
+        number("run.duration_s", self.run.duration_s)?;
+        number("limits.force_error_n", self.limits.force_error_n)?;
+        number("limits.joint_error_rad", self.limits.joint_error_rad)
+    }
 
+    /// `[hil]`: the start-up, the deadline policy, the driver's command, restarts, the
+    /// controller's wait, the watchdog, the recorder, each process's real-time options.
+    fn validate_hil(&self) -> Check {
         let h = &self.hil;
-        if !(1..=100_000).contains(&h.activation_ticks) {
-            return Err(bad(
-                "hil.activation_ticks",
-                h.activation_ticks,
-                "allowed: 1 to 100000",
-            ));
-        }
-        if h.deadline.hold_ticks > 100_000 {
-            return Err(bad(
-                "hil.deadline.hold_ticks",
-                h.deadline.hold_ticks,
-                "allowed: 0 to 100000",
-            ));
-        }
+        count("hil.activation_ticks", h.activation_ticks)?;
+        count("hil.deadline.hold_ticks", h.deadline.hold_ticks)?;
         if h.driver.first().is_some_and(|p| p.trim().is_empty()) {
             return Err(bad(
                 "hil.driver",
@@ -171,61 +146,32 @@ impl Scenario {
                 "allowed: [] (plant-emulator) or [\"program\", \"arg\", ...]",
             ));
         }
-        if h.restart.max_restarts > 100 {
-            return Err(bad(
-                "hil.restart.max_restarts",
-                h.restart.max_restarts,
-                "allowed: 0 to 100",
-            ));
-        }
-        if h.restart.checkpoint_ms != 0 && !(10..=3_600_000).contains(&h.restart.checkpoint_ms) {
-            return Err(bad(
-                "hil.restart.checkpoint_ms",
-                h.restart.checkpoint_ms,
-                "allowed: 0 (never) or 10 to 3600000",
-            ));
-        }
-        if !(1..=1_000_000).contains(&h.controller_wait.spin_window_us) {
-            return Err(bad(
-                "hil.controller_wait.spin_window_us",
-                h.controller_wait.spin_window_us,
-                "allowed: 1 to 1000000",
-            ));
-        }
-        if !(1..=10_000).contains(&h.watchdog_ms) {
-            return Err(bad("hil.watchdog_ms", h.watchdog_ms, "allowed: 1 to 10000"));
-        }
-        if !(10..=10_000).contains(&h.recorder_flush_ms) {
-            return Err(bad(
-                "hil.recorder_flush_ms",
-                h.recorder_flush_ms,
-                "allowed: 10 to 10000",
-            ));
-        }
+        count("hil.restart.max_restarts", h.restart.max_restarts)?;
+        count("hil.restart.checkpoint_ms", h.restart.checkpoint_ms)?;
+        count(
+            "hil.controller_wait.spin_window_us",
+            h.controller_wait.spin_window_us,
+        )?;
+        count("hil.watchdog_ms", h.watchdog_ms)?;
+        count("hil.recorder_flush_ms", h.recorder_flush_ms)?;
         for (name, o) in [
             ("plant_rt", &h.plant_rt),
             ("controller_rt", &h.controller_rt),
             ("recorder_rt", &h.recorder_rt),
         ] {
             if let Some(c) = o.cpu {
-                if c >= flexhil_rt::MAX_CPUS {
-                    return Err(bad(
-                        &format!("hil.{name}.cpu"),
-                        c,
-                        "allowed: 0 to 1023 (a CPU number of this machine)",
-                    ));
-                }
+                limit("hil.*.cpu").check_count(&format!("hil.{name}.cpu"), c)?;
             }
             if let Some(p) = o.fifo_priority {
-                if !(1..=99).contains(&p) {
-                    return Err(bad(
-                        &format!("hil.{name}.fifo_priority"),
-                        p,
-                        "allowed: 1 to 99",
-                    ));
-                }
+                limit("hil.*.fifo_priority")
+                    .check_count(&format!("hil.{name}.fifo_priority"), p)?;
             }
         }
+        Ok(())
+    }
+
+    /// `[shadow]`: a horizon of at least one control period, the validity bounds.
+    fn validate_shadow(&self) -> Check {
         let sh = &self.shadow;
         let period = self.timing.control_period_s;
         if !(sh.horizon_s.is_finite() && sh.horizon_s >= period && sh.horizon_s <= 3600.0) {
@@ -235,22 +181,20 @@ impl Scenario {
                 &format!("allowed: one control period ({period} s) to 3600 s"),
             ));
         }
-        non_negative("shadow.valid.theta_rad", sh.valid.theta_rad)?;
-        non_negative("shadow.valid.dtheta_rad_per_s", sh.valid.dtheta_rad_per_s)?;
-        non_negative("shadow.valid.tip_deflection_m", sh.valid.tip_deflection_m)?;
-        non_negative("shadow.valid.tip_force_n", sh.valid.tip_force_n)?;
-        self.validate_initial()?;
-        self.validate_controller()
+        number("shadow.valid.theta_rad", sh.valid.theta_rad)?;
+        number("shadow.valid.dtheta_rad_per_s", sh.valid.dtheta_rad_per_s)?;
+        number("shadow.valid.tip_deflection_m", sh.valid.tip_deflection_m)?;
+        number("shadow.valid.tip_force_n", sh.valid.tip_force_n)
     }
 
+    /// `[initial]`: on the surface within the arm's reach, or a free state of the plant's size.
     fn validate_initial(&self) -> Check {
         let i = &self.initial;
         match i.kind {
             InitialKind::OnSurface => {
-                finite("initial.theta1_rad", i.theta1_rad)?;
-                finite("initial.dtheta1_rad_per_s", i.dtheta1_rad_per_s)?;
-                finite("initial.static_force_n", i.static_force_n)?;
-                non_negative("initial.static_force_n", i.static_force_n)?;
+                number("initial.theta1_rad", i.theta1_rad)?;
+                number("initial.dtheta1_rad_per_s", i.dtheta1_rad_per_s)?;
+                number("initial.static_force_n", i.static_force_n)?;
                 if self.contact.model == ContactKind::None {
                     return Err(bad(
                         "initial.kind",
@@ -273,39 +217,46 @@ impl Scenario {
                 }
             }
             InitialKind::Free => {
-                each("initial.theta_rad", &i.theta_rad, finite)?;
-                each("initial.dtheta_rad_per_s", &i.dtheta_rad_per_s, finite)?;
-                each("initial.q_m", &i.q_m, finite)?;
-                each("initial.dq_m_per_s", &i.dq_m_per_s, finite)?;
+                each("initial.theta_rad", &i.theta_rad)?;
+                each("initial.dtheta_rad_per_s", &i.dtheta_rad_per_s)?;
+                each("initial.q_m", &i.q_m)?;
+                each("initial.dq_m_per_s", &i.dq_m_per_s)?;
                 let n = self.plant.modes;
-                if i.q_m.len() != n {
-                    return Err(bad(
-                        "initial.q_m",
-                        &i.q_m,
-                        &format!("allowed: {n} entries (plant.modes)"),
-                    ));
-                }
-                if i.dq_m_per_s.len() != n {
-                    return Err(bad(
-                        "initial.dq_m_per_s",
-                        &i.dq_m_per_s,
-                        &format!("allowed: {n} entries (plant.modes)"),
-                    ));
+                for (key, v) in [
+                    ("initial.q_m", &i.q_m),
+                    ("initial.dq_m_per_s", &i.dq_m_per_s),
+                ] {
+                    if v.len() != n {
+                        return Err(bad(key, v, &format!("allowed: {n} entries (plant.modes)")));
+                    }
                 }
             }
         }
         Ok(())
     }
 
+    /// The reference and the law: the trajectory within reach, the gains of the hybrid law,
+    /// the networks, and what the chosen kind of controller needs.
     fn validate_controller(&self) -> Check {
-        let c = &self.controller;
+        self.validate_reference()?;
+        self.validate_hybrid()?;
+        self.validate_rnn()?;
+        match self.controller.kind {
+            ControllerKind::Rnn | ControllerKind::Pid => self.validate_force_loop(),
+            ControllerKind::OpenLoop => self.validate_open_loop(),
+            ControllerKind::PdHold => self.validate_pd_hold(),
+        }
+    }
+
+    /// `[reference]`: finite, and `offset ± amplitude` where the arm reaches the surface.
+    fn validate_reference(&self) -> Check {
         let r = &self.reference;
-        finite("reference.offset_rad", r.offset_rad)?;
-        finite("reference.amplitude_rad", r.amplitude_rad)?;
-        non_negative("reference.frequency_hz", r.frequency_hz)?;
-        non_negative("reference.force_n", r.force_n)?;
-        non_negative("reference.force_ramp_s", r.force_ramp_s)?;
-        non_negative("reference.force_initial_n", r.force_initial_n)?;
+        number("reference.offset_rad", r.offset_rad)?;
+        number("reference.amplitude_rad", r.amplitude_rad)?;
+        number("reference.frequency_hz", r.frequency_hz)?;
+        number("reference.force_n", r.force_n)?;
+        number("reference.force_ramp_s", r.force_ramp_s)?;
+        number("reference.force_initial_n", r.force_initial_n)?;
         let task = self.task();
         for th1 in [
             r.offset_rad - r.amplitude_rad.abs(),
@@ -325,118 +276,99 @@ impl Scenario {
                 ));
             }
         }
-        let h = &c.hybrid;
-        non_negative("controller.hybrid.kp_n_m_per_rad", h.kp_n_m_per_rad)?;
-        non_negative("controller.hybrid.kd_n_m_s_per_rad", h.kd_n_m_s_per_rad)?;
-        non_negative("controller.hybrid.ki_n_m_per_rad_s", h.ki_n_m_per_rad_s)?;
-        range("controller.hybrid.force_gain", h.force_gain, 0.0, 0.9)?;
-        non_negative(
-            "controller.hybrid.force_integral_per_s",
-            h.force_integral_per_s,
-        )?;
-        non_negative(
-            "controller.hybrid.force_integral_limit_n",
-            h.force_integral_limit_n,
-        )?;
-        non_negative(
-            "controller.hybrid.deflection_rate_gain_n_m_s_per_m",
-            h.deflection_rate_gain_n_m_s_per_m,
-        )?;
-        non_negative(
-            "controller.hybrid.normal_damping_n_s_per_m",
-            h.normal_damping_n_s_per_m,
-        )?;
-        non_negative(
-            "controller.hybrid.derivative_filter_s",
-            h.derivative_filter_s,
-        )?;
-        each(
-            "controller.hybrid.torque_limit_n_m",
-            &h.torque_limit_n_m,
-            positive,
-        )?;
-        let n = &c.rnn;
-        if !(1..=flexhil_control::rnn::MAX_HIDDEN).contains(&n.hidden_units) {
-            return Err(bad(
-                "controller.rnn.hidden_units",
-                n.hidden_units,
-                "allowed: 1 to 32",
-            ));
+        Ok(())
+    }
+
+    /// `[controller.hybrid]`: the gains of the law (24), its filters and torque limit.
+    fn validate_hybrid(&self) -> Check {
+        let h = &self.controller.hybrid;
+        let key = |field: &str| format!("controller.hybrid.{field}");
+        for (field, v) in [
+            ("kp_n_m_per_rad", h.kp_n_m_per_rad),
+            ("kd_n_m_s_per_rad", h.kd_n_m_s_per_rad),
+            ("ki_n_m_per_rad_s", h.ki_n_m_per_rad_s),
+            ("force_gain", h.force_gain),
+            ("force_integral_per_s", h.force_integral_per_s),
+            ("force_integral_limit_n", h.force_integral_limit_n),
+            (
+                "deflection_rate_gain_n_m_s_per_m",
+                h.deflection_rate_gain_n_m_s_per_m,
+            ),
+            ("normal_damping_n_s_per_m", h.normal_damping_n_s_per_m),
+            ("derivative_filter_s", h.derivative_filter_s),
+        ] {
+            number(&key(field), v)?;
         }
-        non_negative("controller.rnn.init_scale", n.init_scale)?;
-        if !(n.learning_rate_fraction > 0.0 && n.learning_rate_fraction < 1.0) {
-            return Err(bad(
-                "controller.rnn.learning_rate_fraction",
-                n.learning_rate_fraction,
-                "allowed: a fraction of the Theorem-1 bound, 0 < f < 1",
-            ));
-        }
-        non_negative("controller.rnn.learning_rate_cap", n.learning_rate_cap)?;
-        each("controller.rnn.input_scale", &n.input_scale, finite)?;
-        each("controller.rnn.max_gain", &n.max_gain[0], positive)?;
-        each("controller.rnn.max_gain", &n.max_gain[1], positive)?;
-        positive("controller.rnn.max_output_n_m", n.max_output_n_m)?;
+        each("controller.hybrid.torque_limit_n_m", &h.torque_limit_n_m)
+    }
+
+    /// `[controller.rnn]`: the networks' size, learning rate and output normalisation.
+    fn validate_rnn(&self) -> Check {
+        let n = &self.controller.rnn;
+        count("controller.rnn.hidden_units", n.hidden_units)?;
+        number("controller.rnn.init_scale", n.init_scale)?;
+        number(
+            "controller.rnn.learning_rate_fraction",
+            n.learning_rate_fraction,
+        )?;
+        number("controller.rnn.learning_rate_cap", n.learning_rate_cap)?;
+        each("controller.rnn.input_scale", &n.input_scale)?;
+        each("controller.rnn.max_gain", &n.max_gain[0])?;
+        each("controller.rnn.max_gain", &n.max_gain[1])?;
+        number("controller.rnn.max_output_n_m", n.max_output_n_m)?;
         each(
             "controller.rnn.normalising_torque_n_m",
             &n.normalising_torque_n_m,
-            positive,
         )?;
-        positive(
+        number(
             "controller.rnn.normalising_highpass_s",
             n.normalising_highpass_s,
         )?;
-        positive(
+        number(
             "controller.rnn.normalising_window_s",
             n.normalising_window_s,
         )?;
         for f in n.normalising_floor {
-            range("controller.rnn.normalising_floor", f, 0.0, 1.0)?;
+            number("controller.rnn.normalising_floor", f)?;
         }
-        match c.kind {
-            ControllerKind::Rnn | ControllerKind::Pid => self.validate_force_loop()?,
-            ControllerKind::OpenLoop => {
-                let s = &c.open_loop.schedule;
-                if s.len() > MAX_ENTRIES {
-                    return Err(bad(
-                        "controller.open_loop.schedule",
-                        format!("{} entries", s.len()),
-                        &format!("allowed: at most {MAX_ENTRIES} entries"),
-                    ));
-                }
-                for (k, e) in s.iter().enumerate() {
-                    finite(&format!("controller.open_loop.schedule[{k}].t_s"), e.t_s)?;
-                    each(
-                        &format!("controller.open_loop.schedule[{k}].tau_n_m"),
-                        &e.tau_n_m,
-                        finite,
-                    )?;
-                    if k > 0 && e.t_s < s[k - 1].t_s {
-                        return Err(bad(
-                            &format!("controller.open_loop.schedule[{k}].t_s"),
-                            e.t_s,
-                            "allowed: start times in increasing order",
-                        ));
-                    }
-                }
-            }
-            ControllerKind::PdHold => {
-                let p = &c.pd_hold;
-                if let Some(th) = p.theta_rad {
-                    each("controller.pd_hold.theta_rad", &th, finite)?;
-                }
-                each(
-                    "controller.pd_hold.kp_n_m_per_rad",
-                    &p.kp_n_m_per_rad,
-                    non_negative,
-                )?;
-                each(
-                    "controller.pd_hold.kd_n_m_s_per_rad",
-                    &p.kd_n_m_s_per_rad,
-                    non_negative,
-                )?;
+        Ok(())
+    }
+
+    /// `[controller.open_loop]`: at most as many entries as the law holds, finite, in order.
+    fn validate_open_loop(&self) -> Check {
+        let s = &self.controller.open_loop.schedule;
+        let rows = limit("controller.open_loop.schedule");
+        if !rows.admits(s.len() as f64) {
+            return Err(bad(
+                "controller.open_loop.schedule",
+                format!("{} entries", s.len()),
+                &rows.allowed(),
+            ));
+        }
+        for (k, e) in s.iter().enumerate() {
+            let key = |field: &str| format!("controller.open_loop.schedule[{k}].{field}");
+            limit("controller.open_loop.schedule[*].t_s").check_as(&key("t_s"), e.t_s)?;
+            limit("controller.open_loop.schedule[*].tau_n_m")
+                .check_each(&key("tau_n_m"), &e.tau_n_m)?;
+            if k > 0 && e.t_s < s[k - 1].t_s {
+                return Err(bad(
+                    &key("t_s"),
+                    e.t_s,
+                    "allowed: start times in increasing order",
+                ));
             }
         }
         Ok(())
+    }
+
+    /// `[controller.pd_hold]`: a finite pose to hold and gains ≥ 0.
+    fn validate_pd_hold(&self) -> Check {
+        let p = &self.controller.pd_hold;
+        if let Some(th) = p.theta_rad {
+            each("controller.pd_hold.theta_rad", &th)?;
+        }
+        each("controller.pd_hold.kp_n_m_per_rad", &p.kp_n_m_per_rad)?;
+        each("controller.pd_hold.kd_n_m_s_per_rad", &p.kd_n_m_s_per_rad)
     }
 }
 
