@@ -234,154 +234,233 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
         path: out.to_path_buf(),
         source,
     })?;
-    let has_truth = !run.truth.is_empty();
-    let (trace, figures) = series::recorded(&run);
-    let measured = series::measured(&run);
-    let offline = match run.mode {
-        Mode::Hil if has_truth => Some(series::offline(&run, trace.t_s.len())?),
-        _ => None,
-    };
-    let episodes = series::episodes(&run);
-    let along = series::along(&run);
-    let s = &run.scenario;
-    let from_s = flexhil_figures::Metrics::new(s).from_s;
-    let mode = match run.mode {
-        Mode::Hil => "HIL (`flexhil run`)",
-        Mode::Offline => "offline (`flexhil sim --out`)",
-    };
-    let title = format!(
-        "{} run: {}",
-        if run.mode == Mode::Hil {
-            "HIL"
-        } else {
-            "Offline"
-        },
-        scenario_words(s)
-    );
-    let mut written = Vec::new();
-    let mut md = String::new();
-    let _ = writeln!(md, "# Run report: {}\n", dir.display());
-    let driver = match (run.mode, has_truth) {
-        (Mode::Offline, _) => "the offline simulator (plant and controller in one process)",
-        (Mode::Hil, true) => "emulated (`plant-emulator`: the ground truth is recorded)",
-        (Mode::Hil, false) => {
-            "a driver without ground truth (a real drive, or an emulation of its own): the panels come from its sensor samples and the controller's telemetry"
-        }
-    };
-    let _ = writeln!(
-        md,
-        "- mode: {mode}\n- driver: {driver}\n- scenario: {}, {} beam modes, period {} ms\n- recorded: {} sensor samples, {} commands, {} ground-truth samples, {} events ({})",
-        scenario_words(s),
-        s.plant.modes,
-        secs(s.timing.control_period_s * 1e3),
-        run.sensor.len(),
-        run.command.len(),
-        run.truth.len(),
-        run.events.len(),
-        run.recording.file_name().unwrap_or_default().to_string_lossy()
-    );
-    if let Some(m) = run.metadata.get("flexhil") {
-        let g = |k: &str| m.get(k).cloned().unwrap_or_default();
-        let _ = writeln!(
-            md,
-            "- flexhil {} (revision {}), host {}, kernel {}, {} × {}",
-            g("version"),
-            g("git_revision"),
-            g("host"),
-            g("kernel"),
-            g("cpus"),
-            g("cpu")
-        );
-    }
+    let mut d = Draft::new(&run, out)?;
+    d.header(dir);
+    d.control()?;
+    d.episodes();
     if run.mode == Mode::Hil {
-        realtime_lines(&mut md, &run);
+        d.timing()?;
+        // the model beside the drive: recorded by the shadow, or replayed from the recording
+        if let Some(sh) = shadow::of(&run) {
+            let files = shadow::section(&mut d.md, &run, &sh, out).map_err(plot_err("shadow"))?;
+            d.written.extend(files);
+        }
     }
-    if let Some(d) = &run.damage {
-        let _ = writeln!(
-            md,
-            "- the recording is damaged ({d}): this report is of its readable part; `flexhil recover {}` writes that into a complete file",
-            run.recording.display()
+    let markdown = out.join("report.md");
+    std::fs::write(&markdown, d.md).map_err(|source| ReportError::Io {
+        path: markdown.clone(),
+        source,
+    })?;
+    Ok(Report {
+        markdown,
+        figures: d.written,
+    })
+}
+
+/// A report being written: the run's series, read once, and the Markdown and figures so far.
+struct Draft<'a> {
+    run: &'a Run,
+    out: &'a Path,
+    has_truth: bool,
+    /// The ground truth's panels and figures.
+    trace: series::Trace,
+    figures: Figures,
+    measured: series::Measured,
+    /// The offline simulator's twin of a HIL run with ground truth.
+    offline: Option<(series::Trace, Figures)>,
+    episodes: Vec<series::Episode>,
+    along: series::Along,
+    /// Figures are taken from this time on, s.
+    from_s: f64,
+    title: String,
+    md: String,
+    written: Vec<PathBuf>,
+}
+
+impl<'a> Draft<'a> {
+    /// Read every series the report draws from the run (and simulate its offline twin).
+    fn new(run: &'a Run, out: &'a Path) -> Result<Self, ReportError> {
+        let has_truth = !run.truth.is_empty();
+        let (trace, figures) = series::recorded(run);
+        let offline = match run.mode {
+            Mode::Hil if has_truth => Some(series::offline(run, trace.t_s.len())?),
+            _ => None,
+        };
+        let title = format!(
+            "{} run: {}",
+            if run.mode == Mode::Hil {
+                "HIL"
+            } else {
+                "Offline"
+            },
+            scenario_words(&run.scenario)
         );
+        Ok(Draft {
+            run,
+            out,
+            has_truth,
+            trace,
+            figures,
+            measured: series::measured(run),
+            offline,
+            episodes: series::episodes(run),
+            along: series::along(run),
+            from_s: flexhil_figures::Metrics::new(&run.scenario).from_s,
+            title,
+            md: String::new(),
+            written: Vec::new(),
+        })
     }
 
-    let _ = writeln!(md, "\n## Control\n");
-    let measured_figures = measured.figures(from_s);
-    let mut columns: Vec<(&str, &Figures)> = Vec::new();
-    if has_truth {
-        columns.push(("ground truth", &figures));
-    }
-    if !measured.t_s.is_empty() {
-        columns.push(("measured", &measured_figures));
-    }
-    if let Some(o) = &offline {
-        columns.push(("offline simulator", &o.1));
-    }
-    let ratio = offline.as_ref().map(|_| (0, columns.len() - 1));
-    if columns.is_empty() {
+    /// The title and the run's particulars: mode, driver, scenario, what was recorded, the
+    /// machine, the real-time settings, damage.
+    fn header(&mut self, dir: &Path) {
+        let (run, md) = (self.run, &mut self.md);
+        let s = &run.scenario;
+        let mode = match run.mode {
+            Mode::Hil => "HIL (`flexhil run`)",
+            Mode::Offline => "offline (`flexhil sim --out`)",
+        };
+        let _ = writeln!(md, "# Run report: {}\n", dir.display());
+        let driver = match (run.mode, self.has_truth) {
+            (Mode::Offline, _) => "the offline simulator (plant and controller in one process)",
+            (Mode::Hil, true) => "emulated (`plant-emulator`: the ground truth is recorded)",
+            (Mode::Hil, false) => {
+                "a driver without ground truth (a real drive, or an emulation of its own): the panels come from its sensor samples and the controller's telemetry"
+            }
+        };
         let _ = writeln!(
             md,
-            "Nothing to draw: the recording holds neither ground truth nor telemetry."
+            "- mode: {mode}\n- driver: {driver}\n- scenario: {}, {} beam modes, period {} ms\n- recorded: {} sensor samples, {} commands, {} ground-truth samples, {} events ({})",
+            scenario_words(s),
+            s.plant.modes,
+            secs(s.timing.control_period_s * 1e3),
+            run.sensor.len(),
+            run.command.len(),
+            run.truth.len(),
+            run.events.len(),
+            run.recording.file_name().unwrap_or_default().to_string_lossy()
         );
-    } else {
+        if let Some(m) = run.metadata.get("flexhil") {
+            let g = |k: &str| m.get(k).cloned().unwrap_or_default();
+            let _ = writeln!(
+                md,
+                "- flexhil {} (revision {}), host {}, kernel {}, {} × {}",
+                g("version"),
+                g("git_revision"),
+                g("host"),
+                g("kernel"),
+                g("cpus"),
+                g("cpu")
+            );
+        }
+        if run.mode == Mode::Hil {
+            realtime_lines(md, run);
+        }
+        if let Some(d) = &run.damage {
+            let _ = writeln!(
+                md,
+                "- the recording is damaged ({d}): this report is of its readable part; `flexhil recover {}` writes that into a complete file",
+                run.recording.display()
+            );
+        }
+    }
+
+    /// `## Control`: the figures of merit of each source side by side, and the control panels.
+    fn control(&mut self) -> Result<(), ReportError> {
+        let _ = writeln!(self.md, "\n## Control\n");
+        let measured_figures = self.measured.figures(self.from_s);
+        let mut columns: Vec<(&str, &Figures)> = Vec::new();
+        if self.has_truth {
+            columns.push(("ground truth", &self.figures));
+        }
+        if !self.measured.t_s.is_empty() {
+            columns.push(("measured", &measured_figures));
+        }
+        if let Some(o) = &self.offline {
+            columns.push(("offline simulator", &o.1));
+        }
+        let ratio = self.offline.as_ref().map(|_| (0, columns.len() - 1));
+        if columns.is_empty() {
+            let _ = writeln!(
+                self.md,
+                "Nothing to draw: the recording holds neither ground truth nor telemetry."
+            );
+            return Ok(());
+        }
         let _ = writeln!(
-            md,
+            self.md,
             "Figures of merit ({}measured: the sensor samples as the controller saw them, its errors and its force estimate):\n",
-            if has_truth {
+            if self.has_truth {
                 "ground truth: the emulated arm's state; "
             } else {
                 ""
             }
         );
-        figure_rows(&mut md, &columns, ratio);
+        figure_rows(&mut self.md, &columns, ratio);
+        self.panels()
+    }
+
+    /// The control panels (PNG and SVG) and the words under them.
+    fn panels(&mut self) -> Result<(), ReportError> {
         let stem = "panels";
         let truth_label = "the arm: ground truth (emulated); torque: applied";
         let c = plot::Control {
-            truth: has_truth.then_some((&trace, truth_label)),
-            measured: (!measured.t_s.is_empty()).then_some(&measured),
-            other: offline
+            truth: self.has_truth.then_some((&self.trace, truth_label)),
+            measured: (!self.measured.t_s.is_empty()).then_some(&self.measured),
+            other: self
+                .offline
                 .as_ref()
                 .map(|o| (&o.0, "offline simulator, same scenario")),
-            from_s,
-            torque_limit_n_m: s.plant.torque_limit_n_m,
+            from_s: self.from_s,
+            torque_limit_n_m: self.run.scenario.plant.torque_limit_n_m,
         };
+        let (title, episodes) = (&self.title, &self.episodes);
         plot::both(
-            out,
+            self.out,
             stem,
             size::PANELS,
-            |a| plot::control(a, &title, &c, &episodes),
-            |a| plot::control(a, &title, &c, &episodes),
+            |a| plot::control(a, title, &c, episodes),
+            |a| plot::control(a, title, &c, episodes),
         )
         .map_err(plot_err(stem))?;
-        written.extend([out.join("panels.png"), out.join("panels.svg")]);
+        self.written
+            .extend([self.out.join("panels.png"), self.out.join("panels.svg")]);
         let mut legend = Vec::new();
-        if has_truth {
+        if self.has_truth {
             legend.push("Blue: the emulated arm's ground truth (torque: what it received)");
         } else {
             legend.push("Blue: the torque the drive applied, rebuilt from the outcome code of each sensor sample");
         }
         legend.push("purple: what the sensors reported as the controller saw it (its errors, its force estimate; torque: what it commanded)");
-        if offline.is_some() {
+        if self.offline.is_some() {
             legend.push("grey: the offline simulator on the same scenario (the cost of real timing is the gap)");
         }
         legend.push("black dashed: the force reference; red dashed: the torque limit; shaded: commands held (orange) and the safe action (red)");
         let _ = writeln!(
-            md,
+            self.md,
             "\n![the control panels](panels.png)\n\n[SVG](panels.svg). {}. The force error is scaled to its values from t = {} s on, outside the episodes.",
             legend.join("; "),
-            secs(from_s)
+            secs(self.from_s)
         );
+        Ok(())
     }
-    if !episodes.is_empty() {
-        let held: u64 = episodes
-            .iter()
-            .filter(|e| e.outcome == flexhil_signals::CommandOutcome::Held)
-            .map(|e| e.ticks)
-            .sum();
-        let safe: u64 = episodes
-            .iter()
-            .filter(|e| e.outcome == flexhil_signals::CommandOutcome::SafeAction)
-            .map(|e| e.ticks)
-            .sum();
+
+    /// The held-command and safe-action episodes: their totals and the first 30.
+    fn episodes(&mut self) {
+        let (episodes, md) = (&self.episodes, &mut self.md);
+        if episodes.is_empty() {
+            return;
+        }
+        let ticks = |o| -> u64 {
+            episodes
+                .iter()
+                .filter(|e| e.outcome == o)
+                .map(|e| e.ticks)
+                .sum()
+        };
+        let held = ticks(flexhil_signals::CommandOutcome::Held);
+        let safe = ticks(flexhil_signals::CommandOutcome::SafeAction);
         let _ = writeln!(md, "\n{} episodes: {held} ticks held, {safe} ticks of safe action.\n\n| from (s) | to (s) | what | ticks |\n|---|---|---|---|", episodes.len());
         for e in episodes.iter().take(30) {
             let what = match e.outcome {
@@ -399,11 +478,14 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
         }
     }
 
-    if run.mode == Mode::Hil {
-        let _ = writeln!(md, "\n## Timing\n");
-        let counts = series::counts(&run, &along);
+    /// `## Timing` of a HIL run: the counts, each process's timing table, the histograms and
+    /// the timing along the run.
+    fn timing(&mut self) -> Result<(), ReportError> {
+        let run = self.run;
+        let _ = writeln!(self.md, "\n## Timing\n");
+        let counts = series::counts(run, &self.along);
         let _ = writeln!(
-            md,
+            self.md,
             "{} deadline misses, {} skipped ticks, {} active samples no command answered.",
             counts.deadline_misses, counts.skipped_ticks, counts.unanswered
         );
@@ -411,11 +493,18 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
             .into_iter()
             .flatten()
         {
-            timing_table(&mut md, r);
+            timing_table(&mut self.md, r);
         }
         if run.driver_timing.is_none() {
-            let _ = writeln!(md, "\nThe driver wrote no timing report (`timing-driver.json`): its wake-up lateness is not known; the lateness of its samples against its own schedule is drawn below.");
+            let _ = writeln!(self.md, "\nThe driver wrote no timing report (`timing-driver.json`): its wake-up lateness is not known; the lateness of its samples against its own schedule is drawn below.");
         }
+        self.histograms()?;
+        self.along()
+    }
+
+    /// The wake-up lateness and sensor → command latency histograms, when both were recorded.
+    fn histograms(&mut self) -> Result<(), ReportError> {
+        let run = self.run;
         let wake = run
             .driver_timing
             .as_ref()
@@ -424,59 +513,52 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
             .controller_timing
             .as_ref()
             .and_then(|r| r.series("sensor_to_command_ns"));
-        if let (Some(w), Some(l)) = (wake, s2c) {
-            let stem = "timing-histograms";
-            plot::both(
-                out,
-                stem,
-                size::HISTOGRAMS,
-                |a| plot::histograms(a, w, l),
-                |a| plot::histograms(a, w, l),
-            )
-            .map_err(plot_err(stem))?;
-            written.extend([
-                out.join("timing-histograms.png"),
-                out.join("timing-histograms.svg"),
-            ]);
-            let _ = writeln!(md, "\n![timing histograms](timing-histograms.png)\n\n[SVG](timing-histograms.svg). Log axes; dashed: p50, p99, p99.9, max; red: the period, the budget.");
-        }
-        let stem = "timing-along-run";
-        let period_us = run.period_s() * 1e6;
-        let t = "Timing along the run";
+        let (Some(w), Some(l)) = (wake, s2c) else {
+            return Ok(());
+        };
+        let stem = "timing-histograms";
         plot::both(
-            out,
+            self.out,
             stem,
-            size::ALONG,
-            |x| plot::along(x, t, &along, period_us, &episodes),
-            |x| plot::along(x, t, &along, period_us, &episodes),
+            size::HISTOGRAMS,
+            |a| plot::histograms(a, w, l),
+            |a| plot::histograms(a, w, l),
         )
         .map_err(plot_err(stem))?;
-        written.extend([
-            out.join("timing-along-run.png"),
-            out.join("timing-along-run.svg"),
+        self.written.extend([
+            self.out.join("timing-histograms.png"),
+            self.out.join("timing-histograms.svg"),
+        ]);
+        let _ = writeln!(self.md, "\n![timing histograms](timing-histograms.png)\n\n[SVG](timing-histograms.svg). Log axes; dashed: p50, p99, p99.9, max; red: the period, the budget.");
+        Ok(())
+    }
+
+    /// The timing along the run: lateness, misses, skips and unanswered samples against time.
+    fn along(&mut self) -> Result<(), ReportError> {
+        let stem = "timing-along-run";
+        let period_us = self.run.period_s() * 1e6;
+        let t = "Timing along the run";
+        let (along, episodes) = (&self.along, &self.episodes);
+        plot::both(
+            self.out,
+            stem,
+            size::ALONG,
+            |x| plot::along(x, t, along, period_us, episodes),
+            |x| plot::along(x, t, along, period_us, episodes),
+        )
+        .map_err(plot_err(stem))?;
+        self.written.extend([
+            self.out.join("timing-along-run.png"),
+            self.out.join("timing-along-run.svg"),
         ]);
         let _ = writeln!(
-            md,
+            self.md,
             "\n![timing along the run](timing-along-run.png)\n\n[SVG](timing-along-run.svg). Deadline misses (×): {}; skips (▲, the driver's events): {} of {} ticks; samples no command answered (purple ticks at the foot): {}.",
             along.misses_s.len(),
             along.skipped.len(),
             along.skipped_ticks(),
             along.unanswered_s.len()
         );
+        Ok(())
     }
-    // the model beside the drive: recorded by the shadow, or replayed from the recording
-    if run.mode == Mode::Hil {
-        if let Some(sh) = shadow::of(&run) {
-            written.extend(shadow::section(&mut md, &run, &sh, out).map_err(plot_err("shadow"))?);
-        }
-    }
-    let markdown = out.join("report.md");
-    std::fs::write(&markdown, md).map_err(|source| ReportError::Io {
-        path: markdown.clone(),
-        source,
-    })?;
-    Ok(Report {
-        markdown,
-        figures: written,
-    })
 }

@@ -365,296 +365,330 @@ const WHY_AT_REST_FORCE: Reason = Reason {
     },
 };
 
-fn rows() -> Vec<Row> {
-    vec![
-        Row {
-            figure: "Fig. 4",
-            what: "PID: joint-1 error amplitude",
-            paper: 0.02,
-            unit: "rad",
-            ours: |s, m| f(s, BASE, m, PID).max_abs_e1_rad,
-            why: &WHY_PID_TRANSIENT,
+/// Figs. 4 and 5: the baseline under each law.
+const BASELINE: &[Row] = &[
+    Row {
+        figure: "Fig. 4",
+        what: "PID: joint-1 error amplitude",
+        paper: 0.02,
+        unit: "rad",
+        ours: |s, m| f(s, BASE, m, PID).max_abs_e1_rad,
+        why: &WHY_PID_TRANSIENT,
+    },
+    Row {
+        figure: "Fig. 4",
+        what: "PID: force error within ±",
+        paper: 0.2,
+        unit: "N",
+        ours: |s, m| band(f(s, BASE, m, PID)),
+        why: &WHY_FORCE,
+    },
+    Row {
+        figure: "Fig. 4",
+        what: "PID: max tip deflection",
+        paper: 1.5e-3,
+        unit: "m",
+        ours: |s, m| f(s, BASE, m, PID).max_abs_tip_deflection_all_m,
+        why: &WHY_DEFLECTION,
+    },
+    Row {
+        figure: "Fig. 5",
+        what: "RNN: joint-1 error within ±",
+        paper: 1e-4,
+        unit: "rad",
+        ours: |s, m| f(s, BASE, m, RNN).max_abs_e1_rad,
+        why: &WHY_ERRORS,
+    },
+    Row {
+        figure: "Fig. 5",
+        what: "RNN: joint-2 error within ±",
+        paper: 6e-4,
+        unit: "rad",
+        ours: |s, m| f(s, BASE, m, RNN).max_abs_e2_rad,
+        why: &WHY_ERRORS,
+    },
+    Row {
+        figure: "Fig. 5",
+        what: "RNN: force error within ±",
+        paper: 0.2,
+        unit: "N",
+        ours: |s, m| band(f(s, BASE, m, RNN)),
+        why: &WHY_FORCE,
+    },
+    Row {
+        figure: "Fig. 5",
+        what: "RNN: force overshoot",
+        paper: 0.4,
+        unit: "N",
+        ours: |s, m| f(s, BASE, m, RNN).force_overshoot_n,
+        why: &WHY_OVERSHOOT,
+    },
+    Row {
+        figure: "Fig. 5",
+        what: "RNN: max tip deflection",
+        paper: 5e-4,
+        unit: "m",
+        ours: |s, m| f(s, BASE, m, RNN).max_abs_tip_deflection_all_m,
+        why: &WHY_DEFLECTION,
+    },
+    Row {
+        figure: "Figs. 4, 5",
+        what: "RNN deflection / PID deflection (\"one third\")",
+        paper: 1.0 / 3.0,
+        unit: "",
+        ours: |s, m| {
+            f(s, BASE, m, RNN).max_abs_tip_deflection_all_m
+                / f(s, BASE, m, PID).max_abs_tip_deflection_all_m
         },
-        Row {
-            figure: "Fig. 4",
-            what: "PID: force error within ±",
-            paper: 0.2,
-            unit: "N",
-            ours: |s, m| band(f(s, BASE, m, PID)),
-            why: &WHY_FORCE,
+        why: &WHY_DEFLECTION,
+    },
+];
+
+/// Fig. 6: the doubled tip mass.
+const TIP_MASS: &[Row] = &[
+    Row {
+        figure: "Fig. 6",
+        what: "tip mass: max joint-1 error",
+        paper: 1.5e-3,
+        unit: "rad",
+        ours: |s, m| f(s, TIP, m, RNN).max_abs_e1_rad,
+        why: &WHY_ERRORS,
+    },
+    Row {
+        figure: "Fig. 6",
+        what: "tip mass: max joint-1 error, % of the amplitude",
+        paper: 0.5,
+        unit: "%",
+        ours: |s, m| pct(s, TIP, m, f(s, TIP, m, RNN).max_abs_e1_rad),
+        why: &WHY_ERRORS,
+    },
+    Row {
+        figure: "Fig. 6",
+        what: "tip mass: max joint-2 error",
+        paper: 1.5e-3,
+        unit: "rad",
+        ours: |s, m| f(s, TIP, m, RNN).max_abs_e2_rad,
+        why: &WHY_ERRORS,
+    },
+    Row {
+        figure: "Fig. 6",
+        what: "tip mass: deflection / baseline's (\"nearly unchanged\")",
+        paper: 1.0,
+        unit: "",
+        ours: |s, m| {
+            f(s, TIP, m, RNN).max_abs_tip_deflection_all_m
+                / f(s, BASE, m, RNN).max_abs_tip_deflection_all_m
         },
-        Row {
-            figure: "Fig. 4",
-            what: "PID: max tip deflection",
-            paper: 1.5e-3,
-            unit: "m",
-            ours: |s, m| f(s, BASE, m, PID).max_abs_tip_deflection_all_m,
-            why: &WHY_DEFLECTION,
+        why: &WHY_DEFLECTION,
+    },
+];
+
+/// Fig. 7: the larger hub inertia `J1`.
+const INERTIA_ROWS: &[Row] = &[
+    Row {
+        figure: "Fig. 7",
+        what: "J1: max joint-1 error",
+        paper: 1.5e-3,
+        unit: "rad",
+        ours: |s, m| f(s, INERTIA, m, RNN).max_abs_e1_rad,
+        why: &WHY_ERRORS,
+    },
+    Row {
+        figure: "Fig. 7",
+        what: "J1: max joint-1 error, % of the amplitude",
+        paper: 0.5,
+        unit: "%",
+        ours: |s, m| pct(s, INERTIA, m, f(s, INERTIA, m, RNN).max_abs_e1_rad),
+        why: &WHY_ERRORS,
+    },
+    Row {
+        figure: "Fig. 7",
+        what: "J1: max joint-2 error",
+        paper: 1.5e-3,
+        unit: "rad",
+        ours: |s, m| f(s, INERTIA, m, RNN).max_abs_e2_rad,
+        why: &WHY_ERRORS,
+    },
+    Row {
+        figure: "Fig. 7",
+        what: "J1: deflection / baseline's (\"nearly unchanged\")",
+        paper: 1.0,
+        unit: "",
+        ours: |s, m| {
+            f(s, INERTIA, m, RNN).max_abs_tip_deflection_all_m
+                / f(s, BASE, m, RNN).max_abs_tip_deflection_all_m
         },
-        Row {
-            figure: "Fig. 5",
-            what: "RNN: joint-1 error within ±",
-            paper: 1e-4,
-            unit: "rad",
-            ours: |s, m| f(s, BASE, m, RNN).max_abs_e1_rad,
-            why: &WHY_ERRORS,
+        why: &WHY_DEFLECTION,
+    },
+];
+
+/// Fig. 8: the doubled reference velocity.
+const FAST_ROWS: &[Row] = &[
+    Row {
+        figure: "Fig. 8",
+        what: "doubled velocity: max joint-1 error",
+        paper: 2e-3,
+        unit: "rad",
+        ours: |s, m| f(s, FAST, m, RNN).max_abs_e1_rad,
+        why: &WHY_ERRORS,
+    },
+    Row {
+        figure: "Fig. 8",
+        what: "doubled velocity: max joint-1 error, % of the amplitude",
+        paper: 0.45,
+        unit: "%",
+        ours: |s, m| pct(s, FAST, m, f(s, FAST, m, RNN).max_abs_e1_rad),
+        why: &WHY_ERRORS,
+    },
+    Row {
+        figure: "Fig. 8",
+        what: "doubled velocity: max joint-2 error",
+        paper: 3.8e-3,
+        unit: "rad",
+        ours: |s, m| f(s, FAST, m, RNN).max_abs_e2_rad,
+        why: &WHY_ERRORS,
+    },
+    Row {
+        figure: "Fig. 8",
+        what: "doubled velocity: max joint-2 error, % of the amplitude",
+        paper: 0.85,
+        unit: "%",
+        ours: |s, m| pct(s, FAST, m, f(s, FAST, m, RNN).max_abs_e2_rad),
+        why: &WHY_ERRORS,
+    },
+    Row {
+        figure: "Fig. 8",
+        what: "doubled velocity: max tip deflection",
+        paper: 1.5e-3,
+        unit: "m",
+        ours: |s, m| f(s, FAST, m, RNN).max_abs_tip_deflection_all_m,
+        why: &WHY_DEFLECTION,
+    },
+];
+
+/// Fig. 9: the initial error.
+const INITIAL_ROWS: &[Row] = &[
+    Row {
+        figure: "Fig. 9",
+        what: "initial error, % of the amplitude (an input)",
+        paper: 5.7,
+        unit: "%",
+        ours: |s, m| pct(s, INITIAL, m, 0.02),
+        why: &WHY_AMPLITUDE,
+    },
+    Row {
+        figure: "Fig. 9",
+        what: "initial error: max joint-1 error / baseline's (\"almost not affected\")",
+        paper: 1.0,
+        unit: "",
+        ours: |s, m| f(s, INITIAL, m, RNN).max_abs_e1_rad / f(s, BASE, m, RNN).max_abs_e1_rad,
+        why: &WHY_INITIAL,
+    },
+    Row {
+        figure: "Fig. 9",
+        what: "initial error: max tip deflection",
+        paper: 1.5e-3,
+        unit: "m",
+        ours: |s, m| f(s, INITIAL, m, RNN).max_abs_tip_deflection_all_m,
+        why: &WHY_INITIAL,
+    },
+    Row {
+        figure: "Fig. 9",
+        what: "initial error: deflection / baseline's (\"tripled\")",
+        paper: 3.0,
+        unit: "",
+        ours: |s, m| {
+            f(s, INITIAL, m, RNN).max_abs_tip_deflection_all_m
+                / f(s, BASE, m, RNN).max_abs_tip_deflection_all_m
         },
-        Row {
-            figure: "Fig. 5",
-            what: "RNN: joint-2 error within ±",
-            paper: 6e-4,
-            unit: "rad",
-            ours: |s, m| f(s, BASE, m, RNN).max_abs_e2_rad,
-            why: &WHY_ERRORS,
+        why: &WHY_INITIAL,
+    },
+];
+
+/// Figs. 4 and 5 again, from an arm at rest (start-up included).
+const AT_REST_ROWS: &[Row] = &[
+    Row {
+        figure: "Fig. 4, at rest",
+        what: "PID: joint-1 error amplitude, start-up included",
+        paper: 0.02,
+        unit: "rad",
+        ours: |s, m| whole(s, AT_REST, m, PID).max_abs_e1_rad,
+        why: &WHY_AT_REST_ERRORS,
+    },
+    Row {
+        figure: "Fig. 4, at rest",
+        what: "PID: max tip deflection",
+        paper: 1.5e-3,
+        unit: "m",
+        ours: |s, m| f(s, AT_REST, m, PID).max_abs_tip_deflection_all_m,
+        why: &WHY_AT_REST_DEFLECTION,
+    },
+    Row {
+        figure: "Fig. 5, at rest",
+        what: "RNN: joint-1 error within ±, start-up included",
+        paper: 1e-4,
+        unit: "rad",
+        ours: |s, m| whole(s, AT_REST, m, RNN).max_abs_e1_rad,
+        why: &WHY_AT_REST_ERRORS,
+    },
+    Row {
+        figure: "Fig. 5, at rest",
+        what: "RNN: joint-2 error within ±, start-up included",
+        paper: 6e-4,
+        unit: "rad",
+        ours: |s, m| whole(s, AT_REST, m, RNN).max_abs_e2_rad,
+        why: &WHY_AT_REST_ERRORS,
+    },
+    Row {
+        figure: "Fig. 5, at rest",
+        what: "RNN: force error within ±, start-up included",
+        paper: 0.2,
+        unit: "N",
+        ours: |s, m| whole(s, AT_REST, m, RNN).max_abs_force_error_n,
+        why: &WHY_AT_REST_FORCE,
+    },
+    Row {
+        figure: "Fig. 5, at rest",
+        what: "RNN: force overshoot",
+        paper: 0.4,
+        unit: "N",
+        ours: |s, m| f(s, AT_REST, m, RNN).force_overshoot_n,
+        why: &WHY_AT_REST_FORCE,
+    },
+    Row {
+        figure: "Fig. 5, at rest",
+        what: "RNN: max tip deflection",
+        paper: 5e-4,
+        unit: "m",
+        ours: |s, m| f(s, AT_REST, m, RNN).max_abs_tip_deflection_all_m,
+        why: &WHY_AT_REST_DEFLECTION,
+    },
+    Row {
+        figure: "Figs. 4, 5, at rest",
+        what: "RNN deflection / PID deflection (\"one third\")",
+        paper: 1.0 / 3.0,
+        unit: "",
+        ours: |s, m| {
+            f(s, AT_REST, m, RNN).max_abs_tip_deflection_all_m
+                / f(s, AT_REST, m, PID).max_abs_tip_deflection_all_m
         },
-        Row {
-            figure: "Fig. 5",
-            what: "RNN: force error within ±",
-            paper: 0.2,
-            unit: "N",
-            ours: |s, m| band(f(s, BASE, m, RNN)),
-            why: &WHY_FORCE,
-        },
-        Row {
-            figure: "Fig. 5",
-            what: "RNN: force overshoot",
-            paper: 0.4,
-            unit: "N",
-            ours: |s, m| f(s, BASE, m, RNN).force_overshoot_n,
-            why: &WHY_OVERSHOOT,
-        },
-        Row {
-            figure: "Fig. 5",
-            what: "RNN: max tip deflection",
-            paper: 5e-4,
-            unit: "m",
-            ours: |s, m| f(s, BASE, m, RNN).max_abs_tip_deflection_all_m,
-            why: &WHY_DEFLECTION,
-        },
-        Row {
-            figure: "Figs. 4, 5",
-            what: "RNN deflection / PID deflection (\"one third\")",
-            paper: 1.0 / 3.0,
-            unit: "",
-            ours: |s, m| {
-                f(s, BASE, m, RNN).max_abs_tip_deflection_all_m
-                    / f(s, BASE, m, PID).max_abs_tip_deflection_all_m
-            },
-            why: &WHY_DEFLECTION,
-        },
-        Row {
-            figure: "Fig. 6",
-            what: "tip mass: max joint-1 error",
-            paper: 1.5e-3,
-            unit: "rad",
-            ours: |s, m| f(s, TIP, m, RNN).max_abs_e1_rad,
-            why: &WHY_ERRORS,
-        },
-        Row {
-            figure: "Fig. 6",
-            what: "tip mass: max joint-1 error, % of the amplitude",
-            paper: 0.5,
-            unit: "%",
-            ours: |s, m| pct(s, TIP, m, f(s, TIP, m, RNN).max_abs_e1_rad),
-            why: &WHY_ERRORS,
-        },
-        Row {
-            figure: "Fig. 6",
-            what: "tip mass: max joint-2 error",
-            paper: 1.5e-3,
-            unit: "rad",
-            ours: |s, m| f(s, TIP, m, RNN).max_abs_e2_rad,
-            why: &WHY_ERRORS,
-        },
-        Row {
-            figure: "Fig. 6",
-            what: "tip mass: deflection / baseline's (\"nearly unchanged\")",
-            paper: 1.0,
-            unit: "",
-            ours: |s, m| {
-                f(s, TIP, m, RNN).max_abs_tip_deflection_all_m
-                    / f(s, BASE, m, RNN).max_abs_tip_deflection_all_m
-            },
-            why: &WHY_DEFLECTION,
-        },
-        Row {
-            figure: "Fig. 7",
-            what: "J1: max joint-1 error",
-            paper: 1.5e-3,
-            unit: "rad",
-            ours: |s, m| f(s, INERTIA, m, RNN).max_abs_e1_rad,
-            why: &WHY_ERRORS,
-        },
-        Row {
-            figure: "Fig. 7",
-            what: "J1: max joint-1 error, % of the amplitude",
-            paper: 0.5,
-            unit: "%",
-            ours: |s, m| pct(s, INERTIA, m, f(s, INERTIA, m, RNN).max_abs_e1_rad),
-            why: &WHY_ERRORS,
-        },
-        Row {
-            figure: "Fig. 7",
-            what: "J1: max joint-2 error",
-            paper: 1.5e-3,
-            unit: "rad",
-            ours: |s, m| f(s, INERTIA, m, RNN).max_abs_e2_rad,
-            why: &WHY_ERRORS,
-        },
-        Row {
-            figure: "Fig. 7",
-            what: "J1: deflection / baseline's (\"nearly unchanged\")",
-            paper: 1.0,
-            unit: "",
-            ours: |s, m| {
-                f(s, INERTIA, m, RNN).max_abs_tip_deflection_all_m
-                    / f(s, BASE, m, RNN).max_abs_tip_deflection_all_m
-            },
-            why: &WHY_DEFLECTION,
-        },
-        Row {
-            figure: "Fig. 8",
-            what: "doubled velocity: max joint-1 error",
-            paper: 2e-3,
-            unit: "rad",
-            ours: |s, m| f(s, FAST, m, RNN).max_abs_e1_rad,
-            why: &WHY_ERRORS,
-        },
-        Row {
-            figure: "Fig. 8",
-            what: "doubled velocity: max joint-1 error, % of the amplitude",
-            paper: 0.45,
-            unit: "%",
-            ours: |s, m| pct(s, FAST, m, f(s, FAST, m, RNN).max_abs_e1_rad),
-            why: &WHY_ERRORS,
-        },
-        Row {
-            figure: "Fig. 8",
-            what: "doubled velocity: max joint-2 error",
-            paper: 3.8e-3,
-            unit: "rad",
-            ours: |s, m| f(s, FAST, m, RNN).max_abs_e2_rad,
-            why: &WHY_ERRORS,
-        },
-        Row {
-            figure: "Fig. 8",
-            what: "doubled velocity: max joint-2 error, % of the amplitude",
-            paper: 0.85,
-            unit: "%",
-            ours: |s, m| pct(s, FAST, m, f(s, FAST, m, RNN).max_abs_e2_rad),
-            why: &WHY_ERRORS,
-        },
-        Row {
-            figure: "Fig. 8",
-            what: "doubled velocity: max tip deflection",
-            paper: 1.5e-3,
-            unit: "m",
-            ours: |s, m| f(s, FAST, m, RNN).max_abs_tip_deflection_all_m,
-            why: &WHY_DEFLECTION,
-        },
-        Row {
-            figure: "Fig. 9",
-            what: "initial error, % of the amplitude (an input)",
-            paper: 5.7,
-            unit: "%",
-            ours: |s, m| pct(s, INITIAL, m, 0.02),
-            why: &WHY_AMPLITUDE,
-        },
-        Row {
-            figure: "Fig. 9",
-            what: "initial error: max joint-1 error / baseline's (\"almost not affected\")",
-            paper: 1.0,
-            unit: "",
-            ours: |s, m| f(s, INITIAL, m, RNN).max_abs_e1_rad / f(s, BASE, m, RNN).max_abs_e1_rad,
-            why: &WHY_INITIAL,
-        },
-        Row {
-            figure: "Fig. 9",
-            what: "initial error: max tip deflection",
-            paper: 1.5e-3,
-            unit: "m",
-            ours: |s, m| f(s, INITIAL, m, RNN).max_abs_tip_deflection_all_m,
-            why: &WHY_INITIAL,
-        },
-        Row {
-            figure: "Fig. 9",
-            what: "initial error: deflection / baseline's (\"tripled\")",
-            paper: 3.0,
-            unit: "",
-            ours: |s, m| {
-                f(s, INITIAL, m, RNN).max_abs_tip_deflection_all_m
-                    / f(s, BASE, m, RNN).max_abs_tip_deflection_all_m
-            },
-            why: &WHY_INITIAL,
-        },
-        Row {
-            figure: "Fig. 4, at rest",
-            what: "PID: joint-1 error amplitude, start-up included",
-            paper: 0.02,
-            unit: "rad",
-            ours: |s, m| whole(s, AT_REST, m, PID).max_abs_e1_rad,
-            why: &WHY_AT_REST_ERRORS,
-        },
-        Row {
-            figure: "Fig. 4, at rest",
-            what: "PID: max tip deflection",
-            paper: 1.5e-3,
-            unit: "m",
-            ours: |s, m| f(s, AT_REST, m, PID).max_abs_tip_deflection_all_m,
-            why: &WHY_AT_REST_DEFLECTION,
-        },
-        Row {
-            figure: "Fig. 5, at rest",
-            what: "RNN: joint-1 error within ±, start-up included",
-            paper: 1e-4,
-            unit: "rad",
-            ours: |s, m| whole(s, AT_REST, m, RNN).max_abs_e1_rad,
-            why: &WHY_AT_REST_ERRORS,
-        },
-        Row {
-            figure: "Fig. 5, at rest",
-            what: "RNN: joint-2 error within ±, start-up included",
-            paper: 6e-4,
-            unit: "rad",
-            ours: |s, m| whole(s, AT_REST, m, RNN).max_abs_e2_rad,
-            why: &WHY_AT_REST_ERRORS,
-        },
-        Row {
-            figure: "Fig. 5, at rest",
-            what: "RNN: force error within ±, start-up included",
-            paper: 0.2,
-            unit: "N",
-            ours: |s, m| whole(s, AT_REST, m, RNN).max_abs_force_error_n,
-            why: &WHY_AT_REST_FORCE,
-        },
-        Row {
-            figure: "Fig. 5, at rest",
-            what: "RNN: force overshoot",
-            paper: 0.4,
-            unit: "N",
-            ours: |s, m| f(s, AT_REST, m, RNN).force_overshoot_n,
-            why: &WHY_AT_REST_FORCE,
-        },
-        Row {
-            figure: "Fig. 5, at rest",
-            what: "RNN: max tip deflection",
-            paper: 5e-4,
-            unit: "m",
-            ours: |s, m| f(s, AT_REST, m, RNN).max_abs_tip_deflection_all_m,
-            why: &WHY_AT_REST_DEFLECTION,
-        },
-        Row {
-            figure: "Figs. 4, 5, at rest",
-            what: "RNN deflection / PID deflection (\"one third\")",
-            paper: 1.0 / 3.0,
-            unit: "",
-            ours: |s, m| {
-                f(s, AT_REST, m, RNN).max_abs_tip_deflection_all_m
-                    / f(s, AT_REST, m, PID).max_abs_tip_deflection_all_m
-            },
-            why: &WHY_AT_REST_DEFLECTION,
-        },
+        why: &WHY_AT_REST_DEFLECTION,
+    },
+];
+
+/// Every figure the paper states, in the order of its figures: the table's rows.
+fn rows() -> Vec<&'static Row> {
+    [
+        BASELINE,
+        TIP_MASS,
+        INERTIA_ROWS,
+        FAST_ROWS,
+        INITIAL_ROWS,
+        AT_REST_ROWS,
     ]
+    .iter()
+    .flat_map(|g| g.iter())
+    .collect()
 }
 
 fn num(x: f64) -> String {
