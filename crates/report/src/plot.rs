@@ -8,6 +8,7 @@
 use crate::series::{decimate, Along, Episode, Measured, Trace};
 use flexhil_signals::CommandOutcome;
 use flexhil_timing::SeriesSummary;
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -400,29 +401,7 @@ pub fn panel<DB: DrawingBackend>(
     let (lo, hi) = y_range(p);
     let (k, unit) = scaled(p.unit, lo.abs().max(hi.abs()));
     let (lo_k, hi_k) = (lo * k, hi * k);
-    let clipped = p.lines.iter().any(|l| {
-        l.points
-            .iter()
-            .any(|&(_, v)| v.is_finite() && (v < lo || v > hi))
-    });
-    let all_zero = p
-        .lines
-        .iter()
-        .all(|l| l.points.iter().all(|&(_, v)| v == 0.0));
-    let caption = match (p.focus_from_s, clipped) {
-        _ if all_zero => format!("{}: 0 throughout", p.title),
-        (Some(from), true) => format!(
-            "{} (scaled from t = {} s{}; the rest off the scale)",
-            p.title,
-            crate::secs(from),
-            if p.exclude_s.is_empty() {
-                ""
-            } else {
-                ", outside the shaded episodes"
-            }
-        ),
-        _ => p.title.clone(),
-    };
+    let caption = caption(p, (lo, hi));
     let span = hi_k - lo_k;
     let t_span = t_end;
     let mut chart = ChartBuilder::on(area)
@@ -451,36 +430,78 @@ pub fn panel<DB: DrawingBackend>(
     let px = (hi_k - lo_k) / chart.plotting_area().dim_in_pixel().1.max(1) as f64;
     let width = chart.plotting_area().dim_in_pixel().0 as usize;
     for l in &p.lines {
-        let pts: Vec<(f64, f64)> = l
-            .points
+        draw_line(&mut chart, l, k, (lo_k, hi_k), px, width)?;
+    }
+    Ok(())
+}
+
+/// A panel's caption: its title, and what its scale leaves out (all zero; scaled to the values
+/// after the start, the rest off the scale). `(lo, hi)`: the axis, in the panel's unit.
+fn caption(p: &Panel, (lo, hi): (f64, f64)) -> String {
+    let clipped = p.lines.iter().any(|l| {
+        l.points
             .iter()
-            .filter(|(_, v)| v.is_finite())
-            .map(|&(t, v)| (t, (v * k).clamp(lo_k, hi_k)))
-            .collect();
-        // plotters joins the segments of a wide line with unbounded inner miters: a dense,
-        // zig-zagging line (a bucket's min and max, then the next's) grows spikes across the
-        // picture. Dense lines are drawn one pixel wide, twice, a pixel apart.
-        let dense = pts.len() > width / 2;
-        let (w, copies) = if dense { (1, 2) } else { (2, 1) };
-        for c in 0..copies {
-            let shifted: Vec<(f64, f64)> = pts
-                .iter()
-                .map(|&(t, v)| (t, (v + c as f64 * px).min(hi_k)))
-                .collect();
-            let style = l.colour.stroke_width(w);
-            match l.stroke {
-                Stroke::Solid => chart
-                    .draw_series(LineSeries::new(shifted, style))
-                    .map(|_| ()),
-                Stroke::Dashed => chart
-                    .draw_series(DashedLineSeries::new(shifted, 8, 5, style))
-                    .map(|_| ()),
-                Stroke::Dotted => chart
-                    .draw_series(DashedLineSeries::new(shifted, 4, 4, style))
-                    .map(|_| ()),
+            .any(|&(_, v)| v.is_finite() && (v < lo || v > hi))
+    });
+    let all_zero = p
+        .lines
+        .iter()
+        .all(|l| l.points.iter().all(|&(_, v)| v == 0.0));
+    match (p.focus_from_s, clipped) {
+        _ if all_zero => format!("{}: 0 throughout", p.title),
+        (Some(from), true) => format!(
+            "{} (scaled from t = {} s{}; the rest off the scale)",
+            p.title,
+            crate::secs(from),
+            if p.exclude_s.is_empty() {
+                ""
+            } else {
+                ", outside the shaded episodes"
             }
-            .map_err(err)?;
+        ),
+        _ => p.title.clone(),
+    }
+}
+
+/// One line of a panel, its values times `k` clamped to the axis `(lo_k, hi_k)`; `px` is a
+/// pixel in the axis' units, `width` the plotting area's width in pixels.
+fn draw_line<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    l: &Line,
+    k: f64,
+    (lo_k, hi_k): (f64, f64),
+    px: f64,
+    width: usize,
+) -> Result<(), String> {
+    let pts: Vec<(f64, f64)> = l
+        .points
+        .iter()
+        .filter(|(_, v)| v.is_finite())
+        .map(|&(t, v)| (t, (v * k).clamp(lo_k, hi_k)))
+        .collect();
+    // plotters joins the segments of a wide line with unbounded inner miters: a dense,
+    // zig-zagging line (a bucket's min and max, then the next's) grows spikes across the
+    // picture. Dense lines are drawn one pixel wide, twice, a pixel apart.
+    let dense = pts.len() > width / 2;
+    let (w, copies) = if dense { (1, 2) } else { (2, 1) };
+    for c in 0..copies {
+        let shifted: Vec<(f64, f64)> = pts
+            .iter()
+            .map(|&(t, v)| (t, (v + c as f64 * px).min(hi_k)))
+            .collect();
+        let style = l.colour.stroke_width(w);
+        match l.stroke {
+            Stroke::Solid => chart
+                .draw_series(LineSeries::new(shifted, style))
+                .map(|_| ()),
+            Stroke::Dashed => chart
+                .draw_series(DashedLineSeries::new(shifted, 8, 5, style))
+                .map(|_| ()),
+            Stroke::Dotted => chart
+                .draw_series(DashedLineSeries::new(shifted, 4, 4, style))
+                .map(|_| ()),
         }
+        .map_err(err)?;
     }
     Ok(())
 }
@@ -588,11 +609,26 @@ pub const APPLIED: &str = "the arm: torque applied (from the drive's outcome cod
 /// reference, tip deflection), the force error scaled after the start, and the torque of
 /// each joint (commanded, applied, the limit).
 pub fn control_rows(c: &Control, episodes: &[Episode]) -> Vec<Vec<Panel>> {
-    type Pick = fn(&Trace) -> Vec<f64>;
-    type PickM = fn(&Measured) -> (&[f64], Vec<f64>);
-    let lines = |pick: Pick, pick_m: Option<PickM>| {
+    let t_end = c.t_end_s();
+    vec![
+        c.joint_errors(),
+        vec![c.contact_force(), c.force_error(episodes)],
+        vec![c.deflection()],
+        vec![c.torque(0, t_end), c.torque(1, t_end)],
+    ]
+}
+
+/// The series a panel draws of a run's ground truth.
+type Pick = fn(&Trace) -> Vec<f64>;
+/// The same series of its measurements: their times and values.
+type PickMeasured = fn(&Measured) -> (&[f64], Vec<f64>);
+
+impl Control<'_> {
+    /// One series of every run shown: the other run (grey), the ground truth (blue), the
+    /// measured (purple, dotted over the truth it may equal: both stay visible).
+    fn lines(&self, pick: Pick, pick_m: Option<PickMeasured>) -> Vec<Line> {
         let mut v = Vec::new();
-        if let Some((o, label)) = c.other {
+        if let Some((o, label)) = self.other {
             v.push(Line::new(
                 colour::OTHER,
                 Stroke::Solid,
@@ -601,7 +637,7 @@ pub fn control_rows(c: &Control, episodes: &[Episode]) -> Vec<Vec<Panel>> {
                 &pick(o),
             ));
         }
-        if let Some((t, label)) = c.truth {
+        if let Some((t, label)) = self.truth {
             v.push(Line::new(
                 colour::ARM,
                 Stroke::Solid,
@@ -610,10 +646,9 @@ pub fn control_rows(c: &Control, episodes: &[Episode]) -> Vec<Vec<Panel>> {
                 &pick(t),
             ));
         }
-        if let (Some(m), Some(f)) = (c.measured, pick_m) {
+        if let (Some(m), Some(f)) = (self.measured, pick_m) {
             let (t, y) = f(m);
-            // dotted over the truth it may equal: both stay visible
-            let stroke = if c.truth.is_some() {
+            let stroke = if self.truth.is_some() {
                 Stroke::Dotted
             } else {
                 Stroke::Solid
@@ -621,74 +656,105 @@ pub fn control_rows(c: &Control, episodes: &[Episode]) -> Vec<Vec<Panel>> {
             v.push(Line::new(colour::CONTROLLER, stroke, MEASURED, t, &y));
         }
         v
-    };
-    let t_end = [
-        c.truth.and_then(|t| t.0.t_s.last().copied()),
-        c.measured.and_then(|m| m.t_s.last().copied()),
-        c.other.and_then(|o| o.0.t_s.last().copied()),
-    ]
-    .into_iter()
-    .flatten()
-    .fold(1e-3, f64::max);
-    let e1 = Panel {
-        title: "Joint 1 error  e1 = ν1d − θ1".into(),
-        symbol: "e1".into(),
-        unit: Unit::Rad,
-        lines: lines(|t| t.e1_rad.clone(), Some(|m| (&m.t_s, m.e1_rad.clone()))),
-        focus_from_s: None,
-        exclude_s: Vec::new(),
-    };
-    let e2 = Panel {
-        title: "Joint 2 error  e2 = Ψ(ν1d) − θ2".into(),
-        symbol: "e2".into(),
-        unit: Unit::Rad,
-        lines: lines(|t| t.e2_rad.clone(), Some(|m| (&m.t_s, m.e2_rad.clone()))),
-        focus_from_s: None,
-        exclude_s: Vec::new(),
-    };
-    let mut force = lines(|t| t.f_n.clone(), Some(|m| (&m.t_s, m.f_n.clone())));
-    let f_d = c
-        .truth
-        .map(|t| (t.0.t_s.clone(), t.0.f_d.clone()))
-        .or(c.measured.map(|m| (m.t_s.clone(), m.f_d.clone())))
-        .or(c.other.map(|o| (o.0.t_s.clone(), o.0.f_d.clone())));
-    if let Some((t, y)) = f_d {
-        force.push(Line::new(
-            colour::REFERENCE,
-            Stroke::Dashed,
-            "reference f_d",
-            &t,
-            &y,
-        ));
     }
-    let f_n = Panel {
-        title: "Contact force  f_n and its reference f_d".into(),
-        symbol: "f_n".into(),
-        unit: Unit::Newton,
-        lines: force,
-        focus_from_s: None,
-        exclude_s: Vec::new(),
-    };
-    let f_err = Panel {
-        title: "Force error  f_d − f_n".into(),
-        symbol: "f_d − f_n".into(),
-        unit: Unit::Newton,
-        lines: lines(|t| t.force_error_n(), Some(|m| (&m.t_s, m.force_error_n()))),
-        focus_from_s: Some(c.from_s),
-        // an episode and the 50 ms after it: the loop not closed, then settling
-        exclude_s: episodes.iter().map(|e| (e.from_s, e.to_s + 0.05)).collect(),
-    };
-    let w = Panel {
-        title: "Tip deflection  w_E".into(),
-        symbol: "w_E".into(),
-        unit: Unit::Metre,
-        lines: lines(|t| t.w_e_m.clone(), Some(|m| (&m.w_t_s, m.w_e_m.clone()))),
-        focus_from_s: None,
-        exclude_s: Vec::new(),
-    };
-    let torque = |j: usize| {
+
+    /// The last time any series reaches, s (at least 1 ms).
+    fn t_end_s(&self) -> f64 {
+        [
+            self.truth.and_then(|t| t.0.t_s.last().copied()),
+            self.measured.and_then(|m| m.t_s.last().copied()),
+            self.other.and_then(|o| o.0.t_s.last().copied()),
+        ]
+        .into_iter()
+        .flatten()
+        .fold(1e-3, f64::max)
+    }
+
+    /// A panel of `lines` with neither a focus window nor excluded stretches.
+    fn plain(title: &str, symbol: &str, unit: Unit, lines: Vec<Line>) -> Panel {
+        Panel {
+            title: title.into(),
+            symbol: symbol.into(),
+            unit,
+            lines,
+            focus_from_s: None,
+            exclude_s: Vec::new(),
+        }
+    }
+
+    /// The paper's joint errors `e1`, `e2`.
+    fn joint_errors(&self) -> Vec<Panel> {
+        vec![
+            Self::plain(
+                "Joint 1 error  e1 = ν1d − θ1",
+                "e1",
+                Unit::Rad,
+                self.lines(|t| t.e1_rad.clone(), Some(|m| (&m.t_s, m.e1_rad.clone()))),
+            ),
+            Self::plain(
+                "Joint 2 error  e2 = Ψ(ν1d) − θ2",
+                "e2",
+                Unit::Rad,
+                self.lines(|t| t.e2_rad.clone(), Some(|m| (&m.t_s, m.e2_rad.clone()))),
+            ),
+        ]
+    }
+
+    /// The contact force `f_n` and its reference `f_d` (dashed black, from the first run that
+    /// has it).
+    fn contact_force(&self) -> Panel {
+        let mut force = self.lines(|t| t.f_n.clone(), Some(|m| (&m.t_s, m.f_n.clone())));
+        let f_d = self
+            .truth
+            .map(|t| (t.0.t_s.clone(), t.0.f_d.clone()))
+            .or(self.measured.map(|m| (m.t_s.clone(), m.f_d.clone())))
+            .or(self.other.map(|o| (o.0.t_s.clone(), o.0.f_d.clone())));
+        if let Some((t, y)) = f_d {
+            force.push(Line::new(
+                colour::REFERENCE,
+                Stroke::Dashed,
+                "reference f_d",
+                &t,
+                &y,
+            ));
+        }
+        Self::plain(
+            "Contact force  f_n and its reference f_d",
+            "f_n",
+            Unit::Newton,
+            force,
+        )
+    }
+
+    /// The force error `f_d − f_n`, scaled to its values after the start and outside the
+    /// episodes.
+    fn force_error(&self, episodes: &[Episode]) -> Panel {
+        Panel {
+            title: "Force error  f_d − f_n".into(),
+            symbol: "f_d − f_n".into(),
+            unit: Unit::Newton,
+            lines: self.lines(|t| t.force_error_n(), Some(|m| (&m.t_s, m.force_error_n()))),
+            focus_from_s: Some(self.from_s),
+            // an episode and the 50 ms after it: the loop not closed, then settling
+            exclude_s: episodes.iter().map(|e| (e.from_s, e.to_s + 0.05)).collect(),
+        }
+    }
+
+    /// The tip deflection `w_E`.
+    fn deflection(&self) -> Panel {
+        Self::plain(
+            "Tip deflection  w_E",
+            "w_E",
+            Unit::Metre,
+            self.lines(|t| t.w_e_m.clone(), Some(|m| (&m.w_t_s, m.w_e_m.clone()))),
+        )
+    }
+
+    /// Joint `j`'s torque: the other run's and the arm's applied (the truth's, else rebuilt
+    /// from a real drive's outcome codes), the commanded, and the limit when it is near.
+    fn torque(&self, j: usize, t_end_s: f64) -> Panel {
         let mut v = Vec::new();
-        if let Some((o, label)) = c.other {
+        if let Some((o, label)) = self.other {
             v.push(Line::new(
                 colour::OTHER,
                 Stroke::Solid,
@@ -697,7 +763,7 @@ pub fn control_rows(c: &Control, episodes: &[Episode]) -> Vec<Vec<Panel>> {
                 &o.tau_applied_n_m[j],
             ));
         }
-        match (c.truth, c.measured) {
+        match (self.truth, self.measured) {
             (Some((t, label)), _) => v.push(Line::new(
                 colour::ARM,
                 Stroke::Solid,
@@ -714,7 +780,7 @@ pub fn control_rows(c: &Control, episodes: &[Episode]) -> Vec<Vec<Panel>> {
             )),
             _ => {}
         }
-        if let Some(m) = c.measured {
+        if let Some(m) = self.measured {
             v.push(Line::new(
                 colour::CONTROLLER,
                 Stroke::Dotted,
@@ -723,49 +789,34 @@ pub fn control_rows(c: &Control, episodes: &[Episode]) -> Vec<Vec<Panel>> {
                 &m.tau_cmd_n_m[j],
             ));
         }
-        let lim = c.torque_limit_n_m[j];
+        let lim = self.torque_limit_n_m[j];
         // the limit only when the torque comes near it: otherwise it flattens the panel
         let peak = v
             .iter()
             .flat_map(|l| l.points.iter().map(|p| p.1.abs()))
             .filter(|x| x.is_finite())
             .fold(0.0, f64::max);
-        if peak > 0.5 * lim {
+        let near = peak > 0.5 * lim;
+        if near {
             for s in [1.0, -1.0] {
                 v.push(Line::constant(
                     colour::LIMIT,
                     Stroke::Dashed,
                     "torque limit",
                     s * lim,
-                    (0.0, t_end),
+                    (0.0, t_end_s),
                 ));
             }
         }
-        Panel {
-            title: format!(
-                "Joint {} torque  τ{}  (limit ±{} N·m{})",
-                j + 1,
-                j + 1,
-                tick_label(lim, lim),
-                if peak > 0.5 * lim {
-                    ""
-                } else {
-                    ", off the scale"
-                }
-            ),
-            symbol: format!("τ{}", j + 1),
-            unit: Unit::NewtonMetre,
-            lines: v,
-            focus_from_s: None,
-            exclude_s: Vec::new(),
-        }
-    };
-    vec![
-        vec![e1, e2],
-        vec![f_n, f_err],
-        vec![w],
-        vec![torque(0), torque(1)],
-    ]
+        let title = format!(
+            "Joint {} torque  τ{}  (limit ±{} N·m{})",
+            j + 1,
+            j + 1,
+            tick_label(lim, lim),
+            if near { "" } else { ", off the scale" }
+        );
+        Self::plain(&title, &format!("τ{}", j + 1), Unit::NewtonMetre, v)
+    }
 }
 
 /// The control figure of [`control_rows`].
@@ -836,6 +887,45 @@ fn outline(
     pts
 }
 
+/// A percentile's mark on a histogram: its name, its value (ns), its colour.
+type Mark = (&'static str, u64, RGBColor);
+
+/// The marks of p50, p99, p99.9 and the maximum.
+fn percentile_marks(s: &SeriesSummary) -> [Mark; 4] {
+    [
+        ("p50", s.p50_ns, RGBColor(44, 160, 44)),
+        ("p99", s.p99_ns, RGBColor(148, 103, 189)),
+        ("p99.9", s.p999_ns, RGBColor(140, 86, 75)),
+        ("max", s.max_ns, BLACK),
+    ]
+}
+
+/// A mark's place on the log axis, µs (at least 1 ns: the log axis has no 0).
+fn ns_to_us(ns: u64) -> f64 {
+    ns.max(1) as f64 * 1e-3
+}
+
+/// The histogram's legend: the bins, each mark with its value, the budget with the ticks
+/// over it.
+fn histogram_keys(s: &SeriesSummary, marks: &[Mark], budget_us: Option<f64>) -> Vec<Key> {
+    let mut keys = vec![Key::Band(colour::ARM, "ticks per bin".into())];
+    for &(name, ns, c) in marks {
+        keys.push(Key::Line(
+            c,
+            Stroke::Dashed,
+            format!("{name} {:.1} µs", ns_to_us(ns)),
+        ));
+    }
+    if let Some(b) = budget_us {
+        keys.push(Key::Line(
+            colour::LIMIT,
+            Stroke::Solid,
+            format!("budget (the period) {b:.0} µs: {} over", s.over_budget),
+        ));
+    }
+    keys
+}
+
 /// A histogram of one timing series on log axes, its percentiles marked and the budget
 /// (the period) as a red line.
 pub fn histogram<DB: DrawingBackend>(
@@ -858,30 +948,10 @@ pub fn histogram<DB: DrawingBackend>(
         .unwrap_or(10.0)
         .max(budget_us.unwrap_or(0.0) * 1.5);
     let max_count = bins.values().copied().max().unwrap_or(1) as f64;
-    let marks = [
-        ("p50", s.p50_ns, RGBColor(44, 160, 44)),
-        ("p99", s.p99_ns, RGBColor(148, 103, 189)),
-        ("p99.9", s.p999_ns, RGBColor(140, 86, 75)),
-        ("max", s.max_ns, BLACK),
-    ];
-    let mut keys = vec![Key::Band(colour::ARM, "ticks per bin".into())];
-    for (name, ns, c) in marks {
-        keys.push(Key::Line(
-            c,
-            Stroke::Dashed,
-            format!("{name} {:.1} µs", ns.max(1) as f64 * 1e-3),
-        ));
-    }
-    if let Some(b) = budget_us {
-        keys.push(Key::Line(
-            colour::LIMIT,
-            Stroke::Solid,
-            format!("budget (the period) {b:.0} µs: {} over", s.over_budget),
-        ));
-    }
+    let marks = percentile_marks(s);
     let (cap, rest) = area.split_vertically(28);
     cap.titled(title, ("sans-serif", 18)).map_err(err)?;
-    let body = with_legend(&rest, &keys)?;
+    let body = with_legend(&rest, &histogram_keys(s, &marks, budget_us))?;
     let mut chart = ChartBuilder::on(&body)
         .margin(10)
         .x_label_area_size(40)
@@ -910,7 +980,7 @@ pub fn histogram<DB: DrawingBackend>(
         }))
         .map_err(err)?;
     for (_, ns, c) in marks {
-        let x = (ns.max(1) as f64) * 1e-3;
+        let x = ns_to_us(ns);
         chart
             .draw_series(DashedLineSeries::new(
                 vec![(x, 0.8), (x, max_count * 3.0)],
@@ -1048,6 +1118,35 @@ pub fn along<DB: DrawingBackend>(
     let root = root
         .titled(title, ("sans-serif", 24).into_font().style(FontStyle::Bold))
         .map_err(err)?;
+    let body = with_legend(&root, &along_keys(a, period_us, episodes))?;
+    let t_end = a.sample_t_s.last().copied().unwrap_or(1.0).max(1e-3);
+    let rows = body.split_evenly((2, 1));
+    let lines: [(&str, &[f64], &[f64]); 2] = [
+        (
+            "Sample lateness against the driver's schedule",
+            &a.sample_t_s,
+            &a.sample_lateness_us,
+        ),
+        (
+            "Sensor sample → torque command latency",
+            &a.t_s,
+            &a.sensor_to_command_us,
+        ),
+    ];
+    let marks = AlongMarks {
+        a,
+        period_us,
+        t_end,
+        episodes,
+    };
+    for (area, (caption, x, y)) in rows.iter().zip(lines) {
+        marks.panel(area, caption, x, y)?;
+    }
+    Ok(())
+}
+
+/// The legend of the timing along the run: the series, the budget, and the count of each mark.
+fn along_keys(a: &Along, period_us: f64, episodes: &[Episode]) -> Vec<Key> {
     let mut keys = vec![
         Key::Line(
             colour::ARM,
@@ -1070,22 +1169,29 @@ pub fn along<DB: DrawingBackend>(
         ),
     ];
     keys.extend(episode_keys(episodes));
-    let body = with_legend(&root, &keys)?;
-    let t_end = a.sample_t_s.last().copied().unwrap_or(1.0).max(1e-3);
-    let rows = body.split_evenly((2, 1));
-    let lines: [(&str, &[f64], &[f64]); 2] = [
-        (
-            "Sample lateness against the driver's schedule",
-            &a.sample_t_s,
-            &a.sample_lateness_us,
-        ),
-        (
-            "Sensor sample → torque command latency",
-            &a.t_s,
-            &a.sensor_to_command_us,
-        ),
-    ];
-    for (area, (caption, x, y)) in rows.iter().zip(lines) {
+    keys
+}
+
+/// What each panel of the timing along the run marks: the budget, the episodes, the misses,
+/// skips and unanswered samples, over `0..t_end` s.
+struct AlongMarks<'a> {
+    a: &'a Along,
+    period_us: f64,
+    t_end: f64,
+    episodes: &'a [Episode],
+}
+
+impl AlongMarks<'_> {
+    /// One panel: the series `y` (µs) against `x` (s) on a log axis, the budget, and the marks
+    /// above the data (the top decade is kept free for them).
+    fn panel<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        caption: &str,
+        x: &[f64],
+        y: &[f64],
+    ) -> Result<(), String> {
+        let (a, period_us, t_end) = (self.a, self.period_us, self.t_end);
         let hi = y.iter().copied().fold(period_us * 2.0, f64::max) * 2.0;
         let mut chart = ChartBuilder::on(area)
             .caption(caption, ("sans-serif", 18))
@@ -1107,7 +1213,7 @@ pub fn along<DB: DrawingBackend>(
             .draw()
             .map_err(err)?;
         chart
-            .draw_series(episodes.iter().map(|e| episode_band(e, (1.0, hi))))
+            .draw_series(self.episodes.iter().map(|e| episode_band(e, (1.0, hi))))
             .map_err(err)?;
         let pts: Vec<(f64, f64)> = decimate(x, y, MAX_POINTS)
             .into_iter()
@@ -1122,7 +1228,6 @@ pub fn along<DB: DrawingBackend>(
                 colour::LIMIT.stroke_width(2),
             ))
             .map_err(err)?;
-        // the marks above the data (the top decade is kept free for them)
         chart
             .draw_series(
                 a.misses_s
@@ -1145,6 +1250,6 @@ pub fn along<DB: DrawingBackend>(
                 )
             }))
             .map_err(err)?;
+        Ok(())
     }
-    Ok(())
 }

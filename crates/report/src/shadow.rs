@@ -8,6 +8,7 @@ use crate::series::decimate;
 use flexhil_runfolder::Run;
 use flexhil_shadow::{Field, ShadowSummary};
 use flexhil_wire::{service, SensorSample, ShadowSample};
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::collections::HashMap;
@@ -171,6 +172,8 @@ fn scale(v: &[f64], k: f64) -> Vec<f64> {
     v.iter().map(|x| x * k).collect()
 }
 
+/// The shadow's figure: for each field, the measured against the model's prediction (left)
+/// and the residual against its bound (right).
 fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
@@ -200,75 +203,93 @@ fn draw<DB: DrawingBackend>(
             .collect();
         let predicted: Vec<f64> = sh.predictions.iter().map(|x| f.predicted(x)).collect();
         let residual: Vec<f64> = sh.predictions.iter().map(|x| f.residual(x)).collect();
-        let (k, y, unit) = prefixed(*f, lim(measured.iter().chain(&predicted).copied()));
-        let (measured, predicted) = (scale(&measured, k), scale(&predicted, k));
-        let span = y.1 - y.0;
-        let mut c = ChartBuilder::on(&rows[2 * i])
-            .caption(format!("{} ({unit})", f.label()), ("sans-serif", 16))
-            .margin(6)
-            .x_label_area_size(28)
-            .y_label_area_size(80)
-            .build_cartesian_2d(0.0..t_end, y.0..y.1)
-            .map_err(|e| e.to_string())?;
-        c.configure_mesh()
-            .x_desc("t (s)")
-            .y_label_formatter(&|v| tick_label(*v, span))
-            .light_line_style(TRANSPARENT)
-            .label_style(("sans-serif", 12))
-            .draw()
-            .map_err(|e| e.to_string())?;
-        // one pixel wide: plotters' miters grow spikes out of a wide, dense, zig-zagging line
-        // across the next panel (`plot::panel` says the same)
-        c.draw_series(LineSeries::new(
-            decimate(&t, &predicted, MAX_POINTS),
-            MODEL.stroke_width(1),
-        ))
-        .map_err(|e| e.to_string())?;
-        c.draw_series(LineSeries::new(
-            decimate(&t, &measured, MAX_POINTS),
-            MEASURED.stroke_width(1),
-        ))
-        .map_err(|e| e.to_string())?;
         let bound = f.bound(&run.scenario.shadow.valid);
-        let mut ry = lim(residual.iter().copied());
-        if bound > 0.0 {
-            ry = (ry.0.min(-bound * 1.1), ry.1.max(bound * 1.1));
-        }
-        let (k, ry, unit) = prefixed(*f, ry);
-        let (residual, bound) = (scale(&residual, k), bound * k);
-        let span = ry.1 - ry.0;
-        let mut c = ChartBuilder::on(&rows[2 * i + 1])
-            .caption(
-                format!("{} residual ({unit})", f.label()),
-                ("sans-serif", 16),
-            )
-            .margin(6)
-            .x_label_area_size(28)
-            .y_label_area_size(80)
-            .build_cartesian_2d(0.0..t_end, ry.0..ry.1)
-            .map_err(|e| e.to_string())?;
-        c.configure_mesh()
-            .x_desc("t (s)")
-            .y_label_formatter(&|v| tick_label(*v, span))
-            .light_line_style(TRANSPARENT)
-            .label_style(("sans-serif", 12))
-            .draw()
-            .map_err(|e| e.to_string())?;
-        c.draw_series(LineSeries::new(
-            decimate(&t, &residual, MAX_POINTS),
-            RESIDUAL.stroke_width(1),
-        ))
+        against_model(&rows[2 * i], *f, (&t, t_end), &measured, &predicted)?;
+        residual_panel(&rows[2 * i + 1], *f, (&t, t_end), &residual, bound)?;
+    }
+    Ok(())
+}
+
+/// A panel's axes over `0..t_end` s and `y`, captioned, its mesh drawn.
+fn axes<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: String,
+    t_end: f64,
+    y: (f64, f64),
+) -> Result<ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>, String> {
+    let span = y.1 - y.0;
+    let mut c = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 16))
+        .margin(6)
+        .x_label_area_size(28)
+        .y_label_area_size(80)
+        .build_cartesian_2d(0.0..t_end, y.0..y.1)
         .map_err(|e| e.to_string())?;
-        if bound > 0.0 {
-            for b in [bound, -bound] {
-                c.draw_series(DashedLineSeries::new(
-                    [(0.0, b), (t_end, b)],
-                    8,
-                    6,
-                    colour::LIMIT.stroke_width(2),
-                ))
-                .map_err(|e| e.to_string())?;
-            }
+    c.configure_mesh()
+        .x_desc("t (s)")
+        .y_label_formatter(&|v| tick_label(*v, span))
+        .light_line_style(TRANSPARENT)
+        .label_style(("sans-serif", 12))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    Ok(c)
+}
+
+/// The field as measured (purple) and as the model predicted it (grey), against time `t`.
+fn against_model<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    f: Field,
+    (t, t_end): (&[f64], f64),
+    measured: &[f64],
+    predicted: &[f64],
+) -> Result<(), String> {
+    let (k, y, unit) = prefixed(f, lim(measured.iter().chain(predicted).copied()));
+    let (measured, predicted) = (scale(measured, k), scale(predicted, k));
+    let mut c = axes(area, format!("{} ({unit})", f.label()), t_end, y)?;
+    // one pixel wide: plotters' miters grow spikes out of a wide, dense, zig-zagging line
+    // across the next panel (`plot::panel` says the same)
+    c.draw_series(LineSeries::new(
+        decimate(t, &predicted, MAX_POINTS),
+        MODEL.stroke_width(1),
+    ))
+    .map_err(|e| e.to_string())?;
+    c.draw_series(LineSeries::new(
+        decimate(t, &measured, MAX_POINTS),
+        MEASURED.stroke_width(1),
+    ))
+    .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// The field's residual (green) and its bound (dashed red, when there is one).
+fn residual_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    f: Field,
+    (t, t_end): (&[f64], f64),
+    residual: &[f64],
+    bound: f64,
+) -> Result<(), String> {
+    let mut ry = lim(residual.iter().copied());
+    if bound > 0.0 {
+        ry = (ry.0.min(-bound * 1.1), ry.1.max(bound * 1.1));
+    }
+    let (k, ry, unit) = prefixed(f, ry);
+    let (residual, bound) = (scale(residual, k), bound * k);
+    let mut c = axes(area, format!("{} residual ({unit})", f.label()), t_end, ry)?;
+    c.draw_series(LineSeries::new(
+        decimate(t, &residual, MAX_POINTS),
+        RESIDUAL.stroke_width(1),
+    ))
+    .map_err(|e| e.to_string())?;
+    if bound > 0.0 {
+        for b in [bound, -bound] {
+            c.draw_series(DashedLineSeries::new(
+                [(0.0, b), (t_end, b)],
+                8,
+                6,
+                colour::LIMIT.stroke_width(2),
+            ))
+            .map_err(|e| e.to_string())?;
         }
     }
     Ok(())
