@@ -192,41 +192,51 @@ enum Beside {
     Viewer,
 }
 
-fn run_rig(
-    o: &JitterOptions,
-    config: &Path,
-    dir: &Path,
+/// One of the rig's runs of a round: which scenario file, recorded or not, the bare driver or
+/// the emulator, what runs beside it, and the tag that names its domain and folder.
+struct RigSpec<'a> {
+    subject: Subject,
+    config: &'a Path,
     record: bool,
     bare_driver: bool,
-    tag: &str,
+    tag: &'static str,
     beside: Beside,
-) -> Result<RigRun, JitterError> {
+}
+
+/// The `flexhil run` of `spec` into `dir` (domain `jit<pid><domain_tag>`), and the viewer
+/// it serves when one is to watch.
+fn rig_command(
+    o: &JitterOptions,
+    spec: &RigSpec,
+    dir: &Path,
+    domain_tag: &str,
+) -> Result<(Command, Option<viewer::Viewer>), JitterError> {
     let mut cmd = Command::new(o.bin_dir.join("flexhil"));
     cmd.arg("run")
         .arg("--config")
-        .arg(config)
+        .arg(spec.config)
         .arg("--out")
         .arg(dir);
     cmd.args([
         "--duration",
         &o.seconds.to_string(),
         "--domain",
-        &format!("jit{}{tag}", std::process::id()),
+        &format!("jit{}{domain_tag}", std::process::id()),
     ]);
     if o.no_rt {
         cmd.arg("--no-rt");
     }
-    if !record {
+    if !spec.record {
         cmd.arg("--no-record");
     }
-    if bare_driver {
+    if spec.bare_driver {
         cmd.arg("--driver").arg(format!(
             "{} --bare",
             o.bin_dir.join("plant-emulator").display()
         ));
     }
     let mut watcher = None;
-    match beside {
+    match spec.beside {
         Beside::Nothing => {}
         Beside::Shadow => {
             cmd.arg("--shadow");
@@ -241,6 +251,17 @@ fn run_rig(
             ));
         }
     }
+    Ok((cmd, watcher))
+}
+
+/// Run `spec` into `dir`: its log kept as `run.log`, its timing reports read.
+fn run_rig(
+    o: &JitterOptions,
+    spec: &RigSpec,
+    dir: &Path,
+    domain_tag: &str,
+) -> Result<RigRun, JitterError> {
+    let (mut cmd, watcher) = rig_command(o, spec, dir, domain_tag)?;
     let out = cmd
         .output()
         .map_err(|e| JitterError::Run(format!("flexhil run: {e}")))?;
@@ -326,126 +347,18 @@ pub fn run(
     let per_round =
         usize::from(ct.is_some()) + 3 + usize::from(o.with_shadow) + usize::from(o.with_viewer);
     let total = o.rates_hz.len() * o.rounds * per_round;
-    let mut done = 0;
+    let mut bench = Bench {
+        o,
+        cyclictest: ct.as_deref(),
+        prio,
+        done: 0,
+        total,
+        notes: &mut notes,
+        progress: &mut progress,
+    };
     let mut rates = Vec::new();
     for &rate in &o.rates_hz {
-        let period_ns = (1e9 / rate).round() as u64;
-        let dir = o.out.join(format!("rate-{rate}"));
-        std::fs::create_dir_all(&dir).map_err(|source| JitterError::Io {
-            path: dir.clone(),
-            source,
-        })?;
-        let rig = at_rate(&base, rate);
-        let rig_cfg = dir.join("rig.toml");
-        write(&rig_cfg, &rig.to_toml())?;
-        let bare_cfg = dir.join("bare.toml");
-        write(&bare_cfg, &bare(&rig).to_toml())?;
-        let mut ms = Vec::new();
-        for round in 1..=o.rounds {
-            if o.stop.load(Ordering::Relaxed) {
-                break;
-            }
-            let rd = dir.join(format!("round-{round}"));
-            if let Some(exe) = &ct {
-                progress(
-                    done,
-                    total,
-                    &format!("{rate} Hz, round {round}: cyclictest"),
-                );
-                std::fs::create_dir_all(&rd).map_err(|source| JitterError::Io {
-                    path: rd.clone(),
-                    source,
-                })?;
-                let p = if o.no_rt { None } else { prio };
-                match cyclictest::run(exe, period_ns, o.seconds, p, &rd.join("cyclictest.log")) {
-                    Ok(m) => ms.push(Measurement {
-                        subject: Subject::Cyclictest,
-                        round,
-                        ticks: m.wake.count,
-                        wake: m.wake,
-                        sensor_to_command: None,
-                        misses: None,
-                        controller_compute: None,
-                        driver_compute: None,
-                        plant_step: None,
-                        viewer_sensor: None,
-                    }),
-                    Err(e) => notes.push(e),
-                }
-                done += 1;
-            }
-            let mut subjects = vec![
-                (
-                    Subject::Bare,
-                    &bare_cfg,
-                    false,
-                    true,
-                    "bare",
-                    Beside::Nothing,
-                ),
-                (Subject::Rig, &rig_cfg, true, false, "rig", Beside::Nothing),
-                (
-                    Subject::RigNoRecord,
-                    &rig_cfg,
-                    false,
-                    false,
-                    "norec",
-                    Beside::Nothing,
-                ),
-            ];
-            if o.with_shadow {
-                subjects.push((
-                    Subject::RigShadow,
-                    &rig_cfg,
-                    true,
-                    false,
-                    "shadow",
-                    Beside::Shadow,
-                ));
-            }
-            if o.with_viewer {
-                subjects.push((
-                    Subject::RigViewer,
-                    &rig_cfg,
-                    true,
-                    false,
-                    "viewer",
-                    Beside::Viewer,
-                ));
-            }
-            for (subject, cfg, record, bare_driver, tag, beside) in subjects {
-                if o.stop.load(Ordering::Relaxed) {
-                    break;
-                }
-                progress(
-                    done,
-                    total,
-                    &format!("{rate} Hz, round {round}: {}", subject.name()),
-                );
-                let sd = rd.join(tag);
-                match run_rig(
-                    o,
-                    cfg,
-                    &sd,
-                    record,
-                    bare_driver,
-                    &format!("{}{round}{tag}", rate as u64),
-                    beside,
-                ) {
-                    Ok((d, c, v)) => ms.push(Measurement {
-                        viewer_sensor: v,
-                        ..from_reports(subject, round, d, c)
-                    }),
-                    Err(e) => notes.push(e.to_string()),
-                }
-                done += 1;
-            }
-        }
-        rates.push(RateResult {
-            rate_hz: rate,
-            period_ns,
-            measurements: ms,
-        });
+        rates.push(bench.rate(&base, rate)?);
     }
     let machine = vec![
         (
@@ -522,6 +435,180 @@ pub fn run(
     })
 }
 
+/// The benchmark under way: its options, cyclictest if installed, how far it is, its notes.
+struct Bench<'a, 'p> {
+    o: &'a JitterOptions,
+    cyclictest: Option<&'a Path>,
+    /// The driver's SCHED_FIFO priority, given to cyclictest.
+    prio: Option<i32>,
+    done: usize,
+    total: usize,
+    notes: &'a mut Vec<String>,
+    progress: &'p mut dyn FnMut(usize, usize, &str),
+}
+
+impl Bench<'_, '_> {
+    /// Every round at `rate` Hz, into `rate-<rate>/` beside its rig and bare scenarios.
+    fn rate(&mut self, base: &Scenario, rate: f64) -> Result<RateResult, JitterError> {
+        let period_ns = (1e9 / rate).round() as u64;
+        let dir = self.o.out.join(format!("rate-{rate}"));
+        std::fs::create_dir_all(&dir).map_err(|source| JitterError::Io {
+            path: dir.clone(),
+            source,
+        })?;
+        let rig = at_rate(base, rate);
+        let rig_cfg = dir.join("rig.toml");
+        write(&rig_cfg, &rig.to_toml())?;
+        let bare_cfg = dir.join("bare.toml");
+        write(&bare_cfg, &bare(&rig).to_toml())?;
+        let mut ms = Vec::new();
+        for round in 1..=self.o.rounds {
+            if self.o.stop.load(Ordering::Relaxed) {
+                break;
+            }
+            let rd = dir.join(format!("round-{round}"));
+            if let Some(exe) = self.cyclictest {
+                self.cyclictest_round(exe, rate, round, period_ns, &rd, &mut ms)?;
+            }
+            for spec in self.subjects(&rig_cfg, &bare_cfg) {
+                if self.o.stop.load(Ordering::Relaxed) {
+                    break;
+                }
+                self.rig_round(&spec, rate, round, &rd, &mut ms);
+            }
+        }
+        Ok(RateResult {
+            rate_hz: rate,
+            period_ns,
+            measurements: ms,
+        })
+    }
+
+    /// cyclictest at the period for the measurement's length: the machine's timer alone.
+    fn cyclictest_round(
+        &mut self,
+        exe: &Path,
+        rate: f64,
+        round: usize,
+        period_ns: u64,
+        rd: &Path,
+        ms: &mut Vec<Measurement>,
+    ) -> Result<(), JitterError> {
+        (self.progress)(
+            self.done,
+            self.total,
+            &format!("{rate} Hz, round {round}: cyclictest"),
+        );
+        std::fs::create_dir_all(rd).map_err(|source| JitterError::Io {
+            path: rd.to_path_buf(),
+            source,
+        })?;
+        let p = if self.o.no_rt { None } else { self.prio };
+        match cyclictest::run(
+            exe,
+            period_ns,
+            self.o.seconds,
+            p,
+            &rd.join("cyclictest.log"),
+        ) {
+            Ok(m) => ms.push(Measurement {
+                subject: Subject::Cyclictest,
+                round,
+                ticks: m.wake.count,
+                wake: m.wake,
+                sensor_to_command: None,
+                misses: None,
+                controller_compute: None,
+                driver_compute: None,
+                plant_step: None,
+                viewer_sensor: None,
+            }),
+            Err(e) => self.notes.push(e),
+        }
+        self.done += 1;
+        Ok(())
+    }
+
+    /// The rig's runs of a round, in order: the bare loop, the rig, the rig unrecorded, and
+    /// (if asked) with the shadow and with a viewer.
+    fn subjects<'c>(&self, rig_cfg: &'c Path, bare_cfg: &'c Path) -> Vec<RigSpec<'c>> {
+        let spec = |subject, config, record, bare_driver, tag, beside| RigSpec {
+            subject,
+            config,
+            record,
+            bare_driver,
+            tag,
+            beside,
+        };
+        let mut v = vec![
+            spec(
+                Subject::Bare,
+                bare_cfg,
+                false,
+                true,
+                "bare",
+                Beside::Nothing,
+            ),
+            spec(Subject::Rig, rig_cfg, true, false, "rig", Beside::Nothing),
+            spec(
+                Subject::RigNoRecord,
+                rig_cfg,
+                false,
+                false,
+                "norec",
+                Beside::Nothing,
+            ),
+        ];
+        if self.o.with_shadow {
+            v.push(spec(
+                Subject::RigShadow,
+                rig_cfg,
+                true,
+                false,
+                "shadow",
+                Beside::Shadow,
+            ));
+        }
+        if self.o.with_viewer {
+            v.push(spec(
+                Subject::RigViewer,
+                rig_cfg,
+                true,
+                false,
+                "viewer",
+                Beside::Viewer,
+            ));
+        }
+        v
+    }
+
+    /// One run of the rig in `rd/<tag>`; a run that failed is a note, not the end of the bench.
+    fn rig_round(
+        &mut self,
+        spec: &RigSpec,
+        rate: f64,
+        round: usize,
+        rd: &Path,
+        ms: &mut Vec<Measurement>,
+    ) {
+        (self.progress)(
+            self.done,
+            self.total,
+            &format!("{rate} Hz, round {round}: {}", spec.subject.name()),
+        );
+        let sd = rd.join(spec.tag);
+        let domain_tag = format!("{}{round}{}", rate as u64, spec.tag);
+        match run_rig(self.o, spec, &sd, &domain_tag) {
+            Ok((d, c, v)) => ms.push(Measurement {
+                viewer_sensor: v,
+                ..from_reports(spec.subject, round, d, c)
+            }),
+            Err(e) => self.notes.push(e.to_string()),
+        }
+        self.done += 1;
+    }
+}
+
 fn us(ns: u64) -> String {
     format!("{:.1}", ns as f64 * 1e-3)
 }
@@ -560,217 +647,16 @@ impl Jitter {
             let _ = writeln!(t, "- note: {n}");
         }
         for r in &self.rates {
-            let p = r.period_ns;
-            let _ = writeln!(t, "\n### {} Hz (period {} µs)\n", r.rate_hz, us(p));
-            let _ = writeln!(t, "| round | measured | ticks | wake p50 | p99 | p99.9 | max | late > period | s→c p50 | s→c p99 | s→c p99.9 | s→c max | misses | controller compute p99 | driver compute p99 | plant step p99 |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-            for m in &r.measurements {
-                let o = |x: &Option<SeriesSummary>, f: fn(&SeriesSummary) -> u64| {
-                    x.as_ref().map(|s| us(f(s))).unwrap_or_else(|| "–".into())
-                };
-                let _ =
-                    writeln!(
-                    t,
-                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-                    m.round,
-                    m.subject.name(),
-                    m.ticks,
-                    us(m.wake.p50_ns),
-                    us(m.wake.p99_ns),
-                    us(m.wake.p999_ns),
-                    us(m.wake.max_ns),
-                    m.wake.over_budget,
-                    o(&m.sensor_to_command, |s| s.p50_ns),
-                    o(&m.sensor_to_command, |s| s.p99_ns),
-                    o(&m.sensor_to_command, |s| s.p999_ns),
-                    o(&m.sensor_to_command, |s| s.max_ns),
-                    m.misses.map(|x| x.to_string()).unwrap_or_else(|| "–".into()),
-                    o(&m.controller_compute, |s| s.p99_ns),
-                    o(&m.driver_compute, |s| s.p99_ns),
-                    o(&m.plant_step, |s| s.p99_ns),
-                );
-            }
-            for m in &r.measurements {
-                if let Some((got, published)) = m.viewer_sensor {
-                    let _ = writeln!(
-                        t,
-                        "\nRound {}: the viewer received {got} of the {published} sensor samples published.",
-                        m.round
-                    );
-                }
-            }
-            // ratios per round
-            let get = |s: Subject, round: usize| {
-                r.measurements
-                    .iter()
-                    .find(|m| m.subject == s && m.round == round)
-            };
-            let rounds: Vec<usize> = {
-                let mut v: Vec<usize> = r.measurements.iter().map(|m| m.round).collect();
-                v.dedup();
-                v
-            };
-            type Ratio = (
-                &'static str,
-                fn(&Measurement, &Measurement) -> f64,
-                Subject,
-                Subject,
-                f64,
-            );
-            let defs: [Ratio; 13] = [
-                (
-                    "rig / cyclictest: wake p99 (target ≤ 1.1)",
-                    |a, b| ratio(a.wake.p99_ns as f64, b.wake.p99_ns as f64),
-                    Subject::Rig,
-                    Subject::Cyclictest,
-                    1.1,
-                ),
-                (
-                    "rig / cyclictest: late > period (target ≤ 1)",
-                    |a, b| ratio(a.wake.over_budget as f64, b.wake.over_budget as f64),
-                    Subject::Rig,
-                    Subject::Cyclictest,
-                    1.0,
-                ),
-                (
-                    "rig misses / cyclictest late > period (10 kHz target ≤ 1.5)",
-                    |a, b| ratio(a.misses.unwrap_or(0) as f64, b.wake.over_budget as f64),
-                    Subject::Rig,
-                    Subject::Cyclictest,
-                    1.5,
-                ),
-                (
-                    "rig / bare: s→c p50 (target ≤ 1.1)",
-                    |a, b| ratio(s2c(a, |s| s.p50_ns), s2c(b, |s| s.p50_ns)),
-                    Subject::Rig,
-                    Subject::Bare,
-                    1.1,
-                ),
-                (
-                    "rig / bare: s→c p99 (target ≤ 1.2)",
-                    |a, b| ratio(s2c(a, |s| s.p99_ns), s2c(b, |s| s.p99_ns)),
-                    Subject::Rig,
-                    Subject::Bare,
-                    1.2,
-                ),
-                (
-                    "rig / bare: misses (target ≤ 1)",
-                    |a, b| ratio(a.misses.unwrap_or(0) as f64, b.misses.unwrap_or(0) as f64),
-                    Subject::Rig,
-                    Subject::Bare,
-                    1.0,
-                ),
-                (
-                    "rig recording on / off: s→c p99 (within the rounds' spread)",
-                    |a, b| ratio(s2c(a, |s| s.p99_ns), s2c(b, |s| s.p99_ns)),
-                    Subject::Rig,
-                    Subject::RigNoRecord,
-                    f64::NAN,
-                ),
-                (
-                    "rig + shadow / rig: wake p99 (within the rounds' spread)",
-                    |a, b| ratio(a.wake.p99_ns as f64, b.wake.p99_ns as f64),
-                    Subject::RigShadow,
-                    Subject::Rig,
-                    f64::NAN,
-                ),
-                (
-                    "rig + shadow / rig: s→c p99 (within the rounds' spread)",
-                    |a, b| ratio(s2c(a, |s| s.p99_ns), s2c(b, |s| s.p99_ns)),
-                    Subject::RigShadow,
-                    Subject::Rig,
-                    f64::NAN,
-                ),
-                (
-                    "rig + shadow / rig: misses (within the rounds' spread)",
-                    |a, b| ratio(a.misses.unwrap_or(0) as f64, b.misses.unwrap_or(0) as f64),
-                    Subject::RigShadow,
-                    Subject::Rig,
-                    f64::NAN,
-                ),
-                (
-                    "rig + viewer / rig: wake p99 (within the rounds' spread)",
-                    |a, b| ratio(a.wake.p99_ns as f64, b.wake.p99_ns as f64),
-                    Subject::RigViewer,
-                    Subject::Rig,
-                    f64::NAN,
-                ),
-                (
-                    "rig + viewer / rig: s→c p99 (within the rounds' spread)",
-                    |a, b| ratio(s2c(a, |s| s.p99_ns), s2c(b, |s| s.p99_ns)),
-                    Subject::RigViewer,
-                    Subject::Rig,
-                    f64::NAN,
-                ),
-                (
-                    "rig + viewer / rig: misses (within the rounds' spread)",
-                    |a, b| ratio(a.misses.unwrap_or(0) as f64, b.misses.unwrap_or(0) as f64),
-                    Subject::RigViewer,
-                    Subject::Rig,
-                    f64::NAN,
-                ),
-            ];
             let _ = writeln!(
                 t,
-                "\n| ratio | {} | median | target |\n|---|{}---|---|",
-                rounds
-                    .iter()
-                    .map(|k| format!("round {k}"))
-                    .collect::<Vec<_>>()
-                    .join(" | "),
-                "---|".repeat(rounds.len())
+                "\n### {} Hz (period {} µs)\n",
+                r.rate_hz,
+                us(r.period_ns)
             );
-            for (name, f, a, b, target) in defs {
-                if !r.measurements.iter().any(|m| m.subject == a) {
-                    continue;
-                }
-                let vals: Vec<f64> = rounds
-                    .iter()
-                    .map(|&k| match (get(a, k), get(b, k)) {
-                        (Some(x), Some(y)) => f(x, y),
-                        _ => f64::NAN,
-                    })
-                    .collect();
-                let med = median(vals.clone());
-                let verdict = match (med, target.is_nan()) {
-                    (None, _) => "not measured".to_string(),
-                    (Some(_), true) => "see the spread".to_string(),
-                    (Some(m), false) if m <= target => "met".to_string(),
-                    (Some(_), false) => "missed".to_string(),
-                };
-                let _ = writeln!(
-                    t,
-                    "| {name} | {} | {} | {verdict} |",
-                    vals.iter()
-                        .map(|v| if v.is_finite() {
-                            format!("{v:.2}")
-                        } else {
-                            "–".into()
-                        })
-                        .collect::<Vec<_>>()
-                        .join(" | "),
-                    med.map(|m| format!("{m:.2}")).unwrap_or_else(|| "–".into())
-                );
-            }
-            let p99 = |s: Subject, f: fn(&Measurement) -> Option<&SeriesSummary>| {
-                median(
-                    r.measurements
-                        .iter()
-                        .filter(|m| m.subject == s)
-                        .filter_map(|m| f(m).map(|x| x.p99_ns as f64 * 1e-3))
-                        .collect(),
-                )
-            };
-            let cc = p99(Subject::Rig, |m| m.controller_compute.as_ref());
-            let dc = p99(Subject::Rig, |m| m.driver_compute.as_ref());
-            let ps = p99(Subject::Rig, |m| m.plant_step.as_ref());
-            let f = |x: Option<f64>| x.map(|x| format!("{x:.1}")).unwrap_or_else(|| "–".into());
-            let _ = writeln!(
-                t,
-                "\nRig compute, median of the rounds' p99: controller step {} µs (target ≤ 5), plant step {} µs (target ≤ 20), the driver's whole cycle (lifecycle, plant step, publishing) {} µs.",
-                f(cc),
-                f(ps),
-                f(dc)
-            );
+            r.rounds_table(&mut t);
+            r.viewer_lines(&mut t);
+            r.ratios_table(&mut t);
+            r.compute_line(&mut t);
         }
         t
     }
@@ -842,6 +728,243 @@ impl Jitter {
             files.push(out.join(format!("{stem}.svg")));
         }
         Ok(files)
+    }
+}
+
+/// A ratio of the benchmark: its words, how it is taken of a measurement of `a` and one of
+/// `b` in the same round, and its target (NaN: none, the rounds' spread says).
+type Ratio = (
+    &'static str,
+    fn(&Measurement, &Measurement) -> f64,
+    Subject,
+    Subject,
+    f64,
+);
+
+/// Every ratio the benchmark reports, in the order of its table.
+const RATIOS: [Ratio; 13] = [
+    (
+        "rig / cyclictest: wake p99 (target ≤ 1.1)",
+        |a, b| ratio(a.wake.p99_ns as f64, b.wake.p99_ns as f64),
+        Subject::Rig,
+        Subject::Cyclictest,
+        1.1,
+    ),
+    (
+        "rig / cyclictest: late > period (target ≤ 1)",
+        |a, b| ratio(a.wake.over_budget as f64, b.wake.over_budget as f64),
+        Subject::Rig,
+        Subject::Cyclictest,
+        1.0,
+    ),
+    (
+        "rig misses / cyclictest late > period (10 kHz target ≤ 1.5)",
+        |a, b| ratio(a.misses.unwrap_or(0) as f64, b.wake.over_budget as f64),
+        Subject::Rig,
+        Subject::Cyclictest,
+        1.5,
+    ),
+    (
+        "rig / bare: s→c p50 (target ≤ 1.1)",
+        |a, b| ratio(s2c(a, |s| s.p50_ns), s2c(b, |s| s.p50_ns)),
+        Subject::Rig,
+        Subject::Bare,
+        1.1,
+    ),
+    (
+        "rig / bare: s→c p99 (target ≤ 1.2)",
+        |a, b| ratio(s2c(a, |s| s.p99_ns), s2c(b, |s| s.p99_ns)),
+        Subject::Rig,
+        Subject::Bare,
+        1.2,
+    ),
+    (
+        "rig / bare: misses (target ≤ 1)",
+        |a, b| ratio(a.misses.unwrap_or(0) as f64, b.misses.unwrap_or(0) as f64),
+        Subject::Rig,
+        Subject::Bare,
+        1.0,
+    ),
+    (
+        "rig recording on / off: s→c p99 (within the rounds' spread)",
+        |a, b| ratio(s2c(a, |s| s.p99_ns), s2c(b, |s| s.p99_ns)),
+        Subject::Rig,
+        Subject::RigNoRecord,
+        f64::NAN,
+    ),
+    (
+        "rig + shadow / rig: wake p99 (within the rounds' spread)",
+        |a, b| ratio(a.wake.p99_ns as f64, b.wake.p99_ns as f64),
+        Subject::RigShadow,
+        Subject::Rig,
+        f64::NAN,
+    ),
+    (
+        "rig + shadow / rig: s→c p99 (within the rounds' spread)",
+        |a, b| ratio(s2c(a, |s| s.p99_ns), s2c(b, |s| s.p99_ns)),
+        Subject::RigShadow,
+        Subject::Rig,
+        f64::NAN,
+    ),
+    (
+        "rig + shadow / rig: misses (within the rounds' spread)",
+        |a, b| ratio(a.misses.unwrap_or(0) as f64, b.misses.unwrap_or(0) as f64),
+        Subject::RigShadow,
+        Subject::Rig,
+        f64::NAN,
+    ),
+    (
+        "rig + viewer / rig: wake p99 (within the rounds' spread)",
+        |a, b| ratio(a.wake.p99_ns as f64, b.wake.p99_ns as f64),
+        Subject::RigViewer,
+        Subject::Rig,
+        f64::NAN,
+    ),
+    (
+        "rig + viewer / rig: s→c p99 (within the rounds' spread)",
+        |a, b| ratio(s2c(a, |s| s.p99_ns), s2c(b, |s| s.p99_ns)),
+        Subject::RigViewer,
+        Subject::Rig,
+        f64::NAN,
+    ),
+    (
+        "rig + viewer / rig: misses (within the rounds' spread)",
+        |a, b| ratio(a.misses.unwrap_or(0) as f64, b.misses.unwrap_or(0) as f64),
+        Subject::RigViewer,
+        Subject::Rig,
+        f64::NAN,
+    ),
+];
+
+impl RateResult {
+    /// One row per measurement: wake-up lateness, sensor → command latency, misses, compute.
+    fn rounds_table(&self, t: &mut String) {
+        let _ = writeln!(t, "| round | measured | ticks | wake p50 | p99 | p99.9 | max | late > period | s→c p50 | s→c p99 | s→c p99.9 | s→c max | misses | controller compute p99 | driver compute p99 | plant step p99 |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        for m in &self.measurements {
+            let o = |x: &Option<SeriesSummary>, f: fn(&SeriesSummary) -> u64| {
+                x.as_ref().map(|s| us(f(s))).unwrap_or_else(|| "–".into())
+            };
+            let _ =
+                writeln!(
+                t,
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                m.round,
+                m.subject.name(),
+                m.ticks,
+                us(m.wake.p50_ns),
+                us(m.wake.p99_ns),
+                us(m.wake.p999_ns),
+                us(m.wake.max_ns),
+                m.wake.over_budget,
+                o(&m.sensor_to_command, |s| s.p50_ns),
+                o(&m.sensor_to_command, |s| s.p99_ns),
+                o(&m.sensor_to_command, |s| s.p999_ns),
+                o(&m.sensor_to_command, |s| s.max_ns),
+                m.misses.map(|x| x.to_string()).unwrap_or_else(|| "–".into()),
+                o(&m.controller_compute, |s| s.p99_ns),
+                o(&m.driver_compute, |s| s.p99_ns),
+                o(&m.plant_step, |s| s.p99_ns),
+            );
+        }
+    }
+
+    /// With a viewer: how many of the sensor samples published it received, per round.
+    fn viewer_lines(&self, t: &mut String) {
+        for m in &self.measurements {
+            if let Some((got, published)) = m.viewer_sensor {
+                let _ = writeln!(
+                    t,
+                    "\nRound {}: the viewer received {got} of the {published} sensor samples published.",
+                    m.round
+                );
+            }
+        }
+    }
+
+    /// The rounds measured, in order.
+    fn rounds(&self) -> Vec<usize> {
+        let mut v: Vec<usize> = self.measurements.iter().map(|m| m.round).collect();
+        v.dedup();
+        v
+    }
+
+    /// The measurement of `s` in `round`.
+    fn get(&self, s: Subject, round: usize) -> Option<&Measurement> {
+        self.measurements
+            .iter()
+            .find(|m| m.subject == s && m.round == round)
+    }
+
+    /// Each ratio of [`RATIOS`] whose subject was measured: per round, the median, the verdict.
+    fn ratios_table(&self, t: &mut String) {
+        let rounds = self.rounds();
+        let _ = writeln!(
+            t,
+            "\n| ratio | {} | median | target |\n|---|{}---|---|",
+            rounds
+                .iter()
+                .map(|k| format!("round {k}"))
+                .collect::<Vec<_>>()
+                .join(" | "),
+            "---|".repeat(rounds.len())
+        );
+        for (name, f, a, b, target) in RATIOS {
+            if !self.measurements.iter().any(|m| m.subject == a) {
+                continue;
+            }
+            let vals: Vec<f64> = rounds
+                .iter()
+                .map(|&k| match (self.get(a, k), self.get(b, k)) {
+                    (Some(x), Some(y)) => f(x, y),
+                    _ => f64::NAN,
+                })
+                .collect();
+            let med = median(vals.clone());
+            let verdict = match (med, target.is_nan()) {
+                (None, _) => "not measured".to_string(),
+                (Some(_), true) => "see the spread".to_string(),
+                (Some(m), false) if m <= target => "met".to_string(),
+                (Some(_), false) => "missed".to_string(),
+            };
+            let _ = writeln!(
+                t,
+                "| {name} | {} | {} | {verdict} |",
+                vals.iter()
+                    .map(|v| if v.is_finite() {
+                        format!("{v:.2}")
+                    } else {
+                        "–".into()
+                    })
+                    .collect::<Vec<_>>()
+                    .join(" | "),
+                med.map(|m| format!("{m:.2}")).unwrap_or_else(|| "–".into())
+            );
+        }
+    }
+
+    /// The rig's compute: the median of the rounds' p99 of the controller step, the plant step
+    /// and the driver's whole cycle, against their targets.
+    fn compute_line(&self, t: &mut String) {
+        let p99 = |s: Subject, f: fn(&Measurement) -> Option<&SeriesSummary>| {
+            median(
+                self.measurements
+                    .iter()
+                    .filter(|m| m.subject == s)
+                    .filter_map(|m| f(m).map(|x| x.p99_ns as f64 * 1e-3))
+                    .collect(),
+            )
+        };
+        let cc = p99(Subject::Rig, |m| m.controller_compute.as_ref());
+        let dc = p99(Subject::Rig, |m| m.driver_compute.as_ref());
+        let ps = p99(Subject::Rig, |m| m.plant_step.as_ref());
+        let f = |x: Option<f64>| x.map(|x| format!("{x:.1}")).unwrap_or_else(|| "–".into());
+        let _ = writeln!(
+            t,
+            "\nRig compute, median of the rounds' p99: controller step {} µs (target ≤ 5), plant step {} µs (target ≤ 20), the driver's whole cycle (lifecycle, plant step, publishing) {} µs.",
+            f(cc),
+            f(ps),
+            f(dc)
+        );
     }
 }
 
