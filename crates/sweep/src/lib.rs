@@ -429,65 +429,12 @@ fn copy_dir(from: &Path, to: &Path) -> std::io::Result<()> {
 /// `out`, and write its summary; a point found twice must have the same figures, and every
 /// point must come from the same spec.
 pub fn collect(out: &Path, sources: &[PathBuf]) -> Result<Collected, SweepError> {
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| SweepError::Io { path, source }
-    };
-    std::fs::create_dir_all(out).map_err(io(out))?;
-    let mut found: std::collections::BTreeMap<usize, (PointResult, PathBuf)> = Default::default();
+    std::fs::create_dir_all(out).map_err(io_at(out))?;
+    let mut found = Found::default();
     for src in sources {
-        let entries = std::fs::read_dir(src).map_err(io(src))?;
-        let mut dirs: Vec<PathBuf> = entries
-            .flatten()
-            .map(|e| e.path())
-            .filter(|p| {
-                p.file_name()
-                    .and_then(|n| n.to_str())
-                    .is_some_and(|n| n.starts_with("point-"))
-            })
-            .collect();
-        dirs.sort();
-        for d in dirs {
-            let pj = d.join("point.json");
-            let Ok(text) = std::fs::read_to_string(&pj) else {
-                continue; // a point still running, or killed: it counts as missing
-            };
-            let v: serde_json::Value = serde_json::from_str(&text)
-                .map_err(|e| SweepError::Collect(format!("{}: {e}", pj.display())))?;
-            let p: PointResult = flexhil_recording::decode(&v)
-                .map_err(|e| SweepError::Collect(format!("{}: {e}", pj.display())))?;
-            if let Some((q, _)) = found.values().next() {
-                if q.spec_fingerprint != p.spec_fingerprint || q.count != p.count {
-                    return Err(SweepError::Collect(format!(
-                        "{} is a point of another sweep (spec {} of {} points, not {} of {})",
-                        d.display(),
-                        p.spec_fingerprint,
-                        p.count,
-                        q.spec_fingerprint,
-                        q.count
-                    )));
-                }
-            }
-            match found.get(&p.index) {
-                Some((q, other))
-                    if serde_json::to_string(&flexhil_recording::Finite(&q.figures)).ok()
-                        != serde_json::to_string(&flexhil_recording::Finite(&p.figures)).ok() =>
-                {
-                    return Err(SweepError::Collect(format!(
-                        "point {} differs between {} and {}: not the same build or machine arithmetic",
-                        p.index,
-                        other.display(),
-                        d.display()
-                    )));
-                }
-                Some(_) => {}
-                None => {
-                    let dest = out.join(point_dir(p.index));
-                    if dest != d {
-                        copy_dir(&d, &dest).map_err(io(&dest))?;
-                    }
-                    found.insert(p.index, (p, d));
-                }
+        for d in point_dirs(src)? {
+            if let Some(p) = read_point(&d)? {
+                found.add(p, d, out)?;
             }
         }
         let spec = src.join("sweep.toml");
@@ -495,56 +442,155 @@ pub fn collect(out: &Path, sources: &[PathBuf]) -> Result<Collected, SweepError>
             let _ = std::fs::copy(&spec, out.join("sweep.toml"));
         }
     }
-    let points: Vec<PointResult> = found.into_values().map(|(p, _)| p).collect();
+    let points: Vec<PointResult> = found.0.into_values().map(|(p, _)| p).collect();
     let count = points.first().map(|p| p.count).unwrap_or(0);
     let missing: Vec<usize> = (0..count)
         .filter(|i| points.binary_search_by_key(i, |p| p.index).is_err())
         .collect();
+    let (csv, md) = summary(&points, count, &missing);
+    let csv_path = out.join("summary.csv");
+    std::fs::write(&csv_path, csv).map_err(io_at(&csv_path))?;
+    let md_path = out.join("summary.md");
+    std::fs::write(&md_path, md).map_err(io_at(&md_path))?;
+    Ok(Collected {
+        points,
+        missing,
+        csv: csv_path,
+        markdown: md_path,
+    })
+}
+
+/// The error of an I/O operation on `path`.
+fn io_at(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError {
+    let path = path.to_path_buf();
+    move |source| SweepError::Io { path, source }
+}
+
+/// The point folders (`point-*`) under `src`, sorted.
+fn point_dirs(src: &Path) -> Result<Vec<PathBuf>, SweepError> {
+    let entries = std::fs::read_dir(src).map_err(io_at(src))?;
+    let mut dirs: Vec<PathBuf> = entries
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("point-"))
+        })
+        .collect();
+    dirs.sort();
+    Ok(dirs)
+}
+
+/// The result of the point in folder `d`; `None` if it has none yet (a point still running,
+/// or killed: it counts as missing).
+fn read_point(d: &Path) -> Result<Option<PointResult>, SweepError> {
+    let pj = d.join("point.json");
+    let Ok(text) = std::fs::read_to_string(&pj) else {
+        return Ok(None);
+    };
+    let v: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| SweepError::Collect(format!("{}: {e}", pj.display())))?;
+    let p: PointResult = flexhil_recording::decode(&v)
+        .map_err(|e| SweepError::Collect(format!("{}: {e}", pj.display())))?;
+    Ok(Some(p))
+}
+
+/// The points collected so far, by index, each with the folder it was found in.
+#[derive(Default)]
+struct Found(std::collections::BTreeMap<usize, (PointResult, PathBuf)>);
+
+impl Found {
+    /// Add the point `p` found in `d`, copied into `out` the first time its index is seen;
+    /// refused if it is of another sweep, or if its figures differ from the same point's
+    /// found elsewhere.
+    fn add(&mut self, p: PointResult, d: PathBuf, out: &Path) -> Result<(), SweepError> {
+        if let Some((q, _)) = self.0.values().next() {
+            if q.spec_fingerprint != p.spec_fingerprint || q.count != p.count {
+                return Err(SweepError::Collect(format!(
+                    "{} is a point of another sweep (spec {} of {} points, not {} of {})",
+                    d.display(),
+                    p.spec_fingerprint,
+                    p.count,
+                    q.spec_fingerprint,
+                    q.count
+                )));
+            }
+        }
+        let figures =
+            |x: &PointResult| serde_json::to_string(&flexhil_recording::Finite(&x.figures)).ok();
+        match self.0.get(&p.index) {
+            Some((q, other)) if figures(q) != figures(&p) => Err(SweepError::Collect(format!(
+                "point {} differs between {} and {}: not the same build or machine arithmetic",
+                p.index,
+                other.display(),
+                d.display()
+            ))),
+            Some(_) => Ok(()),
+            None => {
+                let dest = out.join(point_dir(p.index));
+                if dest != d {
+                    copy_dir(&d, &dest).map_err(io_at(&dest))?;
+                }
+                self.0.insert(p.index, (p, d));
+                Ok(())
+            }
+        }
+    }
+}
+
+/// The summary's columns after the index and the overridden keys.
+const FIGURE_COLUMNS: [&str; 10] = [
+    "max_abs_e1_rad",
+    "max_abs_e2_rad",
+    "force_error_min_n",
+    "force_error_max_n",
+    "force_overshoot_n",
+    "max_abs_tip_deflection_m",
+    "max_abs_tip_deflection_all_m",
+    "min_contact_force_n",
+    "numerical_fault",
+    "limit_exceeded_at_s",
+];
+
+/// A point's row of the summary: its index, its overrides, its figures (every digit), the
+/// fault, when it went beyond the scenario's `[limits]`.
+fn summary_row(p: &PointResult) -> Vec<String> {
+    let f = &p.figures;
+    let mut r = vec![p.index.to_string()];
+    r.extend(p.overrides.iter().map(|o| o.1.clone()));
+    r.extend(
+        [
+            f.max_abs_e1_rad,
+            f.max_abs_e2_rad,
+            f.force_error_band_n[0],
+            f.force_error_band_n[1],
+            f.force_overshoot_n,
+            f.max_abs_tip_deflection_m,
+            f.max_abs_tip_deflection_all_m,
+            f.min_contact_force_n,
+        ]
+        .iter()
+        .map(|x| format!("{x:e}")),
+    );
+    r.push(p.numerical_fault.to_string());
+    // beyond the scenario's [limits]: the figures are not figures of merit
+    r.push(
+        f.limit_exceeded
+            .map_or(String::new(), |x| format!("{:.3}", x.t_s)),
+    );
+    r
+}
+
+/// `summary.csv` and `summary.md` of the points of a grid of `count`, `missing` said.
+fn summary(points: &[PointResult], count: usize, missing: &[usize]) -> (String, String) {
     let keys: Vec<String> = points
         .first()
         .map(|p| p.overrides.iter().map(|o| o.0.clone()).collect())
         .unwrap_or_default();
-    let figure_cols = [
-        "max_abs_e1_rad",
-        "max_abs_e2_rad",
-        "force_error_min_n",
-        "force_error_max_n",
-        "force_overshoot_n",
-        "max_abs_tip_deflection_m",
-        "max_abs_tip_deflection_all_m",
-        "min_contact_force_n",
-        "numerical_fault",
-        "limit_exceeded_at_s",
-    ];
-    let row = |p: &PointResult| -> Vec<String> {
-        let f = &p.figures;
-        let mut r = vec![p.index.to_string()];
-        r.extend(p.overrides.iter().map(|o| o.1.clone()));
-        r.extend(
-            [
-                f.max_abs_e1_rad,
-                f.max_abs_e2_rad,
-                f.force_error_band_n[0],
-                f.force_error_band_n[1],
-                f.force_overshoot_n,
-                f.max_abs_tip_deflection_m,
-                f.max_abs_tip_deflection_all_m,
-                f.min_contact_force_n,
-            ]
-            .iter()
-            .map(|x| format!("{x:e}")),
-        );
-        r.push(p.numerical_fault.to_string());
-        // beyond the scenario's [limits]: the figures are not figures of merit
-        r.push(
-            f.limit_exceeded
-                .map_or(String::new(), |x| format!("{:.3}", x.t_s)),
-        );
-        r
-    };
     let mut header = vec!["index".to_string()];
     header.extend(keys.iter().cloned());
-    header.extend(figure_cols.iter().map(|s| s.to_string()));
+    header.extend(FIGURE_COLUMNS.iter().map(|s| s.to_string()));
     let mut csv = header.join(",") + "\n";
     let mut md = format!(
         "# Sweep summary\n\n{} of {} points{}.\n\n| {} |\n|{}\n",
@@ -558,8 +604,8 @@ pub fn collect(out: &Path, sources: &[PathBuf]) -> Result<Collected, SweepError>
         header.join(" | "),
         "---|".repeat(header.len())
     );
-    for p in &points {
-        let r = row(p);
+    for p in points {
+        let r = summary_row(p);
         // a value with a comma (an array) is quoted
         let quoted: Vec<String> = r
             .iter()
@@ -585,14 +631,5 @@ pub fn collect(out: &Path, sources: &[PathBuf]) -> Result<Collected, SweepError>
             .collect();
         let _ = writeln!(md, "| {} |", short.join(" | "));
     }
-    let csv_path = out.join("summary.csv");
-    std::fs::write(&csv_path, csv).map_err(io(&csv_path))?;
-    let md_path = out.join("summary.md");
-    std::fs::write(&md_path, md).map_err(io(&md_path))?;
-    Ok(Collected {
-        points,
-        missing,
-        csv: csv_path,
-        markdown: md_path,
-    })
+    (csv, md)
 }
