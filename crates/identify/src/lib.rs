@@ -211,29 +211,10 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
 
 /// Identify the parameters of `o` from its run folder; writes the scenario with the estimates.
 pub fn identify(o: &IdentifyOptions) -> Result<Identified, IdentifyError> {
-    if o.params.is_empty() {
-        return Err(IdentifyError::NoParams);
-    }
-    let mut params: Vec<&'static Param> = Vec::new();
-    for name in &o.params {
-        let found =
-            params::resolve(name).ok_or_else(|| IdentifyError::UnknownParam(name.clone()))?;
-        for q in found {
-            if !params.iter().any(|p| p.key == q.key) {
-                params.push(q);
-            }
-        }
-    }
+    let params = resolve_params(&o.params)?;
     let run = flexhil_runfolder::Run::open(&o.run_dir)?;
     let base = run.scenario.clone();
-    let mut opts = ShadowOptions::of(&base);
-    if let Some(h) = o.horizon_s {
-        let period = base.timing.control_period_s;
-        if !(h.is_finite() && h >= period && h <= 3600.0) {
-            return Err(IdentifyError::Horizon(h));
-        }
-        opts.horizon_ticks = (h / period).round() as u32;
-    }
+    let opts = shadow_options(&base, o.horizon_s)?;
     let horizon_s = opts.horizon_ticks as f64 * base.timing.control_period_s;
     let answers = replay::answers(&run.command);
     let mut data = Data {
@@ -246,18 +227,7 @@ pub fn identify(o: &IdentifyOptions) -> Result<Identified, IdentifyError> {
         m: 0,
     };
     let p0: Vec<f64> = data.params.iter().map(|q| (q.get)(&data.base)).collect();
-    // the weights: each field's RMS at the start
-    let (sh, out) = replay::replay_with(&data.scenario(&p0), opts, &data.sensor, &data.answers)?;
-    let start = sh.summary(horizon_s);
-    if out.is_empty() {
-        return Err(IdentifyError::NothingToFit(o.run_dir.clone()));
-    }
-    for (i, f) in Field::ALL.iter().enumerate() {
-        if let Some(s) = start.field(f.key()) {
-            data.weight[i] = if s.rms > 0.0 { 1.0 / s.rms } else { 1.0 };
-        }
-    }
-    data.m = out.len() * data.weight.iter().filter(|w| **w > 0.0).count();
+    data.weigh(&p0, horizon_s, &o.run_dir)?;
     let (r0, before) = data
         .residuals(&p0)
         .ok_or_else(|| IdentifyError::Solver("the starting parameters give no residual".into()))?;
@@ -280,27 +250,7 @@ pub fn identify(o: &IdentifyOptions) -> Result<Identified, IdentifyError> {
     let (r1, after) = data
         .residuals(&p1)
         .ok_or_else(|| IdentifyError::Solver("the estimates give no residual".into()))?;
-    // s²·(JᵀJ)⁻¹ in the scaled parameters, then in the parameters' units
-    let j = problem
-        .jacobian()
-        .ok_or_else(|| IdentifyError::Solver("no Jacobian at the estimates".into()))?;
-    let dof = (data.m as f64 - p1.len() as f64).max(1.0);
-    let s2 = r1.norm_squared() / dof;
-    let cov = (j.transpose() * &j).try_inverse();
-    let estimates = data
-        .params
-        .iter()
-        .enumerate()
-        .map(|(i, q)| Estimate {
-            key: q.key,
-            unit: q.unit,
-            start: p0[i],
-            estimate: p1[i].max(q.min),
-            std_error: cov.as_ref().map_or(f64::INFINITY, |c| {
-                (s2 * c[(i, i)]).max(0.0).sqrt() * q.typical
-            }),
-        })
-        .collect();
+    let estimates = estimates(&problem, &p0, &p1, &r1)?;
     let mut scenario = data.scenario(&p1);
     for (q, v) in data.params.iter().zip(&p1) {
         (q.set)(&mut scenario, v.max(q.floor));
@@ -320,6 +270,89 @@ pub fn identify(o: &IdentifyOptions) -> Result<Identified, IdentifyError> {
         termination: termination(&report.termination),
         scenario: (scenario, path),
     })
+}
+
+/// The parameters `--param` names (a name may stand for several), each once, in order.
+fn resolve_params(names: &[String]) -> Result<Vec<&'static Param>, IdentifyError> {
+    if names.is_empty() {
+        return Err(IdentifyError::NoParams);
+    }
+    let mut params: Vec<&'static Param> = Vec::new();
+    for name in names {
+        let found =
+            params::resolve(name).ok_or_else(|| IdentifyError::UnknownParam(name.clone()))?;
+        for q in found {
+            if !params.iter().any(|p| p.key == q.key) {
+                params.push(q);
+            }
+        }
+    }
+    Ok(params)
+}
+
+/// The shadow's options of the run's scenario, re-anchored every `horizon_s` if given (one
+/// control period to an hour).
+fn shadow_options(base: &Scenario, horizon_s: Option<f64>) -> Result<ShadowOptions, IdentifyError> {
+    let mut opts = ShadowOptions::of(base);
+    if let Some(h) = horizon_s {
+        let period = base.timing.control_period_s;
+        if !(h.is_finite() && h >= period && h <= 3600.0) {
+            return Err(IdentifyError::Horizon(h));
+        }
+        opts.horizon_ticks = (h / period).round() as u32;
+    }
+    Ok(opts)
+}
+
+impl Data {
+    /// Weigh each field by 1 / its RMS residual at the starting parameters `p0` (so that
+    /// each counts alike, whatever its unit), and count the residual's entries.
+    fn weigh(&mut self, p0: &[f64], horizon_s: f64, run_dir: &Path) -> Result<(), IdentifyError> {
+        let (sh, out) =
+            replay::replay_with(&self.scenario(p0), self.opts, &self.sensor, &self.answers)?;
+        let start = sh.summary(horizon_s);
+        if out.is_empty() {
+            return Err(IdentifyError::NothingToFit(run_dir.to_path_buf()));
+        }
+        for (i, f) in Field::ALL.iter().enumerate() {
+            if let Some(s) = start.field(f.key()) {
+                self.weight[i] = if s.rms > 0.0 { 1.0 / s.rms } else { 1.0 };
+            }
+        }
+        self.m = out.len() * self.weight.iter().filter(|w| **w > 0.0).count();
+        Ok(())
+    }
+}
+
+/// Each parameter's estimate with its standard error: `s²·(JᵀJ)⁻¹` in the scaled parameters
+/// at the solution, then in the parameters' units (infinite where `JᵀJ` is singular).
+fn estimates(
+    problem: &Problem,
+    p0: &[f64],
+    p1: &[f64],
+    r1: &DVector<f64>,
+) -> Result<Vec<Estimate>, IdentifyError> {
+    let data = problem.data;
+    let j = problem
+        .jacobian()
+        .ok_or_else(|| IdentifyError::Solver("no Jacobian at the estimates".into()))?;
+    let dof = (data.m as f64 - p1.len() as f64).max(1.0);
+    let s2 = r1.norm_squared() / dof;
+    let cov = (j.transpose() * &j).try_inverse();
+    Ok(data
+        .params
+        .iter()
+        .enumerate()
+        .map(|(i, q)| Estimate {
+            key: q.key,
+            unit: q.unit,
+            start: p0[i],
+            estimate: p1[i].max(q.min),
+            std_error: cov.as_ref().map_or(f64::INFINITY, |c| {
+                (s2 * c[(i, i)]).max(0.0).sqrt() * q.typical
+            }),
+        })
+        .collect())
 }
 
 /// Why the solver stopped, in words.
