@@ -9,6 +9,7 @@ mod schema;
 mod validate;
 
 pub use schema::*;
+pub use validate::Violation;
 
 use std::path::{Path, PathBuf};
 

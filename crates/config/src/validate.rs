@@ -26,6 +26,15 @@ impl Violation {
     }
 }
 
+impl std::fmt::Display for Violation {
+    /// `key = value: allowed: …`, as a scenario's error says it (without the file's name).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} = {}: {}", self.key, self.value, self.allowed)
+    }
+}
+
+impl std::error::Error for Violation {}
+
 type Check = Result<(), Violation>;
 
 fn bad(key: &str, value: impl std::fmt::Debug, allowed: &str) -> Violation {

@@ -99,3 +99,13 @@ fn validation_refuses_with_the_rows_words() {
         );
     }
 }
+
+#[test]
+fn an_option_sharing_a_key_range_is_checked_by_its_row_under_its_own_name() {
+    let d = limit("run.duration_s");
+    assert!(d.check_as("--duration", 10.0).is_ok());
+    assert_eq!(
+        d.check_as("--duration", 0.0).unwrap_err().to_string(),
+        "--duration = 0.0: allowed: a number of seconds > 0 and at most 3.2e7"
+    );
+}
