@@ -109,3 +109,20 @@ fn an_option_sharing_a_key_range_is_checked_by_its_row_under_its_own_name() {
         "--duration = 0.0: allowed: a number of seconds > 0 and at most 3.2e7"
     );
 }
+
+#[test]
+fn every_branch_of_the_validation_finds_its_rows() {
+    // `limit` panics on a key the table lacks: reach every check once, valid and refused
+    for text in [
+        "",
+        "[contact]\nmodel = \"compliant\"\nstiffness_n_per_m = 2000.0\n",
+        "[initial]\nkind = \"free\"\nq_m = [0.0, 0.0]\ndq_m_per_s = [0.0, 0.0]\n",
+        "[controller]\nkind = \"open-loop\"\n[controller.open_loop]\nschedule = [{t_s = 0.0, tau_n_m = [0.0, 0.0]}, {t_s = 1.0, tau_n_m = [0.1, 0.0]}]\n",
+        "[controller]\nkind = \"pd-hold\"\n[controller.pd_hold]\ntheta_rad = [0.4, 1.0]\n",
+        "[hil.plant_rt]\ncpu = 0\nfifo_priority = 50\n[hil.controller_rt]\ncpu = 1\n[hil.recorder_rt]\nfifo_priority = 10\n",
+        "[hil.restart]\ncheckpoint_ms = 100\n",
+    ] {
+        let r = Scenario::from_toml_str(text, "t");
+        assert!(r.is_ok(), "{text}: {}", r.unwrap_err());
+    }
+}
