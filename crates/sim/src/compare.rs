@@ -1,7 +1,7 @@
 //! `flexhil compare`: each scenario run offline with the `pid` and the `rnn` law, the paper's
 //! figures of merit as the rows of one Markdown table.
 
-use crate::{Figures, Metrics, SimError, Simulation};
+use crate::{Figures, SimError};
 use flexhil_config::{ConfigError, ControllerKind, Scenario};
 use std::path::{Path, PathBuf};
 
@@ -55,10 +55,7 @@ pub fn compare(
 
 /// The table's row of one scenario and law.
 fn row(s: &Scenario, path: &Path, duration_s: f64) -> Result<String, SimError> {
-    let mut sim = Simulation::new(s)?;
-    let mut metrics = Metrics::new(s);
-    let summary = sim.run(duration_s, |r| metrics.add(&r.truth));
-    let figures = metrics.figures();
+    let crate::Measured { summary, figures } = crate::measure(s, duration_s)?;
     let name = path.file_stem().unwrap_or_default().to_string_lossy();
     let verdict = match (summary.numerical_fault_at_s, figures.limit_exceeded) {
         (Some(t), _) => format!(" (NUMERICAL FAULT at {t:.2} s)"),

@@ -2,7 +2,7 @@
 //! optionally one CSV row per tick (`--csv`) and the RNN's weights loaded and saved; and the
 //! verdict every offline run ends with (also `flexhil sim --out`'s).
 
-use crate::{CsvTrace, Figures, Metrics, Simulation, Summary};
+use crate::{CsvTrace, Figures, Measured, Simulation, Summary};
 use flexhil_config::Scenario;
 use std::path::{Path, PathBuf};
 
@@ -83,14 +83,12 @@ pub fn run(o: &OfflineOptions) -> Result<OfflineRun, OfflineError> {
     if let Some(p) = o.load_weights {
         flexhil_control::weights::load(&mut sim.controller, p)?;
     }
-    let mut metrics = Metrics::new(s);
-    let summary = match o.csv {
-        Some(path) => run_traced(&mut sim, &mut metrics, o.duration_s, path, s.plant.modes)?,
-        None => sim.run(o.duration_s, |r| metrics.add(&r.truth)),
+    let Measured { summary, figures } = match o.csv {
+        Some(path) => run_traced(&mut sim, o.duration_s, path, s.plant.modes)?,
+        None => sim.run_measured(o.duration_s, |_, _| {}),
     };
-    let figures = metrics.figures();
     let run = OfflineRun {
-        figures_valid: o.duration_s > metrics.from_s && summary.numerical_fault_at_s.is_none(),
+        figures_valid: o.duration_s > figures.from_s && summary.numerical_fault_at_s.is_none(),
         summary,
         figures,
     };
@@ -104,11 +102,10 @@ pub fn run(o: &OfflineOptions) -> Result<OfflineRun, OfflineError> {
 /// stops the writing, not the run, and is returned).
 fn run_traced(
     sim: &mut Simulation,
-    metrics: &mut Metrics,
     duration_s: f64,
     path: &Path,
     n_modes: usize,
-) -> Result<Summary, OfflineError> {
+) -> Result<Measured, OfflineError> {
     let csv_err = |e: &dyn std::fmt::Display| OfflineError::Csv {
         path: path.to_path_buf(),
         message: e.to_string(),
@@ -120,8 +117,7 @@ fn run_traced(
     let mut trace =
         CsvTrace::new(std::io::BufWriter::new(file), n_modes).map_err(|e| csv_err(&e))?;
     let mut err = None;
-    let summary = sim.run(duration_s, |r| {
-        metrics.add(&r.truth);
+    let measured = sim.run_measured(duration_s, |r, _| {
         if err.is_none() {
             err = trace.write(r).err();
         }
@@ -130,7 +126,7 @@ fn run_traced(
         return Err(csv_err(&e));
     }
     trace.flush().map_err(|e| csv_err(&e))?;
-    Ok(summary)
+    Ok(measured)
 }
 
 /// A completed offline run that is no figure of merit (exit code 3, as `flexhil run`'s
