@@ -4,10 +4,12 @@
 //! allowed. Units are in the field names.
 #![deny(missing_docs)]
 
+pub mod limits;
 mod schema;
 mod validate;
 
 pub use schema::*;
+pub use validate::Violation;
 
 use std::path::{Path, PathBuf};
 

@@ -294,7 +294,7 @@ fn spin_loop(
 /// The control period, ns: a command later than a period after its sample misses the
 /// drive's deadline.
 fn period_ns(s: &flexhil_config::Scenario) -> u64 {
-    (s.timing.control_period_s * 1e9) as u64
+    flexhil_rt::period_ns(s.timing.control_period_s)
 }
 
 /// Run the controller until `args.stop`; returns its timing report (also written to
