@@ -193,13 +193,21 @@ fn an_absurd_scenario_duration_is_refused_by_sim_and_run_like_the_flag() {
         .find(|l| l.starts_with("duration_s"))
         .expect("run.duration_s in the default scenario");
     let cfg = scenario_with(dir.path(), line, "duration_s = 1e20");
+    // the flag's own refusal, whose words the key's must repeat
+    let flag = stderr(&flexhil(&["sim", "--duration", "1e20"]));
+    let allowed = flag
+        .split("allowed: ")
+        .nth(1)
+        .unwrap_or_else(|| panic!("--duration 1e20 names what is allowed: {flag}"))
+        .trim();
+    assert!(allowed.contains("3.2e7"), "{flag}");
     let t = Instant::now();
     for cmd in ["sim", "run"] {
         let o = flexhil(&[cmd, "--config", cfg.to_str().unwrap()]);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{cmd}: {err}");
         assert!(
-            err.contains("run.duration_s") && err.contains("32000000"),
+            err.contains("run.duration_s = 1e20") && err.contains(allowed),
             "{cmd}: {err}"
         );
     }
