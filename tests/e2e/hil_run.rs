@@ -47,6 +47,10 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
         answered + misses + activated >= published - 1 && answered <= published,
         "{answered} + {misses} vs {published}, activated at {activated}"
     );
+    // the default wait: every answered sample was found on the doorbell's wake-up, none by
+    // polling
+    assert_eq!(counter(&ctl, "answered_after_doorbell"), answered, "{ctl}");
+    assert_eq!(counter(&ctl, "answered_by_polling"), 0, "{ctl}");
 
     // the recorder lost nothing and its file holds every sample
     assert_eq!(rec["total_gaps"], 0, "{rec}");
@@ -246,6 +250,10 @@ fn a_spinning_controller_answers_within_microseconds_and_stops_cleanly() {
     let s2c = entry(&ctl["series"], "name", "sensor_to_command_ns");
     let p50 = s2c["p50_ns"].as_u64().unwrap();
     assert!(p50 < 500_000, "sensor → command p50 {p50} ns");
+    // a bound on the latency alone cannot tell a spinning controller from one that fell back
+    // to waiting on the doorbell (~30 µs p50 against ~5 µs): how it found each sample can
+    assert_eq!(counter(&ctl, "answered_by_polling"), answered, "{ctl}");
+    assert_eq!(counter(&ctl, "answered_after_doorbell"), 0, "{ctl}");
     assert_eq!(counter(&ctl, "watchdog_fired"), 0, "{ctl}");
     assert!(shm_files(&d).is_empty(), "{:?}", shm_files(&d));
     assert!(processes_with(&d).is_empty());

@@ -224,7 +224,10 @@ fn event_loop(
                         result = Err(e);
                         return CallbackProgression::Stop;
                     }
-                    Ok(Some(_)) => w.driver_live = true,
+                    Ok(Some(_)) => {
+                        a.counts.after_doorbell += 1;
+                        w.driver_live = true;
+                    }
                     Ok(None) => {}
                 }
                 // after the command went out: a driver's samples vanish with it, so its
@@ -260,6 +263,7 @@ fn spin_loop(
     let mut last_heard = flexhil_rt::now_ns();
     while running() {
         if let Some(stamp_ns) = a.answer_newest(&mut p.tick)? {
+            a.counts.by_polling += 1;
             // the doorbell's events are not waited on: consumed once a tick (a syscall; the
             // polling itself reads shared memory only)
             let _ = p.listener.try_wait(|_| {});
@@ -394,6 +398,11 @@ struct Counts {
     /// Receives that failed (an iceoryx2 error), telemetry sends that failed.
     receive_failures: u64,
     send_failures: u64,
+    /// How each answered sample was found: after a wake-up on the driver's doorbell (event
+    /// mode), or by polling the subscriber (spin mode). A spinning controller that waited on
+    /// the doorbell would show here, where its latency alone may not.
+    after_doorbell: u64,
+    by_polling: u64,
 }
 
 impl Counts {
@@ -412,6 +421,8 @@ impl Counts {
             ("outside_publisher_pid".into(), self.outside_pid as u64),
             ("receive_failures".into(), self.receive_failures),
             ("send_failures".into(), self.send_failures + event_failures),
+            ("answered_after_doorbell".into(), self.after_doorbell),
+            ("answered_by_polling".into(), self.by_polling),
         ];
         report
     }
@@ -451,6 +462,8 @@ impl<'a> Answerer<'a> {
                 outside_pid: 0,
                 receive_failures: 0,
                 send_failures: 0,
+                after_doorbell: 0,
+                by_polling: 0,
             },
             mailbox,
             checkpoint_ticks,
