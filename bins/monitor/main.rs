@@ -4,8 +4,8 @@
 //! loop: a slow viewer drops messages for itself, never for the loop or the recorder.
 
 use clap::Parser;
-use flexhil_hil::cli::{ProcessCli, Role};
 use flexhil_monitor::MonitorOptions;
+use flexhil_process::cli::{ProcessCli, Role};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -32,7 +32,7 @@ fn main() -> ExitCode {
         listen: cli.listen,
         wait_viewer_s: cli.wait_viewer,
     };
-    match flexhil_hil::process::run(&cli.process, Role::Recorder, |a| {
+    match flexhil_process::run(&cli.process, Role::Recorder, |a| {
         flexhil_monitor::run(a, &o)
     }) {
         Ok(r) => eprintln!("{r}"),

@@ -2,7 +2,7 @@
 //! `DIR/run.mcap` (Foxglove, PlotJuggler), counts lost samples, writes the run's figures.
 
 use clap::Parser;
-use flexhil_hil::cli::{ProcessCli, Role};
+use flexhil_process::cli::{ProcessCli, Role};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -18,7 +18,7 @@ struct Cli {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match flexhil_hil::process::run(&cli.process, Role::Recorder, flexhil_hil::recorder::run) {
+    match flexhil_process::run(&cli.process, Role::Recorder, flexhil_recorder_process::run) {
         Ok((r, _)) => {
             flexhil_rt::errln!("recorder: {} samples lost", r.total_gaps);
             ExitCode::SUCCESS

@@ -4,7 +4,7 @@
 use crate::events::EventCounts;
 use crate::outsiders::Outsider;
 use flexhil_figures::Figures;
-use flexhil_hil::recorder::RecorderReport;
+use flexhil_recorder_process::RecorderReport;
 use flexhil_timing::TimingReport;
 use flexhil_wire::service;
 use std::path::PathBuf;

@@ -255,7 +255,7 @@ fn restart_controller(run: &Run, kids: &mut Children, t0: Instant, bar: &Option<
     {
         return;
     }
-    let ckpt = run.out.join(flexhil_hil::checkpoint::FILE);
+    let ckpt = run.out.join(flexhil_controller_process::checkpoint::FILE);
     let extra: Vec<String> = if ckpt.exists() {
         vec!["--load-weights".into(), ckpt.display().to_string()]
     } else {

@@ -1,7 +1,7 @@
 //! The summary and the exit code of made-up outcomes.
 
 use crate::*;
-use flexhil_hil::recorder::RecorderReport;
+use flexhil_recorder_process::RecorderReport;
 use flexhil_timing::TimingReport;
 use flexhil_wire::service;
 use std::path::PathBuf;
@@ -76,7 +76,7 @@ fn a_drive_fault_points_to_driver_log_only_when_the_driver_wrote_of_it() {
 fn a_run_without_ground_truth_says_it_has_no_figures_rather_than_zeros() {
     let mut o = outcome(Vec::new());
     o.recorder = Some(RecorderReport {
-        streams: vec![flexhil_hil::recorder::StreamCount {
+        streams: vec![flexhil_recorder_process::StreamCount {
             topic: service::TRUTH.into(),
             ..Default::default()
         }],

@@ -9,7 +9,7 @@
 //! client, and the loop's processes never see the viewer (they do not link this crate).
 #![deny(missing_docs)]
 
-use flexhil_hil::ProcessArgs;
+use flexhil_process::ProcessArgs;
 use flexhil_recording::channels::{RecordedCommand, RecordedEvent, SampleStamps};
 use flexhil_wire::ports::{self, qos::MAX_BUFFER, Events, PortError};
 use flexhil_wire::{
@@ -97,7 +97,7 @@ impl std::fmt::Display for MonitorReport {
     }
 }
 
-impl flexhil_hil::process::ExitCoded for MonitorError {
+impl flexhil_process::ExitCoded for MonitorError {
     fn exit_code(&self) -> u8 {
         MonitorError::exit_code(self)
     }

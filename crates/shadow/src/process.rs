@@ -3,7 +3,7 @@
 //! sample of the drive, publishes `flexhil/shadow`, and at the end writes `shadow.json`.
 
 use crate::{Shadow, ShadowSummary};
-use flexhil_hil::ProcessArgs;
+use flexhil_process::ProcessArgs;
 use flexhil_wire::ports::{self, qos::MAX_BUFFER, Events, PortError};
 use flexhil_wire::{
     service, EventKind, SensorSample, ShadowSample, Source, TorqueCommandSample, WIRE_VERSION,
@@ -107,7 +107,7 @@ pub fn run(args: &ProcessArgs) -> Result<ShadowSummary, ShadowError> {
     Ok(summary)
 }
 
-impl flexhil_hil::process::ExitCoded for ShadowError {
+impl flexhil_process::ExitCoded for ShadowError {
     /// 1: the shadow's loop failed (its flags and scenario are checked at start).
     fn exit_code(&self) -> u8 {
         1

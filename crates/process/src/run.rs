@@ -4,8 +4,7 @@
 //! and a line of output.
 
 use crate::cli::{prepare, ProcessCli, Role, StartError};
-use crate::controller::BuildError;
-use crate::{HilError, ProcessArgs};
+use crate::{LoopError, ProcessArgs};
 use std::process::ExitCode;
 
 /// Why a process of the set ended in error.
@@ -35,7 +34,7 @@ impl<E: ExitCoded + 'static> ProcessError<E> {
     }
 }
 
-impl ExitCoded for HilError {
+impl ExitCoded for LoopError {
     /// 1: the loop failed.
     fn exit_code(&self) -> u8 {
         1
@@ -54,36 +53,4 @@ pub fn run<T, E: std::error::Error + 'static>(
     // the last process of a domain to leave removes what is left of it
     let _ = flexhil_wire::domain::clean(&args.domain);
     result.map_err(ProcessError::Run)
-}
-
-/// Why the controller process failed.
-#[derive(Debug, thiserror::Error)]
-pub enum ControllerError {
-    /// The controller could not be built (exit code 2: its scenario or weights).
-    #[error(transparent)]
-    Build(#[from] BuildError),
-    /// Its loop failed (exit code 1).
-    #[error(transparent)]
-    Run(#[from] HilError),
-}
-
-impl ExitCoded for ControllerError {
-    fn exit_code(&self) -> u8 {
-        match self {
-            ControllerError::Build(_) => 2,
-            ControllerError::Run(_) => 1,
-        }
-    }
-}
-
-/// The `controller` process: the scenario's law (from `weights` if given) answering every
-/// sensor sample of the domain; its steps.
-pub fn controller(
-    cli: &ProcessCli,
-    weights: Option<&std::path::Path>,
-) -> Result<u64, ProcessError<ControllerError>> {
-    run(cli, Role::Controller, |args| {
-        let c = crate::controller::build(&args.scenario, weights)?;
-        Ok(crate::controller::run(args, c)?.ticks)
-    })
 }

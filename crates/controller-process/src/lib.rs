@@ -1,5 +1,5 @@
-//! The controller process: answers the newest sensor sample with a torque command and
-//! publishes its telemetry. The same [`flexhil_control::AnyController`] as the offline
+//! The controller process (`bins/controller`, started by [`process`]): answers the newest
+//! sensor sample with a torque command and publishes its telemetry. The same [`flexhil_control::AnyController`] as the offline
 //! simulator; nothing here knows whether the other side is the emulator or a real driver.
 //!
 //! How it waits (`[hil.controller_wait]`): by default it wakes on the plant's doorbell event
@@ -7,11 +7,18 @@
 //! `hil.watchdog_ms`, the wait set reports a missed deadline and the watchdog publishes
 //! `PlantSilent`. With `mode = "spin"` it sleeps until [`spin_from_ns`] and then polls the
 //! subscriber; its watchdog then runs on the clock.
+//!
+//! Its weights checkpoints, for a restarted controller: [`checkpoint`]. What every process
+//! shares (its start, its ports, its errors): `crates/process`.
+#![deny(missing_docs)]
 
-use crate::ports::{self, Events};
-use crate::{ipc_err, write_json, HilError, ProcessArgs};
+pub mod checkpoint;
+
 use flexhil_config::WaitMode;
 use flexhil_control::{AnyController, Controller};
+use flexhil_process::cli::{ProcessCli, Role};
+use flexhil_process::ports::{self, Events};
+use flexhil_process::{ipc_err, write_json, ExitCoded, LoopError, ProcessArgs, ProcessError};
 use flexhil_recording::channels::telemetry_sample;
 use flexhil_signals::Measurement;
 use flexhil_timing::{Series, TimingReport};
@@ -79,7 +86,7 @@ struct Ports {
 
 impl Ports {
     /// Open every port of the controller in `args.domain`.
-    fn open(args: &ProcessArgs) -> Result<Self, HilError> {
+    fn open(args: &ProcessArgs) -> Result<Self, LoopError> {
         let node = ports::node(&args.domain, "controller")?;
         Ok(Ports {
             tick: TickPorts {
@@ -148,11 +155,11 @@ impl Checkpoints {
 
 /// Save the weights the run starts from (`weights.initial.json`: `flexhil replay` starts
 /// there; a restarted controller keeps the first one's).
-fn save_initial_weights(args: &ProcessArgs, controller: &AnyController) -> Result<(), HilError> {
+fn save_initial_weights(args: &ProcessArgs, controller: &AnyController) -> Result<(), LoopError> {
     if let (Some(dir), AnyController::Hybrid(h)) = (&args.out, controller) {
         let path = dir.join("weights.initial.json");
         if h.networks().is_some() && !path.exists() {
-            flexhil_control::weights::save(controller, &path).map_err(|e| HilError::Io {
+            flexhil_control::weights::save(controller, &path).map_err(|e| LoopError::Io {
                 path,
                 source: std::io::Error::other(e.to_string()),
             })?;
@@ -163,7 +170,7 @@ fn save_initial_weights(args: &ProcessArgs, controller: &AnyController) -> Resul
 
 /// Save the weights the run ended with (`weights.json`). Diverged (or non-finite) weights
 /// are refused on purpose: a result of the run, said, not a failure of the process.
-fn save_final_weights(args: &ProcessArgs, controller: &AnyController) -> Result<(), HilError> {
+fn save_final_weights(args: &ProcessArgs, controller: &AnyController) -> Result<(), LoopError> {
     let has_networks = matches!(controller, AnyController::Hybrid(h) if h.networks().is_some());
     let (Some(dir), true) = (&args.out, has_networks) else {
         return Ok(());
@@ -175,7 +182,7 @@ fn save_final_weights(args: &ProcessArgs, controller: &AnyController) -> Result<
             flexhil_rt::errln!("controller: warning: weights.json not saved: {source}");
             Ok(())
         }
-        Err(e) => Err(HilError::Io {
+        Err(e) => Err(LoopError::Io {
             path,
             source: std::io::Error::other(e.to_string()),
         }),
@@ -209,7 +216,7 @@ fn event_loop(
     p: &mut Ports,
     w: &mut Watchdog,
     running: impl Fn() -> bool,
-) -> Result<(), HilError> {
+) -> Result<(), LoopError> {
     let waitset = ports::waitset()?;
     let guard = waitset
         .attach_deadline(&p.listener, w.timeout)
@@ -256,7 +263,7 @@ fn spin_loop(
     w: &mut Watchdog,
     running: impl Fn() -> bool,
     s: &flexhil_config::Scenario,
-) -> Result<(), HilError> {
+) -> Result<(), LoopError> {
     let period_ns = period_ns(s);
     let window_ns = s.hil.controller_wait.spin_window_us.saturating_mul(1000);
     let watchdog_ns = w.timeout.as_nanos() as u64;
@@ -303,7 +310,7 @@ fn period_ns(s: &flexhil_config::Scenario) -> u64 {
 
 /// Run the controller until `args.stop`; returns its timing report (also written to
 /// `<out>/timing-controller.json`).
-pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingReport, HilError> {
+pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingReport, LoopError> {
     let s = &args.scenario;
     let mut p = Ports::open(args)?;
     let checkpoints = Checkpoints::start(args, &controller);
@@ -482,7 +489,7 @@ impl<'a> Answerer<'a> {
     /// Answer the newest sample waiting (older ones are already late); its stamp, or `None`
     /// if none was waiting. No allocation.
     #[inline]
-    fn answer_newest(&mut self, p: &mut TickPorts) -> Result<Option<u64>, HilError> {
+    fn answer_newest(&mut self, p: &mut TickPorts) -> Result<Option<u64>, LoopError> {
         let t_recv = flexhil_rt::now_ns();
         let Some(sample) = self.newest(p) else {
             return Ok(None);
@@ -554,3 +561,35 @@ impl<'a> Answerer<'a> {
 /// The controller process's controller (`bins/controller` builds it here): see
 /// [`flexhil_assembly::process_controller`].
 pub use flexhil_assembly::{process_controller as build, BuildError};
+
+/// Why the controller process failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ControllerError {
+    /// The controller could not be built (exit code 2: its scenario or weights).
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    /// Its loop failed (exit code 1).
+    #[error(transparent)]
+    Run(#[from] LoopError),
+}
+
+impl ExitCoded for ControllerError {
+    fn exit_code(&self) -> u8 {
+        match self {
+            ControllerError::Build(_) => 2,
+            ControllerError::Run(_) => 1,
+        }
+    }
+}
+
+/// The `controller` process: the scenario's law (from `weights` if given) answering every
+/// sensor sample of the domain; its steps.
+pub fn process(
+    cli: &ProcessCli,
+    weights: Option<&std::path::Path>,
+) -> Result<u64, ProcessError<ControllerError>> {
+    flexhil_process::run(cli, Role::Controller, |args| {
+        let c = build(&args.scenario, weights)?;
+        Ok(run(args, c)?.ticks)
+    })
+}

@@ -1,16 +1,18 @@
-//! The controller's and the recorder's processes, as library loops the thin binaries in
-//! `bins/` call: [`controller::run`] and [`recorder::run`]. The driver side (the clock master)
-//! is `crates/driver`'s host; every port is opened by [`flexhil_wire::ports`].
+//! What every process of the rig's set shares, whichever it is (`controller`, `recorder`,
+//! `shadow`, `monitor`): its start from the command line ([`cli`]), its life from start to end
+//! ([`run()`]: the flags, its loop, the domain cleaned after the last one), what it is given
+//! ([`ProcessArgs`]), its ports ([`ports`], opened by [`flexhil_wire::ports`]), the errors of its
+//! loop ([`LoopError`]) and its reports ([`write_json`]). The processes themselves are their
+//! own crates: `crates/controller-process`, `crates/recorder-process`, `crates/shadow`,
+//! `crates/monitor`; the driver side (the clock master) is `crates/driver`'s host.
 //! Timing model and fault policy: `docs/architecture.md`.
 #![deny(missing_docs)]
 
-pub mod checkpoint;
 pub mod cli;
-pub mod controller;
-pub mod process;
-pub mod recorder;
+mod run;
 
 pub use flexhil_wire::ports;
+pub use run::{run, ExitCoded, ProcessError};
 
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
@@ -40,9 +42,9 @@ pub struct ProcessArgs {
     pub rt_refused_errno: Vec<u32>,
 }
 
-/// Errors of the HIL loops: one variant per failing operation, each naming it.
+/// Errors of a process's loop: one variant per failing operation, each naming it.
 #[derive(Debug, thiserror::Error)]
-pub enum HilError {
+pub enum LoopError {
     /// The domain name is not allowed.
     #[error(transparent)]
     Domain(#[from] flexhil_wire::DomainError),
@@ -72,23 +74,24 @@ pub enum HilError {
 
 /// Wrap an iceoryx2 error with what was being done. Lazy: nothing is allocated unless the
 /// error happens (the publish path calls it every tick).
-pub(crate) fn ipc_err<E: std::error::Error + Send + Sync + 'static, W: Into<String>>(
+pub fn ipc_err<E: std::error::Error + Send + Sync + 'static, W: Into<String>>(
     what: W,
-) -> impl FnOnce(E) -> HilError {
-    move |e| HilError::Ipc {
+) -> impl FnOnce(E) -> LoopError {
+    move |e| LoopError::Ipc {
         what: what.into(),
         source: Box::new(e),
     }
 }
 /// Write a report as pretty JSON into `out` (if given).
-pub(crate) fn write_json<T: serde::Serialize>(
+pub fn write_json<T: serde::Serialize>(
     out: &Option<PathBuf>,
     name: &str,
     v: &T,
-) -> Result<(), HilError> {
+) -> Result<(), LoopError> {
     let Some(dir) = out else { return Ok(()) };
     let path = dir.join(name);
     let text = serde_json::to_string_pretty(v).expect("reports serialise");
     // whole or not at all: a full disk leaves no truncated report for a reader to trip on
-    flexhil_rt::write_atomic(&path, text.as_bytes()).map_err(|source| HilError::Io { path, source })
+    flexhil_rt::write_atomic(&path, text.as_bytes())
+        .map_err(|source| LoopError::Io { path, source })
 }

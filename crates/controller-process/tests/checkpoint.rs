@@ -2,7 +2,7 @@
 
 use flexhil_control::hybrid::Networks;
 use flexhil_control::rnn::{LearningRates, Weights};
-use flexhil_hil::checkpoint::{spawn_writer, Mailbox, FILE};
+use flexhil_controller_process::checkpoint::{spawn_writer, Mailbox, FILE};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;

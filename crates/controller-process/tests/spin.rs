@@ -1,6 +1,6 @@
 //! The spinning controller's wake-up plan (`[hil.controller_wait] mode = "spin"`).
 
-use flexhil_hil::controller::spin_from_ns;
+use flexhil_controller_process::spin_from_ns;
 
 #[test]
 fn a_spinning_controller_polls_a_window_before_the_next_sample() {

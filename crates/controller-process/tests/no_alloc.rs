@@ -4,10 +4,10 @@
 //! shared state per loaned sample; the test pins that count exactly, so anything new fails it.
 
 use flexhil_config::Scenario;
+use flexhil_controller_process::answer;
 use flexhil_driver::{DriveState, DriverOptions, Host, HostPorts};
 use flexhil_emulator::EmulatedArm;
-use flexhil_hil::controller::answer;
-use flexhil_hil::ports;
+use flexhil_process::ports;
 use flexhil_wire::{service, SensorSample, TorqueCommandSample};
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;

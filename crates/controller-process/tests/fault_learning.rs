@@ -4,7 +4,7 @@
 
 use flexhil_config::Scenario;
 use flexhil_control::AnyController;
-use flexhil_hil::controller::answer;
+use flexhil_controller_process::answer;
 use flexhil_wire::{CommandOutcome, DriveState, FaultCode, SensorSample, WIRE_VERSION};
 
 fn weights(c: &AnyController) -> String {

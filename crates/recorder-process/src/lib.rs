@@ -2,11 +2,13 @@
 //! path: it polls every 10 ms), counts lost samples (sequence gaps), writes `run.mcap`, and at
 //! the end `recorder.json` (counts, gaps) and `figures.json` (the paper's figures from the
 //! ground truth, as `flexhil sim` computes them; none for a driver that publishes no ground
-//! truth, as a real drive does not).
+//! truth, as a real drive does not). `bins/recorder` starts it with [`flexhil_process::run`];
+//! what every process shares (its start, its ports, its errors): `crates/process`.
+#![deny(missing_docs)]
 
-use crate::ports::{self, qos::MAX_BUFFER, Events};
-use crate::{write_json, HilError, ProcessArgs};
 use flexhil_figures::{Figures, Metrics};
+use flexhil_process::ports::{self, qos::MAX_BUFFER, Events};
+use flexhil_process::{write_json, LoopError, ProcessArgs};
 use flexhil_recording::about::{describe, wall_clock_offset_ns};
 use flexhil_recording::channels::{truth_of, RecordedCommand, RecordedEvent, SampleStamps};
 use flexhil_recording::{Channel, Recording};
@@ -121,7 +123,7 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
         wall_offset_ns: u64,
         key: impl Fn(&T) -> (u64, u64),
         also: impl FnMut(&T),
-    ) -> Result<(), HilError> {
+    ) -> Result<(), LoopError> {
         self.drain_as(rec, peers, wall_offset_ns, key, also, |s| *s)
     }
 
@@ -134,7 +136,7 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
         key: impl Fn(&T) -> (u64, u64),
         mut also: impl FnMut(&T),
         mut wrap: impl FnMut(&T) -> R,
-    ) -> Result<(), HilError> {
+    ) -> Result<(), LoopError> {
         loop {
             let s = match self.sub.receive() {
                 Ok(Some(s)) => s,
@@ -170,7 +172,7 @@ fn stream<T>(
     node: &Node<ipc::Service>,
     rec: &mut Recording,
     topic: &'static str,
-) -> Result<Stream<T>, HilError>
+) -> Result<Stream<T>, LoopError>
 where
     T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + flexhil_recording::JsonSchema + 'static,
 {
@@ -182,7 +184,7 @@ fn stream_recorded_as<T, R>(
     node: &Node<ipc::Service>,
     rec: &mut Recording,
     topic: &'static str,
-) -> Result<Stream<T>, HilError>
+) -> Result<Stream<T>, LoopError>
 where
     T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static,
     R: flexhil_recording::JsonSchema,
@@ -221,7 +223,7 @@ impl Streams {
         node: &Node<ipc::Service>,
         rec: &mut Recording,
         s: &flexhil_config::Scenario,
-    ) -> Result<Self, HilError> {
+    ) -> Result<Self, LoopError> {
         Ok(Streams {
             sensor: stream::<SensorSample>(node, rec, service::SENSOR)?,
             command: stream_recorded_as::<TorqueCommandSample, RecordedCommand>(
@@ -277,7 +279,7 @@ struct Recorder {
 
 impl Recorder {
     /// Create `<out>/run.mcap`, subscribe to every channel, and describe the run in the file.
-    fn open(args: &ProcessArgs, node: &Node<ipc::Service>) -> Result<Self, HilError> {
+    fn open(args: &ProcessArgs, node: &Node<ipc::Service>) -> Result<Self, LoopError> {
         let out = args
             .out
             .clone()
@@ -313,7 +315,7 @@ impl Recorder {
     }
 
     /// One poll: record what every stream holds, then flush the file if it is time.
-    fn poll(&mut self) -> Result<(), HilError> {
+    fn poll(&mut self) -> Result<(), LoopError> {
         self.drain_samples()?;
         self.drain_events()?;
         if self.last_flush.elapsed() >= self.flush_every {
@@ -325,7 +327,7 @@ impl Recorder {
 
     /// Record the sampled streams; the sensor samples time the commands and feed the
     /// measured figures, the ground truth the true ones.
-    fn drain_samples(&mut self) -> Result<(), HilError> {
+    fn drain_samples(&mut self) -> Result<(), LoopError> {
         let (rec, peers, wall) = (&mut self.rec, &mut self.peers, self.wall_offset);
         let (stamps, measured) = (&mut self.stamps, &mut self.measured);
         let st = &mut self.streams;
@@ -374,7 +376,7 @@ impl Recorder {
 
     /// Record the events: they come from several publishers (no single sequence to check),
     /// and an operator's request (`flexhil fault`) is part of the run's story, whoever sent it.
-    fn drain_events(&mut self) -> Result<(), HilError> {
+    fn drain_events(&mut self) -> Result<(), LoopError> {
         let ev = &mut self.streams.events;
         while let Ok(Some(e)) = ev.sub.receive() {
             if !self.peers.hears(e.origin().value()) && !e.is_request() {
@@ -395,7 +397,7 @@ impl Recorder {
 
     /// Flush the file; on a nearly full disk, finish it while it can be finished, keep the
     /// room the reports need, and count the rest of the run instead of recording it.
-    fn flush_or_stop(&mut self) -> Result<(), HilError> {
+    fn flush_or_stop(&mut self) -> Result<(), LoopError> {
         let free = flexhil_rt::free_bytes(&self.out);
         match self.rec.take() {
             Some(r) if free.is_some_and(|f| f < RESERVE_BYTES) => {
@@ -420,7 +422,7 @@ impl Recorder {
 
     /// Finish the file; the report and the figures: from the ground truth when the driver
     /// published it, else (a real drive) from its sensor samples.
-    fn finish(self) -> Result<(RecorderReport, Figures), HilError> {
+    fn finish(self) -> Result<(RecorderReport, Figures), LoopError> {
         if let Some(r) = self.rec {
             r.finish()?;
         }
@@ -443,7 +445,7 @@ impl Recorder {
 /// Record until `args.stop`; writes `<out>/run.mcap`, `recorder.json`, and `figures.json`:
 /// from the ground truth when the driver published it, else from its sensor samples (a real
 /// drive publishes none; the file says `measured`, and holds what the sensors gave, not zeros).
-pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), HilError> {
+pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), LoopError> {
     let node = ports::node(&args.domain, "recorder")?;
     let mut recorder = Recorder::open(args, &node)?;
     let mut events = Events::new(&node, Source::Recorder)?;
