@@ -77,19 +77,19 @@ impl Scenario {
     }
 }
 
-/// `config/default.toml`, built in so that `flexhil` works from any directory.
-pub const DEFAULT_TOML: &str = include_str!("../../../config/default.toml");
-
-/// Where the default scenario lives relative to the repository root.
-pub const DEFAULT_PATH: &str = "config/default.toml";
+/// `config/default.toml`, built in, and where it lives: one definition for every process
+/// (`flexhil_rt::scenario_file`, which the drivers see too).
+pub use flexhil_rt::scenario_file::{DEFAULT_PATH, DEFAULT_TOML};
 
 impl Scenario {
     /// `path` if given; otherwise `./config/default.toml` if present, else the built-in copy.
     pub fn load_or_default(path: Option<&Path>) -> Result<Self, ConfigError> {
         match path {
             Some(p) => Self::load(p),
-            None if Path::new(DEFAULT_PATH).is_file() => Self::load(Path::new(DEFAULT_PATH)),
-            None => Self::from_toml_str(DEFAULT_TOML, "config/default.toml (built in)"),
+            None => match flexhil_rt::scenario_file::default_file() {
+                Some(p) => Self::load(p),
+                None => Self::from_toml_str(DEFAULT_TOML, "config/default.toml (built in)"),
+            },
         }
     }
 }

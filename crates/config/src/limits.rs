@@ -1,7 +1,10 @@
 //! The table of limits: every range-checked key of a scenario with its allowed range, its unit
 //! and the words its error says. [`Scenario::validate`](crate::Scenario::validate) checks each
-//! key against its row here and nowhere else; a command-line option that shares a key's range
-//! (`--duration` and `run.duration_s`) asks this table through [`limit`] and [`Limit::check`].
+//! key against its row here and nowhere else. Where a command-line option or another process
+//! checks a key's range too, the row is built from the constant both use: `run.duration_s`
+//! checks through `flexhil_rt::check_run_s`, the one check of every `--duration`, and says its
+//! words ([`Range::RunLength`]); the driver's `hil.activation_ticks` and
+//! `hil.deadline.hold_ticks` are `flexhil_rt::limits`'s ranges.
 //!
 //! Checks that relate two keys (the reference within the arm's reach, `shadow.horizon_s` at
 //! least one control period, `initial.q_m` as long as `plant.modes`, the schedule's order) are
@@ -20,8 +23,9 @@ pub enum Range {
     NonNegative,
     /// A finite number in `[lo, hi]`.
     Between(f64, f64),
-    /// A finite number > 0 and at most the bound.
-    PositiveAtMost(f64),
+    /// A run length: what `flexhil_rt::check_run_s` admits (a number of seconds > 0 and at
+    /// most `flexhil_rt::MAX_RUN_S`), with its words.
+    RunLength,
     /// A number strictly between 0 and 1.
     OpenFraction,
     /// A whole number in `[lo, hi]`.
@@ -70,7 +74,7 @@ impl Limit {
             Range::Positive => "allowed: a finite number > 0".into(),
             Range::NonNegative => "allowed: a finite number >= 0".into(),
             Range::Between(lo, hi) => format!("allowed: {lo} to {hi}"),
-            Range::PositiveAtMost(hi) => format!("allowed: a number > 0 and at most {hi:e}"),
+            Range::RunLength => flexhil_rt::limits::run_length_allowed(),
             Range::OpenFraction => "allowed: 0 < f < 1".into(),
             Range::Count(lo, hi) => format!("allowed: {lo} to {hi}"),
             Range::ZeroOr(lo, hi) => format!("allowed: 0 (never) or {lo} to {hi}"),
@@ -86,7 +90,7 @@ impl Limit {
                 Range::Positive => v > 0.0,
                 Range::NonNegative => v >= 0.0,
                 Range::Between(lo, hi) => (lo..=hi).contains(&v),
-                Range::PositiveAtMost(hi) => v > 0.0 && v <= hi,
+                Range::RunLength => flexhil_rt::check_run_s(self.key, v).is_ok(),
                 Range::OpenFraction => v > 0.0 && v < 1.0,
                 Range::Count(lo, hi) => whole(lo, hi),
                 Range::ZeroOr(lo, hi) => v == 0.0 || whole(lo, hi),
@@ -183,12 +187,26 @@ pub const LIMITS: &[Limit] = &[
     )
     .says("allowed: 0 to 16 ticks"),
     // past a year a duration is a mistake (1e20 s never ends); `--duration` is bounded alike
-    Limit::new("run.duration_s", PositiveAtMost(flexhil_rt::MAX_RUN_S), "s")
-        .says("allowed: a number of seconds > 0 and at most 3.2e7"),
+    Limit::new("run.duration_s", RunLength, "s"),
     Limit::new("limits.force_error_n", Positive, "N"),
     Limit::new("limits.joint_error_rad", Positive, "rad"),
-    Limit::new("hil.activation_ticks", Count(1, 100_000), "ticks"),
-    Limit::new("hil.deadline.hold_ticks", Count(0, 100_000), "ticks"),
+    // a driver checks these two and the links' lengths itself, with the same constants
+    Limit::new(
+        "hil.activation_ticks",
+        Count(
+            *flexhil_rt::limits::ACTIVATION_TICKS.start() as u64,
+            *flexhil_rt::limits::ACTIVATION_TICKS.end() as u64,
+        ),
+        "ticks",
+    ),
+    Limit::new(
+        "hil.deadline.hold_ticks",
+        Count(
+            *flexhil_rt::limits::HOLD_TICKS.start() as u64,
+            *flexhil_rt::limits::HOLD_TICKS.end() as u64,
+        ),
+        "ticks",
+    ),
     Limit::new("hil.restart.max_restarts", Count(0, 100), ""),
     Limit::new("hil.restart.checkpoint_ms", ZeroOr(10, 3_600_000), "ms"),
     Limit::new(
@@ -280,6 +298,16 @@ pub const LIMITS: &[Limit] = &[
         "N·m·s/rad",
     ),
 ];
+
+/// The longest shadow horizon, s (an hour): `shadow.horizon_s` and `flexhil identify
+/// --horizon`.
+pub const MAX_HORIZON_S: f64 = 3600.0;
+
+/// Whether `horizon_s` is a shadow horizon at the control period `period_s`: one period to
+/// [`MAX_HORIZON_S`] (a check of two keys, so not a row of [`LIMITS`]).
+pub fn admits_horizon(horizon_s: f64, period_s: f64) -> bool {
+    horizon_s.is_finite() && horizon_s >= period_s && horizon_s <= MAX_HORIZON_S
+}
 
 /// The row of `key` (as written in [`LIMITS`], `*` included).
 ///

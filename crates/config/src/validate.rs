@@ -183,11 +183,14 @@ impl Scenario {
     fn validate_shadow(&self) -> Check {
         let sh = &self.shadow;
         let period = self.timing.control_period_s;
-        if !(sh.horizon_s.is_finite() && sh.horizon_s >= period && sh.horizon_s <= 3600.0) {
+        if !crate::limits::admits_horizon(sh.horizon_s, period) {
             return Err(bad(
                 "shadow.horizon_s",
                 sh.horizon_s,
-                &format!("allowed: one control period ({period} s) to 3600 s"),
+                &format!(
+                    "allowed: one control period ({period} s) to {} s",
+                    crate::limits::MAX_HORIZON_S
+                ),
             ));
         }
         number("shadow.valid.theta_rad", sh.valid.theta_rad)?;

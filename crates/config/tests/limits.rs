@@ -25,7 +25,6 @@ fn the_words_say_the_range_of_the_constants() {
                 assert!(w.contains(&format!("at most {hi} entries")), "{w}")
             }
             Count(lo, hi) => assert!(w.contains(&format!("{lo} to {hi}")), "{w}"),
-            PositiveAtMost(hi) => assert!(w.contains(&format!("at most {hi:e}")), "{w}"),
             OpenFraction => assert!(w.contains("0 < f < 1"), "{w}"),
             r => panic!("{}: words over {r:?}", l.key),
         }
@@ -101,12 +100,20 @@ fn validation_refuses_with_the_rows_words() {
 }
 
 #[test]
-fn an_option_sharing_a_key_range_is_checked_by_its_row_under_its_own_name() {
+fn the_run_length_row_is_the_check_of_every_duration_flag() {
+    // `--duration` goes through `flexhil_rt::check_run_s`: the row admits and says the same
     let d = limit("run.duration_s");
-    assert!(d.check_as("--duration", 10.0).is_ok());
+    assert_eq!(d.range, RunLength);
+    for v in [1.0, flexhil_rt::MAX_RUN_S, 0.0, -1.0, 1e20, f64::NAN, f64::INFINITY] {
+        let flag = flexhil_rt::check_run_s("--duration", v);
+        assert_eq!(d.admits(v), flag.is_ok(), "{v}");
+        if let Err(e) = flag {
+            assert!(e.to_string().ends_with(&format!(": {}", d.allowed())), "{e}");
+        }
+    }
     assert_eq!(
-        d.check_as("--duration", 0.0).unwrap_err().to_string(),
-        "--duration = 0.0: allowed: a number of seconds > 0 and at most 3.2e7"
+        d.allowed(),
+        format!("allowed: a number of seconds > 0 and at most {:e}", flexhil_rt::MAX_RUN_S)
     );
 }
 

@@ -282,8 +282,14 @@ impl Default for HilView {
         HilView {
             activation_ticks: DEFAULT_ACTIVATION_TICKS,
             deadline: DeadlinePolicy::default(),
-            plant_rt: RtOptions::default(),
-            // the scenario's default: SCHED_FIFO 70, mlockall
+            // the scenario's defaults (a test holds them to config/default.toml): the driver
+            // SCHED_FIFO 80, mlockall, DMA latency 0; the controller SCHED_FIFO 70, mlockall
+            plant_rt: RtOptions {
+                fifo_priority: Some(80),
+                mlockall: true,
+                dma_latency_zero: true,
+                ..RtOptions::default()
+            },
             controller_rt: RtOptions {
                 fifo_priority: Some(70),
                 mlockall: true,
@@ -322,8 +328,8 @@ pub enum StartError {
         key: &'static str,
         /// The value given.
         value: String,
-        /// What is allowed.
-        allowed: &'static str,
+        /// What is allowed (the words of the scenario's table of limits).
+        allowed: String,
     },
     /// The control period is out of the rig's range.
     #[error(transparent)]
@@ -376,7 +382,7 @@ impl DriverSettings {
     pub fn load(path: Option<&Path>) -> Result<Self, StartError> {
         let path = match path {
             Some(p) => Some(p.to_path_buf()),
-            None => Some(PathBuf::from(DEFAULT_CONFIG)).filter(|p| p.is_file()),
+            None => flexhil_rt::scenario_file::default_file().map(Path::to_path_buf),
         };
         let s: DriverSettings = match &path {
             None => DriverSettings::default(),
@@ -391,12 +397,20 @@ impl DriverSettings {
                 })?
             }
         };
+        s.checked()
+    }
+
+    /// These settings if every key a driver reads is in its range, the ranges (and words) of
+    /// the scenario's table of limits: the constants of `flexhil_rt::limits` both use.
+    fn checked(self) -> Result<Self, StartError> {
+        let s = self;
         flexhil_rt::limits::check_period_s(s.timing.control_period_s)?;
-        if !(1..=100_000).contains(&s.hil.activation_ticks) {
+        let ticks = flexhil_rt::limits::ACTIVATION_TICKS;
+        if !ticks.contains(&s.hil.activation_ticks) {
             return Err(StartError::Range {
                 key: "hil.activation_ticks",
                 value: s.hil.activation_ticks.to_string(),
-                allowed: "1 to 100000",
+                allowed: format!("{} to {}", ticks.start(), ticks.end()),
             });
         }
         for (key, v) in [("plant.l1_m", s.plant.l1_m), ("plant.l2_m", s.plant.l2_m)] {
@@ -404,7 +418,7 @@ impl DriverSettings {
                 return Err(StartError::Range {
                     key,
                     value: v.to_string(),
-                    allowed: "a length > 0, m",
+                    allowed: "a finite number > 0".into(),
                 });
             }
         }
@@ -414,14 +428,15 @@ impl DriverSettings {
             return Err(StartError::Range {
                 key: "initial.theta1_rad",
                 value: s.initial.theta1_rad.to_string(),
-                allowed: "a joint-1 angle where the arm reaches the surface (plant.l1_m, plant.l2_m, [contact])",
+                allowed: "a joint-1 angle where the arm reaches the surface (plant.l1_m, plant.l2_m, [contact])".into(),
             });
         }
-        if s.hil.deadline.hold_ticks > 100_000 {
+        let hold = flexhil_rt::limits::HOLD_TICKS;
+        if !hold.contains(&s.hil.deadline.hold_ticks) {
             return Err(StartError::Range {
                 key: "hil.deadline.hold_ticks",
                 value: s.hil.deadline.hold_ticks.to_string(),
-                allowed: "0 to 100000",
+                allowed: format!("{} to {}", hold.start(), hold.end()),
             });
         }
         Ok(s)
@@ -461,10 +476,11 @@ pub fn config_note(path: Option<&Path>) -> Option<String> {
     if path.is_some() {
         return None;
     }
+    use flexhil_rt::scenario_file::DEFAULT_PATH as DEFAULT_CONFIG;
     let cwd = std::env::current_dir()
         .map(|d| d.display().to_string())
         .unwrap_or_else(|_| "the working directory".into());
-    Some(if Path::new(DEFAULT_CONFIG).is_file() {
+    Some(if flexhil_rt::scenario_file::default_file().is_some() {
         format!("note: no --config given: the scenario is {cwd}/{DEFAULT_CONFIG}")
     } else {
         format!(
@@ -475,11 +491,6 @@ pub fn config_note(path: Option<&Path>) -> Option<String> {
     })
 }
 
-/// The scenario a process uses without `--config`, if the working directory has it.
-pub const DEFAULT_CONFIG: &str = "config/default.toml";
-
-/// The longest run a driver accepts, s (a year).
-pub const MAX_DURATION_S: f64 = flexhil_rt::MAX_RUN_S;
 
 /// Read the settings, install the Ctrl-C/SIGTERM handler, apply the real-time options. Keep
 /// the returned guard alive for the process's life.
@@ -506,4 +517,55 @@ pub fn prepare(cli: &DriverCli) -> Result<(DriverOptions, flexhil_rt::RtGuard), 
         },
         started.guard,
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use flexhil_rt::scenario_file::DEFAULT_TOML;
+
+    #[test]
+    fn the_built_in_defaults_are_the_values_of_config_default_toml() {
+        let file: DriverSettings = toml::from_str(DEFAULT_TOML).unwrap();
+        assert_eq!(file, DriverSettings::default());
+    }
+
+    /// The built-in scenario with `key` set to `value` (a TOML value).
+    fn with(key: &str, value: &str) -> String {
+        let mut table: toml::Table = toml::from_str(DEFAULT_TOML).unwrap();
+        let parts: Vec<&str> = key.split('.').collect();
+        let mut t = &mut table;
+        for p in &parts[..parts.len() - 1] {
+            t = t.get_mut(*p).and_then(toml::Value::as_table_mut).unwrap();
+        }
+        let v: toml::Table = toml::from_str(&format!("v = {value}")).unwrap();
+        t.insert(parts[parts.len() - 1].into(), v["v"].clone());
+        toml::to_string(&table).unwrap()
+    }
+
+    #[test]
+    fn the_keys_a_driver_checks_itself_are_refused_as_the_scenario_refuses_them() {
+        let cases: &[(&str, &[&str])] = &[
+            ("hil.activation_ticks", &["0", "1", "100000", "100001"]),
+            ("hil.deadline.hold_ticks", &["0", "100000", "100001"]),
+            ("plant.l1_m", &["0.0", "-0.45", "0.45", "0.5"]),
+            ("plant.l2_m", &["0.0", "-0.38", "0.38", "0.4"]),
+        ];
+        for (key, values) in cases {
+            let row = flexhil_config::limits::limit(key);
+            for value in *values {
+                let text = with(key, value);
+                let driver = toml::from_str::<DriverSettings>(&text).unwrap().checked();
+                let v: f64 = value.parse().unwrap();
+                assert_eq!(driver.is_ok(), row.admits(v), "{key} = {value}: {driver:?}");
+                let scenario = flexhil_config::Scenario::from_toml_str(&text, "test");
+                assert_eq!(scenario.is_ok(), row.admits(v), "{key} = {value}");
+                if let Err(e) = driver {
+                    let e = e.to_string();
+                    assert!(e.starts_with(&format!("{key} = ")), "{e}");
+                    assert!(e.ends_with(&format!(": {}", row.allowed())), "{e} vs {row:?}");
+                }
+            }
+        }
+    }
 }

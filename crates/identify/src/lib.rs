@@ -296,7 +296,7 @@ fn shadow_options(base: &Scenario, horizon_s: Option<f64>) -> Result<ShadowOptio
     let mut opts = ShadowOptions::of(base);
     if let Some(h) = horizon_s {
         let period = base.timing.control_period_s;
-        if !(h.is_finite() && h >= period && h <= 3600.0) {
+        if !flexhil_config::limits::admits_horizon(h, period) {
             return Err(IdentifyError::Horizon(h));
         }
         opts.horizon_ticks = (h / period).round() as u32;

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
-/// The longest `--live-wait`, s (an hour: a viewer that has not come by then will not).
-pub const MAX_LIVE_WAIT_S: f64 = 3600.0;
+/// The longest `--live-wait`, s: the monitor's bound too (one constant, in `flexhil_rt`).
+pub use flexhil_rt::limits::MAX_LIVE_WAIT_S;
 
 /// `flexhil run`'s flags (the meaning of each: `flexhil run --help`).
 #[derive(Debug, Clone, Default)]

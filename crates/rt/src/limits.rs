@@ -1,6 +1,8 @@
-//! The two limits every process of the rig shares: how long a run may be and how short the
-//! control period. One constant each, one check each, so that the launcher, the drivers, the
-//! controller, the recorder and the offline commands refuse the same values with the same words.
+//! The limits more than one process of the rig checks: how long a run may be, how short the
+//! control period, and the ranges of the scenario keys a driver reads itself (it cannot read
+//! the scenario crate's table of limits). One constant each, so that the launcher, the drivers,
+//! the controller, the recorder and the offline commands refuse the same values with the same
+//! words; the scenario's table of limits builds its rows from these.
 
 use std::ops::RangeInclusive;
 
@@ -11,9 +13,26 @@ pub const MAX_RUN_S: f64 = 3.2e7;
 /// floor on a PREEMPT_RT machine) to 0.1 s (slower is no longer a motion-control loop).
 pub const CONTROL_PERIOD_S: RangeInclusive<f64> = 1e-5..=0.1;
 
+/// `hil.activation_ticks`: consecutive on-time commands before a drive activates (at most
+/// 100 s at 1 kHz).
+pub const ACTIVATION_TICKS: RangeInclusive<u32> = 1..=100_000;
+
+/// `hil.deadline.hold_ticks`: ticks a drive holds its last command through late ones.
+pub const HOLD_TICKS: RangeInclusive<u32> = 0..=100_000;
+
+/// The longest wait for a live viewer (`flexhil run --live-wait`, the monitor's
+/// `wait_viewer_s`), s (an hour: a viewer that has not come by then will not).
+pub const MAX_LIVE_WAIT_S: f64 = 3600.0;
+
+/// What a run length allows, as every refusal of one says it (`--duration`, `--seconds`,
+/// the scenario's `run.duration_s`).
+pub fn run_length_allowed() -> String {
+    format!("allowed: a number of seconds > 0 and at most {MAX_RUN_S:e}")
+}
+
 /// A run length (`--duration`, `--seconds`) outside `(0, MAX_RUN_S]`.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-#[error("{flag} {value}: allowed: a number of seconds > 0 and at most {MAX_RUN_S:e}")]
+#[error("{flag} {value}: {}", run_length_allowed())]
 pub struct BadRunLength {
     /// The flag or key.
     pub flag: &'static str,
