@@ -104,16 +104,30 @@ fn the_run_length_row_is_the_check_of_every_duration_flag() {
     // `--duration` goes through `flexhil_rt::check_run_s`: the row admits and says the same
     let d = limit("run.duration_s");
     assert_eq!(d.range, RunLength);
-    for v in [1.0, flexhil_rt::MAX_RUN_S, 0.0, -1.0, 1e20, f64::NAN, f64::INFINITY] {
+    for v in [
+        1.0,
+        flexhil_rt::MAX_RUN_S,
+        0.0,
+        -1.0,
+        1e20,
+        f64::NAN,
+        f64::INFINITY,
+    ] {
         let flag = flexhil_rt::check_run_s("--duration", v);
         assert_eq!(d.admits(v), flag.is_ok(), "{v}");
         if let Err(e) = flag {
-            assert!(e.to_string().ends_with(&format!(": {}", d.allowed())), "{e}");
+            assert!(
+                e.to_string().ends_with(&format!(": {}", d.allowed())),
+                "{e}"
+            );
         }
     }
     assert_eq!(
         d.allowed(),
-        format!("allowed: a number of seconds > 0 and at most {:e}", flexhil_rt::MAX_RUN_S)
+        format!(
+            "allowed: a number of seconds > 0 and at most {:e}",
+            flexhil_rt::MAX_RUN_S
+        )
     );
 }
 

@@ -157,7 +157,7 @@ impl Checkpoints {
 /// there; a restarted controller keeps the first one's).
 fn save_initial_weights(args: &ProcessArgs, controller: &AnyController) -> Result<(), LoopError> {
     if let (Some(dir), AnyController::Hybrid(h)) = (&args.out, controller) {
-        let path = dir.join("weights.initial.json");
+        let path = dir.join(flexhil_rt::run_files::WEIGHTS_INITIAL);
         if h.networks().is_some() && !path.exists() {
             flexhil_control::weights::save(controller, &path).map_err(|e| LoopError::Io {
                 path,
@@ -175,7 +175,7 @@ fn save_final_weights(args: &ProcessArgs, controller: &AnyController) -> Result<
     let (Some(dir), true) = (&args.out, has_networks) else {
         return Ok(());
     };
-    let path = dir.join("weights.json");
+    let path = dir.join(flexhil_rt::run_files::WEIGHTS);
     match flexhil_control::weights::save(controller, &path) {
         Ok(()) => Ok(()),
         Err(flexhil_control::weights::WeightsFileError::Mismatch { source, .. }) => {
@@ -345,7 +345,7 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
     result?;
     p.tick.events.emit(EventKind::Stopping, 0, 0.0);
     let report = counts.report(&w, checkpoints, p.tick.events.failures());
-    write_json(&args.out, "timing-controller.json", &report)?;
+    write_json(&args.out, flexhil_rt::run_files::TIMING_CONTROLLER, &report)?;
     save_final_weights(args, &controller)?;
     Ok(report)
 }

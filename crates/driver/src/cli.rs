@@ -491,7 +491,6 @@ pub fn config_note(path: Option<&Path>) -> Option<String> {
     })
 }
 
-
 /// Read the settings, install the Ctrl-C/SIGTERM handler, apply the real-time options. Keep
 /// the returned guard alive for the process's life.
 pub fn prepare(cli: &DriverCli) -> Result<(DriverOptions, flexhil_rt::RtGuard), StartError> {
@@ -563,7 +562,10 @@ mod tests {
                 if let Err(e) = driver {
                     let e = e.to_string();
                     assert!(e.starts_with(&format!("{key} = ")), "{e}");
-                    assert!(e.ends_with(&format!(": {}", row.allowed())), "{e} vs {row:?}");
+                    assert!(
+                        e.ends_with(&format!(": {}", row.allowed())),
+                        "{e} vs {row:?}"
+                    );
                 }
             }
         }

@@ -713,7 +713,7 @@ pub fn run_driver<D: Drive>(o: &DriverOptions, drive: &mut D) -> Result<TimingRe
         c.1 += ports.events.failures();
     }
     if let Some(dir) = &o.out {
-        let path = dir.join("timing-driver.json");
+        let path = dir.join(flexhil_rt::run_files::TIMING_DRIVER);
         let text = serde_json::to_string_pretty(&report).expect("reports serialise");
         flexhil_rt::write_atomic(&path, text.as_bytes())
             .map_err(|source| HostError::Io { path, source })?;

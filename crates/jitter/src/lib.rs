@@ -279,8 +279,8 @@ fn run_rig(
             dir.join("run.log").display()
         )));
     }
-    let d = read_timing(&dir.join("timing-driver.json"));
-    let c = read_timing(&dir.join("timing-controller.json"));
+    let d = read_timing(&dir.join(flexhil_rt::run_files::TIMING_DRIVER));
+    let c = read_timing(&dir.join(flexhil_rt::run_files::TIMING_CONTROLLER));
     let viewer_sensor = match (&seen, &d) {
         (Some(v), Some(d)) => Some((
             v.messages.get("flexhil/sensor").copied().unwrap_or(0),

@@ -190,12 +190,8 @@ fn clean_up(
 ) -> Result<RunOutcome, LaunchError> {
     let cleaned = flexhil_wire::domain::clean(&run.domain);
     if result.is_err() {
-        for f in [
-            "config.toml",
-            "figures.json",
-            "recorder.json",
-            "realtime.json",
-        ] {
+        use flexhil_rt::run_files::{CONFIG, FIGURES, REALTIME, RECORDER};
+        for f in [CONFIG, FIGURES, RECORDER, REALTIME] {
             let _ = std::fs::remove_file(run.out.join(f));
         }
     }

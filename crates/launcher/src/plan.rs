@@ -4,6 +4,7 @@
 use crate::spawn::check_program;
 use crate::{LaunchError, RunOptions};
 use flexhil_config::Scenario;
+use flexhil_rt::run_files as files;
 use iceoryx2::node::Node;
 use iceoryx2::prelude::ipc::Service as Ipc;
 use std::path::{Path, PathBuf};
@@ -84,13 +85,13 @@ impl Policy {
                 ("monitor", Some(flexhil_rt::RtOptions::default())),
             ],
             expected_reports: [
-                ("timing-controller.json", true),
-                ("timing-driver.json", driver.is_empty()),
+                (files::TIMING_CONTROLLER, true),
+                (files::TIMING_DRIVER, driver.is_empty()),
                 (
-                    "weights.json",
+                    files::WEIGHTS,
                     scenario.controller.kind == flexhil_config::ControllerKind::Rnn,
                 ),
-                ("recorder.json", o.record),
+                (files::RECORDER, o.record),
             ]
             .into_iter()
             .filter_map(|(f, expected)| expected.then_some(f))
@@ -108,7 +109,7 @@ pub(crate) fn prepare(o: &RunOptions) -> Result<(Run<'_>, Node<Ipc>), LaunchErro
     let domain = o.domain.clone().unwrap_or_else(fresh_domain);
     flexhil_wire::domain_prefix(&domain)?;
     if let Some(out) = &o.out {
-        if out.join("config.toml").exists() {
+        if out.join(files::CONFIG).exists() {
             return Err(LaunchError::RunFolderUsed(out.clone()));
         }
     }
@@ -123,7 +124,7 @@ pub(crate) fn prepare(o: &RunOptions) -> Result<(Run<'_>, Node<Ipc>), LaunchErro
     })?;
     // --shadow is the scenario's key: every process of the run (and the run folder) sees it
     scenario.shadow.enabled |= o.shadow;
-    let cfg = out.join("config.toml");
+    let cfg = out.join(files::CONFIG);
     std::fs::write(&cfg, scenario.to_toml()).map_err(|source| LaunchError::Io {
         path: cfg.clone(),
         source,

@@ -291,7 +291,7 @@ impl RunOutcome {
                 n(service::COMMAND),
                 n(service::TRUTH),
                 r.total_gaps,
-                self.out.join("run.mcap").display()
+                self.out.join(flexhil_rt::run_files::RECORDING).display()
             )?;
         }
         if let Some(s) = &self.shadow {

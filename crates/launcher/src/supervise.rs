@@ -9,6 +9,7 @@ use crate::outcome::{outside_loop, ChildEnd, Restart, RunOutcome};
 use crate::plan::Run;
 use crate::spawn::{live_address, spawn, stop_child, what_is, CHILDREN};
 use crate::LaunchError;
+use flexhil_rt::run_files as files;
 use flexhil_timing::TimingReport;
 use flexhil_wire::{service, EventKind, SensorSample, Source};
 use iceoryx2::node::Node;
@@ -80,7 +81,7 @@ pub(crate) fn supervise(run: &Run, node: Node<Ipc>) -> Result<RunOutcome, Launch
     let readable = rec
         .recovered
         .clone()
-        .unwrap_or_else(|| run.out.join("run.mcap"));
+        .unwrap_or_else(|| run.out.join(files::RECORDING));
     heard.counts.skipped_from_ticks = heard.counts.skipped_from_ticks.max(skipped_in(&readable));
     let watched = Watched {
         ends,
@@ -381,7 +382,7 @@ fn write_realtime(run: &Run, ends: &[ChildEnd]) -> Result<Vec<flexhil_rt::RtStat
             }
         })
         .collect();
-    let rt_path = run.out.join("realtime.json");
+    let rt_path = run.out.join(files::REALTIME);
     std::fs::write(
         &rt_path,
         serde_json::to_string_pretty(&realtime).expect("statuses serialise"),
@@ -407,14 +408,14 @@ struct RecordingState {
 impl RecordingState {
     /// Inspect the run folder's recording, and save what is readable of a cut one.
     fn check(out: &Path) -> Self {
-        let mcap = out.join("run.mcap");
+        let mcap = out.join(files::RECORDING);
         let mut s = RecordingState {
             recording: flexhil_recording::inspect(&mcap).ok(),
             recovered: None,
             recovery_failed: None,
         };
         if s.recording.as_ref().is_some_and(|i| !i.complete) {
-            let fixed = out.join("run.recovered.mcap");
+            let fixed = out.join(files::RECOVERED);
             match flexhil_recording::recover(&mcap, &fixed) {
                 Ok(i) => {
                     s.recording = Some(i);
@@ -478,10 +479,10 @@ fn outcome(
         out: out.clone(),
         children: w.ends,
         timing,
-        recorder: read_json(&out.join("recorder.json")),
+        recorder: read_json(&out.join(files::RECORDER)),
         shadow: read_json(&out.join("shadow.json")),
         live_url: w.live_url,
-        figures: read_json(&out.join("figures.json")),
+        figures: read_json(&out.join(files::FIGURES)),
         recorded: run.o.record,
         leftover_files: Vec::new(),
         interrupted: w.interrupted,

@@ -277,7 +277,8 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
     let bound = server.port();
     let mut own = Events::new(&node, Source::Monitor)?;
     if let Some(w) = o.wait_viewer_s {
-        let until = Instant::now() + Duration::from_secs_f64(w.clamp(0.0, flexhil_rt::limits::MAX_LIVE_WAIT_S));
+        let until = Instant::now()
+            + Duration::from_secs_f64(w.clamp(0.0, flexhil_rt::limits::MAX_LIVE_WAIT_S));
         while viewers.subscriptions.load(Ordering::Relaxed) < channels
             && Instant::now() < until
             && !args.stop.load(Ordering::Relaxed)

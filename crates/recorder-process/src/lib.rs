@@ -284,7 +284,7 @@ impl Recorder {
             .out
             .clone()
             .unwrap_or_else(|| std::path::PathBuf::from("."));
-        let mut rec = Recording::create(&out.join("run.mcap"))?;
+        let mut rec = Recording::create(&out.join(flexhil_rt::run_files::RECORDING))?;
         let streams = Streams::open(node, &mut rec, &args.scenario)?;
         // log_time on the wall clock (Foxglove, PlotJuggler show dates); each message keeps
         // its CLOCK_MONOTONIC stamp inside
@@ -467,7 +467,7 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), Loop
     }
     events.emit(EventKind::Stopping, 0, 0.0);
     let (report, figures) = recorder.finish()?;
-    write_json(&args.out, "recorder.json", &report)?;
-    write_json(&args.out, "figures.json", &figures)?;
+    write_json(&args.out, flexhil_rt::run_files::RECORDER, &report)?;
+    write_json(&args.out, flexhil_rt::run_files::FIGURES, &figures)?;
     Ok((report, Some(figures)))
 }

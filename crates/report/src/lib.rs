@@ -199,7 +199,7 @@ pub fn scenario_words(s: &flexhil_config::Scenario) -> String {
 }
 
 /// The real-time settings of a run's processes (`realtime.json`, written by `flexhil run`).
-pub const REALTIME: &str = "realtime.json";
+pub use flexhil_rt::run_files::REALTIME;
 
 fn realtime_lines(md: &mut String, run: &Run) {
     let path = run.dir.join(REALTIME);

@@ -2,7 +2,7 @@
 //! writes `run.mcap`, the driver and the controller their timing, the controller its weights);
 //! `flexhil sim --out DIR` writes the same shape from the offline simulator
 //! ([`write_offline`]), so that `flexhil report`, `flexhil export` and `flexhil replay` take
-//! either. [`Run::open`] reads one back as typed samples.
+//! either. [`Run::open`] reads one back as typed samples. The names: [`files`].
 //!
 //! | file | HIL | offline | what |
 //! |---|---|---|---|
@@ -11,6 +11,8 @@
 //! | `figures.json` | yes | yes | the paper's figures of merit and the verdict, from the ground truth, or from the sensor samples when the driver published none (a real drive: `"measured": true`) |
 //! | `weights.initial.json`, `weights.json` | RNN law | RNN law | weights at start and end |
 //! | `timing-driver.json`, `timing-controller.json` | yes | – | per-tick timing histograms |
+//! | `recorder.json` | yes | – | the recorder's report: what it recorded, what it lost |
+//! | `realtime.json` | yes | – | the real-time settings each process asked for and got |
 //! | `sim.json` | – | yes | the offline run's summary |
 #![deny(missing_docs)]
 
@@ -27,27 +29,9 @@ pub use read::{recording_of, Mode, Run};
 
 use std::path::PathBuf;
 
-/// The files of a run folder.
-pub mod files {
-    /// The scenario as run.
-    pub const CONFIG: &str = "config.toml";
-    /// The recording.
-    pub const RECORDING: &str = "run.mcap";
-    /// What `flexhil recover` (or the launcher, after a dead recorder) saved of a cut recording.
-    pub const RECOVERED: &str = "run.recovered.mcap";
-    /// The paper's figures of merit.
-    pub const FIGURES: &str = "figures.json";
-    /// The RNN weights the run started from.
-    pub const WEIGHTS_INITIAL: &str = "weights.initial.json";
-    /// The RNN weights at the end.
-    pub const WEIGHTS: &str = "weights.json";
-    /// The driver's timing (HIL).
-    pub const TIMING_DRIVER: &str = "timing-driver.json";
-    /// The controller's timing (HIL).
-    pub const TIMING_CONTROLLER: &str = "timing-controller.json";
-    /// The offline run's summary.
-    pub const SIM_SUMMARY: &str = "sim.json";
-}
+/// The files of a run folder: their names, one table every process writing or reading one
+/// sees (`flexhil_rt::run_files`).
+pub use flexhil_rt::run_files as files;
 
 /// Why a run folder could not be written or read.
 #[derive(Debug, thiserror::Error)]

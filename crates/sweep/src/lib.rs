@@ -315,7 +315,7 @@ impl Sweep {
             (r.figures, r.summary.numerical_fault_at_s.is_some())
         } else {
             std::fs::create_dir_all(&dir).map_err(|e| err(format!("{}: {e}", dir.display())))?;
-            let cfg = dir.join("config.toml");
+            let cfg = dir.join(flexhil_runfolder::files::CONFIG);
             if cfg.exists() {
                 return Err(err(format!("{}: holds an earlier run", dir.display())));
             }
@@ -323,8 +323,12 @@ impl Sweep {
                 .map_err(|e| err(format!("{}: {e}", cfg.display())))?;
             let run =
                 flexhil_sim::measure(&s, self.spec.duration_s).map_err(|e| err(e.to_string()))?;
-            write_json(&dir.join("figures.json"), &run.figures).map_err(err)?;
-            write_json(&dir.join("sim.json"), &run.summary).map_err(err)?;
+            write_json(&dir.join(flexhil_runfolder::files::FIGURES), &run.figures).map_err(err)?;
+            write_json(
+                &dir.join(flexhil_runfolder::files::SIM_SUMMARY),
+                &run.summary,
+            )
+            .map_err(err)?;
             (run.figures, run.summary.numerical_fault_at_s.is_some())
         };
         let p = PointResult {
