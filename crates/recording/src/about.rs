@@ -117,7 +117,7 @@ pub fn describe(
     )?;
     rec.metadata("scenario", &scenario_pairs(scenario))?;
     rec.attach(
-        "config.toml",
+        flexhil_rt::run_files::CONFIG,
         "application/toml",
         flexhil_rt::now_ns().saturating_add(wall_offset),
         scenario.to_toml().as_bytes(),
