@@ -361,6 +361,23 @@ pub fn run(
     for &rate in &o.rates_hz {
         rates.push(bench.rate(&base, rate)?);
     }
+    let machine = machine(o, &base, ct.is_some(), prio);
+    Ok(Jitter {
+        rates,
+        machine,
+        notes,
+    })
+}
+
+/// The machine and the settings the benchmark ran with, for the report's first table: the
+/// machine as [`flexhil_rt::machine`] sees it, each process's real-time settings, the
+/// controller's wait, how cyclictest was run (`cyclictest`: it is installed) and how long.
+fn machine(
+    o: &JitterOptions,
+    base: &Scenario,
+    cyclictest: bool,
+    prio: Option<i32>,
+) -> Vec<(String, String)> {
     let mut machine: Vec<(String, String)> = flexhil_rt::machine()
         .into_iter()
         .map(|(k, v)| (k.to_string(), v))
@@ -371,7 +388,7 @@ pub fn run(
             if o.no_rt {
                 "off (--no-rt)".into()
             } else {
-                format!("{:?}", base.hil.plant_rt)
+                base.hil.plant_rt.to_string()
             },
         ),
         (
@@ -379,7 +396,7 @@ pub fn run(
             if o.no_rt {
                 "off (--no-rt)".into()
             } else {
-                format!("{:?}", base.hil.controller_rt)
+                base.hil.controller_rt.to_string()
             },
         ),
         (
@@ -396,12 +413,12 @@ pub fn run(
         ),
         (
             "cyclictest".into(),
-            match (&ct, o.no_rt) {
-                (None, _) => "not installed".into(),
-                (Some(_), true) => {
+            match (cyclictest, o.no_rt) {
+                (false, _) => "not installed".into(),
+                (true, true) => {
                     "-m -q, default scheduler (cyclictest sets /dev/cpu_dma_latency to 0)".into()
                 }
-                (Some(_), false) => format!(
+                (true, false) => format!(
                     "-m -q -p{}, /dev/cpu_dma_latency 0 (its default)",
                     prio.unwrap_or(0)
                 ),
@@ -415,11 +432,7 @@ pub fn run(
             ),
         ),
     ]);
-    Ok(Jitter {
-        rates,
-        machine,
-        notes,
-    })
+    machine
 }
 
 /// The benchmark under way: its options, cyclictest if installed, how far it is, its notes.

@@ -236,57 +236,167 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
     let (host, port) = host_port(&o.listen)?;
     let node = ports::node(&args.domain, "monitor")?;
     let ctx = Context::new();
-    let mut sensor = Served::<SensorSample>::open(&node, &ctx, service::SENSOR, |s| s.t_mono_ns)?;
-    let mut command = Served::<TorqueCommandSample>::open_as::<RecordedCommand>(
-        &node,
-        &ctx,
-        service::COMMAND,
-        |s| s.t_send_ns,
-    )?;
-    let mut stamps = SampleStamps::default();
-    let mut telemetry =
-        Served::<TelemetrySample>::open(&node, &ctx, service::TELEMETRY, |s| s.t_mono_ns)?;
-    let mut truth =
-        Served::<GroundTruthSample>::open(&node, &ctx, service::TRUTH, |s| s.t_mono_ns)?;
-    let mut events =
-        Served::<EventSample>::open_as::<RecordedEvent>(&node, &ctx, service::EVENTS, |s| {
-            s.t_mono_ns
-        })?;
-    let mut shadow = match args.scenario.shadow.enabled {
-        true => Some(Served::<ShadowSample>::open(
-            &node,
-            &ctx,
-            service::SHADOW,
-            |s| s.t_mono_ns,
-        )?),
-        false => None,
-    };
-    let channels = 5 + usize::from(shadow.is_some());
+    let mut channels = Channels::open(&node, &ctx, args.scenario.shadow.enabled)?;
     let viewers = Arc::new(Viewers::default());
-    let server = ctx
-        .websocket_server()
+    let server = start_server(&ctx, &host, port, &o.listen, &viewers)?;
+    let bound = server.port();
+    let mut own = Events::new(&node, Source::Monitor)?;
+    if let Some(w) = o.wait_viewer_s {
+        wait_for_viewer(&viewers, channels.count(), w, args);
+    }
+    // the launcher prints the address with this port
+    own.emit(EventKind::Ready, 0, bound as f64);
+    let viewers_max = serve_until_stopped(&mut channels, &viewers, args)?;
+    own.emit(EventKind::Stopping, 0, 0.0);
+    // let the queued messages go out before the server closes
+    std::thread::sleep(Duration::from_millis(200));
+    let report = MonitorReport {
+        listen: format!("{host}:{bound}"),
+        channels: channels.taken(),
+        viewers_max,
+    };
+    let _ = server.stop();
+    if let Some(dir) = &args.out {
+        let path = dir.join(FILE);
+        let text = serde_json::to_string_pretty(&report).expect("reports serialise");
+        std::fs::write(&path, text).map_err(|source| MonitorError::Io { path, source })?;
+    }
+    Ok(report)
+}
+
+/// Every channel of the run, served (the shadow's only when the scenario runs one), and the
+/// stamps that give a command its sensor -> command latency.
+struct Channels {
+    sensor: Served<SensorSample>,
+    command: Served<TorqueCommandSample>,
+    telemetry: Served<TelemetrySample>,
+    truth: Served<GroundTruthSample>,
+    events: Served<EventSample>,
+    shadow: Option<Served<ShadowSample>>,
+    stamps: SampleStamps,
+}
+
+impl Channels {
+    /// Subscribe to every channel and announce each to viewers with the recording's schema.
+    fn open(
+        node: &Node<ipc::Service>,
+        ctx: &Arc<Context>,
+        shadow: bool,
+    ) -> Result<Self, MonitorError> {
+        let sensor = Served::<SensorSample>::open(node, ctx, service::SENSOR, |s| s.t_mono_ns)?;
+        let command = Served::<TorqueCommandSample>::open_as::<RecordedCommand>(
+            node,
+            ctx,
+            service::COMMAND,
+            |s| s.t_send_ns,
+        )?;
+        let telemetry =
+            Served::<TelemetrySample>::open(node, ctx, service::TELEMETRY, |s| s.t_mono_ns)?;
+        let truth =
+            Served::<GroundTruthSample>::open(node, ctx, service::TRUTH, |s| s.t_mono_ns)?;
+        let events =
+            Served::<EventSample>::open_as::<RecordedEvent>(node, ctx, service::EVENTS, |s| {
+                s.t_mono_ns
+            })?;
+        let shadow = match shadow {
+            true => Some(Served::<ShadowSample>::open(
+                node,
+                ctx,
+                service::SHADOW,
+                |s| s.t_mono_ns,
+            )?),
+            false => None,
+        };
+        Ok(Channels {
+            sensor,
+            command,
+            telemetry,
+            truth,
+            events,
+            shadow,
+            stamps: SampleStamps::default(),
+        })
+    }
+
+    /// How many channels a viewer subscribes to when it watches them all.
+    fn count(&self) -> usize {
+        5 + usize::from(self.shadow.is_some())
+    }
+
+    /// Serve what arrived on each channel, as recorded: a command with its sensor -> command
+    /// latency, an event with the names of its kind and source.
+    fn serve(&mut self, buf: &mut Vec<u8>, wall: u64) -> Result<(), MonitorError> {
+        let stamps = &mut self.stamps;
+        self.sensor.serve_as(buf, wall, |s| {
+            stamps.see(s);
+            *s
+        })?;
+        self.command.serve_as(buf, wall, |c| stamps.command(c))?;
+        self.telemetry.serve(buf, wall)?;
+        self.truth.serve(buf, wall)?;
+        self.events.serve_as(buf, wall, |e| RecordedEvent::of(*e))?;
+        if let Some(s) = &mut self.shadow {
+            s.serve(buf, wall)?;
+        }
+        Ok(())
+    }
+
+    /// Per channel: its topic and the samples taken from the run, for the report.
+    fn taken(&self) -> Vec<(String, u64)> {
+        let mut v = vec![
+            (service::SENSOR.into(), self.sensor.taken),
+            (service::COMMAND.into(), self.command.taken),
+            (service::TELEMETRY.into(), self.telemetry.taken),
+            (service::TRUTH.into(), self.truth.taken),
+            (service::EVENTS.into(), self.events.taken),
+        ];
+        if let Some(s) = &self.shadow {
+            v.push((service::SHADOW.into(), s.taken));
+        }
+        v
+    }
+}
+
+/// Start the WebSocket server on `host:port` (`listen` as the user gave it, for the error),
+/// counting viewers in `viewers`; each viewer's queue is [`BACKLOG`] messages deep.
+fn start_server(
+    ctx: &Arc<Context>,
+    host: &str,
+    port: u16,
+    listen: &str,
+    viewers: &Arc<Viewers>,
+) -> Result<foxglove::WebSocketServerHandle, MonitorError> {
+    ctx.websocket_server()
         .name("flexhil")
-        .bind(host.clone(), port)
+        .bind(host.to_string(), port)
         .message_backlog_size(BACKLOG)
         .listener(viewers.clone())
         .start_blocking()
         .map_err(|source| MonitorError::Server {
-            addr: o.listen.clone(),
+            addr: listen.to_string(),
             source,
-        })?;
-    let bound = server.port();
-    let mut own = Events::new(&node, Source::Monitor)?;
-    if let Some(w) = o.wait_viewer_s {
-        let until = Instant::now() + Duration::from_secs_f64(w.clamp(0.0, 3600.0));
-        while viewers.subscriptions.load(Ordering::Relaxed) < channels
-            && Instant::now() < until
-            && !args.stop.load(Ordering::Relaxed)
-        {
-            std::thread::sleep(POLL);
-        }
+        })
+}
+
+/// `--wait-viewer`: hold off until a viewer subscribed to all `channels`, `wait_s` passed
+/// (at most an hour) or the run stops, so a viewer sees the run from its start.
+fn wait_for_viewer(viewers: &Viewers, channels: usize, wait_s: f64, args: &ProcessArgs) {
+    let until = Instant::now() + Duration::from_secs_f64(wait_s.clamp(0.0, 3600.0));
+    while viewers.subscriptions.load(Ordering::Relaxed) < channels
+        && Instant::now() < until
+        && !args.stop.load(Ordering::Relaxed)
+    {
+        std::thread::sleep(POLL);
     }
-    // the launcher prints the address with this port
-    own.emit(EventKind::Ready, 0, bound as f64);
+}
+
+/// Serve every [`POLL`] until `args.stop` or the run's duration, then once more (what
+/// arrived last); returns the most viewers connected at once.
+fn serve_until_stopped(
+    channels: &mut Channels,
+    viewers: &Viewers,
+    args: &ProcessArgs,
+) -> Result<u64, MonitorError> {
     let wall = flexhil_recording::about::wall_clock_offset_ns();
     let t_end = args
         .duration_s
@@ -296,47 +406,11 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
     loop {
         let stopping =
             args.stop.load(Ordering::Relaxed) || t_end.is_some_and(|e| Instant::now() >= e);
-        // served as recorded: a command with its sensor -> command latency, an event with
-        // the names of its kind and source
-        sensor.serve_as(&mut buf, wall, |s| {
-            stamps.see(s);
-            *s
-        })?;
-        command.serve_as(&mut buf, wall, |c| stamps.command(c))?;
-        telemetry.serve(&mut buf, wall)?;
-        truth.serve(&mut buf, wall)?;
-        events.serve_as(&mut buf, wall, |e| RecordedEvent::of(*e))?;
-        if let Some(s) = &mut shadow {
-            s.serve(&mut buf, wall)?;
-        }
+        channels.serve(&mut buf, wall)?;
         viewers_max = viewers_max.max(viewers.connected.load(Ordering::Relaxed) as u64);
         if stopping {
-            break;
+            return Ok(viewers_max);
         }
         std::thread::sleep(POLL);
     }
-    own.emit(EventKind::Stopping, 0, 0.0);
-    // let the queued messages go out before the server closes
-    std::thread::sleep(Duration::from_millis(200));
-    let mut report = MonitorReport {
-        listen: format!("{host}:{bound}"),
-        channels: vec![
-            (service::SENSOR.into(), sensor.taken),
-            (service::COMMAND.into(), command.taken),
-            (service::TELEMETRY.into(), telemetry.taken),
-            (service::TRUTH.into(), truth.taken),
-            (service::EVENTS.into(), events.taken),
-        ],
-        viewers_max,
-    };
-    if let Some(s) = &shadow {
-        report.channels.push((service::SHADOW.into(), s.taken));
-    }
-    let _ = server.stop();
-    if let Some(dir) = &args.out {
-        let path = dir.join(FILE);
-        let text = serde_json::to_string_pretty(&report).expect("reports serialise");
-        std::fs::write(&path, text).map_err(|source| MonitorError::Io { path, source })?;
-    }
-    Ok(report)
 }

@@ -49,8 +49,7 @@ fn run_pairs(
             "none (started with --no-rt)".to_string()
         } else {
             format!(
-                "{} (asked for; what was granted: realtime.json in the run folder)",
-                o.describe()
+                "{o} (asked for; what was granted: realtime.json in the run folder)"
             )
         }
     };

@@ -74,14 +74,17 @@ impl RtOptions {
         v
     }
 
-    /// The settings in plain words: `SCHED_FIFO priority 80, mlockall, /dev/cpu_dma_latency = 0`,
-    /// or `none (the default scheduler)`.
-    pub fn describe(&self) -> String {
+}
+
+/// The settings in plain words: `SCHED_FIFO priority 80, mlockall, /dev/cpu_dma_latency = 0`,
+/// or `none (the default scheduler)`.
+impl std::fmt::Display for RtOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let v = self.settings();
         if v.is_empty() {
-            "none (the default scheduler)".to_string()
+            f.write_str("none (the default scheduler)")
         } else {
-            v.join(", ")
+            f.write_str(&v.join(", "))
         }
     }
 }
@@ -519,7 +522,7 @@ mod tests {
             "recorder: none asked (the default scheduler)"
         );
         assert_eq!(
-            RtOptions::default().describe(),
+            RtOptions::default().to_string(),
             "none (the default scheduler)"
         );
     }
