@@ -81,6 +81,23 @@ pub enum State {
     Fault,
 }
 
+/// The state as the standard names it: `operation enabled`, `switch on disabled`, ….
+impl std::fmt::Display for State {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        use State::*;
+        f.write_str(match self {
+            NotReadyToSwitchOn => "not ready to switch on",
+            SwitchOnDisabled => "switch on disabled",
+            ReadyToSwitchOn => "ready to switch on",
+            SwitchedOn => "switched on",
+            OperationEnabled => "operation enabled",
+            QuickStopActive => "quick stop active",
+            FaultReactionActive => "fault reaction active",
+            Fault => "fault",
+        })
+    }
+}
+
 impl State {
     /// The statusword's state bits for this state.
     pub fn statusword(self) -> u16 {
@@ -327,7 +344,10 @@ impl MockAxis {
 
 /// Why a CiA 402 drive did not reach a state.
 #[derive(Debug, thiserror::Error)]
-#[error("axis {axis}: expected {wanted:?} after the controlword, the statusword 0x{statusword:04X} says {got:?}")]
+#[error(
+    "axis {axis}: expected {wanted} after the controlword, the statusword 0x{statusword:04X} says {}",
+    got.map_or("no state of the machine".to_string(), |s| s.to_string())
+)]
 pub struct Cia402Error {
     /// Which axis (0, 1).
     pub axis: usize,

@@ -292,8 +292,7 @@ impl Channels {
         )?;
         let telemetry =
             Served::<TelemetrySample>::open(node, ctx, service::TELEMETRY, |s| s.t_mono_ns)?;
-        let truth =
-            Served::<GroundTruthSample>::open(node, ctx, service::TRUTH, |s| s.t_mono_ns)?;
+        let truth = Served::<GroundTruthSample>::open(node, ctx, service::TRUTH, |s| s.t_mono_ns)?;
         let events =
             Served::<EventSample>::open_as::<RecordedEvent>(node, ctx, service::EVENTS, |s| {
                 s.t_mono_ns

@@ -48,9 +48,7 @@ fn run_pairs(
         if no_rt {
             "none (started with --no-rt)".to_string()
         } else {
-            format!(
-                "{o} (asked for; what was granted: realtime.json in the run folder)"
-            )
+            format!("{o} (asked for; what was granted: realtime.json in the run folder)")
         }
     };
     let mut pairs = vec![

@@ -529,20 +529,9 @@ pub fn is_mcap(path: &Path) -> Result<bool, RecordingError> {
 /// A recording cut short (the recorder killed) keeps every chunk it had flushed.
 fn salvage(path: &Path, out: Option<&Path>) -> Result<Integrity, RecordingError> {
     let bytes = std::fs::read(path)?;
-    let tmp = out.map(|p| {
-        let mut name = p.file_name().unwrap_or_default().to_os_string();
-        name.push(".partial");
-        p.with_file_name(name)
-    });
+    let tmp = out.map(partial_path);
     let mut w = match &tmp {
-        Some(p) => Some(
-            mcap::WriteOptions::new()
-                .compression(Some(mcap::Compression::Zstd))
-                .chunk_size(Some(256 * 1024))
-                .profile("")
-                .library("flexhil recover")
-                .create(BufWriter::new(File::create(p)?))?,
-        ),
+        Some(p) => Some(recovery_writer(p)?),
         None => None,
     };
     let mut integrity = Integrity {
@@ -577,30 +566,7 @@ fn salvage(path: &Path, out: Option<&Path>) -> Result<Integrity, RecordingError>
         Ok(s)
     });
     drop(w);
-    let scanned = match finished {
-        Ok(s) => s,
-        Err(e) => {
-            // a full disk said as such (the writer's own error hides it), before the partial
-            // file is removed and frees its space
-            let full = out
-                .and_then(|o| o.parent())
-                .map(|d| {
-                    if d.as_os_str().is_empty() {
-                        Path::new(".")
-                    } else {
-                        d
-                    }
-                })
-                .is_some_and(|d| free_bytes(d) == Some(0));
-            if let Some(t) = &tmp {
-                let _ = std::fs::remove_file(t);
-            }
-            return Err(match (full, out) {
-                (true, Some(o)) => RecordingError::Full(o.to_path_buf()),
-                _ => e,
-            });
-        }
-    };
+    let scanned = finished.map_err(|e| failed_recovery(e, out, tmp.as_deref()))?;
     if let (Some(t), Some(o)) = (&tmp, out) {
         if let Err(e) = std::fs::rename(t, o) {
             let _ = std::fs::remove_file(t);
@@ -614,6 +580,47 @@ fn salvage(path: &Path, out: Option<&Path>) -> Result<Integrity, RecordingError>
         .or_else(|| (!scanned.footer).then(|| "no footer: the file was cut short".into()));
     integrity.corrupt_chunks = scanned.corrupt_chunks;
     Ok(integrity)
+}
+
+/// Where a recovery into `out` is written until it is finished: `out` with `.partial` added.
+fn partial_path(out: &Path) -> std::path::PathBuf {
+    let mut name = out.file_name().unwrap_or_default().to_os_string();
+    name.push(".partial");
+    out.with_file_name(name)
+}
+
+/// The writer of a recovered recording at `path`: chunked and compressed as the recorder
+/// writes, named as written by `flexhil recover`.
+fn recovery_writer(path: &Path) -> Result<mcap::Writer<BufWriter<File>>, RecordingError> {
+    Ok(mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .chunk_size(Some(256 * 1024))
+        .profile("")
+        .library("flexhil recover")
+        .create(BufWriter::new(File::create(path)?))?)
+}
+
+/// A recovery into `out` that failed with `e`: its partial file `tmp` removed, and the error,
+/// a full disk said as such (the writer's own error hides it; looked at before the partial
+/// file is removed and frees its space).
+fn failed_recovery(e: RecordingError, out: Option<&Path>, tmp: Option<&Path>) -> RecordingError {
+    let full = out
+        .and_then(|o| o.parent())
+        .map(|d| {
+            if d.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                d
+            }
+        })
+        .is_some_and(|d| free_bytes(d) == Some(0));
+    if let Some(t) = tmp {
+        let _ = std::fs::remove_file(t);
+    }
+    match (full, out) {
+        (true, Some(o)) => RecordingError::Full(o.to_path_buf()),
+        _ => e,
+    }
 }
 
 /// Check a recording: complete or not, and what of it is readable.

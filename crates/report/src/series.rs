@@ -341,7 +341,9 @@ pub fn along(run: &Run) -> Along {
                 .push(c.t_send_ns.saturating_sub(s.t_mono_ns) as f64 * 1e-3);
         }
     }
-    let period_ns = run.period_s() * 1e9;
+    // the driver's cycle, in whole ns as the driver rounds it (the one conversion); kept as
+    // f64 for the lateness arithmetic below (equal bit for bit for any whole-ns period)
+    let period_ns = flexhil_rt::period_ns(run.period_s()) as f64;
     if let Some(s0) = run.sensor.first() {
         // lateness against the schedule the first sample set: its own lateness is unknown, so
         // the minimum is taken as 0

@@ -73,7 +73,6 @@ impl RtOptions {
         }
         v
     }
-
 }
 
 /// The settings in plain words: `SCHED_FIFO priority 80, mlockall, /dev/cpu_dma_latency = 0`,

@@ -8,7 +8,7 @@ use flexhil_config::Scenario;
 use flexhil_control::AnyController;
 use flexhil_figures::Figures;
 use flexhil_recording::channels::{self, RecordedCommand};
-use flexhil_recording::Recording;
+use flexhil_recording::{Channel, Recording, RecordingError};
 use flexhil_sim::{Row, Simulation, Summary};
 use flexhil_wire::{
     service, GroundTruthSample, SensorSample, TelemetrySample, TorqueCommandSample, WIRE_VERSION,
@@ -66,15 +66,7 @@ pub fn write_offline(
     weights: Option<&Path>,
     mut progress: impl FnMut(u64, u64),
 ) -> Result<OfflineRun, RunFolderError> {
-    // owner-only, as a HIL run folder
-    flexhil_rt::make_private_dir(dir).map_err(io(dir))?;
-    let config = dir.join(files::CONFIG);
-    if config.exists() {
-        return Err(RunFolderError::Used {
-            dir: dir.to_path_buf(),
-        });
-    }
-    std::fs::write(&config, s.to_toml()).map_err(io(&config))?;
+    claim(s, dir)?;
     let mut sim = Simulation::new(s)?;
     if let Some(p) = weights {
         flexhil_control::weights::load(&mut sim.controller, p)?;
@@ -84,44 +76,14 @@ pub fn write_offline(
         flexhil_control::weights::save(&sim.controller, &dir.join(files::WEIGHTS_INITIAL))?;
     }
     let path = dir.join(files::RECORDING);
-    let mut rec = Recording::create(&path).map_err(rec_err(&path))?;
-    // log_time on the wall clock from the start, as the HIL recorder's
-    let offset = flexhil_recording::about::wall_clock_offset_ns();
-    let wall0 = flexhil_rt::now_ns().saturating_add(offset);
-    flexhil_recording::about::describe(&mut rec, s, "offline", "offline", offset, true)
-        .map_err(rec_err(&path))?;
-    let ch_sensor =
-        channels::channel::<SensorSample>(&mut rec, service::SENSOR).map_err(rec_err(&path))?;
-    let ch_command = channels::channel_recorded_as::<TorqueCommandSample, RecordedCommand>(
-        &mut rec,
-        service::COMMAND,
-    )
-    .map_err(rec_err(&path))?;
-    let ch_tel = channels::channel::<TelemetrySample>(&mut rec, service::TELEMETRY)
-        .map_err(rec_err(&path))?;
-    let ch_truth =
-        channels::channel::<GroundTruthSample>(&mut rec, service::TRUTH).map_err(rec_err(&path))?;
+    let mut rec = OfflineRecording::create(&path, s).map_err(rec_err(&path))?;
     let period_s = s.timing.control_period_s;
     let total = (duration_s / period_s).round().max(0.0) as u64;
     let mut k = 0u64;
     let mut failed = None;
     let run = sim.run_measured(duration_s, |r, _| {
-        let t_ns = (r.truth.t_s * 1e9).round() as u64;
-        let (a, b, c, d) = samples(r, k, t_ns, period_s);
-        let log = wall0.saturating_add(t_ns);
         if failed.is_none() {
-            failed = rec
-                .write(ch_sensor, log, &a)
-                .and_then(|_| {
-                    let c = RecordedCommand {
-                        command: b,
-                        sensor_to_command_ns: Some(0),
-                    };
-                    rec.write(ch_command, log, &c)
-                })
-                .and_then(|_| rec.write(ch_tel, log, &c))
-                .and_then(|_| rec.write(ch_truth, log, &d))
-                .err();
+            failed = rec.tick(r, k, period_s).err();
         }
         k += 1;
         if k.is_multiple_of(1000) {
@@ -131,7 +93,7 @@ pub fn write_offline(
     if let Some(e) = failed {
         return Err(rec_err(&path)(e));
     }
-    rec.finish().map_err(rec_err(&path))?;
+    rec.rec.finish().map_err(rec_err(&path))?;
     progress(total, total);
     let flexhil_sim::Measured { summary, figures } = run;
     write_json(&dir.join(files::FIGURES), &figures)?;
@@ -140,4 +102,69 @@ pub fn write_offline(
         flexhil_control::weights::save(&sim.controller, &dir.join(files::WEIGHTS))?;
     }
     Ok(OfflineRun { summary, figures })
+}
+
+/// Make `dir` a run folder of this scenario: created owner-only (as a HIL run folder),
+/// refused if it already holds a run (its `config.toml`), the scenario written in.
+fn claim(s: &Scenario, dir: &Path) -> Result<(), RunFolderError> {
+    flexhil_rt::make_private_dir(dir).map_err(io(dir))?;
+    let config = dir.join(files::CONFIG);
+    if config.exists() {
+        return Err(RunFolderError::Used {
+            dir: dir.to_path_buf(),
+        });
+    }
+    std::fs::write(&config, s.to_toml()).map_err(io(&config))
+}
+
+/// The recording of an offline run: the HIL recorder's channels, stamped on the wall clock
+/// from the start (`wall0`) as the HIL recorder's are.
+struct OfflineRecording {
+    rec: Recording,
+    wall0_ns: u64,
+    sensor: Channel,
+    command: Channel,
+    telemetry: Channel,
+    truth: Channel,
+}
+
+impl OfflineRecording {
+    /// Create the recording at `path`, describe the run and open its four channels.
+    fn create(path: &Path, s: &Scenario) -> Result<Self, RecordingError> {
+        let mut rec = Recording::create(path)?;
+        // log_time on the wall clock from the start, as the HIL recorder's
+        let offset = flexhil_recording::about::wall_clock_offset_ns();
+        let wall0_ns = flexhil_rt::now_ns().saturating_add(offset);
+        flexhil_recording::about::describe(&mut rec, s, "offline", "offline", offset, true)?;
+        let sensor = channels::channel::<SensorSample>(&mut rec, service::SENSOR)?;
+        let command = channels::channel_recorded_as::<TorqueCommandSample, RecordedCommand>(
+            &mut rec,
+            service::COMMAND,
+        )?;
+        let telemetry = channels::channel::<TelemetrySample>(&mut rec, service::TELEMETRY)?;
+        let truth = channels::channel::<GroundTruthSample>(&mut rec, service::TRUTH)?;
+        Ok(OfflineRecording {
+            rec,
+            wall0_ns,
+            sensor,
+            command,
+            telemetry,
+            truth,
+        })
+    }
+
+    /// Record tick `k` (its row `r`) as the HIL processes would have published it.
+    fn tick(&mut self, r: &Row, k: u64, period_s: f64) -> Result<(), RecordingError> {
+        let t_ns = (r.truth.t_s * 1e9).round() as u64;
+        let (a, b, c, d) = samples(r, k, t_ns, period_s);
+        let log = self.wall0_ns.saturating_add(t_ns);
+        self.rec.write(self.sensor, log, &a)?;
+        let command = RecordedCommand {
+            command: b,
+            sensor_to_command_ns: Some(0),
+        };
+        self.rec.write(self.command, log, &command)?;
+        self.rec.write(self.telemetry, log, &c)?;
+        self.rec.write(self.truth, log, &d)
+    }
 }

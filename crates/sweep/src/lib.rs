@@ -601,7 +601,8 @@ fn summary(points: &[PointResult], count: usize, missing: &[usize]) -> (String, 
         if missing.is_empty() {
             String::new()
         } else {
-            format!("; missing: {missing:?}")
+            let names: Vec<String> = missing.iter().map(|i| i.to_string()).collect();
+            format!("; missing: points {}", names.join(", "))
         },
         header.join(" | "),
         "---|".repeat(header.len())

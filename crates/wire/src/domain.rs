@@ -52,13 +52,25 @@ pub enum DomainError {
         own_uid: u32,
     },
     /// iceoryx2 could not list the domain's nodes.
-    #[error("domain {domain}: listing its nodes: {source:?}")]
+    #[error("domain {domain}: listing its nodes: {}", list_failure(source))]
     List {
         /// The domain.
         domain: String,
         /// iceoryx2's error.
         source: NodeListFailure,
     },
+}
+
+/// iceoryx2's failure to list a domain's nodes, in words (its own Display prints the
+/// variant's Debug name).
+fn list_failure(e: &NodeListFailure) -> &'static str {
+    match e {
+        NodeListFailure::InsufficientPermissions => "no permission to read them",
+        NodeListFailure::Interrupt => "interrupted by a signal",
+        NodeListFailure::InternalError => {
+            "iceoryx2 failed internally (a bug or a misconfigured system)"
+        }
+    }
 }
 
 /// The iceoryx2 prefix of a domain: `flexhil_<domain>_`.

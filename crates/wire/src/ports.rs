@@ -63,7 +63,11 @@ pub enum PortError {
     WaitSet(#[from] iceoryx2::waitset::WaitSetCreateError),
     /// A publish–subscribe service could not be opened (`IncompatibleTypes`: a peer speaks
     /// another wire version or layout).
-    #[error("opening service {service}: {source:?}{}", service_hint(source))]
+    #[error(
+        "opening service {service}: {}{}",
+        service_failure(source),
+        service_hint(source)
+    )]
     Service {
         /// The service.
         service: &'static str,
@@ -119,6 +123,65 @@ pub enum PortError {
 }
 
 /// What a failure to open a service most likely means, for the message.
+/// iceoryx2's failure to open or create a publish–subscribe service, in words (its own
+/// Display prints the variant's Debug name).
+fn service_failure(
+    e: &iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError,
+) -> &'static str {
+    use iceoryx2::service::builder::publish_subscribe::{
+        PublishSubscribeCreateError as C, PublishSubscribeOpenError as O,
+        PublishSubscribeOpenOrCreateError as E,
+    };
+    match e {
+        E::SystemInFlux => "another process creates and removes it over and over",
+        E::PublishSubscribeOpenError(o) => match o {
+            O::Interrupt => "interrupted by a signal",
+            O::DoesNotExist => "it does not exist",
+            O::InternalFailure => "iceoryx2 failed internally (a bug or a misconfigured system)",
+            O::IncompatibleTypes => "its sample type differs from this process's",
+            O::IncompatibleMessagingPattern => "it is not a publish-subscribe service",
+            O::IncompatibleAttributes => "its attributes differ from those asked",
+            O::DoesNotSupportRequestedMinBufferSize => "its buffers are smaller than asked",
+            O::DoesNotSupportRequestedMinHistorySize => "its history is shorter than asked",
+            O::DoesNotSupportRequestedMinSubscriberBorrowedSamples => {
+                "it lets a subscriber hold fewer samples than asked"
+            }
+            O::DoesNotSupportRequestedAmountOfPublishers => "it takes fewer publishers than asked",
+            O::DoesNotSupportRequestedAmountOfSubscribers => {
+                "it takes fewer subscribers than asked"
+            }
+            O::DoesNotSupportRequestedAmountOfNodes => "it takes fewer processes than asked",
+            O::IncompatibleOverflowBehavior => "its overflow behaviour differs from that asked",
+            O::InsufficientPermissions => "no permission to open it",
+            O::ServiceInCorruptedState => "its shared memory is missing or corrupt",
+            O::HangsInCreation => "it is still being created (its creator may have died)",
+            O::ExceedsMaxNumberOfNodes => "as many processes as it takes have opened it",
+            O::IsMarkedForDestruction => "it is being removed (try again in a moment)",
+            O::UnableToCreateServiceTag => "its tag for this process could not be created",
+            O::VersionMismatch => "it was created by another version of iceoryx2",
+            O::UnableToAcquireTypeDefinition => "its type definition was not found",
+            O::InvalidTypeDefinition => "its type definition is invalid",
+        },
+        E::PublishSubscribeCreateError(c) => match c {
+            C::Interrupt => "interrupted by a signal",
+            C::ServiceInCorruptedState => "its shared memory is missing or corrupt",
+            C::SubscriberBufferMustBeLargerThanHistorySize => {
+                "a subscriber's buffer must be at least its history"
+            }
+            C::AlreadyExists => "it already exists",
+            C::InsufficientPermissions => "no permission to create it",
+            C::InternalFailure => "iceoryx2 failed internally (a bug or a misconfigured system)",
+            C::IsBeingCreatedByAnotherInstance => "another process is creating it",
+            C::HangsInCreation => "it is still being created (its creator may have died)",
+            C::UnableToCreateServiceTag => "its tag for this process could not be created",
+            C::ServiceConfigCouldNotBeCreated => "its configuration could not be written",
+            C::UnableToAcquireTypeDefinition => "its type definition was not found",
+            C::InvalidTypeDefinition => "its type definition is invalid",
+            C::UnableToGenerateUniqueServiceId => "no unique id could be made for it",
+        },
+    }
+}
+
 fn service_hint(
     e: &iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError,
 ) -> &'static str {
