@@ -57,6 +57,10 @@ fn bench_jitter_runs_every_subject_and_writes_its_tables_and_pictures() {
     ] {
         assert!(out.join(f).is_file(), "{f}");
     }
+    // the settings in words, not the options' Debug struct
+    let md = std::fs::read_to_string(out.join("jitter.md")).unwrap();
+    assert!(md.contains("driver real time"), "{md}");
+    assert!(!md.contains("RtOptions") && !md.contains("Some("), "{md}");
     let j: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("jitter.json")).unwrap()).unwrap();
     let ms = j["rates"][0]["measurements"].as_array().unwrap();

@@ -105,6 +105,8 @@ fn a_point_alone_equals_the_same_point_in_the_sweep_and_collect_merges_exactly()
     let o = flexhil(&["collect", "--out", s(&half), s(&a)]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("points missing: [1, 3, 5, 7]"));
+    let md = std::fs::read_to_string(half.join("summary.md")).unwrap();
+    assert!(md.contains("4 of 8 points; missing: points 1, 3, 5, 7."), "{md}");
 
     // bad input
     let o = flexhil(&["sweep", s(&spec), "--index", "8", "--out", s(&half)]);

@@ -558,6 +558,23 @@ mod tests {
     use crate::{CommandOutcome, Drive, FaultCode};
 
     #[test]
+    fn a_state_not_reached_is_said_in_the_standards_words() {
+        let e = super::Cia402Error {
+            axis: 1,
+            wanted: OperationEnabled,
+            got: State::from_statusword(0x0008),
+            statusword: 0x0008,
+        };
+        assert_eq!(
+            e.to_string(),
+            "axis 1: expected operation enabled after the controlword, the statusword 0x0008 \
+             says fault"
+        );
+        let none = super::Cia402Error { got: None, ..e };
+        assert!(none.to_string().ends_with("says no state of the machine"));
+    }
+
+    #[test]
     fn every_state_is_read_back_from_its_statusword_with_any_other_bits() {
         for s in [
             NotReadyToSwitchOn,

@@ -524,5 +524,15 @@ mod tests {
             RtOptions::default().to_string(),
             "none (the default scheduler)"
         );
+        let asked = RtOptions {
+            fifo_priority: Some(80),
+            mlockall: true,
+            dma_latency_zero: true,
+            ..RtOptions::default()
+        };
+        assert_eq!(
+            asked.to_string(),
+            "mlockall, SCHED_FIFO priority 80, /dev/cpu_dma_latency = 0"
+        );
     }
 }

@@ -417,6 +417,18 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_failed_listing_is_said_in_words() {
+        let e = DomainError::List {
+            domain: "d".into(),
+            source: NodeListFailure::InsufficientPermissions,
+        };
+        assert_eq!(
+            e.to_string(),
+            "domain d: listing its nodes: no permission to read them"
+        );
+    }
+
+    #[test]
     fn a_live_node_is_seen_and_its_files_survive_clean_up() {
         let d = format!("dt{}a", std::process::id());
         let node = crate::ports::node(&d, "holder").unwrap();

@@ -400,3 +400,24 @@ impl Events {
         self.failures
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use iceoryx2::service::builder::publish_subscribe::{
+        PublishSubscribeOpenError as O, PublishSubscribeOpenOrCreateError as E,
+    };
+
+    #[test]
+    fn a_service_that_cannot_be_opened_is_said_in_words() {
+        let e = PortError::Service {
+            service: "flexhil/sensor",
+            source: E::PublishSubscribeOpenError(O::IncompatibleTypes),
+        };
+        assert_eq!(
+            e.to_string(),
+            "opening service flexhil/sensor: its sample type differs from this process's: \
+             a peer speaks another wire version or sample layout"
+        );
+    }
+}
