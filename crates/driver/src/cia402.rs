@@ -81,6 +81,23 @@ pub enum State {
     Fault,
 }
 
+/// The state as the standard names it: `operation enabled`, `switch on disabled`, ….
+impl std::fmt::Display for State {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        use State::*;
+        f.write_str(match self {
+            NotReadyToSwitchOn => "not ready to switch on",
+            SwitchOnDisabled => "switch on disabled",
+            ReadyToSwitchOn => "ready to switch on",
+            SwitchedOn => "switched on",
+            OperationEnabled => "operation enabled",
+            QuickStopActive => "quick stop active",
+            FaultReactionActive => "fault reaction active",
+            Fault => "fault",
+        })
+    }
+}
+
 impl State {
     /// The statusword's state bits for this state.
     pub fn statusword(self) -> u16 {
@@ -327,7 +344,10 @@ impl MockAxis {
 
 /// Why a CiA 402 drive did not reach a state.
 #[derive(Debug, thiserror::Error)]
-#[error("axis {axis}: expected {wanted:?} after the controlword, the statusword 0x{statusword:04X} says {got:?}")]
+#[error(
+    "axis {axis}: expected {wanted} after the controlword, the statusword 0x{statusword:04X} says {}",
+    got.map_or("no state of the machine".to_string(), |s| s.to_string())
+)]
 pub struct Cia402Error {
     /// Which axis (0, 1).
     pub axis: usize,
@@ -536,6 +556,23 @@ mod tests {
     use super::State::*;
     use super::{cw, fault_of_error_code, sw, Cia402Drive, MockAxis, State, MODE_CST};
     use crate::{CommandOutcome, Drive, FaultCode};
+
+    #[test]
+    fn a_state_not_reached_is_said_in_the_standards_words() {
+        let e = super::Cia402Error {
+            axis: 1,
+            wanted: OperationEnabled,
+            got: State::from_statusword(0x0008),
+            statusword: 0x0008,
+        };
+        assert_eq!(
+            e.to_string(),
+            "axis 1: expected operation enabled after the controlword, the statusword 0x0008 \
+             says fault"
+        );
+        let none = super::Cia402Error { got: None, ..e };
+        assert!(none.to_string().ends_with("says no state of the machine"));
+    }
 
     #[test]
     fn every_state_is_read_back_from_its_statusword_with_any_other_bits() {
