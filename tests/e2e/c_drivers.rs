@@ -24,16 +24,7 @@ fn assert_probe_passes(exe: &Path, d: &str, extra: &[&str], passes: usize) {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    // a shared 2-core machine stalls for milliseconds: regularity is bounded loosely here
-    let o = flexhil(&[
-        "check-driver",
-        "--domain",
-        d,
-        "--probe",
-        "--no-rt",
-        "--max-p99-periods",
-        "50",
-    ]);
+    let o = probe(d);
     let table = String::from_utf8_lossy(&o.stdout).into_owned();
     let _ = c.kill();
     let _ = c.wait();

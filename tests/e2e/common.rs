@@ -231,3 +231,35 @@ pub fn assert_pressed_on_the_wall(
     eprintln!("{who}: force over the last 0.5 s: [{lo:.3}, {hi:.3}] N");
     assert!(lo > 9.0 && hi < 11.0, "{who}: [{lo}, {hi}] N");
 }
+
+/// The unsigned integer `k` of a JSON object (a report's field), or a panic naming it.
+pub fn u(v: &serde_json::Value, k: &str) -> u64 {
+    v[k].as_u64().unwrap_or_else(|| panic!("{k} in {v}"))
+}
+
+/// `check-driver --probe --no-rt` on domain `d`, its regularity bounded loosely (a p99 of 50
+/// periods: a shared 2-core machine stalls for milliseconds).
+pub fn probe(d: &str) -> Output {
+    flexhil(&[
+        "check-driver",
+        "--domain",
+        d,
+        "--probe",
+        "--no-rt",
+        "--max-p99-periods",
+        "50",
+    ])
+}
+
+/// A scenario file `dir/scenario.toml`: config/default.toml with each `(from, to)` of `edits`
+/// applied to its text (each `from` must be in it).
+pub fn default_scenario_with(dir: &Path, edits: &[(&str, &str)]) -> PathBuf {
+    let mut text = std::fs::read_to_string(root().join("config/default.toml")).unwrap();
+    for (from, to) in edits {
+        assert!(text.contains(from), "{from} not in the default scenario");
+        text = text.replacen(from, to, 1);
+    }
+    let p = dir.join("scenario.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}

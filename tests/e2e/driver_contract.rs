@@ -20,16 +20,7 @@ fn start(program: &str, args: &[&str], d: &str, secs: &str) -> Child {
 
 /// `check-driver --probe` on domain `d`: (exit code, table).
 fn check(d: &str) -> (i32, String) {
-    // a shared 2-core machine stalls for milliseconds: regularity is bounded loosely here
-    let o = flexhil(&[
-        "check-driver",
-        "--domain",
-        d,
-        "--probe",
-        "--no-rt",
-        "--max-p99-periods",
-        "50",
-    ]);
+    let o = probe(d);
     (
         o.status.code().unwrap(),
         String::from_utf8_lossy(&o.stdout).into_owned(),

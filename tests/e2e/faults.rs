@@ -2,7 +2,6 @@
 //! afterwards (`docs/reliability.md` keeps the table of fault × expected × measured).
 
 use crate::common::*;
-use serde_json::Value;
 use std::os::unix::fs::PermissionsExt;
 use std::time::{Duration, Instant};
 
@@ -59,10 +58,6 @@ fn killed_in_a_run_with(
     signal(child_pid(&d, victim), libc::SIGKILL);
     let o = run.wait_with_output().unwrap();
     (dir, out, d, o)
-}
-
-fn u(v: &Value, k: &str) -> u64 {
-    v[k].as_u64().unwrap_or_else(|| panic!("{k} in {v}"))
 }
 
 #[test]

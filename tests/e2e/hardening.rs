@@ -175,15 +175,6 @@ fn an_iceoryx2_root_folder_made_by_another_user_is_refused() {
     assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
 }
 
-/// The default scenario with `from` replaced by `to`, written into `dir`.
-fn scenario_with(dir: &std::path::Path, from: &str, to: &str) -> std::path::PathBuf {
-    let text = std::fs::read_to_string(root().join("config/default.toml")).unwrap();
-    assert!(text.contains(from), "{from}");
-    let p = dir.join("scenario.toml");
-    std::fs::write(&p, text.replace(from, to)).unwrap();
-    p
-}
-
 #[test]
 fn an_absurd_scenario_duration_is_refused_by_sim_and_run_like_the_flag() {
     let dir = tempfile::tempdir().unwrap();
@@ -192,7 +183,7 @@ fn an_absurd_scenario_duration_is_refused_by_sim_and_run_like_the_flag() {
         .lines()
         .find(|l| l.starts_with("duration_s"))
         .expect("run.duration_s in the default scenario");
-    let cfg = scenario_with(dir.path(), line, "duration_s = 1e20");
+    let cfg = default_scenario_with(dir.path(), &[(line, "duration_s = 1e20")]);
     // the flag's own refusal, whose words the key's must repeat
     let flag = stderr(&flexhil(&["sim", "--duration", "1e20"]));
     let allowed = flag
@@ -218,10 +209,9 @@ fn an_absurd_scenario_duration_is_refused_by_sim_and_run_like_the_flag() {
 fn a_diverged_network_is_a_named_fault_and_a_failing_child_gets_its_reason() {
     let dir = tempfile::tempdir().unwrap();
     // kd = 1e20: the networks diverge, their weights are (rightly) not saved; the run says so
-    let cfg = scenario_with(
+    let cfg = default_scenario_with(
         dir.path(),
-        "kd_n_m_s_per_rad = 20.0",
-        "kd_n_m_s_per_rad = 1e20",
+        &[("kd_n_m_s_per_rad = 20.0", "kd_n_m_s_per_rad = 1e20")],
     );
     // with the paper's learning rule: the bounds of the default law keep its weights finite
     let text = std::fs::read_to_string(&cfg)
@@ -308,10 +298,12 @@ fn sigterm_and_sighup_are_named_for_what_they_are() {
 #[test]
 fn a_missing_driver_program_is_bad_input_and_starts_nothing() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = scenario_with(
+    let cfg = default_scenario_with(
         dir.path(),
-        "driver = []",
-        "driver = [\"/nonexistent/motor-driver\", \"--bus\", \"can0\"]",
+        &[(
+            "driver = []",
+            "driver = [\"/nonexistent/motor-driver\", \"--bus\", \"can0\"]",
+        )],
     );
     let d = domain("nodrv");
     let out = dir.path().join("run");
@@ -345,7 +337,7 @@ fn cpu_s(pid: u32) -> f64 {
 #[test]
 fn a_spinning_controller_with_no_driver_backs_off() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = scenario_with(dir.path(), "mode = \"event\"", "mode = \"spin\"");
+    let cfg = default_scenario_with(dir.path(), &[("mode = \"event\"", "mode = \"spin\"")]);
     let d = domain("spinidle");
     let mut c = Command::new(bin("controller"))
         .args(["--domain", &d, "--standalone", "--no-rt", "--duration", "3"])

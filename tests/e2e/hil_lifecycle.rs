@@ -9,9 +9,6 @@ use std::time::{Duration, Instant};
 fn f(v: &Value, k: &str) -> f64 {
     v[k].as_f64().unwrap_or_else(|| panic!("{k} in {v}"))
 }
-fn u(v: &Value, k: &str) -> u64 {
-    v[k].as_u64().unwrap_or_else(|| panic!("{k} in {v}"))
-}
 
 /// The controller process of domain `d`.
 fn controller_pid(d: &str) -> i32 {

@@ -53,24 +53,12 @@ fn the_maps_corner_cells_hold_and_are_the_committed_ones() {
     assert!(png.starts_with(b"\x89PNG") && png.len() > 5_000);
 }
 
-/// A scenario file in `dir`: config/default.toml with `edit` applied to its text.
-fn scenario(dir: &std::path::Path, edit: &[(&str, &str)]) -> std::path::PathBuf {
-    let mut text = std::fs::read_to_string(root().join("config/default.toml")).unwrap();
-    for (from, to) in edit {
-        assert!(text.contains(from), "{from}");
-        text = text.replacen(from, to, 1);
-    }
-    let p = dir.join("scenario.toml");
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
 const UNSTABLE: (&str, &str) = ("kp_n_m_per_rad = 100.0 ", "kp_n_m_per_rad = 1.0e5 ");
 
 #[test]
 fn an_unstable_gain_offline_is_a_named_divergence_and_exit_3() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = scenario(dir.path(), &[UNSTABLE]);
+    let cfg = default_scenario_with(dir.path(), &[UNSTABLE]);
     for law in ["rnn", "pid"] {
         let text = std::fs::read_to_string(&cfg).unwrap().replacen(
             "kind = \"rnn\" ",
@@ -123,7 +111,7 @@ fn a_state_beyond_the_models_range_stops_the_run_as_a_numerical_fault() {
     // refused at load), tried anyway and without the normal damping: the beam bends past the
     // small-deflection range
     let dir = tempfile::tempdir().unwrap();
-    let cfg = scenario(dir.path(), &BEYOND_THE_MODEL);
+    let cfg = default_scenario_with(dir.path(), &BEYOND_THE_MODEL);
     let o = flexhil(&["sim", "--config", cfg.to_str().unwrap(), "--duration", "60"]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
@@ -156,7 +144,7 @@ fn a_state_beyond_the_models_range_in_hil_is_the_drives_safe_action() {
     // the same arm through `flexhil run`: the emulated drive faults where its model stops
     // holding (torque off, the arm held), its log says why, the run is exit 3 and diverged
     let dir = tempfile::tempdir().unwrap();
-    let cfg = scenario(dir.path(), &BEYOND_THE_MODEL);
+    let cfg = default_scenario_with(dir.path(), &BEYOND_THE_MODEL);
     allow_noncollocated_force_feedback(&cfg);
     let out = dir.path().join("run");
     let d = domain("beyond");
@@ -193,7 +181,7 @@ fn a_state_beyond_the_models_range_in_hil_is_the_drives_safe_action() {
 #[test]
 fn an_unstable_gain_in_hil_is_a_named_fault_and_exit_3() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = scenario(dir.path(), &[UNSTABLE]);
+    let cfg = default_scenario_with(dir.path(), &[UNSTABLE]);
     let out = dir.path().join("run");
     let d = domain("unstable");
     let o = run_in(
@@ -289,7 +277,7 @@ fn a_real_drive_without_ground_truth_gets_its_verdict_from_its_sensors() {
         "{stdout}"
     );
     // an unstable gain: the run diverged, said at the top, exit 3
-    let cfg = scenario(dir.path(), &[UNSTABLE]);
+    let cfg = default_scenario_with(dir.path(), &[UNSTABLE]);
     let o = run(&cfg, "bad");
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(3), "{stdout}");

@@ -30,19 +30,11 @@ fn stop(c: Child) -> String {
 /// The default scenario with the safe action holding the last torque (a stall then keeps
 /// pressing, so the force may be asserted throughout) and `extra` replacements.
 fn scenario(dir: &Path, extra: &[(&str, &str)]) -> PathBuf {
-    let mut text = std::fs::read_to_string(root().join("config/default.toml"))
-        .unwrap()
-        .replace(
-            "safe_action = \"zero-torque\"",
-            "safe_action = \"hold-last\"",
-        );
-    for (a, b) in extra {
-        assert!(text.contains(a), "{a} not in the default scenario");
-        text = text.replace(a, b);
-    }
-    let p = dir.join("scenario.toml");
-    std::fs::write(&p, text).unwrap();
-    p
+    let hold_last = (
+        "safe_action = \"zero-torque\"",
+        "safe_action = \"hold-last\"",
+    );
+    default_scenario_with(dir, &[&[hold_last], extra].concat())
 }
 
 /// The contact force of the ground truth from `from_s` on (the run's t), min and max, N.
