@@ -30,7 +30,7 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             flexhil_rt::errln!("controller: error: {e}");
-            e.exit_code()
+            ExitCode::from(e.exit_code())
         }
     }
 }

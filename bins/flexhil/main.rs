@@ -11,12 +11,13 @@
 //! Exit codes: 0 success, 1 a failure (a process of the run failed), 2 bad input (configuration,
 //! usage, a domain in use, a used run folder), 3 completed with faults: (`run`) safety events or
 //! lost samples (safe actions, watchdog firings, refused or outside commands, a drive fault, a
-//! truncated recording), (`run`, `sim`) the run diverged beyond its `[limits]`, (`sim`) a
-//! numerical fault of the plant (its state non-finite or out of its model's range).
+//! truncated recording), (`run`, `sim`, `compare`) a run diverged beyond its `[limits]`, (`sim`,
+//! `compare`) a numerical fault of the plant (its state non-finite or out of its model's range).
 
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
-use flexhil_rt::{errln, outln};
+use flexhil_progress::with_bar;
+use flexhil_rt::{errln, Outcome};
 use std::fmt::Display;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -51,7 +52,9 @@ enum Command {
     /// Run plant and controller offline in one process, as fast as possible.
     Sim(SimArgs),
     /// Run each scenario with the `pid` and the `rnn` law and print the paper's figures as a
-    /// Markdown table.
+    /// Markdown table. A run that diverged beyond its `[limits]` or faulted numerically has
+    /// its fault in words in place of its figures (what reached which bound when), and the
+    /// command exits 3.
     Compare(CompareArgs),
     /// Turn a run folder (HIL or offline) into report.md with the paper's panels and, for a HIL
     /// run, the timing pictures (PNG and SVG).
@@ -395,29 +398,20 @@ enum BenchBeside {
     Viewer,
 }
 
-/// A command's result: its outcome on stdout with the code `ok` gives it, or its error on
-/// stderr with the error's exit code.
-fn finish<T: Display, E: Display>(
-    r: Result<T, E>,
-    ok: impl FnOnce(&T) -> u8,
-    err: impl FnOnce(&E) -> u8,
-) -> ExitCode {
+/// A command's result: its outcome printed as it says (its [`Outcome::print`]) with its exit
+/// code, or its error on stderr with the code `err` gives it.
+fn finish<T: Outcome, E: Display>(r: Result<T, E>, err: impl FnOnce(&E) -> u8) -> ExitCode {
     match r {
         Ok(t) => {
-            outln!("{t}");
-            ExitCode::from(ok(&t))
+            // a closed stream loses the words, not the exit code
+            let _ = t.print(&mut std::io::stdout(), &mut std::io::stderr());
+            ExitCode::from(t.exit_code())
         }
         Err(e) => {
             errln!("error: {e}");
             ExitCode::from(err(&e))
         }
     }
-}
-
-/// A command's error on stderr, `code` its exit code.
-fn fail(e: &dyn Display, code: u8) -> ExitCode {
-    errln!("error: {e}");
-    ExitCode::from(code)
 }
 
 /// A flag set by Ctrl-C (and SIGTERM), for the commands that stop cleanly.
@@ -435,8 +429,6 @@ fn bin_dir() -> anyhow::Result<PathBuf> {
 }
 
 fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
-    let stop = stop_on_ctrl_c()?;
-    flexhil_launcher::note_stop_signals(stop.clone());
     let flags = flexhil_launcher::request::RunFlags {
         config: a.config,
         duration_s: a.duration,
@@ -449,12 +441,8 @@ fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         live: a.live,
         live_wait_s: a.live_wait,
     };
-    let opts = match flags.into_options(bin_dir()?, stop) {
-        Ok(o) => o,
-        Err(e) => return Ok(fail(&e, e.exit_code())),
-    };
-    let r = flexhil_launcher::run(&opts);
-    Ok(finish(r, |o| o.exit_code(), |e| e.exit_code()))
+    let r = flexhil_launcher::request::run(flags, bin_dir()?, stop_on_ctrl_c()?);
+    Ok(finish(r, |e| e.exit_code()))
 }
 
 fn check_driver(a: CheckDriverArgs) -> ExitCode {
@@ -467,7 +455,7 @@ fn check_driver(a: CheckDriverArgs) -> ExitCode {
         no_rt: a.no_rt,
     };
     let r = flexhil_conformance::flags::check_driver(flags);
-    finish(r, |r| r.exit_code(), |e| e.exit_code())
+    finish(r, |e| e.exit_code())
 }
 
 fn sim(a: SimArgs) -> ExitCode {
@@ -479,28 +467,17 @@ fn sim(a: SimArgs) -> ExitCode {
         load_weights: a.load_weights,
         save_weights: a.save_weights,
     };
-    let bar = flexhil_progress::bar(0, "sim", "ticks");
-    let r = flexhil_runfolder::sim_command::sim(&request, |k, n| {
-        bar.set_length(n);
-        bar.set_position(k)
+    let r = with_bar("sim", "ticks", |p| {
+        flexhil_runfolder::sim_command::sim(&request, p)
     });
-    bar.finish_and_clear();
-    let verdict = r.as_ref().ok().map(|o| o.verdict());
-    let code = finish(r, |_| 0, |e| e.exit_code());
-    match verdict {
-        Some(Err(fault)) => fail(&fault, fault.exit_code()),
-        _ => code,
-    }
+    finish(r, |e| e.exit_code())
 }
 
 fn bench(a: BenchArgs) -> ExitCode {
-    let bar = flexhil_progress::bar(0, "bench", "runs");
-    let r = flexhil_sim::speed::bench(a.config.as_deref(), a.duration, a.repeat, |k, n| {
-        bar.set_length(n as u64);
-        bar.set_position(k as u64)
+    let r = with_bar("bench", "runs", |p| {
+        flexhil_sim::speed::bench(a.config.as_deref(), a.duration, a.repeat, p)
     });
-    bar.finish_and_clear();
-    finish(r, |_| 0, |e| e.exit_code())
+    finish(r, |e| e.exit_code())
 }
 
 fn jitter(a: JitterArgs) -> anyhow::Result<ExitCode> {
@@ -508,7 +485,7 @@ fn jitter(a: JitterArgs) -> anyhow::Result<ExitCode> {
         rates_hz: a.rates,
         seconds: a.seconds,
         rounds: a.rounds,
-        out: a.out.unwrap_or_else(flexhil_jitter::bench::default_out),
+        out: a.out,
         no_rt: a.no_rt,
         config: a.config,
         bin_dir: bin_dir()?,
@@ -516,28 +493,15 @@ fn jitter(a: JitterArgs) -> anyhow::Result<ExitCode> {
         with_shadow: a.with.contains(&BenchBeside::Shadow),
         with_viewer: a.with.contains(&BenchBeside::Viewer),
     };
-    let bar = flexhil_progress::bar(1, "", "");
-    let r = flexhil_jitter::bench::bench(&o, |done, total, what| {
-        bar.set_length(total as u64);
-        bar.set_position(done as u64);
-        bar.set_message(what.to_string());
-    });
-    bar.finish_and_clear();
-    Ok(finish(r, |_| 0, |e| e.exit_code()))
+    let r = flexhil_progress::with_labelled_bar("", "", |p, _| flexhil_jitter::bench::bench(&o, p));
+    Ok(finish(r, |e| e.exit_code()))
 }
 
 fn compare(a: CompareArgs) -> ExitCode {
-    let bar = flexhil_progress::bar(a.configs.len() as u64 * 2, "compare", "runs");
-    let mut header = true;
-    let r = flexhil_sim::compare::compare(&a.configs, a.duration, |line| {
-        bar.inc(u64::from(!std::mem::take(&mut header)));
-        bar.suspend(|| outln!("{line}"));
+    let r = flexhil_progress::with_labelled_bar("compare", "runs", |p, line| {
+        flexhil_sim::compare::compare(&a.configs, a.duration, line, |k, n| p(k, n, ""))
     });
-    bar.finish_and_clear();
-    match r {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => fail(&e, e.exit_code()),
-    }
+    finish(r, |e| e.exit_code())
 }
 
 fn report(a: ReportArgs) -> ExitCode {
@@ -546,17 +510,15 @@ fn report(a: ReportArgs) -> ExitCode {
         flexhil_progress::spin(&spinner)
     });
     spinner.finish_and_clear();
-    finish(r, |_| 0, |e| e.exit_code())
+    finish(r, |e| e.exit_code())
 }
 
 fn reproduce(a: ReproduceArgs) -> ExitCode {
     use flexhil_reproduction::command;
-    let bar = flexhil_progress::bar(command::RUNS as u64, "reproduce", "runs");
-    let r = command::reproduce(&a.out, a.config_dir.as_deref(), a.duration, |k, _| {
-        bar.set_position(k as u64)
+    let r = with_bar("reproduce", "runs", |p| {
+        command::reproduce(&a.out, a.config_dir.as_deref(), a.duration, p)
     });
-    bar.finish_and_clear();
-    finish(r, |_| 0, |e| e.exit_code())
+    finish(r, |e| e.exit_code())
 }
 
 fn robustness(a: RobustnessArgs) -> ExitCode {
@@ -566,13 +528,10 @@ fn robustness(a: RobustnessArgs) -> ExitCode {
         jobs: a.jobs,
         corners: a.corners,
     };
-    let bar = flexhil_progress::bar(0, "robustness", "runs");
-    let r = flexhil_robustness::command::robustness(&request, &|k, n| {
-        bar.set_length(n as u64);
-        bar.set_position(k as u64)
+    let r = with_bar("robustness", "runs", |p| {
+        flexhil_robustness::command::robustness(&request, p)
     });
-    bar.finish_and_clear();
-    finish(r, |m| m.exit_code(), |e| e.exit_code())
+    finish(r, |e| e.exit_code())
 }
 
 fn sweep(a: SweepArgs) -> ExitCode {
@@ -583,26 +542,15 @@ fn sweep(a: SweepArgs) -> ExitCode {
         jobs: a.jobs,
         count: a.count,
     };
-    let bar = flexhil_progress::bar(0, "sweep", "points");
-    let r = flexhil_sweep::command::sweep(&request, |done, n| {
-        bar.set_length(n as u64);
-        bar.set_position(done as u64)
+    let r = with_bar("sweep", "points", |p| {
+        flexhil_sweep::command::sweep(&request, p)
     });
-    bar.finish_and_clear();
-    finish(r, |o| o.exit_code(), |e| e.exit_code())
+    finish(r, |e| e.exit_code())
 }
 
 fn collect(a: CollectArgs) -> ExitCode {
-    match flexhil_sweep::command::collect_into(&a.out, &a.sources) {
-        Ok(c) => {
-            print!("{c}");
-            if let Some(missing) = c.missing() {
-                errln!("{missing}");
-            }
-            ExitCode::from(c.exit_code())
-        }
-        Err(e) => fail(&e, e.exit_code()),
-    }
+    let r = flexhil_sweep::command::collect_into(&a.out, &a.sources);
+    finish(r, |e| e.exit_code())
 }
 
 fn identify(a: IdentifyArgs) -> ExitCode {
@@ -612,28 +560,16 @@ fn identify(a: IdentifyArgs) -> ExitCode {
         horizon_s: a.horizon,
         out: a.out,
     };
-    finish(flexhil_identify::identify(&o), |_| 0, |e| e.exit_code())
+    finish(flexhil_identify::identify(&o), |e| e.exit_code())
 }
 
 fn clean(a: CleanArgs) -> ExitCode {
-    match flexhil_wire::domain::clean(&a.domain) {
-        // in use: said on stderr, its files left alone
-        Ok(c) if c.exit_code() != 0 => {
-            errln!("{c}");
-            ExitCode::from(c.exit_code())
-        }
-        r => finish(r, |c| c.exit_code(), |e| e.exit_code()),
-    }
+    finish(flexhil_wire::domain::clean(&a.domain), |e| e.exit_code())
 }
 
 fn drive_fault(a: FaultArgs) -> ExitCode {
-    match flexhil_driver::fault_command::fault(&a.domain, &a.action, a.fault.as_deref()) {
-        Ok(o) if !o.heard() => {
-            errln!("{o}");
-            ExitCode::from(o.exit_code())
-        }
-        r => finish(r, |o| o.exit_code(), |e| e.exit_code()),
-    }
+    let r = flexhil_driver::fault_command::fault(&a.domain, &a.action, a.fault.as_deref());
+    finish(r, |e| e.exit_code())
 }
 
 /// The commands that start processes keep Rust's ignored SIGPIPE (a closed pipe must not
@@ -668,16 +604,16 @@ fn main() -> anyhow::Result<ExitCode> {
         Command::Collect(a) => collect(a),
         Command::Replay(a) => {
             let r = flexhil_replay::command::replay_dir(&a.run_dir);
-            finish(r, |r| r.exit_code(), |e| e.exit_code())
+            finish(r, |e| e.exit_code())
         }
         Command::Identify(a) => identify(a),
         Command::Export(a) => {
             let r = flexhil_runfolder::opened::export(&a.run_dir, &a.csv);
-            finish(r, |_| 0, |e| e.exit_code())
+            finish(r, |e| e.exit_code())
         }
         Command::Recover(a) => {
             let r = flexhil_runfolder::recover::recover(&a.mcap, a.out.as_deref());
-            finish(r, |_| 0, |e| e.exit_code())
+            finish(r, |e| e.exit_code())
         }
         Command::Clean(a) => clean(a),
         Command::Bench(BenchArgs {

@@ -35,10 +35,10 @@ fn main() -> ExitCode {
     match flexhil_process::run(&cli.process, Role::Recorder, |a| {
         flexhil_monitor::run(a, &o)
     }) {
-        Ok(r) => eprintln!("{r}"),
+        Ok(r) => flexhil_rt::errln!("{r}"),
         Err(e) => {
-            eprintln!("monitor: error: {e}");
-            return e.exit_code();
+            flexhil_rt::errln!("monitor: error: {e}");
+            return ExitCode::from(e.exit_code());
         }
     }
     ExitCode::SUCCESS

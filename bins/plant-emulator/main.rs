@@ -6,6 +6,7 @@
 use clap::Parser;
 use flexhil_driver::cli::DriverCli;
 use flexhil_emulator::process::EmulatorRequest;
+use flexhil_rt::Outcome;
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -37,14 +38,13 @@ fn main() -> ExitCode {
     };
     match flexhil_emulator::process::run(&request) {
         Ok(end) => {
-            if end.line.is_some() || end.fault.is_some() {
-                flexhil_rt::errln!("{end}");
-            }
-            ExitCode::SUCCESS
+            // a closed log loses the words, not the exit code
+            let _ = end.print(&mut std::io::stdout(), &mut std::io::stderr());
+            ExitCode::from(end.exit_code())
         }
         Err(e) => {
             flexhil_rt::errln!("plant-emulator: error: {e}");
-            e.exit_code()
+            ExitCode::from(e.exit_code())
         }
     }
 }

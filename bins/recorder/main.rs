@@ -20,12 +20,12 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match flexhil_process::run(&cli.process, Role::Recorder, flexhil_recorder_process::run) {
         Ok((r, _)) => {
-            flexhil_rt::errln!("recorder: {} samples lost", r.total_gaps);
+            flexhil_rt::errln!("{}", r.end_line());
             ExitCode::SUCCESS
         }
         Err(e) => {
             flexhil_rt::errln!("recorder: error: {e}");
-            e.exit_code()
+            ExitCode::from(e.exit_code())
         }
     }
 }

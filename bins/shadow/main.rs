@@ -22,15 +22,12 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match flexhil_process::run(&cli.process, Role::Recorder, flexhil_shadow::process::run) {
         Ok(s) => {
-            eprintln!(
-                "shadow: {} samples predicted, {} restarts",
-                s.predicted, s.restarts
-            );
+            flexhil_rt::errln!("{}", s.end_line());
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("shadow: error: {e}");
-            e.exit_code()
+            flexhil_rt::errln!("shadow: error: {e}");
+            ExitCode::from(e.exit_code())
         }
     }
 }

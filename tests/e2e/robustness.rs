@@ -84,6 +84,33 @@ fn an_unstable_gain_offline_is_a_named_divergence_and_exit_3() {
     }
 }
 
+#[test]
+fn compare_names_a_diverged_run_in_place_of_its_figures_and_exits_3() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = default_scenario_with(dir.path(), &[UNSTABLE]);
+    let o = flexhil(&["compare", cfg.to_str().unwrap(), "--duration", "5"]);
+    let (out, err) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert_eq!(o.status.code(), Some(3), "{out}\n{err}");
+    for law in ["pid", "rnn"] {
+        let row = out
+            .lines()
+            .find(|l| l.starts_with(&format!("| scenario / {law} |")))
+            .unwrap_or_else(|| panic!("{law}: {out}"));
+        assert!(
+            row.contains("the run diverged: the ")
+                && row.contains(" reached ")
+                && row.contains("beyond its bound of"),
+            "{row}"
+        );
+        // no figure of merit beside the fault
+        assert!(row.ends_with(" | | | | | | |"), "{row}");
+    }
+    assert!(err.contains("error: 2 of 2 runs faulted"), "{err}");
+}
+
 /// The physical force model with the paper set-up's force integral (refused at load), the
 /// PID law and no normal damping: the beam bends past its small-deflection range within 0.5 s.
 const BEYOND_THE_MODEL: [(&str, &str); 3] = [

@@ -93,6 +93,19 @@ pub struct Report {
     pub notes: Vec<String>,
 }
 
+impl flexhil_rt::Outcome for Report {
+    /// 0 all passed, 1 a check failed, 3 none failed but some were inconclusive.
+    fn exit_code(&self) -> u8 {
+        if self.checks.iter().any(|c| c.verdict == Verdict::Fail) {
+            1
+        } else if self.passed() {
+            0
+        } else {
+            3
+        }
+    }
+}
+
 impl Report {
     /// Every check that ran passed (none inconclusive), and at least one ran.
     pub fn passed(&self) -> bool {
@@ -101,17 +114,6 @@ impl Report {
                 .checks
                 .iter()
                 .all(|c| matches!(c.verdict, Verdict::Pass | Verdict::Skip))
-    }
-
-    /// 0 all passed, 1 a check failed, 3 none failed but some were inconclusive.
-    pub fn exit_code(&self) -> u8 {
-        if self.checks.iter().any(|c| c.verdict == Verdict::Fail) {
-            1
-        } else if self.passed() {
-            0
-        } else {
-            3
-        }
     }
 
     /// The check named `name`.

@@ -14,6 +14,7 @@
 
 use flexhil_conformance::{check, CheckOptions, Report, Verdict};
 use flexhil_driver::cli::DriverSettings;
+use flexhil_rt::Outcome as _;
 use flexhil_signals::{status, CommandOutcome, DriveState, FaultCode};
 use flexhil_wire::ports::{self, Events};
 use flexhil_wire::{service, EventKind, SensorSample, Source, TorqueCommandSample, WIRE_VERSION};

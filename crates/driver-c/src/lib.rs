@@ -403,11 +403,7 @@ fn run(prog: &str, args: &[String], ops: flexhil_drive_ops_t) -> c_int {
         Ok(x) => x,
         Err(e) => {
             eprintln!("{prog}: error: {e}");
-            return if matches!(e.exit_code(), c if c == std::process::ExitCode::from(2)) {
-                2
-            } else {
-                1
-            };
+            return if e.exit_code() == 2 { 2 } else { 1 };
         }
     };
     // prepare() has read and range-checked the same file

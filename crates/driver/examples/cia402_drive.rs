@@ -20,7 +20,7 @@ fn main() -> ExitCode {
         Ok(x) => x,
         Err(e) => {
             eprintln!("cia402_drive: error: {e}");
-            return e.exit_code();
+            return ExitCode::from(e.exit_code());
         }
     };
     let s = DriverSettings::load(cli.process.config.as_deref()).unwrap_or_default();

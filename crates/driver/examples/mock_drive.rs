@@ -90,7 +90,7 @@ fn main() -> ExitCode {
         Ok(x) => x,
         Err(e) => {
             eprintln!("mock_drive: error: {e}");
-            return e.exit_code();
+            return ExitCode::from(e.exit_code());
         }
     };
     let mut drive = MockDrive {

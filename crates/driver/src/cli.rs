@@ -14,7 +14,6 @@ use flexhil_kinematics::{Surface, TaskGeometry};
 use flexhil_rt::RtOptions;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
@@ -362,10 +361,10 @@ pub enum StartError {
 impl StartError {
     /// 2 for bad input (a flag, the scenario, the `--out` folder), 1 otherwise (a refused
     /// real-time setting, the signal handler).
-    pub fn exit_code(&self) -> ExitCode {
+    pub fn exit_code(&self) -> u8 {
         match self {
-            StartError::Rt(_) | StartError::Signal(_) => ExitCode::from(1),
-            _ => ExitCode::from(2),
+            StartError::Rt(_) | StartError::Signal(_) => 1,
+            _ => 2,
         }
     }
 }
@@ -488,7 +487,7 @@ pub fn prepare(cli: &DriverCli) -> Result<(DriverOptions, flexhil_rt::RtGuard), 
     let hearing = p.check()?;
     let s = DriverSettings::load(p.config.as_deref())?;
     if let Some(note) = config_note(p.config.as_deref()) {
-        eprintln!("{note}");
+        flexhil_rt::errln!("{note}");
     }
     let started = p.start(hearing, &s.hil.plant_rt)?;
     Ok((

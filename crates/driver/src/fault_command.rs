@@ -74,19 +74,33 @@ pub struct FaultOutcome {
     pub answer: Answer,
 }
 
-impl FaultOutcome {
-    /// The driver answered (the command prints the outcome on stdout, a silence on stderr).
-    pub fn heard(&self) -> bool {
-        !matches!(self.answer, Answer::Silent)
-    }
-
+impl flexhil_rt::Outcome for FaultOutcome {
     /// 0 when the driver did what was asked, 1 when it did not (a fault that persists, or
     /// no answer).
-    pub fn exit_code(&self) -> u8 {
+    fn exit_code(&self) -> u8 {
         match (self.answer, self.action) {
             (Answer::Reset(_), _) | (Answer::Faulted(_), FaultAction::Inject(_)) => 0,
             _ => 1,
         }
+    }
+
+    /// The driver's answer on stdout, its silence on stderr.
+    fn print(
+        &self,
+        stdout: &mut dyn std::io::Write,
+        stderr: &mut dyn std::io::Write,
+    ) -> std::io::Result<()> {
+        match self.heard() {
+            true => writeln!(stdout, "{self}"),
+            false => writeln!(stderr, "{self}"),
+        }
+    }
+}
+
+impl FaultOutcome {
+    /// The driver answered (the command prints the outcome on stdout, a silence on stderr).
+    pub fn heard(&self) -> bool {
+        !matches!(self.answer, Answer::Silent)
     }
 }
 
@@ -140,6 +154,7 @@ pub fn fault(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use flexhil_rt::Outcome as _;
 
     #[test]
     fn actions_are_parsed_and_a_bad_one_names_what_is_allowed() {

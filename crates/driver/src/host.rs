@@ -145,7 +145,7 @@ impl HostPorts {
             requests: match ports::subscriber::<EventSample>(&node, service::EVENTS, 64) {
                 Ok(r) => Some(r),
                 Err(e) => {
-                    eprintln!(
+                    flexhil_rt::errln!(
                         "warning: the driver cannot hear reset requests ({e}): a fault will \
                          last until the driver is restarted"
                     );
@@ -706,7 +706,7 @@ pub fn run_driver<D: Drive>(o: &DriverOptions, drive: &mut D) -> Result<TimingRe
     drive.deactivate();
     ports.announce_stop();
     for line in host.fault_lines(drive.name()) {
-        eprintln!("{line}");
+        flexhil_rt::errln!("{line}");
     }
     let mut report = host.report(drive.name());
     if let Some(c) = report.counters.iter_mut().find(|c| c.0 == "send_failures") {

@@ -37,11 +37,11 @@ pub enum EmulatorError {
 
 impl EmulatorError {
     /// 2 for bad input, 1 when the host failed; a start error's own code.
-    pub fn exit_code(&self) -> std::process::ExitCode {
+    pub fn exit_code(&self) -> u8 {
         match self {
             EmulatorError::Start(e) => e.exit_code(),
-            EmulatorError::Host(_) => std::process::ExitCode::from(1),
-            _ => std::process::ExitCode::from(2),
+            EmulatorError::Host(_) => 1,
+            _ => 2,
         }
     }
 }
@@ -68,6 +68,21 @@ impl std::fmt::Display for EmulatorEnd {
             )?;
         }
         Ok(())
+    }
+}
+
+/// Said on stderr (the emulator's log) when there is something to say: the host's end line,
+/// the plant's fault; exit code 0.
+impl flexhil_rt::Outcome for EmulatorEnd {
+    fn print(
+        &self,
+        _stdout: &mut dyn std::io::Write,
+        stderr: &mut dyn std::io::Write,
+    ) -> std::io::Result<()> {
+        match self.line.is_some() || self.fault.is_some() {
+            true => writeln!(stderr, "{self}"),
+            false => Ok(()),
+        }
     }
 }
 

@@ -384,6 +384,9 @@ fn write_scenario(path: &Path, s: &Scenario, from: &Path) -> Result<(), Identify
     })
 }
 
+/// Its `Display` on stdout, exit code 0.
+impl flexhil_rt::Outcome for Identified {}
+
 impl std::fmt::Display for Identified {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let sig = flexhil_shadow::stats::sig;

@@ -43,6 +43,9 @@ pub struct Benched {
     pub files: Vec<PathBuf>,
 }
 
+/// Its `Display` on stdout, exit code 0.
+impl flexhil_rt::Outcome for Benched {}
+
 impl std::fmt::Display for Benched {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "{}", self.jitter.markdown())?;
@@ -70,13 +73,20 @@ pub fn bench(
         flexhil_rt::errln!("warning: {}", crate::cyclictest::INSTALL);
     }
     let jitter = run(o, progress)?;
-    let files = jitter.write(&o.out)?;
+    let files = jitter.write(&o.out_dir())?;
     Ok(Benched { jitter, files })
 }
 
 /// The default output folder: `runs/bench-jitter-<pid>`.
 pub fn default_out() -> PathBuf {
     PathBuf::from(format!("runs/bench-jitter-{}", std::process::id()))
+}
+
+impl JitterOptions {
+    /// The output folder: `out`, else [`default_out`].
+    pub fn out_dir(&self) -> PathBuf {
+        self.out.clone().unwrap_or_else(default_out)
+    }
 }
 
 #[cfg(test)]
@@ -91,7 +101,7 @@ mod tests {
             rates_hz: vec![1000.0],
             seconds: 0.1,
             rounds: 3,
-            out: PathBuf::from("/nonexistent/never-written"),
+            out: Some(PathBuf::from("/nonexistent/never-written")),
             no_rt: true,
             config: None,
             bin_dir: PathBuf::new(),

@@ -29,8 +29,8 @@ pub struct JitterOptions {
     pub seconds: f64,
     /// Rounds of A B C D.
     pub rounds: usize,
-    /// Output folder.
-    pub out: PathBuf,
+    /// Output folder (`None`: [`bench::default_out`]).
+    pub out: Option<PathBuf>,
     /// Without SCHED_FIFO, mlockall, DMA latency.
     pub no_rt: bool,
     /// The base scenario (`None`: the default).
@@ -335,8 +335,8 @@ pub fn run(
         }
     }
     let base = Scenario::load_or_default(o.config.as_deref())?;
-    std::fs::create_dir_all(&o.out).map_err(|source| JitterError::Io {
-        path: o.out.clone(),
+    std::fs::create_dir_all(o.out_dir()).map_err(|source| JitterError::Io {
+        path: o.out_dir(),
         source,
     })?;
     let ct = cyclictest::find();
@@ -438,7 +438,7 @@ impl Bench<'_, '_> {
     /// Every round at `rate` Hz, into `rate-<rate>/` beside its rig and bare scenarios.
     fn rate(&mut self, base: &Scenario, rate: f64) -> Result<RateResult, JitterError> {
         let period_ns = flexhil_rt::period_ns(1.0 / rate);
-        let dir = self.o.out.join(format!("rate-{rate}"));
+        let dir = self.o.out_dir().join(format!("rate-{rate}"));
         std::fs::create_dir_all(&dir).map_err(|source| JitterError::Io {
             path: dir.clone(),
             source,

@@ -151,6 +151,31 @@ impl Faults {
     }
 }
 
+impl flexhil_rt::Outcome for RunOutcome {
+    /// The run's exit code: 0 clean, 1 a process failed (or shared memory was left),
+    /// 3 completed with safety events, lost samples or beyond its `[limits]`.
+    fn exit_code(&self) -> u8 {
+        // files kept by an observer still attached are no failure of the run
+        let leaked = !self.leftover_files.is_empty() && self.left_with.is_empty();
+        if !self.success() || leaked {
+            1
+        } else if self.faults().any()
+            || self.recovered.is_some()
+            || self.recovery_failed.is_some()
+            || !self.missing_reports.is_empty()
+            || self
+                .recorder
+                .as_ref()
+                .is_some_and(|r| r.stopped_recording.is_some())
+            || self.diverged().is_some()
+        {
+            3
+        } else {
+            0
+        }
+    }
+}
+
 impl RunOutcome {
     /// Every child exited cleanly by itself after being asked to stop (a dead recorder is
     /// lost data, not a failed loop: see [`RunOutcome::faults`]).
@@ -224,29 +249,6 @@ impl RunOutcome {
     /// the run diverged.
     pub fn diverged(&self) -> Option<flexhil_figures::LimitExceeded> {
         self.figures.as_ref().and_then(|f| f.limit_exceeded)
-    }
-
-    /// The run's exit code: 0 clean, 1 a process failed (or shared memory was left),
-    /// 3 completed with safety events, lost samples or beyond its `[limits]`.
-    pub fn exit_code(&self) -> u8 {
-        // files kept by an observer still attached are no failure of the run
-        let leaked = !self.leftover_files.is_empty() && self.left_with.is_empty();
-        if !self.success() || leaked {
-            1
-        } else if self.faults().any()
-            || self.recovered.is_some()
-            || self.recovery_failed.is_some()
-            || !self.missing_reports.is_empty()
-            || self
-                .recorder
-                .as_ref()
-                .is_some_and(|r| r.stopped_recording.is_some())
-            || self.diverged().is_some()
-        {
-            3
-        } else {
-            0
-        }
     }
 }
 

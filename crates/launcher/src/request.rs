@@ -134,3 +134,37 @@ mod tests {
         assert!(o.record && o.status_line);
     }
 }
+
+/// Why `flexhil run` ended in error: a flag refused (exit code 2), or the run not done (its
+/// [`crate::LaunchError`]'s code).
+#[derive(Debug, thiserror::Error)]
+pub enum RunCommandError {
+    /// A flag refused.
+    #[error(transparent)]
+    Flag(#[from] RunFlagError),
+    /// The run could not be done.
+    #[error(transparent)]
+    Launch(#[from] crate::LaunchError),
+}
+
+impl RunCommandError {
+    /// The refused flag's code, or the launch error's.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            RunCommandError::Flag(e) => e.exit_code(),
+            RunCommandError::Launch(e) => e.exit_code(),
+        }
+    }
+}
+
+/// `flexhil run` as typed: SIGTERM and SIGHUP set `stop` too (the caller's Ctrl-C handler
+/// sets it), the flags checked, the processes of `bin_dir` run and supervised.
+pub fn run(
+    flags: RunFlags,
+    bin_dir: PathBuf,
+    stop: Arc<AtomicBool>,
+) -> Result<crate::RunOutcome, RunCommandError> {
+    crate::note_stop_signals(stop.clone());
+    let options = flags.into_options(bin_dir, stop)?;
+    Ok(crate::run(&options)?)
+}

@@ -3,6 +3,7 @@
 //! fault lines are computed by [`RunOutcome::fault_lines`]; `Display` only prints.
 
 use crate::outcome::{Faults, RunOutcome};
+use flexhil_rt::Outcome as _;
 use flexhil_timing::TimingReport;
 use flexhil_wire::service;
 use std::fmt::{Formatter, Result};

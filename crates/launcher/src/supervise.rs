@@ -149,7 +149,9 @@ fn await_ready(
                 if source == Source::Monitor {
                     let url = live_address(o.live.as_deref(), e.value);
                     // printed at start: the user opens it in Foxglove while the run goes
-                    println!("live view: {url} (Foxglove: Open connection, Foxglove WebSocket)");
+                    flexhil_rt::outln!(
+                        "live view: {url} (Foxglove: Open connection, Foxglove WebSocket)"
+                    );
                     *live_url = Some(url);
                 }
             }

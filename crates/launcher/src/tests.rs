@@ -2,6 +2,7 @@
 
 use crate::*;
 use flexhil_recorder_process::RecorderReport;
+use flexhil_rt::Outcome as _;
 use flexhil_timing::TimingReport;
 use flexhil_wire::service;
 use std::path::PathBuf;

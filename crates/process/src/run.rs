@@ -5,7 +5,6 @@
 
 use crate::cli::{prepare, ProcessCli, Role, StartError};
 use crate::{LoopError, ProcessArgs};
-use std::process::ExitCode;
 
 /// Why a process of the set ended in error.
 #[derive(Debug, thiserror::Error)]
@@ -26,10 +25,10 @@ pub trait ExitCoded: std::error::Error {
 
 impl<E: ExitCoded + 'static> ProcessError<E> {
     /// The start error's code, or the loop's.
-    pub fn exit_code(&self) -> ExitCode {
+    pub fn exit_code(&self) -> u8 {
         match self {
             ProcessError::Start(e) => e.exit_code(),
-            ProcessError::Run(e) => ExitCode::from(e.exit_code()),
+            ProcessError::Run(e) => e.exit_code(),
         }
     }
 }

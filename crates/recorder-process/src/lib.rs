@@ -81,6 +81,13 @@ impl StreamCount {
     }
 }
 
+impl RecorderReport {
+    /// The recorder's last line in its log: how many samples it lost.
+    pub fn end_line(&self) -> String {
+        format!("recorder: {} samples lost", self.total_gaps)
+    }
+}
+
 /// The recorder's report (`recorder.json`).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct RecorderReport {

@@ -22,9 +22,9 @@ impl ReplayCommandError {
     }
 }
 
-impl Replay {
+impl flexhil_rt::Outcome for Replay {
     /// 0 when the replay reproduces every recorded command bit for bit, 1 when it diverges.
-    pub fn exit_code(&self) -> u8 {
+    fn exit_code(&self) -> u8 {
         u8::from(!self.matches())
     }
 }

@@ -14,6 +14,9 @@ impl ReportError {
     }
 }
 
+/// Its `Display` on stdout, exit code 0.
+impl flexhil_rt::Outcome for Report {}
+
 impl std::fmt::Display for Report {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "{}", self.markdown.display())?;

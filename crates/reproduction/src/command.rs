@@ -38,6 +38,9 @@ pub struct Reproduced {
     pub out: PathBuf,
 }
 
+/// Its `Display` on stdout, exit code 0.
+impl flexhil_rt::Outcome for Reproduced {}
+
 impl std::fmt::Display for Reproduced {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(

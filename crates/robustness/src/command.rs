@@ -54,9 +54,9 @@ pub struct Mapped {
     pub out: PathBuf,
 }
 
-impl Mapped {
+impl flexhil_rt::Outcome for Mapped {
     /// 3 when a cell fails, else 0.
-    pub fn exit_code(&self) -> u8 {
+    fn exit_code(&self) -> u8 {
         if self.map.failing().is_empty() {
             0
         } else {

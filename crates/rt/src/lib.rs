@@ -345,6 +345,25 @@ pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()>
     r
 }
 
+/// What a command of the command line ended with: its exit code and what it prints where,
+/// decided by the crate that owns the command (the binary only hands both streams over).
+pub trait Outcome: std::fmt::Display {
+    /// The process's exit code for it (default 0: success).
+    fn exit_code(&self) -> u8 {
+        0
+    }
+
+    /// Print it: by default its `Display` as a line on stdout; an outcome that also warns (what
+    /// is missing, a run's fault) or is a refusal (a domain in use) says so on `stderr`.
+    fn print(
+        &self,
+        stdout: &mut dyn std::io::Write,
+        _stderr: &mut dyn std::io::Write,
+    ) -> std::io::Result<()> {
+        writeln!(stdout, "{self}")
+    }
+}
+
 /// `println!` that never panics: a closed pipe or a full disk loses the line, not the
 /// process (a supervisor's summary, a child's log in the run folder).
 #[macro_export]

@@ -53,6 +53,9 @@ impl ExportError {
 #[derive(Debug, Clone)]
 pub struct Exported(pub Vec<PathBuf>);
 
+/// Its `Display` on stdout, exit code 0.
+impl flexhil_rt::Outcome for Exported {}
+
 impl std::fmt::Display for Exported {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let lines: Vec<String> = self.0.iter().map(|p| p.display().to_string()).collect();

@@ -146,6 +146,9 @@ fn listed(v: &[String]) -> String {
     }
 }
 
+/// Its `Display` on stdout, exit code 0.
+impl flexhil_rt::Outcome for Recovery {}
+
 impl std::fmt::Display for Recovery {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let (path, out, got) = match self {

@@ -90,6 +90,26 @@ impl std::fmt::Display for SimOutcome {
     }
 }
 
+impl flexhil_rt::Outcome for SimOutcome {
+    /// 0, or the fault's code (3) if the run is no figure of merit.
+    fn exit_code(&self) -> u8 {
+        self.verdict().map_or_else(|f| f.exit_code(), |()| 0)
+    }
+
+    /// The run on stdout; its fault, if any, on stderr.
+    fn print(
+        &self,
+        stdout: &mut dyn std::io::Write,
+        stderr: &mut dyn std::io::Write,
+    ) -> std::io::Result<()> {
+        writeln!(stdout, "{self}")?;
+        match self.verdict() {
+            Err(fault) => writeln!(stderr, "error: {fault}"),
+            Ok(()) => Ok(()),
+        }
+    }
+}
+
 impl SimOutcome {
     /// The run's verdict: a fault (exit code 3) if it is no figure of merit.
     pub fn verdict(&self) -> Result<(), RunFault> {

@@ -287,6 +287,16 @@ pub fn sig(x: f64) -> String {
     }
 }
 
+impl ShadowSummary {
+    /// The shadow's last line in its log: what it predicted, how often it restarted.
+    pub fn end_line(&self) -> String {
+        format!(
+            "shadow: {} samples predicted, {} restarts",
+            self.predicted, self.restarts
+        )
+    }
+}
+
 impl std::fmt::Display for ShadowSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(

@@ -158,6 +158,9 @@ impl SpeedReport {
     }
 }
 
+/// Its `Display` on stdout, exit code 0.
+impl flexhil_rt::Outcome for SpeedReport {}
+
 impl std::fmt::Display for SpeedReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let line = |f: &mut std::fmt::Formatter<'_>, what: &str, x: &Factors| {

@@ -80,9 +80,9 @@ pub enum SweepOutcome {
     },
 }
 
-impl SweepOutcome {
+impl flexhil_rt::Outcome for SweepOutcome {
     /// 1 when points are missing (stopped early), else 0.
-    pub fn exit_code(&self) -> u8 {
+    fn exit_code(&self) -> u8 {
         match self {
             SweepOutcome::All { collected, .. } => u8::from(!collected.missing.is_empty()),
             _ => 0,
@@ -183,12 +183,28 @@ pub fn sweep(
 #[derive(Debug, Clone)]
 pub struct CollectOutcome(pub Collected);
 
-impl CollectOutcome {
+impl flexhil_rt::Outcome for CollectOutcome {
     /// 1 when points are missing, else 0.
-    pub fn exit_code(&self) -> u8 {
+    fn exit_code(&self) -> u8 {
         u8::from(!self.0.missing.is_empty())
     }
 
+    /// The merged summary on stdout as written (it ends its own lines), the missing points
+    /// on stderr.
+    fn print(
+        &self,
+        stdout: &mut dyn std::io::Write,
+        stderr: &mut dyn std::io::Write,
+    ) -> std::io::Result<()> {
+        write!(stdout, "{self}")?;
+        match self.missing() {
+            Some(m) => writeln!(stderr, "{m}"),
+            None => Ok(()),
+        }
+    }
+}
+
+impl CollectOutcome {
     /// The missing points, for stderr (`None` when none is).
     pub fn missing(&self) -> Option<String> {
         let m = &self.0.missing;

@@ -125,10 +125,22 @@ impl DomainError {
     }
 }
 
-impl Cleanup {
+impl flexhil_rt::Outcome for Cleanup {
     /// 0 when nothing of the domain is left, 1 when a live process kept its files.
-    pub fn exit_code(&self) -> u8 {
+    fn exit_code(&self) -> u8 {
         u8::from(!self.live.is_empty())
+    }
+
+    /// On stdout when nothing is left; a domain in use (its files left alone) on stderr.
+    fn print(
+        &self,
+        stdout: &mut dyn std::io::Write,
+        stderr: &mut dyn std::io::Write,
+    ) -> std::io::Result<()> {
+        match self.live.is_empty() {
+            true => writeln!(stdout, "{self}"),
+            false => writeln!(stderr, "{self}"),
+        }
     }
 }
 

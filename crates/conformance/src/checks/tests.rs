@@ -3,6 +3,7 @@
 
 use super::*;
 use flexhil_driver::cli::DriverSettings;
+use flexhil_rt::Outcome as _;
 use flexhil_wire::EventSample;
 
 const P_NS: u64 = 1_000_000;
