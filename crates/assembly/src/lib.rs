@@ -4,7 +4,9 @@
 //! process all build here, so that one scenario means one arm and one law everywhere.
 //!
 //! The controller process builds no arm: it learns where the arm starts from the drive's
-//! first sensor sample ([`process_controller`]), as it would from a real drive.
+//! first sensor sample ([`process_controller`]), as it would from a real drive. Only
+//! `pd-hold` consults the plant model there, for its feed-forward: the torque that holds the
+//! scenario's `[initial]` pose, which a real drive's measured start pose need not match.
 #![deny(missing_docs)]
 
 use flexhil_config::VelocitySource;
@@ -204,12 +206,19 @@ pub enum BuildError {
 
 /// The controller of a controller process (and of `flexhil replay`, which rebuilds it),
 /// optionally resuming saved RNN weights. It starts where the drive's first sensor sample
-/// says the arm is: nothing here builds the arm or knows whether the drive is emulated.
+/// says the arm is, and knows nothing of whether the drive is emulated. Only `pd-hold` uses
+/// the plant model: its feed-forward is the torque that holds the scenario's `[initial]`
+/// pose in the model ([`hold_torque_n_m`]), which a real drive's measured start pose need
+/// not match. The other laws build no model, so a plant the model refuses cannot fail them.
 pub fn process_controller(
     s: &Scenario,
     weights: Option<&std::path::Path>,
 ) -> Result<AnyController, BuildError> {
-    let hold = hold_torque_n_m(s)?;
+    let hold = match s.controller.kind {
+        ControllerKind::PdHold => hold_torque_n_m(s)?,
+        // `controller` reads the hold torque for pd-hold only
+        ControllerKind::Rnn | ControllerKind::Pid | ControllerKind::OpenLoop => [0.0; 2],
+    };
     let mut c = controller(s, None, hold);
     if let Some(p) = weights {
         flexhil_control::weights::load(&mut c, p)?;

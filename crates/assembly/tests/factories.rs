@@ -52,3 +52,20 @@ fn the_processs_pd_hold_starts_at_the_first_measurement_unless_the_scenario_name
         c => panic!("not pd-hold: {c:?}"),
     }
 }
+
+#[test]
+fn only_pd_hold_builds_the_plant_model_in_the_controller_process() {
+    let mut s = Scenario::default();
+    // a plant the model refuses: only pd-hold's feed-forward needs the model
+    s.plant.modes = 7;
+    for kind in [
+        ControllerKind::Rnn,
+        ControllerKind::Pid,
+        ControllerKind::OpenLoop,
+    ] {
+        s.controller.kind = kind;
+        assert!(process_controller(&s, None).is_ok(), "{kind:?}");
+    }
+    s.controller.kind = ControllerKind::PdHold;
+    assert!(process_controller(&s, None).is_err());
+}
