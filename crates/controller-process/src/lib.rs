@@ -16,10 +16,10 @@ pub mod checkpoint;
 
 use flexhil_config::WaitMode;
 use flexhil_control::{AnyController, Controller};
+use flexhil_model_wire::telemetry_sample;
 use flexhil_process::cli::{ProcessCli, Role};
 use flexhil_process::ports::{self, Events};
 use flexhil_process::{ipc_err, write_json, ExitCoded, LoopError, ProcessArgs, ProcessError};
-use flexhil_recording::channels::telemetry_sample;
 use flexhil_signals::Measurement;
 use flexhil_timing::{Series, TimingReport};
 use flexhil_wire::peers::Peers;

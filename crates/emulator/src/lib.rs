@@ -12,8 +12,8 @@
 pub mod process;
 
 use flexhil_driver::{CommandOutcome, Drive, Fault, GroundTruthSample, Measurement};
+use flexhil_model_wire::ground_truth_sample;
 use flexhil_plant::{Arm, PlantError, Truth};
-use flexhil_wire::WIRE_VERSION;
 
 /// The emulated arm and its drives.
 pub struct EmulatedArm {
@@ -144,53 +144,9 @@ impl Drive for EmulatedArm {
     }
 }
 
-/// The wire sample of the emulator's ground truth (`seq`, `t_mono_ns`, `status` left 0 for the
-/// host to fill); `dt_s` is the interval the last cycle integrated.
-#[inline]
-pub fn ground_truth_sample(t: &Truth, dt_s: f64) -> GroundTruthSample {
-    GroundTruthSample {
-        version: WIRE_VERSION,
-        marker: GroundTruthSample::EMULATED_GROUND_TRUTH,
-        seq: 0,
-        t_mono_ns: 0,
-        n_modes: t.n_modes as u32,
-        status: 0,
-        t_s: t.t_s,
-        theta_rad: t.theta_rad,
-        dtheta_rad_per_s: t.dtheta_rad_per_s,
-        q_m: t.q_m,
-        dq_m_per_s: t.dq_m_per_s,
-        tip_deflection_m: t.tip_deflection_m,
-        tip_xy_m: t.tip_xy_m,
-        contact_force_n: t.contact_force_n,
-        constraint_m: t.constraint_m,
-        energy_j: t.energy_j,
-        applied_torque_n_m: t.applied_torque_n_m,
-        dt_s,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn ground_truth_survives_the_wire() {
-        let (mut arm, _) =
-            flexhil_assembly::build_arm(&flexhil_config::Scenario::default()).unwrap();
-        arm.step(0.01, [0.5, -0.2]);
-        let t = arm.truth();
-        // what the recorder and every reader of a recording take it back as
-        let back = flexhil_recording::channels::truth_of(&ground_truth_sample(&t, 0.01));
-        assert_eq!(
-            back,
-            Truth {
-                tip_force_axial_n: 0.0,
-                tip_force_transverse_n: 0.0,
-                ..t
-            }
-        );
-    }
 
     #[test]
     fn held_cycles_freeze_the_arm_and_written_ones_move_it() {

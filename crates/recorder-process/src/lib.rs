@@ -7,10 +7,11 @@
 #![deny(missing_docs)]
 
 use flexhil_figures::{Figures, Metrics};
+use flexhil_model_wire::truth_of;
 use flexhil_process::ports::{self, qos::MAX_BUFFER, Events};
 use flexhil_process::{write_json, LoopError, ProcessArgs};
 use flexhil_recording::about::{describe, wall_clock_offset_ns};
-use flexhil_recording::channels::{truth_of, RecordedCommand, RecordedEvent, SampleStamps};
+use flexhil_recording::channels::{RecordedCommand, RecordedEvent, SampleStamps};
 use flexhil_recording::{Channel, Recording};
 use flexhil_wire::peers::Peers;
 use flexhil_wire::{

@@ -1,15 +1,11 @@
 //! The channels of a run's recording and the samples they hold: each wire sample (from
 //! `crates/wire`) with its schema annotated with what its codes and bits mean; a command
-//! with its latency ([`RecordedCommand`]); an event with its names ([`RecordedEvent`]); and
-//! the in-process values a sample is made from or read back as (the controller's telemetry,
-//! the plant's ground truth). The HIL recorder and the offline writer (`flexhil sim --out`)
+//! with its latency ([`RecordedCommand`]); and an event with its names ([`RecordedEvent`])
+//! (`crates/model-wire` makes the samples from the law's and the plant's values). The HIL recorder and the offline writer (`flexhil sim --out`)
 //! both record through here, so one reader serves both.
 
 use crate::{Channel, JsonSchema, Recording, RecordingError};
-use flexhil_wire::{
-    EventKind, EventSample, GroundTruthSample, SensorSample, Source, TelemetrySample,
-    TorqueCommandSample, WIRE_VERSION,
-};
+use flexhil_wire::{EventKind, EventSample, SensorSample, Source, TorqueCommandSample};
 use iceoryx2::prelude::ZeroCopySend;
 use serde::Serialize;
 
@@ -98,55 +94,5 @@ impl RecordedEvent {
             kind_name: name(&EventKind::NAMES, event.kind),
             event,
         }
-    }
-}
-
-/// The telemetry sample of a controller step (published by the controller process, written
-/// by the offline writer). No allocation.
-#[inline]
-pub fn telemetry_sample(
-    t: &flexhil_control::Telemetry,
-    seq: u64,
-    answers: u64,
-    t_mono_ns: u64,
-    compute_ns: u64,
-) -> TelemetrySample {
-    let a = t.learning_rate;
-    TelemetrySample {
-        version: WIRE_VERSION,
-        reserved: 0,
-        seq,
-        answers_seq: answers,
-        t_mono_ns,
-        compute_ns,
-        e_rad: t.e_rad,
-        nu1d_rad: t.nu1d_rad,
-        force_desired_n: t.force_desired_n,
-        force_estimate_n: t.force_estimate_n,
-        network_output_n_m: t.network_output_n_m,
-        learning_error_n_m: t.learning_error_n_m,
-        learning_rate: [a[0][0], a[0][1], a[0][2], a[1][0], a[1][1], a[1][2]],
-    }
-}
-
-/// The ground truth a sample of the truth channel carries, whoever published it (the tip
-/// force is not on the wire: 0). The recorder's figures and the readers of a recording take
-/// the truth from here, never from the emulator.
-pub fn truth_of(s: &GroundTruthSample) -> flexhil_plant::Truth {
-    flexhil_plant::Truth {
-        t_s: s.t_s,
-        n_modes: s.n_modes as usize,
-        theta_rad: s.theta_rad,
-        dtheta_rad_per_s: s.dtheta_rad_per_s,
-        q_m: s.q_m,
-        dq_m_per_s: s.dq_m_per_s,
-        tip_deflection_m: s.tip_deflection_m,
-        tip_xy_m: s.tip_xy_m,
-        contact_force_n: s.contact_force_n,
-        tip_force_axial_n: 0.0,
-        tip_force_transverse_n: 0.0,
-        constraint_m: s.constraint_m,
-        applied_torque_n_m: s.applied_torque_n_m,
-        energy_j: s.energy_j,
     }
 }

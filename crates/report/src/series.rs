@@ -65,7 +65,7 @@ pub fn recorded(run: &Run) -> (Trace, Figures) {
     let mut m = Metrics::new(&run.scenario);
     let mut tr = Trace::default();
     for g in active_truth(run) {
-        let t = flexhil_recording::channels::truth_of(g);
+        let t = flexhil_model_wire::truth_of(g);
         m.add(&t);
         tr.push(&m, &t);
     }

@@ -283,7 +283,7 @@ fn ticks(run: &Run, out: &Path) -> Result<PathBuf, RunFolderError> {
     }
     let nan2 = [f64::NAN; 2];
     for (i, g) in run.truth.iter().enumerate() {
-        let mut truth = flexhil_recording::channels::truth_of(g);
+        let mut truth = flexhil_model_wire::truth_of(g);
         let measurement = match sensor.get(&g.seq) {
             Some(s) => {
                 truth.tip_force_axial_n = s.tip_force_axial_n;

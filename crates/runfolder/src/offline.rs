@@ -46,12 +46,12 @@ fn samples(
         t_send_ns: t_ns,
         tau_n_m: r.tau_n_m,
     };
-    let telemetry = flexhil_recording::channels::telemetry_sample(&r.telemetry, k, k, t_ns, 0);
+    let telemetry = flexhil_model_wire::telemetry_sample(&r.telemetry, k, k, t_ns, 0);
     let truth = GroundTruthSample {
         seq: k,
         t_mono_ns: t_ns,
         status: r.measurement.status,
-        ..flexhil_emulator::ground_truth_sample(&r.truth, period_s)
+        ..flexhil_model_wire::ground_truth_sample(&r.truth, period_s)
     };
     (sensor, command, telemetry, truth)
 }

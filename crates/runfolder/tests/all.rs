@@ -41,7 +41,7 @@ fn every_field_of_every_sample_survives_the_recording() {
         );
         assert_eq!(run.sensor[k], sensor, "sensor sample {k}");
         let g = &run.truth[k];
-        let back = flexhil_recording::channels::truth_of(g);
+        let back = flexhil_model_wire::truth_of(g);
         assert_eq!(
             back,
             flexhil_plant::Truth {
