@@ -285,17 +285,11 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
             std::thread::sleep(POLL);
         }
     }
-    // the launcher prints the address with this port
-    own.emit(EventKind::Ready, 0, bound as f64);
     let wall = flexhil_recording::about::wall_clock_offset_ns();
-    let t_end = args
-        .duration_s
-        .map(|d| Instant::now() + Duration::from_secs_f64(d));
     let mut buf = Vec::with_capacity(1024);
     let mut viewers_max = 0;
-    loop {
-        let stopping =
-            args.stop.load(Ordering::Relaxed) || t_end.is_some_and(|e| Instant::now() >= e);
+    // `Ready` carries the port: the launcher prints the address with it
+    flexhil_process::poll_until_stopped(args, &mut own, bound as f64, POLL, || {
         // served as recorded: a command with its sensor -> command latency, an event with
         // the names of its kind and source
         sensor.serve_as(&mut buf, wall, |s| {
@@ -310,11 +304,8 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
             s.serve(&mut buf, wall)?;
         }
         viewers_max = viewers_max.max(viewers.connected.load(Ordering::Relaxed) as u64);
-        if stopping {
-            break;
-        }
-        std::thread::sleep(POLL);
-    }
+        Ok::<(), MonitorError>(())
+    })?;
     own.emit(EventKind::Stopping, 0, 0.0);
     // let the queued messages go out before the server closes
     std::thread::sleep(Duration::from_millis(200));

@@ -1,6 +1,7 @@
 //! What every process of the rig's set shares, whichever it is (`controller`, `recorder`,
 //! `shadow`, `monitor`): its start from the command line ([`cli`]), its life from start to end
-//! ([`run()`]: the flags, its loop, the domain cleaned after the last one), what it is given
+//! ([`run()`]: the flags, its loop, the domain cleaned after the last one; the polling loop of
+//! those outside the real-time path, [`poll_until_stopped`]), what it is given
 //! ([`ProcessArgs`]), its ports ([`ports`], opened by [`flexhil_wire::ports`]), the errors of its
 //! loop ([`LoopError`]) and its reports ([`write_json`]). The processes themselves are their
 //! own crates: `crates/controller-process`, `crates/recorder-process`, `crates/shadow`,
@@ -12,7 +13,7 @@ pub mod cli;
 mod run;
 
 pub use flexhil_wire::ports;
-pub use run::{run, ExitCoded, ProcessError};
+pub use run::{poll_until_stopped, run, ExitCoded, ProcessError};
 
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;

@@ -5,7 +5,11 @@
 
 use crate::cli::{prepare, ProcessCli, Role, StartError};
 use crate::{LoopError, ProcessArgs};
+use flexhil_wire::ports::Events;
+use flexhil_wire::EventKind;
 use std::process::ExitCode;
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
 
 /// Why a process of the set ended in error.
 #[derive(Debug, thiserror::Error)]
@@ -53,4 +57,34 @@ pub fn run<T, E: std::error::Error + 'static>(
     // the last process of a domain to leave removes what is left of it
     let _ = flexhil_wire::domain::clean(&args.domain);
     result.map_err(ProcessError::Run)
+}
+
+/// The loop of a process outside the real-time path (recorder, shadow, monitor), once its
+/// ports are open: tell each real-time setting the OS refused (`RtRefused`, before `Ready`, as
+/// [`ProcessArgs::rt_refused_errno`] says) and `Ready` (its value `ready_value`: the monitor's
+/// port), then `poll` every `period` until `args.stop` is set or `args.duration_s` has passed.
+/// The stop is read before the poll, so the last poll takes what arrived before the stop.
+pub fn poll_until_stopped<E>(
+    args: &ProcessArgs,
+    events: &mut Events,
+    ready_value: f64,
+    period: Duration,
+    mut poll: impl FnMut() -> Result<(), E>,
+) -> Result<(), E> {
+    for &errno in &args.rt_refused_errno {
+        events.emit(EventKind::RtRefused, errno, 0.0);
+    }
+    events.emit(EventKind::Ready, 0, ready_value);
+    let t_end = args
+        .duration_s
+        .map(|d| Instant::now() + Duration::from_secs_f64(d));
+    loop {
+        let stopping =
+            args.stop.load(Ordering::Relaxed) || t_end.is_some_and(|e| Instant::now() >= e);
+        poll()?;
+        if stopping {
+            return Ok(());
+        }
+        std::thread::sleep(period);
+    }
 }

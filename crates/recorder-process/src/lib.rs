@@ -22,7 +22,6 @@ use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 /// Counts of one stream.
@@ -450,22 +449,9 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), Loop
     let node = ports::node(&args.domain, "recorder")?;
     let mut recorder = Recorder::open(args, &node)?;
     let mut events = Events::new(&node, Source::Recorder)?;
-    for &errno in &args.rt_refused_errno {
-        events.emit(EventKind::RtRefused, errno, 0.0);
-    }
-    events.emit(EventKind::Ready, 0, 0.0);
-    let t_end = args
-        .duration_s
-        .map(|d| Instant::now() + Duration::from_secs_f64(d));
-    loop {
-        let stopping =
-            args.stop.load(Ordering::Relaxed) || t_end.is_some_and(|e| Instant::now() >= e);
-        recorder.poll()?;
-        if stopping {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    flexhil_process::poll_until_stopped(args, &mut events, 0.0, Duration::from_millis(10), || {
+        recorder.poll()
+    })?;
     events.emit(EventKind::Stopping, 0, 0.0);
     let (report, figures) = recorder.finish()?;
     write_json(&args.out, "recorder.json", &report)?;

@@ -10,8 +10,7 @@ use flexhil_wire::{
 };
 use std::collections::HashMap;
 use std::path::PathBuf;
-use std::sync::atomic::Ordering;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// The summary file of a run folder.
 pub const FILE: &str = "shadow.json";
@@ -52,16 +51,7 @@ pub fn run(args: &ProcessArgs) -> Result<ShadowSummary, ShadowError> {
     // the first other wire version met, told once at the end (`VersionMismatch`: its value is
     // the peer's version, as the contract says)
     let mut other_version: Option<u32> = None;
-    for &errno in &args.rt_refused_errno {
-        events.emit(EventKind::RtRefused, errno, 0.0);
-    }
-    events.emit(EventKind::Ready, 0, 0.0);
-    let t_end = args
-        .duration_s
-        .map(|d| Instant::now() + Duration::from_secs_f64(d));
-    loop {
-        let stopping =
-            args.stop.load(Ordering::Relaxed) || t_end.is_some_and(|e| Instant::now() >= e);
+    flexhil_process::poll_until_stopped(args, &mut events, 0.0, POLL, || {
         // sensor samples first: a command a drive applied arrived before the sample that
         // reports it, so it is in the command queue once that sample has been taken
         while let Ok(Some(s)) = sensor.receive() {
@@ -89,11 +79,8 @@ pub fn run(args: &ProcessArgs) -> Result<ShadowSummary, ShadowError> {
             let newest = answers.keys().copied().max().unwrap_or(0);
             answers.retain(|k, _| *k + MAX_BUFFER as u64 > newest);
         }
-        if stopping {
-            break;
-        }
-        std::thread::sleep(POLL);
-    }
+        Ok::<(), ShadowError>(())
+    })?;
     if let Some(v) = other_version {
         events.emit(EventKind::VersionMismatch, 0, f64::from(v));
     }
