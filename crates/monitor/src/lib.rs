@@ -244,9 +244,7 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
     if let Some(w) = o.wait_viewer_s {
         wait_for_viewer(&viewers, channels.count(), w, args);
     }
-    // the launcher prints the address with this port
-    own.emit(EventKind::Ready, 0, bound as f64);
-    let viewers_max = serve_until_stopped(&mut channels, &viewers, args)?;
+    let viewers_max = serve_until_stopped(&mut channels, &viewers, args, &mut own, bound)?;
     own.emit(EventKind::Stopping, 0, 0.0);
     // let the queued messages go out before the server closes
     std::thread::sleep(Duration::from_millis(200));
@@ -390,27 +388,24 @@ fn wait_for_viewer(viewers: &Viewers, channels: usize, wait_s: f64, args: &Proce
     }
 }
 
-/// Serve every [`POLL`] until `args.stop` or the run's duration, then once more (what
-/// arrived last); returns the most viewers connected at once.
+/// Tell the refused real-time settings and `Ready` (its value: the bound `port`, which the
+/// launcher prints the address with), then serve every [`POLL`] until `args.stop` or the
+/// run's duration, then once more (what arrived last); returns the most viewers connected at
+/// once.
 fn serve_until_stopped(
     channels: &mut Channels,
     viewers: &Viewers,
     args: &ProcessArgs,
+    own: &mut Events,
+    port: u16,
 ) -> Result<u64, MonitorError> {
     let wall = flexhil_recording::about::wall_clock_offset_ns();
-    let t_end = args
-        .duration_s
-        .map(|d| Instant::now() + Duration::from_secs_f64(d));
     let mut buf = Vec::with_capacity(1024);
     let mut viewers_max = 0;
-    loop {
-        let stopping =
-            args.stop.load(Ordering::Relaxed) || t_end.is_some_and(|e| Instant::now() >= e);
+    flexhil_process::poll_until_stopped(args, own, port as f64, POLL, || {
         channels.serve(&mut buf, wall)?;
         viewers_max = viewers_max.max(viewers.connected.load(Ordering::Relaxed) as u64);
-        if stopping {
-            return Ok(viewers_max);
-        }
-        std::thread::sleep(POLL);
-    }
+        Ok::<(), MonitorError>(())
+    })?;
+    Ok(viewers_max)
 }

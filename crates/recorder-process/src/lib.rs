@@ -7,10 +7,11 @@
 #![deny(missing_docs)]
 
 use flexhil_figures::{Figures, Metrics};
+use flexhil_model_wire::truth_of;
 use flexhil_process::ports::{self, qos::MAX_BUFFER, Events};
 use flexhil_process::{write_json, LoopError, ProcessArgs};
 use flexhil_recording::about::{describe, wall_clock_offset_ns};
-use flexhil_recording::channels::{truth_of, RecordedCommand, RecordedEvent, SampleStamps};
+use flexhil_recording::channels::{RecordedCommand, RecordedEvent, SampleStamps};
 use flexhil_recording::{Channel, Recording};
 use flexhil_wire::peers::Peers;
 use flexhil_wire::{
@@ -21,7 +22,6 @@ use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 /// Counts of one stream.
@@ -456,22 +456,9 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), Loop
     let node = ports::node(&args.domain, "recorder")?;
     let mut recorder = Recorder::open(args, &node)?;
     let mut events = Events::new(&node, Source::Recorder)?;
-    for &errno in &args.rt_refused_errno {
-        events.emit(EventKind::RtRefused, errno, 0.0);
-    }
-    events.emit(EventKind::Ready, 0, 0.0);
-    let t_end = args
-        .duration_s
-        .map(|d| Instant::now() + Duration::from_secs_f64(d));
-    loop {
-        let stopping =
-            args.stop.load(Ordering::Relaxed) || t_end.is_some_and(|e| Instant::now() >= e);
-        recorder.poll()?;
-        if stopping {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    flexhil_process::poll_until_stopped(args, &mut events, 0.0, Duration::from_millis(10), || {
+        recorder.poll()
+    })?;
     events.emit(EventKind::Stopping, 0, 0.0);
     let (report, figures) = recorder.finish()?;
     write_json(&args.out, flexhil_rt::run_files::RECORDER, &report)?;
