@@ -301,6 +301,21 @@ impl Figures {
         "| case | max abs e1 (rad) | max abs e2 (rad) | force error band (N) | force overshoot (N) | rise time (s) | max abs w_E (m) | min f_n (N) |\n|---|---|---|---|---|---|---|---|".to_string()
     }
 
+    /// A row of [`Self::table_header`]'s table for a run that is no figure of merit (it
+    /// diverged or left its model's range): `why` in place of its figures, the other cells
+    /// empty.
+    pub fn table_row_of_fault(case: &str, why: &dyn std::fmt::Display) -> String {
+        let header = Self::table_header();
+        let columns = header
+            .lines()
+            .next()
+            .unwrap_or_default()
+            .matches('|')
+            .count()
+            - 1;
+        format!("| {case} | {why} |{}", " |".repeat(columns - 2))
+    }
+
     /// One Markdown table row of the figures.
     pub fn table_row(&self, case: &str) -> String {
         let rise = match self.force_rise_time_s {
@@ -369,5 +384,19 @@ impl std::fmt::Display for Figures {
             "  min f_n           {} N (whole run)",
             sig(self.min_contact_force_n, false)
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Figures;
+
+    #[test]
+    fn a_faulted_runs_row_has_the_headers_cells() {
+        let header = Figures::table_header();
+        let cells = |l: &str| l.matches('|').count();
+        let row = Figures::table_row_of_fault("x / pid", &"the run diverged");
+        assert_eq!(cells(&row), cells(header.lines().next().unwrap()), "{row}");
+        assert_eq!(row, "| x / pid | the run diverged | | | | | | |");
     }
 }

@@ -35,7 +35,10 @@ pub enum IdentifyError {
     #[error("no --param given: allowed: {}", params::allowed())]
     NoParams,
     /// `--horizon` out of range (exit code 2).
-    #[error("--horizon {0}: allowed: one control period to the recording's length, s")]
+    #[error(
+        "--horizon {0}: allowed: one control period to {max} s",
+        max = flexhil_config::limits::MAX_HORIZON_S
+    )]
     Horizon(f64),
     /// The recording has nothing to compare (exit code 2).
     #[error("{0}: no active sensor samples with their commands to predict")]

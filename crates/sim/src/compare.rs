@@ -117,6 +117,6 @@ fn row(s: &Scenario, path: &Path, duration_s: f64) -> Result<(String, bool), Sim
     let case = format!("{name} / {}", s.controller.kind.name());
     Ok(match crate::offline::verdict(&summary, &figures) {
         Ok(()) => (figures.table_row(&case), false),
-        Err(fault) => (format!("| {case} | {fault} | | | | | | |"), true),
+        Err(fault) => (Figures::table_row_of_fault(&case, &fault), true),
     })
 }
