@@ -7,9 +7,12 @@ INC := -I$(ROOT)/crates/wire/include -I$(ROOT)/crates/driver-c/include
 flexhil_c_drive: flexhil_c_drive.c rigid_arm.h lib
 	$(CC) $(CFLAGS) $(INC) -o $@ $< $(LIB) -lpthread -ldl -lm -lrt
 
-# the library, rebuilt by cargo when its sources changed (a no-op otherwise)
+# the library, rebuilt by cargo when its sources changed. The whole workspace, as the README's
+# `cargo build --release` builds it: `-p flexhil-driver-c` alone would resolve its dependencies'
+# features apart from the workspace's and rebuild some 60 crates; this way it is a no-op after the
+# README's build (and builds the binaries too on a fresh clone)
 lib:
-	cd $(ROOT) && cargo build --release -p flexhil-driver-c
+	cd $(ROOT) && cargo build --release
 
 clean:
 	rm -f flexhil_c_drive
