@@ -1,8 +1,9 @@
 //! `flexhil run --live`: the monitor serves every channel over the Foxglove WebSocket
-//! protocol. The protocol's own client (`@foxglove/ws-protocol`, in `tests/node`, installed by
-//! `scripts/test`) receives the run and checks every message against its channel's schema; a
-//! viewer that stops reading costs the loop and the recorder nothing; the loop's processes do
-//! not link the viewer's server.
+//! protocol. The client library `@foxglove/ws-protocol` (offering both subprotocol names; in
+//! `tests/node`, installed by `scripts/test`) receives the run and checks every message against
+//! its channel's schema; a viewer that stops reading costs the loop and the recorder nothing;
+//! `--live-wait` with no viewer, a late one or a refused one loses nothing; the loop's processes
+//! do not link the viewer's server.
 
 use crate::common::*;
 use std::path::PathBuf;
@@ -197,4 +198,164 @@ fn the_loops_processes_do_not_link_the_viewers_server() {
     ] {
         assert!(!has(b), "{b} links the foxglove crate");
     }
+}
+
+/// Start `flexhil run --live 127.0.0.1:0 --live-wait WAIT --duration 2` and read its stdout up
+/// to the live view's address: the run, the address, how long it took to be printed, and the
+/// rest of stdout (read on a thread to the end).
+fn run_waiting_for_a_viewer(
+    tag: &str,
+    wait_s: &str,
+    out: &std::path::Path,
+) -> (
+    std::process::Child,
+    String,
+    std::time::Duration,
+    std::thread::JoinHandle<String>,
+    String,
+) {
+    use std::io::BufRead;
+    let d = domain(tag);
+    let t0 = std::time::Instant::now();
+    let mut run = spawn_run(
+        &[
+            "--duration",
+            "2",
+            "--no-rt",
+            "--live",
+            "127.0.0.1:0",
+            "--live-wait",
+            wait_s,
+        ],
+        &d,
+        out,
+    );
+    let mut lines = std::io::BufReader::new(run.stdout.take().unwrap()).lines();
+    let mut head = String::new();
+    let url = loop {
+        let l = lines
+            .next()
+            .unwrap_or_else(|| panic!("no live view line: {head}"))
+            .unwrap();
+        head.push_str(&l);
+        head.push('\n');
+        if let Some(rest) = l.strip_prefix("live view: ") {
+            break rest.split_whitespace().next().unwrap().to_string();
+        }
+    };
+    let printed_after = t0.elapsed();
+    let rest = std::thread::spawn(move || {
+        let mut s = head;
+        for l in lines.map_while(Result::ok) {
+            s.push_str(&l);
+            s.push('\n');
+        }
+        s
+    });
+    (run, url, printed_after, rest, d)
+}
+
+/// The recorder recorded every sensor sample the driver published, and its report agrees.
+fn assert_recorded_whole(out: &std::path::Path, stdout: &str) {
+    let published = counter(&report(out, "timing-driver.json"), "samples_published");
+    let rec = report(out, "recorder.json");
+    let recorded = entry(&rec["streams"], "topic", "flexhil/sensor")["received"]
+        .as_u64()
+        .unwrap();
+    assert!(published > 1000, "{published}: {stdout}");
+    assert_eq!(recorded, published, "the recorder lost samples: {stdout}");
+    assert_eq!(rec["total_gaps"], 0, "{stdout}");
+    assert!(!stdout.contains("recorder ended before"), "{stdout}");
+}
+
+#[test]
+fn live_wait_with_no_viewer_prints_the_address_at_once_and_loses_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    // the README's own value: the wait is longer than the run and than the old dead-man limit
+    let (run, url, printed_after, rest, d) = run_waiting_for_a_viewer("lwnone", "35", &out);
+    assert!(
+        url.starts_with("ws://127.0.0.1:") && !url.ends_with(":0"),
+        "{url}"
+    );
+    assert!(
+        printed_after.as_secs_f64() < 25.0,
+        "the address came {printed_after:?} after the start, after the wait"
+    );
+    let o = run.wait_with_output().unwrap();
+    let stdout = rest.join().unwrap();
+    let o = std::process::Output {
+        stdout: stdout.clone().into_bytes(),
+        ..o
+    };
+    assert_completed(&o);
+    assert!(
+        stdout.contains("no viewer subscribed within the 35 s of --live-wait"),
+        "{stdout}"
+    );
+    assert_recorded_whole(&out, &stdout);
+    assert!(shm_files(&d).is_empty());
+}
+
+#[test]
+fn live_wait_starts_the_loop_when_a_late_viewer_subscribes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let (run, url, _, rest, d) = run_waiting_for_a_viewer("lwlate", "60", &out);
+    // the viewer comes late, but within the wait: it learned the port from the printed line
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    let viewer =
+        flexhil_jitter::viewer::Viewer::spawn(&url, false, std::time::Duration::from_secs(20));
+    let o = run.wait_with_output().unwrap();
+    let got = viewer.finish();
+    let stdout = rest.join().unwrap();
+    let o = std::process::Output {
+        stdout: stdout.clone().into_bytes(),
+        ..o
+    };
+    assert_completed(&o);
+    assert!(got.subscribed, "{stdout}");
+    assert!(!stdout.contains("no viewer subscribed"), "{stdout}");
+    let published = counter(&report(&out, "timing-driver.json"), "samples_published");
+    let seen = got.messages.get("flexhil/sensor").copied().unwrap_or(0);
+    assert!(seen * 100 >= published * 95, "{seen} of {published}");
+    assert_recorded_whole(&out, &stdout);
+    assert!(shm_files(&d).is_empty());
+}
+
+#[test]
+fn live_wait_with_a_refused_viewer_starts_after_the_wait_and_loses_nothing() {
+    use std::io::{Read, Write};
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let (run, url, _, rest, d) = run_waiting_for_a_viewer("lwrefused", "4", &out);
+    // a client that offers only the older subprotocol: the server refuses the upgrade
+    let addr = url.trim_start_matches("ws://");
+    let mut s = std::net::TcpStream::connect(addr).unwrap();
+    write!(
+        s,
+        "GET / HTTP/1.1\r\nHost: {addr}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n\
+         Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\
+         Sec-WebSocket-Protocol: foxglove.websocket.v1\r\n\r\n"
+    )
+    .unwrap();
+    s.set_read_timeout(Some(std::time::Duration::from_secs(10)))
+        .unwrap();
+    let mut answer = [0u8; 64];
+    let n = s.read(&mut answer).unwrap();
+    let status = String::from_utf8_lossy(&answer[..n]).to_string();
+    assert!(status.starts_with("HTTP/1.1 400"), "{status}");
+    let o = run.wait_with_output().unwrap();
+    let stdout = rest.join().unwrap();
+    let o = std::process::Output {
+        stdout: stdout.clone().into_bytes(),
+        ..o
+    };
+    assert_completed(&o);
+    assert!(
+        stdout.contains("no viewer subscribed within the 4 s of --live-wait"),
+        "{stdout}"
+    );
+    assert_recorded_whole(&out, &stdout);
+    assert!(shm_files(&d).is_empty());
 }

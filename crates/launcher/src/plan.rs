@@ -30,9 +30,15 @@ pub(crate) struct Run<'a> {
 }
 
 impl Run<'_> {
-    /// The children's dead-man's limit, s: a child never outlives a lost launcher by long.
+    /// The children's dead-man's limit, s: a child never outlives a lost launcher by long. It
+    /// counts the wait for a live viewer (`--live-wait`), which comes before the loop starts:
+    /// without it the recorder, started first, would end by itself before the run did.
     pub fn limit_s(&self) -> f64 {
-        self.duration_s + 30.0
+        let wait_s = match self.o.live {
+            Some(_) => self.o.live_wait_s.unwrap_or(0.0),
+            None => 0.0,
+        };
+        self.duration_s + 30.0 + wait_s
     }
 
     /// A child's log in the run folder.

@@ -8,7 +8,7 @@ use crate::logs::{disk_full, log_said, read_json, reason_of, told_faults, warnin
 use crate::outcome::{outside_loop, ChildEnd, Restart, RunOutcome};
 use crate::plan::Run;
 use crate::spawn::{live_address, spawn, stop_child, what_is, CHILDREN};
-use crate::LaunchError;
+use crate::{LaunchError, RunOptions};
 use flexhil_rt::run_files as files;
 use flexhil_timing::TimingReport;
 use flexhil_wire::{service, EventKind, SensorSample, Source};
@@ -123,6 +123,19 @@ fn start_all(
     (None, live_url)
 }
 
+/// The port the monitor bound, from the file it writes as soon as it listens.
+fn bound_port(run: &Run) -> Option<f64> {
+    let text = std::fs::read_to_string(run.out.join(files::LIVE_PORT)).ok()?;
+    text.trim().parse::<u16>().ok().map(f64::from)
+}
+
+/// Print the live view's address (the one asked for, with the port bound); the address.
+fn print_live(o: &RunOptions, port: f64) -> String {
+    let url = live_address(o.live.as_deref(), port);
+    flexhil_rt::outln!("live view: {url} (Foxglove: Open connection, Foxglove WebSocket)");
+    url
+}
+
 /// Wait for a child's `Ready` event (15 s; a monitor told to wait for a viewer reports ready
 /// once one has subscribed, so it has that much longer), until it exits or Ctrl-C. The
 /// monitor's `Ready` carries the port it bound: the live view's address is printed then.
@@ -143,17 +156,17 @@ fn await_ready(
             _ => Duration::ZERO,
         };
     while t.elapsed() < wait && !o.stop.load(Ordering::Relaxed) {
+        if source == Source::Monitor && live_url.is_none() {
+            // printed as soon as the monitor listens, before it waits for a viewer: the user
+            // opens it in Foxglove while the run goes (or before it starts, with --live-wait)
+            *live_url = bound_port(run).map(|port| print_live(o, port));
+        }
         ears.scan();
         while let Some(e) = ears.next_event() {
             if e.source == source as u32 && e.kind == EventKind::Ready as u32 {
                 ready = true;
-                if source == Source::Monitor {
-                    let url = live_address(o.live.as_deref(), e.value);
-                    // printed at start: the user opens it in Foxglove while the run goes
-                    flexhil_rt::outln!(
-                        "live view: {url} (Foxglove: Open connection, Foxglove WebSocket)"
-                    );
-                    *live_url = Some(url);
+                if source == Source::Monitor && live_url.is_none() {
+                    *live_url = Some(print_live(o, e.value));
                 }
             }
         }

@@ -27,7 +27,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// The report file of a run folder.
-pub const FILE: &str = "monitor.json";
+pub const FILE: &str = flexhil_rt::run_files::MONITOR;
 
 /// How often the monitor takes what arrived.
 pub const POLL: Duration = Duration::from_millis(10);
@@ -240,9 +240,15 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
     let viewers = Arc::new(Viewers::default());
     let server = start_server(&ctx, &host, port, &o.listen, &viewers)?;
     let bound = server.port();
+    tell_port(args, bound)?;
     let mut own = Events::new(&node, Source::Monitor)?;
     if let Some(w) = o.wait_viewer_s {
-        wait_for_viewer(&viewers, channels.count(), w, args);
+        if !wait_for_viewer(&viewers, channels.count(), w, args) {
+            flexhil_rt::errln!(
+                "warning: no viewer subscribed within the {w} s of --live-wait: the loop \
+                 started without one (a viewer can still connect)"
+            );
+        }
     }
     let viewers_max = serve_until_stopped(&mut channels, &viewers, args, &mut own, bound)?;
     own.emit(EventKind::Stopping, 0, 0.0);
@@ -375,17 +381,26 @@ fn start_server(
         })
 }
 
+/// Write the bound port to the run folder's [`flexhil_rt::run_files::LIVE_PORT`] (when the
+/// monitor has one): the launcher prints the address from it before the wait for a viewer, so
+/// that a viewer of `--live ADDR:0` learns the port in time.
+fn tell_port(args: &ProcessArgs, port: u16) -> Result<(), MonitorError> {
+    let Some(dir) = &args.out else { return Ok(()) };
+    let path = dir.join(flexhil_rt::run_files::LIVE_PORT);
+    std::fs::write(&path, format!("{port}\n")).map_err(|source| MonitorError::Io { path, source })
+}
+
 /// `--wait-viewer`: hold off until a viewer subscribed to all `channels`, `wait_s` passed
-/// (at most an hour) or the run stops, so a viewer sees the run from its start.
-fn wait_for_viewer(viewers: &Viewers, channels: usize, wait_s: f64, args: &ProcessArgs) {
+/// (at most an hour) or the run stops, so a viewer sees the run from its start. Whether one
+/// subscribed.
+fn wait_for_viewer(viewers: &Viewers, channels: usize, wait_s: f64, args: &ProcessArgs) -> bool {
     let until = Instant::now()
         + Duration::from_secs_f64(wait_s.clamp(0.0, flexhil_rt::limits::MAX_LIVE_WAIT_S));
-    while viewers.subscriptions.load(Ordering::Relaxed) < channels
-        && Instant::now() < until
-        && !args.stop.load(Ordering::Relaxed)
-    {
+    let subscribed = || viewers.subscriptions.load(Ordering::Relaxed) >= channels;
+    while !subscribed() && Instant::now() < until && !args.stop.load(Ordering::Relaxed) {
         std::thread::sleep(POLL);
     }
+    subscribed()
 }
 
 /// Tell the refused real-time settings and `Ready` (its value: the bound `port`, which the

@@ -82,6 +82,14 @@ pub fn poll_until_stopped<E>(
             args.stop.load(Ordering::Relaxed) || t_end.is_some_and(|e| Instant::now() >= e);
         poll()?;
         if stopping {
+            if !args.stop.load(Ordering::Relaxed) {
+                // said, so that a summary that finds samples missing knows why
+                flexhil_rt::errln!(
+                    "stopped by itself at its --duration limit of {} s, before it was asked \
+                     to: what came after is neither recorded nor served",
+                    args.duration_s.unwrap_or(0.0)
+                );
+            }
             return Ok(());
         }
         std::thread::sleep(period);

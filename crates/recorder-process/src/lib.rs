@@ -82,9 +82,16 @@ impl StreamCount {
 }
 
 impl RecorderReport {
-    /// The recorder's last line in its log: how many samples it lost.
+    /// The recorder's last line in its log: how many samples it recorded, and how many were
+    /// missing between the first and the last it received (what was published after it stopped
+    /// is not known here: the launcher counts that against the driver's count).
     pub fn end_line(&self) -> String {
-        format!("recorder: {} samples lost", self.total_gaps)
+        let received: u64 = self.streams.iter().map(|s| s.received).sum();
+        format!(
+            "recorder: {received} samples recorded, {} missing between the first and the last \
+             received",
+            self.total_gaps
+        )
     }
 }
 

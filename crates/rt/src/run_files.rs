@@ -25,3 +25,8 @@ pub const SIM_SUMMARY: &str = "sim.json";
 pub const RECORDER: &str = "recorder.json";
 /// The real-time settings each process of the run asked for and got (HIL, the launcher).
 pub const REALTIME: &str = "realtime.json";
+/// The live view's report (HIL with `--live`: where it listened, what it served).
+pub const MONITOR: &str = "monitor.json";
+/// The port the live view bound, written by the monitor as soon as it listens (before it waits
+/// for a viewer), so that the launcher can print the address a viewer must open in time.
+pub const LIVE_PORT: &str = "live.port";

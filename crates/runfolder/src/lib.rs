@@ -14,6 +14,8 @@
 //! | `recorder.json` | yes | – | the recorder's report: what it recorded, what it lost |
 //! | `realtime.json` | yes | – | the real-time settings each process asked for and got |
 //! | `sim.json` | – | yes | the offline run's summary |
+//! | `monitor.json` | with `--live` | – | the live view's report: where it listened, what it served, the most viewers at once |
+//! | `live.port` | with `--live` | – | the port the live view bound, written as soon as it listens |
 #![deny(missing_docs)]
 
 pub mod export;
