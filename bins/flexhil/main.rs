@@ -47,7 +47,8 @@ enum Command {
     /// not judged: the checker waits for it to pass.
     CheckDriver(CheckDriverArgs),
     /// Ask the driver of a domain to reset its fault (`reset`), or, if it was started with
-    /// `--test-faults`, to fault now (`inject CODE`: encoder, overcurrent, bus-lost, …).
+    /// `--test-faults`, to fault now (`inject FAULT`, one of overcurrent, overvoltage,
+    /// undervoltage, over-temperature, encoder, following, bus, safe, numerical, other).
     Fault(FaultArgs),
     /// Run plant and controller offline in one process, as fast as possible.
     Sim(SimArgs),
@@ -117,7 +118,8 @@ struct RunArgs {
     #[arg(long)]
     no_rt: bool,
     /// Driver command in the emulator's place, split on whitespace (e.g.
-    /// `--driver "python3 drivers/python/flexhil_driver.py"`); the launcher appends
+    /// `--driver "target/py-venv/bin/python drivers/python/flexhil_driver.py"`: a Python with the
+    /// official iceoryx2 binding, which `scripts/py-venv` makes); the launcher appends
     /// `--domain D --config F --out DIR --duration S --launcher-pid P [--no-rt]`. Default: the scenario's
     /// `hil.driver`, else `plant-emulator`.
     #[arg(long)]

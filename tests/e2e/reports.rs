@@ -70,6 +70,13 @@ fn an_offline_run_folder_is_reported_exported_and_replayed() {
     let o = flexhil(&["report", run.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     figures_ok(&run, &[("panels", flexhil_report::size::PANELS)]);
+    // the report is as private as the run folder (0700): other users read neither
+    use std::os::unix::fs::PermissionsExt;
+    let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+    assert_eq!(mode(&run), 0o700);
+    for f in ["report.md", "panels.png", "panels.svg"] {
+        assert_eq!(mode(&run.join(f)), 0o600, "{f}");
+    }
     assert!(
         !run.join("timing-histograms.png").exists(),
         "no timing pictures offline"
@@ -88,6 +95,7 @@ fn an_offline_run_folder_is_reported_exported_and_replayed() {
         csv.to_str().unwrap(),
     ]);
     assert!(o.status.success());
+    assert_eq!(mode(&csv.join("ticks.csv")), 0o600);
     let sim_csv = dir.path().join("sim.csv");
     assert!(
         flexhil(&["sim", "--duration", "2", "--csv", sim_csv.to_str().unwrap()])
@@ -113,6 +121,14 @@ fn an_offline_run_folder_is_reported_exported_and_replayed() {
         o.status.success() && text.contains("all 2000 commands reproduced bit for bit"),
         "{text}"
     );
+    // a folder of processes started by hand has no config.toml: the scenario attached to
+    // the recording is read instead
+    let bare = dir.path().join("bare");
+    std::fs::create_dir(&bare).unwrap();
+    std::fs::copy(run.join("run.mcap"), bare.join("run.mcap")).unwrap();
+    let o = flexhil(&["report", bare.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(bare.join("report.md").is_file());
     // a folder without a run: exit 2, named
     let o = flexhil(&["report", dir.path().to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));

@@ -231,6 +231,8 @@ fn realtime_lines(md: &mut String, run: &Run) {
 pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
     let run = Run::open(dir)?;
     let out = out.unwrap_or(dir);
+    // the report says what the run's files say: it is as private as they are
+    flexhil_rt::private_as(dir);
     std::fs::create_dir_all(out).map_err(|source| ReportError::Io {
         path: out.to_path_buf(),
         source,

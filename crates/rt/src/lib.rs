@@ -302,6 +302,16 @@ pub fn owner_only() {
     unsafe { libc::umask(0o077) };
 }
 
+/// What this process writes from now on is as private as the folder `dir` it comes from: when
+/// `dir` is its owner's alone (no group or other bits, as a run folder is), [`owner_only`]; a
+/// report, a CSV export or a fit of a private run is never readable by other users.
+pub fn private_as(dir: &std::path::Path) {
+    use std::os::unix::fs::PermissionsExt;
+    if std::fs::metadata(dir).is_ok_and(|m| m.permissions().mode() & 0o077 == 0) {
+        owner_only();
+    }
+}
+
 /// Make the folder `dir` and its missing parents, owner-only (0700); returns the topmost
 /// folder it created (`None`: `dir` existed, and keeps its mode), which a caller that fails
 /// later removes to leave nothing behind.

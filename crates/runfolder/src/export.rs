@@ -50,6 +50,8 @@ macro_rules! fields {
 /// Write the run's channels as CSV files into `out` (created); returns the files written:
 /// one per channel the run has, and `ticks.csv` when it has a ground truth.
 pub fn export_csv(run: &Run, out: &Path) -> Result<Vec<PathBuf>, RunFolderError> {
+    // the CSV files say what the run's recording says: as private as its folder
+    flexhil_rt::private_as(&run.dir);
     std::fs::create_dir_all(out).map_err(io(out))?;
     let t_of_seq: HashMap<u64, f64> = run.sensor.iter().map(|s| (s.seq, s.t_s)).collect();
     // a command's or a telemetry sample's time: the time of the sensor sample it answers

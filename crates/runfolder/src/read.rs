@@ -122,18 +122,36 @@ pub fn recording_of(dir: &Path) -> Result<(PathBuf, Option<String>), RunFolderEr
     Ok((path, Some(what.join("; "))))
 }
 
+/// The scenario attached to a recording (`config.toml`), if it has one.
+fn attached_scenario(recording: &Path) -> Result<Option<Scenario>, RunFolderError> {
+    let attached = flexhil_recording::attachments(recording).map_err(rec_err(recording))?;
+    let Some((_, _, bytes)) = attached.into_iter().find(|a| a.0 == files::CONFIG) else {
+        return Ok(None);
+    };
+    let text = String::from_utf8_lossy(&bytes);
+    let origin = format!("{} attached to {}", files::CONFIG, recording.display());
+    Ok(Some(Scenario::from_toml_str(&text, &origin)?))
+}
+
 impl Run {
-    /// Read the run in `dir`.
+    /// Read the run in `dir` (its scenario from `config.toml`, or, in a folder of processes
+    /// started by hand, from the copy attached to the recording).
     pub fn open(dir: &Path) -> Result<Run, RunFolderError> {
         let config = dir.join(files::CONFIG);
-        if !config.exists() {
-            return Err(RunFolderError::NotARun {
-                dir: dir.to_path_buf(),
-                missing: files::CONFIG,
-            });
+        let not_a_run = || RunFolderError::NotARun {
+            dir: dir.to_path_buf(),
+            missing: files::CONFIG,
+        };
+        if !config.exists() && !dir.join(files::RECORDING).is_file() {
+            return Err(not_a_run());
         }
-        let scenario = Scenario::load(&config)?;
         let (recording, damage) = recording_of(dir)?;
+        let scenario = match config.exists() {
+            true => Scenario::load(&config)?,
+            // processes started by hand write no config.toml; the recorder attached the
+            // scenario it was given to the recording
+            false => attached_scenario(&recording)?.ok_or_else(not_a_run)?,
+        };
         let metadata = flexhil_recording::metadata(&recording).map_err(rec_err(&recording))?;
         let mode = match metadata.get("flexhil").and_then(|m| m.get("mode")) {
             Some(m) if m == "offline" => Mode::Offline,
