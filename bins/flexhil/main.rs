@@ -245,7 +245,7 @@ struct ReproduceArgs {
 #[derive(Args)]
 struct RobustnessArgs {
     /// The map's sweep spec (its last axis: controller.kind = rnn, pid).
-    #[arg(long, default_value = "config/sweeps/robustness.toml")]
+    #[arg(long, default_value = flexhil_robustness::command::DEFAULT_SPEC)]
     spec: PathBuf,
     /// Where to write (the committed copy is docs/robustness).
     #[arg(long, default_value = "robustness")]

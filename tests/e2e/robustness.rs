@@ -19,12 +19,13 @@ fn rows(md: &str) -> Vec<String> {
 #[test]
 fn the_maps_corner_cells_hold_and_are_the_committed_ones() {
     let dir = tempfile::tempdir().unwrap();
-    let o = flexhil(&[
-        "robustness",
-        "--corners",
-        "--out",
-        dir.path().to_str().unwrap(),
-    ]);
+    // from a folder outside the checkout: the default spec is found where the binary was built
+    let o = std::process::Command::new(bin("flexhil"))
+        .args(["robustness", "--corners", "--out"])
+        .arg(dir.path())
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert_eq!(
         o.status.code(),

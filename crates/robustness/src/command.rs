@@ -4,7 +4,7 @@
 
 use crate::{corners, run, Map, MapError, Select};
 use flexhil_sweep::SweepError;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// `flexhil robustness`'s flags.
 #[derive(Debug, Clone)]
@@ -78,11 +78,29 @@ impl std::fmt::Display for Mapped {
     }
 }
 
+/// `--spec`'s default, relative to the folder the command runs in.
+pub const DEFAULT_SPEC: &str = "config/sweeps/robustness.toml";
+
+/// The spec to read: `spec` as given; the default one, when it is not in the current folder,
+/// from the checkout this binary was built in (its scenarios are files beside it), so that the
+/// command works from any folder while the checkout is there.
+pub fn spec_path(spec: &Path) -> PathBuf {
+    if spec == Path::new(DEFAULT_SPEC) && !spec.is_file() {
+        let checkout = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        return checkout.join(DEFAULT_SPEC);
+    }
+    spec.to_path_buf()
+}
+
 /// Run the map as `r` says (`progress(done, total)` after each cell) and write it.
 pub fn robustness(
     r: &MapRequest,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Mapped, MapCommandError> {
+    let r = &MapRequest {
+        spec: spec_path(&r.spec),
+        ..r.clone()
+    };
     let select: Box<Select> = if r.corners {
         Box::new(corners(&r.spec)?)
     } else {
