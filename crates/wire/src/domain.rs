@@ -128,6 +128,10 @@ pub struct Cleanup {
     pub files: usize,
     /// Nodes still alive: their files were left alone.
     pub live: Vec<LiveNode>,
+    /// Files under the domain's prefix that are still there after the clean-up, with their
+    /// owner's uid: another user's (planted, not ours to remove) or not iceoryx2's. While one
+    /// is there, `flexhil run` refuses the domain (another user's) or it is simply left.
+    pub kept: Vec<(PathBuf, u32)>,
 }
 
 impl DomainError {
@@ -138,9 +142,10 @@ impl DomainError {
 }
 
 impl flexhil_rt::Outcome for Cleanup {
-    /// 0 when nothing of the domain is left, 1 when a live process kept its files.
+    /// 0 when nothing of the domain is left, 1 when a live process kept its files or a file
+    /// that is not ours was left.
     fn exit_code(&self) -> u8 {
-        u8::from(!self.live.is_empty())
+        u8::from(!self.live.is_empty() || !self.kept.is_empty())
     }
 
     /// On stdout when nothing is left; a domain in use (its files left alone) on stderr.
@@ -149,7 +154,7 @@ impl flexhil_rt::Outcome for Cleanup {
         stdout: &mut dyn std::io::Write,
         stderr: &mut dyn std::io::Write,
     ) -> std::io::Result<()> {
-        match self.live.is_empty() {
+        match self.live.is_empty() && self.kept.is_empty() {
             true => writeln!(stdout, "{self}"),
             false => writeln!(stderr, "{self}"),
         }
@@ -158,11 +163,39 @@ impl flexhil_rt::Outcome for Cleanup {
 
 impl fmt::Display for Cleanup {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.live.is_empty() {
+        if self.live.is_empty() && self.kept.is_empty() {
             return write!(
                 f,
                 "domain {}: {} dead nodes and {} files removed; nothing of it is left",
                 self.domain, self.dead_nodes, self.files
+            );
+        }
+        if self.live.is_empty() {
+            // SAFETY: geteuid has no preconditions.
+            let own_uid = unsafe { libc::geteuid() };
+            let kept: Vec<String> = self
+                .kept
+                .iter()
+                .map(|(p, uid)| match *uid == own_uid {
+                    true => format!(
+                        "{} (yours, not an iceoryx2 file: remove it by hand)",
+                        p.display()
+                    ),
+                    false => format!(
+                        "{} (uid {uid}'s, not yours: `flexhil run` refuses the domain while it is \
+                         there; its owner or root removes it)",
+                        p.display()
+                    ),
+                })
+                .collect();
+            return write!(
+                f,
+                "domain {}: {} dead nodes and {} files removed; {} files kept: {}",
+                self.domain,
+                self.dead_nodes,
+                self.files,
+                kept.len(),
+                kept.join(", ")
             );
         }
         let live: Vec<String> = self.live.iter().map(|n| n.to_string()).collect();
@@ -245,8 +278,33 @@ pub fn clean(domain: &str) -> Result<Cleanup, DomainError> {
             }
         }
         remove_empty_node_dirs();
+        out.kept = left_under(&prefix);
     }
     Ok(out)
+}
+
+/// The files of `/dev/shm` whose names start with the domain's prefix, with their owners:
+/// what a clean-up could not or would not remove.
+fn left_under(prefix: &str) -> Vec<(PathBuf, u32)> {
+    let mut shm = Vec::new();
+    starting_with(Path::new("/dev/shm"), prefix, &mut shm);
+    shm.into_iter()
+        .filter(|p| !of_longer_domain(&p.file_name().unwrap_or_default().to_string_lossy(), prefix))
+        .filter_map(|p| std::fs::symlink_metadata(&p).ok().map(|m| (p, m.uid())))
+        .collect()
+}
+
+/// Whether `name`, which starts with `prefix`, is an iceoryx2 file of a longer domain whose
+/// prefix starts with it (domain `a_b` of domain `a`): that one's, not ours to report. The
+/// longer domain must be a valid one (at most 32 characters: an iceoryx2 hash after our prefix
+/// is not a domain's name).
+fn of_longer_domain(name: &str, prefix: &str) -> bool {
+    let start = "flexhil_".len();
+    name.match_indices('_').any(|(i, _)| {
+        i + 1 > prefix.len()
+            && domain_prefix(&name[start..i]).is_ok()
+            && of_domain(name, &name[..=i])
+    })
 }
 
 /// Every file of a domain: shared memory, sockets, service and node tags.
@@ -441,6 +499,16 @@ mod tests {
     }
 
     #[test]
+    fn a_longer_domains_files_are_not_this_ones() {
+        let hash = "9204dd183d1c4d8e1ff592a30766ffa6765aa8b5";
+        let other = format!("flexhil_a_b_{hash}_node.0_10_0.global_mgmt");
+        assert!(of_longer_domain(&other, "flexhil_a_"));
+        assert!(!of_longer_domain("flexhil_a_planted", "flexhil_a_"));
+        let own = format!("flexhil_a_{hash}_node.0_10_0.global_mgmt");
+        assert!(!of_longer_domain(&own, "flexhil_a_"));
+    }
+
+    #[test]
     fn a_live_node_is_seen_and_its_files_survive_clean_up() {
         let d = format!("dt{}a", std::process::id());
         let node = crate::ports::node(&d, "holder").unwrap();
@@ -485,6 +553,15 @@ mod tests {
         let e = crate::ports::node(&d, "victim").unwrap_err().to_string();
         assert!(e.contains("belongs to uid 65534"), "{e}");
         assert!(e.contains("pick another --domain"), "{e}");
+        // clean-up does not remove it, and says so: never "nothing of it is left"
+        let c = clean(&d).unwrap();
+        assert_eq!(c.kept, vec![(planted.clone(), 65534)], "{c:?}");
+        let said = c.to_string();
+        assert!(
+            said.contains("1 files kept") && said.contains("uid 65534's, not yours"),
+            "{said}"
+        );
+        assert_eq!(flexhil_rt::Outcome::exit_code(&c), 1);
         std::fs::remove_file(&planted).unwrap();
         assert!(files(&d).is_empty());
     }
