@@ -190,6 +190,7 @@ pub const LIMITS: &[Limit] = &[
     Limit::new("run.duration_s", RunLength, "s"),
     Limit::new("limits.force_error_n", Positive, "N"),
     Limit::new("limits.joint_error_rad", Positive, "rad"),
+    Limit::new("limits.settle_s", Between(0.0, 60.0), "s"),
     // a driver checks these two and the links' lengths itself, with the same constants
     Limit::new(
         "hil.activation_ticks",

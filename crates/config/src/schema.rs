@@ -86,8 +86,13 @@ pub struct ShadowBounds {
 pub struct LimitsSection {
     /// Largest `|f_d − f_n|`, N.
     pub force_error_n: f64,
-    /// Largest `|e1|`, `|e2|`, rad.
+    /// Largest `|e1|` (the position along the surface), rad; `|e2|` too on a run without a
+    /// surface (with one, e2 holds the wall's static give: the force loop's business).
     pub joint_error_rad: f64,
+    /// After each activation, re-activation and recovery from the safe action, the errors
+    /// are judged only once this long has passed (the first window also waits for the force
+    /// ramp's end), s: the loop's time to settle.
+    pub settle_s: f64,
 }
 
 impl Default for LimitsSection {
@@ -95,6 +100,7 @@ impl Default for LimitsSection {
         LimitsSection {
             force_error_n: 5.0,
             joint_error_rad: 0.05,
+            settle_s: 1.0,
         }
     }
 }

@@ -139,7 +139,8 @@ impl Scenario {
         count("timing.command_delay_ticks", t.command_delay_ticks)?;
         number("run.duration_s", self.run.duration_s)?;
         number("limits.force_error_n", self.limits.force_error_n)?;
-        number("limits.joint_error_rad", self.limits.joint_error_rad)
+        number("limits.joint_error_rad", self.limits.joint_error_rad)?;
+        number("limits.settle_s", self.limits.settle_s)
     }
 
     /// `[hil]`: the start-up, the deadline policy, the driver's command, restarts, the

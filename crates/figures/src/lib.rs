@@ -2,10 +2,19 @@
 //! force error band, overshoot, rise time, tip deflection.
 #![deny(missing_docs)]
 
+pub mod state;
+
 use flexhil_config::{ContactKind, ControllerKind, ForceModelKind, Scenario};
 use flexhil_control::hybrid::Reference;
 use flexhil_kinematics::TaskGeometry;
 use flexhil_plant::Truth;
+pub use state::{Gate, StateJudge, StateReport, WindowStart};
+
+/// The first window of a run, s: `limits.settle_s` or the force ramp's end, the later (the
+/// errors are judged from there on).
+pub fn first_window_s(s: &Scenario) -> f64 {
+    s.limits.settle_s.max(s.reference.force_ramp_s)
+}
 
 /// Accumulates [`Figures`] row by row.
 #[derive(Debug, Clone)]
@@ -18,8 +27,9 @@ pub struct Metrics {
     figures: Figures,
     t10_s: Option<f64>,
     started_low: Option<bool>,
-    /// `[limits]`: largest force error, N, and joint error, rad.
-    limits: [f64; 2],
+    /// `[limits]`: largest force error, N, and joint errors `e1`, `e2`, rad (`e2` unbounded
+    /// on a surface: there it holds the wall's static give, which the force loop owns).
+    limits: [f64; 3],
 }
 
 /// One tick's tracking, from the ground truth.
@@ -39,22 +49,30 @@ pub struct Tracking {
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Figures {
     /// Time from which the windowed figures are taken, s.
+    #[serde(deserialize_with = "nan_if_null")]
     pub from_s: f64,
     /// max `|ν1d − θ1|`, rad.
+    #[serde(deserialize_with = "nan_if_null")]
     pub max_abs_e1_rad: f64,
     /// max `|Ψ(ν1d) − θ2|`, rad.
+    #[serde(deserialize_with = "nan_if_null")]
     pub max_abs_e2_rad: f64,
     /// `[min, max]` of `f_d − f_n`, N.
+    #[serde(deserialize_with = "nan2_if_null")]
     pub force_error_band_n: [f64; 2],
     /// max `|w_E|`, m.
+    #[serde(deserialize_with = "nan_if_null")]
     pub max_abs_tip_deflection_m: f64,
     /// max `|w_E|` over the whole run, m.
+    #[serde(deserialize_with = "nan_if_null")]
     pub max_abs_tip_deflection_all_m: f64,
     /// max `(f_n − f_d)⁺` over the whole run, N.
+    #[serde(deserialize_with = "nan_if_null")]
     pub force_overshoot_n: f64,
     /// 10 % → 90 % rise time of `f_n` from a start below 10 % of `f_d`, s.
     pub force_rise_time_s: Option<f64>,
     /// min `f_n` over the whole run after the first command (> 0: the contact was held), N.
+    #[serde(deserialize_with = "nan_if_null")]
     pub min_contact_force_n: f64,
     /// The first excursion beyond the scenario's `[limits]` after `from_s`: the run diverged,
     /// and the figures above are not figures of merit.
@@ -64,6 +82,23 @@ pub struct Figures {
     /// ground truth.
     #[serde(default)]
     pub measured: bool,
+    /// Samples judged against the limits (0: none was: no verdict on the errors).
+    #[serde(default)]
+    pub judged_samples: u64,
+}
+
+/// A number of a figures file: JSON has no NaN or infinity (`serde_json` writes them as
+/// `null`), so `null` reads back as NaN instead of making the whole file unreadable.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    use serde::Deserialize;
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// [`nan_if_null`] for a pair.
+fn nan2_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
+    use serde::Deserialize;
+    let [a, b] = <[Option<f64>; 2]>::deserialize(d)?;
+    Ok([a.unwrap_or(f64::NAN), b.unwrap_or(f64::NAN)])
 }
 
 /// Which bound of `[limits]` a run went beyond (in files: `force-error`, `joint-1-error`,
@@ -116,9 +151,15 @@ pub struct LimitExceeded {
     /// When, s.
     pub t_s: f64,
     /// The error then (N or rad).
+    #[serde(deserialize_with = "nan_if_null")]
     pub value: f64,
     /// The bound (N or rad).
+    #[serde(deserialize_with = "nan_if_null")]
     pub bound: f64,
+    /// The excursion was the first judged sample after this settling window: the loop did
+    /// not settle within it.
+    #[serde(default)]
+    pub after: Option<WindowStart>,
 }
 
 impl std::fmt::Display for LimitExceeded {
@@ -128,6 +169,13 @@ impl std::fmt::Display for LimitExceeded {
             Limit::Joint1Error => ("the joint-1 error e1", "rad", "limits.joint_error_rad"),
             Limit::Joint2Error => ("the joint-2 error e2", "rad", "limits.joint_error_rad"),
         };
+        if let Some(w) = &self.after {
+            write!(
+                f,
+                "the loop did not settle within {:.1} s after {w} (limits.settle_s): ",
+                w.window_s
+            )?;
+        }
         write!(
             f,
             "{what} reached {:+.4e} {unit} at t = {:.3} s, beyond its bound of {:.4e} {unit} \
@@ -140,7 +188,7 @@ impl std::fmt::Display for LimitExceeded {
 impl Metrics {
     /// Figures for the scenario, windowed from `max(1 s, force ramp end)`.
     pub fn new(s: &Scenario) -> Self {
-        let from_s = 1.0f64.max(s.reference.force_ramp_s);
+        let from_s = first_window_s(s);
         Metrics {
             reference: s.reference,
             task: s.task(),
@@ -157,21 +205,44 @@ impl Metrics {
             // the limits judge the composite law's tracking: not an open-loop schedule or a
             // pose hold, and no force without a surface
             limits: match s.controller.kind {
-                ControllerKind::Rnn | ControllerKind::Pid => [
-                    if s.contact.model == ContactKind::None {
-                        f64::INFINITY
-                    } else {
-                        s.limits.force_error_n
-                    },
-                    s.limits.joint_error_rad,
-                ],
-                ControllerKind::OpenLoop | ControllerKind::PdHold => [f64::INFINITY; 2],
+                ControllerKind::Rnn | ControllerKind::Pid => {
+                    let surface = s.contact.model != ContactKind::None;
+                    let j = s.limits.joint_error_rad;
+                    match surface {
+                        true => [s.limits.force_error_n, j, f64::INFINITY],
+                        false => [f64::INFINITY, j, j],
+                    }
+                }
+                ControllerKind::OpenLoop | ControllerKind::PdHold => [f64::INFINITY; 3],
             },
         }
     }
 
-    /// Take one tick's ground truth into account.
+    /// Take one tick's ground truth into account (an offline run: judged from `from_s`).
     pub fn add(&mut self, t: &Truth) {
+        let gate = match t.t_s >= self.from_s {
+            true => Gate::Judged { window: None },
+            false => Gate::Settling,
+        };
+        self.add_gated(t, gate);
+    }
+
+    /// Take one tick's ground truth into account as `gate` says: not at all, in the whole
+    /// run's figures only, or judged (the windowed figures and the limits).
+    pub fn add_gated(&mut self, t: &Truth, gate: Gate) {
+        let window = match gate {
+            Gate::Unused => return,
+            Gate::Settling => None,
+            Gate::Judged { window } => Some(window),
+        };
+        self.whole_run(t);
+        if let Some(w) = window {
+            self.judged(t, w);
+        }
+    }
+
+    /// The whole run's figures: deflection, overshoot, min force, rise time.
+    fn whole_run(&mut self, t: &Truth) {
         let f = &mut self.figures;
         let f_d = self.reference.force(t.t_s);
         let f_n = t.contact_force_n;
@@ -194,11 +265,15 @@ impl Metrics {
                 }
             }
         }
-        if t.t_s < self.from_s {
-            return;
-        }
+    }
+
+    /// The windowed figures and the limits.
+    fn judged(&mut self, t: &Truth, window: Option<WindowStart>) {
+        let f_d = self.reference.force(t.t_s);
+        let f_n = t.contact_force_n;
         let k = self.tracking(t);
         let f = &mut self.figures;
+        f.judged_samples += 1;
         f.max_abs_e1_rad = f.max_abs_e1_rad.max(k.e1_rad.abs());
         f.max_abs_e2_rad = f.max_abs_e2_rad.max(k.e2_rad.abs());
         let ef = f_d - f_n;
@@ -208,13 +283,13 @@ impl Metrics {
         ];
         f.max_abs_tip_deflection_m = f.max_abs_tip_deflection_m.max(t.tip_deflection_m.abs());
         if f.limit_exceeded.is_none() {
-            let [fb, jb] = self.limits;
-            // NaN is beyond every bound
-            let beyond = |x: f64, b: f64| x.is_nan() || x.abs() > b;
+            let [fb, j1, j2] = self.limits;
+            // NaN is beyond every bound (a comparison with NaN is false)
+            let beyond = |x: f64, b: f64| !(x.abs() <= b);
             f.limit_exceeded = [
                 (Limit::ForceError, ef, fb),
-                (Limit::Joint1Error, k.e1_rad, jb),
-                (Limit::Joint2Error, k.e2_rad, jb),
+                (Limit::Joint1Error, k.e1_rad, j1),
+                (Limit::Joint2Error, k.e2_rad, j2),
             ]
             .into_iter()
             .find(|&(_, x, b)| beyond(x, b))
@@ -223,14 +298,17 @@ impl Metrics {
                 t_s: t.t_s,
                 value,
                 bound,
+                after: window,
             });
         }
     }
 
     /// Take one sensor sample into account, for a run without ground truth (a real drive):
-    /// the contact force from the tip force sensor, the rest as measured.
+    /// the contact force from the tip force sensor, the rest as measured; `gate` as
+    /// [`StateJudge::see`] gave it.
     pub fn add_measured(
         &mut self,
+        gate: Gate,
         t_s: f64,
         theta_rad: [f64; 2],
         tip_deflection_m: f64,
@@ -249,7 +327,7 @@ impl Metrics {
             ),
             ..Truth::default()
         };
-        self.add(&t);
+        self.add_gated(&t, gate);
     }
 
     /// The tracking errors of one tick (the paper's panels), from the ground truth.
@@ -350,6 +428,12 @@ impl std::fmt::Display for Figures {
                 "what the run reached (not figures of merit), from t = {:.1} s ({source}):",
                 self.from_s
             )?;
+        } else if self.judged_samples == 0 {
+            writeln!(
+                f,
+                "verdict: not judged: no sample of an active drive past its settling window"
+            )?;
+            writeln!(f, "what the run reached ({source}):")?;
         } else {
             writeln!(f, "verdict: within limits")?;
             writeln!(f, "figures from t = {:.1} s ({source}):", self.from_s)?;

@@ -37,6 +37,8 @@ pub struct EventCounts {
     /// Ticks the driver skipped, from its samples: the growth of `tick` beyond that of `seq`
     /// between the first and the last sample the launcher saw (whatever the driver reports).
     pub skipped_from_ticks: u64,
+    /// CLOCK_MONOTONIC of the run's t = 0 (the first active sample's stamp − its `t_s`), ns.
+    pub t0_mono_ns: Option<u64>,
 }
 
 /// One step of a drive's fault episode, as the launcher heard it.
@@ -99,10 +101,14 @@ impl EventCounts {
         self.fault_log.push(FaultNote { t_ns, what });
     }
 
-    /// The fault log in plain words, one line per fault episode.
-    pub fn fault_lines(&self) -> Vec<String> {
-        let t0 = self.driver_ready_ns.unwrap_or(0);
-        let at = |t: u64| format!("{:.3} s", t.saturating_sub(t0) as f64 * 1e-9);
+    /// The fault log in plain words, one line per fault episode, in the run's t (from `t0`,
+    /// CLOCK_MONOTONIC ns; without it from the driver's `Ready`, said so).
+    pub fn fault_lines(&self, t0_ns: Option<u64>) -> Vec<String> {
+        let (t0, label) = match t0_ns {
+            Some(t) => (t, "t = "),
+            None => (self.driver_ready_ns.unwrap_or(0), "the driver's start + "),
+        };
+        let at = |t: u64| format!("{label}{:.3} s", (t as i128 - t0 as i128) as f64 * 1e-9);
         let mut lines: Vec<String> = Vec::new();
         for n in &self.fault_log {
             match n.what {
@@ -234,6 +240,12 @@ impl Listener {
     pub fn drain_samples(&mut self) {
         while let Ok(Some(s)) = self.sensor.receive() {
             self.latest.ticks = s.seq + 1;
+            if s.drive_state == flexhil_wire::DriveState::Active as u32
+                && self.counts.t0_mono_ns.is_none()
+                && s.t_s.is_finite()
+            {
+                self.counts.t0_mono_ns = Some(s.t_mono_ns.saturating_sub((s.t_s * 1e9) as u64));
+            }
             self.first_sample.get_or_insert((s.seq, s.tick));
             self.last_sample = Some((s.seq, s.tick));
         }

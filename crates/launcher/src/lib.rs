@@ -31,6 +31,7 @@ mod summary;
 mod supervise;
 #[cfg(test)]
 mod tests;
+mod verdict;
 
 pub use events::{EventCounts, FaultNote, FaultStep};
 pub use outcome::{ChildEnd, Faults, Restart, RunOutcome};

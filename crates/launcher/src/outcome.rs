@@ -129,6 +129,14 @@ pub struct Faults {
     pub model_invalid: u64,
     /// Processes outside the loop (shadow, monitor) that ended before they were asked to.
     pub observers_lost: u64,
+    /// Samples whose reading was not plausible (non-finite, or beyond the contract's
+    /// bounds): never a clean run.
+    pub implausible_samples: u64,
+    /// What the run measured of the drive's timing that is a fault: its period off the
+    /// scenario's, its samples published late.
+    pub drive_timing: u64,
+    /// The drive's measurements left the shadow model's prediction.
+    pub drive_unlike_report: u64,
 }
 
 impl Faults {
@@ -147,6 +155,9 @@ impl Faults {
             + self.receive_failures
             + self.model_invalid
             + self.observers_lost
+            + self.implausible_samples
+            + self.drive_timing
+            + self.drive_unlike_report
             > 0
     }
 }
@@ -242,6 +253,13 @@ impl RunOutcome {
                 .iter()
                 .filter(|c| matches!(c.name, "shadow" | "monitor") && c.died_early)
                 .count() as u64,
+            implausible_samples: self
+                .recorder
+                .as_ref()
+                .and_then(|r| r.state.as_ref())
+                .map_or(0, |s| s.implausible_samples),
+            drive_timing: self.drive_fault_lines().len() as u64,
+            drive_unlike_report: u64::from(self.shadow_drive_line().is_some()),
         }
     }
 

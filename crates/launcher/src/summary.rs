@@ -58,18 +58,25 @@ impl RunOutcome {
         if let Some(x) = self.diverged() {
             lines.push(format!("the run diverged: {x}"));
         }
+        lines.extend(self.state_fault_lines());
         lines.extend(self.process_fault_lines());
         for (n, what) in counted(&self.faults(), self.driver_told_faults) {
             if n > 0 {
                 lines.push(format!("{n} {what}"));
             }
         }
-        lines.extend(self.events.fault_lines());
+        // the drive's phases from its samples; the events' account when nothing was recorded
+        match self.episode_lines() {
+            Some(l) => lines.extend(l),
+            None => lines.extend(self.events.fault_lines(self.t0_mono_ns())),
+        }
+        lines.extend(self.drive_fault_lines());
         lines.extend(self.outsider_lines());
         lines.extend(self.restart_lines());
         if let Some(s) = &self.shadow {
             lines.extend(s.faults());
         }
+        lines.extend(self.shadow_drive_line());
         lines.extend(self.recording_fault_lines());
         lines
     }
@@ -195,6 +202,9 @@ impl RunOutcome {
         for r in &self.realtime {
             writeln!(f, "real time, {r}")?;
         }
+        if let Some(l) = self.drive_measured_line() {
+            writeln!(f, "{l}")?;
+        }
         for o in &self.operators {
             writeln!(f, "operator: {} sent requests to the driver", o.name())?;
         }
@@ -231,7 +241,16 @@ impl RunOutcome {
 
     /// The paper's figures, or why there are none (a driver without ground truth).
     fn write_figures(&self, f: &mut Formatter<'_>) -> Result {
+        let unknown = self
+            .recorder
+            .as_ref()
+            .and_then(|r| r.state.as_ref())
+            .is_some_and(|s| s.unknown_state().next().is_some());
         match &self.figures {
+            Some(fig) if unknown => writeln!(
+                f,
+                "{fig}\n  (judged only while the drive's state was known: it was not, see the faults)"
+            ),
             Some(fig) => writeln!(f, "{fig}"),
             // the recorder writes none without ground truth (a real drive)
             None if self.recorder.as_ref().is_some_and(|r| {
@@ -361,6 +380,9 @@ fn by_folder(files: &[PathBuf]) -> String {
 impl std::fmt::Display for RunOutcome {
     fn fmt(&self, f: &mut Formatter<'_>) -> Result {
         writeln!(f, "run {} in {}", self.domain, self.out.display())?;
+        if let Some(c) = self.clock_line() {
+            writeln!(f, "{c}")?;
+        }
         self.write_verdict(f)?;
         let fault_lines = self.fault_lines();
         if !fault_lines.is_empty() {

@@ -472,6 +472,20 @@ fn outcome(
         .copied()
         .filter(|f| read_json::<serde_json::Value>(&out.join(f)).is_none())
         .collect();
+    let mut missing_reports = missing_reports;
+    // a report that is there but does not read as what it should be is missing too
+    for f in [files::RECORDER, files::FIGURES] {
+        let there = read_json::<serde_json::Value>(&out.join(f)).is_some();
+        let typed = match f {
+            files::RECORDER => {
+                read_json::<flexhil_recorder_process::RecorderReport>(&out.join(f)).is_some()
+            }
+            _ => read_json::<flexhil_figures::Figures>(&out.join(f)).is_some(),
+        };
+        if there && !typed && !missing_reports.contains(&f) {
+            missing_reports.push(f);
+        }
+    }
     let timing: Vec<TimingReport> = ["driver", "controller"]
         .iter()
         .filter_map(|n| read_json::<TimingReport>(&out.join(format!("timing-{n}.json"))))

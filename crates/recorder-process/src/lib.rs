@@ -6,7 +6,11 @@
 //! what every process shares (its start, its ports, its errors): `crates/process`.
 #![deny(missing_docs)]
 
-use flexhil_figures::{Figures, Metrics};
+pub mod drive_timing;
+
+pub use drive_timing::DriveTimingReport;
+use flexhil_figures::state::Reading;
+use flexhil_figures::{Figures, Gate, Metrics, StateJudge, StateReport};
 use flexhil_model_wire::truth_of;
 use flexhil_process::ports::{self, qos::MAX_BUFFER, Events};
 use flexhil_process::{write_json, LoopError, ProcessArgs};
@@ -101,6 +105,12 @@ pub struct RecorderReport {
     /// full: the file was finished, and the rest of the run was counted, not recorded).
     #[serde(default)]
     pub stopped_recording: Option<String>,
+    /// The drive's samples judged before the figures: implausible readings, phases.
+    #[serde(default)]
+    pub state: Option<StateReport>,
+    /// What the drive did with time: its period, publish latency, the sides of the misses.
+    #[serde(default)]
+    pub drive: Option<DriveTimingReport>,
 }
 
 /// Room kept free on the run folder's file system for the reports every process writes at
@@ -277,6 +287,12 @@ struct Recorder {
     metrics: Metrics,
     /// The figures from the sensor samples (a real drive publishes no ground truth).
     measured: Metrics,
+    /// Which samples may be judged, and the state's faults.
+    judge: StateJudge,
+    /// Ground truth whose sensor sample has not been judged yet.
+    pending_truth: Vec<GroundTruthSample>,
+    /// The drive's period, latency and the sides of its misses.
+    timing: drive_timing::DriveTiming,
     flush_every: Duration,
     last_flush: Instant,
     flushes: u64,
@@ -313,6 +329,12 @@ impl Recorder {
             wall_offset,
             metrics: Metrics::new(&args.scenario),
             measured: Metrics::new(&args.scenario),
+            judge: StateJudge::of(&args.scenario),
+            pending_truth: Vec::new(),
+            timing: drive_timing::DriveTiming::new(
+                flexhil_rt::limits::period_ns(args.scenario.timing.control_period_s),
+                args.scenario.hil.deadline.hold_ticks,
+            ),
             flush_every: Duration::from_millis(args.scenario.hil.recorder_flush_ms),
             last_flush: Instant::now(),
             flushes: 0,
@@ -337,6 +359,7 @@ impl Recorder {
     fn drain_samples(&mut self) -> Result<(), LoopError> {
         let (rec, peers, wall) = (&mut self.rec, &mut self.peers, self.wall_offset);
         let (stamps, measured) = (&mut self.stamps, &mut self.measured);
+        let (judge, timing) = (&mut self.judge, &mut self.timing);
         let st = &mut self.streams;
         st.sensor.drain(
             rec,
@@ -345,15 +368,16 @@ impl Recorder {
             |s| (s.seq, s.t_mono_ns),
             |s| {
                 stamps.see(s);
-                if s.drive_state == flexhil_wire::DriveState::Active as u32 {
-                    measured.add_measured(
-                        s.t_s,
-                        s.theta_rad,
-                        s.tip_deflection_m,
-                        s.tip_force_axial_n,
-                        s.tip_force_transverse_n,
-                    )
-                }
+                timing.sample(s);
+                let gate = judge.see(&reading_of(s));
+                measured.add_measured(
+                    gate,
+                    s.t_s,
+                    s.theta_rad,
+                    s.tip_deflection_m,
+                    s.tip_force_axial_n,
+                    s.tip_force_transverse_n,
+                )
             },
         )?;
         let stamps = &self.stamps;
@@ -362,23 +386,43 @@ impl Recorder {
             peers,
             wall,
             |s| (s.seq, s.t_send_ns),
-            |_| {},
+            |c| timing.command(c),
             |c| stamps.command(c),
         )?;
+        timing.attribute(false);
         st.telemetry
             .drain(rec, peers, wall, |s| (s.seq, s.t_mono_ns), |_| {})?;
-        let metrics = &mut self.metrics;
+        let pending = &mut self.pending_truth;
         st.truth.drain(
             rec,
             peers,
             wall,
             |s| (s.seq, s.t_mono_ns),
-            |t| metrics.add(&truth_of(t)),
+            |t| pending.push(*t),
         )?;
         if let Some(sh) = &mut st.shadow {
             sh.drain(rec, peers, wall, |s| (s.seq, s.t_mono_ns), |_| {})?;
         }
+        self.judge_truth(false);
         Ok(())
+    }
+
+    /// The ground truth in the figures, each sample gated as its sensor sample was (one not
+    /// judged yet waits for the next poll; `all`: none waits).
+    fn judge_truth(&mut self, all: bool) {
+        let last = self.judge.last_seq();
+        let (judge, metrics) = (&self.judge, &mut self.metrics);
+        self.pending_truth.retain(|t| match judge.gate_of(t.seq) {
+            Some(g) => {
+                metrics.add_gated(&truth_of(t), g);
+                false
+            }
+            None if all || last.is_some_and(|l| l >= t.seq) => {
+                metrics.add_gated(&truth_of(t), Gate::Unused);
+                false
+            }
+            None => true,
+        });
     }
 
     /// Record the events: they come from several publishers (no single sequence to check),
@@ -429,7 +473,8 @@ impl Recorder {
 
     /// Finish the file; the report and the figures: from the ground truth when the driver
     /// published it, else (a real drive) from its sensor samples.
-    fn finish(self) -> Result<(RecorderReport, Figures), LoopError> {
+    fn finish(mut self) -> Result<(RecorderReport, Figures), LoopError> {
+        self.judge_truth(true);
         if let Some(r) = self.rec {
             r.finish()?;
         }
@@ -444,8 +489,27 @@ impl Recorder {
             streams,
             flushes: self.flushes,
             stopped_recording: self.stopped_recording,
+            state: Some(self.judge.report()),
+            drive: Some(self.timing.finish()),
         };
         Ok((report, figures))
+    }
+}
+
+/// A sensor sample as the judge reads it.
+fn reading_of(s: &SensorSample) -> Reading {
+    Reading {
+        seq: s.seq,
+        t_mono_ns: s.t_mono_ns,
+        t_s: s.t_s,
+        drive_state: s.drive_state,
+        outcome: s.command,
+        fault_code: s.fault_code,
+        fault_detail: s.fault_detail,
+        theta_rad: s.theta_rad,
+        dtheta_rad_per_s: s.dtheta_rad_per_s,
+        tip_deflection_m: s.tip_deflection_m,
+        tip_force_n: [s.tip_force_axial_n, s.tip_force_transverse_n],
     }
 }
 
