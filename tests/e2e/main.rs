@@ -25,3 +25,4 @@ mod rogues;
 mod shadow;
 mod sim_cli;
 mod sweep;
+mod verdict;

@@ -43,28 +43,25 @@ impl RunOutcome {
         let st = rec.state.as_ref()?;
         let causes = rec.drive.as_ref().map(|d| d.safe_actions.as_slice());
         let mut safe = 0;
-        let mut lines: Vec<String> = st
-            .episodes
-            .iter()
-            .take(SHOWN)
-            .map(|e| match e.kind {
-                EpisodeKind::Fault => fault_line(e, st.last_t_s, st.settle_s),
+        let mut lines = Vec::new();
+        // every fault; the safe actions (a noisy machine has many) only the first few
+        for e in &st.episodes {
+            match e.kind {
+                EpisodeKind::Fault => lines.push(fault_line(e, st.last_t_s, st.settle_s)),
                 EpisodeKind::SafeAction => {
                     let cause = causes.and_then(|c| c.get(safe));
                     safe += 1;
-                    safe_line(
-                        e,
-                        st.last_t_s,
-                        st.settle_s,
-                        cause.map(|c| (c.side, c.worst_publish_ns)),
-                    )
+                    if safe <= SHOWN {
+                        let c = cause.map(|c| (c.side, c.worst_publish_ns));
+                        lines.push(safe_line(e, st.last_t_s, st.settle_s, c));
+                    }
                 }
-            })
-            .collect();
-        if st.episodes.len() > SHOWN {
+            }
+        }
+        if safe > SHOWN {
             lines.push(format!(
-                "{} more fault and safe-action episodes (run.mcap's sensor samples have them all)",
-                st.episodes.len() - SHOWN
+                "{} more safe-action episodes (run.mcap's sensor samples have them all)",
+                safe - SHOWN
             ));
         }
         Some(lines)

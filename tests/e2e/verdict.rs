@@ -1,0 +1,255 @@
+//! The run's verdict against drives that misbehave the way real drives were seen to, through
+//! `flexhil run` with the test double `examples/defect_drive.rs` (the emulated arm behind the
+//! host as a real drive, no ground truth) and the emulator: a NaN runaway is a named fault, one
+//! absurd sample is named and kept out of the figures, a fault with its reset and a settled
+//! loop is "completed with faults" and not DIVERGED, a soft wall's static give is no position
+//! error while a wall whose force diverges is DIVERGED, and a drive that applies half the
+//! torque, runs a slow clock or publishes late is named for what it did. The machine is noisy:
+//! a stall may add safe actions to any run, so every assertion is about the defect's own line.
+
+use crate::common::*;
+use std::path::Path;
+use std::process::Output;
+use std::time::Duration;
+
+/// `flexhil run` with `defect_drive FLAGS` as the driver, `secs` long: its output and summary.
+fn defective(tag: &str, flags: &str, secs: &str, extra: &[&str], dir: &Path) -> (Output, String) {
+    let drive = format!("{} {flags}", example("defect_drive").display());
+    let out = dir.join("run");
+    let args = [
+        &["--duration", secs, "--no-rt", "--driver", &drive][..],
+        extra,
+    ]
+    .concat();
+    let o = run_in(&args, &domain(tag), &out);
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    eprintln!("{stdout}");
+    (o, stdout)
+}
+
+fn fault_lines(summary: &str) -> Vec<&str> {
+    summary
+        .lines()
+        .skip_while(|l| *l != "faults:")
+        .skip(1)
+        .take_while(|l| l.starts_with("  - "))
+        .collect()
+}
+
+#[test]
+fn a_nan_runaway_is_a_fault_with_its_time_and_channel_never_clean() {
+    let dir = tempfile::tempdir().unwrap();
+    let (o, s) = defective("vnan", "--nan-read 1.5,3.5", "6", &[], dir.path());
+    assert_eq!(assert_completed(&o), 3, "{s}");
+    let line = fault_lines(&s)
+        .into_iter()
+        .find(|l| l.contains("non-finite state from t = 1.5"))
+        .unwrap_or_else(|| panic!("the unknown state is named with its time: {s}"));
+    assert!(
+        line.contains("θ1 NaN rad") && line.contains("beyond the hold"),
+        "{line}"
+    );
+    assert!(
+        !s.contains("no ground truth"),
+        "the wrong reason is not given: {s}"
+    );
+    // the figures are read back: JSON's nulls made them unreadable before
+    assert!(
+        s.contains("figures from t = 1.0 s (the driver's sensors)")
+            || s.contains("what the run reached"),
+        "{s}"
+    );
+}
+
+#[test]
+fn one_absurd_sample_is_named_and_kept_out_of_the_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let (o, s) = defective("vgl", "--glitch 3", "5", &[], dir.path());
+    assert_eq!(assert_completed(&o), 3, "never clean: {s}");
+    assert!(
+        fault_lines(&s)
+            .iter()
+            .any(|l| l.contains("1 implausible sample at t = 3.0") && l.ends_with("; not used")),
+        "{s}"
+    );
+    let f = report(&dir.path().join("run"), "figures.json");
+    let w = f["max_abs_tip_deflection_all_m"].as_f64().unwrap();
+    assert!(w < 1e-2, "the 1e307 m sample is no figure: max |w_E| {w}");
+    let r = report(&dir.path().join("run"), "recorder.json");
+    assert_eq!(r["state"]["implausible_samples"].as_u64(), Some(1), "{r}");
+}
+
+#[test]
+fn a_fault_reset_and_settled_loop_is_completed_with_faults_not_diverged() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let d = domain("vfault");
+    let emulator = format!("{} --test-faults", bin("plant-emulator").display());
+    let run = spawn_run(
+        &["--duration", "8", "--no-rt", "--driver", &emulator],
+        &d,
+        &out,
+    );
+    std::thread::sleep(Duration::from_millis(2500));
+    let fault = |a: &[&str]| flexhil(&[&["fault", "--domain", &d][..], a].concat());
+    assert!(fault(&["inject", "encoder"]).status.success());
+    std::thread::sleep(Duration::from_millis(2200));
+    assert!(fault(&["reset"]).status.success());
+    let o = run.wait_with_output().unwrap();
+    let s = String::from_utf8_lossy(&o.stdout).into_owned();
+    eprintln!("{s}");
+    assert_eq!(assert_completed(&o), 3, "{s}");
+    assert!(
+        !s.contains("DIVERGED") && s.contains("verdict: within limits"),
+        "{s}"
+    );
+    let line = fault_lines(&s)
+        .into_iter()
+        .find(|l| l.contains("drive fault at t = "))
+        .unwrap_or_else(|| panic!("{s}"));
+    assert!(line.contains("encoder fault (fault code 5)"), "{line}");
+    let held: f64 = line
+        .split("the arm was held ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|x| x.parse().ok())
+        .unwrap_or_else(|| panic!("how long the arm was held: {line}"));
+    assert!((1.9..3.5).contains(&held), "held {held} s: {line}");
+    assert!(line.contains("errors judged again from t = "), "{line}");
+    // one clock: the fault's time is the run's t, near 2.5 s after the start less the start-up
+    let t: f64 = line["drive fault at t = ".len() + 4..]
+        .split(' ')
+        .next()
+        .and_then(|x| x.parse().ok())
+        .unwrap_or_else(|| panic!("{line}"));
+    assert!((1.0..3.5).contains(&t), "{line}");
+    assert!(
+        s.lines()
+            .nth(1)
+            .is_some_and(|l| l.starts_with("times: t in s of the run")),
+        "{s}"
+    );
+}
+
+/// A compliant wall of `k` N/m and `d` N·s/m, joint errors bounded at `joint` rad.
+fn wall(dir: &Path, k: &str, d: &str, joint: &str) -> String {
+    default_scenario_with(
+        dir,
+        &[
+            ("model = \"rigid\"", "model = \"compliant\""),
+            (
+                "stiffness_n_per_m = 20000.0",
+                &format!("stiffness_n_per_m = {k}"),
+            ),
+            (
+                "damping_n_s_per_m = 50.0",
+                &format!("damping_n_s_per_m = {d}"),
+            ),
+            (
+                "joint_error_rad = 0.05",
+                &format!("joint_error_rad = {joint}"),
+            ),
+        ],
+    )
+    .display()
+    .to_string()
+}
+
+#[test]
+fn a_soft_walls_static_give_is_no_position_error_and_a_diverging_force_is_diverged() {
+    let dir = tempfile::tempdir().unwrap();
+    // 1.6e3 N/m and 1500 N·s/m: the force held within a few 0.01 N, e2 ~0.02 rad of give in
+    // 10 s (0.05 in 35 s)
+    let soft = wall(dir.path(), "1600.0", "1500.0", "0.015");
+    let out = dir.path().join("soft");
+    let o = run_in(
+        &["--config", &soft, "--duration", "10", "--no-rt"],
+        &domain("vsoft"),
+        &out,
+    );
+    let s = String::from_utf8_lossy(&o.stdout).into_owned();
+    eprintln!("{s}");
+    assert_completed(&o);
+    assert!(s.contains("verdict: within limits"), "{s}");
+    let f = report(&out, "figures.json");
+    let e2 = f["max_abs_e2_rad"].as_f64().unwrap();
+    assert!(
+        e2 > 0.015,
+        "e2 holds the give, beyond joint_error_rad: {e2}"
+    );
+    // 1.6e3 N/m and 2000 N·s/m: here the force loop diverges within seconds (offline too)
+    let dir2 = tempfile::tempdir().unwrap();
+    let hard = wall(dir2.path(), "1600.0", "2000.0", "0.05");
+    let out = dir2.path().join("div");
+    let o = run_in(
+        &["--config", &hard, "--duration", "8", "--no-rt"],
+        &domain("vdiv"),
+        &out,
+    );
+    let s = String::from_utf8_lossy(&o.stdout).into_owned();
+    eprintln!("{s}");
+    assert_eq!(assert_completed(&o), 3, "{s}");
+    assert!(s.contains("verdict: DIVERGED: the force error"), "{s}");
+}
+
+#[test]
+fn a_drive_applying_half_the_torque_it_reports_is_named_by_the_shadow() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = default_scenario_with(dir.path(), &[("tip_force_n = 0.0", "tip_force_n = 1.0")]);
+    let sc = sc.display().to_string();
+    let (o, s) = defective(
+        "vhalf",
+        "--torque-scale 0.5",
+        "5",
+        &["--shadow", "--config", &sc],
+        dir.path(),
+    );
+    assert_eq!(assert_completed(&o), 3, "{s}");
+    assert!(
+        fault_lines(&s)
+            .iter()
+            .any(|l| l.contains("torque applied ≠ reported?")),
+        "{s}"
+    );
+}
+
+#[test]
+fn a_slow_clock_and_a_late_publish_are_each_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let (o, s) = defective("vslow", "--clock-scale 1.05", "5", &[], dir.path());
+    assert_eq!(assert_completed(&o), 3, "{s}");
+    let line = fault_lines(&s)
+        .into_iter()
+        .find(|l| l.contains("its clock runs slow"))
+        .unwrap_or_else(|| panic!("{s}"));
+    assert!(
+        line.contains("+5.0 %") || line.contains("+4.9 %") || line.contains("+5.1 %"),
+        "{line}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let (o, s) = defective("vlate", "--late-publish-us 600", "4", &[], dir.path());
+    assert_eq!(assert_completed(&o), 3, "{s}");
+    assert!(
+        fault_lines(&s)
+            .iter()
+            .any(|l| l.contains("the drive publishes its samples late")),
+        "{s}"
+    );
+}
+
+#[test]
+fn an_honest_drive_has_none_of_the_defects_lines() {
+    let dir = tempfile::tempdir().unwrap();
+    let (o, s) = defective("vhon", "", "4", &[], dir.path());
+    assert_completed(&o);
+    for defect in [
+        "implausible",
+        "non-finite",
+        "clock runs",
+        "publishes its samples late",
+        "DIVERGED",
+    ] {
+        assert!(!s.contains(defect), "{defect}: {s}");
+    }
+    assert!(s.contains("drive, as the run measured it: period "), "{s}");
+}
