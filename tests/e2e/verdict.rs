@@ -177,12 +177,12 @@ fn a_soft_walls_static_give_is_no_position_error_and_a_diverging_force_is_diverg
         e2 > 0.015,
         "e2 holds the give, beyond joint_error_rad: {e2}"
     );
-    // 1.6e3 N/m and 2000 N·s/m: here the force loop diverges within seconds (offline too)
+    // 1e7 N/m and 1500 N·s/m: too stiff for the law, the tip bounces off (offline too)
     let dir2 = tempfile::tempdir().unwrap();
-    let hard = wall(dir2.path(), "1600.0", "2000.0", "0.05");
+    let hard = wall(dir2.path(), "1e7", "1500.0", "0.05");
     let out = dir2.path().join("div");
     let o = run_in(
-        &["--config", &hard, "--duration", "8", "--no-rt"],
+        &["--config", &hard, "--duration", "4", "--no-rt"],
         &domain("vdiv"),
         &out,
     );
