@@ -12,7 +12,8 @@
 //! - `--torque-scale X`: it applies X times the torque and reports it applied;
 //! - `--clock-scale X`: its cycle lasts X periods while its stamps say one (a bus clock
 //!   running slow: its stamps are its own clock's);
-//! - `--late-publish-us N`: it publishes each sample N µs after its wake stamp.
+//! - `--late-publish-us N`: it publishes each sample N µs after its wake stamp;
+//! - `--rename-counter OLD=NEW`: its report spells a counter otherwise.
 
 use clap::Parser;
 use flexhil_driver::cli::{prepare, DriverCli};
@@ -43,6 +44,9 @@ struct Cli {
     /// Publish each sample this long after its wake stamp, µs.
     #[arg(long, default_value_t = 0)]
     late_publish_us: u64,
+    /// Rename a counter of its report at the end: `OLD=NEW` (a foreign driver's spelling).
+    #[arg(long)]
+    rename_counter: Option<String>,
 }
 
 struct Defective {
@@ -161,6 +165,13 @@ fn main() -> ExitCode {
             glitched: false,
         };
         flexhil_driver::run_driver(&options, &mut drive).map_err(|e| e.to_string())?;
+        if let (Some(rename), Some(out)) = (&cli.rename_counter, &cli.driver.process.out) {
+            let (old, new) = rename.split_once('=').ok_or("--rename-counter OLD=NEW")?;
+            let path = out.join("timing-driver.json");
+            let text = std::fs::read_to_string(&path).map_err(|e| e.to_string())?;
+            let text = text.replace(&format!("\"{old}\""), &format!("\"{new}\""));
+            std::fs::write(&path, text).map_err(|e| e.to_string())?;
+        }
         Ok(())
     };
     match run() {

@@ -171,6 +171,10 @@ fn a_soft_walls_static_give_is_no_position_error_and_a_diverging_force_is_diverg
     eprintln!("{s}");
     assert_completed(&o);
     assert!(s.contains("verdict: within limits"), "{s}");
+    assert!(
+        !s.contains("cannot be trusted"),
+        "the emulator's counters read: {s}"
+    );
     let f = report(&out, "figures.json");
     let e2 = f["max_abs_e2_rad"].as_f64().unwrap();
     assert!(
@@ -243,6 +247,7 @@ fn an_honest_drive_has_none_of_the_defects_lines() {
     let (o, s) = defective("vhon", "", "4", &[], dir.path());
     assert_completed(&o);
     for defect in [
+        "cannot be trusted",
         "implausible",
         "non-finite",
         "clock runs",
@@ -252,4 +257,21 @@ fn an_honest_drive_has_none_of_the_defects_lines() {
         assert!(!s.contains(defect), "{defect}: {s}");
     }
     assert!(s.contains("drive, as the run measured it: period "), "{s}");
+}
+
+#[test]
+fn a_renamed_counter_in_a_drivers_report_refuses_a_clean_verdict() {
+    let dir = tempfile::tempdir().unwrap();
+    let flags = "--rename-counter safe_action_engagements=safe_actions_engaged";
+    let (o, s) = defective("vcnt", flags, "3", &[], dir.path());
+    assert_eq!(assert_completed(&o), 3, "never clean: {s}");
+    let line = fault_lines(&s)
+        .into_iter()
+        .find(|l| l.contains("cannot be trusted for the verdict"))
+        .unwrap_or_else(|| panic!("{s}"));
+    assert!(
+        line.contains("unknown counters safe_actions_engaged")
+            && line.contains("missing counters safe_action_engagements"),
+        "{line}"
+    );
 }

@@ -137,6 +137,9 @@ pub struct Faults {
     pub drive_timing: u64,
     /// The drive's measurements left the shadow model's prediction.
     pub drive_unlike_report: u64,
+    /// The driver's report whose counters do not read as the verdict's record (a renamed,
+    /// misspelt or missing counter): the verdict cannot rest on it.
+    pub unreadable_counters: u64,
 }
 
 impl Faults {
@@ -158,6 +161,7 @@ impl Faults {
             + self.implausible_samples
             + self.drive_timing
             + self.drive_unlike_report
+            + self.unreadable_counters
             > 0
     }
 }
@@ -206,7 +210,15 @@ impl RunOutcome {
                 .find(|r| (r.process == "controller") == (p == "controller"))
         };
         let c = |p: &str, n: &str| t(p).map(|r| r.counter(n)).unwrap_or(0);
-        let sensor_published = c("driver", "samples_published");
+        // the driver's by the typed record: a counter it lacks or misnames is an error
+        // (below), never a silent 0
+        let dc = self.driver_counters();
+        let d = dc
+            .as_ref()
+            .and_then(|r| r.as_ref().ok())
+            .copied()
+            .unwrap_or_default();
+        let sensor_published = d.samples_published;
         let mut lost = self.recorder.as_ref().map(|r| r.total_gaps).unwrap_or(0);
         let recorded_sensor = match (&self.recorder, &self.recording) {
             (Some(r), _) => r.stream(service::SENSOR).map(|s| s.received),
@@ -218,13 +230,12 @@ impl RunOutcome {
             lost = lost.max(sensor_published.saturating_sub(n));
         }
         Faults {
-            safe_actions: c("driver", "safe_action_engagements").max(self.events.safe_actions),
+            safe_actions: d.safe_action_engagements.max(self.events.safe_actions),
             watchdog: c("controller", "watchdog_fired").max(self.events.plant_silent),
-            commands_refused: c("driver", "commands_refused").max(self.events.commands_refused),
-            commands_foreign: c("driver", "commands_foreign"),
-            version_mismatches: (c("driver", "version_mismatches")
-                + c("controller", "version_mismatches"))
-            .max(self.events.version_mismatches),
+            commands_refused: d.commands_refused.max(self.events.commands_refused),
+            commands_foreign: d.commands_foreign,
+            version_mismatches: (d.version_mismatches + c("controller", "version_mismatches"))
+                .max(self.events.version_mismatches),
             lost_samples: lost,
             deadline_misses: t("driver")
                 .map(|r| r.deadline_misses)
@@ -238,8 +249,8 @@ impl RunOutcome {
             drive_faults: self.events.drive_faults,
             controller_restarts: self.restarts.len() as u64,
             outsiders: self.outsiders.len() as u64,
-            send_failures: c("driver", "send_failures") + c("controller", "send_failures"),
-            receive_failures: c("driver", "receive_failures")
+            send_failures: d.send_failures + c("controller", "send_failures"),
+            receive_failures: d.receive_failures
                 + c("controller", "receive_failures")
                 + self
                     .recorder
@@ -260,7 +271,17 @@ impl RunOutcome {
                 .map_or(0, |s| s.implausible_samples),
             drive_timing: self.drive_fault_lines().len() as u64,
             drive_unlike_report: u64::from(self.shadow_drive_line().is_some()),
+            unreadable_counters: u64::from(matches!(dc, Some(Err(_)))),
         }
+    }
+
+    /// The driver's verdict counters, if it wrote a report: the typed record, or why its
+    /// counters do not read as one.
+    pub fn driver_counters(
+        &self,
+    ) -> Option<Result<flexhil_timing::DriverCounters, flexhil_timing::CounterError>> {
+        let r = self.timing.iter().find(|r| r.process != "controller")?;
+        Some(flexhil_timing::DriverCounters::from_report(r))
     }
 
     /// The first excursion beyond the scenario's `[limits]` (from the recorder's figures):
@@ -296,7 +317,10 @@ impl RunOutcome {
                 .unwrap_or(0)
         };
         let mut ignored = Vec::new();
-        let commands = counter(false, "commands_outside_run");
+        let commands = match self.driver_counters() {
+            Some(Ok(d)) => d.commands_outside_run,
+            _ => counter(false, "commands_outside_run"),
+        };
         if commands > 0 {
             ignored.push(format!("{commands} commands by the drive"));
         }

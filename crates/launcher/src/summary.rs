@@ -59,6 +59,9 @@ impl RunOutcome {
             lines.push(format!("the run diverged: {x}"));
         }
         lines.extend(self.state_fault_lines());
+        if let Some(Err(e)) = self.driver_counters() {
+            lines.push(e.to_string());
+        }
         lines.extend(self.process_fault_lines());
         for (n, what) in counted(&self.faults(), self.driver_told_faults) {
             if n > 0 {

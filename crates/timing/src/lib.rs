@@ -216,3 +216,132 @@ mod tests {
         );
     }
 }
+
+/// The counters of a driver's report (`timing-driver.json`) that feed the run's verdict, as
+/// one typed record: the launcher reads them by this record, never by a name that may be
+/// misspelt. A report that lacks one of them, or carries a name no driver writes, is an
+/// error the run's summary shows: its verdict cannot rest on it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct DriverCounters {
+    /// Sensor samples published.
+    pub samples_published: u64,
+    /// Safe-action engagements.
+    pub safe_action_engagements: u64,
+    /// Commands refused (NaN, ±∞).
+    pub commands_refused: u64,
+    /// Commands of a second controller of the run, ignored.
+    pub commands_foreign: u64,
+    /// Commands of processes the run did not start, ignored.
+    pub commands_outside_run: u64,
+    /// Samples of another wire version, dropped.
+    pub version_mismatches: u64,
+    /// iceoryx2 sends that failed.
+    pub send_failures: u64,
+    /// iceoryx2 receives that failed.
+    pub receive_failures: u64,
+}
+
+impl DriverCounters {
+    /// The names of the verdict's counters, in the record's order (the contract's schema).
+    pub const VERDICT: [&'static str; 8] = [
+        "samples_published",
+        "safe_action_engagements",
+        "commands_refused",
+        "commands_foreign",
+        "commands_outside_run",
+        "version_mismatches",
+        "send_failures",
+        "receive_failures",
+    ];
+
+    /// The other names a driver may write (informational: not read by the verdict).
+    pub const OTHERS: [&'static str; 10] = [
+        "safe_action_cycles",
+        "last_tick",
+        "commands_ignored",
+        "outside_publisher_pid",
+        "controller_takeovers",
+        "activations",
+        "drive_faults",
+        "fault_resets",
+        "last_fault_code",
+        "activated_at_seq",
+    ];
+
+    /// The record from a report's counters: every verdict counter present, every name known.
+    pub fn from_report(r: &TimingReport) -> Result<DriverCounters, CounterError> {
+        let unknown: Vec<String> = r
+            .counters
+            .iter()
+            .map(|c| c.0.clone())
+            .filter(|n| !Self::VERDICT.contains(&n.as_str()) && !Self::OTHERS.contains(&n.as_str()))
+            .collect();
+        let missing: Vec<&'static str> = Self::VERDICT
+            .iter()
+            .copied()
+            .filter(|n| !r.counters.iter().any(|c| c.0 == *n))
+            .collect();
+        if !unknown.is_empty() || !missing.is_empty() {
+            return Err(CounterError { unknown, missing });
+        }
+        let c = |n: &str| r.counter(n);
+        Ok(DriverCounters {
+            samples_published: c("samples_published"),
+            safe_action_engagements: c("safe_action_engagements"),
+            commands_refused: c("commands_refused"),
+            commands_foreign: c("commands_foreign"),
+            commands_outside_run: c("commands_outside_run"),
+            version_mismatches: c("version_mismatches"),
+            send_failures: c("send_failures"),
+            receive_failures: c("receive_failures"),
+        })
+    }
+}
+
+/// A driver's counters that do not read as [`DriverCounters`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "the driver's report (timing-driver.json) cannot be trusted for the verdict:{}{} (its counters, docs/driver-contract.md: {})",
+    if unknown.is_empty() { String::new() } else { format!(" unknown counters {}", unknown.join(", ")) },
+    if missing.is_empty() { String::new() } else { format!(" missing counters {}", missing.join(", ")) },
+    DriverCounters::VERDICT.join(", ")
+)]
+pub struct CounterError {
+    /// Names no driver writes (a misspelt or renamed counter).
+    pub unknown: Vec<String>,
+    /// Verdict counters absent.
+    pub missing: Vec<&'static str>,
+}
+
+#[cfg(test)]
+mod counter_tests {
+    use super::*;
+
+    fn report(names: &[&str]) -> TimingReport {
+        TimingReport {
+            counters: names.iter().map(|n| (n.to_string(), 1)).collect(),
+            ..TimingReport::default()
+        }
+    }
+
+    #[test]
+    fn a_renamed_or_missing_counter_is_an_error_never_a_zero() {
+        let all = report(&DriverCounters::VERDICT);
+        assert_eq!(
+            DriverCounters::from_report(&all)
+                .unwrap()
+                .safe_action_engagements,
+            1
+        );
+        let mut names = DriverCounters::VERDICT.to_vec();
+        names[1] = "safe_actions_engaged";
+        let e = DriverCounters::from_report(&report(&names)).unwrap_err();
+        assert_eq!(e.unknown, vec!["safe_actions_engaged".to_string()]);
+        assert_eq!(e.missing, vec!["safe_action_engagements"]);
+        assert!(
+            e.to_string()
+                .contains("unknown counters safe_actions_engaged"),
+            "{e}"
+        );
+    }
+}
