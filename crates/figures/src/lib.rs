@@ -285,7 +285,7 @@ impl Metrics {
         if f.limit_exceeded.is_none() {
             let [fb, j1, j2] = self.limits;
             // NaN is beyond every bound (a comparison with NaN is false)
-            let beyond = |x: f64, b: f64| !(x.abs() <= b);
+            let beyond = |x: f64, b: f64| x.is_nan() || x.abs() > b;
             f.limit_exceeded = [
                 (Limit::ForceError, ef, fb),
                 (Limit::Joint1Error, k.e1_rad, j1),

@@ -55,8 +55,8 @@ impl Reading {
             ("tip force (transverse)", ft, "N", plausible::FORCE_N),
         ]
         .into_iter()
-        // NaN fails `<=`: it is caught here, as infinities are
-        .find(|&(_, x, _, b)| !(x.abs() <= b))
+        // NaN compares false with any bound: it is caught by name, infinities by the bound
+        .find(|&(_, x, _, b)| x.is_nan() || x.abs() > b)
         .map(|(c, x, u, _)| (c, x, u))
     }
 }
