@@ -45,7 +45,10 @@ fn failed_sends_and_receives_are_faults_of_the_run_and_said() {
     let mut c = TimingReport::new("controller", &[]);
     c.counters = vec![("send_failures".into(), 4), ("receive_failures".into(), 2)];
     let mut d = TimingReport::new("plant-emulator", &[]);
-    d.counters = vec![("send_failures".into(), 1)];
+    d.counters = flexhil_timing::DriverCounters::VERDICT
+        .iter()
+        .map(|n| (n.to_string(), u64::from(*n == "send_failures")))
+        .collect();
     let o = outcome(vec![d, c]);
     let f = o.faults();
     assert_eq!((f.send_failures, f.receive_failures), (5, 2));
@@ -144,4 +147,24 @@ fn the_fault_lines_are_what_the_summary_lists_under_faults() {
     );
     let listed: String = lines.iter().map(|l| format!("  - {l}\n")).collect();
     assert!(o.to_string().contains(&format!("faults:\n{listed}")), "{o}");
+}
+
+#[test]
+fn a_drivers_report_with_a_misnamed_counter_is_a_fault_never_a_zero() {
+    let mut d = TimingReport::new("my-drive", &[]);
+    d.counters = flexhil_timing::DriverCounters::VERDICT
+        .iter()
+        .map(|n| match *n {
+            "safe_action_engagements" => ("safe_actions".to_string(), 7),
+            n => (n.to_string(), 0),
+        })
+        .collect();
+    let o = outcome(vec![d]);
+    assert_eq!(o.exit_code(), 3);
+    let text = o.to_string();
+    assert!(
+        text.contains("unknown counters safe_actions")
+            && text.contains("missing counters safe_action_engagements"),
+        "{text}"
+    );
 }
