@@ -125,7 +125,7 @@ fn a_fault_reset_and_settled_loop_is_completed_with_faults_not_diverged() {
     assert!((1.0..3.5).contains(&t), "{line}");
     assert!(
         s.lines()
-            .nth(1)
+            .nth(2)
             .is_some_and(|l| l.starts_with("times: t in s of the run")),
         "{s}"
     );

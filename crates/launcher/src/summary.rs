@@ -383,10 +383,10 @@ fn by_folder(files: &[PathBuf]) -> String {
 impl std::fmt::Display for RunOutcome {
     fn fmt(&self, f: &mut Formatter<'_>) -> Result {
         writeln!(f, "run {} in {}", self.domain, self.out.display())?;
+        self.write_verdict(f)?;
         if let Some(c) = self.clock_line() {
             writeln!(f, "{c}")?;
         }
-        self.write_verdict(f)?;
         let fault_lines = self.fault_lines();
         if !fault_lines.is_empty() {
             writeln!(f, "faults:")?;
