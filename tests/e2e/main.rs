@@ -2,6 +2,7 @@
 //! `cargo test` builds the four binaries of this package for them; each test runs in its own
 //! iceoryx2 domain and cleans its shared memory, so they run in parallel.
 
+mod attribution;
 mod bench_jitter;
 mod c_drivers;
 mod cli;

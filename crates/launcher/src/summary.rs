@@ -371,6 +371,7 @@ impl std::fmt::Display for RunOutcome {
         }
         self.write_notes(f)?;
         self.write_ends(f, &self.faults())?;
+        write!(f, "{}", flexhil_attribution::recorded::summary(&self.out))?;
         self.write_figures(f)?;
         for t in &self.timing {
             self.write_timing(f, t)?;

@@ -96,6 +96,17 @@ fn scenario_pairs(s: &Scenario) -> Vec<(&'static str, String)> {
     ]
 }
 
+/// The machine's limit the run is read against: the latest `flexhil bench jitter` receipt
+/// (`flexhil_rt::receipt`), or that there is none or it was taken on another kernel.
+fn limit_pairs() -> Vec<(&'static str, String)> {
+    let mut pairs = vec![("summary", flexhil_rt::receipt::summary_line())];
+    if let Some(r) = flexhil_rt::receipt::Receipt::latest() {
+        pairs.push(("taken", flexhil_rt::receipt::utc(r.taken_unix_s)));
+        pairs.push(("receipt", serde_json::to_string(&r).unwrap_or_default()));
+    }
+    pairs
+}
+
 /// The recording says what it is, in plain words: the flexhil version and revision, the run's
 /// mode (`hil` or `offline`), the domain, the machine, the real-time settings each process
 /// asked for (`no_rt`: none; what was granted is the run folder's `realtime.json`), the
@@ -113,6 +124,7 @@ pub fn describe(
         &run_pairs(scenario, domain, mode, wall_offset, no_rt),
     )?;
     rec.metadata("scenario", &scenario_pairs(scenario))?;
+    rec.metadata("machine_limit", &limit_pairs())?;
     rec.attach(
         flexhil_rt::run_files::CONFIG,
         "application/toml",

@@ -10,6 +10,7 @@
 //! every panel.
 #![deny(missing_docs)]
 
+pub mod attribution;
 pub mod command;
 pub mod plot;
 pub mod series;
@@ -500,7 +501,46 @@ impl<'a> Draft<'a> {
             let _ = writeln!(self.md, "\nThe driver wrote no timing report (`timing-driver.json`): its wake-up lateness is not known; the lateness of its samples against its own schedule is drawn below.");
         }
         self.histograms()?;
-        self.along()
+        self.along()?;
+        self.attribution()
+    }
+
+    /// Why the late ticks were late: the causes, the worst ticks' stages and their picture.
+    fn attribution(&mut self) -> Result<(), ReportError> {
+        let run = self.run;
+        let period_ns = flexhil_rt::period_ns(run.period_s());
+        let stamps = flexhil_attribution::recorded::from_samples(
+            &run.sensor,
+            &run.command,
+            run.driver_timing.as_ref(),
+            &run.dir,
+            period_ns,
+        );
+        let a = flexhil_attribution::attribute(&stamps);
+        let t0 = run.sensor.first().map_or(0, |s| s.t_mono_ns);
+        let stem = "timing-worst-ticks";
+        let drawn = !(a.misses.is_empty() && a.late_wakes.is_empty());
+        if drawn {
+            plot::both(
+                self.out,
+                stem,
+                attribution::SIZE,
+                |x| attribution::draw(x, &a, t0),
+                |x| attribution::draw(x, &a, t0),
+            )
+            .map_err(plot_err(stem))?;
+            self.written.extend([
+                self.out.join(format!("{stem}.png")),
+                self.out.join(format!("{stem}.svg")),
+            ]);
+        }
+        let figure = format!("{stem}.png");
+        self.md.push_str(&attribution::markdown(
+            &a,
+            t0,
+            drawn.then_some(figure.as_str()),
+        ));
+        Ok(())
     }
 
     /// The wake-up lateness and sensor → command latency histograms, when both were recorded.

@@ -27,6 +27,7 @@ pub struct RtOptions {
 pub const MAX_CPUS: usize = libc::CPU_SETSIZE as usize;
 
 pub mod limits;
+pub mod receipt;
 pub mod run_files;
 pub mod scenario_file;
 pub use limits::{check_run_s, period_ns, BadRunLength, CONTROL_PERIOD_S, MAX_RUN_S};
