@@ -360,6 +360,29 @@ enum BenchWhat {
     /// Alternating, in one invocation: cyclictest, the bare two-process loop and the rig
     /// (recording on, then off) at each rate; tables, ratios against the targets, histograms.
     Jitter(JitterArgs),
+    /// A sweep's throughput on one thread and on `--jobs` threads, alternating: points per
+    /// wall second and their ratio (target ≥ 0.9 × jobs).
+    Sweep(SweepBenchArgs),
+}
+
+/// `flexhil bench sweep`'s flags.
+#[derive(Args)]
+struct SweepBenchArgs {
+    /// Scenario of every point (default: config/default.toml).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Threads of the parallel sweep (default: every core).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Points of the grid.
+    #[arg(long, default_value_t = 8)]
+    points: usize,
+    /// Simulated seconds per point.
+    #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
+    duration: f64,
+    /// Rounds of one thread, then `--jobs`.
+    #[arg(long, default_value_t = 3)]
+    rounds: usize,
 }
 
 /// `flexhil bench jitter`'s flags.
@@ -387,6 +410,11 @@ struct JitterArgs {
     /// shadow plant), `viewer` (the live view with a viewer subscribed to every channel).
     #[arg(long = "with", value_name = "WHAT")]
     with: Vec<BenchBeside>,
+    /// Also measure the rig in a layout, CPU placement / controller wait (repeat for several):
+    /// `free`, `one-core` (driver and controller on one CPU, the recorder on the other) or
+    /// `one-each`, then `event` or `spin`, e.g. `one-each/spin`; `all` for all six.
+    #[arg(long = "layout", value_name = "PLACEMENT/WAIT")]
+    layouts: Vec<String>,
 }
 
 /// What `bench jitter --with` puts beside the rig.
@@ -480,6 +508,20 @@ fn bench(a: BenchArgs) -> ExitCode {
     finish(r, |e| e.exit_code())
 }
 
+fn bench_sweep(a: SweepBenchArgs) -> ExitCode {
+    let o = flexhil_sweep::scaling::ScalingOptions {
+        config: a.config,
+        jobs: flexhil_sweep::command::jobs_or_cores(a.jobs),
+        points: a.points,
+        duration_s: a.duration,
+        rounds: a.rounds,
+    };
+    let r = with_bar("bench sweep", "sweeps", |p| {
+        flexhil_sweep::scaling::bench(&o, p)
+    });
+    finish(r, |e| e.exit_code())
+}
+
 fn jitter(a: JitterArgs) -> anyhow::Result<ExitCode> {
     let o = flexhil_jitter::JitterOptions {
         rates_hz: a.rates,
@@ -492,6 +534,7 @@ fn jitter(a: JitterArgs) -> anyhow::Result<ExitCode> {
         stop: stop_on_ctrl_c()?,
         with_shadow: a.with.contains(&BenchBeside::Shadow),
         with_viewer: a.with.contains(&BenchBeside::Viewer),
+        layouts: a.layouts,
     };
     let r = flexhil_progress::with_labelled_bar("", "", |p, _| flexhil_jitter::bench::bench(&o, p));
     Ok(finish(r, |e| e.exit_code()))
@@ -620,6 +663,10 @@ fn main() -> anyhow::Result<ExitCode> {
             what: Some(BenchWhat::Jitter(a)),
             ..
         }) => jitter(a)?,
+        Command::Bench(BenchArgs {
+            what: Some(BenchWhat::Sweep(a)),
+            ..
+        }) => bench_sweep(a),
         Command::Bench(a) => bench(a),
     })
 }

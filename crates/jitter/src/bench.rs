@@ -72,8 +72,16 @@ pub fn bench(
     if crate::cyclictest::find().is_none() {
         flexhil_rt::errln!("warning: {}", crate::cyclictest::INSTALL);
     }
-    let jitter = run(o, progress)?;
-    let files = jitter.write(&o.out_dir())?;
+    let mut jitter = run(o, progress)?;
+    let mut files = jitter.write(&o.out_dir())?;
+    // the machine's limit as measured: the receipt every later run is read against
+    match jitter.receipt().save() {
+        Ok(p) => files.push(p),
+        Err(e) => jitter.notes.push(format!(
+            "the receipt could not be kept in {}: {e}",
+            flexhil_rt::receipt::path().display()
+        )),
+    }
     Ok(Benched { jitter, files })
 }
 
@@ -108,6 +116,7 @@ mod tests {
             stop: Arc::new(AtomicBool::new(false)),
             with_shadow: false,
             with_viewer: false,
+            layouts: vec![],
         };
         let e = bench(&o, |_, _, _| panic!("nothing runs")).unwrap_err();
         assert_eq!(e.to_string(), "--seconds 0.1: allowed: 0.5 to 3600");

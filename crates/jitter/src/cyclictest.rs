@@ -70,15 +70,15 @@ pub fn series(
     s.summary()
 }
 
-/// Run cyclictest for `seconds` at `period_ns` (`priority`: SCHED_FIFO, `None`: the default
-/// scheduler); its output goes to `log`.
-pub fn run(
+/// cyclictest for `seconds` at `period_ns` (`priority`: SCHED_FIFO, `None`: the default
+/// scheduler; `cpu`: pinned there), one thread.
+fn command(
     exe: &Path,
     period_ns: u64,
     seconds: f64,
     priority: Option<i32>,
-    log: &Path,
-) -> Result<Measured, String> {
+    cpu: Option<usize>,
+) -> Command {
     let interval_us = (period_ns / 1000).max(1);
     let loops = ((seconds * 1e9) / period_ns as f64).round().max(1.0) as u64;
     // buckets up to two periods: every wake-up later than one period is counted exactly
@@ -91,10 +91,19 @@ pub fn run(
     if let Some(p) = priority {
         cmd.arg(format!("-p{p}"));
     }
-    let command = format!("{cmd:?}").replace('"', "");
-    let out = cmd
-        .output()
-        .map_err(|e| format!("{}: {e}", exe.display()))?;
+    if let Some(c) = cpu {
+        cmd.arg(format!("-a{c}"));
+    }
+    cmd
+}
+
+/// A finished cyclictest's output read: its log written, its histogram parsed.
+fn measured(
+    command: String,
+    out: std::process::Output,
+    period_ns: u64,
+    log: &Path,
+) -> Result<Measured, String> {
     let text = String::from_utf8_lossy(&out.stdout).into_owned();
     let _ = std::fs::write(
         log,
@@ -117,6 +126,66 @@ pub fn run(
         wake: series(&b, o, m, period_ns),
         command,
     })
+}
+
+/// Run cyclictest for `seconds` at `period_ns` (`priority`: SCHED_FIFO, `None`: the default
+/// scheduler); its output goes to `log`.
+pub fn run(
+    exe: &Path,
+    period_ns: u64,
+    seconds: f64,
+    priority: Option<i32>,
+    log: &Path,
+) -> Result<Measured, String> {
+    let mut cmd = command(exe, period_ns, seconds, priority, None);
+    let line = format!("{cmd:?}").replace('"', "");
+    let out = cmd
+        .output()
+        .map_err(|e| format!("{}: {e}", exe.display()))?;
+    measured(line, out, period_ns, log)
+}
+
+/// One cyclictest per thread of `threads` (priority, CPU) at the same interval, all at
+/// once: the machine measured as the loop's processes use it, each at its own priority
+/// (one cyclictest with `-t2` runs every thread at one priority when it keeps histograms).
+/// Logs go to `log_stem-<n>.log`.
+pub fn run_threads(
+    exe: &Path,
+    period_ns: u64,
+    seconds: f64,
+    threads: &[(Option<i32>, Option<usize>)],
+    log_stem: &Path,
+) -> Result<Vec<Measured>, String> {
+    let mut running = Vec::new();
+    for &(p, c) in threads {
+        let mut cmd = command(exe, period_ns, seconds, p, c);
+        let line = format!("{cmd:?}").replace('"', "");
+        cmd.stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped());
+        match cmd.spawn() {
+            Ok(child) => running.push((line, child)),
+            Err(e) => {
+                // reap what was started before saying why
+                for (_, mut c) in running {
+                    let _ = c.kill();
+                    let _ = c.wait();
+                }
+                return Err(format!("{}: {e}", exe.display()));
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for (n, (line, child)) in running.into_iter().enumerate() {
+        let o = child
+            .wait_with_output()
+            .map_err(|e| format!("{line}: {e}"))?;
+        let log = log_stem.with_file_name(format!(
+            "{}-{n}.log",
+            log_stem.file_name().unwrap_or_default().to_string_lossy()
+        ));
+        out.push(measured(line, o, period_ns, &log));
+    }
+    out.into_iter().collect()
 }
 
 #[cfg(test)]

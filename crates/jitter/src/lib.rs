@@ -8,8 +8,15 @@
 #![deny(missing_docs)]
 
 pub mod bench;
+mod breakdown;
 pub mod cyclictest;
+pub mod layouts;
+mod limit;
+pub mod probe;
 pub mod viewer;
+
+pub use breakdown::Breakdown;
+pub use layouts::{Layout, Placement};
 
 use flexhil_config::{ControllerKind, Scenario, ScheduleEntry};
 use flexhil_timing::{SeriesSummary, TimingReport};
@@ -44,6 +51,9 @@ pub struct JitterOptions {
     /// Also the rig with the live view and a viewer subscribed to every channel (`--with
     /// viewer`).
     pub with_viewer: bool,
+    /// Also the rig (recording on) in each of these layouts, as [`layouts::parse`] reads them
+    /// (`one-each/spin`, `all`): CPU placement and the controller's wait (`--layout`).
+    pub layouts: Vec<String>,
 }
 
 /// Why the benchmark could not run.
@@ -55,6 +65,9 @@ pub enum JitterError {
     /// A rate is not allowed.
     #[error("--rate {0}: allowed: 10 to 20000 Hz")]
     Rate(f64),
+    /// A layout is not one of [`layouts::ALL`].
+    #[error("{0}")]
+    Layout(String),
     /// A file could not be written.
     #[error("{path}: {source}")]
     Io {
@@ -71,8 +84,13 @@ pub enum JitterError {
 /// What was measured.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum Subject {
-    /// cyclictest.
+    /// cyclictest, one thread.
     Cyclictest,
+    /// cyclictest, one thread per real-time process of the loop (its priority and CPU), at
+    /// once.
+    CyclictestThreads,
+    /// The two-thread probe: one thread per real-time process, every tick stamped.
+    Probe,
     /// The bare two-process loop.
     Bare,
     /// The rig, recording on.
@@ -83,17 +101,22 @@ pub enum Subject {
     RigShadow,
     /// The rig, recording on, with the live view and a subscribed viewer.
     RigViewer,
+    /// The rig, recording on, in a layout of [`layouts::ALL`] (its index).
+    Layout(usize),
 }
 
 impl Subject {
     fn name(self) -> &'static str {
         match self {
             Subject::Cyclictest => "cyclictest",
+            Subject::CyclictestThreads => "cyclictest, a thread per process",
+            Subject::Probe => "two-thread probe",
             Subject::Bare => "bare loop",
             Subject::Rig => "rig",
             Subject::RigNoRecord => "rig, no recorder",
             Subject::RigShadow => "rig + shadow",
             Subject::RigViewer => "rig + viewer",
+            Subject::Layout(i) => layouts::ALL.get(i).map_or("rig, a layout", |l| l.name),
         }
     }
 }
@@ -123,6 +146,50 @@ pub struct Measurement {
     /// With the viewer: the sensor samples it received of those published.
     #[serde(default)]
     pub viewer_sensor: Option<(u64, u64)>,
+    /// A thread per process (cyclictest's, the probe's): each thread's wakes later than a
+    /// period.
+    #[serde(default)]
+    pub late_threads: Option<Vec<u64>>,
+    /// The probe: the ticks on which any of its threads woke later than a period.
+    #[serde(default)]
+    pub late_union: Option<u64>,
+    /// A recorded rig run: its misses and late wakes by the stage that used the budget.
+    #[serde(default)]
+    pub breakdown: Option<Breakdown>,
+}
+
+impl Measurement {
+    /// A measurement of the machine alone (no loop): its wakes.
+    fn machine(subject: Subject, round: usize, wake: SeriesSummary) -> Measurement {
+        Measurement {
+            subject,
+            round,
+            ticks: wake.count,
+            wake,
+            sensor_to_command: None,
+            misses: None,
+            controller_compute: None,
+            driver_compute: None,
+            plant_step: None,
+            viewer_sensor: None,
+            late_threads: None,
+            late_union: None,
+            breakdown: None,
+        }
+    }
+
+    /// Its wakes later than a period: the union for the probe, the sum of the threads for
+    /// cyclictest's threads.
+    pub fn late(&self) -> u64 {
+        self.late_union
+            .or_else(|| self.late_threads.as_ref().map(|v| v.iter().sum()))
+            .unwrap_or(self.wake.over_budget)
+    }
+
+    /// A count per 100 000 of its ticks.
+    fn per_100k(&self, n: u64) -> f64 {
+        n as f64 * 1e5 / self.ticks.max(1) as f64
+    }
 }
 
 /// Everything of one rate.
@@ -317,6 +384,9 @@ fn from_reports(subject: Subject, round: usize, d: TimingReport, c: TimingReport
         driver_compute: d.series("compute_ns").cloned(),
         plant_step: d.series("drive_ns").cloned(),
         viewer_sensor: None,
+        late_threads: None,
+        late_union: None,
+        breakdown: None,
     }
 }
 
@@ -334,6 +404,11 @@ pub fn run(
             return Err(JitterError::Rate(r));
         }
     }
+    let mut layouts = Vec::new();
+    for l in &o.layouts {
+        layouts.extend(layouts::parse(l).map_err(JitterError::Layout)?);
+    }
+    layouts.dedup();
     let base = Scenario::load_or_default(o.config.as_deref())?;
     std::fs::create_dir_all(o.out_dir()).map_err(|source| JitterError::Io {
         path: o.out_dir(),
@@ -345,8 +420,11 @@ pub fn run(
         notes.push(cyclictest::INSTALL.to_string());
     }
     let prio = base.hil.plant_rt.fifo_priority;
-    let per_round =
-        usize::from(ct.is_some()) + 3 + usize::from(o.with_shadow) + usize::from(o.with_viewer);
+    let per_round = 2 * usize::from(ct.is_some())
+        + 4
+        + usize::from(o.with_shadow)
+        + usize::from(o.with_viewer)
+        + layouts.len();
     let total = o.rates_hz.len() * o.rounds * per_round;
     let mut bench = Bench {
         o,
@@ -356,6 +434,7 @@ pub fn run(
         total,
         notes: &mut notes,
         progress: &mut progress,
+        layouts,
     };
     let mut rates = Vec::new();
     for &rate in &o.rates_hz {
@@ -425,6 +504,21 @@ fn machine(
             },
         ),
         (
+            "a thread per process (cyclictest's and the probe's)".into(),
+            limit::threads(o, base)
+                .iter()
+                .zip(["driver", "controller"])
+                .map(|((p, c), who)| {
+                    format!(
+                        "{who}: {}, {}",
+                        p.map_or("default scheduler".into(), |p| format!("SCHED_FIFO {p}")),
+                        c.map_or("any CPU".into(), |c| format!("CPU {c}"))
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join("; "),
+        ),
+        (
             "length".into(),
             format!(
                 "{} s per measurement, {} rounds, alternating",
@@ -445,6 +539,8 @@ struct Bench<'a, 'p> {
     total: usize,
     notes: &'a mut Vec<String>,
     progress: &'p mut dyn FnMut(usize, usize, &str),
+    /// The layouts measured besides, indices into [`layouts::ALL`].
+    layouts: Vec<usize>,
 }
 
 impl Bench<'_, '_> {
@@ -461,6 +557,7 @@ impl Bench<'_, '_> {
         write(&rig_cfg, &rig.to_toml())?;
         let bare_cfg = dir.join("bare.toml");
         write(&bare_cfg, &bare(&rig).to_toml())?;
+        let layout_cfgs = layouts::write_scenarios(&self.layouts, &rig, &dir)?;
         let mut ms = Vec::new();
         for round in 1..=self.o.rounds {
             if self.o.stop.load(Ordering::Relaxed) {
@@ -469,8 +566,10 @@ impl Bench<'_, '_> {
             let rd = dir.join(format!("round-{round}"));
             if let Some(exe) = self.cyclictest {
                 self.cyclictest_round(exe, rate, round, period_ns, &rd, &mut ms)?;
+                self.cyclictest_threads_round(exe, base, rate, round, period_ns, &rd, &mut ms);
             }
-            for spec in self.subjects(&rig_cfg, &bare_cfg) {
+            self.probe_round(base, rate, round, period_ns, &mut ms);
+            for spec in self.subjects(&rig_cfg, &bare_cfg, &layout_cfgs) {
                 if self.o.stop.load(Ordering::Relaxed) {
                     break;
                 }
@@ -511,18 +610,7 @@ impl Bench<'_, '_> {
             p,
             &rd.join("cyclictest.log"),
         ) {
-            Ok(m) => ms.push(Measurement {
-                subject: Subject::Cyclictest,
-                round,
-                ticks: m.wake.count,
-                wake: m.wake,
-                sensor_to_command: None,
-                misses: None,
-                controller_compute: None,
-                driver_compute: None,
-                plant_step: None,
-                viewer_sensor: None,
-            }),
+            Ok(m) => ms.push(Measurement::machine(Subject::Cyclictest, round, m.wake)),
             Err(e) => self.notes.push(e),
         }
         self.done += 1;
@@ -531,7 +619,12 @@ impl Bench<'_, '_> {
 
     /// The rig's runs of a round, in order: the bare loop, the rig, the rig unrecorded, and
     /// (if asked) with the shadow and with a viewer.
-    fn subjects<'c>(&self, rig_cfg: &'c Path, bare_cfg: &'c Path) -> Vec<RigSpec<'c>> {
+    fn subjects<'c>(
+        &self,
+        rig_cfg: &'c Path,
+        bare_cfg: &'c Path,
+        layout_cfgs: &'c [(usize, PathBuf)],
+    ) -> Vec<RigSpec<'c>> {
         let spec = |subject, config, record, bare_driver, tag, beside| RigSpec {
             subject,
             config,
@@ -579,6 +672,16 @@ impl Bench<'_, '_> {
                 Beside::Viewer,
             ));
         }
+        for (i, cfg) in layout_cfgs {
+            v.push(spec(
+                Subject::Layout(*i),
+                cfg,
+                true,
+                false,
+                layouts::ALL[*i].tag,
+                Beside::Nothing,
+            ));
+        }
         v
     }
 
@@ -598,9 +701,17 @@ impl Bench<'_, '_> {
         );
         let sd = rd.join(spec.tag);
         let domain_tag = format!("{}{round}{}", rate as u64, spec.tag);
-        match run_rig(self.o, spec, &sd, &domain_tag) {
+        let period_ns = flexhil_rt::period_ns(1.0 / rate);
+        // the sentinels watch the machine beside every recorded run (their gaps explain it)
+        let sentinels = spec
+            .record
+            .then(|| breakdown::sentinels(period_ns, self.o.seconds));
+        let ran = run_rig(self.o, spec, &sd, &domain_tag);
+        let gaps = sentinels.map(|s| s.finish());
+        match ran {
             Ok((d, c, v)) => ms.push(Measurement {
                 viewer_sensor: v,
+                breakdown: gaps.and_then(|g| breakdown::of_run(&sd, period_ns, &g, self.notes)),
                 ..from_reports(spec.subject, round, d, c)
             }),
             Err(e) => self.notes.push(e.to_string()),
@@ -657,6 +768,8 @@ impl Jitter {
             r.viewer_lines(&mut t);
             r.ratios_table(&mut t);
             r.compute_line(&mut t);
+            r.breakdown_table(&mut t);
+            r.layouts_table(&mut t);
         }
         t
     }
@@ -693,6 +806,8 @@ impl Jitter {
             let present = |s: &Subject| r.measurements.iter().any(|m| m.subject == *s);
             let wake: Vec<_> = [
                 Subject::Cyclictest,
+                Subject::CyclictestThreads,
+                Subject::Probe,
                 Subject::Bare,
                 Subject::Rig,
                 Subject::RigNoRecord,
@@ -741,8 +856,11 @@ type Ratio = (
     f64,
 );
 
+/// A target that depends on the rate: ≤ 1 at 1 kHz, ≤ 1.5 at 10 kHz (from 5 kHz on).
+const BY_RATE: f64 = -1.0;
+
 /// Every ratio the benchmark reports, in the order of its table.
-const RATIOS: [Ratio; 13] = [
+const RATIOS: [Ratio; 16] = [
     (
         "rig / cyclictest: wake p99 (target ≤ 1.1)",
         |a, b| ratio(a.wake.p99_ns as f64, b.wake.p99_ns as f64),
@@ -763,6 +881,27 @@ const RATIOS: [Ratio; 13] = [
         Subject::Rig,
         Subject::Cyclictest,
         1.5,
+    ),
+    (
+        "rig misses / two-thread probe's late ticks (the union), per tick (target ≤ 1 at 1 kHz, ≤ 1.5 at 10 kHz)",
+        |a, b| ratio(a.per_100k(a.misses.unwrap_or(0)), b.per_100k(b.late())),
+        Subject::Rig,
+        Subject::Probe,
+        BY_RATE,
+    ),
+    (
+        "rig misses / cyclictest's threads' late wakes summed (an upper bound of the union), per tick",
+        |a, b| ratio(a.per_100k(a.misses.unwrap_or(0)), b.per_100k(b.late())),
+        Subject::Rig,
+        Subject::CyclictestThreads,
+        f64::NAN,
+    ),
+    (
+        "two-thread probe's union / cyclictest's threads summed, per tick (≤ 1: the sum over-counts shared stalls)",
+        |a, b| ratio(a.per_100k(a.late()), b.per_100k(b.late())),
+        Subject::Probe,
+        Subject::CyclictestThreads,
+        f64::NAN,
     ),
     (
         "rig / bare: s→c p50 (target ≤ 1.1)",
@@ -855,7 +994,7 @@ impl RateResult {
                 us(m.wake.p99_ns),
                 us(m.wake.p999_ns),
                 us(m.wake.max_ns),
-                m.wake.over_budget,
+                late_cell(m),
                 o(&m.sensor_to_command, |s| s.p50_ns),
                 o(&m.sensor_to_command, |s| s.p99_ns),
                 o(&m.sensor_to_command, |s| s.p999_ns),
@@ -920,6 +1059,11 @@ impl RateResult {
                 })
                 .collect();
             let med = median(vals.clone());
+            let target = match target {
+                BY_RATE if self.rate_hz >= 5000.0 => 1.5,
+                BY_RATE => 1.0,
+                t => t,
+            };
             let verdict = match (med, target.is_nan()) {
                 (None, _) => "not measured".to_string(),
                 (Some(_), true) => "see the spread".to_string(),
@@ -965,6 +1109,28 @@ impl RateResult {
             f(ps),
             f(dc)
         );
+    }
+}
+
+/// Wakes later than a period: a thread per process as their union or sum and each thread's.
+fn late_cell(m: &Measurement) -> String {
+    match (&m.late_threads, m.late_union) {
+        (Some(each), Some(u)) => format!(
+            "{u} (union of {})",
+            each.iter()
+                .map(u64::to_string)
+                .collect::<Vec<_>>()
+                .join("+")
+        ),
+        (Some(each), None) => format!(
+            "{} ({})",
+            m.late(),
+            each.iter()
+                .map(u64::to_string)
+                .collect::<Vec<_>>()
+                .join("+")
+        ),
+        _ => m.wake.over_budget.to_string(),
     }
 }
 

@@ -48,7 +48,7 @@ impl SweepCommandError {
 }
 
 /// 2 when a point, the index or the spec was refused, else 1.
-fn bad_input(e: &SweepError) -> u8 {
+pub(crate) fn bad_input(e: &SweepError) -> u8 {
     match e {
         SweepError::Index { .. } | SweepError::Point { .. } | SweepError::Spec { .. } => 2,
         _ => 1,

@@ -9,6 +9,7 @@
 #![deny(missing_docs)]
 
 pub mod command;
+pub mod scaling;
 
 use flexhil_config::Scenario;
 use flexhil_figures::Figures;
@@ -174,6 +175,21 @@ impl Sweep {
             path: path.to_path_buf(),
             source,
         })?;
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Sweep::from_text(text, path, dir)
+    }
+
+    /// A spec made in memory (`flexhil bench sweep`'s), its relative paths from `dir`.
+    pub fn from_spec(spec: Spec, dir: &Path) -> Result<Sweep, SweepError> {
+        let text = toml::to_string(&spec).map_err(|e| SweepError::Spec {
+            path: dir.join("(spec)"),
+            message: e.to_string(),
+        })?;
+        Sweep::from_text(text, &dir.join("(spec)"), dir.to_path_buf())
+    }
+
+    /// A spec's text checked (`path` names it in errors; relative paths from `dir`).
+    fn from_text(text: String, path: &Path, dir: PathBuf) -> Result<Sweep, SweepError> {
         let bad = |message: String| SweepError::Spec {
             path: path.to_path_buf(),
             message,
@@ -207,11 +223,7 @@ impl Sweep {
                 ));
             }
         }
-        Ok(Sweep {
-            spec,
-            dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
-            text,
-        })
+        Ok(Sweep { spec, dir, text })
     }
 
     /// Points in the grid.
