@@ -17,6 +17,28 @@ pub fn sentinel_min_ns(period_ns: u64) -> u64 {
     (period_ns / 4).max(100_000)
 }
 
+/// Whether the kernel offers a probe that would split a stall further (tracefs's `timerlat`
+/// and `osnoise` tracers), in words for the settings table: the sentinels stand in for it.
+pub fn kernel_probe() -> String {
+    let tracers = ["/sys/kernel/tracing", "/sys/kernel/debug/tracing"]
+        .iter()
+        .find_map(|d| std::fs::read_to_string(format!("{d}/available_tracers")).ok());
+    match tracers {
+        None => "tracefs not mounted or not readable: no timerlat/osnoise probe; the sentinels stand in".into(),
+        Some(t) if t.split_whitespace().any(|x| x == "timerlat" || x == "osnoise") => format!(
+            "tracefs offers {}: not read by this benchmark (`rtla timerlat` splits a stall into IRQ and thread latency); the sentinels stand in",
+            t.split_whitespace()
+                .filter(|x| *x == "timerlat" || *x == "osnoise")
+                .collect::<Vec<_>>()
+                .join(" and ")
+        ),
+        Some(t) => format!(
+            "this kernel has no timerlat or osnoise tracer (tracefs offers: {}): the sentinels stand in",
+            t.trim()
+        ),
+    }
+}
+
 /// A rig run's misses and late wakes by the stage that used the budget.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Breakdown {
@@ -85,7 +107,7 @@ impl RateResult {
         if !self.measurements.iter().any(|m| m.breakdown.is_some()) {
             return;
         }
-        let _ = write!(t, "\nEvery miss of each recorded run by the stage that used the budget (`flexhil_attribution`: from the processes' stamps; the machine when the other process's stamps or the sentinels — one SCHED_FIFO 1 thread per CPU every 200 µs — saw the same gap):\n\n| round | measured | misses |");
+        let _ = write!(t, "\nEvery miss of each recorded run by the stage that used the budget (`flexhil_attribution`: from the processes' stamps; the machine when the other process's stamps or the sentinels — one SCHED_FIFO 1 thread per CPU every 200 µs — saw the same gap):\n\n| round | measured | misses explained / of the run |");
         for c in Cause::ALL {
             let _ = write!(t, " {} |", c.words());
         }
@@ -98,7 +120,14 @@ impl RateResult {
         for m in &self.measurements {
             let Some(b) = &m.breakdown else { continue };
             let total: usize = b.misses.iter().map(|x| x.1).sum();
-            let _ = write!(t, "| {} | {} | {total} |", m.round, m.subject.name());
+            // misses whose samples the recorder lost are in the run's count, not in its file
+            let _ = write!(
+                t,
+                "| {} | {} | {total} / {} |",
+                m.round,
+                m.subject.name(),
+                m.misses.unwrap_or(0)
+            );
             for c in Cause::ALL {
                 let _ = write!(t, " {} |", Breakdown::count(&b.misses, c));
             }

@@ -188,7 +188,13 @@ impl RateResult {
         if subjects.is_empty() {
             return;
         }
-        subjects.dedup();
+        // each layout once, in the order measured (the rounds repeat them)
+        let mut seen = Vec::new();
+        subjects.retain(|s| {
+            let new = !seen.contains(s);
+            seen.push(*s);
+            new
+        });
         subjects.insert(0, Subject::Rig);
         let _ = writeln!(t, "\nLayouts, medians over the rounds (µs; misses per 100 000 ticks, and per the two-thread probe's late ticks in the same round):\n\n| layout | misses /100k | misses / union | wake p99 | s→c p50 | s→c p99 | controller compute p99 | the machine stalled / all misses |\n|---|---|---|---|---|---|---|---|");
         let f = |x: Option<f64>, d: usize| x.map_or("–".into(), |v| format!("{v:.d$}"));

@@ -20,7 +20,7 @@ pub use layouts::{Layout, Placement};
 
 use flexhil_config::{ControllerKind, Scenario, ScheduleEntry};
 use flexhil_timing::{SeriesSummary, TimingReport};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -82,7 +82,7 @@ pub enum JitterError {
 }
 
 /// What was measured.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Subject {
     /// cyclictest, one thread.
     Cyclictest,
@@ -122,7 +122,7 @@ impl Subject {
 }
 
 /// One measurement.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Measurement {
     /// What.
     pub subject: Subject,
@@ -193,7 +193,7 @@ impl Measurement {
 }
 
 /// Everything of one rate.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RateResult {
     /// Hz.
     pub rate_hz: f64,
@@ -204,7 +204,7 @@ pub struct RateResult {
 }
 
 /// The benchmark's result.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Jitter {
     /// Per rate.
     pub rates: Vec<RateResult>,
@@ -518,6 +518,7 @@ fn machine(
                 .collect::<Vec<_>>()
                 .join("; "),
         ),
+        ("kernel probe".into(), breakdown::kernel_probe()),
         (
             "length".into(),
             format!(
