@@ -122,3 +122,45 @@ fn a_point_alone_equals_the_same_point_in_the_sweep_and_collect_merges_exactly()
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("controller.kind = fast"), "{e}");
 }
+
+#[test]
+fn bench_sweep_prints_its_scaling_table_and_refuses_bad_options() {
+    let o = flexhil(&[
+        "bench",
+        "sweep",
+        "--jobs",
+        "2",
+        "--points",
+        "2",
+        "--duration",
+        "0.2",
+        "--rounds",
+        "1",
+    ]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        text.contains("| round | 1 job (points/s) | 2 jobs (points/s) | ratio |"),
+        "{text}"
+    );
+    let row = text
+        .lines()
+        .find(|l| l.starts_with("| 1 | "))
+        .expect("a round");
+    let cells: Vec<f64> = row
+        .split('|')
+        .filter_map(|c| c.trim().parse().ok())
+        .collect();
+    assert!(
+        cells.len() == 4 && cells[1] > 0.0 && cells[2] > 0.0,
+        "{row}"
+    );
+    assert!(text.contains("(target ≥ 1.8 = 0.9 × 2 jobs: "), "{text}");
+    let o = flexhil(&["bench", "sweep", "--points", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--points 0: allowed: 1 to 10000"));
+}

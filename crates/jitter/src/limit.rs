@@ -148,3 +148,56 @@ impl Jitter {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::RateResult;
+
+    /// A machine measurement of `ticks` wakes at a 1 ms period, `late` of them 2 ms late.
+    fn wakes(subject: Subject, round: usize, ticks: u64, late: u64) -> Measurement {
+        let mut s = Series::with_budget("wake_lateness_ns", 1_000_000);
+        for k in 0..ticks {
+            s.record(if k < late { 2_000_000 } else { 20_000 });
+        }
+        Measurement::machine(subject, round, s.summary())
+    }
+
+    #[test]
+    fn the_receipt_holds_the_medians_of_the_union_the_sum_and_one_thread() {
+        let mut ms = Vec::new();
+        for (round, union) in [(1, 5), (2, 1), (3, 10)] {
+            ms.push(wakes(Subject::Cyclictest, round, 5000, 2 * round as u64));
+            ms.push(Measurement {
+                late_threads: Some(vec![union, union]),
+                ..wakes(Subject::CyclictestThreads, round, 5000, 2 * union)
+            });
+            ms.push(Measurement {
+                late_threads: Some(vec![union, 0]),
+                late_union: Some(union),
+                ..wakes(Subject::Probe, round, 5000, union)
+            });
+        }
+        let j = Jitter {
+            rates: vec![RateResult {
+                rate_hz: 1000.0,
+                period_ns: 1_000_000,
+                measurements: ms,
+            }],
+            machine: vec![
+                ("kernel".into(), "7.3".into()),
+                ("cyclictest".into(), "-m -q -p80".into()),
+            ],
+            notes: vec![],
+        };
+        let r = j.receipt();
+        let l = &r.rates[0];
+        assert_eq!(l.ticks, 5000);
+        assert_eq!(l.union_late, Some(5.0));
+        assert_eq!(l.per_thread_sum_late, Some(10.0));
+        assert_eq!(l.one_thread_late, Some(4.0));
+        assert_eq!(l.rig_misses, None, "no rig was measured");
+        assert_eq!(r.machine_value("kernel"), Some("7.3"));
+        assert_eq!(r.settings.len(), 1, "the settings apart from the machine");
+    }
+}
