@@ -388,13 +388,12 @@ impl<'a> Loop<'a> {
     }
 }
 
-/// A miss judged at the wake of `j`: the answer to `i` (its predecessor) was not there.
-fn explain_miss(l: &Loop, i: &Sample, j: &Sample) -> Explained {
-    let [m_wake, m_to, m_compute] = l.median;
-    let d_i = l.deadline(i);
-    let wake_ns = i.t_mono_ns.saturating_sub(d_i);
-    let answer = l.command_from(i.seq);
-    let (to, compute, slack, superseded) = match answer {
+/// The controller's stages of sample `i`'s cycle judged at `j`'s wake: to controller,
+/// compute, slack, superseded (`None`s where the sample was never answered).
+type ControllerStages = (Option<u64>, Option<u64>, Option<i64>, bool);
+
+fn controller_stages(i: &Sample, j: &Sample, answer: Option<&Command>) -> ControllerStages {
+    match answer {
         Some(c) if c.answers_seq == i.seq => (
             Some(c.t_recv_ns.saturating_sub(i.t_mono_ns)),
             Some(c.t_send_ns.saturating_sub(c.t_recv_ns)),
@@ -414,7 +413,21 @@ fn explain_miss(l: &Loop, i: &Sample, j: &Sample) -> Explained {
             None,
             true,
         ),
-    };
+    }
+}
+
+/// The stage furthest over its median, and the interval of its delay.
+fn furthest_over(
+    l: &Loop,
+    i: &Sample,
+    answer: Option<&Command>,
+    to: Option<u64>,
+    compute: Option<u64>,
+) -> (Cause, (u64, u64)) {
+    let [m_wake, m_to, m_compute] = l.median;
+    let d_i = l.deadline(i);
+    let wake_ns = i.t_mono_ns.saturating_sub(d_i);
+    let to = to.unwrap_or(0);
     let excess = [
         (
             Cause::DriverWake,
@@ -423,8 +436,8 @@ fn explain_miss(l: &Loop, i: &Sample, j: &Sample) -> Explained {
         ),
         (
             Cause::SampleToController,
-            to.unwrap_or(0).saturating_sub(m_to),
-            (i.t_mono_ns + m_to, i.t_mono_ns + to.unwrap_or(0)),
+            to.saturating_sub(m_to),
+            (i.t_mono_ns + m_to, i.t_mono_ns + to),
         ),
         (
             Cause::Compute,
@@ -432,12 +445,20 @@ fn explain_miss(l: &Loop, i: &Sample, j: &Sample) -> Explained {
             answer.map_or((0, 0), |c| (c.t_recv_ns + m_compute, c.t_send_ns)),
         ),
     ];
-    let (mut cause, mut span) = excess
+    excess
         .iter()
         .max_by_key(|e| e.1)
-        .map(|e| (e.0, e.2))
-        .unwrap_or((Cause::Unknown, (0, 0)));
+        .map_or((Cause::Unknown, (0, 0)), |e| (e.0, e.2))
+}
+
+/// A miss judged at the wake of `j`: the answer to `i` (its predecessor) was not there.
+fn explain_miss(l: &Loop, i: &Sample, j: &Sample) -> Explained {
+    let d_i = l.deadline(i);
+    let answer = l.command_from(i.seq);
+    let (to, compute, slack, superseded) = controller_stages(i, j, answer);
+    let (mut cause, mut span) = furthest_over(l, i, answer, to, compute);
     if let (Some(s), Some(c)) = (slack, answer) {
+        // sent before the driver's wake, and still not taken: its arrival
         if s >= 0 {
             (cause, span) = (Cause::CommandArrival, (c.t_send_ns, j.t_mono_ns));
         }
@@ -448,7 +469,7 @@ fn explain_miss(l: &Loop, i: &Sample, j: &Sample) -> Explained {
         seq: i.seq,
         tick: i.tick,
         t_mono_ns: i.t_mono_ns,
-        wake_ns,
+        wake_ns: i.t_mono_ns.saturating_sub(d_i),
         to_controller_ns: to,
         compute_ns: compute,
         slack_ns: slack,
