@@ -12,6 +12,7 @@
 use flexhil_config::VelocitySource;
 use flexhil_config::{ContactKind, ControllerKind, ForceModelKind, InitialKind, Scenario};
 use flexhil_control::hybrid::{HybridGains, HybridLaw, Networks, Normalisation};
+use flexhil_control::rates::RateEstimator;
 use flexhil_control::rnn::{DiagonalRnn, LearningRates, Robustness};
 use flexhil_control::{open_loop::OpenLoop, pd_hold::PdHold, AnyController};
 use flexhil_plant::contact::{ContactModel, ForceModel};
@@ -144,6 +145,8 @@ fn hybrid(s: &Scenario) -> AnyController {
     // the position integral belongs to the pid baseline only
     let gains = HybridGains {
         ki_n_m_per_rad_s: if pid { h.ki_n_m_per_rad_s } else { 0.0 },
+        rate_estimator: rate_estimator(s),
+        rate_observer_bandwidth_rad_per_s: observer_bandwidth_rad_per_s(s),
         ..*h
     };
     AnyController::Hybrid(HybridLaw::new(
@@ -153,6 +156,27 @@ fn hybrid(s: &Scenario) -> AnyController {
         (!pid).then(|| networks(s)),
         s.timing.control_period_s,
     ))
+}
+
+/// The law's rate estimator: `auto` is the tracking observer where the scenario's drive
+/// differences its velocities from the (quantised) encoder angles, the reported rates where
+/// a velocity sensor reports them.
+pub fn rate_estimator(s: &Scenario) -> RateEstimator {
+    let differenced = s.sensors.velocity_source == VelocitySource::AngleDifference;
+    match s.controller.hybrid.rate_estimator {
+        RateEstimator::Auto if differenced => RateEstimator::Observer,
+        RateEstimator::Auto => RateEstimator::Measured,
+        chosen => chosen,
+    }
+}
+
+/// The observer's bandwidth: as given, or (0) from the encoder's quantum `q`
+/// ([`flexhil_control::rates::bandwidth_for_quantum`]).
+pub fn observer_bandwidth_rad_per_s(s: &Scenario) -> f64 {
+    match s.controller.hybrid.rate_observer_bandwidth_rad_per_s {
+        0.0 => flexhil_control::rates::bandwidth_for_quantum(s.sensors.angle_rad.quantum),
+        w => w,
+    }
 }
 
 /// The two networks of the RNN law with their learning rates, input scaling and

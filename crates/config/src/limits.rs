@@ -267,6 +267,12 @@ pub const LIMITS: &[Limit] = &[
     Limit::new("controller.hybrid.derivative_filter_s", NonNegative, "s"),
     Limit::new("controller.hybrid.torque_limit_n_m", Positive, "N·m"),
     Limit::new(
+        "controller.hybrid.rate_observer_bandwidth_rad_per_s",
+        Between(0.0, 10_000.0),
+        "rad/s",
+    )
+    .says("allowed: 0 (from the encoder's quantum) or a bandwidth up to 10000 rad/s"),
+    Limit::new(
         "controller.rnn.hidden_units",
         Count(1, flexhil_control::rnn::MAX_HIDDEN as u64),
         "",

@@ -308,6 +308,10 @@ impl Scenario {
             ),
             ("normal_damping_n_s_per_m", h.normal_damping_n_s_per_m),
             ("derivative_filter_s", h.derivative_filter_s),
+            (
+                "rate_observer_bandwidth_rad_per_s",
+                h.rate_observer_bandwidth_rad_per_s,
+            ),
         ] {
             number(&key(field), v)?;
         }

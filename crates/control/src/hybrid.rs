@@ -20,6 +20,7 @@ use flexhil_kinematics::near::{NearAsin, NearSinCos};
 use flexhil_kinematics::TaskGeometry;
 use serde::{Deserialize, Serialize};
 
+use crate::rates::{RateEstimator, RateObserver};
 use crate::rnn::{DiagonalRnn, LearningRates, Weights, WeightsError, INPUTS};
 use crate::{Measurement, Telemetry, TorqueCommand};
 use flexhil_signals::plausible;
@@ -135,6 +136,11 @@ pub struct HybridGains {
     pub noncollocated_force_feedback: bool,
     /// Torque limits the controller saturates to, N·m.
     pub torque_limit_n_m: [f64; 2],
+    /// Where the joint rates and accelerations come from (`crate::rates`).
+    pub rate_estimator: RateEstimator,
+    /// The tracking observer's bandwidth `ω_o` (its three poles), rad/s; 0: from the
+    /// encoder's quantum (`crate::rates::bandwidth_for_quantum`, resolved with the scenario).
+    pub rate_observer_bandwidth_rad_per_s: f64,
 }
 
 impl Default for HybridGains {
@@ -162,6 +168,8 @@ impl HybridGains {
             deflection_in_geometry: false,
             noncollocated_force_feedback: false,
             torque_limit_n_m: [20.0, 20.0],
+            rate_estimator: RateEstimator::Auto,
+            rate_observer_bandwidth_rad_per_s: 0.0,
         }
     }
 }
@@ -243,6 +251,8 @@ pub struct HybridLaw {
     t_prev_s: f64,
     v_prev: [f64; 2],
     accel: [f64; 2],
+    /// The joints' tracking observers (`rate_estimator = "observer"`).
+    observers: Option<[RateObserver; 2]>,
     w_prev_m: f64,
     w_rate_m_per_s: f64,
     /// The low-passed normal velocity of the held point, m/s.
@@ -293,6 +303,13 @@ impl HybridLaw {
             t_prev_s: 0.0,
             v_prev: [0.0; 2],
             accel: [0.0; 2],
+            observers: (gains.rate_estimator == RateEstimator::Observer).then(|| {
+                let w = match gains.rate_observer_bandwidth_rad_per_s {
+                    0.0 => crate::rates::bandwidth_for_quantum(0.0),
+                    w => w,
+                };
+                [RateObserver::new(w, period_s); 2]
+            }),
             w_prev_m: 0.0,
             w_rate_m_per_s: 0.0,
             normal_rate_m_per_s: 0.0,
@@ -313,6 +330,9 @@ impl HybridLaw {
     pub fn reset(&mut self) {
         self.started = false;
         self.accel = [0.0; 2];
+        if let Some(o) = &mut self.observers {
+            o.iter_mut().for_each(RateObserver::reset);
+        }
         self.w_rate_m_per_s = 0.0;
         self.normal_rate_m_per_s = 0.0;
         self.ef_slow_n = 0.0;
@@ -370,7 +390,8 @@ impl HybridLaw {
     pub fn step(&mut self, m: &Measurement) -> TorqueCommand {
         let (t, dt) = self.clock(m.t_s);
         let plausible = m.plausible();
-        let r = self.accept(m, plausible);
+        let mut r = self.accept(m, plausible);
+        self.estimate(&mut r, dt, plausible);
         self.differentiate(&r, t, dt, plausible);
         let wg = if self.gains.deflection_in_geometry {
             r.tip_deflection_m
@@ -457,6 +478,24 @@ impl HybridLaw {
             };
         }
         self.last_good
+    }
+
+    /// The tracking observers' rates in place of the reported ones (`rate_estimator =
+    /// "observer"`, `crate::rates`), updated from plausible samples only. The angle stays the
+    /// encoder's (the observer's `θ̂` bought nothing measurable and lags a jerk).
+    #[inline(always)]
+    fn estimate(&mut self, r: &mut Reading, dt: f64, plausible: bool) {
+        let Some(obs) = self.observers.as_mut() else {
+            return;
+        };
+        for i in 0..2 {
+            let [_, w, _] = if plausible {
+                obs[i].update(r.theta_rad[i], dt)
+            } else {
+                obs[i].state()
+            };
+            r.dtheta_rad_per_s[i] = w;
+        }
     }
 
     /// The first-order filtered derivatives: the joint accelerations, the RNN's third input
@@ -599,13 +638,18 @@ impl HybridLaw {
     ) -> Option<([f64; 2], [[f64; 3]; 2])> {
         let n = self.networks.as_mut()?;
         let (th, thd) = (r.theta_rad, r.dtheta_rad_per_s);
+        // with the observer's rates the networks get no acceleration: its derivative (or the
+        // observer's own α̂) is the encoder's quantum scaled by ~ω_o², and the input buys
+        // nothing measurable (docs/control.md, "Rates for quantised angles")
+        let acc = if self.observers.is_some() {
+            [0.0; 2]
+        } else {
+            self.accel
+        };
         let xs = if n.desired_inputs {
             [[mo.nu1d, mo.dnu1d, mo.ddnu1d], [finite(th2d), 0.0, 0.0]]
         } else {
-            [
-                [th[0], thd[0], self.accel[0]],
-                [th[1], thd[1], self.accel[1]],
-            ]
+            [[th[0], thd[0], acc[0]], [th[1], thd[1], acc[1]]]
         };
         let scale = if applied {
             normalised_rate(

@@ -10,6 +10,7 @@
 pub mod hybrid;
 pub mod open_loop;
 pub mod pd_hold;
+pub mod rates;
 pub mod rnn;
 pub mod weights;
 

@@ -21,6 +21,10 @@ fn plant_and_controller_ticks_do_not_allocate() {
             s.contact.force_model = fm;
             s.sensors.force_n.noise_std = 0.01; // the noisy sensor path too
             s.plant.modes = 4;
+            // a 16-bit encoder differenced over 4 ticks: the rates from the tracking observer
+            s.sensors.angle_rad.quantum = std::f64::consts::TAU / 65536.0;
+            s.sensors.velocity_source = flexhil_config::VelocitySource::AngleDifference;
+            s.sensors.velocity_window_ticks = 4;
             let mut sim = Simulation::new(&s).unwrap();
             sim.tick(); // first tick outside: nothing lazy may hide in it either
             let n = allocations_during(|| {
