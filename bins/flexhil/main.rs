@@ -360,6 +360,26 @@ enum BenchWhat {
     /// Alternating, in one invocation: cyclictest, the bare two-process loop and the rig
     /// (recording on, then off) at each rate; tables, ratios against the targets, histograms.
     Jitter(JitterArgs),
+    /// Cells drawn at random from the encoder map's axes' ranges (fixed seed), both scenarios,
+    /// both laws, 30 s each: the table, the worst rnn/pid ratio, exit 3 if a cell fails.
+    RandomCells(RandomCellsArgs),
+}
+
+/// `flexhil bench random-cells`'s flags.
+#[derive(Args)]
+struct RandomCellsArgs {
+    /// How many cells to draw (each runs in both scenarios with both laws).
+    #[arg(long, default_value_t = 40)]
+    count: usize,
+    /// The draw's seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// The folder of the scenarios default.toml and physical.toml.
+    #[arg(long, default_value = "config")]
+    config_dir: PathBuf,
+    /// Worker threads (default: every core).
+    #[arg(long)]
+    jobs: Option<usize>,
 }
 
 /// `flexhil bench jitter`'s flags.
@@ -478,6 +498,15 @@ fn bench(a: BenchArgs) -> ExitCode {
         flexhil_sim::speed::bench(a.config.as_deref(), a.duration, a.repeat, p)
     });
     finish(r, |e| e.exit_code())
+}
+
+fn random_cells(a: RandomCellsArgs) -> ExitCode {
+    let jobs = flexhil_sweep::command::jobs_or_cores(a.jobs);
+    let r = with_bar("random cells", "runs", |p| {
+        flexhil_robustness::random::run_drawn(&a.config_dir, a.seed, a.count, jobs, p)
+            .map(|map| flexhil_robustness::random::Drawn { map, seed: a.seed })
+    });
+    finish(r, |_| 2)
 }
 
 fn jitter(a: JitterArgs) -> anyhow::Result<ExitCode> {
@@ -620,6 +649,10 @@ fn main() -> anyhow::Result<ExitCode> {
             what: Some(BenchWhat::Jitter(a)),
             ..
         }) => jitter(a)?,
+        Command::Bench(BenchArgs {
+            what: Some(BenchWhat::RandomCells(a)),
+            ..
+        }) => random_cells(a),
         Command::Bench(a) => bench(a),
     })
 }

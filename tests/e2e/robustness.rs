@@ -16,15 +16,20 @@ fn rows(md: &str) -> Vec<String> {
         .collect()
 }
 
-#[test]
-fn the_maps_corner_cells_hold_and_are_the_committed_ones() {
+/// `flexhil robustness --corners` on `spec` (none: the default map): every corner cell holds
+/// (or both laws diverge) and is the committed map's row in `committed`; returns the rows.
+fn corners_are_committed(spec: Option<&str>, committed: &str) -> Vec<String> {
     let dir = tempfile::tempdir().unwrap();
-    let o = flexhil(&[
+    let mut args = vec![
         "robustness",
         "--corners",
         "--out",
         dir.path().to_str().unwrap(),
-    ]);
+    ];
+    if let Some(spec) = spec {
+        args.extend(["--spec", spec]);
+    }
+    let o = flexhil(&args);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert_eq!(
         o.status.code(),
@@ -33,15 +38,13 @@ fn the_maps_corner_cells_hold_and_are_the_committed_ones() {
         String::from_utf8_lossy(&o.stderr)
     );
     let now = rows(&std::fs::read_to_string(dir.path().join("robustness.md")).unwrap());
-    let committed =
-        rows(&std::fs::read_to_string(root().join("docs/robustness/robustness.md")).unwrap());
-    // both scenarios × {ideal, drive} sensors × {rigid, the 4 corners of the walls} × delay 0, 1
-    assert_eq!(now.len(), 40, "{now:#?}");
+    let committed_rows = rows(&std::fs::read_to_string(root().join(committed)).unwrap());
     for r in &now {
         assert!(
-            committed.contains(r),
-            "docs/robustness/ is stale: run `flexhil robustness --out docs/robustness` and \
-             commit it; this corner differs:\n{r}"
+            committed_rows.contains(r),
+            "{committed} is stale: run `flexhil robustness{} --out <its folder>` and \
+             commit it; this corner differs:\n{r}",
+            spec.map(|s| format!(" --spec {s}")).unwrap_or_default()
         );
         let verdict = r.rsplit('|').nth(1).unwrap().trim();
         assert!(
@@ -51,6 +54,48 @@ fn the_maps_corner_cells_hold_and_are_the_committed_ones() {
     }
     let png = std::fs::read(dir.path().join("robustness.png")).unwrap();
     assert!(png.starts_with(b"\x89PNG") && png.len() > 5_000);
+    now
+}
+
+#[test]
+fn the_maps_corner_cells_hold_and_are_the_committed_ones() {
+    let now = corners_are_committed(None, "docs/robustness/robustness.md");
+    // both scenarios × {ideal, drive} sensors × {rigid, the 4 corners of the walls} × delay 0, 1
+    assert_eq!(now.len(), 40, "{now:#?}");
+}
+
+#[test]
+fn the_encoder_maps_corner_cells_hold_and_are_the_committed_ones() {
+    let now = corners_are_committed(
+        Some("config/sweeps/encoders.toml"),
+        "docs/robustness/encoders/robustness.md",
+    );
+    // both scenarios × {12, 20} bits × {sensor, difference over 16 ticks} × delay {0, 3} ×
+    // {ideal, noisy} force sensor
+    assert_eq!(now.len(), 32, "{now:#?}");
+}
+
+#[test]
+fn cells_drawn_at_random_from_the_encoder_axes_hold() {
+    // a few cells per run (more: `flexhil bench random-cells`); the seed changes nothing but
+    // the draw, fixed so that a failure names a cell that fails again
+    let o = flexhil(&["bench", "random-cells", "--count", "3", "--seed", "28"]);
+    let (out, err) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert_eq!(o.status.code(), Some(0), "{out}\n{err}");
+    assert!(
+        out.contains("6 cells drawn with seed 28, 0 failing") && out.contains("worst rnn/pid"),
+        "{out}"
+    );
+    assert_eq!(
+        out.lines()
+            .filter(|l| l.starts_with("| ") && l.contains(" bit + "))
+            .count(),
+        6,
+        "{out}"
+    );
 }
 
 const UNSTABLE: (&str, &str) = ("kp_n_m_per_rad = 100.0 ", "kp_n_m_per_rad = 1.0e5 ");

@@ -94,11 +94,15 @@ pub fn robustness(
         .tempdir()
         .map_err(MapCommandError::Work)?;
     let map = run(&r.spec, work.path(), jobs, &*select, progress)?;
-    let mut command = format!("flexhil robustness --out {}", r.out.display());
+    let mut command = String::from("flexhil robustness");
+    if r.spec.file_stem().and_then(|s| s.to_str()) != Some("robustness") {
+        command.push_str(&format!(" --spec {}", r.spec.display()));
+    }
+    command.push_str(&format!(" --out {}", r.out.display()));
     if r.corners {
         command.push_str(" --corners");
     }
-    map.write(&r.out, &command)?;
+    map.write(&r.out, &command, crate::about::about(&r.spec))?;
     Ok(Mapped {
         map,
         out: r.out.clone(),

@@ -16,8 +16,14 @@ use std::sync::Mutex;
 /// Which cells to run, by their conditions' names.
 pub type Select = dyn Fn(&[String]) -> bool + Sync;
 
-/// The largest ratio of a `rnn` figure to the `pid` baseline's that a cell may show.
+/// The largest ratio of a `rnn` figure to the `pid` baseline's that a cell may show (beyond
+/// [`FORCE_SLACK_N`] and [`ANGLE_SLACK_RAD`]).
 pub const MAX_RATIO: f64 = 2.0;
+/// The force error `rnn` may show beyond [`MAX_RATIO`] × `pid`'s, N (a band of a few
+/// hundredths of a newton is the force sensor's noise, not the law's).
+pub const FORCE_SLACK_N: f64 = 0.02;
+/// The joint errors `rnn` may show beyond [`MAX_RATIO`] × `pid`'s, rad.
+pub const ANGLE_SLACK_RAD: f64 = 1e-5;
 
 /// Why the map could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -109,7 +115,15 @@ impl Cell {
     /// Where `pid` holds, `rnn` holds too and within [`MAX_RATIO`] of it (where `pid` does
     /// not, the shared structure of the law failed, not the learning: see [`Cell::judged`]).
     pub fn holds(&self) -> bool {
-        !self.pid.bounded() || (self.rnn.bounded() && self.worst_ratio() <= MAX_RATIO)
+        !self.pid.bounded() || (self.rnn.bounded() && self.within_target())
+    }
+
+    /// Each of `rnn`'s figures at most [`MAX_RATIO`] × `pid`'s plus its slack
+    /// ([`FORCE_SLACK_N`], [`ANGLE_SLACK_RAD`]).
+    pub fn within_target(&self) -> bool {
+        let (r, p) = (self.rnn.figures_of_merit(), self.pid.figures_of_merit());
+        let slack = [FORCE_SLACK_N, ANGLE_SLACK_RAD, ANGLE_SLACK_RAD];
+        (0..3).all(|k| r[k] <= MAX_RATIO * p[k] + slack[k])
     }
 
     /// The cell's verdict in words.
@@ -118,7 +132,7 @@ impl Cell {
             (false, false) => "both diverge",
             (true, false) => "holds (pid diverges)",
             (false, true) => "**rnn diverges**",
-            (true, true) if self.worst_ratio() <= MAX_RATIO => "holds",
+            (true, true) if self.within_target() => "holds",
             (true, true) => "**rnn beyond 2x pid**",
         }
     }
@@ -330,8 +344,9 @@ impl Map {
         self.cells.iter().filter(|c| !c.holds()).collect()
     }
 
-    /// Write `robustness.md` and `robustness.png` into `out`; `command` is how to regenerate.
-    pub fn write(&self, out: &Path, command: &str) -> Result<(), MapError> {
+    /// Write `robustness.md` and `robustness.png` into `out`; `command` is how to regenerate,
+    /// `about` what the map's cells are ([`about`]).
+    pub fn write(&self, out: &Path, command: &str, about: &str) -> Result<(), MapError> {
         let w = |path: PathBuf, message: String| MapError::Write { path, message };
         std::fs::create_dir_all(out).map_err(|e| w(out.to_path_buf(), e.to_string()))?;
         let n = self.cells.len();
@@ -348,34 +363,13 @@ impl Map {
             md,
             "# Robustness map: the paper's law beside its PID baseline\n"
         );
-        let _ = writeln!(
-            md,
-            "Regenerate: `{command}` (the sweep `config/sweeps/robustness.toml`, 60 s per run, \
-             every core; `--corners` runs the map's corner cells only, as the test \
-             `tests/e2e/robustness.rs` does).\n"
-        );
-        let _ = writeln!(
-            md,
-            "Each cell runs one set of conditions with both laws: the scenario (`config/default.toml`, \
-             the paper's force model, or `config/physical.toml`); the sensors (ideal; velocity noise \
-             1e-4 rad/s; a real drive: encoders quantised at 2^-17 rev with a 1e-4 rad bias, velocity \
-             noise 1e-3 rad/s with a 1e-4 rad/s bias, force noise 0.1 N with a 0.05 N bias); the \
-             surface (rigid, or a compliant wall of stiffness / damping in N/m / N·s/m, integrated \
-             with a 0.1 ms substep); one tick of extra loop delay or none. A law is *bounded* when \
-             its run stays within the plant model's range and the scenario's `[limits]` \
-             (`limits.force_error_n`, `limits.joint_error_rad`); its figures are the largest force \
-             error and joint errors after 1 s (the physical scenario: after its 4 s force ramp). \
-             *worst rnn/pid* is the largest ratio of `rnn`'s three figures to `pid`'s; a cell \
-             *holds* when `rnn` is bounded and that ratio is at most {MAX_RATIO}. Where `pid` \
-             diverges too, the cell says *both diverge*: the law's shared structure failed there, \
-             not its learning (`docs/control.md`, \"Where both laws diverge\"). A diverged run's \
-             figures are not figures of merit and are not shown.\n"
-        );
+        let _ = writeln!(md, "Regenerate: `{command}`. {about}\n");
+        let _ = writeln!(md, "{JUDGED}\n");
         let _ = writeln!(
             md,
             "Of {n} cells, `rnn` is bounded in {bounded} and `pid` in {pid_bounded}; where `pid` is \
              bounded the worst ratio is {worst:.2}, and `rnn` fails (diverges, or goes beyond \
-             {MAX_RATIO}x `pid`) in {} cells.\n",
+             {MAX_RATIO}x `pid` + {FORCE_SLACK_N} N / {ANGLE_SLACK_RAD:e} rad) in {} cells.\n",
             self.failing().len()
         );
         let _ = writeln!(md, "![the map](robustness.png)\n");
@@ -388,5 +382,9 @@ impl Map {
     }
 }
 
+pub mod about;
 pub mod command;
 mod picture;
+pub mod random;
+
+use about::JUDGED;

@@ -61,6 +61,9 @@ fn both_laws_hold_on_a_12_bit_encoder() {
         // the differenced rates alone: one tick's quantum of 1.5 rad/s through kd1 = 20
         let mut raw = encoder("config/default.toml", kind, 12, 1);
         raw.controller.hybrid.rate_estimator = RateEstimator::Measured;
-        assert!(!run(&raw, 30.0).0, "{kind:?} held on differenced 12-bit rates");
+        assert!(
+            !run(&raw, 30.0).0,
+            "{kind:?} held on differenced 12-bit rates"
+        );
     }
 }
