@@ -270,8 +270,7 @@ pub const LIMITS: &[Limit] = &[
         "controller.hybrid.rate_observer_bandwidth_rad_per_s",
         Between(0.0, 10_000.0),
         "rad/s",
-    )
-    .says("allowed: 0 (from the encoder's quantum) or a bandwidth up to 10000 rad/s"),
+    ),
     Limit::new(
         "controller.rnn.hidden_units",
         Count(1, flexhil_control::rnn::MAX_HIDDEN as u64),
