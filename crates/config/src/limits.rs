@@ -276,7 +276,7 @@ pub const LIMITS: &[Limit] = &[
         Count(1, flexhil_control::rnn::MAX_HIDDEN as u64),
         "",
     ),
-    Limit::new("controller.rnn.init_scale", NonNegative, ""),
+    Limit::new("controller.rnn.init_scale", Between(0.0, 1e6), ""),
     Limit::new("controller.rnn.learning_rate_fraction", OpenFraction, "")
         .says("allowed: a fraction of the Theorem-1 bound, 0 < f < 1"),
     Limit::new("controller.rnn.learning_rate_cap", NonNegative, ""),
