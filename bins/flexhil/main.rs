@@ -365,6 +365,9 @@ enum BenchWhat {
     /// A sweep's throughput on one thread and on `--jobs` threads, alternating: points per
     /// wall second and their ratio (target ≥ 0.9 × jobs).
     Sweep(SweepBenchArgs),
+    /// Cells drawn at random from the encoder map's axes' ranges (fixed seed), both scenarios,
+    /// both laws, 30 s each: the table, the worst rnn/pid ratio, exit 3 if a cell fails.
+    RandomCells(RandomCellsArgs),
 }
 
 /// `flexhil bench sweep`'s flags.
@@ -385,6 +388,23 @@ struct SweepBenchArgs {
     /// Rounds of one thread, then `--jobs`.
     #[arg(long, default_value_t = 3)]
     rounds: usize,
+}
+
+/// `flexhil bench random-cells`'s flags.
+#[derive(Args)]
+struct RandomCellsArgs {
+    /// How many cells to draw (each runs in both scenarios with both laws).
+    #[arg(long, default_value_t = 40)]
+    count: usize,
+    /// The draw's seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// The folder of the scenarios default.toml and physical.toml.
+    #[arg(long, default_value = "config")]
+    config_dir: PathBuf,
+    /// Worker threads (default: every core).
+    #[arg(long)]
+    jobs: Option<usize>,
 }
 
 /// `flexhil bench jitter`'s flags.
@@ -522,6 +542,15 @@ fn bench_sweep(a: SweepBenchArgs) -> ExitCode {
         flexhil_sweep::scaling::bench(&o, p)
     });
     finish(r, |e| e.exit_code())
+}
+
+fn random_cells(a: RandomCellsArgs) -> ExitCode {
+    let jobs = flexhil_sweep::command::jobs_or_cores(a.jobs);
+    let r = with_bar("random cells", "runs", |p| {
+        flexhil_robustness::random::run_drawn(&a.config_dir, a.seed, a.count, jobs, p)
+            .map(|map| flexhil_robustness::random::Drawn { map, seed: a.seed })
+    });
+    finish(r, |_| 2)
 }
 
 fn jitter(a: JitterArgs) -> anyhow::Result<ExitCode> {
@@ -669,6 +698,10 @@ fn main() -> anyhow::Result<ExitCode> {
             what: Some(BenchWhat::Sweep(a)),
             ..
         }) => bench_sweep(a),
+        Command::Bench(BenchArgs {
+            what: Some(BenchWhat::RandomCells(a)),
+            ..
+        }) => random_cells(a),
         Command::Bench(a) => bench(a),
     })
 }

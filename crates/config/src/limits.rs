@@ -268,11 +268,16 @@ pub const LIMITS: &[Limit] = &[
     Limit::new("controller.hybrid.derivative_filter_s", NonNegative, "s"),
     Limit::new("controller.hybrid.torque_limit_n_m", Positive, "N·m"),
     Limit::new(
+        "controller.hybrid.rate_observer_bandwidth_rad_per_s",
+        Between(0.0, 10_000.0),
+        "rad/s",
+    ),
+    Limit::new(
         "controller.rnn.hidden_units",
         Count(1, flexhil_control::rnn::MAX_HIDDEN as u64),
         "",
     ),
-    Limit::new("controller.rnn.init_scale", NonNegative, ""),
+    Limit::new("controller.rnn.init_scale", Between(0.0, 1e6), ""),
     Limit::new("controller.rnn.learning_rate_fraction", OpenFraction, "")
         .says("allowed: a fraction of the Theorem-1 bound, 0 < f < 1"),
     Limit::new("controller.rnn.learning_rate_cap", NonNegative, ""),
