@@ -19,8 +19,13 @@ The arm is the paper's two links made rigid (link 2 a uniform rod with the tip m
 flexible modes: w_E = 0) and the surface a unilateral spring-damper wall, integrated with
 semi-implicit Euler in substeps. It is a mock of a real drive, not the emulator's physics.
 
-`--fault skip-seq` and `--fault ignore-withheld` break it on purpose, for the conformance
-checker's tests (`flexhil check-driver`).
+`--fault DEFECT` breaks it on purpose, for the conformance checker's tests (`flexhil
+check-driver`): `skip-seq`, `ignore-withheld`; a broken fault path (`fault-event-only`: it
+says DriveFault but stays active and applies the torque; `fault-inactive-code0`: it takes the
+torque off but reports inactive, fault code 0); a fault that ends by itself (`self-reset-0.5`,
+`self-reset-1.5`, s); `half-torque` (applies half the torque it reports); `clock-1pct` (its
+clock runs 1 % slow: cycles of 1.01 ms stamped as 1 ms); `late-publish` (publishes half a
+period after its wake stamp).
 """
 
 import argparse
@@ -44,6 +49,10 @@ except ModuleNotFoundError:
     )
 
 C = w.CONST
+DEFECTS = [
+    "none", "skip-seq", "ignore-withheld", "fault-event-only", "fault-inactive-code0",
+    "self-reset-0.5", "self-reset-1.5", "half-torque", "clock-1pct", "late-publish",
+]
 
 
 def parse_args():
@@ -57,7 +66,7 @@ def parse_args():
     who.add_argument("--launcher-pid", type=int, help="hear only processes this launcher started")
     who.add_argument("--standalone", action="store_true", help="started by hand: hear anyone")
     p.add_argument("--test-faults", action="store_true", help="honour InjectFault requests")
-    p.add_argument("--fault", choices=["none", "skip-seq", "ignore-withheld"], default="none")
+    p.add_argument("--fault", choices=DEFECTS, default="none")
     a = p.parse_args()
     if a.duration is not None and not (a.duration > 0 and math.isfinite(a.duration)):
         p.error(f"--duration {a.duration}: allowed: a number of seconds > 0")
@@ -165,6 +174,34 @@ class RigidArm:
         fx, fy = -self.f_n * self.a, -self.f_n * self.b
         ea, en = (math.cos(phi), math.sin(phi)), (-math.sin(phi), math.cos(phi))
         return -(fx * ea[0] + fy * ea[1]), fx * en[0] + fy * en[1]
+
+
+def injection_refused(args, code, state, fault_at):
+    """Why an InjectFault request is refused (a FLEXHIL_REFUSED_* name), None to honour it."""
+    if not args.test_faults:
+        return "FLEXHIL_REFUSED_NO_FAULT_INJECTION"
+    if not 1 <= code <= C["FLEXHIL_FAULT_OTHER"]:
+        return "FLEXHIL_REFUSED_BAD_CODE"
+    if state == C["FLEXHIL_DRIVE_FAULT"] or fault_at is not None:
+        return "FLEXHIL_REFUSED_ALREADY_IN_FAULT"
+    return None
+
+
+class Clock:
+    """CLOCK_MONOTONIC, or (the `clock-1pct` defect) a clock that runs 1 % slow."""
+
+    def __init__(self, slow):
+        self.rate = 1 / 1.01 if slow else 1.0
+        self.origin = time.monotonic_ns()
+
+    def now(self):
+        return self.origin + round((time.monotonic_ns() - self.origin) * self.rate)
+
+    def sleep_until(self, t_ns):
+        real = self.origin + (t_ns - self.origin) / self.rate
+        now = time.monotonic_ns()
+        if real > now:
+            time.sleep((real - now) * 1e-9)
 
 
 def pubsub(node, name, t):
@@ -288,6 +325,7 @@ def main():
     )
     arm = RigidArm(s)
     fault = 0  # FLEXHIL_FAULT_* while in fault
+    fault_at = None  # the wake of the fault cycle
     activations = 0
 
     period_ns = round(s["period_s"] * 1e9)
@@ -295,8 +333,10 @@ def main():
     consecutive, late, last_good, safe = 0, 0, [0.0, 0.0], False
     seq, expected, t_zero = 0, None, None
     prev_wake = None
-    events.emit("READY")
-    t0 = time.monotonic_ns() + period_ns
+    caps = C["FLEXHIL_CAP_FAULT_INJECTION"] if args.test_faults else 0
+    events.emit("READY", code=caps)
+    clock = Clock(args.fault == "clock-1pct")
+    t0 = clock.now() + period_ns
     end = t0 + int(args.duration * 1e9) if args.duration else None
     k = 0
     misses = 0
@@ -304,10 +344,8 @@ def main():
         deadline = t0 + k * period_ns
         if end is not None and deadline >= end:
             break
-        now = time.monotonic_ns()
-        if deadline > now:
-            time.sleep((deadline - now) * 1e-9)
-        wake = time.monotonic_ns()
+        clock.sleep_until(deadline)
+        wake = clock.now()
         if wake - deadline >= period_ns:
             skip = (wake - deadline) // period_ns
             k += skip
@@ -331,9 +369,8 @@ def main():
                 else:
                     refused = True
                     events.emit("COMMAND_REFUSED", value=float(cmd.answers_seq))
-        # requests: a reset leaves the fault (inactive, a new activation needed); an injected
-        # fault (test benches) takes the torque off now
-        reset, inject = False, 0
+        # requests, each answered: a reset leaves the fault (inactive, a new activation
+        # needed); an injected fault (test benches) takes the torque off now, in any state
         while True:
             req = requests.receive()
             if req is None:
@@ -341,18 +378,33 @@ def main():
             e = req.payload().contents
             if e.version != w.WIRE_VERSION:
                 continue
-            if e.kind == C["FLEXHIL_EVENT_RESET_REQUEST"]:
-                reset = True
-            elif e.kind == C["FLEXHIL_EVENT_INJECT_FAULT"] and args.test_faults:
-                inject = e.code
-        if reset and state == C["FLEXHIL_DRIVE_FAULT"]:
-            events.emit("FAULT_RESET", code=fault)
-            state, fault, consecutive, late, last_good, safe = C["FLEXHIL_DRIVE_INACTIVE"], 0, 0, 0, [0.0, 0.0], False
-        if inject and state != C["FLEXHIL_DRIVE_FAULT"]:
-            state, fault = C["FLEXHIL_DRIVE_FAULT"], inject
-            arm.dth = [0.0, 0.0]  # torque off, brakes on
-            events.emit("DEACTIVATED", code=C["FLEXHIL_DRIVE_FAULT"])
-            events.emit("DRIVE_FAULT", code=fault)
+            if e.kind == C["FLEXHIL_EVENT_DESCRIBE_REQUEST"]:
+                events.emit("CAPABILITIES", code=caps)
+            elif e.kind == C["FLEXHIL_EVENT_RESET_REQUEST"]:
+                if state != C["FLEXHIL_DRIVE_FAULT"] and not (fault_at and args.fault == "fault-event-only"):
+                    events.emit("REQUEST_REFUSED", code=e.kind, value=C["FLEXHIL_REFUSED_NOT_IN_FAULT"])
+                elif e.code not in (0, fault):
+                    events.emit("REQUEST_REFUSED", code=e.kind, value=C["FLEXHIL_REFUSED_BAD_CODE"])
+                else:
+                    events.emit("FAULT_RESET", code=fault)
+                    state, fault, fault_at = C["FLEXHIL_DRIVE_INACTIVE"], 0, None
+                    consecutive, late, last_good, safe = 0, 0, [0.0, 0.0], False
+            elif e.kind == C["FLEXHIL_EVENT_INJECT_FAULT"]:
+                why = injection_refused(args, e.code, state, fault_at)
+                if why:
+                    events.emit("REQUEST_REFUSED", code=e.kind, value=C[why])
+                    continue
+                fault, fault_at = e.code, wake
+                events.emit("DEACTIVATED", code=C["FLEXHIL_DRIVE_FAULT"])
+                events.emit("DRIVE_FAULT", code=fault)
+                if args.fault == "fault-event-only":
+                    continue  # broken on purpose: says it faulted, goes on as before
+                arm.dth = [0.0, 0.0]  # torque off, brakes on
+                state = C["FLEXHIL_DRIVE_INACTIVE"] if args.fault == "fault-inactive-code0" else C["FLEXHIL_DRIVE_FAULT"]
+        reset_after = {"self-reset-0.5": 0.5, "self-reset-1.5": 1.5}.get(args.fault)
+        if reset_after and state == C["FLEXHIL_DRIVE_FAULT"] and wake - fault_at > reset_after * 1e9:
+            state, fault, fault_at, consecutive = C["FLEXHIL_DRIVE_INACTIVE"], 0, None, 0  # broken on purpose
+        report_fault = 0 if args.fault == "fault-inactive-code0" else fault
         if args.fault == "ignore-withheld" and on_time is None and state == C["FLEXHIL_DRIVE_ACTIVE"]:
             on_time = last_good  # broken on purpose: a missing command passes as applied
         status = 0
@@ -388,7 +440,7 @@ def main():
                     if not safe:
                         events.emit("SAFE_ACTION")
                     safe = True
-            arm.step(tau, dt)
+            arm.step([t * 0.5 for t in tau] if args.fault == "half-torque" else tau, dt)
             if arm.saturated:
                 status |= C["FLEXHIL_STATUS_TORQUE_SATURATED"]
         if refused:
@@ -399,7 +451,7 @@ def main():
             status=status,
             drive_state=state,
             command=outcome,
-            fault_code=fault,
+            fault_code=report_fault,
             fault_detail=0,
             seq=seq,
             tick=k,
@@ -411,6 +463,8 @@ def main():
             tip_force_axial_n=q_ax,
             tip_force_transverse_n=q_tr,
         )
+        if args.fault == "late-publish":
+            clock.sleep_until(wake + period_ns // 2)  # broken on purpose: half a period late
         sensor_pub.loan_uninit().write_payload(sample).send()
         doorbell.notify()
         expected = seq

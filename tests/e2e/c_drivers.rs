@@ -15,7 +15,7 @@ fn lib() -> PathBuf {
 }
 
 /// Start `exe` by hand in `d` (`--standalone --no-rt` and `extra`), run `check-driver --probe`
-/// on it, stop it, clean its domain; the table must pass `passes` checks and exit 0.
+/// on it, stop it, clean its domain; the table must certify it with `passes` checks.
 fn assert_probe_passes(exe: &Path, d: &str, extra: &[&str], passes: usize) {
     let mut c = Command::new(exe)
         .args(["--domain", d, "--no-rt", "--standalone"])
@@ -29,9 +29,7 @@ fn assert_probe_passes(exe: &Path, d: &str, extra: &[&str], passes: usize) {
     let _ = c.kill();
     let _ = c.wait();
     flexhil_wire::remove_domain_files(d).unwrap();
-    eprintln!("{table}");
-    assert_eq!(o.status.code(), Some(0), "{table}");
-    assert_eq!(table.matches("PASS").count(), passes, "{table}");
+    assert_certified(o.status.code().unwrap_or(-1), &table, passes);
 }
 
 /// Compile `src` with `compiler` into `out`.
@@ -54,7 +52,7 @@ fn build(compiler: &str, std: &str, src: &str, out: &Path) {
 
 fn probe_and_run(exe: &Path, tag: &str, name: &str) {
     let d = domain(&format!("ck{tag}"));
-    assert_probe_passes(exe, &d, &["--duration", "40", "--test-faults"], 20);
+    assert_probe_passes(exe, &d, &["--duration", "40", "--test-faults"], 23);
 
     close_the_loop(exe, tag, name, &[]);
 }
@@ -199,5 +197,5 @@ fn the_contracts_minimal_driver_builds_and_passes_check_driver() {
     // and it builds clean with the examples' warnings as errors
     build("cc", "-std=c11", src.to_str().unwrap(), &exe);
     let d = domain("ckmin");
-    assert_probe_passes(&exe, &d, &["--duration", "30"], 17);
+    assert_probe_passes(&exe, &d, &["--duration", "30"], 20);
 }

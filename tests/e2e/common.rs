@@ -263,3 +263,21 @@ pub fn default_scenario_with(dir: &Path, edits: &[(&str, &str)]) -> PathBuf {
     std::fs::write(&p, text).unwrap();
     p
 }
+
+/// A `check-driver --probe` table that certifies its driver: exit 0, no FAIL, `passes` rows
+/// PASS — or, exit 3, one fewer when the one row not passed is the publish latency's tail,
+/// inconclusive because the checker ran without real-time priority (`--no-rt`) on a loaded
+/// machine (its own late wake-ups may be that tail; its median is still judged).
+pub fn assert_certified(code: i32, table: &str, passes: usize) {
+    eprintln!("{table}");
+    assert!(!table.contains("FAIL"), "{table}");
+    let rows = |v: &str| table.lines().filter(|l| l.starts_with(v)).count();
+    let latency = table
+        .lines()
+        .any(|l| l.starts_with("inconclusive") && l.contains("publish latency"));
+    if latency && rows("inconclusive") == 1 {
+        assert_eq!((code, rows("PASS")), (3, passes - 1), "{table}");
+    } else {
+        assert_eq!((code, rows("PASS")), (0, passes), "{table}");
+    }
+}

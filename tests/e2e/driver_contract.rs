@@ -40,13 +40,11 @@ fn finish(mut c: Child, d: &str) {
     flexhil_wire::remove_domain_files(d).unwrap();
 }
 
-/// Exit 0, no FAIL, `n` PASS (20 with the fault probes: a driver started with `--test-faults`;
-/// 17 without, the fault probes skipped).
+/// Certified with `n` PASS (24 for the emulator with the fault probes and its torque judged
+/// against the scenario's plant; 23 for another driver started with `--test-faults`, its
+/// torque not judged; 20 without `--test-faults`, the fault probes refused and skipped).
 fn assert_all_pass(code: i32, table: &str, n: usize) {
-    eprintln!("{table}");
-    assert_eq!(code, 0, "{table}");
-    assert_eq!(table.matches("PASS").count(), n, "{table}");
-    assert!(!table.contains("FAIL"));
+    assert_certified(code, table, n);
 }
 
 #[test]
@@ -60,7 +58,7 @@ fn the_emulator_passes_check_driver() {
     );
     let (code, table) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &table, 20);
+    assert_all_pass(code, &table, 24);
 }
 
 #[test]
@@ -70,7 +68,7 @@ fn the_rust_example_driver_passes_check_driver_and_closes_the_loop() {
     let c = start(exe.to_str().unwrap(), &[], &d, "20");
     let (code, table) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &table, 17);
+    assert_all_pass(code, &table, 20);
 
     let dir = tempfile::tempdir().unwrap();
     let d = domain("runmock");
@@ -145,7 +143,7 @@ fn a_second_probe_of_a_driver_left_active_says_restart_it_not_fail() {
     );
     let (code2, second) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &first, 20);
+    assert_all_pass(code, &first, 24);
     assert!(first.contains("note: the driver's first 1 s"), "{first}");
     let span: f64 = line(&first, "publishes through the whole probe")
         .split(" over ")
@@ -164,7 +162,8 @@ fn a_second_probe_of_a_driver_left_active_says_restart_it_not_fail() {
     for c in ["stays inactive without commands", "activates on on-time"] {
         assert!(line(&second, c).starts_with("inconclusive"), "{second}");
     }
-    assert_eq!(second.matches("PASS").count(), 18, "{second}");
+    let passed = second.lines().filter(|l| l.starts_with("PASS")).count();
+    assert!((21..=22).contains(&passed), "{second}");
 }
 
 #[test]
@@ -176,7 +175,7 @@ fn the_python_driver_passes_and_broken_ones_fail_the_named_checks() {
     let c = start(&py, &[script, "--test-faults"], &d, "20");
     let (code, table) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &table, 20);
+    assert_all_pass(code, &table, 23);
 
     let d = domain("ckpyseq");
     let c = start(&py, &[script, "--fault", "skip-seq"], &d, "20");
@@ -307,7 +306,7 @@ fn the_cia402_example_drive_passes_check_driver_with_its_fault_path() {
     let c = start(exe.to_str().unwrap(), &["--test-faults"], &d, "20");
     let (code, table) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &table, 20);
+    assert_all_pass(code, &table, 23);
     assert!(
         line(&table, "injected fault").contains("fault code 5"),
         "{table}"

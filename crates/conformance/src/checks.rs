@@ -6,17 +6,25 @@ use super::{
     start_of, Action, Check, CheckOptions, Probe, Report, Script, Start, Timing, Trace, Verdict,
 };
 use flexhil_signals::{plausible, status, CommandOutcome, DriveState, FaultCode, Measurement};
-use flexhil_wire::{EventKind, SensorSample, Source, WIRE_VERSION};
+use flexhil_wire::{capability, EventKind, SensorSample, Source, WIRE_VERSION};
 
+pub(crate) mod clock;
+mod faults;
+pub(crate) mod torque;
 #[cfg(test)]
 mod tests;
 
-pub(super) const PROBE_CHECKS: [&str; 11] = [
+use faults::fault_probes;
+#[cfg(test)]
+use faults::{injected_fault, reset_then_activation, reset_while_active, stays_in_fault};
+
+pub(super) const PROBE_CHECKS: [&str; 12] = [
     "publishes through the whole probe",
     "stays inactive without commands",
     "activates on on-time commands",
     "withheld command: held, then safe action",
     "recovers on the next on-time command",
+    torque::NAME,
     "NaN, +∞, −∞ refused, flagged",
     "1e6 N·m: active, saturated or refused",
     "reset request without a fault: no change",
@@ -49,6 +57,7 @@ pub(super) fn evaluate(o: &CheckOptions, t: &Trace, script: &Script) -> Report {
         ..Report::default()
     };
     r.checks.extend(passive(o, &t.s));
+    r.checks.extend(clock::rows(o, t));
     if !o.probe {
         for name in PROBE_CHECKS {
             r.add(name, Verdict::Skip, "—".into(), "needs --probe");
@@ -70,14 +79,96 @@ pub(super) fn evaluate(o: &CheckOptions, t: &Trace, script: &Script) -> Report {
     r
 }
 
-/// The probe's checks after the start-up's: the deadline, the bad commands, the faults.
+/// The probe's checks after the start-up's: the deadline, the torque, the bad commands, the
+/// faults. A row whose probe came after a fault the probe caused is not judged (the drive
+/// was in fault: its answer says nothing of the clause); the fault is named in a note.
 fn after_start(o: &CheckOptions, t: &Trace, script: &Script, r: &mut Report) {
     let hold = o.settings.hil.deadline.hold_ticks as usize;
-    r.checks.push(held_then_safe(t, hold));
-    r.checks.push(recovers(t));
-    r.checks.push(non_finite_refused(t, script));
-    r.checks.push(huge_torque(t, script));
-    r.checks.extend(fault_probes(o, t, script));
+    let caps = capabilities(t);
+    let scenario_plant = caps.is_some_and(|c| c & capability::SCENARIO_PLANT != 0);
+    let first = |p: Probe| {
+        script
+            .tries
+            .iter()
+            .find(|(q, _)| *q == p)
+            .map_or(usize::MAX, |(_, j)| *j)
+    };
+    let mut rows = vec![
+        (script.activate_until, held_then_safe(t, hold)),
+        (script.withhold_until, recovers(t)),
+        (
+            script.recover_until,
+            torque::row(o, t, script.recover_until, scenario_plant),
+        ),
+        (first(Probe::Nan), non_finite_refused(t, script)),
+        (first(Probe::Huge), huge_torque(t, script)),
+    ];
+    let f0 = script.fault_at.unwrap_or(usize::MAX);
+    rows.extend(fault_probes(o, t, script).into_iter().map(|c| (f0, c)));
+    let fault = probe_fault(t, script);
+    if let Some((at, what)) = &fault {
+        let x = &t.s[*at];
+        r.notes.push(format!(
+            "the drive faulted {what} (sample {at}, fault code {}: {}); the rows after it \
+             are not judged",
+            x.fault_code,
+            FaultCode::from_code(x.fault_code).map_or("not a code of the table", |c| c.words())
+        ));
+    }
+    for (start, c) in rows {
+        match &fault {
+            Some((at, what)) if start > *at => r.checks.push(line(
+                c.name,
+                Verdict::Inconclusive,
+                format!("not judged: the drive faulted {what}"),
+                &c.expected,
+            )),
+            _ => r.checks.push(c),
+        }
+    }
+    if !scenario_plant {
+        r.notes.push(
+            "the torque the drive applies is not judged: it does not declare the scenario's \
+             plant model (SCENARIO_PLANT), so this certificate does not say that the torque \
+             it applies is the torque it reports"
+                .into(),
+        );
+    }
+}
+
+/// The drive's capability word: the code of its `Ready` or `Capabilities` event (`None`:
+/// it declared nothing the checker heard).
+pub(super) fn capabilities(t: &Trace) -> Option<u32> {
+    t.evs
+        .iter()
+        .filter(|e| e.source == Source::Plant as u32)
+        .find(|e| e.kind == EventKind::Capabilities as u32 || e.kind == EventKind::Ready as u32)
+        .map(|e| e.code)
+}
+
+/// The first fault of an active drive before the fault probes' injection, and the probe it
+/// came at ("at the 1e6 probe", "on its first activation").
+fn probe_fault(t: &Trace, script: &Script) -> Option<(usize, String)> {
+    let end = script
+        .fault_at
+        .map_or(t.s.len(), |f| (f + script.inject + 1).min(t.s.len()));
+    let first_active = t.s.iter().position(active)?;
+    let at = (first_active..end).find(|&i| t.s[i].drive_state == DriveState::Fault as u32)?;
+    let what = if at <= first_active + 5 {
+        "on its first activation".to_string()
+    } else if at <= script.withhold_until {
+        "while the probe withheld its command".to_string()
+    } else if at <= script.recover_until {
+        "at the recovery after the withheld command".to_string()
+    } else if at <= script.excite_until + 1 {
+        "at the small-torque probe".to_string()
+    } else {
+        match script.tries.iter().rev().find(|(_, j)| *j < at) {
+            Some((p, _)) => format!("at the {} probe", p.name()),
+            None => "with zero torque commanded".to_string(),
+        }
+    };
+    Some((at, what))
 }
 
 fn inconclusive(r: &mut Report, names: &[&'static str], measured: &str, expected: &str) {
@@ -608,7 +699,7 @@ fn non_finite_refused(t: &Trace, script: &Script) -> Check {
         parts.push(format!("{name}: {words}"));
     }
     line(
-        PROBE_CHECKS[5],
+        PROBE_CHECKS[6],
         v,
         parts.join(", "),
         "each on time: not applied, COMMAND_REFUSED, still active",
@@ -649,190 +740,10 @@ fn huge_torque(t: &Trace, script: &Script) -> Check {
         }
     };
     line(
-        PROBE_CHECKS[6],
+        PROBE_CHECKS[7],
         v,
         m,
         "on time: applied + TORQUE_SATURATED, or refused + COMMAND_REFUSED; stays active",
     )
 }
 
-/// The sample index at which the `n`th request of kind `k` was sent.
-fn request_at(t: &Trace, k: EventKind, n: usize) -> Option<usize> {
-    t.requests
-        .iter()
-        .filter(|(q, _)| *q == k)
-        .nth(n)
-        .map(|(_, i)| *i)
-}
-
-/// The fault probes' four checks: skipped without requests (or without `--test-faults`),
-/// inconclusive when the probe did not reach them.
-fn fault_probes(o: &CheckOptions, t: &Trace, script: &Script) -> Vec<Check> {
-    let names = &PROBE_CHECKS[7..];
-    let (Some(idle), Some(inject)) = (
-        request_at(t, EventKind::ResetRequest, 0),
-        request_at(t, EventKind::InjectFault, 0),
-    ) else {
-        let (v, m) = if script.fault_at.is_some() {
-            (
-                Verdict::Skip,
-                "no requests: every flexhil/events publisher slot is taken",
-            )
-        } else {
-            (Verdict::Inconclusive, "not reached")
-        };
-        return names
-            .iter()
-            .map(|n| line(n, v, m.into(), "the fault probes"))
-            .collect();
-    };
-    let mut out = vec![reset_while_active(&t.s, idle, inject)];
-    let (fault, k) = injected_fault(t, inject);
-    out.push(fault);
-    let Some(k) = k else {
-        out.extend(names[2..].iter().map(|n| {
-            line(
-                n,
-                Verdict::Skip,
-                "—".into(),
-                "needs a driver started with --test-faults",
-            )
-        }));
-        return out;
-    };
-    let reset = request_at(t, EventKind::ResetRequest, 1).unwrap_or(t.s.len());
-    out.push(stays_in_fault(&t.s, inject + 1 + k, reset));
-    let act = o.settings.hil.activation_ticks as usize;
-    out.push(reset_then_activation(t, reset.min(t.s.len()), act));
-    out
-}
-
-/// A reset request while active (sent at sample `idle`) changes nothing up to `inject`.
-fn reset_while_active(s: &[SensorSample], idle: usize, inject: usize) -> Check {
-    let ok = s[idle..inject.min(s.len())].iter().all(active);
-    line(
-        PROBE_CHECKS[7],
-        verdict(ok),
-        if ok {
-            "still active".to_string()
-        } else {
-            "left the active state".to_string()
-        },
-        "a reset request while active changes nothing",
-    )
-}
-
-/// The fault injected at sample `inject`: fault state, the code, command 0, by `inject + 3`
-/// (the request is read at the next cycle or the one under way); with the cycles it took.
-/// `None` when the drive never faulted (a driver without `--test-faults`: skip) or faulted
-/// too late (FAIL).
-fn injected_fault(t: &Trace, inject: usize) -> (Check, Option<usize>) {
-    let s = &t.s;
-    let window = &s[inject + 1..(inject + 4).min(s.len())];
-    let is_fault = |x: &SensorSample| x.drive_state == DriveState::Fault as u32;
-    let expected = "fault, encoder code (5), command 0, DriveFault evented";
-    let Some(k) = window.iter().position(is_fault) else {
-        let (v, m) = if s[inject..].iter().any(is_fault) {
-            (Verdict::Fail, "fault, but later than the next cycle")
-        } else {
-            (
-                Verdict::Skip,
-                "no fault on request: start the driver with --test-faults",
-            )
-        };
-        let expected = "fault state, the code, command 0, on the next cycle";
-        return (line(PROBE_CHECKS[8], v, m.into(), expected), None);
-    };
-    let f = &window[k];
-    let ok = f.command == 0
-        && f.fault_code == FaultCode::Encoder as u32
-        && ev(t, EventKind::DriveFault) >= 1;
-    let m = format!(
-        "fault code {}, command {} after {} cycles",
-        f.fault_code,
-        f.command,
-        k + 1
-    );
-    (line(PROBE_CHECKS[8], verdict(ok), m, expected), Some(k))
-}
-
-/// In fault, torque off, the code kept from sample `from` until the reset request at
-/// `reset`, for more than 100 samples.
-fn stays_in_fault(s: &[SensorSample], from: usize, reset: usize) -> Check {
-    let stayed = &s[from..reset.min(s.len())];
-    let ok = stayed
-        .iter()
-        .all(|x| x.drive_state == DriveState::Fault as u32 && x.command == 0 && x.fault_code != 0);
-    line(
-        PROBE_CHECKS[9],
-        verdict(ok && stayed.len() > 100),
-        format!(
-            "{} samples in fault, {}",
-            stayed.len(),
-            if ok {
-                "all with torque off"
-            } else {
-                "left it by itself"
-            }
-        ),
-        "fault, command 0, the code, until a reset request",
-    )
-}
-
-/// After the reset request at sample `reset`: inactive within 3 cycles, FaultReset evented,
-/// then active after `act` on-time answers in a row (the reset cycle's command the 1st).
-fn reset_then_activation(t: &Trace, reset: usize, act: usize) -> Check {
-    let s = &t.s;
-    let cleared = s[reset..]
-        .iter()
-        .take(4)
-        .position(|x| x.drive_state == DriveState::Inactive as u32)
-        .map(|c| reset + c);
-    let reactivated = cleared.and_then(|c| s[c..].iter().position(active).map(|n| c + n));
-    let (v, m) = match (cleared, reactivated) {
-        (None, _) => (
-            Verdict::Fail,
-            "not inactive within 3 cycles of the reset".to_string(),
-        ),
-        (Some(_), None) => (Verdict::Fail, "inactive, never active again".to_string()),
-        (Some(c), Some(a)) => reactivation(t, c, a, act),
-    };
-    line(
-        PROBE_CHECKS[10],
-        v,
-        m,
-        &format!(
-            "inactive (code 0) on the reset's cycle, FaultReset evented; active on the {act}th \
-             on-time command in a row, the reset cycle's the 1st"
-        ),
-    )
-}
-
-/// A drive inactive again at sample `c` and active at `a`: was that the `act`th on-time
-/// answer in a row? The reset's cycle takes its command (the answer to the sample before
-/// it) as the first of the new activation's.
-fn reactivation(t: &Trace, c: usize, a: usize, act: usize) -> (Verdict, String) {
-    let from = c - 1;
-    let (earliest, must_by) = activation_window(t, from, act);
-    let early = earliest.is_some_and(|e| a < e) || a < from + act;
-    let late = must_by.is_some_and(|b| a > b);
-    let evented = ev(t, EventKind::FaultReset) >= 1;
-    let took = if early {
-        format!("before {act} on-time answers")
-    } else if late {
-        format!(
-            "although {act} on-time answers had come by {}",
-            must_by.unwrap_or(a)
-        )
-    } else {
-        answers_words(a, from, act)
-    };
-    (
-        verdict(!early && !late && evented),
-        format!(
-            "inactive on the reset's cycle, active {} later: {took}{}",
-            a - c,
-            if evented { "" } else { "; no FaultReset event" }
-        ),
-    )
-}

@@ -85,7 +85,11 @@ impl CheckFlags {
         if let Some(note) = flexhil_driver::cli::config_note(self.config.as_deref()) {
             flexhil_rt::errln!("{note}");
         }
+        // the plant model of the torque probe (a scenario the driver settings accept but
+        // that builds no model leaves the torque row inconclusive, saying so)
+        let scenario = flexhil_config::Scenario::load_or_default(self.config.as_deref()).ok();
         Ok(CheckOptions {
+            scenario,
             domain: self.domain,
             settings,
             seconds: self.seconds.unwrap_or(default),

@@ -52,6 +52,9 @@ pub struct CheckOptions {
     pub no_rt: bool,
     /// Test only: hold every probe command this long before sending it (a late checker).
     pub delay_probes_ns: u64,
+    /// The scenario (its plant model): the torque probe's response is fitted against it
+    /// (`None`: not fitted).
+    pub scenario: Option<flexhil_config::Scenario>,
 }
 
 /// A check's result.
@@ -197,6 +200,8 @@ enum Action {
     Ignored,
     Answered,
     Withheld,
+    /// The torque probe's small excitation, N·m.
+    Excite([f64; 2]),
     Probe(Probe),
 }
 
@@ -215,6 +220,16 @@ const MAX_TRIES: usize = 10;
 const PROBE_SPACING: usize = 30;
 
 impl Probe {
+    /// Its name in the table's words.
+    fn name(self) -> &'static str {
+        match self {
+            Probe::Nan => "NaN",
+            Probe::PosInf => "+∞",
+            Probe::NegInf => "−∞",
+            Probe::Huge => "1e6",
+        }
+    }
+
     fn torque(self) -> [f64; 2] {
         match self {
             Probe::Nan => [f64::NAN, 0.0],
@@ -238,6 +253,7 @@ enum Timing {
 }
 
 /// Everything the run recorded, sample by sample.
+#[derive(Clone)]
 struct Trace {
     s: Vec<SensorSample>,
     /// When the checker received each sample, ns.
@@ -250,6 +266,9 @@ struct Trace {
     requests: Vec<(EventKind, usize)>,
     /// The driver fell silent for 2 s after this many samples, before the probe's end.
     silent_after: Option<usize>,
+    /// The checker ran at the controller's real-time priority: its own wake-ups are not in
+    /// the arrival times' tail.
+    checker_rt: bool,
 }
 
 impl Trace {
@@ -273,6 +292,12 @@ struct Script {
     activate_until: usize,
     withhold_until: usize,
     recover_until: usize,
+    /// The torque probe's end (it starts at `recover_until`).
+    excite_until: usize,
+    /// The fault probes, samples after `fault_at`: the injection, and the reset request
+    /// after the fault was watched ([`Script::watch_fault`]).
+    inject: usize,
+    reset: usize,
     /// The probe under way and its tries: (probe, sample index it answered).
     tries: Vec<(Probe, usize)>,
     probe: usize,
@@ -289,17 +314,32 @@ impl Script {
         let activate_until = inactive + act + 200;
         let withhold_until = activate_until + hold + 20;
         let recover_until = withhold_until + 100;
+        let excite_until = recover_until + checks::torque::EXCITE_SAMPLES;
         Script {
             inactive,
             activate_until,
             withhold_until,
             recover_until,
+            excite_until,
+            inject: INJECT,
+            reset: INJECT + 2000,
             tries: Vec::new(),
             probe: 0,
             pending: None,
-            next_probe_at: recover_until,
+            next_probe_at: excite_until,
             fault_at: None,
         }
+    }
+
+    /// Watch an injected fault for `samples` before the reset request.
+    fn watch_fault(mut self, samples: usize) -> Self {
+        self.reset = self.inject + samples;
+        self
+    }
+
+    /// The samples of the fault probes, from `fault_at` to the end of the new activation.
+    fn fault_samples(&self, act: usize) -> usize {
+        self.reset + act + 200
     }
 
     /// What to do with sample `i`, the trace so far (samples `..=i`) in hand.
@@ -315,6 +355,9 @@ impl Script {
         }
         if i < self.recover_until {
             return Action::Answered;
+        }
+        if i < self.excite_until {
+            return Action::Excite(checks::torque::excitation(i - self.recover_until));
         }
         // the probe under way: judged once its next sample is in
         if let Some((p, j)) = self.pending {
@@ -342,11 +385,23 @@ impl Script {
 }
 
 /// The fault probes' sequence, from `Script::fault_at`: a reset request without a fault, then
-/// an injected encoder fault, a stretch in fault, a reset request, a new activation.
+/// an injected encoder fault, a stretch in fault of at least [`FAULT_WATCH_S`] (scaled with
+/// `--seconds`), a reset request, a new activation.
 const RESET_IDLE: usize = 0;
 const INJECT: usize = 60;
-const RESET: usize = 260;
-const FAULT_END: usize = 460;
+
+/// The shortest watch of an injected fault before the probe's reset request, s: a fault
+/// that ends by itself within it fails.
+pub const FAULT_WATCH_S: f64 = 2.0;
+
+/// The injected fault's watch for `seconds` of `--seconds`: at least [`FAULT_WATCH_S`], a
+/// third of a longer probe.
+pub fn fault_watch_s(seconds: f64) -> f64 {
+    FAULT_WATCH_S.max(seconds / 3.0)
+}
+
+/// The checker's requests to describe itself (`DescribeRequest`), at these judged samples.
+const DESCRIBE_AT: [usize; 2] = [1, 30];
 
 /// The driver's first second is not judged: a driver started at the same moment as the
 /// checker (`driver & flexhil check-driver …`) is still setting up (page faults, its services,
@@ -412,8 +467,9 @@ fn check_in_domain(o: &CheckOptions) -> Result<Report, CheckError> {
         .probe
         .then(|| ports::Events::new(&node, Source::Launcher).ok())
         .flatten();
-    let (_rt, rt_warning) = controller_rt(o)?;
+    let (rt, rt_warning) = controller_rt(o)?;
     let mut run = Run::new(o);
+    run.t.checker_rt = rt.is_some() && rt_warning.is_none();
     {
         let mut send = |c| command.as_ref().is_some_and(|p| ports::send(p, c).is_ok());
         let mut emit = |kind, code| requests.as_mut().map(|r| r.emit(kind, code, 0.0)).is_some();
@@ -473,8 +529,8 @@ impl Plan {
         let period_s = o.settings.timing.control_period_s;
         let act = o.settings.hil.activation_ticks as usize;
         // the command probes at the latest after their tries, then the fault probes
-        let probe_samples = script.recover_until + PROBES.len() * MAX_TRIES * (PROBE_SPACING + 2);
-        let fault_samples = FAULT_END + act + 100;
+        let probe_samples = script.excite_until + PROBES.len() * MAX_TRIES * (PROBE_SPACING + 2);
+        let fault_samples = script.fault_samples(act);
         // the probe ends when its sequence is done and `o.seconds` have passed; this only
         // bounds a driver far slower than its period (three times the sequence's samples)
         let bound_s = if o.probe {
@@ -485,7 +541,7 @@ impl Plan {
         };
         let watch_samples = (o.seconds / period_s) as usize;
         let cap = if o.probe {
-            probe_samples + FAULT_END + act + 200 + (o.seconds / period_s) as usize
+            probe_samples + fault_samples + 100 + (o.seconds / period_s) as usize
         } else {
             watch_samples + 64
         };
@@ -522,7 +578,9 @@ struct Run<'a> {
 impl<'a> Run<'a> {
     fn new(o: &'a CheckOptions) -> Self {
         let hold = o.settings.hil.deadline.hold_ticks as usize;
-        let script = Script::new(o.settings.hil.activation_ticks as usize, hold);
+        let period_s = o.settings.timing.control_period_s;
+        let watch = (fault_watch_s(o.seconds) / period_s).ceil() as usize;
+        let script = Script::new(o.settings.hil.activation_ticks as usize, hold).watch_fault(watch);
         let plan = Plan::new(o, &script);
         let cap = plan.cap;
         Run {
@@ -537,6 +595,7 @@ impl<'a> Run<'a> {
                 evs: Vec::new(),
                 requests: Vec::new(),
                 silent_after: None,
+                checker_rt: false,
             },
             t_start: Instant::now(),
             cmd_seq: 0,
@@ -630,6 +689,9 @@ impl<'a> Run<'a> {
     /// The fault probes' request due at sample `i`, if any: only to a drive no other
     /// controller drives.
     fn request(&mut self, i: usize, emit: &mut impl FnMut(EventKind, u32) -> bool) {
+        if self.o.probe && DESCRIBE_AT.contains(&i) && emit(EventKind::DescribeRequest, 0) {
+            self.t.requests.push((EventKind::DescribeRequest, i));
+        }
         if !matches!(self.start, Some(Start::Fresh | Start::LeftActive)) {
             return;
         }
@@ -638,8 +700,8 @@ impl<'a> Run<'a> {
         };
         let kind = match k {
             RESET_IDLE => (EventKind::ResetRequest, 0),
-            INJECT => (EventKind::InjectFault, FaultCode::Encoder as u32),
-            RESET => (EventKind::ResetRequest, 0),
+            k if k == self.script.inject => (EventKind::InjectFault, FaultCode::Encoder as u32),
+            k if k == self.script.reset => (EventKind::ResetRequest, 0),
             _ => return,
         };
         if emit(kind.0, kind.1) {
@@ -657,6 +719,7 @@ impl<'a> Run<'a> {
     ) {
         let tau = match a {
             Action::Answered => [0.0; 2],
+            Action::Excite(tau) => tau,
             Action::Probe(p) => p.torque(),
             Action::Ignored | Action::Withheld => return,
         };

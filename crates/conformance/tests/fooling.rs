@@ -17,7 +17,10 @@ use flexhil_driver::cli::DriverSettings;
 use flexhil_rt::Outcome as _;
 use flexhil_signals::{status, CommandOutcome, DriveState, FaultCode};
 use flexhil_wire::ports::{self, Events};
-use flexhil_wire::{service, EventKind, SensorSample, Source, TorqueCommandSample, WIRE_VERSION};
+use flexhil_wire::{
+    refusal, service, EventKind, EventSample, SensorSample, Source, TorqueCommandSample,
+    WIRE_VERSION,
+};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
@@ -42,10 +45,12 @@ fn driver(domain: String, defect: Defect, stop: Arc<AtomicBool>) {
     let commands = ports::subscriber::<TorqueCommandSample>(&node, service::COMMAND, 16).unwrap();
     let bell = ports::notifier(&node, service::SENSOR_READY).unwrap();
     let mut events = Events::new(&node, Source::Plant).unwrap();
+    let requests = ports::subscriber::<EventSample>(&node, service::EVENTS, 64).unwrap();
     let (act, hold) = (20u32, 3u32);
     let (mut state, mut consecutive, mut misses, mut safe) = (DriveState::Inactive, 0, 0, false);
     let (mut theta, mut dtheta, mut last_good) = ([0.4, 1.0], [0.0f64; 2], [0.0; 2]);
     let (mut seq, mut k, mut seen_huge) = (0u64, 0u64, false);
+    // no capability: no fault injection, not the scenario's plant
     events.emit(EventKind::Ready, 0, 0.0);
     let t0 = flexhil_rt::now_ns() + PERIOD_NS;
     while !stop.load(Ordering::Relaxed) {
@@ -61,6 +66,7 @@ fn driver(domain: String, defect: Defect, stop: Arc<AtomicBool>) {
                 found = Some(c.tau_n_m);
             }
         }
+        answer_requests(&requests, &mut events, state);
         let valid = |t: [f64; 2]| match defect {
             Defect::AppliesNan => t.iter().all(|x| !x.is_infinite()),
             _ => t.iter().all(|x| x.is_finite()),
@@ -173,6 +179,30 @@ fn driver(domain: String, defect: Defect, stop: Arc<AtomicBool>) {
     events.emit(EventKind::Stopping, 0, 0.0);
 }
 
+/// Every request answered, as the contract says: it has no fault injection.
+fn answer_requests(
+    requests: &iceoryx2::port::subscriber::Subscriber<
+        iceoryx2::prelude::ipc::Service,
+        EventSample,
+        (),
+    >,
+    events: &mut Events,
+    state: DriveState,
+) {
+    while let Ok(Some(e)) = requests.receive() {
+        let why = match EventKind::from_code(e.kind) {
+            Some(EventKind::DescribeRequest) => {
+                events.emit(EventKind::Capabilities, 0, 0.0);
+                continue;
+            }
+            Some(EventKind::ResetRequest) if state != DriveState::Fault => refusal::NOT_IN_FAULT,
+            Some(EventKind::InjectFault) => refusal::NO_FAULT_INJECTION,
+            _ => continue,
+        };
+        events.emit(EventKind::RequestRefused, e.kind, why as f64);
+    }
+}
+
 fn run(tag: &str, defect: Defect, delay_probes_ns: u64) -> Report {
     let domain = format!("fool{tag}{}", std::process::id());
     let stop = Arc::new(AtomicBool::new(false));
@@ -190,6 +220,7 @@ fn run(tag: &str, defect: Defect, delay_probes_ns: u64) -> Report {
         max_p99_periods: 100.0,
         no_rt: true,
         delay_probes_ns,
+        scenario: Some(flexhil_config::Scenario::default()),
     })
     .unwrap();
     stop.store(true, Ordering::Relaxed);
@@ -223,9 +254,20 @@ fn the_correct_double_passes_every_check_it_can() {
     {
         assert_eq!(verdict(&r, name), Verdict::Pass, "{name}\n{r}");
     }
-    // it has no fault injection: the fault path is skipped, not failed
+    // it declares no fault injection and refuses it: the fault path is skipped, not failed;
+    // its plant is not the scenario's: the torque is not judged, and the table says so
     assert_eq!(verdict(&r, "injected fault"), Verdict::Skip);
-    assert_eq!(r.exit_code(), 0, "{r}");
+    assert_eq!(verdict(&r, "small torque"), Verdict::Skip);
+    assert!(r.notes.iter().any(|n| n.contains("not judged")), "{r}");
+    // the checker runs without real-time priority here: its own late wake-ups on a loaded
+    // machine may make the latency's tail inconclusive, never a failure
+    let others_inconclusive = r
+        .checks
+        .iter()
+        .filter(|c| c.verdict == Verdict::Inconclusive && !c.name.starts_with("publish latency"))
+        .count();
+    assert_eq!(others_inconclusive, 0, "{r}");
+    assert!(r.exit_code() == 0 || r.exit_code() == 3, "{r}");
 }
 
 #[test]
@@ -246,6 +288,11 @@ fn a_driver_that_runs_away_on_1e6_n_m_and_faults_fails() {
     let r = run("away", Defect::RunsAway, 0);
     assert_eq!(verdict(&r, "1e6 N·m"), Verdict::Fail, "{r}");
     assert_eq!(verdict(&r, "NaN, +∞, −∞"), Verdict::Pass);
+    // the rows after it say why they are not judged, not a wrong reason
+    let c = r.get("reset request without a fault: no change").unwrap();
+    assert_eq!(c.verdict, Verdict::Inconclusive, "{r}");
+    assert_eq!(c.measured, "not judged: the drive faulted at the 1e6 probe");
+    assert!(r.notes.iter().any(|n| n.contains("faulted at the 1e6 probe")), "{r}");
     assert_eq!(r.exit_code(), 1);
 }
 

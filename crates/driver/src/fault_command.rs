@@ -119,13 +119,19 @@ impl std::fmt::Display for FaultOutcome {
                 "the drive faulted: {x}; torque off until `flexhil fault --domain {domain} reset`"
             ),
             (Answer::Faulted(x), FaultAction::Reset) => write!(f, "the fault persists: {x}"),
+            (Answer::Refused(why), _) => write!(
+                f,
+                "the driver in domain {domain} refused the request: {}",
+                flexhil_wire::refusal::words(why)
+            ),
             (Answer::Silent, action) => write!(
                 f,
                 "no answer from a driver in domain {domain} within 1 s: {}",
                 match action {
-                    FaultAction::Reset => "no driver, or it is not in fault",
+                    FaultAction::Reset =>
+                        "no driver, or one that does not answer its requests",
                     FaultAction::Inject(_) =>
-                        "no driver, it is already in fault, or it was not started with --test-faults",
+                        "no driver, or one that does not answer its requests",
                 }
             ),
         }
@@ -184,6 +190,6 @@ mod tests {
         };
         assert!(!o.heard());
         assert_eq!(o.exit_code(), 1);
-        assert!(o.to_string().contains("no driver, or it is not in fault"));
+        assert!(o.to_string().contains("no driver, or one that does not answer"));
     }
 }

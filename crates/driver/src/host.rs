@@ -26,8 +26,8 @@ use flexhil_timing::{Series, TimingReport};
 use flexhil_wire::peers::{Hearing, Peers};
 use flexhil_wire::ports::{self, Events, PortError};
 use flexhil_wire::{
-    service, EventKind, EventSample, GroundTruthSample, SensorSample, Source, TorqueCommandSample,
-    WIRE_VERSION,
+    capability, refusal, service, EventKind, EventSample, GroundTruthSample, SensorSample, Source,
+    TorqueCommandSample, WIRE_VERSION,
 };
 use iceoryx2::node::Node;
 use iceoryx2::port::notifier::Notifier;
@@ -202,6 +202,13 @@ pub struct Host {
     /// Cycles in the safe action (each also a deadline miss): a drive left without a
     /// controller counts one every cycle.
     safe_cycles: u64,
+    /// The capability word (`Ready`'s and `Capabilities`' code).
+    capabilities: u32,
+    /// An injection the drive accepted this cycle: it must fault on it now.
+    promised: Option<Fault>,
+    /// Accepted injections on which an active drive's write and read did not fault (the
+    /// host faulted it): the sample of the first.
+    broken_promises: (u64, Option<u64>),
 }
 
 /// One fault, its reset and the activation after it (samples by `seq`).
@@ -257,6 +264,13 @@ impl Host {
             last_fault: None,
             episodes: Vec::with_capacity(MAX_EPISODES),
             safe_cycles: 0,
+            capabilities: if o.test_faults {
+                capability::FAULT_INJECTION
+            } else {
+                0
+            },
+            promised: None,
+            broken_promises: (0, None),
         }
     }
 
@@ -515,7 +529,9 @@ impl Host {
     ) {
         let numerical =
             (m.status & status::NUMERICAL_FAULT != 0).then_some(Fault::new(FaultCode::Numerical));
-        if let Some(f) = fault.or(numerical) {
+        let fault = fault.or(numerical).or_else(|| self.unkept_promise());
+        self.promised = None;
+        if let Some(f) = fault {
             if self.life.state() != DriveState::Fault {
                 self.life.fault(f);
                 drive.safe_stop();
@@ -544,53 +560,125 @@ impl Host {
         }
     }
 
-    /// The requests to the driver since the last cycle: a reset request clears a fault now
-    /// (the drive's `reset_fault`, then inactive); an `InjectFault` (with `--test-faults`) is
-    /// handed to the drive, or returned for the host to fault with when the drive cannot.
+    /// An injection the drive accepted but did not fault on this cycle: the host faults with
+    /// it (an injection faults at once, in every state); an active drive's (its `write` was
+    /// called and succeeded) is a broken promise, counted and named at the end.
+    #[inline]
+    fn unkept_promise(&mut self) -> Option<Fault> {
+        let f = self.promised?;
+        if self.life.state() == DriveState::Active {
+            self.broken_promises.0 += 1;
+            self.broken_promises.1.get_or_insert(self.seq);
+        }
+        Some(f)
+    }
+
+    /// The requests to the driver since the last cycle, each answered (the contract's
+    /// "Requests"): a reset request clears a fault now (the drive's `reset_fault`, then
+    /// inactive); an `InjectFault` (with `--test-faults`) is handed to the drive, or returned
+    /// for the host to fault with when the drive cannot; a `DescribeRequest` gets the
+    /// capability word; a request not honoured gets `RequestRefused` with its reason.
     #[inline]
     fn requests<D: Drive>(&mut self, drive: &mut D, p: &mut HostPorts) -> Option<Fault> {
-        let mut reset = false;
-        let mut inject = None;
         let Some(requests) = &p.requests else {
             return None;
         };
+        let mut host_fault = None;
         while let Ok(Some(e)) = requests.receive() {
             if e.version != WIRE_VERSION {
                 continue;
             }
             match EventKind::from_code(e.kind) {
-                Some(EventKind::ResetRequest) => reset = true,
-                Some(EventKind::InjectFault) if self.test_faults => {
-                    inject = FaultCode::from_code(e.code)
-                        .filter(|c| *c != FaultCode::None)
-                        .map(|c| Fault {
-                            code: c,
-                            detail: e.value as u32,
-                        })
+                Some(EventKind::ResetRequest) => self.reset_request(drive, &mut p.events, e.code),
+                Some(EventKind::InjectFault) => {
+                    if let Some(f) = self.injection(drive, &mut p.events, e.code, e.value) {
+                        host_fault = Some(f);
+                    }
+                }
+                Some(EventKind::DescribeRequest) => {
+                    p.events
+                        .emit(EventKind::Capabilities, self.capabilities, 0.0)
                 }
                 _ => {}
             }
         }
-        if let (true, Some(f)) = (reset, self.life.current_fault()) {
-            match drive.reset_fault() {
-                Ok(()) => {
-                    self.life.reset();
-                    self.resets += 1;
-                    if let Some(e) = self.episodes.last_mut().filter(|e| e.reset_seq.is_none()) {
-                        e.reset_seq = Some(self.seq);
-                    }
-                    p.events.emit(EventKind::FaultReset, f.code as u32, 0.0);
-                }
-                // the fault persists: still in fault, said again
-                Err(still) => p.events.emit(
-                    EventKind::DriveFault,
-                    still.code as u32,
-                    still.detail as f64,
-                ),
-            }
+        host_fault
+    }
+
+    /// A reset request naming fault `code` (0: any): honoured in fault, refused otherwise.
+    #[inline]
+    fn reset_request<D: Drive>(&mut self, drive: &mut D, events: &mut Events, code: u32) {
+        let kind = EventKind::ResetRequest as u32;
+        let Some(f) = self.life.current_fault() else {
+            events.emit(EventKind::RequestRefused, kind, refusal::NOT_IN_FAULT as f64);
+            return;
+        };
+        if code != 0 && code != f.code as u32 {
+            events.emit(EventKind::RequestRefused, kind, refusal::BAD_CODE as f64);
+            return;
         }
-        let f = inject.filter(|_| self.life.state() != DriveState::Fault)?;
-        (!drive.inject_fault(f)).then_some(f)
+        match drive.reset_fault() {
+            Ok(()) => {
+                self.life.reset();
+                self.resets += 1;
+                self.promised = None;
+                if let Some(e) = self.episodes.last_mut().filter(|e| e.reset_seq.is_none()) {
+                    e.reset_seq = Some(self.seq);
+                }
+                events.emit(EventKind::FaultReset, f.code as u32, 0.0);
+            }
+            // the fault persists: still in fault, said again
+            Err(still) => events.emit(
+                EventKind::DriveFault,
+                still.code as u32,
+                still.detail as f64,
+            ),
+        }
+    }
+
+    /// An injection of fault `code`: refused (with the reason) without `--test-faults`, for
+    /// a code outside the table, or in fault; else handed to the drive. The fault the host
+    /// must fault with itself (the drive cannot inject), if any; an accepted one is
+    /// watched: it must trip this very cycle ([`Host::fault_cycle`]).
+    #[inline]
+    fn injection<D: Drive>(
+        &mut self,
+        drive: &mut D,
+        events: &mut Events,
+        code: u32,
+        value: f64,
+    ) -> Option<Fault> {
+        let refuse = |events: &mut Events, why: u32| {
+            events.emit(
+                EventKind::RequestRefused,
+                EventKind::InjectFault as u32,
+                why as f64,
+            );
+            None
+        };
+        if !self.test_faults {
+            return refuse(events, refusal::NO_FAULT_INJECTION);
+        }
+        let Some(code) = FaultCode::from_code(code).filter(|c| *c != FaultCode::None) else {
+            return refuse(events, refusal::BAD_CODE);
+        };
+        if self.life.state() == DriveState::Fault || self.promised.is_some() {
+            return refuse(events, refusal::ALREADY_IN_FAULT);
+        }
+        let f = Fault {
+            code,
+            detail: if value.is_finite() && value >= 0.0 && value <= u32::MAX as f64 {
+                value as u32
+            } else {
+                0
+            },
+        };
+        if drive.inject_fault(f) {
+            self.promised = Some(f);
+            None
+        } else {
+            Some(f)
+        }
     }
 
     /// The driver's account of its faults, one line each, for its log (`driver.log` under
@@ -620,6 +708,13 @@ impl Host {
             lines.push(format!(
                 "{name}: {} more drive faults (the first {MAX_EPISODES} are listed)",
                 self.faults - self.episodes.len() as u64
+            ));
+        }
+        if let (n, Some(seq)) = self.broken_promises {
+            lines.push(format!(
+                "error: {name}: the drive accepted {n} fault injections on which neither its \
+                 write nor its read faulted on that cycle (the first on sample {seq}): the \
+                 host faulted it; a drive that accepts an injection must fault on that cycle"
             ));
         }
         lines
@@ -682,11 +777,14 @@ pub fn run_driver<D: Drive>(o: &DriverOptions, drive: &mut D) -> Result<TimingRe
         return Err(HostError::Configure(Box::new(e)));
     }
     let mut host = Host::new(o);
+    if D::SCENARIO_PLANT {
+        host.capabilities |= capability::SCENARIO_PLANT;
+    }
     let period = o.period_ns.max(1);
     for &errno in &o.rt_refused_errno {
         ports.emit(EventKind::RtRefused, errno, 0.0);
     }
-    ports.emit(EventKind::Ready, 0, 0.0);
+    ports.emit(EventKind::Ready, host.capabilities, 0.0);
     let t0 = flexhil_rt::now_ns() + period;
     let end_ns = o
         .duration_s

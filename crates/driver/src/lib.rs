@@ -58,6 +58,11 @@ pub trait Drive {
     /// drive has none.
     const PUBLISHES_GROUND_TRUTH: bool = false;
 
+    /// Whether the drive's arm is the scenario's plant model (an emulator of it): declared
+    /// in the capability word (`capability::SCENARIO_PLANT`), so that `flexhil check-driver`
+    /// judges the torque the arm responds to against the model.
+    const SCENARIO_PLANT: bool = false;
+
     /// The process's name: its iceoryx2 node name and the name of its timing report.
     fn name(&self) -> &'static str;
 

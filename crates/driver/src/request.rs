@@ -14,8 +14,10 @@ pub enum Answer {
     Reset(FaultCode),
     /// It is in fault (`DriveFault`): the injected one, or the one that persists after a reset.
     Faulted(Fault),
-    /// No answer in time: no driver, no fault to reset, or (inject) not started with
-    /// `--test-faults`.
+    /// It refused the request (`RequestRefused`), with the reason
+    /// ([`flexhil_wire::refusal`]).
+    Refused(u32),
+    /// No answer in time: no driver (or one that does not answer every request).
     Silent,
 }
 
@@ -55,7 +57,7 @@ fn request(
     let answers = ports::subscriber::<EventSample>(&node, service::EVENTS, 256)?;
     let mut events = Events::new(&node, Source::Launcher)?;
     events.emit(kind, code, value);
-    let answer = wait_answer(&answers, wait);
+    let answer = wait_answer(&answers, kind, wait);
     drop(answers);
     // the request's sample lives in this publisher's memory: stay until every subscriber (the
     // recorder polls every 10 ms, the launcher every 50 ms) has taken it
@@ -73,6 +75,7 @@ fn wait_answer(
         EventSample,
         (),
     >,
+    kind: EventKind,
     wait: Duration,
 ) -> Answer {
     let t = Instant::now();
@@ -84,6 +87,9 @@ fn wait_answer(
             match EventKind::from_code(e.kind) {
                 Some(EventKind::FaultReset) => {
                     return Answer::Reset(FaultCode::from_code(e.code).unwrap_or(FaultCode::Other))
+                }
+                Some(EventKind::RequestRefused) if e.code == kind as u32 => {
+                    return Answer::Refused(e.value as u32)
                 }
                 Some(EventKind::DriveFault) => {
                     return Answer::Faulted(Fault {

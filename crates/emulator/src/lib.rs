@@ -72,6 +72,7 @@ impl Drive for EmulatedArm {
     // building the arm is where the emulator can fail; at run time it cannot
     type Error = std::convert::Infallible;
     const PUBLISHES_GROUND_TRUTH: bool = true;
+    const SCENARIO_PLANT: bool = true;
 
     fn name(&self) -> &'static str {
         "plant-emulator"

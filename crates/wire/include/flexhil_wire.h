@@ -94,6 +94,20 @@
 #define FLEXHIL_EVENT_RESET_REQUEST 14u     /* to the driver: reset the fault; code: 0 or the fault code */
 #define FLEXHIL_EVENT_FAULT_RESET 15u       /* the drive left the fault (inactive); code: the fault code */
 #define FLEXHIL_EVENT_INJECT_FAULT 16u      /* to a driver with --test-faults: fault now; code: fault code */
+#define FLEXHIL_EVENT_REQUEST_REFUSED 17u   /* the driver's answer to a request it does not honour;
+                                               code: the request's kind, value: FLEXHIL_REFUSED_* */
+#define FLEXHIL_EVENT_DESCRIBE_REQUEST 18u  /* to the driver: answer with FLEXHIL_EVENT_CAPABILITIES */
+#define FLEXHIL_EVENT_CAPABILITIES 19u      /* the driver's capability word (code); Ready carries it too */
+
+/* The driver's capability word: the code of its Ready and Capabilities events. */
+#define FLEXHIL_CAP_FAULT_INJECTION 0x1u    /* honours InjectFault (--test-faults) */
+#define FLEXHIL_CAP_SCENARIO_PLANT 0x2u     /* its arm is the scenario's plant model (an emulator) */
+
+/* RequestRefused.value: why. */
+#define FLEXHIL_REFUSED_NOT_IN_FAULT 1u       /* a reset request while not in fault */
+#define FLEXHIL_REFUSED_NO_FAULT_INJECTION 2u /* an injection without --test-faults */
+#define FLEXHIL_REFUSED_ALREADY_IN_FAULT 3u   /* an injection while in fault */
+#define FLEXHIL_REFUSED_BAD_CODE 4u           /* a code outside the table, or not the drive's fault */
 
 #define FLEXHIL_GROUND_TRUTH_MARKER 0x47544d45u /* "EMTG" */
 

@@ -274,6 +274,60 @@ pub enum EventKind {
     /// A request to a driver started with `--test-faults`: fault now as if the hardware had
     /// (`code`: the [`FaultCode`]; test benches and `flexhil check-driver` only).
     InjectFault = 16,
+    /// The driver's answer to a request it does not honour (`code`: the request's kind,
+    /// `value`: the reason, [`refusal`]).
+    RequestRefused = 17,
+    /// A request to the driver: say what you can do (answered by `Capabilities`).
+    DescribeRequest = 18,
+    /// The driver's capability word (`code`: [`capability`] bits), in answer to a
+    /// `DescribeRequest`; a driver's `Ready` carries the same word in its `code`.
+    Capabilities = 19,
+}
+
+/// The bits of a driver's capability word (the `code` of its `Ready` and `Capabilities`
+/// events): what it declares it can do, so that a checker judges every probe it declares
+/// instead of assuming.
+pub mod capability {
+    /// It honours `InjectFault` requests (started with `--test-faults`).
+    pub const FAULT_INJECTION: u32 = 1 << 0;
+    /// Its arm is the scenario's plant model (an emulator of it): the response to a torque
+    /// can be judged against the model.
+    pub const SCENARIO_PLANT: u32 = 1 << 1;
+    /// Every defined bit.
+    pub const ALL: u32 = FAULT_INJECTION | SCENARIO_PLANT;
+    /// Every bit: (bit, name, meaning).
+    pub const NAMES: [(u32, &str, &str); 2] = [
+        (FAULT_INJECTION, "FAULT_INJECTION", "honours InjectFault requests (--test-faults)"),
+        (SCENARIO_PLANT, "SCENARIO_PLANT", "its arm is the scenario's plant model"),
+    ];
+}
+
+/// Why a driver refused a request (the `value` of its `RequestRefused` event).
+pub mod refusal {
+    /// A reset request while not in fault: nothing to reset.
+    pub const NOT_IN_FAULT: u32 = 1;
+    /// An injection to a driver not started with `--test-faults`.
+    pub const NO_FAULT_INJECTION: u32 = 2;
+    /// An injection while already in fault.
+    pub const ALREADY_IN_FAULT: u32 = 3;
+    /// A fault code outside the table (or 0), or a reset naming another fault than the
+    /// drive's.
+    pub const BAD_CODE: u32 = 4;
+    /// Every reason: (value, meaning).
+    pub const NAMES: [(u32, &str); 4] = [
+        (NOT_IN_FAULT, "not in fault: nothing to reset"),
+        (NO_FAULT_INJECTION, "not started with --test-faults: no fault injection"),
+        (ALREADY_IN_FAULT, "already in fault"),
+        (BAD_CODE, "the code is not a fault of the table, or not the drive's fault"),
+    ];
+
+    /// The words of a reason, "an unknown reason" for another value.
+    pub fn words(reason: u32) -> &'static str {
+        NAMES
+            .iter()
+            .find(|(r, _)| *r == reason)
+            .map_or("an unknown reason", |(_, w)| w)
+    }
 }
 
 impl Source {
@@ -290,8 +344,8 @@ impl Source {
 
 impl EventKind {
     /// Every kind: code, name, meaning (with what `code` and `value` carry).
-    pub const NAMES: [(u32, &str, &str); 16] = [
-        (1, "Ready", "the process is set up and about to run its loop"),
+    pub const NAMES: [(u32, &str, &str); 19] = [
+        (1, "Ready", "the process is set up and about to run its loop; code (a driver): its capability word"),
         (2, "Stopping", "the process is leaving its loop"),
         (3, "DeadlineMiss", "the command for this cycle was late or missing (held or safe action); value: 1, one miss"),
         (4, "SafeAction", "the safe action was engaged (torque off, brakes)"),
@@ -307,6 +361,9 @@ impl EventKind {
         (14, "ResetRequest", "a request to the driver to reset its fault; code: the fault code acknowledged (0: any)"),
         (15, "FaultReset", "the drive left the fault after a reset request (inactive now); code: the fault code cleared"),
         (16, "InjectFault", "a test bench's request to a driver started with --test-faults: fault now; code: the fault code"),
+        (17, "RequestRefused", "the driver's answer to a request it does not honour; code: the request's kind; value: the reason (1 not in fault, 2 no fault injection, 3 already in fault, 4 a code outside the table or not the drive's fault)"),
+        (18, "DescribeRequest", "a request to the driver: say what it can do (answered by Capabilities)"),
+        (19, "Capabilities", "the driver's capability word; code: bit 0 fault injection, bit 1 its arm is the scenario's plant model"),
     ];
 
     /// The kind of a wire code, `None` for an unknown code.
@@ -329,6 +386,9 @@ impl EventKind {
             ResetRequest,
             FaultReset,
             InjectFault,
+            RequestRefused,
+            DescribeRequest,
+            Capabilities,
         ]
         .into_iter()
         .find(|k| *k as u32 == c)
@@ -362,7 +422,9 @@ impl EventSample {
     /// needed for torque), and an injection is honoured only by a test bench
     /// (`--test-faults`); the launcher names who sent them.
     pub fn is_request(&self) -> bool {
-        self.kind == EventKind::ResetRequest as u32 || self.kind == EventKind::InjectFault as u32
+        self.kind == EventKind::ResetRequest as u32
+            || self.kind == EventKind::InjectFault as u32
+            || self.kind == EventKind::DescribeRequest as u32
     }
 }
 

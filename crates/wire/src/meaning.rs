@@ -122,7 +122,7 @@ mod tests {
         for (c, n, _) in EventKind::NAMES {
             assert_eq!(format!("{:?}", EventKind::from_code(c).unwrap()), n);
         }
-        assert_eq!(EventKind::NAMES.len(), 16);
+        assert_eq!(EventKind::NAMES.len(), 19);
         for (c, n, _) in FaultCode::NAMES {
             assert_eq!(format!("{:?}", FaultCode::from_code(c).unwrap()), n);
         }

@@ -166,6 +166,17 @@ fn expected() -> Vec<(String, u64)> {
         ),
     ];
     v.extend(consts.iter().map(|(c, x)| (c.to_string(), *x)));
+    for (bit, name, _) in flexhil_wire::capability::NAMES {
+        v.push((format!("FLEXHIL_CAP_{name}"), bit as u64));
+    }
+    for (r, name) in [
+        ("NOT_IN_FAULT", flexhil_wire::refusal::NOT_IN_FAULT),
+        ("NO_FAULT_INJECTION", flexhil_wire::refusal::NO_FAULT_INJECTION),
+        ("ALREADY_IN_FAULT", flexhil_wire::refusal::ALREADY_IN_FAULT),
+        ("BAD_CODE", flexhil_wire::refusal::BAD_CODE),
+    ] {
+        v.push((format!("FLEXHIL_REFUSED_{r}"), name as u64));
+    }
     for (k, name, _) in EventKind::NAMES {
         assert!(EventKind::from_code(k).is_some());
         v.push((screaming("FLEXHIL_EVENT_", name), k as u64));

@@ -37,6 +37,7 @@ fn trace(s: &[SensorSample]) -> Trace {
         evs: Vec::new(),
         requests: Vec::new(),
         silent_after: None,
+        checker_rt: true,
     }
 }
 
@@ -69,13 +70,14 @@ fn options(probe: bool) -> CheckOptions {
         max_p99_periods: 3.0,
         no_rt: true,
         delay_probes_ns: 0,
+        scenario: None,
     }
 }
 
 #[test]
 fn passive_checks_catch_a_gap_and_a_bad_flag() {
     let o = options(false);
-    let mut s = active_applied(100);
+    let mut s = active_applied(300);
     let script = Script::new(20, 3);
     let r = evaluate(&o, &trace(&s), &script);
     assert!(r.passed());
@@ -381,7 +383,8 @@ fn huge_torque_saturated_or_refused_and_no_run_away() {
 
 /// A fault probe: active and answered on time to `inject`, in fault (encoder) from
 /// `inject + 1 + delay` to the reset request at `reset`, inactive on the reset's cycle,
-/// active again from `active_at`.
+/// active again from `active_at`; the driver declares fault injection and refuses the reset
+/// request sent while active.
 fn faulted(inject: usize, delay: usize, reset: usize, active_at: usize) -> Trace {
     let n = active_at + 20;
     let s: Vec<_> = (0..n)
@@ -407,9 +410,48 @@ fn faulted(inject: usize, delay: usize, reset: usize, active_at: usize) -> Trace
         (EventKind::InjectFault, inject),
         (EventKind::ResetRequest, reset),
     ];
-    event(&mut t, EventKind::DriveFault);
-    event(&mut t, EventKind::FaultReset);
+    declare(&mut t, flexhil_wire::capability::FAULT_INJECTION);
+    let at = t.s[0].t_mono_ns;
+    refused(&mut t, EventKind::ResetRequest, flexhil_wire::refusal::NOT_IN_FAULT, at);
+    event_at(&mut t, EventKind::DriveFault, s[inject + 1].t_mono_ns);
+    event_at(&mut t, EventKind::FaultReset, s[reset].t_mono_ns);
     t
+}
+
+fn event_at(t: &mut Trace, k: EventKind, t_mono_ns: u64) {
+    t.evs.push(EventSample {
+        source: Source::Plant as u32,
+        kind: k as u32,
+        t_mono_ns,
+        ..EventSample::default()
+    });
+}
+
+fn declare(t: &mut Trace, caps: u32) {
+    t.evs.push(EventSample {
+        source: Source::Plant as u32,
+        kind: EventKind::Ready as u32,
+        code: caps,
+        ..EventSample::default()
+    });
+}
+
+fn refused(t: &mut Trace, k: EventKind, why: u32, t_mono_ns: u64) {
+    t.evs.push(EventSample {
+        source: Source::Plant as u32,
+        kind: EventKind::RequestRefused as u32,
+        code: k as u32,
+        value: why as f64,
+        t_mono_ns,
+        ..EventSample::default()
+    });
+}
+
+/// A watch of 150 samples (0.15 s at 1 kHz): long enough for the hand-made traces.
+const WATCH: usize = 150;
+
+fn script() -> Script {
+    Script::new(20, 3).watch_fault(WATCH)
 }
 
 #[test]
@@ -418,10 +460,9 @@ fn fault_probes_pass_a_driver_that_faults_stays_and_resets() {
     let act = o.settings.hil.activation_ticks as usize;
     // the reset's cycle takes the answer to the sample before it as the 1st
     let t = faulted(60, 0, 260, 260 - 1 + act);
-    let script = Script::new(20, 3);
-    let checks = fault_probes(&o, &t, &script);
+    let checks = fault_probes(&o, &t, &script());
     let names: Vec<_> = checks.iter().map(|c| c.name).collect();
-    assert_eq!(names, PROBE_CHECKS[7..]);
+    assert_eq!(names, PROBE_CHECKS[8..]);
     for c in &checks {
         assert_eq!(c.verdict, Verdict::Pass, "{c:?}");
     }
@@ -441,45 +482,87 @@ fn fault_probes_pass_a_driver_that_faults_stays_and_resets() {
     );
 }
 
+/// The injection judged by what the drive declared, sampled and evented: never a pass
+/// without a fault in the samples.
 #[test]
-fn fault_probes_fail_a_late_fault_and_skip_a_driver_without_test_faults() {
-    let t = faulted(60, 5, 260, 300);
-    let (c, k) = injected_fault(&t, 60);
+fn an_injection_is_judged_by_the_declaration_the_samples_and_the_events() {
+    use flexhil_wire::{capability, refusal};
+    // a late fault
+    let (c, k) = injected_fault(&faulted(60, 5, 260, 300), 60);
     assert_eq!((c.verdict, k), (Verdict::Fail, None));
-    let no_fault = faulted(60, 0, 61, 61);
-    let (c, k) = injected_fault(&no_fault, 60);
-    assert_eq!((c.verdict, k), (Verdict::Skip, None));
-    let o = options(true);
-    let rest: Vec<_> = fault_probes(&o, &no_fault, &Script::new(20, 3))
-        .iter()
-        .map(|c| c.verdict)
-        .collect();
-    assert_eq!(
-        rest,
-        [Verdict::Pass, Verdict::Skip, Verdict::Skip, Verdict::Skip]
-    );
+    // no fault at all, the drive declared injection: FAIL
+    let mut none = faulted(60, 0, 61, 61);
+    none.evs.retain(|e| e.kind != EventKind::DriveFault as u32);
+    let (c, _) = injected_fault(&none, 60);
+    assert_eq!(c.verdict, Verdict::Fail, "{c:?}");
+    assert!(c.measured.contains("declares fault injection"), "{c:?}");
+    // nothing declared, no answer: inconclusive (exit 3), never a pass
+    let mut silent = none.clone();
+    silent.evs.clear();
+    let (c, _) = injected_fault(&silent, 60);
+    assert_eq!(c.verdict, Verdict::Inconclusive, "{c:?}");
+    // declared no injection, refused with the reason: skipped, the reason said
+    let mut honest = silent.clone();
+    declare(&mut honest, 0);
+    refused(&mut honest, EventKind::InjectFault, refusal::NO_FAULT_INJECTION, 61_000_000);
+    let (c, _) = injected_fault(&honest, 60);
+    assert_eq!(c.verdict, Verdict::Skip, "{c:?}");
+    assert!(c.measured.contains("--test-faults"), "{c:?}");
+    // declared no injection and silent: FAIL (every request is answered)
+    let mut mute = silent.clone();
+    declare(&mut mute, 0);
+    assert_eq!(injected_fault(&mute, 60).0.verdict, Verdict::Fail);
+    // DriveFault evented while the samples stay active and applied: FAIL
+    let mut liar = silent.clone();
+    declare(&mut liar, capability::FAULT_INJECTION);
+    event_at(&mut liar, EventKind::DriveFault, 61_000_000);
+    let (c, _) = injected_fault(&liar, 60);
+    assert_eq!(c.verdict, Verdict::Fail, "{c:?}");
+    assert!(c.measured.contains("active, applied"), "{c:?}");
+    // a fault state with code 0: FAIL
+    let mut code0 = faulted(60, 0, 260, 300);
+    for x in &mut code0.s[61..260] {
+        x.fault_code = 0;
+    }
+    let (c, _) = injected_fault(&code0, 60);
+    assert_eq!(c.verdict, Verdict::Fail, "{c:?}");
+    assert!(c.measured.contains("fault code 0"), "{c:?}");
 }
 
 #[test]
-fn fault_checks_fail_a_drive_that_leaves_by_itself() {
-    let mut s = active_applied(10);
-    s[5].drive_state = DriveState::Inactive as u32;
-    assert_eq!(reset_while_active(&s, 0, 10).verdict, Verdict::Fail);
-    assert_eq!(reset_while_active(&s, 6, 10).verdict, Verdict::Pass);
+fn a_fault_that_ends_by_itself_fails_and_a_short_watch_says_nothing() {
     let t = faulted(60, 0, 260, 300);
-    assert_eq!(stays_in_fault(&t.s, 61, 260).verdict, Verdict::Pass);
-    // too short a stretch to say it stays
-    assert_eq!(stays_in_fault(&t.s, 200, 260).verdict, Verdict::Fail);
+    assert_eq!(
+        stays_in_fault(&t.s, 61, 260, 0.15).verdict,
+        Verdict::Pass
+    );
+    assert_eq!(
+        stays_in_fault(&t.s, 200, 260, 0.15).verdict,
+        Verdict::Inconclusive
+    );
     let mut left = t.s.clone();
     left[150] = sample(150, DriveState::Inactive, CommandOutcome::NotApplied, 0);
-    assert_eq!(stays_in_fault(&left, 61, 260).verdict, Verdict::Fail);
+    let c = stays_in_fault(&left, 61, 260, 0.15);
+    assert_eq!(c.verdict, Verdict::Fail);
+    assert!(c.measured.contains("by itself after 0.09 s"), "{c:?}");
+}
+
+#[test]
+fn a_reset_request_while_active_is_answered_and_changes_nothing() {
+    let mut t = trace(&active_applied(10));
+    assert_eq!(reset_while_active(&t, 0, 10).verdict, Verdict::Fail, "no answer");
+    let at = t.s[0].t_mono_ns;
+    refused(&mut t, EventKind::ResetRequest, flexhil_wire::refusal::NOT_IN_FAULT, at);
+    assert_eq!(reset_while_active(&t, 0, 10).verdict, Verdict::Pass);
+    t.s[5].drive_state = DriveState::Inactive as u32;
+    assert_eq!(reset_while_active(&t, 0, 10).verdict, Verdict::Fail);
 }
 
 #[test]
 fn fault_probes_without_requests_are_not_judged() {
     let o = options(true);
     let t = trace(&active_applied(10));
-    let mut script = Script::new(20, 3);
+    let mut script = script();
     let v: Vec<_> = fault_probes(&o, &t, &script)
         .iter()
         .map(|c| c.verdict)
@@ -490,5 +573,5 @@ fn fault_probes_without_requests_are_not_judged() {
         .iter()
         .map(|c| c.verdict)
         .collect();
-    assert_eq!(v, [Verdict::Skip; 4]);
+    assert_eq!(v, [Verdict::Inconclusive; 4]);
 }
