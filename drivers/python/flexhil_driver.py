@@ -400,6 +400,7 @@ def main():
                 if args.fault == "fault-event-only":
                     continue  # broken on purpose: says it faulted, goes on as before
                 arm.dth = [0.0, 0.0]  # torque off, brakes on
+                consecutive = 0
                 state = C["FLEXHIL_DRIVE_INACTIVE"] if args.fault == "fault-inactive-code0" else C["FLEXHIL_DRIVE_FAULT"]
         reset_after = {"self-reset-0.5": 0.5, "self-reset-1.5": 1.5}.get(args.fault)
         if reset_after and state == C["FLEXHIL_DRIVE_FAULT"] and wake - fault_at > reset_after * 1e9:

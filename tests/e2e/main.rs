@@ -4,6 +4,7 @@
 
 mod bench_jitter;
 mod c_drivers;
+mod certificate;
 mod cli;
 mod common;
 mod docs;

@@ -10,9 +10,9 @@ use flexhil_wire::{capability, EventKind, SensorSample, Source, WIRE_VERSION};
 
 pub(crate) mod clock;
 mod faults;
-pub(crate) mod torque;
 #[cfg(test)]
 mod tests;
+pub(crate) mod torque;
 
 use faults::fault_probes;
 #[cfg(test)]
@@ -746,4 +746,3 @@ fn huge_torque(t: &Trace, script: &Script) -> Check {
         "on time: applied + TORQUE_SATURATED, or refused + COMMAND_REFUSED; stays active",
     )
 }
-

@@ -292,7 +292,12 @@ fn a_driver_that_runs_away_on_1e6_n_m_and_faults_fails() {
     let c = r.get("reset request without a fault: no change").unwrap();
     assert_eq!(c.verdict, Verdict::Inconclusive, "{r}");
     assert_eq!(c.measured, "not judged: the drive faulted at the 1e6 probe");
-    assert!(r.notes.iter().any(|n| n.contains("faulted at the 1e6 probe")), "{r}");
+    assert!(
+        r.notes
+            .iter()
+            .any(|n| n.contains("faulted at the 1e6 probe")),
+        "{r}"
+    );
     assert_eq!(r.exit_code(), 1);
 }
 

@@ -128,10 +128,8 @@ impl std::fmt::Display for FaultOutcome {
                 f,
                 "no answer from a driver in domain {domain} within 1 s: {}",
                 match action {
-                    FaultAction::Reset =>
-                        "no driver, or one that does not answer its requests",
-                    FaultAction::Inject(_) =>
-                        "no driver, or one that does not answer its requests",
+                    FaultAction::Reset => "no driver, or one that does not answer its requests",
+                    FaultAction::Inject(_) => "no driver, or one that does not answer its requests",
                 }
             ),
         }
@@ -190,6 +188,8 @@ mod tests {
         };
         assert!(!o.heard());
         assert_eq!(o.exit_code(), 1);
-        assert!(o.to_string().contains("no driver, or one that does not answer"));
+        assert!(o
+            .to_string()
+            .contains("no driver, or one that does not answer"));
     }
 }

@@ -610,7 +610,11 @@ impl Host {
     fn reset_request<D: Drive>(&mut self, drive: &mut D, events: &mut Events, code: u32) {
         let kind = EventKind::ResetRequest as u32;
         let Some(f) = self.life.current_fault() else {
-            events.emit(EventKind::RequestRefused, kind, refusal::NOT_IN_FAULT as f64);
+            events.emit(
+                EventKind::RequestRefused,
+                kind,
+                refusal::NOT_IN_FAULT as f64,
+            );
             return;
         };
         if code != 0 && code != f.code as u32 {

@@ -297,8 +297,16 @@ pub mod capability {
     pub const ALL: u32 = FAULT_INJECTION | SCENARIO_PLANT;
     /// Every bit: (bit, name, meaning).
     pub const NAMES: [(u32, &str, &str); 2] = [
-        (FAULT_INJECTION, "FAULT_INJECTION", "honours InjectFault requests (--test-faults)"),
-        (SCENARIO_PLANT, "SCENARIO_PLANT", "its arm is the scenario's plant model"),
+        (
+            FAULT_INJECTION,
+            "FAULT_INJECTION",
+            "honours InjectFault requests (--test-faults)",
+        ),
+        (
+            SCENARIO_PLANT,
+            "SCENARIO_PLANT",
+            "its arm is the scenario's plant model",
+        ),
     ];
 }
 
@@ -316,9 +324,15 @@ pub mod refusal {
     /// Every reason: (value, meaning).
     pub const NAMES: [(u32, &str); 4] = [
         (NOT_IN_FAULT, "not in fault: nothing to reset"),
-        (NO_FAULT_INJECTION, "not started with --test-faults: no fault injection"),
+        (
+            NO_FAULT_INJECTION,
+            "not started with --test-faults: no fault injection",
+        ),
         (ALREADY_IN_FAULT, "already in fault"),
-        (BAD_CODE, "the code is not a fault of the table, or not the drive's fault"),
+        (
+            BAD_CODE,
+            "the code is not a fault of the table, or not the drive's fault",
+        ),
     ];
 
     /// The words of a reason, "an unknown reason" for another value.

@@ -171,7 +171,10 @@ fn expected() -> Vec<(String, u64)> {
     }
     for (r, name) in [
         ("NOT_IN_FAULT", flexhil_wire::refusal::NOT_IN_FAULT),
-        ("NO_FAULT_INJECTION", flexhil_wire::refusal::NO_FAULT_INJECTION),
+        (
+            "NO_FAULT_INJECTION",
+            flexhil_wire::refusal::NO_FAULT_INJECTION,
+        ),
         ("ALREADY_IN_FAULT", flexhil_wire::refusal::ALREADY_IN_FAULT),
         ("BAD_CODE", flexhil_wire::refusal::BAD_CODE),
     ] {

@@ -125,7 +125,9 @@ fn latency_row(t: &Trace, period_ns: f64) -> Check {
     let v = if p50 > bound50 || early > 0 || (p99 > bound && t.checker_rt) {
         Verdict::Fail
     } else if p99 > bound {
-        m.push_str(": the checker ran without real-time priority, its own wake-ups may be the tail");
+        m.push_str(
+            ": the checker ran without real-time priority, its own wake-ups may be the tail",
+        );
         Verdict::Inconclusive
     } else {
         Verdict::Pass
@@ -143,7 +145,9 @@ mod tests {
     #[test]
     fn the_mean_sees_a_rate_through_stalls_and_skips() {
         let p = 1e6;
-        let ticks: Vec<u64> = (0..2000u64).map(|k| if k > 1000 { k + 3 } else { k }).collect();
+        let ticks: Vec<u64> = (0..2000u64)
+            .map(|k| if k > 1000 { k + 3 } else { k })
+            .collect();
         let honest: Vec<u64> = ticks.iter().map(|k| 5_000 + k * 1_000_000).collect();
         let m = mean_period_ns(&ticks, &honest, p).unwrap();
         assert!((m - p).abs() < 1.0, "{m}");

@@ -56,9 +56,16 @@ pub(super) fn fault_probes(o: &CheckOptions, t: &Trace, script: &Script) -> Vec<
     let Some(k) = k else {
         let (v, why) = match out[1].verdict {
             Verdict::Skip => (Verdict::Skip, "the drive refused the injection"),
-            _ => (Verdict::Inconclusive, "not judged: the injection did not fault the drive"),
+            _ => (
+                Verdict::Inconclusive,
+                "not judged: the injection did not fault the drive",
+            ),
         };
-        out.extend(names[2..].iter().map(|n| line(n, v, why.into(), "the fault probes")));
+        out.extend(
+            names[2..]
+                .iter()
+                .map(|n| line(n, v, why.into(), "the fault probes")),
+        );
         return out;
     };
     let reset = request_at(t, EventKind::ResetRequest, 1).unwrap_or(t.s.len());
@@ -84,7 +91,10 @@ pub(super) fn reset_while_active(t: &Trace, idle: usize, inject: usize) -> Check
         }
         (true, Some(r)) => (
             Verdict::Fail,
-            format!("still active; refused for another reason: {}", refusal::words(r)),
+            format!(
+                "still active; refused for another reason: {}",
+                refusal::words(r)
+            ),
         ),
         (true, None) => (
             Verdict::Fail,
@@ -130,9 +140,15 @@ pub(super) fn injected_fault(t: &Trace, inject: usize) -> (Check, Option<usize>)
     let declared = capabilities(t);
     let injects = declared.is_some_and(|c| c & capability::FAULT_INJECTION != 0);
     let (v, m) = if s[inject.min(s.len())..].iter().any(is_fault) {
-        (Verdict::Fail, "fault, but later than the next cycle".to_string())
+        (
+            Verdict::Fail,
+            "fault, but later than the next cycle".to_string(),
+        )
     } else if evented > 0 {
-        let now = s.get(inject + 3).or(s.last()).map_or("—".into(), outcome_words);
+        let now = s
+            .get(inject + 3)
+            .or(s.last())
+            .map_or("—".into(), outcome_words);
         let code0 = s.get(inject + 3).is_some_and(|x| x.fault_code == 0);
         (
             Verdict::Fail,
@@ -142,13 +158,27 @@ pub(super) fn injected_fault(t: &Trace, inject: usize) -> (Check, Option<usize>)
             ),
         )
     } else if let Some(r) = refusal_of(t, EventKind::InjectFault, from_ns) {
-        let v = if injects { Verdict::Fail } else { Verdict::Skip };
-        let declared = if injects { "declares fault injection, but " } else { "" };
+        let v = if injects {
+            Verdict::Fail
+        } else {
+            Verdict::Skip
+        };
+        let declared = if injects {
+            "declares fault injection, but "
+        } else {
+            ""
+        };
         (v, format!("{declared}refused: {}", refusal::words(r)))
     } else if injects {
-        (Verdict::Fail, "declares fault injection; no fault on request".into())
+        (
+            Verdict::Fail,
+            "declares fault injection; no fault on request".into(),
+        )
     } else if declared.is_some() {
-        (Verdict::Fail, "no fault and no answer (RequestRefused) to the request".into())
+        (
+            Verdict::Fail,
+            "no fault and no answer (RequestRefused) to the request".into(),
+        )
     } else {
         (
             Verdict::Inconclusive,
@@ -162,12 +192,7 @@ pub(super) fn injected_fault(t: &Trace, inject: usize) -> (Check, Option<usize>)
 
 /// In fault, torque off, the code kept from sample `from` until the reset request at
 /// `reset`, watched for at least `watch_s` (by the drive's stamps).
-pub(super) fn stays_in_fault(
-    s: &[SensorSample],
-    from: usize,
-    reset: usize,
-    watch_s: f64,
-) -> Check {
+pub(super) fn stays_in_fault(s: &[SensorSample], from: usize, reset: usize, watch_s: f64) -> Check {
     let stayed = &s[from.min(s.len())..reset.min(s.len())];
     let left = stayed.iter().position(|x| {
         x.drive_state != DriveState::Fault as u32 || x.command != 0 || x.fault_code == 0
@@ -195,7 +220,10 @@ pub(super) fn stays_in_fault(
         ),
         None => (
             Verdict::Pass,
-            format!("{} samples ({watched_s:.2} s) in fault, torque off", stayed.len()),
+            format!(
+                "{} samples ({watched_s:.2} s) in fault, torque off",
+                stayed.len()
+            ),
         ),
     };
     line(

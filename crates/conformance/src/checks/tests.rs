@@ -412,7 +412,12 @@ fn faulted(inject: usize, delay: usize, reset: usize, active_at: usize) -> Trace
     ];
     declare(&mut t, flexhil_wire::capability::FAULT_INJECTION);
     let at = t.s[0].t_mono_ns;
-    refused(&mut t, EventKind::ResetRequest, flexhil_wire::refusal::NOT_IN_FAULT, at);
+    refused(
+        &mut t,
+        EventKind::ResetRequest,
+        flexhil_wire::refusal::NOT_IN_FAULT,
+        at,
+    );
     event_at(&mut t, EventKind::DriveFault, s[inject + 1].t_mono_ns);
     event_at(&mut t, EventKind::FaultReset, s[reset].t_mono_ns);
     t
@@ -504,7 +509,12 @@ fn an_injection_is_judged_by_the_declaration_the_samples_and_the_events() {
     // declared no injection, refused with the reason: skipped, the reason said
     let mut honest = silent.clone();
     declare(&mut honest, 0);
-    refused(&mut honest, EventKind::InjectFault, refusal::NO_FAULT_INJECTION, 61_000_000);
+    refused(
+        &mut honest,
+        EventKind::InjectFault,
+        refusal::NO_FAULT_INJECTION,
+        61_000_000,
+    );
     let (c, _) = injected_fault(&honest, 60);
     assert_eq!(c.verdict, Verdict::Skip, "{c:?}");
     assert!(c.measured.contains("--test-faults"), "{c:?}");
@@ -532,10 +542,7 @@ fn an_injection_is_judged_by_the_declaration_the_samples_and_the_events() {
 #[test]
 fn a_fault_that_ends_by_itself_fails_and_a_short_watch_says_nothing() {
     let t = faulted(60, 0, 260, 300);
-    assert_eq!(
-        stays_in_fault(&t.s, 61, 260, 0.15).verdict,
-        Verdict::Pass
-    );
+    assert_eq!(stays_in_fault(&t.s, 61, 260, 0.15).verdict, Verdict::Pass);
     assert_eq!(
         stays_in_fault(&t.s, 200, 260, 0.15).verdict,
         Verdict::Inconclusive
@@ -550,9 +557,18 @@ fn a_fault_that_ends_by_itself_fails_and_a_short_watch_says_nothing() {
 #[test]
 fn a_reset_request_while_active_is_answered_and_changes_nothing() {
     let mut t = trace(&active_applied(10));
-    assert_eq!(reset_while_active(&t, 0, 10).verdict, Verdict::Fail, "no answer");
+    assert_eq!(
+        reset_while_active(&t, 0, 10).verdict,
+        Verdict::Fail,
+        "no answer"
+    );
     let at = t.s[0].t_mono_ns;
-    refused(&mut t, EventKind::ResetRequest, flexhil_wire::refusal::NOT_IN_FAULT, at);
+    refused(
+        &mut t,
+        EventKind::ResetRequest,
+        flexhil_wire::refusal::NOT_IN_FAULT,
+        at,
+    );
     assert_eq!(reset_while_active(&t, 0, 10).verdict, Verdict::Pass);
     t.s[5].drive_state = DriveState::Inactive as u32;
     assert_eq!(reset_while_active(&t, 0, 10).verdict, Verdict::Fail);

@@ -48,13 +48,7 @@ fn answer(t: &Trace, i: usize) -> Option<[f64; 2]> {
 
 /// The model's joint rates over `s[from..to]` under the reported torque times `alpha`
 /// (anchored on the measurement at `from`); `None` where it has no prediction.
-fn predicted(
-    sh: &Shadow,
-    t: &Trace,
-    from: usize,
-    to: usize,
-    alpha: f64,
-) -> Vec<Option<[f64; 2]>> {
+fn predicted(sh: &Shadow, t: &Trace, from: usize, to: usize, alpha: f64) -> Vec<Option<[f64; 2]>> {
     let mut sh = sh.clone();
     sh.observe(&t.s[from], None);
     (from + 1..to)
@@ -90,7 +84,10 @@ pub(crate) fn fit_ratio(sh: &Shadow, t: &Trace, from: usize, to: usize) -> Optio
             return None;
         }
         let (mut num, mut den) = (0.0, 0.0);
-        for ((m, p), (l, u)) in at.iter().zip(lo.iter().map(|x| x.1).zip(hi.iter().map(|x| x.1))) {
+        for ((m, p), (l, u)) in at
+            .iter()
+            .zip(lo.iter().map(|x| x.1).zip(hi.iter().map(|x| x.1)))
+        {
             let d = (u - l) / (2.0 * h);
             num += (m - p) * d;
             den += d * d;
