@@ -7,7 +7,7 @@ use crate::common::*;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-fn lib() -> PathBuf {
+pub(crate) fn lib() -> PathBuf {
     let deps = bin("flexhil").parent().unwrap().join("deps");
     let p = deps.join("libflexhil_driver_c.a");
     assert!(p.is_file(), "{} not built", p.display());
@@ -33,7 +33,7 @@ fn assert_probe_passes(exe: &Path, d: &str, extra: &[&str], passes: usize) {
 }
 
 /// Compile `src` with `compiler` into `out`.
-fn build(compiler: &str, std: &str, src: &str, out: &Path) {
+pub(crate) fn build(compiler: &str, std: &str, src: &str, out: &Path) {
     let r = root();
     let o = Command::new(compiler)
         .args(["-O2", std, "-Wall", "-Wextra", "-Werror"])

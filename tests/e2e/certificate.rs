@@ -178,3 +178,105 @@ fn the_inactive_emulator_answers_every_injection_at_once() {
     let _ = c.wait();
     flexhil_wire::remove_domain_files(&d).unwrap();
 }
+
+/// The misuse driver (`tests/e2e/misuse_drive.c`) run alone with `FLEXHIL_MISUSE=misuse`
+/// and `extra` arguments: (exit code, its stderr).
+fn misuse(exe: &std::path::Path, what: &str, extra: &[&str]) -> (i32, String) {
+    let d = domain(&format!("mis{what}"));
+    let o = Command::new(exe)
+        .env("FLEXHIL_MISUSE", what)
+        .args(["--domain", &d, "--no-rt", "--standalone", "--duration", "1"])
+        .args(extra)
+        .output()
+        .unwrap();
+    let _ = flexhil_wire::remove_domain_files(&d);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    eprintln!("FLEXHIL_MISUSE={what}:\n{err}");
+    (o.status.code().unwrap_or(-1), err)
+}
+
+/// Each misuse of the C library is refused or named with its reason; none goes out as good.
+#[test]
+fn the_c_library_refuses_or_names_every_misuse() {
+    let dir = tempfile::tempdir().unwrap();
+    let exe = dir.path().join("misuse-drive");
+    crate::c_drivers::build("cc", "-std=c11", "tests/e2e/misuse_drive.c", &exe);
+    for (what, words) in [
+        ("nullargv", "argv NULL"),
+        ("twice", "called a second time"),
+        ("flags", "flags are 0x4: reserved"),
+    ] {
+        let (code, err) = misuse(&exe, what, &[]);
+        assert_eq!(code, 2, "{what}: {err}");
+        assert!(err.contains(words), "{what}: {err}");
+    }
+    for (what, words) in [
+        ("nan", "outside the contract's bounds (first on sample"),
+        ("huge", "outside the contract's bounds"),
+        ("status", "bits a drive may not set"),
+        ("wait0", "wait_next_cycle returned a wake that is not one"),
+        ("waitnow", "wait_next_cycle returned a wake that is not one"),
+        ("slow", "overran the cycle"),
+        (
+            "badcode",
+            "fault code outside the table 1 times (first 0xdeadbeef",
+        ),
+    ] {
+        let (_, err) = misuse(&exe, what, &[]);
+        assert!(err.contains(words), "{what}: {err}");
+    }
+    // a drive that returns at once from wait_next_cycle still cycles at the period
+    let (_, err) = misuse(&exe, "waitnow", &[]);
+    let cycles: u64 = err
+        .lines()
+        .find_map(|l| {
+            l.strip_prefix("misuse-drive: ")?
+                .split(" cycles")
+                .next()?
+                .parse()
+                .ok()
+        })
+        .unwrap_or_else(|| panic!("{err}"));
+    assert!(cycles <= 1100, "{cycles} cycles in 1 s\n{err}");
+    // the driver's own options after --
+    let (code, err) = misuse(&exe, "args", &["--", "--bus", "can0"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("2 own arguments: --bus can0"), "{err}");
+}
+
+/// An injection the drive promised (inject_fault returned 1) and never did: the library
+/// faults it anyway (the probe sees the fault) and names the broken promise.
+#[test]
+fn an_injection_promise_not_kept_is_named_and_faults_the_drive_anyway() {
+    let dir = tempfile::tempdir().unwrap();
+    let exe = dir.path().join("misuse-drive");
+    crate::c_drivers::build("cc", "-std=c11", "tests/e2e/misuse_drive.c", &exe);
+    let d = domain("mispromise");
+    let c = Command::new(&exe)
+        .env("FLEXHIL_MISUSE", "promise")
+        .args([
+            "--domain",
+            &d,
+            "--no-rt",
+            "--standalone",
+            "--duration",
+            "20",
+            "--test-faults",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let o = probe(&d);
+    let table = String::from_utf8_lossy(&o.stdout).into_owned();
+    signal(c.id() as i32, libc::SIGINT);
+    let out = c.wait_with_output().unwrap();
+    let _ = flexhil_wire::remove_domain_files(&d);
+    let err = String::from_utf8_lossy(&out.stderr);
+    eprintln!("{table}\n{err}");
+    assert!(row(&table, "injected fault").starts_with("PASS"), "{table}");
+    assert!(
+        err.contains("accepted 1 fault injections on which neither"),
+        "{err}"
+    );
+}

@@ -62,9 +62,33 @@ typedef struct {
     double tip_deflection_m;        /* w_E of link 2 (0 without strain gauges) */
     double tip_force_axial_n;       /* tip force along -e_a (the paper's Q) */
     double tip_force_transverse_n;  /* tip force along e_n */
-    uint32_t status;                /* the drive's own FLEXHIL_STATUS_* bits (TORQUE_SATURATED) */
+    /* The drive's own FLEXHIL_STATUS_* bits. A drive may set bits 0-2 only:
+     * NON_FINITE_TORQUE (its own guard replaced a non-finite torque by zero),
+     * TORQUE_SATURATED (it clipped the torque at the limit), CONTACT_PULLING (an emulated
+     * contact pulled on the tip). Bit 3 (NUMERICAL_FAULT) is an emulator's, bits 4-6 the
+     * library's: any other bit is masked off, counted and named in the log at the end. */
+    uint32_t status;
     uint32_t reserved;              /* 0 */
 } flexhil_measurement_t;
+
+/* The library's guards, every cycle (docs/driver-contract.md, "The host's guards"): a
+ * measurement outside the contract's bounds (non-finite, |theta| > 1000 rad, |dtheta| > 1000
+ * rad/s, |w_E| > 10 m, |F| > 1e6 N) is never published: the cycle is an encoder fault
+ * (FLEXHIL_FAULT_ENCODER) and the last good measurement goes out; a wake from
+ * wait_next_cycle before its deadline, not after the previous one, or after the clock's now
+ * is replaced (the library sleeps to the deadline itself); write and read together longer
+ * than a period are named with the cycle and the duration; a fault code outside the table
+ * faults the drive as FLEXHIL_FAULT_OTHER with the code as detail; an inject_fault that
+ * returned 1 but neither write nor read faulted on that cycle faults the drive anyway.
+ * Each is named in the driver's log at the end, with its first cycle. */
+
+/* The cycle under way, for flexhil_current_cycle(). */
+typedef struct {
+    uint64_t tick;                  /* the cycle k (t0 + k T; skipped cycles leave gaps) */
+    uint64_t seq;                   /* the seq of the sample this cycle publishes */
+    uint64_t wake_ns;               /* the wake stamp: the sample's t_mono_ns */
+    double t_s;                     /* the run's time, s: since the first activation, 0 before */
+} flexhil_cycle_t;
 
 /* A fault: FLEXHIL_FAULT_* and the drive's own error code (CiA 402 0x603F; 0 if none). */
 typedef struct {
@@ -107,7 +131,7 @@ typedef struct {
  */
 typedef struct {
     uint32_t abi_version;           /* FLEXHIL_DRIVER_ABI_VERSION */
-    uint32_t flags;                 /* reserved, 0 */
+    uint32_t flags;                 /* reserved: 0 (anything else: exit 2, saying so) */
     const char *name;               /* the iceoryx2 node name and the timing report's, e.g. "c-drive" */
     void *user;                     /* handed back to every callback */
 
@@ -124,7 +148,8 @@ typedef struct {
      * A real drive's torque acts from now to the next cycle (its effect shows from the next
      * sample); an emulating drive integrates its arm here over the last period under tau_n_m
      * (the emulator's and flexhil sim's zero-order hold: this cycle's sample shows it), or
-     * emulates a real drive's timing: docs/driver-contract.md, "When the torque acts".
+     * emulates a real drive's timing: docs/driver-contract.md, "Which interval a sample's
+     * command describes".
      * Nonzero: the drive faulted and did not take the torque: fill *fault (a zero code reads
      * as FLEXHIL_FAULT_OTHER with the return value as detail). */
     int (*write)(void *user, const double tau_n_m[2], uint32_t outcome, flexhil_fault_t *fault);
@@ -161,9 +186,22 @@ typedef struct {
 /*
  * Run the driver until SIGINT, SIGTERM or --duration. Returns the process's exit code: 0 a
  * clean stop, 1 a failure at run time, 2 bad arguments, a bad scenario or a bad table (the
- * message is on stderr). Call it once per process.
+ * message is on stderr). Call it once per process: a second call returns 2, saying so;
+ * argv NULL with argc > 0 returns 2. The arguments after "--" are the driver's own
+ * (flexhil_driver_args); the library parses those before it. The set-up order: the
+ * arguments, the real-time set-up (hil.plant_rt), the ports, configure, then Ready: the
+ * launcher's 15 s wait for Ready covers all of them. At the end: deactivate (or safe_stop)
+ * only; no callback runs after flexhil_run_driver returns.
  */
 int flexhil_run_driver(int argc, char *const *argv, const flexhil_drive_ops_t *ops);
+
+/* The driver's own arguments, those after "--" on its command line (prog --domain D ... --
+ * --bus can0): *argc of them, a NULL-terminated array valid until the next call; none
+ * before flexhil_run_driver has parsed them (from configure on they are there). */
+const char *const *flexhil_driver_args(int *argc);
+
+/* The cycle under way (from a callback): its tick, seq, wake stamp and run time. */
+void flexhil_current_cycle(flexhil_cycle_t *out);
 
 /* CLOCK_MONOTONIC now, ns (the samples' clock). */
 uint64_t flexhil_now_ns(void);

@@ -184,7 +184,20 @@ struct CDrive {
     settings: flexhil_settings_t,
 }
 
+/// The fault a callback returned: its code from the table; 0 reads as "other" with the
+/// return value as detail; a code outside the table is counted and named at the end (the
+/// drive still faults, as "other" with the code as its detail).
 fn fault_of(rc: c_int, f: flexhil_fault_t) -> Fault {
+    use std::sync::atomic::Ordering::Relaxed;
+    if f.code != 0 && FaultCode::from_code(f.code).is_none() {
+        if BAD_FAULT_CODES.fetch_add(1, Relaxed) == 0 {
+            FIRST_BAD_FAULT_CODE.store(f.code, Relaxed);
+        }
+        return Fault {
+            code: FaultCode::Other,
+            detail: f.code,
+        };
+    }
     match FaultCode::from_code(f.code).filter(|c| *c != FaultCode::None) {
         Some(code) => Fault {
             code,
@@ -197,8 +210,61 @@ fn fault_of(rc: c_int, f: flexhil_fault_t) -> Fault {
     }
 }
 
+thread_local! {
+    /// The cycle under way, for [`flexhil_current_cycle`] (the callbacks' thread).
+    static CYCLE: std::cell::Cell<flexhil_driver::CycleContext> =
+        const { std::cell::Cell::new(flexhil_driver::CycleContext { tick: 0, seq: 0, wake_ns: 0, t_s: 0.0 }) };
+}
+
+/// The driver's own arguments: those after `--` on its command line.
+static DRIVER_ARGS: std::sync::OnceLock<Vec<CString>> = std::sync::OnceLock::new();
+
+/// The cycle under way (`flexhil_cycle_t`): its tick, the `seq` of the sample it publishes,
+/// the wake stamp and the run's time. Called from a callback (on the library's thread); all
+/// zero before the first cycle.
+///
+/// # Safety
+/// `out` points to a `flexhil_cycle_t` (or is NULL: nothing is written).
+#[no_mangle]
+pub unsafe extern "C" fn flexhil_current_cycle(out: *mut flexhil_driver::CycleContext) {
+    // SAFETY: the caller's promise; NULL checked.
+    if let Some(o) = unsafe { out.as_mut() } {
+        *o = CYCLE.with(|c| c.get());
+    }
+}
+
+/// The driver's own arguments, those after `--` on its command line (`prog --domain D … --
+/// --bus can0`): `*argc` of them, NUL-terminated, valid for the process's life; none (and
+/// `*argc` 0) before `flexhil_run_driver` parsed them, i.e. from `configure` on.
+///
+/// # Safety
+/// `argc` points to an `int` (or is NULL).
+#[no_mangle]
+pub unsafe extern "C" fn flexhil_driver_args(argc: *mut c_int) -> *const *const c_char {
+    thread_local! {
+        static PTRS: std::cell::RefCell<Vec<*const c_char>> = const { std::cell::RefCell::new(Vec::new()) };
+    }
+    let args = DRIVER_ARGS.get().map_or(&[][..], |a| &a[..]);
+    // SAFETY: the caller's promise; NULL checked.
+    if let Some(n) = unsafe { argc.as_mut() } {
+        *n = args.len() as c_int;
+    }
+    PTRS.with(|p| {
+        let mut p = p.borrow_mut();
+        p.clear();
+        p.extend(args.iter().map(|a| a.as_ptr()));
+        p.push(std::ptr::null());
+        p.as_ptr()
+    })
+}
+
 impl Drive for CDrive {
     type Error = CallbackError;
+
+    #[inline]
+    fn begin_cycle(&mut self, cycle: flexhil_driver::CycleContext) {
+        CYCLE.with(|c| c.set(cycle));
+    }
 
     fn name(&self) -> &'static str {
         self.name
@@ -323,6 +389,13 @@ impl Drive for CDrive {
     }
 }
 
+/// Set by the first call of [`flexhil_run_driver`]: a second one is refused.
+static CALLED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// The fault codes outside the table a callback returned: how many, and the first.
+static BAD_FAULT_CODES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+static FIRST_BAD_FAULT_CODE: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+
 /// The process's arguments as strings (`argv[0]` first).
 ///
 /// # Safety
@@ -358,6 +431,20 @@ pub unsafe extern "C" fn flexhil_run_driver(
     argv: *const *const c_char,
     ops: *const flexhil_drive_ops_t,
 ) -> c_int {
+    if argv.is_null() && argc != 0 {
+        eprintln!(
+            "driver: error: flexhil_run_driver was given argv NULL with argc {argc}: pass \
+             main's argc and argv"
+        );
+        return 2;
+    }
+    if CALLED.swap(true, std::sync::atomic::Ordering::SeqCst) {
+        eprintln!(
+            "driver: error: flexhil_run_driver was called a second time in this process: it \
+             runs the driver once per process (its signal handler, its node)"
+        );
+        return 2;
+    }
     // SAFETY: the caller's promises, passed on.
     let args = unsafe { args(argc, argv) };
     let prog = args
@@ -387,7 +474,14 @@ fn run(prog: &str, args: &[String], ops: flexhil_drive_ops_t) -> c_int {
         return 2;
     }
     let cli = match <ParseArgs as clap::Parser>::try_parse_from(args) {
-        Ok(p) => p.driver,
+        Ok(p) => {
+            let own = p
+                .driver_args
+                .iter()
+                .map(|a| CString::new(a.as_str()).unwrap_or_default());
+            let _ = DRIVER_ARGS.set(own.collect());
+            p.driver
+        }
         Err(e) => {
             let _ = e.print();
             return if e.use_stderr() { 2 } else { 0 };
@@ -443,7 +537,17 @@ fn run(prog: &str, args: &[String], ops: flexhil_drive_ops_t) -> c_int {
         name: Box::leak(name.clone().into_boxed_str()),
         settings,
     };
-    match flexhil_driver::run_driver(&options, &mut drive) {
+    let result = flexhil_driver::run_driver(&options, &mut drive);
+    let bad = BAD_FAULT_CODES.load(std::sync::atomic::Ordering::Relaxed);
+    if bad > 0 {
+        eprintln!(
+            "error: {prog}: a callback returned a fault code outside the table {bad} times \
+             (first 0x{:x}; allowed: 1-10, FLEXHIL_FAULT_*): faulted as other (10) with the \
+             code as detail",
+            FIRST_BAD_FAULT_CODE.load(std::sync::atomic::Ordering::Relaxed)
+        );
+    }
+    match result {
         Ok(r) => {
             eprintln!("{}", flexhil_driver::host::end_line(&r, options.period_ns));
             0
@@ -460,6 +564,9 @@ fn run(prog: &str, args: &[String], ops: flexhil_drive_ops_t) -> c_int {
 struct ParseArgs {
     #[command(flatten)]
     driver: DriverCli,
+    /// The driver's own options, after `--` (`flexhil_driver_args`).
+    #[arg(last = true)]
+    driver_args: Vec<String>,
 }
 
 /// Why a callback table was refused.
@@ -473,6 +580,9 @@ pub enum OpsError {
         "the callback table has no {0} callback (required: activate, write, read, hold, safe_stop)"
     )]
     Missing(&'static str),
+    /// Reserved flags set.
+    #[error("the callback table's flags are 0x{0:x}: reserved, they must be 0")]
+    Flags(u32),
     /// The name is NULL or not a valid node name.
     #[error("the callback table's name is NULL or empty (a node name such as \"c-drive\")")]
     Name,
@@ -481,6 +591,9 @@ pub enum OpsError {
 fn check_ops(o: &flexhil_drive_ops_t) -> Result<(), OpsError> {
     if o.abi_version != ABI_VERSION {
         return Err(OpsError::AbiVersion(o.abi_version));
+    }
+    if o.flags != 0 {
+        return Err(OpsError::Flags(o.flags));
     }
     for (name, present) in [
         ("activate", o.activate.is_some()),

@@ -39,6 +39,11 @@ fn expected() -> Vec<(String, u64)> {
     ));
     v.extend(layout!("flexhil_fault_t", flexhil_fault_t, [code, detail]));
     v.extend(layout!(
+        "flexhil_cycle_t",
+        flexhil_driver::CycleContext,
+        [tick, seq, wake_ns, t_s]
+    ));
+    v.extend(layout!(
         "flexhil_settings_t",
         flexhil_settings_t,
         [

@@ -18,6 +18,8 @@
 //! The per-cycle path does no heap allocation, takes no lock, logs nothing and cannot panic on
 //! bad data.
 
+mod guard;
+
 use crate::lifecycle::Lifecycle;
 use crate::Drive;
 use flexhil_deadline::DeadlinePolicy;
@@ -29,6 +31,7 @@ use flexhil_wire::{
     capability, refusal, service, EventKind, EventSample, GroundTruthSample, SensorSample, Source,
     TorqueCommandSample, WIRE_VERSION,
 };
+pub use guard::DRIVE_BITS;
 use iceoryx2::node::Node;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -204,6 +207,8 @@ pub struct Host {
     safe_cycles: u64,
     /// The capability word (`Ready`'s and `Capabilities`' code).
     capabilities: u32,
+    /// What the guards on the drive's wake, readings and timing saw.
+    guards: guard::Guards,
     /// An injection the drive accepted this cycle: it must fault on it now.
     promised: Option<Fault>,
     /// Accepted injections on which an active drive's write and read did not fault (the
@@ -271,6 +276,7 @@ impl Host {
             },
             promised: None,
             broken_promises: (0, None),
+            guards: guard::Guards::default(),
         }
     }
 
@@ -290,7 +296,18 @@ impl Host {
         deadline_ns: u64,
         wake: u64,
     ) -> Result<SensorSample, HostError> {
+        let wake = self
+            .guards
+            .wake(self.seq, deadline_ns, wake, self.prev_wake);
         self.time_wake(p, deadline_ns, wake);
+        drive.begin_cycle(crate::CycleContext {
+            tick: self.k,
+            seq: self.seq,
+            wake_ns: wake,
+            t_s: self
+                .t_zero_ns
+                .map_or(0.0, |z| wake.saturating_sub(z) as f64 * 1e-9),
+        });
         let taken = take_command(
             &p.command,
             self.expected,
@@ -498,10 +515,14 @@ impl Host {
                 Ok(())
             }
         };
-        let read = drive.read();
-        self.st
-            .drive
-            .record(flexhil_rt::now_ns().saturating_sub(t_drive));
+        let read = drive.read().and_then(|m| {
+            self.guards
+                .reading(self.seq, m, D::SCENARIO_PLANT)
+                .map_err(|()| Fault::new(FaultCode::Encoder))
+        });
+        let drive_ns = flexhil_rt::now_ns().saturating_sub(t_drive);
+        self.st.drive.record(drive_ns);
+        self.guards.drive_time(self.seq, drive_ns, self.period_ns);
         let m = match read {
             Ok(m) => {
                 self.last_m = m;
@@ -714,6 +735,7 @@ impl Host {
                 self.faults - self.episodes.len() as u64
             ));
         }
+        lines.extend(self.guards.lines(name, self.period_ns));
         if let (n, Some(seq)) = self.broken_promises {
             lines.push(format!(
                 "error: {name}: the drive accepted {n} fault injections on which neither its \

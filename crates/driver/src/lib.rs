@@ -26,6 +26,20 @@ pub use flexhil_signals::{status, CommandOutcome, DriveState, Fault, FaultCode, 
 pub use flexhil_wire::GroundTruthSample;
 pub use host::{run_driver, DriverOptions, Host, HostError, HostPorts};
 
+/// The cycle a drive's callbacks run in ([`Drive::begin_cycle`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[repr(C)]
+pub struct CycleContext {
+    /// The cycle number `k` (due at `t0 + k·T`; skipped cycles leave gaps).
+    pub tick: u64,
+    /// The `seq` of the sample this cycle publishes.
+    pub seq: u64,
+    /// The wake stamp (the sample's `t_mono_ns`), CLOCK_MONOTONIC ns.
+    pub wake_ns: u64,
+    /// The run's time (the sample's `t_s`: since the first activation, 0 before), s.
+    pub t_s: f64,
+}
+
 /// One motor drive (or a set of them on one bus) of the two-link arm, as the host sees it.
 ///
 /// The host calls, once: [`configure`](Drive::configure) (the ports are open, no sample yet).
@@ -81,6 +95,14 @@ pub trait Drive {
     fn wait_next_cycle(&mut self, deadline_ns: u64) -> u64 {
         flexhil_rt::sleep_until_ns(deadline_ns);
         flexhil_rt::now_ns()
+    }
+
+    /// The cycle under way (after the wake, before anything else of it): its tick, the
+    /// sample's `seq`, the wake stamp and the run's time, for a drive that logs or times
+    /// its own work ("fault at t = 4 s"). The default ignores it.
+    #[inline]
+    fn begin_cycle(&mut self, cycle: CycleContext) {
+        let _ = cycle;
     }
 
     /// Enable torque (CiA 402 "switch on" and "enable operation"; release any brakes). Called

@@ -1,0 +1,148 @@
+//! The host's guards on what a drive hands it, every cycle, whatever the drive's language:
+//! the wake `wait_next_cycle` returns is checked against the clock, each measurement
+//! against the contract's bounds and status bits, and the drive's share of the cycle
+//! against the period. A violation is never published as good: a bad wake is replaced by
+//! the clock's, an implausible reading is an encoder fault (the last good measurement is
+//! published), undefined status bits are masked off. Each is counted on the real-time path
+//! (no allocation, no I/O) and named with its cycle and values in the driver's log at the
+//! end ([`Guards::lines`]).
+
+use flexhil_signals::{status, Measurement};
+
+/// The status bits a drive may set itself: non-finite torque replaced (its own guard),
+/// torque saturated, contact pulling. The numerical fault (bit 3) only a drive of the
+/// scenario's plant (an emulator) may set; bits 4–6 are the host's.
+pub const DRIVE_BITS: u32 =
+    status::NON_FINITE_TORQUE | status::TORQUE_SATURATED | status::CONTACT_PULLING;
+
+/// One kind of violation: how often, and the first (sample, and what was seen).
+#[derive(Debug, Clone, Copy, Default)]
+struct Seen<T: Copy> {
+    n: u64,
+    first: Option<(u64, T)>,
+}
+
+impl<T: Copy> Seen<T> {
+    #[inline]
+    fn note(&mut self, seq: u64, what: T) {
+        self.n += 1;
+        self.first.get_or_insert((seq, what));
+    }
+}
+
+/// What the guards saw in a run.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Guards {
+    /// A wake before its deadline, before the previous wake, or after the clock's now:
+    /// (reported, deadline, now).
+    wake: Seen<(u64, u64, u64)>,
+    /// A reading outside the contract's bounds (non-finite or implausible).
+    reading: Seen<Measurement>,
+    /// Status bits a drive may not set: the bits.
+    bits: Seen<u32>,
+    /// The drive's write and read together longer than a period: ns.
+    overrun: Seen<u64>,
+}
+
+impl Guards {
+    /// The wake to use for the cycle due at `deadline_ns`, given what the drive returned:
+    /// a wake in the future, before the deadline or before `prev_wake` is not a wake (a
+    /// drive that returns at once would run its cycles back to back): the host sleeps to
+    /// the deadline itself and stamps the clock's now.
+    #[inline]
+    pub(crate) fn wake(
+        &mut self,
+        seq: u64,
+        deadline_ns: u64,
+        reported: u64,
+        prev: Option<u64>,
+    ) -> u64 {
+        let now = flexhil_rt::now_ns();
+        let bad = reported > now || reported < deadline_ns || prev.is_some_and(|p| reported <= p);
+        if !bad {
+            return reported;
+        }
+        self.wake.note(seq, (reported, deadline_ns, now));
+        flexhil_rt::sleep_until_ns(deadline_ns);
+        flexhil_rt::now_ns()
+    }
+
+    /// `Some` (the reading refused) when `m` is not plausible; else `m` with only the bits
+    /// a drive may set (`emulator`: the numerical fault too).
+    #[inline]
+    pub(crate) fn reading(
+        &mut self,
+        seq: u64,
+        mut m: Measurement,
+        emulator: bool,
+    ) -> Result<Measurement, ()> {
+        if !m.plausible() {
+            self.reading.note(seq, m);
+            return Err(());
+        }
+        let allowed = DRIVE_BITS | if emulator { status::NUMERICAL_FAULT } else { 0 };
+        if m.status & !allowed != 0 {
+            self.bits.note(seq, m.status & !allowed);
+            m.status &= allowed;
+        }
+        Ok(m)
+    }
+
+    /// The drive's write (or hold) and read took `ns` of a `period_ns` cycle.
+    #[inline]
+    pub(crate) fn drive_time(&mut self, seq: u64, ns: u64, period_ns: u64) {
+        if ns > period_ns {
+            self.overrun.note(seq, ns);
+        }
+    }
+
+    /// The driver log's lines, one per kind of violation seen.
+    pub(crate) fn lines(&self, name: &str, period_ns: u64) -> Vec<String> {
+        let mut out = Vec::new();
+        if let Some((seq, (r, d, now))) = self.wake.first {
+            out.push(format!(
+                "error: {name}: wait_next_cycle returned a wake that is not one {} times \
+                 (first on sample {seq}: {r} ns, the deadline {d} ns, the clock {now} ns): it \
+                 must return CLOCK_MONOTONIC at or after the deadline, after the previous \
+                 wake; the host slept to the deadline itself",
+                self.wake.n
+            ));
+        }
+        if let Some((seq, m)) = self.reading.first {
+            out.push(format!(
+                "error: {name}: read returned {} readings outside the contract's bounds (first \
+                 on sample {seq}: θ = {:?} rad, θ̇ = {:?} rad/s, w_E = {} m, F = {}, {} N): never \
+                 published, each an encoder fault",
+                self.reading.n,
+                m.theta_rad,
+                m.dtheta_rad_per_s,
+                m.tip_deflection_m,
+                m.tip_force_axial_n,
+                m.tip_force_transverse_n
+            ));
+        }
+        if let Some((seq, bits)) = self.bits.first {
+            let named: Vec<String> = (0..32)
+                .filter(|b| bits & (1 << b) != 0)
+                .map(|b| b.to_string())
+                .collect();
+            out.push(format!(
+                "error: {name}: read set status bits a drive may not set {} times (first on \
+                 sample {seq}: 0x{bits:x}, bits {}): masked off, never published; a drive sets \
+                 bits 0-2 only (NON_FINITE_TORQUE, TORQUE_SATURATED, CONTACT_PULLING)",
+                self.bits.n,
+                named.join(", ")
+            ));
+        }
+        if let Some((seq, ns)) = self.overrun.first {
+            out.push(format!(
+                "error: {name}: the drive's write and read overran the cycle {} times (first \
+                 on sample {seq}: {:.3} ms of a {:.3} ms period)",
+                self.overrun.n,
+                ns as f64 * 1e-6,
+                period_ns as f64 * 1e-6
+            ));
+        }
+        out
+    }
+}
