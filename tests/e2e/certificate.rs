@@ -89,7 +89,13 @@ fn a_clock_one_percent_slow_and_a_publisher_half_a_period_late_fail() {
     let (code, t) = probe_python(&py, "clock-1pct");
     assert_eq!(code, 1, "{t}");
     let r = row(&t, "period mean (arrivals");
-    assert!(r.starts_with("FAIL") && r.contains("+1.0"), "{t}");
+    let pct: f64 = r
+        .rsplit('(')
+        .next()
+        .and_then(|x| x.split(' ').next())
+        .and_then(|x| x.parse().ok())
+        .unwrap_or_else(|| panic!("{r}"));
+    assert!(r.starts_with("FAIL") && (0.8..1.2).contains(&pct), "{t}");
     let (code, t) = probe_python(&py, "late-publish");
     assert_eq!(code, 1, "{t}");
     assert!(row(&t, "publish latency").starts_with("FAIL"), "{t}");

@@ -174,10 +174,14 @@ fn a_reset_without_a_fault_and_an_injection_without_test_faults_change_nothing()
     let d = domain("dnofault");
     let run = spawn_run(&["--duration", "5", "--no-rt"], &d, &out);
     std::thread::sleep(Duration::from_millis(1000));
-    for args in [&["reset"][..], &["inject", "encoder"][..]] {
+    // each answered: refused, with the reason
+    for (args, why) in [
+        (&["reset"][..], "refused the request: not in fault"),
+        (&["inject", "encoder"][..], "not started with --test-faults"),
+    ] {
         let o = flexhil(&[&["fault", "--domain", &d], args].concat());
-        assert_eq!(o.status.code(), Some(1), "{args:?}: no answer");
-        assert!(String::from_utf8_lossy(&o.stderr).contains("no answer"));
+        assert_eq!(o.status.code(), Some(1), "{args:?}: refused");
+        assert!(String::from_utf8_lossy(&o.stdout).contains(why), "{args:?}");
     }
     let o = flexhil(&["fault", "--domain", &d, "inject", "gremlins"]);
     assert_eq!(o.status.code(), Some(2));

@@ -254,7 +254,8 @@ fn a_second_commander_is_ignored_once_the_drive_is_bound_to_its_controller() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let d = domain("rogue");
-    let run = spawn_run(&["--duration", "4", "--no-rt"], &d, &out);
+    // the run outlasts the probe's sequence (its fault watch included)
+    let run = spawn_run(&["--duration", "9", "--no-rt"], &d, &out);
     std::thread::sleep(std::time::Duration::from_millis(1000));
     let (code, table) = check(&d);
     eprintln!("{table}");

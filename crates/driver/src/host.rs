@@ -296,9 +296,6 @@ impl Host {
         deadline_ns: u64,
         wake: u64,
     ) -> Result<SensorSample, HostError> {
-        let wake = self
-            .guards
-            .wake(self.seq, deadline_ns, wake, self.prev_wake);
         self.time_wake(p, deadline_ns, wake);
         drive.begin_cycle(crate::CycleContext {
             tick: self.k,
@@ -821,7 +818,11 @@ pub fn run_driver<D: Drive>(o: &DriverOptions, drive: &mut D) -> Result<TimingRe
         if end_ns.is_some_and(|e| deadline >= e) {
             break;
         }
-        let wake = drive.wait_next_cycle(deadline);
+        // the drive's wake, checked against the clock (a bad one replaced by the clock's)
+        let reported = drive.wait_next_cycle(deadline);
+        let wake = host
+            .guards
+            .wake(host.seq, deadline, reported, host.prev_wake);
         if let Err(e) = host.cycle(drive, &mut ports, deadline, wake) {
             result = Err(e);
             break;

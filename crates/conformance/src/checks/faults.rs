@@ -119,7 +119,13 @@ pub(super) fn injected_fault(t: &Trace, inject: usize) -> (Check, Option<usize>)
     let expected = "fault, encoder code (5), command 0, DriveFault evented, on the next cycle";
     let from_ns = s.get(inject).map_or(0, |x| x.t_mono_ns);
     let evented = driver_events(t, EventKind::DriveFault, from_ns).count();
-    let window = &s[(inject + 1).min(s.len())..(inject + 4).min(s.len())];
+    // the cycle that reads the request: the first stamped after it was sent (a checker
+    // that was late sending it is not the drive's lateness), or the one after it
+    let sent_ns = t.recv_ns.get(inject).copied().unwrap_or(0);
+    let reads = (inject + 1..s.len())
+        .find(|&j| s[j].t_mono_ns > sent_ns)
+        .unwrap_or(inject + 1);
+    let window = &s[(inject + 1).min(s.len())..(reads + 3).min(s.len())];
     let is_fault = |x: &SensorSample| x.drive_state == DriveState::Fault as u32;
     if let Some(k) = window.iter().position(is_fault) {
         let f = &window[k];
