@@ -93,7 +93,9 @@ pub(crate) fn fit_ratio(sh: &Shadow, t: &Trace, from: usize, to: usize) -> Optio
             den += d * d;
         }
         let signal: f64 = at.iter().map(|(m, _)| m * m).sum();
-        if !(den > 1e-9 * signal.max(1e-12)) || !num.is_finite() {
+        // no response that depends on the torque (or a non-finite one): nothing to fit
+        let responds = den.is_finite() && den > 1e-9 * signal.max(1e-12);
+        if !responds || !num.is_finite() {
             return None;
         }
         alpha += num / den;
