@@ -143,6 +143,8 @@ fn the_inactive_emulator_answers_every_injection_at_once() {
         "other",
     ];
     for f in faults {
+        // one request process at a time, the last one's node gone (its clean-up done)
+        std::thread::sleep(std::time::Duration::from_millis(200));
         let o = flexhil(&["fault", "--domain", &d, "inject", f]);
         let out = String::from_utf8_lossy(&o.stdout);
         assert_eq!(
@@ -152,6 +154,7 @@ fn the_inactive_emulator_answers_every_injection_at_once() {
             String::from_utf8_lossy(&o.stderr)
         );
         assert!(out.contains("the drive faulted"), "{f}: {out}");
+        std::thread::sleep(std::time::Duration::from_millis(200));
         let o = flexhil(&["fault", "--domain", &d, "reset"]);
         assert_eq!(o.status.code(), Some(0), "reset after {f}");
     }

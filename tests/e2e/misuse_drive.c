@@ -20,11 +20,11 @@ static int read_m(void *u, flexhil_measurement_t *m, flexhil_fault_t *f) {
     m->theta_rad[0] = 0.4; m->theta_rad[1] = 1.0;
     flexhil_cycle_t c;
     flexhil_current_cycle(&c);
-    if (is("nan") && c.tick > 100) m->theta_rad[0] = NAN;
-    if (is("huge") && c.tick > 100) m->theta_rad[1] = 1e9;
+    if (is("nan") && c.seq > 100) m->theta_rad[0] = NAN;
+    if (is("huge") && c.seq > 100) m->theta_rad[1] = 1e9;
     if (is("status")) m->status = 0xffffffffu;
     if (is("slow")) flexhil_sleep_until_ns(flexhil_now_ns() + 3000000u); /* 3 periods */
-    if (is("badcode") && c.tick == 100) {
+    if (is("badcode") && c.seq == 100) {
         f->code = 0xdeadbeefu;
         return 1;
     }
