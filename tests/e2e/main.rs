@@ -5,6 +5,7 @@
 mod attribution;
 mod bench_jitter;
 mod c_drivers;
+mod certificate;
 mod cli;
 mod common;
 mod docs;
