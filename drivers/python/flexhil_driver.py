@@ -30,7 +30,9 @@ period after its wake stamp).
 
 import argparse
 import ctypes
+import gc
 import math
+import os
 import signal
 import sys
 import time
@@ -478,5 +480,35 @@ def main():
     return 0
 
 
+def leave_domain(argv):
+    """The last process of a domain removes what is left of it, as the Rust processes do:
+    iceoryx2 keeps its node-id counter (`flexhil_<domain>_<hash>_...global_mgmt` in /dev/shm)
+    after the last node has gone. Only when no node of the domain is alive, and only files
+    named as iceoryx2 names them (the prefix, then a 40-digit hash)."""
+    domain = next((b for a, b in zip(argv, argv[1:]) if a == "--domain"), None)
+    if domain is None:
+        return
+    prefix = f"flexhil_{domain}_"
+    config = iox2.config.global_config()
+    config.global_cfg.prefix = iox2.FileName.new(prefix)
+    try:
+        if iox2.Node.list(iox2.ServiceType.Ipc, config):
+            return  # another process of the domain is still there: its files stay
+    except Exception:  # the domain cannot be listed: leave it as it is
+        return
+    for name in os.listdir("/dev/shm"):
+        rest = name[len(prefix):]
+        if name.startswith(prefix) and len(rest) > 40 and all(
+            c in "0123456789abcdef" for c in rest[:40]
+        ) and rest[40] in "_.":
+            try:
+                os.remove(os.path.join("/dev/shm", name))
+            except OSError:
+                pass
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    code = main()
+    gc.collect()  # the node and its ports are gone before the domain is listed
+    leave_domain(sys.argv)
+    sys.exit(code)
