@@ -247,7 +247,13 @@ fn a_state_beyond_the_models_range_in_hil_is_the_drives_safe_action() {
             && stdout.contains("torque off until the end of the run"),
         "{stdout}"
     );
-    assert!(stdout.contains("verdict: DIVERGED"), "{stdout}");
+    // the fault may come before the first settling window ends: then nothing was judged, and
+    // the verdict says so (never "within limits"); the fault above is the run's word
+    assert!(
+        stdout.contains("verdict: DIVERGED")
+            || stdout.contains("verdict: not judged: no sample of an active drive"),
+        "{stdout}"
+    );
     assert!(!stdout.contains("verdict: within limits"), "{stdout}");
     let log = std::fs::read_to_string(out.join("driver.log")).unwrap();
     assert!(

@@ -41,14 +41,26 @@ fn a_nan_runaway_is_a_fault_with_its_time_and_channel_never_clean() {
     let dir = tempfile::tempdir().unwrap();
     let (o, s) = defective("vnan", "--nan-read 1.5,3.5", "6", &[], dir.path());
     assert_eq!(assert_completed(&o), 3, "{s}");
-    let line = fault_lines(&s)
+    // the Rust host (as the C library) refuses the reading itself: an encoder fault at its
+    // time, the reading named in driver.log, never a NaN on the wire; a drive that publishes
+    // NaN anyway is judged by the verdict (the unknown state, `crates/figures`' state tests)
+    let guarded = fault_lines(&s)
+        .iter()
+        .any(|l| l.contains("drive fault at t = 1.5") && l.contains("encoder fault"));
+    let judged = fault_lines(&s)
         .into_iter()
-        .find(|l| l.contains("non-finite state from t = 1.5"))
-        .unwrap_or_else(|| panic!("the unknown state is named with its time: {s}"));
-    assert!(
-        line.contains("θ1 NaN rad") && line.contains("beyond the hold"),
-        "{line}"
-    );
+        .find(|l| l.contains("non-finite state from t = 1.5"));
+    match judged {
+        Some(line) => assert!(
+            line.contains("θ1 NaN rad") && line.contains("beyond the hold"),
+            "{line}"
+        ),
+        None => {
+            assert!(guarded, "the NaN reading is named with its time: {s}");
+            let log = std::fs::read_to_string(dir.path().join("run/driver.log")).unwrap();
+            assert!(log.contains("outside the contract's bounds"), "{log}");
+        }
+    }
     assert!(
         !s.contains("no ground truth"),
         "the wrong reason is not given: {s}"
@@ -66,17 +78,21 @@ fn one_absurd_sample_is_named_and_kept_out_of_the_figures() {
     let dir = tempfile::tempdir().unwrap();
     let (o, s) = defective("vgl", "--glitch 3", "5", &[], dir.path());
     assert_eq!(assert_completed(&o), 3, "never clean: {s}");
-    assert!(
-        fault_lines(&s)
-            .iter()
-            .any(|l| l.contains("1 implausible sample at t = 3.0") && l.ends_with("; not used")),
-        "{s}"
-    );
+    // named either by the host, which refuses the reading (an encoder fault at its time, the
+    // reading in driver.log), or by the verdict, for a drive that publishes it anyway
+    let judged = fault_lines(&s)
+        .iter()
+        .any(|l| l.contains("1 implausible sample at t = 3.0") && l.ends_with("; not used"));
+    let guarded = fault_lines(&s)
+        .iter()
+        .any(|l| l.contains("drive fault at t = 3.0") && l.contains("encoder fault"));
+    assert!(judged || guarded, "{s}");
     let f = report(&dir.path().join("run"), "figures.json");
     let w = f["max_abs_tip_deflection_all_m"].as_f64().unwrap();
     assert!(w < 1e-2, "the 1e307 m sample is no figure: max |w_E| {w}");
     let r = report(&dir.path().join("run"), "recorder.json");
-    assert_eq!(r["state"]["implausible_samples"].as_u64(), Some(1), "{r}");
+    let seen = r["state"]["implausible_samples"].as_u64();
+    assert_eq!(seen, Some(u64::from(judged)), "{r}");
 }
 
 #[test]
