@@ -255,6 +255,26 @@ fn run_waiting_for_a_viewer(
     (run, url, printed_after, rest, d)
 }
 
+/// Wait for a run of [`run_waiting_for_a_viewer`] to end: it completed, recorded every sample
+/// and left nothing of its domain. Its whole stdout.
+fn finish_waited_run(
+    run: std::process::Child,
+    rest: std::thread::JoinHandle<String>,
+    out: &std::path::Path,
+    d: &str,
+) -> String {
+    let o = run.wait_with_output().unwrap();
+    let stdout = rest.join().unwrap();
+    let o = std::process::Output {
+        stdout: stdout.clone().into_bytes(),
+        ..o
+    };
+    assert_completed(&o);
+    assert_recorded_whole(out, &stdout);
+    assert!(shm_files(d).is_empty());
+    stdout
+}
+
 /// The recorder recorded every sensor sample the driver published, and its report agrees.
 fn assert_recorded_whole(out: &std::path::Path, stdout: &str) {
     let published = counter(&report(out, "timing-driver.json"), "samples_published");
@@ -282,19 +302,11 @@ fn live_wait_with_no_viewer_prints_the_address_at_once_and_loses_nothing() {
         printed_after.as_secs_f64() < 25.0,
         "the address came {printed_after:?} after the start, after the wait"
     );
-    let o = run.wait_with_output().unwrap();
-    let stdout = rest.join().unwrap();
-    let o = std::process::Output {
-        stdout: stdout.clone().into_bytes(),
-        ..o
-    };
-    assert_completed(&o);
+    let stdout = finish_waited_run(run, rest, &out, &d);
     assert!(
         stdout.contains("no viewer subscribed within the 35 s of --live-wait"),
         "{stdout}"
     );
-    assert_recorded_whole(&out, &stdout);
-    assert!(shm_files(&d).is_empty());
 }
 
 #[test]
@@ -345,17 +357,9 @@ fn live_wait_with_a_refused_viewer_starts_after_the_wait_and_loses_nothing() {
     let n = s.read(&mut answer).unwrap();
     let status = String::from_utf8_lossy(&answer[..n]).to_string();
     assert!(status.starts_with("HTTP/1.1 400"), "{status}");
-    let o = run.wait_with_output().unwrap();
-    let stdout = rest.join().unwrap();
-    let o = std::process::Output {
-        stdout: stdout.clone().into_bytes(),
-        ..o
-    };
-    assert_completed(&o);
+    let stdout = finish_waited_run(run, rest, &out, &d);
     assert!(
         stdout.contains("no viewer subscribed within the 4 s of --live-wait"),
         "{stdout}"
     );
-    assert_recorded_whole(&out, &stdout);
-    assert!(shm_files(&d).is_empty());
 }

@@ -28,18 +28,8 @@ pub fn local_stamp(unix_s: i64) -> String {
 pub fn utc_label(unix_ns: u64) -> String {
     let s = (unix_ns / 1_000_000_000) as i64;
     let ms = (unix_ns / 1_000_000) % 1000;
-    let days = s.div_euclid(86_400);
+    let (y, m, d) = flexhil_rt::receipt::civil_date(s.div_euclid(86_400));
     let secs = s.rem_euclid(86_400);
-    // days since 1970-01-01 to a civil date (H. Hinnant's algorithm)
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
     format!(
         "{y:04}-{m:02}-{d:02} {:02}:{:02}:{:02}.{ms:03} UTC",
         secs / 3600,
