@@ -148,9 +148,10 @@ impl Drive for Defective {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let run = || -> Result<(), String> {
-        let scenario =
-            flexhil_config::Scenario::load_or_default(cli.driver.process.config.as_deref())
-                .map_err(|e| e.to_string())?;
+        let scenario = flexhil_scenario::config::Scenario::load_or_default(
+            cli.driver.process.config.as_deref(),
+        )
+        .map_err(|e| e.to_string())?;
         let (options, _rt) = prepare(&cli.driver).map_err(|e| e.to_string())?;
         let mut drive = Defective {
             arm: EmulatedArm::from_scenario(&scenario).map_err(|e| e.to_string())?,

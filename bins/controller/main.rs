@@ -3,7 +3,7 @@
 //! Runs until SIGINT; `--load-weights` resumes a saved network.
 
 use clap::Parser;
-use flexhil_process::cli::ProcessCli;
+use flexhil_rig::process::cli::ProcessCli;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -23,7 +23,7 @@ struct Cli {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match flexhil_controller_process::process(&cli.process, cli.load_weights.as_deref()) {
+    match flexhil_rig::controller::process(&cli.process, cli.load_weights.as_deref()) {
         Ok(ticks) => {
             flexhil_rt::errln!("controller: {ticks} steps");
             ExitCode::SUCCESS

@@ -16,7 +16,7 @@
 
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
-use flexhil_progress::with_bar;
+use flexhil_report::progress::with_bar;
 use flexhil_rt::{errln, Outcome};
 use std::fmt::Display;
 use std::path::PathBuf;
@@ -245,7 +245,7 @@ struct ReproduceArgs {
 #[derive(Args)]
 struct RobustnessArgs {
     /// The map's sweep spec (its last axis: controller.kind = rnn, pid).
-    #[arg(long, default_value = flexhil_robustness::command::DEFAULT_SPEC)]
+    #[arg(long, default_value = flexhil_report::robustness::command::DEFAULT_SPEC)]
     spec: PathBuf,
     /// Where to write (the committed copy is docs/robustness).
     #[arg(long, default_value = "robustness")]
@@ -509,7 +509,7 @@ fn check_driver(a: CheckDriverArgs) -> ExitCode {
 }
 
 fn sim(a: SimArgs) -> ExitCode {
-    let request = flexhil_runfolder::sim_command::SimRequest {
+    let request = flexhil_report::sim_command::SimRequest {
         config: a.config,
         duration_s: a.duration,
         csv: a.csv,
@@ -518,7 +518,7 @@ fn sim(a: SimArgs) -> ExitCode {
         save_weights: a.save_weights,
     };
     let r = with_bar("sim", "ticks", |p| {
-        flexhil_runfolder::sim_command::sim(&request, p)
+        flexhil_report::sim_command::sim(&request, p)
     });
     finish(r, |e| e.exit_code())
 }
@@ -531,30 +531,30 @@ fn bench(a: BenchArgs) -> ExitCode {
 }
 
 fn bench_sweep(a: SweepBenchArgs) -> ExitCode {
-    let o = flexhil_sweep::scaling::ScalingOptions {
+    let o = flexhil_report::sweep::scaling::ScalingOptions {
         config: a.config,
-        jobs: flexhil_sweep::command::jobs_or_cores(a.jobs),
+        jobs: flexhil_report::sweep::command::jobs_or_cores(a.jobs),
         points: a.points,
         duration_s: a.duration,
         rounds: a.rounds,
     };
     let r = with_bar("bench sweep", "sweeps", |p| {
-        flexhil_sweep::scaling::bench(&o, p)
+        flexhil_report::sweep::scaling::bench(&o, p)
     });
     finish(r, |e| e.exit_code())
 }
 
 fn random_cells(a: RandomCellsArgs) -> ExitCode {
-    let jobs = flexhil_sweep::command::jobs_or_cores(a.jobs);
+    let jobs = flexhil_report::sweep::command::jobs_or_cores(a.jobs);
     let r = with_bar("random cells", "runs", |p| {
-        flexhil_robustness::random::run_drawn(&a.config_dir, a.seed, a.count, jobs, p)
-            .map(|map| flexhil_robustness::random::Drawn { map, seed: a.seed })
+        flexhil_report::robustness::random::run_drawn(&a.config_dir, a.seed, a.count, jobs, p)
+            .map(|map| flexhil_report::robustness::random::Drawn { map, seed: a.seed })
     });
     finish(r, |_| 2)
 }
 
 fn jitter(a: JitterArgs) -> anyhow::Result<ExitCode> {
-    let o = flexhil_jitter::JitterOptions {
+    let o = flexhil_report::jitter::JitterOptions {
         rates_hz: a.rates,
         seconds: a.seconds,
         rounds: a.rounds,
@@ -567,28 +567,30 @@ fn jitter(a: JitterArgs) -> anyhow::Result<ExitCode> {
         with_viewer: a.with.contains(&BenchBeside::Viewer),
         layouts: a.layouts,
     };
-    let r = flexhil_progress::with_labelled_bar("", "", |p, _| flexhil_jitter::bench::bench(&o, p));
+    let r = flexhil_report::progress::with_labelled_bar("", "", |p, _| {
+        flexhil_report::jitter::bench::bench(&o, p)
+    });
     Ok(finish(r, |e| e.exit_code()))
 }
 
 fn compare(a: CompareArgs) -> ExitCode {
-    let r = flexhil_progress::with_labelled_bar("compare", "runs", |p, line| {
+    let r = flexhil_report::progress::with_labelled_bar("compare", "runs", |p, line| {
         flexhil_sim::compare::compare(&a.configs, a.duration, line, |k, n| p(k, n, ""))
     });
     finish(r, |e| e.exit_code())
 }
 
 fn report(a: ReportArgs) -> ExitCode {
-    let spinner = flexhil_progress::spinner("reading the run, drawing");
+    let spinner = flexhil_report::progress::spinner("reading the run, drawing");
     let r = flexhil_report::command::report_run(&a.run_dir, a.out.as_deref(), || {
-        flexhil_progress::spin(&spinner)
+        flexhil_report::progress::spin(&spinner)
     });
     spinner.finish_and_clear();
     finish(r, |e| e.exit_code())
 }
 
 fn reproduce(a: ReproduceArgs) -> ExitCode {
-    use flexhil_reproduction::command;
+    use flexhil_report::reproduction::command;
     let r = with_bar("reproduce", "runs", |p| {
         command::reproduce(&a.out, a.config_dir.as_deref(), a.duration, p)
     });
@@ -596,20 +598,20 @@ fn reproduce(a: ReproduceArgs) -> ExitCode {
 }
 
 fn robustness(a: RobustnessArgs) -> ExitCode {
-    let request = flexhil_robustness::command::MapRequest {
+    let request = flexhil_report::robustness::command::MapRequest {
         spec: a.spec,
         out: a.out,
         jobs: a.jobs,
         corners: a.corners,
     };
     let r = with_bar("robustness", "runs", |p| {
-        flexhil_robustness::command::robustness(&request, p)
+        flexhil_report::robustness::command::robustness(&request, p)
     });
     finish(r, |e| e.exit_code())
 }
 
 fn sweep(a: SweepArgs) -> ExitCode {
-    let request = flexhil_sweep::command::SweepRequest {
+    let request = flexhil_report::sweep::command::SweepRequest {
         spec: a.spec,
         out: a.out,
         index: a.index,
@@ -617,24 +619,24 @@ fn sweep(a: SweepArgs) -> ExitCode {
         count: a.count,
     };
     let r = with_bar("sweep", "points", |p| {
-        flexhil_sweep::command::sweep(&request, p)
+        flexhil_report::sweep::command::sweep(&request, p)
     });
     finish(r, |e| e.exit_code())
 }
 
 fn collect(a: CollectArgs) -> ExitCode {
-    let r = flexhil_sweep::command::collect_into(&a.out, &a.sources);
+    let r = flexhil_report::sweep::command::collect_into(&a.out, &a.sources);
     finish(r, |e| e.exit_code())
 }
 
 fn identify(a: IdentifyArgs) -> ExitCode {
-    let o = flexhil_identify::IdentifyOptions {
+    let o = flexhil_report::identify::IdentifyOptions {
         run_dir: a.run_dir,
         params: a.params,
         horizon_s: a.horizon,
         out: a.out,
     };
-    finish(flexhil_identify::identify(&o), |e| e.exit_code())
+    finish(flexhil_report::identify::identify(&o), |e| e.exit_code())
 }
 
 fn clean(a: CleanArgs) -> ExitCode {
@@ -677,7 +679,7 @@ fn main() -> anyhow::Result<ExitCode> {
         Command::Sweep(a) => sweep(a),
         Command::Collect(a) => collect(a),
         Command::Replay(a) => {
-            let r = flexhil_replay::command::replay_dir(&a.run_dir);
+            let r = flexhil_report::replay::command::replay_dir(&a.run_dir);
             finish(r, |e| e.exit_code())
         }
         Command::Identify(a) => identify(a),

@@ -5,7 +5,7 @@
 
 use clap::Parser;
 use flexhil_monitor::MonitorOptions;
-use flexhil_process::cli::{ProcessCli, Role};
+use flexhil_rig::process::cli::{ProcessCli, Role};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -32,7 +32,7 @@ fn main() -> ExitCode {
         listen: cli.listen,
         wait_viewer_s: cli.wait_viewer,
     };
-    match flexhil_process::run(&cli.process, Role::Recorder, |a| {
+    match flexhil_rig::process::run(&cli.process, Role::Recorder, |a| {
         flexhil_monitor::run(a, &o)
     }) {
         Ok(r) => flexhil_rt::errln!("{r}"),

@@ -2,7 +2,7 @@
 //! `DIR/run.mcap` (Foxglove, PlotJuggler), counts lost samples, writes the run's figures.
 
 use clap::Parser;
-use flexhil_process::cli::{ProcessCli, Role};
+use flexhil_rig::process::cli::{ProcessCli, Role};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -18,7 +18,7 @@ struct Cli {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match flexhil_process::run(&cli.process, Role::Recorder, flexhil_recorder_process::run) {
+    match flexhil_rig::process::run(&cli.process, Role::Recorder, flexhil_rig::recorder::run) {
         Ok((r, _)) => {
             flexhil_rt::errln!("{}", r.end_line());
             ExitCode::SUCCESS

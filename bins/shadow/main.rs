@@ -4,7 +4,7 @@
 //! outside the loop (the recorder's non-real-time options): the loop never waits for it.
 
 use clap::Parser;
-use flexhil_process::cli::{ProcessCli, Role};
+use flexhil_rig::process::cli::{ProcessCli, Role};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -20,7 +20,7 @@ struct Cli {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match flexhil_process::run(&cli.process, Role::Recorder, flexhil_shadow::process::run) {
+    match flexhil_rig::process::run(&cli.process, Role::Recorder, flexhil_rig::shadow::run) {
         Ok(s) => {
             flexhil_rt::errln!("{}", s.end_line());
             ExitCode::SUCCESS

@@ -54,7 +54,7 @@ fn bench_jitter_runs_every_subject_and_writes_its_tables_and_pictures() {
     ] {
         assert!(text.contains(row), "no {row} in\n{text}");
     }
-    let with_cyclictest = flexhil_jitter::cyclictest::find().is_some();
+    let with_cyclictest = flexhil_report::jitter::cyclictest::find().is_some();
     assert_eq!(
         text.contains("| 1 | cyclictest |"),
         with_cyclictest,
@@ -131,7 +131,7 @@ fn receipt_is_kept_and_read_by_a_run(state: &std::path::Path, with_cyclictest: b
         text.contains("machine limit (`flexhil bench jitter`, ") && text.contains("at 1000 Hz "),
         "{text}"
     );
-    let meta = flexhil_recording::metadata(&run.path().join("r/run.mcap")).unwrap();
+    let meta = flexhil_runfolder::recording::metadata(&run.path().join("r/run.mcap")).unwrap();
     assert!(
         meta["machine_limit"]["receipt"].contains("union_late"),
         "{meta:?}"

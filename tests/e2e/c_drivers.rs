@@ -99,8 +99,8 @@ fn close_the_loop(exe: &Path, tag: &str, name: &str, env: &[(&str, &str)]) {
     assert_eq!(t["process"], name);
     assert!(counter(&t, "activated_at_seq") >= 20);
     let mcap = out.join("run.mcap");
-    let sensor = flexhil_recording::messages(&mcap, "flexhil/sensor").unwrap();
-    let tel = flexhil_recording::messages(&mcap, "flexhil/telemetry").unwrap();
+    let sensor = flexhil_runfolder::recording::messages(&mcap, "flexhil/sensor").unwrap();
+    let tel = flexhil_runfolder::recording::messages(&mcap, "flexhil/telemetry").unwrap();
     // the paper's law presses the rigid arm on the mock's wall with f_d = 10 N
     assert_pressed_on_the_wall(&sensor, &tel, name);
     // θ2 where the controller's Ψ puts it (a driver with its own geometry was 0.36 rad off)

@@ -62,9 +62,9 @@ fn an_injected_encoder_fault_takes_the_torque_off_and_only_a_reset_and_a_new_act
     );
 
     let mcap = out.join("run.mcap");
-    let sensor = flexhil_recording::messages(&mcap, "flexhil/sensor").unwrap();
-    let truth = flexhil_recording::messages(&mcap, "flexhil/truth").unwrap();
-    let events = flexhil_recording::messages(&mcap, "flexhil/events").unwrap();
+    let sensor = flexhil_runfolder::recording::messages(&mcap, "flexhil/sensor").unwrap();
+    let truth = flexhil_runfolder::recording::messages(&mcap, "flexhil/truth").unwrap();
+    let events = flexhil_runfolder::recording::messages(&mcap, "flexhil/events").unwrap();
     let u = |v: &serde_json::Value, k: &str| v[k].as_u64().unwrap();
     let request_ns = events
         .iter()
@@ -188,6 +188,7 @@ fn a_reset_without_a_fault_and_an_injection_without_test_faults_change_nothing()
     assert!(String::from_utf8_lossy(&o.stderr).contains("allowed: overcurrent"));
     let o = run.wait_with_output().unwrap();
     assert_completed(&o);
-    let sensor = flexhil_recording::messages(&out.join("run.mcap"), "flexhil/sensor").unwrap();
+    let sensor =
+        flexhil_runfolder::recording::messages(&out.join("run.mcap"), "flexhil/sensor").unwrap();
     assert!(sensor.iter().all(|s| s["drive_state"] != 3));
 }

@@ -218,8 +218,8 @@ fn flexhil_run_closes_the_loop_through_the_python_driver() {
     let rec = report(&out, "recorder.json");
     assert_eq!(rec["total_gaps"], 0, "{rec}");
     let mcap = out.join("run.mcap");
-    let sensor = flexhil_recording::messages(&mcap, "flexhil/sensor").unwrap();
-    let tel = flexhil_recording::messages(&mcap, "flexhil/telemetry").unwrap();
+    let sensor = flexhil_runfolder::recording::messages(&mcap, "flexhil/sensor").unwrap();
+    let tel = flexhil_runfolder::recording::messages(&mcap, "flexhil/telemetry").unwrap();
     assert!(sensor.len() >= 3000, "{} samples in 4 s", sensor.len());
     // the Python driver writes no report: the launcher counts its skipped ticks from the
     // samples' tick gaps (at most those of the whole recording, none if it has none)
@@ -242,7 +242,7 @@ fn flexhil_run_closes_the_loop_through_the_python_driver() {
     // the paper's law presses the rigid arm on the Python driver's wall with f_d = 10 N
     assert_pressed_on_the_wall(&sensor, &tel, "the Python driver");
     // a real driver publishes no ground truth
-    let counts = flexhil_recording::count_messages(&mcap).unwrap();
+    let counts = flexhil_runfolder::recording::count_messages(&mcap).unwrap();
     assert_eq!(counts.get("flexhil/truth").copied().unwrap_or(0), 0);
     assert!(shm_files(&d).is_empty());
     assert!(processes_with(&d).is_empty());
@@ -292,7 +292,8 @@ fn a_second_commander_is_ignored_once_the_drive_is_bound_to_its_controller() {
         0,
         "the probe's NaN never reached the gate"
     );
-    let sensor = flexhil_recording::messages(&out.join("run.mcap"), "flexhil/sensor").unwrap();
+    let sensor =
+        flexhil_runfolder::recording::messages(&out.join("run.mcap"), "flexhil/sensor").unwrap();
     let flagged = sensor
         .iter()
         .filter(|s| s["status"].as_u64().unwrap() & ((1 << 1) | (1 << 6)) != 0)

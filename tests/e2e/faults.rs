@@ -128,7 +128,7 @@ fn a_killed_recorder_costs_the_loop_nothing_and_its_recording_is_recovered() {
     );
     // every flushed chunk survives, in a file every MCAP reader opens
     let fixed = out.join("run.recovered.mcap");
-    let counts = flexhil_recording::count_messages(&fixed).unwrap();
+    let counts = flexhil_runfolder::recording::count_messages(&fixed).unwrap();
     let sensor = counts["flexhil/sensor"];
     assert!(
         sensor > 500 && sensor < ticks,
@@ -163,7 +163,7 @@ fn a_killed_recorder_costs_the_loop_nothing_and_its_recording_is_recovered() {
     assert!(r.status.success(), "{text}");
     assert!(text.contains("cut short"), "{text}");
     assert_eq!(
-        flexhil_recording::count_messages(&again).unwrap()["flexhil/sensor"],
+        flexhil_runfolder::recording::count_messages(&again).unwrap()["flexhil/sensor"],
         sensor
     );
     assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
@@ -185,7 +185,8 @@ fn a_killed_controller_engages_the_safe_action_within_the_hold_and_the_run_says_
     assert!(stdout.contains("safe-action engagements"), "{stdout}");
     // from the recording: the last applied command, then held ticks, then the safe action,
     // flagged in the status bits, within hold_ticks (5) of the last command
-    let sensor = flexhil_recording::messages(&out.join("run.mcap"), "flexhil/sensor").unwrap();
+    let sensor =
+        flexhil_runfolder::recording::messages(&out.join("run.mcap"), "flexhil/sensor").unwrap();
     let safe_bit = 1u64 << 4; // status::SAFE_ACTION
     let last_applied = sensor
         .iter()
@@ -363,7 +364,8 @@ fn a_killed_controller_is_restarted_from_its_checkpoint_and_the_drive_takes_it_b
     let t = report(&out, "timing-driver.json");
     assert_eq!(counter(&t, "controller_takeovers"), 1, "{t}");
     // closed loop again at the end: the last samples carry applied commands
-    let sensor = flexhil_recording::messages(&out.join("run.mcap"), "flexhil/sensor").unwrap();
+    let sensor =
+        flexhil_runfolder::recording::messages(&out.join("run.mcap"), "flexhil/sensor").unwrap();
     let tail = &sensor[sensor.len() - 200..];
     let applied = tail.iter().filter(|s| u(s, "command") == 1).count();
     assert!(applied > 150, "{applied} of the last 200 applied");
@@ -473,7 +475,8 @@ fn a_refused_real_time_setting_reaches_the_terminal() {
     assert!(lines[1].starts_with("result: "), "{stdout}");
     // and the run's record says it too: an `RtRefused` event with the errno (EPERM) from the
     // driver and the controller, before their `Ready`
-    let events = flexhil_recording::messages(&out.join("run.mcap"), "flexhil/events").unwrap();
+    let events =
+        flexhil_runfolder::recording::messages(&out.join("run.mcap"), "flexhil/events").unwrap();
     let u = |e: &serde_json::Value, k: &str| e[k].as_u64().unwrap();
     for source in [1, 2] {
         let at = |kind: u64| {

@@ -59,9 +59,9 @@ fn the_drive_activates_at_the_initial_pose_and_recovers_from_stalls_without_over
     assert!(stdout.contains("safe-action engagements"), "{stdout}");
 
     let mcap = out.join("run.mcap");
-    let sensor = flexhil_recording::messages(&mcap, "flexhil/sensor").unwrap();
-    let truth = flexhil_recording::messages(&mcap, "flexhil/truth").unwrap();
-    let events = flexhil_recording::messages(&mcap, "flexhil/events").unwrap();
+    let sensor = flexhil_runfolder::recording::messages(&mcap, "flexhil/sensor").unwrap();
+    let truth = flexhil_runfolder::recording::messages(&mcap, "flexhil/truth").unwrap();
+    let events = flexhil_runfolder::recording::messages(&mcap, "flexhil/events").unwrap();
     assert_eq!(sensor.len(), truth.len());
 
     // inactive first: initial pose held, nothing applied, t = 0

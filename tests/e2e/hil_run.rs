@@ -54,7 +54,7 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
 
     // the recorder lost nothing and its file holds every sample
     assert_eq!(rec["total_gaps"], 0, "{rec}");
-    let counts = flexhil_recording::count_messages(&out.join("run.mcap")).unwrap();
+    let counts = flexhil_runfolder::recording::count_messages(&out.join("run.mcap")).unwrap();
     assert_eq!(counts["flexhil/sensor"], published, "{counts:?}");
     assert_eq!(counts["flexhil/truth"], published);
     assert_eq!(counts["flexhil/command"], answered);
@@ -63,7 +63,8 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
         counts["flexhil/events"] >= 6,
         "Ready and Stopping of each: {counts:?}"
     );
-    let sensor = flexhil_recording::messages(&out.join("run.mcap"), "flexhil/sensor").unwrap();
+    let sensor =
+        flexhil_runfolder::recording::messages(&out.join("run.mcap"), "flexhil/sensor").unwrap();
     assert_eq!(sensor[0]["version"], 3);
     assert_eq!(
         sensor.last().unwrap()["seq"].as_u64().unwrap(),
@@ -72,13 +73,13 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
 
     // the recording explains itself: who, where, on what, with which scenario, dated
     let mcap = out.join("run.mcap");
-    let meta = flexhil_recording::metadata(&mcap).unwrap();
+    let meta = flexhil_runfolder::recording::metadata(&mcap).unwrap();
     let fx = &meta["flexhil"];
     assert_eq!(fx["domain"], d);
     assert!(!fx["kernel"].is_empty() && !fx["cpus"].is_empty(), "{fx:?}");
     assert!(fx["clocks"].contains("CLOCK_REALTIME"), "{fx:?}");
     assert_eq!(meta["scenario"]["control_period_s"], "0.001");
-    let att = flexhil_recording::attachments(&mcap).unwrap();
+    let att = flexhil_runfolder::recording::attachments(&mcap).unwrap();
     let (_, media, toml) = att.iter().find(|a| a.0 == "config.toml").unwrap();
     assert_eq!(media, "application/toml");
     assert_eq!(
@@ -89,7 +90,7 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
         .duration_since(std::time::UNIX_EPOCH)
         .unwrap()
         .as_nanos() as u64;
-    let log_times = flexhil_recording::log_times(&mcap, "flexhil/sensor").unwrap();
+    let log_times = flexhil_runfolder::recording::log_times(&mcap, "flexhil/sensor").unwrap();
     let first = log_times[0];
     assert!(
         first < now_ns && now_ns - first < 600_000_000_000,
@@ -110,12 +111,12 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
         "flexhil/truth",
     ] {
         assert_eq!(
-            flexhil_recording::publish_times(&mcap, topic).unwrap(),
-            flexhil_recording::log_times(&mcap, topic).unwrap(),
+            flexhil_runfolder::recording::publish_times(&mcap, topic).unwrap(),
+            flexhil_runfolder::recording::log_times(&mcap, topic).unwrap(),
             "{topic}"
         );
     }
-    let publish = flexhil_recording::publish_times(&mcap, "flexhil/sensor").unwrap();
+    let publish = flexhil_runfolder::recording::publish_times(&mcap, "flexhil/sensor").unwrap();
     assert_eq!(
         publish[last] - sensor[last]["t_mono_ns"].as_u64().unwrap(),
         offset

@@ -41,9 +41,9 @@ fn identify_tip_mass(tag: &str, settings: &[&str]) -> (f64, String) {
         String::from_utf8_lossy(&o.stderr)
     );
     eprintln!("{text}");
-    let s = flexhil_config::Scenario::load(&out).unwrap();
+    let s = flexhil_scenario::config::Scenario::load(&out).unwrap();
     assert_eq!(
-        flexhil_config::Scenario::load(&run.join("config.toml"))
+        flexhil_scenario::config::Scenario::load(&run.join("config.toml"))
             .unwrap()
             .plant
             .m2_kg,

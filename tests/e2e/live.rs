@@ -86,11 +86,12 @@ fn the_protocols_own_client_receives_every_channel_and_each_message_fits_its_sch
     // events published before the monitor subscribed, or after it stopped serving (the
     // processes stopped after it), never reach it: count those in between
     let mcap = out.join("run.mcap");
-    let events: Vec<flexhil_wire::EventSample> = flexhil_recording::read(&mcap, "flexhil/events")
-        .unwrap()
-        .into_iter()
-        .map(|(_, e)| e)
-        .collect();
+    let events: Vec<flexhil_wire::EventSample> =
+        flexhil_runfolder::recording::read(&mcap, "flexhil/events")
+            .unwrap()
+            .into_iter()
+            .map(|(_, e)| e)
+            .collect();
     let monitor_ready = events
         .iter()
         .find(|e| e.source == flexhil_wire::Source::Monitor as u32 && e.kind == 1)
@@ -140,10 +141,16 @@ fn a_viewer_that_stops_reading_costs_the_loop_and_the_recorder_nothing() {
     let d = domain("lag");
     let port = free_port();
     let url = format!("ws://127.0.0.1:{port}");
-    let stalled =
-        flexhil_jitter::viewer::Viewer::spawn(&url, true, std::time::Duration::from_secs(30));
-    let reading =
-        flexhil_jitter::viewer::Viewer::spawn(&url, false, std::time::Duration::from_secs(30));
+    let stalled = flexhil_report::jitter::viewer::Viewer::spawn(
+        &url,
+        true,
+        std::time::Duration::from_secs(30),
+    );
+    let reading = flexhil_report::jitter::viewer::Viewer::spawn(
+        &url,
+        false,
+        std::time::Duration::from_secs(30),
+    );
     let o = run_in(
         &[
             "--duration",
@@ -316,8 +323,11 @@ fn live_wait_starts_the_loop_when_a_late_viewer_subscribes() {
     let (run, url, _, rest, d) = run_waiting_for_a_viewer("lwlate", "60", &out);
     // the viewer comes late, but within the wait: it learned the port from the printed line
     std::thread::sleep(std::time::Duration::from_secs(2));
-    let viewer =
-        flexhil_jitter::viewer::Viewer::spawn(&url, false, std::time::Duration::from_secs(20));
+    let viewer = flexhil_report::jitter::viewer::Viewer::spawn(
+        &url,
+        false,
+        std::time::Duration::from_secs(20),
+    );
     let o = run.wait_with_output().unwrap();
     let got = viewer.finish();
     let stdout = rest.join().unwrap();

@@ -18,6 +18,7 @@ mod hil_lifecycle;
 mod hil_parallel;
 mod hil_run;
 mod hil_signals;
+mod house;
 mod identify;
 mod live;
 mod reports;

@@ -175,7 +175,7 @@ fn a_hil_run_is_reported_checked_by_python_and_replayed_bit_for_bit_and_a_tamper
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         assert_eq!(v["invalid"], 0, "{}", v["reasons"]);
-        let rust = flexhil_recording::count_messages(&run.join("run.mcap")).unwrap();
+        let rust = flexhil_runfolder::recording::count_messages(&run.join("run.mcap")).unwrap();
         for (topic, n) in &rust {
             assert_eq!(v["counts"][topic].as_u64(), Some(*n), "{topic}");
         }
@@ -190,7 +190,7 @@ fn a_hil_run_is_reported_checked_by_python_and_replayed_bit_for_bit_and_a_tamper
         assert!(v["first_log_time_ns"].as_u64().unwrap() > 1_577_836_800_000_000_000);
     }
     // the schemas say what codes and bits mean
-    let schemas = flexhil_recording::schemas(&run.join("run.mcap")).unwrap();
+    let schemas = flexhil_runfolder::recording::schemas(&run.join("run.mcap")).unwrap();
     let sensor = &schemas["flexhil/sensor"].1["properties"];
     let status = sensor["status"]["description"].as_str().unwrap();
     for (_, name, _) in flexhil_wire::status::NAMES {
@@ -228,7 +228,7 @@ fn a_hil_run_is_reported_checked_by_python_and_replayed_bit_for_bit_and_a_tamper
         std::fs::copy(run.join(f), bad.join(f)).unwrap();
     }
     let mut was = 0.0;
-    flexhil_recording::rewrite(
+    flexhil_runfolder::recording::rewrite(
         &run.join("run.mcap"),
         &bad.join("run.mcap"),
         |topic, i, v| {
@@ -394,21 +394,21 @@ fn an_emulated_run_reads_right_its_layouts_resolve_and_a_cut_recording_is_recove
 
     // the recording explains itself: names inside the events, each command's latency
     let mcap = run.join("run.mcap");
-    let events = flexhil_recording::messages(&mcap, "flexhil/events").unwrap();
+    let events = flexhil_runfolder::recording::messages(&mcap, "flexhil/events").unwrap();
     assert!(
         events.iter().any(|e| e["kind_name"] == "Activated"),
         "{events:?}"
     );
     assert!(events.iter().all(|e| e["source_name"].is_string()));
-    let meta = flexhil_recording::metadata(&mcap).unwrap();
+    let meta = flexhil_runfolder::recording::metadata(&mcap).unwrap();
     plain_words("the metadata", &format!("{meta:?}"));
     assert_eq!(meta["scenario"]["controller"], "rnn");
     // every series of both layouts is in this recording
     let mut by_topic = std::collections::BTreeMap::new();
     for (topic, field) in layout_paths() {
-        let msgs = by_topic
-            .entry(topic.clone())
-            .or_insert_with(|| flexhil_recording::messages(&mcap, &topic).unwrap_or_default());
+        let msgs = by_topic.entry(topic.clone()).or_insert_with(|| {
+            flexhil_runfolder::recording::messages(&mcap, &topic).unwrap_or_default()
+        });
         assert!(!msgs.is_empty(), "layout topic {topic} is not recorded");
         if !field.is_empty() {
             assert!(
@@ -454,9 +454,15 @@ fn an_emulated_run_reads_right_its_layouts_resolve_and_a_cut_recording_is_recove
     );
     // the metadata and the scenario attached survive
     let fixed = cut.join("run.recovered.mcap");
-    assert_eq!(flexhil_recording::metadata(&fixed).unwrap(), meta);
-    let att = flexhil_recording::attachments(&fixed).unwrap();
-    assert_eq!(att, flexhil_recording::attachments(&mcap).unwrap());
+    assert_eq!(
+        flexhil_runfolder::recording::metadata(&fixed).unwrap(),
+        meta
+    );
+    let att = flexhil_runfolder::recording::attachments(&fixed).unwrap();
+    assert_eq!(
+        att,
+        flexhil_runfolder::recording::attachments(&mcap).unwrap()
+    );
     // and the folder reports, as HIL
     let o = flexhil(&["report", cut.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -516,13 +522,13 @@ fn a_python_driver_run_gets_its_control_report_from_the_sensors_and_counts_that_
             .unwrap()
     };
     let mcap = run.join("run.mcap");
-    let sensor = flexhil_recording::messages(&mcap, "flexhil/sensor").unwrap();
+    let sensor = flexhil_runfolder::recording::messages(&mcap, "flexhil/sensor").unwrap();
     let t_of: std::collections::HashMap<u64, f64> = sensor
         .iter()
         .map(|s| (s["seq"].as_u64().unwrap(), s["t_s"].as_f64().unwrap()))
         .collect();
     let (mut e1, mut f_min) = (0.0f64, f64::INFINITY);
-    for t in flexhil_recording::messages(&mcap, "flexhil/telemetry").unwrap() {
+    for t in flexhil_runfolder::recording::messages(&mcap, "flexhil/telemetry").unwrap() {
         let Some(&ts) = t_of.get(&t["answers_seq"].as_u64().unwrap()) else {
             continue;
         };

@@ -39,7 +39,8 @@ fn scenario(dir: &Path, extra: &[(&str, &str)]) -> PathBuf {
 
 /// The contact force of the ground truth from `from_s` on (the run's t), min and max, N.
 fn force_band(out: &Path, from_s: f64) -> (f64, f64, usize) {
-    let truth = flexhil_recording::messages(&out.join("run.mcap"), "flexhil/truth").unwrap();
+    let truth =
+        flexhil_runfolder::recording::messages(&out.join("run.mcap"), "flexhil/truth").unwrap();
     let f = |v: &Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
     truth
         .iter()
@@ -221,7 +222,8 @@ fn the_controller_answers_only_the_runs_driver_not_a_second_sensor_publisher() {
         "{steps} answers for {published} samples"
     );
     // the controller's own estimate of the force, and the real one, never left f_d
-    let tel = flexhil_recording::messages(&out.join("run.mcap"), "flexhil/telemetry").unwrap();
+    let tel =
+        flexhil_runfolder::recording::messages(&out.join("run.mcap"), "flexhil/telemetry").unwrap();
     let est: Vec<f64> = tel
         .iter()
         .filter(|t| t["t_mono_ns"].as_u64().is_some())
@@ -241,7 +243,8 @@ fn the_controller_answers_only_the_runs_driver_not_a_second_sensor_publisher() {
         "[{lo}, {hi}]"
     );
     // the recording holds the run's samples only
-    let sensor = flexhil_recording::messages(&out.join("run.mcap"), "flexhil/sensor").unwrap();
+    let sensor =
+        flexhil_runfolder::recording::messages(&out.join("run.mcap"), "flexhil/sensor").unwrap();
     assert_eq!(sensor.len() as u64, published);
     flexhil_wire::domain::clean(&d).unwrap();
     assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));

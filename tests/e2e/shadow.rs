@@ -12,7 +12,7 @@ use std::path::Path;
 /// A scenario file in `dir`: the default with `settings` (KEY=VALUE).
 pub fn scenario(dir: &Path, name: &str, settings: &[&str]) -> String {
     let s: Vec<String> = settings.iter().map(|x| x.to_string()).collect();
-    let sc = flexhil_config::Scenario::default()
+    let sc = flexhil_scenario::config::Scenario::default()
         .with_settings(&s, "test")
         .unwrap();
     let p = dir.join(name);
@@ -73,7 +73,7 @@ fn the_emulator_as_the_hardware_is_predicted_exactly() {
     }
     // every recorded prediction, field by field, is the measurement bit for bit
     let mcap = run.join("run.mcap");
-    let shadow: Vec<ShadowSample> = flexhil_recording::read(&mcap, service::SHADOW)
+    let shadow: Vec<ShadowSample> = flexhil_runfolder::recording::read(&mcap, service::SHADOW)
         .unwrap()
         .into_iter()
         .map(|(_, x)| x)
@@ -84,7 +84,7 @@ fn the_emulator_as_the_hardware_is_predicted_exactly() {
             assert_eq!(f.residual(x), 0.0, "{f:?} at {}", x.predicts_seq);
         }
     }
-    let schemas = flexhil_recording::schemas(&mcap).unwrap();
+    let schemas = flexhil_runfolder::recording::schemas(&mcap).unwrap();
     let (name, schema) = &schemas[service::SHADOW];
     assert_eq!(
         *name,
@@ -95,17 +95,18 @@ fn the_emulator_as_the_hardware_is_predicted_exactly() {
         "{schema}"
     );
     // the live shadow is the offline replay of the recording (what identify minimises)
-    let sensor: Vec<SensorSample> = flexhil_recording::read(&mcap, service::SENSOR)
+    let sensor: Vec<SensorSample> = flexhil_runfolder::recording::read(&mcap, service::SENSOR)
         .unwrap()
         .into_iter()
         .map(|(_, x)| x)
         .collect();
-    let cmds: Vec<TorqueCommandSample> = flexhil_recording::read(&mcap, service::COMMAND)
-        .unwrap()
-        .into_iter()
-        .map(|(_, x)| x)
-        .collect();
-    let sc = flexhil_config::Scenario::load(&run.join("config.toml")).unwrap();
+    let cmds: Vec<TorqueCommandSample> =
+        flexhil_runfolder::recording::read(&mcap, service::COMMAND)
+            .unwrap()
+            .into_iter()
+            .map(|(_, x)| x)
+            .collect();
+    let sc = flexhil_scenario::config::Scenario::load(&run.join("config.toml")).unwrap();
     assert!(sc.shadow.enabled, "--shadow is in the run's scenario");
     let (_, again) =
         flexhil_shadow::replay::replay(&sc, &sensor, &flexhil_shadow::replay::answers(&cmds))
@@ -247,7 +248,7 @@ fn the_python_drivers_own_physics_leaves_a_nonzero_bounded_residual() {
             }
         }
         let mcap = run.join("run.mcap");
-        let sensor: Vec<SensorSample> = flexhil_recording::read(&mcap, service::SENSOR)
+        let sensor: Vec<SensorSample> = flexhil_runfolder::recording::read(&mcap, service::SENSOR)
             .unwrap()
             .into_iter()
             .map(|(_, x)| x)
@@ -261,7 +262,7 @@ fn the_python_drivers_own_physics_leaves_a_nonzero_bounded_residual() {
         // under the controller's commands
         let by_seq: std::collections::HashMap<u64, &SensorSample> =
             sensor.iter().map(|x| (x.seq, x)).collect();
-        let all: Vec<ShadowSample> = flexhil_recording::read(&mcap, service::SHADOW)
+        let all: Vec<ShadowSample> = flexhil_runfolder::recording::read(&mcap, service::SHADOW)
             .unwrap()
             .into_iter()
             .map(|(_, x): (u64, ShadowSample)| x)
@@ -299,7 +300,7 @@ fn the_python_drivers_own_physics_leaves_a_nonzero_bounded_residual() {
     }
     let (shadow, run, _dir) =
         clean.expect("a run with 500 regular predictions before any safe action");
-    let sc = flexhil_config::Scenario::load(&run.join("config.toml")).unwrap();
+    let sc = flexhil_scenario::config::Scenario::load(&run.join("config.toml")).unwrap();
     for f in Field::ALL {
         let max = shadow
             .iter()

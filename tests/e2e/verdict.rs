@@ -43,7 +43,7 @@ fn a_nan_runaway_is_a_fault_with_its_time_and_channel_never_clean() {
     assert_eq!(assert_completed(&o), 3, "{s}");
     // the Rust host (as the C library) refuses the reading itself: an encoder fault at its
     // time, the reading named in driver.log, never a NaN on the wire; a drive that publishes
-    // NaN anyway is judged by the verdict (the unknown state, `crates/figures`' state tests)
+    // NaN anyway is judged by the verdict (the unknown state, `flexhil_scenario::figures::state`'s tests)
     let guarded = fault_lines(&s)
         .iter()
         .any(|l| l.contains("drive fault at t = 1.5") && l.contains("encoder fault"));

@@ -1,7 +1,11 @@
-//! Builds what a scenario (`crates/config`) describes: the arm — the plant model, its sensors
-//! and command delay, placed in its initial state — and the controller. The one factory of
-//! each: the offline simulator, the plant emulator, the shadow plant and the controller
-//! process all build here, so that one scenario means one arm and one law everywhere.
+//! Where a scenario meets the law: the controller a scenario describes ([`controller`], and
+//! the controller process's [`process_controller`]), and the law's telemetry as a wire sample
+//! ([`telemetry_sample`]). A crate of its own because it is a wall: the drive side (the plant
+//! emulator, a driver) builds its arm from the scenario (`flexhil_scenario::arm`) and must not
+//! link the learning law, and the scenario names the law's settings
+//! (`flexhil_core::task`) without linking it either. The offline simulator, the controller
+//! process and `flexhil replay` build their law here, so one scenario means one law
+//! everywhere.
 //!
 //! The controller process builds no arm: it learns where the arm starts from the drive's
 //! first sensor sample ([`process_controller`]), as it would from a real drive. Only
@@ -9,102 +13,15 @@
 //! scenario's `[initial]` pose, which a real drive's measured start pose need not match.
 #![deny(missing_docs)]
 
-use flexhil_config::VelocitySource;
-use flexhil_config::{ContactKind, ControllerKind, ForceModelKind, InitialKind, Scenario};
 use flexhil_control::hybrid::{HybridGains, HybridLaw, Networks, Normalisation};
 use flexhil_control::rates::RateEstimator;
 use flexhil_control::rnn::{DiagonalRnn, LearningRates, Robustness};
+use flexhil_control::Telemetry;
 use flexhil_control::{open_loop::OpenLoop, pd_hold::PdHold, AnyController};
-use flexhil_plant::contact::{ContactModel, ForceModel};
-use flexhil_plant::sensors::SensorSpec;
-use flexhil_plant::{AnyPlant, Arm, ArmParams, BeamParams, ModelLimits, PlantError, PlantSpec};
-
-/// The plant the scenario describes (validated values assumed).
-pub fn plant_spec(s: &Scenario) -> PlantSpec {
-    let p = &s.plant;
-    let c = &s.contact;
-    PlantSpec {
-        arm: ArmParams {
-            l1_m: p.l1_m,
-            j1_kg_m2: p.j1_kg_m2,
-            mh_kg: p.mh_kg,
-            jh_kg_m2: p.jh_kg_m2,
-            beam: BeamParams {
-                l2_m: p.l2_m,
-                rho_kg_per_m: p.rho_kg_per_m,
-                ei_n_m2: p.ei_n_m2,
-                m2_kg: p.m2_kg,
-            },
-            modes: p.modes,
-            joint_friction_n_m_s_per_rad: p.joint_friction_n_m_s_per_rad,
-            modal_damping_ratio: p.modal_damping_ratio,
-            torque_limit_n_m: p.torque_limit_n_m,
-        },
-        surface: s.surface(),
-        contact: match c.model {
-            ContactKind::Rigid => ContactModel::Rigid,
-            ContactKind::None => ContactModel::None,
-            ContactKind::Compliant => ContactModel::Compliant {
-                stiffness_n_per_m: c.stiffness_n_per_m,
-                damping_n_s_per_m: c.damping_n_s_per_m,
-            },
-        },
-        force_model: match c.force_model {
-            ForceModelKind::Paper => ForceModel::Paper,
-            ForceModelKind::Physical => ForceModel::Physical,
-        },
-        max_step_s: s.timing.max_step_s,
-        sensors: SensorSpec {
-            seed: s.sensors.seed,
-            angle: s.sensors.angle_rad,
-            velocity: s.sensors.velocity_rad_per_s,
-            deflection: s.sensors.deflection_m,
-            force: s.sensors.force_n,
-            velocity_window: (s.sensors.velocity_source == VelocitySource::AngleDifference)
-                .then_some(s.sensors.velocity_window_ticks),
-        },
-        limits: ModelLimits {
-            max_tip_deflection_m: p.max_tip_deflection_ratio * p.l2_m,
-            max_constraint_drift_m: c.max_constraint_drift_m,
-            max_penetration_m: c.max_penetration_m,
-        },
-    }
-}
-
-/// Place `plant` in the scenario's initial state; returns the joint torques that hold that
-/// static equilibrium (zero for a free start).
-fn place(s: &Scenario, plant: &mut AnyPlant) -> Result<[f64; 2], PlantError> {
-    let i = &s.initial;
-    match i.kind {
-        InitialKind::OnSurface => plant.place_on_surface(
-            i.theta1_rad,
-            s.initial_dtheta1_rad_per_s(),
-            i.static_force_n,
-        ),
-        InitialKind::Free => {
-            plant.set_state(i.theta_rad, i.dtheta_rad_per_s, &i.q_m, &i.dq_m_per_s)?;
-            Ok([0.0; 2])
-        }
-    }
-}
-
-/// The scenario's arm, placed in its initial state; also returns the joint torques that
-/// hold the initial static equilibrium (zero for a free start). The one factory of the
-/// arm: the offline simulator, the plant emulator and the shadow plant all build it here.
-pub fn build_arm(s: &Scenario) -> Result<(Arm, [f64; 2]), PlantError> {
-    let mut arm = Arm::new(&plant_spec(s))?;
-    let hold = place(s, &mut arm.plant)?;
-    arm.set_command_delay(s.timing.command_delay_ticks, hold);
-    Ok((arm, hold))
-}
-
-/// The joint torques that hold the scenario's initial static balance, from the plant model
-/// alone (no sensors, no drive): the feed-forward of `pd-hold`, as a control engineer
-/// computes it from the model of the rig.
-pub fn hold_torque_n_m(s: &Scenario) -> Result<[f64; 2], PlantError> {
-    let (mut plant, _) = AnyPlant::new(&plant_spec(s))?;
-    place(s, &mut plant)
-}
+use flexhil_plant::PlantError;
+use flexhil_scenario::arm::hold_torque_n_m;
+use flexhil_scenario::config::{ControllerKind, Scenario, VelocitySource};
+use flexhil_wire::{TelemetrySample, WIRE_VERSION};
 
 /// The controller the scenario describes. `start_pose_rad` is where the arm starts (the
 /// default target of `pd-hold`; `None`: the pose of the first measurement the controller
@@ -248,4 +165,32 @@ pub fn process_controller(
         flexhil_control::weights::load(&mut c, p)?;
     }
     Ok(c)
+}
+
+/// The telemetry sample of a controller step (published by the controller process on its
+/// real-time answer path, written by the offline writer). No allocation.
+#[inline]
+pub fn telemetry_sample(
+    t: &Telemetry,
+    seq: u64,
+    answers: u64,
+    t_mono_ns: u64,
+    compute_ns: u64,
+) -> TelemetrySample {
+    let a = t.learning_rate;
+    TelemetrySample {
+        version: WIRE_VERSION,
+        reserved: 0,
+        seq,
+        answers_seq: answers,
+        t_mono_ns,
+        compute_ns,
+        e_rad: t.e_rad,
+        nu1d_rad: t.nu1d_rad,
+        force_desired_n: t.force_desired_n,
+        force_estimate_n: t.force_estimate_n,
+        network_output_n_m: t.network_output_n_m,
+        learning_error_n_m: t.learning_error_n_m,
+        learning_rate: [a[0][0], a[0][1], a[0][2], a[1][0], a[1][1], a[1][2]],
+    }
 }

@@ -1,9 +1,10 @@
 //! The factories: the controller process's controller is the offline one, built without an
 //! arm, and starts where the drive says the arm is.
 
-use flexhil_assembly::{build_arm, controller, hold_torque_n_m, process_controller};
-use flexhil_config::{ControllerKind, Scenario};
+use flexhil_assembly::{controller, process_controller};
 use flexhil_control::{AnyController, Controller, Measurement};
+use flexhil_scenario::arm::{build_arm, hold_torque_n_m};
+use flexhil_scenario::config::{ControllerKind, Scenario};
 
 #[test]
 fn the_hold_torque_from_the_model_is_the_placed_arms() {

@@ -5,7 +5,9 @@
 use super::{
     start_of, Action, Check, CheckOptions, Probe, Report, Script, Start, Timing, Trace, Verdict,
 };
-use flexhil_signals::{plausible, status, CommandOutcome, DriveState, FaultCode, Measurement};
+use flexhil_core::signals::{
+    plausible, status, CommandOutcome, DriveState, FaultCode, Measurement,
+};
 use flexhil_wire::{capability, EventKind, SensorSample, Source, WIRE_VERSION};
 
 pub(crate) mod clock;

@@ -87,7 +87,8 @@ impl CheckFlags {
         }
         // the plant model of the torque probe (a scenario the driver settings accept but
         // that builds no model leaves the torque row inconclusive, saying so)
-        let scenario = flexhil_config::Scenario::load_or_default(self.config.as_deref()).ok();
+        let scenario =
+            flexhil_scenario::config::Scenario::load_or_default(self.config.as_deref()).ok();
         Ok(CheckOptions {
             scenario,
             domain: self.domain,

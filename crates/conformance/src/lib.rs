@@ -21,8 +21,8 @@
 //! only against a driver with no controller of its own in the loop.
 #![deny(missing_docs)]
 
+use flexhil_core::signals::{CommandOutcome, DriveState, FaultCode};
 use flexhil_driver::cli::DriverSettings;
-use flexhil_signals::{CommandOutcome, DriveState, FaultCode};
 use flexhil_wire::ports::{self, PortError};
 use flexhil_wire::{
     service, EventKind, EventSample, SensorSample, Source, TorqueCommandSample, WIRE_VERSION,
@@ -54,7 +54,7 @@ pub struct CheckOptions {
     pub delay_probes_ns: u64,
     /// The scenario (its plant model): the torque probe's response is fitted against it
     /// (`None`: not fitted).
-    pub scenario: Option<flexhil_config::Scenario>,
+    pub scenario: Option<flexhil_scenario::config::Scenario>,
 }
 
 /// A check's result.

@@ -13,9 +13,9 @@
 //! checker whose probes are late says "inconclusive", never PASS nor FAIL.
 
 use flexhil_conformance::{check, CheckOptions, Report, Verdict};
+use flexhil_core::signals::{status, CommandOutcome, DriveState, FaultCode};
 use flexhil_driver::cli::DriverSettings;
 use flexhil_rt::Outcome as _;
-use flexhil_signals::{status, CommandOutcome, DriveState, FaultCode};
 use flexhil_wire::ports::{self, Events};
 use flexhil_wire::{
     refusal, service, EventKind, EventSample, SensorSample, Source, TorqueCommandSample,
@@ -220,7 +220,7 @@ fn run(tag: &str, defect: Defect, delay_probes_ns: u64) -> Report {
         max_p99_periods: 100.0,
         no_rt: true,
         delay_probes_ns,
-        scenario: Some(flexhil_config::Scenario::default()),
+        scenario: Some(flexhil_scenario::config::Scenario::default()),
     })
     .unwrap();
     stop.store(true, Ordering::Relaxed);

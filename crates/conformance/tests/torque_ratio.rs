@@ -46,7 +46,7 @@ fn run(tag: &str, scale: f64) -> Report {
     let o = DriverOptions {
         domain: domain.clone(),
         period_ns: 1_000_000,
-        policy: flexhil_deadline::DeadlinePolicy::default(),
+        policy: flexhil_core::deadline::DeadlinePolicy::default(),
         activation_ticks: 20,
         duration_s: Some(30.0),
         out: None,
@@ -56,7 +56,7 @@ fn run(tag: &str, scale: f64) -> Report {
         rt_refused_errno: Vec::new(),
     };
     let d = std::thread::spawn(move || {
-        let s = flexhil_config::Scenario::default();
+        let s = flexhil_scenario::config::Scenario::default();
         let mut drive = Scaled {
             arm: EmulatedArm::from_scenario(&s).unwrap(),
             scale,
@@ -72,7 +72,7 @@ fn run(tag: &str, scale: f64) -> Report {
         max_p99_periods: 100.0,
         no_rt: true,
         delay_probes_ns: 0,
-        scenario: Some(flexhil_config::Scenario::default()),
+        scenario: Some(flexhil_scenario::config::Scenario::default()),
     })
     .unwrap();
     stop.store(true, Ordering::Relaxed);

@@ -5,7 +5,7 @@ use flexhil_control::hybrid::{HybridGains, HybridLaw, Networks, Reference};
 use flexhil_control::rates::RateEstimator;
 use flexhil_control::rnn::{DiagonalRnn, LearningRates};
 use flexhil_control::Measurement;
-use flexhil_kinematics::{Surface, TaskGeometry};
+use flexhil_core::kinematics::{Surface, TaskGeometry};
 use std::hint::black_box;
 
 fn law(rnn: bool, observer: bool) -> HybridLaw {

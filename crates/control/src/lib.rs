@@ -14,7 +14,7 @@ pub mod rates;
 pub mod rnn;
 pub mod weights;
 
-pub use flexhil_signals::{CommandOutcome, Measurement, TorqueCommand};
+pub use flexhil_core::signals::{CommandOutcome, Measurement, TorqueCommand};
 
 /// A controller of the arm.
 pub trait Controller {

@@ -2,8 +2,7 @@
 
 use crate::{Controller, Measurement, TorqueCommand};
 
-/// Most entries a schedule may have (fixed so that `step` never allocates).
-pub const MAX_ENTRIES: usize = 64;
+pub use flexhil_core::task::MAX_ENTRIES;
 
 /// `τ(t)` = the torque of the last entry whose start time is `≤ t` (zero before the first).
 #[derive(Debug, Clone)]

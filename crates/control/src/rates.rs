@@ -33,25 +33,7 @@
 //!
 //! No allocation, no division by a measurement: the gains depend on the nominal period only.
 
-use serde::{Deserialize, Serialize};
-
-/// Where the law takes its joint rates and accelerations from (`[controller.hybrid]
-/// rate_estimator`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum RateEstimator {
-    /// The scenario decides: [`RateEstimator::Observer`] where its angles are quantised or
-    /// its velocities are differenced from them, [`RateEstimator::Measured`] otherwise (a law
-    /// built without a scenario takes the measured rates).
-    #[default]
-    Auto,
-    /// The drive's reported velocities; the acceleration their first-order filtered
-    /// derivative (`derivative_filter_s`).
-    Measured,
-    /// The tracking observer on the reported angles ([`RateObserver`]); the reported
-    /// velocities are not used.
-    Observer,
-}
+pub use flexhil_core::task::RateEstimator;
 
 /// The rate quantum-noise budget `q·ω_o` of [`bandwidth_for_quantum`], rad/s.
 pub const RATE_NOISE_BUDGET_RAD_PER_S: f64 = 0.03;

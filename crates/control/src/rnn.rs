@@ -10,8 +10,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-/// Most hidden units a network may have.
-pub const MAX_HIDDEN: usize = 32;
+pub use flexhil_core::task::MAX_HIDDEN;
 /// Inputs: position, velocity, acceleration of the joint.
 pub const INPUTS: usize = 3;
 

@@ -5,7 +5,7 @@
 use flexhil_control::hybrid::{HybridGains, HybridLaw, Networks, Reference};
 use flexhil_control::rnn::LearningRates;
 use flexhil_control::Measurement;
-use flexhil_kinematics::{Surface, TaskGeometry};
+use flexhil_core::kinematics::{Surface, TaskGeometry};
 use proptest::prelude::*;
 
 /// The test's gains: the defaults with force feedback, deflection damping and the deflection

@@ -520,8 +520,8 @@ fn run(prog: &str, args: &[String], ops: flexhil_drive_ops_t) -> c_int {
         activation_ticks: options.activation_ticks,
         hold_ticks: options.policy.hold_ticks,
         safe_action: match options.policy.safe_action {
-            flexhil_deadline::SafeAction::ZeroTorque => 0,
-            flexhil_deadline::SafeAction::HoldLast => 1,
+            flexhil_core::deadline::SafeAction::ZeroTorque => 0,
+            flexhil_core::deadline::SafeAction::HoldLast => 1,
         },
         test_faults: options.test_faults as u32,
         torque_limit_n_m: s.plant.torque_limit_n_m,

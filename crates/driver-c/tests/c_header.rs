@@ -257,10 +257,10 @@ fn settings_reach_configure_and_a_failed_configure_leaves_nothing(exe: &Path, di
         );
         let got: BTreeMap<&str, &str> = out.lines().filter_map(|l| l.split_once('\t')).collect();
         let num = |k: &str| -> f64 { got[k].parse().unwrap() };
-        let task = flexhil_kinematics::TaskGeometry {
+        let task = flexhil_core::kinematics::TaskGeometry {
             l1_m: l1,
             l2_m: l2,
-            surface: flexhil_kinematics::Surface::paper(),
+            surface: flexhil_core::kinematics::Surface::paper(),
         };
         let th2 = task.psi(th1, 0.0).unwrap();
         eprintln!("{config:?}: {out}{err}");

@@ -2,7 +2,7 @@
 //! ([`crate::request`]) and its answer in plain words.
 
 use crate::request::{self, Answer, RequestError};
-use flexhil_signals::{Fault, FaultCode};
+use flexhil_core::signals::{Fault, FaultCode};
 use std::time::Duration;
 
 /// How long the driver has to answer.

@@ -22,9 +22,9 @@ mod guard;
 
 use crate::lifecycle::Lifecycle;
 use crate::Drive;
-use flexhil_deadline::DeadlinePolicy;
-use flexhil_signals::{status, CommandOutcome, DriveState, Fault, FaultCode, Measurement};
-use flexhil_timing::{Series, TimingReport};
+use flexhil_core::deadline::DeadlinePolicy;
+use flexhil_core::signals::{status, CommandOutcome, DriveState, Fault, FaultCode, Measurement};
+use flexhil_rt::timing::{Series, TimingReport};
 use flexhil_wire::peers::{Hearing, Peers};
 use flexhil_wire::ports::{self, Events, PortError};
 use flexhil_wire::{
@@ -957,7 +957,7 @@ fn take_command(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use flexhil_deadline::DeadlinePolicy;
+    use flexhil_core::deadline::DeadlinePolicy;
 
     fn stats() -> Stats {
         Stats {

@@ -22,7 +22,9 @@ pub mod clock {
     pub use flexhil_rt::{now_ns, sleep_until_ns};
 }
 
-pub use flexhil_signals::{status, CommandOutcome, DriveState, Fault, FaultCode, Measurement};
+pub use flexhil_core::signals::{
+    status, CommandOutcome, DriveState, Fault, FaultCode, Measurement,
+};
 pub use flexhil_wire::GroundTruthSample;
 pub use host::{run_driver, DriverOptions, Host, HostError, HostPorts};
 

@@ -16,11 +16,11 @@
 //! While inactive the drive publishes samples with torque off and the arm held, and no
 //! command is applied ([`CommandOutcome::NotApplied`]); a late or missing command there is no
 //! deadline miss, it only restarts the count. Once active, each cycle's command goes through
-//! the deadline gate ([`flexhil_deadline`]): applied when on time, else held, then the safe
+//! the deadline gate ([`flexhil_core::deadline`]): applied when on time, else held, then the safe
 //! action. The cycle that activates applies the command that activated it.
 
-use flexhil_deadline::{CommandGate, DeadlinePolicy};
-use flexhil_signals::{CommandOutcome, DriveState, Fault};
+use flexhil_core::deadline::{CommandGate, DeadlinePolicy};
+use flexhil_core::signals::{CommandOutcome, DriveState, Fault};
 
 /// What to do this cycle.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -218,7 +218,7 @@ mod tests {
 
     #[test]
     fn a_fault_stays_until_a_reset_and_then_needs_a_new_activation() {
-        use flexhil_signals::FaultCode;
+        use flexhil_core::signals::FaultCode;
         let mut l = lc();
         for _ in 0..3 {
             l.tick(Some([1.0, 1.0]));

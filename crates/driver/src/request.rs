@@ -2,7 +2,7 @@
 //! reset (the drive leaves its fault, inactive until a new activation) and, for a driver
 //! started with `--test-faults`, a fault injection. Each waits for the driver's answer.
 
-use flexhil_signals::{Fault, FaultCode};
+use flexhil_core::signals::{Fault, FaultCode};
 use flexhil_wire::ports::{self, Events, PortError};
 use flexhil_wire::{service, EventKind, EventSample, Source, WIRE_VERSION};
 use std::time::{Duration, Instant};

@@ -12,8 +12,8 @@
 pub mod process;
 
 use flexhil_driver::{CommandOutcome, Drive, Fault, GroundTruthSample, Measurement};
-use flexhil_model_wire::ground_truth_sample;
 use flexhil_plant::{Arm, PlantError, Truth};
+use flexhil_scenario::model_wire::ground_truth_sample;
 
 /// The emulated arm and its drives.
 pub struct EmulatedArm {
@@ -31,8 +31,8 @@ pub struct EmulatedArm {
 
 impl EmulatedArm {
     /// The scenario's arm in its initial state.
-    pub fn from_scenario(s: &flexhil_config::Scenario) -> Result<Self, PlantError> {
-        let (arm, _) = flexhil_assembly::build_arm(s)?;
+    pub fn from_scenario(s: &flexhil_scenario::config::Scenario) -> Result<Self, PlantError> {
+        let (arm, _) = flexhil_scenario::arm::build_arm(s)?;
         Ok(Self::new(arm))
     }
 
@@ -151,7 +151,8 @@ mod tests {
 
     #[test]
     fn held_cycles_freeze_the_arm_and_written_ones_move_it() {
-        let mut e = EmulatedArm::from_scenario(&flexhil_config::Scenario::default()).unwrap();
+        let mut e =
+            EmulatedArm::from_scenario(&flexhil_scenario::config::Scenario::default()).unwrap();
         let m0 = e.read().unwrap();
         for k in 1..=10 {
             e.set_wake_ns(k * 1_000_000);
@@ -172,7 +173,8 @@ mod tests {
     #[test]
     fn an_injected_encoder_fault_stops_the_torque_until_reset() {
         use flexhil_driver::FaultCode;
-        let mut e = EmulatedArm::from_scenario(&flexhil_config::Scenario::default()).unwrap();
+        let mut e =
+            EmulatedArm::from_scenario(&flexhil_scenario::config::Scenario::default()).unwrap();
         e.set_wake_ns(1_000_000);
         e.write([1.0, 1.0], CommandOutcome::Applied).unwrap();
         let before = e.read().unwrap();

@@ -3,9 +3,9 @@
 //! that reads zeros), its end said.
 
 use crate::EmulatedArm;
-use flexhil_config::{ConfigError, Scenario};
 use flexhil_driver::cli::{prepare, DriverCli, StartError};
 use flexhil_driver::host::HostError;
+use flexhil_scenario::config::{ConfigError, Scenario};
 
 /// What to start.
 #[derive(Debug, Clone)]

@@ -82,7 +82,7 @@ pub struct RunOptions {
 pub enum LaunchError {
     /// Bad scenario (exit code 2).
     #[error(transparent)]
-    Config(#[from] flexhil_config::ConfigError),
+    Config(#[from] flexhil_scenario::config::ConfigError),
     /// Bad domain (exit code 2).
     #[error(transparent)]
     Domain(#[from] flexhil_wire::DomainError),

@@ -3,9 +3,9 @@
 
 use crate::events::EventCounts;
 use crate::outsiders::Outsider;
-use flexhil_figures::Figures;
-use flexhil_recorder_process::RecorderReport;
-use flexhil_timing::TimingReport;
+use flexhil_rt::timing::TimingReport;
+use flexhil_runfolder::recorder_report::RecorderReport;
+use flexhil_scenario::figures::Figures;
 use flexhil_wire::service;
 use std::path::PathBuf;
 use std::process::ExitStatus;
@@ -62,7 +62,7 @@ pub struct RunOutcome {
     /// Warnings the children wrote to their logs (a refused real-time setting, …).
     pub warnings: Vec<String>,
     /// The recording, read back after the run (`None`: no file).
-    pub recording: Option<flexhil_recording::Integrity>,
+    pub recording: Option<flexhil_runfolder::recording::Integrity>,
     /// Where a truncated recording's readable part was saved.
     pub recovered: Option<PathBuf>,
     /// The run was recorded (`RunOptions::record`).
@@ -279,14 +279,14 @@ impl RunOutcome {
     /// counters do not read as one.
     pub fn driver_counters(
         &self,
-    ) -> Option<Result<flexhil_timing::DriverCounters, flexhil_timing::CounterError>> {
+    ) -> Option<Result<flexhil_rt::timing::DriverCounters, flexhil_rt::timing::CounterError>> {
         let r = self.timing.iter().find(|r| r.process != "controller")?;
-        Some(flexhil_timing::DriverCounters::from_report(r))
+        Some(flexhil_rt::timing::DriverCounters::from_report(r))
     }
 
     /// The first excursion beyond the scenario's `[limits]` (from the recorder's figures):
     /// the run diverged.
-    pub fn diverged(&self) -> Option<flexhil_figures::LimitExceeded> {
+    pub fn diverged(&self) -> Option<flexhil_scenario::figures::LimitExceeded> {
         self.figures.as_ref().and_then(|f| f.limit_exceeded)
     }
 }

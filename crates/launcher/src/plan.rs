@@ -1,10 +1,9 @@
 //! Before the first process starts: the scenario and the options checked, the run folder
 //! made, the domain claimed, the scenario written; what they fix is the [`Run`].
 
-use crate::spawn::check_program;
 use crate::{LaunchError, RunOptions};
-use flexhil_config::Scenario;
 use flexhil_rt::run_files as files;
+use flexhil_scenario::config::Scenario;
 use iceoryx2::node::Node;
 use iceoryx2::prelude::ipc::Service as Ipc;
 use std::path::{Path, PathBuf};
@@ -56,7 +55,7 @@ pub(crate) struct Policy {
     /// The controller's watchdog period.
     pub watchdog: Duration,
     /// `[hil.restart]`.
-    pub restart: flexhil_config::RestartSection,
+    pub restart: flexhil_scenario::config::RestartSection,
     /// The real-time options each child was started with (`None`: a driver of its own
     /// making, which reads them or not).
     pub rt: Vec<(&'static str, Option<flexhil_rt::RtOptions>)>,
@@ -95,7 +94,7 @@ impl Policy {
                 (files::TIMING_DRIVER, driver.is_empty()),
                 (
                     files::WEIGHTS,
-                    scenario.controller.kind == flexhil_config::ControllerKind::Rnn,
+                    scenario.controller.kind == flexhil_scenario::config::ControllerKind::Rnn,
                 ),
                 (files::RECORDER, o.record),
             ]
@@ -211,4 +210,33 @@ fn claim_domain(domain: &str) -> Result<Node<Ipc>, LaunchError> {
         return Err(in_use(live));
     }
     Ok(node)
+}
+
+/// Refuse a driver program that cannot be started: not found (on `PATH`, for a bare name),
+/// or not an executable file.
+pub(crate) fn check_program(key: &'static str, program: &str) -> Result<(), LaunchError> {
+    use std::os::unix::fs::PermissionsExt;
+    let candidates: Vec<PathBuf> = if program.contains('/') {
+        vec![PathBuf::from(program)]
+    } else {
+        std::env::var_os("PATH")
+            .map(|p| std::env::split_paths(&p).map(|d| d.join(program)).collect())
+            .unwrap_or_default()
+    };
+    let err = |why| LaunchError::DriverProgram {
+        key,
+        program: program.to_string(),
+        why,
+    };
+    let found = candidates
+        .iter()
+        .find(|p| p.is_file())
+        .ok_or(err("not found"))?;
+    let mode = std::fs::metadata(found)
+        .map(|m| m.permissions().mode())
+        .unwrap_or(0);
+    if mode & 0o111 == 0 {
+        return Err(err("not executable"));
+    }
+    Ok(())
 }

@@ -23,35 +23,6 @@ pub(crate) const CHILDREN: [(&str, Source); 5] = [
 /// Where the live view listens unless told otherwise.
 pub const DEFAULT_LIVE: &str = "127.0.0.1:8765";
 
-/// Refuse a driver program that cannot be started: not found (on `PATH`, for a bare name),
-/// or not an executable file.
-pub(crate) fn check_program(key: &'static str, program: &str) -> Result<(), LaunchError> {
-    use std::os::unix::fs::PermissionsExt;
-    let candidates: Vec<PathBuf> = if program.contains('/') {
-        vec![PathBuf::from(program)]
-    } else {
-        std::env::var_os("PATH")
-            .map(|p| std::env::split_paths(&p).map(|d| d.join(program)).collect())
-            .unwrap_or_default()
-    };
-    let err = |why| LaunchError::DriverProgram {
-        key,
-        program: program.to_string(),
-        why,
-    };
-    let found = candidates
-        .iter()
-        .find(|p| p.is_file())
-        .ok_or(err("not found"))?;
-    let mode = std::fs::metadata(found)
-        .map(|m| m.permissions().mode())
-        .unwrap_or(0);
-    if mode & 0o111 == 0 {
-        return Err(err("not executable"));
-    }
-    Ok(())
-}
-
 /// The program and leading arguments of a child: the sibling binary, or for the driver the
 /// configured command.
 fn command_of(

@@ -3,8 +3,8 @@
 //! fault lines are computed by [`RunOutcome::fault_lines`]; `Display` only prints.
 
 use crate::outcome::{Faults, RunOutcome};
+use flexhil_rt::timing::TimingReport;
 use flexhil_rt::Outcome as _;
-use flexhil_timing::TimingReport;
 use flexhil_wire::service;
 use std::fmt::{Formatter, Result};
 use std::path::{Path, PathBuf};
@@ -396,7 +396,11 @@ impl std::fmt::Display for RunOutcome {
         }
         self.write_notes(f)?;
         self.write_ends(f, &self.faults())?;
-        write!(f, "{}", flexhil_attribution::recorded::summary(&self.out))?;
+        write!(
+            f,
+            "{}",
+            flexhil_runfolder::attribution::recorded::summary(&self.out)
+        )?;
         self.write_figures(f)?;
         for t in &self.timing {
             self.write_timing(f, t)?;

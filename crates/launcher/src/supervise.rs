@@ -10,7 +10,7 @@ use crate::plan::Run;
 use crate::spawn::{live_address, spawn, stop_child, what_is, CHILDREN};
 use crate::{LaunchError, RunOptions};
 use flexhil_rt::run_files as files;
-use flexhil_timing::TimingReport;
+use flexhil_rt::timing::TimingReport;
 use flexhil_wire::{service, EventKind, SensorSample, Source};
 use iceoryx2::node::Node;
 use iceoryx2::prelude::ipc::Service as Ipc;
@@ -271,7 +271,7 @@ fn restart_controller(run: &Run, kids: &mut Children, t0: Instant, bar: &Option<
     {
         return;
     }
-    let ckpt = run.out.join(flexhil_controller_process::checkpoint::FILE);
+    let ckpt = run.out.join(flexhil_rt::run_files::CHECKPOINT);
     let extra: Vec<String> = if ckpt.exists() {
         vec!["--load-weights".into(), ckpt.display().to_string()]
     } else {
@@ -413,7 +413,7 @@ fn write_realtime(run: &Run, ends: &[ChildEnd]) -> Result<Vec<flexhil_rt::RtStat
 /// readable part saved to `run.recovered.mcap`.
 struct RecordingState {
     /// What `run.mcap` (or its saved part) holds (`None`: no file).
-    recording: Option<flexhil_recording::Integrity>,
+    recording: Option<flexhil_runfolder::recording::Integrity>,
     /// Where the readable part of a cut recording was saved.
     recovered: Option<PathBuf>,
     /// Why saving it failed.
@@ -425,13 +425,13 @@ impl RecordingState {
     fn check(out: &Path) -> Self {
         let mcap = out.join(files::RECORDING);
         let mut s = RecordingState {
-            recording: flexhil_recording::inspect(&mcap).ok(),
+            recording: flexhil_runfolder::recording::inspect(&mcap).ok(),
             recovered: None,
             recovery_failed: None,
         };
         if s.recording.as_ref().is_some_and(|i| !i.complete) {
             let fixed = out.join(files::RECOVERED);
-            match flexhil_recording::recover(&mcap, &fixed) {
+            match flexhil_runfolder::recording::recover(&mcap, &fixed) {
                 Ok(i) => {
                     s.recording = Some(i);
                     s.recovered = Some(fixed);
@@ -445,7 +445,7 @@ impl RecordingState {
 
 /// Ticks skipped as a recording's first and last sensor samples say (0 without one).
 fn skipped_in(mcap: &Path) -> u64 {
-    match flexhil_recording::first_and_last::<SensorSample>(mcap, service::SENSOR) {
+    match flexhil_runfolder::recording::first_and_last::<SensorSample>(mcap, service::SENSOR) {
         Ok(Some((a, b))) => {
             (b.tick.saturating_sub(a.tick)).saturating_sub(b.seq.saturating_sub(a.seq))
         }
@@ -491,9 +491,10 @@ fn outcome(
         let there = read_json::<serde_json::Value>(&out.join(f)).is_some();
         let typed = match f {
             files::RECORDER => {
-                read_json::<flexhil_recorder_process::RecorderReport>(&out.join(f)).is_some()
+                read_json::<flexhil_runfolder::recorder_report::RecorderReport>(&out.join(f))
+                    .is_some()
             }
-            _ => read_json::<flexhil_figures::Figures>(&out.join(f)).is_some(),
+            _ => read_json::<flexhil_scenario::figures::Figures>(&out.join(f)).is_some(),
         };
         if there && !typed && !missing_reports.contains(&f) {
             missing_reports.push(f);
@@ -509,7 +510,7 @@ fn outcome(
         children: w.ends,
         timing,
         recorder: read_json(&out.join(files::RECORDER)),
-        shadow: read_json(&out.join("shadow.json")),
+        shadow: read_json(&out.join(flexhil_rt::run_files::SHADOW)),
         live_url: w.live_url,
         figures: read_json(&out.join(files::FIGURES)),
         recorded: run.o.record,

@@ -1,9 +1,9 @@
 //! The summary and the exit code of made-up outcomes.
 
 use crate::*;
-use flexhil_recorder_process::RecorderReport;
+use flexhil_rt::timing::TimingReport;
 use flexhil_rt::Outcome as _;
-use flexhil_timing::TimingReport;
+use flexhil_runfolder::recorder_report::RecorderReport;
 use flexhil_wire::service;
 use std::path::PathBuf;
 
@@ -45,7 +45,7 @@ fn failed_sends_and_receives_are_faults_of_the_run_and_said() {
     let mut c = TimingReport::new("controller", &[]);
     c.counters = vec![("send_failures".into(), 4), ("receive_failures".into(), 2)];
     let mut d = TimingReport::new("plant-emulator", &[]);
-    d.counters = flexhil_timing::DriverCounters::VERDICT
+    d.counters = flexhil_rt::timing::DriverCounters::VERDICT
         .iter()
         .map(|n| (n.to_string(), u64::from(*n == "send_failures")))
         .collect();
@@ -80,7 +80,7 @@ fn a_drive_fault_points_to_driver_log_only_when_the_driver_wrote_of_it() {
 fn a_run_without_ground_truth_says_it_has_no_figures_rather_than_zeros() {
     let mut o = outcome(Vec::new());
     o.recorder = Some(RecorderReport {
-        streams: vec![flexhil_recorder_process::StreamCount {
+        streams: vec![flexhil_runfolder::recorder_report::StreamCount {
             topic: service::TRUTH.into(),
             ..Default::default()
         }],
@@ -152,7 +152,7 @@ fn the_fault_lines_are_what_the_summary_lists_under_faults() {
 #[test]
 fn a_drivers_report_with_a_misnamed_counter_is_a_fault_never_a_zero() {
     let mut d = TimingReport::new("my-drive", &[]);
-    d.counters = flexhil_timing::DriverCounters::VERDICT
+    d.counters = flexhil_rt::timing::DriverCounters::VERDICT
         .iter()
         .map(|n| match *n {
             "safe_action_engagements" => ("safe_actions".to_string(), 7),

@@ -5,8 +5,8 @@
 //! activation), as the samples' `t_s`.
 
 use crate::outcome::RunOutcome;
-use flexhil_figures::state::{Episode, EpisodeKind};
-use flexhil_recorder_process::drive_timing::{DriveTimingReport, Side};
+use flexhil_runfolder::drive_timing::{DriveTimingReport, Side};
+use flexhil_scenario::figures::state::{Episode, EpisodeKind};
 use flexhil_wire::{Fault, FaultCode};
 
 /// Episodes listed one by one.

@@ -9,8 +9,8 @@
 //! client, and the loop's processes never see the viewer (they do not link this crate).
 #![deny(missing_docs)]
 
-use flexhil_process::ProcessArgs;
-use flexhil_recording::channels::{RecordedCommand, RecordedEvent, SampleStamps};
+use flexhil_rig::process::ProcessArgs;
+use flexhil_runfolder::recording::channels::{RecordedCommand, RecordedEvent, SampleStamps};
 use flexhil_wire::ports::{self, qos::MAX_BUFFER, Events, PortError};
 use flexhil_wire::{
     service, EventKind, EventSample, GroundTruthSample, SensorSample, ShadowSample, Source,
@@ -64,7 +64,7 @@ pub enum MonitorError {
     },
     /// A schema or a message could not be encoded.
     #[error("encoding: {0}")]
-    Encode(#[from] flexhil_recording::RecordingError),
+    Encode(#[from] flexhil_runfolder::recording::RecordingError),
     /// The report could not be written.
     #[error("writing {path}: {source}")]
     Io {
@@ -97,7 +97,7 @@ impl std::fmt::Display for MonitorReport {
     }
 }
 
-impl flexhil_process::ExitCoded for MonitorError {
+impl flexhil_rig::process::ExitCoded for MonitorError {
     fn exit_code(&self) -> u8 {
         MonitorError::exit_code(self)
     }
@@ -142,7 +142,9 @@ impl ServerListener for Viewers {
 }
 
 /// One channel of the run, served.
-struct Served<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> {
+struct Served<
+    T: std::fmt::Debug + ZeroCopySend + flexhil_wire::WireSample + Copy + Serialize + 'static,
+> {
     sub: Subscriber<ipc::Service, T, ()>,
     ch: Arc<RawChannel>,
     taken: u64,
@@ -150,7 +152,13 @@ struct Served<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> {
 }
 
 impl<
-        T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + flexhil_recording::JsonSchema + 'static,
+        T: std::fmt::Debug
+            + ZeroCopySend
+            + flexhil_wire::WireSample
+            + Copy
+            + Serialize
+            + flexhil_runfolder::recording::JsonSchema
+            + 'static,
     > Served<T>
 {
     fn open(
@@ -164,16 +172,16 @@ impl<
 
     /// [`Served::open`] for samples served as `R` (the recording's form of `T`: an event with
     /// its names, a command with its latency).
-    fn open_as<R: flexhil_recording::JsonSchema>(
+    fn open_as<R: flexhil_runfolder::recording::JsonSchema>(
         node: &Node<ipc::Service>,
         ctx: &Arc<Context>,
         topic: &'static str,
         stamp: fn(&T) -> u64,
     ) -> Result<Self, MonitorError> {
-        // SAFETY: `type_name` returns the literal of the sample's `type_name` attribute.
-        let name = unsafe { <T as ZeroCopySend>::type_name() };
-        let schema =
-            flexhil_recording::json_schema::<R>(&flexhil_wire::meaning::field_notes(name))?;
+        let name = T::TYPE_NAME;
+        let schema = flexhil_runfolder::recording::json_schema::<R>(
+            &flexhil_wire::meaning::field_notes(name),
+        )?;
         let ch = ctx
             .channel_builder(topic)
             .message_encoding("json")
@@ -211,7 +219,7 @@ impl<
                 continue;
             }
             buf.clear();
-            flexhil_recording::to_json(&v, buf)?;
+            flexhil_runfolder::recording::to_json(&v, buf)?;
             let t = (self.stamp)(&s).saturating_add(wall_offset_ns);
             self.ch
                 .log_with_meta(buf, PartialMetadata { log_time: Some(t) });
@@ -414,10 +422,10 @@ fn serve_until_stopped(
     own: &mut Events,
     port: u16,
 ) -> Result<u64, MonitorError> {
-    let wall = flexhil_recording::about::wall_clock_offset_ns();
+    let wall = flexhil_runfolder::recording::about::wall_clock_offset_ns();
     let mut buf = Vec::with_capacity(1024);
     let mut viewers_max = 0;
-    flexhil_process::poll_until_stopped(args, own, port as f64, POLL, || {
+    flexhil_rig::process::poll_until_stopped(args, own, port as f64, POLL, || {
         channels.serve(&mut buf, wall)?;
         viewers_max = viewers_max.max(viewers.connected.load(Ordering::Relaxed) as u64);
         Ok::<(), MonitorError>(())

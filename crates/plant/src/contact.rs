@@ -9,7 +9,7 @@ use nalgebra::SVector;
 
 use crate::Trig;
 
-pub use flexhil_kinematics::{Surface, TaskGeometry};
+pub use flexhil_core::kinematics::{Surface, TaskGeometry};
 
 /// Which point the surface holds and where its force acts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -17,7 +17,7 @@ pub mod plant;
 pub mod sensors;
 
 use contact::{ContactGeometry, ContactModel, ForceModel, Surface};
-use flexhil_signals::Measurement;
+use flexhil_core::signals::Measurement;
 use modes::BeamModes;
 pub use plant::{ModelLimits, Plant, PlantFault};
 use sensors::{SensorSpec, Sensors};
@@ -64,7 +64,7 @@ impl Trig {
         if !(d1.abs() <= 1e-2 && d2.abs() <= 1e-2) {
             return Trig::of(z);
         }
-        let rotate = flexhil_kinematics::near::rotate;
+        let rotate = flexhil_core::kinematics::near::rotate;
         let (s1, c1) = rotate((self.s1, self.c1), d1);
         let (s2, c2) = rotate((self.s2, self.c2), d2);
         Trig {

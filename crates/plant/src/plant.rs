@@ -7,7 +7,7 @@ use crate::integrator::{rk4_step, substeps};
 use crate::mass_matrix::Inertia;
 use crate::modes::BeamModes;
 use crate::{PlantError, PlantSpec, Trig, Truth};
-use flexhil_signals::status;
+use flexhil_core::signals::status;
 
 /// How fast RK4 may let the phase of the arm's highest mode drift, rad per simulated second:
 /// the substep is chosen so that the discrete oscillation of `ẍ = −ω_max²·x` is off by less
@@ -160,7 +160,7 @@ pub struct Plant<const N: usize> {
     cached: Option<Affine<N>>,
     /// Steps since `cached`'s sines and cosines were last taken from libm: they are carried
     /// from step to step like the RK4 stages' and re-anchored every
-    /// [`flexhil_kinematics::near::REANCHOR`] steps, so their rounding stays at ~1e-15.
+    /// [`flexhil_core::kinematics::near::REANCHOR`] steps, so their rounding stays at ~1e-15.
     trig_age: u32,
     limits: ModelLimits,
     /// The first numerical fault and its time, s.
@@ -454,7 +454,7 @@ impl<const N: usize> Plant<N> {
 
     /// Advance the true state by `dt_s` under the constant (saturated) torque `tau_n_m`, in
     /// equal RK4 substeps of at most the configured maximum step. No allocation; never panics.
-    /// Returns status bits ([`flexhil_signals::status`]).
+    /// Returns status bits ([`flexhil_core::signals::status`]).
     pub fn advance(&mut self, dt_s: f64, tau_n_m: [f64; 2]) -> u32 {
         let (tau, mut flags) = self.saturate(tau_n_m);
         self.tau_n_m = tau;
@@ -499,7 +499,7 @@ impl<const N: usize> Plant<N> {
         // the end state's sines and cosines carried from the last substep's start, as its
         // stages' are; from libm every REANCHOR steps
         let trig = match last_base {
-            Some((t, at)) if self.trig_age < flexhil_kinematics::near::REANCHOR => {
+            Some((t, at)) if self.trig_age < flexhil_core::kinematics::near::REANCHOR => {
                 self.trig_age += 1;
                 t.near(at, self.z.as_slice())
             }

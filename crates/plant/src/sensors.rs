@@ -2,7 +2,7 @@
 //! a constant bias and quantisation per channel (all off by default), and optionally the joint
 //! velocities derived from the reported (quantised) angles, as most drives derive them.
 
-use flexhil_signals::Measurement;
+use flexhil_core::signals::Measurement;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};

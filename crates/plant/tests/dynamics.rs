@@ -243,10 +243,10 @@ fn non_finite_torque_is_replaced_and_flagged() {
     let (mut p, _, _) = plant4(ContactModel::Rigid, ForceModel::Paper);
     p.place_on_surface(0.4, 0.0, 0.0).unwrap();
     let flags = p.advance(1e-3, [f64::NAN, f64::INFINITY]);
-    assert_ne!(flags & flexhil_signals::status::NON_FINITE_TORQUE, 0);
+    assert_ne!(flags & flexhil_core::signals::status::NON_FINITE_TORQUE, 0);
     assert!(p.z().iter().all(|x| x.is_finite()));
     let flags = p.advance(1e-3, [1e9, 0.0]);
-    assert_ne!(flags & flexhil_signals::status::TORQUE_SATURATED, 0);
+    assert_ne!(flags & flexhil_core::signals::status::TORQUE_SATURATED, 0);
 }
 
 /// `√λ_max(M⁻¹K)` by an independent route: the symmetric form `L⁻¹·K·L⁻ᵀ` with `M = L·Lᵀ`,
@@ -308,7 +308,7 @@ fn a_stiff_beam_stays_bounded_without_a_numerical_fault() {
         flags |= p.advance(1e-3, tau);
     }
     let t = p.truth();
-    assert_eq!(flags & flexhil_signals::status::NUMERICAL_FAULT, 0);
+    assert_eq!(flags & flexhil_core::signals::status::NUMERICAL_FAULT, 0);
     assert!(
         t.tip_deflection_m.abs() < 0.05,
         "|w_E| = {}",

@@ -167,7 +167,7 @@ fn a_state_beyond_the_models_range_is_a_numerical_fault_with_its_reason() {
     let mut fault_at = None;
     for k in 0..2000 {
         arm.step(1e-3, [0.0, 5.0]);
-        if arm.status() & flexhil_signals::status::NUMERICAL_FAULT != 0 {
+        if arm.status() & flexhil_core::signals::status::NUMERICAL_FAULT != 0 {
             fault_at = Some(k);
             break;
         }

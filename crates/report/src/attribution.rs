@@ -1,9 +1,9 @@
 //! `## Why the late ticks were late` of a HIL run's report: every deadline miss and late
-//! wake split into its stages (`flexhil_attribution`), a table of causes, the worst ticks'
+//! wake split into its stages (`flexhil_runfolder::attribution`), a table of causes, the worst ticks'
 //! stages, and a stacked picture of them against the period.
 
 use crate::plot::{self, colour};
-use flexhil_attribution::{Attribution, Explained, Kind};
+use flexhil_runfolder::attribution::{Attribution, Explained, Kind};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::fmt::Write as _;

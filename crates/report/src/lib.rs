@@ -16,8 +16,8 @@ pub mod plot;
 pub mod series;
 pub mod shadow;
 
-use flexhil_figures::Figures;
 use flexhil_runfolder::{Mode, Run};
+use flexhil_scenario::figures::Figures;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -156,7 +156,7 @@ fn figure_rows(out: &mut String, columns: &[(&str, &Figures)], ratio: Option<(us
     }
 }
 
-fn timing_table(out: &mut String, r: &flexhil_timing::TimingReport) {
+fn timing_table(out: &mut String, r: &flexhil_rt::timing::TimingReport) {
     let _ = writeln!(
         out,
         "\n**{}**: {} ticks, {} deadline misses, {} skipped ticks\n\n| µs | min | mean | sd | p50 | p99 | p99.9 | max | over budget |\n|---|---|---|---|---|---|---|---|---|",
@@ -179,8 +179,8 @@ fn timing_table(out: &mut String, r: &flexhil_timing::TimingReport) {
 
 /// The scenario in plain words: `the RNN law (the paper's), rigid contact, the paper's force
 /// model`.
-pub fn scenario_words(s: &flexhil_config::Scenario) -> String {
-    use flexhil_config::{ContactKind, ControllerKind, ForceModelKind};
+pub fn scenario_words(s: &flexhil_scenario::config::Scenario) -> String {
+    use flexhil_scenario::config::{ContactKind, ControllerKind, ForceModelKind};
     let law = match s.controller.kind {
         ControllerKind::Rnn => "the RNN law (the paper's)",
         ControllerKind::Pid => "the PID law (the paper's baseline)",
@@ -309,7 +309,7 @@ impl<'a> Draft<'a> {
             offline,
             episodes: series::episodes(run),
             along: series::along(run),
-            from_s: flexhil_figures::Metrics::new(&run.scenario).from_s,
+            from_s: flexhil_scenario::figures::Metrics::new(&run.scenario).from_s,
             title,
             md: String::new(),
             written: Vec::new(),
@@ -463,12 +463,12 @@ impl<'a> Draft<'a> {
                 .map(|e| e.ticks)
                 .sum()
         };
-        let held = ticks(flexhil_signals::CommandOutcome::Held);
-        let safe = ticks(flexhil_signals::CommandOutcome::SafeAction);
+        let held = ticks(flexhil_core::signals::CommandOutcome::Held);
+        let safe = ticks(flexhil_core::signals::CommandOutcome::SafeAction);
         let _ = writeln!(md, "\n{} episodes: {held} ticks held, {safe} ticks of safe action.\n\n| from (s) | to (s) | what | ticks |\n|---|---|---|---|", episodes.len());
         for e in episodes.iter().take(30) {
             let what = match e.outcome {
-                flexhil_signals::CommandOutcome::SafeAction => "safe action",
+                flexhil_core::signals::CommandOutcome::SafeAction => "safe action",
                 _ => "command held",
             };
             let _ = writeln!(
@@ -511,14 +511,14 @@ impl<'a> Draft<'a> {
     fn attribution(&mut self) -> Result<(), ReportError> {
         let run = self.run;
         let period_ns = flexhil_rt::period_ns(run.period_s());
-        let stamps = flexhil_attribution::recorded::from_samples(
+        let stamps = flexhil_runfolder::attribution::recorded::from_samples(
             &run.sensor,
             &run.command,
             run.driver_timing.as_ref(),
             &run.dir,
             period_ns,
         );
-        let a = flexhil_attribution::attribute(&stamps);
+        let a = flexhil_runfolder::attribution::attribute(&stamps);
         let t0 = run.sensor.first().map_or(0, |s| s.t_mono_ns);
         let stem = "timing-worst-ticks";
         let drawn = !(a.misses.is_empty() && a.late_wakes.is_empty());
@@ -605,3 +605,11 @@ impl<'a> Draft<'a> {
         Ok(())
     }
 }
+pub mod identify;
+pub mod jitter;
+pub mod progress;
+pub mod replay;
+pub mod reproduction;
+pub mod robustness;
+pub mod sim_command;
+pub mod sweep;

@@ -6,8 +6,8 @@
 //! prefix (µrad, mm, mN) so that tick labels are plain numbers.
 
 use crate::series::{decimate, Along, Episode, Measured, Trace};
-use flexhil_signals::CommandOutcome;
-use flexhil_timing::SeriesSummary;
+use flexhil_core::signals::CommandOutcome;
+use flexhil_rt::timing::SeriesSummary;
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;

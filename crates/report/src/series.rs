@@ -2,9 +2,9 @@
 //! offline simulator's run of the same scenario).
 
 use flexhil_control::Controller as _;
-use flexhil_figures::{Figures, Metrics};
+use flexhil_core::signals::{CommandOutcome, DriveState};
 use flexhil_runfolder::Run;
-use flexhil_signals::{CommandOutcome, DriveState};
+use flexhil_scenario::figures::{Figures, Metrics};
 use flexhil_wire::{EventKind, GroundTruthSample, SensorSample, Source};
 use std::collections::HashMap;
 
@@ -65,7 +65,7 @@ pub fn recorded(run: &Run) -> (Trace, Figures) {
     let mut m = Metrics::new(&run.scenario);
     let mut tr = Trace::default();
     for g in active_truth(run) {
-        let t = flexhil_model_wire::truth_of(g);
+        let t = flexhil_scenario::model_wire::truth_of(g);
         m.add(&t);
         tr.push(&m, &t);
     }
@@ -218,7 +218,7 @@ pub fn measured(run: &Run) -> Measured {
     }
     let limit = run.scenario.plant.torque_limit_n_m;
     let safe_zero =
-        run.scenario.hil.deadline.safe_action == flexhil_deadline::SafeAction::ZeroTorque;
+        run.scenario.hil.deadline.safe_action == flexhil_core::deadline::SafeAction::ZeroTorque;
     let mut last = [0.0; 2];
     let mut prev_seq = None;
     for s in run.sensor.iter().filter(|s| s.seq >= start_seq) {

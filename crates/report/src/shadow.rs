@@ -37,12 +37,13 @@ pub struct Shadowed {
 
 /// The run's shadow: recorded, or replayed (`None`: nothing to predict, e.g. an offline run).
 pub fn of(run: &Run) -> Option<Shadowed> {
-    let recorded: Vec<ShadowSample> = flexhil_recording::read(&run.recording, service::SHADOW)
-        .ok()?
-        .into_iter()
-        .map(|(_, x)| x)
-        .collect();
-    let file = run.dir.join(flexhil_shadow::process::FILE);
+    let recorded: Vec<ShadowSample> =
+        flexhil_runfolder::recording::read(&run.recording, service::SHADOW)
+            .ok()?
+            .into_iter()
+            .map(|(_, x)| x)
+            .collect();
+    let file = run.dir.join(flexhil_rt::run_files::SHADOW);
     let summary: Option<ShadowSummary> = std::fs::read_to_string(file)
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok());

@@ -568,3 +568,4 @@ mod tests {
         );
     }
 }
+pub mod timing;

@@ -3,6 +3,11 @@
 //! them (the launcher, `flexhil report`, `sweep`, `replay`, `bench jitter`) use. What each holds:
 //! `flexhil_runfolder`'s table.
 
+/// The shadow's report (HIL with `[shadow]`: its residuals and the model-valid verdict).
+pub const SHADOW: &str = "shadow.json";
+/// The controller's last checkpoint of the weights (HIL, written every few seconds, so a
+/// restarted controller goes on learning where it stopped).
+pub const CHECKPOINT: &str = "weights.checkpoint.json";
 /// The scenario as run.
 pub const CONFIG: &str = "config.toml";
 /// The recording.

@@ -5,7 +5,7 @@
 
 use crate::{io, Run, RunFolderError};
 use flexhil_control::Telemetry;
-use flexhil_signals::Measurement;
+use flexhil_core::signals::Measurement;
 use flexhil_sim::{columns, CsvTrace, Row};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -285,7 +285,7 @@ fn ticks(run: &Run, out: &Path) -> Result<PathBuf, RunFolderError> {
     }
     let nan2 = [f64::NAN; 2];
     for (i, g) in run.truth.iter().enumerate() {
-        let mut truth = flexhil_model_wire::truth_of(g);
+        let mut truth = flexhil_scenario::model_wire::truth_of(g);
         let measurement = match sensor.get(&g.seq) {
             Some(s) => {
                 truth.tip_force_axial_n = s.tip_force_axial_n;

@@ -24,7 +24,6 @@ mod offline;
 pub mod opened;
 mod read;
 pub mod recover;
-pub mod sim_command;
 
 pub use offline::{write_offline, OfflineRun};
 pub use read::{recording_of, Mode, Run};
@@ -65,14 +64,14 @@ pub enum RunFolderError {
     },
     /// The run's scenario does not load.
     #[error(transparent)]
-    Config(#[from] flexhil_config::ConfigError),
+    Config(#[from] flexhil_scenario::config::ConfigError),
     /// The recording could not be read or written.
     #[error("{path}: {source}")]
     Recording {
         /// The recording.
         path: PathBuf,
         /// The cause.
-        source: flexhil_recording::RecordingError,
+        source: crate::recording::RecordingError,
     },
     /// A JSON report of the folder does not parse.
     #[error("{path}: {source}")]
@@ -107,7 +106,7 @@ fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> RunFolderError +
 
 fn rec_err(
     path: &std::path::Path,
-) -> impl FnOnce(flexhil_recording::RecordingError) -> RunFolderError + '_ {
+) -> impl FnOnce(crate::recording::RecordingError) -> RunFolderError + '_ {
     move |source| RunFolderError::Recording {
         path: path.to_path_buf(),
         source,
@@ -115,7 +114,7 @@ fn rec_err(
 }
 
 fn write_json<T: serde::Serialize>(path: &std::path::Path, v: &T) -> Result<(), RunFolderError> {
-    let text = serde_json::to_string_pretty(&flexhil_recording::Finite(v)).map_err(|source| {
+    let text = serde_json::to_string_pretty(&crate::recording::Finite(v)).map_err(|source| {
         RunFolderError::Json {
             path: path.to_path_buf(),
             source,
@@ -123,3 +122,7 @@ fn write_json<T: serde::Serialize>(path: &std::path::Path, v: &T) -> Result<(), 
     })?;
     std::fs::write(path, text).map_err(io(path))
 }
+pub mod attribution;
+pub mod drive_timing;
+pub mod recorder_report;
+pub mod recording;

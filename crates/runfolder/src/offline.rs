@@ -3,12 +3,12 @@
 //! simulated time (`t_mono_ns = k·T`, `log_time` = the wall clock at the start + `k·T`), so
 //! one reader serves both.
 
+use crate::recording::channels::{self, RecordedCommand};
+use crate::recording::{Channel, Recording, RecordingError};
 use crate::{files, io, rec_err, write_json, RunFolderError};
-use flexhil_config::Scenario;
 use flexhil_control::AnyController;
-use flexhil_figures::Figures;
-use flexhil_recording::channels::{self, RecordedCommand};
-use flexhil_recording::{Channel, Recording, RecordingError};
+use flexhil_scenario::config::Scenario;
+use flexhil_scenario::figures::Figures;
 use flexhil_sim::{Row, Simulation, Summary};
 use flexhil_wire::{
     service, GroundTruthSample, SensorSample, TelemetrySample, TorqueCommandSample, WIRE_VERSION,
@@ -46,12 +46,12 @@ fn samples(
         t_send_ns: t_ns,
         tau_n_m: r.tau_n_m,
     };
-    let telemetry = flexhil_model_wire::telemetry_sample(&r.telemetry, k, k, t_ns, 0);
+    let telemetry = flexhil_assembly::telemetry_sample(&r.telemetry, k, k, t_ns, 0);
     let truth = GroundTruthSample {
         seq: k,
         t_mono_ns: t_ns,
         status: r.measurement.status,
-        ..flexhil_model_wire::ground_truth_sample(&r.truth, period_s)
+        ..flexhil_scenario::model_wire::ground_truth_sample(&r.truth, period_s)
     };
     (sensor, command, telemetry, truth)
 }
@@ -133,9 +133,9 @@ impl OfflineRecording {
     fn create(path: &Path, s: &Scenario) -> Result<Self, RecordingError> {
         let mut rec = Recording::create(path)?;
         // log_time on the wall clock from the start, as the HIL recorder's
-        let offset = flexhil_recording::about::wall_clock_offset_ns();
+        let offset = crate::recording::about::wall_clock_offset_ns();
         let wall0_ns = flexhil_rt::now_ns().saturating_add(offset);
-        flexhil_recording::about::describe(&mut rec, s, "offline", "offline", offset, true)?;
+        crate::recording::about::describe(&mut rec, s, "offline", "offline", offset, true)?;
         let sensor = channels::channel::<SensorSample>(&mut rec, service::SENSOR)?;
         let command = channels::channel_recorded_as::<TorqueCommandSample, RecordedCommand>(
             &mut rec,

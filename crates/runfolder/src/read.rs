@@ -1,9 +1,9 @@
 //! Reading a run folder back.
 
 use crate::{files, io, rec_err, RunFolderError};
-use flexhil_config::Scenario;
-use flexhil_figures::Figures;
-use flexhil_timing::TimingReport;
+use flexhil_rt::timing::TimingReport;
+use flexhil_scenario::config::Scenario;
+use flexhil_scenario::figures::Figures;
 use flexhil_wire::{
     service, EventSample, GroundTruthSample, SensorSample, TelemetrySample, TorqueCommandSample,
 };
@@ -63,14 +63,14 @@ fn json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Option<T>, RunFol
         source,
     };
     let v: serde_json::Value = serde_json::from_str(&text).map_err(err)?;
-    flexhil_recording::decode(&v).map(Some).map_err(err)
+    crate::recording::decode(&v).map(Some).map_err(err)
 }
 
 fn samples<T: serde::de::DeserializeOwned>(
     path: &Path,
     topic: &str,
 ) -> Result<Vec<T>, RunFolderError> {
-    Ok(flexhil_recording::read_readable::<T>(path, topic)
+    Ok(crate::recording::read_readable::<T>(path, topic)
         .map_err(rec_err(path))?
         .0
         .into_iter()
@@ -84,7 +84,7 @@ fn samples<T: serde::de::DeserializeOwned>(
 pub fn recording_of(dir: &Path) -> Result<(PathBuf, Option<String>), RunFolderError> {
     let recovered = dir.join(files::RECOVERED);
     if recovered.is_file()
-        && flexhil_recording::inspect(&recovered).is_ok_and(|i| i.complete && i.total() > 0)
+        && crate::recording::inspect(&recovered).is_ok_and(|i| i.complete && i.total() > 0)
     {
         return Ok((recovered, None));
     }
@@ -95,7 +95,7 @@ pub fn recording_of(dir: &Path) -> Result<(PathBuf, Option<String>), RunFolderEr
             missing: files::RECORDING,
         });
     }
-    let seen = flexhil_recording::inspect(&path).map_err(rec_err(&path))?;
+    let seen = crate::recording::inspect(&path).map_err(rec_err(&path))?;
     if seen.complete {
         return Ok((path, None));
     }
@@ -113,7 +113,7 @@ pub fn recording_of(dir: &Path) -> Result<(PathBuf, Option<String>), RunFolderEr
     if seen.messages.get(service::SENSOR).copied().unwrap_or(0) == 0 {
         return Err(RunFolderError::Recording {
             path,
-            source: flexhil_recording::RecordingError::Damaged(format!(
+            source: crate::recording::RecordingError::Damaged(format!(
                 "no sensor sample is readable ({})",
                 what.join("; ")
             )),
@@ -124,7 +124,7 @@ pub fn recording_of(dir: &Path) -> Result<(PathBuf, Option<String>), RunFolderEr
 
 /// The scenario attached to a recording (`config.toml`), if it has one.
 fn attached_scenario(recording: &Path) -> Result<Option<Scenario>, RunFolderError> {
-    let attached = flexhil_recording::attachments(recording).map_err(rec_err(recording))?;
+    let attached = crate::recording::attachments(recording).map_err(rec_err(recording))?;
     let Some((_, _, bytes)) = attached.into_iter().find(|a| a.0 == files::CONFIG) else {
         return Ok(None);
     };
@@ -152,7 +152,7 @@ impl Run {
             // scenario it was given to the recording
             false => attached_scenario(&recording)?.ok_or_else(not_a_run)?,
         };
-        let metadata = flexhil_recording::metadata(&recording).map_err(rec_err(&recording))?;
+        let metadata = crate::recording::metadata(&recording).map_err(rec_err(&recording))?;
         let mode = match metadata.get("flexhil").and_then(|m| m.get("mode")) {
             Some(m) if m == "offline" => Mode::Offline,
             _ => Mode::Hil,

@@ -2,7 +2,7 @@
 //! every message it still holds written into a complete one, and what was found said in
 //! plain words.
 
-use flexhil_recording::{Integrity, RecordingError};
+use crate::recording::{Integrity, RecordingError};
 use std::path::{Path, PathBuf};
 
 /// Why nothing was recovered.
@@ -89,17 +89,17 @@ pub fn recover(mcap: &Path, out: Option<&Path>) -> Result<Recovery, RecoverError
         path: mcap.to_path_buf(),
         source,
     };
-    if !flexhil_recording::is_mcap(mcap).map_err(read)? {
+    if !crate::recording::is_mcap(mcap).map_err(read)? {
         return Err(RecoverError::NotMcap(mcap.to_path_buf()));
     }
-    let seen = flexhil_recording::inspect(mcap).map_err(read)?;
+    let seen = crate::recording::inspect(mcap).map_err(read)?;
     if seen.complete {
         return Ok(Recovery::Complete {
             path: mcap.to_path_buf(),
             messages: seen.total(),
         });
     }
-    let got = flexhil_recording::recover(mcap, &out).map_err(|source| RecoverError::Write {
+    let got = crate::recording::recover(mcap, &out).map_err(|source| RecoverError::Write {
         out: out.clone(),
         source,
     })?;

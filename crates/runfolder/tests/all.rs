@@ -1,8 +1,8 @@
 //! A run folder written offline and read back: every field of every sample intact, the
 //! channels' CSV with the simulator's columns.
 
-use flexhil_config::Scenario;
 use flexhil_runfolder::{export, write_offline, Mode, Run, RunFolderError};
+use flexhil_scenario::config::Scenario;
 use flexhil_sim::Simulation;
 
 fn scenario() -> Scenario {
@@ -41,7 +41,7 @@ fn every_field_of_every_sample_survives_the_recording() {
         );
         assert_eq!(run.sensor[k], sensor, "sensor sample {k}");
         let g = &run.truth[k];
-        let back = flexhil_model_wire::truth_of(g);
+        let back = flexhil_scenario::model_wire::truth_of(g);
         assert_eq!(
             back,
             flexhil_plant::Truth {

@@ -11,19 +11,18 @@
 //!
 //! [`Shadow`] is the predictor (no IPC, no allocation per sample), [`stats`] the residual
 //! statistics and the "model valid" bound, [`replay`] the same over a recording (for
-//! `flexhil identify` and the report), [`process`] the `shadow` process.
+//! `flexhil identify` and the report), the `shadow` process is `flexhil_rig::shadow`.
 //!
 //! [`Plant::anchor`]: flexhil_plant::Plant::anchor
 #![deny(missing_docs)]
 
-pub mod process;
 pub mod replay;
 pub mod stats;
 
-use flexhil_config::{Scenario, ShadowBounds};
-use flexhil_deadline::SafeAction;
+use flexhil_core::deadline::SafeAction;
+use flexhil_core::signals::{status, CommandOutcome, DriveState, Measurement};
 use flexhil_plant::{AnyPlant, PlantError, Truth};
-use flexhil_signals::{status, CommandOutcome, DriveState, Measurement};
+use flexhil_scenario::config::{Scenario, ShadowBounds};
 use flexhil_wire::{shadow_status, SensorSample, ShadowSample, WIRE_VERSION};
 pub use stats::{FieldSummary, ResidualStats, ShadowSummary, Signature};
 
@@ -196,7 +195,7 @@ pub struct Shadow {
 impl Shadow {
     /// The scenario's model in its initial state (the drive's held pose until it activates).
     pub fn new(s: &Scenario) -> Result<Self, PlantError> {
-        let (arm, _) = flexhil_assembly::build_arm(s)?;
+        let (arm, _) = flexhil_scenario::arm::build_arm(s)?;
         Ok(Self::with_plant(arm.plant, ShadowOptions::of(s)))
     }
 

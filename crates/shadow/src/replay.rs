@@ -3,8 +3,8 @@
 //! without the shadow).
 
 use crate::{Shadow, ShadowOptions};
-use flexhil_config::Scenario;
 use flexhil_plant::PlantError;
+use flexhil_scenario::config::Scenario;
 use flexhil_wire::{SensorSample, ShadowSample, TorqueCommandSample};
 use std::collections::HashMap;
 
@@ -34,7 +34,7 @@ pub fn replay_with(
     sensor: &[SensorSample],
     answers: &HashMap<u64, [f64; 2]>,
 ) -> Result<(Shadow, Vec<ShadowSample>), PlantError> {
-    let (arm, _) = flexhil_assembly::build_arm(s)?;
+    let (arm, _) = flexhil_scenario::arm::build_arm(s)?;
     let mut sh = Shadow::with_plant(arm.plant, opts);
     let mut out = Vec::with_capacity(sensor.len());
     for x in sensor {

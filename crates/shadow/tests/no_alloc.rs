@@ -1,9 +1,9 @@
 //! The shadow's prediction of a sample does no heap allocation (it runs on every sample of a
 //! run, beside the loop): counted with a counting global allocator over 3000 samples.
 
-use flexhil_config::Scenario;
 use flexhil_driver::{CommandOutcome, Drive, DriveState};
 use flexhil_emulator::EmulatedArm;
+use flexhil_scenario::config::Scenario;
 use flexhil_shadow::Shadow;
 use flexhil_wire::SensorSample;
 
@@ -13,7 +13,7 @@ static A: flexhil_testkit::Counting = flexhil_testkit::Counting;
 #[test]
 fn observing_a_sample_does_not_allocate() {
     let s = Scenario::default();
-    let (arm, _) = flexhil_assembly::build_arm(&s).unwrap();
+    let (arm, _) = flexhil_scenario::arm::build_arm(&s).unwrap();
     let mut drive = EmulatedArm::new(arm);
     let mut samples = Vec::with_capacity(3000);
     for k in 0..3000u64 {

@@ -3,17 +3,17 @@
 //! scenario's controller, cycle by cycle on an uneven clock, with late commands; the shadow
 //! fed what a subscriber sees (the sensor samples and the commands).
 
-use flexhil_config::Scenario;
 use flexhil_driver::lifecycle::Lifecycle;
 use flexhil_driver::{CommandOutcome, Drive, DriveState};
 use flexhil_emulator::EmulatedArm;
+use flexhil_scenario::config::Scenario;
 use flexhil_shadow::{replay, Field, ShadowSummary};
 use flexhil_wire::{shadow_status, SensorSample, ShadowSample, TorqueCommandSample};
 
 /// `ticks` cycles of the emulator built from `hardware`, driven by `hardware`'s controller;
 /// every 997th command is withheld for 5 cycles (held, then the safe action).
 fn emulate(hardware: &Scenario, ticks: u64) -> (Vec<SensorSample>, Vec<TorqueCommandSample>) {
-    let (arm, hold) = flexhil_assembly::build_arm(hardware).unwrap();
+    let (arm, hold) = flexhil_scenario::arm::build_arm(hardware).unwrap();
     let pose = arm.truth().theta_rad;
     let mut controller = flexhil_assembly::controller(hardware, Some(pose), hold);
     let mut drive = EmulatedArm::new(arm);

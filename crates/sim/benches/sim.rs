@@ -3,7 +3,7 @@
 //! differences are what each law costs a tick (`flexhil bench` measures the same as a ratio).
 //! Run: `cargo bench -p flexhil-sim`.
 use criterion::{criterion_group, criterion_main, Criterion};
-use flexhil_config::{ControllerKind, Scenario};
+use flexhil_scenario::config::{ControllerKind, Scenario};
 use flexhil_sim::Simulation;
 use std::hint::black_box;
 

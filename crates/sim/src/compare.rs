@@ -2,7 +2,7 @@
 //! figures of merit as the rows of one Markdown table.
 
 use crate::{Figures, SimError};
-use flexhil_config::{ConfigError, ControllerKind, Scenario};
+use flexhil_scenario::config::{ConfigError, ControllerKind, Scenario};
 use std::path::{Path, PathBuf};
 
 /// The laws compared, in the table's order.

@@ -13,13 +13,13 @@ pub mod offline;
 pub mod speed;
 mod trace;
 
-pub use flexhil_figures::{Figures, Limit, LimitExceeded, Metrics};
+pub use flexhil_scenario::figures::{Figures, Limit, LimitExceeded, Metrics};
 pub use trace::CsvTrace;
 
-use flexhil_config::Scenario;
 use flexhil_control::{AnyController, Controller, Telemetry};
+use flexhil_core::signals::Measurement;
 use flexhil_plant::{Arm, PlantError, Truth};
-use flexhil_signals::Measurement;
+use flexhil_scenario::config::Scenario;
 use std::time::{Duration, Instant};
 
 /// Why a simulation could not start.
@@ -135,7 +135,7 @@ impl std::fmt::Display for Summary {
 impl Simulation {
     /// Build and place the plant and its controller as the scenario says.
     pub fn new(s: &Scenario) -> Result<Self, SimError> {
-        let (arm, hold) = flexhil_assembly::build_arm(s)?;
+        let (arm, hold) = flexhil_scenario::arm::build_arm(s)?;
         let pose = arm.truth().theta_rad;
         Ok(Simulation {
             controller: flexhil_assembly::controller(s, Some(pose), hold),
@@ -200,7 +200,7 @@ impl Simulation {
             f_rng[1] = f_rng[1].max(r.truth.contact_force_n);
             max_w = max_w.max(r.truth.tip_deflection_m.abs());
             on_row(&r);
-            if self.arm.status() & flexhil_signals::status::NUMERICAL_FAULT != 0 {
+            if self.arm.status() & flexhil_core::signals::status::NUMERICAL_FAULT != 0 {
                 // the model no longer describes the arm: nothing after this is physics
                 fault_at = Some(self.arm.plant.fault().map_or(r.truth.t_s, |f| f.0));
                 break;

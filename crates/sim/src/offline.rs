@@ -3,7 +3,7 @@
 //! verdict every offline run ends with (also `flexhil sim --out`'s).
 
 use crate::{CsvTrace, Figures, Measured, Simulation, Summary};
-use flexhil_config::Scenario;
+use flexhil_scenario::config::Scenario;
 use std::path::{Path, PathBuf};
 
 /// What to run.

@@ -3,7 +3,7 @@
 //! the controller's share of a tick is a ratio measured in one window of a noisy machine.
 
 use crate::{SimError, Simulation};
-use flexhil_config::{ControllerKind, Scenario};
+use flexhil_scenario::config::{ControllerKind, Scenario};
 
 /// The speed the offline simulator aims at on the default scenario.
 pub mod targets {
@@ -62,7 +62,7 @@ pub enum SpeedError {
     Repeat(usize),
     /// The scenario was refused (exit code 2).
     #[error(transparent)]
-    Config(#[from] flexhil_config::ConfigError),
+    Config(#[from] flexhil_scenario::config::ConfigError),
     /// A simulation could not be built (exit code 1).
     #[error(transparent)]
     Sim(#[from] SimError),

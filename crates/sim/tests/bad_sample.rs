@@ -2,9 +2,9 @@
 //! filters, integrators and networks take only plausible samples, and the torque is back to what
 //! an undisturbed run commands at once.
 
-use flexhil_config::{ControllerKind, Scenario};
 use flexhil_control::Controller;
-use flexhil_signals::Measurement;
+use flexhil_core::signals::Measurement;
+use flexhil_scenario::config::{ControllerKind, Scenario};
 use flexhil_sim::Simulation;
 
 fn root() -> std::path::PathBuf {

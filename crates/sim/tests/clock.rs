@@ -2,7 +2,7 @@
 //! row of its own time, a row's `tau` is what the plant applied (saturated) and `tau_cmd` what
 //! was asked, and a state that goes non-finite is reported.
 
-use flexhil_config::{ControllerKind, Scenario, ScheduleEntry};
+use flexhil_scenario::config::{ControllerKind, Scenario, ScheduleEntry};
 use flexhil_sim::Simulation;
 
 fn open_loop(schedule: &[(f64, [f64; 2])]) -> Scenario {
@@ -50,7 +50,7 @@ fn a_beam_too_stiff_for_the_configured_step_runs_on_a_smaller_one() {
     let mut s = open_loop(&[(0.0, [0.2, -0.1]), (0.1, [0.0, 0.0])]);
     s.plant.modes = 4;
     s.plant.ei_n_m2 = 5.0;
-    s.contact.model = flexhil_config::ContactKind::None;
+    s.contact.model = flexhil_scenario::config::ContactKind::None;
     let mut sim = Simulation::new(&s).unwrap();
     let summary = sim.run(2.0, |_| {});
     assert_eq!(summary.numerical_fault_at_s, None);

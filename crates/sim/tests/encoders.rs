@@ -3,8 +3,8 @@
 //! default scenario from 1.6–1.7 N to below 0.5 N for both laws, and both laws hold on a
 //! 12-bit encoder (differenced over 16 ticks in both force models, over 1 in the default).
 
-use flexhil_config::{ControllerKind, Scenario, VelocitySource};
 use flexhil_control::rates::RateEstimator;
+use flexhil_scenario::config::{ControllerKind, Scenario, VelocitySource};
 use flexhil_sim::{offline, Metrics, Simulation};
 
 fn root() -> std::path::PathBuf {

@@ -1,7 +1,7 @@
 //! The per-tick paths do no heap allocation: asserted with a counting global allocator.
 
-use flexhil_config::{ControllerKind, ForceModelKind, Scenario};
 use flexhil_control::Controller;
+use flexhil_scenario::config::{ControllerKind, ForceModelKind, Scenario};
 use flexhil_sim::Simulation;
 #[global_allocator]
 static A: flexhil_testkit::Counting = flexhil_testkit::Counting;
@@ -23,7 +23,7 @@ fn plant_and_controller_ticks_do_not_allocate() {
             s.plant.modes = 4;
             // a 16-bit encoder differenced over 4 ticks: the rates from the tracking observer
             s.sensors.angle_rad.quantum = std::f64::consts::TAU / 65536.0;
-            s.sensors.velocity_source = flexhil_config::VelocitySource::AngleDifference;
+            s.sensors.velocity_source = flexhil_scenario::config::VelocitySource::AngleDifference;
             s.sensors.velocity_window_ticks = 4;
             let mut sim = Simulation::new(&s).unwrap();
             sim.tick(); // first tick outside: nothing lazy may hide in it either

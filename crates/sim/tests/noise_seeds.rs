@@ -5,7 +5,7 @@
 //! and with every imperfection of the issue at once (those sensors, the tip mass doubled, one
 //! tick of extra loop delay), rigid and on walls at both ends of the map's stiffness range.
 
-use flexhil_config::{ContactKind, ControllerKind, Scenario};
+use flexhil_scenario::config::{ContactKind, ControllerKind, Scenario};
 use flexhil_sim::{Figures, Metrics, Simulation};
 
 fn root() -> std::path::PathBuf {

@@ -1,7 +1,7 @@
 //! The paper's figures, offline, with the paper's parameters and rigid contact.
 
-use flexhil_config::{ControllerKind, Scenario};
 use flexhil_control::Controller;
+use flexhil_scenario::config::{ControllerKind, Scenario};
 use flexhil_sim::{Figures, Metrics, Simulation};
 
 fn root() -> std::path::PathBuf {

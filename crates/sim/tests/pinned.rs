@@ -2,7 +2,7 @@
 //! controller (a faster `exp`, incremental trigonometry, vectorised loops) may move results by
 //! rounding, never by more than `REL` of any figure (the reports print three digits).
 
-use flexhil_config::{ControllerKind, Scenario};
+use flexhil_scenario::config::{ControllerKind, Scenario};
 use flexhil_sim::{Figures, Metrics, Simulation};
 
 /// Relative tolerance on every figure: rounding-level changes pass, a changed law does not.

@@ -1,6 +1,6 @@
 //! `flexhil bench`'s measurement: the scenario and its trivial-controller twin, alternating.
 
-use flexhil_config::{ControllerKind, Scenario};
+use flexhil_scenario::config::{ControllerKind, Scenario};
 use flexhil_sim::speed::measure;
 
 #[test]

@@ -1,8 +1,8 @@
 //! Between the wire samples and the hardware interface's in-process types
-//! ([`flexhil_signals`]): the only place a field is copied from one to the other.
+//! ([`flexhil_core::signals`]): the only place a field is copied from one to the other.
 
 use crate::{SensorSample, WIRE_VERSION};
-use flexhil_signals::{CommandOutcome, DriveState, Measurement};
+use flexhil_core::signals::{CommandOutcome, DriveState, Measurement};
 
 /// The measurement a sensor sample carries (unknown state or outcome codes read as
 /// [`DriveState::Fault`] and [`CommandOutcome::NotApplied`]: never as "applied"; nor does any

@@ -8,6 +8,7 @@
 //! run's *domain* ([`domain_config`]), so two runs never see each other.
 #![deny(missing_docs)]
 
+#[cfg(feature = "ipc")]
 use iceoryx2::prelude::*;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -24,27 +25,46 @@ macro_rules! wire_version {
 /// Version of every sample layout below; part of each `type_name`.
 pub const WIRE_VERSION: u32 = wire_version!();
 
-/// `unsafe impl ZeroCopySend` with the type name `flexhil.<name>.v<WIRE_VERSION>`.
+/// A sample type of the contract, named `flexhil.<Name>.v<WIRE_VERSION>`: the name iceoryx2
+/// checks when a peer opens a service, and the schema name a recording gives the channel. It
+/// needs no iceoryx2, so the offline tools (the recording's reader, the report) name the
+/// samples without linking the IPC.
+pub trait WireSample {
+    /// `flexhil.<Name>.v<WIRE_VERSION>`.
+    const TYPE_NAME: &'static str;
+}
+
+/// [`WireSample`], and with the `ipc` feature `unsafe impl ZeroCopySend` with the same name.
 macro_rules! wire_type {
     ($t:ty, $name:literal) => {
+        impl WireSample for $t {
+            const TYPE_NAME: &'static str = concat!("flexhil.", $name, ".v", wire_version!());
+        }
         // SAFETY: `$t` is `#[repr(C)]`, plain numbers only (no pointers, no padding holes: the
         // C header test checks every offset), so it is valid in any process that maps it.
+        #[cfg(feature = "ipc")]
         unsafe impl ZeroCopySend for $t {
             unsafe fn type_name() -> &'static str {
-                concat!("flexhil.", $name, ".v", wire_version!())
+                <$t as WireSample>::TYPE_NAME
             }
         }
     };
 }
 
 pub mod convert;
+#[cfg(feature = "ipc")]
 pub mod domain;
 pub mod meaning;
+#[cfg(feature = "ipc")]
 pub mod peers;
+#[cfg(feature = "ipc")]
 pub mod ports;
+#[cfg(feature = "ipc")]
+pub mod process_cli;
 
+#[cfg(feature = "ipc")]
 pub use domain::{domain_config, domain_files, domain_prefix, remove_domain_files, DomainError};
-pub use flexhil_signals::{CommandOutcome, DriveState, Fault, FaultCode};
+pub use flexhil_core::signals::{CommandOutcome, DriveState, Fault, FaultCode};
 
 /// Service names (under the run's domain prefix).
 pub mod service {
@@ -66,7 +86,7 @@ pub mod service {
 
 /// Bits of [`SensorSample::status`] (the driver's status word): the hardware interface's own
 /// bits, one definition for the in-process and the wire form.
-pub use flexhil_signals::status;
+pub use flexhil_core::signals::status;
 
 /// What a motor driver reports each tick (the plant emulator is one such driver).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
@@ -549,17 +569,14 @@ mod tests {
 
     #[test]
     fn every_type_name_carries_the_wire_version() {
-        // SAFETY: `type_name` only returns the literal of the derive's attribute.
-        let names = unsafe {
-            [
-                <SensorSample as ZeroCopySend>::type_name(),
-                <TorqueCommandSample as ZeroCopySend>::type_name(),
-                <TelemetrySample as ZeroCopySend>::type_name(),
-                <GroundTruthSample as ZeroCopySend>::type_name(),
-                <EventSample as ZeroCopySend>::type_name(),
-                <ShadowSample as ZeroCopySend>::type_name(),
-            ]
-        };
+        let names = [
+            SensorSample::TYPE_NAME,
+            TorqueCommandSample::TYPE_NAME,
+            TelemetrySample::TYPE_NAME,
+            GroundTruthSample::TYPE_NAME,
+            EventSample::TYPE_NAME,
+            ShadowSample::TYPE_NAME,
+        ];
         for n in names {
             assert!(
                 n.starts_with("flexhil.") && n.ends_with(&format!(".v{WIRE_VERSION}")),

@@ -6,7 +6,7 @@
 use super::{activation_window, active, answers_words, ev, line, outcome_words, verdict};
 use super::{capabilities, PROBE_CHECKS};
 use crate::{Check, CheckOptions, Script, Trace, Verdict};
-use flexhil_signals::{DriveState, FaultCode};
+use flexhil_core::signals::{DriveState, FaultCode};
 use flexhil_wire::{capability, refusal, EventKind, EventSample, SensorSample, Source};
 
 /// The sample index at which the `n`th request of kind `k` was sent.

@@ -160,10 +160,10 @@ fn monotonic_version_and_value_checks() {
     );
     // on the bounds of `signals::plausible`, the controller's own: plausible here too
     let mut edge = s.clone();
-    edge[1].theta_rad[0] = -flexhil_signals::plausible::ANGLE_RAD;
-    edge[2].dtheta_rad_per_s[1] = flexhil_signals::plausible::RATE_RAD_PER_S;
-    edge[3].tip_deflection_m = flexhil_signals::plausible::DEFLECTION_M;
-    edge[4].tip_force_transverse_n = -flexhil_signals::plausible::FORCE_N;
+    edge[1].theta_rad[0] = -flexhil_core::signals::plausible::ANGLE_RAD;
+    edge[2].dtheta_rad_per_s[1] = flexhil_core::signals::plausible::RATE_RAD_PER_S;
+    edge[3].tip_deflection_m = flexhil_core::signals::plausible::DEFLECTION_M;
+    edge[4].tip_force_transverse_n = -flexhil_core::signals::plausible::FORCE_N;
     assert_eq!(finite_and_plausible(&edge).verdict, Verdict::Pass);
     assert!(edge.iter().all(|x| Measurement::from(x).plausible()));
     assert_eq!(

@@ -119,7 +119,7 @@ pub(crate) fn row(o: &CheckOptions, t: &Trace, from: usize, scenario_plant: bool
     );
     let to = (from + EXCITE_SAMPLES + 20).min(t.s.len());
     let shadow = o.scenario.as_ref().and_then(|s| {
-        let (arm, _) = flexhil_assembly::build_arm(s).ok()?;
+        let (arm, _) = flexhil_scenario::arm::build_arm(s).ok()?;
         let opts = ShadowOptions {
             horizon_ticks: u32::MAX,
             ..ShadowOptions::of(s)

@@ -7,7 +7,7 @@
 //! (no allocation, no I/O) and named with its cycle and values in the driver's log at the
 //! end ([`Guards::lines`]).
 
-use flexhil_signals::{status, Measurement};
+use flexhil_core::signals::{status, Measurement};
 
 /// The status bits a drive may set itself: non-finite torque replaced (its own guard),
 /// torque saturated, contact pulling. The numerical fault (bit 3) only a drive of the

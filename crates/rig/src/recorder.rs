@@ -1,0 +1,475 @@
+//! The recorder: subscribes to every channel with deep buffers (it is never in the real-time
+//! path: it polls every 10 ms), counts lost samples (sequence gaps), writes `run.mcap`, and at
+//! the end `recorder.json` (counts, gaps) and `figures.json` (the paper's figures from the
+//! ground truth, as `flexhil sim` computes them; none for a driver that publishes no ground
+//! truth, as a real drive does not). `bins/recorder` starts it with [`crate::process::run`];
+//! what every process shares (its start, its ports, its errors): `crate::process`.
+#![deny(missing_docs)]
+
+use crate::process::ports::{self, qos::MAX_BUFFER, Events};
+use crate::process::{write_json, LoopError, ProcessArgs};
+pub use flexhil_runfolder::drive_timing::{self, DriveTimingReport};
+pub use flexhil_runfolder::recorder_report::{RecorderReport, StreamCount};
+use flexhil_runfolder::recording::about::{describe, wall_clock_offset_ns};
+use flexhil_runfolder::recording::channels::{RecordedCommand, RecordedEvent, SampleStamps};
+use flexhil_runfolder::recording::{Channel, Recording};
+use flexhil_scenario::figures::state::Reading;
+use flexhil_scenario::figures::{Figures, Gate, Metrics, StateJudge};
+use flexhil_scenario::model_wire::truth_of;
+use flexhil_wire::peers::Peers;
+use flexhil_wire::{
+    service, EventKind, EventSample, GroundTruthSample, SensorSample, ShadowSample, Source,
+    TelemetrySample, TorqueCommandSample,
+};
+use iceoryx2::identifiers::UniquePublisherId;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use serde::Serialize;
+use std::time::{Duration, Instant};
+
+/// The last sequence number of each publisher of a stream: gaps are counted per publisher,
+/// so a second publisher's numbering is not mistaken for lost samples.
+#[derive(Default)]
+struct PerPublisher {
+    last: Vec<(UniquePublisherId, u64)>,
+}
+
+/// Count a sample `seq` of publisher `from` on a stream.
+fn see(count: &mut StreamCount, from: UniquePublisherId, seq: u64, per: &mut PerPublisher) {
+    match per.last.iter_mut().find(|(p, _)| *p == from) {
+        Some((_, last)) => {
+            if seq > *last + 1 {
+                count.gaps += seq - *last - 1;
+            }
+            *last = seq;
+        }
+        None => {
+            per.last.push((from, seq));
+            count.publishers += 1;
+        }
+    }
+    if count.first_seq.is_none() {
+        count.first_seq = Some(seq);
+    }
+    count.last_seq = Some(seq);
+    count.received += 1;
+}
+
+/// Room kept free on the run folder's file system for the reports every process writes at
+/// the end (timing reports of ~0.3 MB, weights, the recorder's own report): below it the
+/// recorder finishes its file and records no more.
+pub const RESERVE_BYTES: u64 = 1 << 20;
+
+struct Stream<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> {
+    sub: Subscriber<ipc::Service, T, ()>,
+    ch: Channel,
+    count: StreamCount,
+    per: PerPublisher,
+}
+
+impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
+    fn drain(
+        &mut self,
+        rec: &mut Option<Recording>,
+        peers: &mut Peers,
+        wall_offset_ns: u64,
+        key: impl Fn(&T) -> (u64, u64),
+        also: impl FnMut(&T),
+    ) -> Result<(), LoopError> {
+        self.drain_as(rec, peers, wall_offset_ns, key, also, |s| *s)
+    }
+
+    /// [`Stream::drain`], each sample written as `wrap` makes it.
+    fn drain_as<R: Serialize>(
+        &mut self,
+        rec: &mut Option<Recording>,
+        peers: &mut Peers,
+        wall_offset_ns: u64,
+        key: impl Fn(&T) -> (u64, u64),
+        mut also: impl FnMut(&T),
+        mut wrap: impl FnMut(&T) -> R,
+    ) -> Result<(), LoopError> {
+        loop {
+            let s = match self.sub.receive() {
+                Ok(Some(s)) => s,
+                Ok(None) => break,
+                Err(_) => {
+                    self.count.receive_failures += 1;
+                    break;
+                }
+            };
+            // the recording is the run's: a process the run did not start is counted only
+            if !peers.hears(s.origin().value()) {
+                self.count.outside_run += 1;
+                continue;
+            }
+            let (seq, t_ns) = key(&s);
+            also(&s);
+            let Some(rec) = rec.as_mut() else {
+                self.count.not_recorded += 1;
+                continue;
+            };
+            see(
+                &mut self.count,
+                s.header().publisher_id(),
+                seq,
+                &mut self.per,
+            );
+            // log_time and publish_time both the publisher's stamp on the wall clock, not the
+            // recorder's 10 ms poll: a viewer's timeline shows the samples 1 ms apart
+            let t = t_ns.saturating_add(wall_offset_ns);
+            rec.write_stamped(self.ch, t, t, &wrap(&s))?;
+        }
+        Ok(())
+    }
+}
+
+fn stream<T>(
+    node: &Node<ipc::Service>,
+    rec: &mut Recording,
+    topic: &'static str,
+) -> Result<Stream<T>, LoopError>
+where
+    T: std::fmt::Debug
+        + ZeroCopySend
+        + flexhil_wire::WireSample
+        + Copy
+        + Serialize
+        + flexhil_runfolder::recording::JsonSchema
+        + 'static,
+{
+    stream_recorded_as::<T, T>(node, rec, topic)
+}
+
+/// A stream of `T` recorded as `R` (`T` with more fields: the events with their names).
+fn stream_recorded_as<T, R>(
+    node: &Node<ipc::Service>,
+    rec: &mut Recording,
+    topic: &'static str,
+) -> Result<Stream<T>, LoopError>
+where
+    T: std::fmt::Debug + ZeroCopySend + flexhil_wire::WireSample + Copy + Serialize + 'static,
+    R: flexhil_runfolder::recording::JsonSchema,
+{
+    let schema = T::TYPE_NAME;
+    Ok(Stream {
+        sub: ports::subscriber::<T>(node, topic, MAX_BUFFER)?,
+        ch: rec.channel_with_notes::<R>(
+            topic,
+            schema,
+            &flexhil_wire::meaning::field_notes(schema),
+        )?,
+        count: StreamCount {
+            topic: topic.to_string(),
+            ..StreamCount::default()
+        },
+        per: PerPublisher::default(),
+    })
+}
+
+/// The recorder's subscriptions, one per channel of the run.
+struct Streams {
+    sensor: Stream<SensorSample>,
+    command: Stream<TorqueCommandSample>,
+    telemetry: Stream<TelemetrySample>,
+    truth: Stream<GroundTruthSample>,
+    events: Stream<EventSample>,
+    /// The shadow plant's predictions, when the run has one.
+    shadow: Option<Stream<ShadowSample>>,
+}
+
+impl Streams {
+    /// Subscribe to every channel of the run, each with its channel in `rec`.
+    fn open(
+        node: &Node<ipc::Service>,
+        rec: &mut Recording,
+        s: &flexhil_scenario::config::Scenario,
+    ) -> Result<Self, LoopError> {
+        Ok(Streams {
+            sensor: stream::<SensorSample>(node, rec, service::SENSOR)?,
+            command: stream_recorded_as::<TorqueCommandSample, RecordedCommand>(
+                node,
+                rec,
+                service::COMMAND,
+            )?,
+            telemetry: stream::<TelemetrySample>(node, rec, service::TELEMETRY)?,
+            truth: stream::<GroundTruthSample>(node, rec, service::TRUTH)?,
+            events: stream_recorded_as::<EventSample, RecordedEvent>(node, rec, service::EVENTS)?,
+            shadow: match s.shadow.enabled {
+                true => Some(stream::<ShadowSample>(node, rec, service::SHADOW)?),
+                false => None,
+            },
+        })
+    }
+
+    /// The counts of every stream, in the report's order.
+    fn counts(self) -> Vec<StreamCount> {
+        let mut streams = vec![
+            self.sensor.count,
+            self.command.count,
+            self.telemetry.count,
+            self.truth.count,
+            self.events.count,
+        ];
+        streams.extend(self.shadow.map(|s| s.count));
+        streams
+    }
+}
+
+/// Everything the recorder keeps while it records.
+struct Recorder {
+    /// `None` once the recording stopped (the disk nearly full): the rest is only counted.
+    rec: Option<Recording>,
+    streams: Streams,
+    /// The run folder (its file system's free room is watched).
+    out: std::path::PathBuf,
+    stamps: SampleStamps,
+    peers: Peers,
+    /// CLOCK_REALTIME − CLOCK_MONOTONIC: each message's log time on the wall clock.
+    wall_offset: u64,
+    /// The figures from the ground truth the driver published.
+    metrics: Metrics,
+    /// The figures from the sensor samples (a real drive publishes no ground truth).
+    measured: Metrics,
+    /// Which samples may be judged, and the state's faults.
+    judge: StateJudge,
+    /// Ground truth whose sensor sample has not been judged yet.
+    pending_truth: Vec<GroundTruthSample>,
+    /// The drive's period, latency and the sides of its misses.
+    timing: drive_timing::DriveTiming,
+    flush_every: Duration,
+    last_flush: Instant,
+    flushes: u64,
+    stopped_recording: Option<String>,
+    t_start: Instant,
+}
+
+impl Recorder {
+    /// Create `<out>/run.mcap`, subscribe to every channel, and describe the run in the file.
+    fn open(args: &ProcessArgs, node: &Node<ipc::Service>) -> Result<Self, LoopError> {
+        let out = args
+            .out
+            .clone()
+            .unwrap_or_else(|| std::path::PathBuf::from("."));
+        let mut rec = Recording::create(&out.join(flexhil_rt::run_files::RECORDING))?;
+        let streams = Streams::open(node, &mut rec, &args.scenario)?;
+        // log_time on the wall clock (Foxglove, PlotJuggler show dates); each message keeps
+        // its CLOCK_MONOTONIC stamp inside
+        let wall_offset = wall_clock_offset_ns();
+        describe(
+            &mut rec,
+            &args.scenario,
+            &args.domain,
+            "hil",
+            wall_offset,
+            args.no_rt,
+        )?;
+        Ok(Recorder {
+            rec: Some(rec),
+            streams,
+            out,
+            stamps: SampleStamps::default(),
+            peers: Peers::new(args.hearing),
+            wall_offset,
+            metrics: Metrics::new(&args.scenario),
+            measured: Metrics::new(&args.scenario),
+            judge: StateJudge::of(&args.scenario),
+            pending_truth: Vec::new(),
+            timing: drive_timing::DriveTiming::new(
+                flexhil_rt::limits::period_ns(args.scenario.timing.control_period_s),
+                args.scenario.hil.deadline.hold_ticks,
+            ),
+            flush_every: Duration::from_millis(args.scenario.hil.recorder_flush_ms),
+            last_flush: Instant::now(),
+            flushes: 0,
+            stopped_recording: None,
+            t_start: Instant::now(),
+        })
+    }
+
+    /// One poll: record what every stream holds, then flush the file if it is time.
+    fn poll(&mut self) -> Result<(), LoopError> {
+        self.drain_samples()?;
+        self.drain_events()?;
+        if self.last_flush.elapsed() >= self.flush_every {
+            self.flush_or_stop()?;
+            self.last_flush = Instant::now();
+        }
+        Ok(())
+    }
+
+    /// Record the sampled streams; the sensor samples time the commands and feed the
+    /// measured figures, the ground truth the true ones.
+    fn drain_samples(&mut self) -> Result<(), LoopError> {
+        let (rec, peers, wall) = (&mut self.rec, &mut self.peers, self.wall_offset);
+        let (stamps, measured) = (&mut self.stamps, &mut self.measured);
+        let (judge, timing) = (&mut self.judge, &mut self.timing);
+        let st = &mut self.streams;
+        st.sensor.drain(
+            rec,
+            peers,
+            wall,
+            |s| (s.seq, s.t_mono_ns),
+            |s| {
+                stamps.see(s);
+                timing.sample(s);
+                let gate = judge.see(&reading_of(s));
+                measured.add_measured(
+                    gate,
+                    s.t_s,
+                    s.theta_rad,
+                    s.tip_deflection_m,
+                    s.tip_force_axial_n,
+                    s.tip_force_transverse_n,
+                )
+            },
+        )?;
+        let stamps = &self.stamps;
+        st.command.drain_as(
+            rec,
+            peers,
+            wall,
+            |s| (s.seq, s.t_send_ns),
+            |c| timing.command(c),
+            |c| stamps.command(c),
+        )?;
+        timing.attribute(false);
+        st.telemetry
+            .drain(rec, peers, wall, |s| (s.seq, s.t_mono_ns), |_| {})?;
+        let pending = &mut self.pending_truth;
+        st.truth.drain(
+            rec,
+            peers,
+            wall,
+            |s| (s.seq, s.t_mono_ns),
+            |t| pending.push(*t),
+        )?;
+        if let Some(sh) = &mut st.shadow {
+            sh.drain(rec, peers, wall, |s| (s.seq, s.t_mono_ns), |_| {})?;
+        }
+        self.judge_truth(false);
+        Ok(())
+    }
+
+    /// The ground truth in the figures, each sample gated as its sensor sample was (one not
+    /// judged yet waits for the next poll; `all`: none waits).
+    fn judge_truth(&mut self, all: bool) {
+        let last = self.judge.last_seq();
+        let (judge, metrics) = (&self.judge, &mut self.metrics);
+        self.pending_truth.retain(|t| match judge.gate_of(t.seq) {
+            Some(g) => {
+                metrics.add_gated(&truth_of(t), g);
+                false
+            }
+            None if all || last.is_some_and(|l| l >= t.seq) => {
+                metrics.add_gated(&truth_of(t), Gate::Unused);
+                false
+            }
+            None => true,
+        });
+    }
+
+    /// Record the events: they come from several publishers (no single sequence to check),
+    /// and an operator's request (`flexhil fault`) is part of the run's story, whoever sent it.
+    fn drain_events(&mut self) -> Result<(), LoopError> {
+        let ev = &mut self.streams.events;
+        while let Ok(Some(e)) = ev.sub.receive() {
+            if !self.peers.hears(e.origin().value()) && !e.is_request() {
+                ev.count.outside_run += 1;
+                continue;
+            }
+            match self.rec.as_mut() {
+                Some(r) => {
+                    ev.count.received += 1;
+                    let t = e.t_mono_ns.saturating_add(self.wall_offset);
+                    r.write_stamped(ev.ch, t, t, &RecordedEvent::of(*e))?;
+                }
+                None => ev.count.not_recorded += 1,
+            }
+        }
+        Ok(())
+    }
+
+    /// Flush the file; on a nearly full disk, finish it while it can be finished, keep the
+    /// room the reports need, and count the rest of the run instead of recording it.
+    fn flush_or_stop(&mut self) -> Result<(), LoopError> {
+        let free = flexhil_rt::free_bytes(&self.out);
+        match self.rec.take() {
+            Some(r) if free.is_some_and(|f| f < RESERVE_BYTES) => {
+                r.finish()?;
+                self.stopped_recording = Some(format!(
+                    "the run folder's file system had {} KiB left at {:.1} s (below the {} KiB \
+                     kept for the reports): the recording was finished there",
+                    free.unwrap_or(0) / 1024,
+                    self.t_start.elapsed().as_secs_f64(),
+                    RESERVE_BYTES / 1024
+                ));
+            }
+            Some(mut r) => {
+                r.flush()?;
+                self.flushes += 1;
+                self.rec = Some(r);
+            }
+            None => {}
+        }
+        Ok(())
+    }
+
+    /// Finish the file; the report and the figures: from the ground truth when the driver
+    /// published it, else (a real drive) from its sensor samples.
+    fn finish(mut self) -> Result<(RecorderReport, Figures), LoopError> {
+        self.judge_truth(true);
+        if let Some(r) = self.rec {
+            r.finish()?;
+        }
+        let figures = if self.streams.truth.count.received > 0 {
+            self.metrics.figures()
+        } else {
+            self.measured.figures()
+        };
+        let streams = self.streams.counts();
+        let report = RecorderReport {
+            total_gaps: streams.iter().map(|s| s.gaps).sum(),
+            streams,
+            flushes: self.flushes,
+            stopped_recording: self.stopped_recording,
+            state: Some(self.judge.report()),
+            drive: Some(self.timing.finish()),
+        };
+        Ok((report, figures))
+    }
+}
+
+/// A sensor sample as the judge reads it.
+fn reading_of(s: &SensorSample) -> Reading {
+    Reading {
+        seq: s.seq,
+        t_mono_ns: s.t_mono_ns,
+        t_s: s.t_s,
+        drive_state: s.drive_state,
+        outcome: s.command,
+        fault_code: s.fault_code,
+        fault_detail: s.fault_detail,
+        theta_rad: s.theta_rad,
+        dtheta_rad_per_s: s.dtheta_rad_per_s,
+        tip_deflection_m: s.tip_deflection_m,
+        tip_force_n: [s.tip_force_axial_n, s.tip_force_transverse_n],
+    }
+}
+
+/// Record until `args.stop`; writes `<out>/run.mcap`, `recorder.json`, and `figures.json`:
+/// from the ground truth when the driver published it, else from its sensor samples (a real
+/// drive publishes none; the file says `measured`, and holds what the sensors gave, not zeros).
+pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), LoopError> {
+    let node = ports::node(&args.domain, "recorder")?;
+    let mut recorder = Recorder::open(args, &node)?;
+    let mut events = Events::new(&node, Source::Recorder)?;
+    crate::process::poll_until_stopped(args, &mut events, 0.0, Duration::from_millis(10), || {
+        recorder.poll()
+    })?;
+    events.emit(EventKind::Stopping, 0, 0.0);
+    let (report, figures) = recorder.finish()?;
+    write_json(&args.out, flexhil_rt::run_files::RECORDER, &report)?;
+    write_json(&args.out, flexhil_rt::run_files::FIGURES, &figures)?;
+    Ok((report, Some(figures)))
+}
