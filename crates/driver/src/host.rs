@@ -4,8 +4,8 @@
 //! 1. [`Drive::wait_next_cycle`]; a wake more than a period late skips the missed cycles
 //!    (counted, `TicksSkipped`), never bursts them;
 //! 2. take every command received since the last cycle and keep the one that answers the
-//!    sample published last (others are stale: counted, ignored); from activation on only the
-//!    publisher whose command activated the drive is heard (others: counted, ignored); a
+//!    sample published last (others are stale: counted, ignored); from activation to a fault
+//!    only the publisher whose command activated the drive is heard (others: counted, ignored); a
 //!    non-finite command is refused (flagged, evented) and counts as missing;
 //! 3. a reset request (`ResetRequest` on `flexhil/events`) clears a fault (the drive goes
 //!    inactive); with `--test-faults`, an `InjectFault` request makes the drive fault;
@@ -18,6 +18,8 @@
 //! The per-cycle path does no heap allocation, takes no lock, logs nothing and cannot panic on
 //! bad data.
 
+#[cfg(test)]
+mod cycle_table;
 mod guard;
 
 use crate::lifecycle::Lifecycle;
@@ -187,7 +189,7 @@ pub struct Host {
     /// t = 0 of the run: the last inactive sample, from which the first command acts.
     t_zero_ns: Option<u64>,
     activated_seq: Option<u64>,
-    /// The publisher the drive is bound to from activation on.
+    /// The publisher the drive is bound to from activation on (none again from a fault on).
     bound: Option<u128>,
     /// While the safe action holds (the bound controller silent): the other publisher whose
     /// on-time commands may take over, and how many in a row it has answered.
@@ -553,6 +555,11 @@ impl Host {
             if self.life.state() != DriveState::Fault {
                 self.life.fault(f);
                 drive.safe_stop();
+                // a drive in fault is bound to no one: after the reset, the next activation
+                // binds anew (the contract's "Several publishers"), counted from the reset's
+                // cycle whoever answers
+                self.bound = None;
+                self.candidate = None;
                 self.faults += 1;
                 self.last_fault = Some(f);
                 if self.episodes.len() < MAX_EPISODES {
