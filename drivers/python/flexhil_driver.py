@@ -9,11 +9,16 @@ iceoryx2 binding (`pip install iceoryx2==0.10.0`, the version of the Rust crate)
 
 What it implements of the contract: the services and QoS, one sensor sample per cycle with
 `seq` +1, the doorbell, the lifecycle (inactive with the arm held until `activation_ticks`
-consecutive on-time commands, then active), the deadline policy (a command counts only if it
-answers the last sample and is finite; else hold `hold_ticks` cycles, then the safe action),
-the outcome and status bits in every sample, the fault path (a fault takes the torque off at
-once and stays until a `ResetRequest`, then a new activation; with `--test-faults` an
-`InjectFault` request faults it), and the Ready/Activated/.../Stopping events.
+consecutive on-time commands, then active, bound to the publisher that activated it), the
+deadline policy (a command counts only if it answers the last sample and is finite; else hold
+`hold_ticks` cycles, then the safe action; a new controller takes over in the safe action),
+the outcome and status bits in every sample, the guards on its own readings, the fault path
+(a fault takes the torque off at once and stays until a `ResetRequest`, then a new activation;
+with `--test-faults` an `InjectFault` request faults it), the requests' answers, and the
+Ready/Activated/.../Stopping events. The cycle itself is `flexhil_host.Host`, step by step the
+Rust host's (crates/driver/src/host.rs), and runs the contract's table of cycles
+(crates/driver/tests/cycle_table.json) in drivers/python/test_cycle_table.py; this file is
+the arm (`RigidArm`, with the Rust `Drive` trait's calls), the iceoryx2 ports and the loop.
 
 The arm is the paper's two links made rigid (link 2 a uniform rod with the tip mass, no
 flexible modes: w_E = 0) and the surface a unilateral spring-damper wall, integrated with
@@ -29,7 +34,6 @@ period after its wake stamp).
 """
 
 import argparse
-import ctypes
 import gc
 import math
 import os
@@ -41,14 +45,12 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import flexhil_wire as w  # noqa: E402
+from flexhil_host import Command, Host, HostError, Measurement  # noqa: E402
 
 try:
     import iceoryx2 as iox2  # noqa: E402
 except ModuleNotFoundError:
-    sys.exit(
-        f"error: {sys.executable} has no iceoryx2 Python binding: run scripts/py-venv (it makes "
-        "target/py-venv with iceoryx2==0.10.0) and start the driver with target/py-venv/bin/python"
-    )
+    iox2 = None  # the arm and the cycle run without it (their tests); main() says what to do
 
 C = w.CONST
 DEFECTS = [
@@ -107,14 +109,17 @@ def settings(path):
 
 
 class RigidArm:
-    """Two rigid links on a compliant wall: the drive's 'hardware'."""
+    """Two rigid links on a compliant wall: the drive's 'hardware', with the Rust `Drive`
+    trait's calls (flexhil_host.Host drives it). `half_torque` (the defect): it applies half
+    the torque it reports."""
 
     K_N_PER_M = 1.0e5  # wall stiffness: 0.1 mm at 10 N
     D_N_S_PER_M = 1500.0  # wall damping, about critical: the paper law assumes a rigid surface
     SUBSTEPS = 10
 
-    def __init__(self, s):
-        self.s = s
+    def __init__(self, s, half_torque=False):
+        self.s, self.half_torque = s, half_torque
+        self.wake, self.dt = None, 0.0
         n = math.hypot(s["a"], s["b"])
         self.a, self.b, self.c = s["a"] / n, s["b"] / n, s["c"] / n
         rod = s["rho"] * s["l2"]
@@ -170,23 +175,44 @@ class RigidArm:
             self.dth = [d1 + h * a1, d2 + h * a2]
             self.th = [t1 + h * self.dth[0], t2 + h * self.dth[1]]
 
+    # the Drive calls
+    def begin_cycle(self, cycle):
+        self.dt = (cycle.wake_ns - self.wake) * 1e-9 if self.wake is not None else 0.0
+        self.wake = cycle.wake_ns
+
+    def activate(self):
+        pass
+
+    def write(self, tau, outcome):
+        self.step([t * 0.5 for t in tau] if self.half_torque else tau, self.dt)  # half: on purpose
+        return None
+
+    def hold(self):
+        self.saturated = False  # brakes on: the arm frozen as it is
+
+    def read(self):
+        q_ax, q_tr = self.tip_force()
+        status = C["FLEXHIL_STATUS_TORQUE_SATURATED"] if self.saturated else 0
+        return Measurement(self.th, self.dth, 0.0, q_ax, q_tr, status)
+
+    def safe_stop(self):
+        self.dth = [0.0, 0.0]  # torque off, brakes on
+
+    def reset_fault(self):
+        return None
+
+    def inject_fault(self, fault):
+        return False  # no hardware to fault: the host faults it
+
+    def deactivate(self):
+        self.safe_stop()
+
     def tip_force(self):
         """(axial along -e_a, transverse along e_n) of the wall's force on the tip, N."""
         phi = self.th[0] + self.th[1]
         fx, fy = -self.f_n * self.a, -self.f_n * self.b
         ea, en = (math.cos(phi), math.sin(phi)), (-math.sin(phi), math.cos(phi))
         return -(fx * ea[0] + fy * ea[1]), fx * en[0] + fy * en[1]
-
-
-def injection_refused(args, code, state, fault_at):
-    """Why an InjectFault request is refused (a FLEXHIL_REFUSED_* name), None to honour it."""
-    if not args.test_faults:
-        return "FLEXHIL_REFUSED_NO_FAULT_INJECTION"
-    if not 1 <= code <= C["FLEXHIL_FAULT_OTHER"]:
-        return "FLEXHIL_REFUSED_BAD_CODE"
-    if state == C["FLEXHIL_DRIVE_FAULT"] or fault_at is not None:
-        return "FLEXHIL_REFUSED_ALREADY_IN_FAULT"
-    return None
 
 
 class Clock:
@@ -258,226 +284,139 @@ class Hearing:
         return v
 
 
-class Events:
-    def __init__(self, node):
-        self.pub = pubsub(node, C["FLEXHIL_SERVICE_EVENTS"], w.EventSample).publisher_builder().create()
-        self.seq = 0
+class Ports:
+    """The driver's ports of the contract on iceoryx2: what the cycle reads (commands,
+    requests) and sends (events, the sensor sample and its doorbell)."""
+
+    def __init__(self, domain, clock, period_ns, late_publish):
+        config = iox2.config.global_config()
+        config.global_cfg.prefix = iox2.FileName.new(f"flexhil_{domain}_")
+        self.node = (
+            iox2.NodeBuilder.new()
+            .name(iox2.NodeName.new("python-driver"))
+            .config(config)
+            .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
+            .create(iox2.ServiceType.Ipc)
+        )
+        node, q = self.node, w.QOS
+        self.sensor = (
+            pubsub(node, C["FLEXHIL_SERVICE_SENSOR"], w.SensorSample)
+            .publisher_builder()
+            .max_loaned_samples(2)
+            .create()
+        )
+        self.command = (
+            pubsub(node, C["FLEXHIL_SERVICE_COMMAND"], w.TorqueCommand)
+            .subscriber_builder()
+            .buffer_size(16)
+            .create()
+        )
+        self.doorbell = (
+            node.service_builder(iox2.ServiceName.new(C["FLEXHIL_SERVICE_SENSOR_READY"]))
+            .event()
+            .max_nodes(q["max_nodes"])
+            .max_listeners(q["max_listeners"])
+            .max_notifiers(q["max_notifiers"])
+            .open_or_create()
+            .notifier_builder()
+            .create()
+        )
+        events = pubsub(node, C["FLEXHIL_SERVICE_EVENTS"], w.EventSample)
+        self.events, self.event_seq = events.publisher_builder().create(), 0
+        # requests to the driver (ResetRequest, InjectFault, DescribeRequest) come on events
+        self.requests_sub = events.subscriber_builder().buffer_size(64).create()
+        self.clock, self.period_ns, self.late_publish = clock, period_ns, late_publish
+
+    def commands(self):
+        """(publisher id, Command) of each command received since the last cycle."""
+        while True:
+            smp = self.command.receive()
+            if smp is None:
+                return
+            c = smp.payload().contents
+            yield smp.header.publisher_id.value, Command(c.version, c.answers_seq, c.tau_n_m)
+
+    def requests(self):
+        """(version, kind, code, value) of each event received since the last cycle."""
+        while True:
+            req = self.requests_sub.receive()
+            if req is None:
+                return
+            e = req.payload().contents
+            yield e.version, e.kind, e.code, e.value
 
     def emit(self, kind, code=0, value=0.0):
-        self.seq += 1
+        self.event_seq += 1
         e = w.EventSample(
             version=w.WIRE_VERSION,
             source=C["FLEXHIL_SOURCE_PLANT"],
             kind=C["FLEXHIL_EVENT_" + kind],
             code=code,
-            seq=self.seq,
+            seq=self.event_seq,
             t_mono_ns=time.monotonic_ns(),
             value=value,
         )
-        self.pub.loan_uninit().write_payload(e).send()
+        self.events.loan_uninit().write_payload(e).send()
+
+    def send(self, sample, wake):
+        if self.late_publish:
+            self.clock.sleep_until(wake + self.period_ns // 2)  # broken on purpose: half a period late
+        self.sensor.loan_uninit().write_payload(sample).send()
+        self.doorbell.notify()
+
+    def announce_stop(self):
+        """`Stopping`, then one ring more: the controller wakes, reads it, and does not take
+        the silence after it for a fault."""
+        self.emit("STOPPING")
+        self.doorbell.notify()
 
 
 def main():
     args = parse_args()
+    if iox2 is None:
+        sys.exit(
+            f"error: {sys.executable} has no iceoryx2 Python binding: run scripts/py-venv (it "
+            "makes target/py-venv with iceoryx2==0.10.0) and start the driver with "
+            "target/py-venv/bin/python"
+        )
     s = settings(args.config)
     stop = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.append(1))
-
-    config = iox2.config.global_config()
-    config.global_cfg.prefix = iox2.FileName.new(f"flexhil_{args.domain}_")
-    node = (
-        iox2.NodeBuilder.new()
-        .name(iox2.NodeName.new("python-driver"))
-        .config(config)
-        .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
-        .create(iox2.ServiceType.Ipc)
-    )
-    sensor_pub = (
-        pubsub(node, C["FLEXHIL_SERVICE_SENSOR"], w.SensorSample)
-        .publisher_builder()
-        .max_loaned_samples(2)
-        .create()
-    )
-    command_sub = (
-        pubsub(node, C["FLEXHIL_SERVICE_COMMAND"], w.TorqueCommand)
-        .subscriber_builder()
-        .buffer_size(16)
-        .create()
-    )
-    q = w.QOS
-    doorbell = (
-        node.service_builder(iox2.ServiceName.new(C["FLEXHIL_SERVICE_SENSOR_READY"]))
-        .event()
-        .max_nodes(q["max_nodes"])
-        .max_listeners(q["max_listeners"])
-        .max_notifiers(q["max_notifiers"])
-        .open_or_create()
-        .notifier_builder()
-        .create()
-    )
-    events = Events(node)
-    hearing = Hearing(args.launcher_pid)
-    # requests to the driver (ResetRequest, InjectFault) come on the events service
-    requests = (
-        pubsub(node, C["FLEXHIL_SERVICE_EVENTS"], w.EventSample)
-        .subscriber_builder()
-        .buffer_size(64)
-        .create()
-    )
-    arm = RigidArm(s)
-    fault = 0  # FLEXHIL_FAULT_* while in fault
-    fault_at = None  # the wake of the fault cycle
-    activations = 0
-
     period_ns = round(s["period_s"] * 1e9)
-    state, outcome = C["FLEXHIL_DRIVE_INACTIVE"], C["FLEXHIL_COMMAND_NOT_APPLIED"]
-    consecutive, late, last_good, safe = 0, 0, [0.0, 0.0], False
-    seq, expected, t_zero = 0, None, None
-    prev_wake = None
-    caps = C["FLEXHIL_CAP_FAULT_INJECTION"] if args.test_faults else 0
-    events.emit("READY", code=caps)
     clock = Clock(args.fault == "clock-1pct")
+    ports = Ports(args.domain, clock, period_ns, args.fault == "late-publish")
+    host = Host(s, args.test_faults, Hearing(args.launcher_pid), args.fault)
+    arm = RigidArm(s, half_torque=args.fault == "half-torque")
+    ports.emit("READY", host.capabilities)
+    code = run(host, arm, ports, clock, args.duration, stop)
+    c = host.counters()
+    print(f"python-driver: {host.seq} samples, {c['deadline_misses']} deadline misses", file=sys.stderr)
+    return code
+
+
+def run(host, arm, ports, clock, duration_s, stop):
+    """The cycles, due at t0 + k*T, until a signal or the duration; 1 when the drive refused
+    to activate."""
+    period_ns = host.period_ns
     t0 = clock.now() + period_ns
-    end = t0 + int(args.duration * 1e9) if args.duration else None
-    k = 0
-    misses = 0
+    end = t0 + int(duration_s * 1e9) if duration_s else None
+    code = 0
     while not stop:
-        deadline = t0 + k * period_ns
+        deadline = t0 + host.k * period_ns
         if end is not None and deadline >= end:
             break
         clock.sleep_until(deadline)
-        wake = clock.now()
-        if wake - deadline >= period_ns:
-            skip = (wake - deadline) // period_ns
-            k += skip
-            events.emit("TICKS_SKIPPED", value=float(skip))
-        # the command answering the last sample, finite; others are stale or foreign
-        on_time, refused = None, False
-        while True:
-            smp = command_sub.receive()
-            if smp is None:
-                break
-            cmd = smp.payload().contents
-            if not hearing.hears(smp.header.publisher_id.value):
-                continue  # a process the run did not start: never heard
-            if cmd.version != w.WIRE_VERSION:
-                events.emit("VERSION_MISMATCH", value=float(cmd.version))
-                continue
-            if expected is not None and cmd.answers_seq == expected and on_time is None and not refused:
-                tau = [cmd.tau_n_m[0], cmd.tau_n_m[1]]
-                if all(math.isfinite(t) for t in tau):
-                    on_time = tau
-                else:
-                    refused = True
-                    events.emit("COMMAND_REFUSED", value=float(cmd.answers_seq))
-        # requests, each answered: a reset leaves the fault (inactive, a new activation
-        # needed); an injected fault (test benches) takes the torque off now, in any state
-        while True:
-            req = requests.receive()
-            if req is None:
-                break
-            e = req.payload().contents
-            if e.version != w.WIRE_VERSION:
-                continue
-            if e.kind == C["FLEXHIL_EVENT_DESCRIBE_REQUEST"]:
-                events.emit("CAPABILITIES", code=caps)
-            elif e.kind == C["FLEXHIL_EVENT_RESET_REQUEST"]:
-                if state != C["FLEXHIL_DRIVE_FAULT"] and not (fault_at and args.fault == "fault-event-only"):
-                    events.emit("REQUEST_REFUSED", code=e.kind, value=C["FLEXHIL_REFUSED_NOT_IN_FAULT"])
-                elif e.code not in (0, fault):
-                    events.emit("REQUEST_REFUSED", code=e.kind, value=C["FLEXHIL_REFUSED_BAD_CODE"])
-                else:
-                    events.emit("FAULT_RESET", code=fault)
-                    state, fault, fault_at = C["FLEXHIL_DRIVE_INACTIVE"], 0, None
-                    consecutive, late, last_good, safe = 0, 0, [0.0, 0.0], False
-            elif e.kind == C["FLEXHIL_EVENT_INJECT_FAULT"]:
-                why = injection_refused(args, e.code, state, fault_at)
-                if why:
-                    events.emit("REQUEST_REFUSED", code=e.kind, value=C[why])
-                    continue
-                fault, fault_at = e.code, wake
-                events.emit("DEACTIVATED", code=C["FLEXHIL_DRIVE_FAULT"])
-                events.emit("DRIVE_FAULT", code=fault)
-                if args.fault == "fault-event-only":
-                    continue  # broken on purpose: says it faulted, goes on as before
-                arm.dth = [0.0, 0.0]  # torque off, brakes on
-                consecutive = 0
-                state = C["FLEXHIL_DRIVE_INACTIVE"] if args.fault == "fault-inactive-code0" else C["FLEXHIL_DRIVE_FAULT"]
-        reset_after = {"self-reset-0.5": 0.5, "self-reset-1.5": 1.5}.get(args.fault)
-        if reset_after and state == C["FLEXHIL_DRIVE_FAULT"] and wake - fault_at > reset_after * 1e9:
-            state, fault, fault_at, consecutive = C["FLEXHIL_DRIVE_INACTIVE"], 0, None, 0  # broken on purpose
-        report_fault = 0 if args.fault == "fault-inactive-code0" else fault
-        if args.fault == "ignore-withheld" and on_time is None and state == C["FLEXHIL_DRIVE_ACTIVE"]:
-            on_time = last_good  # broken on purpose: a missing command passes as applied
-        status = 0
-        if state != C["FLEXHIL_DRIVE_ACTIVE"]:
-            outcome = C["FLEXHIL_COMMAND_NOT_APPLIED"]
-        if state == C["FLEXHIL_DRIVE_INACTIVE"]:
-            consecutive = consecutive + 1 if on_time is not None else 0
-            if consecutive >= s["activation_ticks"]:
-                state = C["FLEXHIL_DRIVE_ACTIVE"]
-                if t_zero is None:
-                    t_zero = prev_wake if prev_wake is not None else wake
-                activations += 1
-                events.emit("ACTIVATED", code=0 if activations == 1 else 2, value=float(s["activation_ticks"]))
-        dt = (wake - prev_wake) * 1e-9 if prev_wake is not None else 0.0
-        if state == C["FLEXHIL_DRIVE_ACTIVE"]:
-            if on_time is not None:
-                tau, outcome, late = on_time, C["FLEXHIL_COMMAND_APPLIED"], 0
-                last_good = on_time
-                if safe:
-                    events.emit("RECOVERED")
-                safe = False
-            else:
-                late += 1
-                misses += 1
-                events.emit("DEADLINE_MISS", value=1.0)
-                if late <= s["hold_ticks"]:
-                    tau, outcome = last_good, C["FLEXHIL_COMMAND_HELD"]
-                    status |= C["FLEXHIL_STATUS_COMMAND_HELD"]
-                else:
-                    tau = [0.0, 0.0] if s["safe_zero"] else last_good
-                    outcome = C["FLEXHIL_COMMAND_SAFE_ACTION"]
-                    status |= C["FLEXHIL_STATUS_SAFE_ACTION"]
-                    if not safe:
-                        events.emit("SAFE_ACTION")
-                    safe = True
-            arm.step([t * 0.5 for t in tau] if args.fault == "half-torque" else tau, dt)
-            if arm.saturated:
-                status |= C["FLEXHIL_STATUS_TORQUE_SATURATED"]
-        if refused:
-            status |= C["FLEXHIL_STATUS_COMMAND_REFUSED"]
-        q_ax, q_tr = arm.tip_force()
-        sample = w.SensorSample(
-            version=w.WIRE_VERSION,
-            status=status,
-            drive_state=state,
-            command=outcome,
-            fault_code=report_fault,
-            fault_detail=0,
-            seq=seq,
-            tick=k,
-            t_mono_ns=wake,
-            t_s=(wake - t_zero) * 1e-9 if t_zero is not None else 0.0,
-            theta_rad=(ctypes.c_double * 2)(*arm.th),
-            dtheta_rad_per_s=(ctypes.c_double * 2)(*arm.dth),
-            tip_deflection_m=0.0,
-            tip_force_axial_n=q_ax,
-            tip_force_transverse_n=q_tr,
-        )
-        if args.fault == "late-publish":
-            clock.sleep_until(wake + period_ns // 2)  # broken on purpose: half a period late
-        sensor_pub.loan_uninit().write_payload(sample).send()
-        doorbell.notify()
-        expected = seq
-        seq += 2 if (args.fault == "skip-seq" and seq % 100 == 99) else 1
-        prev_wake = wake
-        k += 1
-    events.emit("STOPPING")
-    doorbell.notify()  # the controller wakes, reads Stopping: the silence after it is no fault
-    print(f"python-driver: {seq} samples, {misses} deadline misses", file=sys.stderr)
-    return 0
+        try:
+            host.cycle(arm, ports, deadline, clock.now())
+        except HostError as e:
+            print(f"python-driver: error: {e}", file=sys.stderr)
+            code = 1
+            break
+    arm.deactivate()
+    ports.announce_stop()
+    return code
+
 
 
 def leave_domain(argv):
