@@ -191,7 +191,7 @@ class Taken:
 
 COUNTERS = ("skipped_ticks", "safe_action_cycles", "version_mismatches", "commands_ignored",
             "commands_foreign", "commands_refused", "commands_outside_run", "controller_takeovers",
-            "drive_faults", "fault_resets", "samples_published")
+            "drive_faults", "fault_resets", "samples_published", "send_failures", "receive_failures")
 
 
 def finite(tau):

@@ -202,6 +202,57 @@ fn options(table: &Value, row: &Value) -> DriverOptions {
     }
 }
 
+/// The commands of the kind `kind` answering `exp` (the table's "commands"), each with
+/// whether the second publisher sends it.
+fn commands(
+    kind: &str,
+    exp: Option<u64>,
+    tau: [f64; 2],
+    rogue: [f64; 2],
+) -> Vec<(bool, TorqueCommandSample)> {
+    let cmd = |answers: i64, tau_n_m: [f64; 2]| {
+        let e = exp.expect("a command answers a published sample") as i64;
+        TorqueCommandSample {
+            version: WIRE_VERSION,
+            answers_seq: (e + answers) as u64,
+            tau_n_m,
+            ..Default::default()
+        }
+    };
+    match kind {
+        "absent" => vec![],
+        "on_time" | "outside" => vec![(false, cmd(0, tau))],
+        "stale" => vec![(false, cmd(-1, tau))],
+        "future" => vec![(false, cmd(1, tau))],
+        "duplicate" => vec![(false, cmd(0, tau)), (false, cmd(0, rogue))],
+        "nan" => vec![(false, cmd(0, [f64::NAN, 0.0]))],
+        "inf" => vec![(false, cmd(0, [0.0, f64::INFINITY]))],
+        "version" => vec![(
+            false,
+            TorqueCommandSample {
+                version: 2,
+                ..cmd(0, tau)
+            },
+        )],
+        "foreign" => vec![(true, cmd(0, tau))],
+        "foreign_first" => vec![(true, cmd(0, rogue)), (false, cmd(0, tau))],
+        k => panic!("command {k}"),
+    }
+}
+
+/// The event a step's `request` sends: kind and code.
+fn request(name: Option<&str>) -> Option<(EventKind, u32)> {
+    Some(match name? {
+        "reset" => (EventKind::ResetRequest, 0),
+        "reset_encoder" => (EventKind::ResetRequest, FaultCode::Encoder as u32),
+        "reset_other" => (EventKind::ResetRequest, FaultCode::Overcurrent as u32),
+        "inject_encoder" => (EventKind::InjectFault, FaultCode::Encoder as u32),
+        "inject_bad" => (EventKind::InjectFault, 11),
+        "describe" => (EventKind::DescribeRequest, 0),
+        r => panic!("request {r}"),
+    })
+}
+
 impl Bench {
     fn new(table: &Value, row: &Value, domain: String, stranger: u32) -> Bench {
         let mut o = options(table, row);
@@ -241,56 +292,15 @@ impl Bench {
             .get("command")
             .and_then(Value::as_str)
             .unwrap_or("absent");
-        let rogue = self.torque["rogue"];
-        let exp = self.host.expected;
-        let cmd = |answers: i64, tau_n_m: [f64; 2]| {
-            let e = exp.expect("a command answers a published sample") as i64;
-            TorqueCommandSample {
-                version: WIRE_VERSION,
-                answers_seq: (e + answers) as u64,
-                tau_n_m,
-                ..Default::default()
-            }
-        };
-        let (a, b) = (&self.controller, &self.other);
-        let sends: Vec<(
-            &Publisher<Ipc, TorqueCommandSample, ()>,
-            TorqueCommandSample,
-        )> = match kind {
-            "absent" => vec![],
-            "on_time" | "outside" => vec![(a, cmd(0, tau))],
-            "stale" => vec![(a, cmd(-1, tau))],
-            "future" => vec![(a, cmd(1, tau))],
-            "duplicate" => vec![(a, cmd(0, tau)), (a, cmd(0, rogue))],
-            "nan" => vec![(a, cmd(0, [f64::NAN, 0.0]))],
-            "inf" => vec![(a, cmd(0, [0.0, f64::INFINITY]))],
-            "version" => vec![(
-                a,
-                TorqueCommandSample {
-                    version: 2,
-                    ..cmd(0, tau)
-                },
-            )],
-            "foreign" => vec![(b, cmd(0, tau))],
-            "foreign_first" => vec![(b, cmd(0, rogue)), (a, cmd(0, tau))],
-            k => panic!("command {k}"),
-        };
-        for (p, c) in sends {
+        let (exp, rogue) = (self.host.expected, self.torque["rogue"]);
+        for (other, c) in commands(kind, exp, tau, rogue) {
+            let p = if other { &self.other } else { &self.controller };
             ports::send(p, c).unwrap();
         }
-        let request = match step.get("request").and_then(Value::as_str) {
-            None => None,
-            Some("reset") => Some((EventKind::ResetRequest, 0)),
-            Some("reset_encoder") => Some((EventKind::ResetRequest, FaultCode::Encoder as u32)),
-            Some("reset_other") => Some((EventKind::ResetRequest, FaultCode::Overcurrent as u32)),
-            Some("inject_encoder") => Some((EventKind::InjectFault, FaultCode::Encoder as u32)),
-            Some("inject_bad") => Some((EventKind::InjectFault, 11)),
-            Some("describe") => Some((EventKind::DescribeRequest, 0)),
-            Some(r) => panic!("request {r}"),
-        };
-        if let Some((kind, code)) = request {
+        if let Some((kind, code)) = request(step.get("request").and_then(Value::as_str)) {
             self.operator.emit(kind, code, 0.0);
         }
+        // "outside": this cycle's commands come from a process the run did not start
         self.host.st.peers = Peers::new(if kind == "outside" {
             Hearing::Run {
                 launcher_pid: self.stranger,
@@ -341,6 +351,15 @@ impl Bench {
     }
 }
 
+/// What the row's cycle is judged against: the sample before it, the `seq` its commands
+/// answer, and the `n` of the drive's last good reading and of its read in the row's cycle.
+struct Context {
+    before: SensorSample,
+    answered: f64,
+    good_before: f64,
+    this_read: f64,
+}
+
 /// The row's disagreements with what its cycle did (empty: it holds).
 fn check(table: &Value, row: &Value, stranger: u32, i: usize) -> Vec<String> {
     let domain = format!("ct{}r{i}", std::process::id());
@@ -351,130 +370,126 @@ fn check(table: &Value, row: &Value, stranger: u32, i: usize) -> Vec<String> {
     for step in state["steps"].as_array().unwrap() {
         last = b.cycle(step, b.torque["before"], names).sample;
     }
+    let before = last.expect("a state's last cycle publishes");
     let mut bad = Vec::new();
-    let last = last.expect("a state's last cycle publishes");
-    let is = (snake(DriveState::from_code(last.drive_state).unwrap()), {
-        snake(CommandOutcome::from_code(last.command).unwrap())
-    });
-    let want_is = (
-        state["is"][0].as_str().unwrap(),
-        state["is"][1].as_str().unwrap(),
-    );
-    if (is.0.as_str(), is.1.as_str()) != want_is {
-        bad.push(format!("its state is {is:?}, the table says {want_is:?}"));
+    let is = [
+        DriveState::from_code(before.drive_state).map_or("?".into(), snake),
+        CommandOutcome::from_code(before.command).map_or("?".into(), snake),
+    ];
+    if state["is"] != serde_json::json!(is) {
+        bad.push(format!(
+            "its state is {is:?}, the table says {}",
+            state["is"]
+        ));
     }
-    let answered = b.host.expected.unwrap_or(0) as f64;
-    let good_before = b.drive.last_good as f64;
+    let (answered, good_before) = (b.host.expected.unwrap_or(0), b.drive.last_good);
     let seen = b.cycle(row, b.torque["now"], names);
-    bad.extend(compare(
-        row,
-        &seen,
-        &last,
-        answered,
-        good_before,
-        b.drive.reads as f64,
-    ));
+    let ctx = Context {
+        before,
+        answered: answered as f64,
+        good_before: good_before as f64,
+        this_read: b.drive.reads as f64,
+    };
     let domain = b.domain.clone();
     drop(b);
     flexhil_wire::domain::clean(&domain).unwrap();
+    let want = &row["expect"];
+    match (&seen.sample, want["sample"].as_object()) {
+        (None, None) => {}
+        (Some(s), Some(w)) => sample_differs(s, w, &ctx, &mut bad),
+        (got, _) => bad.push(format!("sample: got {got:?}, want {}", want["sample"])),
+    }
+    rest_differs(want, &seen, &ctx, &mut bad);
     bad
 }
 
-fn compare(
-    row: &Value,
-    seen: &Seen,
-    before: &SensorSample,
-    answered: f64,
-    good_before: f64,
-    this_read: f64,
-) -> Vec<String> {
-    let want = &row["expect"];
-    let mut bad = Vec::new();
-    let mut differs = |what: &str, got: String, want: String| {
-        if got != want {
-            bad.push(format!("{what}: got {got}, want {want}"));
-        }
-    };
-    match (&seen.sample, want["sample"].as_object()) {
-        (None, None) => {}
-        (Some(s), Some(w)) => {
-            let state = DriveState::from_code(s.drive_state).map_or("?".into(), snake);
-            differs(
-                "drive_state",
-                state,
-                w["drive_state"].as_str().unwrap().into(),
-            );
-            let outcome = CommandOutcome::from_code(s.command).map_or("?".into(), snake);
-            differs("command", outcome, w["command"].as_str().unwrap().into());
-            let bits = bits_of(w["status"].as_array().unwrap());
-            differs("status", format!("{:#x}", s.status), format!("{bits:#x}"));
-            let code = FaultCode::from_code(s.fault_code).map_or("?".into(), snake);
-            differs("fault_code", code, w["fault_code"].as_str().unwrap().into());
-            let detail = w["fault_detail"].as_u64().unwrap().to_string();
-            differs("fault_detail", s.fault_detail.to_string(), detail);
-            let theta = match w["reading"].as_str().unwrap() {
-                "this" => this_read,
-                _ => good_before,
-            };
-            differs(
-                "theta_rad[0]",
-                s.theta_rad[0].to_string(),
-                theta.to_string(),
-            );
-            let ticks = w.get("ticks").and_then(Value::as_u64).unwrap_or(1);
-            differs(
-                "ticks",
-                (s.tick - before.tick).to_string(),
-                ticks.to_string(),
-            );
-            differs("seq", (s.seq - before.seq).to_string(), "1".into());
-        }
-        (got, _) => differs("sample", format!("{got:?}"), want["sample"].to_string()),
+fn differs(bad: &mut Vec<String>, what: &str, got: impl ToString, want: impl ToString) {
+    let (got, want) = (got.to_string(), want.to_string());
+    if got != want {
+        bad.push(format!("{what}: got {got}, want {want}"));
     }
-    let calls: Vec<String> = want["calls"]
+}
+
+/// The published sample against the row's.
+fn sample_differs(
+    s: &SensorSample,
+    w: &serde_json::Map<String, Value>,
+    ctx: &Context,
+    bad: &mut Vec<String>,
+) {
+    let name = |key: &str| w[key].as_str().unwrap().to_string();
+    let state = DriveState::from_code(s.drive_state).map_or("?".into(), snake);
+    differs(bad, "drive_state", state, name("drive_state"));
+    let outcome = CommandOutcome::from_code(s.command).map_or("?".into(), snake);
+    differs(bad, "command", outcome, name("command"));
+    let bits = bits_of(w["status"].as_array().unwrap());
+    differs(
+        bad,
+        "status",
+        format!("{:#x}", s.status),
+        format!("{bits:#x}"),
+    );
+    let code = FaultCode::from_code(s.fault_code).map_or("?".into(), snake);
+    differs(bad, "fault_code", code, name("fault_code"));
+    differs(bad, "fault_detail", s.fault_detail, &w["fault_detail"]);
+    let theta = match w["reading"].as_str().unwrap() {
+        "this" => ctx.this_read,
+        _ => ctx.good_before,
+    };
+    differs(bad, "theta_rad[0]", s.theta_rad[0], theta);
+    let ticks = w.get("ticks").and_then(Value::as_u64).unwrap_or(1);
+    differs(bad, "ticks", s.tick - ctx.before.tick, ticks);
+    differs(bad, "seq", s.seq - ctx.before.seq, 1);
+}
+
+/// The drive's calls, the events and the counters' growth against the row's.
+fn rest_differs(want: &Value, seen: &Seen, ctx: &Context, bad: &mut Vec<String>) {
+    let calls: Vec<&str> = want["calls"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|c| c.as_str().unwrap().to_string())
+        .map(|c| c.as_str().unwrap())
         .collect();
-    differs("calls", format!("{:?}", seen.calls), format!("{calls:?}"));
+    differs(
+        bad,
+        "calls",
+        format!("{:?}", seen.calls),
+        format!("{calls:?}"),
+    );
     let events: Vec<(String, u32, f64)> = want["events"]
         .as_array()
         .unwrap()
         .iter()
         .map(|e| {
             let value = match &e[2] {
-                Value::String(s) if s == "answered" => answered,
+                Value::String(s) if s == "answered" => ctx.answered,
                 v => v.as_f64().unwrap(),
             };
-            (
-                e[0].as_str().unwrap().into(),
-                e[1].as_u64().unwrap() as u32,
-                value,
-            )
+            let kind = e[0].as_str().unwrap().to_string();
+            (kind, e[1].as_u64().unwrap() as u32, value)
         })
         .collect();
     differs(
+        bad,
         "events",
         format!("{:?}", seen.events),
         format!("{events:?}"),
     );
-    let mut counters: BTreeMap<String, u64> =
-        seen.counters.keys().map(|k| (k.clone(), 0)).collect();
+    let mut grew: BTreeMap<String, u64> = seen.counters.keys().map(|k| (k.clone(), 0)).collect();
     for (k, v) in want["counters"].as_object().unwrap() {
         assert!(
-            counters.contains_key(k),
+            grew.contains_key(k),
             "counter {k} is not in the table's list"
         );
-        counters.insert(k.clone(), v.as_u64().unwrap());
+        grew.insert(k.clone(), v.as_u64().unwrap());
     }
-    counters.insert("samples_published".into(), u64::from(seen.sample.is_some()));
+    grew.insert("samples_published".into(), u64::from(seen.sample.is_some()));
     differs(
+        bad,
         "counters",
         format!("{:?}", seen.counters),
-        format!("{counters:?}"),
+        format!("{grew:?}"),
     );
-    bad
 }
 
 /// Every row of the contract's table of cycles holds for the Rust host.
