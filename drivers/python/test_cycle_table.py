@@ -66,6 +66,8 @@ class FakeDrive:
             theta[0] = 1e4
         elif b in ("saturating", "write_fault"):
             status = C["FLEXHIL_STATUS_TORQUE_SATURATED"]
+        elif b == "numerical_bit":
+            status = C["FLEXHIL_STATUS_NUMERICAL_FAULT"]
         elif b == "rogue_bits":
             status = C["FLEXHIL_STATUS_TORQUE_SATURATED"] | C["FLEXHIL_STATUS_SAFE_ACTION"] | 1 << 9
         if self.injected is not None:

@@ -1,8 +1,8 @@
 //! The Python driver's cycle against the contract's table of cycles (`cycle_table.json`
 //! here, which the Rust host's own test reads too): `drivers/python/test_cycle_table.py`
 //! runs its pure step functions on a fake drive and fake ports, so it needs a Python 3 and
-//! no iceoryx2 (`FLEXHIL_PYTHON`, set by `scripts/test` and `.ci/run` to the project's venv,
-//! else `python3`). Without one it says it skipped; in CI (`CI` set) that is a failure.
+//! no iceoryx2 (`FLEXHIL_PYTHON`, set by `scripts/test`, which `.ci/run` runs, to the
+//! project's venv; else `python3`). Without one it says it skipped; in CI (`CI` set) that is a failure.
 
 use std::path::Path;
 use std::process::Command;

@@ -100,6 +100,7 @@ impl Drive for Fake {
             "implausible" => m.theta_rad[0] = 1e4,
             "saturating" | "write_fault" => m.status = status::TORQUE_SATURATED,
             "rogue_bits" => m.status = status::TORQUE_SATURATED | status::SAFE_ACTION | 1 << 9,
+            "numerical_bit" => m.status = status::NUMERICAL_FAULT,
             _ => {}
         }
         if let Some(f) = self.injected.take() {
