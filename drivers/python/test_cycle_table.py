@@ -220,6 +220,8 @@ def check(table, row):
         differs("theta_rad[0]", sample.theta_rad[0], theta)
         differs("ticks", sample.tick - last.tick, ws.get("ticks", 1))
         differs("seq", sample.seq - last.seq, 1)
+        if "t_s" in ws and abs(sample.t_s - ws["t_s"]) > 1e-12:
+            differs("t_s", sample.t_s, ws["t_s"])
     differs("calls", calls, want["calls"])
     events_want = [(k, c, float(answered) if v == "answered" else float(v)) for k, c, v in want["events"]]
     differs("events", events, events_want)

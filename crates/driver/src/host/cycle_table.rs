@@ -441,6 +441,11 @@ fn sample_differs(
     let ticks = w.get("ticks").and_then(Value::as_u64).unwrap_or(1);
     differs(bad, "ticks", s.tick - ctx.before.tick, ticks);
     differs(bad, "seq", s.seq - ctx.before.seq, 1);
+    if let Some(t_s) = w.get("t_s").and_then(Value::as_f64) {
+        if (s.t_s - t_s).abs() > 1e-12 {
+            differs(bad, "t_s", s.t_s, t_s);
+        }
+    }
 }
 
 /// The drive's calls, the events and the counters' growth against the row's.
