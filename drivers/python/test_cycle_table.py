@@ -161,6 +161,7 @@ def commands(kind, exp, tau, rogue):
         "inf": [(CONTROLLER, cmd(0, [0.0, math.inf]))],
         "version": [(CONTROLLER, cmd(0, tau, version=2))],
         "foreign": [(OTHER, cmd(0, tau))],
+        "foreign_nan": [(OTHER, cmd(0, [math.nan, 0.0]))],
         "foreign_first": [(OTHER, cmd(0, rogue)), (CONTROLLER, cmd(0, tau))],
     }[kind]
 

@@ -236,6 +236,7 @@ fn commands(
             },
         )],
         "foreign" => vec![(true, cmd(0, tau))],
+        "foreign_nan" => vec![(true, cmd(0, [f64::NAN, 0.0]))],
         "foreign_first" => vec![(true, cmd(0, rogue)), (false, cmd(0, tau))],
         k => panic!("command {k}"),
     }
