@@ -684,7 +684,7 @@ fn main() -> anyhow::Result<ExitCode> {
         }
         Command::Identify(a) => identify(a),
         Command::Export(a) => {
-            let r = flexhil_runfolder::opened::export(&a.run_dir, &a.csv);
+            let r = flexhil_report::export::export(&a.run_dir, &a.csv);
             finish(r, |e| e.exit_code())
         }
         Command::Recover(a) => {

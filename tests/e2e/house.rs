@@ -110,7 +110,7 @@ fn the_offline_commands_link_no_iceoryx2() {
 }
 
 #[test]
-fn the_launcher_links_none_of_the_processes_it_starts() {
+fn the_launcher_links_none_of_the_processes_it_starts_nor_the_law() {
     let ws = workspace();
     let (l, _) = links(&ws, "flexhil-launcher");
     for process in [
@@ -119,6 +119,9 @@ fn the_launcher_links_none_of_the_processes_it_starts() {
         "flexhil-emulator",
         "flexhil-driver",
         "flexhil-driver-c",
+        "flexhil-sim",
+        "flexhil-assembly",
+        "flexhil-control",
     ] {
         assert!(!l.contains(process), "the launcher links {process}: {l:?}");
     }

@@ -605,6 +605,7 @@ impl<'a> Draft<'a> {
         Ok(())
     }
 }
+pub mod export;
 pub mod identify;
 pub mod jitter;
 pub mod progress;

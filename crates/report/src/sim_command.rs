@@ -1,10 +1,11 @@
-//! `flexhil sim`: the scenario offline, into a run folder (`--out`, [`flexhil_runfolder::write_offline`])
+//! `flexhil sim`: the scenario offline, into a run folder (`--out`, [`flexhil_sim::run_folder::write_offline`])
 //! or not (the summary, the figures and `--csv`: [`flexhil_sim::offline`]), and the verdict of
 //! either.
 
 use flexhil_runfolder::{files, RunFolderError};
 use flexhil_scenario::config::{ConfigError, Scenario};
 use flexhil_sim::offline::{OfflineError, OfflineOptions, RunFault};
+use flexhil_sim::run_folder::WriteOfflineError;
 use std::path::{Path, PathBuf};
 
 /// `flexhil sim`'s flags.
@@ -36,6 +37,9 @@ pub enum SimCommandError {
     /// The run folder could not be written (exit code 2 if it holds a run, else 1).
     #[error(transparent)]
     Folder(#[from] RunFolderError),
+    /// The offline run into its folder failed (exit code 2 if the folder holds a run, else 1).
+    #[error(transparent)]
+    Written(#[from] flexhil_sim::run_folder::WriteOfflineError),
     /// The run without a folder failed (exit code 1).
     #[error(transparent)]
     Offline(#[from] OfflineError),
@@ -55,7 +59,10 @@ impl SimCommandError {
         match self {
             SimCommandError::Config(_)
             | SimCommandError::Duration(_)
-            | SimCommandError::Folder(RunFolderError::Used { .. }) => 2,
+            | SimCommandError::Folder(RunFolderError::Used { .. })
+            | SimCommandError::Written(WriteOfflineError::Folder(RunFolderError::Used {
+                ..
+            })) => 2,
             _ => 1,
         }
     }
@@ -67,7 +74,7 @@ pub enum SimOutcome {
     /// Into the run folder `dir`.
     Folder {
         /// The run.
-        run: flexhil_runfolder::OfflineRun,
+        run: flexhil_sim::run_folder::OfflineRun,
         /// Its folder.
         dir: PathBuf,
     },
@@ -140,8 +147,13 @@ pub fn sim(r: &SimRequest, progress: impl FnMut(u64, u64)) -> Result<SimOutcome,
         };
         return Ok(SimOutcome::Offline(flexhil_sim::offline::run(&o)?));
     };
-    let run =
-        flexhil_runfolder::write_offline(&s, duration_s, dir, r.load_weights.as_deref(), progress)?;
+    let run = flexhil_sim::run_folder::write_offline(
+        &s,
+        duration_s,
+        dir,
+        r.load_weights.as_deref(),
+        progress,
+    )?;
     if let Some(p) = &r.save_weights {
         copy_weights(&dir.join(files::WEIGHTS), p)?;
     }

@@ -321,9 +321,14 @@ impl Sweep {
         let dir = out.join(point_dir(i));
         let err = |message: String| SweepError::Run { index: i, message };
         let (figures, fault) = if self.spec.record {
-            let r =
-                flexhil_runfolder::write_offline(&s, self.spec.duration_s, &dir, None, |_, _| {})
-                    .map_err(|e| err(e.to_string()))?;
+            let r = flexhil_sim::run_folder::write_offline(
+                &s,
+                self.spec.duration_s,
+                &dir,
+                None,
+                |_, _| {},
+            )
+            .map_err(|e| err(e.to_string()))?;
             (r.figures, r.summary.numerical_fault_at_s.is_some())
         } else {
             std::fs::create_dir_all(&dir).map_err(|e| err(format!("{}: {e}", dir.display())))?;

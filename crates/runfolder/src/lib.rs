@@ -1,7 +1,7 @@
 //! A run folder, HIL or offline. `flexhil run` writes one through its processes (the recorder
 //! writes `run.mcap`, the driver and the controller their timing, the controller its weights);
 //! `flexhil sim --out DIR` writes the same shape from the offline simulator
-//! ([`write_offline`]), so that `flexhil report`, `flexhil export` and `flexhil replay` take
+//! (`flexhil_sim::run_folder::write_offline`), so that `flexhil report`, `flexhil export` and `flexhil replay` take
 //! either. [`Run::open`] reads one back as typed samples. The names: [`files`].
 //!
 //! | file | HIL | offline | what |
@@ -18,14 +18,11 @@
 //! | `live.port` | with `--live` | – | the port the live view bound, written as soon as it listens |
 #![deny(missing_docs)]
 
-pub mod export;
 pub mod naming;
-mod offline;
 pub mod opened;
 mod read;
 pub mod recover;
 
-pub use offline::{write_offline, OfflineRun};
 pub use read::{recording_of, Mode, Run};
 
 use std::path::PathBuf;
@@ -81,12 +78,6 @@ pub enum RunFolderError {
         /// The cause.
         source: serde_json::Error,
     },
-    /// The offline simulation could not be built.
-    #[error(transparent)]
-    Sim(#[from] flexhil_sim::SimError),
-    /// A weights file could not be used.
-    #[error(transparent)]
-    Weights(#[from] flexhil_control::weights::WeightsFileError),
     /// A CSV file could not be written.
     #[error("{path}: {source}")]
     Csv {
@@ -97,14 +88,16 @@ pub enum RunFolderError {
     },
 }
 
-fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> RunFolderError + '_ {
+/// An I/O error on `path` as a [`RunFolderError`].
+pub fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> RunFolderError + '_ {
     move |source| RunFolderError::Io {
         path: path.to_path_buf(),
         source,
     }
 }
 
-fn rec_err(
+/// A recording error on `path` as a [`RunFolderError`].
+pub fn rec_err(
     path: &std::path::Path,
 ) -> impl FnOnce(crate::recording::RecordingError) -> RunFolderError + '_ {
     move |source| RunFolderError::Recording {
@@ -113,7 +106,11 @@ fn rec_err(
     }
 }
 
-fn write_json<T: serde::Serialize>(path: &std::path::Path, v: &T) -> Result<(), RunFolderError> {
+/// Write `v` to `path` as pretty JSON (non-finite numbers as the recording writes them).
+pub fn write_json<T: serde::Serialize>(
+    path: &std::path::Path,
+    v: &T,
+) -> Result<(), RunFolderError> {
     let text = serde_json::to_string_pretty(&crate::recording::Finite(v)).map_err(|source| {
         RunFolderError::Json {
             path: path.to_path_buf(),

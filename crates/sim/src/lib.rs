@@ -10,6 +10,7 @@
 pub mod columns;
 pub mod compare;
 pub mod offline;
+pub mod run_folder;
 pub mod speed;
 mod trace;
 

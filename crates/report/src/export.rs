@@ -3,9 +3,10 @@
 //! joined across the channels, column for column the file `flexhil sim --csv` writes (a
 //! missing sample, e.g. a command that never came, leaves `NaN` in its columns).
 
-use crate::{io, Run, RunFolderError};
 use flexhil_control::Telemetry;
 use flexhil_core::signals::Measurement;
+use flexhil_runfolder::opened::open_warned;
+use flexhil_runfolder::{io, Run, RunFolderError};
 use flexhil_sim::{columns, CsvTrace, Row};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -330,4 +331,47 @@ fn ticks(run: &Run, out: &Path) -> Result<PathBuf, RunFolderError> {
     }
     trace.flush().map_err(io(&path))?;
     Ok(path)
+}
+
+/// Why `flexhil export` wrote nothing, or not everything.
+#[derive(Debug, thiserror::Error)]
+pub enum ExportError {
+    /// The folder is no readable run (exit code 2).
+    #[error(transparent)]
+    Open(RunFolderError),
+    /// A CSV file could not be written (exit code 1).
+    #[error(transparent)]
+    Write(RunFolderError),
+}
+
+impl ExportError {
+    /// 2 for a folder that is no run, 1 for a failed write.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            ExportError::Open(_) => 2,
+            ExportError::Write(_) => 1,
+        }
+    }
+}
+
+/// The CSV files `flexhil export` wrote, one per line.
+#[derive(Debug, Clone)]
+pub struct Exported(pub Vec<PathBuf>);
+
+/// Its `Display` on stdout, exit code 0.
+impl flexhil_rt::Outcome for Exported {}
+
+impl std::fmt::Display for Exported {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let lines: Vec<String> = self.0.iter().map(|p| p.display().to_string()).collect();
+        write!(f, "{}", lines.join("\n"))
+    }
+}
+
+/// `flexhil export RUN_DIR --csv OUT`: every channel of the run as CSV into `out`.
+pub fn export(dir: &Path, out: &Path) -> Result<Exported, ExportError> {
+    let run = open_warned(dir).map_err(ExportError::Open)?;
+    export_csv(&run, out)
+        .map(Exported)
+        .map_err(ExportError::Write)
 }

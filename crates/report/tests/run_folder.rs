@@ -1,8 +1,10 @@
 //! A run folder written offline and read back: every field of every sample intact, the
 //! channels' CSV with the simulator's columns.
 
-use flexhil_runfolder::{export, write_offline, Mode, Run, RunFolderError};
+use flexhil_report::export;
+use flexhil_runfolder::{Mode, Run, RunFolderError};
 use flexhil_scenario::config::Scenario;
+use flexhil_sim::run_folder::{write_offline, WriteOfflineError};
 use flexhil_sim::Simulation;
 
 fn scenario() -> Scenario {
@@ -82,7 +84,10 @@ fn a_folder_that_holds_a_run_is_refused_and_kept() {
     write_offline(&scenario(), 0.05, dir.path(), None, |_, _| {}).unwrap();
     let before = std::fs::read(dir.path().join("run.mcap")).unwrap();
     let e = write_offline(&scenario(), 0.05, dir.path(), None, |_, _| {}).unwrap_err();
-    assert!(matches!(e, RunFolderError::Used { .. }), "{e}");
+    assert!(
+        matches!(e, WriteOfflineError::Folder(RunFolderError::Used { .. })),
+        "{e}"
+    );
     assert_eq!(std::fs::read(dir.path().join("run.mcap")).unwrap(), before);
     let e = Run::open(&dir.path().join("nothing"))
         .unwrap_err()

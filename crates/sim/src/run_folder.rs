@@ -3,17 +3,31 @@
 //! simulated time (`t_mono_ns = k·T`, `log_time` = the wall clock at the start + `k·T`), so
 //! one reader serves both.
 
-use crate::recording::channels::{self, RecordedCommand};
-use crate::recording::{Channel, Recording, RecordingError};
-use crate::{files, io, rec_err, write_json, RunFolderError};
+use crate::{Row, SimError, Simulation, Summary};
 use flexhil_control::AnyController;
+use flexhil_runfolder::recording::channels::{self, RecordedCommand};
+use flexhil_runfolder::recording::{Channel, Recording, RecordingError};
+use flexhil_runfolder::{files, io, rec_err, write_json, RunFolderError};
 use flexhil_scenario::config::Scenario;
 use flexhil_scenario::figures::Figures;
-use flexhil_sim::{Row, Simulation, Summary};
 use flexhil_wire::{
     service, GroundTruthSample, SensorSample, TelemetrySample, TorqueCommandSample, WIRE_VERSION,
 };
 use std::path::Path;
+
+/// Why `flexhil sim --out` wrote no run folder, or not a whole one.
+#[derive(Debug, thiserror::Error)]
+pub enum WriteOfflineError {
+    /// The folder could not be claimed or written (it holds a run, a file failed).
+    #[error(transparent)]
+    Folder(#[from] RunFolderError),
+    /// The offline simulation could not be built.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// A weights file could not be used.
+    #[error(transparent)]
+    Weights(#[from] flexhil_control::weights::WeightsFileError),
+}
 
 /// What an offline run into a folder gave.
 #[derive(Debug, Clone)]
@@ -65,7 +79,7 @@ pub fn write_offline(
     dir: &Path,
     weights: Option<&Path>,
     mut progress: impl FnMut(u64, u64),
-) -> Result<OfflineRun, RunFolderError> {
+) -> Result<OfflineRun, WriteOfflineError> {
     claim(s, dir)?;
     let mut sim = Simulation::new(s)?;
     if let Some(p) = weights {
@@ -91,11 +105,11 @@ pub fn write_offline(
         }
     });
     if let Some(e) = failed {
-        return Err(rec_err(&path)(e));
+        return Err(rec_err(&path)(e).into());
     }
     rec.rec.finish().map_err(rec_err(&path))?;
     progress(total, total);
-    let flexhil_sim::Measured { summary, figures } = run;
+    let crate::Measured { summary, figures } = run;
     write_json(&dir.join(files::FIGURES), &figures)?;
     write_json(&dir.join(files::SIM_SUMMARY), &summary)?;
     if rnn {
@@ -133,9 +147,11 @@ impl OfflineRecording {
     fn create(path: &Path, s: &Scenario) -> Result<Self, RecordingError> {
         let mut rec = Recording::create(path)?;
         // log_time on the wall clock from the start, as the HIL recorder's
-        let offset = crate::recording::about::wall_clock_offset_ns();
+        let offset = flexhil_runfolder::recording::about::wall_clock_offset_ns();
         let wall0_ns = flexhil_rt::now_ns().saturating_add(offset);
-        crate::recording::about::describe(&mut rec, s, "offline", "offline", offset, true)?;
+        flexhil_runfolder::recording::about::describe(
+            &mut rec, s, "offline", "offline", offset, true,
+        )?;
         let sensor = channels::channel::<SensorSample>(&mut rec, service::SENSOR)?;
         let command = channels::channel_recorded_as::<TorqueCommandSample, RecordedCommand>(
             &mut rec,
