@@ -228,3 +228,61 @@ fn no_two_files_of_a_crate_name_each_other() {
     }
     assert!(found.is_empty(), "file circles:\n{}", found.join("\n"));
 }
+
+/// Each production function's length in lines (signature to closing brace): every `fn` of
+/// `dir`'s sources before their `#[cfg(test)]` part, found by its indentation.
+fn function_lengths(dir: &Path, out: &mut Vec<(usize, String)>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        let name = p.file_name().unwrap().to_string_lossy().to_string();
+        if p.is_dir() {
+            if !["tests", "benches", "examples", "include", "target"].contains(&name.as_str()) {
+                function_lengths(&p, out);
+            }
+            continue;
+        }
+        if !name.ends_with(".rs") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&p).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        let end = lines
+            .iter()
+            .position(|l| l.starts_with("#[cfg(test)]"))
+            .unwrap_or(lines.len());
+        for (i, l) in lines[..end].iter().enumerate() {
+            let t = l.trim_start();
+            let sig = t
+                .trim_start_matches("pub(crate) ")
+                .trim_start_matches("pub(super) ")
+                .trim_start_matches("pub ")
+                .trim_start_matches("const ")
+                .trim_start_matches("unsafe ")
+                .trim_start_matches("extern \"C\" ");
+            if !sig.starts_with("fn ") || l.trim_end().ends_with(';') {
+                continue;
+            }
+            let close = format!("{}}}", &l[..l.len() - t.len()]);
+            let n = lines[i..end].iter().position(|m| *m == close).unwrap_or(0) + 1;
+            out.push((n, format!("{}:{} {}", p.display(), i + 1, sig)));
+        }
+    }
+}
+
+#[test]
+fn no_production_function_is_over_80_lines() {
+    let mut all = Vec::new();
+    function_lengths(&Path::new(ROOT).join("crates"), &mut all);
+    function_lengths(&Path::new(ROOT).join("bins"), &mut all);
+    assert!(all.len() > 1000, "found only {} functions", all.len());
+    let long: Vec<String> = all
+        .iter()
+        .filter(|(n, _)| *n > 80)
+        .map(|(n, f)| format!("{n} lines: {f}"))
+        .collect();
+    assert!(
+        long.is_empty(),
+        "functions over 80 lines:\n{}",
+        long.join("\n")
+    );
+}

@@ -473,19 +473,9 @@ fn run(prog: &str, args: &[String], ops: flexhil_drive_ops_t) -> c_int {
         eprintln!("{prog}: error: {e}");
         return 2;
     }
-    let cli = match <ParseArgs as clap::Parser>::try_parse_from(args) {
-        Ok(p) => {
-            let own = p
-                .driver_args
-                .iter()
-                .map(|a| CString::new(a.as_str()).unwrap_or_default());
-            let _ = DRIVER_ARGS.set(own.collect());
-            p.driver
-        }
-        Err(e) => {
-            let _ = e.print();
-            return if e.use_stderr() { 2 } else { 0 };
-        }
+    let cli = match parse(args) {
+        Ok(cli) => cli,
+        Err(code) => return code,
     };
     // SAFETY: checked non-NULL; NUL-terminated by the caller's promise.
     let name = unsafe { CStr::from_ptr(ops.name) }
@@ -500,22 +490,61 @@ fn run(prog: &str, args: &[String], ops: flexhil_drive_ops_t) -> c_int {
             return if e.exit_code() == 2 { 2 } else { 1 };
         }
     };
+    let held = settings_for(&cli, &options);
+    let mut drive = CDrive {
+        ops,
+        // the node's name for the process's life (one driver per process)
+        name: Box::leak(name.clone().into_boxed_str()),
+        settings: held.settings,
+    };
+    let result = flexhil_driver::run_driver(&options, &mut drive);
+    finish(prog, result, options.period_ns)
+}
+
+/// The host's flags from the command line, the driver's own (after `--`) kept for
+/// `flexhil_driver_args()`; `Err`: the exit code (usage printed: 2, `--help`: 0).
+fn parse(args: &[String]) -> Result<DriverCli, c_int> {
+    match <ParseArgs as clap::Parser>::try_parse_from(args) {
+        Ok(p) => {
+            let own = p
+                .driver_args
+                .iter()
+                .map(|a| CString::new(a.as_str()).unwrap_or_default());
+            let _ = DRIVER_ARGS.set(own.collect());
+            Ok(p.driver)
+        }
+        Err(e) => {
+            let _ = e.print();
+            Err(if e.use_stderr() { 2 } else { 0 })
+        }
+    }
+}
+
+/// The settings handed to `configure`, with the C strings they point into (a `CString`'s
+/// buffer does not move with it, so the pointers stay valid while this lives).
+struct HeldSettings {
+    settings: flexhil_settings_t,
+    _strings: [Option<CString>; 3],
+}
+
+/// What `configure` is told: the run's flags, and what the host read of the scenario.
+fn settings_for(cli: &DriverCli, options: &flexhil_driver::DriverOptions) -> HeldSettings {
     // prepare() has read and range-checked the same file
     let s = DriverSettings::load(cli.process.config.as_deref()).unwrap_or_default();
     // load() refused a pose out of the arm's reach
     let pose = s.initial_pose_rad().unwrap_or([s.initial.theta1_rad, 0.0]);
     let cstr = |t: &str| CString::new(t).unwrap_or_default();
-    let domain = cstr(&cli.process.domain);
-    let config = cli
-        .process
-        .config
-        .as_ref()
-        .map(|p| cstr(&p.to_string_lossy()));
-    let out = cli.process.out.as_ref().map(|p| cstr(&p.to_string_lossy()));
+    let path = |p: &Option<std::path::PathBuf>| p.as_ref().map(|p| cstr(&p.to_string_lossy()));
+    let strings = [
+        Some(cstr(&cli.process.domain)),
+        path(&cli.process.config),
+        path(&cli.process.out),
+    ];
+    let ptr = |c: &Option<CString>| c.as_ref().map_or(std::ptr::null(), |c| c.as_ptr());
     let settings = flexhil_settings_t {
-        domain: domain.as_ptr(),
-        config_path: config.as_ref().map_or(std::ptr::null(), |c| c.as_ptr()),
-        out_dir: out.as_ref().map_or(std::ptr::null(), |c| c.as_ptr()),
+        domain: ptr(&strings[0]),
+        config_path: ptr(&strings[1]),
+        out_dir: ptr(&strings[2]),
         period_ns: options.period_ns,
         activation_ticks: options.activation_ticks,
         hold_ticks: options.policy.hold_ticks,
@@ -531,13 +560,19 @@ fn run(prog: &str, args: &[String], ops: flexhil_drive_ops_t) -> c_int {
         initial_theta_rad: pose,
         gravity_m_per_s2: flexhil_driver::cli::GRAVITY_M_PER_S2,
     };
-    let mut drive = CDrive {
-        ops,
-        // the node's name for the process's life (one driver per process)
-        name: Box::leak(name.clone().into_boxed_str()),
+    HeldSettings {
         settings,
-    };
-    let result = flexhil_driver::run_driver(&options, &mut drive);
+        _strings: strings,
+    }
+}
+
+/// The run's last words and exit code: the callbacks' fault codes outside the table, then
+/// the host's end line (0) or its error (1).
+fn finish(
+    prog: &str,
+    result: Result<flexhil_rt::timing::TimingReport, flexhil_driver::host::HostError>,
+    period_ns: u64,
+) -> c_int {
     let bad = BAD_FAULT_CODES.load(std::sync::atomic::Ordering::Relaxed);
     if bad > 0 {
         eprintln!(
@@ -549,7 +584,7 @@ fn run(prog: &str, args: &[String], ops: flexhil_drive_ops_t) -> c_int {
     }
     match result {
         Ok(r) => {
-            eprintln!("{}", flexhil_driver::host::end_line(&r, options.period_ns));
+            eprintln!("{}", flexhil_driver::host::end_line(&r, period_ns));
             0
         }
         Err(e) => {

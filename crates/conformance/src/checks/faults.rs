@@ -143,9 +143,23 @@ pub(super) fn injected_fault(t: &Trace, inject: usize) -> (Check, Option<usize>)
         }
         return (line(PROBE_CHECKS[9], verdict(ok), m, expected), Some(k));
     }
+    let (v, m) = no_fault_on_request(t, inject, from_ns, evented);
+    (line(PROBE_CHECKS[9], v, m, expected), None)
+}
+
+/// Why no fault came in the window after the request at sample `inject`: late, evented but
+/// not in the samples, refused (a skip unless the drive declared injection), or silent.
+fn no_fault_on_request(
+    t: &Trace,
+    inject: usize,
+    from_ns: u64,
+    evented: usize,
+) -> (Verdict, String) {
+    let s = &t.s;
+    let is_fault = |x: &SensorSample| x.drive_state == DriveState::Fault as u32;
     let declared = capabilities(t);
     let injects = declared.is_some_and(|c| c & capability::FAULT_INJECTION != 0);
-    let (v, m) = if s[inject.min(s.len())..].iter().any(is_fault) {
+    if s[inject.min(s.len())..].iter().any(is_fault) {
         (
             Verdict::Fail,
             "fault, but later than the next cycle".to_string(),
@@ -192,8 +206,7 @@ pub(super) fn injected_fault(t: &Trace, inject: usize) -> (Check, Option<usize>)
              --test-faults"
                 .into(),
         )
-    };
-    (line(PROBE_CHECKS[9], v, m, expected), None)
+    }
 }
 
 /// In fault, torque off, the code kept from sample `from` until the reset request at
