@@ -832,13 +832,15 @@ impl Jitter {
             .collect();
             let period_us = r.period_ns as f64 * 1e-3;
             let title = format!("{} Hz: all rounds merged", r.rate_hz);
-            crate::plot::both(
-                out,
-                &stem,
-                (1400, 560),
-                |a| draw(a, &title, &wake, &s2c, period_us),
-                |a| draw(a, &title, &wake, &s2c, period_us),
-            )
+            let picture = crate::plot::Overlays {
+                title: &title,
+                panels: [
+                    ("Wake-up lateness (cyclictest: its latency)", &wake),
+                    ("Sensor sample → command latency", &s2c),
+                ],
+                period_us,
+            };
+            crate::plot::both(out, &stem, (1400, 560), &picture)
             .map_err(|e| JitterError::Run(format!("drawing {stem}: {e}")))?;
             files.push(out.join(format!("{stem}.png")));
             files.push(out.join(format!("{stem}.svg")));
@@ -1140,29 +1142,4 @@ fn s2c(m: &Measurement, f: fn(&SeriesSummary) -> u64) -> f64 {
         .as_ref()
         .map(|s| f(s) as f64)
         .unwrap_or(f64::NAN)
-}
-
-fn draw<DB: plotters::prelude::DrawingBackend>(
-    root: &plotters::drawing::DrawingArea<DB, plotters::coord::Shift>,
-    title: &str,
-    wake: &[(&str, Vec<(u64, u64)>)],
-    s2c: &[(&str, Vec<(u64, u64)>)],
-    period_us: f64,
-) -> Result<(), String> {
-    let root = root
-        .titled(title, ("sans-serif", 22))
-        .map_err(|e| e.to_string())?;
-    let halves = root.split_evenly((1, 2));
-    crate::plot::overlay(
-        &halves[0],
-        "Wake-up lateness (cyclictest: its latency)",
-        wake,
-        period_us,
-    )?;
-    crate::plot::overlay(
-        &halves[1],
-        "Sensor sample → command latency",
-        s2c,
-        period_us,
-    )
 }

@@ -424,8 +424,7 @@ impl<'a> Draft<'a> {
             self.out,
             stem,
             size::PANELS,
-            |a| plot::control(a, title, &c, episodes),
-            |a| plot::control(a, title, &c, episodes),
+            &plot::Figure::control(title, &c, episodes),
         )
         .map_err(plot_err(stem))?;
         self.written
@@ -527,8 +526,7 @@ impl<'a> Draft<'a> {
                 self.out,
                 stem,
                 attribution::SIZE,
-                |x| attribution::draw(x, &a, t0),
-                |x| attribution::draw(x, &a, t0),
+                &attribution::picture(&a, t0),
             )
             .map_err(plot_err(stem))?;
             self.written.extend([
@@ -564,8 +562,10 @@ impl<'a> Draft<'a> {
             self.out,
             stem,
             size::HISTOGRAMS,
-            |a| plot::histograms(a, w, l),
-            |a| plot::histograms(a, w, l),
+            &plot::Histograms {
+                wake: w,
+                latency: l,
+            },
         )
         .map_err(plot_err(stem))?;
         self.written.extend([
@@ -586,8 +586,12 @@ impl<'a> Draft<'a> {
             self.out,
             stem,
             size::ALONG,
-            |x| plot::along(x, t, along, period_us, episodes),
-            |x| plot::along(x, t, along, period_us, episodes),
+            &plot::AlongRun {
+                title: t,
+                along,
+                period_us,
+                episodes,
+            },
         )
         .map_err(plot_err(stem))?;
         self.written.extend([

@@ -862,9 +862,8 @@ pub fn write(s: &Study, out: &Path) -> Result<Vec<PathBuf>, ReproduceError> {
             let pid = Some((&s.runs[c][m][PID].trace, "PID law"));
             let from_s = s.runs[c][m][RNN].figures.from_s;
             let limit = s.runs[c][m][RNN].torque_limit_n_m;
-            crate::plot::png(out, &stem, PANELS, |a| {
-                crate::plot::panels(a, &title, rnn, pid, from_s, limit)
-            })
+            let figure = crate::plot::Figure::panels(&title, rnn, pid, from_s, limit);
+            crate::plot::png(out, &stem, PANELS, &figure)
             .map_err(|message| ReproduceError::Plot {
                 file: stem.clone(),
                 message,

@@ -3,26 +3,16 @@
 //! recorded `flexhil/shadow` channel; a run recorded without the shadow is replayed through it
 //! (the same predictor, `flexhil_shadow::replay`).
 
-use crate::plot::{both, colour, scaled, tick_label, Unit, MAX_POINTS};
-use crate::series::decimate;
+use crate::plot::{self, Unit};
 use flexhil_runfolder::Run;
 use flexhil_shadow::{Field, ShadowSummary};
 use flexhil_wire::{service, SensorSample, ShadowSample};
-use plotters::coord::types::RangedCoordf64;
-use plotters::coord::Shift;
-use plotters::prelude::*;
 use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// The panels' size, pixels.
 pub const SIZE: (u32, u32) = (1500, 2100);
-
-// the colours of the control panels: the sensors as measured are the controller's side, a
-// model of the arm is the offline simulator's grey; the residual is a kind of its own
-const MEASURED: RGBColor = colour::CONTROLLER;
-const MODEL: RGBColor = colour::OTHER;
-const RESIDUAL: RGBColor = RGBColor(44, 160, 44);
 
 /// The shadow of a run: its predictions and their summary; `replayed` when the run was
 /// recorded without the shadow.
@@ -122,35 +112,12 @@ pub fn section(
     let by_seq: HashMap<u64, &SensorSample> = run.sensor.iter().map(|s| (s.seq, s)).collect();
     let title = "Measured against the model, and the residual";
     let stem = "shadow";
-    both(
-        out,
-        stem,
-        SIZE,
-        |a| draw(a, title, sh, &by_seq, run),
-        |a| draw(a, title, sh, &by_seq, run),
-    )?;
+    plot::both(out, stem, SIZE, &panels(title, sh, &by_seq, run))?;
     let _ = writeln!(
         md,
         "\n![measured against the model](shadow.png)\n\n[SVG](shadow.svg). Left: measured (purple, as in the control panels) and predicted by the model (grey); right: the residual (green), its bound dashed red. Axes in SI units with a prefix where the values are small."
     );
     Ok(vec![out.join("shadow.png"), out.join("shadow.svg")])
-}
-
-fn lim(v: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for x in v.filter(|x| x.is_finite()) {
-        lo = lo.min(x);
-        hi = hi.max(x);
-    }
-    if !lo.is_finite() {
-        return (-1.0, 1.0);
-    }
-    // a residual that is exactly zero (the emulator as the hardware) gets a ±1 n-unit axis,
-    // not one of 1e-15 whose ticks no prefix can name
-    let pad = ((hi - lo) * 0.08)
-        .max(hi.abs().max(lo.abs()) * 1e-6)
-        .max(1e-9);
-    (lo - pad, hi + pad)
 }
 
 /// The axis unit of a field.
@@ -163,135 +130,37 @@ fn unit_of(f: Field) -> Unit {
     }
 }
 
-/// A y range `(lo, hi)` scaled to its SI prefix: the factor, the range scaled, the unit.
-fn prefixed(f: Field, y: (f64, f64)) -> (f64, (f64, f64), String) {
-    let (k, unit) = scaled(unit_of(f), y.0.abs().max(y.1.abs()));
-    (k, (y.0 * k, y.1 * k), unit)
-}
-
-fn scale(v: &[f64], k: f64) -> Vec<f64> {
-    v.iter().map(|x| x * k).collect()
-}
-
-/// The shadow's figure: for each field, the measured against the model's prediction (left)
-/// and the residual against its bound (right).
-fn draw<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    title: &str,
+/// The shadow's figure: for each field (the tip deflection where it was measured), the
+/// measured against the model's prediction and the residual against its bound.
+fn panels<'a>(
+    title: &'a str,
     sh: &Shadowed,
     by_seq: &HashMap<u64, &SensorSample>,
     run: &Run,
-) -> Result<(), String> {
-    let root = root
-        .titled(title, ("sans-serif", 24).into_font().style(FontStyle::Bold))
-        .map_err(|e| e.to_string())?;
-    let fields: Vec<Field> = Field::ALL
+) -> plot::ShadowPanels<'a> {
+    let p = &sh.predictions;
+    let fields = Field::ALL
         .into_iter()
         .filter(|f| *f != Field::TipDeflection || sh.summary.deflection_measured)
+        .map(|f| plot::ShadowField {
+            label: f.label().to_string(),
+            unit: unit_of(f),
+            measured: p
+                .iter()
+                .map(|x| {
+                    by_seq
+                        .get(&x.predicts_seq)
+                        .map_or(f64::NAN, |s| f.measured(s))
+                })
+                .collect(),
+            predicted: p.iter().map(|x| f.predicted(x)).collect(),
+            residual: p.iter().map(|x| f.residual(x)).collect(),
+            bound: f.bound(&run.scenario.shadow.valid),
+        })
         .collect();
-    let rows = root.split_evenly((fields.len(), 2));
-    let t: Vec<f64> = sh.predictions.iter().map(|x| x.t_s).collect();
-    let t_end = t.last().copied().unwrap_or(1.0).max(1e-3);
-    for (i, f) in fields.iter().enumerate() {
-        let measured: Vec<f64> = sh
-            .predictions
-            .iter()
-            .map(|x| {
-                by_seq
-                    .get(&x.predicts_seq)
-                    .map_or(f64::NAN, |s| f.measured(s))
-            })
-            .collect();
-        let predicted: Vec<f64> = sh.predictions.iter().map(|x| f.predicted(x)).collect();
-        let residual: Vec<f64> = sh.predictions.iter().map(|x| f.residual(x)).collect();
-        let bound = f.bound(&run.scenario.shadow.valid);
-        against_model(&rows[2 * i], *f, (&t, t_end), &measured, &predicted)?;
-        residual_panel(&rows[2 * i + 1], *f, (&t, t_end), &residual, bound)?;
+    plot::ShadowPanels {
+        title,
+        t_s: p.iter().map(|x| x.t_s).collect(),
+        fields,
     }
-    Ok(())
-}
-
-/// A panel's axes over `0..t_end` s and `y`, captioned, its mesh drawn.
-fn axes<'a, DB: DrawingBackend>(
-    area: &'a DrawingArea<DB, Shift>,
-    caption: String,
-    t_end: f64,
-    y: (f64, f64),
-) -> Result<ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>, String> {
-    let span = y.1 - y.0;
-    let mut c = ChartBuilder::on(area)
-        .caption(caption, ("sans-serif", 16))
-        .margin(6)
-        .x_label_area_size(28)
-        .y_label_area_size(80)
-        .build_cartesian_2d(0.0..t_end, y.0..y.1)
-        .map_err(|e| e.to_string())?;
-    c.configure_mesh()
-        .x_desc("t (s)")
-        .y_label_formatter(&|v| tick_label(*v, span))
-        .light_line_style(TRANSPARENT)
-        .label_style(("sans-serif", 12))
-        .draw()
-        .map_err(|e| e.to_string())?;
-    Ok(c)
-}
-
-/// The field as measured (purple) and as the model predicted it (grey), against time `t`.
-fn against_model<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    f: Field,
-    (t, t_end): (&[f64], f64),
-    measured: &[f64],
-    predicted: &[f64],
-) -> Result<(), String> {
-    let (k, y, unit) = prefixed(f, lim(measured.iter().chain(predicted).copied()));
-    let (measured, predicted) = (scale(measured, k), scale(predicted, k));
-    let mut c = axes(area, format!("{} ({unit})", f.label()), t_end, y)?;
-    // one pixel wide: plotters' miters grow spikes out of a wide, dense, zig-zagging line
-    // across the next panel (`plot::panel` says the same)
-    c.draw_series(LineSeries::new(
-        decimate(t, &predicted, MAX_POINTS),
-        MODEL.stroke_width(1),
-    ))
-    .map_err(|e| e.to_string())?;
-    c.draw_series(LineSeries::new(
-        decimate(t, &measured, MAX_POINTS),
-        MEASURED.stroke_width(1),
-    ))
-    .map_err(|e| e.to_string())?;
-    Ok(())
-}
-
-/// The field's residual (green) and its bound (dashed red, when there is one).
-fn residual_panel<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    f: Field,
-    (t, t_end): (&[f64], f64),
-    residual: &[f64],
-    bound: f64,
-) -> Result<(), String> {
-    let mut ry = lim(residual.iter().copied());
-    if bound > 0.0 {
-        ry = (ry.0.min(-bound * 1.1), ry.1.max(bound * 1.1));
-    }
-    let (k, ry, unit) = prefixed(f, ry);
-    let (residual, bound) = (scale(residual, k), bound * k);
-    let mut c = axes(area, format!("{} residual ({unit})", f.label()), t_end, ry)?;
-    c.draw_series(LineSeries::new(
-        decimate(t, &residual, MAX_POINTS),
-        RESIDUAL.stroke_width(1),
-    ))
-    .map_err(|e| e.to_string())?;
-    if bound > 0.0 {
-        for b in [bound, -bound] {
-            c.draw_series(DashedLineSeries::new(
-                [(0.0, b), (t_end, b)],
-                8,
-                6,
-                colour::LIMIT.stroke_width(2),
-            ))
-            .map_err(|e| e.to_string())?;
-        }
-    }
-    Ok(())
 }

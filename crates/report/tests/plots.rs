@@ -1,9 +1,8 @@
 //! The pictures read right: every line stays in its panel, one colour per kind of series in
 //! every panel and picture, legends off the data, plain tick labels.
 
-use flexhil_report::plot::{self, colour, Line, Panel, Stroke, Unit};
+use flexhil_report::plot::{self, colour, Line, Panel, Rgb, Stroke, Unit};
 use flexhil_report::series::{Measured, Trace};
-use plotters::prelude::*;
 
 /// A line that zig-zags hard (a bucket's min and max, then the next's), with a start-up step
 /// far off its scale: what a noisy 60 s run gives.
@@ -30,7 +29,6 @@ fn rgb(buf: &[u8], w: usize, x: usize, y: usize) -> (u8, u8, u8) {
 #[test]
 fn a_dense_line_stays_inside_its_panel() {
     let (w, h) = (1000usize, 800usize);
-    let mut buf = vec![0u8; w * h * 3];
     let top = Panel {
         title: "dense".into(),
         symbol: "f".into(),
@@ -49,12 +47,12 @@ fn a_dense_line_stays_inside_its_panel() {
         )],
         ..top.clone()
     };
-    {
-        let root = BitMapBackend::with_buffer(&mut buf, (w as u32, h as u32)).into_drawing_area();
-        root.fill(&WHITE).unwrap();
-        plot::figure(&root, "two panels", &[vec![top], vec![empty]], &[]).unwrap();
-        root.present().unwrap();
-    }
+    let figure = plot::Figure {
+        title: "two panels",
+        rows: vec![vec![top], vec![empty]],
+        episodes: &[],
+    };
+    let buf = plot::pixels((w as u32, h as u32), &figure).unwrap();
     let arm = (colour::ARM.0, colour::ARM.1, colour::ARM.2);
     let count = |ys: std::ops::Range<usize>| {
         ys.flat_map(|y| (0..w).map(move |x| (x, y)))
@@ -163,7 +161,7 @@ fn every_series_has_one_colour_in_every_panel() {
             7,
             "errors, force, force error, deflection, torques"
         );
-        let mut seen: Vec<(String, RGBColor)> = Vec::new();
+        let mut seen: Vec<(String, Rgb)> = Vec::new();
         for p in &panels {
             assert!(!p.lines.is_empty(), "{} has no line", p.title);
             for l in &p.lines {
@@ -206,25 +204,14 @@ fn the_overlay_draws_each_name_in_its_colour_in_both_panels_without_fill() {
     };
     let left = [("cyclictest", h(1)), ("bare loop", h(2)), ("rig", h(3))];
     let right = [("bare loop", h(2)), ("rig", h(3))];
-    let draw = |a: &DrawingArea<SVGBackend, plotters::coord::Shift>| {
-        let halves = a.split_evenly((1, 2));
-        plot::overlay(&halves[0], "left", &left, 1000.0)?;
-        plot::overlay(&halves[1], "right", &right, 1000.0)
+    let picture = plot::Overlays {
+        title: "two panels",
+        panels: [("left", &left), ("right", &right)],
+        period_us: 1000.0,
     };
-    plot::both(
-        dir.path(),
-        "o",
-        (1400, 560),
-        |a| {
-            let halves = a.split_evenly((1, 2));
-            plot::overlay(&halves[0], "left", &left, 1000.0)?;
-            plot::overlay(&halves[1], "right", &right, 1000.0)
-        },
-        draw,
-    )
-    .unwrap();
+    plot::both(dir.path(), "o", (1400, 560), &picture).unwrap();
     let svg = std::fs::read_to_string(dir.path().join("o.svg")).unwrap();
-    let hex = |c: RGBColor| format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2);
+    let hex = |c: Rgb| format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2);
     // the bare loop's outline in its colour: in both panels (two polylines)
     let bare = hex(colour::of("bare loop"));
     let outlines = svg

@@ -1,35 +1,41 @@
 //! The map as a picture: for each scenario a grid, one column per surface and one row per
-//! sensor set and delay, each cell coloured by its verdict and marked with its worst ratio.
+//! sensor set and delay, each cell coloured by its verdict and marked with its worst ratio
+//! (drawn by [`crate::plot::Grid`]).
 
+use crate::plot::{Grid, GridCell, Verdict};
 use crate::robustness::{Cell, Map, MAX_RATIO};
-use plotters::prelude::*;
 use std::path::Path;
 
-const GOOD: RGBColor = RGBColor(46, 160, 67);
-const FAIR: RGBColor = RGBColor(150, 200, 90);
-const NEAR: RGBColor = RGBColor(240, 190, 60);
-const BAD: RGBColor = RGBColor(215, 48, 39);
-const GREY: RGBColor = RGBColor(160, 160, 160);
-const BOTH: RGBColor = RGBColor(90, 90, 90);
-
-fn colour(c: &Cell) -> RGBColor {
+/// A cell's verdict: which of `rnn` and `pid` diverged, else how far `rnn`'s worst ratio is.
+fn verdict(c: &Cell) -> Verdict {
     if !c.rnn.bounded() && !c.pid.bounded() {
-        BOTH
+        Verdict::BothDiverged
     } else if !c.rnn.bounded() {
-        BAD
+        Verdict::Beyond
     } else if !c.pid.bounded() {
-        GREY
+        Verdict::PidDiverged
     } else {
         let r = c.worst_ratio();
         if r <= 1.0 {
-            GOOD
+            Verdict::AtMost
         } else if r <= 1.5 {
-            FAIR
+            Verdict::Within1_5
         } else if r <= MAX_RATIO {
-            NEAR
+            Verdict::Within2
         } else {
-            BAD
+            Verdict::Beyond
         }
+    }
+}
+
+/// What a cell says: its worst ratio, or what diverged.
+fn mark(c: &Cell) -> String {
+    if !c.rnn.bounded() && !c.pid.bounded() {
+        "both diverge".to_string()
+    } else if !c.rnn.bounded() {
+        "diverged".to_string()
+    } else {
+        format!("{:.2}", c.worst_ratio())
     }
 }
 
@@ -44,43 +50,19 @@ fn distinct(map: &Map, k: usize) -> Vec<String> {
     v
 }
 
+/// Draw the map into `robustness.png` in `out`.
 pub fn draw(map: &Map, out: &Path) -> Result<(), String> {
     let n = map.axes.len();
     if n < 2 || map.cells.is_empty() {
         return Err("a map needs a scenario axis and at least one more".into());
     }
-    let g = Grid::of(map);
-    let panel_h = TOP + CH * g.rows.len() as i32 + GAP;
-    let size = (
-        (LEFT + CW * g.cols.len() as i32 + 20).max(1120) as u32,
-        (panel_h * g.panels.len() as i32 + 60) as u32,
-    );
-    crate::plot::png(out, "robustness", size, |root| {
-        for (p, name) in g.panels.iter().enumerate() {
-            g.panel(root, name, p as i32 * panel_h)?;
-        }
-        legend(root, panel_h * g.panels.len() as i32 + 10)
-    })
-}
-
-/// A cell's width, pixels.
-const CW: i32 = 88;
-/// A cell's height, pixels.
-const CH: i32 = 34;
-/// The width of the rows' names, pixels.
-const LEFT: i32 = 210;
-/// The height above a panel's cells (its title, the columns' names), pixels.
-const TOP: i32 = 60;
-/// The gap between panels, pixels.
-const GAP: i32 = 50;
-
-fn err<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -> String {
-    e.to_string()
+    let grid = Layout::of(map).grid();
+    crate::plot::png(out, "robustness", grid.size(), &grid)
 }
 
 /// How the map is laid out: the first axis splits the picture into panels, the
 /// second-to-last (at most the third) axis makes the columns, the rest the rows.
-struct Grid<'a> {
+struct Layout<'a> {
     map: &'a Map,
     panels: Vec<String>,
     col_axis: usize,
@@ -88,11 +70,11 @@ struct Grid<'a> {
     rows: Vec<String>,
 }
 
-impl<'a> Grid<'a> {
+impl<'a> Layout<'a> {
     fn of(map: &'a Map) -> Self {
         let n = map.axes.len();
         let col_axis = n.min(3) - 1;
-        let mut g = Grid {
+        let mut g = Layout {
             map,
             panels: distinct(map, 0),
             col_axis,
@@ -117,95 +99,44 @@ impl<'a> Grid<'a> {
             .join(", delay ")
     }
 
-    /// The panel of scenario `name` from `y0` down: its title, the columns' and rows' names,
-    /// its cells.
-    fn panel<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, plotters::coord::Shift>,
-        name: &str,
-        y0: i32,
-    ) -> Result<(), String> {
-        let font = ("sans-serif", 14).into_font();
-        let bold = ("sans-serif", 16).into_font().style(FontStyle::Bold);
-        root.draw(&Text::new(
-            format!("{name}: rnn / pid, worst of force error, |e1|, |e2|"),
-            (10, y0 + 10),
-            bold,
-        ))
-        .map_err(err)?;
-        for (j, col) in self.cols.iter().enumerate() {
-            root.draw(&Text::new(
-                col.clone(),
-                (LEFT + CW * j as i32 + 8, y0 + TOP - 20),
-                font.clone(),
-            ))
-            .map_err(err)?;
-        }
-        for (i, row) in self.rows.iter().enumerate() {
-            let y = y0 + TOP + CH * i as i32;
-            root.draw(&Text::new(row.clone(), (10, y + 10), font.clone()))
-                .map_err(err)?;
-            for (j, col) in self.cols.iter().enumerate() {
-                let found = self.map.cells.iter().find(|c| {
-                    c.conditions[0] == name
-                        && &c.conditions[self.col_axis] == col
-                        && &self.row_key(c) == row
-                });
-                if let Some(c) = found {
-                    cell(root, c, (LEFT + CW * j as i32, y))?;
-                }
-            }
-        }
-        Ok(())
+    /// The cells of scenario `name`'s panel, row by row.
+    fn cells(&self, name: &str) -> Vec<Vec<Option<GridCell>>> {
+        let at = |row: &String, col: &String| {
+            self.map.cells.iter().find(|c| {
+                c.conditions[0] == name
+                    && &c.conditions[self.col_axis] == col
+                    && &self.row_key(c) == row
+            })
+        };
+        self.rows
+            .iter()
+            .map(|row| {
+                self.cols
+                    .iter()
+                    .map(|col| {
+                        at(row, col).map(|c| GridCell {
+                            verdict: verdict(c),
+                            label: mark(c),
+                        })
+                    })
+                    .collect()
+            })
+            .collect()
     }
-}
 
-/// One cell at `(x, y)`: coloured by its verdict, marked with its worst ratio or what diverged.
-fn cell<DB: DrawingBackend>(
-    root: &DrawingArea<DB, plotters::coord::Shift>,
-    c: &Cell,
-    (x, y): (i32, i32),
-) -> Result<(), String> {
-    let font = ("sans-serif", 14).into_font();
-    root.draw(&Rectangle::new(
-        [(x + 1, y + 1), (x + CW - 1, y + CH - 1)],
-        colour(c).filled(),
-    ))
-    .map_err(err)?;
-    let label = if !c.rnn.bounded() && !c.pid.bounded() {
-        "both diverge".to_string()
-    } else if !c.rnn.bounded() {
-        "diverged".to_string()
-    } else {
-        format!("{:.2}", c.worst_ratio())
-    };
-    let ink = if colour(c) == BOTH { WHITE } else { BLACK };
-    root.draw(&Text::new(label, (x + 6, y + 10), font.color(&ink)))
-        .map_err(err)?;
-    Ok(())
-}
-
-/// The colours' legend, one line at `y`.
-fn legend<DB: DrawingBackend>(
-    root: &DrawingArea<DB, plotters::coord::Shift>,
-    y: i32,
-) -> Result<(), String> {
-    let font = ("sans-serif", 14).into_font();
-    let mut x = 10;
-    for (c, what) in [
-        (GOOD, "rnn at most pid"),
-        (FAIR, "up to 1.5x pid"),
-        (NEAR, "up to 2x pid"),
-        (BAD, "beyond 2x, or rnn diverged"),
-        (GREY, "pid diverged"),
-        (BOTH, "both diverged"),
-    ] {
-        root.draw(&Rectangle::new([(x, y), (x + 18, y + 18)], c.filled()))
-            .map_err(err)?;
-        root.draw(&Text::new(what, (x + 24, y + 2), font.clone()))
-            .map_err(err)?;
-        // each label as long as its words (about 7 px a character at this size)
-        x += 44 + 7 * what.len() as i32;
+    /// The grid to draw: a panel per scenario, titled.
+    fn grid(&self) -> Grid {
+        Grid {
+            cols: self.cols.clone(),
+            rows: self.rows.clone(),
+            panels: self
+                .panels
+                .iter()
+                .map(|name| {
+                    let title = format!("{name}: rnn / pid, worst of force error, |e1|, |e2|");
+                    (title, self.cells(name))
+                })
+                .collect(),
+        }
     }
-    Ok(())
 }
