@@ -228,3 +228,186 @@ fn no_two_files_of_a_crate_name_each_other() {
     }
     assert!(found.is_empty(), "file circles:\n{}", found.join("\n"));
 }
+
+/// Where the drawing library may be named: the report's one plotting module.
+const PLOT_MODULE: [&str; 2] = ["crates/report/src/plot.rs", "crates/report/src/plot/"];
+
+/// Every Rust file of the workspace below `dir` (built output and hidden folders left out).
+fn rust_files(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        let name = p.file_name().unwrap().to_string_lossy();
+        if name.starts_with('.') || name == "target" {
+            continue;
+        }
+        if p.is_dir() {
+            rust_files(&p, out);
+        } else if name.ends_with(".rs") {
+            out.push(p);
+        }
+    }
+}
+
+/// Skip a string literal whose opening quote is at `b[i]`, `hashes` the `#`s of a raw one
+/// (`None`: a plain string, with escapes); returns the index after its closing quote.
+fn skip_string(b: &[char], mut i: usize, hashes: Option<usize>) -> usize {
+    i += 1;
+    while i < b.len() {
+        match (b[i], hashes) {
+            ('\\', None) => i += 2,
+            ('"', None) => return i + 1,
+            ('"', Some(n)) if b[i + 1..].iter().take(n).filter(|c| **c == '#').count() == n => {
+                return i + 1 + n
+            }
+            _ => i += 1,
+        }
+    }
+    i
+}
+
+/// Rust source without its comments and its string and character literals: what the code
+/// names.
+fn code_of(text: &str) -> String {
+    let b: Vec<char> = text.chars().collect();
+    let (mut out, mut i) = (String::new(), 0);
+    let at = |i: usize| b.get(i).copied().unwrap_or(' ');
+    while i < b.len() {
+        let (c, next) = (b[i], at(i + 1));
+        let ident_before = i > 0 && (b[i - 1].is_alphanumeric() || b[i - 1] == '_');
+        if c == '/' && next == '/' {
+            while i < b.len() && b[i] != '\n' {
+                i += 1;
+            }
+        } else if c == '/' && next == '*' {
+            let mut depth = 0;
+            loop {
+                if i >= b.len() {
+                    break;
+                }
+                if b[i] == '/' && at(i + 1) == '*' {
+                    depth += 1;
+                    i += 2;
+                } else if b[i] == '*' && at(i + 1) == '/' {
+                    depth -= 1;
+                    i += 2;
+                    if depth == 0 {
+                        break;
+                    }
+                } else {
+                    i += 1;
+                }
+            }
+            out.push(' ');
+        } else if c == 'r' && !ident_before && (next == '"' || next == '#') {
+            let n = b[i + 1..].iter().take_while(|c| **c == '#').count();
+            if at(i + 1 + n) == '"' {
+                i = skip_string(&b, i + 1 + n, Some(n));
+                out.push_str("\"\"");
+            } else {
+                out.push(c);
+                i += 1;
+            }
+        } else if c == '"' {
+            i = skip_string(&b, i, None);
+            out.push_str("\"\"");
+        } else if c == '\'' && next == '\\' {
+            // an escaped character: up to its closing quote
+            i += 2;
+            while i < b.len() && b[i] != '\'' {
+                i += 1;
+            }
+            i += 1;
+        } else if c == '\'' && at(i + 2) == '\'' {
+            i += 3;
+        } else {
+            out.push(c);
+            i += 1;
+        }
+    }
+    out
+}
+
+/// Whether `code` names `word` as a whole identifier.
+fn names(code: &str, word: &str) -> bool {
+    let ident = |c: Option<char>| c.is_some_and(|c| c.is_alphanumeric() || c == '_');
+    code.match_indices(word).any(|(i, _)| {
+        !ident(code[..i].chars().next_back()) && !ident(code[i + word.len()..].chars().next())
+    })
+}
+
+/// Every dependency a manifest's package asks for, of every kind and target, by the name of
+/// the package it is (`package = "…"` of a renamed one).
+fn dependencies(t: &toml::Value) -> BTreeSet<String> {
+    let kinds = ["dependencies", "dev-dependencies", "build-dependencies"];
+    let mut tables: Vec<&toml::Value> = kinds.iter().filter_map(|k| t.get(*k)).collect();
+    if let Some(targets) = t.get("target").and_then(|x| x.as_table()) {
+        for spec in targets.values() {
+            tables.extend(kinds.iter().filter_map(|k| spec.get(*k)));
+        }
+    }
+    let mut out = BTreeSet::new();
+    for table in tables.iter().filter_map(|x| x.as_table()) {
+        for (key, v) in table {
+            let package = v.get("package").and_then(|p| p.as_str()).unwrap_or(key);
+            out.insert(package.to_string());
+        }
+    }
+    out
+}
+
+#[test]
+fn only_the_plot_module_names_the_drawing_library() {
+    let mut files = Vec::new();
+    rust_files(Path::new(ROOT), &mut files);
+    assert!(files.len() > 100, "{} Rust files", files.len());
+    let mut found = Vec::new();
+    for f in &files {
+        let rel = f
+            .strip_prefix(ROOT)
+            .unwrap()
+            .to_string_lossy()
+            .replace('\\', "/");
+        if PLOT_MODULE.iter().any(|p| rel.starts_with(p)) {
+            continue;
+        }
+        if names(&code_of(&std::fs::read_to_string(f).unwrap()), "plotters") {
+            found.push(rel);
+        }
+    }
+    assert!(
+        found.is_empty(),
+        "plotters named outside the report's plot module (hand plot plain data instead): {found:?}"
+    );
+    let mut dirs = vec![Path::new(ROOT).to_path_buf()];
+    for e in std::fs::read_dir(Path::new(ROOT).join("crates")).unwrap() {
+        dirs.push(e.unwrap().path());
+    }
+    for dir in dirs {
+        let t = manifest(&dir);
+        let name = t["package"]["name"].as_str().unwrap().to_string();
+        let deps = dependencies(&t);
+        for lib in [
+            "plotters",
+            "plotters-backend",
+            "plotters-bitmap",
+            "plotters-svg",
+        ] {
+            assert!(
+                !deps.contains(lib) || name == "flexhil-report",
+                "{name} depends on {lib}: the one plotting module is the report's"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_code_reader_sees_names_not_comments_or_strings() {
+    let code = code_of(
+        "// plotters\n/* a /* plotters */ */ let s = \"plotters\"; let r = r#\"plotters\"#;\n\
+         let c = '\"'; let q = '\\''; fn f<'a>(x: &'a str) {}\nuse plotters::prelude::*;",
+    );
+    assert_eq!(code.matches("plotters").count(), 1, "{code}");
+    assert!(code.contains("fn f<'a>(x: &'a str)"), "{code}");
+    assert!(names(&code, "plotters"));
+    assert!(!names("my_plotters::x; plotters_x", "plotters"));
+}

@@ -791,61 +791,71 @@ impl Jitter {
         )?;
         files.push(js);
         for r in &self.rates {
-            let stem = format!("jitter-{}hz", r.rate_hz);
-            let merged =
-                |s: Subject, f: fn(&Measurement) -> Option<&SeriesSummary>| -> Vec<(u64, u64)> {
-                    let mut all: std::collections::BTreeMap<u64, u64> = Default::default();
-                    for m in r.measurements.iter().filter(|m| m.subject == s) {
-                        if let Some(x) = f(m) {
-                            for &(v, n) in &x.histogram {
-                                *all.entry(v).or_insert(0) += n;
-                            }
-                        }
-                    }
-                    all.into_iter().collect()
-                };
-            let present = |s: &Subject| r.measurements.iter().any(|m| m.subject == *s);
-            let wake: Vec<_> = [
-                Subject::Cyclictest,
-                Subject::CyclictestThreads,
-                Subject::Probe,
-                Subject::Bare,
-                Subject::Rig,
-                Subject::RigNoRecord,
-                Subject::RigShadow,
-                Subject::RigViewer,
-            ]
-            .iter()
-            .filter(|s| present(s))
-            .map(|s| (s.name(), merged(*s, |m| Some(&m.wake))))
-            .collect();
-            let s2c: Vec<_> = [
-                Subject::Bare,
-                Subject::Rig,
-                Subject::RigNoRecord,
-                Subject::RigShadow,
-                Subject::RigViewer,
-            ]
-            .iter()
-            .filter(|s| present(s))
-            .map(|s| (s.name(), merged(*s, |m| m.sensor_to_command.as_ref())))
-            .collect();
-            let period_us = r.period_ns as f64 * 1e-3;
-            let title = format!("{} Hz: all rounds merged", r.rate_hz);
-            let picture = crate::plot::Overlays {
-                title: &title,
-                panels: [
-                    ("Wake-up lateness (cyclictest: its latency)", &wake),
-                    ("Sensor sample → command latency", &s2c),
-                ],
-                period_us,
-            };
-            crate::plot::both(out, &stem, (1400, 560), &picture)
-            .map_err(|e| JitterError::Run(format!("drawing {stem}: {e}")))?;
-            files.push(out.join(format!("{stem}.png")));
-            files.push(out.join(format!("{stem}.svg")));
+            files.extend(r.draw(out)?);
         }
         Ok(files)
+    }
+}
+
+impl RateResult {
+    /// Every subject's histogram of `f` merged over the rounds.
+    fn merged(&self, s: Subject, f: fn(&Measurement) -> Option<&SeriesSummary>) -> Vec<(u64, u64)> {
+        let mut all: std::collections::BTreeMap<u64, u64> = Default::default();
+        for m in self.measurements.iter().filter(|m| m.subject == s) {
+            if let Some(x) = f(m) {
+                for &(v, n) in &x.histogram {
+                    *all.entry(v).or_insert(0) += n;
+                }
+            }
+        }
+        all.into_iter().collect()
+    }
+
+    /// The rate's picture, `jitter-<rate>hz` (PNG and SVG) in `out`: the wake-up lateness of
+    /// every subject measured and the sensor → command latency of the rigs, all rounds merged.
+    fn draw(&self, out: &Path) -> Result<[PathBuf; 2], JitterError> {
+        let stem = format!("jitter-{}hz", self.rate_hz);
+        let present = |s: &&Subject| self.measurements.iter().any(|m| m.subject == **s);
+        let wake: Vec<_> = [
+            Subject::Cyclictest,
+            Subject::CyclictestThreads,
+            Subject::Probe,
+            Subject::Bare,
+            Subject::Rig,
+            Subject::RigNoRecord,
+            Subject::RigShadow,
+            Subject::RigViewer,
+        ]
+        .iter()
+        .filter(present)
+        .map(|s| (s.name(), self.merged(*s, |m| Some(&m.wake))))
+        .collect();
+        let s2c: Vec<_> = [
+            Subject::Bare,
+            Subject::Rig,
+            Subject::RigNoRecord,
+            Subject::RigShadow,
+            Subject::RigViewer,
+        ]
+        .iter()
+        .filter(present)
+        .map(|s| (s.name(), self.merged(*s, |m| m.sensor_to_command.as_ref())))
+        .collect();
+        let title = format!("{} Hz: all rounds merged", self.rate_hz);
+        let picture = crate::plot::Overlays {
+            title: &title,
+            panels: [
+                ("Wake-up lateness (cyclictest: its latency)", &wake),
+                ("Sensor sample → command latency", &s2c),
+            ],
+            period_us: self.period_ns as f64 * 1e-3,
+        };
+        crate::plot::both(out, &stem, (1400, 560), &picture)
+            .map_err(|e| JitterError::Run(format!("drawing {stem}: {e}")))?;
+        Ok([
+            out.join(format!("{stem}.png")),
+            out.join(format!("{stem}.svg")),
+        ])
     }
 }
 

@@ -863,10 +863,11 @@ pub fn write(s: &Study, out: &Path) -> Result<Vec<PathBuf>, ReproduceError> {
             let from_s = s.runs[c][m][RNN].figures.from_s;
             let limit = s.runs[c][m][RNN].torque_limit_n_m;
             let figure = crate::plot::Figure::panels(&title, rnn, pid, from_s, limit);
-            crate::plot::png(out, &stem, PANELS, &figure)
-            .map_err(|message| ReproduceError::Plot {
-                file: stem.clone(),
-                message,
+            crate::plot::png(out, &stem, PANELS, &figure).map_err(|message| {
+                ReproduceError::Plot {
+                    file: stem.clone(),
+                    message,
+                }
             })?;
             let _ = writeln!(md, "### {title}\n\n![{stem}]({stem}.png)\n");
             written.push(out.join(format!("{stem}.png")));

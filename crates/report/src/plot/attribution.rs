@@ -3,9 +3,8 @@
 
 use super::colour::{self, Paint as _, Rgb};
 use super::legend::{with_legend, Key, Stroke};
-use super::style::err;
+use super::style::{err, Chart};
 use super::Picture;
-use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -83,7 +82,7 @@ impl Picture for WorstTicks {
 
 /// One bar at `x`, its stages stacked and its label upright under the top `top`.
 fn draw_bar<DB: DrawingBackend>(
-    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    chart: &mut Chart<'_, DB>,
     x: f64,
     bar: &Bar,
     top: f64,

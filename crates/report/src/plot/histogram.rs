@@ -162,12 +162,7 @@ pub(super) fn overlay<DB: DrawingBackend>(
         .max()
         .unwrap_or(1) as f64
         * 3.0;
-    let drawn = || {
-        series
-            .iter()
-            .zip(&rebinned)
-            .filter(|(_, b)| !b.is_empty())
-    };
+    let drawn = || series.iter().zip(&rebinned).filter(|(_, b)| !b.is_empty());
     let mut legend: Vec<Key> = drawn()
         .map(|((name, _), _)| Key::Line(colour::of(name), Stroke::Solid, name.to_string()))
         .collect();

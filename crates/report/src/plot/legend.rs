@@ -142,14 +142,21 @@ fn line_sample<DB: DrawingBackend>(
 ) -> Result<(), String> {
     let style = c.stroke_width(if s == Stroke::Solid { 3 } else { 2 });
     let (on, off) = match s {
-        Stroke::Solid => return strip.draw(&PathElement::new(vec![(x0, y), (x1, y)], style)).map_err(err),
+        Stroke::Solid => {
+            return strip
+                .draw(&PathElement::new(vec![(x0, y), (x1, y)], style))
+                .map_err(err)
+        }
         Stroke::Dashed => (8, 4),
         Stroke::Dotted => (4, 3),
     };
     let mut x = x0;
     while x < x1 {
         strip
-            .draw(&PathElement::new(vec![(x, y), ((x + on).min(x1), y)], style))
+            .draw(&PathElement::new(
+                vec![(x, y), ((x + on).min(x1), y)],
+                style,
+            ))
             .map_err(err)?;
         x += on + off;
     }

@@ -4,11 +4,10 @@
 use super::axes::{extent, padded, scaled, tick_label, Unit};
 use super::colour::{self, Paint as _, Rgb};
 use super::legend::{with_legend, Key, Stroke};
-use super::style::{err, fonts, headline, quiet};
+use super::style::{err, fonts, headline, quiet, Chart};
 use super::{Picture, MAX_POINTS};
 use crate::series::{decimate, Episode};
 use flexhil_core::signals::CommandOutcome;
-use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -191,7 +190,7 @@ fn caption(p: &Panel, (lo, hi): (f64, f64)) -> String {
 /// One line of a panel, its values times `k` clamped to the axis `(lo_k, hi_k)`; `px` is a
 /// pixel in the axis' units, `width` the plotting area's width in pixels.
 fn draw_line<DB: DrawingBackend>(
-    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    chart: &mut Chart<'_, DB>,
     l: &Line,
     k: f64,
     (lo_k, hi_k): (f64, f64),

@@ -149,8 +149,12 @@ fn cell<DB: DrawingBackend>(
     } else {
         BLACK
     };
-    root.draw(&Text::new(c.label.clone(), (x + 6, y + 10), font.color(&ink)))
-        .map_err(err)?;
+    root.draw(&Text::new(
+        c.label.clone(),
+        (x + 6, y + 10),
+        font.color(&ink),
+    ))
+    .map_err(err)?;
     Ok(())
 }
 

@@ -3,10 +3,9 @@
 
 use super::axes::{extent, padded, scaled, tick_label, Unit};
 use super::colour::{self, Paint as _, Rgb};
-use super::style::{err, headline};
+use super::style::{err, headline, Chart};
 use super::{Picture, MAX_POINTS};
 use crate::series::decimate;
-use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -74,9 +73,6 @@ fn scale(v: &[f64], k: f64) -> Vec<f64> {
     v.iter().map(|x| x * k).collect()
 }
 
-/// A panel's chart over `0..t_end` s and `y`.
-type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
-
 /// A panel's axes over `0..t_end` s and `y`, captioned, its mesh drawn.
 fn axes<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
@@ -104,7 +100,12 @@ fn axes<DB: DrawingBackend>(
 
 /// A line of `y` against `t`, one pixel wide: plotters' miters grow spikes out of a wide,
 /// dense, zig-zagging line across the next panel (the control panels say the same).
-fn thin<DB: DrawingBackend>(c: &mut Chart<DB>, t: &[f64], y: &[f64], ink: Rgb) -> Result<(), String> {
+fn thin<DB: DrawingBackend>(
+    c: &mut Chart<DB>,
+    t: &[f64],
+    y: &[f64],
+    ink: Rgb,
+) -> Result<(), String> {
     c.draw_series(LineSeries::new(
         decimate(t, y, MAX_POINTS),
         ink.stroke_width(1),

@@ -2,11 +2,20 @@
 //! and the drawing library's errors as words.
 
 use plotters::chart::MeshStyle;
-use plotters::coord::ranged1d::Ranged;
 use plotters::coord::combinators::LogCoord;
+use plotters::coord::ranged1d::Ranged;
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::sync::Once;
+
+/// A chart of linear axes (a quantity against time).
+pub(super) type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+/// A chart of log axes (µs against ticks).
+pub(super) type LogChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<LogCoord<f64>, LogCoord<f64>>>;
+/// A chart of time against a log axis (µs).
+pub(super) type TimeLogChart<'a, DB> =
+    ChartContext<'a, DB, Cartesian2d<RangedCoordf64, LogCoord<f64>>>;
 
 /// Register the embedded fonts (once; every drawing function calls it).
 pub fn fonts() {
@@ -60,7 +69,7 @@ pub(super) fn log_axes<DB: DrawingBackend>(
     body: &DrawingArea<DB, Shift>,
     x: std::ops::Range<f64>,
     y: std::ops::Range<f64>,
-) -> Result<ChartContext<'_, DB, Cartesian2d<LogCoord<f64>, LogCoord<f64>>>, String> {
+) -> Result<LogChart<'_, DB>, String> {
     let mut chart = ChartBuilder::on(body)
         .margin(10)
         .x_label_area_size(40)

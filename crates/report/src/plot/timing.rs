@@ -6,12 +6,10 @@ use super::colour::{self, Paint as _};
 use super::histogram::histogram;
 use super::legend::{with_legend, Key, Stroke};
 use super::panels::{episode_band, episode_keys};
-use super::style::{err, headline, quiet};
+use super::style::{err, headline, quiet, TimeLogChart};
 use super::{Picture, MAX_POINTS};
 use crate::series::{decimate, Along, Episode};
 use flexhil_rt::timing::SeriesSummary;
-use plotters::coord::combinators::LogCoord;
-use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -73,9 +71,6 @@ impl Picture for AlongRun<'_> {
     }
 }
 
-/// A chart of the timing along the run: time against log µs.
-type AlongChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, LogCoord<f64>>>;
-
 impl AlongRun<'_> {
     /// The legend: the series, the budget, and the count of each mark.
     fn keys(&self) -> Vec<Key> {
@@ -95,7 +90,10 @@ impl AlongRun<'_> {
                 colour::LIMIT,
                 format!("deadline misses ({})", a.misses_s.len()),
             ),
-            Key::Triangle(colour::INK, format!("skipped ticks ({})", a.skipped_ticks())),
+            Key::Triangle(
+                colour::INK,
+                format!("skipped ticks ({})", a.skipped_ticks()),
+            ),
             Key::Tick(
                 colour::CONTROLLER,
                 format!("samples no command answered ({})", a.unanswered_s.len()),
@@ -155,7 +153,11 @@ impl AlongRun<'_> {
 
     /// The misses (crosses) and skips (triangles) near the top `hi`, the unanswered samples
     /// (ticks) at the foot.
-    fn marks<DB: DrawingBackend>(&self, chart: &mut AlongChart<DB>, hi: f64) -> Result<(), String> {
+    fn marks<DB: DrawingBackend>(
+        &self,
+        chart: &mut TimeLogChart<DB>,
+        hi: f64,
+    ) -> Result<(), String> {
         let a = self.along;
         chart
             .draw_series(
