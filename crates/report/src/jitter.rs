@@ -797,50 +797,57 @@ impl Jitter {
     }
 }
 
+/// The subjects whose wake-up lateness the picture of a rate overlays, in its legend's order.
+const WAKE_SUBJECTS: [Subject; 8] = [
+    Subject::Cyclictest,
+    Subject::CyclictestThreads,
+    Subject::Probe,
+    Subject::Bare,
+    Subject::Rig,
+    Subject::RigNoRecord,
+    Subject::RigShadow,
+    Subject::RigViewer,
+];
+
+/// The subjects whose sensor → command latency it overlays (those with a controller).
+const S2C_SUBJECTS: [Subject; 5] = [
+    Subject::Bare,
+    Subject::Rig,
+    Subject::RigNoRecord,
+    Subject::RigShadow,
+    Subject::RigViewer,
+];
+
 impl RateResult {
-    /// Every subject's histogram of `f` merged over the rounds.
-    fn merged(&self, s: Subject, f: fn(&Measurement) -> Option<&SeriesSummary>) -> Vec<(u64, u64)> {
-        let mut all: std::collections::BTreeMap<u64, u64> = Default::default();
-        for m in self.measurements.iter().filter(|m| m.subject == s) {
-            if let Some(x) = f(m) {
-                for &(v, n) in &x.histogram {
+    /// Each of `subjects` measured at this rate, named, with its histogram of `f` merged over
+    /// the rounds.
+    fn overlaid(
+        &self,
+        subjects: &[Subject],
+        f: fn(&Measurement) -> Option<&SeriesSummary>,
+    ) -> Vec<crate::plot::Series<'static>> {
+        let merged = |s: Subject| {
+            let mut all: std::collections::BTreeMap<u64, u64> = Default::default();
+            for m in self.measurements.iter().filter(|m| m.subject == s) {
+                for &(v, n) in f(m).map_or(&[][..], |x| &x.histogram) {
                     *all.entry(v).or_insert(0) += n;
                 }
             }
-        }
-        all.into_iter().collect()
+            all.into_iter().collect()
+        };
+        subjects
+            .iter()
+            .filter(|s| self.measurements.iter().any(|m| m.subject == **s))
+            .map(|s| (s.name(), merged(*s)))
+            .collect()
     }
 
     /// The rate's picture, `jitter-<rate>hz` (PNG and SVG) in `out`: the wake-up lateness of
     /// every subject measured and the sensor → command latency of the rigs, all rounds merged.
     fn draw(&self, out: &Path) -> Result<[PathBuf; 2], JitterError> {
         let stem = format!("jitter-{}hz", self.rate_hz);
-        let present = |s: &&Subject| self.measurements.iter().any(|m| m.subject == **s);
-        let wake: Vec<_> = [
-            Subject::Cyclictest,
-            Subject::CyclictestThreads,
-            Subject::Probe,
-            Subject::Bare,
-            Subject::Rig,
-            Subject::RigNoRecord,
-            Subject::RigShadow,
-            Subject::RigViewer,
-        ]
-        .iter()
-        .filter(present)
-        .map(|s| (s.name(), self.merged(*s, |m| Some(&m.wake))))
-        .collect();
-        let s2c: Vec<_> = [
-            Subject::Bare,
-            Subject::Rig,
-            Subject::RigNoRecord,
-            Subject::RigShadow,
-            Subject::RigViewer,
-        ]
-        .iter()
-        .filter(present)
-        .map(|s| (s.name(), self.merged(*s, |m| m.sensor_to_command.as_ref())))
-        .collect();
+        let wake = self.overlaid(&WAKE_SUBJECTS, |m| Some(&m.wake));
+        let s2c = self.overlaid(&S2C_SUBJECTS, |m| m.sensor_to_command.as_ref());
         let title = format!("{} Hz: all rounds merged", self.rate_hz);
         let picture = crate::plot::Overlays {
             title: &title,
