@@ -791,59 +791,78 @@ impl Jitter {
         )?;
         files.push(js);
         for r in &self.rates {
-            let stem = format!("jitter-{}hz", r.rate_hz);
-            let merged =
-                |s: Subject, f: fn(&Measurement) -> Option<&SeriesSummary>| -> Vec<(u64, u64)> {
-                    let mut all: std::collections::BTreeMap<u64, u64> = Default::default();
-                    for m in r.measurements.iter().filter(|m| m.subject == s) {
-                        if let Some(x) = f(m) {
-                            for &(v, n) in &x.histogram {
-                                *all.entry(v).or_insert(0) += n;
-                            }
-                        }
-                    }
-                    all.into_iter().collect()
-                };
-            let present = |s: &Subject| r.measurements.iter().any(|m| m.subject == *s);
-            let wake: Vec<_> = [
-                Subject::Cyclictest,
-                Subject::CyclictestThreads,
-                Subject::Probe,
-                Subject::Bare,
-                Subject::Rig,
-                Subject::RigNoRecord,
-                Subject::RigShadow,
-                Subject::RigViewer,
-            ]
-            .iter()
-            .filter(|s| present(s))
-            .map(|s| (s.name(), merged(*s, |m| Some(&m.wake))))
-            .collect();
-            let s2c: Vec<_> = [
-                Subject::Bare,
-                Subject::Rig,
-                Subject::RigNoRecord,
-                Subject::RigShadow,
-                Subject::RigViewer,
-            ]
-            .iter()
-            .filter(|s| present(s))
-            .map(|s| (s.name(), merged(*s, |m| m.sensor_to_command.as_ref())))
-            .collect();
-            let period_us = r.period_ns as f64 * 1e-3;
-            let title = format!("{} Hz: all rounds merged", r.rate_hz);
-            crate::plot::both(
-                out,
-                &stem,
-                (1400, 560),
-                |a| draw(a, &title, &wake, &s2c, period_us),
-                |a| draw(a, &title, &wake, &s2c, period_us),
-            )
-            .map_err(|e| JitterError::Run(format!("drawing {stem}: {e}")))?;
-            files.push(out.join(format!("{stem}.png")));
-            files.push(out.join(format!("{stem}.svg")));
+            files.extend(r.draw(out)?);
         }
         Ok(files)
+    }
+}
+
+/// The subjects whose wake-up lateness the picture of a rate overlays, in its legend's order.
+const WAKE_SUBJECTS: [Subject; 8] = [
+    Subject::Cyclictest,
+    Subject::CyclictestThreads,
+    Subject::Probe,
+    Subject::Bare,
+    Subject::Rig,
+    Subject::RigNoRecord,
+    Subject::RigShadow,
+    Subject::RigViewer,
+];
+
+/// The subjects whose sensor → command latency it overlays (those with a controller).
+const S2C_SUBJECTS: [Subject; 5] = [
+    Subject::Bare,
+    Subject::Rig,
+    Subject::RigNoRecord,
+    Subject::RigShadow,
+    Subject::RigViewer,
+];
+
+impl RateResult {
+    /// Each of `subjects` measured at this rate, named, with its histogram of `f` merged over
+    /// the rounds.
+    fn overlaid(
+        &self,
+        subjects: &[Subject],
+        f: fn(&Measurement) -> Option<&SeriesSummary>,
+    ) -> Vec<crate::plot::Series<'static>> {
+        let merged = |s: Subject| {
+            let mut all: std::collections::BTreeMap<u64, u64> = Default::default();
+            for m in self.measurements.iter().filter(|m| m.subject == s) {
+                for &(v, n) in f(m).map_or(&[][..], |x| &x.histogram) {
+                    *all.entry(v).or_insert(0) += n;
+                }
+            }
+            all.into_iter().collect()
+        };
+        subjects
+            .iter()
+            .filter(|s| self.measurements.iter().any(|m| m.subject == **s))
+            .map(|s| (s.name(), merged(*s)))
+            .collect()
+    }
+
+    /// The rate's picture, `jitter-<rate>hz` (PNG and SVG) in `out`: the wake-up lateness of
+    /// every subject measured and the sensor → command latency of the rigs, all rounds merged.
+    fn draw(&self, out: &Path) -> Result<[PathBuf; 2], JitterError> {
+        let stem = format!("jitter-{}hz", self.rate_hz);
+        let wake = self.overlaid(&WAKE_SUBJECTS, |m| Some(&m.wake));
+        let s2c = self.overlaid(&S2C_SUBJECTS, |m| m.sensor_to_command.as_ref());
+        let title = format!("{} Hz: all rounds merged", self.rate_hz);
+        let picture = crate::plot::Overlays {
+            title: &title,
+            panels: [
+                ("Wake-up lateness (cyclictest: its latency)", &wake),
+                ("Sensor sample → command latency", &s2c),
+            ],
+            period_us: self.period_ns as f64 * 1e-3,
+        };
+        crate::plot::both(out, &stem, (1400, 560), &picture)
+            .map_err(|e| JitterError::Run(format!("drawing {stem}: {e}")))?;
+        Ok([
+            out.join(format!("{stem}.png")),
+            out.join(format!("{stem}.svg")),
+        ])
     }
 }
 
@@ -1140,29 +1159,4 @@ fn s2c(m: &Measurement, f: fn(&SeriesSummary) -> u64) -> f64 {
         .as_ref()
         .map(|s| f(s) as f64)
         .unwrap_or(f64::NAN)
-}
-
-fn draw<DB: plotters::prelude::DrawingBackend>(
-    root: &plotters::drawing::DrawingArea<DB, plotters::coord::Shift>,
-    title: &str,
-    wake: &[(&str, Vec<(u64, u64)>)],
-    s2c: &[(&str, Vec<(u64, u64)>)],
-    period_us: f64,
-) -> Result<(), String> {
-    let root = root
-        .titled(title, ("sans-serif", 22))
-        .map_err(|e| e.to_string())?;
-    let halves = root.split_evenly((1, 2));
-    crate::plot::overlay(
-        &halves[0],
-        "Wake-up lateness (cyclictest: its latency)",
-        wake,
-        period_us,
-    )?;
-    crate::plot::overlay(
-        &halves[1],
-        "Sensor sample → command latency",
-        s2c,
-        period_us,
-    )
 }
