@@ -469,3 +469,27 @@ fn the_code_reader_sees_names_not_comments_or_strings() {
     assert!(names(&code, "plotters"));
     assert!(!names("my_plotters::x; plotters_x", "plotters"));
 }
+
+#[test]
+fn the_circle_finder_finds_two_files_that_name_each_other() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path();
+    std::fs::create_dir_all(src.join("config")).unwrap();
+    std::fs::write(src.join("lib.rs"), "pub mod config;\n").unwrap();
+    std::fs::write(
+        src.join("config.rs"),
+        "pub mod limits;\npub mod validate;\n",
+    )
+    .unwrap();
+    let limits = "use crate::config::validate::Violation;\npub fn limit() {}\n";
+    std::fs::write(src.join("config/limits.rs"), limits).unwrap();
+    let validate = "use crate::config::limits::limit;\npub struct Violation;\n";
+    std::fs::write(src.join("config/validate.rs"), validate).unwrap();
+    assert_eq!(
+        circles(src),
+        vec![("config::limits".to_string(), "config::validate".to_string())]
+    );
+    // one way only is no circle
+    std::fs::write(src.join("config/limits.rs"), "pub fn limit() {}\n").unwrap();
+    assert!(circles(src).is_empty());
+}
