@@ -8,6 +8,7 @@ mod c_drivers;
 mod certificate;
 mod cli;
 mod common;
+mod deps;
 mod docs;
 mod drive_faults;
 mod driver_contract;
