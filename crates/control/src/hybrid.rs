@@ -89,6 +89,42 @@ impl Networks {
 }
 
 /// The composite law; `networks: None` with `ki1 > 0` is the PID baseline.
+///
+/// One step of the PD law (no networks, `ki1 = 0`) on the paper's task, the arm's undeformed
+/// tip on the surface at the reference's start, not pressing yet:
+///
+/// ```
+/// use flexhil_control::hybrid::{HybridGains, HybridLaw, Reference};
+/// use flexhil_control::Measurement;
+/// use flexhil_core::kinematics::{Surface, TaskGeometry};
+///
+/// let k = std::f64::consts::FRAC_1_SQRT_2; // the surface X + Y = 1 m, normalised
+/// let task = TaskGeometry {
+///     l1_m: 0.45,
+///     l2_m: 0.38,
+///     surface: Surface { a: k, b: k, c_m: k },
+/// };
+/// let reference = Reference::paper(); // ν1d(t) = 0.4 + 0.3·sin(0.04π·t) rad, f_d = 10 N
+/// let [nu1d_rad, dnu1d_rad_per_s, _] = reference.motion(0.0);
+/// assert_eq!(nu1d_rad, 0.4);
+/// assert!((dnu1d_rad_per_s - 0.3 * 0.04 * std::f64::consts::PI).abs() < 1e-12);
+///
+/// let gains = HybridGains::paper(false);
+/// let mut law = HybridLaw::new(task, reference, gains, None, 1e-3);
+/// let theta2_rad = task.psi(0.4, 0.0).expect("the surface is in reach");
+/// let m = Measurement {
+///     theta_rad: [0.4, theta2_rad],
+///     ..Measurement::default()
+/// };
+/// let tau = law.step(&m).tau_n_m;
+/// let t = law.telemetry();
+/// assert!(t.e_rad[0].abs() < 1e-12 && t.e_rad[1].abs() < 1e-9, "on the reference");
+/// assert_eq!(t.force_desired_n, 10.0);
+/// assert_eq!(t.force_error_n, 10.0, "no contact force measured yet");
+/// // the force row asks for a torque, within the limits
+/// assert!(tau.iter().zip(gains.torque_limit_n_m).all(|(t, l)| t.abs() <= l));
+/// assert!(tau[1].abs() > 0.1, "{tau:?}");
+/// ```
 #[derive(Debug, Clone)]
 pub struct HybridLaw {
     geometry: TaskGeometry,

@@ -5,6 +5,31 @@
 //!   ([`rnn`], the learning rule) or as the PID baseline.
 //! - [`open_loop`]: a piecewise-constant torque schedule.
 //! - [`pd_hold`]: joint PD to a fixed pose.
+//!
+//! A controller answers one sample with one torque, and keeps its state from one to the next:
+//!
+//! ```
+//! use flexhil_control::pd_hold::PdHold;
+//! use flexhil_control::{Controller, Measurement};
+//!
+//! // hold the pose of the first sample: τ = Kp·(θ* − θ) − Kd·θ̇
+//! let mut c = PdHold {
+//!     theta_rad: None,
+//!     kp_n_m_per_rad: [100.0, 50.0],
+//!     kd_n_m_s_per_rad: [10.0, 5.0],
+//!     feedforward_n_m: [0.0; 2],
+//! };
+//! let at = |theta_rad, dtheta_rad_per_s| Measurement {
+//!     theta_rad,
+//!     dtheta_rad_per_s,
+//!     ..Measurement::default()
+//! };
+//! assert_eq!(c.step(&at([0.4, 1.0], [0.0; 2])).tau_n_m, [0.0, 0.0]);
+//! // 0.01 rad below the held pose and moving away from it at 0.1 rad/s: both terms push back
+//! let tau = c.step(&at([0.39, 1.0], [-0.1, 0.0])).tau_n_m;
+//! assert!((tau[0] - (100.0 * 0.01 + 10.0 * 0.1)).abs() < 1e-12);
+//! assert_eq!(tau[1], 0.0);
+//! ```
 #![deny(missing_docs)]
 
 pub mod hybrid;
@@ -88,6 +113,13 @@ impl Controller for AnyController {
 }
 
 /// Replace any non-finite torque by zero (the last line of defence on the RT path).
+///
+/// ```
+/// use flexhil_control::{finite, TorqueCommand};
+///
+/// let cmd = finite(TorqueCommand { tau_n_m: [f64::NAN, -2.5] });
+/// assert_eq!(cmd.tau_n_m, [0.0, -2.5]);
+/// ```
 #[inline]
 pub fn finite(mut cmd: TorqueCommand) -> TorqueCommand {
     for t in &mut cmd.tau_n_m {

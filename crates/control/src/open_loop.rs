@@ -25,6 +25,21 @@ pub enum ScheduleError {
 
 impl OpenLoop {
     /// A schedule of `(start_s, [τ1, τ2] N·m)` entries in increasing time.
+    ///
+    /// ```
+    /// use flexhil_control::open_loop::{OpenLoop, ScheduleError};
+    /// use flexhil_control::{Controller, Measurement};
+    ///
+    /// let mut c = OpenLoop::new(&[(0.5, [1.0, 0.0]), (1.0, [0.0, -1.0])])?;
+    /// let at = |t_s| Measurement { t_s, ..Measurement::default() };
+    /// assert_eq!(c.step(&at(0.0)).tau_n_m, [0.0, 0.0], "zero before the first entry");
+    /// assert_eq!(c.step(&at(0.5)).tau_n_m, [1.0, 0.0]);
+    /// assert_eq!(c.step(&at(7.0)).tau_n_m, [0.0, -1.0], "the last entry holds");
+    ///
+    /// let unsorted = OpenLoop::new(&[(1.0, [1.0, 0.0]), (0.5, [0.0; 2])]);
+    /// assert_eq!(unsorted.unwrap_err(), ScheduleError::NotSorted(1));
+    /// # Ok::<(), ScheduleError>(())
+    /// ```
     pub fn new(entries: &[(f64, [f64; 2])]) -> Result<Self, ScheduleError> {
         if entries.len() > MAX_ENTRIES {
             return Err(ScheduleError::TooLong(entries.len()));

@@ -64,6 +64,23 @@ pub struct RateObserver {
 impl RateObserver {
     /// An observer of bandwidth `bandwidth_rad_per_s` (its three poles at `−ω_o`) for samples
     /// every `period_s`.
+    ///
+    /// Fed the angles of a joint turning at a constant 0.5 rad/s, it settles on that rate
+    /// within a few time constants `1/ω_o`, with no velocity measured at all:
+    ///
+    /// ```
+    /// use flexhil_control::rates::RateObserver;
+    ///
+    /// let (period_s, rate_rad_per_s) = (1e-3, 0.5);
+    /// let mut o = RateObserver::new(100.0, period_s);
+    /// for k in 0..200 {
+    ///     o.update(0.4 + rate_rad_per_s * k as f64 * period_s, period_s);
+    /// }
+    /// let [theta_rad, omega_rad_per_s, alpha_rad_per_s2] = o.state();
+    /// assert!((theta_rad - (0.4 + rate_rad_per_s * 0.199)).abs() < 1e-6);
+    /// assert!((omega_rad_per_s - rate_rad_per_s).abs() < 1e-3);
+    /// assert!(alpha_rad_per_s2.abs() < 0.5);
+    /// ```
     pub fn new(bandwidth_rad_per_s: f64, period_s: f64) -> Self {
         let lam = (-bandwidth_rad_per_s * period_s).exp();
         let d = 1.0 - lam;

@@ -190,6 +190,17 @@ fn sigmoid(v: f64) -> f64 {
 /// approximation), with `k` rounded by the 1.5·2⁵² shift and `2ᵏ` built from its bits.
 /// `x` is clamped to ±708 (`e⁷⁰⁸` is finite, `e⁻⁷⁰⁸` normal): a sigmoid is 0 or 1 to double
 /// precision far inside that. NaN stays NaN.
+///
+/// ```
+/// use flexhil_control::rnn::exp;
+///
+/// for x in [-30.0, -1.0, 0.0, 1e-3, 0.5, 1.0, 20.0] {
+///     let (ours, std) = (exp(x), f64::exp(x));
+///     assert!((ours - std).abs() <= f64::EPSILON * std, "e^{x}: {ours} vs {std}");
+/// }
+/// assert_eq!(exp(0.0), 1.0);
+/// assert!(exp(1e6).is_finite() && exp(f64::NAN).is_nan());
+/// ```
 #[inline(always)]
 pub fn exp(x: f64) -> f64 {
     // fdlibm's constants, by their bits: ln 2 split so that k·LN2_HI is exact
@@ -222,6 +233,28 @@ impl DiagonalRnn {
     /// `±init_scale`, `w²` uniform in `±0.5` (so `|w²| < 1`, Theorem 1's condition) and
     /// `w³ = 0`: the network starts silent and the law starts as its PD part. It runs on
     /// [`Kernel::detect`]'s kernel.
+    ///
+    /// A silent network learns the feedback torque `ε` it is shown (feedback-error learning,
+    /// eq. (36)): after one step its output moves toward `ε`, within Theorem 1's rates
+    /// without overshooting it.
+    ///
+    /// ```
+    /// use flexhil_control::rnn::{DiagonalRnn, LearningRates};
+    ///
+    /// let mut net = DiagonalRnn::new(8, 42, 0.5);
+    /// let x = [0.4, 0.2, -0.1]; // the joint's position, velocity, acceleration (scaled)
+    /// assert_eq!(net.forward(x), 0.0, "w³ = 0: the network starts silent");
+    /// let [a1, a2, a3] = net.rate_bounds();
+    /// assert!(a1.is_infinite() && a2.is_infinite(), "eqs. (44)–(45) while w³ = 0");
+    /// assert_eq!(a3, 2.0 / 8.0, "Theorem 1: 2/h");
+    ///
+    /// let rates = LearningRates { fraction: 0.5, cap: 1.0, frozen: false };
+    /// let eps_n_m = 2.0;
+    /// net.learn(eps_n_m, &rates);
+    /// net.reset_state();
+    /// let o = net.forward(x);
+    /// assert!(o > 0.0 && o < eps_n_m, "toward ε, not past it: {o}");
+    /// ```
     pub fn new(h: usize, seed: u64, init_scale: f64) -> Self {
         let h = h.clamp(1, MAX_HIDDEN);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
