@@ -134,6 +134,28 @@ impl State {
 
     /// The state after `controlword` (the previous one `prev`, for fault reset's edge), or the
     /// same state for a command that does not apply in it.
+    ///
+    /// The rig's `configure` and `activate` (transitions 2, 3, 4), then a fault and its reset
+    /// (15, on the rising edge of bit 7 only):
+    ///
+    /// ```
+    /// use flexhil_driver::cia402::{cw, State};
+    ///
+    /// let mut s = State::SwitchOnDisabled;
+    /// for (controlword, then) in [
+    ///     (cw::SHUTDOWN, State::ReadyToSwitchOn),
+    ///     (cw::SWITCH_ON, State::SwitchedOn),
+    ///     (cw::ENABLE_OPERATION, State::OperationEnabled),
+    /// ] {
+    ///     s = s.after(controlword, 0);
+    ///     assert_eq!(s, then);
+    ///     assert_eq!(State::from_statusword(s.statusword() | 0x0200), Some(then));
+    /// }
+    /// let fault = State::Fault;
+    /// assert_eq!(fault.after(cw::FAULT_RESET, 0), State::SwitchOnDisabled);
+    /// assert_eq!(fault.after(cw::FAULT_RESET, cw::FAULT_RESET), State::Fault, "no edge");
+    /// assert_eq!(State::OperationEnabled.to_string(), "operation enabled");
+    /// ```
     pub fn after(self, controlword: u16, prev: u16) -> State {
         use State::*;
         let is = |mask: u16, value: u16| controlword & mask == value;
@@ -179,6 +201,19 @@ pub fn fault_of_error_code(code: u16) -> FaultCode {
 }
 
 /// A representative CiA 402 error code for a fault code (fault injection).
+///
+/// ```
+/// use flexhil_driver::cia402::{error_code_of, fault_of_error_code};
+/// use flexhil_driver::FaultCode;
+///
+/// assert_eq!(error_code_of(FaultCode::Encoder), 0x7305);
+/// for (code, _, _) in FaultCode::NAMES {
+///     let f = FaultCode::from_code(code).unwrap();
+///     if !matches!(f, FaultCode::None | FaultCode::Numerical) {
+///         assert_eq!(fault_of_error_code(error_code_of(f)), f, "{f:?} survives the bus");
+///     }
+/// }
+/// ```
 pub fn error_code_of(f: FaultCode) -> u16 {
     match f {
         FaultCode::Overcurrent => 0x2310,

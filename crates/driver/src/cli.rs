@@ -42,7 +42,35 @@ impl DriverCli {
     }
 }
 
-/// What a driver takes from the scenario file.
+/// What a driver takes from the scenario file; the keys of the other processes are ignored.
+///
+/// ```
+/// use flexhil_driver::cli::{DriverSettings, InitialKind};
+///
+/// let s: DriverSettings = toml::from_str(
+///     r#"
+///     [plant]
+///     l1_m = 0.5
+///     l2_m = 0.4
+///     [contact]       # the wall X = 0.6 m
+///     a = 2.0
+///     b = 0.0
+///     c_m = 1.2
+///     [initial]
+///     theta1_rad = 0.3
+///     [controller]    # the controller's, not the driver's
+///     kind = "rnn"
+///     "#,
+/// )
+/// .unwrap();
+/// assert_eq!(s.initial.kind, InitialKind::OnSurface);
+/// assert_eq!(s.hil.activation_ticks, 20, "the defaults fill what the file leaves out");
+/// // the arm starts with its undeformed tip on the wall
+/// let [th1, th2] = s.initial_pose_rad().expect("the wall is in reach");
+/// let x_m = 0.5 * th1.cos() + 0.4 * (th1 + th2).cos();
+/// assert_eq!(th1, 0.3);
+/// assert!((x_m - 0.6).abs() < 1e-12, "tip at X = {x_m} m");
+/// ```
 #[derive(Debug, Clone, PartialEq, Deserialize, Default)]
 #[serde(default)]
 pub struct DriverSettings {
@@ -146,6 +174,15 @@ impl Default for ContactView {
 
 impl ContactView {
     /// `(a, b, c)` scaled so that `a² + b² = 1` (`c` then the distance from the origin, m).
+    ///
+    /// ```
+    /// use flexhil_driver::cli::ContactView;
+    ///
+    /// let wall = ContactView { a: 3.0, b: 4.0, c_m: 10.0 };
+    /// assert_eq!(wall.normalised(), [0.6, 0.8, 2.0]);
+    /// let degenerate = ContactView { a: 0.0, b: 0.0, c_m: 1.0 };
+    /// assert_eq!(degenerate.normalised(), [1.0, 0.0, 1.0], "no normal: the wall X = c");
+    /// ```
     pub fn normalised(&self) -> [f64; 3] {
         let n = self.a.hypot(self.b);
         if n > 0.0 && n.is_finite() {

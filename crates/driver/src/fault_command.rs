@@ -51,6 +51,19 @@ impl FaultCommandError {
 
 impl FaultAction {
     /// The action of `flexhil fault ACTION [FAULT]`.
+    ///
+    /// ```
+    /// use flexhil_driver::fault_command::{FaultAction, FaultCommandError};
+    /// use flexhil_driver::FaultCode;
+    ///
+    /// assert!(matches!(FaultAction::parse("reset", None), Ok(FaultAction::Reset)));
+    /// let over = FaultAction::parse("inject", Some("over-temperature"));
+    /// assert!(matches!(over, Ok(FaultAction::Inject(FaultCode::OverTemperature))));
+    /// let e = FaultAction::parse("inject", Some("gremlins")).unwrap_err();
+    /// assert!(matches!(e, FaultCommandError::UnknownFault(_)));
+    /// assert_eq!(e.exit_code(), 2, "bad input");
+    /// assert!(FaultAction::parse("inject", Some("none")).is_err(), "no fault is no fault");
+    /// ```
     pub fn parse(action: &str, fault: Option<&str>) -> Result<Self, FaultCommandError> {
         match (action, fault) {
             ("reset", None) => Ok(FaultAction::Reset),

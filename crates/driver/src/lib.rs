@@ -66,6 +66,81 @@ pub struct CycleContext {
 ///
 /// `wait_next_cycle`, `write`, `hold` and `read` are the real-time path: they must not
 /// allocate, lock, log or panic.
+///
+/// A drive of two joints against a viscous load (`θ̇ = τ/b`), and the host's steps 3 to 5
+/// for three cycles whose commands are all on time ([`run_driver`] does the same with the
+/// clock and the IPC around it):
+///
+/// ```
+/// use flexhil_core::deadline::DeadlinePolicy;
+/// use flexhil_driver::lifecycle::Lifecycle;
+/// use flexhil_driver::{CommandOutcome, Drive, DriveState, Fault, Measurement};
+///
+/// struct Viscous {
+///     theta_rad: [f64; 2],
+///     tau_n_m: [f64; 2],
+///     enabled: bool,
+/// }
+///
+/// impl Drive for Viscous {
+///     type Error = std::convert::Infallible;
+///     fn name(&self) -> &'static str {
+///         "viscous-drive"
+///     }
+///     fn activate(&mut self) -> Result<(), Self::Error> {
+///         self.enabled = true;
+///         Ok(())
+///     }
+///     fn write(&mut self, tau_n_m: [f64; 2], _: CommandOutcome) -> Result<(), Fault> {
+///         self.tau_n_m = tau_n_m;
+///         Ok(())
+///     }
+///     fn hold(&mut self) {
+///         self.tau_n_m = [0.0; 2];
+///     }
+///     fn read(&mut self) -> Result<Measurement, Fault> {
+///         // one 1 ms cycle under the torque, against b = 2 N·m·s/rad
+///         let rate = self.tau_n_m.map(|t| t / 2.0);
+///         for i in 0..2 {
+///             self.theta_rad[i] += rate[i] * 1e-3;
+///         }
+///         Ok(Measurement {
+///             theta_rad: self.theta_rad,
+///             dtheta_rad_per_s: rate,
+///             ..Measurement::default()
+///         })
+///     }
+///     fn safe_stop(&mut self) {
+///         self.tau_n_m = [0.0; 2];
+///         self.enabled = false;
+///     }
+/// }
+///
+/// let mut drive = Viscous { theta_rad: [0.0; 2], tau_n_m: [0.0; 2], enabled: false };
+/// let mut life = Lifecycle::new(DeadlinePolicy::default(), 2);
+/// drive.configure().unwrap();
+/// let mut states = Vec::new();
+/// for _ in 0..3 {
+///     let plan = life.tick(Some([1.0, -1.0]));
+///     if plan.activated {
+///         drive.activate().unwrap();
+///     }
+///     match plan.state {
+///         DriveState::Active => drive.write(plan.tau_n_m, plan.outcome).unwrap(),
+///         _ => drive.hold(),
+///     }
+///     drive.read().unwrap();
+///     states.push(plan.state);
+/// }
+/// // two on-time commands activate it; from then on the torque drives the joints
+/// use DriveState::{Active, Inactive};
+/// assert_eq!(states, [Inactive, Active, Active]);
+/// assert!(drive.enabled);
+/// assert!((drive.theta_rad[0] - 2.0 * 0.5e-3).abs() < 1e-15);
+/// assert!((drive.theta_rad[1] + 2.0 * 0.5e-3).abs() < 1e-15);
+/// drive.deactivate();
+/// assert!(!drive.enabled, "the default deactivate is the safe stop");
+/// ```
 pub trait Drive {
     /// The drive's own error (bus down, drive refused to enable, …).
     type Error: std::error::Error + Send + Sync + 'static;

@@ -55,6 +55,34 @@ pub struct Lifecycle {
 
 impl Lifecycle {
     /// Inactive, waiting for `activation_ticks` (at least 1) consecutive on-time commands.
+    ///
+    /// Once active, a missing command is a deadline miss: the last one is held for
+    /// `hold_ticks` cycles, then the safe action (zero torque) takes over until commands are
+    /// on time again.
+    ///
+    /// ```
+    /// use flexhil_core::deadline::{DeadlinePolicy, SafeAction};
+    /// use flexhil_driver::lifecycle::Lifecycle;
+    /// use flexhil_driver::{CommandOutcome, DriveState};
+    ///
+    /// let policy = DeadlinePolicy { hold_ticks: 2, safe_action: SafeAction::ZeroTorque };
+    /// let mut life = Lifecycle::new(policy, 3);
+    /// let cmd = Some([1.5, -0.5]);
+    /// for _ in 0..2 {
+    ///     assert_eq!(life.tick(cmd).outcome, CommandOutcome::NotApplied);
+    /// }
+    /// let p = life.tick(cmd);
+    /// assert!(p.activated && p.state == DriveState::Active);
+    /// assert_eq!((p.outcome, p.tau_n_m), (CommandOutcome::Applied, [1.5, -0.5]));
+    ///
+    /// let silent: Vec<_> = (0..3).map(|_| life.tick(None)).collect();
+    /// assert_eq!(silent[0].outcome, CommandOutcome::Held);
+    /// assert_eq!(silent[1].tau_n_m, [1.5, -0.5], "held for hold_ticks cycles");
+    /// assert_eq!((silent[2].outcome, silent[2].tau_n_m), (CommandOutcome::SafeAction, [0.0; 2]));
+    /// assert!(silent[2].safe_engaged && life.in_safe_action());
+    /// assert!(life.tick(cmd).recovered);
+    /// assert_eq!((life.misses(), life.safe_engagements()), (3, 1));
+    /// ```
     pub fn new(policy: DeadlinePolicy, activation_ticks: u32) -> Self {
         Lifecycle {
             state: DriveState::Inactive,
@@ -145,6 +173,24 @@ impl Lifecycle {
     /// Leave the fault after an explicit reset: inactive, the activation count from zero, the
     /// deadline gate as new (zero torque until the next command). `false` (nothing done)
     /// when not in fault.
+    ///
+    /// ```
+    /// use flexhil_core::deadline::DeadlinePolicy;
+    /// use flexhil_driver::lifecycle::Lifecycle;
+    /// use flexhil_driver::{DriveState, Fault, FaultCode};
+    ///
+    /// let mut life = Lifecycle::new(DeadlinePolicy::default(), 1);
+    /// assert!(life.tick(Some([1.0; 2])).activated);
+    /// life.fault(Fault::new(FaultCode::Encoder));
+    /// assert_eq!(life.tick(Some([1.0; 2])).state, DriveState::Fault, "never left by itself");
+    /// assert_eq!(life.current_fault(), Some(Fault::new(FaultCode::Encoder)));
+    ///
+    /// assert!(life.reset());
+    /// assert_eq!((life.state(), life.current_fault()), (DriveState::Inactive, None));
+    /// assert!(!life.reset(), "nothing to reset");
+    /// assert!(life.tick(Some([2.0; 2])).activated, "a new activation");
+    /// assert_eq!(life.activations(), 2);
+    /// ```
     pub fn reset(&mut self) -> bool {
         if self.state != DriveState::Fault {
             return false;

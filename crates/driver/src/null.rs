@@ -5,6 +5,16 @@
 use crate::{CommandOutcome, Drive, Fault, Measurement};
 
 /// See the module docs.
+///
+/// ```
+/// use flexhil_driver::null::NullDrive;
+/// use flexhil_driver::{CommandOutcome, Drive, Measurement};
+///
+/// let mut d = NullDrive;
+/// d.write([5.0, -5.0], CommandOutcome::Applied).unwrap();
+/// assert_eq!(d.read().unwrap(), Measurement::default(), "torques change nothing");
+/// assert!(d.ground_truth().is_none() && !NullDrive::PUBLISHES_GROUND_TRUTH);
+/// ```
 #[derive(Debug, Default, Clone, Copy)]
 pub struct NullDrive;
 
