@@ -34,6 +34,33 @@ impl From<&SensorSample> for Measurement {
 impl SensorSample {
     /// The sensor sample of a measurement, with the driver's counters and clock (no fault:
     /// the host sets `fault_code` and `fault_detail`).
+    ///
+    /// A measurement crosses the wire unchanged, and a sample that claims its command was
+    /// applied while its drive is in fault reads as not applied:
+    ///
+    /// ```
+    /// use flexhil_core::signals::Measurement;
+    /// use flexhil_wire::{CommandOutcome, DriveState, SensorSample, WIRE_VERSION};
+    ///
+    /// let m = Measurement {
+    ///     t_s: 0.25,
+    ///     theta_rad: [0.4, 1.2],
+    ///     tip_force_axial_n: 9.5,
+    ///     drive_state: DriveState::Active,
+    ///     command: CommandOutcome::Held,
+    ///     ..Measurement::default()
+    /// };
+    /// let s = SensorSample::from_measurement(&m, 7, 9, 1_000_000);
+    /// assert_eq!((s.version, s.seq, s.tick, s.drive_state), (WIRE_VERSION, 7, 9, 2));
+    /// assert_eq!(Measurement::from(&s), m);
+    ///
+    /// let lying = SensorSample {
+    ///     drive_state: DriveState::Fault as u32,
+    ///     command: CommandOutcome::Applied as u32,
+    ///     ..s
+    /// };
+    /// assert_eq!(Measurement::from(&lying).command, CommandOutcome::NotApplied);
+    /// ```
     #[inline]
     pub fn from_measurement(m: &Measurement, seq: u64, tick: u64, t_mono_ns: u64) -> Self {
         SensorSample {

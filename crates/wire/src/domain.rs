@@ -74,6 +74,15 @@ fn list_failure(e: &NodeListFailure) -> &'static str {
 }
 
 /// The iceoryx2 prefix of a domain: `flexhil_<domain>_`.
+///
+/// ```
+/// use flexhil_wire::{domain_prefix, DomainError};
+///
+/// assert_eq!(domain_prefix("bench-2").unwrap(), "flexhil_bench-2_");
+/// for bad in ["", "a/b", "../up", &"x".repeat(33)] {
+///     assert!(matches!(domain_prefix(bad), Err(DomainError::Invalid(_))), "{bad:?}");
+/// }
+/// ```
 pub fn domain_prefix(domain: &str) -> Result<String, DomainError> {
     let ok = !domain.is_empty()
         && domain.len() <= 32

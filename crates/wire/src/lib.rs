@@ -29,6 +29,14 @@ pub const WIRE_VERSION: u32 = wire_version!();
 /// checks when a peer opens a service, and the schema name a recording gives the channel. It
 /// needs no iceoryx2, so the offline tools (the recording's reader, the report) name the
 /// samples without linking the IPC.
+///
+/// ```
+/// use flexhil_wire::{EventSample, SensorSample, TorqueCommandSample, WireSample, WIRE_VERSION};
+///
+/// assert_eq!(SensorSample::TYPE_NAME, format!("flexhil.SensorSample.v{WIRE_VERSION}"));
+/// assert_eq!(TorqueCommandSample::TYPE_NAME, "flexhil.TorqueCommand.v3");
+/// assert_eq!(EventSample::TYPE_NAME, "flexhil.Event.v3");
+/// ```
 pub trait WireSample {
     /// `flexhil.<Name>.v<WIRE_VERSION>`.
     const TYPE_NAME: &'static str;
@@ -401,6 +409,17 @@ impl EventKind {
     ];
 
     /// The kind of a wire code, `None` for an unknown code.
+    ///
+    /// ```
+    /// use flexhil_wire::EventKind;
+    ///
+    /// for (code, name, _) in EventKind::NAMES {
+    ///     let kind = EventKind::from_code(code).expect("every named code is a kind");
+    ///     assert_eq!((kind as u32, format!("{kind:?}")), (code, name.to_string()));
+    /// }
+    /// assert_eq!(EventKind::from_code(0), None);
+    /// assert_eq!(EventKind::from_code(EventKind::NAMES.len() as u32 + 1), None);
+    /// ```
     pub fn from_code(c: u32) -> Option<Self> {
         use EventKind::*;
         [
@@ -455,6 +474,27 @@ impl EventSample {
     /// only makes a faulted drive inactive (a new activation by the run's own controller is
     /// needed for torque), and an injection is honoured only by a test bench
     /// (`--test-faults`); the launcher names who sent them.
+    ///
+    /// ```
+    /// use flexhil_wire::{refusal, EventKind, EventSample, FaultCode, Source};
+    ///
+    /// let inject = EventSample {
+    ///     source: Source::Launcher as u32,
+    ///     kind: EventKind::InjectFault as u32,
+    ///     code: FaultCode::Encoder as u32,
+    ///     ..EventSample::default()
+    /// };
+    /// assert!(inject.is_request());
+    /// // the driver's answer is an event, not a request
+    /// let refused = EventSample {
+    ///     kind: EventKind::RequestRefused as u32,
+    ///     value: refusal::NO_FAULT_INJECTION as f64,
+    ///     ..inject
+    /// };
+    /// assert!(!refused.is_request());
+    /// assert_eq!(refusal::words(refused.value as u32), "not started with --test-faults: no fault injection");
+    /// assert_eq!(refusal::words(99), "an unknown reason");
+    /// ```
     pub fn is_request(&self) -> bool {
         self.kind == EventKind::ResetRequest as u32
             || self.kind == EventKind::InjectFault as u32

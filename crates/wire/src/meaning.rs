@@ -22,6 +22,16 @@ pub fn status_bits() -> String {
 
 /// The descriptions to put on the fields of the sample whose iceoryx2 type name is
 /// `type_name`: `(field, description)`; empty for a sample without codes.
+///
+/// ```
+/// use flexhil_wire::meaning::field_notes;
+/// use flexhil_wire::{SensorSample, TelemetrySample, WireSample};
+///
+/// let notes = field_notes(SensorSample::TYPE_NAME);
+/// let (_, state) = notes.iter().find(|(f, _)| *f == "drive_state").unwrap();
+/// assert!(state.contains("1 = Inactive") && state.contains("3 = Fault"), "{state}");
+/// assert!(field_notes(TelemetrySample::TYPE_NAME).is_empty(), "the telemetry has no codes");
+/// ```
 pub fn field_notes(type_name: &str) -> Vec<(&'static str, String)> {
     let base = type_name.split(".v").next().unwrap_or(type_name);
     match base {

@@ -5,6 +5,31 @@
 //!
 //! A Rust driver needs nothing else than this module and the sample types: `docs/driver-contract.md`
 //! states the same settings for drivers in other languages.
+//!
+//! A command published and received in one process, through the domain's shared memory:
+//!
+//! ```
+//! use flexhil_wire::{ports, remove_domain_files, service, TorqueCommandSample, WIRE_VERSION};
+//!
+//! let domain = format!("doc-ports-{}", std::process::id());
+//! let node = ports::node(&domain, "doc-controller")?;
+//! let publisher = ports::publisher::<TorqueCommandSample>(&node, service::COMMAND)?;
+//! let subscriber = ports::subscriber::<TorqueCommandSample>(&node, service::COMMAND, 4)?;
+//! let cmd = TorqueCommandSample {
+//!     version: WIRE_VERSION,
+//!     seq: 1,
+//!     tau_n_m: [0.5, -0.25],
+//!     ..TorqueCommandSample::default()
+//! };
+//! ports::send(&publisher, cmd)?;
+//! let got = subscriber.receive()?.expect("the sample just sent");
+//! assert_eq!(*got.payload(), cmd);
+//! assert!(subscriber.receive()?.is_none(), "one sample, received once");
+//! drop((got, subscriber, publisher, node));
+//! remove_domain_files(&domain)?;
+//! assert!(flexhil_wire::domain_files(&domain).is_empty());
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use crate::{domain_config, DomainError, EventKind, EventSample, Source, WIRE_VERSION};
 use iceoryx2::port::publisher::Publisher;
