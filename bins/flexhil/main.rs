@@ -1,12 +1,33 @@
 //! `flexhil`: the rig's command line. Each subcommand's flags are parsed here and handed to
 //! one function of the crate that owns the idea; its outcome is printed (plain words, its
-//! `Display`) and its error's `exit_code()` is the process's.
+//! `Display`) and its error's `exit_code()` is the process's. The subcommands (`flexhil
+//! help SUBCOMMAND` has each one's flags; tests/e2e/docs.rs holds this list to `--help`):
 //!
-//! - `flexhil sim [--config FILE] [--duration S] [--csv OUT]`: plant and controller in
-//!   lockstep, offline, deterministic.
+//! - `flexhil run [--config FILE] [--duration S] [--out DIR] [--driver CMD] [--shadow]
+//!   [--live]`: launch the HIL processes over iceoryx2, supervise, stop and summarise them.
+//! - `flexhil check-driver --domain D [--probe]`: check that the driver running in a domain
+//!   honours the wire contract.
+//! - `flexhil fault --domain D reset | inject FAULT`: ask a domain's driver to reset its
+//!   fault, or (a test bench) to fault now.
+//! - `flexhil sim [--config FILE] [--duration S] [--csv OUT] [--out DIR]`: plant and
+//!   controller in lockstep, offline, deterministic.
+//! - `flexhil compare CONFIG...`: each scenario with the `pid` and the `rnn` law, the paper's
+//!   figures as a table.
+//! - `flexhil report RUN_DIR`: a run folder's report.md and its pictures.
+//! - `flexhil reproduce [--out DIR]`: the paper's simulation study and reproduction.md.
+//! - `flexhil robustness [--spec FILE] [--corners]`: the robustness map.
+//! - `flexhil sweep SPEC [--index I] [--count]`: a grid of scenario overrides, one run folder
+//!   per point.
+//! - `flexhil collect --out DIR [SOURCES...]`: merge a sweep run in parts.
+//! - `flexhil replay RUN_DIR`: the recorded samples fed to the controller again, checked bit
+//!   for bit against the recorded commands.
+//! - `flexhil identify --param NAME RUN_DIR`: plant parameters estimated from a recording.
+//! - `flexhil export RUN_DIR --csv OUT`: a run's recorded channels as CSV.
+//! - `flexhil recover MCAP [--out FILE]`: what a recording cut short still holds, as a
+//!   complete recording.
+//! - `flexhil clean --domain D`: what dead processes left in a domain.
 //! - `flexhil bench [--config FILE] [--duration S] [--repeat N]`: simulated seconds per wall
-//!   second of the offline simulator, single-threaded.
-//! - `flexhil sim --out DIR`, `flexhil export DIR --csv OUT`: run folders and their CSV.
+//!   second of the offline simulator; `bench jitter`, `bench sweep`, `bench random-cells`.
 //!
 //! Exit codes: 0 success, 1 a failure (a process of the run failed), 2 bad input (configuration,
 //! usage, a domain in use, a used run folder), 3 completed with faults: (`run`) safety events or

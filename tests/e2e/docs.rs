@@ -102,3 +102,73 @@ fn the_readmes_size_of_the_example_driver_is_the_files() {
     let head = read("crates/driver/examples/mock_drive.rs");
     assert!(head.starts_with(&format!("//! A motor driver in {code} lines of code")));
 }
+
+/// The subcommands a `--help` lists (its `Commands:` block, without `help`).
+fn subcommands(help: &str) -> Vec<String> {
+    help.split("Commands:")
+        .nth(1)
+        .map(|block| {
+            block
+                .lines()
+                .skip(1)
+                .take_while(|l| l.starts_with("  "))
+                .filter_map(|l| l.split_whitespace().next())
+                .filter(|c| *c != "help")
+                .map(str::to_string)
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+fn help_of(args: &[&str]) -> String {
+    let o = crate::common::flexhil(args);
+    assert!(o.status.success(), "flexhil {args:?}");
+    String::from_utf8(o.stdout).unwrap()
+}
+
+#[test]
+fn the_command_lines_module_doc_lists_every_subcommand_with_flags_it_has() {
+    let doc: String = read("bins/flexhil/main.rs")
+        .lines()
+        .take_while(|l| l.starts_with("//!"))
+        .map(|l| l.trim_start_matches("//!").trim())
+        .collect::<Vec<_>>()
+        .join("\n");
+    // one item per subcommand: "- `flexhil NAME ...`: what it does" (continued on the next lines)
+    let items: Vec<String> = doc
+        .split("\n- ")
+        .skip(1)
+        .map(|i| i.split("\n\n").next().unwrap().replace('\n', " "))
+        .collect();
+    let listed: Vec<String> = items
+        .iter()
+        .map(|i| {
+            let usage = i.strip_prefix("`flexhil ").unwrap_or_else(|| panic!("{i}"));
+            usage.split([' ', '`']).next().unwrap().to_string()
+        })
+        .collect();
+    let commands = subcommands(&help_of(&["--help"]));
+    assert_eq!(
+        listed, commands,
+        "bins/flexhil/main.rs lists these subcommands, `flexhil --help` those (in its order)"
+    );
+    for (name, item) in listed.iter().zip(&items) {
+        let help = help_of(&[name, "--help"]);
+        let usage = item.split("`:").next().unwrap();
+        for flag in usage.split([' ', '[', ']']).filter(|w| w.starts_with("--")) {
+            assert!(
+                help.contains(&format!("{flag} ")) || help.contains(&format!("{flag}\n")),
+                "bins/flexhil/main.rs: `flexhil {name}` has no {flag}"
+            );
+        }
+        for sub in item
+            .split("`")
+            .filter_map(|w| w.strip_prefix(&format!("{name} ")))
+        {
+            assert!(
+                subcommands(&help).iter().any(|s| s == sub),
+                "bins/flexhil/main.rs: `flexhil {name} {sub}` is no subcommand"
+            );
+        }
+    }
+}

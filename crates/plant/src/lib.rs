@@ -229,11 +229,14 @@ pub struct Truth {
 
 /// A plant of 1–4 modes chosen at run time; each variant is statically sized.
 #[derive(Debug, Clone)]
-#[allow(missing_docs)]
 pub enum AnyPlant {
+    /// One mode of link 2 (three coordinates: `θ1`, `θ2`, `q1`).
     M1(Plant<3>),
+    /// Two modes (`θ1`, `θ2`, `q1`, `q2`).
     M2(Plant<4>),
+    /// Three modes.
     M3(Plant<5>),
+    /// Four modes.
     M4(Plant<6>),
 }
 
