@@ -110,7 +110,7 @@ class Plan:
 
 
 class CommandGate:
-    """The deadline policy (crates/deadline): on time, applied; else held `hold_ticks`
+    """The deadline policy (crates/core/src/deadline.rs): on time, applied; else held `hold_ticks`
     cycles, then the safe action (zero torque or the last good command)."""
 
     def __init__(self, hold_ticks, safe_zero):

@@ -1,6 +1,8 @@
 //! The docs' claims that name the code are the code's: the architecture's picture holds every
-//! crate and binary in an order its dependencies respect, and the README's line count of the
-//! example driver is the file's.
+//! crate and binary in an order its dependencies respect, the README's line count of the
+//! example driver is the file's, the command line's module doc lists every subcommand, and
+//! every `flexhil …` command line of the README and docs/ names subcommands and flags the
+//! binary has.
 
 use crate::common::root;
 use std::collections::BTreeMap;
@@ -171,4 +173,100 @@ fn the_command_lines_module_doc_lists_every_subcommand_with_flags_it_has() {
             );
         }
     }
+}
+
+/// The `flexhil …` command lines of a Markdown text: its shell blocks' lines (a line that
+/// starts with `[` continues the one above it; `#` starts a comment) and its inline code spans.
+fn command_lines(md: &str) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for (i, part) in md.split("```").enumerate() {
+        let shell = ["sh", "bash", "shell", "console"];
+        if i % 2 == 1 && shell.contains(&part.lines().next().unwrap_or("").trim()) {
+            let mut open = false;
+            for line in part.lines().skip(1) {
+                let code = line.split(" #").next().unwrap();
+                if open && code.trim_start().starts_with('[') {
+                    out.last_mut().unwrap().push_str(code);
+                    continue;
+                }
+                open = false;
+                if let Some(at) = code.find("flexhil ") {
+                    let before = code[..at].trim_end();
+                    if before.is_empty() || before.ends_with('&') || before.ends_with("release/") {
+                        out.push(code[at..].to_string());
+                        open = true;
+                    }
+                }
+            }
+        } else if i % 2 == 0 {
+            for (j, span) in part.split('`').enumerate() {
+                if j % 2 == 1 && span.starts_with("flexhil ") {
+                    out.push(span.to_string());
+                }
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn every_command_line_of_the_readme_and_the_docs_names_subcommands_and_flags_that_exist() {
+    let mut helps: BTreeMap<Vec<String>, String> = BTreeMap::new();
+    let mut help = |path: &[String]| {
+        helps
+            .entry(path.to_vec())
+            .or_insert_with(|| {
+                let mut args: Vec<&str> = path.iter().map(String::as_str).collect();
+                args.push("--help");
+                help_of(&args)
+            })
+            .clone()
+    };
+    let mut files = vec!["README.md".to_string()];
+    for f in std::fs::read_dir(root().join("docs")).unwrap() {
+        let name = f.unwrap().file_name().to_string_lossy().into_owned();
+        if name.ends_with(".md") {
+            files.push(format!("docs/{name}"));
+        }
+    }
+    let mut wrong = Vec::new();
+    let mut seen = 0;
+    for f in &files {
+        for line in command_lines(&read(f)) {
+            seen += 1;
+            // a quoted driver command's flags are the driver's
+            let own = line.split('"').step_by(2).collect::<Vec<_>>().join(" ");
+            let mut path: Vec<String> = Vec::new();
+            for w in own.split_whitespace().skip(1) {
+                if subcommands(&help(&path)).iter().any(|s| s == w) {
+                    path.push(w.to_string());
+                } else {
+                    break;
+                }
+            }
+            let first = own.split_whitespace().nth(1).unwrap_or("");
+            if path.is_empty() && first.chars().next().is_some_and(|c| c.is_ascii_lowercase()) {
+                wrong.push(format!("{f}: `{line}`: no subcommand {first}"));
+                continue;
+            }
+            let h = help(&path);
+            for flag in own
+                .split(|c: char| c.is_whitespace() || "[]|()=,".contains(c))
+                .filter(|w| w.starts_with("--") && w.len() > 2)
+            {
+                let flag = flag.trim_end_matches(['.', ':', ';']);
+                if !(h.contains(&format!("{flag} ")) || h.contains(&format!("{flag}\n"))) {
+                    wrong.push(format!(
+                        "{f}: `{line}`: flexhil {} has no {flag}",
+                        path.join(" ")
+                    ));
+                }
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+    assert!(
+        seen > 100,
+        "only {seen} command lines found: the reader lost them"
+    );
 }
