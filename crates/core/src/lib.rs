@@ -1,4 +1,6 @@
-//! The vocabulary the drive and the law share, with no IPC: the signal samples, the arm's kinematics and the deadline policy.
+//! The vocabulary the drive and the law share, with no IPC: the signal samples ([`signals`]),
+//! the arm's kinematics ([`kinematics`]), the deadline policy ([`deadline`]) and the task
+//! ([`task`]: the reference, the hybrid law's gains, the law's fixed sizes).
 #![deny(missing_docs)]
 pub mod deadline;
 pub mod kinematics;

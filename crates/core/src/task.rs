@@ -27,8 +27,8 @@ pub enum RateEstimator {
     /// The drive's reported velocities; the acceleration their first-order filtered
     /// derivative (`derivative_filter_s`).
     Measured,
-    /// The tracking observer on the reported angles ([`RateObserver`]); the reported
-    /// velocities are not used.
+    /// The tracking observer on the reported angles (`flexhil_control::rates::RateObserver`);
+    /// the reported velocities are not used.
     Observer,
 }
 
@@ -143,10 +143,11 @@ pub struct HybridGains {
     pub noncollocated_force_feedback: bool,
     /// Torque limits the controller saturates to, N·m.
     pub torque_limit_n_m: [f64; 2],
-    /// Where the joint rates and accelerations come from (`crate::rates`).
+    /// Where the joint rates and accelerations come from (`flexhil_control::rates`).
     pub rate_estimator: RateEstimator,
     /// The tracking observer's bandwidth `ω_o` (its three poles), rad/s; 0: from the
-    /// encoder's quantum (`crate::rates::bandwidth_for_quantum`, resolved with the scenario).
+    /// encoder's quantum (`flexhil_control::rates::bandwidth_for_quantum`, resolved with the
+    /// scenario).
     pub rate_observer_bandwidth_rad_per_s: f64,
 }
 

@@ -1,7 +1,8 @@
 //! `flexhil run`: one command for the whole process set.
 //!
 //! 1. load the scenario and make the run folder (`config.toml`, the children's logs, reports);
-//! 2. start `recorder`, `controller` and the driver (`plant-emulator`, or the scenario's or
+//! 2. start `recorder` (unless `--no-record`), `shadow` (with `--shadow`), `monitor` (with
+//!    `--live`), `controller` and the driver (`plant-emulator`, or the scenario's or
 //!    `--driver` command) in that order, each in its own process
 //!    group with `PR_SET_PDEATHSIG` (they stop if the launcher dies), waiting for each one's
 //!    `Ready` event before the next (the plant, the clock, comes last);

@@ -578,7 +578,7 @@ impl<const N: usize> Plant<N> {
         self.tau_n_m
     }
 
-    /// Set the state; see [`AnyPlant::set_state`].
+    /// Set the state; see [`AnyPlant::set_state`](crate::AnyPlant::set_state).
     pub fn set_state(&mut self, t_s: f64, z: &[f64], zd: &[f64]) {
         self.t_s = t_s;
         self.z = SVector::from_column_slice(z);

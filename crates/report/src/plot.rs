@@ -320,7 +320,7 @@ pub struct Line {
     pub stroke: Stroke,
     /// Its legend text.
     pub label: String,
-    /// `(t, value)`, at most [`MAX_POINTS`] (min and max of each bucket kept).
+    /// `(t, value)`, at most `MAX_POINTS` (min and max of each bucket kept).
     pub points: Vec<(f64, f64)>,
 }
 
