@@ -6,7 +6,7 @@
 //!
 //! ```sh
 //! target/release/flexhil run --driver target/release/examples/cia402_drive
-//! target/release/examples/cia402_drive --domain bench --test-faults &
+//! target/release/examples/cia402_drive --domain bench --standalone --test-faults &
 //! target/release/flexhil check-driver --domain bench --probe
 //! ```
 

@@ -7,7 +7,8 @@
 //! target/release/flexhil run --driver target/release/examples/mock_drive
 //! ```
 //!
-//! or alone, and check it: `mock_drive --domain D &` then `flexhil check-driver --domain D --probe`.
+//! or alone, and check it: `mock_drive --domain D --standalone &` then
+//! `flexhil check-driver --domain D --probe`.
 //! What a real driver replaces is listed in `crates/driver/examples/README.md`.
 
 use flexhil_driver::cli::{prepare, DriverCli};

@@ -29,6 +29,18 @@ pub enum Hearing {
 
 impl Hearing {
     /// From the command line: `--launcher-pid P`, or `--standalone`; exactly one.
+    ///
+    /// ```
+    /// use flexhil_wire::peers::{Hearing, HearingError};
+    ///
+    /// let run = Hearing::from_args(Some(4242), false).unwrap();
+    /// assert_eq!(run, Hearing::Run { launcher_pid: 4242 });
+    /// assert_eq!(run.args(), ["--launcher-pid", "4242"], "what a launcher passes its child");
+    /// assert_eq!(Hearing::from_args(None, true).unwrap(), Hearing::Anyone);
+    /// let e = Hearing::from_args(None, false).unwrap_err();
+    /// assert_eq!(e, HearingError::Neither, "a process started by hand says --standalone");
+    /// assert!(e.to_string().contains("--standalone"));
+    /// ```
     pub fn from_args(launcher_pid: Option<u32>, standalone: bool) -> Result<Self, HearingError> {
         match (launcher_pid, standalone) {
             (Some(_), true) => Err(HearingError::Both),
