@@ -1,6 +1,7 @@
-//! `controller --domain D [--config F] [--out DIR]`: the scenario's controller (the paper's
-//! RNN law by default), answering every sensor sample of the domain with a torque command.
-//! Runs until SIGINT; `--load-weights` resumes a saved network.
+//! `controller --domain D (--launcher-pid P | --standalone) [--config F] [--out DIR]`: the
+//! scenario's controller (the paper's RNN law by default), answering every sensor sample of the
+//! domain with a torque command. Runs until SIGINT; `--load-weights` resumes a saved network.
+//! `flexhil run` passes `--launcher-pid`; a process started by hand says `--standalone`.
 
 use clap::Parser;
 use flexhil_rig::process::cli::ProcessCli;

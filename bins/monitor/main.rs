@@ -1,7 +1,8 @@
-//! `monitor --domain D [--config F] --out DIR --listen ADDR:PORT [--wait-viewer S]`: the live
-//! view. It subscribes to every channel like the recorder and serves them to Foxglove over its
-//! WebSocket protocol (Open connection → Foxglove WebSocket → `ws://ADDR:PORT`). Outside the
-//! loop: a slow viewer drops messages for itself, never for the loop or the recorder.
+//! `monitor --domain D (--launcher-pid P | --standalone) [--config F] --out DIR --listen ADDR:PORT
+//! [--wait-viewer S]`: the live view. It subscribes to every channel like the recorder and serves
+//! them to Foxglove over its WebSocket protocol (Open connection → Foxglove WebSocket →
+//! `ws://ADDR:PORT`). Outside the loop: a slow viewer drops messages for itself, never for the loop
+//! or the recorder.
 
 use clap::Parser;
 use flexhil_monitor::MonitorOptions;

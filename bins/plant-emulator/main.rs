@@ -1,7 +1,7 @@
-//! `plant-emulator --domain D [--config F] [--out DIR] [--duration S] [--no-rt]`: the emulated
-//! arm behind the hardware interface, on the generic driver host: the clock master of a HIL
-//! run. A real motor-driver process takes its place by speaking the same samples
-//! (`docs/driver-contract.md`).
+//! `plant-emulator --domain D (--launcher-pid P | --standalone) [--config F] [--out DIR]
+//! [--duration S] [--no-rt] [--test-faults] [--set KEY=VALUE]`: the emulated arm behind the
+//! hardware interface, on the generic driver host: the clock master of a HIL run. A real
+//! motor-driver process takes its place by speaking the same samples (`docs/driver-contract.md`).
 
 use clap::Parser;
 use flexhil_driver::cli::DriverCli;

@@ -1,5 +1,6 @@
-//! `recorder --domain D [--config F] --out DIR`: records every channel of the domain into
-//! `DIR/run.mcap` (Foxglove, PlotJuggler), counts lost samples, writes the run's figures.
+//! `recorder --domain D (--launcher-pid P | --standalone) [--config F] --out DIR`: records every
+//! channel of the domain into `DIR/run.mcap` (Foxglove, PlotJuggler), counts lost samples, writes
+//! the run's figures.
 
 use clap::Parser;
 use flexhil_rig::process::cli::{ProcessCli, Role};

@@ -1,7 +1,7 @@
-//! `shadow --domain D [--config F] --out DIR`: the emulator's model beside the drive. It
-//! predicts every sensor sample from the torque the drive applied, publishes
-//! `flexhil/shadow` (prediction and residual per field) and writes `DIR/shadow.json`. It is
-//! outside the loop (the recorder's non-real-time options): the loop never waits for it.
+//! `shadow --domain D (--launcher-pid P | --standalone) [--config F] --out DIR`: the emulator's
+//! model beside the drive. It predicts every sensor sample from the torque the drive applied,
+//! publishes `flexhil/shadow` (prediction and residual per field) and writes `DIR/shadow.json`. It
+//! is outside the loop (the recorder's non-real-time options): the loop never waits for it.
 
 use clap::Parser;
 use flexhil_rig::process::cli::{ProcessCli, Role};

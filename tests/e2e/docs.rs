@@ -2,7 +2,7 @@
 //! crate and binary in an order its dependencies respect, the README's line count of the
 //! example driver is the file's, the command line's module doc lists every subcommand, and
 //! every `flexhil …` command line of the README and docs/ names subcommands and flags the
-//! binary has.
+//! binary has, as does each process binary's usage line.
 
 use crate::common::root;
 use std::collections::BTreeMap;
@@ -269,4 +269,37 @@ fn every_command_line_of_the_readme_and_the_docs_names_subcommands_and_flags_tha
         seen > 100,
         "only {seen} command lines found: the reader lost them"
     );
+}
+
+#[test]
+fn each_process_binarys_module_doc_gives_its_usage_with_flags_it_has() {
+    for b in dirs("bins").into_iter().filter(|b| b != "flexhil") {
+        let doc: String = read(&format!("bins/{b}/main.rs"))
+            .lines()
+            .take_while(|l| l.starts_with("//!"))
+            .map(|l| l.trim_start_matches("//!").trim())
+            .collect::<Vec<_>>()
+            .join(" ");
+        let usage = doc.split('`').nth(1).unwrap_or("");
+        assert!(
+            usage.starts_with(&format!("{b} --domain D")),
+            "bins/{b}/main.rs: the module doc opens with its usage: {usage}"
+        );
+        let o = std::process::Command::new(crate::common::bin(&b))
+            .arg("--help")
+            .output()
+            .unwrap();
+        let help = String::from_utf8(o.stdout).unwrap();
+        for flag in usage
+            .split(|c: char| c.is_whitespace() || "[]|()".contains(c))
+            .filter(|w| w.starts_with("--"))
+        {
+            assert!(help.contains(&format!("{flag} ")), "{b} has no {flag}");
+        }
+        // a process says whom it hears (one of the two, or it refuses to start)
+        assert!(
+            usage.contains("--launcher-pid P | --standalone"),
+            "{b}: {usage}"
+        );
+    }
 }
