@@ -104,15 +104,34 @@ fn names(code: &str, ident: &str) -> bool {
     })
 }
 
+/// The files of the modules `file` declares as `#[cfg(test)] mod name;` (unit tests kept in
+/// a file of their own: `a.rs` declares `a/name.rs`, `lib.rs` and `main.rs` `name.rs`).
+fn test_module_files(file: &Path) -> Vec<PathBuf> {
+    let text = std::fs::read_to_string(file).unwrap();
+    let stem = file.file_stem().unwrap().to_string_lossy();
+    let dir = match stem.as_ref() {
+        "lib" | "main" | "mod" => file.parent().unwrap().to_path_buf(),
+        s => file.parent().unwrap().join(s),
+    };
+    let lines: Vec<&str> = text.lines().map(str::trim).collect();
+    lines
+        .windows(2)
+        .filter(|w| w[0] == "#[cfg(test)]" && w[1].starts_with("mod ") && w[1].ends_with(';'))
+        .map(|w| dir.join(format!("{}.rs", &w[1][4..w[1].len() - 1])))
+        .collect()
+}
+
 /// The files a package's normal dependencies serve, and those its dev-dependencies serve.
 fn package_sources(dir: &Path) -> (Vec<PathBuf>, Vec<PathBuf>) {
     let (mut lib, mut dev) = (Vec::new(), Vec::new());
     let own = if dir == root() { "bins" } else { "src" };
     sources(&dir.join(own), &mut lib);
+    let tests: Vec<PathBuf> = lib.iter().flat_map(|f| test_module_files(f)).collect();
     for d in ["tests", "benches", "examples"] {
         sources(&dir.join(d), &mut dev);
     }
     dev.extend(lib.iter().cloned());
+    lib.retain(|f| !tests.contains(f));
     (lib, dev)
 }
 
@@ -233,4 +252,13 @@ fn the_check_sees_a_crate_named_only_in_a_comment_or_a_test_module_as_unused() {
         !names("my_toml::x()", "toml"),
         "a longer name is another crate"
     );
+    // a unit-test module in a file of its own is a test, not the library
+    let launcher = root().join("crates/launcher/src/lib.rs");
+    assert_eq!(
+        test_module_files(&launcher),
+        [root().join("crates/launcher/src/tests.rs")]
+    );
+    let (lib, dev) = package_sources(&root().join("crates/launcher"));
+    assert!(!lib.iter().any(|f| f.ends_with("src/tests.rs")));
+    assert!(dev.iter().any(|f| f.ends_with("src/tests.rs")));
 }
