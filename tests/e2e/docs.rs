@@ -303,3 +303,33 @@ fn each_process_binarys_module_doc_gives_its_usage_with_flags_it_has() {
         );
     }
 }
+
+#[test]
+fn every_library_denies_missing_docs_and_the_public_apis_run_their_examples() {
+    for c in dirs("crates") {
+        let lib = read(&format!("crates/{c}/src/lib.rs"));
+        assert!(
+            lib.contains("#![deny(missing_docs)]"),
+            "crates/{c}/src/lib.rs: #![deny(missing_docs)]"
+        );
+    }
+    // the driver SDK, the contract and the law: their examples are doctests that run
+    for c in ["driver", "wire", "control"] {
+        let t: toml::Value = read(&format!("crates/{c}/Cargo.toml")).parse().unwrap();
+        let off = t.get("lib").and_then(|l| l.get("doctest")) == Some(&toml::Value::Boolean(false));
+        assert!(!off, "crates/{c}/Cargo.toml turns its doctests off");
+        let examples = std::fs::read_dir(root().join(format!("crates/{c}/src")))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "rs"))
+            .map(|p| std::fs::read_to_string(p).unwrap())
+            .map(|s| {
+                s.lines()
+                    .filter(|l| l.trim() == "/// ```" || l.trim() == "//! ```")
+                    .count()
+                    / 2
+            })
+            .sum::<usize>();
+        assert!(examples >= 5, "crates/{c}: {examples} examples");
+    }
+}
