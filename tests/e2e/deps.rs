@@ -143,7 +143,9 @@ fn read(files: &[PathBuf], f: impl Fn(&str) -> String) -> String {
         .join("\n")
 }
 
-/// The unused or doubly declared dependencies of the package in `dir`, in plain words.
+/// The unused or doubly declared dependencies of the package in `dir`, in plain words. The code
+/// names a dependency by its key, `-` read as `_` (a `package = "…"` rename is named by its key:
+/// `nalgebra-lm = { package = "nalgebra" }` is `nalgebra_lm`).
 fn unused(dir: &Path) -> Vec<String> {
     let rel = match dir.strip_prefix(root()).unwrap().to_string_lossy() {
         s if s.is_empty() => ".".to_string(),
