@@ -46,4 +46,4 @@ pub use style::fonts;
 pub use timing::{AlongRun, Histograms};
 
 /// Points drawn per line at most.
-pub(crate) const MAX_POINTS: usize = 4000;
+pub const MAX_POINTS: usize = 4000;
