@@ -47,9 +47,9 @@ fn a_broken_fault_path_fails_both_ways() {
     let (code, t) = probe_python(&py, "fault-event-only");
     assert_eq!(code, 1, "{t}");
     let r = row(&t, "injected fault");
+    // active, and applied or (a command late under load) held: never in fault
     assert!(
-        r.starts_with("FAIL")
-            && r.contains("DriveFault evented, but the samples say active, applied"),
+        r.starts_with("FAIL") && r.contains("DriveFault evented, but the samples say active,"),
         "{t}"
     );
     // it takes the torque off but reports inactive, fault code 0
