@@ -55,6 +55,21 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
     // the recorder lost nothing and its file holds every sample
     assert_eq!(rec["total_gaps"], 0, "{rec}");
     let counts = flexhil_runfolder::recording::count_messages(&out.join("run.mcap")).unwrap();
+    // the recording and the recorder's report hold exactly the channels of the table a run
+    // without the shadow carries
+    let table: Vec<&str> = flexhil_wire::channels::of_run(true, false)
+        .map(|c| c.topic)
+        .collect();
+    let streams: Vec<&str> = rec["streams"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["topic"].as_str().unwrap())
+        .collect();
+    assert_eq!(streams, table, "{rec}");
+    let mut sorted = table.clone();
+    sorted.sort();
+    assert_eq!(counts.keys().collect::<Vec<_>>(), sorted, "{counts:?}");
     assert_eq!(counts["flexhil/sensor"], published, "{counts:?}");
     assert_eq!(counts["flexhil/truth"], published);
     assert_eq!(counts["flexhil/command"], answered);

@@ -106,14 +106,19 @@ fn the_protocols_own_client_receives_every_channel_and_each_message_fits_its_sch
         .iter()
         .filter(|e| e.t_mono_ns >= monitor_ready && e.t_mono_ns < monitor_stopping)
         .count() as u64;
-    for topic in [
-        "flexhil/sensor",
-        "flexhil/command",
-        "flexhil/telemetry",
-        "flexhil/truth",
-        "flexhil/shadow",
-        "flexhil/events",
-    ] {
+    // every channel of the table a run with the shadow carries, and no other
+    let served = report(&out, "monitor.json");
+    let table: Vec<&str> = flexhil_wire::channels::of_run(true, true)
+        .map(|c| c.topic)
+        .collect();
+    let listed: Vec<&str> = served["channels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c[0].as_str().unwrap())
+        .collect();
+    assert_eq!(listed, table, "{served}");
+    for topic in table {
         let c = &got["channels"][topic];
         let recorded = match topic {
             "flexhil/events" => events_after,

@@ -19,6 +19,7 @@ mod hil_parallel;
 mod hil_run;
 mod hil_signals;
 mod house;
+mod house_one_home;
 mod identify;
 mod live;
 mod reports;

@@ -10,11 +10,12 @@
 #![deny(missing_docs)]
 
 use flexhil_rig::process::ProcessArgs;
-use flexhil_runfolder::recording::channels::{RecordedCommand, RecordedEvent, SampleStamps};
+use flexhil_runfolder::recording::channels::{RecordedEvent, SampleStamps};
+use flexhil_wire::channels::ChannelKind;
 use flexhil_wire::ports::{self, qos::MAX_BUFFER, Events, PortError};
 use flexhil_wire::{
-    service, EventKind, EventSample, GroundTruthSample, SensorSample, ShadowSample, Source,
-    TelemetrySample, TorqueCommandSample,
+    EventKind, EventSample, GroundTruthSample, SensorSample, ShadowSample, Source, TelemetrySample,
+    TorqueCommandSample,
 };
 use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{Context, PartialMetadata, RawChannel, Schema};
@@ -161,27 +162,16 @@ impl<
             + 'static,
     > Served<T>
 {
+    /// `kind`'s channel: subscribed, and announced to viewers with the recording's schema
+    /// (the row's recorded form: an event with its names, a command with its latency).
     fn open(
         node: &Node<ipc::Service>,
         ctx: &Arc<Context>,
-        topic: &'static str,
+        kind: ChannelKind,
         stamp: fn(&T) -> u64,
     ) -> Result<Self, MonitorError> {
-        Self::open_as::<T>(node, ctx, topic, stamp)
-    }
-
-    /// [`Served::open`] for samples served as `R` (the recording's form of `T`: an event with
-    /// its names, a command with its latency).
-    fn open_as<R: flexhil_runfolder::recording::JsonSchema>(
-        node: &Node<ipc::Service>,
-        ctx: &Arc<Context>,
-        topic: &'static str,
-        stamp: fn(&T) -> u64,
-    ) -> Result<Self, MonitorError> {
-        let name = T::TYPE_NAME;
-        let schema = flexhil_runfolder::recording::json_schema::<R>(
-            &flexhil_wire::meaning::field_notes(name),
-        )?;
+        let (topic, name) = (kind.topic(), kind.row().type_name);
+        let schema = flexhil_runfolder::recording::channels::schema_of(kind)?;
         let ch = ctx
             .channel_builder(topic)
             .message_encoding("json")
@@ -278,12 +268,13 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
 
 /// Every channel of the run, served (the shadow's only when the scenario runs one), and the
 /// stamps that give a command its sensor -> command latency.
+#[derive(Default)]
 struct Channels {
-    sensor: Served<SensorSample>,
-    command: Served<TorqueCommandSample>,
-    telemetry: Served<TelemetrySample>,
-    truth: Served<GroundTruthSample>,
-    events: Served<EventSample>,
+    sensor: Option<Served<SensorSample>>,
+    command: Option<Served<TorqueCommandSample>>,
+    telemetry: Option<Served<TelemetrySample>>,
+    truth: Option<Served<GroundTruthSample>>,
+    events: Option<Served<EventSample>>,
     shadow: Option<Served<ShadowSample>>,
     stamps: SampleStamps,
 }
@@ -295,74 +286,86 @@ impl Channels {
         ctx: &Arc<Context>,
         shadow: bool,
     ) -> Result<Self, MonitorError> {
-        let sensor = Served::<SensorSample>::open(node, ctx, service::SENSOR, |s| s.t_mono_ns)?;
-        let command = Served::<TorqueCommandSample>::open_as::<RecordedCommand>(
-            node,
-            ctx,
-            service::COMMAND,
-            |s| s.t_send_ns,
-        )?;
-        let telemetry =
-            Served::<TelemetrySample>::open(node, ctx, service::TELEMETRY, |s| s.t_mono_ns)?;
-        let truth = Served::<GroundTruthSample>::open(node, ctx, service::TRUTH, |s| s.t_mono_ns)?;
-        let events =
-            Served::<EventSample>::open_as::<RecordedEvent>(node, ctx, service::EVENTS, |s| {
-                s.t_mono_ns
-            })?;
-        let shadow = match shadow {
-            true => Some(Served::<ShadowSample>::open(
-                node,
-                ctx,
-                service::SHADOW,
-                |s| s.t_mono_ns,
-            )?),
-            false => None,
-        };
-        Ok(Channels {
-            sensor,
-            command,
-            telemetry,
-            truth,
-            events,
-            shadow,
-            stamps: SampleStamps::default(),
-        })
+        let mut c = Channels::default();
+        for row in flexhil_wire::channels::of_run(true, shadow) {
+            let k = row.kind;
+            match k {
+                ChannelKind::Sensor => {
+                    c.sensor = Some(Served::open(node, ctx, k, |s: &SensorSample| s.t_mono_ns)?)
+                }
+                ChannelKind::Command => {
+                    c.command = Some(Served::open(node, ctx, k, |s: &TorqueCommandSample| {
+                        s.t_send_ns
+                    })?)
+                }
+                ChannelKind::Telemetry => {
+                    c.telemetry = Some(Served::open(node, ctx, k, |s: &TelemetrySample| {
+                        s.t_mono_ns
+                    })?)
+                }
+                ChannelKind::Truth => {
+                    c.truth = Some(Served::open(node, ctx, k, |s: &GroundTruthSample| {
+                        s.t_mono_ns
+                    })?)
+                }
+                ChannelKind::Events => {
+                    c.events = Some(Served::open(node, ctx, k, |s: &EventSample| s.t_mono_ns)?)
+                }
+                ChannelKind::Shadow => {
+                    c.shadow = Some(Served::open(node, ctx, k, |s: &ShadowSample| s.t_mono_ns)?)
+                }
+            }
+        }
+        Ok(c)
     }
 
     /// How many channels a viewer subscribes to when it watches them all.
     fn count(&self) -> usize {
-        5 + usize::from(self.shadow.is_some())
+        self.taken().len()
     }
 
     /// Serve what arrived on each channel, as recorded: a command with its sensor -> command
     /// latency, an event with the names of its kind and source.
     fn serve(&mut self, buf: &mut Vec<u8>, wall: u64) -> Result<(), MonitorError> {
         let stamps = &mut self.stamps;
-        self.sensor.serve_as(buf, wall, |s| {
-            stamps.see(s);
-            *s
-        })?;
-        self.command.serve_as(buf, wall, |c| stamps.command(c))?;
-        self.telemetry.serve(buf, wall)?;
-        self.truth.serve(buf, wall)?;
-        self.events.serve_as(buf, wall, |e| RecordedEvent::of(*e))?;
-        if let Some(s) = &mut self.shadow {
-            s.serve(buf, wall)?;
+        if let Some(c) = &mut self.sensor {
+            c.serve_as(buf, wall, |s| {
+                stamps.see(s);
+                *s
+            })?;
+        }
+        if let Some(c) = &mut self.command {
+            c.serve_as(buf, wall, |c| stamps.command(c))?;
+        }
+        if let Some(c) = &mut self.telemetry {
+            c.serve(buf, wall)?;
+        }
+        if let Some(c) = &mut self.truth {
+            c.serve(buf, wall)?;
+        }
+        if let Some(c) = &mut self.events {
+            c.serve_as(buf, wall, |e| RecordedEvent::of(*e))?;
+        }
+        if let Some(c) = &mut self.shadow {
+            c.serve(buf, wall)?;
         }
         Ok(())
     }
 
-    /// Per channel: its topic and the samples taken from the run, for the report.
+    /// Per channel of the table the run carries: its topic and the samples taken from the
+    /// run, for the report.
     fn taken(&self) -> Vec<(String, u64)> {
-        let mut v = vec![
-            (service::SENSOR.into(), self.sensor.taken),
-            (service::COMMAND.into(), self.command.taken),
-            (service::TELEMETRY.into(), self.telemetry.taken),
-            (service::TRUTH.into(), self.truth.taken),
-            (service::EVENTS.into(), self.events.taken),
-        ];
-        if let Some(s) = &self.shadow {
-            v.push((service::SHADOW.into(), s.taken));
+        let mut v = Vec::new();
+        for row in &flexhil_wire::channels::CHANNELS {
+            let taken = match row.kind {
+                ChannelKind::Sensor => self.sensor.as_ref().map(|c| c.taken),
+                ChannelKind::Command => self.command.as_ref().map(|c| c.taken),
+                ChannelKind::Telemetry => self.telemetry.as_ref().map(|c| c.taken),
+                ChannelKind::Truth => self.truth.as_ref().map(|c| c.taken),
+                ChannelKind::Events => self.events.as_ref().map(|c| c.taken),
+                ChannelKind::Shadow => self.shadow.as_ref().map(|c| c.taken),
+            };
+            v.extend(taken.map(|n| (row.topic.to_string(), n)));
         }
         v
     }

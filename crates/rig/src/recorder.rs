@@ -11,15 +11,16 @@ use crate::process::{write_json, LoopError, ProcessArgs};
 pub use flexhil_runfolder::drive_timing::{self, DriveTimingReport};
 pub use flexhil_runfolder::recorder_report::{RecorderReport, StreamCount};
 use flexhil_runfolder::recording::about::{describe, wall_clock_offset_ns};
-use flexhil_runfolder::recording::channels::{RecordedCommand, RecordedEvent, SampleStamps};
+use flexhil_runfolder::recording::channels::{self, RecordedEvent, SampleStamps};
 use flexhil_runfolder::recording::{Channel, Recording};
 use flexhil_scenario::figures::state::Reading;
 use flexhil_scenario::figures::{Figures, Gate, Metrics, StateJudge};
 use flexhil_scenario::model_wire::truth_of;
+use flexhil_wire::channels::ChannelKind;
 use flexhil_wire::peers::Peers;
 use flexhil_wire::{
-    service, EventKind, EventSample, GroundTruthSample, SensorSample, ShadowSample, Source,
-    TelemetrySample, TorqueCommandSample,
+    EventKind, EventSample, GroundTruthSample, SensorSample, ShadowSample, Source, TelemetrySample,
+    TorqueCommandSample,
 };
 use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::port::subscriber::Subscriber;
@@ -124,41 +125,19 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
     }
 }
 
+/// `kind`'s stream: its subscription and its channel in `rec`, as the table's row says.
 fn stream<T>(
     node: &Node<ipc::Service>,
     rec: &mut Recording,
-    topic: &'static str,
-) -> Result<Stream<T>, LoopError>
-where
-    T: std::fmt::Debug
-        + ZeroCopySend
-        + flexhil_wire::WireSample
-        + Copy
-        + Serialize
-        + flexhil_runfolder::recording::JsonSchema
-        + 'static,
-{
-    stream_recorded_as::<T, T>(node, rec, topic)
-}
-
-/// A stream of `T` recorded as `R` (`T` with more fields: the events with their names).
-fn stream_recorded_as<T, R>(
-    node: &Node<ipc::Service>,
-    rec: &mut Recording,
-    topic: &'static str,
+    kind: ChannelKind,
 ) -> Result<Stream<T>, LoopError>
 where
     T: std::fmt::Debug + ZeroCopySend + flexhil_wire::WireSample + Copy + Serialize + 'static,
-    R: flexhil_runfolder::recording::JsonSchema,
 {
-    let schema = T::TYPE_NAME;
+    let topic = kind.topic();
     Ok(Stream {
         sub: ports::subscriber::<T>(node, topic, MAX_BUFFER)?,
-        ch: rec.channel_with_notes::<R>(
-            topic,
-            schema,
-            &flexhil_wire::meaning::field_notes(schema),
-        )?,
+        ch: channels::open(rec, kind)?,
         count: StreamCount {
             topic: topic.to_string(),
             ..StreamCount::default()
@@ -167,52 +146,57 @@ where
     })
 }
 
-/// The recorder's subscriptions, one per channel of the run.
+/// The recorder's subscriptions, one per channel of the table the run carries (`None`: a
+/// channel the run does not carry, the shadow's without a shadow plant).
+#[derive(Default)]
 struct Streams {
-    sensor: Stream<SensorSample>,
-    command: Stream<TorqueCommandSample>,
-    telemetry: Stream<TelemetrySample>,
-    truth: Stream<GroundTruthSample>,
-    events: Stream<EventSample>,
-    /// The shadow plant's predictions, when the run has one.
+    sensor: Option<Stream<SensorSample>>,
+    command: Option<Stream<TorqueCommandSample>>,
+    telemetry: Option<Stream<TelemetrySample>>,
+    truth: Option<Stream<GroundTruthSample>>,
+    events: Option<Stream<EventSample>>,
     shadow: Option<Stream<ShadowSample>>,
 }
 
 impl Streams {
-    /// Subscribe to every channel of the run, each with its channel in `rec`.
+    /// Subscribe to every channel of the table the run carries, each with its channel in
+    /// `rec`.
     fn open(
         node: &Node<ipc::Service>,
         rec: &mut Recording,
         s: &flexhil_scenario::config::Scenario,
     ) -> Result<Self, LoopError> {
-        Ok(Streams {
-            sensor: stream::<SensorSample>(node, rec, service::SENSOR)?,
-            command: stream_recorded_as::<TorqueCommandSample, RecordedCommand>(
-                node,
-                rec,
-                service::COMMAND,
-            )?,
-            telemetry: stream::<TelemetrySample>(node, rec, service::TELEMETRY)?,
-            truth: stream::<GroundTruthSample>(node, rec, service::TRUTH)?,
-            events: stream_recorded_as::<EventSample, RecordedEvent>(node, rec, service::EVENTS)?,
-            shadow: match s.shadow.enabled {
-                true => Some(stream::<ShadowSample>(node, rec, service::SHADOW)?),
-                false => None,
-            },
-        })
+        let mut st = Streams::default();
+        for row in flexhil_wire::channels::of_run(true, s.shadow.enabled) {
+            let k = row.kind;
+            match k {
+                ChannelKind::Sensor => st.sensor = Some(stream(node, rec, k)?),
+                ChannelKind::Command => st.command = Some(stream(node, rec, k)?),
+                ChannelKind::Telemetry => st.telemetry = Some(stream(node, rec, k)?),
+                ChannelKind::Truth => st.truth = Some(stream(node, rec, k)?),
+                ChannelKind::Events => st.events = Some(stream(node, rec, k)?),
+                ChannelKind::Shadow => st.shadow = Some(stream(node, rec, k)?),
+            }
+        }
+        Ok(st)
     }
 
-    /// The counts of every stream, in the report's order.
+    /// The counts of every stream, in the table's order.
     fn counts(self) -> Vec<StreamCount> {
-        let mut streams = vec![
-            self.sensor.count,
-            self.command.count,
-            self.telemetry.count,
-            self.truth.count,
-            self.events.count,
-        ];
-        streams.extend(self.shadow.map(|s| s.count));
-        streams
+        let mut st = self;
+        let mut counts = Vec::new();
+        for row in &flexhil_wire::channels::CHANNELS {
+            let count = match row.kind {
+                ChannelKind::Sensor => st.sensor.take().map(|s| s.count),
+                ChannelKind::Command => st.command.take().map(|s| s.count),
+                ChannelKind::Telemetry => st.telemetry.take().map(|s| s.count),
+                ChannelKind::Truth => st.truth.take().map(|s| s.count),
+                ChannelKind::Events => st.events.take().map(|s| s.count),
+                ChannelKind::Shadow => st.shadow.take().map(|s| s.count),
+            };
+            counts.extend(count);
+        }
+        counts
     }
 }
 
@@ -305,45 +289,52 @@ impl Recorder {
         let (stamps, measured) = (&mut self.stamps, &mut self.measured);
         let (judge, timing) = (&mut self.judge, &mut self.timing);
         let st = &mut self.streams;
-        st.sensor.drain(
-            rec,
-            peers,
-            wall,
-            |s| (s.seq, s.t_mono_ns),
-            |s| {
-                stamps.see(s);
-                timing.sample(s);
-                let gate = judge.see(&reading_of(s));
-                measured.add_measured(
-                    gate,
-                    s.t_s,
-                    s.theta_rad,
-                    s.tip_deflection_m,
-                    s.tip_force_axial_n,
-                    s.tip_force_transverse_n,
-                )
-            },
-        )?;
+        if let Some(sensor) = &mut st.sensor {
+            sensor.drain(
+                rec,
+                peers,
+                wall,
+                |s| (s.seq, s.t_mono_ns),
+                |s| {
+                    stamps.see(s);
+                    timing.sample(s);
+                    let gate = judge.see(&reading_of(s));
+                    measured.add_measured(
+                        gate,
+                        s.t_s,
+                        s.theta_rad,
+                        s.tip_deflection_m,
+                        s.tip_force_axial_n,
+                        s.tip_force_transverse_n,
+                    )
+                },
+            )?;
+        }
         let stamps = &self.stamps;
-        st.command.drain_as(
-            rec,
-            peers,
-            wall,
-            |s| (s.seq, s.t_send_ns),
-            |c| timing.command(c),
-            |c| stamps.command(c),
-        )?;
+        if let Some(command) = &mut st.command {
+            command.drain_as(
+                rec,
+                peers,
+                wall,
+                |s| (s.seq, s.t_send_ns),
+                |c| timing.command(c),
+                |c| stamps.command(c),
+            )?;
+        }
         timing.attribute(false);
-        st.telemetry
-            .drain(rec, peers, wall, |s| (s.seq, s.t_mono_ns), |_| {})?;
+        if let Some(t) = &mut st.telemetry {
+            t.drain(rec, peers, wall, |s| (s.seq, s.t_mono_ns), |_| {})?;
+        }
         let pending = &mut self.pending_truth;
-        st.truth.drain(
-            rec,
-            peers,
-            wall,
-            |s| (s.seq, s.t_mono_ns),
-            |t| pending.push(*t),
-        )?;
+        if let Some(truth) = &mut st.truth {
+            truth.drain(
+                rec,
+                peers,
+                wall,
+                |s| (s.seq, s.t_mono_ns),
+                |t| pending.push(*t),
+            )?;
+        }
         if let Some(sh) = &mut st.shadow {
             sh.drain(rec, peers, wall, |s| (s.seq, s.t_mono_ns), |_| {})?;
         }
@@ -372,7 +363,9 @@ impl Recorder {
     /// Record the events: they come from several publishers (no single sequence to check),
     /// and an operator's request (`flexhil fault`) is part of the run's story, whoever sent it.
     fn drain_events(&mut self) -> Result<(), LoopError> {
-        let ev = &mut self.streams.events;
+        let Some(ev) = &mut self.streams.events else {
+            return Ok(());
+        };
         while let Ok(Some(e)) = ev.sub.receive() {
             if !self.peers.hears(e.origin().value()) && !e.is_request() {
                 ev.count.outside_run += 1;
@@ -422,7 +415,8 @@ impl Recorder {
         if let Some(r) = self.rec {
             r.finish()?;
         }
-        let figures = if self.streams.truth.count.received > 0 {
+        let truth_seen = (self.streams.truth.as_ref()).is_some_and(|t| t.count.received > 0);
+        let figures = if truth_seen {
             self.metrics.figures()
         } else {
             self.measured.figures()

@@ -4,8 +4,9 @@ use crate::{files, io, rec_err, RunFolderError};
 use flexhil_rt::timing::TimingReport;
 use flexhil_scenario::config::Scenario;
 use flexhil_scenario::figures::Figures;
+use flexhil_wire::channels::{self, ChannelKind};
 use flexhil_wire::{
-    service, EventSample, GroundTruthSample, SensorSample, TelemetrySample, TorqueCommandSample,
+    EventSample, GroundTruthSample, SensorSample, TelemetrySample, TorqueCommandSample,
 };
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -110,7 +111,13 @@ pub fn recording_of(dir: &Path) -> Result<(PathBuf, Option<String>), RunFolderEr
     if let Some(s) = &seen.stopped_by {
         what.push(format!("cut short: {s}"));
     }
-    if seen.messages.get(service::SENSOR).copied().unwrap_or(0) == 0 {
+    if seen
+        .messages
+        .get(ChannelKind::Sensor.topic())
+        .copied()
+        .unwrap_or(0)
+        == 0
+    {
         return Err(RunFolderError::Recording {
             path,
             source: crate::recording::RecordingError::Damaged(format!(
@@ -157,12 +164,12 @@ impl Run {
             Some(m) if m == "offline" => Mode::Offline,
             _ => Mode::Hil,
         };
-        Ok(Run {
-            sensor: samples(&recording, service::SENSOR)?,
-            command: samples(&recording, service::COMMAND)?,
-            telemetry: samples(&recording, service::TELEMETRY)?,
-            truth: samples(&recording, service::TRUTH)?,
-            events: samples(&recording, service::EVENTS)?,
+        let mut run = Run {
+            sensor: Vec::new(),
+            command: Vec::new(),
+            telemetry: Vec::new(),
+            truth: Vec::new(),
+            events: Vec::new(),
             figures: json(&dir.join(files::FIGURES))?,
             driver_timing: json(&dir.join(files::TIMING_DRIVER))?,
             controller_timing: json(&dir.join(files::TIMING_CONTROLLER))?,
@@ -172,7 +179,27 @@ impl Run {
             recording,
             metadata,
             damage,
-        })
+        };
+        run.read_channels()?;
+        Ok(run)
+    }
+
+    /// Read every channel of the table from the recording.
+    fn read_channels(&mut self) -> Result<(), RunFolderError> {
+        let r = &self.recording;
+        for row in &channels::CHANNELS {
+            match row.kind {
+                ChannelKind::Sensor => self.sensor = samples(r, row.topic)?,
+                ChannelKind::Command => self.command = samples(r, row.topic)?,
+                ChannelKind::Telemetry => self.telemetry = samples(r, row.topic)?,
+                ChannelKind::Truth => self.truth = samples(r, row.topic)?,
+                ChannelKind::Events => self.events = samples(r, row.topic)?,
+                // the shadow's predictions are read by its own report (`flexhil report
+                // shadow`), which needs them with their log times
+                ChannelKind::Shadow => {}
+            }
+        }
+        Ok(())
     }
 
     /// The run's time (the driver's `t_s`) of a CLOCK_MONOTONIC stamp, s: the first sensor

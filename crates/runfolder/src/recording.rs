@@ -98,8 +98,17 @@ impl Recording {
         schema_name: &str,
         notes: &[(&str, String)],
     ) -> Result<Channel, RecordingError> {
-        let schema = json_schema::<T>(notes)?;
-        let sid = self.w.add_schema(schema_name, "jsonschema", &schema)?;
+        self.channel_with_schema(topic, schema_name, &json_schema::<T>(notes)?)
+    }
+
+    /// Add a channel `topic` carrying JSON described by `schema` (a JSON Schema).
+    pub fn channel_with_schema(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema: &[u8],
+    ) -> Result<Channel, RecordingError> {
+        let sid = self.w.add_schema(schema_name, "jsonschema", schema)?;
         let cid = self.w.add_channel(sid, topic, "json", &BTreeMap::new())?;
         Ok(Channel(cid))
     }

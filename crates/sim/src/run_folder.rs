@@ -10,8 +10,9 @@ use flexhil_runfolder::recording::{Channel, Recording, RecordingError};
 use flexhil_runfolder::{files, io, rec_err, write_json, RunFolderError};
 use flexhil_scenario::config::Scenario;
 use flexhil_scenario::figures::Figures;
+use flexhil_wire::channels::ChannelKind;
 use flexhil_wire::{
-    service, GroundTruthSample, SensorSample, TelemetrySample, TorqueCommandSample, WIRE_VERSION,
+    GroundTruthSample, SensorSample, TelemetrySample, TorqueCommandSample, WIRE_VERSION,
 };
 use std::path::Path;
 
@@ -136,14 +137,13 @@ fn claim(s: &Scenario, dir: &Path) -> Result<(), RunFolderError> {
 struct OfflineRecording {
     rec: Recording,
     wall0_ns: u64,
-    sensor: Channel,
-    command: Channel,
-    telemetry: Channel,
-    truth: Channel,
+    /// The table's channels an offline run carries, in table order.
+    channels: Vec<(ChannelKind, Channel)>,
 }
 
 impl OfflineRecording {
-    /// Create the recording at `path`, describe the run and open its four channels.
+    /// Create the recording at `path`, describe the run and open the channels an offline run
+    /// carries.
     fn create(path: &Path, s: &Scenario) -> Result<Self, RecordingError> {
         let mut rec = Recording::create(path)?;
         // log_time on the wall clock from the start, as the HIL recorder's
@@ -152,20 +152,14 @@ impl OfflineRecording {
         flexhil_runfolder::recording::about::describe(
             &mut rec, s, "offline", "offline", offset, true,
         )?;
-        let sensor = channels::channel::<SensorSample>(&mut rec, service::SENSOR)?;
-        let command = channels::channel_recorded_as::<TorqueCommandSample, RecordedCommand>(
-            &mut rec,
-            service::COMMAND,
-        )?;
-        let telemetry = channels::channel::<TelemetrySample>(&mut rec, service::TELEMETRY)?;
-        let truth = channels::channel::<GroundTruthSample>(&mut rec, service::TRUTH)?;
+        // the offline run's channels of the table (the events and the shadow need processes)
+        let channels = flexhil_wire::channels::of_run(false, s.shadow.enabled)
+            .map(|row| Ok((row.kind, channels::open(&mut rec, row.kind)?)))
+            .collect::<Result<_, RecordingError>>()?;
         Ok(OfflineRecording {
             rec,
             wall0_ns,
-            sensor,
-            command,
-            telemetry,
-            truth,
+            channels,
         })
     }
 
@@ -174,13 +168,20 @@ impl OfflineRecording {
         let t_ns = (r.truth.t_s * 1e9).round() as u64;
         let (a, b, c, d) = samples(r, k, t_ns, period_s);
         let log = self.wall0_ns.saturating_add(t_ns);
-        self.rec.write(self.sensor, log, &a)?;
         let command = RecordedCommand {
             command: b,
             sensor_to_command_ns: Some(0),
         };
-        self.rec.write(self.command, log, &command)?;
-        self.rec.write(self.telemetry, log, &c)?;
-        self.rec.write(self.truth, log, &d)
+        for (kind, ch) in &self.channels {
+            match kind {
+                ChannelKind::Sensor => self.rec.write(*ch, log, &a)?,
+                ChannelKind::Command => self.rec.write(*ch, log, &command)?,
+                ChannelKind::Telemetry => self.rec.write(*ch, log, &c)?,
+                ChannelKind::Truth => self.rec.write(*ch, log, &d)?,
+                // no process publishes them offline: `of_run(false, _)` carries neither
+                ChannelKind::Events | ChannelKind::Shadow => {}
+            }
+        }
+        Ok(())
     }
 }

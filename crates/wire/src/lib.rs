@@ -51,6 +51,7 @@ macro_rules! wire_type {
     };
 }
 
+pub mod channels;
 pub mod convert;
 #[cfg(feature = "ipc")]
 pub mod domain;

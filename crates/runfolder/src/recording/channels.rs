@@ -1,30 +1,47 @@
-//! The channels of a run's recording and the samples they hold: each wire sample (from
-//! `crates/wire`) with its schema annotated with what its codes and bits mean; a command
-//! with its latency ([`RecordedCommand`]); and an event with its names ([`RecordedEvent`])
-//! (`flexhil_scenario::model_wire` makes the samples from the law's and the plant's values). The HIL recorder and the offline writer (`flexhil sim --out`)
-//! both record through here, so one reader serves both.
+//! The channels of a run's recording and the samples they hold, as the contract's channel
+//! table (`flexhil_wire::channels::CHANNELS`) says: each wire sample with its schema
+//! annotated with what its codes and bits mean; a command with its latency
+//! ([`RecordedCommand`]); and an event with its names ([`RecordedEvent`]). The HIL recorder,
+//! the live view and the offline writer (`flexhil sim --out`) all open their channels through
+//! [`open`] and [`schema_of`], so one reader serves both.
 
-use crate::recording::{Channel, JsonSchema, Recording, RecordingError};
-use flexhil_wire::WireSample;
-use flexhil_wire::{EventKind, EventSample, SensorSample, Source, TorqueCommandSample};
+use crate::recording::{Channel, Recording, RecordingError};
+use flexhil_wire::channels::{ChannelKind, Recorded};
+use flexhil_wire::{
+    EventKind, EventSample, GroundTruthSample, SensorSample, ShadowSample, Source, TelemetrySample,
+    TorqueCommandSample,
+};
 use serde::Serialize;
 
-/// A channel of `T` recorded as `R` (`T` with more fields), its schema annotated with what
-/// the codes and bits of `T` mean.
-pub fn channel_recorded_as<T: WireSample, R: JsonSchema>(
-    rec: &mut Recording,
-    topic: &str,
-) -> Result<Channel, RecordingError> {
-    let schema = T::TYPE_NAME;
-    rec.channel_with_notes::<R>(topic, schema, &flexhil_wire::meaning::field_notes(schema))
+/// The JSON Schema of `kind`'s channel as recorded (its row's [`Recorded`]: a command with its
+/// latency, an event with its names), annotated with what its codes and bits mean: the
+/// recording's and the live view's schema.
+pub fn schema_of(kind: ChannelKind) -> Result<Vec<u8>, RecordingError> {
+    let notes = flexhil_wire::meaning::field_notes(kind.row().type_name);
+    match kind {
+        ChannelKind::Sensor => crate::recording::json_schema::<SensorSample>(&notes),
+        ChannelKind::Command => crate::recording::json_schema::<RecordedCommand>(&notes),
+        ChannelKind::Telemetry => crate::recording::json_schema::<TelemetrySample>(&notes),
+        ChannelKind::Truth => crate::recording::json_schema::<GroundTruthSample>(&notes),
+        ChannelKind::Events => crate::recording::json_schema::<RecordedEvent>(&notes),
+        ChannelKind::Shadow => crate::recording::json_schema::<ShadowSample>(&notes),
+    }
 }
 
-/// A channel of `T` on `topic`, its schema annotated with what its codes and bits mean.
-pub fn channel<T: JsonSchema + WireSample>(
-    rec: &mut Recording,
-    topic: &str,
-) -> Result<Channel, RecordingError> {
-    channel_recorded_as::<T, T>(rec, topic)
+/// Open `kind`'s channel in `rec`: its row's topic, type name and recorded schema.
+pub fn open(rec: &mut Recording, kind: ChannelKind) -> Result<Channel, RecordingError> {
+    let row = kind.row();
+    rec.channel_with_schema(row.topic, row.type_name, &schema_of(kind)?)
+}
+
+/// The fields a row's [`Recorded`] adds to its sample, for the check that the schema says
+/// what the table says.
+pub fn added_fields(recorded: Recorded) -> &'static [&'static str] {
+    match recorded {
+        Recorded::AsSent => &[],
+        Recorded::WithLatency => &["sensor_to_command_ns"],
+        Recorded::WithNames => &["source_name", "kind_name"],
+    }
 }
 
 /// A command as the recording holds it: the sample, and how long after its sensor sample it
@@ -92,6 +109,29 @@ impl RecordedEvent {
             source_name: name(&Source::NAMES, event.source),
             kind_name: name(&EventKind::NAMES, event.kind),
             event,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use flexhil_wire::channels::CHANNELS;
+
+    /// Every row's recorded schema holds the fields its `recorded` says it adds, and none of
+    /// the others': the table and the recording's form of each sample agree.
+    #[test]
+    fn each_channel_is_recorded_as_its_row_says() {
+        let all = ["sensor_to_command_ns", "source_name", "kind_name"];
+        for row in CHANNELS {
+            let schema: serde_json::Value =
+                serde_json::from_slice(&schema_of(row.kind).unwrap()).unwrap();
+            let props = schema["properties"].as_object().unwrap();
+            assert!(props.contains_key("seq"), "{}", row.topic);
+            for f in all {
+                let added = added_fields(row.recorded).contains(&f);
+                assert_eq!(props.contains_key(f), added, "{} field {f}", row.topic);
+            }
         }
     }
 }

@@ -1,0 +1,91 @@
+//! One home each (`docs/architecture.md`, "The house"): the channels of a run are the rows of
+//! the contract's table (`flexhil_wire::channels::CHANNELS`), which every place that handles
+//! them iterates; a place that names a channel itself, or misses one, fails here.
+
+use crate::common::*;
+use flexhil_wire::channels::{of_run, CHANNELS};
+
+/// The places that handle every channel: the recorder, the live view, the run folder's
+/// reader, the recording's channels (the recorded form of each) and the offline writer.
+const CHANNEL_PLACES: [&str; 5] = [
+    "crates/rig/src/recorder.rs",
+    "crates/monitor/src/lib.rs",
+    "crates/runfolder/src/read.rs",
+    "crates/runfolder/src/recording/channels.rs",
+    "crates/sim/src/run_folder.rs",
+];
+
+/// The code of a source file without its comments and its test module.
+fn code_of(path: &str) -> String {
+    let text = std::fs::read_to_string(root().join(path)).unwrap();
+    let text = text.split("#[cfg(test)]").next().unwrap_or("");
+    text.lines()
+        .map(|l| l.split("//").next().unwrap_or(""))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[test]
+fn every_place_that_handles_the_channels_iterates_the_table_and_handles_each_row() {
+    let service_names = [
+        "SENSOR",
+        "COMMAND",
+        "TELEMETRY",
+        "TRUTH",
+        "EVENTS",
+        "SHADOW",
+    ];
+    for place in CHANNEL_PLACES {
+        let code = code_of(place);
+        assert!(
+            code.contains("channels::CHANNELS")
+                || code.contains("channels::of_run")
+                || code.contains("schema_of"),
+            "{place} does not iterate the channel table"
+        );
+        for row in &CHANNELS {
+            let kind = format!("ChannelKind::{:?}", row.kind);
+            assert!(
+                code.contains(&kind),
+                "{place} does not handle {kind} ({})",
+                row.topic
+            );
+            assert!(
+                !code.contains(&format!("\"{}\"", row.topic)),
+                "{place} names the topic {} itself: use the table's row",
+                row.topic
+            );
+        }
+        for name in service_names {
+            assert!(
+                !code.contains(&format!("service::{name}")),
+                "{place} lists the channel service::{name} itself: iterate the table"
+            );
+        }
+        // a topic of the run that is no row of the table
+        for (i, _) in code.match_indices("\"flexhil/") {
+            let topic: String = code[i + 1..].chars().take_while(|c| *c != '"').collect();
+            assert!(
+                flexhil_wire::channels::of_topic(&topic).is_some(),
+                "{place} names {topic}, which is no channel of the table"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_offline_writer_records_exactly_the_offline_rows_of_the_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let o = flexhil(&["sim", "--duration", "0.2", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let counts = flexhil_runfolder::recording::count_messages(&out.join("run.mcap")).unwrap();
+    let got: Vec<&str> = counts.keys().map(String::as_str).collect();
+    let mut want: Vec<&str> = of_run(false, false).map(|c| c.topic).collect();
+    want.sort();
+    assert_eq!(got, want);
+    let schemas = flexhil_runfolder::recording::schemas(&out.join("run.mcap")).unwrap();
+    for row in of_run(false, false) {
+        assert_eq!(schemas[row.topic].0, row.type_name, "{}", row.topic);
+    }
+}
