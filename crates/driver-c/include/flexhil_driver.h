@@ -102,15 +102,16 @@ typedef struct {
     const char *config_path;        /* the scenario file, or NULL */
     const char *out_dir;            /* the run folder, or NULL: a driver may write its own report */
     uint64_t period_ns;             /* the cycle period (timing.control_period_s) */
-    uint32_t activation_ticks;      /* on-time commands before activation (the library's) */
-    uint32_t hold_ticks;            /* hold before the safe action (the library's) */
-    uint32_t safe_action;           /* FLEXHIL_SAFE_ACTION_* (the library's) */
+    uint32_t activation_ticks;      /* hil.activation_ticks: on-time commands before activation */
+    uint32_t hold_ticks;            /* hil.deadline.hold_ticks: hold before the safe action */
+    uint32_t safe_action;           /* hil.deadline.safe_action: FLEXHIL_SAFE_ACTION_* */
     uint32_t test_faults;           /* 1: started with --test-faults */
     double torque_limit_n_m[2];     /* plant.torque_limit_n_m: saturate at it and flag it */
-    double initial_theta1_rad;      /* initial_theta_rad[0] */
-    /* [contact] a, b, c (m), normalised: a^2 + b^2 = 1. The surface a X + b Y = c; the solid
-     * is the side a X + b Y > c: a tip there penetrates by a X + b Y - c and is pushed back
-     * with F = -f_n (a, b), f_n > 0; the arm's base is on the other side. */
+    double initial_theta1_rad;      /* initial_theta_rad[0] (initial.theta1_rad on the surface) */
+    /* contact.a, contact.b, contact.c_m (m) as a, b, c, normalised: a^2 + b^2 = 1. The
+     * surface a X + b Y = c; the solid is the side a X + b Y > c: a tip there penetrates by
+     * a X + b Y - c and is pushed back with F = -f_n (a, b), f_n > 0; the arm's base is on
+     * the other side. */
     double surface[3];
     /* plant.l1_m, plant.l2_m: the arm the controller assumes (joint 1 to joint 2, joint 2 to
      * the tip), m. */

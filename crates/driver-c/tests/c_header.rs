@@ -301,3 +301,58 @@ fn settings_reach_configure_and_a_failed_configure_leaves_nothing(exe: &Path, di
         }
     }
 }
+
+/// The scenario keys `include/flexhil_driver.h` names (`plant.l1_m`, `hil.plant_rt`, …).
+fn keys_named(header: &str) -> Vec<String> {
+    let mut keys = Vec::new();
+    for table in ["timing.", "hil.", "plant.", "initial.", "contact."] {
+        for (i, _) in header.match_indices(table) {
+            let before = header[..i].chars().last().unwrap_or(' ');
+            if before.is_ascii_alphanumeric() || before == '_' || before == '.' {
+                continue;
+            }
+            let key: String = header[i..]
+                .chars()
+                .take_while(|c| {
+                    c.is_ascii_lowercase() || c.is_ascii_digit() || *c == '_' || *c == '.'
+                })
+                .collect();
+            keys.push(key.trim_end_matches('.').to_string());
+        }
+    }
+    keys
+}
+
+/// The driver header names the keys of the contract's table (`flexhil_wire::keys`) and no
+/// other: every key a field of `flexhil_settings_t` comes from, and the real-time table the
+/// library applies.
+#[test]
+fn the_driver_header_names_exactly_the_keys_a_driver_honours() {
+    let header = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/include/flexhil_driver.h"
+    ))
+    .unwrap();
+    let named = keys_named(&header);
+    let rows = flexhil_wire::keys::DRIVER_KEYS;
+    for key in &named {
+        let is_row = rows.iter().any(|k| k.key == key);
+        let is_table = rows.iter().any(|k| k.key.starts_with(&format!("{key}.")));
+        assert!(
+            is_row || is_table,
+            "flexhil_driver.h names {key}, which no driver honours"
+        );
+    }
+    for k in rows {
+        // the library applies the real-time options itself: the header names their table
+        let shown = match k.key.strip_prefix("hil.plant_rt.") {
+            Some(_) => "hil.plant_rt",
+            None => k.key,
+        };
+        assert!(
+            named.iter().any(|n| n == shown),
+            "flexhil_driver.h does not say where {} goes",
+            k.key
+        );
+    }
+}

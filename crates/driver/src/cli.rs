@@ -2,18 +2,19 @@
 //! real-time options).
 //!
 //! `--domain D --config F --out DIR --duration S [--no-rt]` (`docs/driver-contract.md`). The
-//! driver reads only what it needs from the scenario file: `timing.control_period_s`,
-//! `[hil] activation_ticks`, `[hil.deadline]`, `[hil.plant_rt]`, and the arm the controller
-//! assumes (`plant.torque_limit_n_m`, `plant.l1_m`, `plant.l2_m`, `[initial]`, `[contact]`'s
-//! surface); the other keys belong to the other processes and are ignored here (the launcher
-//! has validated the whole file).
+//! driver reads only the keys of the contract's table, `flexhil_wire::keys::DRIVER_KEYS`
+//! (the cycle's period, the activation, the deadline policy, its real-time options, the arm
+//! the controller assumes, where it starts, the surface), and checks each against its row;
+//! `hil.controller_rt` is read for `flexhil check-driver`. The other keys belong to the other
+//! processes and are ignored here (the launcher has validated the whole file).
 
 use crate::host::DriverOptions;
 use flexhil_core::deadline::DeadlinePolicy;
 use flexhil_core::kinematics::{Surface, TaskGeometry};
 use flexhil_rt::RtOptions;
+use flexhil_wire::keys::DRIVER_KEYS;
 pub use flexhil_wire::process_cli::{ProcessCli, StartError, Started};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The arguments of a driver process: the flags of every process and the driver's own.
@@ -43,7 +44,7 @@ impl DriverCli {
 }
 
 /// What a driver takes from the scenario file.
-#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default)]
 pub struct DriverSettings {
     /// `[timing]`.
@@ -60,7 +61,7 @@ pub struct DriverSettings {
 
 /// `[plant]` as a driver sees it: the torque limit and the arm's geometry the controller
 /// assumes.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct PlantView {
     /// Saturate each joint's torque at this, N·m (a real drive: at this or its own lower
@@ -83,7 +84,7 @@ impl Default for PlantView {
 }
 
 /// How the arm starts (`initial.kind`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum InitialKind {
     /// The undeformed tip on the surface: `θ2 = Ψ(θ1)` (`docs/plant-model.md`).
@@ -94,7 +95,7 @@ pub enum InitialKind {
 }
 
 /// `[initial]` as a driver sees it.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct InitialView {
     /// `on_surface` (default) or `free`.
@@ -123,7 +124,7 @@ pub const GRAVITY_M_PER_S2: f64 = 0.0;
 /// `[contact]` as a driver sees it: the surface `a·X + b·Y = c`. The solid is the side
 /// `a·X + b·Y > c` (a tip there penetrates by `a·X + b·Y − c` and the surface pushes it back
 /// with `F = −f_n·(a, b)`, `f_n > 0`); the arm's base is on the other side.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct ContactView {
     /// `a`.
@@ -157,7 +158,7 @@ impl ContactView {
 }
 
 /// `[timing]` as a driver sees it.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct TimingView {
     /// The cycle period, s.
@@ -173,7 +174,7 @@ impl Default for TimingView {
 }
 
 /// `[hil]` as a driver sees it.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct HilView {
     /// Consecutive on-time commands before the drive activates.
@@ -235,46 +236,52 @@ impl DriverSettings {
         s.checked()
     }
 
-    /// These settings if every key a driver reads is in its range, the ranges (and words) of
-    /// the scenario's table of limits: the constants of `flexhil_rt::limits` both use.
+    /// These settings if every key a driver reads is in its range: the contract's rows
+    /// (`flexhil_wire::keys::DRIVER_KEYS`), which the scenario's table of limits takes whole.
     fn checked(self) -> Result<Self, StartError> {
-        let s = self;
-        flexhil_rt::limits::check_period_s(s.timing.control_period_s)?;
-        let ticks = flexhil_rt::limits::ACTIVATION_TICKS;
-        if !ticks.contains(&s.hil.activation_ticks) {
-            return Err(StartError::Range {
-                key: "hil.activation_ticks",
-                value: s.hil.activation_ticks.to_string(),
-                allowed: format!("{} to {}", ticks.start(), ticks.end()),
-            });
-        }
-        for (key, v) in [("plant.l1_m", s.plant.l1_m), ("plant.l2_m", s.plant.l2_m)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(StartError::Range {
-                    key,
-                    value: v.to_string(),
-                    allowed: "a finite number > 0".into(),
-                });
+        for k in DRIVER_KEYS {
+            for v in self.numbers(k.key) {
+                k.check(v)?;
             }
         }
-        if s.initial_pose_rad()
+        if self
+            .initial_pose_rad()
             .is_none_or(|p| !p.iter().all(|x| x.is_finite()))
         {
             return Err(StartError::Range {
                 key: "initial.theta1_rad",
-                value: s.initial.theta1_rad.to_string(),
+                value: self.initial.theta1_rad.to_string(),
                 allowed: "a joint-1 angle where the arm reaches the surface (plant.l1_m, plant.l2_m, [contact])".into(),
             });
         }
-        let hold = flexhil_rt::limits::HOLD_TICKS;
-        if !hold.contains(&s.hil.deadline.hold_ticks) {
-            return Err(StartError::Range {
-                key: "hil.deadline.hold_ticks",
-                value: s.hil.deadline.hold_ticks.to_string(),
-                allowed: format!("{} to {}", hold.start(), hold.end()),
-            });
+        Ok(self)
+    }
+
+    /// The numbers of a key of the contract's table, as read (none: a word, a flag, an absent
+    /// option, or a key no driver reads; a test holds every numeric row to a field here).
+    fn numbers(&self, key: &str) -> Vec<f64> {
+        let (h, rt) = (&self.hil, &self.hil.plant_rt);
+        match key {
+            "timing.control_period_s" => vec![self.timing.control_period_s],
+            "hil.activation_ticks" => vec![h.activation_ticks.into()],
+            "hil.deadline.hold_ticks" => vec![h.deadline.hold_ticks.into()],
+            "hil.plant_rt.fifo_priority" => rt.fifo_priority.map(f64::from).into_iter().collect(),
+            "hil.plant_rt.cpu" => rt.cpu.map(|c| c as f64).into_iter().collect(),
+            "plant.torque_limit_n_m" => self.plant.torque_limit_n_m.to_vec(),
+            "plant.l1_m" => vec![self.plant.l1_m],
+            "plant.l2_m" => vec![self.plant.l2_m],
+            // each kind of start reads its own key, as the scenario checks them
+            "initial.theta1_rad" if self.initial.kind == InitialKind::OnSurface => {
+                vec![self.initial.theta1_rad]
+            }
+            "initial.theta_rad" if self.initial.kind == InitialKind::Free => {
+                self.initial.theta_rad.to_vec()
+            }
+            "contact.a" => vec![self.contact.a],
+            "contact.b" => vec![self.contact.b],
+            "contact.c_m" => vec![self.contact.c_m],
+            _ => Vec::new(),
         }
-        Ok(s)
     }
 }
 
@@ -357,6 +364,7 @@ pub fn prepare(cli: &DriverCli) -> Result<(DriverOptions, flexhil_rt::RtGuard), 
 mod tests {
     use super::*;
     use flexhil_rt::scenario_file::DEFAULT_TOML;
+    use flexhil_wire::keys::{Allowed, DriverKey};
 
     #[test]
     fn the_built_in_defaults_are_the_values_of_config_default_toml() {
@@ -377,32 +385,119 @@ mod tests {
         toml::to_string(&table).unwrap()
     }
 
+    /// Values of `k` outside its range, as TOML writes them (a list key: both entries).
+    fn refused_values(k: &DriverKey) -> Vec<String> {
+        let one = match k.allowed {
+            Allowed::Finite => vec!["nan".to_string(), "inf".to_string()],
+            Allowed::Positive => vec!["0.0".into(), "-1.0".into(), "nan".into()],
+            Allowed::Between(lo, hi) => {
+                vec![format!("{:?}", hi * 10.0), format!("{:?}", lo / 10.0)]
+            }
+            Allowed::Count(lo, hi) => {
+                let mut v = vec![(hi + 1).to_string()];
+                v.extend((lo > 0).then(|| (lo - 1).to_string()));
+                v
+            }
+            Allowed::Words(_) | Allowed::Flag => Vec::new(),
+        };
+        match k.default.starts_with('[') {
+            true => one.into_iter().map(|v| format!("[{v}, {v}]")).collect(),
+            false => one,
+        }
+    }
+
+    /// [`with`], and `initial.kind = "free"` for the free start's key.
+    fn with_start(key: &str, value: &str) -> String {
+        let text = with(key, value);
+        match key {
+            "initial.theta_rad" => text.replace("kind = \"on_surface\"", "kind = \"free\""),
+            _ => text,
+        }
+    }
+
     #[test]
-    fn the_keys_a_driver_checks_itself_are_refused_as_the_scenario_refuses_them() {
-        let cases: &[(&str, &[&str])] = &[
-            ("hil.activation_ticks", &["0", "1", "100000", "100001"]),
-            ("hil.deadline.hold_ticks", &["0", "100000", "100001"]),
-            ("plant.l1_m", &["0.0", "-0.45", "0.45", "0.5"]),
-            ("plant.l2_m", &["0.0", "-0.38", "0.38", "0.4"]),
-        ];
-        for (key, values) in cases {
-            let row = flexhil_scenario::config::limits::limit(key);
-            for value in *values {
-                let text = with(key, value);
+    fn every_number_a_driver_honours_is_refused_as_the_contracts_row_and_the_scenario_refuse_it() {
+        let mut checked = 0;
+        for k in DRIVER_KEYS {
+            for value in refused_values(k) {
+                let text = with_start(k.key, &value);
                 let driver = toml::from_str::<DriverSettings>(&text).unwrap().checked();
-                let v: f64 = value.parse().unwrap();
-                assert_eq!(driver.is_ok(), row.admits(v), "{key} = {value}: {driver:?}");
+                let e = driver
+                    .expect_err(&format!("{} = {value}", k.key))
+                    .to_string();
+                assert!(e.starts_with(&format!("{} = ", k.key)), "{e}");
+                assert!(e.ends_with(&format!(": {}", k.allowed())), "{e} vs {k:?}");
                 let scenario = flexhil_scenario::config::Scenario::from_toml_str(&text, "test");
-                assert_eq!(scenario.is_ok(), row.admits(v), "{key} = {value}");
-                if let Err(e) = driver {
-                    let e = e.to_string();
-                    assert!(e.starts_with(&format!("{key} = ")), "{e}");
-                    assert!(
-                        e.ends_with(&format!(": {}", row.allowed())),
-                        "{e} vs {row:?}"
-                    );
+                assert!(scenario.is_err(), "the scenario takes {} = {value}", k.key);
+                checked += 1;
+            }
+            // its default is taken by both
+            if !k.default.is_empty() {
+                let text = with_start(k.key, k.default);
+                assert!(toml::from_str::<DriverSettings>(&text)
+                    .unwrap()
+                    .checked()
+                    .is_ok());
+                assert!(flexhil_scenario::config::Scenario::from_toml_str(&text, "t").is_ok());
+            }
+        }
+        assert!(checked >= 25, "{checked}");
+    }
+
+    /// The leaves of a JSON value as dotted keys.
+    fn leaves(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, serde_json::Value)>) {
+        match v.as_object() {
+            Some(o) => {
+                for (k, v) in o {
+                    let key = match prefix {
+                        "" => k.clone(),
+                        p => format!("{p}.{k}"),
+                    };
+                    leaves(&key, v, out);
                 }
             }
+            None => out.push((prefix.to_string(), v.clone())),
+        }
+    }
+
+    #[test]
+    fn the_driver_reads_exactly_the_keys_of_the_contracts_table_with_their_defaults() {
+        let mut read = Vec::new();
+        let defaults = serde_json::to_value(DriverSettings::default()).unwrap();
+        leaves("", &defaults, &mut read);
+        // the checker's own real-time options (`flexhil check-driver --probe`), not a driver's
+        read.retain(|(k, _)| !k.starts_with("hil.controller_rt."));
+        let mut keys: Vec<&str> = read.iter().map(|(k, _)| k.as_str()).collect();
+        let mut table: Vec<&str> = DRIVER_KEYS.iter().map(|k| k.key).collect();
+        keys.sort();
+        table.sort();
+        assert_eq!(
+            keys, table,
+            "the keys DriverSettings reads vs the contract's table"
+        );
+        for (key, value) in &read {
+            let row = flexhil_wire::keys::driver_key(key).unwrap();
+            let want: serde_json::Value = match row.default {
+                "" => serde_json::Value::Null,
+                d => {
+                    let t: toml::Table = toml::from_str(&format!("v = {d}")).unwrap();
+                    serde_json::to_value(&t["v"]).unwrap()
+                }
+            };
+            assert_eq!(
+                value, &want,
+                "{key}: the driver's default vs the contract's row"
+            );
+        }
+        // every number of the table is one the range check sees
+        let mut s = DriverSettings::default();
+        s.hil.plant_rt.cpu = Some(1);
+        let mut free = s.clone();
+        free.initial.kind = InitialKind::Free;
+        for k in DRIVER_KEYS {
+            let numeric = !matches!(k.allowed, Allowed::Words(_) | Allowed::Flag);
+            let seen = !s.numbers(k.key).is_empty() || !free.numbers(k.key).is_empty();
+            assert_eq!(seen, numeric, "{}", k.key);
         }
     }
 }

@@ -34,6 +34,28 @@
 #define FLEXHIL_SERVICE_TRUTH "flexhil/truth"
 #define FLEXHIL_SERVICE_EVENTS "flexhil/events"
 
+/*
+ * The scenario keys a driver honours (crates/wire/src/keys.rs), key, unit, allowed (default):
+ *   timing.control_period_s        s          0.00001 to 0.1 (default 0.001)
+ *   hil.activation_ticks           ticks      1 to 100000 (default 20)
+ *   hil.deadline.hold_ticks        ticks      0 to 100000 (default 3)
+ *   hil.deadline.safe_action       -          zero-torque, hold-last (default zero-torque)
+ *   hil.plant_rt.fifo_priority     -          1 to 99 (default 80)
+ *   hil.plant_rt.mlockall          -          true, false (default true)
+ *   hil.plant_rt.cpu               CPU number 0 to 1023 (a CPU number of this machine) (default absent)
+ *   hil.plant_rt.dma_latency_zero  -          true, false (default true)
+ *   hil.plant_rt.strict            -          true, false (default false)
+ *   plant.torque_limit_n_m         N·m        a finite number > 0 (default [20.0, 20.0])
+ *   plant.l1_m                     m          a finite number > 0 (default 0.45)
+ *   plant.l2_m                     m          a finite number > 0 (default 0.38)
+ *   initial.kind                   -          on_surface, free (default on_surface)
+ *   initial.theta1_rad             rad        a finite number (default 0.4)
+ *   initial.theta_rad              rad        a finite number (default [0.4, 1.0])
+ *   contact.a                      -          a finite number (default 1.0)
+ *   contact.b                      -          a finite number (default 1.0)
+ *   contact.c_m                    m          a finite number (default 1.0)
+ */
+
 /* SensorSample.status bits. */
 #define FLEXHIL_STATUS_NON_FINITE_TORQUE (1u << 0)
 #define FLEXHIL_STATUS_TORQUE_SATURATED (1u << 1)

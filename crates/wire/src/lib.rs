@@ -55,6 +55,7 @@ pub mod channels;
 pub mod convert;
 #[cfg(feature = "ipc")]
 pub mod domain;
+pub mod keys;
 pub mod meaning;
 #[cfg(feature = "ipc")]
 pub mod peers;

@@ -126,6 +126,9 @@ pub enum StartError {
         /// What is allowed (the words of the scenario's table of limits).
         allowed: String,
     },
+    /// A key a driver honours is out of its range (the contract's row, `crate::keys`).
+    #[error(transparent)]
+    Key(#[from] crate::keys::KeyRefused),
     /// The control period is out of the rig's range.
     #[error(transparent)]
     Period(#[from] flexhil_rt::limits::BadPeriod),

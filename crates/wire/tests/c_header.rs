@@ -293,3 +293,41 @@ fn tempfile_dir() -> std::path::PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
+
+/// The lines of `include/flexhil_wire.h`'s key block (after its title, to the comment's end).
+fn header_key_block(header: &str) -> Vec<String> {
+    header
+        .lines()
+        .skip_while(|l| !l.contains("The scenario keys a driver honours"))
+        .skip(1)
+        .take_while(|l| !l.starts_with(" */"))
+        .map(str::to_string)
+        .collect()
+}
+
+/// The header states every key a driver honours with its unit, its range and its default,
+/// as `flexhil_wire::keys` has them.
+#[test]
+fn the_headers_key_block_is_the_table_of_the_keys_a_driver_honours() {
+    let header = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/include/flexhil_wire.h"
+    ))
+    .unwrap();
+    let want = flexhil_wire::keys::header_block();
+    let got = header_key_block(&header);
+    if got != want {
+        std::fs::write(
+            concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../../target/driver-keys.h.txt"
+            ),
+            want.join("\n") + "\n",
+        )
+        .unwrap();
+    }
+    assert_eq!(
+        got, want,
+        "include/flexhil_wire.h's key block differs (the wanted lines: target/driver-keys.h.txt)"
+    );
+}

@@ -55,3 +55,37 @@ fn the_documented_event_values_agree_with_the_recordings_schema() {
     assert_eq!(row(EventKind::RtRefused).2, "errno");
     assert!(meaning(EventKind::RtRefused).contains("code: errno"));
 }
+
+/// The contract's table of the scenario keys a driver honours is the code's
+/// (`flexhil_wire::keys::doc_table`): every row, its unit, range and default, in order.
+#[test]
+fn the_contracts_key_table_is_the_table_of_the_keys_a_driver_honours() {
+    let doc = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/driver-contract.md"
+    ))
+    .unwrap();
+    let section = doc
+        .split("### Scenario keys a driver honours")
+        .nth(1)
+        .expect("the contract has a section on the scenario keys");
+    let table: String = section
+        .lines()
+        .skip_while(|l| !l.starts_with('|'))
+        .take_while(|l| l.starts_with('|'))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let want = flexhil_wire::keys::doc_table();
+    if table != want {
+        std::fs::write(
+            concat!(env!("CARGO_MANIFEST_DIR"), "/../../target/driver-keys.md"),
+            &want,
+        )
+        .unwrap();
+    }
+    assert_eq!(
+        table, want,
+        "docs/driver-contract.md's key table differs from flexhil_wire::keys (the wanted \
+         table is in target/driver-keys.md)"
+    );
+}

@@ -3,8 +3,8 @@
 //! key against its row here and nowhere else. Where a command-line option or another process
 //! checks a key's range too, the row is built from the constant both use: `run.duration_s`
 //! checks through `flexhil_rt::check_run_s`, the one check of every `--duration`, and says its
-//! words ([`Range::RunLength`]); the driver's `hil.activation_ticks` and
-//! `hil.deadline.hold_ticks` are `flexhil_rt::limits`'s ranges.
+//! words ([`Range::RunLength`]); the keys a driver honours are the contract's rows
+//! (`flexhil_wire::keys::DRIVER_KEYS`, which the driver checks itself), taken whole.
 //!
 //! Checks that relate two keys (the reference within the arm's reach, `shadow.horizon_s` at
 //! least one control period, `initial.q_m` as long as `plant.modes`, the schedule's order) are
@@ -53,6 +53,30 @@ impl Limit {
             unit,
             words: None,
         }
+    }
+
+    /// The row of a key a driver honours: the contract's row (`flexhil_wire::keys`), so that the
+    /// driver and the scenario refuse the same values with the same words.
+    const fn of(k: &'static DriverKey) -> Limit {
+        let range = match k.allowed {
+            Allowed::Finite => Finite,
+            Allowed::Positive => Positive,
+            Allowed::Between(lo, hi) => Between(lo, hi),
+            Allowed::Count(lo, hi) => Count(lo, hi),
+            // words and flags are read by serde, not ranges: such a row is no limit
+            Allowed::Words(_) | Allowed::Flag => panic!("a word or a flag is not a range"),
+        };
+        Limit {
+            key: k.key,
+            range,
+            unit: k.unit,
+            words: k.words,
+        }
+    }
+
+    /// [`Limit::of`] under another key (`hil.*.cpu`: the driver's and the controller's).
+    const fn named(self, key: &'static str) -> Limit {
+        Limit { key, ..self }
     }
 
     const fn says(self, words: &'static str) -> Limit {
@@ -132,6 +156,7 @@ impl Limit {
     }
 }
 
+use flexhil_wire::keys::{self, Allowed, DriverKey};
 use Range::*;
 
 /// A value out of range.
@@ -168,8 +193,8 @@ impl std::error::Error for Violation {}
 /// Every range-checked key of a scenario, in the order they are checked.
 pub const LIMITS: &[Limit] = &[
     Limit::new("plant.modes", Count(1, 4), ""),
-    Limit::new("plant.l1_m", Positive, "m"),
-    Limit::new("plant.l2_m", Positive, "m"),
+    Limit::of(&keys::L1_M),
+    Limit::of(&keys::L2_M),
     Limit::new("plant.rho_kg_per_m", Positive, "kg/m"),
     Limit::new("plant.ei_n_m2", Positive, "N·m²"),
     Limit::new("plant.j1_kg_m2", NonNegative, "kg·m²"),
@@ -182,11 +207,11 @@ pub const LIMITS: &[Limit] = &[
         "N·m·s/rad",
     ),
     Limit::new("plant.modal_damping_ratio", Between(0.0, 1.0), ""),
-    Limit::new("plant.torque_limit_n_m", Positive, "N·m"),
+    Limit::of(&keys::TORQUE_LIMIT_N_M),
     Limit::new("plant.max_tip_deflection_ratio", Positive, ""),
-    Limit::new("contact.a", Finite, ""),
-    Limit::new("contact.b", Finite, ""),
-    Limit::new("contact.c_m", Finite, "m"),
+    Limit::of(&keys::CONTACT_A),
+    Limit::of(&keys::CONTACT_B),
+    Limit::of(&keys::CONTACT_C_M),
     Limit::new("contact.stiffness_n_per_m", Positive, "N/m"),
     Limit::new("contact.damping_n_s_per_m", NonNegative, "N·s/m"),
     Limit::new("contact.max_constraint_drift_m", Positive, "m"),
@@ -200,14 +225,7 @@ pub const LIMITS: &[Limit] = &[
         "samples",
     )
     .says("allowed: 1 to 64 samples"),
-    Limit::new(
-        "timing.control_period_s",
-        Between(
-            *flexhil_rt::CONTROL_PERIOD_S.start(),
-            *flexhil_rt::CONTROL_PERIOD_S.end(),
-        ),
-        "s",
-    ),
+    Limit::of(&keys::CONTROL_PERIOD_S),
     Limit::new("timing.max_step_s", Between(1e-7, 0.01), "s"),
     Limit::new(
         "timing.command_delay_ticks",
@@ -220,23 +238,9 @@ pub const LIMITS: &[Limit] = &[
     Limit::new("limits.force_error_n", Positive, "N"),
     Limit::new("limits.joint_error_rad", Positive, "rad"),
     Limit::new("limits.settle_s", Between(0.0, 60.0), "s"),
-    // a driver checks these two and the links' lengths itself, with the same constants
-    Limit::new(
-        "hil.activation_ticks",
-        Count(
-            *flexhil_rt::limits::ACTIVATION_TICKS.start() as u64,
-            *flexhil_rt::limits::ACTIVATION_TICKS.end() as u64,
-        ),
-        "ticks",
-    ),
-    Limit::new(
-        "hil.deadline.hold_ticks",
-        Count(
-            *flexhil_rt::limits::HOLD_TICKS.start() as u64,
-            *flexhil_rt::limits::HOLD_TICKS.end() as u64,
-        ),
-        "ticks",
-    ),
+    // a driver checks the keys it honours itself, with the same rows
+    Limit::of(&keys::ACTIVATION_TICKS),
+    Limit::of(&keys::HOLD_TICKS),
     Limit::new("hil.restart.max_restarts", Count(0, 100), ""),
     Limit::new("hil.restart.checkpoint_ms", ZeroOr(10, 3_600_000), "ms"),
     Limit::new(
@@ -246,21 +250,17 @@ pub const LIMITS: &[Limit] = &[
     ),
     Limit::new("hil.watchdog_ms", Count(1, 10_000), "ms"),
     Limit::new("hil.recorder_flush_ms", Count(10, 10_000), "ms"),
-    Limit::new(
-        "hil.*.cpu",
-        Count(0, flexhil_rt::MAX_CPUS as u64 - 1),
-        "CPU number",
-    )
-    .says("allowed: 0 to 1023 (a CPU number of this machine)"),
-    Limit::new("hil.*.fifo_priority", Count(1, 99), ""),
+    // the driver's row, for the controller's real-time options too
+    Limit::of(&keys::CPU).named("hil.*.cpu"),
+    Limit::of(&keys::FIFO_PRIORITY).named("hil.*.fifo_priority"),
     Limit::new("shadow.valid.theta_rad", NonNegative, "rad"),
     Limit::new("shadow.valid.dtheta_rad_per_s", NonNegative, "rad/s"),
     Limit::new("shadow.valid.tip_deflection_m", NonNegative, "m"),
     Limit::new("shadow.valid.tip_force_n", NonNegative, "N"),
-    Limit::new("initial.theta1_rad", Finite, "rad"),
+    Limit::of(&keys::THETA1_RAD),
     Limit::new("initial.dtheta1_rad_per_s", Finite, "rad/s"),
     Limit::new("initial.static_force_n", NonNegative, "N"),
-    Limit::new("initial.theta_rad", Finite, "rad"),
+    Limit::of(&keys::THETA_RAD),
     Limit::new("initial.dtheta_rad_per_s", Finite, "rad/s"),
     Limit::new("initial.q_m", Finite, "m"),
     Limit::new("initial.dq_m_per_s", Finite, "m/s"),
@@ -354,4 +354,44 @@ pub fn limit(key: &str) -> &'static Limit {
         .iter()
         .find(|l| l.key == key)
         .unwrap_or_else(|| panic!("no row {key:?} in the table of limits"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The row of a driver's key in [`LIMITS`]: its own, or the `hil.*` row it shares with the
+    /// controller's real-time options.
+    fn row_of(key: &str) -> Option<&'static Limit> {
+        let shared = key.replace("hil.plant_rt.", "hil.*.");
+        LIMITS.iter().find(|l| l.key == key || l.key == shared)
+    }
+
+    #[test]
+    fn every_number_a_driver_honours_is_checked_here_by_the_contracts_row() {
+        for k in keys::DRIVER_KEYS {
+            if matches!(k.allowed, Allowed::Words(_) | Allowed::Flag) {
+                continue;
+            }
+            let row = row_of(k.key).unwrap_or_else(|| panic!("{} has no row here", k.key));
+            assert_eq!(row.unit, k.unit, "{}", k.key);
+            assert_eq!(row.allowed(), k.allowed(), "{}", k.key);
+            for v in [
+                -1.0,
+                0.0,
+                0.5,
+                1.0,
+                3.0,
+                99.0,
+                100.0,
+                1e5,
+                1e6,
+                1e-5,
+                0.1,
+                f64::NAN,
+            ] {
+                assert_eq!(row.admits(v), k.admits(v), "{} = {v}", k.key);
+            }
+        }
+    }
 }
