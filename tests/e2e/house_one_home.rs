@@ -15,14 +15,26 @@ const CHANNEL_PLACES: [&str; 5] = [
     "crates/sim/src/run_folder.rs",
 ];
 
-/// The code of a source file without its comments and its test module.
+/// The code of a source file without its comments and its test modules (an inline one ends
+/// the file; a `#[cfg(test)]` item of one line is dropped).
 fn code_of(path: &str) -> String {
     let text = std::fs::read_to_string(root().join(path)).unwrap();
-    let text = text.split("#[cfg(test)]").next().unwrap_or("");
-    text.lines()
-        .map(|l| l.split("//").next().unwrap_or(""))
-        .collect::<Vec<_>>()
-        .join("\n")
+    let lines: Vec<&str> = text.lines().collect();
+    let mut code = Vec::new();
+    let mut i = 0;
+    while i < lines.len() {
+        if lines[i].trim() == "#[cfg(test)]" {
+            let next = lines.get(i + 1).map_or("", |l| l.trim());
+            if next.starts_with("mod ") && next.ends_with('{') {
+                break;
+            }
+            i += 2;
+            continue;
+        }
+        code.push(lines[i].split("//").next().unwrap_or(""));
+        i += 1;
+    }
+    code.join("\n")
 }
 
 #[test]
@@ -88,4 +100,45 @@ fn the_offline_writer_records_exactly_the_offline_rows_of_the_table() {
     for row in of_run(false, false) {
         assert_eq!(schemas[row.topic].0, row.type_name, "{}", row.topic);
     }
+}
+
+/// Every `.rs` file under `dir`.
+fn rust_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap().flatten() {
+        let p = e.path();
+        if p.is_dir() && !p.ends_with("tests") {
+            rust_files(&p, out);
+        } else if p.extension().is_some_and(|x| x == "rs") && !p.ends_with("tests.rs") {
+            out.push(p);
+        }
+    }
+}
+
+#[test]
+fn every_run_file_name_is_written_once_in_the_table_of_run_files() {
+    let names: Vec<String> = flexhil_rt::run_files::ALL
+        .iter()
+        .flat_map(|f| f.names())
+        .collect();
+    let mut files = Vec::new();
+    for top in ["crates", "bins"] {
+        rust_files(&root().join(top), &mut files);
+    }
+    assert!(files.len() > 100, "{}", files.len());
+    let home = root().join("crates/rt/src/run_files.rs");
+    let mut found = Vec::new();
+    for f in files.iter().filter(|f| **f != home) {
+        let rel = f.strip_prefix(root()).unwrap().display().to_string();
+        let code = code_of(&rel);
+        for n in &names {
+            if code.contains(&format!("\"{n}\"")) {
+                found.push(format!("{rel}: \"{n}\""));
+            }
+        }
+    }
+    assert!(
+        found.is_empty(),
+        "run-folder file names written outside crates/rt/src/run_files.rs (use its constants):\n{}",
+        found.join("\n")
+    );
 }

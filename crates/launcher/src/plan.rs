@@ -40,9 +40,13 @@ impl Run<'_> {
         self.duration_s + 30.0 + wait_s
     }
 
-    /// A child's log in the run folder.
+    /// A child's log in the run folder: the table's (`run_files::log_of`; a name it lacks,
+    /// which no child of the launcher has, gets `<name>.log`).
     pub fn log(&self, name: &str) -> PathBuf {
-        self.out.join(format!("{name}.log"))
+        match files::log_of(name) {
+            Some(f) => self.out.join(f),
+            None => self.out.join(format!("{name}.log")),
+        }
     }
 }
 

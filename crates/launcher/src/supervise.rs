@@ -500,9 +500,9 @@ fn outcome(
             missing_reports.push(f);
         }
     }
-    let timing: Vec<TimingReport> = ["driver", "controller"]
+    let timing: Vec<TimingReport> = [files::TIMING_DRIVER, files::TIMING_CONTROLLER]
         .iter()
-        .filter_map(|n| read_json::<TimingReport>(&out.join(format!("timing-{n}.json"))))
+        .filter_map(|f| read_json::<TimingReport>(&out.join(f)))
         .collect();
     RunOutcome {
         domain: run.domain.clone(),
@@ -531,6 +531,6 @@ fn outcome(
         recovery_failed: rec.recovery_failed,
         missing_reports,
         disk_full: disk_full(out),
-        driver_told_faults: told_faults(&out.join("driver.log")),
+        driver_told_faults: told_faults(&out.join(files::DRIVER_LOG)),
     }
 }

@@ -261,7 +261,7 @@ pub fn identify(o: &IdentifyOptions) -> Result<Identified, IdentifyError> {
     let path = o
         .out
         .clone()
-        .unwrap_or_else(|| o.run_dir.join("identified.toml"));
+        .unwrap_or_else(|| o.run_dir.join(flexhil_runfolder::files::IDENTIFIED));
     write_scenario(&path, &scenario, &o.run_dir)?;
     Ok(Identified {
         run_dir: o.run_dir.clone(),

@@ -335,7 +335,7 @@ fn run_rig(
         .map_err(|e| JitterError::Run(format!("flexhil run: {e}")))?;
     let seen = watcher.map(|w| w.finish());
     let _ = std::fs::write(
-        dir.join("run.log"),
+        dir.join(flexhil_runfolder::files::RUN_LOG),
         [&out.stdout[..], &out.stderr[..]].concat(),
     );
     if !matches!(out.status.code(), Some(0) | Some(3)) {
@@ -343,7 +343,7 @@ fn run_rig(
             "flexhil run for {} exited with {}: see {}",
             dir.display(),
             out.status,
-            dir.join("run.log").display()
+            dir.join(flexhil_runfolder::files::RUN_LOG).display()
         )));
     }
     let d = read_timing(&dir.join(flexhil_rt::run_files::TIMING_DRIVER));

@@ -250,7 +250,7 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
             d.written.extend(files);
         }
     }
-    let markdown = out.join("report.md");
+    let markdown = out.join(flexhil_runfolder::files::REPORT);
     std::fs::write(&markdown, d.md).map_err(|source| ReportError::Io {
         path: markdown.clone(),
         source,
@@ -407,7 +407,7 @@ impl<'a> Draft<'a> {
 
     /// The control panels (PNG and SVG) and the words under them.
     fn panels(&mut self) -> Result<(), ReportError> {
-        let stem = "panels";
+        let stem = flexhil_runfolder::files::PANELS;
         let truth_label = "the arm: ground truth (emulated); torque: applied";
         let c = plot::Control {
             truth: self.has_truth.then_some((&self.trace, truth_label)),
@@ -428,8 +428,10 @@ impl<'a> Draft<'a> {
             |a| plot::control(a, title, &c, episodes),
         )
         .map_err(plot_err(stem))?;
-        self.written
-            .extend([self.out.join("panels.png"), self.out.join("panels.svg")]);
+        self.written.extend([
+            self.out.join(format!("{stem}.png")),
+            self.out.join(format!("{stem}.svg")),
+        ]);
         let mut legend = Vec::new();
         if self.has_truth {
             legend.push("Blue: the emulated arm's ground truth (torque: what it received)");
@@ -443,7 +445,7 @@ impl<'a> Draft<'a> {
         legend.push("black dashed: the force reference; red dashed: the torque limit; shaded: commands held (orange) and the safe action (red)");
         let _ = writeln!(
             self.md,
-            "\n![the control panels](panels.png)\n\n[SVG](panels.svg). {}. The force error is scaled to its values from t = {} s on, outside the episodes.",
+            "\n![the control panels]({stem}.png)\n\n[SVG]({stem}.svg). {}. The force error is scaled to its values from t = {} s on, outside the episodes.",
             legend.join("; "),
             secs(self.from_s)
         );
@@ -520,7 +522,7 @@ impl<'a> Draft<'a> {
         );
         let a = flexhil_runfolder::attribution::attribute(&stamps);
         let t0 = run.sensor.first().map_or(0, |s| s.t_mono_ns);
-        let stem = "timing-worst-ticks";
+        let stem = flexhil_runfolder::files::TIMING_WORST_TICKS;
         let drawn = !(a.misses.is_empty() && a.late_wakes.is_empty());
         if drawn {
             plot::both(
@@ -559,7 +561,7 @@ impl<'a> Draft<'a> {
         let (Some(w), Some(l)) = (wake, s2c) else {
             return Ok(());
         };
-        let stem = "timing-histograms";
+        let stem = flexhil_runfolder::files::TIMING_HISTOGRAMS;
         plot::both(
             self.out,
             stem,
@@ -569,16 +571,16 @@ impl<'a> Draft<'a> {
         )
         .map_err(plot_err(stem))?;
         self.written.extend([
-            self.out.join("timing-histograms.png"),
-            self.out.join("timing-histograms.svg"),
+            self.out.join(format!("{stem}.png")),
+            self.out.join(format!("{stem}.svg")),
         ]);
-        let _ = writeln!(self.md, "\n![timing histograms](timing-histograms.png)\n\n[SVG](timing-histograms.svg). Log axes; dashed: p50, p99, p99.9, max; red: the period, the budget.");
+        let _ = writeln!(self.md, "\n![timing histograms]({stem}.png)\n\n[SVG]({stem}.svg). Log axes; dashed: p50, p99, p99.9, max; red: the period, the budget.");
         Ok(())
     }
 
     /// The timing along the run: lateness, misses, skips and unanswered samples against time.
     fn along(&mut self) -> Result<(), ReportError> {
-        let stem = "timing-along-run";
+        let stem = flexhil_runfolder::files::TIMING_ALONG_RUN;
         let period_us = self.run.period_s() * 1e6;
         let t = "Timing along the run";
         let (along, episodes) = (&self.along, &self.episodes);
@@ -591,12 +593,12 @@ impl<'a> Draft<'a> {
         )
         .map_err(plot_err(stem))?;
         self.written.extend([
-            self.out.join("timing-along-run.png"),
-            self.out.join("timing-along-run.svg"),
+            self.out.join(format!("{stem}.png")),
+            self.out.join(format!("{stem}.svg")),
         ]);
         let _ = writeln!(
             self.md,
-            "\n![timing along the run](timing-along-run.png)\n\n[SVG](timing-along-run.svg). Deadline misses (×): {}; skips (▲, the driver's events): {} of {} ticks; samples no command answered (purple ticks at the foot): {}.",
+            "\n![timing along the run]({stem}.png)\n\n[SVG]({stem}.svg). Deadline misses (×): {}; skips (▲, the driver's events): {} of {} ticks; samples no command answered (purple ticks at the foot): {}.",
             along.misses_s.len(),
             along.skipped.len(),
             along.skipped_ticks(),

@@ -121,7 +121,7 @@ pub fn section(
     }
     let by_seq: HashMap<u64, &SensorSample> = run.sensor.iter().map(|s| (s.seq, s)).collect();
     let title = "Measured against the model, and the residual";
-    let stem = "shadow";
+    let stem = flexhil_runfolder::files::SHADOW_PICTURE;
     both(
         out,
         stem,
@@ -131,9 +131,12 @@ pub fn section(
     )?;
     let _ = writeln!(
         md,
-        "\n![measured against the model](shadow.png)\n\n[SVG](shadow.svg). Left: measured (purple, as in the control panels) and predicted by the model (grey); right: the residual (green), its bound dashed red. Axes in SI units with a prefix where the values are small."
+        "\n![measured against the model]({stem}.png)\n\n[SVG]({stem}.svg). Left: measured (purple, as in the control panels) and predicted by the model (grey); right: the residual (green), its bound dashed red. Axes in SI units with a prefix where the values are small."
     );
-    Ok(vec![out.join("shadow.png"), out.join("shadow.svg")])
+    Ok(vec![
+        out.join(format!("{stem}.png")),
+        out.join(format!("{stem}.svg")),
+    ])
 }
 
 fn lim(v: impl Iterator<Item = f64>) -> (f64, f64) {

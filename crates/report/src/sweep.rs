@@ -356,7 +356,7 @@ impl Sweep {
             figures,
             numerical_fault: fault,
         };
-        write_json(&dir.join("point.json"), &p).map_err(err)?;
+        write_json(&dir.join(flexhil_runfolder::files::POINT), &p).map_err(err)?;
         Ok(p)
     }
 
@@ -508,7 +508,7 @@ fn point_dirs(src: &Path) -> Result<Vec<PathBuf>, SweepError> {
 /// The result of the point in folder `d`; `None` if it has none yet (a point still running,
 /// or killed: it counts as missing).
 fn read_point(d: &Path) -> Result<Option<PointResult>, SweepError> {
-    let pj = d.join("point.json");
+    let pj = d.join(flexhil_runfolder::files::POINT);
     let Ok(text) = std::fs::read_to_string(&pj) else {
         return Ok(None);
     };

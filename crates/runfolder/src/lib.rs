@@ -7,15 +7,35 @@
 //! | file | HIL | offline | what |
 //! |---|---|---|---|
 //! | `config.toml` | yes | yes | the scenario as run |
-//! | `run.mcap` | yes | yes | every sample (sensor, command, telemetry, truth; HIL: events) |
+//! | `run.mcap` | yes | yes | every sample: the channels of the contract's table (sensor, command, telemetry, truth; HIL: events, and the shadow's with `[shadow]`) |
+//! | `run.recovered.mcap` | after a dead recorder, `flexhil recover` | `flexhil recover` | what was readable of a cut recording, as a complete one |
 //! | `figures.json` | yes | yes | the paper's figures of merit and the verdict, from the ground truth, or from the sensor samples when the driver published none (a real drive: `"measured": true`) |
-//! | `weights.initial.json`, `weights.json` | RNN law | RNN law | weights at start and end |
-//! | `timing-driver.json`, `timing-controller.json` | yes | – | per-tick timing histograms |
-//! | `recorder.json` | yes | – | the recorder's report: what it recorded, what it lost |
+//! | `weights.initial.json` | RNN law | RNN law | the weights at the start |
+//! | `weights.json` | RNN law | RNN law | the weights at the end |
+//! | `weights.checkpoint.json` | RNN law | – | the controller's last checkpoint of the weights, every few seconds (a restarted controller goes on from it) |
+//! | `timing-driver.json` | yes | – | the driver's per-tick timing histograms |
+//! | `timing-controller.json` | yes | – | the controller's per-tick timing histograms |
+//! | `recorder.json` | yes | – | the recorder's report: what it recorded, what it lost, the drive's state and timing |
 //! | `realtime.json` | yes | – | the real-time settings each process asked for and got |
 //! | `sim.json` | – | yes | the offline run's summary |
+//! | `shadow.json` | with `[shadow]` | – | the shadow plant's residuals and the model-valid verdict |
 //! | `monitor.json` | with `--live` | – | the live view's report: where it listened, what it served, the most viewers at once |
 //! | `live.port` | with `--live` | – | the port the live view bound, written as soon as it listens |
+//! | `driver.log` | yes | – | the driver's stderr (a line starting `warning:` is listed in the summary) |
+//! | `controller.log` | yes | – | the controller's stderr |
+//! | `recorder.log` | yes | – | the recorder's stderr |
+//! | `shadow.log` | with `[shadow]` | – | the shadow plant's stderr |
+//! | `monitor.log` | with `--live` | – | the live view's stderr |
+//! | `sentinel.json` | `flexhil bench jitter` | – | the gaps of the sentinel the benchmark ran beside the run |
+//! | `run.log` | `flexhil bench jitter` | – | `flexhil run`'s stdout and stderr, as the benchmark saw them |
+//! | `point.json` | a sweep's point | a sweep's point | the point's overrides and figures (`flexhil sweep`) |
+//! | `report.md` | `flexhil report` | `flexhil report` | the report: verdict, figures, timing, pictures |
+//! | `panels.png`, `panels.svg` | `flexhil report` | `flexhil report` | the control panels |
+//! | `timing-histograms.png`, `timing-histograms.svg` | `flexhil report` | – | the timing histograms |
+//! | `timing-along-run.png`, `timing-along-run.svg` | `flexhil report` | – | the timing along the run |
+//! | `timing-worst-ticks.png`, `timing-worst-ticks.svg` | `flexhil report`, when a tick missed or woke late | – | the worst ticks, stage by stage |
+//! | `shadow.png`, `shadow.svg` | `flexhil report` | – | measured against the shadow's model, and the residual (recorded, or replayed through the model) |
+//! | `identified.toml` | `flexhil identify` | `flexhil identify` | the scenario with the plant's estimates |
 #![deny(missing_docs)]
 
 pub mod naming;
@@ -123,3 +143,44 @@ pub mod attribution;
 pub mod drive_timing;
 pub mod recorder_report;
 pub mod recording;
+
+#[cfg(test)]
+mod files_table {
+    use flexhil_rt::run_files::ALL;
+
+    /// The rows the module doc's table must have: one per file of `run_files::ALL`.
+    fn rows() -> Vec<String> {
+        ALL.iter()
+            .map(|f| {
+                let names: Vec<String> = f.names().iter().map(|n| format!("`{n}`")).collect();
+                format!(
+                    "//! | {} | {} | {} | {} |",
+                    names.join(", "),
+                    f.hil,
+                    f.offline,
+                    f.what
+                )
+            })
+            .collect()
+    }
+
+    /// The module doc's table lists exactly the files of `flexhil_rt::run_files`, each with
+    /// the runs that write it and what it holds, in the table's order.
+    #[test]
+    fn the_doc_table_lists_exactly_the_run_files() {
+        let doc: Vec<String> = include_str!("lib.rs")
+            .lines()
+            .skip_while(|l| !l.starts_with("//! | file | HIL | offline | what |"))
+            .skip(2)
+            .take_while(|l| l.starts_with("//! |"))
+            .map(str::to_string)
+            .collect();
+        let want = rows();
+        if doc != want {
+            panic!(
+                "the run folder's table in lib.rs should read:\n{}",
+                want.join("\n")
+            );
+        }
+    }
+}

@@ -10,7 +10,7 @@ use std::path::Path;
 
 /// The file of a run folder that holds a sentinel's gaps (`[Gap]` as JSON), written by
 /// `flexhil bench jitter` beside each run it measures.
-pub const SENTINEL: &str = "sentinel.json";
+pub use flexhil_rt::run_files::SENTINEL;
 
 /// Why a run folder's stamps could not be read.
 #[derive(Debug, thiserror::Error)]
