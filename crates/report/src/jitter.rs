@@ -350,7 +350,10 @@ fn run_rig(
     let c = read_timing(&dir.join(flexhil_rt::run_files::TIMING_CONTROLLER));
     let viewer_sensor = match (&seen, &d) {
         (Some(v), Some(d)) => Some((
-            v.messages.get("flexhil/sensor").copied().unwrap_or(0),
+            v.messages
+                .get(flexhil_wire::service::SENSOR)
+                .copied()
+                .unwrap_or(0),
             d.ticks,
         )),
         _ => None,

@@ -394,4 +394,35 @@ mod tests {
             }
         }
     }
+
+    /// The value of a dotted key in a TOML table, `None` when absent.
+    fn value_at(t: &toml::Table, key: &str) -> Option<toml::Value> {
+        let (head, last) = key.rsplit_once('.')?;
+        let mut t = t;
+        for p in head.split('.') {
+            t = t.get(p)?.as_table()?;
+        }
+        t.get(last).cloned()
+    }
+
+    /// The scenario's defaults for the keys a driver honours, both the schema's (a file that
+    /// omits them) and `config/default.toml`'s, are the contract's rows'.
+    #[test]
+    fn the_scenarios_defaults_of_the_driver_keys_are_the_contracts() {
+        let schema = crate::config::Scenario::from_toml_str("", "an empty file").unwrap();
+        let file =
+            crate::config::Scenario::from_toml_str(crate::config::DEFAULT_TOML, "d").unwrap();
+        for (what, s) in [("the schema", schema), ("config/default.toml", file)] {
+            let t: toml::Table = toml::from_str(&s.to_toml()).unwrap();
+            for k in keys::DRIVER_KEYS {
+                let want = match k.default {
+                    "" => None,
+                    d => Some(
+                        toml::from_str::<toml::Table>(&format!("v = {d}")).unwrap()["v"].clone(),
+                    ),
+                };
+                assert_eq!(value_at(&t, k.key), want, "{what}: {}", k.key);
+            }
+        }
+    }
 }
