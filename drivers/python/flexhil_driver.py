@@ -101,9 +101,9 @@ def settings(path):
         rho=plant.get("rho_kg_per_m", 0.17),
         m2=plant.get("m2_kg", 0.2),
         tau_max=plant.get("torque_limit_n_m", [20.0, 20.0]),
-        a=contact.get("a", 1 / math.sqrt(2)),
-        b=contact.get("b", 1 / math.sqrt(2)),
-        c=contact.get("c_m", 1 / math.sqrt(2)),
+        a=contact.get("a", 1.0),
+        b=contact.get("b", 1.0),
+        c=contact.get("c_m", 1.0),
         theta1=init.get("theta1_rad", 0.4),
     )
 

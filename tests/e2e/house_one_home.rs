@@ -142,3 +142,57 @@ fn every_run_file_name_is_written_once_in_the_table_of_run_files() {
         found.join("\n")
     );
 }
+
+/// A Python literal of the example driver's defaults as a TOML value.
+fn python_default(text: &str) -> toml::Value {
+    let text = text.trim().replace("1e-3", "0.001");
+    toml::from_str::<toml::Table>(&format!("v = {text}")).unwrap()["v"].clone()
+}
+
+/// The numbers of a TOML value (an integer as a float), for comparing defaults.
+fn numbers_of(v: &toml::Value) -> Vec<f64> {
+    match v {
+        toml::Value::Integer(n) => vec![*n as f64],
+        toml::Value::Float(x) => vec![*x],
+        toml::Value::Array(a) => a.iter().flat_map(numbers_of).collect(),
+        _ => Vec::new(),
+    }
+}
+
+/// The Python example driver reads the scenario itself: each key of the contract's table it
+/// reads defaults to the row's default.
+#[test]
+fn the_python_drivers_defaults_of_the_driver_keys_are_the_contracts() {
+    let text = std::fs::read_to_string(root().join("drivers/python/flexhil_driver.py")).unwrap();
+    let tables = [
+        ("s.get(\"timing\", {})", "timing"),
+        ("hil", "hil"),
+        ("dl", "hil.deadline"),
+        ("plant", "plant"),
+        ("contact", "contact"),
+        ("init", "initial"),
+    ];
+    let mut compared = 0;
+    for line in text.lines() {
+        for (var, table) in tables {
+            let Some(i) = line.find(&format!("{var}.get(\"")) else {
+                continue;
+            };
+            let rest = &line[i + var.len() + 6..];
+            let (leaf, rest) = rest.split_once('"').unwrap();
+            let key = format!("{table}.{leaf}");
+            let Some(row) = flexhil_wire::keys::driver_key(&key) else {
+                continue;
+            };
+            let default = rest.trim_start_matches(',').split(')').next().unwrap();
+            let got = python_default(default);
+            let want = python_default(row.default);
+            match (&got, &want) {
+                (toml::Value::String(a), toml::Value::String(b)) => assert_eq!(a, b, "{key}"),
+                _ => assert_eq!(numbers_of(&got), numbers_of(&want), "{key}: {line}"),
+            }
+            compared += 1;
+        }
+    }
+    assert!(compared >= 10, "{compared} keys compared");
+}
