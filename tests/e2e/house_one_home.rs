@@ -6,13 +6,15 @@ use crate::common::*;
 use flexhil_wire::channels::{of_run, CHANNELS};
 
 /// The places that handle every channel: the recorder, the live view, the run folder's
-/// reader, the recording's channels (the recorded form of each) and the offline writer.
-const CHANNEL_PLACES: [&str; 5] = [
+/// reader, the recording's channels (the recorded form of each), the offline writer and the
+/// launcher's watch for processes it did not start.
+const CHANNEL_PLACES: [&str; 6] = [
     "crates/rig/src/recorder.rs",
     "crates/monitor/src/lib.rs",
     "crates/runfolder/src/read.rs",
     "crates/runfolder/src/recording/channels.rs",
     "crates/sim/src/run_folder.rs",
+    "crates/launcher/src/outsiders.rs",
 ];
 
 /// The code of a source file without its comments and its test modules (an inline one ends
@@ -69,9 +71,14 @@ fn every_place_that_handles_the_channels_iterates_the_table_and_handles_each_row
             );
         }
         for name in service_names {
+            let named = format!("service::{name}");
+            let lists = code.match_indices(&named).any(|(i, _)| {
+                let next = code[i + named.len()..].chars().next().unwrap_or(' ');
+                !(next.is_ascii_alphanumeric() || next == '_')
+            });
             assert!(
-                !code.contains(&format!("service::{name}")),
-                "{place} lists the channel service::{name} itself: iterate the table"
+                !lists,
+                "{place} lists the channel {named} itself: iterate the table"
             );
         }
         // a topic of the run that is no row of the table

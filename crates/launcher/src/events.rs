@@ -180,13 +180,14 @@ pub(crate) struct Heard {
 }
 
 impl Listener {
-    /// Subscribe on the launcher's node and open the run's services for watching.
-    pub fn new(node: Node<Ipc>) -> Result<Self, PortError> {
+    /// Subscribe on the launcher's node and open the run's services for watching (`shadow`:
+    /// the run has the shadow plant's channel).
+    pub fn new(node: Node<Ipc>, shadow: bool) -> Result<Self, PortError> {
         let events = flexhil_wire::ports::subscriber::<EventSample>(&node, service::EVENTS, 4096)?;
         let sensor = flexhil_wire::ports::subscriber::<SensorSample>(&node, service::SENSOR, 64)?;
         let telemetry =
             flexhil_wire::ports::subscriber::<TelemetrySample>(&node, service::TELEMETRY, 64)?;
-        let watch = outsiders::Watch::new(&node)?;
+        let watch = outsiders::Watch::new(&node, shadow)?;
         Ok(Listener {
             node,
             events,

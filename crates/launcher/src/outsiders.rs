@@ -4,10 +4,12 @@
 //! A publisher (or doorbell notifier) among them is a fault of the run; a subscriber is an
 //! observer, normal, and only named.
 
+use flexhil_wire::channels::ChannelKind;
 use flexhil_wire::peers::{descends_from, pid_of};
 use flexhil_wire::ports::{self, PortError};
 use flexhil_wire::{
-    service, EventSample, GroundTruthSample, SensorSample, TelemetrySample, TorqueCommandSample,
+    service, EventSample, GroundTruthSample, SensorSample, ShadowSample, TelemetrySample,
+    TorqueCommandSample,
 };
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
@@ -40,40 +42,32 @@ impl Outsider {
     }
 }
 
-/// The run's services, open for listing their ports.
-pub struct Watch {
-    launcher_pid: u32,
-    sensor: PubSubFactory<Ipc, SensorSample, ()>,
-    command: PubSubFactory<Ipc, TorqueCommandSample, ()>,
-    telemetry: PubSubFactory<Ipc, TelemetrySample, ()>,
-    truth: PubSubFactory<Ipc, GroundTruthSample, ()>,
-    events: PubSubFactory<Ipc, EventSample, ()>,
-    doorbell: EventFactory<Ipc>,
-    /// Verdicts on pids seen (in the run or not): each pid's parent chain is read once.
-    seen: Vec<(u32, bool)>,
-    /// Everyone found so far, in the order found.
-    pub found: Vec<Outsider>,
+/// One channel of the run, open for listing its ports.
+enum Watched {
+    Sensor(PubSubFactory<Ipc, SensorSample, ()>),
+    Command(PubSubFactory<Ipc, TorqueCommandSample, ()>),
+    Telemetry(PubSubFactory<Ipc, TelemetrySample, ()>),
+    Truth(PubSubFactory<Ipc, GroundTruthSample, ()>),
+    Events(PubSubFactory<Ipc, EventSample, ()>),
+    Shadow(PubSubFactory<Ipc, ShadowSample, ()>),
 }
 
-impl Watch {
-    /// Open the run's services on the launcher's node.
-    pub fn new(node: &Node<Ipc>) -> Result<Self, PortError> {
-        Ok(Watch {
-            launcher_pid: std::process::id(),
-            sensor: ports::service(node, service::SENSOR)?,
-            command: ports::service(node, service::COMMAND)?,
-            telemetry: ports::service(node, service::TELEMETRY)?,
-            truth: ports::service(node, service::TRUTH)?,
-            events: ports::service(node, service::EVENTS)?,
-            doorbell: ports::event_service(node, service::SENSOR_READY)?,
-            seen: Vec::new(),
-            found: Vec::new(),
+impl Watched {
+    /// `kind`'s service, opened on `node`.
+    fn open(node: &Node<Ipc>, kind: ChannelKind) -> Result<Self, PortError> {
+        let t = kind.topic();
+        Ok(match kind {
+            ChannelKind::Sensor => Watched::Sensor(ports::service(node, t)?),
+            ChannelKind::Command => Watched::Command(ports::service(node, t)?),
+            ChannelKind::Telemetry => Watched::Telemetry(ports::service(node, t)?),
+            ChannelKind::Truth => Watched::Truth(ports::service(node, t)?),
+            ChannelKind::Events => Watched::Events(ports::service(node, t)?),
+            ChannelKind::Shadow => Watched::Shadow(ports::service(node, t)?),
         })
     }
 
-    /// List every port of the run's services once; new outsiders are added to `found`.
-    pub fn scan(&mut self) {
-        let mut ports: Vec<(u128, &'static str, bool)> = Vec::new();
+    /// Every port of the channel: `(port id, topic, publishes)`.
+    fn list(&self, name: &'static str, out: &mut Vec<(u128, &'static str, bool)>) {
         fn pubsub<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
             f: &PubSubFactory<Ipc, T, ()>,
             name: &'static str,
@@ -88,11 +82,51 @@ impl Watch {
                 CallbackProgression::Continue
             });
         }
-        pubsub(&self.sensor, service::SENSOR, &mut ports);
-        pubsub(&self.command, service::COMMAND, &mut ports);
-        pubsub(&self.telemetry, service::TELEMETRY, &mut ports);
-        pubsub(&self.truth, service::TRUTH, &mut ports);
-        pubsub(&self.events, service::EVENTS, &mut ports);
+        match self {
+            Watched::Sensor(f) => pubsub(f, name, out),
+            Watched::Command(f) => pubsub(f, name, out),
+            Watched::Telemetry(f) => pubsub(f, name, out),
+            Watched::Truth(f) => pubsub(f, name, out),
+            Watched::Events(f) => pubsub(f, name, out),
+            Watched::Shadow(f) => pubsub(f, name, out),
+        }
+    }
+}
+
+/// The run's services, open for listing their ports.
+pub struct Watch {
+    launcher_pid: u32,
+    /// Every channel of the contract's table the run carries, with its topic.
+    channels: Vec<(&'static str, Watched)>,
+    doorbell: EventFactory<Ipc>,
+    /// Verdicts on pids seen (in the run or not): each pid's parent chain is read once.
+    seen: Vec<(u32, bool)>,
+    /// Everyone found so far, in the order found.
+    pub found: Vec<Outsider>,
+}
+
+impl Watch {
+    /// Open the run's services on the launcher's node: the channels of the contract's table
+    /// a HIL run carries (`shadow`: with the shadow plant's), and the doorbell.
+    pub fn new(node: &Node<Ipc>, shadow: bool) -> Result<Self, PortError> {
+        let channels = flexhil_wire::channels::of_run(true, shadow)
+            .map(|c| Ok((c.topic, Watched::open(node, c.kind)?)))
+            .collect::<Result<_, PortError>>()?;
+        Ok(Watch {
+            launcher_pid: std::process::id(),
+            channels,
+            doorbell: ports::event_service(node, service::SENSOR_READY)?,
+            seen: Vec::new(),
+            found: Vec::new(),
+        })
+    }
+
+    /// List every port of the run's services once; new outsiders are added to `found`.
+    pub fn scan(&mut self) {
+        let mut ports: Vec<(u128, &'static str, bool)> = Vec::new();
+        for (topic, c) in &self.channels {
+            c.list(topic, &mut ports);
+        }
         self.doorbell.dynamic_config().list_notifiers(|n| {
             ports.push((n.notifier_id.value(), service::SENSOR_READY, true));
             CallbackProgression::Continue

@@ -39,7 +39,7 @@ struct Children {
 /// left. An error: a child could not be started or did not report ready (every child
 /// started is stopped first).
 pub(crate) fn supervise(run: &Run, node: Node<Ipc>) -> Result<RunOutcome, LaunchError> {
-    let mut ears = Listener::new(node)?;
+    let mut ears = Listener::new(node, run.policy.shadow)?;
     if run.o.status_line {
         flexhil_rt::errln!(
             "run {}: {} s, folder {}",
