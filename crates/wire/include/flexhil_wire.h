@@ -33,6 +33,7 @@
 #define FLEXHIL_SERVICE_TELEMETRY "flexhil/telemetry"
 #define FLEXHIL_SERVICE_TRUTH "flexhil/truth"
 #define FLEXHIL_SERVICE_EVENTS "flexhil/events"
+#define FLEXHIL_SERVICE_SHADOW "flexhil/shadow"   /* the shadow plant's predictions (ShadowSample) */
 
 /*
  * The scenario keys a driver honours (crates/wire/src/keys.rs), key, unit, allowed (default):

@@ -244,15 +244,18 @@ fn the_c_header_matches_the_rust_layouts_and_constants() {
             ),
         ]
     };
-    let services = [
-        ("FLEXHIL_SERVICE_SENSOR", service::SENSOR),
-        ("FLEXHIL_SERVICE_SENSOR_READY", service::SENSOR_READY),
-        ("FLEXHIL_SERVICE_COMMAND", service::COMMAND),
-        ("FLEXHIL_SERVICE_TELEMETRY", service::TELEMETRY),
-        ("FLEXHIL_SERVICE_TRUTH", service::TRUTH),
-        ("FLEXHIL_SERVICE_EVENTS", service::EVENTS),
-    ];
-    for (m, _) in names.iter().chain(services.iter()) {
+    // every channel of the contract's table, and the doorbell
+    let mut services: Vec<(String, &str)> = flexhil_wire::channels::CHANNELS
+        .iter()
+        .map(|c| {
+            let kind = format!("{:?}", c.kind).to_uppercase();
+            (format!("FLEXHIL_SERVICE_{kind}"), c.topic)
+        })
+        .collect();
+    services.push(("FLEXHIL_SERVICE_SENSOR_READY".into(), service::SENSOR_READY));
+    let named = names.iter().map(|(m, v)| (m.to_string(), *v));
+    let named: Vec<(String, &str)> = named.chain(services).collect();
+    for (m, _) in &named {
         writeln!(c, "  printf(\"%s\\t%s\\n\", \"{m}\", {m});").unwrap();
     }
     c.push_str("  return 0;\n}\n");
@@ -282,8 +285,12 @@ fn the_c_header_matches_the_rust_layouts_and_constants() {
             "{e} in the C header"
         );
     }
-    for (m, want) in names.iter().chain(services.iter()) {
-        assert_eq!(got.get(m).copied(), Some(*want), "{m} in the C header");
+    for (m, want) in &named {
+        assert_eq!(
+            got.get(m.as_str()).copied(),
+            Some(*want),
+            "{m} in the C header"
+        );
     }
     std::fs::remove_dir_all(&dir).ok();
 }
