@@ -335,7 +335,7 @@ fn run_rig(
         .map_err(|e| JitterError::Run(format!("flexhil run: {e}")))?;
     let seen = watcher.map(|w| w.finish());
     let _ = std::fs::write(
-        dir.join("run.log"),
+        dir.join(flexhil_runfolder::files::RUN_LOG),
         [&out.stdout[..], &out.stderr[..]].concat(),
     );
     if !matches!(out.status.code(), Some(0) | Some(3)) {
@@ -343,14 +343,17 @@ fn run_rig(
             "flexhil run for {} exited with {}: see {}",
             dir.display(),
             out.status,
-            dir.join("run.log").display()
+            dir.join(flexhil_runfolder::files::RUN_LOG).display()
         )));
     }
     let d = read_timing(&dir.join(flexhil_rt::run_files::TIMING_DRIVER));
     let c = read_timing(&dir.join(flexhil_rt::run_files::TIMING_CONTROLLER));
     let viewer_sensor = match (&seen, &d) {
         (Some(v), Some(d)) => Some((
-            v.messages.get("flexhil/sensor").copied().unwrap_or(0),
+            v.messages
+                .get(flexhil_wire::service::SENSOR)
+                .copied()
+                .unwrap_or(0),
             d.ticks,
         )),
         _ => None,

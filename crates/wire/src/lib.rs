@@ -59,9 +59,11 @@ macro_rules! wire_type {
     };
 }
 
+pub mod channels;
 pub mod convert;
 #[cfg(feature = "ipc")]
 pub mod domain;
+pub mod keys;
 pub mod meaning;
 #[cfg(feature = "ipc")]
 pub mod peers;
