@@ -128,6 +128,75 @@ fn the_launcher_links_none_of_the_processes_it_starts_nor_the_law() {
 }
 
 #[test]
+fn the_processes_the_run_folder_the_shadow_and_the_scenario_keep_their_walls() {
+    let ws = workspace();
+    let never = [
+        // the processes beside the drive do not link the driver side (arrow 1)
+        (
+            "flexhil-rig",
+            &["flexhil-driver", "flexhil-driver-c", "flexhil-emulator"][..],
+        ),
+        (
+            "flexhil-monitor",
+            &["flexhil-driver", "flexhil-driver-c", "flexhil-emulator"],
+        ),
+        // the run folder's files link no simulator and no law
+        (
+            "flexhil-runfolder",
+            &["flexhil-sim", "flexhil-control", "flexhil-assembly"],
+        ),
+        // the shadow is the model only
+        (
+            "flexhil-shadow",
+            &["flexhil-control", "flexhil-assembly", "flexhil-rig"],
+        ),
+        // the scenario names the law's settings without linking the law
+        ("flexhil-scenario", &["flexhil-control", "flexhil-assembly"]),
+        // the drive side links no run folder
+        (
+            "flexhil-emulator",
+            &["flexhil-runfolder", "flexhil-rig", "flexhil-sim"],
+        ),
+    ];
+    for (c, forbidden) in never {
+        let (l, _) = links(&ws, c);
+        for f in forbidden {
+            assert!(!l.contains(*f), "{c} links {f}: {l:?}");
+        }
+    }
+}
+
+#[test]
+fn the_contracts_ipc_is_asked_for_never_on_by_default() {
+    // `links` counts the IPC where a crate asks for `wire`'s `ipc` feature; a default feature
+    // or a feature of another crate forwarding it would bring it in unseen
+    for e in std::fs::read_dir(Path::new(ROOT).join("crates")).unwrap() {
+        let dir = e.unwrap().path();
+        let t = manifest(&dir);
+        let Some(features) = t.get("features").and_then(|f| f.as_table()) else {
+            continue;
+        };
+        let name = t["package"]["name"].as_str().unwrap();
+        if let Some(default) = features.get("default") {
+            let d = default.as_array().unwrap();
+            assert!(
+                name != "flexhil-wire" || d.is_empty(),
+                "flexhil-wire turns features on by default: {d:?}"
+            );
+        }
+        for (f, v) in features {
+            let on = v.as_array().unwrap().iter().filter_map(|x| x.as_str());
+            for x in on {
+                assert!(
+                    !x.starts_with("flexhil-wire/"),
+                    "{name}'s feature {f} forwards {x}: ask for it in [dependencies]"
+                );
+            }
+        }
+    }
+}
+
+#[test]
 fn physics_control_and_the_contract_know_nothing_above_them() {
     let ws = workspace();
     let (core, _) = links(&ws, "flexhil-core");
@@ -263,7 +332,16 @@ fn function_lengths(dir: &Path, out: &mut Vec<(usize, String)>) {
                 continue;
             }
             let close = format!("{}}}", &l[..l.len() - t.len()]);
-            let n = lines[i..end].iter().position(|m| *m == close).unwrap_or(0) + 1;
+            // a one-line function ends on its own line; one whose brace is not found at its
+            // indentation counts as the rest of the file (named, so the test fails loudly)
+            let n = if l.trim_end().ends_with('}') {
+                1
+            } else {
+                lines[i..end]
+                    .iter()
+                    .position(|m| *m == close)
+                    .map_or(end - i, |k| k + 1)
+            };
             out.push((n, format!("{}:{} {}", p.display(), i + 1, sig)));
         }
     }

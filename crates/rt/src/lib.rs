@@ -1,6 +1,12 @@
 //! Real-time set-up that degrades gracefully: every setting the OS refuses becomes a warning
 //! (or, in strict mode, an error naming it), never a silent no-op. And the clock of the rig:
 //! `CLOCK_MONOTONIC` and absolute-deadline sleeps (`clock_nanosleep` with `TIMER_ABSTIME`).
+//!
+//! Beside them, what every process of the rig shares and no process owns: the per-tick
+//! timing histograms ([`timing`]), the limits every process checks ([`limits`]), the run
+//! folder's file names ([`run_files`]), the machine's description and its receipt
+//! ([`receipt`]), the built-in default scenario ([`scenario_file`]), and the owner-only file
+//! helpers the run folder's writers use.
 #![deny(missing_docs)]
 
 use serde::{Deserialize, Serialize};
