@@ -388,12 +388,26 @@ fn files_with_prefix(prefix: &str) -> Vec<PathBuf> {
     out
 }
 
-/// A node folder left empty once its domain's files are gone.
+/// How long a node folder must have stood unchanged before a clean-up removes it empty:
+/// iceoryx2 makes a node's folder and then its files, so a folder another run's process is
+/// creating at this moment is empty for a few microseconds and must not be taken from it.
+const EMPTY_NODE_DIR_AGE: std::time::Duration = std::time::Duration::from_secs(10);
+
+/// A node folder left empty once its domain's files are gone (folders of any domain are
+/// alike, so only one that has stood empty a while, not one being made now).
 fn remove_empty_node_dirs() {
     if let Ok(nodes) = std::fs::read_dir(root_dir().join("nodes")) {
         for n in nodes.flatten() {
-            // fails, harmlessly, for every folder that still holds files
-            let _ = std::fs::remove_dir(n.path());
+            let settled = n
+                .metadata()
+                .and_then(|m| m.modified())
+                .ok()
+                .and_then(|t| t.elapsed().ok())
+                .is_some_and(|age| age >= EMPTY_NODE_DIR_AGE);
+            if settled {
+                // fails, harmlessly, for every folder that still holds files
+                let _ = std::fs::remove_dir(n.path());
+            }
         }
     }
 }
