@@ -215,25 +215,13 @@ fn physics_control_and_the_contract_know_nothing_above_them() {
 }
 
 #[test]
-fn the_plotting_is_the_reports_and_no_crate_links_the_offline_commands() {
+fn no_crate_links_the_offline_commands() {
+    // that plotters is the report's alone: `only_the_plot_module_names_the_drawing_library`
     let ws = workspace();
     for (name, c) in &ws {
         assert!(
             !c.deps.contains_key("flexhil-report"),
             "{name} links the offline commands"
-        );
-        let t = manifest(
-            &Path::new(ROOT)
-                .join("crates")
-                .join(&name["flexhil-".len()..]),
-        );
-        let plots = t
-            .get("dependencies")
-            .and_then(|d| d.get("plotters"))
-            .is_some();
-        assert!(
-            !plots || name == "flexhil-report",
-            "{name} draws plots of its own (plotters): the one plotting module is the report's"
         );
     }
 }
