@@ -30,7 +30,8 @@ says DriveFault but stays active and applies the torque; `fault-inactive-code0`:
 torque off but reports inactive, fault code 0); a fault that ends by itself (`self-reset-0.5`,
 `self-reset-1.5`, s); `half-torque` (applies half the torque it reports); `clock-1pct` (its
 clock runs 1 % slow: cycles of 1.01 ms stamped as 1 ms); `late-publish` (publishes half a
-period after its wake stamp).
+period after its wake stamp); `doorbell-1-in-10` (rings the doorbell for one sample in ten:
+the controller must find the others by itself).
 """
 
 import argparse
@@ -56,6 +57,7 @@ C = w.CONST
 DEFECTS = [
     "none", "skip-seq", "ignore-withheld", "fault-event-only", "fault-inactive-code0",
     "self-reset-0.5", "self-reset-1.5", "half-torque", "clock-1pct", "late-publish",
+    "doorbell-1-in-10",
 ]
 
 
@@ -326,6 +328,7 @@ class Ports:
         # requests to the driver (ResetRequest, InjectFault, DescribeRequest) come on events
         self.requests_sub = events.subscriber_builder().buffer_size(64).create()
         self.clock, self.period_ns, self.late_publish = clock, period_ns, late_publish
+        self.quiet_doorbell = False  # the `doorbell-1-in-10` defect
 
     def commands(self):
         """(publisher id, Command) of each command received since the last cycle."""
@@ -362,6 +365,8 @@ class Ports:
         if self.late_publish:
             self.clock.sleep_until(wake + self.period_ns // 2)  # broken on purpose: half a period late
         self.sensor.loan_uninit().write_payload(sample).send()
+        if self.quiet_doorbell and sample.seq % 10 != 0:
+            return  # broken on purpose: the doorbell rings for one sample in ten
         self.doorbell.notify()
 
     def announce_stop(self):
@@ -386,6 +391,7 @@ def main():
     period_ns = round(s["period_s"] * 1e9)
     clock = Clock(args.fault == "clock-1pct")
     ports = Ports(args.domain, clock, period_ns, args.fault == "late-publish")
+    ports.quiet_doorbell = args.fault == "doorbell-1-in-10"
     host = Host(s, args.test_faults, Hearing(args.launcher_pid), args.fault)
     arm = RigidArm(s, half_torque=args.fault == "half-torque")
     ports.emit("READY", host.capabilities)

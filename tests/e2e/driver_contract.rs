@@ -314,3 +314,40 @@ fn the_cia402_example_drive_passes_check_driver_with_its_fault_path() {
         "{table}"
     );
 }
+
+#[test]
+fn a_driver_that_rings_the_doorbell_for_one_sample_in_ten_is_answered_and_named() {
+    // the controller waits on the doorbell but reads the subscriber on the doorbell's deadline
+    // too (two periods): a lost wake-up, iceoryx2's or a driver's, costs at most two ticks and
+    // is never taken for a silent driver; a driver that rings for too few samples is named
+    let Some(py) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let d = domain("runpybell");
+    let cmd = format!(
+        "{py} {} --fault doorbell-1-in-10",
+        python_driver().display()
+    );
+    let o = run_in(&["--duration", "4", "--driver", &cmd], &d, &out);
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    eprintln!("{stdout}");
+    assert!(!stdout.contains("DIVERGED"), "{stdout}");
+    let ctl = report(&out, "timing-controller.json");
+    let (rung, lost) = (
+        counter(&ctl, "answered_after_doorbell"),
+        counter(&ctl, "answered_after_lost_doorbell"),
+    );
+    eprintln!("answered after the doorbell {rung}, on its deadline {lost}");
+    assert!(lost > 500, "{ctl}");
+    assert!(rung > 100, "{ctl}");
+    assert_eq!(counter(&ctl, "watchdog_fired"), 0, "{ctl}");
+    // the run says what the drive did wrong, and the loop never took it for a silent driver
+    assert_eq!(assert_completed(&o), 3, "{stdout}");
+    assert!(
+        stdout.contains("the drive's doorbell woke the controller for only"),
+        "{stdout}"
+    );
+    assert!(!stdout.contains("watchdog"), "{stdout}");
+    assert!(shm_files(&d).is_empty());
+    assert!(processes_with(&d).is_empty());
+}

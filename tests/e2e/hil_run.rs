@@ -47,9 +47,15 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
         answered + misses + activated >= published - 1 && answered <= published,
         "{answered} + {misses} vs {published}, activated at {activated}"
     );
-    // the default wait: every answered sample was found on the doorbell's wake-up, none by
-    // polling
-    assert_eq!(counter(&ctl, "answered_after_doorbell"), answered, "{ctl}");
+    // the default wait: every answered sample was found on the doorbell's wake-up (or, for a
+    // wake-up the doorbell lost, on its deadline two periods later: rare), none by polling
+    let lost = counter(&ctl, "answered_after_lost_doorbell");
+    assert!(lost * 100 <= answered, "{ctl}");
+    assert_eq!(
+        counter(&ctl, "answered_after_doorbell") + lost,
+        answered,
+        "{ctl}"
+    );
     assert_eq!(counter(&ctl, "answered_by_polling"), 0, "{ctl}");
 
     // the recorder lost nothing and its file holds every sample

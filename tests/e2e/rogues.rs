@@ -216,7 +216,8 @@ fn the_controller_answers_only_the_runs_driver_not_a_second_sensor_publisher() {
     let drv = report(&out, "timing-driver.json");
     let published = counter(&drv, "samples_published");
     eprintln!("controller: {steps} answers, {published} real samples, {outside} fakes dropped");
-    assert!(outside > 1000, "{c}");
+    // how many fakes the rogues manage to send depends on the machine's load: some, at least
+    assert!(outside > 100, "{c}");
     assert!(
         steps <= published,
         "{steps} answers for {published} samples"

@@ -269,7 +269,8 @@ impl RunOutcome {
                 .as_ref()
                 .and_then(|r| r.state.as_ref())
                 .map_or(0, |s| s.implausible_samples),
-            drive_timing: self.drive_fault_lines().len() as u64,
+            drive_timing: (self.drive_fault_lines().len()
+                + usize::from(self.doorbell_line().is_some())) as u64,
             drive_unlike_report: u64::from(self.shadow_drive_line().is_some()),
             unreadable_counters: u64::from(matches!(dc, Some(Err(_)))),
         }

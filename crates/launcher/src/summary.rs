@@ -74,6 +74,7 @@ impl RunOutcome {
             None => lines.extend(self.events.fault_lines(self.t0_mono_ns())),
         }
         lines.extend(self.drive_fault_lines());
+        lines.extend(self.doorbell_line());
         lines.extend(self.outsider_lines());
         lines.extend(self.restart_lines());
         if let Some(s) = &self.shadow {

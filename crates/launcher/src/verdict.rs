@@ -16,6 +16,11 @@ pub const PERIOD_DRIFT: f64 = 0.005;
 /// A median publish latency named as a fault, in periods: past it the controller has less
 /// than 60 % of the period left.
 pub const LATE_PUBLISH_PERIODS: f64 = 0.4;
+/// Answers the controller found on its doorbell's deadline rather than after a ring, named
+/// as a fault past this fraction of its answers (and past 10): a driver that does not ring
+/// for every sample. A handful per run are wake-ups iceoryx2 lost, each at most two periods
+/// late.
+pub const LOST_DOORBELLS: f64 = 0.01;
 
 impl RunOutcome {
     /// The state's faults: the drive's unknown state (non-finite or implausible for longer
@@ -65,6 +70,21 @@ impl RunOutcome {
             ));
         }
         Some(lines)
+    }
+
+    /// The drive's doorbell, if it woke the controller for too few of its samples.
+    pub(crate) fn doorbell_line(&self) -> Option<String> {
+        let c = self.timing.iter().find(|r| r.process == "controller")?;
+        let lost = c.counter("answered_after_lost_doorbell");
+        let answered = c.ticks;
+        (lost > 10 && lost as f64 > LOST_DOORBELLS * answered as f64).then(|| {
+            format!(
+                "the drive's doorbell woke the controller for only {} of its {answered} answers: \
+                 it found the other {lost} samples on the doorbell's deadline, up to two periods \
+                 late (the driver must notify flexhil/sensor/ready after every sample)",
+                answered - lost
+            )
+        })
     }
 
     /// The drive's timing faults: its period off the scenario's, its samples published late.

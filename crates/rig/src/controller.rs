@@ -209,41 +209,62 @@ impl Watchdog {
     }
 }
 
-/// Answer every sample as its doorbell rings, through a wait set; the listener is attached
-/// as a deadline, so a silent driver fires the watchdog.
+/// Answer every sample as its doorbell rings, through a wait set. The listener is attached
+/// with a deadline of two periods (at most the watchdog), and on each missed deadline the
+/// subscriber is read anyway: iceoryx2's doorbell can lose a wake-up when a notifier is
+/// preempted between its datagram and its state update (the listener's shared state then
+/// reads "notified" with an empty socket, and no later ring sends a datagram), which a
+/// notifier at normal priority, an outsider or an overloaded host, makes likely. A sample
+/// found that way is answered and counted (`answered_after_lost_doorbell`), and the listener's
+/// `try_wait` resets the state; only silence for `hil.watchdog_ms` fires the watchdog.
 fn event_loop(
     a: &mut Answerer,
     p: &mut Ports,
     w: &mut Watchdog,
     running: impl Fn() -> bool,
+    period_ns: u64,
 ) -> Result<(), LoopError> {
     let waitset = ports::waitset()?;
+    let check = doorbell_check(period_ns, w.timeout);
     let guard = waitset
-        .attach_deadline(&p.listener, w.timeout)
-        .map_err(ipc_err("attaching the watchdog deadline"))?;
+        .attach_deadline(&p.listener, check)
+        .map_err(ipc_err("attaching the doorbell's deadline"))?;
+    let watchdog_ns = w.timeout.as_nanos() as u64;
+    let mut last_heard = flexhil_rt::now_ns();
     let mut result = Ok(());
     while running() {
         let r = waitset.wait_and_process_once(|id| {
-            if id.has_event_from(&guard) {
-                let _ = p.listener.try_wait(|_| {});
-                match a.answer_newest(&mut p.tick) {
-                    Err(e) => {
-                        result = Err(e);
-                        return CallbackProgression::Stop;
-                    }
-                    Ok(Some(_)) => {
+            let rang = id.has_event_from(&guard);
+            if !rang && !id.has_missed_deadline(&guard) {
+                return CallbackProgression::Continue;
+            }
+            let _ = p.listener.try_wait(|_| {});
+            match a.answer_newest(&mut p.tick) {
+                Err(e) => {
+                    result = Err(e);
+                    return CallbackProgression::Stop;
+                }
+                Ok(Some(_)) => {
+                    if rang {
                         a.counts.after_doorbell += 1;
-                        w.driver_live = true;
+                    } else {
+                        a.counts.after_lost_doorbell += 1;
                     }
-                    Ok(None) => {}
+                    w.driver_live = true;
+                    last_heard = flexhil_rt::now_ns();
                 }
-                // after the command went out: a driver's samples vanish with it, so its
-                // `Stopping` is read while it is still there
-                if driver_stopping(&p.peer_events, &mut w.peers) {
-                    w.driver_live = false;
+                Ok(None) => {
+                    let now = flexhil_rt::now_ns();
+                    if now.saturating_sub(last_heard) >= watchdog_ns {
+                        w.fired(&mut p.tick.events);
+                        last_heard = now;
+                    }
                 }
-            } else if id.has_missed_deadline(&guard) {
-                w.fired(&mut p.tick.events);
+            }
+            // after the command went out: a driver's samples vanish with it, so its
+            // `Stopping` is read while it is still there
+            if driver_stopping(&p.peer_events, &mut w.peers) {
+                w.driver_live = false;
             }
             CallbackProgression::Continue
         });
@@ -253,6 +274,13 @@ fn event_loop(
         }
     }
     result
+}
+
+/// How long the event-mode controller waits on the doorbell before it reads the subscriber
+/// anyway: two periods (a lost wake-up then costs at most two ticks, inside the drive's
+/// `hold_ticks` of 3 by default), never longer than the watchdog and never under 100 µs.
+pub fn doorbell_check(period_ns: u64, watchdog: Duration) -> Duration {
+    Duration::from_nanos(period_ns.saturating_mul(2).max(100_000)).min(watchdog)
 }
 
 /// Poll the subscriber from `spin_window_us` before each sample is due; the watchdog by the
@@ -338,7 +366,7 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
     };
     let result = match s.hil.controller_wait.mode {
         WaitMode::Spin => spin_loop(&mut a, &mut p, &mut w, running, s),
-        WaitMode::Event => event_loop(&mut a, &mut p, &mut w, running),
+        WaitMode::Event => event_loop(&mut a, &mut p, &mut w, running, period_ns(s)),
     };
     let counts = a.counts();
     let checkpoints = checkpoints.finish(&controller);
@@ -410,6 +438,9 @@ struct Counts {
     /// the doorbell would show here, where its latency alone may not.
     after_doorbell: u64,
     by_polling: u64,
+    /// Samples found on the doorbell's deadline, not after a ring: wake-ups the doorbell lost
+    /// (see `event_loop`), each at most two periods late.
+    after_lost_doorbell: u64,
 }
 
 impl Counts {
@@ -430,6 +461,10 @@ impl Counts {
             ("send_failures".into(), self.send_failures + event_failures),
             ("answered_after_doorbell".into(), self.after_doorbell),
             ("answered_by_polling".into(), self.by_polling),
+            (
+                "answered_after_lost_doorbell".into(),
+                self.after_lost_doorbell,
+            ),
         ];
         report
     }
@@ -471,6 +506,7 @@ impl<'a> Answerer<'a> {
                 send_failures: 0,
                 after_doorbell: 0,
                 by_polling: 0,
+                after_lost_doorbell: 0,
             },
             mailbox,
             checkpoint_ticks,
