@@ -38,7 +38,9 @@ import argparse
 import gc
 import math
 import os
+import select
 import signal
+import socket
 import sys
 import time
 import tomllib
@@ -260,18 +262,96 @@ def parent_of(pid):
     return int(fields[1])
 
 
-class Hearing:
-    """Whose commands are heard (docs/driver-contract.md, "Whom a driver hears"): with
-    --launcher-pid P, only publishers whose process is P or descends from P. The process of a
-    publisher is bits 64-95 of its iceoryx2 id; each publisher is classified once."""
+class Link:
+    """The identity link to `flexhil run` (docs/driver-contract.md, "Whom a driver hears"): a
+    Unix datagram socket inherited from the launcher, its number in FLEXHIL_IDENTITY_FD. The
+    driver declares every port it makes (`port <id>`) and waits for the launcher's `ack`;
+    the launcher names the run's ports to it (`hear <id>`, `hear-pid <pid>`). Taken once:
+    the variable is removed and the socket is not inherited by programs this one starts."""
 
-    def __init__(self, launcher_pid):
+    ENV = "FLEXHIL_IDENTITY_FD"
+
+    def __init__(self):
+        self.sock, self.named, self.pids, self.acked = None, set(), set(), set()
+        fd = os.environ.pop(self.ENV, None)
+        if fd is None:
+            return
+        try:
+            s = socket.socket(fileno=int(fd))
+        except (OSError, ValueError):
+            return
+        if s.type != socket.SOCK_DGRAM:
+            s.detach()
+            return
+        s.set_inheritable(False)
+        s.setblocking(False)
+        self.sock = s
+
+    def drain(self):
+        """Every message waiting (without blocking)."""
+        while self.sock is not None:
+            try:
+                words = self.sock.recv(64).decode("ascii", "replace").split()
+            except (BlockingIOError, InterruptedError):
+                return
+            if len(words) != 2:
+                continue
+            kind, value = words
+            try:
+                if kind == "hear":
+                    self.named.add(int(value, 16))
+                elif kind == "hear-pid":
+                    self.pids.add(int(value))
+                elif kind == "ack":
+                    self.acked.add(int(value, 16))
+            except ValueError:
+                continue
+
+    def declare(self, port_id):
+        """Declare one of this driver's ports and wait for the launcher's acknowledgement."""
+        if self.sock is None:
+            return
+        self.sock.send(f"port {port_id:032x}".encode("ascii"))
+        deadline = time.monotonic() + 5.0
+        while port_id not in self.acked:
+            if time.monotonic() > deadline:
+                sys.exit(
+                    f"error: flexhil run did not acknowledge this driver's port within 5 s on "
+                    f"its identity link ({self.ENV}): it takes declarations only from the "
+                    "process it started (a wrapper script must exec the driver)"
+                )
+            select.select([self.sock], [], [], 0.02)
+            self.drain()
+
+    def hears(self, origin):
+        return origin in self.named or ((origin >> 64) & 0xFFFFFFFF) in self.pids
+
+
+class Hearing:
+    """Whose commands are heard (docs/driver-contract.md, "Whom a driver hears"). Under
+    `flexhil run` (an identity link): only the ports the launcher named, an unknown one after
+    one more look at the link (at most once a millisecond). Without a link, with
+    --launcher-pid P: publishers whose process is P or descends from P, by the pid in bits
+    64-95 of the iceoryx2 id (forgeable: a cross-check only); each classified once."""
+
+    def __init__(self, launcher_pid, link=None):
         self.launcher_pid = launcher_pid
+        self.link = link if link is not None and link.sock is not None else None
         self.seen = {}
+        self.last_look_ns = 0
 
     def hears(self, publisher_id):
         if self.launcher_pid is None:
             return True
+        if self.link is not None:
+            if self.link.hears(publisher_id):
+                return True
+            now = time.monotonic_ns()
+            if now - self.last_look_ns < 1_000_000:
+                return False
+            self.last_look_ns = now
+            self.link.drain()
+            return self.link.hears(publisher_id)
         v = self.seen.get(publisher_id)
         if v is None:
             pid, v = (publisher_id >> 64) & 0xFFFFFFFF, False
@@ -290,7 +370,7 @@ class Ports:
     """The driver's ports of the contract on iceoryx2: what the cycle reads (commands,
     requests) and sends (events, the sensor sample and its doorbell)."""
 
-    def __init__(self, domain, clock, period_ns, late_publish):
+    def __init__(self, domain, clock, period_ns, late_publish, link):
         config = iox2.config.global_config()
         config.global_cfg.prefix = iox2.FileName.new(f"flexhil_{domain}_")
         self.node = (
@@ -327,6 +407,9 @@ class Ports:
         self.events, self.event_seq = events.publisher_builder().create(), 0
         # requests to the driver (ResetRequest, InjectFault, DescribeRequest) come on events
         self.requests_sub = events.subscriber_builder().buffer_size(64).create()
+        # each port declared to flexhil run before it is used: the run hears only those
+        for port in (self.sensor, self.command, self.doorbell, self.events, self.requests_sub):
+            link.declare(port.id.value)
         self.clock, self.period_ns, self.late_publish = clock, period_ns, late_publish
         self.quiet_doorbell = False  # the `doorbell-1-in-10` defect
 
@@ -390,9 +473,10 @@ def main():
         signal.signal(sig, lambda *_: stop.append(1))
     period_ns = round(s["period_s"] * 1e9)
     clock = Clock(args.fault == "clock-1pct")
-    ports = Ports(args.domain, clock, period_ns, args.fault == "late-publish")
+    link = Link()
+    ports = Ports(args.domain, clock, period_ns, args.fault == "late-publish", link)
     ports.quiet_doorbell = args.fault == "doorbell-1-in-10"
-    host = Host(s, args.test_faults, Hearing(args.launcher_pid), args.fault)
+    host = Host(s, args.test_faults, Hearing(args.launcher_pid, link), args.fault)
     arm = RigidArm(s, half_torque=args.fault == "half-torque")
     ports.emit("READY", host.capabilities)
     code = run(host, arm, ports, clock, args.duration, stop)

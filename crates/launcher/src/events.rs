@@ -2,13 +2,14 @@
 //! counted by kind (a killed process writes no report, so these counts are the floor of the
 //! summary's), the drive's fault episodes in order, and the last samples for the status line.
 
+use crate::identity::Registry;
 use crate::outsiders::{self, Outsider};
-use flexhil_wire::peers::{Hearing, Peers};
 use flexhil_wire::ports::PortError;
 use flexhil_wire::{service, EventKind, EventSample, SensorSample, Source, TelemetrySample};
 use iceoryx2::node::Node;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ipc::Service as Ipc;
+use std::sync::Arc;
 
 /// Events of a run, by kind.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -145,8 +146,10 @@ pub(crate) struct Listener {
     watch: outsiders::Watch,
     /// Pids of processes that sent operator requests (`flexhil fault`).
     requesters: Vec<u32>,
-    /// Only the run's own processes' events count.
-    peers: Peers,
+    /// Only the run's own processes' ports count (the identity links' account).
+    ids: Arc<Registry>,
+    /// The run's domain.
+    domain: String,
     /// The events heard so far.
     pub counts: EventCounts,
     /// The latest figures for the status line.
@@ -177,17 +180,36 @@ pub(crate) struct Heard {
     pub operators: Vec<Outsider>,
     /// Outsiders that only listened.
     pub observers: Vec<Outsider>,
+    /// Processes that wrote on a child's identity link and are not that child.
+    pub strangers: Vec<crate::identity::Stranger>,
+    /// Children heard by their pid (they declared no port).
+    pub by_pid: Vec<(u32, &'static str)>,
+    /// Processes mapping the run's memory (the kernel's account) that are neither the
+    /// run's nor named above by their ports' pid: `(pid, program)`.
+    pub hidden: Vec<(u32, String)>,
 }
 
 impl Listener {
     /// Subscribe on the launcher's node and open the run's services for watching (`shadow`:
     /// the run has the shadow plant's channel).
-    pub fn new(node: Node<Ipc>, shadow: bool) -> Result<Self, PortError> {
+    pub fn new(
+        node: Node<Ipc>,
+        domain: &str,
+        shadow: bool,
+        ids: Arc<Registry>,
+    ) -> Result<Self, PortError> {
         let events = flexhil_wire::ports::subscriber::<EventSample>(&node, service::EVENTS, 4096)?;
         let sensor = flexhil_wire::ports::subscriber::<SensorSample>(&node, service::SENSOR, 64)?;
         let telemetry =
             flexhil_wire::ports::subscriber::<TelemetrySample>(&node, service::TELEMETRY, 64)?;
-        let watch = outsiders::Watch::new(&node, shadow)?;
+        for id in [
+            events.id().value(),
+            sensor.id().value(),
+            telemetry.id().value(),
+        ] {
+            ids.own(id);
+        }
+        let watch = outsiders::Watch::new(&node, shadow, ids.clone())?;
         Ok(Listener {
             node,
             events,
@@ -195,9 +217,8 @@ impl Listener {
             telemetry,
             watch,
             requesters: Vec::new(),
-            peers: Peers::new(Hearing::Run {
-                launcher_pid: std::process::id(),
-            }),
+            ids,
+            domain: domain.to_string(),
             counts: EventCounts::default(),
             latest: Latest::default(),
             first_sample: None,
@@ -215,7 +236,7 @@ impl Listener {
     /// requests are kept, and their senders noted).
     pub fn next_event(&mut self) -> Option<EventSample> {
         while let Ok(Some(e)) = self.events.receive() {
-            if self.peers.hears(e.origin().value()) {
+            if self.ids.hears(e.origin().value()) {
                 self.counts.see(&e);
                 return Some(*e);
             }
@@ -240,6 +261,9 @@ impl Listener {
     /// first and last counters for the ticks skipped.
     pub fn drain_samples(&mut self) {
         while let Ok(Some(s)) = self.sensor.receive() {
+            if !self.ids.hears(s.origin().value()) {
+                continue;
+            }
             self.latest.ticks = s.seq + 1;
             if s.drive_state == flexhil_wire::DriveState::Active as u32
                 && self.counts.t0_mono_ns.is_none()
@@ -251,6 +275,9 @@ impl Listener {
             self.last_sample = Some((s.seq, s.tick));
         }
         while let Ok(Some(t)) = self.telemetry.receive() {
+            if !self.ids.hears(t.origin().value()) {
+                continue;
+            }
             self.latest.e_rad = t.e_rad;
             self.latest.force_n = t.force_estimate_n;
         }
@@ -263,6 +290,7 @@ impl Listener {
         self.watch.scan();
         let (outsiders, observers) = (self.watch.publishers(), self.watch.observers());
         let requesters = std::mem::take(&mut self.requesters);
+        let hidden = self.hidden(&outsiders, &observers);
         let (operators, outsiders): (Vec<Outsider>, Vec<Outsider>) =
             outsiders.into_iter().partition(|o| {
                 requesters.contains(&o.pid) && o.published.iter().all(|s| *s == service::EVENTS)
@@ -282,11 +310,31 @@ impl Listener {
         if let (Some((s0, k0)), Some((s1, k1))) = (first_sample, last_sample) {
             counts.skipped_from_ticks = k1.saturating_sub(k0).saturating_sub(s1.saturating_sub(s0));
         }
+        let ids = self.ids.clone();
         Heard {
             counts,
             outsiders,
             operators,
             observers,
+            strangers: ids.strangers(),
+            by_pid: ids.by_pid(),
+            hidden,
         }
+    }
+
+    /// The processes that map the run's memory and are not the run's, nor named by their
+    /// ports' pid among the outsiders and observers (while those are still there).
+    fn hidden(&self, outsiders: &[Outsider], observers: &[Outsider]) -> Vec<(u32, String)> {
+        let named: Vec<u32> = outsiders
+            .iter()
+            .chain(observers)
+            .filter(|o| o.forged_as.is_none())
+            .map(|o| o.pid)
+            .collect();
+        outsiders::holders(&self.domain)
+            .into_iter()
+            .filter(|p| self.ids.who(*p).is_none() && !named.contains(p))
+            .map(|p| (p, outsiders::program_of(p)))
+            .collect()
     }
 }

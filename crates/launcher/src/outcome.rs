@@ -76,6 +76,9 @@ pub struct RunOutcome {
     pub operators: Vec<Outsider>,
     /// Processes the launcher did not start that only listened (observers: no fault).
     pub observers: Vec<Outsider>,
+    /// What the identity links say: who wrote on a child's link and is not that child,
+    /// which child was heard by its pid, and who else mapped the run's memory.
+    pub identity: Identity,
     /// Live processes of the domain that kept its files at the end (observers still
     /// attached): the files go when they leave.
     pub left_with: Vec<flexhil_wire::domain::LiveNode>,
@@ -93,6 +96,17 @@ pub struct RunOutcome {
     pub shadow: Option<flexhil_shadow::ShadowSummary>,
     /// The live view's address, as the monitor reported it (`ws://ADDR:PORT`).
     pub live_url: Option<String>,
+}
+
+/// What the run's identity links said of who is the run (`flexhil_wire::identity`).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Identity {
+    /// Processes that wrote on a child's link and are not that child: refused.
+    pub strangers: Vec<crate::identity::Stranger>,
+    /// Children heard by their pid: they declared no port (forgeable).
+    pub by_pid: Vec<(u32, &'static str)>,
+    /// Processes that mapped the run's memory, neither the run's nor named by their ports.
+    pub hidden: Vec<(u32, String)>,
 }
 
 /// The faults of a finished run, from every report it left (the larger of a report's count
@@ -248,7 +262,9 @@ impl RunOutcome {
                 .max(self.events.skipped_from_ticks),
             drive_faults: self.events.drive_faults,
             controller_restarts: self.restarts.len() as u64,
-            outsiders: self.outsiders.len() as u64,
+            outsiders: (self.outsiders.len()
+                + self.identity.strangers.len()
+                + self.identity.hidden.len()) as u64,
             send_failures: d.send_failures + c("controller", "send_failures"),
             receive_failures: d.receive_failures
                 + c("controller", "receive_failures")

@@ -1,11 +1,13 @@
 //! Processes in the run's domain that the launcher did not start: every port on the run's
 //! services is listed (iceoryx2's dynamic service configuration) while the run goes on, and
-//! each one whose process does not descend from the launcher is kept with its pid and program.
+//! each one that no process of the run declared on its identity link is kept with the pid
+//! its id claims and that process's program.
 //! A publisher (or doorbell notifier) among them is a fault of the run; a subscriber is an
 //! observer, normal, and only named.
 
+use crate::identity::Registry;
 use flexhil_wire::channels::ChannelKind;
-use flexhil_wire::peers::{descends_from, pid_of};
+use flexhil_wire::peers::pid_of;
 use flexhil_wire::ports::{self, PortError};
 use flexhil_wire::{
     service, EventSample, GroundTruthSample, SensorSample, ShadowSample, TelemetrySample,
@@ -15,6 +17,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 use std::collections::BTreeSet;
+use std::sync::Arc;
 
 type Ipc = ipc::Service;
 
@@ -29,12 +32,19 @@ pub struct Outsider {
     pub published: BTreeSet<&'static str>,
     /// Services it subscribed to (or listened on).
     pub subscribed: BTreeSet<&'static str>,
+    /// Its ids claim the pid of this process of the run (the launcher, a child): forged.
+    pub forged_as: Option<&'static str>,
 }
 
 impl Outsider {
-    /// `pid 1234 (python3 rogue.py)`.
+    /// `pid 1234 (python3 rogue.py)`, or for ids that claim a pid of the run, so.
     pub fn name(&self) -> String {
-        if self.program.is_empty() {
+        if let Some(who) = self.forged_as {
+            format!(
+                "ports whose ids claim pid {}, the run's {who}'s, which never declared them: forged",
+                self.pid
+            )
+        } else if self.program.is_empty() {
             format!("pid {}", self.pid)
         } else {
             format!("pid {} ({})", self.pid, self.program)
@@ -95,33 +105,37 @@ impl Watched {
 
 /// The run's services, open for listing their ports.
 pub struct Watch {
-    launcher_pid: u32,
+    /// The run's ports, as its identity links declared them.
+    ids: Arc<Registry>,
     /// Every channel of the contract's table the run carries, with its topic.
     channels: Vec<(&'static str, Watched)>,
     doorbell: EventFactory<Ipc>,
-    /// Verdicts on pids seen (in the run or not): each pid's parent chain is read once.
-    seen: Vec<(u32, bool)>,
-    /// Everyone found so far, in the order found.
-    pub found: Vec<Outsider>,
+    /// Ports found that no process of the run had declared when seen: `(id, service,
+    /// publishes)`.
+    candidates: Vec<(u128, &'static str, bool)>,
+    /// The programs of their processes, read while they were there.
+    programs: Vec<(u32, String)>,
 }
 
 impl Watch {
     /// Open the run's services on the launcher's node: the channels of the contract's table
     /// a HIL run carries (`shadow`: with the shadow plant's), and the doorbell.
-    pub fn new(node: &Node<Ipc>, shadow: bool) -> Result<Self, PortError> {
+    pub fn new(node: &Node<Ipc>, shadow: bool, ids: Arc<Registry>) -> Result<Self, PortError> {
         let channels = flexhil_wire::channels::of_run(true, shadow)
             .map(|c| Ok((c.topic, Watched::open(node, c.kind)?)))
             .collect::<Result<_, PortError>>()?;
         Ok(Watch {
-            launcher_pid: std::process::id(),
+            ids,
             channels,
             doorbell: ports::event_service(node, service::SENSOR_READY)?,
-            seen: Vec::new(),
-            found: Vec::new(),
+            candidates: Vec::new(),
+            programs: Vec::new(),
         })
     }
 
-    /// List every port of the run's services once; new outsiders are added to `found`.
+    /// List every port of the run's services once; the ports not (yet) declared by a
+    /// process of the run are kept. A port exists a moment before its owner declares it, so
+    /// the verdict waits for [`Watch::publishers`] and [`Watch::observers`], at the end.
     pub fn scan(&mut self) {
         let mut ports: Vec<(u128, &'static str, bool)> = Vec::new();
         for (topic, c) in &self.channels {
@@ -135,29 +149,40 @@ impl Watch {
             ports.push((n.listener_id.value(), service::SENSOR_READY, false));
             CallbackProgression::Continue
         });
-        for (id, name, publishes) in ports {
-            let pid = pid_of(id);
-            let in_run = match self.seen.iter().find(|(p, _)| *p == pid) {
-                Some((_, v)) => *v,
-                None => {
-                    let v = descends_from(pid, self.launcher_pid);
-                    self.seen.push((pid, v));
-                    v
-                }
-            };
-            if in_run {
+        for p in ports {
+            // a port is the run's only when its process declared it on its link: the pid in
+            // the id is the process's own claim
+            if !self.ids.hears(p.0) && !self.candidates.contains(&p) {
+                self.candidates.push(p);
+            }
+        }
+        self.note_programs();
+    }
+
+    /// Every process with a port that no process of the run declared, by the pid its ids
+    /// claim, with its program read while it was there.
+    fn found(&mut self) -> Vec<Outsider> {
+        let mut found: Vec<Outsider> = Vec::new();
+        for &(id, name, publishes) in &self.candidates {
+            if self.ids.hears(id) {
                 continue;
             }
-            let o = match self.found.iter_mut().find(|o| o.pid == pid) {
+            let pid = pid_of(id);
+            let o = match found.iter_mut().find(|o| o.pid == pid) {
                 Some(o) => o,
                 None => {
-                    self.found.push(Outsider {
+                    let program = match self.programs.iter().find(|(p, _)| *p == pid) {
+                        Some((_, prog)) => prog.clone(),
+                        None => program_of(pid),
+                    };
+                    found.push(Outsider {
                         pid,
-                        program: program_of(pid),
+                        program,
                         published: BTreeSet::new(),
                         subscribed: BTreeSet::new(),
+                        forged_as: self.ids.who(pid),
                     });
-                    self.found.last_mut().expect("just pushed")
+                    found.last_mut().expect("just pushed")
                 }
             };
             if publishes {
@@ -166,25 +191,62 @@ impl Watch {
                 o.subscribed.insert(name);
             }
         }
+        found
+    }
+
+    /// Read the programs of the processes with undeclared ports now, while they are there.
+    fn note_programs(&mut self) {
+        for &(id, _, _) in &self.candidates {
+            let pid = pid_of(id);
+            if !self.ids.hears(id) && !self.programs.iter().any(|(p, _)| *p == pid) {
+                self.programs.push((pid, program_of(pid)));
+            }
+        }
     }
 
     /// The outsiders that published (faults of the run).
-    pub fn publishers(&self) -> Vec<Outsider> {
-        self.found
-            .iter()
+    pub fn publishers(&mut self) -> Vec<Outsider> {
+        self.found()
+            .into_iter()
             .filter(|o| !o.published.is_empty())
-            .cloned()
             .collect()
     }
 
     /// The outsiders that only listened (observers).
-    pub fn observers(&self) -> Vec<Outsider> {
-        self.found
-            .iter()
+    pub fn observers(&mut self) -> Vec<Outsider> {
+        self.found()
+            .into_iter()
             .filter(|o| o.published.is_empty())
-            .cloned()
             .collect()
     }
+}
+
+/// The processes that map the domain's shared memory, by the kernel's account (`/proc/<pid>/maps`;
+/// a process's pid here is its real one, whatever its iceoryx2 ids claim).
+pub fn holders(domain: &str) -> Vec<u32> {
+    let Ok(prefix) = flexhil_wire::domain_prefix(domain) else {
+        return Vec::new();
+    };
+    let Ok(dir) = std::fs::read_dir("/proc") else {
+        return Vec::new();
+    };
+    let mut pids = Vec::new();
+    for e in dir.flatten() {
+        let Some(pid) = e.file_name().to_str().and_then(|n| n.parse::<u32>().ok()) else {
+            continue;
+        };
+        let Ok(maps) = std::fs::read_to_string(e.path().join("maps")) else {
+            continue;
+        };
+        let mapped = maps.lines().any(|l| {
+            l.rsplit_once("/dev/shm/")
+                .is_some_and(|(_, f)| flexhil_wire::domain::of_domain(f.trim(), &prefix))
+        });
+        if mapped {
+            pids.push(pid);
+        }
+    }
+    pids
 }
 
 /// The program of `pid` and its first arguments, at most 60 characters (`""`: unreadable).

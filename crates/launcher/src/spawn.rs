@@ -1,10 +1,12 @@
 //! Starting and stopping the run's processes: which program each one is, its command line,
 //! its log, its process group and death signal; the stop with SIGINT, SIGKILL after a timeout.
 
+use crate::identity::Registry;
 use crate::plan::Run;
 use crate::{LaunchError, RunOptions};
 use flexhil_wire::peers::Hearing;
 use flexhil_wire::Source;
+use std::os::fd::AsRawFd;
 use std::os::unix::process::CommandExt;
 use std::path::PathBuf;
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -78,13 +80,21 @@ pub(crate) fn what_is(name: &str, driver: &[String]) -> String {
 }
 
 /// Start one child of the run: its own process group, its stderr to `NAME.log` in the run
-/// folder, SIGTERM when the launcher dies, and a dead-man's `--duration`. `restart`: the
+/// folder, SIGTERM when the launcher dies, a dead-man's `--duration`, and its identity link
+/// (the one descriptor it inherits, its number in `FLEXHIL_IDENTITY_FD`). `restart`: the
 /// extra arguments of a restarted process (which appends to its predecessor's log).
 pub(crate) fn spawn(
     run: &Run,
+    ids: &Registry,
     name: &'static str,
     restart: Option<&[String]>,
 ) -> Result<Child, LaunchError> {
+    let spawn_error = |source| LaunchError::Spawn {
+        name: what_is(name, &run.driver),
+        source,
+    };
+    let (ours, theirs) = Registry::pair().map_err(spawn_error)?;
+    let link = theirs.as_raw_fd();
     let (exe, lead) = command_of(run.o, name, &run.driver)?;
     let log = run.log(name);
     // a restarted process appends to its predecessor's log
@@ -111,6 +121,7 @@ pub(crate) fn spawn(
             }
             .args(),
         )
+        .env(flexhil_wire::identity::ENV, link.to_string())
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(err)
@@ -118,17 +129,19 @@ pub(crate) fn spawn(
     if run.o.no_rt {
         cmd.arg("--no-rt");
     }
-    // SAFETY: prctl is async-signal-safe; it only asks for SIGTERM when the launcher dies.
+    // SAFETY: prctl and fcntl are async-signal-safe; one asks for SIGTERM when the launcher
+    // dies, the other lets this child (and only it) inherit its end of the link.
     unsafe {
-        cmd.pre_exec(|| {
+        cmd.pre_exec(move || {
             libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            libc::fcntl(link, libc::F_SETFD, 0);
             Ok(())
         });
     }
-    cmd.spawn().map_err(|source| LaunchError::Spawn {
-        name: what_is(name, &run.driver),
-        source,
-    })
+    let child = cmd.spawn().map_err(spawn_error)?;
+    ids.attach(name, child.id(), ours);
+    drop(theirs);
+    Ok(child)
 }
 
 /// Stop a child: SIGINT, then SIGKILL after `timeout`. Its exit status, and whether it had

@@ -115,6 +115,19 @@ impl RunOutcome {
                 o.name()
             ));
         }
+        for s in &self.identity.strangers {
+            lines.push(format!(
+                "pid {} ({}) wrote on the {}'s identity link and is not the process the run \
+                 started: the ports it declared were refused, and are not the run's",
+                s.pid, s.program, s.link_of
+            ));
+        }
+        for (pid, program) in &self.identity.hidden {
+            lines.push(format!(
+                "pid {pid} ({program}) mapped the run's shared memory and is not a process of \
+                 the run (the kernel's account; the pid in its ports' ids may say otherwise)"
+            ));
+        }
         if !self.outsiders.is_empty() {
             lines.extend(self.ignored_from_outsiders());
         }
@@ -202,6 +215,15 @@ impl RunOutcome {
     fn write_notes(&self, f: &mut Formatter<'_>) -> Result {
         for w in &self.warnings {
             writeln!(f, "warning: {w}")?;
+        }
+        for (pid, who) in &self.identity.by_pid {
+            writeln!(
+                f,
+                "warning: the {who} (pid {pid}) declared none of its ports on its identity link \
+                 ({}): the run heard it by the pid in its ports' ids, which another process can \
+                 forge (docs/driver-contract.md, \"Whom a driver hears\")",
+                flexhil_wire::identity::ENV
+            )?;
         }
         for r in &self.realtime {
             writeln!(f, "real time, {r}")?;

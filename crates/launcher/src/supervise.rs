@@ -4,6 +4,7 @@
 //! and collect what they left in the run folder into a [`RunOutcome`].
 
 use crate::events::{EventCounts, Heard, Listener};
+use crate::identity::Registry;
 use crate::logs::{disk_full, log_said, read_json, reason_of, told_faults, warnings_of};
 use crate::outcome::{outside_loop, ChildEnd, Restart, RunOutcome};
 use crate::plan::Run;
@@ -18,6 +19,7 @@ use indicatif::ProgressBar;
 use std::path::{Path, PathBuf};
 use std::process::Child;
 use std::sync::atomic::Ordering;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// The run's children while it goes, and what became of them.
@@ -39,7 +41,8 @@ struct Children {
 /// left. An error: a child could not be started or did not report ready (every child
 /// started is stopped first).
 pub(crate) fn supervise(run: &Run, node: Node<Ipc>) -> Result<RunOutcome, LaunchError> {
-    let mut ears = Listener::new(node, run.policy.shadow)?;
+    let ids = Arc::new(Registry::start());
+    let mut ears = Listener::new(node, &run.domain, run.policy.shadow, ids.clone())?;
     if run.o.status_line {
         flexhil_rt::errln!(
             "run {}: {} s, folder {}",
@@ -49,7 +52,7 @@ pub(crate) fn supervise(run: &Run, node: Node<Ipc>) -> Result<RunOutcome, Launch
         );
     }
     let mut kids = Children::default();
-    let (ready_error, live_url) = start_all(run, &mut ears, &mut kids.list);
+    let (ready_error, live_url) = start_all(run, &ids, &mut ears, &mut kids.list);
     let mut warnings = Vec::new();
     for (name, _) in &kids.list {
         warnings.extend(warnings_of(name, &run.log(name)));
@@ -58,7 +61,7 @@ pub(crate) fn supervise(run: &Run, node: Node<Ipc>) -> Result<RunOutcome, Launch
         flexhil_rt::errln!("warning: {w}");
     }
     if ready_error.is_none() {
-        watch(run, &mut ears, &mut kids);
+        watch(run, &ids, &mut ears, &mut kids);
     }
     let interrupted = run.o.stop.load(Ordering::Relaxed);
     let ends = stop_all(run, std::mem::take(&mut kids.list), &kids.died_early);
@@ -99,6 +102,7 @@ pub(crate) fn supervise(run: &Run, node: Node<Ipc>) -> Result<RunOutcome, Launch
 /// live view's address, when the monitor reported it.
 fn start_all(
     run: &Run,
+    ids: &Registry,
     ears: &mut Listener,
     children: &mut Vec<(&'static str, Child)>,
 ) -> (Option<LaunchError>, Option<String>) {
@@ -111,11 +115,15 @@ fn start_all(
         {
             continue;
         }
-        match spawn(run, name, None) {
+        match spawn(run, ids, name, None) {
             Ok(c) => children.push((name, c)),
             Err(e) => return (Some(e), live_url),
         }
         let ready = await_ready(run, ears, name, source, children, &mut live_url);
+        if ready {
+            // a driver that declared no port is heard by its pid from now on
+            ids.ready(name);
+        }
         if !ready && !o.stop.load(Ordering::Relaxed) {
             return (Some(not_ready(run, name, children)), live_url);
         }
@@ -211,7 +219,7 @@ fn say(bar: &Option<ProgressBar>, msg: &str) {
 /// Watch the running set every 50 ms until the run's length, Ctrl-C, or a dead process of
 /// the loop: hear the events and samples, note deaths, restart the controller, say what
 /// died outside the loop, update the status line.
-fn watch(run: &Run, ears: &mut Listener, kids: &mut Children) {
+fn watch(run: &Run, ids: &Registry, ears: &mut Listener, kids: &mut Children) {
     let o = run.o;
     let bar = o.status_line.then(|| {
         let b = ProgressBar::new_spinner();
@@ -229,7 +237,7 @@ fn watch(run: &Run, ears: &mut Listener, kids: &mut Children) {
                 kids.died_early.push(name);
             }
         }
-        restart_controller(run, kids, t0, &bar);
+        restart_controller(run, ids, kids, t0, &bar);
         say_outside_deaths(kids, t0, &bar);
         if kids.died_early.iter().any(|n| !outside_loop(n)) {
             // let the survivors react as they would without a launcher (the drive's safe
@@ -263,7 +271,13 @@ fn watch(run: &Run, ears: &mut Listener, kids: &mut Children) {
 
 /// A dead controller, with the restart policy on and restarts left: start a new one, from
 /// the weights checkpoint if there is one.
-fn restart_controller(run: &Run, kids: &mut Children, t0: Instant, bar: &Option<ProgressBar>) {
+fn restart_controller(
+    run: &Run,
+    ids: &Registry,
+    kids: &mut Children,
+    t0: Instant,
+    bar: &Option<ProgressBar>,
+) {
     let restart = &run.policy.restart;
     if !(kids.died_early.contains(&"controller")
         && restart.controller
@@ -278,7 +292,7 @@ fn restart_controller(run: &Run, kids: &mut Children, t0: Instant, bar: &Option<
         Vec::new()
     };
     let started_ns = flexhil_rt::now_ns();
-    let Ok(c) = spawn(run, "controller", Some(&extra)) else {
+    let Ok(c) = spawn(run, ids, "controller", Some(&extra)) else {
         return;
     };
     if let Some(slot) = kids.list.iter_mut().find(|c| c.0 == "controller") {
@@ -527,6 +541,11 @@ fn outcome(
         outsiders: w.heard.outsiders,
         operators: w.heard.operators,
         observers: w.heard.observers,
+        identity: crate::outcome::Identity {
+            strangers: w.heard.strangers,
+            by_pid: w.heard.by_pid,
+            hidden: w.heard.hidden,
+        },
         left_with: Vec::new(),
         recovery_failed: rec.recovery_failed,
         missing_reports,

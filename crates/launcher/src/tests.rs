@@ -28,6 +28,7 @@ fn outcome(timing: Vec<TimingReport>) -> RunOutcome {
         outsiders: Vec::new(),
         operators: Vec::new(),
         observers: Vec::new(),
+        identity: Default::default(),
         left_with: Vec::new(),
         recovery_failed: None,
         missing_reports: Vec::new(),

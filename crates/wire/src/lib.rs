@@ -63,6 +63,8 @@ pub mod channels;
 pub mod convert;
 #[cfg(feature = "ipc")]
 pub mod domain;
+#[cfg(feature = "ipc")]
+pub mod identity;
 pub mod keys;
 pub mod meaning;
 #[cfg(feature = "ipc")]

@@ -178,6 +178,8 @@ pub struct Peers {
     last_heard: Option<u128>,
     /// The pid of the last publisher not heard.
     last_outsider_pid: u32,
+    /// When the identity link was last read for an unknown publisher, ns.
+    last_look_ns: u64,
 }
 
 impl Peers {
@@ -190,6 +192,7 @@ impl Peers {
             next: 0,
             last_heard: None,
             last_outsider_pid: 0,
+            last_look_ns: 0,
         }
     }
 
@@ -198,7 +201,9 @@ impl Peers {
         self.hearing
     }
 
-    /// Whether a sample from the publisher `origin` (its unique id's value) is heard.
+    /// Whether a sample from the publisher `origin` (its unique id's value) is heard. Under
+    /// `flexhil run` (an identity link): only a port the launcher named ([`crate::identity`]);
+    /// without one, by the pid in the id and `/proc` ancestry (forgeable: a cross-check).
     #[inline]
     pub fn hears(&mut self, origin: u128) -> bool {
         let Hearing::Run { launcher_pid } = self.hearing else {
@@ -207,7 +212,38 @@ impl Peers {
         if self.last_heard == Some(origin) {
             return true;
         }
-        let verdict = match self.seen[..self.len].iter().find(|(id, _)| *id == origin) {
+        let verdict = match crate::identity::link() {
+            Some(link) => self.named(link, origin),
+            None => self.by_ancestry(origin, launcher_pid),
+        };
+        if verdict {
+            self.last_heard = Some(origin);
+        } else {
+            self.last_outsider_pid = pid_of(origin);
+        }
+        verdict
+    }
+
+    /// A port the launcher named. A port is named to every process before its owner uses
+    /// it, so an unknown one needs one look at the link; the look is repeated at most once
+    /// a millisecond (a driver heard by its pid is named only once its `Ready` came).
+    #[inline]
+    fn named(&mut self, link: &crate::identity::Link, origin: u128) -> bool {
+        if link.named(origin) {
+            return true;
+        }
+        let now = flexhil_rt::now_ns();
+        if now.saturating_sub(self.last_look_ns) < 1_000_000 {
+            return false;
+        }
+        self.last_look_ns = now;
+        link.drain();
+        link.named(origin)
+    }
+
+    /// By the pid in the id and the `/proc` parent chain, each verdict cached.
+    fn by_ancestry(&mut self, origin: u128, launcher_pid: u32) -> bool {
+        match self.seen[..self.len].iter().find(|(id, _)| *id == origin) {
             Some((_, v)) => *v,
             None => {
                 let v = descends_from(pid_of(origin), launcher_pid);
@@ -218,13 +254,7 @@ impl Peers {
                 self.len = (self.len + 1).min(self.seen.len());
                 v
             }
-        };
-        if verdict {
-            self.last_heard = Some(origin);
-        } else {
-            self.last_outsider_pid = pid_of(origin);
         }
-        verdict
     }
 
     /// The pid of the last publisher that was not heard (0: none yet).

@@ -139,6 +139,14 @@ pub enum PortError {
         /// iceoryx2's error.
         source: iceoryx2::port::listener::ListenerCreateError,
     },
+    /// A port could not be declared to the run's launcher (its identity link).
+    #[error("declaring a port of {service} to flexhil run: {source}")]
+    Declare {
+        /// The service.
+        service: &'static str,
+        /// Why.
+        source: crate::identity::DeclareError,
+    },
     /// No sample could be loaned.
     #[error("loaning a sample: {0}")]
     Loan(#[from] iceoryx2::port::LoanError),
@@ -301,14 +309,25 @@ pub fn publisher<T: Debug + ZeroCopySend + Copy + 'static>(
     node: &Node<ipc::Service>,
     name: &'static str,
 ) -> Result<Publisher<ipc::Service, T, ()>, PortError> {
-    service::<T>(node, name)?
+    let p = service::<T>(node, name)?
         .publisher_builder()
         .max_loaned_samples(qos::MAX_LOANED)
         .create()
         .map_err(|source| PortError::Publisher {
             service: name,
             source,
-        })
+        })?;
+    declared(name, p.id().value())?;
+    Ok(p)
+}
+
+/// Declare port `id` of service `name` to the run's launcher, when there is one: the other
+/// processes of the run hear it only then (`identity`).
+fn declared(name: &'static str, id: u128) -> Result<(), PortError> {
+    crate::identity::declare(id).map_err(|source| PortError::Declare {
+        service: name,
+        source,
+    })
 }
 
 /// A subscriber on `name` holding up to `buffer` unread samples (older ones are overwritten).
@@ -317,14 +336,16 @@ pub fn subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
     name: &'static str,
     buffer: usize,
 ) -> Result<Subscriber<ipc::Service, T, ()>, PortError> {
-    service::<T>(node, name)?
+    let s = service::<T>(node, name)?
         .subscriber_builder()
         .buffer_size(buffer.clamp(1, qos::MAX_BUFFER))
         .create()
         .map_err(|source| PortError::Subscriber {
             service: name,
             source,
-        })
+        })?;
+    declared(name, s.id().value())?;
+    Ok(s)
 }
 
 /// The event service `name` (the "a sample is ready" doorbell).
@@ -349,13 +370,15 @@ pub fn notifier(
     node: &Node<ipc::Service>,
     name: &'static str,
 ) -> Result<iceoryx2::port::notifier::Notifier<ipc::Service>, PortError> {
-    event_service(node, name)?
+    let n = event_service(node, name)?
         .notifier_builder()
         .create()
         .map_err(|source| PortError::Notifier {
             service: name,
             source,
-        })
+        })?;
+    declared(name, n.id().value())?;
+    Ok(n)
 }
 
 /// A listener on the event service `name`.
@@ -363,13 +386,15 @@ pub fn listener(
     node: &Node<ipc::Service>,
     name: &'static str,
 ) -> Result<iceoryx2::port::listener::Listener<ipc::Service>, PortError> {
-    event_service(node, name)?
+    let l = event_service(node, name)?
         .listener_builder()
         .create()
         .map_err(|source| PortError::Listener {
             service: name,
             source,
-        })
+        })?;
+    declared(name, l.id().value())?;
+    Ok(l)
 }
 
 /// Publish `value` in place (`loan_uninit().write_payload(..)`): no heap allocation of ours.
