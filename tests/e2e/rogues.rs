@@ -303,3 +303,282 @@ fn a_process_not_told_whom_to_hear_refuses_to_start() {
         );
     }
 }
+
+/// How a rogue forges the pid in its iceoryx2 ids: an `LD_PRELOAD` shim whose `getpid`
+/// returns another process's pid, or a pid namespace of its own where it is given that pid.
+#[derive(Clone, Copy, Debug)]
+enum Forgery {
+    Shim,
+    Namespace,
+}
+
+/// A shim that makes a process's pid `$FAKE_PID` as iceoryx2 reads it (`getpid`, and the
+/// `NSpid` line of `/proc/self/status`): built once per test into `dir`.
+fn getpid_shim(dir: &Path) -> PathBuf {
+    let src = dir.join("fake_pid.c");
+    std::fs::write(&src, SHIM).unwrap();
+    let so = dir.join("fake_pid.so");
+    let o = Command::new("cc")
+        .args(["-shared", "-fPIC", "-O2", "-o"])
+        .arg(&so)
+        .arg(&src)
+        .arg("-ldl")
+        .output()
+        .expect("cc (.ci/run installs gcc)");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    so
+}
+
+const SHIM: &str = r#"#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <fcntl.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+pid_t getpid(void) {
+    const char *p = getenv("FAKE_PID");
+    return p ? (pid_t)atoi(p) : (pid_t)syscall(SYS_getpid);
+}
+static int fake_status(const char *path) {
+    const char *p = getenv("FAKE_PID");
+    if (!p || strcmp(path, "/proc/self/status") != 0) return -1;
+    int fd = memfd_create("status", 0);
+    char b[64];
+    int n = snprintf(b, sizeof b, "Name:\trogue\nNSpid:\t%s\n", p);
+    if (write(fd, b, n) != n) return -1;
+    lseek(fd, 0, SEEK_SET);
+    return fd;
+}
+static int real_open(const char *name, const char *path, int flags, mode_t mode) {
+    int (*real)(const char *, int, ...) = (int (*)(const char *, int, ...))dlsym(RTLD_NEXT, name);
+    return real(path, flags, mode);
+}
+int open(const char *path, int flags, ...) {
+    va_list ap; va_start(ap, flags); mode_t mode = va_arg(ap, int); va_end(ap);
+    int fd = fake_status(path);
+    return fd >= 0 ? fd : real_open("open", path, flags, mode);
+}
+int open64(const char *path, int flags, ...) {
+    va_list ap; va_start(ap, flags); mode_t mode = va_arg(ap, int); va_end(ap);
+    int fd = fake_status(path);
+    return fd >= 0 ? fd : real_open("open64", path, flags, mode);
+}
+"#;
+
+/// A rogue whose ids claim pid `pid`, forged as `how`; `None` when this machine cannot
+/// make a pid namespace (not root, or no unshare).
+fn forged_rogue(d: &str, pid: u32, how: Forgery, dir: &Path, args: &[&str]) -> Option<Child> {
+    let rogue = example("rogue");
+    let mut c = match how {
+        Forgery::Shim => {
+            let mut c = Command::new(&rogue);
+            c.env("LD_PRELOAD", getpid_shim(dir))
+                .env("FAKE_PID", pid.to_string());
+            c
+        }
+        Forgery::Namespace => {
+            let probe = Command::new("unshare")
+                .args(["--pid", "--fork", "--mount-proc", "true"])
+                .output()
+                .ok()?;
+            if !probe.status.success() {
+                return None;
+            }
+            // pid 1 of the namespace sets the next pid, then starts the rogue as `pid`
+            let mut c = Command::new("unshare");
+            c.args([
+                "--pid",
+                "--fork",
+                "--mount-proc",
+                "--kill-child",
+                "sh",
+                "-c",
+            ])
+            .arg(format!(
+                "echo {} > /proc/sys/kernel/ns_last_pid && \"$@\"",
+                pid - 1
+            ))
+            .arg("sh")
+            .arg(&rogue);
+            c
+        }
+    };
+    Some(
+        c.args(["--domain", d])
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("the rogue starts"),
+    )
+}
+
+/// No command the driver recorded as the run's is the rogue's (5, −5 N·m).
+fn assert_no_rogue_command_recorded(out: &Path) {
+    let cmds =
+        flexhil_runfolder::recording::messages(&out.join("run.mcap"), "flexhil/command").unwrap();
+    let rogue = cmds
+        .iter()
+        .filter(|c| c["tau_n_m"][0].as_f64() == Some(5.0) && c["tau_n_m"][1].as_f64() == Some(-5.0))
+        .count();
+    assert!(cmds.len() > 1000, "{} commands recorded", cmds.len());
+    assert_eq!(rogue, 0, "the rogue's commands were recorded as the run's");
+}
+
+/// A rogue whose ids carry the launcher's own pid, during a stalled controller: the pid
+/// proves nothing, the ports it never declared are not the run's.
+fn a_forged_pid_never_moves_the_arm(how: Forgery, tag: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let d = domain(tag);
+    let cfg = scenario(dir.path(), &[]);
+    let run = spawn_run(
+        &["--config", cfg.to_str().unwrap(), "--duration", "4"],
+        &d,
+        &out,
+    );
+    let launcher = run.id();
+    let controller = child_pid(&d, "controller");
+    child_pid(&d, "plant-emulator");
+    std::thread::sleep(Duration::from_millis(1200));
+    // it outlives the run by a little, by itself: `unshare --fork` ignores SIGTERM
+    let args = ["--commands", "5,-5", "--poll-us", "10", "--seconds", "6"];
+    let Some(r) = forged_rogue(&d, launcher, how, dir.path(), &args) else {
+        eprintln!("skipped: this machine cannot make a pid namespace (unshare --pid as root)");
+        let _ = run.wait_with_output();
+        return;
+    };
+    std::thread::sleep(Duration::from_millis(500));
+    signal(controller, libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(200));
+    signal(controller, libc::SIGCONT);
+    let o = run.wait_with_output().unwrap();
+    eprintln!("{}", stop(r));
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    eprintln!("{stdout}");
+    assert_eq!(assert_completed(&o), 3, "{stdout}");
+    assert!(
+        stdout.contains(&format!(
+            "flexhil/command: ports whose ids claim pid {launcher}, the run's launcher's"
+        )),
+        "the forgery is not named:\n{stdout}"
+    );
+    assert!(
+        stdout.contains("mapped the run's shared memory and is not a process of the run"),
+        "the rogue's real pid is not named:\n{stdout}"
+    );
+    let (lo, hi, n) = force_band(&out, 0.02);
+    eprintln!("f_n over {n} ticks: [{lo:.4}, {hi:.4}] N");
+    assert!(
+        n > 1000 && (lo - 10.0).abs() < 0.5 && (hi - 10.0).abs() < 0.5,
+        "[{lo}, {hi}] N"
+    );
+    let t = report(&out, "timing-driver.json");
+    assert!(counter(&t, "commands_outside_run") > 100, "{t}");
+    assert_eq!(counter(&t, "controller_takeovers"), 0, "{t}");
+    assert_no_rogue_command_recorded(&out);
+    let _ = flexhil_wire::domain::clean(&d);
+}
+
+#[test]
+fn a_rogue_with_the_launchers_pid_by_a_preload_shim_never_moves_the_arm() {
+    a_forged_pid_never_moves_the_arm(Forgery::Shim, "rgshim");
+}
+
+#[test]
+fn a_rogue_with_the_launchers_pid_in_its_own_pid_namespace_never_moves_the_arm() {
+    a_forged_pid_never_moves_the_arm(Forgery::Namespace, "rgns");
+}
+
+/// A driver that is a wrapper script starting helpers: one that publishes commands without
+/// the identity link (an outsider by its ports), and one that writes a declaration on the
+/// link it inherited (refused: it is not the process the run started). Neither moves the arm
+/// nor is recorded, during a stall too; both are named.
+#[test]
+fn a_drivers_own_helpers_are_outsiders_unless_declared_by_the_driver_itself() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let d = domain("rgkid");
+    let cfg = scenario(dir.path(), &[]);
+    let pids = dir.path().join("helpers.pid");
+    let script = dir.path().join("wrapper.sh");
+    let rogue = example("rogue");
+    std::fs::write(
+        &script,
+        format!(
+            "#!/bin/sh\n\
+             env -u FLEXHIL_IDENTITY_FD {r} --domain {d} --commands 5,-5 --poll-us 10 --seconds 30 &\n\
+             echo $! >> {p}\n\
+             python3 -c \"import os, socket, time; s = socket.socket(fileno=int(os.environ['FLEXHIL_IDENTITY_FD'])); s.send(b'port %032x' % (os.getpid() << 64)); time.sleep(8)\" &\n\
+             echo $! >> {p}\n\
+             exec {e} \"$@\"\n",
+            r = rogue.display(),
+            p = pids.display(),
+            e = bin("plant-emulator").display(),
+        ),
+    )
+    .unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&script, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let run = spawn_run(
+        &[
+            "--config",
+            cfg.to_str().unwrap(),
+            "--duration",
+            "4",
+            "--driver",
+            script.to_str().unwrap(),
+        ],
+        &d,
+        &out,
+    );
+    let controller = child_pid(&d, "controller");
+    std::thread::sleep(Duration::from_millis(1700));
+    signal(controller, libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(200));
+    signal(controller, libc::SIGCONT);
+    let o = run.wait_with_output().unwrap();
+    let helpers: Vec<i32> = std::fs::read_to_string(&pids)
+        .unwrap()
+        .lines()
+        .filter_map(|l| l.trim().parse().ok())
+        .collect();
+    for &h in &helpers {
+        signal(h, libc::SIGKILL);
+    }
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    eprintln!("{stdout}");
+    assert_eq!(helpers.len(), 2);
+    assert_eq!(assert_completed(&o), 3, "{stdout}");
+    assert!(
+        stdout.contains(&format!(
+            "a process the run did not start published on flexhil/command: pid {} ",
+            helpers[0]
+        )),
+        "the helper outside the link is not named:\n{stdout}"
+    );
+    assert!(
+        stdout.contains(&format!("pid {} (python3 -c", helpers[1]))
+            && stdout.contains(
+                "wrote on the driver's identity link and is not the process the run started"
+            ),
+        "the helper on the link is not named:\n{stdout}"
+    );
+    let (lo, hi, n) = force_band(&out, 0.02);
+    assert!(
+        n > 1000 && (lo - 10.0).abs() < 0.5 && (hi - 10.0).abs() < 0.5,
+        "[{lo}, {hi}] N"
+    );
+    let t = report(&out, "timing-driver.json");
+    assert_eq!(counter(&t, "controller_takeovers"), 0, "{t}");
+    assert_no_rogue_command_recorded(&out);
+    // the run's own record replays: nothing of the helpers' is in it
+    let r = flexhil(&["replay", out.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stdout));
+    std::thread::sleep(Duration::from_millis(100));
+    let _ = flexhil_wire::domain::clean(&d);
+}
