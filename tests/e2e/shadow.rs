@@ -314,3 +314,59 @@ fn the_python_drivers_own_physics_leaves_a_nonzero_bounded_residual() {
         assert!(max <= bound, "{f:?}: {max} > {bound}");
     }
 }
+
+#[test]
+fn an_outsiders_sensor_samples_and_commands_are_never_modelled() {
+    // a rogue copying every sensor sample 0.05 rad and 5 N off, and one answering every
+    // sample with 5, −5 N·m: the shadow models only the run's driver and controller, so the
+    // emulator as the hardware is still predicted exactly
+    let cfg_dir = tempfile::tempdir().unwrap();
+    let cfg = scenario(cfg_dir.path(), "same.toml", &[]);
+    let dir = tempfile::tempdir().unwrap();
+    let d = domain("shrogue");
+    let out = dir.path().join("run");
+    let args = ["--duration", "3", "--no-rt", "--shadow", "--config", &cfg];
+    let run = spawn_run(&args, &d, &out);
+    child_pid(&d, "plant-emulator");
+    std::thread::sleep(std::time::Duration::from_millis(600));
+    let rogues: Vec<std::process::Child> =
+        [&["--sensor", "plausible"][..], &["--commands", "5,-5"]]
+            .iter()
+            .map(|a| {
+                std::process::Command::new(example("rogue"))
+                    .args(["--domain", &d, "--seconds", "10"])
+                    .args(*a)
+                    .stdout(std::process::Stdio::null())
+                    .stderr(std::process::Stdio::null())
+                    .spawn()
+                    .unwrap()
+            })
+            .collect();
+    let o = run.wait_with_output().unwrap();
+    for mut r in rogues {
+        let _ = r.kill();
+        let _ = r.wait();
+    }
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    eprintln!("{stdout}");
+    assert_eq!(
+        assert_completed(&o),
+        3,
+        "the outsiders are faults: {stdout}"
+    );
+    let s = summary(&out);
+    eprintln!(
+        "shadow: {} predicted, {} outside the run",
+        s.predicted, s.outside_run
+    );
+    assert!(s.outside_run > 100, "{s:?}");
+    assert!(s.predicted > 1500, "{s:?}");
+    for f in &s.fields {
+        assert_eq!((f.rms, f.max_abs), (0.0, 0.0), "{f:?}");
+    }
+    assert!(
+        stdout.contains("of processes the run did not start were not modelled"),
+        "{stdout}"
+    );
+    let _ = flexhil_wire::domain::clean(&d);
+}

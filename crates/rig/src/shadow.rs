@@ -4,6 +4,7 @@
 
 use crate::process::ProcessArgs;
 use flexhil_shadow::{Shadow, ShadowSummary};
+use flexhil_wire::peers::Peers;
 use flexhil_wire::ports::{self, qos::MAX_BUFFER, Events, PortError};
 use flexhil_wire::{
     service, EventKind, SensorSample, ShadowSample, Source, TorqueCommandSample, WIRE_VERSION,
@@ -51,18 +52,26 @@ pub fn run(args: &ProcessArgs) -> Result<ShadowSummary, ShadowError> {
     // the first other wire version met, told once at the end (`VersionMismatch`: its value is
     // the peer's version, as the contract says)
     let mut other_version: Option<u32> = None;
+    // only the run's own driver and controller are modelled: an outsider's samples would
+    // push the residuals wherever it likes
+    let mut peers = Peers::new(args.hearing);
+    let mut outside = 0u64;
     crate::process::poll_until_stopped(args, &mut events, 0.0, POLL, || {
         // sensor samples first: a command a drive applied arrived before the sample that
         // reports it, so it is in the command queue once that sample has been taken
         while let Ok(Some(s)) = sensor.receive() {
-            if s.version == WIRE_VERSION {
+            if !peers.hears(s.origin().value()) {
+                outside += 1;
+            } else if s.version == WIRE_VERSION {
                 pending.push(*s);
             } else {
                 other_version.get_or_insert(s.version);
             }
         }
         while let Ok(Some(c)) = command.receive() {
-            if c.version == WIRE_VERSION {
+            if !peers.hears(c.origin().value()) {
+                outside += 1;
+            } else if c.version == WIRE_VERSION {
                 answers.entry(c.answers_seq).or_insert(c.tau_n_m);
             } else {
                 other_version.get_or_insert(c.version);
@@ -85,7 +94,8 @@ pub fn run(args: &ProcessArgs) -> Result<ShadowSummary, ShadowError> {
         events.emit(EventKind::VersionMismatch, 0, f64::from(v));
     }
     events.emit(EventKind::Stopping, 0, 0.0);
-    let summary = shadow.summary(args.scenario.shadow.horizon_s);
+    let mut summary = shadow.summary(args.scenario.shadow.horizon_s);
+    summary.outside_run = outside;
     if let Some(dir) = &args.out {
         let path = dir.join(FILE);
         let text = serde_json::to_string_pretty(&summary).expect("summaries serialise");

@@ -126,6 +126,7 @@ impl ResidualStats {
             restarts: self.restarts,
             numerical_faults: self.numerical_faults,
             deflection_measured: self.opts.deflection_measured,
+            outside_run: 0,
             fields: Field::ALL
                 .iter()
                 .zip(&self.acc)
@@ -234,6 +235,9 @@ pub struct ShadowSummary {
     /// Per joint: what its residual follows.
     #[serde(default)]
     pub signature: Vec<Signature>,
+    /// Samples and commands of processes the run did not start, not modelled.
+    #[serde(default)]
+    pub outside_run: u64,
 }
 
 impl ShadowSummary {
@@ -312,6 +316,13 @@ impl std::fmt::Display for ShadowSummary {
                 "; tip deflection not measured"
             }
         )?;
+        if self.outside_run > 0 {
+            writeln!(
+                f,
+                "  {} samples and commands of processes the run did not start were not modelled",
+                self.outside_run
+            )?;
+        }
         writeln!(
             f,
             "  {:<24} {:>6} {:>11} {:>11} {:>9} {:>10}",
