@@ -5,7 +5,10 @@
  * with its argc/argv; the library does the rest, exactly as for the Rust drivers: the launch
  * arguments flexhil run passes (--domain D --config F --out DIR --duration S [--no-rt]
  * [--rt-priority P] [--strict-rt] [--test-faults] --launcher-pid P, or --standalone by hand), the cycle clock (absolute-deadline sleeps,
- * skipped cycles), the command selection and binding, the lifecycle (inactive, active, fault)
+ * skipped cycles), the identity link (FLEXHIL_IDENTITY_FD: every port declared to flexhil run,
+ * only the run's named ports heard; the library takes the descriptor and closes it on exec, so
+ * a program your driver starts does not inherit it; a wrapper script must exec the driver),
+ * the command selection and binding, the lifecycle (inactive, active, fault)
  * and the deadline policy (held, then the safe action), the fault path, the events, the
  * status bits and outcome of every sample, timing-driver.json, the real-time set-up and
  * SIGINT/SIGTERM. The contract: docs/driver-contract.md (with a minimal complete driver).

@@ -2,18 +2,19 @@
 //!
 //! A domain's services are open to every process of the user; a first-come binding can be
 //! won by any of them that answers faster. `flexhil run` therefore tells each child its own
-//! pid (`--launcher-pid P`), and a child hears a sample only when its publisher's process is
-//! `P` or descends from it (its parent, or its parent's parent …, is `P`): a process the
-//! launcher did not start cannot become one, whatever its timing. A process set started by
-//! hand (a driver under `flexhil check-driver`) opts out explicitly ([`Hearing::Anyone`],
-//! `--standalone`).
+//! pid (`--launcher-pid P`) and gives it an identity link ([`crate::identity`]): a child
+//! hears a sample only when its publisher's port was named to it on the link, before the
+//! port's owner used it. A process set started by hand (a driver under `flexhil
+//! check-driver`) opts out explicitly ([`Hearing::Anyone`], `--standalone`).
 //!
-//! The publisher's process is read from its iceoryx2 id: a `UniquePublisherId` is a
-//! `UniqueSystemId`, `{seconds, nanoseconds, pid, counter}` as 4 × u32, so the pid is bits
-//! 64–95 of the id's value ([`pid_of`]; a test pins it against iceoryx2's own
-//! `UniqueNodeId::pid`). The sample's origin comes from the connection it arrived on, not
-//! from the payload. Classifying a new publisher reads `/proc/<pid>/stat` up the parent chain
-//! (a few system calls, once per publisher, no heap allocation); the verdicts are cached.
+//! Without a link (`--launcher-pid` given by hand), the rule falls back to the pid in the
+//! publisher's iceoryx2 id: a `UniquePublisherId` is a `UniqueSystemId`, `{seconds,
+//! nanoseconds, pid, counter}` as 4 × u32, so the pid is bits 64–95 of the id's value
+//! ([`pid_of`]; a test pins it against iceoryx2's own `UniqueNodeId::pid`), and the process
+//! must be `P` or descend from it (`/proc/<pid>/stat` up the parent chain, once per
+//! publisher). That pid is the process's own claim (a pid namespace or an `LD_PRELOAD` shim
+//! forges it): a cross-check, not an identity. The sample's origin comes from the connection
+//! it arrived on, not from the payload. No heap allocation either way.
 
 /// Whom to hear.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
