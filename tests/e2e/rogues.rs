@@ -463,7 +463,7 @@ fn a_forged_pid_never_moves_the_arm(how: Forgery, tag: &str) {
     assert_eq!(assert_completed(&o), 3, "{stdout}");
     assert!(
         stdout.contains(&format!(
-            "flexhil/command: ports whose ids claim pid {launcher}, the run's launcher's"
+            "flexhil/command: ports whose ids claim pid {launcher}, the run's launcher's, which never declared them"
         )),
         "the forgery is not named:\n{stdout}"
     );

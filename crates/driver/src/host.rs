@@ -806,6 +806,13 @@ pub fn run_driver<D: Drive>(o: &DriverOptions, drive: &mut D) -> Result<TimingRe
         let _ = flexhil_wire::domain::clean(&o.domain);
         return Err(HostError::Configure(Box::new(e)));
     }
+    if o.hearing == Hearing::Anyone {
+        flexhil_rt::errln!(
+            "note: started by hand (--standalone): this drive binds the first controller that \
+             activates it, whichever process of the user that is; under flexhil run it hears \
+             only the run's own ports"
+        );
+    }
     let mut host = Host::new(o);
     if D::SCENARIO_PLANT {
         host.capabilities |= capability::SCENARIO_PLANT;

@@ -41,7 +41,8 @@ impl Outsider {
     pub fn name(&self) -> String {
         if let Some(who) = self.forged_as {
             format!(
-                "ports whose ids claim pid {}, the run's {who}'s, which never declared them: forged",
+                "ports whose ids claim pid {}, the run's {who}'s, which never declared them \
+                 (forged, or that pid reused since)",
                 self.pid
             )
         } else if self.program.is_empty() {
