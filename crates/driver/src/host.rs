@@ -33,6 +33,7 @@ use flexhil_wire::{
     capability, refusal, service, EventKind, EventSample, GroundTruthSample, SensorSample, Source,
     TorqueCommandSample, WIRE_VERSION,
 };
+use guard::Callback;
 pub use guard::DRIVE_BITS;
 use iceoryx2::node::Node;
 use iceoryx2::port::notifier::Notifier;
@@ -411,7 +412,10 @@ impl Host {
             self.t_zero_ns = self.prev_wake.or(Some(wake));
             self.activated_seq = Some(self.seq);
         }
-        if let Err(e) = drive.activate() {
+        let t = flexhil_rt::now_ns();
+        let activated = drive.activate();
+        self.timed(Callback::Activate, t, flexhil_rt::now_ns());
+        if let Err(e) = activated {
             self.life.fault(Fault::new(FaultCode::Other));
             drive.safe_stop();
             p.events
@@ -492,6 +496,17 @@ impl Host {
         Ok(sample)
     }
 
+    /// A callback that ran from `from_ns` to `to_ns`, against the period.
+    #[inline]
+    fn timed(&mut self, which: Callback, from_ns: u64, to_ns: u64) {
+        self.guards.call_time(
+            self.seq,
+            which,
+            to_ns.saturating_sub(from_ns),
+            self.period_ns,
+        );
+    }
+
     /// The drive's part of the cycle: write the planned torque (or hold), read. Returns the
     /// measurement (the last good one when `read` fails) and the fault the drive reported,
     /// if any (or the one a test bench injected when the drive cannot).
@@ -503,23 +518,30 @@ impl Host {
         injected: Option<Fault>,
     ) -> (Measurement, Option<Fault>) {
         let t_drive = flexhil_rt::now_ns();
-        let wrote = match (plan.state, injected) {
+        let (wrote, call) = match (plan.state, injected) {
             (_, Some(f)) => {
                 drive.hold();
-                Err(f)
+                (Err(f), Callback::Hold)
             }
-            (DriveState::Active, None) => drive.write(plan.tau_n_m, plan.outcome),
+            (DriveState::Active, None) => {
+                (drive.write(plan.tau_n_m, plan.outcome), Callback::Write)
+            }
             (DriveState::Inactive | DriveState::Fault, None) => {
                 drive.hold();
-                Ok(())
+                (Ok(()), Callback::Hold)
             }
         };
-        let read = drive.read().and_then(|m| {
+        let t_read = flexhil_rt::now_ns();
+        self.timed(call, t_drive, t_read);
+        let read = drive.read();
+        let t_end = flexhil_rt::now_ns();
+        self.timed(Callback::Read, t_read, t_end);
+        let read = read.and_then(|m| {
             self.guards
                 .reading(self.seq, m, D::SCENARIO_PLANT)
                 .map_err(|()| Fault::new(FaultCode::Encoder))
         });
-        let drive_ns = flexhil_rt::now_ns().saturating_sub(t_drive);
+        let drive_ns = t_end.saturating_sub(t_drive);
         self.st.drive.record(drive_ns);
         self.guards.drive_time(self.seq, drive_ns, self.period_ns);
         let m = match read {
@@ -586,15 +608,14 @@ impl Host {
     }
 
     /// An injection the drive accepted but did not fault on this cycle: the host faults with
-    /// it (an injection faults at once, in every state); an active drive's (its `write` was
-    /// called and succeeded) is a broken promise, counted and named at the end.
+    /// it (an injection faults at once, in every state), and it is a broken promise, counted
+    /// and named at the end (active, its `write` succeeded; inactive, its `read` did, the one
+    /// call where an inactive drive reports a fault).
     #[inline]
     fn unkept_promise(&mut self) -> Option<Fault> {
         let f = self.promised?;
-        if self.life.state() == DriveState::Active {
-            self.broken_promises.0 += 1;
-            self.broken_promises.1.get_or_insert(self.seq);
-        }
+        self.broken_promises.0 += 1;
+        self.broken_promises.1.get_or_insert(self.seq);
         Some(f)
     }
 
@@ -646,7 +667,10 @@ impl Host {
             events.emit(EventKind::RequestRefused, kind, refusal::BAD_CODE as f64);
             return;
         }
-        match drive.reset_fault() {
+        let t = flexhil_rt::now_ns();
+        let reset = drive.reset_fault();
+        self.timed(Callback::ResetFault, t, flexhil_rt::now_ns());
+        match reset {
             Ok(()) => {
                 self.life.reset();
                 self.resets += 1;
@@ -702,7 +726,10 @@ impl Host {
                 0
             },
         };
-        if drive.inject_fault(f) {
+        let t = flexhil_rt::now_ns();
+        let accepted = drive.inject_fault(f);
+        self.timed(Callback::InjectFault, t, flexhil_rt::now_ns());
+        if accepted {
             self.promised = Some(f);
             None
         } else {
@@ -743,8 +770,9 @@ impl Host {
         if let (n, Some(seq)) = self.broken_promises {
             lines.push(format!(
                 "error: {name}: the drive accepted {n} fault injections on which neither its \
-                 write nor its read faulted on that cycle (the first on sample {seq}): the \
-                 host faulted it; a drive that accepts an injection must fault on that cycle"
+                 write (or, inactive, its hold) nor its read faulted on that cycle (the first \
+                 on sample {seq}): the host faulted it; a drive that accepts an injection must \
+                 fault on that cycle, in every state"
             ));
         }
         lines

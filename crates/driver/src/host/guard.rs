@@ -42,6 +42,42 @@ pub(crate) struct Guards {
     bits: Seen<u32>,
     /// The drive's write and read together longer than a period: ns.
     overrun: Seen<u64>,
+    /// Each callback alone longer than a period: ns, by [`Callback`].
+    call: [Seen<u64>; Callback::ALL.len()],
+}
+
+/// A drive's callback, as the host times it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Callback {
+    Write,
+    Hold,
+    Read,
+    Activate,
+    ResetFault,
+    InjectFault,
+}
+
+impl Callback {
+    pub(crate) const ALL: [Callback; 6] = [
+        Callback::Write,
+        Callback::Hold,
+        Callback::Read,
+        Callback::Activate,
+        Callback::ResetFault,
+        Callback::InjectFault,
+    ];
+
+    /// Its name in the contract.
+    fn name(self) -> &'static str {
+        match self {
+            Callback::Write => "write",
+            Callback::Hold => "hold",
+            Callback::Read => "read",
+            Callback::Activate => "activate",
+            Callback::ResetFault => "reset_fault",
+            Callback::InjectFault => "inject_fault",
+        }
+    }
 }
 
 impl Guards {
@@ -96,6 +132,14 @@ impl Guards {
         }
     }
 
+    /// One callback took `ns` of a `period_ns` cycle: past the period it is named.
+    #[inline]
+    pub(crate) fn call_time(&mut self, seq: u64, which: Callback, ns: u64, period_ns: u64) {
+        if ns > period_ns {
+            self.call[which as usize].note(seq, ns);
+        }
+    }
+
     /// The driver log's lines, one per kind of violation seen.
     pub(crate) fn lines(&self, name: &str, period_ns: u64) -> Vec<String> {
         let mut out = Vec::new();
@@ -143,6 +187,49 @@ impl Guards {
                 period_ns as f64 * 1e-6
             ));
         }
+        for c in Callback::ALL {
+            if let Some((seq, ns)) = self.call[c as usize].first {
+                out.push(format!(
+                    "error: {name}: the drive's {} callback overran the cycle {} times (first \
+                     on sample {seq}: {:.3} ms of a {:.3} ms period): a callback must return \
+                     within the cycle",
+                    c.name(),
+                    self.call[c as usize].n,
+                    ns as f64 * 1e-6,
+                    period_ns as f64 * 1e-6
+                ));
+            }
+        }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A callback past the period is named alone, with its cycle and duration; one within it,
+    /// or the others, are not.
+    #[test]
+    fn each_callback_that_overruns_the_cycle_is_named_with_its_cycle() {
+        let mut g = Guards::default();
+        let period = 1_000_000;
+        g.call_time(3, Callback::Write, 999_000, period);
+        g.call_time(7, Callback::Read, 1_500_000, period);
+        g.call_time(9, Callback::Read, 2_000_000, period);
+        g.call_time(11, Callback::ResetFault, 4_000_000, period);
+        let lines = g.lines("drive", period);
+        assert_eq!(lines.len(), 2, "{lines:?}");
+        assert!(
+            lines[0].contains("read callback overran the cycle 2 times (first on sample 7: 1.500 ms of a 1.000 ms period)"),
+            "{}",
+            lines[0]
+        );
+        assert!(
+            lines[1].contains("reset_fault callback overran the cycle 1 times"),
+            "{}",
+            lines[1]
+        );
+        assert!(!lines.iter().any(|l| l.contains("write callback")));
     }
 }
