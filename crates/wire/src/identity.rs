@@ -88,23 +88,7 @@ impl Message {
                     n += 1;
                 }
             }
-            (None, Message::HearPid(pid)) => {
-                let mut digits = [0u8; 10];
-                let (mut k, mut p) = (0, *pid);
-                loop {
-                    digits[k] = b'0' + (p % 10) as u8;
-                    k += 1;
-                    p /= 10;
-                    if p == 0 {
-                        break;
-                    }
-                }
-                while k > 0 {
-                    k -= 1;
-                    buf[n] = digits[k];
-                    n += 1;
-                }
-            }
+            (None, Message::HearPid(pid)) => n = crate::peers::push_decimal(buf, n, *pid),
             _ => {}
         }
         &buf[..n]

@@ -87,6 +87,28 @@ pub fn pid_of(id_value: u128) -> u32 {
     (id_value >> 64) as u32
 }
 
+/// Write `v` in decimal into `buf` from `at`; the index after it. No heap allocation (`buf`
+/// must have room for 10 digits).
+pub(crate) fn push_decimal(buf: &mut [u8], at: usize, v: u32) -> usize {
+    let mut digits = [0u8; 10];
+    let (mut d, mut p) = (0, v);
+    loop {
+        digits[d] = b'0' + (p % 10) as u8;
+        d += 1;
+        p /= 10;
+        if p == 0 {
+            break;
+        }
+    }
+    let mut n = at;
+    while d > 0 {
+        d -= 1;
+        buf[n] = digits[d];
+        n += 1;
+    }
+    n
+}
+
 /// The parent of `pid` (`None`: no such process, or unreadable). No heap allocation.
 pub fn parent_of(pid: u32) -> Option<u32> {
     // "/proc/<pid>/stat" in a stack buffer
@@ -96,21 +118,7 @@ pub fn parent_of(pid: u32) -> Option<u32> {
         path[n] = *b;
         n += 1;
     }
-    let mut digits = [0u8; 10];
-    let (mut d, mut p) = (0, pid);
-    loop {
-        digits[d] = b'0' + (p % 10) as u8;
-        d += 1;
-        p /= 10;
-        if p == 0 {
-            break;
-        }
-    }
-    while d > 0 {
-        d -= 1;
-        path[n] = digits[d];
-        n += 1;
-    }
+    n = push_decimal(&mut path, n, pid);
     for b in b"/stat\0" {
         path[n] = *b;
         n += 1;
