@@ -334,7 +334,7 @@ impl Listener {
         outsiders::holders(&self.domain)
             .into_iter()
             .filter(|p| self.ids.who(*p).is_none() && !named.contains(p))
-            .map(|p| (p, outsiders::program_of(p)))
+            .map(|p| (p, crate::identity::program_of(p)))
             .collect()
     }
 }

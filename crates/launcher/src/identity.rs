@@ -201,6 +201,30 @@ impl Drop for Registry {
     }
 }
 
+/// The program of `pid` and its first arguments, at most 60 characters (`""`: unreadable).
+pub fn program_of(pid: u32) -> String {
+    let Ok(raw) = std::fs::read(format!("/proc/{pid}/cmdline")) else {
+        return String::new();
+    };
+    let mut words = raw
+        .split(|b| *b == 0)
+        .filter(|w| !w.is_empty())
+        .map(|w| String::from_utf8_lossy(w).into_owned());
+    let mut s = words
+        .next()
+        .map(|p| p.rsplit('/').next().unwrap_or(&p).to_string())
+        .unwrap_or_default();
+    for w in words {
+        if s.len() + w.len() > 60 {
+            s.push_str(" …");
+            break;
+        }
+        s.push(' ');
+        s.push_str(&w);
+    }
+    s
+}
+
 /// Send one message (without blocking: a child that does not read its link loses it).
 fn send(fd: RawFd, m: Message) {
     let mut buf = [0u8; MAX_MESSAGE];
@@ -252,7 +276,7 @@ fn handle(st: &mut State, fd: RawFd, pid: u32, m: Option<Message>) {
         if !st.strangers.iter().any(|s| s.pid == pid) {
             st.strangers.push(Stranger {
                 pid,
-                program: crate::outsiders::program_of(pid),
+                program: program_of(pid),
                 link_of: name,
             });
         }

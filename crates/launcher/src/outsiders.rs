@@ -5,7 +5,7 @@
 //! A publisher (or doorbell notifier) among them is a fault of the run; a subscriber is an
 //! observer, normal, and only named.
 
-use crate::identity::Registry;
+use crate::identity::{program_of, Registry};
 use flexhil_wire::channels::ChannelKind;
 use flexhil_wire::peers::pid_of;
 use flexhil_wire::ports::{self, PortError};
@@ -248,28 +248,4 @@ pub fn holders(domain: &str) -> Vec<u32> {
         }
     }
     pids
-}
-
-/// The program of `pid` and its first arguments, at most 60 characters (`""`: unreadable).
-pub fn program_of(pid: u32) -> String {
-    let Ok(raw) = std::fs::read(format!("/proc/{pid}/cmdline")) else {
-        return String::new();
-    };
-    let mut words = raw
-        .split(|b| *b == 0)
-        .filter(|w| !w.is_empty())
-        .map(|w| String::from_utf8_lossy(w).into_owned());
-    let mut s = words
-        .next()
-        .map(|p| p.rsplit('/').next().unwrap_or(&p).to_string())
-        .unwrap_or_default();
-    for w in words {
-        if s.len() + w.len() > 60 {
-            s.push_str(" …");
-            break;
-        }
-        s.push(' ');
-        s.push_str(&w);
-    }
-    s
 }

@@ -88,7 +88,7 @@ impl Message {
                     n += 1;
                 }
             }
-            (None, Message::HearPid(pid)) => n = crate::peers::push_decimal(buf, n, *pid),
+            (None, Message::HearPid(pid)) => n = push_decimal(buf, n, *pid),
             _ => {}
         }
         &buf[..n]
@@ -142,6 +142,35 @@ fn decimal(d: &[u8]) -> Option<u32> {
     Some(v)
 }
 
+/// The process that created an iceoryx2 port (publisher, notifier, subscriber, listener) or
+/// node, from its unique id's value.
+#[inline]
+pub fn pid_of(id_value: u128) -> u32 {
+    (id_value >> 64) as u32
+}
+
+/// Write `v` in decimal into `buf` from `at`; the index after it. No heap allocation (`buf`
+/// must have room for 10 digits).
+pub(crate) fn push_decimal(buf: &mut [u8], at: usize, v: u32) -> usize {
+    let mut digits = [0u8; 10];
+    let (mut d, mut p) = (0, v);
+    loop {
+        digits[d] = b'0' + (p % 10) as u8;
+        d += 1;
+        p /= 10;
+        if p == 0 {
+            break;
+        }
+    }
+    let mut n = at;
+    while d > 0 {
+        d -= 1;
+        buf[n] = digits[d];
+        n += 1;
+    }
+    n
+}
+
 /// The ports (and pids) a process was told to hear: append-only, lock-free, fixed size, so
 /// the real-time paths may read it while another thread adds to it.
 pub struct Named {
@@ -184,7 +213,7 @@ impl Named {
                 return true;
             }
         }
-        let pid = crate::peers::pid_of(id);
+        let pid = pid_of(id);
         pid != 0 && self.pids.iter().any(|p| p.load(Ordering::Acquire) == pid)
     }
 

@@ -16,6 +16,8 @@
 //! forges it): a cross-check, not an identity. The sample's origin comes from the connection
 //! it arrived on, not from the payload. No heap allocation either way.
 
+pub use crate::identity::pid_of;
+
 /// Whom to hear.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Hearing {
@@ -80,35 +82,6 @@ pub enum HearingError {
     Pid,
 }
 
-/// The process that created an iceoryx2 port (publisher, notifier, subscriber, listener) or
-/// node, from its unique id's value.
-#[inline]
-pub fn pid_of(id_value: u128) -> u32 {
-    (id_value >> 64) as u32
-}
-
-/// Write `v` in decimal into `buf` from `at`; the index after it. No heap allocation (`buf`
-/// must have room for 10 digits).
-pub(crate) fn push_decimal(buf: &mut [u8], at: usize, v: u32) -> usize {
-    let mut digits = [0u8; 10];
-    let (mut d, mut p) = (0, v);
-    loop {
-        digits[d] = b'0' + (p % 10) as u8;
-        d += 1;
-        p /= 10;
-        if p == 0 {
-            break;
-        }
-    }
-    let mut n = at;
-    while d > 0 {
-        d -= 1;
-        buf[n] = digits[d];
-        n += 1;
-    }
-    n
-}
-
 /// The parent of `pid` (`None`: no such process, or unreadable). No heap allocation.
 pub fn parent_of(pid: u32) -> Option<u32> {
     // "/proc/<pid>/stat" in a stack buffer
@@ -118,7 +91,7 @@ pub fn parent_of(pid: u32) -> Option<u32> {
         path[n] = *b;
         n += 1;
     }
-    n = push_decimal(&mut path, n, pid);
+    n = crate::identity::push_decimal(&mut path, n, pid);
     for b in b"/stat\0" {
         path[n] = *b;
         n += 1;
