@@ -27,7 +27,7 @@
 //!   complete recording.
 //! - `flexhil clean --domain D`: what dead processes left in a domain.
 //! - `flexhil bench [--config FILE] [--duration S] [--repeat N]`: simulated seconds per wall
-//!   second of the offline simulator; `bench jitter`, `bench sweep`, `bench random-cells`.
+//!   second of the offline simulator; `bench jitter`, `bench sweep`, `bench random-cells`, `bench join`.
 //!
 //! Exit codes: 0 success, 1 a failure (a process of the run failed), 2 bad input (configuration,
 //! usage, a domain in use, a used run folder), 3 completed with faults: (`run`) safety events or
@@ -389,6 +389,31 @@ enum BenchWhat {
     /// Cells drawn at random from the encoder map's axes' ranges (fixed seed), both scenarios,
     /// both laws, 30 s each: the table, the worst rnn/pid ratio, exit 3 if a cell fails.
     RandomCells(RandomCellsArgs),
+    /// Processes the run did not start join a live run's domain one after another (a
+    /// `controller --standalone`, a `recorder --standalone`, `flexhil fault reset`): the
+    /// driver's largest gap and the controller's largest latency in each join's window,
+    /// against a quiet window before it.
+    Join(JoinBenchArgs),
+}
+
+/// `flexhil bench join`'s flags.
+#[derive(Args)]
+struct JoinBenchArgs {
+    /// Joins in the run (in turn: controller, recorder, fault reset).
+    #[arg(long, default_value_t = 21)]
+    joins: usize,
+    /// Seconds from one join to the next.
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    every: f64,
+    /// Scenario file (default: config/default.toml).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Without the real-time options.
+    #[arg(long)]
+    no_rt: bool,
+    /// Output folder (default: runs/bench-join-<pid>).
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 /// `flexhil bench sweep`'s flags.
@@ -594,6 +619,21 @@ fn jitter(a: JitterArgs) -> anyhow::Result<ExitCode> {
     Ok(finish(r, |e| e.exit_code()))
 }
 
+fn bench_join(a: JoinBenchArgs) -> anyhow::Result<ExitCode> {
+    let o = flexhil_report::jitter::join::JoinOptions {
+        joins: a.joins,
+        every_s: a.every,
+        config: a.config,
+        no_rt: a.no_rt,
+        out: a
+            .out
+            .unwrap_or_else(|| PathBuf::from(format!("runs/bench-join-{}", std::process::id()))),
+        bin_dir: bin_dir()?,
+    };
+    let r = flexhil_report::jitter::join::bench(&o);
+    Ok(finish(r, |e| e.exit_code()))
+}
+
 fn compare(a: CompareArgs) -> ExitCode {
     let r = flexhil_report::progress::with_labelled_bar("compare", "runs", |p, line| {
         flexhil_sim::compare::compare(&a.configs, a.duration, line, |k, n| p(k, n, ""))
@@ -725,6 +765,10 @@ fn main() -> anyhow::Result<ExitCode> {
             what: Some(BenchWhat::RandomCells(a)),
             ..
         }) => random_cells(a),
+        Command::Bench(BenchArgs {
+            what: Some(BenchWhat::Join(a)),
+            ..
+        }) => bench_join(a)?,
         Command::Bench(a) => bench(a),
     })
 }

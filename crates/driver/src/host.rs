@@ -134,7 +134,7 @@ impl HostPorts {
     /// `truth`).
     pub fn open(domain: &str, name: &str, truth: bool) -> Result<Self, PortError> {
         let node = ports::node(domain, name)?;
-        Ok(HostPorts {
+        let opened = HostPorts {
             sensor: ports::publisher::<SensorSample>(&node, service::SENSOR)?,
             truth: if truth {
                 Some(ports::publisher::<GroundTruthSample>(
@@ -158,7 +158,11 @@ impl HostPorts {
                 }
             },
             _node: node,
-        })
+        };
+        // its own shared memory resident before the loop; a peer's mapped later is locked
+        // page by page as it is read (flexhil_rt::lock_mapped_memory)
+        flexhil_rt::lock_mapped_memory();
+        Ok(opened)
     }
 
     /// Publish a lifecycle event.

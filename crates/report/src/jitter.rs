@@ -10,6 +10,7 @@
 pub mod bench;
 mod breakdown;
 pub mod cyclictest;
+pub mod join;
 pub mod layouts;
 mod limit;
 pub mod probe;

@@ -88,7 +88,7 @@ impl Ports {
     /// Open every port of the controller in `args.domain`.
     fn open(args: &ProcessArgs) -> Result<Self, LoopError> {
         let node = ports::node(&args.domain, "controller")?;
-        Ok(Ports {
+        let ports = Ports {
             tick: TickPorts {
                 sensor: ports::subscriber::<SensorSample>(&node, service::SENSOR, 16)?,
                 command: ports::publisher::<TorqueCommandSample>(&node, service::COMMAND)?,
@@ -98,7 +98,11 @@ impl Ports {
             listener: ports::listener(&node, service::SENSOR_READY)?,
             peer_events: ports::subscriber::<EventSample>(&node, service::EVENTS, 64)?,
             _node: node,
-        })
+        };
+        // its own shared memory resident before the loop; a peer's mapped later is locked
+        // page by page as it is read (flexhil_rt::lock_mapped_memory)
+        flexhil_rt::lock_mapped_memory();
+        Ok(ports)
     }
 }
 

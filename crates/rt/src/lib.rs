@@ -19,7 +19,7 @@ use std::io::Write;
 pub struct RtOptions {
     /// SCHED_FIFO priority 1–99; absent: the default scheduler.
     pub fifo_priority: Option<i32>,
-    /// Lock all current and future pages in memory.
+    /// Lock all current pages in memory, and later ones as they are first touched.
     pub mlockall: bool,
     /// Pin the process to this CPU.
     pub cpu: Option<usize>,
@@ -255,8 +255,10 @@ pub fn apply(o: &RtOptions) -> Result<RtGuard, RtRefused> {
         }
     };
     if o.mlockall {
-        // SAFETY: plain syscall with constant flags.
-        let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
+        let rc = lock_memory();
+        if rc == 0 {
+            MEMORY_LOCKED.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
         note(check(rc, MLOCKALL.into()), &mut g)?;
     }
     if let Some(cpu) = o.cpu.filter(|&c| c >= MAX_CPUS) {
@@ -300,6 +302,38 @@ pub fn apply(o: &RtOptions) -> Result<RtGuard, RtRefused> {
         }
     }
     Ok(g)
+}
+
+/// This process asked for `mlockall` and got it.
+static MEMORY_LOCKED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Lock every page mapped now, faulting it in (`MCL_CURRENT`), and every page mapped later
+/// as it is first touched (`MCL_FUTURE | MCL_ONFAULT`): a mapping made later is locked page by
+/// page, never faulted in whole when it is made. The difference is the loop's: iceoryx2 maps a
+/// peer's shared memory (its data segment, 0.7–1.4 MB with the contract's buffers) on the
+/// real-time thread inside the receive or send that first sees the peer, and with
+/// `MCL_FUTURE` alone that mapping faulted in every page of it there and then (10–11 ms of
+/// the driver's cycle when a process joined the run; `docs/performance.md`). Returns the
+/// first call's result (0, or -1 with errno set).
+fn lock_memory() -> i32 {
+    // SAFETY: plain syscalls with constant flags. The second call, without MCL_CURRENT,
+    // changes only how later mappings are locked (the kernel's default flags of the process).
+    unsafe {
+        let rc = libc::mlockall(libc::MCL_CURRENT);
+        if rc != 0 {
+            return rc;
+        }
+        libc::mlockall(libc::MCL_FUTURE | libc::MCL_ONFAULT)
+    }
+}
+
+/// After a process has opened its own ports (its shared memory mapped): fault in and lock
+/// them now, before its loop, as `mlockall` did for everything mapped before it (a no-op when
+/// the process did not lock its memory). Later mappings stay locked on first touch.
+pub fn lock_mapped_memory() {
+    if MEMORY_LOCKED.load(std::sync::atomic::Ordering::Relaxed) {
+        let _ = lock_memory();
+    }
 }
 
 /// Files and folders this process creates from now on are its owner's alone (umask 077; the
