@@ -414,6 +414,13 @@ struct JoinBenchArgs {
     /// Output folder (default: runs/bench-join-<pid>).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// The run's domain (default: join<pid>).
+    #[arg(long)]
+    domain: Option<String>,
+    /// Another joiner, "PROGRAM ARGS" (given `--domain D`), taking turns with the built-in
+    /// ones (repeatable).
+    #[arg(long = "joiner", value_name = "PROGRAM ARGS")]
+    joiners: Vec<String>,
 }
 
 /// `flexhil bench sweep`'s flags.
@@ -629,6 +636,8 @@ fn bench_join(a: JoinBenchArgs) -> anyhow::Result<ExitCode> {
             .out
             .unwrap_or_else(|| PathBuf::from(format!("runs/bench-join-{}", std::process::id()))),
         bin_dir: bin_dir()?,
+        domain: a.domain,
+        extra: a.joiners,
     };
     let r = flexhil_report::jitter::join::bench(&o);
     Ok(finish(r, |e| e.exit_code()))

@@ -22,6 +22,7 @@ mod hil_signals;
 mod house;
 mod house_one_home;
 mod identify;
+mod joins;
 mod live;
 mod reports;
 mod reproduction;

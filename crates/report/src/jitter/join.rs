@@ -7,11 +7,13 @@
 //! --standalone` (an observer of every channel, 0.2 s) and the operator's `flexhil fault
 //! reset` (an events publisher and subscriber, gone at once). Each join's window runs from
 //! the joiner's start to 60 ms after it exited. From the recording, per window: the driver's
-//! largest gap (the interval between two consecutive sensor samples over the period: the
-//! driver's own wake stamps), the controller's largest sensor → command latency, and the
-//! samples the drive held or replaced by the safe action; the same in a window as long just
-//! before each join (nothing joining: the loop's normal), and the driver's p99 gap over the
-//! whole run.
+//! largest gap (the interval between two consecutive sensor samples' arrivals at the
+//! controller, over the period: a stall anywhere in the driver's cycle shows, in its wake or
+//! in the receive and publish before the sample goes out), the same between the driver's own
+//! wake stamps, the controller's largest cycle (a sample's receipt to its command's send),
+//! and the samples the drive held or replaced by the safe action; the same in a window as
+//! long just before each join (nothing joining: the loop's normal), and the p99s of the run
+//! outside the windows.
 
 use flexhil_core::signals::status;
 use flexhil_runfolder::Run;
@@ -46,6 +48,10 @@ pub struct JoinOptions {
     pub out: PathBuf,
     /// Where `flexhil`, `controller` and `recorder` are.
     pub bin_dir: PathBuf,
+    /// The run's domain (`None`: `join<pid>`).
+    pub domain: Option<String>,
+    /// More joiners, `"PROGRAM ARGS"` each, taking turns with the built-in ones.
+    pub extra: Vec<String>,
 }
 
 /// Why the benchmark gave no table.
@@ -54,6 +60,9 @@ pub enum JoinError {
     /// `--joins` out of [`JOINS`].
     #[error("--joins {0}: allowed: {lo} to {hi}", lo = JOINS.start(), hi = JOINS.end())]
     Joins(usize),
+    /// A `--joiner` with no program.
+    #[error("--joiner {0:?}: allowed: a program and its arguments")]
+    Joiner(String),
     /// `--every` out of [`EVERY_S`].
     #[error("--every {0}: allowed: {lo} to {hi} s", lo = EVERY_S.start(), hi = EVERY_S.end())]
     Every(f64),
@@ -72,59 +81,73 @@ impl JoinError {
     }
 }
 
-/// Who joins.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Joiner {
-    /// `controller --standalone`: subscribes, publishes commands and events.
-    Controller,
-    /// `recorder --standalone`: subscribes to every channel.
-    Recorder,
-    /// `flexhil fault reset`: the operator's request.
-    FaultReset,
+/// Who joins: a name for the table and a command line (`--domain D` is added to it).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Joiner {
+    /// As the table names it.
+    pub name: String,
+    /// The program and its arguments.
+    pub argv: Vec<String>,
 }
 
 impl Joiner {
-    /// The joiner of join `i`, in turn.
-    pub fn nth(i: usize) -> Joiner {
-        [Joiner::Controller, Joiner::Recorder, Joiner::FaultReset][i % 3]
-    }
-
-    /// Its name in the table.
-    pub fn name(self) -> &'static str {
-        match self {
-            Joiner::Controller => "controller --standalone",
-            Joiner::Recorder => "recorder --standalone",
-            Joiner::FaultReset => "flexhil fault reset",
-        }
-    }
-
-    fn command(self, o: &JoinOptions, domain: &str, scratch: &Path) -> Command {
+    /// The built-in joiners, in turn: `controller --standalone` (subscribes, publishes
+    /// commands and events), `recorder --standalone` (subscribes to every channel), the
+    /// operator's `flexhil fault reset`; then `extra` (`"PROGRAM ARGS"`, split at spaces).
+    pub fn all(o: &JoinOptions, scratch: &Path) -> Vec<Joiner> {
+        let bin = |n: &str| o.bin_dir.join(n).display().to_string();
         let stay = STAY_S.to_string();
-        let mut c = match self {
-            Joiner::Controller => Command::new(o.bin_dir.join("controller")),
-            Joiner::Recorder => Command::new(o.bin_dir.join("recorder")),
-            Joiner::FaultReset => Command::new(o.bin_dir.join("flexhil")),
+        let by_hand = |n: &str, out: &str| Joiner {
+            name: format!("{n} --standalone"),
+            argv: [
+                &bin(n),
+                "--standalone",
+                "--no-rt",
+                "--duration",
+                &stay,
+                "--out",
+            ]
+            .iter()
+            .map(|a| a.to_string())
+            // one folder per join: `{join}` is the join's number
+            .chain([scratch.join(out).join("{join}").display().to_string()])
+            .collect(),
         };
-        match self {
-            Joiner::FaultReset => c.args(["fault", "--domain", domain, "reset"]),
-            _ => c
-                .args(["--domain", domain, "--standalone", "--no-rt"])
-                .args(["--duration", &stay])
-                .arg("--out")
-                .arg(scratch),
-        };
-        c.stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::null());
+        let mut v = vec![
+            by_hand("controller", "controller"),
+            by_hand("recorder", "recorder"),
+            Joiner {
+                name: "flexhil fault reset".into(),
+                argv: vec![bin("flexhil"), "fault".into(), "reset".into()],
+            },
+        ];
+        v.extend(o.extra.iter().map(|line| Joiner {
+            name: line.clone(),
+            argv: line.split_whitespace().map(String::from).collect(),
+        }));
+        v
+    }
+
+    fn command(&self, domain: &str, join: usize) -> Command {
+        let mut c = Command::new(&self.argv[0]);
+        c.args(
+            self.argv[1..]
+                .iter()
+                .map(|a| a.replace("{join}", &join.to_string())),
+        )
+        .args(["--domain", domain])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null());
         c
     }
 }
 
 /// One join: who, and when on CLOCK_MONOTONIC (the clock of the samples' stamps).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Join {
-    /// Who joined.
-    pub joiner: Joiner,
+    /// Who joined: its index in [`JoinBench::joiners`].
+    pub joiner: usize,
     /// When it was started, ns.
     pub start_ns: u64,
     /// When it had exited, ns.
@@ -134,9 +157,14 @@ pub struct Join {
 /// What the loop did in one window.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Window {
-    /// The driver's largest gap: consecutive sensor samples' interval over the period, µs.
+    /// The driver's largest gap: the interval between two consecutive sensor samples'
+    /// arrivals at the controller (its receive stamps) over the period, µs. A stall of the
+    /// driver's cycle shows here wherever it happens, before its wake stamp or after it (in
+    /// the receive or the publish that precede the sample's delivery).
     pub driver_gap_us: f64,
-    /// The controller's largest sensor → command latency (commands sent in the window), µs.
+    /// The driver's largest gap between its own wake stamps over the period, µs.
+    pub wake_gap_us: f64,
+    /// The controller's largest cycle: a sample's receipt to its command's send, µs.
     pub controller_us: f64,
     /// Samples the drive held the last command for, or replaced it by the safe action.
     pub held: u64,
@@ -158,12 +186,17 @@ pub struct Row {
 /// The benchmark's result.
 #[derive(Debug, Clone)]
 pub struct JoinBench {
+    /// The joiners, as the rows' [`Join::joiner`] index them.
+    pub joiners: Vec<String>,
     /// One row per join whose window the recording covers.
     pub rows: Vec<Row>,
     /// The driver's p99 gap over the run outside the join windows, µs.
     pub driver_p99_gap_us: f64,
-    /// The controller's p99 sensor → command latency over the run, µs.
+    /// The controller's p99 cycle (receipt to send) over the run outside the windows, µs.
     pub controller_p99_us: f64,
+    /// The driver's compute (its cycle after the command's receipt: the requests' receive,
+    /// the drive, the publish) over the whole run, p99.9 and largest, µs (its timing report).
+    pub driver_compute_us: Option<(f64, f64)>,
     /// The control period, µs.
     pub period_us: f64,
     /// The run's folder.
@@ -179,11 +212,18 @@ pub fn bench(o: &JoinOptions) -> Result<JoinBench, JoinError> {
     if !(o.every_s.is_finite() && EVERY_S.contains(&o.every_s)) {
         return Err(JoinError::Every(o.every_s));
     }
+    if let Some(e) = o.extra.iter().find(|e| e.trim().is_empty()) {
+        return Err(JoinError::Joiner(e.clone()));
+    }
     let run_dir = o.out.join("run");
     let scratch = o.out.join("joiners");
     std::fs::create_dir_all(&scratch)
         .map_err(|e| JoinError::Run(format!("{}: {e}", scratch.display())))?;
-    let domain = format!("join{}", std::process::id());
+    let domain = o
+        .domain
+        .clone()
+        .unwrap_or_else(|| format!("join{}", std::process::id()));
+    let joiners = Joiner::all(o, &scratch);
     let seconds = LEAD_S + o.joins as f64 * o.every_s + 1.0;
     let log = o.out.join("run.log");
     let file = |l: &Path| {
@@ -211,7 +251,7 @@ pub fn bench(o: &JoinOptions) -> Result<JoinBench, JoinError> {
     let mut child = run
         .spawn()
         .map_err(|e| JoinError::Run(format!("starting flexhil run: {e}")))?;
-    let joins = join_all(o, &domain, &scratch);
+    let joins = join_all(o, &domain, &joiners);
     let status = child
         .wait()
         .map_err(|e| JoinError::Run(format!("flexhil run: {e}")))?;
@@ -223,22 +263,28 @@ pub fn bench(o: &JoinOptions) -> Result<JoinBench, JoinError> {
     }
     let joins = joins?;
     let rec = Run::open(&run_dir).map_err(|e| JoinError::Run(e.to_string()))?;
-    Ok(analyse(&rec, &joins, run_dir))
+    let mut b = analyse(&rec, &joins, run_dir);
+    b.joiners = joiners.into_iter().map(|j| j.name).collect();
+    let md = o.out.join("join.md");
+    std::fs::write(&md, format!("{b}\n\n{}", b.detail()))
+        .map_err(|e| JoinError::Run(format!("{}: {e}", md.display())))?;
+    Ok(b)
 }
 
 /// Wait for the drive's activation, then join `o.joins` times, `o.every_s` apart.
-fn join_all(o: &JoinOptions, domain: &str, scratch: &Path) -> Result<Vec<Join>, JoinError> {
+fn join_all(o: &JoinOptions, domain: &str, joiners: &[Joiner]) -> Result<Vec<Join>, JoinError> {
     let t0 = Instant::now();
     let mut joins = Vec::with_capacity(o.joins);
     for i in 0..o.joins {
         let due = Duration::from_secs_f64(LEAD_S + i as f64 * o.every_s);
         std::thread::sleep(due.saturating_sub(t0.elapsed()));
-        let joiner = Joiner::nth(i);
+        let joiner = i % joiners.len();
+        let name = &joiners[joiner].name;
         let start_ns = flexhil_rt::now_ns();
-        let mut c = joiner
-            .command(o, domain, &scratch.join(i.to_string()))
+        let mut c = joiners[joiner]
+            .command(domain, i)
             .spawn()
-            .map_err(|e| JoinError::Run(format!("starting {}: {e}", joiner.name())))?;
+            .map_err(|e| JoinError::Run(format!("starting {name}: {e}")))?;
         // a joiner that hangs is killed when its window would end
         let limit = Instant::now() + Duration::from_secs_f64(o.every_s * 0.5);
         let status = loop {
@@ -253,7 +299,7 @@ fn join_all(o: &JoinOptions, domain: &str, scratch: &Path) -> Result<Vec<Join>, 
             }
         };
         if status.is_none() {
-            return Err(JoinError::Run(format!("{} did not exit", joiner.name())));
+            return Err(JoinError::Run(format!("{name} did not exit")));
         }
         let exit_ns = flexhil_rt::now_ns();
         joins.push(Join {
@@ -268,17 +314,17 @@ fn join_all(o: &JoinOptions, domain: &str, scratch: &Path) -> Result<Vec<Join>, 
 /// The loop in `[from_ns, to_ns)`, from the recording.
 pub fn window(rec: &Run, from_ns: u64, to_ns: u64) -> Window {
     let period_ns = (rec.period_s() * 1e9) as u64;
+    let inside = |t: u64| t >= from_ns && t < to_ns;
     let mut w = Window::default();
     for pair in rec.sensor.windows(2) {
         let (a, b) = (&pair[0], &pair[1]);
-        if b.t_mono_ns < from_ns || b.t_mono_ns >= to_ns {
+        if !inside(b.t_mono_ns) {
             continue;
         }
-        let gap = b
-            .t_mono_ns
-            .saturating_sub(a.t_mono_ns)
-            .saturating_sub(period_ns);
-        w.driver_gap_us = w.driver_gap_us.max(gap as f64 * 1e-3);
+        let gap = b.t_mono_ns.saturating_sub(a.t_mono_ns);
+        w.wake_gap_us = w
+            .wake_gap_us
+            .max(gap.saturating_sub(period_ns) as f64 * 1e-3);
         if b.status & (status::COMMAND_HELD | status::SAFE_ACTION) != 0 {
             w.held += 1;
         }
@@ -286,24 +332,33 @@ pub fn window(rec: &Run, from_ns: u64, to_ns: u64) -> Window {
             w.safe += 1;
         }
     }
-    for c in &rec.command {
-        if c.t_send_ns >= from_ns && c.t_send_ns < to_ns {
-            let lat = c.t_send_ns.saturating_sub(c.t_recv_ns);
-            let us = sensor_to_command_us(rec, c).unwrap_or(lat as f64 * 1e-3);
-            w.controller_us = w.controller_us.max(us);
+    for pair in rec.command.windows(2) {
+        let (a, b) = (&pair[0], &pair[1]);
+        if !inside(b.t_recv_ns) {
+            continue;
+        }
+        w.controller_us = w
+            .controller_us
+            .max(b.t_send_ns.saturating_sub(b.t_recv_ns) as f64 * 1e-3);
+        if let Some(gap) = arrival_gap_ns(a, b, period_ns) {
+            w.driver_gap_us = w.driver_gap_us.max(gap as f64 * 1e-3);
         }
     }
     w
 }
 
-/// A command's latency from the stamp of the sample it answers, µs (the sample found by its
-/// `seq`; the recording holds them in order).
-fn sensor_to_command_us(rec: &Run, c: &flexhil_wire::TorqueCommandSample) -> Option<f64> {
-    let i = rec
-        .sensor
-        .binary_search_by_key(&c.answers_seq, |s| s.seq)
-        .ok()?;
-    Some(c.t_send_ns.saturating_sub(rec.sensor[i].t_mono_ns) as f64 * 1e-3)
+/// Two consecutive commands that answer consecutive samples: the interval between the
+/// samples' arrivals at the controller over the period, ns.
+fn arrival_gap_ns(
+    a: &flexhil_wire::TorqueCommandSample,
+    b: &flexhil_wire::TorqueCommandSample,
+    period_ns: u64,
+) -> Option<u64> {
+    (b.answers_seq == a.answers_seq + 1).then(|| {
+        b.t_recv_ns
+            .saturating_sub(a.t_recv_ns)
+            .saturating_sub(period_ns)
+    })
 }
 
 /// The rows of the joins the recording covers, and the run's normal p99s.
@@ -332,25 +387,29 @@ pub fn analyse(rec: &Run, joins: &[Join], run_dir: PathBuf) -> JoinBench {
             .iter()
             .any(|j| t >= j.start_ns && t < j.exit_ns + AFTER_NS)
     };
-    let mut gaps: Vec<u64> = rec
-        .sensor
-        .windows(2)
-        .filter(|p| !inside(p[1].t_mono_ns))
-        .map(|p| {
-            p[1].t_mono_ns
-                .saturating_sub(p[0].t_mono_ns)
-                .saturating_sub(period_ns)
-        })
-        .collect();
-    let mut lats: Vec<u64> = rec
+    let outside: Vec<_> = rec
         .command
+        .windows(2)
+        .filter(|p| !inside(p[1].t_recv_ns))
+        .collect();
+    let mut gaps: Vec<u64> = outside
         .iter()
-        .filter_map(|c| sensor_to_command_us(rec, c).map(|us| (us * 1e3) as u64))
+        .filter_map(|p| arrival_gap_ns(&p[0], &p[1], period_ns))
+        .collect();
+    let mut cycles: Vec<u64> = outside
+        .iter()
+        .map(|p| p[1].t_send_ns.saturating_sub(p[1].t_recv_ns))
         .collect();
     JoinBench {
+        joiners: Vec::new(),
         rows,
         driver_p99_gap_us: p99(&mut gaps) as f64 * 1e-3,
-        controller_p99_us: p99(&mut lats) as f64 * 1e-3,
+        controller_p99_us: p99(&mut cycles) as f64 * 1e-3,
+        driver_compute_us: rec
+            .driver_timing
+            .as_ref()
+            .and_then(|t| t.series("compute_ns"))
+            .map(|c| (c.p999_ns as f64 * 1e-3, c.max_ns as f64 * 1e-3)),
         period_us: rec.period_s() * 1e6,
         run_dir,
     }
@@ -373,6 +432,40 @@ impl JoinBench {
             .fold(0.0, f64::max)
     }
 
+    /// The median over the joins of each join window's largest driver gap, µs.
+    pub fn median_gap_us(&self) -> f64 {
+        let mut v: Vec<f64> = self.rows.iter().map(|r| r.joined.driver_gap_us).collect();
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(0.0)
+    }
+
+    /// Every join on a line: when (s after the first), who, its window's length and figures.
+    pub fn detail(&self) -> String {
+        let mut s = String::from(
+            "| join | at, s | joiner | window, ms | driver's largest gap, µs (quiet) | wake \
+             stamps', µs | controller's cycle, µs (quiet) | held / safe |\n\
+             |---|---|---|---|---|---|---|---|\n",
+        );
+        let t0 = self.rows.first().map_or(0, |r| r.join.start_ns);
+        for (i, r) in self.rows.iter().enumerate() {
+            let len_ms = (r.join.exit_ns + AFTER_NS - r.join.start_ns) as f64 * 1e-6;
+            let _ = writeln!(
+                s,
+                "| {i} | {:.2} | {} | {len_ms:.0} | {:.0} ({:.0}) | {:.0} | {:.0} ({:.0}) | {} / {} |",
+                r.join.start_ns.saturating_sub(t0) as f64 * 1e-9,
+                self.joiners.get(r.join.joiner).map_or("?", |n| n.as_str()),
+                r.joined.driver_gap_us,
+                r.quiet.driver_gap_us,
+                r.joined.wake_gap_us,
+                r.joined.controller_us,
+                r.quiet.controller_us,
+                r.joined.held,
+                r.joined.safe,
+            );
+        }
+        s
+    }
+
     /// Safe-action samples in the join windows.
     pub fn safe_in_joins(&self) -> u64 {
         self.rows.iter().map(|r| r.joined.safe).sum()
@@ -382,63 +475,75 @@ impl JoinBench {
 /// Its `Display` on stdout, exit code 0.
 impl flexhil_rt::Outcome for JoinBench {}
 
+impl JoinBench {
+    /// One line per joiner: its windows' largest figures, the quiet windows' in brackets.
+    fn by_joiner(&self) -> String {
+        let mut s = String::from(
+            "| joiner | joins | driver's largest gap, µs | its wake stamps' largest gap, µs | \
+             controller's largest cycle, µs | held / safe samples |\n|---|---|---|---|---|---|\n",
+        );
+        for (kind, name) in self.joiners.iter().enumerate() {
+            let rows: Vec<&Row> = self.rows.iter().filter(|r| r.join.joiner == kind).collect();
+            if rows.is_empty() {
+                continue;
+            }
+            let of = |r: &&Row, q: bool| if q { r.quiet } else { r.joined };
+            let max = |g: fn(&Window) -> f64| {
+                let m = |q| rows.iter().map(|r| g(&of(r, q))).fold(0.0, f64::max);
+                format!("{:.0} ({:.0})", m(false), m(true))
+            };
+            let sum = |g: fn(&Window) -> u64, q| rows.iter().map(|r| g(&of(r, q))).sum::<u64>();
+            let _ = writeln!(
+                s,
+                "| {name} | {} | {} | {} | {} | {} / {} ({} / {}) |",
+                rows.len(),
+                max(|w| w.driver_gap_us),
+                max(|w| w.wake_gap_us),
+                max(|w| w.controller_us),
+                sum(|w| w.held, false),
+                sum(|w| w.safe, false),
+                sum(|w| w.held, true),
+                sum(|w| w.safe, true),
+            );
+        }
+        s
+    }
+}
+
 impl std::fmt::Display for JoinBench {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{} joins measured (period {:.0} µs; a window: from the joiner's start to {} ms \
-             after it exited; quiet: a window as long just before it)",
+            "{} joins measured (period {:.0} µs; a join's window: from the joiner's start to {} \
+             ms after it exited; in brackets the quiet windows, as long, just before each join)\n",
             self.rows.len(),
             self.period_us,
             AFTER_NS / 1_000_000
         );
-        let _ = writeln!(s, "\n| joiner | windows | driver's largest gap, µs (quiet) | controller's largest sensor → command, µs (quiet) | held / safe samples (quiet) |");
-        let _ = writeln!(s, "|---|---|---|---|---|");
-        for kind in [Joiner::Controller, Joiner::Recorder, Joiner::FaultReset] {
-            let rows: Vec<&Row> = self.rows.iter().filter(|r| r.join.joiner == kind).collect();
-            if rows.is_empty() {
-                continue;
-            }
-            let max = |q: bool, g: &dyn Fn(&Window) -> f64| {
-                rows.iter()
-                    .map(|r| g(if q { &r.quiet } else { &r.joined }))
-                    .fold(0.0, f64::max)
-            };
-            let sum = |q: bool, g: &dyn Fn(&Window) -> u64| -> u64 {
-                rows.iter()
-                    .map(|r| g(if q { &r.quiet } else { &r.joined }))
-                    .sum()
-            };
-            let _ = writeln!(
-                s,
-                "| {} | {} | {:.0} ({:.0}) | {:.0} ({:.0}) | {} / {} ({} / {}) |",
-                kind.name(),
-                rows.len(),
-                max(false, &|w| w.driver_gap_us),
-                max(true, &|w| w.driver_gap_us),
-                max(false, &|w| w.controller_us),
-                max(true, &|w| w.controller_us),
-                sum(false, &|w| w.held),
-                sum(false, &|w| w.safe),
-                sum(true, &|w| w.held),
-                sum(true, &|w| w.safe),
-            );
-        }
+        s.push_str(&self.by_joiner());
         let _ = writeln!(
             s,
-            "\nthe run outside the windows: driver's p99 gap {:.0} µs, controller's p99 \
-             sensor → command {:.0} µs",
+            "\nthe run outside the windows: driver's p99 gap {:.0} µs, controller's p99 cycle \
+             {:.0} µs",
             self.driver_p99_gap_us, self.controller_p99_us
         );
         let _ = writeln!(
             s,
-            "largest gap over all joins: driver {:.0} µs (quiet windows {:.0} µs); safe-action \
-             samples in the join windows: {}",
+            "driver's largest gap over all joins {:.0} µs (quiet windows {:.0} µs), the joins' \
+             median {:.0} µs; safe-action samples in the join windows: {}",
             self.largest(false, |w| w.driver_gap_us),
             self.largest(true, |w| w.driver_gap_us),
+            self.median_gap_us(),
             self.safe_in_joins()
         );
+        if let Some((p999, max)) = self.driver_compute_us {
+            let _ = writeln!(
+                s,
+                "driver's compute over the whole run (its timing report): p99.9 {p999:.0} µs, \
+                 largest {max:.0} µs"
+            );
+        }
         let _ = write!(s, "the run: {}", self.run_dir.display());
         f.write_str(&s)
     }

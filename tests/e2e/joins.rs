@@ -1,0 +1,70 @@
+//! Processes the launcher did not start joining a live run's domain — a second controller, an
+//! observer recorder, the operator's `flexhil fault reset`, the outsider test double
+//! answering every sample — one after another, twenty times (`flexhil bench join`): the loop
+//! goes on through every join. Generous bounds (the CI machine has 2 cores and is noisy, and
+//! stalls for milliseconds now and then with nothing joining); the figures are in
+//! docs/performance.md, the mechanism is held by crates/rt/tests/lock.rs.
+
+use crate::common::*;
+use flexhil_report::jitter::join::{bench, JoinOptions};
+
+/// The scenario's hold (`hil.deadline.hold_ticks` 3 at 1 ms): a gap past it is a safe action.
+const HOLD_US: f64 = 3000.0;
+
+#[test]
+fn twenty_joins_cost_the_loop_no_gap_past_the_hold() {
+    let dir = tempfile::tempdir().unwrap();
+    let rogue = format!(
+        "{} --commands 0,0 --seconds 0.2",
+        example("rogue").display()
+    );
+    let o = JoinOptions {
+        joins: 20,
+        every_s: 1.0,
+        config: None,
+        no_rt: false,
+        out: dir.path().to_path_buf(),
+        bin_dir: bin("flexhil").parent().unwrap().to_path_buf(),
+        domain: Some(domain("join")),
+        extra: vec![rogue],
+    };
+    let b = bench(&o).unwrap_or_else(|e| panic!("the join bench: {e}"));
+    let table = format!("{b}\n{}", b.detail());
+    assert_eq!(b.rows.len(), 20, "every join measured:\n{table}");
+    for kind in 0..4 {
+        assert_eq!(
+            b.rows.iter().filter(|r| r.join.joiner == kind).count(),
+            5,
+            "each joiner five times:\n{table}"
+        );
+    }
+    // before the fix a join cost the driver 6.5-20 ms; the machine alone rarely stalls past
+    // the hold in a window of a few hundred ms: at most two of twenty, none past 20 ms
+    let over = b
+        .rows
+        .iter()
+        .filter(|r| r.joined.driver_gap_us > HOLD_US)
+        .count();
+    assert!(
+        over <= 2,
+        "{over} joins stalled the driver past the hold:\n{table}"
+    );
+    let largest = b.largest(false, |w| w.driver_gap_us);
+    assert!(
+        largest < 20_000.0,
+        "a join stalled the driver {largest:.0} µs:\n{table}"
+    );
+    assert!(
+        b.safe_in_joins() <= 3,
+        "{} safe-action samples in the join windows:\n{table}",
+        b.safe_in_joins()
+    );
+    assert!(
+        b.median_gap_us() < HOLD_US,
+        "the joins' median gap:\n{table}"
+    );
+    assert!(
+        shm_files(&domain("join")).is_empty(),
+        "the domain is left clean"
+    );
+}
