@@ -36,16 +36,34 @@ pub struct StreamCount {
 }
 
 impl RecorderReport {
-    /// The recorder's last line in its log: how many samples it recorded, and how many were
-    /// missing between the first and the last it received (what was published after it stopped
-    /// is not known here: the launcher counts that against the driver's count).
+    /// The recorder's last line in its log: how many samples it recorded, how many were
+    /// missing between the first and the last it received, and every sample it received and
+    /// did not record, by why (a process the run did not start; the recording stopped on a
+    /// nearly full disk; a receive that failed). What was published after it stopped is not
+    /// known here: the launcher counts that against the driver's count.
     pub fn end_line(&self) -> String {
-        let received: u64 = self.streams.iter().map(|s| s.received).sum();
-        format!(
-            "recorder: {received} samples recorded, {} missing between the first and the last \
+        let sum = |f: fn(&StreamCount) -> u64| -> u64 { self.streams.iter().map(f).sum() };
+        let mut line = format!(
+            "recorder: {} samples recorded, {} missing between the first and the last \
              received",
+            sum(|s| s.received),
             self.total_gaps
-        )
+        );
+        let unrecorded = [
+            (
+                sum(|s| s.outside_run),
+                "of processes the run did not start, not recorded",
+            ),
+            (
+                sum(|s| s.not_recorded),
+                "received after the recording stopped (the disk nearly full), not recorded",
+            ),
+            (sum(|s| s.receive_failures), "receives failed"),
+        ];
+        for (n, why) in unrecorded.iter().filter(|(n, _)| *n > 0) {
+            line.push_str(&format!("; {n} {why}"));
+        }
+        line
     }
 }
 
@@ -74,5 +92,46 @@ impl RecorderReport {
     /// The stream of that topic.
     pub fn stream(&self, topic: &str) -> Option<&StreamCount> {
         self.streams.iter().find(|s| s.topic == topic)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stream(topic: &str, received: u64, outside: u64, not_recorded: u64) -> StreamCount {
+        StreamCount {
+            topic: topic.into(),
+            received,
+            outside_run: outside,
+            not_recorded,
+            ..StreamCount::default()
+        }
+    }
+
+    #[test]
+    fn the_end_line_says_every_sample_it_did_not_record_and_why() {
+        let clean = RecorderReport {
+            streams: vec![stream("flexhil/sensor", 8000, 0, 0)],
+            ..RecorderReport::default()
+        };
+        assert_eq!(
+            clean.end_line(),
+            "recorder: 8000 samples recorded, 0 missing between the first and the last received"
+        );
+        let r = RecorderReport {
+            streams: vec![
+                stream("flexhil/sensor", 8000, 3000, 700),
+                stream("flexhil/command", 7990, 2145, 0),
+            ],
+            total_gaps: 2,
+            ..RecorderReport::default()
+        };
+        assert_eq!(
+            r.end_line(),
+            "recorder: 15990 samples recorded, 2 missing between the first and the last \
+             received; 5145 of processes the run did not start, not recorded; 700 received \
+             after the recording stopped (the disk nearly full), not recorded"
+        );
     }
 }
