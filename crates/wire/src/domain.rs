@@ -293,13 +293,20 @@ pub fn clean(domain: &str) -> Result<Cleanup, DomainError> {
 }
 
 /// The files of `/dev/shm` whose names start with the domain's prefix, with their owners:
-/// what a clean-up could not or would not remove.
+/// what a clean-up could not or would not remove. A longer domain's file (`a_b`'s for `a`)
+/// is that domain's, not this one's, unless another user owns it: [`check_owner`] refuses
+/// the domain for any such file, so the clean-up names it too.
 fn left_under(prefix: &str) -> Vec<(PathBuf, u32)> {
+    // SAFETY: geteuid has no preconditions.
+    let own_uid = unsafe { libc::geteuid() };
     let mut shm = Vec::new();
     starting_with(Path::new("/dev/shm"), prefix, &mut shm);
     shm.into_iter()
-        .filter(|p| !of_longer_domain(&p.file_name().unwrap_or_default().to_string_lossy(), prefix))
         .filter_map(|p| std::fs::symlink_metadata(&p).ok().map(|m| (p, m.uid())))
+        .filter(|(p, uid)| {
+            *uid != own_uid
+                || !of_longer_domain(&p.file_name().unwrap_or_default().to_string_lossy(), prefix)
+        })
         .collect()
 }
 
@@ -587,6 +594,38 @@ mod tests {
         assert_eq!(flexhil_rt::Outcome::exit_code(&c), 1);
         std::fs::remove_file(&planted).unwrap();
         assert!(files(&d).is_empty());
+    }
+
+    #[test]
+    fn another_users_file_named_as_a_longer_domains_is_named_by_the_clean_up_it_refuses() {
+        // SAFETY: geteuid has no preconditions.
+        if unsafe { libc::geteuid() } != 0 {
+            eprintln!("SKIPPED: needs root to plant a file owned by another user");
+            return;
+        }
+        let d = format!("dt{}l", std::process::id());
+        // an iceoryx2 name of domain `<d>_x`, owned by another user
+        let hash = "0123456789abcdef0123456789abcdef01234567";
+        let planted = PathBuf::from(format!("/dev/shm/flexhil_{d}_x_{hash}.dynamic"));
+        std::fs::write(&planted, b"x").unwrap();
+        std::os::unix::fs::chown(&planted, Some(65534), Some(65534)).unwrap();
+        let refused = check_owner(&d).unwrap_err().to_string();
+        assert!(refused.contains("belongs to uid 65534"), "{refused}");
+        let c = clean(&d).unwrap();
+        assert_eq!(c.kept, vec![(planted.clone(), 65534)], "{c:?}");
+        let said = c.to_string();
+        assert!(!said.contains("nothing of it is left"), "{said}");
+        assert!(said.contains("flexhil run` refuses the domain"), "{said}");
+        assert_eq!(flexhil_rt::Outcome::exit_code(&c), 1);
+        // the same name, ours: the longer domain's, neither refused nor named
+        std::os::unix::fs::chown(&planted, Some(0), Some(0)).unwrap();
+        check_owner(&d).unwrap();
+        assert!(clean(&d).unwrap().kept.is_empty());
+        assert!(
+            planted.exists(),
+            "a longer domain's file is not this one's to remove"
+        );
+        std::fs::remove_file(&planted).unwrap();
     }
 
     #[test]
