@@ -68,3 +68,35 @@ fn twenty_joins_cost_the_loop_no_gap_past_the_hold() {
         "the domain is left clean"
     );
 }
+
+#[test]
+fn an_observer_that_outlives_the_run_leaves_only_what_the_note_says() {
+    let d = domain("joinobs");
+    let dir = tempfile::tempdir().unwrap();
+    let run = spawn_run(&["--duration", "2"], &d, &dir.path().join("run"));
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let mut observer = std::process::Command::new(example("rogue"))
+        .args(["--domain", &d, "--observe", "--seconds", "4"])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("the observer starts");
+    let o = run.wait_with_output().unwrap();
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    let note = text
+        .lines()
+        .find(|l| l.starts_with("note:") && l.contains("keeps it open"))
+        .unwrap_or_else(|| panic!("no note of the observer's files:\n{text}"));
+    assert!(
+        note.contains("all but iceoryx2's node counter (…global_mgmt) go when it leaves"),
+        "{note}"
+    );
+    assert!(observer.wait().unwrap().success());
+    let left = shm_files(&d);
+    assert!(
+        left.len() == 1 && left[0].ends_with(".global_mgmt"),
+        "once the observer left, only its node counter, as the note said: {left:?}"
+    );
+    let clean = flexhil(&["clean", "--domain", &d]);
+    assert!(clean.status.success(), "{clean:?}");
+    assert!(shm_files(&d).is_empty(), "flexhil clean removes it");
+}

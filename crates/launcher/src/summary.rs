@@ -336,16 +336,32 @@ impl RunOutcome {
         if !self.left_with.is_empty() {
             let who: Vec<String> = self.left_with.iter().map(|n| n.to_string()).collect();
             let one = who.len() == 1;
+            // iceoryx2 never removes a domain's node counter: a process that is not the
+            // rig's leaves it behind, whoever leaves last
+            let counter = self
+                .leftover_files
+                .iter()
+                .any(|p| p.to_string_lossy().ends_with(".global_mgmt"));
+            let go = match counter {
+                true => format!(
+                    "all but iceoryx2's node counter (…global_mgmt) go when {}; \
+                     `flexhil clean --domain {}` removes that one after",
+                    if one { "it leaves" } else { "they leave" },
+                    self.domain
+                ),
+                false => format!(
+                    "they go when {} (or `flexhil clean --domain {}` after)",
+                    if one { "it leaves" } else { "they leave" },
+                    self.domain
+                ),
+            };
             writeln!(
                 f,
-                "note: {} files of domain {} stay while {} {}; they go when {} (or \
-                 `flexhil clean --domain {}` after)",
+                "note: {} files of domain {} stay while {} {}; {go}",
                 self.leftover_files.len(),
                 self.domain,
                 who.join(", "),
                 if one { "keeps it open" } else { "keep it open" },
-                if one { "it leaves" } else { "they leave" },
-                self.domain
             )
         } else {
             writeln!(

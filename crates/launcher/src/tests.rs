@@ -106,6 +106,31 @@ fn files_kept_by_an_observer_are_no_failure_but_a_leak_is() {
     }];
     assert_eq!(o.exit_code(), 0);
     assert!(o.to_string().contains("stay while pid 42 (python3"), "{o}");
+    assert!(o.to_string().contains("they go when it leaves"), "{o}");
+}
+
+#[test]
+fn an_observers_note_says_the_node_counter_outlives_it() {
+    let mut o = outcome(Vec::new());
+    o.leftover_files = vec![
+        PathBuf::from("/dev/shm/flexhil_d_0123_node.0_10_0.global_mgmt"),
+        PathBuf::from("/dev/shm/flexhil_d_4567_89.dynamic"),
+    ];
+    o.left_with = vec![flexhil_wire::domain::LiveNode {
+        pid: 42,
+        name: "rogue".into(),
+        executable: "rogue".into(),
+    }];
+    let text = o.to_string();
+    assert!(
+        text.contains(
+            "note: 2 files of domain d stay while pid 42 (rogue, node \"rogue\") keeps it open; \
+             all but iceoryx2's node counter (…global_mgmt) go when it leaves; `flexhil clean \
+             --domain d` removes that one after"
+        ),
+        "{text}"
+    );
+    assert!(!text.contains("they go when"), "{text}");
 }
 
 #[test]
