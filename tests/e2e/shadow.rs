@@ -314,3 +314,34 @@ fn the_python_drivers_own_physics_leaves_a_nonzero_bounded_residual() {
         assert!(max <= bound, "{f:?}: {max} > {bound}");
     }
 }
+
+#[test]
+fn a_stopped_shadow_says_how_many_samples_it_never_predicted() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = domain("shstop");
+    let out = dir.path().join("run");
+    let run = spawn_run(&["--duration", "5", "--no-rt", "--shadow"], &d, &out);
+    let shadow = child_pid(&d, "shadow");
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    // stopped for 1.5 s: its buffer of 1024 samples overflows, the oldest are overwritten
+    signal(shadow, libc::SIGSTOP);
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    signal(shadow, libc::SIGCONT);
+    let o = run.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let s = summary(&out);
+    // 1.5 s at 1 kHz less the buffer: some 400 samples lost at the least (generous)
+    assert!(s.missed > 200, "{s:?}\n{stdout}");
+    assert!(
+        stdout.contains(&format!(
+            "{} samples of the drive never received, not predicted",
+            s.missed
+        )),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("the shadow model never received"),
+        "a fault of the run: {stdout}"
+    );
+    assert!(shm_files(&d).is_empty(), "{:?}", shm_files(&d));
+}

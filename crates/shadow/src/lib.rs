@@ -237,6 +237,14 @@ impl Shadow {
         self.stats.restarts += 1;
     }
 
+    /// The samples lost between `prev` and `s` before they reached the shadow: never
+    /// predicted, and said so (a restart alone would hide how many).
+    fn count_missed(&mut self, prev: Option<&SensorSample>, s: &SensorSample) {
+        if let Some(p) = prev.filter(|p| s.seq > p.seq.wrapping_add(1)) {
+            self.stats.missed += s.seq - p.seq - 1;
+        }
+    }
+
     /// Feed the drive's next sensor sample, in the order published, with the torque of the
     /// command that answered the sample before it (`None`: none was seen). Returns the
     /// prediction of an active sample that follows the previous one. No heap allocation.
@@ -246,6 +254,7 @@ impl Shadow {
         answer_n_m: Option<[f64; 2]>,
     ) -> Option<ShadowSample> {
         let prev = self.prev.replace(*s);
+        self.count_missed(prev.as_ref(), s);
         let active = DriveState::from_code(s.drive_state) == Some(DriveState::Active);
         let Some(prev) = prev.filter(|_| active) else {
             // inactive or in fault the brakes hold the arm: the model follows the measurement

@@ -54,6 +54,9 @@ pub struct ResidualStats {
     pub predicted: u64,
     /// Horizons restarted after a lost sample or command.
     pub restarts: u64,
+    /// The drive's samples the shadow never received (its subscription's buffer overflowed
+    /// while it was stopped or slow): never predicted.
+    pub missed: u64,
     /// Predictions whose model state went non-finite.
     pub numerical_faults: u64,
     horizons: u32,
@@ -70,6 +73,7 @@ impl ResidualStats {
             acc: [Acc::default(); 7],
             predicted: 0,
             restarts: 0,
+            missed: 0,
             numerical_faults: 0,
             horizons: 0,
             signature: [[Corr::default(); 2]; 2],
@@ -124,6 +128,7 @@ impl ResidualStats {
             predicted: self.predicted,
             horizons: self.horizons as u64,
             restarts: self.restarts,
+            missed: self.missed,
             numerical_faults: self.numerical_faults,
             deflection_measured: self.opts.deflection_measured,
             fields: Field::ALL
@@ -225,6 +230,10 @@ pub struct ShadowSummary {
     pub horizons: u64,
     /// Horizons restarted after a lost sample or command.
     pub restarts: u64,
+    /// The drive's samples the shadow never received (lost while it was stopped or slow):
+    /// never predicted.
+    #[serde(default)]
+    pub missed: u64,
     /// Predictions whose model state went non-finite.
     pub numerical_faults: u64,
     /// The tip deflection was compared.
@@ -271,6 +280,13 @@ impl ShadowSummary {
                 self.numerical_faults
             ));
         }
+        if self.missed > 0 {
+            v.push(format!(
+                "the shadow model never received {} of the drive's samples (lost while it was \
+                 stopped or slow): they were not predicted",
+                self.missed
+            ));
+        }
         v
     }
 }
@@ -288,11 +304,13 @@ pub fn sig(x: f64) -> String {
 }
 
 impl ShadowSummary {
-    /// The shadow's last line in its log: what it predicted, how often it restarted.
+    /// The shadow's last line in its log: what it predicted, how often it restarted, what it
+    /// never received.
     pub fn end_line(&self) -> String {
         format!(
-            "shadow: {} samples predicted, {} restarts",
-            self.predicted, self.restarts
+            "shadow: {} samples predicted, {} restarts, {} samples never received (not \
+             predicted)",
+            self.predicted, self.restarts, self.missed
         )
     }
 }
@@ -301,11 +319,15 @@ impl std::fmt::Display for ShadowSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
             f,
-            "shadow model: {} samples predicted in {} horizons of {} s ({} restarted after a lost sample or command){}",
+            "shadow model: {} samples predicted in {} horizons of {} s ({} restarted after a lost sample or command{}){}",
             self.predicted,
             self.horizons,
             self.horizon_s,
             self.restarts,
+            match self.missed {
+                0 => String::new(),
+                n => format!("; {n} samples of the drive never received, not predicted"),
+            },
             if self.deflection_measured {
                 ""
             } else {

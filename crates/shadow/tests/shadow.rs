@@ -168,3 +168,46 @@ fn an_exceeded_bound_is_named() {
     let (summary, _, _) = shadow_of(&model, &model, 1500);
     assert!(summary.faults().is_empty());
 }
+
+#[test]
+fn samples_the_shadow_never_received_are_counted_and_said_not_only_a_restart() {
+    let s = Scenario::default();
+    let (sensor, command) = emulate(&s, 3000);
+    assert!(sensor[1500].drive_state == DriveState::Active as u32);
+    // a shadow stopped for a second: 1 008 samples overwritten in its buffer, never seen
+    let seen: Vec<SensorSample> = sensor
+        .iter()
+        .filter(|x| !(1200..1200 + 1008).contains(&x.seq))
+        .copied()
+        .collect();
+    let (sh, _) = replay::replay(&s, &seen, &replay::answers(&command)).unwrap();
+    let summary = sh.summary(s.shadow.horizon_s);
+    assert_eq!(summary.missed, 1008, "{summary:?}");
+    assert_eq!(summary.restarts, 1, "{summary:?}");
+    let text = summary.to_string();
+    assert!(
+        text.contains("(1 restarted after a lost sample or command; 1008 samples of the drive never received, not predicted)"),
+        "{text}"
+    );
+    assert!(
+        summary.end_line().contains("1008 samples never received"),
+        "{}",
+        summary.end_line()
+    );
+    assert!(
+        summary
+            .faults()
+            .iter()
+            .any(|f| f.contains("never received 1008 of the drive's samples")),
+        "{:?}",
+        summary.faults()
+    );
+    // and a shadow that saw everything says nothing of it
+    let (sh, _) = replay::replay(&s, &sensor, &replay::answers(&command)).unwrap();
+    let all = sh.summary(s.shadow.horizon_s);
+    assert_eq!(all.missed, 0);
+    assert!(
+        !all.to_string().contains("never received") && all.faults().is_empty(),
+        "{all}"
+    );
+}
