@@ -403,7 +403,7 @@ struct JoinBenchArgs {
     #[arg(long, default_value_t = 21)]
     joins: usize,
     /// Seconds from one join to the next.
-    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 1.5, allow_hyphen_values = true)]
     every: f64,
     /// Scenario file (default: config/default.toml).
     #[arg(long)]

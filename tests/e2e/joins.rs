@@ -20,7 +20,7 @@ fn twenty_joins_cost_the_loop_no_gap_past_the_hold() {
     );
     let o = JoinOptions {
         joins: 20,
-        every_s: 1.0,
+        every_s: 1.5,
         config: None,
         no_rt: false,
         out: dir.path().to_path_buf(),

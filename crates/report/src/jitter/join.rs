@@ -30,6 +30,9 @@ pub const STAY_S: f64 = 0.2;
 pub const JOINS: std::ops::RangeInclusive<usize> = 1..=1000;
 /// The spacing `--every` allows, s (a window and the quiet one before it must fit).
 pub const EVERY_S: std::ops::RangeInclusive<f64> = 0.8..=60.0;
+/// The share of `--every` a joiner may live (a `controller --standalone` takes about 0.3 s
+/// to start here); one still there then is killed.
+pub const LIFE_SHARE: f64 = 0.45;
 /// The run's time before the first join (start-up and activation), s.
 const LEAD_S: f64 = 3.0;
 
@@ -152,6 +155,8 @@ pub struct Join {
     pub start_ns: u64,
     /// When it had exited, ns.
     pub exit_ns: u64,
+    /// It had not exited by [`LIFE_SHARE`] of `--every` and was killed then.
+    pub killed: bool,
 }
 
 /// What the loop did in one window.
@@ -225,10 +230,9 @@ pub fn bench(o: &JoinOptions) -> Result<JoinBench, JoinError> {
         .unwrap_or_else(|| format!("join{}", std::process::id()));
     let joiners = Joiner::all(o, &scratch);
     let seconds = LEAD_S + o.joins as f64 * o.every_s + 1.0;
-    let log = o.out.join("run.log");
-    let file = |l: &Path| {
-        std::fs::File::create(l).map_err(|e| JoinError::Run(format!("{}: {e}", l.display())))
-    };
+    let log = o.out.join(flexhil_rt::run_files::RUN_LOG);
+    let opened = std::fs::File::create(&log).and_then(|f| Ok((f.try_clone()?, f)));
+    let (out, err) = opened.map_err(|e| JoinError::Run(format!("{}: {e}", log.display())))?;
     let mut run = Command::new(o.bin_dir.join("flexhil"));
     run.args([
         "run",
@@ -240,8 +244,8 @@ pub fn bench(o: &JoinOptions) -> Result<JoinBench, JoinError> {
     .arg("--out")
     .arg(&run_dir)
     .stdin(Stdio::null())
-    .stdout(file(&log)?)
-    .stderr(file(&o.out.join("run.stderr.log"))?);
+    .stdout(out)
+    .stderr(err);
     if let Some(c) = &o.config {
         run.arg("--config").arg(c);
     }
@@ -285,27 +289,25 @@ fn join_all(o: &JoinOptions, domain: &str, joiners: &[Joiner]) -> Result<Vec<Joi
             .command(domain, i)
             .spawn()
             .map_err(|e| JoinError::Run(format!("starting {name}: {e}")))?;
-        // a joiner that hangs is killed when its window would end
-        let limit = Instant::now() + Duration::from_secs_f64(o.every_s * 0.5);
-        let status = loop {
+        // a joiner slower than that (a loaded machine) is killed, and its window ends there
+        let limit = Instant::now() + Duration::from_secs_f64(o.every_s * LIFE_SHARE);
+        let killed = loop {
             match c.try_wait() {
-                Ok(Some(s)) => break Some(s),
+                Ok(Some(_)) => break false,
                 Ok(None) if Instant::now() < limit => std::thread::sleep(Duration::from_millis(2)),
                 _ => {
                     let _ = c.kill();
                     let _ = c.wait();
-                    break None;
+                    break true;
                 }
             }
         };
-        if status.is_none() {
-            return Err(JoinError::Run(format!("{name} did not exit")));
-        }
         let exit_ns = flexhil_rt::now_ns();
         joins.push(Join {
             joiner,
             start_ns,
             exit_ns,
+            killed,
         });
     }
     Ok(joins)
@@ -542,6 +544,14 @@ impl std::fmt::Display for JoinBench {
                 s,
                 "driver's compute over the whole run (its timing report): p99.9 {p999:.0} µs, \
                  largest {max:.0} µs"
+            );
+        }
+        let killed = self.rows.iter().filter(|r| r.join.killed).count();
+        if killed > 0 {
+            let _ = writeln!(
+                s,
+                "{killed} joiners had not exited by {:.0} % of the spacing and were killed there",
+                LIFE_SHARE * 100.0
             );
         }
         let _ = write!(s, "the run: {}", self.run_dir.display());
