@@ -558,3 +558,131 @@ impl std::fmt::Display for JoinBench {
         f.write_str(&s)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use flexhil_wire::{SensorSample, TorqueCommandSample};
+
+    const MS: u64 = 1_000_000;
+
+    /// 200 samples 1 ms apart from 1 s on, each answered 50 µs after its stamp; the wake of
+    /// sample 30 is 4 ms late, and sample 60 reaches the controller 2 ms late (a stall after
+    /// the driver's wake stamp, before its publish), the safe action on sample 70.
+    fn run() -> Run {
+        let mut sensor = Vec::new();
+        let mut command = Vec::new();
+        let mut t = 1_000 * MS;
+        for k in 0..200u64 {
+            t += MS + if k == 30 { 4 * MS } else { 0 };
+            let recv = t + 50_000 + if k == 60 { 2 * MS } else { 0 };
+            sensor.push(SensorSample {
+                seq: k,
+                t_mono_ns: t,
+                status: if k == 70 { status::SAFE_ACTION } else { 0 },
+                ..SensorSample::default()
+            });
+            command.push(TorqueCommandSample {
+                seq: k,
+                answers_seq: k,
+                t_recv_ns: recv,
+                t_send_ns: recv + 10_000,
+                ..TorqueCommandSample::default()
+            });
+        }
+        Run {
+            dir: PathBuf::new(),
+            mode: flexhil_runfolder::Mode::Hil,
+            scenario: flexhil_scenario::config::Scenario::default(),
+            recording: PathBuf::new(),
+            metadata: Default::default(),
+            sensor,
+            command,
+            telemetry: Vec::new(),
+            truth: Vec::new(),
+            events: Vec::new(),
+            figures: None,
+            driver_timing: None,
+            controller_timing: None,
+            damage: None,
+        }
+    }
+
+    #[test]
+    fn a_windows_gaps_are_the_driver_stalls_before_and_after_its_wake_stamp() {
+        let rec = run();
+        let at = |k: u64| rec.sensor[k as usize].t_mono_ns;
+        // around the late wake: both gaps 4 ms
+        let w = window(&rec, at(25), at(35));
+        assert!((w.driver_gap_us - 4000.0).abs() < 1.0, "{w:?}");
+        assert!((w.wake_gap_us - 4000.0).abs() < 1.0, "{w:?}");
+        assert_eq!((w.held, w.safe), (0, 0));
+        // around the late delivery: the wake stamps see nothing, the arrival 2 ms
+        let w = window(&rec, at(55), at(65));
+        assert!((w.driver_gap_us - 2000.0).abs() < 1.0, "{w:?}");
+        assert_eq!(w.wake_gap_us, 0.0, "{w:?}");
+        assert!((w.controller_us - 10.0).abs() < 0.1, "{w:?}");
+        let w = window(&rec, at(68), at(72));
+        assert_eq!((w.held, w.safe), (1, 1), "{w:?}");
+        // a quiet stretch
+        assert_eq!(window(&rec, at(80), at(95)).driver_gap_us, 0.0);
+    }
+
+    #[test]
+    fn the_joins_rows_hold_their_window_and_the_quiet_one_before_it() {
+        let rec = run();
+        let at = |k: u64| rec.sensor[k as usize].t_mono_ns;
+        let join = |start: u64, exit: u64| Join {
+            joiner: 0,
+            start_ns: start,
+            exit_ns: exit,
+            killed: false,
+        };
+        // joined at sample 58 and gone 1 ms later: the window to 60 ms after holds the stall;
+        // a join whose window the recording does not cover is left out
+        let joins = [join(at(58), at(59)), join(at(190), at(195))];
+        let b = analyse(&rec, &joins, PathBuf::from("r"));
+        assert_eq!(b.rows.len(), 1, "{b:?}");
+        assert!(
+            (b.rows[0].joined.driver_gap_us - 2000.0).abs() < 1.0,
+            "{b:?}"
+        );
+        assert!(b.rows[0].quiet.driver_gap_us < 1.0, "{b:?}");
+        assert_eq!(b.period_us, 1000.0);
+    }
+
+    #[test]
+    fn options_out_of_range_are_refused_before_anything_runs() {
+        let o = JoinOptions {
+            joins: 0,
+            every_s: 1.5,
+            config: None,
+            no_rt: true,
+            out: PathBuf::from("/nonexistent/never-written"),
+            bin_dir: PathBuf::new(),
+            domain: None,
+            extra: Vec::new(),
+        };
+        let e = bench(&o).unwrap_err();
+        assert_eq!(e.to_string(), "--joins 0: allowed: 1 to 1000");
+        assert_eq!(e.exit_code(), 2);
+        let e = bench(&JoinOptions {
+            joins: 3,
+            every_s: 0.1,
+            ..o.clone()
+        })
+        .unwrap_err();
+        assert_eq!(e.to_string(), "--every 0.1: allowed: 0.8 to 60 s");
+        let e = bench(&JoinOptions {
+            joins: 3,
+            extra: vec![" ".into()],
+            ..o
+        })
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "--joiner \" \": allowed: a program and its arguments"
+        );
+        assert_eq!(e.exit_code(), 2);
+    }
+}
