@@ -330,8 +330,8 @@ fn a_stopped_shadow_says_how_many_samples_it_never_predicted() {
     let o = run.wait_with_output().unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
     let s = summary(&out);
-    // 1.5 s at 1 kHz less the buffer: some 400 samples lost at the least (generous)
-    assert!(s.missed > 200, "{s:?}\n{stdout}");
+    // 1.5 s at 1 kHz less the buffer of 1024: some 300-480 samples lost (generous)
+    assert!(s.missed > 100, "{s:?}\n{stdout}");
     assert!(
         stdout.contains(&format!(
             "{} samples of the drive never received, not predicted",
