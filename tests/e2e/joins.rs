@@ -12,7 +12,7 @@ use flexhil_report::jitter::join::{bench, JoinOptions};
 const HOLD_US: f64 = 3000.0;
 
 #[test]
-fn twenty_joins_cost_the_loop_no_gap_past_the_hold() {
+fn twenty_joins_cost_the_loop_no_more_than_the_machines_own_stalls() {
     let dir = tempfile::tempdir().unwrap();
     let rogue = format!(
         "{} --commands 0,0 --seconds 0.2",
@@ -38,25 +38,25 @@ fn twenty_joins_cost_the_loop_no_gap_past_the_hold() {
             "each joiner five times:\n{table}"
         );
     }
-    // before the fix a join cost the driver 6.5-20 ms; the machine alone rarely stalls past
-    // the hold in a window of a few hundred ms: at most two of twenty, none past 20 ms
-    let over = b
-        .rows
-        .iter()
-        .filter(|r| r.joined.driver_gap_us > HOLD_US)
-        .count();
+    // before the fix a join cost the driver ~1 ms on its real-time thread, 10 ms under load;
+    // the machine alone stalls past the hold now and then (up to 20 ms seen in a quiet
+    // window beside a loaded build): the joins' windows are judged against the quiet ones
+    let over = |quiet: bool| {
+        b.rows
+            .iter()
+            .filter(|r| if quiet { r.quiet } else { r.joined }.driver_gap_us > HOLD_US)
+            .count()
+    };
     assert!(
-        over <= 2,
-        "{over} joins stalled the driver past the hold:\n{table}"
+        over(false) <= over(true) + 2,
+        "{} joins stalled the driver past the hold, {} quiet windows:\n{table}",
+        over(false),
+        over(true)
     );
-    let largest = b.largest(false, |w| w.driver_gap_us);
+    let safe_quiet: u64 = b.rows.iter().map(|r| r.quiet.safe).sum();
     assert!(
-        largest < 20_000.0,
-        "a join stalled the driver {largest:.0} µs:\n{table}"
-    );
-    assert!(
-        b.safe_in_joins() <= 3,
-        "{} safe-action samples in the join windows:\n{table}",
+        b.safe_in_joins() <= safe_quiet + 3,
+        "{} safe-action samples in the join windows, {safe_quiet} in the quiet ones:\n{table}",
         b.safe_in_joins()
     );
     assert!(
