@@ -21,6 +21,7 @@
 
 pub mod driver_command;
 mod events;
+mod live;
 mod logs;
 mod outcome;
 mod outsiders;

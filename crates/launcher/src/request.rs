@@ -40,6 +40,17 @@ pub enum RunFlagError {
     /// `--live-wait` out of range.
     #[error("--live-wait {0}: allowed: 0 to {MAX_LIVE_WAIT_S} s")]
     LiveWait(f64),
+    /// `--live` not an address the live view can listen on.
+    #[error(
+        "--live {addr}: {why}; allowed: ADDR:PORT, ADDR an IP address of this host or \
+         localhost, PORT 0 to 65535 (0: any free one), e.g. 127.0.0.1:8765"
+    )]
+    Live {
+        /// As typed.
+        addr: String,
+        /// What is wrong with it.
+        why: String,
+    },
     /// `--driver` without a program.
     #[error(transparent)]
     Driver(#[from] crate::driver_command::EmptyDriverCommand),
@@ -69,6 +80,9 @@ impl RunFlags {
         {
             return Err(RunFlagError::LiveWait(w));
         }
+        if let Some(a) = &self.live {
+            check_live(a)?;
+        }
         let driver = self
             .driver
             .as_deref()
@@ -95,9 +109,60 @@ impl RunFlags {
     }
 }
 
+/// `--live ADDR:PORT` is an address of this host the live view can listen on: refused before
+/// the run folder or the domain is made. The port is tried (bound and let go at once): one in
+/// use is refused here too; the monitor binds it a moment later.
+fn check_live(addr: &str) -> Result<(), RunFlagError> {
+    let bad = |why: &str| RunFlagError::Live {
+        addr: addr.to_string(),
+        why: why.to_string(),
+    };
+    let (h, p) = addr.rsplit_once(':').ok_or_else(|| bad("no port"))?;
+    let port: u16 = p
+        .parse()
+        .map_err(|_| bad("the port is not a number of 0 to 65535"))?;
+    let host = h.trim_start_matches('[').trim_end_matches(']');
+    if host != "localhost" && host.parse::<std::net::IpAddr>().is_err() {
+        return Err(bad("the address is not an IP address"));
+    }
+    match std::net::TcpListener::bind((host, port)) {
+        Ok(_) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::AddrInUse => {
+            Err(bad("the port is in use by another program"))
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::AddrNotAvailable => {
+            Err(bad("the address is not one of this host's"))
+        }
+        Err(e) => Err(bad(&format!("it cannot be listened on ({e})"))),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_live_address_is_an_ip_address_of_this_host_with_a_free_port() {
+        for bad in [
+            "nonsense",
+            "127.0.0.1",
+            "127.0.0.1:99999",
+            "999.1.1.1:80",
+            ":80",
+            "192.0.2.7:8765",
+        ] {
+            let e = check_live(bad).unwrap_err();
+            assert!(e.to_string().contains("allowed: ADDR:PORT"), "{e}");
+            assert_eq!(e.exit_code(), 2);
+        }
+        let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let port = taken.local_addr().unwrap().port();
+        let e = check_live(&format!("127.0.0.1:{port}")).unwrap_err();
+        assert!(e.to_string().contains("in use"), "{e}");
+        for good in ["127.0.0.1:0", "localhost:0", "[::1]:0", "0.0.0.0:0"] {
+            check_live(good).unwrap_or_else(|e| panic!("{good}: {e}"));
+        }
+    }
 
     fn options(f: RunFlags) -> Result<RunOptions, RunFlagError> {
         f.into_options(PathBuf::new(), Arc::new(AtomicBool::new(false)))

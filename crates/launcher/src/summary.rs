@@ -322,7 +322,10 @@ impl RunOutcome {
             write!(f, "{s}")?;
         }
         if let Some(u) = &self.live_url {
-            writeln!(f, "live view was served on {u}")?;
+            let end = self.children.iter().find(|c| c.name == "monitor");
+            for l in crate::live::lines(&self.out, u, end) {
+                writeln!(f, "{l}")?;
+            }
         }
         Ok(())
     }

@@ -7,9 +7,19 @@
 //! A viewer that lags drops messages for itself only: the server keeps a bounded queue per
 //! client and drops its oldest messages when it fills; the monitor's loop never blocks on a
 //! client, and the loop's processes never see the viewer (they do not link this crate).
+//!
+//! What a viewer can cost the run is bounded ([`guard`]): the monitor's public listener is a
+//! guard that refuses other users' processes, caps viewers, connections in their handshake
+//! and viewer messages, each with a status to the viewer, and survives an exhausted fd table;
+//! the Foxglove server behind it listens in a network of the monitor's own
+//! ([`private_net`]), which no other process can reach. The monitor runs at nice 10 on the
+//! CPUs the loop is not pinned to, with an address-space limit ([`posture`]), and counts the
+//! samples it lost itself.
 #![deny(missing_docs)]
 
 use flexhil_rig::process::ProcessArgs;
+use flexhil_runfolder::monitor_report::Access;
+pub use flexhil_runfolder::monitor_report::MonitorReport;
 use flexhil_runfolder::recording::channels::{RecordedEvent, SampleStamps};
 use flexhil_wire::channels::ChannelKind;
 use flexhil_wire::ports::{self, qos::MAX_BUFFER, Events, PortError};
@@ -19,13 +29,20 @@ use flexhil_wire::{
 };
 use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{Context, PartialMetadata, RawChannel, Schema};
+use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use serde::Serialize;
+use std::net::{SocketAddr, TcpListener};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+
+pub mod guard;
+pub mod peer;
+pub mod posture;
+pub mod private_net;
 
 /// The report file of a run folder.
 pub const FILE: &str = flexhil_rt::run_files::MONITOR;
@@ -33,9 +50,10 @@ pub const FILE: &str = flexhil_rt::run_files::MONITOR;
 /// How often the monitor takes what arrived.
 pub const POLL: Duration = Duration::from_millis(10);
 
-/// Messages queued per viewer before its oldest are dropped (about 2 s of a 1 kHz run's
-/// channels).
-pub const BACKLOG: usize = 16 * 1024;
+/// Messages queued per viewer before its oldest are dropped (about 0.8 s of a 1 kHz run's
+/// five channels; at most about 6 MiB of the recording's JSON, the largest message about
+/// 1.5 KiB).
+pub const BACKLOG: usize = 4 * 1024;
 
 /// How the monitor serves.
 #[derive(Debug, Clone)]
@@ -55,7 +73,18 @@ pub enum MonitorError {
     /// A port of the contract.
     #[error(transparent)]
     Port(#[from] PortError),
-    /// The WebSocket server refused (the port in use, a bad address).
+    /// The public listener could not be made (the port in use, not an address of this host).
+    #[error("the live view's address {addr}: {source}")]
+    Bind {
+        /// The address.
+        addr: String,
+        /// The OS's error.
+        source: std::io::Error,
+    },
+    /// The guard's thread could not start.
+    #[error("the live view's guard: {0}")]
+    Guard(String),
+    /// The WebSocket server behind the guard could not start.
     #[error("the live view's server on {addr}: {source}")]
     Server {
         /// The address.
@@ -80,21 +109,9 @@ impl MonitorError {
     /// 2 for bad input, 1 otherwise.
     pub fn exit_code(&self) -> u8 {
         match self {
-            MonitorError::Listen(_) => 2,
+            MonitorError::Listen(_) | MonitorError::Bind { .. } => 2,
             _ => 1,
         }
-    }
-}
-
-impl std::fmt::Display for MonitorReport {
-    /// The process's last line: samples served, where, the most viewers at once.
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let n: u64 = self.channels.iter().map(|c| c.1).sum();
-        write!(
-            f,
-            "monitor: {n} samples served on {}, {} viewers at most",
-            self.listen, self.viewers_max
-        )
     }
 }
 
@@ -102,18 +119,6 @@ impl flexhil_rig::process::ExitCoded for MonitorError {
     fn exit_code(&self) -> u8 {
         MonitorError::exit_code(self)
     }
-}
-
-/// What the monitor served (`monitor.json`).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, serde::Deserialize)]
-pub struct MonitorReport {
-    /// The address it listened on, with the port bound.
-    pub listen: String,
-    /// Per channel: its topic and the samples taken from the run (each served to every
-    /// subscribed viewer).
-    pub channels: Vec<(String, u64)>,
-    /// Viewers connected at once, at most.
-    pub viewers_max: u64,
 }
 
 /// Counts the viewers' subscriptions (for `--wait-viewer`) and connections.
@@ -149,7 +154,11 @@ struct Served<
     sub: Subscriber<ipc::Service, T, ()>,
     ch: Arc<RawChannel>,
     taken: u64,
-    stamp: fn(&T) -> u64,
+    /// A sample's sequence number and stamp.
+    key: fn(&T) -> (u64, u64),
+    /// The last sequence number of each publisher: a gap is a sample the monitor lost.
+    last: Vec<(UniquePublisherId, u64)>,
+    lost: u64,
 }
 
 impl<
@@ -168,7 +177,7 @@ impl<
         node: &Node<ipc::Service>,
         ctx: &Arc<Context>,
         kind: ChannelKind,
-        stamp: fn(&T) -> u64,
+        key: fn(&T) -> (u64, u64),
     ) -> Result<Self, MonitorError> {
         let (topic, name) = (kind.topic(), kind.row().type_name);
         let schema = flexhil_runfolder::recording::channels::schema_of(kind)?;
@@ -185,7 +194,9 @@ impl<
             sub: ports::subscriber::<T>(node, topic, MAX_BUFFER)?,
             ch,
             taken: 0,
-            stamp,
+            key,
+            last: Vec::new(),
+            lost: 0,
         })
     }
 
@@ -204,17 +215,34 @@ impl<
     ) -> Result<(), MonitorError> {
         while let Ok(Some(s)) = self.sub.receive() {
             self.taken += 1;
+            let (seq, stamp) = (self.key)(&s);
+            self.see(s.header().publisher_id(), seq);
             let v = wrap(&s);
             if !self.ch.has_sinks() {
                 continue;
             }
             buf.clear();
             flexhil_runfolder::recording::to_json(&v, buf)?;
-            let t = (self.stamp)(&s).saturating_add(wall_offset_ns);
+            let t = stamp.saturating_add(wall_offset_ns);
             self.ch
                 .log_with_meta(buf, PartialMetadata { log_time: Some(t) });
         }
         Ok(())
+    }
+
+    /// Count the samples lost before `seq` of publisher `from` (a publisher's first sample
+    /// opens its count: what it sent before the monitor subscribed was never the monitor's).
+    fn see(&mut self, from: UniquePublisherId, seq: u64) {
+        let known = self.last.len();
+        match self.last.iter_mut().find(|(p, _)| *p == from) {
+            Some((_, last)) => {
+                self.lost += seq.saturating_sub(*last + 1);
+                *last = seq.max(*last);
+            }
+            // a few publishers per channel (a restarted controller)
+            None if known < 64 => self.last.push((from, seq)),
+            None => {}
+        }
     }
 }
 
@@ -231,15 +259,21 @@ fn host_port(listen: &str) -> Result<(String, u16), MonitorError> {
 
 /// Serve until `args.stop` (or the duration); writes `<out>/monitor.json`.
 pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, MonitorError> {
+    let posture = posture::keep_off_the_loop(&posture::loop_cpus(&args.scenario, args.no_rt));
     let (host, port) = host_port(&o.listen)?;
+    // bound here, in the host's network, before the server's thread leaves it
+    let public = TcpListener::bind((host.as_str(), port)).map_err(|source| MonitorError::Bind {
+        addr: o.listen.clone(),
+        source,
+    })?;
     let node = ports::node(&args.domain, "monitor")?;
     let ctx = Context::new();
     let mut channels = Channels::open(&node, &ctx, args.scenario.shadow.enabled)?;
     let viewers = Arc::new(Viewers::default());
-    let server = start_server(&ctx, &host, port, &o.listen, &viewers)?;
-    let bound = server.port();
-    tell_port(args, bound)?;
+    let front = start_front(public, &ctx, &viewers)?;
+    tell_port(args, front.port)?;
     let mut own = Events::new(&node, Source::Monitor)?;
+    let ready_at = Instant::now();
     if let Some(w) = o.wait_viewer_s {
         if !wait_for_viewer(&viewers, channels.count(), w, args) {
             flexhil_rt::errln!(
@@ -248,22 +282,116 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
             );
         }
     }
-    let viewers_max = serve_until_stopped(&mut channels, &viewers, args, &mut own, bound)?;
+    let viewers_max = serve_until_stopped(&mut channels, &viewers, args, &mut own, front.port)?;
     own.emit(EventKind::Stopping, 0, 0.0);
     // let the queued messages go out before the server closes
     std::thread::sleep(Duration::from_millis(200));
+    let stats = &front.stats;
+    let stopped_serving = stats.stopped(ready_at);
     let report = MonitorReport {
-        listen: format!("{host}:{bound}"),
+        listen: format!("{host}:{}", front.port),
         channels: channels.taken(),
+        samples_lost: channels.lost(),
         viewers_max,
+        viewers_served: stats.viewers_served.load(Ordering::Relaxed),
+        refused: stats.refusals(),
+        fd_exhausted: stats.fd_exhausted.load(Ordering::Relaxed),
+        served_to_end: stopped_serving.is_none(),
+        stopped_serving,
+        access: access(&host, &front),
+        peak_rss_kib: posture::peak_rss_kib(),
+        posture: posture.granted,
+        posture_refused: posture.refused,
     };
-    let _ = server.stop();
+    let _ = front.server.stop();
     if let Some(dir) = &args.out {
         let path = dir.join(FILE);
         let text = serde_json::to_string_pretty(&report).expect("reports serialise");
         std::fs::write(&path, text).map_err(|source| MonitorError::Io { path, source })?;
     }
     Ok(report)
+}
+
+/// The guard on the public listener and the Foxglove server behind it.
+struct Front {
+    server: foxglove::WebSocketServerHandle,
+    stats: Arc<guard::Stats>,
+    /// The server's network is the monitor's own, or why not.
+    private: Result<(), String>,
+    /// The public port bound.
+    port: u16,
+}
+
+/// Start the guard's thread: it moves into a network of its own ([`private_net`]; refused:
+/// it stays, and the report says so), starts the Foxglove server there on its loopback (the
+/// server's runtime threads are its children, in the same network), then accepts on `public`.
+fn start_front(
+    public: TcpListener,
+    ctx: &Arc<Context>,
+    viewers: &Arc<Viewers>,
+) -> Result<Front, MonitorError> {
+    let port = public.local_addr().map(|a| a.port()).unwrap_or(0);
+    let stats = Arc::new(guard::Stats::default());
+    let (tx, rx) = std::sync::mpsc::channel();
+    let (ctx, viewers, st) = (ctx.clone(), viewers.clone(), stats.clone());
+    let thread = std::thread::Builder::new()
+        .name("live-guard".into())
+        .spawn(move || {
+            let private = private_net::enter();
+            let server = match start_server(&ctx, &viewers) {
+                Ok(s) => s,
+                Err(e) => return drop(tx.send(Err(e))),
+            };
+            let inner = SocketAddr::from(([127, 0, 0, 1], server.port()));
+            let _ = tx.send(Ok((server, private)));
+            let g = guard::Guard {
+                listener: public,
+                inner,
+                // SAFETY: geteuid has no preconditions.
+                owner_uid: unsafe { libc::geteuid() },
+                limits: guard::LIMITS,
+                stats: st,
+            };
+            Arc::new(g).serve();
+        });
+    let failed = MonitorError::Guard;
+    thread.map_err(|e| failed(e.to_string()))?;
+    let (server, private) = rx.recv().map_err(|_| failed("its thread ended".into()))??;
+    Ok(Front {
+        server,
+        stats,
+        private,
+        port,
+    })
+}
+
+/// Who can connect: the owner's processes; and, said, what else can reach the run's streams.
+fn access(host: &str, front: &Front) -> Access {
+    let local = host
+        .parse::<std::net::IpAddr>()
+        .map_or(host == "localhost", |ip| ip.is_loopback());
+    let mut exposure = Vec::new();
+    if !local {
+        exposure.push(format!(
+            "it listens on {host}:{}, where any host that reaches the port can read the run's \
+             streams (another user's process on this host is refused; other hosts cannot be \
+             told apart)",
+            front.port
+        ));
+    }
+    if let Err(why) = &front.private {
+        exposure.push(format!(
+            "the Foxglove server behind its guard listens on 127.0.0.1:{}, where any local user \
+             can connect to it directly ({why}; run as root for a network of its own)",
+            front.server.port()
+        ));
+    }
+    Access {
+        // SAFETY: geteuid has no preconditions.
+        owner_uid: unsafe { libc::geteuid() },
+        server_private: front.private.is_ok(),
+        exposure: (!exposure.is_empty()).then(|| exposure.join("; ")),
+    }
 }
 
 /// Every channel of the run, served (the shadow's only when the scenario runs one), and the
@@ -291,28 +419,34 @@ impl Channels {
             let k = row.kind;
             match k {
                 ChannelKind::Sensor => {
-                    c.sensor = Some(Served::open(node, ctx, k, |s: &SensorSample| s.t_mono_ns)?)
+                    c.sensor = Some(Served::open(node, ctx, k, |s: &SensorSample| {
+                        (s.seq, s.t_mono_ns)
+                    })?)
                 }
                 ChannelKind::Command => {
                     c.command = Some(Served::open(node, ctx, k, |s: &TorqueCommandSample| {
-                        s.t_send_ns
+                        (s.seq, s.t_send_ns)
                     })?)
                 }
                 ChannelKind::Telemetry => {
                     c.telemetry = Some(Served::open(node, ctx, k, |s: &TelemetrySample| {
-                        s.t_mono_ns
+                        (s.seq, s.t_mono_ns)
                     })?)
                 }
                 ChannelKind::Truth => {
                     c.truth = Some(Served::open(node, ctx, k, |s: &GroundTruthSample| {
-                        s.t_mono_ns
+                        (s.seq, s.t_mono_ns)
                     })?)
                 }
                 ChannelKind::Events => {
-                    c.events = Some(Served::open(node, ctx, k, |s: &EventSample| s.t_mono_ns)?)
+                    c.events = Some(Served::open(node, ctx, k, |s: &EventSample| {
+                        (0, s.t_mono_ns)
+                    })?)
                 }
                 ChannelKind::Shadow => {
-                    c.shadow = Some(Served::open(node, ctx, k, |s: &ShadowSample| s.t_mono_ns)?)
+                    c.shadow = Some(Served::open(node, ctx, k, |s: &ShadowSample| {
+                        (s.seq, s.t_mono_ns)
+                    })?)
                 }
             }
         }
@@ -352,6 +486,20 @@ impl Channels {
         Ok(())
     }
 
+    /// The samples lost on every channel.
+    fn lost(&self) -> u64 {
+        [
+            self.sensor.as_ref().map(|c| c.lost),
+            self.command.as_ref().map(|c| c.lost),
+            self.telemetry.as_ref().map(|c| c.lost),
+            self.truth.as_ref().map(|c| c.lost),
+            self.shadow.as_ref().map(|c| c.lost),
+        ]
+        .into_iter()
+        .flatten()
+        .sum()
+    }
+
     /// Per channel of the table the run carries: its topic and the samples taken from the
     /// run, for the report.
     fn taken(&self) -> Vec<(String, u64)> {
@@ -371,23 +519,20 @@ impl Channels {
     }
 }
 
-/// Start the WebSocket server on `host:port` (`listen` as the user gave it, for the error),
-/// counting viewers in `viewers`; each viewer's queue is [`BACKLOG`] messages deep.
+/// Start the Foxglove WebSocket server on a free port of the loopback of the calling thread's
+/// network, counting viewers in `viewers`; each viewer's queue is [`BACKLOG`] messages deep.
 fn start_server(
     ctx: &Arc<Context>,
-    host: &str,
-    port: u16,
-    listen: &str,
     viewers: &Arc<Viewers>,
 ) -> Result<foxglove::WebSocketServerHandle, MonitorError> {
     ctx.websocket_server()
         .name("flexhil")
-        .bind(host.to_string(), port)
+        .bind("127.0.0.1", 0)
         .message_backlog_size(BACKLOG)
         .listener(viewers.clone())
         .start_blocking()
         .map_err(|source| MonitorError::Server {
-            addr: listen.to_string(),
+            addr: "127.0.0.1:0".to_string(),
             source,
         })
 }

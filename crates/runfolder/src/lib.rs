@@ -141,6 +141,7 @@ pub fn write_json<T: serde::Serialize>(
 }
 pub mod attribution;
 pub mod drive_timing;
+pub mod monitor_report;
 pub mod recorder_report;
 pub mod recording;
 
