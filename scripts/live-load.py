@@ -84,7 +84,7 @@ def big(a):
     conns, refused = [], {}
     for _ in range(a.count):
         try:
-            s, status, _ = upgrade(a.addr)
+            s, status, rest = upgrade(a.addr)
         except OSError as e:
             refused[str(e)] = refused.get(str(e), 0) + 1
             continue
@@ -106,17 +106,17 @@ def big(a):
                 sent += m
         except OSError as e:
             refused[f"closed while sending: {e}"] = refused.get(f"closed while sending: {e}", 0) + 1
-        conns.append(s)
+        conns.append((s, rest))
     time.sleep(a.hold)
     closes = {}
-    for s in conns:
+    for s, rest in conns:
         s.settimeout(0.5)
-        code = close_code(s)
+        code = close_code(s, rest)
         closes[code] = closes.get(code, 0) + 1
     return {"upgraded": len(conns), "refused": refused, "closed_with": closes}
 
 
-def close_code(s):
+def close_code(s, rest):
     """The status of the close frame the server sent, if any, else what happened."""
     try:
         found = {}
@@ -127,7 +127,7 @@ def close_code(s):
                 return True
             return False
 
-        read_frames(s, b"", want)
+        read_frames(s, rest, want)
         return str(found.get("code", "eof"))
     except OSError as e:
         return type(e).__name__

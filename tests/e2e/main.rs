@@ -23,6 +23,7 @@ mod house;
 mod house_one_home;
 mod identify;
 mod live;
+mod live_limits;
 mod reports;
 mod reproduction;
 mod robustness;

@@ -367,13 +367,14 @@ fn refuse(s: &mut TcpStream, code: u16, why: &str) {
         _ => "Service Unavailable",
     };
     let body = format!("{why}\n");
-    let _ = s.set_write_timeout(Some(Duration::from_millis(200)));
-    let _ = write!(
-        s,
+    let answer = format!(
         "HTTP/1.1 {code} {text}\r\nContent-Type: text/plain\r\nContent-Length: {}\r\n\
          Connection: close\r\n\r\n{body}",
         body.len()
     );
+    let _ = s.set_write_timeout(Some(Duration::from_millis(200)));
+    // one write: the answer whole in one segment, for a client that reads once
+    let _ = s.write_all(answer.as_bytes());
     let _ = s.shutdown(Shutdown::Both);
 }
 
