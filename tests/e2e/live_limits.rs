@@ -486,3 +486,46 @@ fn a_bad_live_address_is_refused_before_anything_is_made() {
         assert!(shm_files(&d).is_empty(), "{bad}");
     }
 }
+
+#[test]
+fn the_monitor_runs_at_nice_10_on_the_cpus_the_loop_is_not_pinned_to() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let d = domain("lpin");
+    // the loop pinned to CPU 1 (its other real-time settings left at their defaults: none)
+    let cfg = dir.path().join("pinned.toml");
+    std::fs::write(
+        &cfg,
+        "[hil.plant_rt]\ncpu = 1\n\n[hil.controller_rt]\ncpu = 1\n",
+    )
+    .unwrap();
+    let cfg = cfg.to_str().unwrap();
+    let o = run_in(
+        &["--config", cfg, "--duration", "2", "--live", "127.0.0.1:0"],
+        &d,
+        &out,
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_completed(&o);
+    let m = report(&out, "monitor.json");
+    let posture: Vec<&str> = m["posture"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p.as_str().unwrap())
+        .collect();
+    eprintln!("{posture:?}; refused: {}", m["posture_refused"]);
+    assert!(posture.contains(&"nice 10"), "{m}");
+    assert!(
+        posture.contains(&"the default scheduler (SCHED_OTHER)"),
+        "{m}"
+    );
+    if std::thread::available_parallelism().map_or(1, |n| n.get()) >= 2 {
+        assert!(posture.contains(&"CPUs [0], beside the loop's [1]"), "{m}");
+        assert!(
+            stdout.contains("CPUs [0], beside the loop's [1]"),
+            "{stdout}"
+        );
+    }
+    assert!(shm_files(&d).is_empty());
+}

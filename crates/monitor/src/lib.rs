@@ -51,8 +51,8 @@ pub const FILE: &str = flexhil_rt::run_files::MONITOR;
 pub const POLL: Duration = Duration::from_millis(10);
 
 /// Messages queued per viewer before its oldest are dropped (about 0.8 s of a 1 kHz run's
-/// five channels; at most about 6 MiB of the recording's JSON, the largest message about
-/// 1.5 KiB).
+/// five channels; under 4 MiB of the recording's JSON, whose largest message, the ground
+/// truth's, is ~660 B).
 pub const BACKLOG: usize = 4 * 1024;
 
 /// How the monitor serves.

@@ -157,7 +157,7 @@ pub const ALL: [RunFile; 30] = [
     file(REALTIME, "yes", NO, "the real-time settings each process asked for and got"),
     file(SIM_SUMMARY, NO, "yes", "the offline run's summary"),
     file(SHADOW, "with `[shadow]`", NO, "the shadow plant's residuals and the model-valid verdict"),
-    file(MONITOR, "with `--live`", NO, "the live view's report: where it listened, what it served, the most viewers at once"),
+    file(MONITOR, "with `--live`", NO, "the live view's report: where it listened, what it served, the most viewers at once, whom it refused, the samples it lost, its peak memory, who could connect"),
     file(LIVE_PORT, "with `--live`", NO, "the port the live view bound, written as soon as it listens"),
     file(DRIVER_LOG, "yes", NO, "the driver's stderr (a line starting `warning:` is listed in the summary)"),
     file(CONTROLLER_LOG, "yes", NO, "the controller's stderr"),

@@ -19,7 +19,7 @@
 //! | `realtime.json` | yes | – | the real-time settings each process asked for and got |
 //! | `sim.json` | – | yes | the offline run's summary |
 //! | `shadow.json` | with `[shadow]` | – | the shadow plant's residuals and the model-valid verdict |
-//! | `monitor.json` | with `--live` | – | the live view's report: where it listened, what it served, the most viewers at once |
+//! | `monitor.json` | with `--live` | – | the live view's report: where it listened, what it served, the most viewers at once, whom it refused, the samples it lost, its peak memory, who could connect |
 //! | `live.port` | with `--live` | – | the port the live view bound, written as soon as it listens |
 //! | `driver.log` | yes | – | the driver's stderr (a line starting `warning:` is listed in the summary) |
 //! | `controller.log` | yes | – | the controller's stderr |
