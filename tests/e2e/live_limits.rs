@@ -488,7 +488,7 @@ fn a_bad_live_address_is_refused_before_anything_is_made() {
 }
 
 #[test]
-fn the_monitor_runs_at_nice_10_on_the_cpus_the_loop_is_not_pinned_to() {
+fn the_monitor_serves_at_nice_10_on_the_cpus_the_loop_is_not_pinned_to() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let d = domain("lpin");
@@ -515,7 +515,10 @@ fn the_monitor_runs_at_nice_10_on_the_cpus_the_loop_is_not_pinned_to() {
         .map(|p| p.as_str().unwrap())
         .collect();
     eprintln!("{posture:?}; refused: {}", m["posture_refused"]);
-    assert!(posture.contains(&"nice 10"), "{m}");
+    assert!(
+        posture.contains(&"nice 10 for the threads that serve viewers"),
+        "{m}"
+    );
     assert!(
         posture.contains(&"the default scheduler (SCHED_OTHER)"),
         "{m}"

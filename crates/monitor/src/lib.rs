@@ -12,9 +12,9 @@
 //! guard that refuses other users' processes, caps viewers, connections in their handshake
 //! and viewer messages, each with a status to the viewer, and survives an exhausted fd table;
 //! the Foxglove server behind it listens in a network of the monitor's own
-//! ([`private_net`]), which no other process can reach. The monitor runs at nice 10 on the
-//! CPUs the loop is not pinned to, with an address-space limit ([`posture`]), and counts the
-//! samples it lost itself.
+//! ([`private_net`]), which no other process can reach. The monitor serves viewers at nice 10,
+//! on the CPUs the loop is not pinned to, with an address-space limit ([`posture`]), and counts
+//! the samples it lost itself.
 #![deny(missing_docs)]
 
 use flexhil_rig::process::ProcessArgs;
@@ -259,7 +259,7 @@ fn host_port(listen: &str) -> Result<(String, u16), MonitorError> {
 
 /// Serve until `args.stop` (or the duration); writes `<out>/monitor.json`.
 pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, MonitorError> {
-    let posture = posture::keep_off_the_loop(&posture::loop_cpus(&args.scenario, args.no_rt));
+    let mut posture = posture::keep_off_the_loop(&posture::loop_cpus(&args.scenario, args.no_rt));
     let (host, port) = host_port(&o.listen)?;
     // bound here, in the host's network, before the server's thread leaves it
     let public = TcpListener::bind((host.as_str(), port)).map_err(|source| MonitorError::Bind {
@@ -271,6 +271,7 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
     let mut channels = Channels::open(&node, &ctx, args.scenario.shadow.enabled)?;
     let viewers = Arc::new(Viewers::default());
     let front = start_front(public, &ctx, &viewers)?;
+    posture.add(posture::NICE_SETTING.into(), front.nice.clone());
     tell_port(args, front.port)?;
     let mut own = Events::new(&node, Source::Monitor)?;
     let ready_at = Instant::now();
@@ -318,11 +319,13 @@ struct Front {
     stats: Arc<guard::Stats>,
     /// The server's network is the monitor's own, or why not.
     private: Result<(), String>,
+    /// The viewers' threads are at nice 10, or why not.
+    nice: Result<(), String>,
     /// The public port bound.
     port: u16,
 }
 
-/// Start the guard's thread: it moves into a network of its own ([`private_net`]; refused:
+/// Start the guard's thread: it lowers itself to nice 10, moves into a network of its own ([`private_net`]; refused:
 /// it stays, and the report says so), starts the Foxglove server there on its loopback (the
 /// server's runtime threads are its children, in the same network), then accepts on `public`.
 fn start_front(
@@ -337,13 +340,14 @@ fn start_front(
     let thread = std::thread::Builder::new()
         .name("live-guard".into())
         .spawn(move || {
+            let nice = posture::nice_this_thread();
             let private = private_net::enter();
             let server = match start_server(&ctx, &viewers) {
                 Ok(s) => s,
                 Err(e) => return drop(tx.send(Err(e))),
             };
             let inner = SocketAddr::from(([127, 0, 0, 1], server.port()));
-            let _ = tx.send(Ok((server, private)));
+            let _ = tx.send(Ok((server, private, nice)));
             let g = guard::Guard {
                 listener: public,
                 inner,
@@ -356,11 +360,12 @@ fn start_front(
         });
     let failed = MonitorError::Guard;
     thread.map_err(|e| failed(e.to_string()))?;
-    let (server, private) = rx.recv().map_err(|_| failed("its thread ended".into()))??;
+    let (server, private, nice) = rx.recv().map_err(|_| failed("its thread ended".into()))??;
     Ok(Front {
         server,
         stats,
         private,
+        nice,
         port,
     })
 }

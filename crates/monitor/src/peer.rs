@@ -8,13 +8,18 @@ use std::net::{IpAddr, SocketAddr};
 /// The user id of the local process at the other end of the connection `ours` ↔ `peer`
 /// (`ours`: this end's address); `None` when no socket of this host is that end (another
 /// host's process, or one that has closed it already).
+///
+/// The tables read are the main thread's network's (`/proc/PID/net`: the thread group
+/// leader's), where the public listener was made, also when the calling thread is in the
+/// monitor's own network ([`crate::private_net`]).
 pub fn local_uid(ours: SocketAddr, peer: SocketAddr) -> Option<u32> {
     let want = [
         (hex(peer, false), hex(ours, false)),
         (hex(peer, true), hex(ours, true)),
     ];
-    for file in ["/proc/net/tcp", "/proc/net/tcp6"] {
-        let Ok(text) = std::fs::read_to_string(file) else {
+    let pid = std::process::id();
+    for table in ["tcp", "tcp6"] {
+        let Ok(text) = std::fs::read_to_string(format!("/proc/{pid}/net/{table}")) else {
             continue;
         };
         if let Some(uid) = find(&text, &want) {

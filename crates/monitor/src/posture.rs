@@ -1,13 +1,18 @@
-//! How the monitor keeps off the loop's processes: the default scheduler at nice 10 (a
-//! viewer's work never preempts the loop, which runs `SCHED_FIFO`, or with `--no-rt` at nice
-//! 0 with ten times the monitor's weight), the CPUs the scenario does not pin the loop to, at
-//! most two malloc arenas and an address-space limit (its own caps keep it far below; the
-//! limit is the backstop: the monitor fails alone, the loop never pages for it). Each setting
-//! the OS refuses is a warning and the monitor goes on without it.
+//! How the monitor keeps off the loop's processes: the default scheduler (never ahead of the
+//! loop, which runs `SCHED_FIFO`), the threads that serve viewers at nice 10 (what a viewer
+//! makes the monitor do: with `--no-rt` the loop's processes at nice 0 weigh ten times as
+//! much), the CPUs the scenario does not pin the loop to, at most two malloc arenas and an
+//! address-space limit (its own caps keep it far below; the limit is the backstop: the monitor
+//! fails alone, the loop never pages for it). Its intake of the run's samples stays at the
+//! default nice, as the recorder's: only the loop's rate sets its cost (a few per cent of a
+//! CPU), and at nice 10 on a machine busy with other work it fell seconds behind and lost a
+//! third of the samples (docs/performance.md). Each setting the OS refuses is a warning and
+//! the monitor goes on without it.
 
 use flexhil_scenario::config::Scenario;
 
-/// The monitor's niceness: the loop's processes at nice 0 weigh ten times as much.
+/// The niceness of the threads that serve viewers: the loop's processes at nice 0 weigh ten
+/// times as much.
 pub const NICE: i32 = 10;
 
 /// The monitor's address-space limit, bytes: its own caps keep it below 100 MiB resident,
@@ -24,6 +29,19 @@ pub struct Posture {
 }
 
 impl Posture {
+    /// A setting made elsewhere (another thread): granted, or refused with why.
+    pub fn add(&mut self, setting: String, r: Result<(), String>) {
+        match r {
+            Ok(()) => self.granted.push(setting),
+            Err(e) => {
+                flexhil_rt::errln!(
+                    "warning: {setting} refused: {e} (the live view goes on without it)"
+                );
+                self.refused.push(format!("{setting}: {e}"));
+            }
+        }
+    }
+
     fn note(&mut self, setting: String, rc: i32) {
         if rc == 0 {
             self.granted.push(setting);
@@ -62,8 +80,23 @@ fn threads() -> Vec<i32> {
         .collect()
 }
 
-/// Apply every setting to every thread of the process: `SCHED_OTHER`, nice [`NICE`], the CPUs
-/// beside `loop_cpus`, two malloc arenas, [`ADDRESS_SPACE_LIMIT`].
+/// The setting [`nice_this_thread`] makes, in plain words.
+pub const NICE_SETTING: &str = "nice 10 for the threads that serve viewers";
+
+/// Lower the calling thread, and the threads it starts from now on, to nice [`NICE`] (on
+/// Linux a thread's niceness is its own): the threads that serve viewers.
+pub fn nice_this_thread() -> Result<(), String> {
+    // SAFETY: setpriority of the calling thread (who = 0).
+    let rc = unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, NICE) };
+    if rc == 0 {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error().to_string())
+    }
+}
+
+/// Apply every setting but the niceness to every thread of the process: `SCHED_OTHER`, the
+/// CPUs beside `loop_cpus`, two malloc arenas, [`ADDRESS_SPACE_LIMIT`].
 pub fn keep_off_the_loop(loop_cpus: &[usize]) -> Posture {
     let mut p = Posture::default();
     let tids = threads();
@@ -73,21 +106,21 @@ pub fn keep_off_the_loop(loop_cpus: &[usize]) -> Posture {
         rc | unsafe { libc::sched_setscheduler(t, libc::SCHED_OTHER, &param) }
     });
     p.note("the default scheduler (SCHED_OTHER)".into(), rc);
-    let rc = tids.iter().fold(0, |rc, &t| {
-        // SAFETY: as above.
-        rc | unsafe { libc::setpriority(libc::PRIO_PROCESS, t as libc::id_t, NICE) }
-    });
-    p.note(format!("nice {NICE}"), rc);
     pin_beside(loop_cpus, &tids, &mut p);
     // SAFETY: mallopt takes two integers.
     let ok = unsafe { libc::mallopt(libc::M_ARENA_MAX, 2) };
     p.note("two malloc arenas".into(), if ok == 1 { 0 } else { -1 });
-    let lim = libc::rlimit {
-        rlim_cur: ADDRESS_SPACE_LIMIT,
-        rlim_max: libc::RLIM_INFINITY,
+    // the soft limit only, under the hard one (which an unprivileged process cannot raise)
+    let mut lim = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
     };
-    // SAFETY: a valid pointer to a local rlimit.
-    let rc = unsafe { libc::setrlimit(libc::RLIMIT_AS, &lim) };
+    // SAFETY: valid pointers to a local rlimit.
+    let rc = unsafe {
+        libc::getrlimit(libc::RLIMIT_AS, &mut lim);
+        lim.rlim_cur = ADDRESS_SPACE_LIMIT.min(lim.rlim_max);
+        libc::setrlimit(libc::RLIMIT_AS, &lim)
+    };
     p.note(
         format!("address space at most {} MiB", ADDRESS_SPACE_LIMIT >> 20),
         rc,
@@ -115,8 +148,7 @@ fn pin_beside(loop_cpus: &[usize], tids: &[i32], p: &mut Posture) {
     let setting = format!("CPUs {left:?}, beside the loop's {loop_cpus:?}");
     if left.is_empty() {
         flexhil_rt::errln!(
-            "warning: no CPU is left beside the loop's {loop_cpus:?}: the live view shares them, \
-             at nice {NICE}"
+            "warning: no CPU is left beside the loop's {loop_cpus:?}: the live view shares them"
         );
         p.refused
             .push(format!("CPUs beside the loop's {loop_cpus:?}: none left"));
