@@ -12,13 +12,15 @@ use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
 /// A generous bound on the monitor's peak memory under load, KiB: it stays near 15 MiB; the
-/// SDK's server without the guard took 505 MiB under ten 48 MiB messages and 838 MiB under
-/// 200 viewers (docs/performance.md).
+/// SDK's server without the guard took 494 MiB under ten 48 MiB messages and 456–915 MiB
+/// under 200 viewers (docs/performance.md).
 const PEAK_RSS_BOUND_KIB: u64 = 100 * 1024;
 
-/// A generous bound on the loop's safe actions in a loaded 4 s `--no-rt` run on a shared
-/// 2-core machine (without the guard: 4–14 in 8 s, docs/performance.md).
-const SAFE_ACTIONS_BOUND: u64 = 4;
+/// A generous bound on the loop's safe actions in a loaded 8 s run with the scenario's
+/// real-time settings on a shared 2-core machine: 0–2 in 15 s there (docs/performance.md;
+/// with `--no-rt` the counts follow the machine's other load, 0–27 in 8 s with and without
+/// the guard, and would test that load instead).
+const SAFE_ACTIONS_BOUND: u64 = 5;
 
 fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0")
@@ -235,7 +237,7 @@ fn ten_48_mib_viewer_messages_are_refused_and_leave_the_monitor_and_the_loop_alo
     let out = dir.path().join("run");
     let d = domain("lbig");
     let addr = format!("127.0.0.1:{}", free_port());
-    let mut run = spawn_run(&["--duration", "4", "--no-rt", "--live", &addr], &d, &out);
+    let mut run = spawn_run(&["--duration", "8", "--live", &addr], &d, &out);
     wait_serving(&mut run, &out);
     let senders: Vec<_> = (0..10)
         .map(|_| {
@@ -273,7 +275,7 @@ fn two_hundred_viewers_are_capped_and_the_monitor_stays_small_and_loses_nothing(
     let out = dir.path().join("run");
     let d = domain("lmany");
     let addr = format!("127.0.0.1:{}", free_port());
-    let mut run = spawn_run(&["--duration", "4", "--no-rt", "--live", &addr], &d, &out);
+    let mut run = spawn_run(&["--duration", "8", "--live", &addr], &d, &out);
     wait_serving(&mut run, &out);
     // subscribed and then reading nothing: the server's queue for each fills to its cap
     let mut held = Vec::new();
