@@ -156,9 +156,39 @@ struct Served<
     taken: u64,
     /// A sample's sequence number and stamp.
     key: fn(&T) -> (u64, u64),
-    /// The last sequence number of each publisher: a gap is a sample the monitor lost.
-    last: Vec<(UniquePublisherId, u64)>,
+    gaps: Gaps<UniquePublisherId>,
+}
+
+/// The last sequence number of each publisher of a channel: a gap is a sample the monitor
+/// lost (the recording is the recorder's, which counts its own).
+#[derive(Debug)]
+struct Gaps<P> {
+    last: Vec<(P, u64)>,
     lost: u64,
+}
+
+impl<P: PartialEq> Gaps<P> {
+    fn new() -> Self {
+        Gaps {
+            last: Vec::new(),
+            lost: 0,
+        }
+    }
+
+    /// Count the samples lost before `seq` of publisher `from` (a publisher's first sample
+    /// opens its count: what it sent before the monitor subscribed was never the monitor's).
+    fn see(&mut self, from: P, seq: u64) {
+        let known = self.last.len();
+        match self.last.iter_mut().find(|(p, _)| *p == from) {
+            Some((_, last)) => {
+                self.lost += seq.saturating_sub(*last + 1);
+                *last = seq.max(*last);
+            }
+            // a few publishers per channel (a restarted controller)
+            None if known < 64 => self.last.push((from, seq)),
+            None => {}
+        }
+    }
 }
 
 impl<
@@ -195,8 +225,7 @@ impl<
             ch,
             taken: 0,
             key,
-            last: Vec::new(),
-            lost: 0,
+            gaps: Gaps::new(),
         })
     }
 
@@ -216,7 +245,7 @@ impl<
         while let Ok(Some(s)) = self.sub.receive() {
             self.taken += 1;
             let (seq, stamp) = (self.key)(&s);
-            self.see(s.header().publisher_id(), seq);
+            self.gaps.see(s.header().publisher_id(), seq);
             let v = wrap(&s);
             if !self.ch.has_sinks() {
                 continue;
@@ -228,21 +257,6 @@ impl<
                 .log_with_meta(buf, PartialMetadata { log_time: Some(t) });
         }
         Ok(())
-    }
-
-    /// Count the samples lost before `seq` of publisher `from` (a publisher's first sample
-    /// opens its count: what it sent before the monitor subscribed was never the monitor's).
-    fn see(&mut self, from: UniquePublisherId, seq: u64) {
-        let known = self.last.len();
-        match self.last.iter_mut().find(|(p, _)| *p == from) {
-            Some((_, last)) => {
-                self.lost += seq.saturating_sub(*last + 1);
-                *last = seq.max(*last);
-            }
-            // a few publishers per channel (a restarted controller)
-            None if known < 64 => self.last.push((from, seq)),
-            None => {}
-        }
     }
 }
 
@@ -299,7 +313,7 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
         fd_exhausted: stats.fd_exhausted.load(Ordering::Relaxed),
         served_to_end: stopped_serving.is_none(),
         stopped_serving,
-        access: access(&host, &front),
+        access: access(&host, front.port, &front.private, front.server.port()),
         peak_rss_kib: posture::peak_rss_kib(),
         posture: posture.granted,
         posture_refused: posture.refused,
@@ -371,30 +385,30 @@ fn start_front(
 }
 
 /// Who can connect: the owner's processes; and, said, what else can reach the run's streams.
-fn access(host: &str, front: &Front) -> Access {
+/// `host:port` is the public listener, `private` whether the server behind it (on the
+/// loopback's `server_port`) is in a network of the monitor's own.
+fn access(host: &str, port: u16, private: &Result<(), String>, server_port: u16) -> Access {
     let local = host
         .parse::<std::net::IpAddr>()
         .map_or(host == "localhost", |ip| ip.is_loopback());
     let mut exposure = Vec::new();
     if !local {
         exposure.push(format!(
-            "it listens on {host}:{}, where any host that reaches the port can read the run's \
+            "it listens on {host}:{port}, where any host that reaches the port can read the run's \
              streams (another user's process on this host is refused; other hosts cannot be \
-             told apart)",
-            front.port
+             told apart)"
         ));
     }
-    if let Err(why) = &front.private {
+    if let Err(why) = private {
         exposure.push(format!(
-            "the Foxglove server behind its guard listens on 127.0.0.1:{}, where any local user \
-             can connect to it directly ({why}; run as root for a network of its own)",
-            front.server.port()
+            "the Foxglove server behind its guard listens on 127.0.0.1:{server_port}, where any local user \
+             can connect to it directly ({why}; run as root for a network of its own)"
         ));
     }
     Access {
         // SAFETY: geteuid has no preconditions.
         owner_uid: unsafe { libc::geteuid() },
-        server_private: front.private.is_ok(),
+        server_private: private.is_ok(),
         exposure: (!exposure.is_empty()).then(|| exposure.join("; ")),
     }
 }
@@ -494,11 +508,11 @@ impl Channels {
     /// The samples lost on every channel.
     fn lost(&self) -> u64 {
         [
-            self.sensor.as_ref().map(|c| c.lost),
-            self.command.as_ref().map(|c| c.lost),
-            self.telemetry.as_ref().map(|c| c.lost),
-            self.truth.as_ref().map(|c| c.lost),
-            self.shadow.as_ref().map(|c| c.lost),
+            self.sensor.as_ref().map(|c| c.gaps.lost),
+            self.command.as_ref().map(|c| c.gaps.lost),
+            self.telemetry.as_ref().map(|c| c.gaps.lost),
+            self.truth.as_ref().map(|c| c.gaps.lost),
+            self.shadow.as_ref().map(|c| c.gaps.lost),
         ]
         .into_iter()
         .flatten()
@@ -584,4 +598,53 @@ fn serve_until_stopped(
         Ok::<(), MonitorError>(())
     })?;
     Ok(viewers_max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_exposure_names_what_beyond_the_owner_can_reach_the_streams() {
+        let private = Ok(());
+        assert_eq!(access("127.0.0.1", 8765, &private, 4000).exposure, None);
+        assert_eq!(access("localhost", 8765, &private, 4000).exposure, None);
+        assert_eq!(access("::1", 8765, &private, 4000).exposure, None);
+        let open = access("0.0.0.0", 8765, &private, 4000).exposure.unwrap();
+        assert!(
+            open.starts_with("it listens on 0.0.0.0:8765, where any host"),
+            "{open}"
+        );
+        let refused = Err("a network namespace of its own for the server: EPERM".to_string());
+        let a = access("127.0.0.1", 8765, &refused, 4000);
+        assert!(!a.server_private);
+        let e = a.exposure.unwrap();
+        assert!(
+            e.contains("127.0.0.1:4000, where any local user can connect"),
+            "{e}"
+        );
+        assert!(e.contains("EPERM"), "{e}");
+    }
+
+    #[test]
+    fn a_gap_in_a_publishers_sequence_is_a_sample_lost_and_a_new_publisher_is_not() {
+        let mut g = Gaps::new();
+        for seq in [5, 6, 7, 10, 11] {
+            g.see(1u32, seq);
+        }
+        assert_eq!(g.lost, 2);
+        // a restarted publisher starts its own count; a repeat or an older one is no loss
+        for seq in [0, 1, 1, 3] {
+            g.see(2u32, seq);
+        }
+        assert_eq!(g.lost, 3);
+    }
+
+    #[test]
+    fn a_listen_address_is_host_and_port() {
+        let listen = |a: &str| host_port(a).map_err(|e| e.exit_code());
+        assert_eq!(listen("[::1]:80"), Ok(("::1".to_string(), 80)));
+        assert_eq!(listen("nonsense"), Err(2));
+        assert_eq!(listen(":80"), Err(2));
+    }
 }
