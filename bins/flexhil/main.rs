@@ -154,7 +154,8 @@ struct RunArgs {
     #[arg(long)]
     shadow: bool,
     /// Serve the run live to Foxglove over its WebSocket protocol on ADDR:PORT (default
-    /// 127.0.0.1:8765; 0.0.0.0:PORT for another host), printed at start.
+    /// 127.0.0.1:8765; 0.0.0.0:PORT for another host, said in the summary), printed at start;
+    /// another user's process is refused.
     #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1, default_missing_value = flexhil_launcher::DEFAULT_LIVE)]
     live: Option<String>,
     /// With --live: wait up to this long for a viewer to subscribe before the loop

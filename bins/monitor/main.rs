@@ -2,7 +2,8 @@
 //! [--wait-viewer S]`: the live view. It subscribes to every channel like the recorder and serves
 //! them to Foxglove over its WebSocket protocol (Open connection → Foxglove WebSocket →
 //! `ws://ADDR:PORT`). Outside the loop: a slow viewer drops messages for itself, never for the loop
-//! or the recorder.
+//! or the recorder; a guard in front of the server serves its owner's processes only and caps
+//! viewers, handshakes and viewer messages (`flexhil_monitor::guard`).
 
 use clap::Parser;
 use flexhil_monitor::MonitorOptions;
