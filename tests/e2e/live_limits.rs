@@ -16,8 +16,8 @@ use std::time::{Duration, Instant};
 /// under 200 viewers (docs/performance.md).
 const PEAK_RSS_BOUND_KIB: u64 = 100 * 1024;
 
-/// A generous bound on the loop's safe actions in a loaded 8 s run with the scenario's
-/// real-time settings on a shared 2-core machine: 0–2 in 15 s there (docs/performance.md;
+/// A generous bound on the loop's safe actions in a loaded run of a few seconds with the
+/// scenario's real-time settings on a shared 2-core machine: 0–2 in 15 s there (docs/performance.md;
 /// with `--no-rt` the counts follow the machine's other load, 0–27 in 8 s with and without
 /// the guard, and would test that load instead).
 const SAFE_ACTIONS_BOUND: u64 = 5;
@@ -221,6 +221,20 @@ fn send_big_message(addr: &str, total: u64, frame: u64) -> Option<u16> {
     code
 }
 
+/// Stop the run as Ctrl-C does once the load is done (its `--duration` is long enough for a
+/// loaded machine's slowest load): its output, which completed (0, or 3 with its faults).
+fn stop_run(run: std::process::Child) -> std::process::Output {
+    signal(run.id() as i32, libc::SIGINT);
+    let o = run.wait_with_output().unwrap();
+    assert!(
+        matches!(o.status.code(), Some(0 | 3)),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
 /// The monitor's report and the driver's safe actions of the run in `out`.
 fn monitor_and_safe_actions(out: &std::path::Path) -> (serde_json::Value, u64) {
     let m = report(out, "monitor.json");
@@ -237,7 +251,7 @@ fn ten_48_mib_viewer_messages_are_refused_and_leave_the_monitor_and_the_loop_alo
     let out = dir.path().join("run");
     let d = domain("lbig");
     let addr = format!("127.0.0.1:{}", free_port());
-    let mut run = spawn_run(&["--duration", "8", "--live", &addr], &d, &out);
+    let mut run = spawn_run(&["--duration", "60", "--live", &addr], &d, &out);
     wait_serving(&mut run, &out);
     let senders: Vec<_> = (0..10)
         .map(|_| {
@@ -246,9 +260,9 @@ fn ten_48_mib_viewer_messages_are_refused_and_leave_the_monitor_and_the_loop_alo
         })
         .collect();
     let codes: Vec<Option<u16>> = senders.into_iter().map(|t| t.join().unwrap()).collect();
-    let o = run.wait_with_output().unwrap();
+    std::thread::sleep(Duration::from_secs(2));
+    let o = stop_run(run);
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert_completed(&o);
     // each told: its message too big, or (more than 8 at once) the viewer cap reached
     let too_big = codes.iter().filter(|c| **c == Some(1009)).count();
     let full = codes.iter().filter(|c| **c == Some(503)).count();
@@ -275,7 +289,7 @@ fn two_hundred_viewers_are_capped_and_the_monitor_stays_small_and_loses_nothing(
     let out = dir.path().join("run");
     let d = domain("lmany");
     let addr = format!("127.0.0.1:{}", free_port());
-    let mut run = spawn_run(&["--duration", "8", "--live", &addr], &d, &out);
+    let mut run = spawn_run(&["--duration", "60", "--live", &addr], &d, &out);
     wait_serving(&mut run, &out);
     // subscribed and then reading nothing: the server's queue for each fills to its cap
     let mut held = Vec::new();
@@ -286,10 +300,11 @@ fn two_hundred_viewers_are_capped_and_the_monitor_stays_small_and_loses_nothing(
             Err(status) => refused.push(status),
         }
     }
-    let o = run.wait_with_output().unwrap();
+    // held, their queues full, for a while
+    std::thread::sleep(Duration::from_secs(2));
+    let o = stop_run(run);
     drop(held);
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert_completed(&o);
     let (m, safe) = monitor_and_safe_actions(&out);
     let peak = m["peak_rss_kib"].as_u64().unwrap();
     eprintln!(

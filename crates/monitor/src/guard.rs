@@ -295,10 +295,20 @@ impl Guard {
             .stack_size(STACK)
             .spawn(move || {
                 let mut buf = vec![0u8; COPY_BUF];
+                let mut answered = false;
                 while let Ok(n) = from_inner.read(&mut buf) {
                     if n == 0 || to_viewer.write_all(&buf[..n]).is_err() {
                         break;
                     }
+                    answered = true;
+                }
+                if !answered {
+                    // the server closed before its answer: it is stopping at the run's end
+                    refuse(
+                        &mut to_viewer,
+                        503,
+                        "the live view is stopping: the run ended",
+                    );
                 }
                 // the server closed: the viewer's side ends too (still writable, for a close)
                 let _ = to_viewer.shutdown(Shutdown::Read);
