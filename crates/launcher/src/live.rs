@@ -23,8 +23,9 @@ pub(crate) fn lines(out: &Path, url: &str, end: Option<&ChildEnd>) -> Vec<String
     };
     let mut v = vec![match &r.stopped_serving {
         None => format!(
-            "live view was served on {url} to the end: {} viewers at most, {} in all",
-            r.viewers_max, r.viewers_served
+            "live view was served on {url} to the end: at most {} at once, {} in all",
+            viewers(r.viewers_max),
+            r.viewers_served
         ),
         Some(s) => format!(
             "live view on {url} stopped serving {:.1} s after it was ready: {}",
@@ -56,6 +57,11 @@ pub(crate) fn lines(out: &Path, url: &str, end: Option<&ChildEnd>) -> Vec<String
         )),
     }
     v
+}
+
+/// `1 viewer`, `2 viewers`.
+fn viewers(n: u64) -> String {
+    format!("{n} viewer{}", if n == 1 { "" } else { "s" })
 }
 
 /// The refusals, each with the status the viewer was told; none: no line.
