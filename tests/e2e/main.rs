@@ -24,6 +24,7 @@ mod house_one_home;
 mod identify;
 mod joins;
 mod live;
+mod live_limits;
 mod reports;
 mod reproduction;
 mod robustness;

@@ -22,6 +22,7 @@
 pub mod driver_command;
 mod events;
 mod identity;
+mod live;
 mod logs;
 mod outcome;
 mod outsiders;
