@@ -22,6 +22,7 @@ use flexhil_runfolder::monitor_report::Access;
 pub use flexhil_runfolder::monitor_report::MonitorReport;
 use flexhil_runfolder::recording::channels::{RecordedEvent, SampleStamps};
 use flexhil_wire::channels::ChannelKind;
+use flexhil_wire::peers::{Hearing, Peers};
 use flexhil_wire::ports::{self, qos::MAX_BUFFER, Events, PortError};
 use flexhil_wire::{
     EventKind, EventSample, GroundTruthSample, SensorSample, ShadowSample, Source, TelemetrySample,
@@ -157,6 +158,8 @@ struct Served<
     /// A sample's sequence number and stamp.
     key: fn(&T) -> (u64, u64),
     gaps: Gaps<UniquePublisherId>,
+    /// Only the run's own processes are shown: an outsider's samples are dropped.
+    peers: Peers,
 }
 
 /// The last sequence number of each publisher of a channel: a gap is a sample the monitor
@@ -206,6 +209,7 @@ impl<
     fn open(
         node: &Node<ipc::Service>,
         ctx: &Arc<Context>,
+        hearing: Hearing,
         kind: ChannelKind,
         key: fn(&T) -> (u64, u64),
     ) -> Result<Self, MonitorError> {
@@ -226,6 +230,7 @@ impl<
             taken: 0,
             key,
             gaps: Gaps::new(),
+            peers: Peers::new(hearing),
         })
     }
 
@@ -243,6 +248,9 @@ impl<
         mut wrap: impl FnMut(&T) -> R,
     ) -> Result<(), MonitorError> {
         while let Ok(Some(s)) = self.sub.receive() {
+            if !self.peers.hears(s.origin().value()) {
+                continue;
+            }
             self.taken += 1;
             let (seq, stamp) = (self.key)(&s);
             self.gaps.see(s.header().publisher_id(), seq);
@@ -282,7 +290,7 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
     })?;
     let node = ports::node(&args.domain, "monitor")?;
     let ctx = Context::new();
-    let mut channels = Channels::open(&node, &ctx, args.scenario.shadow.enabled)?;
+    let mut channels = Channels::open(&node, &ctx, args.hearing, args.scenario.shadow.enabled)?;
     let viewers = Arc::new(Viewers::default());
     let front = start_front(public, &ctx, &viewers)?;
     posture.add(posture::NICE_SETTING.into(), front.nice.clone());
@@ -427,10 +435,12 @@ struct Channels {
 }
 
 impl Channels {
-    /// Subscribe to every channel and announce each to viewers with the recording's schema.
+    /// Subscribe to every channel and announce each to viewers with the recording's schema;
+    /// each shows only what `hearing` hears.
     fn open(
         node: &Node<ipc::Service>,
         ctx: &Arc<Context>,
+        hearing: Hearing,
         shadow: bool,
     ) -> Result<Self, MonitorError> {
         let mut c = Channels::default();
@@ -438,32 +448,44 @@ impl Channels {
             let k = row.kind;
             match k {
                 ChannelKind::Sensor => {
-                    c.sensor = Some(Served::open(node, ctx, k, |s: &SensorSample| {
+                    c.sensor = Some(Served::open(node, ctx, hearing, k, |s: &SensorSample| {
                         (s.seq, s.t_mono_ns)
                     })?)
                 }
                 ChannelKind::Command => {
-                    c.command = Some(Served::open(node, ctx, k, |s: &TorqueCommandSample| {
-                        (s.seq, s.t_send_ns)
-                    })?)
+                    c.command = Some(Served::open(
+                        node,
+                        ctx,
+                        hearing,
+                        k,
+                        |s: &TorqueCommandSample| (s.seq, s.t_send_ns),
+                    )?)
                 }
                 ChannelKind::Telemetry => {
-                    c.telemetry = Some(Served::open(node, ctx, k, |s: &TelemetrySample| {
-                        (s.seq, s.t_mono_ns)
-                    })?)
+                    c.telemetry = Some(Served::open(
+                        node,
+                        ctx,
+                        hearing,
+                        k,
+                        |s: &TelemetrySample| (s.seq, s.t_mono_ns),
+                    )?)
                 }
                 ChannelKind::Truth => {
-                    c.truth = Some(Served::open(node, ctx, k, |s: &GroundTruthSample| {
-                        (s.seq, s.t_mono_ns)
-                    })?)
+                    c.truth = Some(Served::open(
+                        node,
+                        ctx,
+                        hearing,
+                        k,
+                        |s: &GroundTruthSample| (s.seq, s.t_mono_ns),
+                    )?)
                 }
                 ChannelKind::Events => {
-                    c.events = Some(Served::open(node, ctx, k, |s: &EventSample| {
+                    c.events = Some(Served::open(node, ctx, hearing, k, |s: &EventSample| {
                         (0, s.t_mono_ns)
                     })?)
                 }
                 ChannelKind::Shadow => {
-                    c.shadow = Some(Served::open(node, ctx, k, |s: &ShadowSample| {
+                    c.shadow = Some(Served::open(node, ctx, hearing, k, |s: &ShadowSample| {
                         (s.seq, s.t_mono_ns)
                     })?)
                 }
