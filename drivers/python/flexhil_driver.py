@@ -18,7 +18,9 @@ with `--test-faults` an `InjectFault` request faults it), the requests' answers,
 Ready/Activated/.../Stopping events. The cycle itself is `flexhil_host.Host`, step by step the
 Rust host's (crates/driver/src/host.rs), and runs the contract's table of cycles
 (crates/driver/tests/cycle_table.json) in drivers/python/test_cycle_table.py; this file is
-the arm (`RigidArm`, with the Rust `Drive` trait's calls), the iceoryx2 ports and the loop.
+the arm (`RigidArm`, with the Rust `Drive` trait's calls), the iceoryx2 ports and the loop,
+with the real-time set-up of `[hil.plant_rt]` (`RealTime`) and the report, `timing-driver.json`,
+whose `realtime` record says what it was granted.
 
 The arm is the paper's two links made rigid (link 2 a uniform rod with the tip mass, no
 flexible modes: w_E = 0) and the surface a unilateral spring-damper wall, integrated with
@@ -36,6 +38,7 @@ the controller must find the others by itself).
 
 import argparse
 import gc
+import json
 import math
 import os
 import signal
@@ -67,7 +70,9 @@ def parse_args():
     p.add_argument("--config")
     p.add_argument("--out")
     p.add_argument("--duration", type=float)
-    p.add_argument("--no-rt", action="store_true")
+    p.add_argument("--no-rt", action="store_true", help="request no real-time setting at all")
+    p.add_argument("--rt-priority", type=int, help="SCHED_FIFO priority 1-99 (the scenario's otherwise)")
+    p.add_argument("--strict-rt", action="store_true", help="exit 1 when a real-time setting is refused")
     who = p.add_mutually_exclusive_group(required=True)
     who.add_argument("--launcher-pid", type=int, help="hear only processes this launcher started")
     who.add_argument("--standalone", action="store_true", help="started by hand: hear anyone")
@@ -76,6 +81,8 @@ def parse_args():
     a = p.parse_args()
     if a.duration is not None and not (a.duration > 0 and math.isfinite(a.duration)):
         p.error(f"--duration {a.duration}: allowed: a number of seconds > 0")
+    if a.rt_priority is not None and not 1 <= a.rt_priority <= 99:
+        p.error(f"--rt-priority {a.rt_priority}: allowed: 1 to 99")
     return a
 
 
@@ -107,7 +114,102 @@ def settings(path):
         b=contact.get("b", 1.0),
         c=contact.get("c_m", 1.0),
         theta1=init.get("theta1_rad", 0.4),
+        plant_rt=hil.get("plant_rt", DEFAULT_PLANT_RT),
     )
+
+
+# a scenario without [hil.plant_rt] asks this (the contract's "Real-time options"); a table
+# that omits a key means that setting off (no fifo_priority: the default scheduler)
+DEFAULT_PLANT_RT = {"fifo_priority": 80, "mlockall": True, "dma_latency_zero": True}
+
+
+class RealTime:
+    """The real-time settings asked (`[hil.plant_rt]`, `--rt-priority`, `--no-rt`), applied as
+    the Rust host applies them, and what was granted: the contract's record, measured."""
+
+    def __init__(self, asked, args):
+        asked = {} if args.no_rt else dict(asked)
+        if args.rt_priority is not None and not args.no_rt:
+            asked["fifo_priority"] = args.rt_priority
+        self.asked, self.strict = asked, args.strict_rt or asked.get("strict", False)
+        self.locked, self.dma, self.refused = False, None, []  # refused: (setting, errno, reason)
+
+    def apply(self):
+        """Each setting asked; a refusal is a warning (strict: the first one is an error)."""
+        a = self.asked
+        if a.get("mlockall"):
+            self.locked = self.attempt("mlockall", mlockall)
+        if a.get("cpu") is not None:
+            self.attempt(f"pinning to CPU {a['cpu']}", lambda: os.sched_setaffinity(0, {a["cpu"]}))
+        if a.get("fifo_priority") is not None:
+            p = a["fifo_priority"]
+            self.attempt(f"SCHED_FIFO priority {p}",
+                         lambda: os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(p)))
+        if a.get("dma_latency_zero"):
+            self.attempt("/dev/cpu_dma_latency = 0", self.hold_dma_latency)
+
+    def attempt(self, setting, call):
+        try:
+            call()
+            return True
+        except OSError as e:
+            if self.strict:
+                sys.exit(f"error: {setting} refused: {e.strerror}")
+            print(f"warning: {setting} refused: {e.strerror} (continuing without it; use strict "
+                  "mode to fail)", file=sys.stderr)
+            self.refused.append((setting, e.errno or 0, e.strerror))
+            return False
+
+    def hold_dma_latency(self):
+        f = open("/dev/cpu_dma_latency", "wb", buffering=0)  # held open for the process's life
+        f.write((0).to_bytes(4, sys.byteorder, signed=True))
+        self.dma = f
+
+    def granted(self):
+        """The contract's `realtime` record: the scheduler, priority and CPUs as the kernel
+        has them now, the memory lock, the DMA latency held, each refusal."""
+        policies = {os.SCHED_OTHER: "SCHED_OTHER", os.SCHED_FIFO: "SCHED_FIFO",
+                    os.SCHED_RR: "SCHED_RR", os.SCHED_BATCH: "SCHED_BATCH",
+                    os.SCHED_IDLE: "SCHED_IDLE"}
+        policy = os.sched_getscheduler(0) & ~getattr(os, "SCHED_RESET_ON_FORK", 0)
+        return dict(
+            scheduler=policies.get(policy, "SCHED_OTHER"),
+            priority=os.sched_getparam(0).sched_priority,
+            cpus=sorted(os.sched_getaffinity(0)),
+            mlockall=self.locked,
+            dma_latency_us=0 if self.dma is not None else None,
+            refused=[f"{s}: {why}" for s, _, why in self.refused],
+        )
+
+
+def mlockall():
+    """mlockall(MCL_CURRENT | MCL_FUTURE) through libc; OSError when refused."""
+    import ctypes
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.mlockall(1 | 2) != 0:
+        e = ctypes.get_errno()
+        raise OSError(e, os.strerror(e))
+
+
+def write_report(out, host, rt):
+    """timing-driver.json (docs/driver-contract.md, "Counters and reports"): the cycles, the
+    verdict's counters by their names, and what the process was granted of real time."""
+    if not out:
+        return
+    c = host.counters()
+    names = ("samples_published", "safe_action_engagements", "commands_refused",
+             "commands_foreign", "commands_outside_run", "version_mismatches", "send_failures",
+             "receive_failures", "safe_action_cycles", "commands_ignored",
+             "controller_takeovers", "activations", "drive_faults", "fault_resets")
+    report = dict(
+        process="python-driver", ticks=host.seq, deadline_misses=c["deadline_misses"],
+        skipped_ticks=c["skipped_ticks"], series=[], counters=[[n, c[n]] for n in names],
+        realtime=rt.granted(),
+    )
+    path = Path(out) / "timing-driver.json"
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(report, indent=2))
+    os.replace(tmp, path)
 
 
 class RigidArm:
@@ -389,13 +491,18 @@ def main():
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.append(1))
     period_ns = round(s["period_s"] * 1e9)
+    rt = RealTime(s["plant_rt"], args)
+    rt.apply()
     clock = Clock(args.fault == "clock-1pct")
     ports = Ports(args.domain, clock, period_ns, args.fault == "late-publish")
     ports.quiet_doorbell = args.fault == "doorbell-1-in-10"
     host = Host(s, args.test_faults, Hearing(args.launcher_pid), args.fault)
     arm = RigidArm(s, half_torque=args.fault == "half-torque")
+    for _, errno, _ in rt.refused:
+        ports.emit("RT_REFUSED", errno)
     ports.emit("READY", host.capabilities)
     code = run(host, arm, ports, clock, args.duration, stop)
+    write_report(args.out, host, rt)
     c = host.counters()
     print(f"python-driver: {host.seq} samples, {c['deadline_misses']} deadline misses", file=sys.stderr)
     return code

@@ -77,6 +77,8 @@ fn close_the_loop(exe: &Path, tag: &str, name: &str, env: &[(&str, &str)]) {
     let stdout = String::from_utf8_lossy(&o.stdout);
     eprintln!("{stdout}");
     assert_completed(&o);
+    // what the library was granted of real time, in the contract's record
+    assert_rt_reported(&stdout, &out);
     // no ground truth: the figures (and the verdict) are the driver's sensors', said so
     let fig = report(&out, "figures.json");
     assert_eq!(fig["measured"], true, "{fig}");

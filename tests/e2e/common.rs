@@ -281,3 +281,36 @@ pub fn assert_certified(code: i32, table: &str, passes: usize) {
         assert_eq!((code, rows("PASS")), (0, passes), "{table}");
     }
 }
+
+/// A foreign driver run with the scenario's default real-time options (SCHED_FIFO 80,
+/// `mlockall`, `/dev/cpu_dma_latency` at 0, not pinned) said what it was granted through the
+/// contract's record: the summary prints it, `realtime.json` holds it, and each asked setting
+/// is either in effect or named as refused (root gets all four; an unprivileged CI some).
+pub fn assert_rt_reported(summary: &str, run: &Path) {
+    let line = summary
+        .lines()
+        .find(|l| l.starts_with("real time, driver: "))
+        .unwrap_or_else(|| panic!("{summary}"));
+    assert!(
+        line.ends_with("(as it reports)") && !line.contains("not known"),
+        "{line}"
+    );
+    let rt = report(run, "realtime.json");
+    let g = &rt[0]["granted"];
+    assert_eq!(rt[0]["process"], "driver", "{rt}");
+    let refused = g["refused"].as_array().unwrap();
+    let was_refused = |what: &str| {
+        refused
+            .iter()
+            .any(|r| r.as_str().unwrap().starts_with(what))
+    };
+    let fifo = g["scheduler"] == "SCHED_FIFO" && g["priority"] == 80;
+    assert!(fifo || was_refused("SCHED_FIFO priority 80"), "{g}");
+    assert!(g["mlockall"] == true || was_refused("mlockall"), "{g}");
+    let dma = g["dma_latency_us"] == 0;
+    assert!(dma || was_refused("/dev/cpu_dma_latency"), "{g}");
+    assert!(!g["cpus"].as_array().unwrap().is_empty(), "{g}");
+    if fifo {
+        assert!(line.contains("SCHED_FIFO priority 80, on CPU"), "{line}");
+    }
+}

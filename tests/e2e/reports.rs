@@ -322,7 +322,9 @@ fn an_emulated_run_reads_right_its_layouts_resolve_and_a_cut_recording_is_recove
     for p in ["driver", "controller", "recorder"] {
         assert!(summary.contains(&format!("real time, {p}: ")), "{summary}");
     }
-    assert!(summary.contains("SCHED_FIFO priority 80 "), "{summary}");
+    assert!(summary.contains("SCHED_FIFO priority 80"), "{summary}");
+    // the emulator reports what it has as any driver does
+    assert_rt_reported(&summary, &run);
     let rt = report(&run, "realtime.json");
     assert_eq!(rt[0]["process"], "driver");
     assert!(rt[0]["settings"][0]["granted"].is_boolean(), "{rt}");
@@ -488,10 +490,8 @@ fn a_python_driver_run_gets_its_control_report_from_the_sensors_and_counts_that_
     assert_completed(&o);
     let summary = String::from_utf8_lossy(&o.stdout).to_string();
     plain_words("the summary", &summary);
-    assert!(
-        summary.contains("real time, driver: not known"),
-        "{summary}"
-    );
+    // what the Python driver was granted of real time, in the contract's record
+    assert_rt_reported(&summary, &run);
     // no ground truth: the figures are the sensors', marked so, never zeros passed off as truth
     let fig = report(&run, "figures.json");
     assert_eq!(fig["measured"], true, "{fig}");

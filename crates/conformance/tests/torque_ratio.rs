@@ -54,6 +54,7 @@ fn run(tag: &str, scale: f64) -> Report {
         test_faults: true,
         hearing: Hearing::Anyone,
         rt_refused_errno: Vec::new(),
+        rt_granted: None,
     };
     let d = std::thread::spawn(move || {
         let s = flexhil_scenario::config::Scenario::default();

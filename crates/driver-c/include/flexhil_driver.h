@@ -8,7 +8,10 @@
  * skipped cycles), the command selection and binding, the lifecycle (inactive, active, fault)
  * and the deadline policy (held, then the safe action), the fault path, the events, the
  * status bits and outcome of every sample, timing-driver.json, the real-time set-up and
- * SIGINT/SIGTERM. The contract: docs/driver-contract.md (with a minimal complete driver).
+ * SIGINT/SIGTERM. What the process was granted of real time goes into timing-driver.json's
+ * "realtime" record (scheduler, priority, CPUs, mlockall, DMA latency), measured after
+ * configure returns on the thread that runs the callbacks: a driver that sets its own
+ * scheduler or affinity in configure is reported as it left them. The contract: docs/driver-contract.md (with a minimal complete driver).
  *
  * Build: cargo build --release -p flexhil-driver-c (or the README's cargo build --release,
  * which builds every crate; --bins alone does not build the library), then

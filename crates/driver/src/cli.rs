@@ -392,6 +392,7 @@ pub fn prepare(cli: &DriverCli) -> Result<(DriverOptions, flexhil_rt::RtGuard), 
             test_faults: cli.test_faults,
             hearing: started.hearing,
             rt_refused_errno: started.guard.refused_errno(),
+            rt_granted: Some(started.guard.granted()),
         },
         started.guard,
     ))

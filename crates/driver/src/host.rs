@@ -67,6 +67,9 @@ pub struct DriverOptions {
     /// The error number of each real-time setting the OS refused at start: each is told as an
     /// `RtRefused` event before `Ready`.
     pub rt_refused_errno: Vec<u32>,
+    /// What the real-time set-up got (`None`: this host applied none, as in tests); measured
+    /// again once the drive is configured and reported in `timing-driver.json` (`realtime`).
+    pub rt_granted: Option<flexhil_rt::RtGranted>,
 }
 
 /// Why the host stopped with an error.
@@ -806,6 +809,11 @@ pub fn run_driver<D: Drive>(o: &DriverOptions, drive: &mut D) -> Result<TimingRe
         let _ = flexhil_wire::domain::clean(&o.domain);
         return Err(HostError::Configure(Box::new(e)));
     }
+    // what the drive has once configured: a drive that set its own scheduler is told as it is
+    let granted = o
+        .rt_granted
+        .as_ref()
+        .map(|g| flexhil_rt::RtGranted::measure(g.mlockall, g.dma_latency_us, g.refused.clone()));
     let mut host = Host::new(o);
     if D::SCENARIO_PLANT {
         host.capabilities |= capability::SCENARIO_PLANT;
@@ -846,7 +854,11 @@ pub fn run_driver<D: Drive>(o: &DriverOptions, drive: &mut D) -> Result<TimingRe
     }
     if let Some(dir) = &o.out {
         let path = dir.join(flexhil_rt::run_files::TIMING_DRIVER);
-        let text = serde_json::to_string_pretty(&report).expect("reports serialise");
+        let mut value = serde_json::to_value(&report).expect("reports serialise");
+        if let Some(g) = &granted {
+            value["realtime"] = serde_json::to_value(g).expect("records serialise");
+        }
+        let text = serde_json::to_string_pretty(&value).expect("reports serialise");
         flexhil_rt::write_atomic(&path, text.as_bytes())
             .map_err(|source| HostError::Io { path, source })?;
     }
@@ -1156,6 +1168,7 @@ mod tests {
             test_faults: false,
             hearing: Hearing::Anyone,
             rt_refused_errno: Vec::new(),
+            rt_granted: None,
         };
         let mut host = Host::new(&o);
         let mut p = HostPorts::open(&d, "faulty", false).unwrap();

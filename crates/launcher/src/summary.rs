@@ -279,6 +279,9 @@ impl RunOutcome {
             "{}: {} ticks, {} deadline misses, {} skipped ticks",
             t.process, t.ticks, t.deadline_misses, t.skipped_ticks
         )?;
+        if t.series.is_empty() {
+            return Ok(());
+        }
         writeln!(
             f,
             "  {:<22} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>8}   over budget",

@@ -396,6 +396,14 @@ fn write_realtime(run: &Run, ends: &[ChildEnd]) -> Result<Vec<flexhil_rt::RtStat
                 None => flexhil_rt::RtStatus::unknown(e.name),
             }
         })
+        .map(|st| match st.process.as_str() {
+            // a driver of any making says what it got in its report (the contract's record)
+            "driver" => match driver_rt_record(&run.out) {
+                Some(v) => st.with_report(&v),
+                None => st,
+            },
+            _ => st,
+        })
         .collect();
     let rt_path = run.out.join(files::REALTIME);
     std::fs::write(
@@ -407,6 +415,12 @@ fn write_realtime(run: &Run, ends: &[ChildEnd]) -> Result<Vec<flexhil_rt::RtStat
         source,
     })?;
     Ok(realtime)
+}
+
+/// The `realtime` record of the driver's report (`timing-driver.json`), if it has one.
+fn driver_rt_record(out: &Path) -> Option<serde_json::Value> {
+    let mut v = read_json::<serde_json::Value>(&out.join(files::TIMING_DRIVER))?;
+    Some(v.get_mut("realtime")?.take()).filter(|r| !r.is_null())
 }
 
 /// The recording, read back after the run; one the recorder did not finish has its

@@ -38,6 +38,7 @@ fn driver_host_and_controller_cycles_with_ipc_do_not_allocate() {
             launcher_pid: std::process::id(),
         },
         rt_refused_errno: Vec::new(),
+        rt_granted: None,
     };
     {
         let mut host = Host::new(&o);

@@ -32,10 +32,12 @@ pub struct RtOptions {
 /// CPUs a pinning may name: `CPU_SETSIZE` (a larger number would write past the CPU set).
 pub const MAX_CPUS: usize = libc::CPU_SETSIZE as usize;
 
+pub mod granted;
 pub mod limits;
 pub mod receipt;
 pub mod run_files;
 pub mod scenario_file;
+pub use granted::RtGranted;
 pub use limits::{check_run_s, period_ns, BadRunLength, CONTROL_PERIOD_S, MAX_RUN_S};
 
 /// `--rt-priority` outside 1–99.
@@ -126,6 +128,12 @@ pub struct RtStatus {
     pub known: bool,
     /// Each setting asked for.
     pub settings: Vec<RtSetting>,
+    /// What the process reports it has (a driver's `timing-driver.json`, `realtime`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub granted: Option<RtGranted>,
+    /// Why the process's own record could not be read.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub unreadable: Option<String>,
 }
 
 impl RtStatus {
@@ -158,7 +166,22 @@ impl RtStatus {
             process: process.to_string(),
             known: true,
             settings,
+            granted: None,
+            unreadable: None,
         }
+    }
+
+    /// This status with what the process reported of itself: its record (`v`, a report's
+    /// `realtime`) read, or why it could not be.
+    pub fn with_report(mut self, v: &serde_json::Value) -> RtStatus {
+        match RtGranted::from_value(v) {
+            Ok(g) => {
+                self.known = true;
+                self.granted = Some(g);
+            }
+            Err(e) => self.unreadable = Some(e.to_string()),
+        }
+        self
     }
 
     /// A process that does not report what it got.
@@ -167,6 +190,8 @@ impl RtStatus {
             process: process.to_string(),
             known: false,
             settings: Vec::new(),
+            granted: None,
+            unreadable: None,
         }
     }
 }
@@ -175,6 +200,16 @@ impl std::fmt::Display for RtStatus {
     /// `controller: SCHED_FIFO priority 70 granted, mlockall refused (Operation not permitted)`.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "{}: ", self.process)?;
+        if let Some(g) = &self.granted {
+            return write!(f, "{g} (as it reports)");
+        }
+        if let Some(e) = &self.unreadable {
+            return write!(
+                f,
+                "not known: its report's real-time record does not read ({e}; \
+                 docs/driver-contract.md, \"Real-time options\")"
+            );
+        }
         if !self.known {
             return write!(
                 f,
@@ -210,6 +245,8 @@ pub struct RtRefused {
 #[derive(Debug, Default)]
 pub struct RtGuard {
     _dma: Option<File>,
+    /// `mlockall` succeeded.
+    locked: bool,
     /// Settings refused (as warnings).
     pub refused: Vec<RtRefused>,
 }
@@ -225,6 +262,18 @@ impl RtGuard {
     /// The error number of each refused setting, in the order they were asked.
     pub fn refused_errno(&self) -> Vec<u32> {
         self.refused.iter().map(RtRefused::errno).collect()
+    }
+
+    /// What the calling thread has now (its scheduler and CPUs measured) with what this set-up
+    /// got of the memory lock and the DMA latency, and each refusal: the record a driver
+    /// reports.
+    pub fn granted(&self) -> RtGranted {
+        let refused = self
+            .refused
+            .iter()
+            .map(|r| format!("{}: {}", r.setting, r.source))
+            .collect();
+        RtGranted::measure(self.locked, self._dma.as_ref().map(|_| 0), refused)
     }
 }
 
@@ -257,6 +306,7 @@ pub fn apply(o: &RtOptions) -> Result<RtGuard, RtRefused> {
     if o.mlockall {
         // SAFETY: plain syscall with constant flags.
         let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
+        g.locked = rc == 0;
         note(check(rc, MLOCKALL.into()), &mut g)?;
     }
     if let Some(cpu) = o.cpu.filter(|&c| c >= MAX_CPUS) {

@@ -200,6 +200,7 @@ fn options(table: &Value, row: &Value) -> DriverOptions {
         test_faults: o["test_faults"].as_bool().unwrap(),
         hearing: Hearing::Anyone,
         rt_refused_errno: Vec::new(),
+        rt_granted: None,
     }
 }
 
