@@ -247,12 +247,15 @@ fn a_state_beyond_the_models_range_in_hil_is_the_drives_safe_action() {
             && stdout.contains("torque off until the end of the run"),
         "{stdout}"
     );
-    // the fault may come before the first settling window ends: then nothing was judged, and
-    // the verdict says so (never "within limits"); the fault above is the run's word
+    // the fault comes before the first settling window ends: nothing was judged, and still
+    // the verdict is the fault's, with its time (never "not judged", never "within limits")
+    let verdict = stdout
+        .lines()
+        .find(|l| l.starts_with("verdict: "))
+        .unwrap_or_else(|| panic!("{stdout}"));
     assert!(
-        stdout.contains("verdict: DIVERGED")
-            || stdout.contains("verdict: not judged: no sample of an active drive"),
-        "{stdout}"
+        verdict.starts_with("verdict: DIVERGED: the arm left the model's range at t = "),
+        "{verdict}"
     );
     assert!(!stdout.contains("verdict: within limits"), "{stdout}");
     let log = std::fs::read_to_string(out.join("driver.log")).unwrap();

@@ -245,17 +245,10 @@ impl RunOutcome {
 
     /// The paper's figures, or why there are none (a driver without ground truth).
     fn write_figures(&self, f: &mut Formatter<'_>) -> Result {
-        let unknown = self
-            .recorder
-            .as_ref()
-            .and_then(|r| r.state.as_ref())
-            .is_some_and(|s| s.unknown_state().next().is_some());
+        // the state is judged before the figures: it gives the verdict its first word
+        let state = self.recorder.as_ref().and_then(|r| r.state.as_ref());
         match &self.figures {
-            Some(fig) if unknown => writeln!(
-                f,
-                "{fig}\n  (judged only while the drive's state was known: it was not, see the faults)"
-            ),
-            Some(fig) => writeln!(f, "{fig}"),
+            Some(fig) => writeln!(f, "{}", fig.judged(state)),
             // the recorder writes none without ground truth (a real drive)
             None if self.recorder.as_ref().is_some_and(|r| {
                 r.streams

@@ -414,29 +414,104 @@ impl Figures {
     }
 }
 
+/// The figures under the state's word ([`Figures::judged`]).
+pub struct Judged<'a> {
+    fig: &'a Figures,
+    state: Option<&'a state::StateReport>,
+}
+
+impl Figures {
+    /// The figures with the verdict the run's state gives first: an arm that left the
+    /// model's range is DIVERGED and an unknown state a FAULT, each with its time, whatever
+    /// the limits say (unless a limit was exceeded before); a run with no judged sample says
+    /// which fault left it so.
+    pub fn judged<'a>(&'a self, state: Option<&'a state::StateReport>) -> Judged<'a> {
+        Judged { fig: self, state }
+    }
+}
+
 impl std::fmt::Display for Figures {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let source = if self.measured {
+        self.judged(None).fmt(f)
+    }
+}
+
+impl std::fmt::Display for Judged<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.write_verdict(f)?;
+        self.fig.write_figures(f)
+    }
+}
+
+impl Judged<'_> {
+    /// The verdict line and the figures' heading.
+    fn write_verdict(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let fig = self.fig;
+        let source = if fig.measured {
             "the driver's sensors"
         } else {
             "ground truth"
         };
-        if let Some(x) = &self.limit_exceeded {
-            writeln!(f, "verdict: DIVERGED: {x}")?;
-            writeln!(
+        let limit_t = fig.limit_exceeded.as_ref().map_or(f64::INFINITY, |x| x.t_s);
+        let state_fault = self
+            .state
+            .and_then(|s| s.verdict_fault())
+            .filter(|sf| sf.t_s <= limit_t);
+        let reached = |f: &mut std::fmt::Formatter<'_>| match fig.judged_samples {
+            0 => writeln!(f, "what the run reached (not figures of merit; {source}):"),
+            _ => writeln!(
                 f,
                 "what the run reached (not figures of merit), from t = {:.1} s ({source}):",
-                self.from_s
-            )?;
-        } else if self.judged_samples == 0 {
-            writeln!(
-                f,
-                "verdict: not judged: no sample of an active drive past its settling window"
-            )?;
-            writeln!(f, "what the run reached ({source}):")?;
+                fig.from_s
+            ),
+        };
+        if let Some(sf) = state_fault {
+            let word = if sf.diverged { "DIVERGED" } else { "FAULT" };
+            writeln!(f, "verdict: {word}: {}", sf.what)?;
+            reached(f)
+        } else if let Some(x) = &fig.limit_exceeded {
+            writeln!(f, "verdict: DIVERGED: {x}")?;
+            reached(f)
+        } else if fig.judged_samples == 0 {
+            let why = match self.state.and_then(|s| s.early_fault().map(|e| (s, e))) {
+                Some((s, e)) => format!(
+                    "the drive's {} at t = {:.3} s came before its first settling window \
+                     ended (t = {:.1} s)",
+                    flexhil_wire::Fault {
+                        code: flexhil_wire::FaultCode::from_code(e.fault_code)
+                            .unwrap_or(flexhil_wire::FaultCode::Other),
+                        detail: e.fault_detail,
+                    },
+                    e.from_t_s,
+                    s.first_window_s
+                ),
+                None => "no sample of an active drive past its settling window".into(),
+            };
+            writeln!(f, "verdict: not judged: {why}")?;
+            writeln!(f, "what the run reached ({source}):")
         } else {
             writeln!(f, "verdict: within limits")?;
-            writeln!(f, "figures from t = {:.1} s ({source}):", self.from_s)?;
+            writeln!(f, "figures from t = {:.1} s ({source}):", fig.from_s)
+        }
+    }
+}
+
+impl Figures {
+    /// The figures' lines under the verdict.
+    fn write_figures(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.judged_samples == 0 {
+            // no judged sample: the windowed figures hold nothing (zeros are no measurement)
+            writeln!(f, "  errors            none judged")?;
+            writeln!(
+                f,
+                "  max |w_E|         {:.3e} m (whole run)",
+                self.max_abs_tip_deflection_all_m
+            )?;
+            return write!(
+                f,
+                "  min f_n           {} N (whole run)",
+                sig(self.min_contact_force_n, false)
+            );
         }
         writeln!(f, "  max |e1|          {:.3e} rad", self.max_abs_e1_rad)?;
         writeln!(f, "  max |e2|          {:.3e} rad", self.max_abs_e2_rad)?;

@@ -8,7 +8,7 @@
 //! readings are checked against the contract's plausible bounds (`flexhil_core::signals::plausible`)
 //! before any figure sees them.
 
-use flexhil_core::signals::{plausible, CommandOutcome, DriveState};
+use flexhil_core::signals::{plausible, CommandOutcome, DriveState, FaultCode};
 use serde::{Deserialize, Serialize};
 
 /// One sensor sample as the judge reads it (the wire's `SensorSample`, field by field).
@@ -225,6 +225,61 @@ impl StateReport {
     pub fn unknown_state(&self) -> impl Iterator<Item = &Implausible> {
         self.implausible.iter().filter(|i| i.beyond_hold)
     }
+
+    /// What the state says of the run before any limit: the first time the arm left the
+    /// model's range (a numerical fault) or its state was unknown (non-finite or implausible
+    /// beyond the hold). Whatever the limits say, such a run is no figure of merit.
+    pub fn verdict_fault(&self) -> Option<StateFault> {
+        let numerical = self
+            .episodes
+            .iter()
+            .find(|e| e.kind == EpisodeKind::Fault && e.fault_code == FaultCode::Numerical as u32)
+            .map(|e| StateFault {
+                t_s: e.from_t_s,
+                diverged: true,
+                what: format!(
+                    "the arm left the model's range at t = {:.3} s (a numerical fault of the \
+                     drive; torque off)",
+                    e.from_t_s
+                ),
+            });
+        let unknown = self.unknown_state().next().map(|i| StateFault {
+            t_s: i.from_t_s,
+            diverged: false,
+            what: format!(
+                "the arm's state was unknown from t = {:.3} s for {:.3} s (the drive published \
+                 {} {} {}, beyond the hold)",
+                i.from_t_s,
+                i.to_t_s - i.from_t_s,
+                i.channel,
+                i.value,
+                i.unit
+            ),
+        });
+        [numerical, unknown]
+            .into_iter()
+            .flatten()
+            .min_by(|a, b| a.t_s.total_cmp(&b.t_s))
+    }
+
+    /// The first drive fault that began before the first settling window ended: why a run
+    /// with no judged sample was not judged.
+    pub fn early_fault(&self) -> Option<&Episode> {
+        self.episodes
+            .iter()
+            .find(|e| e.kind == EpisodeKind::Fault && e.from_t_s < self.first_window_s)
+    }
+}
+
+/// The state's word on a run, before its figures ([`StateReport::verdict_fault`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateFault {
+    /// When, s (the run's t).
+    pub t_s: f64,
+    /// The arm left the model's range (DIVERGED); else its state was unknown (a fault).
+    pub diverged: bool,
+    /// What, with its time and channel, in plain words.
+    pub what: String,
 }
 
 const KEPT: usize = 16;
@@ -597,5 +652,105 @@ mod tests {
         ));
         assert_eq!(j.gate_of(7999), Some(gate_at[7999]));
         assert_eq!(j.gate_of(9000), None, "not seen yet");
+    }
+}
+
+#[cfg(test)]
+mod verdict_tests {
+    use super::*;
+    use crate::figures::Figures;
+
+    fn state(episodes: Vec<Episode>, implausible: Vec<Implausible>) -> StateReport {
+        StateReport {
+            episodes,
+            implausible,
+            settle_s: 0.5,
+            first_window_s: 1.0,
+            last_t_s: 2.0,
+            ..StateReport::default()
+        }
+    }
+
+    fn fault(code: FaultCode, at: f64) -> Episode {
+        Episode {
+            kind: EpisodeKind::Fault,
+            from_t_s: at,
+            to_t_s: None,
+            active_again_t_s: None,
+            fault_code: code as u32,
+            fault_detail: 0,
+        }
+    }
+
+    fn verdict(fig: &Figures, st: &StateReport) -> String {
+        fig.judged(Some(st))
+            .to_string()
+            .lines()
+            .next()
+            .unwrap()
+            .to_string()
+    }
+
+    #[test]
+    fn a_numerical_fault_before_the_first_window_is_diverged_with_its_time_not_unjudged() {
+        let fig = Figures::default(); // nothing judged: the fault came first
+        let st = state(vec![fault(FaultCode::Numerical, 0.431)], Vec::new());
+        assert_eq!(
+            verdict(&fig, &st),
+            "verdict: DIVERGED: the arm left the model's range at t = 0.431 s (a numerical \
+             fault of the drive; torque off)"
+        );
+        // and after a judged stretch within the limits, too: never "within limits"
+        let judged = Figures {
+            judged_samples: 500,
+            ..Figures::default()
+        };
+        let st = state(vec![fault(FaultCode::Numerical, 1.7)], Vec::new());
+        assert!(verdict(&judged, &st).starts_with("verdict: DIVERGED: the arm left"));
+    }
+
+    #[test]
+    fn an_unknown_state_is_a_fault_with_its_time_and_channel() {
+        let nan = Implausible {
+            from_t_s: 0.2,
+            to_t_s: 3.7,
+            samples: 3500,
+            channel: "θ1".into(),
+            value: "NaN".into(),
+            unit: "rad".into(),
+            beyond_hold: true,
+        };
+        let st = state(Vec::new(), vec![nan]);
+        assert_eq!(
+            verdict(&Figures::default(), &st),
+            "verdict: FAULT: the arm's state was unknown from t = 0.200 s for 3.500 s (the \
+             drive published θ1 NaN rad, beyond the hold)"
+        );
+    }
+
+    #[test]
+    fn a_limit_exceeded_first_keeps_its_divergence_and_another_early_fault_is_named() {
+        let fig = Figures {
+            limit_exceeded: Some(crate::figures::LimitExceeded {
+                limit: crate::figures::Limit::ForceError,
+                t_s: 1.2,
+                value: 3.0,
+                bound: 2.0,
+                after: None,
+            }),
+            ..Figures::default()
+        };
+        let st = state(vec![fault(FaultCode::Numerical, 1.5)], Vec::new());
+        assert!(verdict(&fig, &st).starts_with("verdict: DIVERGED: the force error"));
+        let st = state(vec![fault(FaultCode::Encoder, 0.3)], Vec::new());
+        assert_eq!(
+            verdict(&Figures::default(), &st),
+            "verdict: not judged: the drive's encoder fault (fault code 5) at t = 0.300 s \
+             came before its first settling window ended (t = 1.0 s)"
+        );
+        assert_eq!(
+            verdict(&Figures::default(), &state(Vec::new(), Vec::new())),
+            "verdict: not judged: no sample of an active drive past its settling window"
+        );
     }
 }
