@@ -369,6 +369,27 @@ fn a_killed_controller_is_restarted_from_its_checkpoint_and_the_drive_takes_it_b
     let tail = &sensor[sensor.len() - 200..];
     let applied = tail.iter().filter(|s| u(s, "command") == 1).count();
     assert!(applied > 150, "{applied} of the last 200 applied");
+    // one clock: the death is said in the run's t, the samples' own: the silence it left is
+    // the first run of 30 active samples whose command was not applied (a restart takes
+    // longer; a stall of the machine rarely does), which the launcher sees within its 50 ms
+    // poll (generous: a loaded machine)
+    let died: f64 = line
+        .split("died at t = ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|x| x.parse().ok())
+        .unwrap_or_else(|| panic!("the death in the run's t: {line}"));
+    let active: Vec<&serde_json::Value> =
+        sensor.iter().filter(|s| u(s, "drive_state") == 2).collect();
+    let silent = active
+        .windows(30)
+        .find(|w| w.iter().all(|s| u(s, "command") != 1))
+        .map(|w| w[0]["t_s"].as_f64().unwrap())
+        .unwrap_or_else(|| panic!("no silence of the controller in the samples"));
+    assert!(
+        (silent - 0.01..silent + 0.5).contains(&died),
+        "died at t = {died} s, the first unapplied sample at t = {silent} s: {line}"
+    );
     assert!(shm_files(&d).is_empty(), "left: {:?}", shm_files(&d));
 }
 

@@ -145,6 +145,88 @@ fn a_fault_reset_and_settled_loop_is_completed_with_faults_not_diverged() {
             .is_some_and(|l| l.starts_with("times: t in s of the run")),
         "{s}"
     );
+    assert_one_clock(&s, line, &out);
+}
+
+/// The number after `after` in `text` (up to a space or a closing parenthesis).
+fn number_after(text: &str, after: &str) -> f64 {
+    text.split(after)
+        .nth(1)
+        .and_then(|r| r.split([' ', ')', ',']).next())
+        .and_then(|x| x.parse().ok())
+        .unwrap_or_else(|| panic!("no number after {after:?} in {text}"))
+}
+
+/// Every time the summary, the host's lines in driver.log and report.md give is the run's t,
+/// the samples' own: the fault's reset and re-activation as the summary and the host say
+/// them, the timing table's worst tick and the report's worst ticks against the recorded
+/// sample of that seq (t = its stamp less the t = 0 the summary states on CLOCK_MONOTONIC).
+fn assert_one_clock(summary: &str, fault_line: &str, out: &Path) {
+    let log = std::fs::read_to_string(out.join("driver.log")).unwrap();
+    let host = log
+        .lines()
+        .find(|l| l.contains("drive fault on sample"))
+        .unwrap_or_else(|| panic!("{log}"));
+    for (said, logged) in [
+        ("reset at t = ", "; reset on sample "),
+        ("active again at t = ", "active again on sample "),
+    ] {
+        let a = number_after(fault_line, said);
+        let rest = host
+            .split(logged)
+            .nth(1)
+            .unwrap_or_else(|| panic!("{host}"));
+        let b = number_after(rest, "(t = ");
+        assert!(
+            (a - b).abs() < 1.5e-3,
+            "{said}{a} in the summary, {b} in driver.log: {host}"
+        );
+    }
+    let t0_s = number_after(summary, "(CLOCK_MONOTONIC ");
+    let mcap = out.join("run.mcap");
+    let sensor = flexhil_runfolder::recording::messages(&mcap, "flexhil/sensor").unwrap();
+    let t_of_seq = |seq: u64| {
+        let s = sensor
+            .iter()
+            .find(|s| u(s, "seq") == seq)
+            .unwrap_or_else(|| panic!("no sample {seq}"));
+        u(s, "t_mono_ns") as f64 * 1e-9 - t0_s
+    };
+    let timing = report(out, "timing-driver.json");
+    let lateness = timing["series"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|x| x["name"] == "wake_lateness_ns")
+        .unwrap();
+    let row = summary
+        .lines()
+        .find(|l| l.trim_start().starts_with("wake_lateness "))
+        .unwrap_or_else(|| panic!("{summary}"));
+    let worst = number_after(row, "worst at t = ");
+    let want = t_of_seq(lateness["worst_index"].as_u64().unwrap());
+    assert!(
+        (worst - want).abs() < 1.5e-3,
+        "worst at {worst}, its sample at {want}: {row}"
+    );
+    // the report's table of the worst ticks: t and seq of the same sample
+    let o = flexhil(&["report", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let rows = md
+        .lines()
+        .skip_while(|l| !l.starts_with("| t (s) | seq |"))
+        .skip(2)
+        .take_while(|l| l.starts_with("| "));
+    for r in rows {
+        let cells: Vec<&str> = r.split('|').map(str::trim).collect();
+        let (t, seq): (f64, u64) = (cells[1].parse().unwrap(), cells[2].parse().unwrap());
+        let want = t_of_seq(seq);
+        assert!(
+            (t - want).abs() < 1e-3,
+            "report.md's t {t} for sample {seq} at {want}: {r}"
+        );
+    }
 }
 
 /// A compliant wall of `k` N/m and `d` N·s/m, joint errors bounded at `joint` rad.

@@ -214,6 +214,8 @@ pub struct Host {
     capabilities: u32,
     /// What the guards on the drive's wake, readings and timing saw.
     guards: guard::Guards,
+    /// The wake stamp of the cycle under way, ns.
+    wake_ns: u64,
     /// An injection the drive accepted this cycle: it must fault on it now.
     promised: Option<Fault>,
     /// Accepted injections on which an active drive's write and read did not fault (the
@@ -228,8 +230,10 @@ struct Episode {
     tick: u64,
     t_s: f64,
     fault: Fault,
-    reset_seq: Option<u64>,
-    active_seq: Option<u64>,
+    /// The reset's sample and its wake stamp.
+    reset_seq: Option<(u64, u64)>,
+    /// The re-activation's sample and its wake stamp.
+    active_seq: Option<(u64, u64)>,
 }
 
 /// Faults kept for the driver's log (the counters count them all).
@@ -282,6 +286,7 @@ impl Host {
             promised: None,
             broken_promises: (0, None),
             guards: guard::Guards::default(),
+            wake_ns: 0,
         }
     }
 
@@ -301,6 +306,7 @@ impl Host {
         deadline_ns: u64,
         wake: u64,
     ) -> Result<SensorSample, HostError> {
+        self.wake_ns = wake;
         self.time_wake(p, deadline_ns, wake);
         drive.begin_cycle(crate::CycleContext {
             tick: self.k,
@@ -425,7 +431,7 @@ impl Host {
         p.events
             .emit(EventKind::Activated, code, self.activation_ticks as f64);
         if let Some(e) = self.episodes.last_mut().filter(|e| e.active_seq.is_none()) {
-            e.active_seq = Some(self.seq);
+            e.active_seq = Some((self.seq, wake));
         }
         Ok(())
     }
@@ -519,12 +525,13 @@ impl Host {
         };
         let read = drive.read().and_then(|m| {
             self.guards
-                .reading(self.seq, m, D::SCENARIO_PLANT)
+                .reading((self.seq, self.wake_ns), m, D::SCENARIO_PLANT)
                 .map_err(|()| Fault::new(FaultCode::Encoder))
         });
         let drive_ns = flexhil_rt::now_ns().saturating_sub(t_drive);
         self.st.drive.record(drive_ns);
-        self.guards.drive_time(self.seq, drive_ns, self.period_ns);
+        self.guards
+            .drive_time((self.seq, self.wake_ns), drive_ns, self.period_ns);
         let m = match read {
             Ok(m) => {
                 self.last_m = m;
@@ -655,7 +662,7 @@ impl Host {
                 self.resets += 1;
                 self.promised = None;
                 if let Some(e) = self.episodes.last_mut().filter(|e| e.reset_seq.is_none()) {
-                    e.reset_seq = Some(self.seq);
+                    e.reset_seq = Some((self.seq, self.wake_ns));
                 }
                 events.emit(EventKind::FaultReset, f.code as u32, 0.0);
             }
@@ -725,11 +732,14 @@ impl Host {
                     e.seq, e.tick, e.t_s, e.fault
                 );
                 match (e.reset_seq, e.active_seq) {
-                    (Some(r), Some(a)) => l.push_str(&format!(
-                        "; reset on sample {r}, active again on sample {a}"
+                    (Some((r, rw)), Some((a, aw))) => l.push_str(&format!(
+                        "; reset on sample {r} ({}), active again on sample {a} ({})",
+                        self.t_of(rw),
+                        self.t_of(aw)
                     )),
-                    (Some(r), None) => l.push_str(&format!(
-                        "; reset on sample {r}, not active again by the end"
+                    (Some((r, rw)), None) => l.push_str(&format!(
+                        "; reset on sample {r} ({}), not active again by the end",
+                        self.t_of(rw)
                     )),
                     (None, _) => l.push_str("; still in fault at the end (no reset request)"),
                 }
@@ -742,7 +752,10 @@ impl Host {
                 self.faults - self.episodes.len() as u64
             ));
         }
-        lines.extend(self.guards.lines(name, self.period_ns));
+        lines.extend(
+            self.guards
+                .lines(name, self.period_ns, &|w: u64| self.t_of(w)),
+        );
         if let (n, Some(seq)) = self.broken_promises {
             lines.push(format!(
                 "error: {name}: the drive accepted {n} fault injections on which neither its \
@@ -751,6 +764,15 @@ impl Host {
             ));
         }
         lines
+    }
+
+    /// A wake stamp in the run's time, as the samples' `t_s` count it (`t = 1.234 s`, negative
+    /// before the activation).
+    fn t_of(&self, wake_ns: u64) -> String {
+        match self.t_zero_ns {
+            Some(z) => format!("t = {:.3} s", (wake_ns as i128 - z as i128) as f64 * 1e-9),
+            None => "before any activation".to_string(),
+        }
     }
 
     /// The timing report of the cycles so far.

@@ -27,6 +27,10 @@ pub struct EmulatedArm {
     /// A fault injected by a test bench (`--test-faults`), until reset.
     injected: Option<Fault>,
     truth: Truth,
+    /// The run's t of the cycle under way, s (the host's `CycleContext::t_s`).
+    cycle_t_s: f64,
+    /// The run's t of the cycle whose step met the plant's numerical fault, s.
+    fault_t_s: Option<f64>,
 }
 
 impl EmulatedArm {
@@ -47,6 +51,8 @@ impl EmulatedArm {
             held: true,
             injected: None,
             truth,
+            cycle_t_s: 0.0,
+            fault_t_s: None,
         }
     }
 
@@ -60,6 +66,12 @@ impl EmulatedArm {
     /// with its time, s: the drive faulted there (torque off, the arm held).
     pub fn fault(&self) -> Option<(f64, flexhil_plant::PlantFault)> {
         self.arm.plant.fault()
+    }
+
+    /// The run's t (as the samples' `t_s`) of the cycle the plant's numerical fault came in,
+    /// s: the plant's own time stands still while the arm is held, the run's does not.
+    pub fn fault_run_t_s(&self) -> Option<f64> {
+        self.fault_t_s
     }
 
     fn dt_s(&self) -> f64 {
@@ -76,6 +88,11 @@ impl Drive for EmulatedArm {
 
     fn name(&self) -> &'static str {
         "plant-emulator"
+    }
+
+    #[inline]
+    fn begin_cycle(&mut self, cycle: flexhil_driver::CycleContext) {
+        self.cycle_t_s = cycle.t_s;
     }
 
     #[inline]
@@ -100,6 +117,9 @@ impl Drive for EmulatedArm {
         self.held = false;
         self.last_dt_s = self.dt_s();
         self.arm.step(self.last_dt_s, tau_n_m);
+        if self.fault_t_s.is_none() && self.arm.plant.fault().is_some() {
+            self.fault_t_s = Some(self.cycle_t_s);
+        }
         Ok(())
     }
 

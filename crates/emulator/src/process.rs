@@ -51,8 +51,9 @@ impl EmulatorError {
 pub struct EmulatorEnd {
     /// The host's end line (cycles, misses), `None` for a bare host.
     pub line: Option<String>,
-    /// The plant's numerical fault, if it had one: when (plant time, s) and what.
-    pub fault: Option<(f64, String)>,
+    /// The plant's numerical fault, if it had one: when (the run's t, s; the plant's own
+    /// time, s) and what.
+    pub fault: Option<(f64, f64, String)>,
 }
 
 impl std::fmt::Display for EmulatorEnd {
@@ -60,11 +61,12 @@ impl std::fmt::Display for EmulatorEnd {
         if let Some(l) = &self.line {
             write!(f, "{l}")?;
         }
-        if let Some((t, why)) = &self.fault {
+        if let Some((t, plant_t, why)) = &self.fault {
             write!(
                 f,
-                "\nplant-emulator: numerical fault at t = {t:.4} s (plant time): {why}; the \
-                 drive faulted there (torque off, the arm held)"
+                "\nplant-emulator: numerical fault at t = {t:.3} s (the model had integrated \
+                 {plant_t:.4} s of motion): {why}; the drive faulted there (torque off, the arm \
+                 held)"
             )?;
         }
         Ok(())
@@ -105,6 +107,12 @@ pub fn run(r: &EmulatorRequest) -> Result<EmulatorEnd, EmulatorError> {
     let report = flexhil_driver::run_driver(&options, &mut arm)?;
     Ok(EmulatorEnd {
         line: Some(flexhil_driver::host::end_line(&report, options.period_ns)),
-        fault: arm.fault().map(|(t, why)| (t, why.to_string())),
+        fault: arm.fault().map(|(plant_t, why)| {
+            (
+                arm.fault_run_t_s().unwrap_or(plant_t),
+                plant_t,
+                why.to_string(),
+            )
+        }),
     })
 }

@@ -297,6 +297,8 @@ impl RunOutcome {
 pub struct Restart {
     /// When the launcher saw it dead, s since the run's start.
     pub died_at_s: f64,
+    /// When the launcher saw it dead, CLOCK_MONOTONIC ns (said in the run's t).
+    pub died_mono_ns: u64,
     /// It resumed from the weights checkpoint (else from the scenario's initial weights).
     pub from_checkpoint: bool,
     /// From its start to its `Ready`, ms.

@@ -128,8 +128,11 @@ impl RunOutcome {
             .iter()
             .map(|r| {
                 format!(
-                    "the controller died at {:.1} s and was restarted{}: ready after {}, back in closed loop {} after its start",
-                    r.died_at_s,
+                    "the controller died at {} and was restarted{}: ready after {}, back in closed loop {} after its start",
+                    self.run_t(r.died_mono_ns).unwrap_or_else(|| format!(
+                        "{:.1} s after the run's start (before any activation)",
+                        r.died_at_s
+                    )),
                     if r.from_checkpoint { " from its weights checkpoint" } else { "" },
                     ms(r.ready_ms),
                     ms(r.back_in_loop_ms)
@@ -266,7 +269,14 @@ impl RunOutcome {
     }
 
     /// One process's timing table: every column in µs, one unit per table.
-    fn write_timing(&self, f: &mut Formatter<'_>, t: &TimingReport) -> Result {
+    /// Each series' worst value is said at its time in the run's t, from the recording's
+    /// `stamps` (its tick of the process when they are not known).
+    fn write_timing(
+        &self,
+        f: &mut Formatter<'_>,
+        t: &TimingReport,
+        stamps: Option<&flexhil_runfolder::attribution::recorded::SeriesStamps>,
+    ) -> Result {
         writeln!(
             f,
             "{}: {} ticks, {} deadline misses, {} skipped ticks",
@@ -283,10 +293,16 @@ impl RunOutcome {
         for s in &t.series {
             let over = match s.budget_ns {
                 Some(b) => format!(
-                    "{} > {:.0} µs, worst at {:.3} s",
+                    "{} > {:.0} µs, worst at {}",
                     s.over_budget,
                     b as f64 * 1e-3,
-                    s.worst_index as f64 * self.period_s
+                    match stamps
+                        .and_then(|st| st.at(&t.process, s.worst_index))
+                        .and_then(|ns| self.run_t(ns))
+                    {
+                        Some(at) => at,
+                        None => format!("value {} of the process", s.worst_index),
+                    }
                 ),
                 None => String::new(),
             };
@@ -399,8 +415,9 @@ impl std::fmt::Display for RunOutcome {
             flexhil_runfolder::attribution::recorded::summary(&self.out)
         )?;
         self.write_figures(f)?;
+        let stamps = flexhil_runfolder::attribution::recorded::SeriesStamps::of_run(&self.out);
         for t in &self.timing {
-            self.write_timing(f, t)?;
+            self.write_timing(f, t, stamps.as_ref())?;
         }
         self.write_observers(f)?;
         self.write_leftovers(f)

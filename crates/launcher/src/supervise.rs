@@ -287,6 +287,8 @@ fn restart_controller(run: &Run, kids: &mut Children, t0: Instant, bar: &Option<
     kids.died_early.retain(|n| *n != "controller");
     kids.restarts.push(Restart {
         died_at_s: t0.elapsed().as_secs_f64(),
+        // seen dead just now: the restart follows at once
+        died_mono_ns: started_ns,
         from_checkpoint: !extra.is_empty(),
         ready_ms: None,
         back_in_loop_ms: None,
@@ -295,7 +297,7 @@ fn restart_controller(run: &Run, kids: &mut Children, t0: Instant, bar: &Option<
     say(
         bar,
         &format!(
-            "warning: the controller died at {:.1} s: restarted ({} of {}){}",
+            "warning: the controller died {:.1} s after the launch: restarted ({} of {}){}",
             t0.elapsed().as_secs_f64(),
             kids.restarts.len(),
             restart.max_restarts,
@@ -317,7 +319,7 @@ fn say_outside_deaths(kids: &mut Children, t0: Instant, bar: &Option<ProgressBar
             say(
                 bar,
                 &format!(
-                    "warning: the {n} died at {:.1} s: the run goes on without it",
+                    "warning: the {n} died {:.1} s after the launch: the run goes on without it",
                     t0.elapsed().as_secs_f64()
                 ),
             );
@@ -328,7 +330,7 @@ fn say_outside_deaths(kids: &mut Children, t0: Instant, bar: &Option<ProgressBar
         say(
             bar,
             &format!(
-                "warning: the recorder died at {:.1} s: the run goes on unrecorded",
+                "warning: the recorder died {:.1} s after the launch: the run goes on unrecorded",
                 t0.elapsed().as_secs_f64()
             ),
         );

@@ -188,6 +188,15 @@ impl RunOutcome {
         ))
     }
 
+    /// A CLOCK_MONOTONIC stamp in the run's t: `t = 1.234 s` (`None`: no t = 0 yet).
+    pub(crate) fn run_t(&self, mono_ns: u64) -> Option<String> {
+        let t0 = self.t0_mono_ns()?;
+        Some(format!(
+            "t = {:.3} s",
+            (mono_ns as i128 - t0 as i128) as f64 * 1e-9
+        ))
+    }
+
     /// CLOCK_MONOTONIC of the run's t = 0, ns.
     pub(crate) fn t0_mono_ns(&self) -> Option<u64> {
         self.recorder

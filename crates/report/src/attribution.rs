@@ -52,7 +52,7 @@ pub fn picture(a: &Attribution, t0_ns: u64) -> plot::WorstTicks {
             label: format!(
                 "{} {:.3}",
                 if e.kind == Kind::Miss { "M" } else { "W" },
-                e.t_mono_ns.saturating_sub(t0_ns) as f64 * 1e-9
+                (e.t_mono_ns as i128 - t0_ns as i128) as f64 * 1e-9
             ),
             stages_us: e.used_ns().map(|v| v as f64 * 1e-3),
         })

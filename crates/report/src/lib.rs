@@ -520,7 +520,7 @@ impl<'a> Draft<'a> {
             period_ns,
         );
         let a = flexhil_runfolder::attribution::attribute(&stamps);
-        let t0 = run.sensor.first().map_or(0, |s| s.t_mono_ns);
+        let t0 = run.t0_mono_ns();
         let stem = flexhil_runfolder::files::TIMING_WORST_TICKS;
         let drawn = !(a.misses.is_empty() && a.late_wakes.is_empty());
         if drawn {

@@ -202,13 +202,30 @@ impl Run {
         Ok(())
     }
 
-    /// The run's time (the driver's `t_s`) of a CLOCK_MONOTONIC stamp, s: the first sensor
-    /// sample anchors one clock to the other.
+    /// The run's time (the driver's `t_s`, 0 at the activation, negative before it) of a
+    /// CLOCK_MONOTONIC stamp, s: the first active sensor sample anchors one clock to the other
+    /// (a sample before the activation carries `t_s` = 0, which anchors nothing).
     pub fn time_s(&self, t_mono_ns: u64) -> f64 {
-        match self.sensor.first() {
-            Some(s0) => s0.t_s + (t_mono_ns as f64 - s0.t_mono_ns as f64) * 1e-9,
-            None => 0.0,
-        }
+        (t_mono_ns as f64 - self.t0_mono_ns() as f64) * 1e-9
+    }
+
+    /// CLOCK_MONOTONIC of the run's t = 0, ns: the first active sample's stamp less its
+    /// `t_s`; without an active sample (a run that never activated), the first sample's.
+    pub fn t0_mono_ns(&self) -> u64 {
+        let active = flexhil_wire::DriveState::Active as u32;
+        let anchor = self
+            .sensor
+            .iter()
+            .find(|s| s.drive_state == active && s.t_s.is_finite())
+            .or(self.sensor.first());
+        anchor.map_or(0, |s| {
+            let t_ns = if s.drive_state == active {
+                s.t_s * 1e9
+            } else {
+                0.0
+            };
+            (s.t_mono_ns as f64 - t_ns).max(0.0) as u64
+        })
     }
 
     /// The control period, s.

@@ -15,18 +15,19 @@ use flexhil_core::signals::{status, Measurement};
 pub const DRIVE_BITS: u32 =
     status::NON_FINITE_TORQUE | status::TORQUE_SATURATED | status::CONTACT_PULLING;
 
-/// One kind of violation: how often, and the first (sample, and what was seen).
+/// One kind of violation: how often, and the first (sample, its wake stamp, and what was
+/// seen).
 #[derive(Debug, Clone, Copy, Default)]
 struct Seen<T: Copy> {
     n: u64,
-    first: Option<(u64, T)>,
+    first: Option<(u64, u64, T)>,
 }
 
 impl<T: Copy> Seen<T> {
     #[inline]
-    fn note(&mut self, seq: u64, what: T) {
+    fn note(&mut self, seq: u64, wake_ns: u64, what: T) {
         self.n += 1;
-        self.first.get_or_insert((seq, what));
+        self.first.get_or_insert((seq, wake_ns, what));
     }
 }
 
@@ -62,7 +63,8 @@ impl Guards {
         if !bad {
             return reported;
         }
-        self.wake.note(seq, (reported, deadline_ns, now));
+        self.wake
+            .note(seq, deadline_ns, (reported, deadline_ns, now));
         flexhil_rt::sleep_until_ns(deadline_ns);
         flexhil_rt::now_ns()
     }
@@ -72,17 +74,17 @@ impl Guards {
     #[inline]
     pub(crate) fn reading(
         &mut self,
-        seq: u64,
+        (seq, wake_ns): (u64, u64),
         mut m: Measurement,
         emulator: bool,
     ) -> Result<Measurement, ()> {
         if !m.plausible() {
-            self.reading.note(seq, m);
+            self.reading.note(seq, wake_ns, m);
             return Err(());
         }
         let allowed = DRIVE_BITS | if emulator { status::NUMERICAL_FAULT } else { 0 };
         if m.status & !allowed != 0 {
-            self.bits.note(seq, m.status & !allowed);
+            self.bits.note(seq, wake_ns, m.status & !allowed);
             m.status &= allowed;
         }
         Ok(m)
@@ -90,30 +92,39 @@ impl Guards {
 
     /// The drive's write (or hold) and read took `ns` of a `period_ns` cycle.
     #[inline]
-    pub(crate) fn drive_time(&mut self, seq: u64, ns: u64, period_ns: u64) {
+    pub(crate) fn drive_time(&mut self, (seq, wake_ns): (u64, u64), ns: u64, period_ns: u64) {
         if ns > period_ns {
-            self.overrun.note(seq, ns);
+            self.overrun.note(seq, wake_ns, ns);
         }
     }
 
-    /// The driver log's lines, one per kind of violation seen.
-    pub(crate) fn lines(&self, name: &str, period_ns: u64) -> Vec<String> {
+    /// The driver log's lines, one per kind of violation seen; `t` names a wake stamp in the
+    /// run's time (`t = 1.234 s`).
+    pub(crate) fn lines(
+        &self,
+        name: &str,
+        period_ns: u64,
+        t: &dyn Fn(u64) -> String,
+    ) -> Vec<String> {
         let mut out = Vec::new();
-        if let Some((seq, (r, d, now))) = self.wake.first {
+        if let Some((seq, w, (r, d, now))) = self.wake.first {
             out.push(format!(
                 "error: {name}: wait_next_cycle returned a wake that is not one {} times \
-                 (first on sample {seq}: {r} ns, the deadline {d} ns, the clock {now} ns): it \
+                 (first on sample {seq}, {}: {r} ns, the deadline {d} ns, the clock {now} ns on \
+                 CLOCK_MONOTONIC): it \
                  must return CLOCK_MONOTONIC at or after the deadline, after the previous \
                  wake; the host slept to the deadline itself",
-                self.wake.n
+                self.wake.n,
+                t(w)
             ));
         }
-        if let Some((seq, m)) = self.reading.first {
+        if let Some((seq, w, m)) = self.reading.first {
             out.push(format!(
                 "error: {name}: read returned {} readings outside the contract's bounds (first \
-                 on sample {seq}: θ = {:?} rad, θ̇ = {:?} rad/s, w_E = {} m, F = {}, {} N): never \
-                 published, each an encoder fault",
+                 on sample {seq}, {}: θ = {:?} rad, θ̇ = {:?} rad/s, w_E = {} m, F = {}, {} N): \
+                 never published, each an encoder fault",
                 self.reading.n,
+                t(w),
                 m.theta_rad,
                 m.dtheta_rad_per_s,
                 m.tip_deflection_m,
@@ -121,24 +132,26 @@ impl Guards {
                 m.tip_force_transverse_n
             ));
         }
-        if let Some((seq, bits)) = self.bits.first {
+        if let Some((seq, w, bits)) = self.bits.first {
             let named: Vec<String> = (0..32)
                 .filter(|b| bits & (1 << b) != 0)
                 .map(|b| b.to_string())
                 .collect();
             out.push(format!(
                 "error: {name}: read set status bits a drive may not set {} times (first on \
-                 sample {seq}: 0x{bits:x}, bits {}): masked off, never published; a drive sets \
-                 bits 0-2 only (NON_FINITE_TORQUE, TORQUE_SATURATED, CONTACT_PULLING)",
+                 sample {seq}, {}: 0x{bits:x}, bits {}): masked off, never published; a drive \
+                 sets bits 0-2 only (NON_FINITE_TORQUE, TORQUE_SATURATED, CONTACT_PULLING)",
                 self.bits.n,
+                t(w),
                 named.join(", ")
             ));
         }
-        if let Some((seq, ns)) = self.overrun.first {
+        if let Some((seq, w, ns)) = self.overrun.first {
             out.push(format!(
                 "error: {name}: the drive's write and read overran the cycle {} times (first \
-                 on sample {seq}: {:.3} ms of a {:.3} ms period)",
+                 on sample {seq}, {}: {:.3} ms of a {:.3} ms period)",
                 self.overrun.n,
+                t(w),
                 ns as f64 * 1e-6,
                 period_ns as f64 * 1e-6
             ));

@@ -142,3 +142,46 @@ pub fn summary(dir: &Path) -> String {
     lines.push(flexhil_rt::receipt::summary_line());
     lines.iter().map(|l| format!("{l}\n")).collect()
 }
+
+/// Where the timing series of the run in `dir` were measured, on CLOCK_MONOTONIC: a driver's
+/// series has one value per cycle, its index the sample's `seq`; the controller's one per
+/// command, its index the command's place in order. `None`: no readable recording.
+#[derive(Debug, Clone, Default)]
+pub struct SeriesStamps {
+    /// `(seq, t_mono_ns)` of each recorded sensor sample, by `seq`.
+    sensor: Vec<(u64, u64)>,
+    /// `t_send_ns` of each recorded command, in order.
+    commands: Vec<u64>,
+}
+
+impl SeriesStamps {
+    /// The recording's stamps.
+    pub fn of_run(dir: &Path) -> Option<SeriesStamps> {
+        let path = recording(dir);
+        let sensor: Vec<(u64, SensorSample)> =
+            crate::recording::read_readable(&path, service::SENSOR)
+                .ok()?
+                .0;
+        let commands: Vec<(u64, TorqueCommandSample)> =
+            crate::recording::read_readable(&path, service::COMMAND)
+                .ok()?
+                .0;
+        let mut sensor: Vec<(u64, u64)> =
+            sensor.iter().map(|(_, s)| (s.seq, s.t_mono_ns)).collect();
+        sensor.sort_unstable();
+        Some(SeriesStamps {
+            sensor,
+            commands: commands.iter().map(|(_, c)| c.t_send_ns).collect(),
+        })
+    }
+
+    /// The stamp of value `index` of a series of `process` (`controller`: a command's send;
+    /// any other: the driver's sample of that `seq`, its wake).
+    pub fn at(&self, process: &str, index: u64) -> Option<u64> {
+        if process == "controller" {
+            return self.commands.get(index as usize).copied();
+        }
+        let i = self.sensor.binary_search_by_key(&index, |s| s.0).ok()?;
+        Some(self.sensor[i].1)
+    }
+}

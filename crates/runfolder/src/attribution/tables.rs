@@ -84,7 +84,7 @@ impl Attribution {
             let _ = writeln!(
                 t,
                 "| {:.4} | {} | {} | {} | {}{} | {} | {} | {} | {} | {} |",
-                e.t_mono_ns.saturating_sub(t0_ns) as f64 * 1e-9,
+                (e.t_mono_ns as i128 - t0_ns as i128) as f64 * 1e-9,
                 e.seq,
                 match e.kind {
                     Kind::Miss => "miss",

@@ -216,6 +216,7 @@ pub struct StateReport {
     pub first_window_s: f64,
     /// CLOCK_MONOTONIC of the run's t = 0 (the activation), ns.
     pub t0_mono_ns: Option<u64>,
+
     /// The last sample's t, s.
     pub last_t_s: f64,
 }
@@ -335,6 +336,7 @@ impl StateJudge {
     /// Take one sample: its gate for the figures of the drive's own readings.
     pub fn see(&mut self, r: &Reading) -> Gate {
         self.report.last_t_s = r.t_s;
+
         if r.drive_state == DriveState::Active as u32 && self.report.t0_mono_ns.is_none() {
             self.report.t0_mono_ns = Some(r.t_mono_ns.saturating_sub((r.t_s * 1e9) as u64));
         }
