@@ -33,7 +33,9 @@ torque off but reports inactive, fault code 0); a fault that ends by itself (`se
 `self-reset-1.5`, s); `half-torque` (applies half the torque it reports); `clock-1pct` (its
 clock runs 1 % slow: cycles of 1.01 ms stamped as 1 ms); `late-publish` (publishes half a
 period after its wake stamp); `doorbell-1-in-10` (rings the doorbell for one sample in ten:
-the controller must find the others by itself).
+the controller must find the others by itself); `nan-read` (its encoders read NaN joint angles
+from t = 1.5 s for 3.5 s, and its guard, broken, publishes them: the run must judge the state
+it cannot trust).
 """
 
 import argparse
@@ -60,8 +62,9 @@ C = w.CONST
 DEFECTS = [
     "none", "skip-seq", "ignore-withheld", "fault-event-only", "fault-inactive-code0",
     "self-reset-0.5", "self-reset-1.5", "half-torque", "clock-1pct", "late-publish",
-    "doorbell-1-in-10",
+    "doorbell-1-in-10", "nan-read",
 ]
+NAN_READ_S = (1.5, 3.5)  # the `nan-read` defect: from t = 1.5 s, for 3.5 s
 
 
 def parse_args():
@@ -221,8 +224,8 @@ class RigidArm:
     D_N_S_PER_M = 1500.0  # wall damping, about critical: the paper law assumes a rigid surface
     SUBSTEPS = 10
 
-    def __init__(self, s, half_torque=False):
-        self.s, self.half_torque = s, half_torque
+    def __init__(self, s, half_torque=False, nan_read=False):
+        self.s, self.half_torque, self.nan_read, self.t_s = s, half_torque, nan_read, 0.0
         self.wake, self.dt = None, 0.0
         n = math.hypot(s["a"], s["b"])
         self.a, self.b, self.c = s["a"] / n, s["b"] / n, s["c"] / n
@@ -282,7 +285,7 @@ class RigidArm:
     # the Drive calls
     def begin_cycle(self, cycle):
         self.dt = (cycle.wake_ns - self.wake) * 1e-9 if self.wake is not None else 0.0
-        self.wake = cycle.wake_ns
+        self.wake, self.t_s = cycle.wake_ns, cycle.t_s
 
     def activate(self):
         pass
@@ -297,7 +300,10 @@ class RigidArm:
     def read(self):
         q_ax, q_tr = self.tip_force()
         status = C["FLEXHIL_STATUS_TORQUE_SATURATED"] if self.saturated else 0
-        return Measurement(self.th, self.dth, 0.0, q_ax, q_tr, status)
+        th = self.th
+        if self.nan_read and NAN_READ_S[0] <= self.t_s < sum(NAN_READ_S):
+            th = [math.nan, math.nan]  # broken on purpose: the encoders read NaN
+        return Measurement(th, self.dth, 0.0, q_ax, q_tr, status)
 
     def safe_stop(self):
         self.dth = [0.0, 0.0]  # torque off, brakes on
@@ -497,7 +503,7 @@ def main():
     ports = Ports(args.domain, clock, period_ns, args.fault == "late-publish")
     ports.quiet_doorbell = args.fault == "doorbell-1-in-10"
     host = Host(s, args.test_faults, Hearing(args.launcher_pid), args.fault)
-    arm = RigidArm(s, half_torque=args.fault == "half-torque")
+    arm = RigidArm(s, half_torque=args.fault == "half-torque", nan_read=args.fault == "nan-read")
     for _, errno, _ in rt.refused:
         ports.emit("RT_REFUSED", errno)
     ports.emit("READY", host.capabilities)

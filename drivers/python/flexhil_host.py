@@ -433,8 +433,10 @@ class Host:
         r = drive.read()
         if isinstance(r, Fault):
             read = r
-        elif not r.plausible():
+        elif not r.plausible() and self.defect != "nan-read":
             read = Fault(ENCODER)  # the host's guard: never published as good
+        elif not r.plausible():
+            read, self.last_m = None, r  # broken on purpose (`nan-read`): published as read
         else:
             read = None
             r.status &= DRIVE_BITS  # the bits a drive may not set are masked off

@@ -373,3 +373,46 @@ fn a_renamed_counter_in_a_drivers_report_refuses_a_clean_verdict() {
         "{line}"
     );
 }
+
+#[test]
+fn a_python_driver_publishing_nan_is_a_fault_with_its_time_and_channel_never_clean() {
+    // the Python driver's `nan-read`: NaN joint angles from t = 1.5 s for 3.5 s, published
+    // (its guard broken on purpose): the controller answers blind, the arm runs away
+    let Some(py) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let drive = format!("{py} {} --fault nan-read", python_driver().display());
+    let o = run_in(
+        &["--duration", "6", "--no-rt", "--driver", &drive],
+        &domain("vpynan"),
+        &out,
+    );
+    let s = String::from_utf8_lossy(&o.stdout).into_owned();
+    eprintln!("{s}");
+    assert_eq!(assert_completed(&o), 3, "never clean: {s}");
+    let line = fault_lines(&s)
+        .into_iter()
+        .find(|l| l.contains("the drive published a non-finite state from t = 1.5"))
+        .unwrap_or_else(|| panic!("{s}"));
+    assert!(
+        line.contains("first: θ1 NaN rad") && line.contains("beyond the hold"),
+        "{line}"
+    );
+    let verdict = s.lines().find(|l| l.starts_with("verdict: ")).unwrap();
+    assert!(
+        verdict.starts_with("verdict: FAULT: the arm's state was unknown from t = 1.5")
+            && verdict.contains("θ1 NaN rad"),
+        "{verdict}"
+    );
+    assert!(!s.contains("no ground truth"), "{s}");
+    // the NaN samples are counted, and no figure holds a NaN
+    let r = report(&out, "recorder.json");
+    assert!(
+        r["state"]["implausible_samples"].as_u64().unwrap() > 1000,
+        "{r}"
+    );
+    let f = report(&out, "figures.json");
+    for k in ["max_abs_e1_rad", "max_abs_e2_rad", "min_contact_force_n"] {
+        assert!(f[k].as_f64().is_some_and(f64::is_finite), "{k}: {f}");
+    }
+}
