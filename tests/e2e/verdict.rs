@@ -295,6 +295,48 @@ fn a_soft_walls_static_give_is_no_position_error_and_a_diverging_force_is_diverg
 }
 
 #[test]
+fn with_every_shadow_bound_nonzero_half_the_torque_is_named_and_an_honest_drive_is_not() {
+    // a bound on every field, each well above what the model misses of an honest drive
+    // (0.01 rad, 1 rad/s, 1 cm, 2 N: 20 % of f_d): half the torque still leaves the force's
+    let dir = tempfile::tempdir().unwrap();
+    let sc = default_scenario_with(
+        dir.path(),
+        &[
+            ("tip_force_n = 0.0", "tip_force_n = 2.0"),
+            ("theta_rad = 0.0 ", "theta_rad = 0.01 "),
+            ("dtheta_rad_per_s = 0.0", "dtheta_rad_per_s = 1.0"),
+            ("tip_deflection_m = 0.0", "tip_deflection_m = 0.01"),
+        ],
+    );
+    let text = std::fs::read_to_string(&sc).unwrap();
+    assert!(text.contains("theta_rad = 0.01 ") && text.contains("tip_force_n = 2.0"));
+    let sc = sc.display().to_string();
+    let extra = ["--shadow", "--config", &sc];
+    let (o, s) = defective("vhalf2", "--torque-scale 0.5", "5", &extra, dir.path());
+    assert_eq!(assert_completed(&o), 3, "{s}");
+    let lines = fault_lines(&s);
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.contains("torque applied ≠ reported?")),
+        "{s}"
+    );
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.contains("the model left its valid bound: tip force")
+                && l.contains("(bound 2.000 N)")),
+        "{s}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let (_, s) = defective("vhon2", "", "5", &extra, dir.path());
+    assert!(
+        !s.contains("torque applied ≠ reported?") && !s.contains("left its valid bound"),
+        "{s}"
+    );
+}
+
+#[test]
 fn a_drive_applying_half_the_torque_it_reports_is_named_by_the_shadow() {
     let dir = tempfile::tempdir().unwrap();
     let sc = default_scenario_with(dir.path(), &[("tip_force_n = 0.0", "tip_force_n = 1.0")]);
