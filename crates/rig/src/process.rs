@@ -13,7 +13,7 @@ pub mod cli;
 mod run;
 
 pub use flexhil_wire::ports;
-pub use run::{poll_until_stopped, run, ExitCoded, ProcessError};
+pub use run::{poll_until_stopped, poll_until_stopped_with, run, ExitCoded, ProcessError};
 
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;

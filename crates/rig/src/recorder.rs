@@ -451,6 +451,22 @@ fn reading_of(s: &SensorSample) -> Reading {
     }
 }
 
+impl Recorder {
+    /// Each run of implausible samples judged since the last call, as an event (one per
+    /// run, not per sample: the events service is also the driver's request channel, which a
+    /// flood would overflow); `at_end`: the run under way too.
+    fn tell_implausible(&mut self, events: &mut Events, at_end: bool) {
+        for (t_mono_ns, channel, samples) in self.judge.take_ended(at_end) {
+            events.emit_at(
+                EventKind::ImplausibleSamples,
+                channel,
+                samples as f64,
+                t_mono_ns,
+            );
+        }
+    }
+}
+
 /// Record until `args.stop`; writes `<out>/run.mcap`, `recorder.json`, and `figures.json`:
 /// from the ground truth when the driver published it, else from its sensor samples (a real
 /// drive publishes none; the file says `measured`, and holds what the sensors gave, not zeros).
@@ -458,9 +474,13 @@ pub fn run(args: &ProcessArgs) -> Result<(RecorderReport, Option<Figures>), Loop
     let node = ports::node(&args.domain, "recorder")?;
     let mut recorder = Recorder::open(args, &node)?;
     let mut events = Events::new(&node, Source::Recorder)?;
-    crate::process::poll_until_stopped(args, &mut events, 0.0, Duration::from_millis(10), || {
-        recorder.poll()
+    let period = Duration::from_millis(10);
+    crate::process::poll_until_stopped_with(args, &mut events, 0.0, period, |ev| {
+        recorder.poll()?;
+        recorder.tell_implausible(ev, false);
+        Ok::<(), LoopError>(())
     })?;
+    recorder.tell_implausible(&mut events, true);
     events.emit(EventKind::Stopping, 0, 0.0);
     let (report, figures) = recorder.finish()?;
     write_json(&args.out, flexhil_rt::run_files::RECORDER, &report)?;

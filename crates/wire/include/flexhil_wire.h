@@ -121,6 +121,8 @@
                                                code: the request's kind, value: FLEXHIL_REFUSED_* */
 #define FLEXHIL_EVENT_DESCRIBE_REQUEST 18u  /* to the driver: answer with FLEXHIL_EVENT_CAPABILITIES */
 #define FLEXHIL_EVENT_CAPABILITIES 19u      /* the driver's capability word (code); Ready carries it too */
+#define FLEXHIL_EVENT_IMPLAUSIBLE_SAMPLES 20u /* the recorder: a run of implausible samples; code: its
+                                                 channel (1-7), value: samples, stamp: its first */
 
 /* The driver's capability word: the code of its Ready and Capabilities events. */
 #define FLEXHIL_CAP_FAULT_INJECTION 0x1u    /* honours InjectFault (--test-faults) */

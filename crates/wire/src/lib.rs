@@ -312,7 +312,23 @@ pub enum EventKind {
     /// The driver's capability word (`code`: [`capability`] bits), in answer to a
     /// `DescribeRequest`; a driver's `Ready` carries the same word in its `code`.
     Capabilities = 19,
+    /// The recorder: a run of consecutive samples whose reading was not plausible ended (or
+    /// the run did): `code` the first one's channel ([`IMPLAUSIBLE_CHANNELS`], 1-based),
+    /// `value` how many samples, `t_mono_ns` the first one's stamp.
+    ImplausibleSamples = 20,
 }
+
+/// The channels an `ImplausibleSamples` event names by its `code` (1-based), as
+/// `flexhil_core::signals`' plausibility check names them.
+pub const IMPLAUSIBLE_CHANNELS: [&str; 7] = [
+    "θ1",
+    "θ2",
+    "θ̇1",
+    "θ̇2",
+    "w_E",
+    "tip force (axial)",
+    "tip force (transverse)",
+];
 
 /// The bits of a driver's capability word (the `code` of its `Ready` and `Capabilities`
 /// events): what it declares it can do, so that a checker judges every probe it declares
@@ -388,7 +404,7 @@ impl Source {
 
 impl EventKind {
     /// Every kind: code, name, meaning (with what `code` and `value` carry).
-    pub const NAMES: [(u32, &str, &str); 19] = [
+    pub const NAMES: [(u32, &str, &str); 20] = [
         (1, "Ready", "the process is set up and about to run its loop; code (a driver): its capability word"),
         (2, "Stopping", "the process is leaving its loop"),
         (3, "DeadlineMiss", "the command for this cycle was late or missing (held or safe action); value: 1, one miss"),
@@ -408,6 +424,7 @@ impl EventKind {
         (17, "RequestRefused", "the driver's answer to a request it does not honour; code: the request's kind; value: the reason (1 not in fault, 2 no fault injection, 3 already in fault, 4 a code outside the table or not the drive's fault)"),
         (18, "DescribeRequest", "a request to the driver: say what it can do (answered by Capabilities)"),
         (19, "Capabilities", "the driver's capability word; code: bit 0 fault injection, bit 1 its arm is the scenario's plant model"),
+        (20, "ImplausibleSamples", "the recorder: a run of samples whose reading was not plausible (never used); code: the first one's channel (1 θ1, 2 θ2, 3 θ1 rate, 4 θ2 rate, 5 w_E, 6 axial force, 7 transverse force); value: how many samples; t_mono_ns: the first one's stamp"),
     ];
 
     /// The kind of a wire code, `None` for an unknown code.
@@ -444,6 +461,7 @@ impl EventKind {
             RequestRefused,
             DescribeRequest,
             Capabilities,
+            ImplausibleSamples,
         ]
         .into_iter()
         .find(|k| *k as u32 == c)

@@ -405,6 +405,12 @@ impl Events {
     /// Publish one event (best effort: a full or absent audience is not an error).
     #[inline]
     pub fn emit(&mut self, kind: EventKind, code: u32, value: f64) {
+        self.emit_at(kind, code, value, flexhil_rt::now_ns());
+    }
+
+    /// [`Events::emit`] stamped `t_mono_ns` (CLOCK_MONOTONIC, ns): an event about a moment
+    /// past, such as the first of a run of samples.
+    pub fn emit_at(&mut self, kind: EventKind, code: u32, value: f64, t_mono_ns: u64) {
         self.seq += 1;
         let e = EventSample {
             version: WIRE_VERSION,
@@ -412,7 +418,7 @@ impl Events {
             kind: kind as u32,
             code,
             seq: self.seq,
-            t_mono_ns: flexhil_rt::now_ns(),
+            t_mono_ns,
             value,
         };
         if send(&self.publisher, e).is_err() {

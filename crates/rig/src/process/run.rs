@@ -70,6 +70,17 @@ pub fn poll_until_stopped<E>(
     period: Duration,
     mut poll: impl FnMut() -> Result<(), E>,
 ) -> Result<(), E> {
+    poll_until_stopped_with(args, events, ready_value, period, |_| poll())
+}
+
+/// [`poll_until_stopped`] whose `poll` may publish events of its own on `events`.
+pub fn poll_until_stopped_with<E>(
+    args: &ProcessArgs,
+    events: &mut Events,
+    ready_value: f64,
+    period: Duration,
+    mut poll: impl FnMut(&mut Events) -> Result<(), E>,
+) -> Result<(), E> {
     for &errno in &args.rt_refused_errno {
         events.emit(EventKind::RtRefused, errno, 0.0);
     }
@@ -80,7 +91,7 @@ pub fn poll_until_stopped<E>(
     loop {
         let stopping =
             args.stop.load(Ordering::Relaxed) || t_end.is_some_and(|e| Instant::now() >= e);
-        poll()?;
+        poll(events)?;
         if stopping {
             if !args.stop.load(Ordering::Relaxed) {
                 // said, so that a summary that finds samples missing knows why

@@ -300,6 +300,10 @@ pub struct StateJudge {
     report: StateReport,
     gates: Vec<(u64, Gate)>,
     last_seq: Option<u64>,
+    /// The current run's first stamp (CLOCK_MONOTONIC, ns) and channel.
+    run_start: (u64, &'static str),
+    /// Runs ended and not yet taken: (first stamp, channel code, samples).
+    ended: Vec<(u64, u32, u64)>,
 }
 
 impl StateJudge {
@@ -320,6 +324,8 @@ impl StateJudge {
             },
             gates: vec![(u64::MAX, Gate::Unused); RING],
             last_seq: None,
+            run_start: (0, ""),
+            ended: Vec::new(),
         }
     }
 
@@ -359,6 +365,25 @@ impl StateJudge {
     pub fn gate_of(&self, seq: u64) -> Option<Gate> {
         let (s, g) = self.gates[(seq % RING as u64) as usize];
         (s == seq).then_some(g)
+    }
+
+    /// Each run of implausible samples that ended since the last call, for an event:
+    /// `(the first one's CLOCK_MONOTONIC stamp, ns; its channel, 1-based in
+    /// flexhil_wire::IMPLAUSIBLE_CHANNELS; samples)`. `at_end`: the run under way too.
+    pub fn take_ended(&mut self, at_end: bool) -> Vec<(u64, u32, u64)> {
+        if let Some(n) = self.run.as_ref().filter(|_| at_end).map(|r| r.samples) {
+            self.note_ended(n);
+        }
+        std::mem::take(&mut self.ended)
+    }
+
+    fn note_ended(&mut self, samples: u64) {
+        let (t, channel) = self.run_start;
+        let code = flexhil_wire::IMPLAUSIBLE_CHANNELS
+            .iter()
+            .position(|c| *c == channel)
+            .map_or(0, |i| i as u32 + 1);
+        self.ended.push((t, code, samples));
     }
 
     /// The last `seq` seen.
@@ -430,6 +455,7 @@ impl StateJudge {
                 run.beyond_hold = run.samples > self.hold;
             }
             (Some((channel, value, unit)), None) => {
+                self.run_start = (r.t_mono_ns, channel);
                 self.run = Some(Implausible {
                     from_t_s: r.t_s,
                     to_t_s: r.t_s,
@@ -442,6 +468,7 @@ impl StateJudge {
             }
             (None, Some(_)) => {
                 let run = self.run.take().unwrap_or_else(|| unreachable!());
+                self.note_ended(run.samples);
                 if run.beyond_hold {
                     self.open_window(WindowKind::ReadingsBack, r.t_s);
                 }
