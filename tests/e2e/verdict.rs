@@ -145,6 +145,88 @@ fn a_fault_reset_and_settled_loop_is_completed_with_faults_not_diverged() {
             .is_some_and(|l| l.starts_with("times: t in s of the run")),
         "{s}"
     );
+    assert_one_clock(&s, line, &out);
+}
+
+/// The number after `after` in `text` (up to a space or a closing parenthesis).
+fn number_after(text: &str, after: &str) -> f64 {
+    text.split(after)
+        .nth(1)
+        .and_then(|r| r.split([' ', ')', ',']).next())
+        .and_then(|x| x.parse().ok())
+        .unwrap_or_else(|| panic!("no number after {after:?} in {text}"))
+}
+
+/// Every time the summary, the host's lines in driver.log and report.md give is the run's t,
+/// the samples' own: the fault's reset and re-activation as the summary and the host say
+/// them, the timing table's worst tick and the report's worst ticks against the recorded
+/// sample of that seq (t = its stamp less the t = 0 the summary states on CLOCK_MONOTONIC).
+fn assert_one_clock(summary: &str, fault_line: &str, out: &Path) {
+    let log = std::fs::read_to_string(out.join("driver.log")).unwrap();
+    let host = log
+        .lines()
+        .find(|l| l.contains("drive fault on sample"))
+        .unwrap_or_else(|| panic!("{log}"));
+    for (said, logged) in [
+        ("reset at t = ", "; reset on sample "),
+        ("active again at t = ", "active again on sample "),
+    ] {
+        let a = number_after(fault_line, said);
+        let rest = host
+            .split(logged)
+            .nth(1)
+            .unwrap_or_else(|| panic!("{host}"));
+        let b = number_after(rest, "(t = ");
+        assert!(
+            (a - b).abs() < 1.5e-3,
+            "{said}{a} in the summary, {b} in driver.log: {host}"
+        );
+    }
+    let t0_s = number_after(summary, "(CLOCK_MONOTONIC ");
+    let mcap = out.join("run.mcap");
+    let sensor = flexhil_runfolder::recording::messages(&mcap, "flexhil/sensor").unwrap();
+    let t_of_seq = |seq: u64| {
+        let s = sensor
+            .iter()
+            .find(|s| u(s, "seq") == seq)
+            .unwrap_or_else(|| panic!("no sample {seq}"));
+        u(s, "t_mono_ns") as f64 * 1e-9 - t0_s
+    };
+    let timing = report(out, "timing-driver.json");
+    let lateness = timing["series"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|x| x["name"] == "wake_lateness_ns")
+        .unwrap();
+    let row = summary
+        .lines()
+        .find(|l| l.trim_start().starts_with("wake_lateness "))
+        .unwrap_or_else(|| panic!("{summary}"));
+    let worst = number_after(row, "worst at t = ");
+    let want = t_of_seq(lateness["worst_index"].as_u64().unwrap());
+    assert!(
+        (worst - want).abs() < 1.5e-3,
+        "worst at {worst}, its sample at {want}: {row}"
+    );
+    // the report's table of the worst ticks: t and seq of the same sample
+    let o = flexhil(&["report", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let rows = md
+        .lines()
+        .skip_while(|l| !l.starts_with("| t (s) | seq |"))
+        .skip(2)
+        .take_while(|l| l.starts_with("| "));
+    for r in rows {
+        let cells: Vec<&str> = r.split('|').map(str::trim).collect();
+        let (t, seq): (f64, u64) = (cells[1].parse().unwrap(), cells[2].parse().unwrap());
+        let want = t_of_seq(seq);
+        assert!(
+            (t - want).abs() < 1e-3,
+            "report.md's t {t} for sample {seq} at {want}: {r}"
+        );
+    }
 }
 
 /// A compliant wall of `k` N/m and `d` N·s/m, joint errors bounded at `joint` rad.
@@ -210,6 +292,48 @@ fn a_soft_walls_static_give_is_no_position_error_and_a_diverging_force_is_diverg
     eprintln!("{s}");
     assert_eq!(assert_completed(&o), 3, "{s}");
     assert!(s.contains("verdict: DIVERGED: the force error"), "{s}");
+}
+
+#[test]
+fn with_every_shadow_bound_nonzero_half_the_torque_is_named_and_an_honest_drive_is_not() {
+    // a bound on every field, each well above what the model misses of an honest drive
+    // (0.01 rad, 1 rad/s, 1 cm, 2 N: 20 % of f_d): half the torque still leaves the force's
+    let dir = tempfile::tempdir().unwrap();
+    let sc = default_scenario_with(
+        dir.path(),
+        &[
+            ("tip_force_n = 0.0", "tip_force_n = 2.0"),
+            ("theta_rad = 0.0 ", "theta_rad = 0.01 "),
+            ("dtheta_rad_per_s = 0.0", "dtheta_rad_per_s = 1.0"),
+            ("tip_deflection_m = 0.0", "tip_deflection_m = 0.01"),
+        ],
+    );
+    let text = std::fs::read_to_string(&sc).unwrap();
+    assert!(text.contains("theta_rad = 0.01 ") && text.contains("tip_force_n = 2.0"));
+    let sc = sc.display().to_string();
+    let extra = ["--shadow", "--config", &sc];
+    let (o, s) = defective("vhalf2", "--torque-scale 0.5", "5", &extra, dir.path());
+    assert_eq!(assert_completed(&o), 3, "{s}");
+    let lines = fault_lines(&s);
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.contains("torque applied ≠ reported?")),
+        "{s}"
+    );
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.contains("the model left its valid bound: tip force")
+                && l.contains("(bound 2.000 N)")),
+        "{s}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let (_, s) = defective("vhon2", "", "5", &extra, dir.path());
+    assert!(
+        !s.contains("torque applied ≠ reported?") && !s.contains("left its valid bound"),
+        "{s}"
+    );
 }
 
 #[test]
@@ -290,4 +414,47 @@ fn a_renamed_counter_in_a_drivers_report_refuses_a_clean_verdict() {
             && line.contains("missing counters safe_action_engagements"),
         "{line}"
     );
+}
+
+#[test]
+fn a_python_driver_publishing_nan_is_a_fault_with_its_time_and_channel_never_clean() {
+    // the Python driver's `nan-read`: NaN joint angles from t = 1.5 s for 3.5 s, published
+    // (its guard broken on purpose): the controller answers blind, the arm runs away
+    let Some(py) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let drive = format!("{py} {} --fault nan-read", python_driver().display());
+    let o = run_in(
+        &["--duration", "6", "--no-rt", "--driver", &drive],
+        &domain("vpynan"),
+        &out,
+    );
+    let s = String::from_utf8_lossy(&o.stdout).into_owned();
+    eprintln!("{s}");
+    assert_eq!(assert_completed(&o), 3, "never clean: {s}");
+    let line = fault_lines(&s)
+        .into_iter()
+        .find(|l| l.contains("the drive published a non-finite state from t = 1.5"))
+        .unwrap_or_else(|| panic!("{s}"));
+    assert!(
+        line.contains("first: θ1 NaN rad") && line.contains("beyond the hold"),
+        "{line}"
+    );
+    let verdict = s.lines().find(|l| l.starts_with("verdict: ")).unwrap();
+    assert!(
+        verdict.starts_with("verdict: FAULT: the arm's state was unknown from t = 1.5")
+            && verdict.contains("θ1 NaN rad"),
+        "{verdict}"
+    );
+    assert!(!s.contains("no ground truth"), "{s}");
+    // the NaN samples are counted, and no figure holds a NaN
+    let r = report(&out, "recorder.json");
+    assert!(
+        r["state"]["implausible_samples"].as_u64().unwrap() > 1000,
+        "{r}"
+    );
+    let f = report(&out, "figures.json");
+    for k in ["max_abs_e1_rad", "max_abs_e2_rad", "min_contact_force_n"] {
+        assert!(f[k].as_f64().is_some_and(f64::is_finite), "{k}: {f}");
+    }
 }

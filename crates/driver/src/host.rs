@@ -68,6 +68,9 @@ pub struct DriverOptions {
     /// The error number of each real-time setting the OS refused at start: each is told as an
     /// `RtRefused` event before `Ready`.
     pub rt_refused_errno: Vec<u32>,
+    /// What the real-time set-up got (`None`: this host applied none, as in tests); measured
+    /// again once the drive is configured and reported in `timing-driver.json` (`realtime`).
+    pub rt_granted: Option<flexhil_rt::RtGranted>,
 }
 
 /// Why the host stopped with an error.
@@ -216,6 +219,8 @@ pub struct Host {
     capabilities: u32,
     /// What the guards on the drive's wake, readings and timing saw.
     guards: guard::Guards,
+    /// The wake stamp of the cycle under way, ns.
+    wake_ns: u64,
     /// An injection the drive accepted this cycle: it must fault on it now.
     promised: Option<Fault>,
     /// Accepted injections on which an active drive's write and read did not fault (the
@@ -230,8 +235,10 @@ struct Episode {
     tick: u64,
     t_s: f64,
     fault: Fault,
-    reset_seq: Option<u64>,
-    active_seq: Option<u64>,
+    /// The reset's sample and its wake stamp.
+    reset_seq: Option<(u64, u64)>,
+    /// The re-activation's sample and its wake stamp.
+    active_seq: Option<(u64, u64)>,
 }
 
 /// Faults kept for the driver's log (the counters count them all).
@@ -284,6 +291,7 @@ impl Host {
             promised: None,
             broken_promises: (0, None),
             guards: guard::Guards::default(),
+            wake_ns: 0,
         }
     }
 
@@ -303,6 +311,7 @@ impl Host {
         deadline_ns: u64,
         wake: u64,
     ) -> Result<SensorSample, HostError> {
+        self.wake_ns = wake;
         self.time_wake(p, deadline_ns, wake);
         drive.begin_cycle(crate::CycleContext {
             tick: self.k,
@@ -430,7 +439,7 @@ impl Host {
         p.events
             .emit(EventKind::Activated, code, self.activation_ticks as f64);
         if let Some(e) = self.episodes.last_mut().filter(|e| e.active_seq.is_none()) {
-            e.active_seq = Some(self.seq);
+            e.active_seq = Some((self.seq, wake));
         }
         Ok(())
     }
@@ -504,7 +513,7 @@ impl Host {
     #[inline]
     fn timed(&mut self, which: Callback, from_ns: u64, to_ns: u64) {
         self.guards.call_time(
-            self.seq,
+            (self.seq, self.wake_ns),
             which,
             to_ns.saturating_sub(from_ns),
             self.period_ns,
@@ -542,12 +551,13 @@ impl Host {
         self.timed(Callback::Read, t_read, t_end);
         let read = read.and_then(|m| {
             self.guards
-                .reading(self.seq, m, D::SCENARIO_PLANT)
+                .reading((self.seq, self.wake_ns), m, D::SCENARIO_PLANT)
                 .map_err(|()| Fault::new(FaultCode::Encoder))
         });
         let drive_ns = t_end.saturating_sub(t_drive);
         self.st.drive.record(drive_ns);
-        self.guards.drive_time(self.seq, drive_ns, self.period_ns);
+        self.guards
+            .drive_time((self.seq, self.wake_ns), drive_ns, self.period_ns);
         let m = match read {
             Ok(m) => {
                 self.last_m = m;
@@ -680,7 +690,7 @@ impl Host {
                 self.resets += 1;
                 self.promised = None;
                 if let Some(e) = self.episodes.last_mut().filter(|e| e.reset_seq.is_none()) {
-                    e.reset_seq = Some(self.seq);
+                    e.reset_seq = Some((self.seq, self.wake_ns));
                 }
                 events.emit(EventKind::FaultReset, f.code as u32, 0.0);
             }
@@ -753,11 +763,14 @@ impl Host {
                     e.seq, e.tick, e.t_s, e.fault
                 );
                 match (e.reset_seq, e.active_seq) {
-                    (Some(r), Some(a)) => l.push_str(&format!(
-                        "; reset on sample {r}, active again on sample {a}"
+                    (Some((r, rw)), Some((a, aw))) => l.push_str(&format!(
+                        "; reset on sample {r} ({}), active again on sample {a} ({})",
+                        self.t_of(rw),
+                        self.t_of(aw)
                     )),
-                    (Some(r), None) => l.push_str(&format!(
-                        "; reset on sample {r}, not active again by the end"
+                    (Some((r, rw)), None) => l.push_str(&format!(
+                        "; reset on sample {r} ({}), not active again by the end",
+                        self.t_of(rw)
                     )),
                     (None, _) => l.push_str("; still in fault at the end (no reset request)"),
                 }
@@ -770,7 +783,10 @@ impl Host {
                 self.faults - self.episodes.len() as u64
             ));
         }
-        lines.extend(self.guards.lines(name, self.period_ns));
+        lines.extend(
+            self.guards
+                .lines(name, self.period_ns, &|w: u64| self.t_of(w)),
+        );
         if let (n, Some(seq)) = self.broken_promises {
             lines.push(format!(
                 "error: {name}: the drive accepted {n} fault injections on which neither its \
@@ -780,6 +796,15 @@ impl Host {
             ));
         }
         lines
+    }
+
+    /// A wake stamp in the run's time, as the samples' `t_s` count it (`t = 1.234 s`, negative
+    /// before the activation).
+    fn t_of(&self, wake_ns: u64) -> String {
+        match self.t_zero_ns {
+            Some(z) => format!("t = {:.3} s", (wake_ns as i128 - z as i128) as f64 * 1e-9),
+            None => "before any activation".to_string(),
+        }
     }
 
     /// The timing report of the cycles so far.
@@ -845,6 +870,11 @@ pub fn run_driver<D: Drive>(o: &DriverOptions, drive: &mut D) -> Result<TimingRe
              only the run's own ports"
         );
     }
+    // what the drive has once configured: a drive that set its own scheduler is told as it is
+    let granted = o
+        .rt_granted
+        .as_ref()
+        .map(|g| flexhil_rt::RtGranted::measure(g.mlockall, g.dma_latency_us, g.refused.clone()));
     let mut host = Host::new(o);
     if D::SCENARIO_PLANT {
         host.capabilities |= capability::SCENARIO_PLANT;
@@ -885,7 +915,11 @@ pub fn run_driver<D: Drive>(o: &DriverOptions, drive: &mut D) -> Result<TimingRe
     }
     if let Some(dir) = &o.out {
         let path = dir.join(flexhil_rt::run_files::TIMING_DRIVER);
-        let text = serde_json::to_string_pretty(&report).expect("reports serialise");
+        let mut value = serde_json::to_value(&report).expect("reports serialise");
+        if let Some(g) = &granted {
+            value["realtime"] = serde_json::to_value(g).expect("records serialise");
+        }
+        let text = serde_json::to_string_pretty(&value).expect("reports serialise");
         flexhil_rt::write_atomic(&path, text.as_bytes())
             .map_err(|source| HostError::Io { path, source })?;
     }
@@ -1195,6 +1229,7 @@ mod tests {
             test_faults: false,
             hearing: Hearing::Anyone,
             rt_refused_errno: Vec::new(),
+            rt_granted: None,
         };
         let mut host = Host::new(&o);
         let mut p = HostPorts::open(&d, "faulty", false).unwrap();

@@ -141,8 +141,11 @@ impl RunOutcome {
             .iter()
             .map(|r| {
                 format!(
-                    "the controller died at {:.1} s and was restarted{}: ready after {}, back in closed loop {} after its start",
-                    r.died_at_s,
+                    "the controller died at {} and was restarted{}: ready after {}, back in closed loop {} after its start",
+                    self.run_t(r.died_mono_ns).unwrap_or_else(|| format!(
+                        "{:.1} s after the run's start (before any activation)",
+                        r.died_at_s
+                    )),
                     if r.from_checkpoint { " from its weights checkpoint" } else { "" },
                     ms(r.ready_ms),
                     ms(r.back_in_loop_ms)
@@ -267,17 +270,10 @@ impl RunOutcome {
 
     /// The paper's figures, or why there are none (a driver without ground truth).
     fn write_figures(&self, f: &mut Formatter<'_>) -> Result {
-        let unknown = self
-            .recorder
-            .as_ref()
-            .and_then(|r| r.state.as_ref())
-            .is_some_and(|s| s.unknown_state().next().is_some());
+        // the state is judged before the figures: it gives the verdict its first word
+        let state = self.recorder.as_ref().and_then(|r| r.state.as_ref());
         match &self.figures {
-            Some(fig) if unknown => writeln!(
-                f,
-                "{fig}\n  (judged only while the drive's state was known: it was not, see the faults)"
-            ),
-            Some(fig) => writeln!(f, "{fig}"),
+            Some(fig) => writeln!(f, "{}", fig.judged(state)),
             // the recorder writes none without ground truth (a real drive)
             None if self.recorder.as_ref().is_some_and(|r| {
                 r.streams
@@ -295,12 +291,22 @@ impl RunOutcome {
     }
 
     /// One process's timing table: every column in µs, one unit per table.
-    fn write_timing(&self, f: &mut Formatter<'_>, t: &TimingReport) -> Result {
+    /// Each series' worst value is said at its time in the run's t, from the recording's
+    /// `stamps` (its tick of the process when they are not known).
+    fn write_timing(
+        &self,
+        f: &mut Formatter<'_>,
+        t: &TimingReport,
+        stamps: Option<&flexhil_runfolder::attribution::recorded::SeriesStamps>,
+    ) -> Result {
         writeln!(
             f,
             "{}: {} ticks, {} deadline misses, {} skipped ticks",
             t.process, t.ticks, t.deadline_misses, t.skipped_ticks
         )?;
+        if t.series.is_empty() {
+            return Ok(());
+        }
         writeln!(
             f,
             "  {:<22} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>8}   over budget",
@@ -309,10 +315,16 @@ impl RunOutcome {
         for s in &t.series {
             let over = match s.budget_ns {
                 Some(b) => format!(
-                    "{} > {:.0} µs, worst at {:.3} s",
+                    "{} > {:.0} µs, worst at {}",
                     s.over_budget,
                     b as f64 * 1e-3,
-                    s.worst_index as f64 * self.period_s
+                    match stamps
+                        .and_then(|st| st.at(&t.process, s.worst_index))
+                        .and_then(|ns| self.run_t(ns))
+                    {
+                        Some(at) => at,
+                        None => format!("value {} of the process", s.worst_index),
+                    }
                 ),
                 None => String::new(),
             };
@@ -444,8 +456,9 @@ impl std::fmt::Display for RunOutcome {
             flexhil_runfolder::attribution::recorded::summary(&self.out)
         )?;
         self.write_figures(f)?;
+        let stamps = flexhil_runfolder::attribution::recorded::SeriesStamps::of_run(&self.out);
         for t in &self.timing {
-            self.write_timing(f, t)?;
+            self.write_timing(f, t, stamps.as_ref())?;
         }
         self.write_observers(f)?;
         self.write_leftovers(f)

@@ -301,6 +301,8 @@ fn restart_controller(
     kids.died_early.retain(|n| *n != "controller");
     kids.restarts.push(Restart {
         died_at_s: t0.elapsed().as_secs_f64(),
+        // seen dead just now: the restart follows at once
+        died_mono_ns: started_ns,
         from_checkpoint: !extra.is_empty(),
         ready_ms: None,
         back_in_loop_ms: None,
@@ -309,7 +311,7 @@ fn restart_controller(
     say(
         bar,
         &format!(
-            "warning: the controller died at {:.1} s: restarted ({} of {}){}",
+            "warning: the controller died {:.1} s after the launch: restarted ({} of {}){}",
             t0.elapsed().as_secs_f64(),
             kids.restarts.len(),
             restart.max_restarts,
@@ -331,7 +333,7 @@ fn say_outside_deaths(kids: &mut Children, t0: Instant, bar: &Option<ProgressBar
             say(
                 bar,
                 &format!(
-                    "warning: the {n} died at {:.1} s: the run goes on without it",
+                    "warning: the {n} died {:.1} s after the launch: the run goes on without it",
                     t0.elapsed().as_secs_f64()
                 ),
             );
@@ -342,7 +344,7 @@ fn say_outside_deaths(kids: &mut Children, t0: Instant, bar: &Option<ProgressBar
         say(
             bar,
             &format!(
-                "warning: the recorder died at {:.1} s: the run goes on unrecorded",
+                "warning: the recorder died {:.1} s after the launch: the run goes on unrecorded",
                 t0.elapsed().as_secs_f64()
             ),
         );
@@ -410,6 +412,14 @@ fn write_realtime(run: &Run, ends: &[ChildEnd]) -> Result<Vec<flexhil_rt::RtStat
                 None => flexhil_rt::RtStatus::unknown(e.name),
             }
         })
+        .map(|st| match st.process.as_str() {
+            // a driver of any making says what it got in its report (the contract's record)
+            "driver" => match driver_rt_record(&run.out) {
+                Some(v) => st.with_report(&v),
+                None => st,
+            },
+            _ => st,
+        })
         .collect();
     let rt_path = run.out.join(files::REALTIME);
     std::fs::write(
@@ -421,6 +431,12 @@ fn write_realtime(run: &Run, ends: &[ChildEnd]) -> Result<Vec<flexhil_rt::RtStat
         source,
     })?;
     Ok(realtime)
+}
+
+/// The `realtime` record of the driver's report (`timing-driver.json`), if it has one.
+fn driver_rt_record(out: &Path) -> Option<serde_json::Value> {
+    let mut v = read_json::<serde_json::Value>(&out.join(files::TIMING_DRIVER))?;
+    Some(v.get_mut("realtime")?.take()).filter(|r| !r.is_null())
 }
 
 /// The recording, read back after the run; one the recorder did not finish has its
