@@ -430,6 +430,7 @@ class Link:
                 )
             select.select([self.sock], [], [], 0.02)
             self.drain()
+        self.named.add(port_id)  # it hears its own ports too
 
     def hears(self, origin):
         return origin in self.named or ((origin >> 64) & 0xFFFFFFFF) in self.pids

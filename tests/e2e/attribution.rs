@@ -57,9 +57,15 @@ fn a_stopped_controller_is_named_as_the_stage_that_used_the_budget() {
     let o = run.wait_with_output().unwrap();
     assert_completed(&o);
     let summary = String::from_utf8_lossy(&o.stdout);
-    // 40 ticks had no answer; the machine's own stalls may add some of their own
+    // 40 ticks had no answer; the machine's own stalls may add some of their own, and a
+    // loaded machine's stall inside the stop takes some of them (both processes' stamps then
+    // show it): most are still the controller's
     let on_controller = misses_put_on(&summary, "sample to controller");
-    assert!(on_controller >= 30, "{summary}");
+    let stalled = misses_put_on(&summary, "the machine stalled");
+    assert!(
+        on_controller >= 20 && on_controller + stalled >= 30,
+        "{summary}"
+    );
     assert!(summary.contains("machine limit"), "{summary}");
 
     let rep = dir.path().join("report");

@@ -333,6 +333,8 @@ impl Link {
         while t.elapsed() < ACK_TIMEOUT {
             self.drain();
             if self.named.was_acked(id) {
+                // a process hears its own ports too (its own events, recorded or shown)
+                self.named.add(id);
                 return Ok(());
             }
             let mut p = libc::pollfd {
