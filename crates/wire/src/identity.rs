@@ -14,7 +14,7 @@
 //!    `hear <id>` to every other child, then the `ack`; a child started later gets every
 //!    `hear` before it runs;
 //! 3. a child hears a sample, command or event only when its publisher's id was named to it
-//!    ([`Link::hears`]); whatever was not named is an outsider, whatever its pid says.
+//!    ([`Link::named`]); whatever was not named is an outsider, whatever its pid says.
 //!
 //! Because a port is announced to everyone before its owner uses it, a child that meets an
 //! unknown publisher reads its socket once ([`Link::drain`]) and then knows. A driver that
