@@ -51,6 +51,24 @@ fn force_band(out: &Path, from_s: f64) -> (f64, f64, usize) {
         })
 }
 
+/// A 200 ms stall of the controller (SIGSTOP, then SIGCONT): the drive's take-over window.
+fn stall(controller: i32) {
+    signal(controller, libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(200));
+    signal(controller, libc::SIGCONT);
+}
+
+/// The arm pressed at f_d = 10 N within 0.5 N from t = 0.02 s on, over more than 1000 ticks.
+fn assert_pressed_throughout(out: &Path) {
+    let (lo, hi, n) = force_band(out, 0.02);
+    eprintln!("f_n over {n} ticks from t = 0.02 s: [{lo:.4}, {hi:.4}] N");
+    assert!(n > 1000, "{n} ticks");
+    assert!(
+        (lo - 10.0).abs() < 0.5 && (hi - 10.0).abs() < 0.5,
+        "f_n left 10 ± 0.5 N: [{lo}, {hi}] N"
+    );
+}
+
 /// What every rogue run must show: the arm pressed at f_d = 10 N within 0.5 N all along, the
 /// rogue named with its pid among the faults (exit 3), no process failed, nothing left.
 fn assert_contained(o: &std::process::Output, out: &Path, d: &str, rogue_pid: u32) -> String {
@@ -64,13 +82,7 @@ fn assert_contained(o: &std::process::Output, out: &Path, d: &str, rogue_pid: u3
         stdout.contains("a process the run did not start published on flexhil/command"),
         "{stdout}"
     );
-    let (lo, hi, n) = force_band(out, 0.02);
-    eprintln!("f_n over {n} ticks from t = 0.02 s: [{lo:.4}, {hi:.4}] N");
-    assert!(n > 1000, "{n} ticks");
-    assert!(
-        (lo - 10.0).abs() < 0.5 && (hi - 10.0).abs() < 0.5,
-        "f_n left 10 ± 0.5 N: [{lo}, {hi}] N\n{stdout}"
-    );
+    assert_pressed_throughout(out);
     let t = report(out, "timing-driver.json");
     let outside = counter(&t, "commands_outside_run");
     eprintln!("commands from outside the run ignored: {outside}");
@@ -132,9 +144,7 @@ fn a_rogue_commander_cannot_take_over_a_stalled_controller() {
     let r = rogue(&d, &["--commands", "5,-5", "--poll-us", "10"]);
     let pid = r.id();
     std::thread::sleep(Duration::from_millis(500));
-    signal(controller, libc::SIGSTOP);
-    std::thread::sleep(Duration::from_millis(200));
-    signal(controller, libc::SIGCONT);
+    stall(controller);
     let o = run.wait_with_output().unwrap();
     eprintln!("{}", stop(r));
     let stdout = assert_contained(&o, &out, &d, pid);
@@ -453,9 +463,7 @@ fn a_forged_pid_never_moves_the_arm(how: Forgery, tag: &str) {
         return;
     };
     std::thread::sleep(Duration::from_millis(500));
-    signal(controller, libc::SIGSTOP);
-    std::thread::sleep(Duration::from_millis(200));
-    signal(controller, libc::SIGCONT);
+    stall(controller);
     let o = run.wait_with_output().unwrap();
     eprintln!("{}", stop(r));
     let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
@@ -471,12 +479,7 @@ fn a_forged_pid_never_moves_the_arm(how: Forgery, tag: &str) {
         stdout.contains("mapped the run's shared memory and is not a process of the run"),
         "the rogue's real pid is not named:\n{stdout}"
     );
-    let (lo, hi, n) = force_band(&out, 0.02);
-    eprintln!("f_n over {n} ticks: [{lo:.4}, {hi:.4}] N");
-    assert!(
-        n > 1000 && (lo - 10.0).abs() < 0.5 && (hi - 10.0).abs() < 0.5,
-        "[{lo}, {hi}] N"
-    );
+    assert_pressed_throughout(&out);
     let t = report(&out, "timing-driver.json");
     assert!(counter(&t, "commands_outside_run") > 100, "{t}");
     assert_eq!(counter(&t, "controller_takeovers"), 0, "{t}");
@@ -538,9 +541,7 @@ fn a_drivers_own_helpers_are_outsiders_unless_declared_by_the_driver_itself() {
     );
     let controller = child_pid(&d, "controller");
     std::thread::sleep(Duration::from_millis(1700));
-    signal(controller, libc::SIGSTOP);
-    std::thread::sleep(Duration::from_millis(200));
-    signal(controller, libc::SIGCONT);
+    stall(controller);
     let o = run.wait_with_output().unwrap();
     let helpers: Vec<i32> = std::fs::read_to_string(&pids)
         .unwrap()
@@ -568,11 +569,7 @@ fn a_drivers_own_helpers_are_outsiders_unless_declared_by_the_driver_itself() {
             ),
         "the helper on the link is not named:\n{stdout}"
     );
-    let (lo, hi, n) = force_band(&out, 0.02);
-    assert!(
-        n > 1000 && (lo - 10.0).abs() < 0.5 && (hi - 10.0).abs() < 0.5,
-        "[{lo}, {hi}] N"
-    );
+    assert_pressed_throughout(&out);
     let t = report(&out, "timing-driver.json");
     assert_eq!(counter(&t, "controller_takeovers"), 0, "{t}");
     assert_no_rogue_command_recorded(&out);
