@@ -53,11 +53,20 @@ fn twenty_joins_cost_the_loop_no_more_than_the_machines_own_stalls() {
         over(false),
         over(true)
     );
-    let safe_quiet: u64 = b.rows.iter().map(|r| r.quiet.safe).sum();
+    // in the same terms: a join that cost the loop shows in most of the twenty windows, one
+    // stall of the machine (11 ms once, on the CI machine beside the other tests) in one
+    let safe = |quiet: bool| {
+        b.rows
+            .iter()
+            .filter(|r| if quiet { r.quiet } else { r.joined }.safe > 0)
+            .count()
+    };
     assert!(
-        b.safe_in_joins() <= safe_quiet + 3,
-        "{} safe-action samples in the join windows, {safe_quiet} in the quiet ones:\n{table}",
-        b.safe_in_joins()
+        safe(false) <= safe(true) + 2,
+        "{} join windows held a safe action ({} samples), {} quiet windows:\n{table}",
+        safe(false),
+        b.safe_in_joins(),
+        safe(true)
     );
     assert!(
         b.median_gap_us() < HOLD_US,

@@ -408,7 +408,7 @@ fn a_burst_of_half_open_connections_past_the_fd_limit_leaves_the_listener_servin
     let out = dir.path().join("run");
     let d = domain("lhalf");
     let addr = format!("127.0.0.1:{}", free_port());
-    let mut run = spawn_run(&["--duration", "6", "--no-rt", "--live", &addr], &d, &out);
+    let mut run = spawn_run(&["--duration", "14", "--no-rt", "--live", &addr], &d, &out);
     wait_serving(&mut run, &out);
     // the monitor's fd limit a few above what it holds: the burst runs it out
     let pid = child_pid(&d, "monitor");
@@ -440,7 +440,8 @@ fn a_burst_of_half_open_connections_past_the_fd_limit_leaves_the_listener_servin
                 break true;
             }
         }
-        if t.elapsed() > Duration::from_secs(3) {
+        // generous: the loaded 2-core CI machine serves a nice-10 monitor late
+        if t.elapsed() > Duration::from_secs(8) || run.try_wait().unwrap().is_some() {
             break false;
         }
         std::thread::sleep(Duration::from_millis(100));

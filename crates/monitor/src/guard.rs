@@ -142,11 +142,15 @@ impl Guard {
                     self.stats.fd_exhausted.fetch_add(1, Ordering::Relaxed);
                     // free the reserve to take the waiting connection, tell it, close it
                     reserve.take();
-                    if let Ok((mut s, _)) = self.listener.accept() {
+                    let refused = self.listener.accept().map(|(mut s, _)| {
                         refuse(&mut s, 503, "the live view is out of file descriptors");
-                    }
+                    });
                     reserve = std::fs::File::open("/dev/null").ok();
-                    std::thread::sleep(Duration::from_millis(10));
+                    // a backlog of waiting connections drains at once, one refusal each; only
+                    // with nothing to refuse is there time to wait for a descriptor to free
+                    if refused.is_err() {
+                        std::thread::sleep(Duration::from_millis(10));
+                    }
                 }
                 Err(e) => {
                     failing += 1;
