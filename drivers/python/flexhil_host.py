@@ -48,6 +48,12 @@ class Fault(tuple):
     detail = property(lambda self: self[1])
 
 
+def error_code(code):
+    """The contract's CiA 402 error code of fault `code` (FLEXHIL_ERROR_CODE_*; 0 without one)."""
+    names = {v: k[len("FLEXHIL_FAULT_"):] for k, v in C.items() if k.startswith("FLEXHIL_FAULT_")}
+    return C.get("FLEXHIL_ERROR_CODE_" + names.get(code, "NONE"), 0)
+
+
 class Measurement:
     """What a drive's `read` returns; the host adds the state and the outcome."""
 
@@ -368,8 +374,10 @@ class Host:
         if why:
             ports.emit("REQUEST_REFUSED", kind, float(C["FLEXHIL_REFUSED_" + why]))
             return None
-        detail = int(value) if math.isfinite(value) and 0 <= value <= 0xFFFFFFFF else 0
-        f = Fault(code, detail)
+        # an injection of value 0 carries the contract's error code of the fault, so a drive
+        # that injects and the host that faults for a drive that cannot report the same
+        f = Fault(code, int(value) if math.isfinite(value) and 1 <= value <= 0xFFFFFFFF
+                  else error_code(code))
         if self.defect in ("fault-event-only", "fault-inactive-code0"):
             return self.broken_fault(drive, ports, f, wake)
         if drive.inject_fault(f):

@@ -243,6 +243,29 @@ impl FaultCode {
         .find(|f| *f as u32 == c)
     }
 
+    /// The contract's CiA 402 error code (object 0x603F) of the fault, for a drive that has
+    /// none of its own or answers an injection whose value is 0 (the contract's "Faults"
+    /// table): 0 for none, the emulator's numerical fault and "other".
+    ///
+    /// ```
+    /// use flexhil_core::signals::FaultCode;
+    /// assert_eq!(FaultCode::Encoder.error_code(), 0x7305);
+    /// assert_eq!(FaultCode::Other.error_code(), 0);
+    /// ```
+    pub const fn error_code(self) -> u32 {
+        match self {
+            FaultCode::Overcurrent => 0x2310,
+            FaultCode::Overvoltage => 0x3210,
+            FaultCode::Undervoltage => 0x3220,
+            FaultCode::OverTemperature => 0x4310,
+            FaultCode::Encoder => 0x7305,
+            FaultCode::FollowingError => 0x8611,
+            FaultCode::BusLost => 0x8130,
+            FaultCode::SafeTorqueOff => 0x5441,
+            FaultCode::None | FaultCode::Numerical | FaultCode::Other => 0,
+        }
+    }
+
     /// The fault's name in plain words ("encoder", "over-temperature", …).
     pub fn words(self) -> &'static str {
         match self {

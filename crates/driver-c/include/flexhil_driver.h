@@ -182,11 +182,12 @@ typedef struct {
      * NULL: always cleared. */
     int (*reset_fault)(void *user, flexhil_fault_t *still);
     /* A test bench's request (--test-faults): fault with *fault at the next write or read
-     * (this cycle's) as the hardware would, and latch it until reset_fault clears it. A zero
-     * fault->detail (what flexhil fault inject and check-driver send): report the drive's own
-     * error code for that fault, if it has one (the sample's fault_detail is what write or
-     * read put in *fault). Return 1 if it will, 0 if it cannot (the library then faults with
-     * *fault as it came). NULL: cannot. */
+     * (this cycle's) as the hardware would, and latch it until reset_fault clears it.
+     * fault->detail is the request's value, or the contract's FLEXHIL_ERROR_CODE_* of the
+     * fault when the value was 0 (what flexhil fault inject and check-driver send): report it,
+     * or the drive's own error code for that fault (the sample's fault_detail is what write
+     * or read put in *fault). Return 1 if it will, 0 if it cannot (the library then faults
+     * with *fault as it came, that error code included). NULL: cannot. */
     int (*inject_fault)(void *user, const flexhil_fault_t *fault);
 } flexhil_drive_ops_t;
 

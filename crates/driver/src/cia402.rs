@@ -215,16 +215,10 @@ pub fn fault_of_error_code(code: u16) -> FaultCode {
 /// }
 /// ```
 pub fn error_code_of(f: FaultCode) -> u16 {
-    match f {
-        FaultCode::Overcurrent => 0x2310,
-        FaultCode::Overvoltage => 0x3210,
-        FaultCode::Undervoltage => 0x3220,
-        FaultCode::OverTemperature => 0x4310,
-        FaultCode::Encoder => 0x7305,
-        FaultCode::FollowingError => 0x8611,
-        FaultCode::BusLost => 0x8130,
-        FaultCode::SafeTorqueOff => 0x5441,
-        FaultCode::None | FaultCode::Numerical | FaultCode::Other => 0x1000,
+    match f.error_code() {
+        // on the bus a fault without a code of its own is CiA 402's generic error
+        0 => 0x1000,
+        code => code as u16,
     }
 }
 

@@ -732,12 +732,13 @@ impl Host {
         if self.life.state() == DriveState::Fault || self.promised.is_some() {
             return refuse(events, refusal::ALREADY_IN_FAULT);
         }
+        // an injection of value 0 carries the contract's error code of the fault, so a drive
+        // that injects and the host that faults for a drive that cannot report the same
         let f = Fault {
             code,
-            detail: if value.is_finite() && value >= 0.0 && value <= u32::MAX as f64 {
-                value as u32
-            } else {
-                0
+            detail: match value {
+                v if v.is_finite() && v >= 1.0 && v <= u32::MAX as f64 => v as u32,
+                _ => code.error_code(),
             },
         };
         let t = flexhil_rt::now_ns();

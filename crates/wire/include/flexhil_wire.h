@@ -64,7 +64,7 @@
 #define FLEXHIL_STATUS_NUMERICAL_FAULT (1u << 3)
 #define FLEXHIL_STATUS_SAFE_ACTION (1u << 4)
 #define FLEXHIL_STATUS_COMMAND_HELD (1u << 5)
-#define FLEXHIL_STATUS_COMMAND_REFUSED (1u << 6)
+#define FLEXHIL_STATUS_COMMAND_REFUSED (1u << 6) /* in any state, fault included */
 
 /* SensorSample.drive_state (CiA 402: inactive = switch on disabled / ready to switch on /
  * switched on; active = operation enabled; fault = fault reaction active and fault). */
@@ -74,7 +74,8 @@
 
 /* SensorSample.command: what this cycle did with the command answering the previous sample.
  * APPLIED only when that command is the torque the drive took; NOT_APPLIED while inactive and
- * in fault, the fault cycle included. */
+ * in fault, the fault cycle included (a command late on the fault cycle is still a
+ * FLEXHIL_EVENT_DEADLINE_MISS, sent after the fault's events). */
 #define FLEXHIL_COMMAND_NOT_APPLIED 0u
 #define FLEXHIL_COMMAND_APPLIED 1u
 #define FLEXHIL_COMMAND_HELD 2u
@@ -93,6 +94,20 @@
 #define FLEXHIL_FAULT_SAFE_TORQUE_OFF 8u    /* 0x5441 */
 #define FLEXHIL_FAULT_NUMERICAL 9u          /* the emulated arm went non-finite */
 #define FLEXHIL_FAULT_OTHER 10u             /* see fault_detail */
+
+/* The contract's CiA 402 error code of each fault: the fault_detail of a drive that has none of
+ * its own, or that answers an injection whose value is 0 (the host faulting for a drive that
+ * cannot inject says the same). 0 for the numerical fault and for "other" without a code. */
+#define FLEXHIL_ERROR_CODE_OVERCURRENT 0x2310u
+#define FLEXHIL_ERROR_CODE_OVERVOLTAGE 0x3210u
+#define FLEXHIL_ERROR_CODE_UNDERVOLTAGE 0x3220u
+#define FLEXHIL_ERROR_CODE_OVER_TEMPERATURE 0x4310u
+#define FLEXHIL_ERROR_CODE_ENCODER 0x7305u
+#define FLEXHIL_ERROR_CODE_FOLLOWING_ERROR 0x8611u
+#define FLEXHIL_ERROR_CODE_BUS_LOST 0x8130u
+#define FLEXHIL_ERROR_CODE_SAFE_TORQUE_OFF 0x5441u
+#define FLEXHIL_ERROR_CODE_NUMERICAL 0u
+#define FLEXHIL_ERROR_CODE_OTHER 0u
 
 /* EventSample.source */
 #define FLEXHIL_SOURCE_PLANT 1u

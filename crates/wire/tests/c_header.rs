@@ -188,6 +188,13 @@ fn expected() -> Vec<(String, u64)> {
     for (k, name, _) in FaultCode::NAMES {
         assert!(FaultCode::from_code(k).is_some());
         v.push((screaming("FLEXHIL_FAULT_", name), k as u64));
+        let f = FaultCode::from_code(k).unwrap();
+        if f != FaultCode::None {
+            v.push((
+                screaming("FLEXHIL_ERROR_CODE_", name),
+                f.error_code() as u64,
+            ));
+        }
     }
     v
 }
