@@ -591,3 +591,91 @@ fn fault_probes_without_requests_are_not_judged() {
         .collect();
     assert_eq!(v, [Verdict::Inconclusive; 4]);
 }
+
+/// The excitation from sample 10 on, answered on time, and an arm of inertia `inertia`
+/// (kg·m², each joint its own, no coupling) whose angle is `sign` × the one it would have,
+/// plus a steady drift and `noise_rad` of alternating noise: the drive's answer to it.
+fn excited(inertia: f64, sign: f64, noise_rad: f64) -> Trace {
+    const FROM: usize = 10;
+    let n = FROM + torque::EXCITE_SAMPLES + 30;
+    let mut t = trace(&active_applied(n as u64));
+    let dt = P_NS as f64 * 1e-9;
+    let (mut th, mut w) = ([0.0; 2], [0.0; 2]);
+    for i in FROM..n {
+        let tau = torque::excitation(i - FROM);
+        if i < FROM + torque::EXCITE_SAMPLES {
+            answer(&mut t, i, Action::Excite(tau), true);
+        }
+        if i + 1 < n {
+            for j in 0..2 {
+                w[j] += tau[j] / inertia * dt;
+                th[j] += w[j] * dt;
+                let wiggle = if i % 2 == 0 { noise_rad } else { -noise_rad };
+                t.s[i + 1].theta_rad[j] = sign * th[j] + 1e-4 * i as f64 + wiggle;
+            }
+        }
+    }
+    t
+}
+
+#[test]
+fn any_arm_that_follows_its_torque_passes_and_a_frozen_or_reversed_one_fails() {
+    let from = 10;
+    for inertia in [0.01, 0.3, 10.0] {
+        for j in 0..2 {
+            let r = torque::response(&excited(inertia, 1.0, 0.0), from, j);
+            assert!(
+                matches!(r, Some(torque::Response::Correlation(c)) if c > 0.99),
+                "inertia {inertia}, joint {j}: {r:?}"
+            );
+            let r = torque::response(&excited(inertia, -1.0, 0.0), from, j);
+            assert!(
+                matches!(r, Some(torque::Response::Correlation(c)) if c < -0.99),
+                "reversed: {r:?}"
+            );
+        }
+    }
+    // a frozen encoder: every angle the same, or a steady drift alone
+    let mut t = excited(0.3, 1.0, 0.0);
+    for s in &mut t.s {
+        s.theta_rad = [0.25, -0.1];
+    }
+    assert_eq!(
+        torque::response(&t, from, 0),
+        Some(torque::Response::Frozen)
+    );
+    // noise ten times the motion of a heavy arm: nothing to say
+    let heavy = excited(1e4, 1.0, 1e-3);
+    let r = torque::response(&heavy, from, 0);
+    assert!(
+        matches!(r, Some(torque::Response::Correlation(c)) if c.abs() < torque::FOLLOWS),
+        "{r:?}"
+    );
+    // an excitation the drive did not apply (inactive, or held on late answers) says nothing
+    let mut idle = t.clone();
+    for s in &mut idle.s {
+        s.drive_state = DriveState::Inactive as u32;
+        s.command = CommandOutcome::NotApplied as u32;
+    }
+    assert_eq!(torque::response(&idle, from, 0), None);
+    // the row, for a drive of unknown plant: no model needed to fail these
+    let o = options(true);
+    let row = |t: &Trace| torque::row(&o, t, from, false);
+    assert_eq!(row(&t).verdict, Verdict::Fail, "{:?}", row(&t));
+    assert!(row(&t).measured.contains("frozen encoder"), "{:?}", row(&t));
+    let rev = row(&excited(0.3, -1.0, 0.0));
+    assert_eq!(rev.verdict, Verdict::Fail, "{rev:?}");
+    assert!(rev.measured.contains("against its torque"), "{rev:?}");
+    assert_eq!(
+        row(&heavy).verdict,
+        Verdict::Inconclusive,
+        "{:?}",
+        row(&heavy)
+    );
+    let fine = row(&excited(0.3, 1.0, 1e-6));
+    assert_eq!(fine.verdict, Verdict::Skip, "{fine:?}");
+    assert!(
+        fine.measured.contains("the angles follow the torque"),
+        "{fine:?}"
+    );
+}

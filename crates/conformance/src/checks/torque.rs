@@ -6,6 +6,7 @@
 
 use super::{line, Verdict};
 use crate::{Action, Check, CheckOptions, Trace};
+use flexhil_core::signals::{CommandOutcome, DriveState};
 use flexhil_shadow::{Field, Shadow, ShadowOptions};
 use flexhil_wire::SensorSample;
 
@@ -109,14 +110,141 @@ pub(crate) fn fit_ratio(sh: &Shadow, t: &Trace, from: usize, to: usize) -> Optio
     Some((alpha, (res / signal.max(1e-300)).sqrt()))
 }
 
-/// The row: the ratio judged when the drive declares the scenario's plant (`scenario_plant`),
-/// else printed, not judged.
+/// How well a joint's angle must follow the excitation's double integral (correlation) to
+/// count as moved by it; at or below its negative, the joint moved against its torque.
+pub const FOLLOWS: f64 = 0.5;
+
+/// What joint `joint`'s angle did under its doublet, whatever the plant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Response {
+    /// Not one bit of the angle changed (after taking out a steady drift).
+    Frozen,
+    /// The angle's correlation with the torque's double integral (both detrended).
+    Correlation(f64),
+}
+
+/// `v` less its least-squares line over its index: a steady drift, or a rate the arm already
+/// had, is no response to the excitation.
+fn detrended(v: &[f64]) -> Vec<f64> {
+    let n = v.len() as f64;
+    let (sk, sv) = (n * (n - 1.0) / 2.0, v.iter().sum::<f64>());
+    let skk = (0..v.len()).map(|k| (k * k) as f64).sum::<f64>();
+    let skv = v.iter().enumerate().map(|(k, x)| k as f64 * x).sum::<f64>();
+    let den = n * skk - sk * sk;
+    let b = if den > 0.0 {
+        (n * skv - sk * sv) / den
+    } else {
+        0.0
+    };
+    let a = (sv - b * sk) / n;
+    v.iter()
+        .enumerate()
+        .map(|(k, x)| x - a - b * k as f64)
+        .collect()
+}
+
+/// Joint `joint`'s response to its doublet. From rest, any arm's joint first accelerates with
+/// the sign of its own torque (the inverse mass matrix's diagonal is positive), so over a
+/// short doublet its angle follows the torque's double integral, whatever the arm's inertia:
+/// a test that needs no model, where [`fit_ratio`] needs the scenario's. `None`: the
+/// excitation was not run whole, or not applied on nine samples in ten (late answers on a
+/// loaded machine, a fault): nothing to judge the arm by.
+pub(crate) fn response(t: &Trace, from: usize, joint: usize) -> Option<Response> {
+    let w0 = from + joint * JOINT_SAMPLES;
+    let w1 = w0 + JOINT_SAMPLES;
+    if w1 >= t.s.len() {
+        return None;
+    }
+    let applied = t.s[w0 + 1..=w1]
+        .iter()
+        .filter(|s| {
+            s.drive_state == DriveState::Active as u32
+                && s.command == CommandOutcome::Applied as u32
+        })
+        .count();
+    if 10 * applied < 9 * JOINT_SAMPLES {
+        return None;
+    }
+    let (mut rate, mut angle) = (0.0, 0.0);
+    let mut shape = Vec::with_capacity(JOINT_SAMPLES);
+    let mut meas = Vec::with_capacity(JOINT_SAMPLES);
+    for i in w0 + 1..=w1 {
+        rate += answer(t, i - 1).map_or(0.0, |a| a[joint]);
+        angle += rate;
+        shape.push(angle);
+        meas.push(t.s[i].theta_rad[joint] - t.s[w0].theta_rad[joint]);
+    }
+    if !meas.iter().all(|x| x.is_finite()) {
+        return Some(Response::Correlation(0.0));
+    }
+    let (m, x) = (detrended(&meas), detrended(&shape));
+    let (mm, xx) = (
+        m.iter().map(|v| v * v).sum::<f64>(),
+        x.iter().map(|v| v * v).sum::<f64>(),
+    );
+    if mm == 0.0 || meas.iter().all(|v| *v == meas[0]) {
+        return Some(Response::Frozen);
+    }
+    let mx: f64 = m.iter().zip(&x).map(|(a, b)| a * b).sum();
+    Some(Response::Correlation(mx / (mm * xx).sqrt().max(1e-300)))
+}
+
+/// The plant-free judgement of both joints' responses: a failure or an inconclusive verdict
+/// with its reason, else `None` and the correlations in words.
+fn judge_responses(t: &Trace, from: usize) -> (Option<(Verdict, String)>, String) {
+    let mut said = Vec::new();
+    for joint in 0..2 {
+        let j = joint + 1;
+        match response(t, from, joint) {
+            None => {}
+            Some(Response::Frozen) => {
+                let m = format!(
+                    "joint {j}'s angle did not change under the ±{EXCITE_N_M} N·m excitation \
+                     (not one bit): a frozen encoder, a brake, or no torque applied"
+                );
+                return (Some((Verdict::Fail, m)), String::new());
+            }
+            Some(Response::Correlation(r)) if r <= -FOLLOWS => {
+                let m = format!(
+                    "joint {j} moved against its torque (correlation {r:.2}): a sign error in \
+                     the torque or the angle"
+                );
+                return (Some((Verdict::Fail, m)), String::new());
+            }
+            Some(Response::Correlation(r)) if r < FOLLOWS => {
+                let m = format!(
+                    "joint {j}'s angle did not follow its torque (correlation {r:.2}, at least \
+                     {FOLLOWS} expected): noise, a brake or the wall, or the torque not applied"
+                );
+                return (Some((Verdict::Inconclusive, m)), String::new());
+            }
+            Some(Response::Correlation(r)) => said.push(format!("{r:.2}")),
+        }
+    }
+    let words = match said.len() {
+        0 => String::new(),
+        _ => format!(
+            "; the angles follow the torque (correlation {})",
+            said.join(", ")
+        ),
+    };
+    (None, words)
+}
+
+/// The row: every drive's angles must follow its torque (a test without a model); the ratio
+/// judged when the drive declares the scenario's plant (`scenario_plant`), else printed, not
+/// judged.
 pub(crate) fn row(o: &CheckOptions, t: &Trace, from: usize, scenario_plant: bool) -> Check {
     let expected = format!(
-        "applied / reported in [{}, {}] (the scenario's plant), else not judged",
+        "the angles follow the torque (any plant); applied / reported in [{}, {}] (the \
+         scenario's plant), else not judged",
         RATIO.start(),
         RATIO.end()
     );
+    let (bad, follows) = judge_responses(t, from);
+    if let Some((v, m)) = bad {
+        return line(NAME, v, m, &expected);
+    }
     let to = (from + EXCITE_SAMPLES + 20).min(t.s.len());
     let shadow = o.scenario.as_ref().and_then(|s| {
         let (arm, _) = flexhil_scenario::arm::build_arm(s).ok()?;
@@ -133,7 +261,7 @@ pub(crate) fn row(o: &CheckOptions, t: &Trace, from: usize, scenario_plant: bool
     let (v, m) = match (fit, scenario_plant) {
         (None, false) => (
             Verdict::Skip,
-            "no ratio fitted: not judged: plant unknown".to_string(),
+            format!("no ratio fitted: not judged: plant unknown{follows}"),
         ),
         (None, true) => (
             Verdict::Inconclusive,
@@ -145,11 +273,11 @@ pub(crate) fn row(o: &CheckOptions, t: &Trace, from: usize, scenario_plant: bool
             } else {
                 Verdict::Fail
             },
-            format!("ratio {a:.3} (fit residual {:.1} %)", res * 100.0),
+            format!("ratio {a:.3} (fit residual {:.1} %){follows}", res * 100.0),
         ),
         (Some((a, _)), false) => (
             Verdict::Skip,
-            format!("ratio {a:.3}: not judged: plant unknown"),
+            format!("ratio {a:.3}: not judged: plant unknown{follows}"),
         ),
     };
     line(NAME, v, m, &expected)
