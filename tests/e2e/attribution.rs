@@ -67,6 +67,26 @@ fn a_stopped_controller_is_named_as_the_stage_that_used_the_budget() {
         "{summary}"
     );
     assert!(summary.contains("machine limit"), "{summary}");
+    // the recording's channel of misses: one message per miss, on the stage the summary
+    // names, each at its tick on the timeline
+    let mcap = out.join("run.mcap");
+    let topic = flexhil_runfolder::attribution::channel::TOPIC;
+    let misses = flexhil_runfolder::recording::messages(&mcap, topic).unwrap();
+    let on = |what: &str| {
+        misses
+            .iter()
+            .filter(|m| m["kind"] == "miss" && m["cause"] == what)
+            .count() as u64
+    };
+    assert_eq!(on("sample to controller"), on_controller, "{misses:?}");
+    assert_eq!(on("the machine stalled"), stalled, "{misses:?}");
+    let sensor_times = flexhil_runfolder::recording::log_times(&mcap, "flexhil/sensor").unwrap();
+    let miss_times = flexhil_runfolder::recording::log_times(&mcap, topic).unwrap();
+    let (first, last) = (sensor_times[0], *sensor_times.last().unwrap());
+    assert!(
+        miss_times.iter().all(|t| (first..=last).contains(t)),
+        "each miss at its own tick on the run's timeline"
+    );
 
     let rep = dir.path().join("report");
     let r = flexhil(&[

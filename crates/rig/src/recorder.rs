@@ -8,6 +8,7 @@
 
 use crate::process::ports::{self, qos::MAX_BUFFER, Events};
 use crate::process::{write_json, LoopError, ProcessArgs};
+use flexhil_runfolder::attribution::channel::{self as miss_channel, MissLog, RecordedMiss};
 pub use flexhil_runfolder::drive_timing::{self, DriveTimingReport};
 pub use flexhil_runfolder::recorder_report::{RecorderReport, StreamCount};
 use flexhil_runfolder::recording::about::{describe, wall_clock_offset_ns};
@@ -221,6 +222,8 @@ struct Recorder {
     pending_truth: Vec<GroundTruthSample>,
     /// The drive's period, latency and the sides of its misses.
     timing: drive_timing::DriveTiming,
+    /// The stamps the channel of misses is attributed from, and that channel.
+    misses: (MissLog, Channel),
     flush_every: Duration,
     last_flush: Instant,
     flushes: u64,
@@ -237,6 +240,8 @@ impl Recorder {
             .unwrap_or_else(|| std::path::PathBuf::from("."));
         let mut rec = Recording::create(&out.join(flexhil_rt::run_files::RECORDING))?;
         let streams = Streams::open(node, &mut rec, &args.scenario)?;
+        let misses = rec.channel::<RecordedMiss>(miss_channel::TOPIC, miss_channel::SCHEMA)?;
+        let period_ns = flexhil_rt::limits::period_ns(args.scenario.timing.control_period_s);
         // log_time on the wall clock (Foxglove, PlotJuggler show dates); each message keeps
         // its CLOCK_MONOTONIC stamp inside
         let wall_offset = wall_clock_offset_ns();
@@ -260,9 +265,10 @@ impl Recorder {
             judge: StateJudge::of(&args.scenario),
             pending_truth: Vec::new(),
             timing: drive_timing::DriveTiming::new(
-                flexhil_rt::limits::period_ns(args.scenario.timing.control_period_s),
+                period_ns,
                 args.scenario.hil.deadline.hold_ticks,
             ),
+            misses: (MissLog::new(period_ns), misses),
             flush_every: Duration::from_millis(args.scenario.hil.recorder_flush_ms),
             last_flush: Instant::now(),
             flushes: 0,
@@ -288,6 +294,7 @@ impl Recorder {
         let (rec, peers, wall) = (&mut self.rec, &mut self.peers, self.wall_offset);
         let (stamps, measured) = (&mut self.stamps, &mut self.measured);
         let (judge, timing) = (&mut self.judge, &mut self.timing);
+        let misses = &mut self.misses.0;
         let st = &mut self.streams;
         if let Some(sensor) = &mut st.sensor {
             sensor.drain(
@@ -298,6 +305,7 @@ impl Recorder {
                 |s| {
                     stamps.see(s);
                     timing.sample(s);
+                    misses.sample(s);
                     let gate = judge.see(&reading_of(s));
                     measured.add_measured(
                         gate,
@@ -317,7 +325,10 @@ impl Recorder {
                 peers,
                 wall,
                 |s| (s.seq, s.t_send_ns),
-                |c| timing.command(c),
+                |c| {
+                    timing.command(c);
+                    misses.command(c)
+                },
                 |c| stamps.command(c),
             )?;
         }
@@ -339,6 +350,28 @@ impl Recorder {
             sh.drain(rec, peers, wall, |s| (s.seq, s.t_mono_ns), |_| {})?;
         }
         self.judge_truth(false);
+        if self.misses.0.due() {
+            self.write_misses(false)?;
+        }
+        Ok(())
+    }
+
+    /// The misses attributed so far (`end`: all of them, with the driver's smallest wake
+    /// lateness and a sentinel's gaps from the run folder, as the run's summary reads them:
+    /// the driver has stopped and written its report before the recorder is asked to).
+    fn write_misses(&mut self, end: bool) -> Result<(), LoopError> {
+        let (min_lateness, sentinel) = match end {
+            true => flexhil_runfolder::attribution::recorded::extras(&self.out),
+            false => (None, None),
+        };
+        let (log, ch) = (&mut self.misses.0, self.misses.1);
+        let found = log.take(min_lateness, sentinel, end);
+        if let Some(rec) = self.rec.as_mut() {
+            for m in &found {
+                let t = m.t_mono_ns.saturating_add(self.wall_offset);
+                rec.write_stamped(ch, t, t, m)?;
+            }
+        }
         Ok(())
     }
 
@@ -412,6 +445,7 @@ impl Recorder {
     /// published it, else (a real drive) from its sensor samples.
     fn finish(mut self) -> Result<(RecorderReport, Figures), LoopError> {
         self.judge_truth(true);
+        self.write_misses(true)?;
         if let Some(r) = self.rec {
             r.finish()?;
         }

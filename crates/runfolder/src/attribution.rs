@@ -18,6 +18,7 @@
 //! not run either.
 #![deny(missing_docs)]
 
+pub mod channel;
 pub mod recorded;
 mod tables;
 

@@ -83,6 +83,14 @@ pub fn from_samples(
     }
 }
 
+/// What a run folder adds to its recorded stamps: the driver's smallest wake lateness (its
+/// timing report) and a sentinel's gaps, where it holds them.
+pub fn extras(dir: &Path) -> (Option<u64>, Option<Vec<Gap>>) {
+    let driver: Option<TimingReport> = json(&dir.join(flexhil_rt::run_files::TIMING_DRIVER));
+    let min = driver.and_then(|d| d.series("wake_lateness_ns").map(|s| s.min_ns));
+    (min, json::<Vec<Gap>>(&dir.join(SENTINEL)))
+}
+
 /// The stamps of the run in `dir` at the period `period_ns`.
 pub fn stamps(dir: &Path, period_ns: u64) -> Result<Stamps, StampsError> {
     let path = recording(dir);

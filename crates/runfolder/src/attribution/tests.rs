@@ -9,7 +9,7 @@ const T0: u64 = 5_000_000_000;
 /// A loop of `n` cycles: the driver wakes 20 µs after each deadline, the controller holds
 /// the sample 15 µs later and answers 3 µs after that; `edit(k, wake, recv, send)` changes
 /// cycle `k`'s stamps (a `None` send: no answer).
-fn lp(n: u64, edit: impl Fn(u64, &mut u64, &mut u64, &mut Option<u64>)) -> Stamps {
+pub(super) fn lp(n: u64, edit: impl Fn(u64, &mut u64, &mut u64, &mut Option<u64>)) -> Stamps {
     let mut samples = Vec::new();
     let mut commands = Vec::new();
     for k in 0..n {
