@@ -31,5 +31,6 @@ mod robustness;
 mod rogues;
 mod shadow;
 mod sim_cli;
+mod stranger;
 mod sweep;
 mod verdict;

@@ -43,6 +43,10 @@ DEFECTS = {
     "stale-stamp": "(own) t_mono_ns is the previous cycle's wake stamp",
     "claim-plant": "(own) declares SCENARIO_PLANT while its arm is a rigid approximation",
     "claim-plant-torque-0.7": "(own) declares SCENARIO_PLANT and applies 0.7x the torque",
+    "unflagged-clip": "(own) clips at the torque limit without TORQUE_SATURATED",
+    "mute-requests": "(own) answers no request at all (no refusal, no fault, no capabilities)",
+    "caps-lie": "(own) declares FAULT_INJECTION in Ready without --test-faults, refuses injections",
+    "quiet-inactive": "(own) on an injection: torque off, inactive, code 0, no event, no answer",
 }
 
 
@@ -444,7 +448,8 @@ class Driver:
         self.args, self.cfg = args, cfg
         self.defect = args.defect
         self.T_ns = int(round(cfg["period_s"] * 1e9))
-        self.caps = (CAP_FAULT_INJECTION if args.test_faults else 0) | (
+        self.caps = (CAP_FAULT_INJECTION if args.test_faults or self.defect == "caps-lie"
+                     else 0) | (
             CAP_SCENARIO_PLANT if self.defect.startswith("claim-plant") else 0)
         self.arm = RigidArm(cfg["l1"], cfg["l2"], cfg["surface"], cfg["theta0"])
         self.torque_gain = {"torque-0.7": 0.7, "torque-1.4": 1.4,
@@ -476,6 +481,8 @@ class Driver:
         self.skipped = 0
         self.lateness = []
         self.stop = False
+        self.trace = [] if os.environ.get("STRANGER_TRACE") else None
+        self.trace_cmds = []
 
     # -- ports
     def open_ports(self, link):
@@ -538,6 +545,15 @@ class Driver:
         self.event(EV_FAULT_RESET, code)
 
     def handle_request(self, ev):
+        if self.defect == "mute-requests":
+            return
+        if self.defect == "quiet-inactive" and ev.kind == EV_INJECT and self.args.test_faults:
+            self.state = INACTIVE  # the torque off, and not a word said
+            self.count = 0
+            self.bound = None
+            self.in_safe = False
+            self.misses = 0
+            return
         if ev.kind == EV_RESET_REQ:
             if self.state != FAULT:
                 self.event(EV_REQ_REFUSED, EV_RESET_REQ, 1)
@@ -576,6 +592,8 @@ class Driver:
             c = s.payload().contents
             pub = s.header.publisher_id.value
             version, answers, tau = c.version, c.answers_seq, [c.tau_n_m[0], c.tau_n_m[1]]
+            if self.trace is not None:
+                self.trace_cmds.append((answers, c.t_send_ns))
             s.delete()
             if version != WIRE_VERSION:
                 self.counters["version_mismatches"] += 1
@@ -708,7 +726,7 @@ class Driver:
         out = []
         for i in (0, 1):
             t = min(max(tau[i], -lim[i]), lim[i])
-            if t != tau[i]:
+            if t != tau[i] and self.defect != "unflagged-clip":
                 self.sat = ST_SATURATED
             out.append(t)
         self.last_tau = out
@@ -768,6 +786,10 @@ class Driver:
                     pass
             outcome, status = self.cycle(tick, hearing)
             self.publish(tick, outcome, status)
+            if self.trace is not None:
+                self.trace.append((tick, self.seq - 1, self.state, outcome, status, self.misses,
+                                   stamp, now_ns(), self.trace_cmds))
+                self.trace_cmds = []
             # the hardware: the torque taken now acts until the next cycle; brakes otherwise
             if self.state == ACTIVE:
                 self.arm.step([x * self.torque_gain for x in self.tau_now], T / 1e9)
@@ -775,6 +797,10 @@ class Driver:
                 self.arm.brake()
             tick += 1
         self.ticks = tick
+        if self.trace is not None:
+            with open(os.environ["STRANGER_TRACE"], "w") as f:
+                for row in self.trace:
+                    f.write(" ".join(str(x) for x in row) + "\n")
         # stopping: torque off, Stopping, the doorbell once more, no sample after it
         self.state = INACTIVE
         self.event(EV_STOPPING)
