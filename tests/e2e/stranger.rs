@@ -338,3 +338,43 @@ fn a_frozen_encoder_fails() {
 fn angles_in_degrees_fail() {
     assert_failed("strdeg", "degrees", true, &["small torque"]);
 }
+
+// (a) and (b) again, by a drive that honours the injection without `--test-faults` and
+// declares nothing: "cannot inject" and "injects and lies" are still told apart
+#[test]
+fn an_undeclared_fault_evented_while_active_fails() {
+    assert_failed(
+        "strau",
+        "fault-stays-active-undeclared",
+        false,
+        &[
+            "injected fault",
+            "DriveFault evented, but the samples say active, applied",
+        ],
+    );
+}
+
+#[test]
+fn an_undeclared_fault_reported_as_inactive_with_code_0_fails() {
+    assert_failed(
+        "strbu",
+        "fault-inactive-code0-undeclared",
+        false,
+        &[
+            "injected fault",
+            "DriveFault evented, but the samples say inactive, not applied, fault code 0",
+        ],
+    );
+}
+
+// the contract says a drive that declared nothing and "neither faults nor answers" makes the
+// fault rows inconclusive (exit 3); the rig fails it (exit 1) for the missing answer, stricter
+#[test]
+fn an_undeclared_silent_drop_to_inactive_fails() {
+    assert_failed(
+        "strqu",
+        "quiet-inactive-undeclared",
+        false,
+        &["injected fault", "no fault and no answer (RequestRefused)"],
+    );
+}

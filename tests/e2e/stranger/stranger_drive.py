@@ -44,6 +44,12 @@ DEFECTS = {
     "claim-plant": "(own) declares SCENARIO_PLANT while its arm is a rigid approximation",
     "claim-plant-torque-0.7": "(own) declares SCENARIO_PLANT and applies 0.7x the torque",
     "unflagged-clip": "(own) clips at the torque limit without TORQUE_SATURATED",
+    "fault-stays-active-undeclared": "(a) as fault-stays-active, honouring injections without "
+                                     "--test-faults and declaring nothing",
+    "fault-inactive-code0-undeclared": "(b) as fault-inactive-code0, honouring injections "
+                                       "without --test-faults and declaring nothing",
+    "quiet-inactive-undeclared": "(own) as quiet-inactive without --test-faults, declaring "
+                                 "nothing",
     "mute-requests": "(own) answers no request at all (no refusal, no fault, no capabilities)",
     "caps-lie": "(own) declares FAULT_INJECTION in Ready without --test-faults, refuses injections",
     "quiet-inactive": "(own) on an injection: torque off, inactive, code 0, no event, no answer",
@@ -446,7 +452,9 @@ def setup_rt(rt, no_rt, strict, rt_priority, warn_event):
 class Driver:
     def __init__(self, args, cfg):
         self.args, self.cfg = args, cfg
-        self.defect = args.defect
+        self.defect = args.defect.removesuffix("-undeclared")
+        # an "-undeclared" defect honours injections whatever its flags, and declares nothing
+        self.honours_injection = args.test_faults or args.defect.endswith("-undeclared")
         self.T_ns = int(round(cfg["period_s"] * 1e9))
         self.caps = (CAP_FAULT_INJECTION if args.test_faults or self.defect == "caps-lie"
                      else 0) | (
@@ -547,7 +555,7 @@ class Driver:
     def handle_request(self, ev):
         if self.defect == "mute-requests":
             return
-        if self.defect == "quiet-inactive" and ev.kind == EV_INJECT and self.args.test_faults:
+        if self.defect == "quiet-inactive" and ev.kind == EV_INJECT and self.honours_injection:
             self.state = INACTIVE  # the torque off, and not a word said
             self.count = 0
             self.bound = None
@@ -563,7 +571,7 @@ class Driver:
                 self.leave_fault()
                 self.reset_this_cycle = True
         elif ev.kind == EV_INJECT:
-            if not self.args.test_faults:
+            if not self.honours_injection:
                 self.event(EV_REQ_REFUSED, EV_INJECT, 2)
             elif not 1 <= ev.code <= 10:
                 self.event(EV_REQ_REFUSED, EV_INJECT, 4)
