@@ -111,7 +111,9 @@ ST_SATURATED, ST_SAFE, ST_HELD, ST_REFUSED = 1 << 1, 1 << 4, 1 << 5, 1 << 6
 CAP_FAULT_INJECTION, CAP_SCENARIO_PLANT = 0x1, 0x2
 FAULT_DETAIL = {1: 0x2310, 2: 0x3210, 3: 0x3220, 4: 0x4310, 5: 0x7305, 6: 0x8611, 7: 0x8130,
                 8: 0x5441, 9: 0, 10: 0}
-READ_FAULTS = {5}
+FAULT_NAMES = {1: "overcurrent", 2: "overvoltage", 3: "undervoltage", 4: "over-temperature",
+               5: "encoder", 6: "following error", 7: "bus lost", 8: "safe torque off",
+               9: "numerical", 10: "other"}
 
 # ---------------------------------------------------------------- the clock
 
@@ -543,9 +545,12 @@ class Driver:
         self.counters["last_fault_code"] = code
         self.event(EV_DEACTIVATED, 3)
         self.event(EV_DRIVE_FAULT, code, detail)
+        log(f"drive fault: {FAULT_NAMES[code]} (fault code {code}), error code 0x{detail:04x},"
+            f" at sample {self.seq}; torque off until a reset request")
 
     def leave_fault(self):
         code = self.fault_code
+        log(f"fault reset: {FAULT_NAMES[code]} (fault code {code}) cleared at sample {self.seq}")
         self.state = INACTIVE
         self.fault_code = self.fault_detail = 0
         self.fault_since_ns = None
