@@ -592,8 +592,10 @@ class Driver:
     def cycle(self, tick, hearing):
         expected = self.last_published_seq
         # 2. every command since the last cycle; only the answer to the last sample counts
-        good = None      # (publisher id, command)
-        bad = None       # a non-finite answer from the bound (or a candidate) publisher
+        good = None      # (publisher id, command): the answer taken
+        candidate = None  # a take-over's answer in the safe action (another publisher's)
+        seen = set()     # the candidates on time this cycle
+        bad = None       # a non-finite answer from the bound (or any, unbound) publisher
         while True:
             try:
                 s = self.cmd_sub.receive()
@@ -619,12 +621,13 @@ class Driver:
                 self.counters["commands_ignored"] += 1
                 continue
             if self.bound is not None and pub != self.bound and self.state == ACTIVE:
-                if self.in_safe:
-                    if all(math.isfinite(x) for x in tau):
+                if self.in_safe:  # a candidate for a take-over, not foreign
+                    if all(math.isfinite(x) for x in tau) and pub not in seen:
+                        seen.add(pub)
                         self.takeover[pub] = self.takeover.get(pub, 0) + 1
                         if self.takeover[pub] >= self.cfg["activation_ticks"]:
-                            good = (pub, tau)
-                            continue
+                            candidate = (pub, tau)
+                    continue
                 self.counters["commands_foreign"] += 1
                 continue
             if not all(math.isfinite(x) for x in tau):
@@ -632,9 +635,15 @@ class Driver:
                 continue
             if good is None:
                 good = (pub, tau)
+            else:
+                self.counters["commands_ignored"] += 1
         if self.in_safe:
-            seen = {good[0]} if good else set()
+            # a candidate's count runs only over consecutive cycles; the old controller wins
             self.takeover = {p: n for p, n in self.takeover.items() if p in seen}
+            if good is None and candidate is not None:
+                good = candidate
+        else:
+            self.takeover = {}
         if bad is not None and good is None:
             self.counters["commands_refused"] += 1
             self.pending_refused = True
@@ -682,7 +691,7 @@ class Driver:
             if self.stamp - self.fault_since_ns >= after * 1e9:
                 self.leave_fault()  # (c) the fault "ends by itself"
         if self.state == FAULT:
-            status = 0
+            status &= ST_REFUSED  # nothing held or replaced, no reading's bits; a refusal said
         elif self.state == INACTIVE:
             if good is not None and not self.injected:
                 self.count += 1
