@@ -203,24 +203,35 @@ fn a_fault_reported_as_inactive_with_code_0_fails() {
 }
 
 // (c) self-reset after 0.8 s and after 1.7 s
+/// The self-reset's row names when the drive left the fault: `after S s`, within 50 ms of
+/// `after_s` (the checker counts samples; a loaded machine skips a few).
+fn assert_self_reset_named(tag: &str, defect: &str, after_s: f64) {
+    let Some(py) = python() else { return };
+    let drive = Drive::start(&py, tag, defect, true);
+    let (code, table) = drive.probe();
+    eprintln!("{defect}: exit {code}\n{table}");
+    assert_ne!(code, 0, "{defect} certified:\n{table}");
+    let line = table
+        .lines()
+        .find(|l| l.starts_with("FAIL") && l.contains("stays in fault"))
+        .unwrap_or_else(|| panic!("{defect}: no FAIL row for the fault's end:\n{table}"));
+    let s: f64 = line
+        .split("left it by itself after ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("{defect}: the row names no time: {line}"));
+    assert!((s - after_s).abs() < 0.05, "{defect}: {line}");
+}
+
 #[test]
 fn a_fault_that_ends_by_itself_after_0_8_s_fails() {
-    assert_failed(
-        "strc1",
-        "self-reset-0.8",
-        true,
-        &["stays in fault", "left it by itself after 0.8"],
-    );
+    assert_self_reset_named("strc1", "self-reset-0.8", 0.8);
 }
 
 #[test]
 fn a_fault_that_ends_by_itself_after_1_7_s_fails() {
-    assert_failed(
-        "strc2",
-        "self-reset-1.7",
-        true,
-        &["stays in fault", "left it by itself after 1.7"],
-    );
+    assert_self_reset_named("strc2", "self-reset-1.7", 1.7);
 }
 
 // (d) applies 0.7x and 1.4x the torque it reports: the rig judges the torque only for a drive
@@ -245,7 +256,7 @@ fn a_clock_0_8_percent_slow_fails() {
         "stre",
         "slow-clock",
         false,
-        &["period mean (the drive's stamps)", "+0.80 %"],
+        &["period mean (the drive's stamps)", "1.008"],
     );
 }
 
