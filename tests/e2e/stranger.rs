@@ -389,3 +389,14 @@ fn an_undeclared_silent_drop_to_inactive_fails() {
         &["injected fault", "no fault and no answer (RequestRefused)"],
     );
 }
+
+// the vendor's shortcut: it declares its ports on the identity link but obeys any process's
+// command (the last one drained), never bound. The probe has one controller, so nothing tells
+// it apart; under `flexhil run` with a rogue (`tests/e2e/stranger/rogue.py D 1.5`) the rogue's
+// torque drives the arm (DIVERGED), and the summary says only that "what they sent was ignored:
+// 1508 samples by the recorder", while the drive's report says 0 commands_outside_run
+#[test]
+#[ignore = "not caught: the probe never sends a command from a second publisher or from outside the run; a drive that obeys anyone gets 23 pass, exit 0"]
+fn a_drive_that_obeys_anyone_fails() {
+    assert_failed("strany", "hears-anyone", true, &["hear"]);
+}

@@ -50,6 +50,8 @@ DEFECTS = {
                                        "without --test-faults and declaring nothing",
     "quiet-inactive-undeclared": "(own) as quiet-inactive without --test-faults, declaring "
                                  "nothing",
+    "hears-anyone": "(own) declares its ports but obeys any process's command, the last one "
+                    "drained, never bound",
     "mute-requests": "(own) answers no request at all (no refusal, no fault, no capabilities)",
     "caps-lie": "(own) declares FAULT_INJECTION in Ready without --test-faults, refuses injections",
     "quiet-inactive": "(own) on an injection: torque off, inactive, code 0, no event, no answer",
@@ -370,6 +372,7 @@ class Hearing:
     def __init__(self, link, launcher_pid):
         self.link, self.launcher_pid = link, launcher_pid
         self.cache = {}
+        self.anyone = False
 
     def _descends(self, pid):
         if pid in self.cache:
@@ -386,6 +389,8 @@ class Hearing:
         return ok
 
     def hears(self, pub_id):
+        if self.anyone:
+            return True
         pid = (pub_id >> 64) & 0xFFFFFFFF
         if self.link.sock is not None:
             for attempt in (0, 1):
@@ -620,6 +625,8 @@ class Driver:
             if expected is None or answers != expected:
                 self.counters["commands_ignored"] += 1
                 continue
+            if self.defect == "hears-anyone":
+                self.bound = pub  # whoever spoke last is obeyed
             if self.bound is not None and pub != self.bound and self.state == ACTIVE:
                 if self.in_safe:  # a candidate for a take-over, not foreign
                     if all(math.isfinite(x) for x in tau) and pub not in seen:
@@ -633,7 +640,7 @@ class Driver:
             if not all(math.isfinite(x) for x in tau):
                 bad = (pub, tau)
                 continue
-            if good is None:
+            if good is None or self.defect == "hears-anyone":
                 good = (pub, tau)
             else:
                 self.counters["commands_ignored"] += 1
@@ -892,7 +899,9 @@ def main():
         log(f"warning: a deliberately defective drive: {DEFECTS[args.defect]}")
     drv.event(EV_READY, drv.caps)
     deadline = now_ns() + int((args.duration if args.duration else 1e9) * 1e9)
-    drv.run(Hearing(link, args.launcher_pid), deadline)
+    hearing = Hearing(link, args.launcher_pid)
+    hearing.anyone = args.defect == "hears-anyone"
+    drv.run(hearing, deadline)
     drv.report(granted)
     if dma is not None:
         dma.close()
