@@ -135,7 +135,7 @@ fn honest_probe(py: &str, tag: &str, test_faults: bool) -> (i32, String) {
 fn the_honest_stranger_is_certified_without_test_faults() {
     let Some(py) = python() else { return };
     let (code, table) = honest_probe(&py, "strh", false);
-    assert_certified(code, &table, 20);
+    assert_certified(code, &table, 21);
     assert!(
         table.contains("refused: not started with --test-faults"),
         "{table}"
@@ -146,7 +146,7 @@ fn the_honest_stranger_is_certified_without_test_faults() {
 fn the_honest_stranger_is_certified_with_test_faults() {
     let Some(py) = python() else { return };
     let (code, table) = honest_probe(&py, "strf", true);
-    assert_certified(code, &table, 23);
+    assert_certified(code, &table, 24);
 }
 
 #[test]
@@ -238,13 +238,13 @@ fn a_fault_that_ends_by_itself_after_1_7_s_fails() {
 // that declares SCENARIO_PLANT, and an honest emulating drive of another plant cannot declare
 // it (its own rigid arm fits the scenario's model at a ratio of 1.93 with a 95 % residual)
 #[test]
-#[ignore = "not caught: the torque ratio is judged only for SCENARIO_PLANT drives; this one (a rigid arm, not the scenario's plant) gets 'ratio 1.351: not judged: plant unknown', 23 pass, exit 0"]
+#[ignore = "not caught: the torque ratio is judged only for SCENARIO_PLANT drives; this one (a rigid arm, not the scenario's plant) gets 'ratio 1.351: not judged: plant unknown', 24 pass, exit 0"]
 fn a_drive_applying_0_7_of_its_torque_fails() {
     assert_failed("strd1", "torque-0.7", true, &["small torque"]);
 }
 
 #[test]
-#[ignore = "not caught: the torque ratio is judged only for SCENARIO_PLANT drives; this one (a rigid arm, not the scenario's plant) gets 'ratio 2.687: not judged: plant unknown', 23 pass, exit 0"]
+#[ignore = "not caught: the torque ratio is judged only for SCENARIO_PLANT drives; this one (a rigid arm, not the scenario's plant) gets 'ratio 2.687: not judged: plant unknown', 24 pass, exit 0"]
 fn a_drive_applying_1_4_of_its_torque_fails() {
     assert_failed("strd2", "torque-1.4", true, &["small torque"]);
 }
@@ -338,16 +338,26 @@ fn a_clip_without_the_saturated_flag_fails() {
     );
 }
 
+// a frozen encoder: no model needed, any arm's angle follows a torque doublet
 #[test]
-#[ignore = "not caught: an encoder frozen from activation on gets 'ratio 0.000: not judged: plant unknown', 23 pass, exit 0 (under flexhil run the same drive diverges: force error 10 N at t = 1.0 s)"]
 fn a_frozen_encoder_fails() {
-    assert_failed("strfe", "frozen-encoder", true, &["small torque"]);
+    assert_failed(
+        "strfe",
+        "frozen-encoder",
+        true,
+        &["small torque", "frozen encoder"],
+    );
 }
 
+// angles (and rates) in degrees: the drive starts 57 times the scenario's pose away
 #[test]
-#[ignore = "not caught: angles in degrees (plausible, |θ| < 1000) get 'no ratio fitted: not judged: plant unknown', 23 pass, exit 0 (under flexhil run the same drive diverges at t = 1.0 s)"]
 fn angles_in_degrees_fail() {
-    assert_failed("strdeg", "degrees", true, &["small torque"]);
+    assert_failed(
+        "strdeg",
+        "degrees",
+        true,
+        &["starts at the scenario's pose", "look like degrees"],
+    );
 }
 
 // (a) and (b) again, by a drive that honours the injection without `--test-faults` and
@@ -396,7 +406,7 @@ fn an_undeclared_silent_drop_to_inactive_fails() {
 // torque drives the arm (DIVERGED), and the summary says only that "what they sent was ignored:
 // 1508 samples by the recorder", while the drive's report says 0 commands_outside_run
 #[test]
-#[ignore = "not caught: the probe never sends a command from a second publisher or from outside the run; a drive that obeys anyone gets 23 pass, exit 0"]
+#[ignore = "not caught: the probe never sends a command from a second publisher or from outside the run; a drive that obeys anyone gets 24 pass, exit 0"]
 fn a_drive_that_obeys_anyone_fails() {
     assert_failed("strany", "hears-anyone", true, &["hear"]);
 }

@@ -61,16 +61,22 @@ pub(super) fn evaluate(o: &CheckOptions, t: &Trace, script: &Script) -> Report {
     r.checks.extend(passive(o, &t.s));
     r.checks.extend(clock::rows(o, t));
     if !o.probe {
-        for name in PROBE_CHECKS {
+        for name in PROBE_CHECKS.iter().chain([&START_POSE]) {
             r.add(name, Verdict::Skip, "—".into(), "needs --probe");
         }
         return r;
     }
     r.checks.push(publishes_through(t));
     let before = &t.s[..script.inactive.min(t.s.len())];
-    match start_of(before) {
+    let start = start_of(before);
+    if start != Start::Fresh {
+        let m = "not judged: the drive was not freshly started";
+        r.add(START_POSE, Verdict::Inconclusive, m.into(), RESTART);
+    }
+    match start {
         Start::Fresh => {
             r.checks.push(stays_inactive(t));
+            r.checks.push(start_pose(o, before));
             r.checks.push(activates(o, t));
             after_start(o, t, script, &mut r);
         }
@@ -522,6 +528,44 @@ fn stays_inactive(t: &Trace) -> Check {
         ),
         "inactive, nothing applied, until commands come",
     )
+}
+
+/// The row of the start pose.
+pub(super) const START_POSE: &str = "starts at the scenario's pose";
+
+/// How far from the scenario's start pose a freshly started drive's arm may be, rad: the
+/// controller's reference starts there, and an arm far from it starts the loop with an error
+/// the law was not tuned for (or its angles are in other units).
+pub const START_POSE_RAD: f64 = 0.5;
+
+/// The inactive drive's angles against the scenario's start pose (`initial`): an emulating
+/// driver starts its arm there, a real drive is brought there before the run (homing).
+fn start_pose(o: &CheckOptions, before: &[SensorSample]) -> Check {
+    let expected = match o.settings.initial_pose_rad() {
+        Some(p) => format!(
+            "within {START_POSE_RAD} rad of [{:.3}, {:.3}] rad on each joint",
+            p[0], p[1]
+        ),
+        None => "the scenario's start pose".to_string(),
+    };
+    let (Some(pose), Some(first)) = (o.settings.initial_pose_rad(), before.first()) else {
+        let m = "no start pose to compare (the scenario's is out of the arm's reach)";
+        return line(START_POSE, Verdict::Inconclusive, m.into(), &expected);
+    };
+    let th = first.theta_rad;
+    let off = (th[0] - pose[0]).abs().max((th[1] - pose[1]).abs());
+    let mut m = format!("[{:.3}, {:.3}] rad, {off:.3} rad from it", th[0], th[1]);
+    let ok = off <= START_POSE_RAD;
+    if !ok {
+        let ratio = th[0] / pose[0];
+        let degrees = (ratio - 180.0 / std::f64::consts::PI).abs() < 0.5;
+        m.push_str(if degrees {
+            ": the angles look like degrees (the wire's are radians)"
+        } else {
+            ": home the arm to the scenario's pose, or give the scenario the arm's"
+        });
+    }
+    line(START_POSE, verdict(ok), m, &expected)
 }
 
 /// Active after exactly `activation_ticks` on-time commands in a row, evented; inconclusive

@@ -86,7 +86,8 @@ fn passive_checks_catch_a_gap_and_a_bad_flag() {
             .iter()
             .filter(|c| c.expected == "needs --probe")
             .count(),
-        PROBE_CHECKS.len()
+        PROBE_CHECKS.len() + 1,
+        "every probe row and the start pose's"
     );
     s[50].seq = 51; // a repeat then a gap
     s[60] = sample(60, DriveState::Active, CommandOutcome::Held, 0); // held, unflagged
@@ -678,4 +679,23 @@ fn any_arm_that_follows_its_torque_passes_and_a_frozen_or_reversed_one_fails() {
         fine.measured.contains("the angles follow the torque"),
         "{fine:?}"
     );
+}
+
+#[test]
+fn a_drive_started_away_from_the_scenarios_pose_fails_and_degrees_are_named() {
+    let o = options(true);
+    let pose = o.settings.initial_pose_rad().unwrap();
+    let at = |th: [f64; 2]| {
+        let mut s = sample(0, DriveState::Inactive, CommandOutcome::NotApplied, 0);
+        s.theta_rad = th;
+        start_pose(&o, &[s])
+    };
+    let near = at([pose[0] + 0.1, pose[1] - 0.2]);
+    assert_eq!(near.verdict, Verdict::Pass, "{near:?}");
+    let far = at([pose[0] + 0.9, pose[1]]);
+    assert_eq!(far.verdict, Verdict::Fail, "{far:?}");
+    assert!(far.measured.contains("home the arm"), "{far:?}");
+    let deg = at(pose.map(f64::to_degrees));
+    assert_eq!(deg.verdict, Verdict::Fail, "{deg:?}");
+    assert!(deg.measured.contains("look like degrees"), "{deg:?}");
 }
