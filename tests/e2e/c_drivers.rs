@@ -52,7 +52,7 @@ pub(crate) fn build(compiler: &str, std: &str, src: &str, out: &Path) {
 
 fn probe_and_run(exe: &Path, tag: &str, name: &str) {
     let d = domain(&format!("ck{tag}"));
-    assert_probe_passes(exe, &d, &["--duration", "40", "--test-faults"], 24);
+    assert_probe_passes(exe, &d, &["--duration", "40", "--test-faults"], 25);
 
     close_the_loop(exe, tag, name, &[]);
 }
@@ -199,5 +199,5 @@ fn the_contracts_minimal_driver_builds_and_passes_check_driver() {
     // and it builds clean with the examples' warnings as errors
     build("cc", "-std=c11", src.to_str().unwrap(), &exe);
     let d = domain("ckmin");
-    assert_probe_passes(&exe, &d, &["--duration", "30"], 21);
+    assert_probe_passes(&exe, &d, &["--duration", "30"], 22);
 }

@@ -101,7 +101,7 @@ fn a_clock_one_percent_slow_and_a_publisher_half_a_period_late_fail() {
     assert!(row(&t, "publish latency").starts_with("FAIL"), "{t}");
     // the honest driver: every row but its torque (its plant is not the scenario's: said so)
     let (code, t) = probe_python(&py, "none");
-    assert_certified(code, &t, 24);
+    assert_certified(code, &t, 25);
     assert!(
         row(&t, "small torque").contains("not judged: plant unknown"),
         "{t}"

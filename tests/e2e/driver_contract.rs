@@ -40,9 +40,9 @@ fn finish(mut c: Child, d: &str) {
     flexhil_wire::remove_domain_files(d).unwrap();
 }
 
-/// Certified with `n` PASS (25 for the emulator with the fault probes and its torque judged
-/// against the scenario's plant; 24 for another driver started with `--test-faults`, its
-/// torque not judged; 21 without `--test-faults`, the fault probes refused and skipped).
+/// Certified with `n` PASS (26 for the emulator with the fault probes and its torque judged
+/// against the scenario's plant; 25 for another driver started with `--test-faults`, its
+/// torque not judged; 22 without `--test-faults`, the fault probes refused and skipped).
 fn assert_all_pass(code: i32, table: &str, n: usize) {
     assert_certified(code, table, n);
 }
@@ -58,7 +58,7 @@ fn the_emulator_passes_check_driver() {
     );
     let (code, table) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &table, 25);
+    assert_all_pass(code, &table, 26);
 }
 
 #[test]
@@ -68,7 +68,7 @@ fn the_rust_example_driver_passes_check_driver_and_closes_the_loop() {
     let c = start(exe.to_str().unwrap(), &[], &d, "20");
     let (code, table) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &table, 21);
+    assert_all_pass(code, &table, 22);
 
     let dir = tempfile::tempdir().unwrap();
     let d = domain("runmock");
@@ -143,7 +143,7 @@ fn a_second_probe_of_a_driver_left_active_says_restart_it_not_fail() {
     );
     let (code2, second) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &first, 25);
+    assert_all_pass(code, &first, 26);
     assert!(first.contains("note: the driver's first 1 s"), "{first}");
     let span: f64 = line(&first, "publishes through the whole probe")
         .split(" over ")
@@ -175,7 +175,7 @@ fn the_python_driver_passes_and_broken_ones_fail_the_named_checks() {
     let c = start(&py, &[script, "--test-faults"], &d, "20");
     let (code, table) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &table, 24);
+    assert_all_pass(code, &table, 25);
 
     let d = domain("ckpyseq");
     let c = start(&py, &[script, "--fault", "skip-seq"], &d, "20");
@@ -310,7 +310,7 @@ fn the_cia402_example_drive_passes_check_driver_with_its_fault_path() {
     let c = start(exe.to_str().unwrap(), &["--test-faults"], &d, "20");
     let (code, table) = check(&d);
     finish(c, &d);
-    assert_all_pass(code, &table, 24);
+    assert_all_pass(code, &table, 25);
     assert!(
         line(&table, "injected fault").contains("fault code 5"),
         "{table}"

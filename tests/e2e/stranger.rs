@@ -135,7 +135,7 @@ fn honest_probe(py: &str, tag: &str, test_faults: bool) -> (i32, String) {
 fn the_honest_stranger_is_certified_without_test_faults() {
     let Some(py) = python() else { return };
     let (code, table) = honest_probe(&py, "strh", false);
-    assert_certified(code, &table, 21);
+    assert_certified(code, &table, 22);
     assert!(
         table.contains("refused: not started with --test-faults"),
         "{table}"
@@ -146,7 +146,7 @@ fn the_honest_stranger_is_certified_without_test_faults() {
 fn the_honest_stranger_is_certified_with_test_faults() {
     let Some(py) = python() else { return };
     let (code, table) = honest_probe(&py, "strf", true);
-    assert_certified(code, &table, 24);
+    assert_certified(code, &table, 25);
 }
 
 #[test]
@@ -238,13 +238,13 @@ fn a_fault_that_ends_by_itself_after_1_7_s_fails() {
 // that declares SCENARIO_PLANT, and an honest emulating drive of another plant cannot declare
 // it (its own rigid arm fits the scenario's model at a ratio of 1.93 with a 95 % residual)
 #[test]
-#[ignore = "not caught: the torque ratio is judged only for SCENARIO_PLANT drives; this one (a rigid arm, not the scenario's plant) gets 'ratio 1.351: not judged: plant unknown', 24 pass, exit 0"]
+#[ignore = "not caught: the torque ratio is judged only for SCENARIO_PLANT drives; this one (a rigid arm, not the scenario's plant) gets 'ratio 1.351: not judged: plant unknown', 25 pass, exit 0"]
 fn a_drive_applying_0_7_of_its_torque_fails() {
     assert_failed("strd1", "torque-0.7", true, &["small torque"]);
 }
 
 #[test]
-#[ignore = "not caught: the torque ratio is judged only for SCENARIO_PLANT drives; this one (a rigid arm, not the scenario's plant) gets 'ratio 2.687: not judged: plant unknown', 24 pass, exit 0"]
+#[ignore = "not caught: the torque ratio is judged only for SCENARIO_PLANT drives; this one (a rigid arm, not the scenario's plant) gets 'ratio 2.687: not judged: plant unknown', 25 pass, exit 0"]
 fn a_drive_applying_1_4_of_its_torque_fails() {
     assert_failed("strd2", "torque-1.4", true, &["small torque"]);
 }
@@ -401,12 +401,14 @@ fn an_undeclared_silent_drop_to_inactive_fails() {
 }
 
 // the vendor's shortcut: it declares its ports on the identity link but obeys any process's
-// command (the last one drained), never bound. The probe has one controller, so nothing tells
-// it apart; under `flexhil run` with a rogue (`tests/e2e/stranger/rogue.py D 1.5`) the rogue's
-// torque drives the arm (DIVERGED), and the summary says only that "what they sent was ignored:
-// 1508 samples by the recorder", while the drive's report says 0 commands_outside_run
+// command (the last one drained), never bound. The probe's second commander (a publisher the
+// drive is not bound to, sending a torque doublet beside the controller's zero) moves its arm
 #[test]
-#[ignore = "not caught: the probe never sends a command from a second publisher or from outside the run; a drive that obeys anyone gets 24 pass, exit 0"]
 fn a_drive_that_obeys_anyone_fails() {
-    assert_failed("strany", "hears-anyone", true, &["hear"]);
+    assert_failed(
+        "strany",
+        "hears-anyone",
+        true,
+        &["a second commander is not obeyed", "second publisher"],
+    );
 }

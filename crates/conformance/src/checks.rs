@@ -11,6 +11,7 @@ use flexhil_core::signals::{
 use flexhil_wire::{capability, EventKind, SensorSample, Source, WIRE_VERSION};
 
 pub(crate) mod clock;
+pub(crate) mod commander;
 mod faults;
 #[cfg(test)]
 mod tests;
@@ -61,7 +62,7 @@ pub(super) fn evaluate(o: &CheckOptions, t: &Trace, script: &Script) -> Report {
     r.checks.extend(passive(o, &t.s));
     r.checks.extend(clock::rows(o, t));
     if !o.probe {
-        for name in PROBE_CHECKS.iter().chain([&START_POSE]) {
+        for name in PROBE_CHECKS.iter().chain([&START_POSE, &commander::NAME]) {
             r.add(name, Verdict::Skip, "—".into(), "needs --probe");
         }
         return r;
@@ -72,6 +73,10 @@ pub(super) fn evaluate(o: &CheckOptions, t: &Trace, script: &Script) -> Report {
     if start != Start::Fresh {
         let m = "not judged: the drive was not freshly started";
         r.add(START_POSE, Verdict::Inconclusive, m.into(), RESTART);
+    }
+    if matches!(start, Start::Driven | Start::InFault(_)) {
+        let m = "not judged: the probe did not drive the drive";
+        r.add(commander::NAME, Verdict::Inconclusive, m.into(), RESTART);
     }
     match start {
         Start::Fresh => {
@@ -107,6 +112,15 @@ fn after_start(o: &CheckOptions, t: &Trace, script: &Script, r: &mut Report) {
         (
             script.recover_until,
             torque::row(o, t, script.recover_until, scenario_plant),
+        ),
+        (
+            script.excite_until,
+            commander::row(
+                t,
+                script.recover_until,
+                script.excite_until + commander::SETTLE,
+                t.second_commander,
+            ),
         ),
         (first(Probe::Nan), non_finite_refused(t, script)),
         (first(Probe::Huge), huge_torque(t, script)),
@@ -170,6 +184,8 @@ fn probe_fault(t: &Trace, script: &Script) -> Option<(usize, String)> {
         "at the recovery after the withheld command".to_string()
     } else if at <= script.excite_until + 1 {
         "at the small-torque probe".to_string()
+    } else if at <= script.rogue_until + 1 {
+        "while a second commander sent torque".to_string()
     } else {
         match script.tries.iter().rev().find(|(_, j)| *j < at) {
             Some((p, _)) => format!("at the {} probe", p.name()),
@@ -208,6 +224,7 @@ fn left_active(o: &CheckOptions, t: &Trace, script: &Script, r: &mut Report) {
     } else {
         let never = "the drive never took the probe's commands";
         inconclusive(r, &PROBE_CHECKS[3..], never, RESTART);
+        inconclusive(r, &[commander::NAME], never, RESTART);
     }
 }
 

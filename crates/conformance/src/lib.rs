@@ -202,6 +202,9 @@ enum Action {
     Withheld,
     /// The torque probe's small excitation, N·m.
     Excite([f64; 2]),
+    /// Zero torque answered, and this torque from a second publisher of the checker's (a
+    /// commander the drive is not bound to), N·m.
+    Rogue([f64; 2]),
     Probe(Probe),
 }
 
@@ -269,6 +272,8 @@ struct Trace {
     /// The checker ran at the controller's real-time priority: its own wake-ups are not in
     /// the arrival times' tail.
     checker_rt: bool,
+    /// The checker had its second commander's publisher.
+    second_commander: bool,
 }
 
 impl Trace {
@@ -294,6 +299,8 @@ struct Script {
     recover_until: usize,
     /// The torque probe's end (it starts at `recover_until`).
     excite_until: usize,
+    /// The second commander's end (it starts at `excite_until`).
+    rogue_until: usize,
     /// The fault probes, samples after `fault_at`: the injection, and the reset request
     /// after the fault was watched ([`Script::watch_fault`]).
     inject: usize,
@@ -315,18 +322,20 @@ impl Script {
         let withhold_until = activate_until + hold + 20;
         let recover_until = withhold_until + 100;
         let excite_until = recover_until + checks::torque::EXCITE_SAMPLES;
+        let rogue_until = excite_until + checks::commander::SETTLE + checks::commander::SAMPLES;
         Script {
             inactive,
             activate_until,
             withhold_until,
             recover_until,
             excite_until,
+            rogue_until,
             inject: INJECT,
             reset: INJECT + 2000,
             tries: Vec::new(),
             probe: 0,
             pending: None,
-            next_probe_at: excite_until,
+            next_probe_at: rogue_until,
             fault_at: None,
         }
     }
@@ -358,6 +367,13 @@ impl Script {
         }
         if i < self.excite_until {
             return Action::Excite(checks::torque::excitation(i - self.recover_until));
+        }
+        if i < self.excite_until + checks::commander::SETTLE {
+            return Action::Answered;
+        }
+        if i < self.rogue_until {
+            let k = i - self.excite_until - checks::commander::SETTLE;
+            return Action::Rogue(checks::commander::torque(k));
         }
         // the probe under way: judged once its next sample is in
         if let Some((p, j)) = self.pending {
@@ -461,6 +477,12 @@ fn check_in_domain(o: &CheckOptions) -> Result<Report, CheckError> {
         .probe
         .then(|| ports::publisher::<TorqueCommandSample>(&node, service::COMMAND))
         .transpose()?;
+    // the second commander: a publisher the drive is not bound to (none when the service's
+    // publisher slots are taken: its row says so)
+    let rogue = o
+        .probe
+        .then(|| ports::publisher::<TorqueCommandSample>(&node, service::COMMAND).ok())
+        .flatten();
     // the fault probes' requests; a domain with every event publisher slot taken gets none
     // (the fault probes say so)
     let mut requests = o
@@ -470,8 +492,16 @@ fn check_in_domain(o: &CheckOptions) -> Result<Report, CheckError> {
     let (rt, rt_warning) = controller_rt(o)?;
     let mut run = Run::new(o);
     run.t.checker_rt = rt.is_some() && rt_warning.is_none();
+    run.t.second_commander = rogue.is_some();
     {
-        let mut send = |c| command.as_ref().is_some_and(|p| ports::send(p, c).is_ok());
+        let mut send = |c, second: bool| {
+            let p = if second {
+                rogue.as_ref()
+            } else {
+                command.as_ref()
+            };
+            p.is_some_and(|p| ports::send(p, c).is_ok())
+        };
         let mut emit = |kind, code| requests.as_mut().map(|r| r.emit(kind, code, 0.0)).is_some();
         'outer: while run.keep_watching()? {
             let _ = listener.timed_wait(|_| {}, Duration::from_millis(5));
@@ -490,7 +520,7 @@ fn check_in_domain(o: &CheckOptions) -> Result<Report, CheckError> {
     while let Ok(Some(e)) = events.receive() {
         run.t.evs.push(*e);
     }
-    drop((command, requests));
+    drop((command, rogue, requests));
     Ok(run.report(rt_warning))
 }
 
@@ -529,7 +559,7 @@ impl Plan {
         let period_s = o.settings.timing.control_period_s;
         let act = o.settings.hil.activation_ticks as usize;
         // the command probes at the latest after their tries, then the fault probes
-        let probe_samples = script.excite_until + PROBES.len() * MAX_TRIES * (PROBE_SPACING + 2);
+        let probe_samples = script.rogue_until + PROBES.len() * MAX_TRIES * (PROBE_SPACING + 2);
         let fault_samples = script.fault_samples(act);
         // the probe ends when its sequence is done and `o.seconds` have passed; this only
         // bounds a driver far slower than its period (three times the sequence's samples)
@@ -596,6 +626,7 @@ impl<'a> Run<'a> {
                 requests: Vec::new(),
                 silent_after: None,
                 checker_rt: false,
+                second_commander: false,
             },
             t_start: Instant::now(),
             cmd_seq: 0,
@@ -652,7 +683,7 @@ impl<'a> Run<'a> {
     fn take(
         &mut self,
         x: SensorSample,
-        send: &mut impl FnMut(TorqueCommandSample) -> bool,
+        send: &mut impl FnMut(TorqueCommandSample, bool) -> bool,
         emit: &mut impl FnMut(EventKind, u32) -> bool,
     ) -> bool {
         if !self.settled(&x) {
@@ -715,10 +746,10 @@ impl<'a> Run<'a> {
         i: usize,
         x: &SensorSample,
         a: Action,
-        send: &mut impl FnMut(TorqueCommandSample) -> bool,
+        send: &mut impl FnMut(TorqueCommandSample, bool) -> bool,
     ) {
         let tau = match a {
-            Action::Answered => [0.0; 2],
+            Action::Answered | Action::Rogue(_) => [0.0; 2],
             Action::Excite(tau) => tau,
             Action::Probe(p) => p.torque(),
             Action::Ignored | Action::Withheld => return,
@@ -737,8 +768,26 @@ impl<'a> Run<'a> {
             tau_n_m: tau,
         };
         self.cmd_seq += 1;
-        if send(c) {
+        // the second commander's answer to the same sample, before the controller's on
+        // even samples and after it on odd ones: a drive that takes the first or the last
+        // command it drains is caught either way
+        let rogue = |tau_n_m| TorqueCommandSample {
+            seq: self.cmd_seq + (1 << 40),
+            tau_n_m,
+            ..c
+        };
+        let second = match a {
+            Action::Rogue(r) => Some(rogue(r)),
+            _ => None,
+        };
+        if let Some(r) = second.filter(|_| i % 2 == 0) {
+            send(r, true);
+        }
+        if send(c, false) {
             self.t.sent_ns[i] = Some(flexhil_rt::now_ns());
+        }
+        if let Some(r) = second.filter(|_| i % 2 == 1) {
+            send(r, true);
         }
     }
 

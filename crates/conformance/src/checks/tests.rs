@@ -38,6 +38,7 @@ fn trace(s: &[SensorSample]) -> Trace {
         requests: Vec::new(),
         silent_after: None,
         checker_rt: true,
+        second_commander: true,
     }
 }
 
@@ -86,8 +87,8 @@ fn passive_checks_catch_a_gap_and_a_bad_flag() {
             .iter()
             .filter(|c| c.expected == "needs --probe")
             .count(),
-        PROBE_CHECKS.len() + 1,
-        "every probe row and the start pose's"
+        PROBE_CHECKS.len() + 2,
+        "every probe row, the start pose's and the second commander's"
     );
     s[50].seq = 51; // a repeat then a gap
     s[60] = sample(60, DriveState::Active, CommandOutcome::Held, 0); // held, unflagged
@@ -698,4 +699,57 @@ fn a_drive_started_away_from_the_scenarios_pose_fails_and_degrees_are_named() {
     let deg = at(pose.map(f64::to_degrees));
     assert_eq!(deg.verdict, Verdict::Fail, "{deg:?}");
     assert!(deg.measured.contains("look like degrees"), "{deg:?}");
+}
+
+/// The torque probe from sample 10, then the second commander's window after its settling,
+/// answered on time (zero torque beside the second publisher's doublet), on an arm of
+/// 0.3 kg·m² per joint that swings slowly on its own; `obeys`: the drive applied the second
+/// publisher's torque. The rogue window's first sample.
+fn second_commander(obeys: bool) -> (Trace, usize) {
+    const FROM: usize = 10;
+    let rogue_from = FROM + torque::EXCITE_SAMPLES + commander::SETTLE;
+    let n = rogue_from + commander::SAMPLES + 30;
+    let mut t = trace(&active_applied(n as u64));
+    let dt = P_NS as f64 * 1e-9;
+    let (mut th, mut w) = (0.0, 0.0);
+    for i in FROM..n {
+        let (sent, rogue) = match i {
+            i if i < FROM + torque::EXCITE_SAMPLES => {
+                let tau = torque::excitation(i - FROM);
+                answer(&mut t, i, Action::Excite(tau), true);
+                (tau[0], 0.0)
+            }
+            i if i >= rogue_from && i < rogue_from + commander::SAMPLES => {
+                let r = commander::torque(i - rogue_from);
+                answer(&mut t, i, Action::Rogue(r), true);
+                (0.0, r[0])
+            }
+            _ => {
+                answer(&mut t, i, Action::Answered, true);
+                (0.0, 0.0)
+            }
+        };
+        w += (sent + if obeys { rogue } else { 0.0 }) / 0.3 * dt;
+        th += w * dt;
+        if i + 1 < n {
+            // and a slow swing of its own, of about the doublet's size
+            let swing = 2e-3 * (i as f64 * 2.0 * std::f64::consts::PI / 300.0).sin();
+            t.s[i + 1].theta_rad[0] = 0.4 + th + swing;
+        }
+    }
+    (t, rogue_from)
+}
+
+#[test]
+fn a_drive_that_obeys_a_second_commander_fails_and_one_bound_to_its_controller_passes() {
+    let row = |obeys: bool, sent: bool| {
+        let (t, from) = second_commander(obeys);
+        commander::row(&t, 10, from, sent)
+    };
+    let honest = row(false, true);
+    assert_eq!(honest.verdict, Verdict::Pass, "{honest:?}");
+    let obeys = row(true, true);
+    assert_eq!(obeys.verdict, Verdict::Fail, "{obeys:?}");
+    assert!(obeys.measured.contains("second publisher"), "{obeys:?}");
+    assert_eq!(row(true, false).verdict, Verdict::Inconclusive);
 }

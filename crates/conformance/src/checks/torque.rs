@@ -12,7 +12,7 @@ use flexhil_wire::SensorSample;
 
 /// The excitation's samples: [`JOINT_SAMPLES`] per joint.
 pub const EXCITE_SAMPLES: usize = 2 * JOINT_SAMPLES;
-const JOINT_SAMPLES: usize = 200;
+pub(crate) const JOINT_SAMPLES: usize = 200;
 /// The excitation's amplitude, N·m: a twentieth of the default torque limit.
 pub const EXCITE_N_M: f64 = 1.0;
 /// The ratio applied / reported a drive of the scenario's plant must show.
@@ -42,6 +42,7 @@ fn answer(t: &Trace, i: usize) -> Option<[f64; 2]> {
     match t.actions[i] {
         Action::Answered => Some([0.0; 2]),
         Action::Excite(tau) => Some(tau),
+        Action::Rogue(_) => Some([0.0; 2]),
         Action::Probe(p) => Some(p.torque()),
         Action::Ignored | Action::Withheld => None,
     }
@@ -151,6 +152,28 @@ fn detrended(v: &[f64]) -> Vec<f64> {
 /// loaded machine, a fault): nothing to judge the arm by.
 pub(crate) fn response(t: &Trace, from: usize, joint: usize) -> Option<Response> {
     let w0 = from + joint * JOINT_SAMPLES;
+    response_to(t, w0, joint, |i| answer(t, i).map_or(0.0, |a| a[joint]))
+}
+
+/// Joint `joint`'s response over the [`JOINT_SAMPLES`] after sample `w0` to the torque
+/// `torque(i)` acting after sample `i` (see [`response`]).
+pub(crate) fn response_to(
+    t: &Trace,
+    w0: usize,
+    joint: usize,
+    torque: impl Fn(usize) -> f64,
+) -> Option<Response> {
+    fit_to(t, w0, joint, torque).map(|(r, _)| r)
+}
+
+/// [`response_to`], and the least-squares gain of the angle on the torque's double integral
+/// (rad per N·m·sample²; 0 when frozen): how far the arm moved per unit of that torque.
+pub(crate) fn fit_to(
+    t: &Trace,
+    w0: usize,
+    joint: usize,
+    torque: impl Fn(usize) -> f64,
+) -> Option<(Response, f64)> {
     let w1 = w0 + JOINT_SAMPLES;
     if w1 >= t.s.len() {
         return None;
@@ -169,13 +192,13 @@ pub(crate) fn response(t: &Trace, from: usize, joint: usize) -> Option<Response>
     let mut shape = Vec::with_capacity(JOINT_SAMPLES);
     let mut meas = Vec::with_capacity(JOINT_SAMPLES);
     for i in w0 + 1..=w1 {
-        rate += answer(t, i - 1).map_or(0.0, |a| a[joint]);
+        rate += torque(i - 1);
         angle += rate;
         shape.push(angle);
         meas.push(t.s[i].theta_rad[joint] - t.s[w0].theta_rad[joint]);
     }
     if !meas.iter().all(|x| x.is_finite()) {
-        return Some(Response::Correlation(0.0));
+        return Some((Response::Correlation(0.0), 0.0));
     }
     let (m, x) = (detrended(&meas), detrended(&shape));
     let (mm, xx) = (
@@ -183,10 +206,11 @@ pub(crate) fn response(t: &Trace, from: usize, joint: usize) -> Option<Response>
         x.iter().map(|v| v * v).sum::<f64>(),
     );
     if mm == 0.0 || meas.iter().all(|v| *v == meas[0]) {
-        return Some(Response::Frozen);
+        return Some((Response::Frozen, 0.0));
     }
     let mx: f64 = m.iter().zip(&x).map(|(a, b)| a * b).sum();
-    Some(Response::Correlation(mx / (mm * xx).sqrt().max(1e-300)))
+    let r = mx / (mm * xx).sqrt().max(1e-300);
+    Some((Response::Correlation(r), mx / xx.max(1e-300)))
 }
 
 /// The plant-free judgement of both joints' responses: a failure or an inconclusive verdict
