@@ -780,13 +780,13 @@ impl<'a> Run<'a> {
             Action::Rogue(r) => Some(rogue(r)),
             _ => None,
         };
-        if let Some(r) = second.filter(|_| i % 2 == 0) {
+        if let Some(r) = second.filter(|_| i.is_multiple_of(2)) {
             send(r, true);
         }
         if send(c, false) {
             self.t.sent_ns[i] = Some(flexhil_rt::now_ns());
         }
-        if let Some(r) = second.filter(|_| i % 2 == 1) {
+        if let Some(r) = second.filter(|_| !i.is_multiple_of(2)) {
             send(r, true);
         }
     }
