@@ -15,6 +15,7 @@ pub mod command;
 pub mod plot;
 pub mod series;
 pub mod shadow;
+pub mod spectrum;
 
 use flexhil_runfolder::{Mode, Run};
 use flexhil_scenario::figures::Figures;
@@ -23,8 +24,13 @@ use std::path::{Path, PathBuf};
 
 /// Figure sizes, pixels (the SVGs have the same).
 pub mod size {
-    /// The control panels (the paper's four, the force error, the torques).
-    pub const PANELS: (u32, u32) = (1600, 1800);
+    /// The control panels (the angles and their references, the paper's four, the force
+    /// error, the torques).
+    pub const PANELS: (u32, u32) = (1600, 2200);
+    /// The networks' outputs, learning errors and learning rates.
+    pub const NETWORKS: (u32, u32) = (1600, 1200);
+    /// The spectra of the force error and the tip deflection.
+    pub const SPECTRUM: (u32, u32) = (1400, 1000);
     /// The two timing histograms side by side.
     pub const HISTOGRAMS: (u32, u32) = (1400, 520);
     /// Timing along the run.
@@ -255,11 +261,38 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
         path: markdown.clone(),
         source,
     })?;
+    keep_private(dir, std::iter::once(&markdown).chain(&d.written))?;
     Ok(Report {
         markdown,
         figures: d.written,
     })
 }
+
+/// Files of a report made owner-only (0600) when the run folder `dir` is (0700, as `flexhil
+/// run` makes it): the umask covers new files, this an older report's files written over.
+fn keep_private<'a>(
+    dir: &Path,
+    files: impl Iterator<Item = &'a PathBuf>,
+) -> Result<(), ReportError> {
+    use std::os::unix::fs::PermissionsExt as _;
+    let private = std::fs::metadata(dir).is_ok_and(|m| m.permissions().mode() & 0o077 == 0);
+    if !private {
+        return Ok(());
+    }
+    for f in files {
+        std::fs::set_permissions(f, std::fs::Permissions::from_mode(0o600)).map_err(|source| {
+            ReportError::Io {
+                path: f.clone(),
+                source,
+            }
+        })?;
+    }
+    Ok(())
+}
+
+/// A source of the spectra: its colour, its legend text, and the times and values of its
+/// force error and its tip deflection.
+type SpectrumSource<'a> = (plot::Rgb, &'static str, [(&'a [f64], Vec<f64>); 2]);
 
 /// A report being written: the run's series, read once, and the Markdown and figures so far.
 struct Draft<'a> {
@@ -402,13 +435,135 @@ impl<'a> Draft<'a> {
             }
         );
         figure_rows(&mut self.md, &columns, ratio);
-        self.panels()
+        self.panels()?;
+        self.networks()?;
+        self.spectrum()
+    }
+
+    /// Write picture `stem` (PNG and SVG) and note both files.
+    fn picture(
+        out: &Path,
+        written: &mut Vec<PathBuf>,
+        (stem, size): (&str, (u32, u32)),
+        p: &impl plot::Picture,
+    ) -> Result<(), ReportError> {
+        plot::both(out, stem, size, p).map_err(plot_err(stem))?;
+        written.extend([
+            out.join(format!("{stem}.png")),
+            out.join(format!("{stem}.svg")),
+        ]);
+        Ok(())
+    }
+
+    /// The networks of the paper's law as the controller recorded them (the `rnn` law only:
+    /// the PID law has none).
+    fn networks(&mut self) -> Result<(), ReportError> {
+        use flexhil_scenario::config::ControllerKind;
+        if self.run.scenario.controller.kind != ControllerKind::Rnn || self.measured.t_s.is_empty()
+        {
+            return Ok(());
+        }
+        let stem = flexhil_runfolder::files::NETWORKS;
+        let title = format!("The networks of the law: {}", self.title);
+        let fig = plot::Figure::networks(&title, &self.measured, &self.episodes);
+        Self::picture(self.out, &mut self.written, (stem, size::NETWORKS), &fig)?;
+        let _ = writeln!(
+            self.md,
+            "\n![the networks]({stem}.png)\n\n[SVG]({stem}.svg). Each joint's network as the controller recorded it: its output N (the torque it adds to the law), its learning error ε (what it learns from) and its learning rates α1, α2, α3; a series constant over the run is said in words."
+        );
+        Ok(())
+    }
+
+    /// The series the spectra are of: the offline twin's, and the truth's (else the
+    /// measured).
+    fn spectrum_sources(&self) -> Vec<SpectrumSource<'_>> {
+        let mut v: Vec<SpectrumSource<'_>> = Vec::new();
+        if let Some((o, _)) = &self.offline {
+            let e = [
+                (&o.t_s[..], o.force_error_n()),
+                (&o.t_s[..], o.w_e_m.clone()),
+            ];
+            v.push((plot::colour::OTHER, "offline simulator, same scenario", e));
+        }
+        if self.has_truth {
+            let t = &self.trace;
+            let e = [
+                (&t.t_s[..], t.force_error_n()),
+                (&t.t_s[..], t.w_e_m.clone()),
+            ];
+            v.push((plot::colour::ARM, "ground truth (the emulated arm)", e));
+        } else if !self.measured.t_s.is_empty() {
+            let m = &self.measured;
+            let e = [
+                (&m.t_s[..], m.force_error_n()),
+                (&m.w_t_s[..], m.w_e_m.clone()),
+            ];
+            v.push((plot::colour::CONTROLLER, plot::MEASURED, e));
+        }
+        v
+    }
+
+    /// The frequency view: the amplitude spectra of the force error and the tip deflection
+    /// from the figures' window on, the flexible link's natural frequencies marked.
+    fn spectrum(&mut self) -> Result<(), ReportError> {
+        let period = self.run.period_s();
+        let from = self.from_s;
+        let modes = spectrum::mode_frequencies_hz(&self.run.scenario);
+        let sources = self.spectrum_sources();
+        let panel = |i: usize, title: &str, symbol: &str, unit| plot::SpectrumPanel {
+            title: title.into(),
+            symbol: symbol.into(),
+            unit,
+            lines: sources
+                .iter()
+                .filter_map(|(c, label, s)| {
+                    let (t, y) = &s[i];
+                    spectrum::amplitude(t, y, from, period).map(|spectrum| plot::SpectrumLine {
+                        colour: *c,
+                        label: label.to_string(),
+                        spectrum,
+                    })
+                })
+                .collect(),
+        };
+        let panels = vec![
+            panel(
+                0,
+                "Force error  f_d − f_n",
+                "f_d − f_n",
+                plot::Unit::MilliNewton,
+            ),
+            panel(1, "Tip deflection  w_E", "w_E", plot::Unit::MicroMetre),
+        ];
+        if panels.iter().all(|p| p.lines.is_empty()) {
+            return Ok(());
+        }
+        let stem = flexhil_runfolder::files::SPECTRUM;
+        let title = format!("Spectra from t = {} s: {}", secs(from), self.title);
+        let pic = plot::Spectra {
+            title: &title,
+            panels,
+            modes_hz: modes.clone(),
+        };
+        Self::picture(self.out, &mut self.written, (stem, size::SPECTRUM), &pic)?;
+        let named: Vec<String> = modes
+            .iter()
+            .enumerate()
+            .map(|(i, f)| format!("mode {} at {:.2} Hz", i + 1, f))
+            .collect();
+        let _ = writeln!(
+            self.md,
+            "\n![the spectra]({stem}.png)\n\n[SVG]({stem}.svg). Amplitude spectra (Hann window, mean and trend removed) of the force error and the tip deflection from t = {} s on; dashed red: the flexible link's natural frequencies ({}).",
+            secs(from),
+            named.join(", ")
+        );
+        Ok(())
     }
 
     /// The control panels (PNG and SVG) and the words under them.
     fn panels(&mut self) -> Result<(), ReportError> {
         let stem = flexhil_runfolder::files::PANELS;
-        let truth_label = "the arm: ground truth (emulated); torque: applied";
+        let truth_label = "ground truth (the emulated arm; torque: applied)";
         let c = plot::Control {
             truth: self.has_truth.then_some((&self.trace, truth_label)),
             measured: (!self.measured.t_s.is_empty()).then_some(&self.measured),

@@ -134,7 +134,7 @@ fn scenario(config_dir: Option<&Path>, file: &str) -> Result<Scenario, Reproduce
 }
 
 /// Size of each case's panels, pixels (PNG only: the copy under `docs/` is committed).
-pub const PANELS: (u32, u32) = (1200, 1300);
+pub const PANELS: (u32, u32) = (1200, 1650);
 
 /// The two force models, in the order of [`Case::files`].
 pub const MODELS: [&str; 2] = ["paper", "physical"];

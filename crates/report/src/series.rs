@@ -17,6 +17,10 @@ pub struct Trace {
     pub e1_rad: Vec<f64>,
     /// `Ψ(ν1d) − θ2`, rad.
     pub e2_rad: Vec<f64>,
+    /// `θ1`, `θ2`, rad.
+    pub theta_rad: [Vec<f64>; 2],
+    /// The references `ν1d` and `Ψ(ν1d)` of `θ1` and `θ2`, rad.
+    pub reference_rad: [Vec<f64>; 2],
     /// `f_n`, N.
     pub f_n: Vec<f64>,
     /// `f_d`, N.
@@ -38,8 +42,12 @@ impl Trace {
         self.f_n.push(k.force_n);
         self.f_d.push(k.force_desired_n);
         self.w_e_m.push(t.tip_deflection_m);
+        let e = [k.e1_rad, k.e2_rad];
         for j in 0..2 {
             self.tau_applied_n_m[j].push(t.applied_torque_n_m[j]);
+            self.theta_rad[j].push(t.theta_rad[j]);
+            // e = reference − θ (the paper's eq. (13) errors): the reference back from them
+            self.reference_rad[j].push(e[j] + t.theta_rad[j]);
         }
     }
 
@@ -121,8 +129,16 @@ pub struct Measured {
     pub f_n: Vec<f64>,
     /// `f_d`, N.
     pub f_d: Vec<f64>,
+    /// `θ1`, `θ2` as the drive measured them, rad.
+    pub theta_rad: [Vec<f64>; 2],
+    /// The references the controller tracked: `ν1d` (as it recorded it) and `Ψ(ν1d)`, rad.
+    pub reference_rad: [Vec<f64>; 2],
     /// The network outputs `N1`, `N2`, N·m (0 for the PID law).
     pub nn_n_m: [Vec<f64>; 2],
+    /// The networks' learning errors `ε1`, `ε2`, N·m.
+    pub learning_error_n_m: [Vec<f64>; 2],
+    /// The learning rates `α1, α2, α3` of joint 1's network, then joint 2's.
+    pub learning_rate: [Vec<f64>; 6],
     /// Time of each measured tip deflection, s.
     pub w_t_s: Vec<f64>,
     /// `w_E` from the drive's strain gauges, m (a rigid or unmeasured link reports 0).
@@ -202,8 +218,16 @@ pub fn measured(run: &Run) -> Measured {
         m.e2_rad.push(t.e_rad[1]);
         m.f_n.push(t.force_estimate_n);
         m.f_d.push(t.force_desired_n);
+        m.reference_rad[0].push(t.nu1d_rad);
+        // e2 = Ψ(ν1d) − θ2 on the angle the controller read
+        m.reference_rad[1].push(t.e_rad[1] + s.theta_rad[1]);
         for j in 0..2 {
+            m.theta_rad[j].push(s.theta_rad[j]);
             m.nn_n_m[j].push(t.network_output_n_m[j]);
+            m.learning_error_n_m[j].push(t.learning_error_n_m[j]);
+        }
+        for (a, v) in m.learning_rate.iter_mut().zip(t.learning_rate) {
+            a.push(v);
         }
     }
     let mut cmd_of: HashMap<u64, [f64; 2]> = HashMap::new();
@@ -304,7 +328,8 @@ pub struct Along {
     pub sensor_to_command_us: Vec<f64>,
     /// Time of each sensor sample, s.
     pub sample_t_s: Vec<f64>,
-    /// How late each sample was taken against the driver's schedule (first sample + tick·T), µs.
+    /// How late the driver woke for each sample against the cycle that was due, µs (the
+    /// quantity of its `wake_lateness_ns` histogram).
     pub sample_lateness_us: Vec<f64>,
     /// Times of the driver's deadline misses, s.
     pub misses_s: Vec<f64>,
@@ -344,24 +369,8 @@ pub fn along(run: &Run) -> Along {
     // the driver's cycle, in whole ns as the driver rounds it (the one conversion); kept as
     // f64 for the lateness arithmetic below (equal bit for bit for any whole-ns period)
     let period_ns = flexhil_rt::period_ns(run.period_s()) as f64;
-    if let Some(s0) = run.sensor.first() {
-        // lateness against the schedule the first sample set: its own lateness is unknown, so
-        // the minimum is taken as 0
-        let raw: Vec<f64> = run
-            .sensor
-            .iter()
-            .map(|s| {
-                s.t_mono_ns as f64
-                    - s0.t_mono_ns as f64
-                    - s.tick.saturating_sub(s0.tick) as f64 * period_ns
-            })
-            .collect();
-        let floor = raw.iter().copied().fold(f64::INFINITY, f64::min);
-        for (s, r) in run.sensor.iter().zip(raw) {
-            a.sample_t_s.push(s.t_s);
-            a.sample_lateness_us.push((r - floor) * 1e-3);
-        }
-    }
+    a.sample_lateness_us = wake_lateness_us(run, period_ns);
+    a.sample_t_s = run.sensor.iter().map(|s| s.t_s).collect();
     for e in &run.events {
         if e.source != Source::Plant as u32 {
             continue;
@@ -373,6 +382,38 @@ pub fn along(run: &Run) -> Along {
         }
     }
     a
+}
+
+/// Each sample's wake lateness, µs: its wake stamp against the cycle that was due (the one
+/// after the previous sample's tick, `t0 + (tick + 1)·T`), as the driver measures it for its
+/// histogram — a wake 8 ms late shows at 8 ms, not at the remainder left once the skipped
+/// ticks have moved the schedule on. The schedule's origin is the first sample's wake less the
+/// least lateness the driver reported (0 without its report).
+fn wake_lateness_us(run: &Run, period_ns: f64) -> Vec<f64> {
+    let Some(s0) = run.sensor.first() else {
+        return Vec::new();
+    };
+    let due = |prev: Option<&SensorSample>, s: &SensorSample| match prev {
+        Some(p) if p.seq + 1 == s.seq => p.tick + 1,
+        _ => s.tick,
+    };
+    let mut prev = None;
+    let raw: Vec<f64> = run
+        .sensor
+        .iter()
+        .map(|s| {
+            let k = due(prev, s);
+            prev = Some(s);
+            s.t_mono_ns as f64 - s0.t_mono_ns as f64 - k.saturating_sub(s0.tick) as f64 * period_ns
+        })
+        .collect();
+    let floor = raw.iter().copied().fold(f64::INFINITY, f64::min);
+    let least_ns = run
+        .driver_timing
+        .as_ref()
+        .and_then(|r| r.series("wake_lateness_ns"))
+        .map_or(0.0, |w| w.min_ns as f64);
+    raw.iter().map(|r| (r - floor + least_ns) * 1e-3).collect()
 }
 
 /// The ticks a `TicksSkipped` event reports (its value; a driver's garbage counts as none).

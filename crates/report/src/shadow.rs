@@ -115,7 +115,7 @@ pub fn section(
     plot::both(out, stem, SIZE, &panels(title, sh, &by_seq, run))?;
     let _ = writeln!(
         md,
-        "\n![measured against the model]({stem}.png)\n\n[SVG]({stem}.svg). Left: measured (purple, as in the control panels) and predicted by the model (grey); right: the residual (green), its bound dashed red. Axes in SI units with a prefix where the values are small."
+        "\n![measured against the model]({stem}.png)\n\n[SVG]({stem}.svg). Left: measured (purple, as in the control panels) and predicted by the model (grey); right: the residual (green), its bound dashed red. Each quantity has one unit in every report (angles in rad, their residuals in µrad; rates in rad/s, residuals in µrad/s; deflection in µm; forces in N, residuals in mN); a residual that is exactly zero throughout is said so, not drawn."
     );
     Ok(vec![
         out.join(format!("{stem}.png")),
@@ -123,13 +123,13 @@ pub fn section(
     ])
 }
 
-/// The axis unit of a field.
-fn unit_of(f: Field) -> Unit {
+/// The axis units of a field and of its residual (one prefix per quantity in every report).
+fn unit_of(f: Field) -> (Unit, Unit) {
     match f.unit() {
-        "rad" => Unit::Rad,
-        "rad/s" => Unit::RadPerSecond,
-        "m" => Unit::Metre,
-        _ => Unit::Newton,
+        "rad" => (Unit::Rad, Unit::MicroRad),
+        "rad/s" => (Unit::RadPerSecond, Unit::MicroRadPerSecond),
+        "m" => (Unit::MicroMetre, Unit::MicroMetre),
+        _ => (Unit::Newton, Unit::MilliNewton),
     }
 }
 
@@ -147,7 +147,8 @@ fn panels<'a>(
         .filter(|f| *f != Field::TipDeflection || sh.summary.deflection_measured)
         .map(|f| plot::ShadowField {
             label: f.label().to_string(),
-            unit: unit_of(f),
+            unit: unit_of(f).0,
+            residual_unit: unit_of(f).1,
             measured: p
                 .iter()
                 .map(|x| {

@@ -36,6 +36,7 @@ fn a_dense_line_stays_inside_its_panel() {
         lines: vec![spiky()],
         focus_from_s: Some(1.0),
         exclude_s: Vec::new(),
+        note: None,
     };
     let empty = Panel {
         lines: vec![Line::constant(
@@ -86,12 +87,18 @@ fn tick_labels_are_plain_numbers() {
             "{v}: {s}"
         );
     }
-    // SI prefixes: 10 N is N, 1e-5 m is µm, 3e-7 rad is nrad
-    assert_eq!(plot::scaled(Unit::Newton, 10.0).1, "N");
-    assert_eq!(plot::scaled(Unit::Metre, 1e-5), (1e6, "µm".to_string()));
-    assert_eq!(plot::scaled(Unit::Rad, 3e-7).1, "nrad");
-    assert_eq!(plot::scaled(Unit::NewtonMetre, 0.02).1, "mN·m");
+    // one prefix per quantity, whatever the values: angle errors in µrad, deflections in
+    // µm, force errors in mN
+    assert_eq!(Unit::MicroRad.axis(), (1e6, "µrad"));
+    assert_eq!(Unit::MicroMetre.axis(), (1e6, "µm"));
+    assert_eq!(Unit::MilliNewton.axis(), (1e3, "mN"));
+    assert_eq!(Unit::Newton.axis(), (1.0, "N"));
     assert_eq!(plot::log_label(1000.0), "1000");
+    assert_eq!(
+        plot::log_label(1e-4),
+        "1e-4",
+        "small decades keep their value"
+    );
     assert_eq!(
         plot::log_label(700.0),
         "",
@@ -106,6 +113,10 @@ fn trace(n: usize) -> Trace {
         t.t_s.push(s);
         t.e1_rad.push(1e-6 * s.sin());
         t.e2_rad.push(2e-6 * s.cos());
+        t.theta_rad[0].push(0.4 + 0.01 * s);
+        t.theta_rad[1].push(1.0 - 0.01 * s);
+        t.reference_rad[0].push(0.4 + 0.01 * s + 1e-6 * s.sin());
+        t.reference_rad[1].push(1.0 - 0.01 * s + 2e-6 * s.cos());
         t.f_n.push(10.0 - 1e-4 * s.sin());
         t.f_d.push(10.0);
         t.w_e_m.push(1e-5 * s.sin());
@@ -123,6 +134,8 @@ fn measured(n: usize) -> Measured {
         e2_rad: tr.e2_rad.clone(),
         f_n: tr.f_n.clone(),
         f_d: tr.f_d.clone(),
+        theta_rad: tr.theta_rad.clone(),
+        reference_rad: tr.reference_rad.clone(),
         nn_n_m: [vec![0.0; n], vec![0.0; n]],
         w_t_s: tr.t_s.clone(),
         w_e_m: tr.w_e_m.clone(),
@@ -130,6 +143,7 @@ fn measured(n: usize) -> Measured {
         tau_cmd_n_m: tr.tau_applied_n_m.clone(),
         applied_t_s: tr.t_s.clone(),
         tau_applied_n_m: tr.tau_applied_n_m.clone(),
+        ..Measured::default()
     }
 }
 
@@ -158,8 +172,8 @@ fn every_series_has_one_colour_in_every_panel() {
         let panels: Vec<&Panel> = rows.iter().flatten().collect();
         assert_eq!(
             panels.len(),
-            7,
-            "errors, force, force error, deflection, torques"
+            9,
+            "angles, errors, force, force error, deflection, torques"
         );
         let mut seen: Vec<(String, Rgb)> = Vec::new();
         for p in &panels {
@@ -173,7 +187,7 @@ fn every_series_has_one_colour_in_every_panel() {
         }
         // the measured series is the controller's colour, the reference black
         assert!(seen.contains(&(plot::MEASURED.to_string(), colour::CONTROLLER)));
-        assert!(seen.contains(&("reference f_d".to_string(), colour::REFERENCE)));
+        assert!(seen.contains(&(plot::REFERENCE.to_string(), colour::REFERENCE)));
         // a torque panel: commanded and applied
         let tau = panels.iter().find(|p| p.symbol == "τ1").unwrap();
         assert!(tau.lines.iter().any(|l| l.colour == colour::CONTROLLER));

@@ -64,6 +64,11 @@ pub const REPORT: &str = "report.md";
 pub const IDENTIFIED: &str = "identified.toml";
 /// The report's control panels: `panels.png`, `panels.svg`.
 pub const PANELS: &str = "panels";
+/// The report's networks of the paper's law: outputs, learning errors, learning rates (a run of
+/// the `rnn` law with telemetry).
+pub const NETWORKS: &str = "networks";
+/// The report's frequency view: the spectra of the force error and the tip deflection.
+pub const SPECTRUM: &str = "spectrum";
 /// The report's timing histograms (HIL).
 pub const TIMING_HISTOGRAMS: &str = "timing-histograms";
 /// The report's timing along the run (HIL).
@@ -143,7 +148,7 @@ const RNN: &str = "RNN law";
 const BY_REPORT: &str = "`flexhil report`";
 
 /// Every file a run folder can hold, in the order the run folder's table shows them.
-pub const ALL: [RunFile; 30] = [
+pub const ALL: [RunFile; 32] = [
     file(CONFIG, "yes", "yes", "the scenario as run"),
     file(RECORDING, "yes", "yes", "every sample: the channels of the contract's table (sensor, command, telemetry, truth; HIL: events, and the shadow's with `[shadow]`)"),
     file(RECOVERED, "after a dead recorder, `flexhil recover`", "`flexhil recover`", "what was readable of a cut recording, as a complete one"),
@@ -169,6 +174,8 @@ pub const ALL: [RunFile; 30] = [
     file(POINT, "a sweep's point", "a sweep's point", "the point's overrides and figures (`flexhil sweep`)"),
     file(REPORT, BY_REPORT, BY_REPORT, "the report: verdict, figures, timing, pictures"),
     picture(PANELS, BY_REPORT, BY_REPORT, "the control panels"),
+    picture(NETWORKS, "`flexhil report`, the `rnn` law", "`flexhil report`, the `rnn` law", "the networks' outputs, learning errors and learning rates"),
+    picture(SPECTRUM, BY_REPORT, BY_REPORT, "the spectra of the force error and the tip deflection, the link's modes marked"),
     picture(TIMING_HISTOGRAMS, BY_REPORT, NO, "the timing histograms"),
     picture(TIMING_ALONG_RUN, BY_REPORT, NO, "the timing along the run"),
     picture(TIMING_WORST_TICKS, "`flexhil report`, when a tick missed or woke late", NO, "the worst ticks, stage by stage"),

@@ -31,6 +31,8 @@
 //! | `point.json` | a sweep's point | a sweep's point | the point's overrides and figures (`flexhil sweep`) |
 //! | `report.md` | `flexhil report` | `flexhil report` | the report: verdict, figures, timing, pictures |
 //! | `panels.png`, `panels.svg` | `flexhil report` | `flexhil report` | the control panels |
+//! | `networks.png`, `networks.svg` | `flexhil report`, the `rnn` law | `flexhil report`, the `rnn` law | the networks' outputs, learning errors and learning rates |
+//! | `spectrum.png`, `spectrum.svg` | `flexhil report` | `flexhil report` | the spectra of the force error and the tip deflection, the link's modes marked |
 //! | `timing-histograms.png`, `timing-histograms.svg` | `flexhil report` | – | the timing histograms |
 //! | `timing-along-run.png`, `timing-along-run.svg` | `flexhil report` | – | the timing along the run |
 //! | `timing-worst-ticks.png`, `timing-worst-ticks.svg` | `flexhil report`, when a tick missed or woke late | – | the worst ticks, stage by stage |

@@ -1,49 +1,48 @@
-//! The axes: a quantity's unit scaled to an SI prefix (µrad, mm, mN) so that tick labels are
-//! plain numbers, the labels themselves, and the ranges padded around the data.
+//! The axes: a quantity's unit with its fixed SI prefix (µrad, µm, mN), the tick labels as
+//! plain numbers, and the ranges padded around the data.
 
-/// A quantity's unit, scaled to an SI prefix for its axis.
+/// A quantity's axis unit, its SI prefix fixed by the quantity (never by the run's values: an
+/// angle error is in µrad in every report, whether it peaks at 0.3 µrad or at 3000 µrad).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Unit {
-    /// Radians.
+    /// Angles, rad.
     Rad,
-    /// Newtons.
-    Newton,
-    /// Metres.
-    Metre,
-    /// Newton metres.
-    NewtonMetre,
-    /// Radians per second.
+    /// Angle errors and residuals, µrad.
+    MicroRad,
+    /// Angular rates, rad/s.
     RadPerSecond,
+    /// Angular rate residuals, µrad/s.
+    MicroRadPerSecond,
+    /// Forces, N.
+    Newton,
+    /// Force errors and residuals, mN.
+    MilliNewton,
+    /// Deflections and their residuals, µm.
+    MicroMetre,
+    /// Torques, N·m.
+    NewtonMetre,
+    /// The networks' small torques (their outputs, their learning errors), mN·m.
+    MilliNewtonMetre,
+    /// A pure number (a learning rate).
+    Number,
 }
 
 impl Unit {
-    fn symbol(self) -> &'static str {
+    /// The factor from SI and the axis' unit symbol (`""` for a pure number).
+    pub fn axis(self) -> (f64, &'static str) {
         match self {
-            Unit::Rad => "rad",
-            Unit::Newton => "N",
-            Unit::Metre => "m",
-            Unit::NewtonMetre => "N·m",
-            Unit::RadPerSecond => "rad/s",
+            Unit::Rad => (1.0, "rad"),
+            Unit::MicroRad => (1e6, "µrad"),
+            Unit::RadPerSecond => (1.0, "rad/s"),
+            Unit::MicroRadPerSecond => (1e6, "µrad/s"),
+            Unit::Newton => (1.0, "N"),
+            Unit::MilliNewton => (1e3, "mN"),
+            Unit::MicroMetre => (1e6, "µm"),
+            Unit::NewtonMetre => (1.0, "N·m"),
+            Unit::MilliNewtonMetre => (1e3, "mN·m"),
+            Unit::Number => (1.0, ""),
         }
     }
-}
-
-/// The factor to multiply values by and the axis unit for values up to `max_abs`: the
-/// largest SI prefix (n … k) that keeps them at 1 or more (`1e-5 m` → `×1e6`, `µm`).
-pub fn scaled(unit: Unit, max_abs: f64) -> (f64, String) {
-    const PREFIXES: [(f64, &str); 5] =
-        [(1e3, "k"), (1.0, ""), (1e-3, "m"), (1e-6, "µ"), (1e-9, "n")];
-    let (p, name) = PREFIXES
-        .iter()
-        .find(|(p, _)| max_abs >= *p * 0.999_999)
-        .copied()
-        .unwrap_or(PREFIXES[PREFIXES.len() - 1]);
-    // no kilo-radians: an angle that large is a fault, shown as it is
-    let base = (matches!(unit, Unit::Rad | Unit::RadPerSecond) && p > 1.0)
-        || max_abs == 0.0
-        || !max_abs.is_finite();
-    let (p, name) = if base { (1.0, "") } else { (p, name) };
-    (1.0 / p, format!("{name}{}", unit.symbol()))
 }
 
 /// A tick label for `v` on an axis spanning `span`: as many decimals as the tick step needs,
@@ -74,7 +73,7 @@ pub fn log_label(v: f64) -> String {
     {
         return String::new();
     }
-    if v >= 1e6 {
+    if !(1e-3..1e6).contains(&v) {
         format!("{v:.0e}")
     } else if v >= 1.0 {
         format!("{}", v.round() as u64)

@@ -1,6 +1,6 @@
 //! The control panels of a run: the paper's four (joint errors, contact force with its
-//! reference, tip deflection), the force error scaled after the start, and the torque of each
-//! joint, from its ground truth, its measurements and another run of the same scenario.
+//! reference, tip deflection), each joint's angle against its reference, the force error
+//! scaled after the start, and the torque of each joint, from its ground truth, its measurements and another run of the same scenario.
 
 use super::axes::{tick_label, Unit};
 use super::colour;
@@ -25,7 +25,9 @@ pub struct Control<'a> {
 }
 
 /// Labels of the measured series.
-pub const MEASURED: &str = "measured: the sensors as the controller saw them; torque: commanded";
+pub const MEASURED: &str = "measured (the sensors as the controller saw them; torque: commanded)";
+/// Label of the references (`ν1d`, `Ψ(ν1d)`, `f_d`): one key for lines drawn alike.
+pub const REFERENCE: &str = "reference (named in each panel's title)";
 /// Label of the applied torque rebuilt from a real drive's outcome codes.
 pub const APPLIED: &str = "the arm: torque applied (from the drive's outcome codes)";
 
@@ -34,13 +36,19 @@ pub const APPLIED: &str = "the arm: torque applied (from the drive's outcome cod
 /// each joint (commanded, applied, the limit).
 pub fn control_rows(c: &Control, episodes: &[Episode]) -> Vec<Vec<Panel>> {
     let t_end = c.t_end_s();
+    let [e1, e2] = c.joint_errors();
     vec![
-        c.joint_errors(),
+        vec![c.angle(0), e1],
+        vec![c.angle(1), e2],
         vec![c.contact_force(), c.force_error(episodes)],
         vec![c.deflection()],
         vec![c.torque(0, t_end), c.torque(1, t_end)],
     ]
 }
+
+/// A force held at its set-point to better than this share of it draws a flat line on the
+/// axis from 0 that a start-up needs: the panel says it in words, its error is drawn beside.
+const FLAT_FORCE_SHARE: f64 = 1e-3;
 
 /// The series a panel draws of a run's ground truth.
 type Pick = fn(&Trace) -> Vec<f64>;
@@ -103,22 +111,58 @@ impl Control<'_> {
             lines,
             focus_from_s: None,
             exclude_s: Vec::new(),
+            note: None,
         }
     }
 
+    /// Joint `j`'s angle against its reference (`ν1d` for `θ1`, `Ψ(ν1d)` for `θ2`, the
+    /// paper's eq. (13)): the trajectory the errors beside it are taken from.
+    fn angle(&self, j: usize) -> Panel {
+        let pick: [Pick; 2] = [|t| t.theta_rad[0].clone(), |t| t.theta_rad[1].clone()];
+        let pick_m: [PickMeasured; 2] = [
+            |m| (&m.t_s, m.theta_rad[0].clone()),
+            |m| (&m.t_s, m.theta_rad[1].clone()),
+        ];
+        let mut v = self.lines(pick[j], Some(pick_m[j]));
+        let r = self
+            .measured
+            .map(|m| (m.t_s.clone(), m.reference_rad[j].clone()))
+            .or(self
+                .truth
+                .map(|t| (t.0.t_s.clone(), t.0.reference_rad[j].clone())))
+            .or(self
+                .other
+                .map(|o| (o.0.t_s.clone(), o.0.reference_rad[j].clone())));
+        let (name, reference) = [("θ1", "ν1d"), ("θ2", "Ψ(ν1d)")][j];
+        if let Some((t, y)) = r {
+            v.push(Line::new(
+                colour::REFERENCE,
+                Stroke::Dashed,
+                REFERENCE,
+                &t,
+                &y,
+            ));
+        }
+        let title = format!(
+            "Joint {} angle  {name} and its reference {reference}",
+            j + 1
+        );
+        Self::plain(&title, name, Unit::Rad, v)
+    }
+
     /// The paper's joint errors `e1`, `e2`.
-    fn joint_errors(&self) -> Vec<Panel> {
-        vec![
+    fn joint_errors(&self) -> [Panel; 2] {
+        [
             Self::plain(
                 "Joint 1 error  e1 = ν1d − θ1",
                 "e1",
-                Unit::Rad,
+                Unit::MicroRad,
                 self.lines(|t| t.e1_rad.clone(), Some(|m| (&m.t_s, m.e1_rad.clone()))),
             ),
             Self::plain(
                 "Joint 2 error  e2 = Ψ(ν1d) − θ2",
                 "e2",
-                Unit::Rad,
+                Unit::MicroRad,
                 self.lines(|t| t.e2_rad.clone(), Some(|m| (&m.t_s, m.e2_rad.clone()))),
             ),
         ]
@@ -137,17 +181,52 @@ impl Control<'_> {
             force.push(Line::new(
                 colour::REFERENCE,
                 Stroke::Dashed,
-                "reference f_d",
+                REFERENCE,
                 &t,
                 &y,
             ));
         }
-        Self::plain(
+        let mut p = Self::plain(
             "Contact force  f_n and its reference f_d",
             "f_n",
             Unit::Newton,
             force,
-        )
+        );
+        p.note = self.flat_force_note();
+        p
+    }
+
+    /// In words, when every source held the force at its reference to [`FLAT_FORCE_SHARE`]
+    /// from the figures' window on: `f_n = 10.000 N throughout …`.
+    fn flat_force_note(&self) -> Option<String> {
+        let mut worst: f64 = 0.0;
+        let mut f_d = f64::NAN;
+        let mut check = |t: &[f64], f_n: &[f64], d: &[f64]| {
+            for ((t, n), d) in t.iter().zip(f_n).zip(d) {
+                if *t >= self.from_s {
+                    worst = worst.max((d - n).abs() / d.abs().max(1e-9));
+                    f_d = *d;
+                }
+            }
+        };
+        if let Some((t, _)) = self.truth {
+            check(&t.t_s, &t.f_n, &t.f_d);
+        }
+        if let Some(m) = self.measured {
+            check(&m.t_s, &m.f_n, &m.f_d);
+        }
+        if let Some((o, _)) = self.other {
+            check(&o.t_s, &o.f_n, &o.f_d);
+        }
+        (worst.is_finite() && worst < FLAT_FORCE_SHARE && f_d.is_finite()).then(|| {
+            format!(
+                "From t = {} s on, f_n stays at its reference f_d = {} N to within {} % \
+                 (a flat line at this scale): the force error beside shows its variation, in mN.",
+                crate::secs(self.from_s),
+                tick_label(f_d, f_d.abs() / 100.0),
+                tick_label(worst * 100.0, worst * 10.0)
+            )
+        })
     }
 
     /// The force error `f_d − f_n`, scaled to its values after the start and outside the
@@ -156,11 +235,12 @@ impl Control<'_> {
         Panel {
             title: "Force error  f_d − f_n".into(),
             symbol: "f_d − f_n".into(),
-            unit: Unit::Newton,
+            unit: Unit::MilliNewton,
             lines: self.lines(|t| t.force_error_n(), Some(|m| (&m.t_s, m.force_error_n()))),
             focus_from_s: Some(self.from_s),
             // an episode and the 50 ms after it: the loop not closed, then settling
             exclude_s: episodes.iter().map(|e| (e.from_s, e.to_s + 0.05)).collect(),
+            note: None,
         }
     }
 
@@ -169,7 +249,7 @@ impl Control<'_> {
         Self::plain(
             "Tip deflection  w_E",
             "w_E",
-            Unit::Metre,
+            Unit::MicroMetre,
             self.lines(|t| t.w_e_m.clone(), Some(|m| (&m.w_t_s, m.w_e_m.clone()))),
         )
     }

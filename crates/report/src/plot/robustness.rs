@@ -63,6 +63,10 @@ pub struct Grid {
     pub cols: Vec<String>,
     /// The rows' names.
     pub rows: Vec<String>,
+    /// What the columns are (their axis' title).
+    pub col_title: String,
+    /// What the rows are (their axes' titles).
+    pub row_title: String,
     /// Each panel: its title, its cells row by row (`cells[row][col]`).
     pub panels: Vec<(String, Vec<Vec<Option<GridCell>>>)>,
 }
@@ -73,8 +77,8 @@ const CW: i32 = 88;
 const CH: i32 = 34;
 /// The width of the rows' names, pixels.
 const LEFT: i32 = 210;
-/// The height above a panel's cells (its title, the columns' names), pixels.
-const TOP: i32 = 60;
+/// The height above a panel's cells (its title, the axes' titles, the columns' names), pixels.
+const TOP: i32 = 84;
 /// The gap between panels, pixels.
 const GAP: i32 = 50;
 
@@ -103,6 +107,13 @@ impl Grid {
         let bold = ("sans-serif", 16).into_font().style(FontStyle::Bold);
         let (title, cells) = &self.panels[p];
         root.draw(&Text::new(title.clone(), (10, y0 + 10), bold))
+            .map_err(err)?;
+        let axis = ("sans-serif", 14).into_font().style(FontStyle::Bold);
+        let cols = format!("{} →", self.col_title);
+        root.draw(&Text::new(cols, (LEFT + 8, y0 + 38), axis.clone()))
+            .map_err(err)?;
+        let rows = format!("{} ↓", self.row_title);
+        root.draw(&Text::new(rows, (10, y0 + TOP - 20), axis))
             .map_err(err)?;
         for (j, col) in self.cols.iter().enumerate() {
             let at = (LEFT + CW * j as i32 + 8, y0 + TOP - 20);

@@ -1,7 +1,7 @@
 //! The shadow plant's panels: per field, the drive's measurement against the model's
 //! prediction (left), and the residual with its bound (right), along the run.
 
-use super::axes::{extent, padded, scaled, tick_label, Unit};
+use super::axes::{extent, padded, tick_label, Unit};
 use super::colour::{self, Paint as _, Rgb};
 use super::style::{err, headline, Chart};
 use super::{Picture, MAX_POINTS};
@@ -22,6 +22,8 @@ pub struct ShadowField {
     pub label: String,
     /// Its unit.
     pub unit: Unit,
+    /// Its residual's unit.
+    pub residual_unit: Unit,
     /// As the drive measured it (NaN where no sample was found).
     pub measured: Vec<f64>,
     /// As the model predicted it.
@@ -57,16 +59,15 @@ impl Picture for ShadowPanels<'_> {
     }
 }
 
-/// The range of `v` padded (a residual that is exactly zero, the emulator as the hardware,
-/// gets a ±1 n-unit axis, not one of 1e-15 whose ticks no prefix can name).
+/// The range of `v` padded (a flat line gets an axis of its own, at least 1e-9 of the unit).
 fn lim(v: impl Iterator<Item = f64>) -> (f64, f64) {
     extent(v).map_or((-1.0, 1.0), |r| padded(r, 1e-6, 1e-9))
 }
 
-/// A y range `(lo, hi)` scaled to its SI prefix: the factor, the range scaled, the unit.
+/// A y range `(lo, hi)` in the quantity's unit: the factor, the range scaled, the unit.
 fn prefixed(unit: Unit, y: (f64, f64)) -> (f64, (f64, f64), String) {
-    let (k, unit) = scaled(unit, y.0.abs().max(y.1.abs()));
-    (k, (y.0 * k, y.1 * k), unit)
+    let (k, unit) = unit.axis();
+    (k, (y.0 * k, y.1 * k), unit.to_string())
 }
 
 fn scale(v: &[f64], k: f64) -> Vec<f64> {
@@ -84,12 +85,14 @@ fn axes<DB: DrawingBackend>(
     let mut c = ChartBuilder::on(area)
         .caption(caption, ("sans-serif", 16))
         .margin(6)
-        .x_label_area_size(28)
+        .margin_right(16)
+        .x_label_area_size(44)
         .y_label_area_size(80)
         .build_cartesian_2d(0.0..t_end, y.0..y.1)
         .map_err(err)?;
     c.configure_mesh()
         .x_desc("t (s)")
+        .x_label_formatter(&|v| tick_label(*v, t_end))
         .y_label_formatter(&|v| tick_label(*v, span))
         .light_line_style(TRANSPARENT)
         .label_style(("sans-serif", 12))
@@ -133,11 +136,23 @@ fn residual_panel<DB: DrawingBackend>(
     f: &ShadowField,
     (t, t_end): (&[f64], f64),
 ) -> Result<(), String> {
+    if f.residual.iter().all(|r| *r == 0.0) {
+        let said = if f.bound > 0.0 {
+            format!(
+                "0 exactly at every prediction (bound ±{} {}): the model and the drive agree bit for bit.",
+                tick_label(f.bound * f.residual_unit.axis().0, f.bound * f.residual_unit.axis().0),
+                f.residual_unit.axis().1
+            )
+        } else {
+            "0 exactly at every prediction: the model and the drive agree bit for bit.".into()
+        };
+        return super::panels::note_panel(area, &format!("{} residual", f.label), &said);
+    }
     let mut ry = lim(f.residual.iter().copied());
     if f.bound > 0.0 {
         ry = (ry.0.min(-f.bound * 1.1), ry.1.max(f.bound * 1.1));
     }
-    let (k, ry, unit) = prefixed(f.unit, ry);
+    let (k, ry, unit) = prefixed(f.residual_unit, ry);
     let mut c = axes(area, format!("{} residual ({unit})", f.label), t_end, ry)?;
     thin(&mut c, t, &scale(&f.residual, k), RESIDUAL)?;
     let bound = f.bound * k;

@@ -5,7 +5,7 @@ use super::axes::{log_label, tick_label};
 use super::colour::{self, Paint as _};
 use super::histogram::histogram;
 use super::legend::{with_legend, Key, Stroke};
-use super::panels::{episode_band, episode_keys};
+use super::panels::{episode_band, episode_keys, min_band_s};
 use super::style::{err, headline, quiet, TimeLogChart};
 use super::{Picture, MAX_POINTS};
 use crate::series::{decimate, Along, Episode};
@@ -54,12 +54,12 @@ impl Picture for AlongRun<'_> {
         let rows = body.split_evenly((2, 1));
         let lines: [(&str, &[f64], &[f64]); 2] = [
             (
-                "Sample lateness against the driver's schedule",
+                "Driver wake-up lateness (each sample's wake against the cycle due)",
                 &a.sample_t_s,
                 &a.sample_lateness_us,
             ),
             (
-                "Sensor sample → torque command latency",
+                "Sensor sample → command latency",
                 &a.t_s,
                 &a.sensor_to_command_us,
             ),
@@ -132,8 +132,13 @@ impl AlongRun<'_> {
         )
         .draw()
         .map_err(err)?;
+        let min_s = min_band_s(t_end, chart.plotting_area().dim_in_pixel().0);
         chart
-            .draw_series(self.episodes.iter().map(|e| episode_band(e, (1.0, hi))))
+            .draw_series(
+                self.episodes
+                    .iter()
+                    .map(|e| episode_band(e, (1.0, hi), min_s)),
+            )
             .map_err(err)?;
         let pts: Vec<(f64, f64)> = decimate(x, y, MAX_POINTS)
             .into_iter()

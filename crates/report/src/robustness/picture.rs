@@ -126,9 +126,17 @@ impl<'a> Layout<'a> {
 
     /// The grid to draw: a panel per scenario, titled.
     fn grid(&self) -> Grid {
+        let axes = &self.map.axes;
+        let row_title = (1..axes.len())
+            .filter(|&k| k != self.col_axis)
+            .map(|k| axes[k].clone())
+            .collect::<Vec<_>>()
+            .join(", ");
         Grid {
             cols: self.cols.clone(),
             rows: self.rows.clone(),
+            col_title: axes[self.col_axis].clone(),
+            row_title,
             panels: self
                 .panels
                 .iter()
