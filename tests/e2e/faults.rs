@@ -492,7 +492,16 @@ fn a_refused_real_time_setting_reaches_the_terminal() {
     // as the README and docs/reliability.md say: after a line naming the run and its folder
     // (the launch line goes to the terminal's stderr), the summary starts with `result:`
     let lines: Vec<&str> = stdout.lines().collect();
-    assert!(lines[0].starts_with(&format!("run {d} in ")), "{stdout}");
+    // not the launch line again: where the files are, and the next step
+    assert!(
+        lines[0].starts_with(&format!("run {d} ended: its files are in "))
+            && lines[0].contains("flexhil report"),
+        "{stdout}"
+    );
+    assert!(
+        !stdout.contains(&format!("run {d}: ")),
+        "the launch line is stderr's: {stdout}"
+    );
     assert!(lines[1].starts_with("result: "), "{stdout}");
     // and the run's record says it too: an `RtRefused` event with the errno (EPERM) from the
     // driver and the controller, before their `Ready`

@@ -150,6 +150,8 @@ fn a_hil_run_is_reported_checked_by_python_and_replayed_bit_for_bit_and_a_tamper
         &run,
         &[
             ("panels", flexhil_report::size::PANELS),
+            ("networks", flexhil_report::size::NETWORKS),
+            ("spectrum", flexhil_report::size::SPECTRUM),
             ("timing-histograms", flexhil_report::size::HISTOGRAMS),
             ("timing-along-run", flexhil_report::size::ALONG),
         ],
@@ -161,9 +163,13 @@ fn a_hil_run_is_reported_checked_by_python_and_replayed_bit_for_bit_and_a_tamper
         "sensor_to_command",
         "wake_lateness",
         "timing-histograms.png",
+        "networks.png",
+        "spectrum.png",
+        "mode 1 at 2.54 Hz",
     ] {
         assert!(md.contains(needle), "report.md lacks {needle}:\n{md}");
     }
+    report_is_private_and_its_trace_is_the_histograms(&run);
 
     // the recording, read by the official Python reader, valid against its own schemas
     if let Some(py) = python() {
@@ -248,6 +254,34 @@ fn a_hil_run_is_reported_checked_by_python_and_replayed_bit_for_bit_and_a_tamper
     );
     assert!(text.contains(&format!("replayed {was:e}")), "{text}");
     assert!(text.contains("700 commands before it matched"), "{text}");
+}
+
+/// Every file of the report 0600 in the 0700 run folder, like the run's own; the timing trace's
+/// worst wake the driver's histogram's worst (the same quantity), and the shadow's zero
+/// residuals said, not drawn on an arbitrary axis.
+fn report_is_private_and_its_trace_is_the_histograms(run: &Path) {
+    use std::os::unix::fs::PermissionsExt as _;
+    let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+    assert_eq!(mode(run), 0o700);
+    for e in std::fs::read_dir(run).unwrap() {
+        let p = e.unwrap().path();
+        assert_eq!(mode(&p), 0o600, "{}", p.display());
+    }
+    let r = flexhil_runfolder::Run::open(run).unwrap();
+    let along = flexhil_report::series::along(&r);
+    let worst_us = along.sample_lateness_us.iter().copied().fold(0.0, f64::max);
+    let hist_us = r
+        .driver_timing
+        .as_ref()
+        .unwrap()
+        .series("wake_lateness_ns")
+        .unwrap()
+        .max_ns as f64
+        * 1e-3;
+    assert!(
+        (worst_us - hist_us).abs() <= 0.05 * hist_us + 20.0,
+        "the trace's worst wake {worst_us:.1} µs, the histogram's {hist_us:.1} µs"
+    );
 }
 
 /// The words of a Rust `Debug` print, an issue number or a negative zero: never in what a user

@@ -60,6 +60,32 @@ fn a_point_alone_equals_the_same_point_in_the_sweep_and_collect_merges_exactly()
     assert!(summary.starts_with(
         "index,controller.rnn.learning_rate_fraction,controller.kind,file,max_abs_e1_rad"
     ));
+    // the table for reading: words and units, fixed-point numbers
+    let md = std::fs::read_to_string(all.join("summary.md")).unwrap();
+    assert!(
+        md.contains("| max abs e1 (µrad) |") && md.contains("| min f_n, whole run (N) |"),
+        "{md}"
+    );
+    let rows: Vec<&str> = md.lines().filter(|l| l.starts_with("| 0 |")).collect();
+    assert_eq!(rows.len(), 1, "{md}");
+    assert!(
+        !rows[0].contains("e-") && !rows[0].contains("e0") && !rows[0].contains("inf"),
+        "{}",
+        rows[0]
+    );
+    // run again into the same folder: refused before anything runs, the next step said
+    let before = std::fs::read(all.join("point-0003/figures.json")).unwrap();
+    let o = flexhil(&["sweep", s(&spec), "--out", s(&all), "--jobs", "2"]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("holds an earlier sweep") && e.contains("give another --out"),
+        "{e}"
+    );
+    assert_eq!(
+        std::fs::read(all.join("point-0003/figures.json")).unwrap(),
+        before
+    );
 
     // each point alone, in two parts (as two array tasks on two machines would)
     let (a, b) = (dir.path().join("part-a"), dir.path().join("part-b"));

@@ -436,7 +436,17 @@ fn by_folder(files: &[PathBuf]) -> String {
 
 impl std::fmt::Display for RunOutcome {
     fn fmt(&self, f: &mut Formatter<'_>) -> Result {
-        writeln!(f, "run {} in {}", self.domain, self.out.display())?;
+        // not the launch line again (`run D: 5 s, folder F`, on stderr at the start): where
+        // the run's files are now, and what to do with them
+        let out = self.out.display();
+        match self.recorded {
+            true => writeln!(
+                f,
+                "run {} ended: its files are in {out} (`flexhil report {out}` draws its report)",
+                self.domain
+            )?,
+            false => writeln!(f, "run {} ended: its files are in {out}", self.domain)?,
+        }
         self.write_verdict(f)?;
         if let Some(c) = self.clock_line() {
             writeln!(f, "{c}")?;

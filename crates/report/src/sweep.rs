@@ -118,6 +118,22 @@ pub enum SweepError {
         /// What failed.
         message: String,
     },
+    /// A point's folder holds a run already (nothing was run or written over).
+    #[error("point {index}: {dir} holds an earlier run: give another --out (a new folder), or remove {dir} to run the point there again")]
+    UsedPoint {
+        /// The point.
+        index: usize,
+        /// Its folder.
+        dir: PathBuf,
+    },
+    /// The sweep's folder holds points of an earlier run (nothing was run or written over).
+    #[error("{out} holds an earlier sweep ({point} has its run): give another --out (a new folder), or remove {out} to run the sweep there again")]
+    UsedSweep {
+        /// The sweep's folder.
+        out: PathBuf,
+        /// The first point folder found with a run.
+        point: String,
+    },
     /// Folders of different sweeps, or a point with two different results.
     #[error("collect: {0}")]
     Collect(String),
@@ -319,6 +335,9 @@ impl Sweep {
         }
         let s = self.scenario(i)?;
         let dir = out.join(point_dir(i));
+        if dir.join(flexhil_runfolder::files::CONFIG).exists() {
+            return Err(SweepError::UsedPoint { index: i, dir });
+        }
         let err = |message: String| SweepError::Run { index: i, message };
         let (figures, fault) = if self.spec.record {
             let r = flexhil_sim::run_folder::write_offline(
@@ -333,9 +352,6 @@ impl Sweep {
         } else {
             std::fs::create_dir_all(&dir).map_err(|e| err(format!("{}: {e}", dir.display())))?;
             let cfg = dir.join(flexhil_runfolder::files::CONFIG);
-            if cfg.exists() {
-                return Err(err(format!("{}: holds an earlier run", dir.display())));
-            }
             std::fs::write(&cfg, s.to_toml())
                 .map_err(|e| err(format!("{}: {e}", cfg.display())))?;
             let run =
@@ -369,8 +385,19 @@ impl Sweep {
         stop: &AtomicBool,
         progress: impl Fn(usize, usize) + Sync,
     ) -> Result<Collected, SweepError> {
-        self.write_spec(out)?;
         let count = self.count();
+        // refused before anything runs: an earlier sweep's points are never mixed with these
+        if let Some(i) = (0..count).find(|&i| {
+            out.join(point_dir(i))
+                .join(flexhil_runfolder::files::CONFIG)
+                .exists()
+        }) {
+            return Err(SweepError::UsedSweep {
+                out: out.to_path_buf(),
+                point: point_dir(i),
+            });
+        }
+        self.write_spec(out)?;
         let next = AtomicUsize::new(0);
         let done = AtomicUsize::new(0);
         let first_error: Mutex<Option<SweepError>> = Mutex::new(None);
@@ -616,19 +643,6 @@ fn summary(points: &[PointResult], count: usize, missing: &[usize]) -> (String, 
     header.extend(keys.iter().cloned());
     header.extend(FIGURE_COLUMNS.iter().map(|s| s.to_string()));
     let mut csv = header.join(",") + "\n";
-    let mut md = format!(
-        "# Sweep summary\n\n{} of {} points{}.\n\n| {} |\n|{}\n",
-        points.len(),
-        count,
-        if missing.is_empty() {
-            String::new()
-        } else {
-            let names: Vec<String> = missing.iter().map(|i| i.to_string()).collect();
-            format!("; missing: points {}", names.join(", "))
-        },
-        header.join(" | "),
-        "---|".repeat(header.len())
-    );
     for p in points {
         let r = summary_row(p);
         // a value with a comma (an array) is quoted
@@ -644,17 +658,83 @@ fn summary(points: &[PointResult], count: usize, missing: &[usize]) -> (String, 
             .collect();
         csv.push_str(&quoted.join(","));
         csv.push('\n');
-        // the table for reading: figures to 4 digits (the CSV keeps every digit)
-        let n_keys = 1 + p.overrides.len();
-        let short: Vec<String> = r
-            .iter()
-            .enumerate()
-            .map(|(k, x)| match x.parse::<f64>() {
-                Ok(v) if k >= n_keys => format!("{v:.3e}"),
-                _ => x.clone(),
-            })
-            .collect();
-        let _ = writeln!(md, "| {} |", short.join(" | "));
     }
-    (csv, md)
+    (csv, summary_md(points, count, missing, &keys))
+}
+
+/// The summary's columns for reading: each figure's words, its unit and its factor from SI.
+const FIGURE_WORDS: [(&str, &str, f64); 8] = [
+    ("max abs e1", "µrad", 1e6),
+    ("max abs e2", "µrad", 1e6),
+    ("force error f_d − f_n, min", "mN", 1e3),
+    ("force error f_d − f_n, max", "mN", 1e3),
+    ("force overshoot max(f_n − f_d)", "mN", 1e3),
+    ("max abs w_E", "µm", 1e6),
+    ("max abs w_E, whole run", "µm", 1e6),
+    ("min f_n, whole run", "N", 1.0),
+];
+
+/// A figure in fixed point, four significant digits (`0.2910`, `42.50`, `12500`); `–` for
+/// none (a run too short for its window).
+fn fixed(x: f64) -> String {
+    if !x.is_finite() {
+        return "–".into();
+    }
+    if x == 0.0 {
+        return "0".into();
+    }
+    let d = (3 - x.abs().log10().floor() as i32).clamp(0, 12) as usize;
+    format!("{x:.d$}")
+}
+
+/// `summary.md`: the points' table in words, each figure in fixed point in its unit (the CSV
+/// keeps the keys and every digit).
+fn summary_md(points: &[PointResult], count: usize, missing: &[usize], keys: &[String]) -> String {
+    let from = points.first().map_or(1.0, |p| p.figures.from_s);
+    let mut header = vec!["point".to_string()];
+    header.extend(keys.iter().cloned());
+    header.extend(FIGURE_WORDS.iter().map(|(w, u, _)| format!("{w} ({u})")));
+    header.extend(["numerical fault".into(), "beyond the limits at (s)".into()]);
+    let mut md = format!(
+        "# Sweep summary\n\n{} of {} points{}. The errors and the force band are taken from t = {} s on, the rest over the whole run; `summary.csv` has every digit, in SI units.\n\n| {} |\n|{}\n",
+        points.len(),
+        count,
+        if missing.is_empty() {
+            String::new()
+        } else {
+            let names: Vec<String> = missing.iter().map(|i| i.to_string()).collect();
+            format!("; missing: points {}", names.join(", "))
+        },
+        crate::secs(from),
+        header.join(" | "),
+        "---|".repeat(header.len())
+    );
+    for p in points {
+        let f = &p.figures;
+        let values = [
+            f.max_abs_e1_rad,
+            f.max_abs_e2_rad,
+            f.force_error_band_n[0],
+            f.force_error_band_n[1],
+            f.force_overshoot_n,
+            f.max_abs_tip_deflection_m,
+            f.max_abs_tip_deflection_all_m,
+            f.min_contact_force_n,
+        ];
+        let mut row = vec![p.index.to_string()];
+        row.extend(p.overrides.iter().map(|o| o.1.clone()));
+        row.extend(
+            values
+                .iter()
+                .zip(FIGURE_WORDS)
+                .map(|(v, (_, _, k))| fixed(v * k)),
+        );
+        row.push(if p.numerical_fault { "yes" } else { "no" }.into());
+        row.push(
+            f.limit_exceeded
+                .map_or("no".into(), |x| format!("{:.3}", x.t_s)),
+        );
+        let _ = writeln!(md, "| {} |", row.join(" | "));
+    }
+    md
 }

@@ -148,3 +148,42 @@ impl<'a> Layout<'a> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robustness::Outcome;
+    use flexhil_scenario::figures::Figures;
+
+    #[test]
+    fn the_map_names_what_its_columns_and_rows_are() {
+        let figures = Figures {
+            max_abs_e1_rad: 1e-6,
+            max_abs_e2_rad: 1e-6,
+            force_error_band_n: [-1e-3, 1e-3],
+            ..Figures::default()
+        };
+        let o = Outcome {
+            figures,
+            numerical_fault: false,
+        };
+        let cell = |c: [&str; 4]| Cell {
+            conditions: c.iter().map(|s| s.to_string()).collect(),
+            rnn: o.clone(),
+            pid: o.clone(),
+        };
+        let map = Map {
+            axes: ["scenario", "sensors", "surface", "extra delay (ticks)"]
+                .map(String::from)
+                .to_vec(),
+            cells: vec![
+                cell(["default", "ideal", "rigid", "0"]),
+                cell(["default", "ideal", "2e3/10", "1"]),
+            ],
+        };
+        let g = Layout::of(&map).grid();
+        assert_eq!(g.col_title, "surface");
+        assert_eq!(g.row_title, "sensors, extra delay (ticks)");
+        assert_eq!(g.cols, ["rigid", "2e3/10"]);
+    }
+}

@@ -50,7 +50,11 @@ impl SweepCommandError {
 /// 2 when a point, the index or the spec was refused, else 1.
 pub(crate) fn bad_input(e: &SweepError) -> u8 {
     match e {
-        SweepError::Index { .. } | SweepError::Point { .. } | SweepError::Spec { .. } => 2,
+        SweepError::Index { .. }
+        | SweepError::Point { .. }
+        | SweepError::Spec { .. }
+        | SweepError::UsedPoint { .. }
+        | SweepError::UsedSweep { .. } => 2,
         _ => 1,
     }
 }
