@@ -498,7 +498,11 @@ impl<'a> Draft<'a> {
                 (&m.t_s[..], m.force_error_n()),
                 (&m.w_t_s[..], m.w_e_m.clone()),
             ];
-            v.push((plot::colour::CONTROLLER, plot::MEASURED, e));
+            v.push((
+                plot::colour::CONTROLLER,
+                "measured (the sensors as the controller saw them)",
+                e,
+            ));
         }
         v
     }

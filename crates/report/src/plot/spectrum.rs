@@ -92,11 +92,12 @@ impl Spectra<'_> {
         let f_hi = all.iter().map(|p| p.0).fold(0.0, f64::max);
         let a_hi = all.iter().map(|p| p.1).fold(0.0, f64::max);
         if all.is_empty() || f_hi <= f_lo || a_hi <= 0.0 {
-            return super::panels::note_panel(
-                area,
-                &p.title,
-                "Nothing to analyse: too few samples.",
-            );
+            let said = if p.lines.is_empty() {
+                "Too few samples in the window for a spectrum.".to_string()
+            } else {
+                format!("{} is 0 throughout: it has no spectrum.", p.symbol)
+            };
+            return super::panels::note_panel(area, &p.title, &said);
         }
         // six decades under the peak: the noise floor, not the rounding's 1e-16
         let a_lo = a_hi * 1e-6;
