@@ -1,13 +1,15 @@
 //! `flexhil report RUN_DIR`: a run folder (HIL or offline) turned into `report.md` beside
-//! its figures, each as PNG and SVG: the control panels — the paper's four (joint errors,
-//! contact force and its reference, tip deflection), the force error scaled after the start,
-//! the torque of each joint (commanded, applied, the limit) — drawn from the ground truth of
-//! an emulated drive and from the sensor samples and the controller's telemetry (a real
-//! drive's run has only these), a HIL run's beside the offline simulator's run of the same
-//! scenario; for a HIL run the timing histograms (wake-up lateness, sensor → command latency;
-//! log axes, p50/p99/p99.9/max, the budget) and the timing along the run (misses, skipped
-//! ticks and unanswered samples marked). Held-command and safe-action episodes are shaded on
-//! every panel.
+//! its figures, each as PNG and SVG: the control panels — each joint's angle against its
+//! reference (`ν1d`, `Ψ(ν1d)`), the paper's four (joint errors, contact force and its
+//! reference, tip deflection), the force error scaled after the start, the torque of each
+//! joint (commanded, applied, the limit) — drawn from the ground truth of an emulated drive and
+//! from the sensor samples and the controller's telemetry (a real drive's run has only these),
+//! a HIL run's beside the offline simulator's run of the same scenario; the networks of the
+//! `rnn` law (outputs, learning errors, learning rates); the spectra of the force error and the
+//! tip deflection with the flexible link's modes marked; for a HIL run the timing histograms
+//! (wake-up lateness, sensor → command latency; log axes, p50/p99/p99.9/max, the budget) and
+//! the timing along the run (the same wake lateness; misses, skipped ticks and unanswered
+//! samples marked). Held-command and safe-action episodes are shaded on every panel.
 #![deny(missing_docs)]
 
 pub mod attribution;
