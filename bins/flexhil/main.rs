@@ -78,8 +78,10 @@ enum Command {
     /// its fault in words in place of its figures (what reached which bound when), and the
     /// command exits 3.
     Compare(CompareArgs),
-    /// Turn a run folder (HIL or offline) into report.md with the paper's panels and, for a HIL
-    /// run, the timing pictures (PNG and SVG).
+    /// Turn a run folder (HIL or offline) into report.md with the control panels (the angles
+    /// against their references, the paper's panels, the torques), the networks' outputs and
+    /// learning, the spectra of the force error and the tip deflection and, for a HIL run, the
+    /// timing pictures (PNG and SVG).
     Report(ReportArgs),
     /// Run the paper's simulation study (section VI, Figs. 4-9) offline with both laws and
     /// both force models, and write reproduction.md: each figure the paper states beside ours,
