@@ -233,3 +233,36 @@ fn a_constant_panel_is_said_in_words() {
         .count();
     assert_eq!(dark_rows, 0, "a constant drawn as a line");
 }
+
+#[test]
+fn an_exact_zero_residual_is_said_not_drawn_on_an_arbitrary_axis() {
+    let n = 2000;
+    let t: Vec<f64> = (0..n).map(|i| i as f64 * 1e-3).collect();
+    let theta: Vec<f64> = t.iter().map(|t| 0.4 + 0.01 * t).collect();
+    let field = |residual: Vec<f64>| plot::ShadowField {
+        label: "θ1".into(),
+        unit: Unit::Rad,
+        residual_unit: Unit::MicroRad,
+        measured: theta.clone(),
+        predicted: theta.clone(),
+        residual,
+        bound: 0.0,
+    };
+    let green = |residual: Vec<f64>| {
+        let p = plot::ShadowPanels {
+            title: "shadow",
+            t_s: t.clone(),
+            fields: vec![field(residual)],
+        };
+        let (w, h) = (1000usize, 300usize);
+        let buf = plot::pixels((w as u32, h as u32), &p).unwrap();
+        // the residual's green, in the right half
+        (0..h)
+            .flat_map(|y| (w / 2..w).map(move |x| (x, y)))
+            .filter(|&(x, y)| rgb(&buf, w, x, y) == (44, 160, 44))
+            .count()
+    };
+    assert_eq!(green(vec![0.0; n]), 0, "an exact zero drawn as a line");
+    let small: Vec<f64> = t.iter().map(|t| 1e-7 * (t * 9.0).sin()).collect();
+    assert!(green(small) > 300, "a residual that is not zero is drawn");
+}
