@@ -269,19 +269,29 @@ fn report_is_private_and_its_trace_is_the_histograms(run: &Path) {
     }
     let r = flexhil_runfolder::Run::open(run).unwrap();
     let along = flexhil_report::series::along(&r);
-    let worst_us = along.sample_lateness_us.iter().copied().fold(0.0, f64::max);
-    let hist_us = r
+    let wake = r
         .driver_timing
         .as_ref()
         .unwrap()
         .series("wake_lateness_ns")
-        .unwrap()
-        .max_ns as f64
-        * 1e-3;
+        .unwrap();
+    let hist_us = wake.max_ns as f64 * 1e-3;
+    // never above the histogram's worst (the same quantity, of the recorded cycles)
+    let worst_us = along.sample_lateness_us.iter().copied().fold(0.0, f64::max);
     assert!(
-        (worst_us - hist_us).abs() <= 0.05 * hist_us + 20.0,
+        worst_us <= hist_us * 1.01 + 20.0,
         "the trace's worst wake {worst_us:.1} µs, the histogram's {hist_us:.1} µs"
     );
+    // and the histogram's worst cycle (its index is the sample's seq) at its height
+    let found = r.sensor.iter().position(|s| s.seq == wake.worst_index);
+    if let Some(i) = found.filter(|&i| i > 0 && r.sensor[i - 1].seq + 1 == wake.worst_index) {
+        let at = along.sample_lateness_us[i];
+        assert!(
+            (at - hist_us).abs() <= 0.01 * hist_us + 20.0,
+            "the histogram's worst wake {hist_us:.1} µs (sample {}) drawn at {at:.1} µs",
+            wake.worst_index
+        );
+    }
 }
 
 /// The words of a Rust `Debug` print, an issue number or a negative zero: never in what a user
