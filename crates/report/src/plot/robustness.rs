@@ -78,7 +78,7 @@ const CH: i32 = 34;
 /// The width of the rows' names, pixels.
 const LEFT: i32 = 210;
 /// The height above a panel's cells (its title, the axes' titles, the columns' names), pixels.
-const TOP: i32 = 84;
+const TOP: i32 = 100;
 /// The gap between panels, pixels.
 const GAP: i32 = 50;
 
@@ -109,11 +109,12 @@ impl Grid {
         root.draw(&Text::new(title.clone(), (10, y0 + 10), bold))
             .map_err(err)?;
         let axis = ("sans-serif", 14).into_font().style(FontStyle::Bold);
-        let cols = format!("{} →", self.col_title);
-        root.draw(&Text::new(cols, (LEFT + 8, y0 + 38), axis.clone()))
+        let cols = format!("columns: {} →", self.col_title);
+        root.draw(&Text::new(cols, (LEFT + 8, y0 + 36), axis.clone()))
             .map_err(err)?;
-        let rows = format!("{} ↓", self.row_title);
-        root.draw(&Text::new(rows, (10, y0 + TOP - 20), axis))
+        // on a line of its own: a long title would run into the columns' names
+        let rows = format!("rows: {} ↓", self.row_title);
+        root.draw(&Text::new(rows, (10, y0 + 56), axis))
             .map_err(err)?;
         for (j, col) in self.cols.iter().enumerate() {
             let at = (LEFT + CW * j as i32 + 8, y0 + TOP - 20);

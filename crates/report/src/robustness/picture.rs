@@ -50,6 +50,13 @@ fn distinct(map: &Map, k: usize) -> Vec<String> {
     v
 }
 
+/// An axis' title in one word for a row's label: its last word before any parenthesis
+/// (`extra delay (ticks)` → `delay`).
+fn short_title(title: &str) -> &str {
+    let head = title.split('(').next().unwrap_or(title).trim();
+    head.rsplit(' ').next().unwrap_or(head)
+}
+
 /// Draw the map into `robustness.png` in `out`.
 pub fn draw(map: &Map, out: &Path) -> Result<(), String> {
     let n = map.axes.len();
@@ -90,13 +97,20 @@ impl<'a> Layout<'a> {
         g
     }
 
-    /// The row a cell is in: its conditions on every axis but the panels' and the columns'.
+    /// The row a cell is in: its conditions on every axis but the panels' and the columns',
+    /// a bare number named by its axis (`delay 1`, of `extra delay (ticks)`).
     fn row_key(&self, c: &Cell) -> String {
         (1..self.map.axes.len())
             .filter(|&k| k != self.col_axis)
-            .map(|k| c.conditions[k].clone())
+            .map(|k| {
+                let v = &c.conditions[k];
+                match v.parse::<f64>() {
+                    Ok(_) => format!("{} {v}", short_title(&self.map.axes[k])),
+                    Err(_) => v.clone(),
+                }
+            })
             .collect::<Vec<_>>()
-            .join(", delay ")
+            .join(", ")
     }
 
     /// The cells of scenario `name`'s panel, row by row.
@@ -185,5 +199,6 @@ mod tests {
         assert_eq!(g.col_title, "surface");
         assert_eq!(g.row_title, "sensors, extra delay (ticks)");
         assert_eq!(g.cols, ["rigid", "2e3/10"]);
+        assert_eq!(g.rows, ["ideal, delay 0", "ideal, delay 1"]);
     }
 }
