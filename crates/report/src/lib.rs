@@ -662,7 +662,7 @@ impl<'a> Draft<'a> {
             timing_table(&mut self.md, r);
         }
         if run.driver_timing.is_none() {
-            let _ = writeln!(self.md, "\nThe driver wrote no timing report (`timing-driver.json`): its wake-up lateness is not known; the lateness of its samples against its own schedule is drawn below.");
+            let _ = writeln!(self.md, "\nThe driver wrote no timing report (`timing-driver.json`): its wake-up lateness is not known; each sample's stamp against the cycle that was due, from the samples themselves (the least taken as 0), is drawn below.");
         }
         self.histograms()?;
         self.along()?;
@@ -763,7 +763,7 @@ impl<'a> Draft<'a> {
         ]);
         let _ = writeln!(
             self.md,
-            "\n![timing along the run]({stem}.png)\n\n[SVG]({stem}.svg). Deadline misses (×): {}; skips (▲, the driver's events): {} of {} ticks; samples no command answered (purple ticks at the foot): {}.",
+            "\n![timing along the run]({stem}.png)\n\n[SVG]({stem}.svg). Top: each sample's wake against the cycle that was due, the quantity of the wake-up histogram (a stall shows at its height, before the skipped ticks move the schedule on); bottom: each command's latency. Deadline misses (×): {}; skips (▲, the driver's events): {} of {} ticks; samples no command answered (purple ticks at the foot): {}.",
             along.misses_s.len(),
             along.skipped.len(),
             along.skipped_ticks(),
