@@ -1,13 +1,15 @@
 //! `flexhil report RUN_DIR`: a run folder (HIL or offline) turned into `report.md` beside
-//! its figures, each as PNG and SVG: the control panels — the paper's four (joint errors,
-//! contact force and its reference, tip deflection), the force error scaled after the start,
-//! the torque of each joint (commanded, applied, the limit) — drawn from the ground truth of
-//! an emulated drive and from the sensor samples and the controller's telemetry (a real
-//! drive's run has only these), a HIL run's beside the offline simulator's run of the same
-//! scenario; for a HIL run the timing histograms (wake-up lateness, sensor → command latency;
-//! log axes, p50/p99/p99.9/max, the budget) and the timing along the run (misses, skipped
-//! ticks and unanswered samples marked). Held-command and safe-action episodes are shaded on
-//! every panel.
+//! its figures, each as PNG and SVG: the control panels — each joint's angle against its
+//! reference (`ν1d`, `Ψ(ν1d)`), the paper's four (joint errors, contact force and its
+//! reference, tip deflection), the force error scaled after the start, the torque of each
+//! joint (commanded, applied, the limit) — drawn from the ground truth of an emulated drive and
+//! from the sensor samples and the controller's telemetry (a real drive's run has only these),
+//! a HIL run's beside the offline simulator's run of the same scenario; the networks of the
+//! `rnn` law (outputs, learning errors, learning rates); the spectra of the force error and the
+//! tip deflection with the flexible link's modes marked; for a HIL run the timing histograms
+//! (wake-up lateness, sensor → command latency; log axes, p50/p99/p99.9/max, the budget) and
+//! the timing along the run (the same wake lateness; misses, skipped ticks and unanswered
+//! samples marked). Held-command and safe-action episodes are shaded on every panel.
 #![deny(missing_docs)]
 
 pub mod attribution;
@@ -15,6 +17,7 @@ pub mod command;
 pub mod plot;
 pub mod series;
 pub mod shadow;
+pub mod spectrum;
 
 use flexhil_runfolder::{Mode, Run};
 use flexhil_scenario::figures::Figures;
@@ -23,8 +26,13 @@ use std::path::{Path, PathBuf};
 
 /// Figure sizes, pixels (the SVGs have the same).
 pub mod size {
-    /// The control panels (the paper's four, the force error, the torques).
-    pub const PANELS: (u32, u32) = (1600, 1800);
+    /// The control panels (the angles and their references, the paper's four, the force
+    /// error, the torques).
+    pub const PANELS: (u32, u32) = (1600, 2200);
+    /// The networks' outputs, learning errors and learning rates.
+    pub const NETWORKS: (u32, u32) = (1600, 1200);
+    /// The spectra of the force error and the tip deflection.
+    pub const SPECTRUM: (u32, u32) = (1400, 1000);
     /// The two timing histograms side by side.
     pub const HISTOGRAMS: (u32, u32) = (1400, 520);
     /// Timing along the run.
@@ -255,11 +263,38 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
         path: markdown.clone(),
         source,
     })?;
+    keep_private(dir, std::iter::once(&markdown).chain(&d.written))?;
     Ok(Report {
         markdown,
         figures: d.written,
     })
 }
+
+/// Files of a report made owner-only (0600) when the run folder `dir` is (0700, as `flexhil
+/// run` makes it): the umask covers new files, this an older report's files written over.
+fn keep_private<'a>(
+    dir: &Path,
+    files: impl Iterator<Item = &'a PathBuf>,
+) -> Result<(), ReportError> {
+    use std::os::unix::fs::PermissionsExt as _;
+    let private = std::fs::metadata(dir).is_ok_and(|m| m.permissions().mode() & 0o077 == 0);
+    if !private {
+        return Ok(());
+    }
+    for f in files {
+        std::fs::set_permissions(f, std::fs::Permissions::from_mode(0o600)).map_err(|source| {
+            ReportError::Io {
+                path: f.clone(),
+                source,
+            }
+        })?;
+    }
+    Ok(())
+}
+
+/// A source of the spectra: its colour, its legend text, and the times and values of its
+/// force error and its tip deflection.
+type SpectrumSource<'a> = (plot::Rgb, &'static str, [(&'a [f64], Vec<f64>); 2]);
 
 /// A report being written: the run's series, read once, and the Markdown and figures so far.
 struct Draft<'a> {
@@ -402,13 +437,139 @@ impl<'a> Draft<'a> {
             }
         );
         figure_rows(&mut self.md, &columns, ratio);
-        self.panels()
+        self.panels()?;
+        self.networks()?;
+        self.spectrum()
+    }
+
+    /// Write picture `stem` (PNG and SVG) and note both files.
+    fn picture(
+        out: &Path,
+        written: &mut Vec<PathBuf>,
+        (stem, size): (&str, (u32, u32)),
+        p: &impl plot::Picture,
+    ) -> Result<(), ReportError> {
+        plot::both(out, stem, size, p).map_err(plot_err(stem))?;
+        written.extend([
+            out.join(format!("{stem}.png")),
+            out.join(format!("{stem}.svg")),
+        ]);
+        Ok(())
+    }
+
+    /// The networks of the paper's law as the controller recorded them (the `rnn` law only:
+    /// the PID law has none).
+    fn networks(&mut self) -> Result<(), ReportError> {
+        use flexhil_scenario::config::ControllerKind;
+        if self.run.scenario.controller.kind != ControllerKind::Rnn || self.measured.t_s.is_empty()
+        {
+            return Ok(());
+        }
+        let stem = flexhil_runfolder::files::NETWORKS;
+        let title = format!("The networks of the law: {}", self.title);
+        let fig = plot::Figure::networks(&title, &self.measured, &self.episodes);
+        Self::picture(self.out, &mut self.written, (stem, size::NETWORKS), &fig)?;
+        let _ = writeln!(
+            self.md,
+            "\n![the networks]({stem}.png)\n\n[SVG]({stem}.svg). Each joint's network as the controller recorded it: its output N (the torque it adds to the law), its learning error ε (what it learns from) and its learning rates α1, α2, α3; a series constant over the run is said in words."
+        );
+        Ok(())
+    }
+
+    /// The series the spectra are of: the offline twin's, and the truth's (else the
+    /// measured).
+    fn spectrum_sources(&self) -> Vec<SpectrumSource<'_>> {
+        let mut v: Vec<SpectrumSource<'_>> = Vec::new();
+        if let Some((o, _)) = &self.offline {
+            let e = [
+                (&o.t_s[..], o.force_error_n()),
+                (&o.t_s[..], o.w_e_m.clone()),
+            ];
+            v.push((plot::colour::OTHER, "offline simulator, same scenario", e));
+        }
+        if self.has_truth {
+            let t = &self.trace;
+            let e = [
+                (&t.t_s[..], t.force_error_n()),
+                (&t.t_s[..], t.w_e_m.clone()),
+            ];
+            v.push((plot::colour::ARM, "ground truth (the emulated arm)", e));
+        } else if !self.measured.t_s.is_empty() {
+            let m = &self.measured;
+            let e = [
+                (&m.t_s[..], m.force_error_n()),
+                (&m.w_t_s[..], m.w_e_m.clone()),
+            ];
+            v.push((
+                plot::colour::CONTROLLER,
+                "measured (the sensors as the controller saw them)",
+                e,
+            ));
+        }
+        v
+    }
+
+    /// The frequency view: the amplitude spectra of the force error and the tip deflection
+    /// from the figures' window on, the flexible link's natural frequencies marked.
+    fn spectrum(&mut self) -> Result<(), ReportError> {
+        let period = self.run.period_s();
+        let from = self.from_s;
+        let modes = spectrum::mode_frequencies_hz(&self.run.scenario);
+        let sources = self.spectrum_sources();
+        let panel = |i: usize, title: &str, symbol: &str, unit| plot::SpectrumPanel {
+            title: title.into(),
+            symbol: symbol.into(),
+            unit,
+            lines: sources
+                .iter()
+                .filter_map(|(c, label, s)| {
+                    let (t, y) = &s[i];
+                    spectrum::amplitude(t, y, from, period).map(|spectrum| plot::SpectrumLine {
+                        colour: *c,
+                        label: label.to_string(),
+                        spectrum,
+                    })
+                })
+                .collect(),
+        };
+        let panels = vec![
+            panel(
+                0,
+                "Force error  f_d − f_n",
+                "f_d − f_n",
+                plot::Unit::MilliNewton,
+            ),
+            panel(1, "Tip deflection  w_E", "w_E", plot::Unit::MicroMetre),
+        ];
+        if panels.iter().all(|p| p.lines.is_empty()) {
+            return Ok(());
+        }
+        let stem = flexhil_runfolder::files::SPECTRUM;
+        let title = format!("Spectra from t = {} s: {}", secs(from), self.title);
+        let pic = plot::Spectra {
+            title: &title,
+            panels,
+            modes_hz: modes.clone(),
+        };
+        Self::picture(self.out, &mut self.written, (stem, size::SPECTRUM), &pic)?;
+        let named: Vec<String> = modes
+            .iter()
+            .enumerate()
+            .map(|(i, f)| format!("mode {} at {:.2} Hz", i + 1, f))
+            .collect();
+        let _ = writeln!(
+            self.md,
+            "\n![the spectra]({stem}.png)\n\n[SVG]({stem}.svg). Amplitude spectra (Hann window, mean and trend removed) of the force error and the tip deflection from t = {} s on; dashed red: the flexible link's natural frequencies ({}).",
+            secs(from),
+            named.join(", ")
+        );
+        Ok(())
     }
 
     /// The control panels (PNG and SVG) and the words under them.
     fn panels(&mut self) -> Result<(), ReportError> {
         let stem = flexhil_runfolder::files::PANELS;
-        let truth_label = "the arm: ground truth (emulated); torque: applied";
+        let truth_label = "ground truth (the emulated arm; torque: applied)";
         let c = plot::Control {
             truth: self.has_truth.then_some((&self.trace, truth_label)),
             measured: (!self.measured.t_s.is_empty()).then_some(&self.measured),
@@ -501,7 +662,7 @@ impl<'a> Draft<'a> {
             timing_table(&mut self.md, r);
         }
         if run.driver_timing.is_none() {
-            let _ = writeln!(self.md, "\nThe driver wrote no timing report (`timing-driver.json`): its wake-up lateness is not known; the lateness of its samples against its own schedule is drawn below.");
+            let _ = writeln!(self.md, "\nThe driver wrote no timing report (`timing-driver.json`): its wake-up lateness is not known; each sample's stamp against the cycle that was due, from the samples themselves (the least taken as 0), is drawn below.");
         }
         self.histograms()?;
         self.along()?;
@@ -602,7 +763,7 @@ impl<'a> Draft<'a> {
         ]);
         let _ = writeln!(
             self.md,
-            "\n![timing along the run]({stem}.png)\n\n[SVG]({stem}.svg). Deadline misses (×): {}; skips (▲, the driver's events): {} of {} ticks; samples no command answered (purple ticks at the foot): {}.",
+            "\n![timing along the run]({stem}.png)\n\n[SVG]({stem}.svg). Top: each sample's wake against the cycle that was due, the quantity of the wake-up histogram (a stall shows at its height, before the skipped ticks move the schedule on); bottom: each command's latency. Deadline misses (×): {}; skips (▲, the driver's events): {} of {} ticks; samples no command answered (purple ticks at the foot): {}.",
             along.misses_s.len(),
             along.skipped.len(),
             along.skipped_ticks(),

@@ -50,6 +50,13 @@ fn distinct(map: &Map, k: usize) -> Vec<String> {
     v
 }
 
+/// An axis' title in one word for a row's label: its last word before any parenthesis
+/// (`extra delay (ticks)` → `delay`).
+fn short_title(title: &str) -> &str {
+    let head = title.split('(').next().unwrap_or(title).trim();
+    head.rsplit(' ').next().unwrap_or(head)
+}
+
 /// Draw the map into `robustness.png` in `out`.
 pub fn draw(map: &Map, out: &Path) -> Result<(), String> {
     let n = map.axes.len();
@@ -90,13 +97,20 @@ impl<'a> Layout<'a> {
         g
     }
 
-    /// The row a cell is in: its conditions on every axis but the panels' and the columns'.
+    /// The row a cell is in: its conditions on every axis but the panels' and the columns',
+    /// a bare number named by its axis (`delay 1`, of `extra delay (ticks)`).
     fn row_key(&self, c: &Cell) -> String {
         (1..self.map.axes.len())
             .filter(|&k| k != self.col_axis)
-            .map(|k| c.conditions[k].clone())
+            .map(|k| {
+                let v = &c.conditions[k];
+                match v.parse::<f64>() {
+                    Ok(_) => format!("{} {v}", short_title(&self.map.axes[k])),
+                    Err(_) => v.clone(),
+                }
+            })
             .collect::<Vec<_>>()
-            .join(", delay ")
+            .join(", ")
     }
 
     /// The cells of scenario `name`'s panel, row by row.
@@ -126,9 +140,17 @@ impl<'a> Layout<'a> {
 
     /// The grid to draw: a panel per scenario, titled.
     fn grid(&self) -> Grid {
+        let axes = &self.map.axes;
+        let row_title = (1..axes.len())
+            .filter(|&k| k != self.col_axis)
+            .map(|k| axes[k].clone())
+            .collect::<Vec<_>>()
+            .join(", ");
         Grid {
             cols: self.cols.clone(),
             rows: self.rows.clone(),
+            col_title: axes[self.col_axis].clone(),
+            row_title,
             panels: self
                 .panels
                 .iter()
@@ -138,5 +160,45 @@ impl<'a> Layout<'a> {
                 })
                 .collect(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robustness::Outcome;
+    use flexhil_scenario::figures::Figures;
+
+    #[test]
+    fn the_map_names_what_its_columns_and_rows_are() {
+        let figures = Figures {
+            max_abs_e1_rad: 1e-6,
+            max_abs_e2_rad: 1e-6,
+            force_error_band_n: [-1e-3, 1e-3],
+            ..Figures::default()
+        };
+        let o = Outcome {
+            figures,
+            numerical_fault: false,
+        };
+        let cell = |c: [&str; 4]| Cell {
+            conditions: c.iter().map(|s| s.to_string()).collect(),
+            rnn: o.clone(),
+            pid: o.clone(),
+        };
+        let map = Map {
+            axes: ["scenario", "sensors", "surface", "extra delay (ticks)"]
+                .map(String::from)
+                .to_vec(),
+            cells: vec![
+                cell(["default", "ideal", "rigid", "0"]),
+                cell(["default", "ideal", "2e3/10", "1"]),
+            ],
+        };
+        let g = Layout::of(&map).grid();
+        assert_eq!(g.col_title, "surface");
+        assert_eq!(g.row_title, "sensors, extra delay (ticks)");
+        assert_eq!(g.cols, ["rigid", "2e3/10"]);
+        assert_eq!(g.rows, ["ideal, delay 0", "ideal, delay 1"]);
     }
 }
