@@ -163,7 +163,7 @@ fn a_second_probe_of_a_driver_left_active_says_restart_it_not_fail() {
         assert!(line(&second, c).starts_with("inconclusive"), "{second}");
     }
     let passed = second.lines().filter(|l| l.starts_with("PASS")).count();
-    assert!((21..=22).contains(&passed), "{second}");
+    assert!((22..=23).contains(&passed), "{second}");
 }
 
 #[test]

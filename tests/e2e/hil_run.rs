@@ -75,7 +75,10 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
     assert_eq!(streams, table, "{rec}");
     let mut sorted = table.clone();
     sorted.sort();
-    assert_eq!(counts.keys().collect::<Vec<_>>(), sorted, "{counts:?}");
+    // and the channel of misses the recorder derives (messages only when there were any)
+    let misses = flexhil_runfolder::attribution::channel::TOPIC;
+    let recorded: Vec<&str> = counts.keys().map(|k| k.as_str()).filter(|k| *k != misses).collect();
+    assert_eq!(recorded, sorted, "{counts:?}");
     assert_eq!(counts["flexhil/sensor"], published, "{counts:?}");
     assert_eq!(counts["flexhil/truth"], published);
     assert_eq!(counts["flexhil/command"], answered);

@@ -640,13 +640,26 @@ fn held_then_safe(t: &Trace, hold: usize) -> Check {
         .filter(|x| x.command == CommandOutcome::Applied as u32)
         .count();
     let first_safe = withheld.iter().position(|x| is_safe(x));
-    // a late last answer before the gap is one more miss: the safe action one sample sooner
-    let last_late = first_w.is_some_and(|w| w > 0 && t.timing(w - 1) != Some(Timing::OnTime));
-    let earliest_safe = if last_late {
-        hold.saturating_sub(1)
-    } else {
-        hold
-    };
+    // the checker's own late answers just before the gap are misses too: each brings the
+    // safe action one sample sooner (a loaded machine, a checker without real-time priority)
+    let late_before = first_w.map_or(0, |w| {
+        (0..w)
+            .rev()
+            .take_while(|&j| t.timing(j) != Some(Timing::OnTime))
+            .count()
+    });
+    let earliest_safe = hold.saturating_sub(late_before);
+    let expected = format!(
+        "never applied; held {hold}, safe from the {}th, flagged, evented",
+        hold + 1
+    );
+    // a drive not active when the gap began (the checker's answers never activated it in
+    // time) says nothing of its deadline policy
+    if first_w.is_some_and(|w| t.s[w].drive_state != DriveState::Active as u32) {
+        let m = "not judged: the drive was not active when the probe withheld its commands \
+                 (the checker's answers were late)";
+        return line(PROBE_CHECKS[3], Verdict::Inconclusive, m.into(), &expected);
+    }
     let flagged = withheld
         .iter()
         .filter(|x| is_safe(x))
@@ -655,7 +668,7 @@ fn held_then_safe(t: &Trace, hold: usize) -> Check {
         PROBE_CHECKS[3],
         verdict(
             applied == 0
-                && first_safe.is_some_and(|k| k == hold || k == earliest_safe)
+                && first_safe.is_some_and(|k| (earliest_safe..=hold).contains(&k))
                 && flagged
                 && ev(t, EventKind::SafeAction) >= 1,
         ),
@@ -663,11 +676,11 @@ fn held_then_safe(t: &Trace, hold: usize) -> Check {
             "{} withheld: {applied} applied, safe from the {}",
             withheld.len(),
             first_safe.map_or("— (never)".into(), |k| format!("{}th", k + 1))
-        ),
-        &format!(
-            "never applied; held {hold}, safe from the {}th, flagged, evented",
-            hold + 1
-        ),
+        ) + &match late_before {
+            0 => String::new(),
+            n => format!(" (after {n} late answers of the checker's)"),
+        },
+        &expected,
     )
 }
 

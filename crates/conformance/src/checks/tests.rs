@@ -290,6 +290,29 @@ fn withheld_command_is_held_then_the_safe_action() {
     let mut applied = held_3_then_safe();
     applied[0] = (CommandOutcome::Applied, 0);
     assert_eq!(held_then_safe(&gap(&applied), 3).verdict, Verdict::Fail);
+    // the checker's two answers before the gap late: the drive is at its third miss when
+    // the gap begins, safe from the 2nd withheld; that is its policy, not a failure
+    let mut sooner = held_3_then_safe();
+    sooner.remove(0);
+    sooner.remove(0);
+    sooner.push(sooner[sooner.len() - 1]);
+    sooner.push(sooner[sooner.len() - 1]);
+    let mut late = gap(&sooner);
+    for i in [8, 9] {
+        answer(&mut late, i, Action::Answered, false);
+    }
+    let c = held_then_safe(&late, 3);
+    assert_eq!(c.verdict, Verdict::Pass, "{c:?}");
+    assert!(c.measured.contains("after 2 late answers"), "{c:?}");
+    // the same drive with the answers before the gap on time: two samples early, FAIL
+    assert_eq!(held_then_safe(&gap(&sooner), 3).verdict, Verdict::Fail);
+    // a drive not active when the gap began (never activated in time): not judged
+    let mut idle = gap(&held_3_then_safe());
+    for x in &mut idle.s[..30] {
+        x.drive_state = DriveState::Inactive as u32;
+        x.command = CommandOutcome::NotApplied as u32;
+    }
+    assert_eq!(held_then_safe(&idle, 3).verdict, Verdict::Inconclusive);
 }
 
 #[test]
