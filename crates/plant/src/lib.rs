@@ -2,8 +2,8 @@
 //! sliding its tip on a surface, as fixed by `docs/plant-model.md`.
 //!
 //! Where to look: mode shapes in [`modes`], the mass matrix and Coriolis terms in
-//! [`mass_matrix`], the surface and contact force in [`contact`], the RK4 stepper in
-//! [`integrator`], the equations of motion in [`plant`], sensor imperfections in [`sensors`].
+//! [`mass_matrix`], the surface and contact force in [`contact`], the RK4 and Gauss–Legendre
+//! steppers in [`integrator`], the equations of motion in [`plant`], sensor imperfections in [`sensors`].
 //! [`Arm`] picks the statically sized plant for the configured number of modes at run time.
 //!
 //! This crate knows nothing of IPC, files or configuration formats.
@@ -19,7 +19,7 @@ pub mod sensors;
 use contact::{ContactGeometry, ContactModel, ForceModel, Surface};
 use flexhil_core::signals::Measurement;
 use modes::BeamModes;
-pub use plant::{ModelLimits, Plant, PlantFault};
+pub use plant::{ModelLimits, Plant, PlantFault, Scheme};
 use sensors::{SensorSpec, Sensors};
 
 /// Sines and cosines of `θ1`, `θ2` and `φ = θ1 + θ2`, computed once per evaluation.
@@ -284,6 +284,11 @@ impl AnyPlant {
     /// See [`Plant::substep_bound_s`].
     pub fn substep_bound_s(&self) -> f64 {
         dispatch!(self, p => p.substep_bound_s())
+    }
+
+    /// See [`Plant::scheme`].
+    pub fn scheme(&self) -> Scheme {
+        dispatch!(self, p => p.scheme())
     }
 
     /// See [`Plant::fault`].

@@ -1,9 +1,10 @@
-//! The arm's equations of motion with contact, advanced by fixed RK4 substeps.
+//! The arm's equations of motion with contact, advanced by fixed RK4 (or, on a stiff beam,
+//! Gauss–Legendre) substeps.
 
 use nalgebra::{SMatrix, SVector};
 
 use crate::contact::{ConstraintEval, ContactGeometry, ContactModel, ForceModel};
-use crate::integrator::{rk4_step, substeps};
+use crate::integrator::{gauss2_step, rk4_step, substeps};
 use crate::mass_matrix::Inertia;
 use crate::modes::BeamModes;
 use crate::{PlantError, PlantSpec, Trig, Truth};
@@ -26,16 +27,30 @@ pub fn rk4_frequency_error(omega_h: f64) -> f64 {
     1.0 - im.atan2(re) / t
 }
 
+/// The relative frequency error of one two-stage Gauss–Legendre step of `ẍ = −ω²·x` at
+/// `θ = ω·h`: its amplification factor is the (2, 2) Padé approximant of `e^{iθ}`, of modulus
+/// exactly 1 and argument `2·atan((θ/2)/(1 − θ²/12))`, so the error is `≈ θ⁴/720`, a sixth
+/// of RK4's.
+pub fn gauss2_frequency_error(omega_h: f64) -> f64 {
+    let t = omega_h;
+    1.0 - 2.0 * (0.5 * t).atan2(1.0 - t * t / 12.0) / t
+}
+
 /// The largest `ω·h` (at most 1) whose RK4 relative frequency error is within `tolerance`
 /// (bisection; the error grows monotonically with `ω·h` below the stability limit).
 pub fn max_omega_h(tolerance: f64) -> f64 {
-    if rk4_frequency_error(1.0) <= tolerance {
+    max_omega_h_of(rk4_frequency_error, tolerance)
+}
+
+/// [`max_omega_h`] for the method of relative frequency error `error(ω·h)`.
+fn max_omega_h_of(error: fn(f64) -> f64, tolerance: f64) -> f64 {
+    if error(1.0).abs() <= tolerance {
         return 1.0;
     }
     let (mut lo, mut hi) = (1e-6, 1.0);
     for _ in 0..60 {
         let mid = 0.5 * (lo + hi);
-        if rk4_frequency_error(mid) <= tolerance {
+        if error(mid).abs() <= tolerance {
             lo = mid;
         } else {
             hi = mid;
@@ -47,10 +62,32 @@ pub fn max_omega_h(tolerance: f64) -> f64 {
 /// The largest substep, s, at which RK4 follows a mode of `omega_rad_per_s` within
 /// [`PHASE_DRIFT_TOLERANCE_RAD_PER_S`] (`∞` for a rigid arm).
 pub fn accurate_step_s(omega_rad_per_s: f64) -> f64 {
+    accurate_step_of(rk4_frequency_error, omega_rad_per_s)
+}
+
+/// [`accurate_step_s`] for the two-stage Gauss–Legendre method ([`gauss2_frequency_error`]).
+pub fn gauss2_accurate_step_s(omega_rad_per_s: f64) -> f64 {
+    accurate_step_of(gauss2_frequency_error, omega_rad_per_s)
+}
+
+fn accurate_step_of(error: fn(f64) -> f64, omega_rad_per_s: f64) -> f64 {
     if !(omega_rad_per_s.is_finite() && omega_rad_per_s > 0.0) {
         return f64::INFINITY;
     }
-    max_omega_h(PHASE_DRIFT_TOLERANCE_RAD_PER_S / omega_rad_per_s) / omega_rad_per_s
+    max_omega_h_of(error, PHASE_DRIFT_TOLERANCE_RAD_PER_S / omega_rad_per_s) / omega_rad_per_s
+}
+
+/// How the plant advances a substep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scheme {
+    /// Classical RK4: where the configured step follows the arm's highest mode
+    /// ([`accurate_step_s`]), as on the default arm (one substep per tick). Its numerical
+    /// damping of that mode, `(ω·h)⁶/72` of its energy a step, is what it costs there.
+    Rk4,
+    /// Two-stage Gauss–Legendre ([`crate::integrator::gauss2_step`]) at
+    /// [`gauss2_accurate_step_s`]: on a beam stiffer than the configured step follows, where
+    /// RK4's substeps would damp the fast modes (`docs/plant-model.md`, "Integration").
+    Gauss2,
 }
 
 /// Where the model stops describing a real arm (`docs/plant-model.md`, "Where the model
@@ -146,9 +183,13 @@ pub struct Plant<const N: usize> {
     geometry: ContactGeometry,
     contact: ContactModel,
     torque_limit_n_m: [f64; 2],
-    /// The RK4 substep bound: the configured maximum, or less for a stiff beam
+    /// The substep bound: the configured maximum, or less for a stiff beam
     /// ([`Plant::highest_frequency_rad_per_s`]).
     max_step_s: f64,
+    /// `timing.max_step_s` as configured, s.
+    configured_step_s: f64,
+    /// RK4, or Gauss–Legendre on a stiff beam.
+    scheme: Scheme,
     t_s: f64,
     z: SVector<f64, N>,
     zd: SVector<f64, N>,
@@ -226,6 +267,8 @@ impl<const N: usize> Plant<N> {
             contact: spec.contact,
             torque_limit_n_m: spec.arm.torque_limit_n_m,
             max_step_s: spec.max_step_s,
+            configured_step_s: spec.max_step_s,
+            scheme: Scheme::Rk4,
             t_s: 0.0,
             z: SVector::zeros(),
             zd: SVector::zeros(),
@@ -236,18 +279,38 @@ impl<const N: usize> Plant<N> {
             limits: spec.limits,
             fault: None,
         };
-        // RK4 is stable for ω·h < 2√2 on an undamped mode, but accurate only well below it:
-        // the step keeps the highest mode's phase drift within PHASE_DRIFT_TOLERANCE
-        let omega = p.highest_frequency_rad_per_s();
-        p.max_step_s = p.max_step_s.min(accurate_step_s(omega));
+        // RK4 is stable for ω·h < 2√2 on an undamped mode, but accurate only well below it.
+        // Where the configured step follows the highest mode within PHASE_DRIFT_TOLERANCE,
+        // RK4 at that step; beyond it, Gauss–Legendre at its own accurate step: RK4's
+        // substeps would damp the fast modes (docs/plant-model.md, "Integration")
+        if accurate_step_s(p.highest_frequency_rad_per_s()) < p.max_step_s {
+            p.set_scheme(Scheme::Gauss2);
+        }
         p
     }
 
-    /// The RK4 substep bound in use, s: the configured `timing.max_step_s`, or
-    /// [`accurate_step_s`] of `ω_max` if the beam is stiffer than that step follows
+    /// Integrate with `scheme` from now on, at the configured step or the scheme's accurate
+    /// step of `ω_max` if that is shorter (the default is chosen by [`Plant::new`]).
+    pub fn set_scheme(&mut self, scheme: Scheme) {
+        let omega = self.highest_frequency_rad_per_s();
+        let accurate = match scheme {
+            Scheme::Rk4 => accurate_step_s(omega),
+            Scheme::Gauss2 => gauss2_accurate_step_s(omega),
+        };
+        self.scheme = scheme;
+        self.max_step_s = self.configured_step_s.min(accurate);
+    }
+
+    /// The substep bound in use, s: the configured `timing.max_step_s`, or
+    /// [`gauss2_accurate_step_s`] of `ω_max` if the beam is stiffer than that step follows
     /// accurately.
     pub fn substep_bound_s(&self) -> f64 {
         self.max_step_s
+    }
+
+    /// The integration scheme in use ([`Scheme`]).
+    pub fn scheme(&self) -> Scheme {
+        self.scheme
     }
 
     /// The arm's highest natural frequency without contact, rad/s: `√λ_max(M⁻¹·K)` by power
@@ -477,13 +540,11 @@ impl<const N: usize> Plant<N> {
                     (self.accel(&self.z, &self.zd, tau, &base), base)
                 }
             };
-            let (z, zd) = rk4_step(
-                |z, zd| self.accel(z, zd, tau, &base),
-                &self.z,
-                &self.zd,
-                k1,
-                h,
-            );
+            let stage = |z: &SVector<f64, N>, zd: &SVector<f64, N>| self.accel(z, zd, tau, &base);
+            let (z, zd) = match self.scheme {
+                Scheme::Rk4 => rk4_step(stage, &self.z, &self.zd, k1, h),
+                Scheme::Gauss2 => gauss2_step(stage, &self.z, &self.zd, k1, h),
+            };
             self.z = z;
             self.zd = zd;
             if self.contact == ContactModel::Rigid && self.project(&base).is_none() {

@@ -118,3 +118,38 @@ fn the_substep_bound_keeps_the_highest_modes_phase_drift_within_its_tolerance() 
     eprintln!("phase drift {drift:.4} rad/s measured (tolerance {tol:.4})");
     assert!(drift <= tol * 1.02, "{drift}");
 }
+
+#[test]
+fn gauss_legendre_follows_a_stiff_mode_in_phase_and_keeps_its_energy() {
+    use flexhil_plant::plant::{gauss2_accurate_step_s, PHASE_DRIFT_TOLERANCE_RAD_PER_S};
+    // ẍ = −ω²x at the Gauss–Legendre bound for ω = 3.9e3 rad/s over 2 s: zero crossings
+    // against the true ones, and ½v² + ½ω²x² against its start (RK4 loses (ω·h)⁶/72 a step)
+    let omega = 3.9e3;
+    let h = gauss2_accurate_step_s(omega);
+    let (mut x, mut v) = (
+        nalgebra::SVector::<f64, 1>::new(1.0),
+        nalgebra::SVector::<f64, 1>::new(0.0),
+    );
+    let energy = |x: f64, v: f64| 0.5 * v * v + 0.5 * omega * omega * x * x;
+    let e0 = energy(x[0], v[0]);
+    let (mut t, mut last, mut worst) = (0.0, 0.0, 0.0f64);
+    let mut crossings = 0u32;
+    while t < 2.0 {
+        let a = x * (-omega * omega);
+        let (xn, vn) =
+            flexhil_plant::integrator::gauss2_step(|z, _| z * (-omega * omega), &x, &v, a, h);
+        if (x[0] > 0.0) != (xn[0] > 0.0) {
+            last = t + h * x[0] / (x[0] - xn[0]);
+            crossings += 1;
+        }
+        (x, v, t) = (xn, vn, t + h);
+        worst = worst.max((energy(x[0], v[0]) / e0 - 1.0).abs());
+    }
+    let drift = (last * omega - (crossings as f64 - 0.5) * std::f64::consts::PI).abs() / last;
+    eprintln!(
+        "Gauss–Legendre, ω·h = {:.3}: phase drift {drift:.4} rad/s, energy {worst:.1e}",
+        omega * h
+    );
+    assert!(drift <= PHASE_DRIFT_TOLERANCE_RAD_PER_S * 1.02, "{drift}");
+    assert!(worst < 1e-11, "{worst:e}");
+}

@@ -288,9 +288,14 @@ fn the_highest_frequency_matches_an_independent_eigen_solve_and_sets_the_substep
     assert!((w / reference - 1.0).abs() < 1e-6, "{w} vs {reference}");
     // the coupled arm is stiffer than the clamped beam's highest mode
     assert!(w >= m.omega_rad_per_s[3]);
-    // the step at the default 1 ms would be unstable (ω·h > 2√2): the bound follows ω
+    // the step at the default 1 ms would be unstable (ω·h > 2√2): the bound follows ω, at
+    // the accurate step of the Gauss–Legendre stages that a beam this stiff runs on
     assert!(w * 1e-3 > 2.83, "ω_max = {w}");
-    assert!((p.substep_bound_s() - flexhil_plant::plant::accurate_step_s(w)).abs() < 1e-15);
+    assert_eq!(p.scheme(), flexhil_plant::Scheme::Gauss2);
+    let h = flexhil_plant::plant::gauss2_accurate_step_s(w);
+    assert!((p.substep_bound_s() - h).abs() < 1e-15);
+    // a sixth of RK4's phase error per step: a longer step than RK4's for the same drift
+    assert!(h > 1.5 * flexhil_plant::plant::accurate_step_s(w));
 }
 
 #[test]
@@ -346,5 +351,74 @@ fn carried_trigonometry_stays_at_rounding_level() {
         }
         assert!(worst < 1e-14, "dt {dt_s}: tip {worst:e} m from libm's");
         assert!(worst > 0.0, "dt {dt_s}: the carried values were never used");
+    }
+}
+
+/// The worst `|E − E0|/E0` of `T + V` over `ticks` unforced 1 ms ticks from `(z, zd)`.
+fn unforced_energy_drift<const N: usize>(
+    p: &mut Plant<N>,
+    z: &[f64],
+    zd: &[f64],
+    ticks: usize,
+) -> f64 {
+    p.set_state(0.0, z, zd);
+    let e0 = p.truth().energy_j;
+    let mut worst: f64 = 0.0;
+    for _ in 0..ticks {
+        p.advance(1e-3, [0.0; 2]);
+        worst = worst.max(((p.truth().energy_j - e0) / e0).abs());
+    }
+    worst
+}
+
+#[test]
+fn a_stiff_beam_keeps_its_energy_in_free_motion() {
+    // 4 modes, EI = 5 N·m² (ω_max = 3.9e3 rad/s), free arm, no torque, the default 1 ms
+    // tick: RK4 at its accurate substep lost 2.5e-4 of T + V a half second here (numerical
+    // damping of the fast modes); the Gauss–Legendre stages keep it
+    let mut s = spec(4, ContactModel::None, ForceModel::Physical);
+    s.arm.beam.ei_n_m2 = 5.0;
+    s.max_step_s = 1e-3;
+    let m = BeamModes::new(&s.arm.beam, 4).unwrap();
+    let mut p = Plant::<6>::new(&s, &m);
+    assert_eq!(p.scheme(), flexhil_plant::Scheme::Gauss2);
+    let z = [0.4, 1.0, 0.0005, -0.0001, 0.00002, -0.000005];
+    let zd = [0.3, -0.5, 0.0, 0.0, 0.0, 0.0];
+    let drift = unforced_energy_drift(&mut p, &z, &zd, 1500);
+    eprintln!("stiff beam, 1.5 s unforced: relative energy drift {drift:.2e}");
+    assert!(drift <= 1e-6, "{drift:e}");
+    // most of the energy in the fastest modes, moving
+    let z = [0.4, 1.0, 0.0, 0.0, 0.0001, -0.00005];
+    let zd = [0.0, 0.0, 0.0, 0.0, 0.05, -0.1];
+    let drift = unforced_energy_drift(&mut p, &z, &zd, 1500);
+    eprintln!("stiff beam, fast modes excited, 1.5 s unforced: drift {drift:.2e}");
+    assert!(drift <= 1e-6, "{drift:e}");
+}
+
+/// The default arm keeps RK4, one substep a tick (its speed and its committed figures); its
+/// unforced drift is RK4's damping of mode 2 (`ω·h` = 0.27: `(ω·h)⁶/72` of that mode's energy
+/// a step), which `docs/plant-model.md` quotes. Under Gauss–Legendre the same runs keep their
+/// energy to ~1e-8.
+#[test]
+fn the_default_arm_keeps_rk4_and_gauss_legendre_would_keep_its_energy_too() {
+    let mut s = spec(2, ContactModel::None, ForceModel::Physical);
+    s.max_step_s = 1e-3;
+    let m = BeamModes::new(&s.arm.beam, 2).unwrap();
+    let mut p = Plant::<4>::new(&s, &m);
+    assert_eq!(p.scheme(), flexhil_plant::Scheme::Rk4);
+    assert_eq!(p.substep_bound_s(), 1e-3);
+    let states: [([f64; 4], [f64; 4]); 2] = [
+        ([0.4, 1.0, 0.0005, -0.0001], [0.3, -0.5, 0.0, 0.0]),
+        ([0.4, 1.0, 0.0, -0.0002], [0.0, 0.0, 0.0, 0.05]),
+    ];
+    let rk4 = states.map(|(z, zd)| unforced_energy_drift(&mut p, &z, &zd, 1500));
+    p.set_scheme(flexhil_plant::Scheme::Gauss2);
+    assert_eq!(p.substep_bound_s(), 1e-3);
+    let gauss = states.map(|(z, zd)| unforced_energy_drift(&mut p, &z, &zd, 1500));
+    eprintln!("default arm, 1.5 s unforced: RK4 {rk4:?}, Gauss–Legendre {gauss:?}");
+    // RK4's loss is the numerical damping, the larger the more of the energy in mode 2
+    assert!(rk4[0] > 1e-5 && rk4[1] > rk4[0], "{rk4:?}");
+    for g in gauss {
+        assert!(g <= 1e-6, "{gauss:?}");
     }
 }

@@ -38,6 +38,33 @@ fn plant_and_controller_ticks_do_not_allocate() {
 }
 
 #[test]
+fn a_stiff_beams_gauss_legendre_ticks_do_not_allocate() {
+    // 4 modes, EI = 5 N·m²: the plant runs Gauss–Legendre substeps, on a rigid surface (with
+    // its projection) and in free motion
+    for contact in [
+        flexhil_scenario::config::ContactKind::Rigid,
+        flexhil_scenario::config::ContactKind::None,
+    ] {
+        let mut s = Scenario::default();
+        s.plant.modes = 4;
+        s.plant.ei_n_m2 = 5.0;
+        s.contact.model = contact;
+        if contact == flexhil_scenario::config::ContactKind::None {
+            s.controller.kind = ControllerKind::PdHold;
+        }
+        let mut sim = Simulation::new(&s).unwrap();
+        assert_eq!(sim.arm.plant.scheme(), flexhil_plant::Scheme::Gauss2);
+        sim.tick();
+        let n = allocations_during(|| {
+            for _ in 0..500 {
+                std::hint::black_box(sim.tick());
+            }
+        });
+        assert_eq!(n, 0, "{contact:?}: {n} allocations in 500 ticks");
+    }
+}
+
+#[test]
 fn the_counter_sees_allocations() {
     let n = allocations_during(|| {
         std::hint::black_box(vec![1u8; 10]);
