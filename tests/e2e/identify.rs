@@ -3,14 +3,25 @@
 
 use crate::common::*;
 use crate::shadow::scenario;
+use std::path::PathBuf;
 
 /// A 10 s run of `settings` with the emulator's tip mass at 0.27 kg, and `identify` of it.
 fn identify_tip_mass(tag: &str, settings: &[&str]) -> (f64, String) {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = scenario(dir.path(), "run.toml", settings);
-    let run = dir.path().join("run");
+    let run = record(dir.path(), tag, settings, 0.27);
+    identify_m2(dir.path(), &run, &[])
+}
+
+/// A 10 s HIL run of `settings` (the start: the scenario's 0.2 kg) with the emulator's tip
+/// mass at `truth_kg`; returns the run folder.
+fn record(dir: &std::path::Path, tag: &str, settings: &[&str], truth_kg: f64) -> PathBuf {
+    let cfg = scenario(dir, "run.toml", settings);
+    let run = dir.join("run");
     let d = domain(tag);
-    let emu = format!("{} --set plant.m2_kg=0.27", bin("plant-emulator").display());
+    let emu = format!(
+        "{} --set plant.m2_kg={truth_kg}",
+        bin("plant-emulator").display()
+    );
     let o = run_in(
         &[
             "--duration",
@@ -25,15 +36,22 @@ fn identify_tip_mass(tag: &str, settings: &[&str]) -> (f64, String) {
         &run,
     );
     assert_completed(&o);
-    let out = dir.path().join("identified.toml");
-    let o = flexhil(&[
+    run
+}
+
+/// `identify RUN --param m2_kg` with `extra` arguments: the estimate and the output.
+fn identify_m2(dir: &std::path::Path, run: &std::path::Path, extra: &[&str]) -> (f64, String) {
+    let out = dir.join("identified.toml");
+    let mut args = vec![
         "identify",
         run.to_str().unwrap(),
         "--param",
         "m2_kg",
         "--out",
         out.to_str().unwrap(),
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    let o = flexhil(&args);
     let text = String::from_utf8_lossy(&o.stdout).into_owned();
     assert!(
         o.status.success(),
@@ -79,6 +97,48 @@ fn the_tip_mass_is_recovered_within_2_percent_through_sensor_noise() {
         ],
     );
     assert!((m2 / 0.27 - 1.0).abs() < 0.02, "{m2}\n{text}");
+}
+
+/// The standard error `identify` prints for `key`.
+fn std_error(text: &str, key: &str) -> f64 {
+    let line = text.lines().find(|l| l.contains(key)).unwrap();
+    let mut words = line.split_whitespace();
+    words.find(|w| *w == "±").unwrap();
+    words.next().unwrap().parse().unwrap()
+}
+
+#[test]
+fn the_tip_mass_is_right_and_its_error_honest_on_16_bit_encoders_noise_and_friction() {
+    // a harsher case than the one above: 16-bit encoders with 2e-5 rad of noise on top,
+    // 1e-3 rad/s on the rates, 0.05 N on the force, joint friction, the default slow
+    // reference; truth 0.28 kg, started from 0.2 (the fit was 0.2152 ± 0.0016 after 8 s)
+    let dir = tempfile::tempdir().unwrap();
+    let run = record(
+        dir.path(),
+        "idharsh",
+        &[
+            "plant.joint_friction_n_m_s_per_rad=[0.3,0.1]",
+            "sensors.seed=7",
+            "sensors.angle_rad.quantum=9.587379924285257e-5",
+            "sensors.angle_rad.noise_std=2e-5",
+            "sensors.velocity_rad_per_s.noise_std=1e-3",
+            "sensors.force_n.noise_std=0.05",
+        ],
+        0.28,
+    );
+    let (m2, text) = identify_m2(dir.path(), &run, &[]);
+    let se = std_error(&text, "plant.m2_kg (kg)");
+    assert!((m2 / 0.28 - 1.0).abs() < 0.02, "{m2}\n{text}");
+    assert!(
+        se > 0.0 && (m2 - 0.28).abs() <= 3.0 * se,
+        "{m2} ± {se}\n{text}"
+    );
+    assert!(text.contains("horizons of 0.1 s"), "{text}");
+    // 0.5 s horizons: 5 times fewer, so a looser bound (runs gave 0.2700–0.2816, 1–4 σ);
+    // the summary names their length
+    let (m2, text) = identify_m2(dir.path(), &run, &["--horizon", "0.5"]);
+    assert!((m2 / 0.28 - 1.0).abs() < 0.05, "{m2}\n{text}");
+    assert!(text.contains("horizons of 0.5 s"), "{text}");
 }
 
 #[test]

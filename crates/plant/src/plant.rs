@@ -651,8 +651,9 @@ impl<const N: usize> Plant<N> {
     /// `θ`, `θ̇`, and with `w_e_m` the tip deflection `w_E = Σ q_i` (the correction goes to the
     /// first mode, which carries nearly all of a quasi-static deflection; the modal velocities
     /// are not measured and stay). A state already there is left untouched, with its carried
-    /// trigonometry: a model anchored on its own measurements runs on bit for bit. A state off
-    /// a rigid surface is put back on it by the next step's projection.
+    /// trigonometry: a model anchored on its own measurements runs on bit for bit. A measured
+    /// state off a rigid surface is put back on it by the smallest change of the joints'
+    /// coordinates ([`Plant::onto_surface_by_joints`]), not by the mass-weighted projection.
     pub fn anchor(&mut self, theta_rad: [f64; 2], dtheta_rad_per_s: [f64; 2], w_e_m: Option<f64>) {
         let (mut z, mut zd) = (self.z, self.zd);
         z[0] = theta_rad[0];
@@ -668,9 +669,40 @@ impl<const N: usize> Plant<N> {
         if z == self.z && zd == self.zd {
             return;
         }
+        if self.contact == ContactModel::Rigid {
+            self.onto_surface_by_joints(&mut z, &mut zd);
+        }
         self.z = z;
         self.zd = zd;
         self.refresh_force();
+    }
+
+    /// Put measured joint coordinates back on the rigid surface by the smallest change of the
+    /// joint angles and rates (Euclidean, modes kept): the least-squares state on the surface
+    /// given two equally noisy encoders and rate sensors. The step's own projection
+    /// ([`Plant::project`]) is `M`-orthogonal: applied to a measured state it would move the
+    /// measurement's noise by a share that depends on the masses, a bias of any mass fitted
+    /// through it (an errors-in-variables bias: a tip mass fitted 30 % low on a 16-bit encoder).
+    fn onto_surface_by_joints(&self, z: &mut SVector<f64, N>, zd: &mut SVector<f64, N>) {
+        let zero = SVector::<f64, N>::zeros();
+        for _ in 0..6 {
+            let c = self.geometry.eval(z, &zero);
+            let (g0, g1) = (c.grad[0], c.grad[1]);
+            let gg = g0 * g0 + g1 * g1;
+            if !(gg > 0.0 && c.omega_m.is_finite()) || c.omega_m.abs() < 1e-15 {
+                break;
+            }
+            z[0] -= g0 * c.omega_m / gg;
+            z[1] -= g1 * c.omega_m / gg;
+        }
+        let c = self.geometry.eval(z, zd);
+        let (g0, g1) = (c.grad[0], c.grad[1]);
+        let gg = g0 * g0 + g1 * g1;
+        let rate = c.grad.dot(zd);
+        if gg > 0.0 && rate.is_finite() {
+            zd[0] -= g0 * rate / gg;
+            zd[1] -= g1 * rate / gg;
+        }
     }
 
     fn refresh_force(&mut self) {

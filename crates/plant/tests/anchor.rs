@@ -32,8 +32,25 @@ fn anchoring_on_its_own_state_changes_nothing_and_on_another_moves_only_the_meas
         Some(before.tip_deflection_m + 1e-4),
     );
     let after = b.truth();
-    assert_eq!(after.theta_rad[0], before.theta_rad[0] + 1e-3);
-    assert_eq!(after.dtheta_rad_per_s, [0.3, -0.2]);
+    // on the rigid surface the measured joints are put back on it by their smallest change
+    // (Euclidean): the anchored θ is the measured one less a step along ∂Ω/∂θ, no farther
+    // than the measurement was off
+    assert!(
+        after.constraint_m.abs() < 1e-12,
+        "Ω = {:e}",
+        after.constraint_m
+    );
+    let d = [
+        after.theta_rad[0] - before.theta_rad[0] - 1e-3,
+        after.theta_rad[1] - before.theta_rad[1],
+    ];
+    assert!(d[0].hypot(d[1]) <= 1e-3, "{d:?}");
+    let dv = [
+        after.dtheta_rad_per_s[0] - 0.3,
+        after.dtheta_rad_per_s[1] + 0.2,
+    ];
+    // the rate correction is along the same normal as the angle's
+    assert!((d[0] * dv[1] - d[1] * dv[0]).abs() < 1e-3 * d[0].hypot(d[1]) * dv[0].hypot(dv[1]));
     assert!((after.tip_deflection_m - before.tip_deflection_m - 1e-4).abs() < 1e-15);
     assert_eq!(after.q_m[1], before.q_m[1]);
     assert_eq!(after.dq_m_per_s, before.dq_m_per_s);

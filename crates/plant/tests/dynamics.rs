@@ -422,3 +422,33 @@ fn the_default_arm_keeps_rk4_and_gauss_legendre_would_keep_its_energy_too() {
         assert!(g <= 1e-6, "{gauss:?}");
     }
 }
+
+/// A measured state off the rigid surface is put back on it by the smallest change of the
+/// joints' coordinates: the same whatever the masses (the mass-weighted projection moved the
+/// noise by a share that depends on them, a bias of a mass fitted through it).
+#[test]
+fn anchoring_on_a_rigid_surface_is_the_same_for_any_mass() {
+    let anchored = |m2_kg: f64| {
+        let mut s = spec(2, ContactModel::Rigid, ForceModel::Paper);
+        s.arm.beam.m2_kg = m2_kg;
+        let m = BeamModes::new(&s.arm.beam, 2).unwrap();
+        let mut p = Plant::<4>::new(&s, &m);
+        p.place_on_surface(0.4, 0.3, 0.0).unwrap();
+        let (z, zd) = (p.z().to_vec(), p.zd().to_vec());
+        // a 16-bit encoder's quantum and 1e-3 rad/s off, on both joints
+        p.anchor(
+            [z[0] + 9.6e-5, z[1] - 4e-5],
+            [zd[0] + 1e-3, zd[1] - 1e-3],
+            None,
+        );
+        p.advance(1e-9, [0.0; 2]);
+        let t = p.truth();
+        assert!(t.constraint_m.abs() < 1e-12, "Ω = {:e}", t.constraint_m);
+        (p.z().to_vec(), p.zd().to_vec())
+    };
+    let (a, b) = (anchored(0.2), anchored(0.28));
+    for k in 0..2 {
+        assert!((a.0[k] - b.0[k]).abs() < 1e-12, "θ{k}: {a:?} {b:?}");
+        assert!((a.1[k] - b.1[k]).abs() < 1e-9, "θ̇{k}: {a:?} {b:?}");
+    }
+}

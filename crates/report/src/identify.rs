@@ -6,9 +6,9 @@
 //! horizon (measured − predicted, each field weighed by its RMS at the starting parameters,
 //! so that angles, rates, deflection and forces count alike) is one entry of a least-squares
 //! problem, solved by Levenberg–Marquardt (the `levenberg-marquardt` crate; the Jacobian by
-//! central differences of the replay). The uncertainty is the usual `s²·(JᵀJ)⁻¹` at the
-//! solution, `s²` the residual variance: a lower bound when residuals within a horizon are
-//! correlated (they are: a model error grows along it).
+//! central differences of the replay). The uncertainty is the horizon-clustered sandwich
+//! covariance at the solution (see `estimates`): the residuals within a horizon are
+//! correlated (they share its starting state's error), horizons nearly independent.
 #![deny(missing_docs)]
 
 mod params;
@@ -133,6 +133,12 @@ struct Data {
     weight: [f64; 7],
     /// Residual entries per replay.
     m: usize,
+    /// The horizon of each residual entry (entries of one horizon are correlated: they share
+    /// its starting state's error).
+    horizon_of: Vec<u32>,
+    /// Per horizon, its entries `start..end` and an orthonormal basis of how they follow the
+    /// horizon's starting state (projected out of the residual: [`Data::start_state_basis`]).
+    start_basis: Vec<(usize, usize, DMatrix<f64>)>,
 }
 
 impl Data {
@@ -144,10 +150,24 @@ impl Data {
         s
     }
 
-    /// The replay at `p`: its weighted residuals, and its summary.
+    /// The replay at `p`: its weighted residuals with each horizon's starting-state
+    /// directions projected out, and its summary.
     fn residuals(&self, p: &[f64]) -> Option<(DVector<f64>, ShadowSummary)> {
+        let (mut r, summary) = self.raw_residuals(p, [0.0; 5])?;
+        for (a, b, q) in &self.start_basis {
+            let mut seg = r.rows_mut(*a, b - a);
+            let c = q.transpose() * &seg;
+            seg -= q * c;
+        }
+        Some((r, summary))
+    }
+
+    /// The replay at `p` with every anchor shifted by `shift`: its weighted residuals, and
+    /// its summary.
+    fn raw_residuals(&self, p: &[f64], shift: [f64; 5]) -> Option<(DVector<f64>, ShadowSummary)> {
         let s = self.scenario(p);
-        let (sh, out) = replay::replay_with(&s, self.opts, &self.sensor, &self.answers).ok()?;
+        let (sh, out) =
+            replay::replay_shifted(&s, self.opts, &self.sensor, &self.answers, shift).ok()?;
         let mut r = Vec::with_capacity(self.m);
         for x in &out {
             for (f, w) in Field::ALL.iter().zip(&self.weight) {
@@ -157,8 +177,64 @@ impl Data {
             }
         }
         let ok = r.len() == self.m && r.iter().all(|x| x.is_finite());
-        ok.then(|| (DVector::from_vec(r), sh.summary(s.shadow.horizon_s)))
+        let horizon_s = self.opts.horizon_ticks as f64 * s.timing.control_period_s;
+        ok.then(|| (DVector::from_vec(r), sh.summary(horizon_s)))
     }
+
+    /// Each horizon's residuals against a shift of its start `[θ1, θ2, θ̇1, θ̇2, w_E]` by
+    /// central differences at `p0` (every anchor at once: a horizon's residuals follow its
+    /// own start), as an orthonormal basis per horizon (singular vectors above 1e-8 of the
+    /// largest: on a rigid surface the shifts off it are projected away, rank 2–3).
+    ///
+    /// Why: each horizon starts from the measured, noisy state. Its error propagates along
+    /// the horizon by the model's own dynamics, so a fit of the masses to the raw residuals
+    /// also tunes how fast that error grows (an errors-in-variables bias: a tip mass 30 % low
+    /// with a 1e-3 rad/s rate noise). Removing the residual's component that a change of the
+    /// start explains is the starting state estimated with the parameters (variable
+    /// projection, to first order), without a nuisance parameter per horizon in the solver.
+    fn start_state_basis(&mut self, p0: &[f64]) -> Option<()> {
+        let steps = [1e-6, 1e-6, 1e-5, 1e-5, 1e-7];
+        let mut cols = Vec::with_capacity(5);
+        for (k, h) in steps.iter().enumerate() {
+            if k == 4 && !self.opts.deflection_measured {
+                break;
+            }
+            let mut d = [0.0; 5];
+            d[k] = *h;
+            let plus = self.raw_residuals(p0, d)?.0;
+            d[k] = -h;
+            let minus = self.raw_residuals(p0, d)?.0;
+            cols.push((plus - minus) / (2.0 * h));
+        }
+        let mut a = 0;
+        while a < self.m {
+            let mut b = a;
+            while b < self.m && self.horizon_of[b] == self.horizon_of[a] {
+                b += 1;
+            }
+            let s = DMatrix::from_fn(b - a, cols.len(), |i, j| cols[j][a + i]);
+            self.start_basis.push((a, b, orthonormal_columns(s)));
+            a = b;
+        }
+        Some(())
+    }
+}
+
+/// The left singular vectors of `s` above 1e-8 of its largest singular value.
+fn orthonormal_columns(s: DMatrix<f64>) -> DMatrix<f64> {
+    let (rows, cols) = s.shape();
+    if rows <= cols {
+        return DMatrix::zeros(rows, 0);
+    }
+    let svd = s.svd(true, false);
+    let Some(u) = svd.u else {
+        return DMatrix::zeros(rows, 0);
+    };
+    let top = svd.singular_values.max();
+    let keep: Vec<usize> = (0..svd.singular_values.len())
+        .filter(|&i| top > 0.0 && svd.singular_values[i] > 1e-8 * top)
+        .collect();
+    DMatrix::from_fn(rows, keep.len(), |i, j| u[(i, keep[j])])
 }
 
 /// The least-squares problem over the scaled parameters `x = p / typical`.
@@ -228,9 +304,13 @@ pub fn identify(o: &IdentifyOptions) -> Result<Identified, IdentifyError> {
         params,
         weight: [0.0; 7],
         m: 0,
+        horizon_of: Vec::new(),
+        start_basis: Vec::new(),
     };
     let p0: Vec<f64> = data.params.iter().map(|q| (q.get)(&data.base)).collect();
     data.weigh(&p0, horizon_s, &o.run_dir)?;
+    data.start_state_basis(&p0)
+        .ok_or_else(|| IdentifyError::Solver("the starting parameters give no residual".into()))?;
     let (r0, before) = data
         .residuals(&p0)
         .ok_or_else(|| IdentifyError::Solver("the starting parameters give no residual".into()))?;
@@ -322,13 +402,24 @@ impl Data {
                 self.weight[i] = if s.rms > 0.0 { 1.0 / s.rms } else { 1.0 };
             }
         }
-        self.m = out.len() * self.weight.iter().filter(|w| **w > 0.0).count();
+        let fields = self.weight.iter().filter(|w| **w > 0.0).count();
+        self.m = out.len() * fields;
+        self.horizon_of = out
+            .iter()
+            .flat_map(|x| std::iter::repeat_n(x.horizon, fields))
+            .collect();
         Ok(())
     }
 }
 
-/// Each parameter's estimate with its standard error: `s²·(JᵀJ)⁻¹` in the scaled parameters
-/// at the solution, then in the parameters' units (infinite where `JᵀJ` is singular).
+/// Each parameter's estimate with its standard error, in the scaled parameters at the
+/// solution, then in the parameters' units (infinite where `JᵀJ` is singular).
+///
+/// The error is the horizon-clustered sandwich `(JᵀJ)⁻¹·(Σ_h g_h·g_hᵀ)·(JᵀJ)⁻¹`, `g_h = J_hᵀ·r_h`
+/// the gradient of horizon `h`'s residuals: the residuals of one horizon share its starting
+/// state's error and are far from independent (the textbook `s²·(JᵀJ)⁻¹` assumes they are, and
+/// was 10–300 times too small on noisy sensors); horizons are nearly independent of each
+/// other, so their scatter is the residual's real statistics.
 fn estimates(
     problem: &Problem,
     p0: &[f64],
@@ -339,9 +430,9 @@ fn estimates(
     let j = problem
         .jacobian()
         .ok_or_else(|| IdentifyError::Solver("no Jacobian at the estimates".into()))?;
-    let dof = (data.m as f64 - p1.len() as f64).max(1.0);
-    let s2 = r1.norm_squared() / dof;
-    let cov = (j.transpose() * &j).try_inverse();
+    let cov = (j.transpose() * &j)
+        .try_inverse()
+        .map(|inv| &inv * clustered_scatter(&j, r1, &data.horizon_of) * &inv);
     Ok(data
         .params
         .iter()
@@ -351,11 +442,32 @@ fn estimates(
             unit: q.unit,
             start: p0[i],
             estimate: p1[i].max(q.min),
-            std_error: cov.as_ref().map_or(f64::INFINITY, |c| {
-                (s2 * c[(i, i)]).max(0.0).sqrt() * q.typical
-            }),
+            std_error: cov
+                .as_ref()
+                .map_or(f64::INFINITY, |c| c[(i, i)].max(0.0).sqrt() * q.typical),
         })
         .collect())
+}
+
+/// `Σ_h g_h·g_hᵀ` with `g_h = Σ_{i∈h} J_i·r_i` over the horizons `horizon_of` (entries in
+/// order), scaled by `H/(H − 1)` for the `H` horizons' own mean.
+fn clustered_scatter(j: &DMatrix<f64>, r: &DVector<f64>, horizon_of: &[u32]) -> DMatrix<f64> {
+    let n = j.ncols();
+    let mut meat = DMatrix::<f64>::zeros(n, n);
+    let mut g = DVector::<f64>::zeros(n);
+    let mut clusters = 0usize;
+    for i in 0..r.len() {
+        if i > 0 && horizon_of.get(i) != horizon_of.get(i - 1) {
+            meat += &g * g.transpose();
+            g.fill(0.0);
+            clusters += 1;
+        }
+        g += j.row(i).transpose() * r[i];
+    }
+    meat += &g * g.transpose();
+    clusters += 1;
+    let h = clusters as f64;
+    meat * if h > 1.0 { h / (h - 1.0) } else { 1.0 }
 }
 
 /// Why the solver stopped, in words.

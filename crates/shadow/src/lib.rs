@@ -188,6 +188,9 @@ pub struct Shadow {
     /// Every interval of the current horizon so far was driven by the controller's command
     /// (outcome *applied*): only such horizons enter the residual's signature.
     horizon_applied: bool,
+    /// Added to every anchoring measurement's `[θ1, θ2, θ̇1, θ̇2, w_E]` (zero but for
+    /// `flexhil identify`, which measures how each horizon's residuals follow its start).
+    anchor_shift: [f64; 5],
     /// Residual statistics of every prediction so far.
     pub stats: ResidualStats,
 }
@@ -212,8 +215,15 @@ impl Shadow {
             restart: false,
             horizon_start: None,
             horizon_applied: true,
+            anchor_shift: [0.0; 5],
             stats: ResidualStats::new(opts),
         }
+    }
+
+    /// Shift every anchoring measurement by `[θ1 rad, θ2 rad, θ̇1 rad/s, θ̇2 rad/s, w_E m]`
+    /// (the sensitivity of each horizon's prediction to its starting state).
+    pub fn set_anchor_shift(&mut self, shift: [f64; 5]) {
+        self.anchor_shift = shift;
     }
 
     /// The options.
@@ -224,8 +234,16 @@ impl Shadow {
     /// Set the model's state to a measurement's measured coordinates (finite ones only).
     fn anchor(&mut self, s: &SensorSample) {
         if Measurement::from(s).plausible() {
-            let w = self.opts.deflection_measured.then_some(s.tip_deflection_m);
-            self.plant.anchor(s.theta_rad, s.dtheta_rad_per_s, w);
+            let d = self.anchor_shift;
+            let w = self
+                .opts
+                .deflection_measured
+                .then_some(s.tip_deflection_m + d[4]);
+            self.plant.anchor(
+                [s.theta_rad[0] + d[0], s.theta_rad[1] + d[1]],
+                [s.dtheta_rad_per_s[0] + d[2], s.dtheta_rad_per_s[1] + d[3]],
+                w,
+            );
         }
     }
 

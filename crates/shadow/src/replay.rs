@@ -34,8 +34,20 @@ pub fn replay_with(
     sensor: &[SensorSample],
     answers: &HashMap<u64, [f64; 2]>,
 ) -> Result<(Shadow, Vec<ShadowSample>), PlantError> {
+    replay_shifted(s, opts, sensor, answers, [0.0; 5])
+}
+
+/// [`replay_with`] with every anchor shifted ([`Shadow::set_anchor_shift`]).
+pub fn replay_shifted(
+    s: &Scenario,
+    opts: ShadowOptions,
+    sensor: &[SensorSample],
+    answers: &HashMap<u64, [f64; 2]>,
+    shift: [f64; 5],
+) -> Result<(Shadow, Vec<ShadowSample>), PlantError> {
     let (arm, _) = flexhil_scenario::arm::build_arm(s)?;
     let mut sh = Shadow::with_plant(arm.plant, opts);
+    sh.set_anchor_shift(shift);
     let mut out = Vec::with_capacity(sensor.len());
     for x in sensor {
         let a = x.seq.checked_sub(1).and_then(|k| answers.get(&k).copied());
