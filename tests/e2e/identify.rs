@@ -8,20 +8,17 @@ use std::path::PathBuf;
 /// A 10 s run of `settings` with the emulator's tip mass at 0.27 kg, and `identify` of it.
 fn identify_tip_mass(tag: &str, settings: &[&str]) -> (f64, String) {
     let dir = tempfile::tempdir().unwrap();
-    let run = record(dir.path(), tag, settings, 0.27);
+    let run = record(dir.path(), tag, settings, "plant.m2_kg=0.27");
     identify_m2(dir.path(), &run, &[])
 }
 
-/// A 10 s HIL run of `settings` (the start: the scenario's 0.2 kg) with the emulator's tip
-/// mass at `truth_kg`; returns the run folder.
-fn record(dir: &std::path::Path, tag: &str, settings: &[&str], truth_kg: f64) -> PathBuf {
+/// A 10 s HIL run of `settings` (the start: the scenario's 0.2 kg) with the emulator's
+/// `truth` (`--set` of the emulator); returns the run folder.
+fn record(dir: &std::path::Path, tag: &str, settings: &[&str], truth: &str) -> PathBuf {
     let cfg = scenario(dir, "run.toml", settings);
     let run = dir.join("run");
     let d = domain(tag);
-    let emu = format!(
-        "{} --set plant.m2_kg={truth_kg}",
-        bin("plant-emulator").display()
-    );
+    let emu = format!("{} --set {truth}", bin("plant-emulator").display());
     let o = run_in(
         &[
             "--duration",
@@ -124,7 +121,7 @@ fn the_tip_mass_is_right_and_its_error_honest_on_16_bit_encoders_noise_and_frict
             "sensors.velocity_rad_per_s.noise_std=1e-3",
             "sensors.force_n.noise_std=0.05",
         ],
-        0.28,
+        "plant.m2_kg=0.28",
     );
     let (m2, text) = identify_m2(dir.path(), &run, &[]);
     let se = std_error(&text, "plant.m2_kg (kg)");
@@ -139,6 +136,45 @@ fn the_tip_mass_is_right_and_its_error_honest_on_16_bit_encoders_noise_and_frict
     let (m2, text) = identify_m2(dir.path(), &run, &["--horizon", "0.5"]);
     assert!((m2 / 0.28 - 1.0).abs() < 0.05, "{m2}\n{text}");
     assert!(text.contains("horizons of 0.5 s"), "{text}");
+}
+
+/// The sensors again, with the joint friction unknown to the model (the scenario says
+/// none, the emulator has `[0.3, 0.1]`) and the 0.5 Hz sweep as the excitation: the tip mass
+/// and both frictions fitted together, each within 5 % and 3 standard errors of the truth.
+#[test]
+fn the_tip_mass_and_the_joint_frictions_are_fitted_together_through_noise() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = record(
+        dir.path(),
+        "idfric",
+        &[
+            "reference.frequency_hz=0.5",
+            "reference.amplitude_rad=0.2",
+            "sensors.seed=7",
+            "sensors.angle_rad.quantum=9.587379924285257e-5",
+            "sensors.angle_rad.noise_std=2e-5",
+            "sensors.velocity_rad_per_s.noise_std=1e-3",
+            "sensors.force_n.noise_std=0.05",
+        ],
+        "plant.m2_kg=0.28 --set plant.joint_friction_n_m_s_per_rad=[0.3,0.1]",
+    );
+    let (_, text) = identify_m2(dir.path(), &run, &["--param", "joint_friction"]);
+    for (key, truth) in [
+        ("plant.m2_kg (kg)", 0.28),
+        ("plant.joint_friction_n_m_s_per_rad[0]", 0.3),
+        ("plant.joint_friction_n_m_s_per_rad[1]", 0.1),
+    ] {
+        let line = text.lines().find(|l| l.contains(key)).unwrap();
+        let words: Vec<&str> = line.split_whitespace().collect();
+        let at = words.iter().position(|w| *w == "±").unwrap();
+        let est: f64 = words[at - 1].parse().unwrap();
+        let se = std_error(&text, key);
+        assert!((est / truth - 1.0).abs() < 0.05, "{key}: {est}\n{text}");
+        assert!(
+            (est - truth).abs() <= 3.0 * se,
+            "{key}: {est} ± {se}\n{text}"
+        );
+    }
 }
 
 #[test]

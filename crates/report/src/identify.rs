@@ -139,6 +139,11 @@ struct Data {
     /// Per horizon, its entries `start..end` and an orthonormal basis of how they follow the
     /// horizon's starting state (projected out of the residual: [`Data::start_state_basis`]).
     start_basis: Vec<(usize, usize, DMatrix<f64>)>,
+    /// The modal state each horizon starts from, from the replay at the starting parameters
+    /// ([`replay::replay_anchored`]).
+    modal_track: Vec<[f64; 8]>,
+    /// Modes of the model.
+    n_modes: usize,
 }
 
 impl Data {
@@ -153,7 +158,7 @@ impl Data {
     /// The replay at `p`: its weighted residuals with each horizon's starting-state
     /// directions projected out, and its summary.
     fn residuals(&self, p: &[f64]) -> Option<(DVector<f64>, ShadowSummary)> {
-        let (mut r, summary) = self.raw_residuals(p, [0.0; 5])?;
+        let (mut r, summary) = self.raw_residuals(p, [0.0; 5], [0.0; 8])?;
         for (a, b, q) in &self.start_basis {
             let mut seg = r.rows_mut(*a, b - a);
             let c = q.transpose() * &seg;
@@ -164,10 +169,26 @@ impl Data {
 
     /// The replay at `p` with every anchor shifted by `shift`: its weighted residuals, and
     /// its summary.
-    fn raw_residuals(&self, p: &[f64], shift: [f64; 5]) -> Option<(DVector<f64>, ShadowSummary)> {
+    fn raw_residuals(
+        &self,
+        p: &[f64],
+        shift: [f64; 5],
+        modal_shift: [f64; 8],
+    ) -> Option<(DVector<f64>, ShadowSummary)> {
         let s = self.scenario(p);
-        let (sh, out) =
-            replay::replay_shifted(&s, self.opts, &self.sensor, &self.answers, shift).ok()?;
+        let modal = replay::ModalTrack {
+            track: &self.modal_track,
+            shift: modal_shift,
+        };
+        let (sh, out, _) = replay::replay_anchored(
+            &s,
+            self.opts,
+            &self.sensor,
+            &self.answers,
+            shift,
+            Some(modal),
+        )
+        .ok()?;
         let mut r = Vec::with_capacity(self.m);
         for x in &out {
             for (f, w) in Field::ALL.iter().zip(&self.weight) {
@@ -179,6 +200,22 @@ impl Data {
         let ok = r.len() == self.m && r.iter().all(|x| x.is_finite());
         let horizon_s = self.opts.horizon_ticks as f64 * s.timing.control_period_s;
         ok.then(|| (DVector::from_vec(r), sh.summary(horizon_s)))
+    }
+
+    /// The modal track and the starting-state basis again, at `p`.
+    fn retrack(&mut self, p: &[f64]) -> Option<()> {
+        let (_, _, track) = replay::replay_anchored(
+            &self.scenario(p),
+            self.opts,
+            &self.sensor,
+            &self.answers,
+            [0.0; 5],
+            None,
+        )
+        .ok()?;
+        self.modal_track = track;
+        self.start_basis.clear();
+        self.start_state_basis(p)
     }
 
     /// Each horizon's residuals against a shift of its start `[θ1, θ2, θ̇1, θ̇2, w_E]` by
@@ -193,17 +230,32 @@ impl Data {
     /// start explains is the starting state estimated with the parameters (variable
     /// projection, to first order), without a nuisance parameter per horizon in the solver.
     fn start_state_basis(&mut self, p0: &[f64]) -> Option<()> {
-        let steps = [1e-6, 1e-6, 1e-5, 1e-5, 1e-7];
-        let mut cols = Vec::with_capacity(5);
-        for (k, h) in steps.iter().enumerate() {
+        let mut cols = Vec::with_capacity(13);
+        for (k, h) in [1e-6, 1e-6, 1e-5, 1e-5, 1e-7].iter().enumerate() {
             if k == 4 && !self.opts.deflection_measured {
                 break;
             }
             let mut d = [0.0; 5];
             d[k] = *h;
-            let plus = self.raw_residuals(p0, d)?.0;
+            let plus = self.raw_residuals(p0, d, [0.0; 8])?.0;
             d[k] = -h;
-            let minus = self.raw_residuals(p0, d)?.0;
+            let minus = self.raw_residuals(p0, d, [0.0; 8])?.0;
+            cols.push((plus - minus) / (2.0 * h));
+        }
+        // the unmeasured modal state: every modal rate, and every modal coordinate but the
+        // share of the measured w_E (a shift of q_k taken from q_1)
+        let w_measured = self.opts.deflection_measured;
+        for k in (0..8).filter(|&k| {
+            (k < self.n_modes && !(k == 0 && w_measured)) || (4..4 + self.n_modes).contains(&k)
+        }) {
+            let h = if k < 4 { 1e-7 } else { 1e-5 };
+            let mut d = [0.0; 8];
+            d[k] = h;
+            if k < 4 && w_measured {
+                d[0] = -h;
+            }
+            let plus = self.raw_residuals(p0, [0.0; 5], d)?.0;
+            let minus = self.raw_residuals(p0, [0.0; 5], d.map(|x| -x))?.0;
             cols.push((plus - minus) / (2.0 * h));
         }
         let mut a = 0;
@@ -293,6 +345,7 @@ pub fn identify(o: &IdentifyOptions) -> Result<Identified, IdentifyError> {
     let params = resolve_params(&o.params)?;
     let run = flexhil_runfolder::Run::open(&o.run_dir)?;
     let base = run.scenario.clone();
+    let base_modes = base.plant.modes;
     let opts = shadow_options(&base, o.horizon_s)?;
     let horizon_s = opts.horizon_ticks as f64 * base.timing.control_period_s;
     let answers = replay::answers(&run.command);
@@ -306,6 +359,8 @@ pub fn identify(o: &IdentifyOptions) -> Result<Identified, IdentifyError> {
         m: 0,
         horizon_of: Vec::new(),
         start_basis: Vec::new(),
+        modal_track: Vec::new(),
+        n_modes: base_modes,
     };
     let p0: Vec<f64> = data.params.iter().map(|q| (q.get)(&data.base)).collect();
     data.weigh(&p0, horizon_s, &o.run_dir)?;
@@ -314,21 +369,38 @@ pub fn identify(o: &IdentifyOptions) -> Result<Identified, IdentifyError> {
     let (r0, before) = data
         .residuals(&p0)
         .ok_or_else(|| IdentifyError::Solver("the starting parameters give no residual".into()))?;
-    let x0 = DVector::from_iterator(
-        p0.len(),
-        p0.iter().zip(&data.params).map(|(p, q)| p / q.typical),
-    );
+    // passes until self-consistent: the modal state each horizon starts from is the replay's
+    // at the starting parameters, then at each pass's estimates, until they move by less
+    // than 1e-4 of their typical size (at most MAX_PASSES)
+    let mut p1 = p0.clone();
+    let mut evaluations = 0;
+    let mut why = String::new();
+    for pass in 0..MAX_PASSES {
+        if pass > 0 {
+            data.retrack(&p1)
+                .ok_or_else(|| IdentifyError::Solver("the estimates give no residual".into()))?;
+        }
+        let (p, n, t) = solve(&data, &p1)?;
+        let moved = p
+            .iter()
+            .zip(&p1)
+            .zip(&data.params)
+            .map(|((a, b), q)| ((a - b) / q.typical).abs())
+            .fold(0.0, f64::max);
+        (p1, why) = (p, t);
+        evaluations += n;
+        if pass > 0 && moved < 1e-4 {
+            break;
+        }
+    }
     let problem = Problem {
         data: &data,
-        x: x0,
-        evaluations: 0,
+        x: DVector::from_iterator(
+            p1.len(),
+            p1.iter().zip(&data.params).map(|(p, q)| p / q.typical),
+        ),
+        evaluations,
     };
-    let (problem, report) = LevenbergMarquardt::new()
-        .with_patience(200)
-        .minimize(problem);
-    if !report.termination.was_successful() {
-        return Err(IdentifyError::Solver(termination(&report.termination)));
-    }
     let p1 = problem.p(&problem.x);
     let (r1, after) = data
         .residuals(&p1)
@@ -349,10 +421,37 @@ pub fn identify(o: &IdentifyOptions) -> Result<Identified, IdentifyError> {
         before,
         after,
         cost: [r0.norm_squared(), r1.norm_squared()],
-        evaluations: problem.evaluations,
-        termination: termination(&report.termination),
+        evaluations,
+        termination: why,
         scenario: (scenario, path),
     })
+}
+
+/// Most passes of the solver, each from the last one's modal track (see [`identify`]).
+const MAX_PASSES: usize = 6;
+
+/// Levenberg–Marquardt from `p_start`: the estimates, the replays it took and why it stopped.
+fn solve(data: &Data, p_start: &[f64]) -> Result<(Vec<f64>, usize, String), IdentifyError> {
+    let x0 = DVector::from_iterator(
+        p_start.len(),
+        p_start.iter().zip(&data.params).map(|(p, q)| p / q.typical),
+    );
+    let problem = Problem {
+        data,
+        x: x0,
+        evaluations: 0,
+    };
+    let (problem, report) = LevenbergMarquardt::new()
+        .with_patience(200)
+        .minimize(problem);
+    if !report.termination.was_successful() {
+        return Err(IdentifyError::Solver(termination(&report.termination)));
+    }
+    Ok((
+        problem.p(&problem.x),
+        problem.evaluations,
+        termination(&report.termination),
+    ))
 }
 
 /// The parameters `--param` names (a name may stand for several), each once, in order.
@@ -391,8 +490,15 @@ impl Data {
     /// Weigh each field by 1 / its RMS residual at the starting parameters `p0` (so that
     /// each counts alike, whatever its unit), and count the residual's entries.
     fn weigh(&mut self, p0: &[f64], horizon_s: f64, run_dir: &Path) -> Result<(), IdentifyError> {
-        let (sh, out) =
-            replay::replay_with(&self.scenario(p0), self.opts, &self.sensor, &self.answers)?;
+        let (sh, out, track) = replay::replay_anchored(
+            &self.scenario(p0),
+            self.opts,
+            &self.sensor,
+            &self.answers,
+            [0.0; 5],
+            None,
+        )?;
+        self.modal_track = track;
         let start = sh.summary(horizon_s);
         if out.is_empty() {
             return Err(IdentifyError::NothingToFit(run_dir.to_path_buf()));
@@ -530,7 +636,11 @@ impl std::fmt::Display for Identified {
                 format!("{} ({})", e.key, e.unit),
                 sig(e.start),
                 sig(e.estimate),
-                format!("± {}", sig(e.std_error)),
+                if e.std_error.is_finite() {
+                    format!("± {}", sig(e.std_error))
+                } else {
+                    "not identifiable from this run".into()
+                },
                 change
             )?;
         }

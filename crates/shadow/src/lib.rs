@@ -220,6 +220,28 @@ impl Shadow {
         }
     }
 
+    /// The modal state `[q_1..q_4, q̇_1..q̇_4]` of the model now (m, m/s; unused entries 0).
+    pub fn modal_state(&self) -> [f64; 8] {
+        let t = self.plant.truth();
+        let mut m = [0.0; 8];
+        m[..4].copy_from_slice(&t.q_m);
+        m[4..].copy_from_slice(&t.dq_m_per_s);
+        m
+    }
+
+    /// Set the model's modal state (as [`Shadow::modal_state`] gives it), the joints kept.
+    pub fn set_modal_state(&mut self, m: &[f64; 8]) {
+        let t = self.plant.truth();
+        let n = t.n_modes;
+        if self
+            .plant
+            .set_state(t.theta_rad, t.dtheta_rad_per_s, &m[..n], &m[4..4 + n])
+            .is_ok()
+        {
+            self.plant.set_time_s(t.t_s);
+        }
+    }
+
     /// Shift every anchoring measurement by `[θ1 rad, θ2 rad, θ̇1 rad/s, θ̇2 rad/s, w_E m]`
     /// (the sensitivity of each horizon's prediction to its starting state).
     pub fn set_anchor_shift(&mut self, shift: [f64; 5]) {

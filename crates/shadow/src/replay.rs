@@ -45,15 +45,54 @@ pub fn replay_shifted(
     answers: &HashMap<u64, [f64; 2]>,
     shift: [f64; 5],
 ) -> Result<(Shadow, Vec<ShadowSample>), PlantError> {
+    replay_anchored(s, opts, sensor, answers, shift, None).map(|(sh, out, _)| (sh, out))
+}
+
+/// The unmeasured modal state to start each horizon from: `track[k]` after the `k`-th
+/// anchor at a horizon's end (as [`Shadow::modal_state`] gives it), plus `shift`.
+#[derive(Debug, Clone, Copy)]
+pub struct ModalTrack<'a> {
+    /// One entry per anchor.
+    pub track: &'a [[f64; 8]],
+    /// Added to every entry.
+    pub shift: [f64; 8],
+}
+
+/// [`replay_shifted`], with the modal state after every anchor at a horizon's end taken from
+/// `modal` instead of carried from the last prediction; returns the modal state after each
+/// such anchor too. For `flexhil identify`: a modal state carried from prediction to
+/// prediction makes the residual of one horizon depend on every horizon before it, through
+/// the phase of the modes (whose frequencies follow the parameters), a rugged cost with a
+/// local minimum every few per cent of a mass.
+pub fn replay_anchored(
+    s: &Scenario,
+    opts: ShadowOptions,
+    sensor: &[SensorSample],
+    answers: &HashMap<u64, [f64; 2]>,
+    shift: [f64; 5],
+    modal: Option<ModalTrack>,
+) -> Result<(Shadow, Vec<ShadowSample>, Vec<[f64; 8]>), PlantError> {
     let (arm, _) = flexhil_scenario::arm::build_arm(s)?;
     let mut sh = Shadow::with_plant(arm.plant, opts);
     sh.set_anchor_shift(shift);
     let mut out = Vec::with_capacity(sensor.len());
+    let mut track = Vec::new();
     for x in sensor {
         let a = x.seq.checked_sub(1).and_then(|k| answers.get(&k).copied());
         if let Some(p) = sh.observe(x, a) {
+            if p.status & flexhil_wire::shadow_status::ANCHORED != 0 {
+                if let Some(m) = modal.and_then(|m| m.track.get(track.len()).map(|t| (t, m))) {
+                    let (t, m) = m;
+                    let mut v = *t;
+                    for (v, d) in v.iter_mut().zip(&m.shift) {
+                        *v += d;
+                    }
+                    sh.set_modal_state(&v);
+                }
+                track.push(sh.modal_state());
+            }
             out.push(p);
         }
     }
-    Ok((sh, out))
+    Ok((sh, out, track))
 }
