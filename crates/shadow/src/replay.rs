@@ -58,6 +58,10 @@ pub struct ModalTrack<'a> {
     pub shift: [f64; 8],
 }
 
+/// What [`replay_anchored`] gives: the shadow, its predictions, and the modal state after
+/// each anchor at a horizon's end.
+pub type Anchored = (Shadow, Vec<ShadowSample>, Vec<[f64; 8]>);
+
 /// [`replay_shifted`], with the modal state after every anchor at a horizon's end taken from
 /// `modal` instead of carried from the last prediction; returns the modal state after each
 /// such anchor too. For `flexhil identify`: a modal state carried from prediction to
@@ -71,7 +75,7 @@ pub fn replay_anchored(
     answers: &HashMap<u64, [f64; 2]>,
     shift: [f64; 5],
     modal: Option<ModalTrack>,
-) -> Result<(Shadow, Vec<ShadowSample>, Vec<[f64; 8]>), PlantError> {
+) -> Result<Anchored, PlantError> {
     let (arm, _) = flexhil_scenario::arm::build_arm(s)?;
     let mut sh = Shadow::with_plant(arm.plant, opts);
     sh.set_anchor_shift(shift);
