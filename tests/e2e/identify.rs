@@ -200,3 +200,30 @@ fn identify_refuses_bad_input_by_name() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("--param mass: allowed: m2_kg"), "{e}");
 }
+
+#[test]
+fn a_parameter_the_run_does_not_move_is_said_not_identifiable() {
+    // a wall's stiffness on a rigid surface: no effect on any residual
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("r");
+    let o = flexhil(&["sim", "--duration", "2", "--out", run.to_str().unwrap()]);
+    assert!(o.status.success());
+    let o = flexhil(&[
+        "identify",
+        run.to_str().unwrap(),
+        "--param",
+        "m2_kg",
+        "--param",
+        "wall_stiffness",
+        "--out",
+        dir.path().join("id.toml").to_str().unwrap(),
+    ]);
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(o.status.success(), "{text}");
+    let line = |k: &str| text.lines().find(|l| l.contains(k)).unwrap().to_owned();
+    assert!(
+        line("contact.stiffness_n_per_m").contains("not identifiable from this run"),
+        "{text}"
+    );
+    assert!(line("plant.m2_kg").contains("± "), "{text}");
+}

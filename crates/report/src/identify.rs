@@ -536,21 +536,33 @@ fn estimates(
     let j = problem
         .jacobian()
         .ok_or_else(|| IdentifyError::Solver("no Jacobian at the estimates".into()))?;
-    let cov = (j.transpose() * &j)
+    // a parameter the residual does not move (a wall's stiffness on a rigid surface) is not
+    // identifiable from the run; the others' errors come from the columns that do move it
+    let norms: Vec<f64> = (0..j.ncols()).map(|i| j.column(i).norm()).collect();
+    let top = norms.iter().copied().fold(0.0, f64::max);
+    let live: Vec<usize> = (0..j.ncols())
+        .filter(|&i| top > 0.0 && norms[i] > 1e-9 * top)
+        .collect();
+    let jl = j.select_columns(&live);
+    let cov = (jl.transpose() * &jl)
         .try_inverse()
-        .map(|inv| &inv * clustered_scatter(&j, r1, &data.horizon_of) * &inv);
+        .map(|inv| &inv * clustered_scatter(&jl, r1, &data.horizon_of) * &inv);
     Ok(data
         .params
         .iter()
         .enumerate()
-        .map(|(i, q)| Estimate {
-            key: q.key,
-            unit: q.unit,
-            start: p0[i],
-            estimate: p1[i].max(q.min),
-            std_error: cov
-                .as_ref()
-                .map_or(f64::INFINITY, |c| c[(i, i)].max(0.0).sqrt() * q.typical),
+        .map(|(i, q)| {
+            let at = live.iter().position(|&k| k == i);
+            Estimate {
+                key: q.key,
+                unit: q.unit,
+                start: p0[i],
+                estimate: p1[i].max(q.min),
+                std_error: match (at, cov.as_ref()) {
+                    (Some(a), Some(c)) => c[(a, a)].max(0.0).sqrt() * q.typical,
+                    _ => f64::INFINITY,
+                },
+            }
         })
         .collect())
 }
