@@ -77,7 +77,11 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
     sorted.sort();
     // and the channel of misses the recorder derives (messages only when there were any)
     let misses = flexhil_runfolder::attribution::channel::TOPIC;
-    let recorded: Vec<&str> = counts.keys().map(|k| k.as_str()).filter(|k| *k != misses).collect();
+    let recorded: Vec<&str> = counts
+        .keys()
+        .map(|k| k.as_str())
+        .filter(|k| *k != misses)
+        .collect();
     assert_eq!(recorded, sorted, "{counts:?}");
     assert_eq!(counts["flexhil/sensor"], published, "{counts:?}");
     assert_eq!(counts["flexhil/truth"], published);

@@ -369,30 +369,7 @@ pub fn identify(o: &IdentifyOptions) -> Result<Identified, IdentifyError> {
     let (r0, before) = data
         .residuals(&p0)
         .ok_or_else(|| IdentifyError::Solver("the starting parameters give no residual".into()))?;
-    // passes until self-consistent: the modal state each horizon starts from is the replay's
-    // at the starting parameters, then at each pass's estimates, until they move by less
-    // than 1e-4 of their typical size (at most MAX_PASSES)
-    let mut p1 = p0.clone();
-    let mut evaluations = 0;
-    let mut why = String::new();
-    for pass in 0..MAX_PASSES {
-        if pass > 0 {
-            data.retrack(&p1)
-                .ok_or_else(|| IdentifyError::Solver("the estimates give no residual".into()))?;
-        }
-        let (p, n, t) = solve(&data, &p1)?;
-        let moved = p
-            .iter()
-            .zip(&p1)
-            .zip(&data.params)
-            .map(|((a, b), q)| ((a - b) / q.typical).abs())
-            .fold(0.0, f64::max);
-        (p1, why) = (p, t);
-        evaluations += n;
-        if pass > 0 && moved < 1e-4 {
-            break;
-        }
-    }
+    let (p1, evaluations, why) = passes(&mut data, &p0)?;
     let problem = Problem {
         data: &data,
         x: DVector::from_iterator(
@@ -427,7 +404,36 @@ pub fn identify(o: &IdentifyOptions) -> Result<Identified, IdentifyError> {
     })
 }
 
-/// Most passes of the solver, each from the last one's modal track (see [`identify`]).
+/// The solver's passes until self-consistent: the modal state each horizon starts from is
+/// the replay's at the starting parameters `p0`, then at each pass's estimates, until they
+/// move by less than 1e-4 of their typical size (at most [`MAX_PASSES`]). The estimates, the
+/// residual evaluations and why the last pass ended.
+fn passes(data: &mut Data, p0: &[f64]) -> Result<(Vec<f64>, usize, String), IdentifyError> {
+    let mut p1 = p0.to_vec();
+    let mut evaluations = 0;
+    let mut why = String::new();
+    for pass in 0..MAX_PASSES {
+        if pass > 0 {
+            data.retrack(&p1)
+                .ok_or_else(|| IdentifyError::Solver("the estimates give no residual".into()))?;
+        }
+        let (p, n, t) = solve(data, &p1)?;
+        let moved = p
+            .iter()
+            .zip(&p1)
+            .zip(&data.params)
+            .map(|((a, b), q)| ((a - b) / q.typical).abs())
+            .fold(0.0, f64::max);
+        (p1, why) = (p, t);
+        evaluations += n;
+        if pass > 0 && moved < 1e-4 {
+            break;
+        }
+    }
+    Ok((p1, evaluations, why))
+}
+
+/// Most passes of the solver, each from the last one's modal track (see [`passes`]).
 const MAX_PASSES: usize = 6;
 
 /// Levenberg–Marquardt from `p_start`: the estimates, the replays it took and why it stopped.
