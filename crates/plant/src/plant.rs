@@ -653,7 +653,7 @@ impl<const N: usize> Plant<N> {
     /// are not measured and stay). A state already there is left untouched, with its carried
     /// trigonometry: a model anchored on its own measurements runs on bit for bit. A measured
     /// state off a rigid surface is put back on it by the smallest change of the joints'
-    /// coordinates ([`Plant::onto_surface_by_joints`]), not by the mass-weighted projection.
+    /// coordinates (`onto_surface_by_joints`), not by the mass-weighted projection.
     pub fn anchor(&mut self, theta_rad: [f64; 2], dtheta_rad_per_s: [f64; 2], w_e_m: Option<f64>) {
         let (mut z, mut zd) = (self.z, self.zd);
         z[0] = theta_rad[0];
