@@ -604,26 +604,27 @@ const FIGURE_COLUMNS: [&str; 10] = [
     "limit_exceeded_at_s",
 ];
 
+/// A point's figures in the summary's order (its first eight columns after the keys), SI.
+fn figure_values(f: &Figures) -> [f64; 8] {
+    [
+        f.max_abs_e1_rad,
+        f.max_abs_e2_rad,
+        f.force_error_band_n[0],
+        f.force_error_band_n[1],
+        f.force_overshoot_n,
+        f.max_abs_tip_deflection_m,
+        f.max_abs_tip_deflection_all_m,
+        f.min_contact_force_n,
+    ]
+}
+
 /// A point's row of the summary: its index, its overrides, its figures (every digit), the
 /// fault, when it went beyond the scenario's `[limits]`.
 fn summary_row(p: &PointResult) -> Vec<String> {
     let f = &p.figures;
     let mut r = vec![p.index.to_string()];
     r.extend(p.overrides.iter().map(|o| o.1.clone()));
-    r.extend(
-        [
-            f.max_abs_e1_rad,
-            f.max_abs_e2_rad,
-            f.force_error_band_n[0],
-            f.force_error_band_n[1],
-            f.force_overshoot_n,
-            f.max_abs_tip_deflection_m,
-            f.max_abs_tip_deflection_all_m,
-            f.min_contact_force_n,
-        ]
-        .iter()
-        .map(|x| format!("{x:e}")),
-    );
+    r.extend(figure_values(f).iter().map(|x| format!("{x:e}")));
     r.push(p.numerical_fault.to_string());
     // beyond the scenario's [limits]: the figures are not figures of merit
     r.push(
@@ -711,16 +712,7 @@ fn summary_md(points: &[PointResult], count: usize, missing: &[usize], keys: &[S
     );
     for p in points {
         let f = &p.figures;
-        let values = [
-            f.max_abs_e1_rad,
-            f.max_abs_e2_rad,
-            f.force_error_band_n[0],
-            f.force_error_band_n[1],
-            f.force_overshoot_n,
-            f.max_abs_tip_deflection_m,
-            f.max_abs_tip_deflection_all_m,
-            f.min_contact_force_n,
-        ];
+        let values = figure_values(f);
         let mut row = vec![p.index.to_string()];
         row.extend(p.overrides.iter().map(|o| o.1.clone()));
         row.extend(

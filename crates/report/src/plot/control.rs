@@ -102,19 +102,6 @@ impl Control<'_> {
         .fold(1e-3, f64::max)
     }
 
-    /// A panel of `lines` with neither a focus window nor excluded stretches.
-    fn plain(title: &str, symbol: &str, unit: Unit, lines: Vec<Line>) -> Panel {
-        Panel {
-            title: title.into(),
-            symbol: symbol.into(),
-            unit,
-            lines,
-            focus_from_s: None,
-            exclude_s: Vec::new(),
-            note: None,
-        }
-    }
-
     /// Joint `j`'s angle against its reference (`ν1d` for `θ1`, `Ψ(ν1d)` for `θ2`, the
     /// paper's eq. (13)): the trajectory the errors beside it are taken from.
     fn angle(&self, j: usize) -> Panel {
@@ -147,19 +134,19 @@ impl Control<'_> {
             "Joint {} angle  {name} and its reference {reference}",
             j + 1
         );
-        Self::plain(&title, name, Unit::Rad, v)
+        Panel::plain(&title, name, Unit::Rad, v)
     }
 
     /// The paper's joint errors `e1`, `e2`.
     fn joint_errors(&self) -> [Panel; 2] {
         [
-            Self::plain(
+            Panel::plain(
                 "Joint 1 error  e1 = ν1d − θ1",
                 "e1",
                 Unit::MicroRad,
                 self.lines(|t| t.e1_rad.clone(), Some(|m| (&m.t_s, m.e1_rad.clone()))),
             ),
-            Self::plain(
+            Panel::plain(
                 "Joint 2 error  e2 = Ψ(ν1d) − θ2",
                 "e2",
                 Unit::MicroRad,
@@ -186,7 +173,7 @@ impl Control<'_> {
                 &y,
             ));
         }
-        let mut p = Self::plain(
+        let mut p = Panel::plain(
             "Contact force  f_n and its reference f_d",
             "f_n",
             Unit::Newton,
@@ -246,7 +233,7 @@ impl Control<'_> {
 
     /// The tip deflection `w_E`.
     fn deflection(&self) -> Panel {
-        Self::plain(
+        Panel::plain(
             "Tip deflection  w_E",
             "w_E",
             Unit::MicroMetre,
@@ -284,7 +271,7 @@ impl Control<'_> {
             tick_label(lim, lim),
             if near { "" } else { ", off the scale" }
         );
-        Self::plain(&title, &format!("τ{}", j + 1), Unit::NewtonMetre, v)
+        Panel::plain(&title, &format!("τ{}", j + 1), Unit::NewtonMetre, v)
     }
 
     /// Joint `j`'s torques: the other run's, the arm's applied (the truth's, else rebuilt from

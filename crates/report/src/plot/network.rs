@@ -11,18 +11,6 @@ use crate::series::{Episode, Measured};
 /// The colours of the three learning rates of a network (the same in both joints' panels).
 const ALPHA: [Rgb; 3] = [Rgb(140, 86, 75), Rgb(255, 127, 14), Rgb(44, 160, 44)];
 
-fn panel(title: String, symbol: &str, unit: Unit, lines: Vec<Line>) -> Panel {
-    Panel {
-        title,
-        symbol: symbol.into(),
-        unit,
-        lines,
-        focus_from_s: None,
-        exclude_s: Vec::new(),
-        note: None,
-    }
-}
-
 /// The rows: the outputs `N1`, `N2`; the learning errors `ε1`, `ε2`; each network's learning
 /// rates. A flat series (a rate that does not adapt) is said in words by its panel.
 pub fn network_rows(m: &Measured) -> Vec<Vec<Panel>> {
@@ -31,7 +19,7 @@ pub fn network_rows(m: &Measured) -> Vec<Vec<Panel>> {
     let outputs = (0..2)
         .map(|j| {
             let n = format!("N{}", j + 1);
-            panel(
+            Panel::plain(
                 format!("Joint {} network output  {n}", j + 1),
                 &n,
                 Unit::MilliNewtonMetre,
@@ -42,7 +30,7 @@ pub fn network_rows(m: &Measured) -> Vec<Vec<Panel>> {
     let errors = (0..2)
         .map(|j| {
             let e = format!("ε{}", j + 1);
-            panel(
+            Panel::plain(
                 format!("Joint {} learning error  {e}", j + 1),
                 &e,
                 Unit::MilliNewtonMetre,
@@ -64,7 +52,7 @@ pub fn network_rows(m: &Measured) -> Vec<Vec<Panel>> {
                     )
                 })
                 .collect();
-            panel(
+            Panel::plain(
                 format!("Joint {} learning rates  α1, α2, α3", j + 1),
                 "α",
                 Unit::Number,

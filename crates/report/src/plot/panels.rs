@@ -99,6 +99,19 @@ fn same_line(a: &Line, b: &Line, t_end: f64, span: f64) -> bool {
 }
 
 impl Panel {
+    /// A panel of `lines` with neither a focus window nor excluded stretches, nor a note.
+    pub fn plain(title: impl Into<String>, symbol: &str, unit: Unit, lines: Vec<Line>) -> Panel {
+        Panel {
+            title: title.into(),
+            symbol: symbol.into(),
+            unit,
+            lines,
+            focus_from_s: None,
+            exclude_s: Vec::new(),
+            note: None,
+        }
+    }
+
     /// The panel with every line that draws the same as another left out (it could not be
     /// told apart), and which label each left out line lies under. The arm's line is kept
     /// before the controller's, that before another run's, those before the rest in the
