@@ -14,7 +14,11 @@
 //!   buffers it;
 //! - survives an exhausted fd table: it keeps one descriptor in reserve, and when `accept`
 //!   fails for want of descriptors it frees it, takes the waiting connection, tells it 503 and
-//!   closes it, and listens on; any other persistent failure is reported with its time.
+//!   closes it, and listens on; any other persistent failure is reported with its time;
+//! - never lets the public listener take the table's last [`FD_MARGIN`] descriptors: a viewer
+//!   being admitted needs two more (its connection to the server, and the server's side of
+//!   it), and the server's own accept loop ends at its first failure, so a table filled by
+//!   strangers would end the live view for the rest of the run.
 //!
 //! What it costs: one copy of each byte each way, on threads of small stacks at the monitor's
 //! niceness; the server's own queue per viewer stays the bound on what a slow viewer holds.
@@ -47,6 +51,10 @@ pub const LIMITS: Limits = Limits {
     handshake_timeout: Duration::from_secs(5),
     message_bytes: 1 << 20,
 };
+
+/// Descriptors at the top of the fd table the public listener leaves free, for the viewers it
+/// admits (two each: the connection to the server and the server's accepted side).
+pub const FD_MARGIN: u64 = 4;
 
 /// The largest request head a viewer may send, bytes.
 const MAX_HEAD: usize = 16 * 1024;
@@ -136,14 +144,19 @@ impl Guard {
             match self.listener.accept() {
                 Ok((s, _)) => {
                     failing = 0;
-                    self.clone().admit(s);
+                    if near_fd_limit(&s) {
+                        self.stats.fd_exhausted.fetch_add(1, Ordering::Relaxed);
+                        refuse(&s, 503, "the live view is out of file descriptors");
+                    } else {
+                        self.clone().admit(s);
+                    }
                 }
                 Err(e) if matches!(e.raw_os_error(), Some(libc::EMFILE | libc::ENFILE)) => {
                     self.stats.fd_exhausted.fetch_add(1, Ordering::Relaxed);
                     // free the reserve to take the waiting connection, tell it, close it
                     reserve.take();
-                    let refused = self.listener.accept().map(|(mut s, _)| {
-                        refuse(&mut s, 503, "the live view is out of file descriptors");
+                    let refused = self.listener.accept().map(|(s, _)| {
+                        refuse(&s, 503, "the live view is out of file descriptors");
                     });
                     reserve = std::fs::File::open("/dev/null").ok();
                     // a backlog of waiting connections drains at once, one refusal each; only
@@ -171,11 +184,11 @@ impl Guard {
     }
 
     /// A new connection: its handshake on a thread of its own, if a place is free.
-    fn admit(self: Arc<Self>, mut s: TcpStream) {
+    fn admit(self: Arc<Self>, s: TcpStream) {
         let Some(held) = take(&self.stats.handshakes_now, self.limits.handshakes) else {
             self.stats.handshakes_full.fetch_add(1, Ordering::Relaxed);
             refuse(
-                &mut s,
+                &s,
                 503,
                 "too many connections in their handshake; try again",
             );
@@ -204,7 +217,7 @@ impl Guard {
         };
         if let Err(why) = self.check_user(&s) {
             self.stats.not_owner.fetch_add(1, Ordering::Relaxed);
-            refuse(&mut s, 403, &why);
+            refuse(&s, 403, &why);
             return;
         }
         let Some(_viewer) = take(&self.stats.viewers_now, self.limits.viewers) else {
@@ -213,13 +226,13 @@ impl Guard {
                 "the live view serves at most {} viewers at once",
                 self.limits.viewers
             );
-            refuse(&mut s, 503, &why);
+            refuse(&s, 503, &why);
             return;
         };
         drop(handshake);
         let _ = s.set_read_timeout(None);
         let Ok(inner) = TcpStream::connect_timeout(&self.inner, Duration::from_secs(2)) else {
-            refuse(&mut s, 503, "the live view's server did not answer");
+            refuse(&s, 503, "the live view's server did not answer");
             return;
         };
         self.stats.viewers_served.fetch_add(1, Ordering::Relaxed);
@@ -287,67 +300,82 @@ impl Guard {
     }
 
     /// Copy the server's bytes to the viewer on a thread, and the viewer's to the server
-    /// here, each frame header checked against the message cap.
+    /// here, each frame header checked against the message cap. Both threads share the two
+    /// sockets (no clones: a clone is a descriptor, and a viewer must cost the fd table as
+    /// little as it can).
     fn relay(&self, viewer: TcpStream, inner: TcpStream, head: &[u8], rest: &[u8]) {
-        let (Ok(mut to_viewer), Ok(mut from_inner)) = (viewer.try_clone(), inner.try_clone())
-        else {
-            return;
-        };
         let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
-        let down = std::thread::Builder::new()
-            .name("live-down".into())
-            .stack_size(STACK)
-            .spawn(move || {
-                let mut buf = vec![0u8; COPY_BUF];
-                let mut answered = false;
-                while let Ok(n) = from_inner.read(&mut buf) {
-                    if n == 0 || to_viewer.write_all(&buf[..n]).is_err() {
-                        break;
-                    }
-                    answered = true;
-                }
-                if !answered {
-                    // the server closed before its answer: it is stopping at the run's end
-                    refuse(
-                        &mut to_viewer,
-                        503,
-                        "the live view is stopping: the run ended",
-                    );
-                }
-                // the server closed: the viewer's side ends too (still writable, for a close)
-                let _ = to_viewer.shutdown(Shutdown::Read);
-                let _ = done_tx.send(());
-            });
-        if down.is_err() {
-            return;
-        }
-        let mut frames = Frames::new(self.limits.message_bytes);
-        let too_big = up(viewer.try_clone().ok(), &inner, head, rest, &mut frames);
-        let _ = inner.shutdown(Shutdown::Both);
-        if let Some(size) = too_big {
-            self.stats.message_too_big.fetch_add(1, Ordering::Relaxed);
-            // the server's last bytes out first, so that the close frame starts a frame
-            let _ = done_rx.recv_timeout(Duration::from_secs(1));
-            let why = format!(
-                "message of {} bytes or more: at most {} taken",
-                size, self.limits.message_bytes
-            );
-            let _ = (&viewer).write_all(&close_frame(1009, &why));
-        }
-        let _ = viewer.shutdown(Shutdown::Both);
+        std::thread::scope(|scope| {
+            let down = std::thread::Builder::new()
+                .name("live-down".into())
+                .stack_size(STACK)
+                .spawn_scoped(scope, || {
+                    down(&inner, &viewer);
+                    let _ = done_tx.send(());
+                });
+            if down.is_err() {
+                return;
+            }
+            let mut frames = Frames::new(self.limits.message_bytes);
+            let too_big = up(&viewer, &inner, head, rest, &mut frames);
+            let _ = inner.shutdown(Shutdown::Both);
+            if let Some(size) = too_big {
+                self.stats.message_too_big.fetch_add(1, Ordering::Relaxed);
+                // the server's last bytes out first, so that the close frame starts a frame
+                let _ = done_rx.recv_timeout(Duration::from_secs(1));
+                let why = format!(
+                    "message of {} bytes or more: at most {} taken",
+                    size, self.limits.message_bytes
+                );
+                let _ = (&viewer).write_all(&close_frame(1009, &why));
+            }
+            let _ = viewer.shutdown(Shutdown::Both);
+        });
     }
+}
+
+/// The server's bytes to the viewer, until the server closes; a server that closes before
+/// its answer is stopping at the run's end, and the viewer is told so.
+fn down(mut from_inner: &TcpStream, mut to_viewer: &TcpStream) {
+    let mut buf = vec![0u8; COPY_BUF];
+    let mut answered = false;
+    while let Ok(n) = from_inner.read(&mut buf) {
+        if n == 0 || to_viewer.write_all(&buf[..n]).is_err() {
+            break;
+        }
+        answered = true;
+    }
+    if !answered {
+        refuse(to_viewer, 503, "the live view is stopping: the run ended");
+    }
+    // the server closed: the viewer's side ends too (still writable, for a close)
+    let _ = to_viewer.shutdown(Shutdown::Read);
+}
+
+/// Whether a descriptor just taken sits in the table's last [`FD_MARGIN`] places (the
+/// lowest free number is always the one given, so its number is the table's fill).
+fn near_fd_limit(s: &TcpStream) -> bool {
+    use std::os::fd::AsRawFd;
+    let mut lim = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: getrlimit writes the struct it is given.
+    if unsafe { libc::getrlimit(libc::RLIMIT_NOFILE, &mut lim) } != 0 {
+        return false;
+    }
+    (s.as_raw_fd() as u64).saturating_add(FD_MARGIN) >= lim.rlim_cur
 }
 
 /// The viewer's bytes to the server (the head, what came after it, then its stream), until
 /// either end closes; `Some(size)`: a message over the cap began (not forwarded).
 fn up(
-    viewer: Option<TcpStream>,
+    mut viewer: &TcpStream,
     mut inner: &TcpStream,
     head: &[u8],
     rest: &[u8],
     frames: &mut Frames,
 ) -> Option<u64> {
-    let mut viewer = viewer?;
     if inner.write_all(head).is_err() {
         return None;
     }
@@ -373,7 +401,7 @@ fn up(
 }
 
 /// An HTTP answer with `why` as its body, and the connection closed.
-fn refuse(s: &mut TcpStream, code: u16, why: &str) {
+fn refuse(mut s: &TcpStream, code: u16, why: &str) {
     let text = match code {
         403 => "Forbidden",
         408 => "Request Timeout",
