@@ -1,4 +1,4 @@
-//! The walls of the workspace, read from the manifests: which crate may link which. Each rule is
+//! The walls of the workspace, read from cargo's resolved graph: which crate may link which. Each rule is
 //! one of `docs/architecture.md`'s ("The house"): a crate is a wall or a deliverable, and these
 //! tests keep the walls standing when code moves.
 
@@ -7,13 +7,6 @@ use std::path::Path;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
-/// A workspace crate's normal dependencies: the other workspace crates (with the features it
-/// asks of each) and whether it names iceoryx2 itself.
-struct Crate {
-    deps: BTreeMap<String, Vec<String>>,
-    iceoryx2: bool,
-}
-
 fn manifest(dir: &Path) -> toml::Value {
     std::fs::read_to_string(dir.join("Cargo.toml"))
         .unwrap()
@@ -21,59 +14,54 @@ fn manifest(dir: &Path) -> toml::Value {
         .unwrap()
 }
 
-fn workspace() -> BTreeMap<String, Crate> {
-    let mut out = BTreeMap::new();
-    for e in std::fs::read_dir(Path::new(ROOT).join("crates")).unwrap() {
-        let dir = e.unwrap().path();
-        let t = manifest(&dir);
-        let name = t["package"]["name"].as_str().unwrap().to_string();
-        let table = t.get("dependencies").and_then(|d| d.as_table()).cloned();
-        let table = table.unwrap_or_default();
-        let deps = table
-            .iter()
-            .filter(|(k, _)| k.starts_with("flexhil-"))
-            .map(|(k, v)| {
-                let features = v
-                    .get("features")
-                    .and_then(|f| f.as_array())
-                    .map(|a| a.iter().map(|f| f.as_str().unwrap().to_string()).collect())
-                    .unwrap_or_default();
-                (k.clone(), features)
-            })
-            .collect();
-        let iceoryx2 = table
-            .get("iceoryx2")
-            .is_some_and(|v| v.get("optional").and_then(|o| o.as_bool()) != Some(true));
-        out.insert(name, Crate { deps, iceoryx2 });
-    }
-    out
+/// The workspace's crates, by package name.
+fn workspace() -> BTreeSet<String> {
+    std::fs::read_dir(Path::new(ROOT).join("crates"))
+        .unwrap()
+        .map(|e| {
+            let t = manifest(&e.unwrap().path());
+            t["package"]["name"].as_str().unwrap().to_string()
+        })
+        .collect()
 }
 
-/// Every workspace crate `name` links (normal dependencies, transitively), and whether the
-/// IPC comes with it: a crate naming iceoryx2, or the contract asked for with its `ipc`
-/// feature (what `cargo build -p name` would build).
-fn links(ws: &BTreeMap<String, Crate>, name: &str) -> (BTreeSet<String>, bool) {
-    let mut seen = BTreeSet::new();
-    let mut ipc = false;
-    let mut todo = vec![name.to_string()];
-    while let Some(c) = todo.pop() {
-        let k = &ws[&c];
-        ipc |= k.iceoryx2;
-        for (d, features) in &k.deps {
-            ipc |= d == "flexhil-wire" && features.iter().any(|f| f == "ipc");
-            if seen.insert(d.clone()) {
-                todo.push(d.clone());
-            }
-        }
-    }
-    (seen, ipc)
+/// Every package `name` links, as cargo resolves it for `cargo build -p name`: its normal
+/// dependencies, transitively, on this host, third-party crates included, with the
+/// features that build would turn on (`cargo tree`, not the manifests: a dependency that
+/// comes through a third-party crate, a target table or a feature shows too); and whether
+/// iceoryx2 is among them.
+fn links(name: &str) -> (BTreeSet<String>, bool) {
+    static TREES: std::sync::Mutex<BTreeMap<String, BTreeSet<String>>> =
+        std::sync::Mutex::new(BTreeMap::new());
+    let mut trees = TREES.lock().unwrap_or_else(|e| e.into_inner());
+    let all = trees.entry(name.to_string()).or_insert_with(|| {
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let out = std::process::Command::new(cargo)
+            .current_dir(ROOT)
+            .args(["tree", "-e", "normal"])
+            .args(["--prefix", "none", "-f", "{p}", "-p", name])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .filter_map(|l| l.split_whitespace().next().map(str::to_string))
+            .filter(|p| p != name)
+            .collect()
+    });
+    let ipc = all.contains("iceoryx2");
+    let ours = all.iter().filter(|p| p.starts_with("flexhil")).cloned();
+    (ours.collect(), ipc)
 }
 
 #[test]
 fn the_plant_emulator_and_a_rust_driver_do_not_link_the_law() {
-    let ws = workspace();
     for c in ["flexhil-emulator", "flexhil-driver", "flexhil-driver-c"] {
-        let (l, _) = links(&ws, c);
+        let (l, _) = links(c);
         assert!(!l.contains("flexhil-control"), "{c} links the law: {l:?}");
         assert!(
             !l.contains("flexhil-assembly"),
@@ -82,7 +70,7 @@ fn the_plant_emulator_and_a_rust_driver_do_not_link_the_law() {
     }
     // a driver needs the contract and the host, not the scenario's physics
     for c in ["flexhil-driver", "flexhil-driver-c"] {
-        let (l, _) = links(&ws, c);
+        let (l, _) = links(c);
         for never in ["flexhil-plant", "flexhil-scenario", "flexhil-runfolder"] {
             assert!(!l.contains(never), "{c} links {never}: {l:?}");
         }
@@ -91,7 +79,12 @@ fn the_plant_emulator_and_a_rust_driver_do_not_link_the_law() {
 
 #[test]
 fn the_offline_commands_link_no_iceoryx2() {
-    let ws = workspace();
+    // the check sees the IPC where it is, through the contract's `ipc` feature
+    assert!(links("flexhil-rig").1, "the processes link iceoryx2");
+    assert!(
+        !links("flexhil-wire").1,
+        "the contract alone, without `ipc`"
+    );
     for c in [
         "flexhil-report",
         "flexhil-runfolder",
@@ -103,7 +96,7 @@ fn the_offline_commands_link_no_iceoryx2() {
         "flexhil-plant",
         "flexhil-core",
     ] {
-        let (l, ipc) = links(&ws, c);
+        let (l, ipc) = links(c);
         assert!(!ipc, "{c} links the IPC (iceoryx2) through {l:?}");
         assert!(!l.contains("flexhil-rig"), "{c} links the processes: {l:?}");
     }
@@ -111,8 +104,7 @@ fn the_offline_commands_link_no_iceoryx2() {
 
 #[test]
 fn the_launcher_links_none_of_the_processes_it_starts_nor_the_law() {
-    let ws = workspace();
-    let (l, _) = links(&ws, "flexhil-launcher");
+    let (l, _) = links("flexhil-launcher");
     for process in [
         "flexhil-rig",
         "flexhil-monitor",
@@ -129,7 +121,6 @@ fn the_launcher_links_none_of_the_processes_it_starts_nor_the_law() {
 
 #[test]
 fn the_processes_the_run_folder_the_shadow_and_the_scenario_keep_their_walls() {
-    let ws = workspace();
     let never = [
         // the processes beside the drive do not link the driver side (arrow 1)
         (
@@ -159,7 +150,7 @@ fn the_processes_the_run_folder_the_shadow_and_the_scenario_keep_their_walls() {
         ),
     ];
     for (c, forbidden) in never {
-        let (l, _) = links(&ws, c);
+        let (l, _) = links(c);
         for f in forbidden {
             assert!(!l.contains(*f), "{c} links {f}: {l:?}");
         }
@@ -198,15 +189,14 @@ fn the_contracts_ipc_is_asked_for_never_on_by_default() {
 
 #[test]
 fn physics_control_and_the_contract_know_nothing_above_them() {
-    let ws = workspace();
-    let (core, _) = links(&ws, "flexhil-core");
+    let (core, _) = links("flexhil-core");
     assert!(core.is_empty(), "core links {core:?}");
     for c in ["flexhil-plant", "flexhil-control"] {
-        let (l, ipc) = links(&ws, c);
+        let (l, ipc) = links(c);
         assert_eq!(l, BTreeSet::from(["flexhil-core".to_string()]), "{c}");
         assert!(!ipc);
     }
-    let (wire, _) = links(&ws, "flexhil-wire");
+    let (wire, _) = links("flexhil-wire");
     assert_eq!(
         wire,
         BTreeSet::from(["flexhil-core".to_string(), "flexhil-rt".to_string()]),
@@ -217,10 +207,10 @@ fn physics_control_and_the_contract_know_nothing_above_them() {
 #[test]
 fn no_crate_links_the_offline_commands() {
     // that plotters is the report's alone: `only_the_plot_module_names_the_drawing_library`
-    let ws = workspace();
-    for (name, c) in &ws {
+    for name in workspace().iter().filter(|n| *n != "flexhil-report") {
+        let (l, _) = links(name);
         assert!(
-            !c.deps.contains_key("flexhil-report"),
+            !l.contains("flexhil-report"),
             "{name} links the offline commands"
         );
     }
