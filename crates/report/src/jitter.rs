@@ -492,6 +492,12 @@ fn machine(
                     "spin (polls from {} µs before each sample is due)",
                     base.hil.controller_wait.spin_window_us
                 ),
+                flexhil_scenario::config::WaitMode::Auto => format!(
+                    "auto (the doorbell at periods of {} µs or more; below, polls from {} µs \
+                     before each sample is due)",
+                    flexhil_scenario::config::AUTO_SPIN_BELOW_US,
+                    base.hil.controller_wait.spin_window_us
+                ),
             },
         ),
         (

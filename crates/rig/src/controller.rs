@@ -368,9 +368,9 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
     let running = || {
         !args.stop.load(Ordering::Relaxed) && t_end.is_none_or(|e| std::time::Instant::now() < e)
     };
-    let result = match s.hil.controller_wait.mode {
+    let result = match s.hil.controller_wait.effective(s.timing.control_period_s) {
         WaitMode::Spin => spin_loop(&mut a, &mut p, &mut w, running, s),
-        WaitMode::Event => event_loop(&mut a, &mut p, &mut w, running, period_ns(s)),
+        _ => event_loop(&mut a, &mut p, &mut w, running, period_ns(s)),
     };
     let counts = a.counts();
     let checkpoints = checkpoints.finish(&controller);

@@ -137,7 +137,7 @@ pub struct HilSection {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerWait {
-    /// `event` or `spin`.
+    /// `auto` (the default), `event` or `spin`.
     pub mode: WaitMode,
     /// `spin`: start polling this long before the next sample is due, µs (at least the
     /// period: poll all the time).
@@ -147,8 +147,26 @@ pub struct ControllerWait {
 impl Default for ControllerWait {
     fn default() -> Self {
         ControllerWait {
-            mode: WaitMode::Event,
+            mode: WaitMode::Auto,
             spin_window_us: 50,
+        }
+    }
+}
+
+/// `auto` waits on the doorbell at periods of this many µs or more, and polls below: at
+/// 10 kHz the doorbell's hand-over (a wake-up on the other CPU, 20–35 µs p50 on a VM) is a
+/// third of the period, and most deadline misses there are the sample not yet in the
+/// controller's hands (`docs/performance.md`, the layouts table: polling halves them).
+pub const AUTO_SPIN_BELOW_US: u64 = 500;
+
+impl ControllerWait {
+    /// The wait the controller runs at a control period of `period_s`: `auto` resolved to
+    /// `event` or `spin`.
+    pub fn effective(&self, period_s: f64) -> WaitMode {
+        match self.mode {
+            WaitMode::Auto if period_s * 1e6 < AUTO_SPIN_BELOW_US as f64 => WaitMode::Spin,
+            WaitMode::Auto => WaitMode::Event,
+            m => m,
         }
     }
 }
@@ -163,6 +181,8 @@ pub enum WaitMode {
     /// Sleep until `spin_window_us` before the next sample is due (the last one's stamp plus
     /// a period), then poll the subscriber: a sub-µs hand-over for that much CPU per tick.
     Spin,
+    /// `event` at periods of [`AUTO_SPIN_BELOW_US`] or more, `spin` below.
+    Auto,
 }
 
 /// `[hil.restart]`: the controller's restart policy (off by default).
@@ -639,5 +659,32 @@ impl Scenario {
     /// The surface, normalised (a validated scenario always has one).
     pub fn surface(&self) -> Surface {
         Surface::new(self.contact.a, self.contact.b, self.contact.c_m).unwrap_or(Surface::paper())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn auto_waits_on_the_doorbell_at_1_khz_and_polls_at_10_khz() {
+        let auto = ControllerWait::default();
+        assert_eq!(auto.mode, WaitMode::Auto);
+        assert_eq!(auto.effective(1e-3), WaitMode::Event);
+        assert_eq!(auto.effective(5e-4), WaitMode::Event);
+        assert_eq!(auto.effective(4.99e-4), WaitMode::Spin);
+        assert_eq!(auto.effective(1e-4), WaitMode::Spin);
+        // a mode asked for is kept at every rate
+        for mode in [WaitMode::Event, WaitMode::Spin] {
+            let w = ControllerWait { mode, ..auto };
+            assert_eq!(w.effective(1e-4), mode);
+            assert_eq!(w.effective(1e-3), mode);
+        }
+    }
+
+    #[test]
+    fn the_default_scenario_file_asks_for_auto() {
+        let s: Scenario = toml::from_str(flexhil_rt::scenario_file::DEFAULT_TOML).unwrap();
+        assert_eq!(s.hil.controller_wait.mode, WaitMode::Auto);
     }
 }
