@@ -279,6 +279,14 @@ fn a_spinning_controller_answers_within_microseconds_and_stops_cleanly() {
     let s2c = entry(&ctl["series"], "name", "sensor_to_command_ns");
     let p50 = s2c["p50_ns"].as_u64().unwrap();
     assert!(p50 < 500_000, "sensor → command p50 {p50} ns");
+    // the law's step is timed on its own, inside the compute (receive + step) of each answer
+    let step = entry(&ctl["series"], "name", "step_ns");
+    let compute = entry(&ctl["series"], "name", "compute_ns");
+    assert_eq!(step["count"], compute["count"], "{ctl}");
+    for q in ["p50_ns", "p99_ns", "max_ns"] {
+        let (s, c) = (step[q].as_u64().unwrap(), compute[q].as_u64().unwrap());
+        assert!(0 < s && s <= c, "step {q} {s} ns against compute {c} ns");
+    }
     // a bound on the latency alone cannot tell a spinning controller from one that fell back
     // to waiting on the doorbell (~30 µs p50 against ~5 µs): how it found each sample can
     assert_eq!(counter(&ctl, "answered_by_polling"), answered, "{ctl}");

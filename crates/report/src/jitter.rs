@@ -137,8 +137,12 @@ pub struct Measurement {
     pub misses: Option<u64>,
     /// Ticks.
     pub ticks: u64,
-    /// The controller's compute per step (loop and rig).
+    /// The controller's compute per step (loop and rig): the sample's receive, the law's
+    /// step, the command's stamp.
     pub controller_compute: Option<SeriesSummary>,
+    /// The law's step alone (the rig).
+    #[serde(default)]
+    pub controller_step: Option<SeriesSummary>,
     /// The driver's compute per tick: lifecycle, the drive, publishing (loop and rig).
     pub driver_compute: Option<SeriesSummary>,
     /// The drive's own part of it (`drive_ns`): for the rig the plant step (physics and
@@ -170,6 +174,7 @@ impl Measurement {
             sensor_to_command: None,
             misses: None,
             controller_compute: None,
+            controller_step: None,
             driver_compute: None,
             plant_step: None,
             viewer_sensor: None,
@@ -385,6 +390,7 @@ fn from_reports(subject: Subject, round: usize, d: TimingReport, c: TimingReport
         misses: Some(d.deadline_misses),
         ticks: d.ticks,
         controller_compute: c.series("compute_ns").cloned(),
+        controller_step: c.series("step_ns").cloned(),
         driver_compute: d.series("compute_ns").cloned(),
         plant_step: d.series("drive_ns").cloned(),
         viewer_sensor: None,
@@ -1129,12 +1135,14 @@ impl RateResult {
             )
         };
         let cc = p99(Subject::Rig, |m| m.controller_compute.as_ref());
+        let cs = p99(Subject::Rig, |m| m.controller_step.as_ref());
         let dc = p99(Subject::Rig, |m| m.driver_compute.as_ref());
         let ps = p99(Subject::Rig, |m| m.plant_step.as_ref());
         let f = |x: Option<f64>| x.map(|x| format!("{x:.1}")).unwrap_or_else(|| "–".into());
         let _ = writeln!(
             t,
-            "\nRig compute, median of the rounds' p99: controller step {} µs (target ≤ 5), plant step {} µs (target ≤ 20), the driver's whole cycle (lifecycle, plant step, publishing) {} µs.",
+            "\nRig compute, median of the rounds' p99: controller step {} µs (target ≤ 5; with the sample's receive {} µs), plant step {} µs (target ≤ 20), the driver's whole cycle (lifecycle, plant step, publishing) {} µs.",
+            f(cs),
             f(cc),
             f(ps),
             f(dc)

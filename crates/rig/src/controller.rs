@@ -425,6 +425,8 @@ fn driver_stopping(
 struct Counts {
     wake: Series,
     compute: Series,
+    /// The law's step alone (the rest of `compute` is the sample's receive).
+    step: Series,
     s2c: Series,
     steps: u64,
     skipped_samples: u64,
@@ -451,7 +453,10 @@ impl Counts {
     /// The timing report (`timing-controller.json`); `event_failures`: the events that could
     /// not be sent.
     fn report(self, w: &Watchdog, checkpoints: u64, event_failures: u64) -> TimingReport {
-        let mut report = TimingReport::new("controller", &[&self.wake, &self.compute, &self.s2c]);
+        let mut report = TimingReport::new(
+            "controller",
+            &[&self.wake, &self.compute, &self.step, &self.s2c],
+        );
         report.ticks = self.steps;
         report.counters = vec![
             ("watchdog_fired".into(), w.silent),
@@ -499,6 +504,7 @@ impl<'a> Answerer<'a> {
             counts: Counts {
                 wake: Series::new("wake_after_sample_ns"),
                 compute: Series::new("compute_ns"),
+                step: Series::new("step_ns"),
                 s2c: Series::with_budget("sensor_to_command_ns", period_ns(&args.scenario)),
                 steps: 0,
                 skipped_samples: 0,
@@ -536,7 +542,10 @@ impl<'a> Answerer<'a> {
         };
         let c = &mut self.counts;
         c.wake.record(t_recv.saturating_sub(sample.t_mono_ns));
+        let t_step = flexhil_rt::now_ns();
         let (cmd, tel) = answer(self.controller, &sample, c.steps, t_recv);
+        // `answer` stamps the command right after the step
+        c.step.record(cmd.t_send_ns.saturating_sub(t_step));
         ports::send(&p.command, cmd)?;
         if ports::send(&p.telemetry, tel).is_err() {
             c.send_failures += 1;
