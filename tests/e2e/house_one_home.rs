@@ -48,6 +48,7 @@ fn every_place_that_handles_the_channels_iterates_the_table_and_handles_each_row
         "TRUTH",
         "EVENTS",
         "SHADOW",
+        "PARAMETERS",
     ];
     for place in CHANNEL_PLACES {
         let code = code_of(place);

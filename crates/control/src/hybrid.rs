@@ -264,6 +264,57 @@ impl HybridLaw {
         Ok(true)
     }
 
+    /// Set a live parameter (`flexhil_wire::parameter`: 1 `kp1`, 2 `kd1`, 3 `ki1`, 4 `kf`, 5
+    /// `kif`, 6 the force set-point `f_d`, 7 the reference's amplitude), from the next step
+    /// on; whether `code` is one (a non-finite value is refused too). The range is the
+    /// caller's to check (the scenario's limits, `flexhil_scenario::config::live`). The
+    /// filters, integrators and networks keep their state: a gain change is bumpless in the
+    /// integrators' sense (eq. (24)'s `∫e` carries on), a set-point or amplitude change is a
+    /// step of the reference. No allocation.
+    ///
+    /// ```
+    /// use flexhil_control::hybrid::{HybridGains, HybridLaw, Reference};
+    /// use flexhil_core::kinematics::{Surface, TaskGeometry};
+    ///
+    /// let k = std::f64::consts::FRAC_1_SQRT_2;
+    /// let task = TaskGeometry { l1_m: 0.45, l2_m: 0.38, surface: Surface { a: k, b: k, c_m: k } };
+    /// let mut law = HybridLaw::new(task, Reference::paper(), HybridGains::paper(true), None, 1e-3);
+    /// assert!(law.set_parameter(6, 12.0));
+    /// assert_eq!(law.reference().force_n, 12.0);
+    /// assert!(law.set_parameter(1, 150.0));
+    /// assert_eq!(law.gains().kp_n_m_per_rad, 150.0);
+    /// assert!(!law.set_parameter(99, 1.0) && !law.set_parameter(2, f64::NAN));
+    /// assert_eq!(law.gains().kd_n_m_s_per_rad, HybridGains::paper(true).kd_n_m_s_per_rad);
+    /// ```
+    #[inline]
+    pub fn set_parameter(&mut self, code: u32, value: f64) -> bool {
+        if !value.is_finite() {
+            return false;
+        }
+        let slot = match code {
+            1 => &mut self.gains.kp_n_m_per_rad,
+            2 => &mut self.gains.kd_n_m_s_per_rad,
+            3 => &mut self.gains.ki_n_m_per_rad_s,
+            4 => &mut self.gains.force_gain,
+            5 => &mut self.gains.force_integral_per_s,
+            6 => &mut self.reference.force_n,
+            7 => &mut self.reference.amplitude_rad,
+            _ => return false,
+        };
+        *slot = value;
+        true
+    }
+
+    /// The law's gains now (live changes included).
+    pub fn gains(&self) -> &HybridGains {
+        &self.gains
+    }
+
+    /// The law's reference now (live changes included).
+    pub fn reference(&self) -> &Reference {
+        &self.reference
+    }
+
     /// What the last step computed.
     pub fn telemetry(&self) -> Telemetry {
         self.telemetry

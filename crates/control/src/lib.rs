@@ -112,6 +112,18 @@ impl Controller for AnyController {
     }
 }
 
+impl AnyController {
+    /// Set a live parameter ([`hybrid::HybridLaw::set_parameter`]); `false` for a law that
+    /// has none (open loop, PD hold) or a code or value it refuses. No allocation.
+    #[inline]
+    pub fn set_parameter(&mut self, code: u32, value: f64) -> bool {
+        match self {
+            AnyController::Hybrid(c) => c.set_parameter(code, value),
+            _ => false,
+        }
+    }
+}
+
 /// Replace any non-finite torque by zero (the last line of defence on the RT path).
 ///
 /// ```

@@ -12,7 +12,7 @@ use iceoryx2::prelude::ipc::Service as Ipc;
 use std::sync::Arc;
 
 /// Events of a run, by kind.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct EventCounts {
     /// `SafeAction` events.
     pub safe_actions: u64,
@@ -40,6 +40,21 @@ pub struct EventCounts {
     pub skipped_from_ticks: u64,
     /// CLOCK_MONOTONIC of the run's t = 0 (the first active sample's stamp − its `t_s`), ns.
     pub t0_mono_ns: Option<u64>,
+    /// The live parameter changes the controller applied and those refused, in order.
+    pub parameter_log: Vec<ParameterNote>,
+}
+
+/// A live parameter change, as the launcher heard it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParameterNote {
+    /// CLOCK_MONOTONIC, ns: an applied change's first sensor sample, a refusal's moment.
+    pub t_ns: u64,
+    /// The parameter's code (`flexhil_wire::parameter`; 0: no live parameter's name).
+    pub code: u32,
+    /// The value set, or refused.
+    pub value: f64,
+    /// Applied (`ParameterSet`), or refused (`ParameterRefused`).
+    pub applied: bool,
 }
 
 /// One step of a drive's fault episode, as the launcher heard it.
@@ -91,11 +106,54 @@ impl EventCounts {
                 )
             }
             Some(EventKind::FaultReset) => self.note(e.t_mono_ns, FaultStep::Reset),
+            Some(k @ (EventKind::ParameterSet | EventKind::ParameterRefused)) => {
+                self.parameter_log.push(ParameterNote {
+                    t_ns: e.t_mono_ns,
+                    code: e.code,
+                    value: e.value,
+                    applied: k == EventKind::ParameterSet,
+                })
+            }
             Some(EventKind::Activated) if e.code == 2 => {
                 self.note(e.t_mono_ns, FaultStep::Reactivated)
             }
             _ => {}
         }
+    }
+
+    /// The live parameter changes in plain words, one line each, in the run's t (from `t0`):
+    /// "at 3.214 s the force set-point was set to 12 N", or why a change was refused (as
+    /// `scenario`, the run's, refuses it).
+    pub fn parameter_lines(
+        &self,
+        t0_ns: Option<u64>,
+        scenario: Option<&flexhil_scenario::config::Scenario>,
+    ) -> Vec<String> {
+        use flexhil_wire::parameter;
+        let at = |t: u64| match t0_ns {
+            Some(t0) if t >= t0 => format!("at {:.3} s", (t - t0) as f64 * 1e-9),
+            _ => "before the drive activated".to_string(),
+        };
+        let mut lines = Vec::new();
+        for n in &self.parameter_log {
+            let Some(p) = parameter::of_code(n.code) else {
+                lines.push(format!("{} a change of no live parameter was refused", at(n.t_ns)));
+                continue;
+            };
+            let v = match p.unit {
+                "" => format!("{}", n.value),
+                u => format!("{} {u}", n.value),
+            };
+            if n.applied {
+                lines.push(format!("{} {} was set to {v}", at(n.t_ns), p.words));
+                continue;
+            }
+            let why = scenario
+                .and_then(|s| flexhil_scenario::config::live::set(s, p, n.value).err())
+                .map_or(String::new(), |e| format!(": {e}"));
+            lines.push(format!("{} {} of {v} was refused{why}", at(n.t_ns), p.words));
+        }
+        lines
     }
 
     fn note(&mut self, t_ns: u64, what: FaultStep) {

@@ -59,6 +59,8 @@ pub struct RunOutcome {
     pub period_s: f64,
     /// Events of the run, counted by the launcher as they arrived.
     pub events: EventCounts,
+    /// The live parameter changes in words ([`EventCounts::parameter_lines`]).
+    pub parameter_lines: Vec<String>,
     /// Warnings the children wrote to their logs (a refused real-time setting, …).
     pub warnings: Vec<String>,
     /// The recording, read back after the run (`None`: no file).
@@ -346,6 +348,10 @@ impl RunOutcome {
         let samples = counter(true, "samples_outside_run");
         if samples > 0 {
             ignored.push(format!("{samples} sensor samples by the controller"));
+        }
+        let parameters = counter(true, "parameters_outside_run");
+        if parameters > 0 {
+            ignored.push(format!("{parameters} parameter changes by the controller"));
         }
         if let Some(r) = &self.recorder {
             let n: u64 = r.streams.iter().map(|s| s.outside_run).sum();

@@ -10,7 +10,7 @@ use flexhil_wire::channels::ChannelKind;
 use flexhil_wire::peers::pid_of;
 use flexhil_wire::ports::{self, PortError};
 use flexhil_wire::{
-    service, EventSample, GroundTruthSample, SensorSample, ShadowSample, TelemetrySample,
+    service, EventSample, GroundTruthSample, ParameterSample, SensorSample, ShadowSample, TelemetrySample,
     TorqueCommandSample,
 };
 use iceoryx2::prelude::*;
@@ -61,6 +61,7 @@ enum Watched {
     Truth(PubSubFactory<Ipc, GroundTruthSample, ()>),
     Events(PubSubFactory<Ipc, EventSample, ()>),
     Shadow(PubSubFactory<Ipc, ShadowSample, ()>),
+    Parameters(PubSubFactory<Ipc, ParameterSample, ()>),
 }
 
 impl Watched {
@@ -74,6 +75,7 @@ impl Watched {
             ChannelKind::Truth => Watched::Truth(ports::service(node, t)?),
             ChannelKind::Events => Watched::Events(ports::service(node, t)?),
             ChannelKind::Shadow => Watched::Shadow(ports::service(node, t)?),
+            ChannelKind::Parameters => Watched::Parameters(ports::service(node, t)?),
         })
     }
 
@@ -100,6 +102,7 @@ impl Watched {
             Watched::Truth(f) => pubsub(f, name, out),
             Watched::Events(f) => pubsub(f, name, out),
             Watched::Shadow(f) => pubsub(f, name, out),
+            Watched::Parameters(f) => pubsub(f, name, out),
         }
     }
 }

@@ -459,6 +459,12 @@ impl std::fmt::Display for RunOutcome {
             }
         }
         self.write_notes(f)?;
+        if !self.parameter_lines.is_empty() {
+            writeln!(f, "live parameters:")?;
+            for l in &self.parameter_lines {
+                writeln!(f, "  {l}")?;
+            }
+        }
         self.write_ends(f, &self.faults())?;
         write!(
             f,

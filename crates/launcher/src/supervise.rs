@@ -549,6 +549,12 @@ fn outcome(
         stop_signal: crate::stop_signals::stop_signal(),
         restarts: w.restarts,
         period_s: run.policy.period_s,
+        parameter_lines: w.heard.counts.parameter_lines(
+            w.heard.counts.t0_mono_ns,
+            flexhil_scenario::config::Scenario::load(&out.join(flexhil_rt::run_files::CONFIG))
+                .ok()
+                .as_ref(),
+        ),
         events: w.heard.counts,
         warnings: w.warnings,
         recording: rec.recording,

@@ -21,6 +21,7 @@ fn outcome(timing: Vec<TimingReport>) -> RunOutcome {
         restarts: Vec::new(),
         period_s: 1e-3,
         events: EventCounts::default(),
+        parameter_lines: Vec::new(),
         warnings: Vec::new(),
         recording: None,
         recovered: None,

@@ -25,8 +25,8 @@ use flexhil_wire::channels::ChannelKind;
 use flexhil_wire::peers::{Hearing, Peers};
 use flexhil_wire::ports::{self, qos::MAX_BUFFER, Events, PortError};
 use flexhil_wire::{
-    EventKind, EventSample, GroundTruthSample, SensorSample, ShadowSample, Source, TelemetrySample,
-    TorqueCommandSample,
+    EventKind, EventSample, GroundTruthSample, ParameterSample, SensorSample, ShadowSample, Source,
+    TelemetrySample, TorqueCommandSample, WIRE_VERSION,
 };
 use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{Context, PartialMetadata, RawChannel, Schema};
@@ -41,6 +41,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 pub mod guard;
+pub mod parameters;
 pub mod peer;
 pub mod posture;
 pub mod private_net;
@@ -292,7 +293,13 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
     let ctx = Context::new();
     let mut channels = Channels::open(&node, &ctx, args.hearing, args.scenario.shadow.enabled)?;
     let viewers = Arc::new(Viewers::default());
-    let front = start_front(public, &ctx, &viewers)?;
+    let (handler, decisions) = parameters::LiveParameters::new(args.scenario.clone());
+    let mut changes = Changes {
+        decisions,
+        publisher: ports::publisher::<ParameterSample>(&node, ChannelKind::Parameters.topic())?,
+        seq: 0,
+    };
+    let front = start_front(public, &ctx, &viewers, Arc::new(handler))?;
     posture.add(posture::NICE_SETTING.into(), front.nice.clone());
     tell_port(args, front.port)?;
     let mut own = Events::new(&node, Source::Monitor)?;
@@ -305,7 +312,13 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
             );
         }
     }
-    let viewers_max = serve_until_stopped(&mut channels, &viewers, args, &mut own, front.port)?;
+    let viewers_max = serve_until_stopped(
+        &mut channels,
+        &viewers,
+        args,
+        (&mut own, &mut changes),
+        front.port,
+    )?;
     own.emit(EventKind::Stopping, 0, 0.0);
     // let the queued messages go out before the server closes
     std::thread::sleep(Duration::from_millis(200));
@@ -354,6 +367,7 @@ fn start_front(
     public: TcpListener,
     ctx: &Arc<Context>,
     viewers: &Arc<Viewers>,
+    handler: Arc<parameters::LiveParameters>,
 ) -> Result<Front, MonitorError> {
     let port = public.local_addr().map(|a| a.port()).unwrap_or(0);
     let stats = Arc::new(guard::Stats::default());
@@ -364,7 +378,7 @@ fn start_front(
         .spawn(move || {
             let nice = posture::nice_this_thread();
             let private = private_net::enter();
-            let server = match start_server(&ctx, &viewers) {
+            let server = match start_server(&ctx, &viewers, handler) {
                 Ok(s) => s,
                 Err(e) => return drop(tx.send(Err(e))),
             };
@@ -421,6 +435,41 @@ fn access(host: &str, port: u16, private: &Result<(), String>, server_port: u16)
     }
 }
 
+/// The viewers' parameter changes, as the handler decided them: an admitted one sent to the
+/// controller, a refused one kept to be told as an event.
+struct Changes {
+    decisions: std::sync::mpsc::Receiver<parameters::Decision>,
+    publisher: iceoryx2::port::publisher::Publisher<ipc::Service, ParameterSample, ()>,
+    seq: u64,
+}
+
+impl Changes {
+    /// Send every admitted change decided since the last poll; each refused one is told on
+    /// `events` (`ParameterRefused`), for the recording and the summary.
+    fn send(&mut self, events: &mut Events) {
+        for d in self.decisions.try_iter() {
+            match d {
+                parameters::Decision::Admitted { code, value } => {
+                    let sample = ParameterSample {
+                        version: WIRE_VERSION,
+                        parameter: code,
+                        seq: self.seq,
+                        t_mono_ns: flexhil_rt::now_ns(),
+                        value,
+                    };
+                    self.seq += 1;
+                    if ports::send(&self.publisher, sample).is_err() {
+                        flexhil_rt::errln!("monitor: a parameter change could not be sent");
+                    }
+                }
+                parameters::Decision::Refused { code, value } => {
+                    events.emit(EventKind::ParameterRefused, code, value)
+                }
+            }
+        }
+    }
+}
+
 /// Every channel of the run, served (the shadow's only when the scenario runs one), and the
 /// stamps that give a command its sensor -> command latency.
 #[derive(Default)]
@@ -431,6 +480,7 @@ struct Channels {
     truth: Option<Served<GroundTruthSample>>,
     events: Option<Served<EventSample>>,
     shadow: Option<Served<ShadowSample>>,
+    parameters: Option<Served<ParameterSample>>,
     stamps: SampleStamps,
 }
 
@@ -489,6 +539,15 @@ impl Channels {
                         (s.seq, s.t_mono_ns)
                     })?)
                 }
+                ChannelKind::Parameters => {
+                    c.parameters = Some(Served::open(
+                        node,
+                        ctx,
+                        hearing,
+                        k,
+                        |s: &ParameterSample| (s.seq, s.t_mono_ns),
+                    )?)
+                }
             }
         }
         Ok(c)
@@ -524,6 +583,9 @@ impl Channels {
         if let Some(c) = &mut self.shadow {
             c.serve(buf, wall)?;
         }
+        if let Some(c) = &mut self.parameters {
+            c.serve(buf, wall)?;
+        }
         Ok(())
     }
 
@@ -535,6 +597,7 @@ impl Channels {
             self.telemetry.as_ref().map(|c| c.gaps.lost),
             self.truth.as_ref().map(|c| c.gaps.lost),
             self.shadow.as_ref().map(|c| c.gaps.lost),
+            self.parameters.as_ref().map(|c| c.gaps.lost),
         ]
         .into_iter()
         .flatten()
@@ -553,6 +616,7 @@ impl Channels {
                 ChannelKind::Truth => self.truth.as_ref().map(|c| c.taken),
                 ChannelKind::Events => self.events.as_ref().map(|c| c.taken),
                 ChannelKind::Shadow => self.shadow.as_ref().map(|c| c.taken),
+                ChannelKind::Parameters => self.parameters.as_ref().map(|c| c.taken),
             };
             v.extend(taken.map(|n| (row.topic.to_string(), n)));
         }
@@ -565,12 +629,14 @@ impl Channels {
 fn start_server(
     ctx: &Arc<Context>,
     viewers: &Arc<Viewers>,
+    handler: Arc<parameters::LiveParameters>,
 ) -> Result<foxglove::WebSocketServerHandle, MonitorError> {
     ctx.websocket_server()
         .name("flexhil")
         .bind("127.0.0.1", 0)
         .message_backlog_size(BACKLOG)
         .listener(viewers.clone())
+        .parameter_handler(handler)
         .start_blocking()
         .map_err(|source| MonitorError::Server {
             addr: "127.0.0.1:0".to_string(),
@@ -608,13 +674,14 @@ fn serve_until_stopped(
     channels: &mut Channels,
     viewers: &Viewers,
     args: &ProcessArgs,
-    own: &mut Events,
+    (own, changes): (&mut Events, &mut Changes),
     port: u16,
 ) -> Result<u64, MonitorError> {
     let wall = flexhil_runfolder::recording::about::wall_clock_offset_ns();
     let mut buf = Vec::with_capacity(1024);
     let mut viewers_max = 0;
-    flexhil_rig::process::poll_until_stopped(args, own, port as f64, POLL, || {
+    flexhil_rig::process::poll_until_stopped_with(args, own, port as f64, POLL, |events| {
+        changes.send(events);
         channels.serve(&mut buf, wall)?;
         viewers_max = viewers_max.max(viewers.connected.load(Ordering::Relaxed) as u64);
         Ok::<(), MonitorError>(())

@@ -3,7 +3,9 @@
 //! the order it answered them (each command names the sample it answers), and every command
 //! it computes is compared bit for bit with the recorded one. The controller is a pure
 //! function of its measurements, so a HIL run replays exactly; the first difference is
-//! reported with its tick, field and both values.
+//! reported with its tick, field and both values. A live parameter change (a `ParameterSet`
+//! event of the controller, stamped with the sensor sample it first answered) is applied
+//! again just before that sample.
 #![deny(missing_docs)]
 
 pub mod command;
@@ -73,6 +75,8 @@ pub struct Replay {
     pub stopped: Option<String>,
     /// Where the initial weights came from.
     pub weights: String,
+    /// Live parameter changes re-applied at the ticks the run applied them.
+    pub changes: u64,
 }
 
 impl Replay {
@@ -97,8 +101,14 @@ impl std::fmt::Display for Replay {
             ),
             (None, None) => write!(
                 f,
-                "replay: all {} commands reproduced bit for bit (weights: {})",
-                self.compared, self.weights
+                "replay: all {} commands reproduced bit for bit (weights: {}{})",
+                self.compared,
+                self.weights,
+                match self.changes {
+                    0 => String::new(),
+                    1 => "; 1 live parameter change re-applied at its tick".to_string(),
+                    n => format!("; {n} live parameter changes re-applied at their ticks"),
+                }
             ),
         }
     }
@@ -142,7 +152,9 @@ pub fn replay(run: &Run) -> Result<Replay, ReplayError> {
         divergence: None,
         stopped: None,
         weights,
+        changes: 0,
     };
+    let changes = parameter_changes(run);
     let mut expected_seq = run.command[0].seq;
     for cmd in &run.command {
         if cmd.seq != expected_seq {
@@ -161,6 +173,10 @@ pub fn replay(run: &Run) -> Result<Replay, ReplayError> {
             ));
             break;
         };
+        for (_, code, value) in changes.iter().filter(|(t, _, _)| *t == s.t_mono_ns) {
+            c.set_parameter(*code, *value);
+            out.changes += 1;
+        }
         let tau = c.step(&Measurement::from(*s)).tau_n_m;
         for (i, field) in ["tau_n_m[0]", "tau_n_m[1]"].into_iter().enumerate() {
             if !same(tau[i], cmd.tau_n_m[i]) {
@@ -178,4 +194,17 @@ pub fn replay(run: &Run) -> Result<Replay, ReplayError> {
         out.compared += 1;
     }
     Ok(out)
+}
+
+/// The live parameter changes the run's controller applied: `(stamp of the first sensor
+/// sample answered with it, parameter, value)`, in the order applied.
+pub fn parameter_changes(run: &Run) -> Vec<(u64, u32, f64)> {
+    run.events
+        .iter()
+        .filter(|e| {
+            e.source == flexhil_wire::Source::Controller as u32
+                && e.kind == flexhil_wire::EventKind::ParameterSet as u32
+        })
+        .map(|e| (e.t_mono_ns, e.code, e.value))
+        .collect()
 }

@@ -24,8 +24,8 @@ use flexhil_rt::timing::{Series, TimingReport};
 use flexhil_scenario::config::WaitMode;
 use flexhil_wire::peers::Peers;
 use flexhil_wire::{
-    service, EventKind, EventSample, SensorSample, Source, TelemetrySample, TorqueCommandSample,
-    WIRE_VERSION,
+    service, EventKind, EventSample, ParameterSample, SensorSample, Source, TelemetrySample,
+    TorqueCommandSample, WIRE_VERSION,
 };
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::publisher::Publisher;
@@ -64,9 +64,75 @@ pub fn answer(
     (command, tel)
 }
 
-/// The ports a tick uses: the sensor samples in; commands, telemetry and events out.
+/// The live parameter changes (`flexhil/parameters`, from the run's live view), taken at a
+/// tick boundary: every change waiting is applied before the controller answers the sample it
+/// just took, and told as a `ParameterSet` event stamped with that sample's stamp (so that
+/// `flexhil replay` applies it before the same sample). Only the run's own processes are
+/// heard (the live view is the one that publishes here); an outsider's samples, another
+/// version's and those the law refuses are counted. No allocation of ours (an event's loan
+/// is iceoryx2's one box per sample).
+pub struct ParameterIntake {
+    sub: Subscriber<ipc::Service, ParameterSample, ()>,
+    peers: Peers,
+    /// Changes applied.
+    pub applied: u64,
+    /// Changes the law refused (a code it has not, a non-finite value): `ParameterRefused`.
+    pub refused: u64,
+    /// Samples of processes the run did not start, dropped.
+    pub outside: u64,
+    /// Samples of another wire version, dropped.
+    pub mismatches: u64,
+}
+
+impl ParameterIntake {
+    /// Subscribe on `node`, hearing as `hearing` says.
+    pub fn open(
+        node: &Node<ipc::Service>,
+        hearing: flexhil_wire::peers::Hearing,
+    ) -> Result<Self, LoopError> {
+        Ok(ParameterIntake {
+            sub: ports::subscriber::<ParameterSample>(node, service::PARAMETERS, 16)?,
+            peers: Peers::new(hearing),
+            applied: 0,
+            refused: 0,
+            outside: 0,
+            mismatches: 0,
+        })
+    }
+
+    /// Apply every change waiting to `c`, each told on `events` stamped `stamp_ns` (the
+    /// sensor sample about to be answered); the changes applied.
+    #[inline]
+    pub fn apply(&mut self, c: &mut AnyController, events: &mut Events, stamp_ns: u64) -> u32 {
+        let mut n = 0;
+        while let Ok(Some(x)) = self.sub.receive() {
+            if !self.peers.hears(x.origin().value()) {
+                self.outside += 1;
+                continue;
+            }
+            if x.version != WIRE_VERSION {
+                self.mismatches += 1;
+                continue;
+            }
+            let kind = if c.set_parameter(x.parameter, x.value) {
+                self.applied += 1;
+                n += 1;
+                EventKind::ParameterSet
+            } else {
+                self.refused += 1;
+                EventKind::ParameterRefused
+            };
+            events.emit_at(kind, x.parameter, x.value, stamp_ns);
+        }
+        n
+    }
+}
+
+/// The ports a tick uses: the sensor samples and parameter changes in; commands, telemetry
+/// and events out.
 struct TickPorts {
     sensor: Subscriber<ipc::Service, SensorSample, ()>,
+    parameters: ParameterIntake,
     command: Publisher<ipc::Service, TorqueCommandSample, ()>,
     telemetry: Publisher<ipc::Service, TelemetrySample, ()>,
     events: Events,
@@ -91,6 +157,7 @@ impl Ports {
         let ports = Ports {
             tick: TickPorts {
                 sensor: ports::subscriber::<SensorSample>(&node, service::SENSOR, 16)?,
+                parameters: ParameterIntake::open(&node, args.hearing)?,
                 command: ports::publisher::<TorqueCommandSample>(&node, service::COMMAND)?,
                 telemetry: ports::publisher::<TelemetrySample>(&node, service::TELEMETRY)?,
                 events: Events::new(&node, Source::Controller)?,
@@ -376,7 +443,14 @@ pub fn run(args: &ProcessArgs, mut controller: AnyController) -> Result<TimingRe
     let checkpoints = checkpoints.finish(&controller);
     result?;
     p.tick.events.emit(EventKind::Stopping, 0, 0.0);
-    let report = counts.report(&w, checkpoints, p.tick.events.failures());
+    let mut report = counts.report(&w, checkpoints, p.tick.events.failures());
+    let pi = &p.tick.parameters;
+    report.counters.extend([
+        ("parameters_applied".into(), pi.applied),
+        ("parameters_refused".into(), pi.refused),
+        ("parameters_outside_run".into(), pi.outside),
+        ("parameter_version_mismatches".into(), pi.mismatches),
+    ]);
     write_json(&args.out, flexhil_rt::run_files::TIMING_CONTROLLER, &report)?;
     save_final_weights(args, &controller)?;
     Ok(report)
@@ -534,6 +608,9 @@ impl<'a> Answerer<'a> {
         let Some(sample) = self.newest(p) else {
             return Ok(None);
         };
+        // a tick boundary: the changes that came since the last answer apply from this sample
+        p.parameters
+            .apply(self.controller, &mut p.events, sample.t_mono_ns);
         let c = &mut self.counts;
         c.wake.record(t_recv.saturating_sub(sample.t_mono_ns));
         let (cmd, tel) = answer(self.controller, &sample, c.steps, t_recv);

@@ -20,7 +20,7 @@ use flexhil_scenario::model_wire::truth_of;
 use flexhil_wire::channels::ChannelKind;
 use flexhil_wire::peers::Peers;
 use flexhil_wire::{
-    EventKind, EventSample, GroundTruthSample, SensorSample, ShadowSample, Source, TelemetrySample,
+    EventKind, EventSample, GroundTruthSample, ParameterSample, SensorSample, ShadowSample, Source, TelemetrySample,
     TorqueCommandSample,
 };
 use iceoryx2::identifiers::UniquePublisherId;
@@ -157,6 +157,7 @@ struct Streams {
     truth: Option<Stream<GroundTruthSample>>,
     events: Option<Stream<EventSample>>,
     shadow: Option<Stream<ShadowSample>>,
+    parameters: Option<Stream<ParameterSample>>,
 }
 
 impl Streams {
@@ -177,6 +178,7 @@ impl Streams {
                 ChannelKind::Truth => st.truth = Some(stream(node, rec, k)?),
                 ChannelKind::Events => st.events = Some(stream(node, rec, k)?),
                 ChannelKind::Shadow => st.shadow = Some(stream(node, rec, k)?),
+                ChannelKind::Parameters => st.parameters = Some(stream(node, rec, k)?),
             }
         }
         Ok(st)
@@ -194,6 +196,7 @@ impl Streams {
                 ChannelKind::Truth => st.truth.take().map(|s| s.count),
                 ChannelKind::Events => st.events.take().map(|s| s.count),
                 ChannelKind::Shadow => st.shadow.take().map(|s| s.count),
+                ChannelKind::Parameters => st.parameters.take().map(|s| s.count),
             };
             counts.extend(count);
         }
@@ -348,6 +351,9 @@ impl Recorder {
         }
         if let Some(sh) = &mut st.shadow {
             sh.drain(rec, peers, wall, |s| (s.seq, s.t_mono_ns), |_| {})?;
+        }
+        if let Some(p) = &mut st.parameters {
+            p.drain(rec, peers, wall, |s| (s.seq, s.t_mono_ns), |_| {})?;
         }
         self.judge_truth(false);
         if self.misses.0.due() {

@@ -197,6 +197,9 @@ impl Run {
                 // the shadow's predictions are read by its own report (`flexhil report
                 // shadow`), which needs them with their log times
                 ChannelKind::Shadow => {}
+                // the changes the controller applied are its `ParameterSet` events (with the
+                // tick they took effect at); these are what the live view asked for
+                ChannelKind::Parameters => {}
             }
         }
         Ok(())

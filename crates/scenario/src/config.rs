@@ -5,6 +5,7 @@
 #![deny(missing_docs)]
 
 pub mod limits;
+pub mod live;
 mod schema;
 mod validate;
 

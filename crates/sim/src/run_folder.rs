@@ -178,8 +178,8 @@ impl OfflineRecording {
                 ChannelKind::Command => self.rec.write(*ch, log, &command)?,
                 ChannelKind::Telemetry => self.rec.write(*ch, log, &c)?,
                 ChannelKind::Truth => self.rec.write(*ch, log, &d)?,
-                // no process publishes them offline: `of_run(false, _)` carries neither
-                ChannelKind::Events | ChannelKind::Shadow => {}
+                // no process publishes them offline: `of_run(false, _)` carries none
+                ChannelKind::Events | ChannelKind::Shadow | ChannelKind::Parameters => {}
             }
         }
         Ok(())

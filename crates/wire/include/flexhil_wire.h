@@ -34,6 +34,7 @@
 #define FLEXHIL_SERVICE_TRUTH "flexhil/truth"
 #define FLEXHIL_SERVICE_EVENTS "flexhil/events"
 #define FLEXHIL_SERVICE_SHADOW "flexhil/shadow"   /* the shadow plant's predictions (ShadowSample) */
+#define FLEXHIL_SERVICE_PARAMETERS "flexhil/parameters" /* live parameter changes, live view -> controller */
 
 /*
  * The scenario keys a driver honours (crates/wire/src/keys.rs), key, unit, allowed (default):
@@ -138,6 +139,10 @@
 #define FLEXHIL_EVENT_CAPABILITIES 19u      /* the driver's capability word (code); Ready carries it too */
 #define FLEXHIL_EVENT_IMPLAUSIBLE_SAMPLES 20u /* the recorder: a run of implausible samples; code: its
                                                  channel (1-7), value: samples, stamp: its first */
+#define FLEXHIL_EVENT_PARAMETER_SET 21u     /* the controller applied a live parameter change; code:
+                                               the parameter, value: the new value */
+#define FLEXHIL_EVENT_PARAMETER_REFUSED 22u /* the live view refused a parameter change; code: the
+                                               parameter, value: the value refused */
 
 /* The driver's capability word: the code of its Ready and Capabilities events. */
 #define FLEXHIL_CAP_FAULT_INJECTION 0x1u    /* honours InjectFault (--test-faults) */

@@ -7,8 +7,8 @@
 //! controller, it carries no sample and is not recorded.
 
 use crate::{
-    service, EventSample, GroundTruthSample, SensorSample, ShadowSample, TelemetrySample,
-    TorqueCommandSample, WireSample,
+    service, EventSample, GroundTruthSample, ParameterSample, SensorSample, ShadowSample,
+    TelemetrySample, TorqueCommandSample, WireSample,
 };
 
 /// Which channel, one per sample type: the key each place matches on.
@@ -26,6 +26,8 @@ pub enum ChannelKind {
     Events,
     /// [`ShadowSample`].
     Shadow,
+    /// [`ParameterSample`].
+    Parameters,
 }
 
 /// How a channel's samples are written to the recording (and served to a live viewer).
@@ -84,7 +86,7 @@ impl Channel {
 }
 
 /// Every channel, in [`ChannelKind`] order (the recorder's report lists them in this order).
-pub const CHANNELS: [Channel; 6] = [
+pub const CHANNELS: [Channel; 7] = [
     Channel {
         kind: ChannelKind::Sensor,
         topic: service::SENSOR,
@@ -139,17 +141,27 @@ pub const CHANNELS: [Channel; 6] = [
         recorded: Recorded::AsSent,
         carried: Carried::HilWithShadow,
     },
+    Channel {
+        kind: ChannelKind::Parameters,
+        topic: service::PARAMETERS,
+        type_name: ParameterSample::TYPE_NAME,
+        what: "the live parameter changes a viewer asked for and the live view admitted",
+        publisher: "the live view (`flexhil run --live`)",
+        recorded: Recorded::AsSent,
+        carried: Carried::Hil,
+    },
 ];
 
 impl ChannelKind {
     /// Every kind, in table order.
-    pub const ALL: [ChannelKind; 6] = [
+    pub const ALL: [ChannelKind; 7] = [
         ChannelKind::Sensor,
         ChannelKind::Command,
         ChannelKind::Telemetry,
         ChannelKind::Truth,
         ChannelKind::Events,
         ChannelKind::Shadow,
+        ChannelKind::Parameters,
     ];
 
     /// This kind's row of [`CHANNELS`].
@@ -205,8 +217,9 @@ mod tests {
                 service::TRUTH
             ]
         );
-        assert_eq!(topics(true, false).len(), 5);
-        assert_eq!(topics(true, true).len(), 6);
-        assert_eq!(topics(true, true).last(), Some(&service::SHADOW));
+        assert_eq!(topics(true, false).len(), 6);
+        assert_eq!(topics(true, true).len(), 7);
+        assert_eq!(topics(true, true)[5], service::SHADOW);
+        assert_eq!(topics(true, false).last(), Some(&service::PARAMETERS));
     }
 }

@@ -94,6 +94,8 @@ pub mod service {
     pub const EVENTS: &str = "flexhil/events";
     /// The shadow plant's prediction of each sensor sample and its residual → recorder, monitor.
     pub const SHADOW: &str = "flexhil/shadow";
+    /// Live parameter changes, the live view (monitor) → controller, recorder.
+    pub const PARAMETERS: &str = "flexhil/parameters";
 }
 
 /// Bits of [`SensorSample::status`] (the driver's status word): the hardware interface's own
@@ -242,6 +244,7 @@ wire_type!(TorqueCommandSample, "TorqueCommand");
 wire_type!(TelemetrySample, "ControllerTelemetry");
 wire_type!(GroundTruthSample, "EmulatorGroundTruth");
 wire_type!(EventSample, "Event");
+wire_type!(ParameterSample, "Parameter");
 
 impl GroundTruthSample {
     /// The marker value: "this is emulated ground truth, not a measurement".
@@ -318,6 +321,12 @@ pub enum EventKind {
     /// the run did): `code` the first one's channel ([`IMPLAUSIBLE_CHANNELS`], 1-based),
     /// `value` how many samples, `t_mono_ns` the first one's stamp.
     ImplausibleSamples = 20,
+    /// The controller applied a live parameter change (`code`: the [`parameter`], `value`: the
+    /// new value, `t_mono_ns`: the stamp of the first sensor sample answered with it).
+    ParameterSet = 21,
+    /// The live view refused a parameter change (`code`: the [`parameter`], `value`: the
+    /// value refused; the viewer is told why).
+    ParameterRefused = 22,
 }
 
 /// The channels an `ImplausibleSamples` event names by its `code` (1-based), as
@@ -406,7 +415,7 @@ impl Source {
 
 impl EventKind {
     /// Every kind: code, name, meaning (with what `code` and `value` carry).
-    pub const NAMES: [(u32, &str, &str); 20] = [
+    pub const NAMES: [(u32, &str, &str); 22] = [
         (1, "Ready", "the process is set up and about to run its loop; code (a driver): its capability word"),
         (2, "Stopping", "the process is leaving its loop"),
         (3, "DeadlineMiss", "the command for this cycle was late or missing (held or safe action); value: 1, one miss"),
@@ -427,6 +436,8 @@ impl EventKind {
         (18, "DescribeRequest", "a request to the driver: say what it can do (answered by Capabilities)"),
         (19, "Capabilities", "the driver's capability word; code: bit 0 fault injection, bit 1 its arm is the scenario's plant model"),
         (20, "ImplausibleSamples", "the recorder: a run of samples whose reading was not plausible (never used); code: the first one's channel (1 θ1, 2 θ2, 3 θ1 rate, 4 θ2 rate, 5 w_E, 6 axial force, 7 transverse force); value: how many samples; t_mono_ns: the first one's stamp"),
+        (21, "ParameterSet", "the controller applied a live parameter change; code: the parameter (1 kp1, 2 kd1, 3 ki1, 4 kf, 5 kif, 6 the force set-point, 7 the reference's amplitude); value: the new value; t_mono_ns: the stamp of the first sensor sample answered with it"),
+        (22, "ParameterRefused", "the live view refused a parameter change; code: the parameter; value: the value refused"),
     ];
 
     /// The kind of a wire code, `None` for an unknown code.
@@ -464,6 +475,8 @@ impl EventKind {
             DescribeRequest,
             Capabilities,
             ImplausibleSamples,
+            ParameterSet,
+            ParameterRefused,
         ]
         .into_iter()
         .find(|k| *k as u32 == c)
@@ -488,6 +501,121 @@ pub struct EventSample {
     pub t_mono_ns: u64,
     /// Kind-specific value.
     pub value: f64,
+}
+
+/// A live parameter change, from the live view to the controller: applied at the next tick
+/// boundary (before the controller answers its next sensor sample), already checked against
+/// the scenario's limits by the live view.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[repr(C)]
+pub struct ParameterSample {
+    /// [`WIRE_VERSION`].
+    pub version: u32,
+    /// Which parameter, a code of [`parameter::PARAMETERS`].
+    pub parameter: u32,
+    /// The publisher's own sample number, from 0, +1 per sample.
+    pub seq: u64,
+    /// CLOCK_MONOTONIC when the change was asked for, ns.
+    pub t_mono_ns: u64,
+    /// The new value, in the parameter's unit.
+    pub value: f64,
+}
+
+/// The parameters a run takes while it goes (`ParameterSample::parameter`, the `code` of the
+/// `ParameterSet` and `ParameterRefused` events): each named by its scenario key, which is
+/// also its name in the live view.
+pub mod parameter {
+    /// The position gain `kp1`.
+    pub const KP: u32 = 1;
+    /// The rate gain `kd1`.
+    pub const KD: u32 = 2;
+    /// The position integral gain `ki1` (the `pid` law only).
+    pub const KI: u32 = 3;
+    /// The force gain `kf`.
+    pub const FORCE_GAIN: u32 = 4;
+    /// The force integral gain `kif`.
+    pub const FORCE_INTEGRAL: u32 = 5;
+    /// The force set-point `f_d`.
+    pub const FORCE_SETPOINT: u32 = 6;
+    /// The reference's amplitude.
+    pub const AMPLITUDE: u32 = 7;
+
+    /// One live parameter.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub struct LiveParameter {
+        /// Its code.
+        pub code: u32,
+        /// Its scenario key and its name in the live view.
+        pub key: &'static str,
+        /// What it is, in words ("the force set-point").
+        pub words: &'static str,
+        /// Its unit (empty: a pure number).
+        pub unit: &'static str,
+    }
+
+    /// Every live parameter, in code order.
+    pub const PARAMETERS: [LiveParameter; 7] = [
+        LiveParameter {
+            code: KP,
+            key: "controller.hybrid.kp_n_m_per_rad",
+            words: "the position gain kp1",
+            unit: "N·m/rad",
+        },
+        LiveParameter {
+            code: KD,
+            key: "controller.hybrid.kd_n_m_s_per_rad",
+            words: "the rate gain kd1",
+            unit: "N·m·s/rad",
+        },
+        LiveParameter {
+            code: KI,
+            key: "controller.hybrid.ki_n_m_per_rad_s",
+            words: "the position integral gain ki1",
+            unit: "N·m/(rad·s)",
+        },
+        LiveParameter {
+            code: FORCE_GAIN,
+            key: "controller.hybrid.force_gain",
+            words: "the force gain kf",
+            unit: "",
+        },
+        LiveParameter {
+            code: FORCE_INTEGRAL,
+            key: "controller.hybrid.force_integral_per_s",
+            words: "the force integral gain kif",
+            unit: "1/s",
+        },
+        LiveParameter {
+            code: FORCE_SETPOINT,
+            key: "reference.force_n",
+            words: "the force set-point",
+            unit: "N",
+        },
+        LiveParameter {
+            code: AMPLITUDE,
+            key: "reference.amplitude_rad",
+            words: "the reference's amplitude",
+            unit: "rad",
+        },
+    ];
+
+    /// The parameter of a code, `None` for another code.
+    ///
+    /// ```
+    /// use flexhil_wire::parameter;
+    ///
+    /// assert_eq!(parameter::of_code(6).unwrap().key, "reference.force_n");
+    /// assert_eq!(parameter::of_key("reference.force_n").unwrap().code, parameter::FORCE_SETPOINT);
+    /// assert!(parameter::of_code(0).is_none() && parameter::of_key("kp").is_none());
+    /// ```
+    pub fn of_code(code: u32) -> Option<&'static LiveParameter> {
+        PARAMETERS.iter().find(|p| p.code == code)
+    }
+
+    /// The parameter of a scenario key, `None` for a key that is no live parameter.
+    pub fn of_key(key: &str) -> Option<&'static LiveParameter> {
+        PARAMETERS.iter().find(|p| p.key == key)
+    }
 }
 
 impl EventSample {
@@ -638,6 +766,7 @@ mod tests {
             GroundTruthSample::TYPE_NAME,
             EventSample::TYPE_NAME,
             ShadowSample::TYPE_NAME,
+            ParameterSample::TYPE_NAME,
         ];
         for n in names {
             assert!(
@@ -649,7 +778,7 @@ mod tests {
 
     #[test]
     fn event_kinds_round_trip() {
-        for c in 0..20 {
+        for c in 0..30 {
             if let Some(k) = EventKind::from_code(c) {
                 assert_eq!(k as u32, c);
             }

@@ -132,7 +132,7 @@ mod tests {
         for (c, n, _) in EventKind::NAMES {
             assert_eq!(format!("{:?}", EventKind::from_code(c).unwrap()), n);
         }
-        assert_eq!(EventKind::NAMES.len(), 20);
+        assert_eq!(EventKind::NAMES.len(), 22);
         for (c, n, _) in FaultCode::NAMES {
             assert_eq!(format!("{:?}", FaultCode::from_code(c).unwrap()), n);
         }

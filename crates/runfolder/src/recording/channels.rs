@@ -8,7 +8,7 @@
 use crate::recording::{Channel, Recording, RecordingError};
 use flexhil_wire::channels::{ChannelKind, Recorded};
 use flexhil_wire::{
-    EventKind, EventSample, GroundTruthSample, SensorSample, ShadowSample, Source, TelemetrySample,
+    EventKind, EventSample, GroundTruthSample, ParameterSample, SensorSample, ShadowSample, Source, TelemetrySample,
     TorqueCommandSample,
 };
 use serde::Serialize;
@@ -25,6 +25,7 @@ pub fn schema_of(kind: ChannelKind) -> Result<Vec<u8>, RecordingError> {
         ChannelKind::Truth => crate::recording::json_schema::<GroundTruthSample>(&notes),
         ChannelKind::Events => crate::recording::json_schema::<RecordedEvent>(&notes),
         ChannelKind::Shadow => crate::recording::json_schema::<ShadowSample>(&notes),
+        ChannelKind::Parameters => crate::recording::json_schema::<ParameterSample>(&notes),
     }
 }
 
