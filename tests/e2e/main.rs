@@ -25,6 +25,7 @@ mod identify;
 mod joins;
 mod live;
 mod live_limits;
+mod live_parameters;
 mod reports;
 mod reproduction;
 mod robustness;

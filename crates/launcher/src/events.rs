@@ -137,7 +137,10 @@ impl EventCounts {
         let mut lines = Vec::new();
         for n in &self.parameter_log {
             let Some(p) = parameter::of_code(n.code) else {
-                lines.push(format!("{} a change of no live parameter was refused", at(n.t_ns)));
+                lines.push(format!(
+                    "{} a change of no live parameter was refused",
+                    at(n.t_ns)
+                ));
                 continue;
             };
             let v = match p.unit {
@@ -151,7 +154,11 @@ impl EventCounts {
             let why = scenario
                 .and_then(|s| flexhil_scenario::config::live::set(s, p, n.value).err())
                 .map_or(String::new(), |e| format!(": {e}"));
-            lines.push(format!("{} {} of {v} was refused{why}", at(n.t_ns), p.words));
+            lines.push(format!(
+                "{} {} of {v} was refused{why}",
+                at(n.t_ns),
+                p.words
+            ));
         }
         lines
     }

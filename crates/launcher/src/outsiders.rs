@@ -10,8 +10,8 @@ use flexhil_wire::channels::ChannelKind;
 use flexhil_wire::peers::pid_of;
 use flexhil_wire::ports::{self, PortError};
 use flexhil_wire::{
-    service, EventSample, GroundTruthSample, ParameterSample, SensorSample, ShadowSample, TelemetrySample,
-    TorqueCommandSample,
+    service, EventSample, GroundTruthSample, ParameterSample, SensorSample, ShadowSample,
+    TelemetrySample, TorqueCommandSample,
 };
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;

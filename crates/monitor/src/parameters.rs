@@ -10,8 +10,8 @@
 use flexhil_scenario::config::{live, Scenario};
 use flexhil_wire::parameter::{self, LiveParameter};
 use foxglove::websocket::{
-    AnyClient, GetParametersResponder, Parameter, ParameterHandler, ParameterType,
-    ParameterValue, SetParametersResponder,
+    AnyClient, GetParametersResponder, Parameter, ParameterHandler, ParameterType, ParameterValue,
+    SetParametersResponder,
 };
 use std::sync::mpsc::{Receiver, Sender};
 use std::sync::Mutex;
@@ -66,14 +66,20 @@ impl LiveParameters {
     /// words.
     pub fn decide(&self, name: &str, value: Option<&ParameterValue>) -> Result<Decision, String> {
         let Some(p) = parameter::of_key(name) else {
-            self.tell(Decision::Refused { code: 0, value: 0.0 });
+            self.tell(Decision::Refused {
+                code: 0,
+                value: 0.0,
+            });
             return Err(live::Refusal::Unknown(name.to_string()).to_string());
         };
         let v = match value {
             Some(ParameterValue::Float64(v)) => *v,
             Some(ParameterValue::Integer(i)) => *i as f64,
             _ => {
-                self.tell(Decision::Refused { code: p.code, value: 0.0 });
+                self.tell(Decision::Refused {
+                    code: p.code,
+                    value: 0.0,
+                });
                 return Err(format!("{name}: allowed: a number, in {}", unit_words(p)));
             }
         };
@@ -81,9 +87,18 @@ impl LiveParameters {
         let d = match live::set(&s, p, v) {
             Ok(next) => {
                 *s = next;
-                Ok(Decision::Admitted { code: p.code, value: v })
+                Ok(Decision::Admitted {
+                    code: p.code,
+                    value: v,
+                })
             }
-            Err(why) => Err((Decision::Refused { code: p.code, value: v }, why.to_string())),
+            Err(why) => Err((
+                Decision::Refused {
+                    code: p.code,
+                    value: v,
+                },
+                why.to_string(),
+            )),
         };
         drop(s);
         match d {
@@ -162,19 +177,37 @@ mod tests {
         let f = |v: f64| Some(ParameterValue::Float64(v));
         assert_eq!(
             h.decide("reference.force_n", f(12.0).as_ref()),
-            Ok(Decision::Admitted { code: parameter::FORCE_SETPOINT, value: 12.0 })
+            Ok(Decision::Admitted {
+                code: parameter::FORCE_SETPOINT,
+                value: 12.0
+            })
         );
         let why = h.decide("reference.force_n", f(-5.0).as_ref()).unwrap_err();
-        assert_eq!(why, "reference.force_n = -5.0: allowed: a finite number >= 0");
-        assert!(h.decide("kp", f(1.0).as_ref()).unwrap_err().contains("is no live parameter"));
+        assert_eq!(
+            why,
+            "reference.force_n = -5.0: allowed: a finite number >= 0"
+        );
+        assert!(h
+            .decide("kp", f(1.0).as_ref())
+            .unwrap_err()
+            .contains("is no live parameter"));
         let text = Some(ParameterValue::String("x".into()));
-        assert!(h.decide("reference.force_n", text.as_ref()).unwrap_err().contains("a number"));
+        assert!(h
+            .decide("reference.force_n", text.as_ref())
+            .unwrap_err()
+            .contains("a number"));
         let got = h.values(&["reference.force_n".to_string()]);
         assert_eq!(got.len(), 1);
         assert_eq!(got[0].value, Some(ParameterValue::Float64(12.0)));
         let told: Vec<Decision> = rx.try_iter().collect();
         assert_eq!(told.len(), 4);
-        assert_eq!(told[1], Decision::Refused { code: parameter::FORCE_SETPOINT, value: -5.0 });
+        assert_eq!(
+            told[1],
+            Decision::Refused {
+                code: parameter::FORCE_SETPOINT,
+                value: -5.0
+            }
+        );
         // the default law (rnn) has every live parameter but the pid law's ki1
         assert_eq!(h.values(&[]).len(), 6);
     }

@@ -20,8 +20,8 @@ use flexhil_scenario::model_wire::truth_of;
 use flexhil_wire::channels::ChannelKind;
 use flexhil_wire::peers::Peers;
 use flexhil_wire::{
-    EventKind, EventSample, GroundTruthSample, ParameterSample, SensorSample, ShadowSample, Source, TelemetrySample,
-    TorqueCommandSample,
+    EventKind, EventSample, GroundTruthSample, ParameterSample, SensorSample, ShadowSample, Source,
+    TelemetrySample, TorqueCommandSample,
 };
 use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::port::subscriber::Subscriber;

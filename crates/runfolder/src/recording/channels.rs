@@ -8,8 +8,8 @@
 use crate::recording::{Channel, Recording, RecordingError};
 use flexhil_wire::channels::{ChannelKind, Recorded};
 use flexhil_wire::{
-    EventKind, EventSample, GroundTruthSample, ParameterSample, SensorSample, ShadowSample, Source, TelemetrySample,
-    TorqueCommandSample,
+    EventKind, EventSample, GroundTruthSample, ParameterSample, SensorSample, ShadowSample, Source,
+    TelemetrySample, TorqueCommandSample,
 };
 use serde::Serialize;
 

@@ -123,8 +123,16 @@ mod tests {
             let next = set(&s, p, v * 0.5).unwrap();
             assert_eq!(value(&next, p), v * 0.5, "{}", p.key);
             let why = set(&s, p, -1.0).unwrap_err().to_string();
-            assert!(why.starts_with(&format!("{} = -1.0: allowed", p.key)) || p.code == parameter::AMPLITUDE, "{why}");
-            assert!(matches!(set(&s, p, f64::NAN), Err(Refusal::Invalid(_))), "{}", p.key);
+            assert!(
+                why.starts_with(&format!("{} = -1.0: allowed", p.key))
+                    || p.code == parameter::AMPLITUDE,
+                "{why}"
+            );
+            assert!(
+                matches!(set(&s, p, f64::NAN), Err(Refusal::Invalid(_))),
+                "{}",
+                p.key
+            );
         }
         assert_eq!(of_law(&s).count(), 7);
     }
@@ -134,11 +142,19 @@ mod tests {
         let mut s = Scenario::default();
         s.controller.kind = ControllerKind::Rnn;
         let ki = parameter::of_code(parameter::KI).unwrap();
-        assert!(matches!(set(&s, ki, 1.0), Err(Refusal::NotOfLaw { law: "rnn", .. })));
+        assert!(matches!(
+            set(&s, ki, 1.0),
+            Err(Refusal::NotOfLaw { law: "rnn", .. })
+        ));
         assert_eq!(of_law(&s).count(), 6);
         s.controller.kind = ControllerKind::PdHold;
-        let why = set(&s, parameter::of_code(1).unwrap(), 1.0).unwrap_err().to_string();
-        assert!(why.contains("the pd-hold law has no such parameter"), "{why}");
+        let why = set(&s, parameter::of_code(1).unwrap(), 1.0)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            why.contains("the pd-hold law has no such parameter"),
+            "{why}"
+        );
         assert_eq!(of_law(&s).count(), 0);
     }
 }
