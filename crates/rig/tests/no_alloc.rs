@@ -1,14 +1,16 @@
 //! The plant's and the controller's per-tick paths: our code does no heap allocation (physics,
-//! deadline policy, control step, receive, notify), counted with a counting global allocator
-//! over 2000 ticks. The one exception is inside iceoryx2 0.10: `loan_uninit()` boxes one small
+//! deadline policy, control step, receive, notify, a live parameter change taken and applied),
+//! counted with a counting global allocator over 2000 ticks. The one exception is inside iceoryx2 0.10: `loan_uninit()` boxes one small
 //! shared state per loaned sample; the test pins that count exactly, so anything new fails it.
 
 use flexhil_driver::{DriveState, DriverOptions, Host, HostPorts};
 use flexhil_emulator::EmulatedArm;
-use flexhil_rig::controller::answer;
+use flexhil_rig::controller::{answer, ParameterIntake};
 use flexhil_rig::process::ports;
 use flexhil_scenario::config::Scenario;
-use flexhil_wire::{service, SensorSample, TorqueCommandSample};
+use flexhil_wire::{
+    parameter, service, ParameterSample, SensorSample, Source, TorqueCommandSample,
+};
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 #[global_allocator]
@@ -47,11 +49,31 @@ fn driver_host_and_controller_cycles_with_ipc_do_not_allocate() {
         let sensor_sub = ports::subscriber::<SensorSample>(&node, service::SENSOR, 16).unwrap();
         let command_pub = ports::publisher::<TorqueCommandSample>(&node, service::COMMAND).unwrap();
         let listener = ports::listener(&node, service::SENSOR_READY).unwrap();
+        // the live view's side (not the loop's: outside the count) and the controller's intake
+        let hearing = o.hearing;
+        let monitor = ports::publisher::<ParameterSample>(&node, service::PARAMETERS).unwrap();
+        let mut intake = ParameterIntake::open(&node, hearing).unwrap();
+        let mut events = ports::Events::new(&node, Source::Controller).unwrap();
 
         let mut per = [0usize; 4];
         let t0 = flexhil_rt::now_ns();
         let mut last = SensorSample::default();
         let mut cycle = |k: u64, per: &mut [usize; 4], last: &mut SensorSample| {
+            // every 100th tick a viewer's change arrives: the force set-point, 10 N and 10.5 N
+            // in turn
+            if k % 100 == 50 {
+                let value = if k % 200 == 50 { 10.5 } else { 10.0 };
+                let p = ParameterSample {
+                    version: flexhil_wire::WIRE_VERSION,
+                    parameter: parameter::FORCE_SETPOINT,
+                    seq: k,
+                    t_mono_ns: 0,
+                    value,
+                };
+                let a = allocs();
+                ports::send(&monitor, p).unwrap();
+                per[3] += allocs() - a;
+            }
             let mut a0 = allocs();
             let mut mark = |i: usize, per: &mut [usize; 4]| {
                 let a = allocs();
@@ -63,14 +85,20 @@ fn driver_host_and_controller_cycles_with_ipc_do_not_allocate() {
             drive.set_wake_ns(wake);
             *last = host.cycle(&mut drive, &mut hp, wake, wake).unwrap();
             mark(0, per);
-            // controller: doorbell, newest sample, step
+            // controller: doorbell, newest sample, the changes waiting applied, step
             listener.try_wait(|_| {}).unwrap();
             let mut got = None;
             while let Ok(Some(x)) = sensor_sub.receive() {
                 got = Some(*x);
             }
-            let (cmd, _tel) = answer(&mut controller, &got.unwrap(), k, wake);
+            let sample = got.unwrap();
+            intake.apply(&mut controller, &mut events, sample.t_mono_ns);
+            let (cmd, tel) = answer(&mut controller, &sample, k, wake);
             mark(1, per);
+            if k % 100 == 50 {
+                let want = if k % 200 == 50 { 10.5 } else { 10.0 };
+                assert_eq!(tel.force_desired_n, want, "applied from this tick");
+            }
             ports::send(&command_pub, cmd).unwrap();
             mark(2, per);
         };
@@ -79,6 +107,7 @@ fn driver_host_and_controller_cycles_with_ipc_do_not_allocate() {
             cycle(k, &mut per, &mut last);
         }
         assert_eq!(last.drive_state, DriveState::Active as u32, "{last:?}");
+        // the warm-up saw no change (the first comes at tick 50)
         per = [0; 4];
         let before = allocs();
         for k in 40..2040 {
@@ -91,9 +120,17 @@ fn driver_host_and_controller_cycles_with_ipc_do_not_allocate() {
         // (port/details/chunk_mut_shared_state.rs, ArcThreadSafetyPolicy::new): exactly one per
         // published sample; nothing more may appear
         assert_eq!(per[0], 2 * 2000, "driver cycle: sensor + truth loans only");
-        assert_eq!(per[1], 0, "controller: try_wait, receive, step");
+        // each change applied is told as a `ParameterSet` event: one loan of iceoryx2's each
+        let changes = intake.applied;
+        assert_eq!(changes, 20, "every change heard and applied");
+        assert_eq!(
+            per[1], changes as usize,
+            "controller: try_wait, receive, parameter intake, step (its events' loans only)"
+        );
         assert_eq!(per[2], 2000, "command publish");
-        assert_eq!(n, 3 * 2000);
+        // the live view's sends (per[3]) are not the loop's: its process is off the real-time
+        // path (a first send to a new subscriber connects it, and allocates)
+        assert_eq!(n - per[3], 3 * 2000 + changes as usize);
         let r = host.report("plant-emulator");
         assert_eq!(r.deadline_misses, 0, "every command answered in time");
     }
