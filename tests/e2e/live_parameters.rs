@@ -323,6 +323,16 @@ fn a_viewer_changes_a_gain_and_the_set_point_live_recorded_summarised_and_replay
     let f = assert_changed_live(&c, &out);
     eprintln!("mean contact force over the last second: {f:.4} N");
     assert!((f - 12.0).abs() < 0.1, "the set-point step settles: {f}");
+    // the figures judge the force against the set-point of the moment: 12 N after the change
+    // (against the scenario's 10 N the band would reach −2 N)
+    let band = report(&out, "figures.json")["force_error_band_n"].clone();
+    let band: Vec<f64> = band
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert!(band[0] > -0.2 && band[1] < 0.2, "force error band {band:?}");
 }
 
 #[test]

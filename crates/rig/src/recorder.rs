@@ -127,6 +127,30 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + Serialize + 'static> Stream<T> {
 }
 
 /// `kind`'s stream: its subscription and its channel in `rec`, as the table's row says.
+/// The live parameter changes the controller applied (`ParameterSet`: the stamp of the first
+/// sensor sample it answered with the change, the parameter, the value), and how many of them
+/// each set of figures (0 the ground truth's, 1 the measured) has taken.
+#[derive(Default)]
+struct LiveChanges {
+    list: Vec<(u64, u32, f64)>,
+    taken: [usize; 2],
+}
+
+impl LiveChanges {
+    /// Give figures `which` every change that acts on the sample stamped `t_mono_ns`: those
+    /// applied at an earlier sample (the command answering it drove the interval up to this
+    /// one).
+    fn catch_up(&mut self, m: &mut Metrics, which: usize, t_mono_ns: u64) {
+        while let Some(&(at, code, value)) = self.list.get(self.taken[which]) {
+            if at >= t_mono_ns {
+                break;
+            }
+            m.set_parameter(code, value);
+            self.taken[which] += 1;
+        }
+    }
+}
+
 fn stream<T>(
     node: &Node<ipc::Service>,
     rec: &mut Recording,
@@ -223,6 +247,8 @@ struct Recorder {
     judge: StateJudge,
     /// Ground truth whose sensor sample has not been judged yet.
     pending_truth: Vec<GroundTruthSample>,
+    /// The live parameter changes the controller applied, which the figures judge against.
+    changes: LiveChanges,
     /// The drive's period, latency and the sides of its misses.
     timing: drive_timing::DriveTiming,
     /// The stamps the channel of misses is attributed from, and that channel.
@@ -267,6 +293,7 @@ impl Recorder {
             measured: Metrics::new(&args.scenario),
             judge: StateJudge::of(&args.scenario),
             pending_truth: Vec::new(),
+            changes: LiveChanges::default(),
             timing: drive_timing::DriveTiming::new(
                 period_ns,
                 args.scenario.hil.deadline.hold_ticks,
@@ -282,8 +309,10 @@ impl Recorder {
 
     /// One poll: record what every stream holds, then flush the file if it is time.
     fn poll(&mut self) -> Result<(), LoopError> {
-        self.drain_samples()?;
+        // the events first: a live change the controller applied at sample k is told before
+        // sample k + 1 exists, so the figures judge every later sample against it
         self.drain_events()?;
+        self.drain_samples()?;
         if self.last_flush.elapsed() >= self.flush_every {
             self.flush_or_stop()?;
             self.last_flush = Instant::now();
@@ -296,6 +325,7 @@ impl Recorder {
     fn drain_samples(&mut self) -> Result<(), LoopError> {
         let (rec, peers, wall) = (&mut self.rec, &mut self.peers, self.wall_offset);
         let (stamps, measured) = (&mut self.stamps, &mut self.measured);
+        let changes = &mut self.changes;
         let (judge, timing) = (&mut self.judge, &mut self.timing);
         let misses = &mut self.misses.0;
         let st = &mut self.streams;
@@ -310,6 +340,7 @@ impl Recorder {
                     timing.sample(s);
                     misses.sample(s);
                     let gate = judge.see(&reading_of(s));
+                    changes.catch_up(measured, 1, s.t_mono_ns);
                     measured.add_measured(
                         gate,
                         s.t_s,
@@ -386,12 +417,15 @@ impl Recorder {
     fn judge_truth(&mut self, all: bool) {
         let last = self.judge.last_seq();
         let (judge, metrics) = (&self.judge, &mut self.metrics);
+        let changes = &mut self.changes;
         self.pending_truth.retain(|t| match judge.gate_of(t.seq) {
             Some(g) => {
+                changes.catch_up(metrics, 0, t.t_mono_ns);
                 metrics.add_gated(&truth_of(t), g);
                 false
             }
             None if all || last.is_some_and(|l| l >= t.seq) => {
+                changes.catch_up(metrics, 0, t.t_mono_ns);
                 metrics.add_gated(&truth_of(t), Gate::Unused);
                 false
             }
@@ -409,6 +443,9 @@ impl Recorder {
             if !self.peers.hears(e.origin().value()) && !e.is_request() {
                 ev.count.outside_run += 1;
                 continue;
+            }
+            if e.kind == EventKind::ParameterSet as u32 && e.source == Source::Controller as u32 {
+                self.changes.list.push((e.t_mono_ns, e.code, e.value));
             }
             match self.rec.as_mut() {
                 Some(r) => {

@@ -218,6 +218,17 @@ impl Metrics {
         }
     }
 
+    /// A live change of the reference from here on (`flexhil_wire::parameter`: the force
+    /// set-point and the amplitude are what the figures judge against; a gain changes nothing
+    /// they judge).
+    pub fn set_parameter(&mut self, code: u32, value: f64) {
+        match code {
+            flexhil_wire::parameter::FORCE_SETPOINT => self.reference.force_n = value,
+            flexhil_wire::parameter::AMPLITUDE => self.reference.amplitude_rad = value,
+            _ => {}
+        }
+    }
+
     /// Take one tick's ground truth into account (an offline run: judged from `from_s`).
     pub fn add(&mut self, t: &Truth) {
         let gate = match t.t_s >= self.from_s {
