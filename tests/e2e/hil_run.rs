@@ -73,7 +73,12 @@ fn a_three_second_run_answers_every_sample_and_records_all_of_them() {
         .map(|s| s["topic"].as_str().unwrap())
         .collect();
     assert_eq!(streams, table, "{rec}");
-    let mut sorted = table.clone();
+    // with messages: every channel but the live parameters' (no viewer changed one)
+    let mut sorted: Vec<&str> = table
+        .iter()
+        .copied()
+        .filter(|t| *t != flexhil_wire::service::PARAMETERS)
+        .collect();
     sorted.sort();
     // and the channel of misses the recorder derives (messages only when there were any)
     let misses = flexhil_runfolder::attribution::channel::TOPIC;
