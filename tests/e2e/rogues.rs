@@ -262,6 +262,47 @@ fn the_controller_answers_only_the_runs_driver_not_a_second_sensor_publisher() {
 }
 
 #[test]
+fn a_parameter_change_from_a_process_the_run_did_not_start_is_ignored_counted_and_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let d = domain("rgparam");
+    let run = spawn_run(&["--duration", "3", "--no-rt"], &d, &out);
+    child_pid(&d, "plant-emulator");
+    std::thread::sleep(Duration::from_millis(600));
+    // the force set-point to 0 N, every 10 ms, as if it were the run's live view
+    let r = rogue(&d, &["--parameter", "6=0"]);
+    let pid = r.id();
+    let o = run.wait_with_output().unwrap();
+    eprintln!("{}", stop(r));
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    eprintln!("{stdout}");
+    assert_eq!(assert_completed(&o), 3, "{stdout}");
+    assert!(
+        stdout.contains(&format!(
+            "a process the run did not start published on flexhil/parameters: pid {pid} "
+        )),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains(" parameter changes by the controller"),
+        "{stdout}"
+    );
+    assert!(!stdout.contains("live parameters:"), "{stdout}");
+    let c = report(&out, "timing-controller.json");
+    assert!(counter(&c, "parameters_outside_run") > 50, "{c}");
+    assert_eq!(counter(&c, "parameters_applied"), 0, "{c}");
+    // the set-point never moved, and the recording holds none of the outsider's samples
+    let mcap = out.join("run.mcap");
+    let tel = flexhil_runfolder::recording::messages(&mcap, "flexhil/telemetry").unwrap();
+    assert!(tel
+        .iter()
+        .all(|t| t["force_desired_n"].as_f64() == Some(10.0)));
+    let counts = flexhil_runfolder::recording::count_messages(&mcap).unwrap();
+    assert!(!counts.contains_key("flexhil/parameters"), "{counts:?}");
+    flexhil_wire::domain::clean(&d).unwrap();
+}
+
+#[test]
 fn a_passive_observer_still_attached_at_the_end_changes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");

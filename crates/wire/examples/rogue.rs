@@ -1,25 +1,28 @@
 //! A test double: a process the launcher did not start, speaking the run's services.
 //!
-//! `rogue --domain D [--commands T1,T2] [--sensor plausible|nan|huge] [--observe]
-//! [--seconds S] [--poll-us N]`
+//! `rogue --domain D [--commands T1,T2] [--sensor plausible|nan|huge] [--parameter CODE=VALUE]
+//! [--observe] [--seconds S] [--poll-us N]`
 //!
 //! - `--commands T1,T2`: answer every sensor sample of the domain with this torque, polling
 //!   every `--poll-us` (default 20 µs): faster than the controller's wake-up, so that it would
 //!   win every race a first-come binding can lose;
 //! - `--sensor KIND`: publish a copy of every real sensor sample (same `seq`), altered
 //!   (`plausible`: 0.05 rad and 5 N off; `nan`; `huge`: 1e200), and ring the doorbell;
+//! - `--parameter CODE=VALUE`: publish a live parameter change (`flexhil_wire::parameter`'s
+//!   code) every 10 ms, as if it were the run's live view;
 //! - `--observe`: only subscribe (a passive observer), and stay until killed or `--seconds`.
 //!
 //! It stops on SIGTERM/SIGINT (default action) or after `--seconds` (default 60).
 
 use flexhil_wire::ports;
-use flexhil_wire::{service, SensorSample, TorqueCommandSample, WIRE_VERSION};
+use flexhil_wire::{service, ParameterSample, SensorSample, TorqueCommandSample, WIRE_VERSION};
 use std::time::{Duration, Instant};
 
 struct Args {
     domain: String,
     commands: Option<[f64; 2]>,
     sensor: Option<String>,
+    parameter: Option<(u32, f64)>,
     seconds: f64,
     poll_us: u64,
 }
@@ -29,6 +32,7 @@ fn args() -> Args {
         domain: String::new(),
         commands: None,
         sensor: None,
+        parameter: None,
         seconds: 60.0,
         poll_us: 20,
     };
@@ -42,6 +46,11 @@ fn args() -> Args {
                 a.commands = Some([t[0], t[1]]);
             }
             "--sensor" => a.sensor = Some(v()),
+            "--parameter" => {
+                let v = v();
+                let (c, x) = v.split_once('=').expect("CODE=VALUE");
+                a.parameter = Some((c.parse().unwrap(), x.parse().unwrap()));
+            }
             "--observe" => {}
             "--seconds" => a.seconds = v().parse().unwrap(),
             "--poll-us" => a.poll_us = v().parse().unwrap(),
@@ -90,11 +99,30 @@ fn main() {
         .as_ref()
         .map(|_| ports::notifier(&node, service::SENSOR_READY).unwrap());
     let own = fake.as_ref().map(|p| p.id().value());
+    let changer = a
+        .parameter
+        .map(|_| ports::publisher::<ParameterSample>(&node, service::PARAMETERS).unwrap());
+    let (mut changes, mut last_change) = (0u64, Instant::now());
     let end = Instant::now() + Duration::from_secs_f64(a.seconds);
     let (mut answered, mut faked, mut seq) = (0u64, 0u64, 0u64);
     // copies of new samples only (other rogues' copies carry the same seq)
     let mut copied: Option<u64> = None;
     while Instant::now() < end {
+        if let (Some(p), Some((code, value))) = (&changer, a.parameter) {
+            if last_change.elapsed() >= Duration::from_millis(10) {
+                let c = ParameterSample {
+                    version: WIRE_VERSION,
+                    parameter: code,
+                    seq: changes,
+                    t_mono_ns: flexhil_rt::now_ns(),
+                    value,
+                };
+                if ports::send(p, c).is_ok() {
+                    changes += 1;
+                }
+                last_change = Instant::now();
+            }
+        }
         while let Ok(Some(s)) = sensor.receive() {
             if Some(s.origin().value()) == own {
                 continue;
@@ -129,5 +157,5 @@ fn main() {
         }
         std::thread::sleep(Duration::from_micros(a.poll_us));
     }
-    eprintln!("rogue: {answered} commands, {faked} fake samples");
+    eprintln!("rogue: {answered} commands, {faked} fake samples, {changes} parameter changes");
 }
