@@ -227,6 +227,10 @@ struct SimArgs {
     /// Save the RNN controller's weights (JSON) at the end of the run.
     #[arg(long)]
     save_weights: Option<PathBuf>,
+    /// Change a live parameter at T s, as a viewer of `flexhil run --live` would:
+    /// T:KEY=VALUE, e.g. 2:reference.force_n=12 (repeatable; not with --out).
+    #[arg(long, value_name = "T:KEY=VALUE", conflicts_with = "out")]
+    set_at: Vec<String>,
 }
 
 /// `flexhil compare`'s flags.
@@ -572,6 +576,7 @@ fn sim(a: SimArgs) -> ExitCode {
         out: a.out,
         load_weights: a.load_weights,
         save_weights: a.save_weights,
+        set_at: a.set_at,
     };
     let r = with_bar("sim", "ticks", |p| {
         flexhil_report::sim_command::sim(&request, p)

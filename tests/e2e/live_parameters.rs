@@ -362,3 +362,83 @@ fn the_set_point_step_settles_on_a_compliant_wall_with_noisy_quantised_sensors()
     eprintln!("compliant wall, noisy sensors: mean contact force over the last second {f:.4} N");
     assert!((f - 12.0).abs() < 0.5, "the set-point step settles: {f}");
 }
+
+/// `flexhil sim --set-at`: the same change offline, at its tick; a refused one exits 2 with
+/// the live view's reason.
+#[test]
+fn the_offline_run_takes_the_same_changes_at_their_tick() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("ticks.csv");
+    let config = default_scenario_with(
+        dir.path(),
+        &[
+            ("model = \"rigid\"", "model = \"compliant\""),
+            (
+                "force_n = { noise_std = 0.0,",
+                "force_n = { noise_std = 0.05,",
+            ),
+        ],
+    );
+    let o = flexhil(&[
+        "sim",
+        "--config",
+        config.to_str().unwrap(),
+        "--duration",
+        "3",
+        "--set-at",
+        "1:reference.force_n=12",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        stdout.contains("live parameters:\n  at 1.000 s the force set-point was set to 12 N"),
+        "{stdout}"
+    );
+    let mut r = csv::Reader::from_path(&csv).unwrap();
+    let col = r
+        .headers()
+        .unwrap()
+        .iter()
+        .position(|h| h == "contact_force")
+        .unwrap();
+    let rows: Vec<(f64, f64)> = r
+        .records()
+        .map(|x| {
+            let x = x.unwrap();
+            (x[0].parse().unwrap(), x[col].parse().unwrap())
+        })
+        .collect();
+    let band = |from: f64, to: f64| {
+        rows.iter()
+            .filter(|(t, _)| *t >= from && *t < to)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, f)| {
+                (a.min(*f), b.max(*f))
+            })
+    };
+    let (lo, hi) = band(0.5, 1.0);
+    assert!(lo > 9.8 && hi < 10.2, "before the change: [{lo}, {hi}]");
+    let (lo, hi) = band(1.5, 3.0);
+    assert!(
+        lo > 11.8 && hi < 12.2,
+        "after it, on the compliant wall: [{lo}, {hi}]"
+    );
+    let bad = flexhil(&[
+        "sim",
+        "--duration",
+        "2",
+        "--set-at",
+        "1:reference.force_n=-5",
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        err.contains("--set-at 1:reference.force_n=-5: reference.force_n = -5.0: allowed: a finite number >= 0"),
+        "{err}"
+    );
+}

@@ -56,6 +56,23 @@ pub struct Simulation {
     ticks: u64,
     /// The scenario's figures of merit before the first row, copied for each measured run.
     metrics: Metrics,
+    /// Live parameter changes to make (`flexhil sim --set-at`), in tick order, and how many
+    /// are made.
+    changes: Vec<LiveChange>,
+    changed: usize,
+}
+
+/// A live parameter change of an offline run: set `code` (`flexhil_wire::parameter`) to
+/// `value` before the controller answers tick `tick`'s measurement, as the HIL controller
+/// applies a viewer's change before it answers its next sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LiveChange {
+    /// The tick (`t = tick·T`).
+    pub tick: u64,
+    /// The parameter.
+    pub code: u32,
+    /// Its new value.
+    pub value: f64,
 }
 
 /// A finished offline run: what the simulator saw and the figures of merit of its ground truth.
@@ -144,7 +161,16 @@ impl Simulation {
             period_s: s.timing.control_period_s,
             ticks: 0,
             metrics: Metrics::new(s),
+            changes: Vec::new(),
+            changed: 0,
         })
+    }
+
+    /// Make `changes` as the run goes (sorted by tick here); ticks already run are past.
+    pub fn schedule(&mut self, mut changes: Vec<LiveChange>) {
+        changes.sort_by_key(|c| c.tick);
+        self.changes = changes;
+        self.changed = 0;
     }
 
     /// One control tick; returns its row. No allocation.
@@ -152,6 +178,14 @@ impl Simulation {
     pub fn tick(&mut self) -> Row {
         let truth = self.arm.truth();
         let measurement = self.arm.measure_truth(&truth);
+        while let Some(c) = self
+            .changes
+            .get(self.changed)
+            .filter(|c| c.tick <= self.ticks)
+        {
+            self.controller.set_parameter(c.code, c.value);
+            self.changed += 1;
+        }
         let cmd = self.controller.step(&measurement);
         self.arm.step(self.period_s, cmd.tau_n_m);
         self.ticks += 1;
@@ -174,8 +208,17 @@ impl Simulation {
         mut on_row: impl FnMut(&Row, &Metrics),
     ) -> Measured {
         let mut metrics = self.metrics.clone();
+        // the figures judge against a change from the tick after it (the first state its
+        // command drove), as the HIL recorder's do
+        let changes = self.changes.clone();
+        let (mut row, mut taken) = (self.ticks, 0);
         let summary = self.run(duration_s, |r| {
             metrics.add(&r.truth);
+            while let Some(c) = changes.get(taken).filter(|c| c.tick <= row) {
+                metrics.set_parameter(c.code, c.value);
+                taken += 1;
+            }
+            row += 1;
             on_row(r, &metrics);
         });
         Measured {

@@ -19,6 +19,8 @@ pub struct OfflineOptions<'a> {
     pub load_weights: Option<&'a Path>,
     /// Save the RNN law's weights here at the end of a run without fault.
     pub save_weights: Option<&'a Path>,
+    /// Live parameter changes to make as the run goes (`--set-at`).
+    pub changes: &'a [crate::LiveChange],
 }
 
 /// Why an offline run could not be made (exit code 1).
@@ -80,6 +82,7 @@ impl OfflineRun {
 pub fn run(o: &OfflineOptions) -> Result<OfflineRun, OfflineError> {
     let s = o.scenario;
     let mut sim = Simulation::new(s)?;
+    sim.schedule(o.changes.to_vec());
     if let Some(p) = o.load_weights {
         flexhil_control::weights::load(&mut sim.controller, p)?;
     }
