@@ -363,6 +363,63 @@ fn the_set_point_step_settles_on_a_compliant_wall_with_noisy_quantised_sensors()
     assert!((f - 12.0).abs() < 0.5, "the set-point step settles: {f}");
 }
 
+/// A controller restarted after a change (`[hil.restart]`) is sent every value admitted so
+/// far: the new one applies them too, and the run keeps the viewer's set-point.
+#[test]
+fn a_restarted_controller_gets_the_changes_made_before_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = default_scenario_with(
+        dir.path(),
+        &[("\ncontroller = false", "\ncontroller = true")],
+    );
+    let out = dir.path().join("run");
+    let d = domain("paramsr");
+    let listen = format!("127.0.0.1:{}", free_port());
+    let c = config.display().to_string();
+    let args = [
+        "--duration",
+        "6",
+        "--no-rt",
+        "--live",
+        &listen,
+        "--live-wait",
+        "30",
+        "--config",
+        &c,
+    ];
+    let run = spawn_run(&args, &d, &out);
+    let mut v = Viewer {
+        ws: connect(&format!("ws://{listen}")),
+        texts: Vec::new(),
+    };
+    v.read_for(Duration::from_secs(2));
+    v.set("set", &[("reference.force_n", 12.0)]);
+    v.read_for(Duration::from_secs(1));
+    signal(child_pid(&d, "controller"), libc::SIGKILL);
+    v.read_for(Duration::from_secs(1));
+    let o = run.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    eprintln!("{stdout}");
+    assert_completed(&o);
+    assert!(stdout.contains("was restarted"), "{stdout}");
+    let (events, tel, truth) = recorded(&out);
+    let set: Vec<&EventSample> = events
+        .iter()
+        .filter(|e| e.kind == EventKind::ParameterSet as u32)
+        .collect();
+    assert_eq!(set.len(), 2, "one per controller: {events:?}");
+    assert!(set
+        .iter()
+        .all(|e| e.code == parameter::FORCE_SETPOINT && e.value == 12.0));
+    assert!(tel.last().is_some_and(|(_, t)| t.force_desired_n == 12.0));
+    let last = truth.last().unwrap();
+    assert!(
+        (last.contact_force_n - 12.0).abs() < 0.5,
+        "{}",
+        last.contact_force_n
+    );
+}
+
 /// `flexhil sim --set-at`: the same change offline, at its tick; a refused one exits 2 with
 /// the live view's reason.
 #[test]

@@ -298,6 +298,8 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
         decisions,
         publisher: ports::publisher::<ParameterSample>(&node, ChannelKind::Parameters.topic())?,
         seq: 0,
+        admitted: Vec::new(),
+        readies: 0,
     };
     let front = start_front(public, &ctx, &viewers, Arc::new(handler))?;
     posture.add(posture::NICE_SETTING.into(), front.nice.clone());
@@ -436,36 +438,54 @@ fn access(host: &str, port: u16, private: &Result<(), String>, server_port: u16)
 }
 
 /// The viewers' parameter changes, as the handler decided them: an admitted one sent to the
-/// controller, a refused one kept to be told as an event.
+/// controller, a refused one told as an event. Every value admitted so far is sent again to a
+/// controller that says it is ready (a restarted one starts from the scenario's values; a
+/// change admitted before the first one subscribed would be lost).
 struct Changes {
     decisions: std::sync::mpsc::Receiver<parameters::Decision>,
     publisher: iceoryx2::port::publisher::Publisher<ipc::Service, ParameterSample, ()>,
     seq: u64,
+    /// The last value admitted of each parameter changed.
+    admitted: Vec<(u32, f64)>,
+    /// The controller's `Ready` events seen.
+    readies: u64,
 }
 
 impl Changes {
     /// Send every admitted change decided since the last poll; each refused one is told on
     /// `events` (`ParameterRefused`), for the recording and the summary.
-    fn send(&mut self, events: &mut Events) {
-        for d in self.decisions.try_iter() {
+    fn send(&mut self, events: &mut Events, controller_readies: u64) {
+        if controller_readies > self.readies {
+            self.readies = controller_readies;
+            for (code, value) in self.admitted.clone() {
+                self.publish(code, value);
+            }
+        }
+        while let Ok(d) = self.decisions.try_recv() {
             match d {
                 parameters::Decision::Admitted { code, value } => {
-                    let sample = ParameterSample {
-                        version: WIRE_VERSION,
-                        parameter: code,
-                        seq: self.seq,
-                        t_mono_ns: flexhil_rt::now_ns(),
-                        value,
-                    };
-                    self.seq += 1;
-                    if ports::send(&self.publisher, sample).is_err() {
-                        flexhil_rt::errln!("monitor: a parameter change could not be sent");
-                    }
+                    self.admitted.retain(|(c, _)| *c != code);
+                    self.admitted.push((code, value));
+                    self.publish(code, value);
                 }
                 parameters::Decision::Refused { code, value } => {
                     events.emit(EventKind::ParameterRefused, code, value)
                 }
             }
+        }
+    }
+
+    fn publish(&mut self, code: u32, value: f64) {
+        let sample = ParameterSample {
+            version: WIRE_VERSION,
+            parameter: code,
+            seq: self.seq,
+            t_mono_ns: flexhil_rt::now_ns(),
+            value,
+        };
+        self.seq += 1;
+        if ports::send(&self.publisher, sample).is_err() {
+            flexhil_rt::errln!("monitor: a parameter change could not be sent");
         }
     }
 }
@@ -482,6 +502,8 @@ struct Channels {
     shadow: Option<Served<ShadowSample>>,
     parameters: Option<Served<ParameterSample>>,
     stamps: SampleStamps,
+    /// The controller's `Ready` events seen (a restarted controller says it again).
+    controller_readies: u64,
 }
 
 impl Channels {
@@ -577,8 +599,13 @@ impl Channels {
         if let Some(c) = &mut self.truth {
             c.serve(buf, wall)?;
         }
+        let readies = &mut self.controller_readies;
         if let Some(c) = &mut self.events {
-            c.serve_as(buf, wall, |e| RecordedEvent::of(*e))?;
+            c.serve_as(buf, wall, |e| {
+                let ready = e.kind == EventKind::Ready as u32;
+                *readies += u64::from(ready && e.source == Source::Controller as u32);
+                RecordedEvent::of(*e)
+            })?;
         }
         if let Some(c) = &mut self.shadow {
             c.serve(buf, wall)?;
@@ -681,8 +708,8 @@ fn serve_until_stopped(
     let mut buf = Vec::with_capacity(1024);
     let mut viewers_max = 0;
     flexhil_rig::process::poll_until_stopped_with(args, own, port as f64, POLL, |events| {
-        changes.send(events);
         channels.serve(&mut buf, wall)?;
+        changes.send(events, channels.controller_readies);
         viewers_max = viewers_max.max(viewers.connected.load(Ordering::Relaxed) as u64);
         Ok::<(), MonitorError>(())
     })?;
