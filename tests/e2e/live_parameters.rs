@@ -150,6 +150,9 @@ fn run_with_changes(config: Option<&Path>, out: &Path, tag: &str) -> Changed {
         ws: connect(&format!("ws://{listen}")),
         texts: Vec::new(),
     };
+    // told of every change admitted (any viewer's), as the Parameters panel subscribes
+    let updates = serde_json::json!({"op": "subscribeParameterUpdates", "parameterNames": ["reference.force_n"]});
+    v.ws.send(Message::text(updates.to_string())).unwrap();
     v.read_for(Duration::from_secs(2));
     v.set(
         "set",
@@ -236,6 +239,16 @@ fn assert_changed_live(c: &Changed, out: &Path) -> f64 {
         "the rnn law's live parameters: {:?}",
         c.all_answer
     );
+    let update = c
+        .viewer_texts
+        .iter()
+        .find(|v| v["op"] == "parameterValues" && v.get("id").is_none());
+    let update = update.unwrap_or_else(|| panic!("no update: {:?}", c.viewer_texts));
+    assert_eq!(
+        update["parameters"][0]["name"], "reference.force_n",
+        "{update}"
+    );
+    assert_eq!(update["parameters"][0]["value"], 12.0, "{update}");
     let reason = "reference.force_n = -5.0: allowed: a finite number >= 0";
     assert!(
         c.viewer_texts.iter().any(|v| v["op"] == "status"

@@ -319,7 +319,7 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
         &viewers,
         args,
         (&mut own, &mut changes),
-        front.port,
+        &front,
     )?;
     own.emit(EventKind::Stopping, 0, 0.0);
     // let the queued messages go out before the server closes
@@ -454,7 +454,14 @@ struct Changes {
 impl Changes {
     /// Send every admitted change decided since the last poll; each refused one is told on
     /// `events` (`ParameterRefused`), for the recording and the summary.
-    fn send(&mut self, events: &mut Events, controller_readies: u64) {
+    /// Every viewer that subscribed to parameter updates is told each admitted value
+    /// (`server`'s `parameterValues`).
+    fn send(
+        &mut self,
+        events: &mut Events,
+        controller_readies: u64,
+        server: &foxglove::WebSocketServerHandle,
+    ) {
         if controller_readies > self.readies {
             self.readies = controller_readies;
             for (code, value) in self.admitted.clone() {
@@ -467,6 +474,9 @@ impl Changes {
                     self.admitted.retain(|(c, _)| *c != code);
                     self.admitted.push((code, value));
                     self.publish(code, value);
+                    if let Some(p) = flexhil_wire::parameter::of_code(code) {
+                        server.publish_parameter_values(vec![parameters::as_parameter(p, value)]);
+                    }
                 }
                 parameters::Decision::Refused { code, value } => {
                     events.emit(EventKind::ParameterRefused, code, value)
@@ -702,14 +712,15 @@ fn serve_until_stopped(
     viewers: &Viewers,
     args: &ProcessArgs,
     (own, changes): (&mut Events, &mut Changes),
-    port: u16,
+    front: &Front,
 ) -> Result<u64, MonitorError> {
     let wall = flexhil_runfolder::recording::about::wall_clock_offset_ns();
     let mut buf = Vec::with_capacity(1024);
     let mut viewers_max = 0;
-    flexhil_rig::process::poll_until_stopped_with(args, own, port as f64, POLL, |events| {
+    let port = front.port as f64;
+    flexhil_rig::process::poll_until_stopped_with(args, own, port, POLL, |events| {
         channels.serve(&mut buf, wall)?;
-        changes.send(events, channels.controller_readies);
+        changes.send(events, channels.controller_readies, &front.server);
         viewers_max = viewers_max.max(viewers.connected.load(Ordering::Relaxed) as u64);
         Ok::<(), MonitorError>(())
     })?;

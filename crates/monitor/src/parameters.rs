@@ -128,7 +128,7 @@ fn unit_words(p: &LiveParameter) -> String {
 }
 
 /// `p` at `value`, as the protocol says it (a float64, typed so that `12.0` stays a float).
-fn as_parameter(p: &LiveParameter, value: f64) -> Parameter {
+pub fn as_parameter(p: &LiveParameter, value: f64) -> Parameter {
     Parameter {
         name: p.key.to_string(),
         r#type: Some(ParameterType::Float64),
