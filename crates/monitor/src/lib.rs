@@ -25,8 +25,8 @@ use flexhil_wire::channels::ChannelKind;
 use flexhil_wire::peers::{Hearing, Peers};
 use flexhil_wire::ports::{self, qos::MAX_BUFFER, Events, PortError};
 use flexhil_wire::{
-    EventKind, EventSample, GroundTruthSample, SensorSample, ShadowSample, Source, TelemetrySample,
-    TorqueCommandSample,
+    EventKind, EventSample, GroundTruthSample, ParameterSample, SensorSample, ShadowSample, Source,
+    TelemetrySample, TorqueCommandSample, WIRE_VERSION,
 };
 use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{Context, PartialMetadata, RawChannel, Schema};
@@ -41,6 +41,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 pub mod guard;
+pub mod parameters;
 pub mod peer;
 pub mod posture;
 pub mod private_net;
@@ -292,7 +293,15 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
     let ctx = Context::new();
     let mut channels = Channels::open(&node, &ctx, args.hearing, args.scenario.shadow.enabled)?;
     let viewers = Arc::new(Viewers::default());
-    let front = start_front(public, &ctx, &viewers)?;
+    let (handler, decisions) = parameters::LiveParameters::new(args.scenario.clone());
+    let mut changes = Changes {
+        decisions,
+        publisher: ports::publisher::<ParameterSample>(&node, ChannelKind::Parameters.topic())?,
+        seq: 0,
+        admitted: Vec::new(),
+        readies: 0,
+    };
+    let front = start_front(public, &ctx, &viewers, Arc::new(handler))?;
     posture.add(posture::NICE_SETTING.into(), front.nice.clone());
     tell_port(args, front.port)?;
     let mut own = Events::new(&node, Source::Monitor)?;
@@ -305,7 +314,13 @@ pub fn run(args: &ProcessArgs, o: &MonitorOptions) -> Result<MonitorReport, Moni
             );
         }
     }
-    let viewers_max = serve_until_stopped(&mut channels, &viewers, args, &mut own, front.port)?;
+    let viewers_max = serve_until_stopped(
+        &mut channels,
+        &viewers,
+        args,
+        (&mut own, &mut changes),
+        &front,
+    )?;
     own.emit(EventKind::Stopping, 0, 0.0);
     // let the queued messages go out before the server closes
     std::thread::sleep(Duration::from_millis(200));
@@ -354,6 +369,7 @@ fn start_front(
     public: TcpListener,
     ctx: &Arc<Context>,
     viewers: &Arc<Viewers>,
+    handler: Arc<parameters::LiveParameters>,
 ) -> Result<Front, MonitorError> {
     let port = public.local_addr().map(|a| a.port()).unwrap_or(0);
     let stats = Arc::new(guard::Stats::default());
@@ -364,7 +380,7 @@ fn start_front(
         .spawn(move || {
             let nice = posture::nice_this_thread();
             let private = private_net::enter();
-            let server = match start_server(&ctx, &viewers) {
+            let server = match start_server(&ctx, &viewers, handler) {
                 Ok(s) => s,
                 Err(e) => return drop(tx.send(Err(e))),
             };
@@ -421,6 +437,69 @@ fn access(host: &str, port: u16, private: &Result<(), String>, server_port: u16)
     }
 }
 
+/// The viewers' parameter changes, as the handler decided them: an admitted one sent to the
+/// controller, a refused one told as an event. Every value admitted so far is sent again to a
+/// controller that says it is ready (a restarted one starts from the scenario's values; a
+/// change admitted before the first one subscribed would be lost).
+struct Changes {
+    decisions: std::sync::mpsc::Receiver<parameters::Decision>,
+    publisher: iceoryx2::port::publisher::Publisher<ipc::Service, ParameterSample, ()>,
+    seq: u64,
+    /// The last value admitted of each parameter changed.
+    admitted: Vec<(u32, f64)>,
+    /// The controller's `Ready` events seen.
+    readies: u64,
+}
+
+impl Changes {
+    /// Send every admitted change decided since the last poll; each refused one is told on
+    /// `events` (`ParameterRefused`), for the recording and the summary.
+    /// Every viewer that subscribed to parameter updates is told each admitted value
+    /// (`server`'s `parameterValues`).
+    fn send(
+        &mut self,
+        events: &mut Events,
+        controller_readies: u64,
+        server: &foxglove::WebSocketServerHandle,
+    ) {
+        if controller_readies > self.readies {
+            self.readies = controller_readies;
+            for (code, value) in self.admitted.clone() {
+                self.publish(code, value);
+            }
+        }
+        while let Ok(d) = self.decisions.try_recv() {
+            match d {
+                parameters::Decision::Admitted { code, value } => {
+                    self.admitted.retain(|(c, _)| *c != code);
+                    self.admitted.push((code, value));
+                    self.publish(code, value);
+                    if let Some(p) = flexhil_wire::parameter::of_code(code) {
+                        server.publish_parameter_values(vec![parameters::as_parameter(p, value)]);
+                    }
+                }
+                parameters::Decision::Refused { code, value } => {
+                    events.emit(EventKind::ParameterRefused, code, value)
+                }
+            }
+        }
+    }
+
+    fn publish(&mut self, code: u32, value: f64) {
+        let sample = ParameterSample {
+            version: WIRE_VERSION,
+            parameter: code,
+            seq: self.seq,
+            t_mono_ns: flexhil_rt::now_ns(),
+            value,
+        };
+        self.seq += 1;
+        if ports::send(&self.publisher, sample).is_err() {
+            flexhil_rt::errln!("monitor: a parameter change could not be sent");
+        }
+    }
+}
+
 /// Every channel of the run, served (the shadow's only when the scenario runs one), and the
 /// stamps that give a command its sensor -> command latency.
 #[derive(Default)]
@@ -431,7 +510,10 @@ struct Channels {
     truth: Option<Served<GroundTruthSample>>,
     events: Option<Served<EventSample>>,
     shadow: Option<Served<ShadowSample>>,
+    parameters: Option<Served<ParameterSample>>,
     stamps: SampleStamps,
+    /// The controller's `Ready` events seen (a restarted controller says it again).
+    controller_readies: u64,
 }
 
 impl Channels {
@@ -489,6 +571,15 @@ impl Channels {
                         (s.seq, s.t_mono_ns)
                     })?)
                 }
+                ChannelKind::Parameters => {
+                    c.parameters = Some(Served::open(
+                        node,
+                        ctx,
+                        hearing,
+                        k,
+                        |s: &ParameterSample| (s.seq, s.t_mono_ns),
+                    )?)
+                }
             }
         }
         Ok(c)
@@ -518,10 +609,18 @@ impl Channels {
         if let Some(c) = &mut self.truth {
             c.serve(buf, wall)?;
         }
+        let readies = &mut self.controller_readies;
         if let Some(c) = &mut self.events {
-            c.serve_as(buf, wall, |e| RecordedEvent::of(*e))?;
+            c.serve_as(buf, wall, |e| {
+                let ready = e.kind == EventKind::Ready as u32;
+                *readies += u64::from(ready && e.source == Source::Controller as u32);
+                RecordedEvent::of(*e)
+            })?;
         }
         if let Some(c) = &mut self.shadow {
+            c.serve(buf, wall)?;
+        }
+        if let Some(c) = &mut self.parameters {
             c.serve(buf, wall)?;
         }
         Ok(())
@@ -535,6 +634,7 @@ impl Channels {
             self.telemetry.as_ref().map(|c| c.gaps.lost),
             self.truth.as_ref().map(|c| c.gaps.lost),
             self.shadow.as_ref().map(|c| c.gaps.lost),
+            self.parameters.as_ref().map(|c| c.gaps.lost),
         ]
         .into_iter()
         .flatten()
@@ -553,6 +653,7 @@ impl Channels {
                 ChannelKind::Truth => self.truth.as_ref().map(|c| c.taken),
                 ChannelKind::Events => self.events.as_ref().map(|c| c.taken),
                 ChannelKind::Shadow => self.shadow.as_ref().map(|c| c.taken),
+                ChannelKind::Parameters => self.parameters.as_ref().map(|c| c.taken),
             };
             v.extend(taken.map(|n| (row.topic.to_string(), n)));
         }
@@ -565,12 +666,14 @@ impl Channels {
 fn start_server(
     ctx: &Arc<Context>,
     viewers: &Arc<Viewers>,
+    handler: Arc<parameters::LiveParameters>,
 ) -> Result<foxglove::WebSocketServerHandle, MonitorError> {
     ctx.websocket_server()
         .name("flexhil")
         .bind("127.0.0.1", 0)
         .message_backlog_size(BACKLOG)
         .listener(viewers.clone())
+        .parameter_handler(handler)
         .start_blocking()
         .map_err(|source| MonitorError::Server {
             addr: "127.0.0.1:0".to_string(),
@@ -608,14 +711,16 @@ fn serve_until_stopped(
     channels: &mut Channels,
     viewers: &Viewers,
     args: &ProcessArgs,
-    own: &mut Events,
-    port: u16,
+    (own, changes): (&mut Events, &mut Changes),
+    front: &Front,
 ) -> Result<u64, MonitorError> {
     let wall = flexhil_runfolder::recording::about::wall_clock_offset_ns();
     let mut buf = Vec::with_capacity(1024);
     let mut viewers_max = 0;
-    flexhil_rig::process::poll_until_stopped(args, own, port as f64, POLL, || {
+    let port = front.port as f64;
+    flexhil_rig::process::poll_until_stopped_with(args, own, port, POLL, |events| {
         channels.serve(&mut buf, wall)?;
+        changes.send(events, channels.controller_readies, &front.server);
         viewers_max = viewers_max.max(viewers.connected.load(Ordering::Relaxed) as u64);
         Ok::<(), MonitorError>(())
     })?;
