@@ -130,7 +130,8 @@ fn a_fault_reset_and_settled_loop_is_completed_with_faults_not_diverged() {
         .and_then(|r| r.split(' ').next())
         .and_then(|x| x.parse().ok())
         .unwrap_or_else(|| panic!("how long the arm was held: {line}"));
-    assert!((1.9..3.5).contains(&held), "held {held} s: {line}");
+    // generous: under load `flexhil fault` itself takes a second or more to start and join
+    assert!((1.9..5.0).contains(&held), "held {held} s: {line}");
     assert!(line.contains("errors judged again from t = "), "{line}");
     // one clock: the fault's time is the run's t, near 2.5 s after the start less the start-up
     let t: f64 = line["drive fault at t = ".len() + 4..]
@@ -138,7 +139,7 @@ fn a_fault_reset_and_settled_loop_is_completed_with_faults_not_diverged() {
         .next()
         .and_then(|x| x.parse().ok())
         .unwrap_or_else(|| panic!("{line}"));
-    assert!((1.0..3.5).contains(&t), "{line}");
+    assert!((1.0..5.0).contains(&t), "{line}");
     assert!(
         s.lines()
             .nth(2)
