@@ -346,6 +346,21 @@ fn a_viewer_changes_a_gain_and_the_set_point_live_recorded_summarised_and_replay
         .map(|x| x.as_f64().unwrap())
         .collect();
     assert!(band[0] > -0.2 && band[1] < 0.2, "force error band {band:?}");
+    // the report lists each change, applied or refused, in the run's time
+    let r = flexhil(&["report", out.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let section = md
+        .split("## Live parameter changes")
+        .nth(1)
+        .and_then(|r| r.split("\n## ").next())
+        .unwrap_or_else(|| panic!("no section of the changes: {md}"));
+    eprintln!("{section}");
+    assert!(
+        section.contains("the force set-point was set to 12 N"),
+        "{section}"
+    );
+    assert!(section.contains("was refused: "), "{section}");
 }
 
 #[test]

@@ -129,38 +129,19 @@ impl EventCounts {
         t0_ns: Option<u64>,
         scenario: Option<&flexhil_scenario::config::Scenario>,
     ) -> Vec<String> {
-        use flexhil_wire::parameter;
         let at = |t: u64| match t0_ns {
             Some(t0) if t >= t0 => format!("at {:.3} s", (t - t0) as f64 * 1e-9),
             _ => "before the drive activated".to_string(),
         };
-        let mut lines = Vec::new();
-        for n in &self.parameter_log {
-            let Some(p) = parameter::of_code(n.code) else {
-                lines.push(format!(
-                    "{} a change of no live parameter was refused",
-                    at(n.t_ns)
-                ));
-                continue;
-            };
-            let v = match p.unit {
-                "" => format!("{}", n.value),
-                u => format!("{} {u}", n.value),
-            };
-            if n.applied {
-                lines.push(format!("{} {} was set to {v}", at(n.t_ns), p.words));
-                continue;
-            }
-            let why = scenario
-                .and_then(|s| flexhil_scenario::config::live::set(s, p, n.value).err())
-                .map_or(String::new(), |e| format!(": {e}"));
-            lines.push(format!(
-                "{} {} of {v} was refused{why}",
-                at(n.t_ns),
-                p.words
-            ));
-        }
-        lines
+        self.parameter_log
+            .iter()
+            .map(|n| {
+                let what = flexhil_scenario::config::live::change_words(
+                    n.code, n.value, n.applied, scenario,
+                );
+                format!("{} {what}", at(n.t_ns))
+            })
+            .collect()
     }
 
     fn note(&mut self, t_ns: u64, what: FaultStep) {

@@ -248,6 +248,7 @@ pub fn report(dir: &Path, out: Option<&Path>) -> Result<Report, ReportError> {
     })?;
     let mut d = Draft::new(&run, out)?;
     d.header(dir);
+    d.parameters();
     d.control()?;
     d.episodes();
     if run.mode == Mode::Hil {
@@ -402,6 +403,37 @@ impl<'a> Draft<'a> {
                 "- the recording is damaged ({d}): this report is of its readable part; `flexhil recover {}` writes that into a complete file",
                 run.recording.display()
             );
+        }
+    }
+
+    /// `## Live parameter changes`: each change the controller applied or refused while the
+    /// loop ran, in the run's time (none: no section). The figures and panels below judge
+    /// the force and the tracking against the set-point and amplitude of the moment.
+    fn parameters(&mut self) {
+        use flexhil_wire::EventKind;
+        let (run, md) = (self.run, &mut self.md);
+        // applied by the controller, refused by it or by the live view before it
+        let changes: Vec<_> = run
+            .events
+            .iter()
+            .filter(|e| {
+                e.kind == EventKind::ParameterSet as u32
+                    || e.kind == EventKind::ParameterRefused as u32
+            })
+            .collect();
+        if changes.is_empty() {
+            return;
+        }
+        let _ = writeln!(md, "\n## Live parameter changes\n");
+        for e in changes {
+            let applied = e.kind == EventKind::ParameterSet as u32;
+            let what = flexhil_scenario::config::live::change_words(
+                e.code,
+                e.value,
+                applied,
+                Some(&run.scenario),
+            );
+            let _ = writeln!(md, "- at t = {:.3} s {what}", run.time_s(e.t_mono_ns));
         }
     }
 

@@ -158,3 +158,24 @@ mod tests {
         assert_eq!(of_law(&s).count(), 0);
     }
 }
+
+/// A live parameter change in plain words, without its time: "the force set-point was set
+/// to 12 N", or "the force set-point of -5 N was refused: …" with the reason `scenario` (the
+/// run's) refuses it for. `code` and `value` are a `ParameterSet` or `ParameterRefused`
+/// event's.
+pub fn change_words(code: u32, value: f64, applied: bool, scenario: Option<&Scenario>) -> String {
+    let Some(p) = parameter::of_code(code) else {
+        return "a change of no live parameter was refused".into();
+    };
+    let v = match p.unit {
+        "" => format!("{value}"),
+        u => format!("{value} {u}"),
+    };
+    if applied {
+        return format!("{} was set to {v}", p.words);
+    }
+    let why = scenario
+        .and_then(|s| set(s, p, value).err())
+        .map_or(String::new(), |e| format!(": {e}"));
+    format!("{} of {v} was refused{why}", p.words)
+}
