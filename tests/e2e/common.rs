@@ -104,16 +104,16 @@ pub fn flexhil_run(args: &[&str]) -> Output {
 pub fn python() -> Option<String> {
     let p = std::env::var("FLEXHIL_PYTHON").unwrap_or_else(|_| "python3".into());
     let ok = Command::new(&p)
-        .args(["-c", "import iceoryx2, mcap, jsonschema"])
+        .args(["-c", "import iceoryx2, mcap, mcap_ros2, jsonschema"])
         .output()
         .map(|o| o.status.success())
         .unwrap_or(false);
     if ok {
         Some(p)
     } else if std::env::var_os("CI").is_some() {
-        panic!("{p} has no iceoryx2/mcap/jsonschema Python package: .ci/run installs them into a venv and sets FLEXHIL_PYTHON");
+        panic!("{p} has no iceoryx2/mcap/mcap_ros2/jsonschema Python package: .ci/run installs them into a venv and sets FLEXHIL_PYTHON");
     } else {
-        eprintln!("SKIPPED: no Python with the iceoryx2 binding (pip install iceoryx2==0.10.0 mcap jsonschema; FLEXHIL_PYTHON=...)");
+        eprintln!("SKIPPED: no Python with the iceoryx2 binding (pip install iceoryx2==0.10.0 mcap mcap-ros2-support jsonschema; FLEXHIL_PYTHON=...)");
         None
     }
 }

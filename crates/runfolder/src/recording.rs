@@ -1,9 +1,13 @@
-//! The run's recording: one MCAP file, one channel per stream, every message a JSON object
-//! whose schema (JSON Schema, from the sample type) is stored in the file; the log time is the
+//! The run's recording: one MCAP file, one channel per stream. Every channel of the contract's
+//! table is ROS 2 CDR (message encoding `cdr`, schema encoding `ros2msg`, both written from the
+//! sample's serde derive: [`cdr`], [`ros2msg`]), which Foxglove and PlotJuggler read; a
+//! channel opened with [`Recording::channel`] (and every channel of a recording made before
+//! CDR) is JSON with a JSON Schema. Every reader here decodes a message by its channel's
+//! encoding ([`Decoder`]). The log time is the
 //! writer's choice (the recorder: the wall clock; each sample keeps its CLOCK_MONOTONIC stamp
 //! inside). Chunked and zstd-compressed; [`Recording::flush`]
 //! closes the current chunk so that a reader (or a crash) sees everything up to it, and
-//! [`recover`] saves every such chunk of a file whose writer was killed. NaN and ±infinity are
+//! [`recover`] saves every such chunk of a file whose writer was killed. In JSON, NaN and ±infinity are
 //! written as the strings `"NaN"`, `"Infinity"`, `"-Infinity"` (JSON has no such numbers, and
 //! serde_json would write all three as `null`); every `number` of the schemas says so.
 //! [`channels`]: what each channel of a run holds; [`about`]: what the recording says of
@@ -11,9 +15,12 @@
 #![deny(missing_docs)]
 
 pub mod about;
+pub mod cdr;
 pub mod channels;
 mod decode;
+pub mod dynamic;
 mod nonfinite;
+pub mod ros2msg;
 pub mod scan;
 
 pub use decode::decode;
@@ -38,6 +45,19 @@ pub enum RecordingError {
     /// A message could not be encoded.
     #[error("json: {0}")]
     Json(#[from] serde_json::Error),
+    /// A message could not be written or read as CDR.
+    #[error("cdr: {0}")]
+    Cdr(#[from] cdr::CdrError),
+    /// A channel in an encoding this version does not read.
+    #[error("channel {topic}: message encoding `{encoding}` (schema `{schema}`) is not read here: `cdr` with a `ros2msg` schema and `json` are")]
+    Encoding {
+        /// The channel's topic.
+        topic: String,
+        /// Its message encoding.
+        encoding: String,
+        /// Its schema encoding.
+        schema: String,
+    },
     /// The file system of the file being written is full.
     #[error("{0}: its file system is full")]
     Full(std::path::PathBuf),
@@ -49,13 +69,17 @@ pub enum RecordingError {
 /// An open recording.
 pub struct Recording {
     w: mcap::Writer<BufWriter<File>>,
-    seq: BTreeMap<u16, u32>,
+    /// The last sequence number written, per channel id.
+    seq: Vec<u32>,
     buf: Vec<u8>,
 }
 
-/// A channel of a recording.
+/// A channel of a recording: its id and whether it is CDR (else JSON).
 #[derive(Debug, Clone, Copy)]
-pub struct Channel(u16);
+pub struct Channel {
+    id: u16,
+    cdr: bool,
+}
 
 impl Recording {
     /// Create the file (chunks of 256 KiB, zstd level 1, compressed on the calling thread).
@@ -76,7 +100,7 @@ impl Recording {
             .create(f)?;
         Ok(Recording {
             w,
-            seq: BTreeMap::new(),
+            seq: Vec::new(),
             buf: Vec::with_capacity(1024),
         })
     }
@@ -110,7 +134,25 @@ impl Recording {
     ) -> Result<Channel, RecordingError> {
         let sid = self.w.add_schema(schema_name, "jsonschema", schema)?;
         let cid = self.w.add_channel(sid, topic, "json", &BTreeMap::new())?;
-        Ok(Channel(cid))
+        Ok(Channel {
+            id: cid,
+            cdr: false,
+        })
+    }
+
+    /// Add a channel `topic` carrying ROS 2 CDR described by `schema` (`ros2msg` text, as
+    /// [`ros2msg::schema_of`] writes it), its schema named `schema_name` (`pkg/msg/Type`).
+    pub fn channel_cdr(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema: &str,
+    ) -> Result<Channel, RecordingError> {
+        let sid = self
+            .w
+            .add_schema(schema_name, "ros2msg", schema.as_bytes())?;
+        let cid = self.w.add_channel(sid, topic, "cdr", &BTreeMap::new())?;
+        Ok(Channel { id: cid, cdr: true })
     }
 
     /// Write one message with log time and publish time `t_ns`.
@@ -132,13 +174,21 @@ impl Recording {
         publish_time_ns: u64,
         v: &T,
     ) -> Result<(), RecordingError> {
-        self.buf.clear();
-        to_json(v, &mut self.buf)?;
-        let seq = self.seq.entry(ch.0).or_insert(0);
+        if ch.cdr {
+            cdr::to_cdr(v, &mut self.buf)?;
+        } else {
+            self.buf.clear();
+            to_json(v, &mut self.buf)?;
+        }
+        let at = ch.id as usize;
+        if self.seq.len() <= at {
+            self.seq.resize(at + 1, 0);
+        }
+        let seq = &mut self.seq[at];
         *seq = seq.wrapping_add(1);
         self.w.write_to_known_channel(
             &mcap::records::MessageHeader {
-                channel_id: ch.0,
+                channel_id: ch.id,
                 sequence: *seq,
                 log_time: log_time_ns,
                 publish_time: publish_time_ns,
@@ -251,10 +301,10 @@ pub fn read_readable<T: serde::de::DeserializeOwned>(
 ) -> Result<(Vec<(u64, T)>, scan::Scanned), RecordingError> {
     let bytes = std::fs::read(path)?;
     let mut out = Vec::new();
+    let mut d = Decoder::default();
     let seen = scan::scan(&bytes, |m| {
         if m.channel.topic == topic {
-            let v: serde_json::Value = serde_json::from_slice(&m.data)?;
-            out.push((m.log_time, decode(&v)?));
+            out.push((m.log_time, d.sample(&m)?));
         }
         Ok(())
     })?;
@@ -338,12 +388,14 @@ pub fn log_times(path: &Path, topic: &str) -> Result<Vec<u64>, RecordingError> {
     Ok(out)
 }
 
-/// Every message of `topic` decoded as JSON (for tests and checks).
+/// Every message of `topic` shown as JSON, whatever its encoding (for tests and checks; a
+/// CDR message as [`Decoder::value`] shows it).
 pub fn messages(path: &Path, topic: &str) -> Result<Vec<serde_json::Value>, RecordingError> {
     let mut out = Vec::new();
+    let mut d = Decoder::default();
     each_message(path, |m| {
         if m.channel.topic == topic {
-            out.push(serde_json::from_slice(&m.data)?);
+            out.push(d.value(m)?);
         }
         Ok(())
     })?;
@@ -356,10 +408,10 @@ pub fn read<T: serde::de::DeserializeOwned>(
     topic: &str,
 ) -> Result<Vec<(u64, T)>, RecordingError> {
     let mut out = Vec::new();
+    let mut d = Decoder::default();
     each_message(path, |m| {
         if m.channel.topic == topic {
-            let v: serde_json::Value = serde_json::from_slice(&m.data)?;
-            out.push((m.log_time, decode(&v)?));
+            out.push((m.log_time, d.sample(m)?));
         }
         Ok(())
     })?;
@@ -373,27 +425,25 @@ pub fn first_and_last<T: serde::de::DeserializeOwned>(
     topic: &str,
 ) -> Result<Option<(T, T)>, RecordingError> {
     let bytes = std::fs::read(path)?;
-    let (mut first, mut last): (Option<Vec<u8>>, Option<Vec<u8>>) = (None, None);
+    let (mut first, mut last) = (None, None);
     for m in mcap::MessageStream::new(&bytes)? {
         let m = m?;
         if m.channel.topic == topic {
             if first.is_none() {
-                first = Some(m.data.to_vec());
+                first = Some(m.clone());
             }
-            last = Some(m.data.into_owned());
+            last = Some(m);
         }
     }
-    let parse = |b: &[u8]| -> Result<T, RecordingError> {
-        let v: serde_json::Value = serde_json::from_slice(b)?;
-        Ok(decode(&v)?)
-    };
+    let mut d = Decoder::default();
     match (first, last) {
-        (Some(a), Some(b)) => Ok(Some((parse(&a)?, parse(&b)?))),
+        (Some(a), Some(b)) => Ok(Some((d.sample(&a)?, d.sample(&b)?))),
         _ => Ok(None),
     }
 }
 
-/// The schemas of a complete recording by topic: `(schema name, JSON Schema)`.
+/// The schemas of a complete recording by topic: `(schema name, schema)`: a JSON Schema, or
+/// (a CDR channel) its `ros2msg` text as a JSON string.
 pub fn schemas(
     path: &Path,
 ) -> Result<BTreeMap<String, (String, serde_json::Value)>, RecordingError> {
@@ -402,10 +452,11 @@ pub fn schemas(
     if let Some(s) = mcap::read::Summary::read(&bytes)? {
         for c in s.channels.values() {
             if let Some(sc) = &c.schema {
-                out.insert(
-                    c.topic.clone(),
-                    (sc.name.clone(), serde_json::from_slice(&sc.data)?),
-                );
+                let schema = match sc.encoding.as_str() {
+                    "jsonschema" => serde_json::from_slice(&sc.data)?,
+                    _ => serde_json::Value::String(String::from_utf8_lossy(&sc.data).into()),
+                };
+                out.insert(c.topic.clone(), (sc.name.clone(), schema));
             }
         }
     }
@@ -428,12 +479,13 @@ pub fn rewrite(
         .create(BufWriter::new(File::create(out)?))?;
     let mut index: BTreeMap<String, u64> = BTreeMap::new();
     let mut n = 0;
+    let mut d = Decoder::default();
     each_message(path, |m| {
         let i = index.entry(m.channel.topic.clone()).or_insert(0);
-        let mut v: serde_json::Value = serde_json::from_slice(&m.data)?;
+        let mut v = d.value(m)?;
         edit(&m.channel.topic, *i, &mut v);
         *i += 1;
-        let data = serde_json::to_vec(&v)?;
+        let data = d.encode_as(m, &v)?;
         w.write(&mcap::Message {
             channel: m.channel.clone(),
             data: std::borrow::Cow::Owned(data),
@@ -456,6 +508,102 @@ pub fn rewrite(
     }
     w.finish()?;
     Ok(n)
+}
+
+/// Decodes messages by their channel's encoding: CDR by its `ros2msg` schema (read once per
+/// schema), JSON (a channel opened with [`Recording::channel`], and every channel of a
+/// recording made before CDR).
+#[derive(Default)]
+pub struct Decoder {
+    schemas: BTreeMap<u16, std::rc::Rc<ros2msg::Schema>>,
+}
+
+/// A message decoded, before it is shown or typed.
+enum Decoded {
+    Json(serde_json::Value),
+    Cdr(dynamic::Dyn),
+}
+
+impl Decoder {
+    /// `m`'s channel's `ros2msg` schema, read.
+    fn schema(
+        &mut self,
+        m: &mcap::Message,
+    ) -> Result<std::rc::Rc<ros2msg::Schema>, RecordingError> {
+        let refuse = |schema: &str| RecordingError::Encoding {
+            topic: m.channel.topic.clone(),
+            encoding: m.channel.message_encoding.clone(),
+            schema: schema.to_string(),
+        };
+        let Some(sc) = &m.channel.schema else {
+            return Err(refuse("none"));
+        };
+        if sc.encoding != "ros2msg" {
+            return Err(refuse(&sc.encoding));
+        }
+        if let Some(s) = self.schemas.get(&sc.id) {
+            return Ok(s.clone());
+        }
+        let parsed = std::rc::Rc::new(ros2msg::parse(&String::from_utf8_lossy(&sc.data))?);
+        self.schemas.insert(sc.id, parsed.clone());
+        Ok(parsed)
+    }
+
+    fn decoded(&mut self, m: &mcap::Message) -> Result<Decoded, RecordingError> {
+        match m.channel.message_encoding.as_str() {
+            "json" => Ok(Decoded::Json(serde_json::from_slice(&m.data)?)),
+            "cdr" => {
+                let schema = self.schema(m)?;
+                Ok(Decoded::Cdr(dynamic::read(&m.data, &schema)?))
+            }
+            _ => Err(RecordingError::Encoding {
+                topic: m.channel.topic.clone(),
+                encoding: m.channel.message_encoding.clone(),
+                schema: m
+                    .channel
+                    .schema
+                    .as_ref()
+                    .map_or("none".into(), |s| s.encoding.clone()),
+            }),
+        }
+    }
+
+    /// `m` shown as JSON: an option `null` or its value, NaN and ±infinity as the strings of
+    /// [`NON_FINITE`] (a JSON message as written).
+    pub fn value(&mut self, m: &mcap::Message) -> Result<serde_json::Value, RecordingError> {
+        match self.decoded(m)? {
+            Decoded::Json(v) => Ok(v),
+            Decoded::Cdr(d) => Ok(serde_json::to_value(Finite(&d))?),
+        }
+    }
+
+    /// `m` decoded into its sample type (a CDR float bit for bit; fields the type does not
+    /// have are skipped, so a command is read from a recorded command).
+    pub fn sample<T: serde::de::DeserializeOwned>(
+        &mut self,
+        m: &mcap::Message,
+    ) -> Result<T, RecordingError> {
+        match self.decoded(m)? {
+            Decoded::Json(v) => Ok(decode(&v)?),
+            Decoded::Cdr(d) => Ok(T::deserialize(&d)?),
+        }
+    }
+
+    /// `v` (as [`Decoder::value`] shows a message of `m`'s channel) encoded as that channel's
+    /// messages are.
+    pub fn encode_as(
+        &mut self,
+        m: &mcap::Message,
+        v: &serde_json::Value,
+    ) -> Result<Vec<u8>, RecordingError> {
+        if m.channel.message_encoding == "json" {
+            return Ok(serde_json::to_vec(v)?);
+        }
+        let schema = self.schema(m)?;
+        let mut buf = Vec::new();
+        cdr::to_cdr(&dynamic::from_json(v, &schema)?, &mut buf)?;
+        Ok(buf)
+    }
 }
 
 /// What reading a recording from its start found.

@@ -16,7 +16,7 @@ pub fn decode<T: DeserializeOwned>(v: &Value) -> Result<T, serde_json::Error> {
 
 struct Lenient<'a>(&'a Value);
 
-fn non_finite(s: &str) -> Option<f64> {
+pub(crate) fn non_finite(s: &str) -> Option<f64> {
     match s {
         _ if s == NON_FINITE[0] => Some(f64::NAN),
         _ if s == NON_FINITE[1] => Some(f64::INFINITY),
