@@ -105,7 +105,12 @@ fn the_offline_writer_records_exactly_the_offline_rows_of_the_table() {
     assert_eq!(got, want);
     let schemas = flexhil_runfolder::recording::schemas(&out.join("run.mcap")).unwrap();
     for row in of_run(false, false) {
-        assert_eq!(schemas[row.topic].0, row.type_name, "{}", row.topic);
+        assert_eq!(
+            schemas[row.topic].0,
+            flexhil_runfolder::recording::ros2msg::type_name(row.type_name),
+            "{}",
+            row.topic
+        );
     }
 }
 

@@ -171,45 +171,27 @@ fn a_hil_run_is_reported_checked_by_python_and_replayed_bit_for_bit_and_a_tamper
     }
     report_is_private_and_its_trace_is_the_histograms(&run);
 
-    // the recording, read by the official Python reader, valid against its own schemas
+    // the recording, read by the official Python reader and decoded by its ROS 2 decoder
     if let Some(py) = python() {
-        let o = std::process::Command::new(py)
-            .arg(root().join("tests/python/check_recording.py"))
-            .arg(run.join("run.mcap"))
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-        assert_eq!(v["invalid"], 0, "{}", v["reasons"]);
-        let rust = flexhil_runfolder::recording::count_messages(&run.join("run.mcap")).unwrap();
-        for (topic, n) in &rust {
-            assert_eq!(v["counts"][topic].as_u64(), Some(*n), "{topic}");
-        }
-        assert_eq!(
-            v["schemas"]["flexhil/sensor"]["name"],
-            "flexhil.SensorSample.v3"
-        );
-        assert_eq!(v["metadata"]["flexhil"]["mode"], "hil");
-        assert_eq!(v["metadata"]["flexhil"]["domain"], d.as_str());
-        assert_eq!(v["attachments"][0], "config.toml");
-        // the wall clock: after 2020
-        assert!(v["first_log_time_ns"].as_u64().unwrap() > 1_577_836_800_000_000_000);
+        python_decodes_what_was_recorded(&py, &run, &d);
     }
     // the schemas say what codes and bits mean
     let schemas = flexhil_runfolder::recording::schemas(&run.join("run.mcap")).unwrap();
-    let sensor = &schemas["flexhil/sensor"].1["properties"];
-    let status = sensor["status"]["description"].as_str().unwrap();
+    let line = |topic: &str, field: &str| {
+        let text = schemas[topic].1.as_str().unwrap_or_default().to_string();
+        let found = text
+            .lines()
+            .find(|l| l.split('#').next().unwrap_or("").split_whitespace().nth(1) == Some(field));
+        found
+            .unwrap_or_else(|| panic!("{topic} has no field {field}:\n{text}"))
+            .to_string()
+    };
+    let status = line("flexhil/sensor", "status");
     for (_, name, _) in flexhil_wire::status::NAMES {
         assert!(status.contains(name), "{status}");
     }
-    assert!(sensor["drive_state"]["description"]
-        .as_str()
-        .unwrap()
-        .contains("2 = Active"));
-    let kinds = schemas["flexhil/events"].1["properties"]["kind"]["description"]
-        .as_str()
-        .unwrap()
-        .to_string();
+    assert!(line("flexhil/sensor", "drive_state").contains("2 = Active"));
+    let kinds = line("flexhil/events", "kind");
     assert!(
         kinds.contains("4 = SafeAction") && kinds.contains("12 = CommandRefused"),
         "{kinds}"
@@ -254,6 +236,85 @@ fn a_hil_run_is_reported_checked_by_python_and_replayed_bit_for_bit_and_a_tamper
     );
     assert!(text.contains(&format!("replayed {was:e}")), "{text}");
     assert!(text.contains("700 commands before it matched"), "{text}");
+}
+
+/// The run's recording decoded by the third-party Python decoder (mcap-ros2-support, from
+/// each channel's own `ros2msg` schema): every message decodes, and its field values are
+/// those the Rust reader gets (every float bit for bit: both sides print the shortest text
+/// that reads back the same double) and those the run's processes stamped (each command's
+/// recorded latency is its send stamp minus its sensor sample's, from the decoded values).
+fn python_decodes_what_was_recorded(py: &str, run: &std::path::Path, d: &str) {
+    let mcap = run.join("run.mcap");
+    let topics = ["flexhil/sensor", "flexhil/command", "flexhil/events"];
+    let mut cmd = std::process::Command::new(py);
+    cmd.arg(root().join("tests/python/check_recording.py"))
+        .arg(&mcap);
+    for t in topics {
+        cmd.args(["--dump", t]);
+    }
+    let o = cmd.output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["invalid"], 0, "{}", v["reasons"]);
+    let rust = flexhil_runfolder::recording::count_messages(&mcap).unwrap();
+    for (topic, n) in &rust {
+        assert_eq!(v["counts"][topic].as_u64(), Some(*n), "{topic}");
+    }
+    for topic in ["flexhil/sensor", "flexhil/command", "flexhil/truth"] {
+        assert_eq!(v["schemas"][topic]["message_encoding"], "cdr", "{topic}");
+        assert_eq!(v["schemas"][topic]["encoding"], "ros2msg", "{topic}");
+    }
+    assert_eq!(
+        v["schemas"]["flexhil/sensor"]["name"],
+        format!("flexhil_v{}/msg/SensorSample", flexhil_wire::WIRE_VERSION)
+    );
+    for topic in topics {
+        let mut theirs = v["messages"][topic].as_array().unwrap().clone();
+        // the optional latency is a ROS 2 bounded sequence of at most one: [] or [x]
+        for m in &mut theirs {
+            if let Some(x) = m.get_mut("sensor_to_command_ns") {
+                *x = x
+                    .as_array()
+                    .and_then(|a| a.first())
+                    .cloned()
+                    .unwrap_or_default();
+            }
+        }
+        let ours = flexhil_runfolder::recording::messages(&mcap, topic).unwrap();
+        assert!(!ours.is_empty(), "{topic}");
+        assert_eq!(theirs.len(), ours.len(), "{topic}");
+        for (i, (a, b)) in theirs.iter().zip(&ours).enumerate() {
+            assert_eq!(a, b, "{topic} message {i}");
+        }
+    }
+    let sensor = v["messages"]["flexhil/sensor"].as_array().unwrap();
+    let stamp: std::collections::HashMap<u64, u64> = sensor
+        .iter()
+        .map(|s| (s["seq"].as_u64().unwrap(), s["t_mono_ns"].as_u64().unwrap()))
+        .collect();
+    let mut timed = 0;
+    for c in v["messages"]["flexhil/command"].as_array().unwrap() {
+        assert_eq!(c["version"], flexhil_wire::WIRE_VERSION);
+        let (Some([lat]), Some(t)) = (
+            c["sensor_to_command_ns"].as_array().map(Vec::as_slice),
+            stamp.get(&c["answers_seq"].as_u64().unwrap()),
+        ) else {
+            continue;
+        };
+        assert_eq!(lat.as_u64().unwrap(), c["t_send_ns"].as_u64().unwrap() - t);
+        timed += 1;
+    }
+    assert!(timed > 1000, "{timed} commands timed");
+    for e in v["messages"]["flexhil/events"].as_array().unwrap() {
+        let kind = e["kind"].as_u64().unwrap() as u32;
+        let name = flexhil_wire::EventKind::NAMES.iter().find(|r| r.0 == kind);
+        assert_eq!(e["kind_name"], name.map_or("Unknown", |r| r.1), "{e}");
+    }
+    assert_eq!(v["metadata"]["flexhil"]["mode"], "hil");
+    assert_eq!(v["metadata"]["flexhil"]["domain"], d);
+    assert_eq!(v["attachments"][0], "config.toml");
+    // the wall clock: after 2020
+    assert!(v["first_log_time_ns"].as_u64().unwrap() > 1_577_836_800_000_000_000);
 }
 
 /// Every file of the report 0600 in the 0700 run folder, like the run's own; the timing trace's

@@ -88,10 +88,12 @@ fn the_emulator_as_the_hardware_is_predicted_exactly() {
     let (name, schema) = &schemas[service::SHADOW];
     assert_eq!(
         *name,
-        format!("flexhil.ShadowSample.v{}", flexhil_wire::WIRE_VERSION)
+        format!("flexhil_v{}/msg/ShadowSample", flexhil_wire::WIRE_VERSION)
     );
     assert!(
-        schema["properties"]["residual_theta_rad"].is_object(),
+        schema
+            .as_str()
+            .is_some_and(|t| t.contains("float64[2] residual_theta_rad")),
         "{schema}"
     );
     // the live shadow is the offline replay of the recording (what identify minimises)
