@@ -285,3 +285,67 @@ mod cdr_tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
+
+#[cfg(test)]
+mod old_recordings {
+    use super::*;
+    use crate::recording::{messages, read};
+
+    /// A recording made before CDR (JSON channels with JSON Schemas) reads as it did; a
+    /// channel in an encoding no reader here knows is refused, named, with what is read.
+    #[test]
+    fn a_json_recording_still_reads_and_an_unknown_encoding_is_named() {
+        let dir = std::env::temp_dir().join(format!("flexhil-old-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("old.mcap");
+        let mut rec = Recording::create(&p).unwrap();
+        let row = ChannelKind::Command.row();
+        let ch = rec
+            .channel_with_schema(row.topic, row.type_name, &schema_of(row.kind).unwrap())
+            .unwrap();
+        let c = TorqueCommandSample {
+            seq: 3,
+            tau_n_m: [0.1 + 0.2, f64::NAN],
+            ..TorqueCommandSample::default()
+        };
+        let r = RecordedCommand {
+            command: c,
+            sensor_to_command_ns: Some(5),
+        };
+        rec.write(ch, 1, &r).unwrap();
+        rec.finish().unwrap();
+        let back: Vec<(u64, TorqueCommandSample)> = read(&p, row.topic).unwrap();
+        assert_eq!(back[0].1.seq, 3);
+        assert_eq!(back[0].1.tau_n_m[0].to_bits(), (0.1f64 + 0.2).to_bits());
+        assert!(back[0].1.tau_n_m[1].is_nan());
+        assert_eq!(
+            messages(&p, row.topic).unwrap()[0]["sensor_to_command_ns"],
+            5
+        );
+
+        let q = dir.join("proto.mcap");
+        let mut w =
+            mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(&q).unwrap())).unwrap();
+        let sid = w.add_schema("x.Sample", "protobuf", b"").unwrap();
+        let cid = w
+            .add_channel(sid, "flexhil/sensor", "protobuf", &Default::default())
+            .unwrap();
+        let header = mcap::records::MessageHeader {
+            channel_id: cid,
+            sequence: 1,
+            log_time: 1,
+            publish_time: 1,
+        };
+        w.write_to_known_channel(&header, b"\x08\x01").unwrap();
+        w.finish().unwrap();
+        drop(w);
+        let e = read::<SensorSample>(&q, "flexhil/sensor")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("flexhil/sensor") && e.contains("`protobuf`") && e.contains("`cdr`"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
