@@ -55,7 +55,7 @@
         <plot style="Lines" flip_y="false" flip_x="false" mode="TimeSeries">
          <range top="1.000000" bottom="0.000000" left="0.000000" right="1.000000"/>
          <limitY/>
-         <curve name="flexhil/command/sensor_to_command_ns" color="#1f77b4"/>
+         <curve name="flexhil/command/sensor_to_command_ns[0]" color="#1f77b4"/>
          <curve name="flexhil/telemetry/compute_ns" color="#2ca02c"/>
         </plot>
        </DockArea>

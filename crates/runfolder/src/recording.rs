@@ -568,8 +568,9 @@ impl Decoder {
         }
     }
 
-    /// `m` shown as JSON: an option `null` or its value, NaN and ±infinity as the strings of
-    /// [`NON_FINITE`] (a JSON message as written).
+    /// `m` shown as JSON: a CDR message as a viewer shows it (an optional value as the array
+    /// of none or one it is in the schema), NaN and ±infinity as the strings of
+    /// [`NON_FINITE`]; a JSON message as written.
     pub fn value(&mut self, m: &mcap::Message) -> Result<serde_json::Value, RecordingError> {
         match self.decoded(m)? {
             Decoded::Json(v) => Ok(v),

@@ -264,8 +264,9 @@ mod cdr_tests {
             }
         }
         let shown = crate::recording::messages(&p, "flexhil/command").unwrap();
-        assert_eq!(shown[0]["sensor_to_command_ns"], 1234);
-        assert!(shown[1]["sensor_to_command_ns"].is_null());
+        // as a viewer shows it: the bounded sequence of none or one
+        assert_eq!(shown[0]["sensor_to_command_ns"], serde_json::json!([1234]));
+        assert_eq!(shown[1]["sensor_to_command_ns"], serde_json::json!([]));
         assert_eq!(shown[1]["tau_n_m"][0], "-Infinity");
         let events = crate::recording::messages(&p, "flexhil/events").unwrap();
         assert_eq!(events[0]["kind_name"], "SafeAction");

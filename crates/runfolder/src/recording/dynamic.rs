@@ -1,8 +1,8 @@
 //! A CDR message read by its schema alone ([`Dyn`]): deserialised from into a sample type
-//! (every float bit for bit), written back as CDR (a recording altered on purpose), or shown
-//! as JSON (non-finite numbers as the strings of [`crate::recording::NON_FINITE`]), so that a
-//! tool reads a channel without knowing its Rust type, and the JSON view of an old and a new
-//! recording is the same.
+//! (every float bit for bit, an optional value from its bounded sequence), written back as
+//! CDR (a recording altered on purpose), or shown as JSON as a viewer (Foxglove, PlotJuggler,
+//! mcap-ros2-support) shows it: an optional value as the array of none or one it is in the
+//! schema, non-finite numbers as the strings of [`crate::recording::NON_FINITE`].
 
 use super::cdr::{CdrError, CDR_LE};
 use super::ros2msg::{Base, Count, Field, Prim, Schema};
@@ -156,8 +156,12 @@ impl Serialize for Dyn {
                 v.iter().try_for_each(|x| t.serialize_element(x))?;
                 t.end()
             }
-            Dyn::Opt(None) => s.serialize_none(),
-            Dyn::Opt(Some(v)) => s.serialize_some(v),
+            // the bounded sequence it is (the same CDR bytes as an Option's)
+            Dyn::Opt(v) => {
+                let mut t = s.serialize_seq(Some(v.is_some() as usize))?;
+                v.iter().try_for_each(|x| t.serialize_element(x))?;
+                t.end()
+            }
             Dyn::Msg(fields) => {
                 // field names are the schema's, not 'static: a map keeps them and their order
                 use serde::ser::SerializeMap;
@@ -249,8 +253,9 @@ impl<'de> de::MapAccess<'de> for Entries<'_> {
     }
 }
 
-/// A message shown as JSON ([`Dyn`]'s view: an option is `null` or its value; non-finite
-/// numbers are strings) read back by its schema, to be written as CDR again.
+/// A message shown as JSON ([`Dyn`]'s view: an option is the array of none or one it is, or
+/// `null` or its value; non-finite numbers are strings) read back by its schema, to be
+/// written as CDR again.
 pub fn from_json(v: &serde_json::Value, schema: &Schema) -> Result<Dyn, CdrError> {
     json_msg(v, schema, 0)
 }
@@ -261,8 +266,15 @@ fn json_msg(v: &serde_json::Value, schema: &Schema, i: usize) -> Result<Dyn, Cdr
         let x = v.get(&f.name).unwrap_or(&serde_json::Value::Null);
         let d = match f.count {
             Count::One => json_one(x, schema, f.base)?,
-            Count::Seq(Some(1)) if x.is_null() => Dyn::Opt(None),
-            Count::Seq(Some(1)) => Dyn::Opt(Some(Box::new(json_one(x, schema, f.base)?))),
+            Count::Seq(Some(1)) => {
+                let one = match x.as_array() {
+                    Some(a) if a.len() > 1 => return Err(not_a(&f.name, "at most one")),
+                    Some(a) => a.first(),
+                    None => Some(x).filter(|x| !x.is_null()),
+                };
+                let one = one.map(|x| json_one(x, schema, f.base)).transpose()?;
+                Dyn::Opt(one.map(Box::new))
+            }
             Count::Fixed(_) | Count::Seq(_) => {
                 let items = x.as_array().ok_or_else(|| not_a(&f.name, "an array"))?;
                 let items = items

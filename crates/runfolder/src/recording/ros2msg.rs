@@ -513,3 +513,124 @@ fn bad_type(ty: &str) -> CdrError {
         "schema type `{ty}`: not a primitive, an array of one, or a message of the schema"
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::recording::cdr::to_cdr;
+    use crate::recording::dynamic::{read, Dyn};
+
+    #[derive(serde::Serialize)]
+    struct Inner {
+        a_m: [f32; 3],
+    }
+
+    #[derive(serde::Serialize)]
+    struct Outer {
+        flag: bool,
+        x: f64,
+        inner: Inner,
+        name: String,
+        many: Vec<u16>,
+        maybe: Option<i32>,
+    }
+
+    fn example() -> Outer {
+        Outer {
+            flag: true,
+            x: -2.5,
+            inner: Inner {
+                a_m: [1.0, 2.0, 3.0],
+            },
+            name: "SafeAction".into(),
+            many: vec![7, 8],
+            maybe: Some(-3),
+        }
+    }
+
+    /// A nested struct is a `MSG:` block of its own; the bytes of every kind of field read
+    /// back by the schema alone, each aligned from the payload's start (a bool then a float64
+    /// leaves 7 bytes of padding).
+    #[test]
+    fn a_nested_message_its_schema_and_its_bytes_agree() {
+        let desc = BTreeMap::from([("x".to_string(), "a length,\n m".to_string())]);
+        let text = schema_of(&example(), "pkg_v1/msg/Outer", &desc).unwrap();
+        assert!(
+            text.starts_with("bool flag\nfloat64 x # a length, m\npkg_v1/Inner inner\n"),
+            "{text}"
+        );
+        assert!(
+            text.contains("string name\nuint16[] many\nint32[<=1] maybe\n"),
+            "{text}"
+        );
+        assert!(
+            text.contains(&format!("{SEPARATOR}\nMSG: pkg_v1/Inner\nfloat32[3] a_m\n")),
+            "{text}"
+        );
+        let schema = parse(&text).unwrap();
+        let mut buf = Vec::new();
+        to_cdr(&example(), &mut buf).unwrap();
+        assert_eq!(&buf[4..13], &[1, 0, 0, 0, 0, 0, 0, 0, 0]);
+        let Dyn::Msg(fields) = read(&buf, &schema).unwrap() else {
+            panic!("not a message")
+        };
+        assert_eq!(fields[1].1, Dyn::F64(-2.5));
+        assert_eq!(
+            fields[2].1,
+            Dyn::Msg(vec![(
+                "a_m".into(),
+                Dyn::Fixed(vec![Dyn::F32(1.0), Dyn::F32(2.0), Dyn::F32(3.0)])
+            )])
+        );
+        assert_eq!(fields[3].1, Dyn::Str("SafeAction".into()));
+        assert_eq!(
+            fields[4].1,
+            Dyn::Seq(vec![Dyn::Uint(7, 2), Dyn::Uint(8, 2)])
+        );
+        assert_eq!(fields[5].1, Dyn::Opt(Some(Box::new(Dyn::Int(-3, 4)))));
+        // cut short: an error naming where it ends, never a panic
+        let e = read(&buf[..buf.len() - 3], &schema)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("ends at byte"), "{e}");
+    }
+
+    /// What has no ROS 2 form is refused, naming it and what is allowed.
+    #[test]
+    fn a_none_example_a_bad_field_name_and_an_enum_are_refused_by_name() {
+        let mut none = example();
+        none.maybe = None;
+        let e = schema_of(&none, "p/msg/O", &BTreeMap::new())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("every Option must be Some"), "{e}");
+        #[derive(serde::Serialize)]
+        struct Bad {
+            #[serde(rename = "Theta")]
+            theta: f64,
+        }
+        let e = schema_of(&Bad { theta: 0.0 }, "p/msg/B", &BTreeMap::new())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`Theta`") && e.contains("lower-case"), "{e}");
+        #[derive(serde::Serialize)]
+        enum Mode {
+            On,
+        }
+        #[derive(serde::Serialize)]
+        struct WithEnum {
+            mode: Mode,
+        }
+        let e = schema_of(&WithEnum { mode: Mode::On }, "p/msg/E", &BTreeMap::new())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("the enum Mode") && e.contains("numbers, booleans"),
+            "{e}"
+        );
+        assert_eq!(
+            type_name("flexhil.SensorSample.v3"),
+            "flexhil_v3/msg/SensorSample"
+        );
+    }
+}
