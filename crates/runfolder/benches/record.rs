@@ -85,7 +85,7 @@ fn sizes() {
     };
     let c = RecordedCommand {
         command: TorqueCommandSample {
-            tau_n_m: [2.718281828, -0.577215664],
+            tau_n_m: [2.5e-3 + 1.0 / 3.0, -0.577215664],
             ..TorqueCommandSample::default()
         },
         sensor_to_command_ns: Some(31_337),
@@ -131,6 +131,21 @@ fn bench(c: &mut Criterion) {
         );
     }
     std::fs::remove_dir_all(&dir).unwrap();
+    // the encoding alone, the sensor sample (what the writer adds is the rest)
+    let s = SensorSample {
+        theta_rad: [0.1, 0.2],
+        ..SensorSample::default()
+    };
+    let mut buf = Vec::with_capacity(1024);
+    c.bench_function("encode_sensor_cdr", |b| {
+        b.iter(|| flexhil_runfolder::recording::cdr::to_cdr(black_box(&s), &mut buf).unwrap())
+    });
+    c.bench_function("encode_sensor_json", |b| {
+        b.iter(|| {
+            buf.clear();
+            flexhil_runfolder::recording::to_json(black_box(&s), &mut buf).unwrap()
+        })
+    });
 }
 
 criterion_group!(benches, bench);

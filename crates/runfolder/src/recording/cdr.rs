@@ -41,9 +41,8 @@ struct Writer<'a>(&'a mut Vec<u8>);
 impl Writer<'_> {
     /// Pad to a multiple of `n` bytes from the payload's start (after the 4-byte header).
     fn align(&mut self, n: usize) {
-        while (self.0.len() - CDR_LE.len()) % n != 0 {
-            self.0.push(0);
-        }
+        let pad = (n - (self.0.len() - CDR_LE.len()) % n) % n;
+        self.0.resize(self.0.len() + pad, 0);
     }
 
     fn put<const N: usize>(&mut self, bytes: [u8; N]) {
@@ -73,7 +72,7 @@ macro_rules! put_le {
     };
 }
 
-impl<'b> ser::Serializer for &'b mut Writer<'_> {
+impl ser::Serializer for &mut Writer<'_> {
     type Ok = ();
     type Error = CdrError;
     type SerializeSeq = Self;

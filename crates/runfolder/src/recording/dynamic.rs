@@ -56,9 +56,7 @@ struct Reader<'a> {
 
 impl Reader<'_> {
     fn take<const N: usize>(&mut self) -> Result<[u8; N], CdrError> {
-        while (self.at - 4) % N != 0 {
-            self.at += 1;
-        }
+        self.at += (N - (self.at - 4) % N) % N;
         let end = self.at + N;
         let got = self
             .b
