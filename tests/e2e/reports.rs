@@ -269,17 +269,9 @@ fn python_decodes_what_was_recorded(py: &str, run: &std::path::Path, d: &str) {
         format!("flexhil_v{}/msg/SensorSample", flexhil_wire::WIRE_VERSION)
     );
     for topic in topics {
-        let mut theirs = v["messages"][topic].as_array().unwrap().clone();
-        // the optional latency is a ROS 2 bounded sequence of at most one: [] or [x]
-        for m in &mut theirs {
-            if let Some(x) = m.get_mut("sensor_to_command_ns") {
-                *x = x
-                    .as_array()
-                    .and_then(|a| a.first())
-                    .cloned()
-                    .unwrap_or_default();
-            }
-        }
+        // the optional latency is a ROS 2 bounded sequence of at most one, [] or [x], on
+        // both sides
+        let theirs = v["messages"][topic].as_array().unwrap();
         let ours = flexhil_runfolder::recording::messages(&mcap, topic).unwrap();
         assert!(!ours.is_empty(), "{topic}");
         assert_eq!(theirs.len(), ours.len(), "{topic}");
