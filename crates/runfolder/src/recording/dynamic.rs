@@ -90,7 +90,8 @@ impl Reader<'_> {
             Count::Fixed(n) => n,
             Count::Seq(_) => self.len()?,
         };
-        let mut v = Vec::with_capacity(n);
+        // a damaged schema's array may claim more than the message holds: it ends first
+        let mut v = Vec::with_capacity(n.min(self.b.len() - self.at));
         for _ in 0..n {
             v.push(self.one(schema, f.base)?);
         }

@@ -444,7 +444,35 @@ pub fn parse(text: &str) -> Result<Schema, CdrError> {
                 .collect()
         })
         .collect::<Result<_, _>>()?;
-    Ok(Schema { msgs })
+    let schema = Schema { msgs };
+    for i in 0..schema.msgs.len() {
+        if holds_itself(&schema, i, &mut vec![i]) {
+            return Err(CdrError(format!(
+                "schema message `{}` holds itself: no message can",
+                names[i]
+            )));
+        }
+    }
+    Ok(schema)
+}
+
+/// Whether message `i` holds, through its fields, one of `path` (a damaged or hostile schema:
+/// reading it would never end).
+fn holds_itself(schema: &Schema, i: usize, path: &mut Vec<usize>) -> bool {
+    for f in &schema.msgs[i] {
+        if let Base::Msg(j) = f.base {
+            if path.contains(&j) {
+                return true;
+            }
+            path.push(j);
+            let found = holds_itself(schema, j, path);
+            path.pop();
+            if found {
+                return true;
+            }
+        }
+    }
+    false
 }
 
 /// `pkg/msg/Type` and `pkg/Type` as `pkg/Type`.
