@@ -59,7 +59,8 @@ pub struct Channel {
     pub kind: ChannelKind,
     /// The iceoryx2 service name and the recording's topic.
     pub topic: &'static str,
-    /// The sample's type name ([`WireSample::TYPE_NAME`]), the recording's schema name.
+    /// The sample's type name ([`WireSample::TYPE_NAME`]): the live view's schema name, and
+    /// the recording's in its ROS 2 form (`flexhil_v3/msg/SensorSample`).
     pub type_name: &'static str,
     /// What it carries, in plain words.
     pub what: &'static str,

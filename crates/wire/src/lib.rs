@@ -26,7 +26,8 @@ macro_rules! wire_version {
 pub const WIRE_VERSION: u32 = wire_version!();
 
 /// A sample type of the contract, named `flexhil.<Name>.v<WIRE_VERSION>`: the name iceoryx2
-/// checks when a peer opens a service, and the schema name a recording gives the channel. It
+/// checks when a peer opens a service, and the live view's schema name (the recording names
+/// the channel's `ros2msg` schema after it: `flexhil_v<WIRE_VERSION>/msg/<Name>`). It
 /// needs no iceoryx2, so the offline tools (the recording's reader, the report) name the
 /// samples without linking the IPC.
 ///
