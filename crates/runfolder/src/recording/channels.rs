@@ -50,6 +50,7 @@ pub fn ros2msg_of(kind: ChannelKind) -> Result<String, RecordingError> {
         ChannelKind::Truth => described(&GroundTruthSample::default(), &name, &notes),
         ChannelKind::Events => described(&event, &name, &notes),
         ChannelKind::Shadow => described(&ShadowSample::default(), &name, &notes),
+        ChannelKind::Parameters => described(&ParameterSample::default(), &name, &notes),
     }
 }
 
