@@ -79,7 +79,7 @@ fn numbers_that_passed_validation_and_crashed_a_process_are_refused() {
         ),
         (
             "[hil.controller_wait]\nmode = \"busy\"\n",
-            "expected `event` or `spin`",
+            "expected one of `event`, `spin`, `auto`",
         ),
     ] {
         let f = dir.path().join("bad.toml");

@@ -337,7 +337,7 @@ fn cpu_s(pid: u32) -> f64 {
 #[test]
 fn a_spinning_controller_with_no_driver_backs_off() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = default_scenario_with(dir.path(), &[("mode = \"event\"", "mode = \"spin\"")]);
+    let cfg = default_scenario_with(dir.path(), &[("mode = \"auto\"", "mode = \"spin\"")]);
     let d = domain("spinidle");
     let mut c = Command::new(bin("controller"))
         .args(["--domain", &d, "--standalone", "--no-rt", "--duration", "3"])

@@ -128,6 +128,12 @@ fn the_protocols_own_client_receives_every_channel_and_each_message_fits_its_sch
         };
         let received = c["received"].as_u64().unwrap_or(0);
         eprintln!("{topic}: the viewer received {received} of {recorded} recorded");
+        if topic == flexhil_wire::channels::ChannelKind::Parameters.row().topic {
+            // no viewer changed a parameter: the channel is advertised and stays empty
+            // (`live_parameters` fills it)
+            assert_eq!((recorded, received), (0, 0), "{topic}: {c}");
+            continue;
+        }
         assert!(recorded > 0, "{topic}");
         assert!(
             received * 100 >= recorded * 95,

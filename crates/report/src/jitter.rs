@@ -490,21 +490,7 @@ fn machine(
         ),
         (
             "controller wait".into(),
-            match base.hil.controller_wait.mode {
-                flexhil_scenario::config::WaitMode::Event => {
-                    "event (the doorbell, through a wait set)".into()
-                }
-                flexhil_scenario::config::WaitMode::Spin => format!(
-                    "spin (polls from {} µs before each sample is due)",
-                    base.hil.controller_wait.spin_window_us
-                ),
-                flexhil_scenario::config::WaitMode::Auto => format!(
-                    "auto (the doorbell at periods of {} µs or more; below, polls from {} µs \
-                     before each sample is due)",
-                    flexhil_scenario::config::AUTO_SPIN_BELOW_US,
-                    base.hil.controller_wait.spin_window_us
-                ),
-            },
+            base.hil.controller_wait.to_string(),
         ),
         (
             "cyclictest".into(),

@@ -159,6 +159,22 @@ impl Default for ControllerWait {
 /// controller's hands (`docs/performance.md`, the layouts table: polling halves them).
 pub const AUTO_SPIN_BELOW_US: u64 = 500;
 
+impl std::fmt::Display for ControllerWait {
+    /// The wait in words, as the benchmarks' settings say it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let window = self.spin_window_us;
+        match self.mode {
+            WaitMode::Event => write!(f, "event (the doorbell, through a wait set)"),
+            WaitMode::Spin => write!(f, "spin (polls from {window} µs before each sample is due)"),
+            WaitMode::Auto => write!(
+                f,
+                "auto (the doorbell at periods of {AUTO_SPIN_BELOW_US} µs or more; below, polls \
+                 from {window} µs before each sample is due)"
+            ),
+        }
+    }
+}
+
 impl ControllerWait {
     /// The wait the controller runs at a control period of `period_s`: `auto` resolved to
     /// `event` or `spin`.
