@@ -26,6 +26,7 @@ mod joins;
 mod live;
 mod live_limits;
 mod live_parameters;
+mod live_parameters_stranger;
 mod reports;
 mod reproduction;
 mod robustness;
