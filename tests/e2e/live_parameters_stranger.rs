@@ -49,7 +49,12 @@ const REFUSED_1: &str = "refused: reference.force_n = -1.0: allowed: a finite nu
 
 /// A run of `duration_s` with the live view waiting for the client, and the client's steps
 /// (`AFTER_S:NAME=VALUE,...`): the run's output and the client's JSON lines.
-fn run_with_client(tag: &str, out: &Path, duration_s: &str, steps: &[&str]) -> (Output, Vec<Value>) {
+fn run_with_client(
+    tag: &str,
+    out: &Path,
+    duration_s: &str,
+    steps: &[&str],
+) -> (Output, Vec<Value>) {
     let client = stranger_client().expect("checked by the caller");
     let d = domain(tag);
     let listen = format!("127.0.0.1:{}", free_port());
@@ -117,7 +122,9 @@ fn summary_time(stdout: &str, tail: &str) -> f64 {
 /// The client's view of the run's clock when it sent request `id`.
 fn sent_at(lines: &[Value], id: &str) -> f64 {
     let sent = answers(lines, "sent", &Value::from(id));
-    sent[0]["t_s"].as_f64().expect("the client had seen samples")
+    sent[0]["t_s"]
+        .as_f64()
+        .expect("the client had seen samples")
 }
 
 #[test]
@@ -135,7 +142,11 @@ fn a_stranger_sets_the_force_set_point_and_a_gain_live_and_an_out_of_range_value
     let (o, lines) = run_with_client("pstr", &out, "5", &steps);
     assert_completed(&o);
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert_eq!(lines.last().unwrap()["reason"], "server closed", "{lines:?}");
+    assert_eq!(
+        lines.last().unwrap()["reason"],
+        "server closed",
+        "{lines:?}"
+    );
     assert_server_answers(&lines);
     let times = assert_summary(&stdout, &lines);
     assert_recorded(&out, times);
@@ -169,7 +180,11 @@ fn assert_server_answers(lines: &[Value]) {
         (FORCE, 10.0),
         ("reference.amplitude_rad", 0.3),
     ];
-    assert_eq!(list["parameters"].as_array().unwrap().len(), expected.len(), "{list}");
+    assert_eq!(
+        list["parameters"].as_array().unwrap().len(),
+        expected.len(),
+        "{list}"
+    );
     for (name, v) in expected {
         assert_eq!(value_of(list, name), Some(v), "{name} in {list}");
     }
@@ -185,7 +200,9 @@ fn assert_server_answers(lines: &[Value]) {
         );
     }
     assert!(
-        !updates.iter().any(|u| matches!(value_of(u, FORCE), Some(f) if f < 0.0)),
+        !updates
+            .iter()
+            .any(|u| matches!(value_of(u, FORCE), Some(f) if f < 0.0)),
         "{updates:?}"
     );
     let statuses: Vec<&str> = answers(lines, "status", &Value::Null)
@@ -196,7 +213,11 @@ fn assert_server_answers(lines: &[Value]) {
     assert_eq!(statuses, [REFUSED_5, REFUSED_1], "{lines:?}");
     for id in ["after-2", "after-3"] {
         let after = answers(lines, "parameterValues", &id.into())[0];
-        assert_eq!(value_of(after, FORCE), Some(12.0), "refused: unchanged: {after}");
+        assert_eq!(
+            value_of(after, FORCE),
+            Some(12.0),
+            "refused: unchanged: {after}"
+        );
     }
     // one request, one admitted value and one refused: each parameter is judged on its own
     let mixed = answers(lines, "parameterValues", &"after-3".into())[0];
@@ -211,8 +232,14 @@ fn assert_summary(stdout: &str, lines: &[Value]) -> [f64; 5] {
         summary_time(stdout, "the force set-point was set to 12 N"),
         summary_time(stdout, "the position gain kp1 was set to 150 N·m/rad"),
         summary_time(stdout, "the rate gain kd1 was set to 25 N·m·s/rad"),
-        summary_time(stdout, &format!("the force set-point of -5 N was {REFUSED_5}")),
-        summary_time(stdout, &format!("the force set-point of -1 N was {REFUSED_1}")),
+        summary_time(
+            stdout,
+            &format!("the force set-point of -5 N was {REFUSED_5}"),
+        ),
+        summary_time(
+            stdout,
+            &format!("the force set-point of -1 N was {REFUSED_1}"),
+        ),
     ];
     let asked = [
         sent_at(lines, "step-1"),
@@ -222,7 +249,10 @@ fn assert_summary(stdout: &str, lines: &[Value]) -> [f64; 5] {
         sent_at(lines, "step-3"),
     ];
     for (t, asked) in t.iter().zip(asked) {
-        assert!(*t >= asked && *t < asked + 2.0, "at {t} s, asked at {asked} s:\n{stdout}");
+        assert!(
+            *t >= asked && *t < asked + 2.0,
+            "at {t} s, asked at {asked} s:\n{stdout}"
+        );
     }
     assert_eq!(t[0], t[1], "one request, one tick:\n{stdout}");
     t
@@ -247,7 +277,13 @@ fn assert_recorded(out: &Path, times: [f64; 5]) {
         events
             .iter()
             .filter(|e| e.kind == kind as u32)
-            .map(|e| (e.code, e.value, (e.t_mono_ns as f64 - activated as f64) * 1e-9))
+            .map(|e| {
+                (
+                    e.code,
+                    e.value,
+                    (e.t_mono_ns as f64 - activated as f64) * 1e-9,
+                )
+            })
             .collect()
     };
     // codes as the events' schema names them: 1 kp1, 2 kd1, 6 the force set-point
@@ -258,7 +294,10 @@ fn assert_recorded(out: &Path, times: [f64; 5]) {
     assert_eq!(codes(&refused), [(6, -5.0), (6, -1.0)], "{refused:?}");
     let recorded = [set[0].2, set[1].2, set[2].2, refused[0].2, refused[1].2];
     for (summary, event) in times.iter().zip(recorded) {
-        assert!((summary - event).abs() < 0.0015, "summary {summary} s, event {event} s");
+        assert!(
+            (summary - event).abs() < 0.0015,
+            "summary {summary} s, event {event} s"
+        );
     }
     let sensor: Vec<flexhil_wire::SensorSample> =
         flexhil_runfolder::recording::read(&mcap, "flexhil/sensor")
@@ -287,5 +326,70 @@ fn assert_recorded(out: &Path, times: [f64; 5]) {
         .iter()
         .find(|s| s.seq == telemetry[first].answers_seq)
         .expect("the sensor sample answered");
-    assert_eq!(answered.t_mono_ns, stamp, "the event names the first tick with 12 N");
+    assert_eq!(
+        answered.t_mono_ns, stamp,
+        "the event names the first tick with 12 N"
+    );
+}
+
+/// What a stranger also types into the Parameters panel: a name that is no live parameter, a
+/// number typed as text, and the protocol's empty value (`null`, "unset"). Each is refused
+/// (nothing changes), and the viewer and the summary should each say what was refused and
+/// why in plain words. The summary recomputes its reason from the recorded event's code and
+/// value, which cannot hold a name or a text value: it says "a change of no live parameter
+/// was refused" (no name, no reason) and "the force set-point of 0 N was refused" (0 N is
+/// allowed; "12" was sent), and `null` is answered in the SDK's parser's words
+/// ("data did not match any variant of untagged enum ParameterValue") and not listed.
+#[test]
+#[ignore = "defect: the summary names neither an unknown parameter nor a text value, and null gets the SDK's parser error"]
+fn a_refused_name_or_text_value_is_named_with_its_reason_in_the_summary() {
+    if stranger_client().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let steps = [
+        "1:no.such.key=1",
+        "1.5:reference.force_n=\"12\"",
+        "2:reference.force_n=null",
+    ];
+    let (o, lines) = run_with_client("pstd", &out, "4", &steps);
+    assert_completed(&o);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let statuses: Vec<&str> = answers(&lines, "status", &Value::Null)
+        .iter()
+        .map(|s| s["message"].as_str().unwrap())
+        .collect();
+    assert_eq!(statuses.len(), 3, "{statuses:?}");
+    assert!(statuses[0].starts_with("refused: no.such.key is no live parameter"));
+    assert_eq!(
+        statuses[1],
+        "refused: reference.force_n: allowed: a number, in N"
+    );
+    assert!(
+        statuses[2].starts_with("refused: reference.force_n"),
+        "plain words for null: {}",
+        statuses[2]
+    );
+    for id in ["after-2", "after-3"] {
+        let after = answers(&lines, "parameterValues", &id.into());
+        assert_eq!(
+            value_of(after[0], FORCE),
+            Some(10.0),
+            "unchanged: {after:?}"
+        );
+    }
+    let listed: Vec<&str> = stdout
+        .lines()
+        .skip_while(|l| *l != "live parameters:")
+        .skip(1)
+        .take_while(|l| l.starts_with("  at "))
+        .collect();
+    assert_eq!(listed.len(), 3, "{stdout}");
+    assert!(listed[0].contains("no.such.key") && listed[0].contains("is no live parameter"));
+    assert!(
+        !listed[1].contains("of 0 N") && listed[1].contains("allowed: a number, in N"),
+        "{}",
+        listed[1]
+    );
 }
