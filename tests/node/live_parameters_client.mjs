@@ -1,9 +1,10 @@
 // A stranger's client of the live parameters, written from the README and the protocol
 // library's public API alone: connect to `flexhil run --live` (retrying until it listens),
 // subscribe to every channel (so that `--live-wait` starts the loop) and to the updates of
-// every parameter, list the parameters, then, once the run's samples flow, set the force
-// set-point and the position gain to new values in their range, then the force set-point to
-// an out-of-range value. Every answer of the server is printed as one JSON line on stdout:
+// the parameters it will set, list every parameter, then, once the run's samples flow, send
+// each step's setParameters (by default the force set-point and the position gain to new
+// values in their range, then the force set-point to an out-of-range value). Every answer of
+// the server is printed as one JSON line on stdout:
 //   {"event":"serverInfo", capabilities, ...}
 //   {"event":"parameterValues", id, parameters, t_s}   (t_s: the run's latest t_s seen)
 //   {"event":"status", level, message, id, t_s}
