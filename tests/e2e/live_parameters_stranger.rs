@@ -9,7 +9,7 @@
 //! `flexhil replay` bit for bit.
 
 use crate::common::*;
-use flexhil_wire::{EventKind, EventSample, Source, TelemetrySample};
+use flexhil_wire::{EventKind, EventSample, SensorSample, TelemetrySample};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -258,32 +258,33 @@ fn assert_summary(stdout: &str, lines: &[Value]) -> [f64; 5] {
     t
 }
 
+/// Every sample of `topic` in `mcap` (a macro: the test crate does not name serde's traits).
+macro_rules! read {
+    ($mcap:expr, $topic:expr) => {
+        flexhil_runfolder::recording::read($mcap, $topic)
+            .unwrap()
+            .into_iter()
+            .map(|(_, s)| s)
+            .collect()
+    };
+}
+
 /// `run.mcap`: one `ParameterSet` per admitted value and one `ParameterRefused` per refused
-/// one, each at the summary's time; the controller's telemetry shows the set-point step
-/// from 10 to 12 N first in its answer to the sensor sample the event is stamped with.
+/// one, each at the summary's time (the run's `t` as the sensor samples' `t_s` count it); the
+/// controller's telemetry shows the set-point step from 10 to 12 N first in its answer to the
+/// sensor sample the event is stamped with.
 fn assert_recorded(out: &Path, times: [f64; 5]) {
     let mcap = out.join("run.mcap");
-    let events: Vec<EventSample> = flexhil_runfolder::recording::read(&mcap, "flexhil/events")
-        .unwrap()
-        .into_iter()
-        .map(|(_, e)| e)
-        .collect();
-    let activated = events
-        .iter()
-        .find(|e| e.source == Source::Plant as u32 && e.kind == EventKind::Activated as u32)
-        .expect("the drive's activation")
-        .t_mono_ns;
+    let events: Vec<EventSample> = read!(&mcap, "flexhil/events");
+    let sensor: Vec<SensorSample> = read!(&mcap, "flexhil/sensor");
+    // t = 0 as the samples' t_s say (the Activated event is stamped when it is published)
+    let last = sensor.last().expect("sensor samples");
+    let t0_ns = last.t_mono_ns as f64 - last.t_s * 1e9;
     let of = |kind: EventKind| -> Vec<(u32, f64, f64)> {
         events
             .iter()
             .filter(|e| e.kind == kind as u32)
-            .map(|e| {
-                (
-                    e.code,
-                    e.value,
-                    (e.t_mono_ns as f64 - activated as f64) * 1e-9,
-                )
-            })
+            .map(|e| (e.code, e.value, (e.t_mono_ns as f64 - t0_ns) * 1e-9))
             .collect()
     };
     // codes as the events' schema names them: 1 kp1, 2 kd1, 6 the force set-point
@@ -294,40 +295,36 @@ fn assert_recorded(out: &Path, times: [f64; 5]) {
     assert_eq!(codes(&refused), [(6, -5.0), (6, -1.0)], "{refused:?}");
     let recorded = [set[0].2, set[1].2, set[2].2, refused[0].2, refused[1].2];
     for (summary, event) in times.iter().zip(recorded) {
+        // the summary rounds to the ms
         assert!(
-            (summary - event).abs() < 0.0015,
+            (summary - event).abs() <= 0.000_501,
             "summary {summary} s, event {event} s"
         );
     }
-    let sensor: Vec<flexhil_wire::SensorSample> =
-        flexhil_runfolder::recording::read(&mcap, "flexhil/sensor")
-            .unwrap()
-            .into_iter()
-            .map(|(_, s)| s)
-            .collect();
-    let telemetry: Vec<TelemetrySample> =
-        flexhil_runfolder::recording::read(&mcap, "flexhil/telemetry")
-            .unwrap()
-            .into_iter()
-            .map(|(_, s)| s)
-            .collect();
     let stamp = events
         .iter()
         .find(|e| e.kind == EventKind::ParameterSet as u32)
         .unwrap()
         .t_mono_ns;
+    let telemetry: Vec<TelemetrySample> = read!(&mcap, "flexhil/telemetry");
+    assert_set_point_step(&telemetry, &sensor, stamp);
+}
+
+/// The telemetry's `f_d` is 10 N, then 12 N from its answer to the sensor sample stamped
+/// `stamp_ns` (the `ParameterSet` event's stamp) to the end.
+fn assert_set_point_step(telemetry: &[TelemetrySample], sensor: &[SensorSample], stamp_ns: u64) {
     let first = telemetry
         .iter()
         .position(|s| s.force_desired_n == 12.0)
         .expect("telemetry with f_d = 12 N");
-    assert!(first > 0 && telemetry[first - 1].force_desired_n == 10.0);
+    assert!(first > 0 && telemetry[..first].iter().all(|s| s.force_desired_n == 10.0));
     assert!(telemetry[first..].iter().all(|s| s.force_desired_n == 12.0));
     let answered = sensor
         .iter()
         .find(|s| s.seq == telemetry[first].answers_seq)
         .expect("the sensor sample answered");
     assert_eq!(
-        answered.t_mono_ns, stamp,
+        answered.t_mono_ns, stamp_ns,
         "the event names the first tick with 12 N"
     );
 }
