@@ -390,3 +390,50 @@ fn a_refused_name_or_text_value_is_named_with_its_reason_in_the_summary() {
         listed[1]
     );
 }
+
+/// The ground-truth column of `report.md`'s row `label` (the third cell).
+fn report_figure(report: &str, label: &str) -> f64 {
+    let row = report
+        .lines()
+        .find(|l| l.starts_with(&format!("| {label} |")))
+        .unwrap_or_else(|| panic!("no row `{label}`:\n{report}"));
+    row.split('|').nth(3).unwrap().trim().parse().unwrap()
+}
+
+/// `flexhil report` on a run whose force set-point was raised live from 10 to 12 N: the
+/// README says the figures of merit judge the force against the set-point of the moment (the
+/// run's summary does), but the report's ground-truth column and its force panels use the
+/// scenario's 10 N: a force error of -2 N and an overshoot of 2 N on an arm that holds 12 N,
+/// the dashed reference flat at 10 N, and the change itself not mentioned.
+#[test]
+#[ignore = "defect: flexhil report judges and draws the force against the scenario's set-point, not the live one"]
+fn the_report_judges_the_force_against_the_live_set_point() {
+    if stranger_client().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let (o, _) = run_with_client("pstrep", &out, "4", &["0.5:reference.force_n=12"]);
+    assert_completed(&o);
+    let summary = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        summary.contains("the force set-point was set to 12 N"),
+        "{summary}"
+    );
+    let folder = out.to_str().unwrap();
+    let r = flexhil(&["report", folder, "--out", folder]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for label in [
+        "force error f_d − f_n, min (N)",
+        "force error f_d − f_n, max (N)",
+        "force overshoot max(f_n − f_d) (N)",
+    ] {
+        let v = report_figure(&report, label);
+        assert!(
+            v.abs() < 0.5,
+            "{label}: {v} N against the set-point of the moment"
+        );
+    }
+    assert!(report.contains("12 N"), "the live change is said: {report}");
+}
