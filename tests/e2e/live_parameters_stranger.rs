@@ -400,13 +400,11 @@ fn report_figure(report: &str, label: &str) -> f64 {
     row.split('|').nth(3).unwrap().trim().parse().unwrap()
 }
 
-/// `flexhil report` on a run whose force set-point was raised live from 10 to 12 N: the
-/// README says the figures of merit judge the force against the set-point of the moment (the
-/// run's summary does), but the report's ground-truth column and its force panels use the
-/// scenario's 10 N: a force error of -2 N and an overshoot of 2 N on an arm that holds 12 N,
-/// the dashed reference flat at 10 N, and the change itself not mentioned.
+/// `flexhil report` on a run whose force set-point was raised live from 10 to 12 N judges
+/// the ground truth's force against the set-point of the moment, as the run's summary does
+/// (against the scenario's 10 N it would read a force error of −2 N and an overshoot of 2 N
+/// on an arm that holds 12 N), and says the change.
 #[test]
-#[ignore = "defect: flexhil report judges and draws the force against the scenario's set-point, not the live one"]
 fn the_report_judges_the_force_against_the_live_set_point() {
     if stranger_client().is_none() {
         return;
