@@ -165,7 +165,11 @@ mod tests {
 /// event's.
 pub fn change_words(code: u32, value: f64, applied: bool, scenario: Option<&Scenario>) -> String {
     let Some(p) = parameter::of_code(code) else {
-        return "a change of no live parameter was refused".into();
+        // the live view refuses a name it does not know before any parameter is named
+        return format!(
+            "a change of a parameter the run does not take was refused (live parameters: {})",
+            names()
+        );
     };
     let v = match p.unit {
         "" => format!("{value}"),
@@ -174,8 +178,14 @@ pub fn change_words(code: u32, value: f64, applied: bool, scenario: Option<&Scen
     if applied {
         return format!("{} was set to {v}", p.words);
     }
-    let why = scenario
-        .and_then(|s| set(s, p, value).err())
-        .map_or(String::new(), |e| format!(": {e}"));
-    format!("{} of {v} was refused{why}", p.words)
+    match scenario.map(|s| set(s, p, value)) {
+        Some(Err(why)) => format!("{} of {v} was refused: {why}", p.words),
+        // a value the run would take was refused: what the viewer sent was no number (the
+        // event holds 0 for it)
+        Some(Ok(_)) => format!(
+            "a change of {} was refused: its value was not a number",
+            p.words
+        ),
+        None => format!("{} of {v} was refused", p.words),
+    }
 }
