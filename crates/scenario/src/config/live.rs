@@ -108,6 +108,37 @@ pub fn of_law(s: &Scenario) -> impl Iterator<Item = &'static LiveParameter> + '_
         .filter(move |p| law_has(s, p).is_ok())
 }
 
+/// A live parameter change in plain words, without its time: "the force set-point was set
+/// to 12 N", or "the force set-point of -5 N was refused: …" with the reason `scenario` (the
+/// run's) refuses it for. `code` and `value` are a `ParameterSet` or `ParameterRefused`
+/// event's.
+pub fn change_words(code: u32, value: f64, applied: bool, scenario: Option<&Scenario>) -> String {
+    let Some(p) = parameter::of_code(code) else {
+        // the live view refuses a name it does not know before any parameter is named
+        return format!(
+            "a change of a parameter the run does not take was refused (live parameters: {})",
+            names()
+        );
+    };
+    let v = match p.unit {
+        "" => format!("{value}"),
+        u => format!("{value} {u}"),
+    };
+    if applied {
+        return format!("{} was set to {v}", p.words);
+    }
+    match scenario.map(|s| set(s, p, value)) {
+        Some(Err(why)) => format!("{} of {v} was refused: {why}", p.words),
+        // a value the run would take was refused: what the viewer sent was no number (the
+        // event holds 0 for it)
+        Some(Ok(_)) => format!(
+            "a change of {} was refused: its value was not a number",
+            p.words
+        ),
+        None => format!("{} of {v} was refused", p.words),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -156,36 +187,5 @@ mod tests {
             "{why}"
         );
         assert_eq!(of_law(&s).count(), 0);
-    }
-}
-
-/// A live parameter change in plain words, without its time: "the force set-point was set
-/// to 12 N", or "the force set-point of -5 N was refused: …" with the reason `scenario` (the
-/// run's) refuses it for. `code` and `value` are a `ParameterSet` or `ParameterRefused`
-/// event's.
-pub fn change_words(code: u32, value: f64, applied: bool, scenario: Option<&Scenario>) -> String {
-    let Some(p) = parameter::of_code(code) else {
-        // the live view refuses a name it does not know before any parameter is named
-        return format!(
-            "a change of a parameter the run does not take was refused (live parameters: {})",
-            names()
-        );
-    };
-    let v = match p.unit {
-        "" => format!("{value}"),
-        u => format!("{value} {u}"),
-    };
-    if applied {
-        return format!("{} was set to {v}", p.words);
-    }
-    match scenario.map(|s| set(s, p, value)) {
-        Some(Err(why)) => format!("{} of {v} was refused: {why}", p.words),
-        // a value the run would take was refused: what the viewer sent was no number (the
-        // event holds 0 for it)
-        Some(Ok(_)) => format!(
-            "a change of {} was refused: its value was not a number",
-            p.words
-        ),
-        None => format!("{} of {v} was refused", p.words),
     }
 }
