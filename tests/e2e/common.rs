@@ -314,3 +314,32 @@ pub fn assert_rt_reported(summary: &str, run: &Path) {
         assert!(line.contains("SCHED_FIFO priority 80, on CPU"), "{line}");
     }
 }
+
+/// A free TCP port on the loopback, for a live view's address.
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// The Node.js script `name` of `tests/node`, when `node` and the Foxglove protocol's client
+/// library (installed by `scripts/test`) are here; `None` (skipped) outside CI when absent, a
+/// failure in CI.
+pub fn node_script(name: &str) -> Option<PathBuf> {
+    let dir = root().join("tests/node");
+    let ok = Command::new("node")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success())
+        && dir.join("node_modules/@foxglove/ws-protocol").is_dir();
+    if ok {
+        Some(dir.join(name))
+    } else if std::env::var_os("CI").is_some() {
+        panic!("no node or no tests/node/node_modules: scripts/test runs npm ci in tests/node");
+    } else {
+        eprintln!("SKIPPED: no node or no tests/node/node_modules (cd tests/node && npm ci)");
+        None
+    }
+}

@@ -9,31 +9,8 @@ use crate::common::*;
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
 
-/// `node` and the test client's packages; `None` (skipped) outside CI when absent, a failure
-/// in CI (`scripts/test` installs them).
 fn node_client() -> Option<PathBuf> {
-    let dir = root().join("tests/node");
-    let ok = Command::new("node")
-        .arg("--version")
-        .output()
-        .is_ok_and(|o| o.status.success())
-        && dir.join("node_modules/@foxglove/ws-protocol").is_dir();
-    if ok {
-        Some(dir.join("live_client.mjs"))
-    } else if std::env::var_os("CI").is_some() {
-        panic!("no node or no tests/node/node_modules: scripts/test runs npm ci in tests/node");
-    } else {
-        eprintln!("SKIPPED: no node or no tests/node/node_modules (cd tests/node && npm ci)");
-        None
-    }
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
+    node_script("live_client.mjs")
 }
 
 #[test]

@@ -22,14 +22,6 @@ const PEAK_RSS_BOUND_KIB: u64 = 100 * 1024;
 /// the guard, and would test that load instead).
 const SAFE_ACTIONS_BOUND: u64 = 5;
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
 /// Connect to `addr`, retrying until it listens (20 s).
 fn connect(addr: &str) -> TcpStream {
     let t = Instant::now();

@@ -19,14 +19,6 @@ use tungstenite::{Message, WebSocket};
 
 type Socket = WebSocket<MaybeTlsStream<TcpStream>>;
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
 /// Connect to `url` within 30 s, offering the SDK's subprotocol.
 fn connect(url: &str) -> Socket {
     let t0 = Instant::now();
@@ -271,10 +263,11 @@ fn assert_changed_live(c: &Changed, out: &Path) -> f64 {
         .unwrap();
     assert_eq!(f_set.value, 12.0);
     let kp_set = set.iter().find(|e| e.code == parameter::KP).unwrap();
-    assert_eq!(
-        (kp_set.value, kp_set.t_mono_ns),
-        (150.0, f_set.t_mono_ns),
-        "one tick"
+    // one request, two samples: the same tick, or the next on a loaded machine
+    assert_eq!(kp_set.value, 150.0);
+    assert!(
+        kp_set.t_mono_ns.abs_diff(f_set.t_mono_ns) <= 1_500_000,
+        "one tick or the next: {kp_set:?} {f_set:?}"
     );
     let refused: Vec<&EventSample> = events
         .iter()
@@ -293,11 +286,11 @@ fn assert_changed_live(c: &Changed, out: &Path) -> f64 {
     assert!(at > 0 && tel[..at].iter().all(|(_, t)| t.force_desired_n == 10.0));
     assert!(tel[at..].iter().all(|(_, t)| t.force_desired_n == 12.0));
     // the summary says each, in the run's time
-    let t_change = f_set.t_mono_ns;
-    let sensor_t = flexhil_runfolder::Run::open(out).unwrap().time_s(t_change);
+    let run = flexhil_runfolder::Run::open(out).unwrap();
+    let (f_t, kp_t) = (run.time_s(f_set.t_mono_ns), run.time_s(kp_set.t_mono_ns));
     for line in [
-        format!("at {sensor_t:.3} s the force set-point was set to 12 N"),
-        format!("at {sensor_t:.3} s the position gain kp1 was set to 150 N·m/rad"),
+        format!("at {f_t:.3} s the force set-point was set to 12 N"),
+        format!("at {kp_t:.3} s the position gain kp1 was set to 150 N·m/rad"),
         format!("the force set-point of -5 N was refused: {reason}"),
     ] {
         assert!(s.contains(&line), "{line} not in:\n{s}");

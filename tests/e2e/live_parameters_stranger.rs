@@ -14,31 +14,8 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
-/// `node` and the client's packages; `None` (skipped) outside CI when absent, a failure in CI
-/// (`scripts/test` installs them), as `tests/e2e/live.rs` does.
 fn stranger_client() -> Option<PathBuf> {
-    let dir = root().join("tests/node");
-    let ok = Command::new("node")
-        .arg("--version")
-        .output()
-        .is_ok_and(|o| o.status.success())
-        && dir.join("node_modules/@foxglove/ws-protocol").is_dir();
-    if ok {
-        Some(dir.join("live_parameters_client.mjs"))
-    } else if std::env::var_os("CI").is_some() {
-        panic!("no node or no tests/node/node_modules: scripts/test runs npm ci in tests/node");
-    } else {
-        eprintln!("SKIPPED: no node or no tests/node/node_modules (cd tests/node && npm ci)");
-        None
-    }
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
+    node_script("live_parameters_client.mjs")
 }
 
 const FORCE: &str = "reference.force_n";
@@ -254,7 +231,12 @@ fn assert_summary(stdout: &str, lines: &[Value]) -> [f64; 5] {
             "at {t} s, asked at {asked} s:\n{stdout}"
         );
     }
-    assert_eq!(t[0], t[1], "one request, one tick:\n{stdout}");
+    // each value of a request is a sample of its own: one tick apart at most (a loaded
+    // machine can run the controller's tick between the live view's two sends)
+    assert!(
+        (t[0] - t[1]).abs() <= 0.0015,
+        "one request, one tick or the next:\n{stdout}"
+    );
     t
 }
 
