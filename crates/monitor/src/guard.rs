@@ -306,14 +306,14 @@ impl Guard {
     fn relay(&self, viewer: TcpStream, inner: TcpStream, head: &[u8], rest: &[u8]) {
         let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
         std::thread::scope(|scope| {
-            let down = std::thread::Builder::new()
+            let copier = std::thread::Builder::new()
                 .name("live-down".into())
                 .stack_size(STACK)
                 .spawn_scoped(scope, || {
                     down(&inner, &viewer);
                     let _ = done_tx.send(());
                 });
-            if down.is_err() {
+            if copier.is_err() {
                 return;
             }
             let mut frames = Frames::new(self.limits.message_bytes);

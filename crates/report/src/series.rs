@@ -72,7 +72,7 @@ pub fn active_truth(run: &Run) -> &[GroundTruthSample] {
 pub fn recorded(run: &Run) -> (Trace, Figures) {
     let mut m = Metrics::new(&run.scenario);
     let mut tr = Trace::default();
-    let changes = live_changes(run);
+    let changes = crate::replay::parameter_changes(run);
     let mut taken = 0;
     for g in active_truth(run) {
         // a change applied at sample k judges the interval the command answering k drove,
@@ -89,20 +89,6 @@ pub fn recorded(run: &Run) -> (Trace, Figures) {
         tr.push(&m, &t);
     }
     (tr, m.figures())
-}
-
-/// The live parameter changes the controller applied (its `ParameterSet` events), in time
-/// order: the stamp of the first sensor sample answered with each, the parameter, the value.
-fn live_changes(run: &Run) -> Vec<(u64, u32, f64)> {
-    let mut v: Vec<_> = run
-        .events
-        .iter()
-        .filter(|e| e.kind == EventKind::ParameterSet as u32)
-        .filter(|e| e.source == Source::Controller as u32)
-        .map(|e| (e.t_mono_ns, e.code, e.value))
-        .collect();
-    v.sort_by_key(|c| c.0);
-    v
 }
 
 /// The offline simulator's run of the same scenario over `ticks` ticks. A HIL run's twin

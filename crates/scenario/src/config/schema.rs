@@ -154,8 +154,8 @@ impl Default for ControllerWait {
 }
 
 /// `auto` waits on the doorbell at periods of this many µs or more, and polls below: at
-/// 10 kHz the doorbell's hand-over (a wake-up on the other CPU, 20–35 µs p50 on a VM) is a
-/// third of the period, and most deadline misses there are the sample not yet in the
+/// 10 kHz the doorbell's hand-over (sensor → command p50 26–35 µs measured on a VM, the
+/// wake-up on the other CPU included) is a third of the period, and most deadline misses there are the sample not yet in the
 /// controller's hands (`docs/performance.md`, the layouts table: polling halves them).
 pub const AUTO_SPIN_BELOW_US: u64 = 500;
 
